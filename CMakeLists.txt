@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+# C is declared because Debian's VTK 9.1 config (pulled in by PCL) needs MPI::MPI_C.
+project(pipescan C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(PIPESCAN_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(PIPESCAN_BUILD_BENCH "Build the Google Benchmark suites" ON)
+
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
+find_package(Ceres REQUIRED)
+find_package(OpenEXR REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+# git describe, baked in at build time (not configure time) so --version is never stale.
+add_custom_target(pipescan_version
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/generated/version.cpp
+          -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/version.cpp
+  COMMENT "Stamping version")
+
+add_subdirectory(libcore)
+
+# Every folder under tools/ is one executable of the same name.
+file(GLOB tool_dirs RELATIVE ${CMAKE_SOURCE_DIR}/tools ${CMAKE_SOURCE_DIR}/tools/*)
+foreach(tool ${tool_dirs})
+  if(EXISTS ${CMAKE_SOURCE_DIR}/tools/${tool}/main.cpp)
+    add_executable(${tool} tools/${tool}/main.cpp)
+    target_link_libraries(${tool} PRIVATE pipescan_core)
+    set_target_properties(${tool} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+  endif()
+endforeach()
+
+if(PIPESCAN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

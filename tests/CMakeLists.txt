@@ -1,0 +1,31 @@
+# Unit tests: every tests/unit/test_*.cpp goes into one GoogleTest binary, so adding a test
+# file needs no CMake edit. End-to-end suites (tests/e2e/test_*.cpp) carry the label `slow`
+# so CI can select them: ctest -L slow / ctest -LE slow.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(PIPESCAN_TEST_DATA ${CMAKE_SOURCE_DIR}/tests/data)
+
+file(GLOB unit_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
+add_executable(unit_tests ${unit_sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+target_include_directories(unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(unit_tests PRIVATE pipescan_core GTest::gtest_main)
+target_compile_definitions(unit_tests PRIVATE
+  PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
+file(GLOB e2e_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_*.cpp)
+if(e2e_sources)
+  add_executable(e2e_tests ${e2e_sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+  target_include_directories(e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(e2e_tests PRIVATE pipescan_core GTest::gtest_main)
+  target_compile_definitions(e2e_tests PRIVATE
+    PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  # The tools must be built before the end-to-end tests run them.
+  foreach(tool ${tool_dirs})
+    if(TARGET ${tool})
+      add_dependencies(e2e_tests ${tool})
+    endif()
+  endforeach()
+  gtest_discover_tests(e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS slow TIMEOUT 1200)
+endif()

@@ -1,0 +1,73 @@
+#include "test_support.hpp"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace fs = std::filesystem;
+
+namespace pipescan::test {
+
+namespace {
+std::atomic<int> g_counter{0};
+}
+
+TempDir::TempDir() {
+  fs::path base = fs::temp_directory_path() / "pipescan-tests";
+  fs::create_directories(base);
+  path_ = (base / ("t" + std::to_string(::getpid()) + "_" + std::to_string(g_counter++))).string();
+  fs::remove_all(path_);
+  fs::create_directories(path_);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  if (!std::getenv("PIPESCAN_KEEP_TEST_DIRS")) fs::remove_all(path_, ec);
+}
+
+void write_file(const std::string& path, const std::string& content) {
+  fs::path p(path);
+  if (!p.parent_path().empty()) fs::create_directories(p.parent_path());
+  std::ofstream f(path, std::ios::binary);
+  f << content;
+  if (!f) throw std::runtime_error("cannot write " + path);
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot read " + path);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+RunResult run_shell(const std::string& command) {
+  TempDir tmp;
+  std::string out = tmp.file("out"), err = tmp.file("err");
+  std::string cmd = "(" + command + ") </dev/null >'" + out + "' 2>'" + err + "'";
+  int status = std::system(cmd.c_str());
+  RunResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = fs::exists(out) ? read_file(out) : "";
+  r.err = fs::exists(err) ? read_file(err) : "";
+  return r;
+}
+
+RunResult run_tool(const std::string& tool, const std::string& args) {
+  return run_shell("'" + bin_dir() + "/" + tool + "' " + args);
+}
+
+bool have_program(const std::string& program) {
+  return std::system(("command -v '" + program + "' >/dev/null 2>&1").c_str()) == 0;
+}
+
+std::string source_dir() { return PIPESCAN_SOURCE_DIR; }
+std::string bin_dir() { return PIPESCAN_BIN_DIR; }
+
+}  // namespace pipescan::test

@@ -1,0 +1,37 @@
+#pragma once
+// Helpers shared by the test suites: scratch folders, writing small files, running tools.
+#include <string>
+
+namespace pipescan::test {
+
+// A fresh empty directory under the build tree's temp area, removed at destruction.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::string& path() const { return path_; }
+  std::string file(const std::string& rel) const { return path_ + "/" + rel; }
+
+ private:
+  std::string path_;
+};
+
+// Writes `content` byte for byte (creating parent directories).
+void write_file(const std::string& path, const std::string& content);
+std::string read_file(const std::string& path);
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+// Runs a pipescan tool from the build's bin/ with a shell-quoted argument string.
+RunResult run_tool(const std::string& tool, const std::string& args);
+// Runs any shell command, capturing stdout and stderr.
+RunResult run_shell(const std::string& command);
+// True when `program` is on PATH (for optional peer checks such as meshlabserver).
+bool have_program(const std::string& program);
+
+std::string source_dir();  // repository root
+std::string bin_dir();     // build/bin
+
+}  // namespace pipescan::test
