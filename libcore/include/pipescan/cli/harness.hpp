@@ -1,0 +1,90 @@
+#pragma once
+// The one CLI harness every tool uses (Boost.ProgramOptions underneath):
+//   --help (every option with unit and default), --version, -q/-v, unknown options rejected,
+//   exit codes 0 ok, 1 data/runtime failure, 2 usage; every exception becomes one line
+//   "<tool>: error: <file>:<line>: <what was expected>".
+// Options structs register their own flags:  void register_options(cli::OptionSet& set).
+#include <boost/program_options.hpp>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace pipescan::cli {
+
+class OptionSet {
+ public:
+  // Registers --name bound to `value`; its current value is the default shown in --help.
+  // `unit` is printed with the value ("mm", "m/s", "" for none); `help` says what it does.
+  template <class T>
+  OptionSet& add(const std::string& name, T& value, const std::string& unit, const std::string& help);
+  // Same, with an inclusive range checked after parsing (usage error, exit 2, when outside).
+  template <class T>
+  OptionSet& add(const std::string& name, T& value, const std::string& unit, const std::string& help,
+                 T lo, T hi);
+  // A switch: present -> true.
+  OptionSet& flag(const std::string& name, bool& value, const std::string& help);
+
+  boost::program_options::options_description& description() { return desc_; }
+  nlohmann::json effective() const;  // {"name": value, ...} after parsing
+  void check_ranges() const;         // throws UsageError
+  std::string help_text() const;
+
+ private:
+  struct Entry {
+    std::string name, unit, help, default_text, value_name;
+    std::function<nlohmann::json()> value;
+    std::function<void()> check;
+  };
+  template <class T>
+  static std::string text_of(const T& v);
+  boost::program_options::options_description desc_{"options"};
+  std::vector<Entry> entries_;
+};
+
+struct Positional {
+  std::string name;   // "deployment"
+  std::string help;   // "deployment folder (input)"
+  bool many = false;  // the last positional may take one or more values
+};
+
+struct ToolSpec {
+  std::string name;                    // executable name
+  std::string summary;                 // one line: what it does
+  std::vector<Positional> positionals; // inputs first, outputs last
+  std::string details;                 // optional paragraph for --help
+};
+
+// What a tool's body receives after parsing.
+class Invocation {
+ public:
+  const std::string& arg(const std::string& name) const;            // a single positional
+  const std::vector<std::string>& args(const std::string& name) const;  // a `many` positional
+  const std::vector<std::string>& argv() const { return argv_; }
+  const ToolSpec& spec() const { return *spec_; }
+  nlohmann::json options_json() const { return options_->effective(); }
+
+  // Writes "<output>.meta.json" (atomically): tool, version, argv, effective options,
+  // inputs and outputs, so every result says how it was made.
+  void write_sidecar(const std::string& output, const std::vector<std::string>& inputs,
+                     const nlohmann::json& extra = nlohmann::json::object()) const;
+
+ private:
+  friend int run(int, char**, const ToolSpec&, const std::function<void(OptionSet&)>&,
+                 const std::function<int(const Invocation&)>&);
+  const ToolSpec* spec_ = nullptr;
+  const OptionSet* options_ = nullptr;
+  std::vector<std::string> argv_;
+  std::vector<std::pair<std::string, std::vector<std::string>>> values_;
+};
+
+// The common main: parse, run `body`, map exceptions to exit codes. Use from tools/<name>/main.cpp.
+int run(int argc, char** argv, const ToolSpec& spec, const std::function<void(OptionSet&)>& register_options,
+        const std::function<int(const Invocation&)>& body);
+
+// Exit codes.
+constexpr int kExitOk = 0, kExitData = 1, kExitUsage = 2;
+
+}  // namespace pipescan::cli
+
+#include "pipescan/cli/harness_impl.hpp"
