@@ -14,6 +14,22 @@ target_compile_definitions(unit_tests PRIVATE
   PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
+# Tool-level tests (run the built executables; quick): label `cli`.
+file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp)
+if(cli_sources)
+  add_executable(cli_tests ${cli_sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+  target_include_directories(cli_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(cli_tests PRIVATE pipescan_core GTest::gtest_main)
+  target_compile_definitions(cli_tests PRIVATE
+    PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  foreach(tool ${tool_dirs})
+    if(TARGET ${tool})
+      add_dependencies(cli_tests ${tool})
+    endif()
+  endforeach()
+  gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)
+endif()
+
 file(GLOB e2e_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_*.cpp)
 if(e2e_sources)
   add_executable(e2e_tests ${e2e_sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
