@@ -26,6 +26,7 @@ Eigen::Isometry3d pipe_from_camera(const RobotPose& pose) {
 double clock_deg_of(const Eigen::Vector3d& p_pipe) {
   // p = (r sin(theta), -r cos(theta), z)  =>  theta = atan2(x, -y).
   double deg = std::atan2(p_pipe.x(), -p_pipe.y()) / kDeg;
+  deg += 0.0;  // no -0
   if (deg < 0) deg += 360.0;
   if (deg >= 360.0) deg -= 360.0;
   return deg;

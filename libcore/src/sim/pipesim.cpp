@@ -1,0 +1,373 @@
+// pipesim: scene -> deployment folder + truth/ (see sim/pipesim.hpp, docs/pipesim.md).
+#include "pipescan/sim/pipesim.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "pipescan/cli/log.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/sim/render.hpp"
+#include "pipescan/sim/rfid_sim.hpp"
+#include "pipescan/sim/robot.hpp"
+#include "pipescan/sim/scene.hpp"
+#include "pipescan/sim/scene_surface.hpp"
+
+namespace fs = std::filesystem;
+
+namespace pipescan::sim {
+
+void PipesimOptions::register_options(cli::OptionSet& set) {
+  set.add("seed", seed, "", "seed of the run: wheel slip, pose wobble, sensor noise, RFID run-to-run changes", 0L,
+          long(1) << 53);
+  set.add("stage", stage, "", "override the scene's stage (pre, post, survey, lab); post needs a liner");
+  set.add("frames-max", frames_max, "frames", "render only the first N frames (0: all); the logs cover the whole run",
+          0L, 1000000L);
+  set.flag("no-frames", no_frames, "no images and no calibration (an RFID/odometry-only run)");
+  set.flag("no-rgb", no_rgb, "no frames/rgb/ images");
+  set.add("fps", fps, "Hz", "camera frame rate (0: the scene's cameras.fps)", 0.0, 240.0);
+  set.add("threads", threads, "", "worker threads rendering and writing frames (0: one per core)", 0, 64);
+  set.flag("force", force, "replace a non-empty output folder");
+  set.add("png-compression", png_compression, "", "zlib level of the PNG images (1 fast .. 9 small)", 0, 9);
+  set.flag("no-truth-maps", no_truth_maps, "skip truth/radius_map.csv and truth/liner_thickness_map.csv");
+}
+
+namespace {
+
+std::string fx(double v, int d) { return io::format_fixed(v, d); }
+std::string fd(double v) { return io::format_double(v); }
+double round_us(double t) { return std::round(t * 1e6) / 1e6; }
+
+std::string hex_digits(uint64_t v, size_t n) {
+  static const char* d = "0123456789ABCDEF";
+  std::string s(n, '0');
+  for (size_t i = 0; i < n; ++i) s[n - 1 - i] = d[(v >> (4 * i)) & 15];
+  return s;
+}
+
+struct Tags {
+  std::vector<TagTruth> truth;
+  std::vector<double> listed_chainage_m;  // per known tag, what rfid/tags.csv says
+};
+
+// Tags are part of the installation, not of the run: their positions come from the pipe's seed.
+Tags make_tags(const Scene& scene) {
+  Tags out;
+  const TagSpec& T = scene.rfid.tags;
+  const PipeSpec& pipe = scene.pipe;
+  std::mt19937_64 rng(T.seed ? T.seed : derive_seed(pipe.geometry_seed, "tags"));
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> n(0, 1);
+  int count = T.count;
+  if (count == 0) count = int(std::floor((pipe.chainage1_m() - T.first_chainage_m) / T.spacing_m + 1e-9)) + 1;
+  for (int i = 0; i < count; ++i) {
+    TagTruth t;
+    t.epc = T.epc_prefix + hex_digits(uint64_t(i + 1), 24 - T.epc_prefix.size());
+    t.chainage_m = std::clamp(T.first_chainage_m + i * T.spacing_m + T.jitter_m * u(rng), pipe.chainage0_m,
+                              pipe.chainage1_m());
+    t.clock_deg = std::fmod(T.clock_deg + T.clock_jitter_deg * u(rng) + 360.0, 360.0);
+    t.known = true;
+    out.truth.push_back(t);
+    out.listed_chainage_m.push_back(std::round((t.chainage_m + T.listed_error_m * n(rng)) * 1e4) / 1e4);
+  }
+  std::uniform_real_distribution<double> along(pipe.chainage0_m, pipe.chainage1_m()), clock(0, 360);
+  for (int i = 0; i < T.stray_count; ++i) {
+    TagTruth t;
+    t.epc = hex_digits(rng(), 16) + hex_digits(rng(), 8);
+    t.chainage_m = along(rng);
+    t.clock_deg = clock(rng);
+    t.known = false;
+    out.truth.push_back(t);
+  }
+  return out;
+}
+
+void write_png(const std::string& path, const cv::Mat& img, int compression) {
+  io::write_atomically(
+      path,
+      [&](const std::string& tmp) {
+        if (!cv::imwrite(tmp, img, {cv::IMWRITE_PNG_COMPRESSION, compression}))
+          throw DataError(path, "cannot write the PNG image");
+      },
+      /*sync=*/false);
+}
+
+// The true wall on a (chainage x clock) grid, streamed row by row.
+template <class F>
+void write_map(const std::string& path, const Scene& scene, F&& value, int decimals) {
+  const double step_m = scene.truth.radius_map_step_mm / 1000.0;
+  const double cstep = scene.truth.radius_map_clock_step_deg;
+  const long rows = long(std::floor(scene.pipe.length_m / step_m + 1e-9)) + 1;
+  const int cols = int(std::ceil(360.0 / cstep - 1e-9));
+  std::vector<std::string> header = {"chainage_m"};
+  for (int j = 0; j < cols; ++j) header.push_back("r_" + fd(j * cstep));
+  io::CsvWriter w(path, header);
+  std::vector<std::string> cells(size_t(cols) + 1);
+  for (long i = 0; i < rows; ++i) {
+    const double c = scene.pipe.chainage0_m + double(i) * step_m;
+    cells[0] = fx(c, 4);
+    for (int j = 0; j < cols; ++j) cells[size_t(j) + 1] = fx(value(c, j * cstep), decimals);
+    w.row(cells);
+  }
+  w.commit();
+}
+
+void copy_bytes(const std::string& path, const std::string& bytes) {
+  io::AtomicFile f(path);
+  f.write(bytes);
+  f.commit();
+}
+
+fs::path normalised(const std::string& dir) {
+  fs::path p = fs::absolute(dir).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  return p;
+}
+
+}  // namespace
+
+nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out_dir, const PipesimOptions& opt) {
+  const auto t_start = std::chrono::steady_clock::now();
+  Scene scene = load_scene(scene_path);
+  if (!opt.stage.empty()) set_stage(scene, opt.stage);
+  if (opt.fps > 0) scene.cameras.fps = opt.fps;
+  if (opt.no_frames) scene.cameras.frames = false;
+  if (opt.no_rgb) scene.cameras.rgb = false;
+  const uint64_t seed = uint64_t(opt.seed);
+
+  // ---- the output folder: refuse to clobber, assemble beside it, rename at the end
+  const fs::path out = normalised(out_dir);
+  if (out.filename().empty() || out == out.root_path()) throw DataError(out_dir, "not a usable output folder");
+  std::error_code ec;
+  if (fs::exists(out, ec)) {
+    if (!fs::is_directory(out, ec)) throw DataError(out_dir, "exists and is not a folder");
+    if (!fs::is_empty(out, ec) && !opt.force)
+      throw DataError(out_dir, "is not empty; refusing to overwrite it (--force replaces it)");
+  }
+  const fs::path part = out.parent_path() / (out.filename().string() + ".partial");
+  fs::remove_all(part, ec);
+  fs::create_directories(part / "truth", ec);
+  if (ec) throw DataError(part.string(), "cannot create the folder: " + ec.message());
+  const std::string P = part.string() + "/";
+  fs::create_directories(P + "odometry");
+  if (scene.cameras.frames) fs::create_directories(P + "frames");
+  if (scene.cameras.frames) fs::create_directories(P + "calib");
+  if (scene.rfid.enabled) fs::create_directories(P + "rfid");
+
+  // ---- the run
+  Trajectory traj(scene.robot, seed);
+  ScenePipeSurface surface(scene);
+  const double T = traj.duration_s();
+  const double fps = scene.cameras.fps;
+  const long frames_all = long(std::floor(T * fps + 1e-9)) + 1;
+  long n_frames = scene.cameras.frames ? frames_all : 0;
+  if (opt.frames_max > 0) n_frames = std::min(n_frames, opt.frames_max);
+  auto [lo, hi] = travel_extent_m(scene.robot);
+  log::info(scene.pipe_id + " (" + scene.stage + (scene.lined() ? ", lined" : "") + "): " +
+            fx(scene.pipe.nominal_diameter_mm, 0) + " mm x " + fd(scene.pipe.length_m) + " m, " +
+            std::to_string(scene.defects.size()) + " defects; run of " + fx(T, 1) + " s, travel " + fx(lo, 2) + ".." +
+            fx(hi, 2) + " m, " + (n_frames ? std::to_string(n_frames) + " frames at " + fd(fps) + " Hz" : "no frames"));
+
+  nlohmann::json summary;
+  summary["scene"] = scene_path;
+  summary["stage"] = scene.stage;
+  summary["seed"] = opt.seed;
+  summary["duration_s"] = T;
+  summary["frames"] = n_frames;
+
+  // ---- metadata, calibration
+  deploy::write_deployment_yml(P + "deployment.yml", deployment_meta(scene));
+
+  // ---- frames
+  double render_s = 0;
+  if (scene.cameras.frames) {
+    deploy::StereoCalib calib = scene.cameras.calib_file.empty()
+                                    ? default_rig(scene.cameras.baseline_mm, scene.cameras.hfov_deg,
+                                                  scene.cameras.width, scene.cameras.height)
+                                    : deploy::read_stereo_yml(scene.cameras.calib_file);
+    Renderer renderer(calib, scene.cameras.laser, scene.cameras.rgb_model);
+    calib.laser_plane = renderer.laser_plane_left();
+    deploy::write_stereo_yml(P + "calib/stereo.yml", calib);
+    for (const char* d : {"left", "right", "rgb"})
+      if (d != std::string("rgb") || scene.cameras.rgb) fs::create_directories(P + "frames/" + d);
+
+    int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    threads = int(std::min<long>(threads, std::max<long>(1, n_frames)));
+    log::Progress progress("render", size_t(n_frames));
+    std::atomic<long> next{0};
+    std::atomic<bool> failed{false};
+    std::exception_ptr error;
+    std::mutex error_mu;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto worker = [&] {
+      try {
+        for (long k = next++; k < n_frames && !failed; k = next++) {
+          const double t = round_us(double(k) / fps);
+          const FrameImages img = renderer.render(surface, traj.pose(t), derive_seed(seed, "frame", uint64_t(k)));
+          const std::string name = deploy::frame_file_name(k);
+          write_png(P + "frames/left/" + name, img.left, opt.png_compression);
+          write_png(P + "frames/right/" + name, img.right, opt.png_compression);
+          if (scene.cameras.rgb) write_png(P + "frames/rgb/" + name, img.rgb, opt.png_compression);
+          progress.tick();
+        }
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mu);
+        if (!error) error = std::current_exception();
+        failed = true;
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
+    worker();
+    for (auto& th : pool) th.join();
+    if (error) std::rethrow_exception(error);
+    progress.finish();
+    render_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::vector<deploy::FrameStamp> stamps;
+    for (long k = 0; k < n_frames; ++k) stamps.push_back({k, round_us(double(k) / fps)});
+    deploy::write_frames_csv(P + "frames/frames.csv", stamps);
+    summary["render_s"] = render_s;
+    summary["frames_per_s"] = render_s > 0 ? double(n_frames) / render_s : 0.0;
+    summary["image_size"] = std::to_string(calib.image_width) + "x" + std::to_string(calib.image_height);
+    summary["threads"] = threads;
+  }
+
+  // ---- odometry
+  const auto enc = traj.encoder_log();
+  deploy::write_odometry_csv(P + "odometry/encoder.csv", enc);
+  if (scene.robot.laser_meter) deploy::write_odometry_csv(P + "odometry/laser.csv", traj.laser_log());
+  deploy::write_cmd_csv(P + "odometry/cmd.csv", traj.cmd_log());
+  const double travel_end = traj.travel_m(T), enc_end = traj.encoder_m(T);
+  summary["travel_m"] = travel_end;
+  summary["path_m"] = traj.path_m(T);
+  summary["encoder_end_m"] = enc_end;
+  summary["encoder_error_m"] = enc_end - travel_end;
+
+  // ---- RFID
+  Tags tags;
+  if (scene.rfid.enabled) {
+    tags = make_tags(scene);
+    RfidConfig cfg = scene.rfid.reader;
+    cfg.pipe_radius_mm = scene.pipe.nominal_diameter_mm / 2 - (scene.lined() ? scene.liner.thickness_mm : 0);
+    RfidRun run;
+    run.t0_s = 0;
+    run.t1_s = T;
+    run.chainage_m = [&traj](double t) { return traj.chainage_m(t); };
+    run.facing = scene.robot.facing;
+    run.run_seed = derive_seed(seed, "rfid-run");
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto reads = simulate_reads(cfg, tags.truth, run);
+    deploy::write_reads_csv(P + "rfid/reads.csv", reads, cfg.write_freq);
+    std::vector<deploy::TagPosition> listed;
+    for (size_t i = 0; i < tags.truth.size(); ++i)
+      if (tags.truth[i].known) listed.push_back({tags.truth[i].epc, tags.listed_chainage_m[i]});
+    deploy::write_tags_csv(P + "rfid/tags.csv", listed);
+    summary["rfid_reads"] = reads.size();
+    summary["rfid_tags"] = listed.size();
+    summary["rfid_stray_tags"] = tags.truth.size() - listed.size();
+    summary["rfid_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  // ---- truth
+  {
+    io::CsvWriter w(P + "truth/pose.csv", {"t_s", "chainage_m", "lateral_x_mm", "lateral_y_mm", "yaw_deg", "pitch_deg",
+                                           "roll_deg", "facing", "travel_m", "encoder_m", "slip"});
+    for (long k = 0; k < frames_all; ++k) {
+      const double t = round_us(double(k) / fps);
+      const RobotPose p = traj.pose(t);
+      w.row({fx(t, 6), fx(p.chainage_m, 6), fx(p.lateral_x_mm, 4), fx(p.lateral_y_mm, 4), fx(p.yaw_deg, 5),
+             fx(p.pitch_deg, 5), fx(p.roll_deg, 5), std::to_string(p.facing), fx(traj.travel_m(t), 6),
+             fd(traj.encoder_m(t)), fx(traj.slip(t), 6)});
+    }
+    w.commit();
+  }
+  {
+    io::CsvWriter w(P + "truth/odometry.csv", {"t_s", "travel_m", "encoder_m", "encoder_continuous_m", "slip",
+                                               "speed_mps", "commanded_mps"});
+    for (const auto& e : enc)
+      w.row({fx(e.t_s, 6), fx(traj.travel_m(e.t_s), 7), fd(e.distance_m), fx(traj.encoder_continuous_m(e.t_s), 7),
+             fx(traj.slip(e.t_s), 6), fx(traj.speed_mps(e.t_s), 6), fd(traj.commanded_mps(e.t_s))});
+    w.commit();
+  }
+  {
+    io::CsvWriter w(P + "truth/defects.csv", {"id", "type", "profile", "chainage_m", "clock_deg", "length_mm",
+                                              "width_mm", "height_mm", "radial_deviation_mm", "waves", "painted",
+                                              "ir_reflectance"});
+    for (size_t i = 0; i < scene.defects.size(); ++i) {
+      const Defect& d = scene.defects[i];
+      w.row({std::to_string(i + 1), defect_type_name(d.type), profile_name(d.profile), fd(d.chainage_m),
+             fd(d.clock_deg), fd(d.length_mm), fx(d.width_mm, 3), fd(d.height_mm), fd(d.radial_deviation_mm()),
+             std::to_string(d.waves), d.painted ? "1" : "0", d.painted ? fd(d.ir_reflectance) : ""});
+    }
+    w.commit();
+  }
+  {
+    io::CsvWriter w(P + "truth/patches.csv", {"id", "chainage_m", "clock_deg", "length_mm", "width_mm", "red",
+                                              "green", "blue", "ir_reflectance", "on_liner", "visible"});
+    for (size_t i = 0; i < scene.colour.patches.size(); ++i) {
+      const Patch& p = scene.colour.patches[i];
+      w.row({std::to_string(i + 1), fd(p.chainage_m), fd(p.clock_deg), fd(p.length_mm), fd(p.width_mm),
+             fx(p.rgb[0], 3), fx(p.rgb[1], 3), fx(p.rgb[2], 3), fd(p.ir_reflectance), p.on_liner ? "1" : "0",
+             p.on_liner == scene.lined() ? "1" : "0"});
+    }
+    w.commit();
+  }
+  if (scene.rfid.enabled) {
+    io::CsvWriter w(P + "truth/tags.csv", {"epc", "chainage_m", "clock_deg", "known", "listed_chainage_m"});
+    for (size_t i = 0; i < tags.truth.size(); ++i) {
+      const TagTruth& t = tags.truth[i];
+      w.row({t.epc, fx(t.chainage_m, 4), fx(t.clock_deg, 2), t.known ? "1" : "0",
+             t.known ? fd(tags.listed_chainage_m[i]) : ""});
+    }
+    w.commit();
+  }
+  if (scene.lined()) {
+    io::CsvWriter w(P + "truth/liner_thin_spots.csv", {"id", "chainage_m", "clock_deg", "length_mm", "width_mm",
+                                                       "thickness_mm"});
+    for (size_t i = 0; i < scene.liner.thin_spots.size(); ++i) {
+      const ThinSpot& s = scene.liner.thin_spots[i];
+      w.row({std::to_string(i + 1), fd(s.chainage_m), fd(s.clock_deg), fd(s.length_mm), fd(s.width_mm),
+             fd(s.thickness_mm)});
+    }
+    w.commit();
+  }
+  if (!opt.no_truth_maps) {
+    write_map(P + "truth/radius_map.csv", scene, [&](double c, double k) { return surface.radius_mm(c, k); }, 3);
+    if (scene.lined())
+      write_map(P + "truth/liner_thickness_map.csv", scene,
+                [&](double c, double k) { return surface.liner_thickness_mm(c, k); }, 3);
+  }
+  copy_bytes(P + "truth/scene.yml", scene.text);
+
+  // ---- publish
+  if (fs::exists(out, ec)) fs::remove_all(out);
+  fs::rename(part, out, ec);
+  if (ec) throw DataError(out_dir, "cannot move the finished deployment into place from " + part.string() + ": " + ec.message());
+
+  const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  summary["total_s"] = total_s;
+  std::string line = out_dir + ": " + std::to_string(n_frames) + " frames";
+  if (render_s > 0) line += " in " + fx(render_s, 1) + " s (" + fx(double(n_frames) / render_s, 2) + " frames/s)";
+  line += "; travel " + fx(travel_end, 3) + " m, encoder " + fx(enc_end, 3) + " m (error " +
+          fx(enc_end - travel_end, 3) + " m)";
+  if (scene.rfid.enabled)
+    line += "; " + std::to_string(summary["rfid_reads"].get<size_t>()) + " RFID reads of " +
+            std::to_string(tags.truth.size()) + " tags";
+  line += "; " + fx(total_s, 1) + " s in all";
+  log::info(line);
+  return summary;
+}
+
+}  // namespace pipescan::sim

@@ -1,0 +1,291 @@
+// The scene's wall as a PipeSurface (see sim/scene_surface.hpp).
+#include "pipescan/sim/scene_surface.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pipescan/sim/robot.hpp"
+
+namespace pipescan::sim {
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+// Clock-angle difference a - b wrapped into [-180, 180).
+inline double wrap_deg(double d) {
+  d = std::fmod(d + 180.0, 360.0);
+  if (d < 0) d += 360.0;
+  return d - 180.0;
+}
+
+inline double quintic(double t) { return t * t * t * (t * (t * 6 - 15) + 10); }
+
+inline float lattice(uint64_t seed, int64_t i, int64_t j) {
+  uint64_t h = mix64(seed ^ (uint64_t(i) * 0x9E3779B97F4A7C15ull) ^ (uint64_t(j) * 0xC2B2AE3D27D4EB4Full));
+  return float(double(h >> 40) * (2.0 / 16777216.0) - 1.0);
+}
+
+// Profile shapes on t in [-1, 1] (0 at the centre), with half-extent `half_mm` and edge ramp `edge_mm`.
+inline double profile_shape(Profile p, double t, double half_mm, double edge_mm) {
+  const double at = std::abs(t);
+  if (at >= 1) return 0;
+  switch (p) {
+    case Profile::Cosine: return 0.5 * (1 + std::cos(M_PI * at));
+    case Profile::Triangle: return 1 - at;
+    case Profile::Flat:
+      if (edge_mm <= 0) return 1;
+      return std::min(1.0, (1 - at) * half_mm / edge_mm);
+  }
+  return 0;
+}
+
+// RMS of a noise field sampled on a deterministic grid (for normalising amplitudes).
+template <class F>
+double field_rms(F&& f) {
+  double sum = 0;
+  int n = 0;
+  for (int i = 0; i < 160; ++i)
+    for (int j = 0; j < 90; ++j) {
+      const double v = f(i * 0.00731 + 0.0013, j * 4.0 + 0.37);
+      sum += v * v;
+      ++n;
+    }
+  return std::sqrt(sum / n);
+}
+
+}  // namespace
+
+WallNoise::WallNoise(uint64_t seed, double cell_mm, double radius_mm)
+    : seed_(seed),
+      cells_around_(std::max(3, int(std::lround(2 * M_PI * radius_mm / cell_mm)))),
+      inv_cell_mm_(1.0 / cell_mm) {}
+
+float WallNoise::operator()(double chainage_m, double clock_deg) const {
+  const double u = clock_deg / 360.0 * cells_around_;
+  const double v = chainage_m * 1000.0 * inv_cell_mm_;
+  const double fu = std::floor(u), fv = std::floor(v);
+  const double tu = quintic(u - fu), tv = quintic(v - fv);
+  int64_t i0 = int64_t(fu) % cells_around_;
+  if (i0 < 0) i0 += cells_around_;
+  const int64_t i1 = (i0 + 1) % cells_around_;
+  const int64_t j0 = int64_t(fv), j1 = j0 + 1;
+  const double a = lattice(seed_, i0, j0), b = lattice(seed_, i1, j0);
+  const double c = lattice(seed_, i0, j1), d = lattice(seed_, i1, j1);
+  const double ab = a + (b - a) * tu, cd = c + (d - c) * tu;
+  return float(ab + (cd - ab) * tv);
+}
+
+ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
+  const PipeSpec& p = scene.pipe;
+  lined_ = scene.lined();
+  nominal_r_ = p.nominal_diameter_mm / 2;
+  a_ = (p.major_mm > 0 ? p.major_mm : p.nominal_diameter_mm) / 2;
+  b_ = (p.minor_mm > 0 ? p.minor_mm : p.nominal_diameter_mm) / 2;
+  axis_deg_ = p.ovality_axis_deg;
+  round_ = a_ == b_;
+  defects_ = scene.defects;
+
+  // Bins along the chainage, covering the pipe plus a margin for items reaching past its ends.
+  bin_m_ = 0.05;
+  bin0_m_ = p.chainage0_m - 1.0;
+  nbins_ = std::max(1, int(std::ceil((p.length_m + 2.0) / bin_m_)));
+  defect_bins_.assign(size_t(nbins_), {});
+  patch_bins_.assign(size_t(nbins_), {});
+  spot_bins_.assign(size_t(nbins_), {});
+
+  for (size_t i = 0; i < defects_.size(); ++i) {
+    const Defect& d = defects_[i];
+    Item it{d.chainage_m, d.clock_deg, d.length_mm / 2, d.type == DefectType::Joint ? -1.0 : d.width_mm / 2};
+    defect_items_.push_back(it);
+    add_to_bins(defect_bins_, it, int(i));
+  }
+  const double circumference = 2 * M_PI * nominal_r_;
+  for (const Patch& pa : scene.colour.patches) {
+    if (pa.on_liner != lined_) continue;  // host paint is hidden under a liner; liner paint needs one
+    Item it{pa.chainage_m, pa.clock_deg, pa.length_mm / 2, pa.width_mm >= circumference ? -1.0 : pa.width_mm / 2};
+    patches_.push_back(pa);
+    patch_items_.push_back(it);
+    add_to_bins(patch_bins_, it, int(patches_.size() - 1));
+  }
+  if (lined_) {
+    spots_ = scene.liner.thin_spots;
+    for (size_t i = 0; i < spots_.size(); ++i) {
+      const ThinSpot& s = spots_[i];
+      Item it{s.chainage_m, s.clock_deg, s.length_mm / 2, s.width_mm >= circumference ? -1.0 : s.width_mm / 2};
+      spot_items_.push_back(it);
+      add_to_bins(spot_bins_, it, int(i));
+    }
+  }
+
+  // Noise fields. The wall's own (roughness, colour) come from the pipe's geometry seed, so a
+  // pre/post pair or two runs of one pipe share them.
+  const uint64_t g = p.geometry_seed;
+  const double rl = p.roughness_length_mm;
+  rough1_ = WallNoise(derive_seed(g, "roughness", 1), rl, nominal_r_);
+  rough2_ = WallNoise(derive_seed(g, "roughness", 2), rl / 2.7, nominal_r_);
+  const double tl = scene.colour.texture_length_mm;
+  colour1_ = WallNoise(derive_seed(g, lined_ ? "liner-colour" : "colour", 1), tl, nominal_r_);
+  colour2_ = WallNoise(derive_seed(g, lined_ ? "liner-colour" : "colour", 2), tl / 3.1, nominal_r_);
+  ir_noise_ = WallNoise(derive_seed(g, "ir", 1), tl * 1.7, nominal_r_);
+  const double rough_rms = field_rms([&](double c, double k) {
+    return rough1_(c, k) + 0.5 * rough2_(c, k);
+  });
+  rough_scale_ = rough_rms > 0 ? p.roughness_mm / rough_rms : 0;
+  const double colour_rms = field_rms([&](double c, double k) { return colour1_(c, k) + 0.5 * colour2_(c, k); });
+  colour_scale_ = colour_rms > 0 ? 1.0 / colour_rms : 0;
+
+  if (lined_) {
+    const LinerSpec& l = scene.liner;
+    base_rgb_ = l.rgb;
+    texture_ = l.texture;
+    ir_ = l.ir_reflectance;
+    liner_mean_ = l.thickness_mm;
+    const uint64_t ls = l.seed ? l.seed : derive_seed(g, "liner");
+    liner_noise_ = WallNoise(ls, l.variation_length_m * 1000.0, nominal_r_);
+    const double lrms = field_rms([&](double c, double k) { return liner_noise_(c * 40, k); });
+    liner_scale_ = lrms > 0 ? l.variation_mm / lrms : 0;
+  } else {
+    base_rgb_ = scene.colour.base_rgb;
+    texture_ = scene.colour.texture;
+    ir_ = scene.colour.ir_reflectance;
+  }
+  ir_texture_ = scene.colour.ir_texture;
+
+  // Bounds: the ellipse, the worst stack of defects in any bin, the noise's range, the liner's.
+  double max_protrude = 0, max_recess = 0;
+  for (const auto& b : defect_bins_) {
+    double pr = 0, re = 0;
+    for (int i : b) (defects_[size_t(i)].protrudes() ? pr : re) += defects_[size_t(i)].height_mm;
+    max_protrude = std::max(max_protrude, pr);
+    max_recess = std::max(max_recess, re);
+  }
+  const double rough_bound = rough_scale_ * 1.5;
+  const double liner_max = lined_ ? liner_mean_ + liner_scale_ : 0;
+  min_r_ = std::min(a_, b_) - max_protrude - rough_bound - liner_max;
+  max_r_ = std::max(a_, b_) + max_recess + rough_bound;
+}
+
+void ScenePipeSurface::add_to_bins(std::vector<std::vector<int>>& bins, const Item& it, int index) const {
+  const double z0 = it.c_m - it.half_len_mm / 1000.0, z1 = it.c_m + it.half_len_mm / 1000.0;
+  int b0 = int(std::floor((z0 - bin0_m_) / bin_m_)), b1 = int(std::floor((z1 - bin0_m_) / bin_m_));
+  b0 = std::clamp(b0, 0, nbins_ - 1);
+  b1 = std::clamp(b1, 0, nbins_ - 1);
+  for (int b = b0; b <= b1; ++b) bins[size_t(b)].push_back(index);
+}
+
+const std::vector<int>& ScenePipeSurface::bin(const std::vector<std::vector<int>>& bins, double chainage_m) const {
+  const double f = (chainage_m - bin0_m_) / bin_m_;
+  if (!(f >= 0) || f >= nbins_) return empty_;
+  return bins[size_t(f)];
+}
+
+// True when (chainage, clock) lies in the item's footprint; x, y are the normalised offsets in [-1, 1].
+bool ScenePipeSurface::inside(const Item& it, double chainage_m, double clock_deg, double& x, double& y) const {
+  const double dz = (chainage_m - it.c_m) * 1000.0;
+  if (std::abs(dz) >= it.half_len_mm) return false;
+  x = dz / it.half_len_mm;
+  if (it.half_w_mm < 0) {
+    y = 0;
+    return true;
+  }
+  const double arc = wrap_deg(clock_deg - it.clock_deg) * kDeg * nominal_r_;
+  if (std::abs(arc) >= it.half_w_mm) return false;
+  y = arc / it.half_w_mm;
+  return true;
+}
+
+double ScenePipeSurface::ellipse_radius_mm(double clock_deg) const {
+  if (round_) return a_;
+  const double phi = (clock_deg - axis_deg_) * kDeg;
+  const double c = std::cos(phi), s = std::sin(phi);
+  return a_ * b_ / std::sqrt(b_ * b_ * c * c + a_ * a_ * s * s);
+}
+
+double ScenePipeSurface::roughness_mm(double chainage_m, double clock_deg) const {
+  if (rough_scale_ == 0) return 0;
+  return rough_scale_ * (rough1_(chainage_m, clock_deg) + 0.5 * rough2_(chainage_m, clock_deg));
+}
+
+double ScenePipeSurface::defects_mm(double chainage_m, double clock_deg) const {
+  double dr = 0;
+  for (int i : bin(defect_bins_, chainage_m)) {
+    const Item& it = defect_items_[size_t(i)];
+    double x, y;
+    if (!inside(it, chainage_m, clock_deg, x, y)) continue;
+    const Defect& d = defects_[size_t(i)];
+    double ax;
+    if (d.waves > 1) {
+      // `waves` ridges side by side along the axis, each with the profile across it.
+      const double s = (x + 1) * 0.5 * d.waves;
+      const double k = std::min(std::floor(s), double(d.waves - 1));
+      ax = profile_shape(d.profile, 2 * (s - k) - 1, it.half_len_mm / d.waves, d.edge_mm);
+    } else {
+      ax = profile_shape(d.profile, x, it.half_len_mm, d.edge_mm);
+    }
+    if (ax <= 0) continue;
+    double around = 1;
+    if (it.half_w_mm >= 0) {
+      const Profile across = d.profile == Profile::Cosine ? Profile::Cosine : Profile::Flat;
+      around = profile_shape(across, y, it.half_w_mm, d.edge_mm);
+    }
+    dr += d.radial_deviation_mm() * ax * around;
+  }
+  return dr;
+}
+
+double ScenePipeSurface::host_radius_mm(double chainage_m, double clock_deg) const {
+  return ellipse_radius_mm(clock_deg) + roughness_mm(chainage_m, clock_deg) + defects_mm(chainage_m, clock_deg);
+}
+
+double ScenePipeSurface::liner_thickness_mm(double chainage_m, double clock_deg) const {
+  if (!lined_) return 0;
+  double t = liner_mean_ + liner_scale_ * liner_noise_(chainage_m, clock_deg);
+  for (int i : bin(spot_bins_, chainage_m)) {
+    const Item& it = spot_items_[size_t(i)];
+    double x, y;
+    if (!inside(it, chainage_m, clock_deg, x, y)) continue;
+    const double w = profile_shape(Profile::Cosine, x, 1, 0) *
+                     (it.half_w_mm < 0 ? 1.0 : profile_shape(Profile::Cosine, y, 1, 0));
+    t += (spots_[size_t(i)].thickness_mm - t) * w;
+  }
+  return std::max(0.0, t);
+}
+
+double ScenePipeSurface::radius_mm(double chainage_m, double clock_deg) const {
+  double r = host_radius_mm(chainage_m, clock_deg);
+  if (lined_) r -= liner_thickness_mm(chainage_m, clock_deg);
+  return r;
+}
+
+SurfaceSample ScenePipeSurface::sample(double chainage_m, double clock_deg) const {
+  SurfaceSample s;
+  s.radius_mm = radius_mm(chainage_m, clock_deg);
+  const double n = colour_scale_ * (colour1_(chainage_m, clock_deg) + 0.5 * colour2_(chainage_m, clock_deg));
+  const double m = ir_noise_(chainage_m, clock_deg);
+  Rgb rgb = base_rgb_;
+  double gain = 1 + texture_ * n;
+  double ir = ir_;
+  double x, y;
+  for (int i : bin(patch_bins_, chainage_m)) {
+    const Item& it = patch_items_[size_t(i)];
+    if (!inside(it, chainage_m, clock_deg, x, y)) continue;
+    rgb = patches_[size_t(i)].rgb;
+    ir = patches_[size_t(i)].ir_reflectance;
+    gain = 1 + 0.5 * texture_ * n;  // paint and tape are smoother than the bare wall
+  }
+  if (!lined_) {
+    for (int i : bin(defect_bins_, chainage_m)) {
+      const Defect& d = defects_[size_t(i)];
+      if (!d.painted || !inside(defect_items_[size_t(i)], chainage_m, clock_deg, x, y)) continue;
+      rgb = d.rgb;
+      ir = d.ir_reflectance;
+      gain = 1 + 0.5 * texture_ * n;
+    }
+  }
+  for (int c = 0; c < 3; ++c) s.rgb[c] = float(std::clamp(rgb[size_t(c)] * gain, 0.0, 1.0));
+  s.ir_reflectance = float(std::clamp(ir * (1 + ir_texture_ * m), 0.0, 1.0));
+  return s;
+}
+
+}  // namespace pipescan::sim
