@@ -52,8 +52,13 @@ class Renderer {
   FrameImages render(const PipeSurface& surface, const RobotPose& pose, uint64_t noise_seed) const;
   // The laser plane in the left IR frame (a x + b y + c z + d = 0, mm), as calib/stereo.yml stores it.
   cv::Vec4d laser_plane_left() const;
+  // Worker threads for render() (0: one per hardware core; pipesim may use 1 and render
+  // frames in parallel instead). The output bytes never depend on it.
+  void set_threads(int n) { threads_ = n < 0 ? 0 : n; }
+  int threads() const { return threads_; }
 
  private:
+  int threads_ = 0;
   deploy::StereoCalib calib_;
   LaserConfig laser_;
   RgbConfig rgb_;

@@ -1,0 +1,684 @@
+// Image formation for pipesim (docs/rendering.md): per-pixel ray casting against the exact
+// wall r = radius_mm(z, theta), the laser sheet integrated over each pixel's footprint, and a
+// counter-based RNG so that images depend on the seed only, never on the thread split.
+#include "pipescan/sim/render.hpp"
+
+#include <opencv2/calib3d.hpp>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <exception>
+#include <thread>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "pipescan/core/error.hpp"
+
+namespace pipescan::sim {
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Rendering constants (documented in docs/rendering.md).
+constexpr double kSheetHalfWidthSigmas = 6.0;  // exp(-18): the sheet's tail is below 1e-7 of its peak
+constexpr int kIrSuper = 3;                    // 3x3 sub-rays per laser pixel: the pixel integral
+constexpr int kRgbSuper = 3;                   // 3x3 sub-rays on colour edges only
+constexpr double kRgbEdgeLinear = 0.02;        // neighbour difference that marks an edge pixel
+constexpr double kSpeckleCellMm = 0.5;         // speckle grain on the wall, ~ one pixel footprint
+constexpr double kMaxRangeMm = 20000;          // beyond 20 m the robot's light is < 0.1 grey level
+constexpr double kRootTolMm = 1e-7;
+constexpr int kMaxMarchSteps = 64;
+constexpr int kRgbMaxMarchSteps = 16;          // colour tolerates a coarser occlusion search
+
+// Counter-based randomness: a value depends only on (seed, stream, index).
+inline uint64_t splitmix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+inline uint64_t hash3(uint64_t seed, uint64_t a, uint64_t b) {
+  return splitmix64(splitmix64(splitmix64(seed) ^ a) ^ (b * 0xD1B54A32D192ED03ull));
+}
+enum Stream : uint64_t { kStreamLeft = 1, kStreamRight = 2, kStreamRgb = 3, kStreamSpeckle = 0x5bec };
+
+// Standard normal quantiles at 2^16 equiprobable midpoints: one table lookup per Gaussian
+// variate (tails reach 4.3 sigma), far cheaper than Box-Muller for ~3M pixels a frame.
+double normal_quantile(double p) {
+  // Acklam's rational approximation, polished by Halley steps on erfc.
+  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+                             1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
+  static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                             6.680131188771972e+01, -1.328068155288572e+01};
+  static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                             -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
+  static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                             3.754408661907416e+00};
+  double x;
+  if (p < 0.02425) {
+    const double q = std::sqrt(-2 * std::log(p));
+    x = (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+        ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+  } else if (p <= 1 - 0.02425) {
+    const double q = p - 0.5, r = q * q;
+    x = (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+        (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
+  } else {
+    const double q = std::sqrt(-2 * std::log(1 - p));
+    x = -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+        ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+  }
+  for (int i = 0; i < 2; ++i) {
+    const double e = 0.5 * std::erfc(-x / std::sqrt(2.0)) - p;
+    const double u = e * std::sqrt(2 * kPi) * std::exp(x * x / 2);
+    x = x - u / (1 + x * u / 2);
+  }
+  return x;
+}
+const std::vector<float>& normal_table() {
+  static const std::vector<float> table = [] {
+    std::vector<float> t(1u << 16);
+    for (size_t i = 0; i < t.size(); ++i) t[i] = float(normal_quantile((double(i) + 0.5) / double(t.size())));
+    return t;
+  }();
+  return table;
+}
+
+Eigen::Matrix3d to_eigen(const cv::Matx33d& m) {
+  Eigen::Matrix3d e;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) e(r, c) = m(r, c);
+  return e;
+}
+
+// A camera placed in the pipe frame: centre and pipe_from_camera rotation.
+struct CamPlacement {
+  V3 o;
+  Eigen::Matrix3d R;
+};
+CamPlacement place(const Eigen::Isometry3d& pipe_from_left, const cv::Matx33d& R_cam_left, const cv::Vec3d& T_cam_left) {
+  // X_cam = R X_left + T  =>  X_left = R^T (X_cam - T).
+  const Eigen::Matrix3d R = to_eigen(R_cam_left);
+  const V3 T(T_cam_left[0], T_cam_left[1], T_cam_left[2]);
+  CamPlacement c;
+  c.R = pipe_from_left.linear() * R.transpose();
+  c.o = pipe_from_left * (-(R.transpose() * T));
+  return c;
+}
+
+// Distance along a ray from inside a z-axis cylinder of radius r to where it leaves it.
+// Returns 0 when the origin is already at or outside r, +inf for rays along the axis.
+inline double cylinder_exit(const V3& o, const V3& d, double r) {
+  const double a = d.x() * d.x() + d.y() * d.y();
+  const double c = o.x() * o.x() + o.y() * o.y() - r * r;
+  if (c >= 0) return 0;
+  if (a < 1e-14) return kInf;
+  const double b = o.x() * d.x() + o.y() * d.y();  // half of the linear coefficient
+  const double sq = std::sqrt(b * b - a * c);
+  return b <= 0 ? (-b + sq) / a : -c / (b + sq);  // the cancellation-free form of the + root
+}
+
+// Bilinear interpolation of the per-pixel-centre ray table at a continuous pixel position
+// (sub-pixel rays); the table is smooth at the 1/3-pixel scale, so the error is ~1e-5 px.
+inline V3 interp_ray(const RayTable& t, double x, double y) {
+  const int x0 = std::clamp(int(std::floor(x)), 0, t.width() - 2);
+  const int y0 = std::clamp(int(std::floor(y)), 0, t.height() - 2);
+  const double ax = x - x0, ay = y - y0;
+  const cv::Vec3f& r00 = t.ray(x0, y0);
+  const cv::Vec3f& r10 = t.ray(x0 + 1, y0);
+  const cv::Vec3f& r01 = t.ray(x0, y0 + 1);
+  const cv::Vec3f& r11 = t.ray(x0 + 1, y0 + 1);
+  V3 v;
+  for (int k = 0; k < 3; ++k)
+    v[k] = (1 - ay) * ((1 - ax) * r00[k] + ax * r10[k]) + ay * ((1 - ax) * r01[k] + ax * r11[k]);
+  return v.normalized();
+}
+
+inline V3 to_v3(const cv::Vec3f& r) { return V3(r[0], r[1], r[2]); }
+
+// Ray casting against the wall. For a cylinder (min == max radius) the hit is analytic; for a
+// general wall the ray is marched through the shell between the bounding cylinders and the
+// first sign change of f(s) = |p_perp(s)| - r(z(s), theta(s)) is refined by Illinois regula
+// falsi, so defect shapes are those of radius_mm() itself.
+class Wall {
+ public:
+  explicit Wall(const PipeSurface& s)
+      : s_(s), rmin_(s.min_radius_mm()), rmax_(s.max_radius_mm()), cylinder_(rmax_ - rmin_ < 1e-9) {}
+  double rmin() const { return rmin_; }
+  double rmax() const { return rmax_; }
+  bool cylinder() const { return cylinder_; }
+  const PipeSurface& surface() const { return s_; }
+
+  double f(const V3& o, const V3& d, double s) const {
+    const V3 p = o + s * d;
+    return std::hypot(p.x(), p.y()) - s_.radius_mm(p.z() * 1e-3, clock_deg_of(p));
+  }
+  double radius_at(const V3& p) const { return s_.radius_mm(p.z() * 1e-3, clock_deg_of(p)); }
+
+  // First hit in [s_lo, s_end]; NaN when the ray is still in the air at s_end. `step` is the
+  // march step (mm); features narrower than it along the ray may be stepped over.
+  double first_hit(const V3& o, const V3& d, double s_lo, double s_end, double step, int max_steps) const {
+    if (cylinder_) return (s_lo <= s_end) ? s_lo : std::numeric_limits<double>::quiet_NaN();
+    double sa = s_lo, fa = f(o, d, sa);
+    if (fa >= 0) return sa;
+    const int n = std::clamp(int(std::ceil((s_end - s_lo) / step)), 1, max_steps);
+    for (int i = 1; i <= n; ++i) {
+      const double sb = s_lo + (s_end - s_lo) * double(i) / n;
+      const double fb = f(o, d, sb);
+      // A wall sitting exactly on the outer bound gives f = -1e-13 there: still a hit.
+      if (fb >= 0) return refine(o, d, sa, fa, sb, fb);
+      if (fb > -kRootTolMm) return sb;
+      sa = sb;
+      fa = fb;
+    }
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+
+  // Root near a guess (sub-rays of a pixel whose centre ray hit at `s_guess`): bracket by
+  // stepping `step` either way, then refine. Falls back to the full march when no bracket.
+  double near_hit(const V3& o, const V3& d, double s_guess, double step) const {
+    const double s_lo = cylinder_exit(o, d, rmin_), s_hi = cylinder_exit(o, d, rmax_);
+    if (cylinder_) return s_lo;
+    double s0 = std::clamp(s_guess, s_lo, s_hi);
+    double f0 = f(o, d, s0);
+    const int kTries = 4;
+    if (f0 < 0) {
+      for (int i = 0; i < kTries; ++i) {
+        const double s1 = std::min(s0 + step, s_hi);
+        const double f1 = f(o, d, s1);
+        if (f1 >= 0) return refine(o, d, s0, f0, s1, f1);
+        if (f1 > -kRootTolMm || s1 >= s_hi) return s1;  // on the outer bound: see first_hit
+        s0 = s1;
+        f0 = f1;
+      }
+    } else {
+      for (int i = 0; i < kTries; ++i) {
+        const double s1 = std::max(s0 - step, s_lo);
+        const double f1 = f(o, d, s1);
+        if (f1 < 0) return refine(o, d, s1, f1, s0, f0);
+        if (s1 <= s_lo) return s_lo;
+        s0 = s1;
+        f0 = f1;
+      }
+    }
+    const double s = first_hit(o, d, s_lo, s_hi, step, kMaxMarchSteps);
+    return std::isnan(s) ? s_hi : s;
+  }
+
+  // Outward unit normal (away from the axis) of F = rho - r(z, theta) at a wall point.
+  V3 normal(const V3& p) const {
+    const double rho = std::hypot(p.x(), p.y());
+    const V3 rhat(p.x() / rho, p.y() / rho, 0);
+    if (cylinder_) return rhat;
+    const double th = clock_deg_of(p), z_m = p.z() * 1e-3;
+    constexpr double h = 0.25;  // mm: small against defect sizes, large against rounding
+    const double dth_deg = h / rho * 180.0 / kPi;
+    const double dr_dz = (s_.radius_mm(z_m + h * 1e-3, th) - s_.radius_mm(z_m - h * 1e-3, th)) / (2 * h);
+    const double dr_ds = (s_.radius_mm(z_m, th + dth_deg) - s_.radius_mm(z_m, th - dth_deg)) / (2 * h);
+    const double t = th * kPi / 180.0;
+    const V3 that(std::cos(t), std::sin(t), 0);  // direction of increasing clock angle
+    return (rhat - dr_dz * V3::UnitZ() - dr_ds * that).normalized();
+  }
+
+ private:
+  double refine(const V3& o, const V3& d, double sa, double fa, double sb, double fb) const {
+    int side = 0;
+    for (int it = 0; it < 60; ++it) {
+      const double s = (fb - fa) != 0 ? sb - fb * (sb - sa) / (fb - fa) : 0.5 * (sa + sb);
+      const double fs = f(o, d, s);
+      if (std::abs(fs) < kRootTolMm || sb - sa < kRootTolMm) return s;
+      if (fs < 0) {
+        sa = s;
+        fa = fs;
+        if (side == -1) fb *= 0.5;  // Illinois: keeps the stale end from stalling convergence
+        side = -1;
+      } else {
+        sb = s;
+        fb = fs;
+        if (side == +1) fa *= 0.5;
+        side = +1;
+      }
+    }
+    return 0.5 * (sa + sb);
+  }
+
+  const PipeSurface& s_;
+  double rmin_, rmax_;
+  bool cylinder_;
+};
+
+// The laser sheet in the pipe frame: unit normal (the robot axis) and its centre point,
+// which is also where the conical mirror's apex sits.
+struct Sheet {
+  V3 n, centre;
+  double sigma, half_width;
+  double dist(const V3& p) const { return (p - centre).dot(n); }
+};
+
+// The speckle multiplier of a wall cell: mean 1, relative std `rel_std`, a gamma variate by
+// the Wilson-Hilferty cube of a normal. Keyed by the wall cell, so both IR cameras see the
+// same grains (one objective speckle field per frame).
+class Speckle {
+ public:
+  Speckle(uint64_t seed, double rel_std, double rmin)
+      : key_(splitmix64(seed ^ kStreamSpeckle)), on_(rel_std > 0),
+        cells_around_(std::max<int64_t>(1, int64_t(std::llround(2 * kPi * rmin / kSpeckleCellMm)))),
+        table_(normal_table()) {
+    const double k = on_ ? 1.0 / (rel_std * rel_std) : 1.0;  // gamma shape
+    a_ = 1 - 1 / (9 * k);
+    b_ = 1 / (3 * std::sqrt(k));
+  }
+  double at(const V3& p) const {
+    if (!on_) return 1;
+    const int64_t iz = int64_t(std::floor(p.z() / kSpeckleCellMm));
+    int64_t it = int64_t(std::floor(clock_deg_of(p) / 360.0 * double(cells_around_)));
+    it = ((it % cells_around_) + cells_around_) % cells_around_;
+    const double z = table_[hash3(key_, uint64_t(iz), uint64_t(it)) >> 48];
+    const double c = std::max(0.0, a_ + b_ * z);
+    return c * c * c;
+  }
+
+ private:
+  uint64_t key_;
+  bool on_;
+  int64_t cells_around_;
+  const std::vector<float>& table_;
+  double a_ = 1, b_ = 0;
+};
+
+inline double srgb_encode(double v) {
+  v = std::clamp(v, 0.0, 1.0);
+  return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055;
+}
+
+int resolve_threads(int n) {
+  if (n > 0) return n;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw == 0 ? 1 : int(hw);
+}
+
+// Rows are cut into fixed stripes that workers take in turn; every pixel is a pure function
+// of its inputs, so which thread takes which stripe cannot change a byte.
+template <class F>
+void for_stripes(int threads, int rows, int stripe, const F& body) {
+  const int n = (rows + stripe - 1) / stripe;
+  std::atomic<int> next{0};
+  std::vector<std::exception_ptr> errors(size_t(std::max(1, threads)));
+  auto work = [&](size_t w) {
+    try {
+      for (int s = next++; s < n; s = next++) body(s * stripe, std::min(rows, (s + 1) * stripe));
+    } catch (...) {
+      errors[w] = std::current_exception();
+      next = n;  // the others stop at their next stripe
+    }
+  };
+  const int k = std::clamp(threads, 1, std::max(1, n));
+  std::vector<std::thread> pool;
+  for (int w = 1; w < k; ++w) pool.emplace_back(work, size_t(w));
+  work(0);
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+template <class F>
+void for_rows(int threads, int rows, const F& body) {
+  for_stripes(threads, rows, 8, [&](int v0, int v1) {
+    for (int v = v0; v < v1; ++v) body(v);
+  });
+}
+
+void check_camera_inside(const Wall& wall, const V3& o, const char* name) {
+  const double rho = std::hypot(o.x(), o.y());
+  if (rho >= wall.rmax() || std::hypot(o.x(), o.y()) - wall.radius_at(o) >= 0) {
+    std::ostringstream m;
+    m << "render: the " << name << " camera centre (" << rho << " mm off the axis) is not inside the pipe wall";
+    throw Error(m.str());
+  }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- RayTable
+
+RayTable::RayTable(const cv::Matx33d& K, const cv::Mat& D, int width, int height) : width_(width), height_(height) {
+  if (width < 2 || height < 2) throw Error("RayTable: image size must be at least 2x2");
+  rays_.resize(size_t(width) * size_t(height));
+  const int stripe = 48;
+  std::vector<double> worst_of((height + stripe - 1) / stripe, 0.0);
+  const cv::Vec3d zero(0, 0, 0);
+  const cv::Mat Km(K);
+  for_stripes(resolve_threads(0), height, stripe, [&](int v0, int v1) {
+    const size_t n = size_t(v1 - v0) * size_t(width);
+    std::vector<cv::Point2d> px(n), und;
+    for (int v = v0; v < v1; ++v)
+      for (int u = 0; u < width; ++u) px[size_t(v - v0) * width + u] = cv::Point2d(u, v);
+    // OpenCV's fixed-point inversion with a re-projection stop: its default 5 iterations leave
+    // the corners of this wide lens ~15 px off; ~50 reach 1e-6 px.
+    cv::undistortPoints(px, und, Km, D, cv::noArray(), cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 300, 1e-6));
+    std::vector<cv::Point3d> obj(n);
+    for (size_t i = 0; i < n; ++i) obj[i] = cv::Point3d(und[i].x, und[i].y, 1.0);
+    std::vector<cv::Point2d> back;
+    cv::projectPoints(obj, zero, zero, Km, D, back);
+
+    // Newton polish where the fixed point has not converged, with the projection's own
+    // Jacobian (d pixel / d translation == d pixel / d point at z = 1), so any OpenCV model
+    // works; all unconverged pixels go through projectPoints together.
+    constexpr double kTolPx = 1e-4;
+    auto err_of = [&](size_t i, const cv::Point2d& p) { return std::hypot(p.x - px[i].x, p.y - px[i].y); };
+    std::vector<size_t> todo;
+    for (size_t i = 0; i < n; ++i)
+      if (!(err_of(i, back[i]) < kTolPx)) todo.push_back(i);
+    for (int it = 0; it < 20 && !todo.empty(); ++it) {
+      std::vector<cv::Point3d> sub(todo.size());
+      for (size_t k = 0; k < todo.size(); ++k) sub[k] = obj[todo[k]];
+      std::vector<cv::Point2d> p1;
+      cv::Mat J;
+      cv::projectPoints(sub, zero, zero, Km, D, p1, J);
+      for (size_t k = 0; k < todo.size(); ++k) {
+        const double a = J.at<double>(int(2 * k), 3), b = J.at<double>(int(2 * k), 4);
+        const double c = J.at<double>(int(2 * k + 1), 3), d = J.at<double>(int(2 * k + 1), 4);
+        const double det = a * d - b * c;
+        if (!(std::abs(det) > 1e-12)) continue;  // a fold: left for the check below to report
+        const double eu = px[todo[k]].x - p1[k].x, ev = px[todo[k]].y - p1[k].y;
+        obj[todo[k]].x += (d * eu - b * ev) / det;
+        obj[todo[k]].y += (-c * eu + a * ev) / det;
+        sub[k] = obj[todo[k]];
+      }
+      cv::projectPoints(sub, zero, zero, Km, D, p1);
+      std::vector<size_t> next;
+      for (size_t k = 0; k < todo.size(); ++k) {
+        back[todo[k]] = p1[k];
+        if (!(err_of(todo[k], p1[k]) < kTolPx)) next.push_back(todo[k]);
+      }
+      todo.swap(next);
+    }
+    double worst = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const double e = err_of(i, back[i]);
+      worst = std::max(worst, std::isnan(e) ? kInf : e);
+      const cv::Vec3d r(obj[i].x, obj[i].y, 1.0);
+      rays_[size_t(v0) * width + i] = cv::Vec3f(r / cv::norm(r));
+    }
+    worst_of[size_t(v0 / stripe)] = worst;
+  });
+  const double worst = *std::max_element(worst_of.begin(), worst_of.end());
+  if (!(worst < 0.01)) {
+    std::ostringstream m;
+    m << "RayTable: the lens model cannot be inverted over the whole " << width << "x" << height
+      << " image (worst re-projection " << worst << " px): the distortion folds over inside the sensor";
+    throw Error(m.str());
+  }
+}
+
+// ---------------------------------------------------------------- Renderer
+
+Renderer::Renderer(const deploy::StereoCalib& calib, const LaserConfig& laser, const RgbConfig& rgb)
+    : calib_(calib),
+      laser_(laser),
+      rgb_(rgb),
+      left_(calib.K1, calib.D1, calib.image_width, calib.image_height),
+      right_(calib.K2, calib.D2, calib.image_width, calib.image_height),
+      colour_(calib.K3, calib.D3, calib.rgb_width, calib.rgb_height) {
+  if (!(laser.distance_mm > 0)) throw Error("render: laser distance_mm must be > 0");
+  if (!(laser.sigma_mm > 0)) throw Error("render: laser sigma_mm must be > 0");
+  if (!(laser.reference_range_mm > 0) || !(rgb.reference_range_mm > 0))
+    throw Error("render: reference_range_mm must be > 0");
+  if (!(laser.speckle >= 0) || !(laser.read_noise >= 0) || !(rgb.noise >= 0))
+    throw Error("render: noise levels must be >= 0");
+  if (laser.bit_depth != 8 && laser.bit_depth != 16) throw Error("render: bit_depth must be 8 or 16");
+  normal_table();  // build the shared table before any worker thread needs it
+}
+
+cv::Vec4d Renderer::laser_plane_left() const { return cv::Vec4d(0, 0, 1, -laser_.distance_mm); }
+
+namespace {
+
+struct IrJob {
+  const RayTable* table;
+  CamPlacement cam;
+  uint64_t stream;
+};
+
+// One IR image: ambient + noise everywhere, the laser model only in the band of pixels whose
+// ray can reach the sheet (found analytically on the bounding cylinders).
+cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const Speckle& speckle,
+                  const LaserConfig& cfg, uint64_t seed, int threads) {
+  const RayTable& T = *job.table;
+  const int W = T.width(), H = T.height();
+  const Eigen::Matrix3d& R = job.cam.R;
+  const V3& o = job.cam.o;
+  const double dist0 = sheet.dist(o);
+
+  // Pass 1: which pixel-centre rays cross the sheet's slab inside the wall shell.
+  cv::Mat band(H, W, CV_8U);
+  for_rows(threads, H, [&](int v) {
+    uint8_t* row = band.ptr<uint8_t>(v);
+    for (int u = 0; u < W; ++u) {
+      const V3 d = R * to_v3(T.ray(u, v));
+      const double s_lo = cylinder_exit(o, d, wall.rmin()), s_hi = cylinder_exit(o, d, wall.rmax());
+      if (!(s_lo < kMaxRangeMm)) { row[u] = 0; continue; }
+      const double dn = d.dot(sheet.n);
+      const double a = dist0 + s_lo * dn, b = dist0 + std::min(s_hi, kMaxRangeMm) * dn;
+      row[u] = (std::max(a, b) >= -sheet.half_width && std::min(a, b) <= sheet.half_width) ? 1 : 0;
+    }
+  });
+
+  const double scale = cfg.bit_depth == 16 ? 65535.0 / 255.0 : 1.0;  // grey levels are 8-bit units
+  const double maxv = cfg.bit_depth == 16 ? 65535.0 : 255.0;
+  const std::vector<float>& gauss = normal_table();
+  const double pix_angle = std::abs(double(T.ray(W / 2 + 1, H / 2)[0]) - double(T.ray(W / 2, H / 2)[0]));
+  const double inv_2s2 = 1.0 / (2 * sheet.sigma * sheet.sigma);
+  const int depth = cfg.bit_depth == 16 ? CV_16U : CV_8U;
+  cv::Mat img(H, W, depth);
+
+  // Pass 2: every pixel; the laser model where the (dilated) band says the sheet may be seen.
+  for_rows(threads, H, [&](int v) {
+    for (int u = 0; u < W; ++u) {
+      double signal = 0;
+      bool near = false;
+      for (int dv = -1; dv <= 1 && !near; ++dv)
+        for (int du = -1; du <= 1 && !near; ++du) {
+          const int uu = u + du, vv = v + dv;
+          near = uu >= 0 && vv >= 0 && uu < W && vv < H && band.at<uint8_t>(vv, uu);
+        }
+      if (near) {
+        const V3 d = R * to_v3(T.ray(u, v));
+        const double s_lo = cylinder_exit(o, d, wall.rmin()), s_hi = cylinder_exit(o, d, wall.rmax());
+        const double dn = d.dot(sheet.n);
+        // The centre ray may miss the slab while a corner of the pixel does not: march up to
+        // the far face plus a few pixel footprints.
+        const double foot = std::max(0.5, s_lo * pix_angle * 3);
+        double s_end = s_hi;
+        if (std::abs(dn) > 1e-9) {
+          const double s_far = (std::copysign(sheet.half_width + foot, dn) - dist0) / dn;
+          s_end = std::clamp(s_far, s_lo, s_hi);
+        }
+        const double step = std::max(0.5, s_lo * pix_angle);
+        const double sc = wall.first_hit(o, d, s_lo, s_end, step, kMaxMarchSteps);
+        if (!std::isnan(sc) && sc < kMaxRangeMm) {
+          const V3 pc = o + sc * d;
+          const V3 nc = wall.normal(pc);
+          // Corners of the pixel on the tangent plane: skip pixels the sheet cannot touch.
+          double dmin = kInf, dmax = -kInf;
+          for (int k = 0; k < 4; ++k) {
+            const V3 dk = R * interp_ray(T, u + ((k & 1) ? 0.5 : -0.5), v + ((k & 2) ? 0.5 : -0.5));
+            const double den = dk.dot(nc);
+            const double sk = std::abs(den) > 1e-9 ? (pc - o).dot(nc) / den : sc;
+            const double dk_dist = sheet.dist(o + sk * dk);
+            dmin = std::min(dmin, dk_dist);
+            dmax = std::max(dmax, dk_dist);
+          }
+          if (dmax >= -sheet.half_width && dmin <= sheet.half_width) {
+            const SurfaceSample smp = wall.surface().sample(pc.z() * 1e-3, clock_deg_of(pc));
+            const V3 l = (pc - sheet.centre).normalized();
+            const double cos_inc = std::max(0.0, l.dot(nc));
+            double acc = 0;
+            for (int j = 0; j < kIrSuper; ++j)
+              for (int i = 0; i < kIrSuper; ++i) {
+                const double x = u + (i + 0.5) / kIrSuper - 0.5, y = v + (j + 0.5) / kIrSuper - 0.5;
+                const V3 dk = R * interp_ray(T, x, y);
+                const double sk = wall.near_hit(o, dk, sc, step);
+                const V3 pk = o + sk * dk;
+                const double dist = sheet.dist(pk);
+                if (std::abs(dist) > sheet.half_width) continue;
+                // The fan spreads in one dimension: irradiance ~ 1 / range from the apex.
+                const double range = (pk - sheet.centre).norm();
+                acc += std::exp(-dist * dist * inv_2s2) * speckle.at(pk) * (cfg.reference_range_mm / range);
+              }
+            signal = cfg.peak * double(smp.ir_reflectance) * cos_inc * acc / (kIrSuper * kIrSuper);
+          }
+        }
+      }
+      const size_t idx = size_t(v) * W + u;
+      const double z = gauss[hash3(seed, job.stream, idx) >> 48];
+      const double val = std::clamp(std::round((cfg.ambient + signal + cfg.read_noise * z) * scale), 0.0, maxv);
+      if (depth == CV_16U) img.at<uint16_t>(v, u) = uint16_t(val);
+      else img.at<uint8_t>(v, u) = uint8_t(val);
+    }
+  });
+  return img;
+}
+
+}  // namespace
+
+FrameImages Renderer::render(const PipeSurface& surface, const RobotPose& pose, uint64_t noise_seed) const {
+  const Wall wall(surface);
+  if (!(wall.rmin() > 0) || !(wall.rmax() >= wall.rmin())) throw Error("render: bad surface radius bounds");
+  const Eigen::Isometry3d pipe_left = pipe_from_camera(pose);
+  const CamPlacement camL{pipe_left.translation(), pipe_left.linear()};
+  const CamPlacement camR = place(pipe_left, calib_.R, calib_.T);
+  const CamPlacement camC = place(pipe_left, calib_.R3, calib_.T3);
+  check_camera_inside(wall, camL.o, "left");
+  check_camera_inside(wall, camR.o, "right");
+  check_camera_inside(wall, camC.o, "RGB");
+
+  Sheet sheet;
+  sheet.n = camL.R * V3::UnitZ();
+  sheet.centre = camL.o + laser_.distance_mm * sheet.n;
+  sheet.sigma = laser_.sigma_mm;
+  sheet.half_width = kSheetHalfWidthSigmas * laser_.sigma_mm;
+  const Speckle speckle(noise_seed, laser_.speckle, wall.rmin());
+  const int threads = resolve_threads(threads_);
+
+  FrameImages out;
+  out.left = render_ir({&left_, camL, kStreamLeft}, wall, sheet, speckle, laser_, noise_seed, threads);
+  out.right = render_ir({&right_, camR, kStreamRight}, wall, sheet, speckle, laser_, noise_seed, threads);
+
+  // ---- RGB: the wall under the robot's light (a point source at the RGB camera), no laser.
+  const RayTable& T = colour_;
+  const int W = T.width(), H = T.height();
+  const CamPlacement& cam = camC;
+  const double pix_angle = std::abs(double(T.ray(W / 2 + 1, H / 2)[0]) - double(T.ray(W / 2, H / 2)[0]));
+  cv::Mat lin(H, W, CV_32FC3), hit(H, W, CV_64F);
+  // Linear radiance of the wall along one ray; `s_guess` > 0 asks for a local root search.
+  auto shade = [&](const V3& d, double s_guess, double* s_out) -> cv::Vec3f {
+    const double s_lo = cylinder_exit(cam.o, d, wall.rmin());
+    if (!(s_lo < kMaxRangeMm)) {
+      *s_out = std::numeric_limits<double>::quiet_NaN();
+      return cv::Vec3f(0, 0, 0);
+    }
+    const double step = std::max(1.0, 2 * s_lo * pix_angle);
+    double s;
+    if (s_guess > 0) {
+      s = wall.near_hit(cam.o, d, s_guess, step);
+    } else {
+      const double s_hi = cylinder_exit(cam.o, d, wall.rmax());
+      s = wall.first_hit(cam.o, d, s_lo, s_hi, step, kRgbMaxMarchSteps);
+      if (std::isnan(s)) s = s_hi;
+    }
+    *s_out = s;
+    if (!(s < kMaxRangeMm)) return cv::Vec3f(0, 0, 0);
+    const V3 p = cam.o + s * d;
+    const SurfaceSample smp = surface.sample(p.z() * 1e-3, clock_deg_of(p));
+    const double cos_inc = std::max(0.0, d.dot(wall.normal(p)));
+    const double e = rgb_.light * cos_inc * (rgb_.reference_range_mm / s) * (rgb_.reference_range_mm / s);
+    return cv::Vec3f(float(smp.rgb[0] * e), float(smp.rgb[1] * e), float(smp.rgb[2] * e));
+  };
+  for_rows(threads, H, [&](int v) {
+    for (int u = 0; u < W; ++u) {
+      const V3 d = cam.R * to_v3(T.ray(u, v));
+      double s;
+      lin.at<cv::Vec3f>(v, u) = shade(d, -1, &s);
+      hit.at<double>(v, u) = s;
+    }
+  });
+  out.rgb.create(H, W, CV_8UC3);
+  const std::vector<float>& gauss = normal_table();
+  for_rows(threads, H, [&](int v) {
+    for (int u = 0; u < W; ++u) {
+      cv::Vec3f c = lin.at<cv::Vec3f>(v, u);
+      // Edge pixels (colour stripes, defect outlines) are integrated over the pixel.
+      bool edge = false;
+      const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+      for (const auto& k : nb) {
+        const int uu = u + k[0], vv = v + k[1];
+        if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+        const cv::Vec3f& q = lin.at<cv::Vec3f>(vv, uu);
+        for (int ch = 0; ch < 3; ++ch) edge = edge || std::abs(q[ch] - c[ch]) > kRgbEdgeLinear;
+      }
+      const double sc = hit.at<double>(v, u);
+      if (edge && !std::isnan(sc)) {
+        cv::Vec3d acc(0, 0, 0);
+        for (int j = 0; j < kRgbSuper; ++j)
+          for (int i = 0; i < kRgbSuper; ++i) {
+            const double x = u + (i + 0.5) / kRgbSuper - 0.5, y = v + (j + 0.5) / kRgbSuper - 0.5;
+            double s;
+            const cv::Vec3f q = shade(cam.R * interp_ray(T, x, y), sc, &s);
+            acc += cv::Vec3d(q[0], q[1], q[2]);
+          }
+        acc *= 1.0 / (kRgbSuper * kRgbSuper);
+        c = cv::Vec3f(float(acc[0]), float(acc[1]), float(acc[2]));
+      }
+      // Noise in output units (after the camera's gamma), one 16-bit quantile per channel.
+      const uint64_t h = hash3(noise_seed, kStreamRgb, size_t(v) * W + u);
+      cv::Vec3b& o = out.rgb.at<cv::Vec3b>(v, u);
+      for (int ch = 0; ch < 3; ++ch) {
+        const double z = gauss[(h >> (16 * ch)) & 0xFFFF];
+        const double enc = srgb_encode(c[ch]) + rgb_.noise * z;
+        o[2 - ch] = uint8_t(std::clamp(std::round(enc * 255.0), 0.0, 255.0));  // BGR
+      }
+    }
+  });
+  return out;
+}
+
+// ---------------------------------------------------------------- default rig
+
+deploy::StereoCalib default_rig(double baseline_mm, double hfov_deg, int width, int height) {
+  if (!(baseline_mm > 0) || !(hfov_deg > 10 && hfov_deg < 170) || width < 16 || height < 16)
+    throw Error("default_rig: baseline must be > 0, hfov in (10, 170) deg, image at least 16x16");
+  deploy::StereoCalib c;
+  c.image_width = c.rgb_width = width;
+  c.image_height = c.rgb_height = height;
+  // Pinhole focal length from the horizontal field of view; the barrel distortion below makes
+  // the real field somewhat wider, as with real wide lenses.
+  const double f = 0.5 * width / std::tan(0.5 * hfov_deg * kPi / 180.0);
+  const double cx = 0.5 * (width - 1), cy = 0.5 * (height - 1);
+  c.K1 = cv::Matx33d(f, 0, cx + 3.1, 0, f * 1.0008, cy - 2.3, 0, 0, 1);
+  c.K2 = cv::Matx33d(f * 0.9985, 0, cx - 2.2, 0, f * 0.9992, cy + 1.7, 0, 0, 1);
+  c.K3 = cv::Matx33d(f * 1.04, 0, cx + 1.4, 0, f * 1.041, cy + 2.9, 0, 0, 1);
+  // k3 is kept at about -0.005: with k1 = -0.28, k2 = 0.08 a k3 of -0.01 folds the radial
+  // mapping over (its maximum is at r = 1.85, below the sensor's corner at 100 deg), which no
+  // real calibrated lens does and no undistortion can invert.
+  c.D1 = (cv::Mat_<double>(1, 5) << -0.280, 0.080, 0.0004, -0.0003, -0.0050);
+  c.D2 = (cv::Mat_<double>(1, 5) << -0.276, 0.078, -0.0002, 0.0005, -0.0047);
+  c.D3 = (cv::Mat_<double>(1, 5) << -0.250, 0.065, -0.0003, 0.0002, -0.0040);
+  auto rot = [](double rx_deg, double ry_deg, double rz_deg) {
+    cv::Matx33d R;
+    cv::Rodrigues(cv::Vec3d(rx_deg, ry_deg, rz_deg) * (kPi / 180.0), R);
+    return R;
+  };
+  c.R = rot(0.12, -0.25, 0.10);  // ~0.3 deg: assembly tolerance of the pair
+  c.T = cv::Vec3d(-baseline_mm, 0, 0);
+  c.R3 = rot(-0.15, 0.20, -0.08);
+  c.T3 = cv::Vec3d(-0.5 * baseline_mm, -15.0, 0);
+  return c;
+}
+
+}  // namespace pipescan::sim
