@@ -1,0 +1,51 @@
+#pragma once
+// Circle and ellipse fits of the laser ring in the image (the thesis's eq. 2.7-2.15 and better).
+//  - fit_circle_dt: the thesis's search: distance transform of the laser mask, minimise the sum
+//    of DT values along a candidate circle over (xc, yc, rc). We use a coarse-to-fine search on
+//    a Euclidean DT with bilinear sampling, which is smooth enough for sub-pixel refinement;
+//    the Chebyshev DT of the thesis is available for comparison.
+//  - fit_circle_points: algebraic (Taubin) initialisation + geometric Gauss-Newton with a
+//    Huber-then-Cauchy loss, so defects and stray pixels do not pull the circle.
+//  - fit_ellipse_points: cv::fitEllipseDirect (Fitzgibbon), robust reweighting on top.
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace pipescan::profile {
+
+struct Circle {
+  double xc = 0, yc = 0, r = 0;  // px
+  double rms_px = 0;             // RMS geometric residual of the inliers (points fits) or mean DT (dt fit)
+  int inliers = 0;
+  bool ok = false;
+};
+
+struct Ellipse {
+  cv::RotatedRect box;  // OpenCV convention: full axis lengths in size
+  double rms_px = 0;
+  bool ok = false;
+};
+
+struct DtFitOptions {
+  double threshold = 0;       // grey level above which a pixel is laser; 0 = Otsu on the image
+  int samples = 720;          // points along the candidate circle
+  bool chebyshev = false;     // thesis's Chebyshev DT (coarser) instead of Euclidean
+  double r_min_px = 20;       // search range of the radius
+  double r_max_px = 0;        // 0 = half the image diagonal
+  double trim = 0.1;          // ignore this fraction of the largest DT samples (defects, gaps)
+};
+
+Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& options);
+
+struct PointFitOptions {
+  double huber_px = 1.5;      // robust scale: residuals beyond this are down-weighted
+  int iterations = 30;
+};
+
+Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOptions& options = {});
+Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOptions& options = {});
+
+// Laser pixels of an image: the intensity-weighted peak along each image row and column
+// (coarse, pixel-level), for the point fits when no ring profile is at hand.
+std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold);
+
+}  // namespace pipescan::profile

@@ -1,0 +1,320 @@
+#include "pipescan/profile/circle_fit.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace pipescan::profile {
+
+namespace {
+
+cv::Mat to_grey8(const cv::Mat& image) {
+  cv::Mat grey = image;
+  if (grey.channels() == 3) cv::cvtColor(grey, grey, cv::COLOR_BGR2GRAY);
+  if (grey.depth() == CV_16U) grey.convertTo(grey, CV_8U, 1.0 / 257.0);
+  else if (grey.depth() != CV_8U) grey.convertTo(grey, CV_8U);
+  return grey;
+}
+
+double bilinear(const cv::Mat& f, double x, double y, double outside) {
+  if (x < 0 || y < 0 || x > f.cols - 1.001 || y > f.rows - 1.001) return outside;
+  int x0 = int(x), y0 = int(y);
+  double fx = x - x0, fy = y - y0;
+  const float* r0 = f.ptr<float>(y0);
+  const float* r1 = f.ptr<float>(y0 + 1);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+}
+
+// Trimmed mean of DT values along the circle: the thesis's sum T (eq. 2.14), made robust to
+// the gaps and defects that would otherwise dominate a plain sum.
+struct DtObjective {
+  const cv::Mat& dt;
+  int samples;
+  double trim;
+  double outside;
+  std::vector<double> buf;
+  std::vector<double> cs, sn;
+  DtObjective(const cv::Mat& d, int n, double t, double out) : dt(d), samples(n), trim(t), outside(out) {
+    cs.resize(n);
+    sn.resize(n);
+    for (int i = 0; i < n; ++i) {
+      double a = 2 * M_PI * i / n;
+      cs[i] = std::cos(a);
+      sn[i] = std::sin(a);
+    }
+    buf.resize(n);
+  }
+  double operator()(double xc, double yc, double r) {
+    if (r <= 1) return outside;
+    for (int i = 0; i < samples; ++i) buf[i] = bilinear(dt, xc + r * cs[i], yc + r * sn[i], outside);
+    size_t keep = std::max<size_t>(1, size_t(samples * (1.0 - trim)));
+    std::nth_element(buf.begin(), buf.begin() + long(keep) - 1, buf.end());
+    double s = 0;
+    for (size_t i = 0; i < keep; ++i) s += buf[i];
+    return s / double(keep);
+  }
+};
+
+// Nelder-Mead on (xc, yc, r): derivative-free, fine for a 3-parameter bilinear objective.
+cv::Vec3d nelder_mead(DtObjective& f, cv::Vec3d x0, double step, double tol, int max_iter) {
+  std::array<cv::Vec3d, 4> p;
+  std::array<double, 4> v;
+  p[0] = x0;
+  for (int i = 0; i < 3; ++i) {
+    p[i + 1] = x0;
+    p[i + 1][i] += step;
+  }
+  for (int i = 0; i < 4; ++i) v[i] = f(p[i][0], p[i][1], p[i][2]);
+  for (int it = 0; it < max_iter; ++it) {
+    std::array<int, 4> idx = {0, 1, 2, 3};
+    std::sort(idx.begin(), idx.end(), [&](int a, int b) { return v[a] < v[b]; });
+    auto P = p;
+    auto V = v;
+    for (int i = 0; i < 4; ++i) {
+      p[i] = P[idx[i]];
+      v[i] = V[idx[i]];
+    }
+    double size = 0;
+    for (int i = 1; i < 4; ++i) size = std::max(size, cv::norm(p[i] - p[0]));
+    if (size < tol) break;
+    cv::Vec3d c = (p[0] + p[1] + p[2]) / 3.0;
+    cv::Vec3d xr = c + (c - p[3]);
+    double fr = f(xr[0], xr[1], xr[2]);
+    if (fr < v[0]) {
+      cv::Vec3d xe = c + 2.0 * (c - p[3]);
+      double fe = f(xe[0], xe[1], xe[2]);
+      if (fe < fr) { p[3] = xe; v[3] = fe; } else { p[3] = xr; v[3] = fr; }
+    } else if (fr < v[2]) {
+      p[3] = xr;
+      v[3] = fr;
+    } else {
+      cv::Vec3d xc = c + 0.5 * (p[3] - c);
+      double fc = f(xc[0], xc[1], xc[2]);
+      if (fc < v[3]) {
+        p[3] = xc;
+        v[3] = fc;
+      } else {
+        for (int i = 1; i < 4; ++i) {
+          p[i] = p[0] + 0.5 * (p[i] - p[0]);
+          v[i] = f(p[i][0], p[i][1], p[i][2]);
+        }
+      }
+    }
+  }
+  int best = int(std::min_element(v.begin(), v.end()) - v.begin());
+  return p[best];
+}
+
+}  // namespace
+
+Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& o) {
+  Circle out;
+  cv::Mat grey = to_grey8(image);
+  cv::Mat mask;
+  double thr = o.threshold;
+  if (thr <= 0) thr = cv::threshold(grey, mask, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  // distanceTransform measures distance to the nearest zero pixel. The thesis takes every
+  // laser pixel as zero, which leaves a flat-bottomed objective as wide as the ring is thick;
+  // we zero only the ring's ridge (intensity-weighted centres across rows and columns), so the
+  // minimum is sharp and the search reaches sub-pixel precision.
+  cv::Mat src(grey.size(), CV_8U, cv::Scalar(255));
+  std::vector<cv::Point2d> ridge = laser_pixels(grey, thr);
+  for (auto& q : ridge) {
+    int x = int(std::lround(q.x)), y = int(std::lround(q.y));
+    if (x >= 0 && y >= 0 && x < src.cols && y < src.rows) src.at<uchar>(y, x) = 0;
+  }
+  int laser = int(ridge.size());
+  if (laser < 10) return out;
+  cv::Mat dt;
+  cv::distanceTransform(src, dt, o.chebyshev ? cv::DIST_C : cv::DIST_L2,
+                        o.chebyshev ? 3 : cv::DIST_MASK_PRECISE, CV_32F);
+
+  // Rough circle (the thesis's "dummy circle"): centroid and median radius of laser pixels.
+  const std::vector<cv::Point2d>& pix = ridge;
+  double mx = 0, my = 0;
+  for (auto& q : pix) { mx += q.x; my += q.y; }
+  mx /= pix.size();
+  my /= pix.size();
+  std::vector<double> rad(pix.size());
+  for (size_t i = 0; i < pix.size(); ++i) rad[i] = std::hypot(pix[i].x - mx, pix[i].y - my);
+  std::nth_element(rad.begin(), rad.begin() + long(rad.size() / 2), rad.end());
+  double r0 = rad[rad.size() / 2];
+  double r_max = o.r_max_px > 0 ? o.r_max_px : 0.5 * std::hypot(grey.cols, grey.rows);
+  double outside = std::hypot(grey.cols, grey.rows);
+
+  DtObjective f(dt, o.samples, o.trim, outside);
+  // Coarse grid around the rough circle, then simplex refinement to a hundredth of a pixel.
+  cv::Vec3d best(mx, my, r0);
+  double best_v = f(mx, my, r0);
+  double span = std::max(8.0, 0.15 * r0);
+  for (int level = 0; level < 3; ++level) {
+    double step = span / 5;
+    cv::Vec3d centre = best;
+    for (int i = -5; i <= 5; ++i)
+      for (int j = -5; j <= 5; ++j)
+        for (int k = -5; k <= 5; ++k) {
+          cv::Vec3d c(centre[0] + i * step, centre[1] + j * step, centre[2] + k * step);
+          if (c[2] < o.r_min_px || c[2] > r_max) continue;
+          double v = f(c[0], c[1], c[2]);
+          if (v < best_v) { best_v = v; best = c; }
+        }
+    span = step * 1.5;
+  }
+  best = nelder_mead(f, best, span / 2, 1e-3, 400);
+  out.xc = best[0];
+  out.yc = best[1];
+  out.r = best[2];
+  out.rms_px = f(best[0], best[1], best[2]);
+  out.inliers = laser;
+  out.ok = out.rms_px < 5.0;
+  return out;
+}
+
+Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOptions& o) {
+  Circle out;
+  const size_t n = pts.size();
+  if (n < 3) return out;
+  // Taubin's algebraic fit (centred), numerically stable and nearly unbiased.
+  double mx = 0, my = 0;
+  for (auto& p : pts) { mx += p.x; my += p.y; }
+  mx /= n;
+  my /= n;
+  double Mxx = 0, Myy = 0, Mxy = 0, Mxz = 0, Myz = 0, Mzz = 0;
+  for (auto& p : pts) {
+    double x = p.x - mx, y = p.y - my, z = x * x + y * y;
+    Mxx += x * x; Myy += y * y; Mxy += x * y; Mxz += x * z; Myz += y * z; Mzz += z * z;
+  }
+  Mxx /= n; Myy /= n; Mxy /= n; Mxz /= n; Myz /= n; Mzz /= n;
+  double Mz = Mxx + Myy, Cov_xy = Mxx * Myy - Mxy * Mxy, Var_z = Mzz - Mz * Mz;
+  double A3 = 4 * Mz, A2 = -3 * Mz * Mz - Mzz;
+  double A1 = Var_z * Mz + 4 * Cov_xy * Mz - Mxz * Mxz - Myz * Myz;
+  double A0 = Mxz * (Mxz * Myy - Myz * Mxy) + Myz * (Myz * Mxx - Mxz * Mxy) - Var_z * Cov_xy;
+  double x = 0, y = A0;
+  for (int it = 0; it < 100; ++it) {  // Newton from x = 0 on the characteristic polynomial
+    double Dy = A1 + x * (2 * A2 + x * 3 * A3);
+    if (Dy == 0) break;
+    double xnew = x - y / Dy;
+    if (!std::isfinite(xnew) || std::abs(xnew - x) < 1e-12 * (1 + std::abs(x))) { x = std::isfinite(xnew) ? xnew : x; break; }
+    double ynew = A0 + xnew * (A1 + xnew * (A2 + xnew * A3));
+    if (std::abs(ynew) >= std::abs(y)) break;
+    x = xnew;
+    y = ynew;
+  }
+  double DET = x * x - x * Mz + Cov_xy;
+  if (std::abs(DET) < 1e-12) return out;
+  double cx = (Mxz * (Myy - x) - Myz * Mxy) / DET / 2;
+  double cy = (Myz * (Mxx - x) - Mxz * Mxy) / DET / 2;
+  double xc = cx + mx, yc = cy + my, r = std::sqrt(cx * cx + cy * cy + Mz);
+
+  // Geometric refinement, robust IRLS Gauss-Newton on d_i = |p_i - c| - r.
+  std::vector<double> w(n, 1.0);
+  for (int it = 0; it < o.iterations; ++it) {
+    cv::Matx33d JtJ = cv::Matx33d::zeros();
+    cv::Vec3d Jtr(0, 0, 0);
+    for (size_t i = 0; i < n; ++i) {
+      double dx = pts[i].x - xc, dy = pts[i].y - yc, d = std::hypot(dx, dy);
+      if (d < 1e-9) continue;
+      double res = d - r;
+      double a = std::abs(res);
+      // Huber first (convex, safe from a rough start), then Cauchy, whose weights vanish for
+      // gross outliers: a one-sided defect then biases the radius by ~0.01 px instead of ~0.1.
+      const double c = o.huber_px;
+      w[i] = it < 5 ? (a <= c ? 1.0 : c / a) : 1.0 / (1.0 + (res / c) * (res / c));
+      cv::Vec3d J(-dx / d, -dy / d, -1.0);
+      JtJ += w[i] * J * J.t();
+      Jtr += w[i] * res * J;
+    }
+    cv::Vec3d delta = JtJ.solve(-Jtr, cv::DECOMP_CHOLESKY);
+    if (!std::isfinite(delta[0] + delta[1] + delta[2])) break;
+    xc += delta[0];
+    yc += delta[1];
+    r += delta[2];
+    if (cv::norm(delta) < 1e-9) break;
+  }
+  double ss = 0;
+  int inl = 0;
+  for (size_t i = 0; i < n; ++i) {
+    double res = std::hypot(pts[i].x - xc, pts[i].y - yc) - r;
+    if (std::abs(res) <= 3 * o.huber_px) { ss += res * res; ++inl; }
+  }
+  out.xc = xc;
+  out.yc = yc;
+  out.r = r;
+  out.inliers = inl;
+  out.rms_px = inl ? std::sqrt(ss / inl) : 0;
+  out.ok = std::isfinite(r) && r > 0 && inl >= 3;
+  return out;
+}
+
+Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOptions& o) {
+  Ellipse out;
+  if (pts.size() < 6) return out;
+  std::vector<cv::Point2f> use(pts.begin(), pts.end());
+  cv::RotatedRect box;
+  // Reweighting by rejection: refit on points within a Huber-scaled band of the last ellipse.
+  for (int round = 0; round < 4; ++round) {
+    if (use.size() < 6) break;
+    box = cv::fitEllipseDirect(use);
+    double a = box.size.width / 2, b = box.size.height / 2, th = box.angle * M_PI / 180;
+    if (!(a > 0 && b > 0)) return out;
+    std::vector<cv::Point2f> keep;
+    double ss = 0;
+    for (auto& p : pts) {
+      double dx = p.x - box.center.x, dy = p.y - box.center.y;
+      double u = dx * std::cos(th) + dy * std::sin(th), v = -dx * std::sin(th) + dy * std::cos(th);
+      double res = (std::sqrt((u / a) * (u / a) + (v / b) * (v / b)) - 1.0) * std::sqrt(a * b);
+      if (std::abs(res) <= 3 * o.huber_px) {
+        keep.push_back(cv::Point2f(float(p.x), float(p.y)));
+        ss += res * res;
+      }
+    }
+    out.rms_px = keep.empty() ? 0 : std::sqrt(ss / keep.size());
+    if (keep.size() == use.size()) break;
+    use.swap(keep);
+  }
+  out.box = box;
+  out.ok = true;
+  return out;
+}
+
+std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold) {
+  cv::Mat grey = to_grey8(image);
+  std::vector<cv::Point2d> out;
+  // Scan rows and columns: a ring crossing a row at a shallow angle makes a long run there
+  // but a short one across the columns, so together they cover every clock angle.
+  const int max_run = 25;
+  for (int y = 0; y < grey.rows; ++y) {
+    const uchar* row = grey.ptr(y);
+    int x = 0;
+    while (x < grey.cols) {
+      if (row[x] <= threshold) { ++x; continue; }
+      double sw = 0, sx = 0;
+      int start = x;
+      for (; x < grey.cols && row[x] > threshold; ++x) {
+        double w = row[x] - threshold;
+        sw += w;
+        sx += w * x;
+      }
+      if (x - start <= max_run && sw > 0) out.emplace_back(sx / sw, y);
+    }
+  }
+  for (int x = 0; x < grey.cols; ++x) {
+    int y = 0;
+    while (y < grey.rows) {
+      if (grey.at<uchar>(y, x) <= threshold) { ++y; continue; }
+      double sw = 0, sy = 0;
+      int start = y;
+      for (; y < grey.rows && grey.at<uchar>(y, x) > threshold; ++y) {
+        double w = grey.at<uchar>(y, x) - threshold;
+        sw += w;
+        sy += w * y;
+      }
+      if (y - start <= max_run && sw > 0) out.emplace_back(x, sy / sw);
+    }
+  }
+  return out;
+}
+
+}  // namespace pipescan::profile

@@ -1,0 +1,81 @@
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "pipescan/profile/circle_fit.hpp"
+
+using namespace pipescan::profile;
+
+namespace {
+
+// A ring of Gaussian cross-profile (sigma px) with optional bumps (radial offsets) and noise.
+cv::Mat ring_image(double xc, double yc, double r, double sigma, double bump_px, double noise, unsigned seed) {
+  cv::Mat img(720, 1280, CV_8U);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, noise);
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      double a = std::atan2(y - yc, x - xc);
+      double rr = r;
+      // two bumps of bump_px inward, 20 deg wide, at 30 and 200 deg: defects on the wall
+      for (double c : {30.0, 200.0}) {
+        double d = std::remainder(a * 180 / M_PI - c, 360.0);
+        if (std::abs(d) < 10) rr -= bump_px * 0.5 * (1 + std::cos(M_PI * d / 10));
+      }
+      double d = std::hypot(x - xc, y - yc) - rr;
+      double v = 8 + 220 * std::exp(-d * d / (2 * sigma * sigma)) + n(rng);
+      img.at<uchar>(y, x) = cv::saturate_cast<uchar>(v);
+    }
+  return img;
+}
+
+}  // namespace
+
+TEST(CircleFit, PointFitRecoversCircleThroughOutliers) {
+  std::vector<cv::Point2d> pts;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 0.3);
+  for (int i = 0; i < 1000; ++i) {
+    double a = 2 * M_PI * i / 1000;
+    double r = 250 + n(rng) + ((i % 97) < 6 ? 15.0 : 0.0);  // ~6% outliers (defects)
+    pts.emplace_back(640.3 + r * std::cos(a), 361.7 + r * std::sin(a));
+  }
+  Circle c = fit_circle_points(pts);
+  ASSERT_TRUE(c.ok);
+  EXPECT_NEAR(c.xc, 640.3, 0.05);
+  EXPECT_NEAR(c.yc, 361.7, 0.05);
+  EXPECT_NEAR(c.r, 250.0, 0.05);
+}
+
+TEST(CircleFit, EllipseFitRecoversAxes) {
+  std::vector<cv::Point2d> pts;
+  for (int i = 0; i < 720; ++i) {
+    double a = 2 * M_PI * i / 720;
+    double u = 300 * std::cos(a), v = 260 * std::sin(a), th = 0.3;
+    pts.emplace_back(600 + u * std::cos(th) - v * std::sin(th), 350 + u * std::sin(th) + v * std::cos(th));
+  }
+  Ellipse e = fit_ellipse_points(pts);
+  ASSERT_TRUE(e.ok);
+  double big = std::max(e.box.size.width, e.box.size.height) / 2, small = std::min(e.box.size.width, e.box.size.height) / 2;
+  EXPECT_NEAR(big, 300, 0.05);
+  EXPECT_NEAR(small, 260, 0.05);
+  EXPECT_NEAR(e.box.center.x, 600, 0.05);
+}
+
+TEST(CircleFit, DtSearchFindsRingWithDefects) {
+  cv::Mat img = ring_image(633.4, 371.2, 280.0, 1.5, 12.0, 3.0, 7);
+  DtFitOptions o;
+  Circle c = fit_circle_dt(img, o);
+  ASSERT_TRUE(c.ok);
+  EXPECT_NEAR(c.xc, 633.4, 0.3);
+  EXPECT_NEAR(c.yc, 371.2, 0.3);
+  EXPECT_NEAR(c.r, 280.0, 0.3);
+  // The point fit on extracted laser pixels agrees with the DT search.
+  Circle p = fit_circle_points(laser_pixels(img, 60));
+  ASSERT_TRUE(p.ok);
+  EXPECT_NEAR(p.xc, 633.4, 0.3);
+  EXPECT_NEAR(p.r, 280.0, 0.3);
+}
