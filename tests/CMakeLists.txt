@@ -45,3 +45,7 @@ if(e2e_sources)
   endforeach()
   gtest_discover_tests(e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS slow TIMEOUT 1200)
 endif()
+
+if(PIPESCAN_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -4,6 +4,7 @@
 #include "pipescan/sim/render.hpp"
 
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <array>
@@ -33,7 +34,8 @@ constexpr double kSpeckleCellMm = 0.5;         // speckle grain on the wall, ~ o
 constexpr double kMaxRangeMm = 20000;          // beyond 20 m the robot's light is < 0.1 grey level
 constexpr double kRootTolMm = 1e-7;
 constexpr int kMaxMarchSteps = 64;
-constexpr int kRgbMaxMarchSteps = 16;          // colour tolerates a coarser occlusion search
+constexpr int kRgbMaxMarchSteps = 24;
+constexpr int kRgbOcclusionProbes = 4;         // checks in front of a hit found from the neighbour's
 
 // Counter-based randomness: a value depends only on (seed, stream, index).
 inline uint64_t splitmix64(uint64_t x) {
@@ -45,6 +47,9 @@ inline uint64_t splitmix64(uint64_t x) {
 inline uint64_t hash3(uint64_t seed, uint64_t a, uint64_t b) {
   return splitmix64(splitmix64(splitmix64(seed) ^ a) ^ (b * 0xD1B54A32D192ED03ull));
 }
+// Per image: key = stream_key(seed, stream) once, then one mix per pixel.
+inline uint64_t stream_key(uint64_t seed, uint64_t stream) { return splitmix64(splitmix64(seed) ^ stream); }
+inline uint64_t pixel_hash(uint64_t key, uint64_t idx) { return splitmix64(key ^ (idx * 0xD1B54A32D192ED03ull)); }
 enum Stream : uint64_t { kStreamLeft = 1, kStreamRight = 2, kStreamRgb = 3, kStreamSpeckle = 0x5bec };
 
 // Standard normal quantiles at 2^16 equiprobable midpoints: one table lookup per Gaussian
@@ -156,34 +161,60 @@ class Wall {
 
   double f(const V3& o, const V3& d, double s) const {
     const V3 p = o + s * d;
-    return std::hypot(p.x(), p.y()) - s_.radius_mm(p.z() * 1e-3, clock_deg_of(p));
+    return std::sqrt(p.x() * p.x() + p.y() * p.y()) - s_.radius_mm(p.z() * 1e-3, clock_deg_of(p));
   }
   double radius_at(const V3& p) const { return s_.radius_mm(p.z() * 1e-3, clock_deg_of(p)); }
 
-  // First hit in [s_lo, s_end]; NaN when the ray is still in the air at s_end. `step` is the
-  // march step (mm); features narrower than it along the ray may be stepped over.
-  double first_hit(const V3& o, const V3& d, double s_lo, double s_end, double step, int max_steps) const {
-    if (cylinder_) return (s_lo <= s_end) ? s_lo : std::numeric_limits<double>::quiet_NaN();
-    double sa = s_lo, fa = f(o, d, sa);
-    if (fa >= 0) return sa;
-    const int n = std::clamp(int(std::ceil((s_end - s_lo) / step)), 1, max_steps);
+  // First sign change of f after sa (where f(sa) = fa < 0) up to sb, in steps of about
+  // `step` (at most max_steps); NaN when the ray is still in the air at sb. Features
+  // narrower than a step along the ray may be stepped over.
+  double march(const V3& o, const V3& d, double sa, double fa, double sb, double step, int max_steps) const {
+    const double s0 = sa;
+    const int n = std::clamp(int(std::ceil((sb - s0) / step)), 1, max_steps);
     for (int i = 1; i <= n; ++i) {
-      const double sb = s_lo + (s_end - s_lo) * double(i) / n;
-      const double fb = f(o, d, sb);
+      const double s1 = s0 + (sb - s0) * double(i) / n;
+      const double f1 = f(o, d, s1);
+      if (f1 >= 0) return refine(o, d, sa, fa, s1, f1);
       // A wall sitting exactly on the outer bound gives f = -1e-13 there: still a hit.
-      if (fb >= 0) return refine(o, d, sa, fa, sb, fb);
-      if (fb > -kRootTolMm) return sb;
-      sa = sb;
-      fa = fb;
+      if (f1 > -kRootTolMm) return s1;
+      sa = s1;
+      fa = f1;
     }
     return std::numeric_limits<double>::quiet_NaN();
   }
 
-  // Root near a guess (sub-rays of a pixel whose centre ray hit at `s_guess`): bracket by
-  // stepping `step` either way, then refine. Falls back to the full march when no bracket.
+  // First hit in [s_lo, s_end] (s_lo: where the ray enters the shell between the bounding
+  // cylinders); NaN when there is none.
+  double first_hit(const V3& o, const V3& d, double s_lo, double s_end, double step, int max_steps) const {
+    if (cylinder_) return (s_lo <= s_end) ? s_lo : std::numeric_limits<double>::quiet_NaN();
+    const double fa = f(o, d, s_lo);
+    if (fa >= 0) return s_lo;
+    return march(o, d, s_lo, fa, s_end, step, max_steps);
+  }
+
+  // First hit when only hits inside [s_near, s_far] matter (the laser slab): one probe at
+  // s_near rejects rays that meet the wall before it, a coarse march looks for occluders
+  // in front, a fine one for the hit inside. NaN when the hit is not in [s_near, s_far].
+  double hit_in(const V3& o, const V3& d, double s_lo, double s_near, double s_far, double coarse,
+                double fine) const {
+    constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+    if (cylinder_) return (s_lo >= s_near && s_lo <= s_far) ? s_lo : kNaN;
+    if (s_far < s_lo) return kNaN;
+    if (s_near <= s_lo) return first_hit(o, d, s_lo, s_far, fine, kMaxMarchSteps);
+    const double fn = f(o, d, s_near);
+    if (fn >= 0) return kNaN;  // f(s_lo) <= 0 <= f(s_near): a root before the slab
+    const double flo = f(o, d, s_lo);
+    if (flo >= 0 || !std::isnan(march(o, d, s_lo, flo, s_near, coarse, kMaxMarchSteps))) return kNaN;
+    return march(o, d, s_near, fn, s_far, fine, kMaxMarchSteps);
+  }
+
+  // Root near a guess (sub-rays of a pixel whose centre ray hit at `s_guess`, or the
+  // neighbouring pixel's hit): bracket by stepping `step` either way, then refine. Falls
+  // back to the full march when there is no bracket close by.
   double near_hit(const V3& o, const V3& d, double s_guess, double step) const {
-    const double s_lo = cylinder_exit(o, d, rmin_), s_hi = cylinder_exit(o, d, rmax_);
+    const double s_lo = cylinder_exit(o, d, rmin_);
     if (cylinder_) return s_lo;
+    const double s_hi = cylinder_exit(o, d, rmax_);
     double s0 = std::clamp(s_guess, s_lo, s_hi);
     double f0 = f(o, d, s0);
     const int kTries = 4;
@@ -192,7 +223,7 @@ class Wall {
         const double s1 = std::min(s0 + step, s_hi);
         const double f1 = f(o, d, s1);
         if (f1 >= 0) return refine(o, d, s0, f0, s1, f1);
-        if (f1 > -kRootTolMm || s1 >= s_hi) return s1;  // on the outer bound: see first_hit
+        if (f1 > -kRootTolMm || s1 >= s_hi) return s1;  // on the outer bound: see march
         s0 = s1;
         f0 = f1;
       }
@@ -212,7 +243,7 @@ class Wall {
 
   // Outward unit normal (away from the axis) of F = rho - r(z, theta) at a wall point.
   V3 normal(const V3& p) const {
-    const double rho = std::hypot(p.x(), p.y());
+    const double rho = std::sqrt(p.x() * p.x() + p.y() * p.y());
     const V3 rhat(p.x() / rho, p.y() / rho, 0);
     if (cylinder_) return rhat;
     const double th = clock_deg_of(p), z_m = p.z() * 1e-3;
@@ -273,10 +304,11 @@ class Speckle {
     a_ = 1 - 1 / (9 * k);
     b_ = 1 / (3 * std::sqrt(k));
   }
-  double at(const V3& p) const {
+  // Multiplier at wall position z (mm) and clock angle theta (rad, any turn).
+  double at(double z_mm, double theta_rad) const {
     if (!on_) return 1;
-    const int64_t iz = int64_t(std::floor(p.z() / kSpeckleCellMm));
-    int64_t it = int64_t(std::floor(clock_deg_of(p) / 360.0 * double(cells_around_)));
+    const int64_t iz = int64_t(std::floor(z_mm / kSpeckleCellMm));
+    int64_t it = int64_t(std::floor(theta_rad / (2 * kPi) * double(cells_around_)));
     it = ((it % cells_around_) + cells_around_) % cells_around_;
     const double z = table_[hash3(key_, uint64_t(iz), uint64_t(it)) >> 48];
     const double c = std::max(0.0, a_ + b_ * z);
@@ -290,11 +322,6 @@ class Speckle {
   const std::vector<float>& table_;
   double a_ = 1, b_ = 0;
 };
-
-inline double srgb_encode(double v) {
-  v = std::clamp(v, 0.0, 1.0);
-  return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055;
-}
 
 int resolve_threads(int n) {
   if (n > 0) return n;
@@ -432,12 +459,45 @@ Renderer::Renderer(const deploy::StereoCalib& calib, const LaserConfig& laser, c
   if (!(laser.speckle >= 0) || !(laser.read_noise >= 0) || !(rgb.noise >= 0))
     throw Error("render: noise levels must be >= 0");
   if (laser.bit_depth != 8 && laser.bit_depth != 16) throw Error("render: bit_depth must be 8 or 16");
-  normal_table();  // build the shared table before any worker thread needs it
+  normal_table();  // built once here rather than by the first worker thread
 }
 
 cv::Vec4d Renderer::laser_plane_left() const { return cv::Vec4d(0, 0, 1, -laser_.distance_mm); }
 
 namespace {
+
+// Angular size of one pixel near the image centre (rad): sets march steps and margins.
+double pixel_angle(const RayTable& T) {
+  const int u = T.width() / 2, v = T.height() / 2;
+  const cv::Vec3f a = T.ray(u, v), b = T.ray(u + 1, v);
+  return std::acos(std::clamp(double(a.dot(b)), -1.0, 1.0));
+}
+
+// sRGB encoding by table: pow() per channel would cost more than the ray cast.
+class SrgbLut {
+ public:
+  SrgbLut() : t_(kN + 2) {
+    for (int i = 0; i <= kN + 1; ++i) {
+      const double v = std::min(1.0, double(i) / kN);
+      t_[size_t(i)] = float(v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055);
+    }
+  }
+  double operator()(double v) const {
+    if (!(v > 0)) return 0;
+    if (v >= 1) return 1;
+    const double x = v * kN;
+    const int i = int(x);
+    return t_[size_t(i)] + (x - i) * (t_[size_t(i) + 1] - t_[size_t(i)]);
+  }
+
+ private:
+  static constexpr int kN = 8192;
+  std::vector<float> t_;
+};
+const SrgbLut& srgb_lut() {
+  static const SrgbLut lut;
+  return lut;
+}
 
 struct IrJob {
   const RayTable* table;
@@ -455,94 +515,266 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
   const V3& o = job.cam.o;
   const double dist0 = sheet.dist(o);
 
-  // Pass 1: which pixel-centre rays cross the sheet's slab inside the wall shell.
-  cv::Mat band(H, W, CV_8U);
+  // Pass 1: which pixel-centre rays cross the sheet's slab inside the wall shell. Dilated by
+  // one pixel, since a pixel's corner may reach the sheet while its centre does not.
+  // Scratch images are kept per thread: fresh 1-10 MB buffers every frame cost more in page
+  // faults than the work done in them.
+  // (Named through references: a lambda naming a thread_local would see the worker's own.)
+  thread_local cv::Mat band_tls, near_tls;
+  cv::Mat& band = band_tls;
+  cv::Mat& near = near_tls;
+  band.create(H, W, CV_8U);
   for_rows(threads, H, [&](int v) {
     uint8_t* row = band.ptr<uint8_t>(v);
     for (int u = 0; u < W; ++u) {
       const V3 d = R * to_v3(T.ray(u, v));
       const double s_lo = cylinder_exit(o, d, wall.rmin()), s_hi = cylinder_exit(o, d, wall.rmax());
-      if (!(s_lo < kMaxRangeMm)) { row[u] = 0; continue; }
+      if (!(s_lo < kMaxRangeMm)) {
+        row[u] = 0;
+        continue;
+      }
       const double dn = d.dot(sheet.n);
       const double a = dist0 + s_lo * dn, b = dist0 + std::min(s_hi, kMaxRangeMm) * dn;
       row[u] = (std::max(a, b) >= -sheet.half_width && std::min(a, b) <= sheet.half_width) ? 1 : 0;
     }
   });
+  cv::dilate(band, near, cv::Mat::ones(3, 3, CV_8U));
 
   const double scale = cfg.bit_depth == 16 ? 65535.0 / 255.0 : 1.0;  // grey levels are 8-bit units
   const double maxv = cfg.bit_depth == 16 ? 65535.0 : 255.0;
   const std::vector<float>& gauss = normal_table();
-  const double pix_angle = std::abs(double(T.ray(W / 2 + 1, H / 2)[0]) - double(T.ray(W / 2, H / 2)[0]));
+  // Off the band a pixel is ambient + read noise: one table entry per noise quantile.
+  std::vector<uint16_t> background(gauss.size());
+  for (size_t i = 0; i < gauss.size(); ++i)
+    background[i] = uint16_t(std::clamp(std::round((cfg.ambient + cfg.read_noise * gauss[i]) * scale), 0.0, maxv));
+  const double pix = pixel_angle(T);
   const double inv_2s2 = 1.0 / (2 * sheet.sigma * sheet.sigma);
+  const uint64_t key = stream_key(seed, job.stream);
   const int depth = cfg.bit_depth == 16 ? CV_16U : CV_8U;
   cv::Mat img(H, W, depth);
 
-  // Pass 2: every pixel; the laser model where the (dilated) band says the sheet may be seen.
-  for_rows(threads, H, [&](int v) {
-    for (int u = 0; u < W; ++u) {
-      double signal = 0;
-      bool near = false;
-      for (int dv = -1; dv <= 1 && !near; ++dv)
-        for (int du = -1; du <= 1 && !near; ++du) {
-          const int uu = u + du, vv = v + dv;
-          near = uu >= 0 && vv >= 0 && uu < W && vv < H && band.at<uint8_t>(vv, uu);
-        }
-      if (near) {
-        const V3 d = R * to_v3(T.ray(u, v));
-        const double s_lo = cylinder_exit(o, d, wall.rmin()), s_hi = cylinder_exit(o, d, wall.rmax());
-        const double dn = d.dot(sheet.n);
-        // The centre ray may miss the slab while a corner of the pixel does not: march up to
-        // the far face plus a few pixel footprints.
-        const double foot = std::max(0.5, s_lo * pix_angle * 3);
-        double s_end = s_hi;
-        if (std::abs(dn) > 1e-9) {
-          const double s_far = (std::copysign(sheet.half_width + foot, dn) - dist0) / dn;
-          s_end = std::clamp(s_far, s_lo, s_hi);
-        }
-        const double step = std::max(0.5, s_lo * pix_angle);
-        const double sc = wall.first_hit(o, d, s_lo, s_end, step, kMaxMarchSteps);
-        if (!std::isnan(sc) && sc < kMaxRangeMm) {
-          const V3 pc = o + sc * d;
-          const V3 nc = wall.normal(pc);
-          // Corners of the pixel on the tangent plane: skip pixels the sheet cannot touch.
-          double dmin = kInf, dmax = -kInf;
-          for (int k = 0; k < 4; ++k) {
-            const V3 dk = R * interp_ray(T, u + ((k & 1) ? 0.5 : -0.5), v + ((k & 2) ? 0.5 : -0.5));
-            const double den = dk.dot(nc);
-            const double sk = std::abs(den) > 1e-9 ? (pc - o).dot(nc) / den : sc;
-            const double dk_dist = sheet.dist(o + sk * dk);
-            dmin = std::min(dmin, dk_dist);
-            dmax = std::max(dmax, dk_dist);
-          }
-          if (dmax >= -sheet.half_width && dmin <= sheet.half_width) {
-            const SurfaceSample smp = wall.surface().sample(pc.z() * 1e-3, clock_deg_of(pc));
-            const V3 l = (pc - sheet.centre).normalized();
-            const double cos_inc = std::max(0.0, l.dot(nc));
-            double acc = 0;
-            for (int j = 0; j < kIrSuper; ++j)
-              for (int i = 0; i < kIrSuper; ++i) {
-                const double x = u + (i + 0.5) / kIrSuper - 0.5, y = v + (j + 0.5) / kIrSuper - 0.5;
-                const V3 dk = R * interp_ray(T, x, y);
-                const double sk = wall.near_hit(o, dk, sc, step);
-                const V3 pk = o + sk * dk;
-                const double dist = sheet.dist(pk);
-                if (std::abs(dist) > sheet.half_width) continue;
-                // The fan spreads in one dimension: irradiance ~ 1 / range from the apex.
-                const double range = (pk - sheet.centre).norm();
-                acc += std::exp(-dist * dist * inv_2s2) * speckle.at(pk) * (cfg.reference_range_mm / range);
-              }
-            signal = cfg.peak * double(smp.ir_reflectance) * cos_inc * acc / (kIrSuper * kIrSuper);
-          }
-        }
+  // The laser's grey level in pixel (u, v), before ambient and noise.
+  auto laser_signal = [&](int u, int v) -> double {
+    const V3 d = R * to_v3(T.ray(u, v));
+    const double s_lo = cylinder_exit(o, d, wall.rmin()), s_hi = cylinder_exit(o, d, wall.rmax());
+    if (!(s_lo < kMaxRangeMm)) return 0;
+    // The slab along this ray, widened by a few pixel footprints so that the centre ray is
+    // traced whenever a corner of the pixel may touch the sheet.
+    const double widen = sheet.half_width + std::max(0.5, 3 * s_lo * pix);
+    const double dn = d.dot(sheet.n);
+    double s_near = s_lo, s_far = std::min(s_hi, kMaxRangeMm);
+    if (std::abs(dn) > 1e-12) {
+      const double sa = (-widen - dist0) / dn, sb = (widen - dist0) / dn;
+      s_near = std::max(s_near, std::min(sa, sb));
+      s_far = std::min(s_far, std::max(sa, sb));
+    } else if (std::abs(dist0) > widen) {
+      return 0;
+    }
+    if (s_near > s_far) return 0;
+    const double fine = std::max(0.5, s_lo * pix);
+    const double sc = wall.hit_in(o, d, s_lo, s_near, s_far, 4 * fine, fine);
+    if (std::isnan(sc)) return 0;
+    const V3 pc = o + sc * d;
+    const V3 nc = wall.normal(pc);
+    // The pixel's corners on the tangent plane: skip pixels the sheet cannot touch.
+    double dmin = kInf, dmax = -kInf;
+    for (int k = 0; k < 4; ++k) {
+      const V3 dk = R * interp_ray(T, u + ((k & 1) ? 0.5 : -0.5), v + ((k & 2) ? 0.5 : -0.5));
+      const double den = dk.dot(nc);
+      const double sk = std::abs(den) > 1e-9 ? (pc - o).dot(nc) / den : sc;
+      const double dist = sheet.dist(o + sk * dk);
+      dmin = std::min(dmin, dist);
+      dmax = std::max(dmax, dist);
+    }
+    if (dmax < -sheet.half_width || dmin > sheet.half_width) return 0;
+    const SurfaceSample smp = wall.surface().sample(pc.z() * 1e-3, clock_deg_of(pc));
+    // Lambertian wall: what the camera sees does not depend on its own range or angle; the
+    // pixel integral below carries the footprint.
+    const double cos_inc = std::max(0.0, (pc - sheet.centre).normalized().dot(nc));
+    if (!(cos_inc > 0) || !(smp.ir_reflectance > 0)) return 0;
+    // Exact wall hits at the pixel's four corners; inside the pixel the sheet distance and
+    // wall position are bilinear between them (the wall's curvature over half a millimetre
+    // moves them by ~1e-4 mm, against a sheet sigma of ~1 mm).
+    double cd[4], cz[4], cth[4];
+    for (int k = 0; k < 4; ++k) {
+      const V3 dk = R * interp_ray(T, u + ((k & 1) ? 0.5 : -0.5), v + ((k & 2) ? 0.5 : -0.5));
+      const V3 pk = o + wall.near_hit(o, dk, sc, fine) * dk;
+      cd[k] = sheet.dist(pk);
+      cz[k] = pk.z();
+      cth[k] = std::atan2(pk.x(), -pk.y());  // clock angle, radians, unwrapped near corner 0
+      if (k > 0) cth[k] = cth[0] + std::remainder(cth[k] - cth[0], 2 * kPi);
+    }
+    // The fan spreads in one dimension: irradiance ~ 1 / range from the apex.
+    const double fall = cfg.reference_range_mm / (pc - sheet.centre).norm();
+    double acc = 0;
+    for (int j = 0; j < kIrSuper; ++j) {
+      const double b = (j + 0.5) / kIrSuper;
+      for (int i = 0; i < kIrSuper; ++i) {
+        const double a = (i + 0.5) / kIrSuper;
+        const double w0 = (1 - a) * (1 - b), w1 = a * (1 - b), w2 = (1 - a) * b, w3 = a * b;
+        const double dist = w0 * cd[0] + w1 * cd[1] + w2 * cd[2] + w3 * cd[3];
+        if (std::abs(dist) > sheet.half_width) continue;
+        const double z = w0 * cz[0] + w1 * cz[1] + w2 * cz[2] + w3 * cz[3];
+        const double th = w0 * cth[0] + w1 * cth[1] + w2 * cth[2] + w3 * cth[3];
+        acc += std::exp(-dist * dist * inv_2s2) * speckle.at(z, th);
       }
-      const size_t idx = size_t(v) * W + u;
-      const double z = gauss[hash3(seed, job.stream, idx) >> 48];
-      const double val = std::clamp(std::round((cfg.ambient + signal + cfg.read_noise * z) * scale), 0.0, maxv);
-      if (depth == CV_16U) img.at<uint16_t>(v, u) = uint16_t(val);
-      else img.at<uint8_t>(v, u) = uint8_t(val);
+    }
+    acc *= fall;
+    return cfg.peak * double(smp.ir_reflectance) * cos_inc * acc / (kIrSuper * kIrSuper);
+  };
+
+  // Pass 2: every pixel.
+  for_rows(threads, H, [&](int v) {
+    const uint8_t* nrow = near.ptr<uint8_t>(v);
+    uint8_t* out8 = depth == CV_8U ? img.ptr<uint8_t>(v) : nullptr;
+    uint16_t* out16 = depth == CV_16U ? img.ptr<uint16_t>(v) : nullptr;
+    for (int u = 0; u < W; ++u) {
+      const uint64_t q = pixel_hash(key, size_t(v) * W + u) >> 48;
+      double val = background[q];
+      if (nrow[u]) {
+        const double signal = laser_signal(u, v);
+        if (signal > 0)
+          val = std::floor(std::clamp((cfg.ambient + signal + cfg.read_noise * gauss[q]) * scale, 0.0, maxv) + 0.5);
+      }
+      if (out8) out8[u] = uint8_t(val);
+      else out16[u] = uint16_t(val);
     }
   });
   return img;
+}
+
+// The RGB image: the wall's colour under the robot's light, a point source at the RGB camera
+// (inverse-square falloff, cosine incidence), gamma-encoded to 8-bit BGR. No laser: the
+// camera has an IR-block filter.
+cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall, const RgbConfig& cfg,
+                   uint64_t seed, int threads) {
+  const int W = T.width(), H = T.height();
+  const double pix = pixel_angle(T);
+  const PipeSurface& surface = wall.surface();
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  thread_local cv::Mat albedo_tls, hit_tls;  // scratch, as in render_ir
+  cv::Mat& albedo = albedo_tls;
+  cv::Mat& hit = hit_tls;
+  albedo.create(H, W, CV_32FC3);
+  hit.create(H, W, CV_64F);
+
+  // The first hit of a ray; `guess` (the neighbour's hit, or NaN) lets a general wall be
+  // solved locally, checked by a few probes in front for occluders.
+  auto trace = [&](const V3& d, double guess) -> double {
+    const double s_lo = cylinder_exit(cam.o, d, wall.rmin());
+    if (!(s_lo < kMaxRangeMm)) return kNaN;
+    if (wall.cylinder()) return s_lo;
+    const double s_hi = std::min(cylinder_exit(cam.o, d, wall.rmax()), kMaxRangeMm);
+    const double step = std::max(1.0, 2 * s_lo * pix);
+    if (!std::isnan(guess)) {
+      const double s = wall.near_hit(cam.o, d, guess, step);
+      bool clear = true;
+      for (int k = 0; k < kRgbOcclusionProbes && clear; ++k)
+        clear = wall.f(cam.o, d, s_lo + (s - s_lo) * (k + 0.5) / kRgbOcclusionProbes) < 0;
+      if (clear) return s;
+    }
+    const double s = wall.first_hit(cam.o, d, s_lo, s_hi, step, kRgbMaxMarchSteps);
+    return std::isnan(s) ? s_hi : s;
+  };
+  auto colour_at = [&](const V3& p) {
+    const SurfaceSample smp = surface.sample(p.z() * 1e-3, clock_deg_of(p));
+    return cv::Vec3f(smp.rgb[0], smp.rgb[1], smp.rgb[2]);
+  };
+  auto irradiance = [&](const V3& d, double s, const V3& n) {
+    const double cos_inc = std::max(0.0, d.dot(n));
+    return cfg.light * cos_inc * (cfg.reference_range_mm / s) * (cfg.reference_range_mm / s);
+  };
+
+  // Pass 1: hit distance and wall colour at every pixel centre.
+  for_rows(threads, H, [&](int v) {
+    double prev = kNaN;
+    for (int u = 0; u < W; ++u) {
+      const V3 d = cam.R * to_v3(T.ray(u, v));
+      const double s = trace(d, prev);
+      prev = s;
+      hit.at<double>(v, u) = s;
+      albedo.at<cv::Vec3f>(v, u) = (s < kMaxRangeMm) ? colour_at(cam.o + s * d) : cv::Vec3f(0, 0, 0);
+    }
+  });
+
+  // Pass 2: normals from the neighbours' hits (a general wall) or the axis (a cylinder),
+  // shading, pixel integration on colour and depth edges, then noise and encoding.
+  cv::Mat out(H, W, CV_8UC3);
+  const std::vector<float>& gauss = normal_table();
+  const SrgbLut& lut = srgb_lut();
+  const uint64_t key = stream_key(seed, kStreamRgb);
+  for_rows(threads, H, [&](int v) {
+    for (int u = 0; u < W; ++u) {
+      const double sc = hit.at<double>(v, u);
+      cv::Vec3d lin(0, 0, 0);
+      if (sc < kMaxRangeMm) {
+        const V3 d = cam.R * to_v3(T.ray(u, v));
+        const V3 p = cam.o + sc * d;
+        auto point = [&](int uu, int vv, V3* q) {
+          if (uu < 0 || vv < 0 || uu >= W || vv >= H) return false;
+          const double s = hit.at<double>(vv, uu);
+          if (!(std::abs(s - sc) < 0.05 * sc)) return false;  // a depth edge: not the same surface
+          *q = cam.o + s * (cam.R * to_v3(T.ray(uu, vv)));
+          return true;
+        };
+        V3 n;
+        bool depth_edge = false;
+        if (wall.cylinder()) {
+          n = V3(p.x(), p.y(), 0).normalized();
+        } else {
+          V3 a, b;
+          V3 du, dv;
+          const bool l = point(u - 1, v, &a), r = point(u + 1, v, &b);
+          du = (l && r) ? V3(b - a) : r ? V3(b - p) : l ? V3(p - a) : V3::Zero();
+          const bool t = point(u, v - 1, &a), w = point(u, v + 1, &b);
+          dv = (t && w) ? V3(b - a) : w ? V3(b - p) : t ? V3(p - a) : V3::Zero();
+          depth_edge = !(l && r && t && w);
+          n = du.cross(dv);
+          if (n.squaredNorm() > 1e-20) {
+            n.normalize();
+            if (n.dot(V3(p.x(), p.y(), 0)) < 0) n = -n;  // outward, away from the axis
+          } else {
+            n = wall.normal(p);
+          }
+        }
+        bool edge = depth_edge;
+        const cv::Vec3f c = albedo.at<cv::Vec3f>(v, u);
+        const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+        for (const auto& k : nb) {
+          const int uu = u + k[0], vv = v + k[1];
+          if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+          const cv::Vec3f& q = albedo.at<cv::Vec3f>(vv, uu);
+          for (int ch = 0; ch < 3; ++ch) edge = edge || std::abs(q[ch] - c[ch]) > kRgbEdgeLinear;
+        }
+        if (!edge) {
+          const double e = irradiance(d, sc, n);
+          lin = cv::Vec3d(c[0] * e, c[1] * e, c[2] * e);
+        } else {
+          // Stripe and defect edges: the pixel's integral, so edges land to a fraction of a pixel.
+          for (int j = 0; j < kRgbSuper; ++j)
+            for (int i = 0; i < kRgbSuper; ++i) {
+              const double x = u + (i + 0.5) / kRgbSuper - 0.5, y = v + (j + 0.5) / kRgbSuper - 0.5;
+              const V3 dk = cam.R * interp_ray(T, x, y);
+              const double sk = wall.cylinder() ? cylinder_exit(cam.o, dk, wall.rmin()) : trace(dk, sc);
+              if (!(sk < kMaxRangeMm)) continue;
+              const V3 pk = cam.o + sk * dk;
+              const cv::Vec3f ck = colour_at(pk);
+              const double e = irradiance(dk, sk, n);
+              lin += cv::Vec3d(ck[0] * e, ck[1] * e, ck[2] * e);
+            }
+          lin *= 1.0 / (kRgbSuper * kRgbSuper);
+        }
+      }
+      // Noise in output units (after the camera's gamma), one 16-bit quantile per channel.
+      const uint64_t h = pixel_hash(key, size_t(v) * W + u);
+      cv::Vec3b& px = out.at<cv::Vec3b>(v, u);
+      for (int ch = 0; ch < 3; ++ch) {
+        const double enc = lut(lin[ch]) + cfg.noise * gauss[(h >> (16 * ch)) & 0xFFFF];
+        px[2 - ch] = uint8_t(std::clamp(enc * 255.0, 0.0, 255.0) + 0.5);  // BGR, rounded
+      }
+    }
+  });
+  return out;
 }
 
 }  // namespace
@@ -569,82 +801,7 @@ FrameImages Renderer::render(const PipeSurface& surface, const RobotPose& pose, 
   FrameImages out;
   out.left = render_ir({&left_, camL, kStreamLeft}, wall, sheet, speckle, laser_, noise_seed, threads);
   out.right = render_ir({&right_, camR, kStreamRight}, wall, sheet, speckle, laser_, noise_seed, threads);
-
-  // ---- RGB: the wall under the robot's light (a point source at the RGB camera), no laser.
-  const RayTable& T = colour_;
-  const int W = T.width(), H = T.height();
-  const CamPlacement& cam = camC;
-  const double pix_angle = std::abs(double(T.ray(W / 2 + 1, H / 2)[0]) - double(T.ray(W / 2, H / 2)[0]));
-  cv::Mat lin(H, W, CV_32FC3), hit(H, W, CV_64F);
-  // Linear radiance of the wall along one ray; `s_guess` > 0 asks for a local root search.
-  auto shade = [&](const V3& d, double s_guess, double* s_out) -> cv::Vec3f {
-    const double s_lo = cylinder_exit(cam.o, d, wall.rmin());
-    if (!(s_lo < kMaxRangeMm)) {
-      *s_out = std::numeric_limits<double>::quiet_NaN();
-      return cv::Vec3f(0, 0, 0);
-    }
-    const double step = std::max(1.0, 2 * s_lo * pix_angle);
-    double s;
-    if (s_guess > 0) {
-      s = wall.near_hit(cam.o, d, s_guess, step);
-    } else {
-      const double s_hi = cylinder_exit(cam.o, d, wall.rmax());
-      s = wall.first_hit(cam.o, d, s_lo, s_hi, step, kRgbMaxMarchSteps);
-      if (std::isnan(s)) s = s_hi;
-    }
-    *s_out = s;
-    if (!(s < kMaxRangeMm)) return cv::Vec3f(0, 0, 0);
-    const V3 p = cam.o + s * d;
-    const SurfaceSample smp = surface.sample(p.z() * 1e-3, clock_deg_of(p));
-    const double cos_inc = std::max(0.0, d.dot(wall.normal(p)));
-    const double e = rgb_.light * cos_inc * (rgb_.reference_range_mm / s) * (rgb_.reference_range_mm / s);
-    return cv::Vec3f(float(smp.rgb[0] * e), float(smp.rgb[1] * e), float(smp.rgb[2] * e));
-  };
-  for_rows(threads, H, [&](int v) {
-    for (int u = 0; u < W; ++u) {
-      const V3 d = cam.R * to_v3(T.ray(u, v));
-      double s;
-      lin.at<cv::Vec3f>(v, u) = shade(d, -1, &s);
-      hit.at<double>(v, u) = s;
-    }
-  });
-  out.rgb.create(H, W, CV_8UC3);
-  const std::vector<float>& gauss = normal_table();
-  for_rows(threads, H, [&](int v) {
-    for (int u = 0; u < W; ++u) {
-      cv::Vec3f c = lin.at<cv::Vec3f>(v, u);
-      // Edge pixels (colour stripes, defect outlines) are integrated over the pixel.
-      bool edge = false;
-      const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-      for (const auto& k : nb) {
-        const int uu = u + k[0], vv = v + k[1];
-        if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-        const cv::Vec3f& q = lin.at<cv::Vec3f>(vv, uu);
-        for (int ch = 0; ch < 3; ++ch) edge = edge || std::abs(q[ch] - c[ch]) > kRgbEdgeLinear;
-      }
-      const double sc = hit.at<double>(v, u);
-      if (edge && !std::isnan(sc)) {
-        cv::Vec3d acc(0, 0, 0);
-        for (int j = 0; j < kRgbSuper; ++j)
-          for (int i = 0; i < kRgbSuper; ++i) {
-            const double x = u + (i + 0.5) / kRgbSuper - 0.5, y = v + (j + 0.5) / kRgbSuper - 0.5;
-            double s;
-            const cv::Vec3f q = shade(cam.R * interp_ray(T, x, y), sc, &s);
-            acc += cv::Vec3d(q[0], q[1], q[2]);
-          }
-        acc *= 1.0 / (kRgbSuper * kRgbSuper);
-        c = cv::Vec3f(float(acc[0]), float(acc[1]), float(acc[2]));
-      }
-      // Noise in output units (after the camera's gamma), one 16-bit quantile per channel.
-      const uint64_t h = hash3(noise_seed, kStreamRgb, size_t(v) * W + u);
-      cv::Vec3b& o = out.rgb.at<cv::Vec3b>(v, u);
-      for (int ch = 0; ch < 3; ++ch) {
-        const double z = gauss[(h >> (16 * ch)) & 0xFFFF];
-        const double enc = srgb_encode(c[ch]) + rgb_.noise * z;
-        o[2 - ch] = uint8_t(std::clamp(std::round(enc * 255.0), 0.0, 255.0));  // BGR
-      }
-    }
-  });
+  out.rgb = render_rgb(colour_, camC, wall, rgb_, noise_seed, threads);
   return out;
 }
 
