@@ -203,8 +203,11 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
     for (const char* d : {"left", "right", "rgb"})
       if (d != std::string("rgb") || scene.cameras.rgb) fs::create_directories(P + "frames/" + d);
 
-    int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    threads = int(std::min<long>(threads, std::max<long>(1, n_frames)));
+    // Frames are rendered in parallel (each worker renders and writes whole frames), and each
+    // render uses what is left of the threads: the bytes do not depend on either split.
+    const int want = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    const int threads = int(std::min<long>(want, std::max<long>(1, n_frames)));
+    renderer.set_threads(std::max(1, want / threads));
     log::Progress progress("render", size_t(n_frames));
     std::atomic<long> next{0};
     std::atomic<bool> failed{false};
@@ -304,12 +307,13 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
   {
     io::CsvWriter w(P + "truth/defects.csv", {"id", "type", "profile", "chainage_m", "clock_deg", "length_mm",
                                               "width_mm", "height_mm", "radial_deviation_mm", "waves", "painted",
-                                              "ir_reflectance"});
+                                              "ir_reflectance", "on_liner", "present"});
     for (size_t i = 0; i < scene.defects.size(); ++i) {
       const Defect& d = scene.defects[i];
       w.row({std::to_string(i + 1), defect_type_name(d.type), profile_name(d.profile), fd(d.chainage_m),
              fd(d.clock_deg), fd(d.length_mm), fx(d.width_mm, 3), fd(d.height_mm), fd(d.radial_deviation_mm()),
-             std::to_string(d.waves), d.painted ? "1" : "0", d.painted ? fd(d.ir_reflectance) : ""});
+             std::to_string(d.waves), d.painted ? "1" : "0", d.painted ? fd(d.ir_reflectance) : "",
+             d.on_liner ? "1" : "0", !d.on_liner || scene.lined() ? "1" : "0"});
     }
     w.commit();
   }

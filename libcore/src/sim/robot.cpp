@@ -84,6 +84,15 @@ class Plan {
         }
       }
       if (finish_seg) {
+        // Arrive at the next segment's speed: the braking curve ends there, and the step's
+        // residual (at most a * dt) must not carry the robot past a stop.
+        if (limit >= 0) {
+          double v_next = 0;
+          const SpeedSegment& s = spec_.segments[seg_];
+          if (seg_ + 1 < spec_.segments.size() && spec_.segments[seg_ + 1].speed_mps * s.speed_mps > 0)
+            v_next = std::abs(spec_.segments[seg_ + 1].speed_mps);
+          v_ = std::copysign(std::min(std::abs(v_), v_next), v_);
+        }
         progress_ = 0;
         if (++seg_ >= spec_.segments.size()) {
           phase_ = Phase::IdleEnd;
@@ -154,7 +163,7 @@ Trajectory::Trajectory(const RobotSpec& spec, uint64_t run_seed) : spec_(spec), 
       enc += ds / (r_factor * (1.0 - slip));
     }
     if (i % store_every == 0)
-      samples_.push_back({double(samples_.size()) * dt_, s, plan.speed(), path, enc, slip, float(cmd)});
+      samples_.push_back({double(samples_.size()) * dt_, s, plan.speed(), path, enc, slip, cmd});
   }
   duration_s_ = double(samples_.size() - 1) * dt_;
   Sample pad = samples_.back();  // so that at() can always interpolate

@@ -351,7 +351,7 @@ void read_defects(const Map& root, Scene& s) {
   const double circumference = M_PI * s.pipe.nominal_diameter_mm;
   const double radius = s.pipe.nominal_diameter_mm / 2;
   for (const Map& m : root.list("defects", {"type", "profile", "chainage_m", "clock_deg", "length_mm", "width_mm",
-                                            "height_mm", "waves", "edge_mm", "rgb", "ir_reflectance"})) {
+                                            "height_mm", "waves", "edge_mm", "rgb", "ir_reflectance", "on_liner"})) {
     Defect d;
     d.type = parse_type(m, "type");
     const bool joint = d.type == DefectType::Joint;
@@ -380,6 +380,7 @@ void read_defects(const Map& root, Scene& s) {
     d.edge_mm = m.number("edge_mm", d.edge_mm);
     const double half = std::min(d.length_mm / d.waves, joint ? 1e9 : d.width_mm) / 2;
     m.range("edge_mm", d.edge_mm, 0, half, "mm");
+    d.on_liner = m.boolean("on_liner", false);
     if (m.has("rgb") || m.has("ir_reflectance")) {
       d.painted = true;
       d.rgb = m.rgb("rgb", s.colour.base_rgb);

@@ -11,6 +11,7 @@ namespace pipescan::sim {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
+constexpr int kEllipseLutPerDeg = 100;  // 0.01 deg: linear interpolation error < 1e-7 mm
 
 // Clock-angle difference a - b wrapped into [-180, 180).
 inline double wrap_deg(double d) {
@@ -21,9 +22,19 @@ inline double wrap_deg(double d) {
 
 inline double quintic(double t) { return t * t * t * (t * (t * 6 - 15) + 10); }
 
-inline float lattice(uint64_t seed, int64_t i, int64_t j) {
-  uint64_t h = mix64(seed ^ (uint64_t(i) * 0x9E3779B97F4A7C15ull) ^ (uint64_t(j) * 0xC2B2AE3D27D4EB4Full));
-  return float(double(h >> 40) * (2.0 / 16777216.0) - 1.0);
+constexpr uint32_t kTableBits = 14, kTableMask = (1u << kTableBits) - 1;
+
+inline uint32_t cell_hash(uint32_t i, uint32_t j) {
+  uint32_t h = i * 0x8da6b343u + j * 0xd8163841u;
+  h ^= h >> 15;
+  h *= 0x2c1b3c6du;
+  h ^= h >> 12;
+  return h;
+}
+
+inline int64_t fast_floor(double x) {
+  const int64_t i = int64_t(x);
+  return (x < double(i)) ? i - 1 : i;
 }
 
 // Profile shapes on t in [-1, 1] (0 at the centre), with half-extent `half_mm` and edge ramp `edge_mm`.
@@ -57,21 +68,32 @@ double field_rms(F&& f) {
 }  // namespace
 
 WallNoise::WallNoise(uint64_t seed, double cell_mm, double radius_mm)
-    : seed_(seed),
-      cells_around_(std::max(3, int(std::lround(2 * M_PI * radius_mm / cell_mm)))),
-      inv_cell_mm_(1.0 / cell_mm) {}
+    : cells_around_(std::max(3, int(std::lround(2 * M_PI * radius_mm / cell_mm)))),
+      cells_per_deg_(cells_around_ / 360.0),
+      inv_cell_m_(1000.0 / cell_mm) {
+  table_.resize(size_t(1) << kTableBits);
+  uint64_t x = seed;
+  for (float& v : table_) {
+    x = mix64(x + 0x9E3779B97F4A7C15ull);
+    v = float(double(x >> 40) * (2.0 / 16777216.0) - 1.0);
+  }
+}
 
 float WallNoise::operator()(double chainage_m, double clock_deg) const {
-  const double u = clock_deg / 360.0 * cells_around_;
-  const double v = chainage_m * 1000.0 * inv_cell_mm_;
-  const double fu = std::floor(u), fv = std::floor(v);
-  const double tu = quintic(u - fu), tv = quintic(v - fv);
-  int64_t i0 = int64_t(fu) % cells_around_;
-  if (i0 < 0) i0 += cells_around_;
-  const int64_t i1 = (i0 + 1) % cells_around_;
-  const int64_t j0 = int64_t(fv), j1 = j0 + 1;
-  const double a = lattice(seed_, i0, j0), b = lattice(seed_, i1, j0);
-  const double c = lattice(seed_, i0, j1), d = lattice(seed_, i1, j1);
+  const double u = clock_deg * cells_per_deg_;
+  const double v = chainage_m * inv_cell_m_;
+  const int64_t fu = fast_floor(u), fv = fast_floor(v);
+  const double tu = quintic(u - double(fu)), tv = quintic(v - double(fv));
+  int64_t i0 = fu;
+  if (i0 < 0 || i0 >= cells_around_) {
+    i0 %= cells_around_;
+    if (i0 < 0) i0 += cells_around_;
+  }
+  const int64_t i1 = i0 + 1 == cells_around_ ? 0 : i0 + 1;
+  const uint32_t j0 = uint32_t(fv), j1 = j0 + 1;
+  const float* t = table_.data();
+  const double a = t[cell_hash(uint32_t(i0), j0) & kTableMask], b = t[cell_hash(uint32_t(i1), j0) & kTableMask];
+  const double c = t[cell_hash(uint32_t(i0), j1) & kTableMask], d = t[cell_hash(uint32_t(i1), j1) & kTableMask];
   const double ab = a + (b - a) * tu, cd = c + (d - c) * tu;
   return float(ab + (cd - ab) * tv);
 }
@@ -84,10 +106,20 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
   b_ = (p.minor_mm > 0 ? p.minor_mm : p.nominal_diameter_mm) / 2;
   axis_deg_ = p.ovality_axis_deg;
   round_ = a_ == b_;
-  defects_ = scene.defects;
+  if (!round_) {
+    ellipse_lut_.resize(360 * kEllipseLutPerDeg + 2);
+    for (size_t i = 0; i < ellipse_lut_.size(); ++i) {
+      const double phi = (double(i) / kEllipseLutPerDeg - axis_deg_) * kDeg;
+      const double c = std::cos(phi), s = std::sin(phi);
+      ellipse_lut_[i] = a_ * b_ / std::sqrt(b_ * b_ * c * c + a_ * a_ * s * s);
+    }
+  }
+  for (const Defect& d : scene.defects)
+    if (!d.on_liner || lined_) defects_.push_back(d);  // liner wrinkles and folds need a liner
 
   // Bins along the chainage, covering the pipe plus a margin for items reaching past its ends.
   bin_m_ = 0.05;
+  inv_bin_m_ = 1.0 / bin_m_;
   bin0_m_ = p.chainage0_m - 1.0;
   nbins_ = std::max(1, int(std::ceil((p.length_m + 2.0) / bin_m_)));
   defect_bins_.assign(size_t(nbins_), {});
@@ -123,14 +155,11 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
   const uint64_t g = p.geometry_seed;
   const double rl = p.roughness_length_mm;
   rough1_ = WallNoise(derive_seed(g, "roughness", 1), rl, nominal_r_);
-  rough2_ = WallNoise(derive_seed(g, "roughness", 2), rl / 2.7, nominal_r_);
   const double tl = scene.colour.texture_length_mm;
   colour1_ = WallNoise(derive_seed(g, lined_ ? "liner-colour" : "colour", 1), tl, nominal_r_);
   colour2_ = WallNoise(derive_seed(g, lined_ ? "liner-colour" : "colour", 2), tl / 3.1, nominal_r_);
   ir_noise_ = WallNoise(derive_seed(g, "ir", 1), tl * 1.7, nominal_r_);
-  const double rough_rms = field_rms([&](double c, double k) {
-    return rough1_(c, k) + 0.5 * rough2_(c, k);
-  });
+  const double rough_rms = field_rms([&](double c, double k) { return rough1_(c, k); });
   rough_scale_ = rough_rms > 0 ? p.roughness_mm / rough_rms : 0;
   const double colour_rms = field_rms([&](double c, double k) { return colour1_(c, k) + 0.5 * colour2_(c, k); });
   colour_scale_ = colour_rms > 0 ? 1.0 / colour_rms : 0;
@@ -160,7 +189,7 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
     max_protrude = std::max(max_protrude, pr);
     max_recess = std::max(max_recess, re);
   }
-  const double rough_bound = rough_scale_ * 1.5;
+  const double rough_bound = rough_scale_;
   const double liner_max = lined_ ? liner_mean_ + liner_scale_ : 0;
   min_r_ = std::min(a_, b_) - max_protrude - rough_bound - liner_max;
   max_r_ = std::max(a_, b_) + max_recess + rough_bound;
@@ -175,7 +204,7 @@ void ScenePipeSurface::add_to_bins(std::vector<std::vector<int>>& bins, const It
 }
 
 const std::vector<int>& ScenePipeSurface::bin(const std::vector<std::vector<int>>& bins, double chainage_m) const {
-  const double f = (chainage_m - bin0_m_) / bin_m_;
+  const double f = (chainage_m - bin0_m_) * inv_bin_m_;
   if (!(f >= 0) || f >= nbins_) return empty_;
   return bins[size_t(f)];
 }
@@ -197,14 +226,20 @@ bool ScenePipeSurface::inside(const Item& it, double chainage_m, double clock_de
 
 double ScenePipeSurface::ellipse_radius_mm(double clock_deg) const {
   if (round_) return a_;
-  const double phi = (clock_deg - axis_deg_) * kDeg;
-  const double c = std::cos(phi), s = std::sin(phi);
-  return a_ * b_ / std::sqrt(b_ * b_ * c * c + a_ * a_ * s * s);
+  double x = clock_deg * kEllipseLutPerDeg;
+  if (!(x >= 0 && x < 360.0 * kEllipseLutPerDeg)) {
+    x = std::fmod(x, 360.0 * kEllipseLutPerDeg);
+    if (x < 0) x += 360.0 * kEllipseLutPerDeg;
+    if (!(x >= 0 && x < 360.0 * kEllipseLutPerDeg)) x = 0;  // NaN
+  }
+  const size_t i = size_t(x);
+  const double f = x - double(i);
+  return ellipse_lut_[i] + (ellipse_lut_[i + 1] - ellipse_lut_[i]) * f;
 }
 
 double ScenePipeSurface::roughness_mm(double chainage_m, double clock_deg) const {
   if (rough_scale_ == 0) return 0;
-  return rough_scale_ * (rough1_(chainage_m, clock_deg) + 0.5 * rough2_(chainage_m, clock_deg));
+  return rough_scale_ * rough1_(chainage_m, clock_deg);
 }
 
 double ScenePipeSurface::defects_mm(double chainage_m, double clock_deg) const {
@@ -274,14 +309,13 @@ SurfaceSample ScenePipeSurface::sample(double chainage_m, double clock_deg) cons
     ir = patches_[size_t(i)].ir_reflectance;
     gain = 1 + 0.5 * texture_ * n;  // paint and tape are smoother than the bare wall
   }
-  if (!lined_) {
-    for (int i : bin(defect_bins_, chainage_m)) {
-      const Defect& d = defects_[size_t(i)];
-      if (!d.painted || !inside(defect_items_[size_t(i)], chainage_m, clock_deg, x, y)) continue;
-      rgb = d.rgb;
-      ir = d.ir_reflectance;
-      gain = 1 + 0.5 * texture_ * n;
-    }
+  for (int i : bin(defect_bins_, chainage_m)) {
+    const Defect& d = defects_[size_t(i)];
+    if (!d.painted || (lined_ && !d.on_liner)) continue;  // a host defect's paint is under the liner
+    if (!inside(defect_items_[size_t(i)], chainage_m, clock_deg, x, y)) continue;
+    rgb = d.rgb;
+    ir = d.ir_reflectance;
+    gain = 1 + 0.5 * texture_ * n;
   }
   for (int c = 0; c < 3; ++c) s.rgb[c] = float(std::clamp(rgb[size_t(c)] * gain, 0.0, 1.0));
   s.ir_reflectance = float(std::clamp(ir * (1 + ir_texture_ * m), 0.0, 1.0));

@@ -49,8 +49,7 @@ class Trajectory {
 
  private:
   struct Sample {
-    double t, s, v, path, enc, slip;
-    float cmd;
+    double t, s, v, path, enc, slip, cmd;
   };
   Sample at(double t_s) const;
   double wobble(const Wobble& w, int k, double path_m) const;

@@ -27,7 +27,7 @@ const char* profile_name(Profile p);
 // the nominal radius) centred on (chainage_m, clock_deg); within it the wall moves radially by
 // height_mm times the profile shape. Bumps, wrinkles, folds and plates protrude into the bore
 // (radius smaller); dimples and joints recess (radius larger). A joint is a full-circumference
-// groove (no clock_deg, no width_mm).
+// groove (no clock_deg, no width_mm). Defects of the host pipe show through a liner.
 struct Defect {
   DefectType type = DefectType::Bump;
   Profile profile = Profile::Cosine;
@@ -35,6 +35,7 @@ struct Defect {
   double length_mm = 50, width_mm = 50, height_mm = 5;
   int waves = 1;         // wrinkle: parallel ridges across the footprint (along the axis)
   double edge_mm = 1.0;  // flat/triangle: width of the linear ramp at the footprint's edges
+  bool on_liner = false; // a defect of the liner itself (wrinkle, fold): only there when lined
   bool painted = false;  // true: rgb/ir_reflectance below replace the wall's on the footprint
   Rgb rgb{0, 0, 0};
   double ir_reflectance = 1;

@@ -13,7 +13,9 @@
 namespace pipescan::sim {
 
 // Smooth value noise on a lattice that wraps around the circumference: deterministic from
-// the seed, about zero mean, values in [-1, 1].
+// the seed, about zero mean, values in [-1, 1]. Lattice values come from a seeded table of
+// 2^14 uniform values indexed by a cheap integer hash of the cell (not periodic along the
+// pipe), interpolated with the quintic fade: ~5 ns a call.
 class WallNoise {
  public:
   WallNoise() = default;
@@ -22,9 +24,9 @@ class WallNoise {
   float operator()(double chainage_m, double clock_deg) const;
 
  private:
-  uint64_t seed_ = 0;
+  std::vector<float> table_;
   int cells_around_ = 3;
-  double inv_cell_mm_ = 1;
+  double cells_per_deg_ = 1, inv_cell_m_ = 1;
 };
 
 class ScenePipeSurface : public PipeSurface {
@@ -55,16 +57,17 @@ class ScenePipeSurface : public PipeSurface {
   bool lined_ = false;
   double nominal_r_ = 0, a_ = 0, b_ = 0, axis_deg_ = 0;
   bool round_ = true;
+  std::vector<double> ellipse_lut_;  // r(theta) every 1/kEllipseLutPerDeg deg, linear in between
   std::vector<Defect> defects_;
   std::vector<Item> defect_items_, patch_items_, spot_items_;
   std::vector<Patch> patches_;  // only those visible at this stage
   std::vector<ThinSpot> spots_;
-  double bin0_m_ = 0, bin_m_ = 0.05;
+  double bin0_m_ = 0, bin_m_ = 0.05, inv_bin_m_ = 20;
   int nbins_ = 1;
   std::vector<std::vector<int>> defect_bins_, patch_bins_, spot_bins_;
   std::vector<int> empty_;
 
-  WallNoise rough1_, rough2_, colour1_, colour2_, ir_noise_, liner_noise_;
+  WallNoise rough1_, colour1_, colour2_, ir_noise_, liner_noise_;
   double rough_scale_ = 0, colour_scale_ = 0, liner_scale_ = 0;
   Rgb base_rgb_{};
   double texture_ = 0, ir_ = 1, ir_texture_ = 0;
