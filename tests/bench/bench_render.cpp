@@ -20,6 +20,7 @@ class LabWall : public PipeSurface {
     const double t = th * kPi / 180, z = z_m * 1000;
     double r = 222.5 + 1.5 * std::cos(2 * t);  // 3 mm ovality
     auto cap = [&](double z0, double th0, double h, double a) {
+      if (std::abs(z - z0) >= a) return 0.0;  // the cheap rejection a real scene would do
       const double dx = std::remainder(th - th0, 360.0) * kPi / 180 * 222.5, dz = z - z0;
       const double q = std::hypot(dx, dz) / a;
       return q >= 1 ? 0.0 : h * 0.5 * (1 + std::cos(kPi * q));
@@ -60,8 +61,6 @@ void run(benchmark::State& state, const PipeSurface& wall) {
     benchmark::DoNotOptimize(f.left.data);
   }
   state.SetItemsProcessed(state.iterations());  // frames
-  state.counters["ms_per_frame"] =
-      benchmark::Counter(double(state.iterations()) * 1e3, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 void BM_RenderFrame_Cylinder445(benchmark::State& state) { run(state, CylinderSurface(222.5, 0.5f, 0.6f)); }

@@ -28,14 +28,15 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // Rendering constants (documented in docs/rendering.md).
 constexpr double kSheetHalfWidthSigmas = 6.0;  // exp(-18): the sheet's tail is below 1e-7 of its peak
 constexpr int kIrSuper = 3;                    // 3x3 sub-rays per laser pixel: the pixel integral
-constexpr int kRgbSuper = 3;                   // 3x3 sub-rays on colour edges only
+constexpr int kRgbSuper = 2;                   // 2x2 sub-rays on colour edges only: 1/4 px
 constexpr double kRgbEdgeLinear = 0.02;        // neighbour difference that marks an edge pixel
 constexpr double kSpeckleCellMm = 0.5;         // speckle grain on the wall, ~ one pixel footprint
 constexpr double kMaxRangeMm = 20000;          // beyond 20 m the robot's light is < 0.1 grey level
-constexpr double kRootTolMm = 1e-7;
+constexpr double kIrRootTolMm = 1e-7;          // laser geometry: exact to far below a pixel
+constexpr double kRgbRootTolMm = 1e-3;         // colour: 1 um is ample
 constexpr int kMaxMarchSteps = 64;
 constexpr int kRgbMaxMarchSteps = 24;
-constexpr int kRgbOcclusionProbes = 4;         // checks in front of a hit found from the neighbour's
+constexpr int kRgbOcclusionProbes = 3;         // checks in front of a hit found from the neighbour's
 
 // Counter-based randomness: a value depends only on (seed, stream, index).
 inline uint64_t splitmix64(uint64_t x) {
@@ -152,8 +153,8 @@ inline V3 to_v3(const cv::Vec3f& r) { return V3(r[0], r[1], r[2]); }
 // falsi, so defect shapes are those of radius_mm() itself.
 class Wall {
  public:
-  explicit Wall(const PipeSurface& s)
-      : s_(s), rmin_(s.min_radius_mm()), rmax_(s.max_radius_mm()), cylinder_(rmax_ - rmin_ < 1e-9) {}
+  Wall(const PipeSurface& s, double tol_mm)
+      : s_(s), rmin_(s.min_radius_mm()), rmax_(s.max_radius_mm()), cylinder_(rmax_ - rmin_ < 1e-9), tol_(tol_mm) {}
   double rmin() const { return rmin_; }
   double rmax() const { return rmax_; }
   bool cylinder() const { return cylinder_; }
@@ -176,7 +177,7 @@ class Wall {
       const double f1 = f(o, d, s1);
       if (f1 >= 0) return refine(o, d, sa, fa, s1, f1);
       // A wall sitting exactly on the outer bound gives f = -1e-13 there: still a hit.
-      if (f1 > -kRootTolMm) return s1;
+      if (f1 > -tol_) return s1;
       sa = s1;
       fa = f1;
     }
@@ -223,7 +224,7 @@ class Wall {
         const double s1 = std::min(s0 + step, s_hi);
         const double f1 = f(o, d, s1);
         if (f1 >= 0) return refine(o, d, s0, f0, s1, f1);
-        if (f1 > -kRootTolMm || s1 >= s_hi) return s1;  // on the outer bound: see march
+        if (f1 > -tol_ || s1 >= s_hi) return s1;  // on the outer bound: see march
         s0 = s1;
         f0 = f1;
       }
@@ -262,7 +263,7 @@ class Wall {
     for (int it = 0; it < 60; ++it) {
       const double s = (fb - fa) != 0 ? sb - fb * (sb - sa) / (fb - fa) : 0.5 * (sa + sb);
       const double fs = f(o, d, s);
-      if (std::abs(fs) < kRootTolMm || sb - sa < kRootTolMm) return s;
+      if (std::abs(fs) < tol_ || sb - sa < tol_) return s;
       if (fs < 0) {
         sa = s;
         fa = fs;
@@ -281,6 +282,7 @@ class Wall {
   const PipeSurface& s_;
   double rmin_, rmax_;
   bool cylinder_;
+  double tol_;  // root tolerance, mm
 };
 
 // The laser sheet in the pipe frame: unit normal (the robot axis) and its centre point,
@@ -528,11 +530,12 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
     uint8_t* row = band.ptr<uint8_t>(v);
     for (int u = 0; u < W; ++u) {
       const V3 d = R * to_v3(T.ray(u, v));
-      const double s_lo = cylinder_exit(o, d, wall.rmin()), s_hi = cylinder_exit(o, d, wall.rmax());
+      const double s_lo = cylinder_exit(o, d, wall.rmin());
       if (!(s_lo < kMaxRangeMm)) {
         row[u] = 0;
         continue;
       }
+      const double s_hi = wall.cylinder() ? s_lo : cylinder_exit(o, d, wall.rmax());
       const double dn = d.dot(sheet.n);
       const double a = dist0 + s_lo * dn, b = dist0 + std::min(s_hi, kMaxRangeMm) * dn;
       row[u] = (std::max(a, b) >= -sheet.half_width && std::min(a, b) <= sheet.half_width) ? 1 : 0;
@@ -571,7 +574,9 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
       return 0;
     }
     if (s_near > s_far) return 0;
-    const double fine = std::max(0.5, s_lo * pix);
+    // March steps: about a pixel footprint (>= 1 mm) in the slab, 4x that in front of it;
+    // each found crossing is then refined exactly.
+    const double fine = std::max(1.0, s_lo * pix);
     const double sc = wall.hit_in(o, d, s_lo, s_near, s_far, 4 * fine, fine);
     if (std::isnan(sc)) return 0;
     const V3 pc = o + sc * d;
@@ -693,12 +698,20 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
       const double s = trace(d, prev);
       prev = s;
       hit.at<double>(v, u) = s;
-      albedo.at<cv::Vec3f>(v, u) = (s < kMaxRangeMm) ? colour_at(cam.o + s * d) : cv::Vec3f(0, 0, 0);
+      cv::Vec3f c(0, 0, 0);
+      if (s < kMaxRangeMm) {
+        const V3 p = cam.o + s * d;
+        c = colour_at(p);
+        // A cylinder's normal is known here: store the shaded colour (see pass 2).
+        if (wall.cylinder()) c *= float(irradiance(d, s, V3(p.x(), p.y(), 0).normalized()));
+      }
+      albedo.at<cv::Vec3f>(v, u) = c;
     }
   });
 
-  // Pass 2: normals from the neighbours' hits (a general wall) or the axis (a cylinder),
-  // shading, pixel integration on colour and depth edges, then noise and encoding.
+  // Pass 2: normals from the neighbours' hits (a general wall; a cylinder was shaded in
+  // pass 1, and its edge test then sees shaded colours, whose gradient is far below the
+  // threshold), shading, pixel integration on colour and depth edges, then noise and encoding.
   cv::Mat out(H, W, CV_8UC3);
   const std::vector<float>& gauss = normal_table();
   const SrgbLut& lut = srgb_lut();
@@ -717,10 +730,10 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
           *q = cam.o + s * (cam.R * to_v3(T.ray(uu, vv)));
           return true;
         };
-        V3 n;
+        V3 n(p.x(), p.y(), 0);
         bool depth_edge = false;
         if (wall.cylinder()) {
-          n = V3(p.x(), p.y(), 0).normalized();
+          n.normalize();
         } else {
           V3 a, b;
           V3 du, dv;
@@ -747,7 +760,7 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
           for (int ch = 0; ch < 3; ++ch) edge = edge || std::abs(q[ch] - c[ch]) > kRgbEdgeLinear;
         }
         if (!edge) {
-          const double e = irradiance(d, sc, n);
+          const double e = wall.cylinder() ? 1.0 : irradiance(d, sc, n);  // a cylinder's is in pass 1
           lin = cv::Vec3d(c[0] * e, c[1] * e, c[2] * e);
         } else {
           // Stripe and defect edges: the pixel's integral, so edges land to a fraction of a pixel.
@@ -755,7 +768,8 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
             for (int i = 0; i < kRgbSuper; ++i) {
               const double x = u + (i + 0.5) / kRgbSuper - 0.5, y = v + (j + 0.5) / kRgbSuper - 0.5;
               const V3 dk = cam.R * interp_ray(T, x, y);
-              const double sk = wall.cylinder() ? cylinder_exit(cam.o, dk, wall.rmin()) : trace(dk, sc);
+              // Sub-rays stay within the pixel: the local solve, no occluder probes.
+              const double sk = wall.near_hit(cam.o, dk, sc, std::max(1.0, 2 * sc * pix));
               if (!(sk < kMaxRangeMm)) continue;
               const V3 pk = cam.o + sk * dk;
               const cv::Vec3f ck = colour_at(pk);
@@ -780,7 +794,7 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
 }  // namespace
 
 FrameImages Renderer::render(const PipeSurface& surface, const RobotPose& pose, uint64_t noise_seed) const {
-  const Wall wall(surface);
+  const Wall wall(surface, kIrRootTolMm), wall_rgb(surface, kRgbRootTolMm);
   if (!(wall.rmin() > 0) || !(wall.rmax() >= wall.rmin())) throw Error("render: bad surface radius bounds");
   const Eigen::Isometry3d pipe_left = pipe_from_camera(pose);
   const CamPlacement camL{pipe_left.translation(), pipe_left.linear()};
@@ -801,7 +815,7 @@ FrameImages Renderer::render(const PipeSurface& surface, const RobotPose& pose, 
   FrameImages out;
   out.left = render_ir({&left_, camL, kStreamLeft}, wall, sheet, speckle, laser_, noise_seed, threads);
   out.right = render_ir({&right_, camR, kStreamRight}, wall, sheet, speckle, laser_, noise_seed, threads);
-  out.rgb = render_rgb(colour_, camC, wall, rgb_, noise_seed, threads);
+  out.rgb = render_rgb(colour_, camC, wall_rgb, rgb_, noise_seed, threads);
   return out;
 }
 
