@@ -36,6 +36,11 @@ constexpr double kCoaxVelocityFactor = 0.66;  // RG-58 class cable between reade
 constexpr double kTagThresholdSigmaDb = 1.0;  // scatter of the chip's power-up threshold read to read
 constexpr double kApertureM = 0.05;           // near-field smoothing length of antenna and inlay
 constexpr double kSubmergedLossDb = 30;       // one way, a label under a few cm of water
+// Reader simulation: a tag is considered only where it comes within kReachMarginDb of being
+// readable (probed every kReachStepM up to kMaxReachM); beyond, its read probability is < 1e-9.
+constexpr double kReachMarginDb = 12;
+constexpr double kReachStepM = 0.1;
+constexpr double kMaxReachM = 30;
 // Run-to-run perturbation at run_to_run_db = 2 (the thesis's +-2 dB); all scale with it.
 // Calibrated (with roll_std_deg, the largest share) so that the per-point differences between
 // two runs have a std of ~1.2 dB and ~80% of them fall within +-2 dB (docs/rfid-model.md).
@@ -272,8 +277,8 @@ struct RfidModel::Impl {
   RfidConfig cfg;
   double a_inner_m = 0, a_metal_m = 0;
   std::vector<Mode> modes;
+  int n_max = 0;  // highest azimuthal order among the modes
   std::vector<double> channels_khz;
-  double rs_ohm_at_915 = 0;  // not used directly; conductor loss is computed per carrier
   double q_pattern = 1;      // element-pattern exponent from the antenna's directivity
   double back_level = 0.1;   // element-pattern floor (front-to-back ratio)
 
@@ -455,6 +460,8 @@ RfidModel::RfidModel(const RfidConfig& cfg) {
   double f_max = *std::max_element(im->channels_khz.begin(), im->channels_khz.end());
   double k_max = kTwoPi * f_max * 1e3 / kC_mps;
   im->modes = find_modes(im->a_metal_m, cfg.evanescent_kc_factor * k_max, cfg.lining_thickness_mm * 1e-3, cfg.lining_eps_r);
+  for (const Mode& md : im->modes) im->n_max = std::max(im->n_max, md.n);
+  if (im->n_max >= 64) throw DataError("rfid configuration: pipe too large for the mode model (azimuthal order >= 64)");
   for (Mode& md : im->modes)
     water_integrals(md, im->a_inner_m, cfg.water_depth_mm * 1e-3, std::hypot(cfg.water_eps_r, cfg.water_loss_eps));
   // Element pattern ((1+cos)/2)^q has directivity 2q+1: match the panel's gain.
@@ -627,16 +634,23 @@ SignalSample RfidModel::sample(const Tag& tag, int ai, double antenna_chainage_m
   int side_tag = sigma > 0 ? 0 : 1;
   int side_robot = sigma * facing > 0 ? 1 : 0;  // wave arrives from the robot's back (1) or front (0)
   double ad_abs = std::abs(d);
+  // The panel (~20 cm) and the inlay (~9 cm) average the near field over their size: decay is
+  // taken at a separation no smaller than kApertureM (this bounds the evanescent series, which
+  // converges only in the Abel sense at d = 0, and barely touches guided modes).
+  const double d_decay = std::hypot(ad_abs, kApertureM);
+  std::array<double, 64> cos_n, sin_n;  // cos/sin(n phi) at the antenna, n < 64 (checked at construction)
+  for (int n = 0; n <= im.n_max; ++n) {
+    cos_n[size_t(n)] = std::cos(n * phi_a);
+    sin_n[size_t(n)] = std::sin(n * phi_a);
+  }
   cd h(0);
   for (size_t m = 0; m < im.modes.size(); ++m) {
     const ModeProp& p = (*prop)[m];
-    // The panel (~20 cm) and the inlay (~9 cm) average the near field over their size: decay
-    // is taken at a separation no smaller than kApertureM (this bounds the evanescent series,
-    // which converges only in the Abel sense at d = 0, and barely touches guided modes).
-    double att = std::exp(-p.gamma.real() * std::hypot(ad_abs, kApertureM));
-    if (att < 1e-9) continue;
+    double decay = p.gamma.real() * d_decay;
+    if (decay > 20.7) continue;  // below 1e-9 of its own amplitude
+    double att = std::exp(-decay);
     const Mode& md = im.modes[m];
-    double c = std::cos(md.n * phi_a), s = std::sin(md.n * phi_a);
+    double c = cos_n[size_t(md.n)], s = sin_n[size_t(md.n)];
     double er, ephi, ezs;
     double jv = ad.jn_a[m], dj = ad.djn_a[m], jx = ad.jx_a[m];
     if (md.te) {
@@ -656,7 +670,7 @@ SignalSample RfidModel::sample(const Tag& tag, int ai, double antenna_chainage_m
     // local geometry. Blend smoothly through cutoff.
     double w = std::clamp(p.cos_theta / 0.1, 0.0, 1.0);
     cd g = 1.0 + w * (tag.factor[m][side_tag] * ad.factor[m][side_robot] * tag.clutter[ai][m][side_tag] - 1.0);
-    h += p.z_half * ef * ant * tg * g * att * std::exp(cd(0, -p.gamma.imag() * ad_abs));
+    h += p.z_half * ef * ant * tg * g * std::polar(att, -p.gamma.imag() * ad_abs);
   }
   double f_hz = freq_khz * 1e3;
   double k0 = kTwoPi * f_hz / kC_mps;
@@ -723,11 +737,32 @@ std::vector<deploy::RfidRead> simulate_reads(const RfidConfig& cfg, const std::v
   std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return tags[a].chainage_m < tags[b].chainage_m; });
   std::vector<double> chain;
   for (size_t i : order) {
-    prepared.push_back(model.prepare(tags[i], run.run_seed == 0 ? 1 : run.run_seed));
+    // The run's environment is that of signal_model(..., run_perturbation_seed = run_seed).
+    prepared.push_back(model.prepare(tags[i], run.run_seed));
     chain.push_back(tags[i].chainage_m);
   }
-  // Tags beyond this separation are never above sensitivity (checked against the weakest loss).
-  const double window_m = 25.0;
+  // Where each tag can possibly be read, per antenna: the farthest separations (on a 10 cm
+  // grid, at the band's edges and centre) where it comes within kReachMarginDb of readability,
+  // plus a margin. Reads need only look at tags whose reach covers the antenna.
+  const double window_m = kMaxReachM;
+  const double floor_fwd = cfg.tag_sensitivity_dbm - kReachMarginDb, floor_rev = cfg.sensitivity_dbm - kReachMarginDb;
+  struct Reach { double lo, hi; };  // in d = antenna - tag
+  std::vector<std::vector<Reach>> reach(prepared.size(), std::vector<Reach>(size_t(n_ant)));
+  const double probe_khz[3] = {channels.front(), channels[channels.size() / 2], channels.back()};
+  for (size_t k = 0; k < prepared.size(); ++k)
+    for (int ai = 0; ai < n_ant; ++ai) {
+      Reach r{0, 0};
+      for (int side = -1; side <= 1; side += 2)
+        for (double d = kReachStepM; d <= window_m; d += kReachStepM)
+          for (double f : probe_khz) {
+            SignalSample s = model.sample(*prepared[k], ai, chain[k] + side * d, facing, f);
+            if (s.tag_power_dbm > floor_fwd && s.rssi_dbm > floor_rev) {
+              if (side < 0) r.lo = std::min(r.lo, -d); else r.hi = std::max(r.hi, d);
+              break;
+            }
+          }
+      reach[k][size_t(ai)] = {r.lo - kReachStepM * 3, r.hi + kReachStepM * 3};
+    }
 
   Rng rng(key({cfg.world_seed, run.run_seed, kSaltReader}));
   Rng noise(key({cfg.world_seed, run.run_seed, kSaltReadNoise}));
@@ -783,6 +818,8 @@ std::vector<deploy::RfidRead> simulate_reads(const RfidConfig& cfg, const std::v
     double p_none = 1;
     for (auto it = lo; it != hi; ++it) {
       size_t k = size_t(it - chain.begin());
+      const Reach& rk = reach[k][size_t(ai)];
+      if (z_ant - chain[k] < rk.lo || z_ant - chain[k] > rk.hi) continue;
       SignalSample s = model.sample(*prepared[k], ai, z_ant, facing, f_khz);
       // Probability that the tag powers up (forward link; ~1 dB of threshold scatter and fast
       // fading) and that its reply decodes at the reader (reverse link).
@@ -807,7 +844,10 @@ std::vector<deploy::RfidRead> simulate_reads(const RfidConfig& cfg, const std::v
     double sig = rssi_sigma(pick->rssi), rssi = pick->rssi + sig * noise.normal();
     for (int tries = 0; tries < 16 && rssi < cfg.sensitivity_dbm; ++tries) rssi = pick->rssi + sig * noise.normal();
     rssi = std::max(rssi, cfg.sensitivity_dbm);
-    if (cfg.rssi_step_db > 0) rssi = std::round(rssi / cfg.rssi_step_db) * cfg.rssi_step_db;
+    if (cfg.rssi_step_db > 0) {
+      double q = std::round(rssi / cfg.rssi_step_db) * cfg.rssi_step_db;
+      rssi = q < cfg.sensitivity_dbm ? q + cfg.rssi_step_db : q;  // never report below sensitivity
+    }
     double phase = wrap_2pi(pick->phase + phase_sigma(pick->rssi) * noise.normal());
     const TagTruth& tt = tags[order[pick->k]];
     out.push_back({t, tt.epc, ai + 1, rssi, phase,

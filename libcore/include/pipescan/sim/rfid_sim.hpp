@@ -47,7 +47,8 @@ struct RfidConfig {
   double phase_noise_rad = 0.1;
   uint64_t world_seed = 1;          // the pipe + tags (same for every run of one pipe)
 
-  // ---- additions (docs/rfid-model.md) ----
+  // ---- additions (docs/rfid-model.md); a new field that changes the signal must also go
+  // into the fingerprint signal_model() caches its model by (rfid_sim.cpp) ----
   uint64_t robot_seed = 1;          // the robot's antennas (their individual patterns, cable lengths)
   // Link budget.
   double antenna_gain_dbi = 5.5;    // reader panel antenna at boresight
@@ -92,7 +93,7 @@ struct RfidRun {
   double t0_s = 0, t1_s = 0;
   std::function<double(double t_s)> chainage_m;
   int facing = +1;                  // which way the robot (and its antennas) face
-  uint64_t run_seed = 1;            // noise of this run
+  uint64_t run_seed = 1;            // noise and environment of this run (0: the unperturbed pipe, plus read noise)
 };
 
 // Simulated reads, in time order.
