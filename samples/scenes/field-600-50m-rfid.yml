@@ -70,6 +70,10 @@ robot:
   pulses_per_rev: 2400
   laser_meter: 1
 cameras:
+  # A 600 mm pipe needs the ring ~390 mm ahead to fit 720 rows at the default 100 deg lens
+  # (docs/rendering.md); this robot keeps the laser at 300 mm and has a 125 deg lens instead.
+  hfov_deg: 125
+  laser: { distance_mm: 300 }
   fps: 30
   frames: 0
 rfid:

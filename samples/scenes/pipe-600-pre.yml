@@ -50,6 +50,10 @@ robot:
   speed_mps: 0.2
   travel_m: 9.4
 cameras:
+  # A 600 mm pipe needs the ring ~390 mm ahead to fit 720 rows at the default 100 deg lens
+  # (docs/rendering.md); this robot keeps the laser at 300 mm and has a 125 deg lens instead.
+  hfov_deg: 125
+  laser: { distance_mm: 300 }
   fps: 30
 rfid:
   enabled: 1
