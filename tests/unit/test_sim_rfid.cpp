@@ -471,7 +471,7 @@ TEST(SimRfid, SubmergedTagIsSilentAndWaterShortensRange) {
   RfidModel m(cfg);
   // 35 mm of water in a 600 mm pipe covers the wall within ~28 deg of the invert.
   RfidConfig dry = cfg;
-  dry.water_depth_mm = 0;
+  dry.water_depth_frac = 0;
   RfidModel md(dry);
   TagTruth bottom{epc_of(1), 10, 180, true};
   double wet = m.sample(*m.prepare(bottom, 0), 0, 10.5, 1, kMidBandKhz).tag_power_dbm;
@@ -488,7 +488,7 @@ TEST(SimRfid, SubmergedTagIsSilentAndWaterShortensRange) {
   };
   double wet_drop = level(m, *tw, 1, 2) - level(m, *tw, 6, 7), dry_drop = level(md, *td, 1, 2) - level(md, *td, 6, 7);
   std::printf("[rfid] mean RSSI drop from 1-2 m to 6-7 m ahead: %.1f dB with %.0f mm of water, %.1f dB dry\n",
-              wet_drop, cfg.water_depth_mm, dry_drop);
+              wet_drop, cfg.water_depth_frac * 2 * cfg.pipe_radius_mm, dry_drop);
   EXPECT_GT(wet_drop, dry_drop + 5);
 }
 

@@ -414,6 +414,8 @@ struct RfidModel::Tag {
 
 namespace {
 
+double water_depth_mm(const RfidConfig& c) { return c.water_depth_frac * 2 * c.pipe_radius_mm; }
+
 void validate(const RfidConfig& c) {
   auto bad = [](const std::string& what) { throw DataError("rfid configuration: " + what); };
   if (!(c.pipe_radius_mm > 20 && c.pipe_radius_mm < 5000)) bad("pipe_radius_mm must be in (20, 5000)");
@@ -426,6 +428,8 @@ void validate(const RfidConfig& c) {
   if (!(c.lining_eps_r >= 1) || !(c.lining_loss_tangent >= 0)) bad("lining_eps_r >= 1 and lining_loss_tangent >= 0 required");
   if (!(c.wall_conductivity_s_per_m > 0) || !(c.wall_mu_r >= 1)) bad("wall conductivity > 0 and mu_r >= 1 required");
   if (!(c.evanescent_kc_factor >= 1 && c.evanescent_kc_factor <= 6)) bad("evanescent_kc_factor must be in [1, 6]");
+  if (!(c.water_depth_frac >= 0 && c.water_depth_frac < 0.5)) bad("water_depth_frac must be in [0, 0.5)");
+  if (!(c.water_eps_r >= 1) || !(c.water_loss_eps >= 0)) bad("water_eps_r >= 1 and water_loss_eps >= 0 required");
   if (!(c.label_mm >= 0 && c.label_mm < c.pipe_radius_mm / 4)) bad("label_mm out of range");
   for (size_t i = 0; i < c.antennas.size(); ++i) {
     const auto& a = c.antennas[i];
@@ -463,7 +467,7 @@ RfidModel::RfidModel(const RfidConfig& cfg) {
   for (const Mode& md : im->modes) im->n_max = std::max(im->n_max, md.n);
   if (im->n_max >= 64) throw DataError("rfid configuration: pipe too large for the mode model (azimuthal order >= 64)");
   for (Mode& md : im->modes)
-    water_integrals(md, im->a_inner_m, cfg.water_depth_mm * 1e-3, std::hypot(cfg.water_eps_r, cfg.water_loss_eps));
+    water_integrals(md, im->a_inner_m, water_depth_mm(cfg) * 1e-3, std::hypot(cfg.water_eps_r, cfg.water_loss_eps));
   // Element pattern ((1+cos)/2)^q has directivity 2q+1: match the panel's gain.
   double d_lin = std::pow(10.0, cfg.antenna_gain_dbi / 10);
   im->q_pattern = std::max(0.0, 0.5 * (d_lin - 1));
@@ -566,7 +570,7 @@ std::shared_ptr<const RfidModel::Tag> RfidModel::prepare(const TagTruth& tag, ui
   t->chip_db = cfg.tag_chip_spread_db * intr.normal();
   // A tag under the water line is shorted by the water: UHF labels do not work submerged.
   double height_above_invert_mm = cfg.pipe_radius_mm * (1 + std::cos(phi));
-  t->submerged = height_above_invert_mm < cfg.water_depth_mm;
+  t->submerged = height_above_invert_mm < water_depth_mm(cfg);
   t->phase_offset_rad = kTwoPi * intr.uniform();
 
   // Run-to-run: run_seed 0 is the unperturbed pipe.
@@ -695,7 +699,7 @@ std::string fingerprint(const RfidConfig& c) {
     << ' ' << c.antenna_gain_dbi << ' ' << c.tag_gain_dbi << ' ' << c.backscatter_loss_db << ' ' << c.cable_loss_db << ' '
     << c.tag_chip_spread_db << ' ' << c.tag_detuning_db << ' ' << c.tag_sensitivity_dbm << ' ' << c.lining_thickness_mm << ' ' << c.lining_eps_r << ' ' << c.lining_loss_tangent << ' '
     << c.label_mm << ' ' << c.wall_conductivity_s_per_m << ' ' << c.wall_mu_r << ' ' << c.wall_roughness_mm << ' '
-    << c.wall_deposit_rms_mm << ' ' << c.water_depth_mm << ' ' << c.water_eps_r << ' ' << c.water_loss_eps << ' ' << c.evanescent_kc_factor << ' ' << c.tag_orientation_deg << ' '
+    << c.wall_deposit_rms_mm << ' ' << c.water_depth_frac << ' ' << c.water_eps_r << ' ' << c.water_loss_eps << ' ' << c.evanescent_kc_factor << ' ' << c.tag_orientation_deg << ' '
     << c.tag_orientation_jitter_deg << ' ' << c.tag_individuality << ' ' << c.site_variation << ' '
     << c.antenna_individuality << ' ' << c.robot_body_scatter << ' ' << c.antenna_cable_m << ' ' << c.roll_std_deg;
   for (const auto& a : c.antennas)

@@ -70,7 +70,7 @@ struct RfidConfig {
   double evanescent_kc_factor = 2.5;         // evanescent modes kept up to kc = this * k (near field)
   // Residual water in the invert: the strongest absorber of the guided modes (what makes the
   // read range a few metres rather than tens). A tag under water does not answer.
-  double water_depth_mm = 35;
+  double water_depth_frac = 0.058;  // depth over the inner diameter (35 mm in a 600 mm pipe); 0 = dry
   double water_eps_r = 78;          // fresh water near 915 MHz
   double water_loss_eps = 5;        // imaginary part of its permittivity (dipolar + ~0.05 S/m)
   // Tags.
