@@ -15,6 +15,7 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <numeric>
 #include <sstream>
@@ -265,6 +266,16 @@ struct Environment {
   double water_scale = 1;   // depth of the water in the invert relative to the configured one
 };
 
+// One run's environment, shared by all its tags: propagation over the hop set, robot roll.
+struct RunState {
+  uint64_t run_seed = 0;
+  Environment env;
+  // Roll wander: a mean plus three slow sinusoids along the chainage; std ~roll_std_deg * s.
+  std::array<double, 3> roll_amp{}, roll_wavelength_m{}, roll_phase{};
+  double roll_mean_deg = 0;
+  std::vector<std::vector<ModeProp>> prop_by_channel;  // for the configured hop set
+};
+
 struct Vec3c {
   cd x, y, z;
 };
@@ -293,6 +304,12 @@ struct RfidModel::Impl {
     std::vector<std::array<cd, 2>> factor;
   };
   std::vector<AntennaData> ant;
+
+  // Run states by run seed, shared by the tags prepared for that run (each holds the
+  // propagation table of the whole hop set, ~0.3 MB).
+  mutable std::mutex run_mutex;
+  mutable std::map<uint64_t, std::weak_ptr<const RunState>> runs;
+  std::shared_ptr<const RunState> run_state(uint64_t run_seed) const;
 
   // Element-pattern factor tabulated against cos(theta) in [0,1], per antenna, facing, side.
   static constexpr int kEfN = 101;
@@ -404,13 +421,41 @@ struct RfidModel::Tag {
   double chip_db = 0;
   bool submerged = false;
   double phase_offset_rad = 0;
-  // Run state.
-  uint64_t run_seed = 0;
-  Environment env;
-  std::array<double, 3> roll_amp{}, roll_wavelength_m{}, roll_phase{};
-  double roll_mean_deg = 0;
-  std::vector<std::vector<ModeProp>> prop_by_channel;  // for the configured hop set
+  std::shared_ptr<const RunState> run;
 };
+
+std::shared_ptr<const RunState> RfidModel::Impl::run_state(uint64_t run_seed) const {
+  std::lock_guard<std::mutex> lock(run_mutex);
+  auto it = runs.find(run_seed);
+  if (it != runs.end())
+    if (auto live = it->second.lock()) return live;
+  auto r = std::make_shared<RunState>();
+  r->run_seed = run_seed;
+  double s = cfg.run_to_run_db / 2.0;  // perturbation scale, 1 at the thesis's +-2 dB
+  if (run_seed != 0 && s > 0) {        // run_seed 0: the unperturbed pipe
+    Rng env(key({cfg.world_seed, run_seed, kSaltRunEnv}));
+    // Moisture, water film and the water level change the medium and the losses a little each day.
+    r->env.eps_scale = 1 + kRunEpsStd * s * env.normal();
+    r->env.radius_scale = 1 + kRunRadiusStd * s * env.normal();
+    r->env.loss_scale = std::max(0.2, 1 + kRunLiningLossStd * s * env.normal());
+    r->env.water_scale = std::max(0.0, 1 + kRunWaterLevelStd * s * env.normal());
+    // The robot's roll wanders slowly: variance 0.25 (mean) + 3 x 0.24 (sinusoids) ~ 1 in units of sigma^2.
+    Rng roll(key({cfg.world_seed, run_seed, kSaltRunRoll}));
+    const double wl[3] = {1.7, 4.1, 9.3};
+    const double sigma = cfg.roll_std_deg * s;
+    r->roll_mean_deg = 0.5 * sigma * roll.normal();
+    for (int i = 0; i < 3; ++i) {
+      r->roll_amp[i] = sigma * std::sqrt(2.0 / 3) * 0.85;
+      r->roll_wavelength_m[i] = wl[i] * (0.8 + 0.4 * roll.uniform());
+      r->roll_phase[i] = kTwoPi * roll.uniform();
+    }
+  }
+  r->prop_by_channel.reserve(channels_khz.size());
+  for (double f : channels_khz) r->prop_by_channel.push_back(propagation(f, r->env));
+  runs[run_seed] = r;
+  for (auto i = runs.begin(); i != runs.end();) i = i->second.expired() ? runs.erase(i) : std::next(i);
+  return r;
+}
 
 namespace {
 
@@ -573,26 +618,12 @@ std::shared_ptr<const RfidModel::Tag> RfidModel::prepare(const TagTruth& tag, ui
   t->submerged = height_above_invert_mm < water_depth_mm(cfg);
   t->phase_offset_rad = kTwoPi * intr.uniform();
 
-  // Run-to-run: run_seed 0 is the unperturbed pipe.
-  t->run_seed = run_seed;
-  double s = cfg.run_to_run_db / 2.0;  // perturbation scale, 1 at the thesis's +-2 dB
+  // Run-to-run: the run's environment, and clutter that scatters a little of every guided mode
+  // differently each run (puddles, debris, the tether).
+  t->run = im.run_state(run_seed);
+  double s = cfg.run_to_run_db / 2.0;
   t->clutter.assign(cfg.antennas.size(), std::vector<std::array<cd, 2>>(nm, {cd(1), cd(1)}));
   if (run_seed != 0 && s > 0) {
-    Rng env(key({cfg.world_seed, run_seed, kSaltRunEnv}));
-    // Moisture, water film and the water level change the medium and the losses a little each day.
-    t->env.eps_scale = 1 + kRunEpsStd * s * env.normal();
-    t->env.radius_scale = 1 + kRunRadiusStd * s * env.normal();
-    t->env.loss_scale = std::max(0.2, 1 + kRunLiningLossStd * s * env.normal());
-    t->env.water_scale = std::max(0.0, 1 + kRunWaterLevelStd * s * env.normal());
-    Rng roll(key({cfg.world_seed, run_seed, kSaltRunRoll}));
-    const double wl[3] = {1.7, 4.1, 9.3};
-    t->roll_mean_deg = 0.5 * cfg.roll_std_deg * s * roll.normal();
-    for (int i = 0; i < 3; ++i) {
-      t->roll_amp[i] = cfg.roll_std_deg * s * std::sqrt(2.0 / 3) * 0.85;
-      t->roll_wavelength_m[i] = wl[i] * (0.8 + 0.4 * roll.uniform());
-      t->roll_phase[i] = kTwoPi * roll.uniform();
-    }
-    // Clutter (puddles, debris, the tether) scatters a little of every mode differently each run.
     const double clutter = kRunClutterStd * s;
     for (size_t a = 0; a < cfg.antennas.size(); ++a) {
       Rng cl(key({cfg.world_seed, run_seed, epc, a, kSaltRunClutter}));
@@ -600,8 +631,6 @@ std::shared_ptr<const RfidModel::Tag> RfidModel::prepare(const TagTruth& tag, ui
         for (int sd = 0; sd < 2; ++sd) t->clutter[a][m][sd] = 1.0 + clutter * cl.cnormal();
     }
   }
-  t->prop_by_channel.reserve(im.channels_khz.size());
-  for (double f : im.channels_khz) t->prop_by_channel.push_back(im.propagation(f, t->env));
   return t;
 }
 
@@ -615,17 +644,18 @@ SignalSample RfidModel::sample(const Tag& tag, int ai, double antenna_chainage_m
   const std::vector<ModeProp>* prop = nullptr;
   std::vector<ModeProp> own;
   for (size_t c = 0; c < im.channels_khz.size(); ++c)
-    if (std::abs(im.channels_khz[c] - freq_khz) < 0.5) { prop = &tag.prop_by_channel[c]; break; }
+    if (std::abs(im.channels_khz[c] - freq_khz) < 0.5) { prop = &tag.run->prop_by_channel[c]; break; }
   if (!prop) {
-    own = im.propagation(freq_khz, tag.env);
+    own = im.propagation(freq_khz, tag.run->env);
     prop = &own;
   }
   // The robot's roll wanders slowly along the pipe in a perturbed run.
   double robot_chainage = antenna_chainage_m - facing * cfg.antennas[ai].offset_m;
-  double roll = tag.roll_mean_deg;
+  const RunState& run = *tag.run;
+  double roll = run.roll_mean_deg;
   for (int i = 0; i < 3; ++i)
-    if (tag.roll_amp[i] != 0)
-      roll += tag.roll_amp[i] * std::sin(kTwoPi * robot_chainage / tag.roll_wavelength_m[i] + tag.roll_phase[i]);
+    if (run.roll_amp[i] != 0)
+      roll += run.roll_amp[i] * std::sin(kTwoPi * robot_chainage / run.roll_wavelength_m[i] + run.roll_phase[i]);
 
   double r_a, phi_a, b[3];
   Vec3c q;
