@@ -138,7 +138,7 @@ struct CameraSpec {
 };
 
 struct TagSpec {
-  double first_chainage_m = 0.5;  // relative to nothing: an absolute chainage
+  double first_chainage_m = 0.5;  // chainage of the first tag (the parser's default: pipe start + 0.5 m)
   double spacing_m = 1.0;
   int count = 0;                  // 0: as many as fit in the pipe
   double clock_deg = 90;
