@@ -583,8 +583,9 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
     const V3 nc = wall.normal(pc);
     // The pixel's corners on the tangent plane: skip pixels the sheet cannot touch.
     double dmin = kInf, dmax = -kInf;
+    V3 corner[4];
     for (int k = 0; k < 4; ++k) {
-      const V3 dk = R * interp_ray(T, u + ((k & 1) ? 0.5 : -0.5), v + ((k & 2) ? 0.5 : -0.5));
+      const V3 dk = corner[k] = R * interp_ray(T, u + ((k & 1) ? 0.5 : -0.5), v + ((k & 2) ? 0.5 : -0.5));
       const double den = dk.dot(nc);
       const double sk = std::abs(den) > 1e-9 ? (pc - o).dot(nc) / den : sc;
       const double dist = sheet.dist(o + sk * dk);
@@ -602,7 +603,7 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
     // moves them by ~1e-4 mm, against a sheet sigma of ~1 mm).
     double cd[4], cz[4], cth[4];
     for (int k = 0; k < 4; ++k) {
-      const V3 dk = R * interp_ray(T, u + ((k & 1) ? 0.5 : -0.5), v + ((k & 2) ? 0.5 : -0.5));
+      const V3& dk = corner[k];
       const V3 pk = o + wall.near_hit(o, dk, sc, fine) * dk;
       cd[k] = sheet.dist(pk);
       cz[k] = pk.z();
@@ -721,37 +722,8 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
       const double sc = hit.at<double>(v, u);
       cv::Vec3d lin(0, 0, 0);
       if (sc < kMaxRangeMm) {
-        const V3 d = cam.R * to_v3(T.ray(u, v));
-        const V3 p = cam.o + sc * d;
-        auto point = [&](int uu, int vv, V3* q) {
-          if (uu < 0 || vv < 0 || uu >= W || vv >= H) return false;
-          const double s = hit.at<double>(vv, uu);
-          if (!(std::abs(s - sc) < 0.05 * sc)) return false;  // a depth edge: not the same surface
-          *q = cam.o + s * (cam.R * to_v3(T.ray(uu, vv)));
-          return true;
-        };
-        V3 n(p.x(), p.y(), 0);
-        bool depth_edge = false;
-        if (wall.cylinder()) {
-          n.normalize();
-        } else {
-          V3 a, b;
-          V3 du, dv;
-          const bool l = point(u - 1, v, &a), r = point(u + 1, v, &b);
-          du = (l && r) ? V3(b - a) : r ? V3(b - p) : l ? V3(p - a) : V3::Zero();
-          const bool t = point(u, v - 1, &a), w = point(u, v + 1, &b);
-          dv = (t && w) ? V3(b - a) : w ? V3(b - p) : t ? V3(p - a) : V3::Zero();
-          depth_edge = !(l && r && t && w);
-          n = du.cross(dv);
-          if (n.squaredNorm() > 1e-20) {
-            n.normalize();
-            if (n.dot(V3(p.x(), p.y(), 0)) < 0) n = -n;  // outward, away from the axis
-          } else {
-            n = wall.normal(p);
-          }
-        }
-        bool edge = depth_edge;
         const cv::Vec3f c = albedo.at<cv::Vec3f>(v, u);
+        bool edge = false;
         const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
         for (const auto& k : nb) {
           const int uu = u + k[0], vv = v + k[1];
@@ -759,24 +731,55 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
           const cv::Vec3f& q = albedo.at<cv::Vec3f>(vv, uu);
           for (int ch = 0; ch < 3; ++ch) edge = edge || std::abs(q[ch] - c[ch]) > kRgbEdgeLinear;
         }
-        if (!edge) {
-          const double e = wall.cylinder() ? 1.0 : irradiance(d, sc, n);  // a cylinder's is in pass 1
-          lin = cv::Vec3d(c[0] * e, c[1] * e, c[2] * e);
+        if (wall.cylinder() && !edge) {
+          lin = cv::Vec3d(c[0], c[1], c[2]);  // shaded in pass 1
         } else {
-          // Stripe and defect edges: the pixel's integral, so edges land to a fraction of a pixel.
-          for (int j = 0; j < kRgbSuper; ++j)
-            for (int i = 0; i < kRgbSuper; ++i) {
-              const double x = u + (i + 0.5) / kRgbSuper - 0.5, y = v + (j + 0.5) / kRgbSuper - 0.5;
-              const V3 dk = cam.R * interp_ray(T, x, y);
-              // Sub-rays stay within the pixel: the local solve, no occluder probes.
-              const double sk = wall.near_hit(cam.o, dk, sc, std::max(1.0, 2 * sc * pix));
-              if (!(sk < kMaxRangeMm)) continue;
-              const V3 pk = cam.o + sk * dk;
-              const cv::Vec3f ck = colour_at(pk);
-              const double e = irradiance(dk, sk, n);
-              lin += cv::Vec3d(ck[0] * e, ck[1] * e, ck[2] * e);
+          const V3 d = cam.R * to_v3(T.ray(u, v));
+          const V3 p = cam.o + sc * d;
+          auto point = [&](int uu, int vv, V3* q) {
+            if (uu < 0 || vv < 0 || uu >= W || vv >= H) return false;
+            const double s = hit.at<double>(vv, uu);
+            if (!(std::abs(s - sc) < 0.05 * sc)) return false;  // a depth edge: not the same surface
+            *q = cam.o + s * (cam.R * to_v3(T.ray(uu, vv)));
+            return true;
+          };
+          V3 n(p.x(), p.y(), 0);
+          if (wall.cylinder()) {
+            n.normalize();
+          } else {
+            V3 a, b;
+            const bool l = point(u - 1, v, &a), r = point(u + 1, v, &b);
+            const V3 du = (l && r) ? V3(b - a) : r ? V3(b - p) : l ? V3(p - a) : V3::Zero();
+            const bool t = point(u, v - 1, &a), w = point(u, v + 1, &b);
+            const V3 dv = (t && w) ? V3(b - a) : w ? V3(b - p) : t ? V3(p - a) : V3::Zero();
+            edge = edge || !(l && r && t && w);  // a depth edge
+            n = du.cross(dv);
+            if (n.squaredNorm() > 1e-20) {
+              n.normalize();
+              if (n.dot(V3(p.x(), p.y(), 0)) < 0) n = -n;  // outward, away from the axis
+            } else {
+              n = wall.normal(p);
             }
-          lin *= 1.0 / (kRgbSuper * kRgbSuper);
+          }
+          if (!edge) {
+            const double e = irradiance(d, sc, n);
+            lin = cv::Vec3d(c[0] * e, c[1] * e, c[2] * e);
+          } else {
+            // Stripe and defect edges: the pixel's integral, so edges land to a fraction of a pixel.
+            for (int j = 0; j < kRgbSuper; ++j)
+              for (int i = 0; i < kRgbSuper; ++i) {
+                const double x = u + (i + 0.5) / kRgbSuper - 0.5, y = v + (j + 0.5) / kRgbSuper - 0.5;
+                const V3 dk = cam.R * interp_ray(T, x, y);
+                // Sub-rays stay within the pixel: the local solve, no occluder probes.
+                const double sk = wall.near_hit(cam.o, dk, sc, std::max(1.0, 2 * sc * pix));
+                if (!(sk < kMaxRangeMm)) continue;
+                const V3 pk = cam.o + sk * dk;
+                const cv::Vec3f ck = colour_at(pk);
+                const double e = irradiance(dk, sk, n);
+                lin += cv::Vec3d(ck[0] * e, ck[1] * e, ck[2] * e);
+              }
+            lin *= 1.0 / (kRgbSuper * kRgbSuper);
+          }
         }
       }
       // Noise in output units (after the camera's gamma), one 16-bit quantile per channel.
