@@ -650,6 +650,11 @@ const RfidNumber kRfidNumbers[] = {
     {"robot_body_scatter", &RfidConfig::robot_body_scatter, 0, 10, ""},
     {"antenna_cable_m", &RfidConfig::antenna_cable_m, 0, 100, "m"},
     {"roll_std_deg", &RfidConfig::roll_std_deg, 0, 180, "deg"},
+    {"tag_detuning_db", &RfidConfig::tag_detuning_db, 0, 40, "dB"},
+    {"tag_sensitivity_dbm", &RfidConfig::tag_sensitivity_dbm, -60, 10, "dBm"},
+    {"water_depth_frac", &RfidConfig::water_depth_frac, 0, 0.5, ""},
+    {"water_eps_r", &RfidConfig::water_eps_r, 1, 100, ""},
+    {"water_loss_eps", &RfidConfig::water_loss_eps, 0, 100, ""},
 };
 
 void read_rfid(const Map& root, Scene& s) {
@@ -661,7 +666,9 @@ void read_rfid(const Map& root, Scene& s) {
                             "wall_conductivity_s_per_m", "wall_mu_r", "wall_roughness_mm",
                             "wall_deposit_rms_mm", "evanescent_kc_factor", "tag_orientation_deg",
                             "tag_orientation_jitter_deg", "tag_individuality", "site_variation",
-                            "antenna_individuality", "robot_body_scatter", "antenna_cable_m", "roll_std_deg"});
+                            "antenna_individuality", "robot_body_scatter", "antenna_cable_m", "roll_std_deg",
+                            "tag_detuning_db", "tag_sensitivity_dbm", "water_depth_frac", "water_eps_r",
+                            "water_loss_eps"});
   RfidSpec& F = s.rfid;
   F.enabled = r.boolean("enabled", r.has("tags"));
   {
