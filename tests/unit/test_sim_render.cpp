@@ -5,10 +5,13 @@
 #include <opencv2/calib3d.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <numeric>
 #include <vector>
 
 #include "pipescan/core/error.hpp"
@@ -340,6 +343,49 @@ TEST_F(SimRender, DarkPatchDimsTheRing) {
   std::printf("[ dark ] ring peak above ambient: bright %.1f, dark patch %.1f grey levels\n", b, dk);
   EXPECT_GT(b, 60);
   EXPECT_LT(dk, 0.12 * b);  // reflectance 0.04 against 0.6
+}
+
+// Speckle is a property of the lit wall, so the two IR cameras see the same grains: the
+// speckle-to-clean ratio of the ring's peak correlates between left and right.
+TEST_F(SimRender, BothCamerasSeeTheSameSpeckle) {
+  RobotPose pose;
+  pose.chainage_m = 1.0;
+  LaserConfig speckled = clean_laser(300);
+  speckled.speckle = 0.25;
+  const CylinderSurface surface(222.5, 0.5f, 0.6f);
+  const Eigen::Isometry3d pipe_left = pipe_from_camera(pose);
+  auto radius = [](double, double) { return 222.5; };
+  auto peaks = [&](const LaserConfig& laser, bool right) {
+    const FrameImages img = Renderer(*rig_, laser, RgbConfig{}).render(surface, pose, 11);
+    const auto pts = right ? measure_ring(img.right, rig_->K2, rig_->D2, right_from_left(*rig_) * pipe_left.inverse(),
+                                          pipe_left, laser.distance_mm, radius, laser.ambient)
+                           : measure_ring(img.left, rig_->K1, rig_->D1, pipe_left.inverse(), pipe_left,
+                                          laser.distance_mm, radius, laser.ambient);
+    std::map<int, double> m;
+    for (const auto& p : pts) m[int(std::lround(p.theta_deg * 2))] = p.peak;
+    return m;
+  };
+  const auto l0 = peaks(clean_laser(300), false), r0 = peaks(clean_laser(300), true);
+  const auto l1 = peaks(speckled, false), r1 = peaks(speckled, true);
+  std::vector<double> a, b;
+  for (const auto& [k, v] : l1)
+    if (l0.count(k) && r0.count(k) && r1.count(k)) {
+      a.push_back(v / l0.at(k));
+      b.push_back(r1.at(k) / r0.at(k));
+    }
+  ASSERT_GT(a.size(), 300u);
+  const double ma = std::accumulate(a.begin(), a.end(), 0.0) / a.size(), mb = std::accumulate(b.begin(), b.end(), 0.0) / b.size();
+  double sab = 0, saa = 0, sbb = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    sab += (a[i] - ma) * (b[i] - mb);
+    saa += (a[i] - ma) * (a[i] - ma);
+    sbb += (b[i] - mb) * (b[i] - mb);
+  }
+  const double corr = sab / std::sqrt(saa * sbb);
+  std::printf("[ speckle ] left/right peak-ratio correlation %.2f over %zu angles, left ratio std %.3f\n", corr, a.size(),
+              std::sqrt(saa / a.size()));
+  EXPECT_GT(corr, 0.3);
+  EXPECT_GT(std::sqrt(saa / a.size()), 0.03);  // the speckle is there at all
 }
 
 TEST_F(SimRender, SameSeedSameBytesWhateverTheThreadCount) {
