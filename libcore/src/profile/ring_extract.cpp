@@ -1,0 +1,261 @@
+#include "pipescan/profile/ring_extract.hpp"
+
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace pipescan::profile {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}
+
+Peak peak_log_parabola(const float* p, int n, int imax) {
+  Peak out;
+  if (imax < 1 || imax > n - 2) return out;
+  double a = p[imax - 1], b = p[imax], c = p[imax + 1];
+  if (!(b >= a && b >= c) || a <= 0 || b <= 0 || c <= 0) return out;
+  double la = std::log(a), lb = std::log(b), lc = std::log(c);
+  double den = la - 2 * lb + lc;
+  if (!(den < 0)) return out;
+  double off = 0.5 * (la - lc) / den;
+  if (std::abs(off) > 1) return out;
+  out.pos = imax + off;
+  out.sigma = std::sqrt(-1.0 / den);
+  out.height = std::exp(lb - 0.25 * (la - lc) * off);
+  out.background = 0;
+  out.pos_std = out.sigma;  // unknown: a conservative unit-noise figure
+  out.ok = true;
+  return out;
+}
+
+Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
+  Peak out;
+  if (imax < 1 || imax > n - 2) return out;
+  int lo = std::max(0, imax - half_window), hi = std::min(n - 1, imax + half_window);
+  // Initial guess: background = the smaller end of the window, log-parabola above it.
+  double bg0 = std::min(p[lo], p[hi]);
+  int nsat = 0;
+  for (int i = lo; i <= hi; ++i)
+    if (p[i] >= saturation) ++nsat;
+  std::vector<double> xs, ys;
+  for (int i = lo; i <= hi; ++i)
+    if (p[i] < saturation) { xs.push_back(i); ys.push_back(p[i]); }
+  float q[3] = {float(p[imax - 1] - bg0 + 1e-3), float(p[imax] - bg0 + 1e-3), float(p[imax + 1] - bg0 + 1e-3)};
+  Peak init = nsat ? Peak{} : peak_log_parabola(q, 3, 1);
+  double mu = init.ok ? imax - 1 + init.pos : imax;
+  double s = init.ok ? std::clamp(init.sigma, 0.4, double(half_window)) : 1.5;
+  double A = std::max(1e-3, double(p[imax]) - bg0);
+  if (nsat) {
+    // Clipped top: centre of the saturated run, amplitude above the clip.
+    int first = -1, last = -1;
+    for (int i = lo; i <= hi; ++i)
+      if (p[i] >= saturation) { if (first < 0) first = i; last = i; }
+    mu = 0.5 * (first + last);
+    s = std::max(1.0, 0.5 * (last - first + 1));
+    A = 1.5 * (saturation - bg0);
+  }
+  if (xs.size() < 5) {
+    if (init.ok && !nsat) {
+      out = init;
+      out.pos = mu;
+      out.background = bg0;
+      out.saturated = nsat;
+    }
+    return out;
+  }
+  Eigen::Vector4d th(bg0, A, mu, s);
+  auto cost = [&](const Eigen::Vector4d& t) {
+    double c = 0;
+    for (size_t k = 0; k < xs.size(); ++k) {
+      double d = xs[k] - t[2];
+      double r = ys[k] - (t[0] + t[1] * std::exp(-d * d / (2 * t[3] * t[3])));
+      c += r * r;
+    }
+    return c;
+  };
+  double c0 = cost(th), lambda = 1e-3;
+  Eigen::Matrix4d JtJ;
+  bool converged = false;
+  for (int it = 0; it < 50; ++it) {
+    JtJ.setZero();
+    Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
+    for (size_t k = 0; k < xs.size(); ++k) {
+      double d = xs[k] - th[2];
+      double e = std::exp(-d * d / (2 * th[3] * th[3]));
+      double f = th[0] + th[1] * e;
+      Eigen::Vector4d J(1.0, e, th[1] * e * d / (th[3] * th[3]), th[1] * e * d * d / (th[3] * th[3] * th[3]));
+      JtJ += J * J.transpose();
+      Jtr += J * (ys[k] - f);
+    }
+    bool stepped = false;
+    for (int tries = 0; tries < 10 && !stepped; ++tries) {
+      Eigen::Matrix4d M = JtJ;
+      for (int i = 0; i < 4; ++i) M(i, i) *= 1 + lambda;
+      Eigen::Vector4d step = M.ldlt().solve(Jtr);
+      Eigen::Vector4d nt = th + step;
+      if (!(nt[3] > 0.2) || !std::isfinite(nt[2])) { lambda *= 10; continue; }
+      double c1 = cost(nt);
+      if (c1 <= c0) {
+        double rel = std::abs(step[2]);
+        th = nt;
+        c0 = c1;
+        lambda = std::max(1e-7, lambda * 0.3);
+        stepped = true;
+        if (rel < 1e-6) converged = true;
+      } else {
+        lambda *= 10;
+      }
+    }
+    if (!stepped || converged) { converged = true; break; }
+  }
+  if (!converged || th[2] < lo || th[2] > hi || th[1] <= 0 || th[3] > 3 * half_window) {
+    if (!init.ok || nsat) return out;
+    out = init;
+    out.pos = mu;
+    out.background = bg0;
+    return out;
+  }
+  out.background = th[0];
+  out.height = th[1];
+  out.pos = th[2];
+  out.sigma = th[3];
+  Eigen::Matrix4d C = JtJ.inverse();
+  out.pos_std = std::sqrt(std::max(0.0, C(2, 2)));  // for unit noise
+  out.saturated = nsat;
+  out.ok = std::isfinite(out.pos_std);
+  return out;
+}
+
+namespace {
+
+struct Profile {
+  std::vector<float> val;
+  double start = 0;  // coordinate of val[0] along the profile axis
+  double across = 0; // fixed fractional coordinate of the other axis
+  bool horizontal = true;
+};
+
+// Profile along x at fractional row y (horizontal) or along y at fractional column x.
+bool take_profile(const cv::Mat& img, bool horizontal, double along0, double across, double half, Profile& pr) {
+  const int n_along = horizontal ? img.cols : img.rows;
+  const int n_across = horizontal ? img.rows : img.cols;
+  if (across < 0 || across > n_across - 1) return false;
+  int a0 = std::min(int(std::floor(across)), n_across - 2);
+  double fa = across - a0;
+  int s = std::max(0, int(std::lround(along0 - half)));
+  int e = std::min(n_along - 1, int(std::lround(along0 + half)));
+  if (e - s < 8) return false;
+  pr.val.resize(size_t(e - s + 1));
+  pr.start = s;
+  pr.across = across;
+  pr.horizontal = horizontal;
+  if (horizontal) {
+    const float* r0 = img.ptr<float>(a0);
+    const float* r1 = img.ptr<float>(a0 + 1);
+    for (int x = s; x <= e; ++x) pr.val[size_t(x - s)] = float((1 - fa) * r0[x] + fa * r1[x]);
+  } else {
+    for (int y = s; y <= e; ++y) {
+      const float* r = img.ptr<float>(y);
+      pr.val[size_t(y - s)] = float((1 - fa) * r[a0] + fa * r[a0 + 1]);
+    }
+  }
+  return true;
+}
+
+double otsu_threshold(const cv::Mat& grey8) {
+  cv::Mat tmp;
+  return cv::threshold(grey8, tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+}
+
+}  // namespace
+
+Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
+  Ring ring;
+  if (image.empty() || image.channels() != 1) return ring;
+  const bool is16 = image.depth() == CV_16U;
+  ring.saturation_level = is16 ? 65535 : 255;
+  cv::Mat f;
+  image.convertTo(f, CV_32F, is16 ? 1.0 / 257.0 : 1.0);
+  const float sat = 255.f - 0.5f / (is16 ? 257.f : 1.f);
+
+  // Rough circle: robust point fit on the coarse laser pixels.
+  cv::Mat g8;
+  if (is16) image.convertTo(g8, CV_8U, 1.0 / 257.0);
+  else g8 = image;
+  double thr = o.threshold > 0 ? o.threshold : otsu_threshold(g8);
+  std::vector<cv::Point2d> px = laser_pixels(g8, thr);
+  if (px.size() < 20) return ring;
+  ring.rough = fit_circle_points(px);
+  if (!ring.rough.ok || ring.rough.r < 10) { ring.rough.ok = false; return ring; }
+
+  const int N = std::max(8, o.angles);
+  const size_t NN = static_cast<size_t>(N);
+  ring.samples.resize(NN);
+  std::vector<Peak> peaks(NN);
+  std::vector<char> have(NN, 0);
+  std::vector<Profile> profiles(NN);
+  std::vector<int> imaxs(NN, -1);
+  const Circle& c = ring.rough;
+  for (int i = 0; i < N; ++i) {
+    double th = 2 * kPi * i / N;
+    double ct = std::cos(th), st = std::sin(th);
+    double px0 = c.xc + c.r * ct, py0 = c.yc + c.r * st;
+    bool horizontal = std::abs(ct) >= std::abs(st);
+    Profile& pr = profiles[size_t(i)];
+    if (!take_profile(f, horizontal, horizontal ? px0 : py0, horizontal ? py0 : px0, o.search_px, pr)) continue;
+    int n = int(pr.val.size());
+    int imax = int(std::max_element(pr.val.begin(), pr.val.end()) - pr.val.begin());
+    if (imax < 2 || imax > n - 3) continue;
+    imaxs[size_t(i)] = imax;
+    Peak pk = peak_gaussian_fit(pr.val.data(), n, imax, o.fit_half_window, sat);
+    if (!pk.ok || pk.sigma < 0.3 || pk.sigma > 8) continue;
+    peaks[size_t(i)] = pk;
+    have[size_t(i)] = 1;
+  }
+  // Frame noise: robust spread of the profile samples well away from each peak.
+  std::vector<float> bg;
+  bg.reserve(size_t(N) * 40);
+  for (int i = 0; i < N; i += 2) {
+    const Profile& pr = profiles[size_t(i)];
+    if (imaxs[size_t(i)] < 0) continue;
+    for (int k = 0; k < int(pr.val.size()); ++k)
+      if (std::abs(k - imaxs[size_t(i)]) > 12) bg.push_back(pr.val[size_t(k)]);
+  }
+  double noise = 1.0;
+  if (bg.size() > 50) {
+    std::nth_element(bg.begin(), bg.begin() + long(bg.size() / 2), bg.end());
+    float med = bg[bg.size() / 2];
+    for (auto& v : bg) v = std::abs(v - med);
+    std::nth_element(bg.begin(), bg.begin() + long(bg.size() / 2), bg.end());
+    noise = 1.4826 * bg[bg.size() / 2];
+  }
+  noise = std::max(noise, 0.5);  // quantisation floor (8-bit levels)
+  ring.noise = noise;
+
+  for (int i = 0; i < N; ++i) {
+    RingSample& s = ring.samples[size_t(i)];
+    s.angle_deg = 360.0 * i / N;
+    if (!have[size_t(i)]) continue;
+    const Peak& pk = peaks[size_t(i)];
+    const Profile& pr = profiles[size_t(i)];
+    double along = pr.start + pk.pos;
+    s.u = pr.horizontal ? along : pr.across;
+    s.v = pr.horizontal ? pr.across : along;
+    double a = std::atan2(s.v - c.yc, s.u - c.xc) * 180 / kPi;
+    s.angle_deg = a < 0 ? a + 360 : a;
+    s.height = pk.height;
+    s.snr = pk.height / noise;
+    s.pos_std_px = pk.pos_std * noise;
+    s.saturated = pk.saturated > 0;
+    double conf = std::clamp((s.snr - o.min_snr) / (o.good_snr - o.min_snr), 0.0, 1.0);
+    if (s.saturated) conf *= 0.5;
+    s.confidence = conf;
+    s.valid = s.snr >= o.min_snr;
+  }
+  return ring;
+}
+
+}  // namespace pipescan::profile

@@ -1,0 +1,239 @@
+#include "pipescan/profile/stereo.hpp"
+
+#include <Eigen/Dense>
+#include <opencv2/calib3d.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "pipescan/core/error.hpp"
+
+namespace pipescan::profile {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+double wrap180(double a) {
+  a = std::fmod(a + 180.0, 360.0);
+  if (a < 0) a += 360;
+  return a - 180;
+}
+}  // namespace
+
+std::vector<cv::Point2d> undistort_normalized(const std::vector<cv::Point2d>& px, const cv::Matx33d& K,
+                                              const cv::Mat& D) {
+  std::vector<cv::Point2d> und;
+  if (px.empty()) return und;
+  const cv::Mat Km(K);
+  cv::undistortPoints(px, und, Km, D, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-8));
+  // Newton polish with projectPoints's Jacobian (d pixel / d translation = d pixel / d point at z = 1).
+  const cv::Vec3d zero(0, 0, 0);
+  std::vector<cv::Point3d> obj(px.size());
+  for (size_t i = 0; i < px.size(); ++i) obj[i] = cv::Point3d(und[i].x, und[i].y, 1.0);
+  for (int it = 0; it < 3; ++it) {
+    std::vector<cv::Point2d> p1;
+    cv::Mat J;
+    cv::projectPoints(obj, zero, zero, Km, D, p1, J);
+    double worst = 0;
+    for (size_t k = 0; k < obj.size(); ++k) {
+      const double a = J.at<double>(int(2 * k), 3), b = J.at<double>(int(2 * k), 4);
+      const double c = J.at<double>(int(2 * k + 1), 3), d = J.at<double>(int(2 * k + 1), 4);
+      const double det = a * d - b * c;
+      const double eu = px[k].x - p1[k].x, ev = px[k].y - p1[k].y;
+      worst = std::max(worst, std::hypot(eu, ev));
+      if (!(std::abs(det) > 1e-12)) continue;
+      obj[k].x += (d * eu - b * ev) / det;
+      obj[k].y += (-c * eu + a * ev) / det;
+    }
+    if (worst < 1e-7) break;
+  }
+  for (size_t i = 0; i < px.size(); ++i) und[i] = cv::Point2d(obj[i].x, obj[i].y);
+  return und;
+}
+
+StereoRig StereoRig::from_calib(const deploy::StereoCalib& c) {
+  StereoRig r;
+  r.size = cv::Size(c.image_width, c.image_height);
+  r.K1 = c.K1;
+  r.K2 = c.K2;
+  r.D1 = c.D1.clone();
+  r.D2 = c.D2.clone();
+  cv::Mat R1, R2, P1, P2, Q;
+  cv::stereoRectify(cv::Mat(c.K1), c.D1, cv::Mat(c.K2), c.D2, r.size, cv::Mat(c.R), cv::Mat(c.T), R1, R2, P1, P2, Q,
+                    cv::CALIB_ZERO_DISPARITY, 0);
+  r.R1 = cv::Matx33d(R1);
+  r.R2 = cv::Matx33d(R2);
+  r.P1 = cv::Matx34d(P1);
+  r.P2 = cv::Matx34d(P2);
+  r.Q = cv::Matx44d(Q);
+  r.f = r.P1(0, 0);
+  r.cx1 = r.P1(0, 2);
+  r.cx2 = r.P2(0, 2);
+  r.cy = r.P1(1, 2);
+  r.baseline = cv::norm(c.T);
+  if (!(r.f > 0) || !(r.baseline > 0) || std::abs(r.P2(1, 3)) > 1e-6 * r.baseline * r.f)
+    throw DataError("calib/stereo.yml", "a horizontal stereo pair (cv::stereoRectify gave a vertical or degenerate one)");
+  return r;
+}
+
+std::vector<cv::Point2d> StereoRig::rectify(int camera, const std::vector<cv::Point2d>& px) const {
+  const bool left = camera == 1;
+  std::vector<cv::Point2d> n = undistort_normalized(px, left ? K1 : K2, left ? D1 : D2);
+  const cv::Matx33d& R = left ? R1 : R2;
+  const cv::Matx34d& P = left ? P1 : P2;
+  std::vector<cv::Point2d> out(n.size());
+  for (size_t i = 0; i < n.size(); ++i) {
+    cv::Vec3d x = R * cv::Vec3d(n[i].x, n[i].y, 1.0);
+    double u = P(0, 0) * x[0] / x[2] + P(0, 2);
+    double v = P(1, 1) * x[1] / x[2] + P(1, 2);
+    out[i] = cv::Point2d(u, v);
+  }
+  return out;
+}
+
+cv::Vec3d StereoRig::left_ray(const cv::Point2d& p) const {
+  const cv::Vec3d r((p.x - cx1) / P1(0, 0), (p.y - cy) / P1(1, 1), 1.0);
+  return R1.t() * r;
+}
+
+cv::Vec3d StereoRig::triangulate(const cv::Point2d& p, double d) const {
+  cv::Vec4d h = Q * cv::Vec4d(p.x, p.y, d, 1.0);
+  cv::Vec3d xr(h[0] / h[3], h[1] / h[3], h[2] / h[3]);
+  return R1.t() * xr;
+}
+
+std::vector<StereoMatch> match_rings(const Ring& left, const std::vector<cv::Point2d>& lr, const Ring& right,
+                                     const std::vector<cv::Point2d>& rr, const StereoOptions& o) {
+  const size_t NL = left.samples.size(), NR = right.samples.size();
+  std::vector<StereoMatch> out(NL);
+  if (!NL || !NR) return out;
+  // Ring centres in the rectified images: robust circle fits of the rectified samples.
+  auto centre = [](const Ring& ring, const std::vector<cv::Point2d>& rect) {
+    std::vector<cv::Point2d> pts;
+    for (size_t i = 0; i < ring.samples.size(); ++i)
+      if (ring.samples[i].valid) pts.push_back(rect[i]);
+    return pts.size() >= 10 ? fit_circle_points(pts) : Circle{};
+  };
+  Circle cl = centre(left, lr), cr = centre(right, rr);
+  if (!cl.ok || !cr.ok) return out;
+  auto angle_of = [](const cv::Point2d& p, const Circle& c) {
+    double a = std::atan2(p.y - c.yc, p.x - c.xc) * 180 / kPi;
+    return a < 0 ? a + 360 : a;
+  };
+  // Right ring as a closed polyline of joined neighbours.
+  struct Seg { cv::Point2d a, b; double ca, cb, sa, sb; double ang; };
+  std::vector<Seg> segs;
+  std::vector<std::vector<size_t>> by_bin(360);
+  for (size_t j = 0; j < NR; ++j) {
+    size_t k = (j + 1) % NR;
+    if (!right.samples[j].valid || !right.samples[k].valid) continue;
+    if (std::hypot(rr[j].x - rr[k].x, rr[j].y - rr[k].y) > o.max_gap_px) continue;
+    Seg s{rr[j], rr[k], right.samples[j].confidence, right.samples[k].confidence, right.samples[j].pos_std_px,
+          right.samples[k].pos_std_px, angle_of(0.5 * (rr[j] + rr[k]), cr)};
+    by_bin[size_t(std::min(359.0, std::floor(s.ang)))].push_back(segs.size());
+    segs.push_back(s);
+  }
+  const int gate_bins = int(std::ceil(o.gate_deg)) + 1;
+  for (size_t i = 0; i < NL; ++i) {
+    if (!left.samples[i].valid) continue;
+    const cv::Point2d p = lr[i];
+    const double side = p.x - cl.xc;
+    const double ang = angle_of(p, cl);
+    double best = 1e9;
+    StereoMatch m;
+    int b0 = int(std::floor(ang));
+    for (int db = -gate_bins; db <= gate_bins; ++db) {
+      for (size_t si : by_bin[size_t(((b0 + db) % 360 + 360) % 360)]) {
+        const Seg& s = segs[si];
+        double ya = s.a.y - p.y, yb = s.b.y - p.y;
+        if (ya * yb > 0 || ya == yb) continue;
+        double t = ya / (ya - yb);
+        double x = s.a.x + t * (s.b.x - s.a.x);
+        // The side rule: the crossing on the same side of the ring centre as the left point.
+        if ((x - cr.xc) * side < 0) continue;
+        double da = std::abs(wrap180(angle_of(cv::Point2d(x, p.y), cr) - ang));
+        if (da > o.gate_deg || da >= best) continue;
+        best = da;
+        m.ok = true;
+        m.left_rect = p;
+        m.right_x = x;
+        m.disparity = p.x - x;
+        double rt = std::atan2(std::abs(s.b.y - s.a.y), std::abs(s.b.x - s.a.x)) * 180 / kPi;
+        m.tangent_deg = rt;
+        m.right_confidence = (1 - t) * s.ca + t * s.cb;
+        m.right_pos_std_px = (1 - t) * s.sa + t * s.sb;
+      }
+    }
+    if (!m.ok) continue;
+    // Left tangent from the neighbouring samples.
+    size_t ip = (i + NL - 1) % NL, in = (i + 1) % NL;
+    cv::Point2d a = left.samples[ip].valid ? lr[ip] : p, b = left.samples[in].valid ? lr[in] : p;
+    if (a == b) continue;
+    double lt = std::atan2(std::abs(b.y - a.y), std::abs(b.x - a.x)) * 180 / kPi;
+    m.tangent_deg = std::min(m.tangent_deg, lt);
+    out[i] = m;
+  }
+  return out;
+}
+
+Plane fit_plane_ransac(const std::vector<cv::Vec3d>& pts, double inlier_mm, int iterations) {
+  Plane best;
+  const size_t n = pts.size();
+  if (n < 10) return best;
+  std::mt19937_64 rng(20251103);
+  std::uniform_int_distribution<size_t> pick(0, n - 1);
+  size_t best_count = 0;
+  cv::Vec4d best_p;
+  for (int it = 0; it < iterations; ++it) {
+    const cv::Vec3d &a = pts[pick(rng)], &b = pts[pick(rng)], &c = pts[pick(rng)];
+    cv::Vec3d nrm = (b - a).cross(c - a);
+    double len = cv::norm(nrm);
+    if (len < 1e-6) continue;
+    nrm /= len;
+    double d = -nrm.dot(a);
+    size_t cnt = 0;
+    for (const auto& p : pts)
+      if (std::abs(nrm.dot(p) + d) < inlier_mm) ++cnt;
+    if (cnt > best_count) { best_count = cnt; best_p = cv::Vec4d(nrm[0], nrm[1], nrm[2], d); }
+  }
+  if (best_count < 10) return best;
+  // Least squares on the inliers (twice: refit, re-select).
+  cv::Vec4d pl = best_p;
+  std::vector<char> in(n);
+  for (int round = 0; round < 3; ++round) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    size_t cnt = 0;
+    for (size_t i = 0; i < n; ++i) {
+      in[i] = std::abs(pl[0] * pts[i][0] + pl[1] * pts[i][1] + pl[2] * pts[i][2] + pl[3]) < inlier_mm;
+      if (in[i]) { mean += Eigen::Vector3d(pts[i][0], pts[i][1], pts[i][2]); ++cnt; }
+    }
+    if (cnt < 10) return best;
+    mean /= double(cnt);
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (size_t i = 0; i < n; ++i)
+      if (in[i]) {
+        Eigen::Vector3d d = Eigen::Vector3d(pts[i][0], pts[i][1], pts[i][2]) - mean;
+        C += d * d.transpose();
+      }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    Eigen::Vector3d nrm = es.eigenvectors().col(0);
+    if (nrm.z() < 0) nrm = -nrm;
+    pl = cv::Vec4d(nrm.x(), nrm.y(), nrm.z(), -nrm.dot(mean));
+    best.inliers = int(cnt);
+    best.rms_mm = std::sqrt(std::max(0.0, es.eigenvalues()(0)) / double(cnt));
+  }
+  best.p = pl;
+  best.ok = true;
+  return best;
+}
+
+std::optional<cv::Vec3d> intersect_plane(const Plane& plane, const cv::Vec3d& ray) {
+  double den = plane.p[0] * ray[0] + plane.p[1] * ray[1] + plane.p[2] * ray[2];
+  if (std::abs(den) < 1e-9) return std::nullopt;
+  double t = -plane.p[3] / den;
+  if (!(t > 0)) return std::nullopt;
+  return cv::Vec3d(ray * t);
+}
+
+}  // namespace pipescan::profile

@@ -1,0 +1,414 @@
+#include "pipescan/profile/triangulate.hpp"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <set>
+#include <sstream>
+
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/cli/log.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/ply.hpp"
+
+namespace fs = std::filesystem;
+
+namespace pipescan::profile {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+std::string fmt(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Bilinear sample of a colour image at (x, y), as RGB 0..255.
+bool sample_rgb(const cv::Mat& img, double x, double y, uint8_t out[3]) {
+  if (!(x >= 0 && y >= 0 && x <= img.cols - 1 && y <= img.rows - 1)) return false;
+  int x0 = std::min(int(x), img.cols - 2), y0 = std::min(int(y), img.rows - 2);
+  double fx = x - x0, fy = y - y0;
+  const int ch = img.channels();
+  const double scale = img.depth() == CV_16U ? 1.0 / 257.0 : 1.0;
+  double acc[3] = {0, 0, 0};
+  for (int dy = 0; dy < 2; ++dy)
+    for (int dx = 0; dx < 2; ++dx) {
+      double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+      for (int c = 0; c < 3; ++c) {
+        int cc = ch == 1 ? 0 : c;
+        double v = img.depth() == CV_16U ? img.ptr<uint16_t>(y0 + dy)[(x0 + dx) * ch + cc]
+                                         : img.ptr<uint8_t>(y0 + dy)[(x0 + dx) * ch + cc];
+        acc[c] += w * v * scale;
+      }
+    }
+  // OpenCV images are BGR: acc[0] is blue.
+  for (int c = 0; c < 3; ++c) {
+    double v = ch == 1 ? acc[0] : acc[2 - c];
+    out[c] = uint8_t(std::clamp(std::lround(v), 0L, 255L));
+  }
+  return true;
+}
+}  // namespace
+
+void TriangulateOptions::register_options(cli::OptionSet& set) {
+  set.add("frames-max", frames_max, "frames", "process only the first N frames of frames.csv (0: all)", 0L, 100000000L);
+  set.add("angles", angles, "", "ring samples per frame (image angles around the ring centre)", 90, 20000);
+  set.add("plane", plane, "", "laser plane for ill-conditioned angles: fit (per frame, calib's as fallback) or calib");
+  set.add("min-tangent-deg", min_tangent_deg, "deg", "stereo only where the ring meets the epipolar rows at least this steeply",
+          0.0, 90.0);
+  set.add("max-depth-std-mm", max_depth_std_mm, "mm", "stereo only where the predicted depth std is below this", 0.01, 100.0);
+  set.add("min-snr", min_snr, "", "ring peaks below this height over the noise are rejected", 1.0, 1000.0);
+  set.add("good-snr", good_snr, "", "peak height over noise that gives confidence 1", 1.0, 10000.0);
+  set.add("search-px", search_px, "px", "half-length of the intensity profile across the ring", 5.0, 500.0);
+  set.add("plane-inlier-mm", plane_inlier_mm, "mm", "RANSAC inlier distance of the laser-plane fit", 0.05, 50.0);
+  set.add("threads", threads, "", "frames processed in parallel (0: one per core)", 0, 64);
+}
+
+RingExtractOptions TriangulateOptions::ring_options() const {
+  RingExtractOptions r;
+  r.angles = angles;
+  r.search_px = search_px;
+  r.min_snr = min_snr;
+  r.good_snr = std::max(good_snr, min_snr + 1);
+  return r;
+}
+
+Triangulator::Triangulator(const deploy::StereoCalib& calib, const TriangulateOptions& options)
+    : calib_(calib), opt_(options), rig_(StereoRig::from_calib(calib)) {
+  cv::Mat rv;
+  cv::Rodrigues(cv::Mat(calib.R3), rv);
+  rvec3_ = cv::Vec3d(rv.at<double>(0), rv.at<double>(1), rv.at<double>(2));
+}
+
+FrameResult Triangulator::process(long frame, const cv::Mat& left, const cv::Mat& right, const cv::Mat& rgb) const {
+  FrameResult res;
+  res.frame = frame;
+  const RingExtractOptions ro = opt_.ring_options();
+  Ring L = extract_ring(left, ro), R = extract_ring(right, ro);
+  if (!L.rough.ok || !R.rough.ok) {
+    res.skipped = true;
+    res.skip_reason = "no laser ring found";
+    return res;
+  }
+  auto rect_of = [&](int cam, const Ring& ring) {
+    std::vector<cv::Point2d> px;
+    std::vector<size_t> idx;
+    for (size_t i = 0; i < ring.samples.size(); ++i)
+      if (ring.samples[i].valid) { px.emplace_back(ring.samples[i].u, ring.samples[i].v); idx.push_back(i); }
+    std::vector<cv::Point2d> r = rig_.rectify(cam, px), out(ring.samples.size(), cv::Point2d(-1e9, -1e9));
+    for (size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+    return out;
+  };
+  std::vector<cv::Point2d> lr = rect_of(1, L), rr = rect_of(2, R);
+  std::vector<StereoMatch> m = match_rings(L, lr, R, rr);
+
+  const size_t N = L.samples.size();
+  std::vector<cv::Vec3d> X(N);
+  std::vector<char> stereo_ok(N, 0);
+  std::vector<double> conf_stereo(N, 0);
+  const double k_depth = 1.0 / (rig_.f * rig_.baseline);  // dZ = Z^2 / (f B) dd
+  for (size_t i = 0; i < N; ++i) {
+    if (!L.samples[i].valid) continue;
+    ++res.samples;
+    if (!m[i].ok) continue;
+    cv::Vec3d p = rig_.triangulate(m[i].left_rect, m[i].disparity);
+    if (!(p[2] > 1)) continue;
+    double sl = std::max(0.02, L.samples[i].pos_std_px), sr = std::max(0.02, m[i].right_pos_std_px);
+    double sin_t = std::sin(std::max(0.5, m[i].tangent_deg) * kPi / 180);
+    double sd = std::sqrt(sl * sl + sr * sr) / sin_t;
+    double sz = p[2] * p[2] * k_depth * sd;
+    X[i] = p;
+    if (m[i].tangent_deg >= opt_.min_tangent_deg && sz <= opt_.max_depth_std_mm) {
+      stereo_ok[i] = 1;
+      double c = std::min(L.samples[i].confidence, m[i].right_confidence);
+      conf_stereo[i] = c * std::clamp(1.0 - 0.5 * sz / opt_.max_depth_std_mm, 0.0, 1.0);
+    }
+  }
+  // Laser plane: robust fit to the well-conditioned stereo points.
+  std::vector<cv::Vec3d> good;
+  for (size_t i = 0; i < N; ++i)
+    if (stereo_ok[i] && conf_stereo[i] >= 0.3) good.push_back(X[i]);
+  res.fitted = fit_plane_ransac(good, opt_.plane_inlier_mm);
+  Plane plane;
+  double plane_conf = 0;
+  Plane calib_plane;
+  if (calib_.laser_plane) {
+    cv::Vec4d q = *calib_.laser_plane;
+    double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+    calib_plane.p = q / n * (q[2] < 0 ? -1 : 1);
+    calib_plane.ok = true;
+  }
+  const bool fit_good = res.fitted.ok && res.fitted.inliers >= 50;
+  if (opt_.plane == "calib" && calib_plane.ok) {
+    plane = calib_plane;
+    plane_conf = 1;
+    res.plane_from_calib = true;
+  } else if (fit_good) {
+    plane = res.fitted;
+    plane_conf = std::clamp(res.fitted.inliers / 200.0, 0.5, 1.0);
+  } else if (calib_plane.ok) {
+    plane = calib_plane;
+    plane_conf = 0.8;
+    res.plane_from_calib = true;
+  }
+  if (fit_good && calib_plane.ok) {
+    cv::Vec3d a(res.fitted.p[0], res.fitted.p[1], res.fitted.p[2]), b(calib_plane.p[0], calib_plane.p[1], calib_plane.p[2]);
+    res.plane_tilt_deg = std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * 180 / kPi;
+    cv::Vec3d c(0, 0, 0);
+    for (auto& g : good) c += g;
+    c /= double(good.size());
+    res.plane_offset_mm = res.fitted.distance(c) - calib_plane.distance(c);
+  }
+  // Stereo points far off the plane are mismatches: the ring lies in the laser sheet.
+  const double off_tol = plane.ok ? std::max(2.0, 4 * plane.rms_mm) : 1e9;
+  for (size_t i = 0; i < N; ++i) {
+    if (!L.samples[i].valid) continue;
+    RingPoint pt;
+    pt.angle_deg = L.samples[i].angle_deg;
+    pt.u = L.samples[i].u;
+    pt.v = L.samples[i].v;
+    bool use_stereo = stereo_ok[i] && (!plane.ok || std::abs(plane.distance(X[i])) <= off_tol);
+    if (stereo_ok[i] && !use_stereo) ++res.demoted;
+    if (use_stereo) {
+      pt.X = X[i];
+      pt.method = Method::Stereo;
+      pt.confidence = conf_stereo[i];
+      ++res.stereo;
+    } else {
+      if (!plane.ok) continue;
+      auto hit = intersect_plane(plane, rig_.left_ray(lr[i]));
+      if (!hit) continue;
+      pt.X = *hit;
+      pt.method = Method::Plane;
+      pt.confidence = L.samples[i].confidence * plane_conf * (stereo_ok[i] ? 0.5 : 1.0);
+      ++res.plane;
+    }
+    res.points.push_back(pt);
+  }
+  // Colour: project into the RGB camera (eq. 2.6 done through K3 D3 R3 T3), bilinear sample.
+  if (!rgb.empty() && !res.points.empty()) {
+    std::vector<cv::Point3d> obj(res.points.size());
+    for (size_t k = 0; k < obj.size(); ++k) obj[k] = cv::Point3d(res.points[k].X[0], res.points[k].X[1], res.points[k].X[2]);
+    std::vector<cv::Point2d> img;
+    cv::projectPoints(obj, rvec3_, calib_.T3, cv::Mat(calib_.K3), calib_.D3, img);
+    for (size_t k = 0; k < obj.size(); ++k) {
+      cv::Vec3d xr = calib_.R3 * res.points[k].X + calib_.T3;
+      if (!(xr[2] > 0) || !sample_rgb(rgb, img[k].x, img[k].y, res.points[k].rgb)) {
+        res.points[k].rgb[0] = res.points[k].rgb[1] = res.points[k].rgb[2] = 128;
+        ++res.rgb_outside;
+      }
+    }
+  }
+  return res;
+}
+
+bool png_size(const std::string& path, int& width, int& height) {
+  std::ifstream f(path, std::ios::binary);
+  unsigned char h[24];
+  if (!f.read(reinterpret_cast<char*>(h), 24)) return false;
+  static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (!std::equal(sig, sig + 8, h) || std::string(reinterpret_cast<char*>(h + 12), 4) != "IHDR") return false;
+  width = int((h[16] << 24) | (h[17] << 16) | (h[18] << 8) | h[19]);
+  height = int((h[20] << 24) | (h[21] << 16) | (h[22] << 8) | h[23]);
+  return true;
+}
+
+nlohmann::json run_triangulate(const std::string& dir, const std::string& out_ply, const TriangulateOptions& opt) {
+  using deploy::Camera;
+  using deploy::Part;
+  if (opt.plane != "fit" && opt.plane != "calib")
+    throw UsageError("--plane: expected fit or calib, got '" + opt.plane + "'");
+  auto d = deploy::Deployment::open(dir);
+  d.require(Part::Calib, "triangulate");
+  d.require(Part::Frames, "triangulate");
+  const deploy::StereoCalib calib = d.calib();
+  std::vector<deploy::FrameStamp> frames = d.frames();
+  const std::string csv = d.path(Part::Frames);
+  for (Camera cam : {Camera::Left, Camera::Right})
+    if (!fs::is_directory(d.camera_dir(cam)))
+      throw DataError(d.camera_dir(cam), "an image folder (frames.csv lists " + std::to_string(frames.size()) + " frames)");
+  const bool have_rgb = fs::is_directory(d.camera_dir(Camera::Rgb));
+  if (!have_rgb) log::warn(d.camera_dir(Camera::Rgb) + ": missing: every point is grey 128 (no colour camera)");
+
+  // frames.csv against the folders: images the CSV does not list mean the two were not written
+  // together; a few listed frames without images are skipped (and named), most of them missing
+  // is a disagreement.
+  std::set<long> listed;
+  for (auto& f : frames) listed.insert(f.frame);
+  for (Camera cam : {Camera::Left, Camera::Right}) {
+    size_t extra = 0;
+    std::string first;
+    for (const auto& e : fs::directory_iterator(d.camera_dir(cam))) {
+      if (e.path().extension() != ".png") continue;
+      const std::string stem = e.path().stem().string();
+      char* end = nullptr;
+      long k = std::strtol(stem.c_str(), &end, 10);
+      if (stem.size() != 6 || *end || !listed.count(k)) {
+        if (!extra++ || e.path().filename().string() < first) first = e.path().filename().string();
+      }
+    }
+    if (extra)
+      throw DataError(csv, "frames.csv to list every image of " + d.camera_dir(cam) + ", but " + std::to_string(extra) +
+                               " are not listed (e.g. " + first + "): frames.csv and the folder disagree");
+  }
+  if (opt.frames_max > 0 && long(frames.size()) > opt.frames_max) frames.resize(size_t(opt.frames_max));
+  size_t absent = 0;
+  for (auto& f : frames)
+    if (!fs::exists(d.frame_path(Camera::Left, f.frame)) || !fs::exists(d.frame_path(Camera::Right, f.frame))) ++absent;
+  if (!frames.empty() && absent * 2 > frames.size())
+    throw DataError(csv, "an image pair for most listed frames, but " + std::to_string(absent) + " of " +
+                             std::to_string(frames.size()) + " have none: frames.csv and frames/ disagree");
+  // Image sizes from the PNG headers, before any output.
+  for (auto& f : frames)
+    for (Camera cam : {Camera::Left, Camera::Right, Camera::Rgb}) {
+      if (cam == Camera::Rgb && !have_rgb) continue;
+      const std::string p = d.frame_path(cam, f.frame);
+      int w = 0, h = 0;
+      if (!fs::exists(p) || !png_size(p, w, h)) continue;  // skipped (and named) when decoded
+      const int ew = cam == Camera::Rgb ? calib.rgb_width : calib.image_width;
+      const int eh = cam == Camera::Rgb ? calib.rgb_height : calib.image_height;
+      if (w != ew || h != eh)
+        throw DataError(p, "an image of " + std::to_string(ew) + "x" + std::to_string(eh) +
+                               " (the calibration's size), got " + std::to_string(w) + "x" + std::to_string(h));
+    }
+
+  Triangulator tri(calib, opt);
+  io::PlyStreamWriter ply(out_ply, true, {"frame", "angle_deg", "method", "confidence", "u", "v"}, io::PlyFormat::BinaryLE,
+                          {"pipescan triangulate: laser-ring points, x y z in mm in the LEFT IR camera frame of each frame",
+                           "method 0 stereo, 1 laser-plane intersection; confidence in [0,1]; u v left pixel"});
+  const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
+  const size_t batch = size_t(2 * threads);
+  log::Progress progress("triangulate", frames.size(), "frames");
+  std::vector<std::string> skipped_names;
+  size_t n_stereo = 0, n_plane = 0, n_samples = 0, n_demoted = 0, frames_calib_plane = 0, rgb_outside = 0;
+  std::vector<double> tilts, offsets, rms;
+  const size_t expected_angles = size_t(opt.angles);
+  size_t frames_ok = 0;
+  for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
+    const size_t n = std::min(batch, frames.size() - b0);
+    std::vector<FrameResult> results(n);
+    std::vector<std::exception_ptr> errors(n);
+    const int old_threads = cv::getNumThreads();
+    cv::parallel_for_(
+        cv::Range(0, int(n)),
+        [&](const cv::Range& r) {
+          for (int k = r.start; k < r.end; ++k) {
+            const long fr = frames[b0 + size_t(k)].frame;
+            FrameResult& res = results[size_t(k)];
+            res.frame = fr;
+            try {
+              const std::string pl = d.frame_path(Camera::Left, fr), pr = d.frame_path(Camera::Right, fr);
+              auto skip = [&](const std::string& why) { res.skipped = true; res.skip_reason = why; };
+              if (!fs::exists(pl) || !fs::exists(pr)) { skip("missing image"); continue; }
+              cv::Mat L = cv::imread(pl, cv::IMREAD_UNCHANGED), R = cv::imread(pr, cv::IMREAD_UNCHANGED);
+              if (L.empty() || R.empty()) { skip("unreadable image"); continue; }
+              for (auto* m : {&L, &R}) {
+                if (m->channels() == 3) cv::cvtColor(*m, *m, cv::COLOR_BGR2GRAY);
+                else if (m->channels() == 4) cv::cvtColor(*m, *m, cv::COLOR_BGRA2GRAY);
+              }
+              if (L.cols != calib.image_width || L.rows != calib.image_height || R.cols != calib.image_width ||
+                  R.rows != calib.image_height)
+                throw DataError(L.cols != calib.image_width || L.rows != calib.image_height ? pl : pr,
+                                "an image of the calibration's size " + std::to_string(calib.image_width) + "x" +
+                                    std::to_string(calib.image_height));
+              cv::Mat C;
+              if (have_rgb) {
+                const std::string pc = d.frame_path(Camera::Rgb, fr);
+                if (fs::exists(pc)) C = cv::imread(pc, cv::IMREAD_UNCHANGED);
+              }
+              res = tri.process(fr, L, R, C);
+            } catch (...) {
+              errors[size_t(k)] = std::current_exception();
+            }
+          }
+        },
+        double(n));
+    cv::setNumThreads(old_threads);
+    for (size_t k = 0; k < n; ++k) {
+      if (errors[k]) std::rethrow_exception(errors[k]);
+      FrameResult& res = results[k];
+      const std::string name = deploy::frame_file_name(res.frame);
+      if (res.skipped) {
+        progress.skip(res.skip_reason);
+        skipped_names.push_back(name.substr(0, 6) + " (" + res.skip_reason + ")");
+        continue;
+      }
+      ++frames_ok;
+      for (const RingPoint& p : res.points) {
+        float s[6] = {float(res.frame), float(p.angle_deg), float(int(p.method)), float(p.confidence), float(p.u),
+                      float(p.v)};
+        ply.add(float(p.X[0]), float(p.X[1]), float(p.X[2]), p.rgb, s);
+      }
+      n_samples += size_t(res.samples);
+      n_stereo += size_t(res.stereo);
+      n_plane += size_t(res.plane);
+      n_demoted += size_t(res.demoted);
+      rgb_outside += size_t(res.rgb_outside);
+      if (res.plane_from_calib) ++frames_calib_plane;
+      if (res.fitted.ok) rms.push_back(res.fitted.rms_mm);
+      if (res.plane_tilt_deg >= 0) {
+        tilts.push_back(res.plane_tilt_deg);
+        offsets.push_back(std::abs(res.plane_offset_mm));
+        log::debug("frame " + std::to_string(res.frame) + ": fitted laser plane vs calib: tilt " +
+                   fmt(res.plane_tilt_deg, 4) + " deg, offset " + fmt(res.plane_offset_mm, 3) + " mm, rms " +
+                   fmt(res.fitted.rms_mm, 3) + " mm, " + std::to_string(res.fitted.inliers) + " inliers");
+      }
+      progress.tick();
+    }
+  }
+  ply.finish();
+  progress.finish();
+  if (!skipped_names.empty()) {
+    std::string list;
+    for (size_t i = 0; i < skipped_names.size() && i < 20; ++i) list += (i ? ", " : "") + skipped_names[i];
+    if (skipped_names.size() > 20) list += ", ...";
+    log::warn(std::to_string(skipped_names.size()) + " frame(s) skipped: " + list);
+  }
+  const size_t pts = n_stereo + n_plane;
+  log::info(std::to_string(pts) + " points from " + std::to_string(frames_ok) + " frames: " + std::to_string(n_stereo) +
+            " stereo, " + std::to_string(n_plane) + " laser plane (" + std::to_string(n_demoted) +
+            " stereo points off the plane replaced); " +
+            fmt(frames_ok ? 100.0 * double(pts) / double(frames_ok * expected_angles) : 0, 2) + " % of angles valid");
+  if (!tilts.empty())
+    log::info("fitted laser plane vs calib/stereo.yml laser_plane: median tilt " + fmt(median_of(tilts), 4) +
+              " deg (max " + fmt(*std::max_element(tilts.begin(), tilts.end()), 4) + "), median offset " +
+              fmt(median_of(offsets), 3) + " mm (max " + fmt(*std::max_element(offsets.begin(), offsets.end()), 3) + ")");
+  if (rgb_outside) log::info(std::to_string(rgb_outside) + " points outside the RGB image: grey 128");
+  nlohmann::json summary = {{"frames", frames.size()},
+                            {"frames_ok", frames_ok},
+                            {"skipped", skipped_names},
+                            {"points", pts},
+                            {"stereo", n_stereo},
+                            {"plane", n_plane},
+                            {"stereo_off_plane", n_demoted},
+                            {"frames_with_calib_plane", frames_calib_plane},
+                            {"rgb", have_rgb},
+                            {"rgb_outside", rgb_outside},
+                            {"valid_angle_fraction",
+                             frames_ok ? double(pts) / double(frames_ok * expected_angles) : 0.0}};
+  if (!tilts.empty()) {
+    summary["plane_vs_calib_median_tilt_deg"] = median_of(tilts);
+    summary["plane_vs_calib_median_offset_mm"] = median_of(offsets);
+  }
+  if (!rms.empty()) summary["plane_fit_median_rms_mm"] = median_of(rms);
+  return summary;
+}
+
+}  // namespace pipescan::profile
