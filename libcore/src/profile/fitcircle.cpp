@@ -1,0 +1,93 @@
+#include "pipescan/profile/fitcircle.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <sstream>
+
+#include "pipescan/cli/log.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/csv.hpp"
+
+namespace pipescan::profile {
+
+Circle fit_circle_hough(const cv::Mat& image, double r_min_px, double r_max_px) {
+  Circle out;
+  cv::Mat grey = image;
+  if (grey.depth() == CV_16U) grey.convertTo(grey, CV_8U, 1.0 / 257.0);
+  cv::Mat blurred;
+  cv::GaussianBlur(grey, blurred, cv::Size(5, 5), 1.5);
+  std::vector<cv::Vec3f> circles;
+  // One circle expected: a large minDist keeps only the strongest.
+  cv::HoughCircles(blurred, circles, cv::HOUGH_GRADIENT, 1, double(grey.cols), 100, 30, int(r_min_px),
+                   int(r_max_px));
+  if (circles.empty()) return out;
+  out.xc = circles[0][0];
+  out.yc = circles[0][1];
+  out.r = circles[0][2];
+  out.ok = true;
+  return out;
+}
+
+void FitcircleOptions::register_options(cli::OptionSet& set) {
+  set.add("methods", methods, "", "circle methods, comma separated: dt (thesis DT search), points (robust fit), hough");
+  set.add("threshold", threshold, "grey", "laser threshold grey level (0: Otsu per frame)", 0.0, 65535.0);
+  set.add("frames-max", frames_max, "frames", "process only the first N frames (0: all)", 0L, 100000000L);
+}
+
+long run_fitcircle(const std::string& deployment, const std::string& out_csv, const FitcircleOptions& o) {
+  deploy::Deployment d = deploy::Deployment::open(deployment);
+  d.require(deploy::Part::Frames, "fitcircle");
+  auto frames = d.frames();
+  if (o.frames_max > 0 && long(frames.size()) > o.frames_max) frames.resize(size_t(o.frames_max));
+
+  std::vector<std::string> methods;
+  std::stringstream ss(o.methods);
+  for (std::string m; std::getline(ss, m, ',');) {
+    if (m != "dt" && m != "points" && m != "hough")
+      throw UsageError("--methods: unknown method '" + m + "' (expected dt, points or hough)");
+    methods.push_back(m);
+  }
+  if (methods.empty()) throw UsageError("--methods: expected at least one method");
+
+  io::CsvWriter out(out_csv, {"frame", "t_s", "method", "xc_px", "yc_px", "r_px", "rms_px", "ok"});
+  log::Progress progress("fitcircle", frames.size());
+  long skipped = 0;
+  for (const auto& f : frames) {
+    const std::string path = d.frame_path(deploy::Camera::Left, f.frame);
+    cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+    if (img.empty()) {
+      progress.skip("unreadable image");
+      ++skipped;
+      continue;
+    }
+    for (const auto& m : methods) {
+      Circle c;
+      if (m == "dt") {
+        DtFitOptions dto;
+        dto.threshold = o.threshold;
+        c = fit_circle_dt(img, dto);
+      } else if (m == "points") {
+        double thr = o.threshold;
+        if (thr <= 0) {
+          cv::Mat g8 = img, tmp;
+          if (g8.depth() == CV_16U) g8.convertTo(g8, CV_8U, 1.0 / 257.0);
+          thr = cv::threshold(g8, tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+        }
+        c = fit_circle_points(laser_pixels(img, thr));
+      } else {
+        c = fit_circle_hough(img, 20, 0.5 * std::hypot(img.cols, img.rows));
+      }
+      out.row({std::to_string(f.frame), io::format_double(f.t_s), m, io::format_fixed(c.xc, 4),
+               io::format_fixed(c.yc, 4), io::format_fixed(c.r, 4), io::format_fixed(c.rms_px, 4),
+               c.ok ? "1" : "0"});
+    }
+    progress.tick();
+  }
+  out.commit();
+  progress.finish();
+  return skipped;
+}
+
+}  // namespace pipescan::profile
