@@ -1,0 +1,47 @@
+# The deployment pipeline: one `make` turns a deployment folder into pipescan's derived outputs.
+#
+#   make -f pipelines/deployment.mk DEPLOY=<deployment> [OUT=<dir>] [BIN=<dir>] [-j2]
+#
+# Outputs go to OUT (default <deployment>/derived); the deployment itself is never written.
+# Every step is a real file target written atomically by its tool, so a second run does
+# nothing, a killed run restarts where it stopped, and `make -n` shows the plan. Each step's
+# stderr goes to OUT/logs/<step>.log (shown when the step fails). Paths must not contain spaces.
+ifndef DEPLOY
+$(error set DEPLOY=<deployment folder>)
+endif
+PIPELINES := $(dir $(lastword $(MAKEFILE_LIST)))
+BIN ?= $(PIPELINES)../build/bin
+OUT ?= $(DEPLOY)/derived
+LOGS := $(OUT)/logs
+TOOL_FLAGS ?=
+
+.DELETE_ON_ERROR:
+.SUFFIXES:
+
+# A step: run a tool with its stderr in the step log; on failure show the log's tail.
+# $(1) = step name, $(2) = command
+define step
+@mkdir -p $(LOGS) $(dir $@)
+@echo "pipeline: $(1) -> $@"
+@( $(2) ) 2> $(LOGS)/$(1).log || { tail -n 5 $(LOGS)/$(1).log >&2; exit 1; }
+endef
+
+HAS_FRAMES := $(wildcard $(DEPLOY)/frames/frames.csv)
+
+TARGETS := $(OUT)/checkdeploy.txt
+ifneq ($(HAS_FRAMES),)
+TARGETS += $(OUT)/points.ply $(OUT)/circles.csv
+endif
+
+.PHONY: all
+all: $(TARGETS)
+
+# checkdeploy writes to stdout: publish through a temp file so a failure leaves nothing.
+$(OUT)/checkdeploy.txt: $(wildcard $(DEPLOY)/deployment.yml $(DEPLOY)/calib/stereo.yml $(DEPLOY)/frames/frames.csv $(DEPLOY)/odometry/*.csv $(DEPLOY)/rfid/*.csv) $(BIN)/checkdeploy
+	$(call step,checkdeploy,$(BIN)/checkdeploy $(TOOL_FLAGS) $(DEPLOY) > $@.tmp && mv $@.tmp $@)
+
+$(OUT)/points.ply: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/triangulate
+	$(call step,triangulate,$(BIN)/triangulate $(TOOL_FLAGS) $(DEPLOY) $@)
+
+$(OUT)/circles.csv: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(BIN)/fitcircle
+	$(call step,fitcircle,$(BIN)/fitcircle $(TOOL_FLAGS) $(DEPLOY) $@)
