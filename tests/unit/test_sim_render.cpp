@@ -16,6 +16,8 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/sim/render.hpp"
+#include "pipescan/sim/scene.hpp"
+#include "pipescan/sim/scene_surface.hpp"
 
 using namespace pipescan;
 using namespace pipescan::sim;
@@ -60,12 +62,29 @@ std::vector<RingPoint> measure_ring(const cv::Mat& img, const cv::Matx33d& K, co
   const Eigen::Vector3d c = pipe_from_left.translation() + laser_distance_mm * n;
   auto ring_point = [&](double th_deg) {
     const double t = th_deg * kPi / 180;
-    double z = c.z(), r = radius_at(z * 1e-3, th_deg);
-    for (int i = 0; i < 50; ++i) {
-      // (r sin t, -r cos t, z) on the plane n.(p - c) = 0
-      z = (n.dot(c) - n.x() * r * std::sin(t) + n.y() * r * std::cos(t)) / n.z();
-      r = radius_at(z * 1e-3, th_deg);
+    // g(z): signed distance to the plane of the wall point (r(z) sin t, -r(z) cos t, z).
+    // (Oriented to increase with z: the sheet faces -z when the robot does.)
+    const double sgn = n.z() >= 0 ? 1.0 : -1.0;
+    auto g = [&](double z) {
+      const double r = radius_at(z * 1e-3, th_deg);
+      return sgn * (n.x() * r * std::sin(t) - n.y() * r * std::cos(t) + n.z() * z - n.dot(c));
+    };
+    // Fixed point for a start, then bisection on a bracket to 1e-9 mm, so a steep wall (where
+    // the fixed point need not converge) is solved as tightly as a cylinder.
+    double z = c.z();
+    for (int i = 0; i < 20; ++i) z -= g(z) / std::abs(n.z());
+    double lo = z, hi = z;
+    for (double h = 1e-6; !(g(lo) <= 0 && g(hi) >= 0) && h < 100; h *= 2) {
+      lo = z - h;
+      hi = z + h;
     }
+    if (g(lo) <= 0 && g(hi) >= 0)
+      while (hi - lo > 1e-9) {
+        const double m = 0.5 * (lo + hi);
+        (g(m) < 0 ? lo : hi) = m;
+      }
+    z = 0.5 * (lo + hi);
+    const double r = radius_at(z * 1e-3, th_deg);
     return Eigen::Vector3d(r * std::sin(t), -r * std::cos(t), z);
   };
   auto project = [&](const Eigen::Vector3d& p_pipe, bool* ok) {
@@ -311,6 +330,41 @@ TEST_F(SimRender, LaserPeaksFollowAnExactBump) {
   const double d = 300;
   const BumpSurface bump(222.5, 1.0 + d * 1e-3, 90.0, 12.0, 40.0);
   check_truth(*rig_, clean_laser(d), bump, pose, 0.3, 0.3, 600, "445 with 12 mm bump");
+}
+
+// A scene's wall (ScenePipeSurface: ovality, roughness, defects binned by chainage) with a
+// 10 mm cosine bump, a 15 mm triangular profile and a 4 mm dimple where the ring falls, seen
+// from an off-centre, tilted robot. The truth solves the plane/wall intersection per clock
+// angle by bisection to 1e-9 mm (measure_ring), so this bounds the ray caster's own error on
+// a general wall: it must be as tight as on a cylinder, 0.05 px.
+static Scene defect_scene() {
+  return parse_scene(
+      "%YAML:1.0\n"
+      "deployment: { pipe_id: \"T-DEF\", stage: \"lab\" }\n"
+      "pipe:\n"
+      "  nominal_diameter_mm: 445\n"
+      "  length_m: 2\n"
+      "  ovality: { major_mm: 445.8, minor_mm: 444.3, axis_deg: 80 }\n"
+      "  geometry_seed: 445\n"
+      "  roughness_mm: 0.15\n"
+      "defects:\n"
+      "  - { type: bump, chainage_m: 1.30, clock_deg: 90, length_mm: 120, width_mm: 160, height_mm: 10 }\n"
+      "  - { type: bump, profile: triangle, chainage_m: 1.31, clock_deg: 225, length_mm: 110, width_mm: 110, "
+      "height_mm: 15 }\n"
+      "  - { type: dimple, chainage_m: 1.29, clock_deg: 330, length_mm: 80, width_mm: 80, height_mm: 4 }\n",
+      "defects.yml");
+}
+
+TEST_F(SimRender, LaserPeaksFollowASceneWallWithDefects) {
+  const ScenePipeSurface wall(defect_scene());
+  RobotPose pose;
+  pose.chainage_m = 1.0;
+  pose.lateral_x_mm = 5;
+  pose.lateral_y_mm = -3;
+  pose.yaw_deg = 1.5;
+  pose.pitch_deg = -1;
+  pose.roll_deg = 3;
+  check_truth(*rig_, clean_laser(300), wall, pose, 0.05, 0.05, 600, "445 scene wall with defects");
 }
 
 // With the default speckle and read noise the peak is noisier but still sub-pixel.
