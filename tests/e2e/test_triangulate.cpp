@@ -256,6 +256,23 @@ TEST(Triangulate, RadiusMatchesTruthForStereoAndPlanePoints) {
     EXPECT_LT(pm, 0.25);
     EXPECT_LT(wd, 0.5);
   }
+  // Why the plane near 12 and 6 o'clock: stereo forced everywhere, errors by ring position.
+  const std::string forced = tmp.file("points-forced.ply");
+  auto r = triangulate(dep, forced, "--min-tangent-deg 0 --max-depth-std-mm 100");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::vector<double> near, side;
+  size_t near_plane = 0;
+  for (const auto& p : evaluate(forced, truth)) {
+    if (truth.near_feature(p.ch, p.clock, 15)) continue;
+    const bool is_near = std::abs(p.angle - 90) < 15 || std::abs(p.angle - 270) < 15;
+    if (p.method == 1) { near_plane += is_near; continue; }
+    (is_near ? near : side).push_back(p.r - p.r_true);
+  }
+  Stats n = stats(near), s = stats(side);
+  std::printf("[stereo forced everywhere] within 15 deg of 12/6 o'clock: %zu stereo points (%zu had no row crossing), "
+              "median |e| %.3f mm, p95 %.3f mm; elsewhere median |e| %.3f mm, p95 %.3f mm\n",
+              n.n, near_plane, n.median_abs, n.p95_abs, s.median_abs, s.p95_abs);
+  EXPECT_GT(n.p95_abs, 1.5 * s.p95_abs);
 }
 
 TEST(Triangulate, AtLeast99PercentOfAnglesValidIncludingTwelveAndSixOClock) {
