@@ -81,11 +81,15 @@ std::string simulated(const std::string& scene_text, const std::string& args) {
   fs::path scene = base / ("triangulate-scene-" + std::to_string(::getpid()) + ".yml");
   test::write_file(scene.string(), scene_text);
   auto r = test::run_tool("pipesim", args + " '" + scene.string() + "' '" + mine.string() + "'");
-  EXPECT_EQ(r.exit_code, 0) << r.err;
+  fs::remove(scene);
+  if (r.exit_code != 0) {
+    ADD_FAILURE() << "pipesim failed (exit " << r.exit_code << "): " << r.err;
+    fs::remove_all(mine.string() + ".partial");
+    return "";
+  }
   std::error_code ec;
   fs::rename(mine, dir, ec);
   if (ec) fs::remove_all(mine);  // another process won the race
-  fs::remove(scene);
   return dir.string();
 }
 
@@ -241,6 +245,7 @@ void report_accuracy(const std::string& label, const std::vector<Point>& pts, co
 
 TEST(Triangulate, RadiusMatchesTruthForStereoAndPlanePoints) {
   const std::string dep = lab10();
+  ASSERT_FALSE(dep.empty()) << "no simulated deployment";
   Truth truth(dep);
   test::TempDir tmp;
   for (const std::string plane : {"fit", "calib"}) {
@@ -277,6 +282,7 @@ TEST(Triangulate, RadiusMatchesTruthForStereoAndPlanePoints) {
 
 TEST(Triangulate, AtLeast99PercentOfAnglesValidIncludingTwelveAndSixOClock) {
   const std::string dep = lab10();
+  ASSERT_FALSE(dep.empty()) << "no simulated deployment";
   test::TempDir tmp;
   const std::string out = tmp.file("p.ply");
   const int angles = 1000;
@@ -309,6 +315,7 @@ TEST(Triangulate, AtLeast99PercentOfAnglesValidIncludingTwelveAndSixOClock) {
 
 TEST(Triangulate, DarkPatchGivesLowConfidence16Bit) {
   const std::string dep = simulated(kDarkScene, "--frames-max 3");
+  ASSERT_FALSE(dep.empty()) << "no simulated deployment";
   test::TempDir tmp;
   const std::string out = tmp.file("p.ply");
   auto r = triangulate(dep, out);
@@ -336,6 +343,7 @@ TEST(Triangulate, DarkPatchGivesLowConfidence16Bit) {
 
 TEST(Triangulate, BadInputIsRefusedOrSkippedClearly) {
   const std::string src = lab10();
+  ASSERT_FALSE(src.empty()) << "no simulated deployment";
   test::TempDir tmp;
   auto copy = [&](const std::string& name) {
     const std::string d = tmp.file(name);
