@@ -1,0 +1,533 @@
+#include "pipescan/profile/raycast.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/cli/log.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/io/ply.hpp"
+#include "pipescan/profile/circle_fit.hpp"
+
+namespace fs = std::filesystem;
+
+namespace pipescan::profile {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+// ---------- streamed reading of triangulate's PLY (binary little-endian), frame by frame ----------
+class PlyFrameReader {
+ public:
+  explicit PlyFrameReader(const std::string& path) : path_(path), in_(path, std::ios::binary) {
+    if (!in_) throw DataError(path, "a readable PLY file (triangulate's points.ply)");
+    std::string line;
+    std::getline(in_, line);
+    if (line != "ply") throw DataError(path, "a PLY file starting with 'ply'");
+    bool in_vertex = false, seen_vertex = false;
+    while (std::getline(in_, line)) {
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      std::istringstream s(line);
+      std::string kw;
+      s >> kw;
+      if (kw == "format") {
+        std::string f;
+        s >> f;
+        if (f != "binary_little_endian")
+          throw DataError(path, "binary_little_endian PLY (as triangulate writes), got format " + f);
+      } else if (kw == "element") {
+        std::string name;
+        s >> name;
+        in_vertex = name == "vertex";
+        if (in_vertex) { s >> count_; seen_vertex = true; }
+        else if (!seen_vertex) throw DataError(path, "the vertex element first");
+      } else if (kw == "property" && in_vertex) {
+        std::string type, name;
+        s >> type;
+        if (type == "list") throw DataError(path, "scalar vertex properties only");
+        s >> name;
+        Prop p{name, type, offset_, size_of(type)};
+        if (!p.size) throw DataError(path, "a known PLY property type, got '" + type + "'");
+        offset_ += p.size;
+        props_.push_back(p);
+      } else if (kw == "end_header") {
+        break;
+      }
+    }
+    if (!in_) throw DataError(path, "a PLY header ending in end_header");
+    for (const char* n : {"x", "y", "z", "frame", "confidence"})
+      if (index(n) < 0) throw DataError(path, std::string("a vertex property '") + n + "' (triangulate's points.ply)");
+    ix_ = index("x"); iy_ = index("y"); iz_ = index("z"); ifr_ = index("frame"); ico_ = index("confidence");
+    ir_ = index("red"); ig_ = index("green"); ib_ = index("blue");
+    rec_.resize(offset_);
+  }
+  size_t count() const { return count_; }
+
+  // The next frame's points; false at the end.
+  bool next(RingPoints& ring) {
+    ring = RingPoints();
+    if (!have_pending_ && !read_one()) return false;
+    have_pending_ = false;
+    ring.frame = long(std::lround(value(ifr_)));
+    if (ring.frame < last_frame_) throw DataError(path_, "vertices grouped by increasing frame (vertex " + std::to_string(read_) + ")");
+    last_frame_ = ring.frame;
+    for (;;) {
+      ring.X.emplace_back(value(ix_), value(iy_), value(iz_));
+      ring.confidence.push_back(float(value(ico_)));
+      std::array<uint8_t, 3> c{128, 128, 128};
+      if (ir_ >= 0 && ig_ >= 0 && ib_ >= 0)
+        c = {uint8_t(value(ir_)), uint8_t(value(ig_)), uint8_t(value(ib_))};
+      ring.rgb.push_back(c);
+      if (!read_one()) break;
+      long f = long(std::lround(value(ifr_)));
+      if (f != ring.frame) {
+        if (f < ring.frame) throw DataError(path_, "vertices grouped by increasing frame (vertex " + std::to_string(read_) + ")");
+        have_pending_ = true;
+        break;
+      }
+    }
+    return true;
+  }
+
+ private:
+  struct Prop { std::string name, type; size_t offset, size; };
+  static size_t size_of(const std::string& t) {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+    if (t == "double" || t == "float64") return 8;
+    return 0;
+  }
+  int index(const std::string& n) const {
+    for (size_t i = 0; i < props_.size(); ++i) if (props_[i].name == n) return int(i);
+    return -1;
+  }
+  bool read_one() {
+    if (read_ >= count_) return false;
+    in_.read(rec_.data(), std::streamsize(rec_.size()));
+    if (!in_) throw DataError(path_, "vertex " + std::to_string(read_) + " of " + std::to_string(count_) + ": file truncated");
+    ++read_;
+    return true;
+  }
+  double value(int i) const {
+    const Prop& p = props_[size_t(i)];
+    const char* b = rec_.data() + p.offset;
+    const std::string& t = p.type;
+    auto get = [&](auto v) { std::memcpy(&v, b, sizeof v); return double(v); };
+    if (t == "float" || t == "float32") return get(float());
+    if (t == "double" || t == "float64") return get(double());
+    if (t == "uchar" || t == "uint8") return get(uint8_t());
+    if (t == "char" || t == "int8") return get(int8_t());
+    if (t == "short" || t == "int16") return get(int16_t());
+    if (t == "ushort" || t == "uint16") return get(uint16_t());
+    if (t == "int" || t == "int32") return get(int32_t());
+    return get(uint32_t());
+  }
+  std::string path_;
+  std::ifstream in_;
+  std::vector<Prop> props_;
+  size_t offset_ = 0, count_ = 0, read_ = 0;
+  std::vector<char> rec_;
+  int ix_, iy_, iz_, ifr_, ico_, ir_, ig_, ib_;
+  bool have_pending_ = false;
+  long last_frame_ = std::numeric_limits<long>::min();
+};
+
+// Distance of a point q from the line through c along unit a.
+double line_dist(const Eigen::Vector3d& q, const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
+  Eigen::Vector3d d = q - c;
+  return (d - d.dot(a) * a).norm();
+}
+
+double huber_w(double r, double k) { double a = std::abs(r); return a <= k ? 1.0 : k / a; }
+
+// Cylinder fit to one ring: axis a = normalize(n + al e1 + be e2), point c = c0 + ga e1 + de e2,
+// radius R; IRLS Gauss-Newton with a Huber loss. Returns the weighted RMS, or -1 on failure.
+double fit_cylinder(const std::vector<Eigen::Vector3d>& P, const Eigen::Vector3d& n, const Eigen::Vector3d& e1,
+                    const Eigen::Vector3d& e2, const Eigen::Vector3d& c0, Eigen::Matrix<double, 5, 1>& x, double huber,
+                    bool fix_axis) {
+  auto axis_of = [&](const Eigen::Matrix<double, 5, 1>& v) { return (n + v[0] * e1 + v[1] * e2).normalized(); };
+  auto point_of = [&](const Eigen::Matrix<double, 5, 1>& v) { return Eigen::Vector3d(c0 + v[2] * e1 + v[3] * e2); };
+  const int np = fix_axis ? 3 : 5;
+  const int first = fix_axis ? 2 : 0;
+  double rms = -1;
+  for (int it = 0; it < 30; ++it) {
+    Eigen::Vector3d a = axis_of(x), c = point_of(x);
+    Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(np, np);
+    Eigen::VectorXd Jtr = Eigen::VectorXd::Zero(np);
+    double ss = 0, sw = 0;
+    const double h[5] = {1e-6, 1e-6, 1e-4, 1e-4, 1e-4};
+    for (const auto& q : P) {
+      double r = line_dist(q, c, a) - x[4];
+      double w = huber_w(r, huber);
+      Eigen::VectorXd J(np);
+      for (int k = 0; k < np; ++k) {
+        Eigen::Matrix<double, 5, 1> xp = x;
+        xp[first + k] += h[first + k];
+        J[k] = (line_dist(q, point_of(xp), axis_of(xp)) - xp[4] - r) / h[first + k];
+      }
+      JtJ += w * J * J.transpose();
+      Jtr += w * J * r;
+      ss += w * r * r;
+      sw += w;
+    }
+    Eigen::VectorXd dx = JtJ.ldlt().solve(-Jtr);
+    if (!dx.allFinite()) return -1;
+    for (int k = 0; k < np; ++k) x[first + k] += dx[k];
+    rms = std::sqrt(ss / std::max(sw, 1e-12));
+    if (dx.head(std::min(np, 2)).norm() < 1e-10 && dx.tail(std::min(np, 3)).norm() < 1e-7) break;
+  }
+  return rms;
+}
+
+std::string fixed(double v, int d) { return std::isfinite(v) ? io::format_fixed(v, d) : std::string(); }
+
+// Linear interpolation in a sorted (t, value) table, clamped at the ends.
+double interp(const std::vector<std::pair<double, double>>& tab, double t) {
+  if (tab.empty()) return 0;
+  if (t <= tab.front().first) return tab.front().second;
+  if (t >= tab.back().first) return tab.back().second;
+  auto it = std::lower_bound(tab.begin(), tab.end(), std::make_pair(t, -std::numeric_limits<double>::infinity()));
+  auto lo = it - 1;
+  double span = it->first - lo->first;
+  double f = span > 0 ? (t - lo->first) / span : 0;
+  return lo->second + f * (it->second - lo->second);
+}
+}  // namespace
+
+void RaycastOptions::register_options(cli::OptionSet& set) {
+  set.add("rays", rays, "", "rays per ring at equal clock angles", 8, 100000);
+  set.add("max-gap-deg", max_gap_deg, "deg", "a ray is valid when the ring points on either side are at most this far apart",
+          0.01, 45.0);
+  set.add("min-confidence", min_confidence, "", "points below this confidence are left out of the fits", 0.0, 1.0);
+  set.add("window", window, "rings", "pipe axis averaged over +-this many rings (0: each ring alone)", 0, 10000);
+  set.add("orientation", orientation, "", "cylinder: estimate pitch/yaw and re-cut each ring; none: axis = laser-plane normal");
+  set.add("huber-mm", huber_mm, "mm", "robust scale of the ring fits (defects beyond it are down-weighted)", 0.01, 100.0);
+  set.add("min-points", min_points, "points", "rings with fewer usable points are skipped", 6, 1000000);
+  set.add("poses", poses, "", "pose CSV t_s,chainage_m[,std_m] (camera chainage) instead of the encoder");
+  set.flag("no-cloud", no_cloud, "do not write cloud.ply");
+  set.add("frames-max", frames_max, "frames", "only the first N frames of points.ply (0: all)", 0L, 100000000L);
+}
+
+void pitch_yaw_of_axis(const Eigen::Vector3d& axis, double& pitch_deg, double& yaw_deg) {
+  Eigen::Vector3d a = axis.normalized();
+  yaw_deg = -std::asin(std::clamp(a.x(), -1.0, 1.0)) / kDeg;
+  pitch_deg = std::atan2(a.y(), a.z()) / kDeg;
+}
+
+RingAxis fit_ring_axis(const RingPoints& ring, const RaycastOptions& opt) {
+  RingAxis out;
+  std::vector<Eigen::Vector3d> P;
+  for (size_t i = 0; i < ring.X.size(); ++i)
+    if (ring.confidence[i] >= opt.min_confidence && ring.X[i].allFinite()) P.push_back(ring.X[i]);
+  out.used = int(P.size());
+  if (int(P.size()) < opt.min_points) return out;
+  // Laser plane: PCA.
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  for (auto& p : P) m += p;
+  m /= double(P.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (auto& p : P) C += (p - m) * (p - m).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  Eigen::Vector3d n = es.eigenvectors().col(0);
+  if (n.z() < 0) n = -n;
+  Eigen::Vector3d e1 = (Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitX().dot(n) * n).normalized();
+  Eigen::Vector3d e2 = n.cross(e1);
+  out.normal = n;
+  out.plane_d = n.dot(m);
+  // Ellipse in the plane: the starting tilt and its direction.
+  std::vector<cv::Point2d> q2;
+  q2.reserve(P.size());
+  for (auto& p : P) q2.emplace_back((p - m).dot(e1), (p - m).dot(e2));
+  PointFitOptions po;
+  po.huber_px = std::max(1.0, opt.huber_mm);
+  Ellipse el = fit_ellipse_points(q2, po);
+  if (!el.ok) return out;
+  double A = std::max(el.box.size.width, el.box.size.height) / 2, B = std::min(el.box.size.width, el.box.size.height) / 2;
+  double ang = el.box.angle * kDeg + (el.box.size.width >= el.box.size.height ? 0 : kPi / 2);
+  Eigen::Vector3d c0 = m + el.box.center.x * e1 + el.box.center.y * e2;
+  double t0 = std::acos(std::clamp(B / A, 0.0, 1.0));
+  out.ellipse_tilt_deg = t0 / kDeg;
+  // Candidates: the two mirror tilts of the planar cut, and no tilt. A planar cut of a circular
+  // cylinder cannot tell +t from -t; the robot rides near the pipe's centre, so the candidate
+  // whose axis passes nearer the camera's optical centre is taken (also when the ellipse is
+  // only the pipe's own ovality: then "no tilt" passes nearest).
+  struct Cand { Eigen::Matrix<double, 5, 1> x; double rms; double cam_dist; };
+  std::vector<Cand> cands;
+  auto add = [&](double al, double be, bool fix) {
+    Eigen::Matrix<double, 5, 1> x;
+    x << al, be, 0, 0, (A + B) / 2;
+    double rms = fit_cylinder(P, n, e1, e2, c0, x, opt.huber_mm, fix);
+    if (rms < 0 || !(x[4] > 0)) return;
+    Eigen::Vector3d a = (n + x[0] * e1 + x[1] * e2).normalized();
+    Eigen::Vector3d c = c0 + x[2] * e1 + x[3] * e2;
+    cands.push_back({x, rms, line_dist(Eigen::Vector3d::Zero(), c, a)});
+  };
+  add(0, 0, true);
+  if (opt.orientation != "none" && t0 > 1e-4) {
+    double tt = std::tan(t0);
+    add(tt * std::cos(ang), tt * std::sin(ang), false);
+    add(-tt * std::cos(ang), -tt * std::sin(ang), false);
+  }
+  if (cands.empty()) return out;
+  const Cand* best = &cands[0];
+  for (auto& c : cands) if (c.cam_dist < best->cam_dist) best = &c;
+  out.axis = (n + best->x[0] * e1 + best->x[1] * e2).normalized();
+  if (out.axis.z() < 0) out.axis = -out.axis;
+  out.point = c0 + best->x[2] * e1 + best->x[3] * e2;
+  out.radius = best->x[4];
+  out.rms = best->rms;
+  out.ok = true;
+  return out;
+}
+
+RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::Vector3d& axis_in, int direction,
+                      const RaycastOptions& opt) {
+  RingProfile out;
+  out.frame = ring.frame;
+  const int N = opt.rays;
+  out.radius.assign(size_t(N), std::numeric_limits<float>::quiet_NaN());
+  out.deviation = out.radius;
+  out.confidence.assign(size_t(N), 0.f);
+  out.axial = out.radius;
+  if (!own.ok) return out;
+  const Eigen::Vector3d a = axis_in.normalized();
+  out.axis = a;
+  pitch_yaw_of_axis(a, out.pitch_deg, out.yaw_deg);
+  // Cross-section axes perpendicular to the axis: f2 "down" (camera y), f1 = f2 x a (right).
+  Eigen::Vector3d f2 = (Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY().dot(a) * a).normalized();
+  Eigen::Vector3d f1 = f2.cross(a);
+  // Re-cut: every point projected onto the plane perpendicular to the axis.
+  std::vector<cv::Point2d> fit_pts;
+  std::vector<cv::Point2d> all(ring.X.size());
+  for (size_t i = 0; i < ring.X.size(); ++i) {
+    all[i] = {ring.X[i].dot(f1), ring.X[i].dot(f2)};
+    if (ring.confidence[i] >= opt.min_confidence) fit_pts.push_back(all[i]);
+  }
+  PointFitOptions po;
+  po.huber_px = opt.huber_mm;
+  Circle c = fit_circle_points(fit_pts, po);
+  if (!c.ok) return out;
+  out.centre_x_mm = c.xc;
+  out.centre_y_mm = c.yc;
+  out.fit_radius_mm = c.r;
+  // The ring centre in 3-D: the axis point in the laser plane.
+  Eigen::Vector3d cxy = c.xc * f1 + c.yc * f2;
+  double na = own.normal.dot(a);
+  double s = std::abs(na) > 1e-9 ? (own.plane_d - own.normal.dot(cxy)) / na : 0;
+  out.ahead_mm = s;
+  Eigen::Vector3d centre3 = cxy + s * a;
+  // Points by clock angle (pipe frame: x to 3 o'clock, y to 6; direction -1 mirrors x).
+  struct P { double clock, r, conf, axial; };
+  std::vector<P> pts;
+  pts.reserve(ring.X.size());
+  out.pipe_xyz.resize(ring.X.size());
+  for (size_t i = 0; i < ring.X.size(); ++i) {
+    double X = (all[i].x - c.xc) * (direction < 0 ? -1 : 1), Y = all[i].y - c.yc;
+    double ax = (ring.X[i] - centre3).dot(a);
+    out.pipe_xyz[i] = {float(X), float(Y), float(ax)};
+    double clock = std::atan2(X, -Y) / kDeg;
+    if (clock < 0) clock += 360;
+    if (!std::isfinite(clock)) continue;
+    pts.push_back({clock, std::hypot(X, Y), double(ring.confidence[i]), ax});
+  }
+  if (pts.size() < 2) return out;
+  std::sort(pts.begin(), pts.end(), [](const P& l, const P& r) { return l.clock < r.clock || (l.clock == r.clock && l.r < r.r); });
+  const size_t M = pts.size();
+  double sum = 0;
+  int valid = 0;
+  size_t hi = 0;  // first point with clock >= theta
+  for (int j = 0; j < N; ++j) {
+    const double th = 360.0 * j / N;
+    while (hi < M && pts[hi].clock < th) ++hi;
+    const P& nx = pts[hi % M];
+    const P& pv = pts[(hi + M - 1) % M];
+    double cn = nx.clock + (hi == M ? 360 : 0), cp = pv.clock - (hi == 0 ? 360 : 0);
+    double gap = cn - cp;
+    if (!(gap <= opt.max_gap_deg)) continue;
+    double f = gap > 0 ? (th - cp) / gap : 0.5;
+    out.radius[size_t(j)] = float(pv.r + f * (nx.r - pv.r));
+    out.confidence[size_t(j)] = float(pv.conf + f * (nx.conf - pv.conf));
+    out.axial[size_t(j)] = float(pv.axial + f * (nx.axial - pv.axial));
+    sum += out.radius[size_t(j)];
+    ++valid;
+  }
+  out.valid_rays = valid;
+  if (!valid) return out;
+  out.mean_radius_mm = sum / valid;
+  for (int j = 0; j < N; ++j)
+    if (std::isfinite(out.radius[size_t(j)])) out.deviation[size_t(j)] = float(out.radius[size_t(j)] - c.r);
+  // Diameters: opposite rays (N even), else the nearest opposite ray.
+  double dmin = std::numeric_limits<double>::infinity(), dmax = -dmin, dsum = 0;
+  int nd = 0;
+  for (int j = 0; j < (N + 1) / 2; ++j) {
+    int k = (j + (N + 1) / 2) % N;
+    float r1 = out.radius[size_t(j)], r2 = out.radius[size_t(k)];
+    if (!std::isfinite(r1) || !std::isfinite(r2)) continue;
+    double D = double(r1) + r2;
+    dmin = std::min(dmin, D);
+    dmax = std::max(dmax, D);
+    dsum += D;
+    ++nd;
+  }
+  if (nd) {
+    out.d_min_mm = dmin;
+    out.d_max_mm = dmax;
+    out.d_mean_mm = dsum / nd;
+    out.ovality_pct = 100 * (dmax - dmin) / out.d_mean_mm;
+    out.ovality_astm_pct = 100 * (out.d_mean_mm - dmin) / out.d_mean_mm;
+  }
+  out.ok = true;
+  return out;
+}
+
+nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply, const std::string& out_dir,
+                           const RaycastOptions& opt) {
+  if (opt.orientation != "cylinder" && opt.orientation != "none")
+    throw UsageError("--orientation: expected cylinder or none, got '" + opt.orientation + "'");
+  auto d = deploy::Deployment::open(dir);
+  const deploy::DeploymentMeta meta = d.meta();
+  d.require(deploy::Part::Frames, "raycast");
+  std::map<long, double> t_of_frame;
+  for (auto& f : d.frames()) t_of_frame[f.frame] = f.t_s;
+  // Pose source: the encoder (distance_m -> chainage via deployment.yml), or a pose file.
+  std::vector<std::pair<double, double>> dist_tab, pose_tab;
+  if (opt.poses.empty()) {
+    d.require(deploy::Part::Encoder, "raycast (the default pose source; or give --poses)");
+    for (auto& s : d.encoder()) dist_tab.emplace_back(s.t_s, s.distance_m);
+  } else {
+    io::CsvReader r(opt.poses, {"t_s", "chainage_m"});
+    double last = -std::numeric_limits<double>::infinity();
+    while (r.next()) {
+      double t = r.number(0);
+      if (t < last) r.fail(0, "t_s non-decreasing");
+      last = t;
+      pose_tab.emplace_back(t, r.number(1));
+    }
+    if (pose_tab.empty()) throw DataError(opt.poses, "at least one pose row");
+  }
+  const int dir_sign = meta.direction < 0 ? -1 : 1;
+
+  PlyFrameReader reader(points_ply);
+  fs::create_directories(out_dir);
+  const std::string rings_csv = out_dir + "/rings.csv", prof_csv = out_dir + "/profiles.csv",
+                    cloud_ply = out_dir + "/cloud.ply";
+  io::CsvWriter rings(rings_csv, {"frame", "t_s", "distance_m", "chainage_m", "centre_x_mm", "centre_y_mm", "mean_radius_mm",
+                                  "d_min_mm", "d_max_mm", "ovality_pct", "ovality_astm_pct", "valid_rays", "pitch_deg",
+                                  "yaw_deg", "ahead_mm", "d_mean_mm", "fit_radius_mm"});
+  io::CsvWriter prof(prof_csv, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence", "axial_mm"}, false);
+  std::unique_ptr<io::PlyStreamWriter> cloud;
+  if (!opt.no_cloud)
+    cloud = std::make_unique<io::PlyStreamWriter>(
+        cloud_ply, true, std::vector<std::string>{"confidence", "frame"}, io::PlyFormat::BinaryLE,
+        std::vector<std::string>{"pipescan raycast: ring points in the PIPE frame, mm: x to 3 o'clock, y to 6 o'clock, z chainage",
+                                 std::string("pose source: ") + (opt.poses.empty() ? "encoder" : opt.poses)});
+  std::vector<std::string> clock_text(size_t(opt.rays));
+  for (int j = 0; j < opt.rays; ++j) clock_text[size_t(j)] = io::format_fixed(360.0 * j / opt.rays, 3);
+
+  struct Entry { RingPoints pts; RingAxis axis; };
+  std::deque<Entry> buf;  // rings [first_index, ...) still inside some window
+  long first_index = 0, next_out = 0, read_count = 0;
+  bool eof = false;
+  size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
+  std::vector<double> pitches, yaws;
+  const size_t total = opt.frames_max > 0 ? std::min(size_t(opt.frames_max), t_of_frame.size()) : t_of_frame.size();
+  log::Progress progress("raycast", total, "rings");
+  const long W = opt.orientation == "none" ? 0 : opt.window;
+  auto emit = [&](long idx) {
+    const Entry& e = buf[size_t(idx - first_index)];
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (long k = std::max(first_index, idx - W); k <= idx + W && k - first_index < long(buf.size()); ++k) {
+      const Entry& o = buf[size_t(k - first_index)];
+      if (o.axis.ok) sum += o.axis.axis;
+    }
+    Eigen::Vector3d axis = sum.norm() > 0 ? sum.normalized() : e.axis.normal;
+    if (opt.orientation == "none") axis = e.axis.normal;
+    auto tf = t_of_frame.find(e.pts.frame);
+    if (tf == t_of_frame.end())
+      throw DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(e.pts.frame) + " is not in " +
+                                      d.path(deploy::Part::Frames));
+    RingProfile p = cast_rays(e.pts, e.axis, axis, dir_sign, opt);
+    progress.tick();
+    if (!p.ok) {
+      ++skipped;
+      progress.skip("too few ring points");
+      log::warn("frame " + std::to_string(e.pts.frame) + ": skipped (" + std::to_string(e.axis.used) + " usable points)");
+      return;
+    }
+    const double t = tf->second;
+    double distance = opt.poses.empty() ? interp(dist_tab, t) : std::numeric_limits<double>::quiet_NaN();
+    double cam_ch = opt.poses.empty() ? meta.start_chainage_m + dir_sign * distance : interp(pose_tab, t);
+    double ch = cam_ch + dir_sign * p.ahead_mm / 1000.0;
+    rings.row({std::to_string(p.frame), io::format_fixed(t, 6), fixed(distance, 6), io::format_fixed(ch, 6),
+               io::format_fixed(p.centre_x_mm, 3), io::format_fixed(p.centre_y_mm, 3), io::format_fixed(p.mean_radius_mm, 3),
+               io::format_fixed(p.d_min_mm, 3), io::format_fixed(p.d_max_mm, 3), io::format_fixed(p.ovality_pct, 4),
+               io::format_fixed(p.ovality_astm_pct, 4), std::to_string(p.valid_rays), io::format_fixed(p.pitch_deg, 4),
+               io::format_fixed(p.yaw_deg, 4), io::format_fixed(p.ahead_mm, 3), io::format_fixed(p.d_mean_mm, 3),
+               io::format_fixed(p.fit_radius_mm, 3)});
+    for (int j = 0; j < opt.rays; ++j)
+      prof.row({std::to_string(p.frame), std::to_string(j), clock_text[size_t(j)], fixed(p.radius[size_t(j)], 3),
+                fixed(p.deviation[size_t(j)], 3), io::format_fixed(p.confidence[size_t(j)], 3), fixed(p.axial[size_t(j)], 2)});
+    if (cloud)
+      for (size_t i = 0; i < p.pipe_xyz.size(); ++i) {
+        const auto& q = p.pipe_xyz[i];
+        float s[2] = {e.pts.confidence[i], float(p.frame)};
+        cloud->add(q[0], q[1], float(ch * 1000.0 + dir_sign * q[2]), e.pts.rgb[i].data(), s);
+      }
+    ++rings_ok;
+    rays_valid += size_t(p.valid_rays);
+    rays_total += size_t(opt.rays);
+    pitches.push_back(p.pitch_deg);
+    yaws.push_back(p.yaw_deg);
+  };
+  for (;;) {
+    if (!eof) {
+      RingPoints r;
+      if ((opt.frames_max > 0 && read_count >= opt.frames_max) || !reader.next(r)) {
+        eof = true;
+      } else {
+        ++read_count;
+        Entry e;
+        e.axis = fit_ring_axis(r, opt);
+        e.pts = std::move(r);
+        buf.push_back(std::move(e));
+      }
+    }
+    // Emit every ring whose window is complete.
+    while (next_out < first_index + long(buf.size()) && (eof || next_out + W < first_index + long(buf.size()))) {
+      emit(next_out);
+      ++next_out;
+      while (first_index < next_out - W) { buf.pop_front(); ++first_index; }
+    }
+    if (eof && next_out >= first_index + long(buf.size())) break;
+  }
+  std::string summary_line = progress.finish();
+  if (!rings_ok) throw DataError(points_ply, "at least one ring with " + std::to_string(opt.min_points) + " usable points");
+  rings.commit();
+  prof.commit();
+  if (cloud) cloud->finish();
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  log::info(std::to_string(rings_ok) + " rings, " + std::to_string(skipped) + " skipped; rays valid " +
+            io::format_fixed(rays_total ? 100.0 * double(rays_valid) / double(rays_total) : 0, 2) + " %; median pitch " +
+            io::format_fixed(median(pitches), 3) + " deg, yaw " + io::format_fixed(median(yaws), 3) + " deg");
+  return {{"rings", rings_ok}, {"skipped", skipped}, {"rays", opt.rays},
+          {"valid_ray_fraction", rays_total ? double(rays_valid) / double(rays_total) : 0.0},
+          {"median_pitch_deg", median(pitches)}, {"median_yaw_deg", median(yaws)},
+          {"pose_source", opt.poses.empty() ? "encoder" : opt.poses}, {"cloud", cloud ? cloud_ply : ""}};
+}
+
+}  // namespace pipescan::profile

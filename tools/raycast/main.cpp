@@ -1,0 +1,28 @@
+// raycast: ring profiles (radius per clock angle), orientation and the pipe-frame cloud (docs/profiling.md).
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/profile/raycast.hpp"
+
+int main(int argc, char** argv) {
+  using namespace pipescan;
+  profile::RaycastOptions opt;
+  cli::ToolSpec spec{"raycast",
+                     "Ring profiles from triangulate's points: pipe axis (pitch/yaw) by cylinder fits over a window of "
+                     "rings, each ring re-cut perpendicular to it, N rays at equal clock angles, ovality, pipe-frame cloud.",
+                     {{"deployment", "deployment folder (input: deployment.yml, frames/frames.csv, odometry/encoder.csv)"},
+                      {"points.ply", "triangulate's output (input)"},
+                      {"rings-dir", "output folder: rings.csv, profiles.csv, cloud.ply (+ .meta.json sidecars)"}},
+                     "Streams ring by ring (memory flat in the pipe length); outputs are published atomically at the "
+                     "end. Columns in docs/layout.md, method and accuracy in docs/profiling.md."};
+  return cli::run(
+      argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
+      [&](const cli::Invocation& inv) {
+        const std::string& out = inv.arg("rings-dir");
+        nlohmann::json summary = profile::run_raycast(inv.arg("deployment"), inv.arg("points.ply"), out, opt);
+        std::vector<std::string> inputs = {inv.arg("deployment"), inv.arg("points.ply")};
+        if (!opt.poses.empty()) inputs.push_back(opt.poses);
+        inv.write_sidecar(out + "/profiles.csv", inputs, {{"summary", summary}});
+        if (!opt.no_cloud) inv.write_sidecar(out + "/cloud.ply", inputs, {{"summary", summary}});
+        inv.write_sidecar(out + "/rings.csv", inputs, {{"summary", summary}});
+        return cli::kExitOk;
+      });
+}
