@@ -30,7 +30,7 @@ HAS_FRAMES := $(wildcard $(DEPLOY)/frames/frames.csv)
 
 TARGETS := $(OUT)/checkdeploy.txt
 ifneq ($(HAS_FRAMES),)
-TARGETS += $(OUT)/points.ply $(OUT)/circles.csv
+TARGETS += $(OUT)/points.ply $(OUT)/circles.csv $(OUT)/rings/rings.csv
 endif
 
 .PHONY: all
@@ -45,3 +45,8 @@ $(OUT)/points.ply: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/
 
 $(OUT)/circles.csv: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(BIN)/fitcircle
 	$(call step,fitcircle,$(BIN)/fitcircle $(TOOL_FLAGS) $(DEPLOY) $@)
+
+# raycast publishes rings/profiles.csv and rings/cloud.ply, then rings/rings.csv last: rings.csv
+# is the target, so a run killed between the three is redone.
+$(OUT)/rings/rings.csv: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv) $(BIN)/raycast
+	$(call step,raycast,$(BIN)/raycast $(TOOL_FLAGS) $(DEPLOY) $(OUT)/points.ply $(OUT)/rings)

@@ -513,9 +513,10 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   }
   std::string summary_line = progress.finish();
   if (!rings_ok) throw DataError(points_ply, "at least one ring with " + std::to_string(opt.min_points) + " usable points");
-  rings.commit();
+  // rings.csv last: the pipeline's target, so a run killed in between is redone.
   prof.commit();
   if (cloud) cloud->finish();
+  rings.commit();
   auto median = [](std::vector<double> v) {
     if (v.empty()) return 0.0;
     std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
