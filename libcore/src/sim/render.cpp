@@ -30,13 +30,21 @@ constexpr double kSheetHalfWidthSigmas = 6.0;  // exp(-18): the sheet's tail is 
 constexpr int kIrSuper = 3;                    // 3x3 sub-rays per laser pixel: the pixel integral
 constexpr int kRgbSuper = 2;                   // 2x2 sub-rays on colour edges only: 1/4 px
 constexpr double kRgbEdgeLinear = 0.02;        // neighbour difference that marks an edge pixel
+constexpr double kRgbPlaneFit = 0.02;          // neighbours off the tangent plane / their distance
 constexpr double kSpeckleCellMm = 0.5;         // speckle grain on the wall, ~ one pixel footprint
 constexpr double kMaxRangeMm = 20000;          // beyond 20 m the robot's light is < 0.1 grey level
-constexpr double kIrRootTolMm = 1e-7;          // laser geometry: exact to far below a pixel
-constexpr double kRgbRootTolMm = 1e-3;         // colour: 1 um is ample
+// Root tolerances (radial mm, and along the ray). Laser: 1e-4 mm is ~2e-4 of a pixel
+// footprint (>= 0.5 mm on the wall at the laser's range) and ~1e-4 of the sheet's sigma, so
+// the ring's centroid moves by < 1e-3 px (the truth tests measure 0.005-0.04 px, set by the
+// pixel integral); a tighter one only buys Illinois iterations.
+constexpr double kIrRootTolMm = 1e-4;
+// Colour: 1 um. The hits also give the RGB normals (neighbours' hits ~1 mm apart), where
+// 1e-3 mm is a 0.1 % shading error.
+constexpr double kRgbRootTolMm = 1e-3;
 constexpr int kMaxMarchSteps = 64;
 constexpr int kRgbMaxMarchSteps = 24;
 constexpr int kRgbOcclusionProbes = 3;         // checks in front of a hit found from the neighbour's
+constexpr int kRgbDirectMarchSteps = 3;        // brackets up to this many steps are marched outright
 
 // Counter-based randomness: a value depends only on (seed, stream, index).
 inline uint64_t splitmix64(uint64_t x) {
@@ -147,10 +155,35 @@ inline V3 interp_ray(const RayTable& t, double x, double y) {
 
 inline V3 to_v3(const cv::Vec3f& r) { return V3(r[0], r[1], r[2]); }
 
+// Where a ray reaches radius r going outward, from s on: s itself when it is there already,
+// else the larger root of rho(s) = r (rho is convex along the ray, so from any s with rho < r
+// it stays below r until that root); +inf for a ray along the axis.
+inline double reach(const V3& o, const V3& d, double s, double r) {
+  const double px = o.x() + s * d.x(), py = o.y() + s * d.y();
+  if (px * px + py * py >= r * r) return s;
+  const double a = d.x() * d.x() + d.y() * d.y();
+  if (a < 1e-14) return kInf;
+  const double b = o.x() * d.x() + o.y() * d.y();
+  const double c = o.x() * o.x() + o.y() * o.y() - r * r;
+  const double sq = std::sqrt(std::max(0.0, b * b - a * c));
+  return std::max(s, b <= 0 ? (-b + sq) / a : -c / (b + sq));  // the cancellation-free larger root
+}
+
+// The part of a ray that holds its first wall hit, if it has one before kMaxRangeMm:
+// f < 0 (air) before `lo`, and f >= 0 at `hi` unless hi == kMaxRangeMm. lo = +inf: no hit
+// in range. `exact`: the wall is a cylinder there, so the hit is `lo` itself.
+struct Span {
+  double lo = kInf, hi = kInf;
+  bool exact = false;
+  bool hit() const { return lo < kMaxRangeMm; }
+};
+
 // Ray casting against the wall. For a cylinder (min == max radius) the hit is analytic; for a
 // general wall the ray is marched through the shell between the bounding cylinders and the
 // first sign change of f(s) = |p_perp(s)| - r(z(s), theta(s)) is refined by Illinois regula
-// falsi, so defect shapes are those of radius_mm() itself.
+// falsi, so defect shapes are those of radius_mm() itself. The shell is that of the
+// surface's radius_bounds() over the chainages the ray crosses it at (span()), so a ray
+// through a plain stretch of wall marches ~1 mm of relief, not the deepest defect's depth.
 class Wall {
  public:
   Wall(const PipeSurface& s, double tol_mm)
@@ -165,6 +198,32 @@ class Wall {
     return std::sqrt(p.x() * p.x() + p.y() * p.y()) - s_.radius_mm(p.z() * 1e-3, clock_deg_of(p));
   }
   double radius_at(const V3& p) const { return s_.radius_mm(p.z() * 1e-3, clock_deg_of(p)); }
+
+  // The global shell first, then twice the local bounds over the chainages of what is left
+  // of it (each pass can only shrink the window, so the second is tighter still).
+  Span span(const V3& o, const V3& d) const {
+    Span sp;
+    const double lo = cylinder_exit(o, d, rmin_);
+    if (!(lo < kMaxRangeMm)) return sp;
+    sp.lo = lo;
+    if (cylinder_) {
+      sp.hi = lo;
+      sp.exact = true;
+      return sp;
+    }
+    sp.hi = std::min(reach(o, d, lo, rmax_), kMaxRangeMm);
+    for (int pass = 0; pass < 2 && !sp.exact; ++pass) {
+      const PipeSurface::RadiusBounds b =
+          s_.radius_bounds((o.z() + sp.lo * d.z()) * 1e-3, (o.z() + sp.hi * d.z()) * 1e-3);
+      const double l = reach(o, d, sp.lo, std::max(b.min_mm, rmin_));
+      if (!(l <= sp.hi)) return Span{};  // still in the air at kMaxRangeMm
+      const double h = std::min(sp.hi, reach(o, d, l, std::min(b.max_mm, rmax_)));
+      sp.lo = l;
+      sp.hi = h;
+      sp.exact = b.max_mm - b.min_mm < 1e-9;
+    }
+    return sp;
+  }
 
   // First sign change of f after sa (where f(sa) = fa < 0) up to sb, in steps of about
   // `step` (at most max_steps); NaN when the ray is still in the air at sb. Features
@@ -184,38 +243,41 @@ class Wall {
     return std::numeric_limits<double>::quiet_NaN();
   }
 
-  // First hit in [s_lo, s_end] (s_lo: where the ray enters the shell between the bounding
-  // cylinders); NaN when there is none.
-  double first_hit(const V3& o, const V3& d, double s_lo, double s_end, double step, int max_steps) const {
-    if (cylinder_) return (s_lo <= s_end) ? s_lo : std::numeric_limits<double>::quiet_NaN();
-    const double fa = f(o, d, s_lo);
-    if (fa >= 0) return s_lo;
-    return march(o, d, s_lo, fa, s_end, step, max_steps);
+  // First hit in [sp.lo, s_end] (s_end <= sp.hi); NaN when there is none.
+  double first_hit(const V3& o, const V3& d, const Span& sp, double s_end, double step, int max_steps) const {
+    if (!(sp.lo <= s_end)) return std::numeric_limits<double>::quiet_NaN();
+    if (sp.exact) return sp.lo;
+    const double fa = f(o, d, sp.lo);
+    if (fa >= 0) return sp.lo;
+    return march(o, d, sp.lo, fa, s_end, step, max_steps);
   }
 
   // First hit when only hits inside [s_near, s_far] matter (the laser slab): one probe at
   // s_near rejects rays that meet the wall before it, a coarse march looks for occluders
   // in front, a fine one for the hit inside. NaN when the hit is not in [s_near, s_far].
-  double hit_in(const V3& o, const V3& d, double s_lo, double s_near, double s_far, double coarse,
+  double hit_in(const V3& o, const V3& d, const Span& sp, double s_near, double s_far, double coarse,
                 double fine) const {
     constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-    if (cylinder_) return (s_lo >= s_near && s_lo <= s_far) ? s_lo : kNaN;
-    if (s_far < s_lo) return kNaN;
-    if (s_near <= s_lo) return first_hit(o, d, s_lo, s_far, fine, kMaxMarchSteps);
+    if (sp.exact) return (sp.lo >= s_near && sp.lo <= s_far) ? sp.lo : kNaN;
+    if (s_far < sp.lo) return kNaN;
+    if (s_near <= sp.lo) return first_hit(o, d, sp, s_far, fine, kMaxMarchSteps);
     const double fn = f(o, d, s_near);
-    if (fn >= 0) return kNaN;  // f(s_lo) <= 0 <= f(s_near): a root before the slab
-    const double flo = f(o, d, s_lo);
-    if (flo >= 0 || !std::isnan(march(o, d, s_lo, flo, s_near, coarse, kMaxMarchSteps))) return kNaN;
+    if (fn >= 0) return kNaN;  // f(lo) <= 0 <= f(s_near): a root before the slab
+    const double flo = f(o, d, sp.lo);
+    if (flo >= 0 || !std::isnan(march(o, d, sp.lo, flo, s_near, coarse, kMaxMarchSteps))) return kNaN;
     return march(o, d, s_near, fn, s_far, fine, kMaxMarchSteps);
   }
 
   // Root near a guess (sub-rays of a pixel whose centre ray hit at `s_guess`, or the
   // neighbouring pixel's hit): bracket by stepping `step` either way, then refine. Falls
-  // back to the full march when there is no bracket close by.
+  // back to the full march when there is no bracket close by. +inf: no hit in range.
   double near_hit(const V3& o, const V3& d, double s_guess, double step) const {
-    const double s_lo = cylinder_exit(o, d, rmin_);
-    if (cylinder_) return s_lo;
-    const double s_hi = cylinder_exit(o, d, rmax_);
+    return near_hit(o, d, span(o, d), s_guess, step);
+  }
+  double near_hit(const V3& o, const V3& d, const Span& sp, double s_guess, double step) const {
+    if (!sp.hit()) return kInf;
+    if (sp.exact) return sp.lo;
+    const double s_lo = sp.lo, s_hi = sp.hi;
     double s0 = std::clamp(s_guess, s_lo, s_hi);
     double f0 = f(o, d, s0);
     const int kTries = 4;
@@ -238,7 +300,7 @@ class Wall {
         f0 = f1;
       }
     }
-    const double s = first_hit(o, d, s_lo, s_hi, step, kMaxMarchSteps);
+    const double s = first_hit(o, d, sp, s_hi, step, kMaxMarchSteps);
     return std::isnan(s) ? s_hi : s;
   }
 
@@ -354,9 +416,10 @@ void for_stripes(int threads, int rows, int stripe, const F& body) {
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);
 }
+constexpr int kStripeRows = 8;
 template <class F>
 void for_rows(int threads, int rows, const F& body) {
-  for_stripes(threads, rows, 8, [&](int v0, int v1) {
+  for_stripes(threads, rows, kStripeRows, [&](int v0, int v1) {
     for (int v = v0; v < v1; ++v) body(v);
   });
 }
@@ -526,19 +589,29 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
   cv::Mat& band = band_tls;
   cv::Mat& near = near_tls;
   band.create(H, W, CV_8U);
+  const double pix = pixel_angle(T);
+  // The slab a centre ray must cross to be traced, widened by a few pixel footprints at the
+  // ray's range so that a pixel is traced whenever a corner of it may touch the sheet.
+  auto widened = [&](double s_lo) { return sheet.half_width + std::max(0.5, 3 * s_lo * pix); };
+  auto crosses = [&](const V3& d, double s_lo, double s_hi, double widen) {
+    const double dn = d.dot(sheet.n);
+    const double a = dist0 + s_lo * dn, b = dist0 + std::min(s_hi, kMaxRangeMm) * dn;
+    return std::max(a, b) >= -widen && std::min(a, b) <= widen;
+  };
   for_rows(threads, H, [&](int v) {
     uint8_t* row = band.ptr<uint8_t>(v);
     for (int u = 0; u < W; ++u) {
       const V3 d = R * to_v3(T.ray(u, v));
+      // The global shell in closed form first (most rays miss the sheet by far), then the
+      // ray's own bracket.
       const double s_lo = cylinder_exit(o, d, wall.rmin());
-      if (!(s_lo < kMaxRangeMm)) {
-        row[u] = 0;
-        continue;
-      }
       const double s_hi = wall.cylinder() ? s_lo : cylinder_exit(o, d, wall.rmax());
-      const double dn = d.dot(sheet.n);
-      const double a = dist0 + s_lo * dn, b = dist0 + std::min(s_hi, kMaxRangeMm) * dn;
-      row[u] = (std::max(a, b) >= -sheet.half_width && std::min(a, b) <= sheet.half_width) ? 1 : 0;
+      bool in = s_lo < kMaxRangeMm && crosses(d, s_lo, s_hi, widened(s_lo));
+      if (in && !wall.cylinder()) {
+        const Span sp = wall.span(o, d);
+        in = sp.hit() && crosses(d, sp.lo, sp.hi, widened(sp.lo));
+      }
+      row[u] = in ? 1 : 0;
     }
   });
   cv::dilate(band, near, cv::Mat::ones(3, 3, CV_8U));
@@ -550,22 +623,39 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
   std::vector<uint16_t> background(gauss.size());
   for (size_t i = 0; i < gauss.size(); ++i)
     background[i] = uint16_t(std::clamp(std::round((cfg.ambient + cfg.read_noise * gauss[i]) * scale), 0.0, maxv));
-  const double pix = pixel_angle(T);
   const double inv_2s2 = 1.0 / (2 * sheet.sigma * sheet.sigma);
   const uint64_t key = stream_key(seed, job.stream);
   const int depth = cfg.bit_depth == 16 ? CV_16U : CV_8U;
   cv::Mat img(H, W, depth);
 
-  // The laser's grey level in pixel (u, v), before ambient and noise.
-  auto laser_signal = [&](int u, int v) -> double {
+  // The wall at a pixel corner: its ray and (once a pixel there is lit) its exact hit. A
+  // corner is shared by four pixels, so each stripe of rows keeps two lines of them (corner
+  // row cv, at pixel row cv - 1/2, in lines[cv & 1]) and computes each corner once. Lines
+  // are reset at every stripe: a corner's hit depends (within the root tolerance) on the
+  // guess it started from, so it must come from the same pixel whatever the thread split.
+  struct Corner {
+    int ray_row = -1, hit_row = -1;  // the corner row the entries hold, -1: none
+    V3 ray;
+    double dist = 0, z = 0, th = 0;  // sheet distance, chainage (mm), clock angle (rad, atan2's range)
+  };
+  auto corner_ray = [&](Corner& c, int cu, int cv) -> const V3& {
+    if (c.ray_row != cv) {
+      c.ray = R * interp_ray(T, cu - 0.5, cv - 0.5);
+      c.ray_row = cv;
+      c.hit_row = -1;
+    }
+    return c.ray;
+  };
+
+  // The laser's grey level in pixel (u, v), before ambient and noise; `top`, `bottom`: the
+  // corner lines above and below the pixel.
+  auto laser_signal = [&](int u, int v, Corner* top, Corner* bottom) -> double {
     const V3 d = R * to_v3(T.ray(u, v));
-    const double s_lo = cylinder_exit(o, d, wall.rmin()), s_hi = cylinder_exit(o, d, wall.rmax());
-    if (!(s_lo < kMaxRangeMm)) return 0;
-    // The slab along this ray, widened by a few pixel footprints so that the centre ray is
-    // traced whenever a corner of the pixel may touch the sheet.
-    const double widen = sheet.half_width + std::max(0.5, 3 * s_lo * pix);
+    const Span sp = wall.span(o, d);
+    if (!sp.hit()) return 0;
+    const double widen = widened(sp.lo);
     const double dn = d.dot(sheet.n);
-    double s_near = s_lo, s_far = std::min(s_hi, kMaxRangeMm);
+    double s_near = sp.lo, s_far = sp.hi;
     if (std::abs(dn) > 1e-12) {
       const double sa = (-widen - dist0) / dn, sb = (widen - dist0) / dn;
       s_near = std::max(s_near, std::min(sa, sb));
@@ -575,17 +665,17 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
     }
     if (s_near > s_far) return 0;
     // March steps: about a pixel footprint (>= 1 mm) in the slab, 4x that in front of it;
-    // each found crossing is then refined exactly.
-    const double fine = std::max(1.0, s_lo * pix);
-    const double sc = wall.hit_in(o, d, s_lo, s_near, s_far, 4 * fine, fine);
+    // each found crossing is then refined to the root tolerance.
+    const double fine = std::max(1.0, sp.lo * pix);
+    const double sc = wall.hit_in(o, d, sp, s_near, s_far, 4 * fine, fine);
     if (std::isnan(sc)) return 0;
     const V3 pc = o + sc * d;
     const V3 nc = wall.normal(pc);
     // The pixel's corners on the tangent plane: skip pixels the sheet cannot touch.
+    Corner* corner[4] = {&top[u], &top[u + 1], &bottom[u], &bottom[u + 1]};
     double dmin = kInf, dmax = -kInf;
-    V3 corner[4];
     for (int k = 0; k < 4; ++k) {
-      const V3 dk = corner[k] = R * interp_ray(T, u + ((k & 1) ? 0.5 : -0.5), v + ((k & 2) ? 0.5 : -0.5));
+      const V3& dk = corner_ray(*corner[k], u + (k & 1), v + (k >> 1));
       const double den = dk.dot(nc);
       const double sk = std::abs(den) > 1e-9 ? (pc - o).dot(nc) / den : sc;
       const double dist = sheet.dist(o + sk * dk);
@@ -593,7 +683,7 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
       dmax = std::max(dmax, dist);
     }
     if (dmax < -sheet.half_width || dmin > sheet.half_width) return 0;
-    const SurfaceSample smp = wall.surface().sample(pc.z() * 1e-3, clock_deg_of(pc));
+    const SurfaceSample smp = wall.surface().appearance(pc.z() * 1e-3, clock_deg_of(pc));
     // Lambertian wall: what the camera sees does not depend on its own range or angle; the
     // pixel integral below carries the footprint.
     const double cos_inc = std::max(0.0, (pc - sheet.centre).normalized().dot(nc));
@@ -603,12 +693,18 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
     // moves them by ~1e-4 mm, against a sheet sigma of ~1 mm).
     double cd[4], cz[4], cth[4];
     for (int k = 0; k < 4; ++k) {
-      const V3& dk = corner[k];
-      const V3 pk = o + wall.near_hit(o, dk, sc, fine) * dk;
-      cd[k] = sheet.dist(pk);
-      cz[k] = pk.z();
-      cth[k] = std::atan2(pk.x(), -pk.y());  // clock angle, radians, unwrapped near corner 0
-      if (k > 0) cth[k] = cth[0] + std::remainder(cth[k] - cth[0], 2 * kPi);
+      Corner& c = *corner[k];
+      const int row = v + (k >> 1);
+      if (c.hit_row != row) {
+        const V3 pk = o + wall.near_hit(o, c.ray, sc, fine) * c.ray;
+        c.dist = sheet.dist(pk);
+        c.z = pk.z();
+        c.th = std::atan2(pk.x(), -pk.y());
+        c.hit_row = row;
+      }
+      cd[k] = c.dist;
+      cz[k] = c.z;
+      cth[k] = k == 0 ? c.th : cth[0] + std::remainder(c.th - cth[0], 2 * kPi);  // unwrapped near corner 0
     }
     // The fan spreads in one dimension: irradiance ~ 1 / range from the apex.
     const double fall = cfg.reference_range_mm / (pc - sheet.centre).norm();
@@ -630,20 +726,27 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
   };
 
   // Pass 2: every pixel.
-  for_rows(threads, H, [&](int v) {
-    const uint8_t* nrow = near.ptr<uint8_t>(v);
-    uint8_t* out8 = depth == CV_8U ? img.ptr<uint8_t>(v) : nullptr;
-    uint16_t* out16 = depth == CV_16U ? img.ptr<uint16_t>(v) : nullptr;
-    for (int u = 0; u < W; ++u) {
-      const uint64_t q = pixel_hash(key, size_t(v) * W + u) >> 48;
-      double val = background[q];
-      if (nrow[u]) {
-        const double signal = laser_signal(u, v);
-        if (signal > 0)
-          val = std::floor(std::clamp((cfg.ambient + signal + cfg.read_noise * gauss[q]) * scale, 0.0, maxv) + 0.5);
+  for_stripes(threads, H, kStripeRows, [&](int v0, int v1) {
+    thread_local std::vector<Corner> lines_tls[2];  // this worker's, reused across frames
+    std::vector<Corner>* lines = lines_tls;
+    for (auto& l : lines_tls) l.assign(size_t(W) + 1, Corner{});
+    for (int v = v0; v < v1; ++v) {
+      Corner* top = lines[v & 1].data();
+      Corner* bottom = lines[(v + 1) & 1].data();
+      const uint8_t* nrow = near.ptr<uint8_t>(v);
+      uint8_t* out8 = depth == CV_8U ? img.ptr<uint8_t>(v) : nullptr;
+      uint16_t* out16 = depth == CV_16U ? img.ptr<uint16_t>(v) : nullptr;
+      for (int u = 0; u < W; ++u) {
+        const uint64_t q = pixel_hash(key, size_t(v) * W + u) >> 48;
+        double val = background[q];
+        if (nrow[u]) {
+          const double signal = laser_signal(u, v, top, bottom);
+          if (signal > 0)
+            val = std::floor(std::clamp((cfg.ambient + signal + cfg.read_noise * gauss[q]) * scale, 0.0, maxv) + 0.5);
+        }
+        if (out8) out8[u] = uint8_t(val);
+        else out16[u] = uint16_t(val);
       }
-      if (out8) out8[u] = uint8_t(val);
-      else out16[u] = uint16_t(val);
     }
   });
   return img;
@@ -667,23 +770,24 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
   // The first hit of a ray; `guess` (the neighbour's hit, or NaN) lets a general wall be
   // solved locally, checked by a few probes in front for occluders.
   auto trace = [&](const V3& d, double guess) -> double {
-    const double s_lo = cylinder_exit(cam.o, d, wall.rmin());
-    if (!(s_lo < kMaxRangeMm)) return kNaN;
-    if (wall.cylinder()) return s_lo;
-    const double s_hi = std::min(cylinder_exit(cam.o, d, wall.rmax()), kMaxRangeMm);
-    const double step = std::max(1.0, 2 * s_lo * pix);
-    if (!std::isnan(guess)) {
-      const double s = wall.near_hit(cam.o, d, guess, step);
+    const Span sp = wall.span(cam.o, d);
+    if (!sp.hit()) return kNaN;
+    if (sp.exact) return sp.lo;
+    const double step = std::max(1.0, 2 * sp.lo * pix);
+    // A short bracket (most rays, on a plain stretch of wall) is simply marched: that costs
+    // no more than the local solve and its probes, and sees every occluder a step can.
+    if (!std::isnan(guess) && sp.hi - sp.lo > kRgbDirectMarchSteps * step) {
+      const double s = wall.near_hit(cam.o, d, sp, guess, step);
       bool clear = true;
       for (int k = 0; k < kRgbOcclusionProbes && clear; ++k)
-        clear = wall.f(cam.o, d, s_lo + (s - s_lo) * (k + 0.5) / kRgbOcclusionProbes) < 0;
+        clear = wall.f(cam.o, d, sp.lo + (s - sp.lo) * (k + 0.5) / kRgbOcclusionProbes) < 0;
       if (clear) return s;
     }
-    const double s = wall.first_hit(cam.o, d, s_lo, s_hi, step, kRgbMaxMarchSteps);
-    return std::isnan(s) ? s_hi : s;
+    const double s = wall.first_hit(cam.o, d, sp, sp.hi, step, kRgbMaxMarchSteps);
+    return std::isnan(s) ? sp.hi : s;
   };
   auto colour_at = [&](const V3& p) {
-    const SurfaceSample smp = surface.sample(p.z() * 1e-3, clock_deg_of(p));
+    const SurfaceSample smp = surface.appearance(p.z() * 1e-3, clock_deg_of(p));
     return cv::Vec3f(smp.rgb[0], smp.rgb[1], smp.rgb[2]);
   };
   auto irradiance = [&](const V3& d, double s, const V3& n) {
@@ -744,19 +848,28 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
             return true;
           };
           V3 n(p.x(), p.y(), 0);
+          // Sub-rays may meet the tangent plane at p instead of the wall (below) when the
+          // four neighbours' hits lie on that plane to within kRgbPlaneFit of their distance:
+          // the wall is smooth at this pixel's scale, and a quarter-pixel from p it departs
+          // from the plane by ~1/16 of that (< 1e-3 of a footprint).
+          bool planar = false;  // a cylinder's exact hit is as cheap
           if (wall.cylinder()) {
             n.normalize();
           } else {
-            V3 a, b;
-            const bool l = point(u - 1, v, &a), r = point(u + 1, v, &b);
-            const V3 du = (l && r) ? V3(b - a) : r ? V3(b - p) : l ? V3(p - a) : V3::Zero();
-            const bool t = point(u, v - 1, &a), w = point(u, v + 1, &b);
-            const V3 dv = (t && w) ? V3(b - a) : w ? V3(b - p) : t ? V3(p - a) : V3::Zero();
-            edge = edge || !(l && r && t && w);  // a depth edge
+            V3 q[4];  // left, right, top, bottom
+            const bool l = point(u - 1, v, &q[0]), r = point(u + 1, v, &q[1]);
+            const V3 du = (l && r) ? V3(q[1] - q[0]) : r ? V3(q[1] - p) : l ? V3(p - q[0]) : V3::Zero();
+            const bool t = point(u, v - 1, &q[2]), w = point(u, v + 1, &q[3]);
+            const V3 dv = (t && w) ? V3(q[3] - q[2]) : w ? V3(q[3] - p) : t ? V3(p - q[2]) : V3::Zero();
+            const bool depth_edge = !(l && r && t && w);
+            edge = edge || depth_edge;
             n = du.cross(dv);
             if (n.squaredNorm() > 1e-20) {
               n.normalize();
               if (n.dot(V3(p.x(), p.y(), 0)) < 0) n = -n;  // outward, away from the axis
+              planar = !depth_edge;
+              for (int k = 0; k < 4 && planar; ++k)
+                planar = std::abs((q[k] - p).dot(n)) <= kRgbPlaneFit * (q[k] - p).norm();
             } else {
               n = wall.normal(p);
             }
@@ -770,8 +883,13 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
               for (int i = 0; i < kRgbSuper; ++i) {
                 const double x = u + (i + 0.5) / kRgbSuper - 0.5, y = v + (j + 0.5) / kRgbSuper - 0.5;
                 const V3 dk = cam.R * interp_ray(T, x, y);
-                // Sub-rays stay within the pixel: the local solve, no occluder probes.
-                const double sk = wall.near_hit(cam.o, dk, sc, std::max(1.0, 2 * sc * pix));
+                // Sub-rays stay within the pixel: the tangent plane on a smooth wall (a colour
+                // edge: only where the colour is sampled matters), else the local solve, no
+                // occluder probes.
+                const double den = dk.dot(n);
+                const double sk = planar && std::abs(den) > 1e-3
+                                      ? (p - cam.o).dot(n) / den
+                                      : wall.near_hit(cam.o, dk, sc, std::max(1.0, 2 * sc * pix));
                 if (!(sk < kMaxRangeMm)) continue;
                 const V3 pk = cam.o + sk * dk;
                 const cv::Vec3f ck = colour_at(pk);

@@ -181,18 +181,63 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
   }
   ir_texture_ = scene.colour.ir_texture;
 
-  // Bounds: the ellipse, the worst stack of defects in any bin, the noise's range, the liner's.
-  double max_protrude = 0, max_recess = 0;
-  for (const auto& b : defect_bins_) {
+  // Bounds, per chainage bin: the ellipse, the noise's range, the stack of defects listed in
+  // the bin (each profile is within [0, 1] of its height), the liner's range (its noise, and
+  // thin spots, which pull the thickness toward their own). Off the bins there are no defects
+  // and no spots. The global bounds are the extremes of these; the liner's thinnest is
+  // counted as 0 in max_r_ (as it always was: looser, never wrong).
+  const double rough_bound = rough_scale_;
+  const double liner_hi = lined_ ? liner_mean_ + liner_scale_ : 0;
+  const double liner_lo = lined_ ? std::max(0.0, liner_mean_ - liner_scale_) : 0;
+  base_min_r_ = std::min(a_, b_) - rough_bound - liner_hi;
+  base_max_r_ = std::max(a_, b_) + rough_bound - liner_lo;
+  std::vector<double> lo(static_cast<size_t>(nbins_)), hi(static_cast<size_t>(nbins_));
+  double max_protrude = 0, max_recess = 0, max_liner = liner_hi;
+  for (size_t b = 0; b < size_t(nbins_); ++b) {
     double pr = 0, re = 0;
-    for (int i : b) (defects_[size_t(i)].protrudes() ? pr : re) += defects_[size_t(i)].height_mm;
+    for (int i : defect_bins_[b]) (defects_[size_t(i)].protrudes() ? pr : re) += defects_[size_t(i)].height_mm;
+    double thick = liner_hi, thin = liner_lo;
+    for (int i : spot_bins_[b]) {
+      thick = std::max(thick, spots_[size_t(i)].thickness_mm);
+      thin = std::max(0.0, std::min(thin, spots_[size_t(i)].thickness_mm));
+    }
+    lo[b] = std::min(a_, b_) - rough_bound - pr - thick;
+    hi[b] = std::max(a_, b_) + rough_bound + re - thin;
     max_protrude = std::max(max_protrude, pr);
     max_recess = std::max(max_recess, re);
+    max_liner = std::max(max_liner, thick);
   }
-  const double rough_bound = rough_scale_;
-  const double liner_max = lined_ ? liner_mean_ + liner_scale_ : 0;
-  min_r_ = std::min(a_, b_) - max_protrude - rough_bound - liner_max;
+  min_r_ = std::min(a_, b_) - max_protrude - rough_bound - max_liner;
   max_r_ = std::max(a_, b_) + max_recess + rough_bound;
+  bin_min_r_.assign(1, lo);
+  bin_max_r_.assign(1, hi);
+  for (size_t w = 1; 2 * w <= size_t(nbins_); w *= 2) {
+    const std::vector<double>&pl = bin_min_r_.back(), &ph = bin_max_r_.back();
+    std::vector<double> l(pl.size() - w), h(ph.size() - w);
+    for (size_t i = 0; i < l.size(); ++i) {
+      l[i] = std::min(pl[i], pl[i + w]);
+      h[i] = std::max(ph[i], ph[i + w]);
+    }
+    bin_min_r_.push_back(std::move(l));
+    bin_max_r_.push_back(std::move(h));
+  }
+}
+
+PipeSurface::RadiusBounds ScenePipeSurface::radius_bounds(double chainage_lo_m, double chainage_hi_m) const {
+  // Bin indices by the very formula bin() uses, so every chainage in the window maps to a bin
+  // in [b0, b1] (or off the bins).
+  const double f0 = (std::min(chainage_lo_m, chainage_hi_m) - bin0_m_) * inv_bin_m_;
+  const double f1 = (std::max(chainage_lo_m, chainage_hi_m) - bin0_m_) * inv_bin_m_;
+  if (!(f0 == f0) || !(f1 == f1)) return {min_r_, max_r_};  // NaN
+  RadiusBounds r{base_min_r_, base_max_r_};
+  if (f1 < 0 || f0 >= nbins_) return r;  // wholly off the bins
+  const size_t b0 = f0 < 0 ? 0 : size_t(f0), b1 = f1 >= nbins_ ? size_t(nbins_ - 1) : size_t(f1);
+  size_t k = 0;
+  while ((size_t(2) << k) <= b1 - b0 + 1) ++k;
+  const size_t b1s = b1 + 1 - (size_t(1) << k);
+  r.min_mm = std::min({r.min_mm, bin_min_r_[k][b0], bin_min_r_[k][b1s]});
+  r.max_mm = std::max({r.max_mm, bin_max_r_[k][b0], bin_max_r_[k][b1s]});
+  return r;
 }
 
 void ScenePipeSurface::add_to_bins(std::vector<std::vector<int>>& bins, const Item& it, int index) const {
@@ -294,8 +339,13 @@ double ScenePipeSurface::radius_mm(double chainage_m, double clock_deg) const {
 }
 
 SurfaceSample ScenePipeSurface::sample(double chainage_m, double clock_deg) const {
-  SurfaceSample s;
+  SurfaceSample s = appearance(chainage_m, clock_deg);
   s.radius_mm = radius_mm(chainage_m, clock_deg);
+  return s;
+}
+
+SurfaceSample ScenePipeSurface::appearance(double chainage_m, double clock_deg) const {
+  SurfaceSample s;
   const double n = colour_scale_ * (colour1_(chainage_m, clock_deg) + 0.5 * colour2_(chainage_m, clock_deg));
   const double m = ir_noise_(chainage_m, clock_deg);
   Rgb rgb = base_rgb_;

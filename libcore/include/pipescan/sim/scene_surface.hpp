@@ -35,8 +35,12 @@ class ScenePipeSurface : public PipeSurface {
 
   double radius_mm(double chainage_m, double clock_deg) const override;
   SurfaceSample sample(double chainage_m, double clock_deg) const override;
+  SurfaceSample appearance(double chainage_m, double clock_deg) const override;  // radius_mm = 0
   double min_radius_mm() const override { return min_r_; }
   double max_radius_mm() const override { return max_r_; }
+  // From the chainage bins: ellipse and roughness ranges plus, per bin, the stack of defects
+  // and the liner's range (thin spots included); O(1) for any window (range min/max tables).
+  RadiusBounds radius_bounds(double chainage_lo_m, double chainage_hi_m) const override;
 
   // Parts, for truth maps and tests.
   bool lined() const { return lined_; }
@@ -66,6 +70,10 @@ class ScenePipeSurface : public PipeSurface {
   int nbins_ = 1;
   std::vector<std::vector<int>> defect_bins_, patch_bins_, spot_bins_;
   std::vector<int> empty_;
+  // Radius bounds: off the bins (`base_*`), and per bin as sparse tables: level k holds the
+  // min (max) over bins [i, i + 2^k).
+  double base_min_r_ = 0, base_max_r_ = 0;
+  std::vector<std::vector<double>> bin_min_r_, bin_max_r_;
 
   WallNoise rough1_, colour1_, colour2_, ir_noise_, liner_noise_;
   double rough_scale_ = 0, colour_scale_ = 0, liner_scale_ = 0;
