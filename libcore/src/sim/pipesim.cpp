@@ -19,6 +19,7 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/sim/checkerboard.hpp"
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
 #include "pipescan/sim/robot.hpp"
@@ -42,6 +43,9 @@ void PipesimOptions::register_options(cli::OptionSet& set) {
   set.flag("force", force, "replace a non-empty output folder");
   set.add("png-compression", png_compression, "", "zlib level of the PNG images (1 fast .. 9 small)", 0, 9);
   set.flag("no-truth-maps", no_truth_maps, "skip truth/radius_map.csv and truth/liner_thickness_map.csv");
+  set.add("checkerboard", checkerboard, "views",
+          "render N chessboard views (9x6 inner corners, 30 mm squares) into calib/checkerboard/ for calibrate", 0,
+          1000);
 }
 
 namespace {
@@ -200,6 +204,11 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
     Renderer renderer(calib, scene.cameras.laser, scene.cameras.rgb_model);
     calib.laser_plane = renderer.laser_plane_left();
     deploy::write_stereo_yml(P + "calib/stereo.yml", calib);
+    if (opt.checkerboard > 0) {
+      write_checkerboard_set(P + "calib/checkerboard", calib, ChessboardSpec{}, opt.checkerboard,
+                             derive_seed(seed, "checkerboard"), scene.cameras.rgb, opt.png_compression);
+      summary["checkerboard_views"] = opt.checkerboard;
+    }
     for (const char* d : {"left", "right", "rgb"})
       if (d != std::string("rgb") || scene.cameras.rgb) fs::create_directories(P + "frames/" + d);
 

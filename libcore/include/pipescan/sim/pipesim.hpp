@@ -21,6 +21,7 @@ struct PipesimOptions {
   bool force = false;         // replace a non-empty output folder
   int png_compression = 1;    // zlib level for the PNGs (1: fast)
   bool no_truth_maps = false; // skip truth/radius_map.csv (and the liner map)
+  int checkerboard = 0;       // rendered chessboard views in calib/checkerboard/ (0: none)
 
   void register_options(cli::OptionSet& set);
 };

@@ -1,0 +1,34 @@
+// calibrate: chessboard image sets (left/ right/ [rgb/]) -> calib/stereo.yml.
+#include "pipescan/calib/calibrate.hpp"
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/cli/log.hpp"
+#include "pipescan/deploy/deployment.hpp"
+
+int main(int argc, char** argv) {
+  using namespace pipescan;
+  calib::CalibrateOptions opt;
+  cli::ToolSpec spec{
+      "calibrate",
+      "Calibrate the IR stereo pair and the RGB camera from chessboard images: intrinsics, distortion, extrinsics.",
+      {{"checkerboard", "folder with left/, right/ and rgb/ chessboard images, matched by file name (input)"},
+       {"stereo.yml", "calibration to write (calib/stereo.yml format); <stem>.views.csv is written beside it"}},
+      "Images are .png or .jpg; views match by file stem, a leading folder name removed (left/left01.jpg = "
+      "right/right01.jpg = view 01). Views where the board is not found in both IR images are rejected and named. "
+      "Writes no laser_plane (measured elsewhere). Without rgb/ it refuses unless --no-rgb, which copies the left "
+      "camera into K3 D3 (R3 = I, T3 = 0). See docs/calibration.md."};
+  return cli::run(
+      argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
+      [&](const cli::Invocation& inv) {
+        const std::string& dir = inv.arg("checkerboard");
+        const std::string& out = inv.arg("stereo.yml");
+        calib::CalibrationResult res = calib::calibrate_dir(dir, opt);
+        for (const auto& line : calib::summary_lines(res)) log::info(line);
+        const std::string csv = calib::views_csv_path(out);
+        deploy::write_stereo_yml(out, res.calib);
+        calib::write_views_csv(csv, res);
+        inv.write_sidecar(out, {dir}, {{"summary", res.summary()}, {"views_csv", csv}});
+        inv.write_sidecar(csv, {dir});
+        log::info("wrote " + out + " and " + csv);
+        return cli::kExitOk;
+      });
+}
