@@ -223,3 +223,24 @@ TEST(Calibrate, UsageErrors) {
   EXPECT_NE(h.out.find("--square-mm"), std::string::npos) << h.out;
   EXPECT_NE(h.out.find("mm"), std::string::npos);
 }
+
+TEST(Calibrate, PipesimCheckerboardRoundTrip) {
+  test::TempDir d;
+  auto sim = test::run_tool("pipesim", "-q --frames-max 1 --no-truth-maps --checkerboard 8 " +
+                                           q(test::source_dir() + "/samples/scenes/lab-445.yml") + " " + q(d.file("dep")));
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  ASSERT_TRUE(fs::exists(d.file("dep/calib/checkerboard/rgb/007.png")));
+  auto r = test::run_tool("calibrate", "--board-cols 9 --board-rows 6 --square-mm 30 " +
+                                           q(d.file("dep/calib/checkerboard")) + " " + q(d.file("out/stereo.yml")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto truth = deploy::read_stereo_yml(d.file("dep/calib/stereo.yml"));
+  const auto c = deploy::read_stereo_yml(d.file("out/stereo.yml"));
+  const auto s = read_json(d.file("out/stereo.yml.meta.json"))["summary"];
+  std::printf("pipesim lab-445, 8 views: stereo RMS %.4f px, fx %.3f (%.3f), |T| %.3f (%.3f) mm\n",
+              double(s["stereo_rms_px"]), c.K1(0, 0), truth.K1(0, 0), cv::norm(c.T), cv::norm(truth.T));
+  EXPECT_EQ(int(s["used_views"]), 8);
+  EXPECT_LT(double(s["stereo_rms_px"]), 0.3);
+  EXPECT_NEAR(c.K1(0, 0), truth.K1(0, 0), 0.005 * truth.K1(0, 0));
+  EXPECT_NEAR(cv::norm(c.T), cv::norm(truth.T), 0.5);
+  EXPECT_EQ(c.rgb_width, truth.rgb_width);
+}
