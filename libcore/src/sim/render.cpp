@@ -30,7 +30,7 @@ constexpr double kSheetHalfWidthSigmas = 6.0;  // exp(-18): the sheet's tail is 
 constexpr int kIrSuper = 3;                    // 3x3 sub-rays per laser pixel: the pixel integral
 constexpr int kRgbSuper = 2;                   // 2x2 sub-rays on colour edges only: 1/4 px
 constexpr double kRgbEdgeLinear = 0.02;        // neighbour difference that marks an edge pixel
-constexpr double kRgbPlaneFit = 0.02;          // neighbours off the tangent plane / their distance
+constexpr double kRgbPlaneFit = 0.05;          // neighbours off the tangent plane, in pixel footprints
 constexpr double kSpeckleCellMm = 0.5;         // speckle grain on the wall, ~ one pixel footprint
 constexpr double kMaxRangeMm = 20000;          // beyond 20 m the robot's light is < 0.1 grey level
 // Root tolerances (radial mm, and along the ray). Laser: 1e-4 mm is ~2e-4 of a pixel
@@ -45,6 +45,41 @@ constexpr int kMaxMarchSteps = 64;
 constexpr int kRgbMaxMarchSteps = 24;
 constexpr int kRgbOcclusionProbes = 3;         // checks in front of a hit found from the neighbour's
 constexpr int kRgbDirectMarchSteps = 3;        // brackets up to this many steps are marched outright
+
+// atan2(a, b) without the libm call, which was a sixth of a frame: octant reduction to
+// t = min/max in [0, 1], then t' = (t - c) / (1 + t c) about the nearest c = tan(k pi/16),
+// |t'| <= tan(pi/32), and atan's odd series to t'^15 (remainder < 1e-18). Agrees with
+// std::atan2 to a few 1e-16 rad (2e-14 mm on the wall). Zeros and NaN go to std::atan2.
+inline double fast_atan2(double a, double b) {
+  const double aa = std::abs(a), ab = std::abs(b);
+  const double mx = std::max(aa, ab), mn = std::min(aa, ab);
+  if (!(mn > 0) || !(mx < kInf)) return std::atan2(a, b);
+  static constexpr double kTan[5] = {0.0, 0.19891236737965800691, 0.41421356237309504880,
+                                     0.66817863791929891999, 1.0};
+  // Nearest node to t = mn / mx (the boundaries are tan((k + 1/2) pi/16)), then
+  // u = (t - c) / (1 + t c) with the one division.
+  const int k = int(mn > 0.098491403357164253 * mx) + int(mn > 0.30334668360734239 * mx) +
+                int(mn > 0.53451113595079150 * mx) + int(mn > 0.82067879082866033 * mx);
+  const double c = kTan[k];
+  const double u = (mn - c * mx) / (mx + c * mn);
+  const double z = u * u, z2 = z * z, z4 = z2 * z2;
+  // 1 - z/3 + z^2/5 - ... - z^7/15, by Estrin's scheme (short dependency chains).
+  const double p = (1 - z * (1.0 / 3)) + z2 * (1.0 / 5 - z * (1.0 / 7)) +
+                   z4 * ((1.0 / 9 - z * (1.0 / 11)) + z2 * (1.0 / 13 - z * (1.0 / 15)));
+  double r = k * (kPi / 16) + u * p;  // atan(mn / mx), [0, pi/4]
+  if (aa > ab) r = 0.5 * kPi - r;
+  if (b < 0) r = kPi - r;
+  return a < 0 ? -r : r;
+}
+
+// clock_deg_of(p) (world.cpp), inline and on fast_atan2: the clock angle of every wall
+// probe the ray caster makes.
+inline double clock_deg(const Eigen::Vector3d& p) {
+  double deg = fast_atan2(p.x(), -p.y()) * (180.0 / kPi);
+  if (deg < 0) deg += 360.0;
+  if (deg >= 360.0) deg -= 360.0;
+  return deg;
+}
 
 // Counter-based randomness: a value depends only on (seed, stream, index).
 inline uint64_t splitmix64(uint64_t x) {
@@ -195,12 +230,16 @@ class Wall {
 
   double f(const V3& o, const V3& d, double s) const {
     const V3 p = o + s * d;
-    return std::sqrt(p.x() * p.x() + p.y() * p.y()) - s_.radius_mm(p.z() * 1e-3, clock_deg_of(p));
+    return std::sqrt(p.x() * p.x() + p.y() * p.y()) - s_.radius_mm(p.z() * 1e-3, clock_deg(p));
   }
-  double radius_at(const V3& p) const { return s_.radius_mm(p.z() * 1e-3, clock_deg_of(p)); }
+  double radius_at(const V3& p) const { return s_.radius_mm(p.z() * 1e-3, clock_deg(p)); }
 
-  // The global shell first, then twice the local bounds over the chainages of what is left
-  // of it (each pass can only shrink the window, so the second is tighter still).
+  // The global shell first, then twice the local bounds over the window of wall (chainages
+  // and clock angles) that what is left of it spans; each pass can only shrink the window.
+  // Along [lo, hi] the ray moves away from the axis, so its clock angle turns one way (the
+  // sign of (p x d).z) by at most (pi/2) chord / rho(lo) (the angle a chord subtends from a
+  // point at least rho(lo) from it): one atan2 for the window, which stays valid for the
+  // second pass.
   Span span(const V3& o, const V3& d) const {
     Span sp;
     const double lo = cylinder_exit(o, d, rmin_);
@@ -212,9 +251,14 @@ class Wall {
       return sp;
     }
     sp.hi = std::min(reach(o, d, lo, rmax_), kMaxRangeMm);
+    const V3 p = o + lo * d;
+    const double rho = std::sqrt(p.x() * p.x() + p.y() * p.y());
+    const double turn_deg = std::min(360.0, (0.5 * kPi) * (sp.hi - sp.lo) / rho * (180.0 / kPi) * (1 + 1e-9) + 1e-9);
+    const double th = clock_deg(p);
+    const double from = (p.x() * d.y() - p.y() * d.x()) >= 0 ? th : th - turn_deg;
     for (int pass = 0; pass < 2 && !sp.exact; ++pass) {
-      const PipeSurface::RadiusBounds b =
-          s_.radius_bounds((o.z() + sp.lo * d.z()) * 1e-3, (o.z() + sp.hi * d.z()) * 1e-3);
+      const PipeSurface::RadiusBounds b = s_.radius_bounds((o.z() + sp.lo * d.z()) * 1e-3,
+                                                           (o.z() + sp.hi * d.z()) * 1e-3, from, turn_deg);
       const double l = reach(o, d, sp.lo, std::max(b.min_mm, rmin_));
       if (!(l <= sp.hi)) return Span{};  // still in the air at kMaxRangeMm
       const double h = std::min(sp.hi, reach(o, d, l, std::min(b.max_mm, rmax_)));
@@ -309,7 +353,7 @@ class Wall {
     const double rho = std::sqrt(p.x() * p.x() + p.y() * p.y());
     const V3 rhat(p.x() / rho, p.y() / rho, 0);
     if (cylinder_) return rhat;
-    const double th = clock_deg_of(p), z_m = p.z() * 1e-3;
+    const double th = clock_deg(p), z_m = p.z() * 1e-3;
     constexpr double h = 0.25;  // mm: small against defect sizes, large against rounding
     const double dth_deg = h / rho * 180.0 / kPi;
     const double dr_dz = (s_.radius_mm(z_m + h * 1e-3, th) - s_.radius_mm(z_m - h * 1e-3, th)) / (2 * h);
@@ -683,7 +727,7 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
       dmax = std::max(dmax, dist);
     }
     if (dmax < -sheet.half_width || dmin > sheet.half_width) return 0;
-    const SurfaceSample smp = wall.surface().appearance(pc.z() * 1e-3, clock_deg_of(pc));
+    const SurfaceSample smp = wall.surface().appearance(pc.z() * 1e-3, clock_deg(pc));
     // Lambertian wall: what the camera sees does not depend on its own range or angle; the
     // pixel integral below carries the footprint.
     const double cos_inc = std::max(0.0, (pc - sheet.centre).normalized().dot(nc));
@@ -699,7 +743,7 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
         const V3 pk = o + wall.near_hit(o, c.ray, sc, fine) * c.ray;
         c.dist = sheet.dist(pk);
         c.z = pk.z();
-        c.th = std::atan2(pk.x(), -pk.y());
+        c.th = fast_atan2(pk.x(), -pk.y());
         c.hit_row = row;
       }
       cd[k] = c.dist;
@@ -787,7 +831,7 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
     return std::isnan(s) ? sp.hi : s;
   };
   auto colour_at = [&](const V3& p) {
-    const SurfaceSample smp = surface.appearance(p.z() * 1e-3, clock_deg_of(p));
+    const SurfaceSample smp = surface.appearance(p.z() * 1e-3, clock_deg(p));
     return cv::Vec3f(smp.rgb[0], smp.rgb[1], smp.rgb[2]);
   };
   auto irradiance = [&](const V3& d, double s, const V3& n) {
@@ -849,9 +893,11 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
           };
           V3 n(p.x(), p.y(), 0);
           // Sub-rays may meet the tangent plane at p instead of the wall (below) when the
-          // four neighbours' hits lie on that plane to within kRgbPlaneFit of their distance:
-          // the wall is smooth at this pixel's scale, and a quarter-pixel from p it departs
-          // from the plane by ~1/16 of that (< 1e-3 of a footprint).
+          // four neighbours' hits lie within kRgbPlaneFit pixel footprints (sc * pix, across
+          // the ray) of that plane. Where a sub-ray meets the plane a distance delta off the
+          // wall, its true hit is delta / tan(a) away along the wall (a: the grazing angle),
+          // while the pixel spans sc * pix / sin(a) there: the colour is sampled at most
+          // delta / (sc * pix) of a pixel off, i.e. within kRgbPlaneFit of a pixel.
           bool planar = false;  // a cylinder's exact hit is as cheap
           if (wall.cylinder()) {
             n.normalize();
@@ -869,7 +915,7 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
               if (n.dot(V3(p.x(), p.y(), 0)) < 0) n = -n;  // outward, away from the axis
               planar = !depth_edge;
               for (int k = 0; k < 4 && planar; ++k)
-                planar = std::abs((q[k] - p).dot(n)) <= kRgbPlaneFit * (q[k] - p).norm();
+                planar = std::abs((q[k] - p).dot(n)) <= kRgbPlaneFit * sc * pix;
             } else {
               n = wall.normal(p);
             }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "pipescan/sim/robot.hpp"
 
@@ -12,9 +13,16 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 constexpr int kEllipseLutPerDeg = 100;  // 0.01 deg: linear interpolation error < 1e-7 mm
+constexpr int kSectors = 36;            // clock sectors of the radius bounds' cells
+constexpr double kSectorDeg = 360.0 / kSectors;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Clock-angle difference a - b wrapped into [-180, 180).
+// Clock-angle difference a - b wrapped into [-180, 180). Differences of two angles in
+// [0, 360) (what the renderer passes) need one add at most; fmod for the rest.
 inline double wrap_deg(double d) {
+  if (d >= 180.0) d -= 360.0;
+  else if (d < -180.0) d += 360.0;
+  if (d >= -180.0 && d < 180.0) return d;
   d = std::fmod(d + 180.0, 360.0);
   if (d < 0) d += 360.0;
   return d - 180.0;
@@ -181,31 +189,66 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
   }
   ir_texture_ = scene.colour.ir_texture;
 
-  // Bounds, per chainage bin: the ellipse, the noise's range, the stack of defects listed in
-  // the bin (each profile is within [0, 1] of its height), the liner's range (its noise, and
-  // thin spots, which pull the thickness toward their own). Off the bins there are no defects
-  // and no spots. The global bounds are the extremes of these; the liner's thinnest is
-  // counted as 0 in max_r_ (as it always was: looser, never wrong).
+  // Bounds, per cell of one chainage bin by one clock sector: the ellipse's range in the
+  // sector, the noise's range, the stack of defects touching the cell (each profile is within
+  // [0, 1] of its height), the liner's range (its noise, and thin spots, which pull the
+  // thickness toward their own). Off the bins there are no defects and no spots. The global
+  // bounds are the extremes of these; the liner's thinnest is counted as 0 in max_r_ (as it
+  // always was: looser, never wrong).
   const double rough_bound = rough_scale_;
   const double liner_hi = lined_ ? liner_mean_ + liner_scale_ : 0;
   const double liner_lo = lined_ ? std::max(0.0, liner_mean_ - liner_scale_) : 0;
   base_min_r_ = std::min(a_, b_) - rough_bound - liner_hi;
   base_max_r_ = std::max(a_, b_) + rough_bound - liner_lo;
-  std::vector<double> lo(static_cast<size_t>(nbins_)), hi(static_cast<size_t>(nbins_));
-  double max_protrude = 0, max_recess = 0, max_liner = liner_hi;
-  for (size_t b = 0; b < size_t(nbins_); ++b) {
-    double pr = 0, re = 0;
-    for (int i : defect_bins_[b]) (defects_[size_t(i)].protrudes() ? pr : re) += defects_[size_t(i)].height_mm;
-    double thick = liner_hi, thin = liner_lo;
-    for (int i : spot_bins_[b]) {
-      thick = std::max(thick, spots_[size_t(i)].thickness_mm);
-      thin = std::max(0.0, std::min(thin, spots_[size_t(i)].thickness_mm));
+  const size_t ncells = size_t(nbins_) * kSectors;
+  std::vector<double> protrude(ncells, 0.0), recess(ncells, 0.0), thick(ncells, liner_hi), thin(ncells, liner_lo);
+  auto for_cells = [&](const Item& it, auto&& f) {
+    const double z0 = it.c_m - it.half_len_mm / 1000.0, z1 = it.c_m + it.half_len_mm / 1000.0;
+    const int b0 = std::clamp(int(std::floor((z0 - bin0_m_) / bin_m_)), 0, nbins_ - 1);
+    const int b1 = std::clamp(int(std::floor((z1 - bin0_m_) / bin_m_)), 0, nbins_ - 1);
+    int k0, n;
+    item_sectors(it, k0, n);
+    for (int b = b0; b <= b1; ++b)
+      for (int k = 0; k < n; ++k) f(size_t(b) * kSectors + size_t((k0 + k) % kSectors));
+  };
+  for (size_t i = 0; i < defects_.size(); ++i) {
+    const Defect& d = defects_[i];
+    for_cells(defect_items_[i], [&](size_t c) { (d.protrudes() ? protrude : recess)[c] += d.height_mm; });
+  }
+  for (size_t i = 0; i < spots_.size(); ++i) {
+    const double t = spots_[i].thickness_mm;
+    for_cells(spot_items_[i], [&](size_t c) {
+      thick[c] = std::max(thick[c], t);
+      thin[c] = std::max(0.0, std::min(thin[c], t));
+    });
+  }
+  // The ellipse's range per sector, from its table (linear in between: within the nodes).
+  double ell_min[kSectors], ell_max[kSectors];
+  for (int k = 0; k < kSectors; ++k) {
+    ell_min[k] = std::min(a_, b_);
+    ell_max[k] = std::max(a_, b_);
+    if (round_) continue;
+    ell_min[k] = kInf;
+    ell_max[k] = -kInf;
+    const int per = int(kSectorDeg * kEllipseLutPerDeg);
+    for (int i = k * per; i <= (k + 1) * per; ++i) {
+      ell_min[k] = std::min(ell_min[k], ellipse_lut_[size_t(i)]);
+      ell_max[k] = std::max(ell_max[k], ellipse_lut_[size_t(i)]);
     }
-    lo[b] = std::min(a_, b_) - rough_bound - pr - thick;
-    hi[b] = std::max(a_, b_) + rough_bound + re - thin;
-    max_protrude = std::max(max_protrude, pr);
-    max_recess = std::max(max_recess, re);
-    max_liner = std::max(max_liner, thick);
+  }
+  cell_min_r_.resize(ncells);
+  cell_max_r_.resize(ncells);
+  std::vector<double> lo(static_cast<size_t>(nbins_), kInf), hi(static_cast<size_t>(nbins_), -kInf);
+  double max_protrude = 0, max_recess = 0, max_liner = liner_hi;
+  for (size_t c = 0; c < ncells; ++c) {
+    const size_t b = c / kSectors, k = c % kSectors;
+    cell_min_r_[c] = ell_min[k] - rough_bound - protrude[c] - thick[c];
+    cell_max_r_[c] = ell_max[k] + rough_bound + recess[c] - thin[c];
+    lo[b] = std::min(lo[b], std::min(a_, b_) - rough_bound - protrude[c] - thick[c]);
+    hi[b] = std::max(hi[b], std::max(a_, b_) + rough_bound + recess[c] - thin[c]);
+    max_protrude = std::max(max_protrude, protrude[c]);
+    max_recess = std::max(max_recess, recess[c]);
+    max_liner = std::max(max_liner, thick[c]);
   }
   min_r_ = std::min(a_, b_) - max_protrude - rough_bound - max_liner;
   max_r_ = std::max(a_, b_) + max_recess + rough_bound;
@@ -223,20 +266,54 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
   }
 }
 
-PipeSurface::RadiusBounds ScenePipeSurface::radius_bounds(double chainage_lo_m, double chainage_hi_m) const {
+// Sectors first, first + 1, ... (count of them, mod kSectors) that the item's clock extent
+// touches (as inside() measures it: arc at the nominal radius), with a hair of margin.
+void ScenePipeSurface::item_sectors(const Item& it, int& first, int& count) const {
+  first = 0;
+  count = kSectors;
+  if (it.half_w_mm < 0) return;
+  const double e = it.half_w_mm / nominal_r_ / kDeg * (1 + 1e-9) + 1e-9;
+  if (!(e < 180 - kSectorDeg)) return;
+  double a = std::fmod(it.clock_deg - e, 360.0);
+  if (a < 0) a += 360.0;
+  first = std::min(kSectors - 1, int(a / kSectorDeg));
+  count = std::min(kSectors, int(std::floor((a + 2 * e) / kSectorDeg)) - first + 1);
+}
+
+PipeSurface::RadiusBounds ScenePipeSurface::radius_bounds(double chainage_lo_m, double chainage_hi_m,
+                                                          double clock_from_deg, double clock_span_deg) const {
   // Bin indices by the very formula bin() uses, so every chainage in the window maps to a bin
   // in [b0, b1] (or off the bins).
   const double f0 = (std::min(chainage_lo_m, chainage_hi_m) - bin0_m_) * inv_bin_m_;
   const double f1 = (std::max(chainage_lo_m, chainage_hi_m) - bin0_m_) * inv_bin_m_;
-  if (!(f0 == f0) || !(f1 == f1)) return {min_r_, max_r_};  // NaN
-  RadiusBounds r{base_min_r_, base_max_r_};
-  if (f1 < 0 || f0 >= nbins_) return r;  // wholly off the bins
+  if (!(f0 == f0) || !(f1 == f1) || !(clock_from_deg == clock_from_deg) || !(clock_span_deg >= 0))
+    return {min_r_, max_r_};  // NaN
+  RadiusBounds r{kInf, -kInf};
+  if (f0 < 0 || f1 >= nbins_) r = {base_min_r_, base_max_r_};  // partly off the bins
+  if (f1 < 0 || f0 >= nbins_) return r;                        // wholly off them
   const size_t b0 = f0 < 0 ? 0 : size_t(f0), b1 = f1 >= nbins_ ? size_t(nbins_ - 1) : size_t(f1);
-  size_t k = 0;
-  while ((size_t(2) << k) <= b1 - b0 + 1) ++k;
-  const size_t b1s = b1 + 1 - (size_t(1) << k);
-  r.min_mm = std::min({r.min_mm, bin_min_r_[k][b0], bin_min_r_[k][b1s]});
-  r.max_mm = std::max({r.max_mm, bin_max_r_[k][b0], bin_max_r_[k][b1s]});
+  // The sectors of the clock window, when they are few enough to visit cell by cell.
+  constexpr size_t kMaxCells = 48;
+  if (clock_span_deg < 360 - kSectorDeg) {
+    double a = std::fmod(clock_from_deg, 360.0);
+    if (a < 0) a += 360.0;
+    const size_t k0 = std::min(size_t(kSectors - 1), size_t(a / kSectorDeg));
+    const size_t nk = std::min(size_t(kSectors), size_t((a + clock_span_deg) / kSectorDeg) - k0 + 1);
+    if ((b1 - b0 + 1) * nk <= kMaxCells) {
+      for (size_t b = b0; b <= b1; ++b)
+        for (size_t k = 0; k < nk; ++k) {
+          const size_t c = b * kSectors + (k0 + k) % kSectors;
+          r.min_mm = std::min(r.min_mm, cell_min_r_[c]);
+          r.max_mm = std::max(r.max_mm, cell_max_r_[c]);
+        }
+      return r;
+    }
+  }
+  size_t lvl = 0;
+  while ((size_t(2) << lvl) <= b1 - b0 + 1) ++lvl;
+  const size_t b1s = b1 + 1 - (size_t(1) << lvl);
+  r.min_mm = std::min({r.min_mm, bin_min_r_[lvl][b0], bin_min_r_[lvl][b1s]});
+  r.max_mm = std::max({r.max_mm, bin_max_r_[lvl][b0], bin_max_r_[lvl][b1s]});
   return r;
 }
 

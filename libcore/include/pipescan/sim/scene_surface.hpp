@@ -38,9 +38,12 @@ class ScenePipeSurface : public PipeSurface {
   SurfaceSample appearance(double chainage_m, double clock_deg) const override;  // radius_mm = 0
   double min_radius_mm() const override { return min_r_; }
   double max_radius_mm() const override { return max_r_; }
-  // From the chainage bins: ellipse and roughness ranges plus, per bin, the stack of defects
-  // and the liner's range (thin spots included); O(1) for any window (range min/max tables).
-  RadiusBounds radius_bounds(double chainage_lo_m, double chainage_hi_m) const override;
+  // From cells of one chainage bin by a 10 deg clock sector: the ellipse's range in the
+  // sector, the roughness's, the stack of defects touching the cell and the liner's range
+  // (thin spots included). Windows of more than a few dozen cells use per-bin bounds (all
+  // clock angles) from range min/max tables instead: O(1) whatever the window.
+  RadiusBounds radius_bounds(double chainage_lo_m, double chainage_hi_m, double clock_from_deg,
+                             double clock_span_deg) const override;
 
   // Parts, for truth maps and tests.
   bool lined() const { return lined_; }
@@ -70,9 +73,11 @@ class ScenePipeSurface : public PipeSurface {
   int nbins_ = 1;
   std::vector<std::vector<int>> defect_bins_, patch_bins_, spot_bins_;
   std::vector<int> empty_;
-  // Radius bounds: off the bins (`base_*`), and per bin as sparse tables: level k holds the
-  // min (max) over bins [i, i + 2^k).
+  // Radius bounds: off the bins (`base_*`); per (bin, sector) cell (index bin * sectors +
+  // sector); and per bin as sparse tables: level k holds the min (max) over bins [i, i + 2^k).
+  void item_sectors(const Item& it, int& first, int& count) const;
   double base_min_r_ = 0, base_max_r_ = 0;
+  std::vector<double> cell_min_r_, cell_max_r_;
   std::vector<std::vector<double>> bin_min_r_, bin_max_r_;
 
   WallNoise rough1_, colour1_, colour2_, ir_noise_, liner_noise_;

@@ -27,21 +27,22 @@ class PipeSurface {
   // Bounds of radius_mm over the whole pipe (ray marching uses them to bracket hits).
   virtual double min_radius_mm() const = 0;
   virtual double max_radius_mm() const = 0;
-  // Bounds of radius_mm over the chainages [chainage_lo_m, chainage_hi_m], all clock angles.
-  // The ray caster brackets each ray's hit between these two cylinders, so the marched shell
-  // is only as thick as the wall's relief near the ray (~1 mm of ovality and roughness on a
-  // plain stretch) rather than the deepest defect anywhere. They must contain every
-  // radius_mm() in the window (a looser pair is always correct, only slower). Default: the
-  // global bounds.
   // sample() for a caller that already knows the radius (the renderer, at a ray's hit):
   // radius_mm may be left 0, so a surface can skip computing it. Default: sample().
   virtual SurfaceSample appearance(double chainage_m, double clock_deg) const { return sample(chainage_m, clock_deg); }
+  // Bounds of radius_mm over a window of the wall: chainages [chainage_lo_m, chainage_hi_m]
+  // and the clock angles clockwise from clock_from_deg over clock_span_deg (>= 360: all
+  // around). The ray caster brackets each ray's hit between these two cylinders, so the
+  // marched shell is only as thick as the wall's relief near the ray (~1 mm of ovality and
+  // roughness on a plain stretch) rather than the deepest defect anywhere. They must contain
+  // every radius_mm() in the window (a looser pair is always correct, only slower).
+  // Default: the global bounds.
   struct RadiusBounds {
     double min_mm, max_mm;
   };
-  virtual RadiusBounds radius_bounds(double chainage_lo_m, double chainage_hi_m) const {
-    (void)chainage_lo_m;
-    (void)chainage_hi_m;
+  virtual RadiusBounds radius_bounds(double chainage_lo_m, double chainage_hi_m, double clock_from_deg,
+                                     double clock_span_deg) const {
+    (void)chainage_lo_m, (void)chainage_hi_m, (void)clock_from_deg, (void)clock_span_deg;
     return {min_radius_mm(), max_radius_mm()};
   }
 };
