@@ -29,7 +29,9 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kSheetHalfWidthSigmas = 6.0;  // exp(-18): the sheet's tail is below 1e-7 of its peak
 constexpr int kIrSuper = 3;                    // 3x3 sub-rays per laser pixel: the pixel integral
 constexpr int kRgbSuper = 2;                   // 2x2 sub-rays on colour edges only: 1/4 px
-constexpr double kRgbEdgeLinear = 0.02;        // neighbour difference that marks an edge pixel
+constexpr double kRgbEdgeLinear = 0.02;        // neighbour difference that may mark an edge pixel,
+constexpr double kRgbEdgeChroma = 0.02;        //   when their chromaticities differ by this much
+constexpr double kRgbEdgeRatio = 1.3;          //   or their brightness by this factor (colour_edge)
 constexpr double kRgbPlaneFit = 0.05;          // neighbours off the tangent plane, in pixel footprints
 constexpr double kSpeckleCellMm = 0.5;         // speckle grain on the wall, ~ one pixel footprint
 constexpr double kMaxRangeMm = 20000;          // beyond 20 m the robot's light is < 0.1 grey level
@@ -41,6 +43,8 @@ constexpr double kIrRootTolMm = 1e-4;
 // Colour: 1 um. The hits also give the RGB normals (neighbours' hits ~1 mm apart), where
 // 1e-3 mm is a 0.1 % shading error.
 constexpr double kRgbRootTolMm = 1e-3;
+constexpr double kBoundsSnapMm = 5;            // radius_bounds() windows, snapped outward (Wall::bounds)
+constexpr double kBoundsSnapDeg = 1;
 constexpr int kMaxMarchSteps = 64;
 constexpr int kRgbMaxMarchSteps = 24;
 constexpr int kRgbOcclusionProbes = 3;         // checks in front of a hit found from the neighbour's
@@ -222,7 +226,8 @@ struct Span {
 class Wall {
  public:
   Wall(const PipeSurface& s, double tol_mm)
-      : s_(s), rmin_(s.min_radius_mm()), rmax_(s.max_radius_mm()), cylinder_(rmax_ - rmin_ < 1e-9), tol_(tol_mm) {}
+      : s_(s), rmin_(s.min_radius_mm()), rmax_(s.max_radius_mm()), cylinder_(rmax_ - rmin_ < 1e-9), tol_(tol_mm),
+        id_(next_id()) {}
   double rmin() const { return rmin_; }
   double rmax() const { return rmax_; }
   bool cylinder() const { return cylinder_; }
@@ -257,8 +262,8 @@ class Wall {
     const double th = clock_deg(p);
     const double from = (p.x() * d.y() - p.y() * d.x()) >= 0 ? th : th - turn_deg;
     for (int pass = 0; pass < 2 && !sp.exact; ++pass) {
-      const PipeSurface::RadiusBounds b = s_.radius_bounds((o.z() + sp.lo * d.z()) * 1e-3,
-                                                           (o.z() + sp.hi * d.z()) * 1e-3, from, turn_deg);
+      const PipeSurface::RadiusBounds b =
+          bounds(pass, o.z() + sp.lo * d.z(), o.z() + sp.hi * d.z(), from, turn_deg);
       const double l = reach(o, d, sp.lo, std::max(b.min_mm, rmin_));
       if (!(l <= sp.hi)) return Span{};  // still in the air at kMaxRangeMm
       const double h = std::min(sp.hi, reach(o, d, l, std::min(b.max_mm, rmax_)));
@@ -385,10 +390,44 @@ class Wall {
     return 0.5 * (sa + sb);
   }
 
+  // radius_bounds() over the window snapped outward to kBoundsSnapMm x kBoundsSnapDeg, and
+  // kept per thread for the next ray: neighbouring pixels' windows mostly snap alike, and
+  // a surface's bounds change only from cell to cell (the ScenePipeSurface's are 50 mm x
+  // 10 deg). A result is a pure function of (wall, snapped window), so which pixel filled
+  // the cache, and on which thread, cannot change a byte. `slot`: one entry per span pass.
+  PipeSurface::RadiusBounds bounds(int slot, double z0_mm, double z1_mm, double from_deg, double span_deg) const {
+    struct Entry {
+      uint64_t wall = 0;
+      int64_t z0 = 0, z1 = -1, c0 = 0, c1 = -1;
+      PipeSurface::RadiusBounds b{0, 0};
+    };
+    thread_local Entry cache[2];
+    if (!(std::abs(z0_mm) < 1e12 && std::abs(z1_mm) < 1e12 && std::abs(from_deg) < 1e6 && span_deg >= 0))
+      return s_.radius_bounds(z0_mm * 1e-3, z1_mm * 1e-3, from_deg, span_deg);  // NaN or absurd: no cache
+    const int64_t z0 = int64_t(std::floor(std::min(z0_mm, z1_mm) / kBoundsSnapMm));
+    const int64_t z1 = int64_t(std::ceil(std::max(z0_mm, z1_mm) / kBoundsSnapMm));
+    int64_t c0 = int64_t(std::floor(from_deg / kBoundsSnapDeg));
+    int64_t c1 = int64_t(std::ceil((from_deg + span_deg) / kBoundsSnapDeg));
+    if (double(c1 - c0) * kBoundsSnapDeg >= 360) c0 = 0, c1 = int64_t(std::ceil(360 / kBoundsSnapDeg));
+    Entry& e = cache[slot];
+    if (e.wall != id_ || e.z0 != z0 || e.z1 != z1 || e.c0 != c0 || e.c1 != c1) {
+      e.wall = id_;
+      e.z0 = z0, e.z1 = z1, e.c0 = c0, e.c1 = c1;
+      e.b = s_.radius_bounds(double(z0) * kBoundsSnapMm * 1e-3, double(z1) * kBoundsSnapMm * 1e-3,
+                             double(c0) * kBoundsSnapDeg, double(c1 - c0) * kBoundsSnapDeg);
+    }
+    return e.b;
+  }
+  static uint64_t next_id() {
+    static std::atomic<uint64_t> n{0};
+    return ++n;
+  }
+
   const PipeSurface& s_;
   double rmin_, rmax_;
   bool cylinder_;
   double tol_;  // root tolerance, mm
+  uint64_t id_;  // unique per Wall (the bounds cache's key)
 };
 
 // The laser sheet in the pipe frame: unit normal (the robot axis) and its centre point,
@@ -796,6 +835,25 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
   return img;
 }
 
+// Whether two neighbouring pixels' linear colours differ by a colour edge (a stripe, patch
+// or painted defect boundary) that the pixel integral must place: more than kRgbEdgeLinear
+// apart in some channel, and not one colour scaled. The wall's texture and the shading are
+// gains common to the three channels, so on one paint neighbours differ by a factor only;
+// between paints the chromaticity changes (by > kRgbEdgeChroma) or the brightness by more
+// than any texture does (kRgbEdgeRatio). Texture differences alone (the far wall, where a
+// pixel spans the texture's cells) are not integrated: a single sample there is as truthful
+// as the texture field itself is at that scale.
+inline bool colour_edge(const cv::Vec3f& c, const cv::Vec3f& q) {
+  bool apart = false;
+  for (int ch = 0; ch < 3; ++ch) apart = apart || std::abs(q[ch] - c[ch]) > kRgbEdgeLinear;
+  if (!apart) return false;
+  const double sc = double(c[0]) + c[1] + c[2], sq = double(q[0]) + q[1] + q[2];
+  if (std::max(sc, sq) > kRgbEdgeRatio * std::min(sc, sq)) return true;  // black against lit included
+  for (int ch = 0; ch < 3; ++ch)
+    if (std::abs(double(c[ch]) * sq - double(q[ch]) * sc) > kRgbEdgeChroma * sc * sq) return true;
+  return false;
+}
+
 // The RGB image: the wall's colour under the robot's light, a point source at the RGB camera
 // (inverse-square falloff, cosine incidence), gamma-encoded to 8-bit BGR. No laser: the
 // camera has an IR-block filter.
@@ -876,8 +934,7 @@ cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall,
         for (const auto& k : nb) {
           const int uu = u + k[0], vv = v + k[1];
           if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-          const cv::Vec3f& q = albedo.at<cv::Vec3f>(vv, uu);
-          for (int ch = 0; ch < 3; ++ch) edge = edge || std::abs(q[ch] - c[ch]) > kRgbEdgeLinear;
+          edge = edge || colour_edge(c, albedo.at<cv::Vec3f>(vv, uu));
         }
         if (wall.cylinder() && !edge) {
           lin = cv::Vec3d(c[0], c[1], c[2]);  // shaded in pass 1

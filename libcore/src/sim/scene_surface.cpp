@@ -295,7 +295,8 @@ PipeSurface::RadiusBounds ScenePipeSurface::radius_bounds(double chainage_lo_m, 
   // The sectors of the clock window, when they are few enough to visit cell by cell.
   constexpr size_t kMaxCells = 48;
   if (clock_span_deg < 360 - kSectorDeg) {
-    double a = std::fmod(clock_from_deg, 360.0);
+    double a = clock_from_deg;
+    if (!(a >= 0 && a < 360)) a = std::fmod(a, 360.0);
     if (a < 0) a += 360.0;
     const size_t k0 = std::min(size_t(kSectors - 1), size_t(a / kSectorDeg));
     const size_t nk = std::min(size_t(kSectors), size_t((a + clock_span_deg) / kSectorDeg) - k0 + 1);
