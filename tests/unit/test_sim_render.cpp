@@ -12,6 +12,7 @@
 #include <functional>
 #include <memory>
 #include <numeric>
+#include <string>
 #include <vector>
 
 #include "pipescan/core/error.hpp"
@@ -365,6 +366,44 @@ TEST_F(SimRender, LaserPeaksFollowASceneWallWithDefects) {
   pose.pitch_deg = -1;
   pose.roll_deg = 3;
   check_truth(*rig_, clean_laser(300), wall, pose, 0.05, 0.05, 600, "445 scene wall with defects");
+}
+
+// The ray caster trusts radius_bounds(): every radius in a window must lie inside them, and
+// on a plain stretch they must be tight (that is their point).
+static void check_bounds_contain(const ScenePipeSurface& wall, double z_lo, double z_hi, const std::string& what) {
+  uint64_t x = 12345;
+  auto uni = [&] {
+    x = x * 6364136223846793005ull + 1442695040888963407ull;
+    return double(x >> 11) * (1.0 / 9007199254740992.0);
+  };
+  for (int w = 0; w < 3000; ++w) {
+    const double z0 = z_lo - 1.2 + (z_hi - z_lo + 2.4) * uni(), len = 0.08 * uni() * uni();  // some off the pipe
+    const double c0 = 720 * uni() - 360, span = (w % 10 == 0) ? 400 : 40 * uni() * uni();
+    const PipeSurface::RadiusBounds b = wall.radius_bounds(z0, z0 + len, c0, span);
+    for (int i = 0; i < 60; ++i) {
+      double c = std::fmod(c0 + span * uni(), 360.0);
+      if (c < 0) c += 360;
+      const double z = z0 + len * uni(), r = wall.radius_mm(z, c);
+      ASSERT_GE(r, b.min_mm) << what << ": z " << z << " clock " << c << " window " << z0 << "+" << len << ", " << c0 << "+" << span;
+      ASSERT_LE(r, b.max_mm) << what << ": z " << z << " clock " << c << " window " << z0 << "+" << len << ", " << c0 << "+" << span;
+    }
+  }
+}
+
+TEST_F(SimRender, SceneRadiusBoundsContainTheWall) {
+  const ScenePipeSurface wall(defect_scene());
+  check_bounds_contain(wall, 0, 2, "defect scene");
+  // Every sample scene too (the lined post-liner pipe: liner noise, thin spots, liner defects).
+  for (const char* name : {"lab-445.yml", "pipe-600-post.yml", "pipe-600-pre.yml"}) {
+    const Scene sc = load_scene(std::string(PIPESCAN_SOURCE_DIR) + "/samples/scenes/" + name);
+    check_bounds_contain(ScenePipeSurface(sc), sc.pipe.chainage0_m, sc.pipe.chainage0_m + sc.pipe.length_m, name);
+  }
+  // A plain stretch, away from the defects: ovality in the sector and roughness only.
+  const PipeSurface::RadiusBounds plain = wall.radius_bounds(0.3, 0.31, 100, 2);
+  EXPECT_LT(plain.max_mm - plain.min_mm, 2.0);
+  EXPECT_GT(wall.max_radius_mm() - wall.min_radius_mm(), 18.0);  // the global shell: 15 + 4 mm of defects
+  // On the bump (10 mm at 1.30 m, 90 deg) the window's lower bound knows it.
+  EXPECT_LE(wall.radius_bounds(1.29, 1.31, 85, 10).min_mm, wall.radius_mm(1.30, 90));
 }
 
 // With the default speckle and read noise the peak is noisier but still sub-pixel.
