@@ -13,6 +13,7 @@
 #include <string>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/io/yaml_text.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/atomic_file.hpp"
 
@@ -132,15 +133,6 @@ class Doc {
 };
 
 // "(4): Incorrect indentation" (OpenCV's parser puts position and reason in func) -> "line 4: ...".
-std::string parse_reason(const cv::Exception& e) {
-  const std::string& f = e.func;
-  if (e.code == cv::Error::StsParseError && !f.empty() && f[0] == '(') {
-    size_t close = f.find("): ");
-    if (close != std::string::npos) return "line " + f.substr(1, close - 1) + ": " + f.substr(close + 3);
-  }
-  return e.err.empty() ? std::string("parse error") : e.err;
-}
-
 // Reads and parses `path`. The bytes are read here first so that a missing, unreadable or
 // empty file gets an errno message instead of OpenCV's internal assertion text; the
 // %YAML check refuses JSON/XML, which FileStorage would otherwise quietly accept.
@@ -160,17 +152,7 @@ auto with_document(const std::string& path, F&& body) {
   if (read_error) throw DataError(path, std::string("cannot read: ") + std::strerror(err));
 
   const std::string bad = "not a valid OpenCV YAML file: ";
-  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw DataError(path, bad + "empty file");
-  size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
-  if (text.compare(start, 5, "%YAML") != 0) throw DataError(path, bad + "no %YAML:1.0 header on the first line");
-
-  cv::FileStorage storage;
-  try {
-    storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    throw DataError(path, bad + parse_reason(e));
-  }
-  if (!storage.isOpened()) throw DataError(path, bad + "FileStorage could not parse it");
+  cv::FileStorage storage = io::open_yaml_text(path, text, bad);
 
   cv::FileNode root = storage.root();
   if (!root.empty() && !root.isNone() && !root.isMap())
@@ -183,7 +165,7 @@ auto with_document(const std::string& path, F&& body) {
   try {
     return body(Doc(path, root));
   } catch (const cv::Exception& e) {
-    throw DataError(path, bad + parse_reason(e));
+    throw DataError(path, bad + io::yaml_parse_reason(e));
   }
 }
 

@@ -17,6 +17,7 @@
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/yaml_text.hpp"
 #include "pipescan/sim/robot.hpp"
 
 namespace fs = std::filesystem;
@@ -755,15 +756,6 @@ void read_truth(const Map& root, Scene& s) {
 }
 
 // "(4): Incorrect indentation" (OpenCV's parser puts position and reason in func) -> "line 4: ...".
-std::string parse_reason(const cv::Exception& e) {
-  const std::string& f = e.func;
-  if (e.code == cv::Error::StsParseError && !f.empty() && f[0] == '(') {
-    size_t close = f.find("): ");
-    if (close != std::string::npos) return "line " + f.substr(1, close - 1) + ": " + f.substr(close + 3);
-  }
-  return e.err.empty() ? std::string("parse error") : e.err;
-}
-
 }  // namespace
 
 Scene parse_scene(const std::string& text, const std::string& path) {
@@ -771,16 +763,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   s.path = path;
   s.text = text;
   const std::string bad = "not a valid OpenCV YAML scene: ";
-  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw DataError(path, bad + "empty file");
-  const size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
-  if (text.compare(start, 5, "%YAML") != 0) throw DataError(path, bad + "no %YAML:1.0 header on the first line");
-  cv::FileStorage storage;
-  try {
-    storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    throw DataError(path, bad + parse_reason(e));
-  }
-  if (!storage.isOpened()) throw DataError(path, bad + "FileStorage could not parse it");
+  cv::FileStorage storage = io::open_yaml_text(path, text, bad);
   cv::FileNode root_node = storage.root();
   if (!root_node.isMap()) throw DataError(path, bad + "expected sections (deployment:, pipe:, ...) at the top level");
   try {
@@ -798,7 +781,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     read_rfid(root, s);
     read_truth(root, s);
   } catch (const cv::Exception& e) {
-    throw DataError(path, bad + parse_reason(e));
+    throw DataError(path, bad + io::yaml_parse_reason(e));
   }
   if (s.stage == "post" && !s.liner.given)
     throw DataError(path, "key 'deployment.stage': stage 'post' needs a 'liner' section");

@@ -1,0 +1,30 @@
+#include "pipescan/io/yaml_text.hpp"
+
+#include "pipescan/core/error.hpp"
+
+namespace pipescan::io {
+
+std::string yaml_parse_reason(const cv::Exception& e) {
+  const std::string& f = e.func;
+  if (e.code == cv::Error::StsParseError && !f.empty() && f[0] == '(') {
+    size_t close = f.find("): ");
+    if (close != std::string::npos) return "line " + f.substr(1, close - 1) + ": " + f.substr(close + 3);
+  }
+  return e.err.empty() ? std::string("parse error") : e.err;
+}
+
+cv::FileStorage open_yaml_text(const std::string& path, const std::string& text, const std::string& bad) {
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw DataError(path, bad + "empty file");
+  const size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
+  if (text.compare(start, 5, "%YAML") != 0) throw DataError(path, bad + "no %YAML:1.0 header on the first line");
+  cv::FileStorage storage;
+  try {
+    storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  } catch (const cv::Exception& e) {
+    throw DataError(path, bad + yaml_parse_reason(e));
+  }
+  if (!storage.isOpened()) throw DataError(path, bad + "FileStorage could not parse it");
+  return storage;
+}
+
+}  // namespace pipescan::io
