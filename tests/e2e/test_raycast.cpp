@@ -46,33 +46,11 @@ int col(const Table& t, const std::string& name) {
 
 // pipesim + triangulate, cached across test processes by scene text, args and binaries.
 std::string prepared(const std::string& scene_text, const std::string& args) {
-  const std::string sim = test::bin_dir() + "/pipesim", tri = test::bin_dir() + "/triangulate";
-  auto stamp = fs::last_write_time(sim).time_since_epoch().count() ^ fs::last_write_time(tri).time_since_epoch().count();
-  size_t key = std::hash<std::string>()(scene_text + "|" + args + "|" + std::to_string(stamp));
-  fs::path base = fs::temp_directory_path() / "pipescan-tests";
-  fs::create_directories(base);
-  fs::path dir = base / ("raycast-cache-" + std::to_string(key));
-  if (fs::is_regular_file(dir / "derived/points.ply.meta.json")) return dir.string();
-  fs::path mine = base / ("raycast-sim-" + std::to_string(::getpid()));
-  fs::remove_all(mine);
-  fs::path scene = base / ("raycast-scene-" + std::to_string(::getpid()) + ".yml");
-  test::write_file(scene.string(), scene_text);
-  auto r = test::run_tool("pipesim", args + " '" + scene.string() + "' '" + mine.string() + "'");
-  fs::remove(scene);
-  if (r.exit_code != 0) {
-    ADD_FAILURE() << "pipesim failed (exit " << r.exit_code << "): " << r.err;
-    fs::remove_all(mine.string() + ".partial");
-    return "";
-  }
-  auto t = test::run_tool("triangulate", "'" + mine.string() + "' '" + mine.string() + "/derived/points.ply'");
-  if (t.exit_code != 0) {
-    ADD_FAILURE() << "triangulate failed: " << t.err;
-    return "";
-  }
-  std::error_code ec;
-  fs::rename(mine, dir, ec);
-  if (ec) fs::remove_all(mine);
-  return dir.string();
+  return test::cached_simulation("raycast", scene_text, args, {"pipesim", "triangulate"}, [](const std::string& dir) {
+    auto t = test::run_tool("triangulate", "'" + dir + "' '" + dir + "/derived/points.ply'");
+    if (t.exit_code != 0) ADD_FAILURE() << "triangulate failed: " << t.err;
+    return t.exit_code == 0;
+  });
 }
 
 std::string raycast(const std::string& dep, const std::string& out, const std::string& args = "") {

@@ -66,31 +66,8 @@ std::vector<std::vector<std::string>> read_csv(const std::string& path) {
   return rows;
 }
 
-// A pipesim deployment cached across the test processes (ctest runs each test alone), keyed by
-// the scene, the arguments and the pipesim binary, written atomically.
 std::string simulated(const std::string& scene_text, const std::string& args) {
-  const std::string bin = test::bin_dir() + "/pipesim";
-  auto stamp = fs::last_write_time(bin).time_since_epoch().count();
-  size_t key = std::hash<std::string>()(scene_text + "|" + args + "|" + std::to_string(stamp));
-  fs::path base = fs::temp_directory_path() / "pipescan-tests";
-  fs::create_directories(base);
-  fs::path dir = base / ("triangulate-cache-" + std::to_string(key));
-  if (fs::is_regular_file(dir / "deployment.yml.meta.json")) return dir.string();
-  fs::path mine = base / ("triangulate-sim-" + std::to_string(::getpid()));
-  fs::remove_all(mine);
-  fs::path scene = base / ("triangulate-scene-" + std::to_string(::getpid()) + ".yml");
-  test::write_file(scene.string(), scene_text);
-  auto r = test::run_tool("pipesim", args + " '" + scene.string() + "' '" + mine.string() + "'");
-  fs::remove(scene);
-  if (r.exit_code != 0) {
-    ADD_FAILURE() << "pipesim failed (exit " << r.exit_code << "): " << r.err;
-    fs::remove_all(mine.string() + ".partial");
-    return "";
-  }
-  std::error_code ec;
-  fs::rename(mine, dir, ec);
-  if (ec) fs::remove_all(mine);  // another process won the race
-  return dir.string();
+  return test::cached_simulation("triangulate", scene_text, args);
 }
 
 std::string lab10() {

@@ -1,5 +1,7 @@
 #include "test_support.hpp"
 
+#include <gtest/gtest.h>
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -65,6 +67,37 @@ RunResult run_tool(const std::string& tool, const std::string& args) {
 
 bool have_program(const std::string& program) {
   return std::system(("command -v '" + program + "' >/dev/null 2>&1").c_str()) == 0;
+}
+
+std::string cached_simulation(const std::string& tag, const std::string& scene_text, const std::string& args,
+                              const std::vector<std::string>& tools,
+                              const std::function<bool(const std::string&)>& after) {
+  long long stamp = 0;
+  for (const auto& t : tools) stamp ^= fs::last_write_time(bin_dir() + "/" + t).time_since_epoch().count();
+  size_t key = std::hash<std::string>()(scene_text + "|" + args + "|" + std::to_string(stamp));
+  fs::path base = fs::temp_directory_path() / "pipescan-tests";
+  fs::create_directories(base);
+  fs::path dir = base / (tag + "-cache-" + std::to_string(key));
+  if (fs::is_directory(dir)) return dir.string();  // published only when complete
+  fs::path mine = base / (tag + "-sim-" + std::to_string(::getpid()));
+  fs::remove_all(mine);
+  fs::path scene = base / (tag + "-scene-" + std::to_string(::getpid()) + ".yml");
+  write_file(scene.string(), scene_text);
+  auto r = run_tool("pipesim", args + " '" + scene.string() + "' '" + mine.string() + "'");
+  fs::remove(scene);
+  if (r.exit_code != 0) {
+    ADD_FAILURE() << "pipesim failed (exit " << r.exit_code << "): " << r.err;
+    fs::remove_all(mine.string() + ".partial");
+    return "";
+  }
+  if (after && !after(mine.string())) {
+    fs::remove_all(mine);
+    return "";
+  }
+  std::error_code ec;
+  fs::rename(mine, dir, ec);
+  if (ec) fs::remove_all(mine);  // another process won the race
+  return dir.string();
 }
 
 std::string source_dir() { return PIPESCAN_SOURCE_DIR; }

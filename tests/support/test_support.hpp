@@ -1,6 +1,8 @@
 #pragma once
 // Helpers shared by the test suites: scratch folders, writing small files, running tools.
+#include <functional>
 #include <string>
+#include <vector>
 
 namespace pipescan::test {
 
@@ -30,6 +32,14 @@ RunResult run_tool(const std::string& tool, const std::string& args);
 RunResult run_shell(const std::string& command);
 // True when `program` is on PATH (for optional peer checks such as meshlabserver).
 bool have_program(const std::string& program);
+
+// A pipesim deployment cached across test processes (ctest runs each test on its own), keyed
+// by `tag`, the scene text, the arguments and the build times of `tools`. `after(dir)` runs once
+// on a fresh simulation (e.g. triangulate into dir/derived) before the folder is published by
+// an atomic rename. Returns "" after ADD_FAILURE when pipesim or `after` fails.
+std::string cached_simulation(const std::string& tag, const std::string& scene_text, const std::string& args,
+                              const std::vector<std::string>& tools = {"pipesim"},
+                              const std::function<bool(const std::string& dir)>& after = {});
 
 std::string source_dir();  // repository root
 std::string bin_dir();     // build/bin
