@@ -80,9 +80,7 @@ void Invocation::write_sidecar(const std::string& output, const std::vector<std:
   j["version"] = version_string();
   j["argv"] = argv_;
   j["options"] = options_->effective();
-  std::vector<std::string> abs_inputs;
-  for (const auto& in : inputs) abs_inputs.push_back(in);
-  j["inputs"] = abs_inputs;
+  j["inputs"] = inputs;
   j["output"] = output;
   for (auto it = extra.begin(); it != extra.end(); ++it) j[it.key()] = it.value();
   io::AtomicFile f(output + ".meta.json", false);
