@@ -300,6 +300,7 @@ RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::
   out.deviation = out.radius;
   out.confidence.assign(size_t(N), 0.f);
   out.axial = out.radius;
+  out.rgb.assign(size_t(N), {128, 128, 128});
   if (!own.ok) return out;
   const Eigen::Vector3d a = axis_in.normalized();
   out.axis = a;
@@ -328,7 +329,7 @@ RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::
   out.ahead_mm = s;
   Eigen::Vector3d centre3 = cxy + s * a;
   // Points by clock angle (pipe frame: x to 3 o'clock, y to 6; direction -1 mirrors x).
-  struct P { double clock, r, conf, axial; };
+  struct P { double clock, r, conf, axial; size_t idx; };
   std::vector<P> pts;
   pts.reserve(ring.X.size());
   out.pipe_xyz.resize(ring.X.size());
@@ -339,7 +340,7 @@ RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::
     double clock = std::atan2(X, -Y) / kDeg;
     if (clock < 0) clock += 360;
     if (!std::isfinite(clock)) continue;
-    pts.push_back({clock, std::hypot(X, Y), double(ring.confidence[i]), ax});
+    pts.push_back({clock, std::hypot(X, Y), double(ring.confidence[i]), ax, i});
   }
   if (pts.size() < 2) return out;
   std::sort(pts.begin(), pts.end(), [](const P& l, const P& r) { return l.clock < r.clock || (l.clock == r.clock && l.r < r.r); });
@@ -359,6 +360,7 @@ RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::
     out.radius[size_t(j)] = float(pv.r + f * (nx.r - pv.r));
     out.confidence[size_t(j)] = float(pv.conf + f * (nx.conf - pv.conf));
     out.axial[size_t(j)] = float(pv.axial + f * (nx.axial - pv.axial));
+    if (!ring.rgb.empty()) out.rgb[size_t(j)] = ring.rgb[(f < 0.5 ? pv : nx).idx];  // nearest: colour edges stay sharp
     sum += out.radius[size_t(j)];
     ++valid;
   }
@@ -425,7 +427,9 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   io::CsvWriter rings(rings_csv, {"frame", "t_s", "distance_m", "chainage_m", "centre_x_mm", "centre_y_mm", "mean_radius_mm",
                                   "d_min_mm", "d_max_mm", "ovality_pct", "ovality_astm_pct", "valid_rays", "pitch_deg",
                                   "yaw_deg", "ahead_mm", "d_mean_mm", "fit_radius_mm"});
-  io::CsvWriter prof(prof_csv, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence", "axial_mm"}, false);
+  io::CsvWriter prof(prof_csv, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence", "axial_mm", "red",
+                                "green", "blue"},
+                      false);
   std::unique_ptr<io::PlyStreamWriter> cloud;
   if (!opt.no_cloud)
     cloud = std::make_unique<io::PlyStreamWriter>(
@@ -477,7 +481,8 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
                io::format_fixed(p.fit_radius_mm, 3)});
     for (int j = 0; j < opt.rays; ++j)
       prof.row({std::to_string(p.frame), std::to_string(j), clock_text[size_t(j)], fixed(p.radius[size_t(j)], 3),
-                fixed(p.deviation[size_t(j)], 3), io::format_fixed(p.confidence[size_t(j)], 3), fixed(p.axial[size_t(j)], 2)});
+                fixed(p.deviation[size_t(j)], 3), io::format_fixed(p.confidence[size_t(j)], 3), fixed(p.axial[size_t(j)], 2),
+                std::to_string(p.rgb[size_t(j)][0]), std::to_string(p.rgb[size_t(j)][1]), std::to_string(p.rgb[size_t(j)][2])});
     if (cloud)
       for (size_t i = 0; i < p.pipe_xyz.size(); ++i) {
         const auto& q = p.pipe_xyz[i];

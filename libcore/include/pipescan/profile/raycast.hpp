@@ -68,6 +68,7 @@ struct RingProfile {
   double ovality_pct = 0, ovality_astm_pct = 0;
   int valid_rays = 0;
   std::vector<float> radius, deviation, confidence, axial;  // per ray; radius NaN when invalid
+  std::vector<std::array<uint8_t, 3>> rgb;                 // per ray: colour of the nearest ring point (128 grey when invalid)
   // Each point in pipe-frame cross-section coordinates (x to 3 o'clock, y to 6, mm from the
   // axis) and axial offset from the ring centre (mm, along the camera's forward axis).
   std::vector<std::array<float, 3>> pipe_xyz;
