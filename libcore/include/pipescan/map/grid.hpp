@@ -1,0 +1,49 @@
+#pragma once
+// The unrolled pipe wall: raycast's ring profiles (rings/rings.csv + rings/profiles.csv)
+// resampled onto a regular chainage x clock-angle grid. The heat maps, exports, defect and
+// ovality figures all read this one structure (docs/heatmap.md).
+//   row i    : chainage chainage0_m + i * step_mm / 1000 (increasing chainage)
+//   column j : clock angle 360 j / rays deg (0 = crown, clockwise looking toward increasing chainage)
+#include <opencv2/core.hpp>
+#include <string>
+
+namespace pipescan::cli {
+class OptionSet;
+}
+
+namespace pipescan::map {
+
+struct GridOptions {
+  double step_mm = 5;            // chainage spacing of the grid rows
+  double max_gap_mm = 50;        // rows farther than this from any ring stay unmeasured
+  std::string reference = "ring";  // deviation reference: ring (each ring's robust circle), nominal, median
+  void register_options(cli::OptionSet& set);
+};
+
+struct Grid {
+  // Geometry.
+  double chainage0_m = 0;        // chainage of row 0
+  double step_mm = 5;            // row spacing (> 0)
+  int rays = 0;                  // columns
+  double nominal_radius_mm = 0;  // deployment.yml's nominal diameter / 2
+  double reference_radius_mm = 0;  // median of the rings' fit radii
+  int direction = 1;             // deployment.yml's travel direction (+1/-1), for reference only
+  // Cells (rows x rays). Unmeasured cells: radius and deviation NaN, confidence 0, rgb grey.
+  cv::Mat1f radius_mm, deviation_mm, confidence;
+  cv::Mat3b rgb;
+  // Metadata for titles and headers.
+  std::string pipe_id, date, stage;
+
+  int rows() const { return radius_mm.rows; }
+  double chainage_m(int row) const { return chainage0_m + row * step_mm / 1000.0; }
+  double clock_deg(int col) const { return 360.0 * col / rays; }
+  double clock_step_deg() const { return 360.0 / rays; }
+  // Arc length of one column at the reference radius (mm).
+  double arc_step_mm() const { return reference_radius_mm * 2 * 3.14159265358979323846 / rays; }
+};
+
+// Reads <rings_dir>/rings.csv and profiles.csv (streamed: memory is the grid) and resamples.
+// Throws DataError naming file and line for malformed input.
+Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options);
+
+}  // namespace pipescan::map
