@@ -279,13 +279,14 @@ Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOp
   return out;
 }
 
-std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold) {
+std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, int stride) {
+  stride = std::max(1, stride);
   cv::Mat grey = to_grey8(image);
   std::vector<cv::Point2d> out;
   // Scan rows and columns: a ring crossing a row at a shallow angle makes a long run there
   // but a short one across the columns, so together they cover every clock angle.
   const int max_run = 25;
-  for (int y = 0; y < grey.rows; ++y) {
+  for (int y = 0; y < grey.rows; y += stride) {
     const uchar* row = grey.ptr(y);
     int x = 0;
     while (x < grey.cols) {
@@ -300,20 +301,32 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold) {
       if (x - start <= max_run && sw > 0) out.emplace_back(sx / sw, y);
     }
   }
-  for (int x = 0; x < grey.cols; ++x) {
-    int y = 0;
-    while (y < grey.rows) {
-      if (grey.at<uchar>(y, x) <= threshold) { ++y; continue; }
-      double sw = 0, sy = 0;
-      int start = y;
-      for (; y < grey.rows && grey.at<uchar>(y, x) > threshold; ++y) {
-        double w = grey.at<uchar>(y, x) - threshold;
-        sw += w;
-        sy += w * y;
+  // Column runs, scanned row by row (cache-friendly) with one open run per column; emitted in
+  // column order (x, then y) as a column-by-column scan would.
+  std::vector<int> start(size_t(grey.cols), -1);
+  std::vector<double> csw(size_t(grey.cols), 0), csy(size_t(grey.cols), 0);
+  std::vector<std::pair<int, double>> col;  // (x, y centroid)
+  auto close = [&](int x, int y_end) {
+    if (y_end - start[size_t(x)] <= max_run && csw[size_t(x)] > 0) col.emplace_back(x, csy[size_t(x)] / csw[size_t(x)]);
+    start[size_t(x)] = -1;
+  };
+  for (int y = 0; y < grey.rows; ++y) {
+    const uchar* row = grey.ptr(y);
+    for (int x = 0; x < grey.cols; x += stride) {
+      if (row[x] > threshold) {
+        if (start[size_t(x)] < 0) { start[size_t(x)] = y; csw[size_t(x)] = 0; csy[size_t(x)] = 0; }
+        double w = row[x] - threshold;
+        csw[size_t(x)] += w;
+        csy[size_t(x)] += w * y;
+      } else if (start[size_t(x)] >= 0) {
+        close(x, y);
       }
-      if (y - start <= max_run && sw > 0) out.emplace_back(x, sy / sw);
     }
   }
+  for (int x = 0; x < grey.cols; x += stride)
+    if (start[size_t(x)] >= 0) close(x, grey.rows);
+  std::stable_sort(col.begin(), col.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (auto& [x, y] : col) out.emplace_back(x, y);
   return out;
 }
 

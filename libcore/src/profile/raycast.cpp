@@ -161,27 +161,34 @@ double fit_cylinder(const std::vector<Eigen::Vector3d>& P, const Eigen::Vector3d
   const int np = fix_axis ? 3 : 5;
   const int first = fix_axis ? 2 : 0;
   double rms = -1;
+  const double h[5] = {1e-6, 1e-6, 1e-4, 1e-4, 1e-4};
   for (int it = 0; it < 30; ++it) {
     Eigen::Vector3d a = axis_of(x), c = point_of(x);
-    Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(np, np);
-    Eigen::VectorXd Jtr = Eigen::VectorXd::Zero(np);
+    // Forward differences: the perturbed axes and points do not depend on the data point, so
+    // they are formed once per iteration (fixed-size, no allocation in the point loop).
+    Eigen::Vector3d ap[5], cp[5];
+    double rp[5];
+    for (int k = 0; k < np; ++k) {
+      Eigen::Matrix<double, 5, 1> xp = x;
+      xp[first + k] += h[first + k];
+      ap[k] = axis_of(xp);
+      cp[k] = point_of(xp);
+      rp[k] = xp[4];
+    }
+    Eigen::Matrix<double, 5, 5> JtJ = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> Jtr = Eigen::Matrix<double, 5, 1>::Zero();
     double ss = 0, sw = 0;
-    const double h[5] = {1e-6, 1e-6, 1e-4, 1e-4, 1e-4};
     for (const auto& q : P) {
       double r = line_dist(q, c, a) - x[4];
       double w = huber_w(r, huber);
-      Eigen::VectorXd J(np);
-      for (int k = 0; k < np; ++k) {
-        Eigen::Matrix<double, 5, 1> xp = x;
-        xp[first + k] += h[first + k];
-        J[k] = (line_dist(q, point_of(xp), axis_of(xp)) - xp[4] - r) / h[first + k];
-      }
-      JtJ += w * J * J.transpose();
+      Eigen::Matrix<double, 5, 1> J = Eigen::Matrix<double, 5, 1>::Zero();
+      for (int k = 0; k < np; ++k) J[k] = (line_dist(q, cp[k], ap[k]) - rp[k] - r) / h[first + k];
+      JtJ.noalias() += w * J * J.transpose();
       Jtr += w * J * r;
       ss += w * r * r;
       sw += w;
     }
-    Eigen::VectorXd dx = JtJ.ldlt().solve(-Jtr);
+    Eigen::VectorXd dx = JtJ.topLeftCorner(np, np).ldlt().solve(-Jtr.head(np));
     if (!dx.allFinite()) return -1;
     for (int k = 0; k < np; ++k) x[first + k] += dx[k];
     rms = std::sqrt(ss / std::max(sw, 1e-12));

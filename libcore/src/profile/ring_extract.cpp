@@ -138,7 +138,24 @@ struct Profile {
   bool horizontal = true;
 };
 
-// Profile along x at fractional row y (horizontal) or along y at fractional column x.
+// Profile along x at fractional row y (horizontal) or along y at fractional column x, read
+// straight from the 8- or 16-bit image (scale: 16-bit to 8-bit units) so no full-frame float
+// copy is made: only the ~2 x 91 pixels of each profile are touched.
+template <class T>
+void fill_profile(const cv::Mat& img, bool horizontal, int a0, double fa, int s, int e, float scale, Profile& pr) {
+  const float w0 = float(1 - fa) * scale, w1 = float(fa) * scale;
+  if (horizontal) {
+    const T* r0 = img.ptr<T>(a0);
+    const T* r1 = img.ptr<T>(a0 + 1);
+    for (int x = s; x <= e; ++x) pr.val[size_t(x - s)] = w0 * float(r0[x]) + w1 * float(r1[x]);
+  } else {
+    for (int y = s; y <= e; ++y) {
+      const T* r = img.ptr<T>(y);
+      pr.val[size_t(y - s)] = w0 * float(r[a0]) + w1 * float(r[a0 + 1]);
+    }
+  }
+}
+
 bool take_profile(const cv::Mat& img, bool horizontal, double along0, double across, double half, Profile& pr) {
   const int n_along = horizontal ? img.cols : img.rows;
   const int n_across = horizontal ? img.rows : img.cols;
@@ -152,16 +169,8 @@ bool take_profile(const cv::Mat& img, bool horizontal, double along0, double acr
   pr.start = s;
   pr.across = across;
   pr.horizontal = horizontal;
-  if (horizontal) {
-    const float* r0 = img.ptr<float>(a0);
-    const float* r1 = img.ptr<float>(a0 + 1);
-    for (int x = s; x <= e; ++x) pr.val[size_t(x - s)] = float((1 - fa) * r0[x] + fa * r1[x]);
-  } else {
-    for (int y = s; y <= e; ++y) {
-      const float* r = img.ptr<float>(y);
-      pr.val[size_t(y - s)] = float((1 - fa) * r[a0] + fa * r[a0 + 1]);
-    }
-  }
+  if (img.depth() == CV_16U) fill_profile<uint16_t>(img, horizontal, a0, fa, s, e, 1.f / 257.f, pr);
+  else fill_profile<uint8_t>(img, horizontal, a0, fa, s, e, 1.f, pr);
   return true;
 }
 
@@ -175,10 +184,9 @@ double otsu_threshold(const cv::Mat& grey8) {
 Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
   Ring ring;
   if (image.empty() || image.channels() != 1) return ring;
+  if (image.depth() != CV_8U && image.depth() != CV_16U) return ring;
   const bool is16 = image.depth() == CV_16U;
   ring.saturation_level = is16 ? 65535 : 255;
-  cv::Mat f;
-  image.convertTo(f, CV_32F, is16 ? 1.0 / 257.0 : 1.0);
   const float sat = 255.f - 0.5f / (is16 ? 257.f : 1.f);
 
   // Rough circle: robust point fit on the coarse laser pixels.
@@ -186,8 +194,8 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
   if (is16) image.convertTo(g8, CV_8U, 1.0 / 257.0);
   else g8 = image;
   double thr = o.threshold > 0 ? o.threshold : otsu_threshold(g8);
-  std::vector<cv::Point2d> px = laser_pixels(g8, thr);
-  if (px.size() < 20) return ring;
+  std::vector<cv::Point2d> px = laser_pixels(g8, thr, 2);
+  if (px.size() < 10) return ring;
   ring.rough = fit_circle_points(px);
   if (!ring.rough.ok || ring.rough.r < 10) { ring.rough.ok = false; return ring; }
 
@@ -205,7 +213,7 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
     double px0 = c.xc + c.r * ct, py0 = c.yc + c.r * st;
     bool horizontal = std::abs(ct) >= std::abs(st);
     Profile& pr = profiles[size_t(i)];
-    if (!take_profile(f, horizontal, horizontal ? px0 : py0, horizontal ? py0 : px0, o.search_px, pr)) continue;
+    if (!take_profile(image, horizontal, horizontal ? px0 : py0, horizontal ? py0 : px0, o.search_px, pr)) continue;
     int n = int(pr.val.size());
     int imax = int(std::max_element(pr.val.begin(), pr.val.end()) - pr.val.begin());
     if (imax < 2 || imax > n - 3) continue;

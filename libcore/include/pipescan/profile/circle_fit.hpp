@@ -46,6 +46,7 @@ Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOp
 
 // Laser pixels of an image: the intensity-weighted peak along each image row and column
 // (coarse, pixel-level), for the point fits when no ring profile is at hand.
-std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold);
+// `stride` > 1 scans every stride-th row and column only (a rough circle needs no more).
+std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, int stride = 1);
 
 }  // namespace pipescan::profile
