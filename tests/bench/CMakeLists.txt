@@ -7,3 +7,7 @@ if(bench_sources)
   add_executable(pipescan_bench ${bench_sources})
   target_link_libraries(pipescan_bench PRIVATE pipescan_core benchmark::benchmark benchmark::benchmark_main)
 endif()
+
+# The decode floor of the profiling chain (pipeline_profiling.sh): only PNG reading/decoding.
+add_executable(pipescan_decode_floor ${CMAKE_CURRENT_SOURCE_DIR}/decode_floor.cpp)
+target_link_libraries(pipescan_decode_floor PRIVATE pipescan_core)

@@ -1,0 +1,55 @@
+// pipescan_decode_floor <deployment> [threads]: the floor of the profiling chain's speed, i.e.
+// only reading and decoding the PNGs triangulate reads (left, right and rgb of every frame of
+// frames.csv), with the same cv::imread calls and the same batches of 2 x threads frames.
+// Prints "decode floor: N frames in S s = F frames/s (T threads)". Used by pipeline_profiling.sh.
+#include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "pipescan/deploy/deployment.hpp"
+
+int main(int argc, char** argv) {
+  using namespace pipescan;
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: pipescan_decode_floor <deployment> [threads]\n");
+    return 2;
+  }
+  try {
+    const int threads = argc > 2 ? std::max(1, std::atoi(argv[2])) : std::max(1, cv::getNumberOfCPUs());
+    auto d = deploy::Deployment::open(argv[1]);
+    const auto frames = d.frames();
+    const size_t batch = size_t(2 * threads);
+    cv::setNumThreads(threads);
+    const auto t0 = std::chrono::steady_clock::now();
+    size_t bytes = 0;
+    for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
+      const size_t n = std::min(batch, frames.size() - b0);
+      std::vector<size_t> sizes(n, 0);
+      cv::parallel_for_(
+          cv::Range(0, int(n)),
+          [&](const cv::Range& r) {
+            for (int k = r.start; k < r.end; ++k)
+              for (deploy::Camera cam : {deploy::Camera::Left, deploy::Camera::Right, deploy::Camera::Rgb}) {
+                const std::string p = d.frame_path(cam, frames[b0 + size_t(k)].frame);
+                if (!std::filesystem::exists(p)) continue;
+                cv::Mat m = cv::imread(p, cv::IMREAD_UNCHANGED);
+                sizes[size_t(k)] += m.total() * m.elemSize();
+              }
+          },
+          double(n));
+      for (size_t s : sizes) bytes += s;
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("decode floor: %zu frames in %.3f s = %.2f frames/s (%d threads, %.0f MB decoded)\n", frames.size(), s,
+                double(frames.size()) / s, threads, double(bytes) / 1e6);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "pipescan_decode_floor: error: %s\n", e.what());
+    return 1;
+  }
+}
