@@ -206,3 +206,205 @@ TEST(Raycast, PitchAndYawRecovered) {
     EXPECT_LT(wr, 0.25);
   }
 }
+
+// The other pipe sizes: 300, 600 and 700 mm, clean walls, 10 frames each. The camera
+// geometry follows the robot's rule (docs/rendering.md): the ring fits in the 720 rows when the
+// laser is > ~1.3 R ahead, with the 125 deg lens for the larger pipes.
+TEST(Raycast, DiameterOf300_600_700mmPipes) {
+  struct Size { int d; int hfov; int laser; };
+  for (Size s : {Size{300, 100, 250}, Size{600, 125, 300}, Size{700, 125, 350}}) {
+    const std::string scene = "%YAML:1.0\n"
+                              "deployment: { pipe_id: \"SIZE-" + std::to_string(s.d) + "\", stage: \"lab\", date: \"2026-12-16\" }\n"
+                              "pipe: { nominal_diameter_mm: " + std::to_string(s.d) + ", length_m: 1.2, geometry_seed: 5, roughness_mm: 0.15 }\n"
+                              "robot: { start_chainage_m: 0.2, speed_mps: 0.2, travel_m: 0.3, idle_start_s: 0.05, idle_end_s: 0.05 }\n"
+                              "cameras: { hfov_deg: " + std::to_string(s.hfov) + ", laser: { distance_mm: " + std::to_string(s.laser) + " } }\n"
+                              "rfid: { enabled: 0 }\n";
+    const std::string dep = prepared(scene, "--frames-max 10");
+    ASSERT_FALSE(dep.empty()) << s.d;
+    test::TempDir tmp;
+    const std::string out = raycast(dep, tmp.file("rings"));
+    Table rings = read_csv(out + "/rings.csv");
+    Table pose = read_csv(dep + "/truth/pose.csv");
+    RadiusMap map(dep);
+    ASSERT_EQ(rings.size(), 11u) << s.d;
+    const int ct = col(rings, "t_s"), cr = col(rings, "mean_radius_mm"), cv = col(rings, "valid_rays"),
+              ca = col(rings, "ahead_mm");
+    double worst_d = 0, worst_valid = 1, sum_d = 0;
+    for (size_t i = 1; i < rings.size(); ++i) {
+      auto p = pose_at(pose, std::stod(rings[i][ct]));
+      const double ch = std::stod(p[1]) + std::stod(rings[i][ca]) / 1000;
+      const double err = 2 * std::stod(rings[i][cr]) - 2 * map.mean(ch);
+      worst_d = std::max(worst_d, std::abs(err));
+      sum_d += err;
+      worst_valid = std::min(worst_valid, std::stod(rings[i][cv]) / 1000);
+    }
+    std::printf("pipe %d mm (lens %d deg, laser %d mm ahead): worst mean-diameter error %.3f mm (mean %+.3f), "
+                "worst valid rays %.1f %%\n", s.d, s.hfov, s.laser, worst_d, sum_d / double(rings.size() - 1),
+                100 * worst_valid);
+    EXPECT_LT(worst_d, 0.5) << s.d;
+    EXPECT_GE(worst_valid, 0.99) << s.d;
+  }
+}
+
+namespace {
+// The angles (deg) where a ray's value crosses `level`, linearly interpolated between rays,
+// scanning the rays of `r` (N rays, 360 j / N deg) within +-span_deg of centre_deg.
+std::vector<double> crossings(const std::vector<double>& r, double centre_deg, double span_deg, double level) {
+  const int N = int(r.size());
+  std::vector<double> out;
+  const int j0 = int(std::floor((centre_deg - span_deg) / 360 * N)), j1 = int(std::ceil((centre_deg + span_deg) / 360 * N));
+  for (int j = j0; j < j1; ++j) {
+    const double a = r[size_t(((j % N) + N) % N)], b = r[size_t((((j + 1) % N) + N) % N)];
+    if (!std::isfinite(a) || !std::isfinite(b)) continue;
+    if ((a - level) * (b - level) < 0) out.push_back((j + (level - a) / (b - a)) * 360.0 / N);
+  }
+  return out;
+}
+}  // namespace
+
+// Arc lengths along the circumference (Table 2.1's width measurements): the angular extent of
+// each flat plate at half its height, on the ring nearest the plate's centre, times the nominal
+// radius (pipesim's footprints are arcs at the nominal radius), against width - edge ramp.
+TEST(Raycast, DefectArcLengthsWithinOneMillimetre) {
+  const std::string dep = prepared(scene_file("samples/scenes/lab-445.yml"), "--frames-max 30");
+  ASSERT_FALSE(dep.empty());
+  test::TempDir tmp;
+  const std::string out = raycast(dep, tmp.file("rings"));
+  Table rings = read_csv(out + "/rings.csv"), prof = read_csv(out + "/profiles.csv"), pose = read_csv(dep + "/truth/pose.csv");
+  Table defects = read_csv(dep + "/truth/defects.csv");
+  const int ct = col(rings, "t_s"), ca = col(rings, "ahead_mm"), cf = col(rings, "frame");
+  std::map<long, double> true_ch;
+  for (size_t i = 1; i < rings.size(); ++i)
+    true_ch[std::stol(rings[i][cf])] = std::stod(pose_at(pose, std::stod(rings[i][ct]))[1]) + std::stod(rings[i][ca]) / 1000;
+  std::map<long, std::vector<double>> radius;
+  for (size_t i = 1; i < prof.size(); ++i)
+    radius[std::stol(prof[i][0])].push_back(prof[i][3].empty() ? NAN : std::stod(prof[i][3]));
+  const double R = 222.5, edge = 1.0;
+  size_t checked = 0;
+  double worst = 0;
+  for (size_t i = 1; i < defects.size(); ++i) {
+    if (defects[i][1] != "plate") continue;
+    const double dch = std::stod(defects[i][3]), clock = std::stod(defects[i][4]), len = std::stod(defects[i][5]),
+                 wid = std::stod(defects[i][6]), h = std::stod(defects[i][7]);
+    const double ir = defects[i].size() > 11 && !defects[i][11].empty() ? std::stod(defects[i][11]) : 1.0;
+    if (ir < 0.3 || h < 2) continue;  // the dark plate has no height to measure; a 1 mm plate's half level sits in the noise
+    long best = -1;
+    double bd = 1e9;
+    for (auto& [f, ch] : true_ch) if (std::abs(ch - dch) < bd) { bd = std::abs(ch - dch); best = f; }
+    if (best < 0 || bd * 1000 > len / 2 - 10) continue;
+    const auto& r = radius[best];
+    const double half_deg = wid / 2 / R / M_PI * 180;
+    // Wall level: median of the rays just outside the footprint; plate level: median inside.
+    auto median_over = [&](double a0, double a1) {
+      std::vector<double> v;
+      for (double a = a0; a <= a1; a += 0.36) {
+        double x = r[size_t(std::lround(std::fmod(a + 720, 360.0) / 0.36)) % r.size()];
+        if (std::isfinite(x)) v.push_back(x);
+      }
+      std::sort(v.begin(), v.end());
+      return v.empty() ? NAN : v[v.size() / 2];
+    };
+    const double wall = 0.5 * (median_over(clock - half_deg - 6, clock - half_deg - 2) + median_over(clock + half_deg + 2, clock + half_deg + 6));
+    const double top = median_over(clock - half_deg * 0.6, clock + half_deg * 0.6);
+    const double level = 0.5 * (wall + top);
+    std::vector<double> xs = crossings(r, clock, half_deg + 3, level);
+    ASSERT_EQ(xs.size(), 2u) << "plate " << i << ": crossings of the half level";
+    const double arc = (xs[1] - xs[0]) / 180 * M_PI * R, expect = wid - edge;
+    std::printf("plate %zu (%.0f mm, %.0f mm wide at %.0f deg): measured arc %.2f mm (truth %.1f): error %+.2f mm\n", i, h,
+                wid, clock, arc, expect, arc - expect);
+    worst = std::max(worst, std::abs(arc - expect));
+    ++checked;
+  }
+  EXPECT_GE(checked, 2u);
+  EXPECT_LT(worst, 1.0);
+}
+
+// Colour alignment: the red, green and blue stripes of lab-445 in cloud.ply (pipe frame): each
+// ring's points sorted by clock angle, classified by colour, and every stripe edge (where the
+// class changes) compared with truth/patches.csv's edges (arcs at the nominal radius).
+#ifndef ROLL_SIGN
+#define ROLL_SIGN -1
+#endif
+TEST(Raycast, ColourStripeEdgesWithinTwoMillimetres) {
+  const std::string dep = prepared(scene_file("samples/scenes/lab-445.yml"), "--frames-max 30");
+  ASSERT_FALSE(dep.empty());
+  test::TempDir tmp;
+  const std::string out = raycast(dep, tmp.file("rings"));
+  Table patches = read_csv(dep + "/truth/patches.csv");
+  // Roll about the pipe axis is unobservable on a round wall (profiling.md#limits): the cloud's
+  // clock angles are the camera's. RGB alignment is checked in that frame: the truth edges are
+  // turned by the robot's true roll at each ring's time.
+  Table rings = read_csv(out + "/rings.csv"), pose = read_csv(dep + "/truth/pose.csv");
+  std::map<long, double> roll_of;
+  for (size_t i = 1; i < rings.size(); ++i)
+    roll_of[std::stol(rings[i][size_t(col(rings, "frame"))])] =
+        std::stod(pose_at(pose, std::stod(rings[i][size_t(col(rings, "t_s"))]))[size_t(col(pose, "roll_deg"))]);
+  const int pc = col(patches, "chainage_m"), pk = col(patches, "clock_deg"), pl = col(patches, "length_mm"),
+            pw = col(patches, "width_mm"), pr = col(patches, "red"), pg = col(patches, "green"), pb = col(patches, "blue");
+  const double R = 222.5;
+  struct Stripe { double c_mm, half_len_mm, clock, half_deg; int cls; };
+  std::vector<Stripe> stripes;
+  for (size_t i = 1; i < patches.size(); ++i) {
+    const double r = std::stod(patches[i][size_t(pr)]), g = std::stod(patches[i][size_t(pg)]),
+                 b = std::stod(patches[i][size_t(pb)]);
+    const int cls = r > 0.5 ? 1 : g > 0.5 ? 2 : b > 0.5 ? 3 : 0;
+    if (!cls) continue;
+    stripes.push_back({1000 * std::stod(patches[i][size_t(pc)]), std::stod(patches[i][size_t(pl)]) / 2,
+                       std::stod(patches[i][size_t(pk)]), std::stod(patches[i][size_t(pw)]) / 2 / R / M_PI * 180, cls});
+  }
+  ASSERT_EQ(stripes.size(), 3u);
+  // Colour class of an 8-bit point: the stripe whose channel clearly dominates, else wall (0).
+  auto classify = [](const std::array<uint8_t, 3>& c) {
+    const int r = c[0], g = c[1], b = c[2];
+    if (r > g + 50 && r > b + 50) return 1;
+    if (g > r + 40 && g > b + 40) return 2;
+    if (b > r + 40 && b > g + 30) return 3;
+    return 0;
+  };
+  io::PlyData cloud = io::read_ply(out + "/cloud.ply");
+  const auto* frame = cloud.scalar("frame");
+  ASSERT_TRUE(frame);
+  ASSERT_EQ(cloud.rgb.size(), cloud.xyz.size());
+  struct Pt { double clock; int cls; };
+  std::map<long, std::vector<Pt>> by_ring;
+  std::map<long, double> ring_z;
+  for (size_t i = 0; i < cloud.xyz.size(); ++i) {
+    const auto& p = cloud.xyz[i];
+    double clock = std::atan2(double(p[0]), -double(p[1])) / M_PI * 180;
+    if (clock < 0) clock += 360;
+    by_ring[long(frame->values[i])].push_back({clock, classify(cloud.rgb[i])});
+    ring_z[long(frame->values[i])] = p[2];
+  }
+  std::vector<double> errs;
+  for (auto& [f, pts] : by_ring) {
+    std::sort(pts.begin(), pts.end(), [](const Pt& a, const Pt& b) { return a.clock < b.clock; });
+    for (const Stripe& s : stripes) {
+      // Rings well inside the stripe's length only (the ring is tilted a little, the axial edge is not this check).
+      if (std::abs(ring_z[f] - s.c_mm) > s.half_len_mm - 20) continue;
+      for (int side : {-1, 1}) {
+        const double edge = s.clock + side * s.half_deg + ROLL_SIGN * roll_of[f];
+        // The class change nearest the true edge: midpoint of the two points either side.
+        double best = 1e9;
+        for (size_t k = 0; k + 1 < pts.size(); ++k) {
+          const Pt &a = pts[k], &b = pts[k + 1];
+          const bool in_a = a.cls == s.cls, in_b = b.cls == s.cls;
+          if (in_a == in_b || b.clock - a.clock > 1) continue;
+          double mid = 0.5 * (a.clock + b.clock);
+          double d = std::remainder(mid - edge, 360.0);
+          if (std::abs(d) < std::abs(best)) best = d;
+        }
+        if (std::abs(best) < 5) errs.push_back(best / 180 * M_PI * R);
+        else ADD_FAILURE() << "ring " << f << ": no edge of stripe " << s.cls << " near " << edge << " deg";
+      }
+    }
+  }
+  ASSERT_GE(errs.size(), 12u);
+  std::vector<double> a;
+  for (double e : errs) a.push_back(std::abs(e));
+  std::sort(a.begin(), a.end());
+  double mean = 0;
+  for (double e : errs) mean += e / double(errs.size());
+  std::printf("colour stripe edges: %zu edges, |error| median %.2f mm, p95 %.2f mm, max %.2f mm, mean %+.2f mm\n",
+              a.size(), a[a.size() / 2], a[size_t(0.95 * double(a.size() - 1))], a.back(), mean);
+  EXPECT_LT(a.back(), 2.0);
+}

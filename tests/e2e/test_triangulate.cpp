@@ -380,6 +380,24 @@ TEST(Triangulate, BadInputIsRefusedOrSkippedClearly) {
     EXPECT_NE(r.err.find("disagree"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(out));
   }
+  {  // a calibration with a singular camera matrix / a zero baseline: exit 1, no output
+    for (const auto& [key, bad] : std::vector<std::pair<std::string, std::string>>{
+             {"K2", "data: [ 0., 0., 640., 0., 0., 360., 0., 0., 1. ]"}, {"T", "data: [ 0., 0., 0. ]"}}) {
+      const std::string d = copy("singular" + key);
+      std::string yml = test::read_file(d + "/calib/stereo.yml");
+      size_t k = yml.find("\n" + key + ":");
+      ASSERT_NE(k, std::string::npos) << key;
+      size_t data = yml.find("data:", k), end = yml.find("]", data);
+      yml.replace(data, end - data + 1, bad);
+      test::write_file(d + "/calib/stereo.yml", yml);
+      const std::string out = tmp.file("singular" + key + ".ply");
+      auto r = triangulate(d, out);
+      EXPECT_EQ(r.exit_code, 1) << key;
+      EXPECT_NE(r.err.find("stereo.yml"), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find("key '" + key + "'"), std::string::npos) << r.err;
+      EXPECT_FALSE(fs::exists(out));
+    }
+  }
   {  // no calibration
     const std::string d = copy("nocalib");
     fs::remove_all(d + "/calib");

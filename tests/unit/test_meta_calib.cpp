@@ -431,6 +431,11 @@ TEST_F(MetaCalibStereo, SingularCameraMatrix) {
             path + ": key 'K3': not a camera matrix: fx and fy must be positive, got fx=0, fy=0");
 }
 
+TEST_F(MetaCalibStereo, ZeroBaselineIsSingular) {
+  EXPECT_EQ(error_for(stereo_text({{"T", mat(3, 1, "0., 0., 0.")}})),
+            path + ": key 'T': a non-zero stereo baseline (|T| > 0.001 mm), got |T| = 0");
+}
+
 TEST_F(MetaCalibStereo, CameraMatrixForm) {
   EXPECT_EQ(error_for(stereo_text({{"K2", mat(3, 3, "800., 0., 640., 0., 805., 360., 0., 0., 2.")}})),
             path + ": key 'K2': not a camera matrix: the last row must be [0 0 1] and K(1,0) must be 0");

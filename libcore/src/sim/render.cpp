@@ -1057,7 +1057,9 @@ deploy::StereoCalib default_rig(double baseline_mm, double hfov_deg, int width, 
   const double cx = 0.5 * (width - 1), cy = 0.5 * (height - 1);
   c.K1 = cv::Matx33d(f, 0, cx + 3.1, 0, f * 1.0008, cy - 2.3, 0, 0, 1);
   c.K2 = cv::Matx33d(f * 0.9985, 0, cx - 2.2, 0, f * 0.9992, cy + 1.7, 0, 0, 1);
-  c.K3 = cv::Matx33d(f * 1.04, 0, cx + 1.4, 0, f * 1.041, cy + 2.9, 0, 0, 1);
+  // The colour camera sits 15 mm below the pair: a slightly wider lens (0.88 f) keeps the ring's
+  // crown in its image too (at 1.04 f, 11 % of lab-445's ring points fell outside it, grey).
+  c.K3 = cv::Matx33d(f * 0.88, 0, cx + 1.4, 0, f * 0.881, cy + 2.9, 0, 0, 1);
   // k3 is kept at about -0.005: with k1 = -0.28, k2 = 0.08 a k3 of -0.01 folds the radial
   // mapping over (its maximum is at r = 1.85, below the sensor's corner at 100 deg), which no
   // real calibrated lens does and no undistortion can invert.
