@@ -322,23 +322,14 @@ TEST(Raycast, DefectArcLengthsWithinOneMillimetre) {
 // Colour alignment: the red, green and blue stripes of lab-445 in cloud.ply (pipe frame): each
 // ring's points sorted by clock angle, classified by colour, and every stripe edge (where the
 // class changes) compared with truth/patches.csv's edges (arcs at the nominal radius).
-#ifndef ROLL_SIGN
-#define ROLL_SIGN -1
-#endif
-TEST(Raycast, ColourStripeEdgesWithinTwoMillimetres) {
-  const std::string dep = prepared(scene_file("samples/scenes/lab-445.yml"), "--frames-max 30");
-  ASSERT_FALSE(dep.empty());
+namespace {
+std::vector<double> stripe_edge_errors_mm(const std::string& dep, const std::string& raycast_args) {
   test::TempDir tmp;
-  const std::string out = raycast(dep, tmp.file("rings"));
+  const std::string out = raycast(dep, tmp.file("rings"), raycast_args);
   Table patches = read_csv(dep + "/truth/patches.csv");
-  // Roll about the pipe axis is unobservable on a round wall (profiling.md#limits): the cloud's
-  // clock angles are the camera's. RGB alignment is checked in that frame: the truth edges are
-  // turned by the robot's true roll at each ring's time.
-  Table rings = read_csv(out + "/rings.csv"), pose = read_csv(dep + "/truth/pose.csv");
-  std::map<long, double> roll_of;
-  for (size_t i = 1; i < rings.size(); ++i)
-    roll_of[std::stol(rings[i][size_t(col(rings, "frame"))])] =
-        std::stod(pose_at(pose, std::stod(rings[i][size_t(col(rings, "t_s"))]))[size_t(col(pose, "roll_deg"))]);
+  // Clock angles to gravity come from the inclinometer (odometry/imu.csv, raycast --roll auto):
+  // truth edges are compared as they are. Without it (--roll none) the robot's roll turns every
+  // edge (lab-445: 0.87 deg = 3.4 mm), which the second run shows.
   const int pc = col(patches, "chainage_m"), pk = col(patches, "clock_deg"), pl = col(patches, "length_mm"),
             pw = col(patches, "width_mm"), pr = col(patches, "red"), pg = col(patches, "green"), pb = col(patches, "blue");
   const double R = 222.5;
@@ -352,7 +343,7 @@ TEST(Raycast, ColourStripeEdgesWithinTwoMillimetres) {
     stripes.push_back({1000 * std::stod(patches[i][size_t(pc)]), std::stod(patches[i][size_t(pl)]) / 2,
                        std::stod(patches[i][size_t(pk)]), std::stod(patches[i][size_t(pw)]) / 2 / R / M_PI * 180, cls});
   }
-  ASSERT_EQ(stripes.size(), 3u);
+  EXPECT_EQ(stripes.size(), 3u);
   // Colour class of an 8-bit point: the stripe whose channel clearly dominates, else wall (0).
   auto classify = [](const std::array<uint8_t, 3>& c) {
     const int r = c[0], g = c[1], b = c[2];
@@ -363,8 +354,10 @@ TEST(Raycast, ColourStripeEdgesWithinTwoMillimetres) {
   };
   io::PlyData cloud = io::read_ply(out + "/cloud.ply");
   const auto* frame = cloud.scalar("frame");
-  ASSERT_TRUE(frame);
-  ASSERT_EQ(cloud.rgb.size(), cloud.xyz.size());
+  if (!frame || cloud.rgb.size() != cloud.xyz.size()) {
+    ADD_FAILURE() << "cloud.ply without frame or rgb";
+    return {};
+  }
   struct Pt { double clock; int cls; };
   std::map<long, std::vector<Pt>> by_ring;
   std::map<long, double> ring_z;
@@ -382,7 +375,7 @@ TEST(Raycast, ColourStripeEdgesWithinTwoMillimetres) {
       // Rings well inside the stripe's length only (the ring is tilted a little, the axial edge is not this check).
       if (std::abs(ring_z[f] - s.c_mm) > s.half_len_mm - 20) continue;
       for (int side : {-1, 1}) {
-        const double edge = s.clock + side * s.half_deg + ROLL_SIGN * roll_of[f];
+        const double edge = s.clock + side * s.half_deg;
         // The class change nearest the true edge: midpoint of the two points either side.
         double best = 1e9;
         for (size_t k = 0; k + 1 < pts.size(); ++k) {
@@ -398,13 +391,24 @@ TEST(Raycast, ColourStripeEdgesWithinTwoMillimetres) {
       }
     }
   }
-  ASSERT_GE(errs.size(), 12u);
-  std::vector<double> a;
-  for (double e : errs) a.push_back(std::abs(e));
-  std::sort(a.begin(), a.end());
-  double mean = 0;
-  for (double e : errs) mean += e / double(errs.size());
-  std::printf("colour stripe edges: %zu edges, |error| median %.2f mm, p95 %.2f mm, max %.2f mm, mean %+.2f mm\n",
-              a.size(), a[a.size() / 2], a[size_t(0.95 * double(a.size() - 1))], a.back(), mean);
-  EXPECT_LT(a.back(), 2.0);
+  return errs;
+}
+}  // namespace
+
+TEST(Raycast, ColourStripeEdgesWithinTwoMillimetres) {
+  const std::string dep = prepared(scene_file("samples/scenes/lab-445.yml"), "--frames-max 30");
+  ASSERT_FALSE(dep.empty());
+  for (const char* args : {"", "--roll none"}) {
+    std::vector<double> errs = stripe_edge_errors_mm(dep, args);
+    ASSERT_GE(errs.size(), 12u);
+    std::vector<double> a;
+    double mean = 0;
+    for (double e : errs) { a.push_back(std::abs(e)); mean += e / double(errs.size()); }
+    std::sort(a.begin(), a.end());
+    std::printf("colour stripe edges (raycast %s): %zu edges, |error| median %.2f mm, p95 %.2f mm, max %.2f mm, "
+                "mean %+.2f mm\n", *args ? args : "default: roll from imu.csv", a.size(), a[a.size() / 2],
+                a[size_t(0.95 * double(a.size() - 1))], a.back(), mean);
+    if (*args) EXPECT_GT(std::abs(mean), 2.0) << "without the inclinometer the robot's roll should show";
+    else EXPECT_LT(a.back(), 2.0);
+  }
 }

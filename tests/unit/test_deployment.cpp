@@ -161,6 +161,7 @@ TEST(DeploymentFolder, Describe) {
       "  [x] encoder          odometry/encoder.csv",
       "  [ ] laser            odometry/laser.csv",
       "  [ ] cmd              odometry/cmd.csv",
+      "  [ ] imu              odometry/imu.csv",
       "  [ ] rfid reads       rfid/reads.csv",
       "  [ ] rfid tags        rfid/tags.csv",
       "  [x] truth            truth/",
@@ -170,7 +171,7 @@ TEST(DeploymentFolder, Describe) {
   TempDir empty;
   write_file(empty.file("frames/frames.csv"), "frame,t_s\n");
   const auto lines = Deployment::open(empty.path()).describe();
-  ASSERT_EQ(lines.size(), 10u);
+  ASSERT_EQ(lines.size(), 11u);
   EXPECT_EQ(lines[3], "  [ ] frames           frames/frames.csv (+ left/ right/), missing frames/left/");
 }
 

@@ -124,6 +124,7 @@ CheckReport check_deployment(const std::string& dir, const CheckOptions& opt) {
   odom(Part::Encoder, "odometry/encoder.csv", &Deployment::encoder);
   odom(Part::Laser, "odometry/laser.csv", &Deployment::laser);
   odom(Part::Cmd, "odometry/cmd.csv", &Deployment::cmd);
+  odom(Part::Imu, "odometry/imu.csv", &Deployment::imu);
   odom(Part::Reads, "rfid/reads.csv", &Deployment::reads);
   odom(Part::Tags, "rfid/tags.csv", &Deployment::tags);
   return r;

@@ -35,6 +35,7 @@ const PartInfo& info(Part p) {
       {"rfid reads", "RFID read log", "rfid/reads.csv", false},
       {"rfid tags", "RFID tag positions", "rfid/tags.csv", false},
       {"truth", "ground truth", "truth", true},
+      {"imu", "inclinometer log", "odometry/imu.csv", false},
   };
   const auto i = static_cast<size_t>(p);
   if (i >= sizeof table / sizeof table[0]) throw std::invalid_argument("unknown deployment part");
@@ -157,6 +158,11 @@ std::vector<RfidRead> Deployment::reads() const {
   require(Part::Reads, "this tool");
   return read_reads_csv(path(Part::Reads));
 }
+std::vector<ImuSample> Deployment::imu() const {
+  require(Part::Imu, "this tool");
+  return read_imu_csv(path(Part::Imu));
+}
+
 std::vector<TagPosition> Deployment::tags() const {
   require(Part::Tags, "this tool");
   return read_tags_csv(path(Part::Tags));
@@ -164,7 +170,8 @@ std::vector<TagPosition> Deployment::tags() const {
 
 std::vector<std::string> Deployment::describe() const {
   static const Part all[] = {Part::Meta,    Part::Calib, Part::Checkerboard, Part::Frames, Part::Encoder,
-                             Part::Laser,   Part::Cmd,   Part::Reads,        Part::Tags,   Part::Truth};
+                             Part::Laser,   Part::Cmd,   Part::Imu,          Part::Reads,  Part::Tags,
+                             Part::Truth};
   std::vector<std::string> lines;
   for (Part p : all) {
     const PartInfo& pi = info(p);

@@ -26,6 +26,7 @@ constexpr double kMinFreqKhz = 100000, kMaxFreqKhz = 10000000;  // 100 MHz .. 10
 const std::vector<std::string> kFramesCols = {"frame", "t_s"};
 const std::vector<std::string> kOdomCols = {"t_s", "distance_m"};
 const std::vector<std::string> kCmdCols = {"t_s", "speed_mps"};
+const std::vector<std::string> kImuCols = {"t_s", "roll_deg", "pitch_deg"};
 const std::vector<std::string> kReadsCols = {"t_s", "epc", "antenna", "rssi_dbm", "phase_rad"};
 const std::vector<std::string> kReadsColsFreq = {"t_s", "epc", "antenna", "rssi_dbm", "phase_rad", "freq_khz"};
 const std::vector<std::string> kTagsCols = {"epc", "chainage_m"};
@@ -123,6 +124,14 @@ void check_cmd(const Site& s, TimeOrder& time, const SpeedCmd& c) {
     s.fail(1, "implausible speed: " + s.text(1, c.speed_mps) + " m/s (expected |speed| < 10)");
 }
 
+void check_imu(const Site& s, TimeOrder& time, const ImuSample& m) {
+  time.check(s, 0, m.t_s);
+  s.finite(1, m.roll_deg);
+  s.finite(2, m.pitch_deg);
+  if (!(std::abs(m.roll_deg) <= 180)) s.fail(1, "a roll angle in [-180, 180] deg, got " + s.text(1, m.roll_deg));
+  if (!(std::abs(m.pitch_deg) <= 90)) s.fail(2, "a pitch angle in [-90, 90] deg, got " + s.text(2, m.pitch_deg));
+}
+
 // Checks one read and normalises it: EPC upper case, phase 2 pi (and rounding slack) to 0.
 // `freq_col` is the index of freq_khz, or -1 when the file has no such column.
 void check_read(const Site& s, TimeOrder& time, RfidRead& r, int freq_col) {
@@ -204,6 +213,18 @@ std::vector<SpeedCmd> read_cmd_csv(const std::string& path) {
   return out;
 }
 
+std::vector<ImuSample> read_imu_csv(const std::string& path) {
+  io::CsvReader r(path, kImuCols);
+  std::vector<ImuSample> out;
+  TimeOrder time;
+  while (r.next()) {
+    ImuSample m{r.number(0), r.number(1), r.number(2)};
+    check_imu(reading(r), time, m);
+    out.push_back(m);
+  }
+  return out;
+}
+
 std::vector<RfidRead> read_reads_csv(const std::string& path) {
   io::CsvReader r(path, kReadsCols);
   const int freq_col = r.column_index("freq_khz");
@@ -269,6 +290,16 @@ void write_cmd_csv(const std::string& path, const std::vector<SpeedCmd>& rows) {
   for (size_t i = 0; i < rows.size(); ++i) {
     check_cmd(writing(path, kCmdCols, i), time, rows[i]);
     w.row({io::format_double(rows[i].t_s), io::format_double(rows[i].speed_mps)});
+  }
+  w.commit();
+}
+
+void write_imu_csv(const std::string& path, const std::vector<ImuSample>& rows) {
+  io::CsvWriter w(path, kImuCols);
+  TimeOrder time;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    check_imu(writing(path, kImuCols, i), time, rows[i]);
+    w.row({io::format_double(rows[i].t_s), io::format_double(rows[i].roll_deg), io::format_double(rows[i].pitch_deg)});
   }
   w.commit();
 }

@@ -221,6 +221,8 @@ void RaycastOptions::register_options(cli::OptionSet& set) {
   set.add("orientation", orientation, "", "cylinder: estimate pitch/yaw and re-cut each ring; none: axis = laser-plane normal");
   set.add("huber-mm", huber_mm, "mm", "robust scale of the ring fits (defects beyond it are down-weighted)", 0.01, 100.0);
   set.add("min-points", min_points, "points", "rings with fewer usable points are skipped", 6, 1000000);
+  set.add("roll", roll, "",
+          "clock angles to gravity: auto (odometry/imu.csv when present, else the camera's up), imu (required), none");
   set.add("poses", poses, "", "pose CSV t_s,chainage_m[,std_m] (camera chainage) instead of the encoder");
   set.flag("no-cloud", no_cloud, "do not write cloud.ply");
   set.add("frames-max", frames_max, "frames", "only the first N frames of points.ply (0: all)", 0L, 100000000L);
@@ -299,7 +301,7 @@ RingAxis fit_ring_axis(const RingPoints& ring, const RaycastOptions& opt) {
 }
 
 RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::Vector3d& axis_in, int direction,
-                      const RaycastOptions& opt) {
+                      const RaycastOptions& opt, double roll_deg) {
   RingProfile out;
   out.frame = ring.frame;
   const int N = opt.rays;
@@ -340,8 +342,12 @@ RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::
   std::vector<P> pts;
   pts.reserve(ring.X.size());
   out.pipe_xyz.resize(ring.X.size());
+  // Roll: clock = camera clock + direction x roll (a mirrored view turns the other way).
+  out.roll_deg = roll_deg;
+  const double rho = direction * roll_deg * kDeg, cr = std::cos(rho), sr = std::sin(rho);
   for (size_t i = 0; i < ring.X.size(); ++i) {
-    double X = (all[i].x - c.xc) * (direction < 0 ? -1 : 1), Y = all[i].y - c.yc;
+    const double X0 = (all[i].x - c.xc) * (direction < 0 ? -1 : 1), Y0 = all[i].y - c.yc;
+    const double X = X0 * cr - Y0 * sr, Y = Y0 * cr + X0 * sr;
     double ax = (ring.X[i] - centre3).dot(a);
     out.pipe_xyz[i] = {float(X), float(Y), float(ax)};
     double clock = std::atan2(X, -Y) / kDeg;
@@ -426,6 +432,17 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     if (pose_tab.empty()) throw DataError(opt.poses, "at least one pose row");
   }
   const int dir_sign = meta.direction < 0 ? -1 : 1;
+  // Roll to gravity from the inclinometer: without it, clock angles are the camera's (a round
+  // wall shows no roll; profiling.md#roll).
+  if (opt.roll != "auto" && opt.roll != "imu" && opt.roll != "none")
+    throw UsageError("--roll: expected auto, imu or none, got '" + opt.roll + "'");
+  std::vector<std::pair<double, double>> roll_tab;
+  if (opt.roll == "imu") d.require(deploy::Part::Imu, "raycast --roll imu");
+  if (opt.roll != "none" && d.has(deploy::Part::Imu))
+    for (auto& s : d.imu()) roll_tab.emplace_back(s.t_s, s.roll_deg);
+  if (opt.roll == "imu" && roll_tab.empty()) throw DataError(d.path(deploy::Part::Imu), "at least one inclinometer row");
+  if (roll_tab.empty() && opt.roll == "auto")
+    log::info("no inclinometer (odometry/imu.csv): clock angles are relative to the camera's up");
 
   PlyFrameReader reader(points_ply);
   fs::create_directories(out_dir);
@@ -433,7 +450,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
                     cloud_ply = out_dir + "/cloud.ply";
   io::CsvWriter rings(rings_csv, {"frame", "t_s", "distance_m", "chainage_m", "centre_x_mm", "centre_y_mm", "mean_radius_mm",
                                   "d_min_mm", "d_max_mm", "ovality_pct", "ovality_astm_pct", "valid_rays", "pitch_deg",
-                                  "yaw_deg", "ahead_mm", "d_mean_mm", "fit_radius_mm"});
+                                  "yaw_deg", "ahead_mm", "d_mean_mm", "fit_radius_mm", "roll_deg"});
   io::CsvWriter prof(prof_csv, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence", "axial_mm", "red",
                                 "green", "blue"},
                       false);
@@ -468,7 +485,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     if (tf == t_of_frame.end())
       throw DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(e.pts.frame) + " is not in " +
                                       d.path(deploy::Part::Frames));
-    RingProfile p = cast_rays(e.pts, e.axis, axis, dir_sign, opt);
+    RingProfile p = cast_rays(e.pts, e.axis, axis, dir_sign, opt, roll_tab.empty() ? 0.0 : interp(roll_tab, tf->second));
     progress.tick();
     if (!p.ok) {
       ++skipped;
@@ -485,7 +502,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
                io::format_fixed(p.d_min_mm, 3), io::format_fixed(p.d_max_mm, 3), io::format_fixed(p.ovality_pct, 4),
                io::format_fixed(p.ovality_astm_pct, 4), std::to_string(p.valid_rays), io::format_fixed(p.pitch_deg, 4),
                io::format_fixed(p.yaw_deg, 4), io::format_fixed(p.ahead_mm, 3), io::format_fixed(p.d_mean_mm, 3),
-               io::format_fixed(p.fit_radius_mm, 3)});
+               io::format_fixed(p.fit_radius_mm, 3), io::format_fixed(p.roll_deg, 3)});
     for (int j = 0; j < opt.rays; ++j)
       prof.row({std::to_string(p.frame), std::to_string(j), clock_text[size_t(j)], fixed(p.radius[size_t(j)], 3),
                 fixed(p.deviation[size_t(j)], 3), io::format_fixed(p.confidence[size_t(j)], 3), fixed(p.axial[size_t(j)], 2),
@@ -540,7 +557,8 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   return {{"rings", rings_ok}, {"skipped", skipped}, {"rays", opt.rays},
           {"valid_ray_fraction", rays_total ? double(rays_valid) / double(rays_total) : 0.0},
           {"median_pitch_deg", median(pitches)}, {"median_yaw_deg", median(yaws)},
-          {"pose_source", opt.poses.empty() ? "encoder" : opt.poses}, {"cloud", cloud ? cloud_ply : ""}};
+          {"pose_source", opt.poses.empty() ? "encoder" : opt.poses}, {"cloud", cloud ? cloud_ply : ""},
+          {"roll_source", roll_tab.empty() ? "none (camera up)" : d.path(deploy::Part::Imu)}};
 }
 
 }  // namespace pipescan::profile

@@ -261,6 +261,7 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
   deploy::write_odometry_csv(P + "odometry/encoder.csv", enc);
   if (scene.robot.laser_meter) deploy::write_odometry_csv(P + "odometry/laser.csv", traj.laser_log());
   deploy::write_cmd_csv(P + "odometry/cmd.csv", traj.cmd_log());
+  if (scene.robot.imu) deploy::write_imu_csv(P + "odometry/imu.csv", traj.imu_log());
   const double travel_end = traj.travel_m(T), enc_end = traj.encoder_m(T);
   summary["travel_m"] = travel_end;
   summary["path_m"] = traj.path_m(T);

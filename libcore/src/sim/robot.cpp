@@ -242,6 +242,19 @@ std::vector<deploy::OdomSample> Trajectory::laser_log() const {
   return out;
 }
 
+std::vector<deploy::ImuSample> Trajectory::imu_log() const {
+  std::vector<deploy::ImuSample> out;
+  std::mt19937_64 rng(derive_seed(seed_, "imu"));
+  std::normal_distribution<double> bias(0, spec_.imu_bias_deg), noise(0, spec_.imu_noise_deg);
+  const double b_roll = spec_.imu_bias_deg > 0 ? bias(rng) : 0, b_pitch = spec_.imu_bias_deg > 0 ? bias(rng) : 0;
+  sample_at_rate(duration_s_, spec_.imu_rate_hz, [&](double t) {
+    const RobotPose p = pose(t);
+    const double nr = spec_.imu_noise_deg > 0 ? noise(rng) : 0, np = spec_.imu_noise_deg > 0 ? noise(rng) : 0;
+    out.push_back({t, std::round((p.roll_deg + b_roll + nr) * 1e3) / 1e3, std::round((p.pitch_deg + b_pitch + np) * 1e3) / 1e3});
+  });
+  return out;
+}
+
 std::vector<deploy::SpeedCmd> Trajectory::cmd_log() const {
   std::vector<deploy::SpeedCmd> out;
   sample_at_rate(duration_s_, spec_.cmd_rate_hz, [&](double t) { out.push_back({t, commanded_mps(t)}); });

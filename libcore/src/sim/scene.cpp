@@ -458,7 +458,8 @@ void read_robot(const Map& root, Scene& s) {
                              "idle_start_s", "idle_end_s", "lateral_x_mm", "lateral_y_mm", "yaw_deg", "pitch_deg",
                              "roll_deg", "wheel_diameter_mm", "pulses_per_rev", "wheel_radius_error", "slip_mean",
                              "slip_sigma", "slip_length_m", "encoder_rate_hz", "laser_meter", "laser_noise_mm",
-                             "laser_rate_hz", "cmd_rate_hz"});
+                             "laser_rate_hz", "cmd_rate_hz", "imu", "imu_noise_deg", "imu_bias_deg",
+                             "imu_rate_hz"});
   RobotSpec& R = s.robot;
   const PipeSpec& pipe = s.pipe;
   R.facing = r.integer("facing", 1);
@@ -542,6 +543,13 @@ void read_robot(const Map& root, Scene& s) {
   r.range("laser_rate_hz", R.laser_rate_hz, 0.1, 1000, "Hz");
   R.cmd_rate_hz = r.number("cmd_rate_hz", R.cmd_rate_hz);
   r.range("cmd_rate_hz", R.cmd_rate_hz, 0.1, 1000, "Hz");
+  R.imu = r.boolean("imu", R.imu);
+  R.imu_noise_deg = r.number("imu_noise_deg", R.imu_noise_deg);
+  r.range("imu_noise_deg", R.imu_noise_deg, 0, 10, "deg");
+  R.imu_bias_deg = r.number("imu_bias_deg", R.imu_bias_deg);
+  r.range("imu_bias_deg", R.imu_bias_deg, 0, 10, "deg");
+  R.imu_rate_hz = r.number("imu_rate_hz", R.imu_rate_hz);
+  r.range("imu_rate_hz", R.imu_rate_hz, 0.1, 1000, "Hz");
 
   // The camera must stay inside the pipe for the whole plan.
   auto [lo, hi] = travel_extent_m(R);

@@ -39,6 +39,10 @@ void write_stereo_yml(const std::string& path, const StereoCalib& calib);
 struct FrameStamp { long frame; double t_s; };
 struct OdomSample { double t_s; double distance_m; };   // encoder.csv, laser.csv
 struct SpeedCmd { double t_s; double speed_mps; };      // cmd.csv
+// imu.csv (optional, pipescan's extension): the robot's inclinometer, angles to gravity. roll_deg:
+// rotation about the camera's forward axis, positive turning the camera's up (-y) toward its
+// right (+x), as sim::pipe_from_camera's roll; pitch_deg: nose up positive.
+struct ImuSample { double t_s; double roll_deg; double pitch_deg; };
 struct RfidRead {
   double t_s;
   std::string epc;      // hex text, upper case after reading
@@ -54,17 +58,19 @@ struct TagPosition { std::string epc; double chainage_m; };
 std::vector<FrameStamp> read_frames_csv(const std::string& path);
 std::vector<OdomSample> read_odometry_csv(const std::string& path);
 std::vector<SpeedCmd> read_cmd_csv(const std::string& path);
+std::vector<ImuSample> read_imu_csv(const std::string& path);
 std::vector<RfidRead> read_reads_csv(const std::string& path);
 std::vector<TagPosition> read_tags_csv(const std::string& path);
 
 void write_frames_csv(const std::string& path, const std::vector<FrameStamp>& rows);
 void write_odometry_csv(const std::string& path, const std::vector<OdomSample>& rows);
 void write_cmd_csv(const std::string& path, const std::vector<SpeedCmd>& rows);
+void write_imu_csv(const std::string& path, const std::vector<ImuSample>& rows);
 void write_reads_csv(const std::string& path, const std::vector<RfidRead>& rows, bool with_freq);
 void write_tags_csv(const std::string& path, const std::vector<TagPosition>& rows);
 
 // ---------- the folder ----------
-enum class Part { Meta, Calib, Checkerboard, Frames, Encoder, Laser, Cmd, Reads, Tags, Truth };
+enum class Part { Meta, Calib, Checkerboard, Frames, Encoder, Laser, Cmd, Reads, Tags, Truth, Imu };
 enum class Camera { Left, Right, Rgb };
 
 const char* part_name(Part p);              // "deployment.yml", "frames", ...
@@ -90,6 +96,7 @@ class Deployment {
   std::vector<OdomSample> encoder() const;
   std::vector<OdomSample> laser() const;
   std::vector<SpeedCmd> cmd() const;
+  std::vector<ImuSample> imu() const;
   std::vector<RfidRead> reads() const;
   std::vector<TagPosition> tags() const;
 

@@ -28,6 +28,7 @@ struct RaycastOptions {
   std::string orientation = "cylinder";  // cylinder: estimate and correct pitch/yaw; none: axis = laser-plane normal
   double huber_mm = 0.5;            // robust scale of the ring fits
   int min_points = 200;             // rings with fewer usable points are skipped
+  std::string roll = "auto";        // auto: odometry/imu.csv when present; imu; none
   std::string poses;                // optional pose CSV t_s,chainage_m[,std_m] (camera chainage); default encoder
   bool no_cloud = false;            // skip cloud.ply
   long frames_max = 0;              // 0: all
@@ -66,6 +67,7 @@ struct RingProfile {
   double ahead_mm = 0;                      // ring centre's distance ahead of the camera along the axis
   double mean_radius_mm = 0, fit_radius_mm = 0, d_min_mm = 0, d_max_mm = 0, d_mean_mm = 0;
   double ovality_pct = 0, ovality_astm_pct = 0;
+  double roll_deg = 0;                      // the roll applied (0 without an inclinometer)
   int valid_rays = 0;
   std::vector<float> radius, deviation, confidence, axial;  // per ray; radius NaN when invalid
   std::vector<std::array<uint8_t, 3>> rgb;                 // per ray: colour of the nearest ring point (128 grey when invalid)
@@ -74,8 +76,10 @@ struct RingProfile {
   std::vector<std::array<float, 3>> pipe_xyz;
 };
 // direction: deployment.yml's (+1 cameras toward increasing chainage; -1 mirrors x).
+// roll_deg: the camera's roll to gravity (imu.csv); the cross-section is turned by it so that
+// clock angles are the pipe's (0 = up), not the camera's.
 RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::Vector3d& axis, int direction,
-                      const RaycastOptions& opt);
+                      const RaycastOptions& opt, double roll_deg = 0);
 
 // Pitch and yaw (deg) of the camera relative to an axis direction in the camera frame
 // (sim::pipe_from_camera's convention: axis = (-sin yaw, sin pitch cos yaw, cos pitch cos yaw)).

@@ -46,6 +46,7 @@ class Trajectory {
   std::vector<deploy::OdomSample> encoder_log() const;
   std::vector<deploy::OdomSample> laser_log() const;  // truth + laser_noise_mm
   std::vector<deploy::SpeedCmd> cmd_log() const;
+  std::vector<deploy::ImuSample> imu_log() const;  // truth roll/pitch + bias + noise
 
  private:
   struct Sample {

@@ -124,6 +124,10 @@ struct RobotSpec {
   double laser_noise_mm = 1.0;
   double laser_rate_hz = 20;
   double cmd_rate_hz = 10;
+  bool imu = true;                     // write odometry/imu.csv (inclinometer: roll and pitch to gravity)
+  double imu_noise_deg = 0.05;         // white noise per sample
+  double imu_bias_deg = 0.1;           // per-run constant offset std (calibration residual)
+  double imu_rate_hz = 50;
 };
 
 struct CameraSpec {
