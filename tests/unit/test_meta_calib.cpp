@@ -431,6 +431,20 @@ TEST_F(MetaCalibStereo, SingularCameraMatrix) {
             path + ": key 'K3': not a camera matrix: fx and fy must be positive, got fx=0, fy=0");
 }
 
+TEST_F(MetaCalibStereo, ZeroBaseline) {
+  // The one singular stereo geometry K and R checks leave: no baseline (stereoRectify gives NaN).
+  EXPECT_EQ(error_for(stereo_text({{"T", mat(3, 1, "0., 0., 0.")}})),
+            path + ": key 'T': the baseline between the IR cameras must not be zero, got T = 0");
+  StereoCalib c = sample_calib();
+  c.T = cv::Vec3d(0, 0, 0);
+  EXPECT_EQ(data_error([&] { write_stereo_yml(path, c); }),
+            path + ": refusing to write: key 'T': the baseline between the IR cameras must not be zero, got T = 0");
+  // T3 = 0 stays valid (calibrate --no-rgb copies the left camera).
+  c = sample_calib();
+  c.T3 = cv::Vec3d(0, 0, 0);
+  EXPECT_NO_THROW(write_stereo_yml(path, c));
+}
+
 TEST_F(MetaCalibStereo, CameraMatrixForm) {
   EXPECT_EQ(error_for(stereo_text({{"K2", mat(3, 3, "800., 0., 640., 0., 805., 360., 0., 0., 2.")}})),
             path + ": key 'K2': not a camera matrix: the last row must be [0 0 1] and K(1,0) must be 0");

@@ -2,7 +2,10 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <set>
 
 #include "pipescan/core/error.hpp"
@@ -127,6 +130,85 @@ CheckReport check_deployment(const std::string& dir, const CheckOptions& opt) {
   odom(Part::Reads, "rfid/reads.csv", &Deployment::reads);
   odom(Part::Tags, "rfid/tags.csv", &Deployment::tags);
   return r;
+}
+
+bool png_size(const std::string& path, int& width, int& height) {
+  std::ifstream f(path, std::ios::binary);
+  unsigned char h[24];
+  if (!f.read(reinterpret_cast<char*>(h), 24)) return false;
+  static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (!std::equal(sig, sig + 8, h) || std::string(reinterpret_cast<char*>(h + 12), 4) != "IHDR") return false;
+  width = int((h[16] << 24) | (h[17] << 16) | (h[18] << 8) | h[19]);
+  height = int((h[20] << 24) | (h[21] << 16) | (h[22] << 8) | h[23]);
+  return true;
+}
+
+std::vector<FrameStamp> frames_to_process(const Deployment& d, const StereoCalib& calib, long frames_max, bool rgb) {
+  std::vector<FrameStamp> frames = d.frames();
+  const std::string csv = d.path(Part::Frames);
+  for (Camera cam : {Camera::Left, Camera::Right})
+    if (!fs::is_directory(d.camera_dir(cam)))
+      throw DataError(d.camera_dir(cam), "an image folder (frames.csv lists " + std::to_string(frames.size()) + " frames)");
+  const bool have_rgb = rgb && fs::is_directory(d.camera_dir(Camera::Rgb));
+
+  // frames.csv against the folders: images the CSV does not list mean the two were not written
+  // together; a few listed frames without images are skipped (and named), most of them missing
+  // is a disagreement.
+  std::set<long> listed;
+  for (auto& f : frames) listed.insert(f.frame);
+  for (Camera cam : {Camera::Left, Camera::Right}) {
+    size_t extra = 0;
+    std::string first;
+    for (const auto& e : fs::directory_iterator(d.camera_dir(cam))) {
+      if (e.path().extension() != ".png") continue;
+      const std::string stem = e.path().stem().string();
+      char* end = nullptr;
+      long k = std::strtol(stem.c_str(), &end, 10);
+      if (stem.size() != 6 || *end || !listed.count(k)) {
+        if (!extra++ || e.path().filename().string() < first) first = e.path().filename().string();
+      }
+    }
+    if (extra)
+      throw DataError(csv, "frames.csv to list every image of " + d.camera_dir(cam) + ", but " + std::to_string(extra) +
+                               " are not listed (e.g. " + first + "): frames.csv and the folder disagree");
+  }
+  if (frames_max > 0 && long(frames.size()) > frames_max) frames.resize(size_t(frames_max));
+  size_t absent = 0;
+  for (auto& f : frames)
+    if (!fs::exists(d.frame_path(Camera::Left, f.frame)) || !fs::exists(d.frame_path(Camera::Right, f.frame))) ++absent;
+  if (!frames.empty() && absent * 2 > frames.size())
+    throw DataError(csv, "an image pair for most listed frames, but " + std::to_string(absent) + " of " +
+                             std::to_string(frames.size()) + " have none: frames.csv and frames/ disagree");
+  for (auto& f : frames)
+    for (Camera cam : {Camera::Left, Camera::Right, Camera::Rgb}) {
+      if (cam == Camera::Rgb && !have_rgb) continue;
+      const std::string p = d.frame_path(cam, f.frame);
+      int w = 0, h = 0;
+      if (!fs::exists(p) || !png_size(p, w, h)) continue;  // skipped (and named) when decoded
+      const int ew = cam == Camera::Rgb ? calib.rgb_width : calib.image_width;
+      const int eh = cam == Camera::Rgb ? calib.rgb_height : calib.image_height;
+      if (w != ew || h != eh)
+        throw DataError(p, "an image of " + std::to_string(ew) + "x" + std::to_string(eh) +
+                               " (the calibration's size), got " + std::to_string(w) + "x" + std::to_string(h));
+    }
+  return frames;
+}
+
+cv::Mat read_frame_image(const std::string& path, int width, int height, std::string& why) {
+  why.clear();
+  if (!fs::exists(path)) {
+    why = "missing image";
+    return {};
+  }
+  cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (img.empty()) {
+    why = "unreadable image";
+    return {};
+  }
+  if (img.cols != width || img.rows != height)
+    throw DataError(path, "an image of " + std::to_string(width) + "x" + std::to_string(height) +
+                              " (the calibration's size), got " + std::to_string(img.cols) + "x" + std::to_string(img.rows));
+  return img;
 }
 
 }  // namespace pipescan::deploy

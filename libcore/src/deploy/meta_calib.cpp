@@ -299,6 +299,16 @@ std::string check_vector(const cv::Mat& v, int n, const std::string& expected) {
   return check_finite(v);
 }
 
+// K and R cannot be singular past check_camera_matrix and check_rotation; T = 0 is the one
+// singular stereo geometry left (no baseline: the essential matrix is zero and
+// cv::stereoRectify returns NaN).
+std::string check_baseline(const cv::Mat& T) {
+  std::string why = check_vector(T, 3, "a 3x1 or 1x3 matrix");
+  if (!why.empty()) return why;
+  if (cv::norm(T) == 0) return "the baseline between the IR cameras must not be zero, got T = 0";
+  return "";
+}
+
 std::string check_plane(const cv::Mat& p) {
   std::string why = check_vector(p, 4, "a 1x4 (or 4x1) matrix");
   if (!why.empty()) return why;
@@ -323,7 +333,7 @@ std::string check_calib(const StereoCalib& c, std::string& key) {
   if (!(why = run("K2", check_camera_matrix(cv::Mat(c.K2)))).empty()) return why;
   if (!(why = run("D2", check_distortion(c.D2))).empty()) return why;
   if (!(why = run("R", check_rotation(cv::Mat(c.R)))).empty()) return why;
-  if (!(why = run("T", check_vector(cv::Mat(c.T), 3, "a 3x1 or 1x3 matrix"))).empty()) return why;
+  if (!(why = run("T", check_baseline(cv::Mat(c.T)))).empty()) return why;
   if (!(why = run("K3", check_camera_matrix(cv::Mat(c.K3)))).empty()) return why;
   if (!(why = run("D3", check_distortion(c.D3))).empty()) return why;
   if (!(why = run("R3", check_rotation(cv::Mat(c.R3)))).empty()) return why;
@@ -421,6 +431,7 @@ StereoCalib read_stereo_yml(const std::string& path) {
     c.D2 = distortion("D2");
     c.R = rotation("R");
     c.T = translation("T");
+    if (auto why = check_baseline(cv::Mat(c.T)); !why.empty()) doc.fail_key("T", why);
     c.K3 = camera("K3");
     c.D3 = distortion("D3");
     c.R3 = rotation("R3");

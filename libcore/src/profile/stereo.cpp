@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "pipescan/core/error.hpp"
@@ -52,16 +53,60 @@ std::vector<cv::Point2d> undistort_normalized(const std::vector<cv::Point2d>& px
   return und;
 }
 
-StereoRig StereoRig::from_calib(const deploy::StereoCalib& c) {
+void check_lens_invertible(const cv::Matx33d& K, const cv::Mat& D, cv::Size size, const std::string& file,
+                           const std::string& key) {
+  std::vector<cv::Point2d> px;
+  const double w = size.width - 1, h = size.height - 1;
+  for (double x = 0; x < w; x += 16) px.insert(px.end(), {{x, 0}, {x, h}});
+  for (double y = 0; y < h; y += 16) px.insert(px.end(), {{0, y}, {w, y}});
+  px.emplace_back(w, h);
+  for (int j = 1; j < 10; ++j)
+    for (int i = 1; i < 17; ++i) px.emplace_back(w * i / 17.0, h * j / 10.0);
+  const std::vector<cv::Point2d> n = undistort_normalized(px, K, D);
+  std::vector<cv::Point3d> obj(n.size());
+  for (size_t i = 0; i < n.size(); ++i) obj[i] = cv::Point3d(n[i].x, n[i].y, 1.0);
+  std::vector<cv::Point2d> back;
+  cv::Mat J;
+  const cv::Vec3d zero(0, 0, 0);
+  cv::projectPoints(obj, zero, zero, cv::Mat(K), D, back, J);
+  const double scale = K(0, 0) * K(1, 1);
+  for (size_t k = 0; k < px.size(); ++k) {
+    // d pixel / d (x, y) at z = 1: the translation columns of projectPoints's Jacobian.
+    const double a = J.at<double>(int(2 * k), 3), b = J.at<double>(int(2 * k), 4);
+    const double c = J.at<double>(int(2 * k + 1), 3), d = J.at<double>(int(2 * k + 1), 4);
+    const double err = std::hypot(back[k].x - px[k].x, back[k].y - px[k].y);
+    const bool reached = std::isfinite(err) && err < 1e-3;
+    const bool unfolded = a * d - b * c > 1e-6 * scale;
+    if (reached && unfolded) continue;
+    char where[64];
+    std::snprintf(where, sizeof where, "(%.0f, %.0f)", px[k].x, px[k].y);
+    throw DataError(file, "key '" + key + "': a lens model that can be inverted over the " + std::to_string(size.width) +
+                              "x" + std::to_string(size.height) + " image, but pixel " + where +
+                              (reached ? " lies past a fold of the distortion (its Jacobian is singular or negative)"
+                                       : " is reached by no ray (the distortion folds over inside the image)"));
+  }
+}
+
+StereoRig StereoRig::from_calib(const deploy::StereoCalib& c, double alpha, const std::string& source) {
+  if (!(alpha == -1 || (alpha >= 0 && alpha <= 1)))
+    throw UsageError("alpha: expected -1 or a value in [0, 1], got " + std::to_string(alpha));
   StereoRig r;
   r.size = cv::Size(c.image_width, c.image_height);
   r.K1 = c.K1;
   r.K2 = c.K2;
   r.D1 = c.D1.clone();
   r.D2 = c.D2.clone();
+  r.alpha = alpha;
+  check_lens_invertible(r.K1, r.D1, r.size, source, "D1");
+  check_lens_invertible(r.K2, r.D2, r.size, source, "D2");
+  r.baseline = cv::norm(c.T);
+  if (!(r.baseline > 0)) throw DataError(source, "key 'T': the baseline between the IR cameras must not be zero, got T = 0");
   cv::Mat R1, R2, P1, P2, Q;
   cv::stereoRectify(cv::Mat(c.K1), c.D1, cv::Mat(c.K2), c.D2, r.size, cv::Mat(c.R), cv::Mat(c.T), R1, R2, P1, P2, Q,
-                    cv::CALIB_ZERO_DISPARITY, 0);
+                    cv::CALIB_ZERO_DISPARITY, alpha, r.size, &r.roi1, &r.roi2);
+  for (const cv::Mat* m : {&R1, &R2, &P1, &P2, &Q})
+    if (!cv::checkRange(*m))
+      throw DataError(source, "keys 'R', 'T': a stereo pair cv::stereoRectify can rectify, but it gave non-finite matrices");
   r.R1 = cv::Matx33d(R1);
   r.R2 = cv::Matx33d(R2);
   r.P1 = cv::Matx34d(P1);
@@ -71,10 +116,15 @@ StereoRig StereoRig::from_calib(const deploy::StereoCalib& c) {
   r.cx1 = r.P1(0, 2);
   r.cx2 = r.P2(0, 2);
   r.cy = r.P1(1, 2);
-  r.baseline = cv::norm(c.T);
-  if (!(r.f > 0) || !(r.baseline > 0) || std::abs(r.P2(1, 3)) > 1e-6 * r.baseline * r.f)
-    throw DataError("calib/stereo.yml", "a horizontal stereo pair (cv::stereoRectify gave a vertical or degenerate one)");
+  if (!(r.f > 0) || std::abs(r.P2(1, 3)) > 1e-6 * r.baseline * r.f)
+    throw DataError(source, "a horizontal stereo pair (cv::stereoRectify gave a vertical or degenerate one)");
   return r;
+}
+
+void StereoRig::rectify_maps(int camera, int m1type, cv::Mat& map1, cv::Mat& map2) const {
+  const bool left = camera == 1;
+  cv::initUndistortRectifyMap(cv::Mat(left ? K1 : K2), left ? D1 : D2, cv::Mat(left ? R1 : R2),
+                              cv::Mat(left ? P1 : P2), size, m1type, map1, map2);
 }
 
 std::vector<cv::Point2d> StereoRig::rectify(int camera, const std::vector<cv::Point2d>& px) const {

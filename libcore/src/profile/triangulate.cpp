@@ -17,6 +17,7 @@
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/deploy/check.hpp"
 #include "pipescan/io/ply.hpp"
 
 namespace fs = std::filesystem;
@@ -219,17 +220,6 @@ FrameResult Triangulator::process(long frame, const cv::Mat& left, const cv::Mat
   return res;
 }
 
-bool png_size(const std::string& path, int& width, int& height) {
-  std::ifstream f(path, std::ios::binary);
-  unsigned char h[24];
-  if (!f.read(reinterpret_cast<char*>(h), 24)) return false;
-  static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (!std::equal(sig, sig + 8, h) || std::string(reinterpret_cast<char*>(h + 12), 4) != "IHDR") return false;
-  width = int((h[16] << 24) | (h[17] << 16) | (h[18] << 8) | h[19]);
-  height = int((h[20] << 24) | (h[21] << 16) | (h[22] << 8) | h[23]);
-  return true;
-}
-
 nlohmann::json run_triangulate(const std::string& dir, const std::string& out_ply, const TriangulateOptions& opt) {
   using deploy::Camera;
   using deploy::Part;
@@ -239,55 +229,10 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   d.require(Part::Calib, "triangulate");
   d.require(Part::Frames, "triangulate");
   const deploy::StereoCalib calib = d.calib();
-  std::vector<deploy::FrameStamp> frames = d.frames();
-  const std::string csv = d.path(Part::Frames);
-  for (Camera cam : {Camera::Left, Camera::Right})
-    if (!fs::is_directory(d.camera_dir(cam)))
-      throw DataError(d.camera_dir(cam), "an image folder (frames.csv lists " + std::to_string(frames.size()) + " frames)");
   const bool have_rgb = fs::is_directory(d.camera_dir(Camera::Rgb));
+  // frames.csv against frames/ and the image sizes, before any output (shared with undistort).
+  const std::vector<deploy::FrameStamp> frames = deploy::frames_to_process(d, calib, opt.frames_max, true);
   if (!have_rgb) log::warn(d.camera_dir(Camera::Rgb) + ": missing: every point is grey 128 (no colour camera)");
-
-  // frames.csv against the folders: images the CSV does not list mean the two were not written
-  // together; a few listed frames without images are skipped (and named), most of them missing
-  // is a disagreement.
-  std::set<long> listed;
-  for (auto& f : frames) listed.insert(f.frame);
-  for (Camera cam : {Camera::Left, Camera::Right}) {
-    size_t extra = 0;
-    std::string first;
-    for (const auto& e : fs::directory_iterator(d.camera_dir(cam))) {
-      if (e.path().extension() != ".png") continue;
-      const std::string stem = e.path().stem().string();
-      char* end = nullptr;
-      long k = std::strtol(stem.c_str(), &end, 10);
-      if (stem.size() != 6 || *end || !listed.count(k)) {
-        if (!extra++ || e.path().filename().string() < first) first = e.path().filename().string();
-      }
-    }
-    if (extra)
-      throw DataError(csv, "frames.csv to list every image of " + d.camera_dir(cam) + ", but " + std::to_string(extra) +
-                               " are not listed (e.g. " + first + "): frames.csv and the folder disagree");
-  }
-  if (opt.frames_max > 0 && long(frames.size()) > opt.frames_max) frames.resize(size_t(opt.frames_max));
-  size_t absent = 0;
-  for (auto& f : frames)
-    if (!fs::exists(d.frame_path(Camera::Left, f.frame)) || !fs::exists(d.frame_path(Camera::Right, f.frame))) ++absent;
-  if (!frames.empty() && absent * 2 > frames.size())
-    throw DataError(csv, "an image pair for most listed frames, but " + std::to_string(absent) + " of " +
-                             std::to_string(frames.size()) + " have none: frames.csv and frames/ disagree");
-  // Image sizes from the PNG headers, before any output.
-  for (auto& f : frames)
-    for (Camera cam : {Camera::Left, Camera::Right, Camera::Rgb}) {
-      if (cam == Camera::Rgb && !have_rgb) continue;
-      const std::string p = d.frame_path(cam, f.frame);
-      int w = 0, h = 0;
-      if (!fs::exists(p) || !png_size(p, w, h)) continue;  // skipped (and named) when decoded
-      const int ew = cam == Camera::Rgb ? calib.rgb_width : calib.image_width;
-      const int eh = cam == Camera::Rgb ? calib.rgb_height : calib.image_height;
-      if (w != ew || h != eh)
-        throw DataError(p, "an image of " + std::to_string(ew) + "x" + std::to_string(eh) +
-                               " (the calibration's size), got " + std::to_string(w) + "x" + std::to_string(h));
-    }
 
   Triangulator tri(calib, opt);
   io::PlyStreamWriter ply(out_ply, true, {"frame", "angle_deg", "method", "confidence", "u", "v"}, io::PlyFormat::BinaryLE,
@@ -315,19 +260,18 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
             res.frame = fr;
             try {
               const std::string pl = d.frame_path(Camera::Left, fr), pr = d.frame_path(Camera::Right, fr);
-              auto skip = [&](const std::string& why) { res.skipped = true; res.skip_reason = why; };
-              if (!fs::exists(pl) || !fs::exists(pr)) { skip("missing image"); continue; }
-              cv::Mat L = cv::imread(pl, cv::IMREAD_UNCHANGED), R = cv::imread(pr, cv::IMREAD_UNCHANGED);
-              if (L.empty() || R.empty()) { skip("unreadable image"); continue; }
+              std::string why;
+              cv::Mat L = deploy::read_frame_image(pl, calib.image_width, calib.image_height, why);
+              cv::Mat R = why.empty() ? deploy::read_frame_image(pr, calib.image_width, calib.image_height, why) : cv::Mat();
+              if (!why.empty()) {
+                res.skipped = true;
+                res.skip_reason = why;
+                continue;
+              }
               for (auto* m : {&L, &R}) {
                 if (m->channels() == 3) cv::cvtColor(*m, *m, cv::COLOR_BGR2GRAY);
                 else if (m->channels() == 4) cv::cvtColor(*m, *m, cv::COLOR_BGRA2GRAY);
               }
-              if (L.cols != calib.image_width || L.rows != calib.image_height || R.cols != calib.image_width ||
-                  R.rows != calib.image_height)
-                throw DataError(L.cols != calib.image_width || L.rows != calib.image_height ? pl : pr,
-                                "an image of the calibration's size " + std::to_string(calib.image_width) + "x" +
-                                    std::to_string(calib.image_height));
               cv::Mat C;
               if (have_rgb) {
                 const std::string pc = d.frame_path(Camera::Rgb, fr);

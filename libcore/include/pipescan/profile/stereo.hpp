@@ -1,12 +1,15 @@
 #pragma once
-// Stereo geometry of the IR pair at point level (the fast path: no image is remapped).
-//  - StereoRig: cv::stereoRectify of the calibration (R1, R2, P1, P2, Q).
+// Stereo geometry of the IR pair at point level (the fast path: no image is remapped), and the
+// one rectification of the project (triangulate and undistort both build it here).
+//  - StereoRig: cv::stereoRectify of the calibration (R1, R2, P1, P2, Q), and the remap tables
+//    of the same rectification for whole images (undistort --images).
 //  - Precise point undistortion: cv::undistortPoints with a tight TermCriteria, then Newton
 //    steps on cv::projectPoints's own Jacobian (OpenCV's default 5 iterations leave this kind
 //    of wide-angle lens several pixels off toward the image corners).
 //  - Ring correspondence along the rectified rows with the thesis's two-intersection side rule.
 #include <opencv2/core.hpp>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "pipescan/deploy/deployment.hpp"
@@ -18,6 +21,14 @@ namespace pipescan::profile {
 std::vector<cv::Point2d> undistort_normalized(const std::vector<cv::Point2d>& px, const cv::Matx33d& K,
                                               const cv::Mat& D);
 
+// The lens model K, D must map every pixel of an image of `size` back to one ray: checked on
+// the border (every 16 px) and a 16x9 interior grid, each pixel inverted by
+// undistort_normalized and re-projected. Throws DataError(file, "key '<key>': ...") when a
+// pixel is reached by no ray or only past a fold (the distortion's Jacobian singular or
+// negative there); such a calibration cannot be undistorted, at point or at image level.
+void check_lens_invertible(const cv::Matx33d& K, const cv::Mat& D, cv::Size size, const std::string& file,
+                           const std::string& key);
+
 struct StereoRig {
   cv::Size size;
   cv::Matx33d K1, K2;
@@ -28,8 +39,18 @@ struct StereoRig {
   double f = 0;           // rectified focal length (px)
   double baseline = 0;    // |T| (mm)
   double cx1 = 0, cx2 = 0, cy = 0;
+  double alpha = 0;       // stereoRectify's free scaling that made P1, P2 (0: only valid pixels)
+  cv::Rect roi1, roi2;    // valid pixels of the rectified images (stereoRectify's validPixROI)
 
-  static StereoRig from_calib(const deploy::StereoCalib& calib);
+  // cv::stereoRectify with CALIB_ZERO_DISPARITY and `alpha` (-1: OpenCV's default, or [0, 1]).
+  // Both IR lenses are checked with check_lens_invertible. Throws DataError naming `source`
+  // for a degenerate pair (zero or vertical baseline, non-finite result).
+  static StereoRig from_calib(const deploy::StereoCalib& calib, double alpha = 0,
+                              const std::string& source = "calib/stereo.yml");
+  // Remap tables of the same rectification (cv::initUndistortRectifyMap with K, D, R, P of
+  // camera 1 or 2): rectified pixel -> distorted source pixel. `m1type` CV_32FC1 gives float
+  // x and y tables (map2 the y table); CV_16SC2 the fixed-point pair cv::remap runs fastest on.
+  void rectify_maps(int camera, int m1type, cv::Mat& map1, cv::Mat& map2) const;
   // Distorted pixels of camera 1 or 2 -> rectified pixels.
   std::vector<cv::Point2d> rectify(int camera, const std::vector<cv::Point2d>& px) const;
   // Left rectified pixel -> unit-free ray (x, y, 1) in the LEFT camera frame.

@@ -83,7 +83,4 @@ class Triangulator {
 nlohmann::json run_triangulate(const std::string& deployment, const std::string& out_ply,
                                const TriangulateOptions& options);
 
-// Width and height from a PNG header (no decoding); false when the file is not a PNG.
-bool png_size(const std::string& path, int& width, int& height);
-
 }  // namespace pipescan::profile

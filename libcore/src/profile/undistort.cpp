@@ -1,0 +1,307 @@
+#include "pipescan/profile/undistort.hpp"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <exception>
+#include <filesystem>
+#include <sstream>
+
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/cli/log.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/deploy/check.hpp"
+#include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/csv.hpp"
+
+namespace fs = std::filesystem;
+
+namespace pipescan::profile {
+
+namespace {
+
+using deploy::Camera;
+using deploy::Part;
+
+std::string fmt(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+std::string roi_text(const cv::Rect& r) {
+  return "[" + std::to_string(r.x) + ", " + std::to_string(r.y) + ", " + std::to_string(r.width) + ", " +
+         std::to_string(r.height) + "]";
+}
+
+// OpenCV's writer leaves simple strings unquoted and passes "..." through verbatim.
+std::string quoted(const std::string& s) {
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') q += '\\';
+    q += c;
+  }
+  return q + "\"";
+}
+
+const char* camera_name(int cam) { return cam == 1 ? "left" : cam == 2 ? "right" : "rgb"; }
+
+// Restores OpenCV's thread count when the run ends, however it ends.
+struct ThreadScope {
+  int old = cv::getNumThreads();
+  explicit ThreadScope(int n) { cv::setNumThreads(n); }
+  ~ThreadScope() { cv::setNumThreads(old); }
+};
+
+struct FrameJob {
+  long frame = 0;
+  std::string skip_reason;
+  std::vector<std::string> written;
+};
+
+}  // namespace
+
+void UndistortOptions::register_options(cli::OptionSet& set) {
+  set.flag("images", images, "also write the rectified IR pair to <out-dir>/left/ and right/ (NNNNNN.png)");
+  set.flag("rgb", rgb, "also write undistorted RGB frames (K3 D3, camera matrix K3 kept) to <out-dir>/rgb/; implies --images");
+  set.add("frames-max", frames_max, "frames", "rectify only the first N frames of frames.csv (0: all)", 0L, 100000000L);
+  set.add("alpha", alpha, "", "stereoRectify's free scaling: 0 only valid pixels, 1 every source pixel, -1 OpenCV's default",
+          -1.0, 1.0);
+  set.add("points", points, "", "CSV camera,u,v (camera left|right|rgb) to map into <out-dir>/points_rectified.csv");
+  set.add("threads", threads, "", "frames processed in parallel (0: one per core)", 0, 64);
+  set.add("png-compression", png_compression, "", "zlib level of the written PNGs (0 none .. 9 smallest)", 0, 9);
+}
+
+void UndistortOptions::check() const {
+  if (alpha != -1 && alpha < 0) throw UsageError("--alpha: expected -1 or a value in [0, 1], got " + fmt(alpha, 6));
+}
+
+std::vector<cv::Point2d> undistort_rgb(const deploy::StereoCalib& calib, const std::vector<cv::Point2d>& px) {
+  std::vector<cv::Point2d> n = undistort_normalized(px, calib.K3, calib.D3);
+  const cv::Matx33d& K = calib.K3;
+  for (auto& p : n) p = cv::Point2d(K(0, 0) * p.x + K(0, 1) * p.y + K(0, 2), K(1, 1) * p.y + K(1, 2));
+  return n;
+}
+
+std::vector<PixelQuery> read_pixel_queries(const std::string& path, const deploy::StereoCalib& calib) {
+  io::CsvReader r(path, {"camera", "u", "v"});
+  std::vector<PixelQuery> out;
+  while (r.next()) {
+    PixelQuery q;
+    const std::string_view cam = r.str(0);
+    if (cam == "left") q.camera = 1;
+    else if (cam == "right") q.camera = 2;
+    else if (cam == "rgb") q.camera = 3;
+    else r.fail(0, "expected left, right or rgb, got '" + std::string(cam) + "'");
+    q.u = r.number(1);
+    q.v = r.number(2);
+    const int w = q.camera == 3 ? calib.rgb_width : calib.image_width;
+    const int h = q.camera == 3 ? calib.rgb_height : calib.image_height;
+    // Pixel centres are integers (OpenCV's convention): the image spans [-0.5, size - 0.5].
+    if (!(q.u >= -0.5 && q.u <= w - 0.5))
+      r.fail(1, "expected a pixel of the " + std::string(camera_name(q.camera)) + " image, -0.5 <= u <= " +
+                    fmt(w - 0.5, 1) + ", got " + std::string(r.str(1)));
+    if (!(q.v >= -0.5 && q.v <= h - 0.5))
+      r.fail(2, "expected a pixel of the " + std::string(camera_name(q.camera)) + " image, -0.5 <= v <= " +
+                    fmt(h - 0.5, 1) + ", got " + std::string(r.str(2)));
+    out.push_back(q);
+  }
+  return out;
+}
+
+void write_rectification_yml(const std::string& path, const StereoRig& rig, const deploy::StereoCalib& calib,
+                             const std::string& source) {
+  io::write_atomically(path, [&](const std::string& tmp) {
+    try {
+      cv::FileStorage out(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+      if (!out.isOpened()) throw DataError(path, "cannot open for writing");
+      out.writeComment("pipescan undistort: cv::stereoRectify (CALIB_ZERO_DISPARITY) of the calibration below", false);
+      out << "source" << quoted(source);
+      out << "image_width" << rig.size.width << "image_height" << rig.size.height;
+      out << "alpha" << rig.alpha;
+      out.writeComment("X_rect = R1 X_left, X_rect = R2 X_right; rectified pixel ~ P (X_rect, 1)", false);
+      out << "R1" << cv::Mat(rig.R1) << "R2" << cv::Mat(rig.R2);
+      out << "P1" << cv::Mat(rig.P1) << "P2" << cv::Mat(rig.P2);
+      out.writeComment("(u, v, disparity, 1) -> homogeneous point in the rectified left frame, mm", false);
+      out << "Q" << cv::Mat(rig.Q);
+      out << "baseline_mm" << rig.baseline << "focal_px" << rig.f;
+      out.writeComment("valid pixels of the rectified images: x, y, width, height", false);
+      out << "valid_roi_left" << rig.roi1 << "valid_roi_right" << rig.roi2;
+      out.writeComment("undistorted RGB images keep the RGB camera matrix K3 (as cv::undistort)", false);
+      out << "rgb_width" << calib.rgb_width << "rgb_height" << calib.rgb_height;
+      out << "rgb_camera_matrix" << cv::Mat(calib.K3);
+      out.release();
+    } catch (const cv::Exception& e) {
+      throw DataError(path, "cannot write: " + e.err);
+    }
+  });
+}
+
+nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir, const UndistortOptions& opt_in) {
+  opt_in.check();
+  UndistortOptions opt = opt_in;
+  if (opt.rgb) opt.images = true;
+  auto d = deploy::Deployment::open(dir);
+  d.require(Part::Calib, "undistort");
+  const std::string calib_path = d.path(Part::Calib);
+  const deploy::StereoCalib calib = d.calib();
+  const StereoRig rig = StereoRig::from_calib(calib, opt.alpha, calib_path);
+
+  // Everything that can be refused is checked before the first output.
+  std::vector<PixelQuery> queries;
+  if (!opt.points.empty()) queries = read_pixel_queries(opt.points, calib);
+  const bool rgb_points = std::any_of(queries.begin(), queries.end(), [](const PixelQuery& q) { return q.camera == 3; });
+  if (opt.rgb || rgb_points) check_lens_invertible(calib.K3, calib.D3, {calib.rgb_width, calib.rgb_height}, calib_path, "D3");
+  std::vector<deploy::FrameStamp> frames;
+  if (opt.images) {
+    d.require(Part::Frames, "undistort --images");
+    if (opt.rgb && !fs::is_directory(d.camera_dir(Camera::Rgb)))
+      throw DataError(d.camera_dir(Camera::Rgb), "an image folder (--rgb undistorts the RGB frames)");
+    frames = deploy::frames_to_process(d, calib, opt.frames_max, opt.rgb);
+    if (frames.empty()) throw DataError(d.path(Part::Frames), "at least one frame to rectify, but frames.csv lists none");
+  }
+  log::info("rectified pair: focal " + fmt(rig.f, 3) + " px, baseline " + fmt(rig.baseline, 3) + " mm, alpha " +
+            fmt(rig.alpha, 3) + ", valid ROI left " + roi_text(rig.roi1) + " right " + roi_text(rig.roi2));
+
+  nlohmann::json summary = {{"focal_px", rig.f},
+                            {"baseline_mm", rig.baseline},
+                            {"alpha", rig.alpha},
+                            {"valid_roi_left", {rig.roi1.x, rig.roi1.y, rig.roi1.width, rig.roi1.height}},
+                            {"valid_roi_right", {rig.roi2.x, rig.roi2.y, rig.roi2.width, rig.roi2.height}}};
+
+  // ---------- images ----------
+  std::vector<std::string> written;  // this run's images, removed again if the run fails
+  const std::string subdirs[] = {out_dir + "/left", out_dir + "/right", out_dir + "/rgb"};
+  bool subdir_existed[3];
+  for (int i = 0; i < 3; ++i) subdir_existed[i] = fs::exists(subdirs[i]);
+  auto cleanup = [&] {
+    std::error_code ec;
+    for (const auto& p : written) fs::remove(p, ec);
+    for (int i = 0; i < 3; ++i)
+      if (!subdir_existed[i]) fs::remove(subdirs[i], ec);  // only when empty
+  };
+  try {
+    if (opt.images) {
+      const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
+      ThreadScope thread_scope(threads);
+      // The remap tables once; fixed-point (CV_16SC2) is what cv::remap uses inside anyway.
+      cv::Mat map[3][2];
+      rig.rectify_maps(1, CV_16SC2, map[0][0], map[0][1]);
+      rig.rectify_maps(2, CV_16SC2, map[1][0], map[1][1]);
+      const cv::Size rgb_size(calib.rgb_width, calib.rgb_height);
+      if (opt.rgb)
+        cv::initUndistortRectifyMap(cv::Mat(calib.K3), calib.D3, cv::noArray(), cv::Mat(calib.K3), rgb_size, CV_16SC2,
+                                    map[2][0], map[2][1]);
+      const Camera cams[3] = {Camera::Left, Camera::Right, Camera::Rgb};
+      const int ncams = opt.rgb ? 3 : 2;
+      const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, opt.png_compression};
+      const size_t batch = size_t(2 * threads);
+      log::Progress progress("rectified", frames.size(), "frames");
+      std::vector<std::string> skipped_names;
+      size_t frames_ok = 0;
+      for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
+        const size_t n = std::min(batch, frames.size() - b0);
+        std::vector<FrameJob> jobs(n);
+        std::vector<std::exception_ptr> errors(n);
+        cv::parallel_for_(
+            cv::Range(0, int(n)),
+            [&](const cv::Range& r) {
+              for (int k = r.start; k < r.end; ++k) {
+                FrameJob& job = jobs[size_t(k)];
+                job.frame = frames[b0 + size_t(k)].frame;
+                try {
+                  // Decode the whole frame first: a frame is skipped, not half written.
+                  cv::Mat src[3];
+                  for (int c = 0; c < ncams && job.skip_reason.empty(); ++c) {
+                    const int w = c == 2 ? calib.rgb_width : calib.image_width;
+                    const int h = c == 2 ? calib.rgb_height : calib.image_height;
+                    src[c] = deploy::read_frame_image(d.frame_path(cams[c], job.frame), w, h, job.skip_reason);
+                  }
+                  if (!job.skip_reason.empty()) continue;
+                  const std::string name = deploy::frame_file_name(job.frame);
+                  for (int c = 0; c < ncams; ++c) {
+                    cv::Mat dst;
+                    cv::remap(src[c], dst, map[c][0], map[c][1], cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
+                    const std::string target = subdirs[c] + "/" + name;
+                    // No fsync per image (as pipesim): rectification.yml, published last, is.
+                    io::write_atomically(
+                        target,
+                        [&](const std::string& tmp) {
+                          if (!cv::imwrite(tmp, dst, png)) throw DataError(target, "cannot write the PNG");
+                        },
+                        /*sync=*/false);
+                    job.written.push_back(target);
+                  }
+                } catch (...) {
+                  errors[size_t(k)] = std::current_exception();
+                }
+              }
+            },
+            double(n));
+        for (auto& job : jobs) written.insert(written.end(), job.written.begin(), job.written.end());
+        for (size_t k = 0; k < n; ++k) {
+          if (errors[k]) std::rethrow_exception(errors[k]);
+          const FrameJob& job = jobs[k];
+          if (!job.skip_reason.empty()) {
+            progress.skip(job.skip_reason);
+            skipped_names.push_back(deploy::frame_file_name(job.frame).substr(0, 6) + " (" + job.skip_reason + ")");
+            continue;
+          }
+          ++frames_ok;
+          progress.tick();
+        }
+      }
+      const std::string line = progress.finish();
+      std::string list;
+      for (size_t i = 0; i < skipped_names.size() && i < 20; ++i) list += (i ? ", " : "") + skipped_names[i];
+      if (skipped_names.size() > 20) list += ", ...";
+      if (!frames_ok)
+        throw DataError(d.path(Part::Frames), "at least one frame whose images can be read, but all " +
+                                                  std::to_string(frames.size()) + " were skipped: " + list);
+      if (!skipped_names.empty()) log::warn(std::to_string(skipped_names.size()) + " frame(s) skipped: " + list);
+      summary["frames"] = frames.size();
+      summary["frames_written"] = frames_ok;
+      summary["skipped"] = skipped_names;
+      summary["rgb"] = opt.rgb;
+      summary["progress"] = line;
+    }
+
+    // ---------- points ----------
+    if (!opt.points.empty()) {
+      std::vector<cv::Point2d> px[4];
+      std::vector<size_t> idx[4];
+      for (size_t i = 0; i < queries.size(); ++i) {
+        px[queries[i].camera].emplace_back(queries[i].u, queries[i].v);
+        idx[queries[i].camera].push_back(i);
+      }
+      std::vector<cv::Point2d> mapped(queries.size());
+      for (int cam = 1; cam <= 3; ++cam) {
+        if (px[cam].empty()) continue;
+        const std::vector<cv::Point2d> m = cam == 3 ? undistort_rgb(calib, px[cam]) : rig.rectify(cam, px[cam]);
+        for (size_t k = 0; k < m.size(); ++k) mapped[idx[cam][k]] = m[k];
+      }
+      io::CsvWriter w(out_dir + "/points_rectified.csv", {"camera", "u", "v", "u_rect", "v_rect"});
+      for (size_t i = 0; i < queries.size(); ++i)
+        w.row({camera_name(queries[i].camera), io::format_double(queries[i].u), io::format_double(queries[i].v),
+               io::format_fixed(mapped[i].x, 6), io::format_fixed(mapped[i].y, 6)});
+      w.commit();
+      written.push_back(out_dir + "/points_rectified.csv");
+      summary["points"] = queries.size();
+      log::info(std::to_string(queries.size()) + " points mapped to " + out_dir + "/points_rectified.csv");
+    }
+
+    // Last: the pipeline's target, so that a run killed before it is redone.
+    write_rectification_yml(out_dir + "/rectification.yml", rig, calib, calib_path);
+  } catch (...) {
+    cleanup();
+    throw;
+  }
+  return summary;
+}
+
+}  // namespace pipescan::profile
