@@ -1,6 +1,7 @@
 # The deployment pipeline: one `make` turns a deployment folder into pipescan's derived outputs.
 #
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> [OUT=<dir>] [BIN=<dir>] [-j2]
+#   make -f pipelines/deployment.mk DEPLOY=<deployment> rectified    (optional: rectified images)
 #
 # Outputs go to OUT (default <deployment>/derived); the deployment itself is never written.
 # Every step is a real file target written atomically by its tool, so a second run does
@@ -14,6 +15,7 @@ BIN ?= $(PIPELINES)../build/bin
 OUT ?= $(DEPLOY)/derived
 LOGS := $(OUT)/logs
 TOOL_FLAGS ?=
+UNDISTORT_FLAGS ?=
 
 .DELETE_ON_ERROR:
 .SUFFIXES:
@@ -50,3 +52,11 @@ $(OUT)/circles.csv: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(BIN)/fi
 # is the target, so a run killed between the three is redone.
 $(OUT)/rings/rings.csv: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv) $(BIN)/raycast
 	$(call step,raycast,$(BIN)/raycast $(TOOL_FLAGS) $(DEPLOY) $(OUT)/points.ply $(OUT)/rings)
+
+# Optional, not part of `all`: the rectified IR pair as images (OUT/rectified/left, right) and the
+# rectification; UNDISTORT_FLAGS adds e.g. --rgb. rectification.yml is published last.
+.PHONY: rectified
+rectified: $(OUT)/rectified/rectification.yml
+
+$(OUT)/rectified/rectification.yml: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/undistort
+	$(call step,undistort,$(BIN)/undistort $(TOOL_FLAGS) --images $(UNDISTORT_FLAGS) $(DEPLOY) $(OUT)/rectified)

@@ -406,3 +406,32 @@ TEST(Undistort, SingularCalibrationIsRefused) {
   EXPECT_EQ(undistort("--images " + q(d.file("dep")) + " " + q(d.file("ok"))).exit_code, 0);
   EXPECT_EQ(refused(c, "--rgb").substr(0, e.size() + 9), e + "key 'D3':");
 }
+
+TEST(Undistort, PipelineTargetRectifiedIsOptional) {
+  if (!test::have_program("make")) GTEST_SKIP() << "no make";
+  test::TempDir d;
+  const std::string dep = d.file("dep"), out = d.file("derived");
+  make_deployment(dep, 3);
+  deploy::DeploymentMeta meta;
+  meta.pipe_id = "UND-1";
+  meta.stage = "lab";
+  meta.date = "2026-11-03";
+  meta.nominal_diameter_mm = 445;
+  deploy::write_deployment_yml(dep + "/deployment.yml", meta);
+  const std::string mk = "make -s -f " + q(test::source_dir() + "/pipelines/deployment.mk") + " DEPLOY=" + dep +
+                         " BIN=" + test::bin_dir() + " OUT=" + out;
+  auto plan = test::run_shell(mk + " -n");
+  ASSERT_EQ(plan.exit_code, 0) << plan.err;
+  EXPECT_EQ(plan.out.find("bin/undistort"), std::string::npos) << plan.out;  // not in `all`
+  EXPECT_NE(plan.out.find("bin/triangulate"), std::string::npos) << plan.out;
+  auto r = test::run_shell(mk + " rectified");
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  EXPECT_TRUE(fs::exists(out + "/rectified/rectification.yml"));
+  EXPECT_TRUE(fs::exists(out + "/rectified/rectification.yml.meta.json"));
+  EXPECT_TRUE(fs::exists(out + "/rectified/left/000002.png"));
+  EXPECT_TRUE(fs::exists(out + "/rectified/right/000000.png"));
+  EXPECT_FALSE(fs::exists(out + "/points.ply"));
+  r = test::run_shell(mk + " rectified");  // done: nothing to redo
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.out.find("pipeline: undistort"), std::string::npos) << r.out;
+}
