@@ -187,6 +187,10 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
   };
   try {
     if (opt.images) {
+      // A previous run's rectification.yml would vouch for images this run is about to replace.
+      std::error_code ec;
+      fs::remove(out_dir + "/rectification.yml", ec);
+      fs::remove(out_dir + "/rectification.yml.meta.json", ec);
       const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
       ThreadScope thread_scope(threads);
       // The remap tables once; fixed-point (CV_16SC2) is what cv::remap uses inside anyway.
@@ -256,7 +260,7 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
           progress.tick();
         }
       }
-      const std::string line = progress.finish();
+      progress.finish();
       std::string list;
       for (size_t i = 0; i < skipped_names.size() && i < 20; ++i) list += (i ? ", " : "") + skipped_names[i];
       if (skipped_names.size() > 20) list += ", ...";
@@ -268,7 +272,6 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
       summary["frames_written"] = frames_ok;
       summary["skipped"] = skipped_names;
       summary["rgb"] = opt.rgb;
-      summary["progress"] = line;
     }
 
     // ---------- points ----------
