@@ -299,13 +299,13 @@ std::string check_vector(const cv::Mat& v, int n, const std::string& expected) {
   return check_finite(v);
 }
 
-// The stereo baseline: a zero T makes the pair singular (no disparity, stereoRectify divides by |T|).
+// K and R cannot be singular past check_camera_matrix and check_rotation; T = 0 is the one
+// singular stereo geometry left (no baseline: the essential matrix is zero and
+// cv::stereoRectify returns NaN).
 std::string check_baseline(const cv::Mat& T) {
   std::string why = check_vector(T, 3, "a 3x1 or 1x3 matrix");
   if (!why.empty()) return why;
-  cv::Mat t;
-  T.convertTo(t, CV_64F);
-  if (!(cv::norm(t) > 1e-3)) return "a non-zero stereo baseline (|T| > 0.001 mm), got |T| = " + num(cv::norm(t));
+  if (cv::norm(T) == 0) return "the baseline between the IR cameras must not be zero, got T = 0";
   return "";
 }
 
