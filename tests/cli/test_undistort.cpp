@@ -396,15 +396,16 @@ TEST(Undistort, SingularCalibrationIsRefused) {
   c.T = cv::Vec3d(0, 0, 0);  // new in the reader: a zero baseline
   EXPECT_EQ(refused(c), e + "key 'T': the baseline between the IR cameras must not be zero, got T = 0");
   c = small_rig();
-  c.D1 = (cv::Mat_<double>(1, 5) << -0.280, 0.080, 0.0004, -0.0003, -0.0100);  // singular lens Jacobian
-  EXPECT_EQ(refused(c), e + "key 'D1': a lens model that can be inverted over the 320x180 image, but pixel (0, 0) is "
-                            "reached by no ray (the distortion folds over inside the image)");
-  // The RGB lens counts when RGB is used.
-  c = small_rig();
-  c.D3 = (cv::Mat_<double>(1, 5) << -0.5, 0, 0, 0, 0);
+  // A lens model that folds over in the corners (wide-angle lenses do): a warning, not a
+  // refusal, since the pixels inside the fold still undistort.
+  c.D1 = (cv::Mat_<double>(1, 5) << -0.280, 0.080, 0.0004, -0.0003, -0.0100);
   write_raw_calib(calib_path, c);
-  EXPECT_EQ(undistort("--images " + q(d.file("dep")) + " " + q(d.file("ok"))).exit_code, 0);
-  EXPECT_EQ(refused(c, "--rgb").substr(0, e.size() + 9), e + "key 'D3':");
+  auto folded = undistort("--images " + q(d.file("dep")) + " " + q(d.file("folded")));
+  EXPECT_EQ(folded.exit_code, 0) << folded.err;
+  EXPECT_NE(folded.err.find("warning: " + calib_path + ": key 'D1': a lens model that can be inverted over the 320x180 "
+                            "image, but pixel (0, 0) is reached by no ray"),
+            std::string::npos)
+      << folded.err;
 }
 
 TEST(Undistort, PipelineTargetRectifiedIsOptional) {

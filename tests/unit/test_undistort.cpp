@@ -167,10 +167,13 @@ TEST(UndistortRig, RefusesLensesThatFoldOver) {
   deploy::StereoCalib calib = sim::default_rig();
   // k3 -0.01 with k1 -0.28, k2 0.08: the radial map peaks at r = 1.85, inside the 100 deg sensor.
   calib.D2 = (cv::Mat_<double>(1, 5) << -0.280, 0.080, 0.0004, -0.0003, -0.0100);
-  const std::string msg = data_error([&] { profile::StereoRig::from_calib(calib, 0, "dep/calib/stereo.yml"); });
+  const std::string msg = data_error([&] { profile::check_lens_invertible(calib.K2, calib.D2, {1280, 720}, "dep/calib/stereo.yml", "D2"); });
   EXPECT_EQ(msg,
             "dep/calib/stereo.yml: key 'D2': a lens model that can be inverted over the 1280x720 image, but pixel "
             "(0, 0) is reached by no ray (the distortion folds over inside the image)");
+  // StereoRig only warns: pixels inside the fold (where the ring is) still undistort.
+  EXPECT_NO_THROW(profile::StereoRig::from_calib(calib, 0, "dep/calib/stereo.yml"));
+  EXPECT_FALSE(profile::warn_if_lens_folds(calib.K2, calib.D2, {1280, 720}, "f", "D2"));
   // The default lens is invertible everywhere.
   EXPECT_NO_THROW(profile::check_lens_invertible(sim::default_rig().K2, sim::default_rig().D2, {1280, 720}, "f", "D2"));
 }

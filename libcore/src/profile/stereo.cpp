@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <random>
 
+#include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 
 namespace pipescan::profile {
@@ -87,6 +88,18 @@ void check_lens_invertible(const cv::Matx33d& K, const cv::Mat& D, cv::Size size
   }
 }
 
+bool warn_if_lens_folds(const cv::Matx33d& K, const cv::Mat& D, cv::Size size, const std::string& file,
+                        const std::string& key) {
+  try {
+    check_lens_invertible(K, D, size, file, key);
+    return true;
+  } catch (const DataError& e) {
+    log::warn(std::string(e.what()) + "; pixels past the fold cannot be undistorted (points there are not trusted, "
+                                      "rectified images are black there)");
+    return false;
+  }
+}
+
 StereoRig StereoRig::from_calib(const deploy::StereoCalib& c, double alpha, const std::string& source) {
   if (!(alpha == -1 || (alpha >= 0 && alpha <= 1)))
     throw UsageError("alpha: expected -1 or a value in [0, 1], got " + std::to_string(alpha));
@@ -97,8 +110,8 @@ StereoRig StereoRig::from_calib(const deploy::StereoCalib& c, double alpha, cons
   r.D1 = c.D1.clone();
   r.D2 = c.D2.clone();
   r.alpha = alpha;
-  check_lens_invertible(r.K1, r.D1, r.size, source, "D1");
-  check_lens_invertible(r.K2, r.D2, r.size, source, "D2");
+  warn_if_lens_folds(r.K1, r.D1, r.size, source, "D1");
+  warn_if_lens_folds(r.K2, r.D2, r.size, source, "D2");
   r.baseline = cv::norm(c.T);
   if (!(r.baseline > 0)) throw DataError(source, "key 'T': the baseline between the IR cameras must not be zero, got T = 0");
   cv::Mat R1, R2, P1, P2, Q;

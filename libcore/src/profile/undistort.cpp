@@ -156,7 +156,7 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
   std::vector<PixelQuery> queries;
   if (!opt.points.empty()) queries = read_pixel_queries(opt.points, calib);
   const bool rgb_points = std::any_of(queries.begin(), queries.end(), [](const PixelQuery& q) { return q.camera == 3; });
-  if (opt.rgb || rgb_points) check_lens_invertible(calib.K3, calib.D3, {calib.rgb_width, calib.rgb_height}, calib_path, "D3");
+  if (opt.rgb || rgb_points) warn_if_lens_folds(calib.K3, calib.D3, {calib.rgb_width, calib.rgb_height}, calib_path, "D3");
   std::vector<deploy::FrameStamp> frames;
   if (opt.images) {
     d.require(Part::Frames, "undistort --images");

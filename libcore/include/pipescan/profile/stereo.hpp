@@ -28,6 +28,11 @@ std::vector<cv::Point2d> undistort_normalized(const std::vector<cv::Point2d>& px
 // negative there); such a calibration cannot be undistorted, at point or at image level.
 void check_lens_invertible(const cv::Matx33d& K, const cv::Mat& D, cv::Size size, const std::string& file,
                            const std::string& key);
+// The same check as a warning (false when the lens folds over): a wide-angle lens whose model
+// folds over in the image corners (no ray reaches them, as with pipesim's 125 deg lens) still
+// serves every pixel inside the fold, where the laser ring is; rectified images are black past it.
+bool warn_if_lens_folds(const cv::Matx33d& K, const cv::Mat& D, cv::Size size, const std::string& file,
+                        const std::string& key);
 
 struct StereoRig {
   cv::Size size;
@@ -43,7 +48,7 @@ struct StereoRig {
   cv::Rect roi1, roi2;    // valid pixels of the rectified images (stereoRectify's validPixROI)
 
   // cv::stereoRectify with CALIB_ZERO_DISPARITY and `alpha` (-1: OpenCV's default, or [0, 1]).
-  // Both IR lenses are checked with check_lens_invertible. Throws DataError naming `source`
+  // Both IR lenses are checked with warn_if_lens_folds. Throws DataError naming `source`
   // for a degenerate pair (zero or vertical baseline, non-finite result).
   static StereoRig from_calib(const deploy::StereoCalib& calib, double alpha = 0,
                               const std::string& source = "calib/stereo.yml");
