@@ -4,6 +4,7 @@
 // ovality figures all read this one structure (docs/heatmap.md).
 //   row i    : chainage chainage0_m + i * step_mm / 1000 (increasing chainage)
 //   column j : clock angle 360 j / rays deg (0 = crown, clockwise looking toward increasing chainage)
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -15,7 +16,8 @@ namespace pipescan::map {
 
 struct GridOptions {
   double step_mm = 5;            // chainage spacing of the grid rows
-  double max_gap_mm = 50;        // rows farther than this from any ring stay unmeasured
+  double max_gap_mm = 50;        // rows between two measured cells of a column at most this far apart are
+                                 // interpolated; wider gaps stay unmeasured
   std::string reference = "ring";  // deviation reference: ring (each ring's robust circle), nominal, median
   void register_options(cli::OptionSet& set);
 };
@@ -33,8 +35,14 @@ struct Grid {
   cv::Mat3b rgb;
   // Metadata for titles and headers.
   std::string pipe_id, date, stage;
+  // Statistics of the load.
+  long rings = 0;                // rings read from profiles.csv
+  long rays_used = 0;            // valid rays (radius given, confidence > 0) binned into cells
+  long cells_measured = 0;       // cells with at least one ray
+  long cells_interpolated = 0;   // cells filled between rings
 
   int rows() const { return radius_mm.rows; }
+  bool measured(int row, int col) const { return std::isfinite(radius_mm(row, col)); }  // or interpolated
   double chainage_m(int row) const { return chainage0_m + row * step_mm / 1000.0; }
   double clock_deg(int col) const { return 360.0 * col / rays; }
   double clock_step_deg() const { return 360.0 / rays; }
