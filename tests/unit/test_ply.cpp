@@ -672,3 +672,36 @@ TEST(PlyRead, BadAsciiValuesAndFaceIndices) {
   write_file(p, head + "0 0 0\n0 0 0\n3 0 1.5 1\n");
   EXPECT_EQ(error_of([&] { read_ply(p); }), p + ":12: bad value '1.5' for integer property 'vertex_indices'");
 }
+
+TEST(PlyStream, StreamedMeshMatchesWritePly) {
+  TempDir t;
+  for (PlyFormat f : {PlyFormat::BinaryLE, PlyFormat::Ascii}) {
+    PlyData d = make_cloud(300, true, true);
+    for (int32_t i = 0; i + 2 < 300; i += 3) d.faces.push_back({i, i + 1, i + 2});
+    d.comments = {"streamed mesh"};
+    {
+      std::vector<std::string> names;
+      for (const auto& s : d.scalars) names.push_back(s.name);
+      PlyStreamWriter w(t.file("s.ply"), true, names, f, d.comments, true);
+      std::vector<float> row(names.size());
+      for (size_t i = 0; i < d.xyz.size(); ++i) {
+        for (size_t k = 0; k < names.size(); ++k) row[k] = d.scalars[k].values[i];
+        w.add(d.xyz[i][0], d.xyz[i][1], d.xyz[i][2], d.rgb[i].data(), row.data());
+      }
+      EXPECT_EQ(error_of([&] { w.add_face(0, 1, 300); }),
+                t.file("s.ply") + ": face 0: vertex index 300 out of range (300 vertices)");
+      for (const auto& fc : d.faces) w.add_face(fc[0], fc[1], fc[2]);
+      EXPECT_EQ(error_of([&] { w.add(0, 0, 0, d.rgb[0].data(), row.data()); }),
+                t.file("s.ply") + ": add() after add_face(): vertices come first");
+      EXPECT_EQ(w.face_count(), 100u);
+      w.finish();
+    }
+    write_ply(t.file("w.ply"), d, f);
+    EXPECT_EQ(strip_padding(read_file(t.file("s.ply"))), read_file(t.file("w.ply")));
+    const PlyData back = read_ply(t.file("s.ply"));
+    EXPECT_EQ(back.faces, d.faces);
+  }
+  PlyStreamWriter w(t.file("x.ply"), false, {});
+  w.add(0, 0, 0, nullptr, nullptr);
+  EXPECT_EQ(error_of([&] { w.add_face(0, 0, 0); }), t.file("x.ply") + ": add_face() on a writer made without faces");
+}

@@ -652,28 +652,39 @@ PlyData read_ply(const std::string& path) {
 // ---------------------------------------------------------------------------------------------
 
 PlyStreamWriter::PlyStreamWriter(const std::string& path, bool has_rgb, std::vector<std::string> scalar_names,
-                                 PlyFormat format, std::vector<std::string> comments)
+                                 PlyFormat format, std::vector<std::string> comments, bool with_faces)
     : file_(path),
       has_rgb_(has_rgb),
       scalar_names_(std::move(scalar_names)),
       format_(format),
-      comments_(std::move(comments)) {
+      comments_(std::move(comments)),
+      with_faces_(with_faces) {
   check_layout(file_.target(), scalar_names_, comments_);  // on throw, file_ removes its temp file
-  header_bytes_ = header_text(0, 0).size() + kCountReserve;
-  file_.write(header_text(0, header_bytes_));
+  header_bytes_ = header_text(0, 0, 0).size() + kCountReserve * (with_faces_ ? 2 : 1);
+  file_.write(header_text(0, 0, header_bytes_));
   buf_.reserve(kFlushBytes + 4096);
 }
 
-std::string PlyStreamWriter::header_text(size_t count, size_t pad_to) const {
-  const std::string shortest = build_header(format_, count, has_rgb_, scalar_names_, comments_, std::nullopt, 0);
+std::string PlyStreamWriter::header_text(size_t count, size_t faces, size_t pad_to) const {
+  std::optional<size_t> f;  // (gcc 12 warns maybe-uninitialized on the conditional-operator form)
+  if (with_faces_) f.emplace(faces);
+  const std::string shortest = build_header(format_, count, has_rgb_, scalar_names_, comments_, f, 0);
   if (pad_to == 0) return shortest;
   if (shortest.size() > pad_to)
     throw DataError(file_.target(), "vertex count " + std::to_string(count) + " does not fit the reserved header");
-  return build_header(format_, count, has_rgb_, scalar_names_, comments_, std::nullopt, pad_to - shortest.size());
+  return build_header(format_, count, has_rgb_, scalar_names_, comments_, f, pad_to - shortest.size());
+}
+
+void PlyStreamWriter::flush_if_full() {
+  if (buf_.size() >= kFlushBytes) {
+    file_.write(buf_);
+    buf_.clear();
+  }
 }
 
 void PlyStreamWriter::add(float x, float y, float z, const uint8_t* rgb, const float* scalars) {
   if (!file_.get()) throw DataError(file_.target(), "add() after finish()");
+  if (faces_) throw DataError(file_.target(), "add() after add_face(): vertices come first");
   if (has_rgb_ && !rgb) throw DataError(file_.target(), "vertex " + std::to_string(count_) + ": rgb missing");
   if (!scalar_names_.empty() && !scalars)
     throw DataError(file_.target(), "vertex " + std::to_string(count_) + ": scalars missing");
@@ -681,10 +692,19 @@ void PlyStreamWriter::add(float x, float y, float z, const uint8_t* rgb, const f
   check_vertex(file_.target(), count_, xyz, scalars, scalar_names_);
   encode_vertex(buf_, format_, xyz, has_rgb_ ? rgb : nullptr, scalars, scalar_names_.size());
   ++count_;
-  if (buf_.size() >= kFlushBytes) {
-    file_.write(buf_);
-    buf_.clear();
-  }
+  flush_if_full();
+}
+
+void PlyStreamWriter::add_face(int32_t a, int32_t b, int32_t c) {
+  if (!file_.get()) throw DataError(file_.target(), "add_face() after finish()");
+  if (!with_faces_) throw DataError(file_.target(), "add_face() on a writer made without faces");
+  for (int32_t v : {a, b, c})
+    if (v < 0 || size_t(v) >= count_)
+      throw DataError(file_.target(), "face " + std::to_string(faces_) + ": vertex index " + std::to_string(v) +
+                                          " out of range (" + std::to_string(count_) + " vertices)");
+  encode_face(buf_, format_, {a, b, c});
+  ++faces_;
+  flush_if_full();
 }
 
 void PlyStreamWriter::finish() {
@@ -692,7 +712,7 @@ void PlyStreamWriter::finish() {
   file_.write(buf_);
   buf_.clear();
   buf_.shrink_to_fit();
-  const std::string header = header_text(count_, header_bytes_);
+  const std::string header = header_text(count_, faces_, header_bytes_);
   std::FILE* fp = file_.get();
   // Same byte length as the placeholder header, so it overwrites it exactly.
   if (std::fflush(fp) != 0 || std::fseek(fp, 0, SEEK_SET) != 0)

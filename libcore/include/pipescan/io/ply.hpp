@@ -39,15 +39,19 @@ void write_ply(const std::string& path, const PlyData& data, PlyFormat format = 
 // Throws DataError naming the file and what is wrong (bad header, truncated body, ...).
 PlyData read_ply(const std::string& path);
 
-// Streams vertices straight to disk: memory stays flat however long the pipe.
-// The vertex count in the header is fixed up on finish() (the header reserves room).
+// Streams vertices (and, with `with_faces`, then triangles) straight to disk: memory stays flat
+// however long the pipe. The counts in the header are fixed up on finish() (the header reserves room).
 class PlyStreamWriter {
  public:
   PlyStreamWriter(const std::string& path, bool has_rgb, std::vector<std::string> scalar_names,
-                  PlyFormat format = PlyFormat::BinaryLE, std::vector<std::string> comments = {});
-  // `scalars` points to scalar_names.size() values.
+                  PlyFormat format = PlyFormat::BinaryLE, std::vector<std::string> comments = {},
+                  bool with_faces = false);
+  // `scalars` points to scalar_names.size() values. Not after the first add_face().
   void add(float x, float y, float z, const uint8_t* rgb, const float* scalars);
+  // A triangle of vertices already added (0-based); needs with_faces.
+  void add_face(int32_t a, int32_t b, int32_t c);
   size_t count() const { return count_; }
+  size_t face_count() const { return faces_; }
   void finish();  // fixes the header and publishes the file atomically
 
  private:
@@ -56,10 +60,12 @@ class PlyStreamWriter {
   std::vector<std::string> scalar_names_;
   PlyFormat format_;
   std::vector<std::string> comments_;
-  size_t count_ = 0;
+  bool with_faces_ = false;
+  size_t count_ = 0, faces_ = 0;
   size_t header_bytes_ = 0;
   std::string buf_;
-  std::string header_text(size_t count, size_t pad_to) const;
+  std::string header_text(size_t count, size_t faces, size_t pad_to) const;
+  void flush_if_full();
 };
 
 }  // namespace pipescan::io
