@@ -20,6 +20,8 @@ find_package(Ceres REQUIRED)
 find_package(OpenEXR REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# VTK for the heat map's pipe.vtk (ParaView); its headers stay in libcore/src/vtk/.
+find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOLegacy)
 
 # git describe, baked in at build time (not configure time) so --version is never stale.
 add_custom_target(pipescan_version

@@ -1,5 +1,5 @@
 # libcore: all of pipescan's logic. Tools are thin mains over it.
-# PCL/VTK are slow to compile: keep their includes in the few sources under src/pcl/.
+# PCL/VTK are slow to compile: keep their includes in the few sources under src/pcl/ and src/vtk/.
 file(GLOB_RECURSE core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pipescan_core STATIC ${core_sources} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 add_dependencies(pipescan_core pipescan_version)
@@ -8,4 +8,5 @@ target_include_directories(pipescan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(pipescan_core PUBLIC
   ${OpenCV_LIBS} Eigen3::Eigen Boost::program_options Ceres::ceres OpenEXR::OpenEXR
   nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(pipescan_core PRIVATE ${VTK_LIBRARIES})
 target_compile_options(pipescan_core PRIVATE -Wall -Wextra)

@@ -1,0 +1,64 @@
+#pragma once
+// `heatmap`: the unrolled-wall grid (map/grid.hpp) drawn and exported (docs/heatmap.md):
+//   heatmap/sheet_NNN.png  deviation map per sheet of --sheet-length-m, colour bar in mm
+//   heatmap/heatmap.exr    float32 channels deviation_mm, radius_mm, confidence + geometry attributes
+//   cloud_heat.ply         one vertex per cell with data, deviation colour, scalar quality = deviation
+//   mesh.ply               triangles over the grid, camera colour, deviation as quality
+//   pipe.vtk               VTK structured grid for ParaView
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "pipescan/map/grid.hpp"
+
+namespace pipescan::cli {
+class OptionSet;
+}
+
+namespace pipescan::map {
+
+struct HeatmapOptions {
+  GridOptions grid;
+  double range_mm = 0;          // colour scale +-range; 0: from the data (99th percentile of |dev|, rounded up)
+  double sheet_length_m = 10;   // chainage per PNG sheet
+  int sheet_width_px = 2000;    // plot area of a sheet (chainage axis)
+  int sheet_height_px = 720;    // plot area of a sheet (clock axis, 360 deg)
+  bool no_png = false, no_exr = false, no_ply = false, no_vtk = false;
+  void register_options(cli::OptionSet& set);
+};
+
+// ---- the colour scale
+// Diverging blue-white-red (ColorBrewer RdBu, 11 classes, interpolated): -range dark blue,
+// 0 white, +range dark red; beyond the range clamped. Returned as RGB.
+cv::Vec3b deviation_rgb(float deviation_mm, double range_mm);
+const cv::Vec3b kUnmeasuredRgb(128, 128, 128);  // mid grey: no data
+// 99th percentile of |deviation| over cells with data, rounded up by range_ceil (>= 0.1 mm).
+double auto_range_mm(const Grid& grid);
+double nice_ceil(double v);   // 1, 2, 5 x 10^k at or above v (axis ticks)
+double range_ceil(double v);  // 1, 1.5, 2, 3, 4, 5, 6, 8 x 10^k at or above v (colour range)
+
+// ---- the writers (each atomic); they return what they wrote for the summary.
+struct Sheet {
+  std::string path;
+  double chainage_from_m, chainage_to_m;
+};
+std::vector<Sheet> write_sheets(const Grid& grid, const std::string& dir, double range_mm, const HeatmapOptions& opt);
+// The sheet's image (BGR, for cv::imwrite), without writing: for tests.
+cv::Mat3b render_sheet(const Grid& grid, double from_m, double to_m, double range_mm, const HeatmapOptions& opt,
+                       int index, int count);
+void write_exr(const Grid& grid, const std::string& path, const std::string& reference);
+size_t write_cloud_ply(const Grid& grid, const std::string& path, double range_mm);
+// Returns the number of triangles.
+size_t write_mesh_ply(const Grid& grid, const std::string& path);
+// libcore/src/vtk/vtk_export.cpp (the one translation unit with VTK headers).
+void write_vtk(const Grid& grid, const std::string& path, const std::string& reference);
+
+struct HeatmapResult {
+  std::vector<std::string> outputs;  // every file written, for the sidecars
+  nlohmann::json summary;
+};
+HeatmapResult run_heatmap(const std::string& deployment, const std::string& rings_dir, const std::string& out_dir,
+                          const HeatmapOptions& opt);
+
+}  // namespace pipescan::map

@@ -1,0 +1,60 @@
+// heatmap.exr: the grid as float32 image channels (rows = chainage, columns = clock), for
+// numeric use (Python OpenEXR, ImageJ, Nuke); geometry in header attributes.
+#include <ImfChannelList.h>
+#include <ImfDoubleAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfIntAttribute.h>
+#include <ImfOutputFile.h>
+#include <ImfStringAttribute.h>
+
+#include <exception>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/atomic_file.hpp"
+#include "pipescan/map/heatmap.hpp"
+
+namespace pipescan::map {
+
+void write_exr(const Grid& g, const std::string& path, const std::string& reference) {
+  if (g.rows() < 1 || g.rays < 1) throw DataError(path, "a non-empty grid");
+  io::ensure_parent_dir(path);
+  Imf::Header h(g.rays, g.rows());
+  h.compression() = Imf::ZIP_COMPRESSION;
+  for (const char* c : {"confidence", "deviation_mm", "radius_mm"}) h.channels().insert(c, Imf::Channel(Imf::FLOAT));
+  h.insert("chainage0_m", Imf::DoubleAttribute(g.chainage0_m));
+  h.insert("chainage_step_mm", Imf::DoubleAttribute(g.step_mm));
+  h.insert("clock0_deg", Imf::DoubleAttribute(0.0));
+  h.insert("clock_step_deg", Imf::DoubleAttribute(g.clock_step_deg()));
+  h.insert("nominal_radius_mm", Imf::DoubleAttribute(g.nominal_radius_mm));
+  h.insert("reference_radius_mm", Imf::DoubleAttribute(g.reference_radius_mm));
+  h.insert("direction", Imf::IntAttribute(g.direction));
+  h.insert("pipe_id", Imf::StringAttribute(g.pipe_id));
+  h.insert("date", Imf::StringAttribute(g.date));
+  h.insert("stage", Imf::StringAttribute(g.stage));
+  h.insert("reference", Imf::StringAttribute(reference));
+  h.insert("units", Imf::StringAttribute("mm (deviation_mm, radius_mm); confidence 0..1; NaN = no data"));
+  h.insert("layout", Imf::StringAttribute("row y: chainage chainage0_m + y * chainage_step_mm / 1000; column x: clock "
+                                          "x * clock_step_deg (0 = crown, clockwise looking toward increasing chainage)"));
+  io::write_atomically(path, [&](const std::string& tmp) {
+    try {
+      Imf::OutputFile out(tmp.c_str(), h);
+      Imf::FrameBuffer fb;
+      auto slice = [&](const char* name, const cv::Mat1f& m) {
+        // Rows of the grid's Mats are contiguous (row ranges of full-width matrices).
+        fb.insert(name, Imf::Slice(Imf::FLOAT, (char*)m.ptr<float>(0), sizeof(float), m.step[0]));
+      };
+      slice("deviation_mm", g.deviation_mm);
+      slice("radius_mm", g.radius_mm);
+      slice("confidence", g.confidence);
+      out.setFrameBuffer(fb);
+      out.writePixels(g.rows());
+    } catch (const DataError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw DataError(path, std::string("cannot write the OpenEXR file: ") + e.what());
+    }
+  });
+}
+
+}  // namespace pipescan::map
