@@ -133,7 +133,8 @@ double auto_range_mm(const Grid& g) {
     acc += hist[b];
     if (acc >= want) break;
   }
-  return std::max(0.1, range_ceil(double(b + 1) * kBin));
+  // The bin's lower edge: an exact 20 mm stays 20, not 20.01 -> 30.
+  return std::max(0.1, range_ceil(double(b) * kBin));
 }
 
 cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_mm, const HeatmapOptions& opt,
