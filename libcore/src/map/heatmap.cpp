@@ -243,11 +243,12 @@ std::vector<Sheet> write_sheets(const Grid& g, const std::string& dir, double ra
   // Sheets at whole multiples of the sheet length, so sheet N of two scans of one pipe cover
   // the same chainage; a grid within one such window gets one sheet spanning its data.
   const double L = opt.sheet_length_m;
-  const double first = g.chainage_m(0) - g.step_mm / 2000, last = g.chainage_m(g.rows() - 1) + g.step_mm / 2000;
+  // Windows by the rows' centres; a single sheet spans the cells' edges.
+  const double first = g.chainage_m(0), last = g.chainage_m(g.rows() - 1);
   const long k0 = long(std::floor(first / L + 1e-9)), k1 = long(std::ceil(last / L - 1e-9)) - 1;
   std::vector<Sheet> sheets;
   if (k1 <= k0) {
-    sheets.push_back({"", first, last});
+    sheets.push_back({"", first - g.step_mm / 2000, last + g.step_mm / 2000});
   } else {
     for (long k = k0; k <= k1; ++k) sheets.push_back({"", double(k) * L, double(k + 1) * L});
   }
