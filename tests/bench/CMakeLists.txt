@@ -7,3 +7,7 @@ if(bench_sources)
   add_executable(pipescan_bench ${bench_sources})
   target_link_libraries(pipescan_bench PRIVATE pipescan_core benchmark::benchmark benchmark::benchmark_main)
 endif()
+
+# The heat-map benchmark's generator and parse baseline (tests/bench/pipeline_heatmap.sh).
+add_executable(gen_rings ${CMAKE_CURRENT_SOURCE_DIR}/gen_rings.cpp)
+target_link_libraries(gen_rings PRIVATE pipescan_core)

@@ -8,7 +8,12 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 
+#include <ImfThreading.h>
+
 #include <exception>
+#include <thread>
+
+#include <algorithm>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
@@ -36,6 +41,8 @@ void write_exr(const Grid& g, const std::string& path, const std::string& refere
   h.insert("units", Imf::StringAttribute("mm (deviation_mm, radius_mm); confidence 0..1; NaN = no data"));
   h.insert("layout", Imf::StringAttribute("row y: chainage chainage0_m + y * chainage_step_mm / 1000; column x: clock "
                                           "x * clock_step_deg (0 = crown, clockwise looking toward increasing chainage)"));
+  // ZIP compression of independent line blocks: threads change the time, not the bytes.
+  Imf::setGlobalThreadCount(int(std::max(1u, std::thread::hardware_concurrency())));
   io::write_atomically(path, [&](const std::string& tmp) {
     try {
       Imf::OutputFile out(tmp.c_str(), h);

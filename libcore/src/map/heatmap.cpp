@@ -84,20 +84,25 @@ void HeatmapOptions::register_options(cli::OptionSet& set) {
   set.flag("no-vtk", no_vtk, "do not write pipe.vtk");
 }
 
+namespace {
+// m x 10^e, dividing for negative e so that 6 x 10^-1 is 0.6, not 0.6000000000000001.
+double scaled(double m, int e) { return e >= 0 ? m * std::pow(10.0, e) : m / std::pow(10.0, -e); }
+}  // namespace
+
 double nice_ceil(double v) {
   if (!(v > 0)) return 0;
-  const double p = std::pow(10.0, std::floor(std::log10(v)));
+  const int e = int(std::floor(std::log10(v)));
   for (double m : {1.0, 2.0, 5.0, 10.0})
-    if (m * p >= v * (1 - 1e-9)) return m * p;
-  return 10 * p;
+    if (scaled(m, e) >= v * (1 - 1e-9)) return scaled(m, e);
+  return scaled(10, e);
 }
 
 double range_ceil(double v) {
   if (!(v > 0)) return 0;
-  const double p = std::pow(10.0, std::floor(std::log10(v)));
+  const int e = int(std::floor(std::log10(v)));
   for (double m : {1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0})
-    if (m * p >= v * (1 - 1e-9)) return m * p;
-  return 10 * p;
+    if (scaled(m, e) >= v * (1 - 1e-9)) return scaled(m, e);
+  return scaled(10, e);
 }
 
 cv::Vec3b deviation_rgb(float d, double range_mm) {

@@ -54,6 +54,7 @@ long write_synthetic_rings(const std::string& deployment, const std::string& rin
       ax[size_t(j)] = spec.axial_mm ? spec.axial_mm(ring, clock) : 0.0;
       const double ray_ch = ch[i] + spec.direction * ax[size_t(j)] / 1000.0;
       r[size_t(j)] = spec.radius_mm ? spec.radius_mm(ray_ch, clock) : 222.5;
+      if (spec.radius_noise_mm) r[size_t(j)] += spec.radius_noise_mm(ring, j);
       conf[size_t(j)] = spec.confidence ? spec.confidence(ring, j) : 1.0;
       col[size_t(j)] = {100, 110, 120};
       if (spec.rgb) spec.rgb(ray_ch, clock, col[size_t(j)].data());

@@ -40,22 +40,33 @@ void write_vtk(const Grid& g, const std::string& path, const std::string& refere
   rgb->SetNumberOfTuples(n);
   const double ref = reference == "nominal" ? g.nominal_radius_mm : g.reference_radius_mm;
   std::vector<vtkIdType> hidden;
+  // Raw pointers: the virtual per-value setters cost more than the writing itself.
+  float* P = static_cast<vtkFloatArray*>(pts->GetData())->GetPointer(0);
+  float *D = dev->GetPointer(0), *Rr = rad->GetPointer(0), *C = conf->GetPointer(0);
+  unsigned char* K = rgb->GetPointer(0);
+  std::vector<double> sn(size_t(g.rays)), cs(size_t(g.rays));
+  for (int j = 0; j < g.rays; ++j) {
+    sn[size_t(j)] = std::sin(g.clock_deg(j) * 3.14159265358979323846 / 180);
+    cs[size_t(j)] = std::cos(g.clock_deg(j) * 3.14159265358979323846 / 180);
+  }
   for (int i = 0; i < ny; ++i) {
-    const double z = g.chainage_m(i) * 1000.0;
+    const float z = float(g.chainage_m(i) * 1000.0);
+    const float *gr = g.radius_mm[i], *gd = g.deviation_mm[i], *gc = g.confidence[i];
+    const cv::Vec3b* gk = g.rgb[i];
     for (int x = 0; x < nx; ++x) {
       const int j = x % g.rays;
       const vtkIdType id = vtkIdType(i) * nx + x;
-      const float r = g.radius_mm(i, j);
+      const float r = gr[j];
       const bool ok = std::isfinite(r);
       // No data: the point stays on the reference circle (the grid needs a position) and is blanked.
       const double rr = ok ? r : ref;
-      const double a = g.clock_deg(j) * 3.14159265358979323846 / 180;
-      pts->SetPoint(id, rr * std::sin(a), -rr * std::cos(a), z);
-      dev->SetValue(id, g.deviation_mm(i, j));
-      rad->SetValue(id, r);
-      conf->SetValue(id, g.confidence(i, j));
-      const cv::Vec3b c = g.rgb(i, j);
-      rgb->SetTypedTuple(id, &c[0]);
+      P[3 * id] = float(rr * sn[size_t(j)]);
+      P[3 * id + 1] = float(-rr * cs[size_t(j)]);
+      P[3 * id + 2] = z;
+      D[id] = gd[j];
+      Rr[id] = r;
+      C[id] = gc[j];
+      for (int k = 0; k < 3; ++k) K[3 * id + k] = gk[j][k];
       if (!ok) hidden.push_back(id);
     }
   }

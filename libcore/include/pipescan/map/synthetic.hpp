@@ -18,6 +18,8 @@ struct SyntheticRings {
   double start_chainage_m = 0, length_m = 1, speed_mps = 0.2, fps = 30;
   // Wall radius (mm) at a chainage (m) and clock angle (deg); default a 222.5 mm cylinder.
   std::function<double(double chainage_m, double clock_deg)> radius_mm;
+  // Added to the radius of ray `ray` of ring `ring` (measurement noise); default none.
+  std::function<double(long ring, int ray)> radius_noise_mm;
   // Axial offset (mm) of each ray's point ahead of the ring centre (a tilted ring); default 0.
   std::function<double(long ring, double clock_deg)> axial_mm;
   // Ray validity and confidence; default valid, 1.
