@@ -18,6 +18,10 @@ if [ ! -x "$BUILD/bin/heatmap" ] || [ ! -x "$BUILD/tests/bench/gen_rings" ]; the
   echo "bench: heatmap or gen_rings not built"
   exit 0
 fi
+if [ ! -x /usr/bin/time ]; then
+  echo "bench: heatmap needs GNU time for peak memory: apt-get install time"
+  exit 0
+fi
 rm -rf "$WORK"
 mkdir -p "$WORK"
 : > "$RESULT"
