@@ -1,6 +1,7 @@
 #include "pipescan/map/heatmap.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -361,6 +362,7 @@ size_t write_mesh_ply(const Grid& g, const std::string& path) {
 
 HeatmapResult run_heatmap(const std::string& deployment, const std::string& rings_dir, const std::string& out_dir,
                           const HeatmapOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
   const Grid g = load_grid(deployment, rings_dir, opt.grid);
   const double range = opt.range_mm > 0 ? opt.range_mm : auto_range_mm(g);
   HeatmapResult res;
@@ -412,6 +414,8 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
     write_vtk(g, out_dir + "/pipe.vtk", opt.grid.reference);
     res.outputs.push_back(out_dir + "/pipe.vtk");
   }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  log::info(std::to_string(res.outputs.size()) + " outputs in " + out_dir + " in " + io::format_fixed(secs, 1) + " s");
   return res;
 }
 
