@@ -11,3 +11,7 @@ endif()
 # The decode floor of the profiling chain (pipeline_profiling.sh): only PNG reading/decoding.
 add_executable(pipescan_decode_floor ${CMAKE_CURRENT_SOURCE_DIR}/decode_floor.cpp)
 target_link_libraries(pipescan_decode_floor PRIVATE pipescan_core)
+
+# The heat-map benchmark's generator and parse baseline (tests/bench/pipeline_heatmap.sh).
+add_executable(gen_rings ${CMAKE_CURRENT_SOURCE_DIR}/gen_rings.cpp)
+target_link_libraries(gen_rings PRIVATE pipescan_core)
