@@ -32,7 +32,7 @@ HAS_FRAMES := $(wildcard $(DEPLOY)/frames/frames.csv)
 
 TARGETS := $(OUT)/checkdeploy.txt
 ifneq ($(HAS_FRAMES),)
-TARGETS += $(OUT)/points.ply $(OUT)/circles.csv $(OUT)/rings/rings.csv
+TARGETS += $(OUT)/points.ply $(OUT)/circles.csv $(OUT)/rings/rings.csv $(OUT)/pipe.vtk.meta.json
 endif
 
 .PHONY: all
@@ -50,8 +50,13 @@ $(OUT)/circles.csv: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(BIN)/fi
 
 # raycast publishes rings/profiles.csv and rings/cloud.ply, then rings/rings.csv last: rings.csv
 # is the target, so a run killed between the three is redone.
-$(OUT)/rings/rings.csv: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv) $(BIN)/raycast
+$(OUT)/rings/rings.csv: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv $(DEPLOY)/odometry/imu.csv) $(BIN)/raycast
 	$(call step,raycast,$(BIN)/raycast $(TOOL_FLAGS) $(DEPLOY) $(OUT)/points.ply $(OUT)/rings)
+
+# heatmap publishes heatmap/sheet_NNN.png, heatmap/heatmap.exr, cloud_heat.ply, mesh.ply and
+# pipe.vtk, then their sidecars; pipe.vtk's sidecar is the last file written: the target.
+$(OUT)/pipe.vtk.meta.json: $(OUT)/rings/rings.csv $(DEPLOY)/deployment.yml $(BIN)/heatmap
+	$(call step,heatmap,$(BIN)/heatmap $(TOOL_FLAGS) $(DEPLOY) $(OUT)/rings $(OUT))
 
 # Optional, not part of `all`: the rectified IR pair as images (OUT/rectified/left, right) and the
 # rectification; UNDISTORT_FLAGS adds e.g. --rgb. rectification.yml is published last.
