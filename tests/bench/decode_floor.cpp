@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <string>
 
+#include "pipescan/core/memory.hpp"
 #include "pipescan/deploy/deployment.hpp"
 
 int main(int argc, char** argv) {
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   }
   try {
     const int threads = argc > 2 ? std::max(1, std::atoi(argv[2])) : std::max(1, cv::getNumberOfCPUs());
+    core::reuse_frame_buffers();  // as triangulate does
     auto d = deploy::Deployment::open(argv[1]);
     const auto frames = d.frames();
     const size_t batch = size_t(2 * threads);

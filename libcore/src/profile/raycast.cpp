@@ -1,5 +1,7 @@
 #include "pipescan/profile/raycast.hpp"
 
+#include <opencv2/core/utility.hpp>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -521,16 +523,23 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   };
   for (;;) {
     if (!eof) {
-      RingPoints r;
-      if ((opt.frames_max > 0 && read_count >= opt.frames_max) || !reader.next(r)) {
-        eof = true;
-      } else {
+      // A batch of rings read in order, their own axes (the cylinder fits: most of the time)
+      // fitted in parallel; each fit depends on its ring only, so the output does not depend
+      // on the thread count.
+      std::vector<Entry> batch;
+      while (batch.size() < 16) {
+        RingPoints r;
+        if ((opt.frames_max > 0 && read_count >= opt.frames_max) || !reader.next(r)) {
+          eof = true;
+          break;
+        }
         ++read_count;
-        Entry e;
-        e.axis = fit_ring_axis(r, opt);
-        e.pts = std::move(r);
-        buf.push_back(std::move(e));
+        batch.push_back(Entry{std::move(r), RingAxis{}});
       }
+      cv::parallel_for_(cv::Range(0, int(batch.size())), [&](const cv::Range& rg) {
+        for (int k = rg.start; k < rg.end; ++k) batch[size_t(k)].axis = fit_ring_axis(batch[size_t(k)].pts, opt);
+      });
+      for (auto& e : batch) buf.push_back(std::move(e));
     }
     // Emit every ring whose window is complete.
     while (next_out < first_index + long(buf.size()) && (eof || next_out + W < first_index + long(buf.size()))) {

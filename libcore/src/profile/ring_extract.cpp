@@ -40,7 +40,10 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
   int nsat = 0;
   for (int i = lo; i <= hi; ++i)
     if (p[i] >= saturation) ++nsat;
-  std::vector<double> xs, ys;
+  // Reused per thread: this runs ~3000 times a frame.
+  thread_local std::vector<double> xs, ys;
+  xs.clear();
+  ys.clear();
   for (int i = lo; i <= hi; ++i)
     if (p[i] < saturation) { xs.push_back(i); ys.push_back(p[i]); }
   float q[3] = {float(p[imax - 1] - bg0 + 1e-3), float(p[imax] - bg0 + 1e-3), float(p[imax + 1] - bg0 + 1e-3)};
@@ -174,9 +177,30 @@ bool take_profile(const cv::Mat& img, bool horizontal, double along0, double acr
   return true;
 }
 
+// Otsu's threshold from the histogram of every other row (the laser ring and the dark wall are
+// two classes of thousands of pixels each; half the rows give the same split).
 double otsu_threshold(const cv::Mat& grey8) {
-  cv::Mat tmp;
-  return cv::threshold(grey8, tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  double hist[256] = {};
+  double n = 0;
+  for (int y = 0; y < grey8.rows; y += 2) {
+    const uchar* r = grey8.ptr(y);
+    for (int x = 0; x < grey8.cols; ++x) hist[r[x]] += 1;
+    n += grey8.cols;
+  }
+  double sum = 0;
+  for (int i = 0; i < 256; ++i) sum += i * hist[i];
+  double w0 = 0, sum0 = 0, best = -1, thr = 0;
+  for (int t = 0; t < 256; ++t) {
+    w0 += hist[t];
+    if (w0 == 0) continue;
+    const double w1 = n - w0;
+    if (w1 == 0) break;
+    sum0 += t * hist[t];
+    const double m0 = sum0 / w0, m1 = (sum - sum0) / w1;
+    const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
+    if (between > best) { best = between; thr = t; }
+  }
+  return thr;
 }
 
 }  // namespace
@@ -194,7 +218,7 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
   if (is16) image.convertTo(g8, CV_8U, 1.0 / 257.0);
   else g8 = image;
   double thr = o.threshold > 0 ? o.threshold : otsu_threshold(g8);
-  std::vector<cv::Point2d> px = laser_pixels(g8, thr, 2);
+  std::vector<cv::Point2d> px = laser_pixels(g8, thr, 4);
   if (px.size() < 10) return ring;
   ring.rough = fit_circle_points(px);
   if (!ring.rough.ok || ring.rough.r < 10) { ring.rough.ok = false; return ring; }

@@ -17,6 +17,7 @@
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/memory.hpp"
 #include "pipescan/deploy/check.hpp"
 #include "pipescan/io/ply.hpp"
 
@@ -225,6 +226,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   using deploy::Part;
   if (opt.plane != "fit" && opt.plane != "calib")
     throw UsageError("--plane: expected fit or calib, got '" + opt.plane + "'");
+  core::reuse_frame_buffers();
   auto d = deploy::Deployment::open(dir);
   d.require(Part::Calib, "triangulate");
   d.require(Part::Frames, "triangulate");
