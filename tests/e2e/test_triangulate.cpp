@@ -344,6 +344,13 @@ TEST(Triangulate, BadInputIsRefusedOrSkippedClearly) {
     EXPECT_EQ(frames.size(), 6u);
     auto meta = nlohmann::json::parse(test::read_file(out + ".meta.json"));
     EXPECT_EQ(meta["summary"]["skipped"].size(), 2u);
+    // fitcircle skips and names them alike (it reads the left images only: 000003 is missing
+    // there; 000005's right image is bad, its left one fine).
+    auto fc = test::run_tool("fitcircle", "--frames-max 8 '" + d + "' '" + tmp.file("missing.csv") + "'");
+    ASSERT_EQ(fc.exit_code, 0) << fc.err;
+    EXPECT_NE(fc.err.find("000003 (missing image)"), std::string::npos) << fc.err;
+    EXPECT_NE(fc.err.find("1 skipped"), std::string::npos) << fc.err;
+    EXPECT_EQ(fc.err.find("WARN"), std::string::npos) << "OpenCV's own warnings leak: " << fc.err;
   }
   {  // an image of another size: exit 1 before any output
     const std::string d = copy("size");
@@ -357,6 +364,10 @@ TEST(Triangulate, BadInputIsRefusedOrSkippedClearly) {
     EXPECT_NE(r.err.find("640x360"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(out));
     EXPECT_FALSE(fs::exists(out + ".meta.json"));
+    auto fc = test::run_tool("fitcircle", "'" + d + "' '" + tmp.file("size.csv") + "'");
+    EXPECT_EQ(fc.exit_code, 1) << fc.err;
+    EXPECT_NE(fc.err.find("000007.png"), std::string::npos) << fc.err;
+    EXPECT_FALSE(fs::exists(tmp.file("size.csv")));
   }
   {  // images that frames.csv does not list
     const std::string d = copy("extra");

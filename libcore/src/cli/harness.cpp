@@ -1,6 +1,7 @@
 #include "pipescan/cli/harness.hpp"
 
 #include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
 
 #include <charconv>
 #include <cstdio>
@@ -123,6 +124,9 @@ std::string full_help(const ToolSpec& spec, const OptionSet& opts) {
 int run(int argc, char** argv, const ToolSpec& spec, const std::function<void(OptionSet&)>& register_options,
         const std::function<int(const Invocation&)>& body) {
   log::set_tool_name(spec.name);
+  // OpenCV's own warnings (e.g. imread on a bad file) would interleave with ours; the tools
+  // report every such case themselves, naming the file.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   OptionSet opts;
   Invocation inv;
   inv.spec_ = &spec;

@@ -1,5 +1,7 @@
 #include "pipescan/profile/fitcircle.hpp"
 
+#include <filesystem>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -7,6 +9,7 @@
 
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/deploy/check.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/csv.hpp"
 
@@ -39,8 +42,19 @@ void FitcircleOptions::register_options(cli::OptionSet& set) {
 long run_fitcircle(const std::string& deployment, const std::string& out_csv, const FitcircleOptions& o) {
   deploy::Deployment d = deploy::Deployment::open(deployment);
   d.require(deploy::Part::Frames, "fitcircle");
-  auto frames = d.frames();
-  if (o.frames_max > 0 && long(frames.size()) > o.frames_max) frames.resize(size_t(o.frames_max));
+  // With a calibration, the same up-front checks as triangulate (folder vs frames.csv, image
+  // sizes); without one (fitcircle needs none), frames.csv as it is and the first image's size.
+  std::vector<deploy::FrameStamp> frames;
+  int width = 0, height = 0;
+  if (d.has(deploy::Part::Calib)) {
+    const deploy::StereoCalib calib = d.calib();
+    frames = deploy::frames_to_process(d, calib, o.frames_max, false);
+    width = calib.image_width;
+    height = calib.image_height;
+  } else {
+    frames = d.frames();
+    if (o.frames_max > 0 && long(frames.size()) > o.frames_max) frames.resize(size_t(o.frames_max));
+  }
 
   std::vector<std::string> methods;
   std::stringstream ss(o.methods);
@@ -54,14 +68,21 @@ long run_fitcircle(const std::string& deployment, const std::string& out_csv, co
   io::CsvWriter out(out_csv, {"frame", "t_s", "method", "xc_px", "yc_px", "r_px", "rms_px", "ok"});
   log::Progress progress("fitcircle", frames.size());
   long skipped = 0;
+  std::vector<std::string> skipped_names;
   for (const auto& f : frames) {
     const std::string path = d.frame_path(deploy::Camera::Left, f.frame);
-    cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+    std::string why;
+    if (width == 0 && deploy::png_size(path, width, height) == false) width = height = 0;
+    cv::Mat img = width > 0 ? deploy::read_frame_image(path, width, height, why) : cv::Mat();
+    if (width == 0) why = std::filesystem::exists(path) ? "unreadable image" : "missing image";
     if (img.empty()) {
-      progress.skip("unreadable image");
+      progress.skip(why);
+      skipped_names.push_back(deploy::frame_file_name(f.frame).substr(0, 6) + " (" + why + ")");
       ++skipped;
       continue;
     }
+    if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
+    else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
     for (const auto& m : methods) {
       Circle c;
       if (m == "dt") {
@@ -85,8 +106,17 @@ long run_fitcircle(const std::string& deployment, const std::string& out_csv, co
     }
     progress.tick();
   }
+  if (size_t(skipped) == frames.size())
+    throw DataError(d.path(deploy::Part::Frames), "at least one readable left image (all " + std::to_string(skipped) +
+                                                      " frames skipped)");
   out.commit();
   progress.finish();
+  if (!skipped_names.empty()) {
+    std::string list;
+    for (size_t i = 0; i < skipped_names.size() && i < 20; ++i) list += (i ? ", " : "") + skipped_names[i];
+    if (skipped_names.size() > 20) list += ", ...";
+    log::warn(std::to_string(skipped_names.size()) + " frame(s) skipped: " + list);
+  }
   return skipped;
 }
 
