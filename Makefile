@@ -9,7 +9,7 @@ DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev
   nlohmann-json3-dev
 # Peer tools the checks compare against (MeshLab, PCL, OpenEXR, VTK, scikit-learn, Chromium).
 # Tests that need one skip with a message when it is absent; CI installs them all.
-DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc
+DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time
 
 .PHONY: all build deps deps-check test test-fast demo bench clean help
 all: build
