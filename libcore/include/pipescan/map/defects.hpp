@@ -1,0 +1,106 @@
+#pragma once
+// Defects on the unrolled wall (docs/defects.md): local deviation from a smooth wall baseline,
+// noise-scaled hysteresis threshold, connected components that wrap across the 12 o'clock seam,
+// and per defect its extent, peak, area, footprint, volume, type and severity. Cells below the
+// confidence limit are UNMEASURED: never part of a defect, reported as their own areas.
+//
+// Sign convention (the grid's): deviation = radius - baseline.
+//   negative: the wall is closer to the axis, it intrudes into the bore  -> "inward"  (bulge)
+//   positive: the wall is farther from the axis, a depression outward    -> "outward" (dimple)
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "pipescan/map/grid.hpp"
+
+namespace pipescan::cli {
+class OptionSet;
+}
+
+namespace pipescan::map {
+
+struct DefectOptions {
+  double min_confidence = 0.3;    // cells below are unmeasured
+  double k_sigma = 5;             // seed threshold = max(k_sigma * noise sigma, floor_mm)
+  double floor_mm = 0.5;          // lowest seed threshold whatever the noise
+  double grow_fraction = 0.5;     // hysteresis: regions grow over cells >= grow_fraction * threshold
+  double min_area_mm2 = 50;       // smaller regions are dropped
+  double merge_gap_mm = 10;       // same-sign regions closer than this are one defect (ridges of a wrinkle)
+  std::string baseline = "local"; // local: running median radius + ovality per ring; grid: the grid's deviation
+  double baseline_window_m = 1;   // local baseline: running median over this chainage window (0: whole grid)
+  double moderate_pct = 2;        // severity: height >= this % of the nominal diameter is moderate
+  double severe_pct = 5;          // ... and >= this is severe
+  double wrinkle_aspect = 3;      // axial length >= this x arc width: a wrinkle (fold along the axis)
+  double ring_coverage = 0.75;    // covering >= this fraction of the circumference: a circumferential ring
+  double min_unmeasured_area_mm2 = 100;  // smaller unmeasured areas are counted, not listed
+
+  void register_options(cli::OptionSet& set);
+};
+
+// Chainage/clock extent of a set of cells, to the cells' edges. Clock runs clockwise from
+// clock_start_deg to clock_end_deg; clock_start_deg > clock_end_deg when it crosses 12 o'clock;
+// 0..360 when the set covers every column.
+struct CellExtent {
+  double chainage_start_m = 0, chainage_end_m = 0;
+  double clock_start_deg = 0, clock_end_deg = 0;
+  double length_mm = 0;   // axial: rows spanned x step
+  double arc_mm = 0;      // columns spanned x arc step (at the reference radius)
+  double coverage = 0;    // fraction of the columns that hold a cell
+  int rows = 0, cols = 0; // rows and columns spanned
+};
+
+struct Defect {
+  int id = 0;
+  std::string type;       // bulge | dimple | wrinkle | ring (docs/defects.md#types)
+  std::string direction;  // inward (into the bore, deviation < 0) | outward (deviation > 0)
+  std::string severity;   // minor | moderate | severe
+  CellExtent extent;      // the thresholded region
+  double area_mm2 = 0;    // thresholded region: cells x step x arc step
+  double footprint_length_mm = 0, footprint_width_mm = 0, footprint_mm2 = 0;  // estimated support (docs/defects.md#size)
+  double peak_mm = 0;     // signed deviation at the sub-cell peak
+  double height_mm = 0;   // |peak_mm|
+  double height_pct = 0;  // of the nominal diameter
+  double peak_chainage_m = 0, peak_clock_deg = 0;
+  double volume_mm3 = 0;  // sum |deviation| x cell area
+  int cells = 0;
+  int parts = 1;          // hysteresis regions merged into it (merge_gap_mm)
+  bool touches_unmeasured = false;  // borders unmeasured cells: it may extend into them
+};
+
+struct UnmeasuredArea {
+  int id = 0;
+  CellExtent extent;
+  double area_mm2 = 0;
+  int cells = 0;
+};
+
+struct DefectResult {
+  double noise_sigma_mm = 0;     // 1.4826 MAD of the local deviation over measured cells
+  double threshold_mm = 0;       // seed threshold
+  double low_threshold_mm = 0;   // growth threshold
+  size_t measured_cells = 0, unmeasured_cells = 0;
+  double unmeasured_listed_mm2 = 0, unmeasured_total_mm2 = 0;
+  std::vector<Defect> defects;           // ordered by chainage start, then clock
+  std::vector<UnmeasuredArea> unmeasured;  // those >= min_unmeasured_area_mm2
+  cv::Mat1f deviation_mm;  // what the detector thresholded (baseline removed); NaN unmeasured
+  cv::Mat1i labels;        // defect id per cell, 0 none
+};
+
+DefectResult detect_defects(const Grid& grid, const DefectOptions& options);
+
+// The local deviation alone (baseline "local" or "grid"); NaN where unmeasured.
+cv::Mat1f local_deviation(const Grid& grid, const DefectOptions& options);
+
+// Connected components of `mask` (8-neighbours), with column 0 and column cols-1 neighbours.
+// Labels 1..n in row-major order of first appearance; returns n.
+int label_wrapped(const cv::Mat1b& mask, cv::Mat1i& labels);
+
+// Clock angle as a clock-face time, to the nearest minute: 0 -> "12:00", 75 -> "2:30".
+std::string oclock(double clock_deg);
+
+// defects.csv (one row per defect) and defects.json (defects, unmeasured areas, threshold, sigma).
+void write_defects_csv(const std::string& path, const DefectResult& result);
+nlohmann::json defects_json(const Grid& grid, const DefectOptions& options, const DefectResult& result);
+
+}  // namespace pipescan::map

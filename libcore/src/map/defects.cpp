@@ -1,0 +1,712 @@
+// Defect detection on the unrolled wall grid (docs/defects.md).
+#include "pipescan/map/defects.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <set>
+#include <opencv2/imgproc.hpp>
+
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/csv.hpp"
+
+namespace pipescan::map {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTopFraction = 0.8;  // the peak is fitted over the defect's cells above this fraction of the highest
+const float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + long(h), v.end());
+  double m = v[h];
+  if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + long(h)));
+  return m;
+}
+
+double mad_sigma(const std::vector<double>& v, double centre) {
+  std::vector<double> a(v.size());
+  for (size_t i = 0; i < v.size(); ++i) a[i] = std::abs(v[i] - centre);
+  return 1.4826 * median_of(std::move(a));
+}
+
+double wrap360(double d) {
+  d = std::fmod(d, 360.0);
+  if (d < 0) d += 360.0;
+  if (d >= 360.0) d -= 360.0;
+  return d;
+}
+
+// Robust per-ring fit r(theta) = a0 + a1 cos + b1 sin + a2 cos 2 + b2 sin 2 (Tukey biweight IRLS):
+// defects covering less than about half the ring do not pull it. `basis` holds the five
+// functions at each sample. Returns false with too few samples.
+bool fit_ring_harmonics(const std::vector<Eigen::Matrix<double, 5, 1>>& basis, const std::vector<double>& r, double p[5]) {
+  const size_t n = r.size();
+  if (n < 16) return false;
+  Eigen::Matrix<double, 5, 1> q = Eigen::Matrix<double, 5, 1>::Zero();
+  q[0] = median_of(r);
+  std::vector<double> e(n);
+  for (int it = 0; it < 20; ++it) {
+    for (size_t i = 0; i < n; ++i) e[i] = r[i] - basis[i].dot(q);
+    const double c = 4.685 * std::max(1e-3, mad_sigma(e, 0.0));
+    Eigen::Matrix<double, 5, 5> A = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> b = Eigen::Matrix<double, 5, 1>::Zero();
+    for (size_t i = 0; i < n; ++i) {
+      const double u = e[i] / c;
+      if (std::abs(u) >= 1) continue;
+      const double wi = (1 - u * u) * (1 - u * u);
+      A.selfadjointView<Eigen::Lower>().rankUpdate(basis[i], wi);
+      b += wi * r[i] * basis[i];
+    }
+    const Eigen::Matrix<double, 5, 1> next = A.selfadjointView<Eigen::Lower>().ldlt().solve(b);
+    if (!next.allFinite()) return false;
+    const double change = (next - q).cwiseAbs().maxCoeff();
+    q = next;
+    if (change < 1e-5) break;
+  }
+  for (int k = 0; k < 5; ++k) p[k] = q[k];
+  return true;
+}
+
+// Running median of the finite values of v within +-half (indices); half < 0: whole vector.
+std::vector<double> running_median(const std::vector<double>& v, long half, double fallback) {
+  const long n = long(v.size());
+  std::vector<double> out(v.size(), fallback);
+  if (half < 0) {
+    std::vector<double> f;
+    for (double x : v) if (std::isfinite(x)) f.push_back(x);
+    const double m = f.empty() ? fallback : median_of(f);
+    std::fill(out.begin(), out.end(), m);
+    return out;
+  }
+  std::vector<double> win;
+  for (long i = 0; i < n; ++i) {
+    win.clear();
+    for (long k = std::max(0L, i - half); k <= std::min(n - 1, i + half); ++k)
+      if (std::isfinite(v[size_t(k)])) win.push_back(v[size_t(k)]);
+    out[size_t(i)] = win.empty() ? fallback : median_of(win);
+  }
+  return out;
+}
+
+bool measured_cell(const Grid& g, int r, int c, double min_conf) {
+  return std::isfinite(g.radius_mm(r, c)) && g.confidence(r, c) >= min_conf;
+}
+
+struct Cell {
+  int r, c;
+};
+
+CellExtent extent_of(const Grid& g, const std::vector<Cell>& cells) {
+  CellExtent e;
+  if (cells.empty()) return e;
+  const int N = g.rays;
+  int rmin = cells[0].r, rmax = cells[0].r;
+  std::vector<char> used(size_t(N), 0);
+  for (const Cell& k : cells) {
+    rmin = std::min(rmin, k.r);
+    rmax = std::max(rmax, k.r);
+    used[size_t(k.c)] = 1;
+  }
+  const double half_row_m = g.step_mm / 2000.0;
+  e.chainage_start_m = g.chainage_m(rmin) - half_row_m;
+  e.chainage_end_m = g.chainage_m(rmax) + half_row_m;
+  e.rows = rmax - rmin + 1;
+  e.length_mm = e.rows * g.step_mm;
+  const int n_used = int(std::count(used.begin(), used.end(), 1));
+  e.coverage = double(n_used) / N;
+  // The clock span is the complement of the longest run of empty columns (circularly).
+  int best_len = 0, best_end = -1;  // the empty run ends just before column best_end
+  if (n_used < N) {
+    int first_used = 0;
+    while (!used[size_t(first_used)]) ++first_used;
+    int run = 0;
+    for (int k = 1; k <= N; ++k) {
+      const int c = (first_used + k) % N;
+      if (!used[size_t(c)]) {
+        ++run;
+      } else {
+        if (run > best_len) best_len = run, best_end = c;
+        run = 0;
+      }
+    }
+  }
+  const double half_col = g.clock_step_deg() / 2;
+  if (best_end < 0) {
+    e.clock_start_deg = 0;
+    e.clock_end_deg = 360;
+    e.cols = N;
+  } else {
+    e.cols = N - best_len;
+    const int start = best_end, last = (best_end + e.cols - 1) % N;
+    e.clock_start_deg = wrap360(g.clock_deg(start) - half_col);
+    e.clock_end_deg = wrap360(g.clock_deg(last) + half_col);
+  }
+  e.arc_mm = e.cols * g.arc_step_mm();
+  return e;
+}
+
+// Sub-cell peak of a parabola through (-1, fm), (0, f0), (1, fp): offset (clamped to
+// +-0.5 cell) and value. Without both neighbours, the cell itself.
+void parabola_peak(double fm, double f0, double fp, double& offset, double& value) {
+  offset = 0;
+  value = f0;
+  if (!std::isfinite(fm) || !std::isfinite(fp)) return;
+  const double a = 0.5 * (fm + fp - 2 * f0), b = 0.5 * (fp - fm);
+  if (!(a < 0)) return;
+  offset = std::clamp(-b / (2 * a), -0.5, 0.5);
+  value = f0 + b * offset + a * offset * offset;
+}
+
+// Positions (in samples) where the 1-D profile p falls below `level`, walking out from i0.
+void band_at(const std::vector<double>& p, long i0, double level, double& left, double& right) {
+  const long n = long(p.size());
+  long j = i0;
+  while (j > 0 && p[size_t(j - 1)] >= level) --j;
+  left = j > 0 ? (j - 1) + (level - p[size_t(j - 1)]) / (p[size_t(j)] - p[size_t(j - 1)]) : j - 0.5;
+  j = i0;
+  while (j < n - 1 && p[size_t(j + 1)] >= level) ++j;
+  right = j < n - 1 ? j + (p[size_t(j)] - level) / (p[size_t(j)] - p[size_t(j + 1)]) : j + 0.5;
+}
+
+// Outermost crossings of `level` over the whole profile (several ridges: their whole span).
+void extent_at(const std::vector<double>& p, double level, double& left, double& right) {
+  const long n = long(p.size());
+  long jl = 0, jr = n - 1;
+  while (jl < n && p[size_t(jl)] < level) ++jl;
+  while (jr >= 0 && p[size_t(jr)] < level) --jr;
+  if (jl > jr) { left = right = 0; return; }
+  left = jl > 0 ? (jl - 1) + (level - p[size_t(jl - 1)]) / (p[size_t(jl)] - p[size_t(jl - 1)]) : jl - 0.5;
+  right = jr < n - 1 ? jr + (p[size_t(jr)] - level) / (p[size_t(jr)] - p[size_t(jr + 1)]) : jr + 0.5;
+}
+
+// The defect's top: cells of the defect at or above `level`, 8-connected to the highest cell
+// (so another ridge of a wrinkle is not mixed in), fitted by v = a + b x + c y + d x^2 + e y^2 + f xy
+// (x mm along the axis, y mm of arc from the highest cell). False when the top is too small
+// or not a maximum.
+bool quadric_peak(const Grid& g, const cv::Mat1f& dev, const std::vector<Cell>& cells, Cell pk, int sign,
+                  double level, double& value, double& x_mm, double& y_mm) {
+  const int R = dev.rows, N = dev.cols;
+  std::set<std::pair<int, int>> member;
+  for (const Cell& k : cells) member.insert({k.r, k.c});
+  std::set<std::pair<int, int>> seen{{pk.r, pk.c}};
+  std::vector<std::array<int, 2>> stack{{pk.r, 0}}, top;  // (row, column offset from the peak)
+  while (!stack.empty()) {
+    auto [r, dc] = stack.back();
+    stack.pop_back();
+    top.push_back({r, dc});
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b) {
+        const int rr = r + a, oc = dc + b, cc = ((pk.c + oc) % N + N) % N;
+        if (rr < 0 || rr >= R || std::abs(oc) > N / 2 || seen.count({rr, cc}) || !member.count({rr, cc})) continue;
+        const bool near = std::abs(rr - pk.r) <= 1 && std::abs(oc) <= 1;  // always: the parabola's 3 points
+        if (!(sign * dev(rr, cc) >= level) && !(near && sign * dev(rr, cc) > 0)) continue;
+        seen.insert({rr, cc});
+        stack.push_back({rr, oc});
+      }
+  }
+  std::set<int> rows, cols;
+  for (auto& t : top) rows.insert(t[0]), cols.insert(t[1]);
+  const bool ax = rows.size() >= 3, ar = cols.size() >= 3;
+  if (!ax && !ar) return false;
+  int rmin = R, rmax = -1, cmin = N, cmax = -N;
+  for (auto& t : top) {
+    rmin = std::min(rmin, t[0]), rmax = std::max(rmax, t[0]);
+    cmin = std::min(cmin, t[1]), cmax = std::max(cmax, t[1]);
+  }
+  const int np = 1 + (ax ? 2 : 0) + (ar ? 2 : 0) + (ax && ar ? 1 : 0);
+  if (int(top.size()) < np + 2) return false;
+  Eigen::MatrixXd A(top.size(), np);
+  Eigen::VectorXd v(top.size());
+  for (size_t i = 0; i < top.size(); ++i) {
+    const double x = (top[i][0] - pk.r) * g.step_mm, y = top[i][1] * g.arc_step_mm();
+    int k = 0;
+    A(long(i), k++) = 1;
+    if (ax) A(long(i), k++) = x, A(long(i), k++) = x * x;
+    if (ar) A(long(i), k++) = y, A(long(i), k++) = y * y;
+    if (ax && ar) A(long(i), k++) = x * y;
+    // The square root of the height: a raised cosine's top becomes a cosine, whose quartic
+    // term (what a quadric cannot follow) is 4x smaller; a flat or Gaussian top stays so.
+    v[long(i)] = std::sqrt(std::max(sign * double(dev(top[i][0], ((pk.c + top[i][1]) % N + N) % N)), 0.0));
+  }
+  const Eigen::VectorXd q = A.colPivHouseholderQr().solve(v);
+  if (!q.allFinite()) return false;
+  double bx = 0, dxx = 0, cy = 0, eyy = 0, fxy = 0;
+  int k = 1;
+  if (ax) bx = q[k++], dxx = q[k++];
+  if (ar) cy = q[k++], eyy = q[k++];
+  if (ax && ar) fxy = q[k++];
+  // Vertex: gradient zero; a maximum needs a negative definite Hessian.
+  double x = 0, y = 0;
+  if (ax && ar) {
+    const double h11 = 2 * dxx, h22 = 2 * eyy, h12 = fxy, det = h11 * h22 - h12 * h12;
+    if (!(h11 < 0 && det > 0)) return false;
+    x = (-bx * h22 + cy * h12) / det;
+    y = (-cy * h11 + bx * h12) / det;
+  } else if (ax) {
+    if (!(dxx < 0)) return false;
+    x = -bx / (2 * dxx);
+  } else {
+    if (!(eyy < 0)) return false;
+    y = -cy / (2 * eyy);
+  }
+  // Inside the fitted top (half a cell of slack), else the fit is extrapolating.
+  x = std::clamp(x, (rmin - pk.r - 0.5) * g.step_mm, (rmax - pk.r + 0.5) * g.step_mm);
+  y = std::clamp(y, (cmin - 0.5) * g.arc_step_mm(), (cmax + 0.5) * g.arc_step_mm());
+  const double root = q[0] + bx * x + dxx * x * x + cy * y + eyy * y * y + fxy * x * y;
+  value = root * root;
+  x_mm = x;
+  y_mm = y;
+  return std::isfinite(value) && root > 0;
+}
+
+// Support of a 1-D defect profile (samples): the half-peak span, plus one half-peak band for
+// peaked shapes (exact for raised cosines and triangles, whose half-peak band is half their
+// support), nothing more for flat-topped ones (plates), told apart by the band at 90 %.
+double support_of(const std::vector<double>& p, long i0) {
+  const double pk = p[size_t(i0)];
+  if (!(pk > 0)) return 0;
+  double l50, r50, l90, r90, el, er;
+  band_at(p, i0, 0.5 * pk, l50, r50);
+  band_at(p, i0, 0.9 * pk, l90, r90);
+  extent_at(p, 0.5 * pk, el, er);
+  const double band50 = r50 - l50, band90 = r90 - l90;
+  const bool flat = band90 >= 0.6 * band50;
+  return (er - el) + (flat ? 0.0 : band50);
+}
+
+std::string fixed(double v, int d) { return io::format_fixed(v, d); }
+double rounded(double v, int d) {
+  const double s = std::pow(10.0, d);
+  return std::round(v * s) / s;
+}
+
+}  // namespace
+
+void DefectOptions::register_options(cli::OptionSet& set) {
+  set.add("min-confidence", min_confidence, "", "cells below this confidence are unmeasured (never defects)", 0.0, 1.0);
+  set.add("k-sigma", k_sigma, "", "seed threshold = max(k-sigma x noise sigma, floor-mm)", 0.5, 100.0);
+  set.add("floor-mm", floor_mm, "mm", "lowest seed threshold", 0.0, 100.0);
+  set.add("grow-fraction", grow_fraction, "", "hysteresis: regions grow over cells >= this x the seed threshold", 0.05,
+          1.0);
+  set.add("min-area-mm2", min_area_mm2, "mm^2", "smaller defects are dropped", 0.0, 1e9);
+  set.add("merge-gap-mm", merge_gap_mm, "mm", "same-sign regions closer than this are one defect (0: off)", 0.0, 1000.0);
+  set.add("baseline", baseline, "",
+          "local: deviation from a running-median radius and each ring's ovality; grid: the grid's deviation");
+  set.add("baseline-window-m", baseline_window_m, "m", "local baseline's running-median window (0: whole grid)", 0.0,
+          1e6);
+  set.add("moderate-pct", moderate_pct, "%", "severity: height >= this % of the nominal diameter is moderate", 0.0,
+          100.0);
+  set.add("severe-pct", severe_pct, "%", "severity: height >= this % of the nominal diameter is severe", 0.0, 100.0);
+  set.add("wrinkle-aspect", wrinkle_aspect, "", "footprint length >= this x width: a wrinkle (fold along the axis)", 1.0,
+          1000.0);
+  set.add("ring-coverage", ring_coverage, "", "covering >= this fraction of the circumference: a circumferential ring",
+          0.1, 1.0);
+  set.add("min-unmeasured-area-mm2", min_unmeasured_area_mm2, "mm^2", "smaller unmeasured areas are counted, not listed",
+          0.0, 1e12);
+}
+
+int label_wrapped(const cv::Mat1b& mask, cv::Mat1i& labels) {
+  const int R = mask.rows, N = mask.cols;
+  labels = cv::Mat1i::zeros(R, N);
+  if (R == 0 || N == 0) return 0;
+  cv::Mat1i raw;
+  const int n = cv::connectedComponents(mask, raw, 8, CV_32S);
+  std::vector<int> parent(static_cast<size_t>(n));
+  std::iota(parent.begin(), parent.end(), 0);
+  std::function<int(int)> find = [&](int x) { return parent[size_t(x)] == x ? x : parent[size_t(x)] = find(parent[size_t(x)]); };
+  if (N > 2)
+    for (int r = 0; r < R; ++r) {
+      const int a = raw(r, 0);
+      if (!a) continue;
+      for (int dr = -1; dr <= 1; ++dr) {
+        const int rr = r + dr;
+        if (rr < 0 || rr >= R) continue;
+        const int b = raw(rr, N - 1);
+        if (b) parent[size_t(find(a))] = find(b);
+      }
+    }
+  std::vector<int> compact(size_t(n), 0);
+  int next = 0;
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < N; ++c) {
+      const int a = raw(r, c);
+      if (!a) continue;
+      const int root = find(a);
+      if (!compact[size_t(root)]) compact[size_t(root)] = ++next;
+      labels(r, c) = compact[size_t(root)];
+    }
+  return next;
+}
+
+std::string oclock(double clock_deg) {
+  long minutes = std::lround(wrap360(clock_deg) * 2.0) % 720;  // 12 h = 360 deg: 0.5 deg a minute
+  long h = minutes / 60, m = minutes % 60;
+  if (h == 0) h = 12;
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%ld:%02ld", h, m);
+  return buf;
+}
+
+cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
+  const int R = g.rows(), N = g.rays;
+  cv::Mat1f dev(R, N, kNaN);
+  if (o.baseline == "grid") {
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < N; ++c)
+        if (measured_cell(g, r, c, o.min_confidence) && std::isfinite(g.deviation_mm(r, c))) dev(r, c) = g.deviation_mm(r, c);
+    return dev;
+  }
+  if (o.baseline != "local") throw UsageError("--baseline: expected local or grid, got '" + o.baseline + "'");
+  // Per ring: robust mean radius and ovality (2nd harmonic); then running medians along the
+  // pipe, so that a defect, even one round the whole circumference, does not become the baseline.
+  const double NaN = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> a0(size_t(R), NaN), a2(size_t(R), NaN), b2(size_t(R), NaN);
+  std::vector<Eigen::Matrix<double, 5, 1>> col_basis(static_cast<size_t>(N)), basis;
+  for (int c = 0; c < N; ++c) {
+    const double t = g.clock_deg(c) * kPi / 180;
+    col_basis[size_t(c)] << 1, std::cos(t), std::sin(t), std::cos(2 * t), std::sin(2 * t);
+  }
+  std::vector<double> rv;
+  for (int r = 0; r < R; ++r) {
+    basis.clear();
+    rv.clear();
+    for (int c = 0; c < N; ++c)
+      if (measured_cell(g, r, c, o.min_confidence)) {
+        basis.push_back(col_basis[size_t(c)]);
+        rv.push_back(g.radius_mm(r, c));
+      }
+    if (int(rv.size()) < std::max(16, N / 4)) continue;  // too little of the ring to fit its shape
+    double p[5];
+    if (!fit_ring_harmonics(basis, rv, p)) continue;
+    a0[size_t(r)] = p[0];
+    a2[size_t(r)] = p[3];
+    b2[size_t(r)] = p[4];
+  }
+  const long half = o.baseline_window_m > 0 ? long(std::lround(o.baseline_window_m * 500.0 / g.step_mm)) : -1;
+  const double ref = g.reference_radius_mm > 0 ? g.reference_radius_mm : g.nominal_radius_mm;
+  std::vector<double> m0 = running_median(a0, half, ref), m2 = running_median(a2, half, 0.0),
+                      n2 = running_median(b2, half, 0.0);
+  std::vector<double> cos2(static_cast<size_t>(N)), sin2(static_cast<size_t>(N));
+  for (int c = 0; c < N; ++c) {
+    cos2[size_t(c)] = std::cos(2 * g.clock_deg(c) * kPi / 180);
+    sin2[size_t(c)] = std::sin(2 * g.clock_deg(c) * kPi / 180);
+  }
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < N; ++c)
+      if (measured_cell(g, r, c, o.min_confidence))
+        dev(r, c) = float(g.radius_mm(r, c) -
+                          (m0[size_t(r)] + m2[size_t(r)] * cos2[size_t(c)] + n2[size_t(r)] * sin2[size_t(c)]));
+  return dev;
+}
+
+DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
+  const int R = g.rows(), N = g.rays;
+  if (N < 3 || R < 1) throw DataError("grid of at least 1 row and 3 rays, got " + std::to_string(R) + " x " + std::to_string(N));
+  if (!(g.step_mm > 0) || !(g.reference_radius_mm > 0 || g.nominal_radius_mm > 0))
+    throw DataError("grid with a positive row step and a reference or nominal radius");
+  DefectResult res;
+  res.deviation_mm = local_deviation(g, o);
+  const cv::Mat1f& dev = res.deviation_mm;
+  const double cell_mm2 = g.step_mm * g.arc_step_mm();
+
+  cv::Mat1b measured(R, N, uchar(0));
+  std::vector<double> vals;
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < N; ++c)
+      if (std::isfinite(dev(r, c))) {
+        measured(r, c) = 1;
+        vals.push_back(dev(r, c));
+      }
+  res.measured_cells = vals.size();
+  res.unmeasured_cells = size_t(R) * size_t(N) - vals.size();
+  if (!vals.empty()) {
+    const double med = median_of(vals);
+    res.noise_sigma_mm = mad_sigma(vals, med);
+  }
+  res.threshold_mm = std::max(o.k_sigma * res.noise_sigma_mm, o.floor_mm);
+  res.low_threshold_mm = o.grow_fraction * res.threshold_mm;
+  if (!(res.threshold_mm > 0)) res.threshold_mm = res.low_threshold_mm = std::numeric_limits<double>::min();
+  res.labels = cv::Mat1i::zeros(R, N);
+
+  // Unmeasured areas.
+  {
+    cv::Mat1b um = 1 - measured;
+    cv::Mat1i lab;
+    const int n = label_wrapped(um, lab);
+    std::vector<std::vector<Cell>> cells(static_cast<size_t>(n));
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < N; ++c)
+        if (lab(r, c)) cells[size_t(lab(r, c) - 1)].push_back({r, c});
+    for (auto& cs : cells) {
+      UnmeasuredArea a;
+      a.cells = int(cs.size());
+      a.area_mm2 = a.cells * cell_mm2;
+      res.unmeasured_total_mm2 += a.area_mm2;
+      if (a.area_mm2 < o.min_unmeasured_area_mm2) continue;
+      a.extent = extent_of(g, cs);
+      res.unmeasured_listed_mm2 += a.area_mm2;
+      res.unmeasured.push_back(a);
+    }
+    std::sort(res.unmeasured.begin(), res.unmeasured.end(), [](const UnmeasuredArea& a, const UnmeasuredArea& b) {
+      if (a.extent.chainage_start_m != b.extent.chainage_start_m) return a.extent.chainage_start_m < b.extent.chainage_start_m;
+      return a.extent.clock_start_deg < b.extent.clock_start_deg;
+    });
+    for (size_t i = 0; i < res.unmeasured.size(); ++i) res.unmeasured[i].id = int(i + 1);
+  }
+
+  struct Found {
+    Defect d;
+    std::vector<Cell> cells;
+  };
+  std::vector<Found> found;
+  const int kr = int(std::floor(o.merge_gap_mm / (2 * g.step_mm) + 1e-9));
+  const int kc = std::min(N, int(std::floor(o.merge_gap_mm / (2 * g.arc_step_mm()) + 1e-9)));
+  for (int sign : {-1, +1}) {
+    cv::Mat1b grow(R, N, uchar(0));
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < N; ++c)
+        if (measured(r, c) && sign * dev(r, c) >= res.low_threshold_mm) grow(r, c) = 1;
+    cv::Mat1i parts;
+    const int np = label_wrapped(grow, parts);
+    std::vector<char> seeded(size_t(np) + 1, 0);
+    std::vector<int> part_cells(size_t(np) + 1, 0);
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < N; ++c)
+        if (parts(r, c)) {
+          ++part_cells[size_t(parts(r, c))];
+          if (sign * dev(r, c) >= res.threshold_mm) seeded[size_t(parts(r, c))] = 1;
+        }
+    cv::Mat1b kept(R, N, uchar(0));
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < N; ++c)
+        if (parts(r, c) && seeded[size_t(parts(r, c))]) kept(r, c) = 1;
+    // Groups: the kept regions dilated by half the merge gap, the dilation wrapping round the seam.
+    cv::Mat1i groups;
+    if (kr > 0 || kc > 0) {
+      cv::Mat padded, dil;
+      cv::copyMakeBorder(kept, padded, 0, 0, kc, kc, cv::BORDER_WRAP);
+      cv::dilate(padded, dil, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kc + 1, 2 * kr + 1)), cv::Point(-1, -1),
+                 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+      cv::Mat1b merged = dil(cv::Rect(kc, 0, N, R)).clone();
+      label_wrapped(merged, groups);
+    } else {
+      label_wrapped(kept, groups);
+    }
+    std::map<int, Found> by_group;
+    std::map<int, std::set<int>> group_parts;
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < N; ++c)
+        if (kept(r, c)) {
+          by_group[groups(r, c)].cells.push_back({r, c});
+          if (part_cells[size_t(parts(r, c))] * cell_mm2 >= o.min_area_mm2) group_parts[groups(r, c)].insert(parts(r, c));
+        }
+    for (auto& [gid, f] : by_group) {
+      f.d.cells = int(f.cells.size());
+      f.d.area_mm2 = f.d.cells * cell_mm2;
+      if (f.d.area_mm2 < o.min_area_mm2 || f.d.area_mm2 <= 0) continue;
+      f.d.parts = std::max(1, int(group_parts[gid].size()));
+      f.d.direction = sign < 0 ? "inward" : "outward";
+      f.d.peak_mm = sign;  // sign carrier until measured below
+      found.push_back(std::move(f));
+    }
+  }
+
+  for (Found& f : found) {
+    Defect& d = f.d;
+    const int s = d.peak_mm < 0 ? -1 : 1;
+    d.extent = extent_of(g, f.cells);
+    // Highest cell, then the peak by a least-squares quadric over the defect's top (the highest
+    // cell alone is biased high by the noise); a parabola through its neighbours as the fallback.
+    Cell pk = f.cells[0];
+    double best = -1, vol = 0;
+    for (const Cell& k : f.cells) {
+      const double v = s * dev(k.r, k.c);
+      vol += std::abs(dev(k.r, k.c));
+      if (v > best) best = v, pk = k;
+    }
+    d.volume_mm3 = vol * cell_mm2;
+    double peak, dr_mm, dc_mm;
+    if (!quadric_peak(g, dev, f.cells, pk, s, kTopFraction * best, peak, dr_mm, dc_mm)) {
+      auto at = [&](int r, int c) -> double {
+        if (r < 0 || r >= R) return std::numeric_limits<double>::quiet_NaN();
+        const float v = dev(r, (c % N + N) % N);
+        return std::isfinite(v) ? s * double(v) : std::numeric_limits<double>::quiet_NaN();
+      };
+      double dr, vr, dc, vc;
+      parabola_peak(at(pk.r - 1, pk.c), best, at(pk.r + 1, pk.c), dr, vr);
+      parabola_peak(at(pk.r, pk.c - 1), best, at(pk.r, pk.c + 1), dc, vc);
+      peak = best > 0 ? vr * vc / best : best;  // multiplicative: exact for a separable h a(x) b(y)
+      dr_mm = dr * g.step_mm;
+      dc_mm = dc * g.arc_step_mm();
+    }
+    d.peak_mm = s * peak;
+    d.height_mm = peak;
+    d.peak_chainage_m = g.chainage_m(pk.r) + dr_mm / 1000.0;
+    d.peak_clock_deg = wrap360(g.clock_deg(pk.c) + dc_mm / g.arc_step_mm() * g.clock_step_deg());
+    const double nominal_d = 2 * (g.nominal_radius_mm > 0 ? g.nominal_radius_mm : g.reference_radius_mm);
+    d.height_pct = 100.0 * d.height_mm / nominal_d;
+    d.severity = d.height_pct >= o.severe_pct ? "severe" : d.height_pct >= o.moderate_pct ? "moderate" : "minor";
+
+    // Footprint: 1-D profiles through the peak (each the mean of 3 neighbouring lines), the
+    // defect's own cells as measured, others clamped below the growth threshold (another
+    // defect nearby must not extend this one).
+    cv::Mat1b member(R, N, uchar(0));
+    for (const Cell& k : f.cells) member(k.r, k.c) = 1;
+    auto v_of = [&](int r, int c) -> double {
+      c = (c % N + N) % N;
+      const float x = dev(r, c);
+      if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
+      const double v = s * double(x);
+      return member(r, c) ? v : std::clamp(v, 0.0, res.low_threshold_mm);
+    };
+    auto line_mean = [&](int r0, int c0, bool along_rows, int k) {
+      double sum = 0;
+      int n = 0;
+      for (int o2 = -1; o2 <= 1; ++o2) {
+        const int r = along_rows ? r0 + k : r0 + o2, c = along_rows ? c0 + o2 : c0 + k;
+        if (r < 0 || r >= R) continue;
+        const double v = v_of(r, c);
+        if (std::isfinite(v)) sum += v, ++n;
+      }
+      return n ? sum / n : 0.0;
+    };
+    // Axial: rows of the defect's span +-1.
+    int rmin = R, rmax = -1;
+    for (const Cell& k : f.cells) rmin = std::min(rmin, k.r), rmax = std::max(rmax, k.r);
+    const int a0 = std::max(0, rmin - 1), a1 = std::min(R - 1, rmax + 1);
+    std::vector<double> pax;
+    for (int r = a0; r <= a1; ++r) pax.push_back(line_mean(pk.r, pk.c, true, r - pk.r));
+    double sup_ax = support_of(pax, pk.r - a0) * g.step_mm;
+    // Around: columns unrolled about the peak, over the span +-1 (at most the whole ring).
+    const int half = std::min(N / 2, d.extent.cols + 1);
+    std::vector<double> pc;
+    for (int k = -half; k < half; ++k) pc.push_back(line_mean(pk.r, pk.c, false, k));
+    double sup_c = std::min(double(N), support_of(pc, half)) * g.arc_step_mm();
+    d.footprint_length_mm = std::max(sup_ax, 0.0);
+    d.footprint_width_mm = std::max(sup_c, 0.0);
+    d.footprint_mm2 = d.footprint_length_mm * d.footprint_width_mm;
+
+    if (d.extent.coverage >= o.ring_coverage) d.type = "ring";
+    else if (d.parts >= 2 || d.footprint_length_mm >= o.wrinkle_aspect * d.footprint_width_mm) d.type = "wrinkle";
+    else d.type = s < 0 ? "bulge" : "dimple";
+
+    for (const Cell& k : f.cells) {
+      for (int dr2 = -1; dr2 <= 1 && !d.touches_unmeasured; ++dr2)
+        for (int dc2 = -1; dc2 <= 1; ++dc2) {
+          const int r = k.r + dr2;
+          if (r < 0 || r >= R) continue;
+          if (!measured(r, ((k.c + dc2) % N + N) % N)) { d.touches_unmeasured = true; break; }
+        }
+      if (d.touches_unmeasured) break;
+    }
+  }
+  std::sort(found.begin(), found.end(), [](const Found& a, const Found& b) {
+    if (a.d.extent.chainage_start_m != b.d.extent.chainage_start_m) return a.d.extent.chainage_start_m < b.d.extent.chainage_start_m;
+    if (a.d.extent.clock_start_deg != b.d.extent.clock_start_deg) return a.d.extent.clock_start_deg < b.d.extent.clock_start_deg;
+    return a.d.peak_mm < b.d.peak_mm;
+  });
+  for (size_t i = 0; i < found.size(); ++i) {
+    found[i].d.id = int(i + 1);
+    for (const Cell& k : found[i].cells) res.labels(k.r, k.c) = int(i + 1);
+    res.defects.push_back(std::move(found[i].d));
+  }
+  return res;
+}
+
+void write_defects_csv(const std::string& path, const DefectResult& res) {
+  io::CsvWriter w(path, {"id", "type", "direction", "severity", "chainage_start_m", "chainage_end_m", "clock_start_deg",
+                         "clock_end_deg", "clock_start", "clock_end", "length_mm", "arc_mm", "area_mm2",
+                         "footprint_length_mm", "footprint_width_mm", "footprint_mm2", "peak_mm", "height_mm",
+                         "height_pct_dn", "peak_chainage_m", "peak_clock_deg", "peak_clock", "volume_mm3", "cells", "parts",
+                         "coverage_pct", "touches_unmeasured"});
+  for (const Defect& d : res.defects) {
+    const CellExtent& e = d.extent;
+    w.row({std::to_string(d.id), d.type, d.direction, d.severity, fixed(e.chainage_start_m, 4), fixed(e.chainage_end_m, 4),
+           fixed(e.clock_start_deg, 2), fixed(e.clock_end_deg, 2), oclock(e.clock_start_deg), oclock(e.clock_end_deg),
+           fixed(e.length_mm, 1), fixed(e.arc_mm, 1), fixed(d.area_mm2, 1), fixed(d.footprint_length_mm, 1),
+           fixed(d.footprint_width_mm, 1), fixed(d.footprint_mm2, 1), fixed(d.peak_mm, 3), fixed(d.height_mm, 3),
+           fixed(d.height_pct, 3), fixed(d.peak_chainage_m, 4), fixed(d.peak_clock_deg, 2), oclock(d.peak_clock_deg),
+           fixed(d.volume_mm3, 0), std::to_string(d.cells), std::to_string(d.parts), fixed(100 * e.coverage, 1),
+           d.touches_unmeasured ? "1" : "0"});
+  }
+  w.commit();
+}
+
+namespace {
+nlohmann::json extent_json(const CellExtent& e) {
+  return {{"chainage_start_m", rounded(e.chainage_start_m, 4)},
+          {"chainage_end_m", rounded(e.chainage_end_m, 4)},
+          {"clock_start_deg", rounded(e.clock_start_deg, 2)},
+          {"clock_end_deg", rounded(e.clock_end_deg, 2)},
+          {"clock_start", oclock(e.clock_start_deg)},
+          {"clock_end", oclock(e.clock_end_deg)},
+          {"length_mm", rounded(e.length_mm, 1)},
+          {"arc_mm", rounded(e.arc_mm, 1)},
+          {"coverage_pct", rounded(100 * e.coverage, 1)}};
+}
+}  // namespace
+
+nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectResult& res) {
+  nlohmann::json defects = nlohmann::json::array(), unmeasured = nlohmann::json::array();
+  size_t severe = 0;
+  for (const Defect& d : res.defects) {
+    if (d.severity == "severe") ++severe;
+    defects.push_back({{"id", d.id},
+                       {"type", d.type},
+                       {"direction", d.direction},
+                       {"severity", d.severity},
+                       {"extent", extent_json(d.extent)},
+                       {"area_mm2", rounded(d.area_mm2, 1)},
+                       {"footprint_length_mm", rounded(d.footprint_length_mm, 1)},
+                       {"footprint_width_mm", rounded(d.footprint_width_mm, 1)},
+                       {"footprint_mm2", rounded(d.footprint_mm2, 1)},
+                       {"peak_mm", rounded(d.peak_mm, 3)},
+                       {"height_mm", rounded(d.height_mm, 3)},
+                       {"height_pct_dn", rounded(d.height_pct, 3)},
+                       {"peak_chainage_m", rounded(d.peak_chainage_m, 4)},
+                       {"peak_clock_deg", rounded(d.peak_clock_deg, 2)},
+                       {"peak_clock", oclock(d.peak_clock_deg)},
+                       {"volume_mm3", rounded(d.volume_mm3, 0)},
+                       {"cells", d.cells},
+                       {"parts", d.parts},
+                       {"touches_unmeasured", d.touches_unmeasured}});
+  }
+  for (const UnmeasuredArea& a : res.unmeasured)
+    unmeasured.push_back({{"id", a.id}, {"extent", extent_json(a.extent)}, {"area_mm2", rounded(a.area_mm2, 1)}, {"cells", a.cells}});
+  const size_t cells = res.measured_cells + res.unmeasured_cells;
+  return {{"pipe_id", g.pipe_id},
+          {"date", g.date},
+          {"stage", g.stage},
+          {"nominal_diameter_mm", rounded(2 * g.nominal_radius_mm, 3)},
+          {"reference_radius_mm", rounded(g.reference_radius_mm, 3)},
+          {"grid",
+           {{"chainage0_m", rounded(g.chainage0_m, 6)},
+            {"step_mm", g.step_mm},
+            {"rows", g.rows()},
+            {"rays", g.rays},
+            {"arc_step_mm", rounded(g.arc_step_mm(), 4)}}},
+          {"sign_convention", "deviation = radius - baseline: negative = inward (into the bore), positive = outward"},
+          {"baseline", o.baseline},
+          {"noise_sigma_mm", rounded(res.noise_sigma_mm, 4)},
+          {"threshold_mm", rounded(res.threshold_mm, 4)},
+          {"low_threshold_mm", rounded(res.low_threshold_mm, 4)},
+          {"min_area_mm2", o.min_area_mm2},
+          {"severity_limits_pct_dn", {{"moderate", o.moderate_pct}, {"severe", o.severe_pct}}},
+          {"measured_fraction", rounded(cells ? double(res.measured_cells) / double(cells) : 0.0, 5)},
+          {"unmeasured_total_mm2", rounded(res.unmeasured_total_mm2, 1)},
+          {"summary", {{"defects", res.defects.size()}, {"severe", severe}, {"unmeasured_areas", res.unmeasured.size()}}},
+          {"defects", defects},
+          {"unmeasured", unmeasured}};
+}
+
+}  // namespace pipescan::map

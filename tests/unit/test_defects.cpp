@@ -1,0 +1,462 @@
+// Defects and ovality on synthetic grids and rings: cosine bumps of known height and size
+// (also across the 12 o'clock seam), elongated folds, full rings, noise alone, low-confidence
+// patches, an oval pipe, severity limits; ring ovality of exact ellipses.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include <opencv2/imgproc.hpp>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/map/defects.hpp"
+#include "pipescan/map/ovality.hpp"
+#include "test_support.hpp"
+
+using namespace pipescan;
+using map::Defect;
+using map::DefectOptions;
+using map::Grid;
+
+namespace {
+
+constexpr double kR = 222.5;  // the lab pipe: 445 mm
+
+// A round, measured grid: radius kR + white noise (seeded; 0.05 mm by default, a good ring's
+// per-ray noise), confidence 0.9.
+Grid make_grid(int rows, int rays = 1000, double step_mm = 5, double noise_mm = 0.05, unsigned seed = 1) {
+  Grid g;
+  g.chainage0_m = 1.0;
+  g.step_mm = step_mm;
+  g.rays = rays;
+  g.nominal_radius_mm = kR;
+  g.reference_radius_mm = kR;
+  g.radius_mm = cv::Mat1f(rows, rays);
+  g.deviation_mm = cv::Mat1f(rows, rays);
+  g.confidence = cv::Mat1f(rows, rays, 0.9f);
+  g.rgb = cv::Mat3b(rows, rays, cv::Vec3b(128, 128, 128));
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, noise_mm);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < rays; ++c) g.radius_mm(r, c) = float(kR + (noise_mm > 0 ? n(rng) : 0.0));
+  return g;
+}
+
+void update_deviation(Grid& g) {
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) g.deviation_mm(r, c) = g.radius_mm(r, c) - float(g.reference_radius_mm);
+}
+
+double wrap180(double d) { return std::remainder(d, 360.0); }
+
+// The simulator's cosine profile (libcore/src/sim/scene_surface.cpp): 0.5 (1 + cos pi x) * 0.5
+// (1 + cos pi y) over a footprint of length_mm along the pipe by width_mm of arc.
+double cosine_at(const Grid& g, int r, int c, double ch_m, double clock, double len, double wid) {
+  const double x = (g.chainage_m(r) - ch_m) * 1000 / (len / 2);
+  const double y = wrap180(g.clock_deg(c) - clock) * M_PI / 180 * g.nominal_radius_mm / (wid / 2);
+  if (std::abs(x) >= 1 || std::abs(y) >= 1) return 0;
+  return 0.25 * (1 + std::cos(M_PI * x)) * (1 + std::cos(M_PI * y));
+}
+
+void add_cosine(Grid& g, double ch_m, double clock, double len, double wid, double dev_mm) {
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) g.radius_mm(r, c) += float(dev_mm * cosine_at(g, r, c, ch_m, clock, len, wid));
+  update_deviation(g);
+}
+
+}  // namespace
+
+TEST(Defects, CosineBumpAcrossTheSeamPeakAreaClock) {
+  Grid g = make_grid(200);
+  // Inward (radius smaller) 4 mm bump, 60 mm along, 40 mm around, centred 1 deg left of 12 o'clock,
+  // off the grid's cell centres in both directions.
+  const double ch = 1.4321, clock = 359.05, len = 60, wid = 40, h = -4;
+  add_cosine(g, ch, clock, len, wid, h);
+  auto res = map::detect_defects(g, DefectOptions{});
+  EXPECT_NEAR(res.noise_sigma_mm, 0.05, 0.005);
+  ASSERT_EQ(res.defects.size(), 1u);
+  const Defect& d = res.defects[0];
+  EXPECT_EQ(d.type, "bulge");
+  EXPECT_EQ(d.direction, "inward");
+  EXPECT_EQ(d.severity, "minor");  // 4 mm = 0.9 % of 445 mm
+  EXPECT_NEAR(d.peak_mm, h, 0.05);
+  EXPECT_NEAR(d.height_mm, 4, 0.05);
+  EXPECT_NEAR(d.peak_chainage_m, ch, 0.001);
+  EXPECT_NEAR(wrap180(d.peak_clock_deg - clock), 0, 0.1);
+  // Wraps across 12 o'clock: starts before 360 and ends after 0.
+  EXPECT_GT(d.extent.clock_start_deg, 300);
+  EXPECT_LT(d.extent.clock_end_deg, 60);
+  EXPECT_EQ(map::oclock(d.peak_clock_deg), "11:58");
+  // Thresholded area: cells of the noiseless bump at or beyond the growth threshold.
+  int cells = 0;
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c)
+      if (std::abs(h * cosine_at(g, r, c, ch, clock, len, wid)) >= res.low_threshold_mm) ++cells;
+  const double cell = g.step_mm * g.arc_step_mm();
+  EXPECT_NEAR(d.area_mm2, cells * cell, 0.05 * cells * cell);
+  // Footprint: the bump's support.
+  EXPECT_NEAR(d.footprint_length_mm, len, 0.05 * len);
+  EXPECT_NEAR(d.footprint_width_mm, wid, 0.05 * wid);
+  EXPECT_NEAR(d.footprint_mm2, len * wid, 0.05 * len * wid);
+  // Volume of the cosine product: h L W / 4, less the tails under the threshold.
+  EXPECT_NEAR(d.volume_mm3, 4 * len * wid / 4, 0.1 * len * wid);
+  EXPECT_FALSE(d.touches_unmeasured);
+  // The label image marks the defect's cells, across the seam.
+  EXPECT_EQ(res.labels(10, 0), 0);
+  int r_peak = int(std::lround((ch - g.chainage0_m) * 1000 / g.step_mm));
+  EXPECT_EQ(res.labels(r_peak, 0), 1);
+  EXPECT_EQ(res.labels(r_peak, g.rays - 3), 1);
+}
+
+TEST(Defects, DimpleAtThreeOClockIsOutwardAndGradedBySeverity) {
+  DefectOptions o;
+  for (auto [h, grade] : std::vector<std::pair<double, std::string>>{{3, "minor"}, {10, "moderate"}, {25, "severe"}}) {
+    Grid g = make_grid(120);
+    add_cosine(g, 1.3, 90, 50, 60, h);
+    auto res = map::detect_defects(g, o);
+    ASSERT_EQ(res.defects.size(), 1u) << h;
+    const Defect& d = res.defects[0];
+    EXPECT_EQ(d.type, "dimple");
+    EXPECT_EQ(d.direction, "outward");
+    EXPECT_EQ(d.severity, grade) << h;
+    EXPECT_NEAR(d.peak_mm, h, 0.05 + 0.002 * h);
+    EXPECT_NEAR(d.height_pct, 100 * h / 445, 0.02);
+    EXPECT_EQ(map::oclock(d.peak_clock_deg), "3:00");
+    EXPECT_NEAR(d.footprint_mm2, 50 * 60, 0.05 * 50 * 60);
+  }
+}
+
+TEST(Defects, ElongatedAlongTheAxisIsAWrinkle) {
+  Grid g = make_grid(200);
+  add_cosine(g, 1.5, 200, 300, 40, -3);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  EXPECT_EQ(res.defects[0].type, "wrinkle");
+  EXPECT_NEAR(res.defects[0].footprint_length_mm, 300, 15);
+}
+
+TEST(Defects, ParallelRidgesMergeIntoOneWrinkle) {
+  // The simulator's multi-wave wrinkle: three 30 mm ridges side by side along the axis.
+  Grid g = make_grid(200);
+  for (int k = 0; k < 3; ++k) add_cosine(g, 1.47 + 0.03 * k, 315, 30, 150, -3);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  EXPECT_EQ(res.defects[0].type, "wrinkle");
+  EXPECT_EQ(res.defects[0].parts, 3);
+  EXPECT_NEAR(res.defects[0].footprint_length_mm, 90, 5);
+  EXPECT_NEAR(res.defects[0].footprint_width_mm, 150, 8);
+  DefectOptions apart;
+  apart.merge_gap_mm = 0;
+  EXPECT_EQ(map::detect_defects(g, apart).defects.size(), 3u);
+}
+
+TEST(Defects, FullRingIsCircumferential) {
+  Grid g = make_grid(200);
+  // A joint: a flat 3 mm groove round the whole circumference, 40 mm long, with 1 mm ramps.
+  for (int r = 0; r < g.rows(); ++r) {
+    const double dz = std::abs(g.chainage_m(r) - 1.5) * 1000;
+    const double f = std::clamp((20 - dz) / 1.0, 0.0, 1.0);
+    for (int c = 0; c < g.rays; ++c) g.radius_mm(r, c) += float(3 * f);
+  }
+  update_deviation(g);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  const Defect& d = res.defects[0];
+  EXPECT_EQ(d.type, "ring");
+  EXPECT_EQ(d.direction, "outward");
+  EXPECT_DOUBLE_EQ(d.extent.coverage, 1.0);
+  EXPECT_EQ(d.extent.clock_start_deg, 0);
+  EXPECT_EQ(d.extent.clock_end_deg, 360);
+  EXPECT_NEAR(d.peak_mm, 3, 0.05);
+  EXPECT_NEAR(d.footprint_length_mm, 40, g.step_mm + 1);  // sharp edges: known to a row
+  EXPECT_NEAR(d.footprint_width_mm, 2 * M_PI * kR, 1);
+  // The grid's own reference would be each ring's circle in a real run: the local baseline's
+  // running median keeps the groove visible whatever the grid's reference.
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) g.deviation_mm(r, c) = 0;
+  EXPECT_EQ(map::detect_defects(g, DefectOptions{}).defects.size(), 1u);
+}
+
+TEST(Defects, NoiseAloneGivesNoDefects) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    Grid g = make_grid(400, 1000, 5, 0.15, seed);
+    update_deviation(g);
+    auto res = map::detect_defects(g, DefectOptions{});
+    EXPECT_NEAR(res.noise_sigma_mm, 0.15, 0.01);
+    EXPECT_NEAR(res.threshold_mm, 0.75, 0.05);
+    EXPECT_EQ(res.defects.size(), 0u) << seed;
+    EXPECT_EQ(res.unmeasured.size(), 0u);
+  }
+  // Smooth noise (correlated over a few cells, like roughness) needs its sigma too.
+  Grid g = make_grid(400, 1000, 5, 0.3, 9);
+  cv::GaussianBlur(g.radius_mm, g.radius_mm, cv::Size(0, 0), 1.5, 1.5, cv::BORDER_REFLECT);
+  update_deviation(g);
+  auto res = map::detect_defects(g, DefectOptions{});
+  EXPECT_EQ(res.defects.size(), 0u);
+}
+
+TEST(Defects, LowConfidencePatchIsUnmeasuredNotADefect) {
+  Grid g = make_grid(200);
+  add_cosine(g, 1.2, 45, 60, 60, -5);  // a real defect elsewhere
+  // A dark patch: radius garbage (+12 mm, the thesis's black plate error) at low confidence.
+  int r0 = 100, r1 = 129, c0 = 480, c1 = 579;  // 150 mm x ~140 mm about 6 o'clock
+  for (int r = r0; r <= r1; ++r)
+    for (int c = c0; c <= c1; ++c) {
+      g.radius_mm(r, c) += 12;
+      g.confidence(r, c) = 0.1f;
+    }
+  // An unmeasured strip (rays NaN) across the seam.
+  for (int r = 150; r < 160; ++r)
+    for (int c = -20; c < 20; ++c) {
+      g.radius_mm(r, (c + 1000) % 1000) = NAN;
+      g.confidence(r, (c + 1000) % 1000) = 0;
+    }
+  update_deviation(g);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  EXPECT_NEAR(res.defects[0].peak_clock_deg, 45, 0.5);
+  ASSERT_EQ(res.unmeasured.size(), 2u);
+  const auto& a = res.unmeasured[0];
+  EXPECT_EQ(a.cells, 30 * 100);
+  EXPECT_NEAR(a.extent.chainage_start_m, g.chainage_m(r0) - 0.0025, 1e-9);
+  EXPECT_NEAR(a.extent.chainage_end_m, g.chainage_m(r1) + 0.0025, 1e-9);
+  EXPECT_NEAR(a.extent.clock_start_deg, 172.62, 0.01);
+  EXPECT_NEAR(a.extent.clock_end_deg, 208.62, 0.01);
+  EXPECT_NEAR(a.area_mm2, 3000 * g.step_mm * g.arc_step_mm(), 1e-6);
+  const auto& b = res.unmeasured[1];
+  EXPECT_EQ(b.cells, 400);
+  EXPECT_NEAR(b.extent.clock_start_deg, 352.62, 0.01);
+  EXPECT_NEAR(b.extent.clock_end_deg, 7.02, 0.01);
+  EXPECT_EQ(res.unmeasured_cells, 3400u);
+  // A defect next to the unmeasured patch says so.
+  Grid g2 = g;
+  add_cosine(g2, 1.66, 190, 60, 60, -5);
+  auto res2 = map::detect_defects(g2, DefectOptions{});
+  ASSERT_EQ(res2.defects.size(), 2u);
+  EXPECT_TRUE(res2.defects[1].touches_unmeasured);
+  EXPECT_FALSE(res2.defects[0].touches_unmeasured);
+}
+
+TEST(Defects, OvalPipeBaselineRemovesTheEllipse) {
+  Grid g = make_grid(200);
+  // 2 % ovality: radius 222.5 + 2.2 cos 2 (theta - 30 deg), and a 3 mm bump.
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) g.radius_mm(r, c) += float(2.2 * std::cos(2 * (g.clock_deg(c) - 30) * M_PI / 180));
+  add_cosine(g, 1.5, 120, 60, 60, -3);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  EXPECT_NEAR(res.defects[0].peak_mm, -3, 0.05);
+  EXPECT_NEAR(res.noise_sigma_mm, 0.05, 0.005);
+  // Against a plain circle the ellipse's lobes count as noise, and the threshold hides the bump.
+  DefectOptions plain;
+  plain.baseline = "grid";
+  auto res_plain = map::detect_defects(g, plain);
+  EXPECT_GT(res_plain.noise_sigma_mm, 1.0);
+  EXPECT_EQ(res_plain.defects.size(), 0u);
+}
+
+TEST(Defects, HysteresisSeedsAndGrowth) {
+  Grid g = make_grid(120, 1000, 5, 0.0);
+  DefectOptions o;
+  o.floor_mm = 1.0;  // no noise: the floor is the threshold
+  // Peak below the seed threshold: nothing, however large.
+  add_cosine(g, 1.3, 180, 100, 100, -0.9);
+  EXPECT_EQ(map::detect_defects(g, o).defects.size(), 0u);
+  add_cosine(g, 1.3, 180, 100, 100, -0.2);  // now 1.1 mm: seeds, grows down to 0.5 mm
+  auto res = map::detect_defects(g, o);
+  ASSERT_EQ(res.defects.size(), 1u);
+  EXPECT_DOUBLE_EQ(res.threshold_mm, 1.0);
+  EXPECT_DOUBLE_EQ(res.low_threshold_mm, 0.5);
+  int cells = 0;
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) cells += std::abs(g.deviation_mm(r, c)) >= 0.5 ? 1 : 0;
+  EXPECT_EQ(res.defects[0].cells, cells);
+  o.min_area_mm2 = res.defects[0].area_mm2 + 1;
+  EXPECT_EQ(map::detect_defects(g, o).defects.size(), 0u);
+}
+
+TEST(Defects, LabelsWrapAcrossTheSeam) {
+  cv::Mat1b m = cv::Mat1b::zeros(5, 10);
+  m(1, 0) = m(2, 9) = 1;  // diagonal neighbours across the seam
+  m(4, 4) = 1;
+  cv::Mat1i lab;
+  EXPECT_EQ(map::label_wrapped(m, lab), 2);
+  EXPECT_EQ(lab(1, 0), 1);
+  EXPECT_EQ(lab(2, 9), 1);
+  EXPECT_EQ(lab(4, 4), 2);
+  m(2, 9) = 0;
+  m(4, 9) = 1;
+  EXPECT_EQ(map::label_wrapped(m, lab), 3);
+}
+
+TEST(Defects, OClock) {
+  EXPECT_EQ(map::oclock(0), "12:00");
+  EXPECT_EQ(map::oclock(359.9), "12:00");
+  EXPECT_EQ(map::oclock(75), "2:30");
+  EXPECT_EQ(map::oclock(90), "3:00");
+  EXPECT_EQ(map::oclock(180), "6:00");
+  EXPECT_EQ(map::oclock(337.5), "11:15");
+  EXPECT_EQ(map::oclock(-30), "11:00");
+}
+
+TEST(Defects, CsvAndJson) {
+  Grid g = make_grid(100);
+  add_cosine(g, 1.25, 90, 50, 50, -4);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  test::TempDir tmp;
+  map::write_defects_csv(tmp.file("defects.csv"), res);
+  const std::string csv = test::read_file(tmp.file("defects.csv"));
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "id,type,direction,severity,chainage_start_m,chainage_end_m,clock_start_deg,clock_end_deg,clock_start,"
+            "clock_end,length_mm,arc_mm,area_mm2,footprint_length_mm,footprint_width_mm,footprint_mm2,peak_mm,height_mm,"
+            "height_pct_dn,peak_chainage_m,peak_clock_deg,peak_clock,volume_mm3,cells,parts,coverage_pct,"
+            "touches_unmeasured");
+  EXPECT_NE(csv.find("\n1,bulge,inward,minor,"), std::string::npos);
+  auto j = map::defects_json(g, DefectOptions{}, res);
+  EXPECT_EQ(j["defects"].size(), 1u);
+  EXPECT_EQ(j["defects"][0]["peak_clock"], "3:00");
+  EXPECT_NEAR(j["noise_sigma_mm"].get<double>(), 0.05, 0.005);
+  EXPECT_EQ(j["summary"]["defects"], 1);
+}
+
+// ---------- ovality ----------
+
+namespace {
+// Rays of an ellipse with diameters major/minor, major axis at axis_deg (clock), centred.
+std::vector<double> ellipse_rays(int n, double major, double minor, double axis_deg) {
+  std::vector<double> r(static_cast<size_t>(n));
+  const double a = major / 2, b = minor / 2;
+  for (int j = 0; j < n; ++j) {
+    const double phi = (360.0 * j / n - axis_deg) * M_PI / 180;
+    r[size_t(j)] = a * b / std::sqrt(b * b * std::cos(phi) * std::cos(phi) + a * a * std::sin(phi) * std::sin(phi));
+  }
+  return r;
+}
+}  // namespace
+
+TEST(Ovality, ExactEllipse) {
+  map::OvalityOptions o;
+  const double major = 460, minor = 430, axis = 30;
+  auto rays = ellipse_rays(1000, major, minor, axis);
+  auto q = map::ring_ovality(rays, 445, o);
+  ASSERT_TRUE(q.ok);
+  EXPECT_EQ(q.valid_pairs, 500);
+  double dmean = 0;
+  for (int j = 0; j < 1000; ++j) dmean += rays[size_t(j)] + rays[size_t((j + 500) % 1000)];
+  dmean /= 1000;
+  EXPECT_NEAR(q.d_mean_mm, dmean, 1e-9);
+  // +-3 deg smoothing shaves the extremes by 1 - sinc: < 0.02 mm here.
+  EXPECT_NEAR(q.d_max_mm, major, 0.05);
+  EXPECT_NEAR(q.d_min_mm, minor, 0.05);
+  EXPECT_NEAR(q.clock_d_max_deg, axis, 0.5);
+  EXPECT_NEAR(q.clock_d_min_deg, axis + 90, 0.5);
+  EXPECT_NEAR(q.ovality_astm_pct, 100 * (dmean - minor) / dmean, 0.015);
+  EXPECT_NEAR(q.ovality_dn_pct, 100 * (major - minor) / 445, 0.025);
+  EXPECT_NEAR(q.ellipse_major_mm, major, 1e-6);
+  EXPECT_NEAR(q.ellipse_minor_mm, minor, 1e-6);
+  EXPECT_NEAR(q.ellipse_ovality_astm_pct, 100 * (dmean - minor) / dmean, 1e-6);
+  EXPECT_NEAR(q.ellipse_major_clock_deg, axis, 1e-6);
+  // 3-9 o'clock: 60 deg from the major axis; 12-6 o'clock: 30 deg.
+  EXPECT_NEAR(q.d_x_mm, 2 * ellipse_rays(360, major, minor, axis)[90], 0.05);
+  EXPECT_NEAR(q.d_y_mm, 2 * ellipse_rays(360, major, minor, axis)[0], 0.05);
+  EXPECT_NEAR(q.area_mm2, M_PI * major * minor / 4, 1e-6);
+  EXPECT_NEAR(q.area_change_pct, 100 * (major * minor / (445.0 * 445.0) - 1), 0.001);
+}
+
+TEST(Ovality, NoiseGapsAndTooFewRays) {
+  map::OvalityOptions o;
+  auto rays = ellipse_rays(1000, 450, 440, 100);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 0.15);
+  for (double& r : rays) r += n(rng);
+  const auto clean = rays;
+  for (double& r : rays) r += n(rng);
+  for (int j = 200; j < 300; ++j) rays[size_t(j)] = NAN;  // 36 deg unmeasured (its opposite too)
+  auto q = map::ring_ovality(rays, 445, o);
+  ASSERT_TRUE(q.ok);
+  EXPECT_EQ(q.valid_rays, 900);
+  EXPECT_EQ(q.valid_pairs, 400);
+  // The gap holds the major axis (100 deg): Dmean is that of the measured pairs.
+  double dmean = 0;
+  for (int j = 0; j < 1000; ++j)
+    if (j % 500 < 200 || j % 500 >= 300) dmean += clean[size_t(j)] + clean[size_t((j + 500) % 1000)];
+  dmean /= 800;
+  EXPECT_NEAR(q.d_mean_mm, dmean, 0.01);
+  EXPECT_NEAR(q.ovality_astm_pct, 100 * (dmean - 440) / dmean, 0.05);
+  // The ellipse fit sees through the gap and the noise.
+  EXPECT_NEAR(q.ellipse_major_mm, 450, 0.05);
+  EXPECT_NEAR(q.ellipse_minor_mm, 440, 0.05);
+  EXPECT_NEAR(q.ellipse_major_clock_deg, 100, 0.5);
+  EXPECT_NEAR(q.area_mm2, M_PI * 450 * 440 / 4, 150);  // the gap bridged by a chord of the arc
+  for (int j = 0; j < 600; ++j) rays[size_t(j)] = NAN;
+  auto bad = map::ring_ovality(rays, 445, o);
+  EXPECT_FALSE(bad.ok);
+  EXPECT_TRUE(std::isnan(bad.d_min_mm));
+}
+
+TEST(Ovality, ReadsRingsPerMetreAndRejectsBadRows) {
+  test::TempDir tmp;
+  std::string rings = "frame,t_s,distance_m,chainage_m\n", prof = "frame,ray,clock_deg,radius_mm,deviation_mm,confidence\n";
+  for (int f = 0; f < 6; ++f) {
+    rings += std::to_string(f) + "," + std::to_string(0.1 * f) + ",," + std::to_string(0.6 + 0.3 * f) + "\n";
+    auto r = ellipse_rays(100, 446 + f, 444, 0);
+    for (int j = 0; j < 100; ++j)
+      prof += std::to_string(f) + "," + std::to_string(j) + "," + std::to_string(3.6 * j) + "," +
+              (j == 7 ? std::string() : io::format_fixed(r[size_t(j)], 4)) + ",0," + (j == 8 ? "0.1" : "0.9") + "\n";
+  }
+  test::write_file(tmp.file("rings.csv"), rings);
+  test::write_file(tmp.file("profiles.csv"), prof);
+  map::OvalityOptions o;
+  auto q = map::read_ring_ovality(tmp.path(), 445, o);
+  ASSERT_EQ(q.size(), 6u);
+  EXPECT_EQ(q[2].frame, 2);
+  EXPECT_DOUBLE_EQ(q[2].chainage_m, 1.2);
+  EXPECT_EQ(q[2].valid_rays, 98);  // ray 7 empty, ray 8 below the confidence limit
+  auto bins = map::ovality_per_bin(q, 1.0);
+  ASSERT_EQ(bins.size(), 3u);  // 0.6 0.9 | 1.2 1.5 1.8 | 2.1
+  EXPECT_EQ(bins[1].rings, 3);
+  EXPECT_DOUBLE_EQ(bins[1].from_m, 1.0);
+  EXPECT_NEAR(bins[1].max[2], 450, 0.2);  // d_max_mm: rings 2..4 have majors 448..450
+  EXPECT_NEAR(bins[1].min[2], 448, 0.2);
+  map::write_ovality_csv(tmp.file("ovality.csv"), q, {"", "1", "", "", "", "2;3"});
+  map::write_ovality_per_bin_csv(tmp.file("ovality_per_m.csv"), bins);
+  EXPECT_NE(test::read_file(tmp.file("ovality.csv")).find(",2;3\n"), std::string::npos);
+  EXPECT_EQ(test::read_file(tmp.file("ovality_per_m.csv")).substr(0, 62),
+            "chainage_from_m,chainage_to_m,rings,d_mean_mm_min,d_mean_mm_ma");
+  // A ray out of order names the file, line and column.
+  std::string bad = prof;
+  bad.replace(bad.find("\n0,5,"), 5, "\n0,6,");
+  test::write_file(tmp.file("profiles.csv"), bad);
+  try {
+    map::read_ring_ovality(tmp.path(), 445, o);
+    FAIL() << "no error";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("profiles.csv:7:ray"), std::string::npos) << e.what();
+  }
+}
+// Peak and footprint over seeds and sizes (docs/defects.md's synthetic accuracy table): cosine
+// bumps 20-100 mm, 2-15 mm high, off the cell centres, 0.05 mm white noise.
+TEST(Defects, PeakAndFootprintAccuracyOverSeeds) {
+  struct Case { double len, wid, h; };
+  for (Case cs : {Case{60, 60, -3}, Case{20, 40, -2}, Case{40, 20, 2}, Case{100, 100, 10}, Case{30, 80, -15}}) {
+    double sum = 0, sum2 = 0, fa = 0, fa2 = 0;
+    int n = 0;
+    for (unsigned seed = 1; seed <= 6; ++seed) {
+      Grid g = make_grid(100, 1000, 5, 0.05, seed);
+      add_cosine(g, 1.25 + 0.0013 * seed, 40 + 0.11 * seed, cs.len, cs.wid, cs.h);
+      auto res = map::detect_defects(g, DefectOptions{});
+      ASSERT_EQ(res.defects.size(), 1u) << cs.len << " x " << cs.wid << " seed " << seed;
+      const Defect& d = res.defects[0];
+      const double e = d.peak_mm - cs.h, ef = d.footprint_mm2 / (cs.len * cs.wid) - 1;
+      sum += e, sum2 += e * e, fa += ef, fa2 += ef * ef, ++n;
+      EXPECT_LT(std::abs(e), 0.1) << cs.len << " x " << cs.wid << " seed " << seed;
+      EXPECT_LT(std::abs(ef), 0.1) << cs.len << " x " << cs.wid << " seed " << seed;
+    }
+    std::printf("cosine %g x %g mm, %g mm: peak error mean %+.3f rms %.3f mm; footprint error mean %+.1f rms %.1f %%\n",
+                cs.len, cs.wid, cs.h, sum / n, std::sqrt(sum2 / n), 100 * fa / n, 100 * std::sqrt(fa2 / n));
+    EXPECT_LT(std::sqrt(sum2 / n), 0.05);
+    EXPECT_LT(std::abs(fa / n), 0.03);
+  }
+}
