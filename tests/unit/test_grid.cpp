@@ -196,7 +196,7 @@ TEST(HeatmapGrid, InterpolatesAcrossShortGapsAndLeavesLongOnesUnmeasured) {
   // Row 2 (1.010 m): a quarter of the way from 220 to 224.
   EXPECT_NEAR(g.radius_mm(2, 0), 221, 1e-4);
   EXPECT_NEAR(g.deviation_mm(2, 0), 221 - 222.5, 1e-4);
-  EXPECT_NEAR(g.confidence(2, 0), 0.9, 1e-6);
+  EXPECT_NEAR(g.confidence(2, 0), 0.6, 1e-6);  // the lower of its two ends (1 and 0.6)
   EXPECT_EQ(g.rgb(2, 0), cv::Vec3b(50, 0, 0));
   EXPECT_TRUE(g.measured(2, 0));
   // Between 1.040 and 1.100: 60 mm > 50 mm, unmeasured: NaN, confidence 0, grey.

@@ -98,6 +98,38 @@ std::vector<double> running_median(const std::vector<double>& v, long half, doub
   return out;
 }
 
+// Cells that stand out of their clock neighbours' median (5 columns) by more than
+// max(k sigma, fraction x |median|) become unmeasured: single-ray spikes where the laser grazes
+// a step's face, which the grid's per-ray confidence does not always flag. A smooth defect's
+// top differs from that median by its curvature over 1-2 columns only. Returns the count.
+size_t despike(cv::Mat1f& dev, double k, double fraction) {
+  const int R = dev.rows, N = dev.cols;
+  std::vector<double> all;
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < N; ++c)
+      if (std::isfinite(dev(r, c))) all.push_back(dev(r, c));
+  if (all.size() < 10 || N < 5) return 0;
+  const double sigma = mad_sigma(all, median_of(all));
+  std::vector<std::pair<int, int>> out;
+  float w[5];
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < N; ++c) {
+      const float v = dev(r, c);
+      if (!std::isfinite(v)) continue;
+      int n = 0;
+      for (int d = -2; d <= 2; ++d) {
+        const float x = dev(r, (c + d + N) % N);
+        if (std::isfinite(x)) w[n++] = x;
+      }
+      if (n < 3) continue;
+      std::sort(w, w + n);
+      const double med = n % 2 ? w[n / 2] : 0.5 * (w[n / 2 - 1] + w[n / 2]);
+      if (std::abs(v - med) > std::max(k * sigma, fraction * std::abs(med))) out.push_back({r, c});
+    }
+  for (auto [r, c] : out) dev(r, c) = std::numeric_limits<float>::quiet_NaN();
+  return out.size();
+}
+
 bool measured_cell(const Grid& g, int r, int c, double min_conf) {
   return std::isfinite(g.radius_mm(r, c)) && g.confidence(r, c) >= min_conf;
 }
@@ -189,42 +221,61 @@ void extent_at(const std::vector<double>& p, double level, double& left, double&
   right = jr < n - 1 ? jr + (p[size_t(jr)] - level) / (p[size_t(jr)] - p[size_t(jr + 1)]) : jr + 0.5;
 }
 
-// The defect's top: cells of the defect at or above `level`, 8-connected to the highest cell
-// (so another ridge of a wrinkle is not mixed in), fitted by v = a + b x + c y + d x^2 + e y^2 + f xy
-// (x mm along the axis, y mm of arc from the highest cell). False when the top is too small
-// or not a maximum.
-bool quadric_peak(const Grid& g, const cv::Mat1f& dev, const std::vector<Cell>& cells, Cell pk, int sign,
-                  double level, double& value, double& x_mm, double& y_mm) {
+// The defect's peak from its top: the defect's cells at or above `level`, 8-connected to the
+// highest cell (another ridge of a wrinkle is not mixed in), plus that cell's 3x3 neighbours.
+// The square root of the height is fitted by a quadric a + b x + c y + d x^2 + e y^2 + f xy
+// (x mm along the axis, y mm of arc from the highest cell): a raised cosine's top becomes a cosine, whose quartic term
+// (what a quadric cannot follow) is 4x smaller; a Gaussian stays one. When the fit has no
+// maximum inside the top (a flat plate's plateau), the peak is the top's median and its
+// location the top's centroid. Returns false only when the top is a single cell.
+struct Peak {
+  double value = 0, x_mm = 0, y_mm = 0;
+  bool fitted = false;
+};
+bool peak_of(const Grid& g, const cv::Mat1f& dev, const cv::Mat1b& member, Cell pk, int sign, double level, Peak& out) {
   const int R = dev.rows, N = dev.cols;
-  std::set<std::pair<int, int>> member;
-  for (const Cell& k : cells) member.insert({k.r, k.c});
-  std::set<std::pair<int, int>> seen{{pk.r, pk.c}};
-  std::vector<std::array<int, 2>> stack{{pk.r, 0}}, top;  // (row, column offset from the peak)
+  auto val = [&](int r, int oc) { return sign * double(dev(r, ((pk.c + oc) % N + N) % N)); };
+  std::set<std::pair<int, int>> seen{{pk.r, 0}};
+  std::vector<std::array<int, 2>> stack{{pk.r, 0}}, top;  // (row, column offset from the highest cell)
   while (!stack.empty()) {
     auto [r, dc] = stack.back();
     stack.pop_back();
     top.push_back({r, dc});
     for (int a = -1; a <= 1; ++a)
       for (int b = -1; b <= 1; ++b) {
-        const int rr = r + a, oc = dc + b, cc = ((pk.c + oc) % N + N) % N;
-        if (rr < 0 || rr >= R || std::abs(oc) > N / 2 || seen.count({rr, cc}) || !member.count({rr, cc})) continue;
-        const bool near = std::abs(rr - pk.r) <= 1 && std::abs(oc) <= 1;  // always: the parabola's 3 points
-        if (!(sign * dev(rr, cc) >= level) && !(near && sign * dev(rr, cc) > 0)) continue;
-        seen.insert({rr, cc});
+        const int rr = r + a, oc = dc + b;
+        if (rr < 0 || rr >= R || std::abs(oc) > N / 2 || seen.count({rr, oc})) continue;
+        if (!member(rr, ((pk.c + oc) % N + N) % N)) continue;
+        const bool near = std::abs(rr - pk.r) <= 1 && std::abs(oc) <= 1;  // always: a parabola's 3 points
+        const double v = val(rr, oc);
+        if (!(v >= level) && !(near && v > 0)) continue;
+        seen.insert({rr, oc});
         stack.push_back({rr, oc});
       }
   }
+  if (top.size() < 2) return false;
   std::set<int> rows, cols;
-  for (auto& t : top) rows.insert(t[0]), cols.insert(t[1]);
-  const bool ax = rows.size() >= 3, ar = cols.size() >= 3;
-  if (!ax && !ar) return false;
   int rmin = R, rmax = -1, cmin = N, cmax = -N;
+  std::vector<double> vals;
+  double sw = 0, sx = 0, sy = 0;
   for (auto& t : top) {
+    rows.insert(t[0]), cols.insert(t[1]);
     rmin = std::min(rmin, t[0]), rmax = std::max(rmax, t[0]);
     cmin = std::min(cmin, t[1]), cmax = std::max(cmax, t[1]);
+    const double v = val(t[0], t[1]);
+    if (v >= level) {
+      vals.push_back(v);
+      sw += v, sx += v * (t[0] - pk.r) * g.step_mm, sy += v * t[1] * g.arc_step_mm();
+    }
   }
+  // The plateau answer, also the fallback.
+  out.value = vals.empty() ? val(pk.r, 0) : median_of(vals);
+  out.x_mm = sw > 0 ? sx / sw : 0;
+  out.y_mm = sw > 0 ? sy / sw : 0;
+  out.fitted = false;
+  const bool ax = rows.size() >= 3, ar = cols.size() >= 3;
   const int np = 1 + (ax ? 2 : 0) + (ar ? 2 : 0) + (ax && ar ? 1 : 0);
-  if (int(top.size()) < np + 2) return false;
+  if ((!ax && !ar) || int(top.size()) < np + 2) return true;
   Eigen::MatrixXd A(top.size(), np);
   Eigen::VectorXd v(top.size());
   for (size_t i = 0; i < top.size(); ++i) {
@@ -234,50 +285,54 @@ bool quadric_peak(const Grid& g, const cv::Mat1f& dev, const std::vector<Cell>& 
     if (ax) A(long(i), k++) = x, A(long(i), k++) = x * x;
     if (ar) A(long(i), k++) = y, A(long(i), k++) = y * y;
     if (ax && ar) A(long(i), k++) = x * y;
-    // The square root of the height: a raised cosine's top becomes a cosine, whose quartic
-    // term (what a quadric cannot follow) is 4x smaller; a flat or Gaussian top stays so.
-    v[long(i)] = std::sqrt(std::max(sign * double(dev(top[i][0], ((pk.c + top[i][1]) % N + N) % N)), 0.0));
+    v[long(i)] = std::sqrt(std::max(val(top[i][0], top[i][1]), 0.0));
   }
   const Eigen::VectorXd q = A.colPivHouseholderQr().solve(v);
-  if (!q.allFinite()) return false;
+  if (!q.allFinite()) return true;
   double bx = 0, dxx = 0, cy = 0, eyy = 0, fxy = 0;
   int k = 1;
   if (ax) bx = q[k++], dxx = q[k++];
   if (ar) cy = q[k++], eyy = q[k++];
   if (ax && ar) fxy = q[k++];
-  // Vertex: gradient zero; a maximum needs a negative definite Hessian.
+  // Vertex: gradient zero, a negative definite Hessian, inside the top (half a cell of slack).
   double x = 0, y = 0;
   if (ax && ar) {
     const double h11 = 2 * dxx, h22 = 2 * eyy, h12 = fxy, det = h11 * h22 - h12 * h12;
-    if (!(h11 < 0 && det > 0)) return false;
+    if (!(h11 < 0 && det > 0)) return true;
     x = (-bx * h22 + cy * h12) / det;
     y = (-cy * h11 + bx * h12) / det;
   } else if (ax) {
-    if (!(dxx < 0)) return false;
+    if (!(dxx < 0)) return true;
     x = -bx / (2 * dxx);
   } else {
-    if (!(eyy < 0)) return false;
+    if (!(eyy < 0)) return true;
     y = -cy / (2 * eyy);
   }
-  // Inside the fitted top (half a cell of slack), else the fit is extrapolating.
-  x = std::clamp(x, (rmin - pk.r - 0.5) * g.step_mm, (rmax - pk.r + 0.5) * g.step_mm);
-  y = std::clamp(y, (cmin - 0.5) * g.arc_step_mm(), (cmax + 0.5) * g.arc_step_mm());
+  if (x < (rmin - pk.r - 0.5) * g.step_mm || x > (rmax - pk.r + 0.5) * g.step_mm || y < (cmin - 0.5) * g.arc_step_mm() ||
+      y > (cmax + 0.5) * g.arc_step_mm())
+    return true;
   const double root = q[0] + bx * x + dxx * x * x + cy * y + eyy * y * y + fxy * x * y;
-  value = root * root;
-  x_mm = x;
-  y_mm = y;
-  return std::isfinite(value) && root > 0;
+  if (!(root > 0) || !std::isfinite(root)) return true;
+  out.value = root * root;
+  out.x_mm = x;
+  out.y_mm = y;
+  out.fitted = true;
+  return true;
 }
 
-// Support of a 1-D defect profile (samples): the half-peak span, plus one half-peak band for
+// Support of a 1-D defect profile (samples) of peak height pk (the fitted one, not the highest
+// sample, which noise or an edge's overshoot raise): the half-peak span, plus one half-peak band for
 // peaked shapes (exact for raised cosines and triangles, whose half-peak band is half their
 // support), nothing more for flat-topped ones (plates), told apart by the band at 90 %.
-double support_of(const std::vector<double>& p, long i0) {
-  const double pk = p[size_t(i0)];
+double support_of(const std::vector<double>& p, double pk) {
+  if (p.empty()) return 0;
+  const long i0 = long(std::max_element(p.begin(), p.end()) - p.begin());
+  // A mean of lines across a short defect peaks lower than the defect: its own maximum then.
+  pk = std::min(pk, p[size_t(i0)]);
   if (!(pk > 0)) return 0;
-  double l50, r50, l90, r90, el, er;
+  double l50, r50, l90 = 0, r90 = 0, el, er;
   band_at(p, i0, 0.5 * pk, l50, r50);
-  band_at(p, i0, 0.9 * pk, l90, r90);
+  if (p[size_t(i0)] >= 0.9 * pk) band_at(p, i0, 0.9 * pk, l90, r90);
   extent_at(p, 0.5 * pk, el, er);
   const double band50 = r50 - l50, band90 = r90 - l90;
   const bool flat = band90 >= 0.6 * band50;
@@ -299,6 +354,11 @@ void DefectOptions::register_options(cli::OptionSet& set) {
   set.add("grow-fraction", grow_fraction, "", "hysteresis: regions grow over cells >= this x the seed threshold", 0.05,
           1.0);
   set.add("min-area-mm2", min_area_mm2, "mm^2", "smaller defects are dropped", 0.0, 1e9);
+  set.add("min-width-mm", min_width_mm, "mm", "regions narrower than this around the pipe are dropped (streaks)", 0.0,
+          1e6);
+  set.add("spike-k", spike_k, "", "cells off their 5 clock neighbours' median by > max(spike-k x sigma, "
+          "spike-fraction x |median|) are unmeasured (0: off)", 0.0, 1000.0);
+  set.add("spike-fraction", spike_fraction, "", "see --spike-k", 0.0, 10.0);
   set.add("merge-gap-mm", merge_gap_mm, "mm", "same-sign regions closer than this are one defect (0: off)", 0.0, 1000.0);
   set.add("baseline", baseline, "",
           "local: deviation from a running-median radius and each ring's ovality; grid: the grid's deviation");
@@ -416,8 +476,9 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     throw DataError("grid with a positive row step and a reference or nominal radius");
   DefectResult res;
   res.deviation_mm = local_deviation(g, o);
-  const cv::Mat1f& dev = res.deviation_mm;
+  cv::Mat1f& dev = res.deviation_mm;
   const double cell_mm2 = g.step_mm * g.arc_step_mm();
+  if (o.spike_k > 0) res.rejected_cells = despike(dev, o.spike_k, o.spike_fraction);
 
   cv::Mat1b measured(R, N, uchar(0));
   std::vector<double> vals;
@@ -535,8 +596,13 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
       if (v > best) best = v, pk = k;
     }
     d.volume_mm3 = vol * cell_mm2;
+    cv::Mat1b member(R, N, uchar(0));
+    for (const Cell& k : f.cells) member(k.r, k.c) = 1;
+    Peak P;
     double peak, dr_mm, dc_mm;
-    if (!quadric_peak(g, dev, f.cells, pk, s, kTopFraction * best, peak, dr_mm, dc_mm)) {
+    if (peak_of(g, dev, member, pk, s, kTopFraction * best, P)) {
+      peak = P.value, dr_mm = P.x_mm, dc_mm = P.y_mm;
+    } else {
       auto at = [&](int r, int c) -> double {
         if (r < 0 || r >= R) return std::numeric_limits<double>::quiet_NaN();
         const float v = dev(r, (c % N + N) % N);
@@ -560,8 +626,6 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     // Footprint: 1-D profiles through the peak (each the mean of 3 neighbouring lines), the
     // defect's own cells as measured, others clamped below the growth threshold (another
     // defect nearby must not extend this one).
-    cv::Mat1b member(R, N, uchar(0));
-    for (const Cell& k : f.cells) member(k.r, k.c) = 1;
     auto v_of = [&](int r, int c) -> double {
       c = (c % N + N) % N;
       const float x = dev(r, c);
@@ -584,20 +648,24 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     int rmin = R, rmax = -1;
     for (const Cell& k : f.cells) rmin = std::min(rmin, k.r), rmax = std::max(rmax, k.r);
     const int a0 = std::max(0, rmin - 1), a1 = std::min(R - 1, rmax + 1);
+    // Through the peak's cell.
+    const int pr = std::clamp(pk.r + int(std::lround(dr_mm / g.step_mm)), 0, R - 1);
+    const int pcol = ((pk.c + int(std::lround(dc_mm / g.arc_step_mm()))) % N + N) % N;
     std::vector<double> pax;
-    for (int r = a0; r <= a1; ++r) pax.push_back(line_mean(pk.r, pk.c, true, r - pk.r));
-    double sup_ax = support_of(pax, pk.r - a0) * g.step_mm;
+    for (int r = a0; r <= a1; ++r) pax.push_back(line_mean(pr, pcol, true, r - pr));
+    double sup_ax = support_of(pax, peak) * g.step_mm;
     // Around: columns unrolled about the peak, over the span +-1 (at most the whole ring).
     const int half = std::min(N / 2, d.extent.cols + 1);
     std::vector<double> pc;
-    for (int k = -half; k < half; ++k) pc.push_back(line_mean(pk.r, pk.c, false, k));
-    double sup_c = std::min(double(N), support_of(pc, half)) * g.arc_step_mm();
+    for (int k = -half; k < half; ++k) pc.push_back(line_mean(pr, pcol, false, k));
+    double sup_c = std::min(double(N), support_of(pc, peak)) * g.arc_step_mm();
     d.footprint_length_mm = std::max(sup_ax, 0.0);
     d.footprint_width_mm = std::max(sup_c, 0.0);
     d.footprint_mm2 = d.footprint_length_mm * d.footprint_width_mm;
 
-    if (d.extent.coverage >= o.ring_coverage) d.type = "ring";
-    else if (d.parts >= 2 || d.footprint_length_mm >= o.wrinkle_aspect * d.footprint_width_mm) d.type = "wrinkle";
+    if (d.extent.arc_mm < o.min_width_mm) d.type = "";  // dropped below: a streak, not a defect
+    else if (d.extent.coverage >= o.ring_coverage) d.type = "ring";
+    else if (d.parts >= 3 || d.footprint_length_mm >= o.wrinkle_aspect * d.footprint_width_mm) d.type = "wrinkle";
     else d.type = s < 0 ? "bulge" : "dimple";
 
     for (const Cell& k : f.cells) {
@@ -610,6 +678,7 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
       if (d.touches_unmeasured) break;
     }
   }
+  found.erase(std::remove_if(found.begin(), found.end(), [](const Found& f) { return f.d.type.empty(); }), found.end());
   std::sort(found.begin(), found.end(), [](const Found& a, const Found& b) {
     if (a.d.extent.chainage_start_m != b.d.extent.chainage_start_m) return a.d.extent.chainage_start_m < b.d.extent.chainage_start_m;
     if (a.d.extent.clock_start_deg != b.d.extent.clock_start_deg) return a.d.extent.clock_start_deg < b.d.extent.clock_start_deg;
@@ -702,6 +771,7 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
           {"low_threshold_mm", rounded(res.low_threshold_mm, 4)},
           {"min_area_mm2", o.min_area_mm2},
           {"severity_limits_pct_dn", {{"moderate", o.moderate_pct}, {"severe", o.severe_pct}}},
+          {"rejected_spike_cells", res.rejected_cells},
           {"measured_fraction", rounded(cells ? double(res.measured_cells) / double(cells) : 0.0, 5)},
           {"unmeasured_total_mm2", rounded(res.unmeasured_total_mm2, 1)},
           {"summary", {{"defects", res.defects.size()}, {"severe", severe}, {"unmeasured_areas", res.unmeasured.size()}}},

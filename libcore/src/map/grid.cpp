@@ -283,7 +283,9 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
           const float f = float(k - p0) / float(i - p0);
           g.radius_mm(k, j) = r0 + f * (r1 - r0);
           g.deviation_mm(k, j) = d0 + f * (d1 - d0);
-          g.confidence(k, j) = c0 + f * (c1 - c0);
+          // An interpolated cell is only as trustworthy as its worse end: a low-confidence ray's
+          // wrong radius (a dark or grazing spot) must not reach confident cells.
+          g.confidence(k, j) = std::min(c0, c1);
           cv::Vec3b& c = g.rgb(k, j);
           for (int q = 0; q < 3; ++q) c[q] = cv::saturate_cast<uint8_t>(k0[q] + f * (float(k1[q]) - k0[q]));
           ++filled;

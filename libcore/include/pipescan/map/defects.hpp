@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "pipescan/map/grid.hpp"
+#include "pipescan/map/ovality.hpp"
 
 namespace pipescan::cli {
 class OptionSet;
@@ -26,6 +27,9 @@ struct DefectOptions {
   double floor_mm = 0.5;          // lowest seed threshold whatever the noise
   double grow_fraction = 0.5;     // hysteresis: regions grow over cells >= grow_fraction * threshold
   double min_area_mm2 = 50;       // smaller regions are dropped
+  double min_width_mm = 8;        // regions narrower than this around the pipe are dropped (single-ray streaks)
+  double spike_k = 5;             // despiking: a cell off its 5 clock neighbours' median by more than
+  double spike_fraction = 0.2;    //   max(spike_k sigma, spike_fraction |median|) is unmeasured (0: off)
   double merge_gap_mm = 10;       // same-sign regions closer than this are one defect (ridges of a wrinkle)
   std::string baseline = "local"; // local: running median radius + ovality per ring; grid: the grid's deviation
   double baseline_window_m = 1;   // local baseline: running median over this chainage window (0: whole grid)
@@ -64,7 +68,7 @@ struct Defect {
   double peak_chainage_m = 0, peak_clock_deg = 0;
   double volume_mm3 = 0;  // sum |deviation| x cell area
   int cells = 0;
-  int parts = 1;          // hysteresis regions merged into it (merge_gap_mm)
+  int parts = 1;          // hysteresis regions of at least min_area_mm2 merged into it (merge_gap_mm)
   bool touches_unmeasured = false;  // borders unmeasured cells: it may extend into them
 };
 
@@ -79,7 +83,8 @@ struct DefectResult {
   double noise_sigma_mm = 0;     // 1.4826 MAD of the local deviation over measured cells
   double threshold_mm = 0;       // seed threshold
   double low_threshold_mm = 0;   // growth threshold
-  size_t measured_cells = 0, unmeasured_cells = 0;
+  size_t measured_cells = 0, unmeasured_cells = 0;  // unmeasured includes the rejected spikes
+  size_t rejected_cells = 0;     // despiked
   double unmeasured_listed_mm2 = 0, unmeasured_total_mm2 = 0;
   std::vector<Defect> defects;           // ordered by chainage start, then clock
   std::vector<UnmeasuredArea> unmeasured;  // those >= min_unmeasured_area_mm2
@@ -102,5 +107,21 @@ std::string oclock(double clock_deg);
 // defects.csv (one row per defect) and defects.json (defects, unmeasured areas, threshold, sigma).
 void write_defects_csv(const std::string& path, const DefectResult& result);
 nlohmann::json defects_json(const Grid& grid, const DefectOptions& options, const DefectResult& result);
+
+// ---- the `defects` tool: grid (map::load_grid), defects, ovality per ring and per metre.
+struct DefectsToolOptions {
+  GridOptions grid;
+  DefectOptions defects;
+  OvalityOptions ovality;  // min_confidence follows defects.min_confidence
+  void register_options(cli::OptionSet& set);
+};
+struct DefectsToolResult {
+  std::vector<std::string> outputs;  // every file written, for the sidecars
+  nlohmann::json summary;
+};
+// Writes <out_dir>/defects.csv, defects.json, ovality.csv, ovality_per_m.csv, each atomically
+// (defects.json last: the pipeline's target). Throws DataError for unusable input.
+DefectsToolResult run_defects(const std::string& deployment, const std::string& rings_dir, const std::string& out_dir,
+                              const DefectsToolOptions& options);
 
 }  // namespace pipescan::map
