@@ -1,0 +1,123 @@
+#pragma once
+// `report`: a one-page, self-contained HTML summary of one deployment (docs/tools.md#report):
+// deployment metadata, summary numbers from the sidecars, the heat-map sheets embedded as
+// data: URIs, the worst defects, an inline SVG ovality plot along chainage, and the version
+// of every tool that made the derived outputs. No network, no external resource, no clock:
+// the same inputs give the same bytes. Every string taken from an input is HTML-escaped.
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "pipescan/deploy/deployment.hpp"
+
+namespace pipescan::cli {
+class OptionSet;
+}
+
+namespace pipescan::report {
+
+// Text for HTML element content and attribute values: & < > " ' become entities. The one
+// escaper every input string goes through.
+std::string html_escape(std::string_view text);
+
+// RFC 4648 base64 (standard alphabet, '=' padding), for data: URIs.
+std::string base64(std::string_view bytes);
+
+// ---- the ovality plot
+struct PlotSeries {
+  std::string label;   // legend text (escaped when drawn)
+  std::string colour;  // SVG colour, e.g. "#1f77b4" (pipescan's own constants, not input)
+  std::vector<double> x, y;  // same length; a NaN y breaks the line (a ring without a figure)
+};
+struct PlotBand {  // a shaded x interval behind the lines, e.g. a defect's chainage extent
+  double from = 0, to = 0;
+  std::string label;  // tooltip (escaped)
+};
+struct PlotOptions {
+  int width_px = 960, height_px = 300;
+  std::string x_label = "chainage (m)", y_label = "ovality (%)";
+  std::string title;  // accessible name of the plot (escaped)
+};
+// An inline <svg> line plot: axes with 1-2-5 ticks over the data's range (y from 0 when all
+// values are >= 0), one polyline per run of finite points of each series, a legend, bands.
+// Coordinates are printed with fixed decimals, so the bytes depend only on the data.
+std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vector<PlotBand>& bands,
+                          const PlotOptions& options);
+
+// Ovality per ring from <derived>/ovality.csv (the defects tool: ovality_astm_f1216_pct,
+// ovality_dmax_dmin_dn_pct) or, when that is absent, <derived>/rings/rings.csv (raycast:
+// ovality_astm_pct, ovality_pct). Empty cells are NaN. Throws DataError naming file, line and
+// column for a bad file; `source` is empty when neither file exists.
+struct OvalityData {
+  std::string source;  // "ovality.csv", "rings/rings.csv" or ""
+  std::vector<PlotSeries> series;
+};
+OvalityData read_ovality(const std::string& derived_dir);
+
+// ---- defects
+struct DefectRow {
+  int id = 0;
+  std::string type, direction, severity, peak_clock;
+  double chainage_start_m = 0, chainage_end_m = 0, peak_chainage_m = 0;
+  double peak_mm = 0, height_mm = 0, height_pct_dn = 0, length_mm = 0, arc_mm = 0, area_mm2 = 0;
+  bool touches_unmeasured = false;
+};
+struct DefectTable {
+  std::string source;  // "defects.json", "defects.csv" or "" (no defect table)
+  std::vector<DefectRow> defects;
+  nlohmann::json info = nlohmann::json::object();  // defects.json's top-level numbers (threshold, sigma ...)
+};
+// <derived>/defects.json, else defects.csv (the defects tool). Throws DataError for a file that
+// is there but unreadable.
+DefectTable read_defects(const std::string& derived_dir);
+// Most severe first (severe, moderate, minor, other), then height, then id; at most n.
+std::vector<DefectRow> worst_defects(std::vector<DefectRow> defects, size_t n);
+
+// ---- sidecars
+struct Sidecar {
+  std::string output;  // the output it describes, relative to the derived folder ("rings/rings.csv")
+  nlohmann::json json;
+};
+// Every *.meta.json under the derived folder (any depth, hidden files and logs/ skipped), sorted
+// by path, without the report's own (so a rerun does not see the previous report). Throws
+// DataError for a sidecar that is not a JSON object.
+std::vector<Sidecar> read_sidecars(const std::string& derived_dir);
+
+// ---- the report
+struct ReportOptions {
+  int top = 10;              // worst defects listed
+  int plot_width_px = 960;   // ovality plot size
+  int plot_height_px = 300;
+  void register_options(cli::OptionSet& set);
+};
+
+struct HeatmapSheet {
+  std::string name;   // "sheet_001.png"
+  std::string bytes;  // the PNG file
+};
+
+// Everything the page shows, read from the deployment and the derived folder.
+struct ReportInputs {
+  deploy::DeploymentMeta meta;
+  std::vector<HeatmapSheet> sheets;
+  DefectTable defects;
+  OvalityData ovality;
+  std::vector<Sidecar> sidecars;
+  size_t ring_rows = 0;  // rows of rings/rings.csv (0 when absent)
+  std::optional<double> chainage_min_m, chainage_max_m;  // over rings.csv (else the ovality rows)
+  std::vector<std::string> files;  // the files read, for the sidecar's inputs
+};
+ReportInputs gather_inputs(const std::string& deployment, const std::string& derived_dir);
+std::string render_html(const ReportInputs& inputs, const ReportOptions& options);
+
+struct ReportResult {
+  std::vector<std::string> inputs;
+  nlohmann::json summary;
+};
+// gather_inputs + render_html, written atomically to out_html.
+ReportResult run_report(const std::string& deployment, const std::string& derived_dir, const std::string& out_html,
+                        const ReportOptions& options);
+
+}  // namespace pipescan::report

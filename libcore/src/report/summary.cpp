@@ -1,0 +1,724 @@
+#include "pipescan/report/summary.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/cli/log.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/csv.hpp"
+
+namespace fs = std::filesystem;
+
+namespace pipescan::report {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Fixed decimals without "-0.0": the bytes of a coordinate must not depend on a rounding sign.
+std::string fixed(double v, int decimals) {
+  std::string s = io::format_fixed(v, decimals);
+  if (s[0] == '-' && s.find_first_not_of("-0.") == std::string::npos) s.erase(0, 1);
+  return s;
+}
+
+std::string read_bytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw DataError(path, "cannot read the file");
+  std::ostringstream s;
+  s << f.rdbuf();
+  if (f.bad()) throw DataError(path, "cannot read the file");
+  return s.str();
+}
+
+nlohmann::json read_json(const std::string& path) {
+  const std::string text = read_bytes(path);
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded()) throw DataError(path, "valid JSON (the file does not parse)");
+  if (!j.is_object()) throw DataError(path, "a JSON object at the top level");
+  return j;
+}
+
+// A rendered number from an optional JSON value: "n/a" when absent or not a number.
+std::optional<double> jnum(const nlohmann::json& j, const std::string& key) {
+  if (!j.is_object()) return std::nullopt;
+  auto it = j.find(key);
+  if (it == j.end() || !it->is_number()) return std::nullopt;
+  return it->get<double>();
+}
+std::string jstr(const nlohmann::json& j, const std::string& key) {
+  if (!j.is_object()) return "";
+  auto it = j.find(key);
+  if (it == j.end()) return "";
+  if (it->is_string()) return it->get<std::string>();
+  if (it->is_number_integer()) return std::to_string(it->get<long long>());
+  return "";
+}
+std::string or_na(const std::optional<double>& v, int decimals, const std::string& unit = "") {
+  return v ? fixed(*v, decimals) + unit : "n/a";
+}
+
+// 1, 2, 5 x 10^k at or above v.
+double nice_step(double v) {
+  if (!(v > 0)) return 1;
+  const double e = std::floor(std::log10(v));
+  const double p = std::pow(10.0, e);
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * p >= v * (1 - 1e-9)) return m * p;
+  return 10 * p;
+}
+int tick_decimals(double step) { return std::max(0, int(-std::floor(std::log10(step) + 1e-9))); }
+
+int severity_rank(const std::string& s) {
+  if (s == "severe") return 0;
+  if (s == "moderate") return 1;
+  if (s == "minor") return 2;
+  return 3;
+}
+}  // namespace
+
+std::string html_escape(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (char c : text) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&#39;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+std::string base64(std::string_view bytes) {
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  size_t i = 0;
+  for (; i + 3 <= bytes.size(); i += 3) {
+    const unsigned v = unsigned((unsigned char)bytes[i]) << 16 | unsigned((unsigned char)bytes[i + 1]) << 8 |
+                       unsigned((unsigned char)bytes[i + 2]);
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += kAlphabet[(v >> 6) & 63];
+    out += kAlphabet[v & 63];
+  }
+  const size_t rest = bytes.size() - i;
+  if (rest > 0) {
+    unsigned v = unsigned((unsigned char)bytes[i]) << 16;
+    if (rest == 2) v |= unsigned((unsigned char)bytes[i + 1]) << 8;
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += rest == 2 ? kAlphabet[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- the plot
+
+std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vector<PlotBand>& bands,
+                          const PlotOptions& o) {
+  const double left = 64, right = 16, top = 34, bottom = 46;
+  const double pw = std::max(10.0, o.width_px - left - right), ph = std::max(10.0, o.height_px - top - bottom);
+  double xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
+  for (const PlotSeries& s : series)
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      xmin = std::min(xmin, s.x[i]);
+      xmax = std::max(xmax, s.x[i]);
+      ymin = std::min(ymin, s.y[i]);
+      ymax = std::max(ymax, s.y[i]);
+    }
+  std::ostringstream svg;
+  // Inline SVG in HTML needs no xmlns (and the page names no URL at all).
+  svg << "<svg class=\"plot\" width=\"" << o.width_px << "\" height=\""
+      << o.height_px << "\" viewBox=\"0 0 " << o.width_px << " " << o.height_px << "\" role=\"img\" aria-label=\""
+      << html_escape(o.title) << "\">\n";
+  svg << "<rect x=\"0\" y=\"0\" width=\"" << o.width_px << "\" height=\"" << o.height_px << "\" fill=\"#ffffff\"/>\n";
+  if (!std::isfinite(xmin)) {
+    svg << "<text x=\"" << fixed(o.width_px / 2.0, 1) << "\" y=\"" << fixed(o.height_px / 2.0, 1)
+        << "\" text-anchor=\"middle\" class=\"nodata\">no data</text>\n</svg>";
+    return svg.str();
+  }
+  if (xmax - xmin < 1e-9) xmin -= 0.5, xmax += 0.5;
+  // y from 0 when nothing is negative (ovality is a fraction of a diameter), ticks at the ends.
+  if (ymin >= 0) ymin = 0;
+  if (ymax - ymin < 1e-9) ymax = ymin + 1;
+  const double ystep = nice_step((ymax - ymin) / 5);
+  ymin = std::floor(ymin / ystep + 1e-9) * ystep;
+  ymax = std::ceil(ymax / ystep - 1e-9) * ystep;
+  const double xstep = nice_step((xmax - xmin) / 8);
+  auto X = [&](double x) { return left + (x - xmin) / (xmax - xmin) * pw; };
+  auto Y = [&](double y) { return top + (ymax - y) / (ymax - ymin) * ph; };
+
+  // Bands behind everything else, clipped to the plot.
+  for (const PlotBand& b : bands) {
+    double a = std::clamp(std::min(b.from, b.to), xmin, xmax), z = std::clamp(std::max(b.from, b.to), xmin, xmax);
+    if (std::max(b.from, b.to) < xmin || std::min(b.from, b.to) > xmax) continue;
+    const double w = std::max(1.0, X(z) - X(a));
+    svg << "<rect class=\"band\" x=\"" << fixed(X(a), 1) << "\" y=\"" << fixed(top, 1) << "\" width=\"" << fixed(w, 1)
+        << "\" height=\"" << fixed(ph, 1) << "\" fill=\"#f4a582\" fill-opacity=\"0.35\"><title>"
+        << html_escape(b.label) << "</title></rect>\n";
+  }
+  // Grid lines and tick labels.
+  const int yd = tick_decimals(ystep), xd = tick_decimals(xstep);
+  for (int k = 0;; ++k) {
+    const double v = ymin + k * ystep;
+    if (v > ymax + ystep * 1e-6) break;
+    svg << "<line x1=\"" << fixed(left, 1) << "\" y1=\"" << fixed(Y(v), 1) << "\" x2=\"" << fixed(left + pw, 1)
+        << "\" y2=\"" << fixed(Y(v), 1) << "\" stroke=\"#dddddd\"/>"
+        << "<text x=\"" << fixed(left - 6, 1) << "\" y=\"" << fixed(Y(v) + 4, 1) << "\" text-anchor=\"end\">"
+        << fixed(v, yd) << "</text>\n";
+  }
+  for (long k = long(std::ceil(xmin / xstep - 1e-9));; ++k) {
+    const double v = k * xstep;
+    if (v > xmax + xstep * 1e-6) break;
+    svg << "<line x1=\"" << fixed(X(v), 1) << "\" y1=\"" << fixed(top, 1) << "\" x2=\"" << fixed(X(v), 1)
+        << "\" y2=\"" << fixed(top + ph, 1) << "\" stroke=\"#eeeeee\"/>"
+        << "<text x=\"" << fixed(X(v), 1) << "\" y=\"" << fixed(top + ph + 16, 1) << "\" text-anchor=\"middle\">"
+        << fixed(v, xd) << "</text>\n";
+  }
+  svg << "<rect x=\"" << fixed(left, 1) << "\" y=\"" << fixed(top, 1) << "\" width=\"" << fixed(pw, 1)
+      << "\" height=\"" << fixed(ph, 1) << "\" fill=\"none\" stroke=\"#444444\"/>\n";
+  svg << "<text x=\"" << fixed(left + pw / 2, 1) << "\" y=\"" << fixed(o.height_px - 8.0, 1)
+      << "\" text-anchor=\"middle\">" << html_escape(o.x_label) << "</text>\n";
+  svg << "<text x=\"14\" y=\"" << fixed(top + ph / 2, 1) << "\" text-anchor=\"middle\" transform=\"rotate(-90 14 "
+      << fixed(top + ph / 2, 1) << ")\">" << html_escape(o.y_label) << "</text>\n";
+
+  // Lines: one polyline per run of finite points. Many more points than pixels are thinned to
+  // each pixel column's first, minimum, maximum and last point, so spikes survive.
+  for (const PlotSeries& s : series) {
+    std::vector<std::vector<std::pair<double, double>>> runs(1);
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
+        if (!runs.back().empty()) runs.emplace_back();
+        continue;
+      }
+      runs.back().push_back({X(s.x[i]), Y(s.y[i])});
+    }
+    for (auto& run : runs) {
+      if (run.empty()) continue;
+      if (run.size() > 4 * size_t(pw)) {
+        std::vector<std::pair<double, double>> thin;
+        size_t i = 0;
+        while (i < run.size()) {
+          const long col = long(std::floor(run[i].first));
+          size_t j = i, lo = i, hi = i;
+          while (j < run.size() && long(std::floor(run[j].first)) == col) {
+            if (run[j].second > run[lo].second) lo = j;  // SVG y grows downward
+            if (run[j].second < run[hi].second) hi = j;
+            ++j;
+          }
+          std::set<size_t> keep = {i, lo, hi, j - 1};
+          for (size_t k : keep) thin.push_back(run[k]);
+          i = j;
+        }
+        run.swap(thin);
+      }
+      svg << "<polyline fill=\"none\" stroke=\"" << html_escape(s.colour) << "\" stroke-width=\"1.5\" points=\"";
+      for (size_t k = 0; k < run.size(); ++k)
+        svg << (k ? " " : "") << fixed(run[k].first, 1) << "," << fixed(run[k].second, 1);
+      svg << "\"/>\n";
+      if (run.size() == 1)  // a lone point between gaps would be invisible as a line
+        svg << "<circle cx=\"" << fixed(run[0].first, 1) << "\" cy=\"" << fixed(run[0].second, 1) << "\" r=\"2\" fill=\""
+            << html_escape(s.colour) << "\"/>\n";
+    }
+  }
+  // Legend, top left above the plot.
+  double lx = left;
+  for (const PlotSeries& s : series) {
+    svg << "<rect x=\"" << fixed(lx, 1) << "\" y=\"12\" width=\"14\" height=\"4\" fill=\"" << html_escape(s.colour)
+        << "\"/><text x=\"" << fixed(lx + 18, 1) << "\" y=\"18\">" << html_escape(s.label) << "</text>\n";
+    lx += 30 + 7.0 * double(s.label.size());
+  }
+  if (!bands.empty())
+    svg << "<rect x=\"" << fixed(lx, 1) << "\" y=\"8\" width=\"14\" height=\"12\" fill=\"#f4a582\" fill-opacity=\"0.35\"/>"
+        << "<text x=\"" << fixed(lx + 18, 1) << "\" y=\"18\">defect extent</text>\n";
+  svg << "</svg>";
+  return svg.str();
+}
+
+// ---------------------------------------------------------------- readers
+
+OvalityData read_ovality(const std::string& derived_dir) {
+  OvalityData d;
+  std::string path = derived_dir + "/ovality.csv";
+  std::string a_col, b_col, a_label, b_label;
+  if (fs::exists(path)) {
+    d.source = "ovality.csv";
+    a_col = "ovality_astm_f1216_pct", a_label = "ASTM F1216: (Dmean - Dmin) / Dmean";
+    b_col = "ovality_dmax_dmin_dn_pct", b_label = "(Dmax - Dmin) / DN";
+  } else {
+    path = derived_dir + "/rings/rings.csv";
+    if (!fs::exists(path)) return d;
+    d.source = "rings/rings.csv";
+    a_col = "ovality_astm_pct", a_label = "ASTM F1216: (Dmean - Dmin) / Dmean";
+    b_col = "ovality_pct", b_label = "(Dmax - Dmin) / Dmean";
+  }
+  io::CsvReader r(path, {"frame"});
+  const int ch = r.column_index("chainage_m"), a = r.column_index(a_col), b = r.column_index(b_col);
+  const std::vector<std::pair<int, std::string>> need = {{ch, "chainage_m"}, {a, a_col}, {b, b_col}};
+  for (const auto& [idx, name] : need)
+    if (idx < 0) throw DataError(path, 1, "a column '" + name + "' in the header");
+  PlotSeries sa{a_label, "#b2182b", {}, {}}, sb{b_label, "#2166ac", {}, {}};
+  while (r.next()) {
+    const double x = r.number(size_t(ch));
+    sa.x.push_back(x);
+    sb.x.push_back(x);
+    sa.y.push_back(r.empty_cell(size_t(a)) ? kNaN : r.number(size_t(a)));
+    sb.y.push_back(r.empty_cell(size_t(b)) ? kNaN : r.number(size_t(b)));
+  }
+  d.series = {sa, sb};
+  return d;
+}
+
+namespace {
+double jdefect_num(const nlohmann::json& j, const std::string& key, const std::string& path, size_t i) {
+  auto it = j.find(key);
+  if (it == j.end() || !it->is_number())
+    throw DataError(path, "defects[" + std::to_string(i) + "]." + key + ": expected a number");
+  return it->get<double>();
+}
+std::string jdefect_str(const nlohmann::json& j, const std::string& key, const std::string& path, size_t i) {
+  auto it = j.find(key);
+  if (it == j.end() || !it->is_string())
+    throw DataError(path, "defects[" + std::to_string(i) + "]." + key + ": expected a string");
+  return it->get<std::string>();
+}
+}  // namespace
+
+DefectTable read_defects(const std::string& derived_dir) {
+  DefectTable t;
+  const std::string json_path = derived_dir + "/defects.json", csv_path = derived_dir + "/defects.csv";
+  if (fs::exists(json_path)) {
+    t.source = "defects.json";
+    const nlohmann::json j = read_json(json_path);
+    auto list = j.find("defects");
+    if (list == j.end() || !list->is_array()) throw DataError(json_path, "an array 'defects'");
+    for (size_t i = 0; i < list->size(); ++i) {
+      const nlohmann::json& e = (*list)[i];
+      if (!e.is_object()) throw DataError(json_path, "defects[" + std::to_string(i) + "]: expected an object");
+      auto ext = e.find("extent");
+      if (ext == e.end() || !ext->is_object())
+        throw DataError(json_path, "defects[" + std::to_string(i) + "].extent: expected an object");
+      DefectRow d;
+      d.id = int(jdefect_num(e, "id", json_path, i));
+      d.type = jdefect_str(e, "type", json_path, i);
+      d.direction = jdefect_str(e, "direction", json_path, i);
+      d.severity = jdefect_str(e, "severity", json_path, i);
+      d.peak_clock = jdefect_str(e, "peak_clock", json_path, i);
+      d.chainage_start_m = jdefect_num(*ext, "chainage_start_m", json_path, i);
+      d.chainage_end_m = jdefect_num(*ext, "chainage_end_m", json_path, i);
+      d.length_mm = jdefect_num(*ext, "length_mm", json_path, i);
+      d.arc_mm = jdefect_num(*ext, "arc_mm", json_path, i);
+      d.peak_chainage_m = jdefect_num(e, "peak_chainage_m", json_path, i);
+      d.peak_mm = jdefect_num(e, "peak_mm", json_path, i);
+      d.height_mm = jdefect_num(e, "height_mm", json_path, i);
+      d.height_pct_dn = jdefect_num(e, "height_pct_dn", json_path, i);
+      d.area_mm2 = jdefect_num(e, "area_mm2", json_path, i);
+      auto tu = e.find("touches_unmeasured");
+      d.touches_unmeasured = tu != e.end() && tu->is_boolean() && tu->get<bool>();
+      t.defects.push_back(d);
+    }
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (it->is_number() || (it.key() == "summary" && it->is_object())) t.info[it.key()] = *it;
+    return t;
+  }
+  if (!fs::exists(csv_path)) return t;
+  t.source = "defects.csv";
+  io::CsvReader r(csv_path, {"id", "type", "direction", "severity", "chainage_start_m", "chainage_end_m"});
+  auto col = [&](const char* name) {
+    const int c = r.column_index(name);
+    if (c < 0) throw DataError(csv_path, 1, std::string("a column '") + name + "' in the header");
+    return size_t(c);
+  };
+  const size_t c_peak_clock = col("peak_clock"), c_len = col("length_mm"), c_arc = col("arc_mm"),
+               c_area = col("area_mm2"), c_peak = col("peak_mm"), c_h = col("height_mm"), c_pct = col("height_pct_dn"),
+               c_pch = col("peak_chainage_m"), c_tu = col("touches_unmeasured");
+  while (r.next()) {
+    DefectRow d;
+    d.id = int(r.integer(0));
+    d.type = std::string(r.str(1));
+    d.direction = std::string(r.str(2));
+    d.severity = std::string(r.str(3));
+    d.chainage_start_m = r.number(4);
+    d.chainage_end_m = r.number(5);
+    d.peak_clock = std::string(r.str(c_peak_clock));
+    d.length_mm = r.number(c_len);
+    d.arc_mm = r.number(c_arc);
+    d.area_mm2 = r.number(c_area);
+    d.peak_mm = r.number(c_peak);
+    d.height_mm = r.number(c_h);
+    d.height_pct_dn = r.number(c_pct);
+    d.peak_chainage_m = r.number(c_pch);
+    d.touches_unmeasured = r.integer(c_tu) != 0;
+    t.defects.push_back(d);
+  }
+  return t;
+}
+
+std::vector<DefectRow> worst_defects(std::vector<DefectRow> defects, size_t n) {
+  std::stable_sort(defects.begin(), defects.end(), [](const DefectRow& a, const DefectRow& b) {
+    const int ra = severity_rank(a.severity), rb = severity_rank(b.severity);
+    if (ra != rb) return ra < rb;
+    if (a.height_mm != b.height_mm) return a.height_mm > b.height_mm;
+    return a.id < b.id;
+  });
+  if (defects.size() > n) defects.resize(n);
+  return defects;
+}
+
+std::vector<Sidecar> read_sidecars(const std::string& derived_dir) {
+  const std::string suffix = ".meta.json";
+  std::vector<std::pair<std::string, std::string>> found;  // relative output, file
+  const fs::path root(derived_dir);
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(root, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    // Hidden entries are temp files of an interrupted write; logs hold no sidecars.
+    if (!name.empty() && name[0] == '.') {
+      if (it->is_directory()) it.disable_recursion_pending();
+      continue;
+    }
+    if (it->is_directory()) {
+      if (it.depth() == 0 && name == "logs") it.disable_recursion_pending();
+      continue;
+    }
+    if (name.size() <= suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0) continue;
+    std::string rel = fs::relative(it->path(), root).generic_string();
+    found.push_back({rel.substr(0, rel.size() - suffix.size()), it->path().string()});
+  }
+  if (ec) throw DataError(derived_dir, "cannot list the folder: " + ec.message());
+  std::sort(found.begin(), found.end());
+  std::vector<Sidecar> out;
+  for (auto& [rel, file] : found) {
+    nlohmann::json j = read_json(file);
+    if (jstr(j, "tool") == "report") continue;
+    out.push_back({rel, std::move(j)});
+  }
+  return out;
+}
+
+void ReportOptions::register_options(cli::OptionSet& set) {
+  set.add("top", top, "", "worst defects listed (most severe first, then by height)", 0, 100000);
+  set.add("plot-width-px", plot_width_px, "px", "width of the ovality plot", 300, 8000);
+  set.add("plot-height-px", plot_height_px, "px", "height of the ovality plot", 150, 4000);
+}
+
+// ---------------------------------------------------------------- gathering
+
+ReportInputs gather_inputs(const std::string& deployment, const std::string& derived_dir) {
+  ReportInputs in;
+  const deploy::Deployment dep = deploy::Deployment::open(deployment);
+  in.meta = dep.meta();
+  in.files.push_back(dep.path(deploy::Part::Meta));
+  if (!fs::is_directory(derived_dir))
+    throw DataError(derived_dir, "a folder of derived outputs (run the deployment pipeline first)");
+
+  const fs::path sheets_dir = fs::path(derived_dir) / "heatmap";
+  if (fs::is_directory(sheets_dir)) {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(sheets_dir)) {
+      const std::string n = e.path().filename().string();
+      if (e.is_regular_file() && n.rfind("sheet_", 0) == 0 && e.path().extension() == ".png") names.push_back(n);
+    }
+    std::sort(names.begin(), names.end());
+    for (const std::string& n : names) {
+      const std::string path = (sheets_dir / n).string();
+      HeatmapSheet s{n, read_bytes(path)};
+      if (s.bytes.size() < 24 || s.bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0)
+        throw DataError(path, "a PNG image (the file does not start with the PNG signature)");
+      in.sheets.push_back(std::move(s));
+      in.files.push_back(path);
+    }
+  }
+
+  in.defects = read_defects(derived_dir);
+  if (!in.defects.source.empty()) in.files.push_back(derived_dir + "/" + in.defects.source);
+  in.ovality = read_ovality(derived_dir);
+  if (!in.ovality.source.empty()) in.files.push_back(derived_dir + "/" + in.ovality.source);
+
+  const std::string rings = derived_dir + "/rings/rings.csv";
+  if (fs::exists(rings)) {
+    io::CsvReader r(rings, {"frame", "t_s", "distance_m", "chainage_m"});
+    while (r.next()) {
+      const double c = r.number(3);
+      ++in.ring_rows;
+      in.chainage_min_m = std::min(in.chainage_min_m.value_or(c), c);
+      in.chainage_max_m = std::max(in.chainage_max_m.value_or(c), c);
+    }
+    if (in.ovality.source != "rings/rings.csv") in.files.push_back(rings);
+  } else if (!in.ovality.series.empty()) {
+    for (double c : in.ovality.series[0].x) {
+      in.chainage_min_m = std::min(in.chainage_min_m.value_or(c), c);
+      in.chainage_max_m = std::max(in.chainage_max_m.value_or(c), c);
+    }
+  }
+  in.sidecars = read_sidecars(derived_dir);
+  return in;
+}
+
+// ---------------------------------------------------------------- rendering
+
+namespace {
+
+const nlohmann::json& summary_of(const std::vector<Sidecar>& sidecars, const std::string& tool,
+                                 const std::string& prefer_output = "") {
+  static const nlohmann::json kEmpty = nlohmann::json::object();
+  const Sidecar* hit = nullptr;
+  for (const Sidecar& s : sidecars) {
+    if (jstr(s.json, "tool") != tool) continue;
+    if (!hit || s.output == prefer_output) hit = &s;
+  }
+  if (!hit) return kEmpty;
+  auto it = hit->json.find("summary");
+  return it != hit->json.end() && it->is_object() ? *it : kEmpty;
+}
+
+struct Page {
+  std::ostringstream html;
+  void row(const std::string& label, const std::string& value_html) {
+    html << "<tr><th>" << html_escape(label) << "</th><td>" << value_html << "</td></tr>\n";
+  }
+};
+
+const char* kStyle =
+    "body{font-family:sans-serif;margin:24px;color:#222;max-width:1400px}"
+    "h1{font-size:1.5em;margin-bottom:0.2em}h2{font-size:1.15em;border-bottom:1px solid #ccc;padding-bottom:2px;"
+    "margin-top:1.6em}p.sub{color:#555;margin-top:0}"
+    "table{border-collapse:collapse;font-size:0.9em}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left}"
+    "table.kv th{background:#f3f3f3;font-weight:normal;width:14em}table.list th{background:#f3f3f3}"
+    "td.num{text-align:right;font-variant-numeric:tabular-nums}"
+    "tr.severe td{background:#fbe3e1}tr.moderate td{background:#fdf1dc}"
+    "figure{margin:0.6em 0}figcaption{color:#555;font-size:0.85em}img.sheet{max-width:100%;height:auto;"
+    "border:1px solid #ccc}svg.plot{max-width:100%;height:auto;font-size:12px;font-family:sans-serif}"
+    ".none{color:#777;font-style:italic}footer{margin-top:2em;color:#777;font-size:0.8em}";
+
+std::string num_td(const std::string& text) { return "<td class=\"num\">" + text + "</td>"; }
+
+}  // namespace
+
+std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
+  const deploy::DeploymentMeta& m = in.meta;
+  Page p;
+  auto& h = p.html;
+  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+    // Belt and braces for "no network": the browser may load nothing but the embedded images.
+    << "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; "
+       "style-src 'unsafe-inline'\">\n"
+    << "<title>pipescan report: " << html_escape(m.pipe_id) << " " << html_escape(m.date) << "</title>\n"
+    << "<style>" << kStyle << "</style>\n</head>\n<body>\n";
+  h << "<h1>Pipe inspection report: " << html_escape(m.pipe_id) << "</h1>\n";
+  h << "<p class=\"sub\">" << html_escape(m.date) << " &middot; stage " << html_escape(m.stage) << " &middot; DN "
+    << html_escape(io::format_double(m.nominal_diameter_mm)) << " mm</p>\n";
+
+  // ---- deployment
+  h << "<h2 id=\"deployment\">Deployment</h2>\n<table class=\"kv\">\n";
+  p.row("Pipe ID", html_escape(m.pipe_id));
+  p.row("Date", html_escape(m.date));
+  p.row("Stage", html_escape(m.stage));
+  p.row("Nominal diameter", html_escape(io::format_double(m.nominal_diameter_mm)) + " mm");
+  p.row("Start chainage", fixed(m.start_chainage_m, 3) + " m");
+  p.row("Direction", m.direction >= 0 ? "+1 (toward increasing chainage)" : "-1 (toward decreasing chainage)");
+  p.row("Liner", m.liner.empty() ? "<span class=\"none\">none</span>" : html_escape(m.liner));
+  h << "</table>\n";
+
+  // ---- summary numbers
+  const nlohmann::json& ray = summary_of(in.sidecars, "raycast", "rings/rings.csv");
+  const nlohmann::json& tri = summary_of(in.sidecars, "triangulate", "points.ply");
+  const nlohmann::json& heat = summary_of(in.sidecars, "heatmap", "pipe.vtk");
+  const nlohmann::json& def = summary_of(in.sidecars, "defects", "defects.json");
+  h << "<h2 id=\"summary\">Summary</h2>\n<table class=\"kv\">\n";
+  {
+    std::string rings = in.ring_rows ? std::to_string(in.ring_rows) : std::string("n/a");
+    if (auto sk = jnum(ray, "skipped"); sk && *sk > 0) rings += " (" + fixed(*sk, 0) + " frames skipped)";
+    p.row("Rings", rings);
+  }
+  if (auto f = jnum(ray, "valid_ray_fraction"))
+    p.row("Valid rays", fixed(100 * *f, 1) + " %" + (jnum(ray, "rays") ? " of " + fixed(*jnum(ray, "rays"), 0) + " per ring" : ""));
+  else
+    p.row("Valid rays", "n/a");
+  if (in.chainage_min_m)
+    p.row("Chainage range", fixed(*in.chainage_min_m, 3) + " &ndash; " + fixed(*in.chainage_max_m, 3) + " m (" +
+                                fixed(*in.chainage_max_m - *in.chainage_min_m, 3) + " m)");
+  else
+    p.row("Chainage range", "n/a");
+  p.row("Pose source", jstr(ray, "pose_source").empty() ? "n/a" : html_escape(jstr(ray, "pose_source")));
+  if (!jstr(ray, "roll_source").empty()) p.row("Roll source", html_escape(jstr(ray, "roll_source")));
+  if (auto fr = jnum(tri, "frames"))
+    p.row("Frames triangulated", or_na(jnum(tri, "frames_ok"), 0) + " of " + fixed(*fr, 0) + ", " +
+                                     or_na(jnum(tri, "points"), 0) + " ring points");
+  if (!heat.empty()) {
+    std::string v = "reference " + html_escape(jstr(heat, "reference")) + ", colour range &plusmn;" +
+                    or_na(jnum(heat, "range_mm"), 1) + " mm, deviation " + or_na(jnum(heat, "deviation_min_mm"), 2) +
+                    " &ndash; " + or_na(jnum(heat, "deviation_max_mm"), 2) + " mm";
+    const auto meas = jnum(heat, "cells_measured"), total = jnum(heat, "cells_total");
+    if (meas && total && *total > 0) v += ", " + fixed(100 * *meas / *total, 1) + " % of cells measured";
+    p.row("Heat map", v);
+  }
+  if (!in.defects.source.empty()) {
+    size_t severe = 0;
+    std::map<std::string, size_t> types;
+    for (const DefectRow& d : in.defects.defects) {
+      severe += d.severity == "severe";
+      ++types[d.type];
+    }
+    std::string v = std::to_string(in.defects.defects.size()) + " (" + std::to_string(severe) + " severe)";
+    std::string t;
+    for (auto& [k, n] : types) t += (t.empty() ? "" : ", ") + std::to_string(n) + " " + html_escape(k);
+    if (!t.empty()) v += ": " + t;
+    const nlohmann::json& info = in.defects.info.empty() ? def : in.defects.info;
+    if (auto th = jnum(info, "threshold_mm"))
+      v += "; threshold " + fixed(*th, 2) + " mm (noise sigma " + or_na(jnum(info, "noise_sigma_mm"), 3) + " mm)";
+    p.row("Defects", v);
+    auto um = jnum(def, "unmeasured_areas");
+    if (!um && info.contains("summary")) um = jnum(info["summary"], "unmeasured_areas");
+    if (um) p.row("Unmeasured areas", fixed(*um, 0) + (jnum(info, "measured_fraction")
+                                                           ? ", " + fixed(100 * *jnum(info, "measured_fraction"), 1) +
+                                                                 " % of the wall measured"
+                                                           : ""));
+  } else {
+    p.row("Defects", "<span class=\"none\">no defect table</span>");
+  }
+  if (!in.ovality.series.empty()) {
+    const PlotSeries& s = in.ovality.series[0];
+    double best = -INFINITY, at = 0;
+    std::vector<double> vals;
+    for (size_t i = 0; i < s.y.size(); ++i)
+      if (std::isfinite(s.y[i])) {
+        vals.push_back(s.y[i]);
+        if (s.y[i] > best) best = s.y[i], at = s.x[i];
+      }
+    if (!vals.empty()) {
+      std::nth_element(vals.begin(), vals.begin() + long(vals.size() / 2), vals.end());
+      p.row("Ovality (ASTM F1216)", "median " + fixed(vals[vals.size() / 2], 2) + " %, max " + fixed(best, 2) +
+                                        " % at " + fixed(at, 3) + " m (" + std::to_string(vals.size()) + " rings)");
+    }
+  }
+  h << "</table>\n";
+
+  // ---- heat map
+  h << "<h2 id=\"heatmap\">Heat map</h2>\n";
+  if (in.sheets.empty()) h << "<p class=\"none\">no heat map (no heatmap/sheet_*.png)</p>\n";
+  for (size_t i = 0; i < in.sheets.size(); ++i) {
+    const std::string& b = in.sheets[i].bytes;
+    auto be32 = [&](size_t at) {
+      return (unsigned((unsigned char)b[at]) << 24) | (unsigned((unsigned char)b[at + 1]) << 16) |
+             (unsigned((unsigned char)b[at + 2]) << 8) | unsigned((unsigned char)b[at + 3]);
+    };
+    h << "<figure><img class=\"sheet\" width=\"" << be32(16) << "\" height=\"" << be32(20) << "\" alt=\"heat map "
+      << html_escape(in.sheets[i].name) << "\" src=\"data:image/png;base64," << base64(b) << "\">\n<figcaption>sheet "
+      << (i + 1) << " of " << in.sheets.size() << " (" << html_escape(in.sheets[i].name)
+      << "): radius deviation, blue inward, red outward, grey no data</figcaption></figure>\n";
+  }
+
+  // ---- defects
+  h << "<h2 id=\"defects\">Worst defects</h2>\n";
+  if (in.defects.source.empty()) {
+    h << "<p class=\"none\">no defect table (no defects.json or defects.csv)</p>\n";
+  } else if (in.defects.defects.empty()) {
+    h << "<p>no defects found (" << html_escape(in.defects.source) << ")</p>\n";
+  } else {
+    const std::vector<DefectRow> worst = worst_defects(in.defects.defects, size_t(opt.top));
+    h << "<p>" << worst.size() << " of " << in.defects.defects.size()
+      << " defects, most severe first, then by height (" << html_escape(in.defects.source) << ")</p>\n";
+    h << "<table class=\"list\">\n<tr><th>id</th><th>severity</th><th>type</th><th>direction</th>"
+         "<th>chainage (m)</th><th>peak at (m)</th><th>clock</th><th>peak (mm)</th><th>% DN</th>"
+         "<th>length (mm)</th><th>width (mm)</th><th>area (mm&sup2;)</th><th>edge unmeasured</th></tr>\n";
+    for (const DefectRow& d : worst) {
+      const std::string cls = d.severity == "severe" || d.severity == "moderate" ? d.severity : "";
+      h << "<tr" << (cls.empty() ? "" : " class=\"" + cls + "\"") << ">" << num_td(std::to_string(d.id)) << "<td>"
+        << html_escape(d.severity) << "</td><td>" << html_escape(d.type) << "</td><td>" << html_escape(d.direction)
+        << "</td>" << num_td(fixed(d.chainage_start_m, 3) + " &ndash; " + fixed(d.chainage_end_m, 3))
+        << num_td(fixed(d.peak_chainage_m, 3)) << "<td>" << html_escape(d.peak_clock) << "</td>"
+        << num_td(fixed(d.peak_mm, 2)) << num_td(fixed(d.height_pct_dn, 2)) << num_td(fixed(d.length_mm, 0))
+        << num_td(fixed(d.arc_mm, 0)) << num_td(fixed(d.area_mm2, 0)) << "<td>" << (d.touches_unmeasured ? "yes" : "")
+        << "</td></tr>\n";
+    }
+    h << "</table>\n<p class=\"sub\">peak: signed deviation at the peak, negative = inward (into the bore), positive = "
+         "outward</p>\n";
+  }
+
+  // ---- ovality
+  h << "<h2 id=\"ovality\">Ovality along chainage</h2>\n";
+  if (in.ovality.source.empty()) {
+    h << "<p class=\"none\">no ovality data (no ovality.csv or rings/rings.csv)</p>\n";
+  } else {
+    std::vector<PlotBand> bands;
+    for (const DefectRow& d : in.defects.defects)
+      bands.push_back({d.chainage_start_m, d.chainage_end_m,
+                       "defect " + std::to_string(d.id) + ": " + d.severity + " " + d.type + ", " +
+                           fixed(d.peak_mm, 2) + " mm"});
+    PlotOptions po;
+    po.width_px = opt.plot_width_px;
+    po.height_px = opt.plot_height_px;
+    po.title = "ovality per ring along chainage";
+    h << "<figure>" << svg_line_plot(in.ovality.series, bands, po) << "\n<figcaption>per ring, from "
+      << html_escape(in.ovality.source) << "</figcaption></figure>\n";
+  }
+
+  // ---- tool versions
+  h << "<h2 id=\"versions\">Tool versions</h2>\n";
+  if (in.sidecars.empty()) {
+    h << "<p class=\"none\">no sidecars (*.meta.json)</p>\n";
+  } else {
+    std::map<std::pair<std::string, std::string>, std::vector<std::string>> groups;
+    for (const Sidecar& s : in.sidecars) groups[{jstr(s.json, "tool"), jstr(s.json, "version")}].push_back(s.output);
+    h << "<table class=\"list\">\n<tr><th>tool</th><th>version</th><th>outputs</th></tr>\n";
+    for (auto& [key, outs] : groups) {
+      std::string list;
+      for (const std::string& o : outs) list += (list.empty() ? "" : ", ") + html_escape(o);
+      h << "<tr><td>" << html_escape(key.first.empty() ? "?" : key.first) << "</td><td>"
+        << html_escape(key.second.empty() ? "?" : key.second) << "</td><td>" << list << "</td></tr>\n";
+    }
+    h << "</table>\n";
+  }
+  h << "<footer>pipescan report " << html_escape(version_string())
+    << "; self-contained: every image is embedded, nothing is loaded from elsewhere.</footer>\n</body>\n</html>\n";
+  return h.str();
+}
+
+ReportResult run_report(const std::string& deployment, const std::string& derived_dir, const std::string& out_html,
+                        const ReportOptions& opt) {
+  const ReportInputs in = gather_inputs(deployment, derived_dir);
+  const std::string html = render_html(in, opt);
+  io::write_atomically(out_html, [&](const std::string& tmp) {
+    std::ofstream f(tmp, std::ios::binary);
+    f << html;
+    f.flush();
+    if (!f) throw DataError(out_html, "could not write");
+  });
+  const size_t listed = std::min(in.defects.defects.size(), size_t(opt.top));
+  log::info(std::to_string(in.sheets.size()) + " heat-map sheet(s), " +
+            (in.defects.source.empty() ? std::string("no defect table")
+                                       : std::to_string(listed) + " of " + std::to_string(in.defects.defects.size()) +
+                                             " defects listed") +
+            ", ovality from " + (in.ovality.source.empty() ? std::string("nothing") : in.ovality.source) + ", " +
+            std::to_string(in.sidecars.size()) + " sidecars; " + io::format_fixed(double(html.size()) / 1e6, 2) +
+            " MB -> " + out_html);
+  ReportResult r;
+  r.inputs = in.files;
+  r.summary = {{"sheets", in.sheets.size()},
+               {"defects_source", in.defects.source},
+               {"defects", in.defects.defects.size()},
+               {"defects_listed", listed},
+               {"ovality_source", in.ovality.source},
+               {"rings", in.ring_rows},
+               {"sidecars", in.sidecars.size()},
+               {"bytes", html.size()}};
+  return r;
+}
+
+}  // namespace pipescan::report

@@ -1,0 +1,241 @@
+// report: the HTML escaper, base64, the SVG ovality plot from a small CSV, the readers of the
+// defect table and sidecars, and the page's escaping of every input string.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <regex>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/report/summary.hpp"
+#include "test_support.hpp"
+
+using namespace pipescan;
+using test::TempDir;
+using test::write_file;
+
+namespace {
+size_t count(const std::string& s, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + what.size())) ++n;
+  return n;
+}
+}  // namespace
+
+TEST(ReportEscape, EscapesTheFiveSpecialCharacters) {
+  EXPECT_EQ(report::html_escape("<script>alert(\"x\")</script>"),
+            "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt;");
+  EXPECT_EQ(report::html_escape("a & b"), "a &amp; b");
+  EXPECT_EQ(report::html_escape("it's"), "it&#39;s");
+  EXPECT_EQ(report::html_escape("&amp;"), "&amp;amp;");  // escaping is not idempotent: text, not markup
+  EXPECT_EQ(report::html_escape("<b>\"x\"&</b>"), "&lt;b&gt;&quot;x&quot;&amp;&lt;/b&gt;");
+  EXPECT_EQ(report::html_escape("LAB-SW445 \xc3\xa9"), "LAB-SW445 \xc3\xa9");  // UTF-8 passes through
+  EXPECT_EQ(report::html_escape(""), "");
+}
+
+TEST(ReportBase64, Rfc4648Vectors) {
+  EXPECT_EQ(report::base64(""), "");
+  EXPECT_EQ(report::base64("f"), "Zg==");
+  EXPECT_EQ(report::base64("fo"), "Zm8=");
+  EXPECT_EQ(report::base64("foo"), "Zm9v");
+  EXPECT_EQ(report::base64("foob"), "Zm9vYg==");
+  EXPECT_EQ(report::base64("fooba"), "Zm9vYmE=");
+  EXPECT_EQ(report::base64("foobar"), "Zm9vYmFy");
+  EXPECT_EQ(report::base64(std::string("\xff\x00\xfe", 3)), "/wD+");
+}
+
+// ovality.csv as the defects tool writes it (leading columns), five rings, one without figures.
+const char* kOvalityCsv =
+    "frame,chainage_m,valid_rays,valid_pairs,d_mean_mm,d_min_mm,clock_d_min_deg,d_max_mm,clock_d_max_deg,d_x_mm,d_y_mm,"
+    "ovality_astm_f1216_pct,ovality_dmax_dmin_dn_pct\n"
+    "0,1.0000,1000,500,445,444,0,446,90,445,445,0.5000,1.0000\n"
+    "1,1.5000,1000,500,445,444,0,446,90,445,445,1.0000,2.0000\n"
+    "2,2.0000,10,2,,,,,,,,,\n"
+    "3,2.5000,1000,500,445,444,0,446,90,445,445,0.2500,0.5000\n"
+    "4,3.0000,1000,500,445,444,0,446,90,445,445,0.7500,1.5000\n";
+
+TEST(ReportOvality, ReadsOvalityCsvWithGaps) {
+  TempDir t;
+  write_file(t.file("ovality.csv"), kOvalityCsv);
+  const report::OvalityData d = report::read_ovality(t.path());
+  EXPECT_EQ(d.source, "ovality.csv");
+  ASSERT_EQ(d.series.size(), 2u);
+  ASSERT_EQ(d.series[0].x.size(), 5u);
+  EXPECT_DOUBLE_EQ(d.series[0].x[4], 3.0);
+  EXPECT_DOUBLE_EQ(d.series[0].y[1], 1.0);
+  EXPECT_DOUBLE_EQ(d.series[1].y[1], 2.0);
+  EXPECT_TRUE(std::isnan(d.series[0].y[2]));
+  EXPECT_TRUE(std::isnan(d.series[1].y[2]));
+}
+
+TEST(ReportOvality, FallsBackToRingsCsvAndSaysWhichFileIsBad) {
+  TempDir t;
+  EXPECT_EQ(report::read_ovality(t.path()).source, "");  // neither file: no data, no error
+  write_file(t.file("rings/rings.csv"),
+             "frame,t_s,distance_m,chainage_m,centre_x_mm,centre_y_mm,mean_radius_mm,d_min_mm,d_max_mm,ovality_pct,"
+             "ovality_astm_pct\n"
+             "0,0,0,0.4,0,0,222.5,444,446,0.45,0.22\n"
+             "1,0.1,0.01,0.41,0,0,222.5,444,446,0.90,0.44\n");
+  const report::OvalityData d = report::read_ovality(t.path());
+  EXPECT_EQ(d.source, "rings/rings.csv");
+  ASSERT_EQ(d.series.size(), 2u);
+  EXPECT_DOUBLE_EQ(d.series[0].y[1], 0.44);  // ASTM first
+  EXPECT_DOUBLE_EQ(d.series[1].y[1], 0.90);
+
+  write_file(t.file("ovality.csv"), "frame,chainage_m\n0,1.0\n");
+  try {
+    report::read_ovality(t.path());
+    FAIL() << "expected a DataError for a missing column";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("ovality.csv"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("ovality_astm_f1216_pct"), std::string::npos) << e.what();
+  }
+  write_file(t.file("ovality.csv"), std::string(kOvalityCsv) + "5,abc,1,1,,,,,,,,1,1\n");
+  try {
+    report::read_ovality(t.path());
+    FAIL() << "expected a DataError for a bad number";
+  } catch (const DataError& e) {
+    EXPECT_EQ(e.line(), 7);
+    EXPECT_NE(std::string(e.what()).find("chainage_m"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ReportPlot, SvgFromSmallCsv) {
+  TempDir t;
+  write_file(t.file("ovality.csv"), kOvalityCsv);
+  report::OvalityData d = report::read_ovality(t.path());
+  d.series[0].label = "<b>\"astm\"&</b>";
+  report::PlotOptions o;
+  o.width_px = 400;
+  o.height_px = 200;  // plot area 320 x 120 at (64, 34)
+  const std::string svg = report::svg_line_plot(d.series, {{2.4, 2.6, "defect <1>"}}, o);
+  EXPECT_EQ(svg.rfind("<svg class=\"plot\" width=\"400\" height=\"200\"", 0), 0u);
+  EXPECT_EQ(svg.find("http"), std::string::npos);
+  EXPECT_EQ(svg.substr(svg.size() - 6), "</svg>");
+  // Series 0 breaks at the empty ring: two polylines; series 1 too: four in all.
+  EXPECT_EQ(count(svg, "<polyline"), 4u);
+  // y: 0 .. 2 (max 2.0, ticks every 0.5), x: 1 .. 3 m. Ring 0 of series 0 (1.0 m, 0.5 %) sits at
+  // x = 64, y = 34 + 120 * (2 - 0.5) / 2 = 124; ring 4 of series 1 (3.0 m, 1.5 %) at x = 384, y = 64.
+  EXPECT_NE(svg.find("points=\"64.0,124.0 144.0,94.0\""), std::string::npos) << svg;
+  EXPECT_NE(svg.find("points=\"304.0,139.0 384.0,109.0\""), std::string::npos) << svg;  // after the gap
+  EXPECT_NE(svg.find("points=\"304.0,124.0 384.0,64.0\""), std::string::npos) << svg;
+  for (const char* tick : {">0.0<", ">0.5<", ">1.0<", ">1.5<", ">2.0<", ">2.5<", ">3.0<"})
+    EXPECT_NE(svg.find(tick), std::string::npos) << tick;
+  // The band 2.4 .. 2.6 m: x 288 .. 320.
+  EXPECT_NE(svg.find("<rect class=\"band\" x=\"288.0\" y=\"34.0\" width=\"32.0\" height=\"120.0\""), std::string::npos);
+  // Every input string escaped.
+  EXPECT_EQ(svg.find("<b>"), std::string::npos);
+  EXPECT_NE(svg.find("&lt;b&gt;&quot;astm&quot;&amp;&lt;/b&gt;"), std::string::npos);
+  EXPECT_NE(svg.find("defect &lt;1&gt;"), std::string::npos);
+  EXPECT_EQ(svg, report::svg_line_plot(d.series, {{2.4, 2.6, "defect <1>"}}, o));  // deterministic
+}
+
+TEST(ReportPlot, NoDataAndThinning) {
+  report::PlotOptions o;
+  EXPECT_NE(report::svg_line_plot({}, {}, o).find("no data"), std::string::npos);
+  // 20000 points over a 880 px plot: thinned to at most 4 per pixel column, the spike kept.
+  report::PlotSeries s{"s", "#000000", {}, {}};
+  for (int i = 0; i < 20000; ++i) {
+    s.x.push_back(i * 0.001);
+    s.y.push_back(i == 12345 ? 9.0 : 1.0);
+  }
+  const std::string svg = report::svg_line_plot({s}, {}, o);
+  const size_t points = count(svg, ",");
+  EXPECT_LE(points, 4u * 880u + 10u);
+  EXPECT_GT(points, 880u);
+  // The 9 % spike survives: y = 34 + 220 (10 - 9) / 10 = 56 on the 0 .. 10 axis.
+  EXPECT_NE(svg.find(",56.0"), std::string::npos);
+}
+
+TEST(ReportDefects, JsonCsvAbsentAndOrder) {
+  TempDir t;
+  EXPECT_EQ(report::read_defects(t.path()).source, "");
+  write_file(t.file("defects.csv"),
+             "id,type,direction,severity,chainage_start_m,chainage_end_m,clock_start_deg,clock_end_deg,clock_start,"
+             "clock_end,length_mm,arc_mm,area_mm2,footprint_length_mm,footprint_width_mm,footprint_mm2,peak_mm,"
+             "height_mm,height_pct_dn,peak_chainage_m,peak_clock_deg,peak_clock,volume_mm3,cells,parts,coverage_pct,"
+             "touches_unmeasured\n"
+             "1,bulge,inward,minor,1.0,1.1,10,20,12:20,12:40,100,50,4000,100,50,5000,-3.0,3.0,0.67,1.05,15,12:30,1,1,1,"
+             "2,0\n"
+             "2,dimple,outward,severe,2.0,2.1,10,20,12:20,12:40,100,50,4000,100,50,5000,25.0,25.0,5.6,2.05,15,12:30,"
+             "1,1,1,2,1\n"
+             "3,<script>,outward,moderate,3.0,3.1,10,20,12:20,12:40,100,50,4000,100,50,5000,10.0,10.0,2.2,3.05,15,"
+             "12:30,1,1,1,2,0\n"
+             "4,bulge,inward,minor,4.0,4.1,10,20,12:20,12:40,100,50,4000,100,50,5000,-4.0,4.0,0.9,4.05,15,12:30,1,1,1,"
+             "2,0\n");
+  report::DefectTable csv = report::read_defects(t.path());
+  EXPECT_EQ(csv.source, "defects.csv");
+  ASSERT_EQ(csv.defects.size(), 4u);
+  EXPECT_TRUE(csv.defects[1].touches_unmeasured);
+  EXPECT_DOUBLE_EQ(csv.defects[0].peak_mm, -3.0);
+  const auto worst = report::worst_defects(csv.defects, 3);
+  ASSERT_EQ(worst.size(), 3u);
+  EXPECT_EQ(worst[0].id, 2);  // severe
+  EXPECT_EQ(worst[1].id, 3);  // moderate
+  EXPECT_EQ(worst[2].id, 4);  // minor, 4 mm before 3 mm
+
+  write_file(t.file("defects.json"),
+             R"({"threshold_mm": 1.5, "noise_sigma_mm": 0.2, "summary": {"defects": 1, "unmeasured_areas": 2},
+                 "defects": [{"id": 7, "type": "wrinkle", "direction": "inward", "severity": "moderate",
+                   "extent": {"chainage_start_m": 5.0, "chainage_end_m": 5.5, "length_mm": 500, "arc_mm": 40},
+                   "area_mm2": 9000, "peak_mm": -12.5, "height_mm": 12.5, "height_pct_dn": 2.8,
+                   "peak_chainage_m": 5.2, "peak_clock": "3:00", "touches_unmeasured": false}]})");
+  report::DefectTable js = report::read_defects(t.path());  // json wins over csv
+  EXPECT_EQ(js.source, "defects.json");
+  ASSERT_EQ(js.defects.size(), 1u);
+  EXPECT_EQ(js.defects[0].id, 7);
+  EXPECT_EQ(js.defects[0].peak_clock, "3:00");
+  EXPECT_DOUBLE_EQ(js.defects[0].arc_mm, 40);
+  EXPECT_DOUBLE_EQ(js.info["threshold_mm"].get<double>(), 1.5);
+
+  write_file(t.file("defects.json"), R"({"defects": [{"id": 1}]})");
+  try {
+    report::read_defects(t.path());
+    FAIL() << "expected a DataError";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("defects.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("defects[0]"), std::string::npos) << e.what();
+  }
+  write_file(t.file("defects.json"), "{\"defects\": [");
+  EXPECT_THROW(report::read_defects(t.path()), DataError);
+}
+
+TEST(ReportSidecars, SortedWithoutOwnHiddenOrLogs) {
+  TempDir t;
+  write_file(t.file("points.ply.meta.json"), R"({"tool": "triangulate", "version": "1"})");
+  write_file(t.file("rings/rings.csv.meta.json"), R"({"tool": "raycast", "version": "1"})");
+  write_file(t.file("report.html.meta.json"), R"({"tool": "report", "version": "1"})");
+  write_file(t.file(".x.meta.tmp1_0.json"), "{");
+  write_file(t.file("logs/x.meta.json"), "{");
+  const auto s = report::read_sidecars(t.path());
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s[0].output, "points.ply");
+  EXPECT_EQ(s[1].output, "rings/rings.csv");
+  write_file(t.file("bad.meta.json"), "[1, 2]");
+  EXPECT_THROW(report::read_sidecars(t.path()), DataError);
+}
+
+TEST(ReportPage, EscapesEveryInputStringAndSaysWhatIsMissing) {
+  report::ReportInputs in;
+  in.meta.pipe_id = "<b>\"x\"&</b>";
+  in.meta.date = "2026-01-02";
+  in.meta.stage = "post";
+  in.meta.nominal_diameter_mm = 445;
+  in.meta.liner = "<script>alert('liner')</script>";
+  in.sidecars.push_back({"a<b>.ply", nlohmann::json{{"tool", "raycast"},
+                                                    {"version", "<i>1</i>"},
+                                                    {"summary", {{"pose_source", "<img src=x>"}, {"rings", 3}}}}});
+  const std::string html = report::render_html(in, report::ReportOptions{});
+  EXPECT_EQ(html.find("<b>"), std::string::npos);
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("<i>"), std::string::npos);
+  EXPECT_EQ(html.find("<img src=x"), std::string::npos);
+  EXPECT_NE(html.find("&lt;b&gt;&quot;x&quot;&amp;&lt;/b&gt;"), std::string::npos);
+  EXPECT_NE(html.find("&lt;script&gt;alert(&#39;liner&#39;)&lt;/script&gt;"), std::string::npos);
+  EXPECT_NE(html.find("a&lt;b&gt;.ply"), std::string::npos);
+  EXPECT_NE(html.find("no defect table"), std::string::npos);
+  EXPECT_NE(html.find("no heat map"), std::string::npos);
+  EXPECT_NE(html.find("no ovality data"), std::string::npos);
+  EXPECT_EQ(html.find("http://"), std::string::npos);
+  EXPECT_EQ(html.find("https://"), std::string::npos);
+  EXPECT_EQ(html, report::render_html(in, report::ReportOptions{}));
+}
