@@ -2,6 +2,9 @@
 #
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> [OUT=<dir>] [BIN=<dir>] [-j2]
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> rectified    (optional: rectified images)
+#   pipelines/nightly <root>     (every deployment under a folder; docs/pipeline.md)
+#
+# Steps: checkdeploy -> triangulate, fitcircle -> raycast -> heatmap, defects -> report.html.
 #
 # Outputs go to OUT (default <deployment>/derived); the deployment itself is never written.
 # Every step is a real file target written atomically by its tool, so a second run does
@@ -16,6 +19,7 @@ OUT ?= $(DEPLOY)/derived
 LOGS := $(OUT)/logs
 TOOL_FLAGS ?=
 UNDISTORT_FLAGS ?=
+REPORT_FLAGS ?=
 
 .DELETE_ON_ERROR:
 .SUFFIXES:
@@ -32,7 +36,13 @@ HAS_FRAMES := $(wildcard $(DEPLOY)/frames/frames.csv)
 
 TARGETS := $(OUT)/checkdeploy.txt
 ifneq ($(HAS_FRAMES),)
-TARGETS += $(OUT)/points.ply $(OUT)/circles.csv $(OUT)/rings/rings.csv $(OUT)/pipe.vtk.meta.json
+# A tool writes its output, then the output's sidecar: where the sidecar is written last it is a
+# target too (grouped with the output, `&:`, and listed here, since make only remakes a missing
+# group member that is asked for), so a run killed between the two is redone. Such recipes name
+# their output, not $@, which is whichever member make was asked for.
+TARGETS += $(OUT)/points.ply $(OUT)/points.ply.meta.json $(OUT)/circles.csv $(OUT)/circles.csv.meta.json \
+  $(OUT)/rings/rings.csv $(OUT)/rings/rings.csv.meta.json $(OUT)/pipe.vtk.meta.json $(OUT)/defects.json.meta.json \
+  $(OUT)/report.html $(OUT)/report.html.meta.json
 endif
 
 .PHONY: all
@@ -42,21 +52,32 @@ all: $(TARGETS)
 $(OUT)/checkdeploy.txt: $(wildcard $(DEPLOY)/deployment.yml $(DEPLOY)/calib/stereo.yml $(DEPLOY)/frames/frames.csv $(DEPLOY)/odometry/*.csv $(DEPLOY)/rfid/*.csv) $(BIN)/checkdeploy
 	$(call step,checkdeploy,$(BIN)/checkdeploy $(TOOL_FLAGS) $(DEPLOY) > $@.tmp && mv $@.tmp $@)
 
-$(OUT)/points.ply: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/triangulate
-	$(call step,triangulate,$(BIN)/triangulate $(TOOL_FLAGS) $(DEPLOY) $@)
+$(OUT)/points.ply $(OUT)/points.ply.meta.json &: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/triangulate
+	$(call step,triangulate,$(BIN)/triangulate $(TOOL_FLAGS) $(DEPLOY) $(OUT)/points.ply)
 
-$(OUT)/circles.csv: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(BIN)/fitcircle
-	$(call step,fitcircle,$(BIN)/fitcircle $(TOOL_FLAGS) $(DEPLOY) $@)
+$(OUT)/circles.csv $(OUT)/circles.csv.meta.json &: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(BIN)/fitcircle
+	$(call step,fitcircle,$(BIN)/fitcircle $(TOOL_FLAGS) $(DEPLOY) $(OUT)/circles.csv)
 
-# raycast publishes rings/profiles.csv and rings/cloud.ply, then rings/rings.csv last: rings.csv
-# is the target, so a run killed between the three is redone.
-$(OUT)/rings/rings.csv: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv $(DEPLOY)/odometry/imu.csv) $(BIN)/raycast
+# raycast publishes rings/profiles.csv and rings/cloud.ply, then rings/rings.csv, then the three
+# sidecars with rings.csv's last: a run killed anywhere in between is redone.
+$(OUT)/rings/rings.csv $(OUT)/rings/rings.csv.meta.json &: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv $(DEPLOY)/odometry/imu.csv) $(BIN)/raycast
 	$(call step,raycast,$(BIN)/raycast $(TOOL_FLAGS) $(DEPLOY) $(OUT)/points.ply $(OUT)/rings)
 
 # heatmap publishes heatmap/sheet_NNN.png, heatmap/heatmap.exr, cloud_heat.ply, mesh.ply and
 # pipe.vtk, then their sidecars; pipe.vtk's sidecar is the last file written: the target.
 $(OUT)/pipe.vtk.meta.json: $(OUT)/rings/rings.csv $(DEPLOY)/deployment.yml $(BIN)/heatmap
 	$(call step,heatmap,$(BIN)/heatmap $(TOOL_FLAGS) $(DEPLOY) $(OUT)/rings $(OUT))
+
+# defects publishes defects.csv, ovality.csv, ovality_per_m.csv and defects.json, then their
+# sidecars in that order; defects.json's sidecar is the last file written: the target.
+$(OUT)/defects.json.meta.json: $(OUT)/rings/rings.csv $(DEPLOY)/deployment.yml $(BIN)/defects
+	$(call step,defects,$(BIN)/defects $(TOOL_FLAGS) $(DEPLOY) $(OUT)/rings $(OUT))
+
+# The last step: one self-contained page from the deployment and every output above (all of
+# them: the page lists every sidecar's tool version, so with -j2 it must wait for fitcircle too).
+REPORT_INPUTS := $(filter-out $(OUT)/report.html $(OUT)/report.html.meta.json,$(TARGETS))
+$(OUT)/report.html $(OUT)/report.html.meta.json &: $(REPORT_INPUTS) $(DEPLOY)/deployment.yml $(BIN)/report
+	$(call step,report,$(BIN)/report $(TOOL_FLAGS) $(REPORT_FLAGS) $(DEPLOY) $(OUT) $(OUT)/report.html)
 
 # Optional, not part of `all`: the rectified IR pair as images (OUT/rectified/left, right) and the
 # rectification; UNDISTORT_FLAGS adds e.g. --rgb. rectification.yml is published last.

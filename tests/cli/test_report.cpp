@@ -1,0 +1,224 @@
+// The report tool on a synthetic raycast output run through heatmap and defects: the page is
+// self-contained (no URL, images as data: URIs that decode to the sheets' bytes), escapes a hostile
+// pipe_id from deployment.yml, is byte-identical on a rerun and from another folder, says what is
+// missing, refuses bad input (exit 1, file named, no page left), and renders in headless Chromium.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <regex>
+
+#include "pipescan/map/synthetic.hpp"
+#include "pipescan/report/summary.hpp"
+#include "test_support.hpp"
+
+using namespace pipescan;
+namespace fs = std::filesystem;
+using test::read_file;
+using test::run_shell;
+using test::run_tool;
+using test::TempDir;
+using test::write_file;
+
+namespace {
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+size_t count(const std::string& s, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + what.size())) ++n;
+  return n;
+}
+
+// 1.000 .. 1.600 m, 180 rays, rings every 4 mm: a 25 mm inward bump (severe, 5.6 % of DN 445) at
+// 1.30-1.34 m, 80-100 deg and a 4 mm outward dimple at 1.45-1.49 m, 250-270 deg.
+const char* kHostileId = "<b>\"x\"&</b>";
+
+struct Derived {
+  TempDir t;
+  std::string dep, out, html;
+  Derived() {
+    dep = t.file("dep");
+    out = t.file("dep/derived");
+    html = out + "/report.html";
+    map::SyntheticRings s;
+    s.pipe_id = "REP-1";
+    s.stage = "post";
+    s.date = "2026-05-06";
+    s.rays = 180;
+    for (int i = 0; i <= 150; ++i) s.ring_chainage_m.push_back(1.0 + 0.004 * i);
+    s.radius_mm = [](double ch, double clock) {
+      if (ch >= 1.2995 && ch <= 1.3405 && clock >= 80 && clock <= 100) return 197.5;
+      if (ch >= 1.4495 && ch <= 1.4905 && clock >= 250 && clock <= 270) return 226.5;
+      return 222.5;
+    };
+    map::write_synthetic_rings(dep, out + "/rings", s);
+    // The hostile pipe_id, written as a person would edit deployment.yml (single-quoted YAML).
+    std::string yml = read_file(dep + "/deployment.yml");
+    yml = std::regex_replace(yml, std::regex("pipe_id: [^\n]*"), std::string("pipe_id: '") + kHostileId + "'");
+    write_file(dep + "/deployment.yml", yml);
+    auto h = run_tool("heatmap", "--no-exr --no-ply --no-vtk " + q(dep) + " " + q(out + "/rings") + " " + q(out));
+    EXPECT_EQ(h.exit_code, 0) << h.err;
+    auto d = run_tool("defects", q(dep) + " " + q(out + "/rings") + " " + q(out));
+    EXPECT_EQ(d.exit_code, 0) << d.err;
+  }
+  test::RunResult report(const std::string& args = "") const {
+    return run_tool("report", args + " " + q(dep) + " " + q(out) + " " + q(html));
+  }
+};
+
+}  // namespace
+
+TEST(ReportCli, SelfContainedEscapedAndDeterministic) {
+  Derived d;
+  auto r = d.report();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(d.html));
+  ASSERT_TRUE(fs::exists(d.html + ".meta.json"));
+  const std::string html = read_file(d.html);
+  // Nothing loaded from elsewhere.
+  EXPECT_EQ(html.find("http://"), std::string::npos);
+  EXPECT_EQ(html.find("https://"), std::string::npos);
+  EXPECT_EQ(html.find("src=\"http"), std::string::npos);
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("<link"), std::string::npos);
+  EXPECT_EQ(html.find("url("), std::string::npos);
+  // Every src is a data: URI; the one sheet is embedded byte for byte.
+  EXPECT_EQ(count(html, "src=\""), count(html, "src=\"data:image/png;base64,"));
+  ASSERT_EQ(count(html, "src=\"data:image/png;base64,"), 1u);
+  const std::string sheet = read_file(d.out + "/heatmap/sheet_001.png");
+  EXPECT_NE(html.find("src=\"data:image/png;base64," + report::base64(sheet) + "\""), std::string::npos);
+  // The pipe_id from deployment.yml, escaped everywhere it appears (title, heading, table).
+  EXPECT_EQ(html.find("<b>"), std::string::npos);
+  EXPECT_EQ(html.find("\"x\""), std::string::npos);
+  EXPECT_GE(count(html, "&lt;b&gt;&quot;x&quot;&amp;&lt;/b&gt;"), 3u);
+  // Content: the defects (severe bump first), the ovality plot, the tools' versions.
+  EXPECT_NE(html.find("(defects.json)"), std::string::npos);
+  const size_t table = html.find("<h2 id=\"defects\">");
+  ASSERT_NE(table, std::string::npos);
+  const size_t first_row = html.find("<tr", html.find("<tr", table) + 1);  // after the header row
+  EXPECT_EQ(html.compare(first_row, 19, "<tr class=\"severe\">"), 0) << html.substr(first_row, 200);
+  EXPECT_NE(html.find("<td>inward</td>", first_row), std::string::npos);
+  EXPECT_NE(html.find("<svg class=\"plot\""), std::string::npos);
+  EXPECT_GE(count(html, "<polyline"), 2u);
+  EXPECT_NE(html.find("per ring, from ovality.csv"), std::string::npos);
+  for (const char* out : {"/heatmap/sheet_001.png", "/defects.json"}) {
+    const auto side = nlohmann::json::parse(read_file(d.out + out + ".meta.json"));
+    EXPECT_NE(html.find("<td>" + side["tool"].get<std::string>() + "</td><td>" + side["version"].get<std::string>() +
+                        "</td>"),
+              std::string::npos)
+        << out;
+  }
+  EXPECT_NE(html.find("defects.json, ovality.csv"), std::string::npos);  // outputs listed per tool and version
+  EXPECT_EQ(html.find(d.t.path()), std::string::npos);                  // no absolute path on the page
+
+  // A rerun (which now sees its own earlier sidecar) and a copy elsewhere give the same bytes.
+  ASSERT_EQ(d.report().exit_code, 0);
+  EXPECT_EQ(read_file(d.html), html);
+  TempDir other;
+  fs::copy(d.t.path() + "/dep", other.file("moved"), fs::copy_options::recursive);
+  auto moved = run_tool("report", q(other.file("moved")) + " " + q(other.file("moved/derived")) + " " +
+                                      q(other.file("page.html")));
+  ASSERT_EQ(moved.exit_code, 0) << moved.err;
+  EXPECT_EQ(read_file(other.file("page.html")), html);
+
+  const auto meta = nlohmann::json::parse(read_file(d.html + ".meta.json"));
+  EXPECT_EQ(meta["tool"], "report");
+  EXPECT_EQ(meta["summary"]["sheets"], 1);
+  EXPECT_EQ(meta["summary"]["defects_source"], "defects.json");
+  EXPECT_GE(meta["summary"]["defects"].get<int>(), 2);
+  EXPECT_EQ(meta["summary"]["bytes"].get<size_t>(), html.size());
+  EXPECT_NE(r.err.find("report: 1 heat-map sheet(s)"), std::string::npos) << r.err;
+}
+
+TEST(ReportCli, TopAndMissingParts) {
+  Derived d;
+  auto r = d.report("--top 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string html = read_file(d.html);
+  const size_t table = html.find("<h2 id=\"defects\">");
+  EXPECT_EQ(count(html.substr(table, html.find("</table>", table) - table), "<tr"), 2u);  // header + 1
+  EXPECT_NE(html.find("<p>1 of "), std::string::npos);
+
+  // Without the defects tool's outputs: "no defect table", ovality from raycast's rings.csv.
+  for (const char* f : {"defects.json", "defects.csv", "ovality.csv", "ovality_per_m.csv"}) fs::remove(d.out + "/" + f);
+  r = d.report();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  html = read_file(d.html);
+  EXPECT_NE(html.find("no defect table"), std::string::npos);
+  EXPECT_NE(html.find("per ring, from rings/rings.csv"), std::string::npos);
+
+  // Without the heat map either.
+  fs::remove_all(d.out + "/heatmap");
+  r = d.report();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  html = read_file(d.html);
+  EXPECT_NE(html.find("no heat map"), std::string::npos);
+  EXPECT_EQ(html.find("data:image"), std::string::npos);
+}
+
+TEST(ReportCli, BadInputAndUsage) {
+  Derived d;
+  write_file(d.out + "/defects.json", "{\"defects\": [1, 2");
+  auto r = d.report();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("defects.json"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(d.html));
+  EXPECT_FALSE(fs::exists(d.html + ".meta.json"));
+
+  fs::remove(d.out + "/defects.json");
+  write_file(d.out + "/ovality.csv", "frame,chainage_m,ovality_astm_f1216_pct,ovality_dmax_dmin_dn_pct\n0,1.0,x,1\n");
+  r = d.report();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("ovality.csv:2"), std::string::npos) << r.err;
+
+  fs::remove(d.out + "/ovality.csv");
+  write_file(d.out + "/heatmap/sheet_002.png", "not a png");
+  r = d.report();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("sheet_002.png"), std::string::npos) << r.err;
+  fs::remove(d.out + "/heatmap/sheet_002.png");
+
+  r = run_tool("report", q(d.dep) + " " + q(d.t.file("nowhere")) + " " + q(d.html));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
+  r = run_tool("report", q(d.t.file("nodep")) + " " + q(d.out) + " " + q(d.html));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_FALSE(fs::exists(d.html));
+
+  EXPECT_EQ(run_tool("report", q(d.dep) + " " + q(d.out)).exit_code, 2);
+  EXPECT_EQ(d.report("--top -1").exit_code, 2);
+  EXPECT_EQ(d.report("--plot-width-px 10").exit_code, 2);
+  EXPECT_EQ(d.report("--no-such-option").exit_code, 2);
+  EXPECT_FALSE(fs::exists(d.html));
+  EXPECT_EQ(d.report().exit_code, 0);  // the folder itself was fine
+}
+
+// What a person sees: headless Chromium renders the page; the screenshot is not blank and shows
+// the heat map's blue bump.
+TEST(ReportCli, ChromiumScreenshot) {
+  if (!fs::exists("/usr/bin/chromium")) GTEST_SKIP() << "/usr/bin/chromium absent (Debian package chromium)";
+  Derived d;
+  ASSERT_EQ(d.report().exit_code, 0);
+  const std::string png = d.t.file("shot.png");
+  auto c = run_shell("timeout 120 /usr/bin/chromium --headless --disable-gpu --no-sandbox --hide-scrollbars "
+                     "--user-data-dir=" + q(d.t.file("chromium-profile")) + " --screenshot=" + q(png) +
+                     " --window-size=1280,2000 " + q("file://" + d.html));
+  ASSERT_TRUE(fs::exists(png)) << c.err;
+  const cv::Mat3b img = cv::imread(png, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, 1280);
+  EXPECT_EQ(img.rows, 2000);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(img, mean, stddev);
+  EXPECT_GT(stddev[0] + stddev[1] + stddev[2], 30.0) << "a blank page";
+  // Saturated blue pixels (the 25 mm inward bump and the colour bar): B high, R low.
+  int blue = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = img(y, x);
+      blue += p[0] > 90 && p[2] < 60 && p[0] > p[2] + 50;
+    }
+  EXPECT_GT(blue, 500);
+}
