@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <regex>
 
 #include "pipescan/core/error.hpp"
@@ -238,4 +239,17 @@ TEST(ReportPage, EscapesEveryInputStringAndSaysWhatIsMissing) {
   EXPECT_EQ(html.find("http://"), std::string::npos);
   EXPECT_EQ(html.find("https://"), std::string::npos);
   EXPECT_EQ(html, report::render_html(in, report::ReportOptions{}));
+}
+
+TEST(ReportPage, PathsInsideTheFoldersAreShownRelative) {
+  TempDir t;
+  report::ReportInputs in;
+  in.deployment_dir = std::filesystem::weakly_canonical(t.file("dep")).string();  // as gather_inputs
+  in.derived_dir = std::filesystem::weakly_canonical(t.file("dep/derived")).string();
+  EXPECT_EQ(report::display_path(t.file("dep/odometry/imu.csv"), in), "odometry/imu.csv");
+  EXPECT_EQ(report::display_path(t.file("dep/derived/poses/rfid.csv"), in), "derived/poses/rfid.csv");
+  EXPECT_EQ(report::display_path(t.file("dep/./odometry/../odometry/imu.csv"), in), "odometry/imu.csv");
+  EXPECT_EQ(report::display_path(t.file("dep2/x.csv"), in), t.file("dep2/x.csv"));  // not inside: as given
+  EXPECT_EQ(report::display_path("none (camera up)", in), "none (camera up)");
+  EXPECT_EQ(report::display_path("encoder", in), "encoder");
 }

@@ -424,6 +424,9 @@ ReportInputs gather_inputs(const std::string& deployment, const std::string& der
   const deploy::Deployment dep = deploy::Deployment::open(deployment);
   in.meta = dep.meta();
   in.files.push_back(dep.path(deploy::Part::Meta));
+  std::error_code ec;
+  in.deployment_dir = fs::weakly_canonical(deployment, ec).string();
+  in.derived_dir = fs::weakly_canonical(derived_dir, ec).string();
   if (!fs::is_directory(derived_dir))
     throw DataError(derived_dir, "a folder of derived outputs (run the deployment pipeline first)");
 
@@ -471,6 +474,19 @@ ReportInputs gather_inputs(const std::string& deployment, const std::string& der
 }
 
 // ---------------------------------------------------------------- rendering
+
+std::string display_path(const std::string& text, const ReportInputs& in) {
+  if (text.find('/') == std::string::npos) return text;
+  std::error_code ec;
+  const std::string p = fs::weakly_canonical(text, ec).string();
+  if (ec) return text;
+  // The derived folder first: it is often inside the deployment.
+  const std::vector<std::pair<std::string, std::string>> roots = {{in.derived_dir, "derived/"}, {in.deployment_dir, ""}};
+  for (const auto& [root, prefix] : roots)
+    if (!root.empty() && p.size() > root.size() + 1 && p.compare(0, root.size(), root) == 0 && p[root.size()] == '/')
+      return prefix + p.substr(root.size() + 1);
+  return text;
+}
 
 namespace {
 
@@ -555,8 +571,8 @@ std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
                                 fixed(*in.chainage_max_m - *in.chainage_min_m, 3) + " m)");
   else
     p.row("Chainage range", "n/a");
-  p.row("Pose source", jstr(ray, "pose_source").empty() ? "n/a" : html_escape(jstr(ray, "pose_source")));
-  if (!jstr(ray, "roll_source").empty()) p.row("Roll source", html_escape(jstr(ray, "roll_source")));
+  p.row("Pose source", jstr(ray, "pose_source").empty() ? "n/a" : html_escape(display_path(jstr(ray, "pose_source"), in)));
+  if (!jstr(ray, "roll_source").empty()) p.row("Roll source", html_escape(display_path(jstr(ray, "roll_source"), in)));
   if (auto fr = jnum(tri, "frames"))
     p.row("Frames triangulated", or_na(jnum(tri, "frames_ok"), 0) + " of " + fixed(*fr, 0) + ", " +
                                      or_na(jnum(tri, "points"), 0) + " ring points");

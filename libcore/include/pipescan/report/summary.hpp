@@ -108,7 +108,13 @@ struct ReportInputs {
   size_t ring_rows = 0;  // rows of rings/rings.csv (0 when absent)
   std::optional<double> chainage_min_m, chainage_max_m;  // over rings.csv (else the ovality rows)
   std::vector<std::string> files;  // the files read, for the sidecar's inputs
+  // Canonical paths of the two folders: paths inside them that sidecars quote (raycast's roll
+  // source, a pose file) are shown relative to them, so the page holds no absolute path.
+  std::string deployment_dir, derived_dir;
 };
+// `text` relative to the deployment ("odometry/imu.csv") or derived folder ("derived/poses/x.csv")
+// when it names a file inside one of them; else unchanged.
+std::string display_path(const std::string& text, const ReportInputs& inputs);
 ReportInputs gather_inputs(const std::string& deployment, const std::string& derived_dir);
 std::string render_html(const ReportInputs& inputs, const ReportOptions& options);
 
