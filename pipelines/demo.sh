@@ -44,3 +44,6 @@ if [ -d "$OUT/derived" ]; then
   echo "  derived outputs:               $OUT/derived/"
   find "$OUT/derived" -maxdepth 2 -type f ! -name '*.meta.json' ! -name '*.log' | sort | sed 's/^/    /'
 fi
+if [ -f "$OUT/derived/report.html" ]; then
+  echo "  summary page (open in a browser): $OUT/derived/report.html"
+fi
