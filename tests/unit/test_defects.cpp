@@ -311,7 +311,8 @@ TEST(Defects, CsvAndJson) {
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
             "id,type,direction,severity,chainage_start_m,chainage_end_m,clock_start_deg,clock_end_deg,clock_start,"
             "clock_end,length_mm,arc_mm,area_mm2,footprint_length_mm,footprint_width_mm,footprint_mm2,peak_mm,height_mm,"
-            "height_pct_dn,peak_chainage_m,peak_clock_deg,peak_clock,volume_mm3,cells,parts,coverage_pct,"
+            "height_pct_dn,peak_chainage_m,peak_clock_deg,peak_clock,centre_chainage_m,centre_clock_deg,volume_mm3,cells,"
+            "parts,coverage_pct,"
             "touches_unmeasured");
   EXPECT_NE(csv.find("\n1,bulge,inward,minor,"), std::string::npos);
   auto j = map::defects_json(g, DefectOptions{}, res);
@@ -347,7 +348,7 @@ TEST(Ovality, ExactEllipse) {
   for (int j = 0; j < 1000; ++j) dmean += rays[size_t(j)] + rays[size_t((j + 500) % 1000)];
   dmean /= 1000;
   EXPECT_NEAR(q.d_mean_mm, dmean, 1e-9);
-  // +-3 deg smoothing shaves the extremes by 1 - sinc: < 0.02 mm here.
+  // The local quadratic over +-15 deg follows the ellipse: its extremes are kept.
   EXPECT_NEAR(q.d_max_mm, major, 0.05);
   EXPECT_NEAR(q.d_min_mm, minor, 0.05);
   EXPECT_NEAR(q.clock_d_max_deg, axis, 0.5);

@@ -21,6 +21,8 @@ namespace pipescan::map {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr double kFlatRatio = 1.5;       // 25 % band / 75 % band up to which a profile is flat: plate ~1, cosine 2, triangle 3
+constexpr double kFlatRatioSharp = 1.8;  // ... when its edges rise within one sample
 constexpr double kTopFraction = 0.8;  // the peak is fitted over the defect's cells above this fraction of the highest
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 
@@ -130,13 +132,24 @@ size_t despike(cv::Mat1f& dev, double k, double fraction) {
   return out.size();
 }
 
-bool measured_cell(const Grid& g, int r, int c, double min_conf) {
-  return std::isfinite(g.radius_mm(r, c)) && g.confidence(r, c) >= min_conf;
-}
-
 struct Cell {
   int r, c;
 };
+
+// Dilation by a (2 kr + 1) x (2 kc + 1) rectangle, wrapping round the clock seam.
+cv::Mat1b dilate_wrapped(const cv::Mat1b& mask, int kr, int kc) {
+  const int N = mask.cols;
+  kc = std::min(kc, N);
+  cv::Mat padded, dil;
+  cv::copyMakeBorder(mask, padded, 0, 0, kc, kc, cv::BORDER_WRAP);
+  cv::dilate(padded, dil, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kc + 1, 2 * kr + 1)), cv::Point(-1, -1), 1,
+             cv::BORDER_CONSTANT, cv::Scalar(0));
+  return dil(cv::Rect(kc, 0, N, mask.rows)).clone();
+}
+
+bool measured_cell(const Grid& g, int r, int c, double min_conf) {
+  return std::isfinite(g.radius_mm(r, c)) && g.confidence(r, c) >= min_conf;
+}
 
 CellExtent extent_of(const Grid& g, const std::vector<Cell>& cells) {
   CellExtent e;
@@ -323,20 +336,29 @@ bool peak_of(const Grid& g, const cv::Mat1f& dev, const cv::Mat1b& member, Cell 
 // Support of a 1-D defect profile (samples) of peak height pk (the fitted one, not the highest
 // sample, which noise or an edge's overshoot raise): the half-peak span, plus one half-peak band for
 // peaked shapes (exact for raised cosines and triangles, whose half-peak band is half their
-// support), nothing more for flat-topped ones (plates), told apart by the band at 90 %.
-double support_of(const std::vector<double>& p, double pk) {
+// support), nothing more for flat-topped ones (plates), told apart by the ratio of the bands
+// at 25 % and 75 % of the peak (plate ~1; raised cosine 2, Gaussian 2.2, triangle 3; a narrow
+// ridge measured with its top blurred flat reaches ~1.6, a 20 mm joint sampled every 5 mm ~1.5
+// but with edges one sample wide). `centre`: the middle of the half-peak span (a better
+// location than the peak for a plateau).
+double support_of(const std::vector<double>& p, double pk, double& centre) {
+  centre = 0;
   if (p.empty()) return 0;
   const long i0 = long(std::max_element(p.begin(), p.end()) - p.begin());
   // A mean of lines across a short defect peaks lower than the defect: its own maximum then.
   pk = std::min(pk, p[size_t(i0)]);
   if (!(pk > 0)) return 0;
-  double l50, r50, l90 = 0, r90 = 0, el, er;
+  double l50, r50, el, er, l25, r25, l75 = 0, r75 = 0;
   band_at(p, i0, 0.5 * pk, l50, r50);
-  if (p[size_t(i0)] >= 0.9 * pk) band_at(p, i0, 0.9 * pk, l90, r90);
+  band_at(p, i0, 0.25 * pk, l25, r25);
+  if (p[size_t(i0)] >= 0.75 * pk) band_at(p, i0, 0.75 * pk, l75, r75);
   extent_at(p, 0.5 * pk, el, er);
-  const double band50 = r50 - l50, band90 = r90 - l90;
-  const bool flat = band90 >= 0.6 * band50;
-  return (er - el) + (flat ? 0.0 : band50);
+  // Flat: the 25 % band hardly wider than the 75 % band, or (coarsely sampled sharp edges) each
+  // edge rising from 25 % to 75 % within one sample.
+  const double w25 = r25 - l25, w75 = r75 - l75;
+  const bool flat = w25 <= kFlatRatio * w75 || (w25 <= kFlatRatioSharp * w75 && (w25 - w75) / 2 <= 1.0);
+  centre = 0.5 * (el + er);
+  return (er - el) + (flat ? 0.0 : r50 - l50);
 }
 
 std::string fixed(double v, int d) { return io::format_fixed(v, d); }
@@ -359,6 +381,8 @@ void DefectOptions::register_options(cli::OptionSet& set) {
   set.add("spike-k", spike_k, "", "cells off their 5 clock neighbours' median by > max(spike-k x sigma, "
           "spike-fraction x |median|) are unmeasured (0: off)", 0.0, 1000.0);
   set.add("spike-fraction", spike_fraction, "", "see --spike-k", 0.0, 10.0);
+  set.add("edge-guard-mm", edge_guard_mm, "mm", "no defect may start (seed) this close to a listed unmeasured area", 0.0,
+          1000.0);
   set.add("merge-gap-mm", merge_gap_mm, "mm", "same-sign regions closer than this are one defect (0: off)", 0.0, 1000.0);
   set.add("baseline", baseline, "",
           "local: deviation from a running-median radius and each ring's ovality; grid: the grid's deviation");
@@ -427,10 +451,13 @@ cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
     return dev;
   }
   if (o.baseline != "local") throw UsageError("--baseline: expected local or grid, got '" + o.baseline + "'");
-  // Per ring: robust mean radius and ovality (2nd harmonic); then running medians along the
-  // pipe, so that a defect, even one round the whole circumference, does not become the baseline.
+  // Per ring (grid row), a robust fit of the mean radius, the centre offset (1st harmonic) and
+  // the ovality (2nd). The centre offset is removed row by row: raycast's circle centre can sit
+  // a millimetre or two off (seen in an oval pipe with a gap in the ring). The mean radius and the
+  // ovality are running medians along the pipe, so that a defect, even one round the whole
+  // circumference, does not become the baseline.
   const double NaN = std::numeric_limits<double>::quiet_NaN();
-  std::vector<double> a0(size_t(R), NaN), a2(size_t(R), NaN), b2(size_t(R), NaN);
+  std::vector<double> a0(size_t(R), NaN), a1(size_t(R), 0.0), b1(size_t(R), 0.0), a2(size_t(R), NaN), b2(size_t(R), NaN);
   std::vector<Eigen::Matrix<double, 5, 1>> col_basis(static_cast<size_t>(N)), basis;
   for (int c = 0; c < N; ++c) {
     const double t = g.clock_deg(c) * kPi / 180;
@@ -449,6 +476,8 @@ cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
     double p[5];
     if (!fit_ring_harmonics(basis, rv, p)) continue;
     a0[size_t(r)] = p[0];
+    a1[size_t(r)] = p[1];
+    b1[size_t(r)] = p[2];
     a2[size_t(r)] = p[3];
     b2[size_t(r)] = p[4];
   }
@@ -456,16 +485,13 @@ cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
   const double ref = g.reference_radius_mm > 0 ? g.reference_radius_mm : g.nominal_radius_mm;
   std::vector<double> m0 = running_median(a0, half, ref), m2 = running_median(a2, half, 0.0),
                       n2 = running_median(b2, half, 0.0);
-  std::vector<double> cos2(static_cast<size_t>(N)), sin2(static_cast<size_t>(N));
-  for (int c = 0; c < N; ++c) {
-    cos2[size_t(c)] = std::cos(2 * g.clock_deg(c) * kPi / 180);
-    sin2[size_t(c)] = std::sin(2 * g.clock_deg(c) * kPi / 180);
-  }
   for (int r = 0; r < R; ++r)
     for (int c = 0; c < N; ++c)
-      if (measured_cell(g, r, c, o.min_confidence))
-        dev(r, c) = float(g.radius_mm(r, c) -
-                          (m0[size_t(r)] + m2[size_t(r)] * cos2[size_t(c)] + n2[size_t(r)] * sin2[size_t(c)]));
+      if (measured_cell(g, r, c, o.min_confidence)) {
+        const auto& b = col_basis[size_t(c)];
+        dev(r, c) = float(g.radius_mm(r, c) - (m0[size_t(r)] + a1[size_t(r)] * b[1] + b1[size_t(r)] * b[2] +
+                                               m2[size_t(r)] * b[3] + n2[size_t(r)] * b[4]));
+      }
   return dev;
 }
 
@@ -499,7 +525,9 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
   if (!(res.threshold_mm > 0)) res.threshold_mm = res.low_threshold_mm = std::numeric_limits<double>::min();
   res.labels = cv::Mat1i::zeros(R, N);
 
-  // Unmeasured areas.
+  // Unmeasured areas; the guard band around them, where a ring half on a dark spot reads
+  // biased radii with a confidence that looks fine: no defect may start there.
+  cv::Mat1b listed(R, N, uchar(0)), guard;
   {
     cv::Mat1b um = 1 - measured;
     cv::Mat1i lab;
@@ -514,6 +542,7 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
       a.area_mm2 = a.cells * cell_mm2;
       res.unmeasured_total_mm2 += a.area_mm2;
       if (a.area_mm2 < o.min_unmeasured_area_mm2) continue;
+      for (const Cell& k : cs) listed(k.r, k.c) = 1;
       a.extent = extent_of(g, cs);
       res.unmeasured_listed_mm2 += a.area_mm2;
       res.unmeasured.push_back(a);
@@ -525,6 +554,9 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     for (size_t i = 0; i < res.unmeasured.size(); ++i) res.unmeasured[i].id = int(i + 1);
   }
 
+  guard = o.edge_guard_mm > 0 ? dilate_wrapped(listed, int(std::floor(o.edge_guard_mm / g.step_mm + 1e-9)),
+                                               int(std::floor(o.edge_guard_mm / g.arc_step_mm() + 1e-9)))
+                               : cv::Mat1b(R, N, uchar(0));
   struct Found {
     Defect d;
     std::vector<Cell> cells;
@@ -545,7 +577,7 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
       for (int c = 0; c < N; ++c)
         if (parts(r, c)) {
           ++part_cells[size_t(parts(r, c))];
-          if (sign * dev(r, c) >= res.threshold_mm) seeded[size_t(parts(r, c))] = 1;
+          if (sign * dev(r, c) >= res.threshold_mm && !guard(r, c)) seeded[size_t(parts(r, c))] = 1;
         }
     cv::Mat1b kept(R, N, uchar(0));
     for (int r = 0; r < R; ++r)
@@ -554,12 +586,7 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     // Groups: the kept regions dilated by half the merge gap, the dilation wrapping round the seam.
     cv::Mat1i groups;
     if (kr > 0 || kc > 0) {
-      cv::Mat padded, dil;
-      cv::copyMakeBorder(kept, padded, 0, 0, kc, kc, cv::BORDER_WRAP);
-      cv::dilate(padded, dil, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kc + 1, 2 * kr + 1)), cv::Point(-1, -1),
-                 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-      cv::Mat1b merged = dil(cv::Rect(kc, 0, N, R)).clone();
-      label_wrapped(merged, groups);
+      label_wrapped(dilate_wrapped(kept, kr, kc), groups);
     } else {
       label_wrapped(kept, groups);
     }
@@ -588,16 +615,30 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     d.extent = extent_of(g, f.cells);
     // Highest cell, then the peak by a least-squares quadric over the defect's top (the highest
     // cell alone is biased high by the noise); a parabola through its neighbours as the fallback.
+    cv::Mat1b member(R, N, uchar(0));
+    for (const Cell& k : f.cells) member(k.r, k.c) = 1;
+    // The top: the cell whose 5 clock neighbours (of the defect's cells, in its row: rows may be
+    // 5 mm apart and a defect only 3 rows long) have the highest median, and that median, which
+    // the noise does not raise the way it raises the highest cell.
     Cell pk = f.cells[0];
     double best = -1, vol = 0;
     for (const Cell& k : f.cells) {
-      const double v = s * dev(k.r, k.c);
       vol += std::abs(dev(k.r, k.c));
+      float w[5];
+      int n = 0;
+      for (int b = -2; b <= 2; ++b) {
+        const int c = ((k.c + b) % N + N) % N;
+        if (member(k.r, c)) w[n++] = float(s * dev(k.r, c));
+      }
+      std::nth_element(w, w + n / 2, w + n);
+      const double v = n >= 3 ? w[n / 2] : 0.0;
       if (v > best) best = v, pk = k;
     }
+    if (!(best > 0)) {  // a thin region: its highest cell
+      for (const Cell& k : f.cells)
+        if (s * dev(k.r, k.c) > best) best = s * dev(k.r, k.c), pk = k;
+    }
     d.volume_mm3 = vol * cell_mm2;
-    cv::Mat1b member(R, N, uchar(0));
-    for (const Cell& k : f.cells) member(k.r, k.c) = 1;
     Peak P;
     double peak, dr_mm, dc_mm;
     if (peak_of(g, dev, member, pk, s, kTopFraction * best, P)) {
@@ -653,17 +694,20 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     const int pcol = ((pk.c + int(std::lround(dc_mm / g.arc_step_mm()))) % N + N) % N;
     std::vector<double> pax;
     for (int r = a0; r <= a1; ++r) pax.push_back(line_mean(pr, pcol, true, r - pr));
-    double sup_ax = support_of(pax, peak) * g.step_mm;
+    double centre_ax, centre_c;
+    double sup_ax = support_of(pax, peak, centre_ax) * g.step_mm;
+    d.centre_chainage_m = g.chainage_m(a0) + centre_ax * g.step_mm / 1000.0;
     // Around: columns unrolled about the peak, over the span +-1 (at most the whole ring).
     const int half = std::min(N / 2, d.extent.cols + 1);
     std::vector<double> pc;
     for (int k = -half; k < half; ++k) pc.push_back(line_mean(pr, pcol, false, k));
-    double sup_c = std::min(double(N), support_of(pc, peak)) * g.arc_step_mm();
+    double sup_c = std::min(double(N), support_of(pc, peak, centre_c)) * g.arc_step_mm();
+    d.centre_clock_deg = wrap360(g.clock_deg(pcol) + (centre_c - half) * g.clock_step_deg());
     d.footprint_length_mm = std::max(sup_ax, 0.0);
     d.footprint_width_mm = std::max(sup_c, 0.0);
     d.footprint_mm2 = d.footprint_length_mm * d.footprint_width_mm;
 
-    if (d.extent.arc_mm < o.min_width_mm) d.type = "";  // dropped below: a streak, not a defect
+    if (std::min(d.extent.arc_mm, d.footprint_width_mm) < o.min_width_mm) d.type = "";  // dropped below: a streak
     else if (d.extent.coverage >= o.ring_coverage) d.type = "ring";
     else if (d.parts >= 3 || d.footprint_length_mm >= o.wrinkle_aspect * d.footprint_width_mm) d.type = "wrinkle";
     else d.type = s < 0 ? "bulge" : "dimple";
@@ -696,7 +740,8 @@ void write_defects_csv(const std::string& path, const DefectResult& res) {
   io::CsvWriter w(path, {"id", "type", "direction", "severity", "chainage_start_m", "chainage_end_m", "clock_start_deg",
                          "clock_end_deg", "clock_start", "clock_end", "length_mm", "arc_mm", "area_mm2",
                          "footprint_length_mm", "footprint_width_mm", "footprint_mm2", "peak_mm", "height_mm",
-                         "height_pct_dn", "peak_chainage_m", "peak_clock_deg", "peak_clock", "volume_mm3", "cells", "parts",
+                         "height_pct_dn", "peak_chainage_m", "peak_clock_deg", "peak_clock", "centre_chainage_m",
+                         "centre_clock_deg", "volume_mm3", "cells", "parts",
                          "coverage_pct", "touches_unmeasured"});
   for (const Defect& d : res.defects) {
     const CellExtent& e = d.extent;
@@ -705,7 +750,7 @@ void write_defects_csv(const std::string& path, const DefectResult& res) {
            fixed(e.length_mm, 1), fixed(e.arc_mm, 1), fixed(d.area_mm2, 1), fixed(d.footprint_length_mm, 1),
            fixed(d.footprint_width_mm, 1), fixed(d.footprint_mm2, 1), fixed(d.peak_mm, 3), fixed(d.height_mm, 3),
            fixed(d.height_pct, 3), fixed(d.peak_chainage_m, 4), fixed(d.peak_clock_deg, 2), oclock(d.peak_clock_deg),
-           fixed(d.volume_mm3, 0), std::to_string(d.cells), std::to_string(d.parts), fixed(100 * e.coverage, 1),
+           fixed(d.centre_chainage_m, 4), fixed(d.centre_clock_deg, 2), fixed(d.volume_mm3, 0), std::to_string(d.cells), std::to_string(d.parts), fixed(100 * e.coverage, 1),
            d.touches_unmeasured ? "1" : "0"});
   }
   w.commit();
@@ -745,6 +790,8 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
                        {"peak_chainage_m", rounded(d.peak_chainage_m, 4)},
                        {"peak_clock_deg", rounded(d.peak_clock_deg, 2)},
                        {"peak_clock", oclock(d.peak_clock_deg)},
+                       {"centre_chainage_m", rounded(d.centre_chainage_m, 4)},
+                       {"centre_clock_deg", rounded(d.centre_clock_deg, 2)},
                        {"volume_mm3", rounded(d.volume_mm3, 0)},
                        {"cells", d.cells},
                        {"parts", d.parts},

@@ -22,6 +22,9 @@ DefectsToolResult run_defects(const std::string& deployment, const std::string& 
                               const DefectsToolOptions& opt) {
   if (opt.defects.baseline != "local" && opt.defects.baseline != "grid")
     throw UsageError("--baseline: expected local or grid, got '" + opt.defects.baseline + "'");
+  if (!(opt.defects.moderate_pct <= opt.defects.severe_pct))
+    throw UsageError("--moderate-pct: expected at most --severe-pct (" + io::format_double(opt.defects.severe_pct) +
+                     "), got " + io::format_double(opt.defects.moderate_pct));
   const Grid grid = load_grid(deployment, rings_dir, opt.grid);
   const DefectResult res = detect_defects(grid, opt.defects);
   if (res.measured_cells == 0)

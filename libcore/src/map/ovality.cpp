@@ -82,7 +82,7 @@ double ovality_figure(const RingOvality& r, size_t k) {
 }
 
 void OvalityOptions::register_options(cli::OptionSet& set) {
-  set.add("ovality-smooth-deg", smooth_deg, "deg", "ovality: diameters averaged over +-this clock angle before min/max",
+  set.add("ovality-smooth-deg", smooth_deg, "deg", "ovality: diameters smoothed (local quadratic) over +-this clock angle before min/max",
           0.0, 45.0);
   set.add("ovality-min-valid", min_valid_fraction, "",
           "ovality: rings with a smaller fraction of valid opposite-ray pairs get empty figures", 0.0, 1.0);
@@ -114,20 +114,28 @@ RingOvality ring_ovality(const std::vector<double>& radius, double nominal_d, co
   out.valid_pairs = n % 2 == 0 ? valid / 2 : valid;
   if (valid < std::max(8, int(std::ceil(o.min_valid_fraction * n)))) return out;
   out.ok = true;
-  // Smoothed diameters (valid pairs only): per-ray noise and roughness would otherwise set the extremes.
+  // Smoothed diameters (valid pairs only): per-ray noise and roughness would otherwise set the
+  // extremes. A local quadratic (Savitzky-Golay) over +-smooth_deg rather than a mean, so the
+  // ellipse's own extremes are not shaved (a +-10 deg mean would take 2 % off its amplitude).
   const int w = int(std::lround(o.smooth_deg / step));
   std::vector<double> S(size_t(n), kNaN);
   double sum_all = 0;
   for (int j = 0; j < n; ++j) {
     if (!std::isfinite(D[size_t(j)])) continue;
     sum_all += D[size_t(j)];
-    double s = 0;
-    int m = 0;
+    double m[5] = {0, 0, 0, 0, 0}, t[3] = {0, 0, 0};
     for (int k = -w; k <= w; ++k) {
       const double v = D[size_t(((j + k) % n + n) % n)];
-      if (std::isfinite(v)) s += v, ++m;
+      if (!std::isfinite(v)) continue;
+      double p = 1;
+      for (int e = 0; e < 5; ++e, p *= k) m[e] += p;
+      t[0] += v, t[1] += v * k, t[2] += v * k * k;
     }
-    S[size_t(j)] = s / m;
+    Eigen::Matrix3d A;
+    A << m[0], m[1], m[2], m[1], m[2], m[3], m[2], m[3], m[4];
+    const Eigen::Vector3d q = A.fullPivLu().solve(Eigen::Vector3d(t[0], t[1], t[2]));
+    // Too few neighbours (or all on one side) for a quadratic: their mean.
+    S[size_t(j)] = (m[0] >= 5 && q.allFinite() && A.fullPivLu().rank() == 3) ? q[0] : t[0] / m[0];
   }
   out.d_mean_mm = sum_all / valid;
   int jmin = -1, jmax = -1;

@@ -30,8 +30,9 @@ struct DefectOptions {
   double min_width_mm = 8;        // regions narrower than this around the pipe are dropped (single-ray streaks)
   double spike_k = 5;             // despiking: a cell off its 5 clock neighbours' median by more than
   double spike_fraction = 0.2;    //   max(spike_k sigma, spike_fraction |median|) is unmeasured (0: off)
+  double edge_guard_mm = 5;       // no seed this close to a listed unmeasured area (biased edge rings)
   double merge_gap_mm = 10;       // same-sign regions closer than this are one defect (ridges of a wrinkle)
-  std::string baseline = "local"; // local: running median radius + ovality per ring; grid: the grid's deviation
+  std::string baseline = "local"; // local: running-median radius and ovality, each ring's centre offset; grid: the grid's deviation
   double baseline_window_m = 1;   // local baseline: running median over this chainage window (0: whole grid)
   double moderate_pct = 2;        // severity: height >= this % of the nominal diameter is moderate
   double severe_pct = 5;          // ... and >= this is severe
@@ -66,6 +67,7 @@ struct Defect {
   double height_mm = 0;   // |peak_mm|
   double height_pct = 0;  // of the nominal diameter
   double peak_chainage_m = 0, peak_clock_deg = 0;
+  double centre_chainage_m = 0, centre_clock_deg = 0;  // middle of the half-peak span through the peak
   double volume_mm3 = 0;  // sum |deviation| x cell area
   int cells = 0;
   int parts = 1;          // hysteresis regions of at least min_area_mm2 merged into it (merge_gap_mm)
@@ -110,10 +112,17 @@ nlohmann::json defects_json(const Grid& grid, const DefectOptions& options, cons
 
 // ---- the `defects` tool: grid (map::load_grid), defects, ovality per ring and per metre.
 struct DefectsToolOptions {
-  GridOptions grid;
+  GridOptions grid = fine_grid();  // 2.5 mm rows: the grid bins each ray to its nearest row, so
+                                   // half a row is a chainage error on every flank
+
   DefectOptions defects;
   OvalityOptions ovality;  // min_confidence follows defects.min_confidence
   void register_options(cli::OptionSet& set);
+  static GridOptions fine_grid() {
+    GridOptions g;
+    g.step_mm = 2.5;
+    return g;
+  }
 };
 struct DefectsToolResult {
   std::vector<std::string> outputs;  // every file written, for the sidecars

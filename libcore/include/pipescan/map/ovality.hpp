@@ -2,7 +2,7 @@
 // Ovality per ring and per metre of chainage (docs/defects.md#ovality), from raycast's rings
 // directly (rings.csv + profiles.csv): each ring is one measured cross-section, not a
 // resampled grid row.
-//   diameters: opposite rays, D(theta) = r(theta) + r(theta + 180), smoothed over +-smooth_deg
+//   diameters: opposite rays, D(theta) = r(theta) + r(theta + 180), smoothed by a local quadratic over +-smooth_deg
 //   ovality_astm_f1216_pct  = 100 (Dmean - Dmin) / Dmean        (ASTM F1216 appendix X1)
 //   ovality_dmax_dmin_dn_pct = 100 (Dmax - Dmin) / Dnominal
 //   ellipse_*: a centred ellipse fitted to the diameters (robust): the shape alone, noise averaged
@@ -18,7 +18,7 @@ namespace pipescan::map {
 
 struct OvalityOptions {
   double min_confidence = 0.3;      // rays below are invalid (the defects tool sets it from --min-confidence)
-  double smooth_deg = 3;            // diameters averaged over +-this clock angle before min/max
+  double smooth_deg = 15;           // diameters smoothed (local quadratic) over +-this clock angle before min/max
   double min_valid_fraction = 0.5;  // rings with fewer valid opposite pairs get empty figures
   double bin_m = 1;                 // per-metre table: chainage bin
   void register_options(cli::OptionSet& set);  // all but min_confidence
