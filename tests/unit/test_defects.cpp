@@ -276,6 +276,60 @@ TEST(Defects, HysteresisSeedsAndGrowth) {
   EXPECT_EQ(map::detect_defects(g, o).defects.size(), 0u);
 }
 
+TEST(Defects, FlatPlateWithEdgeOvershootSpikesAndStreaks) {
+  // A 6 mm plate 100 mm along x 60 mm around (1 mm ramps) at 270 deg whose measured edge column
+  // reads 1.2 mm too high (the laser grazing the step), a single-ray spike of -20 mm elsewhere,
+  // and a 1.5 mm streak three rays (4 mm) wide along the axis (a colour edge).
+  Grid g = make_grid(200, 1000, 5, 0.1);
+  const double ch = 1.5, clock = 270, len = 100, wid = 60;
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) {
+      const double dz = std::abs(g.chainage_m(r) - ch) * 1000;
+      const double arc = std::abs(wrap180(g.clock_deg(c) - clock)) * M_PI / 180 * kR;
+      const double f = std::clamp(len / 2 - dz, 0.0, 1.0) * std::clamp(wid / 2 - arc, 0.0, 1.0);
+      g.radius_mm(r, c) -= float(6 * f);
+    }
+  const int edge = int(std::lround((clock + wid / 2 / kR * 180 / M_PI) / g.clock_step_deg())) - 1;
+  for (int r = 0; r < g.rows(); ++r)
+    if (g.radius_mm(r, edge) < kR - 5) g.radius_mm(r, edge) -= 1.2f;
+  g.radius_mm(40, 100) -= 20;  // the spike
+  for (int r = 120; r < 190; ++r)
+    for (int c = 599; c <= 601; ++c) g.radius_mm(r, c) -= 1.5f;  // the streak
+  update_deviation(g);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  const Defect& d = res.defects[0];
+  EXPECT_NEAR(d.peak_mm, -6, 0.1);  // the plateau, not the overshoot
+  EXPECT_NEAR(d.footprint_length_mm, len, 5);
+  EXPECT_NEAR(d.footprint_width_mm, wid, 3);
+  EXPECT_NEAR(d.footprint_mm2, len * wid, 0.08 * len * wid);
+  EXPECT_NEAR(d.centre_chainage_m, ch, 0.003);
+  EXPECT_NEAR(d.centre_clock_deg, clock, 0.5);
+  EXPECT_EQ(d.type, "bulge");  // 100 / 60 < 3: not elongated
+  EXPECT_GE(res.rejected_cells, 1u);
+  EXPECT_TRUE(std::isnan(res.deviation_mm(40, 100)));  // the spike is unmeasured
+  DefectOptions no_width;
+  no_width.min_width_mm = 0;
+  EXPECT_EQ(map::detect_defects(g, no_width).defects.size(), 2u);  // the streak survives without the width limit
+}
+
+TEST(Defects, NoDefectStartsAtTheEdgeOfADarkArea) {
+  Grid g = make_grid(200, 1000, 5, 0.05);
+  // A dark patch (low confidence) with a ring of biased radii (+1.5 mm) one row deep on its
+  // edge, as a ring half on the dark spot reads.
+  for (int r = 80; r < 120; ++r)
+    for (int c = 300; c < 400; ++c) g.confidence(r, c) = 0.05f;
+  for (int c = 300; c < 400; ++c) g.radius_mm(120, c) += 1.5f;
+  update_deviation(g);
+  auto res = map::detect_defects(g, DefectOptions{});
+  EXPECT_EQ(res.defects.size(), 0u);
+  ASSERT_EQ(res.unmeasured.size(), 1u);
+  DefectOptions no_guard;
+  no_guard.edge_guard_mm = 0;
+  ASSERT_EQ(map::detect_defects(g, no_guard).defects.size(), 1u);
+  EXPECT_TRUE(map::detect_defects(g, no_guard).defects[0].touches_unmeasured);
+}
+
 TEST(Defects, LabelsWrapAcrossTheSeam) {
   cv::Mat1b m = cv::Mat1b::zeros(5, 10);
   m(1, 0) = m(2, 9) = 1;  // diagonal neighbours across the seam
