@@ -1,6 +1,7 @@
 #include "pipescan/map/heatmap.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -84,20 +85,25 @@ void HeatmapOptions::register_options(cli::OptionSet& set) {
   set.flag("no-vtk", no_vtk, "do not write pipe.vtk");
 }
 
+namespace {
+// m x 10^e, dividing for negative e so that 6 x 10^-1 is 0.6, not 0.6000000000000001.
+double scaled(double m, int e) { return e >= 0 ? m * std::pow(10.0, e) : m / std::pow(10.0, -e); }
+}  // namespace
+
 double nice_ceil(double v) {
   if (!(v > 0)) return 0;
-  const double p = std::pow(10.0, std::floor(std::log10(v)));
+  const int e = int(std::floor(std::log10(v)));
   for (double m : {1.0, 2.0, 5.0, 10.0})
-    if (m * p >= v * (1 - 1e-9)) return m * p;
-  return 10 * p;
+    if (scaled(m, e) >= v * (1 - 1e-9)) return scaled(m, e);
+  return scaled(10, e);
 }
 
 double range_ceil(double v) {
   if (!(v > 0)) return 0;
-  const double p = std::pow(10.0, std::floor(std::log10(v)));
+  const int e = int(std::floor(std::log10(v)));
   for (double m : {1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0})
-    if (m * p >= v * (1 - 1e-9)) return m * p;
-  return 10 * p;
+    if (scaled(m, e) >= v * (1 - 1e-9)) return scaled(m, e);
+  return scaled(10, e);
 }
 
 cv::Vec3b deviation_rgb(float d, double range_mm) {
@@ -133,7 +139,8 @@ double auto_range_mm(const Grid& g) {
     acc += hist[b];
     if (acc >= want) break;
   }
-  return std::max(0.1, range_ceil(double(b + 1) * kBin));
+  // The bin's lower edge: an exact 20 mm stays 20, not 20.01 -> 30.
+  return std::max(0.1, range_ceil(double(b) * kBin));
 }
 
 cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_mm, const HeatmapOptions& opt,
@@ -242,11 +249,12 @@ std::vector<Sheet> write_sheets(const Grid& g, const std::string& dir, double ra
   // Sheets at whole multiples of the sheet length, so sheet N of two scans of one pipe cover
   // the same chainage; a grid within one such window gets one sheet spanning its data.
   const double L = opt.sheet_length_m;
-  const double first = g.chainage_m(0) - g.step_mm / 2000, last = g.chainage_m(g.rows() - 1) + g.step_mm / 2000;
+  // Windows by the rows' centres; a single sheet spans the cells' edges.
+  const double first = g.chainage_m(0), last = g.chainage_m(g.rows() - 1);
   const long k0 = long(std::floor(first / L + 1e-9)), k1 = long(std::ceil(last / L - 1e-9)) - 1;
   std::vector<Sheet> sheets;
   if (k1 <= k0) {
-    sheets.push_back({"", first, last});
+    sheets.push_back({"", first - g.step_mm / 2000, last + g.step_mm / 2000});
   } else {
     for (long k = k0; k <= k1; ++k) sheets.push_back({"", double(k) * L, double(k + 1) * L});
   }
@@ -354,6 +362,7 @@ size_t write_mesh_ply(const Grid& g, const std::string& path) {
 
 HeatmapResult run_heatmap(const std::string& deployment, const std::string& rings_dir, const std::string& out_dir,
                           const HeatmapOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
   const Grid g = load_grid(deployment, rings_dir, opt.grid);
   const double range = opt.range_mm > 0 ? opt.range_mm : auto_range_mm(g);
   HeatmapResult res;
@@ -405,6 +414,8 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
     write_vtk(g, out_dir + "/pipe.vtk", opt.grid.reference);
     res.outputs.push_back(out_dir + "/pipe.vtk");
   }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  log::info(std::to_string(res.outputs.size()) + " outputs in " + out_dir + " in " + io::format_fixed(secs, 1) + " s");
   return res;
 }
 
