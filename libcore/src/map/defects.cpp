@@ -23,7 +23,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kFlatRatio = 1.5;       // 25 % band / 75 % band up to which a profile is flat: plate ~1, cosine 2, triangle 3
 constexpr double kFlatRatioSharp = 1.8;  // ... when its edges rise within one sample
-constexpr double kTopFraction = 0.8;  // the peak is fitted over the defect's cells above this fraction of the highest
+constexpr double kTopFraction = 0.8;  // the peak is fitted over the cells above this fraction of the top (median of 5)
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 double median_of(std::vector<double> v) {
