@@ -96,19 +96,7 @@ cv::Mat read_yml_mat(const std::string& path, const std::string& key) {
   return m;
 }
 
-std::vector<std::vector<std::string>> read_csv(const std::string& path) {
-  std::vector<std::vector<std::string>> rows;
-  std::stringstream s(test::read_file(path));
-  std::string line;
-  while (std::getline(s, line)) {
-    std::vector<std::string> cells;
-    std::stringstream ls(line);
-    std::string c;
-    while (std::getline(ls, c, ',')) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
+using test::read_csv;
 
 }  // namespace
 

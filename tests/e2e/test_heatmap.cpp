@@ -23,20 +23,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Table = std::vector<std::vector<std::string>>;
-Table read_csv(const std::string& path) {
-  std::ifstream f(path);
-  Table rows;
-  std::string line;
-  while (std::getline(f, line)) {
-    std::vector<std::string> cells;
-    std::stringstream s(line);
-    std::string c;
-    while (std::getline(s, c, ',')) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
+using Table = test::CsvTable;
+using test::read_csv;
 
 // The same cached simulation as the raycast suite (tag, scene, arguments and tools match).
 std::string prepared() {

@@ -22,27 +22,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Table = std::vector<std::vector<std::string>>;
-Table read_csv(const std::string& path) {
-  std::ifstream f(path);
-  Table rows;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::vector<std::string> cells;
-    std::stringstream s(line);
-    std::string c;
-    while (std::getline(s, c, ',')) cells.push_back(c);
-    if (!line.empty() && line.back() == ',') cells.push_back("");
-    rows.push_back(cells);
-  }
-  return rows;
-}
-int col(const Table& t, const std::string& name) {
-  for (size_t i = 0; i < t[0].size(); ++i) if (t[0][i] == name) return int(i);
-  ADD_FAILURE() << "no column " << name;
-  return 0;
-}
+using Table = test::CsvTable;
+using test::read_csv;
+const auto col = test::csv_col;
 
 // pipesim + triangulate, cached across test processes by scene text, args and binaries.
 std::string prepared(const std::string& scene_text, const std::string& args) {

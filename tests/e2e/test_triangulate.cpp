@@ -51,20 +51,7 @@ cameras:
   laser: { distance_mm: 300, bit_depth: 16 }
 )";
 
-std::vector<std::vector<std::string>> read_csv(const std::string& path) {
-  std::ifstream f(path);
-  std::vector<std::vector<std::string>> rows;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::vector<std::string> cells;
-    std::stringstream s(line);
-    std::string c;
-    while (std::getline(s, c, ',')) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
+using test::read_csv;
 
 std::string simulated(const std::string& scene_text, const std::string& args) {
   return test::cached_simulation("triangulate", scene_text, args);

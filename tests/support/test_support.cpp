@@ -103,4 +103,28 @@ std::string cached_simulation(const std::string& tag, const std::string& scene_t
 std::string source_dir() { return PIPESCAN_SOURCE_DIR; }
 std::string bin_dir() { return PIPESCAN_BIN_DIR; }
 
+CsvTable read_csv(const std::string& path) {
+  std::ifstream f(path);
+  CsvTable rows;
+  std::string line;
+  while (std::getline(f, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::vector<std::string> cells;
+    std::stringstream s(line);
+    std::string c;
+    while (std::getline(s, c, ',')) cells.push_back(c);
+    if (!line.empty() && line.back() == ',') cells.push_back("");
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+int csv_col(const CsvTable& t, const std::string& name) {
+  if (!t.empty())
+    for (size_t i = 0; i < t[0].size(); ++i)
+      if (t[0][i] == name) return int(i);
+  ADD_FAILURE() << "no column " << name;
+  return 0;
+}
+
 }  // namespace pipescan::test

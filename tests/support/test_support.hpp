@@ -33,6 +33,12 @@ RunResult run_shell(const std::string& command);
 // True when `program` is on PATH (for optional peer checks such as meshlabserver).
 bool have_program(const std::string& program);
 
+// A CSV file as rows of cells, the header row first ("a,b," has three cells; CRLF tolerated).
+using CsvTable = std::vector<std::vector<std::string>>;
+CsvTable read_csv(const std::string& path);
+// Index of column `name` in the header row; ADD_FAILURE and 0 when there is none.
+int csv_col(const CsvTable& t, const std::string& name);
+
 // A pipesim deployment cached across test processes (ctest runs each test on its own), keyed
 // by `tag`, the scene text, the arguments and the build times of `tools`. `after(dir)` runs once
 // on a fresh simulation (e.g. triangulate into dir/derived) before the folder is published by
