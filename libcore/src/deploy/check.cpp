@@ -1,5 +1,7 @@
 #include "pipescan/deploy/check.hpp"
 
+#include "pipescan/cli/log.hpp"
+
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
@@ -210,6 +212,21 @@ cv::Mat read_frame_image(const std::string& path, int width, int height, std::st
     throw DataError(path, "an image of " + std::to_string(width) + "x" + std::to_string(height) +
                               " (the calibration's size), got " + std::to_string(img.cols) + "x" + std::to_string(img.rows));
   return img;
+}
+
+void SkippedFrames::add(long frame, const std::string& why) {
+  names.push_back(frame_file_name(frame).substr(0, 6) + " (" + why + ")");
+}
+
+std::string SkippedFrames::list() const {
+  std::string out;
+  for (size_t i = 0; i < names.size() && i < 20; ++i) out += (i ? ", " : "") + names[i];
+  if (names.size() > 20) out += ", ...";
+  return out;
+}
+
+void SkippedFrames::warn() const {
+  if (!names.empty()) log::warn(std::to_string(names.size()) + " frame(s) skipped: " + list());
 }
 
 }  // namespace pipescan::deploy

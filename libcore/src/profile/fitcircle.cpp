@@ -67,18 +67,18 @@ long run_fitcircle(const std::string& deployment, const std::string& out_csv, co
 
   io::CsvWriter out(out_csv, {"frame", "t_s", "method", "xc_px", "yc_px", "r_px", "rms_px", "ok"});
   log::Progress progress("fitcircle", frames.size());
-  long skipped = 0;
-  std::vector<std::string> skipped_names;
+  deploy::SkippedFrames skipped;
   for (const auto& f : frames) {
     const std::string path = d.frame_path(deploy::Camera::Left, f.frame);
     std::string why;
-    if (width == 0 && deploy::png_size(path, width, height) == false) width = height = 0;
-    cv::Mat img = width > 0 ? deploy::read_frame_image(path, width, height, why) : cv::Mat();
-    if (width == 0) why = std::filesystem::exists(path) ? "unreadable image" : "missing image";
+    // Without a calibration the first readable image sets the size.
+    if (width == 0 && !deploy::png_size(path, width, height)) width = height = 0;
+    cv::Mat img;
+    if (width > 0) img = deploy::read_frame_image(path, width, height, why);
+    else why = std::filesystem::exists(path) ? "unreadable image" : "missing image";
     if (img.empty()) {
       progress.skip(why);
-      skipped_names.push_back(deploy::frame_file_name(f.frame).substr(0, 6) + " (" + why + ")");
-      ++skipped;
+      skipped.add(f.frame, why);
       continue;
     }
     if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
@@ -106,18 +106,13 @@ long run_fitcircle(const std::string& deployment, const std::string& out_csv, co
     }
     progress.tick();
   }
-  if (size_t(skipped) == frames.size())
-    throw DataError(d.path(deploy::Part::Frames), "at least one readable left image (all " + std::to_string(skipped) +
-                                                      " frames skipped)");
+  if (skipped.names.size() == frames.size())
+    throw DataError(d.path(deploy::Part::Frames),
+                    "at least one readable left image (all " + std::to_string(frames.size()) + " frames skipped)");
   out.commit();
   progress.finish();
-  if (!skipped_names.empty()) {
-    std::string list;
-    for (size_t i = 0; i < skipped_names.size() && i < 20; ++i) list += (i ? ", " : "") + skipped_names[i];
-    if (skipped_names.size() > 20) list += ", ...";
-    log::warn(std::to_string(skipped_names.size()) + " frame(s) skipped: " + list);
-  }
-  return skipped;
+  skipped.warn();
+  return long(skipped.names.size());
 }
 
 }  // namespace pipescan::profile

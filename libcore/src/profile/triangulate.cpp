@@ -243,7 +243,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
   const size_t batch = size_t(2 * threads);
   log::Progress progress("triangulate", frames.size(), "frames");
-  std::vector<std::string> skipped_names;
+  deploy::SkippedFrames skipped;
   size_t n_stereo = 0, n_plane = 0, n_samples = 0, n_demoted = 0, frames_calib_plane = 0, rgb_outside = 0;
   std::vector<double> tilts, offsets, rms;
   const size_t expected_angles = size_t(opt.angles);
@@ -290,10 +290,9 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     for (size_t k = 0; k < n; ++k) {
       if (errors[k]) std::rethrow_exception(errors[k]);
       FrameResult& res = results[k];
-      const std::string name = deploy::frame_file_name(res.frame);
       if (res.skipped) {
         progress.skip(res.skip_reason);
-        skipped_names.push_back(name.substr(0, 6) + " (" + res.skip_reason + ")");
+        skipped.add(res.frame, res.skip_reason);
         continue;
       }
       ++frames_ok;
@@ -321,12 +320,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   }
   ply.finish();
   progress.finish();
-  if (!skipped_names.empty()) {
-    std::string list;
-    for (size_t i = 0; i < skipped_names.size() && i < 20; ++i) list += (i ? ", " : "") + skipped_names[i];
-    if (skipped_names.size() > 20) list += ", ...";
-    log::warn(std::to_string(skipped_names.size()) + " frame(s) skipped: " + list);
-  }
+  skipped.warn();
   const size_t pts = n_stereo + n_plane;
   log::info(std::to_string(pts) + " points from " + std::to_string(frames_ok) + " frames: " + std::to_string(n_stereo) +
             " stereo, " + std::to_string(n_plane) + " laser plane (" + std::to_string(n_demoted) +
@@ -339,7 +333,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   if (rgb_outside) log::info(std::to_string(rgb_outside) + " points outside the RGB image: grey 128");
   nlohmann::json summary = {{"frames", frames.size()},
                             {"frames_ok", frames_ok},
-                            {"skipped", skipped_names},
+                            {"skipped", skipped.names},
                             {"points", pts},
                             {"stereo", n_stereo},
                             {"plane", n_plane},

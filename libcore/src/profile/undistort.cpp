@@ -206,7 +206,7 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
       const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, opt.png_compression};
       const size_t batch = size_t(2 * threads);
       log::Progress progress("rectified", frames.size(), "frames");
-      std::vector<std::string> skipped_names;
+      deploy::SkippedFrames skipped;
       size_t frames_ok = 0;
       for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
         const size_t n = std::min(batch, frames.size() - b0);
@@ -253,7 +253,7 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
           const FrameJob& job = jobs[k];
           if (!job.skip_reason.empty()) {
             progress.skip(job.skip_reason);
-            skipped_names.push_back(deploy::frame_file_name(job.frame).substr(0, 6) + " (" + job.skip_reason + ")");
+            skipped.add(job.frame, job.skip_reason);
             continue;
           }
           ++frames_ok;
@@ -261,16 +261,13 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
         }
       }
       progress.finish();
-      std::string list;
-      for (size_t i = 0; i < skipped_names.size() && i < 20; ++i) list += (i ? ", " : "") + skipped_names[i];
-      if (skipped_names.size() > 20) list += ", ...";
       if (!frames_ok)
         throw DataError(d.path(Part::Frames), "at least one frame whose images can be read, but all " +
-                                                  std::to_string(frames.size()) + " were skipped: " + list);
-      if (!skipped_names.empty()) log::warn(std::to_string(skipped_names.size()) + " frame(s) skipped: " + list);
+                                                  std::to_string(frames.size()) + " were skipped: " + skipped.list());
+      skipped.warn();
       summary["frames"] = frames.size();
       summary["frames_written"] = frames_ok;
-      summary["skipped"] = skipped_names;
+      summary["skipped"] = skipped.names;
       summary["rgb"] = opt.rgb;
     }
 

@@ -35,6 +35,15 @@ std::vector<FrameStamp> frames_to_process(const Deployment& d, const StereoCalib
 // when its size is not width x height.
 cv::Mat read_frame_image(const std::string& path, int width, int height, std::string& why);
 
+// Frames a tool skipped, named as "000123 (missing image)": kept for the sidecar's summary and
+// listed (the first 20) in one warning at the end of the run.
+struct SkippedFrames {
+  std::vector<std::string> names;
+  void add(long frame, const std::string& why);
+  std::string list() const;  // "000003 (missing image), 000005 (unreadable image)[, ...]"
+  void warn() const;         // "<n> frame(s) skipped: <list>", when any
+};
+
 // Width and height from a PNG header (no decoding); false when the file is not a PNG.
 bool png_size(const std::string& path, int& width, int& height);
 
