@@ -20,7 +20,6 @@ namespace fs = std::filesystem;
 namespace pipescan::map {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 // ColorBrewer RdBu (11 classes), from -range (dark blue) through white to +range (dark red).
 constexpr unsigned char kRdBu[11][3] = {{5, 48, 97},    {33, 102, 172}, {67, 147, 195},  {146, 197, 222},
@@ -287,12 +286,8 @@ size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm) 
                          "rgb: deviation colour, -" + io::format_double(range_mm) + " (blue) .. +" +
                              io::format_double(range_mm) + " mm (red); quality = deviation_mm",
                          "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage});
-  const size_t nr = size_t(g.rays);
-  std::vector<double> s(nr), c(nr);
-  for (int j = 0; j < g.rays; ++j) {
-    s[size_t(j)] = std::sin(g.clock_deg(j) * kPi / 180);
-    c[size_t(j)] = std::cos(g.clock_deg(j) * kPi / 180);
-  }
+  std::vector<double> s, c;
+  g.clock_sin_cos(s, c);
   for (int i = 0; i < g.rows(); ++i) {
     const float z = float(g.chainage_m(i) * 1000.0);
     const float *r = g.radius_mm[i], *d = g.deviation_mm[i], *q = g.confidence[i];
@@ -316,12 +311,8 @@ size_t write_mesh_ply(const Grid& g, const std::string& path) {
                          "rgb: camera colour; quality = deviation_mm; normals face outward",
                          "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage},
                         true);
-  const size_t nr = size_t(g.rays);
-  std::vector<double> s(nr), c(nr);
-  for (int j = 0; j < g.rays; ++j) {
-    s[size_t(j)] = std::sin(g.clock_deg(j) * kPi / 180);
-    c[size_t(j)] = std::cos(g.clock_deg(j) * kPi / 180);
-  }
+  std::vector<double> s, c;
+  g.clock_sin_cos(s, c);
   for (int i = 0; i < g.rows(); ++i) {
     const float z = float(g.chainage_m(i) * 1000.0);
     const float *r = g.radius_mm[i], *d = g.deviation_mm[i];

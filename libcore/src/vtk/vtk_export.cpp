@@ -44,11 +44,8 @@ void write_vtk(const Grid& g, const std::string& path, const std::string& refere
   float* P = static_cast<vtkFloatArray*>(pts->GetData())->GetPointer(0);
   float *D = dev->GetPointer(0), *Rr = rad->GetPointer(0), *C = conf->GetPointer(0);
   unsigned char* K = rgb->GetPointer(0);
-  std::vector<double> sn(size_t(g.rays)), cs(size_t(g.rays));
-  for (int j = 0; j < g.rays; ++j) {
-    sn[size_t(j)] = std::sin(g.clock_deg(j) * 3.14159265358979323846 / 180);
-    cs[size_t(j)] = std::cos(g.clock_deg(j) * 3.14159265358979323846 / 180);
-  }
+  std::vector<double> sn, cs;
+  g.clock_sin_cos(sn, cs);
   for (int i = 0; i < ny; ++i) {
     const float z = float(g.chainage_m(i) * 1000.0);
     const float *gr = g.radius_mm[i], *gd = g.deviation_mm[i], *gc = g.confidence[i];

@@ -6,7 +6,9 @@
 //   column j : clock angle 360 j / rays deg (0 = crown, clockwise looking toward increasing chainage)
 #include <cmath>
 #include <opencv2/core.hpp>
+#include <cmath>
 #include <string>
+#include <vector>
 
 namespace pipescan::cli {
 class OptionSet;
@@ -48,6 +50,16 @@ struct Grid {
   double clock_step_deg() const { return 360.0 / rays; }
   // Arc length of one column at the reference radius (mm).
   double arc_step_mm() const { return reference_radius_mm * 2 * 3.14159265358979323846 / rays; }
+  // sin and cos of every column's clock angle: cell (i, j) of radius r sits in the pipe frame at
+  // (r sin, -r cos, chainage) (x to 3 o'clock, y to 6), as raycast's cloud.ply.
+  void clock_sin_cos(std::vector<double>& sin_clock, std::vector<double>& cos_clock) const {
+    sin_clock.resize(size_t(rays));
+    cos_clock.resize(size_t(rays));
+    for (int j = 0; j < rays; ++j) {
+      sin_clock[size_t(j)] = std::sin(clock_deg(j) * 3.14159265358979323846 / 180);
+      cos_clock[size_t(j)] = std::cos(clock_deg(j) * 3.14159265358979323846 / 180);
+    }
+  }
 };
 
 // Reads <rings_dir>/rings.csv and profiles.csv (streamed: memory is the grid) and resamples.
