@@ -16,6 +16,7 @@
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/poses.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/profile/circle_fit.hpp"
@@ -423,15 +424,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     d.require(deploy::Part::Encoder, "raycast (the default pose source; or give --poses)");
     for (auto& s : d.encoder()) dist_tab.emplace_back(s.t_s, s.distance_m);
   } else {
-    io::CsvReader r(opt.poses, {"t_s", "chainage_m"});
-    double last = -std::numeric_limits<double>::infinity();
-    while (r.next()) {
-      double t = r.number(0);
-      if (t < last) r.fail(0, "t_s non-decreasing");
-      last = t;
-      pose_tab.emplace_back(t, r.number(1));
-    }
-    if (pose_tab.empty()) throw DataError(opt.poses, "at least one pose row");
+    for (const deploy::PoseSample& p : deploy::read_poses_csv(opt.poses).samples) pose_tab.emplace_back(p.t_s, p.chainage_m);
   }
   const int dir_sign = meta.direction < 0 ? -1 : 1;
   // Roll to gravity from the inclinometer: without it, clock angles are the camera's (a round
