@@ -15,6 +15,7 @@
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
+#include "footprint_fit.hpp"
 
 namespace pipescan::map {
 
@@ -22,7 +23,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kFlatRatio = 1.5;       // 25 % band / 75 % band up to which a profile is flat: plate ~1, cosine 2, triangle 3
-constexpr double kFlatRatioSharp = 1.8;  // ... when its edges rise within one sample
+constexpr double kFlatRatioSharp = 1.8;  // ... when its edges rise within one sample (or one ring spacing)
+constexpr double kPeakedAlpha = 0.5;  // fitted taper fraction from which a flank is cosine-like (1), below flat (plate)
+constexpr long kMaxFitSamples = 20000;  // the size fit subsamples larger windows
 constexpr double kTopFraction = 0.8;  // the peak is fitted over the cells above this fraction of the top (median of 5)
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 
@@ -341,7 +344,7 @@ bool peak_of(const Grid& g, const cv::Mat1f& dev, const cv::Mat1b& member, Cell 
 // ridge measured with its top blurred flat reaches ~1.6, a 20 mm joint sampled every 5 mm ~1.5
 // but with edges one sample wide). `centre`: the middle of the half-peak span (a better
 // location than the peak for a plateau).
-double support_of(const std::vector<double>& p, double pk, double& centre) {
+double support_of(const std::vector<double>& p, double pk, double& centre, double sharp_samples = 1.0) {
   centre = 0;
   if (p.empty()) return 0;
   const long i0 = long(std::max_element(p.begin(), p.end()) - p.begin());
@@ -356,9 +359,48 @@ double support_of(const std::vector<double>& p, double pk, double& centre) {
   // Flat: the 25 % band hardly wider than the 75 % band, or (coarsely sampled sharp edges) each
   // edge rising from 25 % to 75 % within one sample.
   const double w25 = r25 - l25, w75 = r75 - l75;
-  const bool flat = w25 <= kFlatRatio * w75 || (w25 <= kFlatRatioSharp * w75 && (w25 - w75) / 2 <= 1.0);
+  const bool flat = w25 <= kFlatRatio * w75 || (w25 <= kFlatRatioSharp * w75 && (w25 - w75) / 2 <= sharp_samples);
   centre = 0.5 * (el + er);
   return (er - el) + (flat ? 0.0 : r50 - l50);
+}
+
+// Ridges of a 1-D profile: maxima of at least half the top, two of them separate ridges when the
+// profile between them dips below kRidgeDip x the lower one and by at least min_drop (a
+// wrinkle's waves; the roughness and noise on one smooth crest modulate it by a few per cent,
+// on a defect near the threshold by the noise itself).
+constexpr double kRidgeDip = 0.8;
+constexpr double kRidgeDropSigma = 3;
+int ridges_of(const std::vector<double>& p, double min_drop) {
+  if (p.size() < 3) return p.empty() ? 0 : 1;
+  const double top = *std::max_element(p.begin(), p.end());
+  if (!(top > 0)) return 0;
+  int n = 0;
+  double cur = 0, dip = 0;  // the current ridge's maximum; the lowest value since it
+  for (size_t i = 0; i < p.size(); ++i) {
+    const double v = p[i];
+    if (n == 0) {
+      if (v >= 0.5 * top) n = 1, cur = v, dip = v;
+      continue;
+    }
+    if (v > cur && dip >= kRidgeDip * cur) { cur = v, dip = v; continue; }  // still climbing the same ridge
+    dip = std::min(dip, v);
+    auto apart = [&](double next) { return dip < kRidgeDip * std::min(cur, next) && std::min(cur, next) - dip >= min_drop; };
+    if (v >= 0.5 * top && apart(v)) {
+      // A lower point between: a new ridge once this one peaks (climb it first).
+      size_t j = i;
+      while (j + 1 < p.size() && p[j + 1] >= p[j]) ++j;
+      if (apart(p[j])) ++n, cur = p[j], dip = p[j], i = j;
+    } else if (v > cur) {
+      cur = v, dip = v;
+    }
+  }
+  return n;
+}
+
+// Median of the finite values of one row of profile samples (a ring's axial profile).
+double finite_median(std::vector<double>& v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  return v.empty() ? 0.0 : median_of(v);
 }
 
 std::string fixed(double v, int d) { return io::format_fixed(v, d); }
@@ -609,7 +651,15 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     }
   }
 
-  for (Found& f : found) {
+  // Which found region owns each cell: a size fit leaves out its neighbours' cells.
+  cv::Mat1i owner(R, N, 0);
+  for (size_t i = 0; i < found.size(); ++i)
+    for (const Cell& k : found[i].cells) owner(k.r, k.c) = int(i + 1);
+  // An edge "rises within one sample" of the profile, or within one ring spacing: rows between
+  // rings are interpolated, so a sharp edge is one ring spacing wide whatever the row step.
+  const double sharp_samples = std::max(1.0, g.ring_spacing_mm / g.step_mm);
+  for (size_t fi = 0; fi < found.size(); ++fi) {
+    Found& f = found[fi];
     Defect& d = f.d;
     const int s = d.peak_mm < 0 ? -1 : 1;
     d.extent = extent_of(g, f.cells);
@@ -692,24 +742,138 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     // Through the peak's cell.
     const int pr = std::clamp(pk.r + int(std::lround(dr_mm / g.step_mm)), 0, R - 1);
     const int pcol = ((pk.c + int(std::lround(dc_mm / g.arc_step_mm()))) % N + N) % N;
+    const bool ring = d.extent.coverage >= o.ring_coverage;
     std::vector<double> pax;
-    for (int r = a0; r <= a1; ++r) pax.push_back(line_mean(pr, pcol, true, r - pr));
+    if (ring) {
+      // Round the whole pipe: the median over every column, not 3 lines through a peak that may
+      // sit anywhere on it (a column crossing a neighbouring defect or noise decided the length:
+      // a 20 mm joint read 14.5 or 29.8 mm by the column).
+      std::vector<double> row;
+      for (int r = a0; r <= a1; ++r) {
+        row.clear();
+        for (int c = 0; c < N; ++c) row.push_back(v_of(r, c));
+        pax.push_back(finite_median(row));
+      }
+    } else {
+      for (int r = a0; r <= a1; ++r) pax.push_back(line_mean(pr, pcol, true, r - pr));
+    }
     double centre_ax, centre_c;
-    double sup_ax = support_of(pax, peak, centre_ax) * g.step_mm;
+    double sup_ax = support_of(pax, peak, centre_ax, sharp_samples) * g.step_mm;
     d.centre_chainage_m = g.chainage_m(a0) + centre_ax * g.step_mm / 1000.0;
     // Around: columns unrolled about the peak, over the span +-1 (at most the whole ring).
     const int half = std::min(N / 2, d.extent.cols + 1);
     std::vector<double> pc;
     for (int k = -half; k < half; ++k) pc.push_back(line_mean(pr, pcol, false, k));
-    double sup_c = std::min(double(N), support_of(pc, peak, centre_c)) * g.arc_step_mm();
+    double sup_c = std::min(double(N), support_of(pc, peak, centre_c, 1.0)) * g.arc_step_mm();
     d.centre_clock_deg = wrap360(g.clock_deg(pcol) + (centre_c - half) * g.clock_step_deg());
+    if (ring) sup_c = N * g.arc_step_mm();
+
+    // Ridges along and across, each on the mean of the lines within the defect's half-peak band
+    // across it (the band's noise averaged): 2 or more is a wrinkle's waves.
+    auto band_profile = [&](bool along) {
+      const double w = along ? sup_c / g.arc_step_mm() : sup_ax / g.step_mm;
+      const int k = std::max(1, int(std::lround(w / 4)));
+      std::vector<double> out;
+      const int lo = along ? a0 - pr : -half, hi = along ? a1 - pr : half - 1;
+      for (int q = lo; q <= hi; ++q) {
+        double sum = 0;
+        int n = 0;
+        for (int o2 = -k; o2 <= k; ++o2) {
+          const int r = along ? pr + q : pr + o2, c = along ? pcol + o2 : pcol + q;
+          if (r < 0 || r >= R) continue;
+          const double v = v_of(r, c);
+          if (std::isfinite(v)) sum += v, ++n;
+        }
+        out.push_back(n ? sum / n : 0.0);
+      }
+      return out;
+    };
+    const int ridges_along = ring ? 1 : ridges_of(band_profile(true), kRidgeDropSigma * res.noise_sigma_mm);
+    const int ridges_across = ring ? 1 : ridges_of(band_profile(false), kRidgeDropSigma * res.noise_sigma_mm);
+    const int ridges = std::max(ridges_along, ridges_across);
+    d.ridges = ridges;
+    auto size_of = [](double L, double alpha) { return alpha >= kPeakedAlpha ? L : L * (1 - alpha / 2); };
+
+    // Size: a robust fit of a separable tapered cosine over the defect and its surroundings
+    // (other defects' cells left out) uses every cell, where the half-peak crossings use four
+    // points that the wall's roughness moves (a 2 mm x 40 x 20 mm bump read -29 % by them).
+    // Per direction: tapered (alpha >= kPeakedAlpha, a cosine-like flank) the fitted support;
+    // flat-topped (a plate, a joint's sharp edges blurred between rings) the span between the
+    // tapers' middles. Not for rings (one axial profile) or several ridges (no single shape).
+    d.flat_top = false;
+    if (!ring && ridges == 1 && sup_ax > 0 && sup_c > 0) {
+      std::vector<detail::SurfaceSample> samples;
+      const int mr = std::max(3, (a1 - a0 + 1) / 2);
+      const int r0 = std::max(0, a0 - mr), r1 = std::min(R - 1, a1 + mr);
+      const long total = long(r1 - r0 + 1) * long(2 * half);
+      const int stride = int(std::max(1L, total / kMaxFitSamples + 1));
+      long idx = 0;
+      for (int r = r0; r <= r1; ++r)
+        for (int k = -half; k < half; ++k, ++idx) {
+          if (idx % stride) continue;
+          const int c = ((pcol + k) % N + N) % N;
+          const float x = dev(r, c);
+          if (!std::isfinite(x) || (owner(r, c) && owner(r, c) != int(fi) + 1)) continue;
+          samples.push_back({(r - pr) * g.step_mm, k * g.arc_step_mm(), s * double(x)});
+        }
+      const detail::TukeySurface fit =
+          detail::fit_tukey_surface(samples, peak, sup_ax, sup_c, std::max(2 * res.noise_sigma_mm, 0.05));
+      if (fit.ok) {
+        const double fl = size_of(fit.length_mm, fit.alpha_x), fw = size_of(fit.width_mm, fit.alpha_y);
+        if (fl > 0.5 * sup_ax && fl < 2 * sup_ax && fw > 0.5 * sup_c && fw < 2 * sup_c) {
+          sup_ax = fl, sup_c = fw;
+          d.flat_top = fit.alpha_x < kPeakedAlpha && fit.alpha_y < kPeakedAlpha;
+          d.flat_across = fit.alpha_y < kPeakedAlpha;
+        }
+      }
+    }
+    if (!ring && ridges >= 2) {
+      // Several ridges one way: that way's size is their whole span (above); the other way's is
+      // a 1-D fit of the mean over the defect's span (each ridge the same shape across).
+      const bool across = ridges_along >= 2 && ridges_across < 2;  // ridges side by side along the axis
+      if (across || (ridges_across >= 2 && ridges_along < 2)) {
+        std::vector<double> t, z;
+        if (across) {
+          for (int k = -half; k < half; ++k) {
+            double sum = 0;
+            int n = 0;
+            for (int r = a0; r <= a1; ++r) {
+              const double v = v_of(r, pcol + k);
+              if (std::isfinite(v)) sum += v, ++n;
+            }
+            if (n) t.push_back(k * g.arc_step_mm()), z.push_back(sum / n);
+          }
+        } else {
+          for (int r = std::max(0, a0 - 3); r <= std::min(R - 1, a1 + 3); ++r) {
+            double sum = 0;
+            int n = 0;
+            for (int k = -half; k < half; ++k) {
+              const double v = v_of(r, pcol + k);
+              if (std::isfinite(v)) sum += v, ++n;
+            }
+            if (n) t.push_back((r - pr) * g.step_mm), z.push_back(sum / n);
+          }
+        }
+        const double size0 = across ? sup_c : sup_ax;
+        const double zmax = z.empty() ? 0.0 : *std::max_element(z.begin(), z.end());
+        const detail::TukeyProfile fit =
+            detail::fit_tukey_profile(t, z, zmax, size0, std::max(res.noise_sigma_mm, 0.02));
+        if (fit.ok) {
+          const double sz = size_of(fit.length_mm, fit.alpha);
+          if (sz > 0.5 * size0 && sz < 2 * size0) (across ? sup_c : sup_ax) = sz;
+        }
+      }
+    }
     d.footprint_length_mm = std::max(sup_ax, 0.0);
     d.footprint_width_mm = std::max(sup_c, 0.0);
     d.footprint_mm2 = d.footprint_length_mm * d.footprint_width_mm;
 
+    // Types: a wrinkle is several ridges, or a fold: long along the axis and peaked across (a
+    // flat-topped long plate is a bulge).
+    const bool fold = d.footprint_length_mm >= o.wrinkle_aspect * d.footprint_width_mm && !d.flat_across;
     if (std::min(d.extent.arc_mm, d.footprint_width_mm) < o.min_width_mm) d.type = "";  // dropped below: a streak
-    else if (d.extent.coverage >= o.ring_coverage) d.type = "ring";
-    else if (d.parts >= 3 || d.footprint_length_mm >= o.wrinkle_aspect * d.footprint_width_mm) d.type = "wrinkle";
+    else if (ring) d.type = "ring";
+    else if (d.parts >= 3 || ridges >= 2 || fold) d.type = "wrinkle";
     else d.type = s < 0 ? "bulge" : "dimple";
 
     for (const Cell& k : f.cells) {

@@ -98,6 +98,16 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
     if (rings.empty()) throw DataError(rings_csv, "at least one ring");
   }
   g.reference_radius_mm = median_of(fit_radii);
+  {
+    // Rings taken standing still (same chainage) say nothing of the spacing while moving.
+    std::vector<double> steps;
+    const Ring* prev = nullptr;
+    for (const auto& [frame, ring] : rings) {
+      if (prev && std::abs(ring.chainage_m - prev->chainage_m) > 1e-4) steps.push_back(1000 * std::abs(ring.chainage_m - prev->chainage_m));
+      prev = &ring;
+    }
+    g.ring_spacing_mm = median_of(steps);
+  }
   const double ref_mm = options.reference == "nominal" ? g.nominal_radius_mm : g.reference_radius_mm;
 
   // ---- grid extent: rows at whole multiples of step_mm (so scans of one pipe share rows), over

@@ -1,7 +1,7 @@
 %YAML:1.0
 # defects end-to-end test (tests/e2e/test_defects.cpp): a round 445 mm pipe with cosine
 # bumps and dimples of 2-15 mm over 20-100 mm (one across the 12 o'clock seam), an axial fold,
-# a joint groove round the whole circumference, a dark low-IR patch on the bare wall and a dark
+# a joint groove round the whole circumference, an elongated plate, a 3-ridge wrinkle, a dark low-IR patch on the bare wall and a dark
 # (IR-absorbing) bump. The robot crawls at 0.15 m/s so that the rings lie 5 mm apart; the laser
 # ring (300 mm ahead) sweeps chainage 0.40-0.80 m: defects in 0.45-0.71. No roll: raycast cannot
 # see it, and the clock test is about defects. Round: in an oval pipe raycast's cylinder fit
@@ -26,6 +26,10 @@ defects:
   - { type: bump, chainage_m: 0.660, clock_deg: 200, length_mm: 60, width_mm: 60, height_mm: 5,
       rgb: [ 0.03, 0.03, 0.03 ], ir_reflectance: 0.04 }
   - { type: joint, chainage_m: 0.700, length_mm: 20, height_mm: 3 }
+  # For the typing rule: an elongated flat plate (a bulge, not a wrinkle) and a 3-ridge wrinkle
+  # whose 15 mm ridges the 5 mm rings resolve.
+  - { type: plate, chainage_m: 0.490, clock_deg: 250, length_mm: 140, width_mm: 40, height_mm: 4 }
+  - { type: wrinkle, chainage_m: 0.755, clock_deg: 120, length_mm: 45, width_mm: 60, height_mm: 3, waves: 3 }
 colour:
   base_rgb: [ 0.50, 0.49, 0.46 ]
   texture: 0.12

@@ -71,6 +71,9 @@ struct Defect {
   double volume_mm3 = 0;  // sum |deviation| x cell area
   int cells = 0;
   int parts = 1;          // hysteresis regions of at least min_area_mm2 merged into it (merge_gap_mm)
+  int ridges = 1;         // separate crests along or across it (a wrinkle's waves)
+  bool flat_top = false;  // the size fit found flat tops both ways (a plate)
+  bool flat_across = false;  // ... across the pipe (a long plate, not a fold)
   bool touches_unmeasured = false;  // borders unmeasured cells: it may extend into them
 };
 

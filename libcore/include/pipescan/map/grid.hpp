@@ -42,6 +42,7 @@ struct Grid {
   long rays_used = 0;            // valid rays (radius given, confidence > 0) binned into cells
   long cells_measured = 0;       // cells with at least one ray
   long cells_interpolated = 0;   // cells filled between rings
+  double ring_spacing_mm = 0;    // median chainage step between consecutive moving rings (0: one ring)
 
   int rows() const { return radius_mm.rows; }
   bool measured(int row, int col) const { return std::isfinite(radius_mm(row, col)); }  // or interpolated

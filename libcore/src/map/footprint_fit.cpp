@@ -1,0 +1,111 @@
+// A defect's size by a robust least-squares fit of a separable tapered-cosine surface (Ceres).
+#include "footprint_fit.hpp"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace pipescan::map::detail {
+
+namespace {
+
+template <typename T>
+T tukey(const T& u_in, const T& L, const T& a) {
+  using std::abs;
+  using std::cos;
+  const T u = abs(u_in), flat = (T(1) - a) * L * T(0.5), taper = a * L * T(0.5);
+  if (u >= L * T(0.5)) return T(0);
+  if (u <= flat) return T(1);
+  return T(0.5) * (T(1) + cos(T(M_PI) * (u - flat) / taper));
+}
+
+// Parameters: [amplitude, x0, y0, length, width, alpha_x, alpha_y, offset].
+struct Residual {
+  double x, y, z;
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    r[0] = p[0] * tukey(T(x) - p[1], p[3], p[5]) * tukey(T(y) - p[2], p[4], p[6]) + p[7] - T(z);
+    return true;
+  }
+};
+
+struct Residual1 {
+  double t, z;
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    r[0] = p[0] * tukey(T(t) - p[1], p[2], p[3]) + p[4] - T(z);
+    return true;
+  }
+};
+
+}  // namespace
+
+TukeySurface fit_tukey_surface(const std::vector<SurfaceSample>& s, double a0, double l0, double w0, double scale) {
+  TukeySurface best;
+  if (s.size() < 16 || !(a0 > 0) || !(l0 > 0) || !(w0 > 0)) return best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (double alpha0 : {1.0, 0.3}) {
+    double p[8] = {a0, 0, 0, l0, w0, alpha0, alpha0, 0};
+    ceres::Problem problem;
+    for (const SurfaceSample& q : s)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, 8>(new Residual{q.x_mm, q.y_mm, q.z}),
+                               new ceres::SoftLOneLoss(scale), p);
+    const double lo[8] = {0.2 * a0, -0.5 * l0, -0.5 * w0, 0.25 * l0, 0.25 * w0, 0.02, 0.02, -0.5 * a0};
+    const double hi[8] = {3 * a0, 0.5 * l0, 0.5 * w0, 4 * l0, 4 * w0, 1.0, 1.0, 0.5 * a0};
+    for (int k = 0; k < 8; ++k) {
+      problem.SetParameterLowerBound(p, k, lo[k]);
+      problem.SetParameterUpperBound(p, k, hi[k]);
+    }
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = 100;
+    o.num_threads = 1;
+    o.logging_type = ceres::SILENT;
+    ceres::Solver::Summary sum;
+    ceres::Solve(o, &problem, &sum);
+    if (!sum.IsSolutionUsable()) continue;
+    if (sum.final_cost < best_cost) {
+      best_cost = sum.final_cost;
+      best.ok = true;
+      best.amplitude = p[0], best.x0_mm = p[1], best.y0_mm = p[2], best.length_mm = p[3], best.width_mm = p[4];
+      best.alpha_x = p[5], best.alpha_y = p[6], best.offset = p[7];
+      best.rms = std::sqrt(2 * sum.final_cost / double(s.size()));
+    }
+  }
+  return best;
+}
+
+TukeyProfile fit_tukey_profile(const std::vector<double>& t, const std::vector<double>& z, double a0, double l0,
+                               double scale) {
+  TukeyProfile best;
+  if (t.size() < 8 || t.size() != z.size() || !(a0 > 0) || !(l0 > 0)) return best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (double alpha0 : {1.0, 0.3}) {
+    double p[5] = {a0, 0, l0, alpha0, 0};
+    ceres::Problem problem;
+    for (size_t i = 0; i < t.size(); ++i)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual1, 1, 5>(new Residual1{t[i], z[i]}),
+                               new ceres::SoftLOneLoss(scale), p);
+    const double lo[5] = {0.2 * a0, -0.5 * l0, 0.25 * l0, 0.02, -0.5 * a0};
+    const double hi[5] = {3 * a0, 0.5 * l0, 4 * l0, 1.0, 0.5 * a0};
+    for (int k = 0; k < 5; ++k) {
+      problem.SetParameterLowerBound(p, k, lo[k]);
+      problem.SetParameterUpperBound(p, k, hi[k]);
+    }
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = 100;
+    o.num_threads = 1;
+    o.logging_type = ceres::SILENT;
+    ceres::Solver::Summary sum;
+    ceres::Solve(o, &problem, &sum);
+    if (!sum.IsSolutionUsable() || !(sum.final_cost < best_cost)) continue;
+    best_cost = sum.final_cost;
+    best.ok = true;
+    best.amplitude = p[0], best.t0_mm = p[1], best.length_mm = p[2], best.alpha = p[3], best.offset = p[4];
+  }
+  return best;
+}
+
+}  // namespace pipescan::map::detail
