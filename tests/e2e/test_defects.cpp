@@ -76,6 +76,8 @@ TEST(DefectsE2E, SceneDefectsFoundAndMeasured) {
   for (const char* f : {"defects.csv", "defects.json", "ovality.csv", "ovality_per_m.csv"})
     EXPECT_TRUE(std::ifstream(out + "/" + f + ".meta.json").good()) << f;
   const double pose_err = pose_error_m(dep);
+  Table rings = read_csv(dep + "/derived/rings/rings.csv");
+  const double ahead_mm = num(rings, rings.size() / 2, "ahead_mm");
   const double ch_tol = pose_err + 0.0025;  // the encoder's error plus one grid row (2.5 mm)
   std::printf("pose source (encoder) chainage error: worst %.1f mm; chainage tolerance %.1f mm\n", 1000 * pose_err,
               1000 * ch_tol);
@@ -124,23 +126,23 @@ TEST(DefectsE2E, SceneDefectsFoundAndMeasured) {
     EXPECT_NEAR(pch, ch, ch_tol) << "defect " << i;
     if (joint) {
       EXPECT_EQ(ftype, "ring");
-      // Known open problem (docs/status.md, issue 5): with the inclinometer roll applied by
-      // raycast the joint's footprint reads 29.8 mm for 20 (14.5 mm with --roll none); not
-      // asserted until it is understood, and printed so that it stays visible.
-      if (std::abs(fl - len) > 5 + 1)
-        std::printf("KNOWN ISSUE: joint footprint length %.1f mm for %.0f mm (docs/status.md)\n", fl, len);
+      // The camera, 300 mm behind the laser sheet, cannot see the groove's bottom just past its
+      // near edge: depth x ahead / radius of it is hidden (4.0 mm here), so the measured length is
+      // the visible one (docs/defects.md#accuracy), within half a ring spacing.
+      const double shadow = std::abs(dev) * ahead_mm / 222.5;
+      std::printf("joint: visible length %.1f mm (truth %.0f - %.1f mm hidden)\n", fl, len, shadow);
+      EXPECT_NEAR(fl, len - shadow, 2.5) << "joint length";
     } else {
-      // 12 % (measured: -2.4 .. +10.7 %); 30 % below 3 mm, where the wall's own roughness
-      // (0.15 mm RMS over 8 mm) reshapes a 20 mm wide bump (measured -29 %; docs/defects.md#accuracy).
-      const double tol = std::abs(dev) < 3 ? 0.30 : 0.12;
-      EXPECT_NEAR(fp, len * wid, tol * len * wid) << "defect " << i;
+      // The must-show: area within 10 % for every defect of at least 2 mm and 20 mm.
+      EXPECT_NEAR(fp, len * wid, 0.10 * len * wid) << "defect " << i;
       EXPECT_NEAR(wrap180(pclock - clock), 0, 2) << "defect " << i;
-      const bool elongated = len >= 3 * wid;
-      EXPECT_EQ(ftype, elongated ? "wrinkle" : dev < 0 ? "bulge" : "dimple") << "defect " << i;
+      // A wrinkle: several ridges, or a fold (long along the axis, peaked across); a plate is a bulge.
+      const bool wrinkle = type == "wrinkle" || (type != "plate" && len >= 3 * wid);
+      EXPECT_EQ(ftype, wrinkle ? "wrinkle" : dev < 0 ? "bulge" : "dimple") << "defect " << i;
     }
     ++checked;
   }
-  EXPECT_GE(checked, 6u);
+  EXPECT_GE(checked, 9u);
   // Nothing invented.
   for (size_t k = 1; k < found.size(); ++k)
     EXPECT_TRUE(used[k]) << "defect " << found[k][0] << " at " << found[k][size_t(col(found, "peak_chainage_m"))] << " m "

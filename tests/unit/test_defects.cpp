@@ -151,6 +151,62 @@ TEST(Defects, ParallelRidgesMergeIntoOneWrinkle) {
   EXPECT_EQ(map::detect_defects(g, apart).defects.size(), 3u);
 }
 
+TEST(Defects, LongFlatPlateIsABulgeNotAWrinkle) {
+  // lab-445's second plate: 250 mm along the axis, 60 mm around, 6 mm, 1 mm ramps; rings 5 mm apart.
+  Grid g = make_grid(200);
+  const double ch = 1.5, clock = 270, len = 250, wid = 60;
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) {
+      const double dz = std::abs(g.chainage_m(r) - ch) * 1000;
+      const double arc = std::abs(wrap180(g.clock_deg(c) - clock)) * M_PI / 180 * kR;
+      g.radius_mm(r, c) -= float(6 * std::clamp(len / 2 - dz, 0.0, 1.0) * std::clamp(wid / 2 - arc, 0.0, 1.0));
+    }
+  update_deviation(g);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  const Defect& d = res.defects[0];
+  EXPECT_EQ(d.type, "bulge");
+  EXPECT_TRUE(d.flat_top);
+  EXPECT_EQ(d.ridges, 1);
+  EXPECT_NEAR(d.footprint_mm2, len * wid, 0.05 * len * wid);
+  // The same footprint with a cosine profile across: a fold, a wrinkle.
+  Grid f = make_grid(200);
+  for (int r = 0; r < f.rows(); ++r)
+    for (int c = 0; c < f.rays; ++c) {
+      const double dz = std::abs(f.chainage_m(r) - ch) * 1000;
+      const double y = wrap180(f.clock_deg(c) - clock) * M_PI / 180 * kR / (wid / 2);
+      if (std::abs(y) < 1) f.radius_mm(r, c) -= float(6 * std::clamp(len / 2 - dz, 0.0, 1.0) * 0.5 * (1 + std::cos(M_PI * y)));
+    }
+  update_deviation(f);
+  auto fold = map::detect_defects(f, DefectOptions{});
+  ASSERT_EQ(fold.defects.size(), 1u);
+  EXPECT_EQ(fold.defects[0].type, "wrinkle");
+  EXPECT_NEAR(fold.defects[0].footprint_width_mm, wid, 3);
+}
+
+TEST(Defects, TouchingRidgesAreOneWrinkleOfThreeCrests) {
+  // Three 15 mm ridges 11 mm apart (overlapping: one region, one part, as a scan blurs
+  // pipesim's touching ridges), sampled every 2.5 mm; its crests make it a wrinkle, and the
+  // span is the whole 37 mm.
+  Grid g = make_grid(200, 1000, 2.5);
+  for (int k = 0; k < 3; ++k) add_cosine(g, 1.239 + 0.011 * k, 120, 15, 60, -3);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  const Defect& d = res.defects[0];
+  EXPECT_EQ(d.parts, 1);
+  EXPECT_EQ(d.ridges, 3);
+  EXPECT_EQ(d.type, "wrinkle");
+  EXPECT_NEAR(d.footprint_length_mm, 37, 3);
+  EXPECT_NEAR(d.footprint_width_mm, 60, 3);
+  // One cosine bump of the same size: one crest, a bulge.
+  Grid b = make_grid(200, 1000, 2.5);
+  add_cosine(b, 1.25, 120, 45, 60, -3);
+  auto one = map::detect_defects(b, DefectOptions{});
+  ASSERT_EQ(one.defects.size(), 1u);
+  EXPECT_EQ(one.defects[0].ridges, 1);
+  EXPECT_EQ(one.defects[0].type, "bulge");
+}
+
 TEST(Defects, FullRingIsCircumferential) {
   Grid g = make_grid(200);
   // A joint: a flat 3 mm groove round the whole circumference, 40 mm long, with 1 mm ramps.

@@ -339,3 +339,37 @@ TEST(HeatmapGrid, ProfilesWithoutColourColumnsAreGrey) {
   EXPECT_EQ(g.rgb(0, 2), cv::Vec3b(128, 128, 128));
   EXPECT_NEAR(g.deviation_mm(0, 2), 0.5, 1e-6);
 }
+
+TEST(HeatmapGrid, RingCallbackSeesEveryRingOnceWithItsRaysAndTheRingSpacing) {
+  TempDir t;
+  map::SyntheticRings s;
+  s.rays = 50;
+  s.ring_chainage_m = {1.0, 1.0, 1.004, 1.008, 1.012, 1.016};  // a stop, then rings 4 mm apart
+  s.valid = [](long ring, int ray) { return !(ring == 2 && ray == 7); };
+  s.confidence = [](long ring, int ray) { return ring == 3 && ray == 9 ? 0.2 : 1.0; };
+  map::write_synthetic_rings(t.path(), t.file("rings"), s);
+  std::vector<long> frames;
+  std::vector<double> chainages;
+  long nan_rays = 0, low_conf = 0;
+  const map::Grid g = map::load_grid(t.path(), t.file("rings"), {},
+                                     [&](long frame, double ch, const std::vector<double>& r, const std::vector<double>& c) {
+                                       frames.push_back(frame);
+                                       chainages.push_back(ch);
+                                       ASSERT_EQ(r.size(), 50u);
+                                       ASSERT_EQ(c.size(), 50u);
+                                       for (size_t i = 0; i < r.size(); ++i) {
+                                         if (std::isnan(r[i])) ++nan_rays;
+                                         else EXPECT_NEAR(r[i], 222.5, 1e-3);
+                                         if (c[i] < 0.5) ++low_conf;
+                                       }
+                                     });
+  EXPECT_EQ(frames.size(), 6u);
+  EXPECT_TRUE(std::is_sorted(frames.begin(), frames.end()));
+  EXPECT_NEAR(chainages[2], 1.004, 1e-6);
+  EXPECT_EQ(nan_rays, 1);
+  EXPECT_GE(low_conf, 2);  // the invalid ray (confidence 0) and the 0.2 one
+  EXPECT_NEAR(g.ring_spacing_mm, 4, 1e-3);  // the stop's zero step left out
+  // Same grid with or without the callback.
+  const map::Grid h = load(t);
+  EXPECT_EQ(cv::norm(g.radius_mm, h.radius_mm, cv::NORM_INF), 0);
+}

@@ -959,6 +959,7 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
                        {"volume_mm3", rounded(d.volume_mm3, 0)},
                        {"cells", d.cells},
                        {"parts", d.parts},
+                       {"ridges", d.ridges},
                        {"touches_unmeasured", d.touches_unmeasured}});
   }
   for (const UnmeasuredArea& a : res.unmeasured)

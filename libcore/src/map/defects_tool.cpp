@@ -1,11 +1,13 @@
 // The `defects` tool's body: grid -> defects -> ovality -> four atomic outputs (docs/defects.md).
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/map/defects.hpp"
@@ -25,14 +27,27 @@ DefectsToolResult run_defects(const std::string& deployment, const std::string& 
   if (!(opt.defects.moderate_pct <= opt.defects.severe_pct))
     throw UsageError("--moderate-pct: expected at most --severe-pct (" + io::format_double(opt.defects.severe_pct) +
                      "), got " + io::format_double(opt.defects.moderate_pct));
-  const Grid grid = load_grid(deployment, rings_dir, opt.grid);
+  OvalityOptions ov = opt.ovality;
+  ov.min_confidence = opt.defects.min_confidence;
+  // Ovality per ring from the rings as load_grid streams them: one pass over profiles.csv.
+  const double nominal_d = deploy::Deployment::open(deployment).meta().nominal_diameter_mm;
+  std::vector<RingOvality> rings;
+  std::vector<double> valid;
+  const Grid grid = load_grid(deployment, rings_dir, opt.grid,
+                              [&](long frame, double chainage_m, const std::vector<double>& radius,
+                                  const std::vector<double>& confidence) {
+                                valid = radius;
+                                for (size_t i = 0; i < valid.size(); ++i)
+                                  if (confidence[i] < ov.min_confidence) valid[i] = std::numeric_limits<double>::quiet_NaN();
+                                RingOvality r = ring_ovality(valid, nominal_d, ov);
+                                r.frame = frame;
+                                r.chainage_m = chainage_m;
+                                rings.push_back(r);
+                              });
   const DefectResult res = detect_defects(grid, opt.defects);
   if (res.measured_cells == 0)
     throw DataError(rings_dir + "/profiles.csv", "at least one grid cell with confidence >= " +
                                                      io::format_double(opt.defects.min_confidence) + " (--min-confidence)");
-  OvalityOptions ov = opt.ovality;
-  ov.min_confidence = opt.defects.min_confidence;
-  const std::vector<RingOvality> rings = read_ring_ovality(rings_dir, 2 * grid.nominal_radius_mm, ov);
   // Which defects each ring crosses: their ovality is the defect's as much as the pipe's.
   std::vector<std::string> ids(rings.size());
   size_t rings_ok = 0;

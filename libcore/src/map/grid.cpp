@@ -56,7 +56,8 @@ void GridOptions::register_options(cli::OptionSet& set) {
           "deviation reference: ring (each ring's robust circle), nominal (nominal radius), median (median ring radius)");
 }
 
-Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options) {
+Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
+               const RingCallback& on_ring) {
   if (options.reference != "ring" && options.reference != "nominal" && options.reference != "median")
     throw UsageError("--reference: expected ring, nominal or median, got '" + options.reference + "'");
   if (!(options.step_mm > 0)) throw UsageError("--step-mm: expected > 0");
@@ -131,6 +132,7 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
   const Ring* cur_ring = nullptr;
   int expect_ray = 0;
   size_t rings_used = 0, rays_valid = 0;
+  std::vector<double> ring_radius, ring_conf;  // the current ring's rays, for on_ring
   log::Progress progress("grid", rings.size(), "rings");
 
   auto allocate = [&]() {
@@ -178,6 +180,11 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
   };
   auto end_ring = [&]() {
     if (!cur_ring) return;
+    if (on_ring) {
+      on_ring(cur_frame, cur_ring->chainage_m, ring_radius, ring_conf);
+      ring_radius.clear();
+      ring_conf.clear();
+    }
     if (N == 0) {
       N = expect_ray;
       if (N < 2) throw DataError(prof_csv, cur_line, "at least 2 rays per ring, got " + std::to_string(N));
@@ -209,6 +216,7 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
       auto it = rings.find(frame);
       if (it == rings.end()) p.fail(0, "a frame listed in " + rings_csv + ", got " + std::to_string(frame));
       cur_ring = &it->second;
+      it->second.seen = true;
       cur_frame = frame;
       expect_ray = 0;
     }
@@ -236,6 +244,10 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
     if (y.valid && std::abs(y.axial_mm) > kMaxAxialRadii * cur_ring->fit_radius_mm)
       p.fail(6, "an axial offset within 2 ring radii (" + io::format_fixed(kMaxAxialRadii * cur_ring->fit_radius_mm, 1) +
                     " mm), got " + io::format_double(y.axial_mm));
+    if (on_ring) {
+      ring_radius.push_back(y.valid ? y.radius_mm : std::numeric_limits<double>::quiet_NaN());
+      ring_conf.push_back(y.confidence);
+    }
     for (int k = 0; k < 3; ++k) {
       y.rgb[k] = 128;
       if (!has_rgb) continue;
@@ -258,6 +270,9 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
   end_ring();
   progress.finish();
   if (rays_valid == 0) throw DataError(prof_csv, "at least one valid ray (non-empty radius_mm, confidence > 0)");
+  if (on_ring)
+    for (const auto& [frame, ring] : rings)
+      if (!ring.seen) throw DataError(prof_csv, p.line(), "the rays of every ring of rings.csv; frame " + std::to_string(frame) + " has none");
 
   // ---- per-cell mean confidence; the measured mask.
   cv::Mat1b measured(g.confidence.size(), uint8_t(0));

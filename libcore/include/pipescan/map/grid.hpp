@@ -5,8 +5,8 @@
 //   row i    : chainage chainage0_m + i * step_mm / 1000 (increasing chainage)
 //   column j : clock angle 360 j / rays deg (0 = crown, clockwise looking toward increasing chainage)
 #include <cmath>
+#include <functional>
 #include <opencv2/core.hpp>
-#include <cmath>
 #include <string>
 #include <vector>
 
@@ -63,8 +63,16 @@ struct Grid {
   }
 };
 
+// One ring as read, for a caller that needs the rings themselves too (the defects tool's
+// ovality): radius per ray (NaN for an invalid ray: empty radius_mm) and its confidence.
+using RingCallback = std::function<void(long frame, double chainage_m, const std::vector<double>& radius_mm,
+                                        const std::vector<double>& confidence)>;
+
 // Reads <rings_dir>/rings.csv and profiles.csv (streamed: memory is the grid) and resamples.
-// Throws DataError naming file and line for malformed input.
-Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options);
+// With `on_ring`, calls it for every ring in file order (one pass over profiles.csv) and
+// requires every ring of rings.csv to have rays. Throws DataError naming file and line for
+// malformed input.
+Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
+               const RingCallback& on_ring = {});
 
 }  // namespace pipescan::map
