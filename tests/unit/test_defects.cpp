@@ -563,11 +563,11 @@ TEST(Defects, PeakAndFootprintAccuracyOverSeeds) {
       const double e = d.peak_mm - cs.h, ef = d.footprint_mm2 / (cs.len * cs.wid) - 1;
       sum += e, sum2 += e * e, fa += ef, fa2 += ef * ef, ++n;
       EXPECT_LT(std::abs(e), 0.1) << cs.len << " x " << cs.wid << " seed " << seed;
-      EXPECT_LT(std::abs(ef), 0.1) << cs.len << " x " << cs.wid << " seed " << seed;
+      EXPECT_LT(std::abs(ef), 0.05) << cs.len << " x " << cs.wid << " seed " << seed;
     }
     std::printf("cosine %g x %g mm, %g mm: peak error mean %+.3f rms %.3f mm; footprint error mean %+.1f rms %.1f %%\n",
                 cs.len, cs.wid, cs.h, sum / n, std::sqrt(sum2 / n), 100 * fa / n, 100 * std::sqrt(fa2 / n));
     EXPECT_LT(std::sqrt(sum2 / n), 0.05);
-    EXPECT_LT(std::abs(fa / n), 0.03);
+    EXPECT_LT(std::abs(fa / n), 0.02);
   }
 }
