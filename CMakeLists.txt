@@ -20,6 +20,9 @@ find_package(Ceres REQUIRED)
 find_package(OpenEXR REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# libdeflate for the frame loops' PNG decoding (io/png.hpp: inflate was most of triangulate's CPU).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 # VTK for the heat map's pipe.vtk (ParaView); its headers stay in libcore/src/vtk/.
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOLegacy)
 

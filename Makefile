@@ -6,7 +6,7 @@ CTEST_ARGS ?=
 # Build and run-time libraries (Debian 12 package names).
 DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev libeigen3-dev \
   libceres-dev libboost-program-options-dev libopenexr-dev libgtest-dev libbenchmark-dev \
-  nlohmann-json3-dev
+  nlohmann-json3-dev libdeflate-dev
 # Peer tools the checks compare against (MeshLab, PCL, OpenEXR, VTK, scikit-learn, Chromium).
 # Tests that need one skip with a message when it is absent; CI installs them all.
 DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time

@@ -8,5 +8,5 @@ target_include_directories(pipescan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(pipescan_core PUBLIC
   ${OpenCV_LIBS} Eigen3::Eigen Boost::program_options Ceres::ceres OpenEXR::OpenEXR
   nlohmann_json::nlohmann_json Threads::Threads)
-target_link_libraries(pipescan_core PRIVATE ${VTK_LIBRARIES})
+target_link_libraries(pipescan_core PRIVATE ${VTK_LIBRARIES} PkgConfig::LIBDEFLATE)
 target_compile_options(pipescan_core PRIVATE -Wall -Wextra)

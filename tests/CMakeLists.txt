@@ -9,7 +9,8 @@ set(PIPESCAN_TEST_DATA ${CMAKE_SOURCE_DIR}/tests/data)
 file(GLOB unit_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
 add_executable(unit_tests ${unit_sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
 target_include_directories(unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-target_link_libraries(unit_tests PRIVATE pipescan_core GTest::gtest_main)
+# libdeflate: test_png.cpp makes hand-filtered PNGs with it.
+target_link_libraries(unit_tests PRIVATE pipescan_core GTest::gtest_main PkgConfig::LIBDEFLATE)
 target_compile_definitions(unit_tests PRIVATE
   PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)

@@ -12,6 +12,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/png.hpp"
 
 namespace fs = std::filesystem;
 
@@ -203,8 +204,11 @@ cv::Mat read_frame_image(const std::string& path, int width, int height, std::st
     why = "missing image";
     return {};
   }
-  cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (img.empty()) {
+  cv::Mat img;
+  try {
+    img = io::read_image(path);  // cv::imread's pixels, faster for PNGs (io/png.hpp)
+  } catch (const DataError& e) {
+    log::debug(e.what());  // the reason in detail; the summary groups skips by "unreadable image"
     why = "unreadable image";
     return {};
   }

@@ -20,6 +20,7 @@
 #include "pipescan/core/memory.hpp"
 #include "pipescan/deploy/check.hpp"
 #include "pipescan/io/ply.hpp"
+#include "pipescan/io/png.hpp"
 
 namespace fs = std::filesystem;
 
@@ -277,7 +278,11 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
               cv::Mat C;
               if (have_rgb) {
                 const std::string pc = d.frame_path(Camera::Rgb, fr);
-                if (fs::exists(pc)) C = cv::imread(pc, cv::IMREAD_UNCHANGED);
+                if (fs::exists(pc)) try {
+                    C = io::read_image(pc);
+                  } catch (const DataError& e) {
+                    log::debug(e.what());  // an unreadable RGB frame: grey points, as without one
+                  }
               }
               res = tri.process(fr, L, R, C);
             } catch (...) {
