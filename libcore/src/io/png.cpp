@@ -27,12 +27,29 @@ struct DecompressorDeleter {
   void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
 };
 
+// A growable byte buffer that is never zero-filled (a std::vector would clear the growth each
+// time a 1.5 MB RGB file follows a 0.4 MB IR one).
+class Buffer {
+ public:
+  uint8_t* get(size_t n) {
+    if (n > cap_) {
+      p_.reset(new uint8_t[n]);
+      cap_ = n;
+    }
+    return p_.get();
+  }
+
+ private:
+  std::unique_ptr<uint8_t[]> p_;
+  size_t cap_ = 0;
+};
+
 // Per-thread scratch, reused frame after frame (the frame loops decode on a few threads).
 struct Scratch {
   std::unique_ptr<libdeflate_decompressor, DecompressorDeleter> inflater{libdeflate_alloc_decompressor()};
-  std::vector<uint8_t> file;  // the PNG file's bytes
-  std::vector<uint8_t> idat;  // concatenated IDAT data when there is more than one chunk
-  std::vector<uint8_t> raw;   // inflated rows, each a filter byte and the row's bytes
+  Buffer file;                // the PNG file's bytes
+  Buffer idat;                // concatenated IDAT data when there is more than one chunk
+  Buffer raw;                 // inflated rows, each a filter byte and the row's bytes
   std::vector<uint8_t> zero;  // the row "above" the first one
 };
 Scratch& scratch() {
@@ -125,39 +142,36 @@ int paeth(int a, int b, int c) {
   return (pa <= pb && pa <= pc) ? a : (pb <= pc ? b : c);
 }
 
-// Undoes one row's filter in place; `prev` is the previous row, already unfiltered.
+// Undoes one row's filter from `src` into `dst` (the same row or another buffer); `prev` is the
+// previous row, already unfiltered. The left pixel is carried in registers: reloading the byte
+// just stored would chain every byte through store forwarding (the Average filter, most rows of
+// pipesim's images, is serial along the row).
 template <int BPP>
-void unfilter_row(int filter, uint8_t* row, const uint8_t* prev, size_t n) {
+void unfilter_row(int filter, const uint8_t* src, uint8_t* dst, const uint8_t* prev, size_t n) {
+  uint8_t a[BPP] = {}, c[BPP] = {};  // left and upper-left, zero before the first pixel
   switch (filter) {
     case 0:
+      if (src != dst) std::memcpy(dst, src, n);
       return;
     case 1:
-      for (size_t i = BPP; i < n; ++i) row[i] = uint8_t(row[i] + row[i - BPP]);
+      for (size_t i = 0; i < n; i += BPP)
+        for (int k = 0; k < BPP; ++k) dst[i + k] = a[k] = uint8_t(src[i + k] + a[k]);
       return;
     case 2:
-      for (size_t i = 0; i < n; ++i) row[i] = uint8_t(row[i] + prev[i]);
+      for (size_t i = 0; i < n; ++i) dst[i] = uint8_t(src[i] + prev[i]);
       return;
     case 3:
-      for (size_t i = 0; i < BPP; ++i) row[i] = uint8_t(row[i] + (prev[i] >> 1));
-      for (size_t i = BPP; i < n; ++i) row[i] = uint8_t(row[i] + ((int(row[i - BPP]) + int(prev[i])) >> 1));
+      for (size_t i = 0; i < n; i += BPP)
+        for (int k = 0; k < BPP; ++k) dst[i + k] = a[k] = uint8_t(src[i + k] + ((int(a[k]) + int(prev[i + k])) >> 1));
       return;
     case 4:
-      for (size_t i = 0; i < BPP; ++i) row[i] = uint8_t(row[i] + prev[i]);
-      for (size_t i = BPP; i < n; ++i) row[i] = uint8_t(row[i] + paeth(row[i - BPP], prev[i], prev[i - BPP]));
+      for (size_t i = 0; i < n; i += BPP)
+        for (int k = 0; k < BPP; ++k) {
+          const uint8_t b = prev[i + k];
+          dst[i + k] = a[k] = uint8_t(src[i + k] + paeth(a[k], b, c[k]));
+          c[k] = b;
+        }
       return;
-  }
-}
-
-template <int BPP>
-void unfilter(uint8_t* raw, size_t rows, size_t rowbytes, const uint8_t* zero, const std::string& name) {
-  const uint8_t* prev = zero;
-  for (size_t y = 0; y < rows; ++y) {
-    uint8_t* line = raw + y * (rowbytes + 1);
-    if (line[0] > 4)
-      throw DataError(name, "PNG row filters 0-4, got " + std::to_string(line[0]) + " on row " + std::to_string(y) +
-                                " (corrupt image data)");
-    unfilter_row<BPP>(line[0], line + 1, prev, rowbytes);
-    prev = line + 1;
   }
 }
 
@@ -194,6 +208,25 @@ void convert_row(const uint8_t* src, uint8_t* dst, size_t width, int channels, i
       d16[x * c + 2] = v(x * c + 0);
       if (c == 4) d16[x * c + 3] = v(x * c + 3);
     }
+  }
+}
+
+// Unfilters the inflated rows in place and converts each into `img` while it is in cache.
+template <int BPP>
+void unfilter_into(uint8_t* raw, size_t rowbytes, const uint8_t* zero, cv::Mat& img, int channels, int depth,
+                   const std::string& name) {
+  // 8-bit grey is OpenCV's layout already: unfiltered straight into the image.
+  const bool direct = depth == 8 && channels == 1;
+  const uint8_t* prev = zero;
+  for (int y = 0; y < img.rows; ++y) {
+    uint8_t* line = raw + size_t(y) * (rowbytes + 1);
+    if (line[0] > 4)
+      throw DataError(name, "PNG row filters 0-4, got " + std::to_string(line[0]) + " on row " + std::to_string(y) +
+                                " (corrupt image data)");
+    uint8_t* out = direct ? img.ptr<uint8_t>(y) : line + 1;
+    unfilter_row<BPP>(line[0], line + 1, out, prev, rowbytes);
+    if (!direct) convert_row(line + 1, img.ptr<uint8_t>(y), size_t(img.cols), channels, depth);
+    prev = out;
   }
 }
 
@@ -239,17 +272,17 @@ cv::Mat decode_png(const uint8_t* data, size_t size, const std::string& name) {
   size_t in_n = h.idat[0].second;
   if (h.idat.size() > 1) {
     in_n = idat_bytes;
-    s.idat.resize(in_n);
+    uint8_t* buf = s.idat.get(in_n);
     size_t o = 0;
     for (const auto& c : h.idat) {
-      std::memcpy(s.idat.data() + o, c.first, c.second);
+      std::memcpy(buf + o, c.first, c.second);
       o += c.second;
     }
-    in = s.idat.data();
+    in = buf;
   }
-  s.raw.resize(size_t(total));
+  uint8_t* raw = s.raw.get(size_t(total));
   size_t got = 0;
-  const libdeflate_result r = libdeflate_zlib_decompress(s.inflater.get(), in, in_n, s.raw.data(), size_t(total), &got);
+  const libdeflate_result r = libdeflate_zlib_decompress(s.inflater.get(), in, in_n, raw, size_t(total), &got);
   if (r == LIBDEFLATE_INSUFFICIENT_SPACE) return imdecode_or_throw(data, size, name);  // extra data: libpng tolerates it
   if (r != LIBDEFLATE_SUCCESS)
     throw DataError(name, "PNG image data that inflates (zlib stream corrupt or truncated)");
@@ -257,17 +290,16 @@ cv::Mat decode_png(const uint8_t* data, size_t size, const std::string& name) {
     throw DataError(name, "PNG image data of " + std::to_string(total) + " bytes, got " + std::to_string(got) +
                               " (truncated image data)");
   if (s.zero.size() < rowbytes) s.zero.assign(size_t(rowbytes), 0);
-  switch (bpp) {
-    case 1: unfilter<1>(s.raw.data(), h.height, rowbytes, s.zero.data(), name); break;
-    case 2: unfilter<2>(s.raw.data(), h.height, rowbytes, s.zero.data(), name); break;
-    case 3: unfilter<3>(s.raw.data(), h.height, rowbytes, s.zero.data(), name); break;
-    case 4: unfilter<4>(s.raw.data(), h.height, rowbytes, s.zero.data(), name); break;
-    case 6: unfilter<6>(s.raw.data(), h.height, rowbytes, s.zero.data(), name); break;
-    default: unfilter<8>(s.raw.data(), h.height, rowbytes, s.zero.data(), name); break;
-  }
   cv::Mat img(int(h.height), int(h.width), CV_MAKETYPE(h.depth == 8 ? CV_8U : CV_16U, channels));
-  for (int y = 0; y < img.rows; ++y)
-    convert_row(s.raw.data() + size_t(y) * (rowbytes + 1) + 1, img.ptr<uint8_t>(y), h.width, channels, h.depth);
+  const uint8_t* z = s.zero.data();
+  switch (bpp) {
+    case 1: unfilter_into<1>(raw, rowbytes, z, img, channels, h.depth, name); break;
+    case 2: unfilter_into<2>(raw, rowbytes, z, img, channels, h.depth, name); break;
+    case 3: unfilter_into<3>(raw, rowbytes, z, img, channels, h.depth, name); break;
+    case 4: unfilter_into<4>(raw, rowbytes, z, img, channels, h.depth, name); break;
+    case 6: unfilter_into<6>(raw, rowbytes, z, img, channels, h.depth, name); break;
+    default: unfilter_into<8>(raw, rowbytes, z, img, channels, h.depth, name); break;
+  }
   return img;
 }
 
@@ -277,20 +309,22 @@ cv::Mat read_image(const std::string& path) {
   if (fd < 0) throw DataError(path, "a readable image file (" + std::string(std::strerror(errno)) + ")");
   struct stat st {};
   size_t n = 0;
+  uint8_t* buf = nullptr;
   bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
   if (ok) {
-    s.file.resize(size_t(st.st_size));
-    while (n < s.file.size()) {
-      const ssize_t k = ::read(fd, s.file.data() + n, s.file.size() - n);
+    const size_t want = size_t(st.st_size);
+    buf = s.file.get(want);
+    while (n < want) {
+      const ssize_t k = ::read(fd, buf + n, want - n);
       if (k < 0 && errno == EINTR) continue;
       if (k <= 0) break;
       n += size_t(k);
     }
-    ok = n == s.file.size();
+    ok = n == want;
   }
   ::close(fd);
   if (!ok) throw DataError(path, "a readable image file (read failed)");
-  if (n >= 8 && std::memcmp(s.file.data(), kSignature, 8) == 0) return decode_png(s.file.data(), n, path);
+  if (n >= 8 && std::memcmp(buf, kSignature, 8) == 0) return decode_png(buf, n, path);
   cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
   if (img.empty()) throw DataError(path, "an image OpenCV can read (unreadable or unknown format)");
   return img;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace pipescan::profile {
 
@@ -70,29 +71,40 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
     return out;
   }
   Eigen::Vector4d th(bg0, A, mu, s);
-  auto cost = [&](const Eigen::Vector4d& t) {
+  // The cost of an accepted step keeps its exponentials (`es`): the next Jacobian, at the same
+  // parameters, needs exactly those values, so each iteration costs one exp per sample, not two.
+  thread_local std::vector<double> es, es_try;
+  auto cost = [&](const Eigen::Vector4d& t, std::vector<double>& e) {
+    e.resize(xs.size());
     double c = 0;
     for (size_t k = 0; k < xs.size(); ++k) {
       double d = xs[k] - t[2];
-      double r = ys[k] - (t[0] + t[1] * std::exp(-d * d / (2 * t[3] * t[3])));
+      e[k] = std::exp(-d * d / (2 * t[3] * t[3]));
+      double r = ys[k] - (t[0] + t[1] * e[k]);
       c += r * r;
     }
     return c;
   };
-  double c0 = cost(th), lambda = 1e-3;
+  double c0 = cost(th, es), lambda = 1e-3;
   Eigen::Matrix4d JtJ;
   bool converged = false;
   for (int it = 0; it < 50; ++it) {
-    JtJ.setZero();
+    // J J^T is symmetric: the upper triangle is summed (the same products in the same order as
+    // the full outer product) and mirrored.
+    double S[4][4] = {};
     Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
     for (size_t k = 0; k < xs.size(); ++k) {
       double d = xs[k] - th[2];
-      double e = std::exp(-d * d / (2 * th[3] * th[3]));
+      double e = es[k];
       double f = th[0] + th[1] * e;
-      Eigen::Vector4d J(1.0, e, th[1] * e * d / (th[3] * th[3]), th[1] * e * d * d / (th[3] * th[3] * th[3]));
-      JtJ += J * J.transpose();
-      Jtr += J * (ys[k] - f);
+      const double J[4] = {1.0, e, th[1] * e * d / (th[3] * th[3]), th[1] * e * d * d / (th[3] * th[3] * th[3])};
+      for (int i = 0; i < 4; ++i)
+        for (int j = i; j < 4; ++j) S[i][j] += J[i] * J[j];
+      const double r = ys[k] - f;
+      for (int i = 0; i < 4; ++i) Jtr[i] += J[i] * r;
     }
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) JtJ(i, j) = i <= j ? S[i][j] : S[j][i];
     bool stepped = false;
     for (int tries = 0; tries < 10 && !stepped; ++tries) {
       Eigen::Matrix4d M = JtJ;
@@ -100,10 +112,11 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
       Eigen::Vector4d step = M.ldlt().solve(Jtr);
       Eigen::Vector4d nt = th + step;
       if (!(nt[3] > 0.2) || !std::isfinite(nt[2])) { lambda *= 10; continue; }
-      double c1 = cost(nt);
+      double c1 = cost(nt, es_try);
       if (c1 <= c0) {
         double rel = std::abs(step[2]);
         th = nt;
+        es.swap(es_try);
         c0 = c1;
         lambda = std::max(1e-7, lambda * 0.3);
         stepped = true;
@@ -180,13 +193,24 @@ bool take_profile(const cv::Mat& img, bool horizontal, double along0, double acr
 // Otsu's threshold from the histogram of every other row (the laser ring and the dark wall are
 // two classes of thousands of pixels each; half the rows give the same split).
 double otsu_threshold(const cv::Mat& grey8) {
-  double hist[256] = {};
+  // Four integer histograms, summed: one would chain every pixel of the (mostly dark, so
+  // mostly one-bin) wall through the same counter.
+  uint32_t h4[4][256] = {};
   double n = 0;
   for (int y = 0; y < grey8.rows; y += 2) {
     const uchar* r = grey8.ptr(y);
-    for (int x = 0; x < grey8.cols; ++x) hist[r[x]] += 1;
+    int x = 0;
+    for (; x + 4 <= grey8.cols; x += 4) {
+      ++h4[0][r[x]];
+      ++h4[1][r[x + 1]];
+      ++h4[2][r[x + 2]];
+      ++h4[3][r[x + 3]];
+    }
+    for (; x < grey8.cols; ++x) ++h4[0][r[x]];
     n += grey8.cols;
   }
+  double hist[256];
+  for (int i = 0; i < 256; ++i) hist[i] = double(h4[0][i] + h4[1][i] + h4[2][i] + h4[3][i]);
   double sum = 0;
   for (int i = 0; i < 256; ++i) sum += i * hist[i];
   double w0 = 0, sum0 = 0, best = -1, thr = 0;
