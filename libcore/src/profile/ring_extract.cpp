@@ -91,20 +91,27 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
   for (int it = 0; it < 50; ++it) {
     // J J^T is symmetric: the upper triangle is summed (the same products in the same order as
     // the full outer product) and mirrored.
-    double S[4][4] = {};
-    Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
+    // Scalars, so the sums stay in registers.
+    double s00 = 0, s01 = 0, s02 = 0, s03 = 0, s11 = 0, s12 = 0, s13 = 0, s22 = 0, s23 = 0, s33 = 0;
+    double g0 = 0, g1 = 0, g2 = 0, g3 = 0;
+    const double t0 = th[0], t1 = th[1], t2 = th[2], t3 = th[3];
+    const double* X = xs.data();
+    const double* Y = ys.data();
+    const double* E = es.data();
     for (size_t k = 0; k < xs.size(); ++k) {
-      double d = xs[k] - th[2];
-      double e = es[k];
-      double f = th[0] + th[1] * e;
-      const double J[4] = {1.0, e, th[1] * e * d / (th[3] * th[3]), th[1] * e * d * d / (th[3] * th[3] * th[3])};
-      for (int i = 0; i < 4; ++i)
-        for (int j = i; j < 4; ++j) S[i][j] += J[i] * J[j];
-      const double r = ys[k] - f;
-      for (int i = 0; i < 4; ++i) Jtr[i] += J[i] * r;
+      const double d = X[k] - t2;
+      const double e = E[k];
+      const double f = t0 + t1 * e;
+      const double j0 = 1.0, j1 = e, j2 = t1 * e * d / (t3 * t3), j3 = t1 * e * d * d / (t3 * t3 * t3);
+      s00 += j0 * j0; s01 += j0 * j1; s02 += j0 * j2; s03 += j0 * j3;
+      s11 += j1 * j1; s12 += j1 * j2; s13 += j1 * j3;
+      s22 += j2 * j2; s23 += j2 * j3;
+      s33 += j3 * j3;
+      const double r = Y[k] - f;
+      g0 += j0 * r; g1 += j1 * r; g2 += j2 * r; g3 += j3 * r;
     }
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) JtJ(i, j) = i <= j ? S[i][j] : S[j][i];
+    JtJ << s00, s01, s02, s03, s01, s11, s12, s13, s02, s12, s22, s23, s03, s13, s23, s33;
+    const Eigen::Vector4d Jtr(g0, g1, g2, g3);
     bool stepped = false;
     for (int tries = 0; tries < 10 && !stepped; ++tries) {
       Eigen::Matrix4d M = JtJ;
