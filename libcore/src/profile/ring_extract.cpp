@@ -76,11 +76,16 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
   thread_local std::vector<double> es, es_try;
   auto cost = [&](const Eigen::Vector4d& t, std::vector<double>& e) {
     e.resize(xs.size());
+    // Locals: the stores to e[] would otherwise make the compiler reload t each sample.
+    const double t0 = t[0], t1 = t[1], t2 = t[2], two_s2 = 2 * t[3] * t[3];
+    const double* X = xs.data();
+    const double* Y = ys.data();
+    double* E = e.data();
     double c = 0;
     for (size_t k = 0; k < xs.size(); ++k) {
-      double d = xs[k] - t[2];
-      e[k] = std::exp(-d * d / (2 * t[3] * t[3]));
-      double r = ys[k] - (t[0] + t[1] * e[k]);
+      double d = X[k] - t2;
+      E[k] = std::exp(-d * d / two_s2);
+      double r = Y[k] - (t0 + t1 * E[k]);
       c += r * r;
     }
     return c;
