@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # `make bench` part: the laser-profiling chain (triangulate + raycast) on 1280x720 frames of
-# lab-445, against the decode floor (only reading and decoding the same PNGs, same threads)
-# and against the robot's 30 frames/s. FRAMES frames (default 60) are simulated once.
+# lab-445, against the decode floor (only reading and decoding the same PNGs, same threads, with
+# the decoder triangulate uses: io::read_image, libdeflate) and against the robot's 30 frames/s.
+# The cv::imread floor (libpng + zlib, the floor before io/png) is printed for reference.
+# FRAMES frames (default 60) are simulated once.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${BUILD:-build}
@@ -20,15 +22,18 @@ fi
 now() { date +%s.%N; }
 # Warm the page cache so that both runs read from memory.
 cat "$D"/frames/*/*.png > /dev/null
+ti0=$(now); "$FLOOR" "$D" "$THREADS" --imread; ti1=$(now)
 t0=$(now); "$FLOOR" "$D" "$THREADS"; t1=$(now)
 "$BIN/triangulate" -q --threads "$THREADS" "$D" "$D/bench-points.ply"; t2=$(now)
 "$BIN/raycast" -q "$D" "$D/bench-points.ply" "$D/bench-rings"; t3=$(now)
-/usr/bin/env python3 - "$FRAMES" "$t0" "$t1" "$t2" "$t3" "$THREADS" <<'PY'
+/usr/bin/env python3 - "$FRAMES" "$t0" "$t1" "$t2" "$t3" "$THREADS" "$ti0" "$ti1" <<'PY'
 import sys
 n = int(sys.argv[1]); t0, t1, t2, t3 = map(float, sys.argv[2:6]); th = sys.argv[6]
 floor, tri, ray = t1 - t0, t2 - t1, t3 - t2
+imread = float(sys.argv[8]) - float(sys.argv[7])
 chain = tri + ray
 print(f"profiling chain lab-445 1280x720, {n} frames, {th} threads:")
+print(f"  (cv::imread floor   {imread:6.2f} s  {n / imread:6.1f} frames/s: reference only)")
 print(f"  decode floor        {floor:6.2f} s  {n / floor:6.1f} frames/s")
 print(f"  triangulate         {tri:6.2f} s  {n / tri:6.1f} frames/s  {tri / floor:4.2f}x floor")
 print(f"  raycast             {ray:6.2f} s  {n / ray:6.1f} frames/s")
