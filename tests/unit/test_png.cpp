@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/deploy/check.hpp"
 #include "pipescan/io/png.hpp"
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/scene.hpp"
@@ -351,4 +352,22 @@ TEST(Png, ReadImageFiles) {
   EXPECT_THROW(io::read_image(dir.file("c.png")), DataError);
   EXPECT_THROW(io::read_image(dir.file("missing.png")), DataError);
   EXPECT_THROW(io::read_image(dir.path()), DataError);  // a directory
+}
+
+TEST(Png, FrameLoopsSkipATruncatedFrame) {
+  // deploy::read_frame_image (triangulate, fitcircle, undistort): a cut-off PNG is the frame's
+  // "unreadable image" skip, a whole one reads as cv::imread reads it.
+  test::TempDir dir;
+  const cv::Mat img = test_image(36, 48, CV_8UC1, 4);
+  const Bytes png = encode(img, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  test::write_file(dir.file("whole.png"), std::string(png.begin(), png.end()));
+  test::write_file(dir.file("cut.png"), std::string(png.begin(), png.begin() + long(png.size() * 2 / 3)));
+  std::string why;
+  EXPECT_TRUE(same_image(deploy::read_frame_image(dir.file("whole.png"), 48, 36, why), img));
+  EXPECT_EQ(why, "");
+  EXPECT_TRUE(deploy::read_frame_image(dir.file("cut.png"), 48, 36, why).empty());
+  EXPECT_EQ(why, "unreadable image");
+  EXPECT_TRUE(deploy::read_frame_image(dir.file("none.png"), 48, 36, why).empty());
+  EXPECT_EQ(why, "missing image");
+  EXPECT_THROW(deploy::read_frame_image(dir.file("whole.png"), 40, 36, why), DataError);  // not the calibration's size
 }
