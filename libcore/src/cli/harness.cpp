@@ -167,17 +167,24 @@ int run(int argc, char** argv, const ToolSpec& spec, const std::function<void(Op
     std::vector<std::string> given;
     if (vm.count("positional__")) given = vm["positional__"].as<std::vector<std::string>>();
     size_t need = spec.positionals.size();
-    bool last_many = need && spec.positionals.back().many;
+    // One positional may be `many` (usually the last; gptrain's comes before its output): it takes
+    // every value the fixed ones leave over.
+    size_t many_at = need;
+    for (size_t i = 0; i < need; ++i)
+      if (spec.positionals[i].many) many_at = i;
     if (given.size() < need) {
       throw UsageError("missing argument <" + spec.positionals[given.size()].name + "> (" +
                        spec.positionals[given.size()].help + ")");
     }
-    if (given.size() > need && !last_many) throw UsageError("unexpected argument '" + given[need] + "'");
-    for (size_t i = 0; i < need; ++i) {
-      if (spec.positionals[i].many) {
-        inv.values_.push_back({spec.positionals[i].name, {given.begin() + long(i), given.end()}});
+    if (given.size() > need && many_at == need) throw UsageError("unexpected argument '" + given[need] + "'");
+    const size_t extra = given.size() - need;
+    for (size_t i = 0, g = 0; i < need; ++i) {
+      if (i == many_at) {
+        inv.values_.push_back({spec.positionals[i].name, {given.begin() + long(g), given.begin() + long(g + 1 + extra)}});
+        g += 1 + extra;
       } else {
-        inv.values_.push_back({spec.positionals[i].name, {given[i]}});
+        inv.values_.push_back({spec.positionals[i].name, {given[g]}});
+        ++g;
       }
     }
     return body(inv);

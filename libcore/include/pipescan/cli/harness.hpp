@@ -45,7 +45,7 @@ class OptionSet {
 struct Positional {
   std::string name;   // "deployment"
   std::string help;   // "deployment folder (input)"
-  bool many = false;  // the last positional may take one or more values
+  bool many = false;  // one positional (usually the last) may take one or more values
 };
 
 struct ToolSpec {

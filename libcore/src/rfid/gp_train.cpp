@@ -1,0 +1,283 @@
+// gptrain: training runs (laser ground truth + reads) -> per-channel GP fits -> GpModel.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <set>
+
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/cli/log.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/deploy/deployment.hpp"
+#include "pipescan/rfid/gp_model.hpp"
+#include "pipescan/rfid/gp_phase.hpp"
+#include "pipescan/rfid/gp_plot.hpp"
+
+namespace pipescan::rfid {
+
+using json = nlohmann::json;
+
+void GpTrainOptions::register_options(cli::OptionSet& set) {
+  set.add("min-reads", min_reads, "reads", "channels (EPC, antenna) with fewer reads get no GP (listed)", 3, 1000000);
+  set.add("max-points", max_points, "points",
+          "reads are averaged in equal chainage bins to at most this many GP points per channel (n bounded: "
+          "O(n^3) fit)",
+          10, 5000);
+  set.add("outlier-sigma", outlier_sigma, "sigma",
+          "reads beyond this many predictive standard deviations of the first fit are dropped, then refit", 1.0, 100.0);
+  set.add("grid-step-mm", grid_step_mm, "mm", "chainage step of the prediction tables (linear interpolation)", 0.1,
+          100.0);
+  set.flag("no-phase", no_phase, "RSSI only: fit no phase maps");
+  set.add("max-iterations", max_iterations, "iterations", "LBFGS iterations per start of the hyperparameter search", 1,
+          100000);
+  set.add("plot", plot_dir, "", "folder for PNG charts, measured vs fitted RSSI (and phase) per channel");
+}
+
+namespace {
+
+struct ChannelReads {
+  std::vector<double> x, rssi, phase, freq;
+};
+
+double weighted_mean(const GpData& d) {
+  double s = 0, w = 0;
+  for (size_t i = 0; i < d.size(); ++i) {
+    s += d.weight(i) * d.y[i];
+    w += d.weight(i);
+  }
+  return s / w;
+}
+
+// Laser distance at t by linear interpolation; NaN outside the laser log's time span.
+double distance_at(const std::vector<deploy::OdomSample>& laser, double t) {
+  if (laser.empty() || t < laser.front().t_s || t > laser.back().t_s) return std::numeric_limits<double>::quiet_NaN();
+  auto it = std::lower_bound(laser.begin(), laser.end(), t,
+                             [](const deploy::OdomSample& s, double v) { return s.t_s < v; });
+  if (it == laser.begin()) return it->distance_m;
+  const auto& b = *it;
+  const auto& a = *(it - 1);
+  if (b.t_s <= a.t_s) return b.distance_m;
+  return a.distance_m + (b.distance_m - a.distance_m) * (t - a.t_s) / (b.t_s - a.t_s);
+}
+
+ChannelFit fit_channel(const std::string& epc, int antenna, const ChannelReads& r, double tag_chainage,
+                       const GpTrainOptions& opt) {
+  ChannelFit f;
+  f.epc = epc;
+  f.antenna = antenna;
+  f.tag_chainage_m = tag_chainage;
+  f.n_reads = static_cast<long>(r.x.size());
+  GpFitOptions fo;
+  fo.max_iterations = opt.max_iterations;
+  std::vector<char> keep(r.x.size(), 1);
+
+  GpData d = bin_points(r.x, r.rssi, keep, opt.max_points);
+  double mean = weighted_mean(d);
+  GpFitResult fit = gp_fit_hyper(d, mean, fo);
+  Gp gp(d, mean, fit.hyper);
+  // Outliers against the first fit's predictive distribution of a single read.
+  const double sn2 = fit.hyper.sigma_n * fit.hyper.sigma_n;
+  long dropped = 0;
+  for (size_t i = 0; i < r.x.size(); ++i) {
+    double m, v;
+    gp.predict_local(r.x[i], m, v);
+    if (std::abs(r.rssi[i] - m) > opt.outlier_sigma * std::sqrt(v + sn2)) {
+      keep[i] = 0;
+      ++dropped;
+    }
+  }
+  if (dropped > 0) {
+    d = bin_points(r.x, r.rssi, keep, opt.max_points);
+    mean = weighted_mean(d);
+    fit = gp_fit_hyper(d, mean, fo, &fit.hyper);
+    gp = Gp(d, mean, fit.hyper);
+  }
+  f.n_outliers = dropped;
+  f.data = d;
+  f.mean_dbm = mean;
+  f.hyper = fit.hyper;
+  f.lml = gp.log_marginal_likelihood();
+  double ss = 0, lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  long n = 0;
+  for (size_t i = 0; i < r.x.size(); ++i) {
+    if (!keep[i]) continue;
+    double m, v;
+    gp.predict_local(r.x[i], m, v);
+    ss += (r.rssi[i] - m) * (r.rssi[i] - m);
+    ++n;
+    lo = std::min(lo, r.x[i]);
+    hi = std::max(hi, r.x[i]);
+  }
+  f.rms_residual_db = std::sqrt(ss / std::max(1L, n));
+  f.lo_m = lo;
+  f.hi_m = hi;
+  if (!opt.no_phase) {
+    // Centre of the demodulation search: the tag, or where the RSSI peaks when the tag is not listed.
+    double centre = tag_chainage;
+    if (!std::isfinite(centre)) {
+      double best = -std::numeric_limits<double>::infinity();
+      for (double xq = lo; xq <= hi; xq += 0.01) {
+        double m, v;
+        gp.predict_local(xq, m, v);
+        if (m > best) {
+          best = m;
+          centre = xq;
+        }
+      }
+    }
+    f.phase = fit_phase(r.x, r.phase, r.freq, keep, centre, opt.max_points, fo);
+  }
+  return f;
+}
+
+}  // namespace
+
+TrainResult train_gp_model(const std::vector<std::string>& deployments, const GpTrainOptions& opt) {
+  if (deployments.empty()) throw UsageError("gptrain: at least one training deployment");
+  std::map<std::pair<std::string, int>, ChannelReads> reads;
+  std::map<std::string, double> tag_chainage;
+  json runs = json::array();
+  for (const std::string& dir : deployments) {
+    const deploy::Deployment dep = deploy::Deployment::open(dir);
+    dep.require(deploy::Part::Laser, "gptrain (the laser meter is the training ground truth)");
+    dep.require(deploy::Part::Reads, "gptrain");
+    const deploy::DeploymentMeta meta = dep.meta();
+    const std::vector<deploy::OdomSample> laser = dep.laser();
+    if (laser.size() < 2) throw DataError(dep.path(deploy::Part::Laser), "at least 2 samples (the training ground truth)");
+    std::set<std::string> known;
+    const bool has_tags = dep.has(deploy::Part::Tags);
+    if (has_tags)
+      for (const deploy::TagPosition& t : dep.tags()) {
+        known.insert(t.epc);
+        auto it = tag_chainage.find(t.epc);
+        if (it == tag_chainage.end()) {
+          tag_chainage[t.epc] = t.chainage_m;
+        } else if (std::abs(it->second - t.chainage_m) > 0.05) {
+          log::warn(dep.path(deploy::Part::Tags) + ": tag " + t.epc + " at " + std::to_string(t.chainage_m) +
+                    " m, another training run has it at " + std::to_string(it->second) + " m (keeping the first)");
+        }
+      }
+    const std::vector<deploy::RfidRead> rr = dep.reads();
+    long unknown = 0, outside = 0, used = 0;
+    std::set<std::string> unknown_epcs;
+    for (const deploy::RfidRead& r : rr) {
+      if (has_tags && !known.count(r.epc)) {
+        ++unknown;
+        unknown_epcs.insert(r.epc);
+        continue;
+      }
+      const double dist = distance_at(laser, r.t_s);
+      if (!std::isfinite(dist)) {
+        ++outside;
+        continue;
+      }
+      ChannelReads& c = reads[{r.epc, r.antenna}];
+      c.x.push_back(meta.start_chainage_m + meta.direction * dist);
+      c.rssi.push_back(r.rssi_dbm);
+      c.phase.push_back(r.phase_rad);
+      c.freq.push_back(std::isfinite(r.freq_khz) ? r.freq_khz : 0.0);
+      ++used;
+    }
+    if (unknown > 0)
+      log::info(dir + ": " + std::to_string(unknown) + " reads of " + std::to_string(unknown_epcs.size()) +
+                " EPCs not in rfid/tags.csv ignored (stray tags)");
+    if (outside > 0)
+      log::warn(dir + ": " + std::to_string(outside) + " reads outside odometry/laser.csv's time span ignored");
+    runs.push_back({{"deployment", dir},
+                    {"reads", rr.size()},
+                    {"used", used},
+                    {"unknown_epc_reads", unknown},
+                    {"unknown_epcs", unknown_epcs.size()},
+                    {"outside_laser_reads", outside},
+                    {"tags_csv", has_tags}});
+  }
+
+  std::vector<ChannelFit> fits;
+  json skipped = json::array();
+  log::Progress progress("gptrain", reads.size(), "channels");
+  for (const auto& [key, r] : reads) {
+    if (static_cast<long>(r.x.size()) < opt.min_reads) {
+      skipped.push_back({{"epc", key.first}, {"antenna", key.second}, {"n_reads", r.x.size()}});
+      progress.skip("fewer than " + std::to_string(opt.min_reads) + " reads");
+      continue;
+    }
+    auto tc = tag_chainage.find(key.first);
+    fits.push_back(fit_channel(key.first, key.second, r,
+                               tc == tag_chainage.end() ? std::numeric_limits<double>::quiet_NaN() : tc->second, opt));
+    progress.tick();
+  }
+  progress.finish();
+  for (const json& s : skipped)
+    log::warn("no GP for " + s["epc"].get<std::string>() + " antenna " + std::to_string(s["antenna"].get<int>()) +
+              ": only " + std::to_string(s["n_reads"].get<size_t>()) + " reads (--min-reads " +
+              std::to_string(opt.min_reads) + ")");
+  if (fits.empty()) throw DataError(deployments.front(), "at least one (EPC, antenna) channel with --min-reads reads");
+
+  json prov{{"training_runs", runs}, {"options", {{"min_reads", opt.min_reads}, {"max_points", opt.max_points},
+                                                   {"outlier_sigma", opt.outlier_sigma}, {"no_phase", opt.no_phase}}}};
+  TrainResult res{GpModel::from_fits(std::move(fits), opt.grid_step_mm * 1e-3, prov), json::object()};
+
+  json chans = json::array();
+  long n_reads = 0, n_out = 0;
+  double ss = 0, pss = 0;
+  long pn = 0;
+  for (const ChannelFit& f : res.model.fits()) {
+    chans.push_back({{"epc", f.epc},
+                     {"antenna", f.antenna},
+                     {"n_reads", f.n_reads},
+                     {"n_outliers", f.n_outliers},
+                     {"n_points", f.data.size()},
+                     {"sigma_f_db", f.hyper.sigma_f},
+                     {"length_m", f.hyper.length_m},
+                     {"sigma_n_db", f.hyper.sigma_n},
+                     {"lml", f.lml},
+                     {"rms_residual_db", f.rms_residual_db},
+                     {"phase_circ_rms_rad", f.phase.ok ? json(f.phase.circ_rms_rad) : json(nullptr)}});
+    n_reads += f.n_reads;
+    n_out += f.n_outliers;
+    ss += f.rms_residual_db * f.rms_residual_db * static_cast<double>(f.n_reads - f.n_outliers);
+    if (f.phase.ok) {
+      pss += f.phase.circ_rms_rad * f.phase.circ_rms_rad * static_cast<double>(f.n_reads - f.n_outliers);
+      pn += f.n_reads - f.n_outliers;
+    }
+  }
+  res.summary = {{"channels", res.model.channel_count()},
+                 {"skipped_channels", skipped},
+                 {"reads", n_reads},
+                 {"outliers", n_out},
+                 {"rms_residual_db", std::sqrt(ss / std::max(1L, n_reads - n_out))},
+                 {"phase_circ_rms_rad", pn > 0 ? json(std::sqrt(pss / static_cast<double>(pn))) : json(nullptr)},
+                 {"runs", runs},
+                 {"per_channel", chans}};
+  return res;
+}
+
+nlohmann::json run_gptrain(const std::vector<std::string>& deployments, const std::string& model_out,
+                           const GpTrainOptions& opt) {
+  TrainResult res = train_gp_model(deployments, opt);
+  res.model.save(model_out);
+  if (!opt.plot_dir.empty()) plot_gp_model(res.model, deployments, opt.plot_dir);
+  // The per-channel table is the tool's report: stdout.
+  std::printf("%-26s %3s %6s %5s %5s %8s %8s %8s %10s %8s %8s\n", "epc", "ant", "reads", "outl", "pts", "sf_db",
+              "len_m", "sn_db", "lml", "rms_db", "ph_rad");
+  for (const ChannelFit& f : res.model.fits()) {
+    char ph[32] = "-";
+    if (f.phase.ok) std::snprintf(ph, sizeof ph, "%.3f", f.phase.circ_rms_rad);
+    std::printf("%-26s %3d %6ld %5ld %5zu %8.3f %8.4f %8.3f %10.2f %8.3f %8s\n", f.epc.c_str(), f.antenna, f.n_reads,
+                f.n_outliers, f.data.size(), f.hyper.sigma_f, f.hyper.length_m, f.hyper.sigma_n, f.lml,
+                f.rms_residual_db, ph);
+  }
+  const json& s = res.summary;
+  std::string phs = s["phase_circ_rms_rad"].is_null() ? "no phase" : "phase circular RMS " + std::to_string(s["phase_circ_rms_rad"].get<double>()) + " rad";
+  log::info(std::to_string(s["channels"].get<int>()) + " channels, " + std::to_string(s["reads"].get<long>()) +
+            " reads, " + std::to_string(s["outliers"].get<long>()) + " outliers, RSSI residual RMS " +
+            std::to_string(s["rms_residual_db"].get<double>()) + " dB, " + phs + ", " +
+            std::to_string(s["skipped_channels"].size()) + " channels without GP -> " + model_out);
+  std::fflush(stdout);
+  return res.summary;
+}
+
+}  // namespace pipescan::rfid

@@ -1,0 +1,231 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <random>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/rfid/gp.hpp"
+#include "pipescan/rfid/gp_model.hpp"
+#include "test_support.hpp"
+
+using namespace pipescan;
+using namespace pipescan::rfid;
+
+namespace {
+// A smooth "RSSI" curve with ~5 cm structure plus Gaussian noise, reads at random chainages.
+GpData synthetic(int n, double noise, unsigned seed, double lo = 10, double hi = 14) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(lo, hi);
+  std::normal_distribution<double> un(0, noise);
+  GpData d;
+  for (int i = 0; i < n; ++i) {
+    const double x = ux(rng);
+    d.x.push_back(x);
+    d.y.push_back(-65 + 6 * std::sin(x / 0.08) + 3 * std::cos(x / 0.31) + un(rng));
+    d.count.push_back(1);
+  }
+  return d;
+}
+double truth(double x) { return -65 + 6 * std::sin(x / 0.08) + 3 * std::cos(x / 0.31); }
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const DataError& e) {
+    return e.what();
+  }
+  return "<no DataError>";
+}
+}  // namespace
+
+TEST(Gp, LogMarginalLikelihoodMatchesDenseFormula) {
+  GpData d = synthetic(60, 1.0, 1);
+  d.count[3] = 4;  // one averaged point: noise sigma_n^2 / 4
+  const GpHyper h{5.0, 0.07, 1.3};
+  const double mean = -64;
+  const int n = static_cast<int>(d.size());
+  Eigen::MatrixXd K(n, n);
+  Eigen::VectorXd y(n);
+  for (int i = 0; i < n; ++i) {
+    y[i] = d.y[i] - mean;
+    for (int j = 0; j < n; ++j)
+      K(i, j) = 25.0 * std::exp(-0.5 * (d.x[i] - d.x[j]) * (d.x[i] - d.x[j]) / (0.07 * 0.07)) +
+                (i == j ? 1.69 / d.count[i] : 0.0);
+  }
+  const double ref = -0.5 * y.dot(K.inverse() * y) - 0.5 * std::log(K.determinant()) - 0.5 * n * std::log(2 * M_PI);
+  EXPECT_NEAR(gp_log_marginal_likelihood(d, mean, h), ref, 1e-8 * std::abs(ref));
+}
+
+TEST(Gp, AnalyticGradientMatchesFiniteDifferences) {
+  GpData d = synthetic(80, 1.0, 2);
+  d.count[5] = 3;
+  const GpHyper h{4.0, 0.09, 0.8};
+  Eigen::Vector3d g;
+  gp_log_marginal_likelihood(d, -65, h, &g);
+  const double e = 1e-6;
+  for (int k = 0; k < 3; ++k) {
+    double lp[3] = {std::log(h.sigma_f), std::log(h.length_m), std::log(h.sigma_n)};
+    double lm[3] = {lp[0], lp[1], lp[2]};
+    lp[k] += e;
+    lm[k] -= e;
+    const double fp = gp_log_marginal_likelihood(d, -65, {std::exp(lp[0]), std::exp(lp[1]), std::exp(lp[2])});
+    const double fm = gp_log_marginal_likelihood(d, -65, {std::exp(lm[0]), std::exp(lm[1]), std::exp(lm[2])});
+    EXPECT_NEAR(g[k], (fp - fm) / (2 * e), 1e-5 * std::max(1.0, std::abs(g[k]))) << "parameter " << k;
+  }
+}
+
+TEST(Gp, FitFindsTheMaximumAndPredictsTheCurve) {
+  const GpData d = synthetic(300, 1.0, 3);
+  double mean = 0;
+  for (double v : d.y) mean += v / static_cast<double>(d.size());
+  const GpFitResult fit = gp_fit_hyper(d, mean, GpFitOptions{});
+  // The noise is recovered; the optimum is a maximum (small steps only lose).
+  EXPECT_NEAR(fit.hyper.sigma_n, 1.0, 0.12);
+  EXPECT_GT(fit.hyper.length_m, 0.02);
+  EXPECT_LT(fit.hyper.length_m, 0.2);
+  for (int k = 0; k < 3; ++k)
+    for (double s : {-0.02, 0.02}) {
+      GpHyper h = fit.hyper;
+      (k == 0 ? h.sigma_f : k == 1 ? h.length_m : h.sigma_n) *= std::exp(s);
+      EXPECT_LT(gp_log_marginal_likelihood(d, mean, h), fit.lml);
+    }
+  const Gp gp(d, mean, fit.hyper);
+  EXPECT_NEAR(gp.log_marginal_likelihood(), fit.lml, 1e-9 * std::abs(fit.lml));
+  double se = 0;
+  int n = 0;
+  for (double x = 10.2; x < 13.8; x += 0.01, ++n) {
+    double m, v;
+    gp.predict(x, m, v);
+    se += (m - truth(x)) * (m - truth(x));
+  }
+  EXPECT_LT(std::sqrt(se / n), 0.6);  // well under the 1 dB read noise
+}
+
+TEST(Gp, LocalPredictionEqualsDense) {
+  const GpData d = synthetic(200, 1.0, 4);
+  const Gp gp(d, -65, {5.0, 0.06, 1.0});
+  for (double x = 9.5; x < 14.5; x += 0.0137) {
+    double m1, v1, m2, v2;
+    gp.predict(x, m1, v1);
+    gp.predict_local(x, m2, v2);
+    EXPECT_NEAR(m1, m2, 1e-9);
+    EXPECT_NEAR(v1, v2, 1e-9);
+  }
+}
+
+TEST(Gp, AveragedPointEqualsItsReads) {
+  // c reads at one chainage, or their mean with count c: the same posterior.
+  GpData a, b;
+  for (int i = 0; i < 5; ++i) {
+    a.x.push_back(1.0 + 0.1 * i);
+    a.y.push_back(std::sin(i));
+    a.count.push_back(1);
+  }
+  b = a;
+  a.x.push_back(1.23);
+  a.y.push_back(0.7);
+  a.count.push_back(1);
+  a.x.push_back(1.23);
+  a.y.push_back(1.1);
+  a.count.push_back(1);
+  b.x.push_back(1.23);
+  b.y.push_back(0.9);
+  b.count.push_back(2);
+  const GpHyper h{1.0, 0.1, 0.3};
+  const Gp ga(a, 0, h), gb(b, 0, h);
+  for (double x : {0.9, 1.2, 1.25, 1.6}) {
+    double m1, v1, m2, v2;
+    ga.predict(x, m1, v1);
+    gb.predict(x, m2, v2);
+    EXPECT_NEAR(m1, m2, 1e-12);
+    EXPECT_NEAR(v1, v2, 1e-12);
+  }
+}
+
+namespace {
+ChannelFit synthetic_fit(const std::string& epc, int antenna, unsigned seed) {
+  ChannelFit f;
+  f.epc = epc;
+  f.antenna = antenna;
+  f.tag_chainage_m = 12.0;
+  f.data = synthetic(150, 1.0, seed);
+  f.mean_dbm = -65;
+  f.hyper = {5.0, 0.07, 1.0};
+  f.lo_m = *std::min_element(f.data.x.begin(), f.data.x.end());
+  f.hi_m = *std::max_element(f.data.x.begin(), f.data.x.end());
+  f.n_reads = 150;
+  return f;
+}
+}  // namespace
+
+TEST(GpModel, TablesMatchTheGpAndSaveLoadRoundTrips) {
+  test::TempDir dir;
+  std::vector<ChannelFit> fits = {synthetic_fit("E2001", 1, 5), synthetic_fit("E2001", 2, 6)};
+  fits[1].tag_chainage_m = std::nan("");
+  const GpModel m = GpModel::from_fits(fits, 0.0025, nlohmann::json::object());
+  EXPECT_EQ(m.channel_count(), 2);
+  EXPECT_EQ(m.channel("E2001", 2), 1);
+  EXPECT_EQ(m.channel("E2001", 3), -1);
+  EXPECT_EQ(m.channel("FFFF", 1), -1);
+  EXPECT_TRUE(std::isnan(m.tag_chainage_m(1)));
+  const Gp gp(fits[0].data, fits[0].mean_dbm, fits[0].hyper);
+  double worst = 0;
+  for (double x = fits[0].lo_m; x <= fits[0].hi_m; x += 0.00137) {
+    const SignalPrediction p = m.predict(0, x, 915250);
+    ASSERT_TRUE(p.in_support);
+    double mu, v;
+    gp.predict(x, mu, v);
+    worst = std::max(worst, std::abs(p.rssi_mean_dbm - mu));
+    EXPECT_NEAR(p.rssi_var_db2, v + 1.0, 0.02 * (v + 1.0));
+    EXPECT_FALSE(p.has_phase);
+  }
+  EXPECT_LT(worst, 0.02);  // dB: linear interpolation on the 2.5 mm grid
+  EXPECT_FALSE(m.predict(0, fits[0].lo_m - 0.01, 915250).in_support);
+  EXPECT_FALSE(m.predict(0, fits[0].hi_m + 0.01, 915250).in_support);
+
+  const std::string p = dir.file("model.json");
+  m.save(p);
+  const GpModel back = GpModel::load(p);
+  ASSERT_EQ(back.channel_count(), 2);
+  for (double x = fits[0].lo_m; x <= fits[0].hi_m; x += 0.0173) {
+    EXPECT_EQ(back.predict(0, x, 915250).rssi_mean_dbm, m.predict(0, x, 915250).rssi_mean_dbm);
+    EXPECT_EQ(back.predict(1, x, 0).rssi_var_db2, m.predict(1, x, 0).rssi_var_db2);
+  }
+  EXPECT_TRUE(std::isnan(back.tag_chainage_m(1)));
+  // Same bytes when written again.
+  const std::string p2 = dir.file("model2.json");
+  back.save(p2);
+  EXPECT_EQ(test::read_file(p), test::read_file(p2));
+}
+
+TEST(GpModel, RejectsOtherFormatsAndVersions) {
+  test::TempDir dir;
+  const GpModel m = GpModel::from_fits({synthetic_fit("E2001", 1, 7)}, 0.0025, nlohmann::json::object());
+  nlohmann::json j = m.to_json();
+  const std::string p = dir.file("m.json");
+  j["version"] = 2;
+  test::write_file(p, j.dump());
+  EXPECT_EQ(error_of([&] { GpModel::load(p); }),
+            p + ": pipescan-rfid-gp-model version 1 (this build reads only that), got version 2: retrain with this "
+                "gptrain");
+  j["version"] = 1;
+  j["format"] = "something-else";
+  test::write_file(p, j.dump());
+  EXPECT_EQ(error_of([&] { GpModel::load(p); }), p + ": format 'pipescan-rfid-gp-model', got 'something-else'");
+  j["format"] = "pipescan-rfid-gp-model";
+  j["channels"][0]["rssi"]["count"].erase(0);
+  test::write_file(p, j.dump());
+  EXPECT_EQ(error_of([&] { GpModel::load(p); }),
+            p + ": channels[0].rssi: x_m, y_dbm and count must have the same length");
+  j = m.to_json();
+  j["channels"][0]["rssi"].erase("length_m");
+  test::write_file(p, j.dump());
+  EXPECT_EQ(error_of([&] { GpModel::load(p); }),
+            p + ": channels[0].rssi: missing key 'length_m' (a pipescan-rfid-gp-model file)");
+  test::write_file(p, "{not json");
+  EXPECT_EQ(error_of([&] { GpModel::load(p); }),
+            p + ": a JSON object (a pipescan-rfid-gp-model file written by gptrain)");
+}
