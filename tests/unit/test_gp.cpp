@@ -44,7 +44,8 @@ std::string error_of(const std::function<void()>& f) {
 TEST(Gp, LogMarginalLikelihoodMatchesDenseFormula) {
   GpData d = synthetic(60, 1.0, 1);
   d.count[3] = 4;  // one averaged point: noise sigma_n^2 / 4
-  const GpHyper h{5.0, 0.07, 1.3};
+  for (double length : {0.07, 0.004, 5.0}) {
+  const GpHyper h{5.0, length, 1.3};
   const double mean = -64;
   const int n = static_cast<int>(d.size());
   Eigen::MatrixXd K(n, n);
@@ -52,29 +53,44 @@ TEST(Gp, LogMarginalLikelihoodMatchesDenseFormula) {
   for (int i = 0; i < n; ++i) {
     y[i] = d.y[i] - mean;
     for (int j = 0; j < n; ++j)
-      K(i, j) = 25.0 * std::exp(-0.5 * (d.x[i] - d.x[j]) * (d.x[i] - d.x[j]) / (0.07 * 0.07)) +
+      K(i, j) = 25.0 * std::exp(-0.5 * (d.x[i] - d.x[j]) * (d.x[i] - d.x[j]) / (length * length)) +
                 (i == j ? 1.69 / d.count[i] : 0.0);
   }
   const double ref = -0.5 * y.dot(K.inverse() * y) - 0.5 * std::log(K.determinant()) - 0.5 * n * std::log(2 * M_PI);
-  EXPECT_NEAR(gp_log_marginal_likelihood(d, mean, h), ref, 1e-8 * std::abs(ref));
+  EXPECT_NEAR(gp_log_marginal_likelihood(d, mean, h), ref, 1e-8 * std::abs(ref)) << "length " << length;
+  const Gp gp(d, mean, h);
+  EXPECT_NEAR(gp.log_marginal_likelihood(), ref, 1e-8 * std::abs(ref));
+  }
 }
 
 TEST(Gp, AnalyticGradientMatchesFiniteDifferences) {
-  GpData d = synthetic(80, 1.0, 2);
-  d.count[5] = 3;
-  const GpHyper h{4.0, 0.09, 0.8};
-  Eigen::Vector3d g;
-  gp_log_marginal_likelihood(d, -65, h, &g);
-  const double e = 1e-6;
-  for (int k = 0; k < 3; ++k) {
-    double lp[3] = {std::log(h.sigma_f), std::log(h.length_m), std::log(h.sigma_n)};
-    double lm[3] = {lp[0], lp[1], lp[2]};
-    lp[k] += e;
-    lm[k] -= e;
-    const double fp = gp_log_marginal_likelihood(d, -65, {std::exp(lp[0]), std::exp(lp[1]), std::exp(lp[2])});
-    const double fm = gp_log_marginal_likelihood(d, -65, {std::exp(lm[0]), std::exp(lm[1]), std::exp(lm[2])});
-    EXPECT_NEAR(g[k], (fp - fm) / (2 * e), 1e-5 * std::max(1.0, std::abs(g[k]))) << "parameter " << k;
+  for (double length : {0.09, 0.01, 3.0}) {  // medium, narrow envelope, everything coupled
+    GpData d = synthetic(80, 1.0, 2);
+    d.count[5] = 3;
+    const GpHyper h{4.0, length, 0.8};
+    Eigen::Vector3d g;
+    gp_log_marginal_likelihood(d, -65, h, &g);
+    const double e = 1e-6;
+    for (int k = 0; k < 3; ++k) {
+      double lp[3] = {std::log(h.sigma_f), std::log(h.length_m), std::log(h.sigma_n)};
+      double lm[3] = {lp[0], lp[1], lp[2]};
+      lp[k] += e;
+      lm[k] -= e;
+      const double fp = gp_log_marginal_likelihood(d, -65, {std::exp(lp[0]), std::exp(lp[1]), std::exp(lp[2])});
+      const double fm = gp_log_marginal_likelihood(d, -65, {std::exp(lm[0]), std::exp(lm[1]), std::exp(lm[2])});
+      EXPECT_NEAR(g[k], (fp - fm) / (2 * e), 1e-5 * std::max(1.0, std::abs(g[k])))
+          << "parameter " << k << " length " << length;
+    }
   }
+  // Two target vectors on one factorisation: the sum of the two LMLs and gradients.
+  GpData a = synthetic(50, 1.0, 9), b = a;
+  for (double& v : b.y) v = -v;
+  const GpHyper h{3.0, 0.05, 0.9};
+  Eigen::Vector3d ga, gb, gm;
+  const double la = gp_log_marginal_likelihood(a, -60, h, &ga), lb = gp_log_marginal_likelihood(b, 60, h, &gb);
+  const double lm = gp_log_marginal_likelihood_multi(a, {&a.y, &b.y}, {-60, 60}, h, &gm);
+  EXPECT_NEAR(lm, la + lb, 1e-9 * std::abs(lm));
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(gm[k], ga[k] + gb[k], 1e-8 * std::max(1.0, std::abs(gm[k])));
 }
 
 TEST(Gp, FitFindsTheMaximumAndPredictsTheCurve) {

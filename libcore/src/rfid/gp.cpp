@@ -13,7 +13,7 @@ namespace pipescan::rfid {
 
 namespace {
 constexpr double kLog2Pi = 1.8378770664093454836;
-constexpr double kWindowLengths = 7.0;  // exp(-7^2/2) = 2.3e-11: beyond it a kernel term is noise
+constexpr double kWindowLengths = 8.0;  // exp(-8^2/2) = 1.3e-14: beyond it a kernel term is rounding noise
 
 Eigen::MatrixXd kernel_matrix(const GpData& d, const GpHyper& h, Eigen::MatrixXd* d2_over_l2) {
   const Eigen::Index n = static_cast<Eigen::Index>(d.size());
@@ -41,6 +41,26 @@ Eigen::VectorXd centred(const GpData& d, double mean) {
   return y;
 }
 
+// Sum of the LMLs of independent data sets; those sharing inputs and counts share one factorisation.
+double joint_lml(const std::vector<const GpData*>& ds, const std::vector<double>& means, const GpHyper& h,
+                 Eigen::Vector3d* grad) {
+  bool shared = true;
+  for (const GpData* d : ds) shared = shared && d->x == ds[0]->x && d->count == ds[0]->count;
+  if (shared) {
+    std::vector<const std::vector<double>*> ys;
+    for (const GpData* d : ds) ys.push_back(&d->y);
+    return gp_log_marginal_likelihood_multi(*ds[0], ys, means, h, grad);
+  }
+  double lml = 0;
+  if (grad) grad->setZero();
+  for (size_t k = 0; k < ds.size(); ++k) {
+    Eigen::Vector3d g;
+    lml += gp_log_marginal_likelihood(*ds[k], means[k], h, grad ? &g : nullptr);
+    if (grad) *grad += g;
+  }
+  return lml;
+}
+
 // Ceres minimises: cost = -sum of LMLs over p = (log sigma_f, log length, log sigma_n).
 class NegLml : public ceres::FirstOrderFunction {
  public:
@@ -53,13 +73,8 @@ class NegLml : public ceres::FirstOrderFunction {
           h.length_m <= opt_.max_length_m && h.sigma_n >= opt_.min_sigma_n && h.sigma_n <= opt_.max_sigma_n))
       return false;
     ++*evals_;
-    double lml = 0;
     Eigen::Vector3d gsum = Eigen::Vector3d::Zero();
-    for (size_t k = 0; k < d_.size(); ++k) {
-      Eigen::Vector3d g;
-      lml += gp_log_marginal_likelihood(*d_[k], means_[k], h, gradient ? &g : nullptr);
-      if (gradient) gsum += g;
-    }
+    const double lml = joint_lml(d_, means_, h, gradient ? &gsum : nullptr);
     if (!std::isfinite(lml)) return false;
     *cost = -lml;
     if (gradient)
@@ -75,34 +90,131 @@ class NegLml : public ceres::FirstOrderFunction {
 };
 }  // namespace
 
-double gp_log_marginal_likelihood(const GpData& d, double mean, const GpHyper& h, Eigen::Vector3d* grad) {
-  const Eigen::Index n = static_cast<Eigen::Index>(d.size());
-  Eigen::MatrixXd r2;
-  Eigen::MatrixXd Kf = kernel_matrix(d, h, grad ? &r2 : nullptr);
-  Eigen::MatrixXd K = Kf;
-  add_noise(d, h, K);
-  Eigen::LLT<Eigen::MatrixXd> llt(K);
-  if (llt.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
-  const Eigen::VectorXd y = centred(d, mean);
-  const Eigen::VectorXd alpha = llt.solve(y);
-  const Eigen::MatrixXd& L = llt.matrixLLT();
-  double log_det_half = 0;
-  for (Eigen::Index i = 0; i < n; ++i) log_det_half += std::log(L(i, i));
-  const double lml = -0.5 * y.dot(alpha) - log_det_half - 0.5 * static_cast<double>(n) * kLog2Pi;
-  if (grad) {
-    // d LML / d theta_j = 1/2 tr((alpha alpha^T - K^-1) dK/dtheta_j)   (R&W eq. 5.9)
-    Eigen::MatrixXd W = llt.solve(Eigen::MatrixXd::Identity(n, n));
-    W = alpha * alpha.transpose() - W;
-    const double sn2 = h.sigma_n * h.sigma_n;
-    double g_sf = 0, g_l = 0, g_sn = 0;
-    for (Eigen::Index j = 0; j < n; ++j) {
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const double wk = W(i, j) * Kf(i, j);
-        g_sf += wk;             // dK/dlog sf = 2 Kf
-        g_l += wk * r2(i, j);   // dK/dlog l = Kf * r^2/l^2
-      }
-      g_sn += W(j, j) * sn2 / d.weight(static_cast<size_t>(j));  // dK/dlog sn = 2 sn^2/c on the diagonal
+namespace {
+// The SE kernel falls below double rounding (exp(-36) = 2.3e-16) beyond 8.49 length scales, so with
+// the inputs sorted K is an envelope (skyline) matrix: row i is non-zero only from column first[i].
+// Its Cholesky factor keeps the envelope (no fill-in), and the entries of K^-1 on it, all the
+// gradient needs, follow from the Takahashi recursion. Cost O(n b^2) for b points per 8.5 length
+// scales instead of O(n^3); identical to the dense computation up to rounding (tests: dense formula,
+// finite differences, scikit-learn).
+constexpr double kEnvelopeR2 = 72.0;  // (x_i - x_j)^2 / l^2 beyond which the kernel term is dropped
+
+class Envelope {
+ public:
+  Envelope(const std::vector<double>& xs, double length) : n_(xs.size()), first_(n_), off_(n_ + 1) {
+    const double cut = std::sqrt(kEnvelopeR2) * length;
+    size_t f = 0;
+    for (size_t i = 0; i < n_; ++i) {
+      while (xs[i] - xs[f] > cut) ++f;
+      first_[i] = f;
+      off_[i + 1] = off_[i] + (i - f + 1);
     }
+    last_.assign(n_, 0);
+    for (size_t i = 0; i < n_; ++i)
+      for (size_t j = first_[i]; j <= i; ++j) last_[j] = i;  // monotone: the last row reaching column j
+  }
+  size_t n() const { return n_; }
+  size_t first(size_t i) const { return first_[i]; }
+  size_t last(size_t j) const { return last_[j]; }
+  size_t nnz() const { return off_[n_]; }
+  size_t at(size_t i, size_t j) const { return off_[i] + (j - first_[i]); }  // j in [first(i), i]
+
+ private:
+  size_t n_;
+  std::vector<size_t> first_, off_, last_;
+};
+}  // namespace
+
+double gp_log_marginal_likelihood(const GpData& d, double mean, const GpHyper& h, Eigen::Vector3d* grad) {
+  return gp_log_marginal_likelihood_multi(d, {&d.y}, {mean}, h, grad);
+}
+
+double gp_log_marginal_likelihood_multi(const GpData& d, const std::vector<const std::vector<double>*>& ys,
+                                        const std::vector<double>& means, const GpHyper& h, Eigen::Vector3d* grad) {
+  const size_t n = d.size();
+  const size_t m = ys.size();
+  // Sort by x (the envelope needs it); everything below works in sorted order.
+  std::vector<size_t> ord(n);
+  std::iota(ord.begin(), ord.end(), size_t{0});
+  std::stable_sort(ord.begin(), ord.end(), [&](size_t a, size_t b) { return d.x[a] < d.x[b]; });
+  std::vector<double> xs(n), noise(n);
+  const double sf2 = h.sigma_f * h.sigma_f, sn2 = h.sigma_n * h.sigma_n, inv_l2 = 1.0 / (h.length_m * h.length_m);
+  for (size_t i = 0; i < n; ++i) {
+    xs[i] = d.x[ord[i]];
+    noise[i] = sn2 / d.weight(ord[i]);
+  }
+  const Envelope E(xs, h.length_m);
+  std::vector<double> kf(E.nnz()), r2(E.nnz()), L(E.nnz());
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = E.first(i); j <= i; ++j) {
+      const double dx = xs[i] - xs[j];
+      const size_t q = E.at(i, j);
+      r2[q] = dx * dx * inv_l2;
+      kf[q] = sf2 * std::exp(-0.5 * r2[q]);
+    }
+  // Cholesky, row by row (rows of the envelope start at non-decreasing columns).
+  for (size_t i = 0; i < n; ++i) {
+    const size_t fi = E.first(i);
+    for (size_t j = fi; j <= i; ++j) {
+      double s = kf[E.at(i, j)] + (i == j ? noise[i] : 0.0);
+      const size_t k0 = std::max(fi, E.first(j));
+      const double* li = &L[E.at(i, k0)];
+      const double* lj = &L[E.at(j, k0)];
+      for (size_t k = 0; k < j - k0; ++k) s -= li[k] * lj[k];
+      if (j < i) {
+        L[E.at(i, j)] = s / L[E.at(j, j)];
+      } else {
+        if (!(s > 0) || !std::isfinite(s)) return -std::numeric_limits<double>::infinity();
+        L[E.at(i, i)] = std::sqrt(s);
+      }
+    }
+  }
+  double log_det_half = 0;
+  for (size_t i = 0; i < n; ++i) log_det_half += std::log(L[E.at(i, i)]);
+  // alpha_k = K^-1 (y_k - mean_k): forward then backward substitution on the envelope.
+  std::vector<std::vector<double>> alpha(m, std::vector<double>(n));
+  double fit = 0;
+  for (size_t c = 0; c < m; ++c) {
+    std::vector<double>& z = alpha[c];
+    for (size_t i = 0; i < n; ++i) {
+      double s = (*ys[c])[ord[i]] - means[c];
+      for (size_t k = E.first(i); k < i; ++k) s -= L[E.at(i, k)] * z[k];
+      z[i] = s / L[E.at(i, i)];
+    }
+    for (size_t i = 0; i < n; ++i) fit += z[i] * z[i];  // y^T K^-1 y = |L^-1 y|^2
+    for (size_t ii = n; ii-- > 0;) {
+      z[ii] /= L[E.at(ii, ii)];
+      for (size_t k = E.first(ii); k < ii; ++k) z[k] -= L[E.at(ii, k)] * z[ii];
+    }
+  }
+  const double lml = -0.5 * fit - static_cast<double>(m) * (log_det_half + 0.5 * static_cast<double>(n) * kLog2Pi);
+  if (grad) {
+    // Z = K^-1 on the envelope (Takahashi): for i >= j,
+    //   Z_ij = (delta_ij / L_jj - sum_{k > j, L_kj != 0} Z_ik L_kj) / L_jj, columns from the last.
+    std::vector<double> Z(E.nnz());
+    auto z_at = [&](size_t a, size_t b) -> double& { return a >= b ? Z[E.at(a, b)] : Z[E.at(b, a)]; };
+    for (size_t j = n; j-- > 0;) {
+      const double ljj = L[E.at(j, j)];
+      const size_t lj = E.last(j);
+      for (size_t i = lj + 1; i-- > j;) {
+        double s = i == j ? 1.0 / ljj : 0.0;
+        for (size_t k = j + 1; k <= lj; ++k) s -= z_at(i, k) * L[E.at(k, j)];
+        Z[E.at(i, j)] = s / ljj;
+      }
+    }
+    // d LML / d theta = 1/2 tr((sum_k alpha_k alpha_k^T - m K^-1) dK/dtheta)   (R&W eq. 5.9)
+    double g_sf = 0, g_l = 0, g_sn = 0;
+    for (size_t i = 0; i < n; ++i)
+      for (size_t j = E.first(i); j <= i; ++j) {
+        const size_t q = E.at(i, j);
+        double w = -static_cast<double>(m) * Z[q];
+        for (size_t c = 0; c < m; ++c) w += alpha[c][i] * alpha[c][j];
+        const double sym = i == j ? 1.0 : 2.0;
+        const double wk = sym * w * kf[q];
+        g_sf += wk;            // dK/dlog sf = 2 Kf
+        g_l += wk * r2[q];     // dK/dlog l = Kf r^2/l^2
+        if (i == j) g_sn += w * noise[i];  // dK/dlog sn = 2 sn^2/c on the diagonal
+      }
     *grad = Eigen::Vector3d(g_sf, 0.5 * g_l, g_sn);
   }
   return lml;
@@ -131,11 +243,7 @@ GpFitResult gp_fit_hyper_joint(const std::vector<const GpData*>& ds, const std::
                       clamp(l, opt.min_length_m * 1.01, opt.max_length_m / 1.01),
                       clamp(sd / 3, 2 * opt.min_sigma_n, 0.5 * opt.max_sigma_n)});
   if (warm_start) starts.push_back(*warm_start);
-  auto total_lml = [&](const GpHyper& h) {
-    double s = 0;
-    for (size_t k = 0; k < ds.size(); ++k) s += gp_log_marginal_likelihood(*ds[k], means[k], h);
-    return s;
-  };
+  auto total_lml = [&](const GpHyper& h) { return joint_lml(ds, means, h, nullptr); };
 
   GpFitResult best;
   best.lml = -std::numeric_limits<double>::infinity();

@@ -6,7 +6,9 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <atomic>
 #include <set>
+#include <thread>
 
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
@@ -31,8 +33,11 @@ void GpTrainOptions::register_options(cli::OptionSet& set) {
   set.add("grid-step-mm", grid_step_mm, "mm", "chainage step of the prediction tables (linear interpolation)", 0.1,
           100.0);
   set.flag("no-phase", no_phase, "RSSI only: fit no phase maps");
+  set.add("threads", threads, "", "channels fitted in parallel (0: one per core)", 0, 256);
   set.add("max-iterations", max_iterations, "iterations", "LBFGS iterations per start of the hyperparameter search", 1,
           100000);
+  set.add("holdout", holdout, "",
+          "a run not trained on (with odometry/laser.csv): report RSSI and phase residuals of its reads against the model");
   set.add("plot", plot_dir, "", "folder for PNG charts, measured vs fitted RSSI (and phase) per channel");
 }
 
@@ -95,6 +100,8 @@ ChannelFit fit_channel(const std::string& epc, int antenna, const ChannelReads& 
     fit = gp_fit_hyper(d, mean, fo, &fit.hyper);
     gp = Gp(d, mean, fit.hyper);
   }
+  log::debug(epc + " antenna " + std::to_string(antenna) + ": " + std::to_string(d.size()) + " points, " +
+             std::to_string(fit.evaluations) + " LML evaluations, " + std::to_string(fit.iterations) + " iterations");
   f.n_outliers = dropped;
   f.data = d;
   f.mean_dbm = mean;
@@ -133,7 +140,67 @@ ChannelFit fit_channel(const std::string& epc, int antenna, const ChannelReads& 
   return f;
 }
 
+struct RunReads {
+  std::vector<deploy::RfidRead> reads;
+  std::vector<double> chainage;  // NaN outside the laser log's time span
+};
+RunReads run_reads(const deploy::Deployment& dep) {
+  dep.require(deploy::Part::Laser, "gptrain (the laser meter is the training ground truth)");
+  dep.require(deploy::Part::Reads, "gptrain");
+  const deploy::DeploymentMeta meta = dep.meta();
+  const std::vector<deploy::OdomSample> laser = dep.laser();
+  if (laser.size() < 2) throw DataError(dep.path(deploy::Part::Laser), "at least 2 samples (the training ground truth)");
+  RunReads out;
+  out.reads = dep.reads();
+  out.chainage.reserve(out.reads.size());
+  for (const deploy::RfidRead& r : out.reads)
+    out.chainage.push_back(meta.start_chainage_m + meta.direction * distance_at(laser, r.t_s));
+  return out;
+}
+
+double wrap_pi(double a) { return std::remainder(a, 2 * 3.14159265358979323846); }
 }  // namespace
+
+nlohmann::json evaluate_gp_model(const GpModel& model, const std::string& deployment) {
+  const deploy::Deployment dep = deploy::Deployment::open(deployment);
+  const RunReads rr = run_reads(dep);
+  long n = 0, unknown = 0, outside = 0, in_support = 0, with_phase = 0;
+  double se = 0, sz = 0, sp = 0;
+  for (size_t i = 0; i < rr.reads.size(); ++i) {
+    const deploy::RfidRead& r = rr.reads[i];
+    if (!std::isfinite(rr.chainage[i])) continue;
+    ++n;
+    const int c = model.channel(r.epc, r.antenna);
+    if (c < 0) {
+      ++unknown;
+      continue;
+    }
+    const SignalPrediction p = model.predict(c, rr.chainage[i], std::isfinite(r.freq_khz) ? r.freq_khz : 0.0);
+    if (!p.in_support) {
+      ++outside;
+      continue;
+    }
+    ++in_support;
+    const double e = r.rssi_dbm - p.rssi_mean_dbm;
+    se += e * e;
+    sz += e * e / p.rssi_var_db2;
+    if (p.has_phase) {
+      ++with_phase;
+      const double pe = wrap_pi(r.phase_rad - p.phase_mean_rad);
+      sp += pe * pe;
+    }
+  }
+  auto rms = [](double s, long k) { return k > 0 ? json(std::sqrt(s / static_cast<double>(k))) : json(nullptr); };
+  return {{"deployment", deployment},
+          {"reads", n},
+          {"unknown_channel_reads", unknown},
+          {"outside_support_reads", outside},
+          {"in_support_reads", in_support},
+          {"rssi_rms_db", rms(se, in_support)},
+          {"rssi_z_rms", rms(sz, in_support)},
+          {"phase_reads", with_phase},
+          {"phase_circ_rms_rad", rms(sp, with_phase)}};
+}
 
 TrainResult train_gp_model(const std::vector<std::string>& deployments, const GpTrainOptions& opt) {
   if (deployments.empty()) throw UsageError("gptrain: at least one training deployment");
@@ -142,11 +209,7 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
   json runs = json::array();
   for (const std::string& dir : deployments) {
     const deploy::Deployment dep = deploy::Deployment::open(dir);
-    dep.require(deploy::Part::Laser, "gptrain (the laser meter is the training ground truth)");
-    dep.require(deploy::Part::Reads, "gptrain");
-    const deploy::DeploymentMeta meta = dep.meta();
-    const std::vector<deploy::OdomSample> laser = dep.laser();
-    if (laser.size() < 2) throw DataError(dep.path(deploy::Part::Laser), "at least 2 samples (the training ground truth)");
+    const RunReads run = run_reads(dep);
     std::set<std::string> known;
     const bool has_tags = dep.has(deploy::Part::Tags);
     if (has_tags)
@@ -160,22 +223,22 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
                     " m, another training run has it at " + std::to_string(it->second) + " m (keeping the first)");
         }
       }
-    const std::vector<deploy::RfidRead> rr = dep.reads();
+    const std::vector<deploy::RfidRead>& rr = run.reads;
     long unknown = 0, outside = 0, used = 0;
     std::set<std::string> unknown_epcs;
-    for (const deploy::RfidRead& r : rr) {
+    for (size_t i = 0; i < rr.size(); ++i) {
+      const deploy::RfidRead& r = rr[i];
       if (has_tags && !known.count(r.epc)) {
         ++unknown;
         unknown_epcs.insert(r.epc);
         continue;
       }
-      const double dist = distance_at(laser, r.t_s);
-      if (!std::isfinite(dist)) {
+      if (!std::isfinite(run.chainage[i])) {
         ++outside;
         continue;
       }
       ChannelReads& c = reads[{r.epc, r.antenna}];
-      c.x.push_back(meta.start_chainage_m + meta.direction * dist);
+      c.x.push_back(run.chainage[i]);
       c.rssi.push_back(r.rssi_dbm);
       c.phase.push_back(r.phase_rad);
       c.freq.push_back(std::isfinite(r.freq_khz) ? r.freq_khz : 0.0);
@@ -198,16 +261,42 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
   std::vector<ChannelFit> fits;
   json skipped = json::array();
   log::Progress progress("gptrain", reads.size(), "channels");
+  // Channels are independent: fitted on --threads workers, results kept in key order (same bytes).
+  std::vector<std::pair<const std::pair<std::string, int>*, const ChannelReads*>> todo;
   for (const auto& [key, r] : reads) {
     if (static_cast<long>(r.x.size()) < opt.min_reads) {
       skipped.push_back({{"epc", key.first}, {"antenna", key.second}, {"n_reads", r.x.size()}});
       progress.skip("fewer than " + std::to_string(opt.min_reads) + " reads");
       continue;
     }
-    auto tc = tag_chainage.find(key.first);
-    fits.push_back(fit_channel(key.first, key.second, r,
-                               tc == tag_chainage.end() ? std::numeric_limits<double>::quiet_NaN() : tc->second, opt));
-    progress.tick();
+    todo.push_back({&key, &r});
+  }
+  std::vector<ChannelFit> slots(todo.size());
+  std::vector<std::string> errors(todo.size());
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (size_t k; (k = next++) < todo.size();) {
+      const auto& key = *todo[k].first;
+      auto tc = tag_chainage.find(key.first);
+      try {
+        slots[k] = fit_channel(key.first, key.second, *todo[k].second,
+                               tc == tag_chainage.end() ? std::numeric_limits<double>::quiet_NaN() : tc->second, opt);
+      } catch (const std::exception& e) {
+        errors[k] = e.what();
+      }
+      progress.tick();
+    }
+  };
+  const int threads = opt.threads > 0 ? opt.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min<int>(threads, static_cast<int>(todo.size())); ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  for (size_t k = 0; k < todo.size(); ++k) {
+    if (!errors[k].empty())
+      throw DataError(deployments.front(), "fitting " + todo[k].first->first + " antenna " +
+                                               std::to_string(todo[k].first->second) + ": " + errors[k]);
+    fits.push_back(std::move(slots[k]));
   }
   progress.finish();
   for (const json& s : skipped)
@@ -258,6 +347,15 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
 nlohmann::json run_gptrain(const std::vector<std::string>& deployments, const std::string& model_out,
                            const GpTrainOptions& opt) {
   TrainResult res = train_gp_model(deployments, opt);
+  if (!opt.holdout.empty()) {
+    res.summary["holdout"] = evaluate_gp_model(res.model, opt.holdout);
+    const json& h = res.summary["holdout"];
+    auto num = [](const json& v) { return v.is_null() ? std::string("-") : std::to_string(v.get<double>()); };
+    log::info("holdout " + opt.holdout + ": " + std::to_string(h["in_support_reads"].get<long>()) + " of " +
+              std::to_string(h["reads"].get<long>()) + " reads in support, RSSI residual RMS " + num(h["rssi_rms_db"]) +
+              " dB (" + num(h["rssi_z_rms"]) + " sigma), phase circular RMS " + num(h["phase_circ_rms_rad"]) +
+              " rad over " + std::to_string(h["phase_reads"].get<long>()) + " reads");
+  }
   res.model.save(model_out);
   if (!opt.plot_dir.empty()) plot_gp_model(res.model, deployments, opt.plot_dir);
   // The per-channel table is the tool's report: stdout.

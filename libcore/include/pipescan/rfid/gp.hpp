@@ -31,6 +31,10 @@ struct GpData {
 // and its gradient w.r.t. (log sigma_f, log length, log sigma_n) when `grad` is given.
 // Returns -inf when K + noise is not positive definite.
 double gp_log_marginal_likelihood(const GpData& d, double mean, const GpHyper& h, Eigen::Vector3d* grad = nullptr);
+// The same summed over several target vectors sharing d's inputs and counts (one factorisation).
+double gp_log_marginal_likelihood_multi(const GpData& d, const std::vector<const std::vector<double>*>& ys,
+                                        const std::vector<double>& means, const GpHyper& h,
+                                        Eigen::Vector3d* grad = nullptr);
 
 struct GpFitOptions {
   // Box on the hyperparameters (the optimiser is unconstrained in the logs; a step leaving the box
@@ -63,7 +67,7 @@ GpData bin_points(const std::vector<double>& x, const std::vector<double>& y, co
                   int max_points);
 
 // A factorised GP: exact predictions at any x (dense, O(n) mean and O(n^2) variance), and
-// fast windowed predictions for tabulation (terms beyond 7 length scales are below 1e-10).
+// fast windowed predictions for tabulation (terms beyond 8 length scales are below 1e-14).
 class Gp {
  public:
   Gp() = default;
@@ -76,7 +80,7 @@ class Gp {
 
   // Predictive mean and variance of the latent f (add sigma_n^2 for a new read).
   void predict(double x, double& mean, double& var_f) const;
-  // Same, summing only over training points within 7 length scales (x_ sorted): for grids.
+  // Same, summing only over training points within 8 length scales (x_ sorted): for grids.
   void predict_local(double x, double& mean, double& var_f) const;
 
  private:

@@ -101,7 +101,9 @@ struct GpTrainOptions {
   double grid_step_mm = 2.5;        // tabulation step of the loaded model
   bool no_phase = false;            // RSSI only
   std::string plot_dir;             // PNG measured vs fitted per channel
+  std::string holdout;              // a run not trained on: report how well the model predicts it
   int max_iterations = 200;         // LBFGS iterations per start
+  int threads = 0;                  // channels fitted in parallel (0: one per core)
 
   void register_options(cli::OptionSet& set);
 };
@@ -113,6 +115,11 @@ struct TrainResult {
   nlohmann::json summary;
 };
 TrainResult train_gp_model(const std::vector<std::string>& deployments, const GpTrainOptions& opt);
+
+// A run's reads against the model (chainage from its laser.csv): RSSI residual RMS and RMS of the
+// residual in predictive sigmas over reads in support, circular RMS of the phase where the model has
+// phase, and the counts.
+nlohmann::json evaluate_gp_model(const GpModel& model, const std::string& deployment);
 
 // gptrain's entry point: train, save the model atomically, plots, print the per-channel table
 // to stdout. Returns the summary.
