@@ -25,8 +25,8 @@ using json = nlohmann::json;
 void GpTrainOptions::register_options(cli::OptionSet& set) {
   set.add("min-reads", min_reads, "reads", "channels (EPC, antenna) with fewer reads get no GP (listed)", 3, 1000000);
   set.add("max-points", max_points, "points",
-          "reads are averaged in equal chainage bins to at most this many GP points per channel (n bounded: "
-          "O(n^3) fit)",
+          "reads are averaged in equal chainage bins to at most this many GP points per channel (keeps the "
+          "cost per channel bounded)",
           10, 5000);
   set.add("outlier-sigma", outlier_sigma, "sigma",
           "reads beyond this many predictive standard deviations of the first fit are dropped, then refit", 1.0, 100.0);
@@ -145,21 +145,27 @@ struct RunReads {
   std::vector<double> chainage;  // NaN outside the laser log's time span
 };
 RunReads run_reads(const deploy::Deployment& dep) {
-  dep.require(deploy::Part::Laser, "gptrain (the laser meter is the training ground truth)");
-  dep.require(deploy::Part::Reads, "gptrain");
-  const deploy::DeploymentMeta meta = dep.meta();
-  const std::vector<deploy::OdomSample> laser = dep.laser();
-  if (laser.size() < 2) throw DataError(dep.path(deploy::Part::Laser), "at least 2 samples (the training ground truth)");
   RunReads out;
-  out.reads = dep.reads();
-  out.chainage.reserve(out.reads.size());
-  for (const deploy::RfidRead& r : out.reads)
-    out.chainage.push_back(meta.start_chainage_m + meta.direction * distance_at(laser, r.t_s));
+  out.chainage = read_chainages(dep, out.reads);
   return out;
 }
 
 double wrap_pi(double a) { return std::remainder(a, 2 * 3.14159265358979323846); }
 }  // namespace
+
+std::vector<double> read_chainages(const deploy::Deployment& dep, std::vector<deploy::RfidRead>& reads) {
+  dep.require(deploy::Part::Laser, "gptrain (the laser meter is the training ground truth)");
+  dep.require(deploy::Part::Reads, "gptrain");
+  const deploy::DeploymentMeta meta = dep.meta();
+  const std::vector<deploy::OdomSample> laser = dep.laser();
+  if (laser.size() < 2) throw DataError(dep.path(deploy::Part::Laser), "at least 2 samples (the training ground truth)");
+  reads = dep.reads();
+  std::vector<double> out;
+  out.reserve(reads.size());
+  for (const deploy::RfidRead& r : reads)
+    out.push_back(meta.start_chainage_m + meta.direction * distance_at(laser, r.t_s));
+  return out;
+}
 
 nlohmann::json evaluate_gp_model(const GpModel& model, const std::string& deployment) {
   const deploy::Deployment dep = deploy::Deployment::open(deployment);
@@ -357,7 +363,10 @@ nlohmann::json run_gptrain(const std::vector<std::string>& deployments, const st
               " rad over " + std::to_string(h["phase_reads"].get<long>()) + " reads");
   }
   res.model.save(model_out);
-  if (!opt.plot_dir.empty()) plot_gp_model(res.model, deployments, opt.plot_dir);
+  if (!opt.plot_dir.empty()) {
+    const int n = plot_gp_model(res.model, deployments, opt.plot_dir);
+    log::info(std::to_string(n) + " charts -> " + opt.plot_dir);
+  }
   // The per-channel table is the tool's report: stdout.
   std::printf("%-26s %3s %6s %5s %5s %8s %8s %8s %10s %8s %8s\n", "epc", "ant", "reads", "outl", "pts", "sf_db",
               "len_m", "sn_db", "lml", "rms_db", "ph_rad");

@@ -15,6 +15,10 @@
 namespace pipescan::cli {
 class OptionSet;
 }
+namespace pipescan::deploy {
+class Deployment;
+struct RfidRead;
+}
 
 namespace pipescan::rfid {
 
@@ -115,6 +119,10 @@ struct TrainResult {
   nlohmann::json summary;
 };
 TrainResult train_gp_model(const std::vector<std::string>& deployments, const GpTrainOptions& opt);
+
+// A run's reads and their chainage (laser.csv interpolated at t_s; start_chainage_m + direction *
+// distance; NaN outside the laser log's time span). Requires odometry/laser.csv and rfid/reads.csv.
+std::vector<double> read_chainages(const deploy::Deployment& dep, std::vector<deploy::RfidRead>& reads);
 
 // A run's reads against the model (chainage from its laser.csv): RSSI residual RMS and RMS of the
 // residual in predictive sigmas over reads in support, circular RMS of the phase where the model has
