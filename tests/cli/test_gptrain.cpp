@@ -105,6 +105,7 @@ TEST(GptrainCli, MatchesScikitLearn) {
   if (p.exit_code == 77) GTEST_SKIP() << p.out;
   EXPECT_EQ(p.exit_code, 0) << p.out << p.err;
   EXPECT_NE(p.out.find(": ok"), std::string::npos) << p.out;
+  std::printf("%s", p.out.c_str());  // the worst relative differences, for docs/benchmarks.md
 }
 
 TEST(GptrainCli, BadInput) {
@@ -146,18 +147,19 @@ TEST(GptrainCli, BadInput) {
     std::string text = read_file(few + "/rfid/tags.csv");
     text += "E2AAAA00000000000000FFFF,3.3\n";
     test::write_file(few + "/rfid/tags.csv", text);
-    std::string rd = read_file(few + "/rfid/reads.csv");
-    // Two reads just after the last one (inside the laser log's time span).
-    const size_t last = rd.rfind('\n', rd.size() - 2);
-    const double t = std::stod(rd.substr(last + 1));
-    char extra[256];
-    std::snprintf(extra, sizeof extra,
-                  "%.6f,E2AAAA00000000000000FFFF,1,-70,1.0,915250\n%.6f,E2AAAA00000000000000FFFF,1,-71,1.5,915750\n",
-                  t + 1e-4, t + 2e-4);
-    rd += extra;
-    test::write_file(few + "/rfid/reads.csv", rd);
+    // Two reads in the middle of the run turned into reads of the new tag (time order kept).
+    const std::string reads_path = few + "/rfid/reads.csv";
+    const test::CsvTable t = test::read_csv(reads_path);
+    for (size_t line : {200, 201}) {
+      std::vector<std::string> row = t.at(line - 1);
+      row[1] = "E2AAAA00000000000000FFFF";
+      row[2] = "1";
+      std::string joined;
+      for (size_t k = 0; k < row.size(); ++k) joined += (k ? "," : "") + row[k];
+      replace_line(reads_path, line, joined);
+    }
   }
-  r = run_tool("gptrain", q(few) + " " + q(m));
+  r = run_tool("gptrain", "--no-phase --max-points 60 " + q(few) + " " + q(m));
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("no GP for E2AAAA00000000000000FFFF antenna 1: only 2 reads"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("not in rfid/tags.csv ignored"), std::string::npos) << r.err;

@@ -245,3 +245,61 @@ TEST(GpModel, RejectsOtherFormatsAndVersions) {
   EXPECT_EQ(error_of([&] { GpModel::load(p); }),
             p + ": a JSON object (a pipescan-rfid-gp-model file written by gptrain)");
 }
+
+#include "pipescan/rfid/gp_phase.hpp"
+
+TEST(GpPhase, RecoversTheDemodulationAndPredictsHeldOutReads) {
+  // Reads every ~2.5 cm on both sides of a tag, carriers hopping over 50 channels, phase built
+  // from the model the map assumes plus a slow residual and 0.1 rad noise.
+  const double kappa = 1.45, x0 = 20.3, a = 0.09, b = 0.06, f0 = 915000, c = 299792458.0;
+  const double k0 = 2 * M_PI * f0 * 1e3 / c;
+  auto truth_phase = [&](double x, double f) {
+    const double d = std::abs(x - x0), df = (f - f0) * 1e-3;
+    return kappa * k0 * d + df * (a + b * d) + 0.8 * std::sin(x / 0.4) + 1.0;
+  };
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ux(16, 23);
+  std::uniform_int_distribution<int> uch(0, 49);
+  std::normal_distribution<double> un(0, 0.1);
+  std::vector<double> x, ph, fr, xt, pt, ft;
+  for (int i = 0; i < 700; ++i) {
+    const double xi = ux(rng), fi = 902750 + 500.0 * uch(rng);
+    const double p = std::fmod(truth_phase(xi, fi) + un(rng) + 100 * M_PI, 2 * M_PI);
+    (i % 5 == 4 ? xt : x).push_back(xi);
+    (i % 5 == 4 ? pt : ph).push_back(p);
+    (i % 5 == 4 ? ft : fr).push_back(fi);
+  }
+  const std::vector<char> keep(x.size(), 1);
+  const PhaseFit pf = fit_phase(x, ph, fr, keep, 20.5, 400, GpFitOptions{});
+  ASSERT_TRUE(pf.ok);
+  EXPECT_GT(pf.pair_coherence, 0.95);
+  EXPECT_LT(pf.circ_rms_rad, 0.15);
+  // Held-out reads through the model's tables.
+  ChannelFit f;
+  f.epc = "E2";
+  f.antenna = 1;
+  f.data = synthetic(50, 1.0, 12, 16, 23);
+  f.mean_dbm = -65;
+  f.hyper = {5.0, 0.1, 1.0};
+  f.lo_m = 16;
+  f.hi_m = 23;
+  f.phase = pf;
+  const GpModel m = GpModel::from_fits({f}, 0.0025, nlohmann::json::object());
+  double se = 0;
+  int n = 0;
+  for (size_t i = 0; i < xt.size(); ++i) {
+    const SignalPrediction p = m.predict(0, xt[i], ft[i]);
+    if (!p.has_phase) continue;
+    const double e = std::remainder(pt[i] - p.phase_mean_rad, 2 * M_PI);
+    se += e * e;
+    ++n;
+  }
+  EXPECT_GT(n, static_cast<int>(xt.size()) * 9 / 10);
+  EXPECT_LT(std::sqrt(se / n), 0.2);
+  EXPECT_FALSE(m.predict(0, 20.0, 0).has_phase);  // no carrier, no phase
+  // Round trip through the file keeps the phase prediction.
+  test::TempDir dir;
+  m.save(dir.file("m.json"));
+  const GpModel back = GpModel::load(dir.file("m.json"));
+  EXPECT_EQ(back.predict(0, 19.1234, 910250).phase_mean_rad, m.predict(0, 19.1234, 910250).phase_mean_rad);
+}

@@ -253,8 +253,11 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
     if (unknown > 0)
       log::info(dir + ": " + std::to_string(unknown) + " reads of " + std::to_string(unknown_epcs.size()) +
                 " EPCs not in rfid/tags.csv ignored (stray tags)");
-    if (outside > 0)
+    // A read or two after the laser log's last sample is normal (the logs stop together); more is not.
+    if (outside > 0 && outside * 100 > static_cast<long>(rr.size()))
       log::warn(dir + ": " + std::to_string(outside) + " reads outside odometry/laser.csv's time span ignored");
+    else if (outside > 0)
+      log::info(dir + ": " + std::to_string(outside) + " reads outside odometry/laser.csv's time span ignored");
     runs.push_back({{"deployment", dir},
                     {"reads", rr.size()},
                     {"used", used},
