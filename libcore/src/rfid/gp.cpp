@@ -313,7 +313,7 @@ GpData bin_points(const std::vector<double>& x, const std::vector<double>& y, co
   return d;
 }
 
-Gp::Gp(GpData data, double mean, GpHyper hyper) : mean_(mean), h_(hyper) {
+Gp::Gp(GpData data, double mean, GpHyper hyper, bool with_variance) : mean_(mean), h_(hyper) {
   // Sorted by x, so that predict_local can find its window by bisection.
   const size_t n = data.size();
   std::vector<size_t> order(n);
@@ -331,7 +331,8 @@ Gp::Gp(GpData data, double mean, GpHyper hyper) : mean_(mean), h_(hyper) {
   if (llt.info() != Eigen::Success) throw std::runtime_error("Gp: kernel matrix not positive definite");
   const Eigen::VectorXd y = centred(s, mean_);
   alpha_ = llt.solve(y);
-  kinv_ = llt.solve(Eigen::MatrixXd::Identity(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n)));
+  if (with_variance)
+    kinv_ = llt.solve(Eigen::MatrixXd::Identity(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n)));
   x_ = Eigen::Map<const Eigen::VectorXd>(s.x.data(), static_cast<Eigen::Index>(n));
   double log_det_half = 0;
   const Eigen::MatrixXd& L = llt.matrixLLT();
@@ -346,6 +347,18 @@ void Gp::predict(double x, double& mean, double& var_f) const {
   for (Eigen::Index i = 0; i < n; ++i) k[i] = sf2 * std::exp(-(x - x_[i]) * (x - x_[i]) * inv_2l2);
   mean = mean_ + k.dot(alpha_);
   var_f = std::max(0.0, sf2 - k.dot(kinv_ * k));
+}
+
+double Gp::predict_mean_local(double x) const {
+  const double* b = x_.data();
+  const double* e = b + x_.size();
+  const double w = kWindowLengths * h_.length_m;
+  const Eigen::Index lo = std::lower_bound(b, e, x - w) - b;
+  const Eigen::Index hi = std::upper_bound(b, e, x + w) - b;
+  const double sf2 = h_.sigma_f * h_.sigma_f, inv_2l2 = 0.5 / (h_.length_m * h_.length_m);
+  double m = mean_;
+  for (Eigen::Index i = lo; i < hi; ++i) m += sf2 * std::exp(-(x - x_[i]) * (x - x_[i]) * inv_2l2) * alpha_[i];
+  return m;
 }
 
 void Gp::predict_local(double x, double& mean, double& var_f) const {

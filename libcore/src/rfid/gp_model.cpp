@@ -66,9 +66,8 @@ GpHyper need_hyper(const json& j, const std::string& prefix_unit, const std::str
 }
 
 double wrap(double a) {
-  a = std::fmod(a, kTwoPi);
-  if (a < 0) a += kTwoPi;
-  return a >= kTwoPi ? 0.0 : a;
+  a -= kTwoPi * std::floor(a / kTwoPi);
+  return a >= kTwoPi || a < 0 ? 0.0 : a;
 }
 }  // namespace
 
@@ -90,26 +89,24 @@ void GpModel::tabulate() {
     Table& t = tables_[c];
     t.lo = f.lo_m;
     const size_t n = static_cast<size_t>(std::ceil((f.hi_m - f.lo_m) / step_m_ - 1e-9)) + 1;
-    t.mean.resize(std::max<size_t>(n, 2));
-    t.var.resize(t.mean.size());
+    t.cells.assign(std::max<size_t>(n, 2), Cell{0, 0, 0, -1});
     const double sn2 = f.hyper.sigma_n * f.hyper.sigma_n;
-    for (size_t i = 0; i < t.mean.size(); ++i) {
+    for (size_t i = 0; i < t.cells.size(); ++i) {
       double m, v;
       gp.predict_local(f.lo_m + static_cast<double>(i) * step_m_, m, v);
-      t.mean[i] = static_cast<float>(m);
-      t.var[i] = static_cast<float>(v + sn2);
+      t.cells[i].mean = static_cast<float>(m);
+      t.cells[i].var = static_cast<float>(v + sn2);
     }
     if (f.phase.ok) {
-      const Gp gc(f.phase.cos_data, 0.0, f.phase.hyper), gs(f.phase.sin_data, 0.0, f.phase.hyper);
-      t.pc.resize(t.mean.size());
-      t.ps.resize(t.mean.size());
-      for (size_t i = 0; i < t.mean.size(); ++i) {
-        double m, v;
+      const Gp gc(f.phase.cos_data, 0.0, f.phase.hyper, false), gs(f.phase.sin_data, 0.0, f.phase.hyper, false);
+      for (size_t i = 0; i < t.cells.size(); ++i) {
         const double x = f.lo_m + static_cast<double>(i) * step_m_;
-        gc.predict_local(x, m, v);
-        t.pc[i] = static_cast<float>(m);
-        gs.predict_local(x, m, v);
-        t.ps[i] = static_cast<float>(m);
+        const double pc = gc.predict_mean_local(x), ps = gs.predict_mean_local(x);
+        const double r = std::sqrt(pc * pc + ps * ps);
+        if (r >= f.phase.resultant_min) {
+          t.cells[i].psi = static_cast<float>(std::atan2(ps, pc));
+          t.cells[i].pvar = static_cast<float>(-2.0 * std::log(std::min(r, 1.0)));
+        }
       }
     }
   }
@@ -133,20 +130,21 @@ SignalPrediction GpModel::predict(int c, double chainage_m, double freq_khz) con
   if (!(chainage_m >= f.lo_m && chainage_m <= f.hi_m)) return p;
   const double u = (chainage_m - t.lo) / step_m_;
   size_t i = static_cast<size_t>(u);
-  if (i + 1 >= t.mean.size()) i = t.mean.size() - 2;
+  if (i + 1 >= t.cells.size()) i = t.cells.size() - 2;
   const float w = static_cast<float>(u - static_cast<double>(i));
+  const Cell& a = t.cells[i];
+  const Cell& b = t.cells[i + 1];
   p.in_support = true;
-  p.rssi_mean_dbm = t.mean[i] + w * (t.mean[i + 1] - t.mean[i]);
-  p.rssi_var_db2 = t.var[i] + w * (t.var[i + 1] - t.var[i]);
-  if (!t.pc.empty() && freq_khz > 0 && std::isfinite(freq_khz)) {
-    const double pc = t.pc[i] + w * (t.pc[i + 1] - t.pc[i]);
-    const double ps = t.ps[i] + w * (t.ps[i + 1] - t.ps[i]);
-    const double r = std::hypot(pc, ps);
-    if (r >= f.phase.resultant_min) {
-      p.has_phase = true;
-      p.phase_mean_rad = wrap(std::atan2(ps, pc) + f.phase.demod(chainage_m, freq_khz));
-      p.phase_var_rad2 = -2.0 * std::log(std::min(r, 1.0));
-    }
+  p.rssi_mean_dbm = a.mean + w * (b.mean - a.mean);
+  p.rssi_var_db2 = a.var + w * (b.var - a.var);
+  if (a.pvar >= 0 && b.pvar >= 0 && freq_khz > 0 && std::isfinite(freq_khz)) {
+    // Interpolate the angle along the short way round.
+    float d = b.psi - a.psi;
+    if (d > static_cast<float>(kPi)) d -= static_cast<float>(kTwoPi);
+    else if (d < -static_cast<float>(kPi)) d += static_cast<float>(kTwoPi);
+    p.has_phase = true;
+    p.phase_mean_rad = wrap(static_cast<double>(a.psi + w * d) + f.phase.demod(chainage_m, freq_khz));
+    p.phase_var_rad2 = a.pvar + w * (b.pvar - a.pvar);
   }
   return p;
 }

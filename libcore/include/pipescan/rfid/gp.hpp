@@ -71,7 +71,9 @@ GpData bin_points(const std::vector<double>& x, const std::vector<double>& y, co
 class Gp {
  public:
   Gp() = default;
-  Gp(GpData data, double mean, GpHyper hyper);  // throws std::runtime_error when not positive definite
+  // Throws std::runtime_error when not positive definite. with_variance = false: means only
+  // (no K^-1; predict*'s var_f is then not computed).
+  Gp(GpData data, double mean, GpHyper hyper, bool with_variance = true);
 
   bool empty() const { return x_.size() == 0; }
   const GpHyper& hyper() const { return h_; }
@@ -82,6 +84,7 @@ class Gp {
   void predict(double x, double& mean, double& var_f) const;
   // Same, summing only over training points within 8 length scales (x_ sorted): for grids.
   void predict_local(double x, double& mean, double& var_f) const;
+  double predict_mean_local(double x) const;
 
  private:
   Eigen::VectorXd x_, alpha_;

@@ -84,10 +84,15 @@ class GpModel : public SignalModel {
   double grid_step_m() const { return step_m_; }
 
  private:
+  // One grid point: RSSI mean (dBm) and predictive variance incl. noise (dB^2); the demodulated
+  // phase's circular mean (rad) and wrapped-normal variance (-2 ln R; < 0: no phase there).
+  // Interleaved so that a lookup touches one or two cache lines.
+  struct Cell {
+    float mean, var, psi, pvar;
+  };
   struct Table {
     double lo = 0;
-    std::vector<float> mean, var;          // RSSI mean (dBm) and predictive variance incl. noise (dB^2)
-    std::vector<float> pc, ps, pvar;       // phase: smoothed cos/sin -> mean angle, wrapped-normal variance
+    std::vector<Cell> cells;
   };
   void tabulate();
   std::vector<ChannelFit> fits_;
