@@ -22,6 +22,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 # VTK for the heat map's pipe.vtk (ParaView); its headers stay in libcore/src/vtk/.
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOLegacy)
+# PCL for align-scans' ICP; its headers stay in libcore/src/pcl/.
+find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
 
 # git describe, baked in at build time (not configure time) so --version is never stale.
 add_custom_target(pipescan_version

@@ -10,3 +10,10 @@ target_link_libraries(pipescan_core PUBLIC
   nlohmann_json::nlohmann_json Threads::Threads)
 target_link_libraries(pipescan_core PRIVATE ${VTK_LIBRARIES})
 target_compile_options(pipescan_core PRIVATE -Wall -Wextra)
+# PCL's include paths only on its own sources, so every other object keeps its flags (and ccache hits).
+file(GLOB pcl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/pcl/*.cpp)
+# (/usr/include as -I would break libstdc++'s #include_next <math.h>.)
+set(pcl_include_dirs ${PCL_INCLUDE_DIRS})
+list(REMOVE_ITEM pcl_include_dirs /usr/include)
+set_source_files_properties(${pcl_sources} PROPERTIES INCLUDE_DIRECTORIES "${pcl_include_dirs}")
+target_link_libraries(pipescan_core PRIVATE ${PCL_LIBRARIES})

@@ -57,6 +57,11 @@ void GridOptions::register_options(cli::OptionSet& set) {
 }
 
 Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options) {
+  return load_grid(deployment, rings_dir, options, RingChainage());
+}
+
+Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
+               const RingChainage& ring_chainage) {
   if (options.reference != "ring" && options.reference != "nominal" && options.reference != "median")
     throw UsageError("--reference: expected ring, nominal or median, got '" + options.reference + "'");
   if (!(options.step_mm > 0)) throw UsageError("--step-mm: expected > 0");
@@ -86,6 +91,10 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
       last = frame;
       Ring ring;
       ring.chainage_m = r.number(3);
+      if (ring_chainage) {
+        ring.chainage_m = ring_chainage(frame, r.number(1), r.number(14), ring.chainage_m);
+        if (!std::isfinite(ring.chainage_m)) r.fail(3, "a finite chainage from the pose source");
+      }
       ring.fit_radius_mm = r.number(16);
       ring.line = r.line();
       if (!(ring.fit_radius_mm > 0)) r.fail(16, "a fit radius > 0");

@@ -183,7 +183,7 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
             if (std::isfinite(v)) { s += v; ++n; }
           }
         }
-        c = n ? deviation_rgb(float(s / n), range_mm) : kUnmeasuredRgb;
+        c = n ? deviation_rgb(float(s / n - opt.centre_mm), range_mm) : kUnmeasuredRgb;
       }
       img(mt + y, ml + x) = cv::Vec3b(c[2], c[1], c[0]);  // RGB -> BGR
     }
@@ -216,7 +216,7 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
            io::format_fixed(to_m, cdec) + " m   sheet " + std::to_string(index) + "/" + std::to_string(count),
        {ml, 28}, 0.7, 2);
   text(img,
-       "radial deviation from " + ref + " (mm), looking toward increasing chainage; " +
+       (opt.quantity.empty() ? "radial deviation from " + ref : opt.quantity) + " (mm), looking toward increasing chainage; " +
            io::format_double(g.step_mm) + " mm x " + io::format_fixed(g.clock_step_deg(), 2) + " deg cells",
        {ml, 54}, 0.5, 1);
   // ---- colour bar: +range at the top.
@@ -232,11 +232,12 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
     const int y = mt + int(std::lround(k / 4.0 * H));
     const double v = range_mm * (1 - k / 2.0);
     cv::line(img, {bx + bw, y}, {bx + bw + 5, y}, kBlack, 1);
-    text(img, signed_mm(v, rdec), {bx + bw + 9, vmid(y, 0.5)}, 0.5);
+    text(img, opt.centre_mm == 0 ? signed_mm(v, rdec) : io::format_fixed(v + opt.centre_mm, std::max(rdec, 1)),
+         {bx + bw + 9, vmid(y, 0.5)}, 0.5);
   }
   text(img, "mm", {bx + bw / 2, mt - 10}, 0.55, 1, 0);
-  text(img, "outward", {bx + bw + 9, vmid(mt + H / 8, 0.4)}, 0.4);
-  text(img, "inward", {bx + bw + 9, vmid(mt + 7 * H / 8, 0.4)}, 0.4);
+  text(img, opt.high_label, {bx + bw + 9, vmid(mt + H / 8, 0.4)}, 0.4);
+  text(img, opt.low_label, {bx + bw + 9, vmid(mt + 7 * H / 8, 0.4)}, 0.4);
   cv::rectangle(img, cv::Rect(bx, mt + H + 18, bw, 14),
                 cv::Scalar(kUnmeasuredRgb[2], kUnmeasuredRgb[1], kUnmeasuredRgb[0]), cv::FILLED);
   cv::rectangle(img, cv::Rect(bx - 1, mt + H + 17, bw + 2, 16), kBlack, 1);

@@ -5,8 +5,8 @@
 //   row i    : chainage chainage0_m + i * step_mm / 1000 (increasing chainage)
 //   column j : clock angle 360 j / rays deg (0 = crown, clockwise looking toward increasing chainage)
 #include <cmath>
+#include <functional>
 #include <opencv2/core.hpp>
-#include <cmath>
 #include <string>
 #include <vector>
 
@@ -65,5 +65,12 @@ struct Grid {
 // Reads <rings_dir>/rings.csv and profiles.csv (streamed: memory is the grid) and resamples.
 // Throws DataError naming file and line for malformed input.
 Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options);
+
+// Each ring's chainage from another pose source or with an alignment applied (align-scans):
+// called once per rings.csv row with its frame, t_s, ahead_mm and chainage_m; returns the ring's
+// chainage (m). An empty function keeps rings.csv's chainage_m.
+using RingChainage = std::function<double(long frame, double t_s, double ahead_mm, double chainage_m)>;
+Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
+               const RingChainage& ring_chainage);
 
 }  // namespace pipescan::map

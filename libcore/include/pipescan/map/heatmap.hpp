@@ -25,6 +25,12 @@ struct HeatmapOptions {
   int sheet_width_px = 2000;    // plot area of a sheet (chainage axis)
   int sheet_height_px = 720;    // plot area of a sheet (clock axis, 360 deg)
   bool no_png = false, no_exr = false, no_ply = false, no_vtk = false;
+  // Other quantities on the same sheets (align-scans' liner thickness; not command-line options):
+  // the title's quantity (empty: radial deviation from the reference), the value drawn white
+  // (the scale runs centre_mm +- range) and the colour bar's end labels.
+  std::string quantity;
+  double centre_mm = 0;
+  std::string high_label = "outward", low_label = "inward";
   void register_options(cli::OptionSet& set);
 };
 

@@ -1,0 +1,178 @@
+// align-scans and compare-report as tools, on synthetic scans (as tests/unit/test_align.cpp):
+// bad input (other pipe, disjoint chainage, no pose source) exits 1 with a clear message and no
+// output; the report is self-contained, escapes a hostile pipe_id, and renders in headless Chromium.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <regex>
+
+#include "pipescan/deploy/poses.hpp"
+#include "pipescan/map/synthetic.hpp"
+#include "test_support.hpp"
+
+using namespace pipescan;
+namespace fs = std::filesystem;
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+// Seeded uniform value in [-1, 1] at an integer lattice point.
+double lattice(long i, long j, unsigned seed) {
+  uint64_t h = uint64_t(i) * 0x9E3779B97F4A7C15ull ^ (uint64_t(j) + 0x632BE59BD9B4E019ull) * 0xC2B2AE3D27D4EB4Full ^ seed;
+  h ^= h >> 31;
+  h *= 0xBF58476D1CE4E5B9ull;
+  h ^= h >> 29;
+  return double(h % 2000001) / 1000000.0 - 1;
+}
+// Value noise on a 12 mm x 3 deg lattice, bilinear: a stand-in for the wall's roughness.
+double value_noise(double z, double c, unsigned seed) {
+  const double u = z * 1000 / 12, v = std::fmod(c + 360, 360) / 3;
+  const long i = long(std::floor(u)), j = long(std::floor(v));
+  const double fu = u - i, fv = v - j;
+  auto L = [&](long a, long b) { return lattice(a, ((b % 120) + 120) % 120, seed); };
+  return (1 - fu) * ((1 - fv) * L(i, j) + fv * L(i, j + 1)) + fu * ((1 - fv) * L(i + 1, j) + fv * L(i + 1, j + 1));
+}
+// A textured host wall (mm) at chainage z (m) and clock c (deg): ovality, a bump at 1.6 m and
+// roughness; without texture only the ovality (a featureless pipe).
+double host(double z, double c, bool texture = true) {
+  const double t = c * kPi / 180;
+  double r = 300 + 1.5 * std::cos(2 * (t - 0.4));
+  if (texture) {
+    r += 0.4 * value_noise(z, c, 7);
+    const double dz = (z - 1.6) / 0.06, dc = (c - 120) / 15;
+    if (std::abs(dz) < 1 && std::abs(dc) < 1) r -= 4 * 0.25 * (1 + std::cos(kPi * dz)) * (1 + std::cos(kPi * dc));
+  }
+  return r;
+}
+// Liner thickness: 3 mm with a 0.5 mm thin spot of 100 mm x ~20 deg (105 mm of arc) at 2.0 m, 6 o'clock.
+double liner(double z, double c) {
+  if (std::abs(z - 2.0) < 0.05 && std::abs(c - 180) < 10) return 0.5;
+  return 3.0 + 0.3 * std::sin(2 * kPi * z / 0.5);
+}
+
+struct Pair {
+  test::TempDir dir;
+  std::string a, b, poses_a, poses_b;
+};
+
+// Grid rows bin each ray to the nearest step_mm/2 (map/grid.hpp): with every ring of a scan at
+// one phase against the rows, the shift is known to step/2 only (1.25 mm here).
+// Scan a: rings every 10 mm from 1.0 m; scan b: from first_b, its poses off by pose_error_m and
+// its camera rolled by roll_deg (b sees at clock c what is at c + roll).
+void make_scan(const std::string& dep, const std::string& poses, double first, double pose_error_m, double roll_deg,
+               bool lined, bool texture, const std::string& pipe_id = "SYN-A", int direction = 1) {
+  map::SyntheticRings s;
+  s.pipe_id = pipe_id;
+  s.stage = lined ? "post" : "pre";
+  s.nominal_diameter_mm = 600;
+  s.rays = 360;
+  s.direction = direction;
+  s.fps = 10;
+  for (int i = 0; i < 150; ++i) s.ring_chainage_m.push_back(first + direction * 0.01 * i);
+  s.radius_mm = [=](double z, double c) {
+    const double cc = c + roll_deg;
+    return host(z, cc, texture) - (lined ? liner(z, cc) : 0.0);
+  };
+  // Measurement noise, different in every scan.
+  const unsigned seed = unsigned(first * 1000);
+  s.radius_noise_mm = [seed](long ring, int ray) { return 0.1 * lattice(ring, ray, seed); };
+  map::write_synthetic_rings(dep, dep + "/derived/rings", s);
+  std::vector<deploy::PoseSample> rows;
+  for (size_t i = 0; i < s.ring_chainage_m.size(); ++i)
+    rows.push_back({double(i) / s.fps, s.ring_chainage_m[i] - direction * 0.3 + pose_error_m, 0.001});
+  deploy::write_poses_csv(poses, rows);
+}
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+}  // namespace
+
+TEST(AlignCli, BadInputExitsOneWithAMessage) {
+  test::TempDir t;
+  make_scan(t.file("a"), t.file("pa.csv"), 1.0, 0, 0, false, true);
+  make_scan(t.file("b"), t.file("pb.csv"), 1.05, 0, 0, true, true, "SYN-OTHER");
+  make_scan(t.file("c"), t.file("pc.csv"), 6.0, 0, 0, true, true);
+  const std::string poses = " --poses-a " + q(t.file("pa.csv"));
+  auto r = test::run_tool("align-scans", poses + " --poses-b " + q(t.file("pb.csv")) + " " + q(t.file("a")) + " " +
+                                             q(t.file("b")) + " " + q(t.file("o1")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("pipe_id 'SYN-A'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(t.file("o1/align.json")));
+  r = test::run_tool("align-scans", poses + " --poses-b " + q(t.file("pb.csv")) + " --force " + q(t.file("a")) + " " +
+                                        q(t.file("b")) + " " + q(t.file("o1")));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(t.file("o1/align.json")));
+  EXPECT_TRUE(fs::exists(t.file("o1/align.json.meta.json")));
+  r = test::run_tool("align-scans", poses + " --poses-b " + q(t.file("pc.csv")) + " " + q(t.file("a")) + " " +
+                                        q(t.file("c")) + " " + q(t.file("o2")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("disjoint chainage ranges"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(t.file("o2/align.json")));
+  // Scan c has no pose file, no derived/poses and no wheel encoder.
+  r = test::run_tool("align-scans", poses + " " + q(t.file("a")) + " " + q(t.file("c")) + " " + q(t.file("o3")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("a pose source"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("odometry/encoder.csv"), std::string::npos) << r.err;
+  // No rings at all.
+  r = test::run_tool("align-scans", poses + " " + q(t.file("a")) + " " + q(t.file("nothing")) + " " + q(t.file("o4")));
+  EXPECT_EQ(r.exit_code, 1);
+  r = test::run_tool("compare-report", q(t.file("o3")) + " " + q(t.file("r.html")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("align.json"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(t.file("r.html")));
+}
+
+TEST(AlignCli, ReportIsSelfContainedEscapedAndRenders) {
+  test::TempDir t;
+  const std::string hostile = "<b>\"x\"&</b>";
+  make_scan(t.file("a"), t.file("pa.csv"), 1.0, 0, 0, false, true, hostile);
+  make_scan(t.file("b"), t.file("pb.csv"), 1.053, 0.037, 2.0, true, true, hostile);
+  auto r = test::run_tool("align-scans", "--poses-a " + q(t.file("pa.csv")) + " --poses-b " + q(t.file("pb.csv")) + " " +
+                                             q(t.file("a")) + " " + q(t.file("b")) + " " + q(t.file("out")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* f : {"align.json", "difference.csv", "difference.exr", "difference.ply", "difference.vtk",
+                        "difference/sheet_001.png", "per_metre.csv", "thin_spots.csv", "defect_changes.csv", "along.csv"})
+    EXPECT_TRUE(fs::exists(t.file(std::string("out/") + f))) << f;
+  const std::string html = t.file("report.html");
+  r = test::run_tool("compare-report", q(t.file("out")) + " " + q(html));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string page = test::read_file(html);
+  EXPECT_EQ(page.find(hostile), std::string::npos) << "unescaped pipe_id";
+  EXPECT_NE(page.find("&lt;b&gt;&quot;x&quot;&amp;&lt;/b&gt;"), std::string::npos);
+  EXPECT_FALSE(std::regex_search(page, std::regex("(src|href)=\"(?!data:)", std::regex::icase)));
+  EXPECT_EQ(page.find("http://"), std::string::npos);
+  EXPECT_EQ(page.find("https://"), std::string::npos);
+  EXPECT_EQ(page.find(t.path()), std::string::npos) << "an absolute path on the page";
+  EXPECT_NE(page.find("FAIL"), std::string::npos);  // the 0.5 mm thin spot is under the 2 mm spec
+  EXPECT_NE(page.find("<svg"), std::string::npos);
+  EXPECT_GE(std::count(page.begin(), page.end(), '\n'), 20);
+  EXPECT_NE(page.find("data:image/png;base64,"), std::string::npos);
+  // A rerun gives the same bytes.
+  r = test::run_tool("compare-report", q(t.file("out")) + " " + q(t.file("report2.html")));
+  ASSERT_EQ(r.exit_code, 0);
+  EXPECT_EQ(test::read_file(t.file("report2.html")), page);
+
+  if (!fs::exists("/usr/bin/chromium")) GTEST_SKIP() << "/usr/bin/chromium absent (Debian package chromium)";
+  const std::string png = t.file("shot.png");
+  auto c = test::run_shell("timeout 120 /usr/bin/chromium --headless --disable-gpu --no-sandbox --hide-scrollbars "
+                           "--user-data-dir=" + q(t.file("chromium-profile")) + " --screenshot=" + q(png) +
+                           " --window-size=1280,2400 " + q("file://" + html));
+  ASSERT_TRUE(fs::exists(png)) << c.err;
+  const cv::Mat3b img = cv::imread(png, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(img, mean, stddev);
+  EXPECT_GT(stddev[0] + stddev[1] + stddev[2], 30.0) << "a blank page";
+  // Blue pixels: the thin spot under spec on the thickness sheet, and the colour bar.
+  int blue = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = img(y, x);
+      blue += p[0] > 90 && p[2] < 60 && p[0] > p[2] + 50;
+    }
+  EXPECT_GT(blue, 300);
+}
