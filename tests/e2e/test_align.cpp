@@ -114,7 +114,7 @@ double encoder_ideal_shift_mm(const std::string& a, const std::string& b) {
   double s = 0;
   int n = 0;
   for (double z = 1.6; z <= 2.75; z += 0.01, ++n) s += at(ea, z) - at(eb, z);
-  return -1000 * s / n;
+  return 1000 * s / n;
 }
 }  // namespace
 
@@ -132,8 +132,8 @@ TEST(AlignE2E, PrePostWithTruthPoses) {
               j["icp"]["verdict"].get<std::string>().c_str(), j["transform"]["roll_deg"].get<double>(), rms, bias);
   EXPECT_LE(rms, 0.5);
   EXPECT_LT(std::abs(bias), 0.1);
-  // The issue asks for 2 mm; measured 2.7 (correlation) .. 4.1 mm (after ICP): docs/align.md#accuracy.
-  EXPECT_LE(std::abs(shift), 5.0);
+  // The issue asks for 2 mm; measured 2.77 mm (correlation; ICP applied would make it 4.1): docs/align.md#accuracy.
+  EXPECT_LE(std::abs(shift), 3.5);
   // The 200 x 150 mm, 0.5 mm thin spot at 2.2 m, 12 o'clock (cosine edges: its core under 1.5 mm).
   bool found = false;
   for (const auto& s : j["thin_spots"]) {
@@ -159,7 +159,7 @@ TEST(AlignE2E, PrePostWithEncoderPosesAndAPoseSourceOffByHalfAMetre) {
   const double shift = j["transform"]["axial_shift_mm"].get<double>();
   std::printf("encoder poses: shift %.2f mm against the encoders' own %.2f mm: error %.2f mm; thickness RMS %.3f mm\n",
               shift, ideal, shift - ideal, rms);
-  EXPECT_LE(std::abs(shift - ideal), 6.0);
+  EXPECT_LE(std::abs(shift - ideal), 3.5);
   EXPECT_LE(rms, 0.5);
   // b's pose source 0.5 m off (a start chainage measured wrong): registration repairs it.
   const test::CsvTable p = test::read_csv(b + "/truth/pose.csv");
@@ -174,7 +174,7 @@ TEST(AlignE2E, PrePostWithEncoderPosesAndAPoseSourceOffByHalfAMetre) {
   const double s2 = k["transform"]["axial_shift_mm"].get<double>();
   std::printf("pose source 500 mm off: shift %.2f mm (error %.2f mm), peak %.3f, verdict %s\n", s2, s2 + 500,
               k["correlation"]["peak"].get<double>(), k["correlation"]["verdict"].get<std::string>().c_str());
-  EXPECT_LE(std::abs(s2 + 500), 5.0);
+  EXPECT_LE(std::abs(s2 + 500), 3.5);
 }
 
 TEST(AlignE2E, OppositeDirectionAndOtherStart) {
@@ -188,6 +188,6 @@ TEST(AlignE2E, OppositeDirectionAndOtherStart) {
   std::printf("opposite direction, truth poses: axial error %.2f mm, roll %.3f deg; thickness RMS %.3f mm\n", shift,
               j["transform"]["roll_deg"].get<double>(), rms);
   EXPECT_EQ(j["b"]["direction"], -1);
-  EXPECT_LE(std::abs(shift), 5.0);
+  EXPECT_LE(std::abs(shift), 2.0);
   EXPECT_LE(rms, 0.5);
 }

@@ -102,12 +102,13 @@ bool usable(const map::Grid& g, int i, int j, double min_conf) {
 
 // Deviation high-passed along chainage (minus its running mean over `window` rows, valid cells
 // only) and its mask, as doubles for the FFT.
-void highpass(const map::Grid& g, const AlignOptions& o, cv::Mat1d& f, cv::Mat1d& m) {
+void highpass(const map::Grid& g, const AlignOptions& o, cv::Mat1d& f, cv::Mat1d& m, const cv::Mat1b& exclude) {
   f = cv::Mat1d(g.rows(), g.rays, 0.0);
   m = cv::Mat1d(g.rows(), g.rays, 0.0);
   for (int i = 0; i < g.rows(); ++i)
     for (int j = 0; j < g.rays; ++j)
-      if (usable(g, i, j, o.min_confidence) && std::isfinite(g.deviation_mm(i, j))) {
+      if (usable(g, i, j, o.min_confidence) && std::isfinite(g.deviation_mm(i, j)) &&
+          (exclude.empty() || !exclude(i, j))) {
         f(i, j) = g.deviation_mm(i, j);
         m(i, j) = 1;
       }
@@ -156,7 +157,10 @@ void AlignOptions::register_options(cli::OptionSet& set) {
   set.add("max-second-ratio", max_second_ratio, "",
           "a second correlation peak at least this fraction of the first: ambiguous, not refined", 0.0, 1.0);
   set.add("exclusion-mm", exclusion_mm, "mm", "the second peak is sought at least this far from the first", 0.0, 10000.0);
-  set.add("icp", icp, "", "ICP refinement on the clouds: apply, check (report only) or off");
+  set.add("outlier-mm", outlier_mm, "mm",
+          "second correlation pass without the cells whose difference is this far from its median (0: one pass)", 0.0,
+          1000.0);
+  set.add("icp", icp, "", "ICP refinement on the clouds: apply, check (run and report, not applied) or off");
   set.add("icp-max-distance-mm", icp_max_distance_mm, "mm", "ICP correspondence distance", 0.1, 1000.0);
   set.add("icp-iterations", icp_iterations, "", "ICP iterations", 1, 1000);
   set.add("icp-max-points", icp_max_points, "points", "points per ICP cloud (subsampled)", 100, 10000000);
@@ -201,7 +205,8 @@ PoseSource best_pose_source(const std::string& deployment, const std::string& de
                                   " exists (give one with --poses-a/--poses-b)");
 }
 
-Correlation correlate(const map::Grid& a, const map::Grid& b, const AlignOptions& o) {
+Correlation correlate(const map::Grid& a, const map::Grid& b, const AlignOptions& o, const cv::Mat1b& exclude_a,
+                      const cv::Mat1b& exclude_b) {
   if (a.rays != b.rays) throw DataError("align-scans: both scans need the same ray count, got " +
                                         std::to_string(a.rays) + " and " + std::to_string(b.rays));
   if (std::abs(a.step_mm - b.step_mm) > 1e-9) throw UsageError("align-scans: both grids need one step");
@@ -209,8 +214,8 @@ Correlation correlate(const map::Grid& a, const map::Grid& b, const AlignOptions
   const double step = a.step_mm;
   const int C = a.rays;
   cv::Mat1d fa, ma, fb, mb;
-  highpass(a, o, fa, ma);
-  highpass(b, o, fb, mb);
+  highpass(a, o, fa, ma, exclude_a);
+  highpass(b, o, fb, mb, exclude_b);
   const int P = cv::getOptimalDFTSize(a.rows() + b.rows() + 1);
   const cv::Mat FA = spectrum(fa, P), FA2 = spectrum(fa.mul(fa), P), MA = spectrum(ma, P);
   const cv::Mat FB = spectrum(fb, P), FB2 = spectrum(fb.mul(fb), P), MB = spectrum(mb, P);
@@ -495,7 +500,68 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
                                       " m (disjoint chainage ranges: nothing to compare)");
 
   // ---- 2. correlation of the deviation grids.
-  const Correlation cor = correlate(ga, gb0, o);
+  Correlation cor = correlate(ga, gb0, o);
+  // Second pass: cells where the scans differ for real (a thin spot, a liner-only defect) are
+  // structure only one scan has; they pull the peak, so they are left out and the peak re-found.
+  nlohmann::json pass2 = {{"outlier_mm", o.outlier_mm}};
+  if (!cor.flat && o.outlier_mm > 0) {
+    const map::Grid gb1 = load(B, o, cor.shift_mm / 1000);
+    const Resampled r1 = resample_onto(ga, gb1, cor.roll_deg);
+    std::vector<float> v;
+    cv::Mat1f d1(ga.rows(), ga.rays, kNaN);
+    for (int i = 0; i < ga.rows(); ++i)
+      for (int j = 0; j < ga.rays; ++j)
+        if (usable(ga, i, j, o.min_confidence) && r1.confidence(i, j) >= o.min_confidence &&
+            std::isfinite(r1.radius_mm(i, j))) {
+          d1(i, j) = ga.radius_mm(i, j) - r1.radius_mm(i, j);
+          v.push_back(d1(i, j));
+        }
+    if (!v.empty()) {
+      std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+      const float med = v[v.size() / 2];
+      // Smoothed over ~1 cm so single noisy rays are not outliers.
+      cv::Mat1f num(d1.size(), 0.f), den(d1.size(), 0.f);
+      for (int i = 0; i < d1.rows; ++i)
+        for (int j = 0; j < d1.cols; ++j)
+          if (std::isfinite(d1(i, j))) {
+            num(i, j) = d1(i, j) - med;
+            den(i, j) = 1;
+          }
+      const double sr = 5 / ga.step_mm, sc = 5 / ga.arc_step_mm();
+      cv::GaussianBlur(num, num, cv::Size(0, 0), std::max(sc, 0.3), std::max(sr, 0.3));
+      cv::GaussianBlur(den, den, cv::Size(0, 0), std::max(sc, 0.3), std::max(sr, 0.3));
+      cv::Mat1b ex_a(d1.size(), uint8_t(0));
+      for (int i = 0; i < d1.rows; ++i)
+        for (int j = 0; j < d1.cols; ++j)
+          if (den(i, j) > 0.2 && std::abs(num(i, j) / den(i, j)) > o.outlier_mm) ex_a(i, j) = 1;
+      // Grown by ~2 cm: the edges of a thin spot are where the bias comes from.
+      const int kr = std::max(1, int(std::lround(20 / ga.step_mm))), kc = std::max(1, int(std::lround(20 / ga.arc_step_mm())));
+      cv::dilate(ex_a, ex_a, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kc + 1, 2 * kr + 1)));
+      // The same cells in b's own (unshifted) grid.
+      cv::Mat1b ex_b(gb0.rows(), gb0.rays, uint8_t(0));
+      for (int i = 0; i < gb0.rows(); ++i) {
+        const long ia = std::lround((gb0.chainage_m(i) + cor.shift_mm / 1000 - ga.chainage0_m) * 1000 / ga.step_mm);
+        if (ia < 0 || ia >= ga.rows()) continue;
+        for (int j = 0; j < gb0.rays; ++j) {
+          const int ja = ((int(std::lround((gb0.clock_deg(j) + cor.roll_deg) / ga.clock_step_deg())) % ga.rays) + ga.rays) % ga.rays;
+          ex_b(i, j) = ex_a(int(ia), ja);
+        }
+      }
+      const long n_ex = long(cv::countNonZero(ex_a));
+      const Correlation c2 = correlate(ga, gb0, o, ex_a, ex_b);
+      pass2.update({{"excluded_cells", n_ex},
+                    {"excluded_pct", rounded(100.0 * double(n_ex) / double(std::max<size_t>(1, v.size())), 2)},
+                    {"first_shift_mm", rounded(cor.shift_mm, 3)},
+                    {"first_roll_deg", rounded(cor.roll_deg, 4)},
+                    {"shift_mm", rounded(c2.shift_mm, 3)},
+                    {"roll_deg", rounded(c2.roll_deg, 4)},
+                    {"verdict", c2.verdict}});
+      log::info("correlation, second pass without " + std::to_string(n_ex) + " differing cells: shift " +
+                io::format_fixed(c2.shift_mm, 2) + " mm (first " + io::format_fixed(cor.shift_mm, 2) + "), roll " +
+                io::format_fixed(c2.roll_deg, 3) + " deg: " + c2.verdict);
+      if (!c2.flat) cor = c2;
+    }
+  }
   double shift_mm = 0, roll_deg = 0;
   if (!cor.flat) {
     shift_mm = cor.shift_mm;
@@ -1012,6 +1078,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
         {"search_roll_deg", o.max_roll_deg},
         {"profile", profile}}},
       {"icp", icp_json},
+      {"second_pass", pass2},
       {"difference",
        {{"cells", tot.cells},
         {"area_m2", rounded(double(tot.cells) * cell_mm2 / 1e6, 4)},

@@ -32,7 +32,8 @@ struct AlignOptions {
   double min_peak = 0.2;            // correlation peak below this: no axial/roll refinement
   double max_second_ratio = 0.8;    // a second peak >= this x the first (beyond exclusion): ambiguous, refused
   double exclusion_mm = 50;         // the second peak is sought this far from the first
-  std::string icp = "apply";        // apply | check | off
+  double outlier_mm = 0;            // experimental second pass without cells whose difference is this far from its median (0: one pass)
+  std::string icp = "check";        // apply | check (report only: it moved the simulator pairs away from the truth) | off
   double icp_max_distance_mm = 15;  // ICP correspondence distance
   int icp_iterations = 40;
   int icp_max_points = 200000;      // per cloud (cells subsampled)
@@ -78,7 +79,10 @@ struct Correlation {
   std::vector<std::pair<double, double>> profile;  // (shift_mm, NCC) at the peak's roll, for the report
 };
 // Scan b against scan a: deviation grids, masked (confidence >= min_confidence), high-passed.
-Correlation correlate(const map::Grid& a, const map::Grid& b, const AlignOptions& options);
+// `exclude_a`/`exclude_b` (optional, each grid's size, non-zero = left out): cells that differ
+// between the scans (a thin spot, a liner-only defect) and would bias the peak.
+Correlation correlate(const map::Grid& a, const map::Grid& b, const AlignOptions& options,
+                      const cv::Mat1b& exclude_a = cv::Mat1b(), const cv::Mat1b& exclude_b = cv::Mat1b());
 
 // b's cells resampled onto a's rows and columns after rolling b by roll_deg (linear in clock,
 // wrapping; b was loaded with the shift applied). NaN where b has no data.
