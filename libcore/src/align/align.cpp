@@ -577,7 +577,9 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
 
   // ---- 3. ICP on the clouds, bounded by the correlation.
   nlohmann::json icp_json = {{"mode", o.icp}};
-  if (o.icp != "off") {
+  if (o.icp != "off" && !(fs::exists(A.rings_dir + "/cloud.ply") && fs::exists(B.rings_dir + "/cloud.ply"))) {
+    icp_json["verdict"] = "not run: no clouds (rings/cloud.ply)";
+  } else if (o.icp != "off") {
     const double lo = std::max(a_lo, b_lo + shift_mm / 1000) * 1000, hi = std::min(a_hi, b_hi + shift_mm / 1000) * 1000;
     // b's median radius brought to a's: a liner's mean thickness is not a registration error.
     std::vector<float> ra, rb;
