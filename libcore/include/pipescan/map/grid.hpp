@@ -68,11 +68,16 @@ struct Grid {
 using RingCallback = std::function<void(long frame, double chainage_m, const std::vector<double>& radius_mm,
                                         const std::vector<double>& confidence)>;
 
+// Each ring's chainage from another pose source or with an alignment applied (align-scans):
+// called once per rings.csv row with its frame, t_s, ahead_mm and chainage_m; returns the ring's
+// chainage (m). An empty function keeps rings.csv's chainage_m.
+using RingChainage = std::function<double(long frame, double t_s, double ahead_mm, double chainage_m)>;
+
 // Reads <rings_dir>/rings.csv and profiles.csv (streamed: memory is the grid) and resamples.
 // With `on_ring`, calls it for every ring in file order (one pass over profiles.csv) and
-// requires every ring of rings.csv to have rays. Throws DataError naming file and line for
-// malformed input.
+// requires every ring of rings.csv to have rays. With `ring_chainage`, places each ring where
+// it says. Throws DataError naming file and line for malformed input.
 Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
-               const RingCallback& on_ring = {});
+               const RingCallback& on_ring = {}, const RingChainage& ring_chainage = {});
 
 }  // namespace pipescan::map
