@@ -84,7 +84,10 @@ Tags make_tags(const Scene& scene) {
     t.clock_deg = std::fmod(T.clock_deg + T.clock_jitter_deg * u(rng) + 360.0, 360.0);
     t.known = true;
     out.truth.push_back(t);
-    out.listed_chainage_m.push_back(std::round((t.chainage_m + T.listed_error_m * n(rng)) * 1e4) / 1e4);
+    // n(rng) is drawn in both cases so that `listed: planned` leaves every other draw as it was.
+    const double err = T.listed_error_m * n(rng);
+    const double listed = T.listed_planned ? T.first_chainage_m + i * T.spacing_m : t.chainage_m;
+    out.listed_chainage_m.push_back(std::round((listed + err) * 1e4) / 1e4);
   }
   std::uniform_real_distribution<double> along(pipe.chainage0_m, pipe.chainage1_m()), clock(0, 360);
   for (int i = 0; i < T.stray_count; ++i) {

@@ -157,10 +157,18 @@ Trajectory::Trajectory(const RobotSpec& spec, uint64_t run_seed) : spec_(spec), 
       // Ornstein-Uhlenbeck random walk in path length: stationary std slip_sigma, correlation length L.
       slip += -(slip - spec_.slip_mean) * ads / L + spec_.slip_sigma * std::sqrt(2 * ads / L) * normal(rng);
       slip = std::clamp(slip, 0.0, 0.9);
-      s += ds;
-      path += ads;
-      // The wheel turns ds / (r_true (1 - slip)); the encoder converts turns with the nominal radius.
-      enc += ds / (r_factor * (1.0 - slip));
+      if (spec_.wheel_speed_control) {
+        // The plan runs at the wheel: the ground gets the wheel's travel times r_true (1 - slip).
+        const double g = ds * r_factor * (1.0 - slip);
+        s += g;
+        path += std::abs(g);
+        enc += ds;
+      } else {
+        s += ds;
+        path += ads;
+        // The wheel turns ds / (r_true (1 - slip)); the encoder converts turns with the nominal radius.
+        enc += ds / (r_factor * (1.0 - slip));
+      }
     }
     if (i % store_every == 0)
       samples_.push_back({double(samples_.size()) * dt_, s, plan.speed(), path, enc, slip, cmd});

@@ -457,7 +457,7 @@ void read_robot(const Map& root, Scene& s) {
   Map r = root.map("robot", {"start_chainage_m", "facing", "speed_mps", "travel_m", "segments", "accel_mps2",
                              "idle_start_s", "idle_end_s", "lateral_x_mm", "lateral_y_mm", "yaw_deg", "pitch_deg",
                              "roll_deg", "wheel_diameter_mm", "pulses_per_rev", "wheel_radius_error", "slip_mean",
-                             "slip_sigma", "slip_length_m", "encoder_rate_hz", "laser_meter", "laser_noise_mm",
+                             "slip_sigma", "slip_length_m", "wheel_speed_control", "encoder_rate_hz", "laser_meter", "laser_noise_mm",
                              "laser_rate_hz", "cmd_rate_hz", "imu", "imu_noise_deg", "imu_bias_deg",
                              "imu_rate_hz"});
   RobotSpec& R = s.robot;
@@ -534,6 +534,7 @@ void read_robot(const Map& root, Scene& s) {
   r.range("slip_sigma", R.slip_sigma, 0, 0.2);
   R.slip_length_m = r.number("slip_length_m", R.slip_length_m);
   r.range("slip_length_m", R.slip_length_m, 0.01, 10000, "m");
+  R.wheel_speed_control = r.boolean("wheel_speed_control", R.wheel_speed_control);
   R.encoder_rate_hz = r.number("encoder_rate_hz", R.encoder_rate_hz);
   r.range("encoder_rate_hz", R.encoder_rate_hz, 0.1, 1000, "Hz");
   R.laser_meter = r.boolean("laser_meter", R.laser_meter);
@@ -553,6 +554,10 @@ void read_robot(const Map& root, Scene& s) {
 
   // The camera must stay inside the pipe for the whole plan.
   auto [lo, hi] = travel_extent_m(R);
+  if (R.wheel_speed_control) {  // the plan is wheel travel; the ground may go up to r_true further
+    lo *= 1 + std::max(0.0, R.wheel_radius_error);
+    hi *= 1 + std::max(0.0, R.wheel_radius_error);
+  }
   double c_a = R.start_chainage_m + R.facing * lo, c_b = R.start_chainage_m + R.facing * hi;
   if (c_a > c_b) std::swap(c_a, c_b);
   const double eps = 1e-6;
@@ -682,7 +687,7 @@ void read_rfid(const Map& root, Scene& s) {
   F.enabled = r.boolean("enabled", r.has("tags"));
   {
     Map t = r.map("tags", {"first_chainage_m", "spacing_m", "count", "clock_deg", "jitter_m", "clock_jitter_deg",
-                           "stray_count", "epc_prefix", "listed_error_m", "seed"});
+                           "stray_count", "epc_prefix", "listed_error_m", "listed", "seed"});
     TagSpec& T = F.tags;
     T.first_chainage_m = t.number("first_chainage_m", s.pipe.chainage0_m + 0.5);
     if (T.first_chainage_m < s.pipe.chainage0_m || T.first_chainage_m > s.pipe.chainage1_m())
@@ -711,6 +716,10 @@ void read_rfid(const Map& root, Scene& s) {
     std::transform(T.epc_prefix.begin(), T.epc_prefix.end(), T.epc_prefix.begin(), ::toupper);
     T.listed_error_m = t.number("listed_error_m", T.listed_error_m);
     t.range("listed_error_m", T.listed_error_m, 0, 100, "m");
+    const std::string listed = t.string("listed", "true");
+    if (listed != "true" && listed != "planned")
+      t.fail("listed", "expected 'true' (rfid/tags.csv lists the true positions) or 'planned', got '" + listed + "'");
+    T.listed_planned = listed == "planned";
     const int seed = t.integer("seed", 0);
     if (seed < 0) t.fail("seed", "expected an integer >= 0, got " + std::to_string(seed));
     T.seed = uint64_t(seed);

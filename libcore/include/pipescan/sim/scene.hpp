@@ -119,6 +119,11 @@ struct RobotSpec {
   double slip_mean = 0.01;             // fraction of wheel travel lost to slip
   double slip_sigma = 0.005;           // stationary std of the slip's random walk
   double slip_length_m = 5;            // its correlation length along the path
+  // false (default): the ground follows the commanded plan exactly and the encoder carries the
+  // wheel's errors. true: the motor controller holds the commanded speed at the wheel (as real
+  // crawlers do), so the ground moves cmd * (1 + wheel_radius_error) * (1 - slip) and the encoder
+  // reads the commanded wheel travel; commanded speed is then as poor an odometry as the encoder.
+  bool wheel_speed_control = false;
   double encoder_rate_hz = 50;
   bool laser_meter = true;             // write odometry/laser.csv
   double laser_noise_mm = 1.0;
@@ -151,6 +156,8 @@ struct TagSpec {
   int stray_count = 0;            // tags in the pipe that rfid/tags.csv does not list
   std::string epc_prefix = "E2801160600002";  // hex; the tag number fills up to 24 hex digits
   double listed_error_m = 0;      // std of the error in rfid/tags.csv's positions (a survey's)
+  bool listed_planned = false;     // `listed: planned`: rfid/tags.csv gives the planned positions
+                                  // (first + i * spacing, before jitter), the installer's record, not a survey
   uint64_t seed = 0;              // 0: derived from the pipe's geometry_seed
 };
 
