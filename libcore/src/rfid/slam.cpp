@@ -35,6 +35,10 @@ void SlamOptions::register_options(cli::OptionSet& set) {
           "std of a match with gamma 0.9 and 1.5 dB rms misfit; variance scales as 1 / ((1 + gamma) eta)", 1e-4, 10.0);
   set.add("floor-dbm", floor_dbm, "dBm", "received and model signals are clipped to this (reads are censored)", -200.0,
           0.0);
+  set.add("max-offset-m", max_offset_m, "m",
+          "matches whose window centre is farther than this from the tag are dropped (far signals are weak and pull "
+          "toward the tag)",
+          0.1, 100.0);
   set.add("search-m", search_m, "m", "after the first solve, NCC searches +- this around the current estimate", 0.01,
           100.0);
   set.add("iterations", iterations, "", "match-and-solve rounds (the first searches each signature whole)", 1, 20);
@@ -59,6 +63,10 @@ void SlamOptions::register_options(cli::OptionSet& set) {
   set.add("max-gap-m", max_gap_m, "m", "warn when no match covers this much travel", 0.1, 1e6);
   set.add("min-match-rate", min_match_rate, "",
           "error when fewer windows than this fraction match (the lab model does not fit the run)", 0.0, 1.0);
+  set.add("max-outlier-frac", max_outlier_frac, "",
+          "error when more of the matches than this fraction disagree with the solution (> 3 std): a wrong map, e.g. "
+          "the robot facing the other way than in the lab run (1: never)",
+          0.0, 1.0);
   set.add("threads", threads, "", "solver threads", 1, 64);
   set.flag("no-std", no_std, "skip the covariance (std_m written as 0)");
   set.add("matches", matches_csv, "",
@@ -458,7 +466,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   for (int it = 0; it < opt.iterations; ++it) {
     const auto tn = Clock::now();
     matches.clear();
-    size_t tried = 0, rejected_ncc = 0, rejected_conf = 0, rejected_margin = 0;
+    size_t tried = 0, rejected_far = 0, rejected_ncc = 0, rejected_conf = 0, rejected_margin = 0;
     std::vector<double> r, rel;
     for (const Window& w : wins) {
       const Channel& ch = chans[size_t(w.channel)];
@@ -491,6 +499,10 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
         ++rejected_conf;
         continue;
       }
+      if (std::abs(nr.tau) > opt.max_offset_m) {
+        ++rejected_far;
+        continue;
+      }
       if (global && nr.margin < opt.min_ncc_margin) {
         ++rejected_margin;
         continue;
@@ -510,8 +522,8 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
     ncc_s += secs(tn);
     if (it == 0) {
       first_accepted = matches.size();
-      const double rate = tried ? double(matches.size()) / double(tried) : 0.0;
-      if (matches.empty() || rate < opt.min_match_rate)
+      const double rate_all = tried ? double(matches.size() + rejected_far) / double(tried) : 0.0;
+      if (matches.empty() || rate_all < opt.min_match_rate)
         throw DataError(in.reads_path,
                         "only " + std::to_string(matches.size()) + " of " + std::to_string(tried) +
                             " signal windows match the lab model (gamma >= --min-ncc " + io::format_double(opt.min_ncc) +
@@ -622,6 +634,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
                      {"rejected_ncc", rejected_ncc},
                      {"rejected_confidence", rejected_conf},
                      {"rejected_margin", rejected_margin},
+                     {"rejected_far", rejected_far},
                      {"cost", last_summary.final_cost},
                      {"solver_iterations", last_summary.iterations.size()}});
     log::debug("iteration " + std::to_string(it + 1) + ": " + std::to_string(matches.size()) + " matches of " +
@@ -634,6 +647,19 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
     m.residual_m = dir * (x_at(m.t_s) - tag[size_t(m.tag)]) - m.offset_m;
     m.outlier = std::abs(m.residual_m) > 3 * m.std_m;
     if (!m.outlier) ++inl[size_t(m.tag)];
+  }
+
+  {
+    size_t real = 0, bad = 0;
+    for (const auto& m : matches)
+      if (!m.injected) ++real, bad += m.outlier;
+    if (real > 0 && double(bad) > opt.max_outlier_frac * double(real))
+      throw DataError(in.reads_path,
+                      std::to_string(bad) + " of " + std::to_string(real) +
+                          " signal matches disagree with the solved map by more than 3 std (--max-outlier-frac " +
+                          io::format_double(opt.max_outlier_frac) +
+                          "): the lab model does not fit this run (the robot facing the other way than in the lab run, "
+                          "another robot, or other tags?); no map written");
   }
 
   // ---- covariance

@@ -32,13 +32,14 @@ struct SlamOptions {
   double min_ncc_margin = 0.03;      // global search: best gamma must beat the best other peak (>0.2 m away) by this
   double match_std_m = 0.03;         // std of a match with gamma 0.9 and 1.5 dB rms misfit
   double floor_dbm = -77;            // signals are clipped here (reads are censored below the readable floor)
+  double max_offset_m = 2.0;         // matches farther than this from their tag are dropped (weak, biased)
   double search_m = 0.3;             // after the first solve, NCC searches +- this around the current estimate
   int iterations = 3;                // match, solve; re-match around the solution, solve; ...
   double start_std_m = 1.0;          // prior on the start chainage (deployment.yml)
   double motion_std_m = 0.003;       // commanded-speed motion noise, m per sqrt(m) of travel
   double accel_mps2 = 0.2;           // speed steps are followed at about this rate (adds noise there)
   double scale_prior_std = 0.05;     // odometry scale (wheel radius, slip) prior around 1
-  double scale_walk_std = 0.005;     // change of the scale between segments
+  double scale_walk_std = 0.002;     // change of the scale between segments
   double scale_segment_m = 5.0;      // travel per scale variable
   bool encoder = false;              // add odometry/encoder.csv increments
   double encoder_std_m = 0.002;      // encoder increment noise, m per sqrt(m) (own scale segments)
@@ -50,6 +51,7 @@ struct SlamOptions {
   long false_match_seed = 1;
   double max_gap_m = 3.0;            // warn when no match covers this much travel
   double min_match_rate = 0.15;      // fewer accepted windows than this fraction: the lab model does not fit -> error
+  double max_outlier_frac = 0.12;    // more matches than this fraction off the solution (> 3 std): the model does not fit -> error
   int threads = 2;
   bool no_std = false;               // skip the covariance (std_m columns = 0)
   std::string matches_csv;           // tool: also write every match (diagnostics)
