@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
       "with windowed-NCC signal matches against a lab-trained model.",
       {{"deployment", "deployment folder (input: deployment.yml, rfid/reads.csv, odometry/cmd.csv; optional "
                       "rfid/tags.csv as tag priors, odometry/encoder.csv with --encoder)"},
-       {"lab-model", "lab-trained measurement model: a lab deployment folder with known tags (input)"},
+       {"lab-model", "lab-trained measurement model (input): a lab deployment folder with known tags (kernel-smoothed RSSI), or a gptrain model file"},
        {"poses-out", "pose CSV t_s,chainage_m,std_m at the keyframes (output)"},
        {"tags-out", "tag map CSV epc,chainage_m,std_m, readable as rfid/tags.csv (output)"}},
       "Method, accuracy and limits in docs/rfid-slam.md. A tag map from a previous run can be given with --tag-prior "

@@ -15,6 +15,7 @@
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/rfid/slam_lab_model.hpp"
 
 namespace pipescan::rfid {
@@ -771,7 +772,7 @@ std::unique_ptr<SignalModel> load_lab_model(const std::string& path) {
   namespace fs = std::filesystem;
   if (fs::is_directory(path)) return train_lab_model(path);
   if (!fs::exists(path)) throw DataError(path, "no such lab model (a lab deployment folder or a model file)");
-  throw DataError(path, "model files are not supported yet: give a lab deployment folder (see docs/rfid-slam.md)");
+  return std::make_unique<GpModel>(GpModel::load(path));  // gptrain's model file
 }
 
 }  // namespace pipescan::rfid

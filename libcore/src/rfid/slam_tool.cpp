@@ -2,13 +2,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/report/plot.hpp"
 #include "pipescan/rfid/slam.hpp"
 
 namespace pipescan::rfid {
@@ -16,61 +15,32 @@ namespace pipescan::rfid {
 namespace {
 
 // Matches along the pipe: robot chainage of each match (x) against the robot's offset from the
-// tag it matched (y), coloured by confidence; outliers red, injected false matches magenta;
-// the mapped tags as ticks on top.
+// tag it matched (y); inliers, outliers and injected false matches apart. A match sits on the
+// line y = x - tag (forward) of its tag, so each tag draws a short diagonal stroke.
 void write_match_plot(const std::string& path, const SlamResult& res) {
-  const int W = 1600, H = 600, L = 70, R = 20, T = 40, B = 50;
-  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  double x0 = 1e300, x1 = -1e300, y0 = -1, y1 = 1;
-  for (const auto& p : res.poses) x0 = std::min(x0, p.chainage_m), x1 = std::max(x1, p.chainage_m);
-  for (const auto& m : res.matches) y0 = std::min(y0, m.offset_m), y1 = std::max(y1, m.offset_m);
-  if (!(x1 > x0)) x1 = x0 + 1;
-  y0 = std::floor(y0), y1 = std::ceil(y1);
-  auto px = [&](double x) { return int(std::lround(L + (x - x0) / (x1 - x0) * (W - L - R))); };
-  auto py = [&](double y) { return int(std::lround(H - B - (y - y0) / (y1 - y0) * (H - T - B))); };
-  const cv::Scalar grey(200, 200, 200), black(0, 0, 0);
-  for (double y = y0; y <= y1 + 1e-9; y += 1) {
-    cv::line(img, {L, py(y)}, {W - R, py(y)}, grey, 1);
-    cv::putText(img, io::format_fixed(y, 0), {5, py(y) + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
-  }
-  const double step = std::max(1.0, std::pow(10.0, std::floor(std::log10(x1 - x0))) / 2);
-  for (double x = std::ceil(x0 / step) * step; x <= x1; x += step) {
-    cv::line(img, {px(x), T}, {px(x), H - B}, grey, 1);
-    cv::putText(img, io::format_fixed(x, 0), {px(x) - 10, H - B + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1,
-                cv::LINE_AA);
-  }
-  for (const auto& t : res.tags) cv::line(img, {px(t.chainage_m), T - 10}, {px(t.chainage_m), T}, {120, 60, 0}, 2);
-  // Robot chainage of a match from the solved poses.
+  report::Series in{"inlier matches", {}, {}, report::SeriesStyle::Points, 2, 2};
+  report::Series out{"outliers (> 3 std)", {}, {}, report::SeriesStyle::Points, 1, 3};
+  report::Series inj{"injected false matches", {}, {}, report::SeriesStyle::Points, 4, 3};
   auto x_at = [&](double t) {
     auto it = std::lower_bound(res.poses.begin(), res.poses.end(), t,
                                [](const deploy::PoseSample& p, double v) { return p.t_s < v; });
-    if (it == res.poses.end()) return res.poses.back().chainage_m;
-    return it->chainage_m;
+    return it == res.poses.end() ? res.poses.back().chainage_m : it->chainage_m;
   };
-  double cmax = 1e-9;
-  for (const auto& m : res.matches)
-    if (!m.injected) cmax = std::max(cmax, m.confidence);
   for (const auto& m : res.matches) {
-    cv::Scalar c;
-    if (m.injected) c = {200, 0, 200};
-    else if (m.outlier) c = {0, 0, 230};
-    else {
-      const double f = std::clamp(std::sqrt(m.confidence / cmax), 0.0, 1.0);  // dark green = confident
-      c = {40 * (1 - f) + 20, 220 - 120 * f, 40 * (1 - f) + 20};
-    }
-    cv::circle(img, {px(x_at(m.t_s)), py(m.offset_m)}, m.antenna == 1 ? 2 : 3, c, m.antenna == 1 ? cv::FILLED : 1,
-               cv::LINE_AA);
+    report::Series& s = m.injected ? inj : m.outlier ? out : in;
+    s.x.push_back(x_at(m.t_s));
+    s.y.push_back(m.offset_m);
   }
-  cv::putText(img,
-              "rfidslam matches: robot chainage (m) vs offset from the matched tag (m); green = inlier (darker = "
-              "more confident), red = outlier, magenta = injected; filled = antenna 1; ticks = mapped tags",
-              {L, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
-  io::write_atomically(
-      path,
-      [&](const std::string& tmp) {
-        if (!cv::imwrite(tmp, img, {cv::IMWRITE_PNG_COMPRESSION, 6})) throw DataError(path, "cannot write the PNG image");
-      },
-      /*sync=*/false);
+  report::ChartSpec spec;
+  spec.title = "rfidslam: signal matches along the pipe (" + std::to_string(res.tags.size()) + " tags mapped)";
+  spec.x_label = "robot chainage (m)";
+  spec.y_label = "offset from the matched tag (m)";
+  spec.width_px = 1400;
+  spec.height_px = 500;
+  std::vector<report::Series> series;
+  for (auto* s : {&in, &out, &inj})
+    if (!s->x.empty()) series.push_back(*s);
+  report::write_line_chart(path, spec, series);
 }
 
 }  // namespace
