@@ -47,6 +47,9 @@ void write_match_plot(const std::string& path, const SlamResult& res) {
 
 nlohmann::json run_rfidslam(const std::string& dir, const std::string& lab_model, const std::string& poses_out,
                             const std::string& tags_out, const std::string& plot_path, const SlamOptions& opt) {
+  if (opt.loss != "cauchy" && opt.loss != "huber" && opt.loss != "none")
+    throw UsageError("--loss: expected cauchy, huber or none, got '" + opt.loss + "'");
+  if (opt.window_step_m > opt.window_m) throw UsageError("--window-step-m must not exceed --window-m");
   auto dep = deploy::Deployment::open(dir);
   dep.require(deploy::Part::Meta, "rfidslam");
   dep.require(deploy::Part::Reads, "rfidslam");
