@@ -32,6 +32,12 @@ void SlamOptions::register_options(cli::OptionSet& set) {
           1e9);
   set.add("min-ncc-margin", min_ncc_margin, "",
           "global search: the best gamma must beat the best other peak (> 0.2 m away) by this", 0.0, 2.0);
+  set.add("detrend", detrend, "",
+          "1: remove each window's linear trend (the attenuation, which differs between pipes and runs) before the "
+          "NCC; 0: mean only, as the thesis",
+          0, 1);
+  set.add("stretch-std", stretch_std, "",
+          "prior std of the field-to-lab signature stretch (one per run, around 1; 0: fixed at 1)", 0.0, 1.0);
   set.add("match-std-m", match_std_m, "m",
           "std of a match with gamma 0.9 and 1.5 dB rms misfit; variance scales as 1 / ((1 + gamma) eta)", 1e-4, 10.0);
   set.add("floor-dbm", floor_dbm, "dBm", "received and model signals are clipped to this (reads are censored)", -200.0,
@@ -186,32 +192,57 @@ struct NccResult {
 // Normalised cross-correlation of reads r_k (at robot-frame offsets tau + rel_k) with the
 // signature, for tau on a grid in [a, b]; parabola through the peak.
 NccResult ncc_search(const Signature& sig, const std::vector<double>& r, const std::vector<double>& rel, double a,
-                     double b, double step, double floor, bool want_margin) {
+                     double b, double step, double floor, bool want_margin, bool detrend) {
   NccResult out;
   const size_t n = r.size();
   if (sig.v.size() < 3 || n < 3 || !(b >= a)) return out;
-  double rm = 0;
-  for (double x : r) rm += x;
+  // Received signal, mean-removed and (detrend) with its linear trend along the window removed:
+  // the trend is the attenuation, which differs between pipes and runs (water level), and
+  // matching it pulls the peak toward the tag; the ripple is what identifies the position.
+  double rm = 0, pm = 0;
+  for (size_t k = 0; k < n; ++k) rm += r[k], pm += rel[k];
   rm /= double(n);
+  pm /= double(n);
+  double spp = 0, srp = 0;
+  for (size_t k = 0; k < n; ++k) spp += (rel[k] - pm) * (rel[k] - pm), srp += (r[k] - rm) * (rel[k] - pm);
+  detrend = detrend && spp > 1e-6;
+  const double br = detrend ? srp / spp : 0.0;
+  std::vector<double> rd(n), pc(n);
   double srr = 0;
-  for (double x : r) srr += (x - rm) * (x - rm);
+  for (size_t k = 0; k < n; ++k) {
+    pc[k] = rel[k] - pm;
+    rd[k] = r[k] - rm - br * pc[k];
+    srr += rd[k] * rd[k];
+  }
   if (srr <= 1e-9) return out;
-  const size_t m = size_t(std::floor((b - a) / step)) + 1;
-  std::vector<double> g(m, -2.0);
-  for (size_t i = 0; i < m; ++i) {
-    const double tau = a + double(i) * step;
-    double sm = 0, smm = 0, srm = 0;
+  // Correlation of rd with the model values v at shift tau (v's own mean and trend projected out).
+  auto corr = [&](double tau, double* misfit) {
+    double sm = 0, smm = 0, srm = 0, smp = 0;
     for (size_t k = 0; k < n; ++k) {
       const double v = sig.at(tau + rel[k], floor);
       sm += v;
       smm += v * v;
-      srm += (r[k] - rm) * v;
+      srm += rd[k] * v;
+      smp += v * pc[k];
     }
     const double vm = sm / double(n);
-    const double svv = smm - double(n) * vm * vm;
-    if (svv <= 1e-9) continue;
-    g[i] = srm / std::sqrt(srr * svv);
-  }
+    double svv = smm - double(n) * vm * vm;
+    if (detrend) svv -= smp * smp / spp;
+    if (svv <= 1e-9) return -2.0;
+    if (misfit) {  // eta's mean squared misfit of the two cleaned signals
+      const double bv = detrend ? smp / spp : 0.0;
+      double e2 = 0;
+      for (size_t k = 0; k < n; ++k) {
+        const double e = rd[k] - (sig.at(tau + rel[k], floor) - vm - bv * pc[k]);
+        e2 += e * e;
+      }
+      *misfit = e2 / double(n);
+    }
+    return srm / std::sqrt(srr * svv);
+  };
+  const size_t m = size_t(std::floor((b - a) / step)) + 1;
+  std::vector<double> g(m, -2.0);
+  for (size_t i = 0; i < m; ++i) g[i] = corr(a + double(i) * step, nullptr);
   const size_t ib = size_t(std::max_element(g.begin(), g.end()) - g.begin());
   if (g[ib] <= -1.5) return out;
   double tau = a + double(ib) * step;
@@ -225,21 +256,14 @@ NccResult ncc_search(const Signature& sig, const std::vector<double>& r, const s
       if (std::abs(double(i) - double(ib)) * step > 0.2) other = std::max(other, g[i]);
     out.margin = other > -1.5 ? g[ib] - other : 2.0;
   }
-  // eta (eq. 4.9) on mean-removed signals, per read: a lab-to-field level offset is no misfit.
-  double sm = 0;
-  std::vector<double> v(n);
-  for (size_t k = 0; k < n; ++k) sm += (v[k] = sig.at(tau + rel[k], floor));
-  sm /= double(n);
+  // eta (eq. 4.9) per read on the cleaned signals: a lab-to-field level offset is no misfit.
   double msd = 0;
-  for (size_t k = 0; k < n; ++k) {
-    const double e = (r[k] - rm) - (v[k] - sm);
-    msd += e * e;
-  }
-  msd = std::max(msd / double(n), 1e-4);
+  const double gamma = corr(tau, &msd);
+  if (gamma <= -1.5) return out;
   out.ok = true;
   out.tau = tau;
-  out.gamma = g[ib];
-  out.eta = 1.0 / msd;
+  out.gamma = std::max(gamma, g[ib]);
+  out.eta = 1.0 / std::max(msd, 1e-4);
   return out;
 }
 
@@ -268,11 +292,11 @@ struct MotionCost {  // x1 - x0 = direction * k * dD
     return true;
   }
 };
-struct MatchCost {  // direction * ((1 - w) x0 + w x1 - tag) = offset   (eq. 4.11-4.12)
+struct MatchCost {  // direction * ((1 - w) x0 + w x1 - tag) = stretch * offset   (eq. 4.11-4.12)
   double w, dir, offset, inv_std;
   template <class T>
-  bool operator()(const T* x0, const T* x1, const T* tag, T* r) const {
-    r[0] = (dir * ((1 - w) * x0[0] + w * x1[0] - tag[0]) - offset) * inv_std;
+  bool operator()(const T* x0, const T* x1, const T* tag, const T* stretch, T* r) const {
+    r[0] = (dir * ((1 - w) * x0[0] + w * x1[0] - tag[0]) - stretch[0] * offset) * inv_std;
     return true;
   }
 };
@@ -424,6 +448,10 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   // ---- state
   std::vector<double> x(kf.n), tag(size_t(n_tags), 0.0), kscale(size_t(n_seg), 1.0), kenc(size_t(n_seg), 1.0);
   std::vector<bool> tag_known(size_t(n_tags), false);
+  // The field's signatures against the lab's: one stretch per run (the run's lining radius and
+  // moisture move the modes' wavelengths; ~0.5 % between runs of one pipe). Field offset =
+  // stretch * lab offset; the NCC works in lab units, the graph estimates the stretch.
+  double stretch = 1.0;
   for (size_t j = 0; j < kf.n; ++j) x[j] = in.meta.start_chainage_m + dir * Dk[j];
   std::vector<const SlamTagPrior*> prior_of(size_t(n_tags), nullptr);
   for (const auto& p : in.tag_priors) {
@@ -479,18 +507,18 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
       const double xc = x_at(w.t_c);
       double rmin = 1e300, rmax = -1e300;
       for (size_t k = 0; k < r.size(); ++k) {
-        rel[k] = dir * (x_at(ch.t[w.k0 + k]) - xc);
+        rel[k] = dir * (x_at(ch.t[w.k0 + k]) - xc) / stretch;
         rmin = std::min(rmin, rel[k]);
         rmax = std::max(rmax, rel[k]);
       }
       const bool global = !(it > 0 && tag_known[size_t(ch.tag)]);
       double a = sg.lo - rmin, b = sg.hi() - rmax;
       if (!global) {
-        const double pred = dir * (xc - tag[size_t(ch.tag)]);
+        const double pred = dir * (xc - tag[size_t(ch.tag)]) / stretch;
         a = std::max(a, pred - opt.search_m);
         b = std::min(b, pred + opt.search_m);
       }
-      const NccResult nr = ncc_search(sg, r, rel, a, b, opt.ncc_step_m, opt.floor_dbm, global);
+      const NccResult nr = ncc_search(sg, r, rel, a, b, opt.ncc_step_m, opt.floor_dbm, global, opt.detrend);
       if (!nr.ok || nr.gamma < opt.min_ncc) {
         ++rejected_ncc;
         continue;
@@ -597,6 +625,9 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
               &kenc[size_t(s)], &kenc[size_t(s - 1)]);
       }
     }
+    if (opt.stretch_std > 0)
+      pb.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 1, 1>(new PriorCost{1.0, 1.0 / opt.stretch_std}),
+                          nullptr, &stretch);
     std::vector<bool> in_problem(size_t(n_tags), false);
     match_blocks.clear();
     for (const auto& m : matches) {
@@ -606,9 +637,9 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
       ceres::LossFunction* loss = nullptr;
       if (opt.loss == "cauchy") loss = new ceres::CauchyLoss(opt.loss_scale);
       if (opt.loss == "huber") loss = new ceres::HuberLoss(opt.loss_scale);
-      match_blocks.push_back(pb.AddResidualBlock(new ceres::AutoDiffCostFunction<MatchCost, 1, 1, 1, 1>(new MatchCost{
+      match_blocks.push_back(pb.AddResidualBlock(new ceres::AutoDiffCostFunction<MatchCost, 1, 1, 1, 1, 1>(new MatchCost{
                                                      w, double(dir), m.offset_m, 1.0 / m.std_m}),
-                                                 loss, &x[j], &x[j + 1], &tag[size_t(m.tag)]));
+                                                 loss, &x[j], &x[j + 1], &tag[size_t(m.tag)], &stretch));
       in_problem[size_t(m.tag)] = true;
     }
     for (int i = 0; i < n_tags; ++i)
@@ -616,6 +647,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
         pb.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 1, 1>(new PriorCost{
                                 prior_of[size_t(i)]->chainage_m, 1.0 / prior_of[size_t(i)]->std_m}),
                             nullptr, &tag[size_t(i)]);
+    if (opt.stretch_std <= 0 && pb.HasParameterBlock(&stretch)) pb.SetParameterBlockConstant(&stretch);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     so.num_threads = opt.threads;
@@ -645,7 +677,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   // ---- residuals, inliers
   std::vector<int> inl(size_t(n_tags), 0);
   for (auto& m : matches) {
-    m.residual_m = dir * (x_at(m.t_s) - tag[size_t(m.tag)]) - m.offset_m;
+    m.residual_m = dir * (x_at(m.t_s) - tag[size_t(m.tag)]) - stretch * m.offset_m;
     m.outlier = std::abs(m.residual_m) > 3 * m.std_m;
     if (!m.outlier) ++inl[size_t(m.tag)];
   }
@@ -760,6 +792,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   S["travel_m"] = travel_m;
   S["odometry_scale_mean"] = std::accumulate(kscale.begin(), kscale.end(), 0.0) / double(kscale.size());
   S["tag_priors"] = in.tag_priors.size();
+  S["signature_stretch"] = stretch;
   S["ncc_s"] = ncc_s;
   S["solve_s"] = solve_s;
   S["covariance_s"] = cov_s;

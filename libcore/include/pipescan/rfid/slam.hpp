@@ -30,6 +30,8 @@ struct SlamOptions {
   double min_ncc = 0.6;              // gamma threshold
   double min_confidence = 0.05;      // epsilon = ((1 + gamma) eta)^2 threshold, eta in 1/dB^2
   double min_ncc_margin = 0.03;      // global search: best gamma must beat the best other peak (>0.2 m away) by this
+  int detrend = 0;                   // remove each window's linear trend before the NCC (0: mean only)
+  double stretch_std = 0.0;          // prior std of the run's signature stretch against the lab (0: fixed 1)
   double match_std_m = 0.03;         // std of a match with gamma 0.9 and 1.5 dB rms misfit
   double floor_dbm = -77;            // signals are clipped here (reads are censored below the readable floor)
   double max_offset_m = 2.0;         // matches farther than this from their tag are dropped (weak, biased)
