@@ -10,6 +10,7 @@
 #include <numeric>
 #include <random>
 #include <set>
+#include <thread>
 
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
@@ -496,29 +497,50 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
     const auto tn = Clock::now();
     matches.clear();
     size_t tried = 0, rejected_far = 0, rejected_ncc = 0, rejected_conf = 0, rejected_margin = 0;
-    std::vector<double> r, rel;
-    for (const Window& w : wins) {
+    // The NCC of every window, in parallel (windows are independent; results by index, so the
+    // output does not depend on the thread count).
+    std::vector<NccResult> ncc(wins.size());
+    std::vector<char> global_of(wins.size(), 0);
+    auto work = [&](size_t w0, size_t w1) {
+      std::vector<double> r, rel;
+      for (size_t wi = w0; wi < w1; ++wi) {
+        const Window& w = wins[wi];
+        const Channel& ch = chans[size_t(w.channel)];
+        const Signature& sg = sigs[size_t(w.channel)];
+        if (sg.v.size() < 3) continue;
+        r.assign(ch.rssi.begin() + long(w.k0), ch.rssi.begin() + long(w.k1));
+        rel.resize(r.size());
+        const double xc = x_at(w.t_c);
+        double rmin = 1e300, rmax = -1e300;
+        for (size_t k = 0; k < r.size(); ++k) {
+          rel[k] = dir * (x_at(ch.t[w.k0 + k]) - xc) / stretch;
+          rmin = std::min(rmin, rel[k]);
+          rmax = std::max(rmax, rel[k]);
+        }
+        const bool global = !(it > 0 && tag_known[size_t(ch.tag)]);
+        global_of[wi] = global;
+        double a = sg.lo - rmin, b = sg.hi() - rmax;
+        if (!global) {
+          const double pred = dir * (xc - tag[size_t(ch.tag)]) / stretch;
+          a = std::max(a, pred - opt.search_m);
+          b = std::min(b, pred + opt.search_m);
+        }
+        ncc[wi] = ncc_search(sg, r, rel, a, b, opt.ncc_step_m, opt.floor_dbm, global, opt.detrend);
+      }
+    };
+    {
+      const size_t nt = std::max<size_t>(1, std::min<size_t>(size_t(opt.threads), wins.size()));
+      std::vector<std::thread> pool;
+      for (size_t i = 0; i < nt; ++i) pool.emplace_back(work, wins.size() * i / nt, wins.size() * (i + 1) / nt);
+      for (auto& th : pool) th.join();
+    }
+    for (size_t wi = 0; wi < wins.size(); ++wi) {
+      const Window& w = wins[wi];
       const Channel& ch = chans[size_t(w.channel)];
-      const Signature& sg = sigs[size_t(w.channel)];
-      if (sg.v.size() < 3) continue;
+      if (sigs[size_t(w.channel)].v.size() < 3) continue;
       ++tried;
-      r.assign(ch.rssi.begin() + long(w.k0), ch.rssi.begin() + long(w.k1));
-      rel.resize(r.size());
-      const double xc = x_at(w.t_c);
-      double rmin = 1e300, rmax = -1e300;
-      for (size_t k = 0; k < r.size(); ++k) {
-        rel[k] = dir * (x_at(ch.t[w.k0 + k]) - xc) / stretch;
-        rmin = std::min(rmin, rel[k]);
-        rmax = std::max(rmax, rel[k]);
-      }
-      const bool global = !(it > 0 && tag_known[size_t(ch.tag)]);
-      double a = sg.lo - rmin, b = sg.hi() - rmax;
-      if (!global) {
-        const double pred = dir * (xc - tag[size_t(ch.tag)]) / stretch;
-        a = std::max(a, pred - opt.search_m);
-        b = std::min(b, pred + opt.search_m);
-      }
-      const NccResult nr = ncc_search(sg, r, rel, a, b, opt.ncc_step_m, opt.floor_dbm, global, opt.detrend);
+      const bool global = global_of[wi];
+      const NccResult& nr = ncc[wi];
       if (!nr.ok || nr.gamma < opt.min_ncc) {
         ++rejected_ncc;
         continue;
@@ -544,7 +566,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
       m.ncc = nr.gamma;
       m.eta = nr.eta;
       m.confidence = eps;
-      m.reads = int(r.size());
+      m.reads = int(w.k1 - w.k0);
       m.std_m = opt.match_std_m * std::sqrt(kRef / ((1 + nr.gamma) * nr.eta));
       matches.push_back(m);
     }
@@ -705,17 +727,28 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
     co.num_threads = opt.threads;
     co.apply_loss_function = true;
     ceres::Covariance cov(co);
+    // Marginals of every keyframe are what costs (the inverse's columns); beyond 4000
+    // keyframes take every stride-th and interpolate: std varies slowly along the travel.
+    const size_t stride = std::max<size_t>(1, (kf.n + 3999) / 4000);
+    std::vector<size_t> at;
+    for (size_t j = 0; j < kf.n; j += stride) at.push_back(j);
+    if (at.back() != kf.n - 1) at.push_back(kf.n - 1);
     std::vector<std::pair<const double*, const double*>> blocks;
-    for (size_t j = 0; j < kf.n; ++j) blocks.push_back({&x[j], &x[j]});
+    for (size_t j : at) blocks.push_back({&x[j], &x[j]});
     for (int i = 0; i < n_tags; ++i)
       if (problem->HasParameterBlock(&tag[size_t(i)])) blocks.push_back({&tag[size_t(i)], &tag[size_t(i)]});
     if (!cov.Compute(blocks, problem.get()))
       throw DataError(in.reads_path, "the pose graph's covariance could not be computed (rank deficient); use --no-std");
     double v;
-    for (size_t j = 0; j < kf.n; ++j) {
+    for (size_t j : at) {
       cov.GetCovarianceBlock(&x[j], &x[j], &v);
       xstd[j] = std::sqrt(std::max(v, 0.0));
     }
+    for (size_t q = 0; q + 1 < at.size(); ++q)
+      for (size_t j = at[q] + 1; j < at[q + 1]; ++j) {
+        const double f = double(j - at[q]) / double(at[q + 1] - at[q]);
+        xstd[j] = (1 - f) * xstd[at[q]] + f * xstd[at[q + 1]];
+      }
     for (int i = 0; i < n_tags; ++i)
       if (problem->HasParameterBlock(&tag[size_t(i)])) {
         cov.GetCovarianceBlock(&tag[size_t(i)], &tag[size_t(i)], &v);
@@ -728,7 +761,8 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   for (size_t j = 0; j < kf.n; ++j) {
     if (!std::isfinite(x[j]) || !std::isfinite(xstd[j]))
       throw DataError(in.reads_path, "the solution is not finite at keyframe " + std::to_string(j));
-    res.poses.push_back({kf.time(j), x[j], xstd[j]});
+    // Micrometres: the last bits of a sparse solve depend on the thread count.
+    res.poses.push_back({kf.time(j), std::round(x[j] * 1e6) / 1e6, std::round(xstd[j] * 1e6) / 1e6});
   }
   std::vector<std::string> no_match;
   for (int i = 0; i < n_tags; ++i) {
