@@ -15,6 +15,10 @@
 namespace pipescan::cli {
 class OptionSet;
 }
+namespace pipescan::deploy {
+class Deployment;
+struct RfidRead;
+}
 
 namespace pipescan::rfid {
 
@@ -80,10 +84,15 @@ class GpModel : public SignalModel {
   double grid_step_m() const { return step_m_; }
 
  private:
+  // One grid point: RSSI mean (dBm) and predictive variance incl. noise (dB^2); the demodulated
+  // phase's circular mean (rad) and wrapped-normal variance (-2 ln R; < 0: no phase there).
+  // Interleaved so that a lookup touches one or two cache lines.
+  struct Cell {
+    float mean, var, psi, pvar;
+  };
   struct Table {
     double lo = 0;
-    std::vector<float> mean, var;          // RSSI mean (dBm) and predictive variance incl. noise (dB^2)
-    std::vector<float> pc, ps, pvar;       // phase: smoothed cos/sin -> mean angle, wrapped-normal variance
+    std::vector<Cell> cells;
   };
   void tabulate();
   std::vector<ChannelFit> fits_;
@@ -115,6 +124,10 @@ struct TrainResult {
   nlohmann::json summary;
 };
 TrainResult train_gp_model(const std::vector<std::string>& deployments, const GpTrainOptions& opt);
+
+// A run's reads and their chainage (laser.csv interpolated at t_s; start_chainage_m + direction *
+// distance; NaN outside the laser log's time span). Requires odometry/laser.csv and rfid/reads.csv.
+std::vector<double> read_chainages(const deploy::Deployment& dep, std::vector<deploy::RfidRead>& reads);
 
 // A run's reads against the model (chainage from its laser.csv): RSSI residual RMS and RMS of the
 // residual in predictive sigmas over reads in support, circular RMS of the phase where the model has
