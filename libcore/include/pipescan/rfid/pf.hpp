@@ -1,0 +1,116 @@
+#pragma once
+// RFID localisation in known terrain: a 1-D particle filter over chainage (thesis ch. 3,
+// eq. 3.1-3.7; docs/rfid-localisation.md). The state of each particle is the robot's chainage
+// (left IR camera) and its chainage speed; the motion model integrates the commanded speed
+// (odometry/cmd.csv) or, without it, a constant-velocity random walk; each read weights the
+// particles by the SignalModel's RSSI likelihood (Gaussian, GP mean and variance) and phase
+// likelihood (von Mises from the circular mean and wrapped-normal variance), combined with
+// exponents c and 1 - c and tempered by gamma; systematic resampling when the effective sample
+// size falls below a fraction of the particle count. Deterministic: every random number is a
+// hash of (seed, step, particle), so the output bytes do not depend on the thread count.
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/poses.hpp"
+#include "pipescan/rfid/signal_model.hpp"
+
+namespace pipescan::cli {
+class OptionSet;
+}
+
+namespace pipescan::rfid {
+
+struct PfOptions {
+  int particles = 300;
+  double initial_spread_m = 0.2;      // std of the initial particle cloud around start_chainage_m
+  double initial_speed_spread_mps = 0.05;  // cv: std of the initial speed (mean: the first cmd, else 0)
+  std::string motion = "auto";        // auto (cmd when odometry/cmd.csv exists, else cv), cmd, cv
+  double speed_walk_mps = 0.01;       // random walk of each particle's speed (cv) or its deviation from cmd (cmd), per sqrt(s)
+  double position_noise_m = 0.002;    // position diffusion per sqrt(s)
+  double c = 0.5;                     // exponent of the RSSI likelihood; the phase gets 1 - c (eq. 3.6)
+  double gamma = 0.3;                 // likelihood tempering (eq. 3.7), 0 < gamma <= 1
+  double resample_ess = 0.5;          // systematic resampling when ESS < this * particles
+  double outside_loglik = -10;        // log-likelihood of a read for a particle outside the channel's support
+  double rssi_extra_db = 0;           // std added in quadrature to the model's RSSI std
+  double phase_extra_rad = 0;         // std added in quadrature to the model's phase std
+  bool no_phase = false;              // RSSI only (ablation)
+  int antenna = 0;                    // use the reads of this antenna port only (0: all)
+  double output_dt_s = 0.1;           // one pose row per this interval
+  int threads = 1;                    // particle loop threads (bytes do not depend on it)
+  uint64_t seed = 1;
+
+  void register_options(cli::OptionSet& set);
+  void validate() const;  // throws UsageError on inconsistent values (e.g. motion name)
+};
+
+struct PfStats {
+  long reads = 0;            // reads in the input
+  long used = 0;             // reads that updated the filter
+  long unknown_epc = 0;      // reads of (EPC, antenna) pairs the model does not know (ignored)
+  long other_antenna = 0;    // reads of antennas left out by PfOptions::antenna
+  long outside_support = 0;  // used reads for which the weighted majority of particles was outside the channel's support
+  long resamples = 0;
+  double min_ess_frac = 1;   // smallest ESS / N seen
+  std::string motion;        // the motion model used: cmd or cv
+};
+
+// The filter itself, for streaming use (pflocalise drives it through localise()).
+class ParticleFilter {
+ public:
+  // speed0_mps: the initial chainage speed (direction applied); all particles start at t0_s.
+  ParticleFilter(const SignalModel& model, const PfOptions& opt, double start_chainage_m, double speed0_mps,
+                 double t0_s);
+  // Moves the particles to t_s (>= the current time). cmd_speed_mps: the commanded chainage
+  // speed (direction applied) over the interval, NaN for the constant-velocity walk.
+  void predict(double t_s, double cmd_speed_mps);
+  // Weights by one read taken at the current time (call predict(read.t_s) first). Returns false
+  // (and leaves the particles alone) when the model does not know the read's (EPC, antenna).
+  bool update(const deploy::RfidRead& read);
+  // Weighted mean and std of the chainage.
+  deploy::PoseSample estimate() const;
+  const PfStats& stats() const { return stats_; }
+  double time_s() const { return t_s_; }
+
+ private:
+  void normalise_and_maybe_resample();
+
+  const SignalModel& model_;
+  PfOptions opt_;
+  std::vector<double> x_, v_, logw_, w_;
+  std::vector<double> scratch_x_, scratch_v_, outside_;
+  double t_s_ = 0;
+  uint64_t step_ = 0;
+  PfStats stats_;
+};
+
+// Runs the filter over reads (time order, checked), with an optional commanded-speed log.
+// direction and start_chainage_m as deployment.yml's. Pose rows every opt.output_dt_s from the
+// first read's time (rounded down to the grid) to the last read's.
+struct PfResult {
+  std::vector<deploy::PoseSample> poses;
+  PfStats stats;
+};
+PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>& reads,
+                  const std::vector<deploy::SpeedCmd>& cmd, double start_chainage_m, int direction,
+                  const PfOptions& opt);
+
+// The tool: model file (or a pipesim deployment with truth/, see rfid/pf_oracle.hpp) ->
+// poses_out (common pose file) and, when the deployment has odometry/encoder.csv,
+// encoder_out (encoder-only poses; "" = encoder.csv beside poses_out, "-" = none).
+// Returns the summary for the sidecars.
+nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::string& model_path,
+                              const std::string& poses_out, const std::string& encoder_out, const PfOptions& opt);
+
+// Mean absolute error and others of a pose track against truth/pose.csv (t_s,chainage_m,...)
+// over the truth rows inside the track's time span; for tests and the ablation table.
+struct PoseError {
+  long n = 0;
+  double mae_m = 0, rmse_m = 0, max_m = 0, end_m = 0;  // end_m: signed error at the last compared row
+};
+PoseError pose_error(const std::vector<deploy::PoseSample>& est, const std::string& truth_pose_csv,
+                     double skip_s = 0);
+
+}  // namespace pipescan::rfid

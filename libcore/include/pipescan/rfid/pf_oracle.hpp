@@ -1,0 +1,61 @@
+#pragma once
+// A SignalModel from the simulator's own noise-free signal (sim::RfidModel of the unperturbed
+// pipe, run_perturbation_seed 0) for a pipesim deployment: truth/scene.yml gives the reader and
+// pipe, truth/tags.csv the true tags. It knows the pipe better than any trained model can
+// (the shape of every pattern, the carrier dependence of the phase), but not the test run's
+// own perturbation (run-to-run, roll wander, clutter) nor its read noise: an upper bound on
+// what a GP model can give the particle filter, and pflocalise's test double
+// (docs/rfid-localisation.md#oracle). The signal is tabulated once per (tag, antenna, carrier)
+// on a grid of robot chainage and interpolated (RSSI linear, phase unwrapped along the grid).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pipescan/rfid/signal_model.hpp"
+
+namespace pipescan::rfid {
+
+struct OracleOptions {
+  double step_m = 0.01;         // table grid of robot chainage
+  double range_m = 8;           // tabulated span either side of the tag
+  double rssi_std_db = 1.5;     // predictive std of RSSI (read noise and run-to-run)
+  double phase_std_rad = 0.2;   // predictive std of phase (read noise and run-to-run)
+  int threads = 2;              // for building the tables (the result does not depend on it)
+};
+
+class SimOracleModel : public SignalModel {
+ public:
+  // Throws DataError when dir has no truth/scene.yml or truth/tags.csv, or RFID is off there.
+  static std::unique_ptr<SimOracleModel> from_deployment(const std::string& dir, const OracleOptions& opt = {});
+
+  int channel(const std::string& epc, int antenna) const override;
+  int channel_count() const override { return int(channels_.size()); }
+  std::string channel_epc(int c) const override { return channels_[size_t(c)].epc; }
+  int channel_antenna(int c) const override { return channels_[size_t(c)].antenna; }
+  std::pair<double, double> support_m(int c) const override { return {channels_[size_t(c)].lo, channels_[size_t(c)].hi}; }
+  double tag_chainage_m(int c) const override { return channels_[size_t(c)].tag_chainage_m; }
+  SignalPrediction predict(int channel, double chainage_m, double freq_khz) const override;
+
+  struct Channel {
+    std::string epc;
+    int antenna = 1;
+    double tag_chainage_m = 0;
+    double x0 = 0;      // chainage of table row 0
+    double lo = 0, hi = 0;
+    int rows = 0;
+    std::vector<float> rssi, phase;  // [carrier][row]; phase unwrapped along the rows
+  };
+
+ private:
+  OracleOptions opt_;
+  std::vector<double> carriers_khz_;
+  std::vector<Channel> channels_;
+  std::vector<std::pair<std::string, int>> keys_;  // sorted (epc+antenna) -> channel index
+  std::vector<int> key_index_;
+};
+
+// The model a pflocalise/rfidslam command line names: a pipesim deployment folder (the oracle
+// above) or a model file (gptrain's, once merged). Throws DataError naming the file otherwise.
+std::unique_ptr<SignalModel> load_signal_model(const std::string& path);
+
+}  // namespace pipescan::rfid

@@ -1,0 +1,427 @@
+// The RFID particle filter over chainage (rfid/pf.hpp, docs/rfid-localisation.md).
+#include "pipescan/rfid/pf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <thread>
+
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/cli/log.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/rfid/pf_oracle.hpp"
+
+namespace pipescan::rfid {
+
+namespace {
+constexpr double kTwoPi = 6.283185307179586476925;
+constexpr double kLog2Pi = 1.8378770664093454836;
+// cmd motion: each particle's deviation from the commanded speed relaxes to 0 with this time
+// constant (an Ornstein-Uhlenbeck walk), so without reads the filter falls back on the command.
+constexpr double kCmdDeviationTauS = 10;
+
+// Counter-based randomness: every number is a hash of (seed, step, particle, purpose), so any
+// split of the particle loop over threads gives the same bytes.
+uint64_t splitmix(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
+}
+uint64_t hash3(uint64_t a, uint64_t b, uint64_t c) { return splitmix(splitmix(splitmix(a) ^ b) ^ c); }
+double uniform01(uint64_t h) { return (double(h >> 11) + 0.5) * 0x1.0p-53; }
+// Two unit normals from one hash: Irwin-Hall sums of four 16-bit uniforms (variance 1/3 each
+// sum, rescaled). Tails end at 3.46 sigma, which is harmless for process noise and ~10x
+// cheaper than Box-Muller in a loop run 20 million times a second.
+inline void two_normals(uint64_t h, double& n1, double& n2) {
+  const uint64_t g = splitmix(h);
+  auto sum4 = [](uint64_t v) {
+    return double(v & 0xFFFF) + double((v >> 16) & 0xFFFF) + double((v >> 32) & 0xFFFF) + double(v >> 48);
+  };
+  constexpr double kScale = 1.7320508075688772 / 65536.0;  // sqrt(3) / 2^16
+  n1 = (sum4(h) + 2.0) * kScale - 2.0 * 1.7320508075688772;
+  n2 = (sum4(g) + 2.0) * kScale - 2.0 * 1.7320508075688772;
+}
+// Box-Muller for the initial cloud (run once; exact tails).
+double normal_bm(uint64_t h) {
+  const double u1 = uniform01(h), u2 = uniform01(splitmix(h));
+  return std::sqrt(-2 * std::log(u1)) * std::cos(kTwoPi * u2);
+}
+
+// von Mises concentration whose mean resultant length equals the wrapped normal's,
+// R = exp(-var/2) (Best and Fisher's approximation of A^-1(R)), and log(2 pi I0(kappa)).
+inline double kappa_of_wrapped_var(double var) {
+  const double r = std::exp(-0.5 * var);
+  if (r < 0.53) return 2 * r + r * r * r + 5 * r * r * r * r * r / 6;
+  if (r < 0.85) return -0.4 + 1.39 * r + 0.43 / (1 - r);
+  return 1 / (r * r * r - 4 * r * r + 3 * r);
+}
+inline double log_2pi_i0(double k) {
+  if (k < 3.75) {  // Abramowitz-Stegun 9.8.1
+    const double t = (k / 3.75) * (k / 3.75);
+    const double i0 = 1 + t * (3.5156229 + t * (3.0899424 + t * (1.2067492 + t * (0.2659732 + t * (0.0360768 + t * 0.0045813)))));
+    return kLog2Pi + std::log(i0);
+  }
+  // 9.8.2: I0(k) = exp(k) / sqrt(k) * poly(3.75 / k)
+  const double t = 3.75 / k;
+  const double p = 0.39894228 + t * (0.01328592 + t * (0.00225319 + t * (-0.00157565 + t * (0.00916281 +
+                   t * (-0.02057706 + t * (0.02635537 + t * (-0.01647633 + t * 0.00392377)))))));
+  return kLog2Pi + k - 0.5 * std::log(k) + std::log(p);
+}
+
+// Split [0, n) into `threads` fixed contiguous ranges and run f(lo, hi) on each; the work of
+// each index does not depend on the split.
+template <class F>
+void parallel_ranges(size_t n, int threads, F&& f) {
+  if (threads <= 1 || n < 512) {
+    f(size_t(0), n);
+    return;
+  }
+  std::vector<std::thread> pool;
+  const size_t per = (n + size_t(threads) - 1) / size_t(threads);
+  for (int w = 1; w < threads; ++w) {
+    const size_t lo = std::min(n, per * size_t(w)), hi = std::min(n, lo + per);
+    pool.emplace_back([&f, lo, hi] { f(lo, hi); });
+  }
+  f(size_t(0), std::min(n, per));
+  for (auto& th : pool) th.join();
+}
+}  // namespace
+
+void PfOptions::register_options(cli::OptionSet& set) {
+  set.add("particles", particles, "", "particle count", 10, 1000000);
+  set.add("initial-spread-m", initial_spread_m, "m", "std of the initial particle cloud around start_chainage_m",
+          0.0, 1000.0);
+  set.add("initial-speed-spread-mps", initial_speed_spread_mps, "m/s",
+          "cv motion: std of the particles' initial speed (around the first command, else 0)", 0.0, 10.0);
+  set.add("motion", motion, "", "auto (cmd when odometry/cmd.csv exists, else cv), cmd (commanded speed), cv (constant-velocity random walk)");
+  set.add("speed-walk-mps", speed_walk_mps, "m/s per sqrt(s)",
+          "random walk of each particle's speed (cv) or of its deviation from the command (cmd, relaxing over 10 s)", 0.0, 10.0);
+  set.add("position-noise-m", position_noise_m, "m per sqrt(s)", "position diffusion of each particle", 0.0, 10.0);
+  set.add("c", c, "", "exponent of the RSSI likelihood; the phase likelihood gets 1 - c (eq. 3.6)", 0.0, 1.0);
+  set.add("gamma", gamma, "", "likelihood tempering: each read's likelihood is raised to gamma (eq. 3.7)", 1e-6, 1.0);
+  set.add("resample-ess", resample_ess, "", "systematic resampling when the effective sample size < this x particles",
+          0.0, 1.0);
+  set.add("outside-loglik", outside_loglik, "",
+          "log-likelihood of a read for a particle outside the channel's support (the tag should not be heard there)",
+          -1000.0, 0.0);
+  set.add("rssi-extra-db", rssi_extra_db, "dB", "std added in quadrature to the model's RSSI std", 0.0, 100.0);
+  set.add("phase-extra-rad", phase_extra_rad, "rad", "std added in quadrature to the model's phase std", 0.0, 10.0);
+  set.flag("no-phase", no_phase, "RSSI only: ignore the phase (ablation)");
+  set.add("antenna", antenna, "", "use the reads of this antenna port only (0: all)", 0, 64);
+  set.add("output-dt-s", output_dt_s, "s", "one pose row per this interval", 0.001, 3600.0);
+  set.add("threads", threads, "", "threads for the particle loop (output bytes do not depend on it)", 1, 64);
+  set.add("seed", seed, "", "random seed (initial cloud, motion noise, resampling)");
+}
+
+void PfOptions::validate() const {
+  if (motion != "auto" && motion != "cmd" && motion != "cv")
+    throw UsageError("--motion: expected auto, cmd or cv, got '" + motion + "'");
+}
+
+// ---------------------------------------------------------------- the filter
+
+ParticleFilter::ParticleFilter(const SignalModel& model, const PfOptions& opt, double start_chainage_m,
+                               double speed0_mps, double t0_s)
+    : model_(model), opt_(opt), t_s_(t0_s) {
+  opt_.validate();
+  const size_t n = size_t(std::max(1, opt.particles));
+  x_.resize(n);
+  v_.resize(n);
+  logw_.assign(n, 0.0);
+  w_.assign(n, 1.0);
+  for (size_t i = 0; i < n; ++i) {
+    x_[i] = start_chainage_m + opt.initial_spread_m * normal_bm(hash3(opt.seed, 0x1417, i));
+    v_[i] = speed0_mps + opt.initial_speed_spread_mps * normal_bm(hash3(opt.seed, 0x5EED, i));
+  }
+}
+
+void ParticleFilter::predict(double t_s, double cmd) {
+  const double dt = t_s - t_s_;
+  if (!(dt > 0)) return;
+  t_s_ = t_s;
+  ++step_;
+  const double sw = opt_.speed_walk_mps * std::sqrt(dt), sp = opt_.position_noise_m * std::sqrt(dt);
+  const bool use_cmd = std::isfinite(cmd);
+  const double relax = use_cmd ? std::exp(-dt / kCmdDeviationTauS) : 1.0;
+  // OU: stationary std speed_walk * sqrt(tau / 2); the step noise keeps that stationary.
+  const double sw_cmd = opt_.speed_walk_mps * std::sqrt(0.5 * kCmdDeviationTauS * (1 - relax * relax));
+  const uint64_t base = hash3(opt_.seed, 0x3077, step_);
+  parallel_ranges(x_.size(), opt_.threads, [&](size_t lo, size_t hi) {
+    for (size_t i = lo; i < hi; ++i) {
+      double n1, n2;
+      two_normals(splitmix(base + i), n1, n2);
+      if (use_cmd) {
+        v_[i] = v_[i] * relax + sw_cmd * n1;  // deviation from the command
+        x_[i] += (cmd + v_[i]) * dt + sp * n2;
+      } else {
+        v_[i] += sw * n1;
+        x_[i] += v_[i] * dt + sp * n2;
+      }
+    }
+  });
+}
+
+bool ParticleFilter::update(const deploy::RfidRead& read) {
+  ++stats_.reads;
+  if (opt_.antenna > 0 && read.antenna != opt_.antenna) {
+    ++stats_.other_antenna;
+    return false;
+  }
+  const int ch = model_.channel(read.epc, read.antenna);
+  if (ch < 0) {
+    ++stats_.unknown_epc;
+    return false;
+  }
+  ++stats_.used;
+  const double c = opt_.c, g = opt_.gamma, z = read.rssi_dbm, ph = read.phase_rad, f = read.freq_khz;
+  const double rx2 = opt_.rssi_extra_db * opt_.rssi_extra_db, px2 = opt_.phase_extra_rad * opt_.phase_extra_rad;
+  const bool want_phase = !opt_.no_phase;
+  const double out_ll = opt_.outside_loglik;
+  std::vector<double>& outside = outside_;  // 1 where the particle was outside the support
+  outside.resize(x_.size());
+  parallel_ranges(x_.size(), opt_.threads, [&](size_t lo, size_t hi) {
+    for (size_t i = lo; i < hi; ++i) {
+      const SignalPrediction p = model_.predict(ch, x_[i], f);
+      double ll;
+      if (!p.in_support) {
+        ll = out_ll;
+        outside[i] = 1;
+      } else {
+        outside[i] = 0;
+        const double var = p.rssi_var_db2 + rx2, r = z - p.rssi_mean_dbm;
+        const double l_rssi = -0.5 * (r * r / var + std::log(var) + kLog2Pi);
+        if (want_phase && p.has_phase) {
+          const double k = kappa_of_wrapped_var(p.phase_var_rad2 + px2);
+          const double l_phase = k * std::cos(ph - p.phase_mean_rad) - log_2pi_i0(k);
+          ll = c * l_rssi + (1 - c) * l_phase;
+        } else {
+          ll = l_rssi;
+        }
+      }
+      logw_[i] += g * ll;
+    }
+  });
+  // Serial reductions: fixed order, so the bytes do not depend on the thread count.
+  double out_w = 0, tot = 0;
+  for (size_t i = 0; i < x_.size(); ++i) {
+    out_w += w_[i] * outside[i];
+    tot += w_[i];
+  }
+  if (out_w > 0.5 * tot) ++stats_.outside_support;
+  normalise_and_maybe_resample();
+  return true;
+}
+
+void ParticleFilter::normalise_and_maybe_resample() {
+  const size_t n = x_.size();
+  double m = -std::numeric_limits<double>::infinity();
+  for (double l : logw_) m = std::max(m, l);
+  double s = 0, s2 = 0;
+  for (size_t i = 0; i < n; ++i) {
+    logw_[i] -= m;
+    w_[i] = std::exp(logw_[i]);
+    s += w_[i];
+    s2 += w_[i] * w_[i];
+  }
+  const double ess_frac = s * s / s2 / double(n);
+  stats_.min_ess_frac = std::min(stats_.min_ess_frac, ess_frac);
+  if (ess_frac >= opt_.resample_ess) return;
+  // Systematic resampling: one uniform offset, N evenly spaced pointers into the cumulative weights.
+  ++stats_.resamples;
+  scratch_x_.resize(n);
+  scratch_v_.resize(n);
+  const double step = s / double(n);
+  double u = uniform01(hash3(opt_.seed, 0x8E5A, step_ * 1000003ULL + uint64_t(stats_.resamples))) * step;
+  double acc = w_[0];
+  size_t j = 0;
+  for (size_t i = 0; i < n; ++i) {
+    while (u > acc && j + 1 < n) acc += w_[++j];
+    scratch_x_[i] = x_[j];
+    scratch_v_[i] = v_[j];
+    u += step;
+  }
+  x_.swap(scratch_x_);
+  v_.swap(scratch_v_);
+  std::fill(logw_.begin(), logw_.end(), 0.0);
+  std::fill(w_.begin(), w_.end(), 1.0);
+}
+
+deploy::PoseSample ParticleFilter::estimate() const {
+  double s = 0, mx = 0;
+  for (size_t i = 0; i < x_.size(); ++i) {
+    s += w_[i];
+    mx += w_[i] * x_[i];
+  }
+  mx /= s;
+  double var = 0;
+  for (size_t i = 0; i < x_.size(); ++i) var += w_[i] * (x_[i] - mx) * (x_[i] - mx);
+  return {t_s_, mx, std::sqrt(std::max(0.0, var / s))};
+}
+
+// ---------------------------------------------------------------- driving it over a run
+
+namespace {
+// Mean commanded speed over [a, b] of the step function cmd (each value holds until the next;
+// standing before the first). k: the command in force at a, advanced as time goes on.
+double mean_cmd(const std::vector<deploy::SpeedCmd>& cmd, size_t& k, double a, double b) {
+  while (k + 1 < cmd.size() && cmd[k + 1].t_s <= a) ++k;
+  if (!(b > a)) return cmd[k].t_s <= a ? cmd[k].speed_mps : 0.0;
+  double integral = 0, t = a;
+  size_t j = k;
+  while (t < b) {
+    double next, v;
+    if (cmd[j].t_s > t) {  // before the first command
+      next = std::min(b, cmd[j].t_s);
+      v = 0;
+    } else {
+      next = j + 1 < cmd.size() ? std::min(b, cmd[j + 1].t_s) : b;
+      v = cmd[j].speed_mps;
+      if (j + 1 < cmd.size() && cmd[j + 1].t_s <= next) ++j;
+    }
+    integral += v * (next - t);
+    t = next;
+  }
+  return integral / (b - a);
+}
+}  // namespace
+
+PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>& reads,
+                  const std::vector<deploy::SpeedCmd>& cmd_in, double start_chainage_m, int direction,
+                  const PfOptions& opt) {
+  opt.validate();
+  if (reads.empty()) throw DataError("rfid reads: none: nothing to localise from");
+  for (size_t k = 1; k < reads.size(); ++k)
+    if (reads[k].t_s < reads[k - 1].t_s)
+      throw DataError("rfid reads: time goes backwards at read " + std::to_string(k + 1) + " (" +
+                      io::format_double(reads[k].t_s) + " s after " + io::format_double(reads[k - 1].t_s) + " s)");
+  const bool use_cmd = opt.motion == "cmd" || (opt.motion == "auto" && !cmd_in.empty());
+  if (opt.motion == "cmd" && cmd_in.empty()) throw DataError("--motion cmd: no commanded speeds (odometry/cmd.csv)");
+  const int dir = direction >= 0 ? 1 : -1;
+  std::vector<deploy::SpeedCmd> cmd;
+  if (use_cmd)
+    for (const auto& c : cmd_in) cmd.push_back({c.t_s, dir * c.speed_mps});  // chainage speed
+
+  const double dt = opt.output_dt_s;
+  long k_out = long(std::floor(reads.front().t_s / dt));
+  const double t0 = k_out * dt;
+  size_t ck = 0;
+  const double speed0 = use_cmd ? 0.0 : (cmd_in.empty() ? 0.0 : dir * cmd_in.front().speed_mps);
+  ParticleFilter pf(model, opt, start_chainage_m, speed0, t0);
+  PfResult res;
+  auto advance = [&](double t) {
+    const double c = use_cmd ? mean_cmd(cmd, ck, pf.time_s(), t) : std::numeric_limits<double>::quiet_NaN();
+    pf.predict(t, c);
+  };
+  auto emit_until = [&](double t, bool inclusive) {
+    for (;;) {
+      const double tk = std::round(k_out * dt * 1e9) / 1e9;  // "0.3", not "0.30000000000000004"
+      if (inclusive ? tk > t : tk >= t) break;
+      advance(tk);
+      deploy::PoseSample e = pf.estimate();
+      e.t_s = tk;
+      res.poses.push_back(e);
+      ++k_out;
+    }
+  };
+  log::Progress progress("pflocalise", reads.size(), "reads");
+  for (size_t r = 0; r < reads.size(); ++r) {
+    emit_until(reads[r].t_s, false);
+    advance(reads[r].t_s);
+    pf.update(reads[r]);
+    if ((r + 1) % 1000 == 0) progress.tick(1000);
+  }
+  progress.tick(reads.size() % 1000);
+  emit_until(reads.back().t_s, true);
+  res.stats = pf.stats();
+  res.stats.motion = use_cmd ? "cmd" : "cv";
+  progress.finish();
+  return res;
+}
+
+nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::string& model_path,
+                              const std::string& poses_out, const std::string& encoder_out, const PfOptions& opt) {
+  namespace fs = std::filesystem;
+  opt.validate();
+  const auto d = deploy::Deployment::open(deployment_dir);
+  const deploy::DeploymentMeta meta = d.meta();
+  d.require(deploy::Part::Reads, "pflocalise");
+  const std::vector<deploy::RfidRead> reads = d.reads();
+  if (reads.empty()) throw DataError(d.path(deploy::Part::Reads), "no reads: nothing to localise from");
+  std::vector<deploy::SpeedCmd> cmd;
+  if (opt.motion != "cv" && d.has(deploy::Part::Cmd)) cmd = d.cmd();
+  if (opt.motion == "cmd" && cmd.empty()) d.require(deploy::Part::Cmd, "pflocalise --motion cmd");
+  const std::unique_ptr<SignalModel> model = load_signal_model(model_path);
+  PfResult res = localise(*model, reads, cmd, meta.start_chainage_m, meta.direction, opt);
+  if (res.stats.used == 0)
+    throw DataError(d.path(deploy::Part::Reads), "none of the " + std::to_string(reads.size()) +
+                                                     " reads is of an (EPC, antenna) the model knows (" +
+                                                     std::to_string(model->channel_count()) + " channels)");
+  deploy::write_poses_csv(poses_out, res.poses);
+
+  nlohmann::json summary;
+  summary["source"] = "pf";
+  summary["reads"] = res.stats.reads;
+  summary["reads_used"] = res.stats.used;
+  summary["reads_unknown_epc"] = res.stats.unknown_epc;
+  summary["reads_other_antenna"] = res.stats.other_antenna;
+  summary["reads_outside_support"] = res.stats.outside_support;
+  summary["resamples"] = res.stats.resamples;
+  summary["min_ess_frac"] = res.stats.min_ess_frac;
+  summary["motion"] = res.stats.motion;
+  summary["model_channels"] = model->channel_count();
+  summary["poses"] = res.poses.size();
+  double mean_std = 0;
+  for (const auto& p : res.poses) mean_std += p.std_m;
+  summary["mean_std_m"] = res.poses.empty() ? 0.0 : mean_std / double(res.poses.size());
+  summary["chainage_start_m"] = res.poses.front().chainage_m;
+  summary["chainage_end_m"] = res.poses.back().chainage_m;
+
+  std::string enc = encoder_out;
+  if (enc.empty()) enc = (fs::path(poses_out).parent_path() / "encoder.csv").string();
+  if (enc != "-" && d.has(deploy::Part::Encoder)) {
+    const auto rows = deploy::poses_from_encoder(d.encoder(), meta.start_chainage_m, meta.direction);
+    if (rows.empty()) throw DataError(d.path(deploy::Part::Encoder), "no encoder rows");
+    deploy::write_poses_csv(enc, rows);
+    summary["encoder_poses"] = enc;
+  } else {
+    summary["encoder_poses"] = nullptr;
+    if (enc != "-") log::info("no odometry/encoder.csv: no encoder-only pose file");
+  }
+  log::info(std::to_string(res.stats.used) + " of " + std::to_string(res.stats.reads) + " reads used (" +
+            std::to_string(res.stats.unknown_epc) + " of unknown EPCs ignored, " +
+            std::to_string(res.stats.other_antenna) + " of other antennas), " + std::to_string(res.stats.resamples) +
+            " resamples, motion " + res.stats.motion + "; " + std::to_string(res.poses.size()) + " poses, chainage " +
+            io::format_fixed(res.poses.front().chainage_m, 3) + " .. " + io::format_fixed(res.poses.back().chainage_m, 3) +
+            " m, mean std " + io::format_fixed(summary["mean_std_m"].get<double>() * 1000, 2) + " mm");
+  return summary;
+}
+
+PoseError pose_error(const std::vector<deploy::PoseSample>& est, const std::string& truth_pose_csv, double skip_s) {
+  PoseError e;
+  if (est.empty()) return e;
+  deploy::PoseTrack track;
+  track.samples = est;
+  io::CsvReader r(truth_pose_csv, {"t_s", "chainage_m"});
+  const double t0 = est.front().t_s + skip_s, t1 = est.back().t_s;
+  double sum = 0, sum2 = 0;
+  while (r.next()) {
+    const double t = r.number(0);
+    if (t < t0 || t > t1) continue;
+    const double err = track.chainage_at(t) - r.number(1);
+    sum += std::abs(err);
+    sum2 += err * err;
+    e.max_m = std::max(e.max_m, std::abs(err));
+    e.end_m = err;
+    ++e.n;
+  }
+  if (e.n > 0) {
+    e.mae_m = sum / double(e.n);
+    e.rmse_m = std::sqrt(sum2 / double(e.n));
+  }
+  return e;
+}
+
+}  // namespace pipescan::rfid

@@ -1,0 +1,39 @@
+// pflocalise: the robot's chainage over time from RFID reads and a measurement model, by a
+// particle filter (docs/rfid-localisation.md).
+#include "pipescan/cli/harness.hpp"
+#include "pipescan/rfid/pf.hpp"
+
+int main(int argc, char** argv) {
+  using namespace pipescan;
+  rfid::PfOptions opt;
+  std::string encoder_out;
+  cli::ToolSpec spec{"pflocalise",
+                     "RFID localisation in known terrain: a 1-D particle filter over chainage weighting each read by the "
+                     "measurement model's RSSI and phase likelihoods (thesis ch. 3, eq. 3.1-3.7).",
+                     {{"deployment", "deployment folder (input: deployment.yml, rfid/reads.csv; odometry/cmd.csv and "
+                                     "odometry/encoder.csv when present)"},
+                      {"model", "measurement model (input): a gptrain model file, or a pipesim deployment folder whose "
+                                "truth/ gives the simulator's noise-free signal (oracle)"},
+                      {"poses-out", "output pose file t_s,chainage_m,std_m (+ .meta.json sidecar), e.g. derived/poses/pf.csv"}},
+                     "Reads are processed in time order; reads of EPCs the model does not know are ignored and counted. "
+                     "Also writes the encoder-only track (--encoder-out, default encoder.csv beside poses-out) when the "
+                     "deployment has odometry/encoder.csv. Method and accuracy in docs/rfid-localisation.md."};
+  return cli::run(
+      argc, argv, spec,
+      [&](cli::OptionSet& set) {
+        opt.register_options(set);
+        set.add("encoder-out", encoder_out, "",
+                "encoder-only pose file (default: encoder.csv beside poses-out; '-': none)");
+      },
+      [&](const cli::Invocation& inv) {
+        const std::string& out = inv.arg("poses-out");
+        nlohmann::json summary = rfid::run_pflocalise(inv.arg("deployment"), inv.arg("model"), out, encoder_out, opt);
+        const std::vector<std::string> inputs = {inv.arg("deployment"), inv.arg("model")};
+        inv.write_sidecar(out, inputs, {{"summary", summary}});
+        if (summary["encoder_poses"].is_string()) {
+          nlohmann::json enc = {{"source", "encoder"}, {"drift_frac", 0.017}};
+          inv.write_sidecar(summary["encoder_poses"].get<std::string>(), {inv.arg("deployment")}, {{"summary", enc}});
+        }
+        return cli::kExitOk;
+      });
+}
