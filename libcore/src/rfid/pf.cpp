@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <cstring>
 #include <limits>
 #include <thread>
 
@@ -52,13 +53,13 @@ double normal_bm(uint64_t h) {
 
 // von Mises concentration whose mean resultant length equals the wrapped normal's,
 // R = exp(-var/2) (Best and Fisher's approximation of A^-1(R)), and log(2 pi I0(kappa)).
-inline double kappa_of_wrapped_var(double var) {
+double kappa_of_wrapped_var(double var) {
   const double r = std::exp(-0.5 * var);
   if (r < 0.53) return 2 * r + r * r * r + 5 * r * r * r * r * r / 6;
   if (r < 0.85) return -0.4 + 1.39 * r + 0.43 / (1 - r);
   return 1 / (r * r * r - 4 * r * r + 3 * r);
 }
-inline double log_2pi_i0(double k) {
+double log_2pi_i0(double k) {
   if (k < 3.75) {  // Abramowitz-Stegun 9.8.1
     const double t = (k / 3.75) * (k / 3.75);
     const double i0 = 1 + t * (3.5156229 + t * (3.0899424 + t * (1.2067492 + t * (0.2659732 + t * (0.0360768 + t * 0.0045813)))));
@@ -69,6 +70,58 @@ inline double log_2pi_i0(double k) {
   const double p = 0.39894228 + t * (0.01328592 + t * (0.00225319 + t * (-0.00157565 + t * (0.00916281 +
                    t * (-0.02057706 + t * (0.02635537 + t * (-0.01647633 + t * 0.00392377)))))));
   return kLog2Pi + k - 0.5 * std::log(k) + std::log(p);
+}
+// The phase log-likelihood's two variance-dependent terms, kappa(var) and log(2 pi I0(kappa)),
+// tabulated on a uniform grid of the variance and interpolated (they are called per particle
+// per read); below two grid steps and above the grid they are computed.
+struct VonMisesTable {
+  static constexpr double kStep = 1.0 / 4096, kMax = 8.0;
+  std::vector<double> kappa, lnorm;
+  VonMisesTable() {
+    const int n = int(kMax / kStep) + 2;
+    kappa.resize(size_t(n));
+    lnorm.resize(size_t(n));
+    for (int i = 0; i < n; ++i) {
+      const double v = std::max(i, 1) * kStep;
+      kappa[size_t(i)] = kappa_of_wrapped_var(v);
+      lnorm[size_t(i)] = log_2pi_i0(kappa[size_t(i)]);
+    }
+  }
+  void lookup(double var, double& k, double& ln) const {
+    const double u = var / kStep;
+    if (u < 2 || u >= kMax / kStep) {
+      k = kappa_of_wrapped_var(std::max(var, 1e-12));
+      ln = log_2pi_i0(k);
+      return;
+    }
+    const int i = int(u);
+    const double f = u - i;
+    k = kappa[size_t(i)] + f * (kappa[size_t(i) + 1] - kappa[size_t(i)]);
+    ln = lnorm[size_t(i)] + f * (lnorm[size_t(i) + 1] - lnorm[size_t(i)]);
+  }
+};
+const VonMisesTable& von_mises_table() {
+  static const VonMisesTable t;
+  return t;
+}
+// log(x) for x > 0, normal range: exponent by bit manipulation and a degree-8 polynomial of
+// log(1 + m) on [sqrt(1/2), sqrt(2)) (relative error < 1e-9); pure arithmetic, so identical on
+// every IEEE platform, and ~4x cheaper than libm's in the particle loop.
+inline double fast_log(double x) {
+  uint64_t bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  int e = int((bits >> 52) & 0x7FF) - 1023;
+  bits = (bits & 0x000FFFFFFFFFFFFFULL) | 0x3FF0000000000000ULL;
+  double m;
+  std::memcpy(&m, &bits, sizeof m);
+  if (m > 1.4142135623730951) {
+    m *= 0.5;
+    ++e;
+  }
+  // log(m) = 2 atanh(s), s = (m - 1) / (m + 1), |s| < 0.1716
+  const double s = (m - 1) / (m + 1), s2 = s * s;
+  const double p = 2 * s * (1 + s2 * (1.0 / 3 + s2 * (1.0 / 5 + s2 * (1.0 / 7 + s2 * (1.0 / 9 + s2 * (1.0 / 11 + s2 * (1.0 / 13)))))));
+  return p + e * 0.69314718055994530942;
 }
 
 // Split [0, n) into `threads` fixed contiguous ranges and run f(lo, hi) on each; the work of
@@ -180,6 +233,7 @@ bool ParticleFilter::update(const deploy::RfidRead& read) {
   const double rx2 = opt_.rssi_extra_db * opt_.rssi_extra_db, px2 = opt_.phase_extra_rad * opt_.phase_extra_rad;
   const bool want_phase = !opt_.no_phase;
   const double out_ll = opt_.outside_loglik;
+  const VonMisesTable& vm = von_mises_table();
   std::vector<double>& outside = outside_;  // 1 where the particle was outside the support
   outside.resize(x_.size());
   parallel_ranges(x_.size(), opt_.threads, [&](size_t lo, size_t hi) {
@@ -192,10 +246,11 @@ bool ParticleFilter::update(const deploy::RfidRead& read) {
       } else {
         outside[i] = 0;
         const double var = p.rssi_var_db2 + rx2, r = z - p.rssi_mean_dbm;
-        const double l_rssi = -0.5 * (r * r / var + std::log(var) + kLog2Pi);
+        const double l_rssi = -0.5 * (r * r / var + fast_log(var) + kLog2Pi);
         if (want_phase && p.has_phase) {
-          const double k = kappa_of_wrapped_var(p.phase_var_rad2 + px2);
-          const double l_phase = k * std::cos(ph - p.phase_mean_rad) - log_2pi_i0(k);
+          double k, lnorm;
+          vm.lookup(p.phase_var_rad2 + px2, k, lnorm);
+          const double l_phase = k * std::cos(ph - p.phase_mean_rad) - lnorm;
           ll = c * l_rssi + (1 - c) * l_phase;
         } else {
           ll = l_rssi;

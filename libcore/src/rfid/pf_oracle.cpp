@@ -23,11 +23,11 @@ constexpr double kTwoPi = 6.283185307179586476925;
 constexpr double kSupportMarginDb = 2;
 constexpr double kSupportPadM = 0.2;
 constexpr double kProbeStepM = 0.05;
+constexpr double kVarTableLoDbm = -140, kVarTableHiDbm = 10, kVarTableStepDb = 0.1;
 
 double wrap_2pi(double x) {
-  double w = std::fmod(x, kTwoPi);
-  if (w < 0) w += kTwoPi;
-  return w >= kTwoPi ? 0 : w;
+  const double w = x - kTwoPi * std::floor(x * (1 / kTwoPi));
+  return w >= kTwoPi || w < 0 ? 0 : w;
 }
 }  // namespace
 
@@ -128,6 +128,20 @@ std::unique_ptr<SimOracleModel> SimOracleModel::from_deployment(const std::strin
 
   for (size_t k = 0; k < n; ++k) model->keys_.push_back({model->channels_[k].epc + "#" + std::to_string(model->channels_[k].antenna), int(k)});
   std::sort(model->keys_.begin(), model->keys_.end());
+  // A uniform hop set (the default) lets predict() find the carrier by arithmetic.
+  model->carrier_step_khz_ = car.size() > 1 ? (car.back() - car.front()) / double(car.size() - 1) : 0;
+  for (size_t c = 0; c < car.size(); ++c)
+    if (std::abs(car.front() + double(c) * model->carrier_step_khz_ - car[c]) > 0.5) model->carrier_step_khz_ = 0;
+  // The reader's noise grows as the margin over its noise floor (sensitivity - 10 dB) shrinks
+  // (docs/rfid-model.md#5); the oracle knows that, on top of the options' run-to-run share.
+  // Tabulated against the predicted RSSI (predict() is called per particle per read).
+  const double noise_floor = cfg.sensitivity_dbm - 10;
+  for (int i = 0; kVarTableLoDbm + i * kVarTableStepDb <= kVarTableHiDbm + 1e-9; ++i) {
+    const double r = kVarTableLoDbm + i * kVarTableStepDb;
+    const double snr = std::max(std::pow(10.0, (r - noise_floor) / 10), 1e-3);
+    model->var_rssi_.push_back(opt.rssi_std_db * opt.rssi_std_db + 4.343 * 4.343 / snr);
+    model->var_phase_.push_back(opt.phase_std_rad * opt.phase_std_rad + 0.5 / snr);
+  }
   return model;
 }
 
@@ -144,7 +158,11 @@ SignalPrediction SimOracleModel::predict(int c, double x, double freq_khz) const
   // The carrier: exact hop-set channel, else the nearest (and no phase without a carrier).
   bool carrier_known = std::isfinite(freq_khz) && freq_khz > 0;
   size_t ci = carriers_khz_.size() / 2;
-  if (carrier_known) {
+  const double g = (freq_khz - carriers_khz_.front()) / carrier_step_khz_;
+  if (carrier_known && carrier_step_khz_ > 0 && g > -0.5 && g < double(carriers_khz_.size()) - 0.5 &&
+      std::abs(carriers_khz_[size_t(std::lround(g))] - freq_khz) < 1.0) {
+    ci = size_t(std::lround(g));  // a uniform hop set: the index by arithmetic
+  } else if (carrier_known) {
     auto it = std::lower_bound(carriers_khz_.begin(), carriers_khz_.end(), freq_khz);
     if (it == carriers_khz_.end()) --it;
     else if (it != carriers_khz_.begin() && freq_khz - *(it - 1) < *it - freq_khz) --it;
@@ -158,14 +176,14 @@ SignalPrediction SimOracleModel::predict(int c, double x, double freq_khz) const
   const float* ph = ch.phase.data() + ci * size_t(ch.rows);
   p.in_support = true;
   p.rssi_mean_dbm = rs[i] + f * (rs[i + 1] - rs[i]);
-  // The reader's noise grows as the margin over its noise floor (sensitivity - 10 dB) shrinks
-  // (docs/rfid-model.md#5); the oracle knows that, and adds the options' run-to-run share.
-  const double snr = std::pow(10.0, (p.rssi_mean_dbm + 90) / 10);
-  p.rssi_var_db2 = opt_.rssi_std_db * opt_.rssi_std_db + 18.86 / std::max(snr, 1e-3);
+  const double vu = std::clamp((p.rssi_mean_dbm - kVarTableLoDbm) / kVarTableStepDb, 0.0, double(var_rssi_.size() - 2));
+  const int vi = int(vu);
+  const double vf = vu - vi;
+  p.rssi_var_db2 = var_rssi_[size_t(vi)] + vf * (var_rssi_[size_t(vi) + 1] - var_rssi_[size_t(vi)]);
   if (carrier_known) {
     p.has_phase = true;
     p.phase_mean_rad = wrap_2pi(ph[i] + f * (ph[i + 1] - ph[i]));
-    p.phase_var_rad2 = opt_.phase_std_rad * opt_.phase_std_rad + 0.5 / std::max(snr, 1e-3);
+    p.phase_var_rad2 = var_phase_[size_t(vi)] + vf * (var_phase_[size_t(vi) + 1] - var_phase_[size_t(vi)]);
   }
   return p;
 }

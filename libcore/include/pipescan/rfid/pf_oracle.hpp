@@ -49,6 +49,8 @@ class SimOracleModel : public SignalModel {
  private:
   OracleOptions opt_;
   std::vector<double> carriers_khz_;
+  double carrier_step_khz_ = 0;                 // > 0: the hop set is uniform
+  std::vector<double> var_rssi_, var_phase_;    // predictive variances against predicted RSSI
   std::vector<Channel> channels_;
   std::vector<std::pair<std::string, int>> keys_;  // sorted (epc+antenna) -> channel index
   std::vector<int> key_index_;
