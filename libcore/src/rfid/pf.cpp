@@ -150,8 +150,9 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("initial-speed-spread-mps", initial_speed_spread_mps, "m/s",
           "cv motion: std of the particles' initial speed (around the first command, else 0)", 0.0, 10.0);
   set.add("motion", motion, "", "auto (cmd when odometry/cmd.csv exists, else cv), cmd (commanded speed), cv (constant-velocity random walk)");
-  set.add("speed-walk-mps", speed_walk_mps, "m/s per sqrt(s)",
-          "random walk of each particle's speed (cv) or of its deviation from the command (cmd, relaxing over 10 s)", 0.0, 10.0);
+  set.add("speed-walk-mps", speed_walk_mps, "m/s per sqrt(s)", "cv motion: random walk of each particle's speed", 0.0, 10.0);
+  set.add("cmd-speed-std-mps", cmd_speed_std_mps, "m/s",
+          "cmd motion: std of each particle's speed deviation from the command (a walk relaxing over 10 s)", 0.0, 10.0);
   set.add("position-noise-m", position_noise_m, "m per sqrt(s)", "position diffusion of each particle", 0.0, 10.0);
   set.add("c", c, "", "exponent of the RSSI likelihood; the phase likelihood gets 1 - c (eq. 3.6)", 0.0, 1.0);
   set.add("gamma", gamma, "", "likelihood tempering: each read's likelihood is raised to gamma (eq. 3.7)", 1e-6, 1.0);
@@ -199,8 +200,8 @@ void ParticleFilter::predict(double t_s, double cmd) {
   const double sw = opt_.speed_walk_mps * std::sqrt(dt), sp = opt_.position_noise_m * std::sqrt(dt);
   const bool use_cmd = std::isfinite(cmd);
   const double relax = use_cmd ? std::exp(-dt / kCmdDeviationTauS) : 1.0;
-  // OU: stationary std speed_walk * sqrt(tau / 2); the step noise keeps that stationary.
-  const double sw_cmd = opt_.speed_walk_mps * std::sqrt(0.5 * kCmdDeviationTauS * (1 - relax * relax));
+  // OU: the step noise keeps the deviation's std at cmd_speed_std_mps.
+  const double sw_cmd = opt_.cmd_speed_std_mps * std::sqrt(1 - relax * relax);
   const uint64_t base = hash3(opt_.seed, 0x3077, step_);
   parallel_ranges(x_.size(), opt_.threads, [&](size_t lo, size_t hi) {
     for (size_t i = lo; i < hi; ++i) {

@@ -71,6 +71,7 @@ std::unique_ptr<SimOracleModel> SimOracleModel::from_deployment(const std::strin
       ch.epc = t.epc;
       ch.antenna = a + 1;
       ch.tag_chainage_m = t.chainage_m;
+      ch.antenna_offset_m = facing * cfg.antennas[size_t(a)].offset_m;
       model->channels_.push_back(ch);
     }
   // Tables, one job per channel; each job writes only its own channel, so the result is the
@@ -183,7 +184,11 @@ SignalPrediction SimOracleModel::predict(int c, double x, double freq_khz) const
   if (carrier_known) {
     p.has_phase = true;
     p.phase_mean_rad = wrap_2pi(ph[i] + f * (ph[i + 1] - ph[i]));
-    p.phase_var_rad2 = var_phase_[size_t(vi)] + vf * (var_phase_[size_t(vi) + 1] - var_phase_[size_t(vi)]);
+    // A run's environment (lining moisture, water film) shifts the guided modes' wavenumbers
+    // by ~1e-3, so the phase pattern around a tag stretches by that share of the distance
+    // from the tag (docs/rfid-localisation.md#oracle): far reads are less certain in phase.
+    const double d = (x + ch.antenna_offset_m - ch.tag_chainage_m) * opt_.phase_per_m_rad;
+    p.phase_var_rad2 = var_phase_[size_t(vi)] + vf * (var_phase_[size_t(vi) + 1] - var_phase_[size_t(vi)]) + d * d;
   }
   return p;
 }

@@ -28,8 +28,9 @@ struct PfOptions {
   double initial_spread_m = 0.2;      // std of the initial particle cloud around start_chainage_m
   double initial_speed_spread_mps = 0.05;  // cv: std of the initial speed (mean: the first cmd, else 0)
   std::string motion = "auto";        // auto (cmd when odometry/cmd.csv exists, else cv), cmd, cv
-  double speed_walk_mps = 0.01;       // random walk of each particle's speed (cv) or its deviation from cmd (cmd), per sqrt(s)
-  double position_noise_m = 0.002;    // position diffusion per sqrt(s)
+  double speed_walk_mps = 0.01;       // cv: random walk of each particle's speed, per sqrt(s)
+  double cmd_speed_std_mps = 0.006;   // cmd: std of each particle's deviation from the command (OU, 10 s)
+  double position_noise_m = 0.005;    // position diffusion per sqrt(s)
   double c = 0.5;                     // exponent of the RSSI likelihood; the phase gets 1 - c (eq. 3.6)
   double gamma = 0.3;                 // likelihood tempering (eq. 3.7), 0 < gamma <= 1
   double resample_ess = 0.5;          // systematic resampling when ESS < this * particles

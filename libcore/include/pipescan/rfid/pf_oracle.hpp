@@ -20,6 +20,7 @@ struct OracleOptions {
   double range_m = 8;           // tabulated span either side of the tag
   double rssi_std_db = 1.5;     // predictive std of RSSI (read noise and run-to-run)
   double phase_std_rad = 0.2;   // predictive std of phase (read noise and run-to-run)
+  double phase_per_m_rad = 0.1;  // phase std growing with the antenna's distance from the tag (run-to-run wavenumber)
   int threads = 2;              // for building the tables (the result does not depend on it)
 };
 
@@ -40,6 +41,7 @@ class SimOracleModel : public SignalModel {
     std::string epc;
     int antenna = 1;
     double tag_chainage_m = 0;
+    double antenna_offset_m = 0;  // antenna chainage - robot chainage
     double x0 = 0;      // chainage of table row 0
     double lo = 0, hi = 0;
     int rows = 0;
