@@ -1,0 +1,235 @@
+// pflocalise end to end on the thesis's 50 m experiment (samples/scenes/field-600-50m-rfid.yml:
+// 600 mm lined main, tags 1 m apart, two antennas, 0.1 m/s): accuracy against truth/pose.csv
+// over seeds, the encoder beside it, and the ablations of docs/rfid-localisation.md.
+//
+// Seeds: PIPESCAN_PF_SEEDS (default 3, what CI runs; tests/bench/pf_accuracy.sh sets 20).
+// PIPESCAN_PF_ABLATION=1 adds the costly rows (tag spacing 0.5/2 m, 3000 particles) over the
+// same seeds. Tables are written to <build>/pf-results/ and printed.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+
+#include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/poses.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/rfid/pf.hpp"
+#include "pipescan/rfid/pf_oracle.hpp"
+#include "test_support.hpp"
+
+using namespace pipescan;
+namespace fs = std::filesystem;
+
+namespace {
+
+int env_int(const char* name, int fallback) {
+  const char* v = std::getenv(name);
+  return v && *v ? std::atoi(v) : fallback;
+}
+int seeds() { return std::max(1, env_int("PIPESCAN_PF_SEEDS", 3)); }
+bool full_ablation() { return env_int("PIPESCAN_PF_ABLATION", 0) != 0; }
+
+std::string results_dir() {
+  const std::string d = test::bin_dir() + "/../pf-results";
+  fs::create_directories(d);
+  return d;
+}
+
+std::string replace_once(std::string s, const std::string& from, const std::string& to) {
+  const auto p = s.find(from);
+  EXPECT_NE(p, std::string::npos) << "scene text has no '" << from << "'";
+  if (p != std::string::npos) s.replace(p, from.size(), to);
+  return s;
+}
+
+// Scene variants, written at test time from the sample.
+struct Variant {
+  std::string name, text;
+};
+Variant field(const std::string& spacing = "1.0", bool single_antenna = false) {
+  std::string t = test::read_file(test::source_dir() + "/samples/scenes/field-600-50m-rfid.yml");
+  if (spacing != "1.0") t = replace_once(t, "spacing_m: 1.0", "spacing_m: " + spacing);
+  if (single_antenna) t = replace_once(t, "    - { offset_m: -0.15, clock_deg: 0 }\n", "");
+  return {"pf-field-" + spacing + (single_antenna ? "-single" : ""), t};
+}
+
+// Test runs use seeds 1..N; training runs (for a trained model) use 101, 102.
+std::string run_of(const Variant& v, int seed) {
+  return test::cached_simulation(v.name, v.text, "--seed " + std::to_string(seed));
+}
+
+// The measurement model of a variant. The oracle (the simulator's noise-free signal of the
+// unperturbed pipe, rfid/pf_oracle.hpp) is the same for every run of a scene: built from a
+// training run's truth/.
+std::map<std::string, std::shared_ptr<rfid::SignalModel>>& model_cache() {
+  static std::map<std::string, std::shared_ptr<rfid::SignalModel>> m;
+  return m;
+}
+std::shared_ptr<rfid::SignalModel> model_of(const Variant& v) {
+  auto& cache = model_cache();
+  auto it = cache.find(v.name);
+  if (it != cache.end()) return it->second;
+  const std::string training = run_of(v, 101);
+  if (training.empty()) return nullptr;
+  std::shared_ptr<rfid::SignalModel> m = rfid::SimOracleModel::from_deployment(training);
+  cache[v.name] = m;
+  return m;
+}
+
+struct RunError {
+  rfid::PoseError pf, encoder;
+  std::vector<double> abs_err_m;  // per truth row, for the box plot
+};
+
+RunError localise_run(const rfid::SignalModel& model, const std::string& dir, const rfid::PfOptions& opt) {
+  RunError out;
+  const auto d = deploy::Deployment::open(dir);
+  const auto meta = d.meta();
+  const auto res = rfid::localise(model, d.reads(), d.cmd(), meta.start_chainage_m, meta.direction, opt);
+  out.pf = rfid::pose_error(res.poses, dir + "/truth/pose.csv");
+  const auto enc = deploy::poses_from_encoder(d.encoder(), meta.start_chainage_m, meta.direction);
+  out.encoder = rfid::pose_error(enc, dir + "/truth/pose.csv");
+  deploy::PoseTrack track;
+  track.samples = res.poses;
+  io::CsvReader r(dir + "/truth/pose.csv", {"t_s", "chainage_m"});
+  while (r.next()) {
+    const double t = r.number(0);
+    if (t < res.poses.front().t_s || t > res.poses.back().t_s) continue;
+    out.abs_err_m.push_back(std::abs(track.chainage_at(t) - r.number(1)));
+  }
+  return out;
+}
+
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  if (v.empty()) return 0;
+  const double pos = q * double(v.size() - 1);
+  const size_t i = size_t(pos);
+  const double f = pos - double(i);
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+
+}  // namespace
+
+// The must-show: MAE against truth over the seeds (20 in the bench script), <= 2 mm on average.
+TEST(PflocaliseE2E, FieldRunMillimetreAccuracyOverSeeds) {
+  const Variant v = field();
+  auto model = model_of(v);
+  ASSERT_TRUE(model);
+  rfid::PfOptions opt;  // defaults: 300 particles, RSSI + phase, both antennas
+  const int n = seeds();
+  std::ofstream csv(results_dir() + "/accuracy.csv");
+  csv << "seed,mae_mm,rmse_mm,max_mm,p5_mm,p25_mm,p50_mm,p75_mm,p95_mm,encoder_mae_m,encoder_end_m\n";
+  double sum = 0, sum2 = 0, enc_end = 0;
+  for (int s = 1; s <= n; ++s) {
+    const std::string dir = run_of(v, s);
+    ASSERT_FALSE(dir.empty());
+    const RunError e = localise_run(*model, dir, opt);
+    ASSERT_GT(e.pf.n, 10000);  // 30 truth rows a second over ~495 s
+    const auto& a = e.abs_err_m;
+    csv << s << ',' << e.pf.mae_m * 1e3 << ',' << e.pf.rmse_m * 1e3 << ',' << e.pf.max_m * 1e3 << ','
+        << quantile(a, 0.05) * 1e3 << ',' << quantile(a, 0.25) * 1e3 << ',' << quantile(a, 0.5) * 1e3 << ','
+        << quantile(a, 0.75) * 1e3 << ',' << quantile(a, 0.95) * 1e3 << ',' << e.encoder.mae_m << ','
+        << e.encoder.end_m << "\n";
+    std::printf("seed %2d: pf MAE %.2f mm (max %.1f mm); encoder MAE %.3f m, at the end %.3f m\n", s, e.pf.mae_m * 1e3,
+                e.pf.max_m * 1e3, e.encoder.mae_m, e.encoder.end_m);
+    EXPECT_LT(e.pf.mae_m, 0.003) << "seed " << s;
+    EXPECT_LT(e.pf.max_m, 0.05) << "seed " << s;  // never lost
+    sum += e.pf.mae_m;
+    sum2 += e.pf.mae_m * e.pf.mae_m;
+    enc_end += std::abs(e.encoder.end_m);
+  }
+  const double mean = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  std::printf("pf over %d seeds: MAE mean %.2f mm, std over seeds %.2f mm; encoder |error| at 49.4 m: %.3f m\n", n,
+              mean * 1e3, sd * 1e3, enc_end / n);
+  EXPECT_LE(mean, 0.002);
+  EXPECT_GT(enc_end / n, 0.5);  // the encoder drifts (thesis: 0.82 m after 50 m)
+}
+
+// The tool end to end on one run: same accuracy through the command line, encoder file beside.
+TEST(PflocaliseE2E, ToolOnTheFieldRun) {
+  const Variant v = field();
+  const std::string dir = run_of(v, 1), training = run_of(v, 101);
+  ASSERT_FALSE(dir.empty());
+  ASSERT_FALSE(training.empty());
+  test::TempDir tmp;
+  auto r = test::run_tool("pflocalise", "'" + dir + "' '" + training + "' '" + tmp.file("poses/pf.csv") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto pf = deploy::read_poses_csv(tmp.file("poses/pf.csv"));
+  const auto enc = deploy::read_poses_csv(tmp.file("poses/encoder.csv"));
+  const auto e = rfid::pose_error(pf.samples, dir + "/truth/pose.csv");
+  const auto ee = rfid::pose_error(enc.samples, dir + "/truth/pose.csv");
+  std::printf("pflocalise seed 1: MAE %.2f mm; encoder MAE %.3f m\n", e.mae_m * 1e3, ee.mae_m);
+  EXPECT_LT(e.mae_m, 0.003);
+  EXPECT_GT(ee.mae_m, 0.1);
+  // The reported std is of the right size (a few mm), not zero and not metres.
+  double mean_std = 0;
+  for (const auto& p : pf.samples) mean_std += p.std_m;
+  mean_std /= double(pf.samples.size());
+  EXPECT_GT(mean_std, 0.0005);
+  EXPECT_LT(mean_std, 0.02);
+}
+
+// Ablations as the thesis reported them (ratios of mean MAE); CI runs the cheap rows.
+TEST(PflocaliseE2E, Ablations) {
+  const int n = seeds();
+  struct Row {
+    std::string name;
+    Variant v;
+    std::function<void(rfid::PfOptions&)> set;
+  };
+  std::vector<Row> rows = {
+      {"twin antenna, RSSI+phase, 300 particles (default)", field(), [](rfid::PfOptions&) {}},
+      {"twin antenna, RSSI only", field(), [](rfid::PfOptions& o) { o.no_phase = true; }},
+      {"single antenna, RSSI+phase", field("1.0", true), [](rfid::PfOptions&) {}},
+      {"single antenna, RSSI only", field("1.0", true), [](rfid::PfOptions& o) { o.no_phase = true; }},
+      {"100 particles", field(), [](rfid::PfOptions& o) { o.particles = 100; }},
+      {"1000 particles", field(), [](rfid::PfOptions& o) { o.particles = 1000; }},
+      {"constant-velocity motion (no cmd.csv)", field(), [](rfid::PfOptions& o) { o.motion = "cv"; }},
+  };
+  if (full_ablation()) {
+    rows.push_back({"3000 particles", field(), [](rfid::PfOptions& o) { o.particles = 3000; }});
+    rows.push_back({"tags 0.5 m apart", field("0.5"), [](rfid::PfOptions&) {}});
+    rows.push_back({"tags 2 m apart", field("2.0"), [](rfid::PfOptions&) {}});
+  }
+  std::ofstream md(results_dir() + "/ablation.md");
+  md << "| configuration | seeds | MAE mean (mm) | MAE std over seeds (mm) | worst max error (mm) |\n| --- | --- | --- | --- | --- |\n";
+  std::map<std::string, double> mean_of;
+  for (const Row& row : rows) {
+    auto model = model_of(row.v);
+    ASSERT_TRUE(model) << row.name;
+    rfid::PfOptions opt;
+    row.set(opt);
+    double sum = 0, sum2 = 0, worst = 0;
+    for (int s = 1; s <= n; ++s) {
+      const std::string dir = run_of(row.v, s);
+      ASSERT_FALSE(dir.empty());
+      const RunError e = localise_run(*model, dir, opt);
+      sum += e.pf.mae_m;
+      sum2 += e.pf.mae_m * e.pf.mae_m;
+      worst = std::max(worst, e.pf.max_m);
+    }
+    const double mean = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+    mean_of[row.name] = mean;
+    char line[256];
+    std::snprintf(line, sizeof line, "| %s | %d | %.2f | %.2f | %.1f |\n", row.name.c_str(), n, mean * 1e3, sd * 1e3,
+                  worst * 1e3);
+    md << line;
+    std::printf("%s", line);
+    std::fflush(stdout);
+  }
+  const double base = mean_of["twin antenna, RSSI+phase, 300 particles (default)"];
+  std::printf("ratios: RSSI-only / RSSI+phase %.1fx; single / twin antenna %.1fx\n",
+              mean_of["twin antenna, RSSI only"] / base, mean_of["single antenna, RSSI+phase"] / base);
+  // The directions the thesis found (its factors were ~10x and ~20x).
+  EXPECT_GT(mean_of["twin antenna, RSSI only"], 2 * base);
+  EXPECT_GT(mean_of["single antenna, RSSI+phase"], 1.2 * base);
+  EXPECT_LT(base, 0.003);
+}
