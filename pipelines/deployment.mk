@@ -2,6 +2,7 @@
 #
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> [OUT=<dir>] [BIN=<dir>] [-j2]
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> rectified    (optional: rectified images)
+#   make -f pipelines/deployment.mk DEPLOY=<deployment> MODEL=<model>   (adds RFID poses: pflocalise)
 #   pipelines/nightly <root>     (every deployment under a folder; docs/pipeline.md)
 #
 # Steps: checkdeploy -> triangulate, fitcircle -> raycast -> heatmap, defects -> report.html.
@@ -45,6 +46,17 @@ TARGETS += $(OUT)/points.ply $(OUT)/points.ply.meta.json $(OUT)/circles.csv $(OU
   $(OUT)/report.html $(OUT)/report.html.meta.json
 endif
 
+# RFID localisation, only when a measurement model is given (MODEL=<gptrain model file>) and the
+# deployment has reads: derived/poses/pf.csv and derived/poses/encoder.csv (pflocalise,
+# docs/rfid-localisation.md); PF_FLAGS adds pflocalise options. pf.csv's sidecar is written last.
+MODEL ?=
+PF_FLAGS ?=
+ifneq ($(MODEL),)
+ifneq ($(wildcard $(DEPLOY)/rfid/reads.csv),)
+TARGETS += $(OUT)/poses/pf.csv.meta.json
+endif
+endif
+
 .PHONY: all
 all: $(TARGETS)
 
@@ -72,6 +84,9 @@ $(OUT)/pipe.vtk.meta.json: $(OUT)/rings/rings.csv $(DEPLOY)/deployment.yml $(BIN
 # sidecars in that order; defects.json's sidecar is the last file written: the target.
 $(OUT)/defects.json.meta.json: $(OUT)/rings/rings.csv $(DEPLOY)/deployment.yml $(BIN)/defects
 	$(call step,defects,$(BIN)/defects $(TOOL_FLAGS) $(DEPLOY) $(OUT)/rings $(OUT))
+
+$(OUT)/poses/pf.csv.meta.json: $(OUT)/checkdeploy.txt $(DEPLOY)/deployment.yml $(DEPLOY)/rfid/reads.csv $(wildcard $(DEPLOY)/odometry/cmd.csv $(DEPLOY)/odometry/encoder.csv) $(MODEL) $(BIN)/pflocalise
+	$(call step,pflocalise,$(BIN)/pflocalise $(TOOL_FLAGS) $(PF_FLAGS) $(DEPLOY) $(MODEL) $(OUT)/poses/pf.csv)
 
 # The last step: one self-contained page from the deployment and every output above (all of
 # them: the page lists every sidecar's tool version, so with -j2 it must wait for fitcircle too).

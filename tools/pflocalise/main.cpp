@@ -29,11 +29,12 @@ int main(int argc, char** argv) {
         const std::string& out = inv.arg("poses-out");
         nlohmann::json summary = rfid::run_pflocalise(inv.arg("deployment"), inv.arg("model"), out, encoder_out, opt);
         const std::vector<std::string> inputs = {inv.arg("deployment"), inv.arg("model")};
-        inv.write_sidecar(out, inputs, {{"summary", summary}});
+        // The encoder track's sidecar first: pf.csv's is the last file written (the pipeline's target).
         if (summary["encoder_poses"].is_string()) {
           nlohmann::json enc = {{"source", "encoder"}, {"drift_frac", 0.017}};
           inv.write_sidecar(summary["encoder_poses"].get<std::string>(), {inv.arg("deployment")}, {{"summary", enc}});
         }
+        inv.write_sidecar(out, inputs, {{"summary", summary}});
         return cli::kExitOk;
       });
 }
