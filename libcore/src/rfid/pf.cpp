@@ -4,7 +4,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <condition_variable>
 #include <cstring>
+#include <functional>
+#include <memory>
+#include <mutex>
 #include <limits>
 #include <thread>
 
@@ -124,22 +128,98 @@ inline double fast_log(double x) {
   return p + e * 0.69314718055994530942;
 }
 
+// cos(d) for any finite d: reduced to [-pi, pi], folded to [0, pi/2], Taylor to degree 12
+// (error < 1e-8); pure arithmetic like fast_log (a quarter of the particle loop with libm's).
+inline double fast_cos(double d) {
+  d -= kTwoPi * std::nearbyint(d * (1 / kTwoPi));
+  d = std::abs(d);
+  double sign = 1;
+  if (d > 1.5707963267948966) {
+    d = 3.141592653589793 - d;
+    sign = -1;
+  }
+  const double x2 = d * d;
+  const double c = 1 + x2 * (-1.0 / 2 + x2 * (1.0 / 24 + x2 * (-1.0 / 720 + x2 * (1.0 / 40320 + x2 * (-1.0 / 3628800 + x2 * (1.0 / 479001600))))));
+  return sign * c;
+}
+
 // Split [0, n) into `threads` fixed contiguous ranges and run f(lo, hi) on each; the work of
-// each index does not depend on the split.
+// each index does not depend on the split. The helpers are persistent (one set per thread
+// count, started on first use): the loops are ~100 us each, far too short to start threads in.
+class Pool {
+ public:
+  explicit Pool(int helpers) {
+    for (int w = 0; w < helpers; ++w) threads_.emplace_back([this, w] { loop(w); });
+  }
+  ~Pool() {
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : threads_) t.join();
+  }
+  // job(w) for w = 0..helpers-1 on the helpers while the caller runs its own share.
+  void run(const std::function<void(int)>& job, const std::function<void()>& own) {
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      job_ = &job;
+      pending_ = int(threads_.size());
+      ++generation_;
+    }
+    cv_.notify_all();
+    own();
+    std::unique_lock<std::mutex> lk(mu_);
+    done_cv_.wait(lk, [&] { return pending_ == 0; });
+  }
+
+ private:
+  void loop(int w) {
+    uint64_t seen = 0;
+    for (;;) {
+      const std::function<void(int)>* job;
+      {
+        std::unique_lock<std::mutex> lk(mu_);
+        cv_.wait(lk, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        job = job_;
+      }
+      (*job)(w);
+      {
+        std::lock_guard<std::mutex> lk(mu_);
+        if (--pending_ == 0) done_cv_.notify_one();
+      }
+    }
+  }
+  std::vector<std::thread> threads_;
+  std::mutex mu_;
+  std::condition_variable cv_, done_cv_;
+  const std::function<void(int)>* job_ = nullptr;
+  int pending_ = 0;
+  uint64_t generation_ = 0;
+  bool stop_ = false;
+};
+
 template <class F>
 void parallel_ranges(size_t n, int threads, F&& f) {
   if (threads <= 1 || n < 512) {
     f(size_t(0), n);
     return;
   }
-  std::vector<std::thread> pool;
-  const size_t per = (n + size_t(threads) - 1) / size_t(threads);
-  for (int w = 1; w < threads; ++w) {
-    const size_t lo = std::min(n, per * size_t(w)), hi = std::min(n, lo + per);
-    pool.emplace_back([&f, lo, hi] { f(lo, hi); });
+  thread_local std::unique_ptr<Pool> pool;
+  thread_local int pool_threads = 0;
+  if (!pool || pool_threads != threads) {
+    pool.reset();
+    pool = std::make_unique<Pool>(threads - 1);
+    pool_threads = threads;
   }
-  f(size_t(0), std::min(n, per));
-  for (auto& th : pool) th.join();
+  const size_t per = (n + size_t(threads) - 1) / size_t(threads);
+  const std::function<void(int)> job = [&](int w) {
+    const size_t lo = std::min(n, per * size_t(w + 1)), hi = std::min(n, lo + per);
+    f(lo, hi);
+  };
+  pool->run(job, [&] { f(size_t(0), std::min(n, per)); });
 }
 }  // namespace
 
@@ -251,7 +331,7 @@ bool ParticleFilter::update(const deploy::RfidRead& read) {
         if (want_phase && p.has_phase) {
           double k, lnorm;
           vm.lookup(p.phase_var_rad2 + px2, k, lnorm);
-          const double l_phase = k * std::cos(ph - p.phase_mean_rad) - lnorm;
+          const double l_phase = k * fast_cos(ph - p.phase_mean_rad) - lnorm;
           ll = c * l_rssi + (1 - c) * l_phase;
         } else {
           ll = l_rssi;
