@@ -243,6 +243,8 @@ void PfOptions::register_options(cli::OptionSet& set) {
           -1000.0, 0.0);
   set.add("rssi-extra-db", rssi_extra_db, "dB", "std added in quadrature to the model's RSSI std", 0.0, 100.0);
   set.add("phase-extra-rad", phase_extra_rad, "rad", "std added in quadrature to the model's phase std", 0.0, 10.0);
+  set.add("phase-per-m-rad", phase_per_m_rad, "rad/m",
+          "phase std added in quadrature per metre between the robot and the tag (run-to-run stretch of the pattern)", 0.0, 10.0);
   set.flag("no-phase", no_phase, "RSSI only: ignore the phase (ablation)");
   set.add("antenna", antenna, "", "use the reads of this antenna port only (0: all)", 0, 64);
   set.add("output-dt-s", output_dt_s, "s", "one pose row per this interval", 0.001, 3600.0);
@@ -315,6 +317,11 @@ bool ParticleFilter::update(const deploy::RfidRead& read) {
   const bool want_phase = !opt_.no_phase;
   const double out_ll = opt_.outside_loglik;
   const VonMisesTable& vm = von_mises_table();
+  // A run's wavenumbers differ from the training run's by ~1e-3 (moisture, water film), which
+  // stretches the phase pattern around each tag by that share of the distance from it: the
+  // phase is trusted less far from the tag (docs/rfid-localisation.md#phase-stretch).
+  const double tag_x = model_.tag_chainage_m(ch), ppm = opt_.phase_per_m_rad;
+  const bool has_tag = std::isfinite(tag_x) && ppm > 0;
   std::vector<double>& outside = outside_;  // 1 where the particle was outside the support
   outside.resize(x_.size());
   parallel_ranges(x_.size(), opt_.threads, [&](size_t lo, size_t hi) {
@@ -330,7 +337,8 @@ bool ParticleFilter::update(const deploy::RfidRead& read) {
         const double l_rssi = -0.5 * (r * r / var + fast_log(var) + kLog2Pi);
         if (want_phase && p.has_phase) {
           double k, lnorm;
-          vm.lookup(p.phase_var_rad2 + px2, k, lnorm);
+          const double dd = has_tag ? (x_[i] - tag_x) * ppm : 0.0;
+          vm.lookup(p.phase_var_rad2 + px2 + dd * dd, k, lnorm);
           const double l_phase = k * fast_cos(ph - p.phase_mean_rad) - lnorm;
           ll = c * l_rssi + (1 - c) * l_phase;
         } else {

@@ -11,6 +11,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
 #include "pipescan/sim/scene.hpp"
 
@@ -197,7 +198,7 @@ std::unique_ptr<SignalModel> load_signal_model(const std::string& path) {
   namespace fs = std::filesystem;
   if (fs::is_directory(path)) return SimOracleModel::from_deployment(path);
   if (!fs::exists(path)) throw DataError(path, "no such model file");
-  throw DataError(path, "not a model this build can read (gptrain models arrive with the gp branch)");
+  return std::make_unique<GpModel>(GpModel::load(path));  // throws DataError naming the file
 }
 
 }  // namespace pipescan::rfid

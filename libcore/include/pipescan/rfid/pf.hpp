@@ -25,7 +25,7 @@ namespace pipescan::rfid {
 
 struct PfOptions {
   int particles = 300;
-  double initial_spread_m = 0.2;      // std of the initial particle cloud around start_chainage_m
+  double initial_spread_m = 0.1;      // std of the initial particle cloud around start_chainage_m
   double initial_speed_spread_mps = 0.05;  // cv: std of the initial speed (mean: the first cmd, else 0)
   std::string motion = "auto";        // auto (cmd when odometry/cmd.csv exists, else cv), cmd, cv
   double speed_walk_mps = 0.01;       // cv: random walk of each particle's speed, per sqrt(s)
@@ -36,7 +36,8 @@ struct PfOptions {
   double resample_ess = 0.5;          // systematic resampling when ESS < this * particles
   double outside_loglik = -10;        // log-likelihood of a read for a particle outside the channel's support
   double rssi_extra_db = 0;           // std added in quadrature to the model's RSSI std
-  double phase_extra_rad = 0;         // std added in quadrature to the model's phase std
+  double phase_extra_rad = 0.2;       // std added in quadrature to the model's phase std
+  double phase_per_m_rad = 0.1;       // phase std added per metre of robot-to-tag distance (run-to-run stretch)
   bool no_phase = false;              // RSSI only (ablation)
   int antenna = 0;                    // use the reads of this antenna port only (0: all)
   double output_dt_s = 0.1;           // one pose row per this interval

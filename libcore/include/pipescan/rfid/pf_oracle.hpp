@@ -19,8 +19,8 @@ struct OracleOptions {
   double step_m = 0.01;         // table grid of robot chainage
   double range_m = 8;           // tabulated span either side of the tag
   double rssi_std_db = 1.5;     // predictive std of RSSI (read noise and run-to-run)
-  double phase_std_rad = 0.2;   // predictive std of phase (read noise and run-to-run)
-  double phase_per_m_rad = 0.1;  // phase std growing with the antenna's distance from the tag (run-to-run wavenumber)
+  double phase_std_rad = 0.1;   // predictive std of phase (read noise and run-to-run)
+  double phase_per_m_rad = 0;  // phase std growing with the antenna's distance from the tag (run-to-run wavenumber)
   int threads = 2;              // for building the tables (the result does not depend on it)
 };
 
