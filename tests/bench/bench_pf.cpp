@@ -114,7 +114,7 @@ void BM_PfReads(benchmark::State& state) {
   const auto& rd = reads();
   const std::vector<deploy::SpeedCmd> cmd = {{0, 0.1}};
   for (auto _ : state) {
-    rfid::ParticleFilter pf(model(), opt, 20.0, 0.0, 0.0);
+    rfid::ParticleFilter pf(model(), opt, 20.0, 0.0, 0.0, /*cmd_motion=*/true);
     for (const auto& r : rd) {
       pf.predict(r.t_s, 0.1);
       pf.update(r);

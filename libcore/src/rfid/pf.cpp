@@ -260,7 +260,7 @@ void PfOptions::validate() const {
 // ---------------------------------------------------------------- the filter
 
 ParticleFilter::ParticleFilter(const SignalModel& model, const PfOptions& opt, double start_chainage_m,
-                               double speed0_mps, double t0_s)
+                               double speed0_mps, double t0_s, bool cmd_motion)
     : model_(model), opt_(opt), t_s_(t0_s) {
   opt_.validate();
   const size_t n = size_t(std::max(1, opt.particles));
@@ -270,7 +270,8 @@ ParticleFilter::ParticleFilter(const SignalModel& model, const PfOptions& opt, d
   w_.assign(n, 1.0);
   for (size_t i = 0; i < n; ++i) {
     x_[i] = start_chainage_m + opt.initial_spread_m * normal_bm(hash3(opt.seed, 0x1417, i));
-    v_[i] = speed0_mps + opt.initial_speed_spread_mps * normal_bm(hash3(opt.seed, 0x5EED, i));
+    v_[i] = cmd_motion ? opt.cmd_speed_std_mps * normal_bm(hash3(opt.seed, 0x5EED, i))
+                       : speed0_mps + opt.initial_speed_spread_mps * normal_bm(hash3(opt.seed, 0x5EED, i));
   }
 }
 
@@ -453,7 +454,7 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
   const double t0 = k_out * dt;
   size_t ck = 0;
   const double speed0 = use_cmd ? 0.0 : (cmd_in.empty() ? 0.0 : dir * cmd_in.front().speed_mps);
-  ParticleFilter pf(model, opt, start_chainage_m, speed0, t0);
+  ParticleFilter pf(model, opt, start_chainage_m, speed0, t0, use_cmd);
   PfResult res;
   auto advance = [&](double t) {
     const double c = use_cmd ? mean_cmd(cmd, ck, pf.time_s(), t) : std::numeric_limits<double>::quiet_NaN();

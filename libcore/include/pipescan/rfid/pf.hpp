@@ -62,9 +62,11 @@ struct PfStats {
 // The filter itself, for streaming use (pflocalise drives it through localise()).
 class ParticleFilter {
  public:
-  // speed0_mps: the initial chainage speed (direction applied); all particles start at t0_s.
+  // speed0_mps: the initial chainage speed (direction applied; cv motion); all particles start at
+  // t0_s. cmd_motion: predict() will get commanded speeds, the particles' speeds are then their
+  // deviations from the command (starting with std cmd_speed_std_mps).
   ParticleFilter(const SignalModel& model, const PfOptions& opt, double start_chainage_m, double speed0_mps,
-                 double t0_s);
+                 double t0_s, bool cmd_motion = false);
   // Moves the particles to t_s (>= the current time). cmd_speed_mps: the commanded chainage
   // speed (direction applied) over the interval, NaN for the constant-velocity walk.
   void predict(double t_s, double cmd_speed_mps);
