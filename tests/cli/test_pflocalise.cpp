@@ -155,10 +155,17 @@ TEST(PflocaliseCli, ModelThatIsNotAModelFails) {
   test::TempDir tmp;
   test::write_file(tmp.file("model.json"), "{\"hello\": 1}\n");
   test::write_file(tmp.file("empty/x.txt"), "");
-  for (const std::string& model : {tmp.file("model.json"), tmp.file("missing.gpm"), tmp.file("empty")}) {
+  test::write_file(tmp.file("v99.json"), "{\"format\": \"pipescan-rfid-gp-model\", \"version\": 99, \"channels\": []}\n");
+  test::write_file(tmp.file("text.gpm"), "not json at all\n");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {tmp.file("model.json"), "format"},  {tmp.file("missing.gpm"), "no such model file"},
+      {tmp.file("empty"), "not a model"},  {tmp.file("v99.json"), "got version 99"},
+      {tmp.file("text.gpm"), "JSON object"}};
+  for (const auto& [model, expect] : cases) {
     auto r = test::run_tool("pflocalise", "'" + run + "' '" + model + "' '" + tmp.file("pf.csv") + "'");
     EXPECT_EQ(r.exit_code, 1) << model << "\n" << r.err;
     EXPECT_NE(last_line(r.err).find(model), std::string::npos) << r.err;
+    EXPECT_NE(last_line(r.err).find(expect), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(tmp.file("pf.csv")));
   }
 }
