@@ -44,7 +44,8 @@ std::string error_of(const std::function<void()>& f) {
 TEST(Gp, LogMarginalLikelihoodMatchesDenseFormula) {
   GpData d = synthetic(60, 1.0, 1);
   d.count[3] = 4;  // one averaged point: noise sigma_n^2 / 4
-  const GpHyper h{5.0, 0.07, 1.3};
+  for (double length : {0.07, 0.004, 5.0}) {
+  const GpHyper h{5.0, length, 1.3};
   const double mean = -64;
   const int n = static_cast<int>(d.size());
   Eigen::MatrixXd K(n, n);
@@ -52,29 +53,44 @@ TEST(Gp, LogMarginalLikelihoodMatchesDenseFormula) {
   for (int i = 0; i < n; ++i) {
     y[i] = d.y[i] - mean;
     for (int j = 0; j < n; ++j)
-      K(i, j) = 25.0 * std::exp(-0.5 * (d.x[i] - d.x[j]) * (d.x[i] - d.x[j]) / (0.07 * 0.07)) +
+      K(i, j) = 25.0 * std::exp(-0.5 * (d.x[i] - d.x[j]) * (d.x[i] - d.x[j]) / (length * length)) +
                 (i == j ? 1.69 / d.count[i] : 0.0);
   }
   const double ref = -0.5 * y.dot(K.inverse() * y) - 0.5 * std::log(K.determinant()) - 0.5 * n * std::log(2 * M_PI);
-  EXPECT_NEAR(gp_log_marginal_likelihood(d, mean, h), ref, 1e-8 * std::abs(ref));
+  EXPECT_NEAR(gp_log_marginal_likelihood(d, mean, h), ref, 1e-8 * std::abs(ref)) << "length " << length;
+  const Gp gp(d, mean, h);
+  EXPECT_NEAR(gp.log_marginal_likelihood(), ref, 1e-8 * std::abs(ref));
+  }
 }
 
 TEST(Gp, AnalyticGradientMatchesFiniteDifferences) {
-  GpData d = synthetic(80, 1.0, 2);
-  d.count[5] = 3;
-  const GpHyper h{4.0, 0.09, 0.8};
-  Eigen::Vector3d g;
-  gp_log_marginal_likelihood(d, -65, h, &g);
-  const double e = 1e-6;
-  for (int k = 0; k < 3; ++k) {
-    double lp[3] = {std::log(h.sigma_f), std::log(h.length_m), std::log(h.sigma_n)};
-    double lm[3] = {lp[0], lp[1], lp[2]};
-    lp[k] += e;
-    lm[k] -= e;
-    const double fp = gp_log_marginal_likelihood(d, -65, {std::exp(lp[0]), std::exp(lp[1]), std::exp(lp[2])});
-    const double fm = gp_log_marginal_likelihood(d, -65, {std::exp(lm[0]), std::exp(lm[1]), std::exp(lm[2])});
-    EXPECT_NEAR(g[k], (fp - fm) / (2 * e), 1e-5 * std::max(1.0, std::abs(g[k]))) << "parameter " << k;
+  for (double length : {0.09, 0.01, 3.0}) {  // medium, narrow envelope, everything coupled
+    GpData d = synthetic(80, 1.0, 2);
+    d.count[5] = 3;
+    const GpHyper h{4.0, length, 0.8};
+    Eigen::Vector3d g;
+    gp_log_marginal_likelihood(d, -65, h, &g);
+    const double e = 1e-6;
+    for (int k = 0; k < 3; ++k) {
+      double lp[3] = {std::log(h.sigma_f), std::log(h.length_m), std::log(h.sigma_n)};
+      double lm[3] = {lp[0], lp[1], lp[2]};
+      lp[k] += e;
+      lm[k] -= e;
+      const double fp = gp_log_marginal_likelihood(d, -65, {std::exp(lp[0]), std::exp(lp[1]), std::exp(lp[2])});
+      const double fm = gp_log_marginal_likelihood(d, -65, {std::exp(lm[0]), std::exp(lm[1]), std::exp(lm[2])});
+      EXPECT_NEAR(g[k], (fp - fm) / (2 * e), 1e-5 * std::max(1.0, std::abs(g[k])))
+          << "parameter " << k << " length " << length;
+    }
   }
+  // Two target vectors on one factorisation: the sum of the two LMLs and gradients.
+  GpData a = synthetic(50, 1.0, 9), b = a;
+  for (double& v : b.y) v = -v;
+  const GpHyper h{3.0, 0.05, 0.9};
+  Eigen::Vector3d ga, gb, gm;
+  const double la = gp_log_marginal_likelihood(a, -60, h, &ga), lb = gp_log_marginal_likelihood(b, 60, h, &gb);
+  const double lm = gp_log_marginal_likelihood_multi(a, {&a.y, &b.y}, {-60, 60}, h, &gm);
+  EXPECT_NEAR(lm, la + lb, 1e-9 * std::abs(lm));
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(gm[k], ga[k] + gb[k], 1e-8 * std::max(1.0, std::abs(gm[k])));
 }
 
 TEST(Gp, FitFindsTheMaximumAndPredictsTheCurve) {
@@ -228,4 +244,62 @@ TEST(GpModel, RejectsOtherFormatsAndVersions) {
   test::write_file(p, "{not json");
   EXPECT_EQ(error_of([&] { GpModel::load(p); }),
             p + ": a JSON object (a pipescan-rfid-gp-model file written by gptrain)");
+}
+
+#include "pipescan/rfid/gp_phase.hpp"
+
+TEST(GpPhase, RecoversTheDemodulationAndPredictsHeldOutReads) {
+  // Reads every ~2.5 cm on both sides of a tag, carriers hopping over 50 channels, phase built
+  // from the model the map assumes plus a slow residual and 0.1 rad noise.
+  const double kappa = 1.45, x0 = 20.3, a = 0.09, b = 0.06, f0 = 915000, c = 299792458.0;
+  const double k0 = 2 * M_PI * f0 * 1e3 / c;
+  auto truth_phase = [&](double x, double f) {
+    const double d = std::abs(x - x0), df = (f - f0) * 1e-3;
+    return kappa * k0 * d + df * (a + b * d) + 0.8 * std::sin(x / 0.4) + 1.0;
+  };
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ux(16, 23);
+  std::uniform_int_distribution<int> uch(0, 49);
+  std::normal_distribution<double> un(0, 0.1);
+  std::vector<double> x, ph, fr, xt, pt, ft;
+  for (int i = 0; i < 700; ++i) {
+    const double xi = ux(rng), fi = 902750 + 500.0 * uch(rng);
+    const double p = std::fmod(truth_phase(xi, fi) + un(rng) + 100 * M_PI, 2 * M_PI);
+    (i % 5 == 4 ? xt : x).push_back(xi);
+    (i % 5 == 4 ? pt : ph).push_back(p);
+    (i % 5 == 4 ? ft : fr).push_back(fi);
+  }
+  const std::vector<char> keep(x.size(), 1);
+  const PhaseFit pf = fit_phase(x, ph, fr, keep, 20.5, 400, GpFitOptions{});
+  ASSERT_TRUE(pf.ok);
+  EXPECT_GT(pf.pair_coherence, 0.95);
+  EXPECT_LT(pf.circ_rms_rad, 0.15);
+  // Held-out reads through the model's tables.
+  ChannelFit f;
+  f.epc = "E2";
+  f.antenna = 1;
+  f.data = synthetic(50, 1.0, 12, 16, 23);
+  f.mean_dbm = -65;
+  f.hyper = {5.0, 0.1, 1.0};
+  f.lo_m = 16;
+  f.hi_m = 23;
+  f.phase = pf;
+  const GpModel m = GpModel::from_fits({f}, 0.0025, nlohmann::json::object());
+  double se = 0;
+  int n = 0;
+  for (size_t i = 0; i < xt.size(); ++i) {
+    const SignalPrediction p = m.predict(0, xt[i], ft[i]);
+    if (!p.has_phase) continue;
+    const double e = std::remainder(pt[i] - p.phase_mean_rad, 2 * M_PI);
+    se += e * e;
+    ++n;
+  }
+  EXPECT_GT(n, static_cast<int>(xt.size()) * 9 / 10);
+  EXPECT_LT(std::sqrt(se / n), 0.2);
+  EXPECT_FALSE(m.predict(0, 20.0, 0).has_phase);  // no carrier, no phase
+  // Round trip through the file keeps the phase prediction.
+  test::TempDir dir;
+  m.save(dir.file("m.json"));
+  const GpModel back = GpModel::load(dir.file("m.json"));
+  EXPECT_EQ(back.predict(0, 19.1234, 910250).phase_mean_rad, m.predict(0, 19.1234, 910250).phase_mean_rad);
 }

@@ -31,6 +31,10 @@ struct GpData {
 // and its gradient w.r.t. (log sigma_f, log length, log sigma_n) when `grad` is given.
 // Returns -inf when K + noise is not positive definite.
 double gp_log_marginal_likelihood(const GpData& d, double mean, const GpHyper& h, Eigen::Vector3d* grad = nullptr);
+// The same summed over several target vectors sharing d's inputs and counts (one factorisation).
+double gp_log_marginal_likelihood_multi(const GpData& d, const std::vector<const std::vector<double>*>& ys,
+                                        const std::vector<double>& means, const GpHyper& h,
+                                        Eigen::Vector3d* grad = nullptr);
 
 struct GpFitOptions {
   // Box on the hyperparameters (the optimiser is unconstrained in the logs; a step leaving the box
@@ -63,11 +67,13 @@ GpData bin_points(const std::vector<double>& x, const std::vector<double>& y, co
                   int max_points);
 
 // A factorised GP: exact predictions at any x (dense, O(n) mean and O(n^2) variance), and
-// fast windowed predictions for tabulation (terms beyond 7 length scales are below 1e-10).
+// fast windowed predictions for tabulation (terms beyond 8 length scales are below 1e-14).
 class Gp {
  public:
   Gp() = default;
-  Gp(GpData data, double mean, GpHyper hyper);  // throws std::runtime_error when not positive definite
+  // Throws std::runtime_error when not positive definite. with_variance = false: means only
+  // (no K^-1; predict*'s var_f is then not computed).
+  Gp(GpData data, double mean, GpHyper hyper, bool with_variance = true);
 
   bool empty() const { return x_.size() == 0; }
   const GpHyper& hyper() const { return h_; }
@@ -76,8 +82,9 @@ class Gp {
 
   // Predictive mean and variance of the latent f (add sigma_n^2 for a new read).
   void predict(double x, double& mean, double& var_f) const;
-  // Same, summing only over training points within 7 length scales (x_ sorted): for grids.
+  // Same, summing only over training points within 8 length scales (x_ sorted): for grids.
   void predict_local(double x, double& mean, double& var_f) const;
+  double predict_mean_local(double x) const;
 
  private:
   Eigen::VectorXd x_, alpha_;

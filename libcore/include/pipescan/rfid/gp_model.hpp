@@ -15,6 +15,10 @@
 namespace pipescan::cli {
 class OptionSet;
 }
+namespace pipescan::deploy {
+class Deployment;
+struct RfidRead;
+}
 
 namespace pipescan::rfid {
 
@@ -80,10 +84,15 @@ class GpModel : public SignalModel {
   double grid_step_m() const { return step_m_; }
 
  private:
+  // One grid point: RSSI mean (dBm) and predictive variance incl. noise (dB^2); the demodulated
+  // phase's circular mean (rad) and wrapped-normal variance (-2 ln R; < 0: no phase there).
+  // Interleaved so that a lookup touches one or two cache lines.
+  struct Cell {
+    float mean, var, psi, pvar;
+  };
   struct Table {
     double lo = 0;
-    std::vector<float> mean, var;          // RSSI mean (dBm) and predictive variance incl. noise (dB^2)
-    std::vector<float> pc, ps, pvar;       // phase: smoothed cos/sin -> mean angle, wrapped-normal variance
+    std::vector<Cell> cells;
   };
   void tabulate();
   std::vector<ChannelFit> fits_;
@@ -101,7 +110,9 @@ struct GpTrainOptions {
   double grid_step_mm = 2.5;        // tabulation step of the loaded model
   bool no_phase = false;            // RSSI only
   std::string plot_dir;             // PNG measured vs fitted per channel
+  std::string holdout;              // a run not trained on: report how well the model predicts it
   int max_iterations = 200;         // LBFGS iterations per start
+  int threads = 0;                  // channels fitted in parallel (0: one per core)
 
   void register_options(cli::OptionSet& set);
 };
@@ -113,6 +124,15 @@ struct TrainResult {
   nlohmann::json summary;
 };
 TrainResult train_gp_model(const std::vector<std::string>& deployments, const GpTrainOptions& opt);
+
+// A run's reads and their chainage (laser.csv interpolated at t_s; start_chainage_m + direction *
+// distance; NaN outside the laser log's time span). Requires odometry/laser.csv and rfid/reads.csv.
+std::vector<double> read_chainages(const deploy::Deployment& dep, std::vector<deploy::RfidRead>& reads);
+
+// A run's reads against the model (chainage from its laser.csv): RSSI residual RMS and RMS of the
+// residual in predictive sigmas over reads in support, circular RMS of the phase where the model has
+// phase, and the counts.
+nlohmann::json evaluate_gp_model(const GpModel& model, const std::string& deployment);
 
 // gptrain's entry point: train, save the model atomically, plots, print the per-channel table
 // to stdout. Returns the summary.
