@@ -5,8 +5,8 @@
 //   row i    : chainage chainage0_m + i * step_mm / 1000 (increasing chainage)
 //   column j : clock angle 360 j / rays deg (0 = crown, clockwise looking toward increasing chainage)
 #include <cmath>
+#include <functional>
 #include <opencv2/core.hpp>
-#include <cmath>
 #include <string>
 #include <vector>
 
@@ -42,6 +42,7 @@ struct Grid {
   long rays_used = 0;            // valid rays (radius given, confidence > 0) binned into cells
   long cells_measured = 0;       // cells with at least one ray
   long cells_interpolated = 0;   // cells filled between rings
+  double ring_spacing_mm = 0;    // median chainage step between consecutive moving rings (0: one ring)
 
   int rows() const { return radius_mm.rows; }
   bool measured(int row, int col) const { return std::isfinite(radius_mm(row, col)); }  // or interpolated
@@ -62,8 +63,21 @@ struct Grid {
   }
 };
 
+// One ring as read, for a caller that needs the rings themselves too (the defects tool's
+// ovality): radius per ray (NaN for an invalid ray: empty radius_mm) and its confidence.
+using RingCallback = std::function<void(long frame, double chainage_m, const std::vector<double>& radius_mm,
+                                        const std::vector<double>& confidence)>;
+
+// Each ring's chainage from another pose source or with an alignment applied (align-scans):
+// called once per rings.csv row with its frame, t_s, ahead_mm and chainage_m; returns the ring's
+// chainage (m). An empty function keeps rings.csv's chainage_m.
+using RingChainage = std::function<double(long frame, double t_s, double ahead_mm, double chainage_m)>;
+
 // Reads <rings_dir>/rings.csv and profiles.csv (streamed: memory is the grid) and resamples.
-// Throws DataError naming file and line for malformed input.
-Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options);
+// With `on_ring`, calls it for every ring in file order (one pass over profiles.csv) and
+// requires every ring of rings.csv to have rays. With `ring_chainage`, places each ring where
+// it says. Throws DataError naming file and line for malformed input.
+Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
+               const RingCallback& on_ring = {}, const RingChainage& ring_chainage = {});
 
 }  // namespace pipescan::map
