@@ -20,22 +20,11 @@ namespace fs = std::filesystem;
 namespace pipescan::report {
 
 namespace {
-std::string fixed(double v, int d) {
-  std::string s = io::format_fixed(v, d);
-  if (s[0] == '-' && s.find_first_not_of("-0.") == std::string::npos) s.erase(0, 1);
-  return s;
-}
-std::string read_bytes(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw DataError(path, "cannot read the file");
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+std::string fixed(double v, int d) { return fixed_text(v, d); }
+std::string read_bytes(const std::string& path) { return read_file_bytes(path); }
 nlohmann::json read_json(const std::string& path) {
-  nlohmann::json j = nlohmann::json::parse(read_bytes(path), nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw DataError(path, "a JSON object (align-scans' align.json)");
-  return j;
+  const std::string what = "a JSON object (align-scans' align.json)";
+  return read_json_object(path, what, what);
 }
 // Escaped text of a JSON value: strings as they are, numbers with `d` decimals, else "n/a".
 std::string jt(const nlohmann::json& j, const std::string& key, int d = -1) {

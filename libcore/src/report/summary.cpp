@@ -22,29 +22,10 @@ namespace pipescan::report {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Fixed decimals without "-0.0": the bytes of a coordinate must not depend on a rounding sign.
-std::string fixed(double v, int decimals) {
-  std::string s = io::format_fixed(v, decimals);
-  if (s[0] == '-' && s.find_first_not_of("-0.") == std::string::npos) s.erase(0, 1);
-  return s;
-}
+std::string fixed(double v, int decimals) { return fixed_text(v, decimals); }
+std::string read_bytes(const std::string& path) { return read_file_bytes(path); }
 
-std::string read_bytes(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw DataError(path, "cannot read the file");
-  std::ostringstream s;
-  s << f.rdbuf();
-  if (f.bad()) throw DataError(path, "cannot read the file");
-  return s.str();
-}
-
-nlohmann::json read_json(const std::string& path) {
-  const std::string text = read_bytes(path);
-  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-  if (j.is_discarded()) throw DataError(path, "valid JSON (the file does not parse)");
-  if (!j.is_object()) throw DataError(path, "a JSON object at the top level");
-  return j;
-}
+nlohmann::json read_json(const std::string& path) { return read_json_object(path); }
 
 // A rendered number from an optional JSON value: "n/a" when absent or not a number.
 std::optional<double> jnum(const nlohmann::json& j, const std::string& key) {
@@ -98,6 +79,28 @@ std::string html_escape(std::string_view text) {
     }
   }
   return out;
+}
+
+std::string fixed_text(double v, int decimals) {
+  std::string s = io::format_fixed(v, decimals);
+  if (s[0] == '-' && s.find_first_not_of("-0.") == std::string::npos) s.erase(0, 1);
+  return s;
+}
+
+std::string read_file_bytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw DataError(path, "cannot read the file");
+  std::ostringstream s;
+  s << f.rdbuf();
+  if (f.bad()) throw DataError(path, "cannot read the file");
+  return s.str();
+}
+
+nlohmann::json read_json_object(const std::string& path, const std::string& not_json, const std::string& not_object) {
+  nlohmann::json j = nlohmann::json::parse(read_file_bytes(path), nullptr, false);
+  if (j.is_discarded()) throw DataError(path, not_json);
+  if (!j.is_object()) throw DataError(path, not_object);
+  return j;
 }
 
 std::string base64(std::string_view bytes) {

@@ -25,6 +25,15 @@ std::string html_escape(std::string_view text);
 // RFC 4648 base64 (standard alphabet, '=' padding), for data: URIs.
 std::string base64(std::string_view bytes);
 
+// Fixed decimals without "-0.0": the bytes of a page must not depend on a rounding sign.
+std::string fixed_text(double v, int decimals);
+// A whole file's bytes; DataError naming the file when it cannot be read.
+std::string read_file_bytes(const std::string& path);
+// A JSON object from a file; DataError naming the file with `not_json` when it does not parse and
+// `not_object` when it is not an object.
+nlohmann::json read_json_object(const std::string& path, const std::string& not_json = "valid JSON (the file does not parse)",
+                                const std::string& not_object = "a JSON object at the top level");
+
 // ---- the ovality plot
 struct PlotSeries {
   std::string label;   // legend text (escaped when drawn)
