@@ -16,8 +16,15 @@ for x in "$BIN/pipesim" "$BIN/triangulate" "$BIN/raycast" "$FLOOR"; do
   [ -x "$x" ] || { echo "bench: $x not built"; exit 0; }
 done
 mkdir -p "$BUILD/bench-results"
-if [ ! -f "$D/frames/frames.csv" ] || [ "$(($(wc -l < "$D/frames/frames.csv") - 1))" != "$FRAMES" ]; then
+if [ ! -f "$D/frames/frames.csv" ] || [ "$(($(wc -l < "$D/frames/frames.csv") - 1))" -gt "$FRAMES" ] ||
+   { [ "$(($(wc -l < "$D/frames/frames.csv") - 1))" -lt "$FRAMES" ] && [ "$(($(wc -l < "$D/frames/frames.csv") - 1))" != 75 ]; }; then
   "$BIN/pipesim" -q --force --frames-max "$FRAMES" --no-truth-maps samples/scenes/lab-445.yml "$D"
+fi
+# lab-445 has 75 frames: a larger FRAMES gets those (the rates divide by the frames there are).
+HAVE=$(($(wc -l < "$D/frames/frames.csv") - 1))
+if [ "$HAVE" != "$FRAMES" ]; then
+  echo "bench: the scene has $HAVE frames (FRAMES=$FRAMES asked); timing those"
+  FRAMES=$HAVE
 fi
 now() { date +%s.%N; }
 # Warm the page cache so that both runs read from memory.
