@@ -65,3 +65,11 @@ TEST(Poses, FromEncoder) {
   EXPECT_DOUBLE_EQ(p[2].chainage_m, 9.7);
   EXPECT_NEAR(p[2].std_m, 0.02 * 0.7, 1e-12);
 }
+
+TEST(Poses, DistanceAtInterpolatesAndClamps) {
+  std::vector<deploy::OdomSample> od = {{1, 0.0}, {2, 0.4}, {2, 0.5}, {4, 1.5}};
+  EXPECT_DOUBLE_EQ(deploy::distance_at(od, 0), 0.0);    // before: first sample
+  EXPECT_DOUBLE_EQ(deploy::distance_at(od, 1.5), 0.2);
+  EXPECT_DOUBLE_EQ(deploy::distance_at(od, 3), 1.0);    // after the repeated stamp: its last value
+  EXPECT_DOUBLE_EQ(deploy::distance_at(od, 9), 1.5);    // after: last sample
+}

@@ -75,6 +75,16 @@ void write_poses_csv(const std::string& path, const std::vector<PoseSample>& row
   w.commit();
 }
 
+double distance_at(const std::vector<OdomSample>& od, double t) {
+  if (t <= od.front().t_s) return od.front().distance_m;
+  if (t >= od.back().t_s) return od.back().distance_m;
+  auto it = std::upper_bound(od.begin(), od.end(), t, [](double v, const OdomSample& s) { return v < s.t_s; });
+  const OdomSample& b = *it;
+  const OdomSample& a = *(it - 1);
+  const double f = b.t_s > a.t_s ? (t - a.t_s) / (b.t_s - a.t_s) : 0;
+  return a.distance_m + f * (b.distance_m - a.distance_m);
+}
+
 std::vector<PoseSample> poses_from_encoder(const std::vector<OdomSample>& encoder, double start_chainage_m,
                                            int direction, double drift_frac) {
   std::vector<PoseSample> out;

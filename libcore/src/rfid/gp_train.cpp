@@ -14,6 +14,7 @@
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/poses.hpp"
 #include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/rfid/gp_phase.hpp"
 #include "pipescan/rfid/gp_plot.hpp"
@@ -57,15 +58,10 @@ double weighted_mean(const GpData& d) {
 }
 
 // Laser distance at t by linear interpolation; NaN outside the laser log's time span.
-double distance_at(const std::vector<deploy::OdomSample>& laser, double t) {
+// Outside the laser log's time span a read has no ground truth (NaN: not trained on).
+double laser_distance_at(const std::vector<deploy::OdomSample>& laser, double t) {
   if (laser.empty() || t < laser.front().t_s || t > laser.back().t_s) return std::numeric_limits<double>::quiet_NaN();
-  auto it = std::lower_bound(laser.begin(), laser.end(), t,
-                             [](const deploy::OdomSample& s, double v) { return s.t_s < v; });
-  if (it == laser.begin()) return it->distance_m;
-  const auto& b = *it;
-  const auto& a = *(it - 1);
-  if (b.t_s <= a.t_s) return b.distance_m;
-  return a.distance_m + (b.distance_m - a.distance_m) * (t - a.t_s) / (b.t_s - a.t_s);
+  return deploy::distance_at(laser, t);
 }
 
 ChannelFit fit_channel(const std::string& epc, int antenna, const ChannelReads& r, double tag_chainage,
@@ -163,7 +159,7 @@ std::vector<double> read_chainages(const deploy::Deployment& dep, std::vector<de
   std::vector<double> out;
   out.reserve(reads.size());
   for (const deploy::RfidRead& r : reads)
-    out.push_back(meta.start_chainage_m + meta.direction * distance_at(laser, r.t_s));
+    out.push_back(meta.start_chainage_m + meta.direction * laser_distance_at(laser, r.t_s));
   return out;
 }
 

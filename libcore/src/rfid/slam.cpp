@@ -15,6 +15,7 @@
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/deploy/poses.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/rfid/slam_lab_model.hpp"
@@ -117,16 +118,6 @@ struct CmdTrack {
     p = P[i] + std::abs(vi) * dt;
   }
 };
-
-double odom_at(const std::vector<deploy::OdomSample>& od, double tq) {
-  if (tq <= od.front().t_s) return od.front().distance_m;
-  if (tq >= od.back().t_s) return od.back().distance_m;
-  auto it = std::upper_bound(od.begin(), od.end(), tq, [](double v, const deploy::OdomSample& s) { return v < s.t_s; });
-  const auto& b = *it;
-  const auto& a = *(it - 1);
-  const double f = b.t_s > a.t_s ? (tq - a.t_s) / (b.t_s - a.t_s) : 0;
-  return a.distance_m + f * (b.distance_m - a.distance_m);
-}
 
 // A channel's signature against the robot-frame offset from the tag, clipped to the floor.
 struct Signature {
@@ -393,7 +384,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   std::vector<double> Dk(kf.n), Pk(kf.n), Ek(kf.n, 0);
   for (size_t j = 0; j < kf.n; ++j) cmd.at(kf.time(j), Dk[j], Pk[j]);
   if (opt.encoder)
-    for (size_t j = 0; j < kf.n; ++j) Ek[j] = odom_at(in.encoder, kf.time(j));
+    for (size_t j = 0; j < kf.n; ++j) Ek[j] = deploy::distance_at(in.encoder, kf.time(j));
   auto path_at = [&](double t) {
     double d, p;
     cmd.at(t, d, p);

@@ -6,6 +6,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/poses.hpp"
 
 namespace pipescan::rfid {
 
@@ -41,17 +42,6 @@ SignalPrediction LabSignalModel::predict(int c, double chainage_m, double) const
 
 namespace {
 
-// Distance at t by linear interpolation of an odometry log (clamped at the ends).
-double distance_at(const std::vector<deploy::OdomSample>& od, double t) {
-  if (t <= od.front().t_s) return od.front().distance_m;
-  if (t >= od.back().t_s) return od.back().distance_m;
-  auto it = std::upper_bound(od.begin(), od.end(), t, [](double v, const deploy::OdomSample& s) { return v < s.t_s; });
-  const auto& b = *it;
-  const auto& a = *(it - 1);
-  const double f = b.t_s > a.t_s ? (t - a.t_s) / (b.t_s - a.t_s) : 0;
-  return a.distance_m + f * (b.distance_m - a.distance_m);
-}
-
 }  // namespace
 
 std::unique_ptr<LabSignalModel> train_lab_model(const std::string& dir, const LabModelOptions& opt) {
@@ -74,7 +64,7 @@ std::unique_ptr<LabSignalModel> train_lab_model(const std::string& dir, const La
   std::map<std::pair<std::string, int>, std::vector<std::pair<double, double>>> by_channel;  // (chainage, rssi)
   for (const auto& r : dep.reads()) {
     if (!tag_at.count(r.epc)) continue;  // stray tag: no known position, no signature
-    const double x = meta.start_chainage_m + meta.direction * distance_at(od, r.t_s);
+    const double x = meta.start_chainage_m + meta.direction * deploy::distance_at(od, r.t_s);
     by_channel[{r.epc, r.antenna}].push_back({x, r.rssi_dbm});
   }
   std::vector<LabSignalModel::Channel> out;

@@ -42,4 +42,8 @@ struct OdomSample;
 std::vector<PoseSample> poses_from_encoder(const std::vector<OdomSample>& encoder, double start_chainage_m,
                                            int direction, double drift_frac = 0.017);
 
+// distance_m of an odometry log (encoder.csv, laser.csv; t_s non-decreasing, not empty) at t by
+// linear interpolation, clamped to the first/last sample outside the log's time range.
+double distance_at(const std::vector<OdomSample>& odometry, double t_s);
+
 }  // namespace pipescan::deploy
