@@ -575,6 +575,18 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
   }
   gb0 = map::Grid();
 
+  // Scan b on the grid at a shift: ICP's median radius and the difference need the same grid
+  // unless ICP moved it, so the last one loaded is kept (a grid load parses all of profiles.csv).
+  map::Grid gb_cached;
+  double gb_cached_shift_mm = kNaN;
+  auto load_b = [&](double at_shift_mm) -> const map::Grid& {
+    if (!(gb_cached_shift_mm == at_shift_mm)) {
+      gb_cached = load(B, o, at_shift_mm / 1000);
+      gb_cached_shift_mm = at_shift_mm;
+    }
+    return gb_cached;
+  };
+
   // ---- 3. ICP on the clouds, bounded by the correlation.
   nlohmann::json icp_json = {{"mode", o.icp}};
   if (o.icp != "off" && !(fs::exists(A.rings_dir + "/cloud.ply") && fs::exists(B.rings_dir + "/cloud.ply"))) {
@@ -583,7 +595,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
     const double lo = std::max(a_lo, b_lo + shift_mm / 1000) * 1000, hi = std::min(a_hi, b_hi + shift_mm / 1000) * 1000;
     // b's median radius brought to a's: a liner's mean thickness is not a registration error.
     std::vector<float> ra, rb;
-    map::Grid gbs = load(B, o, shift_mm / 1000);
+    const map::Grid& gbs = load_b(shift_mm);
     for (int i = 0; i < ga.rows(); ++i)
       for (int j = 0; j < ga.rays; ++j)
         if (usable(ga, i, j, o.min_confidence)) ra.push_back(ga.radius_mm(i, j));
@@ -628,7 +640,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
   }
 
   // ---- 4. b in a's frame; the difference.
-  const map::Grid gb = load(B, o, shift_mm / 1000);
+  const map::Grid& gb = load_b(shift_mm);
   const Resampled rb = resample_onto(ga, gb, roll_deg);
   map::Grid diff = ga;  // a's geometry and metadata; deviation_mm := the difference
   diff.radius_mm = ga.radius_mm.clone();
