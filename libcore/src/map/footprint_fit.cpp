@@ -39,6 +39,22 @@ struct Residual1 {
   }
 };
 
+// Both fits: parameters boxed in [lo, hi], a small dense problem, one thread, silent.
+ceres::Solver::Summary solve_bounded(ceres::Problem& problem, double* p, const double* lo, const double* hi, int n) {
+  for (int k = 0; k < n; ++k) {
+    problem.SetParameterLowerBound(p, k, lo[k]);
+    problem.SetParameterUpperBound(p, k, hi[k]);
+  }
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.max_num_iterations = 100;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  ceres::Solver::Summary sum;
+  ceres::Solve(o, &problem, &sum);
+  return sum;
+}
+
 }  // namespace
 
 TukeySurface fit_tukey_surface(const std::vector<SurfaceSample>& s, double a0, double l0, double w0, double scale) {
@@ -53,17 +69,7 @@ TukeySurface fit_tukey_surface(const std::vector<SurfaceSample>& s, double a0, d
                                new ceres::SoftLOneLoss(scale), p);
     const double lo[8] = {0.2 * a0, -0.5 * l0, -0.5 * w0, 0.25 * l0, 0.25 * w0, 0.02, 0.02, -0.5 * a0};
     const double hi[8] = {3 * a0, 0.5 * l0, 0.5 * w0, 4 * l0, 4 * w0, 1.0, 1.0, 0.5 * a0};
-    for (int k = 0; k < 8; ++k) {
-      problem.SetParameterLowerBound(p, k, lo[k]);
-      problem.SetParameterUpperBound(p, k, hi[k]);
-    }
-    ceres::Solver::Options o;
-    o.linear_solver_type = ceres::DENSE_QR;
-    o.max_num_iterations = 100;
-    o.num_threads = 1;
-    o.logging_type = ceres::SILENT;
-    ceres::Solver::Summary sum;
-    ceres::Solve(o, &problem, &sum);
+    const ceres::Solver::Summary sum = solve_bounded(problem, p, lo, hi, 8);
     if (!sum.IsSolutionUsable()) continue;
     if (sum.final_cost < best_cost) {
       best_cost = sum.final_cost;
@@ -89,17 +95,7 @@ TukeyProfile fit_tukey_profile(const std::vector<double>& t, const std::vector<d
                                new ceres::SoftLOneLoss(scale), p);
     const double lo[5] = {0.2 * a0, -0.5 * l0, 0.25 * l0, 0.02, -0.5 * a0};
     const double hi[5] = {3 * a0, 0.5 * l0, 4 * l0, 1.0, 0.5 * a0};
-    for (int k = 0; k < 5; ++k) {
-      problem.SetParameterLowerBound(p, k, lo[k]);
-      problem.SetParameterUpperBound(p, k, hi[k]);
-    }
-    ceres::Solver::Options o;
-    o.linear_solver_type = ceres::DENSE_QR;
-    o.max_num_iterations = 100;
-    o.num_threads = 1;
-    o.logging_type = ceres::SILENT;
-    ceres::Solver::Summary sum;
-    ceres::Solve(o, &problem, &sum);
+    const ceres::Solver::Summary sum = solve_bounded(problem, p, lo, hi, 5);
     if (!sum.IsSolutionUsable() || !(sum.final_cost < best_cost)) continue;
     best_cost = sum.final_cost;
     best.ok = true;
