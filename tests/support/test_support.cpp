@@ -12,12 +12,25 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "pipescan/core/error.hpp"
+
 namespace fs = std::filesystem;
 
 namespace pipescan::test {
 
 namespace {
 std::atomic<int> g_counter{0};
+}
+
+std::string data_error(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const DataError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("not a DataError: ") + e.what();
+  }
+  return "no exception";
 }
 
 TempDir::TempDir() {

@@ -33,6 +33,10 @@ RunResult run_shell(const std::string& command);
 // True when `program` is on PATH (for optional peer checks such as meshlabserver).
 bool have_program(const std::string& program);
 
+// The message of the DataError `f` throws; any other exception or none gives a text that no
+// expected message equals ("not a DataError: ...", "no exception"), so the EXPECT_EQ fails.
+std::string data_error(const std::function<void()>& f);
+
 // A CSV file as rows of cells, the header row first ("a,b," has three cells; CRLF tolerated).
 using CsvTable = std::vector<std::vector<std::string>>;
 CsvTable read_csv(const std::string& path);

@@ -20,21 +20,10 @@ using pipescan::io::CsvWriter;
 using pipescan::io::format_double;
 using pipescan::io::format_fixed;
 using pipescan::test::TempDir;
+using pipescan::test::data_error;
 using pipescan::test::write_file;
 
 namespace {
-
-// The message of the DataError `f` throws; anything else is reported so the EXPECT_EQ fails.
-std::string data_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const pipescan::DataError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("not a DataError: ") + e.what();
-  }
-  return "no exception";
-}
 
 const std::vector<std::string> kOdom = {"t_s", "distance_m"};
 

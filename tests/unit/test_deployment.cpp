@@ -16,19 +16,8 @@ namespace pipescan::deploy {
 namespace {
 
 using test::TempDir;
+using test::data_error;
 using test::write_file;
-
-template <class F>
-std::string data_error(F&& f) {
-  try {
-    f();
-  } catch (const DataError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("not a DataError: ") + e.what();
-  }
-  return "no exception";
-}
 
 const char* kMeta =
     "%YAML:1.0\npipe_id: \"SW-000123\"\nstage: \"pre\"\ndate: \"2026-11-03\"\nnominal_diameter_mm: 445.\n"

@@ -15,20 +15,10 @@
 using namespace pipescan::deploy;
 using pipescan::test::read_file;
 using pipescan::test::TempDir;
+using pipescan::test::data_error;
 using pipescan::test::write_file;
 
 namespace {
-
-std::string data_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const pipescan::DataError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("not a DataError: ") + e.what();
-  }
-  return "no exception";
-}
 
 constexpr double kTwoPi = 6.283185307179586;
 const std::string kReadsHeader = "t_s,epc,antenna,rssi_dbm,phase_rad\n";

@@ -17,20 +17,8 @@ namespace pipescan::deploy {
 namespace {
 
 using test::TempDir;
+using test::data_error;
 using test::write_file;
-
-// The message of the DataError `f` throws; anything else is reported as a mismatch.
-template <class F>
-std::string data_error(F&& f) {
-  try {
-    f();
-  } catch (const DataError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("not a DataError: ") + e.what();
-  }
-  return "no exception";
-}
 
 // ---------- deployment.yml ----------
 

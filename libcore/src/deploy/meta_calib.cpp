@@ -13,6 +13,7 @@
 #include <string>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/io/read_file.hpp"
 #include "pipescan/io/yaml_text.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/atomic_file.hpp"
@@ -138,18 +139,7 @@ class Doc {
 // %YAML check refuses JSON/XML, which FileStorage would otherwise quietly accept.
 template <class F>
 auto with_document(const std::string& path, F&& body) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw DataError(path, std::string("cannot open: ") + std::strerror(EISDIR));
-  std::FILE* fp = std::fopen(path.c_str(), "rb");
-  if (!fp) throw DataError(path, std::string("cannot open: ") + std::strerror(errno));
-  std::string text;
-  char buf[65536];
-  size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, fp)) > 0) text.append(buf, got);
-  const bool read_error = std::ferror(fp);
-  const int err = errno;
-  std::fclose(fp);
-  if (read_error) throw DataError(path, std::string("cannot read: ") + std::strerror(err));
+  const std::string text = io::read_file(path);
 
   const std::string bad = "not a valid OpenCV YAML file: ";
   cv::FileStorage storage = io::open_yaml_text(path, text, bad);

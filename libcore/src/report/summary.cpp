@@ -14,6 +14,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/read_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -87,14 +88,7 @@ std::string fixed_text(double v, int decimals) {
   return s;
 }
 
-std::string read_file_bytes(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw DataError(path, "cannot read the file");
-  std::ostringstream s;
-  s << f.rdbuf();
-  if (f.bad()) throw DataError(path, "cannot read the file");
-  return s.str();
-}
+std::string read_file_bytes(const std::string& path) { return io::read_file(path); }
 
 nlohmann::json read_json_object(const std::string& path, const std::string& not_json, const std::string& not_object) {
   nlohmann::json j = nlohmann::json::parse(read_file_bytes(path), nullptr, false);

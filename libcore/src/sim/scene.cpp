@@ -17,6 +17,7 @@
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/read_file.hpp"
 #include "pipescan/io/yaml_text.hpp"
 #include "pipescan/sim/robot.hpp"
 
@@ -806,17 +807,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
 }
 
 Scene load_scene(const std::string& path) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw DataError(path, std::string("cannot open: ") + std::strerror(EISDIR));
-  std::FILE* fp = std::fopen(path.c_str(), "rb");
-  if (!fp) throw DataError(path, std::string("cannot open: ") + std::strerror(errno));
-  std::string text;
-  char buf[65536];
-  size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, fp)) > 0) text.append(buf, got);
-  const bool err = std::ferror(fp);
-  std::fclose(fp);
-  if (err) throw DataError(path, "cannot read");
+  const std::string text = io::read_file(path);
   return parse_scene(text, path);
 }
 

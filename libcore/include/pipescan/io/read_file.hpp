@@ -1,0 +1,12 @@
+#pragma once
+// Whole-file reads for small text inputs (YAML, JSON, HTML parts) with the project's error
+// messages: a missing, unreadable or directory path is a DataError naming it and saying why
+// (errno text), never a parser's internal message about empty input.
+#include <string>
+
+namespace pipescan::io {
+
+// The bytes of `path`. Throws DataError(path, "cannot open: <reason>") or "cannot read: <reason>".
+std::string read_file(const std::string& path);
+
+}  // namespace pipescan::io
