@@ -83,7 +83,7 @@ TEST(DefectsE2E, SceneDefectsFoundAndMeasured) {
               1000 * ch_tol);
   ASSERT_GT(found.size(), 1u);
   std::vector<bool> used(found.size(), false);
-  size_t checked = 0;
+  size_t checked = 0, triangles = 0;
   for (size_t i = 1; i < truth.size(); ++i) {
     const std::string type = truth[i][1];
     const double ch = num(truth, i, "chainage_m"), clock = num(truth, i, "clock_deg"), len = num(truth, i, "length_mm"),
@@ -117,9 +117,9 @@ TEST(DefectsE2E, SceneDefectsFoundAndMeasured) {
                  fl = num(found, k, "footprint_length_mm"), pch = num(found, k, "centre_chainage_m"),
                  pclock = num(found, k, "centre_clock_deg");
     const std::string ftype = found[k][1];
-    std::printf("truth %zu %-7s %+5.1f mm %3.0f x %4.0f mm at %.3f m %5.1f deg | %-7s %+7.3f mm, footprint %5.1f x %6.1f "
+    std::printf("truth %zu %-7s %-8s %+5.1f mm %3.0f x %4.0f mm at %.3f m %5.1f deg | %-7s %+7.3f mm, footprint %5.1f x %6.1f "
                 "= %7.0f mm2 (%+5.1f %%), area %7.0f, at %.4f m (%+5.1f mm) %6.2f deg (%+5.2f)\n",
-                i, type.c_str(), dev, len, wid, ch, clock, ftype.c_str(), peak, fl, num(found, k, "footprint_width_mm"), fp,
+                i, type.c_str(), truth[i][size_t(col(truth, "profile"))].c_str(), dev, len, wid, ch, clock, ftype.c_str(), peak, fl, num(found, k, "footprint_width_mm"), fp,
                 100 * (fp / (len * wid) - 1), num(found, k, "area_mm2"), pch, 1000 * (pch - ch), pclock,
                 wrap180(pclock - clock));
     EXPECT_NEAR(peak, dev, 0.5) << "defect " << i;
@@ -127,11 +127,15 @@ TEST(DefectsE2E, SceneDefectsFoundAndMeasured) {
     if (joint) {
       EXPECT_EQ(ftype, "ring");
       // The camera, 300 mm behind the laser sheet, cannot see the groove's bottom just past its
-      // near edge: depth x ahead / radius of it is hidden (4.0 mm here), so the measured length is
-      // the visible one (docs/defects.md#accuracy), within half a ring spacing.
+      // near edge (depth x ahead / radius, 4.0 mm here): the near edge comes from the rings that
+      // saw the lip and the floor (docs/defects.md#the-joints-length), the length is the truth's
+      // (before: the visible 16.0 mm).
       const double shadow = std::abs(dev) * ahead_mm / 222.5;
-      std::printf("joint: visible length %.1f mm (truth %.0f - %.1f mm hidden)\n", fl, len, shadow);
-      EXPECT_NEAR(fl, len - shadow, 2.5) << "joint length";
+      const nlohmann::json jd = nlohmann::json::parse(json)["defects"][k - 1];
+      std::printf("joint: length %.1f mm (truth %.0f; %.1f mm hidden past the near edge, %.1f mm added)\n", fl, len,
+                  shadow, jd["shadow_mm"].get<double>());
+      EXPECT_NEAR(fl, len, 1.5) << "joint length";
+      EXPECT_GT(jd["shadow_mm"].get<double>(), 0.5 * shadow);
     } else {
       // The must-show: area within 10 % for every defect of at least 2 mm and 20 mm.
       EXPECT_NEAR(fp, len * wid, 0.10 * len * wid) << "defect " << i;
@@ -141,8 +145,10 @@ TEST(DefectsE2E, SceneDefectsFoundAndMeasured) {
       EXPECT_EQ(ftype, wrinkle ? "wrinkle" : dev < 0 ? "bulge" : "dimple") << "defect " << i;
     }
     ++checked;
+    if (truth[i][size_t(col(truth, "profile"))] == "triangle") ++triangles;
   }
-  EXPECT_GE(checked, 9u);
+  EXPECT_GE(checked, 10u);
+  EXPECT_EQ(triangles, 1u) << "the scene's triangular profile (the size fit's linear tapers)";
   // Nothing invented.
   for (size_t k = 1; k < found.size(); ++k)
     EXPECT_TRUE(used[k]) << "defect " << found[k][0] << " at " << found[k][size_t(col(found, "peak_chainage_m"))] << " m "

@@ -571,3 +571,114 @@ TEST(Defects, PeakAndFootprintAccuracyOverSeeds) {
     EXPECT_LT(std::abs(fa / n), 0.02);
   }
 }
+
+namespace {
+
+// A grid as load_grid makes it from rings `spacing_mm` apart: each ring's reading on its row,
+// rows between interpolated. `reading(z_mm)` is what the ring at chainage z read (deviation).
+Grid grid_from_rings(double spacing_mm, double ahead_mm, int direction, const std::function<double(double)>& reading) {
+  Grid g = make_grid(200, 360, 2.5, 0.05);  // 360 rays: a ring test needs no fine clock
+  g.ahead_mm = ahead_mm;
+  g.direction = direction;
+  g.ring_spacing_mm = spacing_mm;
+  const double z0 = g.chainage_m(0) * 1000, z1 = g.chainage_m(g.rows() - 1) * 1000;
+  for (double z = z0 + 0.37; z <= z1; z += spacing_mm) g.ring_chainage_mm.push_back(z);
+  for (int r = 0; r < g.rows(); ++r) {
+    const double z = g.chainage_m(r) * 1000;
+    auto it = std::upper_bound(g.ring_chainage_mm.begin(), g.ring_chainage_mm.end(), z);
+    double v;
+    if (it == g.ring_chainage_mm.begin() || it == g.ring_chainage_mm.end()) {
+      v = reading(z);
+    } else if (std::abs(z - *(it - 1)) <= g.step_mm / 2 || std::abs(*it - z) <= g.step_mm / 2) {
+      v = reading(std::abs(z - *(it - 1)) < std::abs(*it - z) ? *(it - 1) : *it);  // the ring's own row
+    } else {
+      const double za = *(it - 1), zb = *it, f = (z - za) / (zb - za);
+      v = (1 - f) * reading(za) + f * reading(zb);
+    }
+    for (int c = 0; c < g.rays; ++c) g.radius_mm(r, c) += float(v);
+  }
+  update_deviation(g);
+  return g;
+}
+
+}  // namespace
+
+TEST(Defects, GrooveShadowedPastItsNearEdge) {
+  // A 20 mm groove, 3 mm deep, sharp edges (1200-1220 mm), camera 300 mm behind the laser: a
+  // ring within s = 300 x 3 / 225.5 = 4.0 mm past the near edge cannot see the floor and reads
+  // the lip. Rings 4.9 mm apart (defects-445).
+  const double za = 1200, zb = 1220, depth = 3, ahead = 300;
+  const double shadow = ahead * depth / (kR + depth);
+  // The rings leave each edge anywhere within one spacing: per edge the error is up to half a
+  // spacing whatever the method; over the phases the mean must be unbiased, where the visible
+  // length is short by the shadow.
+  const double spacing = 4.9;
+  for (int direction : {+1, -1}) {
+    double sum = 0, sum_vis = 0, worst = 0;
+    int n = 0;
+    for (double phase = 0; phase < spacing; phase += spacing / 8) {
+      auto reading = [&](double z) {
+        z += phase;
+        if (z < za || z > zb) return 0.0;
+        const bool hidden = direction > 0 ? z - za < shadow : zb - z < shadow;
+        return hidden ? 0.0 : depth;
+      };
+      Grid g = grid_from_rings(spacing, ahead, direction, reading);
+      auto res = map::detect_defects(g, DefectOptions{});
+      ASSERT_EQ(res.defects.size(), 1u);
+      const Defect& d = res.defects[0];
+      EXPECT_EQ(d.type, "ring");
+      const double err = d.footprint_length_mm - (zb - za), centre = d.centre_chainage_m * 1000 + phase - 0.5 * (za + zb);
+      EXPECT_LT(std::abs(err), spacing + 0.2) << "direction " << direction << " phase " << phase;
+      EXPECT_LT(std::abs(centre), spacing / 2 + 0.2) << "direction " << direction << " phase " << phase;
+      EXPECT_GT(d.shadow_mm, 2.0) << "direction " << direction << " phase " << phase;
+      // Without the camera's distance (ahead unknown): the visible length.
+      g.ahead_mm = 0;
+      auto vis = map::detect_defects(g, DefectOptions{});
+      ASSERT_EQ(vis.defects.size(), 1u);
+      EXPECT_EQ(vis.defects[0].shadow_mm, 0);
+      sum += err, sum_vis += vis.defects[0].footprint_length_mm - (zb - za), worst = std::max(worst, std::abs(err)), ++n;
+    }
+    std::printf("groove 20 x 3 mm, direction %+d, 8 ring phases: length error mean %+.2f mm, worst %.2f (visible length: "
+                "mean %+.2f)\n", direction, sum / n, worst, sum_vis / n);
+    EXPECT_NEAR(sum / n, 0, 0.7) << "direction " << direction;
+    EXPECT_NEAR(sum_vis / n, -shadow, 1.0) << "direction " << direction;
+  }
+  // A groove whose near flank is gentler than the line of sight (slope 0.3 < R / ahead = 0.74)
+  // hides nothing: its rings read it all, and the length stays the profile's own.
+  auto gentle = [&](double z) { return depth * std::clamp(std::min(z - za, zb - z) / 10.0, 0.0, 1.0); };
+  Grid g = grid_from_rings(4.9, ahead, +1, gentle);
+  auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  EXPECT_EQ(res.defects[0].shadow_mm, 0);
+  EXPECT_NEAR(res.defects[0].footprint_length_mm, 20, 2.6);  // its support (a peaked profile: span + band)
+}
+
+TEST(Defects, TriangleAndFlatProfilesFootprint) {
+  // pipesim's other two profiles (docs/pipesim.md): a prism, triangle along the axis and flat
+  // across (1 mm ramps), and a plate; the size fit's family holds both (+13 % for the triangle
+  // fitted as a cosine before).
+  for (bool triangle : {true, false}) {
+    for (unsigned seed = 1; seed <= 3; ++seed) {
+      Grid g = make_grid(100, 1000, 5, 0.05, seed);
+      const double ch = 1.25 + 0.0013 * seed, clock = 40 + 0.11 * seed, len = 80, wid = 60, h = -4;
+      for (int r = 0; r < g.rows(); ++r)
+        for (int c = 0; c < g.rays; ++c) {
+          const double x = std::abs(g.chainage_m(r) - ch) * 1000, y = std::abs(wrap180(g.clock_deg(c) - clock)) * M_PI / 180 * kR;
+          if (x >= len / 2 || y >= wid / 2) continue;
+          const double across = std::min(1.0, (wid / 2 - y) / 1.0);
+          const double along = triangle ? 1 - x / (len / 2) : std::min(1.0, (len / 2 - x) / 1.0);
+          g.radius_mm(r, c) += float(h * along * across);
+        }
+      update_deviation(g);
+      auto res = map::detect_defects(g, DefectOptions{});
+      ASSERT_EQ(res.defects.size(), 1u);
+      const Defect& d = res.defects[0];
+      const double ef = d.footprint_mm2 / (len * wid) - 1;
+      std::printf("%s 80 x 60 mm, -4 mm, seed %u: footprint %.1f x %.1f mm (%+.1f %%), peak %+.2f mm\n",
+                  triangle ? "triangle" : "plate", seed, d.footprint_length_mm, d.footprint_width_mm, 100 * ef, d.peak_mm);
+      EXPECT_LT(std::abs(ef), 0.05) << (triangle ? "triangle" : "plate") << " seed " << seed;
+      EXPECT_NEAR(d.peak_mm, h, 0.25);
+    }
+  }
+}

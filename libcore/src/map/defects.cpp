@@ -403,6 +403,46 @@ double finite_median(std::vector<double>& v) {
   return v.empty() ? 0.0 : median_of(v);
 }
 
+// The near edge of a recessed step (a joint, a circumferential groove) as the camera saw it.
+// The camera, `ahead_mm` behind the laser sheet on the axis, sees the wall at radius R + h only
+// over a lip at R that ends at least s(h) = ahead h / (R + h) before it: past a sharp near edge
+// the first s(D) of a floor of depth D is hidden, and a ring there reads something of the lip
+// (defects-445's joint: a ring 0.2 mm past the edge reads a fifth of the depth, with its usual
+// confidence), never the floor. So the ring readings bound the edge e without trusting the
+// hidden ones: the first ring f that sees the floor (>= 75 % of D, depth h_f) needs
+// e <= z_f - s(h_f); the last ring l before it that reads the lip (< 25 % of D) is either on the
+// lip or in the shadow, so e > z_l - s(D). Rings between (partial readings) say nothing
+// reliable. The edge is the middle of that interval: the half-depth crossing of the visible
+// profile moved toward the camera by the shadow. `p` is the axial profile (depth positive) on
+// rows row0_mm + i step_mm, `near` -1 when the camera is at the low-chainage end (travelling
+// toward increasing chainage), +1 otherwise. Returns the edge in mm of chainage, NaN when the
+// profile has no lip ring and floor ring on the near side.
+double occluded_near_edge_mm(const std::vector<double>& p, double row0_mm, double step_mm,
+                             const std::vector<double>& rings_mm, int near, double depth, double radius_mm,
+                             double ahead_mm) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (!(depth > 0) || !(ahead_mm > 0) || !(radius_mm > 0) || p.empty()) return nan;
+  auto shadow = [&](double h) { return ahead_mm * h / (radius_mm + h); };
+  // Ring samples as u, increasing away from the camera.
+  std::vector<std::pair<double, double>> q;
+  for (double z : rings_mm) {
+    const long i = std::lround((z - row0_mm) / step_mm);
+    if (i < 0 || i >= long(p.size()) || !std::isfinite(p[size_t(i)])) continue;
+    q.push_back({near < 0 ? z : -z, p[size_t(i)]});
+  }
+  std::sort(q.begin(), q.end());
+  size_t f = 0;
+  while (f < q.size() && q[f].second < 0.75 * depth) ++f;
+  if (f == 0 || f == q.size()) return nan;
+  long l = long(f) - 1;
+  while (l >= 0 && q[size_t(l)].second >= 0.25 * depth) --l;
+  if (l < 0) return nan;
+  const double lo = q[size_t(l)].first - shadow(depth), hi = std::min(q[f].first, q[f].first - shadow(q[f].second));
+  if (!(hi > lo)) return nan;
+  const double u = 0.5 * (lo + hi);
+  return near < 0 ? u : -u;
+}
+
 std::string fixed(double v, int d) { return io::format_fixed(v, d); }
 double rounded(double v, int d) {
   const double s = std::pow(10.0, d);
@@ -760,6 +800,43 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     double centre_ax, centre_c;
     double sup_ax = support_of(pax, peak, centre_ax, sharp_samples) * g.step_mm;
     d.centre_chainage_m = g.chainage_m(a0) + centre_ax * g.step_mm / 1000.0;
+    d.shadow_mm = 0;
+    if (ring && s > 0 && g.ahead_mm > 0 && !g.ring_chainage_mm.empty()) {
+      // A groove round the pipe: its near edge from the rings that saw the lip and the floor
+      // (occluded_near_edge_mm); the far edge, facing the camera, is the profile's crossing.
+      const int m = int(std::ceil((g.ring_spacing_mm + g.ahead_mm * peak / g.reference_radius_mm) / g.step_mm)) + 1;
+      const int b0 = std::max(0, a0 - m), b1 = std::min(R - 1, a1 + m);
+      std::vector<double> wide, row;
+      for (int r = b0; r <= b1; ++r) {
+        row.clear();
+        for (int c = 0; c < N; ++c) row.push_back(v_of(r, c));
+        wide.push_back(row.empty() ? 0.0 : finite_median(row));
+      }
+      double el, er;
+      const long i0 = long(std::max_element(wide.begin(), wide.end()) - wide.begin());
+      const double top = std::min(peak, wide[size_t(i0)]);
+      band_at(wide, i0, 0.5 * top, el, er);
+      double lw, rw;  // step test: the 25 % band hardly wider than the 75 % band (support_of's)
+      double l75 = 0, r75 = 0;
+      band_at(wide, i0, 0.25 * top, lw, rw);
+      if (wide[size_t(i0)] >= 0.75 * top) band_at(wide, i0, 0.75 * top, l75, r75);
+      const double w25 = rw - lw, w75 = r75 - l75;
+      const bool step = w25 <= kFlatRatio * w75 || (w25 <= kFlatRatioSharp * w75 && (w25 - w75) / 2 <= sharp_samples);
+      const int near = g.direction < 0 ? +1 : -1;
+      const double row0_mm = g.chainage_m(b0) * 1000;
+      const double e = step ? occluded_near_edge_mm(wide, row0_mm, g.step_mm, g.ring_chainage_mm, near, top,
+                                                    g.reference_radius_mm, g.ahead_mm)
+                            : std::numeric_limits<double>::quiet_NaN();
+      if (std::isfinite(e)) {
+        const double lo_mm = row0_mm + el * g.step_mm, hi_mm = row0_mm + er * g.step_mm;
+        const double a_mm = near < 0 ? e : lo_mm, b_mm = near < 0 ? hi_mm : e;
+        if (b_mm > a_mm) {
+          d.shadow_mm = (b_mm - a_mm) - (hi_mm - lo_mm);
+          sup_ax = b_mm - a_mm;
+          d.centre_chainage_m = 0.5 * (a_mm + b_mm) / 1000.0;
+        }
+      }
+    }
     // Around: columns unrolled about the peak, over the span +-1 (at most the whole ring).
     const int half = std::min(N / 2, d.extent.cols + 1);
     std::vector<double> pc;
@@ -960,6 +1037,7 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
                        {"cells", d.cells},
                        {"parts", d.parts},
                        {"ridges", d.ridges},
+                       {"shadow_mm", rounded(d.shadow_mm, 1)},
                        {"touches_unmeasured", d.touches_unmeasured}});
   }
   for (const UnmeasuredArea& a : res.unmeasured)

@@ -74,7 +74,7 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
   // ---- rings.csv: one row per ring, small enough to hold (a few numbers per ring).
   const std::string rings_csv = rings_dir + "/rings.csv", prof_csv = rings_dir + "/profiles.csv";
   std::map<long, Ring> rings;
-  std::vector<double> fit_radii;
+  std::vector<double> fit_radii, aheads;
   double ch_min = std::numeric_limits<double>::infinity(), ch_max = -ch_min, r_max = 0;
   {
     io::CsvReader r(rings_csv, {"frame", "t_s", "distance_m", "chainage_m", "centre_x_mm", "centre_y_mm",
@@ -96,6 +96,7 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
       if (!(ring.fit_radius_mm > 0)) r.fail(16, "a fit radius > 0");
       rings[frame] = ring;
       fit_radii.push_back(ring.fit_radius_mm);
+      aheads.push_back(r.number(14));
       ch_min = std::min(ch_min, ring.chainage_m);
       ch_max = std::max(ch_max, ring.chainage_m);
       r_max = std::max(r_max, ring.fit_radius_mm);
@@ -103,6 +104,9 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
     if (rings.empty()) throw DataError(rings_csv, "at least one ring");
   }
   g.reference_radius_mm = median_of(fit_radii);
+  g.ahead_mm = median_of(aheads);
+  for (const auto& [frame, ring] : rings) g.ring_chainage_mm.push_back(1000 * ring.chainage_m);
+  std::sort(g.ring_chainage_mm.begin(), g.ring_chainage_mm.end());
   {
     // Rings taken standing still (same chainage) say nothing of the spacing while moving.
     std::vector<double> steps;

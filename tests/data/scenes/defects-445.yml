@@ -30,6 +30,8 @@ defects:
   # whose 15 mm ridges the 5 mm rings resolve.
   - { type: plate, chainage_m: 0.490, clock_deg: 250, length_mm: 140, width_mm: 40, height_mm: 4 }
   - { type: wrinkle, chainage_m: 0.755, clock_deg: 120, length_mm: 45, width_mm: 60, height_mm: 3, waves: 3 }
+  # A triangular profile along the axis (flat across: pipesim's prism), for the size fit's shape family.
+  - { type: bump, profile: triangle, chainage_m: 0.450, clock_deg: 140, length_mm: 70, width_mm: 50, height_mm: 4 }
 colour:
   base_rgb: [ 0.50, 0.49, 0.46 ]
   texture: 0.12

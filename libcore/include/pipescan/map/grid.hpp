@@ -43,6 +43,9 @@ struct Grid {
   long cells_measured = 0;       // cells with at least one ray
   long cells_interpolated = 0;   // cells filled between rings
   double ring_spacing_mm = 0;    // median chainage step between consecutive moving rings (0: one ring)
+  std::vector<double> ring_chainage_mm;  // every ring's chainage (mm), ascending: where the grid holds measurements
+  double ahead_mm = 0;           // median distance of the laser ring ahead of the camera (rings.csv ahead_mm):
+                                 // what the camera cannot see past a step's edge follows from it
 
   int rows() const { return radius_mm.rows; }
   bool measured(int row, int col) const { return std::isfinite(radius_mm(row, col)); }  // or interpolated
