@@ -1,6 +1,7 @@
 // defects end to end: pipesim -> triangulate -> raycast -> defects on small scenes with ground
 // truth (tests/data/scenes/defects-445.yml, clean-oval-445.yml): every defect of at least 2 mm
-// and 20 mm found, none invented, peak, footprint, chainage (within the encoder's error), clock
+// and 20 mm found, none invented, peak, footprint (a triangle's too; the joint's length with the
+// shadow past its near edge), chainage (within the encoder's error), clock
 // and type; dark areas unmeasured; per-ring ovality of an elliptical pipe against the ellipse.
 #include <gtest/gtest.h>
 

@@ -1,7 +1,8 @@
 %YAML:1.0
 # defects end-to-end test (tests/e2e/test_defects.cpp): a round 445 mm pipe with cosine
 # bumps and dimples of 2-15 mm over 20-100 mm (one across the 12 o'clock seam), an axial fold,
-# a joint groove round the whole circumference, an elongated plate, a 3-ridge wrinkle, a dark low-IR patch on the bare wall and a dark
+# a joint groove round the whole circumference (its near edge in the camera's shadow), an elongated plate, a 3-ridge
+# wrinkle, a triangular (prism) bump, a dark low-IR patch on the bare wall and a dark
 # (IR-absorbing) bump. The robot crawls at 0.15 m/s so that the rings lie 5 mm apart; the laser
 # ring (300 mm ahead) sweeps chainage 0.40-0.80 m: defects in 0.45-0.71. No roll: raycast cannot
 # see it, and the clock test is about defects. Round: in an oval pipe raycast's cylinder fit
