@@ -83,20 +83,28 @@ long run_fitcircle(const std::string& deployment, const std::string& out_csv, co
     }
     if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
     else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
+    // dt and points fit the same ridge points (Otsu on the 8-bit image unless --threshold):
+    // extracted once per frame.
+    std::vector<cv::Point2d> ridge;
+    bool have_ridge = false;
+    auto ridge_points = [&]() -> const std::vector<cv::Point2d>& {
+      if (!have_ridge) {
+        cv::Mat g8 = img, tmp;
+        if (g8.depth() == CV_16U) g8.convertTo(g8, CV_8U, 1.0 / 257.0);
+        const double thr = o.threshold > 0 ? o.threshold : cv::threshold(g8, tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+        ridge = laser_pixels(g8, thr);
+        have_ridge = true;
+      }
+      return ridge;
+    };
     for (const auto& m : methods) {
       Circle c;
       if (m == "dt") {
         DtFitOptions dto;
         dto.threshold = o.threshold;
-        c = fit_circle_dt(img, dto);
+        c = fit_circle_dt_ridge(ridge_points(), img.size(), dto);
       } else if (m == "points") {
-        double thr = o.threshold;
-        if (thr <= 0) {
-          cv::Mat g8 = img, tmp;
-          if (g8.depth() == CV_16U) g8.convertTo(g8, CV_8U, 1.0 / 257.0);
-          thr = cv::threshold(g8, tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
-        }
-        c = fit_circle_points(laser_pixels(img, thr));
+        c = fit_circle_points(ridge_points());
       } else {
         c = fit_circle_hough(img, 20, 0.5 * std::hypot(img.cols, img.rows));
       }

@@ -35,6 +35,10 @@ struct DtFitOptions {
 };
 
 Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& options);
+// The same search on ridge points already extracted (laser_pixels(image, threshold)) of an
+// image of `size`: fitcircle shares one extraction between its dt and points methods.
+// options.threshold is not used.
+Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size, const DtFitOptions& options);
 
 struct PointFitOptions {
   double huber_px = 1.5;      // robust scale: residuals beyond this are down-weighted
