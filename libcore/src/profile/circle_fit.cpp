@@ -182,7 +182,7 @@ Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size,
   // Coarse grid around the rough circle (a quarter, then half of the samples), then simplex
   // refinement on all of them to a hundredth of a pixel.
   cv::Vec3d best(mx, my, r0);
-  const int strides[3] = {8, 4, 2};
+  const int strides[3] = {8, 8, 4};
   for (int level = 0; level < 3; ++level) {
     const int st = o.samples >= 8 * strides[level] ? strides[level] : 1;
     double best_v = f(best[0], best[1], best[2], st);
