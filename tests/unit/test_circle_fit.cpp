@@ -79,3 +79,54 @@ TEST(CircleFit, DtSearchFindsRingWithDefects) {
   EXPECT_NEAR(p.xc, 633.4, 0.3);
   EXPECT_NEAR(p.r, 280.0, 0.3);
 }
+
+// fit_circle_dt's own exact DT gives cv::distanceTransform(DIST_L2, DIST_MASK_PRECISE)'s values,
+// bit for bit: on sparse random zeros, on a ridge-like ring with gaps, on a single zero in a
+// corner, on dense noise, on 1-pixel-wide and 1-pixel-high images; no zero at all is W + H + 1.
+TEST(CircleFit, ExactDistanceTransformEqualsOpenCvPrecise) {
+  std::mt19937 rng(11);
+  auto check = [](const cv::Mat& src, const char* what) {
+    cv::Mat ref;
+    cv::distanceTransform(src, ref, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    const cv::Mat ours = distance_transform_l2(src);
+    ASSERT_EQ(ours.type(), CV_32F);
+    ASSERT_EQ(ours.size(), src.size());
+    int diff = 0;
+    for (int y = 0; y < src.rows; ++y)
+      for (int x = 0; x < src.cols; ++x)
+        if (ours.at<float>(y, x) != ref.at<float>(y, x)) ++diff;
+    EXPECT_EQ(diff, 0) << what;
+  };
+  for (double density : {0.0005, 0.01, 0.3}) {
+    cv::Mat src(300, 457, CV_8U, cv::Scalar(255));
+    std::uniform_real_distribution<double> u(0, 1);
+    for (int y = 0; y < src.rows; ++y)
+      for (int x = 0; x < src.cols; ++x)
+        if (u(rng) < density) src.at<uchar>(y, x) = 0;
+    src.at<uchar>(7, 9) = 0;
+    check(src, "random zeros");
+  }
+  {
+    cv::Mat src(720, 768, CV_8U, cv::Scalar(255));
+    for (int i = 0; i < 4000; ++i) {
+      const double a = 2 * M_PI * i / 4000;
+      if (std::remainder(a * 180 / M_PI - 100, 360.0) > 0 && std::remainder(a * 180 / M_PI - 100, 360.0) < 15) continue;
+      src.at<uchar>(int(std::lround(360 + 346.3 * std::sin(a))), int(std::lround(384 + 346.3 * std::cos(a)))) = 0;
+    }
+    check(src, "ring with a gap");
+  }
+  {
+    cv::Mat src(200, 300, CV_8U, cv::Scalar(255));
+    src.at<uchar>(199, 0) = 0;
+    check(src, "one zero in a corner");
+  }
+  for (cv::Size sz : {cv::Size(1, 50), cv::Size(60, 1)}) {
+    cv::Mat src(sz, CV_8U, cv::Scalar(255));
+    src.at<uchar>(sz.height / 2, sz.width / 2) = 0;
+    check(src, "thin image");
+  }
+  cv::Mat none(40, 30, CV_8U, cv::Scalar(255));
+  const cv::Mat d = distance_transform_l2(none);
+  EXPECT_EQ(d.at<float>(0, 0), 71.f);
+  EXPECT_EQ(d.at<float>(39, 29), 71.f);
+}

@@ -119,7 +119,79 @@ cv::Vec3d nelder_mead(DtObjective& f, cv::Vec3d x0, double step, double tol, int
   return p[best];
 }
 
+// A rows x cols image over `store`, grown when too small and otherwise reused: no new pages.
+template <class T>
+cv::Mat scratch(std::vector<T>& store, int rows, int cols, int type) {
+  const size_t need = size_t(rows) * size_t(cols) * CV_ELEM_SIZE(type);
+  if (store.size() * sizeof(T) < need) store.resize((need + sizeof(T) - 1) / sizeof(T));
+  return cv::Mat(rows, cols, type, store.data());
+}
+
 }  // namespace
+
+cv::Mat distance_transform_l2(const cv::Mat& src) {
+  cv::Mat dt;
+  distance_transform_l2(src, dt);
+  return dt;
+}
+
+void distance_transform_l2(const cv::Mat& src, cv::Mat& dt) {
+  CV_Assert(src.type() == CV_8UC1);
+  const int W = src.cols, H = src.rows;
+  const int inf = W + H + 1;  // more than any distance inside the image
+  // Per-thread scratch, kept from frame to frame: a fresh 2 MB buffer a frame cost more in page
+  // faults than the transform itself.
+  thread_local std::vector<int> g_store;
+  cv::Mat g = scratch(g_store, H, W, CV_32S);
+  // Vertical distance to the nearest zero of the column: a pass down and a pass up, row by row
+  // (contiguous, vectorised over x).
+  for (int y = 0; y < H; ++y) {
+    const uchar* sy = src.ptr(y);
+    int* gy = g.ptr<int>(y);
+    const int* up = y > 0 ? g.ptr<int>(y - 1) : nullptr;
+    for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? 0 : std::min(up ? up[x] + 1 : inf, inf);
+  }
+  for (int y = H - 2; y >= 0; --y) {
+    int* gy = g.ptr<int>(y);
+    const int* dn = g.ptr<int>(y + 1);
+    for (int x = 0; x < W; ++x) gy[x] = std::min(gy[x], dn[x] + 1);
+  }
+  // Each row: lower envelope of the parabolas (x - q)^2 + g(q)^2 over the columns q
+  // (Felzenszwalb and Huttenlocher 2012), in exact integers: with F(q) = g(q)^2 + q^2, parabolas
+  // p < q cross at s = (F(q) - F(p)) / (2 (q - p)), and every comparison of crossings is made
+  // by cross-multiplying (no division, no rounding).
+  dt.create(H, W, CV_32F);
+  std::vector<int> v(static_cast<size_t>(W));
+  std::vector<long long> F(static_cast<size_t>(W));
+  for (int y = 0; y < H; ++y) {
+    const int* gy = g.ptr<int>(y);
+    float* d = dt.ptr<float>(y);
+    int k = -1;
+    // s(p, q) <= s(r, p) for r < p < q
+    auto crosses_before = [&](int r, int p, int q) {
+      return (F[size_t(q)] - F[size_t(p)]) * (p - r) <= (F[size_t(p)] - F[size_t(r)]) * (q - p);
+    };
+    for (int q = 0; q < W; ++q) {
+      if (gy[q] >= inf) continue;  // a column without zeros: no parabola
+      F[size_t(q)] = (long long)gy[q] * gy[q] + (long long)q * q;
+      while (k >= 1 && crosses_before(v[size_t(k) - 1], v[size_t(k)], q)) --k;
+      v[size_t(++k)] = q;
+    }
+    if (k < 0) {  // no zero anywhere
+      for (int x = 0; x < W; ++x) d[x] = float(inf);
+      continue;
+    }
+    int j = 0;
+    for (int x = 0; x < W; ++x) {
+      // Next parabola once x is past its crossing with this one: s < x.
+      while (j < k && F[size_t(v[size_t(j) + 1])] - F[size_t(v[size_t(j)])] < 2LL * x * (v[size_t(j) + 1] - v[size_t(j)]))
+        ++j;
+      const long long dx = x - v[size_t(j)];
+      // As OpenCV: the root of the exact integer square (< 2^24, so exact in float).
+      d[x] = std::sqrt(float(dx * dx + F[size_t(v[size_t(j)])] - (long long)v[size_t(j)] * v[size_t(j)]));
+    }
+  }
+}
 
 Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& o) {
   cv::Mat grey = to_grey8(image);
@@ -172,11 +244,14 @@ Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size,
   const int margin = int(std::ceil(span / 2)) + 8;
   const cv::Rect roi = cv::Rect(cv::Point(bx0 - margin, by0 - margin), cv::Point(bx1 + margin + 1, by1 + margin + 1)) &
                        cv::Rect(0, 0, size.width, size.height);
-  cv::Mat src(roi.size(), CV_8U, cv::Scalar(255));
+  // Reused frame after frame (see distance_transform_l2), whatever the crop's size.
+  thread_local std::vector<uchar> src_store;
+  thread_local std::vector<float> dt_store;
+  cv::Mat src = scratch(src_store, roi.height, roi.width, CV_8U), dt = scratch(dt_store, roi.height, roi.width, CV_32F);
+  src.setTo(255);
   for (auto& z : zeros) src.at<uchar>(z.y - roi.y, z.x - roi.x) = 0;
-  cv::Mat dt;
-  cv::distanceTransform(src, dt, o.chebyshev ? cv::DIST_C : cv::DIST_L2,
-                        o.chebyshev ? 3 : cv::DIST_MASK_PRECISE, CV_32F);
+  if (o.chebyshev) cv::distanceTransform(src, dt, cv::DIST_C, 3, CV_32F);
+  else distance_transform_l2(src, dt);
 
   DtObjective f(dt, o.samples, o.trim, outside, roi.x, roi.y);
   // Coarse grid around the rough circle (a quarter, then half of the samples), then simplex

@@ -9,6 +9,7 @@
 
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/memory.hpp"
 #include "pipescan/deploy/check.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/csv.hpp"
@@ -40,6 +41,7 @@ void FitcircleOptions::register_options(cli::OptionSet& set) {
 }
 
 long run_fitcircle(const std::string& deployment, const std::string& out_csv, const FitcircleOptions& o) {
+  core::reuse_frame_buffers();  // the decoded image and the DT's buffers, frame after frame
   deploy::Deployment d = deploy::Deployment::open(deployment);
   d.require(deploy::Part::Frames, "fitcircle");
   // With a calibration, the same up-front checks as triangulate (folder vs frames.csv, image

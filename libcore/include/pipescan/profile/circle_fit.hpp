@@ -34,6 +34,12 @@ struct DtFitOptions {
   double trim = 0.1;          // ignore this fraction of the largest DT samples (defects, gaps)
 };
 
+// Exact Euclidean distance of every pixel to the nearest zero pixel of an 8-bit image, CV_32F:
+// the values of cv::distanceTransform(DIST_L2, DIST_MASK_PRECISE) (tested equal), in ~half its
+// time (one thread, no parallel_for_ overhead). All-non-zero images give W + H + 1 everywhere.
+cv::Mat distance_transform_l2(const cv::Mat& src);
+void distance_transform_l2(const cv::Mat& src, cv::Mat& dst);  // dst reused when its size fits
+
 Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& options);
 // The same search on ridge points already extracted (laser_pixels(image, threshold)) of an
 // image of `size`: fitcircle shares one extraction between its dt and points methods.
