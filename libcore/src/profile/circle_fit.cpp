@@ -43,7 +43,7 @@ struct DtObjective {
   double trim;
   double outside;
   double ox, oy;
-  std::vector<double> buf;
+  std::vector<double> buf, lb;
   std::vector<double> cs, sn;
   DtObjective(const cv::Mat& d, int n, double t, double out, double ox_, double oy_)
       : dt(d), samples(n), trim(t), outside(out), ox(ox_), oy(oy_) {
@@ -56,12 +56,40 @@ struct DtObjective {
     }
     buf.resize(n);
   }
-  double operator()(double xc, double yc, double r, int stride = 1) {
+  // With a finite `bound` (the grid level's best so far), a candidate is given up after half
+  // of its samples when those alone prove its value > bound: at most `drop` = m - keep samples
+  // are trimmed, so the kept sum is at least the sum of the smallest (half - drop) of the half.
+  // The value returned then is that lower bound (> bound, so never taken); an evaluated
+  // candidate's value is exactly as without the bound (same samples, same order).
+  double operator()(double xc, double yc, double r, int stride = 1, double bound = HUGE_VAL) {
     if (r <= 1) return outside;
     const double x0 = xc - ox, y0 = yc - oy;
-    int m = 0;
-    for (int i = 0; i < samples; i += stride) buf[size_t(m++)] = bilinear(dt, x0 + r * cs[i], y0 + r * sn[i], outside);
+    const int m = (samples + stride - 1) / stride;
     const size_t keep = std::max<size_t>(1, size_t(m * (1.0 - trim)));
+    const size_t drop = size_t(m) - keep;
+    int first = 0;
+    if (bound < HUGE_VAL && m >= 16) {
+      // The even samples first, into their own slots.
+      lb.clear();
+      for (int k = 0; k < m; k += 2) {
+        const int i = k * stride;
+        buf[size_t(k)] = bilinear(dt, x0 + r * cs[i], y0 + r * sn[i], outside);
+        lb.push_back(buf[size_t(k)]);
+      }
+      if (lb.size() > drop) {
+        const size_t need = lb.size() - drop;
+        std::nth_element(lb.begin(), lb.begin() + long(need) - 1, lb.end());
+        double low = 0;
+        for (size_t i = 0; i < need; ++i) low += lb[i];
+        low /= double(keep);
+        if (low > bound * (1 + 1e-9)) return low;
+      }
+      first = 1;
+    }
+    for (int k = first; k < m; k += first ? 2 : 1) {
+      const int i = k * stride;
+      buf[size_t(k)] = bilinear(dt, x0 + r * cs[i], y0 + r * sn[i], outside);
+    }
     std::nth_element(buf.begin(), buf.begin() + long(keep) - 1, buf.begin() + m);
     double total = 0;
     for (size_t i = 0; i < keep; ++i) total += buf[i];
@@ -268,7 +296,7 @@ Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size,
         for (int k = -5; k <= 5; ++k) {
           cv::Vec3d c(centre[0] + i * step, centre[1] + j * step, centre[2] + k * step);
           if (c[2] < o.r_min_px || c[2] > r_max) continue;
-          double v = f(c[0], c[1], c[2], st);
+          double v = f(c[0], c[1], c[2], st, best_v);
           if (v < best_v) { best_v = v; best = c; }
         }
     span = step * 1.5;
