@@ -7,10 +7,6 @@
 #include <functional>
 #include <numeric>
 
-#ifndef STRIDE0
-#define STRIDE0 4
-#define STRIDE2 2
-#endif
 namespace pipescan::profile {
 
 namespace {
@@ -35,8 +31,8 @@ double bilinear(const cv::Mat& f, double x, double y, double outside) {
 // Trimmed mean of DT values along the circle: the thesis's sum T (eq. 2.14), made robust to
 // the gaps and defects that would otherwise dominate a plain sum. `dt` may be a crop of the
 // image's DT at offset (ox, oy) (see fit_circle_dt_ridge); samples off it count as `outside`.
-// `stride` > 1 uses every stride-th sample only (the coarse grid levels: a quarter of the
-// samples locate the basin as well, at a quarter of the cost).
+// `stride` > 1 uses every stride-th sample only: the grid levels locate the basin as well on
+// 45-90 of the 720 samples, at a tenth of the cost (the simplex then uses all of them).
 struct DtObjective {
   const cv::Mat& dt;
   int samples;
@@ -282,12 +278,13 @@ Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size,
   else distance_transform_l2(src, dt);
 
   DtObjective f(dt, o.samples, o.trim, outside, roi.x, roi.y);
-  // Coarse grid around the rough circle (a quarter, then half of the samples), then simplex
-  // refinement on all of them to a hundredth of a pixel.
+  // Coarse grid around the rough circle (on 1/16, 1/8, 1/8 of the samples: 45, 90, 90 of 720;
+  // circles within 0.012 px of a grid on all 720 on lab-445), then simplex refinement on all
+  // of them to a hundredth of a pixel.
   cv::Vec3d best(mx, my, r0);
-  const int strides[3] = {8, 8, 4};
+  const int strides[3] = {16, 8, 8};
   for (int level = 0; level < 3; ++level) {
-    const int st = o.samples >= 8 * strides[level] ? strides[level] : 1;
+    const int st = o.samples >= 32 * strides[level] ? strides[level] : 1;  // few samples: all
     double best_v = f(best[0], best[1], best[2], st);
     double step = span / 5;
     cv::Vec3d centre = best;
