@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numeric>
 
 namespace pipescan::profile {
@@ -28,15 +29,20 @@ double bilinear(const cv::Mat& f, double x, double y, double outside) {
 }
 
 // Trimmed mean of DT values along the circle: the thesis's sum T (eq. 2.14), made robust to
-// the gaps and defects that would otherwise dominate a plain sum.
+// the gaps and defects that would otherwise dominate a plain sum. `dt` may be a crop of the
+// image's DT at offset (ox, oy) (see fit_circle_dt_ridge); samples off it count as `outside`.
+// `stride` > 1 uses every stride-th sample only: the grid levels locate the basin as well on
+// 45-90 of the 720 samples, at a tenth of the cost (the simplex then uses all of them).
 struct DtObjective {
   const cv::Mat& dt;
   int samples;
   double trim;
   double outside;
-  std::vector<double> buf;
+  double ox, oy;
+  std::vector<double> buf, lb;
   std::vector<double> cs, sn;
-  DtObjective(const cv::Mat& d, int n, double t, double out) : dt(d), samples(n), trim(t), outside(out) {
+  DtObjective(const cv::Mat& d, int n, double t, double out, double ox_, double oy_)
+      : dt(d), samples(n), trim(t), outside(out), ox(ox_), oy(oy_) {
     cs.resize(n);
     sn.resize(n);
     for (int i = 0; i < n; ++i) {
@@ -46,14 +52,44 @@ struct DtObjective {
     }
     buf.resize(n);
   }
-  double operator()(double xc, double yc, double r) {
+  // With a finite `bound` (the grid level's best so far), a candidate is given up after half
+  // of its samples when those alone prove its value > bound: at most `drop` = m - keep samples
+  // are trimmed, so the kept sum is at least the sum of the smallest (half - drop) of the half.
+  // The value returned then is that lower bound (> bound, so never taken); an evaluated
+  // candidate's value is exactly as without the bound (same samples, same order).
+  double operator()(double xc, double yc, double r, int stride = 1, double bound = HUGE_VAL) {
     if (r <= 1) return outside;
-    for (int i = 0; i < samples; ++i) buf[i] = bilinear(dt, xc + r * cs[i], yc + r * sn[i], outside);
-    size_t keep = std::max<size_t>(1, size_t(samples * (1.0 - trim)));
-    std::nth_element(buf.begin(), buf.begin() + long(keep) - 1, buf.end());
-    double s = 0;
-    for (size_t i = 0; i < keep; ++i) s += buf[i];
-    return s / double(keep);
+    const double x0 = xc - ox, y0 = yc - oy;
+    const int m = (samples + stride - 1) / stride;
+    const size_t keep = std::max<size_t>(1, size_t(m * (1.0 - trim)));
+    const size_t drop = size_t(m) - keep;
+    int first = 0;
+    if (bound < HUGE_VAL && m >= 16) {
+      // The even samples first, into their own slots.
+      lb.clear();
+      for (int k = 0; k < m; k += 2) {
+        const int i = k * stride;
+        buf[size_t(k)] = bilinear(dt, x0 + r * cs[i], y0 + r * sn[i], outside);
+        lb.push_back(buf[size_t(k)]);
+      }
+      if (lb.size() > drop) {
+        const size_t need = lb.size() - drop;
+        std::nth_element(lb.begin(), lb.begin() + long(need) - 1, lb.end());
+        double low = 0;
+        for (size_t i = 0; i < need; ++i) low += lb[i];
+        low /= double(keep);
+        if (low > bound * (1 + 1e-9)) return low;
+      }
+      first = 1;
+    }
+    for (int k = first; k < m; k += first ? 2 : 1) {
+      const int i = k * stride;
+      buf[size_t(k)] = bilinear(dt, x0 + r * cs[i], y0 + r * sn[i], outside);
+    }
+    std::nth_element(buf.begin(), buf.begin() + long(keep) - 1, buf.begin() + m);
+    double total = 0;
+    for (size_t i = 0; i < keep; ++i) total += buf[i];
+    return total / double(keep);
   }
 };
 
@@ -107,29 +143,113 @@ cv::Vec3d nelder_mead(DtObjective& f, cv::Vec3d x0, double step, double tol, int
   return p[best];
 }
 
+// A rows x cols image over `store`, grown when too small and otherwise reused: no new pages.
+template <class T>
+cv::Mat scratch(std::vector<T>& store, int rows, int cols, int type) {
+  const size_t need = size_t(rows) * size_t(cols) * CV_ELEM_SIZE(type);
+  if (store.size() * sizeof(T) < need) store.resize((need + sizeof(T) - 1) / sizeof(T));
+  return cv::Mat(rows, cols, type, store.data());
+}
+
 }  // namespace
 
+cv::Mat distance_transform_l2(const cv::Mat& src) {
+  cv::Mat dt;
+  distance_transform_l2(src, dt);
+  return dt;
+}
+
+void distance_transform_l2(const cv::Mat& src, cv::Mat& dt) {
+  CV_Assert(src.type() == CV_8UC1);
+  const int W = src.cols, H = src.rows;
+  const int inf = W + H + 1;  // more than any distance inside the image
+  // Per-thread scratch, kept from frame to frame: a fresh 2 MB buffer a frame cost more in page
+  // faults than the transform itself.
+  thread_local std::vector<int> g_store;
+  cv::Mat g = scratch(g_store, H, W, CV_32S);
+  // Vertical distance to the nearest zero of the column: a pass down and a pass up, row by row
+  // (contiguous, vectorised over x).
+  for (int y = 0; y < H; ++y) {
+    const uchar* sy = src.ptr(y);
+    int* gy = g.ptr<int>(y);
+    const int* up = y > 0 ? g.ptr<int>(y - 1) : nullptr;
+    for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? 0 : std::min(up ? up[x] + 1 : inf, inf);
+  }
+  for (int y = H - 2; y >= 0; --y) {
+    int* gy = g.ptr<int>(y);
+    const int* dn = g.ptr<int>(y + 1);
+    for (int x = 0; x < W; ++x) gy[x] = std::min(gy[x], dn[x] + 1);
+  }
+  // Each row: lower envelope of the parabolas (x - q)^2 + g(q)^2 over the columns q
+  // (Felzenszwalb and Huttenlocher 2012), in exact integers: with F(q) = g(q)^2 + q^2, parabolas
+  // p < q cross at s = (F(q) - F(p)) / (2 (q - p)), and every comparison of crossings is made
+  // by cross-multiplying (no division, no rounding).
+  dt.create(H, W, CV_32F);
+  std::vector<int> v(static_cast<size_t>(W));
+  std::vector<long long> F(static_cast<size_t>(W));
+  for (int y = 0; y < H; ++y) {
+    const int* gy = g.ptr<int>(y);
+    float* d = dt.ptr<float>(y);
+    int k = -1;
+    // s(p, q) <= s(r, p) for r < p < q
+    auto crosses_before = [&](int r, int p, int q) {
+      return (F[size_t(q)] - F[size_t(p)]) * (p - r) <= (F[size_t(p)] - F[size_t(r)]) * (q - p);
+    };
+    for (int q = 0; q < W; ++q) {
+      if (gy[q] >= inf) continue;  // a column without zeros: no parabola
+      F[size_t(q)] = (long long)gy[q] * gy[q] + (long long)q * q;
+      while (k >= 1 && crosses_before(v[size_t(k) - 1], v[size_t(k)], q)) --k;
+      v[size_t(++k)] = q;
+    }
+    if (k < 0) {  // no zero anywhere
+      for (int x = 0; x < W; ++x) d[x] = float(inf);
+      continue;
+    }
+    int j = 0;
+    for (int x = 0; x < W; ++x) {
+      // Next parabola once x is past its crossing with this one: s < x.
+      while (j < k && F[size_t(v[size_t(j) + 1])] - F[size_t(v[size_t(j)])] < 2LL * x * (v[size_t(j) + 1] - v[size_t(j)]))
+        ++j;
+      const long long dx = x - v[size_t(j)];
+      // As OpenCV: the root of the exact integer square (< 2^24, so exact in float).
+      d[x] = std::sqrt(float(dx * dx + F[size_t(v[size_t(j)])] - (long long)v[size_t(j)] * v[size_t(j)]));
+    }
+  }
+}
+
 Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& o) {
-  Circle out;
   cv::Mat grey = to_grey8(image);
-  cv::Mat mask;
   double thr = o.threshold;
-  if (thr <= 0) thr = cv::threshold(grey, mask, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  if (thr <= 0) {
+    cv::Mat mask;
+    thr = cv::threshold(grey, mask, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  }
+  return fit_circle_dt_ridge(laser_pixels(grey, thr), grey.size(), o);
+}
+
+Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size, const DtFitOptions& o) {
+  Circle out;
   // distanceTransform measures distance to the nearest zero pixel. The thesis takes every
   // laser pixel as zero, which leaves a flat-bottomed objective as wide as the ring is thick;
   // we zero only the ring's ridge (intensity-weighted centres across rows and columns), so the
   // minimum is sharp and the search reaches sub-pixel precision.
-  cv::Mat src(grey.size(), CV_8U, cv::Scalar(255));
-  std::vector<cv::Point2d> ridge = laser_pixels(grey, thr);
-  for (auto& q : ridge) {
-    int x = int(std::lround(q.x)), y = int(std::lround(q.y));
-    if (x >= 0 && y >= 0 && x < src.cols && y < src.rows) src.at<uchar>(y, x) = 0;
-  }
   int laser = int(ridge.size());
   if (laser < 10) return out;
-  cv::Mat dt;
-  cv::distanceTransform(src, dt, o.chebyshev ? cv::DIST_C : cv::DIST_L2,
-                        o.chebyshev ? 3 : cv::DIST_MASK_PRECISE, CV_32F);
+  // The DT of the ridge's bounding box plus a margin, not of the whole image: every zero lies
+  // inside it, so the DT there is the whole image's, exactly (DIST_MASK_PRECISE is the exact
+  // Euclidean DT). Samples beyond it count as `outside`; they belong to candidates more than
+  // a coarse step off the ring, never the best of a grid level. Saves ~40 % of the DT.
+  int bx0 = size.width, by0 = size.height, bx1 = -1, by1 = -1;
+  std::vector<cv::Point> zeros;
+  zeros.reserve(ridge.size());
+  for (auto& q : ridge) {
+    int x = int(std::lround(q.x)), y = int(std::lround(q.y));
+    if (x >= 0 && y >= 0 && x < size.width && y < size.height) {
+      zeros.emplace_back(x, y);
+      bx0 = std::min(bx0, x); by0 = std::min(by0, y); bx1 = std::max(bx1, x); by1 = std::max(by1, y);
+    }
+  }
+  if (zeros.empty()) return out;
 
   // Rough circle (the thesis's "dummy circle"): centroid and median radius of laser pixels.
   const std::vector<cv::Point2d>& pix = ridge;
@@ -141,15 +261,31 @@ Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& o) {
   for (size_t i = 0; i < pix.size(); ++i) rad[i] = std::hypot(pix[i].x - mx, pix[i].y - my);
   std::nth_element(rad.begin(), rad.begin() + long(rad.size() / 2), rad.end());
   double r0 = rad[rad.size() / 2];
-  double r_max = o.r_max_px > 0 ? o.r_max_px : 0.5 * std::hypot(grey.cols, grey.rows);
-  double outside = std::hypot(grey.cols, grey.rows);
-
-  DtObjective f(dt, o.samples, o.trim, outside);
-  // Coarse grid around the rough circle, then simplex refinement to a hundredth of a pixel.
-  cv::Vec3d best(mx, my, r0);
-  double best_v = f(mx, my, r0);
+  double r_max = o.r_max_px > 0 ? o.r_max_px : 0.5 * std::hypot(size.width, size.height);
+  double outside = std::hypot(size.width, size.height);
   double span = std::max(8.0, 0.15 * r0);
+
+  const int margin = int(std::ceil(span / 2)) + 8;
+  const cv::Rect roi = cv::Rect(cv::Point(bx0 - margin, by0 - margin), cv::Point(bx1 + margin + 1, by1 + margin + 1)) &
+                       cv::Rect(0, 0, size.width, size.height);
+  // Reused frame after frame (see distance_transform_l2), whatever the crop's size.
+  thread_local std::vector<uchar> src_store;
+  thread_local std::vector<float> dt_store;
+  cv::Mat src = scratch(src_store, roi.height, roi.width, CV_8U), dt = scratch(dt_store, roi.height, roi.width, CV_32F);
+  src.setTo(255);
+  for (auto& z : zeros) src.at<uchar>(z.y - roi.y, z.x - roi.x) = 0;
+  if (o.chebyshev) cv::distanceTransform(src, dt, cv::DIST_C, 3, CV_32F);
+  else distance_transform_l2(src, dt);
+
+  DtObjective f(dt, o.samples, o.trim, outside, roi.x, roi.y);
+  // Coarse grid around the rough circle (on 1/16, 1/8, 1/8 of the samples: 45, 90, 90 of 720;
+  // circles within 0.012 px of a grid on all 720 on lab-445), then simplex refinement on all
+  // of them to a hundredth of a pixel.
+  cv::Vec3d best(mx, my, r0);
+  const int strides[3] = {16, 8, 8};
   for (int level = 0; level < 3; ++level) {
+    const int st = o.samples >= 32 * strides[level] ? strides[level] : 1;  // few samples: all
+    double best_v = f(best[0], best[1], best[2], st);
     double step = span / 5;
     cv::Vec3d centre = best;
     for (int i = -5; i <= 5; ++i)
@@ -157,7 +293,7 @@ Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& o) {
         for (int k = -5; k <= 5; ++k) {
           cv::Vec3d c(centre[0] + i * step, centre[1] + j * step, centre[2] + k * step);
           if (c[2] < o.r_min_px || c[2] > r_max) continue;
-          double v = f(c[0], c[1], c[2]);
+          double v = f(c[0], c[1], c[2], st, best_v);
           if (v < best_v) { best_v = v; best = c; }
         }
     span = step * 1.5;
