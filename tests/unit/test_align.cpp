@@ -49,6 +49,11 @@ TEST(Align, RecoversShiftRollAndLinerThickness) {
   // b's poses read 37 mm too far: it must move back by 37 mm; its clock by +2 deg.
   EXPECT_NEAR(j["transform"]["axial_shift_mm"].get<double>(), -37.0, 1.3) << j["correlation"].dump();
   EXPECT_NEAR(j["transform"]["roll_deg"].get<double>(), 2.0, 0.2);
+  // The sigma is honest: it covers the error, and is not the old 10-30x optimistic one.
+  const double sigma = j["transform"]["axial_sigma_mm"].get<double>();
+  EXPECT_LE(std::abs(j["transform"]["axial_shift_mm"].get<double>() + 37.0), 2 * sigma);
+  EXPECT_GT(sigma, 0.5);
+  EXPECT_LT(sigma, 6.0);
   EXPECT_EQ(j["correlation"]["verdict"], "sharp");
   EXPECT_GT(j["correlation"]["peak"].get<double>(), 0.7);
   EXPECT_EQ(j["a"]["pose_source"], "file");
@@ -134,4 +139,67 @@ TEST(Align, RefusesOtherPipeAndDisjointRanges) {
   } catch (const DataError& e) {
     EXPECT_NE(std::string(e.what()).find("disjoint"), std::string::npos) << e.what();
   }
+}
+
+// b's pose source stretched by 2 % (an encoder's scale error): one shift cannot fit the whole
+// overlap; the windows follow it along the pipe, and the reported sigma covers the truth.
+TEST(Align, WindowsFollowAStretchedPoseSource) {
+  Pair p;
+  p.a = p.dir.file("a");
+  p.b = p.dir.file("b");
+  p.poses_a = p.dir.file("pa.csv");
+  p.poses_b = p.dir.file("pb.csv");
+  make_scan(p.a, p.poses_a, 1.0, 0, 0, false, true);
+  make_scan(p.b, p.poses_b, 1.053, 0, 0, true, true);
+  deploy::PoseTrack t = deploy::read_poses_csv(p.poses_b);
+  const double z0 = t.samples.front().chainage_m;
+  for (auto& s : t.samples) s.chainage_m = z0 + 1.02 * (s.chainage_m - z0);
+  deploy::write_poses_csv(p.poses_b, t.samples);
+  align::AlignOptions o = base_options(p);
+  o.window_m = 0.4;
+  const std::string out = p.dir.file("out");
+  align::run_align(p.a, p.b, out, o);
+  const nlohmann::json j = read_json(out + "/align.json");
+  // b's ring at true chainage z reads z0 + 0.3 + 1.02 (z - z0 - 0.3): it must move by -0.02 (z - z0 - 0.3).
+  int n = 0;
+  for (const auto& w : j["windows"]["list"]) {
+    if (!w["ok"].get<bool>()) continue;
+    const double z = w["chainage_m"].get<double>();
+    const double truth_mm = -20 * (z - z0 - 0.3);
+    EXPECT_NEAR(w["shift_mm"].get<double>(), truth_mm, 1.5) << "window at " << z;
+    ++n;
+  }
+  EXPECT_GE(n, 4) << j["windows"].dump();
+  const double lo = j["transform"]["axial_shift_min_mm"].get<double>(), hi = j["transform"]["axial_shift_max_mm"].get<double>();
+  EXPECT_GT(hi - lo, 15) << "the shift must vary along the pipe";
+  EXPECT_NEAR(j["difference"]["median_mm"].get<double>(), 3.0, 0.15);
+  // Without windows the ends are ~15 mm off: the thickness error grows (the texture no longer cancels).
+  auto rms = [](const std::string& dir) {
+    const test::CsvTable d = test::read_csv(dir + "/difference.csv");
+    const size_t nc = d[0].size() - 1;
+    double s2 = 0;
+    long n = 0;
+    for (size_t i = 1; i < d.size(); ++i)
+      for (size_t c = 0; c < nc; ++c) {
+        if (d[i][c + 1].empty()) continue;
+        const double e = std::stod(d[i][c + 1]) - liner(std::stod(d[i][0]), 360.0 * double(c) / double(nc));
+        s2 += e * e;
+        ++n;
+      }
+    return n ? std::sqrt(s2 / double(n)) : 1e9;
+  };
+  const double rms_windows = rms(out);
+  o.window_m = 0;
+  o.no_png = true;
+  align::run_align(p.a, p.b, p.dir.file("global"), o);
+  const double rms_global = rms(p.dir.file("global"));
+  std::printf("thickness RMS error: windows %.3f mm, one global shift %.3f mm\n", rms_windows, rms_global);
+  EXPECT_LT(rms_windows, 0.8 * rms_global);
+  // The mean shift's sigma covers its truth (the mean of -20 (z - z0 - 0.3) over the windows).
+  double sum = 0;
+  for (const auto& w : j["windows"]["list"])
+    if (w["ok"].get<bool>()) sum += -20 * (w["chainage_m"].get<double>() - z0 - 0.3);
+  const double sigma = j["transform"]["axial_sigma_mm"].get<double>();
+  EXPECT_LE(std::abs(j["transform"]["axial_shift_mm"].get<double>() - sum / n), 2 * sigma);
+  EXPECT_LT(sigma, 6.0);
 }

@@ -2,6 +2,8 @@
 #include "pipescan/align/align.hpp"
 
 #include <algorithm>
+#include <array>
+#include <Eigen/Dense>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -119,6 +121,18 @@ void highpass(const map::Grid& g, const AlignOptions& o, cv::Mat1d& f, cv::Mat1d
   for (int i = 0; i < g.rows(); ++i)
     for (int j = 0; j < g.rays; ++j)
       if (m(i, j) > 0) f(i, j) -= sf(i, j) / sm(i, j);
+  // Low-pass along the pipe: wall structure finer than the ring spacing is aliased, each scan
+  // sampling it at its own phase, and would pull the peak (docs/align.md#sampling).
+  const double sigma_rows = o.lowpass_mm > 0 ? o.lowpass_mm / g.step_mm
+                                               : (o.lowpass_mm < 0 ? -o.lowpass_mm * g.ring_spacing_mm / g.step_mm : 0);
+  if (sigma_rows > 0.3) {
+    cv::Mat1d lf, lm, fm = f.mul(m);
+    cv::GaussianBlur(fm, lf, cv::Size(1, 0), 1e-3, sigma_rows, cv::BORDER_CONSTANT);
+    cv::GaussianBlur(m, lm, cv::Size(1, 0), 1e-3, sigma_rows, cv::BORDER_CONSTANT);
+    for (int i = 0; i < g.rows(); ++i)
+      for (int j = 0; j < g.rays; ++j)
+        if (m(i, j) > 0 && lm(i, j) > 1e-6) f(i, j) = lf(i, j) / lm(i, j);
+  }
 }
 
 // Circular cross-correlation corr(X, Y)(k) = sum_m X(m) Y(m - k) of two equally sized spectra.
@@ -136,6 +150,19 @@ cv::Mat spectrum(const cv::Mat1d& x, int P) {
   cv::Mat F;
   cv::dft(pad, F);
   return F;
+}
+
+// Rows of g within [lo_m, hi_m] (a view copied: the FFT's input only).
+map::Grid crop_rows(const map::Grid& g, double lo_m, double hi_m) {
+  const int r0 = std::clamp(int(std::floor((lo_m - g.chainage0_m) * 1000 / g.step_mm)), 0, g.rows() - 1);
+  const int r1 = std::clamp(int(std::ceil((hi_m - g.chainage0_m) * 1000 / g.step_mm)), r0, g.rows() - 1);
+  map::Grid c = g;
+  c.radius_mm = g.radius_mm.rowRange(r0, r1 + 1).clone();
+  c.deviation_mm = g.deviation_mm.rowRange(r0, r1 + 1).clone();
+  c.confidence = g.confidence.rowRange(r0, r1 + 1).clone();
+  c.rgb = g.rgb.rowRange(r0, r1 + 1).clone();
+  c.chainage0_m = g.chainage_m(r0);
+  return c;
 }
 
 std::string oclock(double deg) { return map::oclock(std::fmod(std::fmod(deg, 360) + 360, 360)); }
@@ -157,6 +184,17 @@ void AlignOptions::register_options(cli::OptionSet& set) {
   set.add("max-second-ratio", max_second_ratio, "",
           "a second correlation peak at least this fraction of the first: ambiguous, not refined", 0.0, 1.0);
   set.add("exclusion-mm", exclusion_mm, "mm", "the second peak is sought at least this far from the first", 0.0, 10000.0);
+  set.add("lowpass-mm", lowpass_mm, "mm",
+          "correlation signal low-passed along the pipe by a Gaussian of this sigma (negative: that many ring spacings; 0: "
+          "none)", -100.0, 10000.0);
+  set.add("coarse-length-m", coarse_length_m, "m",
+          "the FFT correlation uses at most this much of the overlap (its centre); bounds its memory", 0.1, 100000.0);
+  set.add("window-m", window_m, "m", "windowed refinement along the pipe: window length (0: one global shift)", 0.0,
+          100000.0);
+  set.add("window-search-mm", window_search_mm, "mm", "each window searches +- this around its neighbour's shift", 1.0,
+          10000.0);
+  set.add("sectors", sectors, "", "clock sectors per window for the scans' relative ring tilt (below 4: no tilt)", 0,
+          360);
   set.add("outlier-mm", outlier_mm, "mm",
           "second correlation pass without the cells whose difference is this far from its median (0: one pass)", 0.0,
           1000.0);
@@ -326,39 +364,295 @@ Correlation correlate(const map::Grid& a, const map::Grid& b, const AlignOptions
   return c;
 }
 
-Resampled resample_onto(const map::Grid& a, const map::Grid& b, double roll_deg) {
+Resampled resample_onto(const map::Grid& a, const map::Grid& b, double roll_deg, const ShiftField* field) {
   Resampled r;
   r.radius_mm = cv::Mat1f(a.rows(), a.rays, kNaN);
   r.deviation_mm = cv::Mat1f(a.rows(), a.rays, kNaN);
   r.confidence = cv::Mat1f(a.rows(), a.rays, 0.f);
   const int C = b.rays;
+  // One b cell, rolled (linear in clock): false when b has nothing there.
+  auto cell = [&](int ii, int j, float& rad, float& dev, float& conf) {
+    const double x = (a.clock_deg(j) - roll_deg) / (360.0 / C);  // a's column j at clock theta holds b's theta - roll
+    const double fl = std::floor(x);
+    const double f = x - fl;
+    const int j0 = ((int(fl) % C) + C) % C, j1 = (j0 + 1) % C;
+    const bool ok0 = std::isfinite(b.radius_mm(ii, j0)), ok1 = std::isfinite(b.radius_mm(ii, j1));
+    if (ok0 && ok1) {
+      rad = float((1 - f) * b.radius_mm(ii, j0) + f * b.radius_mm(ii, j1));
+      dev = float((1 - f) * b.deviation_mm(ii, j0) + f * b.deviation_mm(ii, j1));
+      conf = std::min(b.confidence(ii, j0), b.confidence(ii, j1));
+    } else if (ok0 && f < 0.5) {
+      rad = b.radius_mm(ii, j0), dev = b.deviation_mm(ii, j0), conf = b.confidence(ii, j0);
+    } else if (ok1 && f >= 0.5) {
+      rad = b.radius_mm(ii, j1), dev = b.deviation_mm(ii, j1), conf = b.confidence(ii, j1);
+    } else {
+      return false;
+    }
+    return true;
+  };
   for (int i = 0; i < a.rows(); ++i) {
-    const long ib = std::lround((a.chainage_m(i) - b.chainage0_m) * 1000 / b.step_mm);
-    if (ib < 0 || ib >= b.rows()) continue;
     for (int j = 0; j < a.rays; ++j) {
-      // a's column j at clock theta holds what b saw at theta - roll.
-      const double x = (a.clock_deg(j) - roll_deg) / (360.0 / C);
-      const double fl = std::floor(x);
-      const double f = x - fl;
-      const int j0 = ((int(fl) % C) + C) % C, j1 = (j0 + 1) % C;
-      const int ii = int(ib);
-      const bool ok0 = std::isfinite(b.radius_mm(ii, j0)), ok1 = std::isfinite(b.radius_mm(ii, j1));
+      const double extra_mm = field ? field->at(a.chainage_m(i), a.clock_deg(j)) - field->global_mm : 0.0;
+      // b moved by +extra: a's chainage z shows what b had at z - extra.
+      const double x = ((a.chainage_m(i) - b.chainage0_m) * 1000 - extra_mm) / b.step_mm;
+      const double fl = std::floor(x + 1e-9);
+      const double f = std::max(0.0, x - fl);
+      const long i0 = long(fl);
+      float r0 = 0, d0 = 0, c0 = 0, r1 = 0, d1 = 0, c1 = 0;
+      const bool ok0 = i0 >= 0 && i0 < b.rows() && cell(int(i0), j, r0, d0, c0);
+      const bool ok1 = f > 1e-6 && i0 + 1 >= 0 && i0 + 1 < b.rows() && cell(int(i0 + 1), j, r1, d1, c1);
       if (ok0 && ok1) {
-        r.radius_mm(i, j) = float((1 - f) * b.radius_mm(ii, j0) + f * b.radius_mm(ii, j1));
-        r.deviation_mm(i, j) = float((1 - f) * b.deviation_mm(ii, j0) + f * b.deviation_mm(ii, j1));
-        r.confidence(i, j) = std::min(b.confidence(ii, j0), b.confidence(ii, j1));
+        r.radius_mm(i, j) = float((1 - f) * r0 + f * r1);
+        r.deviation_mm(i, j) = float((1 - f) * d0 + f * d1);
+        r.confidence(i, j) = std::min(c0, c1);
       } else if (ok0 && f < 0.5) {
-        r.radius_mm(i, j) = b.radius_mm(ii, j0);
-        r.deviation_mm(i, j) = b.deviation_mm(ii, j0);
-        r.confidence(i, j) = b.confidence(ii, j0);
+        r.radius_mm(i, j) = r0, r.deviation_mm(i, j) = d0, r.confidence(i, j) = c0;
       } else if (ok1 && f >= 0.5) {
-        r.radius_mm(i, j) = b.radius_mm(ii, j1);
-        r.deviation_mm(i, j) = b.deviation_mm(ii, j1);
-        r.confidence(i, j) = b.confidence(ii, j1);
+        r.radius_mm(i, j) = r1, r.deviation_mm(i, j) = d1, r.confidence(i, j) = c1;
       }
     }
   }
   return r;
+}
+
+// ---- windowed refinement.
+
+double ShiftField::axis_at(double z) const {
+  const WindowShift* prev = nullptr;
+  for (const WindowShift& w : windows) {
+    if (!w.ok) continue;
+    if (w.chainage_m >= z) {
+      if (!prev) return w.shift_mm;
+      const double f = (z - prev->chainage_m) / (w.chainage_m - prev->chainage_m);
+      return (1 - f) * prev->shift_mm + f * w.shift_mm;
+    }
+    prev = &w;
+  }
+  return prev ? prev->shift_mm : global_mm;
+}
+
+double ShiftField::at(double z, double clock_deg) const {
+  const WindowShift* prev = nullptr;
+  const double t = clock_deg * kPi / 180, sn = std::sin(t), cs = std::cos(t);
+  auto v = [&](const WindowShift& w) { return w.shift_mm + w.tilt_sin_mm * sn + w.tilt_cos_mm * cs; };
+  for (const WindowShift& w : windows) {
+    if (!w.ok) continue;
+    if (w.chainage_m >= z) {
+      if (!prev) return v(w);
+      const double f = (z - prev->chainage_m) / (w.chainage_m - prev->chainage_m);
+      return (1 - f) * v(*prev) + f * v(w);
+    }
+    prev = &w;
+  }
+  return prev ? v(*prev) : global_mm;
+}
+
+int ShiftField::accepted() const {
+  int n = 0;
+  for (const WindowShift& w : windows) n += w.ok;
+  return n;
+}
+
+namespace {
+
+// Masked NCC of a's rows [i0, i1) against b moved by k rows, k in [kc - K, kc + K], for all
+// columns and per clock sector at once (sums accumulated directly: windows are short, and the
+// search range small, so this is cheaper and far smaller than an FFT of the whole pipe).
+struct LocalCurve {
+  std::vector<double> ncc;  // 2K + 1 values, NaN where the overlap is too small
+};
+struct LocalPeak {
+  bool ok = false;
+  double shift_rows = 0, peak = 0, curv = 0;
+  long cells = 0;
+};
+LocalPeak peak_of(const std::vector<double>& ncc, const std::vector<long>& cells, int kc, int K, double min_peak) {
+  LocalPeak p;
+  int best = -1;
+  for (int q = 0; q <= 2 * K; ++q)
+    if (std::isfinite(ncc[size_t(q)]) && (best < 0 || ncc[size_t(q)] > ncc[size_t(best)])) best = q;
+  if (best < 0) return p;
+  p.peak = ncc[size_t(best)];
+  p.cells = cells[size_t(best)];
+  if (best == 0 || best == 2 * K) return p;  // at the search edge: not a peak
+  const double m = ncc[size_t(best - 1)], z = ncc[size_t(best)], pl = ncc[size_t(best + 1)];
+  if (!std::isfinite(m) || !std::isfinite(pl)) return p;
+  p.curv = m - 2 * z + pl;
+  const double off = p.curv < 0 ? std::clamp(0.5 * (m - pl) / p.curv, -0.5, 0.5) : 0.0;
+  p.shift_rows = double(kc - K + best) + off;
+  p.ok = p.peak >= min_peak && p.curv < 0;
+  return p;
+}
+
+}  // namespace
+
+ShiftField window_shifts(const map::Grid& a, const map::Grid& b, double global_mm, double roll_deg,
+                         const AlignOptions& o) {
+  ShiftField field;
+  field.global_mm = global_mm;
+  if (o.window_m <= 0) return field;
+  const double step = a.step_mm;
+  const int C = a.rays;
+  cv::Mat1d fa, ma, fb, mb;
+  highpass(a, o, fa, ma, cv::Mat1b());
+  highpass(b, o, fb, mb, cv::Mat1b());
+  // b row of a's row i with b moved by k rows: i + d0 - k (both grids' rows at multiples of step).
+  const long d0 = std::lround((a.chainage0_m - b.chainage0_m) * 1000 / step);
+  const int roll_cols = int(std::lround(roll_deg / (360.0 / C)));
+  const int S = o.sectors >= 4 ? o.sectors : 1;
+  const int K = std::max(2, int(std::ceil(o.window_search_mm / step)));
+  const int wrows = std::max(8, int(std::lround(o.window_m * 1000 / step)));
+  const int hop = std::max(1, wrows / 2);
+  // Windows over a's rows that b covers (at the global shift).
+  const long lo = std::max(0L, -d0), hi = std::min(long(a.rows()), long(b.rows()) - d0);
+  if (hi - lo < wrows / 2) return field;
+  std::vector<int> starts;
+  for (long s0 = lo; s0 + wrows <= hi; s0 += hop) starts.push_back(int(s0));
+  if (starts.empty() || starts.back() + wrows < hi) starts.push_back(int(std::max(lo, hi - wrows)));
+  const size_t W = starts.size();
+  field.windows.resize(W);
+  // Column -> sector.
+  std::vector<int> sector_of(static_cast<size_t>(C));
+  for (int j = 0; j < C; ++j) sector_of[size_t(j)] = std::min(S - 1, j * S / C);
+  std::vector<double> sec_sin(static_cast<size_t>(S)), sec_cos(static_cast<size_t>(S));
+  for (int s = 0; s < S; ++s) {
+    const double c = (360.0 * (s + 0.5) / S) * kPi / 180;  // sector centre
+    sec_sin[size_t(s)] = std::sin(c);
+    sec_cos[size_t(s)] = std::cos(c);
+  }
+  const long min_cells = 50;
+  auto solve = [&](size_t w, int kc) {
+    WindowShift& ws = field.windows[w];
+    const int i0 = starts[w], i1 = std::min(a.rows(), starts[w] + wrows);
+    ws.chainage_m = a.chainage_m(i0) + 0.5 * (i1 - 1 - i0) * step / 1000;
+    // sums[(sector + 1) * (2K+1) + q][6]; sector -1 = all columns.
+    const size_t Q = size_t(2 * K + 1);
+    std::vector<std::array<double, 6>> sums(size_t(S + 1) * Q, std::array<double, 6>{0, 0, 0, 0, 0, 0});
+    for (int q = 0; q <= 2 * K; ++q) {
+      const int k = kc - K + q;
+      for (int i = i0; i < i1; ++i) {
+        const long ib = i + d0 - k;
+        if (ib < 0 || ib >= b.rows()) continue;
+        const double* pa = fa[i];
+        const double* qa = ma[i];
+        const double* pb = fb[int(ib)];
+        const double* qb = mb[int(ib)];
+        for (int j = 0; j < C; ++j) {
+          if (qa[j] == 0) continue;
+          const int jb = ((j - roll_cols) % C + C) % C;
+          if (qb[jb] == 0) continue;
+          const double x = pa[j], y = pb[jb];
+          auto& t = sums[size_t(sector_of[size_t(j)] + 1) * Q + size_t(q)];
+          t[0] += 1, t[1] += x, t[2] += y, t[3] += x * x, t[4] += y * y, t[5] += x * y;
+        }
+      }
+    }
+    auto curve = [&](int sec, std::vector<double>& ncc, std::vector<long>& cells) {
+      ncc.assign(Q, std::numeric_limits<double>::quiet_NaN());
+      cells.assign(Q, 0);
+      for (size_t q = 0; q < Q; ++q) {
+        std::array<double, 6> t{0, 0, 0, 0, 0, 0};
+        if (sec >= 0) {
+          t = sums[size_t(sec + 1) * Q + q];
+        } else {
+          for (int s = 0; s < S; ++s)
+            for (int m = 0; m < 6; ++m) t[size_t(m)] += sums[size_t(s + 1) * Q + q][size_t(m)];
+        }
+        const double N = t[0];
+        cells[q] = long(N);
+        if (N < double(min_cells)) continue;
+        const double va = t[3] - t[1] * t[1] / N, vb = t[4] - t[2] * t[2] / N;
+        if (!(va > 1e-9 * N && vb > 1e-9 * N)) continue;
+        ncc[q] = (t[5] - t[1] * t[2] / N) / std::sqrt(va * vb);
+      }
+    };
+    std::vector<double> ncc;
+    std::vector<long> cells;
+    curve(-1, ncc, cells);
+    const LocalPeak all = peak_of(ncc, cells, kc, K, o.min_peak);
+    ws.peak = all.peak;
+    ws.all_mm = global_mm + all.shift_rows * step;
+    ws.ok = all.ok;
+    if (!ws.ok) return;
+    // Cramer-Rao-like floor from the peak's curvature (as correlate's), in mm.
+    const double kappa = -all.curv / std::max(all.peak, 1e-6) / (step * step);
+    const double width = std::max(1.0, 1 / std::sqrt(kappa) / step);
+    const double rho = std::clamp(all.peak, 1e-6, 1 - 1e-9);
+    const double crb = std::sqrt((1 - rho) / (rho * std::max(1.0, double(all.cells) / (width * 3)) * kappa));
+    ws.shift_mm = ws.all_mm;
+    ws.sigma_mm = crb;
+    ws.sector_mm.assign(size_t(S > 1 ? S : 0), std::numeric_limits<double>::quiet_NaN());
+    if (S < 4) return;
+    std::vector<int> use;
+    for (int s = 0; s < S; ++s) {
+      curve(s, ncc, cells);
+      const LocalPeak p = peak_of(ncc, cells, kc, K, o.min_peak);
+      if (p.ok) {
+        ws.sector_mm[size_t(s)] = global_mm + p.shift_rows * step;
+        use.push_back(s);
+      }
+    }
+    // s0 + A sin + B cos by least squares; one pass dropping the worst sector beyond 3x the RMS.
+    auto fit = [&](const std::vector<int>& u, double& s0, double& A, double& B, double& rss) {
+      Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d v = Eigen::Vector3d::Zero();
+      for (int s : u) {
+        const Eigen::Vector3d x(1, sec_sin[size_t(s)], sec_cos[size_t(s)]);
+        M += x * x.transpose();
+        v += x * ws.sector_mm[size_t(s)];
+      }
+      const Eigen::Vector3d c = M.ldlt().solve(v);
+      s0 = c[0], A = c[1], B = c[2];
+      rss = 0;
+      for (int s : u) {
+        const double e = ws.sector_mm[size_t(s)] - (s0 + A * sec_sin[size_t(s)] + B * sec_cos[size_t(s)]);
+        rss += e * e;
+      }
+    };
+    if (int(use.size()) < std::max(4, (S + 1) / 2)) return;  // too few sectors: all-column shift, no tilt
+    double s0, A, B, rss;
+    fit(use, s0, A, B, rss);
+    if (use.size() > 5) {
+      size_t worst = 0;
+      double we = -1;
+      for (size_t u = 0; u < use.size(); ++u) {
+        const int s = use[u];
+        const double e = std::abs(ws.sector_mm[size_t(s)] - (s0 + A * sec_sin[size_t(s)] + B * sec_cos[size_t(s)]));
+        if (e > we) we = e, worst = u;
+      }
+      if (we > 3 * std::sqrt(rss / double(use.size() - 3))) {
+        use.erase(use.begin() + long(worst));
+        fit(use, s0, A, B, rss);
+      }
+    }
+    const int n = int(use.size());
+    ws.shift_mm = s0;
+    ws.tilt_sin_mm = A;
+    ws.tilt_cos_mm = B;
+    ws.sectors_used = n;
+    // s0's standard error (sectors spread evenly: var = sigma^2 / n), never below the curvature's.
+    ws.sigma_mm = std::max(crb, std::sqrt(rss / double(std::max(1, n - 3)) / double(n)));
+  };
+  // Track from the centre outward, each window searching around its accepted neighbour's shift:
+  // the smoothness prior (an encoder's stretch changes the shift slowly) and what bounds the work.
+  const size_t mid = W / 2;
+  for (int dir : {+1, -1}) {
+    double pred_rows = 0;
+    bool have = false;
+    for (long w = long(mid) + (dir < 0 ? -1 : 0); w >= 0 && w < long(W); w += dir) {
+      if (!have && dir < 0 && field.windows[mid].ok) {
+        pred_rows = (field.windows[mid].all_mm - global_mm) / step;
+        have = true;
+      }
+      solve(size_t(w), int(std::lround(pred_rows)));
+      const WindowShift& ws = field.windows[size_t(w)];
+      if (ws.ok) {
+        pred_rows = (ws.all_mm - global_mm) / step;
+        have = true;
+      }
+    }
+  }
+  return field;
 }
 
 namespace {
@@ -500,20 +794,35 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
                                       " m (disjoint chainage ranges: nothing to compare)");
 
   // ---- 2. correlation of the deviation grids.
-  Correlation cor = correlate(ga, gb0, o);
+  // The FFT covers every shift of the two grids at once: its memory is ~13 arrays of (rows a +
+  // rows b) x rays doubles (2.7 GB for a 50 m pair). It is run on at most --coarse-length-m of a's
+  // overlap (its centre) against b's rows within --max-shift-m of it; the windows then follow
+  // the shift along the whole pipe.
+  const map::Grid gac = [&] {
+    const double lo = std::max(a_lo, b_lo), hi = std::min(a_hi, b_hi), mid = 0.5 * (lo + hi);
+    const double half = 0.5 * std::max(o.coarse_length_m, o.min_overlap_m + 0.05);
+    if (hi - lo <= 2 * half) return ga;
+    return crop_rows(ga, mid - half, mid + half);
+  }();
+  if (gac.rows() < ga.rows()) {
+    gb0 = crop_rows(gb0, gac.chainage_m(0) - o.max_shift_m, gac.chainage_m(gac.rows() - 1) + o.max_shift_m);
+    log::info("correlation on " + io::format_fixed(gac.chainage_m(0), 2) + " .. " +
+              io::format_fixed(gac.chainage_m(gac.rows() - 1), 2) + " m of scan a (--coarse-length-m)");
+  }
+  Correlation cor = correlate(gac, gb0, o);
   // Second pass: cells where the scans differ for real (a thin spot, a liner-only defect) are
   // structure only one scan has; they pull the peak, so they are left out and the peak re-found.
   nlohmann::json pass2 = {{"outlier_mm", o.outlier_mm}};
   if (!cor.flat && o.outlier_mm > 0) {
     const map::Grid gb1 = load(B, o, cor.shift_mm / 1000);
-    const Resampled r1 = resample_onto(ga, gb1, cor.roll_deg);
+    const Resampled r1 = resample_onto(gac, gb1, cor.roll_deg);
     std::vector<float> v;
-    cv::Mat1f d1(ga.rows(), ga.rays, kNaN);
-    for (int i = 0; i < ga.rows(); ++i)
-      for (int j = 0; j < ga.rays; ++j)
-        if (usable(ga, i, j, o.min_confidence) && r1.confidence(i, j) >= o.min_confidence &&
+    cv::Mat1f d1(gac.rows(), gac.rays, kNaN);
+    for (int i = 0; i < gac.rows(); ++i)
+      for (int j = 0; j < gac.rays; ++j)
+        if (usable(gac, i, j, o.min_confidence) && r1.confidence(i, j) >= o.min_confidence &&
             std::isfinite(r1.radius_mm(i, j))) {
-          d1(i, j) = ga.radius_mm(i, j) - r1.radius_mm(i, j);
+          d1(i, j) = gac.radius_mm(i, j) - r1.radius_mm(i, j);
           v.push_back(d1(i, j));
         }
     if (!v.empty()) {
@@ -527,7 +836,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
             num(i, j) = d1(i, j) - med;
             den(i, j) = 1;
           }
-      const double sr = 5 / ga.step_mm, sc = 5 / ga.arc_step_mm();
+      const double sr = 5 / gac.step_mm, sc = 5 / gac.arc_step_mm();
       cv::GaussianBlur(num, num, cv::Size(0, 0), std::max(sc, 0.3), std::max(sr, 0.3));
       cv::GaussianBlur(den, den, cv::Size(0, 0), std::max(sc, 0.3), std::max(sr, 0.3));
       cv::Mat1b ex_a(d1.size(), uint8_t(0));
@@ -535,20 +844,20 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
         for (int j = 0; j < d1.cols; ++j)
           if (den(i, j) > 0.2 && std::abs(num(i, j) / den(i, j)) > o.outlier_mm) ex_a(i, j) = 1;
       // Grown by ~2 cm: the edges of a thin spot are where the bias comes from.
-      const int kr = std::max(1, int(std::lround(20 / ga.step_mm))), kc = std::max(1, int(std::lround(20 / ga.arc_step_mm())));
+      const int kr = std::max(1, int(std::lround(20 / gac.step_mm))), kc = std::max(1, int(std::lround(20 / gac.arc_step_mm())));
       cv::dilate(ex_a, ex_a, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kc + 1, 2 * kr + 1)));
       // The same cells in b's own (unshifted) grid.
       cv::Mat1b ex_b(gb0.rows(), gb0.rays, uint8_t(0));
       for (int i = 0; i < gb0.rows(); ++i) {
-        const long ia = std::lround((gb0.chainage_m(i) + cor.shift_mm / 1000 - ga.chainage0_m) * 1000 / ga.step_mm);
-        if (ia < 0 || ia >= ga.rows()) continue;
+        const long ia = std::lround((gb0.chainage_m(i) + cor.shift_mm / 1000 - gac.chainage0_m) * 1000 / gac.step_mm);
+        if (ia < 0 || ia >= gac.rows()) continue;
         for (int j = 0; j < gb0.rays; ++j) {
-          const int ja = ((int(std::lround((gb0.clock_deg(j) + cor.roll_deg) / ga.clock_step_deg())) % ga.rays) + ga.rays) % ga.rays;
+          const int ja = ((int(std::lround((gb0.clock_deg(j) + cor.roll_deg) / gac.clock_step_deg())) % gac.rays) + gac.rays) % gac.rays;
           ex_b(i, j) = ex_a(int(ia), ja);
         }
       }
       const long n_ex = long(cv::countNonZero(ex_a));
-      const Correlation c2 = correlate(ga, gb0, o, ex_a, ex_b);
+      const Correlation c2 = correlate(gac, gb0, o, ex_a, ex_b);
       pass2.update({{"excluded_cells", n_ex},
                     {"excluded_pct", rounded(100.0 * double(n_ex) / double(std::max<size_t>(1, v.size())), 2)},
                     {"first_shift_mm", rounded(cor.shift_mm, 3)},
@@ -641,7 +950,69 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
 
   // ---- 4. b in a's frame; the difference.
   const map::Grid& gb = load_b(shift_mm);
-  const Resampled rb = resample_onto(ga, gb, roll_deg);
+  // ---- 3b. windows along the pipe: the shift where it varies (an encoder's stretch) and the
+  // two rings' relative tilt around the clock.
+  ShiftField field;
+  field.global_mm = shift_mm;
+  if (!cor.flat) {
+    field = window_shifts(ga, gb, shift_mm, roll_deg, o);
+    log::info("windows: " + std::to_string(field.accepted()) + " of " + std::to_string(field.windows.size()) +
+              " accepted (--window-m " + io::format_double(o.window_m) + ")");
+  }
+  // The windows replace the one shift only where they see it vary by more than their sampling
+  // limit (3 x d / sqrt(12), d the ring spacing): for a constant offset the whole overlap at once
+  // is the better estimate (more features), and a window is noisier.
+  bool field_applied = false;
+  {
+    const double d_mm = std::max(ga.ring_spacing_mm, gb.ring_spacing_mm);
+    const double limit = 3 * std::max(d_mm, ga.step_mm) / std::sqrt(12.0);
+    for (const WindowShift& w : field.windows)
+      if (w.ok && std::abs(w.shift_mm - shift_mm) > limit) field_applied = true;
+  }
+  const Resampled rb = resample_onto(ga, gb, roll_deg, field_applied ? &field : nullptr);
+  // The axial result: the windows' shift at the pipe axis (mean over the accepted windows), its
+  // range along the pipe, and an uncertainty from the windows themselves (docs/align.md#uncertainty).
+  double axis_mean = shift_mm, axis_min = shift_mm, axis_max = shift_mm, axis_sigma = NAN;
+  double tilt_mean_mm = 0;
+  {
+    std::vector<const WindowShift*> acc;
+    for (const WindowShift& w : field.windows)
+      if (w.ok) acc.push_back(&w);
+    if (!acc.empty() && !field_applied) {
+      // One shift applied: the windows' spread about it is its error.
+      double s2 = 0;
+      for (const WindowShift* w : acc) s2 += std::pow(w->shift_mm - shift_mm, 2) + w->sigma_mm * w->sigma_mm;
+      axis_sigma = std::sqrt(s2 / double(acc.size()));
+      axis_min = axis_max = shift_mm;
+      for (const WindowShift* w : acc) tilt_mean_mm += std::hypot(w->tilt_sin_mm, w->tilt_cos_mm) / double(acc.size());
+    } else if (!acc.empty()) {
+      double s = 0, s2 = 0, d2 = 0, t = 0;
+      axis_min = 1e300, axis_max = -1e300;
+      for (size_t k = 0; k < acc.size(); ++k) {
+        s += acc[k]->shift_mm;
+        s2 += acc[k]->sigma_mm * acc[k]->sigma_mm;
+        t += std::hypot(acc[k]->tilt_sin_mm, acc[k]->tilt_cos_mm);
+        axis_min = std::min(axis_min, acc[k]->shift_mm);
+        axis_max = std::max(axis_max, acc[k]->shift_mm);
+        if (k) d2 += std::pow(acc[k]->shift_mm - acc[k - 1]->shift_mm, 2);
+      }
+      axis_mean = s / double(acc.size());
+      tilt_mean_mm = t / double(acc.size());
+      // Neighbouring windows share half their rows and the same systematic errors: the typical
+      // single window's sigma, not divided by the count; the successive-difference spread (robust
+      // to a real trend) when it is larger.
+      axis_sigma = std::sqrt(s2 / double(acc.size()));
+      if (acc.size() > 1) axis_sigma = std::max(axis_sigma, std::sqrt(d2 / double(acc.size() - 1) / 2));
+    }
+    // Rings d apart sample the wall at a phase of their own in each scan: wall texture finer than
+    // d is aliased and moves the peak by a fraction of d (measured 0.18 d on pipesim truth,
+    // docs/align.md#sampling). Floor: the spread of a uniform phase, d / sqrt(12), of the coarser scan.
+    const double d_mm = std::max(ga.ring_spacing_mm, gb.ring_spacing_mm);
+    if (!cor.flat && d_mm > 0) {
+      const double floor_mm = d_mm / std::sqrt(12.0);
+      axis_sigma = std::isfinite(axis_sigma) ? std::hypot(axis_sigma, floor_mm) : std::hypot(cor.sigma_shift_mm, floor_mm);
+    }
+  }
   map::Grid diff = ga;  // a's geometry and metadata; deviation_mm := the difference
   diff.radius_mm = ga.radius_mm.clone();
   diff.deviation_mm = cv::Mat1f(ga.rows(), ga.rays, kNaN);
@@ -1060,7 +1431,17 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
                           {"centre_clock_deg", rounded(s.centre_clock, 2)}, {"centre_clock", oclock(s.centre_clock)}});
   const bool pass_area = tot.under_pct <= o.max_under_pct;
   const double sigma_pose = std::hypot(A.std_max_m, B.std_max_m) * 1000;
-  const double sigma_shift = cor.flat ? sigma_pose : cor.sigma_shift_mm;
+  const double sigma_shift = cor.flat ? sigma_pose : std::isfinite(axis_sigma) ? std::max(axis_sigma, cor.sigma_shift_mm) : cor.sigma_shift_mm;
+  nlohmann::json windows_json = nlohmann::json::array();
+  for (const WindowShift& w : field.windows) {
+    nlohmann::json sec = nlohmann::json::array();
+    for (double v : w.sector_mm) sec.push_back(std::isfinite(v) ? nlohmann::json(rounded(v, 3)) : nlohmann::json());
+    windows_json.push_back({{"chainage_m", rounded(w.chainage_m, 4)}, {"ok", w.ok}, {"peak", rounded(w.peak, 4)},
+                            {"shift_mm", rounded(w.shift_mm, 3)}, {"sigma_mm", rounded(w.sigma_mm, 3)},
+                            {"all_columns_mm", rounded(w.all_mm, 3)}, {"tilt_sin_mm", rounded(w.tilt_sin_mm, 3)},
+                            {"tilt_cos_mm", rounded(w.tilt_cos_mm, 3)}, {"sectors_used", w.sectors_used},
+                            {"sector_shift_mm", sec}});
+  }
   nlohmann::json sheets_json = nlohmann::json::array();
   for (const std::string& p : sheet_paths) sheets_json.push_back(fs::path(p).lexically_relative(out_dir).string());
   res.summary = {
@@ -1070,9 +1451,17 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
       {"method", "pose sources; masked NCC of high-passed deviation grids (FFT) for axial shift and roll; PCL ICP "
                  "(axial + roll) on the ring clouds, bounded by the correlation"},
       {"transform",
-       {{"frame", "b moves onto a: chainage_b' = chainage_b(pose source) + axial_shift_mm / 1000; clock_b' = clock_b + roll_deg"},
-        {"axial_shift_mm", rounded(shift_mm, 3)},
+       {{"frame", "b moves onto a: chainage_b' = chainage_b(pose source) + shift(z, clock) / 1000 with shift = s0 + "
+                  "tilt_sin sin(clock) + tilt_cos cos(clock) interpolated between the windows (axial_shift_mm: mean s0; "
+                  "global_shift_mm without windows); clock_b' = clock_b + roll_deg"},
+        {"axial_shift_mm", rounded(axis_mean, 3)},
         {"axial_sigma_mm", rounded(sigma_shift, 3)},
+        {"axial_shift_min_mm", rounded(axis_min, 3)},
+        {"axial_shift_max_mm", rounded(axis_max, 3)},
+        {"global_shift_mm", rounded(shift_mm, 3)},
+        {"windows_accepted", field.accepted()},
+        {"windows_applied", field_applied},
+        {"tilt_mean_mm", rounded(tilt_mean_mm, 3)},
         {"roll_deg", rounded(roll_deg, 4)},
         {"roll_sigma_deg", rounded(cor.flat ? o.max_roll_deg : cor.sigma_roll_deg, 4)},
         {"axial_refined", !cor.flat},
@@ -1091,6 +1480,8 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
         {"search_shift_m", o.max_shift_m},
         {"search_roll_deg", o.max_roll_deg},
         {"profile", profile}}},
+      {"windows",
+       {{"window_m", o.window_m}, {"search_mm", o.window_search_mm}, {"sectors", o.sectors}, {"list", windows_json}}},
       {"icp", icp_json},
       {"second_pass", pass2},
       {"difference",
@@ -1125,7 +1516,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
     f.commit();
   }
   res.outputs.push_back(jpath);
-  log::info("align-scans: b moved " + io::format_fixed(shift_mm, 2) + " mm, rolled " + io::format_fixed(roll_deg, 2) +
+  log::info("align-scans: b moved " + io::format_fixed(axis_mean, 2) + " mm, rolled " + io::format_fixed(roll_deg, 2) +
             " deg; " + quantity + " median " + io::format_fixed(tot.median, 3) + " mm, min " + io::format_fixed(tot.min, 3) +
             " mm, " + io::format_fixed(tot.under_pct, 2) + " % under " + io::format_double(o.min_thickness_mm) + " mm; " +
             std::to_string(spots.size()) + " thin spots, " + std::to_string(changes.size()) + " defect changes");

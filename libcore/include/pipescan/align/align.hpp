@@ -28,10 +28,15 @@ struct AlignOptions {
   double max_shift_m = 1.0;         // axial search range of the correlation, +-
   double max_roll_deg = 10;         // roll search range, +-
   double highpass_mm = 150;         // correlation signal: deviation minus its running mean over this chainage window
+  double lowpass_mm = 0;            // correlation signal low-passed along the pipe, Gaussian sigma (< 0: x ring spacing; 0: off)
   double min_overlap_m = 0.3;       // shifts leaving less common chainage are not considered
   double min_peak = 0.2;            // correlation peak below this: no axial/roll refinement
   double max_second_ratio = 0.8;    // a second peak >= this x the first (beyond exclusion): ambiguous, refused
   double exclusion_mm = 50;         // the second peak is sought this far from the first
+  double coarse_length_m = 4;       // the FFT correlation uses at most this much of a's overlap (its centre): memory
+  double window_m = 0.5;            // windowed refinement: windows of this length along the pipe (0: one global shift)
+  double window_search_mm = 25;     // each window searches +- this around its neighbour's shift
+  int sectors = 0;                  // clock sectors per window for the relative tilt (s0 + A sin + B cos; < 4: none; experimental)
   double outlier_mm = 0;            // experimental second pass without cells whose difference is this far from its median (0: one pass)
   std::string icp = "check";        // apply | check (report only: it moved the simulator pairs away from the truth) | off
   double icp_max_distance_mm = 15;  // ICP correspondence distance
@@ -84,12 +89,42 @@ struct Correlation {
 Correlation correlate(const map::Grid& a, const map::Grid& b, const AlignOptions& options,
                       const cv::Mat1b& exclude_a = cv::Mat1b(), const cv::Mat1b& exclude_b = cv::Mat1b());
 
+// Windowed refinement (docs/align.md#windows): b's axial shift along the pipe and around the
+// clock, shift(z, clock) = s0(z) + A(z) sin(clock) + B(z) cos(clock), piecewise linear in z
+// between window centres. s0 is the shift at the pipe axis (pose correction, e.g. an encoder's
+// stretch); A and B are the relative tilt of the two scans' laser rings (the robots' yaw and
+// pitch in the pipe, r x angle: ~1.5 mm per 0.3 deg at 300 mm), which no pose source sees.
+struct WindowShift {
+  double chainage_m = 0;       // window centre, a's chainage
+  double shift_mm = 0;         // s0 (total: the global shift included)
+  double tilt_sin_mm = 0, tilt_cos_mm = 0;  // A, B
+  double all_mm = 0;           // the window's shift from all columns at once (feature-weighted)
+  double peak = 0;             // its NCC
+  double sigma_mm = 0;         // 1-sigma of s0: sector-fit residuals and the peak's curvature
+  int sectors_used = 0;
+  bool ok = false;             // accepted (peak >= min_peak, not at the search edge)
+  std::vector<double> sector_mm;  // per sector (NaN: refused)
+};
+struct ShiftField {
+  double global_mm = 0;        // the shift b was loaded with
+  std::vector<WindowShift> windows;  // every window, by chainage
+  // Total shift (mm) of b at a's chainage z and clock (deg): interpolated over accepted windows,
+  // constant beyond the first/last; global_mm when none was accepted.
+  double at(double chainage_m, double clock_deg) const;
+  double axis_at(double chainage_m) const;  // s0 only
+  int accepted() const;
+};
+// b_at_global: scan b loaded with `global_mm` applied; roll_deg: the correlation's roll.
+ShiftField window_shifts(const map::Grid& a, const map::Grid& b_at_global, double global_mm, double roll_deg,
+                         const AlignOptions& options);
+
 // b's cells resampled onto a's rows and columns after rolling b by roll_deg (linear in clock,
-// wrapping; b was loaded with the shift applied). NaN where b has no data.
+// wrapping; b was loaded with the shift applied). NaN where b has no data. With `field`, b is
+// moved further by field.at(z, clock) - field.global_mm (linear between b's rows).
 struct Resampled {
   cv::Mat1f radius_mm, deviation_mm, confidence;
 };
-Resampled resample_onto(const map::Grid& a, const map::Grid& b, double roll_deg);
+Resampled resample_onto(const map::Grid& a, const map::Grid& b, double roll_deg, const ShiftField* field = nullptr);
 
 // ---- the tool.
 struct AlignResult {
