@@ -15,3 +15,8 @@ target_link_libraries(pipescan_decode_floor PRIVATE pipescan_core)
 # The heat-map benchmark's generator and parse baseline (tests/bench/pipeline_heatmap.sh).
 add_executable(gen_rings ${CMAKE_CURRENT_SOURCE_DIR}/gen_rings.cpp)
 target_link_libraries(gen_rings PRIVATE pipescan_core)
+
+# The align-scans benchmark's pair generator (tests/bench/align_50m.sh).
+add_executable(gen_align_pair ${CMAKE_CURRENT_SOURCE_DIR}/gen_align_pair.cpp)
+target_include_directories(gen_align_pair PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../support)
+target_link_libraries(gen_align_pair PRIVATE pipescan_core)

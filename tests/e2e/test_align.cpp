@@ -191,3 +191,52 @@ TEST(AlignE2E, OppositeDirectionAndOtherStart) {
   EXPECT_LE(std::abs(shift), 2.0);
   EXPECT_LE(rms, 0.5);
 }
+
+// PF poses (issue 8): a gptrain model from two RFID-only training runs of the same stretch
+// (other seeds: run-to-run variation), pflocalise on the pre and post scans' own reads, the pair
+// aligned with those pf.csv files; the registered error measured against truth/pose.csv at each
+// window (align.json's chainage_error: b registered minus a's own error, as a's frame is kept).
+TEST(AlignE2E, PrePostWithPfPoses) {
+  const std::string a = pre(), b = post();
+  ASSERT_FALSE(a.empty() || b.empty());
+  std::vector<std::string> train;
+  for (int seed : {21, 22}) {
+    const std::string text = scene("pre", std::string("  start_chainage_m: 1.5\n") + kIdle);
+    train.push_back(test::cached_simulation("align-train" + std::to_string(seed), text,
+                                            "--seed " + std::to_string(seed) + " --no-frames", {"pipesim"}, nullptr));
+    ASSERT_FALSE(train.back().empty());
+  }
+  test::TempDir t;
+  auto g = test::run_tool("gptrain", "-q " + q(train[0]) + " " + q(train[1]) + " " + q(t.file("model.json")));
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  for (const auto& [dep, name] : {std::make_pair(a, "a"), std::make_pair(b, "b")}) {
+    auto p = test::run_tool("pflocalise", "-q --particles 3000 " + q(dep) + " " + q(t.file("model.json")) + " " +
+                                              q(t.file(std::string(name) + "-pf.csv")) + " --encoder-out -");
+    ASSERT_EQ(p.exit_code, 0) << p.err;
+  }
+  const nlohmann::json j = align(a, b, t.file("out"), "--icp off --poses-a " + q(t.file("a-pf.csv")) + " --poses-b " + q(t.file("b-pf.csv")));
+  ASSERT_TRUE(j["windows"]["truth"].get<bool>());
+  double s2 = 0, pf2 = 0;
+  int n = 0;
+  for (const auto& w : j["windows"]["list"]) {
+    if (!w["ok"].get<bool>()) continue;
+    const auto& e = w["chainage_error"];
+    const double d = e["b_registered_mm"].get<double>() - e["a_pose_mm"].get<double>();
+    s2 += d * d;
+    pf2 += std::pow(e["b_pose_mm"].get<double>() - e["a_pose_mm"].get<double>(), 2);
+    ++n;
+  }
+  ASSERT_GE(n, 3) << j["windows"].dump();
+  const double rms = std::sqrt(s2 / n), before = std::sqrt(pf2 / n);
+  double bias = 0;
+  const double th = thickness_rms(t.file("out"), b, bias);
+  std::printf("PF poses: b - a chainage error %.2f mm RMS before registration, %.2f mm after (sigma %.2f mm); thickness RMS "
+              "%.3f mm\n",
+              before, rms, j["transform"]["axial_sigma_mm"].get<double>(), th);
+  // Measured 4.5 mm: the PF's own error changes within a window (cm over 0.25 m), which no
+  // rigid shift per window follows; and the 13 fps rings' sampling floor (docs/align.md#sampling).
+  EXPECT_LE(rms, 8.0);
+  EXPECT_LT(rms, before);
+  EXPECT_LE(rms, 2.5 * j["transform"]["axial_sigma_mm"].get<double>());
+  EXPECT_LE(th, 0.5);
+}

@@ -45,6 +45,8 @@ struct Scan {
   deploy::PoseTrack track;
   std::map<long, double> file_chainage;  // rings.csv's chainage_m per frame (the cloud's z)
   std::map<long, double> t_of_frame;     // ring times
+  std::map<long, double> ahead_of_frame; // rings.csv's ahead_mm (0 when absent)
+  deploy::PoseTrack encoder, truth;      // for the chainage-error plot: the encoder's track, truth/pose.csv (simulator)
   double std_max_m = 0, std_mean_m = 0;  // pose uncertainty over the rings
 };
 
@@ -61,6 +63,12 @@ Scan open_scan(const std::string& deployment, const std::string& derived_opt, co
                       "raycast's ring profiles (run the deployment pipeline first: make -f pipelines/deployment.mk "
                       "DEPLOY=" + deployment + ")");
   s.pose = best_pose_source(deployment, s.derived, poses_opt);
+  if (d.has(deploy::Part::Encoder))
+    s.encoder.samples = deploy::poses_from_encoder(d.encoder(), s.meta.start_chainage_m, s.meta.direction);
+  if (fs::exists(deployment + "/truth/pose.csv")) {
+    io::CsvReader t(deployment + "/truth/pose.csv", {"t_s", "chainage_m"});
+    while (t.next()) s.truth.samples.push_back({t.number(0), t.number(1), 0});
+  }
   if (s.pose.name == "encoder") {
     s.track.samples = deploy::poses_from_encoder(d.encoder(), s.meta.start_chainage_m, s.meta.direction);
     s.track.has_std = true;
@@ -76,6 +84,8 @@ Scan open_scan(const std::string& deployment, const std::string& derived_opt, co
     const double t = r.number(1);
     s.t_of_frame[f] = t;
     s.file_chainage[f] = r.number(3);
+    const int ca = r.column_index("ahead_mm");
+    s.ahead_of_frame[f] = ca >= 0 && !r.empty_cell(size_t(ca)) ? r.number(size_t(ca)) : 0.0;
     const double sd = s.track.std_at(t);
     s.std_max_m = std::max(s.std_max_m, sd);
     sum += sd;
@@ -487,7 +497,7 @@ LocalPeak peak_of(const std::vector<double>& ncc, const std::vector<long>& cells
 }  // namespace
 
 ShiftField window_shifts(const map::Grid& a, const map::Grid& b, double global_mm, double roll_deg,
-                         const AlignOptions& o) {
+                         const AlignOptions& o, double start_m) {
   ShiftField field;
   field.global_mm = global_mm;
   if (o.window_m <= 0) return field;
@@ -635,7 +645,14 @@ ShiftField window_shifts(const map::Grid& a, const map::Grid& b, double global_m
   };
   // Track from the centre outward, each window searching around its accepted neighbour's shift:
   // the smoothness prior (an encoder's stretch changes the shift slowly) and what bounds the work.
-  const size_t mid = W / 2;
+  size_t mid = W / 2;
+  if (std::isfinite(start_m)) {  // the window nearest where the global shift was measured
+    double best = 1e300;
+    for (size_t w = 0; w < W; ++w) {
+      const double c = a.chainage_m(starts[w]) + 0.5 * wrows * step / 1000;
+      if (std::abs(c - start_m) < best) best = std::abs(c - start_m), mid = w;
+    }
+  }
   for (int dir : {+1, -1}) {
     double pred_rows = 0;
     bool have = false;
@@ -798,18 +815,34 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
   // rows b) x rays doubles (2.7 GB for a 50 m pair). It is run on at most --coarse-length-m of a's
   // overlap (its centre) against b's rows within --max-shift-m of it; the windows then follow
   // the shift along the whole pipe.
-  const map::Grid gac = [&] {
-    const double lo = std::max(a_lo, b_lo), hi = std::min(a_hi, b_hi), mid = 0.5 * (lo + hi);
-    const double half = 0.5 * std::max(o.coarse_length_m, o.min_overlap_m + 0.05);
-    if (hi - lo <= 2 * half) return ga;
-    return crop_rows(ga, mid - half, mid + half);
-  }();
-  if (gac.rows() < ga.rows()) {
-    gb0 = crop_rows(gb0, gac.chainage_m(0) - o.max_shift_m, gac.chainage_m(gac.rows() - 1) + o.max_shift_m);
-    log::info("correlation on " + io::format_fixed(gac.chainage_m(0), 2) + " .. " +
-              io::format_fixed(gac.chainage_m(gac.rows() - 1), 2) + " m of scan a (--coarse-length-m)");
+  // Chunks tried in turn until one gives a sharp peak: --coarse-length-m at the overlap's centre,
+  // then two windows' length at its centre, a quarter and three quarters (a stretched pose source,
+  // 2.4 % between two encoders, smears a long chunk's peak: 100 mm over 4 m).
+  const double ov_lo = std::max(a_lo, b_lo), ov_hi = std::min(a_hi, b_hi);
+  std::vector<std::pair<double, double>> chunks = {{0.5 * (ov_lo + ov_hi), o.coarse_length_m}};
+  if (o.window_m > 0 && 2 * o.window_m < o.coarse_length_m)
+    for (double f : {0.5, 0.25, 0.75}) chunks.push_back({ov_lo + f * (ov_hi - ov_lo), 2 * o.window_m});
+  map::Grid gb_full = gb0;
+  double chunk_mid_m = NAN;
+  map::Grid gac;
+  Correlation cor;
+  for (size_t k = 0; k < chunks.size(); ++k) {
+    const double half = 0.5 * std::max(chunks[k].second, o.min_overlap_m + 0.05), mid = chunks[k].first;
+    if (ov_hi - ov_lo <= 2 * half) {
+      if (k) break;  // the whole overlap fits the first chunk: nothing shorter to try
+      gac = ga;
+      gb0 = gb_full;
+    } else {
+      gac = crop_rows(ga, mid - half, mid + half);
+      gb0 = crop_rows(gb_full, gac.chainage_m(0) - o.max_shift_m, gac.chainage_m(gac.rows() - 1) + o.max_shift_m);
+      log::info("correlation on " + io::format_fixed(gac.chainage_m(0), 2) + " .. " +
+                io::format_fixed(gac.chainage_m(gac.rows() - 1), 2) + " m of scan a");
+    }
+    cor = correlate(gac, gb0, o);
+    chunk_mid_m = 0.5 * (gac.chainage_m(0) + gac.chainage_m(gac.rows() - 1));
+    if (!cor.flat) break;
+    if (k + 1 < chunks.size()) log::info("correlation " + cor.verdict + ": trying a shorter chunk");
   }
-  Correlation cor = correlate(gac, gb0, o);
   // Second pass: cells where the scans differ for real (a thin spot, a liner-only defect) are
   // structure only one scan has; they pull the peak, so they are left out and the peak re-found.
   nlohmann::json pass2 = {{"outlier_mm", o.outlier_mm}};
@@ -883,6 +916,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
               "alignment is only as good as the poses");
   }
   gb0 = map::Grid();
+  gb_full = map::Grid();
 
   // Scan b on the grid at a shift: ICP's median radius and the difference need the same grid
   // unless ICP moved it, so the last one loaded is kept (a grid load parses all of profiles.csv).
@@ -955,7 +989,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
   ShiftField field;
   field.global_mm = shift_mm;
   if (!cor.flat) {
-    field = window_shifts(ga, gb, shift_mm, roll_deg, o);
+    field = window_shifts(ga, gb, shift_mm, roll_deg, o, chunk_mid_m);
     log::info("windows: " + std::to_string(field.accepted()) + " of " + std::to_string(field.windows.size()) +
               " accepted (--window-m " + io::format_double(o.window_m) + ")");
   }
@@ -1432,15 +1466,38 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
   const bool pass_area = tot.under_pct <= o.max_under_pct;
   const double sigma_pose = std::hypot(A.std_max_m, B.std_max_m) * 1000;
   const double sigma_shift = cor.flat ? sigma_pose : std::isfinite(axis_sigma) ? std::max(axis_sigma, cor.sigma_shift_mm) : cor.sigma_shift_mm;
+  // Chainage error along the pipe (thesis Fig. 3.33) at each window: the time each scan's ring
+  // was there (by its pose source), and at that time its pose source's, its encoder's and (b)
+  // the registered chainage minus the truth, when both deployments have truth/pose.csv.
+  const bool have_truth = !A.truth.empty() && !B.truth.empty();
+  auto ring_time = [](const Scan& s, double z_m) {
+    const int dir = s.meta.direction < 0 ? -1 : 1;
+    double best = 1e300, t_best = 0;
+    for (const auto& [f, t] : s.t_of_frame) {
+      const double e = std::abs(s.track.chainage_at(t) + dir * s.ahead_of_frame.at(f) / 1000 - z_m);
+      if (e < best) best = e, t_best = t;
+    }
+    return t_best;
+  };
   nlohmann::json windows_json = nlohmann::json::array();
   for (const WindowShift& w : field.windows) {
+    nlohmann::json err = nlohmann::json::object();
+    if (have_truth && w.ok) {
+      const double applied = field_applied ? w.shift_mm : shift_mm;
+      const double ta = ring_time(A, w.chainage_m), tb = ring_time(B, w.chainage_m - applied / 1000);
+      const double ea = (A.track.chainage_at(ta) - A.truth.chainage_at(ta)) * 1000;
+      const double eb = (B.track.chainage_at(tb) - B.truth.chainage_at(tb)) * 1000;
+      err = {{"a_pose_mm", rounded(ea, 2)}, {"b_pose_mm", rounded(eb, 2)}, {"b_registered_mm", rounded(eb + applied, 2)}};
+      if (!A.encoder.empty()) err["a_encoder_mm"] = rounded((A.encoder.chainage_at(ta) - A.truth.chainage_at(ta)) * 1000, 2);
+      if (!B.encoder.empty()) err["b_encoder_mm"] = rounded((B.encoder.chainage_at(tb) - B.truth.chainage_at(tb)) * 1000, 2);
+    }
     nlohmann::json sec = nlohmann::json::array();
     for (double v : w.sector_mm) sec.push_back(std::isfinite(v) ? nlohmann::json(rounded(v, 3)) : nlohmann::json());
     windows_json.push_back({{"chainage_m", rounded(w.chainage_m, 4)}, {"ok", w.ok}, {"peak", rounded(w.peak, 4)},
                             {"shift_mm", rounded(w.shift_mm, 3)}, {"sigma_mm", rounded(w.sigma_mm, 3)},
                             {"all_columns_mm", rounded(w.all_mm, 3)}, {"tilt_sin_mm", rounded(w.tilt_sin_mm, 3)},
                             {"tilt_cos_mm", rounded(w.tilt_cos_mm, 3)}, {"sectors_used", w.sectors_used},
-                            {"sector_shift_mm", sec}});
+                            {"sector_shift_mm", sec}, {"chainage_error", err}});
   }
   nlohmann::json sheets_json = nlohmann::json::array();
   for (const std::string& p : sheet_paths) sheets_json.push_back(fs::path(p).lexically_relative(out_dir).string());
@@ -1481,7 +1538,8 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
         {"search_roll_deg", o.max_roll_deg},
         {"profile", profile}}},
       {"windows",
-       {{"window_m", o.window_m}, {"search_mm", o.window_search_mm}, {"sectors", o.sectors}, {"list", windows_json}}},
+       {{"window_m", o.window_m}, {"search_mm", o.window_search_mm}, {"sectors", o.sectors}, {"applied", field_applied},
+        {"truth", have_truth}, {"list", windows_json}}},
       {"icp", icp_json},
       {"second_pass", pass2},
       {"difference",

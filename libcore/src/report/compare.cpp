@@ -159,6 +159,66 @@ CompareResult run_compare_report(const std::string& align_dir, const std::string
          "decide (band: the applied shift).</figcaption></figure>\n";
   }
 
+  // ---- chainage along the pipe (thesis Fig. 3.33): per window, the pose sources' errors against
+  // the simulator's truth when align-scans had it, else the shift applied to b.
+  if (j.contains("windows") && j["windows"].is_object() && j["windows"].contains("list") &&
+      j["windows"]["list"].is_array() && !j["windows"]["list"].empty()) {
+    const nlohmann::json& W = j["windows"];
+    const bool truth = W.contains("truth") && W["truth"].is_boolean() && W["truth"].get<bool>();
+    const std::string src_a = j.contains("a") ? jt(j["a"], "pose_source") : "", src_b = j.contains("b") ? jt(j["b"], "pose_source") : "";
+    struct Col {
+      const char* key;
+      std::string label;
+      const char* colour;
+    };
+    std::vector<Col> cols;
+    if (truth)
+      cols = {{"a_encoder_mm", "scan a, encoder only", "#ff7f0e"},
+              {"b_encoder_mm", "scan b, encoder only", "#d62728"},
+              {"a_pose_mm", "scan a, " + src_a, "#1f77b4"},
+              {"b_pose_mm", "scan b, " + src_b, "#9467bd"},
+              {"b_registered_mm", "scan b, registered onto a", "#2ca02c"}};
+    std::vector<PlotSeries> series;
+    for (const Col& c : cols) series.push_back({c.label, c.colour, {}, {}});
+    PlotSeries shift{"shift applied to b", "#2ca02c", {}, {}}, lo{"- 1 sigma", "#999999", {}, {}}, hi{"+ 1 sigma", "#999999", {}, {}};
+    for (const auto& w : W["list"]) {
+      if (!w.is_object() || !w.contains("ok") || !w["ok"].is_boolean() || !w["ok"].get<bool>()) continue;
+      const double z = jd(w, "chainage_m");
+      if (truth && w.contains("chainage_error") && w["chainage_error"].is_object()) {
+        for (size_t k = 0; k < cols.size(); ++k) {
+          const auto& e = w["chainage_error"];
+          if (!e.contains(cols[k].key) || !e[cols[k].key].is_number()) continue;
+          series[k].x.push_back(z);
+          series[k].y.push_back(e[cols[k].key].get<double>());
+        }
+      }
+      shift.x.push_back(z), lo.x.push_back(z), hi.x.push_back(z);
+      shift.y.push_back(jd(w, "shift_mm"));
+      lo.y.push_back(jd(w, "shift_mm") - jd(w, "sigma_mm"));
+      hi.y.push_back(jd(w, "shift_mm") + jd(w, "sigma_mm"));
+    }
+    PlotOptions po;
+    po.width_px = opt.plot_width_px;
+    po.height_px = opt.plot_height_px;
+    h << "<h2 id=\"chainage\">Chainage along the pipe</h2>\n";
+    if (truth) {
+      po.y_label = "chainage error (mm)";
+      po.title = "chainage error along the pipe";
+      h << "<figure>" << svg_line_plot(series, {}, po)
+        << "<figcaption>Chainage error (pose minus truth, the simulator's truth/pose.csv) at each registration window, as "
+           "the thesis's Fig. 3.33: each scan's encoder alone, its pose source, and scan b after registration onto scan "
+           "a (which then carries a's error).</figcaption></figure>\n";
+    }
+    po.y_label = "axial shift of scan b (mm)";
+    po.title = "registration shift along the pipe";
+    h << "<figure>" << svg_line_plot({shift, lo, hi}, {}, po)
+      << "<figcaption>The axial shift found for scan b in each window along the pipe (&plusmn; 1 sigma): b's pose error "
+         "relative to a's. A slope is a stretch between the pose sources (an encoder's scale error), which one global "
+         "shift cannot repair; windows applied: "
+      << (W.contains("applied") && W["applied"].is_boolean() && W["applied"].get<bool>() ? "yes" : "no (one shift fits)")
+      << ".</figcaption></figure>\n";
+  }
+
   // ---- heat map
   h << "<h2 id=\"heatmap\">" << html_escape(quantity) << ": heat map</h2>\n";
   int sheets = 0;

@@ -9,6 +9,7 @@
 //      correlation's own uncertainty;
 //   4. the difference radius(a) - radius(b) on a's grid (pre/post: the liner thickness),
 //      statistics per metre, thin spots under the spec, defects of both scans matched.
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -114,9 +115,10 @@ struct ShiftField {
   double axis_at(double chainage_m) const;  // s0 only
   int accepted() const;
 };
-// b_at_global: scan b loaded with `global_mm` applied; roll_deg: the correlation's roll.
+// b_at_global: scan b loaded with `global_mm` applied; roll_deg: the correlation's roll; start_m:
+// where global_mm was measured (the tracking starts there; NaN: the overlap's middle).
 ShiftField window_shifts(const map::Grid& a, const map::Grid& b_at_global, double global_mm, double roll_deg,
-                         const AlignOptions& options);
+                         const AlignOptions& options, double start_m = NAN);
 
 // b's cells resampled onto a's rows and columns after rolling b by roll_deg (linear in clock,
 // wrapping; b was loaded with the shift applied). NaN where b has no data. With `field`, b is
