@@ -51,6 +51,21 @@ void SlamOptions::register_options(cli::OptionSet& set) {
   set.add("search-m", search_m, "m", "after the first solve, NCC searches +- this around the current estimate", 0.01,
           100.0);
   set.add("iterations", iterations, "", "match-and-solve rounds (the first searches each signature whole)", 1, 20);
+  set.add("phase-iterations", phase_iterations, "",
+          "then this many rounds matching the phase (carrier-aware, from a model with a phase map, e.g. gptrain's) "
+          "around the solution; windows without a phase match keep their RSSI match",
+          0, 20);
+  set.add("phase-search-m", phase_search_m, "m",
+          "phase rounds search +- this around the current estimate (the phase wraps every ~21 cm)", 0.005, 1.0);
+  set.add("phase-tag-search-m", phase_tag_search_m, "m",
+          "phase rounds first align each tag's reads as a whole within +- this of the current map (the reads near the "
+          "tag, where the phase turns, tell the wraps apart; 0: off)",
+          0.0, 2.0);
+  set.add("phase-step-m", phase_step_m, "m", "offset grid of the phase search (refined by a parabola)", 0.0005, 0.1);
+  set.add("min-phase-coherence", min_phase_coherence, "",
+          "a phase match needs this mean cos(measured - predicted phase) at its peak", -1.0, 1.0);
+  set.add("phase-match-std-m", phase_match_std_m, "m",
+          "std of a phase match with coherence 0.8; variance scales as (1 - coherence) / 0.2", 1e-5, 1.0);
   set.add("start-std-m", start_std_m, "m", "std of the prior on the start chainage of deployment.yml", 1e-4, 1e6);
   set.add("motion-std-m", motion_std_m, "m/sqrt(m)", "commanded-speed motion noise per sqrt(m) of travel", 1e-6, 1.0);
   set.add("accel-mps2", accel_mps2, "m/s^2", "speed steps are followed at about this rate (extra motion noise there)",
@@ -80,7 +95,7 @@ void SlamOptions::register_options(cli::OptionSet& set) {
   set.flag("no-std", no_std, "skip the covariance (std_m written as 0)");
   set.add("matches", matches_csv, "",
           "also write every signal match to this CSV (t_s,epc,antenna,offset_m,ncc,eta,confidence,std_m,reads,"
-          "residual_m,outlier,injected)");
+          "residual_m,outlier,injected,phase)");
 }
 
 namespace {
@@ -154,7 +169,7 @@ Signature make_signature(const SignalModel& m, int ch, int lab_direction, double
 
 struct Channel {
   int tag = -1, antenna = 0, model_ch = -1;
-  std::vector<double> t, rssi;
+  std::vector<double> t, rssi, phase, freq;  // freq_khz 0 when unknown
 };
 
 struct Window {
@@ -259,6 +274,53 @@ NccResult ncc_search(const Signature& sig, const std::vector<double>& r, const s
   return out;
 }
 
+// Phase match of one window: the mean cos of (measured - predicted phase) over the reads with a
+// phase prediction, for the offset tau on a grid in [a, b] (the model's phase at the read's own
+// carrier: it hops over 50 channels). The phase advances ~2 beta = 30 rad/m, so the peak is sharp
+// (a 1 cm shift costs 0.3 rad) but repeats every ~21 cm: the search stays within half a wrap of
+// the RSSI solution.
+struct PhaseResult {
+  bool ok = false;
+  double tau = 0, coherence = -2;
+  int reads = 0;
+};
+PhaseResult phase_search(const SignalModel& m, int ch, double lab_tag, int lab_dir, const double* phase,
+                         const double* freq, const std::vector<double>& rel, double a, double b, double step) {
+  PhaseResult out;
+  const size_t n = rel.size();
+  if (n < 3 || !(b >= a)) return out;
+  const size_t g_n = size_t(std::floor((b - a) / step)) + 1;
+  std::vector<double> g(g_n, -2.0);
+  std::vector<int> cnt(g_n, 0);
+  for (size_t i = 0; i < g_n; ++i) {
+    const double tau = a + double(i) * step;
+    double s = 0;
+    int c = 0;
+    for (size_t k = 0; k < n; ++k) {
+      if (freq[k] <= 0) continue;
+      const SignalPrediction p = m.predict(ch, lab_tag + lab_dir * (tau + rel[k]), freq[k]);
+      if (!p.in_support || !p.has_phase) continue;
+      s += std::cos(phase[k] - p.phase_mean_rad);
+      ++c;
+    }
+    // Half the window's reads must have a prediction: the score is compared across shifts.
+    if (2 * size_t(c) >= n) g[i] = s / double(c);
+    cnt[i] = c;
+  }
+  const size_t ib = size_t(std::max_element(g.begin(), g.end()) - g.begin());
+  if (g[ib] <= -1.5) return out;
+  double tau = a + double(ib) * step;
+  // A peak on the search edge is not a peak (the true one lies outside, or there is none).
+  if (ib == 0 || ib + 1 == g_n || g[ib - 1] <= -1.5 || g[ib + 1] <= -1.5) return out;
+  const double den = g[ib - 1] - 2 * g[ib] + g[ib + 1];
+  if (den < 0) tau += step * std::clamp(0.5 * (g[ib - 1] - g[ib + 1]) / den, -0.5, 0.5);
+  out.ok = true;
+  out.tau = tau;
+  out.coherence = g[ib];
+  out.reads = cnt[ib];
+  return out;
+}
+
 // ---- Ceres factors (all linear except the odometry scale product)
 struct PriorCost {
   double mean, inv_std;
@@ -358,6 +420,8 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
     }
     chans[size_t(ic->second)].t.push_back(r.t_s);
     chans[size_t(ic->second)].rssi.push_back(std::max(r.rssi_dbm, opt.floor_dbm));
+    chans[size_t(ic->second)].phase.push_back(r.phase_rad);
+    chans[size_t(ic->second)].freq.push_back(std::isfinite(r.freq_khz) ? r.freq_khz : 0.0);
     ++reads_used;
   }
   // EPCs the model knows for another antenna only are unknown channels, not unknown tags.
@@ -367,6 +431,8 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
                                        " EPCs read is in the lab model: nothing to match (a lab model of other tags?)");
   for (const auto& r : in.reads)
     if (tag_of.count(r.epc) && model.channel(r.epc, r.antenna) < 0) unknown_epcs.erase(r.epc);
+  std::vector<std::vector<size_t>> chans_of_tag(res.all_epcs.size());
+  for (size_t c = 0; c < chans.size(); ++c) chans_of_tag[size_t(chans[c].tag)].push_back(c);
   std::vector<Signature> sigs(chans.size());
   for (size_t c = 0; c < chans.size(); ++c) sigs[c] = make_signature(model, chans[c].model_ch, lab_dir, opt.floor_dbm);
   const int n_tags = int(res.all_epcs.size());
@@ -484,13 +550,59 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   std::unique_ptr<ceres::Problem> problem;
   std::vector<ceres::ResidualBlockId> match_blocks;
 
-  for (int it = 0; it < opt.iterations; ++it) {
+  for (int it = 0; it < opt.iterations + opt.phase_iterations; ++it) {
     const auto tn = Clock::now();
     matches.clear();
+    size_t phase_matches = 0;
     size_t tried = 0, rejected_far = 0, rejected_ncc = 0, rejected_conf = 0, rejected_margin = 0;
     // The NCC of every window, in parallel (windows are independent; results by index, so the
     // output does not depend on the thread count).
     std::vector<NccResult> ncc(wins.size());
+    std::vector<PhaseResult> ph(wins.size());
+    // Phase rounds: each tag's reads as a whole against its phase pattern, for a common shift of
+    // the tag within +- phase_tag_search_m. Far from the tag the phase only advances (any whole
+    // wrap fits as well); near the tag it turns, which singles out one wrap. The windows then
+    // search around the aligned tag.
+    std::vector<double> tag_shift(size_t(n_tags), 0.0);
+    if (it >= opt.iterations && opt.phase_tag_search_m > 0) {
+      const size_t g_n = size_t(std::floor(2 * opt.phase_tag_search_m / opt.phase_step_m)) + 1;
+      auto align = [&](size_t i0, size_t i1) {
+        std::vector<double> S(g_n), C(g_n);
+        for (size_t i = i0; i < i1; ++i) {
+          if (!tag_known[i]) continue;
+          std::fill(S.begin(), S.end(), 0.0);
+          std::fill(C.begin(), C.end(), 0.0);
+          for (size_t c : chans_of_tag[i]) {
+            const Channel& ch = chans[c];
+            const double lab_tag = model.tag_chainage_m(ch.model_ch);
+            for (size_t k = 0; k < ch.t.size(); ++k) {
+              if (ch.freq[k] <= 0) continue;
+              const double o = dir * (x_at(ch.t[k]) - tag[i]) / stretch;
+              if (std::abs(o) > opt.max_offset_m + opt.phase_tag_search_m) continue;
+              for (size_t g = 0; g < g_n; ++g) {
+                const double d = -opt.phase_tag_search_m + double(g) * opt.phase_step_m;
+                const SignalPrediction p = model.predict(ch.model_ch, lab_tag + lab_dir * (o + d), ch.freq[k]);
+                if (!p.in_support || !p.has_phase) continue;
+                S[g] += std::cos(ch.phase[k] - p.phase_mean_rad);
+                C[g] += 1;
+              }
+            }
+          }
+          const double cmax = *std::max_element(C.begin(), C.end());
+          if (cmax < 10) continue;
+          double best = -2;
+          for (size_t g = 0; g < g_n; ++g)
+            if (C[g] >= 0.8 * cmax && S[g] / C[g] > best) {
+              best = S[g] / C[g];
+              tag_shift[i] = -opt.phase_tag_search_m + double(g) * opt.phase_step_m;
+            }
+        }
+      };
+      const size_t nt = std::max<size_t>(1, std::min<size_t>(size_t(opt.threads), size_t(n_tags)));
+      std::vector<std::thread> pool;
+      for (size_t i = 0; i < nt; ++i) pool.emplace_back(align, size_t(n_tags) * i / nt, size_t(n_tags) * (i + 1) / nt);
+      for (auto& th : pool) th.join();
+    }
     std::vector<char> global_of(wins.size(), 0);
     auto work = [&](size_t w0, size_t w1) {
       std::vector<double> r, rel;
@@ -517,6 +629,12 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
           b = std::min(b, pred + opt.search_m);
         }
         ncc[wi] = ncc_search(sg, r, rel, a, b, opt.ncc_step_m, opt.floor_dbm, global, opt.detrend);
+        if (it >= opt.iterations && !global) {
+          const double pred = dir * (xc - tag[size_t(ch.tag)]) / stretch + tag_shift[size_t(ch.tag)];
+          const double lab_tag = model.tag_chainage_m(ch.model_ch);
+          ph[wi] = phase_search(model, ch.model_ch, lab_tag, lab_dir, ch.phase.data() + w.k0, ch.freq.data() + w.k0,
+                                rel, pred - opt.phase_search_m, pred + opt.phase_search_m, opt.phase_step_m);
+        }
       }
     };
     {
@@ -532,6 +650,21 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
       ++tried;
       const bool global = global_of[wi];
       const NccResult& nr = ncc[wi];
+      if (ph[wi].ok && ph[wi].coherence >= opt.min_phase_coherence &&
+          std::abs(ph[wi].tau) <= opt.max_offset_m) {
+        SlamMatch m;
+        m.t_s = w.t_c;
+        m.tag = ch.tag;
+        m.antenna = ch.antenna;
+        m.offset_m = ph[wi].tau;
+        m.ncc = ph[wi].coherence;
+        m.phase = true;
+        m.reads = ph[wi].reads;
+        m.std_m = opt.phase_match_std_m * std::sqrt(std::max(1 - ph[wi].coherence, 0.02) / 0.2);
+        matches.push_back(m);
+        ++phase_matches;
+        continue;
+      }
       if (!nr.ok || nr.gamma < opt.min_ncc) {
         ++rejected_ncc;
         continue;
@@ -676,6 +809,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
     for (int i = 0; i < n_tags; ++i)
       if (in_problem[size_t(i)]) tag_known[size_t(i)] = true;
     iters.push_back({{"windows", tried},
+                     {"phase_matches", phase_matches},
                      {"matches", matches.size() - injected.size()},
                      {"rejected_ncc", rejected_ncc},
                      {"rejected_confidence", rejected_conf},

@@ -81,12 +81,12 @@ nlohmann::json run_rfidslam(const std::string& dir, const std::string& lab_model
   if (!plot_path.empty()) write_match_plot(plot_path, res);
   if (!opt.matches_csv.empty()) {
     io::CsvWriter w(opt.matches_csv, {"t_s", "epc", "antenna", "offset_m", "ncc", "eta", "confidence", "std_m", "reads",
-                                      "residual_m", "outlier", "injected"});
+                                      "residual_m", "outlier", "injected", "phase"});
     for (const auto& m : res.matches)
       w.row({io::format_fixed(m.t_s, 3), res.all_epcs[size_t(m.tag)], std::to_string(m.antenna),
              io::format_fixed(m.offset_m, 4), io::format_fixed(m.ncc, 4), io::format_double(m.eta),
-             io::format_double(m.confidence), io::format_fixed(m.std_m, 4), std::to_string(m.reads),
-             io::format_fixed(m.residual_m, 4), m.outlier ? "1" : "0", m.injected ? "1" : "0"});
+             io::format_double(m.confidence), io::format_fixed(m.std_m, 5), std::to_string(m.reads),
+             io::format_fixed(m.residual_m, 4), m.outlier ? "1" : "0", m.injected ? "1" : "0", m.phase ? "1" : "0"});
     w.commit();
   }
   nlohmann::json s = res.summary;
