@@ -23,11 +23,11 @@ def row(dep, poses, tags, name, seed):
 def table(out):
     cols = ['name', 'seed', 'traj_mae_mm', 'traj_p95_mm', 'traj_max_mm', 'tag_mae_mm', 'tag_max_mm', 'tags',
             'encoder_mae_mm', 'mean_std_mm']
-    print('| run | n | trajectory MAE mm (mean ± std over runs) | p95 | max | tag MAE mm | tag max | tags | encoder-only MAE mm | pflocalise (true tags) |')
-    print('|---|---|---|---|---|---|---|---|---|---|')
+    print('| run | n | trajectory MAE mm (mean ± std over runs) | p95 | max | tag MAE mm | tag max | tags | encoder-only MAE mm |')
+    print('|---|---|---|---|---|---|---|---|---|')
     for f in sorted(glob.glob(out + '/*.csv')):
         name = os.path.basename(f)[:-4]
-        if name.startswith('tmp'): continue
+        if name.startswith(('tmp', 'map')): continue
         rows = [r for r in csv.reader(open(f)) if len(r) == len(cols)]
         errs = sum(1 for r in csv.reader(open(f)) if len(r) == 3)
         if not rows:
@@ -35,7 +35,29 @@ def table(out):
         a = np.array([[float(x) for x in r[2:]] for r in rows])
         m, s = a.mean(0), a.std(0)
         print(f'| {name} | {len(rows)}{" (+%d errors)" % errs if errs else ""} | {m[0]:.1f} ± {s[0]:.1f} | {m[1]:.1f} | '
-              f'{a[:,2].max():.1f} | {m[3]:.1f} ± {s[3]:.1f} | {a[:,4].max():.1f} | {m[5]:.0f} | {m[6]:.0f} ± {s[6]:.0f} | (pf helper) |')
+              f'{a[:,2].max():.1f} | {m[3]:.1f} ± {s[3]:.1f} | {a[:,4].max():.1f} | {m[5]:.0f} | {m[6]:.0f} ± {s[6]:.0f} |')
 
-if sys.argv[1] == '--table': table(sys.argv[2])
+def table41(out):
+    """Thesis Table 4.1 layout: per-run MAE, mean and std over the runs."""
+    def load(name):
+        f = f'{out}/{name}.csv'
+        if not os.path.exists(f): return None
+        rows = [r for r in csv.reader(open(f)) if len(r) == 10]
+        return np.array([[float(x) for x in r[2:]] for r in rows]) if rows else None
+    seeds, rssi, pf = load('seeds'), load('seeds_rssi'), load('pf_true')
+    if seeds is None: return
+    print()
+    print(f'Table 4.1 layout ({len(seeds)} runs; mean / std over the runs of each run\'s MAE):')
+    print('| method | position error mean / mm | std / mm | tag error mean / mm | std / mm |')
+    print('| --- | --- | --- | --- | --- |')
+    print(f'| encoder based (odometry/encoder.csv) | {seeds[:,6].mean():.1f} | {seeds[:,6].std():.1f} | | |')
+    if pf is not None:
+        print(f'| pflocalise with the true tags (lab GP moved onto truth/tags.csv) | {pf[:,0].mean():.1f} | {pf[:,0].std():.1f} | (given) | |')
+    if rssi is not None:
+        print(f'| rfidslam, RSSI only (kernel lab model) | {rssi[:,0].mean():.1f} | {rssi[:,0].std():.1f} | {rssi[:,3].mean():.1f} | {rssi[:,3].std():.1f} |')
+    print(f'| **rfidslam** (lab GP model, RSSI + phase) | **{seeds[:,0].mean():.1f}** | {seeds[:,0].std():.1f} | **{seeds[:,3].mean():.1f}** | {seeds[:,3].std():.1f} |')
+
+if sys.argv[1] == '--table':
+    table(sys.argv[2])
+    table41(sys.argv[2])
 else: row(*sys.argv[1:6])

@@ -28,9 +28,17 @@ double signature_dbm(int tag, int antenna, double o) {
 }
 constexpr double kReach = 4.0;
 
+// A carrier-aware phase like the simulator's: it advances 2 kappa k(f) per metre of distance from
+// the tag (turning at the tag) plus a per-channel constant; wraps every ~16 cm.
+double phase_rad(int tag, int antenna, double o, double freq_khz) {
+  const double k = 2 * M_PI * freq_khz * 1e3 / 299792458.0;
+  const double v = 2 * 1.0 * k * std::abs(o) + 0.9 * tag + 2.1 * antenna;
+  return v - 2 * M_PI * std::floor(v / (2 * M_PI));
+}
+
 class SynthModel : public SignalModel {
  public:
-  SynthModel(int tags, int first = 0) : n_(tags), first_(first) {}
+  SynthModel(int tags, int first = 0, bool phase = false) : n_(tags), first_(first), phase_(phase) {}
   int channel(const std::string& epc, int antenna) const override {
     const int i = std::stoi(epc.substr(20));
     if (i < first_ || i >= first_ + n_ || antenna < 1 || antenna > 2) return -1;
@@ -42,17 +50,23 @@ class SynthModel : public SignalModel {
   double lab_tag(int c) const { return 100.0 + 10.0 * (c / 2); }  // the lab's own layout
   std::pair<double, double> support_m(int c) const override { return {lab_tag(c) - kReach, lab_tag(c) + kReach}; }
   double tag_chainage_m(int c) const override { return lab_tag(c); }
-  SignalPrediction predict(int c, double x, double) const override {
+  SignalPrediction predict(int c, double x, double f) const override {
     SignalPrediction p;
     if (x < lab_tag(c) - kReach || x > lab_tag(c) + kReach) return p;
     p.in_support = true;
     p.rssi_mean_dbm = signature_dbm(first_ + c / 2, c % 2 + 1, x - lab_tag(c));
     p.rssi_var_db2 = 1;
+    if (phase_ && f > 0) {
+      p.has_phase = true;
+      p.phase_mean_rad = phase_rad(first_ + c / 2, c % 2 + 1, x - lab_tag(c), f);
+      p.phase_var_rad2 = 0.02;
+    }
     return p;
   }
 
  private:
   int n_, first_;
+  bool phase_;
 };
 
 struct Field {
@@ -68,18 +82,26 @@ struct Field {
 // A robot at `speed` (signed, m/s) from `start` for `seconds`, its ground speed 2 % off the
 // command; `tags` tags 1 m apart from `first_tag_m` placed up to 8 cm off plan; reads at 10 Hz
 // per channel in reach; no reads between `gap_lo` and `gap_hi` (chainage).
+// rssi_bias_m: each tag's RSSI pattern is shifted by up to this much against the model (the
+// lab-to-field change of a tag's mounting); phase_stretch: the field's phase pattern is the
+// model's at offset o * stretch, with 0.15 rad noise and a carrier hopping over 50 channels.
 Field make_field(double start, double speed, double seconds, int tags, double first_tag_m, int direction = 1,
-                 double gap_lo = 1e9, double gap_hi = -1e9) {
+                 double gap_lo = 1e9, double gap_hi = -1e9, double rssi_bias_m = 0, double phase_stretch = 1) {
   Field f;
   f.in.meta.start_chainage_m = start;
   f.in.meta.direction = direction;
   std::mt19937_64 rng(42);
   std::uniform_real_distribution<double> u(-0.08, 0.08);
   std::normal_distribution<double> n(0, 0.7);
+  std::vector<double> bias;
   for (int i = 0; i < tags; ++i) {
     f.tag_true.push_back(first_tag_m + i + u(rng));
     f.in.tag_priors.push_back({epc_of(i), first_tag_m + i, 0.05});
   }
+  std::mt19937_64 rng2(7);  // its own stream: the other tests' fields stay as they were
+  for (int i = 0; i < tags; ++i) bias.push_back(rssi_bias_m * u(rng2) / 0.08);
+  std::normal_distribution<double> pn(0, 0.15);
+  std::uniform_int_distribution<int> hop(0, 49);
   const double idle = 1.0;
   for (double t = 0; t <= seconds + 2 * idle + 1e-9; t += 0.1)
     f.in.cmd.push_back({t, (t >= idle && t < idle + seconds) ? speed : 0.0});
@@ -97,8 +119,11 @@ Field make_field(double start, double speed, double seconds, int tags, double fi
         if ((int(std::lround(t / 0.05)) + a) % 2) continue;  // antennas alternate: 10 Hz each
         const double o = direction * (x - f.tag_true[size_t(i)]);
         if (std::abs(o) > kReach - 0.05) continue;
-        const double r = std::round((signature_dbm(i, a, o) + n(rng)) * 2) / 2;
-        f.in.reads.push_back({t, epc_of(i), a, r, 0.0, 915250.0});
+        const double r = std::round((signature_dbm(i, a, o + bias[size_t(i)]) + n(rng)) * 2) / 2;
+        const double fk = 902750.0 + 500.0 * hop(rng2);
+        double ph = phase_rad(i, a, o * phase_stretch, fk) + pn(rng2);
+        ph -= 2 * M_PI * std::floor(ph / (2 * M_PI));
+        f.in.reads.push_back({t, epc_of(i), a, r, ph, fk});
       }
   }
   return f;
@@ -141,6 +166,46 @@ TEST(RfidSlam, RecoversTrajectoryAndTagsForward) {
   // Encoder-like dead reckoning from cmd is 2 % off: ~15 cm at the end.
   EXPECT_GT(std::abs(f.in.meta.start_chainage_m + 0.1 * 150 - f.x_truth.back()), 0.2);
   for (const auto& p : r.poses) EXPECT_GT(p.std_m, 0);
+}
+
+// Each tag's RSSI pattern moved by up to 6 cm (as a tag's mounting does between lab and field):
+// RSSI matching takes the shift into the tag; the phase rounds (per-tag wrap alignment, then
+// per-window phase matches) put every tag on the trajectory to millimetres, through a 0.2 %
+// pattern stretch. The map's absolute scale then rests on the tag priors (16 tags over 15 m,
+// 5 cm each: +-0.3 %), so the test measures each tag against the trajectory where the robot
+// passes it.
+TEST(RfidSlam, PhaseRoundsRemoveRssiPatternShifts) {
+  const Field f = make_field(0.2, 0.1, 150, 16, 1.0, 1, 1e9, -1e9, 0.06, 1.002);
+  auto relative = [&](const SlamResult& r) {  // mean |tag error - trajectory error where the robot passes it|
+    double s = 0;
+    for (const auto& t : r.tags) {
+      const double tt = f.tag_true[size_t(std::stoi(t.epc.substr(20)))];
+      double best = 1e9, traj_err = 0;
+      for (const auto& p : r.poses)
+        if (std::abs(f.truth_at(p.t_s) - tt) < best) best = std::abs(f.truth_at(p.t_s) - tt), traj_err = p.chainage_m - f.truth_at(p.t_s);
+      s += std::abs(t.chainage_m - tt - traj_err);
+    }
+    return s / double(r.tags.size());
+  };
+  SlamOptions rssi = fast();
+  rssi.phase_iterations = 0;
+  const SlamResult r0 = run_slam(f.in, SynthModel(16, 0, true), rssi);
+  const SlamResult r = run_slam(f.in, SynthModel(16, 0, true), fast());
+  const Err er = errors(f, r0), ep = errors(f, r);
+  std::printf("RSSI only: tags %.2f mm, against the trajectory %.2f mm; with phase: %.2f mm, %.2f mm (%zu tags), "
+              "trajectory %.2f mm, stretch %.5f\n",
+              er.tag_mae * 1e3, relative(r0) * 1e3, ep.tag_mae * 1e3, relative(r) * 1e3, ep.tags, ep.traj_mae * 1e3,
+              r.summary["signature_stretch"].get<double>());
+  EXPECT_EQ(r.summary["phase_rounds"].get<int>(), 2);
+  EXPECT_EQ(r0.summary["phase_rounds"].get<int>(), 0);
+  EXPECT_GT(relative(r0), 0.015);
+  EXPECT_EQ(ep.tags, 16u);
+  EXPECT_LT(relative(r), 0.006);
+  EXPECT_LT(ep.tag_mae, 0.6 * er.tag_mae);
+  EXPECT_NEAR(r.summary["signature_stretch"].get<double>() / r.summary["odometry_scale_mean"].get<double>(),
+              1 / 1.002 / 1.02, 0.003);
+  for (const auto& t : r.tags)  // no tag on a neighbouring wrap (~16 cm)
+    EXPECT_LT(std::abs(t.chainage_m - f.tag_true[size_t(std::stoi(t.epc.substr(20)))]), 0.03) << t.epc;
 }
 
 TEST(RfidSlam, DrivesBackwardAndFacesEitherWay) {

@@ -55,6 +55,12 @@ void SlamOptions::register_options(cli::OptionSet& set) {
           "then this many rounds matching the phase (carrier-aware, from a model with a phase map, e.g. gptrain's) "
           "around the solution; windows without a phase match keep their RSSI match",
           0, 20);
+  set.add("phase-stretch-std", phase_stretch_std, "",
+          "in the phase rounds: prior std of the field-to-lab pattern stretch (one per run; 0: fixed)", 0.0, 1.0);
+  set.add("phase-max-offset-m", phase_max_offset_m, "m",
+          "phase matches whose window centre is farther than this from the tag are dropped (the phase stays sharp far "
+          "from the tag, unlike the RSSI)",
+          0.1, 100.0);
   set.add("phase-search-m", phase_search_m, "m",
           "phase rounds search +- this around the current estimate (the phase wraps every ~21 cm)", 0.005, 1.0);
   set.add("phase-tag-search-m", phase_tag_search_m, "m",
@@ -436,6 +442,18 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   std::vector<Signature> sigs(chans.size());
   for (size_t c = 0; c < chans.size(); ++c) sigs[c] = make_signature(model, chans[c].model_ch, lab_dir, opt.floor_dbm);
   const int n_tags = int(res.all_epcs.size());
+  // Phase rounds need a model with a phase map (gptrain's; the kernel lab model has none).
+  bool model_phase = false;
+  for (size_t c = 0; c < chans.size() && !model_phase; ++c) {
+    const double lt = model.tag_chainage_m(chans[c].model_ch);
+    for (size_t k = 0; k < chans[c].t.size() && !model_phase; k += std::max<size_t>(1, chans[c].t.size() / 20))
+      if (chans[c].freq[k] > 0 && std::isfinite(lt))
+        for (double o = -1; o <= 1 && !model_phase; o += 0.1)
+          model_phase = model.predict(chans[c].model_ch, lt + o, chans[c].freq[k]).has_phase;
+  }
+  const int phase_rounds = model_phase ? opt.phase_iterations : 0;
+  if (!model_phase && opt.phase_iterations > 0)
+    log::info("the lab model has no phase map (or the reads no carrier): RSSI matching only");
 
   // ---- keyframes over the run
   double t0 = in.cmd.front().t_s, t1 = in.cmd.back().t_s;
@@ -550,7 +568,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   std::unique_ptr<ceres::Problem> problem;
   std::vector<ceres::ResidualBlockId> match_blocks;
 
-  for (int it = 0; it < opt.iterations + opt.phase_iterations; ++it) {
+  for (int it = 0; it < opt.iterations + phase_rounds; ++it) {
     const auto tn = Clock::now();
     matches.clear();
     size_t phase_matches = 0;
@@ -578,7 +596,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
             for (size_t k = 0; k < ch.t.size(); ++k) {
               if (ch.freq[k] <= 0) continue;
               const double o = dir * (x_at(ch.t[k]) - tag[i]) / stretch;
-              if (std::abs(o) > opt.max_offset_m + opt.phase_tag_search_m) continue;
+              if (std::abs(o) > opt.phase_max_offset_m + opt.phase_tag_search_m) continue;
               for (size_t g = 0; g < g_n; ++g) {
                 const double d = -opt.phase_tag_search_m + double(g) * opt.phase_step_m;
                 const SignalPrediction p = model.predict(ch.model_ch, lab_tag + lab_dir * (o + d), ch.freq[k]);
@@ -651,7 +669,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
       const bool global = global_of[wi];
       const NccResult& nr = ncc[wi];
       if (ph[wi].ok && ph[wi].coherence >= opt.min_phase_coherence &&
-          std::abs(ph[wi].tau) <= opt.max_offset_m) {
+          std::abs(ph[wi].tau) <= opt.phase_max_offset_m) {
         SlamMatch m;
         m.t_s = w.t_c;
         m.tag = ch.tag;
@@ -771,8 +789,12 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
               &kenc[size_t(s)], &kenc[size_t(s - 1)]);
       }
     }
-    if (opt.stretch_std > 0)
-      pb.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 1, 1>(new PriorCost{1.0, 1.0 / opt.stretch_std}),
+    // The phase resolves the pattern's scale (a 0.3 % stretch moves the phase 2 m from the tag
+    // by 0.2 rad); the RSSI ripple hardly does. Without a stretch variable a stretched field
+    // pattern scales the whole map, against the tag priors.
+    const double stretch_std = it >= opt.iterations ? opt.phase_stretch_std : opt.stretch_std;
+    if (stretch_std > 0)
+      pb.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 1, 1>(new PriorCost{1.0, 1.0 / stretch_std}),
                           nullptr, &stretch);
     std::vector<bool> in_problem(size_t(n_tags), false);
     match_blocks.clear();
@@ -793,7 +815,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
         pb.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, 1, 1>(new PriorCost{
                                 prior_of[size_t(i)]->chainage_m, 1.0 / prior_of[size_t(i)]->std_m}),
                             nullptr, &tag[size_t(i)]);
-    if (opt.stretch_std <= 0 && pb.HasParameterBlock(&stretch)) pb.SetParameterBlockConstant(&stretch);
+    if (stretch_std <= 0 && pb.HasParameterBlock(&stretch)) pb.SetParameterBlockConstant(&stretch);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     so.num_threads = opt.threads;
@@ -952,6 +974,7 @@ SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOpt
   S["odometry_scale_mean"] = std::accumulate(kscale.begin(), kscale.end(), 0.0) / double(kscale.size());
   S["tag_priors"] = in.tag_priors.size();
   S["signature_stretch"] = stretch;
+  S["phase_rounds"] = phase_rounds;
   S["ncc_s"] = ncc_s;
   S["solve_s"] = solve_s;
   S["covariance_s"] = cov_s;

@@ -37,13 +37,15 @@ struct SlamOptions {
   double max_offset_m = 2.0;         // matches farther than this from their tag are dropped (weak, biased)
   double search_m = 0.3;             // after the first solve, NCC searches +- this around the current estimate
   int iterations = 3;                // match, solve; re-match around the solution, solve; ...
-  int phase_iterations = 0;          // then this many rounds matching the carrier-aware phase (needs a model with phase)
+  int phase_iterations = 2;          // then this many rounds matching the carrier-aware phase (needs a model with phase)
+  double phase_stretch_std = 0.01;   // phase rounds: prior std of the run's pattern stretch (--stretch-std in the RSSI rounds)
+  double phase_max_offset_m = 4.0;   // phase matches farther than this from their tag are dropped
   double phase_search_m = 0.05;      // phase rounds search +- this around the current estimate (< half the ~21 cm wrap)
   double phase_tag_search_m = 0.45;  // first, each tag's whole phase record is aligned within +- this (picks the wrap)
   double phase_step_m = 0.004;       // offset grid of the phase search (refined by a parabola)
   double min_phase_coherence = 0.5;  // mean cos of the phase misfit at the peak
   double phase_match_std_m = 0.01;   // std of a phase match with coherence 0.8
-  double start_std_m = 1.0;          // prior on the start chainage (deployment.yml)
+  double start_std_m = 0.01;         // prior on the start chainage (deployment.yml)
   double motion_std_m = 0.003;       // commanded-speed motion noise, m per sqrt(m) of travel
   double accel_mps2 = 0.2;           // speed steps are followed at about this rate (adds noise there)
   double scale_prior_std = 0.05;     // odometry scale (wheel radius, slip) prior around 1
