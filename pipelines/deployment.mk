@@ -3,6 +3,7 @@
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> [OUT=<dir>] [BIN=<dir>] [-j2]
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> rectified    (optional: rectified images)
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> MODEL=<model>   (adds RFID poses: pflocalise)
+#   make -f pipelines/deployment.mk DEPLOY=<deployment> LAB=<lab model> [TAG_MAP=<map>]   (RFID SLAM: rfidslam)
 #   pipelines/nightly <root>     (every deployment under a folder; docs/pipeline.md)
 #
 # Steps: checkdeploy -> triangulate, fitcircle -> raycast -> heatmap, defects -> report.html.
@@ -57,6 +58,31 @@ TARGETS += $(OUT)/poses/pf.csv.meta.json
 endif
 endif
 
+# RFID SLAM in unknown terrain, only when a lab model is given (LAB=<gptrain model file of a lab run,
+# or the lab deployment folder>) and the deployment has reads and odometry/cmd.csv:
+# derived/poses/slam.csv, derived/rfid/slam_tags.csv (the tag map), derived/rfid/slam.matches.png
+# and, with a model file, derived/rfid/handover_model.json: the lab model moved onto the map,
+# pflocalise's MODEL for later runs of the pipe (the hand-over to known terrain). TAG_MAP=<an
+# earlier run's slam_tags.csv> is used as the tag prior (--tag-prior); SLAM_FLAGS adds options.
+# docs/rfid-slam.md. The last file written (a sidecar) is the target.
+LAB ?=
+TAG_MAP ?=
+SLAM_FLAGS ?=
+ifneq ($(LAB),)
+ifneq ($(wildcard $(DEPLOY)/rfid/reads.csv),)
+ifneq ($(wildcard $(DEPLOY)/odometry/cmd.csv),)
+ifeq ($(wildcard $(LAB)/.),)
+SLAM_HANDOVER := --handover-model $(OUT)/rfid/handover_model.json
+SLAM_LAST := $(OUT)/rfid/handover_model.json.meta.json
+else
+SLAM_HANDOVER :=
+SLAM_LAST := $(OUT)/rfid/slam.matches.png.meta.json
+endif
+TARGETS += $(SLAM_LAST)
+endif
+endif
+endif
+
 .PHONY: all
 all: $(TARGETS)
 
@@ -87,6 +113,10 @@ $(OUT)/defects.json.meta.json: $(OUT)/rings/rings.csv $(DEPLOY)/deployment.yml $
 
 $(OUT)/poses/pf.csv.meta.json: $(OUT)/checkdeploy.txt $(DEPLOY)/deployment.yml $(DEPLOY)/rfid/reads.csv $(wildcard $(DEPLOY)/odometry/cmd.csv $(DEPLOY)/odometry/encoder.csv) $(MODEL) $(BIN)/pflocalise
 	$(call step,pflocalise,$(BIN)/pflocalise $(TOOL_FLAGS) $(PF_FLAGS) $(DEPLOY) $(MODEL) $(OUT)/poses/pf.csv)
+
+$(SLAM_LAST): $(OUT)/checkdeploy.txt $(DEPLOY)/deployment.yml $(DEPLOY)/rfid/reads.csv $(DEPLOY)/odometry/cmd.csv $(wildcard $(DEPLOY)/rfid/tags.csv) $(if $(wildcard $(LAB)/.),$(wildcard $(LAB)/rfid/reads.csv),$(LAB)) $(TAG_MAP) $(BIN)/rfidslam
+	@mkdir -p $(OUT)/poses
+	$(call step,rfidslam,$(BIN)/rfidslam $(TOOL_FLAGS) $(SLAM_FLAGS) $(if $(TAG_MAP),--tag-prior $(TAG_MAP)) --plot $(OUT)/rfid/slam.matches.png $(SLAM_HANDOVER) $(DEPLOY) $(LAB) $(OUT)/poses/slam.csv $(OUT)/rfid/slam_tags.csv)
 
 # The last step: one self-contained page from the deployment and every output above (all of
 # them: the page lists every sidecar's tool version, so with -j2 it must wait for fitcircle too).

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
         inv.write_sidecar(poses, inputs, {{"summary", summary}});
         inv.write_sidecar(inv.arg("tags-out"), inputs, {{"summary", summary}});
         if (!png.empty()) inv.write_sidecar(png, inputs, {{"summary", summary}});
+        if (!opt.handover_model.empty()) inv.write_sidecar(opt.handover_model, inputs, {{"summary", summary}});
         return cli::kExitOk;
       });
 }

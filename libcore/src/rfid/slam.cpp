@@ -97,6 +97,9 @@ void SlamOptions::register_options(cli::OptionSet& set) {
           "error when more of the matches than this fraction disagree with the solution (> 3 std): a wrong map, e.g. "
           "the robot facing the other way than in the lab run (1: never)",
           0.0, 1.0);
+  set.add("handover-model", handover_model, "",
+          "also write the lab model (a gptrain model file) moved onto the solved tag map: pflocalise's model for later "
+          "runs of this pipe (known terrain)");
   set.add("threads", threads, "", "solver threads", 1, 64);
   set.flag("no-std", no_std, "skip the covariance (std_m written as 0)");
   set.add("matches", matches_csv, "",

@@ -2,6 +2,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
 
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
@@ -45,11 +48,59 @@ void write_match_plot(const std::string& path, const SlamResult& res) {
 
 }  // namespace
 
+size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out) {
+  namespace fs = std::filesystem;
+  if (fs::is_directory(lab_model_file))
+    throw UsageError("--handover-model needs a gptrain model file as the lab model (pflocalise reads only that), not "
+                     "the lab deployment folder " + lab_model_file);
+  std::ifstream in(lab_model_file, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("channels") || !j["channels"].is_array())
+    throw DataError(lab_model_file, "a gptrain model file (JSON with channels)");
+  std::map<std::string, double> at;
+  for (const auto& t : map) at[t.epc] = t.chainage_m;
+  nlohmann::json kept = nlohmann::json::array();
+  auto shift = [](nlohmann::json& a, double d) {
+    for (auto& v : a) v = v.get<double>() + d;
+  };
+  for (auto& c : j["channels"]) {
+    if (!c.contains("epc") || !c["epc"].is_string() || !c.contains("tag_chainage_m") || !c["tag_chainage_m"].is_number())
+      continue;
+    std::string epc = c["epc"].get<std::string>();
+    std::transform(epc.begin(), epc.end(), epc.begin(), ::toupper);
+    const auto it = at.find(epc);
+    if (it == at.end()) continue;
+    const double d = it->second - c["tag_chainage_m"].get<double>();
+    c["tag_chainage_m"] = it->second;
+    shift(c["support_m"], d);
+    shift(c["rssi"]["x_m"], d);
+    if (c.contains("phase") && c["phase"].is_object()) {
+      shift(c["phase"]["x_m"], d);
+      c["phase"]["x0_m"] = c["phase"]["x0_m"].get<double>() + d;
+    }
+    kept.push_back(c);
+  }
+  if (kept.empty()) throw DataError(lab_model_file, "none of the model's channels is a tag of the solved map");
+  j["channels"] = kept;
+  j["description"] = j.value("description", std::string()) + " Moved onto an rfidslam tag map (hand-over).";
+  io::write_atomically(out, [&](const std::string& tmp) {
+    std::ofstream o(tmp, std::ios::binary);
+    o << j.dump() << "\n";
+    if (!o) throw std::runtime_error("cannot write " + tmp);
+  });
+  return kept.size();
+}
+
 nlohmann::json run_rfidslam(const std::string& dir, const std::string& lab_model, const std::string& poses_out,
                             const std::string& tags_out, const std::string& plot_path, const SlamOptions& opt) {
   if (opt.loss != "cauchy" && opt.loss != "huber" && opt.loss != "none")
     throw UsageError("--loss: expected cauchy, huber or none, got '" + opt.loss + "'");
   if (opt.window_step_m > opt.window_m) throw UsageError("--window-step-m must not exceed --window-m");
+  if (!opt.handover_model.empty() && std::filesystem::is_directory(lab_model))
+    throw UsageError("--handover-model needs a gptrain model file as the lab model (pflocalise reads only that), not "
+                     "the lab deployment folder " + lab_model);
   auto dep = deploy::Deployment::open(dir);
   dep.require(deploy::Part::Meta, "rfidslam");
   dep.require(deploy::Part::Reads, "rfidslam");
@@ -79,6 +130,8 @@ nlohmann::json run_rfidslam(const std::string& dir, const std::string& lab_model
     w.commit();
   }
   if (!plot_path.empty()) write_match_plot(plot_path, res);
+  size_t handover = 0;
+  if (!opt.handover_model.empty()) handover = write_handover_model(lab_model, res.tags, opt.handover_model);
   if (!opt.matches_csv.empty()) {
     io::CsvWriter w(opt.matches_csv, {"t_s", "epc", "antenna", "offset_m", "ncc", "eta", "confidence", "std_m", "reads",
                                       "residual_m", "outlier", "injected", "phase"});
@@ -91,6 +144,7 @@ nlohmann::json run_rfidslam(const std::string& dir, const std::string& lab_model
   }
   nlohmann::json s = res.summary;
   s["tag_prior_file"] = prior_file;
+  s["handover_channels"] = handover;
   log::info("rfidslam: " + std::to_string(res.poses.size()) + " poses, " + std::to_string(res.tags.size()) + " of " +
             std::to_string(res.all_epcs.size()) + " tags mapped from " + std::to_string(res.summary["matches"].get<size_t>()) +
             " signal matches (" + std::to_string(res.summary["outliers"].get<size_t>()) + " outliers), " +

@@ -65,6 +65,7 @@ struct SlamOptions {
   int threads = 2;
   bool no_std = false;               // skip the covariance (std_m columns = 0)
   std::string matches_csv;           // tool: also write every match (diagnostics)
+  std::string handover_model;        // tool: also write the lab model file moved onto the solved tag map (pflocalise)
 
   void register_options(cli::OptionSet& set);
 };
@@ -121,6 +122,11 @@ std::unique_ptr<SignalModel> load_lab_model(const std::string& path);
 nlohmann::json run_rfidslam(const std::string& deployment, const std::string& lab_model,
                             const std::string& poses_out, const std::string& tags_out, const std::string& plot_path,
                             const SlamOptions& opt);
+
+// The hand-over to known terrain: a gptrain model file (lab) with each channel's chainages moved by
+// (map chainage - the model's tag chainage) of its EPC; channels of EPCs not in the map are left
+// out. pflocalise localises with it on later runs of the pipe. Returns the channel count kept.
+size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out);
 
 // Reads epc,chainage_m[,std_m] (rfid/tags.csv or rfidslam's tags output); std_m 0 -> `default_std_m`.
 std::vector<SlamTagPrior> read_tag_priors(const std::string& path, double default_std_m);
