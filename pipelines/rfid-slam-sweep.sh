@@ -7,6 +7,7 @@
 #   false  : injected false matches with and without the robust loss
 #   handover: re-run on the first run's map (--tag-prior), and pflocalise on that map
 # Usage: pipelines/rfid-slam-sweep.sh BIN OUT [N=20] [M=5]
+#   SECTIONS="seeds speeds false handover" (default all) runs only those (their CSVs are redone).
 # Writes OUT/*.csv (one row per run) and prints the tables. Validation seeds (parameter choice)
 # were 101..104; the test seeds here are 1..N.
 set -euo pipefail
@@ -43,26 +44,39 @@ run_pf() {  # name scene seed tags-file: pflocalise with the lab model moved ont
   fi
 }
 F=$SC/field-600-50m-rfid-slam.yml
-rm -f "$OUT"/{seeds,seeds_rssi,pf_true,speed_*,false_*,handover_*}.csv
+SECTIONS=${SECTIONS:-seeds speeds false handover}
+has() { [[ " $SECTIONS " == *" $1 "* ]]; }
+if has seeds; then
+rm -f "$OUT"/{seeds,seeds_rssi,pf_true}.csv
 for s in $(seq 1 "$N"); do
   run seeds "$F" "$s" "$OUT/lab-gp.json"
   run seeds_rssi "$F" "$s" "$OUT/lab"
   run_pf pf_true "$F" "$s" "$(sim "$F" "$s")/truth/tags.csv"
 done
+fi
+if has speeds; then
+rm -f "$OUT"/speed_*.csv
 for v in 0.1 0.2 0.3 0.4 0.5; do
   sed "s/  speed_mps: 0.1$/  speed_mps: $v/" "$F" > "$OUT/field-v$v.yml"
   for s in $(seq 1 "$M"); do run "speed_$v" "$OUT/field-v$v.yml" "$s" "$OUT/lab-gp.json"; done
 done
+fi
+if has false; then
+rm -f "$OUT"/false_*.csv
 for s in $(seq 1 "$M"); do
   run false_cauchy "$F" "$s" "$OUT/lab-gp.json" --false-matches 100 --false-match-seed "$s"
   run false_none "$F" "$s" "$OUT/lab-gp.json" --false-matches 100 --false-match-seed "$s" --loss none --max-outlier-frac 1
   run false_huber "$F" "$s" "$OUT/lab-gp.json" --false-matches 100 --false-match-seed "$s" --loss huber --max-outlier-frac 1
 done
+fi
+if has handover; then
+rm -f "$OUT"/handover_*.csv
 # Hand-over: run 1's map (seed 1) as the tag prior of later runs, and as pflocalise's known terrain.
 d1=$(sim "$F" 1)
-"$BIN/rfidslam" -q "$d1" "$OUT/lab-gp.json" "$OUT/map_poses.csv" "$OUT/map.csv" --plot none 2>/dev/null
+"$BIN/rfidslam" -q "$d1" "$OUT/lab-gp.json" "$OUT/map_poses.csv" "$OUT/map.csv" --handover-model "$OUT/map_model.json" --plot none 2>/dev/null
 for s in $(seq 2 "$((M + 1))"); do
   run handover_rerun "$F" "$s" "$OUT/lab-gp.json" --tag-prior "$OUT/map.csv"
   run_pf handover_pf "$F" "$s" "$OUT/map.csv"
 done
+fi
 $PY "$EVAL" --table "$OUT"

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "pipescan/deploy/deployment.hpp"
 #include "test_support.hpp"
@@ -97,4 +99,41 @@ TEST(RfidSlamCli, UsageAndDataErrors) {
   EXPECT_NE(r.err.find("nomodel"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(d.file("p.csv")));
   EXPECT_FALSE(fs::exists(d.file("t.csv")));
+}
+
+// The hand-over: the lab's gptrain model moved onto the solved map, which pflocalise reads; with
+// the lab deployment folder as the model it is a usage error and nothing is written.
+TEST(RfidSlamCli, HandoverModel) {
+  test::TempDir d;
+  make_deployment(d.file("lab"), true);
+  make_deployment(d.file("field"), false);
+  auto r = test::run_tool("gptrain", "--no-phase " + d.file("lab") + " " + d.file("lab.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string out = " " + d.file("p.csv") + " " + d.file("t.csv");
+  r = test::run_tool("rfidslam", d.file("field") + " " + d.file("lab") + out + " --min-match-rate 0 --handover-model " +
+                                     d.file("h.json"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("gptrain model file"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(d.file("p.csv")));
+  EXPECT_FALSE(fs::exists(d.file("h.json")));
+  r = test::run_tool("rfidslam", d.file("field") + " " + d.file("lab.json") + out +
+                                     " --min-match-rate 0 --handover-model " + d.file("h.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(d.file("h.json.meta.json")));
+  const auto tags = deploy::read_tags_csv(d.file("t.csv"));
+  std::ifstream in(d.file("h.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_EQ(j["channels"].size(), 2 * tags.size());
+  for (const auto& c : j["channels"]) {
+    bool found = false;
+    for (const auto& t : tags)
+      if (t.epc == c["epc"].get<std::string>()) {
+        found = true;
+        EXPECT_NEAR(c["tag_chainage_m"].get<double>(), t.chainage_m, 1e-4);
+        EXPECT_LT(c["support_m"][0].get<double>(), t.chainage_m);
+      }
+    EXPECT_TRUE(found) << c["epc"];
+  }
+  r = test::run_tool("pflocalise", d.file("field") + " " + d.file("h.json") + " " + d.file("pf.csv"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
 }
