@@ -208,6 +208,21 @@ TEST(RfidSlam, PhaseRoundsRemoveRssiPatternShifts) {
     EXPECT_LT(std::abs(t.chainage_m - f.tag_true[size_t(std::stoi(t.epc.substr(20)))]), 0.03) << t.epc;
 }
 
+// The phase rounds when reversing and with direction -1 (robot-frame offsets throughout).
+TEST(RfidSlam, PhaseRoundsReversingAndDirectionMinus1) {
+  for (const auto& [speed, direction] : {std::pair{-0.1, 1}, std::pair{0.1, -1}}) {
+    const Field f = make_field(17.0, speed, 150, 16, 1.0, direction, 1e9, -1e9, 0.06, 1.0);
+    const SlamResult r = run_slam(f.in, SynthModel(16, 0, true), fast());
+    const Err e = errors(f, r);
+    std::printf("phase, speed %+.1f direction %+d: trajectory %.2f mm, tags %.2f mm (%zu)\n", speed, direction,
+                e.traj_mae * 1e3, e.tag_mae * 1e3, e.tags);
+    EXPECT_EQ(r.summary["phase_rounds"].get<int>(), 2);
+    EXPECT_EQ(e.tags, 16u);
+    EXPECT_LT(e.tag_mae, 0.006);
+    EXPECT_LT(e.traj_mae, 0.006);
+  }
+}
+
 TEST(RfidSlam, DrivesBackwardAndFacesEitherWay) {
   {  // reversing (negative speed) from the far end
     const Field f = make_field(17.0, -0.1, 150, 16, 1.0);
