@@ -37,7 +37,15 @@ struct SlamOptions {
   double max_offset_m = 2.0;         // matches farther than this from their tag are dropped (weak, biased)
   double search_m = 0.3;             // after the first solve, NCC searches +- this around the current estimate
   int iterations = 3;                // match, solve; re-match around the solution, solve; ...
-  double start_std_m = 1.0;          // prior on the start chainage (deployment.yml)
+  int phase_iterations = 2;          // then this many rounds matching the carrier-aware phase (needs a model with phase)
+  double phase_stretch_std = 0.01;   // phase rounds: prior std of the run's pattern stretch (--stretch-std in the RSSI rounds)
+  double phase_max_offset_m = 4.0;   // phase matches farther than this from their tag are dropped
+  double phase_search_m = 0.05;      // phase rounds search +- this around the current estimate (< half the ~21 cm wrap)
+  double phase_tag_search_m = 0.45;  // first, each tag's whole phase record is aligned within +- this (picks the wrap)
+  double phase_step_m = 0.004;       // offset grid of the phase search (refined by a parabola)
+  double min_phase_coherence = 0.5;  // mean cos of the phase misfit at the peak
+  double phase_match_std_m = 0.01;   // std of a phase match with coherence 0.8
+  double start_std_m = 0.01;         // prior on the start chainage (deployment.yml)
   double motion_std_m = 0.003;       // commanded-speed motion noise, m per sqrt(m) of travel
   double accel_mps2 = 0.2;           // speed steps are followed at about this rate (adds noise there)
   double scale_prior_std = 0.05;     // odometry scale (wheel radius, slip) prior around 1
@@ -57,6 +65,7 @@ struct SlamOptions {
   int threads = 2;
   bool no_std = false;               // skip the covariance (std_m columns = 0)
   std::string matches_csv;           // tool: also write every match (diagnostics)
+  std::string handover_model;        // tool: also write the lab model file moved onto the solved tag map (pflocalise)
 
   void register_options(cli::OptionSet& set);
 };
@@ -84,6 +93,7 @@ struct SlamMatch {
   double ncc = 0, eta = 0, confidence = 0, std_m = 0;
   int reads = 0;
   bool injected = false;     // a false match put in by --false-matches
+  bool phase = false;        // from the phase (ncc then holds the phase coherence)
   double residual_m = 0;     // after the solve
   bool outlier = false;      // |residual| > 3 std after the solve
 };
@@ -112,6 +122,11 @@ std::unique_ptr<SignalModel> load_lab_model(const std::string& path);
 nlohmann::json run_rfidslam(const std::string& deployment, const std::string& lab_model,
                             const std::string& poses_out, const std::string& tags_out, const std::string& plot_path,
                             const SlamOptions& opt);
+
+// The hand-over to known terrain: a gptrain model file (lab) with each channel's chainages moved by
+// (map chainage - the model's tag chainage) of its EPC; channels of EPCs not in the map are left
+// out. pflocalise localises with it on later runs of the pipe. Returns the channel count kept.
+size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out);
 
 // Reads epc,chainage_m[,std_m] (rfid/tags.csv or rfidslam's tags output); std_m 0 -> `default_std_m`.
 std::vector<SlamTagPrior> read_tag_priors(const std::string& path, double default_std_m);
