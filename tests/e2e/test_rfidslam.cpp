@@ -84,6 +84,38 @@ TEST(RfidSlamE2E, Field50mUnknownTerrain) {
   EXPECT_LT(b.traj_mae, 0.025);
 }
 
+// The accurate path: a gptrain lab model (RSSI + the carrier-aware phase) drives rfidslam's
+// phase rounds; its hand-over model (the lab model moved onto the solved map) then lets
+// pflocalise localise the same run in what is now known terrain. Bounds sit above the 20-seed
+// sweep (rfidslam 7.0 +- 1.2 mm, tags 13.2 +- 2.6 mm; docs/rfid-slam.md) and far below the
+// RSSI-only path's 13-14 mm / 35 mm, so losing the phase fails here.
+TEST(RfidSlamE2E, PhaseWithGpLabModelAndHandOverToPflocalise) {
+  const std::string L = lab(), F = field(scene("field-600-50m-rfid-slam.yml"), "slam-field");
+  ASSERT_FALSE(L.empty());
+  ASSERT_FALSE(F.empty());
+  test::TempDir d;
+  // --max-points 120 keeps the lab fit within a slow test's budget (validation: 7.0 / 12.0 mm
+  // against 7.6 / 12.5 mm with the default 400).
+  auto r = test::run_tool("gptrain", "-q --max-points 120 '" + L + "' " + d.file("lab-gp.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_tool("rfidslam", "'" + F + "' " + d.file("lab-gp.json") + " " + d.file("poses.csv") + " " +
+                                     d.file("tags.csv") + " --plot none --handover-model " + d.file("handover.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err.find("RSSI matching only"), std::string::npos) << r.err;
+  const Accuracy a = accuracy(F, d.file("poses.csv"), d.file("tags.csv"));
+  std::printf("field-600-50m-rfid-slam seed 3, GP lab model: trajectory MAE %.1f mm, tags %.1f mm (%zu)\n",
+              a.traj_mae * 1e3, a.tag_mae * 1e3, a.tags);
+  EXPECT_LT(a.traj_mae, 0.010);
+  EXPECT_LT(a.tag_mae, 0.025);
+  EXPECT_GE(a.tags, 48u);
+
+  r = test::run_tool("pflocalise", "-q --seed 1 '" + F + "' " + d.file("handover.json") + " " + d.file("pf.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Accuracy p = accuracy(F, d.file("pf.csv"), d.file("tags.csv"));
+  std::printf("pflocalise on the hand-over model: trajectory MAE %.1f mm\n", p.traj_mae * 1e3);
+  EXPECT_LT(p.traj_mae, 0.015);
+}
+
 TEST(RfidSlamE2E, TurnedAroundRobotIsAnErrorNotAWrongMap) {
   std::string text = scene("field-600-50m-rfid-slam.yml");
   const std::string from = "  start_chainage_m: 0.3\n";
