@@ -5,7 +5,9 @@
 // 0.1 m/s over 10 s, from the model plus noise. Target: >= 100 x 70 reads/s with 3000 particles.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -113,14 +115,27 @@ void BM_PfReads(benchmark::State& state) {
   opt.initial_spread_m = 0.05;
   const auto& rd = reads();
   const std::vector<deploy::SpeedCmd> cmd = {{0, 0.1}};
+  // CPU time of this (the calling) thread and of the whole process: with 2 threads the rest is
+  // the helper's. On a loaded machine the wall time says little; the busier thread's CPU time is
+  // what the wall time would be on two free cores (less the time the threads wait for each other).
+  auto cpu_s = [](clockid_t id) {
+    timespec ts{};
+    clock_gettime(id, &ts);
+    return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+  };
+  double main_cpu = 0, proc_cpu = 0;
   for (auto _ : state) {
+    const double m0 = cpu_s(CLOCK_THREAD_CPUTIME_ID), p0 = cpu_s(CLOCK_PROCESS_CPUTIME_ID);
     rfid::ParticleFilter pf(model(), opt, 20.0, 0.0, 0.0, /*cmd_motion=*/true);
-    for (const auto& r : rd) {
-      pf.predict(r.t_s, 0.1);
-      pf.update(r);
-    }
+    for (const auto& r : rd) pf.predict_and_update(r.t_s, 0.1, r);
     benchmark::DoNotOptimize(pf.estimate());
+    main_cpu += cpu_s(CLOCK_THREAD_CPUTIME_ID) - m0;
+    proc_cpu += cpu_s(CLOCK_PROCESS_CPUTIME_ID) - p0;
   }
+  const double reads_total = double(state.iterations()) * double(rd.size());
+  state.counters["main_thread_cpu_ms"] = 1e3 * main_cpu / double(state.iterations());
+  state.counters["helper_cpu_ms"] = 1e3 * (proc_cpu - main_cpu) / double(state.iterations());
+  state.counters["reads_per_busiest_thread_cpu_s"] = reads_total / std::max(main_cpu, proc_cpu - main_cpu);
   state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(rd.size()));
   state.counters["x_robot_rate"] = benchmark::Counter(double(state.iterations()) * double(rd.size()) / 70.0,
                                                       benchmark::Counter::kIsRate);

@@ -2,11 +2,11 @@
 // 600 mm lined main, tags 1 m apart, two antennas, 0.1 m/s): accuracy against truth/pose.csv
 // over seeds, the encoder beside it, and the ablations of docs/rfid-localisation.md.
 //
-// Models: "gp" = gptrain on training run(s) of the same scene (seeds 101[, 102]: another run of
-// the same pipe), "oracle" = the simulator's noise-free signal (rfid/pf_oracle.hpp, an upper
+// Models: "gp" = gptrain on training run(s) of the same scene (seeds 101 .. 100 + N: other runs
+// of the same pipe), "oracle" = the simulator's noise-free signal (rfid/pf_oracle.hpp, an upper
 // bound). Test runs: seeds 1..N.
 // Environment: PIPESCAN_PF_SEEDS (default 3, what CI runs; tests/bench/pf_accuracy.sh sets 20),
-// PIPESCAN_PF_TRAIN_RUNS (1 or 2, default 1), PIPESCAN_PF_ABLATION_MODEL (default oracle: the
+// PIPESCAN_PF_TRAIN_RUNS (1 to 5, default 1; the bench script sets 5), PIPESCAN_PF_ABLATION_MODEL (default oracle: the
 // ablation's scene variants then need no training), PIPESCAN_PF_ABLATION=1 adds the costly rows
 // (tag spacing 0.5/2 m, 3000 particles). Tables and the box plot go to <build>/pf-results/.
 #include <gtest/gtest.h>
@@ -65,7 +65,7 @@ Variant field(const std::string& spacing = "1.0", bool single_antenna = false) {
   return {"pf-field-" + spacing + (single_antenna ? "-single" : ""), t};
 }
 
-// Test runs use seeds 1..N; training runs (for a trained model) use 101, 102. A training run
+// Test runs use seeds 1..N; training runs (for a trained model) use 101, 102, ... A training run
 // carries its gptrain model (derived/gp.json), made once with the cached simulation.
 std::string run_of(const Variant& v, int seed) {
   return test::cached_simulation(v.name, v.text, "--seed " + std::to_string(seed));
@@ -80,10 +80,10 @@ std::string training_run_of(const Variant& v, int seed) {
                                    return r.exit_code == 0;
                                  });
 }
-int train_runs() { return std::clamp(env_int("PIPESCAN_PF_TRAIN_RUNS", 1), 1, 2); }
+int train_runs() { return std::clamp(env_int("PIPESCAN_PF_TRAIN_RUNS", 1), 1, 5); }
 
 // The measurement model of a variant: "oracle" (the same for every run of a scene: built from a
-// run's truth/) or "gp" (gptrain over the training runs; with two, trained on both).
+// run's truth/) or "gp" (gptrain over the training runs, merged).
 std::map<std::string, std::shared_ptr<rfid::SignalModel>>& model_cache() {
   static std::map<std::string, std::shared_ptr<rfid::SignalModel>> m;
   return m;
@@ -102,12 +102,16 @@ std::shared_ptr<rfid::SignalModel> model_of(const Variant& v, const std::string&
     const std::string a = training_run_of(v, 101);
     if (a.empty()) return nullptr;
     std::string model_file = a + "/derived/gp.json";
-    if (train_runs() == 2) {
-      const std::string b = training_run_of(v, 102);
-      if (b.empty()) return nullptr;
-      model_file = test::bin_dir() + "/../pf-results/" + v.name + "-gp2.json";
+    if (train_runs() > 1) {
+      std::string runs = "'" + a + "'";
+      for (int k = 2; k <= train_runs(); ++k) {
+        const std::string b = training_run_of(v, 100 + k);
+        if (b.empty()) return nullptr;
+        runs += " '" + b + "'";
+      }
+      model_file = test::bin_dir() + "/../pf-results/" + v.name + "-gp" + std::to_string(train_runs()) + ".json";
       if (!fs::exists(model_file)) {
-        auto r = test::run_tool("gptrain", "-q '" + a + "' '" + b + "' '" + model_file + "'");
+        auto r = test::run_tool("gptrain", "-q " + runs + " '" + model_file + "'");
         if (r.exit_code != 0) {
           ADD_FAILURE() << "gptrain: " << r.err;
           return nullptr;
@@ -211,6 +215,8 @@ TEST(PflocaliseE2E, FieldRunMillimetreAccuracyOverSeeds) {
   }
   EXPECT_LE(mean_of["oracle"], 0.002);
   EXPECT_LE(mean_of["gp"], 0.004);
+  // The target (20 runs, the GP trained on 5 others): MAE <= 2 mm.
+  if (n >= 20 && train_runs() >= 5) EXPECT_LE(mean_of["gp"], 0.002);
 }
 
 // The tool end to end on one run: same accuracy through the command line, encoder file beside.
@@ -252,6 +258,7 @@ TEST(PflocaliseE2E, Ablations) {
       {"single antenna, RSSI only", field("1.0", true), [](rfid::PfOptions& o) { o.no_phase = true; }},
       {"100 particles", field(), [](rfid::PfOptions& o) { o.particles = 100; }},
       {"1000 particles", field(), [](rfid::PfOptions& o) { o.particles = 1000; }},
+      {"no stretch state (stretch-std 0)", field(), [](rfid::PfOptions& o) { o.stretch_std = 0; }},
       {"constant-velocity motion (no cmd.csv)", field(), [](rfid::PfOptions& o) { o.motion = "cv"; }},
   };
   if (full_ablation()) {
@@ -260,7 +267,7 @@ TEST(PflocaliseE2E, Ablations) {
     rows.push_back({"tags 2 m apart", field("2.0"), [](rfid::PfOptions&) {}});
   }
   std::ofstream md(results_dir() + "/ablation.md");
-  md << "model: " << ablation_model() << "\n\n| configuration | seeds | MAE mean (mm) | MAE std over seeds (mm) | worst max error (mm) |\n| --- | --- | --- | --- | --- |\n";
+  md << "model: " << ablation_model() << (ablation_model() == "gp" ? " trained on " + std::to_string(train_runs()) + " runs" : "") << "\n\n| configuration | seeds | MAE mean (mm) | MAE std over seeds (mm) | worst max error (mm) |\n| --- | --- | --- | --- | --- |\n";
   std::map<std::string, double> mean_of;
   for (const Row& row : rows) {
     auto model = model_of(row.v, ablation_model());

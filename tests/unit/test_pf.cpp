@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "pipescan/core/error.hpp"
@@ -44,8 +45,10 @@ class ToyModel : public rfid::SignalModel {
   static double tag(int c) { return 0.5 + c / 2; }
 };
 
-// The robot at 0.05 m/s from 1 m for 60 s (3 m), 50 reads/s of the tags within 3 m.
-std::vector<deploy::RfidRead> toy_reads(double& end_x) {
+// The robot at 0.05 m/s from 1 m for 60 s (3 m), 50 reads/s of the tags within 3 m (or, with
+// ahead_only, of the 3 tags ahead, as the forward-tilted antennas mostly read). stretch: the
+// run's pattern is the model's stretched around each tag by 1 + stretch (another run's wavenumbers).
+std::vector<deploy::RfidRead> toy_reads(double& end_x, double stretch = 0, bool ahead_only = false) {
   ToyModel m;
   std::mt19937_64 rng(3);
   std::normal_distribution<double> n(0, 1);
@@ -53,9 +56,11 @@ std::vector<deploy::RfidRead> toy_reads(double& end_x) {
   for (int k = 0; k < 3000; ++k) {
     const double t = 0.5 + k * 0.02, x = 1 + 0.05 * t;
     const int ant = k % 2 + 1;
-    const int tag = std::clamp(int(std::floor(x)) + int(k % 5) - 2, 0, ToyModel::kTags - 1);
+    const int near = ahead_only ? int(std::floor(x)) + int(k % 3) : int(std::floor(x)) + int(k % 5) - 2;
+    const int tag = std::clamp(near, 0, ToyModel::kTags - 1);
     const int c = tag * 2 + ant - 1;
-    const auto p = m.predict(c, x, 915000);
+    const double tx = ToyModel::tag(c);
+    const auto p = m.predict(c, tx + (x - tx) * (1 + stretch), 915000);
     if (!p.in_support) continue;
     double ph = p.phase_mean_rad + 0.1 * n(rng);
     ph -= kTwoPi * std::floor(ph / kTwoPi);
@@ -119,6 +124,8 @@ TEST(Pf, BytesDoNotDependOnThreadsAndDependOnTheSeed) {
   const auto reads = toy_reads(end_x);
   rfid::PfOptions opt;
   opt.particles = 2000;  // above the parallel threshold
+  opt.stretch_std = 0;   // first without the stretch state
+  opt.stretch_walk = 0;
   const auto a = rfid::localise(m, reads, {}, 1.0, 1, opt);
   opt.threads = 2;
   const auto b = rfid::localise(m, reads, {}, 1.0, 1, opt);
@@ -130,6 +137,18 @@ TEST(Pf, BytesDoNotDependOnThreadsAndDependOnTheSeed) {
     EXPECT_EQ(a.poses[i].std_m, c.poses[i].std_m) << i;
   }
   EXPECT_EQ(a.stats.motion, "cv");
+  // The same with the stretch state and its walk (their own random streams).
+  opt.stretch_std = 0.003;
+  opt.stretch_walk = 1e-4;
+  opt.threads = 1;
+  const auto s1 = rfid::localise(m, reads, {}, 1.0, 1, opt);
+  opt.threads = 2;
+  const auto s2 = rfid::localise(m, reads, {}, 1.0, 1, opt);
+  ASSERT_EQ(s1.poses.size(), s2.poses.size());
+  for (size_t i = 0; i < s1.poses.size(); ++i) EXPECT_EQ(s1.poses[i].chainage_m, s2.poses[i].chainage_m) << i;
+  EXPECT_EQ(s1.stats.stretch, s2.stats.stretch);
+  EXPECT_NE(s1.poses.back().chainage_m, a.poses.back().chainage_m);
+  opt.threads = 1;
   opt.seed = 2;
   const auto d = rfid::localise(m, reads, {}, 1.0, 1, opt);
   EXPECT_NE(a.poses.back().chainage_m, d.poses.back().chainage_m);
@@ -164,4 +183,46 @@ TEST(Pf, BadInputThrows) {
   EXPECT_THROW(rfid::localise(m, {{1.0, "T01", 1, -50, 1, 915000}}, {}, 0, 1, opt), DataError);
   opt.motion = "warp";
   EXPECT_THROW(rfid::localise(m, {{1.0, "T01", 1, -50, 1, 915000}}, {}, 0, 1, opt), UsageError);
+}
+
+// A run whose pattern is stretched by 0.5 % against the model, read mostly ahead: unmodelled,
+// the stretch biases the track by the share of the distance to the tags read (~1 m: ~5 mm);
+// as a particle state it is estimated and the bias goes.
+TEST(Pf, TheStretchStateRemovesTheBiasOfAStretchedRun) {
+  ToyModel m;
+  double end_x = 0;
+  const auto reads = toy_reads(end_x, 0.005, /*ahead_only=*/true);
+  auto mae_of = [&](const rfid::PfResult& r) {
+    double sum = 0;
+    long n = 0;
+    for (const auto& p : r.poses) {
+      if (p.t_s < 10) continue;  // converging
+      sum += std::abs(p.chainage_m - (1 + 0.05 * p.t_s));
+      ++n;
+    }
+    return sum / double(n);
+  };
+  rfid::PfOptions opt;
+  opt.particles = 1000;
+  opt.phase_per_m_rad = 0;
+  opt.stretch_std = 0;
+  opt.stretch_walk = 0;  // a constant stretch
+  const std::vector<deploy::SpeedCmd> cmd = {{0.0, 0.0}, {0.5, 0.05}};
+  const auto plain = rfid::localise(m, reads, cmd, 1.0, 1, opt);
+  EXPECT_EQ(plain.stats.stretch, 0.0);
+  opt.stretch_std = 0.005;
+  const auto est = rfid::localise(m, reads, cmd, 1.0, 1, opt);
+  std::printf("toy run stretched 0.5 %%: MAE %.2f mm without the state, %.2f mm with it (stretch %.4f +- %.4f)\n",
+              mae_of(plain) * 1e3, mae_of(est) * 1e3, est.stats.stretch, est.stats.stretch_std);
+  EXPECT_GT(mae_of(plain), 0.003);
+  EXPECT_LT(mae_of(est), 0.5 * mae_of(plain));
+  EXPECT_NEAR(est.stats.stretch, 0.005, 0.002);
+  EXPECT_GT(est.stats.stretch_std, 0.0);
+  // An unstretched run: the state stays near 0 and costs little accuracy.
+  const auto reads0 = toy_reads(end_x, 0, true);
+  const auto est0 = rfid::localise(m, reads0, cmd, 1.0, 1, opt);
+  opt.stretch_std = 0;
+  const auto plain0 = rfid::localise(m, reads0, cmd, 1.0, 1, opt);
+  EXPECT_NEAR(est0.stats.stretch, 0.0, 0.002);
+  EXPECT_LT(mae_of(est0), mae_of(plain0) + 0.001);
 }

@@ -2,6 +2,7 @@
 #include "pipescan/rfid/pf.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <condition_variable>
@@ -11,6 +12,7 @@
 #include <mutex>
 #include <limits>
 #include <thread>
+#include <tuple>
 
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
@@ -154,7 +156,7 @@ class Pool {
   ~Pool() {
     {
       std::lock_guard<std::mutex> lk(mu_);
-      stop_ = true;
+      stop_.store(true);
     }
     cv_.notify_all();
     for (auto& t : threads_) t.join();
@@ -164,31 +166,47 @@ class Pool {
     {
       std::lock_guard<std::mutex> lk(mu_);
       job_ = &job;
-      pending_ = int(threads_.size());
-      ++generation_;
+      pending_.store(int(threads_.size()));
+      generation_.fetch_add(1);
     }
     cv_.notify_all();
     own();
-    std::unique_lock<std::mutex> lk(mu_);
-    done_cv_.wait(lk, [&] { return pending_ == 0; });
+    if (!spin_until([&] { return pending_.load() == 0; })) {
+      std::unique_lock<std::mutex> lk(mu_);
+      done_cv_.wait(lk, [&] { return pending_.load() == 0; });
+    }
   }
 
  private:
+  // The loops are ~50-200 us apart with a few us of serial work between them: a short spin
+  // before sleeping on the condition variable saves the wake-up latency (~5-50 us a time,
+  // three loops a read) on free cores; on a busy machine the spin ends and the thread sleeps.
+  template <class P>
+  static bool spin_until(P&& done) {
+    for (int k = 0; k < 4000; ++k) {
+      if (done()) return true;
+      if (k > 100) std::this_thread::yield();
+    }
+    return done();
+  }
   void loop(int w) {
     uint64_t seen = 0;
     for (;;) {
       const std::function<void(int)>* job;
-      {
+      if (!spin_until([&] { return stop_.load() || generation_.load() != seen; })) {
         std::unique_lock<std::mutex> lk(mu_);
-        cv_.wait(lk, [&] { return stop_ || generation_ != seen; });
-        if (stop_) return;
-        seen = generation_;
+        cv_.wait(lk, [&] { return stop_.load() || generation_.load() != seen; });
+      }
+      {
+        std::lock_guard<std::mutex> lk(mu_);  // job_ is written under the lock
+        if (stop_.load()) return;
+        seen = generation_.load();
         job = job_;
       }
       (*job)(w);
       {
         std::lock_guard<std::mutex> lk(mu_);
-        if (--pending_ == 0) done_cv_.notify_one();
+        if (pending_.fetch_sub(1) == 1) done_cv_.notify_one();
       }
     }
   }
@@ -196,14 +214,14 @@ class Pool {
   std::mutex mu_;
   std::condition_variable cv_, done_cv_;
   const std::function<void(int)>* job_ = nullptr;
-  int pending_ = 0;
-  uint64_t generation_ = 0;
-  bool stop_ = false;
+  std::atomic<int> pending_{0};
+  std::atomic<uint64_t> generation_{0};
+  std::atomic<bool> stop_{false};
 };
 
 template <class F>
-void parallel_ranges(size_t n, int threads, F&& f) {
-  if (threads <= 1 || n < 512) {
+void parallel_ranges(size_t n, int threads, F&& f, size_t min_n = 512) {
+  if (threads <= 1 || n < min_n) {
     f(size_t(0), n);
     return;
   }
@@ -220,6 +238,22 @@ void parallel_ranges(size_t n, int threads, F&& f) {
     f(lo, hi);
   };
   pool->run(job, [&] { f(size_t(0), std::min(n, per)); });
+}
+
+// Loops with reductions run over fixed blocks of kBlock particles, split over the threads by
+// whole blocks: each block's partial sums are combined in block order, so the sums (and the
+// bytes) do not depend on the thread count, and the exp() and sums of the weights run in
+// parallel too. f(block, lo, hi).
+constexpr size_t kBlock = 256;
+size_t block_count(size_t n) { return (n + kBlock - 1) / kBlock; }
+template <class F>
+void parallel_blocks(size_t n, int threads, F&& f) {
+  parallel_ranges(
+      block_count(n), threads,
+      [&](size_t blo, size_t bhi) {
+        for (size_t b = blo; b < bhi; ++b) f(b, b * kBlock, std::min(n, (b + 1) * kBlock));
+      },
+      2);
 }
 }  // namespace
 
@@ -245,6 +279,9 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("phase-extra-rad", phase_extra_rad, "rad", "std added in quadrature to the model's phase std", 0.0, 10.0);
   set.add("phase-per-m-rad", phase_per_m_rad, "rad/m",
           "phase std added in quadrature per metre between the robot and the tag (run-to-run stretch of the pattern)", 0.0, 10.0);
+  set.add("stretch-std", stretch_std, "",
+          "prior std of the run's stretch of the signal pattern around each tag, estimated per particle (0: off)", 0.0, 0.1);
+  set.add("stretch-walk", stretch_walk, "per sqrt(s)", "random walk of each particle's stretch", 0.0, 0.1);
   set.flag("no-phase", no_phase, "RSSI only: ignore the phase (ablation)");
   set.add("antenna", antenna, "", "use the reads of this antenna port only (0: all)", 0, 64);
   set.add("output-dt-s", output_dt_s, "s", "one pose row per this interval", 0.001, 3600.0);
@@ -273,46 +310,109 @@ ParticleFilter::ParticleFilter(const SignalModel& model, const PfOptions& opt, d
     v_[i] = cmd_motion ? opt.cmd_speed_std_mps * normal_bm(hash3(opt.seed, 0x5EED, i))
                        : speed0_mps + opt.initial_speed_spread_mps * normal_bm(hash3(opt.seed, 0x5EED, i));
   }
+  if (opt.stretch_std > 0) {
+    s_.resize(n);
+    for (size_t i = 0; i < n; ++i) s_[i] = opt.stretch_std * normal_bm(hash3(opt.seed, 0x57E7, i));
+  }
 }
 
-void ParticleFilter::predict(double t_s, double cmd) {
+// One motion step's constants (eq. 3.1), applied per particle by move(): predict() runs it alone,
+// predict_and_update() in the same parallel pass as the read's likelihood (one pass, one
+// synchronisation of the threads, not two; the same arithmetic, so the same bytes).
+struct ParticleFilter::Motion {
+  bool active = false, use_cmd = false, walk_s = false;
+  double dt = 0, cmd = 0, sw = 0, sp = 0, relax = 1, sw_cmd = 0, ss = 0;
+  uint64_t base = 0, base_s = 0;
+  void move(size_t i, std::vector<double>& x, std::vector<double>& v, std::vector<double>& s) const {
+    double n1, n2;
+    two_normals(splitmix(base + i), n1, n2);
+    if (walk_s) {
+      double n3, n4;
+      two_normals(splitmix(base_s + i), n3, n4);
+      s[i] += ss * n3;
+    }
+    if (use_cmd) {
+      v[i] = v[i] * relax + sw_cmd * n1;  // deviation from the command
+      x[i] += (cmd + v[i]) * dt + sp * n2;
+    } else {
+      v[i] += sw * n1;
+      x[i] += v[i] * dt + sp * n2;
+    }
+  }
+};
+
+ParticleFilter::Motion ParticleFilter::prepare_motion(double t_s, double cmd) {
+  Motion m;
   const double dt = t_s - t_s_;
-  if (!(dt > 0)) return;
+  if (!(dt > 0)) return m;
   t_s_ = t_s;
   ++step_;
+  m.active = true;
+  m.dt = dt;
+  m.cmd = cmd;
   const double sw = opt_.speed_walk_mps * std::sqrt(dt), sp = opt_.position_noise_m * std::sqrt(dt);
   const bool use_cmd = std::isfinite(cmd);
   const double relax = use_cmd ? std::exp(-dt / kCmdDeviationTauS) : 1.0;
   // OU: the step noise keeps the deviation's std at cmd_speed_std_mps.
   const double sw_cmd = opt_.cmd_speed_std_mps * std::sqrt(1 - relax * relax);
   const uint64_t base = hash3(opt_.seed, 0x3077, step_);
+  const bool walk_s = !s_.empty() && opt_.stretch_walk > 0;
+  const double ss = opt_.stretch_walk * std::sqrt(dt);
+  const uint64_t base_s = hash3(opt_.seed, 0x57A1, step_);
+  m.use_cmd = use_cmd;
+  m.walk_s = walk_s;
+  m.sw = sw;
+  m.sp = sp;
+  m.relax = relax;
+  m.sw_cmd = sw_cmd;
+  m.ss = ss;
+  m.base = base;
+  m.base_s = base_s;
+  return m;
+}
+
+void ParticleFilter::predict(double t_s, double cmd) {
+  const Motion m = prepare_motion(t_s, cmd);
+  if (!m.active) return;
   parallel_ranges(x_.size(), opt_.threads, [&](size_t lo, size_t hi) {
-    for (size_t i = lo; i < hi; ++i) {
-      double n1, n2;
-      two_normals(splitmix(base + i), n1, n2);
-      if (use_cmd) {
-        v_[i] = v_[i] * relax + sw_cmd * n1;  // deviation from the command
-        x_[i] += (cmd + v_[i]) * dt + sp * n2;
-      } else {
-        v_[i] += sw * n1;
-        x_[i] += v_[i] * dt + sp * n2;
-      }
-    }
+    for (size_t i = lo; i < hi; ++i) m.move(i, x_, v_, s_);
   });
 }
 
-bool ParticleFilter::update(const deploy::RfidRead& read) {
+int ParticleFilter::usable_channel(const deploy::RfidRead& read) {
   ++stats_.reads;
   if (opt_.antenna > 0 && read.antenna != opt_.antenna) {
     ++stats_.other_antenna;
-    return false;
+    return -1;
   }
   const int ch = model_.channel(read.epc, read.antenna);
   if (ch < 0) {
     ++stats_.unknown_epc;
-    return false;
+    return -1;
   }
   ++stats_.used;
+  return ch;
+}
+
+bool ParticleFilter::update(const deploy::RfidRead& read) {
+  const int ch = usable_channel(read);
+  if (ch < 0) return false;
+  weigh(ch, read, nullptr);
+  return true;
+}
+
+bool ParticleFilter::predict_and_update(double t_s, double cmd_speed_mps, const deploy::RfidRead& read) {
+  const int ch = usable_channel(read);
+  if (ch < 0) {
+    predict(t_s, cmd_speed_mps);
+    return false;
+  }
+  const Motion m = prepare_motion(t_s, cmd_speed_mps);
+  weigh(ch, read, m.active ? &m : nullptr);
+  return true;
+}
+
+void ParticleFilter::weigh(int ch, const deploy::RfidRead& read, const Motion* motion) {
   const double c = opt_.c, g = opt_.gamma, z = read.rssi_dbm, ph = read.phase_rad, f = read.freq_khz;
   const double rx2 = opt_.rssi_extra_db * opt_.rssi_extra_db, px2 = opt_.phase_extra_rad * opt_.phase_extra_rad;
   const bool want_phase = !opt_.no_phase;
@@ -323,17 +423,22 @@ bool ParticleFilter::update(const deploy::RfidRead& read) {
   // phase is trusted less far from the tag (docs/rfid-localisation.md#phase-stretch).
   const double tag_x = model_.tag_chainage_m(ch), ppm = opt_.phase_per_m_rad;
   const bool has_tag = std::isfinite(tag_x) && ppm > 0;
-  std::vector<double>& outside = outside_;  // 1 where the particle was outside the support
-  outside.resize(x_.size());
-  parallel_ranges(x_.size(), opt_.threads, [&](size_t lo, size_t hi) {
+  // With the stretch as a state, each particle looks the model up at its own stretched distance
+  // from the tag: this run's pattern at x is the training runs' at tag + (x - tag)(1 + s).
+  const bool stretch = !s_.empty() && std::isfinite(tag_x);
+  blocks_.resize(block_count(x_.size()));
+  parallel_blocks(x_.size(), opt_.threads, [&](size_t b, size_t lo, size_t hi) {
+    // Per block: the largest log weight, and the prior weight outside the support and in all.
+    double bmax = -std::numeric_limits<double>::infinity(), out_w = 0, tot = 0;
     for (size_t i = lo; i < hi; ++i) {
-      const SignalPrediction p = model_.predict(ch, x_[i], f);
+      if (motion) motion->move(i, x_, v_, s_);
+      const double xm = stretch ? tag_x + (x_[i] - tag_x) * (1 + s_[i]) : x_[i];
+      const SignalPrediction p = model_.predict(ch, xm, f);
       double ll;
       if (!p.in_support) {
         ll = out_ll;
-        outside[i] = 1;
+        out_w += w_[i];
       } else {
-        outside[i] = 0;
         const double var = p.rssi_var_db2 + rx2, r = z - p.rssi_mean_dbm;
         const double l_rssi = -0.5 * (r * r / var + fast_log(var) + kLog2Pi);
         if (want_phase && p.has_phase) {
@@ -347,29 +452,39 @@ bool ParticleFilter::update(const deploy::RfidRead& read) {
         }
       }
       logw_[i] += g * ll;
+      bmax = std::max(bmax, logw_[i]);
+      tot += w_[i];
     }
+    blocks_[b] = {bmax, out_w, tot};
   });
-  // Serial reductions: fixed order, so the bytes do not depend on the thread count.
-  double out_w = 0, tot = 0;
-  for (size_t i = 0; i < x_.size(); ++i) {
-    out_w += w_[i] * outside[i];
-    tot += w_[i];
+  // Block results combined in block order: the bytes do not depend on the thread count.
+  double out_w = 0, tot = 0, m = -std::numeric_limits<double>::infinity();
+  for (const auto& bl : blocks_) {
+    m = std::max(m, bl[0]);
+    out_w += bl[1];
+    tot += bl[2];
   }
   if (out_w > 0.5 * tot) ++stats_.outside_support;
-  normalise_and_maybe_resample();
-  return true;
+  normalise_and_maybe_resample(m);
 }
 
-void ParticleFilter::normalise_and_maybe_resample() {
+void ParticleFilter::normalise_and_maybe_resample(double max_logw) {
   const size_t n = x_.size();
-  double m = -std::numeric_limits<double>::infinity();
-  for (double l : logw_) m = std::max(m, l);
+  blocks_.resize(block_count(n));
+  parallel_blocks(n, opt_.threads, [&](size_t b, size_t lo, size_t hi) {
+    double bs = 0, bs2 = 0;
+    for (size_t i = lo; i < hi; ++i) {
+      logw_[i] -= max_logw;
+      w_[i] = std::exp(logw_[i]);
+      bs += w_[i];
+      bs2 += w_[i] * w_[i];
+    }
+    blocks_[b] = {bs, bs2, 0};
+  });
   double s = 0, s2 = 0;
-  for (size_t i = 0; i < n; ++i) {
-    logw_[i] -= m;
-    w_[i] = std::exp(logw_[i]);
-    s += w_[i];
-    s2 += w_[i] * w_[i];
+  for (const auto& bl : blocks_) {
+    s += bl[0];
+    s2 += bl[1];
   }
   const double ess_frac = s * s / s2 / double(n);
   stats_.min_ess_frac = std::min(stats_.min_ess_frac, ess_frac);
@@ -378,6 +493,7 @@ void ParticleFilter::normalise_and_maybe_resample() {
   ++stats_.resamples;
   scratch_x_.resize(n);
   scratch_v_.resize(n);
+  scratch_s_.resize(s_.size());
   const double step = s / double(n);
   double u = uniform01(hash3(opt_.seed, 0x8E5A, step_ * 1000003ULL + uint64_t(stats_.resamples))) * step;
   double acc = w_[0];
@@ -386,10 +502,12 @@ void ParticleFilter::normalise_and_maybe_resample() {
     while (u > acc && j + 1 < n) acc += w_[++j];
     scratch_x_[i] = x_[j];
     scratch_v_[i] = v_[j];
+    if (!s_.empty()) scratch_s_[i] = s_[j];
     u += step;
   }
   x_.swap(scratch_x_);
   v_.swap(scratch_v_);
+  s_.swap(scratch_s_);
   std::fill(logw_.begin(), logw_.end(), 0.0);
   std::fill(w_.begin(), w_.end(), 1.0);
 }
@@ -404,6 +522,19 @@ deploy::PoseSample ParticleFilter::estimate() const {
   double var = 0;
   for (size_t i = 0; i < x_.size(); ++i) var += w_[i] * (x_[i] - mx) * (x_[i] - mx);
   return {t_s_, mx, std::sqrt(std::max(0.0, var / s))};
+}
+
+std::pair<double, double> ParticleFilter::stretch_estimate() const {
+  if (s_.empty()) return {0.0, 0.0};
+  double sw = 0, m = 0;
+  for (size_t i = 0; i < s_.size(); ++i) {
+    sw += w_[i];
+    m += w_[i] * s_[i];
+  }
+  m /= sw;
+  double var = 0;
+  for (size_t i = 0; i < s_.size(); ++i) var += w_[i] * (s_[i] - m) * (s_[i] - m);
+  return {m, std::sqrt(std::max(0.0, var / sw))};
 }
 
 // ---------------------------------------------------------------- driving it over a run
@@ -474,13 +605,15 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
   log::Progress progress("pflocalise", reads.size(), "reads");
   for (size_t r = 0; r < reads.size(); ++r) {
     emit_until(reads[r].t_s, false);
-    advance(reads[r].t_s);
-    pf.update(reads[r]);
+    const double t = reads[r].t_s;
+    pf.predict_and_update(t, use_cmd ? mean_cmd(cmd, ck, pf.time_s(), t) : std::numeric_limits<double>::quiet_NaN(),
+                          reads[r]);
     if ((r + 1) % 1000 == 0) progress.tick(1000);
   }
   progress.tick(reads.size() % 1000);
   emit_until(reads.back().t_s, true);
   res.stats = pf.stats();
+  std::tie(res.stats.stretch, res.stats.stretch_std) = pf.stretch_estimate();
   res.stats.motion = use_cmd ? "cmd" : "cv";
   progress.finish();
   return res;
@@ -516,6 +649,8 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
   summary["resamples"] = res.stats.resamples;
   summary["min_ess_frac"] = res.stats.min_ess_frac;
   summary["motion"] = res.stats.motion;
+  summary["stretch"] = res.stats.stretch;
+  summary["stretch_std"] = res.stats.stretch_std;
   summary["model_channels"] = model->channel_count();
   summary["poses"] = res.poses.size();
   double mean_std = 0;

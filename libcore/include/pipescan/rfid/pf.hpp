@@ -8,6 +8,7 @@
 // exponents c and 1 - c and tempered by gamma; systematic resampling when the effective sample
 // size falls below a fraction of the particle count. Deterministic: every random number is a
 // hash of (seed, step, particle), so the output bytes do not depend on the thread count.
+#include <array>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -32,12 +33,14 @@ struct PfOptions {
   double cmd_speed_std_mps = 0.006;   // cmd: std of each particle's deviation from the command (OU, 10 s)
   double position_noise_m = 0.005;    // position diffusion per sqrt(s)
   double c = 0.5;                     // exponent of the RSSI likelihood; the phase gets 1 - c (eq. 3.6)
-  double gamma = 0.3;                 // likelihood tempering (eq. 3.7), 0 < gamma <= 1
+  double gamma = 0.2;                 // likelihood tempering (eq. 3.7), 0 < gamma <= 1
   double resample_ess = 0.5;          // systematic resampling when ESS < this * particles
   double outside_loglik = -10;        // log-likelihood of a read for a particle outside the channel's support
   double rssi_extra_db = 0;           // std added in quadrature to the model's RSSI std
   double phase_extra_rad = 0.2;       // std added in quadrature to the model's phase std
-  double phase_per_m_rad = 0.1;       // phase std added per metre of robot-to-tag distance (run-to-run stretch)
+  double phase_per_m_rad = 0.05;      // phase std added per metre of robot-to-tag distance (run-to-run stretch)
+  double stretch_std = 0.002;         // prior std of the run's pattern stretch around each tag (a particle state; 0: off)
+  double stretch_walk = 3e-4;         // random walk of each particle's stretch, per sqrt(s)
   bool no_phase = false;              // RSSI only (ablation)
   int antenna = 0;                    // use the reads of this antenna port only (0: all)
   double output_dt_s = 0.1;           // one pose row per this interval
@@ -56,6 +59,8 @@ struct PfStats {
   long outside_support = 0;  // used reads for which the weighted majority of particles was outside the channel's support
   long resamples = 0;
   double min_ess_frac = 1;   // smallest ESS / N seen
+  double stretch = 0;        // the weighted mean stretch at the end (0 when not estimated)
+  double stretch_std = 0;    // its weighted std
   std::string motion;        // the motion model used: cmd or cv
 };
 
@@ -73,18 +78,28 @@ class ParticleFilter {
   // Weights by one read taken at the current time (call predict(read.t_s) first). Returns false
   // (and leaves the particles alone) when the model does not know the read's (EPC, antenna).
   bool update(const deploy::RfidRead& read);
+  // predict(t_s, cmd_speed_mps) then update(read), with the motion and the likelihood in one
+  // parallel pass over the particles (the same bytes as the two calls).
+  bool predict_and_update(double t_s, double cmd_speed_mps, const deploy::RfidRead& read);
   // Weighted mean and std of the chainage.
   deploy::PoseSample estimate() const;
+  // Weighted mean and std of the stretch state (both 0 when PfOptions::stretch_std is 0).
+  std::pair<double, double> stretch_estimate() const;
   const PfStats& stats() const { return stats_; }
   double time_s() const { return t_s_; }
 
  private:
-  void normalise_and_maybe_resample();
+  struct Motion;
+  Motion prepare_motion(double t_s, double cmd_speed_mps);  // advances the time and the step
+  int usable_channel(const deploy::RfidRead& read);         // counts the read; -1: not used
+  void weigh(int channel, const deploy::RfidRead& read, const Motion* motion);
+  void normalise_and_maybe_resample(double max_logw);
 
   const SignalModel& model_;
   PfOptions opt_;
-  std::vector<double> x_, v_, logw_, w_;
-  std::vector<double> scratch_x_, scratch_v_, outside_;
+  std::vector<double> x_, v_, s_, logw_, w_;  // s_: the pattern stretch (empty when not estimated)
+  std::vector<double> scratch_x_, scratch_v_, scratch_s_;
+  std::vector<std::array<double, 3>> blocks_;  // per-block partial results of the parallel loops
   double t_s_ = 0;
   uint64_t step_ = 0;
   PfStats stats_;
