@@ -248,6 +248,7 @@ constexpr size_t kBlock = 256;
 size_t block_count(size_t n) { return (n + kBlock - 1) / kBlock; }
 template <class F>
 void parallel_blocks(size_t n, int threads, F&& f) {
+  if (n < 512) threads = 1;  // as parallel_ranges: too little work to share
   parallel_ranges(
       block_count(n), threads,
       [&](size_t blo, size_t bhi) {
