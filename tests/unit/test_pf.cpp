@@ -137,17 +137,24 @@ TEST(Pf, BytesDoNotDependOnThreadsAndDependOnTheSeed) {
     EXPECT_EQ(a.poses[i].std_m, c.poses[i].std_m) << i;
   }
   EXPECT_EQ(a.stats.motion, "cv");
-  // The same with the stretch state and its walk (their own random streams).
+  // The same with the stretch state and its walk (their own random streams); the state needs
+  // cmd motion (cv runs without it, so there it changes nothing).
+  const std::vector<deploy::SpeedCmd> cmd = {{0.0, 0.0}, {0.5, 0.05}};
+  opt.threads = 1;
+  const auto c0 = rfid::localise(m, reads, cmd, 1.0, 1, opt);
   opt.stretch_std = 0.003;
   opt.stretch_walk = 1e-4;
-  opt.threads = 1;
-  const auto s1 = rfid::localise(m, reads, {}, 1.0, 1, opt);
+  const auto cv = rfid::localise(m, reads, {}, 1.0, 1, opt);
+  EXPECT_EQ(cv.poses.back().chainage_m, a.poses.back().chainage_m);
+  EXPECT_EQ(cv.stats.stretch, 0.0);
+  const auto s1 = rfid::localise(m, reads, cmd, 1.0, 1, opt);
   opt.threads = 2;
-  const auto s2 = rfid::localise(m, reads, {}, 1.0, 1, opt);
+  const auto s2 = rfid::localise(m, reads, cmd, 1.0, 1, opt);
   ASSERT_EQ(s1.poses.size(), s2.poses.size());
   for (size_t i = 0; i < s1.poses.size(); ++i) EXPECT_EQ(s1.poses[i].chainage_m, s2.poses[i].chainage_m) << i;
   EXPECT_EQ(s1.stats.stretch, s2.stats.stretch);
-  EXPECT_NE(s1.poses.back().chainage_m, a.poses.back().chainage_m);
+  EXPECT_NE(s1.stats.stretch, 0.0);
+  EXPECT_NE(s1.poses.back().chainage_m, c0.poses.back().chainage_m);
   opt.threads = 1;
   opt.seed = 2;
   const auto d = rfid::localise(m, reads, {}, 1.0, 1, opt);

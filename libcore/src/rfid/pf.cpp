@@ -281,7 +281,7 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("phase-per-m-rad", phase_per_m_rad, "rad/m",
           "phase std added in quadrature per metre between the robot and the tag (run-to-run stretch of the pattern)", 0.0, 10.0);
   set.add("stretch-std", stretch_std, "",
-          "prior std of the run's stretch of the signal pattern around each tag, estimated per particle (0: off)", 0.0, 0.1);
+          "prior std of the run's stretch of the signal pattern around each tag, estimated per particle (0: off; cmd motion only)", 0.0, 0.1);
   set.add("stretch-walk", stretch_walk, "per sqrt(s)", "random walk of each particle's stretch", 0.0, 0.1);
   set.flag("no-phase", no_phase, "RSSI only: ignore the phase (ablation)");
   set.add("antenna", antenna, "", "use the reads of this antenna port only (0: all)", 0, 64);
@@ -586,7 +586,13 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
   const double t0 = k_out * dt;
   size_t ck = 0;
   const double speed0 = use_cmd ? 0.0 : (cmd_in.empty() ? 0.0 : dir * cmd_in.front().speed_mps);
-  ParticleFilter pf(model, opt, start_chainage_m, speed0, t0, use_cmd);
+  // The stretch state needs the commanded speed's tight motion prior: with a random-walk speed
+  // (cv) speed and stretch trade off, and a pattern stretched one 21 cm phase wrap away can be
+  // locked in during the first seconds (1 of 20 test runs lost, docs/rfid-localisation.md), so
+  // cv motion runs without it.
+  PfOptions eff = opt;
+  if (!use_cmd) eff.stretch_std = eff.stretch_walk = 0;
+  ParticleFilter pf(model, eff, start_chainage_m, speed0, t0, use_cmd);
   PfResult res;
   auto advance = [&](double t) {
     const double c = use_cmd ? mean_cmd(cmd, ck, pf.time_s(), t) : std::numeric_limits<double>::quiet_NaN();
