@@ -130,3 +130,68 @@ TEST(CircleFit, ExactDistanceTransformEqualsOpenCvPrecise) {
   EXPECT_EQ(d.at<float>(0, 0), 71.f);
   EXPECT_EQ(d.at<float>(39, 29), 71.f);
 }
+
+namespace {
+// laser_pixels before the dark-block skipping (session 5): every pixel compared, the reference
+// the fast scan must equal point for point.
+std::vector<cv::Point2d> laser_pixels_reference(const cv::Mat& grey, double threshold, int stride) {
+  stride = std::max(1, stride);
+  std::vector<cv::Point2d> out;
+  const int max_run = 25;
+  for (int y = 0; y < grey.rows; y += stride) {
+    const uchar* row = grey.ptr(y);
+    int x = 0;
+    while (x < grey.cols) {
+      if (row[x] <= threshold) { ++x; continue; }
+      double sw = 0, sx = 0;
+      int start = x;
+      for (; x < grey.cols && row[x] > threshold; ++x) {
+        double w = row[x] - threshold;
+        sw += w;
+        sx += w * x;
+      }
+      if (x - start <= max_run && sw > 0) out.emplace_back(sx / sw, y);
+    }
+  }
+  for (int x = 0; x < grey.cols; x += stride) {
+    int y = 0;
+    while (y < grey.rows) {
+      if (grey.at<uchar>(y, x) <= threshold) { ++y; continue; }
+      double sw = 0, sy = 0;
+      int start = y;
+      for (; y < grey.rows && grey.at<uchar>(y, x) > threshold; ++y) {
+        double w = grey.at<uchar>(y, x) - threshold;
+        sw += w;
+        sy += w * y;
+      }
+      if (y - start <= max_run && sw > 0) out.emplace_back(x, sy / sw);
+    }
+  }
+  return out;
+}
+}  // namespace
+
+TEST(CircleFit, LaserPixelsEqualsPixelByPixelScan) {
+  // Rings (thin and thick, partly off the image), sparse bright specks, odd widths (a last
+  // partial block), fractional, negative and saturating thresholds, strides 1 to 5.
+  int compared = 0;
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    cv::Mat img = ring_image(600 + 40.0 * seed, 330, 250 + 30.0 * seed, 1.2 + 0.4 * seed, 0, 2, seed);
+    std::mt19937 rng(seed);
+    for (int k = 0; k < 300; ++k) img.at<uchar>(int(rng() % 720), int(rng() % 1280)) = uchar(rng() % 256);
+    const cv::Mat odd = img(cv::Rect(3, 5, 1280 - 3 - int(seed) * 5, 700));
+    for (const cv::Mat& m : {img, odd.clone(), cv::Mat(odd)})
+      for (double thr : {-1.0, 0.0, 37.5, 60.0, 128.0, 254.0, 255.0, 300.0})
+        for (int stride : {1, 3, 4, 5}) {
+          const auto fast = laser_pixels(m, thr, stride);
+          const auto ref = laser_pixels_reference(m, thr, stride);
+          ASSERT_EQ(fast.size(), ref.size()) << "seed " << seed << " thr " << thr << " stride " << stride;
+          for (size_t i = 0; i < ref.size(); ++i) {
+            ASSERT_EQ(fast[i].x, ref[i].x) << i;
+            ASSERT_EQ(fast[i].y, ref[i].y) << i;
+          }
+          compared += int(ref.size());
+        }
+  }
+  EXPECT_GT(compared, 100000);
+}

@@ -4,6 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <functional>
 #include <numeric>
 
@@ -419,13 +423,39 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   stride = std::max(1, stride);
   cv::Mat grey = to_grey8(image);
   std::vector<cv::Point2d> out;
+  // Most of a frame is dark wall: 16-pixel blocks with no pixel above the threshold are
+  // skipped whole (a block's maximum, compared once), which leaves every run, and so every
+  // point and its order, exactly as the pixel-by-pixel scan finds them.
+  // row[x] > threshold <=> row[x] > floor(threshold) for whole grey levels.
+  const int tb = !(threshold >= 0) ? -1 : threshold >= 255 ? 255 : int(std::floor(threshold));
+  constexpr int kB = 16;
+  const int nblocks = (grey.cols + kB - 1) / kB;
+  std::vector<uint8_t> bright(size_t(nblocks), 1);  // per block of the current row: any pixel > tb
+  auto mark_blocks = [&](const uchar* row) {
+    int b = 0;
+#if defined(__SSE2__)
+    const __m128i t = _mm_set1_epi8(char(tb));
+    for (; (b + 1) * kB <= grey.cols; ++b) {
+      // Some byte > tb <=> max(v, tb) differs from tb somewhere (unsigned bytes).
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + b * kB));
+      bright[size_t(b)] = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff;
+    }
+#endif
+    for (; b < nblocks; ++b) {
+      uchar m = 0;
+      for (int x = b * kB; x < std::min(grey.cols, (b + 1) * kB); ++x) m = std::max(m, row[x]);
+      bright[size_t(b)] = m > tb;
+    }
+  };
   // Scan rows and columns: a ring crossing a row at a shallow angle makes a long run there
   // but a short one across the columns, so together they cover every clock angle.
   const int max_run = 25;
   for (int y = 0; y < grey.rows; y += stride) {
     const uchar* row = grey.ptr(y);
+    if (tb >= 0) mark_blocks(row);
     int x = 0;
     while (x < grey.cols) {
+      if (x % kB == 0 && !bright[size_t(x / kB)]) { x += kB; continue; }
       if (row[x] <= threshold) { ++x; continue; }
       double sw = 0, sx = 0;
       int start = x;
@@ -441,21 +471,34 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   // column order (x, then y) as a column-by-column scan would.
   std::vector<int> start(size_t(grey.cols), -1);
   std::vector<double> csw(size_t(grey.cols), 0), csy(size_t(grey.cols), 0);
+  std::vector<int> open_in_block(size_t(nblocks), 0);
   std::vector<std::pair<int, double>> col;  // (x, y centroid)
   auto close = [&](int x, int y_end) {
     if (y_end - start[size_t(x)] <= max_run && csw[size_t(x)] > 0) col.emplace_back(x, csy[size_t(x)] / csw[size_t(x)]);
     start[size_t(x)] = -1;
+    --open_in_block[size_t(x / kB)];
   };
   for (int y = 0; y < grey.rows; ++y) {
     const uchar* row = grey.ptr(y);
-    for (int x = 0; x < grey.cols; x += stride) {
-      if (row[x] > threshold) {
-        if (start[size_t(x)] < 0) { start[size_t(x)] = y; csw[size_t(x)] = 0; csy[size_t(x)] = 0; }
-        double w = row[x] - threshold;
-        csw[size_t(x)] += w;
-        csy[size_t(x)] += w * y;
-      } else if (start[size_t(x)] >= 0) {
-        close(x, y);
+    if (tb >= 0) mark_blocks(row);
+    for (int b = 0; b < nblocks; ++b) {
+      // A dark block changes nothing but closing the runs open in it.
+      if (!bright[size_t(b)] && open_in_block[size_t(b)] == 0) continue;
+      const int x_end = std::min(grey.cols, (b + 1) * kB);
+      for (int x = (b * kB + stride - 1) / stride * stride; x < x_end; x += stride) {
+        if (row[x] > threshold) {
+          if (start[size_t(x)] < 0) {
+            start[size_t(x)] = y;
+            csw[size_t(x)] = 0;
+            csy[size_t(x)] = 0;
+            ++open_in_block[size_t(b)];
+          }
+          double w = row[x] - threshold;
+          csw[size_t(x)] += w;
+          csy[size_t(x)] += w * y;
+        } else if (start[size_t(x)] >= 0) {
+          close(x, y);
+        }
       }
     }
   }
