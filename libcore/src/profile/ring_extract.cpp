@@ -298,16 +298,10 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
   const int N = std::max(8, o.angles);
   const size_t NN = static_cast<size_t>(N);
   ring.samples.resize(NN);
-  // Per-thread buffers reused frame after frame: 2 x 1440 profile vectors a frame were ~3000
-  // allocations. A profile is read only where imaxs >= 0 (this frame's take_profile filled it).
-  thread_local std::vector<Peak> peaks;
-  thread_local std::vector<char> have;
-  thread_local std::vector<Profile> profiles;
-  thread_local std::vector<int> imaxs;
-  peaks.assign(NN, Peak{});
-  have.assign(NN, 0);
-  profiles.resize(NN);
-  imaxs.assign(NN, -1);
+  std::vector<Peak> peaks(NN);
+  std::vector<char> have(NN, 0);
+  std::vector<Profile> profiles(NN);
+  std::vector<int> imaxs(NN, -1);
   const Circle& c = ring.rough;
   for (int i = 0; i < N; ++i) {
     double th = 2 * kPi * i / N;
@@ -326,8 +320,7 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
     have[size_t(i)] = 1;
   }
   // Frame noise: robust spread of the profile samples well away from each peak.
-  thread_local std::vector<float> bg;
-  bg.clear();
+  std::vector<float> bg;
   bg.reserve(size_t(N) * 40);
   for (int i = 0; i < N; i += 2) {
     const Profile& pr = profiles[size_t(i)];
