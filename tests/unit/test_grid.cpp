@@ -35,16 +35,7 @@ map::Grid load(const TempDir& t, const map::GridOptions& o = {}) {
   return map::load_grid(t.path(), t.file("rings"), o);
 }
 
-std::string data_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const DataError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("not a DataError: ") + e.what();
-  }
-  return "no exception";
-}
+using test::data_error;
 
 // Replaces line `line` (1-based) of a file.
 void replace_line(const std::string& path, int line, const std::string& text) {

@@ -513,29 +513,29 @@ void ParticleFilter::normalise_and_maybe_resample(double max_logw) {
   std::fill(w_.begin(), w_.end(), 1.0);
 }
 
-deploy::PoseSample ParticleFilter::estimate() const {
-  double s = 0, mx = 0;
-  for (size_t i = 0; i < x_.size(); ++i) {
-    s += w_[i];
-    mx += w_[i] * x_[i];
+namespace {
+// Weighted mean and std of v under the (unnormalised) weights w.
+std::pair<double, double> weighted_mean_std(const std::vector<double>& w, const std::vector<double>& v) {
+  double sw = 0, m = 0;
+  for (size_t i = 0; i < v.size(); ++i) {
+    sw += w[i];
+    m += w[i] * v[i];
   }
-  mx /= s;
+  m /= sw;
   double var = 0;
-  for (size_t i = 0; i < x_.size(); ++i) var += w_[i] * (x_[i] - mx) * (x_[i] - mx);
-  return {t_s_, mx, std::sqrt(std::max(0.0, var / s))};
+  for (size_t i = 0; i < v.size(); ++i) var += w[i] * (v[i] - m) * (v[i] - m);
+  return {m, std::sqrt(std::max(0.0, var / sw))};
+}
+}  // namespace
+
+deploy::PoseSample ParticleFilter::estimate() const {
+  const auto [mx, sd] = weighted_mean_std(w_, x_);
+  return {t_s_, mx, sd};
 }
 
 std::pair<double, double> ParticleFilter::stretch_estimate() const {
   if (s_.empty()) return {0.0, 0.0};
-  double sw = 0, m = 0;
-  for (size_t i = 0; i < s_.size(); ++i) {
-    sw += w_[i];
-    m += w_[i] * s_[i];
-  }
-  m /= sw;
-  double var = 0;
-  for (size_t i = 0; i < s_.size(); ++i) var += w_[i] * (s_[i] - m) * (s_[i] - m);
-  return {m, std::sqrt(std::max(0.0, var / sw))};
+  return weighted_mean_std(w_, s_);
 }
 
 // ---------------------------------------------------------------- driving it over a run
