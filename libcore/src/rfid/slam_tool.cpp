@@ -2,14 +2,13 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <map>
-#include <sstream>
 
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/read_file.hpp"
 #include "pipescan/report/plot.hpp"
 #include "pipescan/rfid/slam.hpp"
 
@@ -53,10 +52,7 @@ size_t write_handover_model(const std::string& lab_model_file, const std::vector
   if (fs::is_directory(lab_model_file))
     throw UsageError("--handover-model needs a gptrain model file as the lab model (pflocalise reads only that), not "
                      "the lab deployment folder " + lab_model_file);
-  std::ifstream in(lab_model_file, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, false);
+  nlohmann::json j = nlohmann::json::parse(io::read_file(lab_model_file), nullptr, false);
   if (j.is_discarded() || !j.is_object() || !j.contains("channels") || !j["channels"].is_array())
     throw DataError(lab_model_file, "a gptrain model file (JSON with channels)");
   std::map<std::string, double> at;
@@ -85,11 +81,9 @@ size_t write_handover_model(const std::string& lab_model_file, const std::vector
   if (kept.empty()) throw DataError(lab_model_file, "none of the model's channels is a tag of the solved map");
   j["channels"] = kept;
   j["description"] = j.value("description", std::string()) + " Moved onto an rfidslam tag map (hand-over).";
-  io::write_atomically(out, [&](const std::string& tmp) {
-    std::ofstream o(tmp, std::ios::binary);
-    o << j.dump() << "\n";
-    if (!o) throw std::runtime_error("cannot write " + tmp);
-  });
+  io::AtomicFile f(out);
+  f.write(j.dump() + "\n");
+  f.commit();
   return kept.size();
 }
 
