@@ -36,8 +36,7 @@ run() {  # name scene seed lab-model [rfidslam options...]
 run_pf() {  # name scene seed tags-file: pflocalise with the lab model moved onto these tags
   local name=$1 scene=$2 seed=$3 tags=$4
   local d; d=$(sim "$scene" "$seed")
-  $PY "$HERE/pipelines/rfid-shift-model.py" "$OUT/lab-gp.json" "$tags" "$OUT/tmp_model.json"
-  if "$BIN/pflocalise" -q "$d" "$OUT/tmp_model.json" "$OUT/tmp_pf.csv" --encoder-out - 2>/dev/null; then
+  if "$BIN/pflocalise" -q "$d" "$OUT/lab-gp.json" "$OUT/tmp_pf.csv" --tag-map "$tags" --encoder-out - 2>/dev/null; then
     $PY "$EVAL" "$d" "$OUT/tmp_pf.csv" "$d/truth/tags.csv" "$name" "$seed" >> "$OUT/$name.csv"
   else
     echo "$name,$seed,error" >> "$OUT/$name.csv"

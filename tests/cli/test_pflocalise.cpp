@@ -180,3 +180,41 @@ TEST(PflocaliseCli, UsageErrors) {
   r = test::run_tool("pflocalise", "a b");
   EXPECT_EQ(r.exit_code, 2) << r.err;
 }
+
+// --tag-map: a gptrain model moved onto listed tag positions. The run's own truth/tags.csv moves
+// nothing (the same pf.csv bytes); bad tag maps name the file and line; a deployment folder as the
+// model (the oracle) is a usage error.
+TEST(PflocaliseCli, TagMapMovesTheModelAndBadMapsFail) {
+  const std::string run = lab_run();
+  ASSERT_FALSE(run.empty());
+  test::TempDir tmp;
+  const std::string model = tmp.file("model.json");
+  auto g = test::run_tool("gptrain", "-q --max-points 100 '" + run + "' '" + model + "'");
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  const std::string base = "'" + run + "' '" + model + "' ";
+  auto r = test::run_tool("pflocalise", "-q " + base + "'" + tmp.file("a.csv") + "' --encoder-out -");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_tool("pflocalise", "-q " + base + "'" + tmp.file("b.csv") + "' --encoder-out - --tag-map '" + run +
+                                       "/truth/tags.csv'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(test::read_file(tmp.file("a.csv")), test::read_file(tmp.file("b.csv")));
+
+  test::write_file(tmp.file("dup.csv"), "epc,chainage_m\nE1,1.0\ne1,2.0\n");
+  test::write_file(tmp.file("nan.csv"), "epc,chainage_m\nE1,abc\n");
+  test::write_file(tmp.file("cols.csv"), "epc,x\nE1,1\n");
+  test::write_file(tmp.file("other.csv"), "epc,chainage_m\nFFFF0000,1.0\n");
+  const std::vector<std::pair<std::string, std::string>> cases = {{"dup.csv", ":3:epc: each EPC once"},
+                                                                  {"nan.csv", ":2:chainage_m: expected a number"},
+                                                                  {"cols.csv", "chainage_m"},
+                                                                  {"other.csv", "none of its tags is listed"}};
+  for (const auto& [file, expect] : cases) {
+    r = test::run_tool("pflocalise", base + "'" + tmp.file("c.csv") + "' --tag-map '" + tmp.file(file) + "'");
+    EXPECT_EQ(r.exit_code, 1) << file << "\n" << r.err;
+    EXPECT_NE(last_line(r.err).find(tmp.file(file)), std::string::npos) << r.err;
+    EXPECT_NE(last_line(r.err).find(expect), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(tmp.file("c.csv")));
+  }
+  r = test::run_tool("pflocalise", "'" + run + "' '" + run + "' '" + tmp.file("c.csv") + "' --tag-map '" + run +
+                                       "/truth/tags.csv'");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+}

@@ -303,3 +303,47 @@ TEST(GpPhase, RecoversTheDemodulationAndPredictsHeldOutReads) {
   const GpModel back = GpModel::load(dir.file("m.json"));
   EXPECT_EQ(back.predict(0, 19.1234, 910250).phase_mean_rad, m.predict(0, 19.1234, 910250).phase_mean_rad);
 }
+
+// A lab model moved onto other tag positions (rfidslam's hand-over, pflocalise --tag-map): every
+// chainage of a listed channel moves by (listed - trained tag chainage), so RSSI and phase are
+// predicted at x + d as they were at x; unlisted EPCs and channels without a tag are dropped.
+TEST(GpModel, MovedOntoTagsShiftsEveryChainageAndDropsTheUnlisted) {
+  const double kappa = 1.45, x0 = 12.1, f0 = 915000, c = 299792458.0, k0 = 2 * M_PI * f0 * 1e3 / c;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> ux(10, 14);
+  std::uniform_int_distribution<int> uch(0, 49);
+  std::vector<double> x, ph, fr;
+  for (int i = 0; i < 400; ++i) {
+    const double xi = ux(rng), fi = 902750 + 500.0 * uch(rng);
+    x.push_back(xi);
+    ph.push_back(std::fmod(kappa * k0 * std::abs(xi - x0) + 0.5 * std::sin(xi / 0.3) + 100 * M_PI, 2 * M_PI));
+    fr.push_back(fi);
+  }
+  std::vector<ChannelFit> fits = {synthetic_fit("e2001", 1, 5), synthetic_fit("E2001", 2, 6), synthetic_fit("E3001", 1, 7)};
+  fits[0].phase = fit_phase(x, ph, fr, std::vector<char>(x.size(), 1), 12.0, 400, GpFitOptions{});
+  ASSERT_TRUE(fits[0].phase.ok);
+  fits[1].tag_chainage_m = std::nan("");
+  const GpModel m = GpModel::from_fits(fits, 0.0025, nlohmann::json{{"trained_on", "lab"}});
+  const double d = 3.5;
+  const GpModel moved = m.moved_onto_tags({{"E2001", 12.0 + d}, {"E9999", 1.0}}, "tags.csv");
+  ASSERT_EQ(moved.channel_count(), 1);
+  EXPECT_EQ(moved.channel_epc(0), "e2001");
+  EXPECT_DOUBLE_EQ(moved.tag_chainage_m(0), 12.0 + d);
+  EXPECT_NEAR(moved.support_m(0).first, m.support_m(0).first + d, 1e-12);
+  EXPECT_NEAR(moved.support_m(0).second, m.support_m(0).second + d, 1e-12);
+  int phased = 0;
+  for (double xi = m.support_m(0).first; xi <= m.support_m(0).second; xi += 0.0371) {
+    const SignalPrediction a = m.predict(0, xi, 915750), b = moved.predict(0, xi + d, 915750);
+    ASSERT_EQ(a.in_support, b.in_support);
+    EXPECT_NEAR(a.rssi_mean_dbm, b.rssi_mean_dbm, 0.02);  // table grid offset only
+    ASSERT_EQ(a.has_phase, b.has_phase);
+    if (!a.has_phase) continue;
+    ++phased;
+    EXPECT_NEAR(std::remainder(a.phase_mean_rad - b.phase_mean_rad, 2 * M_PI), 0.0, 0.02);
+  }
+  EXPECT_GT(phased, 50);
+  const nlohmann::json j = moved.to_json();
+  EXPECT_EQ(j["provenance"]["trained_on"], "lab");
+  EXPECT_EQ(j["provenance"]["moved_onto_tags"], "tags.csv");
+  EXPECT_EQ(m.moved_onto_tags({{"E7777", 1.0}}, "none").channel_count(), 0);
+}

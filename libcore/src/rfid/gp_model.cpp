@@ -1,11 +1,11 @@
 // GpModel: the model file (read, validated, written) and the tabulated predictions.
+#include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
-#include <sstream>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/read_file.hpp"
 #include "pipescan/rfid/gp_model.hpp"
 
 namespace pipescan::rfid {
@@ -160,6 +160,35 @@ GpModel GpModel::from_fits(std::vector<ChannelFit> fits, double grid_step_m, nlo
   return m;
 }
 
+GpModel GpModel::moved_onto_tags(const std::map<std::string, double>& tag_chainage_m, const std::string& note) const {
+  std::vector<ChannelFit> kept;
+  for (ChannelFit f : fits_) {
+    if (!std::isfinite(f.tag_chainage_m)) continue;
+    std::string epc = f.epc;
+    std::transform(epc.begin(), epc.end(), epc.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+    const auto it = tag_chainage_m.find(epc);
+    if (it == tag_chainage_m.end()) continue;
+    const double d = it->second - f.tag_chainage_m;
+    auto shift = [d](std::vector<double>& v) {
+      for (double& x : v) x += d;
+    };
+    f.tag_chainage_m = it->second;
+    f.lo_m += d;
+    f.hi_m += d;
+    shift(f.data.x);
+    if (f.phase.ok) {
+      f.phase.x0_m += d;
+      shift(f.phase.cos_data.x);
+      shift(f.phase.sin_data.x);
+    }
+    kept.push_back(std::move(f));
+  }
+  json prov = provenance_;
+  if (!prov.is_object()) prov = json{{"original", provenance_}};
+  prov["moved_onto_tags"] = note;
+  return from_fits(std::move(kept), step_m_, prov);
+}
+
 namespace {
 json data_json(const GpData& d, const char* ykey) {
   return json{{"x_m", d.x}, {ykey, d.y}, {"count", d.count}};
@@ -226,11 +255,7 @@ void GpModel::save(const std::string& path) const {
 }
 
 GpModel GpModel::load(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw DataError(path, std::string("a readable ") + kGpModelFormat + " file (gptrain's model)");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const json j = json::parse(ss.str(), nullptr, false);
+  const json j = json::parse(io::read_file(path), nullptr, false);  // DataError naming the file and errno
   if (j.is_discarded() || !j.is_object())
     throw DataError(path, std::string("a JSON object (a ") + kGpModelFormat + " file written by gptrain)");
   const std::string fmt = j.contains("format") && j["format"].is_string() ? j["format"].get<std::string>() : "";

@@ -58,7 +58,6 @@ double weighted_mean(const GpData& d) {
 }
 
 // Laser distance at t by linear interpolation; NaN outside the laser log's time span.
-// Outside the laser log's time span a read has no ground truth (NaN: not trained on).
 double laser_distance_at(const std::vector<deploy::OdomSample>& laser, double t) {
   if (laser.empty() || t < laser.front().t_s || t > laser.back().t_s) return std::numeric_limits<double>::quiet_NaN();
   return deploy::distance_at(laser, t);

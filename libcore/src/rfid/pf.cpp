@@ -288,6 +288,9 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("output-dt-s", output_dt_s, "s", "one pose row per this interval", 0.001, 3600.0);
   set.add("threads", threads, "", "threads for the particle loop (output bytes do not depend on it)", 1, 64);
   set.add("seed", seed, "", "random seed (initial cloud, motion noise, resampling)");
+  set.add("tag-map", tag_map, "",
+          "CSV with epc, chainage_m: move the model's channels onto these tag positions (a lab model in a pipe "
+          "whose tags were surveyed or mapped by rfidslam); unlisted EPCs are dropped");
 }
 
 void PfOptions::validate() const {
@@ -638,7 +641,7 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
   std::vector<deploy::SpeedCmd> cmd;
   if (opt.motion != "cv" && d.has(deploy::Part::Cmd)) cmd = d.cmd();
   if (opt.motion == "cmd" && cmd.empty()) d.require(deploy::Part::Cmd, "pflocalise --motion cmd");
-  const std::unique_ptr<SignalModel> model = load_signal_model(model_path);
+  const std::unique_ptr<SignalModel> model = load_signal_model(model_path, opt.tag_map);
   PfResult res = localise(*model, reads, cmd, meta.start_chainage_m, meta.direction, opt);
   if (res.stats.used == 0)
     throw DataError(d.path(deploy::Part::Reads), "none of the " + std::to_string(reads.size()) +

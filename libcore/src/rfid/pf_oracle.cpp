@@ -194,11 +194,35 @@ SignalPrediction SimOracleModel::predict(int c, double x, double freq_khz) const
   return p;
 }
 
-std::unique_ptr<SignalModel> load_signal_model(const std::string& path) {
+std::map<std::string, double> read_tag_map(const std::string& csv_path) {
+  io::CsvReader r(csv_path, {"epc", "chainage_m"});
+  std::map<std::string, double> at;
+  while (r.next()) {
+    std::string epc(r.str(0));
+    std::transform(epc.begin(), epc.end(), epc.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+    if (epc.empty()) r.fail(0, "an EPC");
+    if (!at.emplace(epc, r.number(1)).second) r.fail(0, "each EPC once (" + epc + " is listed twice)");
+  }
+  if (at.empty()) throw DataError(csv_path, "at least one tag (epc, chainage_m)");
+  return at;
+}
+
+std::unique_ptr<SignalModel> load_signal_model(const std::string& path, const std::string& tag_map_csv) {
   namespace fs = std::filesystem;
-  if (fs::is_directory(path)) return SimOracleModel::from_deployment(path);
+  if (fs::is_directory(path)) {
+    if (!tag_map_csv.empty())
+      throw UsageError("--tag-map moves a gptrain model file's channels; " + path + " is a deployment folder (the "
+                       "simulator's oracle knows its own tags)");
+    return SimOracleModel::from_deployment(path);
+  }
   if (!fs::exists(path)) throw DataError(path, "no such model file");
-  return std::make_unique<GpModel>(GpModel::load(path));  // throws DataError naming the file
+  GpModel m = GpModel::load(path);  // throws DataError naming the file
+  if (!tag_map_csv.empty()) {
+    m = m.moved_onto_tags(read_tag_map(tag_map_csv), tag_map_csv);
+    if (m.channel_count() == 0)
+      throw DataError(tag_map_csv, "at least one EPC of the model " + path + " (none of its tags is listed)");
+  }
+  return std::make_unique<GpModel>(std::move(m));
 }
 
 }  // namespace pipescan::rfid

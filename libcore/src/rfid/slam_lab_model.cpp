@@ -40,10 +40,6 @@ SignalPrediction LabSignalModel::predict(int c, double chainage_m, double) const
   return p;
 }
 
-namespace {
-
-}  // namespace
-
 std::unique_ptr<LabSignalModel> train_lab_model(const std::string& dir, const LabModelOptions& opt) {
   auto dep = deploy::Deployment::open(dir);
   const std::string who = "the lab model (rfidslam)";

@@ -6,10 +6,9 @@
 
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
-#include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
-#include "pipescan/io/read_file.hpp"
 #include "pipescan/report/plot.hpp"
+#include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/rfid/slam.hpp"
 
 namespace pipescan::rfid {
@@ -48,43 +47,20 @@ void write_match_plot(const std::string& path, const SlamResult& res) {
 }  // namespace
 
 size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out) {
-  namespace fs = std::filesystem;
-  if (fs::is_directory(lab_model_file))
+  if (std::filesystem::is_directory(lab_model_file))
     throw UsageError("--handover-model needs a gptrain model file as the lab model (pflocalise reads only that), not "
                      "the lab deployment folder " + lab_model_file);
-  nlohmann::json j = nlohmann::json::parse(io::read_file(lab_model_file), nullptr, false);
-  if (j.is_discarded() || !j.is_object() || !j.contains("channels") || !j["channels"].is_array())
-    throw DataError(lab_model_file, "a gptrain model file (JSON with channels)");
   std::map<std::string, double> at;
-  for (const auto& t : map) at[t.epc] = t.chainage_m;
-  nlohmann::json kept = nlohmann::json::array();
-  auto shift = [](nlohmann::json& a, double d) {
-    for (auto& v : a) v = v.get<double>() + d;
-  };
-  for (auto& c : j["channels"]) {
-    if (!c.contains("epc") || !c["epc"].is_string() || !c.contains("tag_chainage_m") || !c["tag_chainage_m"].is_number())
-      continue;
-    std::string epc = c["epc"].get<std::string>();
-    std::transform(epc.begin(), epc.end(), epc.begin(), ::toupper);
-    const auto it = at.find(epc);
-    if (it == at.end()) continue;
-    const double d = it->second - c["tag_chainage_m"].get<double>();
-    c["tag_chainage_m"] = it->second;
-    shift(c["support_m"], d);
-    shift(c["rssi"]["x_m"], d);
-    if (c.contains("phase") && c["phase"].is_object()) {
-      shift(c["phase"]["x_m"], d);
-      c["phase"]["x0_m"] = c["phase"]["x0_m"].get<double>() + d;
-    }
-    kept.push_back(c);
+  for (const auto& t : map) {
+    std::string epc = t.epc;
+    std::transform(epc.begin(), epc.end(), epc.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+    at[epc] = t.chainage_m;
   }
-  if (kept.empty()) throw DataError(lab_model_file, "none of the model's channels is a tag of the solved map");
-  j["channels"] = kept;
-  j["description"] = j.value("description", std::string()) + " Moved onto an rfidslam tag map (hand-over).";
-  io::AtomicFile f(out);
-  f.write(j.dump() + "\n");
-  f.commit();
-  return kept.size();
+  const GpModel moved = GpModel::load(lab_model_file).moved_onto_tags(at, "an rfidslam tag map (hand-over)");
+  if (moved.channel_count() == 0)
+    throw DataError(lab_model_file, "none of the model's channels is a tag of the solved map");
+  moved.save(out);
+  return static_cast<size_t>(moved.channel_count());
 }
 
 nlohmann::json run_rfidslam(const std::string& dir, const std::string& lab_model, const std::string& poses_out,

@@ -72,6 +72,13 @@ class GpModel : public SignalModel {
   nlohmann::json to_json() const;
   void save(const std::string& path) const;  // atomic
 
+  // The same signal patterns moved onto other tag positions: each channel's chainages (tag,
+  // support, training points, phase centre) shifted by (tag_chainage_m[EPC] - its tag chainage), so
+  // a model trained in the lab describes the same tags placed elsewhere (rfidslam's solved map, a
+  // surveyed tag list). EPC keys upper-case; channels whose EPC is not listed or that have no tag
+  // chainage are dropped. `note` is recorded in the provenance ("moved_onto_tags").
+  GpModel moved_onto_tags(const std::map<std::string, double>& tag_chainage_m, const std::string& note) const;
+
   int channel(const std::string& epc, int antenna) const override;
   int channel_count() const override { return static_cast<int>(fits_.size()); }
   std::string channel_epc(int c) const override { return fits_.at(static_cast<size_t>(c)).epc; }

@@ -46,6 +46,7 @@ struct PfOptions {
   double output_dt_s = 0.1;           // one pose row per this interval
   int threads = 1;                    // particle loop threads (bytes do not depend on it)
   uint64_t seed = 1;
+  std::string tag_map;                // CSV epc, chainage_m: the model's channels moved onto these tags
 
   void register_options(cli::OptionSet& set);
   void validate() const;  // throws UsageError on inconsistent values (e.g. motion name)

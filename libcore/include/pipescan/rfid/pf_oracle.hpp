@@ -7,6 +7,7 @@
 // what a GP model can give the particle filter, and pflocalise's test double
 // (docs/rfid-localisation.md#oracle). The signal is tabulated once per (tag, antenna, carrier)
 // on a grid of robot chainage and interpolated (RSSI linear, phase unwrapped along the grid).
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -59,7 +60,14 @@ class SimOracleModel : public SignalModel {
 };
 
 // The model a pflocalise/rfidslam command line names: a pipesim deployment folder (the oracle
-// above) or a model file (gptrain's, once merged). Throws DataError naming the file otherwise.
-std::unique_ptr<SignalModel> load_signal_model(const std::string& path);
+// above) or a model file (gptrain's). Throws DataError naming the file otherwise.
+// With `tag_map_csv` (columns epc, chainage_m: truth/tags.csv, rfidslam's tags.csv, a survey), a
+// gptrain model is moved onto those tag positions (GpModel::moved_onto_tags): a lab model then
+// localises in a pipe whose tags sit elsewhere; channels of unlisted EPCs are dropped.
+std::unique_ptr<SignalModel> load_signal_model(const std::string& path, const std::string& tag_map_csv = "");
+
+// A tag map file: upper-case EPC -> chainage (m). Throws DataError naming the file and line
+// (duplicate EPC, missing columns, not a number).
+std::map<std::string, double> read_tag_map(const std::string& csv_path);
 
 }  // namespace pipescan::rfid
