@@ -6,7 +6,8 @@
 #   make -f pipelines/deployment.mk DEPLOY=<deployment> LAB=<lab model> [TAG_MAP=<map>]   (RFID SLAM: rfidslam)
 #   pipelines/nightly <root>     (every deployment under a folder; docs/pipeline.md)
 #
-# Steps: checkdeploy -> triangulate, fitcircle -> raycast -> heatmap, defects -> report.html.
+# Steps: checkdeploy -> triangulate (also fitcircle's circles.csv) -> raycast -> heatmap, defects
+# -> report.html.
 #
 # Outputs go to OUT (default <deployment>/derived); the deployment itself is never written.
 # Every step is a real file target written atomically by its tool, so a second run does
@@ -90,11 +91,12 @@ all: $(TARGETS)
 $(OUT)/checkdeploy.txt: $(wildcard $(DEPLOY)/deployment.yml $(DEPLOY)/calib/stereo.yml $(DEPLOY)/frames/frames.csv $(DEPLOY)/odometry/*.csv $(DEPLOY)/rfid/*.csv) $(BIN)/checkdeploy
 	$(call step,checkdeploy,$(BIN)/checkdeploy $(TOOL_FLAGS) $(DEPLOY) > $@.tmp && mv $@.tmp $@)
 
-$(OUT)/points.ply $(OUT)/points.ply.meta.json &: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/triangulate
-	$(call step,triangulate,$(BIN)/triangulate $(TOOL_FLAGS) $(DEPLOY) $(OUT)/points.ply)
-
-$(OUT)/circles.csv $(OUT)/circles.csv.meta.json &: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(BIN)/fitcircle
-	$(call step,fitcircle,$(BIN)/fitcircle $(TOOL_FLAGS) $(DEPLOY) $(OUT)/circles.csv)
+# triangulate also writes circles.csv (fitcircle's DT search, points fit: `--circles`, the same
+# bytes as `fitcircle`) from the left images it decodes anyway: one decode of each image and one
+# process instead of two. It publishes points.ply, then circles.csv, then their sidecars with
+# circles.csv's last.
+$(OUT)/points.ply $(OUT)/points.ply.meta.json $(OUT)/circles.csv $(OUT)/circles.csv.meta.json &: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/triangulate
+	$(call step,triangulate,$(BIN)/triangulate $(TOOL_FLAGS) --circles $(OUT)/circles.csv $(DEPLOY) $(OUT)/points.ply)
 
 # raycast publishes rings/profiles.csv and rings/cloud.ply, then rings/rings.csv, then the three
 # sidecars with rings.csv's last: a run killed anywhere in between is redone.
@@ -119,7 +121,7 @@ $(SLAM_LAST): $(OUT)/checkdeploy.txt $(DEPLOY)/deployment.yml $(DEPLOY)/rfid/rea
 	$(call step,rfidslam,$(BIN)/rfidslam $(TOOL_FLAGS) $(SLAM_FLAGS) $(if $(TAG_MAP),--tag-prior $(TAG_MAP)) --plot $(OUT)/rfid/slam.matches.png $(SLAM_HANDOVER) $(DEPLOY) $(LAB) $(OUT)/poses/slam.csv $(OUT)/rfid/slam_tags.csv)
 
 # The last step: one self-contained page from the deployment and every output above (all of
-# them: the page lists every sidecar's tool version, so with -j2 it must wait for fitcircle too).
+# them: the page lists every sidecar's tool version).
 REPORT_INPUTS := $(filter-out $(OUT)/report.html $(OUT)/report.html.meta.json,$(TARGETS))
 $(OUT)/report.html $(OUT)/report.html.meta.json &: $(REPORT_INPUTS) $(DEPLOY)/deployment.yml $(BIN)/report
 	$(call step,report,$(BIN)/report $(TOOL_FLAGS) $(REPORT_FLAGS) $(DEPLOY) $(OUT) $(OUT)/report.html)

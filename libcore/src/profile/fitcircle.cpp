@@ -40,6 +40,63 @@ void FitcircleOptions::register_options(cli::OptionSet& set) {
   set.add("frames-max", frames_max, "frames", "process only the first N frames (0: all)", 0L, 100000000L);
 }
 
+std::vector<std::string> parse_circle_methods(const std::string& list, const std::string& option) {
+  std::vector<std::string> methods;
+  std::stringstream ss(list);
+  for (std::string m; std::getline(ss, m, ',');) {
+    if (m != "dt" && m != "points" && m != "hough")
+      throw UsageError(option + ": unknown method '" + m + "' (expected dt, points or hough)");
+    methods.push_back(m);
+  }
+  if (methods.empty()) throw UsageError(option + ": expected at least one method");
+  return methods;
+}
+
+std::vector<Circle> fit_frame_circles(const cv::Mat& image, const std::vector<std::string>& methods, double threshold) {
+  cv::Mat img = image;
+  if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
+  else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
+  // dt and points fit the same ridge points (Otsu on the 8-bit image unless a threshold is
+  // given): extracted once per frame.
+  std::vector<cv::Point2d> ridge;
+  bool have_ridge = false;
+  auto ridge_points = [&]() -> const std::vector<cv::Point2d>& {
+    if (!have_ridge) {
+      cv::Mat g8 = img, tmp;
+      if (g8.depth() == CV_16U) g8.convertTo(g8, CV_8U, 1.0 / 257.0);
+      const double thr = threshold > 0 ? threshold : cv::threshold(g8, tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+      ridge = laser_pixels(g8, thr);
+      have_ridge = true;
+    }
+    return ridge;
+  };
+  std::vector<Circle> out;
+  out.reserve(methods.size());
+  for (const auto& m : methods) {
+    if (m == "dt") {
+      DtFitOptions dto;
+      dto.threshold = threshold;
+      out.push_back(fit_circle_dt_ridge(ridge_points(), img.size(), dto));
+    } else if (m == "points") {
+      out.push_back(fit_circle_points(ridge_points()));
+    } else {
+      out.push_back(fit_circle_hough(img, 20, 0.5 * std::hypot(img.cols, img.rows)));
+    }
+  }
+  return out;
+}
+
+CirclesCsv::CirclesCsv(const std::string& path)
+    : out_(path, {"frame", "t_s", "method", "xc_px", "yc_px", "r_px", "rms_px", "ok"}) {}
+
+void CirclesCsv::add(long frame, double t_s, const std::vector<std::string>& methods, const std::vector<Circle>& circles) {
+  for (size_t i = 0; i < methods.size() && i < circles.size(); ++i) {
+    const Circle& c = circles[i];
+    out_.row({std::to_string(frame), io::format_double(t_s), methods[i], io::format_fixed(c.xc, 4),
+              io::format_fixed(c.yc, 4), io::format_fixed(c.r, 4), io::format_fixed(c.rms_px, 4), c.ok ? "1" : "0"});
+  }
+}
+
 long run_fitcircle(const std::string& deployment, const std::string& out_csv, const FitcircleOptions& o) {
   core::reuse_frame_buffers();  // the decoded image and the DT's buffers, frame after frame
   deploy::Deployment d = deploy::Deployment::open(deployment);
@@ -58,16 +115,8 @@ long run_fitcircle(const std::string& deployment, const std::string& out_csv, co
     if (o.frames_max > 0 && long(frames.size()) > o.frames_max) frames.resize(size_t(o.frames_max));
   }
 
-  std::vector<std::string> methods;
-  std::stringstream ss(o.methods);
-  for (std::string m; std::getline(ss, m, ',');) {
-    if (m != "dt" && m != "points" && m != "hough")
-      throw UsageError("--methods: unknown method '" + m + "' (expected dt, points or hough)");
-    methods.push_back(m);
-  }
-  if (methods.empty()) throw UsageError("--methods: expected at least one method");
-
-  io::CsvWriter out(out_csv, {"frame", "t_s", "method", "xc_px", "yc_px", "r_px", "rms_px", "ok"});
+  const std::vector<std::string> methods = parse_circle_methods(o.methods);
+  CirclesCsv out(out_csv);
   log::Progress progress("fitcircle", frames.size());
   deploy::SkippedFrames skipped;
   for (const auto& f : frames) {
@@ -83,37 +132,7 @@ long run_fitcircle(const std::string& deployment, const std::string& out_csv, co
       skipped.add(f.frame, why);
       continue;
     }
-    if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
-    else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
-    // dt and points fit the same ridge points (Otsu on the 8-bit image unless --threshold):
-    // extracted once per frame.
-    std::vector<cv::Point2d> ridge;
-    bool have_ridge = false;
-    auto ridge_points = [&]() -> const std::vector<cv::Point2d>& {
-      if (!have_ridge) {
-        cv::Mat g8 = img, tmp;
-        if (g8.depth() == CV_16U) g8.convertTo(g8, CV_8U, 1.0 / 257.0);
-        const double thr = o.threshold > 0 ? o.threshold : cv::threshold(g8, tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
-        ridge = laser_pixels(g8, thr);
-        have_ridge = true;
-      }
-      return ridge;
-    };
-    for (const auto& m : methods) {
-      Circle c;
-      if (m == "dt") {
-        DtFitOptions dto;
-        dto.threshold = o.threshold;
-        c = fit_circle_dt_ridge(ridge_points(), img.size(), dto);
-      } else if (m == "points") {
-        c = fit_circle_points(ridge_points());
-      } else {
-        c = fit_circle_hough(img, 20, 0.5 * std::hypot(img.cols, img.rows));
-      }
-      out.row({std::to_string(f.frame), io::format_double(f.t_s), m, io::format_fixed(c.xc, 4),
-               io::format_fixed(c.yc, 4), io::format_fixed(c.r, 4), io::format_fixed(c.rms_px, 4),
-               c.ok ? "1" : "0"});
-    }
+    out.add(f.frame, f.t_s, methods, fit_frame_circles(img, methods, o.threshold));
     progress.tick();
   }
   if (skipped.names.size() == frames.size())

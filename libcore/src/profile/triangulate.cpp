@@ -10,6 +10,7 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -21,6 +22,7 @@
 #include "pipescan/deploy/check.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/io/png.hpp"
+#include "pipescan/profile/fitcircle.hpp"
 
 namespace fs = std::filesystem;
 
@@ -82,6 +84,11 @@ void TriangulateOptions::register_options(cli::OptionSet& set) {
   set.add("search-px", search_px, "px", "half-length of the intensity profile across the ring", 5.0, 500.0);
   set.add("plane-inlier-mm", plane_inlier_mm, "mm", "RANSAC inlier distance of the laser-plane fit", 0.05, 50.0);
   set.add("threads", threads, "", "frames processed in parallel (0: one per core)", 0, 64);
+  set.add("circles", circles, "",
+          "also write this circles.csv from the decoded left images, as fitcircle would (empty: none)");
+  set.add("circle-methods", circle_methods, "", "--circles: methods, comma separated: dt, points, hough (fitcircle --methods)");
+  set.add("circle-threshold", circle_threshold, "grey", "--circles: laser threshold grey level (0: Otsu per frame; fitcircle --threshold)",
+          0.0, 65535.0);
 }
 
 RingExtractOptions TriangulateOptions::ring_options() const {
@@ -238,6 +245,11 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   if (!have_rgb) log::warn(d.camera_dir(Camera::Rgb) + ": missing: every point is grey 128 (no colour camera)");
 
   Triangulator tri(calib, opt);
+  const std::vector<std::string> circle_methods =
+      opt.circles.empty() ? std::vector<std::string>{} : parse_circle_methods(opt.circle_methods, "--circle-methods");
+  std::unique_ptr<CirclesCsv> circles;
+  if (!opt.circles.empty()) circles = std::make_unique<CirclesCsv>(opt.circles);
+  size_t frames_with_circles = 0;
   io::PlyStreamWriter ply(out_ply, true, {"frame", "angle_deg", "method", "confidence", "u", "v"}, io::PlyFormat::BinaryLE,
                           {"pipescan triangulate: laser-ring points, x y z in mm in the LEFT IR camera frame of each frame",
                            "method 0 stereo, 1 laser-plane intersection; confidence in [0,1]; u v left pixel"});
@@ -253,6 +265,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     const size_t n = std::min(batch, frames.size() - b0);
     std::vector<FrameResult> results(n);
     std::vector<std::exception_ptr> errors(n);
+    std::vector<std::vector<Circle>> frame_circles(n);  // empty: left image unreadable
     const int old_threads = cv::getNumThreads();
     cv::parallel_for_(
         cv::Range(0, int(n)),
@@ -265,6 +278,8 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
               const std::string pl = d.frame_path(Camera::Left, fr), pr = d.frame_path(Camera::Right, fr);
               std::string why;
               cv::Mat L = deploy::read_frame_image(pl, calib.image_width, calib.image_height, why);
+              // As fitcircle: every readable left image, whether or not the frame triangulates.
+              if (circles && why.empty()) frame_circles[size_t(k)] = fit_frame_circles(L, circle_methods, opt.circle_threshold);
               cv::Mat R = why.empty() ? deploy::read_frame_image(pr, calib.image_width, calib.image_height, why) : cv::Mat();
               if (!why.empty()) {
                 res.skipped = true;
@@ -294,6 +309,10 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     cv::setNumThreads(old_threads);
     for (size_t k = 0; k < n; ++k) {
       if (errors[k]) std::rethrow_exception(errors[k]);
+      if (circles && !frame_circles[k].empty()) {
+        circles->add(frames[b0 + k].frame, frames[b0 + k].t_s, circle_methods, frame_circles[k]);
+        ++frames_with_circles;
+      }
       FrameResult& res = results[k];
       if (res.skipped) {
         progress.skip(res.skip_reason);
@@ -323,7 +342,11 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
       progress.tick();
     }
   }
+  if (circles && frames_with_circles == 0)  // fitcircle's rule: nothing published
+    throw DataError(d.path(Part::Frames),
+                    "at least one readable left image for --circles (all " + std::to_string(frames.size()) + " frames skipped)");
   ply.finish();
+  if (circles) circles->commit();
   progress.finish();
   skipped.warn();
   const size_t pts = n_stereo + n_plane;

@@ -34,6 +34,12 @@ struct TriangulateOptions {
   double search_px = 45;           // half-length of the profile across the ring
   double plane_inlier_mm = 1.5;    // RANSAC inlier distance
   int threads = 0;                 // 0: one per core
+  // fitcircle's work on the left image triangulate has decoded (one decode, one process):
+  // with a path, circles.csv as `fitcircle --methods <circle_methods> --threshold
+  // <circle_threshold>` writes it (the same bytes, same libcore code).
+  std::string circles;
+  std::string circle_methods = "dt,points";
+  double circle_threshold = 0;
 
   void register_options(cli::OptionSet& set);
   RingExtractOptions ring_options() const;
@@ -77,7 +83,8 @@ class Triangulator {
   cv::Vec3d rvec3_;
 };
 
-// The whole tool: reads the deployment, streams `out_ply`, returns a summary (for the sidecar).
+// The whole tool: reads the deployment, streams `out_ply` (and writes options.circles when set),
+// returns a summary (for the sidecar).
 // Throws DataError (nothing written) for missing parts, images of another size than the
 // calibration, and a frames/ folder that disagrees with frames.csv.
 nlohmann::json run_triangulate(const std::string& deployment, const std::string& out_ply,
