@@ -131,6 +131,68 @@ TEST(CircleFit, ExactDistanceTransformEqualsOpenCvPrecise) {
   EXPECT_EQ(d.at<float>(39, 29), 71.f);
 }
 
+// The band DT a seeded search uses: min(exact DT, cap) at every pixel of the annulus, cap at
+// every other pixel; on a ridge-like ring with a gap and a displaced (defect) arc, stray zeros
+// inside and outside, for bands on and off the ring, narrow and wide, and caps of 1-40.
+TEST(CircleFit, BandDistanceTransformIsTheCappedExactOneInTheBand) {
+  cv::Mat src(600, 700, CV_8U, cv::Scalar(255));
+  const double cx = 351.3, cy = 298.6, r = 240.4;
+  for (int i = 0; i < 3000; ++i) {
+    const double a = 2 * M_PI * i / 3000, deg = a * 180 / M_PI;
+    if (deg > 100 && deg < 115) continue;                      // a gap
+    const double rr = (deg > 200 && deg < 230) ? r - 19 : r;  // a defect arc 19 px inward
+    src.at<uchar>(int(std::lround(cy + rr * std::sin(a))), int(std::lround(cx + rr * std::cos(a)))) = 0;
+  }
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> ux(0, src.cols - 1), uy(0, src.rows - 1);
+  for (int i = 0; i < 40; ++i) src.at<uchar>(uy(rng), ux(rng)) = 0;
+  cv::Mat ref;
+  cv::distanceTransform(src, ref, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  struct Case { double cx, cy, r_in, r_out; int cap; };
+  for (const Case& c : {Case{cx, cy, r - 12, r + 12, 24}, Case{cx + 3.7, cy - 2.2, r - 6, r + 6, 8},
+                        Case{cx, cy, r - 30, r + 5, 40}, Case{cx, cy, 0, 80, 16}, Case{cx, cy, r - 2, r + 2, 1},
+                        Case{cx - 150, cy + 90, r - 10, r + 10, 24}}) {
+    cv::Mat band;
+    distance_transform_l2_band(src, band, c.cx, c.cy, c.r_in, c.r_out, c.cap);
+    ASSERT_EQ(band.type(), CV_32F);
+    ASSERT_EQ(band.size(), src.size());
+    int wrong = 0, in_band = 0;
+    for (int y = 0; y < src.rows; ++y)
+      for (int x = 0; x < src.cols; ++x) {
+        const double rho = std::hypot(x - c.cx, y - c.cy);
+        const bool inside = rho >= c.r_in && rho <= c.r_out;
+        in_band += inside;
+        const float want = inside ? std::min(ref.at<float>(y, x), float(c.cap)) : float(c.cap);
+        // Pixels beside the band may hold their capped exact value too (a row's two segments
+        // are merged when close): either is right there.
+        const float got = band.at<float>(y, x);
+        if (got != want && !(!inside && got == std::min(ref.at<float>(y, x), float(c.cap)))) ++wrong;
+      }
+    EXPECT_GT(in_band, 100);
+    EXPECT_EQ(wrong, 0) << "band r " << c.r_in << ".." << c.r_out << " cap " << c.cap;
+  }
+}
+
+// The seeded search (the default: the points fit as the seed, the finest level, the band DT)
+// finds the full coarse-to-fine search's circle on rings with defects, to well under the
+// methods' own errors (FitcircleRendered: ~0.1 px).
+TEST(CircleFit, SeededDtSearchAgreesWithTheFullSearch) {
+  for (unsigned seed : {21u, 22u, 23u}) {
+    const double xc = 600 + 17.0 * seed / 7, yc = 350 - 5.0 * (seed - 20), r = 230 + 9.0 * (seed - 21);
+    cv::Mat img = ring_image(xc, yc, r, 1.5, 14.0, 3.0, seed);
+    DtFitOptions full;
+    full.seeded = false;
+    const Circle a = fit_circle_dt(img, full), b = fit_circle_dt(img, DtFitOptions{});
+    ASSERT_TRUE(a.ok);
+    ASSERT_TRUE(b.ok);
+    const double d = std::max({std::abs(a.xc - b.xc), std::abs(a.yc - b.yc), std::abs(a.r - b.r)});
+    EXPECT_LT(d, 0.05) << "seed " << seed;
+    EXPECT_NEAR(b.xc, xc, 0.3);
+    EXPECT_NEAR(b.yc, yc, 0.3);
+    EXPECT_NEAR(b.r, r, 0.3);
+  }
+}
+
 namespace {
 // laser_pixels before the dark-block skipping (session 5): every pixel compared, the reference
 // the fast scan must equal point for point.

@@ -163,16 +163,17 @@ cv::Mat distance_transform_l2(const cv::Mat& src) {
   return dt;
 }
 
-void distance_transform_l2(const cv::Mat& src, cv::Mat& dt) {
+namespace {
+
+// g(x, y): vertical distance to the nearest zero of column x (W + H + 1 = none), a pass down and
+// a pass up, row by row (contiguous, vectorised over x). Per-thread scratch, kept from frame to
+// frame: a fresh 2 MB buffer a frame cost more in page faults than the transform itself.
+cv::Mat column_distances(const cv::Mat& src) {
   CV_Assert(src.type() == CV_8UC1);
   const int W = src.cols, H = src.rows;
   const int inf = W + H + 1;  // more than any distance inside the image
-  // Per-thread scratch, kept from frame to frame: a fresh 2 MB buffer a frame cost more in page
-  // faults than the transform itself.
   thread_local std::vector<int> g_store;
   cv::Mat g = scratch(g_store, H, W, CV_32S);
-  // Vertical distance to the nearest zero of the column: a pass down and a pass up, row by row
-  // (contiguous, vectorised over x).
   for (int y = 0; y < H; ++y) {
     const uchar* sy = src.ptr(y);
     int* gy = g.ptr<int>(y);
@@ -184,39 +185,99 @@ void distance_transform_l2(const cv::Mat& src, cv::Mat& dt) {
     const int* dn = g.ptr<int>(y + 1);
     for (int x = 0; x < W; ++x) gy[x] = std::min(gy[x], dn[x] + 1);
   }
-  // Each row: lower envelope of the parabolas (x - q)^2 + g(q)^2 over the columns q
-  // (Felzenszwalb and Huttenlocher 2012), in exact integers: with F(q) = g(q)^2 + q^2, parabolas
-  // p < q cross at s = (F(q) - F(p)) / (2 (q - p)), and every comparison of crossings is made
-  // by cross-multiplying (no division, no rounding).
+  return g;
+}
+
+// One row: d[x] for x in [x0, x1] = sqrt of min over the columns q in [q0, q1] of
+// (x - q)^2 + g(q)^2 (inf + ... when no column of the range has a zero: `none`). The lower
+// envelope of the parabolas (Felzenszwalb and Huttenlocher 2012) in exact integers: with
+// F(q) = g(q)^2 + q^2, parabolas p < q cross at s = (F(q) - F(p)) / (2 (q - p)), and every
+// comparison of crossings is made by cross-multiplying (no division, no rounding).
+void envelope_row(const int* gy, int inf, int q0, int q1, int x0, int x1, float none, float* d, std::vector<int>& v,
+                  std::vector<long long>& F) {
+  if (v.size() < size_t(q1 + 1)) {
+    v.resize(size_t(q1 + 1));
+    F.resize(size_t(q1 + 1));
+  }
+  int k = -1;
+  // s(p, q) <= s(r, p) for r < p < q
+  auto crosses_before = [&](int r, int p, int q) {
+    return (F[size_t(q)] - F[size_t(p)]) * (p - r) <= (F[size_t(p)] - F[size_t(r)]) * (q - p);
+  };
+  for (int q = q0; q <= q1; ++q) {
+    if (gy[q] >= inf) continue;  // a column without zeros: no parabola
+    F[size_t(q)] = (long long)gy[q] * gy[q] + (long long)q * q;
+    while (k >= 1 && crosses_before(v[size_t(k) - 1], v[size_t(k)], q)) --k;
+    v[size_t(++k)] = q;
+  }
+  if (k < 0) {  // no zero anywhere
+    for (int x = x0; x <= x1; ++x) d[x] = none;
+    return;
+  }
+  int j = 0;
+  for (int x = x0; x <= x1; ++x) {
+    // Next parabola once x is past its crossing with this one: s < x.
+    while (j < k && F[size_t(v[size_t(j) + 1])] - F[size_t(v[size_t(j)])] < 2LL * x * (v[size_t(j) + 1] - v[size_t(j)]))
+      ++j;
+    const long long dx = x - v[size_t(j)];
+    // As OpenCV: the root of the exact integer square (< 2^24, so exact in float).
+    d[x] = std::sqrt(float(dx * dx + F[size_t(v[size_t(j)])] - (long long)v[size_t(j)] * v[size_t(j)]));
+  }
+}
+
+}  // namespace
+
+void distance_transform_l2(const cv::Mat& src, cv::Mat& dt) {
+  const int W = src.cols, H = src.rows;
+  const int inf = W + H + 1;
+  const cv::Mat g = column_distances(src);
   dt.create(H, W, CV_32F);
-  std::vector<int> v(static_cast<size_t>(W));
-  std::vector<long long> F(static_cast<size_t>(W));
-  for (int y = 0; y < H; ++y) {
-    const int* gy = g.ptr<int>(y);
-    float* d = dt.ptr<float>(y);
-    int k = -1;
-    // s(p, q) <= s(r, p) for r < p < q
-    auto crosses_before = [&](int r, int p, int q) {
-      return (F[size_t(q)] - F[size_t(p)]) * (p - r) <= (F[size_t(p)] - F[size_t(r)]) * (q - p);
+  std::vector<int> v;
+  std::vector<long long> F;
+  for (int y = 0; y < H; ++y) envelope_row(g.ptr<int>(y), inf, 0, W - 1, 0, W - 1, float(inf), dt.ptr<float>(y), v, F);
+}
+
+void distance_transform_l2_band(const cv::Mat& src, cv::Mat& dt, double cx, double cy, double r_in, double r_out,
+                                int cap) {
+  const int W = src.cols, H = src.rows;
+  const int inf = W + H + 1;
+  cap = std::max(cap, 1);
+  const cv::Mat g = column_distances(src);
+  dt.create(H, W, CV_32F);
+  dt.setTo(float(cap));
+  const double ri = std::max(0.0, r_in), ro = std::max(ri, r_out);
+  std::vector<int> v;
+  std::vector<long long> F;
+  const int y_lo = std::max(0, int(std::floor(cy - ro))), y_hi = std::min(H - 1, int(std::ceil(cy + ro)));
+  for (int y = y_lo; y <= y_hi; ++y) {
+    const double dy = y - cy;
+    if (dy * dy > ro * ro) continue;
+    const double a = std::sqrt(ro * ro - dy * dy);
+    // The row's band: [cx - a, cx + a] without the inside (cx - b, cx + b) where the inner
+    // circle crosses it.
+    int seg[2][2];
+    int nseg = 0;
+    auto add = [&](double lo, double hi) {
+      const int s0 = std::max(0, int(std::ceil(lo))), s1 = std::min(W - 1, int(std::floor(hi)));
+      if (s0 <= s1) { seg[nseg][0] = s0; seg[nseg][1] = s1; ++nseg; }
     };
-    for (int q = 0; q < W; ++q) {
-      if (gy[q] >= inf) continue;  // a column without zeros: no parabola
-      F[size_t(q)] = (long long)gy[q] * gy[q] + (long long)q * q;
-      while (k >= 1 && crosses_before(v[size_t(k) - 1], v[size_t(k)], q)) --k;
-      v[size_t(++k)] = q;
+    if (dy * dy < ri * ri) {
+      const double b = std::sqrt(ri * ri - dy * dy);
+      add(cx - a, cx - b);
+      add(cx + b, cx + a);
+      // Envelopes that would overlap: one over both (the pixels between get exact values too).
+      if (nseg == 2 && seg[1][0] - seg[0][1] <= 2 * cap) { seg[0][1] = seg[1][1]; nseg = 1; }
+    } else {
+      add(cx - a, cx + a);
     }
-    if (k < 0) {  // no zero anywhere
-      for (int x = 0; x < W; ++x) d[x] = float(inf);
-      continue;
-    }
-    int j = 0;
-    for (int x = 0; x < W; ++x) {
-      // Next parabola once x is past its crossing with this one: s < x.
-      while (j < k && F[size_t(v[size_t(j) + 1])] - F[size_t(v[size_t(j)])] < 2LL * x * (v[size_t(j) + 1] - v[size_t(j)]))
-        ++j;
-      const long long dx = x - v[size_t(j)];
-      // As OpenCV: the root of the exact integer square (< 2^24, so exact in float).
-      d[x] = std::sqrt(float(dx * dx + F[size_t(v[size_t(j)])] - (long long)v[size_t(j)] * v[size_t(j)]));
+    float* d = dt.ptr<float>(y);
+    const int* gy = g.ptr<int>(y);
+    for (int k = 0; k < nseg; ++k) {
+      const int x0 = seg[k][0], x1 = seg[k][1];
+      // A zero more than `cap` columns away is more than `cap` away: the columns within `cap`
+      // of the segment give every distance up to `cap` exactly.
+      envelope_row(gy, inf, std::max(0, x0 - cap), std::min(W - 1, x1 + cap), x0, x1, float(cap), d, v, F);
+      for (int x = x0; x <= x1; ++x) d[x] = std::min(d[x], float(cap));
     }
   }
 }
@@ -231,7 +292,8 @@ Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& o) {
   return fit_circle_dt_ridge(laser_pixels(grey, thr), grey.size(), o);
 }
 
-Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size, const DtFitOptions& o) {
+Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size, const DtFitOptions& o,
+                           const Circle* seed_in) {
   Circle out;
   // distanceTransform measures distance to the nearest zero pixel. The thesis takes every
   // laser pixel as zero, which leaves a flat-bottomed objective as wide as the ring is thick;
@@ -278,16 +340,31 @@ Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size,
   cv::Mat src = scratch(src_store, roi.height, roi.width, CV_8U), dt = scratch(dt_store, roi.height, roi.width, CV_32F);
   src.setTo(255);
   for (auto& z : zeros) src.at<uchar>(z.y - roi.y, z.x - roi.x) = 0;
-  if (o.chebyshev) cv::distanceTransform(src, dt, cv::DIST_C, 3, CV_32F);
-  else distance_transform_l2(src, dt);
+  // Seeded by the points fit (sub-pixel already, and robust to the defects): only the finest
+  // grid level is searched, around the seed, so every sample lies within `band` of the seed
+  // circle, and the DT is needed only there, and only up to `cap` (see
+  // distance_transform_l2_band): min(DT, cap) there, cap elsewhere in the crop.
+  Circle seed;
+  if (o.seeded && !o.chebyshev) seed = seed_in ? *seed_in : fit_circle_points(ridge);
+  const bool seeded = seed.ok && seed.r > o.r_min_px && seed.r < r_max;
+  if (seeded) {
+    span = 0.09 * std::max(8.0, 0.15 * seed.r);  // the third level's span of the full search
+    const double band = span * (1 + std::sqrt(2.0)) + o.band_margin_px;
+    distance_transform_l2_band(src, dt, seed.xc - roi.x, seed.yc - roi.y, seed.r - band, seed.r + band, o.cap_px);
+  } else if (o.chebyshev) {
+    cv::distanceTransform(src, dt, cv::DIST_C, 3, CV_32F);
+  } else {
+    distance_transform_l2(src, dt);
+  }
 
   DtObjective f(dt, o.samples, o.trim, outside, roi.x, roi.y);
   // Coarse grid around the rough circle (on 1/16, 1/8, 1/8 of the samples: 45, 90, 90 of 720;
   // circles within 0.012 px of a grid on all 720 on lab-445), then simplex refinement on all
   // of them to a hundredth of a pixel.
   cv::Vec3d best(mx, my, r0);
+  if (seeded) best = cv::Vec3d(seed.xc, seed.yc, seed.r);
   const int strides[3] = {16, 8, 8};
-  for (int level = 0; level < 3; ++level) {
+  for (int level = seeded ? 2 : 0; level < 3; ++level) {
     const int st = o.samples >= 32 * strides[level] ? strides[level] : 1;  // few samples: all
     double best_v = f(best[0], best[1], best[2], st);
     double step = span / 5;

@@ -70,15 +70,23 @@ std::vector<Circle> fit_frame_circles(const cv::Mat& image, const std::vector<st
     }
     return ridge;
   };
+  // The points fit is also the DT search's seed: computed once.
+  Circle points;
+  bool have_points = false;
+  auto points_fit = [&]() -> const Circle& {
+    if (!have_points) points = fit_circle_points(ridge_points());
+    have_points = true;
+    return points;
+  };
   std::vector<Circle> out;
   out.reserve(methods.size());
   for (const auto& m : methods) {
     if (m == "dt") {
       DtFitOptions dto;
       dto.threshold = threshold;
-      out.push_back(fit_circle_dt_ridge(ridge_points(), img.size(), dto));
+      out.push_back(fit_circle_dt_ridge(ridge_points(), img.size(), dto, &points_fit()));
     } else if (m == "points") {
-      out.push_back(fit_circle_points(ridge_points()));
+      out.push_back(points_fit());
     } else {
       out.push_back(fit_circle_hough(img, 20, 0.5 * std::hypot(img.cols, img.rows)));
     }

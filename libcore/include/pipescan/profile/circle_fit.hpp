@@ -32,6 +32,13 @@ struct DtFitOptions {
   double r_min_px = 20;       // search range of the radius
   double r_max_px = 0;        // 0 = half the image diagonal
   double trim = 0.1;          // ignore this fraction of the largest DT samples (defects, gaps)
+  // Seeded search (default): start at the robust points fit of the same ridge and search only
+  // the finest grid level around it (+-0.0135 r) and the simplex, on the DT of the band the
+  // samples can reach (its half-width: the level's reach + band_margin_px) capped at cap_px.
+  // false: the full coarse-to-fine search from the centroid on the whole crop's exact DT.
+  bool seeded = true;
+  double band_margin_px = 4;
+  int cap_px = 24;
 };
 
 // Exact Euclidean distance of every pixel to the nearest zero pixel of an 8-bit image, CV_32F:
@@ -39,12 +46,19 @@ struct DtFitOptions {
 // time (one thread, no parallel_for_ overhead). All-non-zero images give W + H + 1 everywhere.
 cv::Mat distance_transform_l2(const cv::Mat& src);
 void distance_transform_l2(const cv::Mat& src, cv::Mat& dst);  // dst reused when its size fits
+// The same, only where it is needed for a circle search near a known circle: dst = min(DT, cap)
+// (exactly) at every pixel whose distance from (cx, cy) is in [r_in, r_out], `cap` at the other
+// pixels. Cost ~ the band's area plus 2 cap per row instead of the whole image's.
+void distance_transform_l2_band(const cv::Mat& src, cv::Mat& dst, double cx, double cy, double r_in, double r_out,
+                                int cap);
 
 Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& options);
 // The same search on ridge points already extracted (laser_pixels(image, threshold)) of an
 // image of `size`: fitcircle shares one extraction between its dt and points methods.
 // options.threshold is not used.
-Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size, const DtFitOptions& options);
+// `seed`: the points fit of the same ridge when the caller has it (else it is computed).
+Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size, const DtFitOptions& options,
+                           const Circle* seed = nullptr);
 
 struct PointFitOptions {
   double huber_px = 1.5;      // robust scale: residuals beyond this are down-weighted
