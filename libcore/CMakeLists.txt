@@ -10,6 +10,20 @@ target_link_libraries(pipescan_core PUBLIC
   nlohmann_json::nlohmann_json Threads::Threads)
 target_link_libraries(pipescan_core PRIVATE ${VTK_LIBRARIES} PkgConfig::LIBDEFLATE)
 target_compile_options(pipescan_core PRIVATE -Wall -Wextra)
+
+# OpenCV's image codecs as a module that io/codecs.cpp dlopens on first use (cv::imread,
+# cv::imdecode): tools that decode only plain PNGs (io::read_image) then do not load
+# libopencv_imgcodecs and its ~120 libraries at start-up. Built into build/lib, where the tools
+# (build/bin/../lib) look first; the build path is compiled in as the fallback (test binaries).
+add_library(pipescan_imgcodecs MODULE ${CMAKE_CURRENT_SOURCE_DIR}/module/imgcodecs_module.cpp)
+target_link_libraries(pipescan_imgcodecs PRIVATE opencv_core opencv_imgcodecs)
+target_include_directories(pipescan_imgcodecs PRIVATE ${OpenCV_INCLUDE_DIRS})
+set_target_properties(pipescan_imgcodecs PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib PREFIX "lib"
+                                                   CXX_VISIBILITY_PRESET hidden)
+add_dependencies(pipescan_core pipescan_imgcodecs)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp PROPERTIES COMPILE_DEFINITIONS
+                            "PIPESCAN_IMGCODECS_MODULE=\"$<TARGET_FILE:pipescan_imgcodecs>\"")
+target_link_libraries(pipescan_core PUBLIC ${CMAKE_DL_LIBS})
 # PCL's include paths only on its own sources, so every other object keeps its flags (and ccache hits).
 file(GLOB pcl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/pcl/*.cpp)
 # (/usr/include as -I would break libstdc++'s #include_next <math.h>.)

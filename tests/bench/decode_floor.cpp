@@ -14,6 +14,7 @@
 
 #include "pipescan/core/memory.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/codecs.hpp"
 #include "pipescan/io/png.hpp"
 
 int main(int argc, char** argv) {
@@ -42,7 +43,7 @@ int main(int argc, char** argv) {
               for (deploy::Camera cam : {deploy::Camera::Left, deploy::Camera::Right, deploy::Camera::Rgb}) {
                 const std::string p = d.frame_path(cam, frames[b0 + size_t(k)].frame);
                 if (!std::filesystem::exists(p)) continue;
-                cv::Mat m = imread ? cv::imread(p, cv::IMREAD_UNCHANGED) : io::read_image(p);
+                cv::Mat m = imread ? io::opencv_imread(p, cv::IMREAD_UNCHANGED) : io::read_image(p);
                 sizes[size_t(k)] += m.total() * m.elemSize();
               }
           },

@@ -12,6 +12,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/codecs.hpp"
 #include "pipescan/io/png.hpp"
 
 namespace fs = std::filesystem;
@@ -91,7 +92,11 @@ void check_frames(CheckReport& r, const Deployment& d, const CheckOptions& opt) 
     for (long fr : probe) {
       std::string path = d.frame_path(cam, fr);
       if (!fs::exists(path)) continue;
-      cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
+      cv::Mat img;
+      try {
+        img = io::read_image(path);  // cv::imread's pixels; OpenCV's codecs only where needed
+      } catch (const DataError&) {
+      }
       std::string msg;
       if (img.empty()) msg = path + ": unreadable image";
       else if (w && (img.cols != w || img.rows != h))

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/io/codecs.hpp"
 
 namespace pipescan::io {
 
@@ -231,13 +232,9 @@ void unfilter_into(uint8_t* raw, size_t rowbytes, const uint8_t* zero, cv::Mat& 
 }
 
 cv::Mat imdecode_or_throw(const uint8_t* data, size_t size, const std::string& name) {
-  cv::Mat img;
-  try {
-    img = cv::imdecode(cv::Mat(1, int(std::min<size_t>(size, 0x7fffffff)), CV_8U, const_cast<uint8_t*>(data)),
-                       cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    throw DataError(name, std::string("an image OpenCV can decode (") + e.what() + ")");
-  }
+  // OpenCV's codecs, loaded only now (io/codecs.hpp): plain PNGs never get here.
+  cv::Mat img = opencv_imdecode(cv::Mat(1, int(std::min<size_t>(size, 0x7fffffff)), CV_8U, const_cast<uint8_t*>(data)),
+                                cv::IMREAD_UNCHANGED, name);
   if (img.empty()) throw DataError(name, "an image OpenCV can decode (corrupt or unsupported PNG)");
   return img;
 }
@@ -325,7 +322,7 @@ cv::Mat read_image(const std::string& path) {
   ::close(fd);
   if (!ok) throw DataError(path, "a readable image file (read failed)");
   if (n >= 8 && std::memcmp(buf, kSignature, 8) == 0) return decode_png(buf, n, path);
-  cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
+  cv::Mat img = opencv_imread(path, cv::IMREAD_UNCHANGED);
   if (img.empty()) throw DataError(path, "an image OpenCV can read (unreadable or unknown format)");
   return img;
 }
