@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# `make bench` part: the laser-profiling chain (triangulate + fitcircle + raycast, the three
-# tools the deployment pipeline runs on the frames) on 1280x720 frames of lab-445, against the
+# `make bench` part: the laser-profiling chain as the deployment pipeline runs it on the frames
+# (triangulate --circles: points.ply and fitcircle's circles.csv in one pass; then raycast) on
+# 1280x720 frames of lab-445, against the
 # decode floor (only reading and decoding the same PNGs, same threads, with
 # the decoder triangulate uses: io::read_image, libdeflate) and against the robot's 30 frames/s.
-# The cv::imread floor (libpng + zlib, the floor before io/png) is printed for reference.
+# The cv::imread floor (libpng + zlib, the floor before io/png) and the standalone fitcircle
+# (what the pipeline ran as its own step before session 5) are printed for reference.
 # Each process's CPU time (user + sys, /usr/bin/time) is printed beside its wall time: on a
 # shared machine the CPU ratio is the steadier figure.
 # FRAMES frames (default 60) are simulated once.
@@ -40,9 +42,10 @@ cpu() {
 cat "$D"/frames/*/*.png > /dev/null
 ti0=$(now); cpu imread "$FLOOR" "$D" "$THREADS" --imread; ti1=$(now)
 t0=$(now); cpu floor "$FLOOR" "$D" "$THREADS"; t1=$(now)
-cpu tri "$BIN/triangulate" -q --threads "$THREADS" "$D" "$D/bench-points.ply"; t2=$(now)
-cpu fit "$BIN/fitcircle" -q "$D" "$D/bench-circles.csv"; t3=$(now)
+cpu tri "$BIN/triangulate" -q --threads "$THREADS" --circles "$D/bench-circles.csv" "$D" "$D/bench-points.ply"; t2=$(now)
+cpu fit "$BIN/fitcircle" -q "$D" "$D/bench-circles-fitcircle.csv"; t3=$(now)
 cpu ray "$BIN/raycast" -q "$D" "$D/bench-points.ply" "$D/bench-rings"; t4=$(now)
+cmp -s "$D/bench-circles.csv" "$D/bench-circles-fitcircle.csv" || echo "bench: triangulate --circles and fitcircle disagree"
 /usr/bin/env python3 - "$FRAMES" "$t0" "$t1" "$t2" "$t3" "$t4" "$THREADS" "$ti0" "$ti1" "$D" <<'PY'
 import sys
 n = int(sys.argv[1]); t0, t1, t2, t3, t4 = map(float, sys.argv[2:7]); th = sys.argv[7]
@@ -55,17 +58,17 @@ def cpu(name):
     except (OSError, ValueError):
         return 0.0
 c = {k: cpu(k) for k in ("imread", "floor", "tri", "fit", "ray")}
-chain = tri + fit + ray
-c_chain = c["tri"] + c["fit"] + c["ray"]
+chain = tri + ray
+c_chain = c["tri"] + c["ray"]
 def ms(k): return 1000 * c[k] / n
 print(f"profiling chain lab-445 1280x720, {n} frames, {th} threads (wall; CPU = user + sys per frame):")
 print(f"  (cv::imread floor   {imread:6.2f} s  {n / imread:6.1f} frames/s  CPU {ms('imread'):5.1f} ms: reference only)")
 print(f"  decode floor        {floor:6.2f} s  {n / floor:6.1f} frames/s  CPU {ms('floor'):5.1f} ms")
-print(f"  triangulate         {tri:6.2f} s  {n / tri:6.1f} frames/s  CPU {ms('tri'):5.1f} ms  {tri / floor:4.2f}x floor")
-print(f"  fitcircle           {fit:6.2f} s  {n / fit:6.1f} frames/s  CPU {ms('fit'):5.1f} ms")
+print(f"  triangulate --circles {tri:6.2f} s  {n / tri:6.1f} frames/s  CPU {ms('tri'):5.1f} ms  {tri / floor:4.2f}x floor")
+print(f"  (fitcircle alone    {fit:6.2f} s  {n / fit:6.1f} frames/s  CPU {ms('fit'):5.1f} ms: reference, one thread; its work is in the line above)")
 print(f"  raycast             {ray:6.2f} s  {n / ray:6.1f} frames/s  CPU {ms('ray'):5.1f} ms")
 cr = f"CPU {1000 * c_chain / n:5.1f} ms  {c_chain / c['floor']:4.2f}x floor CPU" if c["floor"] > 0 else ""
-print(f"  chain (one after the other) {chain:6.2f} s  {n / chain:6.1f} frames/s  {chain / floor:4.2f}x floor, "
+print(f"  chain (triangulate --circles, then raycast) {chain:6.2f} s  {n / chain:6.1f} frames/s  {chain / floor:4.2f}x floor, "
       f"{n / chain / 30:4.2f}x robot real time (30 frames/s); {cr}")
 PY
-rm -rf "$D/bench-points.ply" "$D/bench-circles.csv" "$D/bench-rings" "$D"/cpu.*
+rm -rf "$D/bench-points.ply" "$D/bench-circles.csv" "$D/bench-circles-fitcircle.csv" "$D/bench-rings" "$D"/cpu.*

@@ -85,8 +85,11 @@ TEST(Pipeline, DryRunThenFullRunThenNothingToDo) {
   // make -n: the plan, every step, and nothing run.
   auto plan = run_shell(make_cmd(dep, out, "-n"));
   ASSERT_EQ(plan.exit_code, 0) << plan.err;
-  for (const char* tool : {"/checkdeploy ", "/triangulate ", "/fitcircle ", "/raycast ", "/heatmap ", "/defects ", "/report "})
+  for (const char* tool : {"/checkdeploy ", "/triangulate ", "/raycast ", "/heatmap ", "/defects ", "/report "})
     EXPECT_NE(plan.out.find(tool), std::string::npos) << tool << "\n" << plan.out;
+  // circles.csv comes from triangulate's pass (--circles), not from a second decode by fitcircle.
+  EXPECT_NE(plan.out.find("--circles "), std::string::npos) << plan.out;
+  EXPECT_EQ(plan.out.find("/fitcircle "), std::string::npos) << plan.out;
   EXPECT_FALSE(fs::exists(out));
 
   auto r = run_shell(make_cmd(dep, out, "-j2"));
@@ -94,14 +97,20 @@ TEST(Pipeline, DryRunThenFullRunThenNothingToDo) {
   for (const char* f : {"checkdeploy.txt", "points.ply", "circles.csv", "rings/rings.csv", "heatmap/sheet_001.png",
                         "pipe.vtk.meta.json", "defects.json", "ovality.csv", "report.html", "report.html.meta.json"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
-  for (const char* step : {"checkdeploy", "triangulate", "fitcircle", "raycast", "heatmap", "defects", "report"}) {
+  for (const char* step : {"checkdeploy", "triangulate", "raycast", "heatmap", "defects", "report"}) {
     EXPECT_NE(r.out.find(std::string("pipeline: ") + step + " -> "), std::string::npos) << step;
     EXPECT_TRUE(fs::exists(out + "/logs/" + step + ".log")) << step;
   }
   const std::string html = read_file(out + "/report.html");
   EXPECT_NE(html.find("LAB-SW445"), std::string::npos);
   EXPECT_NE(html.find("data:image/png;base64,"), std::string::npos);
-  EXPECT_NE(html.find("<td>fitcircle</td>"), std::string::npos);  // -j2: report waited for fitcircle too
+  // The report waited for circles.csv's sidecar too (listed under triangulate), and the
+  // pipeline's circles.csv is the standalone fitcircle's, byte for byte.
+  const size_t tri_row = html.find("<td>triangulate</td>");
+  ASSERT_NE(tri_row, std::string::npos);
+  EXPECT_NE(html.substr(tri_row, html.find("</tr>", tri_row) - tri_row).find("circles.csv"), std::string::npos);
+  ASSERT_EQ(test::run_tool("fitcircle", "-q " + q(dep) + " " + q(t.file("fitcircle.csv"))).exit_code, 0);
+  EXPECT_EQ(read_file(out + "/circles.csv"), read_file(t.file("fitcircle.csv")));
 
   // Up to date: make -q says so, make runs nothing.
   EXPECT_EQ(run_shell(make_cmd(dep, out, "-q")).exit_code, 0);
@@ -149,7 +158,7 @@ TEST(Pipeline, KilledRunRestartsToTheBytesOfACleanRun) {
   // Kill the whole make process group (make and the running tool) as each step's log appears,
   // i.e. while that step runs, then re-run.
   size_t killed = 0;
-  for (const char* step : {"triangulate", "fitcircle", "raycast", "heatmap", "defects", "report"}) {
+  for (const char* step : {"triangulate", "raycast", "heatmap", "defects", "report"}) {
     const std::string out = t.file(std::string("killed-") + step);
     const std::string log = out + "/logs/" + step + ".log";
     const std::string cmd = make_cmd(dep, out, "-j2") + " > " + q(t.file(std::string(step) + ".make.out")) + " 2>&1";

@@ -320,8 +320,8 @@ TEST(Triangulate, BadInputIsRefusedOrSkippedClearly) {
     const std::string d = copy("missing");
     fs::remove(d + "/frames/left/000003.png");
     test::write_file(d + "/frames/right/000005.png", "not a png");
-    const std::string out = tmp.file("missing.ply");
-    auto r = triangulate(d, out, "--frames-max 8");
+    const std::string out = tmp.file("missing.ply"), circles = tmp.file("missing-tri.csv");
+    auto r = triangulate(d, out, "--frames-max 8 --circles '" + circles + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("000003 (missing image)"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("000005 (unreadable image)"), std::string::npos) << r.err;
@@ -338,14 +338,22 @@ TEST(Triangulate, BadInputIsRefusedOrSkippedClearly) {
     EXPECT_NE(fc.err.find("000003 (missing image)"), std::string::npos) << fc.err;
     EXPECT_NE(fc.err.find("1 skipped"), std::string::npos) << fc.err;
     EXPECT_EQ(fc.err.find("WARN"), std::string::npos) << "OpenCV's own warnings leak: " << fc.err;
+    // triangulate --circles (the pipeline's way) writes fitcircle's bytes: 000005's circles
+    // too, though triangulate skips the frame; its sidecar names triangulate.
+    const std::string tri_csv = test::read_file(circles);
+    EXPECT_EQ(tri_csv, test::read_file(tmp.file("missing.csv")));
+    EXPECT_NE(tri_csv.find("\n5,"), std::string::npos);
+    EXPECT_EQ(tri_csv.find("\n3,"), std::string::npos);
+    EXPECT_EQ(nlohmann::json::parse(test::read_file(circles + ".meta.json"))["tool"], "triangulate");
   }
   {  // an image of another size: exit 1 before any output
     const std::string d = copy("size");
     cv::Mat small(360, 640, CV_8U, cv::Scalar(0));
     cv::imwrite(d + "/frames/left/000007.png", small);
     const std::string out = tmp.file("size.ply");
-    auto r = triangulate(d, out);
+    auto r = triangulate(d, out, "--circles '" + tmp.file("size-tri.csv") + "'");
     EXPECT_EQ(r.exit_code, 1);
+    EXPECT_FALSE(fs::exists(tmp.file("size-tri.csv")));
     EXPECT_NE(r.err.find("000007.png"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("1280x720"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("640x360"), std::string::npos) << r.err;
