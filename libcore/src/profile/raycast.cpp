@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <deque>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -467,7 +468,9 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   const size_t total = opt.frames_max > 0 ? std::min(size_t(opt.frames_max), t_of_frame.size()) : t_of_frame.size();
   log::Progress progress("raycast", total, "rings");
   const long W = opt.orientation == "none" ? 0 : opt.window;
-  auto emit = [&](long idx) {
+  // A ring's rays (cast_rays: its own data and its window's axes only), computed for the rings
+  // ready to be written side by side (cast_ray_profile), then written in order (emit).
+  auto cast_ray_profile = [&](long idx) {
     const Entry& e = buf[size_t(idx - first_index)];
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (long k = std::max(first_index, idx - W); k <= idx + W && k - first_index < long(buf.size()); ++k) {
@@ -480,7 +483,11 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     if (tf == t_of_frame.end())
       throw DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(e.pts.frame) + " is not in " +
                                       d.path(deploy::Part::Frames));
-    RingProfile p = cast_rays(e.pts, e.axis, axis, dir_sign, opt, roll_tab.empty() ? 0.0 : interp(roll_tab, tf->second));
+    return cast_rays(e.pts, e.axis, axis, dir_sign, opt, roll_tab.empty() ? 0.0 : interp(roll_tab, tf->second));
+  };
+  auto emit = [&](long idx, const RingProfile& p) {
+    const Entry& e = buf[size_t(idx - first_index)];
+    const auto tf = t_of_frame.find(e.pts.frame);
     progress.tick();
     if (!p.ok) {
       ++skipped;
@@ -534,9 +541,22 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
       });
       for (auto& e : batch) buf.push_back(std::move(e));
     }
-    // Emit every ring whose window is complete.
-    while (next_out < first_index + long(buf.size()) && (eof || next_out + W < first_index + long(buf.size()))) {
-      emit(next_out);
+    // Emit every ring whose window is complete: their rays in parallel (each ring's from its own
+    // data and its window, so the output does not depend on the thread count), written in order.
+    long end_out = next_out;
+    while (end_out < first_index + long(buf.size()) && (eof || end_out + W < first_index + long(buf.size()))) ++end_out;
+    std::vector<RingProfile> ready(size_t(end_out - next_out));
+    std::vector<std::exception_ptr> errors(ready.size());
+    cv::parallel_for_(cv::Range(0, int(ready.size())), [&](const cv::Range& rg) {
+      for (int k = rg.start; k < rg.end; ++k) try {
+          ready[size_t(k)] = cast_ray_profile(next_out + k);
+        } catch (...) {
+          errors[size_t(k)] = std::current_exception();
+        }
+    });
+    for (size_t k = 0; k < ready.size(); ++k) {
+      if (errors[k]) std::rethrow_exception(errors[k]);
+      emit(next_out, ready[k]);
       ++next_out;
       while (first_index < next_out - W) { buf.pop_front(); ++first_index; }
     }
