@@ -340,10 +340,10 @@ Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size,
   cv::Mat src = scratch(src_store, roi.height, roi.width, CV_8U), dt = scratch(dt_store, roi.height, roi.width, CV_32F);
   src.setTo(255);
   for (auto& z : zeros) src.at<uchar>(z.y - roi.y, z.x - roi.x) = 0;
-  // Seeded by the points fit (sub-pixel already, and robust to the defects): only the finest
-  // grid level is searched, around the seed, so every sample lies within `band` of the seed
-  // circle, and the DT is needed only there, and only up to `cap` (see
-  // distance_transform_l2_band): min(DT, cap) there, cap elsewhere in the crop.
+  // Seeded by the points fit (sub-pixel already, and robust to the defects): only the simplex
+  // refines it (no coarse grid), so every sample lies within `band` of the seed circle (the
+  // finest grid level's reach, kept as a margin, + band_margin_px), and the DT is needed only
+  // there, and only up to `cap` (distance_transform_l2_band): min(DT, cap) there, cap elsewhere.
   Circle seed;
   if (o.seeded && !o.chebyshev) seed = seed_in ? *seed_in : fit_circle_points(ridge);
   const bool seeded = seed.ok && seed.r > o.r_min_px && seed.r < r_max;
@@ -361,10 +361,15 @@ Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size,
   // Coarse grid around the rough circle (on 1/16, 1/8, 1/8 of the samples: 45, 90, 90 of 720;
   // circles within 0.012 px of a grid on all 720 on lab-445), then simplex refinement on all
   // of them to a hundredth of a pixel.
+  // Seeded: the simplex alone from the seed (a grid of the finest level around it first found
+  // the same circles on lab-445, byte for byte, at 0.8 ms a frame more).
   cv::Vec3d best(mx, my, r0);
-  if (seeded) best = cv::Vec3d(seed.xc, seed.yc, seed.r);
+  if (seeded) {
+    best = cv::Vec3d(seed.xc, seed.yc, seed.r);
+    span = span / 5 * 1.5;  // as after the finest level
+  }
   const int strides[3] = {16, 8, 8};
-  for (int level = seeded ? 2 : 0; level < 3; ++level) {
+  for (int level = seeded ? 3 : 0; level < 3; ++level) {
     const int st = o.samples >= 32 * strides[level] ? strides[level] : 1;  // few samples: all
     double best_v = f(best[0], best[1], best[2], st);
     double step = span / 5;

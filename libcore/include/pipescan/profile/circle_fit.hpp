@@ -32,9 +32,9 @@ struct DtFitOptions {
   double r_min_px = 20;       // search range of the radius
   double r_max_px = 0;        // 0 = half the image diagonal
   double trim = 0.1;          // ignore this fraction of the largest DT samples (defects, gaps)
-  // Seeded search (default): start at the robust points fit of the same ridge and search only
-  // the finest grid level around it (+-0.0135 r) and the simplex, on the DT of the band the
-  // samples can reach (its half-width: the level's reach + band_margin_px) capped at cap_px.
+  // Seeded search (default): start at the robust points fit of the same ridge and refine it by
+  // the simplex alone, on the DT of a band around it (half-width: the finest grid level's reach,
+  // 0.0135 r (1 + sqrt 2), + band_margin_px) capped at cap_px.
   // false: the full coarse-to-fine search from the centroid on the whole crop's exact DT.
   bool seeded = true;
   double band_margin_px = 4;
