@@ -341,16 +341,16 @@ Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size,
   src.setTo(255);
   for (auto& z : zeros) src.at<uchar>(z.y - roi.y, z.x - roi.x) = 0;
   // Seeded by the points fit (sub-pixel already, and robust to the defects): only the simplex
-  // refines it (no coarse grid), so every sample lies within `band` of the seed circle (the
-  // finest grid level's reach, kept as a margin, + band_margin_px), and the DT is needed only
-  // there, and only up to `cap` (distance_transform_l2_band): min(DT, cap) there, cap elsewhere.
+  // refines it (no coarse grid), so the samples stay within a pixel or two of the seed circle,
+  // and the DT is needed only in a band around it, and only up to `cap`
+  // (distance_transform_l2_band): min(DT, cap) there, cap elsewhere.
   Circle seed;
   if (o.seeded && !o.chebyshev) seed = seed_in ? *seed_in : fit_circle_points(ridge);
   const bool seeded = seed.ok && seed.r > o.r_min_px && seed.r < r_max;
   if (seeded) {
     span = 0.09 * std::max(8.0, 0.15 * seed.r);  // the third level's span of the full search
-    const double band = span * (1 + std::sqrt(2.0)) + o.band_margin_px;
-    distance_transform_l2_band(src, dt, seed.xc - roi.x, seed.yc - roi.y, seed.r - band, seed.r + band, o.cap_px);
+    distance_transform_l2_band(src, dt, seed.xc - roi.x, seed.yc - roi.y, seed.r - o.band_px, seed.r + o.band_px,
+                               o.cap_px);
   } else if (o.chebyshev) {
     cv::distanceTransform(src, dt, cv::DIST_C, 3, CV_32F);
   } else {

@@ -33,12 +33,12 @@ struct DtFitOptions {
   double r_max_px = 0;        // 0 = half the image diagonal
   double trim = 0.1;          // ignore this fraction of the largest DT samples (defects, gaps)
   // Seeded search (default): start at the robust points fit of the same ridge and refine it by
-  // the simplex alone, on the DT of a band around it (half-width: the finest grid level's reach,
-  // 0.0135 r (1 + sqrt 2), + band_margin_px) capped at cap_px.
+  // the simplex alone, on the DT of a band of +-band_px around it, capped at cap_px (the same
+  // circles on lab-445 as a band of +-12.6 px capped at 24, and as a grid level around the seed).
   // false: the full coarse-to-fine search from the centroid on the whole crop's exact DT.
   bool seeded = true;
-  double band_margin_px = 4;
-  int cap_px = 24;
+  double band_px = 6;
+  int cap_px = 16;
 };
 
 // Exact Euclidean distance of every pixel to the nearest zero pixel of an 8-bit image, CV_32F:
