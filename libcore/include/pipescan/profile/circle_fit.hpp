@@ -1,9 +1,10 @@
 #pragma once
 // Circle and ellipse fits of the laser ring in the image (the thesis's eq. 2.7-2.15 and better).
 //  - fit_circle_dt: the thesis's search: distance transform of the laser mask, minimise the sum
-//    of DT values along a candidate circle over (xc, yc, rc). We use a coarse-to-fine search on
-//    a Euclidean DT with bilinear sampling, which is smooth enough for sub-pixel refinement;
-//    the Chebyshev DT of the thesis is available for comparison.
+//    of DT values along a candidate circle over (xc, yc, rc). We search a Euclidean DT with
+//    bilinear sampling, which is smooth enough for sub-pixel refinement: by default a simplex
+//    from the robust points fit on the DT of a band around it (DtFitOptions::seeded), else
+//    coarse-to-fine from the centroid; the Chebyshev DT of the thesis is available for comparison.
 //  - fit_circle_points: algebraic (Taubin) initialisation + geometric Gauss-Newton with a
 //    Huber-then-Cauchy loss, so defects and stray pixels do not pull the circle.
 //  - fit_ellipse_points: cv::fitEllipseDirect (Fitzgibbon), robust reweighting on top.
