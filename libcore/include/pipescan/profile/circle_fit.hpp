@@ -1,9 +1,10 @@
 #pragma once
 // Circle and ellipse fits of the laser ring in the image (the thesis's eq. 2.7-2.15 and better).
 //  - fit_circle_dt: the thesis's search: distance transform of the laser mask, minimise the sum
-//    of DT values along a candidate circle over (xc, yc, rc). We use a coarse-to-fine search on
-//    a Euclidean DT with bilinear sampling, which is smooth enough for sub-pixel refinement;
-//    the Chebyshev DT of the thesis is available for comparison.
+//    of DT values along a candidate circle over (xc, yc, rc). We search a Euclidean DT with
+//    bilinear sampling, which is smooth enough for sub-pixel refinement: by default a simplex
+//    from the robust points fit on the DT of a band around it (DtFitOptions::seeded), else
+//    coarse-to-fine from the centroid; the Chebyshev DT of the thesis is available for comparison.
 //  - fit_circle_points: algebraic (Taubin) initialisation + geometric Gauss-Newton with a
 //    Huber-then-Cauchy loss, so defects and stray pixels do not pull the circle.
 //  - fit_ellipse_points: cv::fitEllipseDirect (Fitzgibbon), robust reweighting on top.
@@ -32,6 +33,13 @@ struct DtFitOptions {
   double r_min_px = 20;       // search range of the radius
   double r_max_px = 0;        // 0 = half the image diagonal
   double trim = 0.1;          // ignore this fraction of the largest DT samples (defects, gaps)
+  // Seeded search (default): start at the robust points fit of the same ridge and refine it by
+  // the simplex alone, on the DT of a band of +-band_px around it, capped at cap_px (the same
+  // circles on lab-445 as a band of +-12.6 px capped at 24, and as a grid level around the seed).
+  // false: the full coarse-to-fine search from the centroid on the whole crop's exact DT.
+  bool seeded = true;
+  double band_px = 6;
+  int cap_px = 16;
 };
 
 // Exact Euclidean distance of every pixel to the nearest zero pixel of an 8-bit image, CV_32F:
@@ -39,12 +47,19 @@ struct DtFitOptions {
 // time (one thread, no parallel_for_ overhead). All-non-zero images give W + H + 1 everywhere.
 cv::Mat distance_transform_l2(const cv::Mat& src);
 void distance_transform_l2(const cv::Mat& src, cv::Mat& dst);  // dst reused when its size fits
+// The same, only where it is needed for a circle search near a known circle: dst = min(DT, cap)
+// (exactly) at every pixel whose distance from (cx, cy) is in [r_in, r_out], `cap` at the other
+// pixels. Cost ~ the band's area plus 2 cap per row instead of the whole image's.
+void distance_transform_l2_band(const cv::Mat& src, cv::Mat& dst, double cx, double cy, double r_in, double r_out,
+                                int cap);
 
 Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& options);
 // The same search on ridge points already extracted (laser_pixels(image, threshold)) of an
 // image of `size`: fitcircle shares one extraction between its dt and points methods.
 // options.threshold is not used.
-Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size, const DtFitOptions& options);
+// `seed`: the points fit of the same ridge when the caller has it (else it is computed).
+Circle fit_circle_dt_ridge(const std::vector<cv::Point2d>& ridge, cv::Size size, const DtFitOptions& options,
+                           const Circle* seed = nullptr);
 
 struct PointFitOptions {
   double huber_px = 1.5;      // robust scale: residuals beyond this are down-weighted
