@@ -264,7 +264,9 @@ void PfOptions::register_options(cli::OptionSet& set) {
           0.0, 1000.0);
   set.add("initial-speed-spread-mps", initial_speed_spread_mps, "m/s",
           "cv motion: std of the particles' initial speed (around the first command, else 0)", 0.0, 10.0);
-  set.add("motion", motion, "", "auto (cmd when odometry/cmd.csv exists, else cv), cmd (commanded speed), cv (constant-velocity random walk)");
+  set.add("motion", motion, "",
+          "auto (cmd when odometry/cmd.csv exists, else cv), cmd (commanded speed), encoder (the speed of "
+          "odometry/encoder.csv, with the command's deviation walk), cv (constant-velocity random walk)");
   set.add("speed-walk-mps", speed_walk_mps, "m/s per sqrt(s)", "cv motion: random walk of each particle's speed", 0.0, 10.0);
   set.add("cmd-speed-std-mps", cmd_speed_std_mps, "m/s",
           "cmd motion: std of each particle's speed deviation from the command (a walk relaxing over 10 s)", 0.0, 10.0);
@@ -288,11 +290,13 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("output-dt-s", output_dt_s, "s", "one pose row per this interval", 0.001, 3600.0);
   set.add("threads", threads, "", "threads for the particle loop (output bytes do not depend on it)", 1, 64);
   set.add("seed", seed, "", "random seed (initial cloud, motion noise, resampling)");
+  smooth.register_options(set);
 }
 
 void PfOptions::validate() const {
-  if (motion != "auto" && motion != "cmd" && motion != "cv")
-    throw UsageError("--motion: expected auto, cmd or cv, got '" + motion + "'");
+  if (motion != "auto" && motion != "cmd" && motion != "encoder" && motion != "cv")
+    throw UsageError("--motion: expected auto, cmd, encoder or cv, got '" + motion + "'");
+  smooth.validate();
 }
 
 // ---------------------------------------------------------------- the filter
@@ -565,6 +569,17 @@ double mean_cmd(const std::vector<deploy::SpeedCmd>& cmd, size_t& k, double a, d
 }
 }  // namespace
 
+std::vector<deploy::SpeedCmd> speeds_from_encoder(const std::vector<deploy::OdomSample>& encoder) {
+  std::vector<deploy::SpeedCmd> out;
+  for (size_t k = 0; k + 1 < encoder.size(); ++k) {
+    const double dt = encoder[k + 1].t_s - encoder[k].t_s;
+    if (!(dt > 0)) continue;  // repeated time stamps: no interval
+    out.push_back({encoder[k].t_s, (encoder[k + 1].distance_m - encoder[k].distance_m) / dt});
+  }
+  if (!out.empty()) out.push_back({encoder.back().t_s, 0.0});  // stands after the log
+  return out;
+}
+
 PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>& reads,
                   const std::vector<deploy::SpeedCmd>& cmd_in, double start_chainage_m, int direction,
                   const PfOptions& opt) {
@@ -574,8 +589,10 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
     if (reads[k].t_s < reads[k - 1].t_s)
       throw DataError("rfid reads: time goes backwards at read " + std::to_string(k + 1) + " (" +
                       io::format_double(reads[k].t_s) + " s after " + io::format_double(reads[k - 1].t_s) + " s)");
-  const bool use_cmd = opt.motion == "cmd" || (opt.motion == "auto" && !cmd_in.empty());
+  // encoder motion: cmd_in holds the encoder's speeds (speeds_from_encoder), used like commands.
+  const bool use_cmd = opt.motion == "cmd" || opt.motion == "encoder" || (opt.motion == "auto" && !cmd_in.empty());
   if (opt.motion == "cmd" && cmd_in.empty()) throw DataError("--motion cmd: no commanded speeds (odometry/cmd.csv)");
+  if (opt.motion == "encoder" && cmd_in.empty()) throw DataError("--motion encoder: no encoder speeds (odometry/encoder.csv)");
   const int dir = direction >= 0 ? 1 : -1;
   std::vector<deploy::SpeedCmd> cmd;
   if (use_cmd)
@@ -621,7 +638,7 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
   emit_until(reads.back().t_s, true);
   res.stats = pf.stats();
   std::tie(res.stats.stretch, res.stats.stretch_std) = pf.stretch_estimate();
-  res.stats.motion = use_cmd ? "cmd" : "cv";
+  res.stats.motion = opt.motion == "encoder" ? "encoder" : use_cmd ? "cmd" : "cv";
   progress.finish();
   return res;
 }
@@ -636,7 +653,13 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
   const std::vector<deploy::RfidRead> reads = d.reads();
   if (reads.empty()) throw DataError(d.path(deploy::Part::Reads), "no reads: nothing to localise from");
   std::vector<deploy::SpeedCmd> cmd;
-  if (opt.motion != "cv" && d.has(deploy::Part::Cmd)) cmd = d.cmd();
+  if (opt.motion == "encoder") {
+    d.require(deploy::Part::Encoder, "pflocalise --motion encoder");
+    cmd = speeds_from_encoder(d.encoder());
+    if (cmd.empty()) throw DataError(d.path(deploy::Part::Encoder), "fewer than two encoder rows: no speed");
+  } else if (opt.motion != "cv" && d.has(deploy::Part::Cmd)) {
+    cmd = d.cmd();
+  }
   if (opt.motion == "cmd" && cmd.empty()) d.require(deploy::Part::Cmd, "pflocalise --motion cmd");
   const std::unique_ptr<SignalModel> model = load_signal_model(model_path);
   PfResult res = localise(*model, reads, cmd, meta.start_chainage_m, meta.direction, opt);
@@ -644,6 +667,21 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
     throw DataError(d.path(deploy::Part::Reads), "none of the " + std::to_string(reads.size()) +
                                                      " reads is of an (EPC, antenna) the model knows (" +
                                                      std::to_string(model->channel_count()) + " channels)");
+  // The encoder track: the smoother's motion and the encoder-only comparison file.
+  std::vector<deploy::PoseSample> enc_rows;
+  if (d.has(deploy::Part::Encoder)) {
+    enc_rows = deploy::poses_from_encoder(d.encoder(), meta.start_chainage_m, meta.direction);
+    if (enc_rows.empty()) throw DataError(d.path(deploy::Part::Encoder), "no encoder rows");
+  }
+  SmoothStats smooth;
+  if (opt.smooth.method == "off") {
+    smooth.reason = "--smooth off";
+  } else if (enc_rows.empty()) {
+    smooth.reason = "no odometry/encoder.csv";
+    log::info("no odometry/encoder.csv: the PF rows are not smoothed");
+  } else {
+    res.poses = smooth_with_encoder(res.poses, enc_rows, opt.smooth, &smooth);
+  }
   deploy::write_poses_csv(poses_out, res.poses);
 
   nlohmann::json summary;
@@ -658,6 +696,14 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
   summary["motion"] = res.stats.motion;
   summary["stretch"] = res.stats.stretch;
   summary["stretch_std"] = res.stats.stretch_std;
+  summary["smooth"] = smooth.applied ? opt.smooth.method : "off";
+  if (!smooth.applied) summary["smooth_reason"] = smooth.reason;
+  if (smooth.applied) {
+    summary["smooth_outlier_rows"] = smooth.outlier_rows;
+    summary["smooth_encoder_scale_end"] = smooth.scale_end;
+    summary["smooth_encoder_scale_end_std"] = smooth.scale_end_std;
+    summary["smooth_max_change_m"] = smooth.max_change_m;
+  }
   summary["model_channels"] = model->channel_count();
   summary["poses"] = res.poses.size();
   double mean_std = 0;
@@ -668,10 +714,8 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
 
   std::string enc = encoder_out;
   if (enc.empty()) enc = (fs::path(poses_out).parent_path() / "encoder.csv").string();
-  if (enc != "-" && d.has(deploy::Part::Encoder)) {
-    const auto rows = deploy::poses_from_encoder(d.encoder(), meta.start_chainage_m, meta.direction);
-    if (rows.empty()) throw DataError(d.path(deploy::Part::Encoder), "no encoder rows");
-    deploy::write_poses_csv(enc, rows);
+  if (enc != "-" && !enc_rows.empty()) {
+    deploy::write_poses_csv(enc, enc_rows);
     summary["encoder_poses"] = enc;
   } else {
     summary["encoder_poses"] = nullptr;
@@ -682,7 +726,10 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
             std::to_string(res.stats.other_antenna) + " of other antennas), " + std::to_string(res.stats.resamples) +
             " resamples, motion " + res.stats.motion + "; " + std::to_string(res.poses.size()) + " poses, chainage " +
             io::format_fixed(res.poses.front().chainage_m, 3) + " .. " + io::format_fixed(res.poses.back().chainage_m, 3) +
-            " m, mean std " + io::format_fixed(summary["mean_std_m"].get<double>() * 1000, 2) + " mm");
+            " m, mean std " + io::format_fixed(summary["mean_std_m"].get<double>() * 1000, 2) + " mm" +
+            (smooth.applied ? ", smoothed with the encoder (largest change " +
+                                  io::format_fixed(smooth.max_change_m * 1000, 1) + " mm)"
+                            : ""));
   return summary;
 }
 

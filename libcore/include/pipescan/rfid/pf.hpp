@@ -16,6 +16,7 @@
 
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/poses.hpp"
+#include "pipescan/rfid/pf_smooth.hpp"
 #include "pipescan/rfid/signal_model.hpp"
 
 namespace pipescan::cli {
@@ -28,7 +29,7 @@ struct PfOptions {
   int particles = 300;
   double initial_spread_m = 0.1;      // std of the initial particle cloud around start_chainage_m
   double initial_speed_spread_mps = 0.05;  // cv: std of the initial speed (mean: the first cmd, else 0)
-  std::string motion = "auto";        // auto (cmd when odometry/cmd.csv exists, else cv), cmd, cv
+  std::string motion = "auto";        // auto (cmd when odometry/cmd.csv exists, else cv), cmd, encoder, cv
   double speed_walk_mps = 0.01;       // cv: random walk of each particle's speed, per sqrt(s)
   double cmd_speed_std_mps = 0.006;   // cmd: std of each particle's deviation from the command (OU, 10 s)
   double position_noise_m = 0.005;    // position diffusion per sqrt(s)
@@ -46,6 +47,7 @@ struct PfOptions {
   double output_dt_s = 0.1;           // one pose row per this interval
   int threads = 1;                    // particle loop threads (bytes do not depend on it)
   uint64_t seed = 1;
+  SmoothOptions smooth;               // run_pflocalise: the encoder smoother over the rows (localise() does not use it)
 
   void register_options(cli::OptionSet& set);
   void validate() const;  // throws UsageError on inconsistent values (e.g. motion name)
@@ -105,6 +107,12 @@ class ParticleFilter {
   PfStats stats_;
 };
 
+// The encoder's distance log as a step function of speeds (each interval's mean speed from its
+// start; 0 after the last row): localise()'s `cmd` for PfOptions::motion "encoder". Its mean over
+// any interval is the encoder's (linearly interpolated) distance change over it, so the motion
+// follows the robot's real accelerations, which a command log does not show.
+std::vector<deploy::SpeedCmd> speeds_from_encoder(const std::vector<deploy::OdomSample>& encoder);
+
 // Runs the filter over reads (time order, checked), with an optional commanded-speed log.
 // direction and start_chainage_m as deployment.yml's. Pose rows every opt.output_dt_s from the
 // first read's time (rounded down to the grid) to the last read's.
@@ -117,7 +125,8 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
                   const PfOptions& opt);
 
 // The tool: model file (or a pipesim deployment with truth/, see rfid/pf_oracle.hpp) ->
-// poses_out (common pose file) and, when the deployment has odometry/encoder.csv,
+// poses_out (common pose file; smoothed with the encoder per opt.smooth when the deployment has
+// odometry/encoder.csv) and, when the deployment has odometry/encoder.csv,
 // encoder_out (encoder-only poses; "" = encoder.csv beside poses_out, "-" = none).
 // Returns the summary for the sidecars.
 nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::string& model_path,
