@@ -80,7 +80,7 @@ TEST(PfSmooth, RemovesJitterKeepsOffset) {
   // Wander over 0.25 m (12 rows at 0.2 m/s) and 1 m: the jitter is the PF's, the smoother's
   // must be a fraction of it.
   EXPECT_LT(wander(after, 12), 0.3 * wander(before, 12)) << wander(before, 12);
-  EXPECT_LT(wander(after, 50), 0.4 * wander(before, 50)) << wander(before, 50);
+  EXPECT_LT(wander(after, 50), 0.6 * wander(before, 50)) << wander(before, 50);
   // The offset is the PF's anchor: kept (within what the jitter's mean over 12 m allows).
   EXPECT_NEAR(mean(after), mean(before), 0.0015);
   EXPECT_NEAR(mean(after), 0.003, 0.002);

@@ -265,11 +265,12 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("initial-speed-spread-mps", initial_speed_spread_mps, "m/s",
           "cv motion: std of the particles' initial speed (around the first command, else 0)", 0.0, 10.0);
   set.add("motion", motion, "",
-          "auto (cmd when odometry/cmd.csv exists, else cv), cmd (commanded speed), encoder (the speed of "
-          "odometry/encoder.csv, with the command's deviation walk), cv (constant-velocity random walk)");
+          "auto (encoder when odometry/encoder.csv exists, else cmd when odometry/cmd.csv exists, else cv), encoder "
+          "(the encoder's speed, with a deviation walk), cmd (commanded speed, with a deviation walk), cv "
+          "(constant-velocity random walk)");
   set.add("speed-walk-mps", speed_walk_mps, "m/s per sqrt(s)", "cv motion: random walk of each particle's speed", 0.0, 10.0);
   set.add("cmd-speed-std-mps", cmd_speed_std_mps, "m/s",
-          "cmd motion: std of each particle's speed deviation from the command (a walk relaxing over 10 s)", 0.0, 10.0);
+          "encoder/cmd motion: std of each particle's speed deviation from the encoder's or commanded speed (a walk relaxing over 10 s)", 0.0, 10.0);
   set.add("position-noise-m", position_noise_m, "m per sqrt(s)", "position diffusion of each particle", 0.0, 10.0);
   set.add("c", c, "", "exponent of the RSSI likelihood; the phase likelihood gets 1 - c (eq. 3.6)", 0.0, 1.0);
   set.add("gamma", gamma, "", "likelihood tempering: each read's likelihood is raised to gamma (eq. 3.7)", 1e-6, 1.0);
@@ -283,7 +284,7 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("phase-per-m-rad", phase_per_m_rad, "rad/m",
           "phase std added in quadrature per metre between the robot and the tag (run-to-run stretch of the pattern)", 0.0, 10.0);
   set.add("stretch-std", stretch_std, "",
-          "prior std of the run's stretch of the signal pattern around each tag, estimated per particle (0: off; cmd motion only)", 0.0, 0.1);
+          "prior std of the run's stretch of the signal pattern around each tag, estimated per particle (0: off; encoder/cmd motion only)", 0.0, 0.1);
   set.add("stretch-walk", stretch_walk, "per sqrt(s)", "random walk of each particle's stretch", 0.0, 0.1);
   set.flag("no-phase", no_phase, "RSSI only: ignore the phase (ablation)");
   set.add("antenna", antenna, "", "use the reads of this antenna port only (0: all)", 0, 64);
@@ -643,45 +644,60 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
   return res;
 }
 
+DeploymentResult localise_deployment(const SignalModel& model, const deploy::Deployment& d, const PfOptions& opt) {
+  opt.validate();
+  const deploy::DeploymentMeta meta = d.meta();
+  d.require(deploy::Part::Reads, "pflocalise");
+  const std::vector<deploy::RfidRead> reads = d.reads();
+  if (reads.empty()) throw DataError(d.path(deploy::Part::Reads), "no reads: nothing to localise from");
+  DeploymentResult out;
+  std::vector<deploy::OdomSample> encoder;
+  if (d.has(deploy::Part::Encoder)) {
+    encoder = d.encoder();
+    out.encoder = deploy::poses_from_encoder(encoder, meta.start_chainage_m, meta.direction);
+    if (out.encoder.empty()) throw DataError(d.path(deploy::Part::Encoder), "no encoder rows");
+  }
+  // auto: the encoder's speed when there is an encoder (it shows the accelerations, which the
+  // command log does not: docs/rfid-localisation.md#motion), else the command, else cv.
+  PfOptions eff = opt;
+  if (eff.motion == "auto" && !encoder.empty()) eff.motion = "encoder";
+  std::vector<deploy::SpeedCmd> cmd;
+  if (eff.motion == "encoder") {
+    d.require(deploy::Part::Encoder, "pflocalise --motion encoder");
+    cmd = speeds_from_encoder(encoder);
+    if (cmd.empty()) throw DataError(d.path(deploy::Part::Encoder), "fewer than two encoder rows: no speed");
+  } else if (eff.motion != "cv" && d.has(deploy::Part::Cmd)) {
+    cmd = d.cmd();
+  }
+  if (eff.motion == "cmd" && cmd.empty()) d.require(deploy::Part::Cmd, "pflocalise --motion cmd");
+  out.pf = localise(model, reads, cmd, meta.start_chainage_m, meta.direction, eff);
+  if (out.pf.stats.used == 0)
+    throw DataError(d.path(deploy::Part::Reads), "none of the " + std::to_string(reads.size()) +
+                                                     " reads is of an (EPC, antenna) the model knows (" +
+                                                     std::to_string(model.channel_count()) + " channels)");
+  out.raw = out.pf.poses;
+  if (opt.smooth.method == "off") {
+    out.smooth.reason = "--smooth off";
+  } else if (out.encoder.empty()) {
+    out.smooth.reason = "no odometry/encoder.csv";
+    log::info("no odometry/encoder.csv: the PF rows are not smoothed");
+  } else {
+    out.pf.poses = smooth_with_encoder(out.raw, out.encoder, opt.smooth, &out.smooth);
+  }
+  return out;
+}
+
 nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::string& model_path,
                               const std::string& poses_out, const std::string& encoder_out, const PfOptions& opt) {
   namespace fs = std::filesystem;
   opt.validate();
   const auto d = deploy::Deployment::open(deployment_dir);
-  const deploy::DeploymentMeta meta = d.meta();
   d.require(deploy::Part::Reads, "pflocalise");
-  const std::vector<deploy::RfidRead> reads = d.reads();
-  if (reads.empty()) throw DataError(d.path(deploy::Part::Reads), "no reads: nothing to localise from");
-  std::vector<deploy::SpeedCmd> cmd;
-  if (opt.motion == "encoder") {
-    d.require(deploy::Part::Encoder, "pflocalise --motion encoder");
-    cmd = speeds_from_encoder(d.encoder());
-    if (cmd.empty()) throw DataError(d.path(deploy::Part::Encoder), "fewer than two encoder rows: no speed");
-  } else if (opt.motion != "cv" && d.has(deploy::Part::Cmd)) {
-    cmd = d.cmd();
-  }
-  if (opt.motion == "cmd" && cmd.empty()) d.require(deploy::Part::Cmd, "pflocalise --motion cmd");
   const std::unique_ptr<SignalModel> model = load_signal_model(model_path);
-  PfResult res = localise(*model, reads, cmd, meta.start_chainage_m, meta.direction, opt);
-  if (res.stats.used == 0)
-    throw DataError(d.path(deploy::Part::Reads), "none of the " + std::to_string(reads.size()) +
-                                                     " reads is of an (EPC, antenna) the model knows (" +
-                                                     std::to_string(model->channel_count()) + " channels)");
-  // The encoder track: the smoother's motion and the encoder-only comparison file.
-  std::vector<deploy::PoseSample> enc_rows;
-  if (d.has(deploy::Part::Encoder)) {
-    enc_rows = deploy::poses_from_encoder(d.encoder(), meta.start_chainage_m, meta.direction);
-    if (enc_rows.empty()) throw DataError(d.path(deploy::Part::Encoder), "no encoder rows");
-  }
-  SmoothStats smooth;
-  if (opt.smooth.method == "off") {
-    smooth.reason = "--smooth off";
-  } else if (enc_rows.empty()) {
-    smooth.reason = "no odometry/encoder.csv";
-    log::info("no odometry/encoder.csv: the PF rows are not smoothed");
-  } else {
-    res.poses = smooth_with_encoder(res.poses, enc_rows, opt.smooth, &smooth);
-  }
+  DeploymentResult run = localise_deployment(*model, d, opt);
+  PfResult& res = run.pf;
+  const std::vector<deploy::PoseSample>& enc_rows = run.encoder;
+  const SmoothStats& smooth = run.smooth;
   deploy::write_poses_csv(poses_out, res.poses);
 
   nlohmann::json summary;

@@ -29,7 +29,8 @@ struct PfOptions {
   int particles = 300;
   double initial_spread_m = 0.1;      // std of the initial particle cloud around start_chainage_m
   double initial_speed_spread_mps = 0.05;  // cv: std of the initial speed (mean: the first cmd, else 0)
-  std::string motion = "auto";        // auto (cmd when odometry/cmd.csv exists, else cv), cmd, encoder, cv
+  std::string motion = "auto";        // auto, cmd, encoder, cv: localise() takes auto as cmd when given speeds, else cv;
+                                      // localise_deployment() / the tool as encoder when there is one
   double speed_walk_mps = 0.01;       // cv: random walk of each particle's speed, per sqrt(s)
   double cmd_speed_std_mps = 0.006;   // cmd: std of each particle's deviation from the command (OU, 10 s)
   double position_noise_m = 0.005;    // position diffusion per sqrt(s)
@@ -123,6 +124,17 @@ struct PfResult {
 PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>& reads,
                   const std::vector<deploy::SpeedCmd>& cmd, double start_chainage_m, int direction,
                   const PfOptions& opt);
+
+// What pflocalise does with a deployment: motion per opt.motion ("auto": the encoder's speed
+// when odometry/encoder.csv exists, else cmd.csv, else cv), the filter, then the smoother per
+// opt.smooth (needs the encoder; without it the rows stay as they are, smooth.reason says why).
+struct DeploymentResult {
+  PfResult pf;                               // pf.poses: the final rows (smoothed when smooth.applied)
+  std::vector<deploy::PoseSample> raw;       // the filter's rows before smoothing
+  std::vector<deploy::PoseSample> encoder;   // the encoder-only track (empty without encoder.csv)
+  SmoothStats smooth;
+};
+DeploymentResult localise_deployment(const SignalModel& model, const deploy::Deployment& d, const PfOptions& opt);
 
 // The tool: model file (or a pipesim deployment with truth/, see rfid/pf_oracle.hpp) ->
 // poses_out (common pose file; smoothed with the encoder per opt.smooth when the deployment has

@@ -25,10 +25,10 @@ namespace pipescan::rfid {
 
 struct SmoothOptions {
   std::string method = "rts";      // rts (encoder + RTS smoother) or off (the PF's rows as they are)
-  double scale_walk = 1e-3;        // random walk of the encoder's scale error, per sqrt(m) travelled
+  double scale_walk = 3e-3;        // random walk of the encoder's scale error, per sqrt(m) travelled
   double slip_m = 1e-3;            // position noise of the encoder's increments, m per sqrt(m) travelled
   double scale_prior = 0.05;       // prior std of the encoder's scale error
-  double inflate = 3;              // PF std multiplier (its consecutive rows are correlated)
+  double inflate = 1.5;            // PF std multiplier (its consecutive rows are correlated)
   double floor_m = 0.0005;         // added in quadrature to the PF std
   double huber_k = 3;              // residuals beyond this many sigmas are down-weighted (0: no reweighting)
   int iterations = 5;              // reweighting passes
