@@ -316,6 +316,21 @@ ParticleFilter::ParticleFilter(const SignalModel& model, const PfOptions& opt, d
     v_[i] = cmd_motion ? opt.cmd_speed_std_mps * normal_bm(hash3(opt.seed, 0x5EED, i))
                        : speed0_mps + opt.initial_speed_spread_mps * normal_bm(hash3(opt.seed, 0x5EED, i));
   }
+  // The training runs' coverage: the span of all channels' supports. A support edge within
+  // kCoverageTolM of it is the coverage's, not the tag's reach (docs/rfid-localisation.md#coverage).
+  constexpr double kCoverageTolM = 0.05;
+  double cov_lo = std::numeric_limits<double>::infinity(), cov_hi = -cov_lo;
+  for (int c = 0; c < model.channel_count(); ++c) {
+    const auto [lo, hi] = model.support_m(c);
+    cov_lo = std::min(cov_lo, lo);
+    cov_hi = std::max(cov_hi, hi);
+  }
+  coverage_edge_.resize(size_t(std::max(0, model.channel_count())));
+  for (int c = 0; c < model.channel_count(); ++c) {
+    const auto [lo, hi] = model.support_m(c);
+    coverage_edge_[size_t(c)] = {lo - cov_lo < kCoverageTolM, cov_hi - hi < kCoverageTolM};
+  }
+  beyond_.assign(n, 0);
   if (opt.stretch_std > 0) {
     s_.resize(n);
     for (size_t i = 0; i < n; ++i) s_[i] = opt.stretch_std * normal_bm(hash3(opt.seed, 0x57E7, i));
@@ -432,15 +447,28 @@ void ParticleFilter::weigh(int ch, const deploy::RfidRead& read, const Motion* m
   // With the stretch as a state, each particle looks the model up at its own stretched distance
   // from the tag: this run's pattern at x is the training runs' at tag + (x - tag)(1 + s).
   const bool stretch = !s_.empty() && std::isfinite(tag_x);
+  const auto [sup_lo, sup_hi] = model_.support_m(ch);
+  const bool edge_lo = coverage_edge_[size_t(ch)][0], edge_hi = coverage_edge_[size_t(ch)][1];
   blocks_.resize(block_count(x_.size()));
   parallel_blocks(x_.size(), opt_.threads, [&](size_t b, size_t lo, size_t hi) {
-    // Per block: the largest log weight, and the prior weight outside the support and in all.
-    double bmax = -std::numeric_limits<double>::infinity(), out_w = 0, tot = 0;
+    // Per block: the largest log weight, the prior weight outside the support and in all, the
+    // weight beyond the coverage, and the in-support sum of w * ll and of w.
+    double bmax = -std::numeric_limits<double>::infinity(), out_w = 0, tot = 0, beyond_w = 0, sum_wll = 0, sum_win = 0;
     for (size_t i = lo; i < hi; ++i) {
       if (motion) motion->move(i, x_, v_, s_);
       const double xm = stretch ? tag_x + (x_[i] - tag_x) * (1 + s_[i]) : x_[i];
       const SignalPrediction p = model_.predict(ch, xm, f);
       double ll;
+      beyond_[i] = 0;
+      if (!p.in_support && ((edge_hi && xm > sup_hi) || (edge_lo && xm < sup_lo))) {
+        // Where no training run went: the read says nothing; the particle gets the in-support
+        // particles' weighted mean log-likelihood below (neither favoured nor penalised).
+        beyond_[i] = 1;
+        beyond_w += w_[i];
+        out_w += w_[i];
+        tot += w_[i];
+        continue;
+      }
       if (!p.in_support) {
         ll = out_ll;
         out_w += w_[i];
@@ -456,20 +484,34 @@ void ParticleFilter::weigh(int ch, const deploy::RfidRead& read, const Motion* m
         } else {
           ll = l_rssi;
         }
+        sum_wll += w_[i] * ll;
+        sum_win += w_[i];
       }
       logw_[i] += g * ll;
       bmax = std::max(bmax, logw_[i]);
       tot += w_[i];
     }
-    blocks_[b] = {bmax, out_w, tot};
+    blocks_[b] = {bmax, out_w, tot, beyond_w, sum_wll, sum_win};
   });
   // Block results combined in block order: the bytes do not depend on the thread count.
-  double out_w = 0, tot = 0, m = -std::numeric_limits<double>::infinity();
+  double out_w = 0, tot = 0, beyond_w = 0, sum_wll = 0, sum_win = 0, m = -std::numeric_limits<double>::infinity();
   for (const auto& bl : blocks_) {
     m = std::max(m, bl[0]);
     out_w += bl[1];
     tot += bl[2];
+    beyond_w += bl[3];
+    sum_wll += bl[4];
+    sum_win += bl[5];
   }
+  if (beyond_w > 0) {
+    const double neutral = g * (sum_win > 0 ? sum_wll / sum_win : 0.0);
+    for (size_t i = 0; i < x_.size(); ++i)
+      if (beyond_[i]) {
+        logw_[i] += neutral;
+        m = std::max(m, logw_[i]);
+      }
+  }
+  if (beyond_w > 0.5 * tot) ++stats_.beyond_coverage;
   if (out_w > 0.5 * tot) ++stats_.outside_support;
   normalise_and_maybe_resample(m);
 }
@@ -707,6 +749,7 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
   summary["reads_unknown_epc"] = res.stats.unknown_epc;
   summary["reads_other_antenna"] = res.stats.other_antenna;
   summary["reads_outside_support"] = res.stats.outside_support;
+  summary["reads_beyond_coverage"] = res.stats.beyond_coverage;
   summary["resamples"] = res.stats.resamples;
   summary["min_ess_frac"] = res.stats.min_ess_frac;
   summary["motion"] = res.stats.motion;

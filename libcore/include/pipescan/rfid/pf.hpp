@@ -60,6 +60,7 @@ struct PfStats {
   long unknown_epc = 0;      // reads of (EPC, antenna) pairs the model does not know (ignored)
   long other_antenna = 0;    // reads of antennas left out by PfOptions::antenna
   long outside_support = 0;  // used reads for which the weighted majority of particles was outside the channel's support
+  long beyond_coverage = 0;  // used reads for which the weighted majority was beyond the training runs' coverage
   long resamples = 0;
   double min_ess_frac = 1;   // smallest ESS / N seen
   double stretch = 0;        // the weighted mean stretch at the end (0 when not estimated)
@@ -102,7 +103,11 @@ class ParticleFilter {
   PfOptions opt_;
   std::vector<double> x_, v_, s_, logw_, w_;  // s_: the pattern stretch (empty when not estimated)
   std::vector<double> scratch_x_, scratch_v_, scratch_s_;
-  std::vector<std::array<double, 3>> blocks_;  // per-block partial results of the parallel loops
+  std::vector<std::array<double, 6>> blocks_;  // per-block partial results of the parallel loops
+  // Per channel: its support's low / high edge is where the training runs' coverage ended (not
+  // where the tag stopped being heard): a particle beyond it learns nothing from the read.
+  std::vector<std::array<bool, 2>> coverage_edge_;
+  std::vector<char> beyond_;  // per particle, this read: beyond a coverage edge
   double t_s_ = 0;
   uint64_t step_ = 0;
   PfStats stats_;
