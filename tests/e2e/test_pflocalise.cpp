@@ -133,6 +133,30 @@ struct RunError {
   std::vector<double> abs_err_m;  // per truth row, for the box plot
 };
 
+// RMS of e(c + lag) - e(c) over the true chainage c: the local wander of a track's error, what
+// align-scans' per-window registration cannot follow (docs/rfid-localisation.md#smoother).
+double wander_m(const std::vector<deploy::PoseSample>& est, const std::string& truth_pose_csv, double lag_m) {
+  deploy::PoseTrack track;
+  track.samples = est;
+  std::vector<std::pair<double, double>> ce;  // (true chainage, error)
+  io::CsvReader r(truth_pose_csv, {"t_s", "chainage_m"});
+  while (r.next()) {
+    const double t = r.number(0);
+    if (t < est.front().t_s || t > est.back().t_s) continue;
+    ce.push_back({r.number(1), track.chainage_at(t) - r.number(1)});
+  }
+  double s2 = 0;
+  long n = 0;
+  size_t j = 0;
+  for (size_t i = 0; i < ce.size(); ++i) {
+    while (j < ce.size() && ce[j].first < ce[i].first + lag_m) ++j;
+    if (j >= ce.size()) break;
+    s2 += (ce[j].second - ce[i].second) * (ce[j].second - ce[i].second);
+    ++n;
+  }
+  return n ? std::sqrt(s2 / double(n)) : 0.0;
+}
+
 RunError localise_run(const rfid::SignalModel& model, const std::string& dir, const rfid::PfOptions& opt) {
   RunError out;
   const auto d = deploy::Deployment::open(dir);
@@ -217,6 +241,51 @@ TEST(PflocaliseE2E, FieldRunMillimetreAccuracyOverSeeds) {
   EXPECT_LE(mean_of["gp"], 0.004);
   // The target (20 runs, the GP trained on 5 others): MAE <= 2 mm.
   if (n >= 20 && train_runs() >= 5) EXPECT_LE(mean_of["gp"], 0.002);
+}
+
+// What the tool does by default (rfid::localise_deployment: the encoder's speed as the motion,
+// then the encoder smoother) against the filter alone as above (commanded speed, no smoother):
+// MAE and the local wander of the error over 0.25 m and 1 m, GP model.
+TEST(PflocaliseE2E, FieldRunSmoothedWithTheEncoder) {
+  const Variant v = field();
+  const int n = seeds();
+  auto model = model_of(v, "gp");
+  ASSERT_TRUE(model);
+  double raw_mae = 0, mae = 0, raw_w25 = 0, w25 = 0, raw_w1 = 0, w1 = 0;
+  for (int s = 1; s <= n; ++s) {
+    const std::string dir = run_of(v, s);
+    ASSERT_FALSE(dir.empty());
+    const auto d = deploy::Deployment::open(dir);
+    const auto meta = d.meta();
+    rfid::PfOptions opt;
+    const auto raw = rfid::localise(*model, d.reads(), d.cmd(), meta.start_chainage_m, meta.direction, opt);
+    const auto run = rfid::localise_deployment(*model, d, opt);
+    ASSERT_TRUE(run.smooth.applied) << run.smooth.reason;
+    EXPECT_EQ(run.pf.stats.motion, "encoder");
+    ASSERT_EQ(run.pf.poses.size(), run.raw.size());
+    const std::string truth = dir + "/truth/pose.csv";
+    const auto er = rfid::pose_error(raw.poses, truth), es = rfid::pose_error(run.pf.poses, truth);
+    const double r25 = wander_m(raw.poses, truth, 0.25), s25 = wander_m(run.pf.poses, truth, 0.25);
+    const double r1 = wander_m(raw.poses, truth, 1.0), s1 = wander_m(run.pf.poses, truth, 1.0);
+    std::printf("seed %2d: filter alone MAE %.2f mm (max %.1f), wander 0.25 m %.2f, 1 m %.2f mm; smoothed MAE %.2f mm "
+                "(max %.1f), wander %.2f, %.2f mm; encoder scale %.4f\n",
+                s, er.mae_m * 1e3, er.max_m * 1e3, r25 * 1e3, r1 * 1e3, es.mae_m * 1e3, es.max_m * 1e3, s25 * 1e3,
+                s1 * 1e3, run.smooth.scale_end);
+    EXPECT_LT(es.max_m, 0.05) << "seed " << s;
+    raw_mae += er.mae_m / n;
+    mae += es.mae_m / n;
+    raw_w25 += r25 / n;
+    w25 += s25 / n;
+    raw_w1 += r1 / n;
+    w1 += s1 / n;
+  }
+  std::printf("%d seeds, GP on %d runs: MAE %.2f -> %.2f mm, wander 0.25 m %.2f -> %.2f mm, 1 m %.2f -> %.2f mm\n", n,
+              train_runs(), raw_mae * 1e3, mae * 1e3, raw_w25 * 1e3, w25 * 1e3, raw_w1 * 1e3, w1 * 1e3);
+  // Measured (seeds 1-5, GP on 5 runs): MAE 1.56 -> 0.78 mm, wander 2.58 -> 0.36 and 2.54 -> 1.02 mm.
+  EXPECT_LT(mae, 0.8 * raw_mae);
+  EXPECT_LT(w25, 0.4 * raw_w25);
+  EXPECT_LT(w1, 0.7 * raw_w1);
+  EXPECT_LT(mae, 0.003);
 }
 
 // The tool end to end on one run: same accuracy through the command line, encoder file beside.
