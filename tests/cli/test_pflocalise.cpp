@@ -2,6 +2,7 @@
 // ending in exit 1 with one clear message (docs/tools.md#pflocalise).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -66,7 +67,8 @@ TEST(PflocaliseCli, WritesPosesEncoderTrackAndSidecarsDeterministically) {
   EXPECT_GT(enc.samples.size(), 100u);
   auto side = nlohmann::json::parse(test::read_file(out + ".meta.json"));
   EXPECT_EQ(side["summary"]["source"], "pf");
-  EXPECT_EQ(side["summary"]["motion"], "cmd");
+  EXPECT_EQ(side["summary"]["motion"], "encoder");  // auto: the encoder's speed when there is one
+  EXPECT_EQ(side["summary"]["smooth"], "rts");
   EXPECT_GT(side["summary"]["reads_used"].get<long>(), 1000);
   EXPECT_GT(side["summary"]["reads_unknown_epc"].get<long>(), 0);  // the scene's stray tag
   EXPECT_EQ(nlohmann::json::parse(test::read_file(tmp.file("poses/encoder.csv.meta.json")))["summary"]["source"],
@@ -170,9 +172,68 @@ TEST(PflocaliseCli, ModelThatIsNotAModelFails) {
   }
 }
 
+// --smooth rts (default) against off on the same run: same times, the smoothed track's error
+// changes less over 0.25 m of travel than the filter's; without odometry/encoder.csv the rows are
+// written as they are (and said so), --motion encoder then fails clearly.
+TEST(PflocaliseCli, SmoothAndEncoderMotionOptions) {
+  const std::string run = lab_run();
+  ASSERT_FALSE(run.empty());
+  test::TempDir tmp;
+  auto a = test::run_tool("pflocalise", "-q --encoder-out - '" + run + "' '" + run + "' '" + tmp.file("rts.csv") + "'");
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  auto b = test::run_tool("pflocalise", "-q --smooth off --encoder-out - '" + run + "' '" + run + "' '" + tmp.file("off.csv") + "'");
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  const auto rts = deploy::read_poses_csv(tmp.file("rts.csv")), off = deploy::read_poses_csv(tmp.file("off.csv"));
+  ASSERT_EQ(rts.samples.size(), off.samples.size());
+  deploy::PoseTrack truth;
+  {
+    const test::CsvTable t = test::read_csv(run + "/truth/pose.csv");
+    for (size_t i = 1; i < t.size(); ++i) truth.samples.push_back({std::stod(t[i][0]), std::stod(t[i][1]), 0});
+  }
+  // Wander: RMS change of the error between rows 2.5 s apart (0.25 m at the lab run's 0.1 m/s).
+  auto wander = [&](const deploy::PoseTrack& p) {
+    double s2 = 0;
+    long n = 0;
+    for (size_t k = 25; k < p.samples.size(); ++k) {
+      const auto &x = p.samples[k], &y = p.samples[k - 25];
+      const double d = (x.chainage_m - truth.chainage_at(x.t_s)) - (y.chainage_m - truth.chainage_at(y.t_s));
+      s2 += d * d;
+      ++n;
+    }
+    return std::sqrt(s2 / double(n));
+  };
+  for (size_t k = 0; k < rts.samples.size(); ++k) EXPECT_EQ(rts.samples[k].t_s, off.samples[k].t_s);
+  EXPECT_LT(wander(rts), 0.5 * wander(off)) << wander(off);
+  auto side = nlohmann::json::parse(test::read_file(tmp.file("rts.csv.meta.json")));
+  EXPECT_EQ(side["summary"]["smooth"], "rts");
+  EXPECT_TRUE(side["summary"]["smooth_encoder_scale_end"].is_number());
+  EXPECT_EQ(nlohmann::json::parse(test::read_file(tmp.file("off.csv.meta.json")))["summary"]["smooth"], "off");
+  // --motion cmd gives other bytes than the default (encoder) motion.
+  auto c = test::run_tool("pflocalise", "-q --motion cmd --smooth off --encoder-out - '" + run + "' '" + run + "' '" + tmp.file("cmd.csv") + "'");
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_NE(test::read_file(tmp.file("cmd.csv")), test::read_file(tmp.file("off.csv")));
+  // Without the encoder: not smoothed, the reason in the sidecar; --motion encoder fails.
+  const std::string dep = copy_run(tmp, run);
+  fs::remove(dep + "/odometry/encoder.csv");
+  auto d = test::run_tool("pflocalise", "'" + dep + "' '" + run + "' '" + tmp.file("noenc.csv") + "'");
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  EXPECT_NE(d.err.find("not smoothed"), std::string::npos) << d.err;
+  side = nlohmann::json::parse(test::read_file(tmp.file("noenc.csv.meta.json")));
+  EXPECT_EQ(side["summary"]["smooth"], "off");
+  EXPECT_EQ(side["summary"]["motion"], "cmd");
+  EXPECT_NE(side["summary"]["smooth_reason"].get<std::string>().find("encoder.csv"), std::string::npos);
+  auto e = test::run_tool("pflocalise", "--motion encoder '" + dep + "' '" + run + "' '" + tmp.file("e.csv") + "'");
+  EXPECT_EQ(e.exit_code, 1) << e.err;
+  EXPECT_NE(last_line(e.err).find("encoder"), std::string::npos) << e.err;
+  EXPECT_FALSE(fs::exists(tmp.file("e.csv")));
+}
+
 TEST(PflocaliseCli, UsageErrors) {
   test::TempDir tmp;
-  auto r = test::run_tool("pflocalise", "--motion warp a b c");
+  auto r = test::run_tool("pflocalise", "--smooth spline a b c");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("--smooth"), std::string::npos) << r.err;
+  r = test::run_tool("pflocalise", "--motion warp a b c");
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_NE(r.err.find("--motion"), std::string::npos) << r.err;
   r = test::run_tool("pflocalise", "--gamma 0 a b c");
