@@ -281,7 +281,8 @@ TEST(PflocaliseE2E, FieldRunSmoothedWithTheEncoder) {
   }
   std::printf("%d seeds, GP on %d runs: MAE %.2f -> %.2f mm, wander 0.25 m %.2f -> %.2f mm, 1 m %.2f -> %.2f mm\n", n,
               train_runs(), raw_mae * 1e3, mae * 1e3, raw_w25 * 1e3, w25 * 1e3, raw_w1 * 1e3, w1 * 1e3);
-  // Measured (seeds 1-5, GP on 5 runs): MAE 1.56 -> 0.78 mm, wander 2.58 -> 0.36 and 2.54 -> 1.02 mm.
+  // Measured: 3 seeds, GP on 1 run (CI): MAE 2.37 -> 1.14 mm, wander 4.06 -> 0.46 and 4.04 -> 1.38 mm;
+  // 20 seeds, GP on 5 runs: 1.55 -> 0.83 mm, 2.44 -> 0.37 and 2.51 -> 1.02 mm.
   EXPECT_LT(mae, 0.8 * raw_mae);
   EXPECT_LT(w25, 0.4 * raw_w25);
   EXPECT_LT(w1, 0.7 * raw_w1);
