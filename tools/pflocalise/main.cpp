@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
                                 "truth/ gives the simulator's noise-free signal (oracle)"},
                       {"poses-out", "output pose file t_s,chainage_m,std_m (+ .meta.json sidecar), e.g. derived/poses/pf.csv"}},
                      "Reads are processed in time order; reads of EPCs the model does not know are ignored and counted. "
+                     "The filter's rows are then smoothed with odometry/encoder.csv (--smooth rts) when it exists. "
                      "Also writes the encoder-only track (--encoder-out, default encoder.csv beside poses-out) when the "
                      "deployment has odometry/encoder.csv. Method and accuracy in docs/rfid-localisation.md."};
   return cli::run(

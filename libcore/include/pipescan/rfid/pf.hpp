@@ -1,12 +1,13 @@
 #pragma once
 // RFID localisation in known terrain: a 1-D particle filter over chainage (thesis ch. 3,
 // eq. 3.1-3.7; docs/rfid-localisation.md). The state of each particle is the robot's chainage
-// (left IR camera) and its chainage speed; the motion model integrates the commanded speed
-// (odometry/cmd.csv) or, without it, a constant-velocity random walk; each read weights the
-// particles by the SignalModel's RSSI likelihood (Gaussian, GP mean and variance) and phase
-// likelihood (von Mises from the circular mean and wrapped-normal variance), combined with
-// exponents c and 1 - c and tempered by gamma; systematic resampling when the effective sample
-// size falls below a fraction of the particle count. Deterministic: every random number is a
+// (left IR camera) and its chainage speed; the motion model integrates the encoder's or the
+// commanded speed (odometry/encoder.csv, cmd.csv) or, without them, a constant-velocity random
+// walk; each read weights the particles by the SignalModel's RSSI likelihood (Gaussian, GP mean
+// and variance) and phase likelihood (von Mises from the circular mean and wrapped-normal
+// variance), combined with exponents c and 1 - c and tempered by gamma; systematic resampling
+// when the effective sample size falls below a fraction of the particle count. The tool then
+// smooths the rows with the encoder (rfid/pf_smooth.hpp). Deterministic: every random number is a
 // hash of (seed, step, particle), so the output bytes do not depend on the thread count.
 #include <array>
 #include <cstdint>
