@@ -233,3 +233,26 @@ TEST(Pf, TheStretchStateRemovesTheBiasOfAStretchedRun) {
   EXPECT_NEAR(est0.stats.stretch, 0.0, 0.002);
   EXPECT_LT(mae_of(est0), mae_of(plain0) + 0.001);
 }
+
+// The training runs covered the robot only up to 3.5 m (every channel's support ends there); the
+// run goes on to 4 m. Beyond the coverage the reads say nothing (neither "the tag is not heard
+// here", the outside-support penalty, which would pin the filter at 3.5 m): the motion carries on.
+TEST(Pf, BeyondTheTrainingCoverageTheMotionCarriesOn) {
+  class Covered : public ToyModel {
+   public:
+    std::pair<double, double> support_m(int c) const override { return {tag(c) - 3, std::min(tag(c) + 3, 3.5)}; }
+    rfid::SignalPrediction predict(int c, double x, double f) const override {
+      if (x > 3.5) return {};
+      return ToyModel::predict(c, x, f);
+    }
+  } m;
+  double end_x = 0;
+  const auto reads = toy_reads(end_x);
+  ASSERT_GT(end_x, 3.9);
+  const auto res = rfid::localise(m, reads, {{0.0, 0.0}, {0.5, 0.05}}, 1.0, 1, rfid::PfOptions{});
+  EXPECT_LT(std::abs(res.poses.back().chainage_m - end_x), 0.02) << res.poses.back().chainage_m;
+  EXPECT_GT(res.stats.beyond_coverage, 100);
+  // Before 3.5 m the filter is as accurate as with the full model.
+  for (const auto& p : res.poses)
+    if (p.t_s > 2 && 1 + 0.05 * p.t_s < 3.4) EXPECT_LT(std::abs(p.chainage_m - (1 + 0.05 * p.t_s)), 0.01) << p.t_s;
+}
