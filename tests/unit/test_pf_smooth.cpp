@@ -128,6 +128,13 @@ TEST(PfSmooth, IgnoresAnExcursion) {
   for (double e : after) worst = std::max(worst, std::abs(e));
   EXPECT_LT(worst, 0.01);  // the PF was 40 mm off for a second
   EXPECT_GT(st.outlier_rows, 0);
+  // Without the reweighting the excursion pulls the track further.
+  rfid::SmoothOptions plain;
+  plain.huber_k = 0;
+  double worst_plain = 0;
+  for (double e : errors(rfid::smooth_with_encoder(s.pf, s.enc, plain), s.truth)) worst_plain = std::max(worst_plain, std::abs(e));
+  std::printf("excursion: worst %.2f mm, without reweighting %.2f mm\n", worst * 1e3, worst_plain * 1e3);
+  EXPECT_LT(worst, 0.7 * worst_plain);
 }
 
 TEST(PfSmooth, Deterministic) {
