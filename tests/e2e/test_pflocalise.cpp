@@ -20,6 +20,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <tuple>
 
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/poses.hpp"
@@ -369,4 +370,60 @@ TEST(PflocaliseE2E, Ablations) {
   EXPECT_GT(mean_of["twin antenna, RSSI only"], 2 * base);
   EXPECT_GT(mean_of["single antenna, RSSI+phase"], 1.2 * base);
   EXPECT_LT(base, ablation_model() == "gp" ? 0.006 : 0.003);
+}
+
+// issue 8's short runs (docs/rfid-localisation.md#short-runs): 1.3 m of pipe-600 at 0.2 m/s
+// without idle time, RFID only, as AlignE2E.PrePostWithPfPoses: the pre scan (seed 1, from
+// 1.5 m) and the post scan (seed 2, from 1.55 m: it runs 5 cm past the training runs), GP on two
+// pre runs (seeds 21, 22, from 1.5 m), 3000 particles. The start/stop ramps are 20 % of such a
+// run: the filter with the commanded speed alone is centimetres off; the default (encoder
+// motion, the coverage rule, the smoother) is a few millimetres and locally consistent.
+TEST(PflocaliseE2E, ShortCutsOfPipe600) {
+  std::string text = test::read_file(test::source_dir() + "/samples/scenes/pipe-600-pre.yml");
+  const std::string old = "robot:\n  start_chainage_m: 0.3\n  speed_mps: 0.2\n  travel_m: 9.4\n";
+  ASSERT_NE(text.find(old), std::string::npos) << "samples/scenes/pipe-600-pre.yml's robot section changed";
+  auto cut = [&](const std::string& start, bool post) {
+    std::string s = text;
+    s.replace(s.find(old), old.size(),
+              "robot:\n  start_chainage_m: " + start + "\n  speed_mps: 0.2\n  travel_m: 1.3\n  idle_start_s: 0\n  idle_end_s: 0\n");
+    if (post) s.replace(s.find("stage: \"pre\""), 12, "stage: \"post\"");
+    return s;
+  };
+  std::string runs;
+  for (int seed : {21, 22}) {
+    const std::string d = test::cached_simulation("pf-cut-train", cut("1.5", false), "--no-frames --seed " + std::to_string(seed));
+    ASSERT_FALSE(d.empty());
+    runs += " '" + d + "'";
+  }
+  test::TempDir tmp;
+  auto g = test::run_tool("gptrain", "-q" + runs + " '" + tmp.file("model.json") + "'");
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  const auto model = rfid::load_signal_model(tmp.file("model.json"));
+  for (const auto& [start, seed, post] : {std::make_tuple("1.5", 1, false), std::make_tuple("1.55", 2, true)}) {
+    const std::string dir =
+        test::cached_simulation(post ? "pf-cut-post" : "pf-cut-pre", cut(start, post), "--no-frames --seed " + std::to_string(seed));
+    ASSERT_FALSE(dir.empty());
+    const auto d = deploy::Deployment::open(dir);
+    rfid::PfOptions opt;
+    opt.particles = 3000;
+    const auto run = rfid::localise_deployment(*model, d, opt);
+    rfid::PfOptions old_opt = opt;
+    old_opt.motion = "cmd";
+    old_opt.smooth.method = "off";
+    const auto before = rfid::localise_deployment(*model, d, old_opt);
+    const std::string truth = dir + "/truth/pose.csv";
+    const auto e = rfid::pose_error(run.pf.poses, truth), eb = rfid::pose_error(before.pf.poses, truth);
+    const double w = wander_m(run.pf.poses, truth, 0.25), wb = wander_m(before.pf.poses, truth, 0.25);
+    std::printf("%s seed %d: cmd motion, no smoother MAE %.1f mm (max %.1f), wander 0.25 m %.1f mm; default MAE %.2f mm "
+                "(max %.1f), wander %.2f mm\n",
+                post ? "post" : "pre", seed, eb.mae_m * 1e3, eb.max_m * 1e3, wb * 1e3, e.mae_m * 1e3, e.max_m * 1e3, w * 1e3);
+    // Measured (MAE, max, wander): pre 5.6 / 72 / 8.1 mm -> 3.8 / 5.9 / 0.8 mm, post 11.8 / 86 /
+    // 10.8 -> 1.7 / 4.8 / 1.1 mm (session 4's filter, before the coverage rule: 24.4 and 13.6 mm MAE).
+    EXPECT_LT(e.mae_m, 0.008);
+    EXPECT_LT(e.max_m, 0.015);
+    EXPECT_LT(w, 0.003);
+    EXPECT_LT(e.mae_m, 0.8 * eb.mae_m);
+    EXPECT_LT(e.max_m, 0.3 * eb.max_m);
+    EXPECT_LT(w, 0.3 * wb);
+  }
 }
