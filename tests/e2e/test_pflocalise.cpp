@@ -20,6 +20,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <tuple>
 
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/poses.hpp"
@@ -133,6 +134,30 @@ struct RunError {
   std::vector<double> abs_err_m;  // per truth row, for the box plot
 };
 
+// RMS of e(c + lag) - e(c) over the true chainage c: the local wander of a track's error, what
+// align-scans' per-window registration cannot follow (docs/rfid-localisation.md#smoother).
+double wander_m(const std::vector<deploy::PoseSample>& est, const std::string& truth_pose_csv, double lag_m) {
+  deploy::PoseTrack track;
+  track.samples = est;
+  std::vector<std::pair<double, double>> ce;  // (true chainage, error)
+  io::CsvReader r(truth_pose_csv, {"t_s", "chainage_m"});
+  while (r.next()) {
+    const double t = r.number(0);
+    if (t < est.front().t_s || t > est.back().t_s) continue;
+    ce.push_back({r.number(1), track.chainage_at(t) - r.number(1)});
+  }
+  double s2 = 0;
+  long n = 0;
+  size_t j = 0;
+  for (size_t i = 0; i < ce.size(); ++i) {
+    while (j < ce.size() && ce[j].first < ce[i].first + lag_m) ++j;
+    if (j >= ce.size()) break;
+    s2 += (ce[j].second - ce[i].second) * (ce[j].second - ce[i].second);
+    ++n;
+  }
+  return n ? std::sqrt(s2 / double(n)) : 0.0;
+}
+
 RunError localise_run(const rfid::SignalModel& model, const std::string& dir, const rfid::PfOptions& opt) {
   RunError out;
   const auto d = deploy::Deployment::open(dir);
@@ -219,6 +244,52 @@ TEST(PflocaliseE2E, FieldRunMillimetreAccuracyOverSeeds) {
   if (n >= 20 && train_runs() >= 5) EXPECT_LE(mean_of["gp"], 0.002);
 }
 
+// What the tool does by default (rfid::localise_deployment: the encoder's speed as the motion,
+// then the encoder smoother) against the filter alone as above (commanded speed, no smoother):
+// MAE and the local wander of the error over 0.25 m and 1 m, GP model.
+TEST(PflocaliseE2E, FieldRunSmoothedWithTheEncoder) {
+  const Variant v = field();
+  const int n = seeds();
+  auto model = model_of(v, "gp");
+  ASSERT_TRUE(model);
+  double raw_mae = 0, mae = 0, raw_w25 = 0, w25 = 0, raw_w1 = 0, w1 = 0;
+  for (int s = 1; s <= n; ++s) {
+    const std::string dir = run_of(v, s);
+    ASSERT_FALSE(dir.empty());
+    const auto d = deploy::Deployment::open(dir);
+    const auto meta = d.meta();
+    rfid::PfOptions opt;
+    const auto raw = rfid::localise(*model, d.reads(), d.cmd(), meta.start_chainage_m, meta.direction, opt);
+    const auto run = rfid::localise_deployment(*model, d, opt);
+    ASSERT_TRUE(run.smooth.applied) << run.smooth.reason;
+    EXPECT_EQ(run.pf.stats.motion, "encoder");
+    ASSERT_EQ(run.pf.poses.size(), run.raw.size());
+    const std::string truth = dir + "/truth/pose.csv";
+    const auto er = rfid::pose_error(raw.poses, truth), es = rfid::pose_error(run.pf.poses, truth);
+    const double r25 = wander_m(raw.poses, truth, 0.25), s25 = wander_m(run.pf.poses, truth, 0.25);
+    const double r1 = wander_m(raw.poses, truth, 1.0), s1 = wander_m(run.pf.poses, truth, 1.0);
+    std::printf("seed %2d: filter alone MAE %.2f mm (max %.1f), wander 0.25 m %.2f, 1 m %.2f mm; smoothed MAE %.2f mm "
+                "(max %.1f), wander %.2f, %.2f mm; encoder scale %.4f\n",
+                s, er.mae_m * 1e3, er.max_m * 1e3, r25 * 1e3, r1 * 1e3, es.mae_m * 1e3, es.max_m * 1e3, s25 * 1e3,
+                s1 * 1e3, run.smooth.scale_end);
+    EXPECT_LT(es.max_m, 0.05) << "seed " << s;
+    raw_mae += er.mae_m / n;
+    mae += es.mae_m / n;
+    raw_w25 += r25 / n;
+    w25 += s25 / n;
+    raw_w1 += r1 / n;
+    w1 += s1 / n;
+  }
+  std::printf("%d seeds, GP on %d runs: MAE %.2f -> %.2f mm, wander 0.25 m %.2f -> %.2f mm, 1 m %.2f -> %.2f mm\n", n,
+              train_runs(), raw_mae * 1e3, mae * 1e3, raw_w25 * 1e3, w25 * 1e3, raw_w1 * 1e3, w1 * 1e3);
+  // Measured: 3 seeds, GP on 1 run (CI): MAE 2.37 -> 1.14 mm, wander 4.06 -> 0.46 and 4.04 -> 1.38 mm;
+  // 20 seeds, GP on 5 runs: 1.55 -> 0.83 mm, 2.44 -> 0.37 and 2.51 -> 1.02 mm.
+  EXPECT_LT(mae, 0.8 * raw_mae);
+  EXPECT_LT(w25, 0.4 * raw_w25);
+  EXPECT_LT(w1, 0.7 * raw_w1);
+  EXPECT_LT(mae, 0.003);
+}
+
 // The tool end to end on one run: same accuracy through the command line, encoder file beside.
 TEST(PflocaliseE2E, ToolOnTheFieldRun) {
   const Variant v = field();
@@ -299,4 +370,60 @@ TEST(PflocaliseE2E, Ablations) {
   EXPECT_GT(mean_of["twin antenna, RSSI only"], 2 * base);
   EXPECT_GT(mean_of["single antenna, RSSI+phase"], 1.2 * base);
   EXPECT_LT(base, ablation_model() == "gp" ? 0.006 : 0.003);
+}
+
+// issue 8's short runs (docs/rfid-localisation.md#short-runs): 1.3 m of pipe-600 at 0.2 m/s
+// without idle time, RFID only, as AlignE2E.PrePostWithPfPoses: the pre scan (seed 1, from
+// 1.5 m) and the post scan (seed 2, from 1.55 m: it runs 5 cm past the training runs), GP on two
+// pre runs (seeds 21, 22, from 1.5 m), 3000 particles. The start/stop ramps are 20 % of such a
+// run: the filter with the commanded speed alone is centimetres off; the default (encoder
+// motion, the coverage rule, the smoother) is a few millimetres and locally consistent.
+TEST(PflocaliseE2E, ShortCutsOfPipe600) {
+  std::string text = test::read_file(test::source_dir() + "/samples/scenes/pipe-600-pre.yml");
+  const std::string old = "robot:\n  start_chainage_m: 0.3\n  speed_mps: 0.2\n  travel_m: 9.4\n";
+  ASSERT_NE(text.find(old), std::string::npos) << "samples/scenes/pipe-600-pre.yml's robot section changed";
+  auto cut = [&](const std::string& start, bool post) {
+    std::string s = text;
+    s.replace(s.find(old), old.size(),
+              "robot:\n  start_chainage_m: " + start + "\n  speed_mps: 0.2\n  travel_m: 1.3\n  idle_start_s: 0\n  idle_end_s: 0\n");
+    if (post) s.replace(s.find("stage: \"pre\""), 12, "stage: \"post\"");
+    return s;
+  };
+  std::string runs;
+  for (int seed : {21, 22}) {
+    const std::string d = test::cached_simulation("pf-cut-train", cut("1.5", false), "--no-frames --seed " + std::to_string(seed));
+    ASSERT_FALSE(d.empty());
+    runs += " '" + d + "'";
+  }
+  test::TempDir tmp;
+  auto g = test::run_tool("gptrain", "-q" + runs + " '" + tmp.file("model.json") + "'");
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  const auto model = rfid::load_signal_model(tmp.file("model.json"));
+  for (const auto& [start, seed, post] : {std::make_tuple("1.5", 1, false), std::make_tuple("1.55", 2, true)}) {
+    const std::string dir =
+        test::cached_simulation(post ? "pf-cut-post" : "pf-cut-pre", cut(start, post), "--no-frames --seed " + std::to_string(seed));
+    ASSERT_FALSE(dir.empty());
+    const auto d = deploy::Deployment::open(dir);
+    rfid::PfOptions opt;
+    opt.particles = 3000;
+    const auto run = rfid::localise_deployment(*model, d, opt);
+    rfid::PfOptions old_opt = opt;
+    old_opt.motion = "cmd";
+    old_opt.smooth.method = "off";
+    const auto before = rfid::localise_deployment(*model, d, old_opt);
+    const std::string truth = dir + "/truth/pose.csv";
+    const auto e = rfid::pose_error(run.pf.poses, truth), eb = rfid::pose_error(before.pf.poses, truth);
+    const double w = wander_m(run.pf.poses, truth, 0.25), wb = wander_m(before.pf.poses, truth, 0.25);
+    std::printf("%s seed %d: cmd motion, no smoother MAE %.1f mm (max %.1f), wander 0.25 m %.1f mm; default MAE %.2f mm "
+                "(max %.1f), wander %.2f mm\n",
+                post ? "post" : "pre", seed, eb.mae_m * 1e3, eb.max_m * 1e3, wb * 1e3, e.mae_m * 1e3, e.max_m * 1e3, w * 1e3);
+    // Measured (MAE, max, wander): pre 5.6 / 72 / 8.1 mm -> 3.8 / 5.9 / 0.8 mm, post 11.8 / 86 /
+    // 10.8 -> 1.7 / 4.8 / 1.1 mm (session 4's filter, before the coverage rule: 24.4 and 13.6 mm MAE).
+    EXPECT_LT(e.mae_m, 0.008);
+    EXPECT_LT(e.max_m, 0.015);
+    EXPECT_LT(w, 0.003);
+    EXPECT_LT(e.mae_m, 0.8 * eb.mae_m);
+    EXPECT_LT(e.max_m, 0.3 * eb.max_m);
+    EXPECT_LT(w, 0.3 * wb);
+  }
 }

@@ -264,10 +264,13 @@ void PfOptions::register_options(cli::OptionSet& set) {
           0.0, 1000.0);
   set.add("initial-speed-spread-mps", initial_speed_spread_mps, "m/s",
           "cv motion: std of the particles' initial speed (around the first command, else 0)", 0.0, 10.0);
-  set.add("motion", motion, "", "auto (cmd when odometry/cmd.csv exists, else cv), cmd (commanded speed), cv (constant-velocity random walk)");
+  set.add("motion", motion, "",
+          "auto (encoder when odometry/encoder.csv exists, else cmd when odometry/cmd.csv exists, else cv), encoder "
+          "(the encoder's speed, with a deviation walk), cmd (commanded speed, with a deviation walk), cv "
+          "(constant-velocity random walk)");
   set.add("speed-walk-mps", speed_walk_mps, "m/s per sqrt(s)", "cv motion: random walk of each particle's speed", 0.0, 10.0);
   set.add("cmd-speed-std-mps", cmd_speed_std_mps, "m/s",
-          "cmd motion: std of each particle's speed deviation from the command (a walk relaxing over 10 s)", 0.0, 10.0);
+          "encoder/cmd motion: std of each particle's speed deviation from the encoder's or commanded speed (a walk relaxing over 10 s)", 0.0, 10.0);
   set.add("position-noise-m", position_noise_m, "m per sqrt(s)", "position diffusion of each particle", 0.0, 10.0);
   set.add("c", c, "", "exponent of the RSSI likelihood; the phase likelihood gets 1 - c (eq. 3.6)", 0.0, 1.0);
   set.add("gamma", gamma, "", "likelihood tempering: each read's likelihood is raised to gamma (eq. 3.7)", 1e-6, 1.0);
@@ -281,7 +284,7 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("phase-per-m-rad", phase_per_m_rad, "rad/m",
           "phase std added in quadrature per metre between the robot and the tag (run-to-run stretch of the pattern)", 0.0, 10.0);
   set.add("stretch-std", stretch_std, "",
-          "prior std of the run's stretch of the signal pattern around each tag, estimated per particle (0: off; cmd motion only)", 0.0, 0.1);
+          "prior std of the run's stretch of the signal pattern around each tag, estimated per particle (0: off; encoder/cmd motion only)", 0.0, 0.1);
   set.add("stretch-walk", stretch_walk, "per sqrt(s)", "random walk of each particle's stretch", 0.0, 0.1);
   set.flag("no-phase", no_phase, "RSSI only: ignore the phase (ablation)");
   set.add("antenna", antenna, "", "use the reads of this antenna port only (0: all)", 0, 64);
@@ -291,11 +294,13 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.add("tag-map", tag_map, "",
           "CSV with epc, chainage_m: move the model's channels onto these tag positions (a lab model in a pipe "
           "whose tags were surveyed or mapped by rfidslam); unlisted EPCs are dropped");
+  smooth.register_options(set);
 }
 
 void PfOptions::validate() const {
-  if (motion != "auto" && motion != "cmd" && motion != "cv")
-    throw UsageError("--motion: expected auto, cmd or cv, got '" + motion + "'");
+  if (motion != "auto" && motion != "cmd" && motion != "encoder" && motion != "cv")
+    throw UsageError("--motion: expected auto, cmd, encoder or cv, got '" + motion + "'");
+  smooth.validate();
 }
 
 // ---------------------------------------------------------------- the filter
@@ -314,6 +319,21 @@ ParticleFilter::ParticleFilter(const SignalModel& model, const PfOptions& opt, d
     v_[i] = cmd_motion ? opt.cmd_speed_std_mps * normal_bm(hash3(opt.seed, 0x5EED, i))
                        : speed0_mps + opt.initial_speed_spread_mps * normal_bm(hash3(opt.seed, 0x5EED, i));
   }
+  // The training runs' coverage: the span of all channels' supports. A support edge within
+  // kCoverageTolM of it is the coverage's, not the tag's reach (docs/rfid-localisation.md#coverage).
+  constexpr double kCoverageTolM = 0.05;
+  double cov_lo = std::numeric_limits<double>::infinity(), cov_hi = -cov_lo;
+  for (int c = 0; c < model.channel_count(); ++c) {
+    const auto [lo, hi] = model.support_m(c);
+    cov_lo = std::min(cov_lo, lo);
+    cov_hi = std::max(cov_hi, hi);
+  }
+  coverage_edge_.resize(size_t(std::max(0, model.channel_count())));
+  for (int c = 0; c < model.channel_count(); ++c) {
+    const auto [lo, hi] = model.support_m(c);
+    coverage_edge_[size_t(c)] = {lo - cov_lo < kCoverageTolM, cov_hi - hi < kCoverageTolM};
+  }
+  beyond_.assign(n, 0);
   if (opt.stretch_std > 0) {
     s_.resize(n);
     for (size_t i = 0; i < n; ++i) s_[i] = opt.stretch_std * normal_bm(hash3(opt.seed, 0x57E7, i));
@@ -430,15 +450,28 @@ void ParticleFilter::weigh(int ch, const deploy::RfidRead& read, const Motion* m
   // With the stretch as a state, each particle looks the model up at its own stretched distance
   // from the tag: this run's pattern at x is the training runs' at tag + (x - tag)(1 + s).
   const bool stretch = !s_.empty() && std::isfinite(tag_x);
+  const auto [sup_lo, sup_hi] = model_.support_m(ch);
+  const bool edge_lo = coverage_edge_[size_t(ch)][0], edge_hi = coverage_edge_[size_t(ch)][1];
   blocks_.resize(block_count(x_.size()));
   parallel_blocks(x_.size(), opt_.threads, [&](size_t b, size_t lo, size_t hi) {
-    // Per block: the largest log weight, and the prior weight outside the support and in all.
-    double bmax = -std::numeric_limits<double>::infinity(), out_w = 0, tot = 0;
+    // Per block: the largest log weight, the prior weight outside the support and in all, the
+    // weight beyond the coverage, and the in-support sum of w * ll and of w.
+    double bmax = -std::numeric_limits<double>::infinity(), out_w = 0, tot = 0, beyond_w = 0, sum_wll = 0, sum_win = 0;
     for (size_t i = lo; i < hi; ++i) {
       if (motion) motion->move(i, x_, v_, s_);
       const double xm = stretch ? tag_x + (x_[i] - tag_x) * (1 + s_[i]) : x_[i];
       const SignalPrediction p = model_.predict(ch, xm, f);
       double ll;
+      beyond_[i] = 0;
+      if (!p.in_support && ((edge_hi && xm > sup_hi) || (edge_lo && xm < sup_lo))) {
+        // Where no training run went: the read says nothing; the particle gets the in-support
+        // particles' weighted mean log-likelihood below (neither favoured nor penalised).
+        beyond_[i] = 1;
+        beyond_w += w_[i];
+        out_w += w_[i];
+        tot += w_[i];
+        continue;
+      }
       if (!p.in_support) {
         ll = out_ll;
         out_w += w_[i];
@@ -454,20 +487,34 @@ void ParticleFilter::weigh(int ch, const deploy::RfidRead& read, const Motion* m
         } else {
           ll = l_rssi;
         }
+        sum_wll += w_[i] * ll;
+        sum_win += w_[i];
       }
       logw_[i] += g * ll;
       bmax = std::max(bmax, logw_[i]);
       tot += w_[i];
     }
-    blocks_[b] = {bmax, out_w, tot};
+    blocks_[b] = {bmax, out_w, tot, beyond_w, sum_wll, sum_win};
   });
   // Block results combined in block order: the bytes do not depend on the thread count.
-  double out_w = 0, tot = 0, m = -std::numeric_limits<double>::infinity();
+  double out_w = 0, tot = 0, beyond_w = 0, sum_wll = 0, sum_win = 0, m = -std::numeric_limits<double>::infinity();
   for (const auto& bl : blocks_) {
     m = std::max(m, bl[0]);
     out_w += bl[1];
     tot += bl[2];
+    beyond_w += bl[3];
+    sum_wll += bl[4];
+    sum_win += bl[5];
   }
+  if (beyond_w > 0) {
+    const double neutral = g * (sum_win > 0 ? sum_wll / sum_win : 0.0);
+    for (size_t i = 0; i < x_.size(); ++i)
+      if (beyond_[i]) {
+        logw_[i] += neutral;
+        m = std::max(m, logw_[i]);
+      }
+  }
+  if (beyond_w > 0.5 * tot) ++stats_.beyond_coverage;
   if (out_w > 0.5 * tot) ++stats_.outside_support;
   normalise_and_maybe_resample(m);
 }
@@ -568,6 +615,17 @@ double mean_cmd(const std::vector<deploy::SpeedCmd>& cmd, size_t& k, double a, d
 }
 }  // namespace
 
+std::vector<deploy::SpeedCmd> speeds_from_encoder(const std::vector<deploy::OdomSample>& encoder) {
+  std::vector<deploy::SpeedCmd> out;
+  for (size_t k = 0; k + 1 < encoder.size(); ++k) {
+    const double dt = encoder[k + 1].t_s - encoder[k].t_s;
+    if (!(dt > 0)) continue;  // repeated time stamps: no interval
+    out.push_back({encoder[k].t_s, (encoder[k + 1].distance_m - encoder[k].distance_m) / dt});
+  }
+  if (!out.empty()) out.push_back({encoder.back().t_s, 0.0});  // stands after the log
+  return out;
+}
+
 PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>& reads,
                   const std::vector<deploy::SpeedCmd>& cmd_in, double start_chainage_m, int direction,
                   const PfOptions& opt) {
@@ -577,8 +635,10 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
     if (reads[k].t_s < reads[k - 1].t_s)
       throw DataError("rfid reads: time goes backwards at read " + std::to_string(k + 1) + " (" +
                       io::format_double(reads[k].t_s) + " s after " + io::format_double(reads[k - 1].t_s) + " s)");
-  const bool use_cmd = opt.motion == "cmd" || (opt.motion == "auto" && !cmd_in.empty());
+  // encoder motion: cmd_in holds the encoder's speeds (speeds_from_encoder), used like commands.
+  const bool use_cmd = opt.motion == "cmd" || opt.motion == "encoder" || (opt.motion == "auto" && !cmd_in.empty());
   if (opt.motion == "cmd" && cmd_in.empty()) throw DataError("--motion cmd: no commanded speeds (odometry/cmd.csv)");
+  if (opt.motion == "encoder" && cmd_in.empty()) throw DataError("--motion encoder: no encoder speeds (odometry/encoder.csv)");
   const int dir = direction >= 0 ? 1 : -1;
   std::vector<deploy::SpeedCmd> cmd;
   if (use_cmd)
@@ -624,9 +684,52 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
   emit_until(reads.back().t_s, true);
   res.stats = pf.stats();
   std::tie(res.stats.stretch, res.stats.stretch_std) = pf.stretch_estimate();
-  res.stats.motion = use_cmd ? "cmd" : "cv";
+  res.stats.motion = opt.motion == "encoder" ? "encoder" : use_cmd ? "cmd" : "cv";
   progress.finish();
   return res;
+}
+
+DeploymentResult localise_deployment(const SignalModel& model, const deploy::Deployment& d, const PfOptions& opt) {
+  opt.validate();
+  const deploy::DeploymentMeta meta = d.meta();
+  d.require(deploy::Part::Reads, "pflocalise");
+  const std::vector<deploy::RfidRead> reads = d.reads();
+  if (reads.empty()) throw DataError(d.path(deploy::Part::Reads), "no reads: nothing to localise from");
+  DeploymentResult out;
+  std::vector<deploy::OdomSample> encoder;
+  if (d.has(deploy::Part::Encoder)) {
+    encoder = d.encoder();
+    out.encoder = deploy::poses_from_encoder(encoder, meta.start_chainage_m, meta.direction);
+    if (out.encoder.empty()) throw DataError(d.path(deploy::Part::Encoder), "no encoder rows");
+  }
+  // auto: the encoder's speed when there is an encoder (it shows the accelerations, which the
+  // command log does not: docs/rfid-localisation.md#motion), else the command, else cv.
+  PfOptions eff = opt;
+  if (eff.motion == "auto" && !encoder.empty()) eff.motion = "encoder";
+  std::vector<deploy::SpeedCmd> cmd;
+  if (eff.motion == "encoder") {
+    d.require(deploy::Part::Encoder, "pflocalise --motion encoder");
+    cmd = speeds_from_encoder(encoder);
+    if (cmd.empty()) throw DataError(d.path(deploy::Part::Encoder), "fewer than two encoder rows: no speed");
+  } else if (eff.motion != "cv" && d.has(deploy::Part::Cmd)) {
+    cmd = d.cmd();
+  }
+  if (eff.motion == "cmd" && cmd.empty()) d.require(deploy::Part::Cmd, "pflocalise --motion cmd");
+  out.pf = localise(model, reads, cmd, meta.start_chainage_m, meta.direction, eff);
+  if (out.pf.stats.used == 0)
+    throw DataError(d.path(deploy::Part::Reads), "none of the " + std::to_string(reads.size()) +
+                                                     " reads is of an (EPC, antenna) the model knows (" +
+                                                     std::to_string(model.channel_count()) + " channels)");
+  out.raw = out.pf.poses;
+  if (opt.smooth.method == "off") {
+    out.smooth.reason = "--smooth off";
+  } else if (out.encoder.empty()) {
+    out.smooth.reason = "no odometry/encoder.csv";
+    log::info("no odometry/encoder.csv: the PF rows are not smoothed");
+  } else {
+    out.pf.poses = smooth_with_encoder(out.raw, out.encoder, opt.smooth, &out.smooth);
+  }
+  return out;
 }
 
 nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::string& model_path,
@@ -634,19 +737,12 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
   namespace fs = std::filesystem;
   opt.validate();
   const auto d = deploy::Deployment::open(deployment_dir);
-  const deploy::DeploymentMeta meta = d.meta();
   d.require(deploy::Part::Reads, "pflocalise");
-  const std::vector<deploy::RfidRead> reads = d.reads();
-  if (reads.empty()) throw DataError(d.path(deploy::Part::Reads), "no reads: nothing to localise from");
-  std::vector<deploy::SpeedCmd> cmd;
-  if (opt.motion != "cv" && d.has(deploy::Part::Cmd)) cmd = d.cmd();
-  if (opt.motion == "cmd" && cmd.empty()) d.require(deploy::Part::Cmd, "pflocalise --motion cmd");
   const std::unique_ptr<SignalModel> model = load_signal_model(model_path, opt.tag_map);
-  PfResult res = localise(*model, reads, cmd, meta.start_chainage_m, meta.direction, opt);
-  if (res.stats.used == 0)
-    throw DataError(d.path(deploy::Part::Reads), "none of the " + std::to_string(reads.size()) +
-                                                     " reads is of an (EPC, antenna) the model knows (" +
-                                                     std::to_string(model->channel_count()) + " channels)");
+  DeploymentResult run = localise_deployment(*model, d, opt);
+  PfResult& res = run.pf;
+  const std::vector<deploy::PoseSample>& enc_rows = run.encoder;
+  const SmoothStats& smooth = run.smooth;
   deploy::write_poses_csv(poses_out, res.poses);
 
   nlohmann::json summary;
@@ -656,11 +752,20 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
   summary["reads_unknown_epc"] = res.stats.unknown_epc;
   summary["reads_other_antenna"] = res.stats.other_antenna;
   summary["reads_outside_support"] = res.stats.outside_support;
+  summary["reads_beyond_coverage"] = res.stats.beyond_coverage;
   summary["resamples"] = res.stats.resamples;
   summary["min_ess_frac"] = res.stats.min_ess_frac;
   summary["motion"] = res.stats.motion;
   summary["stretch"] = res.stats.stretch;
   summary["stretch_std"] = res.stats.stretch_std;
+  summary["smooth"] = smooth.applied ? opt.smooth.method : "off";
+  if (!smooth.applied) summary["smooth_reason"] = smooth.reason;
+  if (smooth.applied) {
+    summary["smooth_outlier_rows"] = smooth.outlier_rows;
+    summary["smooth_encoder_scale_end"] = smooth.scale_end;
+    summary["smooth_encoder_scale_end_std"] = smooth.scale_end_std;
+    summary["smooth_max_change_m"] = smooth.max_change_m;
+  }
   summary["model_channels"] = model->channel_count();
   summary["poses"] = res.poses.size();
   double mean_std = 0;
@@ -671,10 +776,8 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
 
   std::string enc = encoder_out;
   if (enc.empty()) enc = (fs::path(poses_out).parent_path() / "encoder.csv").string();
-  if (enc != "-" && d.has(deploy::Part::Encoder)) {
-    const auto rows = deploy::poses_from_encoder(d.encoder(), meta.start_chainage_m, meta.direction);
-    if (rows.empty()) throw DataError(d.path(deploy::Part::Encoder), "no encoder rows");
-    deploy::write_poses_csv(enc, rows);
+  if (enc != "-" && !enc_rows.empty()) {
+    deploy::write_poses_csv(enc, enc_rows);
     summary["encoder_poses"] = enc;
   } else {
     summary["encoder_poses"] = nullptr;
@@ -685,7 +788,10 @@ nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::stri
             std::to_string(res.stats.other_antenna) + " of other antennas), " + std::to_string(res.stats.resamples) +
             " resamples, motion " + res.stats.motion + "; " + std::to_string(res.poses.size()) + " poses, chainage " +
             io::format_fixed(res.poses.front().chainage_m, 3) + " .. " + io::format_fixed(res.poses.back().chainage_m, 3) +
-            " m, mean std " + io::format_fixed(summary["mean_std_m"].get<double>() * 1000, 2) + " mm");
+            " m, mean std " + io::format_fixed(summary["mean_std_m"].get<double>() * 1000, 2) + " mm" +
+            (smooth.applied ? ", smoothed with the encoder (largest change " +
+                                  io::format_fixed(smooth.max_change_m * 1000, 1) + " mm)"
+                            : ""));
   return summary;
 }
 

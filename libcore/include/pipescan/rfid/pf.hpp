@@ -1,12 +1,13 @@
 #pragma once
 // RFID localisation in known terrain: a 1-D particle filter over chainage (thesis ch. 3,
 // eq. 3.1-3.7; docs/rfid-localisation.md). The state of each particle is the robot's chainage
-// (left IR camera) and its chainage speed; the motion model integrates the commanded speed
-// (odometry/cmd.csv) or, without it, a constant-velocity random walk; each read weights the
-// particles by the SignalModel's RSSI likelihood (Gaussian, GP mean and variance) and phase
-// likelihood (von Mises from the circular mean and wrapped-normal variance), combined with
-// exponents c and 1 - c and tempered by gamma; systematic resampling when the effective sample
-// size falls below a fraction of the particle count. Deterministic: every random number is a
+// (left IR camera) and its chainage speed; the motion model integrates the encoder's or the
+// commanded speed (odometry/encoder.csv, cmd.csv) or, without them, a constant-velocity random
+// walk; each read weights the particles by the SignalModel's RSSI likelihood (Gaussian, GP mean
+// and variance) and phase likelihood (von Mises from the circular mean and wrapped-normal
+// variance), combined with exponents c and 1 - c and tempered by gamma; systematic resampling
+// when the effective sample size falls below a fraction of the particle count. The tool then
+// smooths the rows with the encoder (rfid/pf_smooth.hpp). Deterministic: every random number is a
 // hash of (seed, step, particle), so the output bytes do not depend on the thread count.
 #include <array>
 #include <cstdint>
@@ -16,6 +17,7 @@
 
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/poses.hpp"
+#include "pipescan/rfid/pf_smooth.hpp"
 #include "pipescan/rfid/signal_model.hpp"
 
 namespace pipescan::cli {
@@ -28,7 +30,8 @@ struct PfOptions {
   int particles = 300;
   double initial_spread_m = 0.1;      // std of the initial particle cloud around start_chainage_m
   double initial_speed_spread_mps = 0.05;  // cv: std of the initial speed (mean: the first cmd, else 0)
-  std::string motion = "auto";        // auto (cmd when odometry/cmd.csv exists, else cv), cmd, cv
+  std::string motion = "auto";        // auto, cmd, encoder, cv: localise() takes auto as cmd when given speeds, else cv;
+                                      // localise_deployment() / the tool as encoder when there is one
   double speed_walk_mps = 0.01;       // cv: random walk of each particle's speed, per sqrt(s)
   double cmd_speed_std_mps = 0.006;   // cmd: std of each particle's deviation from the command (OU, 10 s)
   double position_noise_m = 0.005;    // position diffusion per sqrt(s)
@@ -47,6 +50,7 @@ struct PfOptions {
   int threads = 1;                    // particle loop threads (bytes do not depend on it)
   uint64_t seed = 1;
   std::string tag_map;                // CSV epc, chainage_m: the model's channels moved onto these tags
+  SmoothOptions smooth;               // run_pflocalise: the encoder smoother over the rows (localise() does not use it)
 
   void register_options(cli::OptionSet& set);
   void validate() const;  // throws UsageError on inconsistent values (e.g. motion name)
@@ -58,6 +62,7 @@ struct PfStats {
   long unknown_epc = 0;      // reads of (EPC, antenna) pairs the model does not know (ignored)
   long other_antenna = 0;    // reads of antennas left out by PfOptions::antenna
   long outside_support = 0;  // used reads for which the weighted majority of particles was outside the channel's support
+  long beyond_coverage = 0;  // used reads for which the weighted majority was beyond the training runs' coverage
   long resamples = 0;
   double min_ess_frac = 1;   // smallest ESS / N seen
   double stretch = 0;        // the weighted mean stretch at the end (0 when not estimated)
@@ -100,11 +105,21 @@ class ParticleFilter {
   PfOptions opt_;
   std::vector<double> x_, v_, s_, logw_, w_;  // s_: the pattern stretch (empty when not estimated)
   std::vector<double> scratch_x_, scratch_v_, scratch_s_;
-  std::vector<std::array<double, 3>> blocks_;  // per-block partial results of the parallel loops
+  std::vector<std::array<double, 6>> blocks_;  // per-block partial results of the parallel loops
+  // Per channel: its support's low / high edge is where the training runs' coverage ended (not
+  // where the tag stopped being heard): a particle beyond it learns nothing from the read.
+  std::vector<std::array<bool, 2>> coverage_edge_;
+  std::vector<char> beyond_;  // per particle, this read: beyond a coverage edge
   double t_s_ = 0;
   uint64_t step_ = 0;
   PfStats stats_;
 };
+
+// The encoder's distance log as a step function of speeds (each interval's mean speed from its
+// start; 0 after the last row): localise()'s `cmd` for PfOptions::motion "encoder". Its mean over
+// any interval is the encoder's (linearly interpolated) distance change over it, so the motion
+// follows the robot's real accelerations, which a command log does not show.
+std::vector<deploy::SpeedCmd> speeds_from_encoder(const std::vector<deploy::OdomSample>& encoder);
 
 // Runs the filter over reads (time order, checked), with an optional commanded-speed log.
 // direction and start_chainage_m as deployment.yml's. Pose rows every opt.output_dt_s from the
@@ -117,8 +132,20 @@ PfResult localise(const SignalModel& model, const std::vector<deploy::RfidRead>&
                   const std::vector<deploy::SpeedCmd>& cmd, double start_chainage_m, int direction,
                   const PfOptions& opt);
 
+// What pflocalise does with a deployment: motion per opt.motion ("auto": the encoder's speed
+// when odometry/encoder.csv exists, else cmd.csv, else cv), the filter, then the smoother per
+// opt.smooth (needs the encoder; without it the rows stay as they are, smooth.reason says why).
+struct DeploymentResult {
+  PfResult pf;                               // pf.poses: the final rows (smoothed when smooth.applied)
+  std::vector<deploy::PoseSample> raw;       // the filter's rows before smoothing
+  std::vector<deploy::PoseSample> encoder;   // the encoder-only track (empty without encoder.csv)
+  SmoothStats smooth;
+};
+DeploymentResult localise_deployment(const SignalModel& model, const deploy::Deployment& d, const PfOptions& opt);
+
 // The tool: model file (or a pipesim deployment with truth/, see rfid/pf_oracle.hpp) ->
-// poses_out (common pose file) and, when the deployment has odometry/encoder.csv,
+// poses_out (common pose file; smoothed with the encoder per opt.smooth when the deployment has
+// odometry/encoder.csv) and, when the deployment has odometry/encoder.csv,
 // encoder_out (encoder-only poses; "" = encoder.csv beside poses_out, "-" = none).
 // Returns the summary for the sidecars.
 nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::string& model_path,
