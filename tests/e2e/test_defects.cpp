@@ -140,6 +140,14 @@ TEST(DefectsE2E, SceneDefectsFoundAndMeasured) {
     } else {
       // The must-show: area within 10 % for every defect of at least 2 mm and 20 mm.
       EXPECT_NEAR(fp, len * wid, 0.10 * len * wid) << "defect " << i;
+      if (type == "plate") {
+        // A plate's far edge comes from the rings that saw its top and the wall behind it (the
+        // camera's shadow, docs/defects.md): half the must-show's tolerance, and applied.
+        const nlohmann::json jd = nlohmann::json::parse(json)["defects"][k - 1];
+        std::printf("plate: shadow correction %+.1f mm of length\n", jd["shadow_mm"].get<double>());
+        EXPECT_NEAR(fp, len * wid, 0.05 * len * wid) << "plate " << i;
+        EXPECT_NE(jd["shadow_mm"].get<double>(), 0) << "plate " << i << ": far edge not from the rings";
+      }
       EXPECT_NEAR(wrap180(pclock - clock), 0, 2) << "defect " << i;
       // A wrinkle: several ridges, or a fold (long along the axis, peaked across); a plate is a bulge.
       const bool wrinkle = type == "wrinkle" || (type != "plate" && len >= 3 * wid);

@@ -3,6 +3,7 @@
 // patches, an oval pipe, severity limits; ring ovality of exact ellipses.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -12,6 +13,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/map/defects.hpp"
 #include "pipescan/map/ovality.hpp"
+#include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
 using namespace pipescan;
@@ -652,6 +654,67 @@ TEST(Defects, GrooveShadowedPastItsNearEdge) {
   ASSERT_EQ(res.defects.size(), 1u);
   EXPECT_EQ(res.defects[0].shadow_mm, 0);
   EXPECT_NEAR(res.defects[0].footprint_length_mm, 20, 2.6);  // its support (a peaked profile: span + band)
+}
+
+TEST(Defects, PlateShadowedBehindItsFarEdge) {
+  // A plate 60 mm long, 100 mm wide, 13 mm high (lab-445's), sharp edges at 1120 and 1180 mm,
+  // camera 300 mm behind the laser: the wall within s = 300 x 13 / 222.5 = 17.5 mm past the far
+  // edge is behind the plate's top; a ring there has those rays low-confidence (or none), so the
+  // grid's rows from the last ring on the top to the next one that sees the wall are a ramp one
+  // or two ring spacings wide and the plate read long (lab-445: +10 %). Rings 16 mm apart
+  // (lab-445), written and loaded as raycast's output is (map::load_grid: fill, binned cells).
+  const double za = 1120, zb = 1180, h = 13, half_deg = 50 / kR * 180 / M_PI;
+  const double shadow = 300 * h / kR, spacing = 16;
+  for (int direction : {+1, -1}) {
+    double sum = 0, sum_vis = 0, worst = 0;
+    int n = 0;
+    for (double phase = 0; phase < spacing; phase += spacing / 8, ++n) {
+      test::TempDir t;
+      map::SyntheticRings spec;
+      spec.rays = 360;
+      spec.direction = direction;
+      for (double z = 900 + phase; z <= 1400; z += spacing) spec.ring_chainage_m.push_back(z / 1000);
+      if (direction < 0) std::reverse(spec.ring_chainage_m.begin(), spec.ring_chainage_m.end());
+      auto on_plate = [&](double clock) { return std::abs(wrap180(clock - 90)) <= half_deg; };
+      auto hidden = [&](long ring, int ray) {
+        const double z = spec.ring_chainage_m[size_t(ring)] * 1000;
+        const bool behind = direction > 0 ? z > zb && z < zb + shadow : z < za && z > za - shadow;
+        return behind && on_plate(360.0 * ray / spec.rays);
+      };
+      spec.radius_mm = [&](double ch_m, double clock) {
+        const double z = ch_m * 1000;
+        return z >= za && z <= zb && on_plate(clock) ? kR - h : kR;
+      };
+      std::mt19937 rng(unsigned(7 + n));
+      std::normal_distribution<double> noise(0, 0.05);
+      spec.radius_noise_mm = [&](long, int) { return noise(rng); };
+      // The hidden rays: low confidence, or (odd phases) none at all.
+      spec.valid = [&](long ring, int ray) { return n % 2 == 0 || !hidden(ring, ray); };
+      spec.confidence = [&](long ring, int ray) { return hidden(ring, ray) ? 0.1 : 0.95; };
+      map::write_synthetic_rings(t.path(), t.file("rings"), spec);
+      Grid g = map::load_grid(t.path(), t.file("rings"), map::DefectsToolOptions::fine_grid());
+      ASSERT_GT(g.ahead_mm, 0);
+      auto res = map::detect_defects(g, DefectOptions{});
+      ASSERT_EQ(res.defects.size(), 1u) << "direction " << direction << " phase " << phase;
+      const Defect& d = res.defects[0];
+      EXPECT_EQ(d.type, "bulge");
+      EXPECT_NE(d.shadow_mm, 0) << "direction " << direction << " phase " << phase;
+      const double err = d.footprint_length_mm - (zb - za);
+      EXPECT_LT(std::abs(err), spacing) << "direction " << direction << " phase " << phase;
+      EXPECT_NEAR(d.footprint_width_mm, 100, 5);
+      EXPECT_NEAR(d.centre_chainage_m * 1000, 0.5 * (za + zb), spacing / 2 + 1) << "direction " << direction;
+      // Without the camera's distance: the length the visible profile gives.
+      g.ahead_mm = 0;
+      auto vis = map::detect_defects(g, DefectOptions{});
+      ASSERT_EQ(vis.defects.size(), 1u);
+      EXPECT_EQ(vis.defects[0].shadow_mm, 0);
+      sum += err, sum_vis += vis.defects[0].footprint_length_mm - (zb - za), worst = std::max(worst, std::abs(err));
+    }
+    std::printf("plate 60 x 100 x 13 mm, direction %+d, 8 ring phases: length error mean %+.2f mm, worst %.2f (visible "
+                "profile: mean %+.2f)\n", direction, sum / n, worst, sum_vis / n);
+    EXPECT_NEAR(sum / n, 0, 2.0) << "direction " << direction;
+    EXPECT_GT(sum_vis / n, 4.0) << "direction " << direction << ": the shadow lengthens the visible plate";
+  }
 }
 
 TEST(Defects, TriangleAndFlatProfilesFootprint) {

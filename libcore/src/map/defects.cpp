@@ -27,6 +27,7 @@ constexpr double kFlatRatioSharp = 1.8;  // ... when its edges rise within one s
 constexpr double kPeakedAlpha = 0.5;  // fitted taper fraction from which a flank is cosine-like (1), below flat (plate)
 constexpr long kMaxFitSamples = 20000;  // the size fit subsamples larger windows
 constexpr double kTopFraction = 0.8;  // the peak is fitted over the cells above this fraction of the top (median of 5)
+constexpr double kShadowSlackMm = 2;  // occluded_far_edge_mm: the visibility bounds' tolerance
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 double median_of(std::vector<double> v) {
@@ -441,6 +442,46 @@ double occluded_near_edge_mm(const std::vector<double>& p, double row0_mm, doubl
   if (!(hi > lo)) return nan;
   const double u = 0.5 * (lo + hi);
   return near < 0 ? u : -u;
+}
+
+// The far edge of a protrusion (a plate, a step into the bore) as the camera saw it: the mirror
+// of occluded_near_edge_mm. The camera looks over the plate's top, at R - H, toward the laser
+// sheet; the wall at R just past the far edge e is behind the top: the line of sight to the
+// laser on the wall at u passes radius R - H at u - s with s = ahead H / R, so the wall is hidden
+// while u - s < e (13 mm at 300 mm: 17.5 mm of wall; on lab-445 the ring there has most of its
+// rays low-confidence, the rest read whatever the stereo matched). So: the last ring t that
+// reads the top (>= 75 % of H) has the laser on the plate, e > u_t; the first ring w after it
+// that reads the wall (< 25 %) saw past the top, e <= u_w - s; rings between (hidden, partial,
+// unmeasured) are censored. The edge is the middle of that interval. `p`: the axial profile
+// (height positive, NaN where too little of the ring was measured) on rows row0_mm + i step_mm;
+// `far` +1 when the far edge is at the high-chainage end; `shadow` s for the camera that sees
+// most (the one farther from the wall); `hidden`: a ring between them saw nothing. NaN without both rings, or when they contradict a step
+// (a ring reads the wall well within s of the top: a flank the camera sees).
+double occluded_far_edge_mm(const std::vector<double>& p, double row0_mm, double step_mm,
+                            const std::vector<double>& rings_mm, int far, double height, double shadow,
+                            bool* hidden) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  *hidden = false;
+  if (!(height > 0) || !(shadow > 0) || p.empty()) return nan;
+  std::vector<std::pair<double, double>> q;  // (u, reading: NaN not seen), u increasing away from the camera
+  for (double z : rings_mm) {
+    const long i = std::lround((z - row0_mm) / step_mm);
+    if (i >= 0 && i < long(p.size())) q.push_back({far > 0 ? z : -z, p[size_t(i)]});
+  }
+  std::sort(q.begin(), q.end());
+  long t = -1;
+  for (long k = 0; k < long(q.size()); ++k)
+    if (q[size_t(k)].second >= 0.75 * height) t = k;
+  if (t < 0) return nan;
+  size_t w = size_t(t) + 1;
+  while (w < q.size() && !(q[w].second < 0.25 * height)) *hidden |= !std::isfinite(q[w++].second);
+  if (w == q.size()) return nan;
+  const double lo = q[size_t(t)].first, hi = q[w].first - shadow;
+  // Both bounds hold to the rings' relative positions (encoder steps) and the edge's own ramp:
+  // an interval up to kShadowSlackMm inverted still pins the edge between them.
+  if (!(hi > lo - kShadowSlackMm)) return nan;
+  const double u = 0.5 * (lo + hi);
+  return far > 0 ? u : -u;
 }
 
 std::string fixed(double v, int d) { return io::format_fixed(v, d); }
@@ -878,6 +919,8 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     // flat-topped (a plate, a joint's sharp edges blurred between rings) the span between the
     // tapers' middles. Not for rings (one axial profile) or several ridges (no single shape).
     d.flat_top = false;
+    bool fit_flat_x = false;  // the fit's profile along the axis is flat-topped (a plate)
+    double fit_y0_mm = 0;     // the fit's centre across, from the peak's column
     if (!ring && ridges == 1 && sup_ax > 0 && sup_c > 0) {
       std::vector<detail::SurfaceSample> samples;
       const int mr = std::max(3, (a1 - a0 + 1) / 2);
@@ -901,7 +944,63 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
           sup_ax = fl, sup_c = fw;
           d.flat_top = fit.alpha_x < kPeakedAlpha && fit.alpha_y < kPeakedAlpha;
           d.flat_across = fit.alpha_y < kPeakedAlpha;
+          fit_flat_x = fit.alpha_x < kPeakedAlpha;
+          fit_y0_mm = fit.y0_mm;
         }
+      }
+    }
+    if (!ring && ridges == 1 && s < 0 && sup_ax > 0 && sup_c > 0 && g.ahead_mm > 0 && !g.ring_chainage_mm.empty()) {
+      // A protrusion: its far edge from the rings that saw the top and the wall behind it
+      // (occluded_far_edge_mm), when it is a step (a flat top, or a ring hidden behind it);
+      // the near edge, facing the camera, is the visible profile's half-height crossing.
+      const double H = peak;
+      // The camera farther from this wall (half the baseline off the axis) sees most of it.
+      const double shadow = g.ahead_mm * H / (g.reference_radius_mm + g.camera_offset_mm);
+      const int m = int(std::ceil((2 * g.ring_spacing_mm + shadow) / g.step_mm)) + 1;
+      const int b0 = std::max(0, a0 - m), b1 = std::min(R - 1, a1 + m);
+      // Over the central half of the width, per row: the median of every cell (the visible
+      // profile) and of the cells rays fell in (what a ring read: across a hidden ring the fill
+      // reaches from the top to the wall behind); fewer than a quarter of them: not seen.
+      std::vector<int> ks;
+      for (int k = -half; k < half; ++k)
+        if (std::abs(k * g.arc_step_mm() - fit_y0_mm) <= sup_c / 4) ks.push_back(k);
+      std::vector<double> seen, all, row_seen, row_all;
+      for (int r = b0; r <= b1; ++r) {
+        row_seen.clear(), row_all.clear();
+        for (int k : ks) {
+          const int c = ((pcol + k) % N + N) % N;
+          const double v = v_of(r, c);
+          if (!std::isfinite(v)) continue;
+          row_all.push_back(v);
+          if (g.binned.empty() || g.binned(r, c)) row_seen.push_back(v);
+        }
+        const size_t need = std::max<size_t>(3, ks.size() / 4);
+        seen.push_back(row_seen.size() >= need ? median_of(row_seen) : std::numeric_limits<double>::quiet_NaN());
+        all.push_back(row_all.size() >= need ? median_of(row_all) : std::numeric_limits<double>::quiet_NaN());
+      }
+      const int far = g.direction < 0 ? -1 : +1;
+      const double row0_mm = g.chainage_m(b0) * 1000;
+      bool hidden = false;
+      const double e_far =
+          occluded_far_edge_mm(seen, row0_mm, g.step_mm, g.ring_chainage_mm, far, H, shadow, &hidden);
+      // The near crossing: from the peak's row toward the camera, the first row below H / 2.
+      double near_mm = std::numeric_limits<double>::quiet_NaN();
+      for (long i = long(pr - b0), j; i >= 0 && i < long(all.size()); i = j) {
+        j = i - far;
+        if (j < 0 || j >= long(all.size()) || !std::isfinite(all[size_t(i)]) || !std::isfinite(all[size_t(j)])) break;
+        if (all[size_t(j)] < 0.5 * H && all[size_t(i)] >= 0.5 * H) {
+          const double f = (all[size_t(i)] - 0.5 * H) / (all[size_t(i)] - all[size_t(j)]);
+          near_mm = row0_mm + (double(i) - far * f) * g.step_mm;
+          break;
+        }
+      }
+      const double len = far * (e_far - near_mm);
+      // A ring hidden behind a top that is not flat (the fit's tapers stretched by the fill across
+      // it) is the shadow's only when the shadow exceeds the bounds' tolerance.
+      if ((fit_flat_x || (hidden && shadow > kShadowSlackMm)) && std::isfinite(len) && len > 0.5 * sup_ax && len < 1.5 * sup_ax) {
+        d.shadow_mm = len - sup_ax;
+        sup_ax = len;
+        d.centre_chainage_m = 0.5 * (e_far + near_mm) / 1000.0;
       }
     }
     if (!ring && ridges >= 2) {

@@ -30,10 +30,11 @@ DefectsToolResult run_defects(const std::string& deployment, const std::string& 
   OvalityOptions ov = opt.ovality;
   ov.min_confidence = opt.defects.min_confidence;
   // Ovality per ring from the rings as load_grid streams them: one pass over profiles.csv.
-  const double nominal_d = deploy::Deployment::open(deployment).meta().nominal_diameter_mm;
+  const deploy::Deployment dep = deploy::Deployment::open(deployment);
+  const double nominal_d = dep.meta().nominal_diameter_mm;
   std::vector<RingOvality> rings;
   std::vector<double> valid;
-  const Grid grid = load_grid(deployment, rings_dir, opt.grid,
+  Grid grid = load_grid(deployment, rings_dir, opt.grid,
                               [&](long frame, double chainage_m, const std::vector<double>& radius,
                                   const std::vector<double>& confidence) {
                                 valid = radius;
@@ -44,6 +45,9 @@ DefectsToolResult run_defects(const std::string& deployment, const std::string& 
                                 r.chainage_m = chainage_m;
                                 rings.push_back(r);
                               });
+  // The cameras sit half the stereo baseline off the rig's axis: the one farther from a wall sees
+  // over a plate's top a little farther (the far-edge shadow's lower bound, docs/defects.md).
+  if (dep.has(deploy::Part::Calib)) grid.camera_offset_mm = 0.5 * cv::norm(dep.calib().T);
   const DefectResult res = detect_defects(grid, opt.defects);
   if (res.measured_cells == 0)
     throw DataError(rings_dir + "/profiles.csv", "at least one grid cell with confidence >= " +

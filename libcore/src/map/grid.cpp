@@ -338,6 +338,7 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
   g.deviation_mm = g.deviation_mm.rowRange(keep);
   g.confidence = g.confidence.rowRange(keep);
   g.rgb = g.rgb.rowRange(keep);
+  g.binned = measured.rowRange(keep);
   g.chainage0_m = double(row_lo + first) * g.step_mm / 1000.0;
   g.rings = long(rings_used);
   g.cells_measured = long(cv::countNonZero(measured.rowRange(keep)));

@@ -74,7 +74,7 @@ struct Defect {
   int ridges = 1;         // separate crests along or across it (a wrinkle's waves)
   bool flat_top = false;  // the size fit found flat tops both ways (a plate)
   bool flat_across = false;  // ... across the pipe (a long plate, not a fold)
-  double shadow_mm = 0;  // length added for the part of a groove the camera cannot see past its near edge (docs/defects.md)
+  double shadow_mm = 0;  // length change from the camera's shadow: past a groove's near edge, behind a plate's far edge (docs/defects.md)
   bool touches_unmeasured = false;  // borders unmeasured cells: it may extend into them
 };
 

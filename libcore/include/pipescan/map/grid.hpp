@@ -35,6 +35,7 @@ struct Grid {
   // Cells (rows x rays). Unmeasured cells: radius and deviation NaN, confidence 0, rgb grey.
   cv::Mat1f radius_mm, deviation_mm, confidence;
   cv::Mat3b rgb;
+  cv::Mat1b binned;              // 1 where rays fell into the cell (0: filled between rings, or empty); may be empty: all
   // Metadata for titles and headers.
   std::string pipe_id, date, stage;
   // Statistics of the load.
@@ -46,6 +47,8 @@ struct Grid {
   std::vector<double> ring_chainage_mm;  // every ring's chainage (mm), ascending: where the grid holds measurements
   double ahead_mm = 0;           // median distance of the laser ring ahead of the camera (rings.csv ahead_mm):
                                  // what the camera cannot see past a step's edge follows from it
+  double camera_offset_mm = 0;   // the cameras' largest distance from the rig's axis (half the stereo
+                                 // baseline, calib/stereo.yml; set by the defects tool): the shadows' spread
 
   int rows() const { return radius_mm.rows; }
   bool measured(int row, int col) const { return std::isfinite(radius_mm(row, col)); }  // or interpolated
