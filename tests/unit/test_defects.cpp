@@ -717,6 +717,44 @@ TEST(Defects, PlateShadowedBehindItsFarEdge) {
   }
 }
 
+TEST(Defects, NoisierClockSectorDropsStreaksNotDefectsOrTheirSize) {
+  // Stereo at a shallow angle to the image rows reads a sector of the clock noisier than the
+  // rest (lab-445: 0.23 mm at 20-45 deg, 0.17 mm overall): against the grid's sigma its noise
+  // makes streaks; against the sector's own (noise model "clock") it does not. A real bump in
+  // that sector is found either way with the same cells.
+  Grid g = make_grid(160, 1000, 5, 0.0);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> unit(0, 1);
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) {
+      const double clock = g.clock_deg(c);
+      g.radius_mm(r, c) += float(unit(rng) * (clock >= 20 && clock < 45 ? 0.3 : 0.1));
+    }
+  add_cosine(g, 1.4, 32, 60, 60, -2.5);
+  DefectOptions global;
+  global.noise_model = "global";
+  const auto a = map::detect_defects(g, global), b = map::detect_defects(g, DefectOptions{});
+  auto bump = [](const map::DefectResult& res) {
+    for (const Defect& d : res.defects)
+      if (std::abs(d.peak_chainage_m - 1.4) < 0.02 && std::abs(wrap180(d.peak_clock_deg - 32)) < 5) return &d;
+    return static_cast<const Defect*>(nullptr);
+  };
+  std::printf("noisy sector: global sigma %.3f mm, %zu defects; clock model: threshold up to %.2f mm, %zu defects\n",
+              a.noise_sigma_mm, a.defects.size(), b.max_threshold_mm, b.defects.size());
+  EXPECT_GT(a.defects.size(), 1u) << "the global threshold lets the sector's noise through";
+  ASSERT_EQ(b.defects.size(), 1u);
+  EXPECT_GT(b.max_threshold_mm, 1.2 * b.threshold_mm);
+  const Defect *da = bump(a), *db = bump(b);
+  ASSERT_TRUE(da && db);
+  EXPECT_EQ(da->cells, db->cells);
+  EXPECT_DOUBLE_EQ(da->peak_mm, db->peak_mm);
+  // (The size fit leaves other defects' cells out: the global model's streaks nearby move it a little.)
+  EXPECT_NEAR(da->footprint_mm2, db->footprint_mm2, 0.01 * da->footprint_mm2);
+  EXPECT_NEAR(db->footprint_mm2, 3600, 360);
+  global.noise_model = "per-ray";
+  EXPECT_THROW(map::detect_defects(g, global), UsageError);
+}
+
 TEST(Defects, TriangleAndFlatProfilesFootprint) {
   // pipesim's other two profiles (docs/pipesim.md): a prism, triangle along the axis and flat
   // across (1 mm ramps), and a plate; the size fit's family holds both (+13 % for the triangle

@@ -496,6 +496,11 @@ void DefectOptions::register_options(cli::OptionSet& set) {
   set.add("min-confidence", min_confidence, "", "cells below this confidence are unmeasured (never defects)", 0.0, 1.0);
   set.add("k-sigma", k_sigma, "", "seed threshold = max(k-sigma x noise sigma, floor-mm)", 0.5, 100.0);
   set.add("floor-mm", floor_mm, "mm", "lowest seed threshold", 0.0, 100.0);
+  set.add("noise-model", noise_model, "",
+          "clock: a defect needs a part of at least --min-area-mm2 reaching k-sigma x the sigma of its clock "
+          "angle (per column, over --noise-window-deg, at least the grid's); global: the grid's sigma alone");
+  set.add("noise-window-deg", noise_window_deg, "deg", "clock noise model: smoothing window of the per-column sigma", 0.5,
+          360.0);
   set.add("grow-fraction", grow_fraction, "", "hysteresis: regions grow over cells >= this x the seed threshold", 0.05,
           1.0);
   set.add("min-area-mm2", min_area_mm2, "mm^2", "smaller defects are dropped", 0.0, 1e9);
@@ -647,6 +652,40 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
   res.low_threshold_mm = o.grow_fraction * res.threshold_mm;
   if (!(res.threshold_mm > 0)) res.threshold_mm = res.low_threshold_mm = std::numeric_limits<double>::min();
   res.labels = cv::Mat1i::zeros(R, N);
+  // Per clock angle (column): where the stereo depth is ill-conditioned (the ring at a shallow
+  // angle to the image rows: lab-445's 15-45 deg sectors read a sigma of 0.23 mm where the
+  // whole reads 0.17) the wall's noise is higher, and 5 global sigmas let sub-millimetre streaks
+  // through. Each column's sigma is the MAD of its cells below the global threshold (the
+  // defects left out), smoothed over the window, never below the global one. It decides only
+  // which groups are defects (below); their cells, and so their sizes, are the global threshold's.
+  res.clock_sigma_mm.assign(size_t(N), res.noise_sigma_mm);
+  if (o.noise_model == "clock" && res.noise_sigma_mm > 0) {
+    std::vector<double> raw(size_t(N), std::numeric_limits<double>::quiet_NaN()), col;
+    for (int c = 0; c < N; ++c) {
+      col.clear();
+      for (int r = 0; r < R; ++r)
+        if (measured(r, c) && std::abs(dev(r, c)) < res.threshold_mm) col.push_back(dev(r, c));
+      if (col.size() >= 20) raw[size_t(c)] = mad_sigma(col, median_of(col));
+    }
+    const int hw = std::max(0, int(std::lround(o.noise_window_deg / 2 / g.clock_step_deg())));
+    for (int c = 0; c < N; ++c) {
+      double sum = 0;
+      int n = 0;
+      for (int k = -hw; k <= hw; ++k) {
+        const double v = raw[size_t(((c + k) % N + N) % N)];
+        if (std::isfinite(v)) sum += v, ++n;
+      }
+      if (n) res.clock_sigma_mm[size_t(c)] = std::max(res.noise_sigma_mm, sum / n);
+    }
+  } else if (o.noise_model != "global" && o.noise_model != "clock") {
+    throw UsageError("--noise-model: expected clock or global, got '" + o.noise_model + "'");
+  }
+  std::vector<double> seed_th(static_cast<size_t>(N));
+  res.max_threshold_mm = res.threshold_mm;
+  for (int c = 0; c < N; ++c) {
+    seed_th[size_t(c)] = std::max(res.threshold_mm, o.k_sigma * res.clock_sigma_mm[size_t(c)]);
+    res.max_threshold_mm = std::max(res.max_threshold_mm, seed_th[size_t(c)]);
+  }
 
   // Unmeasured areas; the guard band around them, where a ring half on a dark spot reads
   // biased radii with a confidence that looks fine: no defect may start there.
@@ -694,13 +733,19 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
         if (measured(r, c) && sign * dev(r, c) >= res.low_threshold_mm) grow(r, c) = 1;
     cv::Mat1i parts;
     const int np = label_wrapped(grow, parts);
-    std::vector<char> seeded(size_t(np) + 1, 0);
+    // Seeded by the global threshold: a part of a defect; by its clock's: a defect of its own
+    // (a group of parts needs one such: a noisier sector's thresholds drop lone streaks, not
+    // a wrinkle's lower ridges or a joint's ends).
+    std::vector<char> seeded(size_t(np) + 1, 0), strong(size_t(np) + 1, 0);
     std::vector<int> part_cells(size_t(np) + 1, 0);
     for (int r = 0; r < R; ++r)
       for (int c = 0; c < N; ++c)
         if (parts(r, c)) {
           ++part_cells[size_t(parts(r, c))];
-          if (sign * dev(r, c) >= res.threshold_mm && !guard(r, c)) seeded[size_t(parts(r, c))] = 1;
+          if (guard(r, c)) continue;
+          const double v = sign * dev(r, c);
+          if (v >= res.threshold_mm) seeded[size_t(parts(r, c))] = 1;
+          if (v >= seed_th[size_t(c)]) strong[size_t(parts(r, c))] = 1;
         }
     cv::Mat1b kept(R, N, uchar(0));
     for (int r = 0; r < R; ++r)
@@ -715,9 +760,14 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
     }
     std::map<int, Found> by_group;
     std::map<int, std::set<int>> group_parts;
+    std::set<int> strong_groups;
     for (int r = 0; r < R; ++r)
       for (int c = 0; c < N; ++c)
-        if (kept(r, c)) {
+        if (kept(r, c) && strong[size_t(parts(r, c))] && part_cells[size_t(parts(r, c))] * cell_mm2 >= o.min_area_mm2)
+          strong_groups.insert(groups(r, c));
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < N; ++c)
+        if (kept(r, c) && strong_groups.count(groups(r, c))) {
           by_group[groups(r, c)].cells.push_back({r, c});
           if (part_cells[size_t(parts(r, c))] * cell_mm2 >= o.min_area_mm2) group_parts[groups(r, c)].insert(parts(r, c));
         }
@@ -1158,6 +1208,8 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
           {"noise_sigma_mm", rounded(res.noise_sigma_mm, 4)},
           {"threshold_mm", rounded(res.threshold_mm, 4)},
           {"low_threshold_mm", rounded(res.low_threshold_mm, 4)},
+          {"noise_model", o.noise_model},
+          {"max_threshold_mm", rounded(res.max_threshold_mm, 4)},
           {"min_area_mm2", o.min_area_mm2},
           {"severity_limits_pct_dn", {{"moderate", o.moderate_pct}, {"severe", o.severe_pct}}},
           {"rejected_spike_cells", res.rejected_cells},

@@ -25,6 +25,9 @@ struct DefectOptions {
   double min_confidence = 0.3;    // cells below are unmeasured
   double k_sigma = 5;             // seed threshold = max(k_sigma * noise sigma, floor_mm)
   double floor_mm = 0.5;          // lowest seed threshold whatever the noise
+  std::string noise_model = "clock";  // clock: the threshold raised where a clock sector is noisier than
+                                     // the whole (stereo at a shallow angle to the rows); global: one sigma
+  double noise_window_deg = 10;   // clock model: sigma per column smoothed over this window
   double grow_fraction = 0.5;     // hysteresis: regions grow over cells >= grow_fraction * threshold
   double min_area_mm2 = 50;       // smaller regions are dropped
   double min_width_mm = 8;        // regions narrower than this around the pipe are dropped (single-ray streaks)
@@ -89,6 +92,8 @@ struct DefectResult {
   double noise_sigma_mm = 0;     // 1.4826 MAD of the local deviation over measured cells
   double threshold_mm = 0;       // seed threshold
   double low_threshold_mm = 0;   // growth threshold
+  double max_threshold_mm = 0;   // the highest per-clock seed threshold (noise_model clock; else threshold_mm)
+  std::vector<double> clock_sigma_mm;  // noise sigma used per column (clock model: >= noise_sigma_mm)
   size_t measured_cells = 0, unmeasured_cells = 0;  // unmeasured includes the rejected spikes
   size_t rejected_cells = 0;     // despiked
   double unmeasured_listed_mm2 = 0, unmeasured_total_mm2 = 0;
