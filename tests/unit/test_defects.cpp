@@ -701,7 +701,7 @@ TEST(Defects, PlateShadowedBehindItsFarEdge) {
       EXPECT_NE(d.shadow_mm, 0) << "direction " << direction << " phase " << phase;
       const double err = d.footprint_length_mm - (zb - za);
       EXPECT_LT(std::abs(err), spacing) << "direction " << direction << " phase " << phase;
-      EXPECT_NEAR(d.footprint_width_mm, 100, 5);
+      EXPECT_NEAR(d.footprint_width_mm, 100, 8);  // two of the 360 columns
       EXPECT_NEAR(d.centre_chainage_m * 1000, 0.5 * (za + zb), spacing / 2 + 1) << "direction " << direction;
       // Without the camera's distance: the length the visible profile gives.
       g.ahead_mm = 0;
