@@ -447,16 +447,17 @@ double occluded_near_edge_mm(const std::vector<double>& p, double row0_mm, doubl
 // The far edge of a protrusion (a plate, a step into the bore) as the camera saw it: the mirror
 // of occluded_near_edge_mm. The camera looks over the plate's top, at R - H, toward the laser
 // sheet; the wall at R just past the far edge e is behind the top: the line of sight to the
-// laser on the wall at u passes radius R - H at u - s with s = ahead H / R, so the wall is hidden
-// while u - s < e (13 mm at 300 mm: 17.5 mm of wall; on lab-445 the ring there has most of its
-// rays low-confidence, the rest read whatever the stereo matched). So: the last ring t that
+// laser on the wall at u passes radius R - H at u - s with s = ahead H / R (camera on the axis),
+// so the wall is hidden while u - s < e (13 mm at 300 mm: 17.5 mm of wall; on lab-445 the ring
+// 15 mm past the edge has most of its rays low-confidence or none, the rest read the wall). So: the last ring t that
 // reads the top (>= 75 % of H) has the laser on the plate, e > u_t; the first ring w after it
 // that reads the wall (< 25 %) saw past the top, e <= u_w - s; rings between (hidden, partial,
 // unmeasured) are censored. The edge is the middle of that interval. `p`: the axial profile
 // (height positive, NaN where too little of the ring was measured) on rows row0_mm + i step_mm;
 // `far` +1 when the far edge is at the high-chainage end; `shadow` s for the camera that sees
-// most (the one farther from the wall); `hidden`: a ring between them saw nothing. NaN without both rings, or when they contradict a step
-// (a ring reads the wall well within s of the top: a flank the camera sees).
+// most (the one farther from the wall: R + its offset in the denominator); `hidden`: a ring
+// between t and w saw nothing. NaN without both rings, or when they contradict a step (a ring
+// reads the wall well within s of the top: a flank the camera sees).
 double occluded_far_edge_mm(const std::vector<double>& p, double row0_mm, double step_mm,
                             const std::vector<double>& rings_mm, int far, double height, double shadow,
                             bool* hidden) {
@@ -680,6 +681,7 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
   } else if (o.noise_model != "global" && o.noise_model != "clock") {
     throw UsageError("--noise-model: expected clock or global, got '" + o.noise_model + "'");
   }
+  const bool clock_model = o.noise_model == "clock";
   std::vector<double> seed_th(static_cast<size_t>(N));
   res.max_threshold_mm = res.threshold_mm;
   for (int c = 0; c < N; ++c) {
@@ -733,9 +735,10 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
         if (measured(r, c) && sign * dev(r, c) >= res.low_threshold_mm) grow(r, c) = 1;
     cv::Mat1i parts;
     const int np = label_wrapped(grow, parts);
-    // Seeded by the global threshold: a part of a defect; by its clock's: a defect of its own
-    // (a group of parts needs one such: a noisier sector's thresholds drop lone streaks, not
-    // a wrinkle's lower ridges or a joint's ends).
+    // Seeded by the global threshold: a part of a defect. Clock model: a group of parts is a
+    // defect of its own only with a part of at least min_area_mm2 seeded by its clock's
+    // threshold (a noisier sector's thresholds drop lone streaks, and groups of fragments none
+    // of which would be a defect alone; not a wrinkle's lower ridges or a joint's ends).
     std::vector<char> seeded(size_t(np) + 1, 0), strong(size_t(np) + 1, 0);
     std::vector<int> part_cells(size_t(np) + 1, 0);
     for (int r = 0; r < R; ++r)
@@ -767,7 +770,7 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
           strong_groups.insert(groups(r, c));
     for (int r = 0; r < R; ++r)
       for (int c = 0; c < N; ++c)
-        if (kept(r, c) && strong_groups.count(groups(r, c))) {
+        if (kept(r, c) && (!clock_model || strong_groups.count(groups(r, c)))) {
           by_group[groups(r, c)].cells.push_back({r, c});
           if (part_cells[size_t(parts(r, c))] * cell_mm2 >= o.min_area_mm2) group_parts[groups(r, c)].insert(parts(r, c));
         }
