@@ -160,33 +160,32 @@ double huber_w(double r, double k) { double a = std::abs(r); return a <= k ? 1.0
 double fit_cylinder(const std::vector<Eigen::Vector3d>& P, const Eigen::Vector3d& n, const Eigen::Vector3d& e1,
                     const Eigen::Vector3d& e2, const Eigen::Vector3d& c0, Eigen::Matrix<double, 5, 1>& x, double huber,
                     bool fix_axis) {
-  auto axis_of = [&](const Eigen::Matrix<double, 5, 1>& v) { return (n + v[0] * e1 + v[1] * e2).normalized(); };
   auto point_of = [&](const Eigen::Matrix<double, 5, 1>& v) { return Eigen::Vector3d(c0 + v[2] * e1 + v[3] * e2); };
   const int np = fix_axis ? 3 : 5;
   const int first = fix_axis ? 2 : 0;
   double rms = -1;
-  const double h[5] = {1e-6, 1e-6, 1e-4, 1e-4, 1e-4};
   for (int it = 0; it < 30; ++it) {
-    Eigen::Vector3d a = axis_of(x), c = point_of(x);
-    // Forward differences: the perturbed axes and points do not depend on the data point, so
-    // they are formed once per iteration (fixed-size, no allocation in the point loop).
-    Eigen::Vector3d ap[5], cp[5];
-    double rp[5];
-    for (int k = 0; k < np; ++k) {
-      Eigen::Matrix<double, 5, 1> xp = x;
-      xp[first + k] += h[first + k];
-      ap[k] = axis_of(xp);
-      cp[k] = point_of(xp);
-      rp[k] = xp[4];
-    }
+    const Eigen::Vector3d u = n + x[0] * e1 + x[1] * e2;
+    const double inv_u = 1.0 / u.norm();
+    const Eigen::Vector3d a = u * inv_u, c = point_of(x);
+    // Analytic Jacobian (was forward differences: 5 more distances per point and a noisier J).
+    // With d = q - c, p = d - (d.a) a, dist = |p|: d dist / d c = -p / dist, and
+    // d dist / d a = -(d.a) p / dist, with d a / d u = (I - a a^T) / |u| and p perpendicular to a.
     Eigen::Matrix<double, 5, 5> JtJ = Eigen::Matrix<double, 5, 5>::Zero();
     Eigen::Matrix<double, 5, 1> Jtr = Eigen::Matrix<double, 5, 1>::Zero();
     double ss = 0, sw = 0;
     for (const auto& q : P) {
-      double r = line_dist(q, c, a) - x[4];
+      const Eigen::Vector3d d = q - c;
+      const double da = d.dot(a);
+      const Eigen::Vector3d p = d - da * a;
+      const double dist = p.norm();
+      double r = dist - x[4];
       double w = huber_w(r, huber);
+      const double inv_d = dist > 0 ? 1.0 / dist : 0.0;
+      const double p1 = p.dot(e1) * inv_d, p2 = p.dot(e2) * inv_d;
       Eigen::Matrix<double, 5, 1> J = Eigen::Matrix<double, 5, 1>::Zero();
-      for (int k = 0; k < np; ++k) J[k] = (line_dist(q, cp[k], ap[k]) - rp[k] - r) / h[first + k];
+      double Jf[5] = {-da * p1 * inv_u, -da * p2 * inv_u, -p1, -p2, -1.0};
+      for (int k = 0; k < np; ++k) J[k] = Jf[first + k];
       JtJ.noalias() += w * J * J.transpose();
       Jtr += w * J * r;
       ss += w * r * r;

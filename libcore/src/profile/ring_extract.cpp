@@ -33,6 +33,39 @@ Peak peak_log_parabola(const float* p, int n, int imax) {
   return out;
 }
 
+namespace {
+// Solves A x = b for a symmetric positive definite 4x4 A by an inline Cholesky factorisation;
+// false when A is not positive definite. (Eigen's LLT of a fixed 4x4 is an out-of-line call
+// with a general loop, and took as long as the Gaussian fit's own arithmetic.)
+bool solve_spd4(const Eigen::Matrix4d& A, const Eigen::Vector4d& b, Eigen::Vector4d& x) {
+  double L[4][4];
+  for (int j = 0; j < 4; ++j) {
+    double d = A(j, j);
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    if (!(d > 0)) return false;
+    L[j][j] = std::sqrt(d);
+    const double inv = 1.0 / L[j][j];
+    for (int i = j + 1; i < 4; ++i) {
+      double v = A(i, j);
+      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+      L[i][j] = v * inv;
+    }
+  }
+  double y[4];
+  for (int i = 0; i < 4; ++i) {
+    double v = b[i];
+    for (int k = 0; k < i; ++k) v -= L[i][k] * y[k];
+    y[i] = v / L[i][i];
+  }
+  for (int i = 3; i >= 0; --i) {
+    double v = y[i];
+    for (int k = i + 1; k < 4; ++k) v -= L[k][i] * x[k];
+    x[i] = v / L[i][i];
+  }
+  return true;
+}
+}  // namespace
+
 Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
   Peak out;
   if (imax < 1 || imax > n - 2) return out;
@@ -122,7 +155,10 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
     for (int tries = 0; tries < 10 && !stepped; ++tries) {
       Eigen::Matrix4d M = JtJ;
       for (int i = 0; i < 4; ++i) M(i, i) *= 1 + lambda;
-      Eigen::Vector4d step = M.ldlt().solve(Jtr);
+      // J^T J + lambda diag is positive definite: Cholesky, no pivoting (was Eigen's LDLT, the
+      // largest cost of the fit after the exponentials).
+      Eigen::Vector4d step;
+      if (!solve_spd4(M, Jtr, step)) { lambda *= 10; continue; }
       Eigen::Vector4d nt = th + step;
       if (!(nt[3] > 0.2) || !std::isfinite(nt[2])) { lambda *= 10; continue; }
       double c1 = cost(nt, es_try);
@@ -133,6 +169,8 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
         c0 = c1;
         lambda = std::max(1e-7, lambda * 0.3);
         stepped = true;
+        // A looser stop (1e-4 px) saved no measurable CPU and moved a few peaks by up to 0.09 px
+        // (slowly converging fits stopped early), which flipped some stereo/plane decisions.
         if (rel < 1e-6) converged = true;
       } else {
         lambda *= 10;
@@ -151,8 +189,9 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
   out.height = th[1];
   out.pos = th[2];
   out.sigma = th[3];
-  Eigen::Matrix4d C = JtJ.inverse();
-  out.pos_std = std::sqrt(std::max(0.0, C(2, 2)));  // for unit noise
+  // (J^T J)^-1 (2, 2) only: one Cholesky solve, not the whole inverse.
+  Eigen::Vector4d c2;
+  out.pos_std = solve_spd4(JtJ, Eigen::Vector4d::UnitZ(), c2) ? std::sqrt(std::max(0.0, c2[2])) : NAN;  // unit noise
   out.saturated = nsat;
   out.ok = std::isfinite(out.pos_std);
   return out;

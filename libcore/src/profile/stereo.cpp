@@ -22,10 +22,46 @@ double wrap180(double a) {
 }
 }  // namespace
 
-std::vector<cv::Point2d> undistort_normalized(const std::vector<cv::Point2d>& px, const cv::Matx33d& K,
-                                              const cv::Mat& D) {
-  std::vector<cv::Point2d> und;
-  if (px.empty()) return und;
+namespace {
+
+// OpenCV's distortion model as cv::projectPoints applies it (k1..k6, p1, p2, s1..s4; no tilt):
+// ideal normalised (x, y) -> distorted normalised (xd, yd), with its 2x2 Jacobian.
+struct Lens {
+  double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0, k4 = 0, k5 = 0, k6 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0;
+  bool tilted = false;  // a 14-coefficient model with a non-zero tilt: left to OpenCV
+  void distort(double x, double y, double& xd, double& yd, double J[4]) const {
+    const double r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
+    const double num = 1 + k1 * r2 + k2 * r4 + k3 * r6, den = 1 + k4 * r2 + k5 * r4 + k6 * r6;
+    const double g = num / den;
+    const double dg = ((k1 + 2 * k2 * r2 + 3 * k3 * r4) * den - num * (k4 + 2 * k5 * r2 + 3 * k6 * r4)) / (den * den);
+    const double sx = s1 + 2 * s2 * r2, sy = s3 + 2 * s4 * r2;  // d (thin prism) / d r2
+    xd = x * g + 2 * p1 * x * y + p2 * (r2 + 2 * x * x) + s1 * r2 + s2 * r4;
+    yd = y * g + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y + s3 * r2 + s4 * r4;
+    J[0] = g + 2 * x * x * dg + 2 * p1 * y + 6 * p2 * x + 2 * x * sx;
+    J[1] = 2 * x * y * dg + 2 * p1 * x + 2 * p2 * y + 2 * y * sx;
+    J[2] = 2 * x * y * dg + 2 * p1 * x + 2 * p2 * y + 2 * x * sy;
+    J[3] = g + 2 * y * y * dg + 6 * p1 * y + 2 * p2 * x + 2 * y * sy;
+  }
+};
+
+Lens lens_of(const cv::Mat& D) {
+  Lens L;
+  if (D.empty()) return L;
+  cv::Mat d;
+  D.reshape(1, 1).convertTo(d, CV_64F);
+  double c[14] = {};
+  for (int i = 0; i < std::min(d.cols, 14); ++i) c[i] = d.at<double>(0, i);
+  L.k1 = c[0]; L.k2 = c[1]; L.p1 = c[2]; L.p2 = c[3]; L.k3 = c[4]; L.k4 = c[5]; L.k5 = c[6]; L.k6 = c[7];
+  L.s1 = c[8]; L.s2 = c[9]; L.s3 = c[10]; L.s4 = c[11];
+  L.tilted = c[12] != 0 || c[13] != 0 || d.cols > 14;
+  return L;
+}
+
+// The session-4 path: cv::undistortPoints with a tight TermCriteria, then Newton steps on
+// cv::projectPoints's own Jacobian. Kept for what the direct inversion below leaves: a tilted
+// sensor model, or a pixel whose Newton iteration does not settle on the unfolded side.
+void undistort_opencv(const std::vector<cv::Point2d>& px, const cv::Matx33d& K, const cv::Mat& D,
+                      std::vector<cv::Point2d>& und) {
   const cv::Mat Km(K);
   cv::undistortPoints(px, und, Km, D, cv::noArray(), cv::noArray(),
                       cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-8));
@@ -51,6 +87,65 @@ std::vector<cv::Point2d> undistort_normalized(const std::vector<cv::Point2d>& px
     if (worst < 1e-7) break;
   }
   for (size_t i = 0; i < px.size(); ++i) und[i] = cv::Point2d(obj[i].x, obj[i].y);
+}
+
+}  // namespace
+
+std::vector<cv::Point2d> undistort_normalized(const std::vector<cv::Point2d>& px, const cv::Matx33d& K,
+                                              const cv::Mat& D) {
+  std::vector<cv::Point2d> und;
+  if (px.empty()) return und;
+  const Lens L = lens_of(D);
+  if (L.tilted) {
+    undistort_opencv(px, K, D, und);
+    return und;
+  }
+  // Direct inversion: damped Newton on the model's analytic 2x2 Jacobian from the distorted
+  // normalised point (the ideal point of a mild lens; a few steps for pipesim's wide one), to
+  // < 1e-9 px. cv::undistortPoints's fixed-point iteration with its per-iteration reprojection
+  // check, and projectPoints's 15-column Jacobians for the polish, cost ~30x more per point.
+  // projectPoints's pixel = (fx xd + cx, fy yd + cy), no skew: the inverse of that.
+  const double fx = K(0, 0), fy = K(1, 1), cx = K(0, 2), cy = K(1, 2);
+  und.resize(px.size());
+  std::vector<size_t> left_over;
+  for (size_t i = 0; i < px.size(); ++i) {
+    const double tx = (px[i].x - cx) / fx, ty = (px[i].y - cy) / fy;
+    double x = tx, y = ty, xd, yd, J[4];
+    L.distort(x, y, xd, yd, J);
+    double ex = tx - xd, ey = ty - yd, err = (fx * ex) * (fx * ex) + (fy * ey) * (fy * ey);  // px^2
+    bool done = false;
+    for (int it = 0; it < 40 && std::isfinite(err); ++it) {
+      if (err < 1e-18) { done = true; break; }  // 1e-9 px
+      const double det = J[0] * J[3] - J[1] * J[2];
+      if (!(det > 0)) break;  // at or past a fold: OpenCV's path decides
+      double dx = (J[3] * ex - J[1] * ey) / det, dy = (-J[2] * ex + J[0] * ey) / det;
+      // Halve the step until the pixel residual falls (a full step can jump a wide lens's fold).
+      bool fell = false;
+      for (int h = 0; h < 30; ++h) {
+        double nxd, nyd, nJ[4];
+        L.distort(x + dx, y + dy, nxd, nyd, nJ);
+        const double nex = tx - nxd, ney = ty - nyd, nerr = (fx * nex) * (fx * nex) + (fy * ney) * (fy * ney);
+        if (nerr < err) {
+          x += dx; y += dy;
+          ex = nex; ey = ney; err = nerr;
+          std::copy(nJ, nJ + 4, J);
+          fell = true;
+          break;
+        }
+        dx *= 0.5;
+        dy *= 0.5;
+      }
+      if (!fell) { done = err < 1e-14; break; }  // 1e-7 px  // at double precision's floor
+    }
+    if (done && J[0] * J[3] - J[1] * J[2] > 0) und[i] = cv::Point2d(x, y);
+    else left_over.push_back(i);
+  }
+  if (!left_over.empty()) {
+    std::vector<cv::Point2d> sub(left_over.size()), sub_und;
+    for (size_t k = 0; k < left_over.size(); ++k) sub[k] = px[left_over[k]];
+    undistort_opencv(sub, K, D, sub_und);
+    for (size_t k = 0; k < left_over.size(); ++k) und[left_over[k]] = sub_und[k];
+  }
   return und;
 }
 
