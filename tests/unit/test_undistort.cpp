@@ -188,3 +188,48 @@ TEST(UndistortRig, RefusesAZeroBaseline) {
   EXPECT_EQ(data_error([&] { profile::StereoRig::from_calib(calib, 0, "s.yml"); }),
             "s.yml: a horizontal stereo pair (cv::stereoRectify gave a vertical or degenerate one)");
 }
+
+// undistort_normalized inverts the lens itself (Newton on the model's analytic Jacobian), no
+// longer through cv::undistortPoints: its rays must re-project through cv::projectPoints onto the
+// pixels, and agree with OpenCV's own inversion (undistortPoints iterated to convergence) to
+// < 1e-4 px, for the rig's lenses and for rational + thin-prism models.
+TEST(UndistortRig, OwnLensInversionMatchesOpenCv) {
+  const deploy::StereoCalib rig = sim::default_rig();
+  struct Lens { const char* name; cv::Matx33d K; cv::Mat D; };
+  std::vector<Lens> lenses = {
+      {"rig left", rig.K1, rig.D1},
+      {"rig right", rig.K2, rig.D2},
+      {"rig rgb", rig.K3, rig.D3},
+      {"rational + prism", cv::Matx33d(900, 0, 650, 0, 905, 355, 0, 0, 1),
+       (cv::Mat_<double>(1, 12) << -0.21, 0.05, 0.0007, -0.0004, -0.004, 0.02, 0.003, 0.0005, 0.0008, -0.0002,
+        -0.0006, 0.0001)},
+  };
+  for (const Lens& L : lenses) {
+    std::vector<cv::Point2d> px;
+    for (double y = 0; y <= 719; y += 23.9) {
+      for (double x = 0; x <= 1279; x += 31.7) px.emplace_back(x, y);
+    }
+    const std::vector<cv::Point2d> n = profile::undistort_normalized(px, L.K, L.D);
+    ASSERT_EQ(n.size(), px.size());
+    std::vector<cv::Point3d> obj;
+    for (const auto& p : n) obj.emplace_back(p.x, p.y, 1.0);
+    std::vector<cv::Point2d> back;
+    cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cv::Mat(L.K), L.D, back);
+    std::vector<cv::Point2d> ref;
+    cv::undistortPoints(px, ref, cv::Mat(L.K), L.D, cv::noArray(), cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 1000, 1e-12));
+    std::vector<double> reproj, vs_cv;
+    for (size_t i = 0; i < px.size(); ++i) {
+      const double e = std::hypot(back[i].x - px[i].x, back[i].y - px[i].y);
+      if (e > 1e-3) continue;  // past a fold of a wide lens: no ray, judged by check_lens_invertible
+      reproj.push_back(e);
+      vs_cv.push_back(std::hypot(L.K(0, 0) * (n[i].x - ref[i].x), L.K(1, 1) * (n[i].y - ref[i].y)));
+    }
+    ASSERT_GT(reproj.size(), px.size() * 9 / 10) << L.name;
+    const Stats r = stats(reproj), c = stats(vs_cv);
+    std::printf("%s: %zu pixels, re-projection max %.1e px, against cv::undistortPoints median %.1e max %.1e px\n",
+                L.name, reproj.size(), r.max, c.median, c.max);
+    EXPECT_LT(r.max, 1e-6) << L.name;
+    EXPECT_LT(c.max, 1e-4) << L.name;
+  }
+}

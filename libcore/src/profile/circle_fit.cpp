@@ -433,21 +433,26 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
   // Geometric refinement, robust IRLS Gauss-Newton on d_i = |p_i - c| - r.
   std::vector<double> w(n, 1.0);
   for (int it = 0; it < o.iterations; ++it) {
-    cv::Matx33d JtJ = cv::Matx33d::zeros();
-    cv::Vec3d Jtr(0, 0, 0);
+    // Scalar sums of the symmetric J^T J and sqrt, not std::hypot (glibc's is ~5x slower; the
+    // coordinates are pixels, far from overflow): this loop runs ~3 times a frame on ~3000 points.
+    double s00 = 0, s01 = 0, s02 = 0, s11 = 0, s12 = 0, s22 = 0, g0 = 0, g1 = 0, g2 = 0;
     for (size_t i = 0; i < n; ++i) {
-      double dx = pts[i].x - xc, dy = pts[i].y - yc, d = std::hypot(dx, dy);
+      double dx = pts[i].x - xc, dy = pts[i].y - yc, d = std::sqrt(dx * dx + dy * dy);
       if (d < 1e-9) continue;
       double res = d - r;
       double a = std::abs(res);
       // Huber first (convex, safe from a rough start), then Cauchy, whose weights vanish for
       // gross outliers: a one-sided defect then biases the radius by ~0.01 px instead of ~0.1.
       const double c = o.huber_px;
-      w[i] = it < 5 ? (a <= c ? 1.0 : c / a) : 1.0 / (1.0 + (res / c) * (res / c));
-      cv::Vec3d J(-dx / d, -dy / d, -1.0);
-      JtJ += w[i] * J * J.t();
-      Jtr += w[i] * res * J;
+      const double wi = it < 5 ? (a <= c ? 1.0 : c / a) : 1.0 / (1.0 + (res / c) * (res / c));
+      w[i] = wi;
+      const double j0 = -dx / d, j1 = -dy / d;
+      s00 += wi * j0 * j0; s01 += wi * j0 * j1; s02 -= wi * j0;
+      s11 += wi * j1 * j1; s12 -= wi * j1; s22 += wi;
+      g0 += wi * res * j0; g1 += wi * res * j1; g2 -= wi * res;
     }
+    const cv::Matx33d JtJ(s00, s01, s02, s01, s11, s12, s02, s12, s22);
+    const cv::Vec3d Jtr(g0, g1, g2);
     cv::Vec3d delta = JtJ.solve(-Jtr, cv::DECOMP_CHOLESKY);
     if (!std::isfinite(delta[0] + delta[1] + delta[2])) break;
     xc += delta[0];
@@ -458,7 +463,7 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
   double ss = 0;
   int inl = 0;
   for (size_t i = 0; i < n; ++i) {
-    double res = std::hypot(pts[i].x - xc, pts[i].y - yc) - r;
+    const double dx = pts[i].x - xc, dy = pts[i].y - yc, res = std::sqrt(dx * dx + dy * dy) - r;
     if (std::abs(res) <= 3 * o.huber_px) { ss += res * res; ++inl; }
   }
   out.xc = xc;
