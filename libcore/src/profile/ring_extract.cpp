@@ -34,34 +34,35 @@ Peak peak_log_parabola(const float* p, int n, int imax) {
 }
 
 namespace {
-// Solves A x = b for a symmetric positive definite 4x4 A by an inline Cholesky factorisation;
-// false when A is not positive definite. (Eigen's LLT of a fixed 4x4 is an out-of-line call
-// with a general loop, and took as long as the Gaussian fit's own arithmetic.)
-bool solve_spd4(const Eigen::Matrix4d& A, const Eigen::Vector4d& b, Eigen::Vector4d& x) {
-  double L[4][4];
-  for (int j = 0; j < 4; ++j) {
-    double d = A(j, j);
-    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
-    if (!(d > 0)) return false;
-    L[j][j] = std::sqrt(d);
-    const double inv = 1.0 / L[j][j];
-    for (int i = j + 1; i < 4; ++i) {
-      double v = A(i, j);
-      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
-      L[i][j] = v * inv;
-    }
-  }
-  double y[4];
-  for (int i = 0; i < 4; ++i) {
-    double v = b[i];
-    for (int k = 0; k < i; ++k) v -= L[i][k] * y[k];
-    y[i] = v / L[i][i];
-  }
-  for (int i = 3; i >= 0; --i) {
-    double v = y[i];
-    for (int k = i + 1; k < 4; ++k) v -= L[k][i] * x[k];
-    x[i] = v / L[i][i];
-  }
+// Solves A x = b for a symmetric positive definite 4x4 A by an inline L D L^T factorisation
+// without pivoting (no square roots, one division per column); false when A is not positive
+// definite. (Eigen's pivoting LDLT, or its LLT, of a fixed 4x4 is an out-of-line general loop
+// and took as long as the Gaussian fit's own arithmetic: ~18 000 solves a frame.)
+inline __attribute__((always_inline)) bool solve_spd4(const Eigen::Matrix4d& A, const Eigen::Vector4d& b,
+                                                      Eigen::Vector4d& x) {
+  // Column j: D_j = A_jj - sum_k L_jk^2 D_k, L_ij = (A_ij - sum_k L_ik L_jk D_k) / D_j.
+  const double d0 = A(0, 0);
+  if (!(d0 > 0)) return false;
+  const double i0 = 1 / d0;
+  const double l10 = A(1, 0) * i0, l20 = A(2, 0) * i0, l30 = A(3, 0) * i0;
+  const double d1 = A(1, 1) - l10 * l10 * d0;
+  if (!(d1 > 0)) return false;
+  const double i1 = 1 / d1;
+  const double l21 = (A(2, 1) - l20 * l10 * d0) * i1, l31 = (A(3, 1) - l30 * l10 * d0) * i1;
+  const double d2 = A(2, 2) - l20 * l20 * d0 - l21 * l21 * d1;
+  if (!(d2 > 0)) return false;
+  const double i2 = 1 / d2;
+  const double l32 = (A(3, 2) - l30 * l20 * d0 - l31 * l21 * d1) * i2;
+  const double d3 = A(3, 3) - l30 * l30 * d0 - l31 * l31 * d1 - l32 * l32 * d2;
+  if (!(d3 > 0)) return false;
+  const double i3 = 1 / d3;
+  // L y = b, then D L^T x = y.
+  const double y0 = b[0], y1 = b[1] - l10 * y0, y2 = b[2] - l20 * y0 - l21 * y1,
+               y3 = b[3] - l30 * y0 - l31 * y1 - l32 * y2;
+  x[3] = y3 * i3;
+  x[2] = y2 * i2 - l32 * x[3];
+  x[1] = y1 * i1 - l21 * x[2] - l31 * x[3];
+  x[0] = y0 * i0 - l10 * x[1] - l20 * x[2] - l30 * x[3];
   return true;
 }
 }  // namespace
