@@ -171,25 +171,34 @@ double fit_cylinder(const std::vector<Eigen::Vector3d>& P, const Eigen::Vector3d
     // Analytic Jacobian (was forward differences: 5 more distances per point and a noisier J).
     // With d = q - c, p = d - (d.a) a, dist = |p|: d dist / d c = -p / dist, and
     // d dist / d a = -(d.a) p / dist, with d a / d u = (I - a a^T) / |u| and p perpendicular to a.
-    Eigen::Matrix<double, 5, 5> JtJ = Eigen::Matrix<double, 5, 5>::Zero();
-    Eigen::Matrix<double, 5, 1> Jtr = Eigen::Matrix<double, 5, 1>::Zero();
+    // The upper triangle of J^T W J and J^T W r in scalars (the 5x5 outer product per point, with
+    // its zero rows for a fixed axis, cost more than the distances).
+    double S[5][5] = {}, G[5] = {};
     double ss = 0, sw = 0;
     for (const auto& q : P) {
       const Eigen::Vector3d d = q - c;
       const double da = d.dot(a);
       const Eigen::Vector3d p = d - da * a;
       const double dist = p.norm();
-      double r = dist - x[4];
-      double w = huber_w(r, huber);
+      const double r = dist - x[4];
+      const double w = huber_w(r, huber);
       const double inv_d = dist > 0 ? 1.0 / dist : 0.0;
       const double p1 = p.dot(e1) * inv_d, p2 = p.dot(e2) * inv_d;
-      Eigen::Matrix<double, 5, 1> J = Eigen::Matrix<double, 5, 1>::Zero();
-      double Jf[5] = {-da * p1 * inv_u, -da * p2 * inv_u, -p1, -p2, -1.0};
-      for (int k = 0; k < np; ++k) J[k] = Jf[first + k];
-      JtJ.noalias() += w * J * J.transpose();
-      Jtr += w * J * r;
+      const double Jf[5] = {-da * p1 * inv_u, -da * p2 * inv_u, -p1, -p2, -1.0};
+      const double* J = Jf + first;
+      for (int i = 0; i < np; ++i) {
+        const double wj = w * J[i];
+        for (int k = i; k < np; ++k) S[i][k] += wj * J[k];
+        G[i] += wj * r;
+      }
       ss += w * r * r;
       sw += w;
+    }
+    Eigen::Matrix<double, 5, 5> JtJ = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> Jtr = Eigen::Matrix<double, 5, 1>::Zero();
+    for (int i = 0; i < np; ++i) {
+      for (int k = i; k < np; ++k) JtJ(i, k) = JtJ(k, i) = S[i][k];
+      Jtr[i] = G[i];
     }
     Eigen::VectorXd dx = JtJ.topLeftCorner(np, np).ldlt().solve(-Jtr.head(np));
     if (!dx.allFinite()) return -1;
