@@ -3,9 +3,10 @@
 // one rectification of the project (triangulate and undistort both build it here).
 //  - StereoRig: cv::stereoRectify of the calibration (R1, R2, P1, P2, Q), and the remap tables
 //    of the same rectification for whole images (undistort --images).
-//  - Precise point undistortion: cv::undistortPoints with a tight TermCriteria, then Newton
-//    steps on cv::projectPoints's own Jacobian (OpenCV's default 5 iterations leave this kind
-//    of wide-angle lens several pixels off toward the image corners).
+//  - Precise point undistortion: our own damped Newton inversion of OpenCV's lens model on its
+//    analytic Jacobian (OpenCV's undistortPoints with its default 5 iterations leaves this kind
+//    of wide-angle lens several pixels off toward the image corners; iterated to convergence and
+//    polished on projectPoints it costs ~30x more), OpenCV's path for pixels past a fold.
 //  - Ring correspondence along the rectified rows with the thesis's two-intersection side rule.
 #include <opencv2/core.hpp>
 #include <optional>
@@ -17,7 +18,7 @@
 
 namespace pipescan::profile {
 
-// Normalised image coordinates (x/z, y/z) of distorted pixels, polished to < 1e-6 px.
+// Normalised image coordinates (x/z, y/z) of distorted pixels, to < 1e-9 px (re-projected).
 std::vector<cv::Point2d> undistort_normalized(const std::vector<cv::Point2d>& px, const cv::Matx33d& K,
                                               const cv::Mat& D);
 
