@@ -33,6 +33,40 @@ Peak peak_log_parabola(const float* p, int n, int imax) {
   return out;
 }
 
+namespace {
+// Solves A x = b for a symmetric positive definite 4x4 A by an inline L D L^T factorisation
+// without pivoting (no square roots, one division per column); false when A is not positive
+// definite. (Eigen's pivoting LDLT, or its LLT, of a fixed 4x4 is an out-of-line general loop
+// and took as long as the Gaussian fit's own arithmetic: ~18 000 solves a frame.)
+inline __attribute__((always_inline)) bool solve_spd4(const Eigen::Matrix4d& A, const Eigen::Vector4d& b,
+                                                      Eigen::Vector4d& x) {
+  // Column j: D_j = A_jj - sum_k L_jk^2 D_k, L_ij = (A_ij - sum_k L_ik L_jk D_k) / D_j.
+  const double d0 = A(0, 0);
+  if (!(d0 > 0)) return false;
+  const double i0 = 1 / d0;
+  const double l10 = A(1, 0) * i0, l20 = A(2, 0) * i0, l30 = A(3, 0) * i0;
+  const double d1 = A(1, 1) - l10 * l10 * d0;
+  if (!(d1 > 0)) return false;
+  const double i1 = 1 / d1;
+  const double l21 = (A(2, 1) - l20 * l10 * d0) * i1, l31 = (A(3, 1) - l30 * l10 * d0) * i1;
+  const double d2 = A(2, 2) - l20 * l20 * d0 - l21 * l21 * d1;
+  if (!(d2 > 0)) return false;
+  const double i2 = 1 / d2;
+  const double l32 = (A(3, 2) - l30 * l20 * d0 - l31 * l21 * d1) * i2;
+  const double d3 = A(3, 3) - l30 * l30 * d0 - l31 * l31 * d1 - l32 * l32 * d2;
+  if (!(d3 > 0)) return false;
+  const double i3 = 1 / d3;
+  // L y = b, then D L^T x = y.
+  const double y0 = b[0], y1 = b[1] - l10 * y0, y2 = b[2] - l20 * y0 - l21 * y1,
+               y3 = b[3] - l30 * y0 - l31 * y1 - l32 * y2;
+  x[3] = y3 * i3;
+  x[2] = y2 * i2 - l32 * x[3];
+  x[1] = y1 * i1 - l21 * x[2] - l31 * x[3];
+  x[0] = y0 * i0 - l10 * x[1] - l20 * x[2] - l30 * x[3];
+  return true;
+}
+}  // namespace
+
 Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
   Peak out;
   if (imax < 1 || imax > n - 2) return out;
@@ -122,7 +156,10 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
     for (int tries = 0; tries < 10 && !stepped; ++tries) {
       Eigen::Matrix4d M = JtJ;
       for (int i = 0; i < 4; ++i) M(i, i) *= 1 + lambda;
-      Eigen::Vector4d step = M.ldlt().solve(Jtr);
+      // J^T J + lambda diag is positive definite: Cholesky, no pivoting (was Eigen's LDLT, the
+      // largest cost of the fit after the exponentials).
+      Eigen::Vector4d step;
+      if (!solve_spd4(M, Jtr, step)) { lambda *= 10; continue; }
       Eigen::Vector4d nt = th + step;
       if (!(nt[3] > 0.2) || !std::isfinite(nt[2])) { lambda *= 10; continue; }
       double c1 = cost(nt, es_try);
@@ -133,6 +170,8 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
         c0 = c1;
         lambda = std::max(1e-7, lambda * 0.3);
         stepped = true;
+        // A looser stop (1e-4 px) saved no measurable CPU and moved a few peaks by up to 0.09 px
+        // (slowly converging fits stopped early), which flipped some stereo/plane decisions.
         if (rel < 1e-6) converged = true;
       } else {
         lambda *= 10;
@@ -151,8 +190,9 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
   out.height = th[1];
   out.pos = th[2];
   out.sigma = th[3];
-  Eigen::Matrix4d C = JtJ.inverse();
-  out.pos_std = std::sqrt(std::max(0.0, C(2, 2)));  // for unit noise
+  // (J^T J)^-1 (2, 2) only: one Cholesky solve, not the whole inverse.
+  Eigen::Vector4d c2;
+  out.pos_std = solve_spd4(JtJ, Eigen::Vector4d::UnitZ(), c2) ? std::sqrt(std::max(0.0, c2[2])) : NAN;  // unit noise
   out.saturated = nsat;
   out.ok = std::isfinite(out.pos_std);
   return out;
