@@ -1,7 +1,9 @@
 // align-scans end to end on pipesim: 1.3 m of the pipe-600 sample before and after lining (known
-// liner thickness, truth/liner_thickness_map.csv), rendered at 13 fps (rings ~15 mm apart),
-// without RGB, aligned with truth poses (standing in for PF poses), with encoder poses, with a
-// pose source 0.4 m off, and against a scan driven the other way from another start.
+// liner thickness, truth/liner_thickness_map.csv), rendered without RGB at the robot's 30 fps
+// (rings ~6.7 mm apart: at 13 fps, 15 mm, the rings alias the wall's 10 mm roughness and the
+// truth-pose error was 2.8 mm, docs/align.md#sampling), aligned with truth poses, encoder poses,
+// PF poses and a pose source 0.5 m off, and against a scan driven the other way from another
+// start (13 fps: the opposite-direction case needs no denser rings, and it keeps the render cost).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -29,14 +31,14 @@ std::string scene(const std::string& stage, const std::string& robot) {
   return s;
 }
 
-std::string prepared(const std::string& tag, const std::string& stage, const std::string& robot, int seed) {
+std::string prepared(const std::string& tag, const std::string& stage, const std::string& robot, int seed, int fps) {
   const std::string text = scene(stage, robot);
   if (text.empty()) {
     ADD_FAILURE() << "samples/scenes/pipe-600-pre.yml changed: its robot section is not the expected one";
     return "";
   }
   return test::cached_simulation(
-      "align-" + tag, text, "--seed " + std::to_string(seed) + " --fps 13 --no-rgb", {"pipesim", "triangulate", "raycast"},
+      "align-" + tag, text, "--seed " + std::to_string(seed) + " --fps " + std::to_string(fps) + " --no-rgb", {"pipesim", "triangulate", "raycast"},
       [](const std::string& dir) {
         auto t = test::run_tool("triangulate", "-q " + q(dir) + " " + q(dir + "/derived/points.ply"));
         if (t.exit_code != 0) ADD_FAILURE() << "triangulate failed: " << t.err;
@@ -47,9 +49,9 @@ std::string prepared(const std::string& tag, const std::string& stage, const std
       });
 }
 const char* kIdle = "  speed_mps: 0.2\n  travel_m: 1.3\n  idle_start_s: 0\n  idle_end_s: 0\n";
-std::string pre() { return prepared("pre", "pre", std::string("  start_chainage_m: 1.5\n") + kIdle, 1); }
-std::string post() { return prepared("post", "post", std::string("  start_chainage_m: 1.55\n") + kIdle, 2); }
-std::string rev() { return prepared("rev", "post", std::string("  facing: -1\n  start_chainage_m: 3.45\n") + kIdle, 3); }
+std::string pre() { return prepared("pre", "pre", std::string("  start_chainage_m: 1.5\n") + kIdle, 1, 30); }
+std::string post() { return prepared("post", "post", std::string("  start_chainage_m: 1.55\n") + kIdle, 2, 30); }
+std::string rev() { return prepared("rev", "post", std::string("  facing: -1\n  start_chainage_m: 3.45\n") + kIdle, 3, 13); }
 
 nlohmann::json align(const std::string& a, const std::string& b, const std::string& out, const std::string& flags) {
   auto r = test::run_tool("align-scans", "--min-thickness-mm 1.5 " + flags + " " + q(a) + " " + q(b) + " " + q(out));
@@ -132,8 +134,9 @@ TEST(AlignE2E, PrePostWithTruthPoses) {
               j["icp"]["verdict"].get<std::string>().c_str(), j["transform"]["roll_deg"].get<double>(), rms, bias);
   EXPECT_LE(rms, 0.5);
   EXPECT_LT(std::abs(bias), 0.1);
-  // The issue asks for 2 mm; measured 2.77 mm (correlation; ICP applied would make it 4.1): docs/align.md#accuracy.
-  EXPECT_LE(std::abs(shift), 3.5);
+  // The issue's 2 mm; measured 0.52 mm at 30 fps (2.77 at 13 fps): docs/align.md#accuracy.
+  EXPECT_LE(std::abs(shift), 2.0);
+  EXPECT_LE(std::abs(shift), 2 * j["transform"]["axial_sigma_mm"].get<double>());
   // The 200 x 150 mm, 0.5 mm thin spot at 2.2 m, 12 o'clock (cosine edges: its core under 1.5 mm).
   bool found = false;
   for (const auto& s : j["thin_spots"]) {
@@ -157,9 +160,16 @@ TEST(AlignE2E, PrePostWithEncoderPosesAndAPoseSourceOffByHalfAMetre) {
   double bias = 0;
   const double rms = thickness_rms(t.file("enc"), b, bias);  // in a's encoder frame: a few mm off the truth map
   const double shift = j["transform"]["axial_shift_mm"].get<double>();
-  std::printf("encoder poses: shift %.2f mm against the encoders' own %.2f mm: error %.2f mm; thickness RMS %.3f mm\n",
-              shift, ideal, shift - ideal, rms);
-  EXPECT_LE(std::abs(shift - ideal), 3.5);
+  // The two encoders stretch against each other by ~9 mm over the 1.3 m: the windows see it and
+  // follow it; measured against truth/pose.csv along the whole common stretch of rings.
+  const nlohmann::json& along = j["windows"]["chainage_error_along"];
+  const double before = along["b_minus_a_pose_rms_mm"].get<double>(), after = along["b_minus_a_registered_rms_mm"].get<double>();
+  std::printf("encoder poses: shift %.2f mm against the encoders' own %.2f mm: error %.2f mm; b - a chainage error %.2f mm "
+              "RMS before registration, %.2f mm after (windows applied: %s); thickness RMS %.3f mm\n",
+              shift, ideal, shift - ideal, before, after, j["transform"]["windows_applied"].get<bool>() ? "yes" : "no", rms);
+  EXPECT_LE(std::abs(shift - ideal), 2.0);
+  EXPECT_TRUE(j["transform"]["windows_applied"].get<bool>());
+  EXPECT_LE(after, 2.0);  // measured 0.48 mm (9.0 before)
   EXPECT_LE(rms, 0.5);
   // b's pose source 0.5 m off (a start chainage measured wrong): registration repairs it.
   const test::CsvTable p = test::read_csv(b + "/truth/pose.csv");
@@ -174,7 +184,7 @@ TEST(AlignE2E, PrePostWithEncoderPosesAndAPoseSourceOffByHalfAMetre) {
   const double s2 = k["transform"]["axial_shift_mm"].get<double>();
   std::printf("pose source 500 mm off: shift %.2f mm (error %.2f mm), peak %.3f, verdict %s\n", s2, s2 + 500,
               k["correlation"]["peak"].get<double>(), k["correlation"]["verdict"].get<std::string>().c_str());
-  EXPECT_LE(std::abs(s2 + 500), 3.5);
+  EXPECT_LE(std::abs(s2 + 500), 2.0);
 }
 
 TEST(AlignE2E, OppositeDirectionAndOtherStart) {
@@ -228,16 +238,27 @@ TEST(AlignE2E, PrePostWithPfPoses) {
   }
   ASSERT_GE(n, 3) << j["windows"].dump();
   const double rms = std::sqrt(s2 / n), before = std::sqrt(pf2 / n);
+  // The same along every 5 mm of the common rings: "inner" between the first and last accepted
+  // window's centre, and the whole stretch (whose ends hold the last window's shift).
+  const nlohmann::json& along = j["windows"]["chainage_error_along"];
+  const double inner = along["inner_registered_rms_mm"].get<double>(), whole = along["b_minus_a_registered_rms_mm"].get<double>();
   double bias = 0;
   const double th = thickness_rms(t.file("out"), b, bias);
-  std::printf("PF poses: b - a chainage error %.2f mm RMS before registration, %.2f mm after (sigma %.2f mm); thickness RMS "
-              "%.3f mm\n",
-              before, rms, j["transform"]["axial_sigma_mm"].get<double>(), th);
-  // Measured 9.7 mm (7.4 mm before registration; the issue's 2 mm is not met): the PF's own error
-  // changes by ~1 cm within the 1.3 m (docs/align.md: PF poses), one shift is applied (the windows
-  // agree with it within their 13 fps sampling limit) and it fits the strongest features, not
-  // the mean. What is asserted: the reported sigma covers the error, and the liner is measured.
-  EXPECT_LE(rms, 15.0);
-  EXPECT_LE(rms, 2.5 * j["transform"]["axial_sigma_mm"].get<double>());
+  std::printf("PF poses: b - a chainage error at the windows %.2f mm RMS before registration, %.2f mm after (sigma %.2f mm); "
+              "along the rings %.2f mm between the windows (%.3f .. %.3f m), %.2f mm over the whole %.3f .. %.3f m (%.2f "
+              "before); thickness RMS %.3f mm\n",
+              before, rms, j["transform"]["axial_sigma_mm"].get<double>(), inner, along["inner_from_m"].get<double>(),
+              along["inner_to_m"].get<double>(), whole, along["from_m"].get<double>(), along["to_m"].get<double>(),
+              along["b_minus_a_pose_rms_mm"].get<double>(), th);
+  // Measured (30 fps, 0.2 m windows): 1.06 mm at the windows (13.9 before), 1.00 mm between them:
+  // the issue's 2 mm is met there on this pair. Not met: on a pair of other seeds (4, 5) 4.8 mm
+  // between the windows, where the PF track's b - a error changes by up to 14 mm (RMS) within one
+  // window; and over the whole stretch (21 mm here) because the PF's start-up transient (its
+  // error falls by ~90 mm over the first 0.3 m of rings, before the first tag) is beyond the
+  // first accepted window (docs/align.md: PF poses). What is asserted: the 2 mm between the
+  // windows on this pair, the reported sigma covering it, and the liner measured.
+  EXPECT_LE(rms, 2.0);
+  EXPECT_LE(inner, 2.0);
+  EXPECT_LE(inner, 2 * j["transform"]["axial_sigma_mm"].get<double>());
   EXPECT_LE(th, 0.5);
 }

@@ -994,14 +994,25 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
               " accepted (--window-m " + io::format_double(o.window_m) + ")");
   }
   // The windows replace the one shift only where they see it vary by more than their sampling
-  // limit (3 x d / sqrt(12), d the ring spacing): for a constant offset the whole overlap at once
-  // is the better estimate (more features), and a window is noisier.
+  // noise: each window's shift scatters by up to the sampling floor f = d / sqrt(12) (d the
+  // coarser ring spacing, at least the grid step) about a constant offset, so the windows are
+  // applied when their RMS about the one shift exceeds f (chi^2 per window above 1; at least 3
+  // windows), or one of them is off by more than 3 f (a local jump). For a constant offset the
+  // whole overlap at once is the better estimate (more features), and a window is noisier.
   bool field_applied = false;
+  double window_rms_mm = 0, window_floor_mm = 0;
   {
     const double d_mm = std::max(ga.ring_spacing_mm, gb.ring_spacing_mm);
-    const double limit = 3 * std::max(d_mm, ga.step_mm) / std::sqrt(12.0);
-    for (const WindowShift& w : field.windows)
-      if (w.ok && std::abs(w.shift_mm - shift_mm) > limit) field_applied = true;
+    window_floor_mm = std::max(d_mm, ga.step_mm) / std::sqrt(12.0);
+    int n = 0;
+    for (const WindowShift& w : field.windows) {
+      if (!w.ok) continue;
+      if (std::abs(w.shift_mm - shift_mm) > 3 * window_floor_mm) field_applied = true;
+      window_rms_mm += std::pow(w.shift_mm - shift_mm, 2);
+      ++n;
+    }
+    window_rms_mm = n ? std::sqrt(window_rms_mm / n) : 0;
+    if (n >= 3 && window_rms_mm > window_floor_mm) field_applied = true;
   }
   const Resampled rb = resample_onto(ga, gb, roll_deg, field_applied ? &field : nullptr);
   // The axial result: the windows' shift at the pipe axis (mean over the accepted windows), its
@@ -1479,6 +1490,39 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
     }
     return t_best;
   };
+  // The same along the whole common stretch of rings (every 5 mm, at most 4000 points): the
+  // relative pose error b - a before and after registration, whatever the windows' placement.
+  nlohmann::json along = nlohmann::json::object();
+  if (have_truth && !ga.ring_chainage_mm.empty() && !gb.ring_chainage_mm.empty()) {
+    const double lo = std::max(ga.ring_chainage_mm.front(), gb.ring_chainage_mm.front()) / 1000;
+    const double hi = std::min(ga.ring_chainage_mm.back(), gb.ring_chainage_mm.back()) / 1000;
+    const double dz = std::max(0.005, (hi - lo) / 4000);
+    // "inner": between the first and the last accepted window's centre (beyond them the shift is
+    // held constant: a pose source's error that changes there is not followed).
+    double in_lo = hi, in_hi = lo;
+    for (const WindowShift& w : field.windows)
+      if (w.ok) in_lo = std::min(in_lo, w.chainage_m), in_hi = std::max(in_hi, w.chainage_m);
+    double s2b = 0, s2r = 0, mx = 0, s2i = 0, mxi = 0;
+    long n = 0, ni = 0;
+    for (double z = lo; z <= hi + 1e-9; z += dz, ++n) {
+      const double applied = field_applied ? field.axis_at(z) : shift_mm;
+      const double ta = ring_time(A, z), tb = ring_time(B, z - applied / 1000);
+      const double rel = ((B.track.chainage_at(tb) - B.truth.chainage_at(tb)) - (A.track.chainage_at(ta) - A.truth.chainage_at(ta))) * 1000;
+      const double e = rel + applied;
+      s2b += rel * rel;
+      s2r += e * e;
+      mx = std::max(mx, std::abs(e));
+      if (z >= in_lo && z <= in_hi) s2i += e * e, mxi = std::max(mxi, std::abs(e)), ++ni;
+    }
+    if (n > 0)
+      along = {{"from_m", rounded(lo, 3)}, {"to_m", rounded(hi, 3)}, {"points", n},
+               {"b_minus_a_pose_rms_mm", rounded(std::sqrt(s2b / double(n)), 2)},
+               {"b_minus_a_registered_rms_mm", rounded(std::sqrt(s2r / double(n)), 2)},
+               {"b_minus_a_registered_max_mm", rounded(mx, 2)},
+               {"inner_from_m", rounded(in_lo, 3)}, {"inner_to_m", rounded(in_hi, 3)},
+               {"inner_registered_rms_mm", ni ? nlohmann::json(rounded(std::sqrt(s2i / double(ni)), 2)) : nlohmann::json()},
+               {"inner_registered_max_mm", ni ? nlohmann::json(rounded(mxi, 2)) : nlohmann::json()}};
+  }
   nlohmann::json windows_json = nlohmann::json::array();
   for (const WindowShift& w : field.windows) {
     nlohmann::json err = nlohmann::json::object();
@@ -1488,6 +1532,21 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
       const double ea = (A.track.chainage_at(ta) - A.truth.chainage_at(ta)) * 1000;
       const double eb = (B.track.chainage_at(tb) - B.truth.chainage_at(tb)) * 1000;
       err = {{"a_pose_mm", rounded(ea, 2)}, {"b_pose_mm", rounded(eb, 2)}, {"b_registered_mm", rounded(eb + applied, 2)}};
+      // The relative pose error b - a over the window's length (every 5 mm of a's chainage): its
+      // mean is what one shift per window can correct, its spread about the mean what it cannot
+      // (a pose source wandering within a window: docs/align.md, PF poses).
+      if (o.window_m > 0) {
+        std::vector<double> rel;
+        for (double z = w.chainage_m - o.window_m / 2; z <= w.chainage_m + o.window_m / 2 + 1e-9; z += 0.005) {
+          const double za = ring_time(A, z), zb = ring_time(B, z - applied / 1000);
+          rel.push_back(((B.track.chainage_at(zb) - B.truth.chainage_at(zb)) - (A.track.chainage_at(za) - A.truth.chainage_at(za))) * 1000);
+        }
+        double m = 0, v = 0;
+        for (double x : rel) m += x / double(rel.size());
+        for (double x : rel) v += (x - m) * (x - m) / double(rel.size());
+        err["b_minus_a_window_mean_mm"] = rounded(m, 2);
+        err["b_minus_a_window_spread_mm"] = rounded(std::sqrt(v), 2);
+      }
       if (!A.encoder.empty()) err["a_encoder_mm"] = rounded((A.encoder.chainage_at(ta) - A.truth.chainage_at(ta)) * 1000, 2);
       if (!B.encoder.empty()) err["b_encoder_mm"] = rounded((B.encoder.chainage_at(tb) - B.truth.chainage_at(tb)) * 1000, 2);
     }
@@ -1539,7 +1598,8 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
         {"profile", profile}}},
       {"windows",
        {{"window_m", o.window_m}, {"search_mm", o.window_search_mm}, {"sectors", o.sectors}, {"applied", field_applied},
-        {"truth", have_truth}, {"list", windows_json}}},
+        {"rms_about_global_mm", rounded(window_rms_mm, 3)}, {"sampling_floor_mm", rounded(window_floor_mm, 3)},
+        {"truth", have_truth}, {"chainage_error_along", along}, {"list", windows_json}}},
       {"icp", icp_json},
       {"second_pass", pass2},
       {"difference",

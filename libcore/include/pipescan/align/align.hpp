@@ -35,7 +35,7 @@ struct AlignOptions {
   double max_second_ratio = 0.8;    // a second peak >= this x the first (beyond exclusion): ambiguous, refused
   double exclusion_mm = 50;         // the second peak is sought this far from the first
   double coarse_length_m = 4;       // the FFT correlation uses at most this much of a's overlap (its centre): memory
-  double window_m = 0.5;            // windowed refinement: windows of this length along the pipe (0: one global shift)
+  double window_m = 0.2;            // windowed refinement: windows of this length along the pipe (0: one global shift)
   double window_search_mm = 25;     // each window searches +- this around its neighbour's shift
   int sectors = 0;                  // clock sectors per window for the relative tilt (s0 + A sin + B cos; < 4: none; experimental)
   double outlier_mm = 0;            // experimental second pass without cells whose difference is this far from its median (0: one pass)
