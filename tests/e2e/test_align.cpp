@@ -6,8 +6,10 @@
 // start (13 fps: the opposite-direction case needs no denser rings, and it keeps the render cost).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 #include "test_support.hpp"
@@ -228,37 +230,47 @@ TEST(AlignE2E, PrePostWithPfPoses) {
   ASSERT_TRUE(j["windows"]["truth"].get<bool>());
   double s2 = 0, pf2 = 0;
   int n = 0;
+  std::vector<double> abs_after;
   for (const auto& w : j["windows"]["list"]) {
     if (!w["ok"].get<bool>()) continue;
     const auto& e = w["chainage_error"];
     const double d = e["b_registered_mm"].get<double>() - e["a_pose_mm"].get<double>();
+    abs_after.push_back(std::abs(d));
     s2 += d * d;
     pf2 += std::pow(e["b_pose_mm"].get<double>() - e["a_pose_mm"].get<double>(), 2);
     ++n;
   }
   ASSERT_GE(n, 3) << j["windows"].dump();
   const double rms = std::sqrt(s2 / n), before = std::sqrt(pf2 / n);
+  std::sort(abs_after.begin(), abs_after.end());
+  const double median = abs_after[abs_after.size() / 2];
   // The same along every 5 mm of the common rings: "inner" between the first and last accepted
   // window's centre, and the whole stretch (whose ends hold the last window's shift).
   const nlohmann::json& along = j["windows"]["chainage_error_along"];
   const double inner = along["inner_registered_rms_mm"].get<double>(), whole = along["b_minus_a_registered_rms_mm"].get<double>();
+  const double whole_before = along["b_minus_a_pose_rms_mm"].get<double>();
   double bias = 0;
   const double th = thickness_rms(t.file("out"), b, bias);
-  std::printf("PF poses: b - a chainage error at the windows %.2f mm RMS before registration, %.2f mm after (sigma %.2f mm); "
-              "along the rings %.2f mm between the windows (%.3f .. %.3f m), %.2f mm over the whole %.3f .. %.3f m (%.2f "
-              "before); thickness RMS %.3f mm\n",
-              before, rms, j["transform"]["axial_sigma_mm"].get<double>(), inner, along["inner_from_m"].get<double>(),
-              along["inner_to_m"].get<double>(), whole, along["from_m"].get<double>(), along["to_m"].get<double>(),
-              along["b_minus_a_pose_rms_mm"].get<double>(), th);
-  // Measured (30 fps, 0.2 m windows): 1.06 mm at the windows (13.9 before), 1.00 mm between them:
-  // the 2 mm is met there on this pair. Not met: on a pair of other seeds (4, 5) 4.8 mm
-  // between the windows, where the PF track's b - a error changes by up to 14 mm (RMS) within one
-  // window; and over the whole stretch (21 mm here) because the PF's start-up transient (its
-  // error falls by ~90 mm over the first 0.3 m of rings, before the first tag) is beyond the
-  // first accepted window (docs/align.md: PF poses). What is asserted: the 2 mm between the
-  // windows on this pair, the reported sigma covering it, and the liner measured.
+  std::printf("PF poses: b - a chainage error at the %d windows %.2f mm RMS before registration, %.2f mm after (median "
+              "%.2f mm; sigma %.2f mm); along the rings %.2f mm between the windows (%.3f .. %.3f m), %.2f mm over the whole "
+              "%.3f .. %.3f m (%.2f before); thickness RMS %.3f mm\n",
+              n, before, rms, median, j["transform"]["axial_sigma_mm"].get<double>(), inner, along["inner_from_m"].get<double>(),
+              along["inner_to_m"].get<double>(), whole, along["from_m"].get<double>(), along["to_m"].get<double>(), whole_before,
+              th);
+  // Measured (30 fps, 0.2 m windows): at the 8 accepted windows 1.06 mm RMS after registration
+  // (13.9 before), median 1.2 mm; 1.00 mm RMS between the first and last window (2.23 .. 2.93 m):
+  // the 2 mm is met there on this pair. Not met: over the whole common stretch (21 mm RMS,
+  // 19 before) because of the PF's start-up transient: over the first ~0.4 m of rings, before the
+  // PF settles on the first tags, b - a jumps by tens of mm (once 200 mm) within one 0.2 m window,
+  // those windows are refused and the first accepted window's shift is held there; and on a
+  // pair of other seeds (4, 5): 4.8 mm between the windows, where the two PF tracks' b - a error
+  // spreads by up to 19 mm within one window (docs/align.md: PF poses). What is asserted: the
+  // 2 mm at the windows and between them on this pair, registration better than the PF poses at
+  // the windows, the sigma covering the error between the windows, and the liner measured.
   EXPECT_LE(rms, 2.0);
+  EXPECT_LE(median, 2.0);
   EXPECT_LE(inner, 2.0);
+  EXPECT_LT(rms, before);
   EXPECT_LE(inner, 2 * j["transform"]["axial_sigma_mm"].get<double>());
   EXPECT_LE(th, 0.5);
 }

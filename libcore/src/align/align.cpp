@@ -1481,14 +1481,23 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
   // was there (by its pose source), and at that time its pose source's, its encoder's and (b)
   // the registered chainage minus the truth, when both deployments have truth/pose.csv.
   const bool have_truth = !A.truth.empty() && !B.truth.empty();
-  auto ring_time = [](const Scan& s, double z_m) {
+  // Each scan's rings by their pose-source chainage, sorted: the ring nearest a chainage by
+  // binary search (the truth diagnostics below ask ~100 000 times on a 50 m pair).
+  auto ring_index = [](const Scan& s) {
     const int dir = s.meta.direction < 0 ? -1 : 1;
-    double best = 1e300, t_best = 0;
-    for (const auto& [f, t] : s.t_of_frame) {
-      const double e = std::abs(s.track.chainage_at(t) + dir * s.ahead_of_frame.at(f) / 1000 - z_m);
-      if (e < best) best = e, t_best = t;
-    }
-    return t_best;
+    std::vector<std::pair<double, double>> v;
+    for (const auto& [f, t] : s.t_of_frame) v.emplace_back(s.track.chainage_at(t) + dir * s.ahead_of_frame.at(f) / 1000, t);
+    std::sort(v.begin(), v.end());
+    return v;
+  };
+  const std::vector<std::pair<double, double>> rings_a = have_truth ? ring_index(A) : decltype(ring_index(A)){},
+                                               rings_b = have_truth ? ring_index(B) : decltype(ring_index(B)){};
+  auto ring_time = [&](const Scan& s, double z_m) {
+    const auto& v = &s == &A ? rings_a : rings_b;
+    auto it = std::lower_bound(v.begin(), v.end(), std::make_pair(z_m, -1e300));
+    if (it == v.end()) return v.back().second;
+    if (it != v.begin() && std::abs(std::prev(it)->first - z_m) <= std::abs(it->first - z_m)) --it;
+    return it->second;
   };
   // The same along the whole common stretch of rings (every 5 mm, at most 4000 points): the
   // relative pose error b - a before and after registration, whatever the windows' placement.
