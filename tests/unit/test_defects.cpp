@@ -783,3 +783,68 @@ TEST(Defects, TriangleAndFlatProfilesFootprint) {
     }
   }
 }
+
+TEST(Defects, RidgeBetweenRingsPeakFromTheFlanksFit) {
+  // A prism (pipesim's `triangle`: straight flanks along the axis, flat across with 1 mm ramps)
+  // read by rings `spacing` apart, written and loaded as raycast's output is: the grid's top is
+  // the chord between the two rings around the apex, up to height x spacing / length low. The
+  // size fit's straight flanks meet at the apex (peak_source "model"); a raised cosine and a
+  // plate in the same rings keep their measured peak. Ring phases across one spacing.
+  struct Case {
+    const char* profile;
+    double len, wid, h, spacing;
+  };
+  const Case cases[] = {{"triangle", 110, 110, -15, 16.7},  // lab-445 (0.5 m/s at 30 fps)
+                        {"triangle", 70, 50, -4, 6.7},      // 0.2 m/s
+                        {"triangle", 70, 50, -4, 4.9},      // defects-445
+                        {"cosine", 110, 110, -15, 16.7},
+                        {"plate", 60, 100, -13, 16.7}};
+  const double z0 = 1150;
+  for (const Case& k : cases) {
+    const std::string profile = k.profile;
+    double worst = 0, worst_measured = 0;
+    int n = 0;
+    for (double phase = 0; phase < k.spacing; phase += k.spacing / 6, ++n) {
+      test::TempDir t;
+      map::SyntheticRings spec;
+      spec.rays = 360;
+      for (double z = 900 + phase; z <= 1400; z += k.spacing) spec.ring_chainage_m.push_back(z / 1000);
+      const double half_deg = k.wid / 2 / kR * 180 / M_PI, ramp_deg = 1.0 / kR * 180 / M_PI;
+      spec.radius_mm = [&](double ch_m, double clock) {
+        const double x = std::abs(ch_m * 1000 - z0), y = std::abs(wrap180(clock - 225));
+        if (x >= k.len / 2 || y >= half_deg) return kR;
+        double along, across;
+        if (profile == "cosine") {
+          along = 0.5 * (1 + std::cos(M_PI * x / (k.len / 2)));
+          across = 0.5 * (1 + std::cos(M_PI * y / half_deg));
+        } else {
+          across = std::min(1.0, (half_deg - y) / ramp_deg);
+          along = profile == "triangle" ? 1 - x / (k.len / 2) : std::min(1.0, (k.len / 2 - x) / 1.0);
+        }
+        return kR + k.h * along * across;
+      };
+      std::mt19937 rng(unsigned(11 + n));
+      std::normal_distribution<double> noise(0, 0.1);
+      spec.radius_noise_mm = [&](long, int) { return noise(rng); };
+      map::write_synthetic_rings(t.path(), t.file("rings"), spec);
+      Grid g = map::load_grid(t.path(), t.file("rings"), map::DefectsToolOptions::fine_grid());
+      auto res = map::detect_defects(g, DefectOptions{});
+      ASSERT_EQ(res.defects.size(), 1u) << profile << " phase " << phase;
+      const Defect& d = res.defects[0];
+      const double err = d.peak_mm - k.h, err_measured = d.measured_peak_mm - k.h;
+      worst = std::max(worst, std::abs(err)), worst_measured = std::max(worst_measured, std::abs(err_measured));
+      std::printf("%s %.0f x %.0f mm, %+.0f mm, rings %.1f mm, phase %.1f: peak %+.2f mm (%s; measured %+.2f, model %+.2f)\n",
+                  k.profile, k.len, k.wid, k.h, k.spacing, phase, d.peak_mm, d.peak_source.c_str(), d.measured_peak_mm,
+                  d.model_peak_mm);
+      if (profile == "triangle") {
+        EXPECT_LT(std::abs(err), 0.5) << profile << " rings " << k.spacing << " phase " << phase;
+      } else {
+        EXPECT_EQ(d.peak_source, "measured") << profile << " phase " << phase;
+        EXPECT_EQ(d.peak_mm, d.measured_peak_mm) << profile << " phase " << phase;
+        EXPECT_LT(std::abs(err), 0.5) << profile << " phase " << phase;
+      }
+    }
+    std::printf("%s %.0f x %.0f mm, rings %.1f mm, %d phases: worst peak error %.2f mm (measured %.2f)\n", k.profile,
+                k.len, k.wid, k.spacing, n, worst, worst_measured);
+  }
+}

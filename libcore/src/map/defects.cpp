@@ -841,12 +841,10 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
       dc_mm = dc * g.arc_step_mm();
     }
     d.peak_mm = s * peak;
+    d.measured_peak_mm = d.peak_mm;
     d.height_mm = peak;
     d.peak_chainage_m = g.chainage_m(pk.r) + dr_mm / 1000.0;
     d.peak_clock_deg = wrap360(g.clock_deg(pk.c) + dc_mm / g.arc_step_mm() * g.clock_step_deg());
-    const double nominal_d = 2 * (g.nominal_radius_mm > 0 ? g.nominal_radius_mm : g.reference_radius_mm);
-    d.height_pct = 100.0 * d.height_mm / nominal_d;
-    d.severity = d.height_pct >= o.severe_pct ? "severe" : d.height_pct >= o.moderate_pct ? "moderate" : "minor";
 
     // Footprint: 1-D profiles through the peak (each the mean of 3 neighbouring lines), the
     // defect's own cells as measured, others clamped below the growth threshold (another
@@ -999,6 +997,73 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
           d.flat_across = fit.alpha_y < kPeakedAlpha;
           fit_flat_x = fit.alpha_x < kPeakedAlpha;
           fit_y0_mm = fit.y0_mm;
+          // A sharp ridge across the axis (a straight taper, clearly better than the cosine: the
+          // fit's margin) has its apex between two rings: the grid's top is the chord between them,
+          // up to height x ring spacing / length low (lab-445's 15 mm triangle: -1.9 mm). The flanks'
+          // fit meets at the apex; it replaces the measured peak when the two rings around the apex
+          // read the highest of the ridge's rings and the excess is within what that interval can
+          // hide (plus 3 sigma), so a rounded or flat top keeps its measured peak.
+          // The model is refitted on the cells rays fell in, each at its ring's chainage: the rows
+          // between rings are the chords the model is to see past, and a ring binned to its
+          // nearest row is up to half a row off, a slope x 1.25 mm error on a flank.
+          detail::TukeySurface ridge;
+          if (fit.linear > 0 && fit.alpha_x >= kPeakedAlpha && g.ring_chainage_mm.size() >= 2) {
+            const std::vector<double>& rc = g.ring_chainage_mm;
+            std::vector<detail::SurfaceSample> on_rings;
+            const double pr_mm = g.chainage_m(pr) * 1000;
+            for (const detail::SurfaceSample& q : samples) {
+              const int r = pr + int(std::lround(q.x_mm / g.step_mm));
+              const int c = ((pcol + int(std::lround(q.y_mm / g.arc_step_mm()))) % N + N) % N;
+              if (!g.binned.empty() && !g.binned(r, c)) continue;
+              const double z = pr_mm + q.x_mm;
+              const auto it = std::lower_bound(rc.begin(), rc.end(), z - 0.5 * g.step_mm);
+              const double x = it != rc.end() && *it <= z + 0.5 * g.step_mm ? *it - pr_mm : q.x_mm;
+              on_rings.push_back({x, q.y_mm, q.z});
+            }
+            ridge = detail::refit_straight_surface(on_rings, fit, std::max(2 * res.noise_sigma_mm, 0.05));
+          }
+          if (ridge.ok && ridge.alpha_x >= kPeakedAlpha) {
+            const detail::TukeySurface& fit = ridge;
+            const double apex_mm = g.chainage_m(pr) * 1000 + fit.x0_mm;
+            const std::vector<double>& rc = g.ring_chainage_mm;
+            const auto it = std::upper_bound(rc.begin(), rc.end(), apex_mm);
+            const bool between = it != rc.begin() && it != rc.end();
+            const double za = between ? *(it - 1) : 0, zb = between ? *it : 0;
+            // A flat top narrower than the ring interval is not resolved (the chord and a ring near
+            // the apex reading a little low make one; lab-445's triangle fits 4 mm of top between
+            // rings 16 mm apart): the model is then the flanks' crossing, amplitude / alpha above
+            // the offset (the wall around); a wider top was sampled and is the model's top.
+            const bool unresolved = (1 - fit.alpha_x) * fit.length_mm < zb - za;
+            const double apex = fit.amplitude / (unresolved ? fit.alpha_x : 1.0) + fit.offset;
+            d.model_peak_mm = s * apex;
+            if (between && unresolved) {
+              // What the interval can hide: the highest ring at most half of it from the apex reads
+              // height x (zb - za) / length low; the bound is twice that (the brief's "height x
+              // spacing / half-length"), the rings' own noise and placement on top of the phase.
+              const double hide = apex * (zb - za) / (0.5 * fit.length_mm);
+              auto ring_value = [&](double z_mm) {
+                const int r = int(std::lround((z_mm - g.chainage0_m * 1000) / g.step_mm));
+                return r >= 0 && r < R ? line_mean(pr, pcol, true, r - pr) : std::numeric_limits<double>::quiet_NaN();
+              };
+              // The highest ring over the ridge must be one of the two around the apex (a rounded or
+              // flat top fitted as a ridge has its highest ring anywhere on the top).
+              const double va = ring_value(za), vb = ring_value(zb);
+              bool highest = std::isfinite(va) && std::isfinite(vb);
+              for (double z : rc) {
+                if (!highest || z >= apex_mm + 0.5 * fit.length_mm) break;
+                if (z <= apex_mm - 0.5 * fit.length_mm || z == za || z == zb) continue;
+                const double v = ring_value(z);
+                if (std::isfinite(v) && v > std::max(va, vb)) highest = false;
+              }
+              const double excess = apex - peak;
+              if (highest && excess > 0 && excess <= hide + 3 * res.noise_sigma_mm) {
+                d.peak_source = "model";
+                d.peak_mm = s * apex;
+                d.height_mm = apex;
+                d.peak_chainage_m = apex_mm / 1000;
+              }
+            }
+          }
         }
       }
     }
@@ -1093,6 +1158,9 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
         }
       }
     }
+    const double nominal_d = 2 * (g.nominal_radius_mm > 0 ? g.nominal_radius_mm : g.reference_radius_mm);
+    d.height_pct = 100.0 * d.height_mm / nominal_d;  // of the chosen peak
+    d.severity = d.height_pct >= o.severe_pct ? "severe" : d.height_pct >= o.moderate_pct ? "moderate" : "minor";
     d.footprint_length_mm = std::max(sup_ax, 0.0);
     d.footprint_width_mm = std::max(sup_c, 0.0);
     d.footprint_mm2 = d.footprint_length_mm * d.footprint_width_mm;
@@ -1178,6 +1246,9 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
                        {"footprint_width_mm", rounded(d.footprint_width_mm, 1)},
                        {"footprint_mm2", rounded(d.footprint_mm2, 1)},
                        {"peak_mm", rounded(d.peak_mm, 3)},
+                       {"measured_peak_mm", rounded(d.measured_peak_mm, 3)},
+                       {"model_peak_mm", std::isfinite(d.model_peak_mm) ? nlohmann::json(rounded(d.model_peak_mm, 3)) : nlohmann::json()},
+                       {"peak_source", d.peak_source},
                        {"height_mm", rounded(d.height_mm, 3)},
                        {"height_pct_dn", rounded(d.height_pct, 3)},
                        {"peak_chainage_m", rounded(d.peak_chainage_m, 4)},

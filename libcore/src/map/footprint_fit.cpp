@@ -97,6 +97,28 @@ TukeySurface fit_tukey_surface(const std::vector<SurfaceSample>& s, double a0, d
   return best;
 }
 
+TukeySurface refit_straight_surface(const std::vector<SurfaceSample>& s, const TukeySurface& start, double scale) {
+  TukeySurface out;
+  if (s.size() < 16 || !start.ok || !(start.amplitude > 0)) return out;
+  double p[8] = {start.amplitude, start.x0_mm, start.y0_mm, start.length_mm, start.width_mm,
+                 start.alpha_x, start.alpha_y, start.offset};
+  ceres::Problem problem;
+  for (const SurfaceSample& q : s)
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, 8>(new Residual{q.x_mm, q.y_mm, q.z, 1.0}),
+                             new ceres::SoftLOneLoss(scale), p);
+  const double a = start.amplitude, L = start.length_mm, W = start.width_mm;
+  const double lo[8] = {0.5 * a, start.x0_mm - 0.25 * L, start.y0_mm - 0.25 * W, 0.5 * L, 0.5 * W, 0.02, 0.02, -0.5 * a};
+  const double hi[8] = {2 * a, start.x0_mm + 0.25 * L, start.y0_mm + 0.25 * W, 2 * L, 2 * W, 1.0, 1.0, 0.5 * a};
+  for (int k = 0; k < 8; ++k) p[k] = std::clamp(p[k], lo[k], hi[k]);
+  const ceres::Solver::Summary sum = solve_bounded(problem, p, lo, hi, 8);
+  if (!sum.IsSolutionUsable()) return out;
+  out.ok = true;
+  out.amplitude = p[0], out.x0_mm = p[1], out.y0_mm = p[2], out.length_mm = p[3], out.width_mm = p[4];
+  out.alpha_x = p[5], out.alpha_y = p[6], out.offset = p[7], out.linear = 1;
+  out.rms = std::sqrt(2 * sum.final_cost / double(s.size()));
+  return out;
+}
+
 TukeyProfile fit_tukey_profile(const std::vector<double>& t, const std::vector<double>& z, double a0, double l0,
                                double scale) {
   TukeyProfile best;

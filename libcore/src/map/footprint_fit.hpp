@@ -26,6 +26,11 @@ struct SurfaceSample {
 TukeySurface fit_tukey_surface(const std::vector<SurfaceSample>& samples, double amplitude0, double length0_mm,
                                double width0_mm, double scale_mm);
 
+// The straight taper alone from `start` (a fit_tukey_surface result): the peak model of a ridge,
+// refitted on the rings' own cells (the rows between them are chords, low at an apex).
+TukeySurface refit_straight_surface(const std::vector<SurfaceSample>& samples, const TukeySurface& start,
+                                    double scale_mm);
+
 // The 1-D form: h(t) = amplitude T(t - t0; length, alpha) + offset over (t, z) samples (a
 // profile averaged across the other direction).
 struct TukeyProfile {

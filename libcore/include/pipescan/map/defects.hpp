@@ -9,6 +9,7 @@
 //   positive: the wall is farther from the axis, a depression outward    -> "outward" (dimple)
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -66,7 +67,10 @@ struct Defect {
   CellExtent extent;      // the thresholded region
   double area_mm2 = 0;    // thresholded region: cells x step x arc step
   double footprint_length_mm = 0, footprint_width_mm = 0, footprint_mm2 = 0;  // estimated support (docs/defects.md#size)
-  double peak_mm = 0;     // signed deviation at the sub-cell peak
+  double peak_mm = 0;     // signed: the chosen peak (peak_source)
+  double measured_peak_mm = 0;  // signed deviation at the sub-cell peak of the grid's top
+  double model_peak_mm = std::numeric_limits<double>::quiet_NaN();  // signed apex of the size fit's straight taper (NaN: none)
+  std::string peak_source = "measured";  // measured | model (a ridge between rings, docs/defects.md#measures-of-a-defect)
   double height_mm = 0;   // |peak_mm|
   double height_pct = 0;  // of the nominal diameter
   double peak_chainage_m = 0, peak_clock_deg = 0;
