@@ -1,6 +1,6 @@
 // defects end to end: pipesim -> triangulate -> raycast -> defects on small scenes with ground
 // truth (tests/data/scenes/defects-445.yml, clean-oval-445.yml): every defect of at least 2 mm
-// and 20 mm found, none invented, peak, footprint (a triangle's too; the joint's length with the
+// and 20 mm found, none invented, peak (a ridge's from the size fit), footprint (a triangle's too; the joint's length with the
 // shadow past its near edge), chainage (within the encoder's error), clock
 // and type; dark areas unmeasured; per-ring ovality of an elliptical pipe against the ellipse.
 #include <gtest/gtest.h>
@@ -147,6 +147,18 @@ TEST(DefectsE2E, SceneDefectsFoundAndMeasured) {
         std::printf("plate: shadow correction %+.1f mm of length\n", jd["shadow_mm"].get<double>());
         EXPECT_NEAR(fp, len * wid, 0.05 * len * wid) << "plate " << i;
         EXPECT_NE(jd["shadow_mm"].get<double>(), 0) << "plate " << i << ": far edge not from the rings";
+      }
+      // The peak of a sharp ridge between rings is the size fit's flanks' crossing (peak_source
+      // "model"; measured 4.05 mm of 4, the grid's top 3.67); every rounded or flat top keeps its
+      // measured peak.
+      const nlohmann::json jp = nlohmann::json::parse(json)["defects"][k - 1];
+      const bool ridge = truth[i][size_t(col(truth, "profile"))] == "triangle";
+      EXPECT_EQ(jp["peak_source"].get<std::string>(), ridge ? "model" : "measured") << "defect " << i;
+      EXPECT_EQ(jp["peak_mm"].get<double>(), peak) << "defect " << i << ": the CSV's peak is the chosen one";
+      if (ridge) {
+        std::printf("ridge: peak %+.2f mm (model), measured %+.2f mm\n", peak, jp["measured_peak_mm"].get<double>());
+        EXPECT_NEAR(peak, dev, 0.2) << "ridge " << i;
+        EXPECT_LT(std::abs(peak - dev), std::abs(jp["measured_peak_mm"].get<double>() - dev)) << "ridge " << i;
       }
       EXPECT_NEAR(wrap180(pclock - clock), 0, 2) << "defect " << i;
       // A wrinkle: several ridges, or a fold (long along the axis, peaked across); a plate is a bulge.
