@@ -837,8 +837,8 @@ TEST(Defects, RidgeBetweenRingsPeakFromTheFlanksFit) {
                   k.profile, k.len, k.wid, k.h, k.spacing, phase, d.peak_mm, d.peak_source.c_str(), d.measured_peak_mm,
                   d.model_peak_mm);
       if (profile == "triangle") {
-        // The model only where the size fit chose the straight taper (at 6.7 mm one phase of six
-        // fits the cosine, not clearly worse: measured, 0.6 mm low; docs/defects.md, Limits).
+        // At 6.7 mm one phase of six has the size fit keep the cosine (the chords look rounded);
+        // compared again on the rings' own cells, the straight taper wins there too.
         if (d.peak_source == "model") {
           ++modelled;
           EXPECT_LT(std::abs(err), 0.5) << profile << " rings " << k.spacing << " phase " << phase;
@@ -854,6 +854,6 @@ TEST(Defects, RidgeBetweenRingsPeakFromTheFlanksFit) {
     }
     std::printf("%s %.0f x %.0f mm, rings %.1f mm, %d phases: worst peak error %.2f mm (measured %.2f), model used %d\n",
                 k.profile, k.len, k.wid, k.spacing, n, worst, worst_measured, modelled);
-    if (profile == "triangle") EXPECT_GE(modelled, n - 1) << "rings " << k.spacing;
+    if (profile == "triangle") EXPECT_EQ(modelled, n) << "rings " << k.spacing;
   }
 }

@@ -997,17 +997,17 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
           d.flat_across = fit.alpha_y < kPeakedAlpha;
           fit_flat_x = fit.alpha_x < kPeakedAlpha;
           fit_y0_mm = fit.y0_mm;
-          // A sharp ridge across the axis (a straight taper, clearly better than the cosine: the
-          // fit's margin) has its apex between two rings: the grid's top is the chord between them,
-          // up to height x ring spacing / length low (lab-445's 15 mm triangle: -1.9 mm). The flanks'
-          // fit meets at the apex; it replaces the measured peak when the two rings around the apex
-          // read the highest of the ridge's rings and the excess is within what that interval can
-          // hide (plus 3 sigma), so a rounded or flat top keeps its measured peak.
-          // The model is refitted on the cells rays fell in, each at its ring's chainage: the rows
-          // between rings are the chords the model is to see past, and a ring binned to its
-          // nearest row is up to half a row off, a slope x 1.25 mm error on a flank.
+          // A sharp ridge across the axis has its apex between two rings: the grid's top is the
+          // chord between them, up to height x ring spacing / length low (lab-445's 15 mm triangle:
+          // -1.9 mm). The straight taper is refitted on the cells rays fell in, each at its ring's
+          // chainage (the rows between rings are the chords the model must see past; a ring binned
+          // to its nearest row is up to half a row off, slope x 1.25 mm on a flank). When the fit
+          // kept the cosine, the cosine is refitted there too and the straight taper must beat it
+          // by the fit's margin (to the grid's chords a ridge can look rounded: one ring phase in
+          // six of a 70 mm triangle at 6.7 mm rings). The model's apex replaces the measured peak
+          // only when it passes the gates below (docs/defects.md#measures-of-a-defect).
           detail::TukeySurface ridge;
-          if (fit.linear > 0 && fit.alpha_x >= kPeakedAlpha && g.ring_chainage_mm.size() >= 2) {
+          if (fit.alpha_x >= kPeakedAlpha && g.ring_chainage_mm.size() >= 2) {
             const std::vector<double>& rc = g.ring_chainage_mm;
             std::vector<detail::SurfaceSample> on_rings;
             const double pr_mm = g.chainage_m(pr) * 1000;
@@ -1020,7 +1020,13 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
               const double x = it != rc.end() && *it <= z + 0.5 * g.step_mm ? *it - pr_mm : q.x_mm;
               on_rings.push_back({x, q.y_mm, q.z});
             }
-            ridge = detail::refit_straight_surface(on_rings, fit, std::max(2 * res.noise_sigma_mm, 0.05));
+            const double scale = std::max(2 * res.noise_sigma_mm, 0.05);
+            ridge = detail::refit_surface(on_rings, fit, 1.0, scale);
+            if (fit.linear == 0) {
+              const detail::TukeySurface cosine = detail::refit_surface(on_rings, fit, 0.0, scale);
+              if (!cosine.ok || !(ridge.cost + detail::kLinearMarginVariances * 0.25 * scale * scale < cosine.cost))
+                ridge.ok = false;
+            }
           }
           if (ridge.ok && ridge.alpha_x >= kPeakedAlpha) {
             const detail::TukeySurface& fit = ridge;

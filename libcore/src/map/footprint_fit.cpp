@@ -11,11 +11,8 @@ namespace pipescan::map::detail {
 
 namespace {
 
-// A linear taper replaces the cosine one only when it lowers the robust cost by more than this
-// many noise variances (the noise sigma taken as half the loss scale): on defects-445 and lab-445
-// the cosine bumps' linear fits cost 0.02 more to 50 less (in those units); triangles 33 and
-// 1500 less.
-constexpr double kLinearMarginVariances = 10;
+// kLinearMarginVariances (footprint_fit.hpp): on defects-445 and lab-445 the cosine bumps' linear
+// fits cost 0.02 more to 50 less (in those units); triangles 33 and 1500 less.
 
 // The taper from 1 to 0 over t in [0, 1]: a raised cosine blended with a line by `b` (b = 1
 // with a = 1 is a triangle, pipesim's prism profile; b = 0 pipesim's cosine).
@@ -97,14 +94,14 @@ TukeySurface fit_tukey_surface(const std::vector<SurfaceSample>& s, double a0, d
   return best;
 }
 
-TukeySurface refit_straight_surface(const std::vector<SurfaceSample>& s, const TukeySurface& start, double scale) {
+TukeySurface refit_surface(const std::vector<SurfaceSample>& s, const TukeySurface& start, double linear, double scale) {
   TukeySurface out;
   if (s.size() < 16 || !start.ok || !(start.amplitude > 0)) return out;
   double p[8] = {start.amplitude, start.x0_mm, start.y0_mm, start.length_mm, start.width_mm,
                  start.alpha_x, start.alpha_y, start.offset};
   ceres::Problem problem;
   for (const SurfaceSample& q : s)
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, 8>(new Residual{q.x_mm, q.y_mm, q.z, 1.0}),
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, 8>(new Residual{q.x_mm, q.y_mm, q.z, linear}),
                              new ceres::SoftLOneLoss(scale), p);
   const double a = start.amplitude, L = start.length_mm, W = start.width_mm;
   const double lo[8] = {0.5 * a, start.x0_mm - 0.25 * L, start.y0_mm - 0.25 * W, 0.5 * L, 0.5 * W, 0.02, 0.02, -0.5 * a};
@@ -114,8 +111,9 @@ TukeySurface refit_straight_surface(const std::vector<SurfaceSample>& s, const T
   if (!sum.IsSolutionUsable()) return out;
   out.ok = true;
   out.amplitude = p[0], out.x0_mm = p[1], out.y0_mm = p[2], out.length_mm = p[3], out.width_mm = p[4];
-  out.alpha_x = p[5], out.alpha_y = p[6], out.offset = p[7], out.linear = 1;
+  out.alpha_x = p[5], out.alpha_y = p[6], out.offset = p[7], out.linear = linear;
   out.rms = std::sqrt(2 * sum.final_cost / double(s.size()));
+  out.cost = sum.final_cost;
   return out;
 }
 

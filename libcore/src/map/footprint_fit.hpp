@@ -15,6 +15,7 @@ struct TukeySurface {
   double amplitude = 0, x0_mm = 0, y0_mm = 0, length_mm = 0, width_mm = 0, alpha_x = 1, alpha_y = 1, offset = 0;
   double linear = 0;  // the taper's form: 0 raised cosine, 1 straight (a triangle when alpha is 1)
   double rms = 0;  // robust residual
+  double cost = 0;  // the robust cost (Ceres's final cost)
 };
 
 struct SurfaceSample {
@@ -26,10 +27,15 @@ struct SurfaceSample {
 TukeySurface fit_tukey_surface(const std::vector<SurfaceSample>& samples, double amplitude0, double length0_mm,
                                double width0_mm, double scale_mm);
 
-// The straight taper alone from `start` (a fit_tukey_surface result): the peak model of a ridge,
-// refitted on the rings' own cells (the rows between them are chords, low at an apex).
-TukeySurface refit_straight_surface(const std::vector<SurfaceSample>& samples, const TukeySurface& start,
-                                    double scale_mm);
+// One taper form (`linear`: 1 straight, 0 cosine) refitted from `start` (a fit_tukey_surface
+// result): the peak model of a ridge, on the rings' own cells (the rows between them are chords,
+// low at an apex).
+TukeySurface refit_surface(const std::vector<SurfaceSample>& samples, const TukeySurface& start, double linear,
+                           double scale_mm);
+
+// A straight taper replaces the cosine only when it lowers the robust cost by more than this many
+// noise variances (the noise sigma taken as half the loss scale).
+constexpr double kLinearMarginVariances = 10;
 
 // The 1-D form: h(t) = amplitude T(t - t0; length, alpha) + offset over (t, z) samples (a
 // profile averaged across the other direction).
