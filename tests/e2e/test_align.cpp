@@ -257,19 +257,17 @@ TEST(AlignE2E, PrePostWithPfPoses) {
               n, before, rms, median, j["transform"]["axial_sigma_mm"].get<double>(), inner, along["inner_from_m"].get<double>(),
               along["inner_to_m"].get<double>(), whole, along["from_m"].get<double>(), along["to_m"].get<double>(), whole_before,
               th);
-  // Measured (30 fps, 0.2 m windows): at the 8 accepted windows 1.06 mm RMS after registration
-  // (13.9 before), median 1.2 mm; 1.00 mm RMS between the first and last window (2.23 .. 2.93 m):
-  // the 2 mm is met there on this pair. Not met: over the whole common stretch (21 mm RMS,
-  // 19 before) because of the PF's start-up transient: over the first ~0.4 m of rings, before the
-  // PF settles on the first tags, b - a jumps by tens of mm (once 200 mm) within one 0.2 m window,
-  // those windows are refused and the first accepted window's shift is held there; and on a
-  // pair of other seeds (4, 5): 4.8 mm between the windows, where the two PF tracks' b - a error
-  // spreads by up to 19 mm within one window (docs/align.md: PF poses). What is asserted: the
-  // 2 mm at the windows and between them on this pair, registration better than the PF poses at
-  // the windows, the sigma covering the error between the windows, and the liner measured.
+  // Measured (30 fps, 0.2 m windows, pflocalise with the encoder motion and the RTS smoother, both
+  // session 5): at the 12 accepted windows 0.66 mm RMS after registration (5.30 before), median
+  // 0.58 mm; 0.58 mm RMS between the first and last window, 0.55 mm over the whole common stretch
+  // (5.57 before); thickness RMS 0.346 mm. With the earlier filter (cmd motion, no smoother) the
+  // PF's start-up transient made the whole stretch 21 mm (docs/align.md: PF poses). Asserted: the
+  // issue's 2 mm at the windows, between them and over the whole stretch, registration better
+  // than the PF poses, the sigma covering the error, and the liner measured.
   EXPECT_LE(rms, 2.0);
   EXPECT_LE(median, 2.0);
   EXPECT_LE(inner, 2.0);
+  EXPECT_LE(whole, 2.0);
   EXPECT_LT(rms, before);
   EXPECT_LE(inner, 2 * j["transform"]["axial_sigma_mm"].get<double>());
   EXPECT_LE(th, 0.5);
