@@ -264,7 +264,7 @@ TEST(PflocaliseCli, TagMapMovesTheModelAndBadMapsFail) {
   test::write_file(tmp.file("nan.csv"), "epc,chainage_m\nE1,abc\n");
   test::write_file(tmp.file("cols.csv"), "epc,x\nE1,1\n");
   test::write_file(tmp.file("other.csv"), "epc,chainage_m\nFFFF0000,1.0\n");
-  const std::vector<std::pair<std::string, std::string>> cases = {{"dup.csv", ":3:epc: each EPC once"},
+  const std::vector<std::pair<std::string, std::string>> cases = {{"dup.csv", ":3:epc: duplicate tag E1"},
                                                                   {"nan.csv", ":2:chainage_m: expected a number"},
                                                                   {"cols.csv", "chainage_m"},
                                                                   {"other.csv", "none of its tags is listed"}};

@@ -1499,6 +1499,12 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
     if (it != v.begin() && std::abs(std::prev(it)->first - z_m) <= std::abs(it->first - z_m)) --it;
     return it->second;
   };
+  // A scan's pose error (mm) at time t against its truth, and b - a at a's chainage z (b's rings
+  // `applied_mm` further on).
+  auto pose_err_mm = [](const Scan& s, double t) { return (s.track.chainage_at(t) - s.truth.chainage_at(t)) * 1000; };
+  auto rel_err_mm = [&](double z_m, double applied_mm) {
+    return pose_err_mm(B, ring_time(B, z_m - applied_mm / 1000)) - pose_err_mm(A, ring_time(A, z_m));
+  };
   // The same along the whole common stretch of rings (every 5 mm, at most 4000 points): the
   // relative pose error b - a before and after registration, whatever the windows' placement.
   nlohmann::json along = nlohmann::json::object();
@@ -1515,8 +1521,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
     long n = 0, ni = 0;
     for (double z = lo; z <= hi + 1e-9; z += dz, ++n) {
       const double applied = field_applied ? field.axis_at(z) : shift_mm;
-      const double ta = ring_time(A, z), tb = ring_time(B, z - applied / 1000);
-      const double rel = ((B.track.chainage_at(tb) - B.truth.chainage_at(tb)) - (A.track.chainage_at(ta) - A.truth.chainage_at(ta))) * 1000;
+      const double rel = rel_err_mm(z, applied);
       const double e = rel + applied;
       s2b += rel * rel;
       s2r += e * e;
@@ -1538,8 +1543,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
     if (have_truth && w.ok) {
       const double applied = field_applied ? w.shift_mm : shift_mm;
       const double ta = ring_time(A, w.chainage_m), tb = ring_time(B, w.chainage_m - applied / 1000);
-      const double ea = (A.track.chainage_at(ta) - A.truth.chainage_at(ta)) * 1000;
-      const double eb = (B.track.chainage_at(tb) - B.truth.chainage_at(tb)) * 1000;
+      const double ea = pose_err_mm(A, ta), eb = pose_err_mm(B, tb);
       err = {{"a_pose_mm", rounded(ea, 2)}, {"b_pose_mm", rounded(eb, 2)}, {"b_registered_mm", rounded(eb + applied, 2)}};
       // The relative pose error b - a over the window's length (every 5 mm of a's chainage): its
       // mean is what one shift per window can correct, its spread about the mean what it cannot
@@ -1547,8 +1551,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
       if (o.window_m > 0) {
         std::vector<double> rel;
         for (double z = w.chainage_m - o.window_m / 2; z <= w.chainage_m + o.window_m / 2 + 1e-9; z += 0.005) {
-          const double za = ring_time(A, z), zb = ring_time(B, z - applied / 1000);
-          rel.push_back(((B.track.chainage_at(zb) - B.truth.chainage_at(zb)) - (A.track.chainage_at(za) - A.truth.chainage_at(za))) * 1000);
+          rel.push_back(rel_err_mm(z, applied));
         }
         double m = 0, v = 0;
         for (double x : rel) m += x / double(rel.size());

@@ -322,7 +322,9 @@ cv::Mat read_image(const std::string& path) {
   ::close(fd);
   if (!ok) throw DataError(path, "a readable image file (read failed)");
   if (n >= 8 && std::memcmp(buf, kSignature, 8) == 0) return decode_png(buf, n, path);
-  cv::Mat img = opencv_imread(path, cv::IMREAD_UNCHANGED);
+  // Not a PNG: OpenCV decodes the bytes already read (no second read of the file).
+  cv::Mat img;
+  if (n > 0) img = opencv_imdecode(cv::Mat(1, int(std::min<size_t>(n, 0x7fffffff)), CV_8U, buf), cv::IMREAD_UNCHANGED, path);
   if (img.empty()) throw DataError(path, "an image OpenCV can read (unreadable or unknown format)");
   return img;
 }

@@ -1024,7 +1024,7 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
             ridge = detail::refit_surface(on_rings, fit, 1.0, scale);
             if (fit.linear == 0) {
               const detail::TukeySurface cosine = detail::refit_surface(on_rings, fit, 0.0, scale);
-              if (!cosine.ok || !(ridge.cost + detail::kLinearMarginVariances * 0.25 * scale * scale < cosine.cost))
+              if (!cosine.ok || !(ridge.cost + detail::linear_margin(scale) < cosine.cost))
                 ridge.ok = false;
             }
           }
@@ -1055,7 +1055,8 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
               // flat top fitted as a ridge has its highest ring anywhere on the top).
               const double va = ring_value(za), vb = ring_value(zb);
               bool highest = std::isfinite(va) && std::isfinite(vb);
-              for (double z : rc) {
+              for (auto zi = std::lower_bound(rc.begin(), rc.end(), apex_mm - 0.5 * fit.length_mm); zi != rc.end(); ++zi) {
+                const double z = *zi;
                 if (!highest || z >= apex_mm + 0.5 * fit.length_mm) break;
                 if (z <= apex_mm - 0.5 * fit.length_mm || z == za || z == zb) continue;
                 const double v = ring_value(z);

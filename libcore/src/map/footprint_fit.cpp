@@ -64,31 +64,41 @@ ceres::Solver::Summary solve_bounded(ceres::Problem& problem, double* p, const d
   return sum;
 }
 
+// One start `p` of the surface fit within [lo, hi]; `out` filled when Ceres's solution is usable.
+bool solve_surface(const std::vector<SurfaceSample>& s, double p[8], const double lo[8], const double hi[8], double lin,
+                   double scale, TukeySurface& out) {
+  ceres::Problem problem;
+  for (const SurfaceSample& q : s)
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, 8>(new Residual{q.x_mm, q.y_mm, q.z, lin}),
+                             new ceres::SoftLOneLoss(scale), p);
+  const ceres::Solver::Summary sum = solve_bounded(problem, p, lo, hi, 8);
+  if (!sum.IsSolutionUsable()) return false;
+  out.ok = true;
+  out.amplitude = p[0], out.x0_mm = p[1], out.y0_mm = p[2], out.length_mm = p[3], out.width_mm = p[4];
+  out.alpha_x = p[5], out.alpha_y = p[6], out.offset = p[7], out.linear = lin;
+  out.rms = std::sqrt(2 * sum.final_cost / double(s.size()));
+  out.cost = sum.final_cost;
+  return true;
+}
+
 }  // namespace
 
 TukeySurface fit_tukey_surface(const std::vector<SurfaceSample>& s, double a0, double l0, double w0, double scale) {
   TukeySurface best;
   if (s.size() < 16 || !(a0 > 0) || !(l0 > 0) || !(w0 > 0)) return best;
   double best_cost = std::numeric_limits<double>::infinity();
-  const double linear_margin = kLinearMarginVariances * 0.25 * scale * scale;
+  const double margin = linear_margin(scale);
   // Starts: cosine tapers from a cosine and from a plate; linear tapers (a triangle, or a plate
   // with ramps) only when clearly better (kLinearGain).
   for (const auto& [alpha0, lin] : {std::pair{1.0, 0.0}, {0.3, 0.0}, {1.0, 1.0}}) {
     double p[8] = {a0, 0, 0, l0, w0, alpha0, alpha0, 0};
-    ceres::Problem problem;
-    for (const SurfaceSample& q : s)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, 8>(new Residual{q.x_mm, q.y_mm, q.z, lin}),
-                               new ceres::SoftLOneLoss(scale), p);
     const double lo[8] = {0.2 * a0, -0.5 * l0, -0.5 * w0, 0.25 * l0, 0.25 * w0, 0.02, 0.02, -0.5 * a0};
     const double hi[8] = {3 * a0, 0.5 * l0, 0.5 * w0, 4 * l0, 4 * w0, 1.0, 1.0, 0.5 * a0};
-    const ceres::Solver::Summary sum = solve_bounded(problem, p, lo, hi, 8);
-    if (!sum.IsSolutionUsable()) continue;
-    if (sum.final_cost + (lin > 0 ? linear_margin : 0.0) < best_cost) {
-      best_cost = sum.final_cost;
-      best.ok = true;
-      best.amplitude = p[0], best.x0_mm = p[1], best.y0_mm = p[2], best.length_mm = p[3], best.width_mm = p[4];
-      best.alpha_x = p[5], best.alpha_y = p[6], best.offset = p[7], best.linear = lin;
-      best.rms = std::sqrt(2 * sum.final_cost / double(s.size()));
+    TukeySurface t;
+    if (!solve_surface(s, p, lo, hi, lin, scale, t)) continue;
+    if (t.cost + (lin > 0 ? margin : 0.0) < best_cost) {
+      best_cost = t.cost;
+      best = t;
     }
   }
   return best;
@@ -99,21 +109,11 @@ TukeySurface refit_surface(const std::vector<SurfaceSample>& s, const TukeySurfa
   if (s.size() < 16 || !start.ok || !(start.amplitude > 0)) return out;
   double p[8] = {start.amplitude, start.x0_mm, start.y0_mm, start.length_mm, start.width_mm,
                  start.alpha_x, start.alpha_y, start.offset};
-  ceres::Problem problem;
-  for (const SurfaceSample& q : s)
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, 8>(new Residual{q.x_mm, q.y_mm, q.z, linear}),
-                             new ceres::SoftLOneLoss(scale), p);
   const double a = start.amplitude, L = start.length_mm, W = start.width_mm;
   const double lo[8] = {0.5 * a, start.x0_mm - 0.25 * L, start.y0_mm - 0.25 * W, 0.5 * L, 0.5 * W, 0.02, 0.02, -0.5 * a};
   const double hi[8] = {2 * a, start.x0_mm + 0.25 * L, start.y0_mm + 0.25 * W, 2 * L, 2 * W, 1.0, 1.0, 0.5 * a};
   for (int k = 0; k < 8; ++k) p[k] = std::clamp(p[k], lo[k], hi[k]);
-  const ceres::Solver::Summary sum = solve_bounded(problem, p, lo, hi, 8);
-  if (!sum.IsSolutionUsable()) return out;
-  out.ok = true;
-  out.amplitude = p[0], out.x0_mm = p[1], out.y0_mm = p[2], out.length_mm = p[3], out.width_mm = p[4];
-  out.alpha_x = p[5], out.alpha_y = p[6], out.offset = p[7], out.linear = linear;
-  out.rms = std::sqrt(2 * sum.final_cost / double(s.size()));
-  out.cost = sum.final_cost;
+  solve_surface(s, p, lo, hi, linear, scale, out);
   return out;
 }
 
@@ -122,7 +122,7 @@ TukeyProfile fit_tukey_profile(const std::vector<double>& t, const std::vector<d
   TukeyProfile best;
   if (t.size() < 8 || t.size() != z.size() || !(a0 > 0) || !(l0 > 0)) return best;
   double best_cost = std::numeric_limits<double>::infinity();
-  const double linear_margin = kLinearMarginVariances * 0.25 * scale * scale;
+  const double margin = linear_margin(scale);
   for (const auto& [alpha0, lin] : {std::pair{1.0, 0.0}, {0.3, 0.0}, {1.0, 1.0}}) {
     double p[5] = {a0, 0, l0, alpha0, 0};
     ceres::Problem problem;
@@ -132,7 +132,7 @@ TukeyProfile fit_tukey_profile(const std::vector<double>& t, const std::vector<d
     const double lo[5] = {0.2 * a0, -0.5 * l0, 0.25 * l0, 0.02, -0.5 * a0};
     const double hi[5] = {3 * a0, 0.5 * l0, 4 * l0, 1.0, 0.5 * a0};
     const ceres::Solver::Summary sum = solve_bounded(problem, p, lo, hi, 5);
-    if (!sum.IsSolutionUsable() || !(sum.final_cost + (lin > 0 ? linear_margin : 0.0) < best_cost)) continue;
+    if (!sum.IsSolutionUsable() || !(sum.final_cost + (lin > 0 ? margin : 0.0) < best_cost)) continue;
     best_cost = sum.final_cost;
     best.ok = true;
     best.amplitude = p[0], best.t0_mm = p[1], best.length_mm = p[2], best.alpha = p[3], best.offset = p[4], best.linear = lin;

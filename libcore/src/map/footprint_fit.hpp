@@ -36,6 +36,8 @@ TukeySurface refit_surface(const std::vector<SurfaceSample>& samples, const Tuke
 // A straight taper replaces the cosine only when it lowers the robust cost by more than this many
 // noise variances (the noise sigma taken as half the loss scale).
 constexpr double kLinearMarginVariances = 10;
+// That margin as a cost, for the robust loss scale `scale_mm` (noise sigma = half of it).
+inline double linear_margin(double scale_mm) { return kLinearMarginVariances * 0.25 * scale_mm * scale_mm; }
 
 // The 1-D form: h(t) = amplitude T(t - t0; length, alpha) + offset over (t, z) samples (a
 // profile averaged across the other direction).

@@ -52,10 +52,14 @@ std::vector<std::string> parse_circle_methods(const std::string& list, const std
   return methods;
 }
 
+void to_grey(cv::Mat& image) {
+  if (image.channels() == 3) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
+  else if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2GRAY);
+}
+
 std::vector<Circle> fit_frame_circles(const cv::Mat& image, const std::vector<std::string>& methods, double threshold) {
   cv::Mat img = image;
-  if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
-  else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
+  to_grey(img);
   // dt and points fit the same ridge points (Otsu on the 8-bit image unless a threshold is
   // given): extracted once per frame.
   std::vector<cv::Point2d> ridge;

@@ -278,6 +278,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
               const std::string pl = d.frame_path(Camera::Left, fr), pr = d.frame_path(Camera::Right, fr);
               std::string why;
               cv::Mat L = deploy::read_frame_image(pl, calib.image_width, calib.image_height, why);
+              if (why.empty()) to_grey(L);
               // As fitcircle: every readable left image, whether or not the frame triangulates.
               if (circles && why.empty()) frame_circles[size_t(k)] = fit_frame_circles(L, circle_methods, opt.circle_threshold);
               cv::Mat R = why.empty() ? deploy::read_frame_image(pr, calib.image_width, calib.image_height, why) : cv::Mat();
@@ -286,10 +287,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
                 res.skip_reason = why;
                 continue;
               }
-              for (auto* m : {&L, &R}) {
-                if (m->channels() == 3) cv::cvtColor(*m, *m, cv::COLOR_BGR2GRAY);
-                else if (m->channels() == 4) cv::cvtColor(*m, *m, cv::COLOR_BGRA2GRAY);
-              }
+              to_grey(R);
               cv::Mat C;
               if (have_rgb) {
                 const std::string pc = d.frame_path(Camera::Rgb, fr);

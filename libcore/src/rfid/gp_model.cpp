@@ -161,11 +161,17 @@ GpModel GpModel::from_fits(std::vector<ChannelFit> fits, double grid_step_m, nlo
 }
 
 GpModel GpModel::moved_onto_tags(const std::map<std::string, double>& tag_chainage_m, const std::string& note) const {
-  std::vector<ChannelFit> kept;
-  for (ChannelFit f : fits_) {
+  // A shift moves every input of a channel's GPs and its phase centre alike, so its tables are
+  // the same cells from a start moved by d: copied, not rebuilt.
+  GpModel m;
+  m.step_m_ = step_m_;
+  m.provenance_ = provenance_.is_object() ? provenance_ : json{{"original", provenance_}};
+  m.provenance_["moved_onto_tags"] = note;
+  for (size_t c = 0; c < fits_.size(); ++c) {
+    ChannelFit f = fits_[c];
     if (!std::isfinite(f.tag_chainage_m)) continue;
     std::string epc = f.epc;
-    std::transform(epc.begin(), epc.end(), epc.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+    std::transform(epc.begin(), epc.end(), epc.begin(), [](unsigned char ch) { return static_cast<char>(std::toupper(ch)); });
     const auto it = tag_chainage_m.find(epc);
     if (it == tag_chainage_m.end()) continue;
     const double d = it->second - f.tag_chainage_m;
@@ -181,12 +187,13 @@ GpModel GpModel::moved_onto_tags(const std::map<std::string, double>& tag_chaina
       shift(f.phase.cos_data.x);
       shift(f.phase.sin_data.x);
     }
-    kept.push_back(std::move(f));
+    Table t = tables_[c];
+    t.lo += d;
+    m.index_[{f.epc, f.antenna}] = static_cast<int>(m.fits_.size());
+    m.fits_.push_back(std::move(f));
+    m.tables_.push_back(std::move(t));
   }
-  json prov = provenance_;
-  if (!prov.is_object()) prov = json{{"original", provenance_}};
-  prov["moved_onto_tags"] = note;
-  return from_fits(std::move(kept), step_m_, prov);
+  return m;
 }
 
 namespace {

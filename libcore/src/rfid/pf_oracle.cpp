@@ -195,14 +195,8 @@ SignalPrediction SimOracleModel::predict(int c, double x, double freq_khz) const
 }
 
 std::map<std::string, double> read_tag_map(const std::string& csv_path) {
-  io::CsvReader r(csv_path, {"epc", "chainage_m"});
   std::map<std::string, double> at;
-  while (r.next()) {
-    std::string epc(r.str(0));
-    std::transform(epc.begin(), epc.end(), epc.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
-    if (epc.empty()) r.fail(0, "an EPC");
-    if (!at.emplace(epc, r.number(1)).second) r.fail(0, "each EPC once (" + epc + " is listed twice)");
-  }
+  for (const deploy::TagPosition& t : deploy::read_tags_csv(csv_path)) at.emplace(t.epc, t.chainage_m);
   if (at.empty()) throw DataError(csv_path, "at least one tag (epc, chainage_m)");
   return at;
 }

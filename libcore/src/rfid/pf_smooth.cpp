@@ -84,9 +84,9 @@ Pass rts(const std::vector<double>& z, const std::vector<double>& r, const std::
   return out;
 }
 
-double huber_weight(double u, double k) {
+double huber_weight(double u, double k) {  // k > 0: with huber_k 0 there is no reweighting pass
   const double a = std::abs(u);
-  return (k <= 0 || a <= k) ? 1.0 : k / a;
+  return a <= k ? 1.0 : k / a;
 }
 }  // namespace
 

@@ -51,11 +51,7 @@ size_t write_handover_model(const std::string& lab_model_file, const std::vector
     throw UsageError("--handover-model needs a gptrain model file as the lab model (pflocalise reads only that), not "
                      "the lab deployment folder " + lab_model_file);
   std::map<std::string, double> at;
-  for (const auto& t : map) {
-    std::string epc = t.epc;
-    std::transform(epc.begin(), epc.end(), epc.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
-    at[epc] = t.chainage_m;
-  }
+  for (const auto& t : map) at[t.epc] = t.chainage_m;  // EPCs upper-case since reads.csv was read
   const GpModel moved = GpModel::load(lab_model_file).moved_onto_tags(at, "an rfidslam tag map (hand-over)");
   if (moved.channel_count() == 0)
     throw DataError(lab_model_file, "none of the model's channels is a tag of the solved map");

@@ -24,6 +24,9 @@ struct FitcircleOptions {
 // "dt,points" -> {"dt", "points"}; UsageError (naming `option`) for an unknown or no method.
 std::vector<std::string> parse_circle_methods(const std::string& methods, const std::string& option = "--methods");
 
+// A BGR or BGRA frame to grey in place (grey frames unchanged): triangulate and fitcircle.
+void to_grey(cv::Mat& image);
+
 // One left image's circles (as read: 8/16-bit grey or BGR[A]), one per method, in order. dt and
 // points fit the same ridge points (Otsu on the 8-bit image unless threshold > 0). This is all
 // of fitcircle's per-frame work; triangulate --circles calls it on the image it has decoded.

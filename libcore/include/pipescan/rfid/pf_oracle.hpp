@@ -66,8 +66,8 @@ class SimOracleModel : public SignalModel {
 // localises in a pipe whose tags sit elsewhere; channels of unlisted EPCs are dropped.
 std::unique_ptr<SignalModel> load_signal_model(const std::string& path, const std::string& tag_map_csv = "");
 
-// A tag map file: upper-case EPC -> chainage (m). Throws DataError naming the file and line
-// (duplicate EPC, missing columns, not a number).
+// A tag map file (deploy::read_tags_csv: hex EPCs upper-cased, duplicates refused, extra columns
+// such as rfidslam's std_m ignored): EPC -> chainage (m). Throws DataError naming file and line.
 std::map<std::string, double> read_tag_map(const std::string& csv_path);
 
 }  // namespace pipescan::rfid
