@@ -1,7 +1,8 @@
 // pipescan_decode_floor <deployment> [threads] [--imread]: the floor of the profiling chain's speed, i.e.
 // only reading and decoding the PNGs triangulate reads (left, right and rgb of every frame of
 // frames.csv), with the same decoder (io::read_image: libdeflate, the fastest we have; cv::imread
-// with --imread, for comparison) and the same batches of 2 x threads frames.
+// with --imread, for comparison) and the same scheduling (core::ordered_parallel: frames to
+// free workers, at most 4 x threads ahead).
 // Prints "decode floor: N frames in S s = F frames/s (T threads)". Used by pipeline_profiling.sh.
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
@@ -13,6 +14,7 @@
 #include <string>
 
 #include "pipescan/core/memory.hpp"
+#include "pipescan/core/ordered_parallel.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/codecs.hpp"
 #include "pipescan/io/png.hpp"
@@ -29,27 +31,22 @@ int main(int argc, char** argv) {
     core::reuse_frame_buffers();  // as triangulate does
     auto d = deploy::Deployment::open(argv[1]);
     const auto frames = d.frames();
-    const size_t batch = size_t(2 * threads);
-    cv::setNumThreads(threads);
+    cv::setNumThreads(1);  // as triangulate: the frames are the parallelism
     const auto t0 = std::chrono::steady_clock::now();
     size_t bytes = 0;
-    for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
-      const size_t n = std::min(batch, frames.size() - b0);
-      std::vector<size_t> sizes(n, 0);
-      cv::parallel_for_(
-          cv::Range(0, int(n)),
-          [&](const cv::Range& r) {
-            for (int k = r.start; k < r.end; ++k)
-              for (deploy::Camera cam : {deploy::Camera::Left, deploy::Camera::Right, deploy::Camera::Rgb}) {
-                const std::string p = d.frame_path(cam, frames[b0 + size_t(k)].frame);
-                if (!std::filesystem::exists(p)) continue;
-                cv::Mat m = imread ? io::opencv_imread(p, cv::IMREAD_UNCHANGED) : io::read_image(p);
-                sizes[size_t(k)] += m.total() * m.elemSize();
-              }
-          },
-          double(n));
-      for (size_t s : sizes) bytes += s;
-    }
+    core::ordered_parallel<size_t>(
+        frames.size(), threads, size_t(4 * threads),
+        [&](size_t i) {
+          size_t sz = 0;
+          for (deploy::Camera cam : {deploy::Camera::Left, deploy::Camera::Right, deploy::Camera::Rgb}) {
+            const std::string p = d.frame_path(cam, frames[i].frame);
+            if (!std::filesystem::exists(p)) continue;
+            cv::Mat m = imread ? io::opencv_imread(p, cv::IMREAD_UNCHANGED) : io::read_image(p);
+            sz += m.total() * m.elemSize();
+          }
+          return sz;
+        },
+        [&](size_t, size_t& sz) { bytes += sz; });
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("decode floor: %zu frames in %.3f s = %.2f frames/s (%d threads, %.0f MB decoded, %s)\n", frames.size(),
                 s, double(frames.size()) / s, threads, double(bytes) / 1e6, imread ? "cv::imread" : "io::read_image");

@@ -447,3 +447,35 @@ TEST(CsvWriter, RoundTripThroughReader) {
   }
   EXPECT_EQ(read_pairs(p), rows);  // bit-exact
 }
+
+TEST(CsvText, SameBytesAsRowAndChecked) {
+  TempDir t;
+  const std::string a = t.file("a.csv"), b = t.file("b.csv");
+  {
+    pipescan::io::CsvWriter w(a, {"n", "x", "y", "s"});
+    w.row({"7", pipescan::io::format_fixed(1.23456, 3), "", "abc"});
+    w.row({"-3", pipescan::io::format_fixed(std::nan(""), 2), pipescan::io::format_fixed(1e300, 1), "d"});
+    w.commit();
+  }
+  {
+    pipescan::io::CsvWriter w(b, {"n", "x", "y", "s"});
+    pipescan::io::CsvText rows(4);
+    rows.integer(7).fixed(1.23456, 3).fixed_or_empty(std::nan(""), 2).text("abc").end_row();
+    rows.integer(-3).fixed(std::nan(""), 2).fixed(1e300, 1).text("d").end_row();
+    EXPECT_EQ(rows.rows(), 2u);
+    w.write(rows);
+    pipescan::io::CsvText wrong(3);
+    EXPECT_THROW(w.write(wrong), std::invalid_argument);
+    pipescan::io::CsvText open(4);
+    open.integer(1);
+    EXPECT_THROW(w.write(open), std::invalid_argument);
+    w.commit();
+  }
+  EXPECT_EQ(pipescan::test::read_file(a), pipescan::test::read_file(b));
+  pipescan::io::CsvText r(2);
+  EXPECT_THROW(r.text("a,b"), std::invalid_argument);
+  EXPECT_THROW(r.integer(1).integer(2).integer(3), std::invalid_argument);
+  pipescan::io::CsvText r2(2);
+  r2.integer(1);
+  EXPECT_THROW(r2.end_row(), std::invalid_argument);
+}

@@ -115,3 +115,108 @@ TEST(Raycast, GapsMakeInvalidRaysWithZeroConfidence) {
   EXPECT_EQ(prof.confidence[292], 0.f);  // 105 deg
   EXPECT_TRUE(std::isnan(prof.radius[292]));
 }
+
+// ---------- run_raycast on a small deployment: thread-count independence and bad points ----------
+#include <opencv2/core/utility.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/ply.hpp"
+#include "test_support.hpp"
+
+namespace {
+// deployment.yml, frames.csv (frames `listed`), an encoder, and points.ply with rings for
+// `frames` (3 s, pitch/yaw drifting, so the window's axes differ ring to ring).
+std::string make_run(const test::TempDir& t, const std::vector<long>& listed, const std::vector<long>& frames) {
+  test::write_file(t.file("d/deployment.yml"),
+                   "%YAML:1.0\npipe_id: \"T-1\"\nstage: \"pre\"\ndate: \"2026-12-23\"\nnominal_diameter_mm: 445.\n"
+                   "start_chainage_m: 2.0\ndirection: 1\nliner: \"\"\n");
+  std::string fc = "frame,t_s\n", enc = "t_s,distance_m\n";
+  for (long f : listed) fc += std::to_string(f) + "," + std::to_string(0.1 * double(f)) + "\n";
+  for (int k = 0; k <= 100; ++k) enc += std::to_string(0.05 * k) + "," + std::to_string(0.01 * k) + "\n";
+  test::write_file(t.file("d/frames/frames.csv"), fc);
+  test::write_file(t.file("d/odometry/encoder.csv"), enc);
+  for (const char* cam : {"left", "right"}) std::filesystem::create_directories(t.file(std::string("d/frames/") + cam));
+  const std::string ply = t.file("points.ply");
+  io::PlyStreamWriter w(ply, true, {"frame", "confidence"});
+  for (long f : frames) {
+    auto r = ring(2 + 0.1 * double(f), -1 + 0.05 * double(f), Vector3d(1, -1, 0), 222.5, 0.2, 720);
+    for (size_t i = 0; i < r.X.size(); ++i) {
+      float s[2] = {float(f), r.confidence[i]};
+      w.add(float(r.X[i].x()), float(r.X[i].y()), float(r.X[i].z()), r.rgb[i].data(), s);
+    }
+  }
+  w.finish();
+  return ply;
+}
+
+std::vector<long> range(long n, long step = 1) {
+  std::vector<long> v;
+  for (long f = 0; f < n; f += step) v.push_back(f);
+  return v;
+}
+
+struct Threads {
+  int old = cv::getNumThreads();
+  explicit Threads(int n) { cv::setNumThreads(n); }
+  ~Threads() { cv::setNumThreads(old); }
+};
+}  // namespace
+
+TEST(RaycastRun, SameBytesWhateverTheThreadCountAndWindow) {
+  test::TempDir t;
+  const std::string ply = make_run(t, range(40), range(40));
+  profile::RaycastOptions opt;
+  opt.window = 5;
+  std::string first;
+  for (int threads : {1, 2, 3, 8}) {
+    Threads th(threads);
+    const std::string out = t.file("out" + std::to_string(threads));
+    auto s = profile::run_raycast(t.file("d"), ply, out, opt);
+    EXPECT_EQ(s["rings"], 40) << threads;
+    const std::string bytes = test::read_file(out + "/rings.csv") + test::read_file(out + "/profiles.csv") +
+                              test::read_file(out + "/cloud.ply");
+    if (first.empty()) first = bytes;
+    EXPECT_TRUE(bytes == first) << threads << " threads: other bytes than with 1";
+  }
+  // Rings listed in frames.csv but not in the points (skipped frames) and --frames-max.
+  const std::string sparse = make_run(t, range(40), range(40, 3));
+  EXPECT_EQ(profile::run_raycast(t.file("d"), sparse, t.file("sparse"), opt)["rings"], 14);
+  opt.frames_max = 6;
+  EXPECT_EQ(profile::run_raycast(t.file("d"), ply, t.file("max"), opt)["rings"], 6);
+  EXPECT_EQ(test::read_csv(t.file("max/rings.csv")).size(), 7u);
+}
+
+TEST(RaycastRun, BadPointsAreRefusedWithNoOutputs) {
+  test::TempDir t;
+  profile::RaycastOptions opt;
+  opt.window = 4;
+  // A ring whose frame frames.csv does not list: in the middle, and past the listed frames.
+  std::vector<long> listed = range(30);
+  listed.erase(listed.begin() + 12);
+  std::string ply = make_run(t, listed, range(30));
+  const std::string frames_csv = t.file("d") + "/frames/frames.csv";
+  for (int threads : {1, 2}) {
+    Threads th(threads);
+    EXPECT_EQ(test::data_error([&] { profile::run_raycast(t.file("d"), ply, t.file("o1"), opt); }),
+              ply + ": frames that frames.csv lists, but frame 12 is not in " + frames_csv);
+  }
+  ply = make_run(t, range(20), range(22));
+  EXPECT_EQ(test::data_error([&] { profile::run_raycast(t.file("d"), ply, t.file("o1"), opt); }),
+            ply + ": frames that frames.csv lists, but frame 20 is not in " + frames_csv);
+  // A truncated body: the vertex named, whatever the thread count.
+  ply = make_run(t, range(20), range(20));
+  const auto size = std::filesystem::file_size(ply);
+  std::filesystem::resize_file(ply, size - 1000);
+  for (int threads : {1, 2}) {
+    Threads th(threads);
+    const std::string msg = test::data_error([&] { profile::run_raycast(t.file("d"), ply, t.file("o1"), opt); });
+    EXPECT_NE(msg.find(ply + ": vertex "), std::string::npos) << msg;
+    EXPECT_NE(msg.find(" of 14400: file truncated"), std::string::npos) << msg;
+  }
+  EXPECT_FALSE(std::filesystem::exists(t.file("o1/rings.csv")));
+  EXPECT_FALSE(std::filesystem::exists(t.file("o1/profiles.csv")));
+  EXPECT_FALSE(std::filesystem::exists(t.file("o1/cloud.ply")));
+}

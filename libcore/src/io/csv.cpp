@@ -237,6 +237,63 @@ void CsvWriter::row(const std::vector<std::string>& cells) {
   file_.write(line_);
 }
 
+void CsvText::sep() {
+  if (cells_ == ncols_) throw std::invalid_argument("CsvText: more than " + std::to_string(ncols_) + " cells in a row");
+  if (cells_++) text_ += ',';
+}
+
+CsvText& CsvText::fixed(double v, int decimals) {
+  sep();
+  if (decimals < 0) throw std::invalid_argument("format_fixed: negative number of decimals");
+  if (std::isnan(v)) {
+    text_ += "nan";
+    return *this;
+  }
+  char small[128];
+  auto r = std::to_chars(small, small + sizeof small, v, std::chars_format::fixed, decimals);
+  if (r.ec == std::errc()) text_.append(small, r.ptr);
+  else text_ += format_fixed(v, decimals);
+  return *this;
+}
+
+CsvText& CsvText::fixed_or_empty(double v, int decimals) {
+  if (std::isfinite(v)) return fixed(v, decimals);
+  sep();
+  return *this;
+}
+
+CsvText& CsvText::integer(long long v) {
+  sep();
+  char b[24];
+  auto r = std::to_chars(b, b + sizeof b, v);
+  text_.append(b, r.ptr);
+  return *this;
+}
+
+CsvText& CsvText::text(std::string_view s) {
+  if (s.find_first_of(",\"\r\n") != std::string_view::npos)
+    throw std::invalid_argument("CsvText: cell " + std::string(s) + " contains a comma, quote or line break");
+  sep();
+  text_ += s;
+  return *this;
+}
+
+void CsvText::end_row() {
+  if (cells_ != ncols_)
+    throw std::invalid_argument("CsvText: row has " + std::to_string(cells_) + " cells, expected " + std::to_string(ncols_));
+  text_ += '\n';
+  cells_ = 0;
+  ++rows_;
+}
+
+void CsvWriter::write(const CsvText& rows) {
+  if (rows.ncols() != ncols_)
+    throw std::invalid_argument(file_.target() + ": CSV rows have " + std::to_string(rows.ncols()) + " cells, header has " +
+                                std::to_string(ncols_));
+  if (rows.row_open()) throw std::invalid_argument(file_.target() + ": CSV rows end in an unfinished row");
+  file_.write(rows.str());
+}
+
 void CsvWriter::commit() { file_.commit(); }
 
 }  // namespace pipescan::io

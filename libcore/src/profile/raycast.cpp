@@ -6,16 +6,21 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <deque>
+#include <condition_variable>
 #include <exception>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
 #include <sstream>
 
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/memory.hpp"
+#include "pipescan/core/ordered_parallel.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/io/csv.hpp"
@@ -60,7 +65,7 @@ class PlyFrameReader {
         s >> type;
         if (type == "list") throw DataError(path, "scalar vertex properties only");
         s >> name;
-        Prop p{name, type, offset_, size_of(type)};
+        Prop p{name, type_of(type), offset_, size_of(type)};
         if (!p.size) throw DataError(path, "a known PLY property type, got '" + type + "'");
         offset_ += p.size;
         props_.push_back(p);
@@ -73,7 +78,6 @@ class PlyFrameReader {
       if (index(n) < 0) throw DataError(path, std::string("a vertex property '") + n + "' (triangulate's points.ply)");
     ix_ = index("x"); iy_ = index("y"); iz_ = index("z"); ifr_ = index("frame"); ico_ = index("confidence");
     ir_ = index("red"); ig_ = index("green"); ib_ = index("blue");
-    rec_.resize(offset_);
   }
   size_t count() const { return count_; }
 
@@ -104,7 +108,19 @@ class PlyFrameReader {
   }
 
  private:
-  struct Prop { std::string name, type; size_t offset, size; };
+  // The type decoded once from the header: value() runs 9 times a vertex.
+  enum class Type { F32, F64, U8, I8, I16, U16, I32, U32 };
+  struct Prop { std::string name; Type type; size_t offset, size; };
+  static Type type_of(const std::string& t) {
+    if (t == "float" || t == "float32") return Type::F32;
+    if (t == "double" || t == "float64") return Type::F64;
+    if (t == "uchar" || t == "uint8") return Type::U8;
+    if (t == "char" || t == "int8") return Type::I8;
+    if (t == "short" || t == "int16") return Type::I16;
+    if (t == "ushort" || t == "uint16") return Type::U16;
+    if (t == "int" || t == "int32") return Type::I32;
+    return Type::U32;
+  }
   static size_t size_of(const std::string& t) {
     if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
     if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
@@ -116,32 +132,49 @@ class PlyFrameReader {
     for (size_t i = 0; i < props_.size(); ++i) if (props_[i].name == n) return int(i);
     return -1;
   }
+  // Vertices come from a block of up to 8 Ki records, a few frames (one stream read a vertex
+  // was a third of the reading time).
   bool read_one() {
     if (read_ >= count_) return false;
-    in_.read(rec_.data(), std::streamsize(rec_.size()));
-    if (!in_) throw DataError(path_, "vertex " + std::to_string(read_) + " of " + std::to_string(count_) + ": file truncated");
+    if (block_pos_ >= block_len_) {
+      const size_t n = std::min<size_t>(8192, count_ - read_);
+      if (!block_) block_ = std::make_unique<char[]>(8192 * offset_);  // not zero-filled
+      in_.read(block_.get(), std::streamsize(n * offset_));
+      const size_t got = size_t(in_.gcount()) / offset_;
+      if (got == 0)
+        throw DataError(path_, "vertex " + std::to_string(read_) + " of " + std::to_string(count_) + ": file truncated");
+      block_len_ = got;
+      block_pos_ = 0;
+      in_.clear();
+    }
+    rec_ = block_.get() + block_pos_ * offset_;
+    ++block_pos_;
     ++read_;
     return true;
   }
   double value(int i) const {
     const Prop& p = props_[size_t(i)];
-    const char* b = rec_.data() + p.offset;
-    const std::string& t = p.type;
+    const char* b = rec_ + p.offset;
     auto get = [&](auto v) { std::memcpy(&v, b, sizeof v); return double(v); };
-    if (t == "float" || t == "float32") return get(float());
-    if (t == "double" || t == "float64") return get(double());
-    if (t == "uchar" || t == "uint8") return get(uint8_t());
-    if (t == "char" || t == "int8") return get(int8_t());
-    if (t == "short" || t == "int16") return get(int16_t());
-    if (t == "ushort" || t == "uint16") return get(uint16_t());
-    if (t == "int" || t == "int32") return get(int32_t());
+    switch (p.type) {
+      case Type::F32: return get(float());
+      case Type::F64: return get(double());
+      case Type::U8: return get(uint8_t());
+      case Type::I8: return get(int8_t());
+      case Type::I16: return get(int16_t());
+      case Type::U16: return get(uint16_t());
+      case Type::I32: return get(int32_t());
+      case Type::U32: break;
+    }
     return get(uint32_t());
   }
   std::string path_;
   std::ifstream in_;
   std::vector<Prop> props_;
   size_t offset_ = 0, count_ = 0, read_ = 0;
-  std::vector<char> rec_;
+  std::unique_ptr<char[]> block_;
+  size_t block_pos_ = 0, block_len_ = 0;
+  const char* rec_ = nullptr;
   int ix_, iy_, iz_, ifr_, ico_, ir_, ig_, ib_;
   bool have_pending_ = false;
   long last_frame_ = std::numeric_limits<long>::min();
@@ -204,12 +237,13 @@ double fit_cylinder(const std::vector<Eigen::Vector3d>& P, const Eigen::Vector3d
     if (!dx.allFinite()) return -1;
     for (int k = 0; k < np; ++k) x[first + k] += dx[k];
     rms = std::sqrt(ss / std::max(sw, 1e-12));
-    if (dx.head(std::min(np, 2)).norm() < 1e-10 && dx.tail(std::min(np, 3)).norm() < 1e-7) break;
+    // Converged: the axis to 1e-9 (its tangent), the centre and radius to 1e-6 mm, far below
+    // anything written (IRLS converges linearly, ~7x a step: a tighter stop cost 2-3 more
+    // passes over the ring's points per fit).
+    if ((fix_axis || dx.head(2).norm() < 1e-9) && dx.tail(3).norm() < 1e-6) break;
   }
   return rms;
 }
-
-std::string fixed(double v, int d) { return std::isfinite(v) ? io::format_fixed(v, d) : std::string(); }
 
 // Linear interpolation in a sorted (t, value) table, clamped at the ends.
 double interp(const std::vector<std::pair<double, double>>& tab, double t) {
@@ -422,6 +456,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
                            const RaycastOptions& opt) {
   if (opt.orientation != "cylinder" && opt.orientation != "none")
     throw UsageError("--orientation: expected cylinder or none, got '" + opt.orientation + "'");
+  core::reuse_frame_buffers();
   auto d = deploy::Deployment::open(dir);
   const deploy::DeploymentMeta meta = d.meta();
   d.require(deploy::Part::Frames, "raycast");
@@ -468,21 +503,95 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   for (int j = 0; j < opt.rays; ++j) clock_text[size_t(j)] = io::format_fixed(360.0 * j / opt.rays, 3);
 
   struct Entry { RingPoints pts; RingAxis axis; };
-  std::deque<Entry> buf;  // rings [first_index, ...) still inside some window
-  long first_index = 0, next_out = 0, read_count = 0;
-  bool eof = false;
+  // A ring cast and its rows already formatted (on the worker threads: the formatting was a
+  // fifth of raycast's time when it ran serially between the parallel batches).
+  struct Cast {
+    RingProfile p;
+    double chainage_m = 0;
+    io::CsvText ring_row{18}, prof_rows{10};
+  };
   size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
   std::vector<double> pitches, yaws;
   const size_t total = opt.frames_max > 0 ? std::min(size_t(opt.frames_max), t_of_frame.size()) : t_of_frame.size();
   log::Progress progress("raycast", total, "rings");
   const long W = opt.orientation == "none" ? 0 : opt.window;
-  // A ring's rays (cast_rays: its own data and its window's axes only), computed for the rings
-  // ready to be written side by side (cast_ray_profile), then written in order (emit).
-  auto cast_ray_profile = [&](long idx) {
-    const Entry& e = buf[size_t(idx - first_index)];
+  const int threads = std::max(1, cv::getNumThreads());
+  const size_t ahead = size_t(4 * threads);  // items done ahead of the writing
+
+  // Work item i, on any worker thread: read ring i (in order: one reader, a ticket per item),
+  // fit its own axis (the cylinder fits: most of the time), then cast ring i - W, whose window
+  // of axes [i - 2W, i] is then complete or being finished by the other workers (items are
+  // taken in order, so the lowest unfinished item never waits). This thread writes the casts
+  // in order while the workers go on. Each fit depends on its ring only and each cast on its
+  // window only, so the output does not depend on the thread count. (Was: batches of 16 rings
+  // fitted in parallel, then cast in parallel, with the reading and writing in between on one
+  // core: 1.4 of 2 cores used.)
+  // A ring's slot is free once the casts of every ring within W of it are written: ring k + cap
+  // is read only after item k + cap - ahead is written, which needs cap >= ahead + 2W + 1.
+  const size_t cap = ahead + size_t(2 * W) + 1;
+  std::vector<Entry> slots(cap);
+  std::vector<char> fitted(cap, 0);
+  std::mutex m;
+  std::condition_variable cv_fit, cv_read;
+  size_t read_turn = 0;
+  long n_rings = -1;          // known once the end of the points is read
+  std::exception_ptr failed;  // the first failure of any item: the others stop waiting and throw it
+  auto fail = [&](std::exception_ptr e) {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      if (!failed) failed = e;
+    }
+    cv_read.notify_all();
+    cv_fit.notify_all();
+  };
+  // Ring i read into its slot (false at the end), in item order.
+  auto read_ring = [&](size_t i) {
+    std::unique_lock<std::mutex> lk(m);
+    cv_read.wait(lk, [&] { return read_turn == i || failed; });
+    if (failed) std::rethrow_exception(failed);
+    bool got = false;
+    if (n_rings < 0) {
+      lk.unlock();  // only the item whose turn it is touches the reader
+      RingPoints r;
+      got = !(opt.frames_max > 0 && long(i) >= opt.frames_max) && reader.next(r);
+      lk.lock();
+      if (got) {
+        slots[i % cap] = Entry{std::move(r), RingAxis{}};
+        fitted[i % cap] = 0;
+      } else {
+        n_rings = long(i);
+      }
+    }
+    ++read_turn;
+    cv_read.notify_all();
+    if (!got) cv_fit.notify_all();  // casts waiting for rings past the end go on
+    return got;
+  };
+  // Ring idx's rays (cast_rays: its own data and its window's axes only) and its rows.
+  // False when ring idx turns out to be past the end of the points.
+  auto cast_ray_profile = [&](long idx, Cast& out) {
+    long lo = std::max(0L, idx - W), hi = idx;
+    {
+      std::unique_lock<std::mutex> lk(m);
+      bool past_end = false;
+      cv_fit.wait(lk, [&] {
+        if (failed) return true;
+        hi = std::min(idx + W, long(total) - 1);
+        if (n_rings >= 0) {
+          if (idx >= n_rings) return past_end = true;
+          hi = std::min(hi, n_rings - 1);
+        }
+        for (long k = lo; k <= hi; ++k)
+          if (!fitted[size_t(k) % cap]) return false;
+        return true;
+      });
+      if (failed) std::rethrow_exception(failed);
+      if (past_end) return false;
+    }
+    const Entry& e = slots[size_t(idx) % cap];
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (long k = std::max(first_index, idx - W); k <= idx + W && k - first_index < long(buf.size()); ++k) {
-      const Entry& o = buf[size_t(k - first_index)];
+    for (long k = lo; k <= hi; ++k) {
+      const Entry& o = slots[size_t(k) % cap];
       if (o.axis.ok) sum += o.axis.axis;
     }
     Eigen::Vector3d axis = sum.norm() > 0 ? sum.normalized() : e.axis.normal;
@@ -491,11 +600,31 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     if (tf == t_of_frame.end())
       throw DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(e.pts.frame) + " is not in " +
                                       d.path(deploy::Part::Frames));
-    return cast_rays(e.pts, e.axis, axis, dir_sign, opt, roll_tab.empty() ? 0.0 : interp(roll_tab, tf->second));
+    const double t = tf->second;
+    out.p = cast_rays(e.pts, e.axis, axis, dir_sign, opt, roll_tab.empty() ? 0.0 : interp(roll_tab, t));
+    const RingProfile& p = out.p;
+    if (!p.ok) return true;
+    const double distance = opt.poses.empty() ? interp(dist_tab, t) : std::numeric_limits<double>::quiet_NaN();
+    const double cam_ch = opt.poses.empty() ? meta.start_chainage_m + dir_sign * distance : interp(pose_tab, t);
+    out.chainage_m = cam_ch + dir_sign * p.ahead_mm / 1000.0;
+    out.ring_row.integer(p.frame).fixed(t, 6).fixed_or_empty(distance, 6).fixed(out.chainage_m, 6);
+    out.ring_row.fixed(p.centre_x_mm, 3).fixed(p.centre_y_mm, 3).fixed(p.mean_radius_mm, 3).fixed(p.d_min_mm, 3);
+    out.ring_row.fixed(p.d_max_mm, 3).fixed(p.ovality_pct, 4).fixed(p.ovality_astm_pct, 4).integer(p.valid_rays);
+    out.ring_row.fixed(p.pitch_deg, 4).fixed(p.yaw_deg, 4).fixed(p.ahead_mm, 3).fixed(p.d_mean_mm, 3);
+    out.ring_row.fixed(p.fit_radius_mm, 3).fixed(p.roll_deg, 3).end_row();
+    io::CsvText& pr = out.prof_rows;
+    pr.reserve(size_t(opt.rays) * 48);
+    for (int j = 0; j < opt.rays; ++j) {
+      const size_t k = size_t(j);
+      pr.integer(p.frame).integer(j).text(clock_text[k]).fixed_or_empty(p.radius[k], 3).fixed_or_empty(p.deviation[k], 3);
+      pr.fixed(p.confidence[k], 3).fixed_or_empty(p.axial[k], 2).integer(p.rgb[k][0]).integer(p.rgb[k][1]).integer(p.rgb[k][2]);
+      pr.end_row();
+    }
+    return true;
   };
-  auto emit = [&](long idx, const RingProfile& p) {
-    const Entry& e = buf[size_t(idx - first_index)];
-    const auto tf = t_of_frame.find(e.pts.frame);
+  auto emit = [&](long idx, const Cast& c) {
+    const Entry& e = slots[size_t(idx) % cap];
+    const RingProfile& p = c.p;
     progress.tick();
     if (!p.ok) {
       ++skipped;
@@ -503,25 +632,13 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
       log::warn("frame " + std::to_string(e.pts.frame) + ": skipped (" + std::to_string(e.axis.used) + " usable points)");
       return;
     }
-    const double t = tf->second;
-    double distance = opt.poses.empty() ? interp(dist_tab, t) : std::numeric_limits<double>::quiet_NaN();
-    double cam_ch = opt.poses.empty() ? meta.start_chainage_m + dir_sign * distance : interp(pose_tab, t);
-    double ch = cam_ch + dir_sign * p.ahead_mm / 1000.0;
-    rings.row({std::to_string(p.frame), io::format_fixed(t, 6), fixed(distance, 6), io::format_fixed(ch, 6),
-               io::format_fixed(p.centre_x_mm, 3), io::format_fixed(p.centre_y_mm, 3), io::format_fixed(p.mean_radius_mm, 3),
-               io::format_fixed(p.d_min_mm, 3), io::format_fixed(p.d_max_mm, 3), io::format_fixed(p.ovality_pct, 4),
-               io::format_fixed(p.ovality_astm_pct, 4), std::to_string(p.valid_rays), io::format_fixed(p.pitch_deg, 4),
-               io::format_fixed(p.yaw_deg, 4), io::format_fixed(p.ahead_mm, 3), io::format_fixed(p.d_mean_mm, 3),
-               io::format_fixed(p.fit_radius_mm, 3), io::format_fixed(p.roll_deg, 3)});
-    for (int j = 0; j < opt.rays; ++j)
-      prof.row({std::to_string(p.frame), std::to_string(j), clock_text[size_t(j)], fixed(p.radius[size_t(j)], 3),
-                fixed(p.deviation[size_t(j)], 3), io::format_fixed(p.confidence[size_t(j)], 3), fixed(p.axial[size_t(j)], 2),
-                std::to_string(p.rgb[size_t(j)][0]), std::to_string(p.rgb[size_t(j)][1]), std::to_string(p.rgb[size_t(j)][2])});
+    rings.write(c.ring_row);
+    prof.write(c.prof_rows);
     if (cloud)
       for (size_t i = 0; i < p.pipe_xyz.size(); ++i) {
         const auto& q = p.pipe_xyz[i];
         float s[2] = {e.pts.confidence[i], float(p.frame)};
-        cloud->add(q[0], q[1], float(ch * 1000.0 + dir_sign * q[2]), e.pts.rgb[i].data(), s);
+        cloud->add(q[0], q[1], float(c.chainage_m * 1000.0 + dir_sign * q[2]), e.pts.rgb[i].data(), s);
       }
     ++rings_ok;
     rays_valid += size_t(p.valid_rays);
@@ -529,46 +646,37 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     pitches.push_back(p.pitch_deg);
     yaws.push_back(p.yaw_deg);
   };
-  for (;;) {
-    if (!eof) {
-      // A batch of rings read in order, their own axes (the cylinder fits: most of the time)
-      // fitted in parallel; each fit depends on its ring only, so the output does not depend
-      // on the thread count.
-      std::vector<Entry> batch;
-      while (batch.size() < 16) {
-        RingPoints r;
-        if ((opt.frames_max > 0 && read_count >= opt.frames_max) || !reader.next(r)) {
-          eof = true;
-          break;
-        }
-        ++read_count;
-        batch.push_back(Entry{std::move(r), RingAxis{}});
-      }
-      cv::parallel_for_(cv::Range(0, int(batch.size())), [&](const cv::Range& rg) {
-        for (int k = rg.start; k < rg.end; ++k) batch[size_t(k)].axis = fit_ring_axis(batch[size_t(k)].pts, opt);
-      });
-      for (auto& e : batch) buf.push_back(std::move(e));
-    }
-    // Emit every ring whose window is complete: their rays in parallel (each ring's from its own
-    // data and its window, so the output does not depend on the thread count), written in order.
-    long end_out = next_out;
-    while (end_out < first_index + long(buf.size()) && (eof || end_out + W < first_index + long(buf.size()))) ++end_out;
-    std::vector<RingProfile> ready(size_t(end_out - next_out));
-    std::vector<std::exception_ptr> errors(ready.size());
-    cv::parallel_for_(cv::Range(0, int(ready.size())), [&](const cv::Range& rg) {
-      for (int k = rg.start; k < rg.end; ++k) try {
-          ready[size_t(k)] = cast_ray_profile(next_out + k);
+  // Items 0 .. total + W - 1: ring i is read and fitted by item i, cast by item i + W.
+  core::ordered_parallel<std::optional<Cast>>(
+      total + size_t(W), threads, ahead,
+      [&](size_t i) {
+        std::optional<Cast> c;
+        try {
+          if (i < total && read_ring(i)) {
+            Entry& e = slots[i % cap];
+            e.axis = fit_ring_axis(e.pts, opt);
+            {
+              std::lock_guard<std::mutex> lk(m);
+              fitted[i % cap] = 1;
+            }
+            cv_fit.notify_all();
+          }
+          const long j = long(i) - W;
+          if (j >= 0 && !cast_ray_profile(j, c.emplace())) c.reset();
         } catch (...) {
-          errors[size_t(k)] = std::current_exception();
+          fail(std::current_exception());
+          throw;
         }
-    });
-    for (size_t k = 0; k < ready.size(); ++k) {
-      if (errors[k]) std::rethrow_exception(errors[k]);
-      emit(next_out, ready[k]);
-      ++next_out;
-      while (first_index < next_out - W) { buf.pop_front(); ++first_index; }
-    }
-    if (eof && next_out >= first_index + long(buf.size())) break;
+        return c;
+      },
+      [&](size_t i, std::optional<Cast>& c) {
+        if (c) emit(long(i) - W, *c);
+      });
+  if (n_rings < 0 && (opt.frames_max <= 0 || long(total) < opt.frames_max)) {
+    RingPoints extra;
+    if (reader.next(extra))
+      throw DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(extra.frame) + " is not in " +
+                                      d.path(deploy::Part::Frames));
   }
   std::string summary_line = progress.finish();
   if (!rings_ok) throw DataError(points_ply, "at least one ring with " + std::to_string(opt.min_points) + " usable points");

@@ -109,6 +109,12 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
   // The cost of an accepted step keeps its exponentials (`es`): the next Jacobian, at the same
   // parameters, needs exactly those values, so each iteration costs one exp per sample, not two.
   thread_local std::vector<double> es, es_try;
+  // Without clipped samples xs is lo, lo+1, ..., hi: the Gaussian at consecutive integers is a
+  // running product (e(x+1) = e(x) r(x), r(x+1) = r(x) q, q = exp(-1/s^2)), so a cost takes four
+  // exponentials instead of one per sample (the exponentials were a third of the fit). It runs
+  // outward from the sample nearest the centre, where the factors are <= 1: the tails underflow
+  // to 0 as the direct exp does, never the centre. Relative error ~ 1e-15 per step.
+  const bool contiguous = xs.size() == size_t(hi - lo + 1);
   auto cost = [&](const Eigen::Vector4d& t, std::vector<double>& e) {
     e.resize(xs.size());
     // Locals: the stores to e[] would otherwise make the compiler reload t each sample.
@@ -116,14 +122,28 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
     const double* X = xs.data();
     const double* Y = ys.data();
     double* E = e.data();
-    double c = 0;
-    for (size_t k = 0; k < xs.size(); ++k) {
-      double d = X[k] - t2;
-      E[k] = std::exp(-d * d / two_s2);
-      double r = Y[k] - (t0 + t1 * E[k]);
-      c += r * r;
+    const size_t m = xs.size();
+    if (contiguous) {
+      const double a = 1 / two_s2;
+      const long c = long(std::clamp(std::round(t2 - X[0]), 0.0, double(m - 1)));
+      const double dc = X[c] - t2, q = std::exp(-2 * a);
+      E[c] = std::exp(-a * dc * dc);
+      double r = std::exp(-a * (2 * dc + 1));
+      for (size_t k = size_t(c) + 1; k < m; ++k) { E[k] = E[k - 1] * r; r *= q; }
+      double l = std::exp(a * (2 * dc - 1));
+      for (long k = c - 1; k >= 0; --k) { E[k] = E[k + 1] * l; l *= q; }
+    } else {
+      for (size_t k = 0; k < m; ++k) {
+        const double d = X[k] - t2;
+        E[k] = std::exp(-d * d / two_s2);
+      }
     }
-    return c;
+    double cs = 0;
+    for (size_t k = 0; k < m; ++k) {
+      const double r = Y[k] - (t0 + t1 * E[k]);
+      cs += r * r;
+    }
+    return cs;
   };
   double c0 = cost(th, es), lambda = 1e-3;
   Eigen::Matrix4d JtJ;

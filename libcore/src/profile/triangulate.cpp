@@ -19,6 +19,7 @@
 #include "pipescan/cli/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/memory.hpp"
+#include "pipescan/core/ordered_parallel.hpp"
 #include "pipescan/deploy/check.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/io/png.hpp"
@@ -254,91 +255,92 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
                           {"pipescan triangulate: laser-ring points, x y z in mm in the LEFT IR camera frame of each frame",
                            "method 0 stereo, 1 laser-plane intersection; confidence in [0,1]; u v left pixel"});
   const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
-  const size_t batch = size_t(2 * threads);
   log::Progress progress("triangulate", frames.size(), "frames");
   deploy::SkippedFrames skipped;
   size_t n_stereo = 0, n_plane = 0, n_samples = 0, n_demoted = 0, frames_calib_plane = 0, rgb_outside = 0;
   std::vector<double> tilts, offsets, rms;
   const size_t expected_angles = size_t(opt.angles);
   size_t frames_ok = 0;
-  for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
-    const size_t n = std::min(batch, frames.size() - b0);
-    std::vector<FrameResult> results(n);
-    std::vector<std::exception_ptr> errors(n);
-    std::vector<std::vector<Circle>> frame_circles(n);  // empty: left image unreadable
-    const int old_threads = cv::getNumThreads();
-    cv::parallel_for_(
-        cv::Range(0, int(n)),
-        [&](const cv::Range& r) {
-          for (int k = r.start; k < r.end; ++k) {
-            const long fr = frames[b0 + size_t(k)].frame;
-            FrameResult& res = results[size_t(k)];
-            res.frame = fr;
-            try {
-              const std::string pl = d.frame_path(Camera::Left, fr), pr = d.frame_path(Camera::Right, fr);
-              std::string why;
-              cv::Mat L = deploy::read_frame_image(pl, calib.image_width, calib.image_height, why);
-              if (why.empty()) to_grey(L);
-              // As fitcircle: every readable left image, whether or not the frame triangulates.
-              if (circles && why.empty()) frame_circles[size_t(k)] = fit_frame_circles(L, circle_methods, opt.circle_threshold);
-              cv::Mat R = why.empty() ? deploy::read_frame_image(pr, calib.image_width, calib.image_height, why) : cv::Mat();
-              if (!why.empty()) {
-                res.skipped = true;
-                res.skip_reason = why;
-                continue;
-              }
-              to_grey(R);
-              cv::Mat C;
-              if (have_rgb) {
-                const std::string pc = d.frame_path(Camera::Rgb, fr);
-                if (fs::exists(pc)) try {
-                    C = io::read_image(pc);
-                  } catch (const DataError& e) {
-                    log::debug(e.what());  // an unreadable RGB frame: grey points, as without one
-                  }
-              }
-              res = tri.process(fr, L, R, C);
-            } catch (...) {
-              errors[size_t(k)] = std::current_exception();
-            }
-          }
-        },
-        double(n));
-    cv::setNumThreads(old_threads);
-    for (size_t k = 0; k < n; ++k) {
-      if (errors[k]) std::rethrow_exception(errors[k]);
-      if (circles && !frame_circles[k].empty()) {
-        circles->add(frames[b0 + k].frame, frames[b0 + k].t_s, circle_methods, frame_circles[k]);
-        ++frames_with_circles;
-      }
-      FrameResult& res = results[k];
-      if (res.skipped) {
-        progress.skip(res.skip_reason);
-        skipped.add(res.frame, res.skip_reason);
-        continue;
-      }
-      ++frames_ok;
-      for (const RingPoint& p : res.points) {
-        float s[6] = {float(res.frame), float(p.angle_deg), float(int(p.method)), float(p.confidence), float(p.u),
-                      float(p.v)};
-        ply.add(float(p.X[0]), float(p.X[1]), float(p.X[2]), p.rgb, s);
-      }
-      n_samples += size_t(res.samples);
-      n_stereo += size_t(res.stereo);
-      n_plane += size_t(res.plane);
-      n_demoted += size_t(res.demoted);
-      rgb_outside += size_t(res.rgb_outside);
-      if (res.plane_from_calib) ++frames_calib_plane;
-      if (res.fitted.ok) rms.push_back(res.fitted.rms_mm);
-      if (res.plane_tilt_deg >= 0) {
-        tilts.push_back(res.plane_tilt_deg);
-        offsets.push_back(std::abs(res.plane_offset_mm));
-        log::debug("frame " + std::to_string(res.frame) + ": fitted laser plane vs calib: tilt " +
-                   fmt(res.plane_tilt_deg, 4) + " deg, offset " + fmt(res.plane_offset_mm, 3) + " mm, rms " +
-                   fmt(res.fitted.rms_mm, 3) + " mm, " + std::to_string(res.fitted.inliers) + " inliers");
-      }
-      progress.tick();
+  // One frame's work: its points and (with --circles) its ring circles; empty circles: the
+  // left image was unreadable.
+  struct Done {
+    FrameResult res;
+    std::vector<Circle> circles;
+  };
+  auto work = [&](size_t i) {
+    Done out;
+    const long fr = frames[i].frame;
+    FrameResult& res = out.res;
+    res.frame = fr;
+    const std::string pl = d.frame_path(Camera::Left, fr), pr = d.frame_path(Camera::Right, fr);
+    std::string why;
+    cv::Mat L = deploy::read_frame_image(pl, calib.image_width, calib.image_height, why);
+    if (why.empty()) to_grey(L);
+    // As fitcircle: every readable left image, whether or not the frame triangulates.
+    if (circles && why.empty()) out.circles = fit_frame_circles(L, circle_methods, opt.circle_threshold);
+    cv::Mat R = why.empty() ? deploy::read_frame_image(pr, calib.image_width, calib.image_height, why) : cv::Mat();
+    if (!why.empty()) {
+      res.skipped = true;
+      res.skip_reason = why;
+      return out;
     }
+    to_grey(R);
+    cv::Mat C;
+    if (have_rgb) {
+      const std::string pc = d.frame_path(Camera::Rgb, fr);
+      if (fs::exists(pc)) try {
+          C = io::read_image(pc);
+        } catch (const DataError& e) {
+          log::debug(e.what());  // an unreadable RGB frame: grey points, as without one
+        }
+    }
+    out.res = tri.process(fr, L, R, C);
+    return out;
+  };
+  auto consume = [&](size_t i, Done& done) {
+    if (circles && !done.circles.empty()) {
+      circles->add(frames[i].frame, frames[i].t_s, circle_methods, done.circles);
+      ++frames_with_circles;
+    }
+    FrameResult& res = done.res;
+    if (res.skipped) {
+      progress.skip(res.skip_reason);
+      skipped.add(res.frame, res.skip_reason);
+      return;
+    }
+    ++frames_ok;
+    for (const RingPoint& p : res.points) {
+      float s[6] = {float(res.frame), float(p.angle_deg), float(int(p.method)), float(p.confidence), float(p.u),
+                    float(p.v)};
+      ply.add(float(p.X[0]), float(p.X[1]), float(p.X[2]), p.rgb, s);
+    }
+    n_samples += size_t(res.samples);
+    n_stereo += size_t(res.stereo);
+    n_plane += size_t(res.plane);
+    n_demoted += size_t(res.demoted);
+    rgb_outside += size_t(res.rgb_outside);
+    if (res.plane_from_calib) ++frames_calib_plane;
+    if (res.fitted.ok) rms.push_back(res.fitted.rms_mm);
+    if (res.plane_tilt_deg >= 0) {
+      tilts.push_back(res.plane_tilt_deg);
+      offsets.push_back(std::abs(res.plane_offset_mm));
+      log::debug("frame " + std::to_string(res.frame) + ": fitted laser plane vs calib: tilt " +
+                 fmt(res.plane_tilt_deg, 4) + " deg, offset " + fmt(res.plane_offset_mm, 3) + " mm, rms " +
+                 fmt(res.fitted.rms_mm, 3) + " mm, " + std::to_string(res.fitted.inliers) + " inliers");
+    }
+    progress.tick();
+  };
+  {
+    // The frames are the parallelism: OpenCV's own threads inside a frame would only compete.
+    const int old_threads = cv::getNumThreads();
+    cv::setNumThreads(1);
+    try {
+      core::ordered_parallel<Done>(frames.size(), threads, size_t(4 * threads), work, consume);
+    } catch (...) {
+      cv::setNumThreads(old_threads);
+      throw;
+    }
+    cv::setNumThreads(old_threads);
   }
   if (circles && frames_with_circles == 0)  // fitcircle's rule: nothing published
     throw DataError(d.path(Part::Frames),

@@ -56,11 +56,36 @@ std::string format_double(double v);
 std::string format_fixed(double v, int decimals);
 
 // Writes a CSV atomically: header first, rows, then commit() publishes the file.
+// Rows of numbers formatted into one text block, on any thread, without a string per cell;
+// CsvWriter::write() appends the block in order. Cells are numbers or checked text, so the
+// block needs no quoting. fixed() writes what format_fixed() returns.
+class CsvText {
+ public:
+  explicit CsvText(size_t ncols) : ncols_(ncols) {}
+  CsvText& fixed(double v, int decimals);
+  CsvText& fixed_or_empty(double v, int decimals);  // empty cell when v is not finite
+  CsvText& integer(long long v);
+  CsvText& text(std::string_view s);                 // throws on a comma, quote or line break
+  void end_row();                                    // throws when the row's cell count is not ncols
+  size_t ncols() const { return ncols_; }
+  size_t rows() const { return rows_; }
+  bool row_open() const { return cells_ != 0; }
+  const std::string& str() const { return text_; }
+  void reserve(size_t bytes) { text_.reserve(bytes); }
+
+ private:
+  size_t ncols_, cells_ = 0, rows_ = 0;
+  std::string text_;
+  void sep();
+};
+
 class CsvWriter {
  public:
   CsvWriter(const std::string& target, const std::vector<std::string>& header, bool sync = true);
   // Cells already formatted as text; count must match the header.
   void row(const std::vector<std::string>& cells);
+  // Whole rows made by a CsvText of the same column count.
+  void write(const CsvText& rows);
   void commit();
 
  private:
