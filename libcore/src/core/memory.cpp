@@ -1,5 +1,7 @@
 #include "pipescan/core/memory.hpp"
 
+#include <cstdlib>  // defines __GLIBC__ (without a libc header first, the test below was always false)
+
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
