@@ -257,3 +257,29 @@ TEST(CircleFit, LaserPixelsEqualsPixelByPixelScan) {
   }
   EXPECT_GT(compared, 100000);
 }
+
+// otsu_level is cv::threshold's Otsu level without the thresholded image: the same double on
+// images of every kind (two-level, noisy, constant, one bright pixel, odd sizes, ROI views).
+TEST(CircleFit, OtsuLevelIsOpenCvsOtsu) {
+  cv::RNG rng(7);
+  std::vector<cv::Mat> imgs;
+  for (int k = 0; k < 40; ++k) {
+    cv::Mat m(17 + k * 13, 29 + k * 7, CV_8U);
+    if (k % 4 == 0) rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+    else if (k % 4 == 1) rng.fill(m, cv::RNG::NORMAL, 60 + k, 10 + k);
+    else if (k % 4 == 2) {
+      m.setTo(20 + k);
+      cv::circle(m, {m.cols / 2, m.rows / 2}, std::min(m.cols, m.rows) / 3, cv::Scalar(200 - k), 2);
+    } else {
+      m.setTo(k);
+      if (k > 10) m.at<uchar>(3, 4) = 255;
+    }
+    imgs.push_back(m);
+  }
+  imgs.push_back(imgs[5](cv::Rect(3, 2, 20, 15)));  // not continuous
+  for (size_t i = 0; i < imgs.size(); ++i) {
+    cv::Mat tmp;
+    const double cvl = cv::threshold(imgs[i], tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+    EXPECT_EQ(otsu_level(imgs[i]), cvl) << i;
+  }
+}

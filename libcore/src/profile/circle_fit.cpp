@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #if defined(__SSE2__)
@@ -285,10 +286,7 @@ void distance_transform_l2_band(const cv::Mat& src, cv::Mat& dt, double cx, doub
 Circle fit_circle_dt(const cv::Mat& image, const DtFitOptions& o) {
   cv::Mat grey = to_grey8(image);
   double thr = o.threshold;
-  if (thr <= 0) {
-    cv::Mat mask;
-    thr = cv::threshold(grey, mask, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
-  }
+  if (thr <= 0) thr = otsu_level(grey);
   return fit_circle_dt_ridge(laser_pixels(grey, thr), grey.size(), o);
 }
 
@@ -504,6 +502,43 @@ Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOp
   out.box = box;
   out.ok = true;
   return out;
+}
+
+double otsu_level(const cv::Mat& grey8) {
+  CV_Assert(grey8.type() == CV_8UC1);
+  // OpenCV 4.6's getThreshVal_Otsu_8u (thresh.cpp, the non-IPP path), step for step, so the
+  // level is the same double: integer histogram, then the same floating-point sequence.
+  int h[256] = {};
+  for (int y = 0; y < grey8.rows; ++y) {
+    const uchar* r = grey8.ptr(y);
+    int x = 0;
+    for (; x + 4 <= grey8.cols; x += 4) {
+      ++h[r[x]];
+      ++h[r[x + 1]];
+      ++h[r[x + 2]];
+      ++h[r[x + 3]];
+    }
+    for (; x < grey8.cols; ++x) ++h[r[x]];
+  }
+  double mu = 0, scale = 1. / (double(grey8.cols) * grey8.rows);
+  for (int i = 0; i < 256; ++i) mu += i * double(h[i]);
+  mu *= scale;
+  double mu1 = 0, q1 = 0, max_sigma = 0, max_val = 0;
+  for (int i = 0; i < 256; ++i) {
+    const double p_i = h[i] * scale;
+    mu1 *= q1;
+    q1 += p_i;
+    const double q2 = 1. - q1;
+    if (std::min(q1, q2) < FLT_EPSILON || std::max(q1, q2) > 1. - FLT_EPSILON) continue;
+    mu1 = (mu1 + i * p_i) / q1;
+    const double mu2 = (mu - q1 * mu1) / q2;
+    const double sigma = q1 * q2 * (mu1 - mu2) * (mu1 - mu2);
+    if (sigma > max_sigma) {
+      max_sigma = sigma;
+      max_val = i;
+    }
+  }
+  return max_val;
 }
 
 std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, int stride) {

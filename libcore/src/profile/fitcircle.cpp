@@ -66,9 +66,9 @@ std::vector<Circle> fit_frame_circles(const cv::Mat& image, const std::vector<st
   bool have_ridge = false;
   auto ridge_points = [&]() -> const std::vector<cv::Point2d>& {
     if (!have_ridge) {
-      cv::Mat g8 = img, tmp;
+      cv::Mat g8 = img;
       if (g8.depth() == CV_16U) g8.convertTo(g8, CV_8U, 1.0 / 257.0);
-      const double thr = threshold > 0 ? threshold : cv::threshold(g8, tmp, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+      const double thr = threshold > 0 ? threshold : otsu_level(g8);
       ridge = laser_pixels(g8, thr);
       have_ridge = true;
     }

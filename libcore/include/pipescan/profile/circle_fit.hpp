@@ -72,6 +72,10 @@ Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOp
 // Laser pixels of an image: the intensity-weighted peak along each image row and column
 // (coarse, pixel-level), for the point fits when no ring profile is at hand.
 // `stride` > 1 scans every stride-th row and column only (a rough circle needs no more).
+// Otsu's grey level of an 8-bit single-channel image: the value cv::threshold(..., THRESH_OTSU)
+// returns, computed the same way (the whole image's histogram, OpenCV's loop), without writing
+// the thresholded image cv::threshold makes and fitcircle never used.
+double otsu_level(const cv::Mat& grey8);
 std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, int stride = 1);
 
 }  // namespace pipescan::profile
