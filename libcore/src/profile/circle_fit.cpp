@@ -508,18 +508,22 @@ double otsu_level(const cv::Mat& grey8) {
   CV_Assert(grey8.type() == CV_8UC1);
   // OpenCV 4.6's getThreshVal_Otsu_8u (thresh.cpp, the non-IPP path), step for step, so the
   // level is the same double: integer histogram, then the same floating-point sequence.
-  int h[256] = {};
+  // Four sub-histograms: a dark frame puts most pixels in one bin, and increments of one
+  // counter would wait on each other (integer counts: the sum is the same histogram).
+  uint32_t h4[4][256] = {};
   for (int y = 0; y < grey8.rows; ++y) {
     const uchar* r = grey8.ptr(y);
     int x = 0;
     for (; x + 4 <= grey8.cols; x += 4) {
-      ++h[r[x]];
-      ++h[r[x + 1]];
-      ++h[r[x + 2]];
-      ++h[r[x + 3]];
+      ++h4[0][r[x]];
+      ++h4[1][r[x + 1]];
+      ++h4[2][r[x + 2]];
+      ++h4[3][r[x + 3]];
     }
-    for (; x < grey8.cols; ++x) ++h[r[x]];
+    for (; x < grey8.cols; ++x) ++h4[0][r[x]];
   }
+  int h[256];
+  for (int i = 0; i < 256; ++i) h[i] = int(h4[0][i] + h4[1][i] + h4[2][i] + h4[3][i]);
   double mu = 0, scale = 1. / (double(grey8.cols) * grey8.rows);
   for (int i = 0; i < 256; ++i) mu += i * double(h[i]);
   mu *= scale;
