@@ -133,7 +133,8 @@ TEST(CircleFit, ExactDistanceTransformEqualsOpenCvPrecise) {
 
 // The band DT a seeded search uses: min(exact DT, cap) at every pixel of the annulus, cap at
 // every other pixel; on a ridge-like ring with a gap and a displaced (defect) arc, stray zeros
-// inside and outside, for bands on and off the ring, narrow and wide, and caps of 1-40.
+// inside and outside, for bands on and off the ring, narrow and wide, and caps of 1-40, 254
+// (the largest the byte-capped column distances take) and 300 (the int path).
 TEST(CircleFit, BandDistanceTransformIsTheCappedExactOneInTheBand) {
   cv::Mat src(600, 700, CV_8U, cv::Scalar(255));
   const double cx = 351.3, cy = 298.6, r = 240.4;
@@ -151,7 +152,8 @@ TEST(CircleFit, BandDistanceTransformIsTheCappedExactOneInTheBand) {
   struct Case { double cx, cy, r_in, r_out; int cap; };
   for (const Case& c : {Case{cx, cy, r - 12, r + 12, 24}, Case{cx + 3.7, cy - 2.2, r - 6, r + 6, 8},
                         Case{cx, cy, r - 30, r + 5, 40}, Case{cx, cy, 0, 80, 16}, Case{cx, cy, r - 2, r + 2, 1},
-                        Case{cx - 150, cy + 90, r - 10, r + 10, 24}}) {
+                        Case{cx - 150, cy + 90, r - 10, r + 10, 24}, Case{cx, cy, r - 8, r + 8, 254},
+                        Case{cx, cy, r - 8, r + 8, 300}}) {  // the last byte cap, and past it (ints)
     cv::Mat band;
     distance_transform_l2_band(src, band, c.cx, c.cy, c.r_in, c.r_out, c.cap);
     ASSERT_EQ(band.type(), CV_32F);

@@ -189,12 +189,40 @@ cv::Mat column_distances(const cv::Mat& src) {
   return g;
 }
 
+// column_distances capped for the band DT: min(g, cap + 1) in bytes, cap + 1 meaning "no zero
+// within cap rows". A column whose nearest zero is more than `cap` rows away is more than `cap`
+// from every pixel, so leaving its parabola out changes no distance up to `cap` and the band
+// DT, min(DT, cap), is the same bits; a quarter of the int transform's memory traffic.
+cv::Mat column_distances_capped(const cv::Mat& src, int cap) {
+  CV_Assert(src.type() == CV_8UC1 && cap >= 1 && cap <= 254);
+  const int W = src.cols, H = src.rows;
+  const uchar far = uchar(cap + 1);
+  thread_local std::vector<uchar> g_store;
+  cv::Mat g = scratch(g_store, H, W, CV_8U);
+  for (int y = 0; y < H; ++y) {
+    const uchar* sy = src.ptr(y);
+    uchar* gy = g.ptr(y);
+    const uchar* up = y > 0 ? g.ptr(y - 1) : nullptr;
+    if (up)
+      for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? 0 : uchar(std::min<int>(up[x] + 1, far));
+    else
+      for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? 0 : far;
+  }
+  for (int y = H - 2; y >= 0; --y) {
+    uchar* gy = g.ptr(y);
+    const uchar* dn = g.ptr(y + 1);
+    for (int x = 0; x < W; ++x) gy[x] = std::min<uchar>(gy[x], uchar(std::min<int>(dn[x] + 1, far)));
+  }
+  return g;
+}
+
 // One row: d[x] for x in [x0, x1] = sqrt of min over the columns q in [q0, q1] of
 // (x - q)^2 + g(q)^2 (inf + ... when no column of the range has a zero: `none`). The lower
 // envelope of the parabolas (Felzenszwalb and Huttenlocher 2012) in exact integers: with
 // F(q) = g(q)^2 + q^2, parabolas p < q cross at s = (F(q) - F(p)) / (2 (q - p)), and every
 // comparison of crossings is made by cross-multiplying (no division, no rounding).
-void envelope_row(const int* gy, int inf, int q0, int q1, int x0, int x1, float none, float* d, std::vector<int>& v,
+template <class G>
+void envelope_row(const G* gy, int inf, int q0, int q1, int x0, int x1, float none, float* d, std::vector<int>& v,
                   std::vector<long long>& F) {
   if (v.size() < size_t(q1 + 1)) {
     v.resize(size_t(q1 + 1));
@@ -206,7 +234,7 @@ void envelope_row(const int* gy, int inf, int q0, int q1, int x0, int x1, float 
     return (F[size_t(q)] - F[size_t(p)]) * (p - r) <= (F[size_t(p)] - F[size_t(r)]) * (q - p);
   };
   for (int q = q0; q <= q1; ++q) {
-    if (gy[q] >= inf) continue;  // a column without zeros: no parabola
+    if (int(gy[q]) >= inf) continue;  // a column without zeros (or none near enough): no parabola
     F[size_t(q)] = (long long)gy[q] * gy[q] + (long long)q * q;
     while (k >= 1 && crosses_before(v[size_t(k) - 1], v[size_t(k)], q)) --k;
     v[size_t(++k)] = q;
@@ -243,7 +271,10 @@ void distance_transform_l2_band(const cv::Mat& src, cv::Mat& dt, double cx, doub
   const int W = src.cols, H = src.rows;
   const int inf = W + H + 1;
   cap = std::max(cap, 1);
-  const cv::Mat g = column_distances(src);
+  // Byte-capped column distances (cap + 1: none near enough); a cap past a byte: the ints.
+  const bool bytes = cap <= 254;
+  const cv::Mat g = bytes ? column_distances_capped(src, cap) : column_distances(src);
+  const int far = bytes ? cap + 1 : inf;
   dt.create(H, W, CV_32F);
   dt.setTo(float(cap));
   const double ri = std::max(0.0, r_in), ro = std::max(ri, r_out);
@@ -272,12 +303,13 @@ void distance_transform_l2_band(const cv::Mat& src, cv::Mat& dt, double cx, doub
       add(cx - a, cx + a);
     }
     float* d = dt.ptr<float>(y);
-    const int* gy = g.ptr<int>(y);
     for (int k = 0; k < nseg; ++k) {
       const int x0 = seg[k][0], x1 = seg[k][1];
       // A zero more than `cap` columns away is more than `cap` away: the columns within `cap`
       // of the segment give every distance up to `cap` exactly.
-      envelope_row(gy, inf, std::max(0, x0 - cap), std::min(W - 1, x1 + cap), x0, x1, float(cap), d, v, F);
+      const int q0 = std::max(0, x0 - cap), q1 = std::min(W - 1, x1 + cap);
+      if (bytes) envelope_row(g.ptr<uchar>(y), far, q0, q1, x0, x1, float(cap), d, v, F);
+      else envelope_row(g.ptr<int>(y), far, q0, q1, x0, x1, float(cap), d, v, F);
       for (int x = x0; x <= x1; ++x) d[x] = std::min(d[x], float(cap));
     }
   }
