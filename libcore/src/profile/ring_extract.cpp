@@ -221,7 +221,8 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
 namespace {
 
 struct Profile {
-  std::vector<float> val;
+  const float* val = nullptr;  // n samples in extract_ring's per-thread buffer
+  int n = 0;
   double start = 0;  // coordinate of val[0] along the profile axis
   double across = 0; // fixed fractional coordinate of the other axis
   bool horizontal = true;
@@ -231,21 +232,23 @@ struct Profile {
 // straight from the 8- or 16-bit image (scale: 16-bit to 8-bit units) so no full-frame float
 // copy is made: only the ~2 x 91 pixels of each profile are touched.
 template <class T>
-void fill_profile(const cv::Mat& img, bool horizontal, int a0, double fa, int s, int e, float scale, Profile& pr) {
+void fill_profile(const cv::Mat& img, bool horizontal, int a0, double fa, int s, int e, float scale, float* out) {
   const float w0 = float(1 - fa) * scale, w1 = float(fa) * scale;
   if (horizontal) {
     const T* r0 = img.ptr<T>(a0);
     const T* r1 = img.ptr<T>(a0 + 1);
-    for (int x = s; x <= e; ++x) pr.val[size_t(x - s)] = w0 * float(r0[x]) + w1 * float(r1[x]);
+    for (int x = s; x <= e; ++x) out[x - s] = w0 * float(r0[x]) + w1 * float(r1[x]);
   } else {
-    for (int y = s; y <= e; ++y) {
-      const T* r = img.ptr<T>(y);
-      pr.val[size_t(y - s)] = w0 * float(r[a0]) + w1 * float(r[a0 + 1]);
-    }
+    // Down a column by the row step (no Mat::ptr per row).
+    const size_t step = img.step1();
+    const T* r = img.ptr<T>(s) + a0;
+    for (int y = s; y <= e; ++y, r += step) out[y - s] = w0 * float(r[0]) + w1 * float(r[1]);
   }
 }
 
-bool take_profile(const cv::Mat& img, bool horizontal, double along0, double across, double half, Profile& pr) {
+// `buf`: room for `cap` floats (>= the longest profile, 2 * half + 2).
+bool take_profile(const cv::Mat& img, bool horizontal, double along0, double across, double half, float* buf,
+                  int cap, Profile& pr) {
   const int n_along = horizontal ? img.cols : img.rows;
   const int n_across = horizontal ? img.rows : img.cols;
   if (across < 0 || across > n_across - 1) return false;
@@ -254,12 +257,14 @@ bool take_profile(const cv::Mat& img, bool horizontal, double along0, double acr
   int s = std::max(0, int(std::lround(along0 - half)));
   int e = std::min(n_along - 1, int(std::lround(along0 + half)));
   if (e - s < 8) return false;
-  pr.val.resize(size_t(e - s + 1));
+  if (e - s + 1 > cap) e = s + cap - 1;  // never: lround(a + h) - lround(a - h) <= 2 h + 1
+  pr.val = buf;
+  pr.n = e - s + 1;
   pr.start = s;
   pr.across = across;
   pr.horizontal = horizontal;
-  if (img.depth() == CV_16U) fill_profile<uint16_t>(img, horizontal, a0, fa, s, e, 1.f / 257.f, pr);
-  else fill_profile<uint8_t>(img, horizontal, a0, fa, s, e, 1.f, pr);
+  if (img.depth() == CV_16U) fill_profile<uint16_t>(img, horizontal, a0, fa, s, e, 1.f / 257.f, buf);
+  else fill_profile<uint8_t>(img, horizontal, a0, fa, s, e, 1.f, buf);
   return true;
 }
 
@@ -305,17 +310,39 @@ double otsu_threshold(const cv::Mat& grey8) {
 // histogram passes of 11, 11 and 10 bits over a shrinking candidate set, ~4x faster than
 // nth_element on the ~50 000 background samples of a frame. Anything negative or NaN: nth_element.
 float kth_smallest(std::vector<float>& v, size_t k) {
-  for (float x : v)
-    if (std::signbit(x) || std::isnan(x)) {
-      std::nth_element(v.begin(), v.begin() + long(k), v.end());
-      return v[k];
-    }
+  // The first pass's histogram is taken straight from v, with the sign/NaN check in the same
+  // loop (u > 0x7f800000: a sign bit or a NaN), and its candidates read from v: no copy of v.
+  uint32_t hist0[2048] = {};
+  uint32_t bad = 0;
+  const uint32_t* U = reinterpret_cast<const uint32_t*>(v.data());
+  static_assert(sizeof(float) == sizeof(uint32_t));
+  for (size_t i = 0; i < v.size(); ++i) {
+    uint32_t u;
+    std::memcpy(&u, U + i, sizeof u);
+    bad |= uint32_t(u > 0x7f800000u);
+    ++hist0[u >> 21];
+  }
+  if (bad) {
+    std::nth_element(v.begin(), v.begin() + long(k), v.end());
+    return v[k];
+  }
   thread_local std::vector<uint32_t> cur, next;
-  cur.resize(v.size());
-  std::memcpy(cur.data(), v.data(), v.size() * sizeof(float));
-  const int shifts[3] = {21, 10, 0};
-  const uint32_t masks[3] = {0x7ff, 0x7ff, 0x3ff};
-  for (int pass = 0; pass < 3; ++pass) {
+  {
+    uint32_t bin = 0;
+    for (; bin <= 0x7ff; ++bin) {
+      if (k < hist0[bin]) break;
+      k -= hist0[bin];
+    }
+    cur.clear();
+    for (size_t i = 0; i < v.size(); ++i) {
+      uint32_t u;
+      std::memcpy(&u, U + i, sizeof u);
+      if ((u >> 21) == bin) cur.push_back(u);
+    }
+  }
+  const int shifts[2] = {10, 0};
+  const uint32_t masks[2] = {0x7ff, 0x3ff};
+  for (int pass = 0; pass < 2; ++pass) {
     uint32_t hist[2048] = {};
     const int sh = shifts[pass];
     const uint32_t m = masks[pass];
@@ -358,35 +385,61 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
   const int N = std::max(8, o.angles);
   const size_t NN = static_cast<size_t>(N);
   ring.samples.resize(NN);
-  std::vector<Peak> peaks(NN);
-  std::vector<char> have(NN, 0);
-  std::vector<Profile> profiles(NN);
-  std::vector<int> imaxs(NN, -1);
+  // Per-thread scratch, reused frame after frame and by the left and right images: the
+  // profiles in one flat buffer (was a vector per angle: ~1440 allocations per image), no
+  // zero-fill once grown.
+  thread_local std::vector<Peak> peaks;
+  thread_local std::vector<char> have;
+  thread_local std::vector<Profile> profiles;
+  thread_local std::vector<int> imaxs;
+  thread_local std::vector<float> prof_buf, bg;
+  // cos/sin of the N angles: the same for every image with the same N (computed as before).
+  thread_local std::vector<double> cos_t, sin_t;
+  if (cos_t.size() != NN) {
+    cos_t.resize(NN);
+    sin_t.resize(NN);
+    for (int i = 0; i < N; ++i) {
+      double th = 2 * kPi * i / N;
+      cos_t[size_t(i)] = std::cos(th);
+      sin_t[size_t(i)] = std::sin(th);
+    }
+  }
+  if (peaks.size() < NN) peaks.resize(NN);
+  if (profiles.size() < NN) profiles.resize(NN);
+  have.assign(NN, 0);
+  imaxs.assign(NN, -1);
+  const int cap = int(std::ceil(2 * std::max(0.0, o.search_px))) + 2;
+  if (prof_buf.size() < NN * size_t(cap)) prof_buf.resize(NN * size_t(cap));
   const Circle& c = ring.rough;
   for (int i = 0; i < N; ++i) {
-    double th = 2 * kPi * i / N;
-    double ct = std::cos(th), st = std::sin(th);
+    const double ct = cos_t[size_t(i)], st = sin_t[size_t(i)];
     double px0 = c.xc + c.r * ct, py0 = c.yc + c.r * st;
     bool horizontal = std::abs(ct) >= std::abs(st);
     Profile& pr = profiles[size_t(i)];
-    if (!take_profile(image, horizontal, horizontal ? px0 : py0, horizontal ? py0 : px0, o.search_px, pr)) continue;
-    int n = int(pr.val.size());
-    int imax = int(std::max_element(pr.val.begin(), pr.val.end()) - pr.val.begin());
+    if (!take_profile(image, horizontal, horizontal ? px0 : py0, horizontal ? py0 : px0, o.search_px,
+                      prof_buf.data() + size_t(i) * size_t(cap), cap, pr))
+      continue;
+    int n = pr.n;
+    int imax = int(std::max_element(pr.val, pr.val + n) - pr.val);
     if (imax < 2 || imax > n - 3) continue;
     imaxs[size_t(i)] = imax;
-    Peak pk = peak_gaussian_fit(pr.val.data(), n, imax, o.fit_half_window, sat);
+    Peak pk = peak_gaussian_fit(pr.val, n, imax, o.fit_half_window, sat);
     if (!pk.ok || pk.sigma < 0.3 || pk.sigma > 8) continue;
     peaks[size_t(i)] = pk;
     have[size_t(i)] = 1;
   }
   // Frame noise: robust spread of the profile samples well away from each peak.
-  std::vector<float> bg;
+  bg.clear();
   bg.reserve(size_t(N) * 40);
   for (int i = 0; i < N; i += 2) {
     const Profile& pr = profiles[size_t(i)];
-    if (imaxs[size_t(i)] < 0) continue;
-    for (int k = 0; k < int(pr.val.size()); ++k)
-      if (std::abs(k - imaxs[size_t(i)]) > 12) bg.push_back(pr.val[size_t(k)]);
+    const int im = imaxs[size_t(i)];
+    if (im < 0) continue;
+    // The samples with |k - im| > 12: [0, im - 13] and [im + 13, n), in order.
+    const int e0 = std::min(pr.n, std::max(0, im - 12));
+    bg.insert(bg.end(), pr.val, pr.val + e0);
+    const int s1 = std::max(e0, im + 13);
+    if (s1 < pr.n) bg.insert(bg.end(), pr.val + s1, pr.val + pr.n);
   }
   double noise = 1.0;
   if (bg.size() > 50) {
