@@ -309,56 +309,73 @@ double otsu_threshold(const cv::Mat& grey8) {
 // selection on the bit patterns (ordered like the values for non-negative floats): three
 // histogram passes of 11, 11 and 10 bits over a shrinking candidate set, ~4x faster than
 // nth_element on the ~50 000 background samples of a frame. Anything negative or NaN: nth_element.
-float kth_smallest(std::vector<float>& v, size_t k) {
-  // The first pass's histogram is taken straight from v, with the sign/NaN check in the same
-  // loop (u > 0x7f800000: a sign bit or a NaN), and its candidates read from v: no copy of v.
-  uint32_t hist0[2048] = {};
-  uint32_t bad = 0;
-  const uint32_t* U = reinterpret_cast<const uint32_t*>(v.data());
-  static_assert(sizeof(float) == sizeof(uint32_t));
-  for (size_t i = 0; i < v.size(); ++i) {
-    uint32_t u;
-    std::memcpy(&u, U + i, sizeof u);
-    bad |= uint32_t(u > 0x7f800000u);
-    ++hist0[u >> 21];
+// Histogram of (u >> sh) & m over n bit patterns into `h` (m + 1 bins), through four
+// interleaved counters: the background is mostly a handful of grey levels, so one histogram
+// would chain most increments through the same counter (a store-to-load dependency each).
+inline void histogram4(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t* h) {
+  uint32_t h4[4][2048] = {};
+  size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    ++h4[0][(u[i] >> sh) & m];
+    ++h4[1][(u[i + 1] >> sh) & m];
+    ++h4[2][(u[i + 2] >> sh) & m];
+    ++h4[3][(u[i + 3] >> sh) & m];
   }
+  for (; i < n; ++i) ++h4[0][(u[i] >> sh) & m];
+  for (uint32_t b = 0; b <= m; ++b) h[b] = h4[0][b] + h4[1][b] + h4[2][b] + h4[3][b];
+}
+
+// The candidates of `bin`, in order, into out (sized n): branch-free, as the bin holds most
+// samples or few, unpredictably.
+inline size_t keep_bin(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t bin, uint32_t* out) {
+  size_t j = 0;
+  for (size_t i = 0; i < n; ++i) {
+    out[j] = u[i];
+    j += ((u[i] >> sh) & m) == bin;
+  }
+  return j;
+}
+
+// The k-th smallest value (k < v.size()), the value std::nth_element would put at k, by radix
+// selection on the bit patterns (ordered like the values for non-negative floats): three
+// histogram passes of 11, 11 and 10 bits over a shrinking candidate set, ~4x faster than
+// nth_element on the ~50 000 background samples of a frame. Anything negative or NaN: nth_element.
+float kth_smallest(std::vector<float>& v, size_t k) {
+  static_assert(sizeof(float) == sizeof(uint32_t));
+  const size_t n = v.size();
+  thread_local std::vector<uint32_t> bits, cur, next;
+  if (bits.size() < n) bits.resize(n);
+  std::memcpy(bits.data(), v.data(), n * sizeof(float));
+  uint32_t bad = 0;  // u > 0x7f800000: a sign bit or a NaN
+  for (size_t i = 0; i < n; ++i) bad |= uint32_t(bits[i] > 0x7f800000u);
   if (bad) {
     std::nth_element(v.begin(), v.begin() + long(k), v.end());
     return v[k];
   }
-  thread_local std::vector<uint32_t> cur, next;
-  {
-    uint32_t bin = 0;
-    for (; bin <= 0x7ff; ++bin) {
-      if (k < hist0[bin]) break;
-      k -= hist0[bin];
-    }
-    cur.clear();
-    for (size_t i = 0; i < v.size(); ++i) {
-      uint32_t u;
-      std::memcpy(&u, U + i, sizeof u);
-      if ((u >> 21) == bin) cur.push_back(u);
-    }
+  if (cur.size() < n) {
+    cur.resize(n);
+    next.resize(n);
   }
-  const int shifts[2] = {10, 0};
-  const uint32_t masks[2] = {0x7ff, 0x3ff};
-  for (int pass = 0; pass < 2; ++pass) {
-    uint32_t hist[2048] = {};
+  const int shifts[3] = {21, 10, 0};
+  const uint32_t masks[3] = {0x7ff, 0x7ff, 0x3ff};
+  const uint32_t* src = bits.data();
+  size_t m_cur = n;
+  for (int pass = 0; pass < 3; ++pass) {
+    uint32_t hist[2048];
     const int sh = shifts[pass];
     const uint32_t m = masks[pass];
-    for (uint32_t u : cur) ++hist[(u >> sh) & m];
+    histogram4(src, m_cur, sh, m, hist);
     uint32_t bin = 0;
     for (; bin <= m; ++bin) {
       if (k < hist[bin]) break;
       k -= hist[bin];
     }
-    next.clear();
-    for (uint32_t u : cur)
-      if (((u >> sh) & m) == bin) next.push_back(u);
-    cur.swap(next);
+    uint32_t* dst = pass == 1 ? next.data() : cur.data();
+    m_cur = keep_bin(src, m_cur, sh, m, bin, dst);
+    src = dst;
   }
   float out;  // every candidate left has the same 32 bits
-  std::memcpy(&out, &cur[0], sizeof out);
+  std::memcpy(&out, &src[0], sizeof out);
   return out;
 }
 
