@@ -430,8 +430,8 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
   double cy = (Myz * (Mxx - x) - Mxz * Mxy) / DET / 2;
   double xc = cx + mx, yc = cy + my, r = std::sqrt(cx * cx + cy * cy + Mz);
 
-  // Geometric refinement, robust IRLS Gauss-Newton on d_i = |p_i - c| - r.
-  std::vector<double> w(n, 1.0);
+  // Geometric refinement, robust IRLS Gauss-Newton on d_i = |p_i - c| - r (the weights are
+  // used where computed: no per-point weight vector).
   for (int it = 0; it < o.iterations; ++it) {
     // Scalar sums of the symmetric J^T J and sqrt, not std::hypot (glibc's is ~5x slower; the
     // coordinates are pixels, far from overflow): this loop runs ~3 times a frame on ~3000 points.
@@ -445,7 +445,6 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
       // gross outliers: a one-sided defect then biases the radius by ~0.01 px instead of ~0.1.
       const double c = o.huber_px;
       const double wi = it < 5 ? (a <= c ? 1.0 : c / a) : 1.0 / (1.0 + (res / c) * (res / c));
-      w[i] = wi;
       const double j0 = -dx / d, j1 = -dy / d;
       s00 += wi * j0 * j0; s01 += wi * j0 * j1; s02 -= wi * j0;
       s11 += wi * j1 * j1; s12 -= wi * j1; s22 += wi;

@@ -271,24 +271,32 @@ bool take_profile(const cv::Mat& img, bool horizontal, double along0, double acr
 // Otsu's threshold from the histogram of every other row (the laser ring and the dark wall are
 // two classes of thousands of pixels each; half the rows give the same split).
 double otsu_threshold(const cv::Mat& grey8) {
-  // Four integer histograms, summed: one would chain every pixel of the (mostly dark, so
-  // mostly one-bin) wall through the same counter.
-  uint32_t h4[4][256] = {};
+  // Eight integer histograms, summed: one would chain every pixel of the (mostly dark, so
+  // mostly one-bin) wall through the same counter (four still left it latency-bound).
+  uint32_t h8[8][256] = {};
   double n = 0;
   for (int y = 0; y < grey8.rows; y += 2) {
     const uchar* r = grey8.ptr(y);
     int x = 0;
-    for (; x + 4 <= grey8.cols; x += 4) {
-      ++h4[0][r[x]];
-      ++h4[1][r[x + 1]];
-      ++h4[2][r[x + 2]];
-      ++h4[3][r[x + 3]];
+    for (; x + 8 <= grey8.cols; x += 8) {
+      ++h8[0][r[x]];
+      ++h8[1][r[x + 1]];
+      ++h8[2][r[x + 2]];
+      ++h8[3][r[x + 3]];
+      ++h8[4][r[x + 4]];
+      ++h8[5][r[x + 5]];
+      ++h8[6][r[x + 6]];
+      ++h8[7][r[x + 7]];
     }
-    for (; x < grey8.cols; ++x) ++h4[0][r[x]];
+    for (; x < grey8.cols; ++x) ++h8[0][r[x]];
     n += grey8.cols;
   }
   double hist[256];
-  for (int i = 0; i < 256; ++i) hist[i] = double(h4[0][i] + h4[1][i] + h4[2][i] + h4[3][i]);
+  for (int i = 0; i < 256; ++i) {
+    uint32_t t = 0;
+    for (int j = 0; j < 8; ++j) t += h8[j][i];
+    hist[i] = double(t);
+  }
   double sum = 0;
   for (int i = 0; i < 256; ++i) sum += i * hist[i];
   double w0 = 0, sum0 = 0, best = -1, thr = 0;

@@ -279,18 +279,32 @@ std::vector<StereoMatch> match_rings(const Ring& left, const std::vector<cv::Poi
     double a = std::atan2(p.y - c.yc, p.x - c.xc) * 180 / kPi;
     return a < 0 ? a + 360 : a;
   };
-  // Right ring as a closed polyline of joined neighbours.
-  struct Seg { cv::Point2d a, b; double ca, cb, sa, sb; double ang; };
-  std::vector<Seg> segs;
-  std::vector<std::vector<size_t>> by_bin(360);
+  // Right ring as a closed polyline of joined neighbours, its segments grouped by the whole
+  // degree of their mid-point angle (counting sort: within a degree in ring order, as a
+  // vector per degree held them), in one per-thread buffer.
+  struct Seg { double ay, by, ax, bx; size_t j, k; };
+  thread_local std::vector<Seg> segs, sorted;
+  thread_local std::vector<int> seg_bin;
+  thread_local std::vector<size_t> bin_start;
+  segs.clear();
+  seg_bin.clear();
+  bin_start.assign(361, 0);
   for (size_t j = 0; j < NR; ++j) {
     size_t k = (j + 1) % NR;
     if (!right.samples[j].valid || !right.samples[k].valid) continue;
     if (std::hypot(rr[j].x - rr[k].x, rr[j].y - rr[k].y) > o.max_gap_px) continue;
-    Seg s{rr[j], rr[k], right.samples[j].confidence, right.samples[k].confidence, right.samples[j].pos_std_px,
-          right.samples[k].pos_std_px, angle_of(0.5 * (rr[j] + rr[k]), cr)};
-    by_bin[size_t(std::min(359.0, std::floor(s.ang)))].push_back(segs.size());
-    segs.push_back(s);
+    const double ang = angle_of(0.5 * (rr[j] + rr[k]), cr);
+    const int bin = int(std::min(359.0, std::floor(ang)));
+    segs.push_back(Seg{rr[j].y, rr[k].y, rr[j].x, rr[k].x, j, k});
+    seg_bin.push_back(bin);
+    ++bin_start[size_t(bin) + 1];
+  }
+  for (size_t b = 0; b < 360; ++b) bin_start[b + 1] += bin_start[b];
+  sorted.resize(segs.size());
+  {
+    thread_local std::vector<size_t> fill;
+    fill.assign(bin_start.begin(), bin_start.end() - 1);
+    for (size_t si = 0; si < segs.size(); ++si) sorted[fill[size_t(seg_bin[si])]++] = segs[si];
   }
   const int gate_bins = int(std::ceil(o.gate_deg)) + 1;
   for (size_t i = 0; i < NL; ++i) {
@@ -300,28 +314,40 @@ std::vector<StereoMatch> match_rings(const Ring& left, const std::vector<cv::Poi
     const double ang = angle_of(p, cl);
     double best = 1e9;
     StereoMatch m;
+    // The best crossing so far; its tangent, confidence and std are derived once, at the end
+    // (the same expressions of the same values).
+    const Seg* bs = nullptr;
+    double bt = 0;
     int b0 = int(std::floor(ang));
     for (int db = -gate_bins; db <= gate_bins; ++db) {
-      for (size_t si : by_bin[size_t(((b0 + db) % 360 + 360) % 360)]) {
-        const Seg& s = segs[si];
-        double ya = s.a.y - p.y, yb = s.b.y - p.y;
+      const size_t bin = size_t(((b0 + db) % 360 + 360) % 360);
+      for (size_t si = bin_start[bin]; si < bin_start[bin + 1]; ++si) {
+        const Seg& s = sorted[si];
+        double ya = s.ay - p.y, yb = s.by - p.y;
         if (ya * yb > 0 || ya == yb) continue;
         double t = ya / (ya - yb);
-        double x = s.a.x + t * (s.b.x - s.a.x);
+        double x = s.ax + t * (s.bx - s.ax);
         // The side rule: the crossing on the same side of the ring centre as the left point.
         if ((x - cr.xc) * side < 0) continue;
         double da = std::abs(wrap180(angle_of(cv::Point2d(x, p.y), cr) - ang));
         if (da > o.gate_deg || da >= best) continue;
         best = da;
         m.ok = true;
-        m.left_rect = p;
         m.right_x = x;
-        m.disparity = p.x - x;
-        double rt = std::atan2(std::abs(s.b.y - s.a.y), std::abs(s.b.x - s.a.x)) * 180 / kPi;
-        m.tangent_deg = rt;
-        m.right_confidence = (1 - t) * s.ca + t * s.cb;
-        m.right_pos_std_px = (1 - t) * s.sa + t * s.sb;
+        bs = &s;
+        bt = t;
       }
+    }
+    if (m.ok) {
+      const Seg& s = *bs;
+      const double t = bt;
+      const RingSample &ra = right.samples[s.j], &rb = right.samples[s.k];
+      m.left_rect = p;
+      m.disparity = p.x - m.right_x;
+      double rt = std::atan2(std::abs(s.by - s.ay), std::abs(s.bx - s.ax)) * 180 / kPi;
+      m.tangent_deg = rt;
+      m.right_confidence = (1 - t) * ra.confidence + t * rb.confidence;
+      m.right_pos_std_px = (1 - t) * ra.pos_std_px + t * rb.pos_std_px;
     }
     if (!m.ok) continue;
     // Left tangent from the neighbouring samples.
