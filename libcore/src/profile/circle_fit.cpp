@@ -436,20 +436,67 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
     // Scalar sums of the symmetric J^T J and sqrt, not std::hypot (glibc's is ~5x slower; the
     // coordinates are pixels, far from overflow): this loop runs ~3 times a frame on ~3000 points.
     double s00 = 0, s01 = 0, s02 = 0, s11 = 0, s12 = 0, s22 = 0, g0 = 0, g1 = 0, g2 = 0;
-    for (size_t i = 0; i < n; ++i) {
+    const double c = o.huber_px;
+    // One point's terms, added to the sums.
+    auto add_point = [&](size_t i) {
       double dx = pts[i].x - xc, dy = pts[i].y - yc, d = std::sqrt(dx * dx + dy * dy);
-      if (d < 1e-9) continue;
+      if (d < 1e-9) return;
       double res = d - r;
       double a = std::abs(res);
       // Huber first (convex, safe from a rough start), then Cauchy, whose weights vanish for
       // gross outliers: a one-sided defect then biases the radius by ~0.01 px instead of ~0.1.
-      const double c = o.huber_px;
       const double wi = it < 5 ? (a <= c ? 1.0 : c / a) : 1.0 / (1.0 + (res / c) * (res / c));
       const double j0 = -dx / d, j1 = -dy / d;
       s00 += wi * j0 * j0; s01 += wi * j0 * j1; s02 -= wi * j0;
       s11 += wi * j1 * j1; s12 -= wi * j1; s22 += wi;
       g0 += wi * res * j0; g1 += wi * res * j1; g2 -= wi * res;
+    };
+    size_t i = 0;
+#if defined(__SSE2__)
+    // Two points at a time: the same IEEE operations on each (sqrt, divisions and products
+    // in SSE2 lanes, the Huber/Cauchy choice by masks), then added to the sums in point
+    // order, so every sum is bit for bit the scalar loop's. Halves the divider work (three
+    // divisions and a square root per point).
+    {
+      const __m128d vxc = _mm_set1_pd(xc), vyc = _mm_set1_pd(yc), vr = _mm_set1_pd(r), vc = _mm_set1_pd(c);
+      const __m128d one = _mm_set1_pd(1.0), tiny = _mm_set1_pd(1e-9), sign = _mm_set1_pd(-0.0);
+      const bool huber = it < 5;
+      for (; i + 2 <= n; i += 2) {
+        const __m128d p0 = _mm_loadu_pd(&pts[i].x), p1 = _mm_loadu_pd(&pts[i + 1].x);
+        const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(p0, p1), vxc), dy = _mm_sub_pd(_mm_unpackhi_pd(p0, p1), vyc);
+        const __m128d d = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)));
+        if (_mm_movemask_pd(_mm_cmplt_pd(d, tiny))) {  // a point on the centre: scalar, in order
+          add_point(i);
+          add_point(i + 1);
+          continue;
+        }
+        const __m128d res = _mm_sub_pd(d, vr);
+        __m128d w;
+        if (huber) {
+          const __m128d a = _mm_andnot_pd(sign, res);
+          const __m128d le = _mm_cmple_pd(a, vc);
+          w = _mm_or_pd(_mm_and_pd(le, one), _mm_andnot_pd(le, _mm_div_pd(vc, a)));
+        } else {
+          const __m128d q = _mm_div_pd(res, vc);
+          w = _mm_div_pd(one, _mm_add_pd(one, _mm_mul_pd(q, q)));
+        }
+        const __m128d j0 = _mm_div_pd(_mm_xor_pd(dx, sign), d), j1 = _mm_div_pd(_mm_xor_pd(dy, sign), d);
+        const __m128d wj0 = _mm_mul_pd(w, j0), wj1 = _mm_mul_pd(w, j1), wr = _mm_mul_pd(w, res);
+        const __m128d t00 = _mm_mul_pd(wj0, j0), t01 = _mm_mul_pd(wj0, j1), t11 = _mm_mul_pd(wj1, j1);
+        const __m128d tg0 = _mm_mul_pd(wr, j0), tg1 = _mm_mul_pd(wr, j1);
+        alignas(16) double A[9][2];
+        _mm_store_pd(A[0], t00); _mm_store_pd(A[1], t01); _mm_store_pd(A[2], wj0);
+        _mm_store_pd(A[3], t11); _mm_store_pd(A[4], wj1); _mm_store_pd(A[5], w);
+        _mm_store_pd(A[6], tg0); _mm_store_pd(A[7], tg1); _mm_store_pd(A[8], wr);
+        for (int l = 0; l < 2; ++l) {
+          s00 += A[0][l]; s01 += A[1][l]; s02 -= A[2][l];
+          s11 += A[3][l]; s12 -= A[4][l]; s22 += A[5][l];
+          g0 += A[6][l]; g1 += A[7][l]; g2 -= A[8][l];
+        }
+      }
     }
+#endif
+    for (; i < n; ++i) add_point(i);
     const cv::Matx33d JtJ(s00, s01, s02, s01, s11, s12, s02, s12, s22);
     const cv::Vec3d Jtr(g0, g1, g2);
     cv::Vec3d delta = JtJ.solve(-Jtr, cv::DECOMP_CHOLESKY);

@@ -125,13 +125,35 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
     const size_t m = xs.size();
     if (contiguous) {
       const double a = 1 / two_s2;
-      const long c = long(std::clamp(std::round(t2 - X[0]), 0.0, double(m - 1)));
+      // long(clamp(round(v), 0, m - 1)) without the libm call (baseline x86-64 has no
+      // roundsd): for 0 < v < m - 1, trunc plus the exact fraction test is round-half-away.
+      const double v = t2 - X[0];
+      long c;
+      if (!(v > 0)) c = 0;
+      else if (v >= double(m - 1)) c = long(m - 1);
+      else {
+        c = long(v);
+        if (v - double(c) >= 0.5) ++c;
+      }
       const double dc = X[c] - t2, q = std::exp(-2 * a);
       E[c] = std::exp(-a * dc * dc);
       double r = std::exp(-a * (2 * dc + 1));
-      for (size_t k = size_t(c) + 1; k < m; ++k) { E[k] = E[k - 1] * r; r *= q; }
       double l = std::exp(a * (2 * dc - 1));
       for (long k = c - 1; k >= 0; --k) { E[k] = E[k + 1] * l; l *= q; }
+      // The residual sum runs in sample order: samples 0..c first, then the right flank's
+      // product and its residuals in one loop (the two dependency chains overlap).
+      double cs = 0;
+      for (long k = 0; k <= c; ++k) {
+        const double rk = Y[k] - (t0 + t1 * E[k]);
+        cs += rk * rk;
+      }
+      for (size_t k = size_t(c) + 1; k < m; ++k) {
+        E[k] = E[k - 1] * r;
+        r *= q;
+        const double rk = Y[k] - (t0 + t1 * E[k]);
+        cs += rk * rk;
+      }
+      return cs;
     } else {
       for (size_t k = 0; k < m; ++k) {
         const double d = X[k] - t2;
