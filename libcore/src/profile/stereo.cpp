@@ -376,9 +376,15 @@ Plane fit_plane_ransac(const std::vector<cv::Vec3d>& pts, double inlier_mm, int 
     if (len < 1e-6) continue;
     nrm /= len;
     double d = -nrm.dot(a);
+    // Counted in blocks; a hypothesis that can no longer beat the best (its count plus every
+    // point left) is dropped: only `cnt > best_count` is used, and that stays false.
     size_t cnt = 0;
-    for (const auto& p : pts)
-      if (std::abs(nrm.dot(p) + d) < inlier_mm) ++cnt;
+    for (size_t i0 = 0; i0 < n; i0 += 128) {
+      if (cnt + (n - i0) <= best_count) break;
+      const size_t i1 = std::min(n, i0 + 128);
+      for (size_t i = i0; i < i1; ++i)
+        if (std::abs(nrm.dot(pts[i]) + d) < inlier_mm) ++cnt;
+    }
     if (cnt > best_count) { best_count = cnt; best_p = cv::Vec4d(nrm[0], nrm[1], nrm[2], d); }
   }
   if (best_count < 10) return best;

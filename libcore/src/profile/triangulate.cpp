@@ -189,6 +189,7 @@ FrameResult Triangulator::process(long frame, const cv::Mat& left, const cv::Mat
   }
   // Stereo points far off the plane are mismatches: the ring lies in the laser sheet.
   const double off_tol = plane.ok ? std::max(2.0, 4 * plane.rms_mm) : 1e9;
+  res.points.reserve(size_t(res.samples));  // at most one point per valid sample
   for (size_t i = 0; i < N; ++i) {
     if (!L.samples[i].valid) continue;
     RingPoint pt;
