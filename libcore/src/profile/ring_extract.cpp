@@ -8,6 +8,10 @@
 #include <cstdint>
 #include <cstring>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace pipescan::profile {
 
 namespace {
@@ -294,12 +298,39 @@ bool take_profile(const cv::Mat& img, bool horizontal, double along0, double acr
 // two classes of thousands of pixels each; half the rows give the same split).
 double otsu_threshold(const cv::Mat& grey8) {
   // Eight integer histograms, summed: one would chain every pixel of the (mostly dark, so
-  // mostly one-bin) wall through the same counter (four still left it latency-bound).
+  // mostly one-bin) wall through the same counter.
   uint32_t h8[8][256] = {};
+#if defined(__SSE2__)
+  // The wall is ~99 % grey levels 0..15: a run of 16 such pixels is counted by pairs, one
+  // increment of the pair (a | b << 4) per two pixels, split back into levels below (exact
+  // integer counts, so the same histogram).
+  uint32_t hp[4][256] = {};
+  const __m128i k15 = _mm_set1_epi8(15), lo8 = _mm_set1_epi16(0x00ff);
+#endif
   double n = 0;
   for (int y = 0; y < grey8.rows; y += 2) {
     const uchar* r = grey8.ptr(y);
     int x = 0;
+#if defined(__SSE2__)
+    for (; x + 16 <= grey8.cols; x += 16) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r + x));
+      if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, k15), k15)) == 0xffff) {
+        // 16-bit lane b0 | b1 << 8 with b0, b1 < 16: (lane | lane >> 4) & 0xff = b0 | b1 << 4.
+        const __m128i idx = _mm_and_si128(_mm_or_si128(v, _mm_srli_epi16(v, 4)), lo8);
+        const uint64_t pr = uint64_t(_mm_cvtsi128_si64(_mm_packus_epi16(idx, idx)));
+        ++hp[0][pr & 0xff];
+        ++hp[1][(pr >> 8) & 0xff];
+        ++hp[2][(pr >> 16) & 0xff];
+        ++hp[3][(pr >> 24) & 0xff];
+        ++hp[0][(pr >> 32) & 0xff];
+        ++hp[1][(pr >> 40) & 0xff];
+        ++hp[2][(pr >> 48) & 0xff];
+        ++hp[3][pr >> 56];
+      } else {
+        for (int j = 0; j < 16; ++j) ++h8[j & 7][r[x + j]];
+      }
+    }
+#endif
     for (; x + 8 <= grey8.cols; x += 8) {
       ++h8[0][r[x]];
       ++h8[1][r[x + 1]];
@@ -313,12 +344,21 @@ double otsu_threshold(const cv::Mat& grey8) {
     for (; x < grey8.cols; ++x) ++h8[0][r[x]];
     n += grey8.cols;
   }
-  double hist[256];
+  uint32_t hi[256];
   for (int i = 0; i < 256; ++i) {
     uint32_t t = 0;
     for (int j = 0; j < 8; ++j) t += h8[j][i];
-    hist[i] = double(t);
+    hi[i] = t;
   }
+#if defined(__SSE2__)
+  for (int p = 0; p < 256; ++p) {
+    const uint32_t c = hp[0][p] + hp[1][p] + hp[2][p] + hp[3][p];
+    hi[p & 15] += c;
+    hi[p >> 4] += c;
+  }
+#endif
+  double hist[256];
+  for (int i = 0; i < 256; ++i) hist[i] = double(hi[i]);
   double sum = 0;
   for (int i = 0; i < 256; ++i) sum += i * hist[i];
   double w0 = 0, sum0 = 0, best = -1, thr = 0;
