@@ -563,21 +563,30 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   const int tb = !(threshold >= 0) ? -1 : threshold >= 255 ? 255 : int(std::floor(threshold));
   constexpr int kB = 16;
   const int nblocks = (grey.cols + kB - 1) / kB;
-  std::vector<uint8_t> bright(size_t(nblocks), 1);  // per block of the current row: any pixel > tb
+  // Per block of the current row, one bit each: any pixel > tb (all set when tb < 0).
+  const size_t nwords = size_t(nblocks + 63) / 64;
+  std::vector<uint64_t> bright(nwords, 0);
+  auto all_bright = [&] {
+    for (int b = 0; b < nblocks; ++b) bright[size_t(b) >> 6] |= uint64_t(1) << (b & 63);
+  };
+  if (tb < 0) all_bright();
+  auto is_bright = [&](int b) { return (bright[size_t(b) >> 6] >> (b & 63)) & 1; };
   auto mark_blocks = [&](const uchar* row) {
+    std::fill(bright.begin(), bright.end(), 0);
     int b = 0;
 #if defined(__SSE2__)
     const __m128i t = _mm_set1_epi8(char(tb));
     for (; (b + 1) * kB <= grey.cols; ++b) {
       // Some byte > tb <=> max(v, tb) differs from tb somewhere (unsigned bytes).
       const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + b * kB));
-      bright[size_t(b)] = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff;
+      bright[size_t(b) >> 6] |=
+          uint64_t(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff) << (b & 63);
     }
 #endif
     for (; b < nblocks; ++b) {
       uchar m = 0;
       for (int x = b * kB; x < std::min(grey.cols, (b + 1) * kB); ++x) m = std::max(m, row[x]);
-      bright[size_t(b)] = m > tb;
+      bright[size_t(b) >> 6] |= uint64_t(m > tb) << (b & 63);
     }
   };
   // Scan rows and columns: a ring crossing a row at a shallow angle makes a long run there
@@ -588,7 +597,7 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
     if (tb >= 0) mark_blocks(row);
     int x = 0;
     while (x < grey.cols) {
-      if (x % kB == 0 && !bright[size_t(x / kB)]) { x += kB; continue; }
+      if (x % kB == 0 && !is_bright(x / kB)) { x += kB; continue; }
       if (row[x] <= threshold) { ++x; continue; }
       double sw = 0, sx = 0;
       int start = x;
@@ -605,6 +614,7 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   std::vector<int> start(size_t(grey.cols), -1);
   std::vector<double> csw(size_t(grey.cols), 0), csy(size_t(grey.cols), 0);
   std::vector<int> open_in_block(size_t(nblocks), 0);
+  std::vector<uint64_t> open_bits(nwords, 0);  // blocks with open_in_block > 0
   std::vector<std::pair<int, double>> col;  // (x, y centroid)
   auto close = [&](int x, int y_end) {
     if (y_end - start[size_t(x)] <= max_run && csw[size_t(x)] > 0) col.emplace_back(x, csy[size_t(x)] / csw[size_t(x)]);
@@ -614,24 +624,32 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   for (int y = 0; y < grey.rows; ++y) {
     const uchar* row = grey.ptr(y);
     if (tb >= 0) mark_blocks(row);
-    for (int b = 0; b < nblocks; ++b) {
-      // A dark block changes nothing but closing the runs open in it.
-      if (!bright[size_t(b)] && open_in_block[size_t(b)] == 0) continue;
-      const int x_end = std::min(grey.cols, (b + 1) * kB);
-      for (int x = (b * kB + stride - 1) / stride * stride; x < x_end; x += stride) {
-        if (row[x] > threshold) {
-          if (start[size_t(x)] < 0) {
-            start[size_t(x)] = y;
-            csw[size_t(x)] = 0;
-            csy[size_t(x)] = 0;
-            ++open_in_block[size_t(b)];
+    // A dark block changes nothing but closing the runs open in it: only the blocks that are
+    // bright or hold an open run are visited, in block order (set bits, lowest first).
+    for (size_t w = 0; w < nwords; ++w) {
+      uint64_t todo = bright[w] | open_bits[w];
+      while (todo) {
+        const int bit = __builtin_ctzll(todo);
+        todo &= todo - 1;
+        const int b = int(w * 64) + bit;
+        const int x_end = std::min(grey.cols, (b + 1) * kB);
+        for (int x = (b * kB + stride - 1) / stride * stride; x < x_end; x += stride) {
+          if (row[x] > threshold) {
+            if (start[size_t(x)] < 0) {
+              start[size_t(x)] = y;
+              csw[size_t(x)] = 0;
+              csy[size_t(x)] = 0;
+              ++open_in_block[size_t(b)];
+            }
+            double w8 = row[x] - threshold;
+            csw[size_t(x)] += w8;
+            csy[size_t(x)] += w8 * y;
+          } else if (start[size_t(x)] >= 0) {
+            close(x, y);
           }
-          double w = row[x] - threshold;
-          csw[size_t(x)] += w;
-          csy[size_t(x)] += w * y;
-        } else if (start[size_t(x)] >= 0) {
-          close(x, y);
         }
+        const uint64_t m = uint64_t(1) << bit;
+        open_bits[w] = open_in_block[size_t(b)] > 0 ? open_bits[w] | m : open_bits[w] & ~m;
       }
     }
   }
