@@ -475,7 +475,8 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
         if (huber) {
           const __m128d a = _mm_andnot_pd(sign, res);
           const __m128d le = _mm_cmple_pd(a, vc);
-          w = _mm_or_pd(_mm_and_pd(le, one), _mm_andnot_pd(le, _mm_div_pd(vc, a)));
+          // Both within the Huber scale (most points): weight 1, no division.
+          w = _mm_movemask_pd(le) == 3 ? one : _mm_or_pd(_mm_and_pd(le, one), _mm_andnot_pd(le, _mm_div_pd(vc, a)));
         } else {
           const __m128d q = _mm_div_pd(res, vc);
           w = _mm_div_pd(one, _mm_add_pd(one, _mm_mul_pd(q, q)));
@@ -563,41 +564,41 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   const int tb = !(threshold >= 0) ? -1 : threshold >= 255 ? 255 : int(std::floor(threshold));
   constexpr int kB = 16;
   const int nblocks = (grey.cols + kB - 1) / kB;
-  // Per block of the current row, one bit each: any pixel > tb (all set when tb < 0).
+  // Per block, one bit each: any pixel > tb (all set when tb < 0); every row's bits are
+  // marked once, for both the row and the column scan (each read every row again).
   const size_t nwords = size_t(nblocks + 63) / 64;
-  std::vector<uint64_t> bright(nwords, 0);
-  auto all_bright = [&] {
-    for (int b = 0; b < nblocks; ++b) bright[size_t(b) >> 6] |= uint64_t(1) << (b & 63);
-  };
-  if (tb < 0) all_bright();
-  auto is_bright = [&](int b) { return (bright[size_t(b) >> 6] >> (b & 63)) & 1; };
-  auto mark_blocks = [&](const uchar* row) {
-    std::fill(bright.begin(), bright.end(), 0);
+  std::vector<uint64_t> bright_rows(tb >= 0 ? nwords * size_t(grey.rows) : nwords, 0);
+  auto mark_blocks = [&](const uchar* row, uint64_t* bits) {
     int b = 0;
 #if defined(__SSE2__)
     const __m128i t = _mm_set1_epi8(char(tb));
     for (; (b + 1) * kB <= grey.cols; ++b) {
       // Some byte > tb <=> max(v, tb) differs from tb somewhere (unsigned bytes).
       const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + b * kB));
-      bright[size_t(b) >> 6] |=
-          uint64_t(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff) << (b & 63);
+      bits[size_t(b) >> 6] |= uint64_t(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff) << (b & 63);
     }
 #endif
     for (; b < nblocks; ++b) {
       uchar m = 0;
       for (int x = b * kB; x < std::min(grey.cols, (b + 1) * kB); ++x) m = std::max(m, row[x]);
-      bright[size_t(b) >> 6] |= uint64_t(m > tb) << (b & 63);
+      bits[size_t(b) >> 6] |= uint64_t(m > tb) << (b & 63);
     }
   };
+  if (tb >= 0) {
+    for (int y = 0; y < grey.rows; ++y) mark_blocks(grey.ptr(y), bright_rows.data() + size_t(y) * nwords);
+  } else {
+    for (int b = 0; b < nblocks; ++b) bright_rows[size_t(b) >> 6] |= uint64_t(1) << (b & 63);
+  }
+  auto row_bits = [&](int y) { return bright_rows.data() + (tb >= 0 ? size_t(y) * nwords : 0); };
   // Scan rows and columns: a ring crossing a row at a shallow angle makes a long run there
   // but a short one across the columns, so together they cover every clock angle.
   const int max_run = 25;
   for (int y = 0; y < grey.rows; y += stride) {
     const uchar* row = grey.ptr(y);
-    if (tb >= 0) mark_blocks(row);
+    const uint64_t* bright = row_bits(y);
     int x = 0;
     while (x < grey.cols) {
-      if (x % kB == 0 && !is_bright(x / kB)) { x += kB; continue; }
+      if (x % kB == 0 && !((bright[size_t(x / kB) >> 6] >> ((x / kB) & 63)) & 1)) { x += kB; continue; }
       if (row[x] <= threshold) { ++x; continue; }
       double sw = 0, sx = 0;
       int start = x;
@@ -623,7 +624,7 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   };
   for (int y = 0; y < grey.rows; ++y) {
     const uchar* row = grey.ptr(y);
-    if (tb >= 0) mark_blocks(row);
+    const uint64_t* bright = row_bits(y);
     // A dark block changes nothing but closing the runs open in it: only the blocks that are
     // bright or hold an open run are visited, in block order (set bits, lowest first).
     for (size_t w = 0; w < nwords; ++w) {
