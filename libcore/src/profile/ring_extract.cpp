@@ -383,7 +383,8 @@ double otsu_threshold(const cv::Mat& grey8) {
 // interleaved counters: the background is mostly a handful of grey levels, so one histogram
 // would chain most increments through the same counter (a store-to-load dependency each).
 inline void histogram4(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t* h) {
-  uint32_t h4[4][2048] = {};
+  uint32_t h4[4][2048];
+  for (auto& hk : h4) std::memset(hk, 0, (m + 1) * sizeof(uint32_t));  // only the bins used
   size_t i = 0;
   for (; i + 4 <= n; i += 4) {
     ++h4[0][(u[i] >> sh) & m];
@@ -415,9 +416,13 @@ float kth_smallest(std::vector<float>& v, size_t k) {
   const size_t n = v.size();
   thread_local std::vector<uint32_t> bits, cur, next;
   if (bits.size() < n) bits.resize(n);
-  std::memcpy(bits.data(), v.data(), n * sizeof(float));
   uint32_t bad = 0;  // u > 0x7f800000: a sign bit or a NaN
-  for (size_t i = 0; i < n; ++i) bad |= uint32_t(bits[i] > 0x7f800000u);
+  for (size_t i = 0; i < n; ++i) {  // the bit patterns, checked as they are copied
+    uint32_t u;
+    std::memcpy(&u, &v[i], sizeof u);
+    bits[i] = u;
+    bad |= uint32_t(u > 0x7f800000u);
+  }
   if (bad) {
     std::nth_element(v.begin(), v.begin() + long(k), v.end());
     return v[k];
