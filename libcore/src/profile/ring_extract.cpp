@@ -71,17 +71,107 @@ inline __attribute__((always_inline)) bool solve_spd4(const Eigen::Matrix4d& A, 
 }
 }  // namespace
 
-Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
-  Peak out;
-  if (imax < 1 || imax > n - 2) return out;
+namespace {
+
+// One Levenberg-Marquardt Gaussian fit as a state machine (begin, steps, end), so that two
+// independent fits can be advanced in turn: each fit is a chain of dependent latencies (the
+// 4x4 solve's divisions, the in-order sums, the exponentials), and interleaving two lets the
+// CPU overlap them. The arithmetic of each fit is exactly the single fit's.
+struct FitScratch {
+  std::vector<double> xs, ys, es, es_try;
+};
+
+struct GaussFit {
+  FitScratch* w = nullptr;
+  int lo = 0, hi = 0, half_window = 0, nsat = 0;
+  double bg0 = 0, mu = 0;
+  Peak init, out;
+  bool contiguous = false;
+  Eigen::Vector4d th;
+  Eigen::Matrix4d JtJ;
+  Eigen::Vector4d Jtr;
+  Eigen::Vector4d step, nt;  // the try of fit_propose, for fit_settle
+  bool have_trial = false;
+  double c0 = 0, lambda = 1e-3;
+  int it = 0, tries = 0;
+  bool need_j = true, converged = false, done = false;
+};
+
+// The cost at t, its exponentials into e.
+// Without clipped samples xs is lo, lo+1, ..., hi: the Gaussian at consecutive integers is a
+// running product (e(x+1) = e(x) r(x), r(x+1) = r(x) q, q = exp(-1/s^2)), so a cost takes four
+// exponentials instead of one per sample (the exponentials were a third of the fit). It runs
+// outward from the sample nearest the centre, where the factors are <= 1: the tails underflow
+// to 0 as the direct exp does, never the centre. Relative error ~ 1e-15 per step.
+inline double fit_cost(const GaussFit& F, const Eigen::Vector4d& t, std::vector<double>& e) {
+  const std::vector<double>& xs = F.w->xs;
+  e.resize(xs.size());
+  // Locals: the stores to e[] would otherwise make the compiler reload t each sample.
+  const double t0 = t[0], t1 = t[1], t2 = t[2], two_s2 = 2 * t[3] * t[3];
+  const double* X = xs.data();
+  const double* Y = F.w->ys.data();
+  double* E = e.data();
+  const size_t m = xs.size();
+  if (F.contiguous) {
+    const double a = 1 / two_s2;
+    // long(clamp(round(v), 0, m - 1)) without the libm call (baseline x86-64 has no
+    // roundsd): for 0 < v < m - 1, trunc plus the exact fraction test is round-half-away.
+    const double v = t2 - X[0];
+    long c;
+    if (!(v > 0)) c = 0;
+    else if (v >= double(m - 1)) c = long(m - 1);
+    else {
+      c = long(v);
+      if (v - double(c) >= 0.5) ++c;
+    }
+    const double dc = X[c] - t2, q = std::exp(-2 * a);
+    E[c] = std::exp(-a * dc * dc);
+    double r = std::exp(-a * (2 * dc + 1));
+    double l = std::exp(a * (2 * dc - 1));
+    for (long k = c - 1; k >= 0; --k) { E[k] = E[k + 1] * l; l *= q; }
+    // The residual sum runs in sample order: samples 0..c first, then the right flank's
+    // product and its residuals in one loop (the two dependency chains overlap).
+    double cs = 0;
+    for (long k = 0; k <= c; ++k) {
+      const double rk = Y[k] - (t0 + t1 * E[k]);
+      cs += rk * rk;
+    }
+    for (size_t k = size_t(c) + 1; k < m; ++k) {
+      E[k] = E[k - 1] * r;
+      r *= q;
+      const double rk = Y[k] - (t0 + t1 * E[k]);
+      cs += rk * rk;
+    }
+    return cs;
+  }
+  for (size_t k = 0; k < m; ++k) {
+    const double d = X[k] - t2;
+    E[k] = std::exp(-d * d / two_s2);
+  }
+  double cs = 0;
+  for (size_t k = 0; k < m; ++k) {
+    const double r = Y[k] - (t0 + t1 * E[k]);
+    cs += r * r;
+  }
+  return cs;
+}
+
+// Setup and the initial cost; false: finished already (F.out is the result).
+bool fit_begin(GaussFit& F, const float* p, int n, int imax, int half_window, float saturation) {
+  F.out = Peak{};
+  F.done = true;
+  if (imax < 1 || imax > n - 2) return false;
   int lo = std::max(0, imax - half_window), hi = std::min(n - 1, imax + half_window);
+  F.lo = lo;
+  F.hi = hi;
+  F.half_window = half_window;
   // Initial guess: background = the smaller end of the window, log-parabola above it.
   double bg0 = std::min(p[lo], p[hi]);
   int nsat = 0;
   for (int i = lo; i <= hi; ++i)
     if (p[i] >= saturation) ++nsat;
-  // Reused per thread: this runs ~3000 times a frame.
-  thread_local std::vector<double> xs, ys;
+  std::vector<double>& xs = F.w->xs;
+  std::vector<double>& ys = F.w->ys;
   xs.clear();
   ys.clear();
   for (int i = lo; i <= hi; ++i)
@@ -100,136 +190,130 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
     s = std::max(1.0, 0.5 * (last - first + 1));
     A = 1.5 * (saturation - bg0);
   }
+  F.bg0 = bg0;
+  F.nsat = nsat;
+  F.init = init;
+  F.mu = mu;
   if (xs.size() < 5) {
     if (init.ok && !nsat) {
-      out = init;
-      out.pos = mu;
-      out.background = bg0;
-      out.saturated = nsat;
+      F.out = init;
+      F.out.pos = mu;
+      F.out.background = bg0;
+      F.out.saturated = nsat;
     }
-    return out;
+    return false;
   }
-  Eigen::Vector4d th(bg0, A, mu, s);
-  // The cost of an accepted step keeps its exponentials (`es`): the next Jacobian, at the same
-  // parameters, needs exactly those values, so each iteration costs one exp per sample, not two.
-  thread_local std::vector<double> es, es_try;
-  // Without clipped samples xs is lo, lo+1, ..., hi: the Gaussian at consecutive integers is a
-  // running product (e(x+1) = e(x) r(x), r(x+1) = r(x) q, q = exp(-1/s^2)), so a cost takes four
-  // exponentials instead of one per sample (the exponentials were a third of the fit). It runs
-  // outward from the sample nearest the centre, where the factors are <= 1: the tails underflow
-  // to 0 as the direct exp does, never the centre. Relative error ~ 1e-15 per step.
-  const bool contiguous = xs.size() == size_t(hi - lo + 1);
-  auto cost = [&](const Eigen::Vector4d& t, std::vector<double>& e) {
-    e.resize(xs.size());
-    // Locals: the stores to e[] would otherwise make the compiler reload t each sample.
-    const double t0 = t[0], t1 = t[1], t2 = t[2], two_s2 = 2 * t[3] * t[3];
-    const double* X = xs.data();
-    const double* Y = ys.data();
-    double* E = e.data();
-    const size_t m = xs.size();
-    if (contiguous) {
-      const double a = 1 / two_s2;
-      // long(clamp(round(v), 0, m - 1)) without the libm call (baseline x86-64 has no
-      // roundsd): for 0 < v < m - 1, trunc plus the exact fraction test is round-half-away.
-      const double v = t2 - X[0];
-      long c;
-      if (!(v > 0)) c = 0;
-      else if (v >= double(m - 1)) c = long(m - 1);
-      else {
-        c = long(v);
-        if (v - double(c) >= 0.5) ++c;
-      }
-      const double dc = X[c] - t2, q = std::exp(-2 * a);
-      E[c] = std::exp(-a * dc * dc);
-      double r = std::exp(-a * (2 * dc + 1));
-      double l = std::exp(a * (2 * dc - 1));
-      for (long k = c - 1; k >= 0; --k) { E[k] = E[k + 1] * l; l *= q; }
-      // The residual sum runs in sample order: samples 0..c first, then the right flank's
-      // product and its residuals in one loop (the two dependency chains overlap).
-      double cs = 0;
-      for (long k = 0; k <= c; ++k) {
-        const double rk = Y[k] - (t0 + t1 * E[k]);
-        cs += rk * rk;
-      }
-      for (size_t k = size_t(c) + 1; k < m; ++k) {
-        E[k] = E[k - 1] * r;
-        r *= q;
-        const double rk = Y[k] - (t0 + t1 * E[k]);
-        cs += rk * rk;
-      }
-      return cs;
+  F.th = Eigen::Vector4d(bg0, A, mu, s);
+  F.contiguous = xs.size() == size_t(hi - lo + 1);
+  F.c0 = fit_cost(F, F.th, F.w->es);
+  F.lambda = 1e-3;
+  F.it = 0;
+  F.tries = 0;
+  F.need_j = true;
+  F.converged = false;
+  F.done = false;
+  return true;
+}
+
+// J^T J and J^T r at th, from the exponentials of its cost (`es`).
+inline void fit_jacobian(GaussFit& F) {
+  // J J^T is symmetric: the upper triangle is summed (the same products in the same order as
+  // the full outer product) and mirrored.
+  // Scalars, so the sums stay in registers.
+  double s00 = 0, s01 = 0, s02 = 0, s03 = 0, s11 = 0, s12 = 0, s13 = 0, s22 = 0, s23 = 0, s33 = 0;
+  double g0 = 0, g1 = 0, g2 = 0, g3 = 0;
+  const double t0 = F.th[0], t1 = F.th[1], t2 = F.th[2], t3 = F.th[3];
+  const double* X = F.w->xs.data();
+  const double* Y = F.w->ys.data();
+  const double* E = F.w->es.data();
+  const size_t m = F.w->xs.size();
+  for (size_t k = 0; k < m; ++k) {
+    const double d = X[k] - t2;
+    const double e = E[k];
+    const double f = t0 + t1 * e;
+    const double j0 = 1.0, j1 = e, j2 = t1 * e * d / (t3 * t3), j3 = t1 * e * d * d / (t3 * t3 * t3);
+    s00 += j0 * j0; s01 += j0 * j1; s02 += j0 * j2; s03 += j0 * j3;
+    s11 += j1 * j1; s12 += j1 * j2; s13 += j1 * j3;
+    s22 += j2 * j2; s23 += j2 * j3;
+    s33 += j3 * j3;
+    const double r = Y[k] - f;
+    g0 += j0 * r; g1 += j1 * r; g2 += j2 * r; g3 += j3 * r;
+  }
+  F.JtJ << s00, s01, s02, s03, s01, s11, s12, s13, s02, s12, s22, s23, s03, s13, s23, s33;
+  F.Jtr = Eigen::Vector4d(g0, g1, g2, g3);
+}
+
+// One step in two halves: fit_propose (the Jacobian when a new iteration starts, at most 50,
+// then the damped solve of one try, at most 10 an iteration) and fit_settle (the trial's cost,
+// accepted or not): the single fit's `for it { J; for tries { ... } }`, unrolled, split so that
+// two fits' solves, then their costs, run side by side.
+inline void fit_propose(GaussFit& F) {
+  if (F.need_j) {
+    if (F.it == 50) { F.done = true; return; }  // not converged
+    fit_jacobian(F);
+    ++F.it;
+    F.tries = 0;
+    F.need_j = false;
+  }
+  ++F.tries;
+  F.have_trial = false;
+  Eigen::Matrix4d M = F.JtJ;
+  for (int i = 0; i < 4; ++i) M(i, i) *= 1 + F.lambda;
+  // J^T J + lambda diag is positive definite: Cholesky, no pivoting (was Eigen's LDLT, the
+  // largest cost of the fit after the exponentials).
+  if (!solve_spd4(M, F.Jtr, F.step)) {
+    F.lambda *= 10;
+    return;
+  }
+  F.nt = F.th + F.step;
+  if (!(F.nt[3] > 0.2) || !std::isfinite(F.nt[2])) {
+    F.lambda *= 10;
+    return;
+  }
+  F.have_trial = true;
+}
+
+inline void fit_settle(GaussFit& F) {
+  if (F.done) return;
+  bool stepped = false;
+  if (F.have_trial) {
+    double c1 = fit_cost(F, F.nt, F.w->es_try);
+    if (c1 <= F.c0) {
+      double rel = std::abs(F.step[2]);
+      F.th = F.nt;
+      F.w->es.swap(F.w->es_try);
+      F.c0 = c1;
+      F.lambda = std::max(1e-7, F.lambda * 0.3);
+      stepped = true;
+      // A looser stop (1e-4 px) saved no measurable CPU and moved a few peaks by up to 0.09 px
+      // (slowly converging fits stopped early), which flipped some stereo/plane decisions.
+      if (rel < 1e-6) F.converged = true;
     } else {
-      for (size_t k = 0; k < m; ++k) {
-        const double d = X[k] - t2;
-        E[k] = std::exp(-d * d / two_s2);
-      }
+      F.lambda *= 10;
     }
-    double cs = 0;
-    for (size_t k = 0; k < m; ++k) {
-      const double r = Y[k] - (t0 + t1 * E[k]);
-      cs += r * r;
-    }
-    return cs;
-  };
-  double c0 = cost(th, es), lambda = 1e-3;
-  Eigen::Matrix4d JtJ;
-  bool converged = false;
-  for (int it = 0; it < 50; ++it) {
-    // J J^T is symmetric: the upper triangle is summed (the same products in the same order as
-    // the full outer product) and mirrored.
-    // Scalars, so the sums stay in registers.
-    double s00 = 0, s01 = 0, s02 = 0, s03 = 0, s11 = 0, s12 = 0, s13 = 0, s22 = 0, s23 = 0, s33 = 0;
-    double g0 = 0, g1 = 0, g2 = 0, g3 = 0;
-    const double t0 = th[0], t1 = th[1], t2 = th[2], t3 = th[3];
-    const double* X = xs.data();
-    const double* Y = ys.data();
-    const double* E = es.data();
-    for (size_t k = 0; k < xs.size(); ++k) {
-      const double d = X[k] - t2;
-      const double e = E[k];
-      const double f = t0 + t1 * e;
-      const double j0 = 1.0, j1 = e, j2 = t1 * e * d / (t3 * t3), j3 = t1 * e * d * d / (t3 * t3 * t3);
-      s00 += j0 * j0; s01 += j0 * j1; s02 += j0 * j2; s03 += j0 * j3;
-      s11 += j1 * j1; s12 += j1 * j2; s13 += j1 * j3;
-      s22 += j2 * j2; s23 += j2 * j3;
-      s33 += j3 * j3;
-      const double r = Y[k] - f;
-      g0 += j0 * r; g1 += j1 * r; g2 += j2 * r; g3 += j3 * r;
-    }
-    JtJ << s00, s01, s02, s03, s01, s11, s12, s13, s02, s12, s22, s23, s03, s13, s23, s33;
-    const Eigen::Vector4d Jtr(g0, g1, g2, g3);
-    bool stepped = false;
-    for (int tries = 0; tries < 10 && !stepped; ++tries) {
-      Eigen::Matrix4d M = JtJ;
-      for (int i = 0; i < 4; ++i) M(i, i) *= 1 + lambda;
-      // J^T J + lambda diag is positive definite: Cholesky, no pivoting (was Eigen's LDLT, the
-      // largest cost of the fit after the exponentials).
-      Eigen::Vector4d step;
-      if (!solve_spd4(M, Jtr, step)) { lambda *= 10; continue; }
-      Eigen::Vector4d nt = th + step;
-      if (!(nt[3] > 0.2) || !std::isfinite(nt[2])) { lambda *= 10; continue; }
-      double c1 = cost(nt, es_try);
-      if (c1 <= c0) {
-        double rel = std::abs(step[2]);
-        th = nt;
-        es.swap(es_try);
-        c0 = c1;
-        lambda = std::max(1e-7, lambda * 0.3);
-        stepped = true;
-        // A looser stop (1e-4 px) saved no measurable CPU and moved a few peaks by up to 0.09 px
-        // (slowly converging fits stopped early), which flipped some stereo/plane decisions.
-        if (rel < 1e-6) converged = true;
-      } else {
-        lambda *= 10;
-      }
-    }
-    if (!stepped || converged) { converged = true; break; }
   }
-  if (!converged || th[2] < lo || th[2] > hi || th[1] <= 0 || th[3] > 3 * half_window) {
-    if (!init.ok || nsat) return out;
-    out = init;
-    out.pos = mu;
-    out.background = bg0;
+  if (stepped) {
+    if (F.converged) F.done = true;
+    else F.need_j = true;
+  } else if (F.tries == 10) {  // no step in ten tries: stop, as converged
+    F.converged = true;
+    F.done = true;
+  }
+}
+
+inline void fit_step(GaussFit& F) {
+  fit_propose(F);
+  fit_settle(F);
+}
+
+Peak fit_end(const GaussFit& F) {
+  Peak out;
+  const Eigen::Vector4d& th = F.th;
+  if (!F.converged || th[2] < F.lo || th[2] > F.hi || th[1] <= 0 || th[3] > 3 * F.half_window) {
+    if (!F.init.ok || F.nsat) return out;
+    out = F.init;
+    out.pos = F.mu;
+    out.background = F.bg0;
     return out;
   }
   out.background = th[0];
@@ -238,11 +322,54 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
   out.sigma = th[3];
   // (J^T J)^-1 (2, 2) only: one Cholesky solve, not the whole inverse.
   Eigen::Vector4d c2;
-  out.pos_std = solve_spd4(JtJ, Eigen::Vector4d::UnitZ(), c2) ? std::sqrt(std::max(0.0, c2[2])) : NAN;  // unit noise
-  out.saturated = nsat;
+  out.pos_std = solve_spd4(F.JtJ, Eigen::Vector4d::UnitZ(), c2) ? std::sqrt(std::max(0.0, c2[2])) : NAN;  // unit noise
+  out.saturated = F.nsat;
   out.ok = std::isfinite(out.pos_std);
   return out;
 }
+
+// Reused per thread: this runs ~3000 times a frame.
+FitScratch& fit_scratch(int k) {
+  thread_local FitScratch w[2];
+  return w[k];
+}
+
+}  // namespace
+
+Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
+  GaussFit F;
+  F.w = &fit_scratch(0);
+  if (!fit_begin(F, p, n, imax, half_window, saturation)) return F.out;
+  while (!F.done) fit_step(F);
+  return fit_end(F);
+}
+
+namespace {
+
+// Two independent fits advanced in turn (see GaussFit): the same results as two
+// peak_gaussian_fit calls.
+void peak_gaussian_fit2(const float* pa, int na, int ia, const float* pb, int nb, int ib, int half_window,
+                        float saturation, Peak& out_a, Peak& out_b) {
+  GaussFit A, B;
+  A.w = &fit_scratch(0);
+  B.w = &fit_scratch(1);
+  const bool ra = fit_begin(A, pa, na, ia, half_window, saturation);
+  const bool rb = fit_begin(B, pb, nb, ib, half_window, saturation);
+  if (!ra) out_a = A.out;
+  if (!rb) out_b = B.out;
+  while (!A.done && !B.done) {
+    fit_propose(A);
+    fit_propose(B);
+    fit_settle(A);
+    fit_settle(B);
+  }
+  while (!A.done) fit_step(A);
+  while (!B.done) fit_step(B);
+  if (ra) out_a = fit_end(A);
+  if (rb) out_b = fit_end(B);
+}
+
+}  // namespace
 
 namespace {
 
@@ -515,10 +642,28 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
     int imax = int(std::max_element(pr.val, pr.val + n) - pr.val);
     if (imax < 2 || imax > n - 3) continue;
     imaxs[size_t(i)] = imax;
-    Peak pk = peak_gaussian_fit(pr.val, n, imax, o.fit_half_window, sat);
-    if (!pk.ok || pk.sigma < 0.3 || pk.sigma > 8) continue;
+  }
+  // The Gaussian fits, two angles at a time (peak_gaussian_fit2: the same peaks).
+  auto keep = [&](int i, const Peak& pk) {
+    if (!pk.ok || pk.sigma < 0.3 || pk.sigma > 8) return;
     peaks[size_t(i)] = pk;
     have[size_t(i)] = 1;
+  };
+  int pending = -1;
+  for (int i = 0; i < N; ++i) {
+    if (imaxs[size_t(i)] < 0) continue;
+    if (pending < 0) { pending = i; continue; }
+    const Profile &pa = profiles[size_t(pending)], &pb = profiles[size_t(i)];
+    Peak ka, kb;
+    peak_gaussian_fit2(pa.val, pa.n, imaxs[size_t(pending)], pb.val, pb.n, imaxs[size_t(i)], o.fit_half_window, sat,
+                       ka, kb);
+    keep(pending, ka);
+    keep(i, kb);
+    pending = -1;
+  }
+  if (pending >= 0) {
+    const Profile& pa = profiles[size_t(pending)];
+    keep(pending, peak_gaussian_fit(pa.val, pa.n, imaxs[size_t(pending)], o.fit_half_window, sat));
   }
   // Frame noise: robust spread of the profile samples well away from each peak.
   bg.clear();
