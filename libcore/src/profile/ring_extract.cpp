@@ -328,9 +328,11 @@ Peak fit_end(const GaussFit& F) {
   return out;
 }
 
+constexpr int kFitsMax = 8;
+
 // Reused per thread: this runs ~3000 times a frame.
 FitScratch& fit_scratch(int k) {
-  thread_local FitScratch w[2];
+  thread_local FitScratch w[kFitsMax];
   return w[k];
 }
 
@@ -346,27 +348,33 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
 
 namespace {
 
-// Two independent fits advanced in turn (see GaussFit): the same results as two
-// peak_gaussian_fit calls.
-void peak_gaussian_fit2(const float* pa, int na, int ia, const float* pb, int nb, int ib, int half_window,
-                        float saturation, Peak& out_a, Peak& out_b) {
-  GaussFit A, B;
-  A.w = &fit_scratch(0);
-  B.w = &fit_scratch(1);
-  const bool ra = fit_begin(A, pa, na, ia, half_window, saturation);
-  const bool rb = fit_begin(B, pb, nb, ib, half_window, saturation);
-  if (!ra) out_a = A.out;
-  if (!rb) out_b = B.out;
-  while (!A.done && !B.done) {
-    fit_propose(A);
-    fit_propose(B);
-    fit_settle(A);
-    fit_settle(B);
+// kFits independent fits advanced in turn (see GaussFit): the same results as one
+// peak_gaussian_fit call each.
+constexpr int kFits = 2;  // 3, 4 or 6 at a time measured no faster
+static_assert(kFits <= kFitsMax);
+void peak_gaussian_fits(const float* const* p, const int* n, const int* imax, int half_window, float saturation,
+                        Peak* out) {
+  GaussFit F[kFits];
+  bool run[kFits];
+  int live = 0;
+  for (int k = 0; k < kFits; ++k) {
+    F[k].w = &fit_scratch(k);
+    run[k] = fit_begin(F[k], p[k], n[k], imax[k], half_window, saturation);
+    if (!run[k]) out[k] = F[k].out;
+    live += !F[k].done;
   }
-  while (!A.done) fit_step(A);
-  while (!B.done) fit_step(B);
-  if (ra) out_a = fit_end(A);
-  if (rb) out_b = fit_end(B);
+  while (live > 0) {
+    for (int k = 0; k < kFits; ++k)
+      if (!F[k].done) fit_propose(F[k]);
+    live = 0;
+    for (int k = 0; k < kFits; ++k)
+      if (!F[k].done) {
+        fit_settle(F[k]);
+        live += !F[k].done;
+      }
+  }
+  for (int k = 0; k < kFits; ++k)
+    if (run[k]) out[k] = fit_end(F[k]);
 }
 
 }  // namespace
@@ -643,27 +651,38 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
     if (imax < 2 || imax > n - 3) continue;
     imaxs[size_t(i)] = imax;
   }
-  // The Gaussian fits, two angles at a time (peak_gaussian_fit2: the same peaks).
+  // The Gaussian fits, kFits angles at a time (peak_gaussian_fits: the same peaks).
   auto keep = [&](int i, const Peak& pk) {
     if (!pk.ok || pk.sigma < 0.3 || pk.sigma > 8) return;
     peaks[size_t(i)] = pk;
     have[size_t(i)] = 1;
   };
-  int pending = -1;
-  for (int i = 0; i < N; ++i) {
-    if (imaxs[size_t(i)] < 0) continue;
-    if (pending < 0) { pending = i; continue; }
-    const Profile &pa = profiles[size_t(pending)], &pb = profiles[size_t(i)];
-    Peak ka, kb;
-    peak_gaussian_fit2(pa.val, pa.n, imaxs[size_t(pending)], pb.val, pb.n, imaxs[size_t(i)], o.fit_half_window, sat,
-                       ka, kb);
-    keep(pending, ka);
-    keep(i, kb);
-    pending = -1;
-  }
-  if (pending >= 0) {
-    const Profile& pa = profiles[size_t(pending)];
-    keep(pending, peak_gaussian_fit(pa.val, pa.n, imaxs[size_t(pending)], o.fit_half_window, sat));
+  {
+    int idx[kFits], nk = 0;
+    const float* pv[kFits];
+    int pn[kFits], pi[kFits];
+    Peak pk[kFits];
+    auto flush = [&] {
+      for (int k = 0; k < nk; ++k) {
+        const Profile& pr = profiles[size_t(idx[k])];
+        pv[k] = pr.val;
+        pn[k] = pr.n;
+        pi[k] = imaxs[size_t(idx[k])];
+      }
+      if (nk == kFits) {
+        peak_gaussian_fits(pv, pn, pi, o.fit_half_window, sat, pk);
+      } else {
+        for (int k = 0; k < nk; ++k) pk[k] = peak_gaussian_fit(pv[k], pn[k], pi[k], o.fit_half_window, sat);
+      }
+      for (int k = 0; k < nk; ++k) keep(idx[k], pk[k]);
+      nk = 0;
+    };
+    for (int i = 0; i < N; ++i) {
+      if (imaxs[size_t(i)] < 0) continue;
+      idx[nk++] = i;
+      if (nk == kFits) flush();
+    }
+    flush();
   }
   // Frame noise: robust spread of the profile samples well away from each peak.
   bg.clear();
