@@ -227,6 +227,44 @@ inline void fit_jacobian(GaussFit& F) {
   const double* Y = F.w->ys.data();
   const double* E = F.w->es.data();
   const size_t m = F.w->xs.size();
+#if defined(__SSE2__)
+  // Two of the sums per SSE2 lane pair (each sum still adds its own terms in sample order, so
+  // the same bits): half the additions, one division for j2 and j3. j0 = 1 exactly, so the
+  // j0 products are the other factor (as the compiler folds them in the scalar loop).
+  {
+    const __m128d one = _mm_set1_pd(1.0), den = _mm_set_pd(t3 * t3 * t3, t3 * t3);
+    __m128d a01_11 = _mm_setzero_pd(), a02_03 = a01_11, a12_13 = a01_11, a22_23 = a01_11, a00_33 = a01_11,
+            ag01 = a01_11, ag23 = a01_11;
+    for (size_t k = 0; k < m; ++k) {
+      const double d = X[k] - t2;
+      const double e = E[k];
+      const double f = t0 + t1 * e;
+      const double ted = t1 * e * d;
+      const __m128d j23 = _mm_div_pd(_mm_set_pd(ted * d, ted), den);  // (j2, j3)
+      const __m128d ee = _mm_set1_pd(e);
+      const double r = Y[k] - f;
+      const __m128d rr = _mm_set1_pd(r);
+      const __m128d j22 = _mm_unpacklo_pd(j23, j23), j33 = _mm_unpackhi_pd(j23, j23);
+      a01_11 = _mm_add_pd(a01_11, _mm_mul_pd(ee, _mm_unpacklo_pd(one, ee)));   // (e, e e)
+      a02_03 = _mm_add_pd(a02_03, j23);                                       // (j2, j3)
+      a12_13 = _mm_add_pd(a12_13, _mm_mul_pd(ee, j23));                       // (e j2, e j3)
+      a22_23 = _mm_add_pd(a22_23, _mm_mul_pd(j22, j23));                      // (j2 j2, j2 j3)
+      a00_33 = _mm_add_pd(a00_33, _mm_mul_pd(_mm_unpacklo_pd(one, j33), _mm_unpacklo_pd(one, j33)));  // (1, j3 j3)
+      ag01 = _mm_add_pd(ag01, _mm_mul_pd(_mm_unpacklo_pd(one, ee), rr));      // (r, e r)
+      ag23 = _mm_add_pd(ag23, _mm_mul_pd(j23, rr));                           // (j2 r, j3 r)
+    }
+    alignas(16) double v[14];
+    _mm_store_pd(v, a01_11);
+    _mm_store_pd(v + 2, a02_03);
+    _mm_store_pd(v + 4, a12_13);
+    _mm_store_pd(v + 6, a22_23);
+    _mm_store_pd(v + 8, a00_33);
+    _mm_store_pd(v + 10, ag01);
+    _mm_store_pd(v + 12, ag23);
+    s01 = v[0]; s11 = v[1]; s02 = v[2]; s03 = v[3]; s12 = v[4]; s13 = v[5]; s22 = v[6]; s23 = v[7];
+    s00 = v[8]; s33 = v[9]; g0 = v[10]; g1 = v[11]; g2 = v[12]; g3 = v[13];
+  }
+#else
   for (size_t k = 0; k < m; ++k) {
     const double d = X[k] - t2;
     const double e = E[k];
@@ -239,6 +277,7 @@ inline void fit_jacobian(GaussFit& F) {
     const double r = Y[k] - f;
     g0 += j0 * r; g1 += j1 * r; g2 += j2 * r; g3 += j3 * r;
   }
+#endif
   F.JtJ << s00, s01, s02, s03, s01, s11, s12, s13, s02, s12, s22, s23, s03, s13, s23, s33;
   F.Jtr = Eigen::Vector4d(g0, g1, g2, g3);
 }
