@@ -461,13 +461,33 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
       const __m128d vxc = _mm_set1_pd(xc), vyc = _mm_set1_pd(yc), vr = _mm_set1_pd(r), vc = _mm_set1_pd(c);
       const __m128d one = _mm_set1_pd(1.0), tiny = _mm_set1_pd(1e-9), sign = _mm_set1_pd(-0.0);
       const bool huber = it < 5;
+      // (s00, s01), (s11, s22), (g0, g1), (s02, s12), (g2, g2)
+      __m128d P1 = _mm_setzero_pd(), P2 = P1, P3 = P1, P4 = P1, P5 = P1;
+      auto to_scalars = [&] {
+        alignas(16) double v[10];
+        _mm_store_pd(v, P1);
+        _mm_store_pd(v + 2, P2);
+        _mm_store_pd(v + 4, P3);
+        _mm_store_pd(v + 6, P4);
+        _mm_store_pd(v + 8, P5);
+        s00 = v[0]; s01 = v[1]; s11 = v[2]; s22 = v[3]; g0 = v[4]; g1 = v[5]; s02 = v[6]; s12 = v[7]; g2 = v[8];
+      };
+      auto from_scalars = [&] {
+        P1 = _mm_set_pd(s01, s00);
+        P2 = _mm_set_pd(s22, s11);
+        P3 = _mm_set_pd(g1, g0);
+        P4 = _mm_set_pd(s12, s02);
+        P5 = _mm_set_pd(g2, g2);
+      };
       for (; i + 2 <= n; i += 2) {
         const __m128d p0 = _mm_loadu_pd(&pts[i].x), p1 = _mm_loadu_pd(&pts[i + 1].x);
         const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(p0, p1), vxc), dy = _mm_sub_pd(_mm_unpackhi_pd(p0, p1), vyc);
         const __m128d d = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)));
         if (_mm_movemask_pd(_mm_cmplt_pd(d, tiny))) {  // a point on the centre: scalar, in order
+          to_scalars();
           add_point(i);
           add_point(i + 1);
+          from_scalars();
           continue;
         }
         const __m128d res = _mm_sub_pd(d, vr);
@@ -485,16 +505,16 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
         const __m128d wj0 = _mm_mul_pd(w, j0), wj1 = _mm_mul_pd(w, j1), wr = _mm_mul_pd(w, res);
         const __m128d t00 = _mm_mul_pd(wj0, j0), t01 = _mm_mul_pd(wj0, j1), t11 = _mm_mul_pd(wj1, j1);
         const __m128d tg0 = _mm_mul_pd(wr, j0), tg1 = _mm_mul_pd(wr, j1);
-        alignas(16) double A[9][2];
-        _mm_store_pd(A[0], t00); _mm_store_pd(A[1], t01); _mm_store_pd(A[2], wj0);
-        _mm_store_pd(A[3], t11); _mm_store_pd(A[4], wj1); _mm_store_pd(A[5], w);
-        _mm_store_pd(A[6], tg0); _mm_store_pd(A[7], tg1); _mm_store_pd(A[8], wr);
-        for (int l = 0; l < 2; ++l) {
-          s00 += A[0][l]; s01 += A[1][l]; s02 -= A[2][l];
-          s11 += A[3][l]; s12 -= A[4][l]; s22 += A[5][l];
-          g0 += A[6][l]; g1 += A[7][l]; g2 -= A[8][l];
-        }
+        // Into the sums pairwise, lane 0 (point i) first, then lane 1 (point i + 1): each sum in
+        // point order, as the scalar loop (a - b is a + (-b) exactly, so the subtracted sums
+        // pair up too).
+        P1 = _mm_add_pd(_mm_add_pd(P1, _mm_unpacklo_pd(t00, t01)), _mm_unpackhi_pd(t00, t01));
+        P2 = _mm_add_pd(_mm_add_pd(P2, _mm_unpacklo_pd(t11, w)), _mm_unpackhi_pd(t11, w));
+        P3 = _mm_add_pd(_mm_add_pd(P3, _mm_unpacklo_pd(tg0, tg1)), _mm_unpackhi_pd(tg0, tg1));
+        P4 = _mm_sub_pd(_mm_sub_pd(P4, _mm_unpacklo_pd(wj0, wj1)), _mm_unpackhi_pd(wj0, wj1));
+        P5 = _mm_sub_pd(_mm_sub_pd(P5, _mm_unpacklo_pd(wr, wr)), _mm_unpackhi_pd(wr, wr));
       }
+      to_scalars();
     }
 #endif
     for (; i < n; ++i) add_point(i);
