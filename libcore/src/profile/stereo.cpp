@@ -306,6 +306,26 @@ std::vector<StereoMatch> match_rings(const Ring& left, const std::vector<cv::Poi
     fill.assign(bin_start.begin(), bin_start.end() - 1);
     for (size_t si = 0; si < segs.size(); ++si) sorted[fill[size_t(seg_bin[si])]++] = segs[si];
   }
+  // Each degree's row span, widened by a pixel: a row more than a pixel outside it meets none
+  // of its segments (every ya, yb of one sign and at least 1 in size, so ya yb > 0 exactly),
+  // and the degree is passed over without looking at them.
+  thread_local std::vector<double> bin_ylo, bin_yhi;
+  bin_ylo.assign(360, 1e300);
+  bin_yhi.assign(360, -1e300);
+  for (size_t b = 0; b < 360; ++b)
+    for (size_t si = bin_start[b]; si < bin_start[b + 1]; ++si) {
+      const double ay = sorted[si].ay, by = sorted[si].by;
+      if (std::isnan(ay) || std::isnan(by)) {  // never passed over (as before, whatever NaN does)
+        bin_ylo[b] = -HUGE_VAL;
+        bin_yhi[b] = HUGE_VAL;
+      }
+      bin_ylo[b] = std::min({bin_ylo[b], ay, by});
+      bin_yhi[b] = std::max({bin_yhi[b], ay, by});
+    }
+  for (size_t b = 0; b < 360; ++b) {
+    bin_ylo[b] -= 1;
+    bin_yhi[b] += 1;
+  }
   const int gate_bins = int(std::ceil(o.gate_deg)) + 1;
   for (size_t i = 0; i < NL; ++i) {
     if (!left.samples[i].valid) continue;
@@ -321,6 +341,7 @@ std::vector<StereoMatch> match_rings(const Ring& left, const std::vector<cv::Poi
     int b0 = int(std::floor(ang));
     for (int db = -gate_bins; db <= gate_bins; ++db) {
       const size_t bin = size_t(((b0 + db) % 360 + 360) % 360);
+      if (p.y < bin_ylo[bin] || p.y > bin_yhi[bin]) continue;  // (a NaN row: never)
       for (size_t si = bin_start[bin]; si < bin_start[bin + 1]; ++si) {
         const Seg& s = sorted[si];
         double ya = s.ay - p.y, yb = s.by - p.y;
