@@ -592,10 +592,18 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
     int b = 0;
 #if defined(__SSE2__)
     const __m128i t = _mm_set1_epi8(char(tb));
-    for (; (b + 1) * kB <= grey.cols; ++b) {
-      // Some byte > tb <=> max(v, tb) differs from tb somewhere (unsigned bytes).
-      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + b * kB));
-      bits[size_t(b) >> 6] |= uint64_t(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff) << (b & 63);
+    // A word's bits gathered in a register (the row is uchar, which may alias bits[]: a
+    // read-modify-write per block otherwise).
+    const int full = grey.cols / kB;
+    while (b < full) {
+      const int b_end = std::min(full, (b / 64 + 1) * 64);
+      uint64_t word = bits[size_t(b) >> 6];
+      for (; b < b_end; ++b) {
+        // Some byte > tb <=> max(v, tb) differs from tb somewhere (unsigned bytes).
+        const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + b * kB));
+        word |= uint64_t(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff) << (b & 63);
+      }
+      bits[size_t(b - 1) >> 6] = word;
     }
 #endif
     for (; b < nblocks; ++b) {
