@@ -549,10 +549,6 @@ double otsu_threshold(const cv::Mat& grey8) {
   return thr;
 }
 
-// The k-th smallest value (k < v.size()), the value std::nth_element would put at k, by radix
-// selection on the bit patterns (ordered like the values for non-negative floats): three
-// histogram passes of 11, 11 and 10 bits over a shrinking candidate set, ~4x faster than
-// nth_element on the ~50 000 background samples of a frame. Anything negative or NaN: nth_element.
 // Histogram of (u >> sh) & m over n bit patterns into `h` (m + 1 bins), through four
 // interleaved counters: the background is mostly a handful of grey levels, so one histogram
 // would chain most increments through the same counter (a store-to-load dependency each).
@@ -583,7 +579,7 @@ inline size_t keep_bin(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t
 
 // The k-th smallest value (k < v.size()), the value std::nth_element would put at k, by radix
 // selection on the bit patterns (ordered like the values for non-negative floats): three
-// histogram passes of 11, 11 and 10 bits over a shrinking candidate set, ~4x faster than
+// histogram passes of 11, 11 and 9 bits over a shrinking candidate set, ~4x faster than
 // nth_element on the ~50 000 background samples of a frame. Anything negative or NaN: nth_element.
 float kth_smallest(std::vector<float>& v, size_t k) {
   static_assert(sizeof(float) == sizeof(uint32_t));
@@ -605,8 +601,10 @@ float kth_smallest(std::vector<float>& v, size_t k) {
     cur.resize(n);
     next.resize(n);
   }
-  const int shifts[3] = {21, 10, 0};
-  const uint32_t masks[3] = {0x7ff, 0x7ff, 0x3ff};
+  // Digits of 11, 11 and 9 bits below the sign bit (0 for every candidate here): the first
+  // then splits the exponent and three mantissa bits, twice as finely as sign + exponent + two.
+  const int shifts[3] = {20, 9, 0};
+  const uint32_t masks[3] = {0x7ff, 0x7ff, 0x1ff};
   const uint32_t* src = bits.data();
   size_t m_cur = n;
   for (int pass = 0; pass < 3; ++pass) {
