@@ -460,25 +460,94 @@ Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOpti
   double cy = (Myz * (Mxx - x) - Mxz * Mxy) / DET / 2;
   double xc = cx + mx, yc = cy + my, r = std::sqrt(cx * cx + cy * cy + Mz);
 
-  // Geometric refinement, robust IRLS Gauss-Newton on d_i = |p_i - c| - r.
+  // Geometric refinement, robust IRLS Gauss-Newton on d_i = |p_i - c| - r (the weights are
+  // used where computed: no per-point weight vector).
   for (int it = 0; it < o.iterations; ++it) {
     // Scalar sums of the symmetric J^T J and sqrt, not std::hypot (glibc's is ~5x slower; the
     // coordinates are pixels, far from overflow): this loop runs ~3 times a frame on ~3000 points.
     double s00 = 0, s01 = 0, s02 = 0, s11 = 0, s12 = 0, s22 = 0, g0 = 0, g1 = 0, g2 = 0;
-    for (size_t i = 0; i < n; ++i) {
+    const double c = o.huber_px;
+    // One point's terms, added to the sums.
+    auto add_point = [&](size_t i) {
       double dx = pts[i].x - xc, dy = pts[i].y - yc, d = std::sqrt(dx * dx + dy * dy);
-      if (d < 1e-9) continue;
+      if (d < 1e-9) return;
       double res = d - r;
       double a = std::abs(res);
       // Huber first (convex, safe from a rough start), then Cauchy, whose weights vanish for
       // gross outliers: a one-sided defect then biases the radius by ~0.01 px instead of ~0.1.
-      const double c = o.huber_px;
       const double wi = it < 5 ? (a <= c ? 1.0 : c / a) : 1.0 / (1.0 + (res / c) * (res / c));
       const double j0 = -dx / d, j1 = -dy / d;
       s00 += wi * j0 * j0; s01 += wi * j0 * j1; s02 -= wi * j0;
       s11 += wi * j1 * j1; s12 -= wi * j1; s22 += wi;
       g0 += wi * res * j0; g1 += wi * res * j1; g2 -= wi * res;
+    };
+    size_t i = 0;
+#if defined(__SSE2__)
+    // Two points at a time: the same IEEE operations on each (sqrt, divisions and products
+    // in SSE2 lanes, the Huber/Cauchy choice by masks), then added to the sums in point
+    // order, so every sum is bit for bit the scalar loop's. Halves the divider work (three
+    // divisions and a square root per point).
+    {
+      const __m128d vxc = _mm_set1_pd(xc), vyc = _mm_set1_pd(yc), vr = _mm_set1_pd(r), vc = _mm_set1_pd(c);
+      const __m128d one = _mm_set1_pd(1.0), tiny = _mm_set1_pd(1e-9), sign = _mm_set1_pd(-0.0);
+      const bool huber = it < 5;
+      // (s00, s01), (s11, s22), (g0, g1), (s02, s12), (g2, g2)
+      __m128d P1 = _mm_setzero_pd(), P2 = P1, P3 = P1, P4 = P1, P5 = P1;
+      auto to_scalars = [&] {
+        alignas(16) double v[10];
+        _mm_store_pd(v, P1);
+        _mm_store_pd(v + 2, P2);
+        _mm_store_pd(v + 4, P3);
+        _mm_store_pd(v + 6, P4);
+        _mm_store_pd(v + 8, P5);
+        s00 = v[0]; s01 = v[1]; s11 = v[2]; s22 = v[3]; g0 = v[4]; g1 = v[5]; s02 = v[6]; s12 = v[7]; g2 = v[8];
+      };
+      auto from_scalars = [&] {
+        P1 = _mm_set_pd(s01, s00);
+        P2 = _mm_set_pd(s22, s11);
+        P3 = _mm_set_pd(g1, g0);
+        P4 = _mm_set_pd(s12, s02);
+        P5 = _mm_set_pd(g2, g2);
+      };
+      for (; i + 2 <= n; i += 2) {
+        const __m128d p0 = _mm_loadu_pd(&pts[i].x), p1 = _mm_loadu_pd(&pts[i + 1].x);
+        const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(p0, p1), vxc), dy = _mm_sub_pd(_mm_unpackhi_pd(p0, p1), vyc);
+        const __m128d d = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)));
+        if (_mm_movemask_pd(_mm_cmplt_pd(d, tiny))) {  // a point on the centre: scalar, in order
+          to_scalars();
+          add_point(i);
+          add_point(i + 1);
+          from_scalars();
+          continue;
+        }
+        const __m128d res = _mm_sub_pd(d, vr);
+        __m128d w;
+        if (huber) {
+          const __m128d a = _mm_andnot_pd(sign, res);
+          const __m128d le = _mm_cmple_pd(a, vc);
+          // Both within the Huber scale (most points): weight 1, no division.
+          w = _mm_movemask_pd(le) == 3 ? one : _mm_or_pd(_mm_and_pd(le, one), _mm_andnot_pd(le, _mm_div_pd(vc, a)));
+        } else {
+          const __m128d q = _mm_div_pd(res, vc);
+          w = _mm_div_pd(one, _mm_add_pd(one, _mm_mul_pd(q, q)));
+        }
+        const __m128d j0 = _mm_div_pd(_mm_xor_pd(dx, sign), d), j1 = _mm_div_pd(_mm_xor_pd(dy, sign), d);
+        const __m128d wj0 = _mm_mul_pd(w, j0), wj1 = _mm_mul_pd(w, j1), wr = _mm_mul_pd(w, res);
+        const __m128d t00 = _mm_mul_pd(wj0, j0), t01 = _mm_mul_pd(wj0, j1), t11 = _mm_mul_pd(wj1, j1);
+        const __m128d tg0 = _mm_mul_pd(wr, j0), tg1 = _mm_mul_pd(wr, j1);
+        // Into the sums pairwise, lane 0 (point i) first, then lane 1 (point i + 1): each sum in
+        // point order, as the scalar loop (a - b is a + (-b) exactly, so the subtracted sums
+        // pair up too).
+        P1 = _mm_add_pd(_mm_add_pd(P1, _mm_unpacklo_pd(t00, t01)), _mm_unpackhi_pd(t00, t01));
+        P2 = _mm_add_pd(_mm_add_pd(P2, _mm_unpacklo_pd(t11, w)), _mm_unpackhi_pd(t11, w));
+        P3 = _mm_add_pd(_mm_add_pd(P3, _mm_unpacklo_pd(tg0, tg1)), _mm_unpackhi_pd(tg0, tg1));
+        P4 = _mm_sub_pd(_mm_sub_pd(P4, _mm_unpacklo_pd(wj0, wj1)), _mm_unpackhi_pd(wj0, wj1));
+        P5 = _mm_sub_pd(_mm_sub_pd(P5, _mm_unpacklo_pd(wr, wr)), _mm_unpackhi_pd(wr, wr));
+      }
+      to_scalars();
     }
+#endif
+    for (; i < n; ++i) add_point(i);
     const cv::Matx33d JtJ(s00, s01, s02, s01, s11, s12, s02, s12, s22);
     const cv::Vec3d Jtr(g0, g1, g2);
     cv::Vec3d delta = JtJ.solve(-Jtr, cv::DECOMP_CHOLESKY);
@@ -586,32 +655,49 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   const int tb = !(threshold >= 0) ? -1 : threshold >= 255 ? 255 : int(std::floor(threshold));
   constexpr int kB = 16;
   const int nblocks = (grey.cols + kB - 1) / kB;
-  std::vector<uint8_t> bright(size_t(nblocks), 1);  // per block of the current row: any pixel > tb
-  auto mark_blocks = [&](const uchar* row) {
+  // Per block, one bit each: any pixel > tb (all set when tb < 0); every row's bits are
+  // marked once, for both the row and the column scan (each read every row again).
+  const size_t nwords = size_t(nblocks + 63) / 64;
+  std::vector<uint64_t> bright_rows(tb >= 0 ? nwords * size_t(grey.rows) : nwords, 0);
+  auto mark_blocks = [&](const uchar* row, uint64_t* bits) {
     int b = 0;
 #if defined(__SSE2__)
     const __m128i t = _mm_set1_epi8(char(tb));
-    for (; (b + 1) * kB <= grey.cols; ++b) {
-      // Some byte > tb <=> max(v, tb) differs from tb somewhere (unsigned bytes).
-      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + b * kB));
-      bright[size_t(b)] = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff;
+    // A word's bits gathered in a register (the row is uchar, which may alias bits[]: a
+    // read-modify-write per block otherwise).
+    const int full = grey.cols / kB;
+    while (b < full) {
+      const int b_end = std::min(full, (b / 64 + 1) * 64);
+      uint64_t word = bits[size_t(b) >> 6];
+      for (; b < b_end; ++b) {
+        // Some byte > tb <=> max(v, tb) differs from tb somewhere (unsigned bytes).
+        const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + b * kB));
+        word |= uint64_t(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), t)) != 0xffff) << (b & 63);
+      }
+      bits[size_t(b - 1) >> 6] = word;
     }
 #endif
     for (; b < nblocks; ++b) {
       uchar m = 0;
       for (int x = b * kB; x < std::min(grey.cols, (b + 1) * kB); ++x) m = std::max(m, row[x]);
-      bright[size_t(b)] = m > tb;
+      bits[size_t(b) >> 6] |= uint64_t(m > tb) << (b & 63);
     }
   };
+  if (tb >= 0) {
+    for (int y = 0; y < grey.rows; ++y) mark_blocks(grey.ptr(y), bright_rows.data() + size_t(y) * nwords);
+  } else {
+    for (int b = 0; b < nblocks; ++b) bright_rows[size_t(b) >> 6] |= uint64_t(1) << (b & 63);
+  }
+  auto row_bits = [&](int y) { return bright_rows.data() + (tb >= 0 ? size_t(y) * nwords : 0); };
   // Scan rows and columns: a ring crossing a row at a shallow angle makes a long run there
   // but a short one across the columns, so together they cover every clock angle.
   const int max_run = 25;
   for (int y = 0; y < grey.rows; y += stride) {
     const uchar* row = grey.ptr(y);
-    if (tb >= 0) mark_blocks(row);
+    const uint64_t* bright = row_bits(y);
     int x = 0;
     while (x < grey.cols) {
-      if (x % kB == 0 && !bright[size_t(x / kB)]) { x += kB; continue; }
+      if (x % kB == 0 && !((bright[size_t(x / kB) >> 6] >> ((x / kB) & 63)) & 1)) { x += kB; continue; }
       if (row[x] <= threshold) { ++x; continue; }
       double sw = 0, sx = 0;
       int start = x;
@@ -628,6 +714,7 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   std::vector<int> start(size_t(grey.cols), -1);
   std::vector<double> csw(size_t(grey.cols), 0), csy(size_t(grey.cols), 0);
   std::vector<int> open_in_block(size_t(nblocks), 0);
+  std::vector<uint64_t> open_bits(nwords, 0);  // blocks with open_in_block > 0
   std::vector<std::pair<int, double>> col;  // (x, y centroid)
   auto close = [&](int x, int y_end) {
     if (y_end - start[size_t(x)] <= max_run && csw[size_t(x)] > 0) col.emplace_back(x, csy[size_t(x)] / csw[size_t(x)]);
@@ -636,25 +723,33 @@ std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, in
   };
   for (int y = 0; y < grey.rows; ++y) {
     const uchar* row = grey.ptr(y);
-    if (tb >= 0) mark_blocks(row);
-    for (int b = 0; b < nblocks; ++b) {
-      // A dark block changes nothing but closing the runs open in it.
-      if (!bright[size_t(b)] && open_in_block[size_t(b)] == 0) continue;
-      const int x_end = std::min(grey.cols, (b + 1) * kB);
-      for (int x = (b * kB + stride - 1) / stride * stride; x < x_end; x += stride) {
-        if (row[x] > threshold) {
-          if (start[size_t(x)] < 0) {
-            start[size_t(x)] = y;
-            csw[size_t(x)] = 0;
-            csy[size_t(x)] = 0;
-            ++open_in_block[size_t(b)];
+    const uint64_t* bright = row_bits(y);
+    // A dark block changes nothing but closing the runs open in it: only the blocks that are
+    // bright or hold an open run are visited, in block order (set bits, lowest first).
+    for (size_t w = 0; w < nwords; ++w) {
+      uint64_t todo = bright[w] | open_bits[w];
+      while (todo) {
+        const int bit = __builtin_ctzll(todo);
+        todo &= todo - 1;
+        const int b = int(w * 64) + bit;
+        const int x_end = std::min(grey.cols, (b + 1) * kB);
+        for (int x = (b * kB + stride - 1) / stride * stride; x < x_end; x += stride) {
+          if (row[x] > threshold) {
+            if (start[size_t(x)] < 0) {
+              start[size_t(x)] = y;
+              csw[size_t(x)] = 0;
+              csy[size_t(x)] = 0;
+              ++open_in_block[size_t(b)];
+            }
+            double w8 = row[x] - threshold;
+            csw[size_t(x)] += w8;
+            csy[size_t(x)] += w8 * y;
+          } else if (start[size_t(x)] >= 0) {
+            close(x, y);
           }
-          double w = row[x] - threshold;
-          csw[size_t(x)] += w;
-          csy[size_t(x)] += w * y;
-        } else if (start[size_t(x)] >= 0) {
-          close(x, y);
         }
+        const uint64_t m = uint64_t(1) << bit;
+        open_bits[w] = open_in_block[size_t(b)] > 0 ? open_bits[w] | m : open_bits[w] & ~m;
       }
     }
   }

@@ -8,6 +8,10 @@
 #include <cstdint>
 #include <cstring>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace pipescan::profile {
 
 namespace {
@@ -67,17 +71,107 @@ inline __attribute__((always_inline)) bool solve_spd4(const Eigen::Matrix4d& A, 
 }
 }  // namespace
 
-Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
-  Peak out;
-  if (imax < 1 || imax > n - 2) return out;
+namespace {
+
+// One Levenberg-Marquardt Gaussian fit as a state machine (begin, steps, end), so that two
+// independent fits can be advanced in turn: each fit is a chain of dependent latencies (the
+// 4x4 solve's divisions, the in-order sums, the exponentials), and interleaving two lets the
+// CPU overlap them. The arithmetic of each fit is exactly the single fit's.
+struct FitScratch {
+  std::vector<double> xs, ys, es, es_try;
+};
+
+struct GaussFit {
+  FitScratch* w = nullptr;
+  int lo = 0, hi = 0, half_window = 0, nsat = 0;
+  double bg0 = 0, mu = 0;
+  Peak init, out;
+  bool contiguous = false;
+  Eigen::Vector4d th;
+  Eigen::Matrix4d JtJ;
+  Eigen::Vector4d Jtr;
+  Eigen::Vector4d step, nt;  // the try of fit_propose, for fit_settle
+  bool have_trial = false;
+  double c0 = 0, lambda = 1e-3;
+  int it = 0, tries = 0;
+  bool need_j = true, converged = false, done = false;
+};
+
+// The cost at t, its exponentials into e.
+// Without clipped samples xs is lo, lo+1, ..., hi: the Gaussian at consecutive integers is a
+// running product (e(x+1) = e(x) r(x), r(x+1) = r(x) q, q = exp(-1/s^2)), so a cost takes four
+// exponentials instead of one per sample (the exponentials were a third of the fit). It runs
+// outward from the sample nearest the centre, where the factors are <= 1: the tails underflow
+// to 0 as the direct exp does, never the centre. Relative error ~ 1e-15 per step.
+inline double fit_cost(const GaussFit& F, const Eigen::Vector4d& t, std::vector<double>& e) {
+  const std::vector<double>& xs = F.w->xs;
+  e.resize(xs.size());
+  // Locals: the stores to e[] would otherwise make the compiler reload t each sample.
+  const double t0 = t[0], t1 = t[1], t2 = t[2], two_s2 = 2 * t[3] * t[3];
+  const double* X = xs.data();
+  const double* Y = F.w->ys.data();
+  double* E = e.data();
+  const size_t m = xs.size();
+  if (F.contiguous) {
+    const double a = 1 / two_s2;
+    // long(clamp(round(v), 0, m - 1)) without the libm call (baseline x86-64 has no
+    // roundsd): for 0 < v < m - 1, trunc plus the exact fraction test is round-half-away.
+    const double v = t2 - X[0];
+    long c;
+    if (!(v > 0)) c = 0;
+    else if (v >= double(m - 1)) c = long(m - 1);
+    else {
+      c = long(v);
+      if (v - double(c) >= 0.5) ++c;
+    }
+    const double dc = X[c] - t2, q = std::exp(-2 * a);
+    E[c] = std::exp(-a * dc * dc);
+    double r = std::exp(-a * (2 * dc + 1));
+    double l = std::exp(a * (2 * dc - 1));
+    for (long k = c - 1; k >= 0; --k) { E[k] = E[k + 1] * l; l *= q; }
+    // The residual sum runs in sample order: samples 0..c first, then the right flank's
+    // product and its residuals in one loop (the two dependency chains overlap).
+    double cs = 0;
+    for (long k = 0; k <= c; ++k) {
+      const double rk = Y[k] - (t0 + t1 * E[k]);
+      cs += rk * rk;
+    }
+    for (size_t k = size_t(c) + 1; k < m; ++k) {
+      E[k] = E[k - 1] * r;
+      r *= q;
+      const double rk = Y[k] - (t0 + t1 * E[k]);
+      cs += rk * rk;
+    }
+    return cs;
+  }
+  for (size_t k = 0; k < m; ++k) {
+    const double d = X[k] - t2;
+    E[k] = std::exp(-d * d / two_s2);
+  }
+  double cs = 0;
+  for (size_t k = 0; k < m; ++k) {
+    const double r = Y[k] - (t0 + t1 * E[k]);
+    cs += r * r;
+  }
+  return cs;
+}
+
+// Setup and the initial cost; false: finished already (F.out is the result).
+bool fit_begin(GaussFit& F, const float* p, int n, int imax, int half_window, float saturation) {
+  F.out = Peak{};
+  F.done = true;
+  if (imax < 1 || imax > n - 2) return false;
   int lo = std::max(0, imax - half_window), hi = std::min(n - 1, imax + half_window);
+  F.lo = lo;
+  F.hi = hi;
+  F.half_window = half_window;
   // Initial guess: background = the smaller end of the window, log-parabola above it.
   double bg0 = std::min(p[lo], p[hi]);
   int nsat = 0;
   for (int i = lo; i <= hi; ++i)
     if (p[i] >= saturation) ++nsat;
-  // Reused per thread: this runs ~3000 times a frame.
-  thread_local std::vector<double> xs, ys;
+  std::vector<double>& xs = F.w->xs;
+  std::vector<double>& ys = F.w->ys;
   xs.clear();
   ys.clear();
   for (int i = lo; i <= hi; ++i)
@@ -96,114 +190,169 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
     s = std::max(1.0, 0.5 * (last - first + 1));
     A = 1.5 * (saturation - bg0);
   }
+  F.bg0 = bg0;
+  F.nsat = nsat;
+  F.init = init;
+  F.mu = mu;
   if (xs.size() < 5) {
     if (init.ok && !nsat) {
-      out = init;
-      out.pos = mu;
-      out.background = bg0;
-      out.saturated = nsat;
+      F.out = init;
+      F.out.pos = mu;
+      F.out.background = bg0;
+      F.out.saturated = nsat;
     }
-    return out;
+    return false;
   }
-  Eigen::Vector4d th(bg0, A, mu, s);
-  // The cost of an accepted step keeps its exponentials (`es`): the next Jacobian, at the same
-  // parameters, needs exactly those values, so each iteration costs one exp per sample, not two.
-  thread_local std::vector<double> es, es_try;
-  // Without clipped samples xs is lo, lo+1, ..., hi: the Gaussian at consecutive integers is a
-  // running product (e(x+1) = e(x) r(x), r(x+1) = r(x) q, q = exp(-1/s^2)), so a cost takes four
-  // exponentials instead of one per sample (the exponentials were a third of the fit). It runs
-  // outward from the sample nearest the centre, where the factors are <= 1: the tails underflow
-  // to 0 as the direct exp does, never the centre. Relative error ~ 1e-15 per step.
-  const bool contiguous = xs.size() == size_t(hi - lo + 1);
-  auto cost = [&](const Eigen::Vector4d& t, std::vector<double>& e) {
-    e.resize(xs.size());
-    // Locals: the stores to e[] would otherwise make the compiler reload t each sample.
-    const double t0 = t[0], t1 = t[1], t2 = t[2], two_s2 = 2 * t[3] * t[3];
-    const double* X = xs.data();
-    const double* Y = ys.data();
-    double* E = e.data();
-    const size_t m = xs.size();
-    if (contiguous) {
-      const double a = 1 / two_s2;
-      const long c = long(std::clamp(std::round(t2 - X[0]), 0.0, double(m - 1)));
-      const double dc = X[c] - t2, q = std::exp(-2 * a);
-      E[c] = std::exp(-a * dc * dc);
-      double r = std::exp(-a * (2 * dc + 1));
-      for (size_t k = size_t(c) + 1; k < m; ++k) { E[k] = E[k - 1] * r; r *= q; }
-      double l = std::exp(a * (2 * dc - 1));
-      for (long k = c - 1; k >= 0; --k) { E[k] = E[k + 1] * l; l *= q; }
-    } else {
-      for (size_t k = 0; k < m; ++k) {
-        const double d = X[k] - t2;
-        E[k] = std::exp(-d * d / two_s2);
-      }
-    }
-    double cs = 0;
+  F.th = Eigen::Vector4d(bg0, A, mu, s);
+  F.contiguous = xs.size() == size_t(hi - lo + 1);
+  F.c0 = fit_cost(F, F.th, F.w->es);
+  F.lambda = 1e-3;
+  F.it = 0;
+  F.tries = 0;
+  F.need_j = true;
+  F.converged = false;
+  F.done = false;
+  return true;
+}
+
+// J^T J and J^T r at th, from the exponentials of its cost (`es`).
+inline void fit_jacobian(GaussFit& F) {
+  // J J^T is symmetric: the upper triangle is summed (the same products in the same order as
+  // the full outer product) and mirrored.
+  // Scalars, so the sums stay in registers.
+  double s00 = 0, s01 = 0, s02 = 0, s03 = 0, s11 = 0, s12 = 0, s13 = 0, s22 = 0, s23 = 0, s33 = 0;
+  double g0 = 0, g1 = 0, g2 = 0, g3 = 0;
+  const double t0 = F.th[0], t1 = F.th[1], t2 = F.th[2], t3 = F.th[3];
+  const double* X = F.w->xs.data();
+  const double* Y = F.w->ys.data();
+  const double* E = F.w->es.data();
+  const size_t m = F.w->xs.size();
+#if defined(__SSE2__)
+  // Two of the sums per SSE2 lane pair (each sum still adds its own terms in sample order, so
+  // the same bits): half the additions, one division for j2 and j3. j0 = 1 exactly, so the
+  // j0 products are the other factor (as the compiler folds them in the scalar loop).
+  {
+    const __m128d one = _mm_set1_pd(1.0), den = _mm_set_pd(t3 * t3 * t3, t3 * t3);
+    __m128d a01_11 = _mm_setzero_pd(), a02_03 = a01_11, a12_13 = a01_11, a22_23 = a01_11, a00_33 = a01_11,
+            ag01 = a01_11, ag23 = a01_11;
     for (size_t k = 0; k < m; ++k) {
-      const double r = Y[k] - (t0 + t1 * E[k]);
-      cs += r * r;
-    }
-    return cs;
-  };
-  double c0 = cost(th, es), lambda = 1e-3;
-  Eigen::Matrix4d JtJ;
-  bool converged = false;
-  for (int it = 0; it < 50; ++it) {
-    // J J^T is symmetric: the upper triangle is summed (the same products in the same order as
-    // the full outer product) and mirrored.
-    // Scalars, so the sums stay in registers.
-    double s00 = 0, s01 = 0, s02 = 0, s03 = 0, s11 = 0, s12 = 0, s13 = 0, s22 = 0, s23 = 0, s33 = 0;
-    double g0 = 0, g1 = 0, g2 = 0, g3 = 0;
-    const double t0 = th[0], t1 = th[1], t2 = th[2], t3 = th[3];
-    const double* X = xs.data();
-    const double* Y = ys.data();
-    const double* E = es.data();
-    for (size_t k = 0; k < xs.size(); ++k) {
       const double d = X[k] - t2;
       const double e = E[k];
       const double f = t0 + t1 * e;
-      const double j0 = 1.0, j1 = e, j2 = t1 * e * d / (t3 * t3), j3 = t1 * e * d * d / (t3 * t3 * t3);
-      s00 += j0 * j0; s01 += j0 * j1; s02 += j0 * j2; s03 += j0 * j3;
-      s11 += j1 * j1; s12 += j1 * j2; s13 += j1 * j3;
-      s22 += j2 * j2; s23 += j2 * j3;
-      s33 += j3 * j3;
+      const double ted = t1 * e * d;
+      const __m128d j23 = _mm_div_pd(_mm_set_pd(ted * d, ted), den);  // (j2, j3)
+      const __m128d ee = _mm_set1_pd(e);
       const double r = Y[k] - f;
-      g0 += j0 * r; g1 += j1 * r; g2 += j2 * r; g3 += j3 * r;
+      const __m128d rr = _mm_set1_pd(r);
+      const __m128d j22 = _mm_unpacklo_pd(j23, j23), j33 = _mm_unpackhi_pd(j23, j23);
+      a01_11 = _mm_add_pd(a01_11, _mm_mul_pd(ee, _mm_unpacklo_pd(one, ee)));   // (e, e e)
+      a02_03 = _mm_add_pd(a02_03, j23);                                       // (j2, j3)
+      a12_13 = _mm_add_pd(a12_13, _mm_mul_pd(ee, j23));                       // (e j2, e j3)
+      a22_23 = _mm_add_pd(a22_23, _mm_mul_pd(j22, j23));                      // (j2 j2, j2 j3)
+      a00_33 = _mm_add_pd(a00_33, _mm_mul_pd(_mm_unpacklo_pd(one, j33), _mm_unpacklo_pd(one, j33)));  // (1, j3 j3)
+      ag01 = _mm_add_pd(ag01, _mm_mul_pd(_mm_unpacklo_pd(one, ee), rr));      // (r, e r)
+      ag23 = _mm_add_pd(ag23, _mm_mul_pd(j23, rr));                           // (j2 r, j3 r)
     }
-    JtJ << s00, s01, s02, s03, s01, s11, s12, s13, s02, s12, s22, s23, s03, s13, s23, s33;
-    const Eigen::Vector4d Jtr(g0, g1, g2, g3);
-    bool stepped = false;
-    for (int tries = 0; tries < 10 && !stepped; ++tries) {
-      Eigen::Matrix4d M = JtJ;
-      for (int i = 0; i < 4; ++i) M(i, i) *= 1 + lambda;
-      // J^T J + lambda diag is positive definite: Cholesky, no pivoting (was Eigen's LDLT, the
-      // largest cost of the fit after the exponentials).
-      Eigen::Vector4d step;
-      if (!solve_spd4(M, Jtr, step)) { lambda *= 10; continue; }
-      Eigen::Vector4d nt = th + step;
-      if (!(nt[3] > 0.2) || !std::isfinite(nt[2])) { lambda *= 10; continue; }
-      double c1 = cost(nt, es_try);
-      if (c1 <= c0) {
-        double rel = std::abs(step[2]);
-        th = nt;
-        es.swap(es_try);
-        c0 = c1;
-        lambda = std::max(1e-7, lambda * 0.3);
-        stepped = true;
-        // A looser stop (1e-4 px) saved no measurable CPU and moved a few peaks by up to 0.09 px
-        // (slowly converging fits stopped early), which flipped some stereo/plane decisions.
-        if (rel < 1e-6) converged = true;
-      } else {
-        lambda *= 10;
-      }
-    }
-    if (!stepped || converged) { converged = true; break; }
+    alignas(16) double v[14];
+    _mm_store_pd(v, a01_11);
+    _mm_store_pd(v + 2, a02_03);
+    _mm_store_pd(v + 4, a12_13);
+    _mm_store_pd(v + 6, a22_23);
+    _mm_store_pd(v + 8, a00_33);
+    _mm_store_pd(v + 10, ag01);
+    _mm_store_pd(v + 12, ag23);
+    s01 = v[0]; s11 = v[1]; s02 = v[2]; s03 = v[3]; s12 = v[4]; s13 = v[5]; s22 = v[6]; s23 = v[7];
+    s00 = v[8]; s33 = v[9]; g0 = v[10]; g1 = v[11]; g2 = v[12]; g3 = v[13];
   }
-  if (!converged || th[2] < lo || th[2] > hi || th[1] <= 0 || th[3] > 3 * half_window) {
-    if (!init.ok || nsat) return out;
-    out = init;
-    out.pos = mu;
-    out.background = bg0;
+#else
+  for (size_t k = 0; k < m; ++k) {
+    const double d = X[k] - t2;
+    const double e = E[k];
+    const double f = t0 + t1 * e;
+    const double j0 = 1.0, j1 = e, j2 = t1 * e * d / (t3 * t3), j3 = t1 * e * d * d / (t3 * t3 * t3);
+    s00 += j0 * j0; s01 += j0 * j1; s02 += j0 * j2; s03 += j0 * j3;
+    s11 += j1 * j1; s12 += j1 * j2; s13 += j1 * j3;
+    s22 += j2 * j2; s23 += j2 * j3;
+    s33 += j3 * j3;
+    const double r = Y[k] - f;
+    g0 += j0 * r; g1 += j1 * r; g2 += j2 * r; g3 += j3 * r;
+  }
+#endif
+  F.JtJ << s00, s01, s02, s03, s01, s11, s12, s13, s02, s12, s22, s23, s03, s13, s23, s33;
+  F.Jtr = Eigen::Vector4d(g0, g1, g2, g3);
+}
+
+// One step in two halves: fit_propose (the Jacobian when a new iteration starts, at most 50,
+// then the damped solve of one try, at most 10 an iteration) and fit_settle (the trial's cost,
+// accepted or not): the single fit's `for it { J; for tries { ... } }`, unrolled, split so that
+// two fits' solves, then their costs, run side by side.
+inline void fit_propose(GaussFit& F) {
+  if (F.need_j) {
+    if (F.it == 50) { F.done = true; return; }  // not converged
+    fit_jacobian(F);
+    ++F.it;
+    F.tries = 0;
+    F.need_j = false;
+  }
+  ++F.tries;
+  F.have_trial = false;
+  Eigen::Matrix4d M = F.JtJ;
+  for (int i = 0; i < 4; ++i) M(i, i) *= 1 + F.lambda;
+  // J^T J + lambda diag is positive definite: Cholesky, no pivoting (was Eigen's LDLT, the
+  // largest cost of the fit after the exponentials).
+  if (!solve_spd4(M, F.Jtr, F.step)) {
+    F.lambda *= 10;
+    return;
+  }
+  F.nt = F.th + F.step;
+  if (!(F.nt[3] > 0.2) || !std::isfinite(F.nt[2])) {
+    F.lambda *= 10;
+    return;
+  }
+  F.have_trial = true;
+}
+
+inline void fit_settle(GaussFit& F) {
+  if (F.done) return;
+  bool stepped = false;
+  if (F.have_trial) {
+    double c1 = fit_cost(F, F.nt, F.w->es_try);
+    if (c1 <= F.c0) {
+      double rel = std::abs(F.step[2]);
+      F.th = F.nt;
+      F.w->es.swap(F.w->es_try);
+      F.c0 = c1;
+      F.lambda = std::max(1e-7, F.lambda * 0.3);
+      stepped = true;
+      // A looser stop (1e-4 px) saved no measurable CPU and moved a few peaks by up to 0.09 px
+      // (slowly converging fits stopped early), which flipped some stereo/plane decisions.
+      if (rel < 1e-6) F.converged = true;
+    } else {
+      F.lambda *= 10;
+    }
+  }
+  if (stepped) {
+    if (F.converged) F.done = true;
+    else F.need_j = true;
+  } else if (F.tries == 10) {  // no step in ten tries: stop, as converged
+    F.converged = true;
+    F.done = true;
+  }
+}
+
+inline void fit_step(GaussFit& F) {
+  fit_propose(F);
+  fit_settle(F);
+}
+
+Peak fit_end(const GaussFit& F) {
+  Peak out;
+  const Eigen::Vector4d& th = F.th;
+  if (!F.converged || th[2] < F.lo || th[2] > F.hi || th[1] <= 0 || th[3] > 3 * F.half_window) {
+    if (!F.init.ok || F.nsat) return out;
+    out = F.init;
+    out.pos = F.mu;
+    out.background = F.bg0;
     return out;
   }
   out.background = th[0];
@@ -212,16 +361,68 @@ Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float s
   out.sigma = th[3];
   // (J^T J)^-1 (2, 2) only: one Cholesky solve, not the whole inverse.
   Eigen::Vector4d c2;
-  out.pos_std = solve_spd4(JtJ, Eigen::Vector4d::UnitZ(), c2) ? std::sqrt(std::max(0.0, c2[2])) : NAN;  // unit noise
-  out.saturated = nsat;
+  out.pos_std = solve_spd4(F.JtJ, Eigen::Vector4d::UnitZ(), c2) ? std::sqrt(std::max(0.0, c2[2])) : NAN;  // unit noise
+  out.saturated = F.nsat;
   out.ok = std::isfinite(out.pos_std);
   return out;
 }
 
+constexpr int kFitsMax = 8;
+
+// Reused per thread: this runs ~3000 times a frame.
+FitScratch& fit_scratch(int k) {
+  thread_local FitScratch w[kFitsMax];
+  return w[k];
+}
+
+}  // namespace
+
+Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
+  GaussFit F;
+  F.w = &fit_scratch(0);
+  if (!fit_begin(F, p, n, imax, half_window, saturation)) return F.out;
+  while (!F.done) fit_step(F);
+  return fit_end(F);
+}
+
+namespace {
+
+// kFits independent fits advanced in turn (see GaussFit): the same results as one
+// peak_gaussian_fit call each.
+constexpr int kFits = 2;  // 3, 4 or 6 at a time measured no faster
+static_assert(kFits <= kFitsMax);
+void peak_gaussian_fits(const float* const* p, const int* n, const int* imax, int half_window, float saturation,
+                        Peak* out) {
+  GaussFit F[kFits];
+  bool run[kFits];
+  int live = 0;
+  for (int k = 0; k < kFits; ++k) {
+    F[k].w = &fit_scratch(k);
+    run[k] = fit_begin(F[k], p[k], n[k], imax[k], half_window, saturation);
+    if (!run[k]) out[k] = F[k].out;
+    live += !F[k].done;
+  }
+  while (live > 0) {
+    for (int k = 0; k < kFits; ++k)
+      if (!F[k].done) fit_propose(F[k]);
+    live = 0;
+    for (int k = 0; k < kFits; ++k)
+      if (!F[k].done) {
+        fit_settle(F[k]);
+        live += !F[k].done;
+      }
+  }
+  for (int k = 0; k < kFits; ++k)
+    if (run[k]) out[k] = fit_end(F[k]);
+}
+
+}  // namespace
+
 namespace {
 
 struct Profile {
-  std::vector<float> val;
+  const float* val = nullptr;  // n samples in extract_ring's per-thread buffer
+  int n = 0;
   double start = 0;  // coordinate of val[0] along the profile axis
   double across = 0; // fixed fractional coordinate of the other axis
   bool horizontal = true;
@@ -231,21 +432,23 @@ struct Profile {
 // straight from the 8- or 16-bit image (scale: 16-bit to 8-bit units) so no full-frame float
 // copy is made: only the ~2 x 91 pixels of each profile are touched.
 template <class T>
-void fill_profile(const cv::Mat& img, bool horizontal, int a0, double fa, int s, int e, float scale, Profile& pr) {
+void fill_profile(const cv::Mat& img, bool horizontal, int a0, double fa, int s, int e, float scale, float* out) {
   const float w0 = float(1 - fa) * scale, w1 = float(fa) * scale;
   if (horizontal) {
     const T* r0 = img.ptr<T>(a0);
     const T* r1 = img.ptr<T>(a0 + 1);
-    for (int x = s; x <= e; ++x) pr.val[size_t(x - s)] = w0 * float(r0[x]) + w1 * float(r1[x]);
+    for (int x = s; x <= e; ++x) out[x - s] = w0 * float(r0[x]) + w1 * float(r1[x]);
   } else {
-    for (int y = s; y <= e; ++y) {
-      const T* r = img.ptr<T>(y);
-      pr.val[size_t(y - s)] = w0 * float(r[a0]) + w1 * float(r[a0 + 1]);
-    }
+    // Down a column by the row step (no Mat::ptr per row).
+    const size_t step = img.step1();
+    const T* r = img.ptr<T>(s) + a0;
+    for (int y = s; y <= e; ++y, r += step) out[y - s] = w0 * float(r[0]) + w1 * float(r[1]);
   }
 }
 
-bool take_profile(const cv::Mat& img, bool horizontal, double along0, double across, double half, Profile& pr) {
+// `buf`: room for `cap` floats (>= the longest profile, 2 * half + 2).
+bool take_profile(const cv::Mat& img, bool horizontal, double along0, double across, double half, float* buf,
+                  int cap, Profile& pr) {
   const int n_along = horizontal ? img.cols : img.rows;
   const int n_across = horizontal ? img.rows : img.cols;
   if (across < 0 || across > n_across - 1) return false;
@@ -254,36 +457,82 @@ bool take_profile(const cv::Mat& img, bool horizontal, double along0, double acr
   int s = std::max(0, int(std::lround(along0 - half)));
   int e = std::min(n_along - 1, int(std::lround(along0 + half)));
   if (e - s < 8) return false;
-  pr.val.resize(size_t(e - s + 1));
+  if (e - s + 1 > cap) e = s + cap - 1;  // never: lround(a + h) - lround(a - h) <= 2 h + 1
+  pr.val = buf;
+  pr.n = e - s + 1;
   pr.start = s;
   pr.across = across;
   pr.horizontal = horizontal;
-  if (img.depth() == CV_16U) fill_profile<uint16_t>(img, horizontal, a0, fa, s, e, 1.f / 257.f, pr);
-  else fill_profile<uint8_t>(img, horizontal, a0, fa, s, e, 1.f, pr);
+  if (img.depth() == CV_16U) fill_profile<uint16_t>(img, horizontal, a0, fa, s, e, 1.f / 257.f, buf);
+  else fill_profile<uint8_t>(img, horizontal, a0, fa, s, e, 1.f, buf);
   return true;
 }
 
 // Otsu's threshold from the histogram of every other row (the laser ring and the dark wall are
 // two classes of thousands of pixels each; half the rows give the same split).
 double otsu_threshold(const cv::Mat& grey8) {
-  // Four integer histograms, summed: one would chain every pixel of the (mostly dark, so
+  // Eight integer histograms, summed: one would chain every pixel of the (mostly dark, so
   // mostly one-bin) wall through the same counter.
-  uint32_t h4[4][256] = {};
+  uint32_t h8[8][256] = {};
+#if defined(__SSE2__)
+  // The wall is ~99 % grey levels 0..15: a run of 16 such pixels is counted by pairs, one
+  // increment of the pair (a | b << 4) per two pixels, split back into levels below (exact
+  // integer counts, so the same histogram).
+  uint32_t hp[4][256] = {};
+  const __m128i k15 = _mm_set1_epi8(15), lo8 = _mm_set1_epi16(0x00ff);
+#endif
   double n = 0;
   for (int y = 0; y < grey8.rows; y += 2) {
     const uchar* r = grey8.ptr(y);
     int x = 0;
-    for (; x + 4 <= grey8.cols; x += 4) {
-      ++h4[0][r[x]];
-      ++h4[1][r[x + 1]];
-      ++h4[2][r[x + 2]];
-      ++h4[3][r[x + 3]];
+#if defined(__SSE2__)
+    for (; x + 16 <= grey8.cols; x += 16) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r + x));
+      if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, k15), k15)) == 0xffff) {
+        // 16-bit lane b0 | b1 << 8 with b0, b1 < 16: (lane | lane >> 4) & 0xff = b0 | b1 << 4.
+        const __m128i idx = _mm_and_si128(_mm_or_si128(v, _mm_srli_epi16(v, 4)), lo8);
+        const uint64_t pr = uint64_t(_mm_cvtsi128_si64(_mm_packus_epi16(idx, idx)));
+        ++hp[0][pr & 0xff];
+        ++hp[1][(pr >> 8) & 0xff];
+        ++hp[2][(pr >> 16) & 0xff];
+        ++hp[3][(pr >> 24) & 0xff];
+        ++hp[0][(pr >> 32) & 0xff];
+        ++hp[1][(pr >> 40) & 0xff];
+        ++hp[2][(pr >> 48) & 0xff];
+        ++hp[3][pr >> 56];
+      } else {
+        for (int j = 0; j < 16; ++j) ++h8[j & 7][r[x + j]];
+      }
     }
-    for (; x < grey8.cols; ++x) ++h4[0][r[x]];
+#endif
+    for (; x + 8 <= grey8.cols; x += 8) {
+      ++h8[0][r[x]];
+      ++h8[1][r[x + 1]];
+      ++h8[2][r[x + 2]];
+      ++h8[3][r[x + 3]];
+      ++h8[4][r[x + 4]];
+      ++h8[5][r[x + 5]];
+      ++h8[6][r[x + 6]];
+      ++h8[7][r[x + 7]];
+    }
+    for (; x < grey8.cols; ++x) ++h8[0][r[x]];
     n += grey8.cols;
   }
+  uint32_t hi[256];
+  for (int i = 0; i < 256; ++i) {
+    uint32_t t = 0;
+    for (int j = 0; j < 8; ++j) t += h8[j][i];
+    hi[i] = t;
+  }
+#if defined(__SSE2__)
+  for (int p = 0; p < 256; ++p) {
+    const uint32_t c = hp[0][p] + hp[1][p] + hp[2][p] + hp[3][p];
+    hi[p & 15] += c;
+    hi[p >> 4] += c;
+  }
+#endif
   double hist[256];
-  for (int i = 0; i < 256; ++i) hist[i] = double(h4[0][i] + h4[1][i] + h4[2][i] + h4[3][i]);
+  for (int i = 0; i < 256; ++i) hist[i] = double(hi[i]);
   double sum = 0;
   for (int i = 0; i < 256; ++i) sum += i * hist[i];
   double w0 = 0, sum0 = 0, best = -1, thr = 0;
@@ -300,38 +549,80 @@ double otsu_threshold(const cv::Mat& grey8) {
   return thr;
 }
 
+// Histogram of (u >> sh) & m over n bit patterns into `h` (m + 1 bins), through four
+// interleaved counters: the background is mostly a handful of grey levels, so one histogram
+// would chain most increments through the same counter (a store-to-load dependency each).
+inline void histogram4(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t* h) {
+  uint32_t h4[4][2048];
+  for (auto& hk : h4) std::memset(hk, 0, (m + 1) * sizeof(uint32_t));  // only the bins used
+  size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    ++h4[0][(u[i] >> sh) & m];
+    ++h4[1][(u[i + 1] >> sh) & m];
+    ++h4[2][(u[i + 2] >> sh) & m];
+    ++h4[3][(u[i + 3] >> sh) & m];
+  }
+  for (; i < n; ++i) ++h4[0][(u[i] >> sh) & m];
+  for (uint32_t b = 0; b <= m; ++b) h[b] = h4[0][b] + h4[1][b] + h4[2][b] + h4[3][b];
+}
+
+// The candidates of `bin`, in order, into out (sized n): branch-free, as the bin holds most
+// samples or few, unpredictably.
+inline size_t keep_bin(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t bin, uint32_t* out) {
+  size_t j = 0;
+  for (size_t i = 0; i < n; ++i) {
+    out[j] = u[i];
+    j += ((u[i] >> sh) & m) == bin;
+  }
+  return j;
+}
+
 // The k-th smallest value (k < v.size()), the value std::nth_element would put at k, by radix
 // selection on the bit patterns (ordered like the values for non-negative floats): three
-// histogram passes of 11, 11 and 10 bits over a shrinking candidate set, ~4x faster than
+// histogram passes of 11, 11 and 9 bits over a shrinking candidate set, ~4x faster than
 // nth_element on the ~50 000 background samples of a frame. Anything negative or NaN: nth_element.
 float kth_smallest(std::vector<float>& v, size_t k) {
-  for (float x : v)
-    if (std::signbit(x) || std::isnan(x)) {
-      std::nth_element(v.begin(), v.begin() + long(k), v.end());
-      return v[k];
-    }
-  thread_local std::vector<uint32_t> cur, next;
-  cur.resize(v.size());
-  std::memcpy(cur.data(), v.data(), v.size() * sizeof(float));
-  const int shifts[3] = {21, 10, 0};
-  const uint32_t masks[3] = {0x7ff, 0x7ff, 0x3ff};
+  static_assert(sizeof(float) == sizeof(uint32_t));
+  const size_t n = v.size();
+  thread_local std::vector<uint32_t> bits, cur, next;
+  if (bits.size() < n) bits.resize(n);
+  uint32_t bad = 0;  // u > 0x7f800000: a sign bit or a NaN
+  for (size_t i = 0; i < n; ++i) {  // the bit patterns, checked as they are copied
+    uint32_t u;
+    std::memcpy(&u, &v[i], sizeof u);
+    bits[i] = u;
+    bad |= uint32_t(u > 0x7f800000u);
+  }
+  if (bad) {
+    std::nth_element(v.begin(), v.begin() + long(k), v.end());
+    return v[k];
+  }
+  if (cur.size() < n) {
+    cur.resize(n);
+    next.resize(n);
+  }
+  // Digits of 11, 11 and 9 bits below the sign bit (0 for every candidate here): the first
+  // then splits the exponent and three mantissa bits, twice as finely as sign + exponent + two.
+  const int shifts[3] = {20, 9, 0};
+  const uint32_t masks[3] = {0x7ff, 0x7ff, 0x1ff};
+  const uint32_t* src = bits.data();
+  size_t m_cur = n;
   for (int pass = 0; pass < 3; ++pass) {
-    uint32_t hist[2048] = {};
+    uint32_t hist[2048];
     const int sh = shifts[pass];
     const uint32_t m = masks[pass];
-    for (uint32_t u : cur) ++hist[(u >> sh) & m];
+    histogram4(src, m_cur, sh, m, hist);
     uint32_t bin = 0;
     for (; bin <= m; ++bin) {
       if (k < hist[bin]) break;
       k -= hist[bin];
     }
-    next.clear();
-    for (uint32_t u : cur)
-      if (((u >> sh) & m) == bin) next.push_back(u);
-    cur.swap(next);
+    uint32_t* dst = pass == 1 ? next.data() : cur.data();
+    m_cur = keep_bin(src, m_cur, sh, m, bin, dst);
+    src = dst;
   }
   float out;  // every candidate left has the same 32 bits
-  std::memcpy(&out, &cur[0], sizeof out);
+  std::memcpy(&out, &src[0], sizeof out);
   return out;
 }
 
@@ -358,35 +649,90 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
   const int N = std::max(8, o.angles);
   const size_t NN = static_cast<size_t>(N);
   ring.samples.resize(NN);
-  std::vector<Peak> peaks(NN);
-  std::vector<char> have(NN, 0);
-  std::vector<Profile> profiles(NN);
-  std::vector<int> imaxs(NN, -1);
+  // Per-thread scratch, reused frame after frame and by the left and right images: the
+  // profiles in one flat buffer (was a vector per angle: ~1440 allocations per image), no
+  // zero-fill once grown.
+  thread_local std::vector<Peak> peaks;
+  thread_local std::vector<char> have;
+  thread_local std::vector<Profile> profiles;
+  thread_local std::vector<int> imaxs;
+  thread_local std::vector<float> prof_buf, bg;
+  // cos/sin of the N angles: the same for every image with the same N (computed as before).
+  thread_local std::vector<double> cos_t, sin_t;
+  if (cos_t.size() != NN) {
+    cos_t.resize(NN);
+    sin_t.resize(NN);
+    for (int i = 0; i < N; ++i) {
+      double th = 2 * kPi * i / N;
+      cos_t[size_t(i)] = std::cos(th);
+      sin_t[size_t(i)] = std::sin(th);
+    }
+  }
+  if (peaks.size() < NN) peaks.resize(NN);
+  if (profiles.size() < NN) profiles.resize(NN);
+  have.assign(NN, 0);
+  imaxs.assign(NN, -1);
+  const int cap = int(std::ceil(2 * std::max(0.0, o.search_px))) + 2;
+  if (prof_buf.size() < NN * size_t(cap)) prof_buf.resize(NN * size_t(cap));
   const Circle& c = ring.rough;
   for (int i = 0; i < N; ++i) {
-    double th = 2 * kPi * i / N;
-    double ct = std::cos(th), st = std::sin(th);
+    const double ct = cos_t[size_t(i)], st = sin_t[size_t(i)];
     double px0 = c.xc + c.r * ct, py0 = c.yc + c.r * st;
     bool horizontal = std::abs(ct) >= std::abs(st);
     Profile& pr = profiles[size_t(i)];
-    if (!take_profile(image, horizontal, horizontal ? px0 : py0, horizontal ? py0 : px0, o.search_px, pr)) continue;
-    int n = int(pr.val.size());
-    int imax = int(std::max_element(pr.val.begin(), pr.val.end()) - pr.val.begin());
+    if (!take_profile(image, horizontal, horizontal ? px0 : py0, horizontal ? py0 : px0, o.search_px,
+                      prof_buf.data() + size_t(i) * size_t(cap), cap, pr))
+      continue;
+    int n = pr.n;
+    int imax = int(std::max_element(pr.val, pr.val + n) - pr.val);
     if (imax < 2 || imax > n - 3) continue;
     imaxs[size_t(i)] = imax;
-    Peak pk = peak_gaussian_fit(pr.val.data(), n, imax, o.fit_half_window, sat);
-    if (!pk.ok || pk.sigma < 0.3 || pk.sigma > 8) continue;
+  }
+  // The Gaussian fits, kFits angles at a time (peak_gaussian_fits: the same peaks).
+  auto keep = [&](int i, const Peak& pk) {
+    if (!pk.ok || pk.sigma < 0.3 || pk.sigma > 8) return;
     peaks[size_t(i)] = pk;
     have[size_t(i)] = 1;
+  };
+  {
+    int idx[kFits], nk = 0;
+    const float* pv[kFits];
+    int pn[kFits], pi[kFits];
+    Peak pk[kFits];
+    auto flush = [&] {
+      for (int k = 0; k < nk; ++k) {
+        const Profile& pr = profiles[size_t(idx[k])];
+        pv[k] = pr.val;
+        pn[k] = pr.n;
+        pi[k] = imaxs[size_t(idx[k])];
+      }
+      if (nk == kFits) {
+        peak_gaussian_fits(pv, pn, pi, o.fit_half_window, sat, pk);
+      } else {
+        for (int k = 0; k < nk; ++k) pk[k] = peak_gaussian_fit(pv[k], pn[k], pi[k], o.fit_half_window, sat);
+      }
+      for (int k = 0; k < nk; ++k) keep(idx[k], pk[k]);
+      nk = 0;
+    };
+    for (int i = 0; i < N; ++i) {
+      if (imaxs[size_t(i)] < 0) continue;
+      idx[nk++] = i;
+      if (nk == kFits) flush();
+    }
+    flush();
   }
   // Frame noise: robust spread of the profile samples well away from each peak.
-  std::vector<float> bg;
+  bg.clear();
   bg.reserve(size_t(N) * 40);
   for (int i = 0; i < N; i += 2) {
     const Profile& pr = profiles[size_t(i)];
-    if (imaxs[size_t(i)] < 0) continue;
-    for (int k = 0; k < int(pr.val.size()); ++k)
-      if (std::abs(k - imaxs[size_t(i)]) > 12) bg.push_back(pr.val[size_t(k)]);
+    const int im = imaxs[size_t(i)];
+    if (im < 0) continue;
+    // The samples with |k - im| > 12: [0, im - 13] and [im + 13, n), in order.
+    const int e0 = std::min(pr.n, std::max(0, im - 12));
+    bg.insert(bg.end(), pr.val, pr.val + e0);
+    const int s1 = std::max(e0, im + 13);
+    if (s1 < pr.n) bg.insert(bg.end(), pr.val + s1, pr.val + pr.n);
   }
   double noise = 1.0;
   if (bg.size() > 50) {
