@@ -12,6 +12,32 @@
 
 namespace pipescan::io {
 
+std::optional<PlyType> parse_ply_type(const std::string& s) {
+  if (s == "char" || s == "int8") return PlyType::Int8;
+  if (s == "uchar" || s == "uint8") return PlyType::UInt8;
+  if (s == "short" || s == "int16") return PlyType::Int16;
+  if (s == "ushort" || s == "uint16") return PlyType::UInt16;
+  if (s == "int" || s == "int32") return PlyType::Int32;
+  if (s == "uint" || s == "uint32") return PlyType::UInt32;
+  if (s == "float" || s == "float32") return PlyType::Float32;
+  if (s == "double" || s == "float64") return PlyType::Float64;
+  return std::nullopt;
+}
+
+size_t ply_type_size(PlyType t) {
+  switch (t) {
+    case PlyType::Int8:
+    case PlyType::UInt8: return 1;
+    case PlyType::Int16:
+    case PlyType::UInt16: return 2;
+    case PlyType::Int32:
+    case PlyType::UInt32:
+    case PlyType::Float32: return 4;
+    case PlyType::Float64: return 8;
+  }
+  return 0;
+}
+
 const PlyScalar* PlyData::scalar(const std::string& name) const {
   for (const PlyScalar& s : scalars)
     if (s.name == name) return &s;
@@ -149,33 +175,9 @@ void encode_face(std::string& out, PlyFormat format, const std::array<int32_t, 3
 // ---------------------------------------------------------------------------------------------
 // Reader
 
-enum class PType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
-
-std::optional<PType> parse_type(const std::string& s) {
-  if (s == "char" || s == "int8") return PType::Int8;
-  if (s == "uchar" || s == "uint8") return PType::UInt8;
-  if (s == "short" || s == "int16") return PType::Int16;
-  if (s == "ushort" || s == "uint16") return PType::UInt16;
-  if (s == "int" || s == "int32") return PType::Int32;
-  if (s == "uint" || s == "uint32") return PType::UInt32;
-  if (s == "float" || s == "float32") return PType::Float32;
-  if (s == "double" || s == "float64") return PType::Float64;
-  return std::nullopt;
-}
-
-size_t type_size(PType t) {
-  switch (t) {
-    case PType::Int8:
-    case PType::UInt8: return 1;
-    case PType::Int16:
-    case PType::UInt16: return 2;
-    case PType::Int32:
-    case PType::UInt32:
-    case PType::Float32: return 4;
-    case PType::Float64: return 8;
-  }
-  return 0;
-}
+using PType = PlyType;
+std::optional<PType> parse_type(const std::string& s) { return parse_ply_type(s); }
+size_t type_size(PType t) { return ply_type_size(t); }
 
 bool is_float_type(PType t) { return t == PType::Float32 || t == PType::Float64; }
 

@@ -65,9 +65,10 @@ class PlyFrameReader {
         s >> type;
         if (type == "list") throw DataError(path, "scalar vertex properties only");
         s >> name;
-        Prop p{name, type_of(type), offset_, size_of(type)};
-        if (!p.size) throw DataError(path, "a known PLY property type, got '" + type + "'");
-        offset_ += p.size;
+        const std::optional<io::PlyType> t = io::parse_ply_type(type);
+        if (!t) throw DataError(path, "a known PLY property type, got '" + type + "'");
+        Prop p{name, *t, offset_};
+        offset_ += io::ply_type_size(*t);
         props_.push_back(p);
       } else if (kw == "end_header") {
         break;
@@ -109,25 +110,7 @@ class PlyFrameReader {
 
  private:
   // The type decoded once from the header: value() runs 9 times a vertex.
-  enum class Type { F32, F64, U8, I8, I16, U16, I32, U32 };
-  struct Prop { std::string name; Type type; size_t offset, size; };
-  static Type type_of(const std::string& t) {
-    if (t == "float" || t == "float32") return Type::F32;
-    if (t == "double" || t == "float64") return Type::F64;
-    if (t == "uchar" || t == "uint8") return Type::U8;
-    if (t == "char" || t == "int8") return Type::I8;
-    if (t == "short" || t == "int16") return Type::I16;
-    if (t == "ushort" || t == "uint16") return Type::U16;
-    if (t == "int" || t == "int32") return Type::I32;
-    return Type::U32;
-  }
-  static size_t size_of(const std::string& t) {
-    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
-    if (t == "double" || t == "float64") return 8;
-    return 0;
-  }
+  struct Prop { std::string name; io::PlyType type; size_t offset; };
   int index(const std::string& n) const {
     for (size_t i = 0; i < props_.size(); ++i) if (props_[i].name == n) return int(i);
     return -1;
@@ -157,14 +140,14 @@ class PlyFrameReader {
     const char* b = rec_ + p.offset;
     auto get = [&](auto v) { std::memcpy(&v, b, sizeof v); return double(v); };
     switch (p.type) {
-      case Type::F32: return get(float());
-      case Type::F64: return get(double());
-      case Type::U8: return get(uint8_t());
-      case Type::I8: return get(int8_t());
-      case Type::I16: return get(int16_t());
-      case Type::U16: return get(uint16_t());
-      case Type::I32: return get(int32_t());
-      case Type::U32: break;
+      case io::PlyType::Float32: return get(float());
+      case io::PlyType::Float64: return get(double());
+      case io::PlyType::UInt8: return get(uint8_t());
+      case io::PlyType::Int8: return get(int8_t());
+      case io::PlyType::Int16: return get(int16_t());
+      case io::PlyType::UInt16: return get(uint16_t());
+      case io::PlyType::Int32: return get(int32_t());
+      case io::PlyType::UInt32: break;
     }
     return get(uint32_t());
   }

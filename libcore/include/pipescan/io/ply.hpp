@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <optional>
 #include <vector>
 
 #include "pipescan/io/atomic_file.hpp"
@@ -14,6 +15,13 @@
 namespace pipescan::io {
 
 enum class PlyFormat { BinaryLE, Ascii };
+
+// A PLY scalar type and its size in bytes; parse_ply_type takes both spellings ("uchar",
+// "uint8", ...) and gives nothing for an unknown name (for readers of PLY bodies: read_ply and
+// raycast's streamed points.ply).
+enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
+std::optional<PlyType> parse_ply_type(const std::string& name);
+size_t ply_type_size(PlyType t);
 
 struct PlyScalar {
   std::string name;
