@@ -117,7 +117,7 @@ TEST(Raycast, GapsMakeInvalidRaysWithZeroConfidence) {
 }
 
 // ---------- run_raycast on a small deployment: thread-count independence and bad points ----------
-#include <opencv2/core/utility.hpp>
+#include "pipescan/core/cv_threads.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -157,12 +157,6 @@ std::vector<long> range(long n, long step = 1) {
   for (long f = 0; f < n; f += step) v.push_back(f);
   return v;
 }
-
-struct Threads {
-  int old = cv::getNumThreads();
-  explicit Threads(int n) { cv::setNumThreads(n); }
-  ~Threads() { cv::setNumThreads(old); }
-};
 }  // namespace
 
 TEST(RaycastRun, SameBytesWhateverTheThreadCountAndWindow) {
@@ -172,7 +166,7 @@ TEST(RaycastRun, SameBytesWhateverTheThreadCountAndWindow) {
   opt.window = 5;
   std::string first;
   for (int threads : {1, 2, 3, 8}) {
-    Threads th(threads);
+    core::CvThreadScope th(threads);
     const std::string out = t.file("out" + std::to_string(threads));
     auto s = profile::run_raycast(t.file("d"), ply, out, opt);
     EXPECT_EQ(s["rings"], 40) << threads;
@@ -199,7 +193,7 @@ TEST(RaycastRun, BadPointsAreRefusedWithNoOutputs) {
   std::string ply = make_run(t, listed, range(30));
   const std::string frames_csv = t.file("d") + "/frames/frames.csv";
   for (int threads : {1, 2}) {
-    Threads th(threads);
+    core::CvThreadScope th(threads);
     EXPECT_EQ(test::data_error([&] { profile::run_raycast(t.file("d"), ply, t.file("o1"), opt); }),
               ply + ": frames that frames.csv lists, but frame 12 is not in " + frames_csv);
   }
@@ -211,7 +205,7 @@ TEST(RaycastRun, BadPointsAreRefusedWithNoOutputs) {
   const auto size = std::filesystem::file_size(ply);
   std::filesystem::resize_file(ply, size - 1000);
   for (int threads : {1, 2}) {
-    Threads th(threads);
+    core::CvThreadScope th(threads);
     const std::string msg = test::data_error([&] { profile::run_raycast(t.file("d"), ply, t.file("o1"), opt); });
     EXPECT_NE(msg.find(ply + ": vertex "), std::string::npos) << msg;
     EXPECT_NE(msg.find(" of 14400: file truncated"), std::string::npos) << msg;

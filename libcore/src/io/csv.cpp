@@ -202,17 +202,34 @@ std::string format_double(double v) {
   return std::string(buf, r.ptr);
 }
 
-std::string format_fixed(double v, int decimals) {
+namespace {
+// format_fixed's text appended to `out` (CsvText writes it into its block without a string).
+void append_fixed(std::string& out, double v, int decimals) {
   if (decimals < 0) throw std::invalid_argument("format_fixed: negative number of decimals");
-  if (std::isnan(v)) return "nan";
+  if (std::isnan(v)) {
+    out += "nan";
+    return;
+  }
   char small[128];
   auto r = std::to_chars(small, small + sizeof small, v, std::chars_format::fixed, decimals);
-  if (r.ec == std::errc()) return std::string(small, r.ptr);
+  if (r.ec == std::errc()) {
+    out.append(small, r.ptr);
+    return;
+  }
   // Huge magnitudes or many decimals: 1e308 alone has 309 integer digits.
   std::string big(330 + static_cast<size_t>(decimals), '\0');
   r = std::to_chars(big.data(), big.data() + big.size(), v, std::chars_format::fixed, decimals);
-  big.resize(static_cast<size_t>(r.ptr - big.data()));
-  return big;
+  out.append(big.data(), r.ptr);
+}
+
+// The reader has no quoting: a cell with these would shift or split columns when read back.
+bool splits_columns(std::string_view cell) { return cell.find_first_of(",\"\r\n") != std::string_view::npos; }
+}  // namespace
+
+std::string format_fixed(double v, int decimals) {
+  std::string s;
+  append_fixed(s, v, decimals);
+  return s;
 }
 
 CsvWriter::CsvWriter(const std::string& target, const std::vector<std::string>& header, bool sync)
@@ -227,8 +244,7 @@ void CsvWriter::row(const std::vector<std::string>& cells) {
                                 " cells, header has " + std::to_string(ncols_));
   line_.clear();
   for (size_t i = 0; i < cells.size(); ++i) {
-    // The reader has no quoting: such a cell would shift or split columns when read back.
-    if (cells[i].find_first_of(",\"\r\n") != std::string::npos)
+    if (splits_columns(cells[i]))
       throw DataError(file_.target(), "cannot write cell " + quote(cells[i]) + ": contains a comma, quote or line break");
     if (i) line_ += ',';
     line_ += cells[i];
@@ -244,15 +260,7 @@ void CsvText::sep() {
 
 CsvText& CsvText::fixed(double v, int decimals) {
   sep();
-  if (decimals < 0) throw std::invalid_argument("format_fixed: negative number of decimals");
-  if (std::isnan(v)) {
-    text_ += "nan";
-    return *this;
-  }
-  char small[128];
-  auto r = std::to_chars(small, small + sizeof small, v, std::chars_format::fixed, decimals);
-  if (r.ec == std::errc()) text_.append(small, r.ptr);
-  else text_ += format_fixed(v, decimals);
+  append_fixed(text_, v, decimals);
   return *this;
 }
 
@@ -271,7 +279,7 @@ CsvText& CsvText::integer(long long v) {
 }
 
 CsvText& CsvText::text(std::string_view s) {
-  if (s.find_first_of(",\"\r\n") != std::string_view::npos)
+  if (splits_columns(s))
     throw std::invalid_argument("CsvText: cell " + std::string(s) + " contains a comma, quote or line break");
   sep();
   text_ += s;

@@ -175,17 +175,13 @@ void encode_face(std::string& out, PlyFormat format, const std::array<int32_t, 3
 // ---------------------------------------------------------------------------------------------
 // Reader
 
-using PType = PlyType;
-std::optional<PType> parse_type(const std::string& s) { return parse_ply_type(s); }
-size_t type_size(PType t) { return ply_type_size(t); }
-
-bool is_float_type(PType t) { return t == PType::Float32 || t == PType::Float64; }
+bool is_float_type(PlyType t) { return t == PlyType::Float32 || t == PlyType::Float64; }
 
 struct Property {
   std::string name;
-  PType type = PType::Float32;
+  PlyType type = PlyType::Float32;
   bool is_list = false;
-  PType count_type = PType::UInt8;
+  PlyType count_type = PlyType::UInt8;
 };
 
 struct Element {
@@ -328,21 +324,21 @@ class BodyReader {
       : in_(in), enc_(enc), path_(path),
         swap_((enc == Encoding::BinaryBE) == host_is_little_endian()) {}
 
-  bool value(PType t, const std::string& prop, double& v) {
+  bool value(PlyType t, const std::string& prop, double& v) {
     if (enc_ == Encoding::Ascii) return ascii_value(t, prop, v);
     unsigned char b[8];
-    const size_t n = type_size(t);
+    const size_t n = ply_type_size(t);
     if (!in_.read(b, n)) return false;
     if (swap_) std::reverse(b, b + n);
     switch (t) {
-      case PType::Int8: v = decode<int8_t>(b); break;
-      case PType::UInt8: v = decode<uint8_t>(b); break;
-      case PType::Int16: v = decode<int16_t>(b); break;
-      case PType::UInt16: v = decode<uint16_t>(b); break;
-      case PType::Int32: v = decode<int32_t>(b); break;
-      case PType::UInt32: v = decode<uint32_t>(b); break;
-      case PType::Float32: v = decode<float>(b); break;
-      case PType::Float64: v = decode<double>(b); break;
+      case PlyType::Int8: v = decode<int8_t>(b); break;
+      case PlyType::UInt8: v = decode<uint8_t>(b); break;
+      case PlyType::Int16: v = decode<int16_t>(b); break;
+      case PlyType::UInt16: v = decode<uint16_t>(b); break;
+      case PlyType::Int32: v = decode<int32_t>(b); break;
+      case PlyType::UInt32: v = decode<uint32_t>(b); break;
+      case PlyType::Float32: v = decode<float>(b); break;
+      case PlyType::Float64: v = decode<double>(b); break;
     }
     return true;
   }
@@ -377,20 +373,20 @@ class BodyReader {
     return std::string(tmp, r.ptr);
   }
 
-  bool ascii_value(PType t, const std::string& prop, double& v) {
+  bool ascii_value(PlyType t, const std::string& prop, double& v) {
     if (!in_.token(tok_)) return false;
     const char* b = tok_.data();
     const char* e = b + tok_.size();
     if (b != e && *b == '+') ++b;  // from_chars rejects a leading '+', which some writers emit
     std::from_chars_result r{};
-    if (t == PType::Float32) {
+    if (t == PlyType::Float32) {
       // Parsed as float directly: going through double could round twice and miss the value
       // our own writer's shortest form denotes.
       float f = 0;
       r = std::from_chars(b, e, f);
       v = f;
     }
-    if (t != PType::Float32 || r.ec == std::errc::result_out_of_range) r = std::from_chars(b, e, v);
+    if (t != PlyType::Float32 || r.ec == std::errc::result_out_of_range) r = std::from_chars(b, e, v);
     if (r.ec != std::errc() || r.ptr != e) fail("bad value '" + tok_ + "' for property '" + prop + "'");
     if (!is_float_type(t) && v != std::floor(v))
       fail("bad value '" + tok_ + "' for integer property '" + prop + "'");
@@ -404,7 +400,7 @@ class BodyReader {
   std::string tok_;
 };
 
-uint8_t to_colour(double v, PType t) {
+uint8_t to_colour(double v, PlyType t) {
   // Float colours are taken as 0..1 (the PLY convention where they appear), integers as 0..255.
   if (is_float_type(t)) v *= 255.0;
   if (!(v > 0)) return 0;  // also NaN
@@ -518,10 +514,10 @@ PlyData read_ply(const std::string& path) {
       Property p;
       if (t.size() >= 2 && t[1] == "list") {
         if (t.size() != 5) throw DataError(path, ln, "bad list property line '" + line + "'");
-        auto ct = parse_type(t[2]);
+        auto ct = parse_ply_type(t[2]);
         if (!ct) throw DataError(path, ln, "unsupported property type '" + t[2] + "'");
         if (is_float_type(*ct)) throw DataError(path, ln, "unsupported list length type '" + t[2] + "'");
-        auto it = parse_type(t[3]);
+        auto it = parse_ply_type(t[3]);
         if (!it) throw DataError(path, ln, "unsupported property type '" + t[3] + "'");
         p.is_list = true;
         p.count_type = *ct;
@@ -529,7 +525,7 @@ PlyData read_ply(const std::string& path) {
         p.name = t[4];
       } else {
         if (t.size() != 3) throw DataError(path, ln, "bad property line '" + line + "'");
-        auto pt = parse_type(t[1]);
+        auto pt = parse_ply_type(t[1]);
         if (!pt) throw DataError(path, ln, "unsupported property type '" + t[1] + "'");
         p.type = *pt;
         p.name = t[2];

@@ -485,7 +485,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   std::vector<std::string> clock_text(size_t(opt.rays));
   for (int j = 0; j < opt.rays; ++j) clock_text[size_t(j)] = io::format_fixed(360.0 * j / opt.rays, 3);
 
-  struct Entry { RingPoints pts; RingAxis axis; };
+  struct Entry { RingPoints pts; RingAxis axis; bool fitted = false; };
   // A ring cast and its rows already formatted (on the worker threads: the formatting was a
   // fifth of raycast's time when it ran serially between the parallel batches).
   struct Cast {
@@ -512,8 +512,11 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   // A ring's slot is free once the casts of every ring within W of it are written: ring k + cap
   // is read only after item k + cap - ahead is written, which needs cap >= ahead + 2W + 1.
   const size_t cap = ahead + size_t(2 * W) + 1;
+  auto unlisted = [&](long frame) {
+    return DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(frame) + " is not in " +
+                                     d.path(deploy::Part::Frames));
+  };
   std::vector<Entry> slots(cap);
-  std::vector<char> fitted(cap, 0);
   std::mutex m;
   std::condition_variable cv_fit, cv_read;
   size_t read_turn = 0;
@@ -536,11 +539,10 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     if (n_rings < 0) {
       lk.unlock();  // only the item whose turn it is touches the reader
       RingPoints r;
-      got = !(opt.frames_max > 0 && long(i) >= opt.frames_max) && reader.next(r);
+      got = reader.next(r);  // i < total <= --frames-max
       lk.lock();
       if (got) {
-        slots[i % cap] = Entry{std::move(r), RingAxis{}};
-        fitted[i % cap] = 0;
+        slots[i % cap] = Entry{std::move(r), RingAxis{}, false};
       } else {
         n_rings = long(i);
       }
@@ -565,7 +567,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
           hi = std::min(hi, n_rings - 1);
         }
         for (long k = lo; k <= hi; ++k)
-          if (!fitted[size_t(k) % cap]) return false;
+          if (!slots[size_t(k) % cap].fitted) return false;
         return true;
       });
       if (failed) std::rethrow_exception(failed);
@@ -580,9 +582,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     Eigen::Vector3d axis = sum.norm() > 0 ? sum.normalized() : e.axis.normal;
     if (opt.orientation == "none") axis = e.axis.normal;
     auto tf = t_of_frame.find(e.pts.frame);
-    if (tf == t_of_frame.end())
-      throw DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(e.pts.frame) + " is not in " +
-                                      d.path(deploy::Part::Frames));
+    if (tf == t_of_frame.end()) throw unlisted(e.pts.frame);
     const double t = tf->second;
     out.p = cast_rays(e.pts, e.axis, axis, dir_sign, opt, roll_tab.empty() ? 0.0 : interp(roll_tab, t));
     const RingProfile& p = out.p;
@@ -640,7 +640,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
             e.axis = fit_ring_axis(e.pts, opt);
             {
               std::lock_guard<std::mutex> lk(m);
-              fitted[i % cap] = 1;
+              e.fitted = true;
             }
             cv_fit.notify_all();
           }
@@ -657,9 +657,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
       });
   if (n_rings < 0 && (opt.frames_max <= 0 || long(total) < opt.frames_max)) {
     RingPoints extra;
-    if (reader.next(extra))
-      throw DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(extra.frame) + " is not in " +
-                                      d.path(deploy::Part::Frames));
+    if (reader.next(extra)) throw unlisted(extra.frame);
   }
   std::string summary_line = progress.finish();
   if (!rings_ok) throw DataError(points_ply, "at least one ring with " + std::to_string(opt.min_points) + " usable points");

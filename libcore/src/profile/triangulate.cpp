@@ -17,6 +17,7 @@
 
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
+#include "pipescan/core/cv_threads.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/memory.hpp"
 #include "pipescan/core/ordered_parallel.hpp"
@@ -333,15 +334,8 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   };
   {
     // The frames are the parallelism: OpenCV's own threads inside a frame would only compete.
-    const int old_threads = cv::getNumThreads();
-    cv::setNumThreads(1);
-    try {
-      core::ordered_parallel<Done>(frames.size(), threads, size_t(4 * threads), work, consume);
-    } catch (...) {
-      cv::setNumThreads(old_threads);
-      throw;
-    }
-    cv::setNumThreads(old_threads);
+    core::CvThreadScope no_opencv_threads(1);
+    core::ordered_parallel<Done>(frames.size(), threads, size_t(4 * threads), work, consume);
   }
   if (circles && frames_with_circles == 0)  // fitcircle's rule: nothing published
     throw DataError(d.path(Part::Frames),

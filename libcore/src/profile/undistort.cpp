@@ -12,6 +12,7 @@
 
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/cli/log.hpp"
+#include "pipescan/core/cv_threads.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/check.hpp"
 #include "pipescan/io/atomic_file.hpp"
@@ -50,13 +51,6 @@ std::string quoted(const std::string& s) {
 }
 
 const char* camera_name(int cam) { return cam == 1 ? "left" : cam == 2 ? "right" : "rgb"; }
-
-// Restores OpenCV's thread count when the run ends, however it ends.
-struct ThreadScope {
-  int old = cv::getNumThreads();
-  explicit ThreadScope(int n) { cv::setNumThreads(n); }
-  ~ThreadScope() { cv::setNumThreads(old); }
-};
 
 struct FrameJob {
   long frame = 0;
@@ -192,7 +186,7 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
       fs::remove(out_dir + "/rectification.yml", ec);
       fs::remove(out_dir + "/rectification.yml.meta.json", ec);
       const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
-      ThreadScope thread_scope(threads);
+      core::CvThreadScope thread_scope(threads);
       // The remap tables once; fixed-point (CV_16SC2) is what cv::remap uses inside anyway.
       cv::Mat map[3][2];
       rig.rectify_maps(1, CV_16SC2, map[0][0], map[0][1]);

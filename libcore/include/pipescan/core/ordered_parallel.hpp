@@ -28,7 +28,7 @@ void ordered_parallel(size_t n, int threads, size_t window, Work&& work, Consume
   struct Slot {
     std::optional<R> value;
     std::exception_ptr error;
-    bool done = false;
+    bool done() const { return value.has_value() || error; }
   };
   std::vector<Slot> slots(window);
   std::mutex m;
@@ -50,7 +50,6 @@ void ordered_parallel(size_t n, int threads, size_t window, Work&& work, Consume
       } catch (...) {
         s.error = std::current_exception();
       }
-      s.done = true;
       {
         std::lock_guard<std::mutex> lk(m);
         slots[i % window] = std::move(s);
@@ -74,7 +73,7 @@ void ordered_parallel(size_t n, int threads, size_t window, Work&& work, Consume
       Slot s;
       {
         std::unique_lock<std::mutex> lk(m);
-        cv_done.wait(lk, [&] { return slots[i % window].done; });
+        cv_done.wait(lk, [&] { return slots[i % window].done(); });
         s = std::move(slots[i % window]);
         slots[i % window] = Slot();
       }
