@@ -45,8 +45,10 @@ t0=$(now); cpu floor "$FLOOR" "$D" "$THREADS"; t1=$(now)
 cpu tri "$BIN/triangulate" -q --threads "$THREADS" --circles "$D/bench-circles.csv" "$D" "$D/bench-points.ply"; t2=$(now)
 cpu fit "$BIN/fitcircle" -q "$D" "$D/bench-circles-fitcircle.csv"; t3=$(now)
 cpu ray "$BIN/raycast" -q "$D" "$D/bench-points.ply" "$D/bench-rings"; t4=$(now)
-cmp -s "$D/bench-circles.csv" "$D/bench-circles-fitcircle.csv" || echo "bench: triangulate --circles and fitcircle disagree"
-/usr/bin/env python3 - "$FRAMES" "$t0" "$t1" "$t2" "$t3" "$t4" "$THREADS" "$ti0" "$ti1" "$D" <<'PY'
+same=1
+cmp -s "$D/bench-circles.csv" "$D/bench-circles-fitcircle.csv" || { echo "bench: triangulate --circles and fitcircle disagree"; same=0; }
+status=0
+if /usr/bin/env python3 - "$FRAMES" "$t0" "$t1" "$t2" "$t3" "$t4" "$THREADS" "$ti0" "$ti1" "$D" "$same" <<'PY'
 import sys
 n = int(sys.argv[1]); t0, t1, t2, t3, t4 = map(float, sys.argv[2:7]); th = sys.argv[7]
 floor, tri, fit, ray = t1 - t0, t2 - t1, t3 - t2, t4 - t3
@@ -70,5 +72,12 @@ print(f"  raycast             {ray:6.2f} s  {n / ray:6.1f} frames/s  CPU {ms('ra
 cr = f"CPU {1000 * c_chain / n:5.1f} ms  {c_chain / c['floor']:4.2f}x floor CPU" if c["floor"] > 0 else ""
 print(f"  chain (triangulate --circles, then raycast) {chain:6.2f} s  {n / chain:6.1f} frames/s  {chain / floor:4.2f}x floor, "
       f"{n / chain / 30:4.2f}x robot real time (30 frames/s); {cr}")
+# Issue 4's target, by wall clock; a miss (or triangulate and fitcircle disagreeing) fails the
+# script and so `make bench` (speed is never asserted in `make test`).
+ok = n / chain > 30 and chain / floor <= 2.0
+print(f"  target (faster than 30 frames/s, within 2x of the decode floor by wall clock): {'met' if ok else 'MISSED'}")
+sys.exit(0 if ok and sys.argv[11] == "1" else 1)
 PY
-rm -rf "$D/bench-points.ply" "$D/bench-circles.csv" "$D/bench-circles-fitcircle.csv" "$D/bench-rings" "$D"/cpu.*
+then :; else status=$?; fi
+rm -rf "$D/bench-points.ply" "$D/bench-circles.csv" "$D/bench-circles-fitcircle.csv" "$D/bench-rings" "$D"/bench-*.meta.json "$D"/cpu.*
+exit $status

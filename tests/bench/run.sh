@@ -11,8 +11,15 @@ if [ -x "$BUILD/tests/bench/pipescan_bench" ]; then
 else
   echo "bench: no benchmark binary built yet"
 fi
+# Every script runs; one that fails (a target missed, e.g. pipeline_profiling.sh's) fails the
+# whole `make bench` at the end.
+failed=""
 for script in tests/bench/pipeline_*.sh; do
   [ -f "$script" ] || continue
   echo "bench: $script"
-  BUILD=$BUILD bash "$script"
+  BUILD=$BUILD bash "$script" || failed="$failed $script"
 done
+if [ -n "$failed" ]; then
+  echo "bench: failed:$failed"
+  exit 1
+fi
