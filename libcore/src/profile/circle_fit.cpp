@@ -10,6 +10,7 @@
 #include <emmintrin.h>
 #endif
 #include <functional>
+#include <limits>
 #include <numeric>
 
 namespace pipescan::profile {
@@ -166,52 +167,32 @@ cv::Mat distance_transform_l2(const cv::Mat& src) {
 
 namespace {
 
-// g(x, y): vertical distance to the nearest zero of column x (W + H + 1 = none), a pass down and
-// a pass up, row by row (contiguous, vectorised over x). Per-thread scratch, kept from frame to
+// g(x, y): vertical distance to the nearest zero of column x, at most `far` (= none near enough),
+// a pass down and a pass up, row by row (contiguous, vectorised over x). The full DT takes ints
+// with far = W + H + 1 (more than any distance in the image); the band DT bytes with far =
+// cap + 1: a column whose nearest zero is more than `cap` rows away is more than `cap` from
+// every pixel, so leaving its parabola out changes no distance up to `cap` and min(DT, cap) is
+// the same bits, for a quarter of the memory traffic. Per-thread scratch, kept from frame to
 // frame: a fresh 2 MB buffer a frame cost more in page faults than the transform itself.
-cv::Mat column_distances(const cv::Mat& src) {
-  CV_Assert(src.type() == CV_8UC1);
+template <class T>
+cv::Mat column_distances(const cv::Mat& src, int far) {
+  CV_Assert(src.type() == CV_8UC1 && far >= 1 && far <= int(std::numeric_limits<T>::max()));
   const int W = src.cols, H = src.rows;
-  const int inf = W + H + 1;  // more than any distance inside the image
-  thread_local std::vector<int> g_store;
-  cv::Mat g = scratch(g_store, H, W, CV_32S);
+  thread_local std::vector<T> g_store;
+  cv::Mat g = scratch(g_store, H, W, cv::traits::Type<T>::value);
   for (int y = 0; y < H; ++y) {
     const uchar* sy = src.ptr(y);
-    int* gy = g.ptr<int>(y);
-    const int* up = y > 0 ? g.ptr<int>(y - 1) : nullptr;
-    for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? 0 : std::min(up ? up[x] + 1 : inf, inf);
-  }
-  for (int y = H - 2; y >= 0; --y) {
-    int* gy = g.ptr<int>(y);
-    const int* dn = g.ptr<int>(y + 1);
-    for (int x = 0; x < W; ++x) gy[x] = std::min(gy[x], dn[x] + 1);
-  }
-  return g;
-}
-
-// column_distances capped for the band DT: min(g, cap + 1) in bytes, cap + 1 meaning "no zero
-// within cap rows". A column whose nearest zero is more than `cap` rows away is more than `cap`
-// from every pixel, so leaving its parabola out changes no distance up to `cap` and the band
-// DT, min(DT, cap), is the same bits; a quarter of the int transform's memory traffic.
-cv::Mat column_distances_capped(const cv::Mat& src, int cap) {
-  CV_Assert(src.type() == CV_8UC1 && cap >= 1 && cap <= 254);
-  const int W = src.cols, H = src.rows;
-  const uchar far = uchar(cap + 1);
-  thread_local std::vector<uchar> g_store;
-  cv::Mat g = scratch(g_store, H, W, CV_8U);
-  for (int y = 0; y < H; ++y) {
-    const uchar* sy = src.ptr(y);
-    uchar* gy = g.ptr(y);
-    const uchar* up = y > 0 ? g.ptr(y - 1) : nullptr;
+    T* gy = g.ptr<T>(y);
+    const T* up = y > 0 ? g.ptr<T>(y - 1) : nullptr;
     if (up)
-      for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? 0 : uchar(std::min<int>(up[x] + 1, far));
+      for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? T(0) : T(std::min(int(up[x]) + 1, far));
     else
-      for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? 0 : far;
+      for (int x = 0; x < W; ++x) gy[x] = sy[x] == 0 ? T(0) : T(far);
   }
   for (int y = H - 2; y >= 0; --y) {
-    uchar* gy = g.ptr(y);
-    const uchar* dn = g.ptr(y + 1);
-    for (int x = 0; x < W; ++x) gy[x] = std::min<uchar>(gy[x], uchar(std::min<int>(dn[x] + 1, far)));
+    T* gy = g.ptr<T>(y);
+    const T* dn = g.ptr<T>(y + 1);
+    for (int x = 0; x < W; ++x) gy[x] = std::min(gy[x], T(std::min(int(dn[x]) + 1, far)));
   }
   return g;
 }
@@ -259,7 +240,7 @@ void envelope_row(const G* gy, int inf, int q0, int q1, int x0, int x1, float no
 void distance_transform_l2(const cv::Mat& src, cv::Mat& dt) {
   const int W = src.cols, H = src.rows;
   const int inf = W + H + 1;
-  const cv::Mat g = column_distances(src);
+  const cv::Mat g = column_distances<int>(src, inf);
   dt.create(H, W, CV_32F);
   std::vector<int> v;
   std::vector<long long> F;
@@ -273,7 +254,7 @@ void distance_transform_l2_band(const cv::Mat& src, cv::Mat& dt, double cx, doub
   cap = std::max(cap, 1);
   // Byte-capped column distances (cap + 1: none near enough); a cap past a byte: the ints.
   const bool bytes = cap <= 254;
-  const cv::Mat g = bytes ? column_distances_capped(src, cap) : column_distances(src);
+  const cv::Mat g = bytes ? column_distances<uchar>(src, cap + 1) : column_distances<int>(src, inf);
   const int far = bytes ? cap + 1 : inf;
   dt.create(H, W, CV_32F);
   dt.setTo(float(cap));
@@ -603,26 +584,76 @@ Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOp
   return out;
 }
 
+void grey_histogram(const cv::Mat& grey8, int row_step, uint32_t hist[256]) {
+  CV_Assert(grey8.type() == CV_8UC1 && row_step >= 1);
+  // Eight integer histograms, summed: one would chain every pixel of the (mostly dark, so
+  // mostly one-bin) wall through the same counter.
+  uint32_t h8[8][256] = {};
+#if defined(__SSE2__) && defined(__x86_64__)
+  // The wall is ~99 % grey levels 0..15: a run of 16 such pixels is counted by pairs, one
+  // increment of the pair (a | b << 4) per two pixels, split back into levels below (exact
+  // integer counts, so the same histogram).
+  uint32_t hp[4][256] = {};
+  const __m128i k15 = _mm_set1_epi8(15), lo8 = _mm_set1_epi16(0x00ff);
+#endif
+  for (int y = 0; y < grey8.rows; y += row_step) {
+    const uchar* r = grey8.ptr(y);
+    int x = 0;
+#if defined(__SSE2__) && defined(__x86_64__)
+    for (; x + 16 <= grey8.cols; x += 16) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r + x));
+      if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, k15), k15)) == 0xffff) {
+        // 16-bit lane b0 | b1 << 8 with b0, b1 < 16: (lane | lane >> 4) & 0xff = b0 | b1 << 4.
+        const __m128i idx = _mm_and_si128(_mm_or_si128(v, _mm_srli_epi16(v, 4)), lo8);
+        const uint64_t pr = uint64_t(_mm_cvtsi128_si64(_mm_packus_epi16(idx, idx)));
+        ++hp[0][pr & 0xff];
+        ++hp[1][(pr >> 8) & 0xff];
+        ++hp[2][(pr >> 16) & 0xff];
+        ++hp[3][(pr >> 24) & 0xff];
+        ++hp[0][(pr >> 32) & 0xff];
+        ++hp[1][(pr >> 40) & 0xff];
+        ++hp[2][(pr >> 48) & 0xff];
+        ++hp[3][pr >> 56];
+      } else {
+        for (int j = 0; j < 16; ++j) ++h8[j & 7][r[x + j]];
+      }
+    }
+#endif
+    for (; x + 8 <= grey8.cols; x += 8) {
+      ++h8[0][r[x]];
+      ++h8[1][r[x + 1]];
+      ++h8[2][r[x + 2]];
+      ++h8[3][r[x + 3]];
+      ++h8[4][r[x + 4]];
+      ++h8[5][r[x + 5]];
+      ++h8[6][r[x + 6]];
+      ++h8[7][r[x + 7]];
+    }
+    for (; x < grey8.cols; ++x) ++h8[0][r[x]];
+  }
+  uint32_t* hi = hist;
+  for (int i = 0; i < 256; ++i) {
+    uint32_t t = 0;
+    for (int j = 0; j < 8; ++j) t += h8[j][i];
+    hi[i] = t;
+  }
+#if defined(__SSE2__) && defined(__x86_64__)
+  for (int p = 0; p < 256; ++p) {
+    const uint32_t c = hp[0][p] + hp[1][p] + hp[2][p] + hp[3][p];
+    hi[p & 15] += c;
+    hi[p >> 4] += c;
+  }
+#endif
+}
+
 double otsu_level(const cv::Mat& grey8) {
   CV_Assert(grey8.type() == CV_8UC1);
   // OpenCV 4.6's getThreshVal_Otsu_8u (thresh.cpp, the non-IPP path), step for step, so the
   // level is the same double: integer histogram, then the same floating-point sequence.
-  // Four sub-histograms: a dark frame puts most pixels in one bin, and increments of one
-  // counter would wait on each other (integer counts: the sum is the same histogram).
-  uint32_t h4[4][256] = {};
-  for (int y = 0; y < grey8.rows; ++y) {
-    const uchar* r = grey8.ptr(y);
-    int x = 0;
-    for (; x + 4 <= grey8.cols; x += 4) {
-      ++h4[0][r[x]];
-      ++h4[1][r[x + 1]];
-      ++h4[2][r[x + 2]];
-      ++h4[3][r[x + 3]];
-    }
-    for (; x < grey8.cols; ++x) ++h4[0][r[x]];
-  }
+  uint32_t hu[256];
+  grey_histogram(grey8, 1, hu);
   int h[256];
-  for (int i = 0; i < 256; ++i) h[i] = int(h4[0][i] + h4[1][i] + h4[2][i] + h4[3][i]);
+  for (int i = 0; i < 256; ++i) h[i] = int(hu[i]);
   double mu = 0, scale = 1. / (double(grey8.cols) * grey8.rows);
   for (int i = 0; i < 256; ++i) mu += i * double(h[i]);
   mu *= scale;

@@ -86,7 +86,6 @@ struct GaussFit {
   int lo = 0, hi = 0, half_window = 0, nsat = 0;
   double bg0 = 0, mu = 0;
   Peak init, out;
-  bool contiguous = false;
   Eigen::Vector4d th;
   Eigen::Matrix4d JtJ;
   Eigen::Vector4d Jtr;
@@ -97,12 +96,9 @@ struct GaussFit {
   bool need_j = true, converged = false, done = false;
 };
 
-// The cost at t, its exponentials into e.
-// Without clipped samples xs is lo, lo+1, ..., hi: the Gaussian at consecutive integers is a
-// running product (e(x+1) = e(x) r(x), r(x+1) = r(x) q, q = exp(-1/s^2)), so a cost takes four
-// exponentials instead of one per sample (the exponentials were a third of the fit). It runs
-// outward from the sample nearest the centre, where the factors are <= 1: the tails underflow
-// to 0 as the direct exp does, never the centre. Relative error ~ 1e-15 per step.
+// The cost at t, its exponentials into e. (A running product of the exponentials along the
+// window, 4 exp a cost instead of 9, was tried: it moved the doubles by up to 1.4e-14 relative,
+// enough to change an LM acceptance now and then, for ~1 % of triangulate: not kept.)
 inline double fit_cost(const GaussFit& F, const Eigen::Vector4d& t, std::vector<double>& e) {
   const std::vector<double>& xs = F.w->xs;
   e.resize(xs.size());
@@ -112,38 +108,6 @@ inline double fit_cost(const GaussFit& F, const Eigen::Vector4d& t, std::vector<
   const double* Y = F.w->ys.data();
   double* E = e.data();
   const size_t m = xs.size();
-  if (F.contiguous) {
-    const double a = 1 / two_s2;
-    // long(clamp(round(v), 0, m - 1)) without the libm call (baseline x86-64 has no
-    // roundsd): for 0 < v < m - 1, trunc plus the exact fraction test is round-half-away.
-    const double v = t2 - X[0];
-    long c;
-    if (!(v > 0)) c = 0;
-    else if (v >= double(m - 1)) c = long(m - 1);
-    else {
-      c = long(v);
-      if (v - double(c) >= 0.5) ++c;
-    }
-    const double dc = X[c] - t2, q = std::exp(-2 * a);
-    E[c] = std::exp(-a * dc * dc);
-    double r = std::exp(-a * (2 * dc + 1));
-    double l = std::exp(a * (2 * dc - 1));
-    for (long k = c - 1; k >= 0; --k) { E[k] = E[k + 1] * l; l *= q; }
-    // The residual sum runs in sample order: samples 0..c first, then the right flank's
-    // product and its residuals in one loop (the two dependency chains overlap).
-    double cs = 0;
-    for (long k = 0; k <= c; ++k) {
-      const double rk = Y[k] - (t0 + t1 * E[k]);
-      cs += rk * rk;
-    }
-    for (size_t k = size_t(c) + 1; k < m; ++k) {
-      E[k] = E[k - 1] * r;
-      r *= q;
-      const double rk = Y[k] - (t0 + t1 * E[k]);
-      cs += rk * rk;
-    }
-    return cs;
-  }
   for (size_t k = 0; k < m; ++k) {
     const double d = X[k] - t2;
     E[k] = std::exp(-d * d / two_s2);
@@ -204,7 +168,6 @@ bool fit_begin(GaussFit& F, const float* p, int n, int imax, int half_window, fl
     return false;
   }
   F.th = Eigen::Vector4d(bg0, A, mu, s);
-  F.contiguous = xs.size() == size_t(hi - lo + 1);
   F.c0 = fit_cost(F, F.th, F.w->es);
   F.lambda = 1e-3;
   F.it = 0;
@@ -313,7 +276,6 @@ inline void fit_propose(GaussFit& F) {
 }
 
 inline void fit_settle(GaussFit& F) {
-  if (F.done) return;
   bool stepped = false;
   if (F.have_trial) {
     double c1 = fit_cost(F, F.nt, F.w->es_try);
@@ -340,11 +302,6 @@ inline void fit_settle(GaussFit& F) {
   }
 }
 
-inline void fit_step(GaussFit& F) {
-  fit_propose(F);
-  fit_settle(F);
-}
-
 Peak fit_end(const GaussFit& F) {
   Peak out;
   const Eigen::Vector4d& th = F.th;
@@ -367,56 +324,49 @@ Peak fit_end(const GaussFit& F) {
   return out;
 }
 
-constexpr int kFitsMax = 8;
+// Independent fits advanced in turn (see GaussFit), up to kFits at a time: the same results as
+// one fit each.
+constexpr int kFits = 2;  // 3, 4 or 6 at a time measured no faster
 
 // Reused per thread: this runs ~3000 times a frame.
 FitScratch& fit_scratch(int k) {
-  thread_local FitScratch w[kFitsMax];
+  thread_local FitScratch w[kFits];
   return w[k];
 }
 
-}  // namespace
-
-Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
-  GaussFit F;
-  F.w = &fit_scratch(0);
-  if (!fit_begin(F, p, n, imax, half_window, saturation)) return F.out;
-  while (!F.done) fit_step(F);
-  return fit_end(F);
-}
-
-namespace {
-
-// kFits independent fits advanced in turn (see GaussFit): the same results as one
-// peak_gaussian_fit call each.
-constexpr int kFits = 2;  // 3, 4 or 6 at a time measured no faster
-static_assert(kFits <= kFitsMax);
-void peak_gaussian_fits(const float* const* p, const int* n, const int* imax, int half_window, float saturation,
+// nk <= kFits fits of profiles p[k] (n[k] samples, maximum at imax[k]) into out[k].
+void peak_gaussian_fits(int nk, const float* const* p, const int* n, const int* imax, int half_window, float saturation,
                         Peak* out) {
   GaussFit F[kFits];
   bool run[kFits];
   int live = 0;
-  for (int k = 0; k < kFits; ++k) {
+  for (int k = 0; k < nk; ++k) {
     F[k].w = &fit_scratch(k);
     run[k] = fit_begin(F[k], p[k], n[k], imax[k], half_window, saturation);
     if (!run[k]) out[k] = F[k].out;
     live += !F[k].done;
   }
   while (live > 0) {
-    for (int k = 0; k < kFits; ++k)
+    for (int k = 0; k < nk; ++k)
       if (!F[k].done) fit_propose(F[k]);
     live = 0;
-    for (int k = 0; k < kFits; ++k)
+    for (int k = 0; k < nk; ++k)
       if (!F[k].done) {
         fit_settle(F[k]);
         live += !F[k].done;
       }
   }
-  for (int k = 0; k < kFits; ++k)
+  for (int k = 0; k < nk; ++k)
     if (run[k]) out[k] = fit_end(F[k]);
 }
 
 }  // namespace
+
+Peak peak_gaussian_fit(const float* p, int n, int imax, int half_window, float saturation) {
+  Peak out;
+  peak_gaussian_fits(1, &p, &n, &imax, half_window, saturation, &out);
+  return out;
+}
 
 namespace {
 
@@ -471,66 +421,10 @@ bool take_profile(const cv::Mat& img, bool horizontal, double along0, double acr
 // Otsu's threshold from the histogram of every other row (the laser ring and the dark wall are
 // two classes of thousands of pixels each; half the rows give the same split).
 double otsu_threshold(const cv::Mat& grey8) {
-  // Eight integer histograms, summed: one would chain every pixel of the (mostly dark, so
-  // mostly one-bin) wall through the same counter.
-  uint32_t h8[8][256] = {};
-#if defined(__SSE2__)
-  // The wall is ~99 % grey levels 0..15: a run of 16 such pixels is counted by pairs, one
-  // increment of the pair (a | b << 4) per two pixels, split back into levels below (exact
-  // integer counts, so the same histogram).
-  uint32_t hp[4][256] = {};
-  const __m128i k15 = _mm_set1_epi8(15), lo8 = _mm_set1_epi16(0x00ff);
-#endif
-  double n = 0;
-  for (int y = 0; y < grey8.rows; y += 2) {
-    const uchar* r = grey8.ptr(y);
-    int x = 0;
-#if defined(__SSE2__)
-    for (; x + 16 <= grey8.cols; x += 16) {
-      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r + x));
-      if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, k15), k15)) == 0xffff) {
-        // 16-bit lane b0 | b1 << 8 with b0, b1 < 16: (lane | lane >> 4) & 0xff = b0 | b1 << 4.
-        const __m128i idx = _mm_and_si128(_mm_or_si128(v, _mm_srli_epi16(v, 4)), lo8);
-        const uint64_t pr = uint64_t(_mm_cvtsi128_si64(_mm_packus_epi16(idx, idx)));
-        ++hp[0][pr & 0xff];
-        ++hp[1][(pr >> 8) & 0xff];
-        ++hp[2][(pr >> 16) & 0xff];
-        ++hp[3][(pr >> 24) & 0xff];
-        ++hp[0][(pr >> 32) & 0xff];
-        ++hp[1][(pr >> 40) & 0xff];
-        ++hp[2][(pr >> 48) & 0xff];
-        ++hp[3][pr >> 56];
-      } else {
-        for (int j = 0; j < 16; ++j) ++h8[j & 7][r[x + j]];
-      }
-    }
-#endif
-    for (; x + 8 <= grey8.cols; x += 8) {
-      ++h8[0][r[x]];
-      ++h8[1][r[x + 1]];
-      ++h8[2][r[x + 2]];
-      ++h8[3][r[x + 3]];
-      ++h8[4][r[x + 4]];
-      ++h8[5][r[x + 5]];
-      ++h8[6][r[x + 6]];
-      ++h8[7][r[x + 7]];
-    }
-    for (; x < grey8.cols; ++x) ++h8[0][r[x]];
-    n += grey8.cols;
-  }
   uint32_t hi[256];
-  for (int i = 0; i < 256; ++i) {
-    uint32_t t = 0;
-    for (int j = 0; j < 8; ++j) t += h8[j][i];
-    hi[i] = t;
-  }
-#if defined(__SSE2__)
-  for (int p = 0; p < 256; ++p) {
-    const uint32_t c = hp[0][p] + hp[1][p] + hp[2][p] + hp[3][p];
-    hi[p & 15] += c;
-    hi[p >> 4] += c;
-  }
-#endif
+  grey_histogram(grey8, 2, hi);
+  double n = 0;
+  for (int y = 0; y < grey8.rows; y += 2) n += grey8.cols;
   double hist[256];
   for (int i = 0; i < 256; ++i) hist[i] = double(hi[i]);
   double sum = 0;
@@ -566,8 +460,8 @@ inline void histogram4(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t
   for (uint32_t b = 0; b <= m; ++b) h[b] = h4[0][b] + h4[1][b] + h4[2][b] + h4[3][b];
 }
 
-// The candidates of `bin`, in order, into out (sized n): branch-free, as the bin holds most
-// samples or few, unpredictably.
+// The candidates of `bin`, in order, into out (sized n; out == u is fine: out[j] is written
+// after u[j..i] are read): branch-free, as the bin holds most samples or few, unpredictably.
 inline size_t keep_bin(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t bin, uint32_t* out) {
   size_t j = 0;
   for (size_t i = 0; i < n; ++i) {
@@ -584,7 +478,7 @@ inline size_t keep_bin(const uint32_t* u, size_t n, int sh, uint32_t m, uint32_t
 float kth_smallest(std::vector<float>& v, size_t k) {
   static_assert(sizeof(float) == sizeof(uint32_t));
   const size_t n = v.size();
-  thread_local std::vector<uint32_t> bits, cur, next;
+  thread_local std::vector<uint32_t> bits;
   if (bits.size() < n) bits.resize(n);
   uint32_t bad = 0;  // u > 0x7f800000: a sign bit or a NaN
   for (size_t i = 0; i < n; ++i) {  // the bit patterns, checked as they are copied
@@ -597,32 +491,26 @@ float kth_smallest(std::vector<float>& v, size_t k) {
     std::nth_element(v.begin(), v.begin() + long(k), v.end());
     return v[k];
   }
-  if (cur.size() < n) {
-    cur.resize(n);
-    next.resize(n);
-  }
   // Digits of 11, 11 and 9 bits below the sign bit (0 for every candidate here): the first
   // then splits the exponent and three mantissa bits, twice as finely as sign + exponent + two.
   const int shifts[3] = {20, 9, 0};
   const uint32_t masks[3] = {0x7ff, 0x7ff, 0x1ff};
-  const uint32_t* src = bits.data();
+  uint32_t* cand = bits.data();  // the candidates, narrowed in place
   size_t m_cur = n;
   for (int pass = 0; pass < 3; ++pass) {
     uint32_t hist[2048];
     const int sh = shifts[pass];
     const uint32_t m = masks[pass];
-    histogram4(src, m_cur, sh, m, hist);
+    histogram4(cand, m_cur, sh, m, hist);
     uint32_t bin = 0;
     for (; bin <= m; ++bin) {
       if (k < hist[bin]) break;
       k -= hist[bin];
     }
-    uint32_t* dst = pass == 1 ? next.data() : cur.data();
-    m_cur = keep_bin(src, m_cur, sh, m, bin, dst);
-    src = dst;
+    m_cur = keep_bin(cand, m_cur, sh, m, bin, cand);
   }
   float out;  // every candidate left has the same 32 bits
-  std::memcpy(&out, &src[0], sizeof out);
+  std::memcpy(&out, &cand[0], sizeof out);
   return out;
 }
 
@@ -706,11 +594,7 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
         pn[k] = pr.n;
         pi[k] = imaxs[size_t(idx[k])];
       }
-      if (nk == kFits) {
-        peak_gaussian_fits(pv, pn, pi, o.fit_half_window, sat, pk);
-      } else {
-        for (int k = 0; k < nk; ++k) pk[k] = peak_gaussian_fit(pv[k], pn[k], pi[k], o.fit_half_window, sat);
-      }
+      peak_gaussian_fits(nk, pv, pn, pi, o.fit_half_window, sat, pk);
       for (int k = 0; k < nk; ++k) keep(idx[k], pk[k]);
       nk = 0;
     };

@@ -353,24 +353,23 @@ std::vector<StereoMatch> match_rings(const Ring& left, const std::vector<cv::Poi
         double da = std::abs(wrap180(angle_of(cv::Point2d(x, p.y), cr) - ang));
         if (da > o.gate_deg || da >= best) continue;
         best = da;
-        m.ok = true;
         m.right_x = x;
         bs = &s;
         bt = t;
       }
     }
-    if (m.ok) {
+    if (!bs) continue;
+    {
       const Seg& s = *bs;
       const double t = bt;
       const RingSample &ra = right.samples[s.j], &rb = right.samples[s.k];
+      m.ok = true;
       m.left_rect = p;
       m.disparity = p.x - m.right_x;
-      double rt = std::atan2(std::abs(s.by - s.ay), std::abs(s.bx - s.ax)) * 180 / kPi;
-      m.tangent_deg = rt;
+      m.tangent_deg = std::atan2(std::abs(s.by - s.ay), std::abs(s.bx - s.ax)) * 180 / kPi;
       m.right_confidence = (1 - t) * ra.confidence + t * rb.confidence;
       m.right_pos_std_px = (1 - t) * ra.pos_std_px + t * rb.pos_std_px;
     }
-    if (!m.ok) continue;
     // Left tangent from the neighbouring samples.
     size_t ip = (i + NL - 1) % NL, in = (i + 1) % NL;
     cv::Point2d a = left.samples[ip].valid ? lr[ip] : p, b = left.samples[in].valid ? lr[in] : p;

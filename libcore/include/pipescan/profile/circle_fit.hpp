@@ -9,6 +9,7 @@
 //    Huber-then-Cauchy loss, so defects and stray pixels do not pull the circle.
 //  - fit_ellipse_points: cv::fitEllipseDirect (Fitzgibbon), robust reweighting on top.
 #include <opencv2/core.hpp>
+#include <cstdint>
 #include <vector>
 
 namespace pipescan::profile {
@@ -69,13 +70,20 @@ struct PointFitOptions {
 Circle fit_circle_points(const std::vector<cv::Point2d>& pts, const PointFitOptions& options = {});
 Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOptions& options = {});
 
+// The grey-level histogram of every row_step-th row of an 8-bit single-channel image (exact
+// counts), for the two Otsu levels: otsu_level here (fitcircle's, cv::threshold's value) and
+// ring_extract's otsu_threshold (every other row, its own loop: the rough ring's threshold).
+void grey_histogram(const cv::Mat& grey8, int row_step, uint32_t hist[256]);
+
+// Otsu's grey level of an 8-bit single-channel image: the value cv::threshold(..., THRESH_OTSU)
+// returns in an OpenCV without IPP (as Debian's), computed the same way (the whole image's
+// histogram, OpenCV 4.6's loop), without writing the thresholded image cv::threshold makes and
+// fitcircle never used.
+double otsu_level(const cv::Mat& grey8);
+
 // Laser pixels of an image: the intensity-weighted peak along each image row and column
 // (coarse, pixel-level), for the point fits when no ring profile is at hand.
 // `stride` > 1 scans every stride-th row and column only (a rough circle needs no more).
-// Otsu's grey level of an 8-bit single-channel image: the value cv::threshold(..., THRESH_OTSU)
-// returns, computed the same way (the whole image's histogram, OpenCV's loop), without writing
-// the thresholded image cv::threshold makes and fitcircle never used.
-double otsu_level(const cv::Mat& grey8);
 std::vector<cv::Point2d> laser_pixels(const cv::Mat& image, double threshold, int stride = 1);
 
 }  // namespace pipescan::profile
