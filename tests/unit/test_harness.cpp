@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "test_support.hpp"
 

@@ -7,7 +7,7 @@
 #include <numeric>
 #include <string>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/sim/pipesim.hpp"
 #include "pipescan/sim/robot.hpp"
 #include "pipescan/sim/scene.hpp"

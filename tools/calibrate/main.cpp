@@ -1,7 +1,7 @@
 // calibrate: chessboard image sets (left/ right/ [rgb/]) -> calib/stereo.yml.
 #include "pipescan/calib/calibrate.hpp"
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/deploy/deployment.hpp"
 
 int main(int argc, char** argv) {

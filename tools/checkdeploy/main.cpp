@@ -2,7 +2,7 @@
 #include <cstdio>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/deploy/check.hpp"
 
 int main(int argc, char** argv) {

@@ -1,5 +1,6 @@
 // align-scans: two scans of one pipe in one frame and their difference (align/align.hpp, docs/align.md).
 #include "pipescan/align/align.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <algorithm>
 #include <array>
@@ -14,7 +15,7 @@
 
 #include "pipescan/align/icp.hpp"
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/poses.hpp"
@@ -29,7 +30,6 @@ namespace fs = std::filesystem;
 namespace pipescan::align {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 double rounded(double v, int dec) {

@@ -15,7 +15,7 @@
 #include <set>
 #include <thread>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
 

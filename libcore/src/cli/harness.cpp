@@ -9,7 +9,7 @@
 #include <iostream>
 #include <new>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 

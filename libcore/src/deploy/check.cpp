@@ -1,6 +1,6 @@
 #include "pipescan/deploy/check.hpp"
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 

@@ -1,5 +1,6 @@
 // Defect detection on the unrolled wall grid (docs/defects.md).
 #include "pipescan/map/defects.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -21,7 +22,6 @@ namespace pipescan::map {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kFlatRatio = 1.5;       // 25 % band / 75 % band up to which a profile is flat: plate ~1, cosine 2, triangle 3
 constexpr double kFlatRatioSharp = 1.8;  // ... when its edges rise within one sample (or one ring spacing)
 constexpr double kPeakedAlpha = 0.5;  // fitted taper fraction from which a flank is cosine-like (1), below flat (plate)

@@ -5,7 +5,7 @@
 #include <map>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/atomic_file.hpp"

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/csv.hpp"

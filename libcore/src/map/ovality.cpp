@@ -1,5 +1,6 @@
 // Ovality per ring and per chainage bin (docs/defects.md#ovality).
 #include "pipescan/map/ovality.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -14,7 +15,6 @@
 namespace pipescan::map {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double median_abs(std::vector<double> v) {

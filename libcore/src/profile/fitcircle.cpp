@@ -7,7 +7,7 @@
 
 #include <sstream>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/memory.hpp"
 #include "pipescan/deploy/check.hpp"

@@ -1,4 +1,5 @@
 #include "pipescan/profile/raycast.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <opencv2/core/utility.hpp>
 
@@ -17,7 +18,7 @@
 #include <sstream>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/memory.hpp"
 #include "pipescan/core/ordered_parallel.hpp"
@@ -32,7 +33,6 @@ namespace fs = std::filesystem;
 namespace pipescan::profile {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
 // ---------- streamed reading of triangulate's PLY (binary little-endian), frame by frame ----------

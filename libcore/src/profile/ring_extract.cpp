@@ -1,4 +1,5 @@
 #include "pipescan/profile/ring_extract.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
@@ -15,7 +16,6 @@
 namespace pipescan::profile {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 }
 
 Peak peak_log_parabola(const float* p, int n, int imax) {

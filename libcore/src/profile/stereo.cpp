@@ -1,4 +1,5 @@
 #include "pipescan/profile/stereo.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <Eigen/Dense>
 #include <opencv2/calib3d.hpp>
@@ -8,13 +9,12 @@
 #include <cstdio>
 #include <random>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 
 namespace pipescan::profile {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 double wrap180(double a) {
   a = std::fmod(a + 180.0, 360.0);
   if (a < 0) a += 360;

@@ -1,4 +1,5 @@
 #include "pipescan/profile/triangulate.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
@@ -16,7 +17,7 @@
 #include <sstream>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/cv_threads.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/memory.hpp"
@@ -31,7 +32,6 @@ namespace fs = std::filesystem;
 namespace pipescan::profile {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 std::string fmt(double v, int prec = 3) {
   std::ostringstream s;

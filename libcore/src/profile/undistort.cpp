@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/cv_threads.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/check.hpp"

@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/math.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/read_file.hpp"
 #include "pipescan/rfid/gp_model.hpp"
@@ -11,7 +12,6 @@
 namespace pipescan::rfid {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kTwoPi = 2 * kPi;
 constexpr double kC = 299792458.0;
 

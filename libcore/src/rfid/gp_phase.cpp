@@ -1,5 +1,6 @@
 // Phase map: find the demodulation that makes close reads agree across carriers, then smooth.
 #include "pipescan/rfid/gp_phase.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <ceres/ceres.h>
 
@@ -11,7 +12,6 @@
 namespace pipescan::rfid {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kC = 299792458.0;
 constexpr double kDfStepMhz = 0.25;  // carrier differences bucketed for the grid search only
 constexpr int kDfBuckets = 120;      // +-30 MHz

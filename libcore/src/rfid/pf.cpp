@@ -1,5 +1,6 @@
 // The RFID particle filter over chainage (rfid/pf.hpp, docs/rfid-localisation.md).
 #include "pipescan/rfid/pf.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -15,7 +16,7 @@
 #include <tuple>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/rfid/pf_oracle.hpp"
@@ -31,19 +32,13 @@ constexpr double kCmdDeviationTauS = 10;
 
 // Counter-based randomness: every number is a hash of (seed, step, particle, purpose), so any
 // split of the particle loop over threads gives the same bytes.
-uint64_t splitmix(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-uint64_t hash3(uint64_t a, uint64_t b, uint64_t c) { return splitmix(splitmix(splitmix(a) ^ b) ^ c); }
+uint64_t hash3(uint64_t a, uint64_t b, uint64_t c) { return splitmix64(splitmix64(splitmix64(a) ^ b) ^ c); }
 double uniform01(uint64_t h) { return (double(h >> 11) + 0.5) * 0x1.0p-53; }
 // Two unit normals from one hash: Irwin-Hall sums of four 16-bit uniforms (variance 1/3 each
 // sum, rescaled). Tails end at 3.46 sigma, which is harmless for process noise and ~10x
 // cheaper than Box-Muller in a loop run 20 million times a second.
 inline void two_normals(uint64_t h, double& n1, double& n2) {
-  const uint64_t g = splitmix(h);
+  const uint64_t g = splitmix64(h);
   auto sum4 = [](uint64_t v) {
     return double(v & 0xFFFF) + double((v >> 16) & 0xFFFF) + double((v >> 32) & 0xFFFF) + double(v >> 48);
   };
@@ -53,7 +48,7 @@ inline void two_normals(uint64_t h, double& n1, double& n2) {
 }
 // Box-Muller for the initial cloud (run once; exact tails).
 double normal_bm(uint64_t h) {
-  const double u1 = uniform01(h), u2 = uniform01(splitmix(h));
+  const double u1 = uniform01(h), u2 = uniform01(splitmix64(h));
   return std::sqrt(-2 * std::log(u1)) * std::cos(kTwoPi * u2);
 }
 
@@ -349,10 +344,10 @@ struct ParticleFilter::Motion {
   uint64_t base = 0, base_s = 0;
   void move(size_t i, std::vector<double>& x, std::vector<double>& v, std::vector<double>& s) const {
     double n1, n2;
-    two_normals(splitmix(base + i), n1, n2);
+    two_normals(splitmix64(base + i), n1, n2);
     if (walk_s) {
       double n3, n4;
-      two_normals(splitmix(base_s + i), n3, n4);
+      two_normals(splitmix64(base_s + i), n3, n4);
       s[i] += ss * n3;
     }
     if (use_cmd) {

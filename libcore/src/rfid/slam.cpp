@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/io/csv.hpp"

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <map>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/report/plot.hpp"

@@ -1,5 +1,6 @@
 // Rendered chessboards for calibrate (see sim/checkerboard.hpp, docs/calibration.md).
 #include "pipescan/sim/checkerboard.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
@@ -10,7 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 
@@ -20,14 +21,7 @@ namespace pipescan::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
-uint64_t splitmix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 // A standard normal variate, a pure function of (key, index).
 double gauss(uint64_t key, uint64_t index) {

@@ -14,7 +14,7 @@
 #include <random>
 #include <thread>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/atomic_file.hpp"

@@ -2,6 +2,7 @@
 // wall r = radius_mm(z, theta), the laser sheet integrated over each pixel's footprint, and a
 // counter-based RNG so that images depend on the seed only, never on the thread split.
 #include "pipescan/sim/render.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -22,7 +23,6 @@ namespace pipescan::sim {
 namespace {
 
 using V3 = Eigen::Vector3d;
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Rendering constants (documented in docs/rendering.md).
@@ -86,12 +86,6 @@ inline double clock_deg(const Eigen::Vector3d& p) {
 }
 
 // Counter-based randomness: a value depends only on (seed, stream, index).
-inline uint64_t splitmix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 inline uint64_t hash3(uint64_t seed, uint64_t a, uint64_t b) {
   return splitmix64(splitmix64(splitmix64(seed) ^ a) ^ (b * 0xD1B54A32D192ED03ull));
 }

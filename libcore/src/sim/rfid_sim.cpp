@@ -9,6 +9,7 @@
 // complex factors on each mode's coupling and as physical perturbations (lining moisture,
 // robot roll); all of it is a deterministic function of the seeds.
 #include "pipescan/sim/rfid_sim.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <algorithm>
 #include <array>
@@ -27,7 +28,6 @@ namespace pipescan::sim {
 namespace {
 
 using cd = std::complex<double>;
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kTwoPi = 2 * kPi;
 constexpr double kC_mps = 299792458.0;
 constexpr double kEta0_ohm = 376.730313668;
@@ -52,13 +52,7 @@ constexpr double kRunWaterLevelStd = 0.04;    // depth of the water in the inver
 constexpr double kRunClutterStd = 0.055;      // complex scatter of each guided mode (debris, tether)
 
 // ---------- deterministic randomness (no std distributions: identical on every platform) ----------
-uint64_t splitmix(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-uint64_t mix(uint64_t a, uint64_t b) { return splitmix(a ^ (splitmix(b) + 0x632BE59BD9B4E019ULL)); }
+uint64_t mix(uint64_t a, uint64_t b) { return splitmix64(a ^ (splitmix64(b) + 0x632BE59BD9B4E019ULL)); }
 uint64_t key(std::initializer_list<uint64_t> parts) {
   uint64_t h = 0x6A09E667F3BCC908ULL;
   for (uint64_t p : parts) h = mix(h, p);
@@ -70,7 +64,7 @@ uint64_t hash_text(const std::string& s) {
     h ^= c;
     h *= 1099511628211ULL;
   }
-  return splitmix(h);
+  return splitmix64(h);
 }
 // Salts that keep the random streams of different purposes apart.
 enum Salt : uint64_t {
@@ -81,7 +75,7 @@ enum Salt : uint64_t {
 class Rng {
  public:
   explicit Rng(uint64_t seed) : s_(seed) {}
-  uint64_t next() { return splitmix(s_++ * 0xD1B54A32D192ED03ULL + 0x8BB84B93962EACC9ULL); }
+  uint64_t next() { return splitmix64(s_++ * 0xD1B54A32D192ED03ULL + 0x8BB84B93962EACC9ULL); }
   double uniform() { return (double((next() >> 11)) + 0.5) * 0x1.0p-53; }  // (0,1)
   double normal() {
     double u1 = uniform(), u2 = uniform();

@@ -14,7 +14,7 @@
 #include <initializer_list>
 #include <set>
 
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"

@@ -1,4 +1,4 @@
-#include "pipescan/cli/log.hpp"
+#include "pipescan/core/log.hpp"
 
 #include <unistd.h>
 

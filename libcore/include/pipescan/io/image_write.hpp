@@ -1,0 +1,18 @@
+#pragma once
+// Image outputs: every PNG a tool writes goes through here, so it is atomic (temp file +
+// rename, io/atomic_file.hpp) and a failed encode or write is an error naming the target.
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace pipescan::io {
+
+// Writes `img` (8/16-bit grey, BGR or BGRA, as cv::imwrite takes it) as a PNG at `target`
+// with zlib level `compression` (0-9). Throws DataError naming target on failure.
+void write_png(const std::string& target, const cv::Mat& img, int compression = 6, bool sync = true);
+
+// The PNG bytes of `img` in memory (for embedding in reports). Throws Error on failure.
+std::vector<unsigned char> encode_png(const cv::Mat& img, int compression = 6);
+
+}  // namespace pipescan::io
