@@ -5,7 +5,7 @@
 # decode floor (only reading and decoding the same PNGs, same threads, with
 # the decoder triangulate uses: io::read_image, libdeflate) and against the robot's 30 frames/s.
 # The cv::imread floor (libpng + zlib, the floor before io/png) and the standalone fitcircle
-# (what the pipeline ran as its own step before session 5) are printed for reference.
+# (triangulate --circles computes the same circles) are printed for reference.
 # Each process's CPU time (user + sys, /usr/bin/time) is printed beside its wall time: on a
 # shared machine the CPU ratio is the steadier figure.
 # FRAMES frames (default 60) are simulated once.

@@ -257,8 +257,8 @@ TEST(AlignE2E, PrePostWithPfPoses) {
               n, before, rms, median, j["transform"]["axial_sigma_mm"].get<double>(), inner, along["inner_from_m"].get<double>(),
               along["inner_to_m"].get<double>(), whole, along["from_m"].get<double>(), along["to_m"].get<double>(), whole_before,
               th);
-  // Measured (30 fps, 0.2 m windows, pflocalise with the encoder motion and the RTS smoother, both
-  // session 5): at the 12 accepted windows 0.66 mm RMS after registration (5.30 before), median
+  // Measured (30 fps, 0.2 m windows, pflocalise with the encoder motion and the RTS smoother):
+  // at the 12 accepted windows 0.66 mm RMS after registration (5.30 before), median
   // 0.58 mm; 0.58 mm RMS between the first and last window, 0.55 mm over the whole common stretch
   // (5.57 before); thickness RMS 0.346 mm. With the earlier filter (cmd motion, no smoother) the
   // PF's start-up transient made the whole stretch 21 mm (docs/align.md: PF poses). Asserted: the

@@ -418,7 +418,7 @@ TEST(PflocaliseE2E, ShortCutsOfPipe600) {
                 "(max %.1f), wander %.2f mm\n",
                 post ? "post" : "pre", seed, eb.mae_m * 1e3, eb.max_m * 1e3, wb * 1e3, e.mae_m * 1e3, e.max_m * 1e3, w * 1e3);
     // Measured (MAE, max, wander): pre 5.6 / 72 / 8.1 mm -> 3.8 / 5.9 / 0.8 mm, post 11.8 / 86 /
-    // 10.8 -> 1.7 / 4.8 / 1.1 mm (session 4's filter, before the coverage rule: 24.4 and 13.6 mm MAE).
+    // 10.8 -> 1.7 / 4.8 / 1.1 mm; with cmd motion and no coverage rule 24.4 and 13.6 mm MAE.
     EXPECT_LT(e.mae_m, 0.008);
     EXPECT_LT(e.max_m, 0.015);
     EXPECT_LT(w, 0.003);

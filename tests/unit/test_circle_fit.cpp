@@ -196,7 +196,7 @@ TEST(CircleFit, SeededDtSearchAgreesWithTheFullSearch) {
 }
 
 namespace {
-// laser_pixels before the dark-block skipping (session 5): every pixel compared, the reference
+// laser_pixels without the dark-block skipping: every pixel compared, the reference
 // the fast scan must equal point for point.
 std::vector<cv::Point2d> laser_pixels_reference(const cv::Mat& grey, double threshold, int stride) {
   stride = std::max(1, stride);

@@ -57,7 +57,7 @@ Lens lens_of(const cv::Mat& D) {
   return L;
 }
 
-// The session-4 path: cv::undistortPoints with a tight TermCriteria, then Newton steps on
+// The OpenCV path: cv::undistortPoints with a tight TermCriteria, then Newton steps on
 // cv::projectPoints's own Jacobian. Kept for what the direct inversion below leaves: a tilted
 // sensor model, or a pixel whose Newton iteration does not settle on the unfolded side.
 void undistort_opencv(const std::vector<cv::Point2d>& px, const cv::Matx33d& K, const cv::Mat& D,
