@@ -11,6 +11,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/map/defect_detection.hpp"
 #include "pipescan/map/defects.hpp"
 #include "pipescan/map/ovality.hpp"
 #include "pipescan/map/synthetic.hpp"
