@@ -23,7 +23,7 @@ find_package(Threads REQUIRED)
 # libdeflate for the frame loops' PNG decoding (io/png.hpp: inflate was most of triangulate's CPU).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
-# VTK for the heat map's pipe.vtk (ParaView); its headers stay in libcore/src/vtk/.
+# VTK for the heat map's pipe.vtk (ParaView); its headers stay in libcore/src/map/vtk_export.cpp.
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOLegacy)
 # PCL for align-scans' ICP; its headers stay in libcore/src/pcl/.
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)

@@ -1,5 +1,5 @@
 # libcore: all of pipescan's logic. Tools are thin mains over it.
-# PCL/VTK are slow to compile: keep their includes in the few sources under src/pcl/ and src/vtk/.
+# PCL/VTK are slow to compile: keep their includes in the few sources under src/pcl/ and in map/vtk_export.cpp.
 file(GLOB_RECURSE core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pipescan_core STATIC ${core_sources} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 add_dependencies(pipescan_core pipescan_version)

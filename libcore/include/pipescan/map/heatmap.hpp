@@ -57,7 +57,7 @@ void write_exr(const Grid& grid, const std::string& path, const std::string& ref
 size_t write_cloud_ply(const Grid& grid, const std::string& path, double range_mm);
 // Returns the number of triangles.
 size_t write_mesh_ply(const Grid& grid, const std::string& path);
-// libcore/src/vtk/vtk_export.cpp (the one translation unit with VTK headers).
+// libcore/src/map/vtk_export.cpp (the one translation unit with VTK headers).
 void write_vtk(const Grid& grid, const std::string& path, const std::string& reference);
 
 struct HeatmapResult {
