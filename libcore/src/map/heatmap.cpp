@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <regex>
 
@@ -13,6 +12,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/image_write.hpp"
 #include "pipescan/io/ply.hpp"
 
 namespace fs = std::filesystem;
@@ -264,10 +264,7 @@ std::vector<Sheet> write_sheets(const Grid& g, const std::string& dir, double ra
     Sheet& sh = sheets[size_t(s)];
     sh.path = dir + "/" + sheet_name(s + 1);
     const cv::Mat3b img = render_sheet(g, sh.chainage_from_m, sh.chainage_to_m, range_mm, opt, s + 1, n);
-    io::write_atomically(sh.path, [&](const std::string& tmp) {
-      if (!cv::imwrite(tmp, img, {cv::IMWRITE_PNG_COMPRESSION, 6}))
-        throw DataError(sh.path, "cannot write the PNG");
-    });
+    io::write_png(sh.path, img, 6);
   }
   // Sheets left from an earlier, longer run would be mistaken for this one's.
   const std::regex re("sheet_([0-9]{3,})\\.png(\\.meta\\.json)?");

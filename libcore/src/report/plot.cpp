@@ -5,11 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/image_write.hpp"
 
 namespace pipescan::report {
 
@@ -175,12 +175,6 @@ class Frame {
   int left_, right_, top_, bottom_;
 };
 
-std::vector<unsigned char> encode(const cv::Mat& img) {
-  std::vector<unsigned char> png;
-  if (!cv::imencode(".png", img, png, {cv::IMWRITE_PNG_COMPRESSION, 6})) throw Error("cannot encode a PNG chart");
-  return png;
-}
-
 void write_bytes(const std::string& path, const std::vector<unsigned char>& png) {
   io::ensure_parent_dir(path);
   io::write_atomically(path, [&](const std::string& tmp) {
@@ -282,7 +276,7 @@ std::vector<unsigned char> line_chart_png(const ChartSpec& spec, const std::vect
     if (!s.label.empty()) items.push_back({s.label, c, s.style == SeriesStyle::Points});
   }
   legend(f.img(), f.right(), f.top(), items);
-  return encode(f.img());
+  return io::encode_png(f.img(), 6);
 }
 
 std::vector<unsigned char> box_plot_png(const ChartSpec& spec, const std::vector<BoxGroup>& groups) {
@@ -326,7 +320,7 @@ std::vector<unsigned char> box_plot_png(const ChartSpec& spec, const std::vector
     std::snprintf(nb, sizeof nb, "n=%zu", b.n);
     put(img, nb, {x, f.bottom() + 36}, 0.36, 0, 1, cv::Scalar(110, 110, 110));
   }
-  return encode(img);
+  return io::encode_png(img, 6);
 }
 
 void write_line_chart(const std::string& path, const ChartSpec& spec, const std::vector<Series>& series) {
