@@ -7,6 +7,7 @@
 #include <regex>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/report/report.hpp"
 #include "pipescan/report/summary.hpp"
 #include "test_support.hpp"
 

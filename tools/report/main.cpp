@@ -1,6 +1,6 @@
 // report: one self-contained HTML page summarising a deployment (docs/tools.md#report).
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/report/summary.hpp"
+#include "pipescan/report/report.hpp"
 
 int main(int argc, char** argv) {
   using namespace pipescan;

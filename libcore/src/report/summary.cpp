@@ -1,18 +1,16 @@
+// The report's pieces (docs/tools.md#report): HTML text helpers, the inline SVG plot, the
+// readers of the derived outputs and the gathering of a page's inputs. The page itself:
+// report_html.cpp; the tool: report.cpp.
 #include "pipescan/report/summary.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
-#include <map>
 #include <set>
 #include <sstream>
 
-#include "pipescan/cli/harness.hpp"
-#include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
-#include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"
 
@@ -27,25 +25,6 @@ std::string fixed(double v, int decimals) { return fixed_text(v, decimals); }
 std::string read_bytes(const std::string& path) { return read_file_bytes(path); }
 
 nlohmann::json read_json(const std::string& path) { return read_json_object(path); }
-
-// A rendered number from an optional JSON value: "n/a" when absent or not a number.
-std::optional<double> jnum(const nlohmann::json& j, const std::string& key) {
-  if (!j.is_object()) return std::nullopt;
-  auto it = j.find(key);
-  if (it == j.end() || !it->is_number()) return std::nullopt;
-  return it->get<double>();
-}
-std::string jstr(const nlohmann::json& j, const std::string& key) {
-  if (!j.is_object()) return "";
-  auto it = j.find(key);
-  if (it == j.end()) return "";
-  if (it->is_string()) return it->get<std::string>();
-  if (it->is_number_integer()) return std::to_string(it->get<long long>());
-  return "";
-}
-std::string or_na(const std::optional<double>& v, int decimals, const std::string& unit = "") {
-  return v ? fixed(*v, decimals) + unit : "n/a";
-}
 
 // 1, 2, 5 x 10^k at or above v.
 double nice_step(double v) {
@@ -65,6 +44,22 @@ int severity_rank(const std::string& s) {
   return 3;
 }
 }  // namespace
+
+std::optional<double> json_number(const nlohmann::json& j, const std::string& key) {
+  if (!j.is_object()) return std::nullopt;
+  auto it = j.find(key);
+  if (it == j.end() || !it->is_number()) return std::nullopt;
+  return it->get<double>();
+}
+
+std::string json_text(const nlohmann::json& j, const std::string& key) {
+  if (!j.is_object()) return "";
+  auto it = j.find(key);
+  if (it == j.end()) return "";
+  if (it->is_string()) return it->get<std::string>();
+  if (it->is_number_integer()) return std::to_string(it->get<long long>());
+  return "";
+}
 
 std::string html_escape(std::string_view text) {
   std::string out;
@@ -402,17 +397,12 @@ std::vector<Sidecar> read_sidecars(const std::string& derived_dir) {
   std::vector<Sidecar> out;
   for (auto& [rel, file] : found) {
     nlohmann::json j = read_json(file);
-    if (jstr(j, "tool") == "report") continue;
+    if (json_text(j, "tool") == "report") continue;
     out.push_back({rel, std::move(j)});
   }
   return out;
 }
 
-void ReportOptions::register_options(cli::OptionSet& set) {
-  set.add("top", top, "", "worst defects listed (most severe first, then by height)", 0, 100000);
-  set.add("plot-width-px", plot_width_px, "px", "width of the ovality plot", 300, 8000);
-  set.add("plot-height-px", plot_height_px, "px", "height of the ovality plot", 150, 4000);
-}
 
 // ---------------------------------------------------------------- gathering
 
@@ -470,7 +460,7 @@ ReportInputs gather_inputs(const std::string& deployment, const std::string& der
   return in;
 }
 
-// ---------------------------------------------------------------- rendering
+// ---------------------------------------------------------------- shown paths
 
 std::string display_path(const std::string& text, const ReportInputs& in) {
   if (text.find('/') == std::string::npos) return text;
@@ -483,255 +473,6 @@ std::string display_path(const std::string& text, const ReportInputs& in) {
     if (!root.empty() && p.size() > root.size() + 1 && p.compare(0, root.size(), root) == 0 && p[root.size()] == '/')
       return prefix + p.substr(root.size() + 1);
   return text;
-}
-
-namespace {
-
-const nlohmann::json& summary_of(const std::vector<Sidecar>& sidecars, const std::string& tool,
-                                 const std::string& prefer_output = "") {
-  static const nlohmann::json kEmpty = nlohmann::json::object();
-  const Sidecar* hit = nullptr;
-  for (const Sidecar& s : sidecars) {
-    if (jstr(s.json, "tool") != tool) continue;
-    if (!hit || s.output == prefer_output) hit = &s;
-  }
-  if (!hit) return kEmpty;
-  auto it = hit->json.find("summary");
-  return it != hit->json.end() && it->is_object() ? *it : kEmpty;
-}
-
-struct Page {
-  std::ostringstream html;
-  void row(const std::string& label, const std::string& value_html) {
-    html << "<tr><th>" << html_escape(label) << "</th><td>" << value_html << "</td></tr>\n";
-  }
-};
-
-const char* kStyle =
-    "body{font-family:sans-serif;margin:24px;color:#222;max-width:1400px}"
-    "h1{font-size:1.5em;margin-bottom:0.2em}h2{font-size:1.15em;border-bottom:1px solid #ccc;padding-bottom:2px;"
-    "margin-top:1.6em}p.sub{color:#555;margin-top:0}"
-    "table{border-collapse:collapse;font-size:0.9em}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left}"
-    "table.kv th{background:#f3f3f3;font-weight:normal;width:14em}table.list th{background:#f3f3f3}"
-    "td.num{text-align:right;font-variant-numeric:tabular-nums}"
-    "tr.severe td{background:#fbe3e1}tr.moderate td{background:#fdf1dc}"
-    "figure{margin:0.6em 0}figcaption{color:#555;font-size:0.85em}img.sheet{max-width:100%;height:auto;"
-    "border:1px solid #ccc}svg.plot{max-width:100%;height:auto;font-size:12px;font-family:sans-serif}"
-    ".none{color:#777;font-style:italic}footer{margin-top:2em;color:#777;font-size:0.8em}";
-
-std::string num_td(const std::string& text) { return "<td class=\"num\">" + text + "</td>"; }
-
-}  // namespace
-
-std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
-  const deploy::DeploymentMeta& m = in.meta;
-  Page p;
-  auto& h = p.html;
-  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-    // Belt and braces for "no network": the browser may load nothing but the embedded images.
-    << "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; "
-       "style-src 'unsafe-inline'\">\n"
-    << "<title>pipescan report: " << html_escape(m.pipe_id) << " " << html_escape(m.date) << "</title>\n"
-    << "<style>" << kStyle << "</style>\n</head>\n<body>\n";
-  h << "<h1>Pipe inspection report: " << html_escape(m.pipe_id) << "</h1>\n";
-  h << "<p class=\"sub\">" << html_escape(m.date) << " &middot; stage " << html_escape(m.stage) << " &middot; DN "
-    << html_escape(io::format_double(m.nominal_diameter_mm)) << " mm</p>\n";
-
-  // ---- deployment
-  h << "<h2 id=\"deployment\">Deployment</h2>\n<table class=\"kv\">\n";
-  p.row("Pipe ID", html_escape(m.pipe_id));
-  p.row("Date", html_escape(m.date));
-  p.row("Stage", html_escape(m.stage));
-  p.row("Nominal diameter", html_escape(io::format_double(m.nominal_diameter_mm)) + " mm");
-  p.row("Start chainage", fixed(m.start_chainage_m, 3) + " m");
-  p.row("Direction", m.direction >= 0 ? "+1 (toward increasing chainage)" : "-1 (toward decreasing chainage)");
-  p.row("Liner", m.liner.empty() ? "<span class=\"none\">none</span>" : html_escape(m.liner));
-  h << "</table>\n";
-
-  // ---- summary numbers
-  const nlohmann::json& ray = summary_of(in.sidecars, "raycast", "rings/rings.csv");
-  const nlohmann::json& tri = summary_of(in.sidecars, "triangulate", "points.ply");
-  const nlohmann::json& heat = summary_of(in.sidecars, "heatmap", "pipe.vtk");
-  const nlohmann::json& def = summary_of(in.sidecars, "defects", "defects.json");
-  h << "<h2 id=\"summary\">Summary</h2>\n<table class=\"kv\">\n";
-  {
-    std::string rings = in.ring_rows ? std::to_string(in.ring_rows) : std::string("n/a");
-    if (auto sk = jnum(ray, "skipped"); sk && *sk > 0) rings += " (" + fixed(*sk, 0) + " frames skipped)";
-    p.row("Rings", rings);
-  }
-  if (auto f = jnum(ray, "valid_ray_fraction"))
-    p.row("Valid rays", fixed(100 * *f, 1) + " %" + (jnum(ray, "rays") ? " of " + fixed(*jnum(ray, "rays"), 0) + " per ring" : ""));
-  else
-    p.row("Valid rays", "n/a");
-  if (in.chainage_min_m)
-    p.row("Chainage range", fixed(*in.chainage_min_m, 3) + " &ndash; " + fixed(*in.chainage_max_m, 3) + " m (" +
-                                fixed(*in.chainage_max_m - *in.chainage_min_m, 3) + " m)");
-  else
-    p.row("Chainage range", "n/a");
-  p.row("Pose source", jstr(ray, "pose_source").empty() ? "n/a" : html_escape(display_path(jstr(ray, "pose_source"), in)));
-  if (!jstr(ray, "roll_source").empty()) p.row("Roll source", html_escape(display_path(jstr(ray, "roll_source"), in)));
-  if (auto fr = jnum(tri, "frames"))
-    p.row("Frames triangulated", or_na(jnum(tri, "frames_ok"), 0) + " of " + fixed(*fr, 0) + ", " +
-                                     or_na(jnum(tri, "points"), 0) + " ring points");
-  if (!heat.empty()) {
-    std::string v = "reference " + html_escape(jstr(heat, "reference")) + ", colour range &plusmn;" +
-                    or_na(jnum(heat, "range_mm"), 1) + " mm, deviation " + or_na(jnum(heat, "deviation_min_mm"), 2) +
-                    " &ndash; " + or_na(jnum(heat, "deviation_max_mm"), 2) + " mm";
-    const auto meas = jnum(heat, "cells_measured"), total = jnum(heat, "cells_total");
-    if (meas && total && *total > 0) v += ", " + fixed(100 * *meas / *total, 1) + " % of cells measured";
-    p.row("Heat map", v);
-  }
-  if (!in.defects.source.empty()) {
-    size_t severe = 0;
-    std::map<std::string, size_t> types;
-    for (const DefectRow& d : in.defects.defects) {
-      severe += d.severity == "severe";
-      ++types[d.type];
-    }
-    std::string v = std::to_string(in.defects.defects.size()) + " (" + std::to_string(severe) + " severe)";
-    std::string t;
-    for (auto& [k, n] : types) t += (t.empty() ? "" : ", ") + std::to_string(n) + " " + html_escape(k);
-    if (!t.empty()) v += ": " + t;
-    const nlohmann::json& info = in.defects.info.empty() ? def : in.defects.info;
-    if (auto th = jnum(info, "threshold_mm"))
-      v += "; threshold " + fixed(*th, 2) + " mm (noise sigma " + or_na(jnum(info, "noise_sigma_mm"), 3) + " mm)";
-    p.row("Defects", v);
-    auto um = jnum(def, "unmeasured_areas");
-    if (!um && info.contains("summary")) um = jnum(info["summary"], "unmeasured_areas");
-    if (um) p.row("Unmeasured areas", fixed(*um, 0) + (jnum(info, "measured_fraction")
-                                                           ? ", " + fixed(100 * *jnum(info, "measured_fraction"), 1) +
-                                                                 " % of the wall measured"
-                                                           : ""));
-  } else {
-    p.row("Defects", "<span class=\"none\">no defect table</span>");
-  }
-  if (!in.ovality.series.empty()) {
-    const PlotSeries& s = in.ovality.series[0];
-    double best = -INFINITY, at = 0;
-    std::vector<double> vals;
-    for (size_t i = 0; i < s.y.size(); ++i)
-      if (std::isfinite(s.y[i])) {
-        vals.push_back(s.y[i]);
-        if (s.y[i] > best) best = s.y[i], at = s.x[i];
-      }
-    if (!vals.empty()) {
-      std::nth_element(vals.begin(), vals.begin() + long(vals.size() / 2), vals.end());
-      p.row("Ovality (ASTM F1216)", "median " + fixed(vals[vals.size() / 2], 2) + " %, max " + fixed(best, 2) +
-                                        " % at " + fixed(at, 3) + " m (" + std::to_string(vals.size()) + " rings)");
-    }
-  }
-  h << "</table>\n";
-
-  // ---- heat map
-  h << "<h2 id=\"heatmap\">Heat map</h2>\n";
-  if (in.sheets.empty()) h << "<p class=\"none\">no heat map (no heatmap/sheet_*.png)</p>\n";
-  for (size_t i = 0; i < in.sheets.size(); ++i) {
-    const std::string& b = in.sheets[i].bytes;
-    auto be32 = [&](size_t at) {
-      return (unsigned((unsigned char)b[at]) << 24) | (unsigned((unsigned char)b[at + 1]) << 16) |
-             (unsigned((unsigned char)b[at + 2]) << 8) | unsigned((unsigned char)b[at + 3]);
-    };
-    h << "<figure><img class=\"sheet\" width=\"" << be32(16) << "\" height=\"" << be32(20) << "\" alt=\"heat map "
-      << html_escape(in.sheets[i].name) << "\" src=\"data:image/png;base64," << base64(b) << "\">\n<figcaption>sheet "
-      << (i + 1) << " of " << in.sheets.size() << " (" << html_escape(in.sheets[i].name)
-      << "): radius deviation, blue inward, red outward, grey no data</figcaption></figure>\n";
-  }
-
-  // ---- defects
-  h << "<h2 id=\"defects\">Worst defects</h2>\n";
-  if (in.defects.source.empty()) {
-    h << "<p class=\"none\">no defect table (no defects.json or defects.csv)</p>\n";
-  } else if (in.defects.defects.empty()) {
-    h << "<p>no defects found (" << html_escape(in.defects.source) << ")</p>\n";
-  } else {
-    const std::vector<DefectRow> worst = worst_defects(in.defects.defects, size_t(opt.top));
-    h << "<p>" << worst.size() << " of " << in.defects.defects.size()
-      << " defects, most severe first, then by height (" << html_escape(in.defects.source) << ")</p>\n";
-    h << "<table class=\"list\">\n<tr><th>id</th><th>severity</th><th>type</th><th>direction</th>"
-         "<th>chainage (m)</th><th>peak at (m)</th><th>clock</th><th>peak (mm)</th><th>% DN</th>"
-         "<th>length (mm)</th><th>width (mm)</th><th>area (mm&sup2;)</th><th>edge unmeasured</th></tr>\n";
-    for (const DefectRow& d : worst) {
-      const std::string cls = d.severity == "severe" || d.severity == "moderate" ? d.severity : "";
-      h << "<tr" << (cls.empty() ? "" : " class=\"" + cls + "\"") << ">" << num_td(std::to_string(d.id)) << "<td>"
-        << html_escape(d.severity) << "</td><td>" << html_escape(d.type) << "</td><td>" << html_escape(d.direction)
-        << "</td>" << num_td(fixed(d.chainage_start_m, 3) + " &ndash; " + fixed(d.chainage_end_m, 3))
-        << num_td(fixed(d.peak_chainage_m, 3)) << "<td>" << html_escape(d.peak_clock) << "</td>"
-        << num_td(fixed(d.peak_mm, 2)) << num_td(fixed(d.height_pct_dn, 2)) << num_td(fixed(d.length_mm, 0))
-        << num_td(fixed(d.arc_mm, 0)) << num_td(fixed(d.area_mm2, 0)) << "<td>" << (d.touches_unmeasured ? "yes" : "")
-        << "</td></tr>\n";
-    }
-    h << "</table>\n<p class=\"sub\">peak: signed deviation at the peak, negative = inward (into the bore), positive = "
-         "outward</p>\n";
-  }
-
-  // ---- ovality
-  h << "<h2 id=\"ovality\">Ovality along chainage</h2>\n";
-  if (in.ovality.source.empty()) {
-    h << "<p class=\"none\">no ovality data (no ovality.csv or rings/rings.csv)</p>\n";
-  } else {
-    std::vector<PlotBand> bands;
-    for (const DefectRow& d : in.defects.defects)
-      bands.push_back({d.chainage_start_m, d.chainage_end_m,
-                       "defect " + std::to_string(d.id) + ": " + d.severity + " " + d.type + ", " +
-                           fixed(d.peak_mm, 2) + " mm"});
-    PlotOptions po;
-    po.width_px = opt.plot_width_px;
-    po.height_px = opt.plot_height_px;
-    po.title = "ovality per ring along chainage";
-    h << "<figure>" << svg_line_plot(in.ovality.series, bands, po) << "\n<figcaption>per ring, from "
-      << html_escape(in.ovality.source) << "</figcaption></figure>\n";
-  }
-
-  // ---- tool versions
-  h << "<h2 id=\"versions\">Tool versions</h2>\n";
-  if (in.sidecars.empty()) {
-    h << "<p class=\"none\">no sidecars (*.meta.json)</p>\n";
-  } else {
-    std::map<std::pair<std::string, std::string>, std::vector<std::string>> groups;
-    for (const Sidecar& s : in.sidecars) groups[{jstr(s.json, "tool"), jstr(s.json, "version")}].push_back(s.output);
-    h << "<table class=\"list\">\n<tr><th>tool</th><th>version</th><th>outputs</th></tr>\n";
-    for (auto& [key, outs] : groups) {
-      std::string list;
-      for (const std::string& o : outs) list += (list.empty() ? "" : ", ") + html_escape(o);
-      h << "<tr><td>" << html_escape(key.first.empty() ? "?" : key.first) << "</td><td>"
-        << html_escape(key.second.empty() ? "?" : key.second) << "</td><td>" << list << "</td></tr>\n";
-    }
-    h << "</table>\n";
-  }
-  h << "<footer>pipescan report " << html_escape(version_string())
-    << "; self-contained: every image is embedded, nothing is loaded from elsewhere.</footer>\n</body>\n</html>\n";
-  return h.str();
-}
-
-ReportResult run_report(const std::string& deployment, const std::string& derived_dir, const std::string& out_html,
-                        const ReportOptions& opt) {
-  const ReportInputs in = gather_inputs(deployment, derived_dir);
-  const std::string html = render_html(in, opt);
-  io::write_atomically(out_html, [&](const std::string& tmp) {
-    std::ofstream f(tmp, std::ios::binary);
-    f << html;
-    f.flush();
-    if (!f) throw DataError(out_html, "could not write");
-  });
-  const size_t listed = std::min(in.defects.defects.size(), size_t(opt.top));
-  log::info(std::to_string(in.sheets.size()) + " heat-map sheet(s), " +
-            (in.defects.source.empty() ? std::string("no defect table")
-                                       : std::to_string(listed) + " of " + std::to_string(in.defects.defects.size()) +
-                                             " defects listed") +
-            ", ovality from " + (in.ovality.source.empty() ? std::string("nothing") : in.ovality.source) + ", " +
-            std::to_string(in.sidecars.size()) + " sidecars; " + io::format_fixed(double(html.size()) / 1e6, 2) +
-            " MB -> " + out_html);
-  ReportResult r;
-  r.inputs = in.files;
-  r.summary = {{"sheets", in.sheets.size()},
-               {"defects_source", in.defects.source},
-               {"defects", in.defects.defects.size()},
-               {"defects_listed", listed},
-               {"ovality_source", in.ovality.source},
-               {"rings", in.ring_rows},
-               {"sidecars", in.sidecars.size()},
-               {"bytes", html.size()}};
-  return r;
 }
 
 }  // namespace pipescan::report

@@ -1,9 +1,8 @@
 #pragma once
-// `report`: a one-page, self-contained HTML summary of one deployment (docs/tools.md#report):
-// deployment metadata, summary numbers from the sidecars, the heat-map sheets embedded as
-// data: URIs, the worst defects, an inline SVG ovality plot along chainage, and the version
-// of every tool that made the derived outputs. No network, no external resource, no clock:
-// the same inputs give the same bytes. Every string taken from an input is HTML-escaped.
+// The pieces of the `report` page (the tool: report/report.hpp; docs/tools.md#report): the HTML
+// text helpers every page of the module uses, the inline SVG plot, the readers of the derived
+// outputs (heat-map sheets, defects, ovality, sidecars) and the gathered inputs of a page.
+// Every string taken from an input is HTML-escaped.
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -11,10 +10,6 @@
 #include <vector>
 
 #include "pipescan/deploy/deployment.hpp"
-
-namespace pipescan::cli {
-class OptionSet;
-}
 
 namespace pipescan::report {
 
@@ -33,6 +28,10 @@ std::string read_file_bytes(const std::string& path);
 // `not_object` when it is not an object.
 nlohmann::json read_json_object(const std::string& path, const std::string& not_json = "valid JSON (the file does not parse)",
                                 const std::string& not_object = "a JSON object at the top level");
+// A member of a JSON object as the page shows it: a number (nullopt when absent or not a
+// number); a string or an integer as text ("" otherwise).
+std::optional<double> json_number(const nlohmann::json& j, const std::string& key);
+std::string json_text(const nlohmann::json& j, const std::string& key);
 
 // ---- the ovality plot
 struct PlotSeries {
@@ -94,14 +93,7 @@ struct Sidecar {
 // DataError for a sidecar that is not a JSON object.
 std::vector<Sidecar> read_sidecars(const std::string& derived_dir);
 
-// ---- the report
-struct ReportOptions {
-  int top = 10;              // worst defects listed
-  int plot_width_px = 960;   // ovality plot size
-  int plot_height_px = 300;
-  void register_options(cli::OptionSet& set);
-};
-
+// ---- the page's inputs
 struct HeatmapSheet {
   std::string name;   // "sheet_001.png"
   std::string bytes;  // the PNG file
@@ -125,14 +117,5 @@ struct ReportInputs {
 // when it names a file inside one of them; else unchanged.
 std::string display_path(const std::string& text, const ReportInputs& inputs);
 ReportInputs gather_inputs(const std::string& deployment, const std::string& derived_dir);
-std::string render_html(const ReportInputs& inputs, const ReportOptions& options);
-
-struct ReportResult {
-  std::vector<std::string> inputs;
-  nlohmann::json summary;
-};
-// gather_inputs + render_html, written atomically to out_html.
-ReportResult run_report(const std::string& deployment, const std::string& derived_dir, const std::string& out_html,
-                        const ReportOptions& options);
 
 }  // namespace pipescan::report

@@ -1,0 +1,255 @@
+// The `report` page (docs/tools.md#report): render_html over one function per section.
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "html_style.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/report/report.hpp"
+
+namespace pipescan::report {
+
+namespace {
+
+std::string fixed(double v, int decimals) { return fixed_text(v, decimals); }
+// A rendered number from an optional JSON value: "n/a" when absent or not a number.
+std::string or_na(const std::optional<double>& v, int decimals, const std::string& unit = "") {
+  return v ? fixed(*v, decimals) + unit : "n/a";
+}
+
+const nlohmann::json& summary_of(const std::vector<Sidecar>& sidecars, const std::string& tool,
+                                 const std::string& prefer_output = "") {
+  static const nlohmann::json kEmpty = nlohmann::json::object();
+  const Sidecar* hit = nullptr;
+  for (const Sidecar& s : sidecars) {
+    if (json_text(s.json, "tool") != tool) continue;
+    if (!hit || s.output == prefer_output) hit = &s;
+  }
+  if (!hit) return kEmpty;
+  auto it = hit->json.find("summary");
+  return it != hit->json.end() && it->is_object() ? *it : kEmpty;
+}
+
+struct Page {
+  std::ostringstream html;
+  void row(const std::string& label, const std::string& value_html) {
+    html << "<tr><th>" << html_escape(label) << "</th><td>" << value_html << "</td></tr>\n";
+  }
+};
+
+// The page's own rules in the shared style sheet (html_style.hpp): severe and moderate defect rows.
+constexpr const char* kRowRules = "tr.severe td{background:#fbe3e1}tr.moderate td{background:#fdf1dc}";
+
+std::string num_td(const std::string& text) { return "<td class=\"num\">" + text + "</td>"; }
+
+void head_section(Page& p, const deploy::DeploymentMeta& m) {
+  auto& h = p.html;
+  h << page_head("pipescan report: " + html_escape(m.pipe_id) + " " + html_escape(m.date), page_style(kRowRules));
+  h << "<h1>Pipe inspection report: " << html_escape(m.pipe_id) << "</h1>\n";
+  h << "<p class=\"sub\">" << html_escape(m.date) << " &middot; stage " << html_escape(m.stage) << " &middot; DN "
+    << html_escape(io::format_double(m.nominal_diameter_mm)) << " mm</p>\n";
+}
+
+void deployment_section(Page& p, const deploy::DeploymentMeta& m) {
+  auto& h = p.html;
+  h << "<h2 id=\"deployment\">Deployment</h2>\n<table class=\"kv\">\n";
+  p.row("Pipe ID", html_escape(m.pipe_id));
+  p.row("Date", html_escape(m.date));
+  p.row("Stage", html_escape(m.stage));
+  p.row("Nominal diameter", html_escape(io::format_double(m.nominal_diameter_mm)) + " mm");
+  p.row("Start chainage", fixed(m.start_chainage_m, 3) + " m");
+  p.row("Direction", m.direction >= 0 ? "+1 (toward increasing chainage)" : "-1 (toward decreasing chainage)");
+  p.row("Liner", m.liner.empty() ? "<span class=\"none\">none</span>" : html_escape(m.liner));
+  h << "</table>\n";
+}
+
+// The summary rows from the pipeline's tools: rings, rays, chainage, poses, triangulation, heat map.
+void pipeline_rows(Page& p, const ReportInputs& in) {
+  const nlohmann::json& ray = summary_of(in.sidecars, "raycast", "rings/rings.csv");
+  const nlohmann::json& tri = summary_of(in.sidecars, "triangulate", "points.ply");
+  const nlohmann::json& heat = summary_of(in.sidecars, "heatmap", "pipe.vtk");
+  {
+    std::string rings = in.ring_rows ? std::to_string(in.ring_rows) : std::string("n/a");
+    if (auto sk = json_number(ray, "skipped"); sk && *sk > 0) rings += " (" + fixed(*sk, 0) + " frames skipped)";
+    p.row("Rings", rings);
+  }
+  if (auto f = json_number(ray, "valid_ray_fraction"))
+    p.row("Valid rays", fixed(100 * *f, 1) + " %" + (json_number(ray, "rays") ? " of " + fixed(*json_number(ray, "rays"), 0) + " per ring" : ""));
+  else
+    p.row("Valid rays", "n/a");
+  if (in.chainage_min_m)
+    p.row("Chainage range", fixed(*in.chainage_min_m, 3) + " &ndash; " + fixed(*in.chainage_max_m, 3) + " m (" +
+                                fixed(*in.chainage_max_m - *in.chainage_min_m, 3) + " m)");
+  else
+    p.row("Chainage range", "n/a");
+  p.row("Pose source", json_text(ray, "pose_source").empty() ? "n/a" : html_escape(display_path(json_text(ray, "pose_source"), in)));
+  if (!json_text(ray, "roll_source").empty()) p.row("Roll source", html_escape(display_path(json_text(ray, "roll_source"), in)));
+  if (auto fr = json_number(tri, "frames"))
+    p.row("Frames triangulated", or_na(json_number(tri, "frames_ok"), 0) + " of " + fixed(*fr, 0) + ", " +
+                                     or_na(json_number(tri, "points"), 0) + " ring points");
+  if (!heat.empty()) {
+    std::string v = "reference " + html_escape(json_text(heat, "reference")) + ", colour range &plusmn;" +
+                    or_na(json_number(heat, "range_mm"), 1) + " mm, deviation " + or_na(json_number(heat, "deviation_min_mm"), 2) +
+                    " &ndash; " + or_na(json_number(heat, "deviation_max_mm"), 2) + " mm";
+    const auto meas = json_number(heat, "cells_measured"), total = json_number(heat, "cells_total");
+    if (meas && total && *total > 0) v += ", " + fixed(100 * *meas / *total, 1) + " % of cells measured";
+    p.row("Heat map", v);
+  }
+}
+
+void defects_rows(Page& p, const ReportInputs& in) {
+  const nlohmann::json& def = summary_of(in.sidecars, "defects", "defects.json");
+  if (!in.defects.source.empty()) {
+    size_t severe = 0;
+    std::map<std::string, size_t> types;
+    for (const DefectRow& d : in.defects.defects) {
+      severe += d.severity == "severe";
+      ++types[d.type];
+    }
+    std::string v = std::to_string(in.defects.defects.size()) + " (" + std::to_string(severe) + " severe)";
+    std::string t;
+    for (auto& [k, n] : types) t += (t.empty() ? "" : ", ") + std::to_string(n) + " " + html_escape(k);
+    if (!t.empty()) v += ": " + t;
+    const nlohmann::json& info = in.defects.info.empty() ? def : in.defects.info;
+    if (auto th = json_number(info, "threshold_mm"))
+      v += "; threshold " + fixed(*th, 2) + " mm (noise sigma " + or_na(json_number(info, "noise_sigma_mm"), 3) + " mm)";
+    p.row("Defects", v);
+    auto um = json_number(def, "unmeasured_areas");
+    if (!um && info.contains("summary")) um = json_number(info["summary"], "unmeasured_areas");
+    if (um) p.row("Unmeasured areas", fixed(*um, 0) + (json_number(info, "measured_fraction")
+                                                           ? ", " + fixed(100 * *json_number(info, "measured_fraction"), 1) +
+                                                                 " % of the wall measured"
+                                                           : ""));
+  } else {
+    p.row("Defects", "<span class=\"none\">no defect table</span>");
+  }
+}
+
+void ovality_row(Page& p, const ReportInputs& in) {
+  if (!in.ovality.series.empty()) {
+    const PlotSeries& s = in.ovality.series[0];
+    double best = -INFINITY, at = 0;
+    std::vector<double> vals;
+    for (size_t i = 0; i < s.y.size(); ++i)
+      if (std::isfinite(s.y[i])) {
+        vals.push_back(s.y[i]);
+        if (s.y[i] > best) best = s.y[i], at = s.x[i];
+      }
+    if (!vals.empty()) {
+      std::nth_element(vals.begin(), vals.begin() + long(vals.size() / 2), vals.end());
+      p.row("Ovality (ASTM F1216)", "median " + fixed(vals[vals.size() / 2], 2) + " %, max " + fixed(best, 2) +
+                                        " % at " + fixed(at, 3) + " m (" + std::to_string(vals.size()) + " rings)");
+    }
+  }
+}
+
+void summary_section(Page& p, const ReportInputs& in) {
+  p.html << "<h2 id=\"summary\">Summary</h2>\n<table class=\"kv\">\n";
+  pipeline_rows(p, in);
+  defects_rows(p, in);
+  ovality_row(p, in);
+  p.html << "</table>\n";
+}
+
+void heatmap_section(Page& p, const ReportInputs& in) {
+  auto& h = p.html;
+  h << "<h2 id=\"heatmap\">Heat map</h2>\n";
+  if (in.sheets.empty()) h << "<p class=\"none\">no heat map (no heatmap/sheet_*.png)</p>\n";
+  for (size_t i = 0; i < in.sheets.size(); ++i) {
+    const std::string& b = in.sheets[i].bytes;
+    auto be32 = [&](size_t at) {
+      return (unsigned((unsigned char)b[at]) << 24) | (unsigned((unsigned char)b[at + 1]) << 16) |
+             (unsigned((unsigned char)b[at + 2]) << 8) | unsigned((unsigned char)b[at + 3]);
+    };
+    h << "<figure><img class=\"sheet\" width=\"" << be32(16) << "\" height=\"" << be32(20) << "\" alt=\"heat map "
+      << html_escape(in.sheets[i].name) << "\" src=\"data:image/png;base64," << base64(b) << "\">\n<figcaption>sheet "
+      << (i + 1) << " of " << in.sheets.size() << " (" << html_escape(in.sheets[i].name)
+      << "): radius deviation, blue inward, red outward, grey no data</figcaption></figure>\n";
+  }
+}
+
+void defects_section(Page& p, const ReportInputs& in, const ReportOptions& opt) {
+  auto& h = p.html;
+  h << "<h2 id=\"defects\">Worst defects</h2>\n";
+  if (in.defects.source.empty()) {
+    h << "<p class=\"none\">no defect table (no defects.json or defects.csv)</p>\n";
+  } else if (in.defects.defects.empty()) {
+    h << "<p>no defects found (" << html_escape(in.defects.source) << ")</p>\n";
+  } else {
+    const std::vector<DefectRow> worst = worst_defects(in.defects.defects, size_t(opt.top));
+    h << "<p>" << worst.size() << " of " << in.defects.defects.size()
+      << " defects, most severe first, then by height (" << html_escape(in.defects.source) << ")</p>\n";
+    h << "<table class=\"list\">\n<tr><th>id</th><th>severity</th><th>type</th><th>direction</th>"
+         "<th>chainage (m)</th><th>peak at (m)</th><th>clock</th><th>peak (mm)</th><th>% DN</th>"
+         "<th>length (mm)</th><th>width (mm)</th><th>area (mm&sup2;)</th><th>edge unmeasured</th></tr>\n";
+    for (const DefectRow& d : worst) {
+      const std::string cls = d.severity == "severe" || d.severity == "moderate" ? d.severity : "";
+      h << "<tr" << (cls.empty() ? "" : " class=\"" + cls + "\"") << ">" << num_td(std::to_string(d.id)) << "<td>"
+        << html_escape(d.severity) << "</td><td>" << html_escape(d.type) << "</td><td>" << html_escape(d.direction)
+        << "</td>" << num_td(fixed(d.chainage_start_m, 3) + " &ndash; " + fixed(d.chainage_end_m, 3))
+        << num_td(fixed(d.peak_chainage_m, 3)) << "<td>" << html_escape(d.peak_clock) << "</td>"
+        << num_td(fixed(d.peak_mm, 2)) << num_td(fixed(d.height_pct_dn, 2)) << num_td(fixed(d.length_mm, 0))
+        << num_td(fixed(d.arc_mm, 0)) << num_td(fixed(d.area_mm2, 0)) << "<td>" << (d.touches_unmeasured ? "yes" : "")
+        << "</td></tr>\n";
+    }
+    h << "</table>\n<p class=\"sub\">peak: signed deviation at the peak, negative = inward (into the bore), positive = "
+         "outward</p>\n";
+  }
+}
+
+void ovality_section(Page& p, const ReportInputs& in, const ReportOptions& opt) {
+  auto& h = p.html;
+  h << "<h2 id=\"ovality\">Ovality along chainage</h2>\n";
+  if (in.ovality.source.empty()) {
+    h << "<p class=\"none\">no ovality data (no ovality.csv or rings/rings.csv)</p>\n";
+  } else {
+    std::vector<PlotBand> bands;
+    for (const DefectRow& d : in.defects.defects)
+      bands.push_back({d.chainage_start_m, d.chainage_end_m,
+                       "defect " + std::to_string(d.id) + ": " + d.severity + " " + d.type + ", " +
+                           fixed(d.peak_mm, 2) + " mm"});
+    PlotOptions po;
+    po.width_px = opt.plot_width_px;
+    po.height_px = opt.plot_height_px;
+    po.title = "ovality per ring along chainage";
+    h << "<figure>" << svg_line_plot(in.ovality.series, bands, po) << "\n<figcaption>per ring, from "
+      << html_escape(in.ovality.source) << "</figcaption></figure>\n";
+  }
+}
+
+void versions_section(Page& p, const ReportInputs& in) {
+  auto& h = p.html;
+  h << "<h2 id=\"versions\">Tool versions</h2>\n";
+  if (in.sidecars.empty()) {
+    h << "<p class=\"none\">no sidecars (*.meta.json)</p>\n";
+  } else {
+    std::map<std::pair<std::string, std::string>, std::vector<std::string>> groups;
+    for (const Sidecar& s : in.sidecars) groups[{json_text(s.json, "tool"), json_text(s.json, "version")}].push_back(s.output);
+    h << "<table class=\"list\">\n<tr><th>tool</th><th>version</th><th>outputs</th></tr>\n";
+    for (auto& [key, outs] : groups) {
+      std::string list;
+      for (const std::string& o : outs) list += (list.empty() ? "" : ", ") + html_escape(o);
+      h << "<tr><td>" << html_escape(key.first.empty() ? "?" : key.first) << "</td><td>"
+        << html_escape(key.second.empty() ? "?" : key.second) << "</td><td>" << list << "</td></tr>\n";
+    }
+    h << "</table>\n";
+  }
+}
+
+}  // namespace
+
+std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
+  Page p;
+  head_section(p, in.meta);
+  deployment_section(p, in.meta);
+  summary_section(p, in);
+  heatmap_section(p, in);
+  defects_section(p, in, opt);
+  ovality_section(p, in, opt);
+  versions_section(p, in);
+  p.html << page_foot("report");
+  return p.html.str();
+}
+
+}  // namespace pipescan::report
