@@ -7,6 +7,7 @@
 #include <regex>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/report/html_style.hpp"
 #include "pipescan/report/report.hpp"
 #include "pipescan/report/summary.hpp"
 #include "test_support.hpp"
@@ -240,6 +241,36 @@ TEST(ReportPage, EscapesEveryInputStringAndSaysWhatIsMissing) {
   EXPECT_EQ(html.find("http://"), std::string::npos);
   EXPECT_EQ(html.find("https://"), std::string::npos);
   EXPECT_EQ(html, report::render_html(in, report::ReportOptions{}));
+}
+
+// The pages' frame: the report's style sheet byte for byte (its page bytes must not move), a
+// page's own rules in their places, the head's no-network policy and the footer.
+TEST(ReportPage, SharedStyleHeadAndFoot) {
+  const std::string report_css =
+      "body{font-family:sans-serif;margin:24px;color:#222;max-width:1400px}h1{font-size:1.5em;margin-bottom:0.2em}"
+      "h2{font-size:1.15em;border-bottom:1px solid #ccc;padding-bottom:2px;margin-top:1.6em}p.sub{color:#555;"
+      "margin-top:0}table{border-collapse:collapse;font-size:0.9em}th,td{border:1px solid #ccc;padding:3px 8px;"
+      "text-align:left}table.kv th{background:#f3f3f3;font-weight:normal;width:14em}table.list th{background:#f3f3f3}"
+      "td.num{text-align:right;font-variant-numeric:tabular-nums}tr.severe td{background:#fbe3e1}tr.moderate "
+      "td{background:#fdf1dc}figure{margin:0.6em 0}figcaption{color:#555;font-size:0.85em}img.sheet{max-width:100%;"
+      "height:auto;border:1px solid #ccc}svg.plot{max-width:100%;height:auto;font-size:12px;font-family:sans-serif}"
+      ".none{color:#777;font-style:italic}footer{margin-top:2em;color:#777;font-size:0.8em}";
+  EXPECT_EQ(report::page_style("tr.severe td{background:#fbe3e1}tr.moderate td{background:#fdf1dc}"), report_css);
+  const std::string css = report::page_style("ROWS", "IMAGES");
+  EXPECT_NE(css.find("tabular-nums}ROWS"), std::string::npos);
+  EXPECT_NE(css.find("border:1px solid #ccc}IMAGES"), std::string::npos);
+
+  report::ReportInputs in;
+  in.meta.pipe_id = "P<1>";
+  in.meta.date = "2026-01-02";
+  const std::string html = report::render_html(in, report::ReportOptions{});
+  EXPECT_EQ(html.rfind(report::page_head("pipescan report: P&lt;1&gt; 2026-01-02", report_css), 0), 0u);
+  EXPECT_NE(html.find("content=\"default-src 'none'; img-src data:; style-src 'unsafe-inline'\""), std::string::npos);
+  const std::string foot = report::page_foot("report");
+  EXPECT_EQ(foot.rfind("<footer>pipescan report ", 0), 0u);
+  ASSERT_GE(html.size(), foot.size());
+  EXPECT_EQ(html.compare(html.size() - foot.size(), foot.size(), foot), 0);
+  EXPECT_EQ(foot.substr(foot.size() - 16), "</body>\n</html>\n");
 }
 
 TEST(ReportPage, PathsInsideTheFoldersAreShownRelative) {

@@ -1,4 +1,4 @@
-#include "html_style.hpp"
+#include "pipescan/report/html_style.hpp"
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/report/summary.hpp"

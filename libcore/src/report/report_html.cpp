@@ -4,7 +4,7 @@
 #include <map>
 #include <sstream>
 
-#include "html_style.hpp"
+#include "pipescan/report/html_style.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/report/report.hpp"
 

@@ -1,6 +1,6 @@
 #pragma once
 // The HTML pages' shared frame (report, compare-report): the style sheet, the head with the
-// no-network policy, the footer. Internal to libcore/src/report.
+// no-network policy, the footer.
 #include <string>
 #include <string_view>
 
