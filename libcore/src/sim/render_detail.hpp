@@ -1,0 +1,91 @@
+#pragma once
+// What the renderer's passes share (render.cpp, ray_table.cpp, render_ir.cpp,
+// render_rgb.cpp): camera placements, the laser sheet, the row-stripe thread pool, and the
+// two image passes. Private to libcore/src/sim.
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <exception>
+#include <thread>
+#include <vector>
+
+#include "render_noise.hpp"
+#include "render_wall.hpp"
+
+namespace pipescan::sim::detail {
+
+// A camera placed in the pipe frame: centre and pipe_from_camera rotation.
+struct CamPlacement {
+  V3 o;
+  Eigen::Matrix3d R;
+};
+
+// The laser sheet in the pipe frame: unit normal (the robot axis) and its centre point,
+// which is also where the conical mirror's apex sits.
+struct Sheet {
+  V3 n, centre;
+  double sigma, half_width;
+  double dist(const V3& p) const { return (p - centre).dot(n); }
+};
+
+// Worker threads: n, or one per hardware core for 0.
+inline int resolve_threads(int n) {
+  if (n > 0) return n;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw == 0 ? 1 : int(hw);
+}
+
+// Rows are cut into fixed stripes that workers take in turn; every pixel is a pure function
+// of its inputs, so which thread takes which stripe cannot change a byte.
+template <class F>
+void for_stripes(int threads, int rows, int stripe, const F& body) {
+  const int n = (rows + stripe - 1) / stripe;
+  std::atomic<int> next{0};
+  std::vector<std::exception_ptr> errors(size_t(std::max(1, threads)));
+  auto work = [&](size_t w) {
+    try {
+      for (int s = next++; s < n; s = next++) body(s * stripe, std::min(rows, (s + 1) * stripe));
+    } catch (...) {
+      errors[w] = std::current_exception();
+      next = n;  // the others stop at their next stripe
+    }
+  };
+  const int k = std::clamp(threads, 1, std::max(1, n));
+  std::vector<std::thread> pool;
+  for (int w = 1; w < k; ++w) pool.emplace_back(work, size_t(w));
+  work(0);
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+constexpr int kStripeRows = 8;
+template <class F>
+void for_rows(int threads, int rows, const F& body) {
+  for_stripes(threads, rows, kStripeRows, [&](int v0, int v1) {
+    for (int v = v0; v < v1; ++v) body(v);
+  });
+}
+
+// Angular size of one pixel near the image centre (rad): sets march steps and margins.
+inline double pixel_angle(const RayTable& T) {
+  const int u = T.width() / 2, v = T.height() / 2;
+  const cv::Vec3f a = T.ray(u, v), b = T.ray(u + 1, v);
+  return std::acos(std::clamp(double(a.dot(b)), -1.0, 1.0));
+}
+
+struct IrJob {
+  const RayTable* table;
+  CamPlacement cam;
+  uint64_t stream;
+};
+
+// One IR image (render_ir.cpp): ambient + noise everywhere, the laser sheet on the wall
+// integrated over each pixel near it.
+cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const Speckle& speckle,
+                  const LaserConfig& cfg, uint64_t seed, int threads);
+
+// The RGB image (render_rgb.cpp): the wall's colour under the robot's light, 8-bit BGR.
+cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall, const RgbConfig& cfg,
+                   uint64_t seed, int threads);
+
+}  // namespace pipescan::sim::detail
