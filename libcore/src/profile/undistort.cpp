@@ -2,7 +2,6 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -17,6 +16,7 @@
 #include "pipescan/deploy/check.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/image_write.hpp"
 
 namespace fs = std::filesystem;
 
@@ -197,7 +197,6 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
                                     map[2][0], map[2][1]);
       const Camera cams[3] = {Camera::Left, Camera::Right, Camera::Rgb};
       const int ncams = opt.rgb ? 3 : 2;
-      const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, opt.png_compression};
       const size_t batch = size_t(2 * threads);
       log::Progress progress("rectified", frames.size(), "frames");
       deploy::SkippedFrames skipped;
@@ -227,12 +226,7 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
                     cv::remap(src[c], dst, map[c][0], map[c][1], cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
                     const std::string target = subdirs[c] + "/" + name;
                     // No fsync per image (as pipesim): rectification.yml, published last, is.
-                    io::write_atomically(
-                        target,
-                        [&](const std::string& tmp) {
-                          if (!cv::imwrite(tmp, dst, png)) throw DataError(target, "cannot write the PNG");
-                        },
-                        /*sync=*/false);
+                    io::write_png(target, dst, opt.png_compression, /*sync=*/false);
                     job.written.push_back(target);
                   }
                 } catch (...) {

@@ -4,7 +4,6 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +12,7 @@
 
 #include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
-#include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/image_write.hpp"
 
 namespace fs = std::filesystem;
 
@@ -329,13 +328,7 @@ std::vector<BoardPose> write_checkerboard_set(const std::string& dir, const depl
     for (const auto& c : cams) {
       const cv::Mat img = renderer.render(c.first, poses[size_t(v)], splitmix64(seed + 0x5EEDull * uint64_t(v + 1)));
       const std::string path = dir + "/" + c.second + "/" + name;
-      io::write_atomically(
-          path,
-          [&](const std::string& tmp) {
-            if (!cv::imwrite(tmp, img, {cv::IMWRITE_PNG_COMPRESSION, png_compression}))
-              throw DataError(path, "cannot write the PNG image");
-          },
-          /*sync=*/false);
+      io::write_png(path, img, png_compression, /*sync=*/false);  // as the frames (pipesim.cpp)
     }
     progress.tick();
   }

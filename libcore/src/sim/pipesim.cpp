@@ -1,8 +1,6 @@
 // pipesim: scene -> deployment folder + truth/ (see sim/pipesim.hpp, docs/pipesim.md).
 #include "pipescan/sim/pipesim.hpp"
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -19,6 +17,7 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/image_write.hpp"
 #include "pipescan/sim/checkerboard.hpp"
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
@@ -99,16 +98,6 @@ Tags make_tags(const Scene& scene) {
     out.truth.push_back(t);
   }
   return out;
-}
-
-void write_png(const std::string& path, const cv::Mat& img, int compression) {
-  io::write_atomically(
-      path,
-      [&](const std::string& tmp) {
-        if (!cv::imwrite(tmp, img, {cv::IMWRITE_PNG_COMPRESSION, compression}))
-          throw DataError(path, "cannot write the PNG image");
-      },
-      /*sync=*/false);
 }
 
 // The true wall on a (chainage x clock) grid, streamed row by row.
@@ -232,9 +221,10 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
           const double t = round_us(double(k) / fps);
           const FrameImages img = renderer.render(surface, traj.pose(t), derive_seed(seed, "frame", uint64_t(k)));
           const std::string name = deploy::frame_file_name(k);
-          write_png(P + "frames/left/" + name, img.left, opt.png_compression);
-          write_png(P + "frames/right/" + name, img.right, opt.png_compression);
-          if (scene.cameras.rgb) write_png(P + "frames/rgb/" + name, img.rgb, opt.png_compression);
+          // No fsync per image: a killed run leaves only the .partial folder, redone next time.
+          io::write_png(P + "frames/left/" + name, img.left, opt.png_compression, /*sync=*/false);
+          io::write_png(P + "frames/right/" + name, img.right, opt.png_compression, /*sync=*/false);
+          if (scene.cameras.rgb) io::write_png(P + "frames/rgb/" + name, img.rgb, opt.png_compression, /*sync=*/false);
           progress.tick();
         }
       } catch (...) {
