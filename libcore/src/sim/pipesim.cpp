@@ -9,6 +9,7 @@
 #include <exception>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <thread>
 
@@ -132,50 +133,309 @@ fs::path normalised(const std::string& dir) {
   return p;
 }
 
-}  // namespace
 
-nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out_dir, const PipesimOptions& opt) {
-  const auto t_start = std::chrono::steady_clock::now();
+// ---- load
+
+// The scene with the command line's overrides.
+Scene load_run_scene(const std::string& scene_path, const PipesimOptions& opt) {
   Scene scene = load_scene(scene_path);
   if (!opt.stage.empty()) set_stage(scene, opt.stage);
   if (opt.fps > 0) scene.cameras.fps = opt.fps;
   if (opt.no_frames) scene.cameras.frames = false;
   if (opt.no_rgb) scene.cameras.rgb = false;
-  const uint64_t seed = uint64_t(opt.seed);
+  return scene;
+}
 
-  // ---- the output folder: refuse to clobber, assemble beside it, rename at the end
-  const fs::path out = normalised(out_dir);
+// The output folder: refuse to clobber, assemble beside it, rename at the end (publish).
+struct OutputFolder {
+  fs::path out, part;  // <deployment> and <deployment>.partial
+  std::string P;       // part + "/": every file of the run is written under it
+};
+OutputFolder prepare_output(const std::string& out_dir, const Scene& scene, bool force) {
+  OutputFolder f;
+  f.out = normalised(out_dir);
+  const fs::path& out = f.out;
   if (out.filename().empty() || out == out.root_path()) throw DataError(out_dir, "not a usable output folder");
   std::error_code ec;
   if (fs::exists(out, ec)) {
     if (!fs::is_directory(out, ec)) throw DataError(out_dir, "exists and is not a folder");
-    if (!fs::is_empty(out, ec) && !opt.force)
+    if (!fs::is_empty(out, ec) && !force)
       throw DataError(out_dir, "is not empty; refusing to overwrite it (--force replaces it)");
   }
-  const fs::path part = out.parent_path() / (out.filename().string() + ".partial");
-  fs::remove_all(part, ec);
-  fs::create_directories(part / "truth", ec);
-  if (ec) throw DataError(part.string(), "cannot create the folder: " + ec.message());
-  const std::string P = part.string() + "/";
+  f.part = out.parent_path() / (out.filename().string() + ".partial");
+  fs::remove_all(f.part, ec);
+  fs::create_directories(f.part / "truth", ec);
+  if (ec) throw DataError(f.part.string(), "cannot create the folder: " + ec.message());
+  f.P = f.part.string() + "/";
+  const std::string& P = f.P;
   fs::create_directories(P + "odometry");
   if (scene.cameras.frames) fs::create_directories(P + "frames");
   if (scene.cameras.frames) fs::create_directories(P + "calib");
   if (scene.rfid.enabled) fs::create_directories(P + "rfid");
+  return f;
+}
 
-  // ---- the run
-  Trajectory traj(scene.robot, seed);
-  ScenePipeSurface surface(scene);
+// ---- the frames
+
+// The run's camera times: every 1/fps of the run; the first `rendered` of them are rendered.
+struct FramePlan {
+  double fps = 0;
+  long all = 0, rendered = 0;
+  double t_s(long k) const { return round_us(double(k) / fps); }
+};
+FramePlan plan_frames(const Scene& scene, const Trajectory& traj, long frames_max) {
+  FramePlan f;
+  f.fps = scene.cameras.fps;
+  f.all = long(std::floor(traj.duration_s() * f.fps + 1e-9)) + 1;
+  f.rendered = scene.cameras.frames ? f.all : 0;
+  if (frames_max > 0) f.rendered = std::min(f.rendered, frames_max);
+  return f;
+}
+
+struct FramesResult {
+  double render_s = 0;
+  int threads = 0;  // frames rendered at once
+  std::string image_size;
+};
+
+// Every frame rendered and written by a pool of workers, one whole frame at a time (memory
+// stays flat whatever the run's length), then frames.csv. Each render uses what is left of
+// the threads: the bytes do not depend on either split.
+FramesResult render_frames(Renderer& renderer, const ScenePipeSurface& surface, const Trajectory& traj,
+                           const FramePlan& plan, bool rgb, const PipesimOptions& opt, const std::string& P) {
+  const uint64_t seed = uint64_t(opt.seed);
+  const long n_frames = plan.rendered;
+  FramesResult r;
+  const int want = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  r.threads = int(std::min<long>(want, std::max<long>(1, n_frames)));
+  renderer.set_threads(std::max(1, want / r.threads));
+  log::Progress progress("render", size_t(n_frames));
+  std::atomic<long> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex error_mu;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto worker = [&] {
+    try {
+      for (long k = next++; k < n_frames && !failed; k = next++) {
+        const FrameImages img = renderer.render(surface, traj.pose(plan.t_s(k)), derive_seed(seed, "frame", uint64_t(k)));
+        const std::string name = deploy::frame_file_name(k);
+        // No fsync per image: a killed run leaves only the .partial folder, redone next time.
+        io::write_png(P + "frames/left/" + name, img.left, opt.png_compression, /*sync=*/false);
+        io::write_png(P + "frames/right/" + name, img.right, opt.png_compression, /*sync=*/false);
+        if (rgb) io::write_png(P + "frames/rgb/" + name, img.rgb, opt.png_compression, /*sync=*/false);
+        progress.tick();
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mu);
+      if (!error) error = std::current_exception();
+      failed = true;
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < r.threads; ++i) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  if (error) std::rethrow_exception(error);
+  progress.finish();
+  r.render_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::vector<deploy::FrameStamp> stamps;
+  for (long k = 0; k < n_frames; ++k) stamps.push_back({k, plan.t_s(k)});
+  deploy::write_frames_csv(P + "frames/frames.csv", stamps);
+  return r;
+}
+
+// calib/stereo.yml (the rig, with the renderer's laser plane), the chessboard views on
+// request, and frames/.
+FramesResult make_frames(const Scene& scene, const ScenePipeSurface& surface, const Trajectory& traj,
+                         const FramePlan& plan, const PipesimOptions& opt, const std::string& P) {
+  deploy::StereoCalib calib = scene.cameras.calib_file.empty()
+                                  ? default_rig(scene.cameras.baseline_mm, scene.cameras.hfov_deg,
+                                                scene.cameras.width, scene.cameras.height)
+                                  : deploy::read_stereo_yml(scene.cameras.calib_file);
+  Renderer renderer(calib, scene.cameras.laser, scene.cameras.rgb_model);
+  calib.laser_plane = renderer.laser_plane_left();
+  deploy::write_stereo_yml(P + "calib/stereo.yml", calib);
+  if (opt.checkerboard > 0)
+    write_checkerboard_set(P + "calib/checkerboard", calib, ChessboardSpec{}, opt.checkerboard,
+                           derive_seed(uint64_t(opt.seed), "checkerboard"), scene.cameras.rgb, opt.png_compression);
+  for (const char* d : {"left", "right", "rgb"})
+    if (d != std::string("rgb") || scene.cameras.rgb) fs::create_directories(P + "frames/" + d);
+  FramesResult r = render_frames(renderer, surface, traj, plan, scene.cameras.rgb, opt, P);
+  r.image_size = std::to_string(calib.image_width) + "x" + std::to_string(calib.image_height);
+  return r;
+}
+
+// ---- odometry
+
+struct OdometryResult {
+  std::vector<deploy::OdomSample> encoder;
+  double travel_m = 0, path_m = 0, encoder_m = 0;  // at the end of the run
+};
+OdometryResult write_odometry(const Scene& scene, const Trajectory& traj, const std::string& P) {
+  OdometryResult r;
+  r.encoder = traj.encoder_log();
+  deploy::write_odometry_csv(P + "odometry/encoder.csv", r.encoder);
+  if (scene.robot.laser_meter) deploy::write_odometry_csv(P + "odometry/laser.csv", traj.laser_log());
+  deploy::write_cmd_csv(P + "odometry/cmd.csv", traj.cmd_log());
+  if (scene.robot.imu) deploy::write_imu_csv(P + "odometry/imu.csv", traj.imu_log());
   const double T = traj.duration_s();
-  const double fps = scene.cameras.fps;
-  const long frames_all = long(std::floor(T * fps + 1e-9)) + 1;
-  long n_frames = scene.cameras.frames ? frames_all : 0;
-  if (opt.frames_max > 0) n_frames = std::min(n_frames, opt.frames_max);
+  r.travel_m = traj.travel_m(T);
+  r.path_m = traj.path_m(T);
+  r.encoder_m = traj.encoder_m(T);
+  return r;
+}
+
+// ---- RFID
+
+struct RfidResult {
+  Tags tags;
+  std::vector<deploy::RfidRead> reads;
+  std::vector<deploy::TagPosition> listed;  // what rfid/tags.csv lists: the known tags
+  bool write_freq = false;
+};
+RfidResult simulate_rfid(const Scene& scene, const Trajectory& traj, uint64_t seed) {
+  RfidResult r;
+  r.tags = make_tags(scene);
+  RfidConfig cfg = scene.rfid.reader;
+  cfg.pipe_radius_mm = scene.pipe.nominal_diameter_mm / 2 - (scene.lined() ? scene.liner.thickness_mm : 0);
+  RfidRun run;
+  run.t0_s = 0;
+  run.t1_s = traj.duration_s();
+  run.chainage_m = [&traj](double t) { return traj.chainage_m(t); };
+  run.facing = scene.robot.facing;
+  run.run_seed = derive_seed(seed, "rfid-run");
+  r.reads = simulate_reads(cfg, r.tags.truth, run);
+  r.write_freq = cfg.write_freq;
+  for (size_t i = 0; i < r.tags.truth.size(); ++i)
+    if (r.tags.truth[i].known) r.listed.push_back({r.tags.truth[i].epc, r.tags.listed_chainage_m[i]});
+  return r;
+}
+void write_rfid(const RfidResult& r, const std::string& P) {
+  deploy::write_reads_csv(P + "rfid/reads.csv", r.reads, r.write_freq);
+  deploy::write_tags_csv(P + "rfid/tags.csv", r.listed);
+}
+
+// ---- truth/
+
+void write_truth_pose(const std::string& path, const Trajectory& traj, const FramePlan& plan) {
+  io::CsvWriter w(path, {"t_s", "chainage_m", "lateral_x_mm", "lateral_y_mm", "yaw_deg", "pitch_deg", "roll_deg",
+                         "facing", "travel_m", "encoder_m", "slip"});
+  for (long k = 0; k < plan.all; ++k) {
+    const double t = plan.t_s(k);
+    const RobotPose p = traj.pose(t);
+    w.row({fx(t, 6), fx(p.chainage_m, 6), fx(p.lateral_x_mm, 4), fx(p.lateral_y_mm, 4), fx(p.yaw_deg, 5),
+           fx(p.pitch_deg, 5), fx(p.roll_deg, 5), std::to_string(p.facing), fx(traj.travel_m(t), 6),
+           fd(traj.encoder_m(t)), fx(traj.slip(t), 6)});
+  }
+  w.commit();
+}
+
+void write_truth_odometry(const std::string& path, const Trajectory& traj,
+                          const std::vector<deploy::OdomSample>& enc) {
+  io::CsvWriter w(path, {"t_s", "travel_m", "encoder_m", "encoder_continuous_m", "slip", "speed_mps",
+                         "commanded_mps"});
+  for (const auto& e : enc)
+    w.row({fx(e.t_s, 6), fx(traj.travel_m(e.t_s), 7), fd(e.distance_m), fx(traj.encoder_continuous_m(e.t_s), 7),
+           fx(traj.slip(e.t_s), 6), fx(traj.speed_mps(e.t_s), 6), fd(traj.commanded_mps(e.t_s))});
+  w.commit();
+}
+
+void write_truth_defects(const std::string& path, const Scene& scene) {
+  io::CsvWriter w(path, {"id", "type", "profile", "chainage_m", "clock_deg", "length_mm", "width_mm", "height_mm",
+                         "radial_deviation_mm", "waves", "painted", "ir_reflectance", "on_liner", "present"});
+  for (size_t i = 0; i < scene.defects.size(); ++i) {
+    const Defect& d = scene.defects[i];
+    w.row({std::to_string(i + 1), defect_type_name(d.type), profile_name(d.profile), fd(d.chainage_m),
+           fd(d.clock_deg), fd(d.length_mm), fx(d.width_mm, 3), fd(d.height_mm), fd(d.radial_deviation_mm()),
+           std::to_string(d.waves), d.painted ? "1" : "0", d.painted ? fd(d.ir_reflectance) : "",
+           d.on_liner ? "1" : "0", !d.on_liner || scene.lined() ? "1" : "0"});
+  }
+  w.commit();
+}
+
+void write_truth_patches(const std::string& path, const Scene& scene) {
+  io::CsvWriter w(path, {"id", "chainage_m", "clock_deg", "length_mm", "width_mm", "red", "green", "blue",
+                         "ir_reflectance", "on_liner", "visible"});
+  for (size_t i = 0; i < scene.colour.patches.size(); ++i) {
+    const Patch& p = scene.colour.patches[i];
+    w.row({std::to_string(i + 1), fd(p.chainage_m), fd(p.clock_deg), fd(p.length_mm), fd(p.width_mm),
+           fx(p.rgb[0], 3), fx(p.rgb[1], 3), fx(p.rgb[2], 3), fd(p.ir_reflectance), p.on_liner ? "1" : "0",
+           p.on_liner == scene.lined() ? "1" : "0"});
+  }
+  w.commit();
+}
+
+void write_truth_tags(const std::string& path, const Tags& tags) {
+  io::CsvWriter w(path, {"epc", "chainage_m", "clock_deg", "known", "listed_chainage_m"});
+  for (size_t i = 0; i < tags.truth.size(); ++i) {
+    const TagTruth& t = tags.truth[i];
+    w.row({t.epc, fx(t.chainage_m, 4), fx(t.clock_deg, 2), t.known ? "1" : "0",
+           t.known ? fd(tags.listed_chainage_m[i]) : ""});
+  }
+  w.commit();
+}
+
+void write_truth_thin_spots(const std::string& path, const Scene& scene) {
+  io::CsvWriter w(path, {"id", "chainage_m", "clock_deg", "length_mm", "width_mm", "thickness_mm"});
+  for (size_t i = 0; i < scene.liner.thin_spots.size(); ++i) {
+    const ThinSpot& s = scene.liner.thin_spots[i];
+    w.row({std::to_string(i + 1), fd(s.chainage_m), fd(s.clock_deg), fd(s.length_mm), fd(s.width_mm),
+           fd(s.thickness_mm)});
+  }
+  w.commit();
+}
+
+// truth/: the robot's pose at every camera time, the odometry behind the logs, the scene's
+// defects, patches, tags and thin spots, the true wall maps and the scene itself.
+void write_truth(const std::string& P, const Scene& scene, const Trajectory& traj, const ScenePipeSurface& surface,
+                 const FramePlan& plan, const OdometryResult& odo, const RfidResult* rfid, bool maps) {
+  write_truth_pose(P + "truth/pose.csv", traj, plan);
+  write_truth_odometry(P + "truth/odometry.csv", traj, odo.encoder);
+  write_truth_defects(P + "truth/defects.csv", scene);
+  write_truth_patches(P + "truth/patches.csv", scene);
+  if (rfid) write_truth_tags(P + "truth/tags.csv", rfid->tags);
+  if (scene.lined()) write_truth_thin_spots(P + "truth/liner_thin_spots.csv", scene);
+  if (maps) {
+    write_map(P + "truth/radius_map.csv", scene, [&](double c, double k) { return surface.radius_mm(c, k); }, 3);
+    if (scene.lined())
+      write_map(P + "truth/liner_thickness_map.csv", scene,
+                [&](double c, double k) { return surface.liner_thickness_mm(c, k); }, 3);
+  }
+  copy_bytes(P + "truth/scene.yml", scene.text);
+}
+
+// ---- publish
+
+void publish(const OutputFolder& f, const std::string& out_dir) {
+  std::error_code ec;
+  if (fs::exists(f.out, ec)) fs::remove_all(f.out);
+  fs::rename(f.part, f.out, ec);
+  if (ec)
+    throw DataError(out_dir, "cannot move the finished deployment into place from " + f.part.string() + ": " +
+                                 ec.message());
+}
+
+}  // namespace
+
+nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out_dir, const PipesimOptions& opt) {
+  const auto t_start = std::chrono::steady_clock::now();
+  const Scene scene = load_run_scene(scene_path, opt);
+  const uint64_t seed = uint64_t(opt.seed);
+  const OutputFolder folder = prepare_output(out_dir, scene, opt.force);
+  const std::string& P = folder.P;
+
+  const Trajectory traj(scene.robot, seed);
+  const ScenePipeSurface surface(scene);
+  const double T = traj.duration_s();
+  const FramePlan plan = plan_frames(scene, traj, opt.frames_max);
+  const long n_frames = plan.rendered;
   auto [lo, hi] = travel_extent_m(scene.robot);
   log::info(scene.pipe_id + " (" + scene.stage + (scene.lined() ? ", lined" : "") + "): " +
             fx(scene.pipe.nominal_diameter_mm, 0) + " mm x " + fd(scene.pipe.length_m) + " m, " +
             std::to_string(scene.defects.size()) + " defects; run of " + fx(T, 1) + " s, travel " + fx(lo, 2) + ".." +
-            fx(hi, 2) + " m, " + (n_frames ? std::to_string(n_frames) + " frames at " + fd(fps) + " Hz" : "no frames"));
-
+            fx(hi, 2) + " m, " +
+            (n_frames ? std::to_string(n_frames) + " frames at " + fd(plan.fps) + " Hz" : "no frames"));
   nlohmann::json summary;
   summary["scene"] = scene_path;
   summary["stage"] = scene.stage;
@@ -183,195 +443,47 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
   summary["duration_s"] = T;
   summary["frames"] = n_frames;
 
-  // ---- metadata, calibration
   deploy::write_deployment_yml(P + "deployment.yml", deployment_meta(scene));
-
-  // ---- frames
-  double render_s = 0;
+  FramesResult frames;
   if (scene.cameras.frames) {
-    deploy::StereoCalib calib = scene.cameras.calib_file.empty()
-                                    ? default_rig(scene.cameras.baseline_mm, scene.cameras.hfov_deg,
-                                                  scene.cameras.width, scene.cameras.height)
-                                    : deploy::read_stereo_yml(scene.cameras.calib_file);
-    Renderer renderer(calib, scene.cameras.laser, scene.cameras.rgb_model);
-    calib.laser_plane = renderer.laser_plane_left();
-    deploy::write_stereo_yml(P + "calib/stereo.yml", calib);
-    if (opt.checkerboard > 0) {
-      write_checkerboard_set(P + "calib/checkerboard", calib, ChessboardSpec{}, opt.checkerboard,
-                             derive_seed(seed, "checkerboard"), scene.cameras.rgb, opt.png_compression);
-      summary["checkerboard_views"] = opt.checkerboard;
-    }
-    for (const char* d : {"left", "right", "rgb"})
-      if (d != std::string("rgb") || scene.cameras.rgb) fs::create_directories(P + "frames/" + d);
-
-    // Frames are rendered in parallel (each worker renders and writes whole frames), and each
-    // render uses what is left of the threads: the bytes do not depend on either split.
-    const int want = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    const int threads = int(std::min<long>(want, std::max<long>(1, n_frames)));
-    renderer.set_threads(std::max(1, want / threads));
-    log::Progress progress("render", size_t(n_frames));
-    std::atomic<long> next{0};
-    std::atomic<bool> failed{false};
-    std::exception_ptr error;
-    std::mutex error_mu;
-    const auto t0 = std::chrono::steady_clock::now();
-    auto worker = [&] {
-      try {
-        for (long k = next++; k < n_frames && !failed; k = next++) {
-          const double t = round_us(double(k) / fps);
-          const FrameImages img = renderer.render(surface, traj.pose(t), derive_seed(seed, "frame", uint64_t(k)));
-          const std::string name = deploy::frame_file_name(k);
-          // No fsync per image: a killed run leaves only the .partial folder, redone next time.
-          io::write_png(P + "frames/left/" + name, img.left, opt.png_compression, /*sync=*/false);
-          io::write_png(P + "frames/right/" + name, img.right, opt.png_compression, /*sync=*/false);
-          if (scene.cameras.rgb) io::write_png(P + "frames/rgb/" + name, img.rgb, opt.png_compression, /*sync=*/false);
-          progress.tick();
-        }
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mu);
-        if (!error) error = std::current_exception();
-        failed = true;
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
-    worker();
-    for (auto& th : pool) th.join();
-    if (error) std::rethrow_exception(error);
-    progress.finish();
-    render_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::vector<deploy::FrameStamp> stamps;
-    for (long k = 0; k < n_frames; ++k) stamps.push_back({k, round_us(double(k) / fps)});
-    deploy::write_frames_csv(P + "frames/frames.csv", stamps);
-    summary["render_s"] = render_s;
-    summary["frames_per_s"] = render_s > 0 ? double(n_frames) / render_s : 0.0;
-    summary["image_size"] = std::to_string(calib.image_width) + "x" + std::to_string(calib.image_height);
-    summary["threads"] = threads;
+    frames = make_frames(scene, surface, traj, plan, opt, P);
+    if (opt.checkerboard > 0) summary["checkerboard_views"] = opt.checkerboard;
+    summary["render_s"] = frames.render_s;
+    summary["frames_per_s"] = frames.render_s > 0 ? double(n_frames) / frames.render_s : 0.0;
+    summary["image_size"] = frames.image_size;
+    summary["threads"] = frames.threads;
   }
 
-  // ---- odometry
-  const auto enc = traj.encoder_log();
-  deploy::write_odometry_csv(P + "odometry/encoder.csv", enc);
-  if (scene.robot.laser_meter) deploy::write_odometry_csv(P + "odometry/laser.csv", traj.laser_log());
-  deploy::write_cmd_csv(P + "odometry/cmd.csv", traj.cmd_log());
-  if (scene.robot.imu) deploy::write_imu_csv(P + "odometry/imu.csv", traj.imu_log());
-  const double travel_end = traj.travel_m(T), enc_end = traj.encoder_m(T);
-  summary["travel_m"] = travel_end;
-  summary["path_m"] = traj.path_m(T);
-  summary["encoder_end_m"] = enc_end;
-  summary["encoder_error_m"] = enc_end - travel_end;
+  const OdometryResult odo = write_odometry(scene, traj, P);
+  summary["travel_m"] = odo.travel_m;
+  summary["path_m"] = odo.path_m;
+  summary["encoder_end_m"] = odo.encoder_m;
+  summary["encoder_error_m"] = odo.encoder_m - odo.travel_m;
 
-  // ---- RFID
-  Tags tags;
+  std::optional<RfidResult> rfid;
   if (scene.rfid.enabled) {
-    tags = make_tags(scene);
-    RfidConfig cfg = scene.rfid.reader;
-    cfg.pipe_radius_mm = scene.pipe.nominal_diameter_mm / 2 - (scene.lined() ? scene.liner.thickness_mm : 0);
-    RfidRun run;
-    run.t0_s = 0;
-    run.t1_s = T;
-    run.chainage_m = [&traj](double t) { return traj.chainage_m(t); };
-    run.facing = scene.robot.facing;
-    run.run_seed = derive_seed(seed, "rfid-run");
     const auto t0 = std::chrono::steady_clock::now();
-    const auto reads = simulate_reads(cfg, tags.truth, run);
-    deploy::write_reads_csv(P + "rfid/reads.csv", reads, cfg.write_freq);
-    std::vector<deploy::TagPosition> listed;
-    for (size_t i = 0; i < tags.truth.size(); ++i)
-      if (tags.truth[i].known) listed.push_back({tags.truth[i].epc, tags.listed_chainage_m[i]});
-    deploy::write_tags_csv(P + "rfid/tags.csv", listed);
-    summary["rfid_reads"] = reads.size();
-    summary["rfid_tags"] = listed.size();
-    summary["rfid_stray_tags"] = tags.truth.size() - listed.size();
+    rfid = simulate_rfid(scene, traj, seed);
+    write_rfid(*rfid, P);
+    summary["rfid_reads"] = rfid->reads.size();
+    summary["rfid_tags"] = rfid->listed.size();
+    summary["rfid_stray_tags"] = rfid->tags.truth.size() - rfid->listed.size();
     summary["rfid_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
-  // ---- truth
-  {
-    io::CsvWriter w(P + "truth/pose.csv", {"t_s", "chainage_m", "lateral_x_mm", "lateral_y_mm", "yaw_deg", "pitch_deg",
-                                           "roll_deg", "facing", "travel_m", "encoder_m", "slip"});
-    for (long k = 0; k < frames_all; ++k) {
-      const double t = round_us(double(k) / fps);
-      const RobotPose p = traj.pose(t);
-      w.row({fx(t, 6), fx(p.chainage_m, 6), fx(p.lateral_x_mm, 4), fx(p.lateral_y_mm, 4), fx(p.yaw_deg, 5),
-             fx(p.pitch_deg, 5), fx(p.roll_deg, 5), std::to_string(p.facing), fx(traj.travel_m(t), 6),
-             fd(traj.encoder_m(t)), fx(traj.slip(t), 6)});
-    }
-    w.commit();
-  }
-  {
-    io::CsvWriter w(P + "truth/odometry.csv", {"t_s", "travel_m", "encoder_m", "encoder_continuous_m", "slip",
-                                               "speed_mps", "commanded_mps"});
-    for (const auto& e : enc)
-      w.row({fx(e.t_s, 6), fx(traj.travel_m(e.t_s), 7), fd(e.distance_m), fx(traj.encoder_continuous_m(e.t_s), 7),
-             fx(traj.slip(e.t_s), 6), fx(traj.speed_mps(e.t_s), 6), fd(traj.commanded_mps(e.t_s))});
-    w.commit();
-  }
-  {
-    io::CsvWriter w(P + "truth/defects.csv", {"id", "type", "profile", "chainage_m", "clock_deg", "length_mm",
-                                              "width_mm", "height_mm", "radial_deviation_mm", "waves", "painted",
-                                              "ir_reflectance", "on_liner", "present"});
-    for (size_t i = 0; i < scene.defects.size(); ++i) {
-      const Defect& d = scene.defects[i];
-      w.row({std::to_string(i + 1), defect_type_name(d.type), profile_name(d.profile), fd(d.chainage_m),
-             fd(d.clock_deg), fd(d.length_mm), fx(d.width_mm, 3), fd(d.height_mm), fd(d.radial_deviation_mm()),
-             std::to_string(d.waves), d.painted ? "1" : "0", d.painted ? fd(d.ir_reflectance) : "",
-             d.on_liner ? "1" : "0", !d.on_liner || scene.lined() ? "1" : "0"});
-    }
-    w.commit();
-  }
-  {
-    io::CsvWriter w(P + "truth/patches.csv", {"id", "chainage_m", "clock_deg", "length_mm", "width_mm", "red",
-                                              "green", "blue", "ir_reflectance", "on_liner", "visible"});
-    for (size_t i = 0; i < scene.colour.patches.size(); ++i) {
-      const Patch& p = scene.colour.patches[i];
-      w.row({std::to_string(i + 1), fd(p.chainage_m), fd(p.clock_deg), fd(p.length_mm), fd(p.width_mm),
-             fx(p.rgb[0], 3), fx(p.rgb[1], 3), fx(p.rgb[2], 3), fd(p.ir_reflectance), p.on_liner ? "1" : "0",
-             p.on_liner == scene.lined() ? "1" : "0"});
-    }
-    w.commit();
-  }
-  if (scene.rfid.enabled) {
-    io::CsvWriter w(P + "truth/tags.csv", {"epc", "chainage_m", "clock_deg", "known", "listed_chainage_m"});
-    for (size_t i = 0; i < tags.truth.size(); ++i) {
-      const TagTruth& t = tags.truth[i];
-      w.row({t.epc, fx(t.chainage_m, 4), fx(t.clock_deg, 2), t.known ? "1" : "0",
-             t.known ? fd(tags.listed_chainage_m[i]) : ""});
-    }
-    w.commit();
-  }
-  if (scene.lined()) {
-    io::CsvWriter w(P + "truth/liner_thin_spots.csv", {"id", "chainage_m", "clock_deg", "length_mm", "width_mm",
-                                                       "thickness_mm"});
-    for (size_t i = 0; i < scene.liner.thin_spots.size(); ++i) {
-      const ThinSpot& s = scene.liner.thin_spots[i];
-      w.row({std::to_string(i + 1), fd(s.chainage_m), fd(s.clock_deg), fd(s.length_mm), fd(s.width_mm),
-             fd(s.thickness_mm)});
-    }
-    w.commit();
-  }
-  if (!opt.no_truth_maps) {
-    write_map(P + "truth/radius_map.csv", scene, [&](double c, double k) { return surface.radius_mm(c, k); }, 3);
-    if (scene.lined())
-      write_map(P + "truth/liner_thickness_map.csv", scene,
-                [&](double c, double k) { return surface.liner_thickness_mm(c, k); }, 3);
-  }
-  copy_bytes(P + "truth/scene.yml", scene.text);
-
-  // ---- publish
-  if (fs::exists(out, ec)) fs::remove_all(out);
-  fs::rename(part, out, ec);
-  if (ec) throw DataError(out_dir, "cannot move the finished deployment into place from " + part.string() + ": " + ec.message());
+  write_truth(P, scene, traj, surface, plan, odo, rfid ? &*rfid : nullptr, !opt.no_truth_maps);
+  publish(folder, out_dir);
 
   const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   summary["total_s"] = total_s;
   std::string line = out_dir + ": " + std::to_string(n_frames) + " frames";
-  if (render_s > 0) line += " in " + fx(render_s, 1) + " s (" + fx(double(n_frames) / render_s, 2) + " frames/s)";
-  line += "; travel " + fx(travel_end, 3) + " m, encoder " + fx(enc_end, 3) + " m (error " +
-          fx(enc_end - travel_end, 3) + " m)";
-  if (scene.rfid.enabled)
-    line += "; " + std::to_string(summary["rfid_reads"].get<size_t>()) + " RFID reads of " +
-            std::to_string(tags.truth.size()) + " tags";
+  if (frames.render_s > 0)
+    line += " in " + fx(frames.render_s, 1) + " s (" + fx(double(n_frames) / frames.render_s, 2) + " frames/s)";
+  line += "; travel " + fx(odo.travel_m, 3) + " m, encoder " + fx(odo.encoder_m, 3) + " m (error " +
+          fx(odo.encoder_m - odo.travel_m, 3) + " m)";
+  if (rfid)
+    line += "; " + std::to_string(rfid->reads.size()) + " RFID reads of " + std::to_string(rfid->tags.truth.size()) +
+            " tags";
   line += "; " + fx(total_s, 1) + " s in all";
   log::info(line);
   return summary;
