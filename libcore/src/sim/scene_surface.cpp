@@ -107,6 +107,14 @@ float WallNoise::operator()(double chainage_m, double clock_deg) const {
 }
 
 ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
+  init_shape(scene);
+  init_items(scene);
+  init_fields(scene);
+  init_bounds();
+}
+
+// The ovality ellipse, tabulated when the pipe is not round.
+void ScenePipeSurface::init_shape(const Scene& scene) {
   const PipeSpec& p = scene.pipe;
   lined_ = scene.lined();
   nominal_r_ = p.nominal_diameter_mm / 2;
@@ -122,6 +130,11 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
       ellipse_lut_[i] = a_ * b_ / std::sqrt(b_ * b_ * c * c + a_ * a_ * s * s);
     }
   }
+}
+
+// The defects, patches and thin spots present at this stage, binned along the chainage.
+void ScenePipeSurface::init_items(const Scene& scene) {
+  const PipeSpec& p = scene.pipe;
   for (const Defect& d : scene.defects)
     if (!d.on_liner || lined_) defects_.push_back(d);  // liner wrinkles and folds need a liner
 
@@ -157,9 +170,12 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
       add_to_bins(spot_bins_, it, int(i));
     }
   }
+}
 
-  // Noise fields. The wall's own (roughness, colour) come from the pipe's geometry seed, so a
-  // pre/post pair or two runs of one pipe share them.
+// Noise fields and appearance. The wall's own (roughness, colour) come from the pipe's
+// geometry seed, so a pre/post pair or two runs of one pipe share them.
+void ScenePipeSurface::init_fields(const Scene& scene) {
+  const PipeSpec& p = scene.pipe;
   const uint64_t g = p.geometry_seed;
   const double rl = p.roughness_length_mm;
   rough1_ = WallNoise(derive_seed(g, "roughness", 1), rl, nominal_r_);
@@ -188,40 +204,21 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
     ir_ = scene.colour.ir_reflectance;
   }
   ir_texture_ = scene.colour.ir_texture;
+}
 
-  // Bounds, per cell of one chainage bin by one clock sector: the ellipse's range in the
-  // sector, the noise's range, the stack of defects touching the cell (each profile is within
-  // [0, 1] of its height), the liner's range (its noise, and thin spots, which pull the
-  // thickness toward their own). Off the bins there are no defects and no spots. The global
-  // bounds are the extremes of these; the liner's thinnest is counted as 0 in max_r_ (as it
-  // always was: looser, never wrong).
+// Bounds, per cell of one chainage bin by one clock sector: the ellipse's range in the
+// sector, the noise's range, the stack of defects touching the cell (each profile is within
+// [0, 1] of its height), the liner's range (its noise, and thin spots, which pull the
+// thickness toward their own). Off the bins there are no defects and no spots. The global
+// bounds are the extremes of these; the liner's thinnest is counted as 0 in max_r_ (as it
+// always was: looser, never wrong).
+void ScenePipeSurface::init_bounds() {
   const double rough_bound = rough_scale_;
   const double liner_hi = lined_ ? liner_mean_ + liner_scale_ : 0;
   const double liner_lo = lined_ ? std::max(0.0, liner_mean_ - liner_scale_) : 0;
   base_min_r_ = std::min(a_, b_) - rough_bound - liner_hi;
   base_max_r_ = std::max(a_, b_) + rough_bound - liner_lo;
-  const size_t ncells = size_t(nbins_) * kSectors;
-  std::vector<double> protrude(ncells, 0.0), recess(ncells, 0.0), thick(ncells, liner_hi), thin(ncells, liner_lo);
-  auto for_cells = [&](const Item& it, auto&& f) {
-    const double z0 = it.c_m - it.half_len_mm / 1000.0, z1 = it.c_m + it.half_len_mm / 1000.0;
-    const int b0 = std::clamp(int(std::floor((z0 - bin0_m_) / bin_m_)), 0, nbins_ - 1);
-    const int b1 = std::clamp(int(std::floor((z1 - bin0_m_) / bin_m_)), 0, nbins_ - 1);
-    int k0, n;
-    item_sectors(it, k0, n);
-    for (int b = b0; b <= b1; ++b)
-      for (int k = 0; k < n; ++k) f(size_t(b) * kSectors + size_t((k0 + k) % kSectors));
-  };
-  for (size_t i = 0; i < defects_.size(); ++i) {
-    const Defect& d = defects_[i];
-    for_cells(defect_items_[i], [&](size_t c) { (d.protrudes() ? protrude : recess)[c] += d.height_mm; });
-  }
-  for (size_t i = 0; i < spots_.size(); ++i) {
-    const double t = spots_[i].thickness_mm;
-    for_cells(spot_items_[i], [&](size_t c) {
-      thick[c] = std::max(thick[c], t);
-      thin[c] = std::max(0.0, std::min(thin[c], t));
-    });
-  }
+  const CellStacks st = cell_stacks(liner_hi, liner_lo);
   // The ellipse's range per sector, from its table (linear in between: within the nodes).
   double ell_min[kSectors], ell_max[kSectors];
   for (int k = 0; k < kSectors; ++k) {
@@ -236,19 +233,20 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
       ell_max[k] = std::max(ell_max[k], ellipse_lut_[size_t(i)]);
     }
   }
+  const size_t ncells = st.protrude.size();
   cell_min_r_.resize(ncells);
   cell_max_r_.resize(ncells);
   std::vector<double> lo(static_cast<size_t>(nbins_), kInf), hi(static_cast<size_t>(nbins_), -kInf);
   double max_protrude = 0, max_recess = 0, max_liner = liner_hi;
   for (size_t c = 0; c < ncells; ++c) {
     const size_t b = c / kSectors, k = c % kSectors;
-    cell_min_r_[c] = ell_min[k] - rough_bound - protrude[c] - thick[c];
-    cell_max_r_[c] = ell_max[k] + rough_bound + recess[c] - thin[c];
-    lo[b] = std::min(lo[b], std::min(a_, b_) - rough_bound - protrude[c] - thick[c]);
-    hi[b] = std::max(hi[b], std::max(a_, b_) + rough_bound + recess[c] - thin[c]);
-    max_protrude = std::max(max_protrude, protrude[c]);
-    max_recess = std::max(max_recess, recess[c]);
-    max_liner = std::max(max_liner, thick[c]);
+    cell_min_r_[c] = ell_min[k] - rough_bound - st.protrude[c] - st.thick[c];
+    cell_max_r_[c] = ell_max[k] + rough_bound + st.recess[c] - st.thin[c];
+    lo[b] = std::min(lo[b], std::min(a_, b_) - rough_bound - st.protrude[c] - st.thick[c]);
+    hi[b] = std::max(hi[b], std::max(a_, b_) + rough_bound + st.recess[c] - st.thin[c]);
+    max_protrude = std::max(max_protrude, st.protrude[c]);
+    max_recess = std::max(max_recess, st.recess[c]);
+    max_liner = std::max(max_liner, st.thick[c]);
   }
   min_r_ = std::min(a_, b_) - max_protrude - rough_bound - max_liner;
   max_r_ = std::max(a_, b_) + max_recess + rough_bound;
@@ -264,6 +262,37 @@ ScenePipeSurface::ScenePipeSurface(const Scene& scene) {
     bin_min_r_.push_back(std::move(l));
     bin_max_r_.push_back(std::move(h));
   }
+}
+
+// Per (bin, sector) cell: the defects' heights stacked, and the liner's thickest and thinnest.
+ScenePipeSurface::CellStacks ScenePipeSurface::cell_stacks(double liner_hi, double liner_lo) const {
+  const size_t ncells = size_t(nbins_) * kSectors;
+  CellStacks st;
+  st.protrude.assign(ncells, 0.0);
+  st.recess.assign(ncells, 0.0);
+  st.thick.assign(ncells, liner_hi);
+  st.thin.assign(ncells, liner_lo);
+  auto for_cells = [&](const Item& it, auto&& f) {
+    const double z0 = it.c_m - it.half_len_mm / 1000.0, z1 = it.c_m + it.half_len_mm / 1000.0;
+    const int b0 = std::clamp(int(std::floor((z0 - bin0_m_) / bin_m_)), 0, nbins_ - 1);
+    const int b1 = std::clamp(int(std::floor((z1 - bin0_m_) / bin_m_)), 0, nbins_ - 1);
+    int k0, n;
+    item_sectors(it, k0, n);
+    for (int b = b0; b <= b1; ++b)
+      for (int k = 0; k < n; ++k) f(size_t(b) * kSectors + size_t((k0 + k) % kSectors));
+  };
+  for (size_t i = 0; i < defects_.size(); ++i) {
+    const Defect& d = defects_[i];
+    for_cells(defect_items_[i], [&](size_t c) { (d.protrudes() ? st.protrude : st.recess)[c] += d.height_mm; });
+  }
+  for (size_t i = 0; i < spots_.size(); ++i) {
+    const double t = spots_[i].thickness_mm;
+    for_cells(spot_items_[i], [&](size_t c) {
+      st.thick[c] = std::max(st.thick[c], t);
+      st.thin[c] = std::max(0.0, std::min(st.thin[c], t));
+    });
+  }
+  return st;
 }
 
 // Sectors first, first + 1, ... (count of them, mod kSectors) that the item's clock extent

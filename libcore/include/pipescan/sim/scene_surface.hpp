@@ -61,6 +61,16 @@ class ScenePipeSurface : public PipeSurface {
   const std::vector<int>& bin(const std::vector<std::vector<int>>& bins, double chainage_m) const;
   void add_to_bins(std::vector<std::vector<int>>& bins, const Item& it, int index) const;
 
+  // Construction, in this order: shape, items, noise fields, radius bounds.
+  void init_shape(const Scene& scene);
+  void init_items(const Scene& scene);
+  void init_fields(const Scene& scene);
+  void init_bounds();
+  struct CellStacks {
+    std::vector<double> protrude, recess, thick, thin;  // mm, per (bin, sector) cell
+  };
+  CellStacks cell_stacks(double liner_hi, double liner_lo) const;
+
   bool lined_ = false;
   double nominal_r_ = 0, a_ = 0, b_ = 0, axis_deg_ = 0;
   bool round_ = true;
