@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -435,160 +436,236 @@ RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::
   return out;
 }
 
-nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply, const std::string& out_dir,
-                           const RaycastOptions& opt) {
-  if (opt.orientation != "cylinder" && opt.orientation != "none")
-    throw UsageError("--orientation: expected cylinder or none, got '" + opt.orientation + "'");
-  core::reuse_frame_buffers();
-  auto d = deploy::Deployment::open(dir);
-  const deploy::DeploymentMeta meta = d.meta();
-  d.require(deploy::Part::Frames, "raycast");
+namespace {
+
+// ---------- run_raycast's stages ----------
+
+using Table = std::vector<std::pair<double, double>>;  // (t_s, value), sorted by time
+
+// Stage 1: what raycast reads besides the points: frame times, the pose source and the roll.
+struct RaycastInputs {
+  deploy::DeploymentMeta meta;
   std::map<long, double> t_of_frame;
-  for (auto& f : d.frames()) t_of_frame[f.frame] = f.t_s;
+  Table dist_tab, pose_tab, roll_tab;  // encoder distance_m, --poses chainage_m, imu roll_deg
+  int dir_sign = 1;
+  std::string frames_csv, imu_csv;     // for messages and the summary
+};
+
+RaycastInputs load_raycast_inputs(const std::string& dir, const RaycastOptions& opt) {
+  RaycastInputs in;
+  auto d = deploy::Deployment::open(dir);
+  in.meta = d.meta();
+  d.require(deploy::Part::Frames, "raycast");
+  for (auto& f : d.frames()) in.t_of_frame[f.frame] = f.t_s;
   // Pose source: the encoder (distance_m -> chainage via deployment.yml), or a pose file.
-  std::vector<std::pair<double, double>> dist_tab, pose_tab;
   if (opt.poses.empty()) {
     d.require(deploy::Part::Encoder, "raycast (the default pose source; or give --poses)");
-    for (auto& s : d.encoder()) dist_tab.emplace_back(s.t_s, s.distance_m);
+    for (auto& s : d.encoder()) in.dist_tab.emplace_back(s.t_s, s.distance_m);
   } else {
-    for (const deploy::PoseSample& p : deploy::read_poses_csv(opt.poses).samples) pose_tab.emplace_back(p.t_s, p.chainage_m);
+    for (const deploy::PoseSample& p : deploy::read_poses_csv(opt.poses).samples)
+      in.pose_tab.emplace_back(p.t_s, p.chainage_m);
   }
-  const int dir_sign = meta.direction < 0 ? -1 : 1;
+  in.dir_sign = in.meta.direction < 0 ? -1 : 1;
   // Roll to gravity from the inclinometer: without it, clock angles are the camera's (a round
   // wall shows no roll; profiling.md#roll).
   if (opt.roll != "auto" && opt.roll != "imu" && opt.roll != "none")
     throw UsageError("--roll: expected auto, imu or none, got '" + opt.roll + "'");
-  std::vector<std::pair<double, double>> roll_tab;
   if (opt.roll == "imu") d.require(deploy::Part::Imu, "raycast --roll imu");
   if (opt.roll != "none" && d.has(deploy::Part::Imu))
-    for (auto& s : d.imu()) roll_tab.emplace_back(s.t_s, s.roll_deg);
-  if (opt.roll == "imu" && roll_tab.empty()) throw DataError(d.path(deploy::Part::Imu), "at least one inclinometer row");
-  if (roll_tab.empty() && opt.roll == "auto")
+    for (auto& s : d.imu()) in.roll_tab.emplace_back(s.t_s, s.roll_deg);
+  if (opt.roll == "imu" && in.roll_tab.empty()) throw DataError(d.path(deploy::Part::Imu), "at least one inclinometer row");
+  if (in.roll_tab.empty() && opt.roll == "auto")
     log::info("no inclinometer (odometry/imu.csv): clock angles are relative to the camera's up");
+  in.frames_csv = d.path(deploy::Part::Frames);
+  in.imu_csv = d.path(deploy::Part::Imu);
+  return in;
+}
 
-  PlyFrameReader reader(points_ply);
-  fs::create_directories(out_dir);
-  const std::string rings_csv = out_dir + "/rings.csv", prof_csv = out_dir + "/profiles.csv",
-                    cloud_ply = out_dir + "/cloud.ply";
-  io::CsvWriter rings(rings_csv, {"frame", "t_s", "distance_m", "chainage_m", "centre_x_mm", "centre_y_mm", "mean_radius_mm",
-                                  "d_min_mm", "d_max_mm", "ovality_pct", "ovality_astm_pct", "valid_rays", "pitch_deg",
-                                  "yaw_deg", "ahead_mm", "d_mean_mm", "fit_radius_mm", "roll_deg"});
-  io::CsvWriter prof(prof_csv, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence", "axial_mm", "red",
-                                "green", "blue"},
-                      false);
+// The outputs, open from the start and streamed ring by ring.
+struct RaycastWriters {
+  RaycastWriters(const std::string& out_dir, const RaycastOptions& opt)
+      : rings_csv(out_dir + "/rings.csv"),
+        prof_csv(out_dir + "/profiles.csv"),
+        cloud_ply(out_dir + "/cloud.ply"),
+        rings(rings_csv, {"frame", "t_s", "distance_m", "chainage_m", "centre_x_mm", "centre_y_mm", "mean_radius_mm",
+                          "d_min_mm", "d_max_mm", "ovality_pct", "ovality_astm_pct", "valid_rays", "pitch_deg",
+                          "yaw_deg", "ahead_mm", "d_mean_mm", "fit_radius_mm", "roll_deg"}),
+        prof(prof_csv, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence", "axial_mm", "red",
+                        "green", "blue"},
+             false) {
+    if (!opt.no_cloud)
+      cloud = std::make_unique<io::PlyStreamWriter>(
+          cloud_ply, true, std::vector<std::string>{"confidence", "frame"}, io::PlyFormat::BinaryLE,
+          std::vector<std::string>{
+              "pipescan raycast: ring points in the PIPE frame, mm: x to 3 o'clock, y to 6 o'clock, z chainage",
+              std::string("pose source: ") + (opt.poses.empty() ? "encoder" : opt.poses)});
+  }
+  const std::string rings_csv, prof_csv, cloud_ply;
+  io::CsvWriter rings, prof;
   std::unique_ptr<io::PlyStreamWriter> cloud;
-  if (!opt.no_cloud)
-    cloud = std::make_unique<io::PlyStreamWriter>(
-        cloud_ply, true, std::vector<std::string>{"confidence", "frame"}, io::PlyFormat::BinaryLE,
-        std::vector<std::string>{"pipescan raycast: ring points in the PIPE frame, mm: x to 3 o'clock, y to 6 o'clock, z chainage",
-                                 std::string("pose source: ") + (opt.poses.empty() ? "encoder" : opt.poses)});
-  std::vector<std::string> clock_text(size_t(opt.rays));
-  for (int j = 0; j < opt.rays; ++j) clock_text[size_t(j)] = io::format_fixed(360.0 * j / opt.rays, 3);
+};
 
-  struct Entry { RingPoints pts; RingAxis axis; bool fitted = false; };
-  // A ring cast and its rows already formatted (on the worker threads: the formatting was a
-  // fifth of raycast's time when it ran serially between the parallel batches).
-  struct Cast {
-    RingProfile p;
-    double chainage_m = 0;
-    io::CsvText ring_row{18}, prof_rows{10};
-  };
-  size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
-  std::vector<double> pitches, yaws;
-  const size_t total = opt.frames_max > 0 ? std::min(size_t(opt.frames_max), t_of_frame.size()) : t_of_frame.size();
-  log::Progress progress("raycast", total, "rings");
-  const long W = opt.orientation == "none" ? 0 : opt.window;
-  const int threads = std::max(1, cv::getNumThreads());
-  const size_t ahead = size_t(4 * threads);  // items done ahead of the writing
+// A ring as read and fitted.
+struct Entry {
+  RingPoints pts;
+  RingAxis axis;
+  bool fitted = false;
+};
+// A ring cast and its rows already formatted (on the worker threads: the formatting was a
+// fifth of raycast's time when it ran serially between the parallel batches).
+struct Cast {
+  RingProfile p;
+  double chainage_m = 0;
+  io::CsvText ring_row{18}, prof_rows{10};
+};
 
-  // Work item i, on any worker thread: read ring i (in order: one reader, a ticket per item),
-  // fit its own axis (the cylinder fits: most of the time), then cast ring i - W, whose window
-  // of axes [i - 2W, i] is then complete or being finished by the other workers (items are
-  // taken in order, so the lowest unfinished item never waits). This thread writes the casts
-  // in order while the workers go on. Each fit depends on its ring only and each cast on its
-  // window only, so the output does not depend on the thread count. (Was: batches of 16 rings
-  // fitted in parallel, then cast in parallel, with the reading and writing in between on one
-  // core: 1.4 of 2 cores used.)
-  // A ring's slot is free once the casts of every ring within W of it are written: ring k + cap
-  // is read only after item k + cap - ahead is written, which needs cap >= ahead + 2W + 1.
-  const size_t cap = ahead + size_t(2 * W) + 1;
-  auto unlisted = [&](long frame) {
-    return DataError(points_ply, "frames that frames.csv lists, but frame " + std::to_string(frame) + " is not in " +
-                                     d.path(deploy::Part::Frames));
-  };
-  std::vector<Entry> slots(cap);
-  std::mutex m;
-  std::condition_variable cv_fit, cv_read;
-  size_t read_turn = 0;
-  long n_rings = -1;          // known once the end of the points is read
-  std::exception_ptr failed;  // the first failure of any item: the others stop waiting and throw it
-  auto fail = [&](std::exception_ptr e) {
+// Stage 2: the rings read, fitted and cast in parallel, handed over in ring order.
+//
+// Work item i, on any worker thread: read ring i (in order: one reader, a ticket per item),
+// fit its own axis (the cylinder fits: most of the time), then cast ring i - W, whose window
+// of axes [i - 2W, i] is then complete or being finished by the other workers (items are
+// taken in order, so the lowest unfinished item never waits). The calling thread consumes the
+// casts in order while the workers go on. Each fit depends on its ring only and each cast on
+// its window only, so the output does not depend on the thread count.
+// A ring's slot is free once the casts of every ring within W of it are consumed: ring
+// k + cap is read only after item k + cap - ahead is consumed, which needs cap >= ahead + 2W + 1.
+class RingPipeline {
+ public:
+  RingPipeline(PlyFrameReader& reader, const RaycastInputs& in, const RaycastOptions& opt,
+               const std::string& points_ply, size_t total)
+      : reader_(reader),
+        in_(in),
+        opt_(opt),
+        points_ply_(points_ply),
+        total_(total),
+        W_(opt.orientation == "none" ? 0 : opt.window),
+        threads_(std::max(1, cv::getNumThreads())),
+        ahead_(size_t(4 * threads_)),  // items done ahead of the consumer
+        cap_(ahead_ + size_t(2 * W_) + 1),
+        slots_(cap_),
+        clock_text_(size_t(opt.rays)) {
+    for (int j = 0; j < opt.rays; ++j) clock_text_[size_t(j)] = io::format_fixed(360.0 * j / opt.rays, 3);
+  }
+
+  // Runs every item; consume(entry, cast) for each cast ring, in ring order, on this thread.
+  template <class Consume>
+  void run(Consume&& consume) {
+    // Items 0 .. total + W - 1: ring i is read and fitted by item i, cast by item i + W.
+    core::ordered_parallel<std::optional<Cast>>(
+        total_ + size_t(W_), threads_, ahead_,
+        [&](size_t i) {
+          std::optional<Cast> c;
+          try {
+            if (i < total_ && read_ring(i)) fit_ring(i);
+            const long j = long(i) - W_;
+            if (j >= 0 && !cast_ring(j, c.emplace())) c.reset();
+          } catch (...) {
+            fail(std::current_exception());
+            throw;
+          }
+          return c;
+        },
+        [&](size_t i, std::optional<Cast>& c) {
+          if (c) consume(slots_[size_t(long(i) - W_) % cap_], *c);
+        });
+  }
+
+  // Whether the end of the points was reached (every ring read).
+  bool at_end() const { return n_rings_ >= 0; }
+
+  DataError unlisted(long frame) const {
+    return DataError(points_ply_, "frames that frames.csv lists, but frame " + std::to_string(frame) + " is not in " +
+                                      in_.frames_csv);
+  }
+
+ private:
+  // The first failure of any item: the others stop waiting and throw it.
+  void fail(std::exception_ptr e) {
     {
-      std::lock_guard<std::mutex> lk(m);
-      if (!failed) failed = e;
+      std::lock_guard<std::mutex> lk(m_);
+      if (!failed_) failed_ = e;
     }
-    cv_read.notify_all();
-    cv_fit.notify_all();
-  };
+    cv_read_.notify_all();
+    cv_fit_.notify_all();
+  }
+
   // Ring i read into its slot (false at the end), in item order.
-  auto read_ring = [&](size_t i) {
-    std::unique_lock<std::mutex> lk(m);
-    cv_read.wait(lk, [&] { return read_turn == i || failed; });
-    if (failed) std::rethrow_exception(failed);
+  bool read_ring(size_t i) {
+    std::unique_lock<std::mutex> lk(m_);
+    cv_read_.wait(lk, [&] { return read_turn_ == i || failed_; });
+    if (failed_) std::rethrow_exception(failed_);
     bool got = false;
-    if (n_rings < 0) {
+    if (n_rings_ < 0) {
       lk.unlock();  // only the item whose turn it is touches the reader
       RingPoints r;
-      got = reader.next(r);  // i < total <= --frames-max
+      got = reader_.next(r);  // i < total <= --frames-max
       lk.lock();
       if (got) {
-        slots[i % cap] = Entry{std::move(r), RingAxis{}, false};
+        slots_[i % cap_] = Entry{std::move(r), RingAxis{}, false};
       } else {
-        n_rings = long(i);
+        n_rings_ = long(i);
       }
     }
-    ++read_turn;
-    cv_read.notify_all();
-    if (!got) cv_fit.notify_all();  // casts waiting for rings past the end go on
+    ++read_turn_;
+    cv_read_.notify_all();
+    if (!got) cv_fit_.notify_all();  // casts waiting for rings past the end go on
     return got;
-  };
+  }
+
+  void fit_ring(size_t i) {
+    Entry& e = slots_[i % cap_];
+    e.axis = fit_ring_axis(e.pts, opt_);
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      e.fitted = true;
+    }
+    cv_fit_.notify_all();
+  }
+
   // Ring idx's rays (cast_rays: its own data and its window's axes only) and its rows.
   // False when ring idx turns out to be past the end of the points.
-  auto cast_ray_profile = [&](long idx, Cast& out) {
-    long lo = std::max(0L, idx - W), hi = idx;
+  bool cast_ring(long idx, Cast& out) {
+    long lo = std::max(0L, idx - W_), hi = idx;
     {
-      std::unique_lock<std::mutex> lk(m);
+      std::unique_lock<std::mutex> lk(m_);
       bool past_end = false;
-      cv_fit.wait(lk, [&] {
-        if (failed) return true;
-        hi = std::min(idx + W, long(total) - 1);
-        if (n_rings >= 0) {
-          if (idx >= n_rings) return past_end = true;
-          hi = std::min(hi, n_rings - 1);
+      cv_fit_.wait(lk, [&] {
+        if (failed_) return true;
+        hi = std::min(idx + W_, long(total_) - 1);
+        if (n_rings_ >= 0) {
+          if (idx >= n_rings_) return past_end = true;
+          hi = std::min(hi, n_rings_ - 1);
         }
         for (long k = lo; k <= hi; ++k)
-          if (!slots[size_t(k) % cap].fitted) return false;
+          if (!slots_[size_t(k) % cap_].fitted) return false;
         return true;
       });
-      if (failed) std::rethrow_exception(failed);
+      if (failed_) std::rethrow_exception(failed_);
       if (past_end) return false;
     }
-    const Entry& e = slots[size_t(idx) % cap];
+    const Entry& e = slots_[size_t(idx) % cap_];
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (long k = lo; k <= hi; ++k) {
-      const Entry& o = slots[size_t(k) % cap];
+      const Entry& o = slots_[size_t(k) % cap_];
       if (o.axis.ok) sum += o.axis.axis;
     }
     Eigen::Vector3d axis = sum.norm() > 0 ? sum.normalized() : e.axis.normal;
-    if (opt.orientation == "none") axis = e.axis.normal;
-    auto tf = t_of_frame.find(e.pts.frame);
-    if (tf == t_of_frame.end()) throw unlisted(e.pts.frame);
+    if (opt_.orientation == "none") axis = e.axis.normal;
+    auto tf = in_.t_of_frame.find(e.pts.frame);
+    if (tf == in_.t_of_frame.end()) throw unlisted(e.pts.frame);
     const double t = tf->second;
-    out.p = cast_rays(e.pts, e.axis, axis, dir_sign, opt, roll_tab.empty() ? 0.0 : interp(roll_tab, t));
+    out.p = cast_rays(e.pts, e.axis, axis, in_.dir_sign, opt_, in_.roll_tab.empty() ? 0.0 : interp(in_.roll_tab, t));
+    if (out.p.ok) format_rows(t, out);
+    return true;
+  }
+
+  // The ring's chainage and its rows of rings.csv and profiles.csv.
+  void format_rows(double t, Cast& out) const {
     const RingProfile& p = out.p;
-    if (!p.ok) return true;
-    const double distance = opt.poses.empty() ? interp(dist_tab, t) : std::numeric_limits<double>::quiet_NaN();
-    const double cam_ch = opt.poses.empty() ? meta.start_chainage_m + dir_sign * distance : interp(pose_tab, t);
+    const int dir_sign = in_.dir_sign;
+    const double distance = opt_.poses.empty() ? interp(in_.dist_tab, t) : std::numeric_limits<double>::quiet_NaN();
+    const double cam_ch =
+        opt_.poses.empty() ? in_.meta.start_chainage_m + dir_sign * distance : interp(in_.pose_tab, t);
     out.chainage_m = cam_ch + dir_sign * p.ahead_mm / 1000.0;
     out.ring_row.integer(p.frame).fixed(t, 6).fixed_or_empty(distance, 6).fixed(out.chainage_m, 6);
     out.ring_row.fixed(p.centre_x_mm, 3).fixed(p.centre_y_mm, 3).fixed(p.mean_radius_mm, 3).fixed(p.d_min_mm, 3);
@@ -596,88 +673,113 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     out.ring_row.fixed(p.pitch_deg, 4).fixed(p.yaw_deg, 4).fixed(p.ahead_mm, 3).fixed(p.d_mean_mm, 3);
     out.ring_row.fixed(p.fit_radius_mm, 3).fixed(p.roll_deg, 3).end_row();
     io::CsvText& pr = out.prof_rows;
-    pr.reserve(size_t(opt.rays) * 48);
-    for (int j = 0; j < opt.rays; ++j) {
+    pr.reserve(size_t(opt_.rays) * 48);
+    for (int j = 0; j < opt_.rays; ++j) {
       const size_t k = size_t(j);
-      pr.integer(p.frame).integer(j).text(clock_text[k]).fixed_or_empty(p.radius[k], 3).fixed_or_empty(p.deviation[k], 3);
+      pr.integer(p.frame).integer(j).text(clock_text_[k]).fixed_or_empty(p.radius[k], 3).fixed_or_empty(p.deviation[k], 3);
       pr.fixed(p.confidence[k], 3).fixed_or_empty(p.axial[k], 2).integer(p.rgb[k][0]).integer(p.rgb[k][1]).integer(p.rgb[k][2]);
       pr.end_row();
     }
-    return true;
-  };
-  auto emit = [&](long idx, const Cast& c) {
-    const Entry& e = slots[size_t(idx) % cap];
-    const RingProfile& p = c.p;
-    progress.tick();
-    if (!p.ok) {
-      ++skipped;
-      progress.skip("too few ring points");
-      log::warn("frame " + std::to_string(e.pts.frame) + ": skipped (" + std::to_string(e.axis.used) + " usable points)");
-      return;
-    }
-    rings.write(c.ring_row);
-    prof.write(c.prof_rows);
-    if (cloud)
-      for (size_t i = 0; i < p.pipe_xyz.size(); ++i) {
-        const auto& q = p.pipe_xyz[i];
-        float s[2] = {e.pts.confidence[i], float(p.frame)};
-        cloud->add(q[0], q[1], float(c.chainage_m * 1000.0 + dir_sign * q[2]), e.pts.rgb[i].data(), s);
-      }
-    ++rings_ok;
-    rays_valid += size_t(p.valid_rays);
-    rays_total += size_t(opt.rays);
-    pitches.push_back(p.pitch_deg);
-    yaws.push_back(p.yaw_deg);
-  };
-  // Items 0 .. total + W - 1: ring i is read and fitted by item i, cast by item i + W.
-  core::ordered_parallel<std::optional<Cast>>(
-      total + size_t(W), threads, ahead,
-      [&](size_t i) {
-        std::optional<Cast> c;
-        try {
-          if (i < total && read_ring(i)) {
-            Entry& e = slots[i % cap];
-            e.axis = fit_ring_axis(e.pts, opt);
-            {
-              std::lock_guard<std::mutex> lk(m);
-              e.fitted = true;
-            }
-            cv_fit.notify_all();
-          }
-          const long j = long(i) - W;
-          if (j >= 0 && !cast_ray_profile(j, c.emplace())) c.reset();
-        } catch (...) {
-          fail(std::current_exception());
-          throw;
-        }
-        return c;
-      },
-      [&](size_t i, std::optional<Cast>& c) {
-        if (c) emit(long(i) - W, *c);
-      });
-  if (n_rings < 0 && (opt.frames_max <= 0 || long(total) < opt.frames_max)) {
-    RingPoints extra;
-    if (reader.next(extra)) throw unlisted(extra.frame);
   }
-  std::string summary_line = progress.finish();
-  if (!rings_ok) throw DataError(points_ply, "at least one ring with " + std::to_string(opt.min_points) + " usable points");
-  // rings.csv last: the pipeline's target, so a run killed in between is redone.
-  prof.commit();
-  if (cloud) cloud->finish();
-  rings.commit();
+
+  PlyFrameReader& reader_;
+  const RaycastInputs& in_;
+  const RaycastOptions& opt_;
+  const std::string& points_ply_;
+  const size_t total_;  // rings to cast at most (frames.csv's count, or --frames-max)
+  const long W_;        // axis window: +-W rings
+  const int threads_;
+  const size_t ahead_, cap_;
+  std::vector<Entry> slots_;  // ring i in slots_[i % cap_]
+  std::vector<std::string> clock_text_;
+  std::mutex m_;
+  std::condition_variable cv_fit_, cv_read_;
+  size_t read_turn_ = 0;
+  long n_rings_ = -1;          // known once the end of the points is read
+  std::exception_ptr failed_;
+};
+
+// What the written rings add up to (the closing line and the summary).
+struct RaycastTally {
+  size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
+  std::vector<double> pitches, yaws;
+};
+
+// Stage 3: one cast ring into the outputs (a ring with too few points: a warning).
+void write_ring(RaycastWriters& out, const Entry& e, const Cast& c, int dir_sign, int rays, log::Progress& progress,
+                RaycastTally& tally) {
+  const RingProfile& p = c.p;
+  progress.tick();
+  if (!p.ok) {
+    ++tally.skipped;
+    progress.skip("too few ring points");
+    log::warn("frame " + std::to_string(e.pts.frame) + ": skipped (" + std::to_string(e.axis.used) + " usable points)");
+    return;
+  }
+  out.rings.write(c.ring_row);
+  out.prof.write(c.prof_rows);
+  if (out.cloud)
+    for (size_t i = 0; i < p.pipe_xyz.size(); ++i) {
+      const auto& q = p.pipe_xyz[i];
+      float s[2] = {e.pts.confidence[i], float(p.frame)};
+      out.cloud->add(q[0], q[1], float(c.chainage_m * 1000.0 + dir_sign * q[2]), e.pts.rgb[i].data(), s);
+    }
+  ++tally.rings_ok;
+  tally.rays_valid += size_t(p.valid_rays);
+  tally.rays_total += size_t(rays);
+  tally.pitches.push_back(p.pitch_deg);
+  tally.yaws.push_back(p.yaw_deg);
+}
+
+// Stage 4: the closing line and the sidecar's summary.
+nlohmann::json raycast_summary(const RaycastTally& t, const RaycastInputs& in, const RaycastWriters& out,
+                               const RaycastOptions& opt) {
   auto median = [](std::vector<double> v) {
     if (v.empty()) return 0.0;
     std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
     return v[v.size() / 2];
   };
-  log::info(std::to_string(rings_ok) + " rings, " + std::to_string(skipped) + " skipped; rays valid " +
-            io::format_fixed(rays_total ? 100.0 * double(rays_valid) / double(rays_total) : 0, 2) + " %; median pitch " +
-            io::format_fixed(median(pitches), 3) + " deg, yaw " + io::format_fixed(median(yaws), 3) + " deg");
-  return {{"rings", rings_ok}, {"skipped", skipped}, {"rays", opt.rays},
-          {"valid_ray_fraction", rays_total ? double(rays_valid) / double(rays_total) : 0.0},
-          {"median_pitch_deg", median(pitches)}, {"median_yaw_deg", median(yaws)},
-          {"pose_source", opt.poses.empty() ? "encoder" : opt.poses}, {"cloud", cloud ? cloud_ply : ""},
-          {"roll_source", roll_tab.empty() ? "none (camera up)" : d.path(deploy::Part::Imu)}};
+  log::info(std::to_string(t.rings_ok) + " rings, " + std::to_string(t.skipped) + " skipped; rays valid " +
+            io::format_fixed(t.rays_total ? 100.0 * double(t.rays_valid) / double(t.rays_total) : 0, 2) +
+            " %; median pitch " + io::format_fixed(median(t.pitches), 3) + " deg, yaw " +
+            io::format_fixed(median(t.yaws), 3) + " deg");
+  return {{"rings", t.rings_ok}, {"skipped", t.skipped}, {"rays", opt.rays},
+          {"valid_ray_fraction", t.rays_total ? double(t.rays_valid) / double(t.rays_total) : 0.0},
+          {"median_pitch_deg", median(t.pitches)}, {"median_yaw_deg", median(t.yaws)},
+          {"pose_source", opt.poses.empty() ? "encoder" : opt.poses}, {"cloud", out.cloud ? out.cloud_ply : ""},
+          {"roll_source", in.roll_tab.empty() ? "none (camera up)" : in.imu_csv}};
+}
+
+}  // namespace
+
+nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply, const std::string& out_dir,
+                           const RaycastOptions& opt) {
+  if (opt.orientation != "cylinder" && opt.orientation != "none")
+    throw UsageError("--orientation: expected cylinder or none, got '" + opt.orientation + "'");
+  core::reuse_frame_buffers();
+  const RaycastInputs in = load_raycast_inputs(dir, opt);
+  PlyFrameReader reader(points_ply);
+  fs::create_directories(out_dir);
+  RaycastWriters out(out_dir, opt);
+
+  const size_t n = in.t_of_frame.size();
+  const size_t total = opt.frames_max > 0 ? std::min(size_t(opt.frames_max), n) : n;
+  log::Progress progress("raycast", total, "rings");
+  RaycastTally tally;
+  RingPipeline rings(reader, in, opt, points_ply, total);
+  rings.run([&](const Entry& e, const Cast& c) { write_ring(out, e, c, in.dir_sign, opt.rays, progress, tally); });
+  if (!rings.at_end() && (opt.frames_max <= 0 || long(total) < opt.frames_max)) {
+    RingPoints extra;
+    if (reader.next(extra)) throw rings.unlisted(extra.frame);
+  }
+  progress.finish();
+  if (!tally.rings_ok)
+    throw DataError(points_ply, "at least one ring with " + std::to_string(opt.min_points) + " usable points");
+  // rings.csv last: the pipeline's target, so a run killed in between is redone.
+  out.prof.commit();
+  if (out.cloud) out.cloud->finish();
+  out.rings.commit();
+  return raycast_summary(tally, in, out, opt);
 }
 
 }  // namespace pipescan::profile
