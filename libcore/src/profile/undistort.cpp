@@ -136,29 +136,179 @@ void write_rectification_yml(const std::string& path, const StereoRig& rig, cons
   });
 }
 
-nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir, const UndistortOptions& opt_in) {
-  opt_in.check();
-  UndistortOptions opt = opt_in;
-  if (opt.rgb) opt.images = true;
+namespace {
+
+// Stage 1: the calibration, its rig, the --points queries and the frames to rectify, each
+// checked: everything that can be refused is refused before the first output.
+struct UndistortInputs {
+  deploy::Deployment d;
+  std::string calib_path;
+  deploy::StereoCalib calib;
+  StereoRig rig;
+  std::vector<PixelQuery> queries;
+  std::vector<deploy::FrameStamp> frames;  // with --images
+};
+
+UndistortInputs load_undistort_inputs(const std::string& dir, const UndistortOptions& opt) {
   auto d = deploy::Deployment::open(dir);
   d.require(Part::Calib, "undistort");
   const std::string calib_path = d.path(Part::Calib);
   const deploy::StereoCalib calib = d.calib();
   const StereoRig rig = StereoRig::from_calib(calib, opt.alpha, calib_path);
-
-  // Everything that can be refused is checked before the first output.
-  std::vector<PixelQuery> queries;
-  if (!opt.points.empty()) queries = read_pixel_queries(opt.points, calib);
-  const bool rgb_points = std::any_of(queries.begin(), queries.end(), [](const PixelQuery& q) { return q.camera == 3; });
+  UndistortInputs in{std::move(d), calib_path, calib, rig, {}, {}};
+  if (!opt.points.empty()) in.queries = read_pixel_queries(opt.points, calib);
+  const bool rgb_points =
+      std::any_of(in.queries.begin(), in.queries.end(), [](const PixelQuery& q) { return q.camera == 3; });
   if (opt.rgb || rgb_points) warn_if_lens_folds(calib.K3, calib.D3, {calib.rgb_width, calib.rgb_height}, calib_path, "D3");
-  std::vector<deploy::FrameStamp> frames;
   if (opt.images) {
-    d.require(Part::Frames, "undistort --images");
-    if (opt.rgb && !fs::is_directory(d.camera_dir(Camera::Rgb)))
-      throw DataError(d.camera_dir(Camera::Rgb), "an image folder (--rgb undistorts the RGB frames)");
-    frames = deploy::frames_to_process(d, calib, opt.frames_max, opt.rgb);
-    if (frames.empty()) throw DataError(d.path(Part::Frames), "at least one frame to rectify, but frames.csv lists none");
+    in.d.require(Part::Frames, "undistort --images");
+    if (opt.rgb && !fs::is_directory(in.d.camera_dir(Camera::Rgb)))
+      throw DataError(in.d.camera_dir(Camera::Rgb), "an image folder (--rgb undistorts the RGB frames)");
+    in.frames = deploy::frames_to_process(in.d, calib, opt.frames_max, opt.rgb);
+    if (in.frames.empty())
+      throw DataError(in.d.path(Part::Frames), "at least one frame to rectify, but frames.csv lists none");
   }
+  return in;
+}
+
+// The remap tables, once per run, per camera (left, right, rgb); fixed-point (CV_16SC2) is
+// what cv::remap uses inside anyway.
+struct RemapTables {
+  cv::Mat map[3][2];
+};
+RemapTables remap_tables(const UndistortInputs& in, bool rgb) {
+  RemapTables t;
+  in.rig.rectify_maps(1, CV_16SC2, t.map[0][0], t.map[0][1]);
+  in.rig.rectify_maps(2, CV_16SC2, t.map[1][0], t.map[1][1]);
+  const cv::Size rgb_size(in.calib.rgb_width, in.calib.rgb_height);
+  if (rgb)
+    cv::initUndistortRectifyMap(cv::Mat(in.calib.K3), in.calib.D3, cv::noArray(), cv::Mat(in.calib.K3), rgb_size,
+                                CV_16SC2, t.map[2][0], t.map[2][1]);
+  return t;
+}
+
+// One frame's images, each decoded and remapped; or the reason the frame is skipped (a
+// missing or unreadable image, in any camera: the frame is skipped, not half written).
+struct RectifiedFrame {
+  std::string skip_reason;
+  cv::Mat rectified[3];
+};
+RectifiedFrame rectify_frame(const UndistortInputs& in, const RemapTables& t, long frame, int ncams) {
+  static const Camera cams[3] = {Camera::Left, Camera::Right, Camera::Rgb};
+  RectifiedFrame out;
+  cv::Mat src[3];
+  for (int c = 0; c < ncams && out.skip_reason.empty(); ++c) {
+    const int w = c == 2 ? in.calib.rgb_width : in.calib.image_width;
+    const int h = c == 2 ? in.calib.rgb_height : in.calib.image_height;
+    src[c] = deploy::read_frame_image(in.d.frame_path(cams[c], frame), w, h, out.skip_reason);
+  }
+  if (!out.skip_reason.empty()) return out;
+  for (int c = 0; c < ncams; ++c)
+    cv::remap(src[c], out.rectified[c], t.map[c][0], t.map[c][1], cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
+  return out;
+}
+
+struct ImagesResult {
+  size_t frames_ok = 0;
+  deploy::SkippedFrames skipped;
+};
+
+// Stage 2 (--images): every frame rectified and written to subdirs[camera]/NNNNNN.png, by
+// --threads workers in batches, in order. `written` gets every image written, also when a
+// frame's write fails (the caller removes them again).
+ImagesResult write_rectified_images(const UndistortInputs& in, const UndistortOptions& opt,
+                                    const std::string (&subdirs)[3], std::vector<std::string>& written) {
+  const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
+  core::CvThreadScope thread_scope(threads);
+  const RemapTables tables = remap_tables(in, opt.rgb);
+  const int ncams = opt.rgb ? 3 : 2;
+  const std::vector<deploy::FrameStamp>& frames = in.frames;
+  const size_t batch = size_t(2 * threads);
+  log::Progress progress("rectified", frames.size(), "frames");
+  ImagesResult r;
+  for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
+    const size_t n = std::min(batch, frames.size() - b0);
+    std::vector<FrameJob> jobs(n);
+    std::vector<std::exception_ptr> errors(n);
+    cv::parallel_for_(
+        cv::Range(0, int(n)),
+        [&](const cv::Range& range) {
+          for (int k = range.start; k < range.end; ++k) {
+            FrameJob& job = jobs[size_t(k)];
+            job.frame = frames[b0 + size_t(k)].frame;
+            try {
+              const RectifiedFrame img = rectify_frame(in, tables, job.frame, ncams);
+              job.skip_reason = img.skip_reason;
+              if (!job.skip_reason.empty()) continue;
+              const std::string name = deploy::frame_file_name(job.frame);
+              for (int c = 0; c < ncams; ++c) {
+                const std::string target = subdirs[c] + "/" + name;
+                // No fsync per image (as pipesim): rectification.yml, published last, is.
+                io::write_png(target, img.rectified[c], opt.png_compression, /*sync=*/false);
+                job.written.push_back(target);
+              }
+            } catch (...) {
+              errors[size_t(k)] = std::current_exception();
+            }
+          }
+        },
+        double(n));
+    for (auto& job : jobs) written.insert(written.end(), job.written.begin(), job.written.end());
+    for (size_t k = 0; k < n; ++k) {
+      if (errors[k]) std::rethrow_exception(errors[k]);
+      const FrameJob& job = jobs[k];
+      if (!job.skip_reason.empty()) {
+        progress.skip(job.skip_reason);
+        r.skipped.add(job.frame, job.skip_reason);
+        continue;
+      }
+      ++r.frames_ok;
+      progress.tick();
+    }
+  }
+  progress.finish();
+  if (!r.frames_ok)
+    throw DataError(in.d.path(Part::Frames), "at least one frame whose images can be read, but all " +
+                                                 std::to_string(frames.size()) + " were skipped: " + r.skipped.list());
+  r.skipped.warn();
+  return r;
+}
+
+// Stage 3 (--points): each query's rectified pixel (left, right) or undistorted pixel (rgb).
+std::vector<cv::Point2d> map_points(const UndistortInputs& in) {
+  const std::vector<PixelQuery>& queries = in.queries;
+  std::vector<cv::Point2d> px[4];
+  std::vector<size_t> idx[4];
+  for (size_t i = 0; i < queries.size(); ++i) {
+    px[queries[i].camera].emplace_back(queries[i].u, queries[i].v);
+    idx[queries[i].camera].push_back(i);
+  }
+  std::vector<cv::Point2d> mapped(queries.size());
+  for (int cam = 1; cam <= 3; ++cam) {
+    if (px[cam].empty()) continue;
+    const std::vector<cv::Point2d> m = cam == 3 ? undistort_rgb(in.calib, px[cam]) : in.rig.rectify(cam, px[cam]);
+    for (size_t k = 0; k < m.size(); ++k) mapped[idx[cam][k]] = m[k];
+  }
+  return mapped;
+}
+
+void write_points_csv(const std::string& path, const std::vector<PixelQuery>& queries,
+                      const std::vector<cv::Point2d>& mapped) {
+  io::CsvWriter w(path, {"camera", "u", "v", "u_rect", "v_rect"});
+  for (size_t i = 0; i < queries.size(); ++i)
+    w.row({camera_name(queries[i].camera), io::format_double(queries[i].u), io::format_double(queries[i].v),
+           io::format_fixed(mapped[i].x, 6), io::format_fixed(mapped[i].y, 6)});
+  w.commit();
+}
+
+}  // namespace
+
+nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir, const UndistortOptions& opt_in) {
+  opt_in.check();
+  UndistortOptions opt = opt_in;
+  if (opt.rgb) opt.images = true;
+  const UndistortInputs in = load_undistort_inputs(dir, opt);
+  const StereoRig& rig = in.rig;
   log::info("rectified pair: focal " + fmt(rig.f, 3) + " px, baseline " + fmt(rig.baseline, 3) + " mm, alpha " +
             fmt(rig.alpha, 3) + ", valid ROI left " + roi_text(rig.roi1) + " right " + roi_text(rig.roi2));
 
@@ -168,9 +318,8 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
                             {"valid_roi_left", {rig.roi1.x, rig.roi1.y, rig.roi1.width, rig.roi1.height}},
                             {"valid_roi_right", {rig.roi2.x, rig.roi2.y, rig.roi2.width, rig.roi2.height}}};
 
-  // ---------- images ----------
-  std::vector<std::string> written;  // this run's images, removed again if the run fails
-  const std::string subdirs[] = {out_dir + "/left", out_dir + "/right", out_dir + "/rgb"};
+  std::vector<std::string> written;  // this run's outputs, removed again if the run fails
+  const std::string subdirs[3] = {out_dir + "/left", out_dir + "/right", out_dir + "/rgb"};
   bool subdir_existed[3];
   for (int i = 0; i < 3; ++i) subdir_existed[i] = fs::exists(subdirs[i]);
   auto cleanup = [&] {
@@ -185,106 +334,21 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
       std::error_code ec;
       fs::remove(out_dir + "/rectification.yml", ec);
       fs::remove(out_dir + "/rectification.yml.meta.json", ec);
-      const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
-      core::CvThreadScope thread_scope(threads);
-      // The remap tables once; fixed-point (CV_16SC2) is what cv::remap uses inside anyway.
-      cv::Mat map[3][2];
-      rig.rectify_maps(1, CV_16SC2, map[0][0], map[0][1]);
-      rig.rectify_maps(2, CV_16SC2, map[1][0], map[1][1]);
-      const cv::Size rgb_size(calib.rgb_width, calib.rgb_height);
-      if (opt.rgb)
-        cv::initUndistortRectifyMap(cv::Mat(calib.K3), calib.D3, cv::noArray(), cv::Mat(calib.K3), rgb_size, CV_16SC2,
-                                    map[2][0], map[2][1]);
-      const Camera cams[3] = {Camera::Left, Camera::Right, Camera::Rgb};
-      const int ncams = opt.rgb ? 3 : 2;
-      const size_t batch = size_t(2 * threads);
-      log::Progress progress("rectified", frames.size(), "frames");
-      deploy::SkippedFrames skipped;
-      size_t frames_ok = 0;
-      for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
-        const size_t n = std::min(batch, frames.size() - b0);
-        std::vector<FrameJob> jobs(n);
-        std::vector<std::exception_ptr> errors(n);
-        cv::parallel_for_(
-            cv::Range(0, int(n)),
-            [&](const cv::Range& r) {
-              for (int k = r.start; k < r.end; ++k) {
-                FrameJob& job = jobs[size_t(k)];
-                job.frame = frames[b0 + size_t(k)].frame;
-                try {
-                  // Decode the whole frame first: a frame is skipped, not half written.
-                  cv::Mat src[3];
-                  for (int c = 0; c < ncams && job.skip_reason.empty(); ++c) {
-                    const int w = c == 2 ? calib.rgb_width : calib.image_width;
-                    const int h = c == 2 ? calib.rgb_height : calib.image_height;
-                    src[c] = deploy::read_frame_image(d.frame_path(cams[c], job.frame), w, h, job.skip_reason);
-                  }
-                  if (!job.skip_reason.empty()) continue;
-                  const std::string name = deploy::frame_file_name(job.frame);
-                  for (int c = 0; c < ncams; ++c) {
-                    cv::Mat dst;
-                    cv::remap(src[c], dst, map[c][0], map[c][1], cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
-                    const std::string target = subdirs[c] + "/" + name;
-                    // No fsync per image (as pipesim): rectification.yml, published last, is.
-                    io::write_png(target, dst, opt.png_compression, /*sync=*/false);
-                    job.written.push_back(target);
-                  }
-                } catch (...) {
-                  errors[size_t(k)] = std::current_exception();
-                }
-              }
-            },
-            double(n));
-        for (auto& job : jobs) written.insert(written.end(), job.written.begin(), job.written.end());
-        for (size_t k = 0; k < n; ++k) {
-          if (errors[k]) std::rethrow_exception(errors[k]);
-          const FrameJob& job = jobs[k];
-          if (!job.skip_reason.empty()) {
-            progress.skip(job.skip_reason);
-            skipped.add(job.frame, job.skip_reason);
-            continue;
-          }
-          ++frames_ok;
-          progress.tick();
-        }
-      }
-      progress.finish();
-      if (!frames_ok)
-        throw DataError(d.path(Part::Frames), "at least one frame whose images can be read, but all " +
-                                                  std::to_string(frames.size()) + " were skipped: " + skipped.list());
-      skipped.warn();
-      summary["frames"] = frames.size();
-      summary["frames_written"] = frames_ok;
-      summary["skipped"] = skipped.names;
+      const ImagesResult images = write_rectified_images(in, opt, subdirs, written);
+      summary["frames"] = in.frames.size();
+      summary["frames_written"] = images.frames_ok;
+      summary["skipped"] = images.skipped.names;
       summary["rgb"] = opt.rgb;
     }
-
-    // ---------- points ----------
     if (!opt.points.empty()) {
-      std::vector<cv::Point2d> px[4];
-      std::vector<size_t> idx[4];
-      for (size_t i = 0; i < queries.size(); ++i) {
-        px[queries[i].camera].emplace_back(queries[i].u, queries[i].v);
-        idx[queries[i].camera].push_back(i);
-      }
-      std::vector<cv::Point2d> mapped(queries.size());
-      for (int cam = 1; cam <= 3; ++cam) {
-        if (px[cam].empty()) continue;
-        const std::vector<cv::Point2d> m = cam == 3 ? undistort_rgb(calib, px[cam]) : rig.rectify(cam, px[cam]);
-        for (size_t k = 0; k < m.size(); ++k) mapped[idx[cam][k]] = m[k];
-      }
-      io::CsvWriter w(out_dir + "/points_rectified.csv", {"camera", "u", "v", "u_rect", "v_rect"});
-      for (size_t i = 0; i < queries.size(); ++i)
-        w.row({camera_name(queries[i].camera), io::format_double(queries[i].u), io::format_double(queries[i].v),
-               io::format_fixed(mapped[i].x, 6), io::format_fixed(mapped[i].y, 6)});
-      w.commit();
-      written.push_back(out_dir + "/points_rectified.csv");
-      summary["points"] = queries.size();
-      log::info(std::to_string(queries.size()) + " points mapped to " + out_dir + "/points_rectified.csv");
+      const std::string path = out_dir + "/points_rectified.csv";
+      write_points_csv(path, in.queries, map_points(in));
+      written.push_back(path);
+      summary["points"] = in.queries.size();
+      log::info(std::to_string(in.queries.size()) + " points mapped to " + path);
     }
-
     // Last: the pipeline's target, so that a run killed before it is redone.
-    write_rectification_yml(out_dir + "/rectification.yml", rig, calib, calib_path);
+    write_rectification_yml(out_dir + "/rectification.yml", rig, in.calib, in.calib_path);
   } catch (...) {
     cleanup();
     throw;
