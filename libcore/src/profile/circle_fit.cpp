@@ -13,6 +13,8 @@
 #include <limits>
 #include <numeric>
 
+#include "pipescan/core/math.hpp"
+
 namespace pipescan::profile {
 
 namespace {
@@ -52,7 +54,7 @@ struct DtObjective {
     cs.resize(n);
     sn.resize(n);
     for (int i = 0; i < n; ++i) {
-      double a = 2 * M_PI * i / n;
+      double a = 2 * kPi * i / n;
       cs[i] = std::cos(a);
       sn[i] = std::sin(a);
     }
@@ -562,7 +564,7 @@ Ellipse fit_ellipse_points(const std::vector<cv::Point2d>& pts, const PointFitOp
   for (int round = 0; round < 4; ++round) {
     if (use.size() < 6) break;
     box = cv::fitEllipseDirect(use);
-    double a = box.size.width / 2, b = box.size.height / 2, th = box.angle * M_PI / 180;
+    double a = box.size.width / 2, b = box.size.height / 2, th = box.angle * kPi / 180;
     if (!(a > 0 && b > 0)) return out;
     std::vector<cv::Point2f> keep;
     double ss = 0;

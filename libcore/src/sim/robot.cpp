@@ -6,6 +6,8 @@
 #include <cmath>
 #include <random>
 
+#include "pipescan/core/math.hpp"
+
 namespace pipescan::sim {
 
 uint64_t mix64(uint64_t x) {
@@ -133,7 +135,7 @@ std::pair<double, double> travel_extent_m(const RobotSpec& spec) {
 Trajectory::Trajectory(const RobotSpec& spec, uint64_t run_seed) : spec_(spec), seed_(run_seed) {
   std::mt19937_64 rng(derive_seed(run_seed, "slip"));
   std::normal_distribution<double> normal(0, 1);
-  std::uniform_real_distribution<double> uni(0, 2 * M_PI);
+  std::uniform_real_distribution<double> uni(0, 2 * kPi);
   std::mt19937_64 prng(derive_seed(run_seed, "wobble"));
   for (auto& p : phase_) {
     p[0] = uni(prng);
@@ -194,7 +196,7 @@ Trajectory::Sample Trajectory::at(double t_s) const {
 
 double Trajectory::wobble(const Wobble& w, int k, double path_m) const {
   if (w.amp == 0) return w.mean;
-  const double p = 2 * M_PI * path_m / w.period_m;
+  const double p = 2 * kPi * path_m / w.period_m;
   return w.mean + w.amp * (std::sin(p + phase_[k][0]) + 0.35 * std::sin(p / 0.29 + phase_[k][1]));
 }
 
@@ -221,7 +223,7 @@ double Trajectory::commanded_mps(double t_s) const { return at(t_s).cmd; }
 double Trajectory::encoder_continuous_m(double t_s) const { return at(t_s).enc; }
 
 double Trajectory::encoder_m(double t_s) const {
-  const double per_pulse = M_PI * spec_.wheel_diameter_mm * 1e-3 / spec_.pulses_per_rev;
+  const double per_pulse = kPi * spec_.wheel_diameter_mm * 1e-3 / spec_.pulses_per_rev;
   return std::floor(at(t_s).enc / per_pulse) * per_pulse;
 }
 

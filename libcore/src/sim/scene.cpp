@@ -16,6 +16,7 @@
 
 #include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/math.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"
 #include "pipescan/io/yaml_text.hpp"
@@ -350,7 +351,7 @@ void read_pipe(const Map& root, Scene& s) {
 }
 
 void read_defects(const Map& root, Scene& s) {
-  const double circumference = M_PI * s.pipe.nominal_diameter_mm;
+  const double circumference = kPi * s.pipe.nominal_diameter_mm;
   const double radius = s.pipe.nominal_diameter_mm / 2;
   for (const Map& m : root.list("defects", {"type", "profile", "chainage_m", "clock_deg", "length_mm", "width_mm",
                                             "height_mm", "waves", "edge_mm", "rgb", "ir_reflectance", "on_liner"})) {

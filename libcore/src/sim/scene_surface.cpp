@@ -5,13 +5,14 @@
 #include <cmath>
 #include <limits>
 
+#include "pipescan/core/math.hpp"
 #include "pipescan/sim/robot.hpp"
 
 namespace pipescan::sim {
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kPi / 180.0;
 constexpr int kEllipseLutPerDeg = 100;  // 0.01 deg: linear interpolation error < 1e-7 mm
 constexpr int kSectors = 36;            // clock sectors of the radius bounds' cells
 constexpr double kSectorDeg = 360.0 / kSectors;
@@ -50,7 +51,7 @@ inline double profile_shape(Profile p, double t, double half_mm, double edge_mm)
   const double at = std::abs(t);
   if (at >= 1) return 0;
   switch (p) {
-    case Profile::Cosine: return 0.5 * (1 + std::cos(M_PI * at));
+    case Profile::Cosine: return 0.5 * (1 + std::cos(kPi * at));
     case Profile::Triangle: return 1 - at;
     case Profile::Flat:
       if (edge_mm <= 0) return 1;
@@ -76,7 +77,7 @@ double field_rms(F&& f) {
 }  // namespace
 
 WallNoise::WallNoise(uint64_t seed, double cell_mm, double radius_mm)
-    : cells_around_(std::max(3, int(std::lround(2 * M_PI * radius_mm / cell_mm)))),
+    : cells_around_(std::max(3, int(std::lround(2 * kPi * radius_mm / cell_mm)))),
       cells_per_deg_(cells_around_ / 360.0),
       inv_cell_m_(1000.0 / cell_mm) {
   table_.resize(size_t(1) << kTableBits);
@@ -153,7 +154,7 @@ void ScenePipeSurface::init_items(const Scene& scene) {
     defect_items_.push_back(it);
     add_to_bins(defect_bins_, it, int(i));
   }
-  const double circumference = 2 * M_PI * nominal_r_;
+  const double circumference = 2 * kPi * nominal_r_;
   for (const Patch& pa : scene.colour.patches) {
     if (pa.on_liner != lined_) continue;  // host paint is hidden under a liner; liner paint needs one
     Item it{pa.chainage_m, pa.clock_deg, pa.length_mm / 2, pa.width_mm >= circumference ? -1.0 : pa.width_mm / 2};

@@ -3,17 +3,19 @@
 
 #include <cmath>
 
+#include "pipescan/core/math.hpp"
+
 namespace pipescan::sim {
 
 namespace {
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kPi / 180.0;
 }
 
 Eigen::Isometry3d pipe_from_camera(const RobotPose& pose) {
   // Heading(-1): a half turn about the camera's y axis (down), so the camera looks toward
   // decreasing chainage with its x axis toward 9 o'clock and y still down.
   Eigen::Matrix3d heading = Eigen::Matrix3d::Identity();
-  if (pose.facing < 0) heading = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  if (pose.facing < 0) heading = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY()).toRotationMatrix();
   const Eigen::Matrix3d rot = heading * Eigen::AngleAxisd(pose.yaw_deg * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix() *
                               Eigen::AngleAxisd(pose.pitch_deg * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix() *
                               Eigen::AngleAxisd(pose.roll_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
