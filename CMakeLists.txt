@@ -25,7 +25,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 # VTK for the heat map's pipe.vtk (ParaView); its headers stay in libcore/src/vtk/.
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOLegacy)
-# PCL for align-scans' ICP; its headers stay in libcore/src/pcl/.
+# PCL for align-scans' ICP; its headers stay in libcore/src/align/icp_pcl.cpp (src/*/*_pcl.cpp).
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
 
 # git describe, baked in at build time (not configure time) so --version is never stale.

@@ -1,5 +1,5 @@
 # libcore: all of pipescan's logic. Tools are thin mains over it.
-# PCL/VTK are slow to compile: keep their includes in the few sources under src/pcl/ and src/vtk/.
+# PCL/VTK are slow to compile: keep their includes in the few sources named src/*/*_pcl.cpp and under src/vtk/.
 file(GLOB_RECURSE core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pipescan_core STATIC ${core_sources} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 add_dependencies(pipescan_core pipescan_version)
@@ -25,7 +25,7 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp PROPER
                             "PIPESCAN_IMGCODECS_MODULE=\"$<TARGET_FILE:pipescan_imgcodecs>\"")
 target_link_libraries(pipescan_core PUBLIC ${CMAKE_DL_LIBS})
 # PCL's include paths only on its own sources, so every other object keeps its flags (and ccache hits).
-file(GLOB pcl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/pcl/*.cpp)
+file(GLOB pcl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*_pcl.cpp)
 # (/usr/include as -I would break libstdc++'s #include_next <math.h>.)
 set(pcl_include_dirs ${PCL_INCLUDE_DIRS})
 list(REMOVE_ITEM pcl_include_dirs /usr/include)

@@ -10,7 +10,6 @@
 #include <limits>
 #include <map>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "pipescan/align/icp.hpp"
@@ -21,6 +20,7 @@
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/image_write.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/map/defects.hpp"
 #include "pipescan/map/heatmap.hpp"
@@ -766,12 +766,6 @@ void clock_span(const std::vector<char>& occ, int& first, int& count) {
   count = C - best_gap;
 }
 
-void write_png(const std::string& path, const cv::Mat& img) {
-  io::write_atomically(path, [&](const std::string& tmp) {
-    if (!cv::imwrite(tmp, img, {cv::IMWRITE_PNG_COMPRESSION, 6})) throw DataError(path, "cannot write the PNG");
-  });
-}
-
 }  // namespace
 
 AlignResult run_align(const std::string& deployment_a, const std::string& deployment_b, const std::string& out_dir,
@@ -1363,7 +1357,7 @@ AlignResult run_align(const std::string& deployment_a, const std::string& deploy
       char name[32];
       std::snprintf(name, sizeof name, "change_%03d.png", id);
       const std::string tpath = thumbs_dir + "/" + name;
-      write_png(tpath, big);
+      io::write_png(tpath, big);
       res.outputs.push_back(tpath);
       auto num = [](double v, int dec) { return std::isfinite(v) ? io::format_fixed(v, dec) : std::string(); };
       const double aa = c.a ? c.a->area_mm2 : 0, ba = c.b ? c.b->area_mm2 : 0;

@@ -1,5 +1,5 @@
 #pragma once
-// ICP (PCL, libcore/src/pcl/icp.cpp: the one translation unit with PCL headers) of two wall
+// ICP (PCL, libcore/src/align/icp_pcl.cpp: the one translation unit with PCL headers) of two wall
 // clouds in the pipe frame (x to 3 o'clock, y to 6 o'clock, z chainage, mm). Only the two
 // degrees of freedom the scans disagree in are estimated: the axial shift tz and the roll about
 // the axis rz (a 2-parameter warp under pcl::IterativeClosestPoint with Levenberg-Marquardt), so
