@@ -7,7 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "pipescan/align/align.hpp"
+#include "pipescan/align/align_scans.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/map/synthetic.hpp"
@@ -44,7 +44,7 @@ TEST(Align, RecoversShiftRollAndLinerThickness) {
   make_scan(p.b, p.poses_b, 1.053, 0.037, 2.0, true, true);
   align::AlignOptions o = base_options(p);
   const std::string out = p.dir.file("out");
-  align::run_align(p.a, p.b, out, o);
+  align::run_align_scans(p.a, p.b, out, o);
   const nlohmann::json j = read_json(out + "/align.json");
   // b's poses read 37 mm too far: it must move back by 37 mm; its clock by +2 deg.
   EXPECT_NEAR(j["transform"]["axial_shift_mm"].get<double>(), -37.0, 1.3) << j["correlation"].dump();
@@ -84,7 +84,7 @@ TEST(Align, OppositeDirectionsAlign) {
   make_scan(p.b, p.poses_b, 2.52, -0.021, 0, true, true, "SYN-A", -1);
   align::AlignOptions o = base_options(p);
   const std::string out = p.dir.file("out");
-  align::run_align(p.a, p.b, out, o);
+  align::run_align_scans(p.a, p.b, out, o);
   const nlohmann::json j = read_json(out + "/align.json");
   EXPECT_NEAR(j["transform"]["axial_shift_mm"].get<double>(), 21.0, 1.3) << j["correlation"].dump();
   EXPECT_NEAR(j["transform"]["roll_deg"].get<double>(), 0.0, 0.2);
@@ -101,7 +101,7 @@ TEST(Align, FeaturelessPipeIsNotSlid) {
   make_scan(p.b, p.poses_b, 1.05, 0.04, 0, false, false);
   align::AlignOptions o = base_options(p);
   const std::string out = p.dir.file("out");
-  align::run_align(p.a, p.b, out, o);
+  align::run_align_scans(p.a, p.b, out, o);
   const nlohmann::json j = read_json(out + "/align.json");
   EXPECT_FALSE(j["transform"]["axial_refined"].get<bool>()) << j["correlation"].dump();
   EXPECT_EQ(j["transform"]["axial_shift_mm"].get<double>(), 0.0);
@@ -118,13 +118,13 @@ TEST(Align, RefusesOtherPipeAndDisjointRanges) {
   make_scan(p.b, p.poses_b, 1.05, 0, 0, true, true, "SYN-OTHER");
   align::AlignOptions o = base_options(p);
   try {
-    align::run_align(p.a, p.b, p.dir.file("out"), o);
+    align::run_align_scans(p.a, p.b, p.dir.file("out"), o);
     FAIL() << "different pipe_id accepted";
   } catch (const DataError& e) {
     EXPECT_NE(std::string(e.what()).find("--force"), std::string::npos) << e.what();
   }
   o.force = true;
-  EXPECT_NO_THROW(align::run_align(p.a, p.b, p.dir.file("out"), o));
+  EXPECT_NO_THROW(align::run_align_scans(p.a, p.b, p.dir.file("out"), o));
 
   Pair q;
   q.a = q.dir.file("a");
@@ -134,7 +134,7 @@ TEST(Align, RefusesOtherPipeAndDisjointRanges) {
   make_scan(q.a, q.poses_a, 1.0, 0, 0, false, true);
   make_scan(q.b, q.poses_b, 5.0, 0, 0, true, true);
   try {
-    align::run_align(q.a, q.b, q.dir.file("out"), base_options(q));
+    align::run_align_scans(q.a, q.b, q.dir.file("out"), base_options(q));
     FAIL() << "disjoint ranges accepted";
   } catch (const DataError& e) {
     EXPECT_NE(std::string(e.what()).find("disjoint"), std::string::npos) << e.what();
@@ -158,7 +158,7 @@ TEST(Align, WindowsFollowAStretchedPoseSource) {
   align::AlignOptions o = base_options(p);
   o.window_m = 0.4;
   const std::string out = p.dir.file("out");
-  align::run_align(p.a, p.b, out, o);
+  align::run_align_scans(p.a, p.b, out, o);
   const nlohmann::json j = read_json(out + "/align.json");
   // b's ring at true chainage z reads z0 + 0.3 + 1.02 (z - z0 - 0.3): it must move by -0.02 (z - z0 - 0.3).
   int n = 0;
@@ -191,7 +191,7 @@ TEST(Align, WindowsFollowAStretchedPoseSource) {
   const double rms_windows = rms(out);
   o.window_m = 0;
   o.no_png = true;
-  align::run_align(p.a, p.b, p.dir.file("global"), o);
+  align::run_align_scans(p.a, p.b, p.dir.file("global"), o);
   const double rms_global = rms(p.dir.file("global"));
   std::printf("thickness RMS error: windows %.3f mm, one global shift %.3f mm\n", rms_windows, rms_global);
   EXPECT_LT(rms_windows, 0.8 * rms_global);

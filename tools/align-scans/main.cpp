@@ -1,5 +1,5 @@
 // align-scans: two scans of one pipe in one frame, and their difference (docs/align.md).
-#include "pipescan/align/align.hpp"
+#include "pipescan/align/align_scans.hpp"
 #include "pipescan/cli/harness.hpp"
 
 int main(int argc, char** argv) {
@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {
-        align::AlignResult r = align::run_align(inv.arg("deployment-a"), inv.arg("deployment-b"), inv.arg("out-dir"), opt);
+        align::AlignResult r = align::run_align_scans(inv.arg("deployment-a"), inv.arg("deployment-b"), inv.arg("out-dir"), opt);
         for (const std::string& out : r.outputs) inv.write_sidecar(out, r.inputs, {{"summary", r.summary["transform"]}});
         return cli::kExitOk;
       });
