@@ -1,6 +1,6 @@
 // compare-report: the self-contained HTML page of an align-scans result (docs/align.md#report).
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/report/compare.hpp"
+#include "pipescan/report/compare_report.hpp"
 
 int main(int argc, char** argv) {
   using namespace pipescan;

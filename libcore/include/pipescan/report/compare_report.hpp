@@ -5,6 +5,7 @@
 // spots, the defect evolution table with thumbnails, and every tool's version and inputs.
 // No external resource (images as base64 data: URIs, plots as inline SVG), no absolute path,
 // no clock time; every string from the inputs is HTML-escaped (report::html_escape).
+// The stages (load, plots, HTML) are in report/compare_stages.hpp.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
