@@ -7,6 +7,7 @@
 #include "compare_util.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/report/compare_stages.hpp"
+#include "pipescan/report/html_style.hpp"
 
 namespace fs = std::filesystem;
 
@@ -21,20 +22,6 @@ using nlohmann::json;
 std::string img(const std::string& bytes, const std::string& cls, const std::string& alt) {
   return "<img class=\"" + cls + "\" alt=\"" + html_escape(alt) + "\" src=\"data:image/png;base64," + base64(bytes) + "\">";
 }
-const char* kStyle =
-    "body{font-family:sans-serif;margin:24px;color:#222;max-width:1400px}"
-    "h1{font-size:1.5em;margin-bottom:0.2em}h2{font-size:1.15em;border-bottom:1px solid #ccc;padding-bottom:2px;"
-    "margin-top:1.6em}p.sub{color:#555;margin-top:0}"
-    "table{border-collapse:collapse;font-size:0.9em}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left}"
-    "table.kv th{background:#f3f3f3;font-weight:normal;width:14em}table.list th{background:#f3f3f3}"
-    "td.num{text-align:right;font-variant-numeric:tabular-nums}tr.fail td{background:#fbe3e1}"
-    "tr.new td{background:#fdf1dc}tr.grown td{background:#fbe3e1}"
-    ".verdict{display:inline-block;padding:6px 14px;font-weight:bold;font-size:1.2em;border-radius:4px}"
-    ".pass{background:#d8f0d8;color:#135213}.failv{background:#f7d4d0;color:#7a1410}"
-    "figure{margin:0.6em 0}figcaption{color:#555;font-size:0.85em}img.sheet{max-width:100%;height:auto;"
-    "border:1px solid #ccc}img.thumb{height:90px;border:1px solid #ccc}"
-    "svg.plot{max-width:100%;height:auto;font-size:12px;font-family:sans-serif}"
-    ".none{color:#777;font-style:italic}footer{margin-top:2em;color:#777;font-size:0.8em}";
 std::string td(const std::string& s) { return "<td class=\"num\">" + s + "</td>"; }
 
 std::string quantity_of(const json& j) { return j.value("quantity", std::string("difference")); }
@@ -42,11 +29,12 @@ std::string quantity_of(const json& j) { return j.value("quantity", std::string(
 void head_and_verdict(std::ostringstream& h, const json& j) {
   const json &A = j["a"], &B = j["b"], &D = j["difference"], &S = j["spec"];
   const std::string quantity = quantity_of(j);
-  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-    << "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; "
-       "style-src 'unsafe-inline'\">\n"
-    << "<title>pipescan comparison: " << jt(A, "pipe_id") << " " << jt(A, "date") << " / " << jt(B, "date") << "</title>\n"
-    << "<style>" << kStyle << "</style>\n</head>\n<body>\n";
+  h << page_head("pipescan comparison: " + jt(A, "pipe_id") + " " + jt(A, "date") + " / " + jt(B, "date"),
+                 page_style("tr.fail td{background:#fbe3e1}tr.new td{background:#fdf1dc}tr.grown td{background:#fbe3e1}"
+                            ".verdict{display:inline-block;padding:6px 14px;font-weight:bold;font-size:1.2em;"
+                            "border-radius:4px}.pass{background:#d8f0d8;color:#135213}.failv{background:#f7d4d0;"
+                            "color:#7a1410}",
+                            "img.thumb{height:90px;border:1px solid #ccc}"));
   h << "<h1>Scan comparison: " << jt(A, "pipe_id") << "</h1>\n<p class=\"sub\">" << jt(A, "stage") << " " << jt(A, "date")
     << " &rarr; " << jt(B, "stage") << " " << jt(B, "date") << " &middot; " << html_escape(quantity) << "</p>\n";
   const bool pass = S.value("pass", false);
@@ -217,8 +205,7 @@ void versions_and_footer(std::ostringstream& h, const CompareInputs& in) {
     }
     h << "</table>\n";
   }
-  h << "<footer>pipescan compare-report " << html_escape(version_string())
-    << "; self-contained: every image is embedded, nothing is loaded from elsewhere.</footer>\n</body>\n</html>\n";
+  h << page_foot("compare-report");
 }
 
 }  // namespace
