@@ -73,6 +73,7 @@ DefectsToolResult run_defects(const std::string& deployment, const std::string& 
   io::write_atomically(json, [&](const std::string& tmp) {
     std::ofstream f(tmp, std::ios::binary);
     f << j.dump(2) << "\n";
+    f.close();  // the buffered tail is written here: a full disk shows now
     if (!f) throw DataError(json, "could not write");
   });
 

@@ -17,6 +17,7 @@
 #include "pipescan/deploy/check.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/image_write.hpp"
 
 namespace fs = std::filesystem;
 
@@ -55,7 +56,6 @@ const char* camera_name(int cam) { return cam == 1 ? "left" : cam == 2 ? "right"
 struct FrameJob {
   long frame = 0;
   std::string skip_reason;
-  std::vector<std::string> written;
 };
 
 }  // namespace
@@ -110,30 +110,33 @@ std::vector<PixelQuery> read_pixel_queries(const std::string& path, const deploy
 
 void write_rectification_yml(const std::string& path, const StereoRig& rig, const deploy::StereoCalib& calib,
                              const std::string& source) {
-  io::write_atomically(path, [&](const std::string& tmp) {
-    try {
-      cv::FileStorage out(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-      if (!out.isOpened()) throw DataError(path, "cannot open for writing");
-      out.writeComment("pipescan undistort: cv::stereoRectify (CALIB_ZERO_DISPARITY) of the calibration below", false);
-      out << "source" << quoted(source);
-      out << "image_width" << rig.size.width << "image_height" << rig.size.height;
-      out << "alpha" << rig.alpha;
-      out.writeComment("X_rect = R1 X_left, X_rect = R2 X_right; rectified pixel ~ P (X_rect, 1)", false);
-      out << "R1" << cv::Mat(rig.R1) << "R2" << cv::Mat(rig.R2);
-      out << "P1" << cv::Mat(rig.P1) << "P2" << cv::Mat(rig.P2);
-      out.writeComment("(u, v, disparity, 1) -> homogeneous point in the rectified left frame, mm", false);
-      out << "Q" << cv::Mat(rig.Q);
-      out << "baseline_mm" << rig.baseline << "focal_px" << rig.f;
-      out.writeComment("valid pixels of the rectified images: x, y, width, height", false);
-      out << "valid_roi_left" << rig.roi1 << "valid_roi_right" << rig.roi2;
-      out.writeComment("undistorted RGB images keep the RGB camera matrix K3 (as cv::undistort)", false);
-      out << "rgb_width" << calib.rgb_width << "rgb_height" << calib.rgb_height;
-      out << "rgb_camera_matrix" << cv::Mat(calib.K3);
-      out.release();
-    } catch (const cv::Exception& e) {
-      throw DataError(path, "cannot write: " + e.err);
-    }
-  });
+  // Built in memory, then written through AtomicFile: every write and the close are checked.
+  std::string text;
+  try {
+    cv::FileStorage out(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+    if (!out.isOpened()) throw DataError(path, "cannot open for writing");
+    out.writeComment("pipescan undistort: cv::stereoRectify (CALIB_ZERO_DISPARITY) of the calibration below", false);
+    out << "source" << quoted(source);
+    out << "image_width" << rig.size.width << "image_height" << rig.size.height;
+    out << "alpha" << rig.alpha;
+    out.writeComment("X_rect = R1 X_left, X_rect = R2 X_right; rectified pixel ~ P (X_rect, 1)", false);
+    out << "R1" << cv::Mat(rig.R1) << "R2" << cv::Mat(rig.R2);
+    out << "P1" << cv::Mat(rig.P1) << "P2" << cv::Mat(rig.P2);
+    out.writeComment("(u, v, disparity, 1) -> homogeneous point in the rectified left frame, mm", false);
+    out << "Q" << cv::Mat(rig.Q);
+    out << "baseline_mm" << rig.baseline << "focal_px" << rig.f;
+    out.writeComment("valid pixels of the rectified images: x, y, width, height", false);
+    out << "valid_roi_left" << rig.roi1 << "valid_roi_right" << rig.roi2;
+    out.writeComment("undistorted RGB images keep the RGB camera matrix K3 (as cv::undistort)", false);
+    out << "rgb_width" << calib.rgb_width << "rgb_height" << calib.rgb_height;
+    out << "rgb_camera_matrix" << cv::Mat(calib.K3);
+    text = out.releaseAndGetString();
+  } catch (const cv::Exception& e) {
+    throw DataError(path, "cannot write: " + e.err);
+  }
+  io::AtomicFile f(path, false);
+  f.write(text);
+  f.commit();
 }
 
 nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir, const UndistortOptions& opt_in) {
@@ -169,22 +172,19 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
                             {"valid_roi_right", {rig.roi2.x, rig.roi2.y, rig.roi2.width, rig.roi2.height}}};
 
   // ---------- images ----------
-  std::vector<std::string> written;  // this run's images, removed again if the run fails
+  // Every output is published at the end, together (rectification.yml last): a failed run
+  // leaves a previous run's images and rectification.yml as they were.
+  io::PublishScope publication;
   const std::string subdirs[] = {out_dir + "/left", out_dir + "/right", out_dir + "/rgb"};
   bool subdir_existed[3];
   for (int i = 0; i < 3; ++i) subdir_existed[i] = fs::exists(subdirs[i]);
   auto cleanup = [&] {
     std::error_code ec;
-    for (const auto& p : written) fs::remove(p, ec);
     for (int i = 0; i < 3; ++i)
       if (!subdir_existed[i]) fs::remove(subdirs[i], ec);  // only when empty
   };
   try {
     if (opt.images) {
-      // A previous run's rectification.yml would vouch for images this run is about to replace.
-      std::error_code ec;
-      fs::remove(out_dir + "/rectification.yml", ec);
-      fs::remove(out_dir + "/rectification.yml.meta.json", ec);
       const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
       core::CvThreadScope thread_scope(threads);
       // The remap tables once; fixed-point (CV_16SC2) is what cv::remap uses inside anyway.
@@ -197,7 +197,6 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
                                     map[2][0], map[2][1]);
       const Camera cams[3] = {Camera::Left, Camera::Right, Camera::Rgb};
       const int ncams = opt.rgb ? 3 : 2;
-      const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, opt.png_compression};
       const size_t batch = size_t(2 * threads);
       log::Progress progress("rectified", frames.size(), "frames");
       deploy::SkippedFrames skipped;
@@ -227,13 +226,7 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
                     cv::remap(src[c], dst, map[c][0], map[c][1], cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
                     const std::string target = subdirs[c] + "/" + name;
                     // No fsync per image (as pipesim): rectification.yml, published last, is.
-                    io::write_atomically(
-                        target,
-                        [&](const std::string& tmp) {
-                          if (!cv::imwrite(tmp, dst, png)) throw DataError(target, "cannot write the PNG");
-                        },
-                        /*sync=*/false);
-                    job.written.push_back(target);
+                    io::write_png(target, dst, opt.png_compression, /*sync=*/false);
                   }
                 } catch (...) {
                   errors[size_t(k)] = std::current_exception();
@@ -241,7 +234,6 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
               }
             },
             double(n));
-        for (auto& job : jobs) written.insert(written.end(), job.written.begin(), job.written.end());
         for (size_t k = 0; k < n; ++k) {
           if (errors[k]) std::rethrow_exception(errors[k]);
           const FrameJob& job = jobs[k];
@@ -284,13 +276,13 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
         w.row({camera_name(queries[i].camera), io::format_double(queries[i].u), io::format_double(queries[i].v),
                io::format_fixed(mapped[i].x, 6), io::format_fixed(mapped[i].y, 6)});
       w.commit();
-      written.push_back(out_dir + "/points_rectified.csv");
       summary["points"] = queries.size();
       log::info(std::to_string(queries.size()) + " points mapped to " + out_dir + "/points_rectified.csv");
     }
 
     // Last: the pipeline's target, so that a run killed before it is redone.
     write_rectification_yml(out_dir + "/rectification.yml", rig, calib, calib_path);
+    publication.commit();
   } catch (...) {
     cleanup();
     throw;

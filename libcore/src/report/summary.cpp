@@ -710,7 +710,7 @@ ReportResult run_report(const std::string& deployment, const std::string& derive
   io::write_atomically(out_html, [&](const std::string& tmp) {
     std::ofstream f(tmp, std::ios::binary);
     f << html;
-    f.flush();
+    f.close();  // the buffered tail is written here: a full disk shows now
     if (!f) throw DataError(out_html, "could not write");
   });
   const size_t listed = std::min(in.defects.defects.size(), size_t(opt.top));
