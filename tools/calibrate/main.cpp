@@ -10,8 +10,10 @@ int main(int argc, char** argv) {
   cli::ToolSpec spec{
       "calibrate",
       "Calibrate the IR stereo pair and the RGB camera from chessboard images: intrinsics, distortion, extrinsics.",
-      {{"checkerboard", "folder with left/, right/ and rgb/ chessboard images, matched by file name (input)"},
-       {"stereo.yml", "calibration to write (calib/stereo.yml format); <stem>.views.csv is written beside it"}},
+      {{"checkerboard", "folder with left/, right/ and rgb/ chessboard images, matched by file name (input)",
+        cli::PathRole::Input},
+       {"stereo.yml", "calibration to write (calib/stereo.yml format); <stem>.views.csv is written beside it",
+        cli::PathRole::Output}},
       "Images are .png or .jpg; views match by file stem, a leading folder name removed (left/left01.jpg = "
       "right/right01.jpg = view 01). Views where the board is not found in both IR images are rejected and named. "
       "Writes no laser_plane (measured elsewhere). Without rgb/ it refuses unless --no-rgb, which copies the left "

@@ -10,7 +10,7 @@ int main(int argc, char** argv) {
   deploy::CheckOptions opt;
   cli::ToolSpec spec{"checkdeploy",
                      "Validate a deployment folder: which parts it holds, and that each one reads cleanly.",
-                     {{"deployment", "deployment folder (input)"}},
+                     {{"deployment", "deployment folder (input)", cli::PathRole::Deployment}},
                      "Prints one line per part and finding on stdout; exit 1 when any part is invalid."};
   return cli::run(
       argc, argv, spec,

@@ -8,8 +8,9 @@ int main(int argc, char** argv) {
   cli::ToolSpec spec{"compare-report",
                      "Writes one self-contained HTML page from an align-scans folder: scans, alignment quality, "
                      "thickness heat map and plot, per-metre pass/fail, thin spots, defect evolution, tool versions.",
-                     {{"align-dir", "align-scans' output folder (input: align.json, along.csv, difference/, thumbs/)"},
-                      {"out-html", "the page to write (+ .meta.json sidecar)"}},
+                     {{"align-dir", "align-scans' output folder (input: align.json, along.csv, difference/, thumbs/)",
+                       cli::PathRole::DerivedInput},
+                      {"out-html", "the page to write (+ .meta.json sidecar)", cli::PathRole::Output}},
                      "No external resource: images are base64 data: URIs, plots inline SVG; every input string is "
                      "HTML-escaped. docs/align.md#report."};
   return cli::run(

@@ -8,10 +8,11 @@ int main(int argc, char** argv) {
   cli::ToolSpec spec{"defects",
                      "Finds defects on the unrolled wall (noise-scaled hysteresis threshold, wrap-around components), "
                      "lists unmeasured areas, and measures ovality per ring and per metre.",
-                     {{"deployment", "deployment folder (input: deployment.yml)"},
-                      {"rings-dir", "raycast's output folder (input: rings.csv, profiles.csv)"},
+                     {{"deployment", "deployment folder (input: deployment.yml)", cli::PathRole::Deployment},
+                      {"rings-dir", "raycast's output folder (input: rings.csv, profiles.csv)",
+                       cli::PathRole::DerivedInput},
                       {"out-dir", "output folder (usually <deployment>/derived): defects.csv, defects.json, "
-                                  "ovality.csv, ovality_per_m.csv (+ .meta.json sidecars)"}},
+                                  "ovality.csv, ovality_per_m.csv (+ .meta.json sidecars)", cli::PathRole::OutputDir}},
                      "Sign: deviation = radius - baseline; negative = inward (into the bore, a bulge), positive = "
                      "outward (a dimple). Every output is published atomically, defects.json last. Method, type and "
                      "severity rules, accuracy: docs/defects.md."};

@@ -11,11 +11,13 @@ int main(int argc, char** argv) {
                      "rejection, and a circular phase map per channel.",
                      {{"training-deployment", "training deployment folder(s) (input: odometry/laser.csv, rfid/reads.csv, "
                                               "optional rfid/tags.csv); several runs are merged",
-                       true},
-                      {"model-out", "output model file (JSON, format pipescan-rfid-gp-model, + .meta.json sidecar)"}},
+                       cli::PathRole::Deployment, true},
+                      {"model-out", "output model file (JSON, format pipescan-rfid-gp-model, + .meta.json sidecar)",
+                       cli::PathRole::Output}},
                      "Chainage of a read: laser distance interpolated at its time, start_chainage_m + direction * "
                      "distance. Reads of EPCs not in rfid/tags.csv (when present) are ignored. Prints the per-channel "
-                     "fit table on stdout. Method and accuracy in docs/rfid-gp.md."};
+                     "fit table on stdout. Method and accuracy in docs/rfid-gp.md.",
+                     {{"holdout", cli::PathRole::Deployment}, {"plot", cli::PathRole::OutputDir}}};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {

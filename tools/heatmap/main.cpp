@@ -8,10 +8,12 @@ int main(int argc, char** argv) {
   cli::ToolSpec spec{"heatmap",
                      "Resamples raycast's ring profiles onto a chainage x clock grid and writes deviation heat maps "
                      "(PNG sheets), heatmap.exr, cloud_heat.ply, mesh.ply and pipe.vtk.",
-                     {{"deployment", "deployment folder (input: deployment.yml)"},
-                      {"rings-dir", "raycast's output folder (input: rings.csv, profiles.csv)"},
+                     {{"deployment", "deployment folder (input: deployment.yml)", cli::PathRole::Deployment},
+                      {"rings-dir", "raycast's output folder (input: rings.csv, profiles.csv)",
+                       cli::PathRole::DerivedInput},
                       {"out-dir", "output folder (usually <deployment>/derived): heatmap/sheet_NNN.png, "
-                                  "heatmap/heatmap.exr, cloud_heat.ply, mesh.ply, pipe.vtk (+ .meta.json sidecars)"}},
+                                  "heatmap/heatmap.exr, cloud_heat.ply, mesh.ply, pipe.vtk (+ .meta.json sidecars)",
+                       cli::PathRole::OutputDir}},
                      "profiles.csv is streamed (memory is the grid). Every output is published atomically. Grid, "
                      "colour scale and how to open the files in MeshLab and ParaView: docs/heatmap.md."};
   return cli::run(

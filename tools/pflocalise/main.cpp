@@ -11,14 +11,18 @@ int main(int argc, char** argv) {
                      "RFID localisation in known terrain: a 1-D particle filter over chainage weighting each read by the "
                      "measurement model's RSSI and phase likelihoods (thesis ch. 3, eq. 3.1-3.7).",
                      {{"deployment", "deployment folder (input: deployment.yml, rfid/reads.csv; odometry/cmd.csv and "
-                                     "odometry/encoder.csv when present)"},
+                                     "odometry/encoder.csv when present)",
+                       cli::PathRole::Deployment},
                       {"model", "measurement model (input): a gptrain model file, or a pipesim deployment folder whose "
-                                "truth/ gives the simulator's noise-free signal (oracle)"},
-                      {"poses-out", "output pose file t_s,chainage_m,std_m (+ .meta.json sidecar), e.g. derived/poses/pf.csv"}},
+                                "truth/ gives the simulator's noise-free signal (oracle)",
+                       cli::PathRole::Input},
+                      {"poses-out", "output pose file t_s,chainage_m,std_m (+ .meta.json sidecar), e.g. derived/poses/pf.csv",
+                       cli::PathRole::Output}},
                      "Reads are processed in time order; reads of EPCs the model does not know are ignored and counted. "
                      "The filter's rows are then smoothed with odometry/encoder.csv (--smooth rts) when it exists. "
                      "Also writes the encoder-only track (--encoder-out, default encoder.csv beside poses-out) when the "
-                     "deployment has odometry/encoder.csv. Method and accuracy in docs/rfid-localisation.md."};
+                     "deployment has odometry/encoder.csv. Method and accuracy in docs/rfid-localisation.md.",
+                     {{"tag-map", cli::PathRole::Input}, {"encoder-out", cli::PathRole::Output, {"-"}}}};
   return cli::run(
       argc, argv, spec,
       [&](cli::OptionSet& set) {

@@ -7,11 +7,15 @@ int main(int argc, char** argv) {
   sim::PipesimOptions opt;
   cli::ToolSpec spec{"pipesim",
                      "Simulate a robot run in a pipe: a complete deployment folder plus truth/ from a scene file.",
-                     {{"scene", "scene file (OpenCV YAML, see docs/pipesim.md and samples/scenes/)"},
-                      {"deployment", "output deployment folder (must be empty or absent unless --force)"}},
+                     {{"scene", "scene file (OpenCV YAML, see docs/pipesim.md and samples/scenes/)",
+                       cli::PathRole::Input},
+                      {"deployment", "output deployment folder (must be empty or absent unless --force)",
+                       cli::PathRole::OutputDir}},
                      "Writes deployment.yml, calib/stereo.yml, frames/, odometry/, rfid/ per the deployment "
                      "contract (docs/layout.md) and truth/ (docs/pipesim.md); deterministic for a given --seed "
-                     "whatever --threads. The folder is assembled as <deployment>.partial and renamed when complete."};
+                     "whatever --threads. The folder is assembled as <deployment>.partial and renamed when complete.",
+                     {},
+                     /*publish_at_end=*/false};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {

@@ -8,11 +8,14 @@ int main(int argc, char** argv) {
   cli::ToolSpec spec{"raycast",
                      "Ring profiles from triangulate's points: pipe axis (pitch/yaw) by cylinder fits over a window of "
                      "rings, each ring re-cut perpendicular to it, N rays at equal clock angles, ovality, pipe-frame cloud.",
-                     {{"deployment", "deployment folder (input: deployment.yml, frames/frames.csv, odometry/encoder.csv)"},
-                      {"points.ply", "triangulate's output (input)"},
-                      {"rings-dir", "output folder: rings.csv, profiles.csv, cloud.ply (+ .meta.json sidecars)"}},
+                     {{"deployment", "deployment folder (input: deployment.yml, frames/frames.csv, odometry/encoder.csv)",
+                       cli::PathRole::Deployment},
+                      {"points.ply", "triangulate's output (input)", cli::PathRole::Input},
+                      {"rings-dir", "output folder: rings.csv, profiles.csv, cloud.ply (+ .meta.json sidecars)",
+                       cli::PathRole::OutputDir}},
                      "Streams ring by ring (memory flat in the pipe length); outputs are published atomically at the "
-                     "end. Columns in docs/layout.md, method and accuracy in docs/profiling.md."};
+                     "end. Columns in docs/layout.md, method and accuracy in docs/profiling.md.",
+                     {{"poses", cli::PathRole::Input}}};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {

@@ -8,10 +8,11 @@ int main(int argc, char** argv) {
   cli::ToolSpec spec{"report",
                      "Writes a one-page, self-contained HTML summary of a deployment: metadata, summary numbers, "
                      "heat-map sheets, worst defects, ovality along chainage and the tools' versions.",
-                     {{"deployment", "deployment folder (input: deployment.yml)"},
+                     {{"deployment", "deployment folder (input: deployment.yml)", cli::PathRole::Deployment},
                       {"derived-dir", "the derived outputs (input: heatmap/sheet_*.png, defects.json or defects.csv, "
-                                      "ovality.csv or rings/rings.csv, every *.meta.json)"},
-                      {"report.html", "output page (+ .meta.json sidecar)"}},
+                                      "ovality.csv or rings/rings.csv, every *.meta.json)",
+                       cli::PathRole::DerivedInput},
+                      {"report.html", "output page (+ .meta.json sidecar)", cli::PathRole::Output}},
                      "Missing parts (no defect table, no heat map) are said so on the page, not errors. Images are "
                      "embedded as data: URIs; the page loads nothing from elsewhere. Same inputs, same bytes."};
   return cli::run(

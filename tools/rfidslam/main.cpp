@@ -11,12 +11,18 @@ int main(int argc, char** argv) {
       "RFID SLAM in unknown terrain: robot chainage over time and every tag's chainage from a 1-D pose graph (Ceres) "
       "with windowed-NCC signal matches against a lab-trained model.",
       {{"deployment", "deployment folder (input: deployment.yml, rfid/reads.csv, odometry/cmd.csv; optional "
-                      "rfid/tags.csv as tag priors, odometry/encoder.csv with --encoder)"},
-       {"lab-model", "lab-trained measurement model (input): a lab deployment folder with known tags (kernel-smoothed RSSI), or a gptrain model file"},
-       {"poses-out", "pose CSV t_s,chainage_m,std_m at the keyframes (output)"},
-       {"tags-out", "tag map CSV epc,chainage_m,std_m, readable as rfid/tags.csv (output)"}},
+                      "rfid/tags.csv as tag priors, odometry/encoder.csv with --encoder)",
+        cli::PathRole::Deployment},
+       {"lab-model", "lab-trained measurement model (input): a lab deployment folder with known tags (kernel-smoothed RSSI), or a gptrain model file",
+        cli::PathRole::Input},
+       {"poses-out", "pose CSV t_s,chainage_m,std_m at the keyframes (output)", cli::PathRole::Output},
+       {"tags-out", "tag map CSV epc,chainage_m,std_m, readable as rfid/tags.csv (output)", cli::PathRole::Output}},
       "Method, accuracy and limits in docs/rfid-slam.md. A tag map from a previous run can be given with --tag-prior "
-      "(or handed to pflocalise as its rfid/tags.csv)."};
+      "(or handed to pflocalise as its rfid/tags.csv).",
+      {{"tag-prior", cli::PathRole::Input, {"auto", "none"}},
+       {"handover-model", cli::PathRole::Output},
+       {"matches", cli::PathRole::Output},
+       {"plot", cli::PathRole::Output, {"auto", "none"}}}};
   return cli::run(
       argc, argv, spec,
       [&](cli::OptionSet& set) {

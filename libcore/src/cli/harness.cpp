@@ -3,11 +3,13 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
 
+#include <algorithm>
 #include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <new>
+#include <optional>
 
 #include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
@@ -119,6 +121,24 @@ std::string full_help(const ToolSpec& spec, const OptionSet& opts) {
   return s;
 }
 
+std::vector<PathArg> path_args(const ToolSpec& spec,
+                               const std::vector<std::pair<std::string, std::vector<std::string>>>& values,
+                               const OptionSet& opts) {
+  std::vector<PathArg> out;
+  for (size_t i = 0; i < spec.positionals.size() && i < values.size(); ++i)
+    if (spec.positionals[i].role != PathRole::None)
+      for (const std::string& v : values[i].second) out.push_back({spec.positionals[i].name, v, spec.positionals[i].role});
+  const nlohmann::json given = opts.effective();
+  for (const PathOption& o : spec.path_options) {
+    auto it = given.find(o.name);
+    if (it == given.end() || !it->is_string()) throw UsageError("internal: no string option --" + o.name);
+    const std::string v = it->get<std::string>();
+    if (v.empty() || std::find(o.keywords.begin(), o.keywords.end(), v) != o.keywords.end()) continue;
+    out.push_back({"--" + o.name, v, o.role});
+  }
+  return out;
+}
+
 }  // namespace
 
 int run(int argc, char** argv, const ToolSpec& spec, const std::function<void(OptionSet&)>& register_options,
@@ -154,10 +174,12 @@ int run(int argc, char** argv, const ToolSpec& spec, const std::function<void(Op
     }
     if (help) {
       std::fputs(full_help(spec, opts).c_str(), stdout);
+      flush_stdout();
       return kExitOk;
     }
     if (version) {
       std::printf("%s %s\n", spec.name.c_str(), version_string());
+      flush_stdout();
       return kExitOk;
     }
     if (quiet && verbose) throw UsageError("-q and -v exclude each other");
@@ -187,7 +209,15 @@ int run(int argc, char** argv, const ToolSpec& spec, const std::function<void(Op
         ++g;
       }
     }
-    return body(inv);
+    check_paths(path_args(spec, inv.values_, opts));
+    // Every output is staged and published together once the body succeeded and its stdout
+    // reached its destination: a failed run publishes nothing.
+    std::optional<io::PublishScope> scope;
+    if (spec.publish_at_end) scope.emplace();
+    const int code = body(inv);
+    flush_stdout();
+    if (code == kExitOk && scope) scope->commit();
+    return code;
   } catch (const UsageError& e) {
     log::error(e.what());
     std::fprintf(stderr, "%s\n(see %s --help)\n", usage_line(spec).c_str(), spec.name.c_str());

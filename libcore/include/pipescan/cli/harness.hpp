@@ -42,10 +42,38 @@ class OptionSet {
   std::vector<Entry> entries_;
 };
 
+// What a path argument is. Before the tool runs, the harness refuses (usage error) an output
+// that exists as something a file cannot replace (a folder, FIFO, device or symbolic link), an
+// output folder that is not a folder, and any output that would write over an input: a
+// deployment's raw data above all. Paths are compared after resolving `..` and symbolic links.
+enum class PathRole {
+  None,          // not a path (or not checked)
+  Input,         // a file or folder the tool reads: no output may be it or lie inside it; a
+                 // folder holding deployment.yml (a model given as a deployment) is a Deployment
+  Deployment,    // a deployment folder: no output may be or lie inside its input parts
+                 // (deployment_input_parts(): deployment.yml, calib/, frames/, ...)
+  DerivedInput,  // a folder of derived files the tool reads (rings/, derived/): outputs may be
+                 // written inside it, not over it
+  Output,        // a file the tool writes (its sidecar and siblings beside it)
+  OutputDir,     // a folder the tool writes into
+};
+
+// The names, relative to a deployment folder, that no tool writes: docs/layout.md's input files
+// and folders.
+const std::vector<std::string>& deployment_input_parts();
+
 struct Positional {
   std::string name;   // "deployment"
   std::string help;   // "deployment folder (input)"
+  PathRole role = PathRole::None;
   bool many = false;  // one positional (usually the last) may take one or more values
+};
+
+// An option whose value is a path (empty, or one of `keywords` such as "auto", "none", "-": no path).
+struct PathOption {
+  std::string name;  // without the leading --
+  PathRole role = PathRole::None;
+  std::vector<std::string> keywords = {};
 };
 
 struct ToolSpec {
@@ -53,7 +81,25 @@ struct ToolSpec {
   std::string summary;                 // one line: what it does
   std::vector<Positional> positionals; // inputs first, outputs last
   std::string details;                 // optional paragraph for --help
+  std::vector<PathOption> path_options = {};
+  // Outputs are published together when the body returns 0 (io::PublishScope): a failed run
+  // publishes nothing and leaves the previous outputs. False for a tool that assembles and
+  // renames a whole folder itself (pipesim).
+  bool publish_at_end = true;
 };
+
+// One path argument of a run, as given.
+struct PathArg {
+  std::string name;  // "deployment", "--circles"
+  std::string value;
+  PathRole role = PathRole::None;
+};
+// The checks described at PathRole; throws UsageError naming the output and the input.
+void check_paths(const std::vector<PathArg>& args);
+
+// Flushes stdout; throws DataError when anything written to it was lost (a full disk, /dev/full,
+// a closed pipe), so a tool whose data went nowhere does not exit 0.
+void flush_stdout();
 
 // What a tool's body receives after parsing.
 class Invocation {
