@@ -16,6 +16,8 @@ $(error set POST=<deployment b> (e.g. the post-lining scan))
 endif
 THIS := $(lastword $(MAKEFILE_LIST))
 PIPELINES := $(dir $(THIS))
+include $(PIPELINES)common.mk
+$(foreach v,PRE POST OUT BIN PRE_OUT POST_OUT,$(call check_path,$(v)))
 BIN ?= $(PIPELINES)../build/bin
 PRE_OUT ?= $(PRE)/derived
 POST_OUT ?= $(POST)/derived
@@ -25,21 +27,17 @@ ALIGN_FLAGS ?=
 REPORT_FLAGS ?=
 TOOL_FLAGS ?=
 
+$(foreach v,OUT BIN PRE_OUT POST_OUT,$(call check_path,$(v)))
+
 .DELETE_ON_ERROR:
 .SUFFIXES:
-
-define step
-@mkdir -p $(LOGS) $(dir $@)
-@echo "pipeline: $(1) -> $@"
-@( $(2) ) 2> $(LOGS)/$(1).log || { tail -n 5 $(LOGS)/$(1).log >&2; exit 1; }
-endef
 
 # The scans' own pipelines first (sub-makes: their targets are theirs), then this file's targets.
 .PHONY: all compare
 all:
-	@$(MAKE) --no-print-directory -f $(PIPELINES)deployment.mk DEPLOY=$(PRE) OUT=$(PRE_OUT) BIN=$(BIN)
-	@$(MAKE) --no-print-directory -f $(PIPELINES)deployment.mk DEPLOY=$(POST) OUT=$(POST_OUT) BIN=$(BIN)
-	@$(MAKE) --no-print-directory -f $(THIS) compare PRE=$(PRE) POST=$(POST) OUT=$(OUT) BIN=$(BIN) PRE_OUT=$(PRE_OUT) POST_OUT=$(POST_OUT)
+	@$(MAKE) --no-print-directory -f $(call q,$(PIPELINES)deployment.mk) DEPLOY=$(call q,$(PRE)) OUT=$(call q,$(PRE_OUT)) BIN=$(call q,$(BIN))
+	@$(MAKE) --no-print-directory -f $(call q,$(PIPELINES)deployment.mk) DEPLOY=$(call q,$(POST)) OUT=$(call q,$(POST_OUT)) BIN=$(call q,$(BIN))
+	@$(MAKE) --no-print-directory -f $(call q,$(THIS)) compare PRE=$(call q,$(PRE)) POST=$(call q,$(POST)) OUT=$(call q,$(OUT)) BIN=$(call q,$(BIN)) PRE_OUT=$(call q,$(PRE_OUT)) POST_OUT=$(call q,$(POST_OUT))
 
 compare: $(OUT)/report.html.meta.json
 
@@ -47,7 +45,7 @@ SCAN_INPUTS := $(foreach d,$(PRE_OUT) $(POST_OUT),$(d)/rings/rings.csv $(d)/ring
 
 # align-scans writes align.json then the sidecars, align.json's last: the target.
 $(OUT)/align.json.meta.json: $(SCAN_INPUTS) $(PRE)/deployment.yml $(POST)/deployment.yml $(BIN)/align-scans
-	$(call step,align-scans,$(BIN)/align-scans $(TOOL_FLAGS) $(ALIGN_FLAGS) --derived-a $(PRE_OUT) --derived-b $(POST_OUT) $(PRE) $(POST) $(OUT))
+	$(call step,align-scans,$(call q,$(BIN)/align-scans) $(TOOL_FLAGS) $(ALIGN_FLAGS) --derived-a $(call q,$(PRE_OUT)) --derived-b $(call q,$(POST_OUT)) $(call q,$(PRE)) $(call q,$(POST)) $(call q,$(OUT)))
 
 $(OUT)/report.html.meta.json: $(OUT)/align.json.meta.json $(BIN)/compare-report
-	$(call step,compare-report,$(BIN)/compare-report $(TOOL_FLAGS) $(REPORT_FLAGS) $(OUT) $(OUT)/report.html)
+	$(call step,compare-report,$(call q,$(BIN)/compare-report) $(TOOL_FLAGS) $(REPORT_FLAGS) $(call q,$(OUT)) $(call q,$(OUT)/report.html))

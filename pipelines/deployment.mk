@@ -12,28 +12,25 @@
 # Outputs go to OUT (default <deployment>/derived); the deployment itself is never written.
 # Every step is a real file target written atomically by its tool, so a second run does
 # nothing, a killed run restarts where it stopped, and `make -n` shows the plan. Each step's
-# stderr goes to OUT/logs/<step>.log (shown when the step fails). Paths must not contain spaces.
+# stderr goes to OUT/logs/<step>.log (shown when the step fails). Paths are refused (before
+# anything runs) when they hold white space or a character make or a shell would act on
+# (docs/pipeline.md, section Paths); every path in a recipe is quoted.
 ifndef DEPLOY
 $(error set DEPLOY=<deployment folder>)
 endif
 PIPELINES := $(dir $(lastword $(MAKEFILE_LIST)))
+include $(PIPELINES)common.mk
+$(foreach v,DEPLOY OUT BIN MODEL LAB TAG_MAP,$(call check_path,$(v)))
 BIN ?= $(PIPELINES)../build/bin
 OUT ?= $(DEPLOY)/derived
 LOGS := $(OUT)/logs
+$(foreach v,OUT BIN,$(call check_path,$(v)))
 TOOL_FLAGS ?=
 UNDISTORT_FLAGS ?=
 REPORT_FLAGS ?=
 
 .DELETE_ON_ERROR:
 .SUFFIXES:
-
-# A step: run a tool with its stderr in the step log; on failure show the log's tail.
-# $(1) = step name, $(2) = command
-define step
-@mkdir -p $(LOGS) $(dir $@)
-@echo "pipeline: $(1) -> $@"
-@( $(2) ) 2> $(LOGS)/$(1).log || { tail -n 5 $(LOGS)/$(1).log >&2; exit 1; }
-endef
 
 HAS_FRAMES := $(wildcard $(DEPLOY)/frames/frames.csv)
 
@@ -73,7 +70,7 @@ ifneq ($(LAB),)
 ifneq ($(wildcard $(DEPLOY)/rfid/reads.csv),)
 ifneq ($(wildcard $(DEPLOY)/odometry/cmd.csv),)
 ifeq ($(wildcard $(LAB)/.),)
-SLAM_HANDOVER := --handover-model $(OUT)/rfid/handover_model.json
+SLAM_HANDOVER := --handover-model $(call q,$(OUT)/rfid/handover_model.json)
 SLAM_LAST := $(OUT)/rfid/handover_model.json.meta.json
 else
 SLAM_HANDOVER :=
@@ -87,44 +84,45 @@ endif
 .PHONY: all
 all: $(TARGETS)
 
-# checkdeploy writes to stdout: publish through a temp file so a failure leaves nothing.
+# checkdeploy writes to stdout: publish through a temp file so a failure (exit 1, also when its
+# stdout could not be written) leaves nothing.
 $(OUT)/checkdeploy.txt: $(wildcard $(DEPLOY)/deployment.yml $(DEPLOY)/calib/stereo.yml $(DEPLOY)/frames/frames.csv $(DEPLOY)/odometry/*.csv $(DEPLOY)/rfid/*.csv) $(BIN)/checkdeploy
-	$(call step,checkdeploy,$(BIN)/checkdeploy $(TOOL_FLAGS) $(DEPLOY) > $@.tmp && mv $@.tmp $@)
+	$(call step,checkdeploy,{ $(call q,$(BIN)/checkdeploy) $(TOOL_FLAGS) $(call q,$(DEPLOY)) > $(call q,$@.tmp) && mv $(call q,$@.tmp) $(call q,$@); } || { rm -f $(call q,$@.tmp); false; })
 
 # triangulate also writes circles.csv (fitcircle's DT search, points fit: `--circles`, the same
 # bytes as `fitcircle`) from the left images it decodes anyway: one decode of each image and one
 # process instead of two. It publishes points.ply, then circles.csv, then their sidecars with
 # circles.csv's last.
 $(OUT)/points.ply $(OUT)/points.ply.meta.json $(OUT)/circles.csv $(OUT)/circles.csv.meta.json &: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/triangulate
-	$(call step,triangulate,$(BIN)/triangulate $(TOOL_FLAGS) --circles $(OUT)/circles.csv $(DEPLOY) $(OUT)/points.ply)
+	$(call step,triangulate,$(call q,$(BIN)/triangulate) $(TOOL_FLAGS) --circles $(call q,$(OUT)/circles.csv) $(call q,$(DEPLOY)) $(call q,$(OUT)/points.ply))
 
 # raycast publishes rings/profiles.csv and rings/cloud.ply, then rings/rings.csv, then the three
 # sidecars with rings.csv's last: a run killed anywhere in between is redone.
 $(OUT)/rings/rings.csv $(OUT)/rings/rings.csv.meta.json &: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv $(DEPLOY)/odometry/imu.csv) $(BIN)/raycast
-	$(call step,raycast,$(BIN)/raycast $(TOOL_FLAGS) $(DEPLOY) $(OUT)/points.ply $(OUT)/rings)
+	$(call step,raycast,$(call q,$(BIN)/raycast) $(TOOL_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)/points.ply) $(call q,$(OUT)/rings))
 
 # heatmap publishes heatmap/sheet_NNN.png, heatmap/heatmap.exr, cloud_heat.ply, mesh.ply and
 # pipe.vtk, then their sidecars; pipe.vtk's sidecar is the last file written: the target.
 $(OUT)/pipe.vtk.meta.json: $(OUT)/rings/rings.csv $(DEPLOY)/deployment.yml $(BIN)/heatmap
-	$(call step,heatmap,$(BIN)/heatmap $(TOOL_FLAGS) $(DEPLOY) $(OUT)/rings $(OUT))
+	$(call step,heatmap,$(call q,$(BIN)/heatmap) $(TOOL_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)/rings) $(call q,$(OUT)))
 
 # defects publishes defects.csv, ovality.csv, ovality_per_m.csv and defects.json, then their
 # sidecars in that order; defects.json's sidecar is the last file written: the target.
 $(OUT)/defects.json.meta.json: $(OUT)/rings/rings.csv $(DEPLOY)/deployment.yml $(BIN)/defects
-	$(call step,defects,$(BIN)/defects $(TOOL_FLAGS) $(DEPLOY) $(OUT)/rings $(OUT))
+	$(call step,defects,$(call q,$(BIN)/defects) $(TOOL_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)/rings) $(call q,$(OUT)))
 
 $(OUT)/poses/pf.csv.meta.json: $(OUT)/checkdeploy.txt $(DEPLOY)/deployment.yml $(DEPLOY)/rfid/reads.csv $(wildcard $(DEPLOY)/odometry/cmd.csv $(DEPLOY)/odometry/encoder.csv) $(MODEL) $(BIN)/pflocalise
-	$(call step,pflocalise,$(BIN)/pflocalise $(TOOL_FLAGS) $(PF_FLAGS) $(DEPLOY) $(MODEL) $(OUT)/poses/pf.csv)
+	$(call step,pflocalise,$(call q,$(BIN)/pflocalise) $(TOOL_FLAGS) $(PF_FLAGS) $(call q,$(DEPLOY)) $(call q,$(MODEL)) $(call q,$(OUT)/poses/pf.csv))
 
 $(SLAM_LAST): $(OUT)/checkdeploy.txt $(DEPLOY)/deployment.yml $(DEPLOY)/rfid/reads.csv $(DEPLOY)/odometry/cmd.csv $(wildcard $(DEPLOY)/rfid/tags.csv) $(if $(wildcard $(LAB)/.),$(wildcard $(LAB)/rfid/reads.csv),$(LAB)) $(TAG_MAP) $(BIN)/rfidslam
-	@mkdir -p $(OUT)/poses
-	$(call step,rfidslam,$(BIN)/rfidslam $(TOOL_FLAGS) $(SLAM_FLAGS) $(if $(TAG_MAP),--tag-prior $(TAG_MAP)) --plot $(OUT)/rfid/slam.matches.png $(SLAM_HANDOVER) $(DEPLOY) $(LAB) $(OUT)/poses/slam.csv $(OUT)/rfid/slam_tags.csv)
+	@mkdir -p $(call q,$(OUT)/poses)
+	$(call step,rfidslam,$(call q,$(BIN)/rfidslam) $(TOOL_FLAGS) $(SLAM_FLAGS) $(if $(TAG_MAP),--tag-prior $(call q,$(TAG_MAP))) --plot $(call q,$(OUT)/rfid/slam.matches.png) $(SLAM_HANDOVER) $(call q,$(DEPLOY)) $(call q,$(LAB)) $(call q,$(OUT)/poses/slam.csv) $(call q,$(OUT)/rfid/slam_tags.csv))
 
 # The last step: one self-contained page from the deployment and every output above (all of
 # them: the page lists every sidecar's tool version).
 REPORT_INPUTS := $(filter-out $(OUT)/report.html $(OUT)/report.html.meta.json,$(TARGETS))
 $(OUT)/report.html $(OUT)/report.html.meta.json &: $(REPORT_INPUTS) $(DEPLOY)/deployment.yml $(BIN)/report
-	$(call step,report,$(BIN)/report $(TOOL_FLAGS) $(REPORT_FLAGS) $(DEPLOY) $(OUT) $(OUT)/report.html)
+	$(call step,report,$(call q,$(BIN)/report) $(TOOL_FLAGS) $(REPORT_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)) $(call q,$(OUT)/report.html))
 
 # Optional, not part of `all`: the rectified IR pair as images (OUT/rectified/left, right) and the
 # rectification; UNDISTORT_FLAGS adds e.g. --rgb. rectification.yml is published last.
@@ -132,4 +130,4 @@ $(OUT)/report.html $(OUT)/report.html.meta.json &: $(REPORT_INPUTS) $(DEPLOY)/de
 rectified: $(OUT)/rectified/rectification.yml
 
 $(OUT)/rectified/rectification.yml: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/undistort
-	$(call step,undistort,$(BIN)/undistort $(TOOL_FLAGS) --images $(UNDISTORT_FLAGS) $(DEPLOY) $(OUT)/rectified)
+	$(call step,undistort,$(call q,$(BIN)/undistort) $(TOOL_FLAGS) --images $(UNDISTORT_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)/rectified))
