@@ -2,7 +2,7 @@
 // (lab-445, 8 frames): make -n plans without running, a second make does nothing, -j2 gives the
 // bytes of -j1, a make process group SIGKILLed mid-step and re-run gives every output of a clean
 // run byte for byte (sidecars after the OUT prefix is normalised: they hold OUT in argv, inputs
-// and output), and nightly processes the good folders, reports the broken one and exits non-zero.
+// and output) with the kill's temp files removed, and nightly processes the good folders, reports the broken one and exits non-zero.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -193,6 +193,9 @@ TEST(Pipeline, KilledRunRestartsToTheBytesOfACleanRun) {
     std::cout << "killed at " << step << ": " << hidden << " temp file(s) left by the kill; re-run: "
               << std::count(again.out.begin(), again.out.end(), '\n') << " line(s)\n";
     expect_same_tree(clean, out, std::string("killed at ") + step);
+    size_t left = 0;
+    tree(out, &left);
+    EXPECT_EQ(left, 0u) << "killed at " << step << ": the re-run left the kill's temp files";
   }
   EXPECT_GE(killed, 4u) << "make finished before most kills: the kill points were not reached";
 }
