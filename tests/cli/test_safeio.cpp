@@ -305,6 +305,26 @@ TEST(SafeOutputs, AFullDiskLeavesThePreviousOutputsIntact) {
   EXPECT_NE(test::read_file(pipe_out + "/checkdeploy.txt").find("deployment.yml"), std::string::npos);
 }
 
+TEST(SafeOutputs, AFullDiskKeepsPfCsvAndItsSidecarTogether) {
+  const std::string scene = test::read_file(test::source_dir() + "/samples/scenes/lab-rfid-5m.yml");
+  const std::string run = test::cached_simulation("pf-lab5", scene, "--seed 3");  // as test_pflocalise.cpp
+  ASSERT_FALSE(run.empty());
+  test::TempDir t;
+  SmallDisk disk(t.file("disk"), "2m");
+  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a small tmpfs (needs root): " << disk.why();
+  const std::string out = t.file("disk/poses/pf.csv");
+  auto r = test::run_tool("pflocalise", "-q " + q(run) + " " + q(run) + " " + q(out));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto good = snapshot(t.file("disk/poses"));
+  ASSERT_EQ(good.size(), 4u);  // pf.csv, encoder.csv and their sidecars
+  disk.fill();
+  r = test::run_tool("pflocalise", "-q --seed 4 " + q(run) + " " + q(run) + " " + q(out));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("No space left on device"), std::string::npos) << r.err;
+  EXPECT_EQ(snapshot(t.file("disk/poses")), good);
+  EXPECT_EQ(hidden_files(t.file("disk/poses")), 0u);
+}
+
 // ---- pipelines over hostile folder names ----
 
 namespace {
