@@ -85,11 +85,11 @@ TEST(Pipeline, DryRunThenFullRunThenNothingToDo) {
   // make -n: the plan, every step, and nothing run.
   auto plan = run_shell(make_cmd(dep, out, "-n"));
   ASSERT_EQ(plan.exit_code, 0) << plan.err;
-  for (const char* tool : {"/checkdeploy ", "/triangulate ", "/raycast ", "/heatmap ", "/defects ", "/report "})
+  for (const char* tool : {"/checkdeploy' ", "/triangulate' ", "/raycast' ", "/heatmap' ", "/defects' ", "/report' "})
     EXPECT_NE(plan.out.find(tool), std::string::npos) << tool << "\n" << plan.out;
   // circles.csv comes from triangulate's pass (--circles), not from a second decode by fitcircle.
   EXPECT_NE(plan.out.find("--circles "), std::string::npos) << plan.out;
-  EXPECT_EQ(plan.out.find("/fitcircle "), std::string::npos) << plan.out;
+  EXPECT_EQ(plan.out.find("/fitcircle"), std::string::npos) << plan.out;
   EXPECT_FALSE(fs::exists(out));
 
   auto r = run_shell(make_cmd(dep, out, "-j2"));
