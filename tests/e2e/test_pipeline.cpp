@@ -2,7 +2,7 @@
 // (lab-445, 8 frames): make -n plans without running, a second make does nothing, -j2 gives the
 // bytes of -j1, a make process group SIGKILLed mid-step and re-run gives every output of a clean
 // run byte for byte (sidecars after the OUT prefix is normalised: they hold OUT in argv, inputs
-// and output), and nightly processes the good folders, reports the broken one and exits non-zero.
+// and output) with the kill's temp files removed, and nightly processes the good folders, reports the broken one and exits non-zero.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -85,11 +85,11 @@ TEST(Pipeline, DryRunThenFullRunThenNothingToDo) {
   // make -n: the plan, every step, and nothing run.
   auto plan = run_shell(make_cmd(dep, out, "-n"));
   ASSERT_EQ(plan.exit_code, 0) << plan.err;
-  for (const char* tool : {"/checkdeploy ", "/triangulate ", "/raycast ", "/heatmap ", "/defects ", "/report "})
+  for (const char* tool : {"/checkdeploy' ", "/triangulate' ", "/raycast' ", "/heatmap' ", "/defects' ", "/report' "})
     EXPECT_NE(plan.out.find(tool), std::string::npos) << tool << "\n" << plan.out;
   // circles.csv comes from triangulate's pass (--circles), not from a second decode by fitcircle.
   EXPECT_NE(plan.out.find("--circles "), std::string::npos) << plan.out;
-  EXPECT_EQ(plan.out.find("/fitcircle "), std::string::npos) << plan.out;
+  EXPECT_EQ(plan.out.find("/fitcircle"), std::string::npos) << plan.out;
   EXPECT_FALSE(fs::exists(out));
 
   auto r = run_shell(make_cmd(dep, out, "-j2"));
@@ -193,6 +193,9 @@ TEST(Pipeline, KilledRunRestartsToTheBytesOfACleanRun) {
     std::cout << "killed at " << step << ": " << hidden << " temp file(s) left by the kill; re-run: "
               << std::count(again.out.begin(), again.out.end(), '\n') << " line(s)\n";
     expect_same_tree(clean, out, std::string("killed at ") + step);
+    size_t left = 0;
+    tree(out, &left);
+    EXPECT_EQ(left, 0u) << "killed at " << step << ": the re-run left the kill's temp files";
   }
   EXPECT_GE(killed, 4u) << "make finished before most kills: the kill points were not reached";
 }

@@ -8,11 +8,14 @@ int main(int argc, char** argv) {
   cli::ToolSpec spec{"fuseposes",
                      "One trajectory (chainage and its 1-sigma over time) from the wheel encoder and the absolute pose "
                      "sources given (pflocalise, rfidslam, a surveyed file), by a Kalman filter and RTS smoother.",
-                     {{"deployment", "deployment folder (input: deployment.yml, odometry/encoder.csv, frames/frames.csv)"},
-                      {"trajectory.csv", "output: t_s,chainage_m,std_m,source,encoder_chainage_m (+ .meta.json)"}},
+                     {{"deployment", "deployment folder (input: deployment.yml, odometry/encoder.csv, frames/frames.csv)",
+                       cli::PathRole::Deployment},
+                      {"trajectory.csv", "output: t_s,chainage_m,std_m,source,encoder_chainage_m (+ .meta.json)",
+                       cli::PathRole::Output}},
                      "Rows every --dt-s over the encoder's time span; `source` names the absolute sources within "
                      "--coverage-s of the row, or `encoder` where none is. raycast --poses reads the file. Method and "
-                     "accuracy in docs/trajectory.md."};
+                     "accuracy in docs/trajectory.md.",
+                     {{"pf", cli::PathRole::Input}, {"slam", cli::PathRole::Input}, {"poses", cli::PathRole::Input}}};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {

@@ -55,7 +55,6 @@ const char* camera_name(int cam) { return cam == 1 ? "left" : cam == 2 ? "right"
 struct FrameJob {
   long frame = 0;
   std::string skip_reason;
-  std::vector<std::string> written;
 };
 
 }  // namespace
@@ -110,30 +109,33 @@ std::vector<PixelQuery> read_pixel_queries(const std::string& path, const deploy
 
 void write_rectification_yml(const std::string& path, const StereoRig& rig, const deploy::StereoCalib& calib,
                              const std::string& source) {
-  io::write_atomically(path, [&](const std::string& tmp) {
-    try {
-      cv::FileStorage out(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-      if (!out.isOpened()) throw DataError(path, "cannot open for writing");
-      out.writeComment("pipescan undistort: cv::stereoRectify (CALIB_ZERO_DISPARITY) of the calibration below", false);
-      out << "source" << quoted(source);
-      out << "image_width" << rig.size.width << "image_height" << rig.size.height;
-      out << "alpha" << rig.alpha;
-      out.writeComment("X_rect = R1 X_left, X_rect = R2 X_right; rectified pixel ~ P (X_rect, 1)", false);
-      out << "R1" << cv::Mat(rig.R1) << "R2" << cv::Mat(rig.R2);
-      out << "P1" << cv::Mat(rig.P1) << "P2" << cv::Mat(rig.P2);
-      out.writeComment("(u, v, disparity, 1) -> homogeneous point in the rectified left frame, mm", false);
-      out << "Q" << cv::Mat(rig.Q);
-      out << "baseline_mm" << rig.baseline << "focal_px" << rig.f;
-      out.writeComment("valid pixels of the rectified images: x, y, width, height", false);
-      out << "valid_roi_left" << rig.roi1 << "valid_roi_right" << rig.roi2;
-      out.writeComment("undistorted RGB images keep the RGB camera matrix K3 (as cv::undistort)", false);
-      out << "rgb_width" << calib.rgb_width << "rgb_height" << calib.rgb_height;
-      out << "rgb_camera_matrix" << cv::Mat(calib.K3);
-      out.release();
-    } catch (const cv::Exception& e) {
-      throw DataError(path, "cannot write: " + e.err);
-    }
-  });
+  // Built in memory, then written through AtomicFile: every write and the close are checked.
+  std::string text;
+  try {
+    cv::FileStorage out(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+    if (!out.isOpened()) throw DataError(path, "cannot open for writing");
+    out.writeComment("pipescan undistort: cv::stereoRectify (CALIB_ZERO_DISPARITY) of the calibration below", false);
+    out << "source" << quoted(source);
+    out << "image_width" << rig.size.width << "image_height" << rig.size.height;
+    out << "alpha" << rig.alpha;
+    out.writeComment("X_rect = R1 X_left, X_rect = R2 X_right; rectified pixel ~ P (X_rect, 1)", false);
+    out << "R1" << cv::Mat(rig.R1) << "R2" << cv::Mat(rig.R2);
+    out << "P1" << cv::Mat(rig.P1) << "P2" << cv::Mat(rig.P2);
+    out.writeComment("(u, v, disparity, 1) -> homogeneous point in the rectified left frame, mm", false);
+    out << "Q" << cv::Mat(rig.Q);
+    out << "baseline_mm" << rig.baseline << "focal_px" << rig.f;
+    out.writeComment("valid pixels of the rectified images: x, y, width, height", false);
+    out << "valid_roi_left" << rig.roi1 << "valid_roi_right" << rig.roi2;
+    out.writeComment("undistorted RGB images keep the RGB camera matrix K3 (as cv::undistort)", false);
+    out << "rgb_width" << calib.rgb_width << "rgb_height" << calib.rgb_height;
+    out << "rgb_camera_matrix" << cv::Mat(calib.K3);
+    text = out.releaseAndGetString();
+  } catch (const cv::Exception& e) {
+    throw DataError(path, "cannot write: " + e.err);
+  }
+  io::AtomicFile f(path, false);
+  f.write(text);
+  f.commit();
 }
 
 namespace {
@@ -214,10 +216,9 @@ struct ImagesResult {
 };
 
 // Stage 2 (--images): every frame rectified and written to subdirs[camera]/NNNNNN.png, by
-// --threads workers in batches, in order. `written` gets every image written, also when a
-// frame's write fails (the caller removes them again).
+// --threads workers in batches, in order (staged: published with the run's other outputs).
 ImagesResult write_rectified_images(const UndistortInputs& in, const UndistortOptions& opt,
-                                    const std::string (&subdirs)[3], std::vector<std::string>& written) {
+                                    const std::string (&subdirs)[3]) {
   const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
   core::CvThreadScope thread_scope(threads);
   const RemapTables tables = remap_tables(in, opt.rgb);
@@ -245,7 +246,6 @@ ImagesResult write_rectified_images(const UndistortInputs& in, const UndistortOp
                 const std::string target = subdirs[c] + "/" + name;
                 // No fsync per image (as pipesim): rectification.yml, published last, is.
                 io::write_png(target, img.rectified[c], opt.png_compression, /*sync=*/false);
-                job.written.push_back(target);
               }
             } catch (...) {
               errors[size_t(k)] = std::current_exception();
@@ -253,7 +253,6 @@ ImagesResult write_rectified_images(const UndistortInputs& in, const UndistortOp
           }
         },
         double(n));
-    for (auto& job : jobs) written.insert(written.end(), job.written.begin(), job.written.end());
     for (size_t k = 0; k < n; ++k) {
       if (errors[k]) std::rethrow_exception(errors[k]);
       const FrameJob& job = jobs[k];
@@ -318,23 +317,20 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
                             {"valid_roi_left", {rig.roi1.x, rig.roi1.y, rig.roi1.width, rig.roi1.height}},
                             {"valid_roi_right", {rig.roi2.x, rig.roi2.y, rig.roi2.width, rig.roi2.height}}};
 
-  std::vector<std::string> written;  // this run's outputs, removed again if the run fails
+  // Every output is published at the end, together (rectification.yml last): a failed run
+  // leaves a previous run's images and rectification.yml as they were.
+  io::PublishScope publication;
   const std::string subdirs[3] = {out_dir + "/left", out_dir + "/right", out_dir + "/rgb"};
   bool subdir_existed[3];
   for (int i = 0; i < 3; ++i) subdir_existed[i] = fs::exists(subdirs[i]);
   auto cleanup = [&] {
     std::error_code ec;
-    for (const auto& p : written) fs::remove(p, ec);
     for (int i = 0; i < 3; ++i)
       if (!subdir_existed[i]) fs::remove(subdirs[i], ec);  // only when empty
   };
   try {
     if (opt.images) {
-      // A previous run's rectification.yml would vouch for images this run is about to replace.
-      std::error_code ec;
-      fs::remove(out_dir + "/rectification.yml", ec);
-      fs::remove(out_dir + "/rectification.yml.meta.json", ec);
-      const ImagesResult images = write_rectified_images(in, opt, subdirs, written);
+      const ImagesResult images = write_rectified_images(in, opt, subdirs);
       summary["frames"] = in.frames.size();
       summary["frames_written"] = images.frames_ok;
       summary["skipped"] = images.skipped.names;
@@ -343,12 +339,12 @@ nlohmann::json run_undistort(const std::string& dir, const std::string& out_dir,
     if (!opt.points.empty()) {
       const std::string path = out_dir + "/points_rectified.csv";
       write_points_csv(path, in.queries, map_points(in));
-      written.push_back(path);
       summary["points"] = in.queries.size();
       log::info(std::to_string(in.queries.size()) + " points mapped to " + path);
     }
     // Last: the pipeline's target, so that a run killed before it is redone.
     write_rectification_yml(out_dir + "/rectification.yml", rig, in.calib, in.calib_path);
+    publication.commit();
   } catch (...) {
     cleanup();
     throw;
