@@ -14,6 +14,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/read_file.hpp"
+#include "pipescan/io/text_bounds.hpp"
 #include "pipescan/io/yaml_text.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/atomic_file.hpp"
@@ -139,7 +140,7 @@ class Doc {
 // %YAML check refuses JSON/XML, which FileStorage would otherwise quietly accept.
 template <class F>
 auto with_document(const std::string& path, F&& body) {
-  const std::string text = io::read_file(path);
+  const std::string text = io::read_yaml_text(path);
 
   const std::string bad = "not a valid OpenCV YAML file: ";
   cv::FileStorage storage = io::open_yaml_text(path, text, bad);

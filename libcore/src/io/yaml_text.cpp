@@ -1,6 +1,7 @@
 #include "pipescan/io/yaml_text.hpp"
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/io/text_bounds.hpp"
 
 namespace pipescan::io {
 
@@ -13,10 +14,19 @@ std::string yaml_parse_reason(const cv::Exception& e) {
   return e.err.empty() ? std::string("parse error") : e.err;
 }
 
+// FileStorage recurses once per nesting level: bound the depth before it parses.
+void check_yaml_bounds(const std::string& path, const std::string& text) {
+  if (text.size() > kMaxYamlBytes)
+    throw DataError(path, "a YAML document of at most " + std::to_string(kMaxYamlBytes) + " bytes, got " +
+                              std::to_string(text.size()));
+  check_yaml_nesting(path, text);
+}
+
 cv::FileStorage open_yaml_text(const std::string& path, const std::string& text, const std::string& bad) {
   if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw DataError(path, bad + "empty file");
   const size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
   if (text.compare(start, 5, "%YAML") != 0) throw DataError(path, bad + "no %YAML:1.0 header on the first line");
+  check_yaml_bounds(path, text);
   cv::FileStorage storage;
   try {
     storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);

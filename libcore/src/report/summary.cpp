@@ -15,6 +15,7 @@
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"
+#include "pipescan/io/text_bounds.hpp"
 
 namespace fs = std::filesystem;
 
@@ -91,7 +92,7 @@ std::string fixed_text(double v, int decimals) {
 std::string read_file_bytes(const std::string& path) { return io::read_file(path); }
 
 nlohmann::json read_json_object(const std::string& path, const std::string& not_json, const std::string& not_object) {
-  nlohmann::json j = nlohmann::json::parse(read_file_bytes(path), nullptr, false);
+  nlohmann::json j = nlohmann::json::parse(io::read_json_text(path), nullptr, false);
   if (j.is_discarded()) throw DataError(path, not_json);
   if (!j.is_object()) throw DataError(path, not_object);
   return j;

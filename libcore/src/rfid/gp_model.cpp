@@ -7,6 +7,7 @@
 #include "pipescan/core/math.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/read_file.hpp"
+#include "pipescan/io/text_bounds.hpp"
 #include "pipescan/rfid/gp_model.hpp"
 
 namespace pipescan::rfid {
@@ -262,7 +263,7 @@ void GpModel::save(const std::string& path) const {
 }
 
 GpModel GpModel::load(const std::string& path) {
-  const json j = json::parse(io::read_file(path), nullptr, false);  // DataError naming the file and errno
+  const json j = json::parse(io::read_json_text(path), nullptr, false);  // DataError naming the file and errno
   if (j.is_discarded() || !j.is_object())
     throw DataError(path, std::string("a JSON object (a ") + kGpModelFormat + " file written by gptrain)");
   const std::string fmt = j.contains("format") && j["format"].is_string() ? j["format"].get<std::string>() : "";

@@ -18,6 +18,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"
+#include "pipescan/io/text_bounds.hpp"
 #include "pipescan/io/yaml_text.hpp"
 #include "pipescan/sim/robot.hpp"
 
@@ -807,7 +808,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
 }
 
 Scene load_scene(const std::string& path) {
-  const std::string text = io::read_file(path);
+  const std::string text = io::read_yaml_text(path);
   return parse_scene(text, path);
 }
 
