@@ -1,7 +1,7 @@
 // Bounds and plausibility through the executables (docs/layout.md#limits): deeply nested YAML,
-// a calibrated size of 10^9 pixels, a read at 1e308 s, an encoder that jumps or stops early, a
-// wrong calibration's pipe size, non-integer frames in points.ply. Each ends in exit 1 with the
-// file (and line) named, quickly, and leaves no output.
+// a calibrated size of 10^9 pixels, a read at 1e308 s, frames that are not PNGs or are noise.
+// Each bad input ends in exit 1 with the file (and line) named, quickly, and leaves no output,
+// or is skipped and counted.
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
@@ -106,4 +106,142 @@ TEST(BoundsCli, DeeplyNestedYamlIsAnErrorNotACrash) {
   auto p = test::run_tool("pflocalise", q(dep) + " " + q(d.file("model.json")) + " " + q(d.file("pf.csv")));
   EXPECT_EQ(p.exit_code, 1) << p.err;
   EXPECT_NE(last_line(p.err).find(d.file("model.json") + ":1: at most 64 levels of nesting"), std::string::npos) << p.err;
+}
+
+// ---------- item 6: unbounded work from one value ----------
+
+TEST(BoundsCli, UndistortRefusesACalibratedSizeOfABillionPixels) {
+  test::TempDir d;
+  const std::string dep = d.file("dep");
+  deploy::write_stereo_yml(dep + "/calib/stereo.yml", sim::default_rig(60, 100, 320, 180));
+  std::string text = test::read_file(dep + "/calib/stereo.yml");
+  text.replace(text.find("image_width: 320"), 16, "image_width: 1000000000");
+  test::write_file(dep + "/calib/stereo.yml", text);
+  auto r = test::run_tool("undistort", q(dep) + " " + q(d.file("out")));  // hung building its tables
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(last_line(r.err), "undistort: error: " + dep + "/calib/stereo.yml: key 'image_width': an image size of at "
+                              "most 16384 pixels a side and 67108864 pixels in all, got 1000000000x180");
+  EXPECT_FALSE(fs::exists(d.file("out/rectification.yml")));
+}
+
+TEST(BoundsCli, PflocaliseRefusesReadsFarFromTheRun) {
+  const std::string scene = test::read_file(test::source_dir() + "/samples/scenes/lab-rfid-5m.yml");
+  const std::string run = test::cached_simulation("pf-lab5", scene, "--seed 3");  // shared with test_pflocalise
+  ASSERT_FALSE(run.empty());
+  test::TempDir tmp;
+  const std::string dep = tmp.file("dep");
+  fs::copy(run, dep, fs::copy_options::recursive);
+  const std::string reads = dep + "/rfid/reads.csv";
+  const std::string good = test::read_file(reads);
+  const long rows = long(std::count(good.begin(), good.end(), '\n'));
+  // One read at 1e308 s: made the filter emit a row every 0.1 s up to it.
+  test::write_file(reads, good + "1e308,E2801160600002054E3A8F1C,1,-60,1\n");
+  auto r = test::run_tool("pflocalise", q(dep) + " " + q(run) + " " + q(tmp.file("pf.csv")));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(last_line(r.err).find(reads + ":" + std::to_string(rows + 1) + ":t_s: a time within 86400 s (one day)"),
+            std::string::npos)
+      << r.err;
+  // Within a day but far past the encoder's span.
+  test::write_file(reads, good + "500,E2801160600002054E3A8F1C,1,-60,1\n");
+  r = test::run_tool("pflocalise", q(dep) + " " + q(run) + " " + q(tmp.file("pf.csv")));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(last_line(r.err).find(reads + ":" + std::to_string(rows + 1) + ":t_s: a time within " + dep +
+                                  "/odometry/encoder.csv's span 0..47.46 s (+-60 s), got 500 s"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(tmp.file("pf.csv")));
+  // checkdeploy says the same.
+  auto c = test::run_tool("checkdeploy", q(dep));
+  EXPECT_EQ(c.exit_code, 1);
+  EXPECT_NE(c.out.find("FAIL  time spans: " + reads + ":" + std::to_string(rows + 1) + ":t_s:"), std::string::npos)
+      << c.out;
+}
+
+// ---------- item 7: frames that are not what they claim ----------
+
+namespace {
+// A small lab run: 320x180 frames, ~6 of them (a couple of seconds to render, cached).
+std::string tiny_run() {
+  const std::string scene =
+      "%YAML:1.0\n"
+      "deployment: { pipe_id: \"TINY-445\", stage: \"lab\", date: \"2026-11-03\" }\n"
+      "pipe: { nominal_diameter_mm: 445, length_m: 1.0, geometry_seed: 4 }\n"
+      "robot: { start_chainage_m: 0.1, speed_mps: 0.5, travel_m: 0.1, accel_mps2: 1.0, idle_start_s: 0.02,\n"
+      "         idle_end_s: 0.02 }\n"
+      "cameras: { baseline_mm: 60, hfov_deg: 100, width: 320, height: 180, fps: 30, laser: { distance_mm: 300 } }\n"
+      "rfid: { enabled: 0 }\n";
+  return test::cached_simulation("bounds-tiny", scene, "--seed 1");
+}
+
+std::string png_bytes(const cv::Mat& m) {
+  std::vector<uint8_t> b;
+  cv::imencode(".png", m, b);
+  return std::string(b.begin(), b.end());
+}
+}  // namespace
+
+TEST(BoundsCli, TriangulateSkipsNonPngAndNoiseFramesAndCountsColourlessOnes) {
+  const std::string run = tiny_run();
+  ASSERT_FALSE(run.empty());
+  test::TempDir tmp;
+  const std::string dep = tmp.file("dep");
+  fs::create_directories(dep);
+  for (const char* part : {"deployment.yml", "calib", "frames"})
+    fs::copy(run + "/" + part, dep + "/" + part, fs::copy_options::recursive);
+  const auto frames = deploy::read_frames_csv(dep + "/frames/frames.csv");
+  ASSERT_GE(frames.size(), 5u);
+  // A JPEG renamed .png (OpenCV would decode it), a frame of random bytes, a zero-byte RGB frame.
+  cv::Mat left = cv::imread(dep + "/frames/left/000001.png", cv::IMREAD_UNCHANGED);
+  std::vector<uint8_t> jpg;
+  cv::imencode(".jpg", left, jpg);
+  test::write_file(dep + "/frames/left/000001.png", std::string(jpg.begin(), jpg.end()));
+  cv::Mat noise(left.rows, left.cols, CV_8UC1);
+  cv::randu(noise, 0, 256);
+  test::write_file(dep + "/frames/right/000002.png", png_bytes(noise));
+  test::write_file(dep + "/frames/rgb/000003.png", "");
+  const std::string out = tmp.file("points.ply");
+  auto r = test::run_tool("triangulate", q(dep) + " " + q(out));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("triangulate: " + std::to_string(frames.size()) +
+                       " frames, 2 skipped: JPEG data, not a PNG (1), noise-like IR image (1); RGB empty image file: "
+                       "grey points (1) in "),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("2 frame(s) skipped: 000001 (JPEG data, not a PNG), 000002 (noise-like IR image)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("1 frame(s) without colour (an RGB image unusable: points grey 128): 000003 (empty image file)"),
+            std::string::npos)
+      << r.err;
+  const auto side = nlohmann::json::parse(test::read_file(out + ".meta.json"));
+  EXPECT_EQ(side["summary"]["rgb_unusable"], nlohmann::json::array({"000003 (empty image file)"}));
+  EXPECT_EQ(side["summary"]["frames_ok"].get<long>(), long(frames.size()) - 2);
+  // checkdeploy fails the JPEG when it probes it (--all-images), without decoding.
+  auto c = test::run_tool("checkdeploy", "--all-images " + q(dep));
+  EXPECT_EQ(c.exit_code, 1);
+  EXPECT_NE(c.out.find("FAIL  " + dep + "/frames/left/000001.png: JPEG data, not a PNG"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("FAIL  " + dep + "/frames/rgb/000003.png: empty image file"), std::string::npos) << c.out;
+}
+
+TEST(BoundsCli, CheckdeployRefusesAPngHeaderOfAnotherSizeBeforeDecoding) {
+  const std::string run = tiny_run();
+  ASSERT_FALSE(run.empty());
+  test::TempDir tmp;
+  const std::string dep = tmp.file("dep");
+  fs::create_directories(dep);
+  for (const char* part : {"deployment.yml", "calib", "frames"})
+    fs::copy(run + "/" + part, dep + "/" + part, fs::copy_options::recursive);
+  // A header claiming 60000x60000 (decoding it was 3.5 GB).
+  std::string png = png_bytes(cv::Mat(4, 4, CV_8UC1, cv::Scalar(9)));
+  for (int i = 0; i < 4; ++i) png[size_t(16 + i)] = png[size_t(20 + i)] = char(uint32_t(60000) >> (24 - 8 * i));
+  test::write_file(dep + "/frames/left/000000.png", png);
+  auto c = test::run_tool("checkdeploy", q(dep));
+  EXPECT_EQ(c.exit_code, 1);
+  EXPECT_NE(c.out.find("FAIL  " + dep + "/frames/left/000000.png: image is 60000x60000, calibration expects 320x180"),
+            std::string::npos)
+      << c.out;
+  auto t = test::run_tool("triangulate", q(dep) + " " + q(tmp.file("p.ply")));
+  EXPECT_EQ(t.exit_code, 1);
+  EXPECT_EQ(last_line(t.err), "triangulate: error: " + dep +
+                                  "/frames/left/000000.png: an image of 320x180 (the calibration's size), got 60000x60000");
 }

@@ -67,6 +67,11 @@ void Progress::skip(const std::string& reason) {
   render(false);
 }
 
+void Progress::note(const std::string& what) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ++notes_[what];
+}
+
 size_t Progress::skipped() const {
   std::lock_guard<std::mutex> lock(mu_);
   size_t s = 0;
@@ -125,6 +130,8 @@ std::string Progress::finish() {
       first = false;
     }
   }
+  for (auto it = notes_.begin(); it != notes_.end(); ++it)
+    s << (it == notes_.begin() ? "; " : ", ") << it->first << " (" << it->second << ")";
   double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   char buf[48];
   std::snprintf(buf, sizeof buf, " in %.1f s", elapsed);

@@ -12,6 +12,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/io/codecs.hpp"
 #include "pipescan/io/png.hpp"
 
@@ -30,6 +31,27 @@ void try_part(CheckReport& r, const std::string& label, F&& load) {
     r.lines.push_back("FAIL  " + label + ": " + e.what());
     r.problems.push_back(e.what());
   }
+}
+
+// A probed frame judged by its first bytes (nothing decoded: a header claiming 60000x60000 costs
+// nothing): an empty or non-PNG file, or a PNG header of another size than the calibration's.
+bool probe_header(CheckReport& r, const std::string& path, int w, int h) {
+  std::string msg = frame_file_problem(path);
+  int pw = 0, ph = 0;
+  if (msg.empty() && w && png_size(path, pw, ph) && (pw != w || ph != h))
+    msg = "image is " + std::to_string(pw) + "x" + std::to_string(ph) + ", calibration expects " + std::to_string(w) +
+          "x" + std::to_string(h);
+  if (msg.empty()) return false;
+  r.problems.push_back(path + ": " + msg);
+  r.lines.push_back("FAIL  " + path + ": " + msg);
+  return true;
+}
+
+// The logs against each other: frames within the encoder's span, the others within the run's.
+void add_time_span_problems(CheckReport& r, const Deployment& d) {
+  const std::vector<std::string> problems = time_span_problems(d);
+  for (const std::string& p : problems) r.lines.push_back("FAIL  time spans: " + p);
+  r.problems.insert(r.problems.end(), problems.begin(), problems.end());
 }
 
 void check_frames(CheckReport& r, const Deployment& d, const CheckOptions& opt) {
@@ -92,6 +114,10 @@ void check_frames(CheckReport& r, const Deployment& d, const CheckOptions& opt) 
     for (long fr : probe) {
       std::string path = d.frame_path(cam, fr);
       if (!fs::exists(path)) continue;
+      if (probe_header(r, path, w, h)) {
+        ++bad;
+        continue;
+      }
       cv::Mat img;
       try {
         img = io::read_image(path);  // cv::imread's pixels; OpenCV's codecs only where needed
@@ -138,6 +164,7 @@ CheckReport check_deployment(const std::string& dir, const CheckOptions& opt) {
   odom(Part::Imu, "odometry/imu.csv", &Deployment::imu);
   odom(Part::Reads, "rfid/reads.csv", &Deployment::reads);
   odom(Part::Tags, "rfid/tags.csv", &Deployment::tags);
+  add_time_span_problems(r, d);
   return r;
 }
 
@@ -203,12 +230,26 @@ std::vector<FrameStamp> frames_to_process(const Deployment& d, const StereoCalib
   return frames;
 }
 
+std::string frame_file_problem(const std::string& path) {
+  static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  std::ifstream f(path, std::ios::binary);
+  unsigned char b[8] = {};
+  f.read(reinterpret_cast<char*>(b), 8);
+  const std::streamsize n = f.gcount();
+  if (n == 0) return "empty image file";
+  if (n == 8 && std::equal(sig, sig + 8, b)) return "";
+  if (n >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return "JPEG data, not a PNG";
+  return "unreadable image";
+}
+
 cv::Mat read_frame_image(const std::string& path, int width, int height, std::string& why) {
   why.clear();
   if (!fs::exists(path)) {
     why = "missing image";
     return {};
   }
+  // The contract's frames are PNGs: anything else is skipped by its first bytes, undecoded.
+  if (why = frame_file_problem(path); !why.empty()) return {};
   cv::Mat img;
   try {
     img = io::read_image(path);  // cv::imread's pixels, faster for PNGs (io/png.hpp)
@@ -236,6 +277,10 @@ std::string SkippedFrames::list() const {
 
 void SkippedFrames::warn() const {
   if (!names.empty()) log::warn(std::to_string(names.size()) + " frame(s) skipped: " + list());
+}
+
+void SkippedFrames::warn(const std::string& what) const {
+  if (!names.empty()) log::warn(std::to_string(names.size()) + " frame(s) " + what + ": " + list());
 }
 
 }  // namespace pipescan::deploy

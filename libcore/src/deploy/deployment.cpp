@@ -9,6 +9,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 
 namespace fs = std::filesystem;
 
@@ -144,7 +145,9 @@ std::vector<FrameStamp> Deployment::frames() const {
 }
 std::vector<OdomSample> Deployment::encoder() const {
   require(Part::Encoder, "this tool");
-  return read_odometry_csv(path(Part::Encoder));
+  std::vector<OdomSample> rows = read_odometry_csv(path(Part::Encoder));
+  check_encoder_plausible(path(Part::Encoder), rows);
+  return rows;
 }
 std::vector<OdomSample> Deployment::laser() const {
   require(Part::Laser, "this tool");

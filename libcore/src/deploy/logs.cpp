@@ -9,6 +9,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/io/csv.hpp"
 
 namespace pipescan::deploy {
@@ -72,6 +73,8 @@ class TimeOrder {
     if (has_ && t < prev_)
       s.fail(col, "time goes backwards: " + s.cols[col] + " " + s.text(col, t) + " after " +
                       (s.reader ? prev_text_ : io::format_double(prev_)));
+    if (!has_) first_ = t;
+    if (const std::string why = log_span_problem(first_, t); !why.empty()) s.fail(col, why);
     has_ = true;
     prev_ = t;
     if (s.reader) prev_text_.assign(s.reader->str(col));
@@ -79,7 +82,7 @@ class TimeOrder {
 
  private:
   bool has_ = false;
-  double prev_ = 0;
+  double prev_ = 0, first_ = 0;
   std::string prev_text_;
 };
 

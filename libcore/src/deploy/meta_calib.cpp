@@ -17,6 +17,7 @@
 #include "pipescan/io/text_bounds.hpp"
 #include "pipescan/io/yaml_text.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/io/atomic_file.hpp"
 
 namespace fs = std::filesystem;
@@ -308,6 +309,19 @@ std::string check_plane(const cv::Mat& p) {
   return "";
 }
 
+// The sizes within the PNG decoder's limits: a stereo.yml with image_width: 1000000000 would have
+// undistort build remap tables of gigabytes before the first frame is refused.
+std::string check_sizes(const StereoCalib& c, std::string& key) {
+  std::string why = image_size_problem(c.image_width, c.image_height);
+  if (!why.empty()) {
+    key = "image_width";
+    return why;
+  }
+  why = image_size_problem(c.rgb_width, c.rgb_height);
+  if (!why.empty()) key = "rgb_width";
+  return why;
+}
+
 // One check per key; the writer runs the same ones so it cannot produce a file the reader refuses.
 std::string check_calib(const StereoCalib& c, std::string& key) {
   auto run = [&](const char* k, const std::string& why) {
@@ -319,6 +333,7 @@ std::string check_calib(const StereoCalib& c, std::string& key) {
                                                {"rgb_width", c.rgb_width}, {"rgb_height", c.rgb_height}};
   for (const auto& [k, v] : sizes)
     if (v <= 0 && !(why = run(k, "expected a positive integer, got " + std::to_string(v))).empty()) return why;
+  if (!(why = check_sizes(c, key)).empty()) return why;
   if (!(why = run("K1", check_camera_matrix(cv::Mat(c.K1)))).empty()) return why;
   if (!(why = run("D1", check_distortion(c.D1))).empty()) return why;
   if (!(why = run("K2", check_camera_matrix(cv::Mat(c.K2)))).empty()) return why;
@@ -394,6 +409,8 @@ StereoCalib read_stereo_yml(const std::string& path) {
     c.image_height = doc.positive_integer("image_height");
     c.rgb_width = doc.positive_integer("rgb_width");
     c.rgb_height = doc.positive_integer("rgb_height");
+    std::string size_key;
+    if (auto why = check_sizes(c, size_key); !why.empty()) doc.fail_key(size_key, why);
 
     auto camera = [&](const char* key) {
       cv::Mat K = doc.matrix(key, "a 3x3 matrix");

@@ -111,6 +111,10 @@ Header parse(const uint8_t* data, size_t size, const std::string& name) {
                                   " with bit depth " + std::to_string(d));
       if (body[10] != 0 || body[11] != 0 || h.interlace > 1)
         throw DataError(name, "PNG compression, filter and interlace methods 0, 0 and 0/1");
+      if (h.width > kMaxImageSide || h.height > kMaxImageSide || uint64_t(h.width) * h.height > kMaxImagePixels)
+        throw DataError(name, "a PNG of at most " + std::to_string(kMaxImageSide) + " pixels a side and " +
+                                  std::to_string(kMaxImagePixels) + " in all, got " + std::to_string(h.width) + "x" +
+                                  std::to_string(h.height) + " (refused before decoding)");
       have_ihdr = true;
     } else if (std::memcmp(type, "IDAT", 4) == 0) {
       if (len) h.idat.emplace_back(body, len);

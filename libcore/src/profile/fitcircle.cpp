@@ -11,6 +11,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/memory.hpp"
 #include "pipescan/deploy/check.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/csv.hpp"
 
@@ -139,6 +140,10 @@ long run_fitcircle(const std::string& deployment, const std::string& out_csv, co
     cv::Mat img;
     if (width > 0) img = deploy::read_frame_image(path, width, height, why);
     else why = std::filesystem::exists(path) ? "unreadable image" : "missing image";
+    if (!img.empty() && deploy::noise_like_image(img)) {  // as triangulate --circles skips it
+      img.release();
+      why = "noise-like IR image";
+    }
     if (img.empty()) {
       progress.skip(why);
       skipped.add(f.frame, why);

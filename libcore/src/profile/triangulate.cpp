@@ -23,6 +23,7 @@
 #include "pipescan/core/memory.hpp"
 #include "pipescan/core/ordered_parallel.hpp"
 #include "pipescan/deploy/check.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/io/png.hpp"
 #include "pipescan/profile/fitcircle.hpp"
@@ -232,6 +233,15 @@ FrameResult Triangulator::process(long frame, const cv::Mat& left, const cv::Mat
   return res;
 }
 
+namespace {
+// A frame triangulated without its colour: counted in the closing summary and named at the end.
+void note_rgb_problem(log::Progress& progress, deploy::SkippedFrames& no_colour, long frame, const std::string& why) {
+  if (why.empty()) return;
+  progress.note("RGB " + why + ": grey points");
+  no_colour.add(frame, why);
+}
+}  // namespace
+
 nlohmann::json run_triangulate(const std::string& dir, const std::string& out_ply, const TriangulateOptions& opt) {
   using deploy::Camera;
   using deploy::Part;
@@ -258,7 +268,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
                            "method 0 stereo, 1 laser-plane intersection; confidence in [0,1]; u v left pixel"});
   const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
   log::Progress progress("triangulate", frames.size(), "frames");
-  deploy::SkippedFrames skipped;
+  deploy::SkippedFrames skipped, no_colour;
   size_t n_stereo = 0, n_plane = 0, n_samples = 0, n_demoted = 0, frames_calib_plane = 0, rgb_outside = 0;
   std::vector<double> tilts, offsets, rms;
   const size_t expected_angles = size_t(opt.angles);
@@ -268,6 +278,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   struct Done {
     FrameResult res;
     std::vector<Circle> circles;
+    std::string rgb_problem;  // why the frame has no colour ("" with its RGB image or without frames/rgb)
   };
   auto work = [&](size_t i) {
     Done out;
@@ -277,10 +288,12 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     const std::string pl = d.frame_path(Camera::Left, fr), pr = d.frame_path(Camera::Right, fr);
     std::string why;
     cv::Mat L = deploy::read_frame_image(pl, calib.image_width, calib.image_height, why);
+    if (why.empty() && deploy::noise_like_image(L)) why = "noise-like IR image";
     if (why.empty()) to_grey(L);
     // As fitcircle: every readable left image, whether or not the frame triangulates.
     if (circles && why.empty()) out.circles = fit_frame_circles(L, circle_methods, opt.circle_threshold);
     cv::Mat R = why.empty() ? deploy::read_frame_image(pr, calib.image_width, calib.image_height, why) : cv::Mat();
+    if (why.empty() && deploy::noise_like_image(R)) why = "noise-like IR image";
     if (!why.empty()) {
       res.skipped = true;
       res.skip_reason = why;
@@ -290,10 +303,12 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     cv::Mat C;
     if (have_rgb) {
       const std::string pc = d.frame_path(Camera::Rgb, fr);
-      if (fs::exists(pc)) try {
+      out.rgb_problem = fs::exists(pc) ? deploy::frame_file_problem(pc) : "missing image";
+      if (out.rgb_problem.empty()) try {
           C = io::read_image(pc);
         } catch (const DataError& e) {
           log::debug(e.what());  // an unreadable RGB frame: grey points, as without one
+          out.rgb_problem = "unreadable image";
         }
     }
     out.res = tri.process(fr, L, R, C);
@@ -311,6 +326,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
       return;
     }
     ++frames_ok;
+    note_rgb_problem(progress, no_colour, res.frame, done.rgb_problem);
     for (const RingPoint& p : res.points) {
       float s[6] = {float(res.frame), float(p.angle_deg), float(int(p.method)), float(p.confidence), float(p.u),
                     float(p.v)};
@@ -344,6 +360,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   if (circles) circles->commit();
   progress.finish();
   skipped.warn();
+  no_colour.warn("without colour (an RGB image unusable: points grey 128)");
   const size_t pts = n_stereo + n_plane;
   log::info(std::to_string(pts) + " points from " + std::to_string(frames_ok) + " frames: " + std::to_string(n_stereo) +
             " stereo, " + std::to_string(n_plane) + " laser plane (" + std::to_string(n_demoted) +
@@ -371,6 +388,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     summary["plane_vs_calib_median_offset_mm"] = median_of(offsets);
   }
   if (!rms.empty()) summary["plane_fit_median_rms_mm"] = median_of(rms);
+  if (!no_colour.names.empty()) summary["rgb_unusable"] = no_colour.names;
   return summary;
 }
 

@@ -6,6 +6,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/math.hpp"
 #include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"
 #include "pipescan/io/text_bounds.hpp"
 #include "pipescan/rfid/gp_model.hpp"
@@ -49,6 +50,22 @@ std::vector<double> need_array(const json& j, const std::string& key, const std:
   }
   return out;
 }
+// Bounds on what a model file may make load() build: GP points per channel (each GP solves an
+// n x n system; gptrain's --max-points stops at 5000) and prediction cells per channel.
+constexpr size_t kMaxModelPoints = 5000;
+constexpr double kMaxTableCells = 1e7;
+void check_point_count(const std::string& file, const std::string& where, size_t n) {
+  if (n > kMaxModelPoints)
+    throw DataError(file, where + ": at most " + std::to_string(kMaxModelPoints) +
+                              " training points (gptrain's --max-points limit), got " + std::to_string(n));
+}
+void check_support(const std::string& file, const std::string& where, double lo_m, double hi_m, double step_m) {
+  if (!((hi_m - lo_m) / step_m <= kMaxTableCells))
+    throw DataError(file, where + ".support_m: a support of at most " + io::format_fixed(kMaxTableCells, 0) +
+                              " grid steps, got [" + io::format_double(lo_m) + ", " + io::format_double(hi_m) +
+                              "] m at grid_step_m " + io::format_double(step_m));
+}
+
 GpData need_data(const json& j, const std::string& ykey, const std::string& file, const std::string& where) {
   GpData d;
   d.x = need_array(j, "x_m", file, where);
@@ -57,6 +74,7 @@ GpData need_data(const json& j, const std::string& ykey, const std::string& file
   if (d.y.size() != d.x.size() || d.count.size() != d.x.size())
     throw DataError(file, where + ": x_m, " + ykey + " and count must have the same length");
   if (d.x.size() < 2) throw DataError(file, where + ": at least 2 training points expected");
+  check_point_count(file, where, d.x.size());
   for (double c : d.count)
     if (!(c >= 1)) throw DataError(file, where + ".count: expected counts >= 1");
   return d;
@@ -299,6 +317,7 @@ GpModel GpModel::load(const std::string& path) {
     if (sup.size() != 2 || !(sup[1] > sup[0])) throw DataError(path, where + ".support_m: expected [lo, hi] with lo < hi");
     f.lo_m = sup[0];
     f.hi_m = sup[1];
+    check_support(path, where, f.lo_m, f.hi_m, m.step_m_);
     const json& r = need(c, "rssi", path, where);
     const std::string rw = where + ".rssi";
     f.data = need_data(r, "y_dbm", path, rw);

@@ -18,6 +18,7 @@
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/core/log.hpp"
 #include "pipescan/core/error.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/rfid/pf_oracle.hpp"
 
@@ -610,6 +611,29 @@ double mean_cmd(const std::vector<deploy::SpeedCmd>& cmd, size_t& k, double a, d
 }
 }  // namespace
 
+namespace {
+// One bad read time (1e308, a Unix epoch time among run times) would have the filter emit a row
+// every --output-dt-s up to it: the reads lie within the encoder's span (else the command log's),
+// and the rows they make are bounded.
+void check_reads_span(const deploy::Deployment& d, const std::vector<deploy::RfidRead>& reads,
+                      const std::vector<deploy::OdomSample>& encoder, double dt_s) {
+  const std::string path = d.path(deploy::Part::Reads);
+  std::vector<double> t;
+  t.reserve(reads.size());
+  for (const deploy::RfidRead& r : reads) t.push_back(r.t_s);
+  if (!encoder.empty()) {
+    deploy::check_times_within(path, t, d.path(deploy::Part::Encoder), encoder.front().t_s, encoder.back().t_s,
+                               deploy::kLogSpanSlackS);
+  } else if (d.has(deploy::Part::Cmd)) {
+    const std::vector<deploy::SpeedCmd> cmd = d.cmd();
+    if (!cmd.empty())
+      deploy::check_times_within(path, t, d.path(deploy::Part::Cmd), cmd.front().t_s, cmd.back().t_s,
+                                 deploy::kLogSpanSlackS);
+  }
+  deploy::check_generated_rows(path, t.front(), t.back(), dt_s, "--output-dt-s");
+}
+}  // namespace
+
 std::vector<deploy::SpeedCmd> speeds_from_encoder(const std::vector<deploy::OdomSample>& encoder) {
   std::vector<deploy::SpeedCmd> out;
   for (size_t k = 0; k + 1 < encoder.size(); ++k) {
@@ -710,6 +734,7 @@ DeploymentResult localise_deployment(const SignalModel& model, const deploy::Dep
     cmd = d.cmd();
   }
   if (eff.motion == "cmd" && cmd.empty()) d.require(deploy::Part::Cmd, "pflocalise --motion cmd");
+  check_reads_span(d, reads, encoder, opt.output_dt_s);
   out.pf = localise(model, reads, cmd, meta.start_chainage_m, meta.direction, eff);
   if (out.pf.stats.used == 0)
     throw DataError(d.path(deploy::Part::Reads), "none of the " + std::to_string(reads.size()) +

@@ -28,6 +28,7 @@ class Progress {
   ~Progress();
   void tick(size_t n = 1);
   void skip(const std::string& reason);  // counts as done, but skipped for `reason`
+  void note(const std::string& what);    // a done item's flaw, counted in the summary ("; what (n)")
   std::string finish();                  // prints and returns the summary line
   size_t done() const { return done_; }
   size_t skipped() const;
@@ -36,7 +37,7 @@ class Progress {
   void render(bool force);
   std::string label_, unit_;
   size_t total_, done_ = 0;
-  std::map<std::string, size_t> skips_;
+  std::map<std::string, size_t> skips_, notes_;
   std::chrono::steady_clock::time_point start_, last_;
   double last_fraction_ = 0;
   bool tty_, finished_ = false, live_line_ = false;

@@ -30,9 +30,13 @@ CheckReport check_deployment(const std::string& dir, const CheckOptions& options
 // the folder exists). The caller has required Part::Calib and Part::Frames.
 std::vector<FrameStamp> frames_to_process(const Deployment& d, const StereoCalib& calib, long frames_max, bool rgb);
 
-// One frame image as stored (8/16-bit, grey or colour). Empty, with `why` set to "missing image"
-// or "unreadable image", when it cannot be had (the caller skips the frame); throws DataError
-// when its size is not width x height.
+// What a frame file's first bytes say: "empty image file", "JPEG data, not a PNG", "unreadable
+// image" (any other non-PNG), or "" for a PNG signature (nothing is decoded).
+std::string frame_file_problem(const std::string& path);
+
+// One frame image as stored (8/16-bit, grey or colour). Empty, with `why` set to "missing image",
+// one of frame_file_problem's reasons or "unreadable image", when it cannot be had (the caller
+// skips the frame); throws DataError when its size is not width x height.
 cv::Mat read_frame_image(const std::string& path, int width, int height, std::string& why);
 
 // Frames a tool skipped, named as "000123 (missing image)": kept for the sidecar's summary and
@@ -42,6 +46,7 @@ struct SkippedFrames {
   void add(long frame, const std::string& why);
   std::string list() const;  // "000003 (missing image), 000005 (unreadable image)[, ...]"
   void warn() const;         // "<n> frame(s) skipped: <list>", when any
+  void warn(const std::string& what) const;  // "<n> frame(s) <what>: <list>", when any
 };
 
 // Width and height from a PNG header (no decoding); false when the file is not a PNG.

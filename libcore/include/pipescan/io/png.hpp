@@ -15,8 +15,14 @@
 
 namespace pipescan::io {
 
+// The largest image pipescan decodes (camera frames are ~1-2 Mpx): a PNG whose header claims
+// more is refused before anything is allocated, and stereo.yml's sizes are held to the same.
+constexpr uint32_t kMaxImageSide = 16384;
+constexpr uint64_t kMaxImagePixels = uint64_t(64) << 20;  // 64 Mpx, e.g. 8192 x 8192
+
 // Decodes a PNG held in memory. `name` (a path) is only for messages. Throws DataError naming
-// it when the data is not a PNG or is truncated or corrupt (never a partial image).
+// it when the data is not a PNG, is larger than the limits above, or is truncated or corrupt
+// (never a partial image).
 cv::Mat decode_png(const uint8_t* data, size_t size, const std::string& name);
 
 // Reads an image file: PNGs through decode_png, other formats through cv::imread
