@@ -1,7 +1,7 @@
 // Bounds and plausibility through the executables (docs/layout.md#limits): deeply nested YAML,
-// a calibrated size of 10^9 pixels, a read at 1e308 s, frames that are not PNGs or are noise.
-// Each bad input ends in exit 1 with the file (and line) named, quickly, and leaves no output,
-// or is skipped and counted.
+// a calibrated size of 10^9 pixels, a read at 1e308 s, an encoder that jumps or stops early, a
+// wrong calibration's pipe size, non-integer frames in points.ply. Each ends in exit 1 with the
+// file (and line) named, quickly, and leaves no output.
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
@@ -155,6 +155,98 @@ TEST(BoundsCli, PflocaliseRefusesReadsFarFromTheRun) {
   EXPECT_EQ(c.exit_code, 1);
   EXPECT_NE(c.out.find("FAIL  time spans: " + reads + ":" + std::to_string(rows + 1) + ":t_s:"), std::string::npos)
       << c.out;
+}
+
+// ---------- item 7: silent wrong results ----------
+
+TEST(BoundsCli, RaycastRefusesAPipeOfAnotherSizeAndTheReportFlagsIt) {
+  test::TempDir d;
+  const std::string dep = d.file("dep"), ply = make_raycast_run(dep, 62.15);  // a 124 mm "pipe" in DN 445
+  const std::string rings = dep + "/derived/rings";
+  auto r = test::run_tool("raycast", "--min-points 100 " + q(dep) + " " + q(ply) + " " + q(rings));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(last_line(r.err),
+            "raycast: error: " + ply + ": rings of the deployment's pipe (nominal_diameter_mm 445 in " + dep +
+                "/deployment.yml, +-10 %), got a median diameter of 124.3 mm over 12 rings (-72.1 %): a wrong calibration (" +
+                dep + "/calib/stereo.yml) or nominal diameter; --max-diameter-deviation-pct widens the tolerance");
+  EXPECT_FALSE(fs::exists(rings + "/rings.csv"));
+  EXPECT_FALSE(fs::exists(rings + "/profiles.csv"));
+  // Widened, the run goes through; the report then shows the banner.
+  r = test::run_tool("raycast", "--min-points 100 --max-diameter-deviation-pct 80 " + q(dep) + " " + q(ply) + " " + q(rings));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto rep = test::run_tool("report", q(dep) + " " + q(dep + "/derived") + " " + q(d.file("report.html")));
+  ASSERT_EQ(rep.exit_code, 0) << rep.err;
+  const std::string html = test::read_file(d.file("report.html"));
+  EXPECT_NE(html.find("<div class=\"banner\" role=\"alert\""), std::string::npos);
+  EXPECT_NE(html.find("median ring diameter is 124.3 mm over 12 rings, -72.1 % from the nominal 445 mm"), std::string::npos);
+  // The right size passes with the default tolerance, and the report has no banner.
+  const std::string ok = d.file("ok"), ok_ply = make_raycast_run(ok, 222.5);
+  r = test::run_tool("raycast", "--min-points 100 " + q(ok) + " " + q(ok_ply) + " " + q(ok + "/derived/rings"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  rep = test::run_tool("report", q(ok) + " " + q(ok + "/derived") + " " + q(d.file("ok.html")));
+  ASSERT_EQ(rep.exit_code, 0) << rep.err;
+  EXPECT_EQ(test::read_file(d.file("ok.html")).find("banner"), std::string::npos);
+}
+
+TEST(BoundsCli, ReportBannerOnSyntheticRingsOfAnotherSize) {
+  test::TempDir d;
+  map::SyntheticRings s;
+  s.rays = 90;
+  s.radius_mm = [](double, double) { return 347.0; };  // 694 mm in DN 445: fx halved
+  map::write_synthetic_rings(d.file("dep"), d.file("dep/derived/rings"), s);
+  auto rep = test::run_tool("report", q(d.file("dep")) + " " + q(d.file("dep/derived")) + " " + q(d.file("r.html")));
+  ASSERT_EQ(rep.exit_code, 0) << rep.err;
+  EXPECT_NE(test::read_file(d.file("r.html")).find("median ring diameter is 694.0 mm"), std::string::npos);
+}
+
+TEST(BoundsCli, RaycastRefusesAnEncoderThatStopsEarlyJumpsOrIsEmpty) {
+  test::TempDir d;
+  const std::string dep = d.file("dep"), ply = make_raycast_run(dep, 222.5, 30, 1.5);  // frames to 2.9 s
+  const std::string frames = dep + "/frames/frames.csv", enc = dep + "/odometry/encoder.csv";
+  const std::string args = "--min-points 100 " + q(dep) + " " + q(ply) + " " + q(d.file("rings"));
+  auto r = test::run_tool("raycast", args);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(last_line(r.err), "raycast: error: " + frames + ":28:t_s: a time within " + enc +
+                                  "'s span 0..1.5 s (+-1 s), got 2.6 s: the logs do not cover the same run (" + enc +
+                                  " stops early?)");
+  make_raycast_run(dep, 222.5, 30, 3.0);
+  std::string text = test::read_file(enc);
+  const std::string row = "\n1.000000,0.200000\n";
+  ASSERT_NE(text.find(row), std::string::npos) << text;
+  text.replace(text.find(row), row.size(), "\n1.000000,100000.2\n");  // a 100 km jump
+  test::write_file(enc, text);
+  r = test::run_tool("raycast", args);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(last_line(r.err).find(enc + ":22:distance_m: a travel of at most 2 m/s between rows"), std::string::npos)
+      << r.err;
+  test::write_file(enc, "t_s,distance_m\n");
+  r = test::run_tool("raycast", args);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(last_line(r.err), "raycast: error: " + enc +
+                                  ": at least one encoder row (t_s,distance_m), got only the header: no chainage for any "
+                                  "frame");
+  // checkdeploy sees the jump too.
+  test::write_file(enc, text);
+  auto c = test::run_tool("checkdeploy", q(dep));
+  EXPECT_EQ(c.exit_code, 1);
+  EXPECT_NE(c.out.find("FAIL  odometry/encoder.csv: " + enc + ":22:distance_m:"), std::string::npos) << c.out;
+  EXPECT_FALSE(fs::exists(d.file("rings/rings.csv")));
+}
+
+TEST(BoundsCli, RaycastRefusesNonIntegerFramesAndTruncatedPoints) {
+  test::TempDir d;
+  const std::string dep = d.file("dep");
+  std::string ply = make_raycast_run(dep, 222.5, 12, 2.0, [](int f) { return f == 5 ? 5.5 : double(f); });
+  const std::string args = "--min-points 100 " + q(dep) + " " + q(ply) + " " + q(d.file("rings"));
+  auto r = test::run_tool("raycast", args);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(last_line(r.err), "raycast: error: " + ply + ": an integer frame number 0..999999 (vertex 3601), got 5.5");
+  ply = make_raycast_run(dep, 222.5);
+  fs::resize_file(ply, fs::file_size(ply) - 23 * 100);  // 100 of 8640 vertices (x y z, rgb, 2 scalars) gone
+  r = test::run_tool("raycast", args);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(last_line(r.err), "raycast: error: " + ply + ": vertex 8540 of 8640: file truncated");
+  EXPECT_FALSE(fs::exists(d.file("rings/rings.csv")));
 }
 
 // ---------- item 7: frames that are not what they claim ----------

@@ -1,6 +1,6 @@
 // Input bounds and plausibility (docs/layout.md, limits): nesting depth and size of every parsed
 // document, image sizes before decoding, time spans, encoder speed and coverage, model sizes,
-// frame files that are not PNGs.
+// the measured diameter against the nominal one, frame files that are not PNGs.
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -21,6 +21,7 @@
 #include "pipescan/io/read_file.hpp"
 #include "pipescan/io/text_bounds.hpp"
 #include "pipescan/io/yaml_text.hpp"
+#include "pipescan/report/banner.hpp"
 #include "pipescan/report/summary.hpp"
 #include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/sim/render.hpp"
@@ -343,4 +344,20 @@ TEST(ModelBounds, SupportAndPointCountsAreBounded) {
   const std::string q = model("[0, 2]", 5001);
   EXPECT_EQ(test::data_error([&] { rfid::GpModel::load(q); }),
             q + ": channels[0].rssi: at most 5000 training points (gptrain's --max-points limit), got 5001");
+}
+
+// ---------- the measured diameter against the nominal ----------
+
+TEST(DiameterBounds, MedianAndBanner) {
+  EXPECT_EQ(deploy::median_of_finite({3, std::nan(""), 1, 2}), 2);
+  EXPECT_EQ(deploy::median_of_finite({4, 1, 3, 2}), 2.5);
+  EXPECT_TRUE(std::isnan(deploy::median_of_finite({std::nan("")})));
+  EXPECT_EQ(report::diameter_banner_html(440, 445, 75), "");  // -1.1 %
+  EXPECT_EQ(report::diameter_banner_html(401, 445, 75), "");  // -9.9 %
+  const std::string b = report::diameter_banner_html(124.3, 445, 75);
+  EXPECT_NE(b.find("role=\"alert\""), std::string::npos);
+  EXPECT_NE(b.find("median ring diameter is 124.3 mm over 75 rings, -72.1 % from the nominal 445 mm (more than 10 %)"),
+            std::string::npos)
+      << b;
+  EXPECT_NE(report::diameter_banner_html(694, 445, 3).find("+56.0 %"), std::string::npos);
 }

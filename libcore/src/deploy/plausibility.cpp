@@ -21,6 +21,19 @@ std::string span_text(double first, double last) { return num(first) + ".." + nu
 
 }  // namespace
 
+double median_of_finite(std::vector<double> values) {
+  values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }), values.end());
+  if (values.empty()) return std::nan("");
+  const size_t m = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + long(m), values.end());
+  if (values.size() % 2) return values[m];
+  return 0.5 * (values[m] + *std::max_element(values.begin(), values.begin() + long(m)));
+}
+
+double diameter_deviation_pct(double measured_mm, double nominal_mm) {
+  return 100.0 * (measured_mm - nominal_mm) / nominal_mm;
+}
+
 long csv_row_line(const std::string& path, size_t index) {
   std::ifstream in(path, std::ios::binary);
   std::string line;

@@ -23,6 +23,7 @@
 #include "pipescan/core/memory.hpp"
 #include "pipescan/core/ordered_parallel.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/ply.hpp"
@@ -87,7 +88,7 @@ class PlyFrameReader {
     ring = RingPoints();
     if (!have_pending_ && !read_one()) return false;
     have_pending_ = false;
-    ring.frame = long(std::lround(value(ifr_)));
+    ring.frame = frame_number();
     if (ring.frame < last_frame_) throw DataError(path_, "vertices grouped by increasing frame (vertex " + std::to_string(read_) + ")");
     last_frame_ = ring.frame;
     for (;;) {
@@ -98,7 +99,7 @@ class PlyFrameReader {
         c = {uint8_t(value(ir_)), uint8_t(value(ig_)), uint8_t(value(ib_))};
       ring.rgb.push_back(c);
       if (!read_one()) break;
-      long f = long(std::lround(value(ifr_)));
+      long f = frame_number();
       if (f != ring.frame) {
         if (f < ring.frame) throw DataError(path_, "vertices grouped by increasing frame (vertex " + std::to_string(read_) + ")");
         have_pending_ = true;
@@ -135,6 +136,15 @@ class PlyFrameReader {
     ++read_;
     return true;
   }
+  // The vertex's frame, stored as a float scalar: a fraction, NaN or a number past the 6 digits of
+  // the frame files is not a frame triangulate wrote.
+  long frame_number() const {
+    const double v = value(ifr_);
+    if (!(v >= 0 && v <= 999999 && v == std::floor(v)))
+      throw DataError(path_, "an integer frame number 0..999999 (vertex " + std::to_string(read_) + "), got " +
+                                 io::format_double(v));
+    return long(v);
+  }
   double value(int i) const {
     const Prop& p = props_[size_t(i)];
     const char* b = rec_ + p.offset;
@@ -162,6 +172,27 @@ class PlyFrameReader {
   bool have_pending_ = false;
   long last_frame_ = std::numeric_limits<long>::min();
 };
+
+// The encoder gives every frame its chainage: a log that stops before the frames end (or starts
+// after them) would clamp those rings to its last distance.
+void check_encoder_covers_frames(const deploy::Deployment& d) {
+  deploy::check_frames_covered(d.path(deploy::Part::Frames), d.frames(), d.path(deploy::Part::Encoder), d.encoder());
+}
+
+// A wrong calibration measures a pipe of another size: refused before any output is published.
+void check_measured_diameter(const std::string& points_ply, const deploy::Deployment& d, double nominal_mm,
+                             const std::vector<double>& diameters_mm, double max_pct) {
+  const double median = deploy::median_of_finite(diameters_mm);
+  if (!std::isfinite(median)) return;
+  const double dev = deploy::diameter_deviation_pct(median, nominal_mm);
+  if (std::abs(dev) <= max_pct) return;
+  throw DataError(points_ply, "rings of the deployment's pipe (nominal_diameter_mm " + io::format_double(nominal_mm) +
+                                  " in " + d.path(deploy::Part::Meta) + ", +-" + io::format_double(max_pct) +
+                                  " %), got a median diameter of " + io::format_fixed(median, 1) + " mm over " +
+                                  std::to_string(diameters_mm.size()) + " rings (" + (dev > 0 ? "+" : "") +
+                                  io::format_fixed(dev, 1) + " %): a wrong calibration (" + d.path(deploy::Part::Calib) +
+                                  ") or nominal diameter; --max-diameter-deviation-pct widens the tolerance");
+}
 
 // Distance of a point q from the line through c along unit a.
 double line_dist(const Eigen::Vector3d& q, const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
@@ -255,6 +286,10 @@ void RaycastOptions::register_options(cli::OptionSet& set) {
   set.add("poses", poses, "", "pose CSV t_s,chainage_m[,std_m] (camera chainage) instead of the encoder");
   set.flag("no-cloud", no_cloud, "do not write cloud.ply");
   set.add("frames-max", frames_max, "frames", "only the first N frames of points.ply (0: all)", 0L, 100000000L);
+  set.add("max-diameter-deviation-pct", max_diameter_deviation_pct, "%",
+          "fail when the median ring diameter is further than this from deployment.yml's nominal_diameter_mm "
+          "(a wrong calibration)",
+          0.1, 1000.0);
 }
 
 void pitch_yaw_of_axis(const Eigen::Vector3d& axis, double& pitch_deg, double& yaw_deg) {
@@ -450,6 +485,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   if (opt.poses.empty()) {
     d.require(deploy::Part::Encoder, "raycast (the default pose source; or give --poses)");
     for (auto& s : d.encoder()) dist_tab.emplace_back(s.t_s, s.distance_m);
+    check_encoder_covers_frames(d);
   } else {
     for (const deploy::PoseSample& p : deploy::read_poses_csv(opt.poses).samples) pose_tab.emplace_back(p.t_s, p.chainage_m);
   }
@@ -494,7 +530,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     io::CsvText ring_row{18}, prof_rows{10};
   };
   size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
-  std::vector<double> pitches, yaws;
+  std::vector<double> pitches, yaws, diameters;
   const size_t total = opt.frames_max > 0 ? std::min(size_t(opt.frames_max), t_of_frame.size()) : t_of_frame.size();
   log::Progress progress("raycast", total, "rings");
   const long W = opt.orientation == "none" ? 0 : opt.window;
@@ -628,6 +664,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     rays_total += size_t(opt.rays);
     pitches.push_back(p.pitch_deg);
     yaws.push_back(p.yaw_deg);
+    diameters.push_back(p.d_mean_mm);
   };
   // Items 0 .. total + W - 1: ring i is read and fitted by item i, cast by item i + W.
   core::ordered_parallel<std::optional<Cast>>(
@@ -661,6 +698,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   }
   std::string summary_line = progress.finish();
   if (!rings_ok) throw DataError(points_ply, "at least one ring with " + std::to_string(opt.min_points) + " usable points");
+  check_measured_diameter(points_ply, d, meta.nominal_diameter_mm, diameters, opt.max_diameter_deviation_pct);
   // rings.csv last: the pipeline's target, so a run killed in between is redone.
   prof.commit();
   if (cloud) cloud->finish();

@@ -16,6 +16,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"
 #include "pipescan/io/text_bounds.hpp"
+#include "pipescan/report/banner.hpp"
 
 namespace fs = std::filesystem;
 
@@ -461,6 +462,7 @@ ReportInputs gather_inputs(const std::string& deployment, const std::string& der
       in.chainage_max_m = std::max(in.chainage_max_m.value_or(c), c);
     }
     if (in.ovality.source != "rings/rings.csv") in.files.push_back(rings);
+    in.median_diameter_mm = median_ring_diameter_mm(rings);
   } else if (!in.ovality.series.empty()) {
     for (double c : in.ovality.series[0].x) {
       in.chainage_min_m = std::min(in.chainage_min_m.value_or(c), c);
@@ -537,6 +539,7 @@ std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
   h << "<h1>Pipe inspection report: " << html_escape(m.pipe_id) << "</h1>\n";
   h << "<p class=\"sub\">" << html_escape(m.date) << " &middot; stage " << html_escape(m.stage) << " &middot; DN "
     << html_escape(io::format_double(m.nominal_diameter_mm)) << " mm</p>\n";
+  h << diameter_banner_html(in.median_diameter_mm, m.nominal_diameter_mm, in.ring_rows);
 
   // ---- deployment
   h << "<h2 id=\"deployment\">Deployment</h2>\n<table class=\"kv\">\n";

@@ -35,6 +35,17 @@ bool noise_like_image(const cv::Mat& image);
 // Rows a tool may generate from a time span at a step (pflocalise's --output-dt-s).
 constexpr double kMaxGeneratedRows = 1e7;
 
+// The measured bore (median over the rings of raycast's d_mean_mm) against deployment.yml's
+// nominal_diameter_mm: raycast fails beyond this deviation (--max-diameter-deviation-pct widens
+// it) and the report shows a banner. A wrong calibration (k1 = 50, fx doubled) measures a 124 or
+// 694 mm pipe in a DN 445 one; ovality, defects and a liner move the median by a few percent.
+constexpr double kMaxDiameterDeviationPct = 10;
+
+// Median of the finite values (NaN when there is none).
+double median_of_finite(std::vector<double> values);
+// 100 (measured - nominal) / nominal.
+double diameter_deviation_pct(double measured_mm, double nominal_mm);
+
 // 1-based line of data row `index` (0 = the first row after the header) of a CSV file, blank
 // lines skipped as the reader skips them; 0 when the file has fewer rows. For messages only.
 long csv_row_line(const std::string& path, size_t index);

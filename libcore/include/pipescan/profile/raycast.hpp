@@ -32,6 +32,7 @@ struct RaycastOptions {
   std::string poses;                // optional pose CSV t_s,chainage_m[,std_m] (camera chainage); default encoder
   bool no_cloud = false;            // skip cloud.ply
   long frames_max = 0;              // 0: all
+  double max_diameter_deviation_pct = 10;  // median ring diameter vs deployment.yml's nominal: fail beyond
 
   void register_options(cli::OptionSet& set);
 };

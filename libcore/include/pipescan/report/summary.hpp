@@ -4,6 +4,7 @@
 // data: URIs, the worst defects, an inline SVG ovality plot along chainage, and the version
 // of every tool that made the derived outputs. No network, no external resource, no clock:
 // the same inputs give the same bytes. Every string taken from an input is HTML-escaped.
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -115,6 +116,7 @@ struct ReportInputs {
   OvalityData ovality;
   std::vector<Sidecar> sidecars;
   size_t ring_rows = 0;  // rows of rings/rings.csv (0 when absent)
+  double median_diameter_mm = std::nan("");  // median d_mean_mm of rings.csv (NaN when absent)
   std::optional<double> chainage_min_m, chainage_max_m;  // over rings.csv (else the ovality rows)
   std::vector<std::string> files;  // the files read, for the sidecar's inputs
   // Canonical paths of the two folders: paths inside them that sidecars quote (raycast's roll
