@@ -24,6 +24,7 @@
 #include "pipescan/core/memory.hpp"
 #include "pipescan/core/ordered_parallel.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/ply.hpp"
@@ -88,7 +89,7 @@ class PlyFrameReader {
     ring = RingPoints();
     if (!have_pending_ && !read_one()) return false;
     have_pending_ = false;
-    ring.frame = long(std::lround(value(ifr_)));
+    ring.frame = frame_number();
     if (ring.frame < last_frame_) throw DataError(path_, "vertices grouped by increasing frame (vertex " + std::to_string(read_) + ")");
     last_frame_ = ring.frame;
     for (;;) {
@@ -99,7 +100,7 @@ class PlyFrameReader {
         c = {uint8_t(value(ir_)), uint8_t(value(ig_)), uint8_t(value(ib_))};
       ring.rgb.push_back(c);
       if (!read_one()) break;
-      long f = long(std::lround(value(ifr_)));
+      long f = frame_number();
       if (f != ring.frame) {
         if (f < ring.frame) throw DataError(path_, "vertices grouped by increasing frame (vertex " + std::to_string(read_) + ")");
         have_pending_ = true;
@@ -136,6 +137,15 @@ class PlyFrameReader {
     ++read_;
     return true;
   }
+  // The vertex's frame, stored as a float scalar: a fraction, NaN or a number past the 6 digits of
+  // the frame files is not a frame triangulate wrote.
+  long frame_number() const {
+    const double v = value(ifr_);
+    if (!(v >= 0 && v <= 999999 && v == std::floor(v)))
+      throw DataError(path_, "an integer frame number 0..999999 (vertex " + std::to_string(read_) + "), got " +
+                                 io::format_double(v));
+    return long(v);
+  }
   double value(int i) const {
     const Prop& p = props_[size_t(i)];
     const char* b = rec_ + p.offset;
@@ -163,6 +173,27 @@ class PlyFrameReader {
   bool have_pending_ = false;
   long last_frame_ = std::numeric_limits<long>::min();
 };
+
+// The encoder gives every frame its chainage: a log that stops before the frames end (or starts
+// after them) would clamp those rings to its last distance.
+void check_encoder_covers_frames(const deploy::Deployment& d) {
+  deploy::check_frames_covered(d.path(deploy::Part::Frames), d.frames(), d.path(deploy::Part::Encoder), d.encoder());
+}
+
+// A wrong calibration measures a pipe of another size: refused before any output is published.
+void check_measured_diameter(const std::string& points_ply, const deploy::Deployment& d, double nominal_mm,
+                             const std::vector<double>& diameters_mm, double max_pct) {
+  const double median = deploy::median_of_finite(diameters_mm);
+  if (!std::isfinite(median)) return;
+  const double dev = deploy::diameter_deviation_pct(median, nominal_mm);
+  if (std::abs(dev) <= max_pct) return;
+  throw DataError(points_ply, "rings of the deployment's pipe (nominal_diameter_mm " + io::format_double(nominal_mm) +
+                                  " in " + d.path(deploy::Part::Meta) + ", +-" + io::format_double(max_pct) +
+                                  " %), got a median diameter of " + io::format_fixed(median, 1) + " mm over " +
+                                  std::to_string(diameters_mm.size()) + " rings (" + (dev > 0 ? "+" : "") +
+                                  io::format_fixed(dev, 1) + " %): a wrong calibration (" + d.path(deploy::Part::Calib) +
+                                  ") or nominal diameter; --max-diameter-deviation-pct widens the tolerance");
+}
 
 // Distance of a point q from the line through c along unit a.
 double line_dist(const Eigen::Vector3d& q, const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
@@ -256,6 +287,10 @@ void RaycastOptions::register_options(cli::OptionSet& set) {
   set.add("poses", poses, "", "pose CSV t_s,chainage_m[,std_m] (camera chainage) instead of the encoder");
   set.flag("no-cloud", no_cloud, "do not write cloud.ply");
   set.add("frames-max", frames_max, "frames", "only the first N frames of points.ply (0: all)", 0L, 100000000L);
+  set.add("max-diameter-deviation-pct", max_diameter_deviation_pct, "%",
+          "fail when the median ring diameter is further than this from deployment.yml's nominal_diameter_mm "
+          "(a wrong calibration)",
+          0.1, 1000.0);
 }
 
 void pitch_yaw_of_axis(const Eigen::Vector3d& axis, double& pitch_deg, double& yaw_deg) {

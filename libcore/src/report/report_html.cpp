@@ -4,6 +4,7 @@
 #include <map>
 #include <sstream>
 
+#include "pipescan/report/banner.hpp"
 #include "pipescan/report/html_style.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/report/report.hpp"
@@ -43,12 +44,14 @@ constexpr const char* kRowRules = "tr.severe td{background:#fbe3e1}tr.moderate t
 
 std::string num_td(const std::string& text) { return "<td class=\"num\">" + text + "</td>"; }
 
-void head_section(Page& p, const deploy::DeploymentMeta& m) {
+void head_section(Page& p, const ReportInputs& in) {
+  const deploy::DeploymentMeta& m = in.meta;
   auto& h = p.html;
   h << page_head("pipescan report: " + html_escape(m.pipe_id) + " " + html_escape(m.date), page_style(kRowRules));
   h << "<h1>Pipe inspection report: " << html_escape(m.pipe_id) << "</h1>\n";
   h << "<p class=\"sub\">" << html_escape(m.date) << " &middot; stage " << html_escape(m.stage) << " &middot; DN "
     << html_escape(io::format_double(m.nominal_diameter_mm)) << " mm</p>\n";
+  h << diameter_banner_html(in.median_diameter_mm, m.nominal_diameter_mm, in.ring_rows);
 }
 
 void deployment_section(Page& p, const deploy::DeploymentMeta& m) {
@@ -241,7 +244,7 @@ void versions_section(Page& p, const ReportInputs& in) {
 
 std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
   Page p;
-  head_section(p, in.meta);
+  head_section(p, in);
   deployment_section(p, in.meta);
   summary_section(p, in);
   heatmap_section(p, in);

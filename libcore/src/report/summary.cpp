@@ -13,6 +13,8 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"
+#include "pipescan/io/text_bounds.hpp"
+#include "pipescan/report/banner.hpp"
 
 namespace fs = std::filesystem;
 
@@ -86,7 +88,7 @@ std::string fixed_text(double v, int decimals) {
 std::string read_file_bytes(const std::string& path) { return io::read_file(path); }
 
 nlohmann::json read_json_object(const std::string& path, const std::string& not_json, const std::string& not_object) {
-  nlohmann::json j = nlohmann::json::parse(read_file_bytes(path), nullptr, false);
+  nlohmann::json j = nlohmann::json::parse(io::read_json_text(path), nullptr, false);
   if (j.is_discarded()) throw DataError(path, not_json);
   if (!j.is_object()) throw DataError(path, not_object);
   return j;
@@ -450,6 +452,7 @@ ReportInputs gather_inputs(const std::string& deployment, const std::string& der
       in.chainage_max_m = std::max(in.chainage_max_m.value_or(c), c);
     }
     if (in.ovality.source != "rings/rings.csv") in.files.push_back(rings);
+    in.median_diameter_mm = median_ring_diameter_mm(rings);
   } else if (!in.ovality.series.empty()) {
     for (double c : in.ovality.series[0].x) {
       in.chainage_min_m = std::min(in.chainage_min_m.value_or(c), c);

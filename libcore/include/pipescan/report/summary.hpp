@@ -3,6 +3,7 @@
 // text helpers every page of the module uses, the inline SVG plot, the readers of the derived
 // outputs (heat-map sheets, defects, ovality, sidecars) and the gathered inputs of a page.
 // Every string taken from an input is HTML-escaped.
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -107,6 +108,7 @@ struct ReportInputs {
   OvalityData ovality;
   std::vector<Sidecar> sidecars;
   size_t ring_rows = 0;  // rows of rings/rings.csv (0 when absent)
+  double median_diameter_mm = std::nan("");  // median d_mean_mm of rings.csv (NaN when absent)
   std::optional<double> chainage_min_m, chainage_max_m;  // over rings.csv (else the ovality rows)
   std::vector<std::string> files;  // the files read, for the sidecar's inputs
   // Canonical paths of the two folders: paths inside them that sidecars quote (raycast's roll
