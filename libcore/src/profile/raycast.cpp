@@ -181,17 +181,17 @@ void check_encoder_covers_frames(const deploy::Deployment& d) {
 }
 
 // A wrong calibration measures a pipe of another size: refused before any output is published.
-void check_measured_diameter(const std::string& points_ply, const deploy::Deployment& d, double nominal_mm,
-                             const std::vector<double>& diameters_mm, double max_pct) {
+void check_measured_diameter(const std::string& points_ply, const std::string& meta_yml, const std::string& calib_yml,
+                             double nominal_mm, const std::vector<double>& diameters_mm, double max_pct) {
   const double median = deploy::median_of_finite(diameters_mm);
   if (!std::isfinite(median)) return;
   const double dev = deploy::diameter_deviation_pct(median, nominal_mm);
   if (std::abs(dev) <= max_pct) return;
   throw DataError(points_ply, "rings of the deployment's pipe (nominal_diameter_mm " + io::format_double(nominal_mm) +
-                                  " in " + d.path(deploy::Part::Meta) + ", +-" + io::format_double(max_pct) +
+                                  " in " + meta_yml + ", +-" + io::format_double(max_pct) +
                                   " %), got a median diameter of " + io::format_fixed(median, 1) + " mm over " +
                                   std::to_string(diameters_mm.size()) + " rings (" + (dev > 0 ? "+" : "") +
-                                  io::format_fixed(dev, 1) + " %): a wrong calibration (" + d.path(deploy::Part::Calib) +
+                                  io::format_fixed(dev, 1) + " %): a wrong calibration (" + calib_yml +
                                   ") or nominal diameter; --max-diameter-deviation-pct widens the tolerance");
 }
 
@@ -484,18 +484,22 @@ struct RaycastInputs {
   Table dist_tab, pose_tab, roll_tab;  // encoder distance_m, --poses chainage_m, imu roll_deg
   int dir_sign = 1;
   std::string frames_csv, imu_csv;     // for messages and the summary
+  std::string meta_yml, calib_yml;     // for the measured-diameter check's message
 };
 
 RaycastInputs load_raycast_inputs(const std::string& dir, const RaycastOptions& opt) {
   RaycastInputs in;
   auto d = deploy::Deployment::open(dir);
   in.meta = d.meta();
+  in.meta_yml = d.path(deploy::Part::Meta);
+  in.calib_yml = d.path(deploy::Part::Calib);
   d.require(deploy::Part::Frames, "raycast");
   for (auto& f : d.frames()) in.t_of_frame[f.frame] = f.t_s;
   // Pose source: the encoder (distance_m -> chainage via deployment.yml), or a pose file.
   if (opt.poses.empty()) {
     d.require(deploy::Part::Encoder, "raycast (the default pose source; or give --poses)");
     for (auto& s : d.encoder()) in.dist_tab.emplace_back(s.t_s, s.distance_m);
+    check_encoder_covers_frames(d);
   } else {
     for (const deploy::PoseSample& p : deploy::read_poses_csv(opt.poses).samples)
       in.pose_tab.emplace_back(p.t_s, p.chainage_m);
@@ -737,7 +741,7 @@ class RingPipeline {
 // What the written rings add up to (the closing line and the summary).
 struct RaycastTally {
   size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
-  std::vector<double> pitches, yaws;
+  std::vector<double> pitches, yaws, diameters;
 };
 
 // Stage 3: one cast ring into the outputs (a ring with too few points: a warning).
@@ -764,6 +768,7 @@ void write_ring(RaycastWriters& out, const Entry& e, const Cast& c, int dir_sign
   tally.rays_total += size_t(rays);
   tally.pitches.push_back(p.pitch_deg);
   tally.yaws.push_back(p.yaw_deg);
+  tally.diameters.push_back(p.d_mean_mm);
 }
 
 // Stage 4: the closing line and the sidecar's summary.
@@ -810,6 +815,8 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   progress.finish();
   if (!tally.rings_ok)
     throw DataError(points_ply, "at least one ring with " + std::to_string(opt.min_points) + " usable points");
+  check_measured_diameter(points_ply, in.meta_yml, in.calib_yml, in.meta.nominal_diameter_mm, tally.diameters,
+                          opt.max_diameter_deviation_pct);
   // rings.csv last: the pipeline's target, so a run killed in between is redone.
   out.prof.commit();
   if (out.cloud) out.cloud->finish();
