@@ -7,6 +7,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/rfid/slam.hpp"
+#include "pipescan/rfid/rfidslam.hpp"
 #include "pipescan/rfid/slam_lab_model.hpp"
 #include "test_support.hpp"
 

@@ -1,11 +1,10 @@
 // rfidslam: RFID graph-SLAM in unknown terrain: robot trajectory and tag map (docs/rfid-slam.md).
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/rfid/slam.hpp"
+#include "pipescan/rfid/rfidslam.hpp"
 
 int main(int argc, char** argv) {
   using namespace pipescan;
   rfid::SlamOptions opt;
-  std::string plot = "auto";
   cli::ToolSpec spec{
       "rfidslam",
       "RFID SLAM in unknown terrain: robot chainage over time and every tag's chainage from a 1-D pose graph (Ceres) "
@@ -18,32 +17,11 @@ int main(int argc, char** argv) {
       "Method, accuracy and limits in docs/rfid-slam.md. A tag map from a previous run can be given with --tag-prior "
       "(or handed to pflocalise as its rfid/tags.csv)."};
   return cli::run(
-      argc, argv, spec,
-      [&](cli::OptionSet& set) {
-        opt.register_options(set);
-        set.add("plot", plot, "",
-                "diagnostic PNG of the matches along the pipe: auto (<poses-out without .csv>.matches.png), none, or a "
-                "path");
-      },
+      argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {
-        const std::string& poses = inv.arg("poses-out");
-        std::string png = plot;
-        if (plot == "auto") {
-          png = poses;
-          if (png.size() > 4 && png.compare(png.size() - 4, 4, ".csv") == 0) png.resize(png.size() - 4);
-          png += ".matches.png";
-        } else if (plot == "none") {
-          png.clear();
-        }
-        nlohmann::json summary =
-            rfid::run_rfidslam(inv.arg("deployment"), inv.arg("lab-model"), poses, inv.arg("tags-out"), png, opt);
-        std::vector<std::string> inputs = {inv.arg("deployment"), inv.arg("lab-model")};
-        if (!summary["tag_prior_file"].get<std::string>().empty())
-          inputs.push_back(summary["tag_prior_file"].get<std::string>());
-        inv.write_sidecar(poses, inputs, {{"summary", summary}});
-        inv.write_sidecar(inv.arg("tags-out"), inputs, {{"summary", summary}});
-        if (!png.empty()) inv.write_sidecar(png, inputs, {{"summary", summary}});
-        if (!opt.handover_model.empty()) inv.write_sidecar(opt.handover_model, inputs, {{"summary", summary}});
+        const rfid::RfidSlamRun r =
+            rfid::run_rfidslam(inv.arg("deployment"), inv.arg("lab-model"), inv.arg("poses-out"), inv.arg("tags-out"), opt);
+        for (const std::string& out : r.outputs) inv.write_sidecar(out, r.inputs, {{"summary", r.summary}});
         return cli::kExitOk;
       });
 }

@@ -6,6 +6,7 @@
 // signal-matching factors from windowed normalised cross-correlation of the received RSSI
 // against the lab-trained signature of each (EPC, antenna) (eq. 4.8-4.12), confidence
 // epsilon = ((1 + gamma) eta)^2, variance inversely proportional to (1 + gamma) eta, robust loss.
+// The tool around it (files in and out): rfid/rfidslam.hpp.
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -66,8 +67,9 @@ struct SlamOptions {
   bool no_std = false;               // skip the covariance (std_m columns = 0)
   std::string matches_csv;           // tool: also write every match (diagnostics)
   std::string handover_model;        // tool: also write the lab model file moved onto the solved tag map (pflocalise)
+  std::string plot = "auto";         // tool: the matches PNG: auto (<poses-out without .csv>.matches.png), none, or a path
 
-  void register_options(cli::OptionSet& set);
+  void register_options(cli::OptionSet& set);  // the tool's flags (rfid/rfidslam.cpp)
 };
 
 struct SlamTagPrior {
@@ -113,22 +115,5 @@ struct SlamResult {
 };
 
 SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOptions& opt);
-
-// Loads <lab-model>: a lab deployment folder (LabSignalModel) or a model file.
-std::unique_ptr<SignalModel> load_lab_model(const std::string& path);
-
-// The tool: reads the deployment, solves, writes poses (deploy::write_poses_csv), tags
-// (epc,chainage_m,std_m) and the diagnostic PNG `plot_path` (empty: none).
-nlohmann::json run_rfidslam(const std::string& deployment, const std::string& lab_model,
-                            const std::string& poses_out, const std::string& tags_out, const std::string& plot_path,
-                            const SlamOptions& opt);
-
-// The hand-over to known terrain: a gptrain model file (lab) with each channel's chainages moved by
-// (map chainage - the model's tag chainage) of its EPC; channels of EPCs not in the map are left
-// out. pflocalise localises with it on later runs of the pipe. Returns the channel count kept.
-size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out);
-
-// Reads epc,chainage_m[,std_m] (rfid/tags.csv or rfidslam's tags output); std_m 0 -> `default_std_m`.
-std::vector<SlamTagPrior> read_tag_priors(const std::string& path, double default_std_m);
 
 }  // namespace pipescan::rfid
