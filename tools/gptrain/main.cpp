@@ -1,6 +1,6 @@
 // gptrain: the RFID measurement model (GP of RSSI and a phase map per EPC and antenna) from training runs.
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/rfid/gp_model.hpp"
+#include "pipescan/rfid/gptrain.hpp"
 
 int main(int argc, char** argv) {
   using namespace pipescan;
@@ -21,8 +21,7 @@ int main(int argc, char** argv) {
       [&](const cli::Invocation& inv) {
         const std::vector<std::string>& runs = inv.args("training-deployment");
         const std::string& out = inv.arg("model-out");
-        nlohmann::json summary = rfid::run_gptrain(runs, out, opt);
-        summary.erase("per_channel");  // in the model file already
+        const nlohmann::json summary = rfid::run_gptrain(runs, out, opt);
         inv.write_sidecar(out, runs, {{"summary", summary}});
         return cli::kExitOk;
       });

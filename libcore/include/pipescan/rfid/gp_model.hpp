@@ -109,7 +109,7 @@ class GpModel : public SignalModel {
   nlohmann::json provenance_;
 };
 
-// ---------- training (gptrain) ----------
+// ---------- training (the gptrain tool around it: rfid/gptrain.hpp) ----------
 struct GpTrainOptions {
   int min_reads = 30;               // channels with fewer reads get no GP (said)
   int max_points = 400;             // reads binned along the chainage to at most this many GP points
@@ -121,7 +121,7 @@ struct GpTrainOptions {
   int max_iterations = 200;         // LBFGS iterations per start
   int threads = 0;                  // channels fitted in parallel (0: one per core)
 
-  void register_options(cli::OptionSet& set);
+  void register_options(cli::OptionSet& set);  // the tool's flags (rfid/gptrain.cpp)
 };
 
 // Chainage of every read of a training run (laser.csv interpolated) and the fits of all channels of
@@ -140,10 +140,5 @@ std::vector<double> read_chainages(const deploy::Deployment& dep, std::vector<de
 // residual in predictive sigmas over reads in support, circular RMS of the phase where the model has
 // phase, and the counts.
 nlohmann::json evaluate_gp_model(const GpModel& model, const std::string& deployment);
-
-// gptrain's entry point: train, save the model atomically, plots, print the per-channel table
-// to stdout. Returns the summary.
-nlohmann::json run_gptrain(const std::vector<std::string>& deployments, const std::string& model_out,
-                           const GpTrainOptions& opt);
 
 }  // namespace pipescan::rfid
