@@ -3,7 +3,7 @@
 // over seeds, the encoder beside it, and the ablations of docs/rfid-localisation.md.
 //
 // Models: "gp" = gptrain on training run(s) of the same scene (seeds 101 .. 100 + N: other runs
-// of the same pipe), "oracle" = the simulator's noise-free signal (rfid/pf_oracle.hpp, an upper
+// of the same pipe), "oracle" = the simulator's noise-free signal (sim/oracle_model.hpp, an upper
 // bound). Test runs: seeds 1..N.
 // Environment: PIPESCAN_PF_SEEDS (default 3, what CI runs; tests/bench/pf_accuracy.sh sets 20),
 // PIPESCAN_PF_TRAIN_RUNS (1 to 5, default 1; the bench script sets 5), PIPESCAN_PF_ABLATION_MODEL (default oracle: the
@@ -26,7 +26,8 @@
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/rfid/pf.hpp"
-#include "pipescan/rfid/pf_oracle.hpp"
+#include "pipescan/rfid/pflocalise.hpp"
+#include "pipescan/sim/oracle_model.hpp"
 #include "pipescan/report/plot.hpp"
 #include "test_support.hpp"
 
@@ -98,7 +99,7 @@ std::shared_ptr<rfid::SignalModel> model_of(const Variant& v, const std::string&
   if (kind == "oracle") {
     const std::string run = run_of(v, 1);
     if (run.empty()) return nullptr;
-    m = rfid::SimOracleModel::from_deployment(run);
+    m = sim::OracleModel::from_deployment(run);
   } else {
     const std::string a = training_run_of(v, 101);
     if (a.empty()) return nullptr;

@@ -1,12 +1,12 @@
 // pflocalise: the robot's chainage over time from RFID reads and a measurement model, by a
 // particle filter (docs/rfid-localisation.md).
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/rfid/pf.hpp"
+#include "pipescan/rfid/pflocalise.hpp"
+#include "pipescan/sim/oracle_model.hpp"
 
 int main(int argc, char** argv) {
   using namespace pipescan;
   rfid::PfOptions opt;
-  std::string encoder_out;
   cli::ToolSpec spec{"pflocalise",
                      "RFID localisation in known terrain: a 1-D particle filter over chainage weighting each read by the "
                      "measurement model's RSSI and phase likelihoods (thesis ch. 3, eq. 3.1-3.7).",
@@ -20,22 +20,15 @@ int main(int argc, char** argv) {
                      "Also writes the encoder-only track (--encoder-out, default encoder.csv beside poses-out) when the "
                      "deployment has odometry/encoder.csv. Method and accuracy in docs/rfid-localisation.md."};
   return cli::run(
-      argc, argv, spec,
-      [&](cli::OptionSet& set) {
-        opt.register_options(set);
-        set.add("encoder-out", encoder_out, "",
-                "encoder-only pose file (default: encoder.csv beside poses-out; '-': none)");
-      },
+      argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {
         const std::string& out = inv.arg("poses-out");
-        nlohmann::json summary = rfid::run_pflocalise(inv.arg("deployment"), inv.arg("model"), out, encoder_out, opt);
-        const std::vector<std::string> inputs = {inv.arg("deployment"), inv.arg("model")};
+        // A folder as the model: the simulator's oracle of a pipesim deployment.
+        const rfid::PflocaliseRun r =
+            rfid::run_pflocalise(inv.arg("deployment"), inv.arg("model"), out, opt, sim::load_oracle_model);
         // The encoder track's sidecar first: pf.csv's is the last file written (the pipeline's target).
-        if (summary["encoder_poses"].is_string()) {
-          nlohmann::json enc = {{"source", "encoder"}, {"drift_frac", 0.017}};
-          inv.write_sidecar(summary["encoder_poses"].get<std::string>(), {inv.arg("deployment")}, {{"summary", enc}});
-        }
-        inv.write_sidecar(out, inputs, {{"summary", summary}});
+        if (!r.encoder_poses.empty()) inv.write_sidecar(r.encoder_poses, {inv.arg("deployment")}, {{"summary", r.encoder_summary}});
+        inv.write_sidecar(out, {inv.arg("deployment"), inv.arg("model")}, {{"summary", r.summary}});
         return cli::kExitOk;
       });
 }

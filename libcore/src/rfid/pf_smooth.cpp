@@ -5,22 +5,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "pipescan/cli/harness.hpp"
 #include "pipescan/core/error.hpp"
 
 namespace pipescan::rfid {
-
-void SmoothOptions::register_options(cli::OptionSet& set) {
-  set.add("smooth", method, "",
-          "rts: fuse the PF track with odometry/encoder.csv by a Kalman smoother (state: chainage and the encoder's "
-          "scale error; no encoder: the PF rows as they are); off: the PF rows as they are");
-  set.add("smooth-scale-walk", scale_walk, "per sqrt(m)", "smoother: random walk of the encoder's scale error", 0.0, 1.0);
-  set.add("smooth-slip-m", slip_m, "m per sqrt(m)", "smoother: position noise of the encoder's increments", 0.0, 1.0);
-  set.add("smooth-inflate", inflate, "", "smoother: PF std multiplier (its consecutive rows are correlated)", 0.01, 1000.0);
-  set.add("smooth-floor-m", floor_m, "m", "smoother: added in quadrature to the PF std", 0.0, 10.0);
-  set.add("smooth-huber-k", huber_k, "sigma",
-          "smoother: residuals beyond this many sigmas are down-weighted (PF excursions; 0: off)", 0.0, 100.0);
-}
 
 void SmoothOptions::validate() const {
   if (method != "rts" && method != "off") throw UsageError("--smooth: expected rts or off, got '" + method + "'");

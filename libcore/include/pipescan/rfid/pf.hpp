@@ -7,7 +7,7 @@
 // and variance) and phase likelihood (von Mises from the circular mean and wrapped-normal
 // variance), combined with exponents c and 1 - c and tempered by gamma; systematic resampling
 // when the effective sample size falls below a fraction of the particle count. The tool then
-// smooths the rows with the encoder (rfid/pf_smooth.hpp). Deterministic: every random number is a
+// smooths the rows with the encoder (rfid/pf_smooth.hpp; the tool: rfid/pflocalise.hpp). Deterministic: every random number is a
 // hash of (seed, step, particle), so the output bytes do not depend on the thread count.
 #include <array>
 #include <cstdint>
@@ -51,8 +51,9 @@ struct PfOptions {
   uint64_t seed = 1;
   std::string tag_map;                // CSV epc, chainage_m: the model's channels moved onto these tags
   SmoothOptions smooth;               // run_pflocalise: the encoder smoother over the rows (localise() does not use it)
+  std::string encoder_out;            // run_pflocalise: the encoder-only track ("": encoder.csv beside the poses, "-": none)
 
-  void register_options(cli::OptionSet& set);
+  void register_options(cli::OptionSet& set);  // the tool's flags (rfid/pflocalise.cpp)
   void validate() const;  // throws UsageError on inconsistent values (e.g. motion name)
 };
 
@@ -142,14 +143,6 @@ struct DeploymentResult {
   SmoothStats smooth;
 };
 DeploymentResult localise_deployment(const SignalModel& model, const deploy::Deployment& d, const PfOptions& opt);
-
-// The tool: model file (or a pipesim deployment with truth/, see rfid/pf_oracle.hpp) ->
-// poses_out (common pose file; smoothed with the encoder per opt.smooth when the deployment has
-// odometry/encoder.csv) and, when the deployment has odometry/encoder.csv,
-// encoder_out (encoder-only poses; "" = encoder.csv beside poses_out, "-" = none).
-// Returns the summary for the sidecars.
-nlohmann::json run_pflocalise(const std::string& deployment_dir, const std::string& model_path,
-                              const std::string& poses_out, const std::string& encoder_out, const PfOptions& opt);
 
 // Mean absolute error and others of a pose track against truth/pose.csv (t_s,chainage_m,...)
 // over the truth rows inside the track's time span; for tests and the ablation table.

@@ -33,7 +33,7 @@ struct SmoothOptions {
   double huber_k = 3;              // residuals beyond this many sigmas are down-weighted (0: no reweighting)
   int iterations = 5;              // reweighting passes
 
-  void register_options(cli::OptionSet& set);
+  void register_options(cli::OptionSet& set);  // pflocalise's flags (rfid/pflocalise.cpp)
   void validate() const;  // throws UsageError
 };
 

@@ -7,14 +7,13 @@
 // what a GP model can give the particle filter, and pflocalise's test double
 // (docs/rfid-localisation.md#oracle). The signal is tabulated once per (tag, antenna, carrier)
 // on a grid of robot chainage and interpolated (RSSI linear, phase unwrapped along the grid).
-#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "pipescan/rfid/signal_model.hpp"
 
-namespace pipescan::rfid {
+namespace pipescan::sim {
 
 struct OracleOptions {
   double step_m = 0.01;         // table grid of robot chainage
@@ -25,10 +24,10 @@ struct OracleOptions {
   int threads = 2;              // for building the tables (the result does not depend on it)
 };
 
-class SimOracleModel : public SignalModel {
+class OracleModel : public rfid::SignalModel {
  public:
   // Throws DataError when dir has no truth/scene.yml or truth/tags.csv, or RFID is off there.
-  static std::unique_ptr<SimOracleModel> from_deployment(const std::string& dir, const OracleOptions& opt = {});
+  static std::unique_ptr<OracleModel> from_deployment(const std::string& dir, const OracleOptions& opt = {});
 
   int channel(const std::string& epc, int antenna) const override;
   int channel_count() const override { return int(channels_.size()); }
@@ -36,7 +35,7 @@ class SimOracleModel : public SignalModel {
   int channel_antenna(int c) const override { return channels_[size_t(c)].antenna; }
   std::pair<double, double> support_m(int c) const override { return {channels_[size_t(c)].lo, channels_[size_t(c)].hi}; }
   double tag_chainage_m(int c) const override { return channels_[size_t(c)].tag_chainage_m; }
-  SignalPrediction predict(int channel, double chainage_m, double freq_khz) const override;
+  rfid::SignalPrediction predict(int channel, double chainage_m, double freq_khz) const override;
 
   struct Channel {
     std::string epc;
@@ -59,15 +58,8 @@ class SimOracleModel : public SignalModel {
   std::vector<int> key_index_;
 };
 
-// The model a pflocalise/rfidslam command line names: a pipesim deployment folder (the oracle
-// above) or a model file (gptrain's). Throws DataError naming the file otherwise.
-// With `tag_map_csv` (columns epc, chainage_m: truth/tags.csv, rfidslam's tags.csv, a survey), a
-// gptrain model is moved onto those tag positions (GpModel::moved_onto_tags): a lab model then
-// localises in a pipe whose tags sit elsewhere; channels of unlisted EPCs are dropped.
-std::unique_ptr<SignalModel> load_signal_model(const std::string& path, const std::string& tag_map_csv = "");
+// The oracle of the pipesim deployment `dir` with the default options: what pflocalise takes
+// for a model argument that is a folder (rfid::load_signal_model's folder_model).
+std::unique_ptr<rfid::SignalModel> load_oracle_model(const std::string& dir);
 
-// A tag map file (deploy::read_tags_csv: hex EPCs upper-cased, duplicates refused, extra columns
-// such as rfidslam's std_m ignored): EPC -> chainage (m). Throws DataError naming file and line.
-std::map<std::string, double> read_tag_map(const std::string& csv_path);
-
-}  // namespace pipescan::rfid
+}  // namespace pipescan::sim

@@ -1,6 +1,6 @@
-// The simulator's noise-free signal as a SignalModel (rfid/pf_oracle.hpp): pflocalise's test
-// double and upper bound until/beside gptrain's GP models.
-#include "pipescan/rfid/pf_oracle.hpp"
+// The simulator's noise-free signal as a SignalModel (sim/oracle_model.hpp): pflocalise's test
+// double and upper bound beside gptrain's GP models.
+#include "pipescan/sim/oracle_model.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -11,11 +11,10 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/csv.hpp"
-#include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
 #include "pipescan/sim/scene.hpp"
 
-namespace pipescan::rfid {
+namespace pipescan::sim {
 
 namespace {
 constexpr double kTwoPi = 6.283185307179586476925;
@@ -32,23 +31,23 @@ double wrap_2pi(double x) {
 }
 }  // namespace
 
-std::unique_ptr<SimOracleModel> SimOracleModel::from_deployment(const std::string& dir, const OracleOptions& opt) {
+std::unique_ptr<OracleModel> OracleModel::from_deployment(const std::string& dir, const OracleOptions& opt) {
   namespace fs = std::filesystem;
   const std::string scene_path = dir + "/truth/scene.yml", tags_path = dir + "/truth/tags.csv";
   if (!fs::is_regular_file(scene_path))
     throw DataError(dir, "not a model: a model is a gptrain model file or a pipesim deployment with truth/scene.yml (oracle)");
-  sim::Scene scene = sim::load_scene(scene_path);
+  Scene scene = load_scene(scene_path);
   if (fs::is_regular_file(dir + "/deployment.yml")) scene.stage = deploy::read_deployment_yml(dir + "/deployment.yml").stage;
   if (!scene.rfid.enabled) throw DataError(scene_path, "the scene has no RFID: no oracle model");
-  sim::RfidConfig cfg = scene.rfid.reader;
+  RfidConfig cfg = scene.rfid.reader;
   cfg.pipe_radius_mm = scene.pipe.nominal_diameter_mm / 2 - (scene.lined() ? scene.liner.thickness_mm : 0);
   const int facing = scene.robot.facing >= 0 ? 1 : -1;
 
-  std::vector<sim::TagTruth> tags;
+  std::vector<TagTruth> tags;
   {
     io::CsvReader r(tags_path, {"epc", "chainage_m", "clock_deg", "known"});
     while (r.next()) {
-      sim::TagTruth t;
+      TagTruth t;
       t.epc = std::string(r.str(0));
       std::transform(t.epc.begin(), t.epc.end(), t.epc.begin(), [](unsigned char ch) { return char(std::toupper(ch)); });
       t.chainage_m = r.number(1);
@@ -59,9 +58,9 @@ std::unique_ptr<SimOracleModel> SimOracleModel::from_deployment(const std::strin
   }
   if (tags.empty()) throw DataError(tags_path, "no known tags");
 
-  auto model = std::unique_ptr<SimOracleModel>(new SimOracleModel());
+  auto model = std::unique_ptr<OracleModel>(new OracleModel());
   model->opt_ = opt;
-  sim::RfidModel rm(cfg);
+  RfidModel rm(cfg);
   model->carriers_khz_ = rm.channels_khz();
   const auto& car = model->carriers_khz_;
   const int n_ant = int(cfg.antennas.size());
@@ -79,7 +78,7 @@ std::unique_ptr<SimOracleModel> SimOracleModel::from_deployment(const std::strin
   // same whatever the thread count.
   auto build = [&](size_t k) {
     Channel& ch = model->channels_[k];
-    const sim::TagTruth& t = tags[k / size_t(n_ant)];
+    const TagTruth& t = tags[k / size_t(n_ant)];
     const int ai = ch.antenna - 1;
     auto prepared = rm.prepare(t, 0);
     const double offset = facing * cfg.antennas[size_t(ai)].offset_m;  // antenna = robot + offset
@@ -88,7 +87,7 @@ std::unique_ptr<SimOracleModel> SimOracleModel::from_deployment(const std::strin
     for (double d = -opt.range_m; d <= opt.range_m + 1e-9; d += kProbeStepM) {
       const double x = t.chainage_m + d;
       for (double f : probe) {
-        sim::SignalSample s = rm.sample(*prepared, ai, x + offset, facing, f);
+        SignalSample s = rm.sample(*prepared, ai, x + offset, facing, f);
         if (s.tag_power_dbm >= floor_tag && s.rssi_dbm >= floor_rssi) {
           lo = std::min(lo, x);
           hi = std::max(hi, x);
@@ -110,7 +109,7 @@ std::unique_ptr<SimOracleModel> SimOracleModel::from_deployment(const std::strin
     for (size_t c = 0; c < car.size(); ++c) {
       double prev = 0;
       for (int i = 0; i < ch.rows; ++i) {
-        sim::SignalSample s = rm.sample(*prepared, ai, ch.x0 + i * opt.step_m + offset, facing, car[c]);
+        SignalSample s = rm.sample(*prepared, ai, ch.x0 + i * opt.step_m + offset, facing, car[c]);
         double ph = s.phase_rad;
         if (i > 0) ph = prev + std::remainder(ph - prev, kTwoPi);  // unwrap along the grid
         prev = ph;
@@ -147,14 +146,14 @@ std::unique_ptr<SimOracleModel> SimOracleModel::from_deployment(const std::strin
   return model;
 }
 
-int SimOracleModel::channel(const std::string& epc, int antenna) const {
+int OracleModel::channel(const std::string& epc, int antenna) const {
   const std::string k = epc + "#" + std::to_string(antenna);
   auto it = std::lower_bound(keys_.begin(), keys_.end(), std::make_pair(k, -1));
   return it != keys_.end() && it->first == k ? it->second : -1;
 }
 
-SignalPrediction SimOracleModel::predict(int c, double x, double freq_khz) const {
-  SignalPrediction p;
+rfid::SignalPrediction OracleModel::predict(int c, double x, double freq_khz) const {
+  rfid::SignalPrediction p;
   const Channel& ch = channels_[size_t(c)];
   if (ch.rows == 0 || !(x >= ch.lo && x <= ch.hi)) return p;
   // The carrier: exact hop-set channel, else the nearest (and no phase without a carrier).
@@ -194,29 +193,8 @@ SignalPrediction SimOracleModel::predict(int c, double x, double freq_khz) const
   return p;
 }
 
-std::map<std::string, double> read_tag_map(const std::string& csv_path) {
-  std::map<std::string, double> at;
-  for (const deploy::TagPosition& t : deploy::read_tags_csv(csv_path)) at.emplace(t.epc, t.chainage_m);
-  if (at.empty()) throw DataError(csv_path, "at least one tag (epc, chainage_m)");
-  return at;
+std::unique_ptr<rfid::SignalModel> load_oracle_model(const std::string& dir) {
+  return OracleModel::from_deployment(dir);
 }
 
-std::unique_ptr<SignalModel> load_signal_model(const std::string& path, const std::string& tag_map_csv) {
-  namespace fs = std::filesystem;
-  if (fs::is_directory(path)) {
-    if (!tag_map_csv.empty())
-      throw UsageError("--tag-map moves a gptrain model file's channels; " + path + " is a deployment folder (the "
-                       "simulator's oracle knows its own tags)");
-    return SimOracleModel::from_deployment(path);
-  }
-  if (!fs::exists(path)) throw DataError(path, "no such model file");
-  GpModel m = GpModel::load(path);  // throws DataError naming the file
-  if (!tag_map_csv.empty()) {
-    m = m.moved_onto_tags(read_tag_map(tag_map_csv), tag_map_csv);
-    if (m.channel_count() == 0)
-      throw DataError(tag_map_csv, "at least one EPC of the model " + path + " (none of its tags is listed)");
-  }
-  return std::make_unique<GpModel>(std::move(m));
-}
-
-}  // namespace pipescan::rfid
+}  // namespace pipescan::sim
