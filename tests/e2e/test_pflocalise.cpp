@@ -28,7 +28,7 @@
 #include "pipescan/rfid/pf.hpp"
 #include "pipescan/rfid/pflocalise.hpp"
 #include "pipescan/sim/oracle_model.hpp"
-#include "pipescan/report/plot.hpp"
+#include "pipescan/plot/chart.hpp"
 #include "test_support.hpp"
 
 using namespace pipescan;
@@ -202,7 +202,7 @@ TEST(PflocaliseE2E, FieldRunMillimetreAccuracyOverSeeds) {
     ASSERT_TRUE(model) << kind;
     rfid::PfOptions opt;  // defaults: 300 particles, RSSI + phase, both antennas
     double sum = 0, sum2 = 0, enc_end = 0, enc_mae = 0;
-    std::vector<report::BoxGroup> boxes;
+    std::vector<plot::BoxGroup> boxes;
     for (int s = 1; s <= n; ++s) {
       const std::string dir = run_of(v, s);
       ASSERT_FALSE(dir.empty());
@@ -221,7 +221,7 @@ TEST(PflocaliseE2E, FieldRunMillimetreAccuracyOverSeeds) {
       sum2 += e.pf.mae_m * e.pf.mae_m;
       enc_end += std::abs(e.encoder.end_m);
       enc_mae += e.encoder.mae_m;
-      report::BoxGroup g{std::to_string(s), {}};
+      plot::BoxGroup g{std::to_string(s), {}};
       for (size_t i = 0; i < a.size(); i += 3) g.values.push_back(a[i] * 1e3);  // 10 per second
       boxes.push_back(std::move(g));
     }
@@ -230,14 +230,14 @@ TEST(PflocaliseE2E, FieldRunMillimetreAccuracyOverSeeds) {
     std::printf("%s model, %d seeds: MAE mean %.2f mm, std over seeds %.2f mm; encoder MAE %.3f m, |error| at 49.4 m %.3f m\n",
                 kind.c_str(), n, mean * 1e3, sd * 1e3, enc_mae / n, enc_end / n);
     EXPECT_GT(enc_end / n, 0.5);  // the encoder drifts (thesis: 0.82 m after 50 m)
-    report::ChartSpec spec;
+    plot::ChartSpec spec;
     spec.title = "pflocalise |error| per run, field-600-50m-rfid, " + kind + " model (mean MAE " +
                  io::format_fixed(mean * 1e3, 2) + " mm)";
     spec.x_label = "test run (pipesim --seed)";
     spec.y_label = "|chainage error| (mm)";
     spec.y_min = 0;
     spec.ref_lines = {{2.0, "2 mm", 7}};
-    report::write_box_plot(results_dir() + "/accuracy_boxplot_" + kind + ".png", spec, boxes);
+    plot::write_box_plot(results_dir() + "/accuracy_boxplot_" + kind + ".png", spec, boxes);
   }
   EXPECT_LE(mean_of["oracle"], 0.002);
   EXPECT_LE(mean_of["gp"], 0.004);

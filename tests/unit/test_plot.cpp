@@ -4,14 +4,14 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "pipescan/core/error.hpp"
-#include "pipescan/report/plot.hpp"
+#include "pipescan/plot/chart.hpp"
 #include "test_support.hpp"
 
 using namespace pipescan;
 
 TEST(Plot, BoxStatsMatchTukeyWithLinearQuantiles) {
   // numpy.percentile([1..9, 100], [25, 50, 75]) = 3.25, 5.5, 7.75; 100 is beyond q3 + 1.5 IQR.
-  report::BoxStats b = report::box_stats({5, 1, 2, 3, 4, 6, 7, 8, 9, 100, NAN});
+  plot::BoxStats b = plot::box_stats({5, 1, 2, 3, 4, 6, 7, 8, 9, 100, NAN});
   EXPECT_EQ(b.n, 10u);
   EXPECT_DOUBLE_EQ(b.q1, 3.25);
   EXPECT_DOUBLE_EQ(b.median, 5.5);
@@ -24,17 +24,17 @@ TEST(Plot, BoxStatsMatchTukeyWithLinearQuantiles) {
 }
 
 TEST(Plot, LineChartDrawsTheSeriesWhereItBelongs) {
-  report::ChartSpec spec;
+  plot::ChartSpec spec;
   spec.title = "t";
   spec.x_label = "chainage (m)";
   spec.y_label = "RSSI (dBm)";
   spec.x_min = 0, spec.x_max = 10, spec.y_min = 0, spec.y_max = 10;
-  report::Series s;
+  plot::Series s;
   s.x = {0, 10};
   s.y = {5, 5};
   s.colour = 1;  // orange: BGR (0, 159, 230)
   s.thickness = 3;
-  std::vector<unsigned char> png = report::line_chart_png(spec, {s});
+  std::vector<unsigned char> png = plot::line_chart_png(spec, {s});
   cv::Mat img = cv::imdecode(png, cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty());
   EXPECT_EQ(img.cols, 1000);
@@ -53,30 +53,30 @@ TEST(Plot, LineChartDrawsTheSeriesWhereItBelongs) {
   EXPECT_GE(rows_with, 2);
   EXPECT_LE(rows_with, 5);
   // Same input, same bytes.
-  EXPECT_EQ(png, report::line_chart_png(spec, {s}));
+  EXPECT_EQ(png, plot::line_chart_png(spec, {s}));
 }
 
 TEST(Plot, NothingToDrawIsAnErrorAndWritesNothing) {
   test::TempDir dir;
-  report::ChartSpec spec;
-  report::Series s;
+  plot::ChartSpec spec;
+  plot::Series s;
   s.x = {1, 2};
   s.y = {NAN, NAN};
-  EXPECT_THROW(report::write_line_chart(dir.file("x.png"), spec, {s}), DataError);
-  EXPECT_THROW(report::write_box_plot(dir.file("y.png"), spec, {{"a", {}}}), DataError);
+  EXPECT_THROW(plot::write_line_chart(dir.file("x.png"), spec, {s}), DataError);
+  EXPECT_THROW(plot::write_box_plot(dir.file("y.png"), spec, {{"a", {}}}), DataError);
   spec.log_y = true;
-  EXPECT_THROW(report::write_box_plot(dir.file("z.png"), spec, {{"a", {-1, 0}}}), DataError);
+  EXPECT_THROW(plot::write_box_plot(dir.file("z.png"), spec, {{"a", {-1, 0}}}), DataError);
   EXPECT_TRUE(cv::imread(dir.file("x.png")).empty());
 }
 
 TEST(Plot, BoxPlotLogAxisWritesAFile) {
   test::TempDir dir;
-  report::ChartSpec spec;
+  plot::ChartSpec spec;
   spec.title = "localisation error";
   spec.y_label = "abs error (mm)";
   spec.log_y = true;
   spec.ref_lines.push_back({2.0, "target 2 mm"});
-  report::write_box_plot(dir.file("sub/box.png"), spec,
+  plot::write_box_plot(dir.file("sub/box.png"), spec,
                          {{"twin", {1.1, 1.5, 1.9, 2.2, 1.3}}, {"single", {20, 35, 18, 60, 300}}});
   cv::Mat img = cv::imread(dir.file("sub/box.png"));
   ASSERT_FALSE(img.empty());

@@ -6,7 +6,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
-#include "pipescan/report/plot.hpp"
+#include "pipescan/plot/chart.hpp"
 
 namespace pipescan::rfid {
 
@@ -42,9 +42,9 @@ int plot_gp_model(const GpModel& model, const std::vector<std::string>& deployme
     const ChannelFit& f = model.fits()[static_cast<size_t>(c)];
     const Pts& p = pts[static_cast<size_t>(c)];
     const std::string stem = dir + "/" + f.epc + "_a" + std::to_string(f.antenna);
-    report::Series reads{"reads", p.x, p.rssi, report::SeriesStyle::Points, 0, 2};
-    report::Series mean{"GP mean", {}, {}, report::SeriesStyle::Line, 1, 2};
-    report::Series lo{"+-2 sigma (one read)", {}, {}, report::SeriesStyle::Line, 7, 1}, hi{"", {}, {}, report::SeriesStyle::Line, 7, 1};
+    plot::Series reads{"reads", p.x, p.rssi, plot::SeriesStyle::Points, 0, 2};
+    plot::Series mean{"GP mean", {}, {}, plot::SeriesStyle::Line, 1, 2};
+    plot::Series lo{"+-2 sigma (one read)", {}, {}, plot::SeriesStyle::Line, 7, 1}, hi{"", {}, {}, plot::SeriesStyle::Line, 7, 1};
     const double step = std::max(model.grid_step_m(), (f.hi_m - f.lo_m) / 2000);
     for (double x = f.lo_m; x <= f.hi_m; x += step) {
       const SignalPrediction sp = model.predict(c, x, 0);
@@ -57,7 +57,7 @@ int plot_gp_model(const GpModel& model, const std::vector<std::string>& deployme
       hi.x.push_back(x);
       hi.y.push_back(sp.rssi_mean_dbm + 2 * s);
     }
-    report::ChartSpec spec;
+    plot::ChartSpec spec;
     char title[256];
     std::snprintf(title, sizeof title, "%s antenna %d: RSSI, %ld reads, %ld outliers, l = %.3f m, sigma_f = %.2f dB, sigma_n = %.2f dB, RMS %.2f dB",
                   f.epc.c_str(), f.antenna, f.n_reads, f.n_outliers, f.hyper.length_m, f.hyper.sigma_f,
@@ -66,11 +66,11 @@ int plot_gp_model(const GpModel& model, const std::vector<std::string>& deployme
     spec.x_label = "chainage (m)";
     spec.y_label = "RSSI (dBm)";
     if (!p.x.empty()) {
-      report::write_line_chart(stem + "_rssi.png", spec, {reads, lo, hi, mean});
+      plot::write_line_chart(stem + "_rssi.png", spec, {reads, lo, hi, mean});
       ++written;
     }
     if (f.phase.ok && !p.pred_phase.empty()) {
-      report::ChartSpec ps;
+      plot::ChartSpec ps;
       std::snprintf(title, sizeof title, "%s antenna %d: phase, map circular RMS %.3f rad (kappa %.3f, x0 %.3f m)",
                     f.epc.c_str(), f.antenna, f.phase.circ_rms_rad, f.phase.kappa, f.phase.x0_m);
       ps.title = title;
@@ -78,9 +78,9 @@ int plot_gp_model(const GpModel& model, const std::vector<std::string>& deployme
       ps.y_label = "phase (rad)";
       ps.y_min = 0;
       ps.y_max = 2 * 3.14159265358979323846;
-      report::write_line_chart(stem + "_phase.png", ps,
-                               {{"reads", p.x, p.phase, report::SeriesStyle::Points, 0, 2},
-                                {"map at the read's carrier", p.pred_phase_x, p.pred_phase, report::SeriesStyle::Points, 1, 1}});
+      plot::write_line_chart(stem + "_phase.png", ps,
+                               {{"reads", p.x, p.phase, plot::SeriesStyle::Points, 0, 2},
+                                {"map at the read's carrier", p.pred_phase_x, p.pred_phase, plot::SeriesStyle::Points, 1, 1}});
       ++written;
     }
   }

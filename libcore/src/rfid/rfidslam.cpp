@@ -12,7 +12,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/log.hpp"
 #include "pipescan/io/csv.hpp"
-#include "pipescan/report/plot.hpp"
+#include "pipescan/plot/chart.hpp"
 #include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/rfid/slam_lab_model.hpp"
 
@@ -138,29 +138,29 @@ namespace {
 // tag it matched (y); inliers, outliers and injected false matches apart. A match sits on the
 // line y = x - tag (forward) of its tag, so each tag draws a short diagonal stroke.
 void write_match_plot(const std::string& path, const SlamResult& res) {
-  report::Series in{"inlier matches", {}, {}, report::SeriesStyle::Points, 2, 2};
-  report::Series out{"outliers (> 3 std)", {}, {}, report::SeriesStyle::Points, 1, 3};
-  report::Series inj{"injected false matches", {}, {}, report::SeriesStyle::Points, 4, 3};
+  plot::Series in{"inlier matches", {}, {}, plot::SeriesStyle::Points, 2, 2};
+  plot::Series out{"outliers (> 3 std)", {}, {}, plot::SeriesStyle::Points, 1, 3};
+  plot::Series inj{"injected false matches", {}, {}, plot::SeriesStyle::Points, 4, 3};
   auto x_at = [&](double t) {
     auto it = std::lower_bound(res.poses.begin(), res.poses.end(), t,
                                [](const deploy::PoseSample& p, double v) { return p.t_s < v; });
     return it == res.poses.end() ? res.poses.back().chainage_m : it->chainage_m;
   };
   for (const auto& m : res.matches) {
-    report::Series& s = m.injected ? inj : m.outlier ? out : in;
+    plot::Series& s = m.injected ? inj : m.outlier ? out : in;
     s.x.push_back(x_at(m.t_s));
     s.y.push_back(m.offset_m);
   }
-  report::ChartSpec spec;
+  plot::ChartSpec spec;
   spec.title = "rfidslam: signal matches along the pipe (" + std::to_string(res.tags.size()) + " tags mapped)";
   spec.x_label = "robot chainage (m)";
   spec.y_label = "offset from the matched tag (m)";
   spec.width_px = 1400;
   spec.height_px = 500;
-  std::vector<report::Series> series;
+  std::vector<plot::Series> series;
   for (auto* s : {&in, &out, &inj})
     if (!s->x.empty()) series.push_back(*s);
-  report::write_line_chart(path, spec, series);
+  plot::write_line_chart(path, spec, series);
 }
 
 void write_tags_csv(const std::string& path, const std::vector<SlamTag>& tags) {

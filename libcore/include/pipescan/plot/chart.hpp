@@ -3,11 +3,13 @@
 // plots, SLAM matches, thickness along chainage): line/scatter charts and box plots drawn with
 // OpenCV, deterministic bytes, written atomically. Not a plotting library: axes with nice
 // ticks, a legend, reference lines, optional log y. OpenCV stays out of this header.
+// A module of its own below the tools' modules (it depends on core and io only), so rfid and
+// report can both draw.
 #include <limits>
 #include <string>
 #include <vector>
 
-namespace pipescan::report {
+namespace pipescan::plot {
 
 enum class SeriesStyle { Line, Points, LinePoints };
 
@@ -57,4 +59,4 @@ std::vector<unsigned char> box_plot_png(const ChartSpec& spec, const std::vector
 void write_line_chart(const std::string& path, const ChartSpec& spec, const std::vector<Series>& series);
 void write_box_plot(const std::string& path, const ChartSpec& spec, const std::vector<BoxGroup>& groups);
 
-}  // namespace pipescan::report
+}  // namespace pipescan::plot

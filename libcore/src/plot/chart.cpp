@@ -1,6 +1,6 @@
-// PNG charts (report/plot.hpp): OpenCV drawing with anti-aliased lines and Hershey text; no
+// PNG charts (plot/chart.hpp): OpenCV drawing with anti-aliased lines and Hershey text; no
 // clock, no randomness, so the bytes depend on the data only.
-#include "pipescan/report/plot.hpp"
+#include "pipescan/plot/chart.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +11,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 
-namespace pipescan::report {
+namespace pipescan::plot {
 
 namespace {
 
@@ -336,4 +336,4 @@ void write_box_plot(const std::string& path, const ChartSpec& spec, const std::v
   write_bytes(path, box_plot_png(spec, groups));
 }
 
-}  // namespace pipescan::report
+}  // namespace pipescan::plot
