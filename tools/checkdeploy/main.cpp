@@ -1,9 +1,6 @@
 // checkdeploy: validate a deployment folder against the contract and say what it holds.
-#include <cstdio>
-
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/core/log.hpp"
-#include "pipescan/deploy/check.hpp"
+#include "pipescan/deploy/checkdeploy.hpp"
 
 int main(int argc, char** argv) {
   using namespace pipescan;
@@ -16,13 +13,7 @@ int main(int argc, char** argv) {
       argc, argv, spec,
       [&](cli::OptionSet& set) { set.flag("all-images", opt.all_images, "decode every image, not just the first and last"); },
       [&](const cli::Invocation& inv) {
-        auto report = deploy::check_deployment(inv.arg("deployment"), opt);
-        for (const auto& line : report.lines) std::printf("%s\n", line.c_str());
-        if (!report.problems.empty()) {
-          log::error(std::to_string(report.problems.size()) + " problem(s); first: " + report.problems.front());
-          return cli::kExitData;
-        }
-        log::info("deployment is valid");
-        return cli::kExitOk;
+        const deploy::CheckReport report = deploy::run_checkdeploy(inv.arg("deployment"), opt);
+        return report.problems.empty() ? cli::kExitOk : cli::kExitData;
       });
 }
