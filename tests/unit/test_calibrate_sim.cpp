@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "pipescan/calib/calibrate.hpp"
+#include "pipescan/calib/stereo_calib.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/sim/checkerboard.hpp"
 #include "pipescan/sim/render.hpp"

@@ -1,8 +1,6 @@
 // calibrate: chessboard image sets (left/ right/ [rgb/]) -> calib/stereo.yml.
 #include "pipescan/calib/calibrate.hpp"
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/core/log.hpp"
-#include "pipescan/deploy/deployment.hpp"
 
 int main(int argc, char** argv) {
   using namespace pipescan;
@@ -21,14 +19,9 @@ int main(int argc, char** argv) {
       [&](const cli::Invocation& inv) {
         const std::string& dir = inv.arg("checkerboard");
         const std::string& out = inv.arg("stereo.yml");
-        calib::CalibrationResult res = calib::calibrate_dir(dir, opt);
-        for (const auto& line : calib::summary_lines(res)) log::info(line);
-        const std::string csv = calib::views_csv_path(out);
-        deploy::write_stereo_yml(out, res.calib);
-        calib::write_views_csv(csv, res);
-        inv.write_sidecar(out, {dir}, {{"summary", res.summary()}, {"views_csv", csv}});
-        inv.write_sidecar(csv, {dir});
-        log::info("wrote " + out + " and " + csv);
+        const calib::CalibrateRun r = calib::run_calibrate(dir, out, opt);
+        inv.write_sidecar(out, {dir}, {{"summary", r.result.summary()}, {"views_csv", r.views_csv}});
+        inv.write_sidecar(r.views_csv, {dir});
         return cli::kExitOk;
       });
 }
