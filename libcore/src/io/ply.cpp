@@ -414,6 +414,217 @@ bool is_pad_comment(const std::string& c) {
   return std::all_of(c.begin() + long(n), c.end(), [](char ch) { return ch == kPadFill; });
 }
 
+// ---- read_ply's stages
+
+struct PlyHeader {
+  Encoding enc = Encoding::Ascii;
+  std::vector<Element> elements;
+  std::vector<std::string> comments;  // without the writers' padding comments
+};
+
+// One "property ..." header line (its tokens `t`): a scalar or a list with its count type.
+Property parse_property(const std::vector<std::string>& t, const std::string& line, const std::string& path, long ln) {
+  Property p;
+  if (t.size() >= 2 && t[1] == "list") {
+    if (t.size() != 5) throw DataError(path, ln, "bad list property line '" + line + "'");
+    auto ct = parse_ply_type(t[2]);
+    if (!ct) throw DataError(path, ln, "unsupported property type '" + t[2] + "'");
+    if (is_float_type(*ct)) throw DataError(path, ln, "unsupported list length type '" + t[2] + "'");
+    auto it = parse_ply_type(t[3]);
+    if (!it) throw DataError(path, ln, "unsupported property type '" + t[3] + "'");
+    p.is_list = true;
+    p.count_type = *ct;
+    p.type = *it;
+    p.name = t[4];
+  } else {
+    if (t.size() != 3) throw DataError(path, ln, "bad property line '" + line + "'");
+    auto pt = parse_ply_type(t[1]);
+    if (!pt) throw DataError(path, ln, "unsupported property type '" + t[1] + "'");
+    p.type = *pt;
+    p.name = t[2];
+  }
+  return p;
+}
+
+// The magic and the header up to end_header; throws DataError naming the line otherwise.
+PlyHeader read_header(Input& in, const std::string& path) {
+  std::string line;
+  constexpr size_t kMaxHeaderLine = 64 * 1024;  // a binary file fed by mistake must not be slurped as one line
+
+  const bool got = in.read_line(line, kMaxHeaderLine);
+  const size_t end = line.find_last_not_of(" \t");  // tolerate trailing blanks after the magic
+  if (!got || line.size() > kMaxHeaderLine || end == std::string::npos || line.compare(0, end + 1, "ply") != 0)
+    throw DataError(path, "not a PLY file (missing 'ply' magic)");
+
+  PlyHeader h;
+  std::optional<Encoding> enc;
+  std::vector<Element>& elements = h.elements;
+  bool ended = false;
+  for (;;) {
+    const long ln = in.line();
+    if (!in.read_line(line, kMaxHeaderLine)) break;
+    if (line.size() > kMaxHeaderLine) throw DataError(path, ln, "header line too long");
+    const std::vector<std::string> t = split_ws(line);
+    if (t.empty()) continue;
+    const std::string& kw = t[0];
+    if (kw == "end_header") {
+      ended = true;
+      break;
+    }
+    if (kw == "comment") {
+      const size_t at = line.find("comment") + 7;
+      std::string text = at < line.size() ? line.substr(at + 1) : "";
+      if (!is_pad_comment(text)) h.comments.push_back(std::move(text));
+    } else if (kw == "obj_info") {
+      // informational only
+    } else if (kw == "format") {
+      if (t.size() != 3) throw DataError(path, ln, "bad format line '" + line + "'");
+      if (t[1] == "ascii") enc = Encoding::Ascii;
+      else if (t[1] == "binary_little_endian") enc = Encoding::BinaryLE;
+      else if (t[1] == "binary_big_endian") enc = Encoding::BinaryBE;
+      else throw DataError(path, ln, "unsupported format '" + t[1] + "'");
+    } else if (kw == "element") {
+      Element e;
+      if (t.size() != 3 || !parse_u64(t[2], e.count)) throw DataError(path, ln, "bad element line '" + line + "'");
+      e.name = t[1];
+      elements.push_back(std::move(e));
+    } else if (kw == "property") {
+      if (elements.empty()) throw DataError(path, ln, "property before any element");
+      elements.back().props.push_back(parse_property(t, line, path, ln));
+    } else {
+      throw DataError(path, ln, "unexpected header line '" + line + "'");
+    }
+  }
+  if (!ended) throw DataError(path, "truncated header (no end_header line)");
+  if (!enc) throw DataError(path, "header has no format line");
+  h.enc = *enc;
+  return h;
+}
+
+// What each vertex property feeds: >= 0 a scalar's index, else one of these.
+enum Role : int { kSkip = -1, kX = -2, kY = -3, kZ = -4, kR = -5, kG = -6, kB = -7 };
+
+struct VertexLayout {
+  const Element* vertex = nullptr;
+  std::vector<int> roles;  // per vertex property
+  bool has_rgb = false;
+};
+
+// The vertex element's x y z, colour (the first complete set of names) and scalars (every other
+// non-list property, added to d.scalars in file order).
+VertexLayout vertex_layout(const PlyHeader& h, const std::string& path, PlyData& d) {
+  VertexLayout lay;
+  for (const Element& e : h.elements)
+    if (e.name == "vertex") {
+      lay.vertex = &e;
+      break;
+    }
+  if (!lay.vertex) throw DataError(path, "no vertex element");
+  const Element* vertex = lay.vertex;
+  std::vector<int>& roles = lay.roles;
+  roles.assign(vertex->props.size(), kSkip);
+  auto find = [&](const char* name) -> int {
+    for (size_t i = 0; i < vertex->props.size(); ++i)
+      if (!vertex->props[i].is_list && vertex->props[i].name == name && roles[i] == kSkip) return int(i);
+    return -1;
+  };
+  const char* axis[] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k) {
+    const int i = find(axis[k]);
+    if (i < 0) throw DataError(path, std::string("vertex element lacks property '") + axis[k] + "'");
+    roles[size_t(i)] = kX - k;
+  }
+  static const char* colour_sets[][3] = {
+      {"red", "green", "blue"}, {"r", "g", "b"}, {"diffuse_red", "diffuse_green", "diffuse_blue"}};
+  for (const auto& set : colour_sets) {
+    const int r = find(set[0]), g = find(set[1]), b = find(set[2]);
+    if (r >= 0 && g >= 0 && b >= 0) {
+      roles[size_t(r)] = kR;
+      roles[size_t(g)] = kG;
+      roles[size_t(b)] = kB;
+      lay.has_rgb = true;
+      break;
+    }
+  }
+  for (size_t i = 0; i < vertex->props.size(); ++i) {
+    if (roles[i] != kSkip || vertex->props[i].is_list) continue;
+    roles[i] = int(d.scalars.size());
+    d.scalars.push_back(PlyScalar{vertex->props[i].name, {}});
+  }
+  return lay;
+}
+
+// Every element's rows in header order: vertices into d, faces (fanned into triangles) into
+// d.faces, other elements read and dropped.
+void read_body(Input& in, const PlyHeader& h, const VertexLayout& lay, const std::string& path, PlyData& d) {
+  const Element* vertex = lay.vertex;
+  const uint64_t n_vertices = vertex->count;
+  // A bogus header count must not turn into a giant allocation before a single byte is read.
+  const size_t reserve = size_t(std::min<uint64_t>(n_vertices, uint64_t(1) << 22));
+  d.xyz.reserve(reserve);
+  if (lay.has_rgb) d.rgb.reserve(reserve);
+  for (PlyScalar& s : d.scalars) s.values.reserve(reserve);
+
+  BodyReader body(in, h.enc, path);
+  std::vector<int64_t> polygon;
+  double v = 0;
+  for (const Element& e : h.elements) {
+    const bool is_vertex = &e == vertex;
+    const bool is_face = e.name == "face" && !is_vertex;
+    int index_prop = -1;
+    if (is_face) {
+      for (size_t i = 0; i < e.props.size(); ++i)
+        if (e.props[i].is_list && (e.props[i].name == "vertex_indices" || e.props[i].name == "vertex_index")) {
+          index_prop = int(i);
+          break;
+        }
+      if (index_prop < 0) throw DataError(path, "face element lacks a 'vertex_indices' list");
+    }
+    for (uint64_t idx = 0; idx < e.count; ++idx) {
+      auto truncated = [&]() {
+        return DataError(path, "truncated body: expected " + std::to_string(e.count) + " " + plural_of(e.name) +
+                                   ", got " + std::to_string(idx));
+      };
+      std::array<float, 3> xyz{};
+      std::array<uint8_t, 3> rgb{};
+      for (size_t p = 0; p < e.props.size(); ++p) {
+        const Property& prop = e.props[p];
+        if (prop.is_list) {
+          uint64_t len;
+          if (!body.count(prop, len)) throw truncated();
+          const bool indices = is_face && int(p) == index_prop;
+          if (indices) polygon.clear();
+          for (uint64_t j = 0; j < len; ++j) {
+            if (!body.value(prop.type, prop.name, v)) throw truncated();
+            if (!indices) continue;
+            if (!(v >= 0) || v >= double(n_vertices) || v > double(std::numeric_limits<int32_t>::max())) {
+              char tmp[32];
+              auto r = std::to_chars(tmp, tmp + sizeof tmp, v);
+              body.fail("face " + std::to_string(idx) + ": vertex index " + std::string(tmp, r.ptr) +
+                        " is out of range [0, " + std::to_string(n_vertices) + ")");
+            }
+            polygon.push_back(int64_t(v));
+          }
+          if (indices)
+            for (size_t j = 2; j < polygon.size(); ++j)  // fan: (0, j-1, j); fewer than 3 corners add nothing
+              d.faces.push_back({int32_t(polygon[0]), int32_t(polygon[j - 1]), int32_t(polygon[j])});
+          continue;
+        }
+        if (!body.value(prop.type, prop.name, v)) throw truncated();
+        if (!is_vertex) continue;
+        const int role = lay.roles[p];
+        if (role >= 0) d.scalars[size_t(role)].values.push_back(float(v));
+        else if (role == kX || role == kY || role == kZ) xyz[size_t(kX - role)] = float(v);
+        else if (role == kR || role == kG || role == kB) rgb[size_t(kR - role)] = to_colour(v, prop.type);
+      }
+      if (is_vertex) {
+        d.xyz.push_back(xyz);
+        if (lay.has_rgb) d.rgb.push_back(rgb);
+      }
+    }
+  }
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -469,181 +680,11 @@ void write_ply(const std::string& path, const PlyData& data, PlyFormat format) {
 
 PlyData read_ply(const std::string& path) {
   Input in(path);
-  std::string line;
-  constexpr size_t kMaxHeaderLine = 64 * 1024;  // a binary file fed by mistake must not be slurped as one line
-
-  const bool got = in.read_line(line, kMaxHeaderLine);
-  const size_t end = line.find_last_not_of(" \t");  // tolerate trailing blanks after the magic
-  if (!got || line.size() > kMaxHeaderLine || end == std::string::npos || line.compare(0, end + 1, "ply") != 0)
-    throw DataError(path, "not a PLY file (missing 'ply' magic)");
-
+  PlyHeader header = read_header(in, path);
   PlyData d;
-  std::optional<Encoding> enc;
-  std::vector<Element> elements;
-  bool ended = false;
-  for (;;) {
-    const long ln = in.line();
-    if (!in.read_line(line, kMaxHeaderLine)) break;
-    if (line.size() > kMaxHeaderLine) throw DataError(path, ln, "header line too long");
-    const std::vector<std::string> t = split_ws(line);
-    if (t.empty()) continue;
-    const std::string& kw = t[0];
-    if (kw == "end_header") {
-      ended = true;
-      break;
-    }
-    if (kw == "comment") {
-      const size_t at = line.find("comment") + 7;
-      std::string text = at < line.size() ? line.substr(at + 1) : "";
-      if (!is_pad_comment(text)) d.comments.push_back(std::move(text));
-    } else if (kw == "obj_info") {
-      // informational only
-    } else if (kw == "format") {
-      if (t.size() != 3) throw DataError(path, ln, "bad format line '" + line + "'");
-      if (t[1] == "ascii") enc = Encoding::Ascii;
-      else if (t[1] == "binary_little_endian") enc = Encoding::BinaryLE;
-      else if (t[1] == "binary_big_endian") enc = Encoding::BinaryBE;
-      else throw DataError(path, ln, "unsupported format '" + t[1] + "'");
-    } else if (kw == "element") {
-      Element e;
-      if (t.size() != 3 || !parse_u64(t[2], e.count)) throw DataError(path, ln, "bad element line '" + line + "'");
-      e.name = t[1];
-      elements.push_back(std::move(e));
-    } else if (kw == "property") {
-      if (elements.empty()) throw DataError(path, ln, "property before any element");
-      Property p;
-      if (t.size() >= 2 && t[1] == "list") {
-        if (t.size() != 5) throw DataError(path, ln, "bad list property line '" + line + "'");
-        auto ct = parse_ply_type(t[2]);
-        if (!ct) throw DataError(path, ln, "unsupported property type '" + t[2] + "'");
-        if (is_float_type(*ct)) throw DataError(path, ln, "unsupported list length type '" + t[2] + "'");
-        auto it = parse_ply_type(t[3]);
-        if (!it) throw DataError(path, ln, "unsupported property type '" + t[3] + "'");
-        p.is_list = true;
-        p.count_type = *ct;
-        p.type = *it;
-        p.name = t[4];
-      } else {
-        if (t.size() != 3) throw DataError(path, ln, "bad property line '" + line + "'");
-        auto pt = parse_ply_type(t[1]);
-        if (!pt) throw DataError(path, ln, "unsupported property type '" + t[1] + "'");
-        p.type = *pt;
-        p.name = t[2];
-      }
-      elements.back().props.push_back(std::move(p));
-    } else {
-      throw DataError(path, ln, "unexpected header line '" + line + "'");
-    }
-  }
-  if (!ended) throw DataError(path, "truncated header (no end_header line)");
-  if (!enc) throw DataError(path, "header has no format line");
-
-  const Element* vertex = nullptr;
-  for (const Element& e : elements)
-    if (e.name == "vertex") {
-      vertex = &e;
-      break;
-    }
-  if (!vertex) throw DataError(path, "no vertex element");
-  const uint64_t n_vertices = vertex->count;
-
-  // What each vertex property feeds.
-  enum Role : int { kSkip = -1, kX = -2, kY = -3, kZ = -4, kR = -5, kG = -6, kB = -7 };  // >= 0: scalar index
-  std::vector<int> roles(vertex->props.size(), kSkip);
-  auto find = [&](const char* name) -> int {
-    for (size_t i = 0; i < vertex->props.size(); ++i)
-      if (!vertex->props[i].is_list && vertex->props[i].name == name && roles[i] == kSkip) return int(i);
-    return -1;
-  };
-  const char* axis[] = {"x", "y", "z"};
-  for (int k = 0; k < 3; ++k) {
-    const int i = find(axis[k]);
-    if (i < 0) throw DataError(path, std::string("vertex element lacks property '") + axis[k] + "'");
-    roles[size_t(i)] = kX - k;
-  }
-  static const char* colour_sets[][3] = {
-      {"red", "green", "blue"}, {"r", "g", "b"}, {"diffuse_red", "diffuse_green", "diffuse_blue"}};
-  bool has_rgb = false;
-  for (const auto& set : colour_sets) {
-    const int r = find(set[0]), g = find(set[1]), b = find(set[2]);
-    if (r >= 0 && g >= 0 && b >= 0) {
-      roles[size_t(r)] = kR;
-      roles[size_t(g)] = kG;
-      roles[size_t(b)] = kB;
-      has_rgb = true;
-      break;
-    }
-  }
-  for (size_t i = 0; i < vertex->props.size(); ++i) {
-    if (roles[i] != kSkip || vertex->props[i].is_list) continue;
-    roles[i] = int(d.scalars.size());
-    d.scalars.push_back(PlyScalar{vertex->props[i].name, {}});
-  }
-
-  // A bogus header count must not turn into a giant allocation before a single byte is read.
-  const size_t reserve = size_t(std::min<uint64_t>(n_vertices, uint64_t(1) << 22));
-  d.xyz.reserve(reserve);
-  if (has_rgb) d.rgb.reserve(reserve);
-  for (PlyScalar& s : d.scalars) s.values.reserve(reserve);
-
-  BodyReader body(in, *enc, path);
-  std::vector<int64_t> polygon;
-  double v = 0;
-  for (const Element& e : elements) {
-    const bool is_vertex = &e == vertex;
-    const bool is_face = e.name == "face" && !is_vertex;
-    int index_prop = -1;
-    if (is_face) {
-      for (size_t i = 0; i < e.props.size(); ++i)
-        if (e.props[i].is_list && (e.props[i].name == "vertex_indices" || e.props[i].name == "vertex_index")) {
-          index_prop = int(i);
-          break;
-        }
-      if (index_prop < 0) throw DataError(path, "face element lacks a 'vertex_indices' list");
-    }
-    for (uint64_t idx = 0; idx < e.count; ++idx) {
-      auto truncated = [&]() {
-        return DataError(path, "truncated body: expected " + std::to_string(e.count) + " " + plural_of(e.name) +
-                                   ", got " + std::to_string(idx));
-      };
-      std::array<float, 3> xyz{};
-      std::array<uint8_t, 3> rgb{};
-      for (size_t p = 0; p < e.props.size(); ++p) {
-        const Property& prop = e.props[p];
-        if (prop.is_list) {
-          uint64_t len;
-          if (!body.count(prop, len)) throw truncated();
-          const bool indices = is_face && int(p) == index_prop;
-          if (indices) polygon.clear();
-          for (uint64_t j = 0; j < len; ++j) {
-            if (!body.value(prop.type, prop.name, v)) throw truncated();
-            if (!indices) continue;
-            if (!(v >= 0) || v >= double(n_vertices) || v > double(std::numeric_limits<int32_t>::max())) {
-              char tmp[32];
-              auto r = std::to_chars(tmp, tmp + sizeof tmp, v);
-              body.fail("face " + std::to_string(idx) + ": vertex index " + std::string(tmp, r.ptr) +
-                        " is out of range [0, " + std::to_string(n_vertices) + ")");
-            }
-            polygon.push_back(int64_t(v));
-          }
-          if (indices)
-            for (size_t j = 2; j < polygon.size(); ++j)  // fan: (0, j-1, j); fewer than 3 corners add nothing
-              d.faces.push_back({int32_t(polygon[0]), int32_t(polygon[j - 1]), int32_t(polygon[j])});
-          continue;
-        }
-        if (!body.value(prop.type, prop.name, v)) throw truncated();
-        if (!is_vertex) continue;
-        const int role = roles[p];
-        if (role >= 0) d.scalars[size_t(role)].values.push_back(float(v));
-        else if (role == kX || role == kY || role == kZ) xyz[size_t(kX - role)] = float(v);
-        else if (role == kR || role == kG || role == kB) rgb[size_t(kR - role)] = to_colour(v, prop.type);
-      }
-      if (is_vertex) {
-        d.xyz.push_back(xyz);
-        if (has_rgb) d.rgb.push_back(rgb);
-      }
-    }
-  }
+  d.comments = std::move(header.comments);
+  const VertexLayout layout = vertex_layout(header, path, d);
+  read_body(in, header, layout, path, d);
   return d;
 }
 
