@@ -1,6 +1,9 @@
 # libcore: all of pipescan's logic. Tools are thin mains over it.
 # PCL/VTK are slow to compile: keep their includes in the few sources under src/pcl/ and src/vtk/.
 file(GLOB_RECURSE core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# io/imgcodecs_module.cpp is the imgcodecs plugin, a MODULE library of its own (below).
+set(imgcodecs_module_source ${CMAKE_CURRENT_SOURCE_DIR}/src/io/imgcodecs_module.cpp)
+list(REMOVE_ITEM core_sources ${imgcodecs_module_source})
 add_library(pipescan_core STATIC ${core_sources} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 add_dependencies(pipescan_core pipescan_version)
 set_source_files_properties(${CMAKE_BINARY_DIR}/generated/version.cpp PROPERTIES GENERATED TRUE)
@@ -15,7 +18,7 @@ target_compile_options(pipescan_core PRIVATE -Wall -Wextra)
 # cv::imdecode): tools that decode only plain PNGs (io::read_image) then do not load
 # libopencv_imgcodecs and its ~120 libraries at start-up. Built into build/lib, where the tools
 # (build/bin/../lib) look first; the build path is compiled in as the fallback (test binaries).
-add_library(pipescan_imgcodecs MODULE ${CMAKE_CURRENT_SOURCE_DIR}/module/imgcodecs_module.cpp)
+add_library(pipescan_imgcodecs MODULE ${imgcodecs_module_source})
 target_link_libraries(pipescan_imgcodecs PRIVATE opencv_core opencv_imgcodecs)
 target_include_directories(pipescan_imgcodecs PRIVATE ${OpenCV_INCLUDE_DIRS})
 set_target_properties(pipescan_imgcodecs PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib PREFIX "lib"
