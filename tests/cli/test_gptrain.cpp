@@ -52,8 +52,9 @@ TEST(GptrainCli, TrainsReproduciblyAndSummarises) {
   const std::string m = dir.file("model.json");
   auto r = run_tool("gptrain", q(r1) + " " + q(r2) + " " + q(m));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  // The table on stdout: a header and one line per channel.
-  EXPECT_NE(r.out.find("epc"), std::string::npos);
+  // The table on stderr (a log, not data): a header and one line per channel.
+  EXPECT_NE(r.err.find("gptrain: epc "), std::string::npos) << r.err;
+  EXPECT_EQ(r.out, "");
   EXPECT_NE(r.err.find("channels"), std::string::npos) << r.err;
   const rfid::GpModel model = rfid::GpModel::load(m);
   EXPECT_GE(model.channel_count(), 8);  // 5 tags x 2 antennas, minus those read too rarely
@@ -72,6 +73,23 @@ TEST(GptrainCli, TrainsReproduciblyAndSummarises) {
   const std::string m2 = dir.file("model2.json");
   ASSERT_EQ(run_tool("gptrain", q(r1) + " " + q(r2) + " " + q(m2)).exit_code, 0);
   EXPECT_EQ(read_file(m), read_file(m2));
+}
+
+// -q: nothing on stdout or stderr when all goes well (the table and the summary are info logs),
+// and the model the same as without it.
+TEST(GptrainCli, QuietPrintsNothing) {
+  const std::string r1 = lab_run(1);
+  ASSERT_FALSE(r1.empty());
+  TempDir dir;
+  auto r = run_tool("gptrain", "-q --max-points 100 " + q(r1) + " " + q(dir.file("q.json")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(r.err, "");
+  auto v = run_tool("gptrain", "--max-points 100 " + q(r1) + " " + q(dir.file("v.json")));
+  ASSERT_EQ(v.exit_code, 0) << v.err;
+  EXPECT_EQ(v.out, "");
+  EXPECT_NE(v.err.find("gptrain: epc "), std::string::npos) << v.err;
+  EXPECT_EQ(read_file(dir.file("q.json")), read_file(dir.file("v.json")));
 }
 
 TEST(GptrainCli, MatchesScikitLearn) {

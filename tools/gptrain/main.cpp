@@ -14,8 +14,8 @@ int main(int argc, char** argv) {
                        true},
                       {"model-out", "output model file (JSON, format pipescan-rfid-gp-model, + .meta.json sidecar)"}},
                      "Chainage of a read: laser distance interpolated at its time, start_chainage_m + direction * "
-                     "distance. Reads of EPCs not in rfid/tags.csv (when present) are ignored. Prints the per-channel "
-                     "fit table on stdout. Method and accuracy in docs/rfid-gp.md."};
+                     "distance. Reads of EPCs not in rfid/tags.csv (when present) are ignored. Logs the per-channel "
+                     "fit table on stderr (not with -q). Method and accuracy in docs/rfid-gp.md."};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {

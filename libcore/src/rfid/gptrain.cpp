@@ -1,5 +1,5 @@
 // gptrain's tool side (rfid/gptrain.hpp): its flags, the training (gp_train.cpp), the model file,
-// the charts (gp_plot.cpp) and the report.
+// the charts (gp_plot.cpp) and the report (stderr).
 #include "pipescan/rfid/gptrain.hpp"
 
 #include <cstdio>
@@ -48,15 +48,19 @@ nlohmann::json run_gptrain(const std::vector<std::string>& deployments, const st
     const int n = plot_gp_model(res.model, deployments, opt.plot_dir);
     log::info(std::to_string(n) + " charts -> " + opt.plot_dir);
   }
-  // The per-channel table is the tool's report: stdout.
-  std::printf("%-26s %3s %6s %5s %5s %8s %8s %8s %10s %8s %8s\n", "epc", "ant", "reads", "outl", "pts", "sf_db",
-              "len_m", "sn_db", "lml", "rms_db", "ph_rad");
+  // The per-channel table is a report for the reader, not data (the model file has the fits):
+  // info lines on stderr, silent with -q.
+  char line[256];
+  std::snprintf(line, sizeof line, "%-26s %3s %6s %5s %5s %8s %8s %8s %10s %8s %8s", "epc", "ant", "reads", "outl", "pts",
+                "sf_db", "len_m", "sn_db", "lml", "rms_db", "ph_rad");
+  log::info(line);
   for (const ChannelFit& f : res.model.fits()) {
     char ph[32] = "-";
     if (f.phase.ok) std::snprintf(ph, sizeof ph, "%.3f", f.phase.circ_rms_rad);
-    std::printf("%-26s %3d %6ld %5ld %5zu %8.3f %8.4f %8.3f %10.2f %8.3f %8s\n", f.epc.c_str(), f.antenna, f.n_reads,
-                f.n_outliers, f.data.size(), f.hyper.sigma_f, f.hyper.length_m, f.hyper.sigma_n, f.lml,
-                f.rms_residual_db, ph);
+    std::snprintf(line, sizeof line, "%-26s %3d %6ld %5ld %5zu %8.3f %8.4f %8.3f %10.2f %8.3f %8s", f.epc.c_str(),
+                  f.antenna, f.n_reads, f.n_outliers, f.data.size(), f.hyper.sigma_f, f.hyper.length_m,
+                  f.hyper.sigma_n, f.lml, f.rms_residual_db, ph);
+    log::info(line);
   }
   const json& s = res.summary;
   std::string phs = s["phase_circ_rms_rad"].is_null() ? "no phase" : "phase circular RMS " + std::to_string(s["phase_circ_rms_rad"].get<double>()) + " rad";
@@ -64,7 +68,6 @@ nlohmann::json run_gptrain(const std::vector<std::string>& deployments, const st
             " reads, " + std::to_string(s["outliers"].get<long>()) + " outliers, RSSI residual RMS " +
             std::to_string(s["rms_residual_db"].get<double>()) + " dB, " + phs + ", " +
             std::to_string(s["skipped_channels"].size()) + " channels without GP -> " + model_out);
-  std::fflush(stdout);
   nlohmann::json summary = res.summary;
   summary.erase("per_channel");  // in the model file already
   return summary;

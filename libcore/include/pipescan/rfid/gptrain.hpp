@@ -1,6 +1,6 @@
 #pragma once
 // The gptrain tool: trains the measurement model (rfid/gp_model.hpp: train_gp_model) on the
-// training runs, saves it, plots the fits on request and reports the per-channel table.
+// training runs, saves it, plots the fits on request and logs the per-channel table.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -10,7 +10,7 @@
 namespace pipescan::rfid {
 
 // Trains, evaluates opt.holdout, saves the model atomically to model_out, writes the charts
-// (opt.plot_dir) and prints the per-channel table. Returns the summary for the sidecar (without
+// (opt.plot_dir) and logs the per-channel table (info: not with -q). Returns the summary for the sidecar (without
 // the per-channel fits, which the model file holds).
 nlohmann::json run_gptrain(const std::vector<std::string>& deployments, const std::string& model_out,
                            const GpTrainOptions& opt);
