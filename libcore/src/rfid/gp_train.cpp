@@ -180,11 +180,23 @@ nlohmann::json evaluate_gp_model(const GpModel& model, const std::string& deploy
           {"phase_circ_rms_rad", rms(sp, with_phase)}};
 }
 
-TrainResult train_gp_model(const std::vector<std::string>& deployments, const GpTrainOptions& opt) {
-  if (deployments.empty()) throw UsageError("gptrain: at least one training deployment");
-  std::map<std::pair<std::string, int>, ChannelReads> reads;
-  std::map<std::string, double> tag_chainage;
+namespace {
+
+// ---- train_gp_model's stages
+
+// Every training run's reads by (EPC, antenna) with their chainage, the known tags' chainages,
+// and per run what was used and ignored.
+struct TrainingReads {
+  std::map<std::pair<std::string, int>, ChannelReads> channels;
+  std::map<std::string, double> tag_chainage;  // EPC -> chainage, from the first run listing it
   json runs = json::array();
+};
+
+TrainingReads gather_training_reads(const std::vector<std::string>& deployments) {
+  TrainingReads out;
+  std::map<std::pair<std::string, int>, ChannelReads>& reads = out.channels;
+  std::map<std::string, double>& tag_chainage = out.tag_chainage;
+  json& runs = out.runs;
   for (const std::string& dir : deployments) {
     const deploy::Deployment dep = deploy::Deployment::open(dir);
     const RunReads run = run_reads(dep);
@@ -238,9 +250,16 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
                     {"outside_laser_reads", outside},
                     {"tags_csv", has_tags}});
   }
+  return out;
+}
 
+// The channels with --min-reads reads fitted on --threads workers (results in key order: the
+// same bytes whatever the count); the others listed in `skipped`.
+std::vector<ChannelFit> fit_channels(const TrainingReads& tr, const std::vector<std::string>& deployments,
+                                     const GpTrainOptions& opt, json& skipped) {
+  const std::map<std::pair<std::string, int>, ChannelReads>& reads = tr.channels;
+  const std::map<std::string, double>& tag_chainage = tr.tag_chainage;
   std::vector<ChannelFit> fits;
-  json skipped = json::array();
   log::Progress progress("gptrain", reads.size(), "channels");
   // Channels are independent: fitted on --threads workers, results kept in key order (same bytes).
   std::vector<std::pair<const std::pair<std::string, int>*, const ChannelReads*>> todo;
@@ -285,16 +304,16 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
               ": only " + std::to_string(s["n_reads"].get<size_t>()) + " reads (--min-reads " +
               std::to_string(opt.min_reads) + ")");
   if (fits.empty()) throw DataError(deployments.front(), "at least one (EPC, antenna) channel with --min-reads reads");
+  return fits;
+}
 
-  json prov{{"training_runs", runs}, {"options", {{"min_reads", opt.min_reads}, {"max_points", opt.max_points},
-                                                   {"outlier_sigma", opt.outlier_sigma}, {"no_phase", opt.no_phase}}}};
-  TrainResult res{GpModel::from_fits(std::move(fits), opt.grid_step_mm * 1e-3, prov), json::object()};
-
+// The fit summary: per channel and overall (residual RMS weighted by the reads kept).
+json fit_summary(const GpModel& model, const json& skipped, const json& runs) {
   json chans = json::array();
   long n_reads = 0, n_out = 0;
   double ss = 0, pss = 0;
   long pn = 0;
-  for (const ChannelFit& f : res.model.fits()) {
+  for (const ChannelFit& f : model.fits()) {
     chans.push_back({{"epc", f.epc},
                      {"antenna", f.antenna},
                      {"n_reads", f.n_reads},
@@ -314,14 +333,27 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
       pn += f.n_reads - f.n_outliers;
     }
   }
-  res.summary = {{"channels", res.model.channel_count()},
-                 {"skipped_channels", skipped},
-                 {"reads", n_reads},
-                 {"outliers", n_out},
-                 {"rms_residual_db", std::sqrt(ss / std::max(1L, n_reads - n_out))},
-                 {"phase_circ_rms_rad", pn > 0 ? json(std::sqrt(pss / static_cast<double>(pn))) : json(nullptr)},
-                 {"runs", runs},
-                 {"per_channel", chans}};
+  return {{"channels", model.channel_count()},
+          {"skipped_channels", skipped},
+          {"reads", n_reads},
+          {"outliers", n_out},
+          {"rms_residual_db", std::sqrt(ss / std::max(1L, n_reads - n_out))},
+          {"phase_circ_rms_rad", pn > 0 ? json(std::sqrt(pss / static_cast<double>(pn))) : json(nullptr)},
+          {"runs", runs},
+          {"per_channel", chans}};
+}
+
+}  // namespace
+
+TrainResult train_gp_model(const std::vector<std::string>& deployments, const GpTrainOptions& opt) {
+  if (deployments.empty()) throw UsageError("gptrain: at least one training deployment");
+  const TrainingReads tr = gather_training_reads(deployments);
+  json skipped = json::array();
+  std::vector<ChannelFit> fits = fit_channels(tr, deployments, opt, skipped);
+  json prov{{"training_runs", tr.runs}, {"options", {{"min_reads", opt.min_reads}, {"max_points", opt.max_points},
+                                                      {"outlier_sigma", opt.outlier_sigma}, {"no_phase", opt.no_phase}}}};
+  TrainResult res{GpModel::from_fits(std::move(fits), opt.grid_step_mm * 1e-3, prov), json::object()};
+  res.summary = fit_summary(res.model, skipped, tr.runs);
   return res;
 }
 
