@@ -59,44 +59,58 @@ class PairCost : public ceres::FirstOrderFunction {
   const Pairs& p_;
   double k0_;
 };
-}  // namespace
 
-PhaseFit fit_phase(const std::vector<double>& x, const std::vector<double>& phase, const std::vector<double>& freq,
-                   const std::vector<char>& keep, double centre_guess_m, int max_points, const GpFitOptions& fo,
-                   const PhaseFitOptions& po) {
-  PhaseFit out;
-  std::vector<size_t> idx;
+// ---- fit_phase's stages
+
+// The usable reads sorted along the pipe, the carrier f0 and the pairs of close reads (at most
+// po.max_pairs, evenly strided) whose phase differences the demodulation must explain.
+struct PhasePairs {
+  std::vector<size_t> idx;  // the reads used, by chainage
+  Pairs P;
+  double f0_khz = 0, k0 = 0;
+  bool enough_reads = false, enough_pairs = false;
+};
+
+PhasePairs phase_pairs(const std::vector<double>& x, const std::vector<double>& phase, const std::vector<double>& freq,
+                       const std::vector<char>& keep, const PhaseFitOptions& po) {
+  PhasePairs pp;
+  std::vector<size_t>& idx = pp.idx;
   for (size_t i = 0; i < x.size(); ++i)
     if (keep[i] && freq[i] > 0) idx.push_back(i);
-  if (static_cast<int>(idx.size()) < po.min_reads) return out;
+  if (static_cast<int>(idx.size()) < po.min_reads) return pp;
+  pp.enough_reads = true;
   std::stable_sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return x[a] < x[b]; });
   // f0: the median carrier, so a and b are small corrections.
   std::vector<double> fs;
   for (size_t i : idx) fs.push_back(freq[i]);
   std::nth_element(fs.begin(), fs.begin() + static_cast<long>(fs.size() / 2), fs.end());
-  out.f0_khz = fs[fs.size() / 2];
-  const double k0 = 2 * kPi * out.f0_khz * 1e3 / kC;
+  pp.f0_khz = fs[fs.size() / 2];
+  pp.k0 = 2 * kPi * pp.f0_khz * 1e3 / kC;
 
-  Pairs P;
+  Pairs& P = pp.P;
   for (size_t i : idx) {
     P.x.push_back(x[i]);
     P.ph.push_back(phase[i]);
-    P.df.push_back((freq[i] - out.f0_khz) * 1e-3);
+    P.df.push_back((freq[i] - pp.f0_khz) * 1e-3);
   }
   const int n = static_cast<int>(P.x.size());
   std::vector<std::pair<int, int>> all;
   for (int i = 0; i < n; ++i)
     for (int j = i + 1; j < n && j <= i + 8 && P.x[j] - P.x[i] < po.pair_max_dx_m; ++j) all.push_back({i, j});
-  if (all.size() < 20) return out;
+  if (all.size() < 20) return pp;
+  pp.enough_pairs = true;
   const size_t stride = std::max<size_t>(1, (all.size() + static_cast<size_t>(po.max_pairs) - 1) / static_cast<size_t>(po.max_pairs));
   for (size_t k = 0; k < all.size(); k += stride) {
     P.i.push_back(all[k].first);
     P.j.push_back(all[k].second);
   }
-  const size_t np = P.i.size();
+  return pp;
+}
 
-  // Coarse grid over (x0, kappa, b); for each, the best a by a transform over bucketed carrier
-  // differences: sum cos(r - a df) = Re sum_m Z_m exp(-i a m step).
+// Coarse grid over (x0, kappa, b); for each, the best a by a transform over bucketed carrier
+// differences: sum cos(r - a df) = Re sum_m Z_m exp(-i a m step). q = (kappa, x0, a, b).
+void grid_search(const Pairs& P, double k0, double centre_guess_m, const PhaseFitOptions& po, double q[4]) {
+  const size_t np = P.i.size();
   std::vector<int> bucket(np);
   for (size_t k = 0; k < np; ++k) {
     const double dfk = P.df[static_cast<size_t>(P.i[k])] - P.df[static_cast<size_t>(P.j[k])];
@@ -110,7 +124,11 @@ PhaseFit fit_phase(const std::vector<double>& x, const std::vector<double>& phas
     for (int m = 0; m < nb; ++m)
       rot[ia * static_cast<size_t>(nb) + static_cast<size_t>(m)] =
           std::polar(1.0, -a_grid[ia] * (m - kDfBuckets) * kDfStepMhz);
-  double best = -2, q[4] = {2.0 * 0.7, centre_guess_m, 0, 0};
+  double best = -2;
+  q[0] = 2.0 * 0.7;
+  q[1] = centre_guess_m;
+  q[2] = 0;
+  q[3] = 0;
   std::vector<std::complex<double>> Z(static_cast<size_t>(nb));
   for (double x0 = centre_guess_m - po.x0_half_range_m; x0 <= centre_guess_m + po.x0_half_range_m + 1e-9; x0 += 0.04)
     for (double kappa = 1.0; kappa <= 2.05; kappa += 0.1)
@@ -139,28 +157,34 @@ PhaseFit fit_phase(const std::vector<double>& x, const std::vector<double>& phas
           }
         }
       }
-  // Refine on the exact carriers.
-  {
-    ceres::GradientProblem problem(new PairCost(P, k0));
-    ceres::GradientProblemSolver::Options so;
-    so.line_search_direction_type = ceres::LBFGS;
-    so.max_num_iterations = 100;
-    so.logging_type = ceres::SILENT;
-    ceres::GradientProblemSolver::Summary summary;
-    double q2[4] = {q[0], q[1], q[2], q[3]};
-    ceres::Solve(so, problem, q2, &summary);
-    double c0 = 0, c1 = 0;
-    PairCost(P, k0).Evaluate(q, &c0, nullptr);
-    PairCost(P, k0).Evaluate(q2, &c1, nullptr);
-    if (c1 < c0 && std::isfinite(c1)) std::copy(q2, q2 + 4, q);
-    PairCost(P, k0).Evaluate(q, &c0, nullptr);
-    out.pair_coherence = -c0;
-  }
-  out.kappa = q[0];
-  out.x0_m = q[1];
-  out.a_rad_per_mhz = q[2];
-  out.b_rad_per_mhz_m = q[3];
+}
 
+// LBFGS on the exact carriers from the grid's best q (kept unless it improves); returns the pair
+// coherence at the result.
+double refine_demodulation(const Pairs& P, double k0, double q[4]) {
+  ceres::GradientProblem problem(new PairCost(P, k0));
+  ceres::GradientProblemSolver::Options so;
+  so.line_search_direction_type = ceres::LBFGS;
+  so.max_num_iterations = 100;
+  so.logging_type = ceres::SILENT;
+  ceres::GradientProblemSolver::Summary summary;
+  double q2[4] = {q[0], q[1], q[2], q[3]};
+  ceres::Solve(so, problem, q2, &summary);
+  double c0 = 0, c1 = 0;
+  PairCost(P, k0).Evaluate(q, &c0, nullptr);
+  PairCost(P, k0).Evaluate(q2, &c1, nullptr);
+  if (c1 < c0 && std::isfinite(c1)) std::copy(q2, q2 + 4, q);
+  PairCost(P, k0).Evaluate(q, &c0, nullptr);
+  return -c0;
+}
+
+// The demodulated phase's cos and sin smoothed by one GP each (joint hyperparameters), and the
+// circular RMS of the reads against the map.
+void smooth_phase(const PhasePairs& pp, const std::vector<double>& freq, int max_points, const GpFitOptions& fo,
+                  PhaseFit& out) {
+  const std::vector<size_t>& idx = pp.idx;
+  const Pairs& P = pp.P;
+  const int n = static_cast<int>(P.x.size());
   // Smooth cos/sin of the demodulated phase.
   std::vector<double> cx(static_cast<size_t>(n)), sx(static_cast<size_t>(n));
   for (size_t k = 0; k < idx.size(); ++k) {
@@ -187,6 +211,26 @@ PhaseFit fit_phase(const std::vector<double>& x, const std::vector<double>& phas
     ss += e * e;
   }
   out.circ_rms_rad = std::sqrt(ss / static_cast<double>(idx.size()));
+}
+
+}  // namespace
+
+PhaseFit fit_phase(const std::vector<double>& x, const std::vector<double>& phase, const std::vector<double>& freq,
+                   const std::vector<char>& keep, double centre_guess_m, int max_points, const GpFitOptions& fo,
+                   const PhaseFitOptions& po) {
+  PhaseFit out;
+  const PhasePairs pp = phase_pairs(x, phase, freq, keep, po);
+  if (!pp.enough_reads) return out;
+  out.f0_khz = pp.f0_khz;
+  if (!pp.enough_pairs) return out;
+  double q[4];
+  grid_search(pp.P, pp.k0, centre_guess_m, po, q);
+  out.pair_coherence = refine_demodulation(pp.P, pp.k0, q);
+  out.kappa = q[0];
+  out.x0_m = q[1];
+  out.a_rad_per_mhz = q[2];
+  out.b_rad_per_mhz_m = q[3];
+  smooth_phase(pp, freq, max_points, fo, out);
   out.ok = true;
   return out;
 }
