@@ -31,7 +31,17 @@ double wrap_2pi(double x) {
 }
 }  // namespace
 
-std::unique_ptr<OracleModel> OracleModel::from_deployment(const std::string& dir, const OracleOptions& opt) {
+namespace {
+
+// What the oracle needs of a pipesim deployment: the reader, the robot's facing, the known tags.
+struct OracleInput {
+  RfidConfig cfg;
+  int facing = 1;
+  std::vector<TagTruth> tags;
+};
+
+OracleInput read_oracle_input(const std::string& dir) {
+  OracleInput in;
   namespace fs = std::filesystem;
   const std::string scene_path = dir + "/truth/scene.yml", tags_path = dir + "/truth/tags.csv";
   if (!fs::is_regular_file(scene_path))
@@ -39,11 +49,12 @@ std::unique_ptr<OracleModel> OracleModel::from_deployment(const std::string& dir
   Scene scene = load_scene(scene_path);
   if (fs::is_regular_file(dir + "/deployment.yml")) scene.stage = deploy::read_deployment_yml(dir + "/deployment.yml").stage;
   if (!scene.rfid.enabled) throw DataError(scene_path, "the scene has no RFID: no oracle model");
-  RfidConfig cfg = scene.rfid.reader;
+  RfidConfig& cfg = in.cfg;
+  cfg = scene.rfid.reader;
   cfg.pipe_radius_mm = scene.pipe.nominal_diameter_mm / 2 - (scene.lined() ? scene.liner.thickness_mm : 0);
-  const int facing = scene.robot.facing >= 0 ? 1 : -1;
+  in.facing = scene.robot.facing >= 0 ? 1 : -1;
 
-  std::vector<TagTruth> tags;
+  std::vector<TagTruth>& tags = in.tags;
   {
     io::CsvReader r(tags_path, {"epc", "chainage_m", "clock_deg", "known"});
     while (r.next()) {
@@ -57,76 +68,88 @@ std::unique_ptr<OracleModel> OracleModel::from_deployment(const std::string& dir
     }
   }
   if (tags.empty()) throw DataError(tags_path, "no known tags");
+  return in;
+}
 
+// One channel's support (where the tag is readable at any of three probe carriers) and its
+// RSSI and phase tables on the chainage grid, per carrier.
+void tabulate_channel(OracleModel::Channel& ch, const TagTruth& t, const RfidModel& rm, const OracleInput& in,
+                      const std::vector<double>& car, const OracleOptions& opt) {
+  const RfidConfig& cfg = in.cfg;
+  const int facing = in.facing;
+  const double floor_tag = cfg.tag_sensitivity_dbm - kSupportMarginDb, floor_rssi = cfg.sensitivity_dbm - kSupportMarginDb;
+  const int ai = ch.antenna - 1;
+  auto prepared = rm.prepare(t, 0);
+  const double offset = facing * cfg.antennas[size_t(ai)].offset_m;  // antenna = robot + offset
+  const double probe[3] = {car.front(), car[car.size() / 2], car.back()};
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (double d = -opt.range_m; d <= opt.range_m + 1e-9; d += kProbeStepM) {
+    const double x = t.chainage_m + d;
+    for (double f : probe) {
+      SignalSample s = rm.sample(*prepared, ai, x + offset, facing, f);
+      if (s.tag_power_dbm >= floor_tag && s.rssi_dbm >= floor_rssi) {
+        lo = std::min(lo, x);
+        hi = std::max(hi, x);
+        break;
+      }
+    }
+  }
+  if (!(hi >= lo)) {  // never readable (e.g. under water): an empty support
+    ch.lo = ch.hi = t.chainage_m;
+    ch.rows = 0;
+    return;
+  }
+  ch.lo = lo - kSupportPadM;
+  ch.hi = hi + kSupportPadM;
+  ch.x0 = ch.lo;
+  ch.rows = int(std::ceil((ch.hi - ch.lo) / opt.step_m)) + 2;
+  ch.rssi.resize(car.size() * size_t(ch.rows));
+  ch.phase.resize(car.size() * size_t(ch.rows));
+  for (size_t c = 0; c < car.size(); ++c) {
+    double prev = 0;
+    for (int i = 0; i < ch.rows; ++i) {
+      SignalSample s = rm.sample(*prepared, ai, ch.x0 + i * opt.step_m + offset, facing, car[c]);
+      double ph = s.phase_rad;
+      if (i > 0) ph = prev + std::remainder(ph - prev, kTwoPi);  // unwrap along the grid
+      prev = ph;
+      ch.rssi[c * size_t(ch.rows) + size_t(i)] = float(s.rssi_dbm);
+      ch.phase[c * size_t(ch.rows) + size_t(i)] = float(ph);
+    }
+  }
+}
+
+}  // namespace
+
+std::unique_ptr<OracleModel> OracleModel::from_deployment(const std::string& dir, const OracleOptions& opt) {
+  const OracleInput in = read_oracle_input(dir);
+  const RfidConfig& cfg = in.cfg;
+  const std::vector<TagTruth>& tags = in.tags;
   auto model = std::unique_ptr<OracleModel>(new OracleModel());
   model->opt_ = opt;
   RfidModel rm(cfg);
   model->carriers_khz_ = rm.channels_khz();
   const auto& car = model->carriers_khz_;
   const int n_ant = int(cfg.antennas.size());
-  const double floor_tag = cfg.tag_sensitivity_dbm - kSupportMarginDb, floor_rssi = cfg.sensitivity_dbm - kSupportMarginDb;
   for (const auto& t : tags)
     for (int a = 0; a < n_ant; ++a) {
       Channel ch;
       ch.epc = t.epc;
       ch.antenna = a + 1;
       ch.tag_chainage_m = t.chainage_m;
-      ch.antenna_offset_m = facing * cfg.antennas[size_t(a)].offset_m;
+      ch.antenna_offset_m = in.facing * cfg.antennas[size_t(a)].offset_m;
       model->channels_.push_back(ch);
     }
   // Tables, one job per channel; each job writes only its own channel, so the result is the
   // same whatever the thread count.
-  auto build = [&](size_t k) {
-    Channel& ch = model->channels_[k];
-    const TagTruth& t = tags[k / size_t(n_ant)];
-    const int ai = ch.antenna - 1;
-    auto prepared = rm.prepare(t, 0);
-    const double offset = facing * cfg.antennas[size_t(ai)].offset_m;  // antenna = robot + offset
-    const double probe[3] = {car.front(), car[car.size() / 2], car.back()};
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (double d = -opt.range_m; d <= opt.range_m + 1e-9; d += kProbeStepM) {
-      const double x = t.chainage_m + d;
-      for (double f : probe) {
-        SignalSample s = rm.sample(*prepared, ai, x + offset, facing, f);
-        if (s.tag_power_dbm >= floor_tag && s.rssi_dbm >= floor_rssi) {
-          lo = std::min(lo, x);
-          hi = std::max(hi, x);
-          break;
-        }
-      }
-    }
-    if (!(hi >= lo)) {  // never readable (e.g. under water): an empty support
-      ch.lo = ch.hi = t.chainage_m;
-      ch.rows = 0;
-      return;
-    }
-    ch.lo = lo - kSupportPadM;
-    ch.hi = hi + kSupportPadM;
-    ch.x0 = ch.lo;
-    ch.rows = int(std::ceil((ch.hi - ch.lo) / opt.step_m)) + 2;
-    ch.rssi.resize(car.size() * size_t(ch.rows));
-    ch.phase.resize(car.size() * size_t(ch.rows));
-    for (size_t c = 0; c < car.size(); ++c) {
-      double prev = 0;
-      for (int i = 0; i < ch.rows; ++i) {
-        SignalSample s = rm.sample(*prepared, ai, ch.x0 + i * opt.step_m + offset, facing, car[c]);
-        double ph = s.phase_rad;
-        if (i > 0) ph = prev + std::remainder(ph - prev, kTwoPi);  // unwrap along the grid
-        prev = ph;
-        ch.rssi[c * size_t(ch.rows) + size_t(i)] = float(s.rssi_dbm);
-        ch.phase[c * size_t(ch.rows) + size_t(i)] = float(ph);
-      }
-    }
-  };
   const size_t n = model->channels_.size();
   const int threads = std::max(1, opt.threads);
   std::vector<std::thread> pool;
   for (int w = 0; w < threads; ++w)
     pool.emplace_back([&, w] {
-      for (size_t k = size_t(w); k < n; k += size_t(threads)) build(k);
+      for (size_t k = size_t(w); k < n; k += size_t(threads))
+        tabulate_channel(model->channels_[k], tags[k / size_t(n_ant)], rm, in, car, opt);
     });
   for (auto& th : pool) th.join();
-
   for (size_t k = 0; k < n; ++k) model->keys_.push_back({model->channels_[k].epc + "#" + std::to_string(model->channels_[k].antenna), int(k)});
   std::sort(model->keys_.begin(), model->keys_.end());
   // A uniform hop set (the default) lets predict() find the carrier by arithmetic.
