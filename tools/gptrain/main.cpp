@@ -1,6 +1,6 @@
 // gptrain: the RFID measurement model (GP of RSSI and a phase map per EPC and antenna) from training runs.
 #include "pipescan/cli/harness.hpp"
-#include "pipescan/rfid/gp_model.hpp"
+#include "pipescan/rfid/gptrain.hpp"
 
 int main(int argc, char** argv) {
   using namespace pipescan;
@@ -15,16 +15,15 @@ int main(int argc, char** argv) {
                       {"model-out", "output model file (JSON, format pipescan-rfid-gp-model, + .meta.json sidecar)",
                        cli::PathRole::Output}},
                      "Chainage of a read: laser distance interpolated at its time, start_chainage_m + direction * "
-                     "distance. Reads of EPCs not in rfid/tags.csv (when present) are ignored. Prints the per-channel "
-                     "fit table on stdout. Method and accuracy in docs/rfid-gp.md.",
+                     "distance. Reads of EPCs not in rfid/tags.csv (when present) are ignored. Logs the per-channel "
+                     "fit table on stderr (not with -q). Method and accuracy in docs/rfid-gp.md.",
                      {{"holdout", cli::PathRole::Deployment}, {"plot", cli::PathRole::OutputDir}}};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {
         const std::vector<std::string>& runs = inv.args("training-deployment");
         const std::string& out = inv.arg("model-out");
-        nlohmann::json summary = rfid::run_gptrain(runs, out, opt);
-        summary.erase("per_channel");  // in the model file already
+        const nlohmann::json summary = rfid::run_gptrain(runs, out, opt);
         inv.write_sidecar(out, runs, {{"summary", summary}});
         return cli::kExitOk;
       });
