@@ -36,6 +36,10 @@ void PipesimOptions::register_options(cli::OptionSet& set) {
   set.add("stage", stage, "", "override the scene's stage (pre, post, survey, lab); post needs a liner");
   set.add("frames-max", frames_max, "frames", "render only the first N frames (0: all); the logs cover the whole run",
           0L, 1000000L);
+  set.add("frames-from-m", frames_from_m, "m",
+          "render only frames whose true chainage (truth/pose.csv) is >= this; logs, RFID and truth cover the whole run",
+          -1e9, 1e9);
+  set.add("frames-to-m", frames_to_m, "m", "render only frames whose true chainage is <= this", -1e9, 1e9);
   set.flag("no-frames", no_frames, "no images and no calibration (an RFID/odometry-only run)");
   set.flag("no-rgb", no_rgb, "no frames/rgb/ images");
   set.add("fps", fps, "Hz", "camera frame rate (0: the scene's cameras.fps)", 0.0, 240.0);
@@ -138,6 +142,8 @@ fs::path normalised(const std::string& dir) {
 
 // The scene with the command line's overrides.
 Scene load_run_scene(const std::string& scene_path, const PipesimOptions& opt) {
+  if (!(opt.frames_from_m <= opt.frames_to_m))
+    throw UsageError("--frames-from-m " + fd(opt.frames_from_m) + " is beyond --frames-to-m " + fd(opt.frames_to_m));
   Scene scene = load_scene(scene_path);
   if (!opt.stage.empty()) set_stage(scene, opt.stage);
   if (opt.fps > 0) scene.cameras.fps = opt.fps;
@@ -177,18 +183,26 @@ OutputFolder prepare_output(const std::string& out_dir, const Scene& scene, bool
 
 // ---- the frames
 
-// The run's camera times: every 1/fps of the run; the first `rendered` of them are rendered.
+// The run's camera times: every 1/fps of the run; `frames` lists the numbers of those rendered
+// (all of them, or those inside the chainage window, at most frames_max). Frame numbers and
+// times stay those of the whole run.
 struct FramePlan {
   double fps = 0;
-  long all = 0, rendered = 0;
+  long all = 0;
+  std::vector<long> frames;
   double t_s(long k) const { return round_us(double(k) / fps); }
 };
-FramePlan plan_frames(const Scene& scene, const Trajectory& traj, long frames_max) {
+FramePlan plan_frames(const Scene& scene, const Trajectory& traj, const PipesimOptions& opt) {
   FramePlan f;
   f.fps = scene.cameras.fps;
   f.all = long(std::floor(traj.duration_s() * f.fps + 1e-9)) + 1;
-  f.rendered = scene.cameras.frames ? f.all : 0;
-  if (frames_max > 0) f.rendered = std::min(f.rendered, frames_max);
+  if (!scene.cameras.frames) return f;
+  for (long k = 0; k < f.all; ++k) {
+    if (opt.frames_max > 0 && long(f.frames.size()) >= opt.frames_max) break;
+    const double c = traj.chainage_m(f.t_s(k));
+    if (c < opt.frames_from_m || c > opt.frames_to_m) continue;
+    f.frames.push_back(k);
+  }
   return f;
 }
 
@@ -204,7 +218,7 @@ struct FramesResult {
 FramesResult render_frames(Renderer& renderer, const ScenePipeSurface& surface, const Trajectory& traj,
                            const FramePlan& plan, bool rgb, const PipesimOptions& opt, const std::string& P) {
   const uint64_t seed = uint64_t(opt.seed);
-  const long n_frames = plan.rendered;
+  const long n_frames = long(plan.frames.size());
   FramesResult r;
   const int want = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   r.threads = int(std::min<long>(want, std::max<long>(1, n_frames)));
@@ -217,7 +231,8 @@ FramesResult render_frames(Renderer& renderer, const ScenePipeSurface& surface, 
   const auto t0 = std::chrono::steady_clock::now();
   auto worker = [&] {
     try {
-      for (long k = next++; k < n_frames && !failed; k = next++) {
+      for (long i = next++; i < n_frames && !failed; i = next++) {
+        const long k = plan.frames[size_t(i)];
         const FrameImages img = renderer.render(surface, traj.pose(plan.t_s(k)), derive_seed(seed, "frame", uint64_t(k)));
         const std::string name = deploy::frame_file_name(k);
         // No fsync per image: a killed run leaves only the .partial folder, redone next time.
@@ -240,7 +255,7 @@ FramesResult render_frames(Renderer& renderer, const ScenePipeSurface& surface, 
   progress.finish();
   r.render_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::vector<deploy::FrameStamp> stamps;
-  for (long k = 0; k < n_frames; ++k) stamps.push_back({k, plan.t_s(k)});
+  for (long k : plan.frames) stamps.push_back({k, plan.t_s(k)});
   deploy::write_frames_csv(P + "frames/frames.csv", stamps);
   return r;
 }
@@ -428,8 +443,8 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
   const Trajectory traj(scene.robot, seed);
   const ScenePipeSurface surface(scene);
   const double T = traj.duration_s();
-  const FramePlan plan = plan_frames(scene, traj, opt.frames_max);
-  const long n_frames = plan.rendered;
+  const FramePlan plan = plan_frames(scene, traj, opt);
+  const long n_frames = long(plan.frames.size());
   auto [lo, hi] = travel_extent_m(scene.robot);
   log::info(scene.pipe_id + " (" + scene.stage + (scene.lined() ? ", lined" : "") + "): " +
             fx(scene.pipe.nominal_diameter_mm, 0) + " mm x " + fd(scene.pipe.length_m) + " m, " +

@@ -14,6 +14,8 @@ struct PipesimOptions {
   long seed = 1;              // the run: slip, wobble, sensor noise, RFID run-to-run
   std::string stage;          // empty: the scene's
   long frames_max = 0;        // 0: every frame of the run
+  double frames_from_m = -1e9;  // render only while the true chainage is in [from, to]
+  double frames_to_m = 1e9;     // (the defaults: the whole run)
   bool no_frames = false;     // no images (and no calibration): an RFID/odometry-only run
   bool no_rgb = false;
   double fps = 0;             // 0: the scene's
