@@ -447,9 +447,43 @@ struct RaycastInputs {
   deploy::DeploymentMeta meta;
   std::map<long, double> t_of_frame;
   Table dist_tab, pose_tab, roll_tab;  // encoder distance_m, --poses chainage_m, imu roll_deg
+  Table std_tab, enc_tab;              // --poses std_m and encoder_chainage_m, when it has them
+  std::string pose_source = "encoder"; // the pose file's, or its sidecar's pose_source
+  bool from_trajectory = false;        // pose_source came from the pose file's sidecar
   int dir_sign = 1;
   std::string frames_csv, imu_csv;     // for messages and the summary
 };
+
+// A pose file (docs/layout.md#pose-files): chainage, its std_m when given, fuseposes'
+// encoder-only chainage when given, and the source its sidecar names (fuseposes' trajectory).
+void load_pose_file(const std::string& path, RaycastInputs& in) {
+  const deploy::PoseTrack track = deploy::read_poses_csv(path);
+  for (const deploy::PoseSample& p : track.samples) {
+    in.pose_tab.emplace_back(p.t_s, p.chainage_m);
+    if (track.has_std) in.std_tab.emplace_back(p.t_s, p.std_m);
+  }
+  {
+    io::CsvReader r(path, {"t_s", "chainage_m"});
+    const int col = r.column_index("encoder_chainage_m");
+    if (col >= 0)
+      while (r.next()) in.enc_tab.emplace_back(r.number(0), r.number(size_t(col)));
+  }
+  in.pose_source = path;
+  std::ifstream meta(path + ".meta.json");
+  if (meta) {
+    nlohmann::json j;
+    try {
+      meta >> j;
+    } catch (const std::exception& e) {
+      throw DataError(path + ".meta.json", std::string("a JSON sidecar: ") + e.what());
+    }
+    const nlohmann::json* src = j.contains("summary") ? &j["summary"] : nullptr;
+    if (src && src->contains("pose_source") && (*src)["pose_source"].is_string()) {
+      in.pose_source = (*src)["pose_source"].get<std::string>();
+      in.from_trajectory = true;
+    }
+  }
+}
 
 RaycastInputs load_raycast_inputs(const std::string& dir, const RaycastOptions& opt) {
   RaycastInputs in;
@@ -462,8 +496,7 @@ RaycastInputs load_raycast_inputs(const std::string& dir, const RaycastOptions& 
     d.require(deploy::Part::Encoder, "raycast (the default pose source; or give --poses)");
     for (auto& s : d.encoder()) in.dist_tab.emplace_back(s.t_s, s.distance_m);
   } else {
-    for (const deploy::PoseSample& p : deploy::read_poses_csv(opt.poses).samples)
-      in.pose_tab.emplace_back(p.t_s, p.chainage_m);
+    load_pose_file(opt.poses, in);
   }
   in.dir_sign = in.meta.direction < 0 ? -1 : 1;
   // Roll to gravity from the inclinometer: without it, clock angles are the camera's (a round
@@ -483,13 +516,21 @@ RaycastInputs load_raycast_inputs(const std::string& dir, const RaycastOptions& 
 
 // The outputs, open from the start and streamed ring by ring.
 struct RaycastWriters {
-  RaycastWriters(const std::string& out_dir, const RaycastOptions& opt)
+  static std::vector<std::string> ring_columns(const RaycastInputs& in) {
+    std::vector<std::string> c = {"frame", "t_s", "distance_m", "chainage_m", "centre_x_mm", "centre_y_mm",
+                                  "mean_radius_mm", "d_min_mm", "d_max_mm", "ovality_pct", "ovality_astm_pct",
+                                  "valid_rays", "pitch_deg", "yaw_deg", "ahead_mm", "d_mean_mm", "fit_radius_mm",
+                                  "roll_deg"};
+    // Appended only when the pose file has them, so the columns before stay where they were.
+    if (!in.std_tab.empty()) c.push_back("chainage_std_m");
+    if (!in.enc_tab.empty()) c.push_back("encoder_chainage_m");
+    return c;
+  }
+  RaycastWriters(const std::string& out_dir, const RaycastOptions& opt, const RaycastInputs& in)
       : rings_csv(out_dir + "/rings.csv"),
         prof_csv(out_dir + "/profiles.csv"),
         cloud_ply(out_dir + "/cloud.ply"),
-        rings(rings_csv, {"frame", "t_s", "distance_m", "chainage_m", "centre_x_mm", "centre_y_mm", "mean_radius_mm",
-                          "d_min_mm", "d_max_mm", "ovality_pct", "ovality_astm_pct", "valid_rays", "pitch_deg",
-                          "yaw_deg", "ahead_mm", "d_mean_mm", "fit_radius_mm", "roll_deg"}),
+        rings(rings_csv, ring_columns(in)),
         prof(prof_csv, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence", "axial_mm", "red",
                         "green", "blue"},
              false) {
@@ -498,7 +539,7 @@ struct RaycastWriters {
           cloud_ply, true, std::vector<std::string>{"confidence", "frame"}, io::PlyFormat::BinaryLE,
           std::vector<std::string>{
               "pipescan raycast: ring points in the PIPE frame, mm: x to 3 o'clock, y to 6 o'clock, z chainage",
-              std::string("pose source: ") + (opt.poses.empty() ? "encoder" : opt.poses)});
+              std::string("pose source: ") + in.pose_source});
   }
   const std::string rings_csv, prof_csv, cloud_ply;
   io::CsvWriter rings, prof;
@@ -516,6 +557,7 @@ struct Entry {
 struct Cast {
   RingProfile p;
   double chainage_m = 0;
+  double std_m = std::numeric_limits<double>::quiet_NaN();  // the pose file's 1-sigma at the ring
   io::CsvText ring_row{18}, prof_rows{10};
 };
 
@@ -667,11 +709,19 @@ class RingPipeline {
     const double cam_ch =
         opt_.poses.empty() ? in_.meta.start_chainage_m + dir_sign * distance : interp(in_.pose_tab, t);
     out.chainage_m = cam_ch + dir_sign * p.ahead_mm / 1000.0;
+    out.ring_row = io::CsvText(18 + !in_.std_tab.empty() + !in_.enc_tab.empty());
     out.ring_row.integer(p.frame).fixed(t, 6).fixed_or_empty(distance, 6).fixed(out.chainage_m, 6);
     out.ring_row.fixed(p.centre_x_mm, 3).fixed(p.centre_y_mm, 3).fixed(p.mean_radius_mm, 3).fixed(p.d_min_mm, 3);
     out.ring_row.fixed(p.d_max_mm, 3).fixed(p.ovality_pct, 4).fixed(p.ovality_astm_pct, 4).integer(p.valid_rays);
     out.ring_row.fixed(p.pitch_deg, 4).fixed(p.yaw_deg, 4).fixed(p.ahead_mm, 3).fixed(p.d_mean_mm, 3);
-    out.ring_row.fixed(p.fit_radius_mm, 3).fixed(p.roll_deg, 3).end_row();
+    out.ring_row.fixed(p.fit_radius_mm, 3).fixed(p.roll_deg, 3);
+    if (!in_.std_tab.empty()) {
+      out.std_m = interp(in_.std_tab, t);
+      out.ring_row.fixed(out.std_m, 6);
+    }
+    // The encoder-only chainage of the ring, with the same offset ahead of the camera.
+    if (!in_.enc_tab.empty()) out.ring_row.fixed(interp(in_.enc_tab, t) + dir_sign * p.ahead_mm / 1000.0, 6);
+    out.ring_row.end_row();
     io::CsvText& pr = out.prof_rows;
     pr.reserve(size_t(opt_.rays) * 48);
     for (int j = 0; j < opt_.rays; ++j) {
@@ -702,7 +752,7 @@ class RingPipeline {
 // What the written rings add up to (the closing line and the summary).
 struct RaycastTally {
   size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
-  std::vector<double> pitches, yaws;
+  std::vector<double> pitches, yaws, std_m;
 };
 
 // Stage 3: one cast ring into the outputs (a ring with too few points: a warning).
@@ -729,6 +779,7 @@ void write_ring(RaycastWriters& out, const Entry& e, const Cast& c, int dir_sign
   tally.rays_total += size_t(rays);
   tally.pitches.push_back(p.pitch_deg);
   tally.yaws.push_back(p.yaw_deg);
+  if (std::isfinite(c.std_m)) tally.std_m.push_back(c.std_m);
 }
 
 // Stage 4: the closing line and the sidecar's summary.
@@ -743,11 +794,16 @@ nlohmann::json raycast_summary(const RaycastTally& t, const RaycastInputs& in, c
             io::format_fixed(t.rays_total ? 100.0 * double(t.rays_valid) / double(t.rays_total) : 0, 2) +
             " %; median pitch " + io::format_fixed(median(t.pitches), 3) + " deg, yaw " +
             io::format_fixed(median(t.yaws), 3) + " deg");
-  return {{"rings", t.rings_ok}, {"skipped", t.skipped}, {"rays", opt.rays},
-          {"valid_ray_fraction", t.rays_total ? double(t.rays_valid) / double(t.rays_total) : 0.0},
-          {"median_pitch_deg", median(t.pitches)}, {"median_yaw_deg", median(t.yaws)},
-          {"pose_source", opt.poses.empty() ? "encoder" : opt.poses}, {"cloud", out.cloud ? out.cloud_ply : ""},
-          {"roll_source", in.roll_tab.empty() ? "none (camera up)" : in.imu_csv}};
+  nlohmann::json j = {{"rings", t.rings_ok}, {"skipped", t.skipped}, {"rays", opt.rays},
+                      {"valid_ray_fraction", t.rays_total ? double(t.rays_valid) / double(t.rays_total) : 0.0},
+                      {"median_pitch_deg", median(t.pitches)}, {"median_yaw_deg", median(t.yaws)},
+                      {"pose_source", in.pose_source}, {"cloud", out.cloud ? out.cloud_ply : ""},
+                      {"roll_source", in.roll_tab.empty() ? "none (camera up)" : in.imu_csv}};
+  if (in.from_trajectory) j["pose_file"] = opt.poses;
+  // The pose file's 1-sigma along the run, over the rings' times.
+  if (!t.std_m.empty())
+    j["chainage_std_m"] = {{"median", median(t.std_m)}, {"max", *std::max_element(t.std_m.begin(), t.std_m.end())}};
+  return j;
 }
 
 }  // namespace
@@ -760,7 +816,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   const RaycastInputs in = load_raycast_inputs(dir, opt);
   PlyFrameReader reader(points_ply);
   fs::create_directories(out_dir);
-  RaycastWriters out(out_dir, opt);
+  RaycastWriters out(out_dir, opt, in);
 
   const size_t n = in.t_of_frame.size();
   const size_t total = opt.frames_max > 0 ? std::min(size_t(opt.frames_max), n) : n;
