@@ -39,30 +39,39 @@ nlohmann::json extent_json(const CellExtent& e) {
 
 }  // namespace
 
-void write_defects_csv(const std::string& path, const DefectResult& res) {
-  io::CsvWriter w(path, {"id", "type", "direction", "severity", "chainage_start_m", "chainage_end_m", "clock_start_deg",
+void write_defects_csv(const std::string& path, const DefectResult& res, const DefectPoses* poses) {
+  std::vector<std::string> header = {"id", "type", "direction", "severity", "chainage_start_m", "chainage_end_m", "clock_start_deg",
                          "clock_end_deg", "clock_start", "clock_end", "length_mm", "arc_mm", "area_mm2",
                          "footprint_length_mm", "footprint_width_mm", "footprint_mm2", "peak_mm", "height_mm",
                          "height_pct_dn", "peak_chainage_m", "peak_clock_deg", "peak_clock", "centre_chainage_m",
                          "centre_clock_deg", "volume_mm3", "cells", "parts",
-                         "coverage_pct", "touches_unmeasured"});
-  for (const Defect& d : res.defects) {
+                         "coverage_pct", "touches_unmeasured"};
+  const bool has_std = poses && poses->has_std, has_enc = poses && poses->has_encoder;
+  if (has_std) header.push_back("chainage_std_m");
+  if (has_enc) header.push_back("encoder_chainage_m");
+  io::CsvWriter w(path, header);
+  for (size_t i = 0; i < res.defects.size(); ++i) {
+    const Defect& d = res.defects[i];
     const CellExtent& e = d.extent;
-    w.row({std::to_string(d.id), d.type, d.direction, d.severity, fixed(e.chainage_start_m, 4), fixed(e.chainage_end_m, 4),
+    std::vector<std::string> row = {std::to_string(d.id), d.type, d.direction, d.severity, fixed(e.chainage_start_m, 4), fixed(e.chainage_end_m, 4),
            fixed(e.clock_start_deg, 2), fixed(e.clock_end_deg, 2), oclock(e.clock_start_deg), oclock(e.clock_end_deg),
            fixed(e.length_mm, 1), fixed(e.arc_mm, 1), fixed(d.area_mm2, 1), fixed(d.footprint_length_mm, 1),
            fixed(d.footprint_width_mm, 1), fixed(d.footprint_mm2, 1), fixed(d.peak_mm, 3), fixed(d.height_mm, 3),
            fixed(d.height_pct, 3), fixed(d.peak_chainage_m, 4), fixed(d.peak_clock_deg, 2), oclock(d.peak_clock_deg),
            fixed(d.centre_chainage_m, 4), fixed(d.centre_clock_deg, 2), fixed(d.volume_mm3, 0), std::to_string(d.cells), std::to_string(d.parts), fixed(100 * e.coverage, 1),
-           d.touches_unmeasured ? "1" : "0"});
+           d.touches_unmeasured ? "1" : "0"};
+    if (has_std) row.push_back(fixed(poses->rows[i].chainage_std_m, 4));
+    if (has_enc) row.push_back(fixed(poses->rows[i].encoder_chainage_m, 4));
+    w.row(row);
   }
   w.commit();
 }
 
-nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectResult& res) {
+nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectResult& res, const DefectPoses* poses) {
   nlohmann::json defects = nlohmann::json::array(), unmeasured = nlohmann::json::array();
   size_t severe = 0;
-  for (const Defect& d : res.defects) {
+  for (size_t i = 0; i < res.defects.size(); ++i) {
+    const Defect& d = res.defects[i];
     if (d.severity == "severe") ++severe;
     defects.push_back({{"id", d.id},
                        {"type", d.type},
@@ -90,6 +99,8 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
                        {"ridges", d.ridges},
                        {"shadow_mm", rounded(d.shadow_mm, 1)},
                        {"touches_unmeasured", d.touches_unmeasured}});
+    if (poses && poses->has_std) defects.back()["chainage_std_m"] = rounded(poses->rows[i].chainage_std_m, 4);
+    if (poses && poses->has_encoder) defects.back()["encoder_chainage_m"] = rounded(poses->rows[i].encoder_chainage_m, 4);
   }
   for (const UnmeasuredArea& a : res.unmeasured)
     unmeasured.push_back({{"id", a.id}, {"extent", extent_json(a.extent)}, {"area_mm2", rounded(a.area_mm2, 1)}, {"cells", a.cells}});
@@ -218,12 +229,15 @@ DefectsToolResult run_defects(const std::string& deployment, const std::string& 
                                                      io::format_double(opt.defects.min_confidence) + " (--min-confidence)");
   const std::vector<std::string> ids = defects_per_ring(in.rings, res.defects);
   const std::vector<OvalityBin> bins = ovality_per_bin(in.rings, ov.bin_m);
-  const nlohmann::json j = defects_json(in.grid, opt.defects, res);
+  // The pose columns raycast wrote when it ran on a pose file (docs/trajectory.md).
+  const DefectPoses poses = defect_poses(read_ring_poses(rings_dir + "/rings.csv"), res.defects);
+  const DefectPoses* pp = poses.has_std || poses.has_encoder ? &poses : nullptr;
+  const nlohmann::json j = defects_json(in.grid, opt.defects, res, pp);
 
   std::filesystem::create_directories(out_dir);
   const std::string csv = out_dir + "/defects.csv", json = out_dir + "/defects.json", ovc = out_dir + "/ovality.csv",
                     ovm = out_dir + "/ovality_per_m.csv";
-  write_defects_csv(csv, res);
+  write_defects_csv(csv, res, pp);
   write_ovality_csv(ovc, in.rings, ids);
   write_ovality_per_bin_csv(ovm, bins);
   io::write_atomically(json, [&](const std::string& tmp) {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "pipescan/map/defect_detection.hpp"
+#include "pipescan/map/defect_pose.hpp"
 #include "pipescan/map/grid.hpp"
 #include "pipescan/map/ovality.hpp"
 
@@ -16,8 +17,11 @@ class OptionSet;
 namespace pipescan::map {
 
 // defects.csv (one row per defect) and defects.json (defects, unmeasured areas, threshold, sigma).
-void write_defects_csv(const std::string& path, const DefectResult& result);
-nlohmann::json defects_json(const Grid& grid, const DefectOptions& options, const DefectResult& result);
+// With `poses` (rings.csv had pose columns): chainage_std_m and encoder_chainage_m per defect,
+// appended after the other columns, each only when rings.csv had it.
+void write_defects_csv(const std::string& path, const DefectResult& result, const DefectPoses* poses = nullptr);
+nlohmann::json defects_json(const Grid& grid, const DefectOptions& options, const DefectResult& result,
+                            const DefectPoses* poses = nullptr);
 
 struct DefectsToolOptions {
   GridOptions grid = fine_grid();  // 2.5 mm rows: the grid bins each ray to its nearest row, so
