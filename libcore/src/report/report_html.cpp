@@ -64,6 +64,31 @@ void deployment_section(Page& p, const deploy::DeploymentMeta& m) {
   h << "</table>\n";
 }
 
+// raycast's pose source: a fuseposes trajectory names its main source (pf, slam, file, encoder),
+// a pose file its path; with the pose file's 1-sigma along the run when it had one.
+std::string pose_source_text(const nlohmann::json& ray, const ReportInputs& in) {
+  const std::string src = json_text(ray, "pose_source");
+  if (src.empty()) return "n/a";
+  std::string v;
+  if (src == "pf")
+    v = "pflocalise (pf: RFID, known tags)";
+  else if (src == "slam")
+    v = "rfidslam (slam: RFID, unknown tags)";
+  else if (src == "encoder")
+    v = "encoder";
+  else
+    v = html_escape(display_path(src, in));
+  if (!json_text(ray, "pose_file").empty())
+    v += ", fused by fuseposes (" + html_escape(display_path(json_text(ray, "pose_file"), in)) + ")";
+  auto sd = ray.find("chainage_std_m");
+  if (sd != ray.end() && sd->is_object()) {
+    const auto med = json_number(*sd, "median"), mx = json_number(*sd, "max");
+    if (med && mx) v += "; chainage 1-sigma " + fixed(1e3 * *med, 1) + " mm median, " + fixed(1e3 * *mx, 1) +
+                        " mm max along the run";
+  }
+  return v;
+}
+
 // The summary rows from the pipeline's tools: rings, rays, chainage, poses, triangulation, heat map.
 void pipeline_rows(Page& p, const ReportInputs& in) {
   const nlohmann::json& ray = summary_of(in.sidecars, "raycast", "rings/rings.csv");
@@ -83,7 +108,7 @@ void pipeline_rows(Page& p, const ReportInputs& in) {
                                 fixed(*in.chainage_max_m - *in.chainage_min_m, 3) + " m)");
   else
     p.row("Chainage range", "n/a");
-  p.row("Pose source", json_text(ray, "pose_source").empty() ? "n/a" : html_escape(display_path(json_text(ray, "pose_source"), in)));
+  p.row("Pose source", pose_source_text(ray, in));
   if (!json_text(ray, "roll_source").empty()) p.row("Roll source", html_escape(display_path(json_text(ray, "roll_source"), in)));
   if (auto fr = json_number(tri, "frames"))
     p.row("Frames triangulated", or_na(json_number(tri, "frames_ok"), 0) + " of " + fixed(*fr, 0) + ", " +
@@ -169,6 +194,25 @@ void heatmap_section(Page& p, const ReportInputs& in) {
   }
 }
 
+// Where the encoder alone would have put the worst defects (when raycast ran on fuseposes'
+// trajectory): "short of" = at a lower chainage, "beyond" = at a higher one.
+void encoder_lines(Page& p, const std::vector<DefectRow>& worst) {
+  std::vector<std::string> lines;
+  for (const DefectRow& d : worst) {
+    if (!std::isfinite(d.encoder_chainage_m) || !std::isfinite(d.centre_chainage_m)) continue;
+    const double off = d.encoder_chainage_m - d.centre_chainage_m;
+    std::string l = "defect " + std::to_string(d.id) + " at chainage " + fixed(d.centre_chainage_m, 3) + " m";
+    if (std::isfinite(d.chainage_std_m)) l += " (1-sigma " + fixed(1e3 * d.chainage_std_m, 1) + " mm)";
+    l += ": encoder alone would have put it " + fixed(std::fabs(off), 2) + " m " +
+         (off < 0 ? "short of" : "beyond") + " that, at " + fixed(d.encoder_chainage_m, 3) + " m";
+    lines.push_back(l);
+  }
+  if (lines.empty()) return;
+  p.html << "<ul class=\"encoder\">\n";
+  for (const std::string& l : lines) p.html << "<li>" << html_escape(l) << "</li>\n";
+  p.html << "</ul>\n";
+}
+
 void defects_section(Page& p, const ReportInputs& in, const ReportOptions& opt) {
   auto& h = p.html;
   h << "<h2 id=\"defects\">Worst defects</h2>\n";
@@ -195,6 +239,7 @@ void defects_section(Page& p, const ReportInputs& in, const ReportOptions& opt) 
     }
     h << "</table>\n<p class=\"sub\">peak: signed deviation at the peak, negative = inward (into the bore), positive = "
          "outward</p>\n";
+    encoder_lines(p, worst);
   }
 }
 

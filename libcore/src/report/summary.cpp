@@ -321,6 +321,9 @@ DefectTable read_defects(const std::string& derived_dir) {
       d.area_mm2 = jdefect_num(e, "area_mm2", json_path, i);
       auto tu = e.find("touches_unmeasured");
       d.touches_unmeasured = tu != e.end() && tu->is_boolean() && tu->get<bool>();
+      if (e.contains("centre_chainage_m")) d.centre_chainage_m = jdefect_num(e, "centre_chainage_m", json_path, i);
+      if (e.contains("chainage_std_m")) d.chainage_std_m = jdefect_num(e, "chainage_std_m", json_path, i);
+      if (e.contains("encoder_chainage_m")) d.encoder_chainage_m = jdefect_num(e, "encoder_chainage_m", json_path, i);
       t.defects.push_back(d);
     }
     for (auto it = j.begin(); it != j.end(); ++it)
@@ -338,6 +341,8 @@ DefectTable read_defects(const std::string& derived_dir) {
   const size_t c_peak_clock = col("peak_clock"), c_len = col("length_mm"), c_arc = col("arc_mm"),
                c_area = col("area_mm2"), c_peak = col("peak_mm"), c_h = col("height_mm"), c_pct = col("height_pct_dn"),
                c_pch = col("peak_chainage_m"), c_tu = col("touches_unmeasured");
+  const int c_cch = r.column_index("centre_chainage_m"), c_std = r.column_index("chainage_std_m"),
+            c_enc = r.column_index("encoder_chainage_m");
   while (r.next()) {
     DefectRow d;
     d.id = int(r.integer(0));
@@ -355,6 +360,9 @@ DefectTable read_defects(const std::string& derived_dir) {
     d.height_pct_dn = r.number(c_pct);
     d.peak_chainage_m = r.number(c_pch);
     d.touches_unmeasured = r.integer(c_tu) != 0;
+    if (c_cch >= 0) d.centre_chainage_m = r.number(size_t(c_cch));
+    if (c_std >= 0) d.chainage_std_m = r.number(size_t(c_std));
+    if (c_enc >= 0) d.encoder_chainage_m = r.number(size_t(c_enc));
     t.defects.push_back(d);
   }
   return t;

@@ -5,6 +5,7 @@
 // Every string taken from an input is HTML-escaped.
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -71,6 +72,11 @@ struct DefectRow {
   double chainage_start_m = 0, chainage_end_m = 0, peak_chainage_m = 0;
   double peak_mm = 0, height_mm = 0, height_pct_dn = 0, length_mm = 0, arc_mm = 0, area_mm2 = 0;
   bool touches_unmeasured = false;
+  // When raycast ran on a pose file (docs/trajectory.md), else NaN: the centre's chainage, its
+  // 1-sigma and where the encoder alone would have put it.
+  double centre_chainage_m = std::numeric_limits<double>::quiet_NaN();
+  double chainage_std_m = std::numeric_limits<double>::quiet_NaN();
+  double encoder_chainage_m = std::numeric_limits<double>::quiet_NaN();
 };
 struct DefectTable {
   std::string source;  // "defects.json", "defects.csv" or "" (no defect table)
