@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <regex>
 
 #include "pipescan/core/error.hpp"
@@ -284,4 +285,37 @@ TEST(ReportPage, PathsInsideTheFoldersAreShownRelative) {
   EXPECT_EQ(report::display_path(t.file("dep2/x.csv"), in), t.file("dep2/x.csv"));  // not inside: as given
   EXPECT_EQ(report::display_path("none (camera up)", in), "none (camera up)");
   EXPECT_EQ(report::display_path("encoder", in), "encoder");
+}
+
+// A trajectory's pose source and 1-sigma, and where the encoder alone would have put a defect:
+// "short of" at a lower chainage, "beyond" at a higher one.
+TEST(ReportPage, PoseSourceSigmaAndEncoderOnlyChainage) {
+  report::ReportInputs in;
+  in.meta.pipe_id = "P";
+  in.meta.date = "2026-01-02";
+  in.sidecars.push_back({"rings/rings.csv", nlohmann::json{{"tool", "raycast"},
+                                                           {"version", "1"},
+                                                           {"summary",
+                                                            {{"pose_source", "pf"},
+                                                             {"pose_file", "poses/trajectory.csv"},
+                                                             {"chainage_std_m", {{"median", 0.0009}, {"max", 0.0021}}}}}}});
+  in.defects.source = "defects.json";
+  report::DefectRow a, b;
+  a.id = 1, a.severity = "severe", a.height_mm = 8, a.centre_chainage_m = 39.941, a.chainage_std_m = 0.0009;
+  a.encoder_chainage_m = 39.311;
+  b.id = 2, b.severity = "minor", b.height_mm = 1, b.centre_chainage_m = 5.0, b.encoder_chainage_m = 5.25;
+  in.defects.defects = {a, b};
+  const std::string html = report::render_html(in, report::ReportOptions{});
+  EXPECT_NE(html.find("pflocalise (pf: RFID, known tags), fused by fuseposes (poses/trajectory.csv); chainage "
+                      "1-sigma 0.9 mm median, 2.1 mm max along the run"),
+            std::string::npos);
+  EXPECT_NE(html.find("defect 1 at chainage 39.941 m (1-sigma 0.9 mm): encoder alone would have put it 0.63 m "
+                      "short of that, at 39.311 m"),
+            std::string::npos);
+  EXPECT_NE(html.find("defect 2 at chainage 5.000 m: encoder alone would have put it 0.25 m beyond that, at 5.250 m"),
+            std::string::npos);
+  // Without the keys: no such line.
+  in.defects.defects[0].encoder_chainage_m = std::numeric_limits<double>::quiet_NaN();
+  in.defects.defects.pop_back();
+  EXPECT_EQ(report::render_html(in, report::ReportOptions{}).find("encoder alone"), std::string::npos);
 }
