@@ -34,13 +34,13 @@ std::string training_run() {
                                  });
 }
 
-// The test run (seed 1) with frames only while the left camera is at 39.58-39.72 m: the laser
+// A test run (seed 1) with frames only while the left camera is at 39.58-39.72 m: the laser
 // ring, 300 mm ahead, then sweeps 39.88-40.02 m, over the dimple (39.90-39.98 m). Triangulated once.
 const double kFromM = 39.58, kToM = 39.72;
-std::string test_run() {
+std::string test_run(const std::string& tag, const std::string& text) {
   char args[160];
   std::snprintf(args, sizeof args, "--seed 1 --no-truth-maps --frames-from-m %.2f --frames-to-m %.2f", kFromM, kToM);
-  return test::cached_simulation("traj-field-window", scene_text("field-600-50m.yml"), args, {"pipesim", "triangulate"},
+  return test::cached_simulation(tag, text, args, {"pipesim", "triangulate"},
                                  [](const std::string& dir) {
                                    fs::create_directories(dir + "/derived");
                                    auto r = test::run_tool("triangulate", "-q " + q(dir) + " " + q(dir + "/derived/points.ply"));
@@ -49,36 +49,31 @@ std::string test_run() {
                                  });
 }
 
-}  // namespace
-
-TEST(Trajectory, DimpleAt40mPlacedByPflocaliseWithinFiveMillimetres) {
-  const std::string train = training_run();
-  ASSERT_FALSE(train.empty());
-  const std::string dep = test_run();
-  ASSERT_FALSE(dep.empty());
-  test::TempDir out;
-  const std::string O = out.path();
-  fs::create_directories(O + "/poses");
+// The dimple at 39.94 m as the chain places it: raycast on fuseposes' trajectory of
+// `fuse_args`, then defects and report.
+struct Placed {
+  double true_m = NAN, centre_m = NAN, peak_m = NAN, sigma_m = NAN, encoder_m = NAN;
+  std::string depth_mm, html;
+};
+Placed place_dimple(const std::string& dep, const std::string& O, const std::string& fuse_args) {
+  Placed p;
   auto run = [](const std::string& tool, const std::string& args) {
     auto r = test::run_tool(tool, "-q " + args);
     EXPECT_EQ(r.exit_code, 0) << tool << ": " << r.err;
     return r.exit_code == 0;
   };
-  ASSERT_TRUE(run("pflocalise", q(dep) + " " + q(train + "/derived/gp.json") + " " + q(O + "/poses/pf.csv")));
-  ASSERT_TRUE(run("fuseposes", "--pf " + q(O + "/poses/pf.csv") + " " + q(dep) + " " + q(O + "/poses/trajectory.csv")));
-  ASSERT_TRUE(run("raycast", "--poses " + q(O + "/poses/trajectory.csv") + " " + q(dep) + " " +
-                                 q(dep + "/derived/points.ply") + " " + q(O + "/rings")));
-  ASSERT_TRUE(run("defects", q(dep) + " " + q(O + "/rings") + " " + q(O)));
-  ASSERT_TRUE(run("report", q(dep) + " " + q(O) + " " + q(O + "/report.html")));
-
-  // The true dimple and the nearest dimple found.
+  if (!run("fuseposes", fuse_args + " " + q(dep) + " " + q(O + "/poses/trajectory.csv")) ||
+      !run("raycast", "--poses " + q(O + "/poses/trajectory.csv") + " " + q(dep) + " " + q(dep + "/derived/points.ply") +
+                          " " + q(O + "/rings")) ||
+      !run("defects", q(dep) + " " + q(O + "/rings") + " " + q(O)) ||
+      !run("report", q(dep) + " " + q(O) + " " + q(O + "/report.html")))
+    return p;
   const auto truth = test::read_csv(dep + "/truth/defects.csv");
-  double true_m = NAN;
   for (size_t i = 1; i < truth.size(); ++i)
     if (truth[i][size_t(test::csv_col(truth, "type"))] == "dimple" &&
         std::fabs(std::stod(truth[i][size_t(test::csv_col(truth, "chainage_m"))]) - 39.94) < 0.01)
-      true_m = std::stod(truth[i][size_t(test::csv_col(truth, "chainage_m"))]);
-  ASSERT_TRUE(std::isfinite(true_m));
+      p.true_m = std::stod(truth[i][size_t(test::csv_col(truth, "chainage_m"))]);
+  if (!std::isfinite(p.true_m)) return p;
   const auto found = test::read_csv(O + "/defects.csv");
   const int cc = test::csv_col(found, "centre_chainage_m"), cp = test::csv_col(found, "peak_chainage_m"),
             cs = test::csv_col(found, "chainage_std_m"), ce = test::csv_col(found, "encoder_chainage_m"),
@@ -86,24 +81,75 @@ TEST(Trajectory, DimpleAt40mPlacedByPflocaliseWithinFiveMillimetres) {
   size_t best = 0;
   for (size_t i = 1; i < found.size(); ++i)
     if (found[i][size_t(ct)] == "dimple" &&
-        (!best || std::fabs(std::stod(found[i][size_t(cc)]) - true_m) <
-                      std::fabs(std::stod(found[best][size_t(cc)]) - true_m)))
+        (!best || std::fabs(std::stod(found[i][size_t(cc)]) - p.true_m) <
+                      std::fabs(std::stod(found[best][size_t(cc)]) - p.true_m)))
       best = i;
-  ASSERT_GT(best, 0u) << test::read_file(O + "/defects.csv");
+  if (!best) return p;
   const auto& d = found[best];
-  const double centre = std::stod(d[size_t(cc)]), peak = std::stod(d[size_t(cp)]);
-  const double sigma = std::stod(d[size_t(cs)]), enc = std::stod(d[size_t(ce)]);
+  p.centre_m = std::stod(d[size_t(cc)]);
+  p.peak_m = std::stod(d[size_t(cp)]);
+  p.sigma_m = std::stod(d[size_t(cs)]);
+  p.encoder_m = std::stod(d[size_t(ce)]);
+  p.depth_mm = d[size_t(ch)];
+  p.html = test::read_file(O + "/report.html");
   std::printf("dimple at %.4f m (truth): found centre %.4f m (%+.1f mm), peak %.4f m (%+.1f mm), %s mm deep, "
               "1-sigma %.1f mm; encoder alone %.4f m (%+.3f m)\n",
-              true_m, centre, 1e3 * (centre - true_m), peak, 1e3 * (peak - true_m), d[size_t(ch)].c_str(), 1e3 * sigma,
-              enc, enc - true_m);
-  EXPECT_NEAR(centre, true_m, 0.005);
-  EXPECT_GT(std::fabs(enc - centre), 0.2);
-  EXPECT_GT(sigma, 0.0);
-  EXPECT_LT(sigma, 0.005);
+              p.true_m, p.centre_m, 1e3 * (p.centre_m - p.true_m), p.peak_m, 1e3 * (p.peak_m - p.true_m),
+              p.depth_mm.c_str(), 1e3 * p.sigma_m, p.encoder_m, p.encoder_m - p.true_m);
+  return p;
+}
 
-  const std::string html = test::read_file(O + "/report.html");
-  EXPECT_NE(html.find("pflocalise (pf"), std::string::npos);
-  EXPECT_NE(html.find("encoder alone would have put it"), std::string::npos);
-  EXPECT_NE(html.find("chainage 1-sigma"), std::string::npos);
+}  // namespace
+
+TEST(Trajectory, DimpleAt40mPlacedByPflocaliseWithinFiveMillimetres) {
+  const std::string train = training_run();
+  ASSERT_FALSE(train.empty());
+  const std::string dep = test_run("traj-field-window", scene_text("field-600-50m.yml"));
+  ASSERT_FALSE(dep.empty());
+  test::TempDir out;
+  const std::string O = out.path();
+  fs::create_directories(O + "/poses");
+  auto r = test::run_tool("pflocalise", "-q " + q(dep) + " " + q(train + "/derived/gp.json") + " " + q(O + "/poses/pf.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Placed p = place_dimple(dep, O, "--pf " + q(O + "/poses/pf.csv"));
+  ASSERT_TRUE(std::isfinite(p.centre_m)) << test::read_file(O + "/defects.csv");
+  EXPECT_NEAR(p.centre_m, p.true_m, 0.005);
+  EXPECT_GT(std::fabs(p.encoder_m - p.centre_m), 0.2);
+  EXPECT_GT(p.sigma_m, 0.0);
+  EXPECT_LT(p.sigma_m, 0.005);
+  EXPECT_NE(p.html.find("pflocalise (pf"), std::string::npos);
+  EXPECT_NE(p.html.find("encoder alone would have put it"), std::string::npos);
+  EXPECT_NE(p.html.find("chainage 1-sigma"), std::string::npos);
+}
+
+// The same with rfidslam in unknown terrain (tags only planned, field-600-50m-rfid-slam.yml with
+// frames) and a gptrain lab model of the field's tags (lab-rfid-field-tags.yml): within 15 mm.
+TEST(Trajectory, DimpleAt40mPlacedByRfidslamWithinFifteenMillimetres) {
+  const std::string lab = test::cached_simulation(
+      "traj-slam-lab", scene_text("lab-rfid-field-tags.yml"), "--no-frames --seed 1", {"pipesim", "gptrain"},
+      [](const std::string& dir) {
+        fs::create_directories(dir + "/derived");
+        // --max-points 120: the lab fit within a slow test's budget, as tests/e2e/test_rfidslam.cpp.
+        auto r = test::run_tool("gptrain", "-q --max-points 120 " + q(dir) + " " + q(dir + "/derived/lab-gp.json"));
+        if (r.exit_code != 0) ADD_FAILURE() << "gptrain: " << r.err;
+        return r.exit_code == 0;
+      });
+  ASSERT_FALSE(lab.empty());
+  std::string text = scene_text("field-600-50m-rfid-slam.yml");
+  const auto at = text.find("\n  frames: 0\n");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 12, "\n  frames: 1\n");
+  const std::string dep = test_run("traj-slam-window", text);
+  ASSERT_FALSE(dep.empty());
+  test::TempDir out;
+  const std::string O = out.path();
+  fs::create_directories(O + "/poses");
+  auto r = test::run_tool("rfidslam", "-q " + q(dep) + " " + q(lab + "/derived/lab-gp.json") + " " +
+                                          q(O + "/poses/slam.csv") + " " + q(O + "/poses/slam_tags.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Placed p = place_dimple(dep, O, "--slam " + q(O + "/poses/slam.csv"));
+  ASSERT_TRUE(std::isfinite(p.centre_m)) << test::read_file(O + "/defects.csv");
+  EXPECT_NEAR(p.centre_m, p.true_m, 0.015);
+  EXPECT_GT(std::fabs(p.encoder_m - p.centre_m), 0.2);
+  EXPECT_NE(p.html.find("rfidslam (slam"), std::string::npos);
 }
