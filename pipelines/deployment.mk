@@ -7,7 +7,8 @@
 #   pipelines/nightly <root>     (every deployment under a folder; docs/pipeline.md)
 #
 # Steps: checkdeploy -> triangulate (also fitcircle's circles.csv) -> raycast -> heatmap, defects
-# -> report.html.
+# -> report.html; with MODEL= or LAB= also pflocalise / rfidslam -> fuseposes (one trajectory),
+# which raycast then places the rings by (RFID-true chainage in every output).
 #
 # Outputs go to OUT (default <deployment>/derived); the deployment itself is never written.
 # Every step is a real file target written atomically by its tool, so a second run does
@@ -50,9 +51,18 @@ endif
 # docs/rfid-localisation.md); PF_FLAGS adds pflocalise options. pf.csv's sidecar is written last.
 MODEL ?=
 PF_FLAGS ?=
+TRAJ_SOURCES :=
+TRAJ_DEPS :=
 ifneq ($(MODEL),)
+ifeq ($(wildcard $(MODEL)),)
+$(error MODEL=$(MODEL): no such file (the RFID measurement model for this pipe: gptrain's model file))
+endif
 ifneq ($(wildcard $(DEPLOY)/rfid/reads.csv),)
 TARGETS += $(OUT)/poses/pf.csv.meta.json
+TRAJ_SOURCES += --pf $(call q,$(OUT)/poses/pf.csv)
+TRAJ_DEPS += $(OUT)/poses/pf.csv.meta.json
+else
+$(warning MODEL given, but $(DEPLOY) has no rfid/reads.csv: chainage from the encoder alone)
 endif
 endif
 
@@ -77,7 +87,26 @@ SLAM_HANDOVER :=
 SLAM_LAST := $(OUT)/rfid/slam.matches.png.meta.json
 endif
 TARGETS += $(SLAM_LAST)
+TRAJ_SOURCES += --slam $(call q,$(OUT)/poses/slam.csv)
+TRAJ_DEPS += $(SLAM_LAST)
 endif
+endif
+endif
+ifneq ($(LAB),)
+ifeq ($(wildcard $(LAB)),)
+$(error LAB=$(LAB): no such file or folder (the RFID lab model: a gptrain model file or a lab deployment))
+endif
+endif
+
+# One trajectory from the encoder and the RFID pose sources above (fuseposes, docs/trajectory.md):
+# derived/poses/trajectory.csv, which raycast then places the rings by, so rings, clouds, heat
+# maps, defect tables and the report carry RFID-true chainage. Only when an RFID source is
+# configured and the deployment has an encoder; otherwise raycast uses the encoder directly.
+TRAJ :=
+ifneq ($(strip $(TRAJ_SOURCES)),)
+ifneq ($(wildcard $(DEPLOY)/odometry/encoder.csv),)
+TRAJ := $(OUT)/poses/trajectory.csv
+TARGETS += $(TRAJ).meta.json
 endif
 endif
 
@@ -98,8 +127,12 @@ $(OUT)/points.ply $(OUT)/points.ply.meta.json $(OUT)/circles.csv $(OUT)/circles.
 
 # raycast publishes rings/profiles.csv and rings/cloud.ply, then rings/rings.csv, then the three
 # sidecars with rings.csv's last: a run killed anywhere in between is redone.
-$(OUT)/rings/rings.csv $(OUT)/rings/rings.csv.meta.json &: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv $(DEPLOY)/odometry/imu.csv) $(BIN)/raycast
-	$(call step,raycast,$(call q,$(BIN)/raycast) $(TOOL_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)/points.ply) $(call q,$(OUT)/rings))
+$(OUT)/rings/rings.csv $(OUT)/rings/rings.csv.meta.json &: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv $(DEPLOY)/odometry/imu.csv) $(if $(TRAJ),$(TRAJ).meta.json) $(BIN)/raycast
+	$(call step,raycast,$(call q,$(BIN)/raycast) $(TOOL_FLAGS) $(if $(TRAJ),--poses $(call q,$(TRAJ))) $(call q,$(DEPLOY)) $(call q,$(OUT)/points.ply) $(call q,$(OUT)/rings))
+
+# fuseposes publishes trajectory.csv and then its sidecar: the target.
+$(OUT)/poses/trajectory.csv.meta.json: $(OUT)/checkdeploy.txt $(DEPLOY)/deployment.yml $(DEPLOY)/odometry/encoder.csv $(wildcard $(DEPLOY)/frames/frames.csv) $(TRAJ_DEPS) $(BIN)/fuseposes
+	$(call step,fuseposes,$(call q,$(BIN)/fuseposes) $(TOOL_FLAGS) $(TRAJ_SOURCES) $(call q,$(DEPLOY)) $(call q,$(OUT)/poses/trajectory.csv))
 
 # heatmap publishes heatmap/sheet_NNN.png, heatmap/heatmap.exr, cloud_heat.ply, mesh.ply and
 # pipe.vtk, then their sidecars; pipe.vtk's sidecar is the last file written: the target.

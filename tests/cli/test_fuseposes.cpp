@@ -104,7 +104,7 @@ TEST(FuseposesCli, BadInputIsAClearErrorAndNoOutput) {
   test::write_file(d + "/odometry/encoder.csv", "t_s,distance_m\n0,0\n1,0.2\n1e12,0.4\n");
   r = test::run_tool("fuseposes", "'" + d + "' '" + out + "'");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("encoder.csv: time span"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("encoder.csv:4:t_s"), std::string::npos) << r.err;  // the reader's span bound
   EXPECT_FALSE(fs::exists(out));
   // No encoder at all.
   fs::remove(d + "/odometry/encoder.csv");

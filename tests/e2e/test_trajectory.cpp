@@ -153,3 +153,44 @@ TEST(Trajectory, DimpleAt40mPlacedByRfidslamWithinFifteenMillimetres) {
   EXPECT_GT(std::fabs(p.encoder_m - p.centre_m), 0.2);
   EXPECT_NE(p.html.find("rfidslam (slam"), std::string::npos);
 }
+
+// The field workflow: one `make` with the pipe's model (deployment.mk MODEL=) runs pflocalise,
+// fuseposes and raycast on the trajectory, so the defect table and the report carry RFID-true
+// chainage; a second make does nothing; a missing model is a clear error, not an encoder fallback.
+TEST(Trajectory, DeploymentPipelineWithModelPlacesTheDimpleByRfid) {
+  const std::string train = training_run();
+  ASSERT_FALSE(train.empty());
+  const std::string dep = test_run("traj-field-window", scene_text("field-600-50m.yml"));
+  ASSERT_FALSE(dep.empty());
+  test::TempDir out;
+  const std::string O = out.path() + "/derived";
+  const std::string make = "make -s -f " + q(test::source_dir() + "/pipelines/deployment.mk") + " DEPLOY=" + q(dep) +
+                           " OUT=" + q(O) + " BIN=" + q(test::bin_dir()) + " MODEL=" + q(train + "/derived/gp.json");
+  auto r = test::run_shell(make);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("pipeline: fuseposes"), std::string::npos) << r.out;
+  const auto found = test::read_csv(O + "/defects.csv");
+  const auto truth = test::read_csv(dep + "/truth/defects.csv");
+  double true_m = NAN;
+  for (size_t i = 1; i < truth.size(); ++i)
+    if (truth[i][size_t(test::csv_col(truth, "type"))] == "dimple" &&
+        std::fabs(std::stod(truth[i][size_t(test::csv_col(truth, "chainage_m"))]) - 39.94) < 0.01)
+      true_m = std::stod(truth[i][size_t(test::csv_col(truth, "chainage_m"))]);
+  ASSERT_TRUE(std::isfinite(true_m));
+  double best = NAN;
+  const int cc = test::csv_col(found, "centre_chainage_m"), ct = test::csv_col(found, "type");
+  for (size_t i = 1; i < found.size(); ++i)
+    if (found[i][size_t(ct)] == "dimple") {
+      const double c = std::stod(found[i][size_t(cc)]);
+      if (!std::isfinite(best) || std::fabs(c - true_m) < std::fabs(best - true_m)) best = c;
+    }
+  ASSERT_TRUE(std::isfinite(best)) << test::read_file(O + "/defects.csv");
+  std::printf("pipeline with MODEL=: dimple at %.4f m (truth %.4f m, %+.1f mm)\n", best, true_m, 1e3 * (best - true_m));
+  EXPECT_NEAR(best, true_m, 0.005);
+  EXPECT_NE(test::read_file(O + "/report.html").find("pflocalise (pf"), std::string::npos);
+  EXPECT_EQ(test::run_shell(make + " -q").exit_code, 0);
+  r = test::run_shell("make -s -f " + q(test::source_dir() + "/pipelines/deployment.mk") + " DEPLOY=" + q(dep) +
+                      " OUT=" + q(O) + " BIN=" + q(test::bin_dir()) + " MODEL=" + q(out.path() + "/missing.json"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("no such file (the RFID measurement model"), std::string::npos) << r.err;
+}

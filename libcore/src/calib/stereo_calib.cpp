@@ -22,6 +22,7 @@
 #include "pipescan/core/log.hpp"
 #include "pipescan/io/codecs.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/core/threads.hpp"
 
 namespace fs = std::filesystem;
 
@@ -319,7 +320,7 @@ void detect_boards(ViewSet& vs, size_t n_views, const CalibrateOptions& opt) {
       else progress.tick();
     }
   };
-  const int want = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int want = core::worker_threads(opt.threads);
   std::vector<std::thread> pool;
   for (int t = 1; t < std::min<int>(want, int(jobs.size())); ++t) pool.emplace_back(worker);
   worker();

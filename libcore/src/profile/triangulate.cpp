@@ -27,6 +27,7 @@
 #include "pipescan/io/ply.hpp"
 #include "pipescan/io/png.hpp"
 #include "pipescan/profile/fitcircle.hpp"
+#include "pipescan/core/threads.hpp"
 
 namespace fs = std::filesystem;
 
@@ -266,7 +267,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   io::PlyStreamWriter ply(out_ply, true, {"frame", "angle_deg", "method", "confidence", "u", "v"}, io::PlyFormat::BinaryLE,
                           {"pipescan triangulate: laser-ring points, x y z in mm in the LEFT IR camera frame of each frame",
                            "method 0 stereo, 1 laser-plane intersection; confidence in [0,1]; u v left pixel"});
-  const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
+  const int threads = core::worker_threads(opt.threads);
   log::Progress progress("triangulate", frames.size(), "frames");
   deploy::SkippedFrames skipped, no_colour;
   size_t n_stereo = 0, n_plane = 0, n_samples = 0, n_demoted = 0, frames_calib_plane = 0, rgb_outside = 0;

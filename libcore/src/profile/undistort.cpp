@@ -17,6 +17,7 @@
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/image_write.hpp"
+#include "pipescan/core/threads.hpp"
 
 namespace fs = std::filesystem;
 
@@ -219,7 +220,7 @@ struct ImagesResult {
 // --threads workers in batches, in order (staged: published with the run's other outputs).
 ImagesResult write_rectified_images(const UndistortInputs& in, const UndistortOptions& opt,
                                     const std::string (&subdirs)[3]) {
-  const int threads = opt.threads > 0 ? opt.threads : std::max(1, cv::getNumberOfCPUs());
+  const int threads = core::worker_threads(opt.threads);
   core::CvThreadScope thread_scope(threads);
   const RemapTables tables = remap_tables(in, opt.rgb);
   const int ncams = opt.rgb ? 3 : 2;

@@ -14,6 +14,7 @@
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/rfid/gp_phase.hpp"
+#include "pipescan/core/threads.hpp"
 
 namespace pipescan::rfid {
 
@@ -287,7 +288,7 @@ std::vector<ChannelFit> fit_channels(const TrainingReads& tr, const std::vector<
       progress.tick();
     }
   };
-  const int threads = opt.threads > 0 ? opt.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int threads = core::worker_threads(opt.threads);
   std::vector<std::thread> pool;
   for (int t = 1; t < std::min<int>(threads, static_cast<int>(todo.size())); ++t) pool.emplace_back(worker);
   worker();

@@ -18,6 +18,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/core/threads.hpp"
 
 namespace pipescan::rfid {
 
@@ -263,6 +264,7 @@ ParticleFilter::ParticleFilter(const SignalModel& model, const PfOptions& opt, d
                                double speed0_mps, double t0_s, bool cmd_motion)
     : model_(model), opt_(opt), t_s_(t0_s) {
   opt_.validate();
+  opt_.threads = core::worker_threads(opt_.threads);
   const size_t n = size_t(std::max(1, opt.particles));
   x_.resize(n);
   v_.resize(n);

@@ -45,7 +45,7 @@ void PfOptions::register_options(cli::OptionSet& set) {
   set.flag("no-phase", no_phase, "RSSI only: ignore the phase (ablation)");
   set.add("antenna", antenna, "", "use the reads of this antenna port only (0: all)", 0, 64);
   set.add("output-dt-s", output_dt_s, "s", "one pose row per this interval", 0.001, 3600.0);
-  set.add("threads", threads, "", "threads for the particle loop (output bytes do not depend on it)", 1, 64);
+  set.add("threads", threads, "", "threads for the particle loop (0: one per core); output bytes do not depend on it", 0, 64);
   set.add("seed", seed, "", "random seed (initial cloud, motion noise, resampling)");
   set.add("tag-map", tag_map, "",
           "CSV with epc, chainage_m: move the model's channels onto these tag positions (a lab model in a pipe "

@@ -96,7 +96,7 @@ void SlamOptions::register_options(cli::OptionSet& set) {
   set.add("handover-model", handover_model, "",
           "also write the lab model (a gptrain model file) moved onto the solved tag map: pflocalise's model for later "
           "runs of this pipe (known terrain)");
-  set.add("threads", threads, "", "solver threads", 1, 64);
+  set.add("threads", threads, "", "solver and search threads (0: one per core)", 0, 64);
   set.flag("no-std", no_std, "skip the covariance (std_m written as 0)");
   set.add("matches", matches_csv, "",
           "also write every signal match to this CSV (t_s,epc,antenna,offset_m,ncc,eta,confidence,std_m,reads,"

@@ -13,6 +13,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/log.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/core/threads.hpp"
 #include "slam_internal.hpp"
 
 namespace pipescan::rfid {
@@ -434,8 +435,10 @@ nlohmann::json make_summary(const Context& c, const State& s, const Rounds& r, c
 
 }  // namespace
 
-SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOptions& opt) {
+SlamResult run_slam(const SlamInput& in, const SignalModel& model, const SlamOptions& opt_in) {
   const auto t_start = Clock::now();
+  SlamOptions opt = opt_in;
+  opt.threads = core::worker_threads(opt.threads);
   check_input(in, opt);
   const int dir = in.meta.direction >= 0 ? 1 : -1;
   const CmdTrack cmd(in.cmd);

@@ -13,6 +13,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
 #include "pipescan/sim/scene.hpp"
+#include "pipescan/core/threads.hpp"
 
 namespace pipescan::sim {
 
@@ -142,7 +143,7 @@ std::unique_ptr<OracleModel> OracleModel::from_deployment(const std::string& dir
   // Tables, one job per channel; each job writes only its own channel, so the result is the
   // same whatever the thread count.
   const size_t n = model->channels_.size();
-  const int threads = std::max(1, opt.threads);
+  const int threads = core::worker_threads(opt.threads);
   std::vector<std::thread> pool;
   for (int w = 0; w < threads; ++w)
     pool.emplace_back([&, w] {

@@ -25,6 +25,7 @@
 #include "pipescan/sim/robot.hpp"
 #include "pipescan/sim/scene.hpp"
 #include "pipescan/sim/scene_surface.hpp"
+#include "pipescan/core/threads.hpp"
 
 namespace fs = std::filesystem;
 
@@ -220,7 +221,7 @@ FramesResult render_frames(Renderer& renderer, const ScenePipeSurface& surface, 
   const uint64_t seed = uint64_t(opt.seed);
   const long n_frames = long(plan.frames.size());
   FramesResult r;
-  const int want = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int want = core::worker_threads(opt.threads);
   r.threads = int(std::min<long>(want, std::max<long>(1, n_frames)));
   renderer.set_threads(std::max(1, want / r.threads));
   log::Progress progress("render", size_t(n_frames));

@@ -47,7 +47,7 @@ struct PfOptions {
   bool no_phase = false;              // RSSI only (ablation)
   int antenna = 0;                    // use the reads of this antenna port only (0: all)
   double output_dt_s = 0.1;           // one pose row per this interval
-  int threads = 1;                    // particle loop threads (bytes do not depend on it)
+  int threads = 0;                    // particle loop threads, 0: one per core (bytes do not depend on it)
   uint64_t seed = 1;
   std::string tag_map;                // CSV epc, chainage_m: the model's channels moved onto these tags
   SmoothOptions smooth;               // run_pflocalise: the encoder smoother over the rows (localise() does not use it)

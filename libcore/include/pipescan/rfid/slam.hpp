@@ -63,7 +63,7 @@ struct SlamOptions {
   double max_gap_m = 3.0;            // warn when no match covers this much travel
   double min_match_rate = 0.15;      // fewer accepted windows than this fraction: the lab model does not fit -> error
   double max_outlier_frac = 0.12;    // more matches than this fraction off the solution (> 3 std): the model does not fit -> error
-  int threads = 2;
+  int threads = 0;                   // solver and search threads, 0: one per core
   bool no_std = false;               // skip the covariance (std_m columns = 0)
   std::string matches_csv;           // tool: also write every match (diagnostics)
   std::string handover_model;        // tool: also write the lab model file moved onto the solved tag map (pflocalise)

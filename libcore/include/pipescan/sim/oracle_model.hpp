@@ -21,7 +21,7 @@ struct OracleOptions {
   double rssi_std_db = 1.5;     // predictive std of RSSI (read noise and run-to-run)
   double phase_std_rad = 0.1;   // predictive std of phase (read noise and run-to-run)
   double phase_per_m_rad = 0;  // phase std growing with the antenna's distance from the tag (run-to-run wavenumber)
-  int threads = 2;              // for building the tables (the result does not depend on it)
+  int threads = 0;              // for building the tables, 0: one per core (the result does not depend on it)
 };
 
 class OracleModel : public rfid::SignalModel {
