@@ -91,9 +91,9 @@ TEST(AlignCli, ReportIsSelfContainedEscapedAndRenders) {
   ASSERT_EQ(r.exit_code, 0);
   EXPECT_EQ(test::read_file(t.file("report2.html")), page);
 
-  if (!fs::exists("/usr/bin/chromium")) GTEST_SKIP() << "/usr/bin/chromium absent (Debian package chromium)";
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install chromium", "chromium");
   const std::string png = t.file("shot.png");
-  auto c = test::run_shell("timeout 120 /usr/bin/chromium --headless --disable-gpu --no-sandbox --hide-scrollbars "
+  auto c = test::run_shell("timeout 120 chromium --headless --disable-gpu --no-sandbox --hide-scrollbars "
                            "--user-data-dir=" + q(t.file("chromium-profile")) + " --screenshot=" + q(png) +
                            " --window-size=1280,2400 " + q("file://" + html));
   ASSERT_TRUE(fs::exists(png)) << c.err;

@@ -100,7 +100,8 @@ TEST(GptrainCli, MatchesScikitLearn) {
     }
     std::fclose(f);
   }
-  const auto p = test::run_shell("/usr/bin/python3 " + q(test::source_dir() + "/tests/peer/gp_peer.py") + " check " +
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install python3 python3-sklearn python3-numpy", "python3");
+  const auto p = test::run_shell("python3 " + q(test::source_dir() + "/tests/peer/gp_peer.py") + " check " +
                                  q(m) + " " + q(pred));
   if (p.exit_code == 77) GTEST_SKIP() << p.out;
   EXPECT_EQ(p.exit_code, 0) << p.out << p.err;

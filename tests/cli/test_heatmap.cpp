@@ -67,7 +67,7 @@ const std::vector<std::string> kOutputs = {"heatmap/sheet_001.png", "heatmap/hea
                                            "pipe.vtk"};
 
 std::string py_vtk_check(const std::string& vtk) {
-  return "/usr/bin/python3 -c '\n"
+  return "python3 -c '\n"
          "import sys, vtk\n"
          "r = vtk.vtkStructuredGridReader(); r.SetFileName(sys.argv[1]); r.Update(); g = r.GetOutput()\n"
          "pd = g.GetPointData()\n"
@@ -161,7 +161,7 @@ TEST(HeatmapTool, ExrReadsBackAndPassesExrheader) {
   EXPECT_TRUE(std::isnan(dev(25, 105)));
   EXPECT_EQ(conf(25, 105), 0.f);
   EXPECT_FALSE(std::isnan(dev(25, 95)));
-  if (!test::have_program("exrheader")) GTEST_SKIP() << "exrheader not installed: apt-get install openexr";
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install openexr", "exrheader");
   auto r = run_shell("exrheader " + q(exr));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* s : {"chainage0_m (type double): 1", "chainage_step_mm (type double): 5",
@@ -174,7 +174,8 @@ TEST(HeatmapTool, ExrReadsBackAndPassesExrheader) {
 TEST(HeatmapTool, VtkReadsBackInPythonVtk) {
   ToolRun run;
   ASSERT_EQ(run.r.exit_code, 0) << run.r.err;
-  if (run_shell("/usr/bin/python3 -c 'import vtk'").exit_code != 0)
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install python3 python3-vtk9", "python3");
+  if (run_shell("python3 -c 'import vtk'").exit_code != 0)
     GTEST_SKIP() << "python3 VTK not installed: apt-get install python3-vtk9";
   auto r = run_shell(py_vtk_check(run.out + "/pipe.vtk"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -195,8 +196,7 @@ TEST(HeatmapTool, VtkReadsBackInPythonVtk) {
 }
 
 TEST(HeatmapTool, MeshLabOpensMeshAndCloud) {
-  if (!test::have_program("meshlabserver") || !test::have_program("xvfb-run") || !test::have_program("xauth"))
-    GTEST_SKIP() << "meshlabserver/xvfb-run/xauth not installed: apt-get install meshlab xvfb xauth";
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install meshlab xvfb xauth", "meshlabserver", "xvfb-run", "xauth");
   ToolRun run;
   ASSERT_EQ(run.r.exit_code, 0) << run.r.err;
   for (const std::string f : {"mesh.ply", "cloud_heat.ply"}) {

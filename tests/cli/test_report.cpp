@@ -198,11 +198,11 @@ TEST(ReportCli, BadInputAndUsage) {
 // What a person sees: headless Chromium renders the page; the screenshot is not blank and shows
 // the heat map's blue bump.
 TEST(ReportCli, ChromiumScreenshot) {
-  if (!fs::exists("/usr/bin/chromium")) GTEST_SKIP() << "/usr/bin/chromium absent (Debian package chromium)";
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install chromium", "chromium");
   Derived d;
   ASSERT_EQ(d.report().exit_code, 0);
   const std::string png = d.t.file("shot.png");
-  auto c = run_shell("timeout 120 /usr/bin/chromium --headless --disable-gpu --no-sandbox --hide-scrollbars "
+  auto c = run_shell("timeout 120 chromium --headless --disable-gpu --no-sandbox --hide-scrollbars "
                      "--user-data-dir=" + q(d.t.file("chromium-profile")) + " --screenshot=" + q(png) +
                      " --window-size=1280,2000 " + q("file://" + d.html));
   ASSERT_TRUE(fs::exists(png)) << c.err;

@@ -82,6 +82,13 @@ bool have_program(const std::string& program) {
   return std::system(("command -v '" + program + "' >/dev/null 2>&1").c_str()) == 0;
 }
 
+std::string missing_programs(const std::vector<std::string>& programs) {
+  std::string missing;
+  for (const auto& p : programs)
+    if (!have_program(p)) missing += (missing.empty() ? "" : " ") + p;
+  return missing;
+}
+
 std::string cached_simulation(const std::string& tag, const std::string& scene_text, const std::string& args,
                               const std::vector<std::string>& tools,
                               const std::function<bool(const std::string&)>& after) {

@@ -32,6 +32,17 @@ RunResult run_tool(const std::string& tool, const std::string& args);
 RunResult run_shell(const std::string& command);
 // True when `program` is on PATH (for optional peer checks such as meshlabserver).
 bool have_program(const std::string& program);
+// The programs of `programs` that are not on PATH, space-separated ("" when all are).
+std::string missing_programs(const std::vector<std::string>& programs);
+
+// Skips the calling test, naming what is missing and what to install, unless every program is
+// on PATH. A macro because gtest's skip is a return from the function it is written in: it
+// must expand in the test body, not in a helper (which would return and let the test run on).
+#define PIPESCAN_SKIP_UNLESS_ON_PATH(install_hint, ...)                                           \
+  if (const std::string pipescan_missing_ = ::pipescan::test::missing_programs({__VA_ARGS__});   \
+      !pipescan_missing_.empty())                                                                \
+  GTEST_SKIP() << pipescan_missing_ << " not on PATH: " << (install_hint)
+
 
 // The message of the DataError `f` throws; any other exception or none gives a text that no
 // expected message equals ("not a DataError: ...", "no exception"), so the EXPECT_EQ fails.

@@ -15,7 +15,6 @@ using pipescan::io::PlyFormat;
 using pipescan::io::PlyStreamWriter;
 using pipescan::io::read_ply;
 using pipescan::io::write_ply;
-using pipescan::test::have_program;
 using pipescan::test::read_file;
 using pipescan::test::run_shell;
 using pipescan::test::RunResult;
@@ -75,14 +74,10 @@ std::string pcd_header(const std::string& pcd, const std::string& key) {
   return "";
 }
 
-void skip_unless_meshlab() {
-  if (!have_program("meshlabserver") || !have_program("xvfb-run") || !have_program("xauth"))
-    GTEST_SKIP() << "meshlabserver/xvfb-run/xauth not installed: apt-get install meshlab xvfb xauth";
-}
-
-void skip_unless_pcl() {
-  if (!have_program("pcl_ply2pcd")) GTEST_SKIP() << "pcl_ply2pcd not installed: apt-get install pcl-tools";
-}
+// Macros, so that the skip returns from the test body (test_support.hpp).
+#define SKIP_UNLESS_MESHLAB() \
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install meshlab xvfb xauth", "meshlabserver", "xvfb-run", "xauth")
+#define SKIP_UNLESS_PCL() PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install pcl-tools", "pcl_ply2pcd")
 
 // meshlabserver aborts without an X display (Qt's xcb plugin; "offscreen" fails GLEW init), so it
 // runs under a private Xvfb. QT_QPA_PLATFORM is unset because an inherited value such as
@@ -162,7 +157,7 @@ void check_pcl(const std::string& ply, const PlyData& d) {
 }  // namespace
 
 TEST(PlyPeers, MeshLabOpensBinaryMesh) {
-  skip_unless_meshlab();
+  SKIP_UNLESS_MESHLAB();
   TempDir t;
   const PlyData d = make_tube(true);
   write_ply(t.file("mesh_bin.ply"), d, PlyFormat::BinaryLE);
@@ -170,7 +165,7 @@ TEST(PlyPeers, MeshLabOpensBinaryMesh) {
 }
 
 TEST(PlyPeers, MeshLabOpensAsciiMesh) {
-  skip_unless_meshlab();
+  SKIP_UNLESS_MESHLAB();
   TempDir t;
   const PlyData d = make_tube(true);
   write_ply(t.file("mesh_ascii.ply"), d, PlyFormat::Ascii);
@@ -178,7 +173,7 @@ TEST(PlyPeers, MeshLabOpensAsciiMesh) {
 }
 
 TEST(PlyPeers, MeshLabOpensPlainClouds) {
-  skip_unless_meshlab();
+  SKIP_UNLESS_MESHLAB();
   TempDir t;
   const PlyData d = make_plain_cloud();
   write_ply(t.file("cloud_bin.ply"), d, PlyFormat::BinaryLE);
@@ -188,7 +183,7 @@ TEST(PlyPeers, MeshLabOpensPlainClouds) {
 }
 
 TEST(PlyPeers, MeshLabOpensStreamedCloudWithPaddedHeader) {
-  skip_unless_meshlab();
+  SKIP_UNLESS_MESHLAB();
   TempDir t;
   const PlyData d = make_tube(false);
   {
@@ -201,7 +196,7 @@ TEST(PlyPeers, MeshLabOpensStreamedCloudWithPaddedHeader) {
 }
 
 TEST(PlyPeers, PclOpensBinaryAndAsciiMeshes) {
-  skip_unless_pcl();
+  SKIP_UNLESS_PCL();
   TempDir t;
   const PlyData d = make_tube(true);
   write_ply(t.file("mesh_bin.ply"), d, PlyFormat::BinaryLE);
@@ -211,7 +206,7 @@ TEST(PlyPeers, PclOpensBinaryAndAsciiMeshes) {
 }
 
 TEST(PlyPeers, PclOpensPlainClouds) {
-  skip_unless_pcl();
+  SKIP_UNLESS_PCL();
   TempDir t;
   const PlyData d = make_plain_cloud();
   write_ply(t.file("cloud_bin.ply"), d, PlyFormat::BinaryLE);
@@ -221,7 +216,7 @@ TEST(PlyPeers, PclOpensPlainClouds) {
 }
 
 TEST(PlyPeers, PclOpensStreamedCloudWithPaddedHeader) {
-  skip_unless_pcl();
+  SKIP_UNLESS_PCL();
   TempDir t;
   const PlyData d = make_tube(false);
   {
