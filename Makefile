@@ -12,14 +12,16 @@ DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev
 DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time
 
 .PHONY: all build deps deps-check test test-fast demo bench clean help
+# Prerequisites run one after the other, in the order written (apt before the build).
+.NOTPARALLEL:
 all: build
 
 help:
 	@echo "make deps        install missing Debian build packages (idempotent)"
 	@echo "make deps-check  install the peer tools used by the checks (MeshLab, PCL tools, ...)"
 	@echo "make / build     Release build into $(BUILD)/"
-	@echo "make test        deps + build + the whole CTest suite"
-	@echo "make test-fast   unit tests only (ctest -LE slow)"
+	@echo "make test        deps + deps-check + build + the whole CTest suite (what CI runs)"
+	@echo "make test-fast   build + the suite without the end-to-end tests (ctest -LE slow)"
 	@echo "make demo        simulate the lab-445 sample and run the deployment pipeline on it"
 	@echo "make bench       benchmarks (see docs/benchmarks.md)"
 
@@ -35,7 +37,9 @@ $(BUILD)/CMakeCache.txt:
 build: $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j$(JOBS)
 
-test: deps build
+# Everything the suite uses is installed first (both steps are quick when it is present), so a
+# fresh machine runs every check instead of skipping the peer comparisons.
+test: deps deps-check build
 	cd $(BUILD) && ctest -j$(JOBS) --output-on-failure $(CTEST_ARGS)
 
 test-fast: build
