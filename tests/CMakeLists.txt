@@ -47,6 +47,19 @@ if(e2e_sources)
   gtest_discover_tests(e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS slow TIMEOUT 1200)
 endif()
 
+# The suite itself: with no peer tool on PATH, the tests that use one must all skip and pass
+# (tests/support/without_peers.sh). The filters list every test that calls
+# PIPESCAN_SKIP_UNLESS_ON_PATH (or a macro over it).
+add_test(NAME SuiteWithoutPeers.UnitTestsSkip
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/support/without_peers.sh $<TARGET_FILE:unit_tests> "PlyPeers.*")
+set_tests_properties(SuiteWithoutPeers.UnitTestsSkip PROPERTIES LABELS cli)
+if(TARGET cli_tests)
+  add_test(NAME SuiteWithoutPeers.CliTestsSkip
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/support/without_peers.sh $<TARGET_FILE:cli_tests>
+      "HeatmapTool.ExrReadsBackAndPassesExrheader:HeatmapTool.VtkReadsBackInPythonVtk:HeatmapTool.MeshLabOpensMeshAndCloud:ReportCli.ChromiumScreenshot:AlignCli.ReportIsSelfContainedEscapedAndRenders:GptrainCli.MatchesScikitLearn")
+  set_tests_properties(SuiteWithoutPeers.CliTestsSkip PROPERTIES LABELS cli)
+endif()
+
 if(PIPESCAN_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
