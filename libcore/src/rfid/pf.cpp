@@ -445,7 +445,9 @@ void ParticleFilter::weigh(int ch, const deploy::RfidRead& read, const Motion* m
   // With the stretch as a state, each particle looks the model up at its own stretched distance
   // from the tag: this run's pattern at x is the training runs' at tag + (x - tag)(1 + s).
   const bool stretch = !s_.empty() && std::isfinite(tag_x);
-  const auto [sup_lo, sup_hi] = model_.support_m(ch);
+  // Not a structured binding: the lambda below uses them (C++17 forbids capturing one; clang refuses).
+  const std::pair<double, double> support = model_.support_m(ch);
+  const double sup_lo = support.first, sup_hi = support.second;
   const bool edge_lo = coverage_edge_[size_t(ch)][0], edge_hi = coverage_edge_[size_t(ch)][1];
   blocks_.resize(block_count(x_.size()));
   parallel_blocks(x_.size(), opt_.threads, [&](size_t b, size_t lo, size_t hi) {
