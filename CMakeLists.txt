@@ -12,6 +12,21 @@ endif()
 
 option(PIPESCAN_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(PIPESCAN_BUILD_BENCH "Build the Google Benchmark suites" ON)
+# Sanitizer and fuzzing builds (docs/reliability.md), each in its own build folder with clang:
+# `make test-asan` (build-asan/) and `make fuzz` / `make fuzz-smoke` (build-fuzz/).
+set(PIPESCAN_SANITIZE "" CACHE STRING "sanitizers for every target, e.g. address,undefined")
+option(PIPESCAN_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; libcore gets coverage instrumentation)" OFF)
+if(PIPESCAN_SANITIZE)
+  # UB aborts at the first report (a test cannot pass over it); frame pointers for ASan's stacks.
+  add_compile_options(-fsanitize=${PIPESCAN_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${PIPESCAN_SANITIZE})
+endif()
+if(PIPESCAN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PIPESCAN_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -50,4 +65,8 @@ endforeach()
 if(PIPESCAN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(PIPESCAN_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
