@@ -1,5 +1,7 @@
 #include "pipescan/io/yaml_text.hpp"
 
+#include <stdexcept>
+
 #include "pipescan/core/error.hpp"
 
 namespace pipescan::io {
@@ -22,6 +24,10 @@ cv::FileStorage open_yaml_text(const std::string& path, const std::string& text,
     storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
     throw DataError(path, bad + yaml_parse_reason(e));
+  } catch (const std::length_error& e) {
+    // OpenCV's YAML parser can compute a negative string length on malformed keys (an
+    // indented "s:3" followed by a bare ":"): std::string's length_error, not a parse error.
+    throw DataError(path, bad + "malformed key or value (OpenCV's parser: " + e.what() + ")");
   }
   if (!storage.isOpened()) throw DataError(path, bad + "FileStorage could not parse it");
   return storage;
