@@ -6,6 +6,13 @@ file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cp
 if(bench_sources)
   add_executable(pipescan_bench ${bench_sources})
   target_link_libraries(pipescan_bench PRIVATE pipescan_core benchmark::benchmark benchmark::benchmark_main)
+  target_compile_definitions(pipescan_bench PRIVATE PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  # bench_png.cpp's comparison decoder (docs/benchmarks.md), when installed (Debian libspng-dev).
+  pkg_check_modules(SPNG IMPORTED_TARGET spng)
+  if(SPNG_FOUND)
+    target_link_libraries(pipescan_bench PRIVATE PkgConfig::SPNG)
+    target_compile_definitions(pipescan_bench PRIVATE PIPESCAN_BENCH_SPNG)
+  endif()
 endif()
 
 # The decode floor of the profiling chain (pipeline_profiling.sh): only PNG reading/decoding.
