@@ -22,7 +22,7 @@ std::string g_dep;
 // the points.
 void make_deployment() {
   g_dep = fuzz::scratch_dir() + "/dep";
-  std::filesystem::create_directories(g_dep + "/frames");
+  for (const char* d : {"/frames/left", "/frames/right"}) std::filesystem::create_directories(g_dep + d);
   std::filesystem::create_directories(g_dep + "/odometry");
   deploy::DeploymentMeta meta;
   meta.pipe_id = "FUZZ-445";
@@ -49,5 +49,6 @@ PIPESCAN_FUZZ_TARGET(points_ply, nullptr, make_deployment) {
   opt.min_points = 8;
   opt.rays = 72;
   opt.window = 2;
+  opt.max_gap_deg = 30;  // the seeds keep about 30 points of each ring
   fuzz::expect_clean([&] { profile::run_raycast(g_dep, path, fuzz::scratch_dir() + "/rings", opt); });
 }

@@ -272,6 +272,14 @@ PIPESCAN_FUZZ_TARGET(png, mutate_png, setup) {
                     std::to_string(ref.cols) + "x" + std::to_string(ref.rows) + " type " + std::to_string(ref.type()) + ")");
   } else if (!ours.empty()) {
     ++g_ours_only;
+    // PIPESCAN_FUZZ_PNG_KEEP=<folder>: keep these inputs, to see what libpng refuses that ours reads.
+    if (const char* keep = std::getenv("PIPESCAN_FUZZ_PNG_KEEP")) {
+      const std::string path = std::string(keep) + "/ours_only_" + std::to_string(g_ours_only.load()) + ".png";
+      if (std::FILE* f = std::fopen(path.c_str(), "wb")) {
+        std::fwrite(data, 1, size, f);
+        std::fclose(f);
+      }
+    }
   } else if (!ref.empty()) {
     ++g_libpng_only;
   }

@@ -79,6 +79,11 @@ std::string write_input(const std::string& name, const std::string& text) {
   return write_input(name, reinterpret_cast<const uint8_t*>(text.data()), text.size());
 }
 
+bool verbose() {
+  static const bool v = std::getenv("PIPESCAN_FUZZ_VERBOSE") != nullptr;
+  return v;
+}
+
 void finding(const std::string& what) {
   std::fprintf(stderr, "pipescan_fuzz %s: FINDING: %s\n", g_target ? g_target->name : "?", what.c_str());
   std::fflush(stderr);

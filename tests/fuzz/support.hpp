@@ -39,15 +39,18 @@ std::string write_input(const std::string& name, const uint8_t* data, size_t siz
 std::string write_input(const std::string& name, const std::string& text);
 
 [[noreturn]] void finding(const std::string& what);
+bool verbose();
 
 // Runs f; a pipescan::Error is a clean refusal. Any other exception is not caught: with no
 // handler the C++ runtime calls std::terminate at the throw (support.cpp's handler reports the
 // finding there, so the sanitizer's stack trace shows where it was thrown).
+// With PIPESCAN_FUZZ_VERBOSE set, the refusals are printed (why a seed gets nowhere).
 template <class F>
 void expect_clean(F&& f) {
   try {
     f();
-  } catch (const pipescan::Error&) {
+  } catch (const pipescan::Error& e) {
+    if (verbose()) std::fprintf(stderr, "refused: %s\n", e.what());
   }
 }
 
