@@ -6,23 +6,26 @@ include(GoogleTest)
 
 set(PIPESCAN_TEST_DATA ${CMAKE_SOURCE_DIR}/tests/data)
 
+# tests/support, compiled once for the three binaries. The render cache (cached_simulation)
+# lives in the build tree: a fresh build renders afresh, `make clean` removes it.
+add_library(pipescan_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+target_include_directories(pipescan_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(pipescan_test_support PUBLIC pipescan_core GTest::gtest_main)
+target_compile_definitions(pipescan_test_support PUBLIC
+  PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  PIPESCAN_RENDER_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/render-cache")
+
 file(GLOB unit_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
-add_executable(unit_tests ${unit_sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
-target_include_directories(unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+add_executable(unit_tests ${unit_sources})
 # libdeflate: test_png.cpp makes hand-filtered PNGs with it.
-target_link_libraries(unit_tests PRIVATE pipescan_core GTest::gtest_main PkgConfig::LIBDEFLATE)
-target_compile_definitions(unit_tests PRIVATE
-  PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+target_link_libraries(unit_tests PRIVATE pipescan_test_support PkgConfig::LIBDEFLATE)
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # Tool-level tests (run the built executables; quick): label `cli`.
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp)
 if(cli_sources)
-  add_executable(cli_tests ${cli_sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
-  target_include_directories(cli_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(cli_tests PRIVATE pipescan_core GTest::gtest_main)
-  target_compile_definitions(cli_tests PRIVATE
-    PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  add_executable(cli_tests ${cli_sources})
+  target_link_libraries(cli_tests PRIVATE pipescan_test_support)
   foreach(tool ${tool_dirs})
     if(TARGET ${tool})
       add_dependencies(cli_tests ${tool})
@@ -33,11 +36,8 @@ endif()
 
 file(GLOB e2e_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_*.cpp)
 if(e2e_sources)
-  add_executable(e2e_tests ${e2e_sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
-  target_include_directories(e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(e2e_tests PRIVATE pipescan_core GTest::gtest_main)
-  target_compile_definitions(e2e_tests PRIVATE
-    PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  add_executable(e2e_tests ${e2e_sources})
+  target_link_libraries(e2e_tests PRIVATE pipescan_test_support)
   # The tools must be built before the end-to-end tests run them.
   foreach(tool ${tool_dirs})
     if(TARGET ${tool})

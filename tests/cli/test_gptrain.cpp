@@ -100,10 +100,10 @@ TEST(GptrainCli, MatchesScikitLearn) {
     }
     std::fclose(f);
   }
-  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install python3 python3-sklearn python3-numpy", "python3");
-  const auto p = test::run_shell("python3 " + q(test::source_dir() + "/tests/peer/gp_peer.py") + " check " +
+  const std::string python = test::python3_with({"numpy", "sklearn"});
+  if (python.empty()) GTEST_SKIP() << "no python3 on PATH imports sklearn: apt-get install python3-sklearn python3-numpy";
+  const auto p = test::run_shell(q(python) + " " + q(test::source_dir() + "/tests/peer/gp_peer.py") + " check " +
                                  q(m) + " " + q(pred));
-  if (p.exit_code == 77) GTEST_SKIP() << p.out;
   EXPECT_EQ(p.exit_code, 0) << p.out << p.err;
   EXPECT_NE(p.out.find(": ok"), std::string::npos) << p.out;
   std::printf("%s", p.out.c_str());  // the worst relative differences, for docs/benchmarks.md

@@ -66,8 +66,8 @@ struct ToolRun {
 const std::vector<std::string> kOutputs = {"heatmap/sheet_001.png", "heatmap/heatmap.exr", "cloud_heat.ply", "mesh.ply",
                                            "pipe.vtk"};
 
-std::string py_vtk_check(const std::string& vtk) {
-  return "python3 -c '\n"
+std::string py_vtk_check(const std::string& python, const std::string& vtk) {
+  return "'" + python + "' -c '\n"
          "import sys, vtk\n"
          "r = vtk.vtkStructuredGridReader(); r.SetFileName(sys.argv[1]); r.Update(); g = r.GetOutput()\n"
          "pd = g.GetPointData()\n"
@@ -174,10 +174,9 @@ TEST(HeatmapTool, ExrReadsBackAndPassesExrheader) {
 TEST(HeatmapTool, VtkReadsBackInPythonVtk) {
   ToolRun run;
   ASSERT_EQ(run.r.exit_code, 0) << run.r.err;
-  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install python3 python3-vtk9", "python3");
-  if (run_shell("python3 -c 'import vtk'").exit_code != 0)
-    GTEST_SKIP() << "python3 VTK not installed: apt-get install python3-vtk9";
-  auto r = run_shell(py_vtk_check(run.out + "/pipe.vtk"));
+  const std::string python = test::python3_with({"vtk"});
+  if (python.empty()) GTEST_SKIP() << "no python3 on PATH imports vtk: apt-get install python3-vtk9";
+  auto r = run_shell(py_vtk_check(python, run.out + "/pipe.vtk"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(field(r.out, "points"), std::to_string(121 * 181)) << r.out;  // the seam column repeated
   EXPECT_EQ(field(r.out, "dims"), "181 121 1");

@@ -32,6 +32,10 @@ RunResult run_tool(const std::string& tool, const std::string& args);
 RunResult run_shell(const std::string& command);
 // True when `program` is on PATH (for optional peer checks such as meshlabserver).
 bool have_program(const std::string& program);
+// The first python3 on PATH that imports every module of `modules` (its path), or "": the
+// Debian peer modules (python3-vtk9, python3-sklearn) belong to /usr/bin/python3, which another
+// python3 earlier on PATH (pyenv, a virtualenv) may hide.
+std::string python3_with(const std::vector<std::string>& modules);
 // The programs of `programs` that are not on PATH, space-separated ("" when all are).
 std::string missing_programs(const std::vector<std::string>& programs);
 
@@ -43,7 +47,6 @@ std::string missing_programs(const std::vector<std::string>& programs);
       !pipescan_missing_.empty())                                                                \
   GTEST_SKIP() << pipescan_missing_ << " not on PATH: " << (install_hint)
 
-
 // The message of the DataError `f` throws; any other exception or none gives a text that no
 // expected message equals ("not a DataError: ...", "no exception"), so the EXPECT_EQ fails.
 std::string data_error(const std::function<void()>& f);
@@ -54,13 +57,20 @@ CsvTable read_csv(const std::string& path);
 // Index of column `name` in the header row; ADD_FAILURE and 0 when there is none.
 int csv_col(const CsvTable& t, const std::string& name);
 
-// A pipesim deployment cached across test processes (ctest runs each test on its own), keyed
-// by `tag`, the scene text, the arguments and the build times of `tools`. `after(dir)` runs once
-// on a fresh simulation (e.g. triangulate into dir/derived) before the folder is published by
-// an atomic rename. Returns "" after ADD_FAILURE when pipesim or `after` fails.
+// A pipesim deployment rendered once per build tree and shared by every test process that asks
+// for the same scene text and arguments (ctest runs each test in its own process, two at a time):
+// keyed by the scene text, the arguments and the bytes of bin/pipesim and lib/*, under
+// render_cache_dir(), built under a lock so parallel tests wait for one render instead of
+// rendering it twice. With `after`, the render's files are hard-linked into a second entry,
+// keyed also by `tag` (naming the step) and the bytes of `tools`, and `after(dir)` runs once on
+// it (e.g. triangulate into dir/derived). The folder is shared: copy it before writing into it
+// (every later request of a changed entry fails, naming it). Returns "" after ADD_FAILURE when
+// pipesim or `after` fails.
 std::string cached_simulation(const std::string& tag, const std::string& scene_text, const std::string& args,
                               const std::vector<std::string>& tools = {"pipesim"},
                               const std::function<bool(const std::string& dir)>& after = {});
+// $PIPESCAN_RENDER_CACHE_DIR when set, else build/tests/render-cache.
+std::string render_cache_dir();
 
 std::string source_dir();  // repository root
 std::string bin_dir();     // build/bin
