@@ -204,7 +204,7 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
                                     ? default_rig(scene.cameras.baseline_mm, scene.cameras.hfov_deg,
                                                   scene.cameras.width, scene.cameras.height)
                                     : deploy::read_stereo_yml(scene.cameras.calib_file);
-    Renderer renderer(calib, scene.cameras.laser, scene.cameras.rgb_model);
+    Renderer renderer(calib, scene.cameras.laser, scene.cameras.rgb_model, scene.cameras.rgb);
     calib.laser_plane = renderer.laser_plane_left();
     deploy::write_stereo_yml(P + "calib/stereo.yml", calib);
     if (opt.checkerboard > 0) {

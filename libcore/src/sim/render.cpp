@@ -587,13 +587,13 @@ RayTable::RayTable(const cv::Matx33d& K, const cv::Mat& D, int width, int height
 
 // ---------------------------------------------------------------- Renderer
 
-Renderer::Renderer(const deploy::StereoCalib& calib, const LaserConfig& laser, const RgbConfig& rgb)
+Renderer::Renderer(const deploy::StereoCalib& calib, const LaserConfig& laser, const RgbConfig& rgb, bool with_rgb)
     : calib_(calib),
       laser_(laser),
       rgb_(rgb),
       left_(calib.K1, calib.D1, calib.image_width, calib.image_height),
-      right_(calib.K2, calib.D2, calib.image_width, calib.image_height),
-      colour_(calib.K3, calib.D3, calib.rgb_width, calib.rgb_height) {
+      right_(calib.K2, calib.D2, calib.image_width, calib.image_height) {
+  if (with_rgb) colour_ = std::make_unique<RayTable>(calib.K3, calib.D3, calib.rgb_width, calib.rgb_height);
   if (!(laser.distance_mm > 0)) throw Error("render: laser distance_mm must be > 0");
   if (!(laser.sigma_mm > 0)) throw Error("render: laser sigma_mm must be > 0");
   if (!(laser.reference_range_mm > 0) || !(rgb.reference_range_mm > 0))
@@ -1033,7 +1033,7 @@ FrameImages Renderer::render(const PipeSurface& surface, const RobotPose& pose, 
   FrameImages out;
   out.left = render_ir({&left_, camL, kStreamLeft}, wall, sheet, speckle, laser_, noise_seed, threads);
   out.right = render_ir({&right_, camR, kStreamRight}, wall, sheet, speckle, laser_, noise_seed, threads);
-  out.rgb = render_rgb(colour_, camC, wall_rgb, rgb_, noise_seed, threads);
+  if (colour_) out.rgb = render_rgb(*colour_, camC, wall_rgb, rgb_, noise_seed, threads);
   return out;
 }
 

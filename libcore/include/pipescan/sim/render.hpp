@@ -3,6 +3,7 @@
 // in the RGB camera, through full pinhole + lens-distortion models.
 #include <opencv2/core.hpp>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "pipescan/deploy/deployment.hpp"
@@ -47,7 +48,9 @@ struct FrameImages {
 
 class Renderer {
  public:
-  Renderer(const deploy::StereoCalib& calib, const LaserConfig& laser, const RgbConfig& rgb);
+  // Without `with_rgb` (pipesim --no-rgb) the RGB camera's ray table is not built and render()
+  // leaves FrameImages::rgb empty; the IR images are the same bytes either way.
+  Renderer(const deploy::StereoCalib& calib, const LaserConfig& laser, const RgbConfig& rgb, bool with_rgb = true);
   // Deterministic for a given noise_seed whatever the thread count.
   FrameImages render(const PipeSurface& surface, const RobotPose& pose, uint64_t noise_seed) const;
   // The laser plane in the left IR frame (a x + b y + c z + d = 0, mm), as calib/stereo.yml stores it.
@@ -62,7 +65,8 @@ class Renderer {
   deploy::StereoCalib calib_;
   LaserConfig laser_;
   RgbConfig rgb_;
-  RayTable left_, right_, colour_;
+  RayTable left_, right_;
+  std::unique_ptr<RayTable> colour_;  // null without RGB
 };
 
 // A default rig like the thesis's: 1280x720 IR pair and RGB camera, wide lenses with
