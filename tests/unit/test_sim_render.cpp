@@ -507,6 +507,19 @@ TEST_F(SimRender, SameSeedSameBytesWhateverTheThreadCount) {
   EXPECT_EQ(a.left.size(), cv::Size(1280, 720));
 }
 
+// pipesim --no-rgb: no RGB image, and the IR images are the same bytes as with it.
+TEST_F(SimRender, WithoutRgbTheSameIrBytes) {
+  RobotPose pose;
+  pose.chainage_m = 2.0;
+  const BumpSurface surface(222.5, 2.2, 150.0, 8.0, 30.0);
+  const FrameImages with = Renderer(*rig_, LaserConfig{}, RgbConfig{}).render(surface, pose, 42);
+  const FrameImages without = Renderer(*rig_, LaserConfig{}, RgbConfig{}, false).render(surface, pose, 42);
+  EXPECT_EQ(cv::norm(with.left, without.left, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(with.right, without.right, cv::NORM_INF), 0);
+  EXPECT_FALSE(with.rgb.empty());
+  EXPECT_TRUE(without.rgb.empty());
+}
+
 TEST_F(SimRender, RgbShowsNoLaser) {
   RobotPose pose;
   pose.chainage_m = 1.0;
