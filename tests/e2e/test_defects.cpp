@@ -26,10 +26,11 @@ using test::read_csv;
 const auto col = test::csv_col;
 double num(const Table& t, size_t row, const std::string& name) { return std::stod(t[row][size_t(col(t, name))]); }
 
-// pipesim + triangulate + raycast, cached across test processes.
+// pipesim + triangulate + raycast, cached across test processes. No RGB: defects work on the
+// rings' radii (the IR images are the same bytes with or without it).
 std::string prepared(const std::string& scene) {
   const std::string text = test::read_file(test::source_dir() + "/tests/data/scenes/" + scene + ".yml");
-  return test::cached_simulation("defects-" + scene, text, "--seed 1", {"pipesim", "triangulate", "raycast"},
+  return test::cached_simulation("defects-" + scene, text, "--seed 1 --no-rgb", {"pipesim", "triangulate", "raycast"},
                                  [](const std::string& dir) {
                                    auto t = test::run_tool("triangulate", "-q '" + dir + "' '" + dir + "/derived/points.ply'");
                                    if (t.exit_code != 0) ADD_FAILURE() << "triangulate failed: " << t.err;

@@ -166,7 +166,9 @@ TEST(Raycast, LabPipeDiameterValidRaysDefectHeightsAndCloud) {
 TEST(Raycast, PitchAndYawRecovered) {
   struct Case { const char* scene; double tol; };
   for (Case c : {Case{"orient-yaw10", 0.2}, Case{"orient-pitch10", 0.2}, Case{"orient-both", 0.5}}) {
-    const std::string dep = prepared(scene_file(std::string("tests/data/scenes/") + c.scene + ".yml"), "--frames-max 20");
+    // No RGB: the test is about the rings' geometry (the IR images are the same bytes).
+    const std::string dep =
+        prepared(scene_file(std::string("tests/data/scenes/") + c.scene + ".yml"), "--frames-max 20 --no-rgb");
     ASSERT_FALSE(dep.empty());
     test::TempDir tmp;
     const std::string out = raycast(dep, tmp.file("rings"));
@@ -201,7 +203,7 @@ TEST(Raycast, DiameterOf300_600_700mmPipes) {
                               "robot: { start_chainage_m: 0.2, speed_mps: 0.2, travel_m: 0.3, idle_start_s: 0.05, idle_end_s: 0.05 }\n"
                               "cameras: { hfov_deg: " + std::to_string(s.hfov) + ", laser: { distance_mm: " + std::to_string(s.laser) + " } }\n"
                               "rfid: { enabled: 0 }\n";
-    const std::string dep = prepared(scene, "--frames-max 10");
+    const std::string dep = prepared(scene, "--frames-max 10 --no-rgb");  // the rings' geometry only
     ASSERT_FALSE(dep.empty()) << s.d;
     test::TempDir tmp;
     const std::string out = raycast(dep, tmp.file("rings"));
