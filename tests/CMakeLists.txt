@@ -11,6 +11,10 @@ set(PIPESCAN_TEST_DATA ${CMAKE_SOURCE_DIR}/tests/data)
 add_library(pipescan_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
 target_include_directories(pipescan_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(pipescan_test_support PUBLIC pipescan_core GTest::gtest_main)
+# -O1 for the test code (libcore and the tools keep the build type's -O3): the test binaries'
+# code is assertions, fixtures and tool invocations, and compiles ~25 % faster at -O1; their
+# heavy work runs in libcore and the tools.
+target_compile_options(pipescan_test_support PUBLIC -O1)
 target_compile_definitions(pipescan_test_support PUBLIC
   PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
   PIPESCAN_RENDER_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/render-cache")
@@ -46,6 +50,9 @@ if(e2e_sources)
   endforeach()
   gtest_discover_tests(e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS slow TIMEOUT 1200)
 endif()
+
+# Long tests first under ctest -j (COST; after the discovered tests' lists in CTestTestfile.cmake).
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/schedule.cmake)
 
 # The suite itself: with no peer tool on PATH, the tests that use one must all skip and pass
 # (tests/support/without_peers.sh). The filters list every test that calls
