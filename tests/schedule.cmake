@@ -1,0 +1,65 @@
+# The order of `ctest -j`: CTest starts the tests of highest COST first, so the long end-to-end
+# tests run beside the short unit tests instead of after them (a fresh build tree has no
+# Testing/Temporary/CTestCostData.txt yet; once it has, CTest orders by its own measurements).
+# Seconds measured on the 2-core machine, for the tests of 4 s and more; a name that no longer
+# exists is ignored. Tests that share a render (test_support.hpp, cached_simulation) carry
+# their own work only, the first of them the render too: AlignE2E.PrePostWithTruthPoses renders
+# the pre and post scans that three other AlignE2E tests wait for, so it starts first and the
+# others after it. Included by CTestTestfile.cmake after the lists of gtest_discover_tests.
+set(pipescan_test_costs
+  AlignE2E.PrePostWithTruthPoses 90
+  PflocaliseE2E.FieldRunMillimetreAccuracyOverSeeds 69
+  PflocaliseE2E.Ablations 66
+  AlignE2E.PrePostWithEncoderPosesAndAPoseSourceOffByHalfAMetre 42
+  AlignE2E.OppositeDirectionAndOtherStart 40
+  Raycast.PitchAndYawRecovered 39
+  HeatmapE2E.LabPlatesAppearAtTheirChainageClockAndHeight 39
+  Raycast.DiameterOf300_600_700mmPipes 31
+  DefectsE2E.SceneDefectsFoundAndMeasured 25
+  PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
+  RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15
+  UndistortE2E.ChessboardCornersShareRowsInTheRectifiedPair 13
+  Pipeline.KilledRunRestartsToTheBytesOfACleanRun 13
+  Pipeline.DryRunThenFullRunThenNothingToDo 13
+  GptrainCli.TrainsReproduciblyAndSummarises 13
+  Calibrate.PipesimCheckerboardRoundTrip 13
+  AlignE2E.PrePostWithPfPoses 12
+  Pf.BytesDoNotDependOnThreadsAndDependOnTheSeed 11
+  Defects.RidgeBetweenRingsPeakFromTheFlanksFit 11
+  Triangulate.RadiusMatchesTruthForStereoAndPlanePoints 10
+  SimRender.BothCamerasSeeTheSameSpeckle 10
+  RfidSlamE2E.Field50mUnknownTerrain 9
+  DefectsE2E.CleanOvalPipeNoDefectsAndOvality 9
+  Triangulate.DarkPatchGivesLowConfidence16Bit 8
+  Triangulate.AtLeast99PercentOfAnglesValidIncludingTwelveAndSixOClock 8
+  SimRender.RgbShowsNoLaser 8
+  PflocaliseCli.SmoothAndEncoderMotionOptions 8
+  Defects.PlateShadowedBehindItsFarEdge 8
+  CheckerboardSim.CalibrateRecoversTheRenderingRig 8
+  AlignCli.ReportIsSelfContainedEscapedAndRenders 8
+  SimRender.SameSeedSameBytesWhateverTheThreadCount 7
+  UndistortE2E.LaserRingTangentRowsAgreeInTheRectifiedPair 6
+  SimRender.WithoutRgbTheSameIrBytes 6
+  SimRender.SixteenBitKeepsTheSameExposure 6
+  RfidSlamE2E.TurnedAroundRobotIsAnErrorNotAWrongMap 6
+  ReportCli.ChromiumScreenshot 6
+  Pipeline.NightlyProcessesGoodFoldersAndReportsTheBrokenOne 6
+  PflocaliseE2E.ToolOnTheFieldRun 6
+  PflocaliseE2E.ShortCutsOfPipe600 6
+  PflocaliseCli.WritesPosesEncoderTrackAndSidecarsDeterministically 6
+  PflocaliseCli.BadReadsFailWithFileLineAndWhat 6
+  GptrainCli.MatchesScikitLearn 6
+  AlignCli.BadInputExitsOneWithAMessage 6
+  Defects.PeakAndFootprintAccuracyOverSeeds 5
+  SimRender.LaserPeaksFollowASceneWallWithDefects 4
+  RfidSlamCli.HandoverModel 4
+  FitcircleRendered.DtAndPointFitBeatHoughOnRingsWithDefects 4
+)
+list(LENGTH pipescan_test_costs n)
+math(EXPR last "${n} - 1")
+foreach(i RANGE 0 ${last} 2)
+  math(EXPR j "${i} + 1")
+  list(GET pipescan_test_costs ${i} name)
+  list(GET pipescan_test_costs ${j} cost)
+  set_tests_properties(${name} PROPERTIES COST ${cost})
+endforeach()
