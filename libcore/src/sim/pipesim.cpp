@@ -92,7 +92,10 @@ Tags make_tags(const Scene& scene) {
   std::uniform_real_distribution<double> along(pipe.chainage0_m, pipe.chainage1_m()), clock(0, 360);
   for (int i = 0; i < T.stray_count; ++i) {
     TagTruth t;
-    t.epc = hex_digits(rng(), 16) + hex_digits(rng(), 8);
+    // Drawn in sequence: the operands of + are not (GCC drew the last 8 digits first, clang the first 16).
+    const auto low = rng();
+    const auto high = rng();
+    t.epc = hex_digits(high, 16) + hex_digits(low, 8);
     t.chainage_m = along(rng);
     t.clock_deg = clock(rng);
     t.known = false;

@@ -81,7 +81,13 @@ class Rng {
     double u1 = uniform(), u2 = uniform();
     return std::sqrt(-2 * std::log(u1)) * std::cos(kTwoPi * u2);
   }
-  cd cnormal() { return cd(normal(), normal()) * std::sqrt(0.5); }  // E|z|^2 = 1
+  // E|z|^2 = 1. Two statements: a call's arguments are evaluated in an unspecified order (GCC
+  // drew the imaginary part first, clang the real part, giving other tags).
+  cd cnormal() {
+    const double im = normal();
+    const double re = normal();
+    return cd(re, im) * std::sqrt(0.5);
+  }
   double exponential() { return -std::log(uniform()); }
 
  private:
