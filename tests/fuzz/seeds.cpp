@@ -241,6 +241,20 @@ void ply_seeds(const std::string& points_ply) {
   put("ply", "points.ply", bin);
   io::write_ply(tmp, d, io::PlyFormat::Ascii);
   put("ply", "points_ascii.ply", io::read_file(tmp));
+  // Colours as float 0..1 (MeshLab's convention for float colour properties).
+  if (!d.rgb.empty()) {
+    io::PlyData f = d;
+    f.rgb.clear();
+    const char* names[] = {"red", "green", "blue"};
+    for (int k = 0; k < 3; ++k) {
+      io::PlyScalar c{names[k], {}};
+      for (const auto& px : d.rgb) c.values.push_back(float(px[size_t(k)]) / 255.0f);
+      f.scalars.insert(f.scalars.begin() + k, c);
+    }
+    io::write_ply(tmp, f, io::PlyFormat::BinaryLE);
+    put("points_ply", "points_float_rgb.ply", io::read_file(tmp));
+    put("ply", "points_float_rgb.ply", io::read_file(tmp));
+  }
   // Big-endian: the same header with the format swapped and every 4-byte value reversed (all
   // properties are float32 or uchar: swap field by field).
   {
