@@ -6,12 +6,12 @@ CTEST_ARGS ?=
 # Build and run-time libraries (Debian 12 package names).
 DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev libeigen3-dev \
   libceres-dev libboost-program-options-dev libopenexr-dev libgtest-dev libbenchmark-dev \
-  nlohmann-json3-dev libdeflate-dev
+  nlohmann-json3-dev libdeflate-dev libspng-dev clang libfuzzer-14-dev
 # Peer tools the checks compare against (MeshLab, PCL, OpenEXR, VTK, scikit-learn, Chromium).
 # Tests that need one skip with a message when it is absent; CI installs them all.
 DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time
 
-.PHONY: all build deps deps-check test test-fast demo bench clean help
+.PHONY: all build deps deps-check test test-fast test-asan test-asan-quick fuzz fuzz-build fuzz-smoke demo bench clean help
 all: build
 
 help:
@@ -22,6 +22,10 @@ help:
 	@echo "make test-fast   unit tests only (ctest -LE slow)"
 	@echo "make demo        simulate the lab-445 sample and run the deployment pipeline on it"
 	@echo "make bench       benchmarks (see docs/benchmarks.md)"
+	@echo "make test-asan   unit and cli suites under ASan + UBSan (clang, $(ASAN_BUILD)/)"
+	@echo "make test-asan-quick  most unit tests under ASan + UBSan, in a few minutes"
+	@echo "make fuzz        every fuzz target for FUZZ_SECONDS (default $(FUZZ_SECONDS)) s (docs/reliability.md)"
+	@echo "make fuzz-smoke  every fuzz target over its seeds + $(FUZZ_SMOKE_SECONDS) s"
 
 deps:
 	@.ci/install-deps $(DEPS_BUILD)
@@ -47,5 +51,58 @@ demo: deps build
 bench: deps build
 	@BUILD=$(BUILD) bash tests/bench/run.sh
 
+# Sanitizer and fuzz builds (docs/reliability.md): clang, -O1, ASan + UBSan (UB aborts). One
+# folder serves both by default: libcore is compiled once with the fuzzers' coverage
+# instrumentation, and the unit and cli suites and the fuzz targets link it.
+ASAN_BUILD ?= build-asan
+FUZZ_BUILD ?= $(ASAN_BUILD)
+FUZZ_SECONDS ?= 60
+FUZZ_SMOKE_SECONDS ?= 5
+# ccache keyed on paths relative to the checkout and not on the build folder (which it would
+# hash with debug info), so another clone or worktree reuses the objects: a warm rebuild of
+# libcore, unit_tests and the fuzz targets takes ~30 s instead of ~14 CPU-minutes.
+SAN_CCACHE := env;CCACHE_BASEDIR=$(CURDIR);CCACHE_NOHASHDIR=true;ccache
+SAN_CMAKE := -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" \
+  -DPIPESCAN_SANITIZE=address,undefined -DPIPESCAN_FUZZ=ON -DPIPESCAN_BUILD_BENCH=OFF \
+  $(if $(shell command -v ccache),"-DCMAKE_CXX_COMPILER_LAUNCHER=$(SAN_CCACHE)" "-DCMAKE_C_COMPILER_LAUNCHER=$(SAN_CCACHE)")
+# Leaks are findings too; tests/fuzz/lsan.supp lists the libraries' own (not pipescan's).
+SAN_ENV := ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:check_initialization_order=1 \
+  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/fuzz/lsan.supp:print_suppressions=0 \
+  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+SAN_TOOLS := pipesim gptrain triangulate
+space := $(subst ,, )
+
+$(ASAN_BUILD)/CMakeCache.txt:
+	cmake -S . -B $(ASAN_BUILD) $(SAN_CMAKE)
+ifneq ($(FUZZ_BUILD),$(ASAN_BUILD))
+$(FUZZ_BUILD)/CMakeCache.txt:
+	cmake -S . -B $(FUZZ_BUILD) $(SAN_CMAKE) -DPIPESCAN_BUILD_TESTS=OFF
+endif
+
+test-asan: deps $(ASAN_BUILD)/CMakeCache.txt
+	cmake --build $(ASAN_BUILD) -j$(JOBS) --target unit_tests cli_tests
+	cd $(ASAN_BUILD) && $(SAN_ENV) ctest -j$(JOBS) --output-on-failure -LE slow $(CTEST_ARGS)
+
+# What `make test` runs under the sanitizers (a few minutes): unit_tests only (no tools, no cli
+# suite), in one process, without the slowest numerical suites (ASan makes them 5-10x slower;
+# the normal suite runs them, `make test-asan` runs them sanitized).
+ASAN_QUICK_SKIP := Defects.*:SimRender.*:Align.*:CheckerboardSim.*:RfidSlam.*:FitcircleRendered.*:Pf.*:\
+  CircleFit.*:SimRfid.*:GpPhase.*:Calibrate.*:Undistort.*
+test-asan-quick: deps $(ASAN_BUILD)/CMakeCache.txt
+	cmake --build $(ASAN_BUILD) -j$(JOBS) --target unit_tests
+	$(SAN_ENV) $(ASAN_BUILD)/tests/unit_tests --gtest_brief=1 '--gtest_filter=-$(subst $(space),,$(ASAN_QUICK_SKIP))'
+
+# The seed deployments are simulated with the Release build's tools (fast).
+fuzz-build: $(FUZZ_BUILD)/CMakeCache.txt $(BUILD)/CMakeCache.txt
+	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target pipescan_fuzz fuzz_seeds
+	cmake --build $(BUILD) -j$(JOBS) --target $(SAN_TOOLS)
+
+fuzz: deps fuzz-build
+	$(SAN_ENV) tests/fuzz/run.sh $(FUZZ_BUILD) $(BUILD)/bin $(FUZZ_SECONDS)
+
+fuzz-smoke: deps fuzz-build
+	$(SAN_ENV) tests/fuzz/run.sh $(FUZZ_BUILD) $(BUILD)/bin $(FUZZ_SMOKE_SECONDS) smoke
+
 clean:
-	rm -rf $(BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)
