@@ -245,15 +245,21 @@ void ply_seeds(const std::string& points_ply) {
   if (!d.rgb.empty()) {
     io::PlyData f = d;
     f.rgb.clear();
-    const char* names[] = {"red", "green", "blue"};
+    const char* names[] = {"fuzz_red", "fuzz_green", "fuzz_blue"};  // write_ply keeps "red" for uchar
     for (int k = 0; k < 3; ++k) {
       io::PlyScalar c{names[k], {}};
       for (const auto& px : d.rgb) c.values.push_back(float(px[size_t(k)]) / 255.0f);
       f.scalars.insert(f.scalars.begin() + k, c);
     }
     io::write_ply(tmp, f, io::PlyFormat::BinaryLE);
-    put("points_ply", "points_float_rgb.ply", io::read_file(tmp));
-    put("ply", "points_float_rgb.ply", io::read_file(tmp));
+    std::string text = io::read_file(tmp);
+    const size_t end = text.find("end_header\n");
+    for (const char* n : names) {
+      const size_t at = text.find(std::string(" ") + n + "\n");
+      if (at < end) text.erase(at + 1, 5);  // " fuzz_red" -> " red"
+    }
+    put("points_ply", "points_float_rgb.ply", text);
+    put("ply", "points_float_rgb.ply", text);
   }
   // Big-endian: the same header with the format swapped and every 4-byte value reversed (all
   // properties are float32 or uchar: swap field by field).

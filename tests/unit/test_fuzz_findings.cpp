@@ -4,10 +4,14 @@
 // results that depended on the compiler.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
+#include <sstream>
 #include <string>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/profile/raycast.hpp"
 #include "pipescan/sim/pipesim.hpp"
 #include "pipescan/sim/scene.hpp"
 #include "test_support.hpp"
@@ -61,4 +65,50 @@ TEST(FuzzFindings, PipesimRfidDoesNotDependOnTheCompiler) {
   EXPECT_EQ(reads.substr(0, reads.find('\n', reads.find('\n') + 1) + 1),
             "t_s,epc,antenna,rssi_dbm,phase_rad,freq_khz\n"
             "0.023389259699140505,E28011606000020000000001,1,-56.5,3.8090170944130533,907750\n");
+}
+
+// raycast's points.ply reader cast colour values to uchar whatever their type: a float colour
+// outside 0..255 (or NaN) was undefined behaviour (fuzz_points_ply, UBSan). Now clamped.
+TEST(FuzzFindings, RaycastClampsFloatColoursOutOfRange) {
+  test::TempDir dir;
+  const std::string dep = dir.file("dep");
+  test::write_file(dep + "/frames/left/.keep", "");
+  test::write_file(dep + "/frames/right/.keep", "");
+  deploy::DeploymentMeta meta;
+  meta.pipe_id = "FUZZ";
+  meta.stage = "lab";
+  meta.date = "2026-01-01";
+  meta.nominal_diameter_mm = 445;
+  deploy::write_deployment_yml(dep + "/deployment.yml", meta);
+  deploy::write_frames_csv(dep + "/frames/frames.csv", {{0, 0.0}});
+  deploy::write_odometry_csv(dep + "/odometry/encoder.csv", {{0.0, 0.0}, {1.0, 0.1}});
+  // One ring of 720 points, 220 mm round the optical axis at 300 mm, colours 300, -5 and NaN.
+  std::ostringstream ply;
+  const int n = 720;
+  ply << "ply\nformat binary_little_endian 1.0\nelement vertex " << n
+      << "\nproperty float x\nproperty float y\nproperty float z\nproperty float red\nproperty float green\n"
+         "property float blue\nproperty float frame\nproperty float confidence\nend_header\n";
+  std::string body;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * 3.14159265358979 * i / n;
+    const float v[8] = {float(220 * std::cos(a)), float(220 * std::sin(a)), 300.0f, 300.0f, -5.0f, std::nanf(""), 0.0f, 1.0f};
+    body.append(reinterpret_cast<const char*>(v), sizeof v);
+  }
+  test::write_file(dir.file("points.ply"), ply.str() + body);
+  profile::RaycastOptions opt;
+  opt.orientation = "none";
+  opt.roll = "none";
+  opt.no_cloud = true;
+  profile::run_raycast(dep, dir.file("points.ply"), dir.file("rings"), opt);
+  std::istringstream prof(test::read_file(dir.file("rings/profiles.csv")));
+  std::string line;
+  std::getline(prof, line);
+  ASSERT_EQ(line, "frame,ray,clock_deg,radius_mm,deviation_mm,confidence,axial_mm,red,green,blue");
+  int valid = 0;
+  while (std::getline(prof, line)) {
+    if (line.find(",,") != std::string::npos) continue;  // an invalid ray: grey 128
+    ++valid;
+    ASSERT_EQ(line.substr(line.size() - 8), ",255,0,0") << line;
+  }
+  EXPECT_GT(valid, 900);
 }

@@ -95,7 +95,7 @@ class PlyFrameReader {
       ring.confidence.push_back(float(value(ico_)));
       std::array<uint8_t, 3> c{128, 128, 128};
       if (ir_ >= 0 && ig_ >= 0 && ib_ >= 0)
-        c = {uint8_t(value(ir_)), uint8_t(value(ig_)), uint8_t(value(ib_))};
+        c = {colour(ir_), colour(ig_), colour(ib_)};
       ring.rgb.push_back(c);
       if (!read_one()) break;
       long f = long(std::lround(value(ifr_)));
@@ -134,6 +134,12 @@ class PlyFrameReader {
     ++block_pos_;
     ++read_;
     return true;
+  }
+  // A colour byte; a colour property of another type than uchar is clamped to 0..255 (a cast of
+  // a value outside it, or of NaN, would be undefined behaviour).
+  uint8_t colour(int i) const {
+    const double v = value(i);
+    return v >= 0 && v < 256 ? uint8_t(v) : v >= 256 ? uint8_t(255) : uint8_t(0);
   }
   double value(int i) const {
     const Prop& p = props_[size_t(i)];
