@@ -82,7 +82,7 @@ endif
 
 test-asan: deps $(ASAN_BUILD)/CMakeCache.txt
 	cmake --build $(ASAN_BUILD) -j$(JOBS) --target unit_tests cli_tests
-	cd $(ASAN_BUILD) && $(SAN_ENV) ctest -j$(JOBS) --output-on-failure -LE slow $(CTEST_ARGS)
+	cd $(ASAN_BUILD) && $(SAN_ENV) ctest -j$(JOBS) --output-on-failure -LE slow -E '_NOT_BUILT$$' $(CTEST_ARGS)
 
 # What `make test` runs under the sanitizers (a few minutes): unit_tests only (no tools, no cli
 # suite), in one process, without the slowest numerical suites (ASan makes them 5-10x slower;
