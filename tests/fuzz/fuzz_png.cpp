@@ -259,6 +259,13 @@ PIPESCAN_FUZZ_TARGET(png, mutate_png, setup) {
   cv::Mat ours;
   fuzz::expect_clean([&] { ours = io::decode_png(data, size, "fuzz.png"); });
   if (!fast) return;  // decode_png gave it to cv::imdecode: nothing to compare
+  // libpng allocates the whole image before reading a row: what ours refused for claiming more
+  // pixels than its data can hold (26652 x 26652 RGB16 in 2 KB) it would allocate, 4 GB.
+  std::vector<Chunk> chunks;
+  Ihdr h;
+  const bool sane = parse_chunks(data, size, chunks) && read_ihdr(chunks, h) &&
+                    uint64_t(h.width) * h.height * uint64_t(channels(h.color)) * uint64_t(h.depth) / 8 <= (uint64_t(256) << 20);
+  if (ours.empty() && !sane) return;
   cv::Mat ref;
   try {
     ref = cv::imdecode(cv::Mat(1, int(size), CV_8U, const_cast<uint8_t*>(data)), cv::IMREAD_UNCHANGED);
