@@ -11,6 +11,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/ply.hpp"
 #include "pipescan/profile/raycast.hpp"
 #include "pipescan/sim/pipesim.hpp"
 #include "pipescan/sim/scene.hpp"
@@ -111,4 +112,17 @@ TEST(FuzzFindings, RaycastClampsFloatColoursOutOfRange) {
     ASSERT_EQ(line.substr(line.size() - 8), ",255,0,0") << line;
   }
   EXPECT_GT(valid, 900);
+}
+
+// A PLY element without properties but a count of 2^64 - 1 kept read_ply looping over empty
+// records (fuzz_ply: a 140-byte file, timeout). Without the fix this test does not end.
+TEST(FuzzFindings, PlyElementWithoutPropertiesIsSkipped) {
+  test::TempDir dir;
+  const std::string path = dir.file("hang.ply");
+  test::write_file(path,
+                   "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+                   "element junk 18446744073709551615\nend_header\n1 2 3\n");
+  const io::PlyData d = io::read_ply(path);
+  ASSERT_EQ(d.xyz.size(), 1u);
+  EXPECT_EQ(d.xyz[0][2], 3.0f);
 }

@@ -601,6 +601,9 @@ PlyData read_ply(const std::string& path) {
         }
       if (index_prop < 0) throw DataError(path, "face element lacks a 'vertex_indices' list");
     }
+    // Records of an element without properties are empty: nothing to read however many the
+    // header claims (2^64 - 1 of them would loop for ever).
+    if (e.props.empty()) continue;
     for (uint64_t idx = 0; idx < e.count; ++idx) {
       auto truncated = [&]() {
         return DataError(path, "truncated body: expected " + std::to_string(e.count) + " " + plural_of(e.name) +
