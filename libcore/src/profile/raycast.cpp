@@ -97,7 +97,7 @@ class PlyFrameReader {
       ring.confidence.push_back(float(value(ico_)));
       std::array<uint8_t, 3> c{128, 128, 128};
       if (ir_ >= 0 && ig_ >= 0 && ib_ >= 0)
-        c = {uint8_t(value(ir_)), uint8_t(value(ig_)), uint8_t(value(ib_))};
+        c = {colour(ir_), colour(ig_), colour(ib_)};
       ring.rgb.push_back(c);
       if (!read_one()) break;
       long f = frame_number();
@@ -145,6 +145,12 @@ class PlyFrameReader {
       throw DataError(path_, "an integer frame number 0..999999 (vertex " + std::to_string(read_) + "), got " +
                                  io::format_double(v));
     return long(v);
+  }
+  // A colour byte; a colour property of another type than uchar is clamped to 0..255 (a cast of
+  // a value outside it, or of NaN, would be undefined behaviour).
+  uint8_t colour(int i) const {
+    const double v = value(i);
+    return v >= 0 && v < 256 ? uint8_t(v) : v >= 256 ? uint8_t(255) : uint8_t(0);
   }
   double value(int i) const {
     const Prop& p = props_[size_t(i)];
