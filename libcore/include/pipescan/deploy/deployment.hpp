@@ -1,5 +1,5 @@
 #pragma once
-// The deployment folder contract (../shared/deployment-contract.md, docs/layout.md):
+// The deployment folder contract (docs/layout.md):
 // readers and writers of every part, each validated key by key, and a Deployment object
 // that knows which parts a folder holds and says precisely which one a tool is missing.
 #include <opencv2/core.hpp>

@@ -1,5 +1,5 @@
 #pragma once
-// pipesim: a scene file -> a complete deployment folder (../shared/deployment-contract.md)
+// pipesim: a scene file -> a complete deployment folder (docs/layout.md)
 // plus truth/ (docs/pipesim.md). The folder is assembled beside the target as
 // "<out>.partial" and renamed into place only when complete, so a killed run never leaves
 // a deployment that looks finished.
