@@ -164,7 +164,7 @@ TEST_F(MetaCalibMeta, DuplicateKey) {
 
 TEST_F(MetaCalibMeta, WrongType) {
   EXPECT_EQ(error_for(meta_with("nominal_diameter_mm", "nominal_diameter_mm: \"445\"")),
-            path + ": key 'nominal_diameter_mm': expected a number, got a string");
+            path + ": key 'nominal_diameter_mm': expected a number, got a string '445'");
   EXPECT_EQ(error_for(meta_with("pipe_id", "pipe_id: 123")),
             path + ": key 'pipe_id': expected a string, got an integer");
   EXPECT_EQ(error_for(meta_with("direction", "direction: 1.0")),
@@ -181,7 +181,7 @@ TEST_F(MetaCalibMeta, DiameterRange) {
   EXPECT_EQ(error_for(meta_with("nominal_diameter_mm", "nominal_diameter_mm: 5000.5")),
             path + ": key 'nominal_diameter_mm': expected a diameter in (0, 5000] mm, got 5000.5");
   EXPECT_EQ(error_for(meta_with("nominal_diameter_mm", "nominal_diameter_mm: .Nan")),
-            path + ": key 'nominal_diameter_mm': expected a diameter in (0, 5000] mm, got nan");
+            path + ": key 'nominal_diameter_mm': expected a finite number, got nan");
 }
 
 TEST_F(MetaCalibMeta, ChainageMustBeFinite) {
@@ -385,7 +385,7 @@ TEST_F(MetaCalibStereo, ImageSizes) {
   EXPECT_EQ(error_for(stereo_text({{"image_height", " 0\n"}})),
             path + ": key 'image_height': expected a positive integer, got 0");
   EXPECT_EQ(error_for(stereo_text({{"rgb_width", " \"1280\"\n"}})),
-            path + ": key 'rgb_width': expected an integer, got a string");
+            path + ": key 'rgb_width': expected an integer, got a string '1280'");
   EXPECT_EQ(error_for(stereo_text({{"image_width", " 1280.5\n"}})),
             path + ": key 'image_width': expected an integer, got a real number");
 }

@@ -8,13 +8,13 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
-#include <set>
 #include <cstdlib>
 #include <string>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/read_file.hpp"
 #include "pipescan/io/text_bounds.hpp"
+#include "pipescan/io/yaml_map.hpp"
 #include "pipescan/io/yaml_text.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/plausibility.hpp"
@@ -40,100 +40,9 @@ std::string num(double v) {
 
 std::string shape(const cv::Mat& m) { return std::to_string(m.rows) + "x" + std::to_string(m.cols); }
 
-std::string node_kind(const cv::FileNode& n) {
-  switch (n.type() & cv::FileNode::TYPE_MASK) {
-    case cv::FileNode::INT: return "an integer";
-    case cv::FileNode::REAL: return "a real number";
-    case cv::FileNode::STR: return "a string";
-    case cv::FileNode::SEQ: return "a sequence";
-    case cv::FileNode::MAP: return "a map";
-    default: return "nothing";
-  }
-}
-
 // ---------- reading a FileStorage document ----------
 
-// The parsed file plus the path, so every error names both file and key.
-class Doc {
- public:
-  Doc(std::string path, cv::FileNode root) : path_(std::move(path)), root_(root) {}
-
-  [[noreturn]] void fail(const std::string& what) const { throw DataError(path_, what); }
-  [[noreturn]] void fail_key(const std::string& key, const std::string& what) const {
-    fail("key '" + key + "': " + what);
-  }
-
-  // A key with no value (NONE) counts as absent.
-  bool present(const std::string& key) const {
-    if (!root_.isMap()) return false;
-    cv::FileNode n = root_[key];
-    return !n.empty() && !n.isNone();
-  }
-  cv::FileNode node(const std::string& key) const {
-    if (!present(key)) fail("missing key '" + key + "'");
-    return root_[key];
-  }
-
-  double number(const std::string& key) const {
-    cv::FileNode n = node(key);
-    if (!n.isInt() && !n.isReal()) fail_key(key, "expected a number, got " + node_kind(n));
-    return n.real();
-  }
-  double finite_number(const std::string& key) const {
-    double v = number(key);
-    if (!std::isfinite(v)) fail_key(key, "expected a finite number, got " + num(v));
-    return v;
-  }
-  int integer(const std::string& key) const {
-    cv::FileNode n = node(key);
-    if (!n.isInt()) fail_key(key, "expected an integer, got " + node_kind(n));
-    return static_cast<int>(n);
-  }
-  int positive_integer(const std::string& key) const {
-    int v = integer(key);
-    if (v <= 0) fail_key(key, "expected a positive integer, got " + std::to_string(v));
-    return v;
-  }
-  std::string string(const std::string& key) const {
-    cv::FileNode n = node(key);
-    if (!n.isString()) fail_key(key, "expected a string, got " + node_kind(n));
-    return n.string();
-  }
-
-  // A single-channel !!opencv-matrix converted to CV_64F. The structure is checked here
-  // because cv::read asserts (or reads garbage) on a malformed node.
-  cv::Mat matrix(const std::string& key, const std::string& expected) const {
-    cv::FileNode n = node(key);
-    if (!n.isMap()) fail_key(key, "expected " + expected + ", got " + node_kind(n));
-    cv::FileNode rows = n["rows"], cols = n["cols"], dt = n["dt"], data = n["data"];
-    if (!rows.isInt() || !cols.isInt() || !dt.isString() || !data.isSeq())
-      fail_key(key, "expected " + expected + " (!!opencv-matrix with rows, cols, dt, data), got a map");
-    const std::string type = dt.string();
-    if (type != "f" && type != "d")
-      fail_key(key, "expected a matrix of real numbers (dt: f or d), got dt: " + type);
-    const int r = static_cast<int>(rows), c = static_cast<int>(cols);
-    if (r <= 0 || c <= 0)
-      fail_key(key, "expected " + expected + ", got " + std::to_string(r) + "x" + std::to_string(c));
-    if (data.size() != static_cast<size_t>(r) * static_cast<size_t>(c))
-      fail_key(key, "matrix is " + std::to_string(r) + "x" + std::to_string(c) + " but has " +
-                        std::to_string(data.size()) + " values");
-    for (const auto& v : data)
-      if (!v.isInt() && !v.isReal()) fail_key(key, "matrix data must be numbers, got " + node_kind(v));
-    cv::Mat m;
-    try {
-      n >> m;
-    } catch (const cv::Exception& e) {
-      fail_key(key, "not a valid matrix: " + e.err);
-    }
-    cv::Mat out;
-    m.convertTo(out, CV_64F);
-    return out;
-  }
-
- private:
-  std::string path_;
-  cv::FileNode root_;
-};
+using Doc = io::YamlMap;
 
 // "(4): Incorrect indentation" (OpenCV's parser puts position and reason in func) -> "line 4: ...".
 // Reads and parses `path`. The bytes are read here first so that a missing, unreadable or
@@ -148,14 +57,9 @@ auto with_document(const std::string& path, F&& body) {
 
   cv::FileNode root = storage.root();
   if (!root.empty() && !root.isNone() && !root.isMap())
-    throw DataError(path, bad + "expected keys at the top level, got " + node_kind(root));
-  // FileStorage keeps both copies of a repeated key; which one wins would be an accident.
-  std::set<std::string> seen;
-  if (root.isMap())
-    for (const auto& n : root)
-      if (!seen.insert(n.name()).second) throw DataError(path, "key '" + n.name() + "' appears more than once");
+    throw DataError(path, bad + "expected keys at the top level, got " + io::yaml_node_kind(root));
   try {
-    return body(Doc(path, root));
+    return body(Doc::open(path, root));
   } catch (const cv::Exception& e) {
     throw DataError(path, bad + io::yaml_parse_reason(e));
   }
@@ -365,17 +269,17 @@ DeploymentMeta read_deployment_yml(const std::string& path) {
   return with_document(path, [](const Doc& doc) {
     DeploymentMeta m;
     m.pipe_id = doc.string("pipe_id");
-    if (m.pipe_id.empty()) doc.fail_key("pipe_id", "must not be empty");
+    if (m.pipe_id.empty()) doc.fail("pipe_id", "must not be empty");
     m.stage = doc.string("stage");
-    if (auto why = check_stage(m.stage); !why.empty()) doc.fail_key("stage", why);
+    if (auto why = check_stage(m.stage); !why.empty()) doc.fail("stage", why);
     m.date = doc.string("date");
-    if (auto why = check_date(m.date); !why.empty()) doc.fail_key("date", why);
+    if (auto why = check_date(m.date); !why.empty()) doc.fail("date", why);
     m.nominal_diameter_mm = doc.number("nominal_diameter_mm");
-    if (auto why = check_diameter(m.nominal_diameter_mm); !why.empty()) doc.fail_key("nominal_diameter_mm", why);
-    m.start_chainage_m = doc.finite_number("start_chainage_m");
+    if (auto why = check_diameter(m.nominal_diameter_mm); !why.empty()) doc.fail("nominal_diameter_mm", why);
+    m.start_chainage_m = doc.number("start_chainage_m");
     m.direction = doc.integer("direction");
-    if (auto why = check_direction(m.direction); !why.empty()) doc.fail_key("direction", why);
-    if (doc.present("liner")) m.liner = doc.string("liner");
+    if (auto why = check_direction(m.direction); !why.empty()) doc.fail("direction", why);
+    if (doc.has("liner")) m.liner = doc.string("liner");
     // Unknown keys are tolerated: the contract may grow optional keys.
     return m;
   });
@@ -410,26 +314,26 @@ StereoCalib read_stereo_yml(const std::string& path) {
     c.rgb_width = doc.positive_integer("rgb_width");
     c.rgb_height = doc.positive_integer("rgb_height");
     std::string size_key;
-    if (auto why = check_sizes(c, size_key); !why.empty()) doc.fail_key(size_key, why);
+    if (auto why = check_sizes(c, size_key); !why.empty()) doc.fail(size_key, why);
 
     auto camera = [&](const char* key) {
       cv::Mat K = doc.matrix(key, "a 3x3 matrix");
-      if (auto why = check_camera_matrix(K); !why.empty()) doc.fail_key(key, why);
+      if (auto why = check_camera_matrix(K); !why.empty()) doc.fail(key, why);
       return cv::Matx33d(K);
     };
     auto distortion = [&](const char* key) {
       cv::Mat D = doc.matrix(key, "1xN or Nx1 distortion coefficients");
-      if (auto why = check_distortion(D); !why.empty()) doc.fail_key(key, why);
+      if (auto why = check_distortion(D); !why.empty()) doc.fail(key, why);
       return as_row64(D);
     };
     auto rotation = [&](const char* key) {
       cv::Mat R = doc.matrix(key, "a 3x3 matrix");
-      if (auto why = check_rotation(R); !why.empty()) doc.fail_key(key, why);
+      if (auto why = check_rotation(R); !why.empty()) doc.fail(key, why);
       return cv::Matx33d(R);
     };
     auto translation = [&](const char* key) {
       cv::Mat T = doc.matrix(key, "a 3x1 or 1x3 matrix");
-      if (auto why = check_vector(T, 3, "a 3x1 or 1x3 matrix"); !why.empty()) doc.fail_key(key, why);
+      if (auto why = check_vector(T, 3, "a 3x1 or 1x3 matrix"); !why.empty()) doc.fail(key, why);
       return cv::Vec3d(T.ptr<double>());
     };
 
@@ -439,14 +343,14 @@ StereoCalib read_stereo_yml(const std::string& path) {
     c.D2 = distortion("D2");
     c.R = rotation("R");
     c.T = translation("T");
-    if (auto why = check_baseline(cv::Mat(c.T)); !why.empty()) doc.fail_key("T", why);
+    if (auto why = check_baseline(cv::Mat(c.T)); !why.empty()) doc.fail("T", why);
     c.K3 = camera("K3");
     c.D3 = distortion("D3");
     c.R3 = rotation("R3");
     c.T3 = translation("T3");
-    if (doc.present("laser_plane")) {
+    if (doc.has("laser_plane")) {
       cv::Mat p = doc.matrix("laser_plane", "a 1x4 (or 4x1) matrix");
-      if (auto why = check_plane(p); !why.empty()) doc.fail_key("laser_plane", why);
+      if (auto why = check_plane(p); !why.empty()) doc.fail("laser_plane", why);
       c.laser_plane = cv::Vec4d(p.ptr<double>());
     }
     return c;

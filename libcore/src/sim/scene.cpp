@@ -20,6 +20,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/read_file.hpp"
 #include "pipescan/io/text_bounds.hpp"
+#include "pipescan/io/yaml_map.hpp"
 #include "pipescan/io/yaml_text.hpp"
 #include "pipescan/sim/robot.hpp"
 
@@ -52,186 +53,24 @@ namespace {
 
 std::string num(double v) { return io::format_double(v); }
 
-std::string node_kind(const cv::FileNode& n) {
-  switch (n.type() & cv::FileNode::TYPE_MASK) {
-    case cv::FileNode::INT: return "an integer";
-    case cv::FileNode::REAL: return "a real number";
-    case cv::FileNode::STR: return "a string '" + n.string() + "'";
-    case cv::FileNode::SEQ: return "a sequence";
-    case cv::FileNode::MAP: return "a map";
-    default: return "nothing";
+using Map = io::YamlMap;
+
+// [r, g, b] with values in 0..1.
+Rgb read_rgb(const Map& m, const std::string& k, Rgb def) {
+  if (!m.has(k)) return def;
+  cv::FileNode n = m.node()[k];
+  if (!n.isSeq() || n.size() != 3) m.fail(k, "expected [r, g, b] with values in 0..1, got " + io::yaml_node_kind(n));
+  Rgb out{};
+  for (int i = 0; i < 3; ++i) {
+    cv::FileNode v = n[i];
+    if (!v.isInt() && !v.isReal())
+      m.fail(k, "expected [r, g, b] with values in 0..1, got " + io::yaml_node_kind(v) + " in it");
+    const double x = v.real();
+    if (!(x >= 0 && x <= 1)) m.fail(k, "expected [r, g, b] with values in 0..1, got " + num(x) + " in it");
+    out[size_t(i)] = float(x);
   }
+  return out;
 }
-
-size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j)
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
-// One map of the scene, with the file and key path for messages.
-class Map {
- public:
-  Map(const std::string* file, cv::FileNode node, std::string path, std::initializer_list<const char*> keys)
-      : file_(file), node_(node), path_(std::move(path)) {
-    for (const char* k : keys) keys_.push_back(k);
-    std::set<std::string> seen;
-    for (const auto& child : node_) {
-      const std::string name = child.name();
-      if (!seen.insert(name).second) throw DataError(*file_, "key '" + kp(name) + "' appears more than once");
-      if (std::find(keys_.begin(), keys_.end(), name) == keys_.end()) {
-        std::string best;
-        size_t best_d = 1000;
-        for (const auto& k : keys_) {
-          size_t d = edit_distance(name, k);
-          if (d < best_d) best_d = d, best = k;
-        }
-        std::string hint;
-        if (!best.empty() && best_d <= std::max<size_t>(2, name.size() / 4)) {
-          hint = " (did you mean '" + kp(best) + "'?)";
-        } else {
-          hint = " (expected one of:";
-          for (size_t i = 0; i < keys_.size(); ++i) hint += (i ? ", " : " ") + keys_[i];
-          hint += ")";
-        }
-        throw DataError(*file_, "unknown key '" + kp(name) + "'" + hint);
-      }
-    }
-  }
-
-  const std::string& file() const { return *file_; }
-  std::string kp(const std::string& k) const { return path_.empty() ? k : path_ + "." + k; }
-  [[noreturn]] void fail(const std::string& k, const std::string& what) const {
-    throw DataError(*file_, "key '" + kp(k) + "': " + what);
-  }
-  [[noreturn]] void fail_here(const std::string& what) const { throw DataError(*file_, "key '" + path_ + "': " + what); }
-
-  bool has(const std::string& k) const {
-    known(k);
-    cv::FileNode n = node_[k];
-    return !n.empty() && !n.isNone();
-  }
-  cv::FileNode req(const std::string& k) const {
-    if (!has(k)) throw DataError(*file_, "missing key '" + kp(k) + "'");
-    return node_[k];
-  }
-
-  double number(const std::string& k) const {
-    cv::FileNode n = req(k);
-    if (!n.isInt() && !n.isReal()) fail(k, "expected a number, got " + node_kind(n));
-    double v = n.real();
-    if (!std::isfinite(v)) fail(k, "expected a finite number, got " + num(v));
-    return v;
-  }
-  double number(const std::string& k, double def) const { return has(k) ? number(k) : def; }
-
-  int integer(const std::string& k) const {
-    cv::FileNode n = req(k);
-    if (!n.isInt()) fail(k, "expected an integer, got " + node_kind(n));
-    return int(n);
-  }
-  int integer(const std::string& k, int def) const { return has(k) ? integer(k) : def; }
-
-  bool boolean(const std::string& k, bool def) const {
-    if (!has(k)) return def;
-    cv::FileNode n = node_[k];
-    if (n.isInt() && (int(n) == 0 || int(n) == 1)) return int(n) == 1;
-    if (n.isString()) {
-      std::string s = n.string();
-      if (s == "true") return true;
-      if (s == "false") return false;
-    }
-    fail(k, "expected true, false, 1 or 0, got " + node_kind(n));
-  }
-
-  std::string string(const std::string& k) const {
-    cv::FileNode n = req(k);
-    if (!n.isString()) fail(k, "expected a string, got " + node_kind(n));
-    std::string s = n.string();
-    // OpenCV keeps an end-of-line comment after an unquoted string as part of the value.
-    if (s.find(" #") != std::string::npos || s.find("\t#") != std::string::npos)
-      fail(k, "the value '" + s + "' has a comment in it: quote the string (\"...\") before a comment");
-    return s;
-  }
-  std::string string(const std::string& k, const std::string& def) const { return has(k) ? string(k) : def; }
-
-  Rgb rgb(const std::string& k, Rgb def) const {
-    if (!has(k)) return def;
-    cv::FileNode n = node_[k];
-    if (!n.isSeq() || n.size() != 3) fail(k, "expected [r, g, b] with values in 0..1, got " + node_kind(n));
-    Rgb out{};
-    for (int i = 0; i < 3; ++i) {
-      cv::FileNode v = n[i];
-      if (!v.isInt() && !v.isReal()) fail(k, "expected [r, g, b] with values in 0..1, got " + node_kind(v) + " in it");
-      double x = v.real();
-      if (!(x >= 0 && x <= 1)) fail(k, "expected [r, g, b] with values in 0..1, got " + num(x) + " in it");
-      out[size_t(i)] = float(x);
-    }
-    return out;
-  }
-
-  std::vector<double> numbers(const std::string& k) const {
-    std::vector<double> out;
-    if (!has(k)) return out;
-    cv::FileNode n = node_[k];
-    if (!n.isSeq()) fail(k, "expected a sequence of numbers [a, b, ...], got " + node_kind(n));
-    for (const auto& v : n) {
-      if (!v.isInt() && !v.isReal()) fail(k, "expected a sequence of numbers, got " + node_kind(v) + " in it");
-      out.push_back(v.real());
-    }
-    return out;
-  }
-
-  Map map(const std::string& k, std::initializer_list<const char*> keys) const {
-    cv::FileNode n = has(k) ? node_[k] : cv::FileNode();
-    if (!n.empty() && !n.isNone() && !n.isMap()) fail(k, "expected a map (keys below it), got " + node_kind(n));
-    return Map(file_, n, kp(k), keys);
-  }
-  bool is_map(const std::string& k) const { return has(k) && node_[k].isMap(); }
-
-  // A sequence of maps ("- key: value" items), each with the given keys.
-  std::vector<Map> list(const std::string& k, std::initializer_list<const char*> keys) const {
-    std::vector<Map> out;
-    if (!has(k)) return out;
-    cv::FileNode n = node_[k];
-    if (!n.isSeq()) fail(k, "expected a sequence of maps (\"- key: value\" items), got " + node_kind(n));
-    for (size_t i = 0; i < n.size(); ++i) {
-      cv::FileNode item = n[int(i)];
-      std::string p = kp(k) + "[" + std::to_string(i) + "]";
-      if (!item.isMap()) throw DataError(*file_, "key '" + p + "': expected a map, got " + node_kind(item));
-      out.emplace_back(file_, item, p, keys);
-    }
-    return out;
-  }
-
-  // Range checks, with the key's unit for the message.
-  void positive(const std::string& k, double v, const std::string& unit = "") const {
-    if (!(v > 0)) fail(k, "expected a value > 0" + sp(unit) + ", got " + num(v));
-  }
-  void non_negative(const std::string& k, double v, const std::string& unit = "") const {
-    if (!(v >= 0)) fail(k, "expected a value >= 0" + sp(unit) + ", got " + num(v));
-  }
-  void range(const std::string& k, double v, double lo, double hi, const std::string& unit = "") const {
-    if (!(v >= lo && v <= hi)) fail(k, "expected a value in [" + num(lo) + ", " + num(hi) + "]" + sp(unit) + ", got " + num(v));
-  }
-
- private:
-  static std::string sp(const std::string& unit) { return unit.empty() ? "" : " " + unit; }
-  void known(const std::string& k) const {
-    if (std::find(keys_.begin(), keys_.end(), k) == keys_.end())
-      throw Error("internal: scene key '" + kp(k) + "' not declared");
-  }
-  const std::string* file_;
-  cv::FileNode node_;
-  std::string path_;
-  std::vector<std::string> keys_;
-};
 
 std::string check_stage(const std::string& s) {
   if (s == "pre" || s == "post" || s == "survey" || s == "lab") return "";
@@ -387,7 +226,7 @@ void read_defects(const Map& root, Scene& s) {
     d.on_liner = m.boolean("on_liner", false);
     if (m.has("rgb") || m.has("ir_reflectance")) {
       d.painted = true;
-      d.rgb = m.rgb("rgb", s.colour.base_rgb);
+      d.rgb = read_rgb(m, "rgb", s.colour.base_rgb);
       d.ir_reflectance = m.number("ir_reflectance", s.colour.ir_reflectance);
       m.range("ir_reflectance", d.ir_reflectance, 0, 1);
     }
@@ -417,7 +256,7 @@ void read_liner(const Map& root, Scene& s) {
     m.range("thickness_mm", t.thickness_mm, 0, L.thickness_mm, "mm");
     L.thin_spots.push_back(t);
   }
-  L.rgb = l.rgb("rgb", L.rgb);
+  L.rgb = read_rgb(l, "rgb", L.rgb);
   L.ir_reflectance = l.number("ir_reflectance", L.ir_reflectance);
   l.range("ir_reflectance", L.ir_reflectance, 0, 1);
   L.texture = l.number("texture", L.texture);
@@ -430,7 +269,7 @@ void read_liner(const Map& root, Scene& s) {
 void read_colour(const Map& root, Scene& s) {
   Map c = root.map("colour", {"base_rgb", "texture", "texture_length_mm", "ir_reflectance", "ir_texture", "patches"});
   ColourSpec& C = s.colour;
-  C.base_rgb = c.rgb("base_rgb", C.base_rgb);
+  C.base_rgb = read_rgb(c, "base_rgb", C.base_rgb);
   C.texture = c.number("texture", C.texture);
   c.range("texture", C.texture, 0, 1);
   C.texture_length_mm = c.number("texture_length_mm", C.texture_length_mm);
@@ -447,8 +286,8 @@ void read_colour(const Map& root, Scene& s) {
     p.clock_deg = f.clock_deg;
     p.length_mm = f.length_mm;
     p.width_mm = f.width_mm;
-    m.req("rgb");
-    p.rgb = m.rgb("rgb", p.rgb);
+    m.required("rgb");
+    p.rgb = read_rgb(m, "rgb", p.rgb);
     p.ir_reflectance = m.number("ir_reflectance", C.ir_reflectance);
     m.range("ir_reflectance", p.ir_reflectance, 0, 1);
     p.on_liner = m.boolean("on_liner", false);
@@ -787,10 +626,10 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   cv::FileNode root_node = storage.root();
   if (!root_node.isMap()) throw DataError(path, bad + "expected sections (deployment:, pipe:, ...) at the top level");
   try {
-    Map root(&s.path, root_node, "",
-             {"deployment", "pipe", "defects", "liner", "colour", "robot", "cameras", "rfid", "truth"});
-    root.req("deployment");
-    root.req("pipe");
+    Map root = Map::closed(s.path, root_node, "",
+                           {"deployment", "pipe", "defects", "liner", "colour", "robot", "cameras", "rfid", "truth"});
+    root.required("deployment");
+    root.required("pipe");
     read_deployment(root, s);
     read_pipe(root, s);
     read_colour(root, s);  // before defects: painted defects default to the wall's colour
