@@ -20,6 +20,14 @@ cpus=${3:-2}
 
 stop() {
   local f pid
+  # Cancel this cluster's jobs first (every job on it is the test's), so no job step outlives it.
+  if [ -s "$dir/slurmctld.pid" ] && kill -0 "$(cat "$dir/slurmctld.pid")" 2>/dev/null; then
+    SLURM_CONF=$dir/slurm.conf scancel --full -u "$(id -un)" 2>/dev/null
+    for _ in $(seq 50); do
+      [ -z "$(SLURM_CONF=$dir/slurm.conf squeue -h 2>/dev/null)" ] && break
+      sleep 0.2
+    done
+  fi
   for f in "$dir"/slurmd.pid "$dir"/slurmctld.pid "$dir"/munged.pid; do
     [ -s "$f" ] || continue
     pid=$(cat "$f")
@@ -32,8 +40,6 @@ stop() {
     kill -9 "$pid" 2>/dev/null
     rm -f "$f"
   done
-  # Job steps whose slurmd is gone (a test that killed its make leaves none, but be sure).
-  if [ -s "$dir/slurmstepd.pids" ]; then xargs -r kill -9 <"$dir/slurmstepd.pids" 2>/dev/null; fi
   return 0
 }
 
