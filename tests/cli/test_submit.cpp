@@ -1,0 +1,86 @@
+// pipelines/submit without a cluster (--dry-run): which folders go into the array, the names it
+// refuses (reported failed, never in the array, never run), the per-task resources sized from
+// frames and metres, options passed through to sbatch, and the pairs file's errors. The real
+// cluster runs in tests/e2e/test_slurm.cpp.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "test_support.hpp"
+
+using namespace pipescan;
+namespace fs = std::filesystem;
+using test::run_shell;
+
+namespace {
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+// A deployment folder as far as the search and the sizing look: deployment.yml, `frames` rows
+// of frames.csv and an encoder travelling `metres`.
+void fake_deployment(const std::string& dir, int frames, double metres) {
+  test::write_file(dir + "/deployment.yml", "%YAML:1.0\ndeployment: { pipe_id: \"X\" }\n");
+  std::string f = "frame,t_s\n";
+  for (int i = 0; i < frames; ++i) f += std::to_string(i) + "," + std::to_string(i * 0.1) + "\n";
+  test::write_file(dir + "/frames/frames.csv", f);
+  test::write_file(dir + "/odometry/encoder.csv", "t_s,distance_m\n0,0.5\n1," + std::to_string(0.5 + metres) + "\n");
+}
+
+}  // namespace
+
+TEST(SubmitCli, DryRunPlansTheArraySizesTasksAndRefusesUnsafeNames) {
+  test::TempDir t;
+  const std::string root = t.file("root");
+  fake_deployment(root + "/a/small", 10, 1.0);
+  fake_deployment(root + "/b/large", 100, 12.0);
+  fake_deployment(root + "/$(touch PWNED)", 5, 1.0);
+  const std::string submit = q(test::source_dir() + "/pipelines/submit") + " " + q(root) + " --bin " + q(test::bin_dir());
+
+  auto r = run_shell("cd " + q(t.path()) + " && " + submit + " --dry-run --partition gpu --account acme --time 1:00:00");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("[1/3] \\$\\(touch\\ PWNED\\): failed: the path holds characters the pipeline cannot carry safely"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("a/small: to run (10 frames, 1 m)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("b/large: to run (100 frames, 12 m)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--array=0-1 "), std::string::npos) << r.out;  // the two safe folders only
+  for (const char* arg : {"--partition=gpu", "--account=acme", "--time=1:00:00", "--requeue", "--cpus-per-task=2",
+                          "--mem=1424 "})  // 1024 MB + 4 MB x 100 frames
+    EXPECT_NE(r.out.find(arg), std::string::npos) << arg << "\n" << r.out;
+  EXPECT_FALSE(fs::exists(root + "/.pipescan-slurm")) << "a dry run writes no state";
+  EXPECT_FALSE(fs::exists(t.file("PWNED")));
+
+  // Without --time: 2 x (300 s + 6 s x 100 frames + 20 s x 12 m) = 38 min, + 1.
+  r = run_shell(submit + " --dry-run --cpus 4 --max-running 3");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("--time=39 "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--array=0-1%3 "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--cpus-per-task=4"), std::string::npos) << r.out;
+
+  // A pair: the comparison waits for both scans' tasks.
+  test::write_file(t.file("pairs"), "a/small b/large  # pre post\n");
+  r = run_shell(submit + " --dry-run --pairs " + q(t.file("pairs")));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("--dependency=afterok:DRY_0:DRY_1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--kill-on-invalid-dep=yes"), std::string::npos) << r.out;
+
+  // Errors: a pair naming no deployment, a malformed line, bad numbers, no root.
+  test::write_file(t.file("pairs"), "a/small nowhere\n");
+  r = run_shell(submit + " --dry-run --pairs " + q(t.file("pairs")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("pairs:1: nowhere: not a deployment folder"), std::string::npos) << r.err;
+  test::write_file(t.file("pairs"), "\n# c\na/small b/large extra\n");
+  r = run_shell(submit + " --dry-run --pairs " + q(t.file("pairs")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("pairs:3: expected '<pre folder> <post folder>'"), std::string::npos) << r.err;
+  EXPECT_EQ(run_shell(submit + " --dry-run --mem 1G").exit_code, 2);
+  EXPECT_EQ(run_shell(submit + " --dry-run --cpus x").exit_code, 2);
+  EXPECT_EQ(run_shell(q(test::source_dir() + "/pipelines/submit")).exit_code, 2);
+  EXPECT_EQ(run_shell(q(test::source_dir() + "/pipelines/submit") + " status " + q(root)).exit_code, 2);
+  fs::create_directories(t.file("empty"));
+  r = run_shell(q(test::source_dir() + "/pipelines/submit") + " " + q(t.file("empty")) + " --dry-run --bin " +
+                q(test::bin_dir()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no deployment folder"), std::string::npos) << r.err;
+}
