@@ -1,7 +1,7 @@
 // pipelines/submit without a cluster (--dry-run): which folders go into the array, the names it
 // refuses (reported failed, never in the array, never run), the per-task resources sized from
-// frames and metres, options passed through to sbatch, and the pairs file's errors. The real
-// cluster runs in tests/e2e/test_slurm.cpp.
+// frames and metres (a smaller folder's task given a lower time limit), options passed through
+// to sbatch, and the pairs file's errors. The real cluster runs in tests/e2e/test_slurm.cpp.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -48,6 +48,7 @@ TEST(SubmitCli, DryRunPlansTheArraySizesTasksAndRefusesUnsafeNames) {
   for (const char* arg : {"--partition=gpu", "--account=acme", "--time=1:00:00", "--requeue", "--cpus-per-task=2",
                           "--mem=1424 "})  // 1024 MB + 4 MB x 100 frames
     EXPECT_NE(r.out.find(arg), std::string::npos) << arg << "\n" << r.out;
+  EXPECT_EQ(r.out.find("scontrol update"), std::string::npos) << "--time given: one limit for all\n" << r.out;
   EXPECT_FALSE(fs::exists(root + "/.pipescan-slurm")) << "a dry run writes no state";
   EXPECT_FALSE(fs::exists(t.file("PWNED")));
 
@@ -55,6 +56,9 @@ TEST(SubmitCli, DryRunPlansTheArraySizesTasksAndRefusesUnsafeNames) {
   r = run_shell(submit + " --dry-run --cpus 4 --max-running 3");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("--time=39 "), std::string::npos) << r.out;
+  // ... and the small folder's task (task 0) gets its own, lower limit: 2 x (300 + 60 + 20) s.
+  EXPECT_NE(r.out.find("would run: scontrol update JobId=DRY_0 TimeLimit=13\n"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("JobId=DRY_1 "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--array=0-1%3 "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--cpus-per-task=4"), std::string::npos) << r.out;
 
