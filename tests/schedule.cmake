@@ -9,7 +9,7 @@
 set(pipescan_test_costs
   AlignE2E.PrePostWithTruthPoses 90
   PflocaliseE2E.FieldRunMillimetreAccuracyOverSeeds 69
-  SlurmE2E.ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks 45
+  SlurmE2E.ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks 55
   PflocaliseE2E.Ablations 66
   AlignE2E.PrePostWithEncoderPosesAndAPoseSourceOffByHalfAMetre 42
   AlignE2E.OppositeDirectionAndOtherStart 40

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 
 #include <chrono>
+#include <iostream>
 #include <filesystem>
 #include <map>
 #include <regex>
@@ -104,6 +105,10 @@ std::string array_job_of(const std::string& submit_out) {
 TEST(SlurmE2E, ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks) {
   PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install slurm-wlm munge (make deps-check)", "slurmctld", "slurmd", "sbatch",
                                "squeue", "scontrol", "scancel");
+  const auto t0 = std::chrono::steady_clock::now();
+  auto phase = [&](const char* what) {
+    std::cout << what << ": " << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s\n";
+  };
   TempDir t;
   Cluster cluster;
   const auto up = run_shell(q(test::source_dir() + "/tests/slurm/cluster.sh") + " start " + q(t.file("cluster")));
@@ -118,6 +123,7 @@ TEST(SlurmE2E, ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks) {
   ASSERT_FALSE(dep.empty());
   const std::string bin = " --bin " + q(test::bin_dir());
 
+  phase("cluster up, render");
   // The reference: a local nightly run.
   const std::string local = t.file("local");
   fs::create_directories(local + "/a");
@@ -157,6 +163,7 @@ TEST(SlurmE2E, ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks) {
   EXPECT_FALSE(fs::exists(root + "/broken/derived/report.html"));
   const std::string dep1_result = read_file(state + "/results/0");
 
+  phase("first submission");
   // status repeats the summary; resubmitting a repaired broken folder runs it alone.
   r = run_shell(submit + " status " + q(root));
   EXPECT_EQ(r.exit_code, 1);
@@ -171,6 +178,7 @@ TEST(SlurmE2E, ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks) {
   EXPECT_EQ(read_file(state + "/results/0"), dep1_result);
   expect_same_outputs(local + "/a/dep1", root + "/broken", "repaired folder against local nightly");
 
+  phase("resubmit");
   // A task requeued while its make runs (Slurm's preemption and node-failure path): re-run from
   // the start of the interrupted step to the same bytes.
   fs::remove_all(root + "/a/dep1/derived");
@@ -190,6 +198,7 @@ TEST(SlurmE2E, ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks) {
   EXPECT_NE(r.out.find("requeued 1 x"), std::string::npos) << r.out;
   expect_same_outputs(local + "/a/dep1", root + "/a/dep1", "requeued task against local nightly");
 
+  phase("requeued task");
   // The task's make SIGKILLed mid-step: reported failed, resubmitted, the same bytes.
   fs::remove_all(root + "/a/dep1/derived");
   r = run_shell(submit + " " + q(root) + bin);
@@ -204,6 +213,7 @@ TEST(SlurmE2E, ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks) {
   EXPECT_NE(r.out.find("resubmitting a/dep1"), std::string::npos) << r.out;
   expect_same_outputs(local + "/a/dep1", root + "/a/dep1", "killed task against local nightly");
 
+  phase("killed task");
   // Usage errors.
   EXPECT_EQ(run_shell(submit).exit_code, 2);
   EXPECT_EQ(run_shell(submit + " " + q(root) + " --cpus 0").exit_code, 2);
