@@ -74,7 +74,8 @@ mkdir -p "$dir" && dir=$(cd "$dir" && pwd) || exit 2
 mkdir -p "$dir/state" "$dir/spool" "$dir/log"
 user=$(id -un)
 
-if [ -e "$plugins/auth_none.so" ] && [ -e "$plugins/cred_none.so" ]; then
+# PIPESCAN_SLURM_AUTH=munge uses munge even where auth/none exists (to try that path).
+if [ "${PIPESCAN_SLURM_AUTH:-}" != munge ] && [ -e "$plugins/auth_none.so" ] && [ -e "$plugins/cred_none.so" ]; then
   auth="AuthType=auth/none
 CredType=cred/none"
 else
@@ -122,6 +123,7 @@ SelectTypeParameters=CR_CPU
 SchedulerType=sched/backfill
 SchedulerParameters=sched_interval=1
 MpiDefault=none
+MailProg=/bin/true
 ReturnToService=2
 SlurmctldTimeout=30
 SlurmdTimeout=30
