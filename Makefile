@@ -10,8 +10,6 @@ DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev
 # Peer tools the checks compare against (MeshLab, PCL, OpenEXR, VTK, scikit-learn, Chromium).
 # Tests that need one skip with a message when it is absent; CI installs them all.
 DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time
-# A one-node Slurm cluster for pipelines/submit's test (tests/slurm/cluster.sh).
-DEPS_CHECK += slurm-wlm munge
 
 .PHONY: all build deps deps-check test test-fast test-asan test-asan-quick fuzz fuzz-build fuzz-smoke demo bench clean help
 # Prerequisites run one after the other, in the order written (apt before the build).
@@ -33,6 +31,9 @@ help:
 
 deps:
 	@.ci/install-deps $(DEPS_BUILD)
+
+# A one-node Slurm cluster for pipelines/submit's test (tests/slurm/cluster.sh), with the peers.
+DEPS_CHECK += slurm-wlm munge
 
 deps-check:
 	@.ci/install-deps $(DEPS_CHECK)
