@@ -24,8 +24,9 @@ timed() {
   start=$(date +%s.%N)
   "$@" >"$work/last.log" 2>&1 || { cat "$work/last.log"; }
   end=$(date +%s.%N)
-  echo "$end - $start" | bc
+  awk -v a="$start" -v b="$end" 'BEGIN { print b - a }'
 }
+calc() { awk "BEGIN { print $1 }"; }
 
 fresh_root
 t_nightly=$(timed "$src/pipelines/nightly" "$work/root" --bin "$bin" -j 2)
@@ -35,6 +36,6 @@ grep -q "submit: $n ok" "$work/last.log" || { cat "$work/last.log"; exit 1; }
 fresh_root
 t_c1=$(timed "$src/pipelines/submit" "$work/root" --bin "$bin" --cpus 1 --wait)
 grep -q "submit: $n ok" "$work/last.log" || { cat "$work/last.log"; exit 1; }
-printf 'folders: %d\nnightly -j2: %.1f s (%.2f s a folder)\n' "$n" "$t_nightly" "$(echo "$t_nightly / $n" | bc -l)"
-printf 'submit --cpus 2: %.1f s (overhead %.2f s a task)\n' "$t_c2" "$(echo "($t_c2 - $t_nightly) / $n" | bc -l)"
-printf 'submit --cpus 1: %.1f s (%.2f s a folder)\n' "$t_c1" "$(echo "$t_c1 / $n" | bc -l)"
+printf 'folders: %d\nnightly -j2: %.1f s (%.2f s a folder)\n' "$n" "$t_nightly" "$(calc "$t_nightly / $n")"
+printf 'submit --cpus 2: %.1f s (overhead %.2f s a task)\n' "$t_c2" "$(calc "($t_c2 - $t_nightly) / $n")"
+printf 'submit --cpus 1: %.1f s (%.2f s a folder)\n' "$t_c1" "$(calc "$t_c1 / $n")"
