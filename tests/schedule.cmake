@@ -51,6 +51,7 @@ set(pipescan_test_costs
   PflocaliseCli.BadReadsFailWithFileLineAndWhat 6
   GptrainCli.MatchesScikitLearn 6
   AlignCli.BadInputExitsOneWithAMessage 6
+  SubmitCli.DryRunPlansTheArraySizesTasksAndRefusesUnsafeNames 5
   Defects.PeakAndFootprintAccuracyOverSeeds 5
   SimRender.LaserPeaksFollowASceneWallWithDefects 4
   RfidSlamCli.HandoverModel 4
