@@ -32,6 +32,9 @@ help:
 deps:
 	@.ci/install-deps $(DEPS_BUILD)
 
+# A one-node Slurm cluster for pipelines/submit's test (tests/slurm/cluster.sh), with the peers.
+DEPS_CHECK += slurm-wlm munge
+
 deps-check:
 	@.ci/install-deps $(DEPS_CHECK)
 

@@ -9,6 +9,7 @@
 set(pipescan_test_costs
   AlignE2E.PrePostWithTruthPoses 90
   PflocaliseE2E.FieldRunMillimetreAccuracyOverSeeds 69
+  SlurmE2E.ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks 55
   PflocaliseE2E.Ablations 66
   AlignE2E.PrePostWithEncoderPosesAndAPoseSourceOffByHalfAMetre 42
   AlignE2E.OppositeDirectionAndOtherStart 40
@@ -50,6 +51,7 @@ set(pipescan_test_costs
   PflocaliseCli.BadReadsFailWithFileLineAndWhat 6
   GptrainCli.MatchesScikitLearn 6
   AlignCli.BadInputExitsOneWithAMessage 6
+  SubmitCli.DryRunPlansTheArraySizesTasksAndRefusesUnsafeNames 5
   Defects.PeakAndFootprintAccuracyOverSeeds 5
   SimRender.LaserPeaksFollowASceneWallWithDefects 4
   RfidSlamCli.HandoverModel 4
