@@ -11,7 +11,7 @@ DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev
 # Tests that need one skip with a message when it is absent; CI installs them all.
 DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time
 
-.PHONY: all build deps deps-check test test-fast test-asan test-asan-quick fuzz fuzz-build fuzz-smoke demo bench clean help
+.PHONY: all build deps deps-check test test-fast test-asan test-asan-quick sanitize-smoke fuzz fuzz-build fuzz-smoke demo bench clean help
 # Prerequisites run one after the other, in the order written (apt before the build).
 .NOTPARALLEL:
 all: build
@@ -100,6 +100,18 @@ test-asan-quick: deps $(ASAN_BUILD)/CMakeCache.txt
 	cmake --build $(ASAN_BUILD) -j$(JOBS) --target unit_tests
 	$(SAN_ENV) $(ASAN_BUILD)/tests/unit_tests --gtest_brief=1 '--gtest_filter=-$(subst $(space),,$(ASAN_QUICK_SKIP))'
 
+# What `make test` runs under the sanitizers on a cold machine in a few minutes: the readers
+# (the code hostile input reaches first) built alone, their unit suites and a fuzz smoke run of
+# their targets (tests/fuzz/CMakeLists.txt, PIPESCAN_FUZZ_SMOKE). test-asan and fuzz cover all.
+SMOKE_BUILD ?= build-smoke
+$(SMOKE_BUILD)/CMakeCache.txt:
+	cmake -S . -B $(SMOKE_BUILD) $(SAN_CMAKE) -DPIPESCAN_FUZZ_SMOKE=ON -DPIPESCAN_BUILD_TESTS=OFF
+sanitize-smoke: deps $(SMOKE_BUILD)/CMakeCache.txt $(BUILD)/CMakeCache.txt
+	cmake --build $(SMOKE_BUILD) -j$(JOBS) --target smoke_unit_tests pipescan_fuzz fuzz_seeds
+	cmake --build $(BUILD) -j$(JOBS) --target $(SAN_TOOLS)
+	$(SAN_ENV) $(SMOKE_BUILD)/tests/smoke_unit_tests --gtest_brief=1
+	$(SAN_ENV) tests/fuzz/run.sh $(SMOKE_BUILD) $(BUILD)/bin $(FUZZ_SMOKE_SECONDS) smoke
+
 # The seed deployments are simulated with the Release build's tools (fast).
 fuzz-build: $(FUZZ_BUILD)/CMakeCache.txt $(BUILD)/CMakeCache.txt
 	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target pipescan_fuzz fuzz_seeds
@@ -112,4 +124,4 @@ fuzz-smoke: deps fuzz-build
 	$(SAN_ENV) tests/fuzz/run.sh $(FUZZ_BUILD) $(BUILD)/bin $(FUZZ_SMOKE_SECONDS) smoke
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD) $(SMOKE_BUILD)
