@@ -542,6 +542,12 @@ RaycastInputs load_raycast_inputs(const std::string& dir, const RaycastOptions& 
     check_encoder_covers_frames(d);
   } else {
     load_pose_file(opt.poses, in);
+    // Outside its span a pose file is clamped: a track that stops early would stack the rest of
+    // the rings at its last chainage. Refused like an encoder log that stops early.
+    std::vector<double> t;
+    for (const auto& f : d.frames()) t.push_back(f.t_s);
+    deploy::check_times_within(d.path(deploy::Part::Frames), t, opt.poses, in.pose_tab.front().first,
+                               in.pose_tab.back().first, deploy::kFrameCoverageSlackS);
   }
   in.dir_sign = in.meta.direction < 0 ? -1 : 1;
   // Roll to gravity from the inclinometer: without it, clock angles are the camera's (a round

@@ -186,6 +186,7 @@ GpModel GpModel::moved_onto_tags(const std::map<std::string, double>& tag_chaina
   m.step_m_ = step_m_;
   m.provenance_ = provenance_.is_object() ? provenance_ : json{{"original", provenance_}};
   m.provenance_["moved_onto_tags"] = note;
+  if (!pipe_id_.empty()) m.provenance_["moved_from_pipe_id"] = pipe_id_;
   for (size_t c = 0; c < fits_.size(); ++c) {
     ChannelFit f = fits_[c];
     if (!std::isfinite(f.tag_chainage_m)) continue;
@@ -268,6 +269,7 @@ nlohmann::json GpModel::to_json() const {
                "pipescan RFID measurement model (docs/rfid-gp.md): per (EPC, antenna) GP of RSSI vs chainage "
                "(SE kernel + noise, constant mean; points with count c have noise sigma_n^2/c) and a phase map"},
               {"grid_step_m", step_m_},
+              {"pipe_id", pipe_id_.empty() ? json(nullptr) : json(pipe_id_)},
               {"provenance", provenance_},
               {"channels", channels}};
 }
@@ -299,6 +301,12 @@ GpModel GpModel::load(const std::string& path) {
   m.step_m_ = need_pos(j, "grid_step_m", path, "model");
   if (m.step_m_ < 1e-5 || m.step_m_ > 1) throw DataError(path, "grid_step_m: expected 1e-5..1 m");
   if (j.contains("provenance")) m.provenance_ = j["provenance"];
+  // Optional within version 1: files written before models carried their pipe have none.
+  if (j.contains("pipe_id") && !j["pipe_id"].is_null()) {
+    if (!j["pipe_id"].is_string() || j["pipe_id"].get<std::string>().empty())
+      throw DataError(path, "pipe_id: expected a non-empty string (deployment.yml's pipe_id) or null");
+    m.pipe_id_ = j["pipe_id"].get<std::string>();
+  }
   const json& chans = need(j, "channels", path, "model");
   if (!chans.is_array()) throw DataError(path, "channels: expected an array");
   for (size_t i = 0; i < chans.size(); ++i) {

@@ -191,6 +191,7 @@ struct TrainingReads {
   std::map<std::pair<std::string, int>, ChannelReads> channels;
   std::map<std::string, double> tag_chainage;  // EPC -> chainage, from the first run listing it
   json runs = json::array();
+  std::string pipe_id;  // deployment.yml's, the same in every run
 };
 
 TrainingReads gather_training_reads(const std::vector<std::string>& deployments) {
@@ -200,6 +201,15 @@ TrainingReads gather_training_reads(const std::vector<std::string>& deployments)
   json& runs = out.runs;
   for (const std::string& dir : deployments) {
     const deploy::Deployment dep = deploy::Deployment::open(dir);
+    // A model describes the tags of one pipe: runs of two pipes would merge unrelated patterns.
+    const std::string pipe = dep.meta().pipe_id;
+    if (out.pipe_id.empty()) {
+      out.pipe_id = pipe;
+    } else if (pipe != out.pipe_id) {
+      throw DataError(dep.path(deploy::Part::Meta), "pipe_id '" + out.pipe_id + "' like the first training run (" +
+                                                        deployments.front() + "), got '" + pipe +
+                                                        "': a model is trained on runs of one pipe");
+    }
     const RunReads run = run_reads(dep);
     std::set<std::string> known;
     const bool has_tags = dep.has(deploy::Part::Tags);
@@ -354,6 +364,7 @@ TrainResult train_gp_model(const std::vector<std::string>& deployments, const Gp
   json prov{{"training_runs", tr.runs}, {"options", {{"min_reads", opt.min_reads}, {"max_points", opt.max_points},
                                                       {"outlier_sigma", opt.outlier_sigma}, {"no_phase", opt.no_phase}}}};
   TrainResult res{GpModel::from_fits(std::move(fits), opt.grid_step_mm * 1e-3, prov), json::object()};
+  res.model.set_pipe_id(tr.pipe_id);
   res.summary = fit_summary(res.model, skipped, tr.runs);
   return res;
 }

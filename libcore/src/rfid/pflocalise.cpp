@@ -97,6 +97,29 @@ std::unique_ptr<SignalModel> load_signal_model(const std::string& path, const st
 
 namespace {
 
+// A gptrain model belongs to the pipe whose runs trained it: its signal patterns are those of that
+// pipe's tags, so on another pipe it would give confident, wrong poses. Refused; a model moved onto
+// this run's tag positions (--tag-map) is this pipe's; a file without a pipe id (written before
+// gptrain recorded it) is used with a warning. Returns the check's outcome for the sidecar.
+std::string check_model_pipe(const SignalModel& model, const std::string& model_path, const deploy::Deployment& d,
+                             const PfOptions& opt) {
+  const auto* gp = dynamic_cast<const GpModel*>(&model);
+  if (!gp) return "not a gptrain model";
+  const std::string& pipe = d.meta().pipe_id;
+  if (!opt.tag_map.empty()) return "moved onto --tag-map " + opt.tag_map;
+  if (gp->pipe_id().empty()) {
+    log::warn(model_path + ": the model names no pipe_id (trained before gptrain recorded it): not checked against " +
+              d.path(deploy::Part::Meta) + "'s pipe_id '" + pipe + "'; retrain it to have it checked");
+    return "unchecked: the model names no pipe_id";
+  }
+  if (gp->pipe_id() != pipe)
+    throw DataError(model_path, "a model of pipe_id '" + pipe + "' (" + d.path(deploy::Part::Meta) +
+                                    "), got one trained on pipe_id '" + gp->pipe_id() +
+                                    "': its tags are another pipe's; train one on this pipe's runs (gptrain), or move "
+                                    "a lab model onto this pipe's tags with --tag-map");
+  return "match";
+}
+
 // The pose file's sidecar summary: the filter's counts, the smoother's, the track's range.
 nlohmann::json pf_summary(const DeploymentResult& run, int model_channels, const PfOptions& opt) {
   const PfResult& res = run.pf;
@@ -155,11 +178,15 @@ PflocaliseRun run_pflocalise(const std::string& deployment_dir, const std::strin
   const auto d = deploy::Deployment::open(deployment_dir);
   d.require(deploy::Part::Reads, "pflocalise");
   const std::unique_ptr<SignalModel> model = load_signal_model(model_path, opt.tag_map, folder_model);
+  const std::string pipe_check = check_model_pipe(*model, model_path, d, opt);
   const DeploymentResult run = localise_deployment(*model, d, opt);
   deploy::write_poses_csv(poses_out, run.pf.poses);
 
   PflocaliseRun out;
   out.summary = pf_summary(run, model->channel_count(), opt);
+  const auto* gp = dynamic_cast<const GpModel*>(model.get());
+  out.summary["model_pipe_id"] = gp && !gp->pipe_id().empty() ? nlohmann::json(gp->pipe_id()) : nlohmann::json(nullptr);
+  out.summary["model_pipe_check"] = pipe_check;
   std::string enc = opt.encoder_out;
   if (enc.empty()) enc = (fs::path(poses_out).parent_path() / "encoder.csv").string();
   if (enc != "-" && !run.encoder.empty()) {

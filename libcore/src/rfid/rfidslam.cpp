@@ -224,13 +224,15 @@ std::string plot_path(const std::string& plot, const std::string& poses_out) {
 
 }  // namespace
 
-size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out) {
+size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out,
+                            const std::string& pipe_id) {
   if (std::filesystem::is_directory(lab_model_file))
     throw UsageError("--handover-model needs a gptrain model file as the lab model (pflocalise reads only that), not "
                      "the lab deployment folder " + lab_model_file);
   std::map<std::string, double> at;
   for (const auto& t : map) at[t.epc] = t.chainage_m;  // EPCs upper-case since reads.csv was read
-  const GpModel moved = GpModel::load(lab_model_file).moved_onto_tags(at, "an rfidslam tag map (hand-over)");
+  GpModel moved = GpModel::load(lab_model_file).moved_onto_tags(at, "an rfidslam tag map (hand-over)");
+  moved.set_pipe_id(pipe_id);  // the solved map's pipe: pflocalise's model for later runs of it
   if (moved.channel_count() == 0)
     throw DataError(lab_model_file, "none of the model's channels is a tag of the solved map");
   moved.save(out);
@@ -258,7 +260,7 @@ RfidSlamRun run_rfidslam(const std::string& dir, const std::string& lab_model, c
   }
   size_t handover = 0;
   if (!opt.handover_model.empty()) {
-    handover = write_handover_model(lab_model, res.tags, opt.handover_model);
+    handover = write_handover_model(lab_model, res.tags, opt.handover_model, in.meta.pipe_id);
     run.outputs.push_back(opt.handover_model);
   }
   if (!opt.matches_csv.empty()) write_matches_csv(opt.matches_csv, res);

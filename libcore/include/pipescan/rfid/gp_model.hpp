@@ -76,7 +76,9 @@ class GpModel : public SignalModel {
   // support, training points, phase centre) shifted by (tag_chainage_m[EPC] - its tag chainage), so
   // a model trained in the lab describes the same tags placed elsewhere (rfidslam's solved map, a
   // surveyed tag list). EPC keys upper-case; channels whose EPC is not listed or that have no tag
-  // chainage are dropped. `note` is recorded in the provenance ("moved_onto_tags").
+  // chainage are dropped. `note` is recorded in the provenance ("moved_onto_tags"), the source's
+  // pipe id too ("moved_from_pipe_id"); the moved model has no pipe id until the caller sets the
+  // pipe whose tags these are.
   GpModel moved_onto_tags(const std::map<std::string, double>& tag_chainage_m, const std::string& note) const;
 
   int channel(const std::string& epc, int antenna) const override;
@@ -89,6 +91,10 @@ class GpModel : public SignalModel {
 
   const std::vector<ChannelFit>& fits() const { return fits_; }
   double grid_step_m() const { return step_m_; }
+  // The pipe the model describes: deployment.yml's pipe_id of its training runs (the file's
+  // "pipe_id"); "" for a file without one. pflocalise refuses a model of another pipe.
+  const std::string& pipe_id() const { return pipe_id_; }
+  void set_pipe_id(std::string id) { pipe_id_ = std::move(id); }
 
  private:
   // One grid point: RSSI mean (dBm) and predictive variance incl. noise (dB^2); the demodulated
@@ -107,6 +113,7 @@ class GpModel : public SignalModel {
   std::map<std::pair<std::string, int>, int> index_;
   double step_m_ = 0.0025;
   nlohmann::json provenance_;
+  std::string pipe_id_;
 };
 
 // ---------- training (the gptrain tool around it: rfid/gptrain.hpp) ----------

@@ -27,8 +27,10 @@ std::unique_ptr<SignalModel> load_lab_model(const std::string& path);
 
 // The hand-over to known terrain: a gptrain model file (lab) with each channel's chainages moved by
 // (map chainage - the model's tag chainage) of its EPC; channels of EPCs not in the map are left
-// out. pflocalise localises with it on later runs of the pipe. Returns the channel count kept.
-size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out);
+// out. pflocalise localises with it on later runs of the pipe, whose `pipe_id` (the mapped
+// deployment's) the model file names. Returns the channel count kept.
+size_t write_handover_model(const std::string& lab_model_file, const std::vector<SlamTag>& map, const std::string& out,
+                            const std::string& pipe_id);
 
 // Reads epc,chainage_m[,std_m] (rfid/tags.csv or rfidslam's tags output); std_m 0 -> `default_std_m`.
 std::vector<SlamTagPrior> read_tag_priors(const std::string& path, double default_std_m);
