@@ -81,11 +81,17 @@ PF_FLAGS ?=
 TRAJ_SOURCES :=
 TRAJ_DEPS :=
 TRAINING :=
+# A missing model stops make: at once when the command line names it; from pipescan.yml through a
+# failing rule, since make reads an updated pipescan.yml (remakes config.mk) only after this file.
+MODEL_MISSING :=
 ifneq ($(MODEL),)
 ifeq ($(MODEL),$(CFG_TRAINED))
 TRAINING := 1
 else ifeq ($(wildcard $(MODEL)),)
-$(error MODEL=$(MODEL): no such file (the RFID measurement model for this pipe: gptrain's model file$(if $(and $(CFG_MODEL_WHERE),$(filter $(MODEL),$(CFG_MODEL))),; named by $(CFG_MODEL_WHERE))))
+MODEL_MISSING = MODEL=$(MODEL): no such file (the RFID measurement model for this pipe: gptrain's model file$(if $(filter file,$(origin MODEL)),; named by $(CFG_MODEL_WHERE)))
+ifneq ($(filter file,$(origin MODEL)),file)
+$(error $(MODEL_MISSING))
+endif
 endif
 ifneq ($(wildcard $(DEPLOY)/rfid/reads.csv),)
 TARGETS += $(if $(TRAINING),$(CFG_TRAINED).meta.json) $(OUT)/poses/pf.csv.meta.json
@@ -122,9 +128,13 @@ TRAJ_DEPS += $(SLAM_LAST)
 endif
 endif
 endif
+LAB_MISSING :=
 ifneq ($(LAB),)
 ifeq ($(wildcard $(LAB)),)
-$(error LAB=$(LAB): no such file or folder (the RFID lab model: a gptrain model file or a lab deployment))
+LAB_MISSING = LAB=$(LAB): no such file or folder (the RFID lab model: a gptrain model file or a lab deployment)
+ifneq ($(filter file,$(origin LAB)),file)
+$(error $(LAB_MISSING))
+endif
 endif
 endif
 
@@ -188,6 +198,16 @@ ifneq ($(TRAINING),)
 GPTRAIN_INPUTS := $(foreach r,$(CFG_TRAIN),$(wildcard $(r)/deployment.yml $(r)/odometry/laser.csv $(r)/rfid/reads.csv $(r)/rfid/tags.csv))
 $(CFG_TRAINED) $(CFG_TRAINED).meta.json &: $(GPTRAIN_INPUTS) $(call cfg_dep,gptrain) $(BIN)/gptrain
 	$(call step,gptrain,$(call q,$(BIN)/gptrain) $(TOOL_FLAGS) $(CFG_GPTRAIN_FLAGS) $(foreach r,$(CFG_TRAIN),$(call q,$(r))) $(call q,$(CFG_TRAINED)))
+endif
+
+# A model or lab model named by pipescan.yml that does not exist (see MODEL_MISSING).
+ifneq ($(MODEL_MISSING),)
+$(MODEL):
+	@echo $(call q,make: *** $(MODEL_MISSING)) >&2; exit 1
+endif
+ifneq ($(LAB_MISSING),)
+$(LAB):
+	@echo $(call q,make: *** $(LAB_MISSING)) >&2; exit 1
 endif
 
 # pipescan-config (see CONFIG above): the fragment is remade when its inputs change; a stamp
