@@ -36,7 +36,7 @@ const std::set<std::string>& refused_options() {
 }
 
 // Where keys are in the text: FileStorage keeps no line numbers, so messages find them by a scan
-// of the lines (comments and quoted text skipped).
+// of the lines (comments skipped; a quoted key is found with its quotes, as FileStorage names it).
 class LineIndex {
  public:
   explicit LineIndex(const std::string& text) {
@@ -88,7 +88,7 @@ class LineIndex {
     std::string out;
     for (char c : s) {
       if (quote) {
-        out += c == quote ? c : ' ';  // quoted text is no key
+        out += c;
         if (c == quote) quote = 0;
         continue;
       }
