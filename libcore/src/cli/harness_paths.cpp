@@ -15,7 +15,7 @@ namespace fs = std::filesystem;
 namespace pipescan::cli {
 
 const std::vector<std::string>& deployment_input_parts() {
-  static const std::vector<std::string> parts = {"deployment.yml", "calib", "frames", "odometry", "rfid", "truth"};
+  static const std::vector<std::string> parts = {"deployment.yml", "pipescan.yml", "calib", "frames", "odometry", "rfid", "truth"};
   return parts;
 }
 
