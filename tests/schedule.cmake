@@ -17,7 +17,7 @@ set(pipescan_test_costs
   Raycast.DiameterOf300_600_700mmPipes 31
   DefectsE2E.SceneDefectsFoundAndMeasured 25
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
-  NightlyConfig.RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels 35
+  NightlyConfig.RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels 45
   RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15
   UndistortE2E.ChessboardCornersShareRowsInTheRectifiedPair 13
   Pipeline.KilledRunRestartsToTheBytesOfACleanRun 13

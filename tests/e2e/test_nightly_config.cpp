@@ -8,8 +8,11 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <algorithm>
 #include <regex>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "test_support.hpp"
 
@@ -37,6 +40,17 @@ std::string survey_run() {
                                  "--seed 4 --no-rgb --no-truth-maps --frames-from-m 2.0 --frames-to-m 2.05");
 }
 
+// The words of `s` sorted: the steps a night ran, whatever order -j2 ran them in.
+std::string sorted(const std::string& s) {
+  std::vector<std::string> w;
+  std::istringstream in(s);
+  for (std::string x; in >> x;) w.push_back(x);
+  std::sort(w.begin(), w.end());
+  std::string out;
+  for (const std::string& x : w) out += (out.empty() ? "" : " ") + x;
+  return out;
+}
+
 nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(test::read_file(path)); }
 
 // The same bytes as a new file: a newer time, and the render cache's file (copied from) untouched.
@@ -49,7 +63,8 @@ void rewrite(const std::string& path) {
 void write_config(const std::string& root, const std::string& entry) {
   test::write_file(root + "/pipescan.yml", "%YAML:1.0\n# the site's per-pipe configuration\npipes:\n"
                                            "  - pipe_id: \"LAB-RFID-5M\"\n" + entry +
-                                           "    options:\n      report: { top: 5 }\n");
+                                           "    options:\n      report: { top: 5 }\n"
+                                           "      align_scans: { min_thickness_mm: 1.5 }\n");
 }
 
 }  // namespace
@@ -75,7 +90,7 @@ TEST(NightlyConfig, RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels) {
     for (auto it = std::sregex_iterator(text.begin(), text.end(), step);
          it != std::sregex_iterator(); ++it)
       s += (s.empty() ? "" : " ") + (*it)[1].str();
-    return s;
+    return sorted(s);
   };
 
   // Night 1: the model trained from the training run, then the RFID steps.
@@ -107,7 +122,7 @@ TEST(NightlyConfig, RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels) {
   rewrite(root + "/lab/train3/rfid/reads.csv");
   r = test::run_shell(nightly);
   EXPECT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_EQ(steps(), "gptrain pflocalise fuseposes raycast heatmap defects report") << steps();
+  EXPECT_EQ(steps(), sorted("gptrain pflocalise fuseposes raycast heatmap defects report"));
 
   // The pipe's model as a file: pflocalise and what follows are redone (not gptrain, not triangulate).
   fs::create_directories(root + "/models");
@@ -115,14 +130,29 @@ TEST(NightlyConfig, RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels) {
   write_config(root, "    model: models/m.json\n");
   r = test::run_shell(nightly);
   EXPECT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_EQ(steps(), "pflocalise fuseposes raycast heatmap defects report") << steps();
+  EXPECT_EQ(steps(), sorted("pflocalise fuseposes raycast heatmap defects report"));
   r = test::run_shell(nightly);
   EXPECT_NE(r.out.find("nightly: 0 ok, 2 up to date, 0 failed"), std::string::npos) << r.out;
   // A new model in its place.
   rewrite(root + "/models/m.json");
   r = test::run_shell(nightly);
   EXPECT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_EQ(steps(), "pflocalise fuseposes raycast heatmap defects report") << steps();
+  EXPECT_EQ(steps(), sorted("pflocalise fuseposes raycast heatmap defects report"));
+
+  // compare.mk with the same pipescan.yml (the survey against itself): the scans are up to date,
+  // align-scans takes the entry's option; a second run does nothing.
+  const std::string compare = "make -s -f " + q(test::source_dir() + "/pipelines/compare.mk") + " PRE=" +
+                              q(root + "/survey/run4") + " POST=" + q(root + "/survey/run4") + " PRE_OUT=" + q(O) +
+                              " POST_OUT=" + q(O) + " OUT=" + q(t.file("cmp")) + " BIN=" + q(test::bin_dir()) +
+                              " CONFIG=" + q(root + "/pipescan.yml");
+  r = test::run_shell(compare);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_EQ(r.out.find("pipeline: raycast"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("pipeline: align-scans"), std::string::npos) << r.out;
+  EXPECT_EQ(read_json(t.file("cmp/align.json.meta.json"))["options"]["min-thickness-mm"], 1.5);
+  r = test::run_shell(compare);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_EQ(r.out.find("pipeline:"), std::string::npos) << r.out;
 
   // Bad models: each a failed folder with the reason in its log, never an encoder fallback.
   const std::string good = test::read_file(root + "/models/m.json");
