@@ -173,6 +173,21 @@ TEST(PipescanConfig, DeploymentMakefilePlansTheRfidStepsOfTheEntry) {
   r = test::run_shell(make + " CONFIG=" + q(t.file("pipescan.yml")) + " MODEL=" + q(lab) + " -n");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_EQ(r.out.find("/gptrain'"), std::string::npos) << r.out;
+  // A lab model (the lab run's folder): rfidslam, and fuseposes on its poses.
+  test::write_file(t.file("lab.yml"), "%YAML:1.0\npipes:\n  - pipe_id: \"LAB-RFID-5M\"\n    lab: train\n");
+  r = test::run_shell(make + " CONFIG=" + q(t.file("lab.yml")) + " -n");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  r.out = std::regex_replace(r.out, std::regex(" +"), " ");
+  EXPECT_NE(r.out.find("/rfidslam' --plot"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("'" + dep + "' '" + train + "' '" + t.file("out") + "/poses/slam.csv'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--slam '" + t.file("out") + "/poses/slam.csv'"), std::string::npos) << r.out;
+  // The lab model removed after config.mk was written: a make error naming it, no encoder fallback.
+  fs::rename(train, t.file("moved"));
+  r = test::run_shell(make + " CONFIG=" + q(t.file("lab.yml")));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("LAB=" + train + ": no such file or folder"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(t.file("out/poses/slam.csv")));
+  fs::rename(t.file("moved"), train);
   // A CONFIG path make or a shell would act on: refused before anything runs.
   fs::create_directories(t.file("x$(shell touch pwned)"));
   r = test::run_shell(make + " CONFIG=" + q(t.file("x$(shell touch pwned)/pipescan.yml")) + " -n");
