@@ -28,10 +28,10 @@ const std::set<std::string>& entry_keys() {
 // Options whose value is a path, or a file the pipeline itself names: a path reaches the
 // pipeline only through model/train/lab/tag_map, which it checks and depends on.
 const std::set<std::string>& refused_options() {
-  static const std::set<std::string> k = {"help",       "version",        "poses",   "poses-a", "poses-b",
-                                          "derived-a",  "derived-b",      "tag-map", "tag-prior", "encoder-out",
-                                          "holdout",    "plot",           "handover-model", "matches", "circles",
-                                          "pf",         "slam",           "file",    "points",  "images"};
+  static const std::set<std::string> k = {"help", "version", "poses", "poses-a", "poses-b", "derived-a",
+                                          "derived-b", "tag-map", "tag-prior", "encoder-out", "holdout", "plot",
+                                          "handover-model", "matches", "circles", "pf", "slam", "file", "points",
+                                          "images"};
   return k;
 }
 
