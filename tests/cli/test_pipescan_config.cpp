@@ -43,7 +43,8 @@ const std::string kHead = "%YAML:1.0\n# site\npipes:\n  - pipe_id: \"WM-600-0042
 
 TEST(PipescanConfig, FragmentStampsAndTheFolderOverTheSite) {
   Site s;
-  auto r = s.config(kHead + "    model: models/m.json\n    options:\n      defects: { severe_pct: 4, moderate-pct: 1.5 }\n"
+  // A comment after an unquoted value is no part of it.
+  auto r = s.config(kHead + "    model: models/m.json   # the pipe's model\n    options:\n      defects: { severe_pct: 4, moderate-pct: 1.5 }\n"
                             "      report:\n        top: 20\n      heatmap: { no_png: true, reference: nominal }\n"
                             "  - pipe_id: \"OTHER\"\n    train: [ a, b ]\n");
   ASSERT_EQ(r.exit_code, 0) << r.err;

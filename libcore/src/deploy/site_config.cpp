@@ -103,10 +103,23 @@ class LineIndex {
   int pipes_line_ = 1;
 };
 
+// A string value without the end-of-line comment OpenCV keeps after an unquoted value ("a.json
+// # the model"): a `#` after white space starts a comment, as in YAML.
+std::string text_of(const cv::FileNode& n) {
+  std::string s = n.string();
+  for (size_t i = 1; i < s.size(); ++i)
+    if (s[i] == '#' && (s[i - 1] == ' ' || s[i - 1] == '\t')) {
+      s.resize(i);
+      break;
+    }
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.pop_back();
+  return s;
+}
+
 std::string node_kind(const cv::FileNode& n) {
   if (n.isInt()) return "an integer";
   if (n.isReal()) return "a number";
-  if (n.isString()) return "the text '" + n.string() + "'";
+  if (n.isString()) return "the text '" + text_of(n) + "'";
   if (n.isSeq()) return "a list";
   if (n.isMap()) return "a map";
   return "nothing";
@@ -122,9 +135,9 @@ struct EntryParser {
   }
   // A path value, made absolute against the pipescan.yml's folder, refused when the pipelines cannot carry it.
   std::string path_value(const cv::FileNode& n, const std::string& key) const {
-    if (!n.isString() || n.string().empty())
+    if (!n.isString() || text_of(n).empty())
       fail(key, key + ": expected a path (text), got " + node_kind(n));
-    fs::path p(n.string());
+    fs::path p(text_of(n));
     if (p.is_relative()) p = fs::absolute(fs::path(path).parent_path() / p);
     std::string s = p.lexically_normal().string();
     if (s.size() > 1 && s.back() == '/') s.pop_back();
@@ -144,7 +157,7 @@ struct EntryParser {
       return io::format_double(v);
     }
     if (n.isString()) {
-      const std::string s = n.string();
+      const std::string s = text_of(n);
       if (s == "true") return "";
       const bool word = !s.empty() && s[0] != '-' && std::all_of(s.begin(), s.end(), [](unsigned char c) {
         return std::isalnum(c) || c == '.' || c == '_' || c == '-' || c == '+';
@@ -184,9 +197,9 @@ struct EntryParser {
         fail(key, "a key of an entry (pipe_id, model, train, lab, tag_map, options), got '" + key + "'");
     const cv::FileNode id = e["pipe_id"];
     if (id.empty() || id.isNone()) fail("", "pipe_id: every entry names its pipe (deployment.yml's pipe_id)");
-    if (!id.isString() || id.string().empty())
+    if (!id.isString() || text_of(id).empty())
       fail("pipe_id", "pipe_id: expected text (quote a numeric id: \"1187\"), got " + node_kind(id));
-    c.pipe_id = id.string();
+    c.pipe_id = text_of(id);
     if (!e["model"].empty()) c.model = path_value(e["model"], "model");
     const cv::FileNode train = e["train"];
     if (!train.empty()) {
