@@ -34,3 +34,18 @@ set(pcl_include_dirs ${PCL_INCLUDE_DIRS})
 list(REMOVE_ITEM pcl_include_dirs /usr/include)
 set_source_files_properties(${pcl_sources} PROPERTIES INCLUDE_DIRECTORIES "${pcl_include_dirs}")
 target_link_libraries(pipescan_core PRIVATE ${PCL_LIBRARIES})
+
+# The viewer page's JavaScript and style sheet (libcore/src/view/assets), embedded into the library
+# as a generated header so they stay editable source files (cmake/embed_assets.cmake).
+set(view_asset_names ViewerJs ViewerCss)
+set(view_asset_files ${CMAKE_CURRENT_SOURCE_DIR}/src/view/assets/viewer.js ${CMAKE_CURRENT_SOURCE_DIR}/src/view/assets/viewer.css)
+set(view_assets_header ${CMAKE_BINARY_DIR}/generated/view_assets.hpp)
+add_custom_command(OUTPUT ${view_assets_header}
+  COMMAND ${CMAKE_COMMAND} "-DNAMES=${view_asset_names}" "-DFILES=${view_asset_files}" -DOUT=${view_assets_header}
+          -P ${CMAKE_SOURCE_DIR}/cmake/embed_assets.cmake
+  DEPENDS ${view_asset_files} ${CMAKE_SOURCE_DIR}/cmake/embed_assets.cmake VERBATIM)
+add_custom_target(pipescan_view_assets DEPENDS ${view_assets_header})
+add_dependencies(pipescan_core pipescan_view_assets)
+# The header's folder on that one source only: every other object keeps its flags (and ccache hits).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/view/view_page.cpp PROPERTIES
+  OBJECT_DEPENDS ${view_assets_header} INCLUDE_DIRECTORIES ${CMAKE_BINARY_DIR}/generated)

@@ -164,3 +164,13 @@ rectified: $(OUT)/rectified/rectification.yml
 
 $(OUT)/rectified/rectification.yml: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(BIN)/undistort
 	$(call step,undistort,$(call q,$(BIN)/undistort) $(TOOL_FLAGS) --images $(UNDISTORT_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)/rectified))
+
+# Optional, not part of `all` (it needs Debian's libjs-three): the offline viewer page
+# OUT/viewer.html (docs/viewer.md) from the rings, the defect table, the trajectory when there is
+# one, and the frames; VIEWER_FLAGS adds viewer options. Its sidecar is written last: the target.
+VIEWER_FLAGS ?=
+.PHONY: viewer
+viewer: $(OUT)/viewer.html.meta.json
+
+$(OUT)/viewer.html.meta.json: $(OUT)/rings/rings.csv.meta.json $(OUT)/defects.json.meta.json $(if $(TRAJ),$(TRAJ).meta.json) $(DEPLOY)/deployment.yml $(BIN)/viewer
+	$(call step,viewer,$(call q,$(BIN)/viewer) $(TOOL_FLAGS) $(VIEWER_FLAGS) --derived-dir $(call q,$(OUT)) $(call q,$(DEPLOY)) $(call q,$(OUT)/viewer.html))
