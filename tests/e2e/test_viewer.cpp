@@ -42,7 +42,7 @@ std::string defects_scene() {
 }
 
 std::string chromium(const TempDir& t, const std::string& what, const std::string& extra, const std::string& url) {
-  return "timeout 120 chromium --headless --no-sandbox --use-gl=swiftshader --enable-unsafe-swiftshader "
+  return "timeout 120 chromium --headless --no-sandbox --use-gl=swiftshader --use-angle=swiftshader --enable-unsafe-swiftshader "
          "--ignore-gpu-blocklist --hide-scrollbars --window-size=1280,1700 --virtual-time-budget=10000 "
          "--user-data-dir=" + q(t.file("chromium-" + what)) + " " + extra + " " + q(url) + " 2>" + q(t.file(what + ".err"));
 }
@@ -85,14 +85,17 @@ double num(const std::map<std::string, std::string>& s, const std::string& k) {
   return std::atof(it->second.c_str());
 }
 
-// Every request the browser made that was not the page itself (file://) or embedded (data:).
+// Every request the page made: Chromium's net log has each request's start with its initiator;
+// the browser's own background requests (update checks, ...) have none ("not an origin").
 std::vector<std::string> network_requests(const std::string& netlog) {
   std::vector<std::string> out;
-  std::regex url(R"re("url":"([a-z-]+):([^"]*)")re");
-  for (std::sregex_iterator it(netlog.begin(), netlog.end(), url), e; it != e; ++it) {
-    const std::string scheme = (*it)[1];
-    if (scheme != "file" && scheme != "data" && scheme != "chrome" && scheme != "about")
-      out.push_back(scheme + ":" + std::string((*it)[2]));
+  const std::string key = "\"initiator\":\"";
+  for (size_t at = netlog.find(key); at != std::string::npos; at = netlog.find(key, at + 1)) {
+    const size_t from = at + key.size();
+    const std::string initiator = netlog.substr(from, netlog.find('"', from) - from);
+    if (initiator == "not an origin") continue;
+    const size_t u = netlog.find("\"url\":\"", from);  // the same event's params, after the initiator
+    out.push_back(initiator + " -> " + (u == std::string::npos ? std::string("?") : netlog.substr(u + 7, 120)));
   }
   return out;
 }

@@ -33,6 +33,14 @@ std::string reduce_and_encode(const cv::Mat& img, int width_px, int quality, int
   }
   w = std::min(width_px, eight.cols);
   h = std::max(1, int(std::lround(double(eight.rows) * w / eight.cols)));
+  if (eight.channels() == 1 && eight.cols > 2 * w) {
+    // An IR frame is a thin bright ring on black: averaged down it would fade out, so each
+    // pixel first takes its neighbourhood's maximum.
+    const int f = eight.cols / w;
+    cv::Mat grown;
+    cv::dilate(eight, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(f, f)));
+    eight = grown;
+  }
   cv::Mat small;
   cv::resize(eight, small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
   std::vector<unsigned char> buf;

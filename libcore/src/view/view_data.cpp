@@ -70,7 +70,8 @@ void permute(std::vector<T>& v, const std::vector<size_t>& order) {
 Mesh mesh_of(const map::Grid& g, const ViewerOptions& o) {
   Mesh m;
   if (g.rows() == 0 || g.rays == 0) return m;
-  const int k = std::max(1, int(std::lround(o.mesh_step_mm / g.step_mm)));
+  // At least two sections, so a short run still has a surface between them.
+  const int k = std::max(1, std::min(int(std::lround(o.mesh_step_mm / g.step_mm)), g.rows() / 2));
   m.columns = std::min(o.mesh_columns, g.rays);
   m.rows = (g.rows() + k - 1) / k;
   m.chainage_m.resize(size_t(m.rows));

@@ -297,7 +297,7 @@
     var g = canvas.getContext('2d'); g.clearRect(0, 0, w, h);
     var pts = dec(ringB64, Float32Array);
     if (!pts || pts.length < 4) return;
-    g.strokeStyle = 'rgba(255,220,0,0.9)'; g.lineWidth = 1.5; g.beginPath();
+    g.strokeStyle = 'rgba(255,220,0,0.9)'; g.lineWidth = 1; g.setLineDash([3, 4]); g.beginPath();
     for (var i = 0; i < pts.length; i += 2) { if (i === 0) g.moveTo(pts[i], pts[i + 1]); else g.lineTo(pts[i], pts[i + 1]); }
     g.closePath(); g.stroke();
   }
@@ -318,7 +318,7 @@
       img.width = s[c[0] + '_w']; img.height = s[c[0] + '_h'];
       drawRing(ov, img, s[c[0] + '_w'], s[c[0] + '_h'], s[c[0] + '_ring']);
       cap.textContent = c[1] + ', frame ' + s.frame + ', its ring at ' + fx(s.chainage_m, 3) + ' m (' +
-        fx(1000 * (s.chainage_m - S.cur), 0) + ' mm from the cursor); yellow: the laser ring';
+        fx(1000 * (s.chainage_m - S.cur), 0) + ' mm from the cursor); dashed yellow: the ring measured there';
       set('still-' + c[0] + '-frame', s.frame);
     });
   }
