@@ -96,7 +96,7 @@ TEST(ViewerCli, SelfContainedEscapedSizedAndDeterministic) {
   EXPECT_FALSE(std::regex_search(page, std::regex(R"re((src|href)\s*=\s*["']?(https?:|//))re")));
   // The hostile id: escaped in the title, and "</" in the data block cannot close its <script>.
   EXPECT_NE(page.find("&lt;/script&gt;&lt;b&gt;x&lt;/b&gt;"), std::string::npos);
-  EXPECT_NE(page.find("<\\/script><b>x<\\/b>"), std::string::npos);
+  EXPECT_NE(page.find("\\u003c/script>\\u003cb>x\\u003c/b>"), std::string::npos);
   EXPECT_EQ(page.find("'</script><b>"), std::string::npos);
   // The defect is in the embedded table; the sidecar states the size budget.
   EXPECT_NE(page.find("\"peak_chainage_m\""), std::string::npos);

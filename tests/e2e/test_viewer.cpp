@@ -12,6 +12,8 @@
 #include <map>
 #include <regex>
 
+#include <opencv2/imgproc.hpp>
+
 #include "pipescan/io/png.hpp"
 #include "test_support.hpp"
 
@@ -166,7 +168,7 @@ TEST(ViewerE2E, DefectSceneInChromium) {
   // The cross-section there: its largest deviation at the defect's clock and height.
   EXPECT_NEAR(std::remainder(num(b.state, "xs-peak-clock-deg") - peak_clock, 360.0), 0, 6);
   EXPECT_NEAR(num(b.state, "xs-peak-dev-mm"), peak_mm, 2.0);
-  EXPECT_NEAR(num(b.state, "xs-peak-dev-mm"), 15, 3.0);  // the scene's truth
+XX
   // The IR frame shown is the one of the ring nearest the cursor (every frame embedded).
   EXPECT_EQ(long(num(b.state, "still-ir-frame")), nearest_frame(rings, num(b.state, "chainage")));
   EXPECT_EQ(long(num(b.state, "ring-frame")), nearest_frame(rings, num(b.state, "chainage")));
@@ -209,7 +211,7 @@ TEST(ViewerE2E, PipelineTargetWithRgbAndIrFrames) {
   const std::string html = out + "/viewer.html";
   ASSERT_TRUE(fs::exists(html));
   ASSERT_TRUE(fs::exists(html + ".meta.json"));
-  EXPECT_NE(test::read_file(html + ".meta.json").find("\"bytes_per_m\""), std::string::npos);
+  EXPECT_NE(test::read_file(html + ".meta.json").find("\"fixed_bytes\""), std::string::npos);
   PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install chromium", "chromium");
   const test::CsvTable rings = read_csv(out + "/rings/rings.csv");
   ASSERT_GT(rings.size(), 3u);

@@ -81,8 +81,8 @@ TEST(ViewerPage, NoNetworkPolicyAndScriptSafeData) {
   ASSERT_NE(data, std::string::npos);
   const size_t end = p.html.find("</script>", data);
   const std::string block = p.html.substr(data, end - data);
-  EXPECT_EQ(block.find("</"), std::string::npos);
-  EXPECT_NE(block.find("<\\/script><script>alert(1)<\\/script>"), std::string::npos);
+  EXPECT_EQ(block.find('<', 1), std::string::npos);  // after the tag's own '>'
+  EXPECT_NE(block.find("\\u003c/script>\\u003cscript>alert(1)\\u003c/script>"), std::string::npos);
   EXPECT_EQ(p.html.find("<script>alert(1)"), std::string::npos);
   EXPECT_EQ(p.sizes["total"].get<size_t>(), p.html.size());
 }

@@ -93,7 +93,20 @@ json compare_json(const CompareData& c, json& sizes) {
   return j;
 }
 
-// JSON inside <script>: "</" could close the element early; "<\/" is the same JSON string.
+// JSON inside <script>: a '<' can only be in a string, where \u003c is the same character and
+// cannot close the element or open a comment.
+std::string json_script_safe(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  for (char ch : s)
+    if (ch == '<')
+      out += "\\u003c";
+    else
+      out += ch;
+  return out;
+}
+
+// Script text: "</" could close the element early; "<\/" is the same in a JS string or regex.
 std::string script_safe(std::string s) {
   for (size_t at = 0; (at = s.find("</", at)) != std::string::npos; at += 3) s.replace(at, 2, "<\\/");
   return s;
@@ -179,7 +192,7 @@ Page build_page(const ScanData& scan, const Trajectory& trajectory, const json& 
   sizes["trajectory"] = data["trajectory"].dump().size();
   sizes["defects"] = defects.dump().size();
   sizes["stills"] = data["stills"].dump().size();
-  const std::string data_text = script_safe(data.dump());
+  const std::string data_text = json_script_safe(data.dump());
   const std::string title = "pipescan viewer: " + report::html_escape(scan.meta.pipe_id) + " " +
                             report::html_escape(scan.meta.date) + " " + report::html_escape(scan.meta.stage);
   std::string& h = p.html;

@@ -32,15 +32,26 @@ void ViewerOptions::register_options(cli::OptionSet& set) {
 
 namespace {
 
-// Bytes per metre of the parts that grow with the pipe; the rest (three.js, the page's code) is fixed.
-nlohmann::json size_budget(const Page& page, const ScanData& scan) {
+// The size budget: the parts that grow with the pipe per metre of this run (rings, profiles,
+// mesh, trajectory, defects, the compare parts), the frames per embedded pair at the spacing
+// asked for plus one pair per defect at this run's defect density; three.js and the page's
+// code are fixed. Extrapolated to 100 m of the same pipe at the same speed.
+nlohmann::json size_budget(const Page& page, const ScanData& scan, size_t stills, size_t defects, const ViewerOptions& o) {
+  const nlohmann::json& parts = page.sizes;
   const double span_m = scan.rings.size() ? scan.rings.chainage_m.back() - scan.rings.chainage_m.front() : 0.0;
-  const double fixed = double(page.sizes.value("three_js", 0)) + double(page.sizes.value("page_code", 0));
-  const double growing = double(page.html.size()) - fixed;
-  nlohmann::json b = {{"bytes", page.html.size()}, {"fixed_bytes", fixed}, {"span_m", span_m}, {"parts", page.sizes}};
+  const double fixed = double(parts.value("three_js", 0)) + double(parts.value("page_code", 0));
+  const double stills_bytes = double(parts.value("stills", 0));
+  const double growing = double(page.html.size()) - fixed - stills_bytes;
+  nlohmann::json b = {{"bytes", page.html.size()}, {"fixed_bytes", fixed}, {"span_m", span_m}, {"parts", parts}};
   if (span_m > 0.01) {
-    const double per_m = growing / span_m;
+    const double per_pair = stills ? stills_bytes / double(stills) : 0.0;
+    const double rings_per_m = double(scan.rings.size()) / span_m;
+    const double pairs_per_m = (o.still_spacing_m > 0 ? std::min(rings_per_m, 1 / o.still_spacing_m) : rings_per_m) +
+                               double(defects) / span_m;
+    const double per_m = growing / span_m + per_pair * pairs_per_m;
     b["bytes_per_m"] = std::lround(per_m);
+    b["bytes_per_frame_pair"] = std::lround(per_pair);
+    b["frame_pairs_per_m"] = std::round(pairs_per_m * 100) / 100;
     b["extrapolated_100m_mb"] = std::round((fixed + 100 * per_m) / 1e4) / 100;
   }
   return b;
@@ -74,7 +85,7 @@ ViewerResult run_viewer(const std::string& deployment, const std::string& compar
   if (!traj.file.empty()) r.inputs.push_back(traj.file);
   if (!defects.value("source", std::string()).empty()) r.inputs.push_back(derived + "/" + defects["source"].get<std::string>());
   r.inputs.insert(r.inputs.end(), compare.files.begin(), compare.files.end());
-  const nlohmann::json budget = size_budget(page, scan);
+  const nlohmann::json budget = size_budget(page, scan, stills.stills.size(), defects["defects"].size(), o);
   r.summary = {{"rings", scan.rings.size()},
                {"profile_rays", scan.profiles.rays},
                {"mesh_rows", scan.mesh.rows},

@@ -36,6 +36,7 @@
     };
   }
   var A = scanOf(D);
+  var T_DECODED = performance.now();
   var C = D.compare;
   var B = C && C.have_other ? scanOf(C.other) : null;
   var TR = D.trajectory ? { t: dec(D.trajectory.t_s, Float64Array), ch: dec(D.trajectory.chainage_m, Float64Array),
@@ -424,7 +425,8 @@
     var scene = new THREE.Scene(), m = A.mesh;
     var camera = new THREE.PerspectiveCamera(70, W / H, 0.005, 500);
     if (m.rows > 0) {
-      var cols = m.cols, pos = new Float32Array(m.rows * (cols + 1) * 3), col = new Float32Array(pos.length), idx = [];
+      var cols = m.cols, pos = new Float32Array(m.rows * (cols + 1) * 3), col = new Float32Array(pos.length);
+      var idx = new Uint32Array(Math.max(0, m.rows - 1) * cols * 6), q = 0;
       for (var i = 0; i < m.rows; i++)
         for (var j = 0; j <= cols; j++) {
           var jj = j % cols, r = m.r[i * cols + jj], dv = m.dev[i * cols + jj], a = (jj + 0.5) / cols * 2 * Math.PI;
@@ -435,12 +437,12 @@
       for (i = 0; i + 1 < m.rows; i++)
         for (j = 0; j < cols; j++) {
           var p0 = i * (cols + 1) + j, p1 = p0 + 1, p2 = p0 + cols + 1, p3 = p2 + 1;
-          idx.push(p0, p2, p1, p1, p2, p3);
+          idx[q++] = p0; idx[q++] = p2; idx[q++] = p1; idx[q++] = p1; idx[q++] = p2; idx[q++] = p3;
         }
       var geo = new THREE.BufferGeometry();
       geo.setAttribute('position', new THREE.BufferAttribute(pos, 3));
       geo.setAttribute('color', new THREE.BufferAttribute(col, 3));
-      geo.setIndex(idx);
+      geo.setIndex(new THREE.BufferAttribute(idx, 1));
       scene.add(new THREE.Mesh(geo, new THREE.MeshBasicMaterial({ vertexColors: THREE.VertexColors, side: THREE.DoubleSide })));
     }
     DEFECTS.forEach(function (d) {
@@ -576,10 +578,13 @@
 
   lists();
   build3d();
+  var T_3D = performance.now();
   applyHash();
   var rect = G ? G.renderer.domElement.getBoundingClientRect() : null;
   if (rect) set('canvas-rect', [Math.round(rect.left + window.scrollX), Math.round(rect.top + window.scrollY), Math.round(rect.width), Math.round(rect.height)].join(','));
   set('gl-variance', fx(glVariance(), 2));
   set('stills', STILLS.length);
+  // From the start of navigation: the opening time, and when the data was decoded and the mesh built.
+  set('decoded-ms', Math.round(T_DECODED)); set('mesh-ms', Math.round(T_3D)); set('ready-ms', Math.round(performance.now()));
   set('ready', 1);
 })();
