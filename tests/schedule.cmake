@@ -16,6 +16,9 @@ set(pipescan_test_costs
   HeatmapE2E.LabPlatesAppearAtTheirChainageClockAndHeight 39
   Raycast.DiameterOf300_600_700mmPipes 31
   DefectsE2E.SceneDefectsFoundAndMeasured 25
+  ViewerE2E.DefectSceneInChromium 80
+  ViewerE2E.PipelineTargetWithRgbAndIrFrames 40
+  ViewerCli.PrePostPageInChromium 14
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
   RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15
   UndistortE2E.ChessboardCornersShareRowsInTheRectifiedPair 13

@@ -168,7 +168,7 @@ TEST(ViewerE2E, DefectSceneInChromium) {
   // The cross-section there: its largest deviation at the defect's clock and height.
   EXPECT_NEAR(std::remainder(num(b.state, "xs-peak-clock-deg") - peak_clock, 360.0), 0, 6);
   EXPECT_NEAR(num(b.state, "xs-peak-dev-mm"), peak_mm, 2.0);
-XX
+  EXPECT_NEAR(std::abs(num(b.state, "xs-peak-dev-mm")), 15, 3.0);  // the scene's 15 mm bump
   // The IR frame shown is the one of the ring nearest the cursor (every frame embedded).
   EXPECT_EQ(long(num(b.state, "still-ir-frame")), nearest_frame(rings, num(b.state, "chainage")));
   EXPECT_EQ(long(num(b.state, "ring-frame")), nearest_frame(rings, num(b.state, "chainage")));
@@ -216,9 +216,18 @@ TEST(ViewerE2E, PipelineTargetWithRgbAndIrFrames) {
   const test::CsvTable rings = read_csv(out + "/rings/rings.csv");
   ASSERT_GT(rings.size(), 3u);
   const double c = std::stod(rings[rings.size() / 2][size_t(col(rings, "chainage_m"))]) + 0.0004;
-  const Browsed b = browse(t, html, "#chainage=" + std::to_string(c), "lab");
+  // The keyboard: one ring on from the ring nearest c (by chainage order).
+  const Browsed b = browse(t, html, "#chainage=" + std::to_string(c) + "&keys=ArrowRight", "lab");
   expect_clean(b, "lab #chainage");
-  const long frame = nearest_frame(rings, num(b.state, "chainage"));
+  std::vector<std::pair<double, long>> order;
+  for (size_t i = 1; i < rings.size(); ++i) order.push_back({std::stod(rings[i][size_t(col(rings, "chainage_m"))]), std::stol(rings[i][0])});
+  std::stable_sort(order.begin(), order.end(), [](auto& x, auto& y) { return x.first < y.first; });
+  const long near = nearest_frame(rings, c);
+  size_t k = 0;
+  while (k < order.size() && order[k].second != near) ++k;
+  ASSERT_LT(k + 1, order.size());
+  const long frame = order[k + 1].second;
+  EXPECT_EQ(long(num(b.state, "ring-frame")), frame);
   EXPECT_EQ(long(num(b.state, "still-ir-frame")), frame);
   EXPECT_EQ(long(num(b.state, "still-rgb-frame")), frame);
   EXPECT_EQ(b.state.count("pose-source") ? b.state.at("pose-source") : "", "encoder");

@@ -498,16 +498,17 @@
   }
 
   // ---- the cursor
-  function setCursor(c) {
+  // `ring`, when given, is the ring to show (stepping through rings of one chainage: a robot at rest).
+  function setCursor(c, ring) {
     if (!isFinite(c)) return;
     S.cur = Math.max(CH0, Math.min(CH1, c));
-    S.ring = nearest(A.ch, A.n, S.cur);
+    S.ring = ring === undefined ? nearest(A.ch, A.n, S.cur) : ring;
     drawHeat(); drawSection(); showStills(); showInfo(); render3d();
     set('chainage', fx(S.cur, 4)); set('ring-frame', A.frame[S.ring]); set('ring-chainage', fx(A.ch[S.ring], 4));
     set('view', S.view);
   }
   function step(dm) { setCursor(S.cur + dm); }
-  function stepRing(k) { S.ring = Math.max(0, Math.min(A.n - 1, S.ring + k)); setCursor(A.ch[S.ring] + (k > 0 ? 1e-9 : -1e-9)); }
+  function stepRing(k) { var r = Math.max(0, Math.min(A.n - 1, S.ring + k)); setCursor(A.ch[r], r); }
   function nextDefect(dir) {
     var list = DEFECTS.slice().sort(function (a, b) { return a.peak_chainage_m - b.peak_chainage_m; });
     var pick = null;
@@ -573,6 +574,11 @@
       if (row) { row.click(); return; }  // the list's own click handler: the same path as a user's click
     }
     setCursor(kv.chainage !== undefined && isFinite(parseFloat(kv.chainage)) ? parseFloat(kv.chainage) : S.cur);
+    // keys=ArrowRight,n,...: pressed in turn after the jump (the keyboard's own handler), to
+    // link to "the ring after this one" and to test the keys.
+    if (kv.keys) kv.keys.split(',').forEach(function (k) {
+      document.dispatchEvent(new KeyboardEvent('keydown', { key: k, bubbles: true }));
+    });
   }
   window.addEventListener('hashchange', applyHash);
 
