@@ -175,13 +175,29 @@ TEST(ViewerE2E, DefectSceneInChromium) {
   EXPECT_EQ(b.state.count("still-rgb-frame") ? b.state.at("still-rgb-frame") : "", "none");  // --no-rgb render
   EXPECT_GT(num(b.state, "gl-variance"), 20) << "the 3-D pane drew nothing";
 
-  // A chainage deep link between rings, and the screenshot's 3-D area is not blank.
-  const double mid = 0.5 * (peak_ch + 0.55);
-  const Browsed c = browse(t, html, "#chainage=" + std::to_string(mid) + "&view=outside", "chainage");
-  expect_clean(c, "#chainage");
-  EXPECT_NEAR(num(c.state, "chainage"), mid, 1e-3);
-  EXPECT_EQ(long(num(c.state, "still-ir-frame")), nearest_frame(rings, mid));
+  // The defect's own measure in the cross-section: the largest deviation inside its clock extent.
+  EXPECT_NEAR(std::remainder(num(b.state, "xs-defect-clock-deg") - peak_clock, 360.0), 0, 6);
+  EXPECT_NEAR(num(b.state, "xs-defect-dev-mm"), peak_mm, 2.0);
+
+  // The 8 mm bump across 12 o'clock (truth 0.550 m, 358 deg): its extent wraps; outside view.
+  size_t seam = 0;
+  for (size_t i = 1; i < defects.size(); ++i)
+    if (std::abs(std::stod(defects[i][size_t(col(defects, "peak_chainage_m"))]) - 0.55) < 0.02 &&
+        std::abs(std::remainder(std::stod(defects[i][size_t(col(defects, "peak_clock_deg"))]) - 358, 360.0)) < 10)
+      seam = i;
+  ASSERT_GT(seam, 0u) << "no defect found at the seam bump";
+  const double seam_ch = std::stod(defects[seam][size_t(col(defects, "peak_chainage_m"))]);
+  const Browsed c = browse(t, html, "#defect=" + defects[seam][0] + "&view=outside", "seam");
+  expect_clean(c, "#defect (seam)");
+  EXPECT_NEAR(num(c.state, "chainage"), seam_ch, 1e-3);
+  EXPECT_NEAR(std::remainder(num(c.state, "xs-defect-clock-deg") -
+                                 std::stod(defects[seam][size_t(col(defects, "peak_clock_deg"))]), 360.0), 0, 6);
+  EXPECT_NEAR(num(c.state, "xs-defect-dev-mm"), std::stod(defects[seam][size_t(col(defects, "peak_mm"))]), 2.0);
+  EXPECT_NEAR(std::abs(num(c.state, "xs-defect-dev-mm")), 8, 2.0);  // the scene's 8 mm bump
+  EXPECT_EQ(long(num(c.state, "still-ir-frame")), nearest_frame(rings, seam_ch));
   EXPECT_EQ(c.state.count("view") ? c.state.at("view") : "", "outside");
+  // A chainage deep link between rings: the screenshot's 3-D area is not blank.
+  const double mid = 0.5 * (peak_ch + 0.55);
   const std::string png = t.file("shot.png");
   auto shot = run_shell(chromium(t, "shot", "--screenshot=" + q(png), "file://" + html + "#chainage=" + std::to_string(mid)));
   ASSERT_EQ(shot.exit_code, 0) << test::read_file(t.file("shot.err"));

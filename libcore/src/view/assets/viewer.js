@@ -195,6 +195,20 @@
       var q = pt(A.fit[ring] + peak.dev, peak.clock);
       g.fillStyle = peak.dev > 0 ? '#d00' : '#00d'; g.beginPath(); g.arc(q[0], q[1], 4, 0, 2 * Math.PI); g.fill();
     }
+    // The selected defect on this ring: the largest deviation of its sign inside its clock extent.
+    var sel = S.defect === null ? null : DEFECTS.filter(function (x) { return x.id === S.defect; })[0], at = { dev: NaN, clock: NaN };
+    if (sel) {
+      var e = ext(sel), c0 = e.clock_start_deg, c1 = e.clock_end_deg, sign = sel.direction === 'inward' ? -1 : 1;
+      for (var bi = 0; bi < A.rays; bi++) {
+        var cl = A.clock[bi], inside = c1 >= c0 ? (cl >= c0 && cl <= c1) : (cl >= c0 || cl <= c1), dv = devAt(A, ring, bi);
+        if (inside && isFinite(dv) && (!isFinite(at.dev) || sign * dv > sign * at.dev)) { at.dev = dv; at.clock = cl; }
+      }
+      if (isFinite(at.clock)) {
+        var qs = pt(A.fit[ring] + at.dev, at.clock);
+        g.strokeStyle = '#000'; g.lineWidth = 1.5; g.beginPath(); g.arc(qs[0], qs[1], 7, 0, 2 * Math.PI); g.stroke();
+      }
+    }
+    set('xs-defect-clock-deg', fx(at.clock, 2)); set('xs-defect-dev-mm', fx(at.dev, 3));
     g.fillStyle = '#333'; g.textAlign = 'left';
     g.fillText('deviation \u00d7' + EXAGGERATE + ': measured (black), nominal (dashed), ellipse (green)' + (B ? ', other scan (purple)' : ''), 4, H - 16);
     var xd = diameterAt(A, ring, 90), yd = diameterAt(A, ring, 0);
@@ -202,6 +216,7 @@
       ['X diameter (3\u20139)', fx(xd, 1) + ' mm'], ['Y diameter (12\u20136)', fx(yd, 1) + ' mm'],
       ['ellipse', el ? fx(2 * el.major, 1) + ' \u00d7 ' + fx(2 * el.minor, 1) + ' mm, major axis at ' + fx(el.major_clock, 0) + '\u00b0' : 'n/a'],
       ['ovality (Dmax \u2212 Dmin) / Dmean', el ? fx(el.ovality_pct, 2) + ' % (ellipse), ' + fx(A.oval[ring], 2) + ' % (raycast)' : fx(A.oval[ring], 2) + ' %'],
+      ['selected defect here', sel && isFinite(at.clock) ? 'defect ' + sel.id + ': ' + fx(at.dev, 2) + ' mm at ' + fx(at.clock, 1) + '\u00b0 (' + clockFace(at.clock) + ')' : 'none'],
       ['largest deviation', isFinite(peak.clock) ? fx(peak.dev, 2) + ' mm at ' + fx(peak.clock, 1) + '\u00b0 (' + clockFace(peak.clock) + ')' : 'n/a'],
       ['unmeasured', unmeasured ? fx(100 * unmeasured / A.rays, 1) + ' % of the ring' : 'none']];
     if (B && other !== null) rows.push(['other scan', 'ring of frame ' + B.frame[other] + ' at ' + fx(B.ch[other], 3) + ' m (synced)']);
