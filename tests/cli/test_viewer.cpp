@@ -163,6 +163,10 @@ TEST(ViewerCli, PrePostPageInChromium) {
   synthetic(pre, "pre", 0);
   synthetic(post, "post", 3);
   compare_folder(cmp, pre, post);
+  // fuseposes' trajectory: the pose source and its 1-sigma at the cursor come from it.
+  std::string traj = "t_s,chainage_m,std_m,source,encoder_chainage_m\n";
+  for (int i = 0; i <= 2000; ++i) traj += std::to_string(0.1 * i) + "," + std::to_string(0.02 * i) + ",0.004,pf+slam,0\n";
+  write_file(post + "/derived/poses/trajectory.csv", traj);
   if (!fs::exists(kThree)) GTEST_SKIP() << "libjs-three absent (apt-get install libjs-three)";
   const std::string html = t.file("v.html");
   auto r = run_tool("viewer", q(post) + " " + q(cmp) + " " + q(html));
@@ -185,6 +189,8 @@ TEST(ViewerCli, PrePostPageInChromium) {
   EXPECT_NE(st.find("data-compare=\"1\""), std::string::npos) << st;
   EXPECT_NE(st.find("data-thin-spots=\"1\""), std::string::npos) << st;
   EXPECT_NE(st.find("data-chainage=\"1.3000\""), std::string::npos) << st;
+  EXPECT_NE(st.find("data-pose-source=\"pf+slam (fuseposes trajectory)\""), std::string::npos) << st;
+  EXPECT_NE(st.find("data-pose-sigma-mm=\"4.00\""), std::string::npos) << st;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(st, m, std::regex(R"re(data-xs-peak-clock-deg="([-0-9.]+)" data-xs-peak-dev-mm="([-0-9.]+)")re"))) << st;
   EXPECT_NEAR(std::stod(m[1]), 90, 2);

@@ -29,7 +29,8 @@ int main(int argc, char** argv) {
         const std::string& out = rest.back();
         std::vector<cli::PathArg> paths = {{"deployment", inv.arg("deployment"), cli::PathRole::Deployment},
                                            {"viewer.html", out, cli::PathRole::Output}};
-        if (!compare.empty()) paths.push_back({"compare-dir", compare, cli::PathRole::Input});
+        // The page may go into the compare folder (beside compare-report's), not over its files.
+        if (!compare.empty()) paths.push_back({"compare-dir", compare, cli::PathRole::DerivedInput});
         if (!opt.derived_dir.empty()) paths.push_back({"--derived-dir", opt.derived_dir, cli::PathRole::DerivedInput});
         paths.push_back({"--three-js", opt.three_js, cli::PathRole::Input});
         cli::check_paths(paths);
