@@ -237,21 +237,35 @@
     if (CH1 - CH0 < span) w0 = CH0;
     return [w0, span];
   }
-  function drawHeat() {
-    var cv = $('heat'), g = cv.getContext('2d'), W = cv.width, H = cv.height, LEFT = 30, PW = W - LEFT, PH = H - 20;
-    var win = windowOf(), w0 = win[0], span = win[1];
+  // One scan's unrolled wall over the window [w0, w0 + span] onto a canvas (LEFT px of clock labels).
+  function paintWall(cv, Sc, w0, span) {
+    var g = cv.getContext('2d'), W = cv.width, H = cv.height, LEFT = 30, PW = W - LEFT, PH = H - 20;
     g.fillStyle = '#fff'; g.fillRect(0, 0, W, H);
     var img = g.createImageData(PW, PH), px = img.data;
     for (var x = 0; x < PW; x++) {
-      var c = w0 + (x + 0.5) / PW * span, k = nearest(A.ch, A.n, c);
-      var far = Math.abs(A.ch[k] - c) > GAP_M;
+      var c = w0 + (x + 0.5) / PW * span, k = nearest(Sc.ch, Sc.n, c);
+      var far = k < 0 || Math.abs(Sc.ch[k] - c) > GAP_M;
       for (var y = 0; y < PH; y++) {
-        var v = far ? NaN : devAt(A, k, binOfClock(A, (y + 0.5) / PH * 360));
+        var v = far ? NaN : devAt(Sc, k, binOfClock(Sc, (y + 0.5) / PH * 360));
         var col = diverging(v, A.range), o = 4 * (y * PW + x);
         px[o] = col[0]; px[o + 1] = col[1]; px[o + 2] = col[2]; px[o + 3] = 255;
       }
     }
     g.putImageData(img, LEFT, 0);
+    var xc = LEFT + (S.cur - w0) / span * PW;
+    g.strokeStyle = '#000'; g.lineWidth = 1.5; g.beginPath(); g.moveTo(xc, 0); g.lineTo(xc, PH); g.stroke();
+    g.fillStyle = '#333'; g.font = '10px sans-serif'; g.textAlign = 'right';
+    [[0, '12'], [90, '3'], [180, '6'], [270, '9']].forEach(function (t) { g.fillText(t[1], LEFT - 4, t[0] / 360 * PH + 8); });
+    return g;
+  }
+  function drawHeat() {
+    var cv = $('heat'), W = cv.width, H = cv.height, LEFT = 30, PW = W - LEFT, PH = H - 20;
+    var win = windowOf(), w0 = win[0], span = win[1];
+    var g = paintWall(cv, A, w0, span);
+    if (B) {
+      paintWall($('heat-other'), B, w0, span);
+      $('other-title').textContent = '(' + C.summary.other.stage + ' of ' + C.summary.other.date + ', moved by the alignment; same scale and window)';
+    }
     function X(ch) { return LEFT + (ch - w0) / span * PW; }
     function Y(deg) { return deg / 360 * PH; }
     g.lineWidth = 1;
@@ -267,10 +281,7 @@
       else { g.strokeRect(x0, y0, x1 - x0, PH - y0); g.strokeRect(x0, 0, x1 - x0, y1); }  // across 12 o'clock
       g.fillStyle = '#000'; g.font = '10px sans-serif'; g.fillText(String(d.id), x0 + 2, (y1 >= y0 ? y0 : 0) + 10);
     });
-    g.strokeStyle = '#000'; g.lineWidth = 1.5; g.beginPath(); g.moveTo(X(S.cur), 0); g.lineTo(X(S.cur), PH); g.stroke();
-    g.fillStyle = '#333'; g.font = '10px sans-serif'; g.textAlign = 'right';
-    [[0, '12'], [90, '3'], [180, '6'], [270, '9']].forEach(function (t) { g.fillText(t[1], LEFT - 4, Y(t[0]) + 8); });
-    g.textAlign = 'center';
+    g.fillStyle = '#333'; g.font = '10px sans-serif'; g.textAlign = 'center';
     var tick = Math.pow(10, Math.floor(Math.log10(span / 4)));
     for (var tc = Math.ceil(w0 / tick) * tick; tc <= w0 + span; tc += tick) g.fillText(fx(tc, tick < 0.01 ? 3 : 2), X(tc), H - 6);
     $('heat-title').textContent = '(deviation \u00b1' + A.range + ' mm, blue inward, red outward, grey unmeasured; ' +
@@ -401,6 +412,7 @@
     }), function (r) { setCursor(0.5 * (r.u.chainage_start_m + r.u.chainage_end_m)); });
     if (!C) return;
     $('pane-compare').hidden = false;
+    if (!B) $('heat-other').hidden = true;
     var s = C.summary, t = s.transform || {}, sp = s.spec || {}, off = s.offset_m || 0;
     $('compare-info').innerHTML = '<p>This scan is ' + esc(s.this_scan) + ' of the pair; the other: ' + esc(s.other.stage) + ' of ' +
       esc(s.other.date) + ' (pose source ' + esc(s.other.pose_source) + '), moved by ' + esc(fx(t.axial_shift_mm, 1)) + ' mm and ' +
@@ -577,6 +589,7 @@
   }
   $('heat').addEventListener('click', function (e) { clickToChainage($('heat'), e); });
   $('thick').addEventListener('click', function (e) { clickToChainage($('thick'), e); });
+  $('heat-other').addEventListener('click', function (e) { clickToChainage($('heat-other'), e); });
 
   // ---- deep links: #chainage=12.34, #defect=3, #view=outside (joined by &)
   function applyHash() {
