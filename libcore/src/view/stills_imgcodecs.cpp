@@ -88,7 +88,7 @@ cv::Mat try_read(const std::string& path, size_t& unreadable) {
     return io::read_image(path);
   } catch (const DataError& e) {
     ++unreadable;
-    log::warn(std::string("viewer: frame skipped: ") + e.what());
+    log::warn(std::string("frame skipped: ") + e.what());
     return {};
   }
 }

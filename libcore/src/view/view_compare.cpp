@@ -135,7 +135,8 @@ CompareData load_compare(const std::string& compare_dir, const std::string& depl
     c.files.insert(c.files.end(), c.other.files.begin(), c.other.files.end());
     move_other(c);
   } else {
-    log::warn("viewer: the other scan's rings (" + other_derived + "/rings) are not readable: its cross-section is left out");
+    log::warn("the other scan (" + other_dep + ") is not readable here (" + other_dep + "/deployment.yml, " + other_derived +
+              "/rings/rings.csv): the page shows the thickness map without its rings");
   }
   if (fs::exists(compare_dir + "/difference.csv")) {
     read_thickness(compare_dir + "/difference.csv", o, c);

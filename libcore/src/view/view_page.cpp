@@ -144,7 +144,7 @@ f fly, i inside, o outside, +/&minus; heat-map zoom, t thickness map; deep link 
 <section id="pane-defects" class="pane wide"><h2>Defects</h2><div id="defects"></div><h3>Unmeasured areas</h3><div id="unmeasured"></div></section>
 <section id="pane-compare" class="pane wide" hidden><h2>Pre/post</h2><div id="compare-info"></div>
 <canvas id="thick" width="1200" height="200"></canvas>
-<h3>The other scan, synced <span id="other-title"></span></h3><canvas id="heat-other" width="1200" height="200"></canvas>
+<h3 id="other-head">The other scan, synced <span id="other-title"></span></h3><canvas id="heat-other" width="1200" height="200"></canvas>
 <h3>Thin spots</h3><div id="thin-spots"></div>
 <h3>Defect changes</h3><div id="defect-changes"></div></section>
 </main>

@@ -412,10 +412,10 @@
     }), function (r) { setCursor(0.5 * (r.u.chainage_start_m + r.u.chainage_end_m)); });
     if (!C) return;
     $('pane-compare').hidden = false;
-    if (!B) $('heat-other').hidden = true;
+    if (!B) { $('heat-other').hidden = true; $('other-head').hidden = true; }
     var s = C.summary, t = s.transform || {}, sp = s.spec || {}, off = s.offset_m || 0;
     $('compare-info').innerHTML = '<p>This scan is ' + esc(s.this_scan) + ' of the pair; the other: ' + esc(s.other.stage) + ' of ' +
-      esc(s.other.date) + ' (pose source ' + esc(s.other.pose_source) + '), moved by ' + esc(fx(t.axial_shift_mm, 1)) + ' mm and ' +
+      esc(s.other.date) + ' (pose source ' + esc(s.other.pose_source || 'n/a') + '), moved by ' + esc(fx(t.axial_shift_mm, 1)) + ' mm and ' +
       esc(fx(t.roll_deg, 2)) + '\u00b0 (' + esc((s.correlation || {}).verdict || '') + '). Spec: ' + esc(sp.min_thickness_mm) +
       ' mm, ' + (sp.pass ? 'pass' : 'fail') + '.' + (B ? '' : ' The other scan\u2019s rings were not readable: no synced cross-section.') + '</p>';
     var spots = s.thin_spots || [];
