@@ -18,6 +18,7 @@ set(pipescan_test_costs
   DefectsE2E.SceneDefectsFoundAndMeasured 25
   ViewerE2E.DefectSceneInChromium 80
   ViewerE2E.PipelineTargetWithRgbAndIrFrames 40
+  ViewerE2E.PrePostOnAlignScansOutput 30
   ViewerCli.PrePostPageInChromium 14
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
   RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15

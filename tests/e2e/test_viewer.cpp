@@ -2,8 +2,9 @@
 // by its deep links: on the defects-445 scene (the render DefectsE2E shares) the 3-D pane is not
 // blank, a defect's deep link (the defect list's own click handler) puts the cursor at the
 // defect and the cross-section shows it at its clock and height, the frames shown are those of the
-// ring nearest the cursor, no script error, no blocked or network request; through the pipeline
-// (`make ... viewer` on the lab-445 8-frame render the Pipeline tests share) with RGB frames.
+// ring nearest the cursor, no script error, no blocked or network request; pre/post mode on
+// align-scans' real output; through the pipeline (`make ... viewer` on the lab-445 8-frame render
+// the Pipeline tests share) with RGB frames and a key pressed.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,6 +14,8 @@
 #include <regex>
 
 #include <opencv2/imgproc.hpp>
+
+#include <nlohmann/json.hpp>
 
 #include "pipescan/io/png.hpp"
 #include "test_support.hpp"
@@ -211,6 +214,30 @@ TEST(ViewerE2E, DefectSceneInChromium) {
   cv::meanStdDev(grey, mean, sd);
   std::printf("3-D pane in the screenshot: %dx%d at %d,%d, grey mean %.1f, sd %.1f\n", w, h, x, y, mean[0], sd[0]);
   EXPECT_GT(sd[0], 10) << "the screenshot's 3-D pane is blank";
+}
+
+// Pre/post mode on align-scans' real output: the defects scan against itself (thickness 0, so
+// the whole wall is one thin spot under the default spec).
+TEST(ViewerE2E, PrePostOnAlignScansOutput) {
+  const std::string dep = defects_scene();
+  ASSERT_FALSE(dep.empty());
+  if (!fs::exists("/usr/share/javascript/three/three.min.js")) GTEST_SKIP() << "libjs-three absent (apt-get install libjs-three)";
+  TempDir t;
+  const std::string cmp = t.file("cmp");
+  auto a = test::run_tool("align-scans", "-q " + q(dep) + " " + q(dep) + " " + q(cmp));
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const std::string html = t.file("viewer.html");
+  auto v = test::run_tool("viewer", q(dep) + " " + q(cmp) + " " + q(html));
+  ASSERT_EQ(v.exit_code, 0) << v.err;
+  std::printf("%s", v.err.c_str());
+  const size_t spots = nlohmann::json::parse(test::read_file(cmp + "/align.json"))["thin_spots"].size();
+  ASSERT_GE(spots, 1u);
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install chromium", "chromium");
+  const Browsed b = browse(t, html, "#chainage=0.6", "prepost");
+  expect_clean(b, "pre/post");
+  EXPECT_EQ(b.state.count("compare") ? b.state.at("compare") : "", "1");
+  EXPECT_EQ(long(num(b.state, "thin-spots")), long(spots));
+  EXPECT_GT(num(b.state, "gl-variance"), 20);
 }
 
 TEST(ViewerE2E, PipelineTargetWithRgbAndIrFrames) {

@@ -43,18 +43,20 @@ json rings_json(const RingTable& r) {
   return j;
 }
 
-json scan_json(const ScanData& s, json& sizes, const std::string& prefix) {
+json scan_json(const ScanData& s, json& sizes, const std::string& prefix, bool with_mesh = true) {
   json j = {{"meta", meta_json(s.meta)}, {"range_mm", s.range_mm}, {"rings", rings_json(s.rings)}};
   // A pose file's path names a folder of this machine: its file name says enough.
   j["pose_source"] = s.pose_source.find('/') == std::string::npos ? s.pose_source
                                                                      : fs::path(s.pose_source).filename().string();
   j["profiles"] = {{"rays", s.profiles.rays}, {"clock_deg", b64(s.profiles.clock_deg)},
                    {"deviation", b64(s.profiles.deviation)}};
-  j["mesh"] = {{"rows", s.mesh.rows},
-               {"columns", s.mesh.columns},
-               {"chainage_m", b64(s.mesh.chainage_m)},
-               {"radius_mm", b64(s.mesh.radius_mm)},
-               {"deviation_mm", b64(s.mesh.deviation_mm)}};
+  const Mesh none;
+  const Mesh& mesh = with_mesh ? s.mesh : none;  // the other scan of a pair is not drawn in 3-D
+  j["mesh"] = {{"rows", mesh.rows},
+               {"columns", mesh.columns},
+               {"chainage_m", b64(mesh.chainage_m)},
+               {"radius_mm", b64(mesh.radius_mm)},
+               {"deviation_mm", b64(mesh.deviation_mm)}};
   sizes[prefix + "rings"] = j["rings"].dump().size();
   sizes[prefix + "profiles"] = j["profiles"].dump().size();
   sizes[prefix + "mesh"] = j["mesh"].dump().size();
@@ -83,7 +85,7 @@ json stills_json(const Stills& st) {
 json compare_json(const CompareData& c, json& sizes) {
   if (!c.present) return json();
   json j = {{"summary", c.summary}, {"have_other", c.have_other}};
-  if (c.have_other) j["other"] = scan_json(c.other, sizes, "other_");
+  if (c.have_other) j["other"] = scan_json(c.other, sizes, "other_", false);
   j["thickness"] = {{"rows", c.thickness_rows},
                     {"columns", c.thickness_columns},
                     {"chainage0_m", c.thickness_chainage0_m},
