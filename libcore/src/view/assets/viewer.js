@@ -10,9 +10,15 @@
   function $(id) { return document.getElementById(id); }
   function dec(b64, T) {
     if (b64 === null || b64 === undefined) return null;
-    var s = atob(b64), u = new Uint8Array(s.length);
-    for (var i = 0; i < s.length; i++) u[i] = s.charCodeAt(i);
-    return new T(u.buffer);
+    var u;
+    if (typeof Uint8Array.fromBase64 === 'function') {
+      u = Uint8Array.fromBase64(b64);  // native (Chromium 140+, Firefox 133+): the opening's largest step
+    } else {
+      var s = atob(b64);
+      u = new Uint8Array(s.length);
+      for (var i = 0; i < s.length; i++) u[i] = s.charCodeAt(i);
+    }
+    return new T(u.buffer, u.byteOffset, u.byteLength / T.BYTES_PER_ELEMENT);
   }
   function esc(t) {
     return String(t).replace(/[&<>"']/g, function (c) {
