@@ -17,6 +17,10 @@ set(pipescan_test_costs
   HeatmapE2E.LabPlatesAppearAtTheirChainageClockAndHeight 39
   Raycast.DiameterOf300_600_700mmPipes 31
   DefectsE2E.SceneDefectsFoundAndMeasured 25
+  ViewerE2E.DefectSceneInChromium 80
+  ViewerE2E.PipelineTargetWithRgbAndIrFrames 40
+  ViewerE2E.PrePostOnAlignScansOutput 30
+  ViewerCli.PrePostPageInChromium 14
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
   NightlyConfig.RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels 45
   RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15
