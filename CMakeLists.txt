@@ -42,6 +42,13 @@ pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOLegacy)
 # PCL for align-scans' ICP; its headers stay in libcore/src/align/icp_pcl.cpp (src/*/*_pcl.cpp).
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
+# ingest's containers: ROS 1 bags through Debian's librosbag (headers only in
+# libcore/src/ingest/bag_ros1.cpp), .db3 through sqlite3, MCAP chunks through zstd and lz4.
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+pkg_check_modules(LIBZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LIBLZ4 REQUIRED IMPORTED_TARGET liblz4)
+find_library(ROSBAG_LIBRARY rosbag REQUIRED)
+find_path(ROSBAG_INCLUDE_DIR rosbag/bag.h REQUIRED)
 
 # git describe, baked in at build time (not configure time) so --version is never stale.
 add_custom_target(pipescan_version

@@ -34,3 +34,12 @@ set(pcl_include_dirs ${PCL_INCLUDE_DIRS})
 list(REMOVE_ITEM pcl_include_dirs /usr/include)
 set_source_files_properties(${pcl_sources} PROPERTIES INCLUDE_DIRECTORIES "${pcl_include_dirs}")
 target_link_libraries(pipescan_core PRIVATE ${PCL_LIBRARIES})
+# ingest: librosbag's headers (and the folders its headers include from) only on
+# ingest/bag_ros1.cpp; sqlite3, zstd and lz4 are plain C libraries.
+set(ros1_bag_source ${CMAKE_CURRENT_SOURCE_DIR}/src/ingest/bag_ros1.cpp)
+set(ros1_include_dirs ${ROSBAG_INCLUDE_DIR}/pluginlib ${ROSBAG_INCLUDE_DIR}/class_loader
+    ${ROSBAG_INCLUDE_DIR}/rcpputils ${ROSBAG_INCLUDE_DIR}/rcutils ${ROSBAG_INCLUDE_DIR}/ament_index_cpp)
+list(REMOVE_ITEM ros1_include_dirs /usr/include)
+set_source_files_properties(${ros1_bag_source} PROPERTIES INCLUDE_DIRECTORIES "${ros1_include_dirs}")
+target_link_libraries(pipescan_core PRIVATE rosbag rosbag_storage roscpp_serialization rostime cpp_common
+                      console_bridge boost_filesystem PkgConfig::SQLITE3 PkgConfig::LIBZSTD PkgConfig::LIBLZ4)
