@@ -28,6 +28,10 @@ set(pipescan_test_costs
   Defects.RidgeBetweenRingsPeakFromTheFlanksFit 11
   Triangulate.RadiusMatchesTruthForStereoAndPlanePoints 10
   SimRender.BothCamerasSeeTheSameSpeckle 10
+  IngestCli.McapRoundTripWithZstdLz4AndCompressedImages 20
+  IngestCli.Ros1BagRoundTripGivesTheSameDeployment 14
+  IngestCli.BadInputIsRefusedWithoutPublishing 11
+  IngestCli.Db3RoundTripWithBuiltInDefinitions 8
   RfidSlamE2E.Field50mUnknownTerrain 9
   DefectsE2E.CleanOvalPipeNoDefectsAndOvality 9
   Triangulate.DarkPatchGivesLowConfidence16Bit 8

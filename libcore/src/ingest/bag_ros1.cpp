@@ -18,7 +18,9 @@ void read_ros1_bag(const std::string& path, const Consumer& c, const ReadOptions
   } catch (const rosbag::BagUnindexedException&) {
     throw DataError(path, "a ROS 1 bag without its index (the recording was cut short): run `rosbag reindex` on it");
   } catch (const rosbag::BagException& e) {
-    throw DataError(path, std::string("not a readable ROS 1 bag: ") + e.what());
+    // A recording cut short ends before the index its header points to.
+    throw DataError(path, std::string("not a readable ROS 1 bag (") + e.what() +
+                              "); a bag cut short has lost its index: `rosbag reindex` rebuilds it");
   }
   // librosbag's connections by topic and type (a MessageInstance does not expose its id).
   std::map<std::pair<std::string, std::string>, std::pair<Connection, bool>> conns;
