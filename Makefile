@@ -7,7 +7,7 @@ CTEST_ARGS ?=
 DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev libeigen3-dev \
   libceres-dev libboost-program-options-dev libopenexr-dev libgtest-dev libbenchmark-dev \
   nlohmann-json3-dev libdeflate-dev libspng-dev clang libfuzzer-14-dev \
-  librosbag-dev pluginlib-dev librcpputils-dev libament-index-cpp-dev libsqlite3-dev libzstd-dev liblz4-dev
+  librosbag-dev pluginlib-dev librcpputils-dev libament-index-cpp-dev libsqlite3-dev libzstd-dev liblz4-dev libbz2-dev
 # Peer tools the checks compare against (MeshLab, PCL, OpenEXR, VTK, scikit-learn, Chromium).
 # Tests that need one skip with a message when it is absent; CI installs them all.
 DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time \

@@ -42,4 +42,4 @@ set(ros1_include_dirs ${ROSBAG_INCLUDE_DIR}/pluginlib ${ROSBAG_INCLUDE_DIR}/clas
 list(REMOVE_ITEM ros1_include_dirs /usr/include)
 set_source_files_properties(${ros1_bag_source} PROPERTIES INCLUDE_DIRECTORIES "${ros1_include_dirs}")
 target_link_libraries(pipescan_core PRIVATE rosbag rosbag_storage roscpp_serialization rostime cpp_common
-                      console_bridge boost_filesystem PkgConfig::SQLITE3 PkgConfig::LIBZSTD PkgConfig::LIBLZ4)
+                      console_bridge boost_filesystem roslz4 bz2 PkgConfig::SQLITE3 PkgConfig::LIBZSTD PkgConfig::LIBLZ4)

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -124,6 +125,41 @@ TEST(IngestCli, Ros1BagRoundTripGivesTheSameDeployment) {
   expect_same_deployment(src, d.file("out"));
   EXPECT_FALSE(fs::exists(d.file("out.partial")));
   EXPECT_NE(r.err.find("20 frames"), std::string::npos) << r.err;
+
+  // The same bag as a killed recorder leaves it: no index (the header's index_pos 0, the index
+  // records after the chunks gone). Read record by record, the same deployment.
+  {
+    std::string b = test::read_file(bag);
+    uint32_t hl;
+    std::memcpy(&hl, b.data() + 13, 4);
+    const size_t at = b.substr(17, hl).find("index_pos=");
+    ASSERT_NE(at, std::string::npos);
+    uint64_t index_pos;
+    std::memcpy(&index_pos, b.data() + 17 + at + 10, 8);
+    ASSERT_LT(index_pos, b.size());
+    std::memset(&b[17 + at + 10], 0, 8);
+    test::write_file(d.file("unindexed.bag"), b.substr(0, index_pos));
+  }
+  r = test::run_tool("ingest", ingest_args(src, d.file("unindexed.bag"), d.file("unindexed")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("Bag unindexed"), std::string::npos) << r.err;
+  expect_same_deployment(src, d.file("unindexed"));
+
+  // A ROS 1 bag cut short has lost its index: scanned record by record, its last record cut.
+  const std::string cut = d.file("cut.bag");
+  fs::copy_file(bag, cut);
+  fs::resize_file(cut, fs::file_size(bag) / 2);
+  r = test::run_tool("ingest", ingest_args(src, cut, d.file("cut")));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("librosbag cannot open it"), std::string::npos) << r.err;
+  EXPECT_NE(last_line(r.err).find(cut + ": ROS 1 bag truncated at byte "), std::string::npos) << r.err;
+  EXPECT_NE(last_line(r.err).find("(--allow-truncated reads what precedes)"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(d.file("cut")));
+  r = test::run_tool("ingest", ingest_args(src, cut, d.file("cut")) + " --allow-truncated");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  const auto frames = deploy::read_frames_csv(d.file("cut/frames/frames.csv"));
+  EXPECT_GT(frames.size(), 2u);
+  EXPECT_LT(frames.size(), 20u);
 
   // Without --calib: calib/stereo.yml from the CameraInfo messages (the pair's extrinsics from
   // R and P); the RGB camera's pose is not in CameraInfo.
@@ -251,10 +287,5 @@ TEST(IngestCli, BadInputIsRefusedWithoutPublishing) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--nominal-diameter-mm is required"), std::string::npos) << r.err;
 
-  // A ROS 1 bag cut short has no index: librosbag refuses it, and ingest says what to do.
-  fs::resize_file(bag, fs::file_size(bag) / 2);
-  r = test::run_tool("ingest", ingest_args(src, bag, d.file("out")));
-  EXPECT_EQ(r.exit_code, 1) << r.err;
-  EXPECT_NE(last_line(r.err).find("rosbag reindex"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(d.file("out")));
 }

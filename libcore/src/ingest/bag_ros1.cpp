@@ -7,20 +7,20 @@
 #include <vector>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/ingest/container.hpp"
 
 namespace pipescan::ingest {
 
-void read_ros1_bag(const std::string& path, const Consumer& c, const ReadOptions&) {
+void read_ros1_bag(const std::string& path, const Consumer& c, const ReadOptions& opt) {
   rosbag::Bag bag;
   try {
     bag.open(path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagUnindexedException&) {
-    throw DataError(path, "a ROS 1 bag without its index (the recording was cut short): run `rosbag reindex` on it");
   } catch (const rosbag::BagException& e) {
-    // A recording cut short ends before the index its header points to.
-    throw DataError(path, std::string("not a readable ROS 1 bag (") + e.what() +
-                              "); a bag cut short has lost its index: `rosbag reindex` rebuilds it");
+    // Unindexed (the recorder was killed) or cut short before the index its header points to.
+    log::warn(path + ": librosbag cannot open it (" + e.what() +
+              "): reading it record by record instead, as rosbag reindex does");
+    return scan_ros1_bag(path, c, opt);
   }
   // librosbag's connections by topic and type (a MessageInstance does not expose its id).
   std::map<std::pair<std::string, std::string>, std::pair<Connection, bool>> conns;

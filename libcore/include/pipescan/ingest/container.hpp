@@ -48,7 +48,12 @@ enum class ContainerKind { Ros1, Mcap, Db3 };
 ContainerKind detect_container(const std::string& path);
 const char* container_name(ContainerKind k);
 
+// librosbag; a bag it cannot open (its index lost: the recording was cut short) is scanned
+// record by record instead (scan_ros1_bag), with a warning.
 void read_ros1_bag(const std::string& path, const Consumer& c, const ReadOptions& opt);
+// Every record from the file's start, as `rosbag reindex` does; messages in file order. A record
+// cut short at the end is an error, or with allow_truncated the end of the stream.
+void scan_ros1_bag(const std::string& path, const Consumer& c, const ReadOptions& opt);
 void read_mcap(const std::string& path, const Consumer& c, const ReadOptions& opt);
 void read_db3(const std::string& path, const Consumer& c, const ReadOptions& opt);
 void read_container(const std::string& path, const Consumer& c, const ReadOptions& opt);
