@@ -191,3 +191,33 @@ TEST(IngestTopics, MapAndRules) {
                 .find("bad.yml:left_camera: a key among left, right, rgb"),
             std::string::npos);
 }
+
+TEST(IngestDecode, JointStateWheelAngleTimesTheRadius) {
+  const auto schema = Schema::known("sensor_msgs/msg/JointState", Encoding::Cdr);
+  ASSERT_TRUE(schema);
+  CdrOut c;
+  c.put(int32_t(1));
+  c.put(uint32_t(0));
+  c.str("base");
+  c.put(uint32_t(2));
+  c.str("wheel_l");
+  c.str("wheel_r");
+  c.put(uint32_t(2));
+  c.put(2.0);
+  c.put(3.0);
+  c.put(uint32_t(0));
+  c.put(uint32_t(0));
+  const Fields f = decode(*schema, Encoding::Cdr, c.b.data(), c.b.size(), "m");
+  TopicMap map;
+  map.wheel_radius_mm = 100;
+  EXPECT_EQ(test::data_error([&] { wheel_distance_m(f, map, "m"); }),
+            "m: one joint, or encoder_joint in the topic map naming the wheel's; got 2");
+  map.encoder_joint = "wheel_r";
+  EXPECT_DOUBLE_EQ(wheel_distance_m(f, map, "m"), 0.3);
+  Connection k;
+  k.type = "sensor_msgs/msg/JointState";
+  k.topic = "/joint_states";
+  EXPECT_EQ(rule_role(k, map), Role::Encoder);
+  map.wheel_radius_mm = 0;
+  EXPECT_EQ(rule_role(k, map), std::nullopt);
+}

@@ -20,7 +20,7 @@ bool type_fits(Role role, const std::string& type, const TopicMap& map) {
     case Role::Cmd: return type == "geometry_msgs/Twist" || type == "geometry_msgs/TwistStamped";
     case Role::Encoder:
       return !map.encoder_field.empty() || type == "std_msgs/Float64" || type == "std_msgs/Float32" ||
-             type == "nav_msgs/Odometry";
+             type == "nav_msgs/Odometry" || (type == "sensor_msgs/JointState" && map.wheel_radius_mm > 0);
     case Role::Laser:
       return !map.laser_field.empty() || type == "std_msgs/Float64" || type == "std_msgs/Float32" ||
              type == "sensor_msgs/Range";
@@ -35,7 +35,9 @@ const char* expected_types(Role role) {
     case Role::LeftInfo: case Role::RightInfo: case Role::RgbInfo: return "sensor_msgs/CameraInfo";
     case Role::Imu: return "sensor_msgs/Imu";
     case Role::Cmd: return "geometry_msgs/Twist or TwistStamped";
-    case Role::Encoder: return "std_msgs/Float64, Float32 or nav_msgs/Odometry (or set encoder_field)";
+    case Role::Encoder:
+      return "std_msgs/Float64, Float32, nav_msgs/Odometry, sensor_msgs/JointState with wheel_radius_mm (or set "
+             "encoder_field)";
     case Role::Laser: return "std_msgs/Float64, Float32 or sensor_msgs/Range (or set laser_field)";
     case Role::Rfid: return "any";
   }
@@ -87,7 +89,13 @@ bool Collector::wants(const std::string& bag, const Connection& c) {
     if (!named) return conn.role.reset(), false;
     throw DataError(what, std::string("a message type ") + expected_types(role) + " for " + role_key(role) + ", got " + type);
   }
-  if (!c.supported) throw DataError(what, "a message encoding ingest decodes (ros1, cdr), got " + c.encoding_name);
+  if (!c.supported) {
+    if (!named) {
+      s_.ignored.push_back(c.topic + " (" + type + "): message encoding " + c.encoding_name + " (ros1 and cdr are read)");
+      return conn.role.reset(), false;
+    }
+    throw DataError(what, "a message encoding ingest decodes (ros1, cdr), got " + c.encoding_name);
+  }
   conn.schema = c.definition.empty() ? Schema::known(type, c.encoding)
                                      : Schema::parse(type, c.definition, what + " definition", c.encoding);
   if (!conn.schema)
@@ -120,7 +128,9 @@ void Collector::take(const std::string& bag, const Connection& c, const Record& 
       if (!s_.info[size_t(camera_of(role))]) s_.info[size_t(camera_of(role))] = camera_info(f, what);
       break;
     case Role::Encoder:
-      s_.encoder.push_back({t, scalar(f, map_.encoder_field, {"data", "pose.pose.position.x"}, what)});
+      s_.encoder.push_back({t, type == "sensor_msgs/JointState" && map_.encoder_field.empty()
+                                   ? wheel_distance_m(f, map_, what)
+                                   : scalar(f, map_.encoder_field, {"data", "pose.pose.position.x"}, what)});
       break;
     case Role::Laser:
       s_.laser.push_back({t, scalar(f, map_.laser_field, {"data", "range"}, what)});

@@ -184,6 +184,28 @@ double scalar(const Fields& f, const std::string& field, const std::vector<std::
   throw DataError(what, "a numeric field " + list + " in the message");
 }
 
+double wheel_distance_m(const Fields& f, const TopicMap& map, const std::string& what) {
+  const Value& pos = need(f, "position", Value::Kind::Numbers, what);
+  std::vector<std::string> names;
+  for (size_t i = 0;; ++i) {
+    const Value* n = f.find("name[" + std::to_string(i) + "]");
+    if (!n) break;
+    names.push_back(n->text);
+  }
+  size_t j = 0;
+  if (!map.encoder_joint.empty()) {
+    j = size_t(std::find(names.begin(), names.end(), map.encoder_joint) - names.begin());
+    if (j == names.size()) throw DataError(what, "a joint named " + map.encoder_joint + " (encoder_joint)");
+  } else if (pos.numbers.size() != 1) {
+    throw DataError(what, "one joint, or encoder_joint in the topic map naming the wheel's; got " +
+                              std::to_string(pos.numbers.size()));
+  }
+  if (j >= pos.numbers.size()) throw DataError(what, "a position for joint " + std::to_string(j + 1));
+  const double a = pos.numbers[j];
+  if (!std::isfinite(a)) throw DataError(what, "a finite wheel angle");
+  return a * map.wheel_radius_mm / 1000.0;
+}
+
 deploy::ImuSample imu_angles(const Fields& f, double t_s, const std::string& what) {
   const double x = scalar(f, "orientation.x", {}, what), y = scalar(f, "orientation.y", {}, what);
   const double z = scalar(f, "orientation.z", {}, what), w = scalar(f, "orientation.w", {}, what);

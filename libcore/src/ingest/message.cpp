@@ -302,7 +302,8 @@ void decode_field(const Schema& schema, const FieldDef& f, Reader& r, const std:
     Value& v = out.all()[path];
     v.kind = Value::Kind::Numbers;
     const int sz = primitive_size(f.type);
-    r.align(size_t(sz));
+    // An empty sequence has no padding after its count (Fast-CDR aligns at the first element).
+    if (n > 0) r.align(size_t(sz));
     r.need(n * size_t(sz), path);
     v.numbers.reserve(n);
     for (size_t i = 0; i < n; ++i) v.numbers.push_back(r.primitive(f.type, path));

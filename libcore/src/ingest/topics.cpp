@@ -61,12 +61,20 @@ TopicMap read_topic_map(const std::string& path) {
       m.encoder_field = lower(string_key(n, key, path));
     } else if (key == "laser_field") {
       m.laser_field = lower(string_key(n, key, path));
+    } else if (key == "encoder_joint") {
+      m.encoder_joint = string_key(n, key, path);
+    } else if (key == "wheel_radius_mm") {
+      if (!n.isReal() && !n.isInt()) throw DataError(path, 0, key, "a number (mm)");
+      m.wheel_radius_mm = double(n);
+      if (!(m.wheel_radius_mm > 0 && m.wheel_radius_mm < 10000))
+        throw DataError(path, 0, key, "a wheel radius in (0, 10000) mm, got " + std::to_string(m.wheel_radius_mm));
     } else {
       std::string known;
       for (const char* k : kKeys) known += std::string(k) + ", ";
       throw DataError(path, 0, key,
                       "a key among " + known +
-                          "rfid_fields, rfid_phase_unit, rfid_frequency_unit, encoder_field, laser_field; got '" + key +
+                          "rfid_fields, rfid_phase_unit, rfid_frequency_unit, encoder_field, laser_field, encoder_joint, "
+                          "wheel_radius_mm; got '" + key +
                           "'");
     }
   }
@@ -87,6 +95,7 @@ std::optional<Role> rule_role(const Connection& c, const TopicMap& map) {
   if (type == "sensor_msgs/CameraInfo") return camera(Role::LeftInfo, Role::RightInfo, Role::RgbInfo);
   if (type == "sensor_msgs/Imu") return Role::Imu;
   if (type == "nav_msgs/Odometry") return Role::Encoder;
+  if (type == "sensor_msgs/JointState") return map.wheel_radius_mm > 0 ? std::optional<Role>(Role::Encoder) : std::nullopt;
   if (type == "geometry_msgs/Twist" || type == "geometry_msgs/TwistStamped") return Role::Cmd;
   if (type == "std_msgs/Float64" || type == "std_msgs/Float32" || type == "sensor_msgs/Range") {
     if (has(t, "laser")) return Role::Laser;

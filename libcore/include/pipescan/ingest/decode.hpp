@@ -45,6 +45,10 @@ CameraInfo camera_info(const Fields& f, const std::string& what);
 double scalar(const Fields& f, const std::string& field, const std::vector<std::string>& defaults,
               const std::string& what);
 
+// sensor_msgs/JointState: the wheel joint's angle (rad) x the map's wheel_radius_mm, in m. The
+// joint is the map's encoder_joint, or the message's only one.
+double wheel_distance_m(const Fields& f, const TopicMap& map, const std::string& what);
+
 // sensor_msgs/Imu orientation -> pipescan's roll and pitch (docs/ingest.md): REP-103 body axes
 // (x forward, y left, z up); roll positive turning the camera's up toward its right; pitch
 // positive nose up.

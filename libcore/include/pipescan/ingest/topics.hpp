@@ -23,6 +23,8 @@ struct TopicMap {
   std::string rfid_frequency_unit = "kHz";  // Hz | kHz | MHz
   std::string encoder_field;                // "" = data (Float64) / pose.pose.position.x (Odometry)
   std::string laser_field;                  // "" = data (Float64) / range (Range)
+  std::string encoder_joint;                // JointState: the wheel's joint ("" = its only joint)
+  double wheel_radius_mm = 0;               // JointState: distance = wheel angle (rad) x radius
   std::string source;                       // the file read ("" = defaults)
 };
 
@@ -30,8 +32,8 @@ struct TopicMap {
 TopicMap read_topic_map(const std::string& path);
 
 // The role the rules give a connection ("" when none): by type (Image, CameraInfo, Imu,
-// Odometry, Twist, Float64, Range, a type with an `epc` field) and topic name (left, right,
-// rgb/color/colour, encoder, laser).
+// Odometry, Twist, Float64, Range, JointState with a wheel radius, a type with an `epc` field)
+// and topic name (left, right, rgb/color/colour, encoder, laser).
 std::optional<Role> rule_role(const Connection& c, const TopicMap& map);
 
 }  // namespace pipescan::ingest
