@@ -161,6 +161,14 @@ TEST(IngestCli, Ros1BagRoundTripGivesTheSameDeployment) {
   EXPECT_GT(frames.size(), 2u);
   EXPECT_LT(frames.size(), 20u);
 
+  // A split bag (bz2 chunks): two files, one run.
+  w = test::run_shell(q(python) + " " + q(writer("write_ros1.py")) + " " + q(src) + " " + q(d.file("split.bag")) +
+                      " bz2 2");
+  ASSERT_EQ(w.exit_code, 0) << w.err;
+  r = test::run_tool("ingest", q(d.file("split_0.bag")) + " " + ingest_args(src, d.file("split_1.bag"), d.file("split")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same_deployment(src, d.file("split"));
+
   // Without --calib: calib/stereo.yml from the CameraInfo messages (the pair's extrinsics from
   // R and P); the RGB camera's pose is not in CameraInfo.
   r = test::run_tool("ingest", q(bag) + " " + q(d.file("info")) + " --template " + q(src + "/deployment.yml"));

@@ -1,6 +1,7 @@
 """Writes a deployment folder as a ROS 1 bag with the real writer (Debian's python3-rosbag).
 
-usage: /usr/bin/python3 write_ros1.py <deployment> <out.bag> [none|bz2|lz4]
+usage: /usr/bin/python3 write_ros1.py <deployment> <out.bag> [none|bz2|lz4 [parts]]
+With parts > 1 the run is split in time into <out>_0.bag, <out>_1.bag, ... (a split bag).
 """
 import sys
 
@@ -58,11 +59,15 @@ def message(m, TagRead):
 def main():
     dep, out = sys.argv[1], sys.argv[2]
     compression = sys.argv[3] if len(sys.argv) > 3 else "none"
+    parts = int(sys.argv[4]) if len(sys.argv) > 4 else 1
     TagRead = tagread_class()
-    with rosbag.Bag(out, "w", compression=compression) as bag:
-        for m in dm.messages(dep, dm.DEFAULT_TOPICS):
-            # The receive time is the stamp: messages without a header (Float64, Twist) keep theirs.
-            bag.write(m["topic"], message(m, TagRead), ros_time(m["ns"]))
+    msgs = dm.messages(dep, dm.DEFAULT_TOPICS)
+    for p in range(parts):
+        name = out if parts == 1 else out[:-4] + "_%d.bag" % p
+        with rosbag.Bag(name, "w", compression=compression) as bag:
+            for m in msgs[p * len(msgs) // parts:(p + 1) * len(msgs) // parts]:
+                # The receive time is the stamp: messages without a header (Float64, Twist) keep theirs.
+                bag.write(m["topic"], message(m, TagRead), ros_time(m["ns"]))
 
 
 if __name__ == "__main__":
