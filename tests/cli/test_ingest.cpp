@@ -170,7 +170,7 @@ TEST(IngestCli, Ros1BagRoundTripGivesTheSameDeployment) {
   expect_same_deployment(src, d.file("split"));
 
   // Without --calib: calib/stereo.yml from the CameraInfo messages (the pair's extrinsics from
-  // R and P); the RGB camera's pose is not in CameraInfo.
+  // R and P) and /tf_static (the RGB camera's pose from the CameraInfo frame_ids).
   r = test::run_tool("ingest", q(bag) + " " + q(d.file("info")) + " --template " + q(src + "/deployment.yml"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const deploy::StereoCalib a = deploy::read_stereo_yml(src + "/calib/stereo.yml");
@@ -182,8 +182,10 @@ TEST(IngestCli, Ros1BagRoundTripGivesTheSameDeployment) {
   EXPECT_LT(cv::norm(a.D2, b.D2, cv::NORM_INF), 1e-15);
   EXPECT_LT(cv::norm(cv::Mat(a.R), cv::Mat(b.R), cv::NORM_INF), 1e-12);
   EXPECT_LT(cv::norm(cv::Mat(a.T), cv::Mat(b.T), cv::NORM_INF), 1e-9);
-  EXPECT_EQ(cv::norm(cv::Mat(b.R3), cv::Mat(cv::Matx33d::eye()), cv::NORM_INF), 0.0);
-  EXPECT_NE(r.err.find("R3, T3"), std::string::npos) << r.err;
+  EXPECT_LT(cv::norm(cv::Mat(a.R3), cv::Mat(b.R3), cv::NORM_INF), 1e-12);
+  EXPECT_LT(cv::norm(cv::Mat(a.T3), cv::Mat(b.T3), cv::NORM_INF), 1e-9);
+  EXPECT_FALSE(b.laser_plane.has_value());  // not in the bag: only with --calib
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
 }
 
 TEST(IngestCli, McapRoundTripWithZstdLz4AndCompressedImages) {
@@ -252,6 +254,14 @@ TEST(IngestCli, Db3RoundTripWithBuiltInDefinitions) {
   auto r = test::run_tool("ingest", ingest_args(src, bag, d.file("out")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   expect_same_deployment(src, d.file("out"));
+  // CameraInfo and TFMessage by their built-in definitions: the rig's calibration again.
+  r = test::run_tool("ingest", q(bag) + " " + q(d.file("info")) + " --template " + q(src + "/deployment.yml"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const deploy::StereoCalib a = deploy::read_stereo_yml(src + "/calib/stereo.yml");
+  const deploy::StereoCalib b = deploy::read_stereo_yml(d.file("info/calib/stereo.yml"));
+  EXPECT_LT(cv::norm(cv::Mat(a.K2), cv::Mat(b.K2), cv::NORM_INF), 1e-12);
+  EXPECT_LT(cv::norm(cv::Mat(a.T), cv::Mat(b.T), cv::NORM_INF), 1e-9);
+  EXPECT_LT(cv::norm(cv::Mat(a.T3), cv::Mat(b.T3), cv::NORM_INF), 1e-9);
 }
 
 TEST(IngestCli, BadInputIsRefusedWithoutPublishing) {

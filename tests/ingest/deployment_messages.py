@@ -34,6 +34,10 @@ DEFS = {
                        "float64[9] orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\n"
                        "float64[9] angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\n"
                        "float64[9] linear_acceleration_covariance\n",
+    "geometry_msgs/Transform": "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
+    "geometry_msgs/TransformStamped": "std_msgs/Header header\nstring child_frame_id\n"
+                                      "geometry_msgs/Transform transform\n",
+    "tf2_msgs/TFMessage": "geometry_msgs/TransformStamped[] transforms\n",
     # A UHF reader's own message: ingest decodes it by field name from this text.
     "pipescan_test/TagRead": "std_msgs/Header header\nstring epc\nuint8 antenna\nfloat64 rssi\nfloat64 phase\n"
                              "float64 frequency\n",
@@ -189,6 +193,36 @@ def camera_infos(dep):
     ]
 
 
+FRAMES = ["left_optical", "right_optical", "rgb_optical"]
+
+
+def rotation_quaternion(R):
+    """(x, y, z, w) of a rotation matrix (Shepperd's method)."""
+    t = np.trace(R)
+    if t > 0:
+        s = 2 * np.sqrt(1 + t)
+        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, s / 4)
+    i = int(np.argmax(np.diag(R)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2 * np.sqrt(1 + R[i, i] - R[j, j] - R[k, k])
+    q = [0.0, 0.0, 0.0, 0.0]
+    q[i] = s / 4
+    q[j] = (R[j, i] + R[i, j]) / s
+    q[k] = (R[k, i] + R[i, k]) / s
+    q[3] = (R[k, j] - R[j, k]) / s
+    return tuple(q)
+
+
+def camera_transforms(dep):
+    """/tf_static of the rig: each camera's optical frame in the left one's (X_left = R X_cam + t, m)."""
+    text = open(os.path.join(dep, "calib/stereo.yml")).read()
+    out = []
+    for i, (Rk, Tk) in ((1, ("R", "T")), (2, ("R3", "T3"))):
+        R, T = opencv_matrix(text, Rk), opencv_matrix(text, Tk).ravel()
+        out.append(dict(parent=FRAMES[0], child=FRAMES[i], t=(-R.T @ T) / 1000.0, q=rotation_quaternion(R.T)))
+    return out
+
+
 def quaternion(roll_deg, pitch_deg):
     """pipescan's roll/pitch (roll: up turning right; pitch: nose up) in REP-103 body axes."""
     r = np.radians(roll_deg) / 2
@@ -213,7 +247,9 @@ def messages(dep, topics):
     frames = os.path.join(dep, "frames/frames.csv")
     if os.path.exists(frames):
         for i, info in enumerate(camera_infos(dep)):
+            info["frame_id"] = FRAMES[i]
             out.append(dict(topic=topics["info"][i], type="sensor_msgs/CameraInfo", ns=t0, kind="info", value=info))
+        out.append(dict(topic="/tf_static", type="tf2_msgs/TFMessage", ns=t0, kind="tf", value=camera_transforms(dep)))
         for row in read_csv(frames)[1]:
             ns = stamp(t0, row[1])
             for i, cam in enumerate(("left", "right", "rgb")):
@@ -252,8 +288,15 @@ def cdr_bytes(m, compressed_rgb=False):
         c.put("I", step)
         c.seq_bytes(data)
         return m["type"], bytes(c.b)
+    if kind == "tf":
+        c.put("I", len(v))
+        for tr in v:
+            c.header(ns, tr["parent"])
+            c.string(tr["child"])
+            c.doubles(list(tr["t"]) + list(tr["q"]), False)
+        return m["type"], bytes(c.b)
     if kind == "info":
-        c.header(ns, "camera")
+        c.header(ns, v["frame_id"])
         c.put("I", v["h"])
         c.put("I", v["w"])
         c.string("plumb_bob")

@@ -25,6 +25,7 @@ bool type_fits(Role role, const std::string& type, const TopicMap& map) {
       return !map.laser_field.empty() || type == "std_msgs/Float64" || type == "std_msgs/Float32" ||
              type == "sensor_msgs/Range";
     case Role::Rfid: return true;
+    case Role::Tf: return type == "tf2_msgs/TFMessage";
   }
   return false;
 }
@@ -40,6 +41,7 @@ const char* expected_types(Role role) {
              "encoder_field)";
     case Role::Laser: return "std_msgs/Float64, Float32 or sensor_msgs/Range (or set laser_field)";
     case Role::Rfid: return "any";
+    case Role::Tf: return "tf2_msgs/TFMessage";
   }
   return "";
 }
@@ -143,6 +145,9 @@ void Collector::take(const std::string& bag, const Connection& c, const Record& 
       s_.imu.push_back({t, {a.roll_deg, a.pitch_deg}});
       break;
     }
+    case Role::Tf:
+      for (auto& [child, link] : transforms(f, what)) s_.tf[child] = std::move(link);
+      break;
     case Role::Rfid:
       for (deploy::RfidRead& rd : rfid_reads(f, map_, 0, &s_.reads_with_freq, what)) s_.reads.push_back({t, std::move(rd)});
       break;

@@ -159,6 +159,7 @@ cv::Mat decode_image(const ImageData& img, bool grey, const std::string& what) {
 
 CameraInfo camera_info(const Fields& f, const std::string& what) {
   CameraInfo c;
+  if (const Value* id = f.find("header.frame_id")) c.frame_id = id->text;
   c.width = int(std::min(need(f, "width", Value::Kind::Number, what).number, 1e9));
   c.height = int(std::min(need(f, "height", Value::Kind::Number, what).number, 1e9));
   if (const Value* m = f.find("distortion_model")) c.distortion_model = m->text;
@@ -169,6 +170,29 @@ CameraInfo camera_info(const Fields& f, const std::string& what) {
   if (c.K.size() != 9 || c.R.size() != 9 || c.P.size() != 12)
     throw DataError(what, "CameraInfo with K and R of 9 numbers and P of 12");
   return c;
+}
+
+std::vector<std::pair<std::string, TfLink>> transforms(const Fields& f, const std::string& what) {
+  std::vector<std::pair<std::string, TfLink>> out;
+  for (size_t i = 0;; ++i) {
+    const std::string p = "transforms[" + std::to_string(i) + "].";
+    const Value* child = f.find(p + "child_frame_id");
+    if (!child) break;
+    TfLink l;
+    l.parent = need(f, p + "header.frame_id", Value::Kind::Text, what).text;
+    const std::string tr = p + "transform.translation.", ro = p + "transform.rotation.";
+    l.t = {scalar(f, tr + "x", {}, what), scalar(f, tr + "y", {}, what), scalar(f, tr + "z", {}, what)};
+    double x = scalar(f, ro + "x", {}, what), y = scalar(f, ro + "y", {}, what), z = scalar(f, ro + "z", {}, what),
+           w = scalar(f, ro + "w", {}, what);
+    const double n = std::sqrt(x * x + y * y + z * z + w * w);
+    if (!(n > 0.5 && n < 1.5)) throw DataError(what, "a unit rotation quaternion for " + child->text);
+    x /= n, y /= n, z /= n, w /= n;
+    l.R = cv::Matx33d(1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),  //
+                      2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),  //
+                      2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y));
+    out.push_back({child->text, l});
+  }
+  return out;
 }
 
 double scalar(const Fields& f, const std::string& field, const std::vector<std::string>& defaults,

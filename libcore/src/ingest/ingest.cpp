@@ -223,7 +223,7 @@ std::string write_calib(const RunSamples& s, const FramesResult& fr, const Inges
     calib = deploy::read_stereo_yml(opt.calib);
     source = opt.calib;
   } else {
-    calib = stereo_from_camera_info(s.info, s.topic, fr.rgb_size.width > 0);
+    calib = stereo_from_camera_info(s.info, s.topic, fr.rgb_size.width > 0, s.tf);
     source = "CameraInfo";
   }
   if (calib.image_width != fr.ir_size.width || calib.image_height != fr.ir_size.height)

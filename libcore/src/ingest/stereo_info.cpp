@@ -34,10 +34,38 @@ const CameraInfo& need(const std::optional<CameraInfo>& c, const std::string& ro
   return *c;
 }
 
+// root_T_frame: the frame's pose in the root of its tree (at most 64 links, no cycles).
+std::pair<std::string, TfLink> to_root(const std::map<std::string, TfLink>& tf, const std::string& frame) {
+  TfLink acc;
+  std::string at = frame;
+  for (int depth = 0; depth < 64; ++depth) {
+    auto it = tf.find(at);
+    if (it == tf.end()) return {at, acc};
+    acc.t = it->second.R * acc.t + it->second.t;
+    acc.R = it->second.R * acc.R;
+    at = it->second.parent;
+  }
+  return {"", acc};  // a cycle or a chain too deep: not linked
+}
+
 }  // namespace
 
+std::optional<TfLink> tf_between(const std::map<std::string, TfLink>& tf, const std::string& to, const std::string& from) {
+  if (to.empty() || from.empty()) return std::nullopt;
+  const auto [root_a, a] = to_root(tf, to);
+  const auto [root_b, b] = to_root(tf, from);
+  if (root_a.empty() || root_a != root_b) return std::nullopt;
+  // X_root = Ra X_to + ta = Rb X_from + tb  ->  X_to = Ra^T Rb X_from + Ra^T (tb - ta).
+  TfLink r;
+  r.parent = to;
+  r.R = a.R.t() * b.R;
+  r.t = a.R.t() * (b.t - a.t);
+  return r;
+}
+
 deploy::StereoCalib stereo_from_camera_info(const std::array<std::optional<CameraInfo>, kCameras>& info,
-                                            const std::array<std::string, kRoles>& topics, bool have_rgb) {
+                                            const std::array<std::string, kRoles>& topics, bool have_rgb,
+                                            const std::map<std::string, TfLink>& tf) {
   const std::string lt = topics[size_t(Role::LeftInfo)], rt = topics[size_t(Role::RightInfo)];
   const CameraInfo& l = need(info[0], "left", lt);
   const CameraInfo& r = need(info[1], "right", rt);
@@ -50,13 +78,19 @@ deploy::StereoCalib stereo_from_camera_info(const std::array<std::optional<Camer
   c.D2 = distortion(r, rt);
   // X_rect_left = R1 X_left, X_rect_right = R2 X_right = X_rect_left - (B, 0, 0).
   const double fx = r.P[0], tx = r.P[3];
-  if (!(fx > 0) || tx == 0)
-    throw DataError(rt, "a right CameraInfo projection P with fx > 0 and Tx = -fx B != 0 (the stereo baseline), got fx " +
-                            std::to_string(fx) + ", Tx " + std::to_string(tx) + ": give --calib");
-  const double baseline_mm = -tx / fx * 1000.0;
-  const cv::Matx33d R1 = mat3(l.R), R2 = mat3(r.R);
-  c.R = R2.t() * R1;
-  c.T = -(R2.t() * cv::Vec3d(baseline_mm, 0, 0));
+  if (fx > 0 && tx != 0) {
+    const double baseline_mm = -tx / fx * 1000.0;
+    const cv::Matx33d R1 = mat3(l.R), R2 = mat3(r.R);
+    c.R = R2.t() * R1;
+    c.T = -(R2.t() * cv::Vec3d(baseline_mm, 0, 0));
+  } else if (const auto link = tf_between(tf, r.frame_id, l.frame_id)) {
+    c.R = link->R;
+    c.T = link->t * 1000.0;
+  } else {
+    throw DataError(rt, "a right CameraInfo projection P with fx > 0 and Tx = -fx B != 0 (the stereo baseline), or tf "
+                        "between frames " + l.frame_id + " and " + r.frame_id + "; got fx " + std::to_string(fx) +
+                            ", Tx " + std::to_string(tx) + ": give --calib");
+  }
   const std::optional<CameraInfo>& rgb = info[2];
   if (have_rgb && rgb) {
     c.rgb_width = rgb->width;
@@ -72,8 +106,14 @@ deploy::StereoCalib stereo_from_camera_info(const std::array<std::optional<Camer
   }
   c.R3 = cv::Matx33d::eye();
   c.T3 = cv::Vec3d(0, 0, 0);
-  log::warn("calib/stereo.yml from CameraInfo: the RGB camera's pose (R3, T3) is not in it, written as the left "
-            "camera's; give --calib for the rig's own");
+  if (!have_rgb) return c;
+  if (const auto link = tf_between(tf, rgb->frame_id, l.frame_id)) {
+    c.R3 = link->R;
+    c.T3 = link->t * 1000.0;
+  } else {
+    log::warn("calib/stereo.yml from CameraInfo: no tf between " + l.frame_id + " and " + rgb->frame_id +
+              " for the RGB camera's pose (R3, T3), written as the left camera's; give --calib for the rig's own");
+  }
   return c;
 }
 

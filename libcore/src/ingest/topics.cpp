@@ -13,7 +13,7 @@ namespace pipescan::ingest {
 namespace {
 
 const char* kKeys[kRoles] = {"left",    "right", "rgb", "left_info", "right_info", "rgb_info",
-                             "encoder", "laser", "cmd", "imu",       "rfid"};
+                             "encoder", "laser", "cmd", "imu",       "rfid",       "tf"};
 
 std::string lower(std::string s) {
   for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
@@ -94,6 +94,7 @@ std::optional<Role> rule_role(const Connection& c, const TopicMap& map) {
     return camera(Role::Left, Role::Right, Role::Rgb);
   if (type == "sensor_msgs/CameraInfo") return camera(Role::LeftInfo, Role::RightInfo, Role::RgbInfo);
   if (type == "sensor_msgs/Imu") return Role::Imu;
+  if (type == "tf2_msgs/TFMessage") return t == "/tf_static" ? std::optional<Role>(Role::Tf) : std::nullopt;
   if (type == "nav_msgs/Odometry") return Role::Encoder;
   if (type == "sensor_msgs/JointState") return map.wheel_radius_mm > 0 ? std::optional<Role>(Role::Encoder) : std::nullopt;
   if (type == "geometry_msgs/Twist" || type == "geometry_msgs/TwistStamped") return Role::Cmd;

@@ -23,6 +23,7 @@ struct RunSamples {
   std::vector<std::pair<int64_t, std::pair<double, double>>> imu;  // roll_deg, pitch_deg
   std::vector<std::pair<int64_t, deploy::RfidRead>> reads;
   bool reads_with_freq = false;
+  std::map<std::string, TfLink> tf;  // /tf_static: child frame -> its parent and pose there
   std::array<std::string, kRoles> topic;  // the topic that fed each role ("" = none)
   std::array<long, kRoles> messages{};
   std::map<std::string, std::string> topics_seen;  // every topic of the bags -> its type

@@ -34,11 +34,21 @@ cv::Mat decode_image(const ImageData& img, bool grey, const std::string& what);
 
 // sensor_msgs/CameraInfo.
 struct CameraInfo {
+  std::string frame_id;  // its header's: the camera's frame in tf
   int width = 0, height = 0;
   std::string distortion_model;
   std::vector<double> D, K, R, P;
 };
 CameraInfo camera_info(const Fields& f, const std::string& what);
+
+// One transform of tf2_msgs/TFMessage: the child frame's pose in its parent,
+// X_parent = R X_child + t (t in m).
+struct TfLink {
+  std::string parent;
+  cv::Matx33d R = cv::Matx33d::eye();
+  cv::Vec3d t;
+};
+std::vector<std::pair<std::string, TfLink>> transforms(const Fields& f, const std::string& what);
 
 // One number of a message: `field` (a path such as "pose.pose.position.x"), or when empty the
 // first of `defaults` the message has.

@@ -3,6 +3,7 @@
 // the IR pair's extrinsics from their rectification rotations R and projections P (ROS's
 // stereo convention: P_right's Tx = -fx' B, B in metres).
 #include <array>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -14,10 +15,17 @@
 namespace pipescan::ingest {
 
 // Throws DataError naming the topic when a camera's CameraInfo is missing, has a distortion
-// model other than plumb_bob / rational_polynomial, or P_right gives no baseline. Without RGB
-// frames (or RGB CameraInfo) the RGB block repeats the left camera's, with a warning; the RGB
-// camera's extrinsics (R3, T3) are not in CameraInfo: identity and zero, with a warning.
+// model other than plumb_bob / rational_polynomial, or neither P_right nor tf gives the pair's
+// extrinsics. The RGB camera's pose (R3, T3) comes from tf (/tf_static) between the CameraInfo
+// frame_ids; without it identity and zero, with a warning. Without RGB frames the RGB block
+// repeats the left camera's.
 deploy::StereoCalib stereo_from_camera_info(const std::array<std::optional<CameraInfo>, kCameras>& info,
-                                            const std::array<std::string, kRoles>& topics, bool have_rgb);
+                                            const std::array<std::string, kRoles>& topics, bool have_rgb,
+                                            const std::map<std::string, TfLink>& tf);
+
+// The pose of frame `from` in frame `to` through the tf tree (X_to = R X_from + t, t in m);
+// nullopt when they are not linked.
+std::optional<TfLink> tf_between(const std::map<std::string, TfLink>& tf, const std::string& to,
+                                 const std::string& from);
 
 }  // namespace pipescan::ingest

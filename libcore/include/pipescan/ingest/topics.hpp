@@ -10,8 +10,8 @@
 
 namespace pipescan::ingest {
 
-enum class Role { Left, Right, Rgb, LeftInfo, RightInfo, RgbInfo, Encoder, Laser, Cmd, Imu, Rfid };
-constexpr int kRoles = 11;
+enum class Role { Left, Right, Rgb, LeftInfo, RightInfo, RgbInfo, Encoder, Laser, Cmd, Imu, Rfid, Tf };
+constexpr int kRoles = 12;
 const char* role_key(Role r);  // "left", "left_info", ..., the topic map's keys
 
 struct TopicMap {
