@@ -9,9 +9,10 @@ DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev
   nlohmann-json3-dev libdeflate-dev libspng-dev clang libfuzzer-14-dev \
   librosbag-dev pluginlib-dev librcpputils-dev libament-index-cpp-dev libsqlite3-dev libzstd-dev liblz4-dev libbz2-dev
 # Peer tools the checks compare against (MeshLab, PCL, OpenEXR, VTK, scikit-learn, Chromium).
+# Also the bag writers of tests/ingest (python3-rosbag, node for @mcap/core from npm, zstd, lz4).
 # Tests that need one skip with a message when it is absent; CI installs them all.
 DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time \
-  python3-rosbag python3-sensor-msgs zstd nodejs
+  python3-rosbag python3-sensor-msgs zstd lz4 nodejs
 
 .PHONY: all build deps deps-check test test-fast test-asan test-asan-quick fuzz fuzz-build fuzz-smoke demo bench clean help
 # Prerequisites run one after the other, in the order written (apt before the build).

@@ -29,7 +29,7 @@ set(pipescan_test_costs
   Triangulate.RadiusMatchesTruthForStereoAndPlanePoints 10
   SimRender.BothCamerasSeeTheSameSpeckle 10
   IngestCli.McapRoundTripWithZstdLz4AndCompressedImages 20
-  IngestCli.Ros1BagRoundTripGivesTheSameDeployment 18
+  IngestCli.Ros1BagRoundTripGivesTheSameDeployment 30
   IngestCli.BadInputIsRefusedWithoutPublishing 11
   IngestCli.Db3RoundTripWithBuiltInDefinitions 8
   RfidSlamE2E.Field50mUnknownTerrain 9

@@ -125,6 +125,13 @@ TEST(IngestCli, Ros1BagRoundTripGivesTheSameDeployment) {
   expect_same_deployment(src, d.file("out"));
   EXPECT_FALSE(fs::exists(d.file("out.partial")));
   EXPECT_NE(r.err.find("20 frames"), std::string::npos) << r.err;
+  // The same pipeline output: the laser-ring points of the frames, byte for byte.
+  for (const std::string& dep : {src, d.file("out")}) {
+    const std::string ply = d.file(dep == src ? "src_points.ply" : "out_points.ply");
+    const auto t = test::run_tool("triangulate", q(dep) + " " + q(ply));
+    ASSERT_EQ(t.exit_code, 0) << t.err;
+  }
+  EXPECT_EQ(test::read_file(d.file("src_points.ply")), test::read_file(d.file("out_points.ply")));
 
   // The same bag as a killed recorder leaves it: no index (the header's index_pos 0, the index
   // records after the chunks gone). Read record by record, the same deployment.

@@ -9,6 +9,7 @@
 #include "pipescan/ingest/decode.hpp"
 #include "pipescan/ingest/frames.hpp"
 #include "pipescan/ingest/message.hpp"
+#include "pipescan/ingest/stereo_info.hpp"
 #include "pipescan/ingest/topics.hpp"
 #include "test_support.hpp"
 
@@ -220,4 +221,21 @@ TEST(IngestDecode, JointStateWheelAngleTimesTheRadius) {
   EXPECT_EQ(rule_role(k, map), Role::Encoder);
   map.wheel_radius_mm = 0;
   EXPECT_EQ(rule_role(k, map), std::nullopt);
+}
+
+TEST(IngestTf, PoseBetweenTwoFramesThroughTheirCommonParent) {
+  // base -> cam_a: 90 deg about z, 1 m along x; base -> cam_b: identity, 2 m along y.
+  std::map<std::string, TfLink> tf;
+  tf["cam_a"] = {"base", cv::Matx33d(0, -1, 0, 1, 0, 0, 0, 0, 1), {1, 0, 0}};
+  tf["cam_b"] = {"base", cv::Matx33d::eye(), {0, 2, 0}};
+  const auto b_from_a = tf_between(tf, "cam_b", "cam_a");
+  ASSERT_TRUE(b_from_a);
+  // The origin of cam_a is (1, 0, 0) in base, (1, -2, 0) in cam_b; cam_a's x is base's y.
+  const cv::Vec3d o = b_from_a->R * cv::Vec3d(0, 0, 0) + b_from_a->t;
+  EXPECT_LT(cv::norm(o - cv::Vec3d(1, -2, 0)), 1e-15);
+  const cv::Vec3d x = b_from_a->R * cv::Vec3d(1, 0, 0) + b_from_a->t - o;
+  EXPECT_LT(cv::norm(x - cv::Vec3d(0, 1, 0)), 1e-15);
+  EXPECT_FALSE(tf_between(tf, "cam_b", "elsewhere"));
+  tf["loop"] = {"loop", cv::Matx33d::eye(), {0, 0, 0}};
+  EXPECT_FALSE(tf_between(tf, "cam_b", "loop"));
 }
