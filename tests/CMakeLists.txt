@@ -63,7 +63,7 @@ set_tests_properties(SuiteWithoutPeers.UnitTestsSkip PROPERTIES LABELS cli)
 if(TARGET cli_tests)
   add_test(NAME SuiteWithoutPeers.CliTestsSkip
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/support/without_peers.sh $<TARGET_FILE:cli_tests>
-      "HeatmapTool.ExrReadsBackAndPassesExrheader:HeatmapTool.VtkReadsBackInPythonVtk:HeatmapTool.MeshLabOpensMeshAndCloud:ReportCli.ChromiumScreenshot:AlignCli.ReportIsSelfContainedEscapedAndRenders:GptrainCli.MatchesScikitLearn:IngestCli.Ros1BagRoundTripGivesTheSameDeployment:IngestCli.McapRoundTripWithZstdLz4AndCompressedImages:IngestCli.Db3RoundTripWithBuiltInDefinitions:IngestCli.BadInputIsRefusedWithoutPublishing")
+      "HeatmapTool.ExrReadsBackAndPassesExrheader:HeatmapTool.VtkReadsBackInPythonVtk:HeatmapTool.MeshLabOpensMeshAndCloud:ReportCli.ChromiumScreenshot:AlignCli.ReportIsSelfContainedEscapedAndRenders:GptrainCli.MatchesScikitLearn:IngestCli.Ros1BagRoundTripGivesTheSameDeployment:IngestCli.McapRoundTripWithZstdLz4AndCompressedImages:IngestCli.Db3RoundTripWithBuiltInDefinitionsAndAReaderCsvExport:IngestCli.BadInputIsRefusedWithoutPublishing")
   set_tests_properties(SuiteWithoutPeers.CliTestsSkip PROPERTIES LABELS cli)
 endif()
 

@@ -31,7 +31,7 @@ set(pipescan_test_costs
   IngestCli.McapRoundTripWithZstdLz4AndCompressedImages 20
   IngestCli.Ros1BagRoundTripGivesTheSameDeployment 30
   IngestCli.BadInputIsRefusedWithoutPublishing 11
-  IngestCli.Db3RoundTripWithBuiltInDefinitions 8
+  IngestCli.Db3RoundTripWithBuiltInDefinitionsAndAReaderCsvExport 8
   RfidSlamE2E.Field50mUnknownTerrain 9
   DefectsE2E.CleanOvalPipeNoDefectsAndOvality 9
   Triangulate.DarkPatchGivesLowConfidence16Bit 8

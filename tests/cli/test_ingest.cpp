@@ -249,7 +249,7 @@ TEST(IngestCli, McapRoundTripWithZstdLz4AndCompressedImages) {
   EXPECT_FALSE(fs::exists(d.file("bad")));
 }
 
-TEST(IngestCli, Db3RoundTripWithBuiltInDefinitions) {
+TEST(IngestCli, Db3RoundTripWithBuiltInDefinitionsAndAReaderCsvExport) {
   const std::string python = test::python3_with({"sqlite3", "numpy"});
   if (python.empty()) GTEST_SKIP() << "no python3 with sqlite3 and numpy: apt-get install python3-numpy";
   const std::string src = source_run();
@@ -269,6 +269,28 @@ TEST(IngestCli, Db3RoundTripWithBuiltInDefinitions) {
   EXPECT_LT(cv::norm(cv::Mat(a.K2), cv::Mat(b.K2), cv::NORM_INF), 1e-12);
   EXPECT_LT(cv::norm(cv::Mat(a.T), cv::Mat(b.T), cv::NORM_INF), 1e-9);
   EXPECT_LT(cv::norm(cv::Mat(a.T3), cv::Mat(b.T3), cv::NORM_INF), 1e-9);
+
+  // The reader's own CSV export instead of the RFID topic: columns by name (a topic map), Unix
+  // ns stamps on the bags' clock (08:00 UTC of the date, as the writers), a quoted comma.
+  const test::CsvTable reads = test::read_csv(src + "/rfid/reads.csv");
+  std::string csv = "Timestamp_ns,Reader,EPC,Antenna,PeakRSSI,Phase,ChannelKHz\n";
+  for (size_t i = 1; i < reads.size(); ++i)
+    csv += std::to_string(1793692800000000000LL + std::llround(std::stod(reads[i][0]) * 1e9)) + ",\"reader, 1\"," +
+           reads[i][1] + "," + reads[i][2] + "," + reads[i][3] + "," + reads[i][4] + "," + reads[i][5] + "\n";
+  test::write_file(d.file("export.csv"), csv);
+  test::write_file(d.file("map.yml"), "%YAML:1.0\nrfid_csv_time: Timestamp_ns\nrfid_csv_time_unit: ns\n"
+                                      "rfid_fields: { rssi: PeakRSSI, frequency: ChannelKHz }\n");
+  r = test::run_tool("ingest", ingest_args(src, bag, d.file("csv")) + " --rfid-csv " + q(d.file("export.csv")) +
+                                   " --topic-map " + q(d.file("map.yml")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same_csv(src + "/rfid/reads.csv", d.file("csv/rfid/reads.csv"), {"t_s"}, 0.6e-9);
+  test::write_file(d.file("export.csv"), "Timestamp_ns,EPC\n1,E2\n");
+  r = test::run_tool("ingest", ingest_args(src, bag, d.file("csv2")) + " --rfid-csv " + q(d.file("export.csv")) +
+                                   " --topic-map " + q(d.file("map.yml")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(last_line(r.err), "ingest: error: " + d.file("export.csv") +
+                                  ":1:antenna: a column antenna in the header (rfid_fields / rfid_csv_time of the "
+                                  "topic map)");
 }
 
 TEST(IngestCli, BadInputIsRefusedWithoutPublishing) {

@@ -19,7 +19,8 @@ int main(int argc, char** argv) {
                      "<deployment>.partial and renamed when complete.",
                      {{"topic-map", cli::PathRole::Input},
                       {"template", cli::PathRole::Input},
-                      {"calib", cli::PathRole::Input}},
+                      {"calib", cli::PathRole::Input},
+                      {"rfid-csv", cli::PathRole::Input}},
                      /*publish_at_end=*/false};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },

@@ -65,9 +65,12 @@ Consumer Collector::consumer(const std::string& bag, std::function<void(uint64_t
 }
 
 std::optional<Role> Collector::role_of(const Connection& c) const {
+  // With a reader's CSV export (--rfid-csv) no topic is read as RFID.
+  if (map_.rfid_from_csv && map_.topic[size_t(Role::Rfid)] == c.topic) return std::nullopt;
   for (int i = 0; i < kRoles; ++i)
     if (map_.topic[size_t(i)] == c.topic) return Role(i);
   const std::optional<Role> r = rule_role(c, map_);
+  if (r == Role::Rfid && map_.rfid_from_csv) return std::nullopt;
   if (!r || !map_.topic[size_t(*r)].empty()) return std::nullopt;  // the map names another topic
   return r;
 }
@@ -157,7 +160,7 @@ void Collector::take(const std::string& bag, const Connection& c, const Record& 
 void Collector::check_topics(const std::vector<std::string>& bags) const {
   for (int i = 0; i < kRoles; ++i) {
     const std::string& want = map_.topic[size_t(i)];
-    if (want.empty() || !s_.topic[size_t(i)].empty()) continue;
+    if (want.empty() || !s_.topic[size_t(i)].empty() || (Role(i) == Role::Rfid && map_.rfid_from_csv)) continue;
     std::string list;
     for (const auto& [topic, type] : s_.topics_seen) list += (list.empty() ? "" : ", ") + topic + " (" + type + ")";
     std::string files;

@@ -12,6 +12,7 @@
 #include "pipescan/core/threads.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/ingest/collect.hpp"
+#include "pipescan/ingest/reader_csv.hpp"
 #include "pipescan/ingest/stereo_info.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
@@ -25,6 +26,8 @@ void IngestOptions::register_options(cli::OptionSet& set) {
   set.add("template", template_path, "",
           "deployment.yml to start from (pipe_id, stage, diameter, chainage, direction); its date becomes the bag's");
   set.add("calib", calib, "", "calib/stereo.yml to use instead of one made from the bag's CameraInfo");
+  set.add("rfid-csv", rfid_csv, "",
+          "the RFID reader's own CSV export (docs/ingest.md): its reads replace any RFID topic of the bags");
   set.add("pipe-id", pipe_id, "", "pipe_id without --template (empty: the first bag's file name stem)");
   set.add("stage", stage, "", "stage without --template: pre, post, survey or lab");
   set.add("nominal-diameter-mm", nominal_diameter_mm, "mm", "nominal pipe diameter without --template (required then)",
@@ -327,7 +330,8 @@ nlohmann::json run_ingest(const std::vector<std::string>& bags, const std::strin
     throw UsageError("--stage: pre, post, survey or lab, got '" + opt.stage + "'");
   if (opt.template_path.empty() && !(opt.nominal_diameter_mm > 0))
     throw UsageError("without --template, --nominal-diameter-mm is required (deployment.yml's nominal_diameter_mm)");
-  const TopicMap map = opt.topic_map.empty() ? TopicMap{} : read_topic_map(opt.topic_map);
+  TopicMap map = opt.topic_map.empty() ? TopicMap{} : read_topic_map(opt.topic_map);
+  if (!opt.rfid_csv.empty()) map.rfid_from_csv = true;
   OutputFolder folder;
   prepare_output(folder, out_dir, opt.force);
   const std::string& P = folder.P;
@@ -337,6 +341,8 @@ nlohmann::json run_ingest(const std::vector<std::string>& bags, const std::strin
   Collector collector(map, &writer);
   const ReadResult read = read_bags(bags, collector, opt);
   writer.finish();
+  if (!opt.rfid_csv.empty())
+    collector.samples().reads = read_reader_csv(opt.rfid_csv, map, &collector.samples().reads_with_freq);
   const RunSamples& s = collector.samples();
   const int64_t t0 = run_start_ns(s);
   if (t0 == INT64_MAX) {

@@ -61,6 +61,13 @@ TopicMap read_topic_map(const std::string& path) {
       m.encoder_field = lower(string_key(n, key, path));
     } else if (key == "laser_field") {
       m.laser_field = lower(string_key(n, key, path));
+    } else if (key == "rfid_csv_time") {
+      m.rfid_csv_time = string_key(n, key, path);
+    } else if (key == "rfid_csv_time_unit") {
+      m.rfid_csv_time_unit = string_key(n, key, path);
+      if (m.rfid_csv_time_unit != "s" && m.rfid_csv_time_unit != "ms" && m.rfid_csv_time_unit != "us" &&
+          m.rfid_csv_time_unit != "ns")
+        throw DataError(path, 0, key, "s, ms, us or ns, got '" + m.rfid_csv_time_unit + "'");
     } else if (key == "encoder_joint") {
       m.encoder_joint = string_key(n, key, path);
     } else if (key == "wheel_radius_mm") {
@@ -74,7 +81,7 @@ TopicMap read_topic_map(const std::string& path) {
       throw DataError(path, 0, key,
                       "a key among " + known +
                           "rfid_fields, rfid_phase_unit, rfid_frequency_unit, encoder_field, laser_field, encoder_joint, "
-                          "wheel_radius_mm; got '" + key +
+                          "wheel_radius_mm, rfid_csv_time, rfid_csv_time_unit; got '" + key +
                           "'");
     }
   }

@@ -14,6 +14,7 @@ struct IngestOptions {
   std::string topic_map;          // "" = the rules of docs/ingest.md
   std::string template_path;      // deployment.yml template ("" = built from the options below)
   std::string calib;              // calib/stereo.yml to use ("" = from the bag's CameraInfo)
+  std::string rfid_csv;           // a reader's CSV export: the reads, instead of the bags' RFID topic
   std::string pipe_id;            // without a template: "" = the first bag's file name stem
   std::string stage = "survey";
   double nominal_diameter_mm = 0;  // without a template: required

@@ -25,7 +25,10 @@ struct TopicMap {
   std::string laser_field;                  // "" = data (Float64) / range (Range)
   std::string encoder_joint;                // JointState: the wheel's joint ("" = its only joint)
   double wheel_radius_mm = 0;               // JointState: distance = wheel angle (rad) x radius
+  std::string rfid_csv_time = "timestamp";  // a reader's CSV export (--rfid-csv): the time column
+  std::string rfid_csv_time_unit = "s";     // its Unix time unit: s | ms | us | ns
   std::string source;                       // the file read ("" = defaults)
+  bool rfid_from_csv = false;               // --rfid-csv: no topic is read as RFID
 };
 
 // Reads a topic map; throws DataError(path, ...) naming an unknown key or a bad value.
