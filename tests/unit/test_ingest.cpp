@@ -239,3 +239,29 @@ TEST(IngestTf, PoseBetweenTwoFramesThroughTheirCommonParent) {
   tf["loop"] = {"loop", cv::Matx33d::eye(), {0, 0, 0}};
   EXPECT_FALSE(tf_between(tf, "cam_b", "loop"));
 }
+
+TEST(IngestMessage, MutatedMessagesDecodeOrFailCleanly) {
+  // Every byte flip, truncation and length overwrite of a valid message either decodes or is a
+  // DataError: never a read past the end (make test-asan checks the "never").
+  const auto schema = Schema::known("sensor_msgs/msg/Image", Encoding::Cdr);
+  const std::vector<uint8_t> good = cdr_image("mono8", 4, 2, 4, 8);
+  uint64_t state = 12345;
+  size_t failed = 0, decoded = 0;
+  for (int i = 0; i < 3000; ++i) {
+    std::vector<uint8_t> b = good;
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    const size_t at = size_t(state >> 33) % b.size();
+    if (i % 3 == 0) b.resize(at);
+    else if (i % 3 == 1) b[at] = uint8_t(state >> 13);
+    else if (at + 4 <= b.size()) std::memset(&b[at], 0xff, 4);
+    try {
+      const Fields f = decode(*schema, Encoding::Cdr, b.data(), b.size(), "m");
+      decode_image(image_data(f, false, "m"), true, "m");
+      ++decoded;
+    } catch (const DataError&) {
+      ++failed;
+    }
+  }
+  EXPECT_GT(failed, 1000u);
+  EXPECT_GT(decoded, 100u);
+}
