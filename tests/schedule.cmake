@@ -28,7 +28,7 @@ set(pipescan_test_costs
   Defects.RidgeBetweenRingsPeakFromTheFlanksFit 11
   Triangulate.RadiusMatchesTruthForStereoAndPlanePoints 10
   SimRender.BothCamerasSeeTheSameSpeckle 10
-  IngestCli.McapRoundTripWithZstdLz4AndCompressedImages 20
+  IngestCli.McapRoundTripWithZstdLz4AndCompressedImages 22
   IngestCli.Ros1BagRoundTripGivesTheSameDeployment 30
   IngestCli.BadInputIsRefusedWithoutPublishing 11
   IngestCli.Db3RoundTripWithBuiltInDefinitionsAndAReaderCsvExport 8

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 
 #include "pipescan/deploy/deployment.hpp"
@@ -217,6 +218,22 @@ TEST(IngestCli, McapRoundTripWithZstdLz4AndCompressedImages) {
     auto r = test::run_tool("ingest", ingest_args(src, bag, out));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     expect_same_deployment(src, out);
+  }
+
+  // ROS 1 data recorded to MCAP (ros1msg schemas, genpy's bytes), uncompressed chunks.
+  if (const std::string py1 = test::python3_with({"rosbag", "sensor_msgs.msg", "geometry_msgs.msg", "numpy"});
+      !py1.empty()) {
+    w = test::run_shell(q(py1) + " " + q(writer("write_cdr_dump.py")) + " " + q(src) + " " + q(d.file("ros1.dump")) +
+                        " ros1");
+    ASSERT_EQ(w.exit_code, 0) << w.err;
+    w = test::run_shell("PIPESCAN_NODE_MODULES=" + q(modules) + " node " + q(writer("write_mcap.mjs")) + " " +
+                        q(d.file("ros1.dump")) + " " + q(d.file("ros1.mcap")) + " none");
+    ASSERT_EQ(w.exit_code, 0) << w.err;
+    auto r = test::run_tool("ingest", ingest_args(src, d.file("ros1.mcap"), d.file("out_ros1")));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    expect_same_deployment(src, d.file("out_ros1"));
+  } else {
+    std::cout << "no python3 with rosbag: the ros1msg MCAP is not checked (apt-get install python3-rosbag)\n";
   }
 
   // Cut short: refused, nothing published; --allow-truncated reads what precedes the cut.

@@ -1,5 +1,5 @@
-// Writes the CDR records of write_cdr_dump.py as an MCAP file with the reference writer
-// (@mcap/core from the npm registry): ros2msg schemas, cdr channels, chunks compressed by the
+// Writes the records of write_cdr_dump.py as an MCAP file with the reference writer (@mcap/core
+// from the npm registry): ros2msg/cdr or ros1msg/ros1 channels, chunks compressed by the
 // zstd or lz4 command (their frame formats are MCAP's), or not at all.
 // usage: node write_mcap.mjs <in.dump> <out.mcap> none|zstd|lz4 [chunk_bytes]
 import { execFileSync } from "node:child_process";
@@ -40,11 +40,12 @@ while (at < dump.length) {
   const data = dump.subarray(at + 8 + hl, at + 8 + hl + dl);
   at += 8 + hl + dl;
   if (!schemas.has(head.type))
-    schemas.set(head.type, await writer.registerSchema({ name: head.type, encoding: "ros2msg",
+    schemas.set(head.type, await writer.registerSchema({ name: head.type, encoding: head.schema_encoding,
                                                          data: new TextEncoder().encode(head.definition) }));
   if (!channels.has(head.topic))
     channels.set(head.topic, await writer.registerChannel({ topic: head.topic, schemaId: schemas.get(head.type),
-                                                            messageEncoding: "cdr", metadata: new Map() }));
+                                                            messageEncoding: head.message_encoding,
+                                                            metadata: new Map() }));
   const t = BigInt(head.ns);
   await writer.addMessage({ channelId: channels.get(head.topic), sequence: sequence++, logTime: t, publishTime: t,
                             data: new Uint8Array(data) });
