@@ -25,12 +25,13 @@ help:
 	@echo "make deps        install missing Debian build packages (idempotent)"
 	@echo "make deps-check  install the peer tools used by the checks (MeshLab, PCL tools, ...)"
 	@echo "make / build     Release build into $(BUILD)/"
-	@echo "make test        deps + deps-check + build + the whole CTest suite (what CI runs)"
+	@echo "make test        deps + deps-check + build + the whole CTest suite + sanitize-smoke (what CI runs)"
 	@echo "make test-fast   build + the suite without the end-to-end tests (ctest -LE slow)"
 	@echo "make demo        simulate the lab-445 sample and run the deployment pipeline on it"
 	@echo "make bench       benchmarks (see docs/benchmarks.md)"
 	@echo "make test-asan   unit and cli suites under ASan + UBSan (clang, $(ASAN_BUILD)/)"
 	@echo "make test-asan-quick  most unit tests under ASan + UBSan, in a few minutes"
+	@echo "make sanitize-smoke   the readers and their unit suites under ASan + UBSan, and a fuzz smoke run of them"
 	@echo "make fuzz        every fuzz target for FUZZ_SECONDS (default $(FUZZ_SECONDS)) s (docs/reliability.md)"
 	@echo "make fuzz-smoke  every fuzz target over its seeds + $(FUZZ_SMOKE_SECONDS) s"
 
@@ -43,8 +44,9 @@ DEPS_CHECK += slurm-wlm munge
 deps-check:
 	@.ci/install-deps $(DEPS_CHECK)
 
+# The benchmarks are built by `make bench` only (the suite does not need them).
 $(BUILD)/CMakeCache.txt:
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DPIPESCAN_BUILD_BENCH=OFF
 
 build: $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j$(JOBS)
@@ -53,6 +55,7 @@ build: $(BUILD)/CMakeCache.txt
 # fresh machine runs every check instead of skipping the peer comparisons.
 test: deps deps-check build
 	cd $(BUILD) && ctest -j$(JOBS) --output-on-failure $(CTEST_ARGS)
+	$(MAKE) --no-print-directory sanitize-smoke
 
 test-fast: build
 	cd $(BUILD) && ctest -j$(JOBS) --output-on-failure -LE slow $(CTEST_ARGS)
@@ -61,6 +64,8 @@ demo: deps build
 	@BUILD=$(BUILD) bash pipelines/demo.sh
 
 bench: deps build
+	cmake -S . -B $(BUILD) -DPIPESCAN_BUILD_BENCH=ON
+	cmake --build $(BUILD) -j$(JOBS)
 	@BUILD=$(BUILD) bash tests/bench/run.sh
 
 # Sanitizer and fuzz builds (docs/reliability.md): clang, -O1, ASan + UBSan (UB aborts). One
