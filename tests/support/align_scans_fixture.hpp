@@ -57,7 +57,8 @@ struct Pair {
 // Scan a: rings every 10 mm from 1.0 m; scan b: from first_b, its poses off by pose_error_m and
 // its camera rolled by roll_deg (b sees at clock c what is at c + roll).
 inline void make_scan(const std::string& dep, const std::string& poses, double first, double pose_error_m, double roll_deg,
-               bool lined, bool texture, const std::string& pipe_id = "SYN-A", int direction = 1) {
+               bool lined, bool texture, const std::string& pipe_id = "SYN-A", int direction = 1,
+               double ahead_m = 0.3, bool cloud = false) {
   map::SyntheticRings s;
   s.pipe_id = pipe_id;
   s.stage = lined ? "post" : "pre";
@@ -65,6 +66,8 @@ inline void make_scan(const std::string& dep, const std::string& poses, double f
   s.rays = 360;
   s.direction = direction;
   s.fps = 10;
+  s.ahead_mm = ahead_m * 1000;
+  s.write_cloud = cloud;
   for (int i = 0; i < 150; ++i) s.ring_chainage_m.push_back(first + direction * 0.01 * i);
   s.radius_mm = [=](double z, double c) {
     const double cc = c + roll_deg;
@@ -76,7 +79,7 @@ inline void make_scan(const std::string& dep, const std::string& poses, double f
   map::write_synthetic_rings(dep, dep + "/derived/rings", s);
   std::vector<deploy::PoseSample> rows;
   for (size_t i = 0; i < s.ring_chainage_m.size(); ++i)
-    rows.push_back({double(i) / s.fps, s.ring_chainage_m[i] - direction * 0.3 + pose_error_m, 0.001});
+    rows.push_back({double(i) / s.fps, s.ring_chainage_m[i] - direction * ahead_m + pose_error_m, 0.001});
   deploy::write_poses_csv(poses, rows);
 }
 

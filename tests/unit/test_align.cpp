@@ -91,6 +91,35 @@ TEST(Align, OppositeDirectionsAlign) {
   EXPECT_NEAR(j["difference"]["median_mm"].get<double>(), 3.0, 0.15);
 }
 
+// The ICP check places each cloud point where the grid places its ring: at the pose source's
+// camera chainage plus the ring's distance ahead. With the ring 2 m ahead of the camera on a
+// 1.5 m scan, leaving that offset out puts every point outside the common range.
+TEST(Align, IcpPlacesCloudsWithTheRingAheadOfTheCamera) {
+  Pair p;
+  p.a = p.dir.file("a");
+  p.b = p.dir.file("b");
+  p.poses_a = p.dir.file("pa.csv");
+  p.poses_b = p.dir.file("pb.csv");
+  make_scan(p.a, p.poses_a, 1.0, 0, 0, false, true, "SYN-A", 1, 2.0, true);
+  make_scan(p.b, p.poses_b, 1.053, 0.037, 0, false, true, "SYN-A", 1, 2.0, true);
+  align::AlignOptions o = base_options(p);
+  const std::string out = p.dir.file("out");
+  align::run_align_scans(p.a, p.b, out, o);
+  const nlohmann::json j = read_json(out + "/align.json");
+  const nlohmann::json& icp = j["icp"];
+  ASSERT_TRUE(icp.contains("verdict")) << icp.dump();
+  EXPECT_EQ(icp["verdict"].get<std::string>().rfind("not run", 0), std::string::npos) << icp.dump();
+  // The common range is ~1.45 m of 1.5 m: most of each cloud's 54,000 points are in it.
+  EXPECT_GT(icp.value("points_a", 0), 40000) << icp.dump();
+  EXPECT_GT(icp.value("points_b", 0), 40000) << icp.dump();
+  // The correlation already aligned the walls: ICP confirms it, every point with a partner within
+  // the sampling (rings 10 mm apart, rays 5.2 mm apart: ~2.3 mm point to point).
+  EXPECT_LT(std::abs(icp.value("step_mm", 99.0)), 2.0) << icp.dump();
+  EXPECT_LT(icp.value("rms_after_mm", 99.0), 3.0) << icp.dump();
+  EXPECT_GT(icp.value("inliers_after", 0.0), 0.95) << icp.dump();
+  EXPECT_NEAR(j["transform"]["axial_shift_mm"].get<double>(), -37.0, 1.3) << j["correlation"].dump();
+}
+
 TEST(Align, FeaturelessPipeIsNotSlid) {
   Pair p;
   p.a = p.dir.file("a");

@@ -31,10 +31,17 @@ std::vector<Eigen::Vector3f> cloud_points(const Scan& s, double shift_m, double 
   const io::PlyScalar* fr = ply.scalar("frame");
   const io::PlyScalar* cf = ply.scalar("confidence");
   if (!fr) throw DataError(path, "a scalar 'frame' per vertex (raycast's cloud.ply)");
-  // z offset per frame: the ring's new chainage minus rings.csv's (both add the same
-  // direction x ahead offset to the camera's chainage, so it cancels).
+  // z offset per frame: the ring's chainage as the grid places it (the pose source's camera
+  // chainage + direction x ahead_mm, scan.cpp) minus rings.csv's, which the cloud's z holds.
+  // The pose source gives the camera's chainage, not the ring's: without the ahead offset every
+  // point lands that far off (all of them outside the common range once ahead exceeds the scan).
+  const int dir = s.meta.direction < 0 ? -1 : 1;
   std::map<long, double> dz;
-  for (const auto& [f, ch] : s.file_chainage) dz[f] = (s.track.chainage_at(s.t_of_frame.at(f)) + shift_m - ch) * 1000;
+  for (const auto& [f, ch] : s.file_chainage) {
+    auto ah = s.ahead_of_frame.find(f);
+    const double ahead_m = ah == s.ahead_of_frame.end() ? 0.0 : ah->second / 1000;
+    dz[f] = (s.track.chainage_at(s.t_of_frame.at(f)) + dir * ahead_m + shift_m - ch) * 1000;
+  }
   const double rr = roll_deg * kPi / 180, cr = std::cos(rr), sr = std::sin(rr);
   std::vector<Eigen::Vector3f> all;
   all.reserve(ply.xyz.size());

@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 
+#include "pipescan/core/math.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/io/ply.hpp"
 
 namespace pipescan::map {
 
@@ -44,6 +47,10 @@ long write_synthetic_rings(const std::string& deployment, const std::string& rin
   std::vector<char> ok(n_rays);
   std::vector<std::array<unsigned char, 3>> col(n_rays);
   std::vector<double> sorted;
+  std::unique_ptr<io::PlyStreamWriter> cloud;
+  if (spec.write_cloud)
+    cloud = std::make_unique<io::PlyStreamWriter>(rings_dir + "/cloud.ply", true,
+                                                  std::vector<std::string>{"confidence", "frame"});
   for (size_t i = 0; i < ch.size(); ++i) {
     const long ring = long(i);
     sorted.clear();
@@ -73,7 +80,15 @@ long write_synthetic_rings(const std::string& deployment, const std::string& rin
     rings.row({fr, io::format_fixed(double(i) / spec.fps, 6), io::format_fixed(std::abs(ch[i] - ch[0]), 6),
                io::format_fixed(ch[i], 6), "0.000", "0.000", io::format_fixed(mean, 3), io::format_fixed(2 * mean, 3),
                io::format_fixed(2 * mean, 3), "0.0000", "0.0000", std::to_string(sorted.size()), "0.0000", "0.0000",
-               "300.000", io::format_fixed(2 * mean, 3), io::format_fixed(fit > 0 ? fit : 1.0, 3)});
+               io::format_fixed(spec.ahead_mm, 3), io::format_fixed(2 * mean, 3), io::format_fixed(fit > 0 ? fit : 1.0, 3)});
+    for (int j = 0; j < N && cloud; ++j) {
+      const size_t k = size_t(j);
+      if (!ok[k]) continue;
+      const double c = 2 * kPi * j / N;
+      const float sc[2] = {float(conf[k]), float(ring)};
+      cloud->add(float(r[k] * std::sin(c)), float(-r[k] * std::cos(c)),
+                 float(ch[i] * 1000 + spec.direction * ax[k]), col[k].data(), sc);
+    }
     for (int j = 0; j < N; ++j) {
       const size_t k = size_t(j);
       const bool v = ok[k];
@@ -85,6 +100,7 @@ long write_synthetic_rings(const std::string& deployment, const std::string& rin
   }
   prof.commit();
   rings.commit();
+  if (cloud) cloud->finish();
   return long(ch.size());
 }
 

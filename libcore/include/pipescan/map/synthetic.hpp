@@ -25,6 +25,11 @@ struct SyntheticRings {
   // Ray validity and confidence; default valid, 1.
   std::function<bool(long ring, int ray)> valid;
   std::function<double(long ring, int ray)> confidence;
+  // rings.csv's ahead_mm: the laser ring's distance ahead of the camera.
+  double ahead_mm = 300;
+  // Also <rings_dir>/cloud.ply as raycast writes it (x y z rgb confidence frame; z = the ring's
+  // chainage in mm + direction * axial_mm; x to 3 o'clock, y to 6).
+  bool write_cloud = false;
   // Colour of a ray; default (100, 110, 120).
   std::function<void(double chainage_m, double clock_deg, unsigned char rgb[3])> rgb;
 };
