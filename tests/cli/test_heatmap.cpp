@@ -203,19 +203,79 @@ TEST(HeatmapTool, MeshLabOpensMeshAndCloud) {
     const std::string obj = run.t.file(f + ".obj");
     // As in test_ply_peers: a private Xvfb, QT_QPA_PLATFORM unset, bounded by timeout.
     auto r = run_shell("env -u QT_QPA_PLATFORM timeout 120 xvfb-run -a -s '-screen 0 640x480x24' meshlabserver -i " +
-                       q(run.out + "/" + f) + " -o " + q(obj) + " -m vc");
+                       q(run.out + "/" + f) + " -o " + q(obj) + " -m vc vn");
     ASSERT_EQ(r.exit_code, 0) << f << "\n" << r.out << r.err;
     const std::string text = read_file(obj);
-    size_t v = 0, fc = 0;
+    size_t v = 0, fc = 0, vn = 0;
     std::istringstream in(text);
-    std::string line;
+    std::string line, first_vn;
     while (std::getline(in, line)) {
       v += line.rfind("v ", 0) == 0;
       fc += line.rfind("f ", 0) == 0;
+      if (line.rfind("vn ", 0) == 0 && !vn++) first_vn = line;
     }
     EXPECT_EQ(v, d.xyz.size()) << f;
     EXPECT_EQ(fc, d.faces.size()) << f;
+    // MeshLab takes our normals (it would otherwise compute its own for the mesh, none for the cloud).
+    EXPECT_EQ(vn, d.xyz.size()) << f << ": MeshLab exported no normal per vertex";
+    std::istringstream nv(first_vn.substr(first_vn.empty() ? 0 : 3));
+    float nx = 0, ny = 0, nz = 0;
+    ASSERT_TRUE(nv >> nx >> ny >> nz) << first_vn;
+    EXPECT_NEAR(nx, d.scalar("nx")->values[0], 1e-4) << f;
+    EXPECT_NEAR(ny, d.scalar("ny")->values[0], 1e-4) << f;
+    EXPECT_NEAR(nz, d.scalar("nz")->values[0], 1e-4) << f;
     if (f == "mesh.ply") EXPECT_GT(fc, 40000u);
+  }
+}
+
+// PCL keeps the normals and every scalar field (CloudCompare's `scalar_*` names among them).
+TEST(HeatmapTool, PclReadsNormalsAndScalarFieldsOfTheCloud) {
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install pcl-tools", "pcl_ply2pcd");
+  ToolRun run;
+  ASSERT_EQ(run.r.exit_code, 0) << run.r.err;
+  for (const std::string f : {"cloud_heat.ply", "mesh.ply"}) {
+    const std::string pcd = run.t.file(f + ".pcd");
+    auto r = run_shell("timeout 120 pcl_ply2pcd -format 0 " + q(run.out + "/" + f) + " " + q(pcd));
+    ASSERT_EQ(r.exit_code, 0) << f << "\n" << r.out << r.err;
+    const std::string text = read_file(pcd);
+    const size_t at = text.find("\nFIELDS ");
+    ASSERT_NE(at, std::string::npos) << text.substr(0, 400);
+    const std::string fields = " " + text.substr(at + 8, text.find('\n', at + 1) - at - 8) + " ";
+    for (const char* name : {" normal_x normal_y normal_z ", " scalar_deviation_mm ", " quality "})
+      EXPECT_NE(fields.find(name), std::string::npos) << f << ": " << name << " not in" << fields;
+    if (f == "cloud_heat.ply")
+      for (const char* name : {" scalar_radius_mm ", " scalar_confidence "})
+        EXPECT_NE(fields.find(name), std::string::npos) << f << ": " << name << " not in" << fields;
+  }
+}
+
+// VTK's PLY reader (ParaView's) takes colour and normals from the PLY files; the scalars it
+// reads from pipe.vtk (VtkReadsBackInPythonVtk).
+TEST(HeatmapTool, VtkPlyReaderTakesColourAndNormals) {
+  ToolRun run;
+  ASSERT_EQ(run.r.exit_code, 0) << run.r.err;
+  const std::string python = test::python3_with({"vtk"});
+  if (python.empty()) GTEST_SKIP() << "no python3 on PATH imports vtk: apt-get install python3-vtk9";
+  for (const std::string f : {"cloud_heat.ply", "mesh.ply"}) {
+    const io::PlyData d = io::read_ply(run.out + "/" + f);
+    const std::string script = "import vtk\nr = vtk.vtkPLYReader()\nr.SetFileName('" + run.out + "/" + f +
+                               "')\nr.Update()\no = r.GetOutput()\npd = o.GetPointData()\n"
+                               "n = pd.GetNormals()\nprint(o.GetNumberOfPoints(), o.GetNumberOfCells(), "
+                               "n.GetNumberOfTuples() if n else -1, '%.5f' % n.GetTuple3(0)[1] if n else 'none', "
+                               "1 if pd.GetArray('RGB') else 0)\n";
+    const std::string py = run.t.file(f + ".py");
+    test::write_file(py, script);
+    auto r = run_shell(q(python) + " " + q(py));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::istringstream in(r.out);
+    long points = 0, cells = 0, normals = 0, rgb = 0;
+    double ny = 0;
+    ASSERT_TRUE(in >> points >> cells >> normals >> ny >> rgb) << r.out;
+    EXPECT_EQ(points, long(d.xyz.size())) << f;
+    if (f == "mesh.ply") EXPECT_EQ(cells, long(d.faces.size()));
+    EXPECT_EQ(normals, points) << f;
+    EXPECT_NEAR(ny, d.scalar("ny")->values[0], 1e-4) << f;
+    EXPECT_EQ(rgb, 1) << f;
   }
 }
 

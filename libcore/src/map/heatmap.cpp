@@ -13,6 +13,7 @@
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/image_write.hpp"
+#include "pipescan/io/text_bounds.hpp"
 #include "pipescan/io/ply.hpp"
 
 namespace fs = std::filesystem;
@@ -49,6 +50,9 @@ int exact_decimals(double v) {
 }
 
 const cv::Scalar kBlack(0, 0, 0), kText(30, 30, 30);
+// Hatching of low-confidence cells: dark diagonal lines over the colour of what was read there.
+const cv::Vec3b kHatchRgb(40, 40, 40);
+constexpr int kHatchPeriodPx = 7, kHatchWidthPx = 2;
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 
 void text(cv::Mat& img, const std::string& s, cv::Point p, double scale, int thick = 1, int align = -1,
@@ -65,6 +69,32 @@ int vmid(int y, double scale) {
   return y + cv::getTextSize("0", kFont, scale, 1, &base).height / 2;
 }
 
+// Each defect's extent as a black box on the plot (two where its clock range wraps past 12), its
+// id above the box's top-left corner on a white halo; clipped to the plot.
+void draw_outlines(cv::Mat3b& img, const cv::Rect& plot, double from_m, double to_m, const std::vector<SheetOutline>& outlines) {
+  const double span = to_m - from_m;
+  cv::Mat3b roi = img(plot);
+  for (const SheetOutline& o : outlines) {
+    if (o.chainage_end_m < from_m || o.chainage_start_m > to_m) continue;
+    const int x0 = int(std::floor((o.chainage_start_m - from_m) / span * plot.width)),
+              x1 = int(std::ceil((o.chainage_end_m - from_m) / span * plot.width));
+    auto y_of = [&](double clock) { return int(std::lround(clock / 360.0 * plot.height)); };
+    std::vector<std::pair<int, int>> ys;
+    const double c0 = std::fmod(o.clock_start_deg + 360, 360), c1 = std::fmod(o.clock_end_deg + 360, 360);
+    if (c1 >= c0) {
+      ys.push_back({y_of(c0), y_of(c1)});
+    } else {
+      ys.push_back({y_of(c0), plot.height + 2});
+      ys.push_back({-3, y_of(c1)});
+    }
+    for (const auto& [y0, y1] : ys) cv::rectangle(roi, cv::Point(x0 - 1, y0 - 1), cv::Point(x1 + 1, y1 + 1), kBlack, 2);
+    const std::string id = std::to_string(o.id);
+    const cv::Point at(std::clamp(x0, 2, plot.width - 30), std::clamp(ys[0].first - 5, 14, plot.height - 4));
+    cv::putText(roi, id, at, kFont, 0.5, cv::Scalar(255, 255, 255), 4, cv::LINE_AA);
+    cv::putText(roi, id, at, kFont, 0.5, kBlack, 1, cv::LINE_AA);
+  }
+}
+
 std::string signed_mm(double v, int dec) {
   if (std::abs(v) < 1e-12) return "0";
   return (v > 0 ? "+" : "") + io::format_fixed(v, dec);
@@ -73,8 +103,18 @@ std::string signed_mm(double v, int dec) {
 
 void HeatmapOptions::register_options(cli::OptionSet& set) {
   grid.register_options(set);
+  set.add("min-confidence", min_confidence, "",
+          "cells with data below this confidence are low-confidence: hatched on the sheets, left out of the "
+          "deviation extremes, the colour range and the coverage",
+          0.0, 1.0);
   set.add("range-mm", range_mm, "mm", "colour scale -range .. +range (0: from the data, 99th percentile of |deviation| rounded up)",
           0.0, 10000.0);
+  set.add("range-percentile", range_percentile, "%",
+          "the automatic colour range's percentile of |deviation| (e.g. 90: a tighter scale on which 1-3 mm defects show)",
+          50.0, 100.0);
+  set.add("defects", defects_file, "FILE", "defects.json (the defects tool's): outline and number its defects on the sheets");
+  set.add("mesh-colour", mesh_colour, "TEXT",
+          "mesh.ply's vertex colour: camera, or deviation (the sheets' scale: inward blue, outward red)");
   set.add("sheet-length-m", sheet_length_m, "m", "chainage per heat-map sheet (PNG)", 0.1, 100000.0);
   set.add("sheet-width-px", sheet_width_px, "px", "plot width of a sheet (chainage axis)", 100, 20000);
   set.add("sheet-height-px", sheet_height_px, "px", "plot height of a sheet (clock axis, 360 deg)", 90, 10000);
@@ -116,22 +156,22 @@ cv::Vec3b deviation_rgb(float d, double range_mm) {
   return c;
 }
 
-double auto_range_mm(const Grid& g) {
+double auto_range_mm(const Grid& g, double min_confidence, double percentile) {
   // A histogram of |deviation| at 0.01 mm: constant memory however large the grid.
   constexpr double kBin = 0.01;
   constexpr size_t kBins = 1000000;  // up to 10 m
   std::vector<uint64_t> hist(kBins, 0);
   uint64_t n = 0;
   for (int i = 0; i < g.rows(); ++i) {
-    const float* d = g.deviation_mm[i];
+    const float *d = g.deviation_mm[i], *c = g.confidence[i];
     for (int j = 0; j < g.rays; ++j)
-      if (std::isfinite(d[j])) {
+      if (std::isfinite(d[j]) && c[j] >= min_confidence) {
         hist[std::min(kBins - 1, size_t(std::abs(double(d[j])) / kBin))]++;
         ++n;
       }
   }
   if (!n) return 1;
-  const uint64_t want = uint64_t(std::ceil(0.99 * double(n)));
+  const uint64_t want = std::max<uint64_t>(1, uint64_t(std::ceil(percentile / 100 * double(n))));
   uint64_t acc = 0;
   size_t b = 0;
   for (; b < kBins; ++b) {
@@ -168,26 +208,35 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
     c0[size_t(y)] = a;
     c1[size_t(y)] = b;
   }
+  // A pixel whose cells with data are mostly low-confidence shows their mean, hatched.
+  bool any_low = false;
   for (int x = 0; x < W; ++x) {
     const int a = r0[size_t(x)], b = r1[size_t(x)];
     const bool in = b > 0 && a < g.rows();
     for (int y = 0; y < H; ++y) {
       cv::Vec3b c(255, 255, 255);  // beyond the grid: the page
       if (in) {
-        double s = 0;
-        int n = 0;
+        double s = 0, s_low = 0;
+        int n = 0, n_low = 0;
         for (int i = std::max(a, 0); i < std::min(b, g.rows()); ++i) {
-          const float* d = g.deviation_mm[i];
+          const float *d = g.deviation_mm[i], *q = g.confidence[i];
           for (int j = c0[size_t(y)]; j < c1[size_t(y)]; ++j) {
-            const float v = d[((j % g.rays) + g.rays) % g.rays];
-            if (std::isfinite(v)) { s += v; ++n; }
+            const int k = ((j % g.rays) + g.rays) % g.rays;
+            const float v = d[k];
+            if (!std::isfinite(v)) continue;
+            if (q[k] >= opt.min_confidence) { s += v; ++n; } else { s_low += v; ++n_low; }
           }
         }
-        c = n ? deviation_rgb(float(s / n - opt.centre_mm), range_mm) : kUnmeasuredRgb;
+        const bool low = n_low > n;
+        c = n + n_low == 0 ? kUnmeasuredRgb
+                           : deviation_rgb(float((low ? s_low / n_low : s / n) - opt.centre_mm), range_mm);
+        if (low && (x + y) % kHatchPeriodPx < kHatchWidthPx) c = kHatchRgb;
+        any_low = any_low || low;
       }
       img(mt + y, ml + x) = cv::Vec3b(c[2], c[1], c[0]);  // RGB -> BGR
     }
   }
+  draw_outlines(img, cv::Rect(ml, mt, W, H), from_m, to_m, opt.outlines);
   cv::rectangle(img, cv::Rect(ml - 1, mt - 1, W + 2, H + 2), kBlack, 1);
   // ---- chainage axis (x), m.
   const double ts = tick_step(span_m, 10);
@@ -242,6 +291,16 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
                 cv::Scalar(kUnmeasuredRgb[2], kUnmeasuredRgb[1], kUnmeasuredRgb[0]), cv::FILLED);
   cv::rectangle(img, cv::Rect(bx - 1, mt + H + 17, bw + 2, 16), kBlack, 1);
   text(img, "no data", {bx + bw + 9, mt + H + 30}, 0.45);
+  if (any_low) {  // only on sheets that have some: the others keep their bytes
+    const int sy = mt + H + 40;
+    for (int y = 0; y < 14; ++y)
+      for (int x = 0; x < bw; ++x)
+        img(sy + y, bx + x) = (x + y) % kHatchPeriodPx < kHatchWidthPx
+                                  ? cv::Vec3b(kHatchRgb[2], kHatchRgb[1], kHatchRgb[0])
+                                  : cv::Vec3b(255, 255, 255);
+    cv::rectangle(img, cv::Rect(bx - 1, sy - 1, bw + 2, 16), kBlack, 1);
+    text(img, "confidence < " + io::format_double(opt.min_confidence), {bx + bw + 9, sy + 12}, 0.45);
+  }
   return img;
 }
 
@@ -276,91 +335,53 @@ std::vector<Sheet> write_sheets(const Grid& g, const std::string& dir, double ra
   return sheets;
 }
 
-size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm) {
-  io::ensure_parent_dir(path);
-  io::PlyStreamWriter w(path, true, {"quality", "deviation_mm", "radius_mm", "confidence"}, io::PlyFormat::BinaryLE,
-                        {"pipescan heatmap: one vertex per grid cell with data, PIPE frame, mm: x to 3 o'clock, y to 6 "
-                         "o'clock, z chainage",
-                         "rgb: deviation colour, -" + io::format_double(range_mm) + " (blue) .. +" +
-                             io::format_double(range_mm) + " mm (red); quality = deviation_mm",
-                         "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage});
-  std::vector<double> s, c;
-  g.clock_sin_cos(s, c);
-  for (int i = 0; i < g.rows(); ++i) {
-    const float z = float(g.chainage_m(i) * 1000.0);
-    const float *r = g.radius_mm[i], *d = g.deviation_mm[i], *q = g.confidence[i];
-    for (int j = 0; j < g.rays; ++j) {
-      if (!std::isfinite(r[j])) continue;
-      const cv::Vec3b col = deviation_rgb(d[j], range_mm);
-      const float sc[4] = {d[j], d[j], r[j], q[j]};
-      w.add(float(r[j] * s[size_t(j)]), float(-r[j] * c[size_t(j)]), z, &col[0], sc);
-    }
+std::vector<SheetOutline> read_outlines(const std::string& path) {
+  const nlohmann::json j = nlohmann::json::parse(io::read_json_text(path), nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw DataError(path, "a JSON object (the defects tool's defects.json)");
+  auto list = j.find("defects");
+  if (list == j.end() || !list->is_array()) throw DataError(path, "an array 'defects' (the defects tool's defects.json)");
+  std::vector<SheetOutline> out;
+  for (size_t i = 0; i < list->size(); ++i) {
+    const nlohmann::json& d = (*list)[i];
+    const std::string at = "defects[" + std::to_string(i) + "]";
+    auto num = [&](const nlohmann::json& o, const char* key) {
+      auto it = o.is_object() ? o.find(key) : o.end();
+      if (!o.is_object() || it == o.end() || !it->is_number()) throw DataError(path, at + "." + key + ": expected a number");
+      return it->get<double>();
+    };
+    if (!d.is_object() || !d.contains("extent")) throw DataError(path, at + ".extent: expected an object");
+    const nlohmann::json& e = d["extent"];
+    out.push_back({int(num(d, "id")), num(e, "chainage_start_m"), num(e, "chainage_end_m"), num(e, "clock_start_deg"),
+                   num(e, "clock_end_deg")});
   }
-  const size_t n = w.count();
-  w.finish();
-  return n;
-}
-
-size_t write_mesh_ply(const Grid& g, const std::string& path) {
-  io::ensure_parent_dir(path);
-  io::PlyStreamWriter w(path, true, {"deviation_mm", "quality"}, io::PlyFormat::BinaryLE,
-                        {"pipescan heatmap: the grid as a triangle mesh, PIPE frame, mm: x to 3 o'clock, y to 6 "
-                         "o'clock, z chainage",
-                         "rgb: camera colour; quality = deviation_mm; normals face outward",
-                         "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage},
-                        true);
-  std::vector<double> s, c;
-  g.clock_sin_cos(s, c);
-  for (int i = 0; i < g.rows(); ++i) {
-    const float z = float(g.chainage_m(i) * 1000.0);
-    const float *r = g.radius_mm[i], *d = g.deviation_mm[i];
-    for (int j = 0; j < g.rays; ++j) {
-      if (!std::isfinite(r[j])) continue;
-      const cv::Vec3b col = g.rgb(i, j);
-      const float sc[2] = {d[j], d[j]};
-      w.add(float(r[j] * s[size_t(j)]), float(-r[j] * c[size_t(j)]), z, &col[0], sc);
-    }
-  }
-  if (w.count() > size_t(INT32_MAX)) throw DataError(path, "at most 2^31 vertices (PLY int indices); raise --step-mm");
-  // Vertex indices of two rows at a time (vertices were written in row order): memory is two rows.
-  const int N = g.rays;
-  const size_t nn = size_t(N);
-  std::vector<int32_t> a(nn), b(nn);
-  int32_t next = 0;
-  auto index_row = [&](int i, std::vector<int32_t>& out) {
-    const float* r = g.radius_mm[i];
-    for (int j = 0; j < N; ++j) out[size_t(j)] = std::isfinite(r[j]) ? next++ : -1;
-  };
-  if (g.rows() > 0) index_row(0, a);
-  for (int i = 0; i + 1 < g.rows(); ++i) {
-    index_row(i + 1, b);
-    for (int j = 0; j < N; ++j) {
-      const int k = (j + 1) % N;  // wraps around the clock seam
-      const int32_t p = a[size_t(j)], q = a[size_t(k)], u = b[size_t(j)], v = b[size_t(k)];
-      if (p < 0 || q < 0 || u < 0 || v < 0) continue;
-      // (row i, j) (row i, j+1) (row i+1, j): counter-clockwise seen from outside the pipe.
-      w.add_face(p, q, u);
-      w.add_face(q, v, u);
-    }
-    std::swap(a, b);
-  }
-  const size_t faces = w.face_count();
-  w.finish();
-  return faces;
+  return out;
 }
 
 HeatmapResult run_heatmap(const std::string& deployment, const std::string& rings_dir, const std::string& out_dir,
-                          const HeatmapOptions& opt) {
+                          const HeatmapOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
+  if (options.mesh_colour != "camera" && options.mesh_colour != "deviation")
+    throw UsageError("--mesh-colour: expected camera or deviation, got '" + options.mesh_colour + "'");
+  HeatmapOptions opt = options;
+  if (!opt.defects_file.empty()) opt.outlines = read_outlines(opt.defects_file);
   const Grid g = load_grid(deployment, rings_dir, opt.grid);
-  const double range = opt.range_mm > 0 ? opt.range_mm : auto_range_mm(g);
+  const double range =
+      opt.range_mm > 0 ? opt.range_mm : auto_range_mm(g, opt.min_confidence, opt.range_percentile);
   HeatmapResult res;
   nlohmann::json& s = res.summary;
-  double dmin = INFINITY, dmax = -INFINITY;
+  // The extremes over the confident cells; the low-confidence cells' apart (what was read there).
+  double dmin = INFINITY, dmax = -INFINITY, lmin = INFINITY, lmax = -INFINITY;
+  long low_cells = 0;
   for (int i = 0; i < g.rows(); ++i)
     for (int j = 0; j < g.rays; ++j) {
-      const float d = g.deviation_mm(i, j);
-      if (std::isfinite(d)) { dmin = std::min(dmin, double(d)); dmax = std::max(dmax, double(d)); }
+      const double d = g.deviation_mm(i, j);
+      if (!std::isfinite(d)) continue;
+      if (g.confidence(i, j) >= opt.min_confidence) {
+        dmin = std::min(dmin, d), dmax = std::max(dmax, d);
+      } else {
+        lmin = std::min(lmin, d), lmax = std::max(lmax, d);
+        ++low_cells;
+      }
     }
   s = {{"rows", g.rows()},
        {"rays", g.rays},
@@ -376,9 +397,20 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
        {"nominal_radius_mm", g.nominal_radius_mm},
        {"deviation_min_mm", dmin},
        {"deviation_max_mm", dmax},
-       {"range_mm", range}};
-  log::info("colour range +-" + io::format_double(range) + " mm" + (opt.range_mm > 0 ? "" : " (99th percentile of |deviation|)") +
-            "; deviation " + io::format_fixed(dmin, 2) + " .. " + io::format_fixed(dmax, 2) + " mm");
+       {"min_confidence", opt.min_confidence},
+       {"low_confidence_cells", low_cells},
+       {"coverage_pct", 100 * coverage_fraction(g, opt.min_confidence)},
+       {"coverage_definition", coverage_definition(opt.min_confidence)},
+       {"range_mm", range},
+       {"range_percentile", opt.range_percentile},
+       {"outlined_defects", opt.outlines.size()}};
+  if (low_cells) {
+    s["low_confidence_deviation_min_mm"] = lmin;
+    s["low_confidence_deviation_max_mm"] = lmax;
+  }
+  log::info("colour range +-" + io::format_double(range) + " mm" + (opt.range_mm > 0 ? "" : " (" + io::format_double(opt.range_percentile) + "th percentile of |deviation|)") +
+            "; deviation " + io::format_fixed(dmin, 2) + " .. " + io::format_fixed(dmax, 2) + " mm over cells of confidence >= " +
+            io::format_double(opt.min_confidence) + "; " + std::to_string(low_cells) + " low-confidence cells (hatched)");
   const std::string hdir = out_dir + "/heatmap";
   if (!opt.no_png) {
     auto sheets = write_sheets(g, hdir, range, opt);
@@ -392,7 +424,7 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
   }
   if (!opt.no_ply) {
     const size_t v = write_cloud_ply(g, out_dir + "/cloud_heat.ply", range);
-    const size_t f = write_mesh_ply(g, out_dir + "/mesh.ply");
+    const size_t f = write_mesh_ply(g, out_dir + "/mesh.ply", opt.mesh_colour, range);
     res.outputs.push_back(out_dir + "/cloud_heat.ply");
     res.outputs.push_back(out_dir + "/mesh.ply");
     s["vertices"] = v;

@@ -18,9 +18,20 @@ class OptionSet;
 
 namespace pipescan::map {
 
+// A defect's extent drawn on the sheets (defects.json's extent; a clock range may wrap past 12).
+struct SheetOutline {
+  int id = 0;
+  double chainage_start_m = 0, chainage_end_m = 0, clock_start_deg = 0, clock_end_deg = 0;
+};
+
 struct HeatmapOptions {
   GridOptions grid;
   double range_mm = 0;          // colour scale +-range; 0: from the data (99th percentile of |dev|, rounded up)
+  double min_confidence = kMinConfidence;  // cells with data below: low-confidence (hatched; out of extremes, range, coverage)
+  double range_percentile = 99;  // the automatic range's percentile of |deviation| (lower: a tighter scale)
+  std::string defects_file;      // defects.json: its defects outlined and numbered on the sheets
+  std::string mesh_colour = "camera";  // mesh.ply's rgb: camera | deviation (the sheets' colours)
+  std::vector<SheetOutline> outlines;  // read from defects_file by run_heatmap
   double sheet_length_m = 10;   // chainage per PNG sheet
   int sheet_width_px = 2000;    // plot area of a sheet (chainage axis)
   int sheet_height_px = 720;    // plot area of a sheet (clock axis, 360 deg)
@@ -39,8 +50,11 @@ struct HeatmapOptions {
 // 0 white, +range dark red; beyond the range clamped. Returned as RGB.
 cv::Vec3b deviation_rgb(float deviation_mm, double range_mm);
 const cv::Vec3b kUnmeasuredRgb(128, 128, 128);  // mid grey: no data
-// 99th percentile of |deviation| over cells with data, rounded up by range_ceil (>= 0.1 mm).
-double auto_range_mm(const Grid& grid);
+// The percentile (99th) of |deviation| over cells with data of confidence >= min_confidence,
+// rounded up by range_ceil (>= 0.1 mm).
+double auto_range_mm(const Grid& grid, double min_confidence = 0, double percentile = 99);
+// The defects of a defects.json as outlines. Throws DataError naming the file when it is unreadable.
+std::vector<SheetOutline> read_outlines(const std::string& defects_json);
 double nice_ceil(double v);   // 1, 2, 5 x 10^k at or above v (axis ticks)
 double range_ceil(double v);  // 1, 1.5, 2, 3, 4, 5, 6, 8 x 10^k at or above v (colour range)
 
@@ -55,8 +69,10 @@ cv::Mat3b render_sheet(const Grid& grid, double from_m, double to_m, double rang
                        int index, int count);
 void write_exr(const Grid& grid, const std::string& path, const std::string& reference);
 size_t write_cloud_ply(const Grid& grid, const std::string& path, double range_mm);
-// Returns the number of triangles.
-size_t write_mesh_ply(const Grid& grid, const std::string& path);
+// Returns the number of triangles. colour: "camera" (the grid's rgb) or "deviation" (the sheets'
+// scale over +-range_mm: inward blue, outward red).
+size_t write_mesh_ply(const Grid& grid, const std::string& path, const std::string& colour = "camera",
+                      double range_mm = 0);
 // libcore/src/map/vtk_export.cpp (the one translation unit with VTK headers).
 void write_vtk(const Grid& grid, const std::string& path, const std::string& reference);
 

@@ -1,0 +1,141 @@
+// heatmap's PLY exports (docs/heatmap.md, "cloud_heat.ply, mesh.ply"): the grid as a coloured
+// cloud and as a triangle mesh, with outward normals, streamed to disk (memory: two rows).
+//
+// Property names are chosen for the viewers engineers open them in: CloudCompare loads a float
+// vertex property as a scalar field only when it is named `scalar_*`, MeshLab reads `quality` as
+// its vertex quality, and every one of them (VTK/ParaView's reader too) reads `nx ny nz` as normals
+// and `red green blue` as colour.
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/io/ply.hpp"
+#include "pipescan/map/heatmap.hpp"
+
+namespace pipescan::map {
+
+namespace {
+
+// Cell (i, j)'s position in the pipe frame (x to 3 o'clock, y to 6, z chainage; mm).
+struct CellFrame {
+  const Grid& g;
+  std::vector<double> s, c;
+  explicit CellFrame(const Grid& grid) : g(grid) { g.clock_sin_cos(s, c); }
+  bool has(int i, int j) const { return i >= 0 && i < g.rows() && std::isfinite(g.radius_mm(i, j)); }
+  std::array<double, 3> at(int i, int j) const {
+    const double r = g.radius_mm(i, j);
+    return {r * s[size_t(j)], -r * c[size_t(j)], g.chainage_m(i) * 1000.0};
+  }
+  // Outward unit normal: the cross product of the surface's tangents around the clock and along
+  // the chainage, each a central difference of the neighbouring cells (one-sided at an edge or
+  // beside a cell without data; a cylinder's tangent where neither neighbour has data).
+  std::array<float, 3> normal(int i, int j) const {
+    const int N = g.rays;
+    const int jm = (j + N - 1) % N, jp = (j + 1) % N;
+    const std::array<double, 3> p = at(i, j);
+    // From cell (ia, ja) to cell (ib, jb), either one replaced by this cell when it has no data.
+    auto tangent = [&](int ia, int ja, int ib, int jb, const std::array<double, 3>& fallback) {
+      const bool ha = has(ia, ja), hb = has(ib, jb);
+      if (!ha && !hb) return fallback;
+      const std::array<double, 3> u = hb ? at(ib, jb) : p, v = ha ? at(ia, ja) : p;
+      return std::array<double, 3>{u[0] - v[0], u[1] - v[1], u[2] - v[2]};
+    };
+    const double sj = s[size_t(j)], cj = c[size_t(j)];
+    // d/dclock of (sin, -cos, 0) is (cos, sin, 0); along the pipe, +z.
+    const auto tc = tangent(i, jm, i, jp, {cj, sj, 0});
+    const auto ta = tangent(i - 1, j, i + 1, j, {0, 0, 1});
+    std::array<double, 3> n = {tc[1] * ta[2] - tc[2] * ta[1], tc[2] * ta[0] - tc[0] * ta[2], tc[0] * ta[1] - tc[1] * ta[0]};
+    const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(len > 0)) return {float(sj), float(-cj), 0.f};
+    const double k = (n[0] * sj - n[1] * cj) >= 0 ? 1 / len : -1 / len;  // outward: along (sin, -cos)
+    return {float(n[0] * k), float(n[1] * k), float(n[2] * k)};
+  }
+};
+
+}  // namespace
+
+size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm) {
+  io::ensure_parent_dir(path);
+  io::PlyStreamWriter w(path, true,
+                        {"nx", "ny", "nz", "quality", "scalar_deviation_mm", "scalar_radius_mm", "scalar_confidence"},
+                        io::PlyFormat::BinaryLE,
+                        {"pipescan heatmap: one vertex per grid cell with data, PIPE frame, mm: x to 3 o'clock, y to 6 "
+                         "o'clock, z chainage",
+                         "rgb: deviation colour, -" + io::format_double(range_mm) + " (blue, inward) .. +" +
+                             io::format_double(range_mm) + " mm (red, outward); quality = scalar_deviation_mm",
+                         "nx ny nz: outward surface normal",
+                         "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage});
+  const CellFrame f(g);
+  for (int i = 0; i < g.rows(); ++i) {
+    const float z = float(g.chainage_m(i) * 1000.0);
+    const float *r = g.radius_mm[i], *d = g.deviation_mm[i], *q = g.confidence[i];
+    for (int j = 0; j < g.rays; ++j) {
+      if (!std::isfinite(r[j])) continue;
+      const cv::Vec3b col = deviation_rgb(d[j], range_mm);
+      const std::array<float, 3> n = f.normal(i, j);
+      const float sc[7] = {n[0], n[1], n[2], d[j], d[j], r[j], q[j]};
+      w.add(float(r[j] * f.s[size_t(j)]), float(-r[j] * f.c[size_t(j)]), z, &col[0], sc);
+    }
+  }
+  const size_t n = w.count();
+  w.finish();
+  return n;
+}
+
+size_t write_mesh_ply(const Grid& g, const std::string& path, const std::string& colour, double range_mm) {
+  io::ensure_parent_dir(path);
+  const bool by_deviation = colour == "deviation";
+  if (!by_deviation && colour != "camera") throw UsageError("--mesh-colour: expected camera or deviation, got '" + colour + "'");
+  io::PlyStreamWriter w(path, true, {"nx", "ny", "nz", "scalar_deviation_mm", "quality"}, io::PlyFormat::BinaryLE,
+                        {"pipescan heatmap: the grid as a triangle mesh, PIPE frame, mm: x to 3 o'clock, y to 6 "
+                         "o'clock, z chainage",
+                         (by_deviation ? "rgb: deviation colour, -" + io::format_double(range_mm) + " (blue, inward) .. +" +
+                                             io::format_double(range_mm) + " mm (red, outward), as the sheets"
+                                       : std::string("rgb: camera colour")) +
+                             "; quality = scalar_deviation_mm; nx ny nz and the triangles' winding face outward",
+                         "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage},
+                        true);
+  const CellFrame f(g);
+  for (int i = 0; i < g.rows(); ++i) {
+    const float z = float(g.chainage_m(i) * 1000.0);
+    const float *r = g.radius_mm[i], *d = g.deviation_mm[i];
+    for (int j = 0; j < g.rays; ++j) {
+      if (!std::isfinite(r[j])) continue;
+      const cv::Vec3b col = by_deviation ? deviation_rgb(d[j], range_mm) : g.rgb(i, j);
+      const std::array<float, 3> n = f.normal(i, j);
+      const float sc[5] = {n[0], n[1], n[2], d[j], d[j]};
+      w.add(float(r[j] * f.s[size_t(j)]), float(-r[j] * f.c[size_t(j)]), z, &col[0], sc);
+    }
+  }
+  if (w.count() > size_t(INT32_MAX)) throw DataError(path, "at most 2^31 vertices (PLY int indices); raise --step-mm");
+  // Vertex indices of two rows at a time (vertices were written in row order): memory is two rows.
+  const int N = g.rays;
+  const size_t nn = size_t(N);
+  std::vector<int32_t> a(nn), b(nn);
+  int32_t next = 0;
+  auto index_row = [&](int i, std::vector<int32_t>& out) {
+    const float* r = g.radius_mm[i];
+    for (int j = 0; j < N; ++j) out[size_t(j)] = std::isfinite(r[j]) ? next++ : -1;
+  };
+  if (g.rows() > 0) index_row(0, a);
+  for (int i = 0; i + 1 < g.rows(); ++i) {
+    index_row(i + 1, b);
+    for (int j = 0; j < N; ++j) {
+      const int k = (j + 1) % N;  // wraps around the clock seam
+      const int32_t p = a[size_t(j)], q = a[size_t(k)], u = b[size_t(j)], v = b[size_t(k)];
+      if (p < 0 || q < 0 || u < 0 || v < 0) continue;
+      // (row i, j) (row i, j+1) (row i+1, j): counter-clockwise seen from outside the pipe.
+      w.add_face(p, q, u);
+      w.add_face(q, v, u);
+    }
+    std::swap(a, b);
+  }
+  const size_t faces = w.face_count();
+  w.finish();
+  return faces;
+}
+
+}  // namespace pipescan::map
