@@ -17,6 +17,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipescan/core/error.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/map/heatmap.hpp"
 #include "test_support.hpp"
@@ -148,6 +149,98 @@ TEST(HeatmapSheet, PixelsShowTheCellsTheirColoursAndNoData) {
   EXPECT_EQ(cv::Vec3b(c[2], c[1], c[0]), map::deviation_rgb(-3.0f / 3, 5));  // 3 cells per pixel here
 }
 
+// Low confidence: hatched over the colour of what was read, a legend swatch only when present,
+// out of the automatic range and the coverage.
+TEST(HeatmapSheet, LowConfidenceCellsAreHatchedAndLeftOutOfRangeAndCoverage) {
+  map::Grid g = make_grid(100, 36, 2.0, 10);
+  map::HeatmapOptions opt;
+  opt.sheet_width_px = 1000;
+  opt.sheet_height_px = 360;
+  const cv::Mat3b clean = map::render_sheet(g, 2.0, 3.0, 5.0, opt, 1, 1);
+  for (int i = 40; i < 50; ++i)
+    for (int j = 9; j < 12; ++j) {
+      set(g, i, j, -25);  // a dark plate's wrong radii
+      g.confidence(i, j) = 0.05f;
+    }
+  const cv::Mat3b img = map::render_sheet(g, 2.0, 3.0, 5.0, opt, 1, 1);
+  const int ml = 90, mt = 74;
+  int hatch = 0, read = 0;
+  for (int y = 95; y < 105; ++y)
+    for (int x = 445; x < 455; ++x) {
+      const cv::Vec3b b = img(mt + y, ml + x), c(b[2], b[1], b[0]);
+      hatch += c == cv::Vec3b(40, 40, 40);
+      read += c == map::deviation_rgb(-25, 5);
+    }
+  EXPECT_GT(hatch, 15);  // 2 px in 7 of diagonal lines
+  EXPECT_GT(read, 50);   // between them, what was read there
+  // The swatch under "no data", only on a sheet with low-confidence cells.
+  const cv::Rect swatch(ml + 1000 + 40, mt + 360 + 40, 24, 14);
+  EXPECT_GT(cv::norm(img(swatch), clean(swatch), cv::NORM_L1), 0);
+  cv::Mat diff;
+  cv::absdiff(img(cv::Rect(ml + 1000, 0, 190, img.rows)), clean(cv::Rect(ml + 1000, 0, 190, img.rows)), diff);
+  EXPECT_GT(cv::countNonZero(diff.reshape(1)), 0);
+  // With the threshold at 0 nothing is hatched: the plot shows the values plainly.
+  map::HeatmapOptions none = opt;
+  none.min_confidence = 0;
+  const cv::Mat3b plain = map::render_sheet(g, 2.0, 3.0, 5.0, none, 1, 1);
+  const cv::Vec3b p = plain(mt + 100, ml + 450);
+  EXPECT_EQ(cv::Vec3b(p[2], p[1], p[0]), map::deviation_rgb(-25, 5));
+  // Range and coverage: the 30 low-confidence cells count for neither.
+  EXPECT_DOUBLE_EQ(map::auto_range_mm(g, 0.3), 0.1);
+  EXPECT_DOUBLE_EQ(map::auto_range_mm(g, 0.0, 99.9), 30);
+  EXPECT_NEAR(map::coverage_fraction(g, 0.3), 1 - 30.0 / 3600, 1e-12);
+  unset(g, 0, 0);
+  EXPECT_NEAR(map::coverage_fraction(g, 0.3), 1 - 31.0 / 3600, 1e-12);
+  EXPECT_NEAR(map::coverage_fraction(g, 0.0), 1 - 1.0 / 3600, 1e-12);
+  EXPECT_NE(map::coverage_definition(0.3).find(">= 0.3"), std::string::npos);
+}
+
+// Defects outlined with their ids; a clock range across 12 o'clock gives two boxes.
+TEST(HeatmapSheet, DefectOutlinesAndIds) {
+  map::Grid g = make_grid(100, 36, 2.0, 10);
+  map::HeatmapOptions opt;
+  opt.sheet_width_px = 1000;
+  opt.sheet_height_px = 360;
+  const cv::Mat3b clean = map::render_sheet(g, 2.0, 3.0, 5.0, opt, 1, 1);
+  opt.outlines = {{7, 2.40, 2.50, 90, 120}, {8, 2.70, 2.80, 350, 10}};
+  const cv::Mat3b img = map::render_sheet(g, 2.0, 3.0, 5.0, opt, 1, 1);
+  const int ml = 90, mt = 74;
+  auto black = [&](int x, int y) { return img(mt + y, ml + x) == cv::Vec3b(0, 0, 0); };
+  // A line within 2 px of (x, y), across (dx, dy).
+  auto line_near = [&](int x, int y, int dx, int dy) {
+    for (int k = -2; k <= 2; ++k)
+      if (black(x + k * dx, y + k * dy)) return true;
+    return false;
+  };
+  EXPECT_TRUE(line_near(400, 105, 1, 0));  // left edge of box 7 (2.40 m)
+  EXPECT_TRUE(line_near(500, 105, 1, 0));  // right edge (2.50 m)
+  EXPECT_TRUE(line_near(450, 90, 0, 1));   // top edge (90 deg)
+  EXPECT_TRUE(line_near(450, 120, 0, 1));  // bottom edge (120 deg)
+  EXPECT_FALSE(black(450, 105));           // inside: the map
+  EXPECT_TRUE(line_near(750, 350, 0, 1));  // box 8, top at 350 deg
+  EXPECT_TRUE(line_near(750, 10, 0, 1));   // and its bottom at 10 deg, past the seam
+  EXPECT_FALSE(black(750, 180));           // not a box over the whole clock
+  // The id is drawn near the box's top-left corner (text differs from the clean sheet there).
+  cv::Mat diff;
+  cv::absdiff(img(cv::Rect(ml + 400, mt + 72, 30, 14)), clean(cv::Rect(ml + 400, mt + 72, 30, 14)), diff);
+  EXPECT_GT(cv::countNonZero(diff.reshape(1)), 20);
+  // defects.json read back; a bad one names the file and the entry.
+  TempDir t;
+  write_file(t.file("d.json"),
+             R"({"defects":[{"id":3,"extent":{"chainage_start_m":1.5,"chainage_end_m":1.6,"clock_start_deg":10,"clock_end_deg":20}}]})");
+  const auto o = map::read_outlines(t.file("d.json"));
+  ASSERT_EQ(o.size(), 1u);
+  EXPECT_EQ(o[0].id, 3);
+  EXPECT_DOUBLE_EQ(o[0].clock_end_deg, 20);
+  write_file(t.file("bad.json"), R"({"defects":[{"id":3,"extent":{"chainage_start_m":"x"}}]})");
+  try {
+    map::read_outlines(t.file("bad.json"));
+    ADD_FAILURE() << "no error";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("defects[0].chainage_start_m"), std::string::npos) << e.what();
+  }
+}
+
 TEST(HeatmapSheet, TilesLongPipesAtWholeSheetLengthsAndRemovesStaleSheets) {
   TempDir t;
   map::Grid g = make_grid(250, 24, 3.0, 100);  // 3.0 .. 27.9 m
@@ -251,14 +344,28 @@ TEST(HeatmapPly, CloudIsInThePipeFrameWithDeviationColourAndQuality) {
   EXPECT_NEAR(d.xyz[3][0], -200, 1e-4);  // 9 o'clock
   const cv::Vec3b c = map::deviation_rgb(4, 5);
   EXPECT_EQ(d.rgb[v], (std::array<uint8_t, 3>{c[0], c[1], c[2]}));
+  // CloudCompare loads only `scalar_*` floats as scalar fields; MeshLab reads `quality`.
   ASSERT_NE(d.scalar("quality"), nullptr);
-  ASSERT_NE(d.scalar("deviation_mm"), nullptr);
-  ASSERT_NE(d.scalar("radius_mm"), nullptr);
-  ASSERT_NE(d.scalar("confidence"), nullptr);
+  ASSERT_NE(d.scalar("scalar_deviation_mm"), nullptr);
+  ASSERT_NE(d.scalar("scalar_radius_mm"), nullptr);
+  ASSERT_NE(d.scalar("scalar_confidence"), nullptr);
   EXPECT_FLOAT_EQ(d.scalar("quality")->values[v], 4);
-  EXPECT_FLOAT_EQ(d.scalar("deviation_mm")->values[v], 4);
-  EXPECT_FLOAT_EQ(d.scalar("radius_mm")->values[v], 204);
-  EXPECT_FLOAT_EQ(d.scalar("confidence")->values[v], 0.5f);
+  EXPECT_FLOAT_EQ(d.scalar("scalar_deviation_mm")->values[v], 4);
+  EXPECT_FLOAT_EQ(d.scalar("scalar_radius_mm")->values[v], 204);
+  EXPECT_FLOAT_EQ(d.scalar("scalar_confidence")->values[v], 0.5f);
+  // Normals: unit length, outward; radial on the plain cylinder.
+  const auto *nx = d.scalar("nx"), *ny = d.scalar("ny"), *nz = d.scalar("nz");
+  ASSERT_TRUE(nx && ny && nz);
+  for (size_t k = 0; k < d.xyz.size(); ++k) {
+    const double len = std::sqrt(nx->values[k] * nx->values[k] + ny->values[k] * ny->values[k] + nz->values[k] * nz->values[k]);
+    ASSERT_NEAR(len, 1, 1e-5) << k;
+    ASSERT_GT(nx->values[k] * d.xyz[k][0] + ny->values[k] * d.xyz[k][1], 0) << "inward normal at vertex " << k;
+  }
+  EXPECT_NEAR(ny->values[0], -1, 1e-6);  // crown of row 0: radial
+  EXPECT_NEAR(nx->values[v], 1, 0.05);   // the raised cell still faces 3 o'clock
+  // Its chainage neighbours see the slope: the wall rises from row 1 to row 2 and falls to row 3.
+  EXPECT_LT(nz->values[v - 4], 0);
+  EXPECT_GT(nz->values[v + 4], 0);
 }
 
 TEST(HeatmapPly, MeshWrapsTheSeamSkipsHolesAndFacesOutward) {
@@ -272,7 +379,14 @@ TEST(HeatmapPly, MeshWrapsTheSeamSkipsHolesAndFacesOutward) {
   EXPECT_EQ(d.faces.size(), 80u);
   EXPECT_EQ(d.rgb[0], (std::array<uint8_t, 3>{1, 2, 3}));  // camera colour, not deviation colour
   ASSERT_NE(d.scalar("quality"), nullptr);
-  ASSERT_NE(d.scalar("deviation_mm"), nullptr);
+  ASSERT_NE(d.scalar("scalar_deviation_mm"), nullptr);
+  const auto *nx = d.scalar("nx"), *ny = d.scalar("ny"), *nz = d.scalar("nz");
+  ASSERT_TRUE(nx && ny && nz);
+  for (size_t k = 0; k < d.xyz.size(); ++k) {
+    const Eigen::Vector3f n(nx->values[k], ny->values[k], nz->values[k]), radial(d.xyz[k][0], d.xyz[k][1], 0);
+    ASSERT_NEAR(n.norm(), 1, 1e-5) << k;
+    ASSERT_NEAR(n.dot(radial.normalized()), 1, 1e-5) << "a cylinder's normal is radial, outward, at vertex " << k;
+  }
   for (const auto& f : d.faces) {
     Eigen::Vector3f a(d.xyz[f[0]].data()), b(d.xyz[f[1]].data()), c(d.xyz[f[2]].data());
     Eigen::Vector3f n = (b - a).cross(c - a);
@@ -289,6 +403,14 @@ TEST(HeatmapPly, MeshWrapsTheSeamSkipsHolesAndFacesOutward) {
   EXPECT_EQ(faces, size_t(80 - 8));
   d = io::read_ply(t.file("mesh.ply"));
   EXPECT_EQ(d.xyz.size(), 47u);
+  // --mesh-colour deviation: the sheets' colours (inward blue), not the camera's.
+  set(g, 3, 3, -4);
+  map::write_mesh_ply(g, t.file("mesh_dev.ply"), "deviation", 5);
+  const io::PlyData dv = io::read_ply(t.file("mesh_dev.ply"));
+  const cv::Vec3b blue = map::deviation_rgb(-4, 5), white = map::deviation_rgb(0, 5);
+  EXPECT_EQ(dv.rgb[1], (std::array<uint8_t, 3>{white[0], white[1], white[2]}));
+  EXPECT_EQ(dv.rgb[3 * 8 + 3 - 1], (std::array<uint8_t, 3>{blue[0], blue[1], blue[2]}));  // one cell of row 2 unset
+  EXPECT_THROW(map::write_mesh_ply(g, t.file("mesh_bad.ply"), "quality", 5), UsageError);
   // A full row without data splits the mesh: rows 0-1 and 3-5 only.
   map::Grid h = make_grid(6, 8, 1.0, 10);
   for (int j = 0; j < 8; ++j) unset(h, 2, j);

@@ -319,3 +319,67 @@ TEST(ReportPage, PoseSourceSigmaAndEncoderOnlyChainage) {
   in.defects.defects.pop_back();
   EXPECT_EQ(report::render_html(in, report::ReportOptions{}).find("encoder alone"), std::string::npos);
 }
+
+// One low-confidence rule: the heat map's extremes over confident cells with the low-confidence
+// cells counted apart, one coverage figure with its definition, the unmeasured areas listed with
+// what was read there, and the rings crossing them out of the ovality maximum.
+TEST(ReportPage, LowConfidenceAreasListedAndKeptOutOfTheSummary) {
+  report::ReportInputs in;
+  in.meta.pipe_id = "P";
+  in.meta.date = "2026-01-02";
+  in.sidecars.push_back({"pipe.vtk", nlohmann::json{{"tool", "heatmap"},
+                                                    {"version", "1"},
+                                                    {"summary",
+                                                     {{"reference", "ring"},
+                                                      {"range_mm", 15},
+                                                      {"deviation_min_mm", -13.1},
+                                                      {"deviation_max_mm", 4.2},
+                                                      {"min_confidence", 0.3},
+                                                      {"low_confidence_cells", 310},
+                                                      {"low_confidence_deviation_min_mm", -29.29},
+                                                      {"low_confidence_deviation_max_mm", 27.09},
+                                                      {"cells_measured", 370},
+                                                      {"cells_total", 1000},
+                                                      {"coverage_pct", 97.23},
+                                                      {"coverage_definition", "cells with data of confidence >= 0.3"}}}}});
+  in.defects.source = "defects.json";
+  in.defects.info = {{"min_confidence", 0.3}, {"coverage_pct", 97.4}, {"measured_fraction", 0.972},
+                     {"summary", {{"unmeasured_areas", 2}}}};
+  report::UnmeasuredRow plate;
+  plate.id = 1, plate.chainage_start_m = 0.79, plate.chainage_end_m = 0.85, plate.clock_start = "3:45",
+  plate.clock_end = "5:15", plate.length_mm = 60, plate.arc_mm = 118, plate.area_mm2 = 7080, plate.cells = 400;
+  plate.cells_with_data = 380, plate.read_min_mm = -29.29, plate.read_median_mm = -21.5, plate.read_max_mm = 3.1;
+  plate.confidence_median = 0.05;
+  report::UnmeasuredRow hole = plate;
+  hole.id = 2, hole.chainage_start_m = 1.2, hole.chainage_end_m = 1.21, hole.cells_with_data = 0;
+  hole.read_min_mm = hole.read_median_mm = hole.read_max_mm = hole.confidence_median = NAN;
+  in.defects.unmeasured = {plate, hole};
+  report::PlotSeries ov{"astm", "#000", {0.70, 0.80, 0.82, 0.90}, {1.1, 3.06, 2.9, 1.4}};
+  in.ovality.source = "ovality.csv";
+  in.ovality.series = {ov};
+  const std::string html = report::render_html(in, report::ReportOptions{});
+  EXPECT_NE(html.find("deviation -13.10 &ndash; 4.20 mm over the cells of confidence &ge; 0.3; 310 low-confidence "
+                      "cells hatched on the sheets (read -29.29 &ndash; 27.09 mm there, not counted)"),
+            std::string::npos)
+      << html;
+  // One coverage figure, the heat map's, with its definition; neither of the old two.
+  EXPECT_NE(html.find("<th>Coverage</th><td>97.2 % of the wall <span class=\"sub\">(cells with data of confidence "
+                      "&gt;= 0.3)</span>"),
+            std::string::npos);
+  EXPECT_EQ(html.find("% of cells measured"), std::string::npos);
+  EXPECT_EQ(html.find("% of the wall measured"), std::string::npos);
+  EXPECT_EQ(html.find("97.4"), std::string::npos);
+  // The areas listed: chainage, clock, size, what was read; the unseen one says so.
+  EXPECT_NE(html.find("id=\"lowconf\""), std::string::npos);
+  EXPECT_NE(html.find("<td class=\"num\">0.790 &ndash; 0.850</td><td>3:45 &ndash; 5:15</td><td class=\"num\">60</td>"
+                      "<td class=\"num\">118</td><td class=\"num\">7080</td><td class=\"num\">95 %</td>"
+                      "<td class=\"num\">-21.50</td><td class=\"num\">-29.29 &ndash; 3.10</td><td class=\"num\">0.05</td>"),
+            std::string::npos)
+      << html;
+  EXPECT_NE(html.find("0 % (unseen)"), std::string::npos);
+  // Ovality: 0.80 and 0.82 m cross the plate: the maximum is 1.40 % at 0.900 m, the plate's flagged.
+  EXPECT_NE(html.find("median 1.40 %, max 1.40 % at 0.900 m (2 rings); 2 rings crossing low-confidence or unseen "
+                      "areas left out (up to 3.06 % at 0.800 m, not reliable)"),
+            std::string::npos)
+      << html;
+}

@@ -189,6 +189,29 @@ NoiseModel noise_model(const Grid& g, const cv::Mat1f& dev, const DefectOptions&
   return nm;
 }
 
+namespace {
+// What the grid holds in an unmeasured area's cells: a dark plate's wrong radii, for the report.
+void read_there(const Grid& g, const std::vector<Cell>& cells, UnmeasuredArea& a) {
+  std::vector<float> dev, conf;
+  for (const Cell& k : cells) {
+    const float d = g.deviation_mm(k.r, k.c);
+    if (!std::isfinite(d)) continue;
+    dev.push_back(d);
+    conf.push_back(g.confidence(k.r, k.c));
+  }
+  a.cells_with_data = int(dev.size());
+  if (dev.empty()) return;
+  auto median = [](std::vector<float>& v) {
+    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+    return double(v[v.size() / 2]);
+  };
+  a.read_min_mm = *std::min_element(dev.begin(), dev.end());
+  a.read_max_mm = *std::max_element(dev.begin(), dev.end());
+  a.read_median_mm = median(dev);
+  a.confidence_median = median(conf);
+}
+}  // namespace
+
 UnmeasuredAreas unmeasured_areas(const Grid& g, const cv::Mat1b& measured, const DefectOptions& o) {
   const int R = measured.rows, N = measured.cols;
   const double cell_mm2 = g.step_mm * g.arc_step_mm();
@@ -209,6 +232,7 @@ UnmeasuredAreas unmeasured_areas(const Grid& g, const cv::Mat1b& measured, const
     if (a.area_mm2 < o.min_unmeasured_area_mm2) continue;
     for (const Cell& k : cs) out.listed_mask(k.r, k.c) = 1;
     a.extent = extent_of(g, cs);
+    read_there(g, cs, a);
     out.listed_mm2 += a.area_mm2;
     out.listed.push_back(a);
   }

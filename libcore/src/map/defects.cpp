@@ -102,8 +102,15 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
     if (poses && poses->has_std) defects.back()["chainage_std_m"] = rounded(poses->rows[i].chainage_std_m, 4);
     if (poses && poses->has_encoder) defects.back()["encoder_chainage_m"] = rounded(poses->rows[i].encoder_chainage_m, 4);
   }
-  for (const UnmeasuredArea& a : res.unmeasured)
-    unmeasured.push_back({{"id", a.id}, {"extent", extent_json(a.extent)}, {"area_mm2", rounded(a.area_mm2, 1)}, {"cells", a.cells}});
+  for (const UnmeasuredArea& a : res.unmeasured) {
+    unmeasured.push_back({{"id", a.id}, {"extent", extent_json(a.extent)}, {"area_mm2", rounded(a.area_mm2, 1)}, {"cells", a.cells},
+                          {"cells_with_data", a.cells_with_data}});
+    if (a.cells_with_data > 0)
+      unmeasured.back()["read"] = {{"deviation_min_mm", rounded(a.read_min_mm, 3)},
+                                   {"deviation_median_mm", rounded(a.read_median_mm, 3)},
+                                   {"deviation_max_mm", rounded(a.read_max_mm, 3)},
+                                   {"confidence_median", rounded(a.confidence_median, 3)}};
+  }
   const size_t cells = res.measured_cells + res.unmeasured_cells;
   return {{"pipe_id", g.pipe_id},
           {"date", g.date},
@@ -127,6 +134,9 @@ nlohmann::json defects_json(const Grid& g, const DefectOptions& o, const DefectR
           {"severity_limits_pct_dn", {{"moderate", o.moderate_pct}, {"severe", o.severe_pct}}},
           {"rejected_spike_cells", res.rejected_cells},
           {"measured_fraction", rounded(cells ? double(res.measured_cells) / double(cells) : 0.0, 5)},
+          {"coverage_pct", rounded(100 * coverage_fraction(g, o.min_confidence), 3)},
+          {"coverage_definition", coverage_definition(o.min_confidence)},
+          {"min_confidence", o.min_confidence},
           {"unmeasured_total_mm2", rounded(res.unmeasured_total_mm2, 1)},
           {"summary", {{"defects", res.defects.size()}, {"severe", severe}, {"unmeasured_areas", res.unmeasured.size()}}},
           {"defects", defects},

@@ -431,4 +431,20 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
   return g;
 }
 
+double coverage_fraction(const Grid& g, double min_confidence) {
+  const long total = long(g.rows()) * g.rays;
+  if (total <= 0) return 0;
+  long covered = 0;
+  for (int i = 0; i < g.rows(); ++i) {
+    const float *r = g.radius_mm[i], *c = g.confidence[i];
+    for (int j = 0; j < g.rays; ++j) covered += std::isfinite(r[j]) && c[j] >= min_confidence;
+  }
+  return double(covered) / double(total);
+}
+
+std::string coverage_definition(double min_confidence) {
+  return "cells with data (measured, or interpolated between rings) of confidence >= " +
+         io::format_double(min_confidence) + ", of all cells over the scanned chainage and the full circumference";
+}
+
 }  // namespace pipescan::map

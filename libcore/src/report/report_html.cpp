@@ -120,10 +120,28 @@ void pipeline_rows(Page& p, const ReportInputs& in) {
     std::string v = "reference " + html_escape(json_text(heat, "reference")) + ", colour range &plusmn;" +
                     or_na(json_number(heat, "range_mm"), 1) + " mm, deviation " + or_na(json_number(heat, "deviation_min_mm"), 2) +
                     " &ndash; " + or_na(json_number(heat, "deviation_max_mm"), 2) + " mm";
-    const auto meas = json_number(heat, "cells_measured"), total = json_number(heat, "cells_total");
-    if (meas && total && *total > 0) v += ", " + fixed(100 * *meas / *total, 1) + " % of cells measured";
+    if (auto mc = json_number(heat, "min_confidence")) {
+      v += " over the cells of confidence &ge; " + html_escape(io::format_double(*mc));
+      const auto low = json_number(heat, "low_confidence_cells");
+      if (low && *low > 0)
+        v += "; " + fixed(*low, 0) + " low-confidence cells hatched on the sheets (read " +
+             or_na(json_number(heat, "low_confidence_deviation_min_mm"), 2) + " &ndash; " +
+             or_na(json_number(heat, "low_confidence_deviation_max_mm"), 2) + " mm there, not counted)";
+    }
     p.row("Heat map", v);
   }
+}
+
+// The one coverage figure: the heat map's (its sheets show it), else the defect grid's, with the
+// definition they share (map::coverage_definition).
+void coverage_row(Page& p, const ReportInputs& in) {
+  const nlohmann::json& heat = summary_of(in.sidecars, "heatmap", "pipe.vtk");
+  const nlohmann::json& info = in.defects.info;
+  const nlohmann::json* src = json_number(heat, "coverage_pct") ? &heat : json_number(info, "coverage_pct") ? &info : nullptr;
+  if (!src) return;
+  std::string def = json_text(*src, "coverage_definition");
+  p.row("Coverage", fixed(*json_number(*src, "coverage_pct"), 1) + " % of the wall" +
+                        (def.empty() ? "" : " <span class=\"sub\">(" + html_escape(def) + ")</span>"));
 }
 
 void defects_rows(Page& p, const ReportInputs& in) {
@@ -145,36 +163,56 @@ void defects_rows(Page& p, const ReportInputs& in) {
     p.row("Defects", v);
     auto um = json_number(def, "unmeasured_areas");
     if (!um && info.contains("summary")) um = json_number(info["summary"], "unmeasured_areas");
-    if (um) p.row("Unmeasured areas", fixed(*um, 0) + (json_number(info, "measured_fraction")
-                                                           ? ", " + fixed(100 * *json_number(info, "measured_fraction"), 1) +
-                                                                 " % of the wall measured"
-                                                           : ""));
+    if (um)
+      p.row("Low-confidence and unseen areas",
+            fixed(*um, 0) + (*um > 0 ? " (listed under <a href=\"#lowconf\">Low-confidence and unseen areas</a>)" : ""));
   } else {
     p.row("Defects", "<span class=\"none\">no defect table</span>");
   }
 }
 
+// A ring crossing a low-confidence or unseen area reads that area's wrong radii somewhere on its
+// circumference: its ovality is left out of the maximum (and said so).
+bool in_unmeasured(double chainage_m, const std::vector<UnmeasuredRow>& areas) {
+  for (const UnmeasuredRow& a : areas)
+    if (chainage_m >= a.chainage_start_m - 1e-9 && chainage_m <= a.chainage_end_m + 1e-9) return true;
+  return false;
+}
+
 void ovality_row(Page& p, const ReportInputs& in) {
-  if (!in.ovality.series.empty()) {
-    const PlotSeries& s = in.ovality.series[0];
-    double best = -INFINITY, at = 0;
-    std::vector<double> vals;
-    for (size_t i = 0; i < s.y.size(); ++i)
-      if (std::isfinite(s.y[i])) {
-        vals.push_back(s.y[i]);
-        if (s.y[i] > best) best = s.y[i], at = s.x[i];
-      }
-    if (!vals.empty()) {
-      std::nth_element(vals.begin(), vals.begin() + long(vals.size() / 2), vals.end());
-      p.row("Ovality (ASTM F1216)", "median " + fixed(vals[vals.size() / 2], 2) + " %, max " + fixed(best, 2) +
-                                        " % at " + fixed(at, 3) + " m (" + std::to_string(vals.size()) + " rings)");
+  if (in.ovality.series.empty()) return;
+  const PlotSeries& s = in.ovality.series[0];
+  double best = -INFINITY, at = 0, flagged_best = -INFINITY, flagged_at = 0;
+  size_t flagged = 0;
+  std::vector<double> vals;
+  for (size_t i = 0; i < s.y.size(); ++i) {
+    if (!std::isfinite(s.y[i])) continue;
+    if (in_unmeasured(s.x[i], in.defects.unmeasured)) {
+      ++flagged;
+      if (s.y[i] > flagged_best) flagged_best = s.y[i], flagged_at = s.x[i];
+      continue;
     }
+    vals.push_back(s.y[i]);
+    if (s.y[i] > best) best = s.y[i], at = s.x[i];
   }
+  std::string v;
+  if (!vals.empty()) {
+    std::nth_element(vals.begin(), vals.begin() + long(vals.size() / 2), vals.end());
+    v = "median " + fixed(vals[vals.size() / 2], 2) + " %, max " + fixed(best, 2) + " % at " + fixed(at, 3) + " m (" +
+        std::to_string(vals.size()) + " rings)";
+  } else if (flagged) {
+    v = "n/a";
+  }
+  if (flagged)
+    v += "; " + std::to_string(flagged) + " rings crossing low-confidence or unseen areas left out (up to " +
+         fixed(flagged_best, 2) + " % at " + fixed(flagged_at, 3) + " m, not reliable)";
+  if (!v.empty()) p.row("Ovality (ASTM F1216)", v);
 }
 
 void summary_section(Page& p, const ReportInputs& in) {
   p.html << "<h2 id=\"summary\">Summary</h2>\n<table class=\"kv\">\n";
   pipeline_rows(p, in);
+  coverage_row(p, in);
   defects_rows(p, in);
   ovality_row(p, in);
   p.html << "</table>\n";
@@ -193,8 +231,40 @@ void heatmap_section(Page& p, const ReportInputs& in) {
     h << "<figure><img class=\"sheet\" width=\"" << be32(16) << "\" height=\"" << be32(20) << "\" alt=\"heat map "
       << html_escape(in.sheets[i].name) << "\" src=\"data:image/png;base64," << base64(b) << "\">\n<figcaption>sheet "
       << (i + 1) << " of " << in.sheets.size() << " (" << html_escape(in.sheets[i].name)
-      << "): radius deviation, blue inward, red outward, grey no data</figcaption></figure>\n";
+      << "): radius deviation, blue inward, red outward, grey no data, hatched low confidence</figcaption></figure>\n";
   }
+}
+
+// defects.json's listed unmeasured areas: where, how large, and what the grid read there.
+void low_confidence_section(Page& p, const ReportInputs& in) {
+  auto& h = p.html;
+  if (in.defects.source != "defects.json") return;
+  h << "<h2 id=\"lowconf\">Low-confidence and unseen areas</h2>\n";
+  const nlohmann::json& info = in.defects.info;
+  const std::string thr = json_number(info, "min_confidence") ? io::format_double(*json_number(info, "min_confidence")) : "";
+  if (in.defects.unmeasured.empty()) {
+    h << "<p>none listed (" << html_escape(in.defects.source) << ")</p>\n";
+    return;
+  }
+  h << "<p>Cells without data (unseen) or of confidence below " << (thr.empty() ? "the defects tool's --min-confidence" : html_escape(thr))
+    << ": never defects, hatched (low confidence) or grey (no data) on the heat-map sheets, left out of the deviation "
+       "extremes, the coverage and the ovality maximum. What was read there is listed, not trusted (a dark surface "
+       "reads wrong radii).</p>\n";
+  h << "<table class=\"list\">\n<tr><th>id</th><th>chainage (m)</th><th>clock</th><th>length (mm)</th><th>width (mm)</th>"
+       "<th>area (mm&sup2;)</th><th>cells with data</th><th>read (mm): median</th><th>min &ndash; max</th>"
+       "<th>confidence (median)</th></tr>\n";
+  for (const UnmeasuredRow& u : in.defects.unmeasured) {
+    const bool read = std::isfinite(u.read_median_mm);
+    std::string with_data = "n/a";
+    if (u.cells_with_data >= 0 && u.cells > 0)
+      with_data = fixed(100.0 * u.cells_with_data / u.cells, 0) + " %" + (u.cells_with_data == 0 ? " (unseen)" : "");
+    h << "<tr>" << num_td(std::to_string(u.id)) << num_td(fixed(u.chainage_start_m, 3) + " &ndash; " + fixed(u.chainage_end_m, 3))
+      << "<td>" << html_escape(u.clock_start) << " &ndash; " << html_escape(u.clock_end) << "</td>"
+      << num_td(fixed(u.length_mm, 0)) << num_td(fixed(u.arc_mm, 0)) << num_td(fixed(u.area_mm2, 0)) << num_td(with_data)
+      << num_td(read ? fixed(u.read_median_mm, 2) : "") << num_td(read ? fixed(u.read_min_mm, 2) + " &ndash; " + fixed(u.read_max_mm, 2) : "")
+      << num_td(std::isfinite(u.confidence_median) ? fixed(u.confidence_median, 2) : "") << "</tr>\n";
+  }
+  h << "</table>\n";
 }
 
 // Where the encoder alone would have put the worst defects (when raycast ran on fuseposes'
@@ -293,6 +363,7 @@ std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
   deployment_section(p, in.meta);
   summary_section(p, in);
   heatmap_section(p, in);
+  low_confidence_section(p, in);
   defects_section(p, in, opt);
   ovality_section(p, in, opt);
   versions_section(p, in);

@@ -290,6 +290,53 @@ std::string jdefect_str(const nlohmann::json& j, const std::string& key, const s
     throw DataError(path, "defects[" + std::to_string(i) + "]." + key + ": expected a string");
   return it->get<std::string>();
 }
+
+double opt_num(const nlohmann::json& j, const std::string& key) {
+  const auto v = json_number(j, key);
+  return v ? *v : kNaN;
+}
+
+// defects.json's `unmeasured` list (absent in older files: none).
+std::vector<UnmeasuredRow> read_unmeasured(const nlohmann::json& j, const std::string& path) {
+  std::vector<UnmeasuredRow> out;
+  auto list = j.find("unmeasured");
+  if (list == j.end()) return out;
+  if (!list->is_array()) throw DataError(path, "'unmeasured': expected an array");
+  for (size_t i = 0; i < list->size(); ++i) {
+    const nlohmann::json& e = (*list)[i];
+    const std::string at = "unmeasured[" + std::to_string(i) + "]";
+    if (!e.is_object()) throw DataError(path, at + ": expected an object");
+    auto ext = e.find("extent");
+    if (ext == e.end() || !ext->is_object()) throw DataError(path, at + ".extent: expected an object");
+    auto need = [&](const nlohmann::json& o, const std::string& key) {
+      auto v = json_number(o, key);
+      if (!v) throw DataError(path, at + "." + key + ": expected a number");
+      return *v;
+    };
+    UnmeasuredRow u;
+    u.id = int(need(e, "id"));
+    u.chainage_start_m = need(*ext, "chainage_start_m");
+    u.chainage_end_m = need(*ext, "chainage_end_m");
+    u.clock_start_deg = need(*ext, "clock_start_deg");
+    u.clock_end_deg = need(*ext, "clock_end_deg");
+    u.clock_start = json_text(*ext, "clock_start");
+    u.clock_end = json_text(*ext, "clock_end");
+    u.length_mm = need(*ext, "length_mm");
+    u.arc_mm = need(*ext, "arc_mm");
+    u.area_mm2 = need(e, "area_mm2");
+    u.cells = int(need(e, "cells"));
+    if (auto c = json_number(e, "cells_with_data")) u.cells_with_data = int(*c);
+    auto rd = e.find("read");
+    if (rd != e.end() && rd->is_object()) {
+      u.read_min_mm = opt_num(*rd, "deviation_min_mm");
+      u.read_median_mm = opt_num(*rd, "deviation_median_mm");
+      u.read_max_mm = opt_num(*rd, "deviation_max_mm");
+      u.confidence_median = opt_num(*rd, "confidence_median");
+    }
+    out.push_back(u);
+  }
+  return out;
+}
 }  // namespace
 
 DefectTable read_defects(const std::string& derived_dir) {
@@ -328,8 +375,10 @@ DefectTable read_defects(const std::string& derived_dir) {
       if (e.contains("encoder_chainage_m")) d.encoder_chainage_m = jdefect_num(e, "encoder_chainage_m", json_path, i);
       t.defects.push_back(d);
     }
+    t.unmeasured = read_unmeasured(j, json_path);
     for (auto it = j.begin(); it != j.end(); ++it)
-      if (it->is_number() || (it.key() == "summary" && it->is_object())) t.info[it.key()] = *it;
+      if (it->is_number() || (it.key() == "summary" && it->is_object()) || it.key() == "coverage_definition")
+        t.info[it.key()] = *it;
     return t;
   }
   if (!fs::exists(csv_path)) return t;

@@ -9,6 +9,7 @@
 //   positive: the wall is farther from the axis, a depression outward    -> "outward" (dimple)
 #include <opencv2/core.hpp>
 #include <limits>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -88,6 +89,10 @@ struct UnmeasuredArea {
   CellExtent extent;
   double area_mm2 = 0;
   int cells = 0;
+  // What the grid read there: its cells with data (the rest are unseen) and their deviation
+  // (the grid's, as the heat-map sheets show it) and confidence; NaN when none has data.
+  int cells_with_data = 0;
+  double read_min_mm = NAN, read_median_mm = NAN, read_max_mm = NAN, confidence_median = NAN;
 };
 
 struct DefectResult {

@@ -69,6 +69,18 @@ struct Grid {
   }
 };
 
+// The confidence below which a cell with data is low-confidence, in every output: hatched on the
+// heat-map sheets, left out of the deviation extremes, the colour range and the coverage, never
+// part of a defect (the defects tool's --min-confidence; raycast's and align-scans' defaults).
+constexpr double kMinConfidence = 0.3;
+
+// Coverage, the one figure every output states: the fraction of the grid's cells (every row from
+// the first to the last with data, every clock) that hold data (measured, or interpolated between
+// rings at most --max-gap-mm apart) of confidence >= min_confidence. 0 for an empty grid.
+double coverage_fraction(const Grid& grid, double min_confidence);
+// A one-line statement of that definition, for reports and sidecars.
+std::string coverage_definition(double min_confidence);
+
 // One ring as read, for a caller that needs the rings themselves too (the defects tool's
 // ovality): radius per ray (NaN for an invalid ray: empty radius_mm) and its confidence.
 using RingCallback = std::function<void(long frame, double chainage_m, const std::vector<double>& radius_mm,

@@ -79,9 +79,19 @@ struct DefectRow {
   double chainage_std_m = std::numeric_limits<double>::quiet_NaN();
   double encoder_chainage_m = std::numeric_limits<double>::quiet_NaN();
 };
+// A listed unmeasured area of defects.json: unseen cells and cells of low confidence.
+struct UnmeasuredRow {
+  int id = 0;
+  double chainage_start_m = 0, chainage_end_m = 0, clock_start_deg = 0, clock_end_deg = 0;
+  std::string clock_start, clock_end;
+  double length_mm = 0, arc_mm = 0, area_mm2 = 0;
+  int cells = 0, cells_with_data = -1;  // -1: not stated (older defects.json)
+  double read_min_mm = NAN, read_median_mm = NAN, read_max_mm = NAN, confidence_median = NAN;
+};
 struct DefectTable {
   std::string source;  // "defects.json", "defects.csv" or "" (no defect table)
   std::vector<DefectRow> defects;
+  std::vector<UnmeasuredRow> unmeasured;  // defects.json's `unmeasured` (none from defects.csv)
   nlohmann::json info = nlohmann::json::object();  // defects.json's top-level numbers (threshold, sigma ...)
 };
 // <derived>/defects.json, else defects.csv (the defects tool). Throws DataError for a file that
