@@ -59,9 +59,14 @@ TEST(LowConfidenceE2E, BlackPlateHatchedListedAndKeptOutOfTheSummary) {
 
   // The heat map: low-confidence cells counted, the extremes from the confident ones only.
   const nlohmann::json heat = read_json(out + "/heatmap/sheet_001.png.meta.json")["summary"];
+  // The plate's cells of confidence 0.02-0.04 read -29.3 and +27.1 mm: counted apart. (The
+  // confident extreme left, -21.9 mm at confidence 0.33, is a ray grazing plate 2's far edge at
+  // 0.72 m, 9 o'clock: a spike the defects tool rejects, not a low-confidence cell.)
   EXPECT_GT(heat["low_confidence_cells"].get<long>(), 50) << heat.dump();
-  EXPECT_GT(heat["deviation_min_mm"].get<double>(), -16.0) << "a low-confidence cell set the extreme: " << heat.dump();
-  EXPECT_LT(heat["deviation_max_mm"].get<double>(), 16.0) << heat.dump();
+  EXPECT_LT(heat["low_confidence_deviation_min_mm"].get<double>(), -25.0) << heat.dump();
+  EXPECT_GT(heat["low_confidence_deviation_max_mm"].get<double>(), 20.0) << heat.dump();
+  EXPECT_GT(heat["deviation_min_mm"].get<double>(), -25.0) << "a low-confidence cell set the extreme: " << heat.dump();
+  EXPECT_LT(heat["deviation_max_mm"].get<double>(), 5.0) << "a low-confidence cell set the extreme: " << heat.dump();
   const double coverage = heat["coverage_pct"].get<double>();
   EXPECT_GT(coverage, 80.0);
   EXPECT_LT(coverage, 100.0);
@@ -83,7 +88,8 @@ TEST(LowConfidenceE2E, BlackPlateHatchedListedAndKeptOutOfTheSummary) {
                  std::abs(std::remainder(d["centre_clock_deg"].get<double>() - 135, 360.0)) < 20)
         << d.dump();
 
-  // The sheet: the plate's centre pixel neighbourhood is hatched (the hatch colour, 40 40 40).
+  // The sheet: the plate's centre pixel neighbourhood is hatched (light lines, 225 225 225, on the
+  // dark blue of what was read there).
   const cv::Mat3b sheet = cv::imread(out + "/heatmap/sheet_001.png", cv::IMREAD_COLOR);
   ASSERT_FALSE(sheet.empty());
   const double from = heat["chainage0_m"].get<double>() - heat["step_mm"].get<double>() / 2000,
@@ -92,7 +98,7 @@ TEST(LowConfidenceE2E, BlackPlateHatchedListedAndKeptOutOfTheSummary) {
   const int px = ml + int((0.82 - from) / (to - from) * W), py = mt + int(135.0 / 360 * H);
   int hatch = 0;
   for (int y = py - 10; y <= py + 10; ++y)
-    for (int x = px - 10; x <= px + 10; ++x) hatch += sheet(y, x) == cv::Vec3b(40, 40, 40);
+    for (int x = px - 10; x <= px + 10; ++x) hatch += sheet(y, x) == cv::Vec3b(225, 225, 225);
   EXPECT_GT(hatch, 40) << "no hatching at the black plate (" << px << ", " << py << ")";
 
   // report.html: one coverage figure, the area listed, the plate out of the ovality maximum.

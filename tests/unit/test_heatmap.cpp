@@ -168,7 +168,7 @@ TEST(HeatmapSheet, LowConfidenceCellsAreHatchedAndLeftOutOfRangeAndCoverage) {
   for (int y = 95; y < 105; ++y)
     for (int x = 445; x < 455; ++x) {
       const cv::Vec3b b = img(mt + y, ml + x), c(b[2], b[1], b[0]);
-      hatch += c == cv::Vec3b(40, 40, 40);
+      hatch += c == cv::Vec3b(225, 225, 225);  // light lines on the dark blue of -25 mm
       read += c == map::deviation_rgb(-25, 5);
     }
   EXPECT_GT(hatch, 15);  // 2 px in 7 of diagonal lines

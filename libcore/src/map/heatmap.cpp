@@ -50,8 +50,12 @@ int exact_decimals(double v) {
 }
 
 const cv::Scalar kBlack(0, 0, 0), kText(30, 30, 30);
-// Hatching of low-confidence cells: dark diagonal lines over the colour of what was read there.
-const cv::Vec3b kHatchRgb(40, 40, 40);
+// Hatching of low-confidence cells: diagonal lines over the colour of what was read there, dark
+// on a light colour and light on a dark one (the scale's dark blue and red ends).
+const cv::Vec3b kHatchRgb(40, 40, 40), kHatchLightRgb(225, 225, 225);
+cv::Vec3b hatch_on(const cv::Vec3b& c) {
+  return 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2] < 110 ? kHatchLightRgb : kHatchRgb;
+}
 constexpr int kHatchPeriodPx = 7, kHatchWidthPx = 2;
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 
@@ -230,7 +234,7 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
         const bool low = n_low > n;
         c = n + n_low == 0 ? kUnmeasuredRgb
                            : deviation_rgb(float((low ? s_low / n_low : s / n) - opt.centre_mm), range_mm);
-        if (low && (x + y) % kHatchPeriodPx < kHatchWidthPx) c = kHatchRgb;
+        if (low && (x + y) % kHatchPeriodPx < kHatchWidthPx) c = hatch_on(c);
         any_low = any_low || low;
       }
       img(mt + y, ml + x) = cv::Vec3b(c[2], c[1], c[0]);  // RGB -> BGR
@@ -299,7 +303,7 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
                                   ? cv::Vec3b(kHatchRgb[2], kHatchRgb[1], kHatchRgb[0])
                                   : cv::Vec3b(255, 255, 255);
     cv::rectangle(img, cv::Rect(bx - 1, sy - 1, bw + 2, 16), kBlack, 1);
-    text(img, "confidence < " + io::format_double(opt.min_confidence), {bx + bw + 9, sy + 12}, 0.45);
+    text(img, "conf. < " + io::format_double(opt.min_confidence), {bx + bw + 9, sy + 12}, 0.45);
   }
   return img;
 }
