@@ -16,6 +16,7 @@ set(pipescan_test_costs
   HeatmapE2E.LabPlatesAppearAtTheirChainageClockAndHeight 39
   Raycast.DiameterOf300_600_700mmPipes 31
   DefectsE2E.SceneDefectsFoundAndMeasured 25
+  LowConfidenceE2E.BlackPlateHatchedListedAndKeptOutOfTheSummary 14
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
   RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15
   UndistortE2E.ChessboardCornersShareRowsInTheRectifiedPair 13

@@ -15,9 +15,12 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "pipescan/io/ply.hpp"
+#include "pipescan/map/heatmap.hpp"
 #include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
@@ -277,6 +280,57 @@ TEST(HeatmapTool, VtkPlyReaderTakesColourAndNormals) {
     EXPECT_NEAR(ny, d.scalar("ny")->values[0], 1e-4) << f;
     EXPECT_EQ(rgb, 1) << f;
   }
+}
+
+// --defects outlines the defects (the sheet differs only by them), --range-percentile tightens
+// the automatic range, --mesh-colour deviation gives mesh.ply the sheets' colours.
+TEST(HeatmapTool, DefectOutlinesTighterRangeAndSheetColouredMesh) {
+  ToolRun plain("--no-vtk --no-exr --range-percentile 99.9");
+  ASSERT_EQ(plain.r.exit_code, 0) << plain.r.err;
+  const std::string defects = plain.t.file("defects.json");
+  test::write_file(defects, R"({"defects":[{"id":4,"extent":{"chainage_start_m":1.30,"chainage_end_m":1.34,)"
+                            R"("clock_start_deg":80,"clock_end_deg":100}}]})");
+  ToolRun dressed("--no-vtk --no-exr --defects " + q(defects) + " --range-percentile 90 --mesh-colour deviation");
+  ASSERT_EQ(dressed.r.exit_code, 0) << dressed.r.err;
+  const auto meta_a = nlohmann::json::parse(read_file(plain.out + "/heatmap/sheet_001.png.meta.json"))["summary"];
+  const auto meta_b = nlohmann::json::parse(read_file(dressed.out + "/heatmap/sheet_001.png.meta.json"))["summary"];
+  EXPECT_EQ(meta_b["outlined_defects"], 1);
+  // The 5 mm bump is 0.45 % of the cells: the 99.9th percentile is in it (range 5 mm), the 90th
+  // on the flat wall (the 0.1 mm floor).
+  EXPECT_DOUBLE_EQ(meta_a["range_mm"].get<double>(), 5.0);
+  EXPECT_LT(meta_b["range_mm"].get<double>(), 1.0);
+  ToolRun outlined("--no-vtk --no-exr --no-ply --range-percentile 99.9 --defects " + q(defects));
+  ASSERT_EQ(outlined.r.exit_code, 0) << outlined.r.err;
+  const cv::Mat3b a = cv::imread(plain.out + "/heatmap/sheet_001.png"), b = cv::imread(outlined.out + "/heatmap/sheet_001.png");
+  ASSERT_EQ(a.size(), b.size());
+  cv::Mat diff;
+  cv::absdiff(a, b, diff);
+  cv::Mat1b changed;
+  cv::cvtColor(diff, changed, cv::COLOR_BGR2GRAY);
+  const cv::Rect box = cv::boundingRect(changed > 0);
+  // The plot spans 0.9975-1.6025 m over 2000 px from x = 90; the box is 1.30-1.34 m, 80-100 deg.
+  const double px_per_m = 2000 / 0.605;
+  EXPECT_NEAR(box.x, 90 + (1.30 - 0.9975) * px_per_m, 6) << box;
+  EXPECT_NEAR(box.x + box.width, 90 + (1.34 - 0.9975) * px_per_m, 6) << box;
+  EXPECT_NEAR(box.y + box.height, 74 + 100.0 / 360 * 720, 6) << box;
+  EXPECT_LT(box.y, 74 + 80.0 / 360 * 720 - 5) << "no id above the box: " << box;
+  // mesh.ply in the sheets' colours: the bump's vertices dark blue (inward), like the sheet.
+  const io::PlyData m = io::read_ply(dressed.out + "/mesh.ply");
+  const auto* dev = m.scalar("scalar_deviation_mm");
+  ASSERT_NE(dev, nullptr);
+  const double range = meta_b["range_mm"].get<double>();
+  for (size_t i = 0; i < m.xyz.size(); i += 97) {
+    const cv::Vec3b c = map::deviation_rgb(dev->values[i], range);
+    ASSERT_EQ(m.rgb[i], (std::array<uint8_t, 3>{c[0], c[1], c[2]})) << i;
+  }
+  // A bad defects file or colour name is refused, naming it.
+  test::write_file(defects, "{\"defects\": 3}");
+  ToolRun bad("--defects " + q(defects));
+  EXPECT_EQ(bad.r.exit_code, 1);
+  EXPECT_NE(bad.r.err.find("defects.json"), std::string::npos) << bad.r.err;
+  ToolRun bad_colour("--mesh-colour quality");
+  EXPECT_EQ(bad_colour.r.exit_code, 2);
+  EXPECT_NE(bad_colour.r.err.find("--mesh-colour"), std::string::npos) << bad_colour.r.err;
 }
 
 TEST(HeatmapTool, RerunIsByteIdenticalAndOptionsApply) {
