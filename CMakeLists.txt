@@ -38,6 +38,8 @@ find_package(Threads REQUIRED)
 # libdeflate for the frame loops' PNG decoding (io/png.hpp: inflate was most of triangulate's CPU).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+# cairo + pango for report --pdf; their headers stay in libcore/src/report/pdf_cairo.cpp.
+pkg_check_modules(PANGOCAIRO REQUIRED IMPORTED_TARGET pangocairo cairo-pdf)
 # VTK for the heat map's pipe.vtk (ParaView); its headers stay in libcore/src/map/vtk_export.cpp.
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOLegacy)
 # PCL for align-scans' ICP; its headers stay in libcore/src/align/icp_pcl.cpp (src/*/*_pcl.cpp).

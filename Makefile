@@ -6,10 +6,12 @@ CTEST_ARGS ?=
 # Build and run-time libraries (Debian 12 package names).
 DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev libeigen3-dev \
   libceres-dev libboost-program-options-dev libopenexr-dev libgtest-dev libbenchmark-dev \
-  nlohmann-json3-dev libdeflate-dev libspng-dev clang libfuzzer-14-dev
+  nlohmann-json3-dev libdeflate-dev libspng-dev clang libfuzzer-14-dev \
+  libcairo2-dev libpango1.0-dev
 # Peer tools the checks compare against (MeshLab, PCL, OpenEXR, VTK, scikit-learn, Chromium).
 # Tests that need one skip with a message when it is absent; CI installs them all.
-DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time
+DEPS_CHECK := meshlab xvfb xauth pcl-tools openexr python3-vtk9 python3-sklearn python3-numpy chromium opencv-doc time \
+  poppler-utils
 
 .PHONY: all build deps deps-check test test-fast test-asan test-asan-quick fuzz fuzz-build fuzz-smoke demo bench clean help
 # Prerequisites run one after the other, in the order written (apt before the build).

@@ -12,6 +12,11 @@ target_link_libraries(pipescan_core PUBLIC
   ${OpenCV_LIBS} Eigen3::Eigen Boost::program_options Ceres::ceres OpenEXR::OpenEXR
   nlohmann_json::nlohmann_json Threads::Threads)
 target_link_libraries(pipescan_core PRIVATE ${VTK_LIBRARIES} PkgConfig::LIBDEFLATE)
+# cairo/pango's include paths on report/pdf_cairo.cpp alone: the other sources' commands (and
+# their ccache entries) stay as they are.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/report/pdf_cairo.cpp PROPERTIES
+  INCLUDE_DIRECTORIES "${PANGOCAIRO_INCLUDE_DIRS}" COMPILE_OPTIONS "${PANGOCAIRO_CFLAGS_OTHER}")
+target_link_libraries(pipescan_core PRIVATE ${PANGOCAIRO_LINK_LIBRARIES})
 target_compile_options(pipescan_core PRIVATE -Wall -Wextra)
 
 # OpenCV's image codecs as a module that io/codecs.cpp dlopens on first use (cv::imread,

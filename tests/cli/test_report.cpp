@@ -222,3 +222,70 @@ TEST(ReportCli, ChromiumScreenshot) {
     }
   EXPECT_GT(blue, 500);
 }
+
+// --pdf: report.pdf beside the page, checked page by page with poppler: A4 portrait pages with
+// the header and "page n of m", the heat-map sheets on landscape pages, every page rendered with
+// ink on it, the tables' text present (a hostile pipe_id is text, not markup).
+TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install poppler-utils", "pdfinfo", "pdftotext", "pdftoppm");
+  Derived d;
+  // Three sheets (0.25 m each over 1.0-1.6 m... at whole multiples: 1.00-1.25, 1.25-1.50, 1.50-1.75).
+  auto h = run_tool("heatmap", "--no-exr --no-ply --no-vtk --sheet-length-m 0.25 " + q(d.dep) + " " + q(d.out + "/rings") +
+                                   " " + q(d.out));
+  ASSERT_EQ(h.exit_code, 0) << h.err;
+  auto r = d.report("--pdf");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string pdf = d.out + "/report.pdf";
+  ASSERT_TRUE(fs::exists(pdf));
+  ASSERT_TRUE(fs::exists(pdf + ".meta.json"));
+  auto info = run_shell("pdfinfo -f 1 -l 99 " + q(pdf));
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(info.out, m, std::regex("Pages:\\s+([0-9]+)"))) << info.out;
+  const int pages = std::stoi(m[1].str());
+  EXPECT_GE(pages, 4) << info.out;  // at least one portrait page and the three sheets
+  // Page sizes: portrait A4 first, the last three landscape.
+  std::vector<std::pair<double, double>> size;
+  const std::regex re("Page\\s+[0-9]+ size:\\s+([0-9.]+) x ([0-9.]+) pts");
+  for (auto it = std::sregex_iterator(info.out.begin(), info.out.end(), re); it != std::sregex_iterator(); ++it)
+    size.push_back({std::stod((*it)[1].str()), std::stod((*it)[2].str())});
+  ASSERT_EQ(int(size.size()), pages) << info.out;
+  for (int p = 0; p < pages; ++p) {
+    const bool landscape = p >= pages - 3;
+    EXPECT_NEAR(size[size_t(p)].first, landscape ? 841.89 : 595.28, 0.5) << "page " << p + 1;
+    EXPECT_NEAR(size[size_t(p)].second, landscape ? 595.28 : 841.89, 0.5) << "page " << p + 1;
+  }
+  // Text: every page's header; the tables.
+  for (int p = 1; p <= pages; ++p) {
+    auto t = run_shell("pdftotext -f " + std::to_string(p) + " -l " + std::to_string(p) + " " + q(pdf) + " -");
+    ASSERT_EQ(t.exit_code, 0) << t.err;
+    EXPECT_NE(t.out.find("page " + std::to_string(p) + " of " + std::to_string(pages)), std::string::npos) << t.out;
+    EXPECT_NE(t.out.find(kHostileId), std::string::npos) << "page " << p << ": " << t.out;
+    EXPECT_NE(t.out.find("2026-05-06"), std::string::npos);
+  }
+  const std::string all = run_shell("pdftotext " + q(pdf) + " -").out;
+  for (const char* s : {"Deployment", "Summary", "Worst defects", "Ovality along chainage", "severe", "Coverage"})
+    EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
+  // Rendered: every page has ink (not blank), the sheets' pages colour.
+  const std::string prefix = d.t.file("page");
+  auto png = run_shell("pdftoppm -r 30 -png " + q(pdf) + " " + q(prefix));
+  ASSERT_EQ(png.exit_code, 0) << png.err;
+  int rendered = 0;
+  for (const auto& e : fs::directory_iterator(d.t.path())) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind("page", 0) != 0 || e.path().extension() != ".png") continue;
+    ++rendered;
+    const cv::Mat3b img = cv::imread(e.path().string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(img.empty()) << n;
+    long ink = 0, colour = 0;
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x) {
+        const cv::Vec3b c = img(y, x);
+        ink += c[0] < 200 || c[1] < 200 || c[2] < 200;
+        colour += std::abs(int(c[0]) - int(c[2])) > 40;
+      }
+    EXPECT_GT(ink, 200) << n << " is blank";
+    if (img.cols > img.rows) EXPECT_GT(colour, 1000) << n << ": a sheet page without the heat map";
+  }
+  EXPECT_EQ(rendered, pages);
+}

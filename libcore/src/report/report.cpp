@@ -16,6 +16,7 @@ void ReportOptions::register_options(cli::OptionSet& set) {
   set.add("top", top, "", "worst defects listed (most severe first, then by height)", 0, 100000);
   set.add("plot-width-px", plot_width_px, "px", "width of the ovality plot", 300, 8000);
   set.add("plot-height-px", plot_height_px, "px", "height of the ovality plot", 150, 4000);
+  set.flag("pdf", pdf, "also write a printable A4 PDF beside the page (<report>.pdf: report.html -> report.pdf)");
 }
 
 ReportResult run_report(const std::string& deployment, const std::string& derived_dir, const std::string& out_html,
@@ -37,6 +38,11 @@ ReportResult run_report(const std::string& deployment, const std::string& derive
             std::to_string(in.sidecars.size()) + " sidecars; " + io::format_fixed(double(html.size()) / 1e6, 2) +
             " MB -> " + out_html);
   ReportResult r;
+  if (opt.pdf) {
+    r.pdf = pdf_path_for(out_html);
+    const int pages = write_pdf(in, opt, r.pdf);
+    log::info(std::to_string(pages) + " PDF pages -> " + r.pdf);
+  }
   r.inputs = in.files;
   r.summary = {{"sheets", in.sheets.size()},
                {"defects_source", in.defects.source},

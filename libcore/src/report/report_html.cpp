@@ -34,8 +34,10 @@ const nlohmann::json& summary_of(const std::vector<Sidecar>& sidecars, const std
 
 struct Page {
   std::ostringstream html;
+  std::vector<KeyValue>* rows = nullptr;  // also records the rows (the PDF's tables)
   void row(const std::string& label, const std::string& value_html) {
     html << "<tr><th>" << html_escape(label) << "</th><td>" << value_html << "</td></tr>\n";
+    if (rows) rows->push_back({label, value_html});
   }
 };
 
@@ -356,6 +358,22 @@ void versions_section(Page& p, const ReportInputs& in) {
 }
 
 }  // namespace
+
+std::vector<KeyValue> deployment_rows(const ReportInputs& in) {
+  std::vector<KeyValue> v;
+  Page p;
+  p.rows = &v;
+  deployment_section(p, in.meta);
+  return v;
+}
+
+std::vector<KeyValue> summary_rows(const ReportInputs& in) {
+  std::vector<KeyValue> v;
+  Page p;
+  p.rows = &v;
+  summary_section(p, in);
+  return v;
+}
 
 std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
   Page p;

@@ -20,6 +20,7 @@ struct ReportOptions {
   int top = 10;              // worst defects listed
   int plot_width_px = 960;   // ovality plot size
   int plot_height_px = 300;
+  bool pdf = false;          // also <report>.pdf (pdf_cairo.cpp)
   void register_options(cli::OptionSet& set);
 };
 
@@ -27,8 +28,25 @@ struct ReportOptions {
 // tool versions, footer.
 std::string render_html(const ReportInputs& inputs, const ReportOptions& options);
 
+// The deployment and summary tables' rows as the page shows them (value as HTML): the PDF's too.
+struct KeyValue {
+  std::string label, value_html;
+};
+std::vector<KeyValue> deployment_rows(const ReportInputs& inputs);
+std::vector<KeyValue> summary_rows(const ReportInputs& inputs);
+
+// The printable report (pdf_cairo.cpp, cairo + pango): A4 portrait pages with a header (pipe id,
+// date, page n of m) holding the deployment and summary tables, the low-confidence areas, the
+// worst defects (no table split across pages unless longer than a page; then its header repeats),
+// the ovality plot as vectors, then one landscape page per heat-map sheet. Returns the page count.
+// Throws DataError naming path when it cannot be written.
+int write_pdf(const ReportInputs& inputs, const ReportOptions& options, const std::string& path);
+// <report.html> -> <report>.pdf (the extension replaced; appended when it is not .html).
+std::string pdf_path_for(const std::string& out_html);
+
 struct ReportResult {
   std::vector<std::string> inputs;
+  std::string pdf;  // the PDF written, or empty
   nlohmann::json summary;
 };
 // gather_inputs + render_html, written atomically to out_html.

@@ -1,0 +1,467 @@
+// report --pdf (docs/tools.md#report): the report as a printable PDF, laid out with pango and
+// drawn with cairo (the one translation unit with their headers). Two passes over the same
+// blocks: measure and paginate, then draw with "page n of m" known.
+#include <cairo-pdf.h>
+#include <cairo.h>
+#include <pango/pangocairo.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/report/report.hpp"
+
+namespace pipescan::report {
+
+namespace {
+
+constexpr double kA4W = 595.276, kA4H = 841.890;  // pt
+constexpr double kMargin = 40, kHeaderH = 26, kGap = 10;
+constexpr const char* kFont = "DejaVu Sans";
+
+// The page's HTML values as plain text: tags dropped, the entities the page uses decoded.
+std::string html_to_text(const std::string& html) {
+  static const std::vector<std::pair<std::string, std::string>> kEntities = {
+      {"&amp;", "&"},          {"&lt;", "<"},           {"&gt;", ">"},           {"&quot;", "\""},
+      {"&#39;", "'"},          {"&ndash;", "\u2013"},   {"&mdash;", "\u2014"},   {"&plusmn;", "\u00b1"},
+      {"&ge;", "\u2265"},      {"&le;", "\u2264"},      {"&sup2;", "\u00b2"},    {"&middot;", "\u00b7"},
+      {"&nbsp;", " "}};
+  std::string out;
+  out.reserve(html.size());
+  for (size_t i = 0; i < html.size();) {
+    if (html[i] == '<') {
+      const size_t e = html.find('>', i);
+      i = e == std::string::npos ? html.size() : e + 1;
+      continue;
+    }
+    if (html[i] == '&') {
+      bool hit = false;
+      for (const auto& [k, v] : kEntities)
+        if (html.compare(i, k.size(), k) == 0) {
+          out += v;
+          i += k.size();
+          hit = true;
+          break;
+        }
+      if (hit) continue;
+    }
+    out += html[i++];
+  }
+  return out;
+}
+
+struct Table {
+  std::vector<std::string> header;             // empty: a key-value table (bold first column)
+  std::vector<std::vector<std::string>> rows;  // plain text
+  std::vector<double> widths;                  // fractions of the body width
+};
+struct Block {
+  enum Kind { Heading, Text, TableBlock, Plot } kind = Text;
+  std::string text;
+  Table table;
+  double height = 0;  // measured
+};
+
+class Pdf {
+ public:
+  Pdf(const std::string& path, const ReportInputs& in) : in_(in) {
+    surface_ = cairo_pdf_surface_create(path.c_str(), kA4W, kA4H);
+    cr_ = cairo_create(surface_);
+    if (cairo_surface_status(surface_) != CAIRO_STATUS_SUCCESS)
+      throw DataError(path, std::string("a PDF could not be started: ") + cairo_status_to_string(cairo_surface_status(surface_)));
+    cairo_pdf_surface_set_metadata(surface_, CAIRO_PDF_METADATA_TITLE, ("Pipe inspection report " + in.meta.pipe_id).c_str());
+    cairo_pdf_surface_set_metadata(surface_, CAIRO_PDF_METADATA_CREATOR, "pipescan report");
+    path_ = path;
+  }
+  ~Pdf() {
+    if (cr_) cairo_destroy(cr_);
+    if (surface_) cairo_surface_destroy(surface_);
+  }
+  Pdf(const Pdf&) = delete;
+  Pdf& operator=(const Pdf&) = delete;
+
+  double body_w() const { return kA4W - 2 * kMargin; }
+  double body_h() const { return kA4H - 2 * kMargin - kHeaderH; }
+
+  // A layout of text at width_pt (wrapped), size_pt; the caller unrefs it.
+  PangoLayout* layout(const std::string& text, double width_pt, double size_pt, bool bold) {
+    PangoLayout* l = pango_cairo_create_layout(cr_);
+    PangoFontDescription* f = pango_font_description_from_string(kFont);
+    pango_font_description_set_absolute_size(f, size_pt * PANGO_SCALE);
+    if (bold) pango_font_description_set_weight(f, PANGO_WEIGHT_BOLD);
+    pango_layout_set_font_description(l, f);
+    pango_font_description_free(f);
+    if (width_pt > 0) {
+      pango_layout_set_width(l, int(width_pt * PANGO_SCALE));
+      pango_layout_set_wrap(l, PANGO_WRAP_WORD_CHAR);
+    }
+    pango_layout_set_text(l, text.c_str(), -1);
+    return l;
+  }
+  double text_h(const std::string& text, double width_pt, double size_pt, bool bold) {
+    PangoLayout* l = layout(text, width_pt, size_pt, bold);
+    int w = 0, h = 0;
+    pango_layout_get_size(l, &w, &h);
+    g_object_unref(l);
+    return double(h) / PANGO_SCALE;
+  }
+  void draw_text(const std::string& text, double x, double y, double width_pt, double size_pt, bool bold,
+                 bool right = false) {
+    PangoLayout* l = layout(text, width_pt, size_pt, bold);
+    if (right) {
+      int w = 0, h = 0;
+      pango_layout_get_size(l, &w, &h);
+      x -= double(w) / PANGO_SCALE;
+    }
+    cairo_move_to(cr_, x, y);
+    pango_cairo_show_layout(cr_, l);
+    g_object_unref(l);
+  }
+
+  // ---- tables
+  static constexpr double kCellPad = 3, kTableSize = 8;
+  double row_h(const Table& t, const std::vector<std::string>& row, bool header) {
+    double h = 0;
+    for (size_t c = 0; c < row.size() && c < t.widths.size(); ++c)
+      h = std::max(h, text_h(row[c], t.widths[c] * body_w() - 2 * kCellPad, kTableSize,
+                             header || (t.header.empty() && c == 0)));
+    return h + 2 * kCellPad;
+  }
+  double table_h(const Table& t) {
+    double h = t.header.empty() ? 0 : row_h(t, t.header, true);
+    for (const auto& r : t.rows) h += row_h(t, r, false);
+    return h;
+  }
+  double draw_row(const Table& t, const std::vector<std::string>& row, double y, bool header) {
+    const double h = row_h(t, row, header);
+    double x = kMargin;
+    for (size_t c = 0; c < row.size() && c < t.widths.size(); ++c) {
+      const double w = t.widths[c] * body_w();
+      if (header || (t.header.empty() && c == 0)) {
+        cairo_set_source_rgb(cr_, 0.93, 0.93, 0.93);
+        cairo_rectangle(cr_, x, y, w, h);
+        cairo_fill(cr_);
+      }
+      cairo_set_source_rgb(cr_, 0.6, 0.6, 0.6);
+      cairo_set_line_width(cr_, 0.5);
+      cairo_rectangle(cr_, x, y, w, h);
+      cairo_stroke(cr_);
+      cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+      draw_text(row[c], x + kCellPad, y + kCellPad, w - 2 * kCellPad, kTableSize, header || (t.header.empty() && c == 0));
+      x += w;
+    }
+    return h;
+  }
+
+  // ---- the ovality plot, as vectors
+  static constexpr double kPlotH = 220;
+  void draw_plot(double y0) {
+    const OvalityData& ov = in_.ovality;
+    const double left = kMargin + 40, right = kMargin + body_w() - 8, top = y0 + 22, bottom = y0 + kPlotH - 26;
+    double xmin = INFINITY, xmax = -INFINITY, ymax = -INFINITY;
+    for (const PlotSeries& s : ov.series)
+      for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
+        if (std::isfinite(s.x[i]) && std::isfinite(s.y[i]))
+          xmin = std::min(xmin, s.x[i]), xmax = std::max(xmax, s.x[i]), ymax = std::max(ymax, s.y[i]);
+    cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+    if (!std::isfinite(xmin)) {
+      draw_text("no data", left, top + 40, 0, 9, false);
+      return;
+    }
+    if (xmax - xmin < 1e-9) xmin -= 0.5, xmax += 0.5;
+    const double ystep = nice(std::max(ymax, 1e-3) / 5), ytop = std::ceil(std::max(ymax, 1e-3) / ystep - 1e-9) * ystep;
+    auto X = [&](double x) { return left + (x - xmin) / (xmax - xmin) * (right - left); };
+    auto Y = [&](double y) { return bottom - y / ytop * (bottom - top); };
+    for (const DefectRow& d : in_.defects.defects) {  // defect extents behind the lines
+      const double a = std::clamp(d.chainage_start_m, xmin, xmax), b = std::clamp(d.chainage_end_m, xmin, xmax);
+      if (b <= a) continue;
+      cairo_set_source_rgba(cr_, 0.957, 0.647, 0.510, 0.35);
+      cairo_rectangle(cr_, X(a), top, std::max(0.5, X(b) - X(a)), bottom - top);
+      cairo_fill(cr_);
+    }
+    cairo_set_line_width(cr_, 0.4);
+    for (int k = 0; k * ystep <= ytop + 1e-9; ++k) {
+      cairo_set_source_rgb(cr_, 0.85, 0.85, 0.85);
+      cairo_move_to(cr_, left, Y(k * ystep));
+      cairo_line_to(cr_, right, Y(k * ystep));
+      cairo_stroke(cr_);
+      cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+      draw_text(fixed_text(k * ystep, decimals(ystep)), left - 4, Y(k * ystep) - 5, 0, 7, false, true);
+    }
+    const double xstep = nice((xmax - xmin) / 8);
+    for (long k = long(std::ceil(xmin / xstep - 1e-9)); k * xstep <= xmax + 1e-9; ++k) {
+      cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+      draw_text(fixed_text(k * xstep, decimals(xstep)), X(k * xstep) - 10, bottom + 3, 0, 7, false);
+    }
+    cairo_set_source_rgb(cr_, 0.27, 0.27, 0.27);
+    cairo_rectangle(cr_, left, top, right - left, bottom - top);
+    cairo_stroke(cr_);
+    draw_text("chainage (m)", (left + right) / 2 - 25, bottom + 13, 0, 8, false);
+    draw_text("ovality (%)", kMargin, top - 14, 0, 8, false);
+    double lx = left + 60;
+    for (const PlotSeries& s : ov.series) {
+      const auto [r, g, b] = rgb_of(s.colour);
+      cairo_set_source_rgb(cr_, r, g, b);
+      cairo_set_line_width(cr_, 1.0);
+      bool pen = false;
+      for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+        if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
+          pen = false;
+          continue;
+        }
+        if (pen) cairo_line_to(cr_, X(s.x[i]), Y(s.y[i]));
+        else cairo_move_to(cr_, X(s.x[i]), Y(s.y[i]));
+        pen = true;
+      }
+      cairo_stroke(cr_);
+      cairo_rectangle(cr_, lx, top - 10, 12, 3);
+      cairo_fill(cr_);
+      cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+      draw_text(s.label, lx + 15, top - 15, 0, 7, false);
+      lx += 30 + 3.6 * double(s.label.size());
+    }
+  }
+  static double nice(double v) {
+    if (!(v > 0)) return 1;
+    const double p = std::pow(10.0, std::floor(std::log10(v)));
+    for (double m : {1.0, 2.0, 5.0, 10.0})
+      if (m * p >= v * (1 - 1e-9)) return m * p;
+    return 10 * p;
+  }
+  static int decimals(double step) { return std::max(0, int(-std::floor(std::log10(step) + 1e-9))); }
+  static std::array<double, 3> rgb_of(const std::string& hex) {
+    if (hex.size() != 7 || hex[0] != '#') return {0.2, 0.2, 0.2};
+    auto h = [&](size_t at) { return double(std::stoi(hex.substr(at, 2), nullptr, 16)) / 255; };
+    return {h(1), h(3), h(5)};
+  }
+
+  // ---- pages
+  void header(int page, int pages, double width) {
+    const deploy::DeploymentMeta& m = in_.meta;
+    cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+    draw_text("Pipe inspection report: " + m.pipe_id + "  \u00b7  " + m.date + "  \u00b7  stage " + m.stage, kMargin,
+              kMargin - 4, width - 2 * kMargin - 80, 9, true);
+    draw_text("page " + std::to_string(page) + " of " + std::to_string(pages), width - kMargin, kMargin - 4, 0, 9, false,
+              true);
+    cairo_set_line_width(cr_, 0.6);
+    cairo_move_to(cr_, kMargin, kMargin + 12);
+    cairo_line_to(cr_, width - kMargin, kMargin + 12);
+    cairo_stroke(cr_);
+  }
+
+  double measure(Block& b) {
+    switch (b.kind) {
+      case Block::Heading: b.height = text_h(b.text, body_w(), 12, true) + 4; break;
+      case Block::Text: b.height = text_h(b.text, body_w(), 8, false); break;
+      case Block::TableBlock: b.height = table_h(b.table); break;
+      case Block::Plot: b.height = kPlotH; break;
+    }
+    return b.height;
+  }
+  void draw(const Block& b, double y) {
+    cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+    switch (b.kind) {
+      case Block::Heading: draw_text(b.text, kMargin, y, body_w(), 12, true); break;
+      case Block::Text: draw_text(b.text, kMargin, y, body_w(), 8, false); break;
+      case Block::TableBlock: {
+        double yy = y;
+        if (!b.table.header.empty()) yy += draw_row(b.table, b.table.header, yy, true);
+        for (const auto& r : b.table.rows) yy += draw_row(b.table, r, yy, false);
+        break;
+      }
+      case Block::Plot: draw_plot(y); break;
+    }
+  }
+
+  // A table longer than a page becomes several, each with the header (kept apart from the
+  // heading before it only when it cannot fit whole).
+  std::vector<Block> split_long(std::vector<Block> blocks) {
+    std::vector<Block> out;
+    for (Block& b : blocks) {
+      if (b.kind != Block::TableBlock || measure(b) <= body_h()) {
+        out.push_back(std::move(b));
+        continue;
+      }
+      Block part = b;
+      part.table.rows.clear();
+      for (const auto& r : b.table.rows) {
+        part.table.rows.push_back(r);
+        if (measure(part) > body_h() && part.table.rows.size() > 1) {
+          part.table.rows.pop_back();
+          out.push_back(part);
+          part.table.rows = {r};
+        }
+      }
+      if (!part.table.rows.empty()) out.push_back(part);
+    }
+    return out;
+  }
+
+  // Blocks onto portrait pages: a heading stays with the block after it, no block is split.
+  std::vector<std::vector<std::pair<const Block*, double>>> paginate(const std::vector<Block>& blocks) {
+    std::vector<std::vector<std::pair<const Block*, double>>> pages(1);
+    double y = 0;
+    for (size_t i = 0; i < blocks.size(); ++i) {
+      double need = blocks[i].height;
+      if (blocks[i].kind == Block::Heading && i + 1 < blocks.size()) need += blocks[i + 1].height;
+      if (y > 0 && y + need > body_h()) {
+        pages.emplace_back();
+        y = 0;
+      }
+      pages.back().push_back({&blocks[i], y});
+      y += blocks[i].height + (blocks[i].kind == Block::Heading ? 2 : kGap);
+    }
+    return pages;
+  }
+
+  int write(std::vector<Block> blocks) {
+    blocks = split_long(std::move(blocks));
+    for (Block& b : blocks) measure(b);
+    const auto pages = paginate(blocks);
+    const int total = int(pages.size() + in_.sheets.size());
+    int n = 0;
+    for (const auto& page : pages) {
+      cairo_pdf_surface_set_size(surface_, kA4W, kA4H);
+      header(++n, total, kA4W);
+      for (const auto& [b, y] : page) draw(*b, kMargin + kHeaderH + y);
+      cairo_show_page(cr_);
+    }
+    for (size_t i = 0; i < in_.sheets.size(); ++i) sheet_page(i, ++n, total);
+    cairo_surface_finish(surface_);
+    if (cairo_surface_status(surface_) != CAIRO_STATUS_SUCCESS)
+      throw DataError(path_, std::string("could not write the PDF: ") + cairo_status_to_string(cairo_surface_status(surface_)));
+    return total;
+  }
+
+  // One landscape page per sheet: the PNG scaled to the page's width.
+  void sheet_page(size_t i, int page, int pages) {
+    cairo_pdf_surface_set_size(surface_, kA4H, kA4W);
+    header(page, pages, kA4H);
+    struct Reader {
+      const std::string* bytes;
+      size_t at = 0;
+    } rd{&in_.sheets[i].bytes};
+    cairo_surface_t* img = cairo_image_surface_create_from_png_stream(
+        [](void* c, unsigned char* data, unsigned int len) {
+          auto* r = static_cast<Reader*>(c);
+          if (r->at + len > r->bytes->size()) return CAIRO_STATUS_READ_ERROR;
+          std::copy_n(r->bytes->data() + r->at, len, data);
+          r->at += len;
+          return CAIRO_STATUS_SUCCESS;
+        },
+        &rd);
+    if (cairo_surface_status(img) != CAIRO_STATUS_SUCCESS) {
+      cairo_surface_destroy(img);
+      throw DataError(in_.sheets[i].name, "a PNG that cairo can read");
+    }
+    const double iw = cairo_image_surface_get_width(img), ih = cairo_image_surface_get_height(img);
+    const double aw = kA4H - 2 * kMargin, ah = kA4W - 2 * kMargin - kHeaderH - 14;
+    const double k = std::min(aw / iw, ah / ih);
+    cairo_save(cr_);
+    cairo_translate(cr_, kMargin + (aw - iw * k) / 2, kMargin + kHeaderH);
+    cairo_scale(cr_, k, k);
+    cairo_set_source_surface(cr_, img, 0, 0);
+    cairo_paint(cr_);
+    cairo_restore(cr_);
+    cairo_surface_destroy(img);
+    cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+    draw_text("heat-map sheet " + std::to_string(i + 1) + " of " + std::to_string(in_.sheets.size()) + " (" +
+                  in_.sheets[i].name + "): radius deviation, blue inward, red outward, grey no data, hatched low confidence",
+              kMargin, kMargin + kHeaderH + ih * k + 4, aw, 8, false);
+    cairo_show_page(cr_);
+  }
+
+ private:
+  const ReportInputs& in_;
+  std::string path_;
+  cairo_surface_t* surface_ = nullptr;
+  cairo_t* cr_ = nullptr;
+};
+
+Table kv_table(const std::vector<KeyValue>& rows) {
+  Table t;
+  t.widths = {0.28, 0.72};
+  for (const KeyValue& r : rows) t.rows.push_back({r.label, html_to_text(r.value_html)});
+  return t;
+}
+
+std::vector<Block> content(const ReportInputs& in, const ReportOptions& opt) {
+  std::vector<Block> b;
+  auto heading = [&](const std::string& t) { b.push_back({Block::Heading, t, {}, 0}); };
+  auto text = [&](const std::string& t) { b.push_back({Block::Text, t, {}, 0}); };
+  auto table = [&](Table t) { b.push_back({Block::TableBlock, "", std::move(t), 0}); };
+  heading("Deployment");
+  table(kv_table(deployment_rows(in)));
+  heading("Summary");
+  table(kv_table(summary_rows(in)));
+  if (in.defects.source == "defects.json" && !in.defects.unmeasured.empty()) {
+    heading("Low-confidence and unseen areas");
+    Table t;
+    t.header = {"id", "chainage (m)", "clock", "length (mm)", "width (mm)", "area (mm\u00b2)", "cells with data",
+                "read (mm): median, min \u2013 max", "confidence"};
+    t.widths = {0.05, 0.15, 0.13, 0.08, 0.08, 0.09, 0.1, 0.22, 0.1};
+    for (const UnmeasuredRow& u : in.defects.unmeasured) {
+      const bool read = std::isfinite(u.read_median_mm);
+      t.rows.push_back({std::to_string(u.id), fixed_text(u.chainage_start_m, 3) + " \u2013 " + fixed_text(u.chainage_end_m, 3),
+                        u.clock_start + " \u2013 " + u.clock_end, fixed_text(u.length_mm, 0), fixed_text(u.arc_mm, 0),
+                        fixed_text(u.area_mm2, 0),
+                        u.cells_with_data >= 0 && u.cells > 0 ? fixed_text(100.0 * u.cells_with_data / u.cells, 0) + " %" : "n/a",
+                        read ? fixed_text(u.read_median_mm, 2) + ", " + fixed_text(u.read_min_mm, 2) + " \u2013 " +
+                                   fixed_text(u.read_max_mm, 2)
+                             : "unseen",
+                        std::isfinite(u.confidence_median) ? fixed_text(u.confidence_median, 2) : ""});
+    }
+    table(t);
+  }
+  heading("Worst defects");
+  if (in.defects.source.empty()) {
+    text("no defect table (no defects.json or defects.csv)");
+  } else if (in.defects.defects.empty()) {
+    text("no defects found (" + in.defects.source + ")");
+  } else {
+    const std::vector<DefectRow> worst = worst_defects(in.defects.defects, size_t(opt.top));
+    Table t;
+    t.header = {"id", "severity", "type", "direction", "chainage (m)", "clock", "peak (mm)", "% DN", "length (mm)",
+                "width (mm)", "area (mm\u00b2)", "edge unmeasured"};
+    t.widths = {0.05, 0.09, 0.09, 0.08, 0.14, 0.07, 0.08, 0.07, 0.08, 0.08, 0.09, 0.08};
+    for (const DefectRow& d : worst)
+      t.rows.push_back({std::to_string(d.id), d.severity, d.type, d.direction,
+                        fixed_text(d.chainage_start_m, 3) + " \u2013 " + fixed_text(d.chainage_end_m, 3), d.peak_clock,
+                        fixed_text(d.peak_mm, 2), fixed_text(d.height_pct_dn, 2), fixed_text(d.length_mm, 0),
+                        fixed_text(d.arc_mm, 0), fixed_text(d.area_mm2, 0), d.touches_unmeasured ? "yes" : ""});
+    text(std::to_string(worst.size()) + " of " + std::to_string(in.defects.defects.size()) +
+         " defects, most severe first, then by height; peak: negative = inward (into the bore)");
+    table(t);
+  }
+  heading("Ovality along chainage");
+  if (in.ovality.source.empty()) text("no ovality data (no ovality.csv or rings/rings.csv)");
+  else b.push_back({Block::Plot, "", {}, 0});
+  return b;
+}
+
+}  // namespace
+
+std::string pdf_path_for(const std::string& out_html) {
+  const std::string ext = ".html";
+  if (out_html.size() > ext.size() && out_html.compare(out_html.size() - ext.size(), ext.size(), ext) == 0)
+    return out_html.substr(0, out_html.size() - ext.size()) + ".pdf";
+  return out_html + ".pdf";
+}
+
+int write_pdf(const ReportInputs& in, const ReportOptions& opt, const std::string& path) {
+  int pages = 0;
+  io::write_atomically(path, [&](const std::string& tmp) {
+    Pdf pdf(tmp, in);
+    pages = pdf.write(content(in, opt));
+  });
+  return pages;
+}
+
+}  // namespace pipescan::report
