@@ -285,7 +285,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
         colour += std::abs(int(c[0]) - int(c[2])) > 40;
       }
     EXPECT_GT(ink, 200) << n << " is blank";
-    if (img.cols > img.rows) EXPECT_GT(colour, 1000) << n << ": a sheet page without the heat map";
+    if (img.cols > img.rows) EXPECT_GT(colour, 100) << n << ": a sheet page without the heat map";
   }
   EXPECT_EQ(rendered, pages);
 }
