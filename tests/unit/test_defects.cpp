@@ -288,6 +288,15 @@ TEST(Defects, LowConfidencePatchIsUnmeasuredNotADefect) {
   EXPECT_NEAR(b.extent.clock_start_deg, 352.62, 0.01);
   EXPECT_NEAR(b.extent.clock_end_deg, 7.02, 0.01);
   EXPECT_EQ(res.unmeasured_cells, 3400u);
+  // What was read there: the dark patch's cells all hold data, +12 mm at confidence 0.1; the
+  // strip is unseen.
+  EXPECT_EQ(a.cells_with_data, 3000);
+  EXPECT_NEAR(a.read_median_mm, 12, 0.5);
+  EXPECT_NEAR(a.confidence_median, 0.1, 1e-6);
+  EXPECT_LE(a.read_min_mm, a.read_median_mm);
+  EXPECT_GE(a.read_max_mm, a.read_median_mm);
+  EXPECT_EQ(b.cells_with_data, 0);
+  EXPECT_TRUE(std::isnan(b.read_median_mm));
   // A defect next to the unmeasured patch says so.
   Grid g2 = g;
   add_cosine(g2, 1.66, 190, 60, 60, -5);
