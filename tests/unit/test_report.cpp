@@ -383,3 +383,17 @@ TEST(ReportPage, LowConfidenceAreasListedAndKeptOutOfTheSummary) {
             std::string::npos)
       << html;
 }
+
+// Each defect's clock extent beside its peak clock, and the severity limits the grades came from.
+TEST(ReportPage, DefectClockExtentAndSeverityLimits) {
+  report::ReportInputs in;
+  in.meta.pipe_id = "P";
+  in.defects.source = "defects.json";
+  in.defects.info = {{"severity_limits_pct_dn", {{"moderate", 2}, {"severe", 5}}}};
+  report::DefectRow d;
+  d.id = 1, d.severity = "severe", d.peak_clock = "4:30", d.clock_start = "3:59", d.clock_end = "5:01";
+  in.defects.defects = {d};
+  const std::string html = report::render_html(in, report::ReportOptions{});
+  EXPECT_NE(html.find("<td>4:30</td><td>3:59 &ndash; 5:01</td>"), std::string::npos) << html;
+  EXPECT_NE(html.find("severity by height as % of DN: minor below 2, moderate below 5, severe from 5"), std::string::npos);
+}

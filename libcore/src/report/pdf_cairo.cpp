@@ -428,12 +428,13 @@ std::vector<Block> content(const ReportInputs& in, const ReportOptions& opt) {
   } else {
     const std::vector<DefectRow> worst = worst_defects(in.defects.defects, size_t(opt.top));
     Table t;
-    t.header = {"id", "severity", "type", "direction", "chainage (m)", "clock", "peak (mm)", "% DN", "length (mm)",
+    t.header = {"id", "severity", "type", "direction", "chainage (m)", "clock: peak (extent)", "peak (mm)", "% DN", "length (mm)",
                 "width (mm)", "area (mm\u00b2)", "edge unmeasured"};
-    t.widths = {0.05, 0.09, 0.09, 0.08, 0.14, 0.07, 0.08, 0.07, 0.08, 0.08, 0.09, 0.08};
+    t.widths = {0.05, 0.09, 0.09, 0.08, 0.13, 0.11, 0.07, 0.06, 0.08, 0.07, 0.09, 0.08};
     for (const DefectRow& d : worst)
       t.rows.push_back({std::to_string(d.id), d.severity, d.type, d.direction,
-                        fixed_text(d.chainage_start_m, 3) + " \u2013 " + fixed_text(d.chainage_end_m, 3), d.peak_clock,
+                        fixed_text(d.chainage_start_m, 3) + " \u2013 " + fixed_text(d.chainage_end_m, 3),
+                        d.peak_clock + (d.clock_start.empty() ? "" : " (" + d.clock_start + " \u2013 " + d.clock_end + ")"),
                         fixed_text(d.peak_mm, 2), fixed_text(d.height_pct_dn, 2), fixed_text(d.length_mm, 0),
                         fixed_text(d.arc_mm, 0), fixed_text(d.area_mm2, 0), d.touches_unmeasured ? "yes" : ""});
     text(std::to_string(worst.size()) + " of " + std::to_string(in.defects.defects.size()) +

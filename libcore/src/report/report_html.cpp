@@ -288,6 +288,17 @@ void encoder_lines(Page& p, const std::vector<DefectRow>& worst) {
   p.html << "</ul>\n";
 }
 
+// defects.json's severity limits, as the defects tool graded: "; severity by height as % of DN:
+// minor below 2, moderate below 5, severe from 5".
+std::string severity_limits(const nlohmann::json& info) {
+  auto it = info.find("severity_limits_pct_dn");
+  if (it == info.end() || !it->is_object()) return "";
+  const auto mod = json_number(*it, "moderate"), sev = json_number(*it, "severe");
+  if (!mod || !sev) return "";
+  return "; severity by height as % of DN: minor below " + html_escape(io::format_double(*mod)) + ", moderate below " +
+         html_escape(io::format_double(*sev)) + ", severe from " + html_escape(io::format_double(*sev));
+}
+
 void defects_section(Page& p, const ReportInputs& in, const ReportOptions& opt) {
   auto& h = p.html;
   h << "<h2 id=\"defects\">Worst defects</h2>\n";
@@ -300,20 +311,21 @@ void defects_section(Page& p, const ReportInputs& in, const ReportOptions& opt) 
     h << "<p>" << worst.size() << " of " << in.defects.defects.size()
       << " defects, most severe first, then by height (" << html_escape(in.defects.source) << ")</p>\n";
     h << "<table class=\"list\">\n<tr><th>id</th><th>severity</th><th>type</th><th>direction</th>"
-         "<th>chainage (m)</th><th>peak at (m)</th><th>clock</th><th>peak (mm)</th><th>% DN</th>"
+         "<th>chainage (m)</th><th>peak at (m)</th><th>clock</th><th>clock extent</th><th>peak (mm)</th><th>% DN</th>"
          "<th>length (mm)</th><th>width (mm)</th><th>area (mm&sup2;)</th><th>edge unmeasured</th></tr>\n";
     for (const DefectRow& d : worst) {
       const std::string cls = d.severity == "severe" || d.severity == "moderate" ? d.severity : "";
       h << "<tr" << (cls.empty() ? "" : " class=\"" + cls + "\"") << ">" << num_td(std::to_string(d.id)) << "<td>"
         << html_escape(d.severity) << "</td><td>" << html_escape(d.type) << "</td><td>" << html_escape(d.direction)
         << "</td>" << num_td(fixed(d.chainage_start_m, 3) + " &ndash; " + fixed(d.chainage_end_m, 3))
-        << num_td(fixed(d.peak_chainage_m, 3)) << "<td>" << html_escape(d.peak_clock) << "</td>"
+        << num_td(fixed(d.peak_chainage_m, 3)) << "<td>" << html_escape(d.peak_clock) << "</td><td>"
+        << (d.clock_start.empty() ? "" : html_escape(d.clock_start) + " &ndash; " + html_escape(d.clock_end)) << "</td>"
         << num_td(fixed(d.peak_mm, 2)) << num_td(fixed(d.height_pct_dn, 2)) << num_td(fixed(d.length_mm, 0))
         << num_td(fixed(d.arc_mm, 0)) << num_td(fixed(d.area_mm2, 0)) << "<td>" << (d.touches_unmeasured ? "yes" : "")
         << "</td></tr>\n";
     }
     h << "</table>\n<p class=\"sub\">peak: signed deviation at the peak, negative = inward (into the bore), positive = "
-         "outward</p>\n";
+         "outward" << severity_limits(in.defects.info) << "</p>\n";
     encoder_lines(p, worst);
   }
 }

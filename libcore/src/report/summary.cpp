@@ -361,6 +361,8 @@ DefectTable read_defects(const std::string& derived_dir) {
       d.peak_clock = jdefect_str(e, "peak_clock", json_path, i);
       d.chainage_start_m = jdefect_num(*ext, "chainage_start_m", json_path, i);
       d.chainage_end_m = jdefect_num(*ext, "chainage_end_m", json_path, i);
+      d.clock_start = json_text(*ext, "clock_start");
+      d.clock_end = json_text(*ext, "clock_end");
       d.length_mm = jdefect_num(*ext, "length_mm", json_path, i);
       d.arc_mm = jdefect_num(*ext, "arc_mm", json_path, i);
       d.peak_chainage_m = jdefect_num(e, "peak_chainage_m", json_path, i);
@@ -377,7 +379,8 @@ DefectTable read_defects(const std::string& derived_dir) {
     }
     t.unmeasured = read_unmeasured(j, json_path);
     for (auto it = j.begin(); it != j.end(); ++it)
-      if (it->is_number() || (it.key() == "summary" && it->is_object()) || it.key() == "coverage_definition")
+      if (it->is_number() || ((it.key() == "summary" || it.key() == "severity_limits_pct_dn") && it->is_object()) ||
+          it.key() == "coverage_definition")
         t.info[it.key()] = *it;
     return t;
   }

@@ -70,6 +70,7 @@ OvalityData read_ovality(const std::string& derived_dir);
 struct DefectRow {
   int id = 0;
   std::string type, direction, severity, peak_clock;
+  std::string clock_start, clock_end;  // the clock extent (defects.json's extent, defects.csv's columns; may be empty)
   double chainage_start_m = 0, chainage_end_m = 0, peak_chainage_m = 0;
   double peak_mm = 0, height_mm = 0, height_pct_dn = 0, length_mm = 0, arc_mm = 0, area_mm2 = 0;
   bool touches_unmeasured = false;
