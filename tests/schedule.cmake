@@ -21,6 +21,7 @@ set(pipescan_test_costs
   ViewerE2E.PipelineTargetWithRgbAndIrFrames 40
   ViewerE2E.PrePostOnAlignScansOutput 30
   ViewerCli.PrePostPageInChromium 14
+  LowConfidenceE2E.BlackPlateHatchedListedAndKeptOutOfTheSummary 14
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
   NightlyConfig.RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels 45
   RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15

@@ -15,9 +15,12 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "pipescan/io/ply.hpp"
+#include "pipescan/map/heatmap.hpp"
 #include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
@@ -203,20 +206,131 @@ TEST(HeatmapTool, MeshLabOpensMeshAndCloud) {
     const std::string obj = run.t.file(f + ".obj");
     // As in test_ply_peers: a private Xvfb, QT_QPA_PLATFORM unset, bounded by timeout.
     auto r = run_shell("env -u QT_QPA_PLATFORM timeout 120 xvfb-run -a -s '-screen 0 640x480x24' meshlabserver -i " +
-                       q(run.out + "/" + f) + " -o " + q(obj) + " -m vc");
+                       q(run.out + "/" + f) + " -o " + q(obj) + " -m vc vn");
     ASSERT_EQ(r.exit_code, 0) << f << "\n" << r.out << r.err;
     const std::string text = read_file(obj);
-    size_t v = 0, fc = 0;
+    size_t v = 0, fc = 0, vn = 0;
     std::istringstream in(text);
-    std::string line;
+    std::string line, first_vn;
     while (std::getline(in, line)) {
       v += line.rfind("v ", 0) == 0;
       fc += line.rfind("f ", 0) == 0;
+      if (line.rfind("vn ", 0) == 0 && !vn++) first_vn = line;
     }
     EXPECT_EQ(v, d.xyz.size()) << f;
     EXPECT_EQ(fc, d.faces.size()) << f;
+    // MeshLab takes our normals (it would otherwise compute its own for the mesh, none for the cloud).
+    EXPECT_EQ(vn, d.xyz.size()) << f << ": MeshLab exported no normal per vertex";
+    std::istringstream nv(first_vn.substr(first_vn.empty() ? 0 : 3));
+    float nx = 0, ny = 0, nz = 0;
+    ASSERT_TRUE(nv >> nx >> ny >> nz) << first_vn;
+    EXPECT_NEAR(nx, d.scalar("nx")->values[0], 1e-4) << f;
+    EXPECT_NEAR(ny, d.scalar("ny")->values[0], 1e-4) << f;
+    EXPECT_NEAR(nz, d.scalar("nz")->values[0], 1e-4) << f;
     if (f == "mesh.ply") EXPECT_GT(fc, 40000u);
   }
+}
+
+// PCL keeps the normals and every scalar field (CloudCompare's `scalar_*` names among them).
+TEST(HeatmapTool, PclReadsNormalsAndScalarFieldsOfTheCloud) {
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install pcl-tools", "pcl_ply2pcd");
+  ToolRun run;
+  ASSERT_EQ(run.r.exit_code, 0) << run.r.err;
+  for (const std::string f : {"cloud_heat.ply", "mesh.ply"}) {
+    const std::string pcd = run.t.file(f + ".pcd");
+    auto r = run_shell("timeout 120 pcl_ply2pcd -format 0 " + q(run.out + "/" + f) + " " + q(pcd));
+    ASSERT_EQ(r.exit_code, 0) << f << "\n" << r.out << r.err;
+    const std::string text = read_file(pcd);
+    const size_t at = text.find("\nFIELDS ");
+    ASSERT_NE(at, std::string::npos) << text.substr(0, 400);
+    const std::string fields = " " + text.substr(at + 8, text.find('\n', at + 1) - at - 8) + " ";
+    for (const char* name : {" normal_x normal_y normal_z ", " scalar_deviation_mm ", " quality "})
+      EXPECT_NE(fields.find(name), std::string::npos) << f << ": " << name << " not in" << fields;
+    if (f == "cloud_heat.ply")
+      for (const char* name : {" scalar_radius_mm ", " scalar_confidence "})
+        EXPECT_NE(fields.find(name), std::string::npos) << f << ": " << name << " not in" << fields;
+  }
+}
+
+// VTK's PLY reader (ParaView's) takes colour and normals from the PLY files; the scalars it
+// reads from pipe.vtk (VtkReadsBackInPythonVtk).
+TEST(HeatmapTool, VtkPlyReaderTakesColourAndNormals) {
+  ToolRun run;
+  ASSERT_EQ(run.r.exit_code, 0) << run.r.err;
+  const std::string python = test::python3_with({"vtk"});
+  if (python.empty()) GTEST_SKIP() << "no python3 on PATH imports vtk: apt-get install python3-vtk9";
+  for (const std::string f : {"cloud_heat.ply", "mesh.ply"}) {
+    const io::PlyData d = io::read_ply(run.out + "/" + f);
+    const std::string script = "import vtk\nr = vtk.vtkPLYReader()\nr.SetFileName('" + run.out + "/" + f +
+                               "')\nr.Update()\no = r.GetOutput()\npd = o.GetPointData()\n"
+                               "n = pd.GetNormals()\nprint(o.GetNumberOfPoints(), o.GetNumberOfCells(), "
+                               "n.GetNumberOfTuples() if n else -1, '%.5f' % n.GetTuple3(0)[1] if n else 'none', "
+                               "1 if pd.GetArray('RGB') else 0)\n";
+    const std::string py = run.t.file(f + ".py");
+    test::write_file(py, script);
+    auto r = run_shell(q(python) + " " + q(py));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::istringstream in(r.out);
+    long points = 0, cells = 0, normals = 0, rgb = 0;
+    double ny = 0;
+    ASSERT_TRUE(in >> points >> cells >> normals >> ny >> rgb) << r.out;
+    EXPECT_EQ(points, long(d.xyz.size())) << f;
+    if (f == "mesh.ply") EXPECT_EQ(cells, long(d.faces.size()));
+    EXPECT_EQ(normals, points) << f;
+    EXPECT_NEAR(ny, d.scalar("ny")->values[0], 1e-4) << f;
+    EXPECT_EQ(rgb, 1) << f;
+  }
+}
+
+// --defects outlines the defects (the sheet differs only by them), --range-percentile tightens
+// the automatic range, --mesh-colour deviation gives mesh.ply the sheets' colours.
+TEST(HeatmapTool, DefectOutlinesTighterRangeAndSheetColouredMesh) {
+  ToolRun plain("--no-vtk --no-exr --range-percentile 99.9");
+  ASSERT_EQ(plain.r.exit_code, 0) << plain.r.err;
+  const std::string defects = plain.t.file("defects.json");
+  test::write_file(defects, R"({"defects":[{"id":4,"extent":{"chainage_start_m":1.30,"chainage_end_m":1.34,)"
+                            R"("clock_start_deg":80,"clock_end_deg":100}}]})");
+  ToolRun dressed("--no-vtk --no-exr --defects " + q(defects) + " --range-percentile 90 --mesh-colour deviation");
+  ASSERT_EQ(dressed.r.exit_code, 0) << dressed.r.err;
+  const auto meta_a = nlohmann::json::parse(read_file(plain.out + "/heatmap/sheet_001.png.meta.json"))["summary"];
+  const auto meta_b = nlohmann::json::parse(read_file(dressed.out + "/heatmap/sheet_001.png.meta.json"))["summary"];
+  EXPECT_EQ(meta_b["outlined_defects"], 1);
+  // The 5 mm bump is 0.45 % of the cells: the 99.9th percentile is in it (range 5 mm), the 90th
+  // on the flat wall (the 0.1 mm floor).
+  EXPECT_DOUBLE_EQ(meta_a["range_mm"].get<double>(), 5.0);
+  EXPECT_LT(meta_b["range_mm"].get<double>(), 1.0);
+  ToolRun outlined("--no-vtk --no-exr --no-ply --range-percentile 99.9 --defects " + q(defects));
+  ASSERT_EQ(outlined.r.exit_code, 0) << outlined.r.err;
+  const cv::Mat3b a = cv::imread(plain.out + "/heatmap/sheet_001.png"), b = cv::imread(outlined.out + "/heatmap/sheet_001.png");
+  ASSERT_EQ(a.size(), b.size());
+  cv::Mat diff;
+  cv::absdiff(a, b, diff);
+  cv::Mat1b changed;
+  cv::cvtColor(diff, changed, cv::COLOR_BGR2GRAY);
+  const cv::Rect box = cv::boundingRect(changed > 0);
+  // The plot spans 0.9975-1.6025 m over 2000 px from x = 90; the box is 1.30-1.34 m, 80-100 deg.
+  const double px_per_m = 2000 / 0.605;
+  EXPECT_NEAR(box.x, 90 + (1.30 - 0.9975) * px_per_m, 6) << box;
+  EXPECT_NEAR(box.x + box.width, 90 + (1.34 - 0.9975) * px_per_m, 6) << box;
+  EXPECT_NEAR(box.y + box.height, 74 + 100.0 / 360 * 720, 6) << box;
+  EXPECT_LT(box.y, 74 + 80.0 / 360 * 720 - 5) << "no id above the box: " << box;
+  // mesh.ply in the sheets' colours: the bump's vertices dark blue (inward), like the sheet.
+  const io::PlyData m = io::read_ply(dressed.out + "/mesh.ply");
+  const auto* dev = m.scalar("scalar_deviation_mm");
+  ASSERT_NE(dev, nullptr);
+  const double range = meta_b["range_mm"].get<double>();
+  for (size_t i = 0; i < m.xyz.size(); i += 97) {
+    const cv::Vec3b c = map::deviation_rgb(dev->values[i], range);
+    ASSERT_EQ(m.rgb[i], (std::array<uint8_t, 3>{c[0], c[1], c[2]})) << i;
+  }
+  // A bad defects file or colour name is refused, naming it.
+  test::write_file(defects, "{\"defects\": 3}");
+  ToolRun bad("--defects " + q(defects));
+  EXPECT_EQ(bad.r.exit_code, 1);
+  EXPECT_NE(bad.r.err.find("defects.json"), std::string::npos) << bad.r.err;
+  ToolRun bad_colour("--mesh-colour quality");
+  EXPECT_EQ(bad_colour.r.exit_code, 2);
+  EXPECT_NE(bad_colour.r.err.find("--mesh-colour"), std::string::npos) << bad_colour.r.err;
 }
 
 TEST(HeatmapTool, RerunIsByteIdenticalAndOptionsApply) {
