@@ -1,0 +1,105 @@
+#pragma once
+// The pipe axis from the camera's motion (docs/profiling.md#pipe-axis-from-motion): the robot
+// travels along the pipe, so the camera's direction of translation, in its own frame, is the
+// pipe axis (up to the robot's lateral drift, a fraction of a degree that the ring centres
+// measure). Wall texture is tracked through the colour frames (Shi-Tomasi corners, pyramidal
+// Lucas-Kanade from frame to frame with a forward-backward check, dark pixels masked); for
+// frames k and k + gap the tracks give the relative pose (5-point essential matrix, RANSAC,
+// then Gauss-Newton on the bearing vectors' angular epipolar error), whose translation
+// direction, turned into the left IR camera's frame by the calibration, is that pair's axis.
+// Rotation between the frames is estimated with it, so a robot that turns on its way does
+// not bias the direction (a translation-only focus of expansion would). Depth does not enter.
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "pipescan/deploy/deployment.hpp"
+
+namespace pipescan::profile {
+
+struct MotionAxisOptions {
+  int max_features = 1200;       // corners tracked at once
+  double min_distance_px = 10;   // between corners
+  double quality = 0.003;        // goodFeaturesToTrack's quality level
+  double min_grey = 14;          // darker pixels (the far bore, shadows) are not tracked
+  int lk_window_px = 21;
+  int lk_levels = 3;
+  double max_fb_px = 0.15;       // forward-backward tracking error allowed per step
+  double pair_travel_mm = 30;    // camera travel between the two frames of a pair (sets the gap)
+  int min_tracks = 60;           // a pair with fewer tracks (or RANSAC inliers) gives no estimate
+  double ransac_deg = 0.15;      // inlier threshold: angular distance from the epipolar plane
+  double min_tan = 0;            // tracks nearer the image centre than this (tan of the angle off the
+                                 // optical axis) are left out: the far wall, where the flow is small
+  double max_tan = 1.2;          // and past ~50 deg off it: a wide lens's rim, where the wall's flow
+                                 // is tens of px a frame and its patches shear (tracks there drift)
+  bool rotation = false;         // estimate the rotation too (5-point pose); false: the rotation is taken
+                                 // from the axis's own change (see estimate_motion_axes)
+  long frames_max = 0;           // 0: all frames
+};
+
+// One pair of frames (a, b = a + gap along frames.csv).
+struct MotionPair {
+  long frame_a = 0, frame_b = 0;
+  double t_a_s = 0, t_b_s = 0;
+  bool ok = false;
+  std::string why;                         // when not ok
+  Eigen::Vector3d dir_camera{0, 0, 1};     // unit travel direction in the tracked camera's frame at a
+  Eigen::Vector3d dir_left{0, 0, 1};       // the same in the left IR camera's frame
+  double rotation_deg = 0;                 // camera rotation between a and b
+  int tracks = 0, inliers = 0;
+  double rms_deg = 0;                      // inliers' angular epipolar residual
+};
+
+// Stage: the relative pose of two views from matched normalised image points (x/z, y/z).
+// `forward`: +1 when the camera moved toward its +z (the sign of the direction).
+MotionPair relative_motion(const std::vector<cv::Point2d>& a, const std::vector<cv::Point2d>& b, int forward,
+                           const MotionAxisOptions& opt);
+
+// Feature tracks through a sequence of grey images, frame to frame.
+class FrameTracker {
+ public:
+  explicit FrameTracker(const MotionAxisOptions& opt) : opt_(opt) {}
+  // Adds the next frame (CV_8UC1); returns its index in the sequence.
+  int add(const cv::Mat& grey);
+  // Tracks alive from frame index i through j (j > i): their pixel positions in i and in j.
+  void matches(int i, int j, std::vector<cv::Point2f>& pi, std::vector<cv::Point2f>& pj) const;
+  // Frames older than `keep_from` are no longer asked for: their positions may be dropped.
+  void forget_before(int keep_from);
+
+ private:
+  struct Track {
+    int first = 0;
+    std::vector<cv::Point2f> pos;  // pos[k] at frame first + k
+    bool alive = true;
+  };
+  void detect(const cv::Mat& grey);
+  MotionAxisOptions opt_;
+  cv::Mat prev_;
+  std::vector<cv::Mat> prev_pyr_;
+  std::vector<Track> tracks_;
+  int n_ = 0;
+};
+
+// The run: every pair (k, k + gap) of the colour frames; gap from the encoder so that the
+// camera travels about pair_travel_mm between the two. `why` says why there is nothing
+// (no colour frames, no encoder, too little texture).
+struct MotionAxes {
+  std::vector<MotionPair> pairs;
+  int gap = 0;
+  std::string why;
+};
+MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOptions& opt);
+
+// The axis at a frame: the mean direction of the pairs whose span overlaps frames
+// [frame - half, frame + half], with the spread of those pairs (std / sqrt(n), deg).
+struct WindowAxis {
+  bool ok = false;
+  Eigen::Vector3d axis{0, 0, 1};  // left IR camera frame, unit
+  double std_deg = 0;             // of one pair's estimate about the mean
+  double sem_deg = 0;             // std_deg / sqrt(pairs)
+  int pairs = 0;
+};
+WindowAxis window_axis(const std::vector<MotionPair>& pairs, long frame, long half);
+
+}  // namespace pipescan::profile

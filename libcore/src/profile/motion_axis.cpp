@@ -1,0 +1,355 @@
+#include "pipescan/profile/motion_axis.hpp"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <filesystem>
+
+#include "pipescan/core/log.hpp"
+#include "pipescan/core/math.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/io/png.hpp"
+#include "pipescan/profile/stereo.hpp"
+
+namespace fs = std::filesystem;
+
+namespace pipescan::profile {
+
+namespace {
+constexpr double kDeg = kPi / 180.0;
+using V3 = Eigen::Vector3d;
+using M3 = Eigen::Matrix3d;
+
+V3 bearing(const cv::Point2d& p) { return V3(p.x, p.y, 1.0).normalized(); }
+
+M3 rotation_of(const V3& w) {
+  const double a = w.norm();
+  if (a < 1e-15) return M3::Identity();
+  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+
+// Signed sine of the angle between bearing b and the epipolar plane of bearing a under
+// x_b = R x_a + t: the plane's normal is t x (R a).
+double epipolar_residual(const V3& a, const V3& b, const M3& R, const V3& t) {
+  const V3 n = t.cross(R * a);
+  const double nn = n.norm();
+  return nn > 1e-15 ? b.dot(n) / nn : 0.0;
+}
+
+// Two unit vectors perpendicular to t (the translation's tangent plane).
+void tangent_basis(const V3& t, V3& e1, V3& e2) {
+  const V3 ref = std::abs(t.x()) < 0.9 ? V3::UnitX() : V3::UnitY();
+  e1 = (ref - ref.dot(t) * t).normalized();
+  e2 = t.cross(e1);
+}
+
+struct Pose {
+  M3 R = M3::Identity();
+  V3 t{0, 0, 1};
+};
+
+// Gauss-Newton (Huber-weighted) on the 5 degrees of freedom of a relative pose: a rotation
+// increment w (R <- exp(w) R) and a step of t in its tangent plane. Forward-difference
+// Jacobian: 5 extra residual passes over a few hundred points are cheap next to the tracking.
+double refine_pose(const std::vector<V3>& A, const std::vector<V3>& B, const std::vector<int>& use, Pose& p,
+                   double huber, bool rotation) {
+  double rms = 0;
+  for (int it = 0; it < 15; ++it) {
+    V3 e1, e2;
+    tangent_basis(p.t, e1, e2);
+    auto pose_of = [&](const Eigen::Matrix<double, 5, 1>& x) {
+      Pose q;
+      q.R = rotation_of(x.head<3>()) * p.R;
+      q.t = (p.t + x[3] * e1 + x[4] * e2).normalized();
+      return q;
+    };
+    Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
+    const double h = 1e-7;
+    Pose dq[5];
+    for (int k = 0; k < 5; ++k) {
+      Eigen::Matrix<double, 5, 1> x = Eigen::Matrix<double, 5, 1>::Zero();
+      x[k] = h;
+      dq[k] = pose_of(x);
+    }
+    double ss = 0, sw = 0;
+    for (int i : use) {
+      const double r = epipolar_residual(A[size_t(i)], B[size_t(i)], p.R, p.t);
+      Eigen::Matrix<double, 5, 1> J;
+      for (int k = 0; k < 5; ++k) J[k] = (epipolar_residual(A[size_t(i)], B[size_t(i)], dq[k].R, dq[k].t) - r) / h;
+      const double w = std::abs(r) <= huber ? 1.0 : huber / std::abs(r);
+      H += w * J * J.transpose();
+      g += w * J * r;
+      ss += w * r * r;
+      sw += w;
+    }
+    rms = std::sqrt(ss / std::max(sw, 1e-12));
+    Eigen::Matrix<double, 5, 1> dx = Eigen::Matrix<double, 5, 1>::Zero();
+    if (rotation) dx = H.ldlt().solve(-g);
+    else dx.tail<2>() = H.bottomRightCorner<2, 2>().ldlt().solve(-g.tail<2>());
+    if (!dx.allFinite()) break;
+    p = pose_of(dx);
+    if (dx.norm() < 1e-10) break;
+  }
+  return rms;
+}
+}  // namespace
+
+MotionPair relative_motion(const std::vector<cv::Point2d>& a, const std::vector<cv::Point2d>& b, int forward,
+                           const MotionAxisOptions& opt) {
+  MotionPair out;
+  out.tracks = int(a.size());
+  if (int(a.size()) < opt.min_tracks) {
+    out.why = std::to_string(a.size()) + " tracks (fewer than " + std::to_string(opt.min_tracks) + ")";
+    return out;
+  }
+  std::vector<V3> A(a.size()), B(b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    A[i] = bearing(a[i]);
+    B[i] = bearing(b[i]);
+  }
+  // Essential matrix on normalised points (focal 1): Sampson distances there are angles near
+  // the centre and smaller toward a wide lens's edge, so the RANSAC gate is generous and the
+  // angular refinement below re-selects the inliers.
+  const double thr = 3 * std::tan(opt.ransac_deg * kDeg);
+  cv::Mat mask;
+  cv::Mat E = cv::findEssentialMat(a, b, 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.9999, thr, mask);
+  if (E.rows != 3 || E.cols != 3) {
+    out.why = "no essential matrix";
+    return out;
+  }
+  cv::Mat Rcv, tcv;
+  cv::recoverPose(E, a, b, Rcv, tcv, 1.0, cv::Point2d(0, 0), mask);
+  Pose p;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) p.R(r, c) = Rcv.at<double>(r, c);
+    p.t[r] = tcv.at<double>(r);
+  }
+  p.t.normalize();
+  if (!opt.rotation) {
+    p.t = p.R.transpose() * p.t;  // the same camera centre with R = I
+    p.R.setIdentity();
+  }
+  const double gate = std::sin(opt.ransac_deg * kDeg);
+  std::vector<int> use;
+  for (int i = 0; i < mask.rows; ++i)
+    if (mask.at<uchar>(i)) use.push_back(i);
+  double rms = 0;
+  for (int pass = 0; pass < 3 && int(use.size()) >= opt.min_tracks; ++pass) {
+    rms = refine_pose(A, B, use, p, gate, opt.rotation);
+    use.clear();
+    for (size_t i = 0; i < A.size(); ++i)
+      if (std::abs(epipolar_residual(A[i], B[i], p.R, p.t)) <= 2 * gate) use.push_back(int(i));
+  }
+  out.inliers = int(use.size());
+  if (out.inliers < opt.min_tracks) {
+    out.why = std::to_string(out.inliers) + " inliers of " + std::to_string(a.size()) + " tracks";
+    return out;
+  }
+  // Camera b's centre in frame a: x_b = R x_a + t  =>  C_b = -R^T t.
+  V3 dir = -(p.R.transpose() * p.t);
+  if (dir.z() * forward < 0) dir = -dir;
+  out.dir_camera = dir.normalized();
+  out.rotation_deg = Eigen::AngleAxisd(p.R).angle() / kDeg;
+  out.rms_deg = std::asin(std::min(1.0, rms)) / kDeg;
+  out.ok = true;
+  return out;
+}
+
+// ---------- tracking ----------
+
+int FrameTracker::add(const cv::Mat& grey) {
+  std::vector<cv::Mat> pyr;
+  const cv::Size win(opt_.lk_window_px, opt_.lk_window_px);
+  cv::buildOpticalFlowPyramid(grey, pyr, win, opt_.lk_levels);
+  const int margin = opt_.lk_window_px / 2 + 2;
+  if (n_ > 0) {
+    std::vector<cv::Point2f> p0, p1, pb;
+    std::vector<size_t> idx;
+    for (size_t k = 0; k < tracks_.size(); ++k) {
+      Track& t = tracks_[k];
+      if (!t.alive) continue;
+      p0.push_back(t.pos.back());
+      idx.push_back(k);
+    }
+    if (!p0.empty()) {
+      std::vector<uchar> st, stb;
+      std::vector<float> err, errb;
+      const cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.005);
+      cv::calcOpticalFlowPyrLK(prev_pyr_, pyr, p0, p1, st, err, win, opt_.lk_levels, tc);
+      cv::calcOpticalFlowPyrLK(pyr, prev_pyr_, p1, pb, stb, errb, win, opt_.lk_levels, tc);
+      for (size_t m = 0; m < p0.size(); ++m) {
+        Track& t = tracks_[idx[m]];
+        const cv::Point2f q = p1[m];
+        const bool inside = q.x >= margin && q.y >= margin && q.x < grey.cols - margin && q.y < grey.rows - margin;
+        const bool good = st[m] && stb[m] && inside && cv::norm(pb[m] - p0[m]) <= opt_.max_fb_px &&
+                          grey.at<uchar>(int(q.y), int(q.x)) >= opt_.min_grey;
+        if (good) t.pos.push_back(q);
+        else t.alive = false;
+      }
+    }
+  }
+  detect(grey);
+  prev_pyr_ = std::move(pyr);
+  prev_ = grey;
+  return n_++;
+}
+
+void FrameTracker::detect(const cv::Mat& grey) {
+  int alive = 0;
+  for (const Track& t : tracks_) alive += t.alive;
+  if (alive >= opt_.max_features * 4 / 5) return;
+  // Where new corners may go: lit wall, away from the border and from the live tracks.
+  cv::Mat mask = grey >= opt_.min_grey;
+  const int margin = opt_.lk_window_px / 2 + 2;
+  cv::rectangle(mask, cv::Rect(0, 0, grey.cols, grey.rows), cv::Scalar(0), margin);
+  for (const Track& t : tracks_)
+    if (t.alive) cv::circle(mask, t.pos.back(), int(opt_.min_distance_px), cv::Scalar(0), -1);
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(grey, corners, opt_.max_features - alive, opt_.quality, opt_.min_distance_px, mask, 7);
+  for (const cv::Point2f& c : corners) {
+    Track t;
+    t.first = n_;
+    t.pos.push_back(c);
+    tracks_.push_back(std::move(t));
+  }
+}
+
+void FrameTracker::matches(int i, int j, std::vector<cv::Point2f>& pi, std::vector<cv::Point2f>& pj) const {
+  pi.clear();
+  pj.clear();
+  for (const Track& t : tracks_) {
+    const int last = t.first + int(t.pos.size()) - 1;
+    if (t.first > i || last < j) continue;
+    pi.push_back(t.pos[size_t(i - t.first)]);
+    pj.push_back(t.pos[size_t(j - t.first)]);
+  }
+}
+
+void FrameTracker::forget_before(int keep_from) {
+  tracks_.erase(std::remove_if(tracks_.begin(), tracks_.end(),
+                               [&](const Track& t) { return !t.alive && t.first + int(t.pos.size()) - 1 < keep_from; }),
+                tracks_.end());
+}
+
+// ---------- the run ----------
+
+namespace {
+double interp_distance(const std::vector<deploy::OdomSample>& enc, double t) {
+  if (enc.empty()) return 0;
+  if (t <= enc.front().t_s) return enc.front().distance_m;
+  if (t >= enc.back().t_s) return enc.back().distance_m;
+  auto it = std::lower_bound(enc.begin(), enc.end(), t, [](const deploy::OdomSample& s, double v) { return s.t_s < v; });
+  auto lo = it - 1;
+  const double span = it->t_s - lo->t_s;
+  const double f = span > 0 ? (t - lo->t_s) / span : 0;
+  return lo->distance_m + f * (it->distance_m - lo->distance_m);
+}
+
+cv::Mat grey_of(const cv::Mat& img) {
+  cv::Mat g;
+  if (img.channels() == 3) cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
+  else if (img.channels() == 4) cv::cvtColor(img, g, cv::COLOR_BGRA2GRAY);
+  else g = img;
+  if (g.depth() == CV_16U) g.convertTo(g, CV_8U, 1.0 / 257);
+  return g;
+}
+}  // namespace
+
+MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOptions& opt) {
+  MotionAxes out;
+  if (!d.has(deploy::Part::Frames)) return out.why = "no frames", out;
+  if (!d.has(deploy::Part::Encoder)) return out.why = "no encoder log (odometry/encoder.csv) to pair frames by travel", out;
+  std::vector<deploy::FrameStamp> frames = d.frames();
+  if (opt.frames_max > 0 && long(frames.size()) > opt.frames_max) frames.resize(size_t(opt.frames_max));
+  if (frames.size() < 2) return out.why = "fewer than two frames", out;
+  if (!fs::exists(d.frame_path(deploy::Camera::Rgb, frames.front().frame)))
+    return out.why = "no colour frames (" + d.frame_path(deploy::Camera::Rgb, frames.front().frame) + ")", out;
+  const deploy::StereoCalib calib = d.calib();
+  const std::vector<deploy::OdomSample> enc = d.encoder();
+  Eigen::Matrix3d R3;  // rgb_from_left
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R3(r, c) = calib.R3(r, c);
+
+  std::vector<double> dist(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) dist[i] = interp_distance(enc, frames[i].t_s);
+  const double travel_m = opt.pair_travel_mm / 1000.0;
+  FrameTracker tracker(opt);
+  std::deque<int> pending;  // frame indices waiting for their partner
+  std::vector<int> gaps;
+  for (size_t j = 0; j < frames.size(); ++j) {
+    const std::string path = d.frame_path(deploy::Camera::Rgb, frames[j].frame);
+    if (!fs::exists(path)) return out.pairs.clear(), out.why = "colour frame missing: " + path, out;
+    tracker.add(grey_of(io::read_image(path)));
+    pending.push_back(int(j));
+    while (!pending.empty() && std::abs(dist[j] - dist[size_t(pending.front())]) >= travel_m) {
+      const int i = pending.front();
+      pending.pop_front();
+      std::vector<cv::Point2f> pi, pj;
+      tracker.matches(i, int(j), pi, pj);
+      std::vector<cv::Point2d> ai(pi.begin(), pi.end()), bj(pj.begin(), pj.end());
+      const int forward = dist[j] >= dist[size_t(i)] ? 1 : -1;
+      std::vector<cv::Point2d> na = undistort_normalized(ai, calib.K3, calib.D3),
+                               nb = undistort_normalized(bj, calib.K3, calib.D3), ka, kb;
+      for (size_t k = 0; k < na.size(); ++k)
+        if (std::hypot(na[k].x, na[k].y) >= opt.min_tan && std::hypot(na[k].x, na[k].y) <= opt.max_tan &&
+            std::hypot(nb[k].x, nb[k].y) <= opt.max_tan) {
+          ka.push_back(na[k]);
+          kb.push_back(nb[k]);
+        }
+      MotionPair p = relative_motion(ka, kb, forward, opt);
+      p.frame_a = frames[size_t(i)].frame;
+      p.frame_b = frames[j].frame;
+      p.t_a_s = frames[size_t(i)].t_s;
+      p.t_b_s = frames[j].t_s;
+      p.dir_left = (R3.transpose() * p.dir_camera).normalized();
+      gaps.push_back(int(j) - i);
+      out.pairs.push_back(p);
+    }
+    // A frame waiting longer than 4x the travel's frames is a pause: its partner would mix
+    // the pause's drift in; it is dropped.
+    while (pending.size() > 1 && int(j) - pending.front() > 4 * std::max(1, gaps.empty() ? 30 : gaps.back()))
+      pending.pop_front();
+    tracker.forget_before(pending.empty() ? int(j) : pending.front());
+  }
+  if (!gaps.empty()) {
+    std::nth_element(gaps.begin(), gaps.begin() + long(gaps.size() / 2), gaps.end());
+    out.gap = gaps[gaps.size() / 2];
+  }
+  size_t ok = 0;
+  for (const MotionPair& p : out.pairs) ok += p.ok;
+  if (!ok) out.why = out.pairs.empty() ? "the camera never travelled " + io::format_double(opt.pair_travel_mm) + " mm"
+                                       : "no pair with enough tracked wall texture";
+  return out;
+}
+
+WindowAxis window_axis(const std::vector<MotionPair>& pairs, long frame, long half) {
+  WindowAxis w;
+  V3 sum = V3::Zero();
+  std::vector<const MotionPair*> in;
+  for (const MotionPair& p : pairs) {
+    if (!p.ok || p.frame_a > frame + half || p.frame_b < frame - half) continue;
+    sum += p.dir_left;
+    in.push_back(&p);
+  }
+  if (in.empty()) return w;
+  w.axis = sum.normalized();
+  double ss = 0;
+  for (const MotionPair* p : in) {
+    const double a = std::acos(std::clamp(p->dir_left.dot(w.axis), -1.0, 1.0)) / kDeg;
+    ss += a * a;
+  }
+  w.pairs = int(in.size());
+  w.std_deg = std::sqrt(ss / double(in.size()));
+  w.sem_deg = w.std_deg / std::sqrt(double(in.size()));
+  w.ok = true;
+  return w;
+}
+
+}  // namespace pipescan::profile
