@@ -10,7 +10,9 @@
 #include <cmath>
 #include <deque>
 #include <filesystem>
+#include <limits>
 
+#include "pipescan/core/error.hpp"
 #include "pipescan/core/log.hpp"
 #include "pipescan/core/math.hpp"
 #include "pipescan/io/csv.hpp"
@@ -102,7 +104,7 @@ double refine_pose(const std::vector<V3>& A, const std::vector<V3>& B, const std
 }  // namespace
 
 MotionPair relative_motion(const std::vector<cv::Point2d>& a, const std::vector<cv::Point2d>& b, int forward,
-                           const MotionAxisOptions& opt) {
+                           const MotionAxisOptions& opt, const Eigen::Matrix3d& R_ab) {
   MotionPair out;
   out.tracks = int(a.size());
   if (int(a.size()) < opt.min_tracks) {
@@ -133,8 +135,9 @@ MotionPair relative_motion(const std::vector<cv::Point2d>& a, const std::vector<
   }
   p.t.normalize();
   if (!opt.rotation) {
-    p.t = p.R.transpose() * p.t;  // the same camera centre with R = I
-    p.R.setIdentity();
+    const V3 C = -(p.R.transpose() * p.t);  // the same camera centre under the given rotation
+    p.R = R_ab;
+    p.t = -(R_ab * C).normalized();
   }
   const double gate = std::sin(opt.ransac_deg * kDeg);
   std::vector<int> use;
@@ -262,6 +265,163 @@ cv::Mat grey_of(const cv::Mat& img) {
 }
 }  // namespace
 
+namespace {
+// A pair's tracks (normalised points), kept for the second pass.
+struct PairTracks {
+  std::vector<cv::Point2d> a, b;
+  int forward = 1;
+};
+
+// IMU roll (deg) at t: the mean of the samples within +-0.1 s (its noise is per sample).
+double roll_at(const std::vector<deploy::ImuSample>& imu, double t) {
+  double s = 0;
+  int n = 0;
+  for (auto it = std::lower_bound(imu.begin(), imu.end(), t - 0.1,
+                                  [](const deploy::ImuSample& x, double v) { return x.t_s < v; });
+       it != imu.end() && it->t_s <= t + 0.1; ++it, ++n)
+    s += it->roll_deg;
+  return n ? s / n : std::numeric_limits<double>::quiet_NaN();
+}
+
+// Pass 1: tracking through the colour frames, a pair whenever the camera has travelled
+// pair_travel_mm since a frame; each pair estimated with no rotation.
+void track_pairs(const deploy::Deployment& d, const std::vector<deploy::FrameStamp>& frames,
+                 const deploy::StereoCalib& calib, const Eigen::Matrix3d& R3, const MotionAxisOptions& opt,
+                 MotionAxes& out, std::vector<PairTracks>& kept) {
+  const std::vector<deploy::OdomSample> enc = d.encoder();
+  std::vector<double> dist(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) dist[i] = interp_distance(enc, frames[i].t_s);
+  const double travel_m = opt.pair_travel_mm / 1000.0;
+  FrameTracker tracker(opt);
+  std::deque<int> pending;  // frame indices waiting for their partner
+  std::vector<int> gaps;
+  for (size_t j = 0; j < frames.size(); ++j) {
+    const std::string path = d.frame_path(deploy::Camera::Rgb, frames[j].frame);
+    if (!fs::exists(path)) throw DataError(path, "a colour frame (frames.csv lists frame " + std::to_string(frames[j].frame) + ")");
+    tracker.add(grey_of(io::read_image(path)));
+    pending.push_back(int(j));
+    while (!pending.empty() && std::abs(dist[j] - dist[size_t(pending.front())]) >= travel_m) {
+      const int i = pending.front();
+      pending.pop_front();
+      std::vector<cv::Point2f> pi, pj;
+      tracker.matches(i, int(j), pi, pj);
+      std::vector<cv::Point2d> ai(pi.begin(), pi.end()), bj(pj.begin(), pj.end());
+      const std::vector<cv::Point2d> na = undistort_normalized(ai, calib.K3, calib.D3),
+                                     nb = undistort_normalized(bj, calib.K3, calib.D3);
+      PairTracks t;
+      t.forward = dist[j] >= dist[size_t(i)] ? 1 : -1;
+      for (size_t k = 0; k < na.size(); ++k) {
+        const double ra = std::hypot(na[k].x, na[k].y), rb = std::hypot(nb[k].x, nb[k].y);
+        if (ra >= opt.min_tan && ra <= opt.max_tan && rb <= opt.max_tan) {
+          t.a.push_back(na[k]);
+          t.b.push_back(nb[k]);
+        }
+      }
+      MotionPair p = relative_motion(t.a, t.b, t.forward, opt);
+      p.frame_a = frames[size_t(i)].frame;
+      p.frame_b = frames[j].frame;
+      p.t_a_s = frames[size_t(i)].t_s;
+      p.t_b_s = frames[j].t_s;
+      p.dir_left = (R3.transpose() * p.dir_camera).normalized();
+      gaps.push_back(int(j) - i);
+      out.pairs.push_back(p);
+      // A deterministic thinning for the second pass (memory: the run's pairs are all kept).
+      const size_t step = t.a.size() / size_t(std::max(1, opt.max_stored)) + 1;
+      PairTracks thin;
+      thin.forward = t.forward;
+      for (size_t k = 0; k < t.a.size(); k += step) {
+        thin.a.push_back(t.a[k]);
+        thin.b.push_back(t.b[k]);
+      }
+      kept.push_back(std::move(thin));
+    }
+    // A frame waiting longer than 4x the usual gap is in a pause: its partner would mix the
+    // pause's drift in; it is dropped.
+    while (pending.size() > 1 && int(j) - pending.front() > 4 * std::max(1, gaps.empty() ? 30 : gaps.back()))
+      pending.pop_front();
+    tracker.forget_before(pending.empty() ? int(j) : pending.front());
+  }
+  if (!gaps.empty()) {
+    std::nth_element(gaps.begin(), gaps.begin() + long(gaps.size() / 2), gaps.end());
+    out.gap = gaps[gaps.size() / 2];
+  }
+}
+
+// The pairs whose span overlaps [centre - half, centre + half]: their mean direction, or with
+// `line` a straight line through their directions against their mid frame taken at `frame`
+// (the mean when they are too few or too close together), and their spread about it.
+WindowAxis window_fit(const std::vector<MotionPair>& pairs, long frame, long centre, long half, bool line) {
+  WindowAxis w;
+  std::vector<const MotionPair*> in;
+  for (const MotionPair& p : pairs)
+    if (p.ok && p.frame_a <= centre + half && p.frame_b >= centre - half) in.push_back(&p);
+  if (in.empty()) return w;
+  double m0 = 0;
+  V3 mean = V3::Zero();
+  for (const MotionPair* p : in) {
+    m0 += 0.5 * double(p->frame_a + p->frame_b);
+    mean += p->dir_left;
+  }
+  m0 /= double(in.size());
+  mean /= double(in.size());
+  double sxx = 0;
+  V3 sxy = V3::Zero();
+  for (const MotionPair* p : in) {
+    const double x = 0.5 * double(p->frame_a + p->frame_b) - m0;
+    sxx += x * x;
+    sxy += x * (p->dir_left - mean);
+  }
+  const double spread = std::sqrt(sxx / double(in.size()));
+  V3 at = mean;
+  V3 slope = V3::Zero();
+  if (line && in.size() >= 4 && spread >= 0.25 * double(half)) {
+    slope = sxy / sxx;
+    at = mean + (double(frame) - m0) * slope;
+  }
+  w.axis = at.normalized();
+  double ss = 0;
+  for (const MotionPair* p : in) {
+    const V3 fit = (mean + (0.5 * double(p->frame_a + p->frame_b) - m0) * slope).normalized();
+    const double a = std::acos(std::clamp(p->dir_left.dot(fit), -1.0, 1.0)) / kDeg;
+    ss += a * a;
+  }
+  w.pairs = int(in.size());
+  w.std_deg = std::sqrt(ss / double(in.size()));
+  w.sem_deg = w.std_deg / std::sqrt(double(in.size()));
+  w.ok = true;
+  return w;
+}
+
+// Pass 2: each pair again, with the rotation between its frames from the first pass's
+// windowed axes (and the inclinometer's roll when logged).
+void derotate_pairs(const deploy::Deployment& d, const Eigen::Matrix3d& R3, const MotionAxisOptions& opt,
+                    const std::vector<PairTracks>& kept, MotionAxes& out) {
+  std::vector<deploy::ImuSample> imu;
+  if (d.has(deploy::Part::Imu)) imu = d.imu();
+  const std::vector<MotionPair> first = out.pairs;
+  for (size_t k = 0; k < out.pairs.size(); ++k) {
+    MotionPair& p = out.pairs[k];
+    // Both ends from one window's line (about the pair's middle), so its noise cancels.
+    const long mid = (p.frame_a + p.frame_b) / 2;
+    const WindowAxis wa = window_fit(first, p.frame_a, mid, opt.window_frames, true),
+                     wb = window_fit(first, p.frame_b, mid, opt.window_frames, true);
+    if (!p.ok || !wa.ok || !wb.ok) continue;
+    Eigen::Matrix3d R_left = Eigen::Quaterniond::FromTwoVectors(wa.axis, wb.axis).toRotationMatrix();
+    const double ra = imu.empty() ? 0 : roll_at(imu, p.t_a_s), rb = imu.empty() ? 0 : roll_at(imu, p.t_b_s);
+    if (std::isfinite(ra) && std::isfinite(rb))
+      R_left = R_left * Eigen::AngleAxisd(-(rb - ra) * kDeg, V3::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d R_rgb = R3 * R_left * R3.transpose();
+    MotionPair q = relative_motion(kept[k].a, kept[k].b, kept[k].forward, opt, R_rgb);
+    if (!q.ok) continue;
+    p.dir_camera = q.dir_camera;
+    p.dir_left = (R3.transpose() * q.dir_camera).normalized();
+    p.rotation_deg = q.rotation_deg;
+    p.inliers = q.inliers;
+    p.rms_deg = q.rms_deg;
+  }
+}
+}  // namespace
+
 MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOptions& opt) {
   MotionAxes out;
   if (!d.has(deploy::Part::Frames)) return out.why = "no frames", out;
@@ -272,56 +432,16 @@ MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOpt
   if (!fs::exists(d.frame_path(deploy::Camera::Rgb, frames.front().frame)))
     return out.why = "no colour frames (" + d.frame_path(deploy::Camera::Rgb, frames.front().frame) + ")", out;
   const deploy::StereoCalib calib = d.calib();
-  const std::vector<deploy::OdomSample> enc = d.encoder();
   Eigen::Matrix3d R3;  // rgb_from_left
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) R3(r, c) = calib.R3(r, c);
-
-  std::vector<double> dist(frames.size());
-  for (size_t i = 0; i < frames.size(); ++i) dist[i] = interp_distance(enc, frames[i].t_s);
-  const double travel_m = opt.pair_travel_mm / 1000.0;
-  FrameTracker tracker(opt);
-  std::deque<int> pending;  // frame indices waiting for their partner
-  std::vector<int> gaps;
-  for (size_t j = 0; j < frames.size(); ++j) {
-    const std::string path = d.frame_path(deploy::Camera::Rgb, frames[j].frame);
-    if (!fs::exists(path)) return out.pairs.clear(), out.why = "colour frame missing: " + path, out;
-    tracker.add(grey_of(io::read_image(path)));
-    pending.push_back(int(j));
-    while (!pending.empty() && std::abs(dist[j] - dist[size_t(pending.front())]) >= travel_m) {
-      const int i = pending.front();
-      pending.pop_front();
-      std::vector<cv::Point2f> pi, pj;
-      tracker.matches(i, int(j), pi, pj);
-      std::vector<cv::Point2d> ai(pi.begin(), pi.end()), bj(pj.begin(), pj.end());
-      const int forward = dist[j] >= dist[size_t(i)] ? 1 : -1;
-      std::vector<cv::Point2d> na = undistort_normalized(ai, calib.K3, calib.D3),
-                               nb = undistort_normalized(bj, calib.K3, calib.D3), ka, kb;
-      for (size_t k = 0; k < na.size(); ++k)
-        if (std::hypot(na[k].x, na[k].y) >= opt.min_tan && std::hypot(na[k].x, na[k].y) <= opt.max_tan &&
-            std::hypot(nb[k].x, nb[k].y) <= opt.max_tan) {
-          ka.push_back(na[k]);
-          kb.push_back(nb[k]);
-        }
-      MotionPair p = relative_motion(ka, kb, forward, opt);
-      p.frame_a = frames[size_t(i)].frame;
-      p.frame_b = frames[j].frame;
-      p.t_a_s = frames[size_t(i)].t_s;
-      p.t_b_s = frames[j].t_s;
-      p.dir_left = (R3.transpose() * p.dir_camera).normalized();
-      gaps.push_back(int(j) - i);
-      out.pairs.push_back(p);
-    }
-    // A frame waiting longer than 4x the travel's frames is a pause: its partner would mix
-    // the pause's drift in; it is dropped.
-    while (pending.size() > 1 && int(j) - pending.front() > 4 * std::max(1, gaps.empty() ? 30 : gaps.back()))
-      pending.pop_front();
-    tracker.forget_before(pending.empty() ? int(j) : pending.front());
-  }
-  if (!gaps.empty()) {
-    std::nth_element(gaps.begin(), gaps.begin() + long(gaps.size() / 2), gaps.end());
-    out.gap = gaps[gaps.size() / 2];
-  }
+  std::vector<PairTracks> kept;
+  track_pairs(d, frames, calib, R3, opt, out, kept);
+  // Off by default: the turn between a pair's frames is needed to ~0.01 deg (a pure-translation
+  // estimate moves ~10x the turn), which the axes' own change over a short window does not give
+  // (docs/profiling.md#pipe-axis-from-motion).
+  if (!opt.rotation)
+    for (int pass = 0; pass < opt.derotate_passes; ++pass) derotate_pairs(d, R3, opt, kept, out);
   size_t ok = 0;
   for (const MotionPair& p : out.pairs) ok += p.ok;
   if (!ok) out.why = out.pairs.empty() ? "the camera never travelled " + io::format_double(opt.pair_travel_mm) + " mm"
@@ -330,26 +450,7 @@ MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOpt
 }
 
 WindowAxis window_axis(const std::vector<MotionPair>& pairs, long frame, long half) {
-  WindowAxis w;
-  V3 sum = V3::Zero();
-  std::vector<const MotionPair*> in;
-  for (const MotionPair& p : pairs) {
-    if (!p.ok || p.frame_a > frame + half || p.frame_b < frame - half) continue;
-    sum += p.dir_left;
-    in.push_back(&p);
-  }
-  if (in.empty()) return w;
-  w.axis = sum.normalized();
-  double ss = 0;
-  for (const MotionPair* p : in) {
-    const double a = std::acos(std::clamp(p->dir_left.dot(w.axis), -1.0, 1.0)) / kDeg;
-    ss += a * a;
-  }
-  w.pairs = int(in.size());
-  w.std_deg = std::sqrt(ss / double(in.size()));
-  w.sem_deg = w.std_deg / std::sqrt(double(in.size()));
-  w.ok = true;
-  return w;
+  return window_fit(pairs, frame, frame, half, false);
 }
 
 }  // namespace pipescan::profile

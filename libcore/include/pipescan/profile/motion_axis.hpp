@@ -36,6 +36,9 @@ struct MotionAxisOptions {
   bool rotation = false;         // estimate the rotation too (5-point pose); false: the rotation is taken
                                  // from the axis's own change (see estimate_motion_axes)
   long frames_max = 0;           // 0: all frames
+  long window_frames = 15;       // +-frames of the axis window that gives each pair its rotation
+  int derotate_passes = 0;       // passes correcting each pair for the turn between its frames
+  int max_stored = 500;          // tracks kept per pair for the second (rotation-corrected) pass
 };
 
 // One pair of frames (a, b = a + gap along frames.csv).
@@ -52,9 +55,10 @@ struct MotionPair {
 };
 
 // Stage: the relative pose of two views from matched normalised image points (x/z, y/z).
-// `forward`: +1 when the camera moved toward its +z (the sign of the direction).
+// `forward`: +1 when the camera moved toward its +z (the sign of the direction). Without
+// opt.rotation the rotation is held at `R_ab` (x_b = R_ab x_a for directions).
 MotionPair relative_motion(const std::vector<cv::Point2d>& a, const std::vector<cv::Point2d>& b, int forward,
-                           const MotionAxisOptions& opt);
+                           const MotionAxisOptions& opt, const Eigen::Matrix3d& R_ab = Eigen::Matrix3d::Identity());
 
 // Feature tracks through a sequence of grey images, frame to frame.
 class FrameTracker {
@@ -83,7 +87,11 @@ class FrameTracker {
 
 // The run: every pair (k, k + gap) of the colour frames; gap from the encoder so that the
 // camera travels about pair_travel_mm between the two. `why` says why there is nothing
-// (no colour frames, no encoder, too little texture).
+// (no colour frames, no encoder, too little texture). Each pair is estimated with no rotation
+// between its frames; with derotate_passes, again with the rotation that turns the windowed
+// axis at a into the one at b and, with odometry/imu.csv, the change of roll about the optical
+// axis (a robot whose tilt changes turns on its way, and a turn of 0.1 deg over a pair moves a
+// pure-translation estimate by ~1 deg).
 struct MotionAxes {
   std::vector<MotionPair> pairs;
   int gap = 0;
@@ -92,7 +100,7 @@ struct MotionAxes {
 MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOptions& opt);
 
 // The axis at a frame: the mean direction of the pairs whose span overlaps frames
-// [frame - half, frame + half], with the spread of those pairs (std / sqrt(n), deg).
+// [frame - half, frame + half], with their spread about it (std, and std / sqrt(n), deg).
 struct WindowAxis {
   bool ok = false;
   Eigen::Vector3d axis{0, 0, 1};  // left IR camera frame, unit
