@@ -101,101 +101,10 @@ double refine_pose(const std::vector<V3>& A, const std::vector<V3>& B, const std
   }
   return rms;
 }
-
-// Depth-aided refinement. Each track of frame a lies on the wall: its bearing A meets the
-// cylinder (radius R about the axis through c along the travel d) at depth lambda, the
-// positive root of |lambda A_perp - c_perp| = R. Frame b then sees it along R_ab (lambda A - s d).
-// A turn moves every track by the same angle whatever its depth, a translation by s / depth:
-// with the depths known the two no longer trade (with depth free, as in the epipolar fit, a
-// 0.2 deg turn was worth 1-2 deg of direction). Parameters: the turn (3), d's tangent (2),
-// log of the travel s (1) and the axis point across d (2); residual: the predicted bearing's
-// two components across the observed one; Huber, forward-difference Jacobian.
-struct WallFit {
-  bool ok = false;
-  V3 dir{0, 0, 1};
-  M3 R = M3::Identity();
-  double travel_mm = 0, rms = 0;
-};
-WallFit refine_with_wall(const std::vector<V3>& A, const std::vector<V3>& B, const std::vector<int>& use, const V3& dir0,
-                         const M3& R0, const WallModel& wall, double huber) {
-  using Vec8 = Eigen::Matrix<double, 8, 1>;
-  V3 e1, e2;
-  tangent_basis(dir0, e1, e2);
-  const V3 c0 = wall.axis_point - wall.axis_point.dot(dir0) * dir0;
-  // Residual across each track's flow only: along it (the radial direction of a wall seen down
-  // the pipe, where the texture is streaked the same way) the tracks drift by a few per cent
-  // of the flow, which the travel and the turn would absorb.
-  std::vector<V3> across(B.size());
-  for (int i : use) {
-    const V3& b = B[size_t(i)];
-    V3 f = b - A[size_t(i)];
-    f -= f.dot(b) * b;
-    if (f.norm() < 1e-9) {
-      V3 e, unused;
-      tangent_basis(b, e, unused);
-      f = e;
-    }
-    across[size_t(i)] = b.cross(f.normalized());
-  }
-  const double R2 = wall.radius_mm * wall.radius_mm;
-  auto residual = [&](const Vec8& x, int i, double r[1]) {
-    const M3 R = rotation_of(V3(x[0], x[1], x[2])) * R0;
-    const V3 d = (dir0 + x[3] * e1 + x[4] * e2).normalized();
-    const double s = wall.travel_mm * std::exp(x[5]);
-    V3 c = c0 + x[6] * e1 + x[7] * e2;
-    c -= c.dot(d) * d;
-    const V3& a = A[size_t(i)];
-    const V3 ap = a - a.dot(d) * d;
-    const double aa = ap.squaredNorm(), ac = ap.dot(c), disc = ac * ac - aa * (c.squaredNorm() - R2);
-    if (aa < 1e-12 || disc < 0) return false;
-    const V3 pb = (R * ((ac + std::sqrt(disc)) / aa * a - s * d)).normalized();
-    r[0] = pb.dot(across[size_t(i)]);
-    return true;
-  };
-  Vec8 x = Vec8::Zero();
-  WallFit out;
-  for (int it = 0; it < 20; ++it) {
-    Eigen::Matrix<double, 8, 8> H = Eigen::Matrix<double, 8, 8>::Zero();
-    Vec8 g = Vec8::Zero();
-    double ss = 0, sw = 0;
-    const double h = 1e-7;
-    for (int i : use) {
-      double r[1], rk[1];
-      if (!residual(x, i, r)) continue;
-      Vec8 J;
-      bool ok = true;
-      for (int k = 0; k < 8 && ok; ++k) {
-        Vec8 xk = x;
-        xk[k] += h;
-        ok = residual(xk, i, rk);
-        J[k] = (rk[0] - r[0]) / h;
-      }
-      if (!ok) continue;
-      const double n = std::abs(r[0]);
-      const double w = n <= huber ? 1.0 : huber / n;
-      H += w * J * J.transpose();
-      g += w * J * r[0];
-      ss += w * r[0] * r[0];
-      sw += w;
-    }
-    if (sw <= 0) return out;
-    out.rms = std::sqrt(ss / sw);
-    H(5, 5) += 1e12;  // the travel stays the encoder's (across the flow it is barely seen)
-    const Vec8 dx = H.ldlt().solve(-g);
-    if (!dx.allFinite()) return out;
-    x += dx;
-    if (dx.norm() < 1e-10) break;
-  }
-  out.R = rotation_of(V3(x[0], x[1], x[2])) * R0;
-  out.dir = (dir0 + x[3] * e1 + x[4] * e2).normalized();
-  out.travel_mm = wall.travel_mm * std::exp(x[5]);
-  out.ok = std::isfinite(out.travel_mm) && out.travel_mm > 0;
-  return out;
-}
 }  // namespace
 
 MotionPair relative_motion(const std::vector<cv::Point2d>& a, const std::vector<cv::Point2d>& b, int forward,
-                           const MotionAxisOptions& opt, const Eigen::Matrix3d& R_ab, const WallModel& wall) {
+                           const MotionAxisOptions& opt, const Eigen::Matrix3d& R_ab) {
   MotionPair out;
   out.tracks = int(a.size());
   if (int(a.size()) < opt.min_tracks) {
@@ -252,17 +161,6 @@ MotionPair relative_motion(const std::vector<cv::Point2d>& a, const std::vector<
   out.dir_camera = dir.normalized();
   out.rotation_deg = Eigen::AngleAxisd(p.R).angle() / kDeg;
   out.rms_deg = std::asin(std::min(1.0, rms)) / kDeg;
-  if (opt.wall_depth && wall.given && wall.travel_mm > 0) {
-    const WallFit f = refine_with_wall(A, B, use, out.dir_camera, p.R, wall, gate);
-    if (!f.ok) {
-      out.why = "the wall refinement failed";
-      return out;
-    }
-    out.dir_camera = f.dir;
-    out.rotation_deg = Eigen::AngleAxisd(f.R).angle() / kDeg;
-    out.travel_mm = f.travel_mm;
-    out.rms_deg = std::asin(std::min(1.0, f.rms)) / kDeg;
-  }
   out.ok = true;
   return out;
 }
@@ -390,8 +288,6 @@ double roll_at(const std::vector<deploy::ImuSample>& imu, double t) {
 void track_pairs(const deploy::Deployment& d, const std::vector<deploy::FrameStamp>& frames,
                  const deploy::StereoCalib& calib, const Eigen::Matrix3d& R3, const MotionAxisOptions& opt,
                  MotionAxes& out, std::vector<PairTracks>& kept) {
-  const double radius_mm = d.has(deploy::Part::Meta) ? d.meta().nominal_diameter_mm / 2 : 0;
-  const V3 T3(calib.T3[0], calib.T3[1], calib.T3[2]);
   const std::vector<deploy::OdomSample> enc = d.encoder();
   std::vector<double> dist(frames.size());
   for (size_t i = 0; i < frames.size(); ++i) dist[i] = interp_distance(enc, frames[i].t_s);
@@ -421,12 +317,7 @@ void track_pairs(const deploy::Deployment& d, const std::vector<deploy::FrameSta
           t.b.push_back(nb[k]);
         }
       }
-      WallModel wall;
-      wall.given = radius_mm > 0;
-      wall.radius_mm = radius_mm;
-      wall.axis_point = T3;  // the left camera's centre, near the axis (the fit moves it)
-      wall.travel_mm = 1000 * std::abs(dist[j] - dist[size_t(i)]);
-      MotionPair p = relative_motion(t.a, t.b, t.forward, opt, Eigen::Matrix3d::Identity(), wall);
+      MotionPair p = relative_motion(t.a, t.b, t.forward, opt);
       p.frame_a = frames[size_t(i)].frame;
       p.frame_b = frames[j].frame;
       p.t_a_s = frames[size_t(i)].t_s;

@@ -37,7 +37,6 @@ struct MotionAxisOptions {
                                  // from the axis's own change (see estimate_motion_axes)
   long frames_max = 0;           // 0: all frames
   long window_frames = 15;       // +-frames of the axis window that gives each pair its rotation
-  bool wall_depth = false;       // refine with the tracks' depths on the pipe wall (rotation free)
   int derotate_passes = 0;       // passes correcting each pair for the turn between its frames
   int max_stored = 500;          // tracks kept per pair for the second (rotation-corrected) pass
 };
@@ -51,29 +50,15 @@ struct MotionPair {
   Eigen::Vector3d dir_camera{0, 0, 1};     // unit travel direction in the tracked camera's frame at a
   Eigen::Vector3d dir_left{0, 0, 1};       // the same in the left IR camera's frame
   double rotation_deg = 0;                 // camera rotation between a and b
-  double travel_mm = 0;                    // fitted travel (wall refinement; 0 without)
   int tracks = 0, inliers = 0;
   double rms_deg = 0;                      // inliers' angular epipolar residual
 };
 
-// The wall the tracks lie on, for the depth-aided refinement: a cylinder of radius_mm about an
-// axis through axis_point (the tracked camera's frame at a, mm), and the encoder's travel
-// between the frames (the start of the fitted travel).
-struct WallModel {
-  bool given = false;
-  double radius_mm = 0;
-  Eigen::Vector3d axis_point{0, 0, 0};
-  double travel_mm = 0;
-};
-
 // Stage: the relative pose of two views from matched normalised image points (x/z, y/z).
 // `forward`: +1 when the camera moved toward its +z (the sign of the direction). Without
-// opt.rotation the rotation is held at `R_ab` (x_b = R_ab x_a for directions). With a wall
-// (and opt.wall_depth), the result is then refined with each track's depth on that wall:
-// rotation, direction, travel and the axis's offset together (see refine_with_wall).
+// opt.rotation the rotation is held at `R_ab` (x_b = R_ab x_a for directions).
 MotionPair relative_motion(const std::vector<cv::Point2d>& a, const std::vector<cv::Point2d>& b, int forward,
-                           const MotionAxisOptions& opt, const Eigen::Matrix3d& R_ab = Eigen::Matrix3d::Identity(),
-                           const WallModel& wall = WallModel());
+                           const MotionAxisOptions& opt, const Eigen::Matrix3d& R_ab = Eigen::Matrix3d::Identity());
 
 // Feature tracks through a sequence of grey images, frame to frame.
 class FrameTracker {
