@@ -166,6 +166,10 @@ TEST(MotionAxis, AxisFromColourFramesOnOvalPipesWithTiltedRobot) {
     const profile::MotionAxes m = profile::estimate_motion_axes(deploy::Deployment::open(dep), opt);
     ASSERT_TRUE(m.why.empty()) << g.name << ": " << m.why;
     const AxisErrors e = axis_errors(dep, m, opt.window_frames);
+    if (std::getenv("MA_VERBOSE"))
+      for (const auto& p : m.pairs)
+        std::printf("  pair %ld-%ld inliers %d/%d rms %.4f deg turn %.3f deg\n", p.frame_a, p.frame_b,
+                    p.inliers, p.tracks, p.rms_deg, p.rotation_deg);
     std::printf("%s: gap %d frames, %d of %zu pairs; per pair vs axis median %.3f worst %.3f deg, vs travel median "
                 "%.3f worst %.3f; turn median %.3f deg (true %.3f); window vs axis worst %.3f deg, vs travel worst %.3f "
                 "(sem %.3f)\n",
