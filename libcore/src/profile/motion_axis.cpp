@@ -13,7 +13,6 @@
 #include <limits>
 
 #include "pipescan/core/error.hpp"
-#include "pipescan/core/log.hpp"
 #include "pipescan/core/math.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/png.hpp"

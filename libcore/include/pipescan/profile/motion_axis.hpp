@@ -4,11 +4,12 @@
 // pipe axis (up to the robot's lateral drift, a fraction of a degree that the ring centres
 // measure). Wall texture is tracked through the colour frames (Shi-Tomasi corners, pyramidal
 // Lucas-Kanade from frame to frame with a forward-backward check, dark pixels masked); for
-// frames k and k + gap the tracks give the relative pose (5-point essential matrix, RANSAC,
-// then Gauss-Newton on the bearing vectors' angular epipolar error), whose translation
-// direction, turned into the left IR camera's frame by the calibration, is that pair's axis.
-// Rotation between the frames is estimated with it, so a robot that turns on its way does
-// not bias the direction (a translation-only focus of expansion would). Depth does not enter.
+// frames k and k + gap the tracks give the travel direction (a 5-point essential matrix with
+// RANSAC for the inliers, then Gauss-Newton on the bearings' angular epipolar error with the
+// rotation held: the focus of expansion), turned into the left IR camera's frame by the
+// calibration: that pair's axis. Depth does not enter. Left free, the rotation trades against
+// the direction by degrees on a pipe wall; held, a robot that turns between the two frames
+// biases the direction by ~10x the turn (docs/profiling.md#pipe-axis-from-motion).
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <string>
@@ -33,10 +34,10 @@ struct MotionAxisOptions {
                                  // optical axis) are left out: the far wall, where the flow is small
   double max_tan = 1.2;          // and past ~50 deg off it: a wide lens's rim, where the wall's flow
                                  // is tens of px a frame and its patches shear (tracks there drift)
-  bool rotation = false;         // estimate the rotation too (5-point pose); false: the rotation is taken
-                                 // from the axis's own change (see estimate_motion_axes)
+  bool rotation = false;         // estimate the rotation too (5-point pose); false: held at the identity
+                                 // (or, with derotate_passes, at the turn the windowed axes show)
   long frames_max = 0;           // 0: all frames
-  long window_frames = 15;       // +-frames of the axis window that gives each pair its rotation
+  long window_frames = 15;       // +-frames of the axis window (derotate_passes: the turn's window)
   int derotate_passes = 0;       // passes correcting each pair for the turn between its frames
   int max_stored = 500;          // tracks kept per pair for the second (rotation-corrected) pass
 };
