@@ -139,7 +139,7 @@ profile::MotionAxisOptions options_from_env() {
   if (const char* r = std::getenv("MA_RANSAC")) opt.ransac_deg = std::atof(r);
   if (const char* r = std::getenv("MA_TAN")) opt.min_tan = std::atof(r);
   if (const char* r = std::getenv("MA_MAXTAN")) opt.max_tan = std::atof(r);
-  if (const char* r = std::getenv("MA_PASSES")) opt.derotate_passes = std::atoi(r);
+  if (const char* r = std::getenv("MA_IMU")) opt.imu_turn = std::atoi(r) != 0;
   if (const char* r = std::getenv("MA_WIN")) opt.window_frames = std::atoi(r);
   if (const char* r = std::getenv("MA_FB")) opt.max_fb_px = std::atof(r);
   return opt;
@@ -176,9 +176,10 @@ TEST(MotionAxis, AxisFromColourFramesOnOvalPipesWithTiltedRobot) {
                 g.name, m.gap, e.ok, m.pairs.size(), median(e.pair_axis), worst(e.pair_axis), median(e.pair_travel),
                 worst(e.pair_travel), e.rot_med, e.true_rot_med, worst(e.window_axis), worst(e.window_travel), median(e.window_sem));
     EXPECT_GE(e.ok, 12) << g.name;
-    // A turning robot biases the pure-translation estimate (~10x the turn over a pair): the
-    // varying scene is held to what it gives today (docs/profiling.md#pipe-axis-from-motion).
-    EXPECT_LT(worst(e.window_travel), g.varying ? 1.0 : 0.3) << g.name;
-    EXPECT_LT(worst(e.window_axis), g.varying ? 1.0 : 0.3) << g.name;
+    // A yawing robot biases the estimate (~10x the turn over a pair; the inclinometer gives the
+    // pitch and roll turns, not yaw's): the varying scene is held to what it gives today
+    // (docs/profiling.md#pipe-axis-from-motion).
+    EXPECT_LT(worst(e.window_travel), g.varying ? 0.6 : 0.3) << g.name;
+    EXPECT_LT(worst(e.window_axis), g.varying ? 0.6 : 0.3) << g.name;
   }
 }

@@ -271,15 +271,22 @@ struct PairTracks {
   int forward = 1;
 };
 
-// IMU roll (deg) at t: the mean of the samples within +-0.1 s (its noise is per sample).
-double roll_at(const std::vector<deploy::ImuSample>& imu, double t) {
-  double s = 0;
+// The inclinometer at t: the mean roll and pitch (deg) of the samples within +-0.1 s (its
+// noise is per sample); NaN when there are none.
+struct Incline {
+  double roll_deg, pitch_deg;
+};
+Incline incline_at(const std::vector<deploy::ImuSample>& imu, double t) {
+  double r = 0, p = 0;
   int n = 0;
   for (auto it = std::lower_bound(imu.begin(), imu.end(), t - 0.1,
                                   [](const deploy::ImuSample& x, double v) { return x.t_s < v; });
-       it != imu.end() && it->t_s <= t + 0.1; ++it, ++n)
-    s += it->roll_deg;
-  return n ? s / n : std::numeric_limits<double>::quiet_NaN();
+       it != imu.end() && it->t_s <= t + 0.1; ++it, ++n) {
+    r += it->roll_deg;
+    p += it->pitch_deg;
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  return n ? Incline{r / n, p / n} : Incline{nan, nan};
 }
 
 // Pass 1: tracking through the colour frames, a pair whenever the camera has travelled
@@ -346,71 +353,21 @@ void track_pairs(const deploy::Deployment& d, const std::vector<deploy::FrameSta
   }
 }
 
-// The pairs whose span overlaps [centre - half, centre + half]: their mean direction, or with
-// `line` a straight line through their directions against their mid frame taken at `frame`
-// (the mean when they are too few or too close together), and their spread about it.
-WindowAxis window_fit(const std::vector<MotionPair>& pairs, long frame, long centre, long half, bool line) {
-  WindowAxis w;
-  std::vector<const MotionPair*> in;
-  for (const MotionPair& p : pairs)
-    if (p.ok && p.frame_a <= centre + half && p.frame_b >= centre - half) in.push_back(&p);
-  if (in.empty()) return w;
-  double m0 = 0;
-  V3 mean = V3::Zero();
-  for (const MotionPair* p : in) {
-    m0 += 0.5 * double(p->frame_a + p->frame_b);
-    mean += p->dir_left;
-  }
-  m0 /= double(in.size());
-  mean /= double(in.size());
-  double sxx = 0;
-  V3 sxy = V3::Zero();
-  for (const MotionPair* p : in) {
-    const double x = 0.5 * double(p->frame_a + p->frame_b) - m0;
-    sxx += x * x;
-    sxy += x * (p->dir_left - mean);
-  }
-  const double spread = std::sqrt(sxx / double(in.size()));
-  V3 at = mean;
-  V3 slope = V3::Zero();
-  if (line && in.size() >= 4 && spread >= 0.25 * double(half)) {
-    slope = sxy / sxx;
-    at = mean + (double(frame) - m0) * slope;
-  }
-  w.axis = at.normalized();
-  double ss = 0;
-  for (const MotionPair* p : in) {
-    const V3 fit = (mean + (0.5 * double(p->frame_a + p->frame_b) - m0) * slope).normalized();
-    const double a = std::acos(std::clamp(p->dir_left.dot(fit), -1.0, 1.0)) / kDeg;
-    ss += a * a;
-  }
-  w.pairs = int(in.size());
-  w.std_deg = std::sqrt(ss / double(in.size()));
-  w.sem_deg = w.std_deg / std::sqrt(double(in.size()));
-  w.ok = true;
-  return w;
-}
-
-// Pass 2: each pair again, with the rotation between its frames from the first pass's
-// windowed axes (and the inclinometer's roll when logged).
-void derotate_pairs(const deploy::Deployment& d, const Eigen::Matrix3d& R3, const MotionAxisOptions& opt,
-                    const std::vector<PairTracks>& kept, MotionAxes& out) {
-  std::vector<deploy::ImuSample> imu;
-  if (d.has(deploy::Part::Imu)) imu = d.imu();
-  const std::vector<MotionPair> first = out.pairs;
+// Pass 2: each pair again, with the turn the inclinometer logs between its frames held in
+// the fit: the pitch change about the camera's x axis and the roll change about its z axis
+// (pipe_from_camera's Rx(pitch) Rz(roll): x_b = Rx(-dpitch) Rz(-droll) x_a for small turns).
+// The pipe's own slope cancels in the change; yaw is not logged and stays uncorrected.
+void imu_turn_pairs(const std::vector<deploy::ImuSample>& imu, const Eigen::Matrix3d& R3,
+                    const MotionAxisOptions& opt, const std::vector<PairTracks>& kept, MotionAxes& out) {
   for (size_t k = 0; k < out.pairs.size(); ++k) {
     MotionPair& p = out.pairs[k];
-    // Both ends from one window's line (about the pair's middle), so its noise cancels.
-    const long mid = (p.frame_a + p.frame_b) / 2;
-    const WindowAxis wa = window_fit(first, p.frame_a, mid, opt.window_frames, true),
-                     wb = window_fit(first, p.frame_b, mid, opt.window_frames, true);
-    if (!p.ok || !wa.ok || !wb.ok) continue;
-    Eigen::Matrix3d R_left = Eigen::Quaterniond::FromTwoVectors(wa.axis, wb.axis).toRotationMatrix();
-    const double ra = imu.empty() ? 0 : roll_at(imu, p.t_a_s), rb = imu.empty() ? 0 : roll_at(imu, p.t_b_s);
-    if (std::isfinite(ra) && std::isfinite(rb))
-      R_left = R_left * Eigen::AngleAxisd(-(rb - ra) * kDeg, V3::UnitZ()).toRotationMatrix();
-    const Eigen::Matrix3d R_rgb = R3 * R_left * R3.transpose();
-    MotionPair q = relative_motion(kept[k].a, kept[k].b, kept[k].forward, opt, R_rgb);
+    if (!p.ok) continue;
+    const Incline a = incline_at(imu, p.t_a_s), b = incline_at(imu, p.t_b_s);
+    if (!std::isfinite(a.roll_deg) || !std::isfinite(b.roll_deg)) continue;
+    const Eigen::Matrix3d R_left = (Eigen::AngleAxisd(-(b.pitch_deg - a.pitch_deg) * kDeg, V3::UnitX()) *
+                                    Eigen::AngleAxisd(-(b.roll_deg - a.roll_deg) * kDeg, V3::UnitZ()))
+                                       .toRotationMatrix();
+    const MotionPair q = relative_motion(kept[k].a, kept[k].b, kept[k].forward, opt, R3 * R_left * R3.transpose());
     if (!q.ok) continue;
     p.dir_camera = q.dir_camera;
     p.dir_left = (R3.transpose() * q.dir_camera).normalized();
@@ -436,11 +393,15 @@ MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOpt
     for (int c = 0; c < 3; ++c) R3(r, c) = calib.R3(r, c);
   std::vector<PairTracks> kept;
   track_pairs(d, frames, calib, R3, opt, out, kept);
-  // Off by default: the turn between a pair's frames is needed to ~0.01 deg (a pure-translation
-  // estimate moves ~10x the turn), which the axes' own change over a short window does not give
-  // (docs/profiling.md#pipe-axis-from-motion).
-  if (!opt.rotation)
-    for (int pass = 0; pass < opt.derotate_passes; ++pass) derotate_pairs(d, R3, opt, kept, out);
+  // A pure-translation estimate moves by ~10x the turn between a pair's frames: the turn the
+  // inclinometer logs is held in a second fit (docs/profiling.md#pipe-axis-from-motion).
+  if (!opt.rotation && opt.imu_turn && d.has(deploy::Part::Imu)) {
+    const std::vector<deploy::ImuSample> imu = d.imu();
+    if (!imu.empty()) {
+      imu_turn_pairs(imu, R3, opt, kept, out);
+      out.turn_source = d.path(deploy::Part::Imu);
+    }
+  }
   size_t ok = 0;
   for (const MotionPair& p : out.pairs) ok += p.ok;
   if (!ok) out.why = out.pairs.empty() ? "the camera never travelled " + io::format_double(opt.pair_travel_mm) + " mm"
@@ -449,7 +410,26 @@ MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOpt
 }
 
 WindowAxis window_axis(const std::vector<MotionPair>& pairs, long frame, long half) {
-  return window_fit(pairs, frame, frame, half, false);
+  WindowAxis w;
+  V3 sum = V3::Zero();
+  std::vector<const MotionPair*> in;
+  for (const MotionPair& p : pairs) {
+    if (!p.ok || p.frame_a > frame + half || p.frame_b < frame - half) continue;
+    sum += p.dir_left;
+    in.push_back(&p);
+  }
+  if (in.empty()) return w;
+  w.axis = sum.normalized();
+  double ss = 0;
+  for (const MotionPair* p : in) {
+    const double a = std::acos(std::clamp(p->dir_left.dot(w.axis), -1.0, 1.0)) / kDeg;
+    ss += a * a;
+  }
+  w.pairs = int(in.size());
+  w.std_deg = std::sqrt(ss / double(in.size()));
+  w.sem_deg = w.std_deg / std::sqrt(double(in.size()));
+  w.ok = true;
+  return w;
 }
 
 }  // namespace pipescan::profile

@@ -35,11 +35,11 @@ struct MotionAxisOptions {
   double max_tan = 1.2;          // and past ~50 deg off it: a wide lens's rim, where the wall's flow
                                  // is tens of px a frame and its patches shear (tracks there drift)
   bool rotation = false;         // estimate the rotation too (5-point pose); false: held at the identity
-                                 // (or, with derotate_passes, at the turn the windowed axes show)
+                                 // (or, with imu_turn, at the inclinometer's pitch and roll change)
   long frames_max = 0;           // 0: all frames
-  long window_frames = 15;       // +-frames of the axis window (derotate_passes: the turn's window)
-  int derotate_passes = 0;       // passes correcting each pair for the turn between its frames
-  int max_stored = 500;          // tracks kept per pair for the second (rotation-corrected) pass
+  long window_frames = 15;       // +-frames of the axis window
+  bool imu_turn = true;          // with odometry/imu.csv: refit each pair holding the logged turn
+  int max_stored = 500;          // tracks kept per pair for that second fit
 };
 
 // One pair of frames (a, b = a + gap along frames.csv).
@@ -89,14 +89,15 @@ class FrameTracker {
 // The run: every pair (k, k + gap) of the colour frames; gap from the encoder so that the
 // camera travels about pair_travel_mm between the two. `why` says why there is nothing
 // (no colour frames, no encoder, too little texture). Each pair is estimated with no rotation
-// between its frames; with derotate_passes, again with the rotation that turns the windowed
-// axis at a into the one at b and, with odometry/imu.csv, the change of roll about the optical
-// axis (a robot whose tilt changes turns on its way, and a turn of 0.1 deg over a pair moves a
-// pure-translation estimate by ~1 deg).
+// between its frames; with odometry/imu.csv, again with the turn the inclinometer logs between
+// them (pitch and roll; a robot whose tilt changes turns on its way, and a turn of 0.1 deg over
+// a pair moves a pure-translation estimate by ~1 deg). Yaw is not logged: a yawing robot
+// keeps that bias.
 struct MotionAxes {
   std::vector<MotionPair> pairs;
   int gap = 0;
   std::string why;
+  std::string turn_source = "none";  // the inclinometer file when its turns were held
 };
 MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOptions& opt);
 
