@@ -8,7 +8,7 @@
 # others after it. Included by CTestTestfile.cmake after the lists of gtest_discover_tests.
 set(pipescan_test_costs
   AlignE2E.PrePostWithTruthPoses 90
-  MotionAxis.AxisFromColourFramesOnOvalPipesWithTiltedRobot 55
+  MotionAxis.AxisFromColourFramesOnOvalPipesWithTiltedRobot 90
   PflocaliseE2E.FieldRunMillimetreAccuracyOverSeeds 69
   PflocaliseE2E.Ablations 66
   AlignE2E.PrePostWithEncoderPosesAndAPoseSourceOffByHalfAMetre 42
