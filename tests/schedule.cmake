@@ -8,6 +8,7 @@
 # others after it. Included by CTestTestfile.cmake after the lists of gtest_discover_tests.
 set(pipescan_test_costs
   AlignE2E.PrePostWithTruthPoses 90
+  MotionAxis.AxisFromColourFramesOnOvalPipesWithTiltedRobot 90
   PflocaliseE2E.FieldRunMillimetreAccuracyOverSeeds 69
   SlurmE2E.ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks 55
   PflocaliseE2E.Ablations 66
