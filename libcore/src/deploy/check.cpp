@@ -72,6 +72,10 @@ void check_frames(CheckReport& r, const Deployment& d, const CheckOptions& opt) 
   for (Camera cam : {Camera::Left, Camera::Right, Camera::Rgb}) {
     const std::string dir = d.camera_dir(cam);
     const std::string name = fs::path(dir).filename().string();
+    if (cam == Camera::Right && calib && calib->mono) {
+      r.lines.push_back("note  frames/" + name + "/: not read (mono calibration: one camera)");
+      continue;
+    }
     if (!fs::is_directory(dir)) {
       if (cam != Camera::Rgb) r.problems.push_back(dir + ": missing image folder");
       r.lines.push_back(std::string(cam == Camera::Rgb ? "note  " : "FAIL  ") + "frames/" + name + "/: missing");
@@ -152,7 +156,8 @@ CheckReport check_deployment(const std::string& dir, const CheckOptions& opt) {
   if (d.has(Part::Calib)) try_part(r, "calib/stereo.yml", [&] {
     auto c = d.calib();
     return std::to_string(c.image_width) + "x" + std::to_string(c.image_height) +
-           (c.laser_plane ? ", laser plane given" : "");
+           (c.mono ? ", mono (one camera)" : "") + (c.laser_plane ? ", laser plane given" : "") +
+           (c.laser_cone ? ", laser cone given" : "");
   });
   if (d.has(Part::Frames)) check_frames(r, d, opt);
   auto odom = [&](Part p, const char* label, auto loader) {
@@ -182,7 +187,10 @@ bool png_size(const std::string& path, int& width, int& height) {
 std::vector<FrameStamp> frames_to_process(const Deployment& d, const StereoCalib& calib, long frames_max, bool rgb) {
   std::vector<FrameStamp> frames = d.frames();
   const std::string csv = d.path(Part::Frames);
-  for (Camera cam : {Camera::Left, Camera::Right})
+  // A mono calibration: frames/left alone (frames/right, if any, is not read).
+  const std::vector<Camera> ir =
+      calib.mono ? std::vector<Camera>{Camera::Left} : std::vector<Camera>{Camera::Left, Camera::Right};
+  for (Camera cam : ir)
     if (!fs::is_directory(d.camera_dir(cam)))
       throw DataError(d.camera_dir(cam), "an image folder (frames.csv lists " + std::to_string(frames.size()) + " frames)");
   const bool have_rgb = rgb && fs::is_directory(d.camera_dir(Camera::Rgb));
@@ -192,7 +200,7 @@ std::vector<FrameStamp> frames_to_process(const Deployment& d, const StereoCalib
   // is a disagreement.
   std::set<long> listed;
   for (auto& f : frames) listed.insert(f.frame);
-  for (Camera cam : {Camera::Left, Camera::Right}) {
+  for (Camera cam : ir) {
     size_t extra = 0;
     std::string first;
     for (const auto& e : fs::directory_iterator(d.camera_dir(cam))) {
@@ -211,13 +219,16 @@ std::vector<FrameStamp> frames_to_process(const Deployment& d, const StereoCalib
   if (frames_max > 0 && long(frames.size()) > frames_max) frames.resize(size_t(frames_max));
   size_t absent = 0;
   for (auto& f : frames)
-    if (!fs::exists(d.frame_path(Camera::Left, f.frame)) || !fs::exists(d.frame_path(Camera::Right, f.frame))) ++absent;
+    if (!fs::exists(d.frame_path(Camera::Left, f.frame)) ||
+        (!calib.mono && !fs::exists(d.frame_path(Camera::Right, f.frame))))
+      ++absent;
   if (!frames.empty() && absent * 2 > frames.size())
     throw DataError(csv, "an image pair for most listed frames, but " + std::to_string(absent) + " of " +
                              std::to_string(frames.size()) + " have none: frames.csv and frames/ disagree");
   for (auto& f : frames)
     for (Camera cam : {Camera::Left, Camera::Right, Camera::Rgb}) {
       if (cam == Camera::Rgb && !have_rgb) continue;
+      if (cam == Camera::Right && calib.mono) continue;
       const std::string p = d.frame_path(cam, f.frame);
       int w = 0, h = 0;
       if (!fs::exists(p) || !png_size(p, w, h)) continue;  // skipped (and named) when decoded

@@ -98,6 +98,17 @@ std::string Deployment::frame_path(Camera cam, long frame) const {
 
 namespace {
 
+// A mono calibration (`mono: 1`) takes frames/left alone; an unreadable calibration counts as
+// stereo here (its own check reports it).
+bool calib_says_mono(const Deployment& d) {
+  if (!is_file(d.path(Part::Calib))) return false;
+  try {
+    return read_stereo_yml(d.path(Part::Calib)).mono;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 // The first piece of a part that is missing, relative to the folder ("" when complete).
 std::string first_missing(const Deployment& d, Part p) {
   const PartInfo& pi = info(p);
@@ -110,7 +121,7 @@ std::string first_missing(const Deployment& d, Part p) {
     case Part::Frames:
       if (!is_file(d.path(p))) return "frames/frames.csv";
       if (!is_dir(d.camera_dir(Camera::Left))) return "frames/left/";
-      if (!is_dir(d.camera_dir(Camera::Right))) return "frames/right/";
+      if (!is_dir(d.camera_dir(Camera::Right)) && !calib_says_mono(d)) return "frames/right/";
       return "";
     default:
       if (pi.is_dir) return is_dir(d.path(p)) ? "" : std::string(pi.rel) + "/";

@@ -213,6 +213,22 @@ std::string check_plane(const cv::Mat& p) {
   return "";
 }
 
+// laser_cone as 1x7: apex (mm), axis (non-zero), half-angle strictly between 0 and 90 deg.
+std::string check_cone_matrix(const cv::Mat& m) {
+  std::string why = check_vector(m, 7, "a 1x7 (or 7x1) matrix: apex x y z (mm), axis x y z, half-angle (deg)");
+  if (!why.empty()) return why;
+  const double* a = m.ptr<double>();
+  if (a[3] == 0 && a[4] == 0 && a[5] == 0) return "the cone axis (elements 4..6) must not be zero";
+  if (!(a[6] > 0 && a[6] < 90))
+    return "the half-angle (element 7) must lie strictly between 0 and 90 deg (90 is a plane: laser_plane), got " + num(a[6]);
+  return "";
+}
+
+cv::Mat cone_matrix(const LaserCone& c) {
+  return (cv::Mat_<double>(1, 7) << c.apex_mm[0], c.apex_mm[1], c.apex_mm[2], c.axis[0], c.axis[1], c.axis[2],
+          c.half_angle_deg);
+}
+
 // The sizes within the PNG decoder's limits: a stereo.yml with image_width: 1000000000 would have
 // undistort build remap tables of gigabytes before the first frame is refused.
 std::string check_sizes(const StereoCalib& c, std::string& key) {
@@ -240,15 +256,18 @@ std::string check_calib(const StereoCalib& c, std::string& key) {
   if (!(why = check_sizes(c, key)).empty()) return why;
   if (!(why = run("K1", check_camera_matrix(cv::Mat(c.K1)))).empty()) return why;
   if (!(why = run("D1", check_distortion(c.D1))).empty()) return why;
-  if (!(why = run("K2", check_camera_matrix(cv::Mat(c.K2)))).empty()) return why;
-  if (!(why = run("D2", check_distortion(c.D2))).empty()) return why;
-  if (!(why = run("R", check_rotation(cv::Mat(c.R)))).empty()) return why;
-  if (!(why = run("T", check_baseline(cv::Mat(c.T)))).empty()) return why;
+  if (!c.mono) {
+    if (!(why = run("K2", check_camera_matrix(cv::Mat(c.K2)))).empty()) return why;
+    if (!(why = run("D2", check_distortion(c.D2))).empty()) return why;
+    if (!(why = run("R", check_rotation(cv::Mat(c.R)))).empty()) return why;
+    if (!(why = run("T", check_baseline(cv::Mat(c.T)))).empty()) return why;
+  }
   if (!(why = run("K3", check_camera_matrix(cv::Mat(c.K3)))).empty()) return why;
   if (!(why = run("D3", check_distortion(c.D3))).empty()) return why;
   if (!(why = run("R3", check_rotation(cv::Mat(c.R3)))).empty()) return why;
   if (!(why = run("T3", check_vector(cv::Mat(c.T3), 3, "a 3x1 or 1x3 matrix"))).empty()) return why;
   if (c.laser_plane && !(why = run("laser_plane", check_plane(cv::Mat(*c.laser_plane)))).empty()) return why;
+  if (c.laser_cone && !(why = run("laser_cone", check_cone_matrix(cone_matrix(*c.laser_cone)))).empty()) return why;
   return "";
 }
 
@@ -309,10 +328,24 @@ void write_deployment_yml(const std::string& path, const DeploymentMeta& meta) {
 StereoCalib read_stereo_yml(const std::string& path) {
   return with_document(path, [](const Doc& doc) {
     StereoCalib c;
+    if (doc.has("mono")) {
+      const int m = doc.integer("mono");
+      if (m != 0 && m != 1) doc.fail("mono", "expected 0 or 1, got " + std::to_string(m));
+      c.mono = m == 1;
+    }
     c.image_width = doc.positive_integer("image_width");
     c.image_height = doc.positive_integer("image_height");
-    c.rgb_width = doc.positive_integer("rgb_width");
-    c.rgb_height = doc.positive_integer("rgb_height");
+    // Mono: the colour camera is optional as a whole (absent: the mono camera's own colour).
+    const bool own_colour = c.mono && !doc.has("K3");
+    if (own_colour) {
+      for (const char* k : {"rgb_width", "rgb_height", "D3", "R3", "T3"})
+        if (doc.has(k)) doc.fail(k, "mono: 1 without K3 takes no other colour camera key (give K3 D3 R3 T3 rgb_width rgb_height together)");
+      c.rgb_width = c.image_width;
+      c.rgb_height = c.image_height;
+    } else {
+      c.rgb_width = doc.positive_integer("rgb_width");
+      c.rgb_height = doc.positive_integer("rgb_height");
+    }
     std::string size_key;
     if (auto why = check_sizes(c, size_key); !why.empty()) doc.fail(size_key, why);
 
@@ -339,20 +372,48 @@ StereoCalib read_stereo_yml(const std::string& path) {
 
     c.K1 = camera("K1");
     c.D1 = distortion("D1");
-    c.K2 = camera("K2");
-    c.D2 = distortion("D2");
-    c.R = rotation("R");
-    c.T = translation("T");
-    if (auto why = check_baseline(cv::Mat(c.T)); !why.empty()) doc.fail("T", why);
-    c.K3 = camera("K3");
-    c.D3 = distortion("D3");
-    c.R3 = rotation("R3");
-    c.T3 = translation("T3");
+    if (c.mono) {
+      for (const char* k : {"K2", "D2", "R", "T"})
+        if (doc.has(k)) doc.fail(k, "mono: 1 has no right camera: remove " + std::string(k));
+      c.K2 = c.K1;
+      c.D2 = c.D1.clone();
+      c.R = cv::Matx33d::eye();
+      c.T = cv::Vec3d(0, 0, 0);
+    } else {
+      c.K2 = camera("K2");
+      c.D2 = distortion("D2");
+      c.R = rotation("R");
+      c.T = translation("T");
+      if (auto why = check_baseline(cv::Mat(c.T)); !why.empty()) doc.fail("T", why);
+    }
+    if (own_colour) {
+      c.K3 = c.K1;
+      c.D3 = c.D1.clone();
+      c.R3 = cv::Matx33d::eye();
+      c.T3 = cv::Vec3d(0, 0, 0);
+    } else {
+      c.K3 = camera("K3");
+      c.D3 = distortion("D3");
+      c.R3 = rotation("R3");
+      c.T3 = translation("T3");
+    }
     if (doc.has("laser_plane")) {
       cv::Mat p = doc.matrix("laser_plane", "a 1x4 (or 4x1) matrix");
       if (auto why = check_plane(p); !why.empty()) doc.fail("laser_plane", why);
       c.laser_plane = cv::Vec4d(p.ptr<double>());
     }
+    if (doc.has("laser_cone")) {
+      cv::Mat m = doc.matrix("laser_cone", "a 1x7 (or 7x1) matrix");
+      if (auto why = check_cone_matrix(m); !why.empty()) doc.fail("laser_cone", why);
+      const double* a = m.ptr<double>();
+      LaserCone cone;
+      cone.apex_mm = cv::Vec3d(a[0], a[1], a[2]);
+      cone.axis = cv::normalize(cv::Vec3d(a[3], a[4], a[5]));
+      cone.half_angle_deg = a[6];
+      c.laser_cone = cone;
+    }
+    if (c.laser_plane && c.laser_cone)
+      doc.fail("laser_cone", "one laser surface: laser_plane or laser_cone, not both");
     return c;
   });
 }
@@ -365,22 +426,34 @@ void write_stereo_yml(const std::string& path, const StereoCalib& calib) {
   std::string key;
   if (std::string why = check_calib(c, key); !why.empty())
     throw DataError(path, "refusing to write: key '" + key + "': " + why);
+  if (c.laser_plane && c.laser_cone)
+    throw DataError(path, "refusing to write: key 'laser_cone': one laser surface: laser_plane or laser_cone, not both");
   write_yaml(path, [&](cv::FileStorage& out) {
+    if (c.mono) {
+      out << "mono" << 1;
+      out.writeComment("one camera (K1 D1, frames/left) and a laser surface: no right camera", true);
+    }
     out << "image_width" << c.image_width;
     out << "image_height" << c.image_height;
     out << "rgb_width" << c.rgb_width;
     out << "rgb_height" << c.rgb_height;
     out.writeComment("left IR intrinsics; distortion k1 k2 p1 p2 k3 [k4 k5 k6 ...]", false);
     out << "K1" << cv::Mat(c.K1) << "D1" << c.D1;
-    out.writeComment("right IR; X_right = R X_left + T, T in mm", false);
-    out << "K2" << cv::Mat(c.K2) << "D2" << c.D2;
-    out << "R" << cv::Mat(c.R) << "T" << cv::Mat(c.T);
+    if (!c.mono) {
+      out.writeComment("right IR; X_right = R X_left + T, T in mm", false);
+      out << "K2" << cv::Mat(c.K2) << "D2" << c.D2;
+      out << "R" << cv::Mat(c.R) << "T" << cv::Mat(c.T);
+    }
     out.writeComment("RGB; X_rgb = R3 X_left + T3, T3 in mm", false);
     out << "K3" << cv::Mat(c.K3) << "D3" << c.D3;
     out << "R3" << cv::Mat(c.R3) << "T3" << cv::Mat(c.T3);
     if (c.laser_plane) {
       out.writeComment("laser ring plane a x + b y + c z + d = 0 in the left IR frame, mm", false);
       out << "laser_plane" << cv::Mat(*c.laser_plane).reshape(1, 1);
+    }
+    if (c.laser_cone) {
+      out.writeComment("laser cone in the left IR frame: apex x y z (mm), axis x y z, half-angle (deg)", false);
+      out << "laser_cone" << cone_matrix(*c.laser_cone);
     }
   });
 }

@@ -27,6 +27,7 @@
 #include "pipescan/io/ply.hpp"
 #include "pipescan/io/png.hpp"
 #include "pipescan/profile/fitcircle.hpp"
+#include "pipescan/profile/mono.hpp"
 #include "pipescan/core/threads.hpp"
 
 namespace fs = std::filesystem;
@@ -87,6 +88,8 @@ void TriangulateOptions::register_options(cli::OptionSet& set) {
   set.add("good-snr", good_snr, "", "peak height over noise that gives confidence 1", 1.0, 10000.0);
   set.add("search-px", search_px, "px", "half-length of the intensity profile across the ring", 5.0, 500.0);
   set.add("plane-inlier-mm", plane_inlier_mm, "mm", "RANSAC inlier distance of the laser-plane fit", 0.05, 50.0);
+  set.add("min-grazing-deg", min_grazing_deg, "deg",
+          "mono calibration: ring pixels whose camera ray meets the laser surface at less than this are refused", 0.0, 89.0);
   set.add("threads", threads, "", "frames processed in parallel (0: one per core)", 0, 64);
   set.add("circles", circles, "",
           "also write this circles.csv from the decoded left images, as fitcircle would (empty: none)");
@@ -258,7 +261,11 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   const std::vector<deploy::FrameStamp> frames = deploy::frames_to_process(d, calib, opt.frames_max, true);
   if (!have_rgb) log::warn(d.camera_dir(Camera::Rgb) + ": missing: every point is grey 128 (no colour camera)");
 
-  Triangulator tri(calib, opt);
+  // A mono calibration: one camera and its laser surface (mono.hpp); stereo otherwise.
+  std::unique_ptr<Triangulator> tri;
+  std::unique_ptr<MonoTriangulator> mono;
+  if (calib.mono) mono = std::make_unique<MonoTriangulator>(calib, opt, d.path(Part::Calib));
+  else tri = std::make_unique<Triangulator>(calib, opt);
   const std::vector<std::string> circle_methods =
       opt.circles.empty() ? std::vector<std::string>{} : parse_circle_methods(opt.circle_methods, "--circle-methods");
   std::unique_ptr<CirclesCsv> circles;
@@ -266,11 +273,13 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   size_t frames_with_circles = 0;
   io::PlyStreamWriter ply(out_ply, true, {"frame", "angle_deg", "method", "confidence", "u", "v"}, io::PlyFormat::BinaryLE,
                           {"pipescan triangulate: laser-ring points, x y z in mm in the LEFT IR camera frame of each frame",
-                           "method 0 stereo, 1 laser-plane intersection; confidence in [0,1]; u v left pixel"});
+                           calib.mono ? "mono camera: method 1 laser-plane, 2 laser-cone intersection; confidence in [0,1]; u v pixel"
+                                      : "method 0 stereo, 1 laser-plane intersection; confidence in [0,1]; u v left pixel"});
   const int threads = core::worker_threads(opt.threads);
   log::Progress progress("triangulate", frames.size(), "frames");
   deploy::SkippedFrames skipped, no_colour;
   size_t n_stereo = 0, n_plane = 0, n_samples = 0, n_demoted = 0, frames_calib_plane = 0, rgb_outside = 0;
+  size_t n_missed = 0, n_grazing = 0;  // mono
   std::vector<double> tilts, offsets, rms;
   const size_t expected_angles = size_t(opt.angles);
   size_t frames_ok = 0;
@@ -289,18 +298,23 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     const std::string pl = d.frame_path(Camera::Left, fr), pr = d.frame_path(Camera::Right, fr);
     std::string why;
     cv::Mat L = deploy::read_frame_image(pl, calib.image_width, calib.image_height, why);
+    cv::Mat L_colour;  // mono: a colour frame (red laser), kept for the points' colour
+    if (mono && why.empty() && L.channels() >= 3) {
+      L_colour = L;
+      L = red_laser_channel(L);
+    }
     if (why.empty() && deploy::noise_like_image(L)) why = "noise-like IR image";
     if (why.empty()) to_grey(L);
     // As fitcircle: every readable left image, whether or not the frame triangulates.
     if (circles && why.empty()) out.circles = fit_frame_circles(L, circle_methods, opt.circle_threshold);
-    cv::Mat R = why.empty() ? deploy::read_frame_image(pr, calib.image_width, calib.image_height, why) : cv::Mat();
-    if (why.empty() && deploy::noise_like_image(R)) why = "noise-like IR image";
+    cv::Mat R = why.empty() && !mono ? deploy::read_frame_image(pr, calib.image_width, calib.image_height, why) : cv::Mat();
+    if (why.empty() && !mono && deploy::noise_like_image(R)) why = "noise-like IR image";
     if (!why.empty()) {
       res.skipped = true;
       res.skip_reason = why;
       return out;
     }
-    to_grey(R);
+    if (!mono) to_grey(R);
     cv::Mat C;
     if (have_rgb) {
       const std::string pc = d.frame_path(Camera::Rgb, fr);
@@ -312,7 +326,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
           out.rgb_problem = "unreadable image";
         }
     }
-    out.res = tri.process(fr, L, R, C);
+    out.res = mono ? mono->process(fr, L_colour.empty() ? L : L_colour, C) : tri->process(fr, L, R, C);
     return out;
   };
   auto consume = [&](size_t i, Done& done) {
@@ -338,6 +352,8 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     n_plane += size_t(res.plane);
     n_demoted += size_t(res.demoted);
     rgb_outside += size_t(res.rgb_outside);
+    n_missed += size_t(res.missed);
+    n_grazing += size_t(res.grazing);
     if (res.plane_from_calib) ++frames_calib_plane;
     if (res.fitted.ok) rms.push_back(res.fitted.rms_mm);
     if (res.plane_tilt_deg >= 0) {
@@ -357,6 +373,12 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   if (circles && frames_with_circles == 0)  // fitcircle's rule: nothing published
     throw DataError(d.path(Part::Frames),
                     "at least one readable left image for --circles (all " + std::to_string(frames.size()) + " frames skipped)");
+  if (mono && n_stereo + n_plane == 0 && n_samples > 0)  // nothing published
+    throw DataError(d.path(Part::Calib),
+                    std::string("key '") + mono->surface().key() + "': the laser surface misses the pipe: of " +
+                        std::to_string(n_samples) + " ring pixels' camera rays " + std::to_string(n_missed) +
+                        " never meet it ahead of the camera and " + std::to_string(n_grazing) + " meet it at less than " +
+                        fmt(opt.min_grazing_deg, 1) + " deg (--min-grazing-deg)");
   ply.finish();
   if (circles) circles->commit();
   progress.finish();
@@ -372,6 +394,10 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
               " deg (max " + fmt(*std::max_element(tilts.begin(), tilts.end()), 4) + "), median offset " +
               fmt(median_of(offsets), 3) + " mm (max " + fmt(*std::max_element(offsets.begin(), offsets.end()), 3) + ")");
   if (rgb_outside) log::info(std::to_string(rgb_outside) + " points outside the RGB image: grey 128");
+  if (mono)
+    log::info(std::string("mono: ") + mono->surface().key() + " intersections; " + std::to_string(n_missed) +
+              " ring pixels' rays miss the surface, " + std::to_string(n_grazing) + " meet it below " +
+              fmt(opt.min_grazing_deg, 1) + " deg (refused)");
   nlohmann::json summary = {{"frames", frames.size()},
                             {"frames_ok", frames_ok},
                             {"skipped", skipped.names},
@@ -389,6 +415,12 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     summary["plane_vs_calib_median_offset_mm"] = median_of(offsets);
   }
   if (!rms.empty()) summary["plane_fit_median_rms_mm"] = median_of(rms);
+  if (mono) {
+    summary["mono"] = true;
+    summary["laser_surface"] = mono->surface().key();
+    summary["rays_missing_surface"] = n_missed;
+    summary["rays_grazing"] = n_grazing;
+  }
   if (!no_colour.names.empty()) summary["rgb_unusable"] = no_colour.names;
   return summary;
 }

@@ -241,7 +241,7 @@ FramesResult render_frames(Renderer& renderer, const ScenePipeSurface& surface, 
         const std::string name = deploy::frame_file_name(k);
         // No fsync per image: a killed run leaves only the .partial folder, redone next time.
         io::write_png(P + "frames/left/" + name, img.left, opt.png_compression, /*sync=*/false);
-        io::write_png(P + "frames/right/" + name, img.right, opt.png_compression, /*sync=*/false);
+        if (!img.right.empty()) io::write_png(P + "frames/right/" + name, img.right, opt.png_compression, /*sync=*/false);
         if (rgb) io::write_png(P + "frames/rgb/" + name, img.rgb, opt.png_compression, /*sync=*/false);
         progress.tick();
       }
@@ -264,6 +264,23 @@ FramesResult render_frames(Renderer& renderer, const ScenePipeSurface& surface, 
   return r;
 }
 
+// A mono rig: the stereo rig's left camera alone. With a red laser that camera is the colour
+// camera too (calib/stereo.yml's K3 D3 R3 T3 are its own: the colour of the frames themselves).
+void make_mono(deploy::StereoCalib& calib, bool red) {
+  calib.mono = true;
+  calib.K2 = calib.K1;
+  calib.D2 = calib.D1.clone();
+  calib.R = cv::Matx33d::eye();
+  calib.T = cv::Vec3d(0, 0, 0);
+  if (!red) return;
+  calib.K3 = calib.K1;
+  calib.D3 = calib.D1.clone();
+  calib.R3 = cv::Matx33d::eye();
+  calib.T3 = cv::Vec3d(0, 0, 0);
+  calib.rgb_width = calib.image_width;
+  calib.rgb_height = calib.image_height;
+}
+
 // calib/stereo.yml (the rig, with the renderer's laser plane), the chessboard views on
 // request, and frames/.
 FramesResult make_frames(const Scene& scene, const ScenePipeSurface& surface, const Trajectory& traj,
@@ -272,15 +289,21 @@ FramesResult make_frames(const Scene& scene, const ScenePipeSurface& surface, co
                                   ? default_rig(scene.cameras.baseline_mm, scene.cameras.hfov_deg,
                                                 scene.cameras.width, scene.cameras.height)
                                   : deploy::read_stereo_yml(scene.cameras.calib_file);
-  Renderer renderer(calib, scene.cameras.laser, scene.cameras.rgb_model, scene.cameras.rgb);
-  calib.laser_plane = renderer.laser_plane_left();
+  const bool mono = scene.cameras.mono, red = scene.cameras.laser.red;
+  const bool rgb = scene.cameras.rgb && !red;  // a red laser's camera is the colour camera
+  if (mono) make_mono(calib, red);
+  Renderer renderer(calib, scene.cameras.laser, scene.cameras.rgb_model, rgb);
+  if (scene.cameras.laser.cone_half_angle_deg > 0) calib.laser_cone = renderer.laser_cone_left();
+  else calib.laser_plane = renderer.laser_plane_left();
   deploy::write_stereo_yml(P + "calib/stereo.yml", calib);
-  if (opt.checkerboard > 0)
+  if (opt.checkerboard > 0) {
+    if (mono) throw UsageError("--checkerboard: a mono rig's chessboard views are not simulated (a stereo rig's are)");
     write_checkerboard_set(P + "calib/checkerboard", calib, ChessboardSpec{}, opt.checkerboard,
                            derive_seed(uint64_t(opt.seed), "checkerboard"), scene.cameras.rgb, opt.png_compression);
+  }
   for (const char* d : {"left", "right", "rgb"})
-    if (d != std::string("rgb") || scene.cameras.rgb) fs::create_directories(P + "frames/" + d);
-  FramesResult r = render_frames(renderer, surface, traj, plan, scene.cameras.rgb, opt, P);
+    if ((d != std::string("rgb") || rgb) && (d != std::string("right") || !mono)) fs::create_directories(P + "frames/" + d);
+  FramesResult r = render_frames(renderer, surface, traj, plan, rgb, opt, P);
   r.image_size = std::to_string(calib.image_width) + "x" + std::to_string(calib.image_height);
   return r;
 }

@@ -74,10 +74,21 @@ Renderer::Renderer(const deploy::StereoCalib& calib, const LaserConfig& laser, c
   if (!(laser.speckle >= 0) || !(laser.read_noise >= 0) || !(rgb.noise >= 0))
     throw Error("render: noise levels must be >= 0");
   if (laser.bit_depth != 8 && laser.bit_depth != 16) throw Error("render: bit_depth must be 8 or 16");
+  if (!(laser.cone_half_angle_deg >= 0 && laser.cone_half_angle_deg < 90))
+    throw Error("render: cone_half_angle_deg must be 0 (a plane) or in (0, 90)");
+  if (laser.red && laser.bit_depth != 8) throw Error("render: a red laser's colour frames are 8-bit");
   normal_table();  // built once here rather than by the first worker thread
 }
 
 cv::Vec4d Renderer::laser_plane_left() const { return cv::Vec4d(0, 0, 1, -laser_.distance_mm); }
+
+deploy::LaserCone Renderer::laser_cone_left() const {
+  deploy::LaserCone c;
+  c.apex_mm = cv::Vec3d(0, 0, laser_.distance_mm);
+  c.axis = cv::Vec3d(0, 0, 1);
+  c.half_angle_deg = laser_.cone_half_angle_deg;
+  return c;
+}
 
 FrameImages Renderer::render(const PipeSurface& surface, const RobotPose& pose, uint64_t noise_seed) const {
   const Wall wall(surface, kIrRootTolMm), wall_rgb(surface, kRgbRootTolMm);
@@ -87,7 +98,7 @@ FrameImages Renderer::render(const PipeSurface& surface, const RobotPose& pose, 
   const CamPlacement camR = place(pipe_left, calib_.R, calib_.T);
   const CamPlacement camC = place(pipe_left, calib_.R3, calib_.T3);
   check_camera_inside(wall, camL.o, "left");
-  check_camera_inside(wall, camR.o, "right");
+  if (!calib_.mono) check_camera_inside(wall, camR.o, "right");
   check_camera_inside(wall, camC.o, "RGB");
 
   Sheet sheet;
@@ -95,12 +106,22 @@ FrameImages Renderer::render(const PipeSurface& surface, const RobotPose& pose, 
   sheet.centre = camL.o + laser_.distance_mm * sheet.n;
   sheet.sigma = laser_.sigma_mm;
   sheet.half_width = kSheetHalfWidthSigmas * laser_.sigma_mm;
+  if (laser_.cone_half_angle_deg > 0) {
+    sheet.cone = true;
+    sheet.sin_a = std::sin(laser_.cone_half_angle_deg * kPi / 180);
+    sheet.cos_a = std::cos(laser_.cone_half_angle_deg * kPi / 180);
+  }
   const Speckle speckle(noise_seed, laser_.speckle, wall.rmin());
   const int threads = resolve_threads(threads_);
 
   FrameImages out;
-  out.left = render_ir({&left_, camL, kStreamLeft}, wall, sheet, speckle, laser_, noise_seed, threads);
-  out.right = render_ir({&right_, camR, kStreamRight}, wall, sheet, speckle, laser_, noise_seed, threads);
+  if (laser_.red) {
+    out.left = render_red_laser({&left_, camL, kStreamLeft}, wall, wall_rgb, sheet, speckle, laser_, rgb_, noise_seed, threads);
+  } else {
+    out.left = render_ir({&left_, camL, kStreamLeft}, wall, sheet, speckle, laser_, noise_seed, threads);
+  }
+  if (!calib_.mono)
+    out.right = render_ir({&right_, camR, kStreamRight}, wall, sheet, speckle, laser_, noise_seed, threads);
   if (colour_) out.rgb = render_rgb(*colour_, camC, wall_rgb, rgb_, noise_seed, threads);
   return out;
 }

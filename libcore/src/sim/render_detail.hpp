@@ -22,10 +22,20 @@ struct CamPlacement {
 
 // The laser sheet in the pipe frame: unit normal (the robot axis) and its centre point,
 // which is also where the conical mirror's apex sits.
+// A cone projector (cone = true): the surface of the cone of half-angle a about n with its
+// apex at `centre`, opening along n; dist is then the signed distance in the cone's
+// meridian plane, h sin a - r cos a (h along n, r off it), which is the plane's for a = 90.
 struct Sheet {
   V3 n, centre;
   double sigma, half_width;
-  double dist(const V3& p) const { return (p - centre).dot(n); }
+  bool cone = false;
+  double sin_a = 1, cos_a = 0;
+  double dist(const V3& p) const {
+    if (!cone) return (p - centre).dot(n);
+    const V3 w = p - centre;
+    const double h = w.dot(n);
+    return h * sin_a - (w - h * n).norm() * cos_a;
+  }
 };
 
 // Worker threads: n, or one per hardware core for 0.
@@ -87,5 +97,12 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
 // The RGB image (render_rgb.cpp): the wall's colour under the robot's light, 8-bit BGR.
 cv::Mat render_rgb(const RayTable& T, const CamPlacement& cam, const Wall& wall, const RgbConfig& cfg,
                    uint64_t seed, int threads);
+
+// A colour camera's frame of a visible red laser (render_red.cpp): the wall's colour through
+// the job's lens and placement, plus the laser's ring (render_ir's model, without ambient or
+// read noise) added mostly to the red channel; 8-bit BGR.
+cv::Mat render_red_laser(const IrJob& job, const Wall& wall, const Wall& wall_rgb, const Sheet& sheet,
+                         const Speckle& speckle, const LaserConfig& laser, const RgbConfig& rgb, uint64_t seed,
+                         int threads);
 
 }  // namespace pipescan::sim::detail

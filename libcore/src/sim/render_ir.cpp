@@ -99,22 +99,31 @@ class LaserView {
   // ray's range so that a pixel is traced whenever a corner of it may touch the sheet.
   double widened(double s_lo) const { return sheet_.half_width + std::max(0.5, 3 * s_lo * pix_); }
   bool crosses(const V3& d, double s_lo, double s_hi, double widen) const {
-    const double dn = d.dot(sheet_.n);
-    const double a = dist0_ + s_lo * dn, b = dist0_ + std::min(s_hi, kMaxRangeMm) * dn;
+    double d0 = dist0_, dn = d.dot(sheet_.n);
+    if (sheet_.cone) linearise(d, s_lo, d0, dn);
+    const double a = d0 + s_lo * dn, b = d0 + std::min(s_hi, kMaxRangeMm) * dn;
     return std::max(a, b) >= -widen && std::min(a, b) <= widen;
+  }
+  // The cone's distance along the ray o + s d as d0 + s dn, tangent at s_ref: near the wall the
+  // cone is flat to well within the widened slab (its curvature radius is the pipe's radius or more).
+  void linearise(const V3& d, double s_ref, double& d0, double& dn) const {
+    const double a = sheet_.dist(o_ + s_ref * d), b = sheet_.dist(o_ + (s_ref + 1.0) * d);
+    dn = b - a;
+    d0 = a - s_ref * dn;
   }
 
   // The centre ray's wall hit inside the widened slab; NaN when there is none.
   double slab_hit(const V3& d, const Span& sp, double fine) const {
     constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
     const double widen = widened(sp.lo);
-    const double dn = d.dot(sheet_.n);
+    double d0 = dist0_, dn = d.dot(sheet_.n);
+    if (sheet_.cone) linearise(d, sp.lo, d0, dn);
     double s_near = sp.lo, s_far = sp.hi;
     if (std::abs(dn) > 1e-12) {
-      const double sa = (-widen - dist0_) / dn, sb = (widen - dist0_) / dn;
+      const double sa = (-widen - d0) / dn, sb = (widen - d0) / dn;
       s_near = std::max(s_near, std::min(sa, sb));
       s_far = std::min(s_far, std::max(sa, sb));
-    } else if (std::abs(dist0_) > widen) {
+    } else if (std::abs(d0) > widen) {
       return kNaN;
     }
     if (s_near > s_far) return kNaN;

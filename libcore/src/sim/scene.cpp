@@ -409,9 +409,21 @@ void read_robot(const Map& root, Scene& s) {
                                 ".." + num(pipe.chainage1_m()) + " m)");
 }
 
+// The mono rig's laser options (cameras.mono, laser.colour, laser.cone_half_angle_deg).
+void read_mono_laser(const Map& c, const Map& l, CameraSpec& C) {
+  const std::string colour = l.string("colour", C.laser.red ? "red" : "ir");
+  if (colour != "ir" && colour != "red") l.fail("colour", "expected ir or red, got '" + colour + "'");
+  C.laser.red = colour == "red";
+  if (C.laser.red && !C.mono) l.fail("colour", "a red laser needs a mono rig (cameras: mono: true): the stereo pair is IR");
+  C.laser.cone_half_angle_deg = l.number("cone_half_angle_deg", C.laser.cone_half_angle_deg);
+  if (C.laser.cone_half_angle_deg != 0) l.range("cone_half_angle_deg", C.laser.cone_half_angle_deg, 30, 89, "deg");
+  if (C.mono && c.has("calib_file")) c.fail("mono", "a mono rig is the default rig's left camera: remove calib_file");
+  if (C.mono && c.has("baseline_mm")) c.fail("baseline_mm", "a mono rig has no baseline: remove baseline_mm");
+}
+
 void read_cameras(const Map& root, Scene& s) {
   Map c = root.map("cameras", {"calib_file", "baseline_mm", "hfov_deg", "width", "height", "fps", "frames", "rgb",
-                               "laser", "rgb_model"});
+                               "laser", "rgb_model", "mono"});
   CameraSpec& C = s.cameras;
   if (c.has("calib_file")) {
     for (const char* k : {"baseline_mm", "hfov_deg", "width", "height"})
@@ -434,9 +446,11 @@ void read_cameras(const Map& root, Scene& s) {
   c.range("fps", C.fps, 0.1, 240, "Hz");
   C.frames = c.boolean("frames", C.frames);
   C.rgb = c.boolean("rgb", C.rgb);
+  C.mono = c.boolean("mono", C.mono);
   {
     Map l = c.map("laser", {"distance_mm", "sigma_mm", "peak", "reference_range_mm", "speckle", "ambient",
-                            "read_noise", "bit_depth"});
+                            "read_noise", "bit_depth", "colour", "cone_half_angle_deg"});
+    read_mono_laser(c, l, C);
     LaserConfig& L = C.laser;
     L.distance_mm = l.number("distance_mm", L.distance_mm);
     l.range("distance_mm", L.distance_mm, 10, 2000, "mm");
@@ -454,6 +468,7 @@ void read_cameras(const Map& root, Scene& s) {
     l.range("read_noise", L.read_noise, 0, 10000, "grey levels");
     L.bit_depth = l.integer("bit_depth", L.bit_depth);
     if (L.bit_depth != 8 && L.bit_depth != 16) l.fail("bit_depth", "expected 8 or 16, got " + std::to_string(L.bit_depth));
+    if (L.red && L.bit_depth != 8) l.fail("bit_depth", "a red laser's colour frames are 8-bit, got " + std::to_string(L.bit_depth));
   }
   {
     Map g = c.map("rgb_model", {"light", "reference_range_mm", "noise"});

@@ -23,6 +23,14 @@ DeploymentMeta read_deployment_yml(const std::string& path);
 void write_deployment_yml(const std::string& path, const DeploymentMeta& meta);
 
 // ---------- calib/stereo.yml ----------
+// A conical laser sheet (a ring projector's cone mirror): apex, unit axis (the cone opens
+// along +axis) and half-angle between the axis and the cone's surface, in the left IR frame.
+struct LaserCone {
+  cv::Vec3d apex_mm;
+  cv::Vec3d axis;             // unit after reading
+  double half_angle_deg = 0;  // (0, 90); 90 would be a plane (use laser_plane)
+};
+
 struct StereoCalib {
   int image_width = 0, image_height = 0;  // IR cameras
   int rgb_width = 0, rgb_height = 0;
@@ -31,6 +39,11 @@ struct StereoCalib {
   cv::Matx33d R, R3;                      // right_from_left, rgb_from_left (rotations)
   cv::Vec3d T, T3;                        // mm
   std::optional<cv::Vec4d> laser_plane;   // a x + b y + c z + d = 0 in the left IR frame, mm
+  std::optional<LaserCone> laser_cone;    // stored as `laser_cone` 1x7: apex xyz, axis xyz, half-angle deg
+  // `mono: 1`: one camera (K1 D1, frames/left) and a laser surface; no right camera (K2 D2 R
+  // T absent, left here as defaults). The colour camera keys are optional then: absent, the
+  // colour is the mono camera itself (K3 = K1, D3 = D1, R3 = I, T3 = 0, its image size).
+  bool mono = false;
 };
 StereoCalib read_stereo_yml(const std::string& path);
 void write_stereo_yml(const std::string& path, const StereoCalib& calib);

@@ -33,6 +33,7 @@ struct TriangulateOptions {
   double good_snr = 30;            // confidence 1 from here
   double search_px = 45;           // half-length of the profile across the ring
   double plane_inlier_mm = 1.5;    // RANSAC inlier distance
+  double min_grazing_deg = 10;     // mono: rays meeting the laser surface at less than this are refused
   int threads = 0;                 // 0: one per core
   // fitcircle's work on the left image triangulate has decoded (one decode, one process):
   // with a path, circles.csv as `fitcircle --methods <circle_methods> --threshold
@@ -45,7 +46,7 @@ struct TriangulateOptions {
   RingExtractOptions ring_options() const;
 };
 
-enum class Method : int { Stereo = 0, Plane = 1 };
+enum class Method : int { Stereo = 0, Plane = 1, Cone = 2 };  // Cone: mono, laser_cone
 
 struct RingPoint {
   cv::Vec3d X;                 // mm, left IR camera frame
@@ -67,6 +68,7 @@ struct FrameResult {
   double plane_tilt_deg = -1;   // fitted vs calib normal (when both exist)
   double plane_offset_mm = 0;   // fitted vs calib along the normal at the stereo points' centroid
   int rgb_outside = 0;          // points that project outside the RGB image
+  int missed = 0, grazing = 0;  // mono: ring samples whose ray misses the laser surface / meets it too flat
 };
 
 class Triangulator {

@@ -20,6 +20,12 @@ struct LaserConfig {
   double ambient = 6;            // dark-pipe background grey level
   double read_noise = 1.5;       // sensor noise std (grey levels)
   int bit_depth = 8;             // 8 or 16
+  // Projector shape: 0, a plane (the sheet); in (0, 90), a cone of that half-angle about the
+  // robot axis with its apex at distance_mm, opening forward (a cone-mirror projector).
+  double cone_half_angle_deg = 0;
+  // A visible red laser seen by a colour camera (mono rigs): the left image is the wall's
+  // colour (through the left lens) with the ring added mostly in red, 8-bit BGR.
+  bool red = false;
 };
 
 struct RgbConfig {
@@ -44,6 +50,7 @@ class RayTable {
 
 struct FrameImages {
   cv::Mat left, right, rgb;  // CV_8UC1 / CV_16UC1, and CV_8UC3 (BGR, as cv::imwrite wants)
+                             // mono calibration: no right; red laser: left is CV_8UC3
 };
 
 class Renderer {
@@ -55,6 +62,8 @@ class Renderer {
   FrameImages render(const PipeSurface& surface, const RobotPose& pose, uint64_t noise_seed) const;
   // The laser plane in the left IR frame (a x + b y + c z + d = 0, mm), as calib/stereo.yml stores it.
   cv::Vec4d laser_plane_left() const;
+  // The laser cone in the left IR frame (with cone_half_angle_deg > 0), as calib/stereo.yml stores it.
+  deploy::LaserCone laser_cone_left() const;
   // Worker threads for render() (0: one per hardware core; pipesim may use 1 and render
   // frames in parallel instead). The output bytes never depend on it.
   void set_threads(int n) { threads_ = n < 0 ? 0 : n; }

@@ -142,6 +142,7 @@ struct CameraSpec {
   double fps = 30;
   bool frames = true;            // false: no images at all (an RFID-only run)
   bool rgb = true;               // write frames/rgb/
+  bool mono = false;             // one camera (the rig's left) and a laser surface: no frames/right/
   LaserConfig laser;
   RgbConfig rgb_model;
 };
