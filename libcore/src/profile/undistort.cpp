@@ -157,6 +157,8 @@ UndistortInputs load_undistort_inputs(const std::string& dir, const UndistortOpt
   d.require(Part::Calib, "undistort");
   const std::string calib_path = d.path(Part::Calib);
   const deploy::StereoCalib calib = d.calib();
+  if (calib.mono)
+    throw DataError(calib_path, "a stereo calibration (undistort rectifies the IR pair), got mono: 1 (one camera)");
   const StereoRig rig = StereoRig::from_calib(calib, opt.alpha, calib_path);
   UndistortInputs in{std::move(d), calib_path, calib, rig, {}, {}};
   if (!opt.points.empty()) in.queries = read_pixel_queries(opt.points, calib);
