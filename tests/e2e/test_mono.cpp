@@ -69,7 +69,9 @@ TEST(MonoE2E, DiameterAndPlateHeightWithinOneMillimetreIn300_445_600mmPipes) {
     size_t clean = 0;
     for (size_t i = 1; i < rings.size(); ++i) {
       const double ch = num(rings, i, "chainage_m");
-      worst_valid = std::min(worst_valid, num(rings, i, "valid_rays") / 1000);
+      // The plate's own edges cast shadows and gaps in the ring: coverage away from it.
+      if (std::abs(ch - plate_ch) * 1000 > plate_len / 2 + 10)
+        worst_valid = std::min(worst_valid, num(rings, i, "valid_rays") / 1000);
       // truth's mean includes the plate; only rings near its edges (a step within the encoder's error) are left out
       if (std::abs(std::abs(ch - plate_ch) * 1000 - plate_len / 2) < 10) continue;
       const double err = 2 * num(rings, i, "mean_radius_mm") - 2 * truth_mean_radius(map, ch);

@@ -108,9 +108,12 @@ namespace {
 bool colour_at(const cv::Mat& img, double x, double y, uint8_t out[3]) {
   if (!(x >= 0 && y >= 0 && x <= img.cols - 1 && y <= img.rows - 1) || img.channels() < 3) return false;
   cv::Mat patch;
-  cv::getRectSubPix(img, cv::Size(1, 1), cv::Point2f(float(x), float(y)), patch, CV_64F);
+  cv::Mat src = img;
+  if (img.depth() != CV_8U && img.depth() != CV_32F) img.convertTo(src, CV_32F);  // 16-bit
+  cv::getRectSubPix(src, cv::Size(1, 1), cv::Point2f(float(x), float(y)), patch, CV_32F);
   const double scale = img.depth() == CV_16U ? 1.0 / 257.0 : 1.0;
-  const cv::Vec<double, 3> bgr(patch.ptr<double>()[0], patch.ptr<double>()[1], patch.ptr<double>()[2]);
+  const float* f = patch.ptr<float>();
+  const cv::Vec3d bgr(f[0], f[1], f[2]);
   for (int c = 0; c < 3; ++c) out[c] = uint8_t(std::clamp(std::lround(bgr[2 - c] * scale), 0L, 255L));
   return true;
 }

@@ -259,7 +259,9 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   const bool have_rgb = fs::is_directory(d.camera_dir(Camera::Rgb));
   // frames.csv against frames/ and the image sizes, before any output (shared with undistort).
   const std::vector<deploy::FrameStamp> frames = deploy::frames_to_process(d, calib, opt.frames_max, true);
-  if (!have_rgb) log::warn(d.camera_dir(Camera::Rgb) + ": missing: every point is grey 128 (no colour camera)");
+  if (!have_rgb && !calib.mono) log::warn(d.camera_dir(Camera::Rgb) + ": missing: every point is grey 128 (no colour camera)");
+  if (!have_rgb && calib.mono)
+    log::info(d.camera_dir(Camera::Rgb) + ": missing: points coloured by colour frames themselves, grey 128 on grey ones");
 
   // A mono calibration: one camera and its laser surface (mono.hpp); stereo otherwise.
   std::unique_ptr<Triangulator> tri;
