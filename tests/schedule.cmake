@@ -16,6 +16,7 @@ set(pipescan_test_costs
   Raycast.PitchAndYawRecovered 39
   HeatmapE2E.LabPlatesAppearAtTheirChainageClockAndHeight 39
   Raycast.DiameterOf300_600_700mmPipes 31
+  MonoE2E.DiameterAndPlateHeightWithinOneMillimetreIn300_445_600mmPipes 28
   DefectsE2E.SceneDefectsFoundAndMeasured 25
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
   RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15

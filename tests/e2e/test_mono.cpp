@@ -88,7 +88,7 @@ TEST(MonoE2E, DiameterAndPlateHeightWithinOneMillimetreIn300_445_600mmPipes) {
       if (dz * 1000 > plate_len / 2 + 10 || arc > 60 || num(found, k, "peak_mm") * plate_h < 0) continue;
       if (std::isnan(best_peak) || std::abs(num(found, k, "peak_mm")) > std::abs(best_peak)) best_peak = num(found, k, "peak_mm");
     }
-    std::printf("%s: %zu rings (%zu clean): worst mean-diameter error %.3f mm (mean %+.3f), worst valid rays %.1f %%; "
+    std::printf("%s: %zu rings (%zu compared, none within 10 mm of a plate edge): worst mean-diameter error %.3f mm (mean %+.3f), worst valid rays %.1f %%; "
                 "plate %+.1f mm measured %+.3f mm\n",
                 c.scene, rings.size() - 1, clean, worst_d, clean ? sum_d / double(clean) : 0.0, 100 * worst_valid, plate_h,
                 best_peak);
@@ -110,9 +110,10 @@ TEST(MonoE2E, LaserSurfaceThatMissesThePipeIsRefused) {
   fs::copy(dep, copy, fs::copy_options::recursive);
   const std::string calib = copy + "/calib/stereo.yml";
   std::string text = test::read_file(calib);
-  const size_t at = text.find("-2.5e+02");
+  const std::string plane = "data: [ 0., 0., 1., -250. ]";
+  const size_t at = text.find(plane);
   ASSERT_NE(at, std::string::npos) << text;
-  text.replace(at, 8, "1.5e+02");  // the plane z = -150 mm
+  text.replace(at, plane.size(), "data: [ 0., 0., 1., 150. ]");  // the plane z = -150 mm
   fs::permissions(calib, fs::perms::owner_write, fs::perm_options::add);
   test::write_file(calib, text);
   auto r = test::run_tool("triangulate", q(copy) + " " + q(tmp.file("points.ply")));

@@ -192,7 +192,8 @@ std::vector<std::string> Deployment::describe() const {
     const std::string missing = first_missing(*this, p);
     std::string where = std::string(pi.rel) + (pi.is_dir ? "/" : "");
     if (p == Part::Frames) {
-      where += missing.empty() && is_dir(camera_dir(Camera::Rgb)) ? " (+ left/ right/ rgb/)" : " (+ left/ right/)";
+      const std::string ir = calib_says_mono(*this) ? "left/" : "left/ right/";
+      where += missing.empty() && is_dir(camera_dir(Camera::Rgb)) ? " (+ " + ir + " rgb/)" : " (+ " + ir + ")";
     } else if (p == Part::Checkerboard) {
       where += missing.empty() && is_dir(path(p) + "/rgb") ? " (left/ right/ rgb/)" : " (left/ right/)";
     }
