@@ -11,6 +11,7 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/profile/mono.hpp"
 #include "pipescan/sim/render.hpp"
+#include "pipescan/sim/scene.hpp"
 #include "test_support.hpp"
 
 using namespace pipescan;
@@ -87,7 +88,8 @@ TEST(MonoCalib, RefusesARightCameraBothSurfacesAndABadCone) {
   c.T = cv::Vec3d(-60, 0, 0);
   deploy::write_stereo_yml(p, c);
   std::string text = test::read_file(p);
-  test::write_file(p, "%YAML:1.0\nmono: 1\n" + text.substr(text.find('\n') + 1));
+  const size_t body = text.find("---\n") + 4;
+  test::write_file(p, text.substr(0, body) + "mono: 1\n" + text.substr(body));
   EXPECT_EQ(data_error([&] { deploy::read_stereo_yml(p); }), p + ": key 'K2': mono: 1 has no right camera: remove K2");
   c = mono_calib();
   c.laser_cone = LaserCone{cv::Vec3d(0, 0, 200), cv::Vec3d(0, 0, 1), 75};
@@ -145,7 +147,7 @@ TEST(MonoRed, ChannelRemovesTheWallsGreyAndColour) {
   EXPECT_EQ(profile::red_laser_channel(grey).at<uint8_t>(0, 0), 9);
 }
 
-// A synthetic ring: a circle of the plane z = 250 at radius 200 mm, drawn through a pinhole
+// A synthetic ring: a circle of the plane z = 250 at radius 120 mm, drawn through a pinhole
 // (no distortion): every triangulated point lies at that radius; with a tiny grazing bound
 // all are kept, with one above the rays' angle all are refused.
 TEST(MonoTriangulate, SyntheticRingOnThePlane) {
@@ -156,7 +158,7 @@ TEST(MonoTriangulate, SyntheticRingOnThePlane) {
   cv::Mat img(c.image_height, c.image_width, CV_8UC1, cv::Scalar(5));
   for (int k = 0; k < 4000; ++k) {
     const double a = 2 * M_PI * k / 4000;
-    const cv::Vec3d X(200 * std::cos(a), 200 * std::sin(a), 250);
+    const cv::Vec3d X(120 * std::cos(a), 120 * std::sin(a), 250);
     const double u = K(0, 0) * X[0] / X[2] + K(0, 2), v = K(1, 1) * X[1] / X[2] + K(1, 2);
     for (int dv = -4; dv <= 4; ++dv)
       for (int du = -4; du <= 4; ++du) {
@@ -174,12 +176,34 @@ TEST(MonoTriangulate, SyntheticRingOnThePlane) {
   ASSERT_GT(r.points.size(), 300u);
   double worst = 0;
   for (const auto& p : r.points) {
-    worst = std::max(worst, std::abs(std::hypot(p.X[0], p.X[1]) - 200));
+    worst = std::max(worst, std::abs(std::hypot(p.X[0], p.X[1]) - 120));
     EXPECT_EQ(p.method, profile::Method::Plane);
   }
-  EXPECT_LT(worst, 1.0);
-  opt.min_grazing_deg = 60;  // the rays meet z = 250 at atan(250 / 200) = 51 deg
+  EXPECT_LT(worst, 0.2);
+  opt.min_grazing_deg = 70;  // the rays meet z = 250 at atan(250 / 120) = 64 deg
   const profile::FrameResult g = profile::MonoTriangulator(c, opt).process(0, img, cv::Mat());
   EXPECT_TRUE(g.points.empty());
   EXPECT_EQ(g.grazing, g.samples);
+}
+
+// pipesim's mono options: a red laser needs the mono rig, a cone a half-angle in [30, 89].
+TEST(MonoScene, OptionsAreReadAndChecked) {
+  const std::string text = test::read_file(test::source_dir() + "/tests/data/scenes/mono-600-cone.yml");
+  const sim::Scene s = sim::parse_scene(text, "mono.yml");
+  EXPECT_TRUE(s.cameras.mono);
+  EXPECT_EQ(s.cameras.laser.cone_half_angle_deg, 80);
+  EXPECT_FALSE(s.cameras.laser.red);
+  auto with = [](std::string t, const std::string& from, const std::string& to) {
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return at == std::string::npos ? t : t.replace(at, from.size(), to);
+  };
+  const std::string red_stereo = with(with(text, "mono: 1, ", ""), "cone_half_angle_deg: 80", "colour: red");
+  EXPECT_NE(data_error([&] { sim::parse_scene(red_stereo, "x.yml"); }).find("a red laser needs a mono rig"),
+            std::string::npos);
+  const std::string wide = with(text, "cone_half_angle_deg: 80", "cone_half_angle_deg: 95");
+  EXPECT_NE(data_error([&] { sim::parse_scene(wide, "x.yml"); }).find("cone_half_angle_deg"), std::string::npos);
+  const std::string baseline = with(text, "fps: 15,", "fps: 15, baseline_mm: 60,");
+  EXPECT_NE(data_error([&] { sim::parse_scene(baseline, "x.yml"); }).find("a mono rig has no baseline"),
+            std::string::npos);
 }
