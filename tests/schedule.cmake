@@ -17,6 +17,7 @@ set(pipescan_test_costs
   Raycast.PitchAndYawRecovered 39
   HeatmapE2E.LabPlatesAppearAtTheirChainageClockAndHeight 39
   Raycast.DiameterOf300_600_700mmPipes 31
+  MonoE2E.DiameterAndPlateHeightWithinOneMillimetreIn300_445_600mmPipes 28
   DefectsE2E.SceneDefectsFoundAndMeasured 25
   ViewerE2E.DefectSceneInChromium 80
   ViewerE2E.PipelineTargetWithRgbAndIrFrames 40
