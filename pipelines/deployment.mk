@@ -30,6 +30,11 @@ $(foreach v,OUT BIN,$(call check_path,$(v)))
 TOOL_FLAGS ?=
 UNDISTORT_FLAGS ?=
 REPORT_FLAGS ?=
+# The printable report (report --pdf: report.pdf beside report.html); PDF=0 leaves it out.
+PDF ?= 1
+ifeq ($(filter 0 1,$(PDF)),)
+$(error PDF: expected 0 or 1, got '$(PDF)')
+endif
 
 # Per-pipe configuration (pipescan.yml, docs/layout.md#pipescanyml): CONFIG=<the site's pipescan.yml>
 # (pipelines/nightly passes its root's) and <deployment>/pipescan.yml, which overrides it for this
@@ -60,6 +65,7 @@ cfg_dep = $(if $(CFG_DIR),$(CFG_DIR)/$(1).flags)
 HAS_FRAMES := $(wildcard $(DEPLOY)/frames/frames.csv)
 
 TARGETS := $(OUT)/checkdeploy.txt
+REPORT_OUT := $(OUT)/report.html $(OUT)/report.html.meta.json $(if $(filter 1,$(PDF)),$(OUT)/report.pdf $(OUT)/report.pdf.meta.json)
 ifneq ($(HAS_FRAMES),)
 # A tool writes its output, then the output's sidecar: where the sidecar is written last it is a
 # target too (grouped with the output, `&:`, and listed here, since make only remakes a missing
@@ -67,7 +73,7 @@ ifneq ($(HAS_FRAMES),)
 # their output, not $@, which is whichever member make was asked for.
 TARGETS += $(OUT)/points.ply $(OUT)/points.ply.meta.json $(OUT)/circles.csv $(OUT)/circles.csv.meta.json \
   $(OUT)/rings/rings.csv $(OUT)/rings/rings.csv.meta.json $(OUT)/pipe.vtk.meta.json $(OUT)/defects.json.meta.json \
-  $(OUT)/report.html $(OUT)/report.html.meta.json
+  $(REPORT_OUT)
 endif
 
 # RFID localisation, only when a measurement model is given (MODEL=<gptrain model file>) and the
@@ -221,9 +227,9 @@ endif
 
 # The last step: one self-contained page from the deployment and every output above (all of
 # them: the page lists every sidecar's tool version).
-REPORT_INPUTS := $(filter-out $(OUT)/report.html $(OUT)/report.html.meta.json,$(TARGETS))
-$(OUT)/report.html $(OUT)/report.html.meta.json &: $(REPORT_INPUTS) $(DEPLOY)/deployment.yml $(call cfg_dep,report) $(BIN)/report
-	$(call step,report,$(call q,$(BIN)/report) $(TOOL_FLAGS) $(CFG_REPORT_FLAGS) $(REPORT_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)) $(call q,$(OUT)/report.html))
+REPORT_INPUTS := $(filter-out $(REPORT_OUT),$(TARGETS))
+$(REPORT_OUT) &: $(REPORT_INPUTS) $(DEPLOY)/deployment.yml $(call cfg_dep,report) $(BIN)/report
+	$(call step,report,$(call q,$(BIN)/report) $(TOOL_FLAGS) $(CFG_REPORT_FLAGS) $(if $(filter 1,$(PDF)),--pdf) $(REPORT_FLAGS) $(call q,$(DEPLOY)) $(call q,$(OUT)) $(call q,$(OUT)/report.html))
 
 # Optional, not part of `all`: the rectified IR pair as images (OUT/rectified/left, right) and the
 # rectification; UNDISTORT_FLAGS adds e.g. --rgb. rectification.yml is published last.

@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <chrono>
 #include <regex>
+#include <thread>
 
 #include "pipescan/map/synthetic.hpp"
 #include "pipescan/report/summary.hpp"
@@ -288,4 +290,10 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
     if (img.cols > img.rows) EXPECT_GT(colour, 100) << n << ": a sheet page without the heat map";
   }
   EXPECT_EQ(rendered, pages);
+  // A rerun a second later gives the same bytes (the PDF's dates are the survey's, not the clock's).
+  const std::string first = read_file(pdf);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  auto again = d.report("--pdf");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_TRUE(read_file(pdf) == first) << "report.pdf differs between two runs";
 }

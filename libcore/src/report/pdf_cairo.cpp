@@ -78,6 +78,10 @@ class Pdf {
       throw DataError(path, std::string("a PDF could not be started: ") + cairo_status_to_string(cairo_surface_status(surface_)));
     cairo_pdf_surface_set_metadata(surface_, CAIRO_PDF_METADATA_TITLE, ("Pipe inspection report " + in.meta.pipe_id).c_str());
     cairo_pdf_surface_set_metadata(surface_, CAIRO_PDF_METADATA_CREATOR, "pipescan report");
+    // The survey's date, not the clock's: the same inputs give the same bytes.
+    const std::string when = in.meta.date + "T00:00:00Z";
+    cairo_pdf_surface_set_metadata(surface_, CAIRO_PDF_METADATA_CREATE_DATE, when.c_str());
+    cairo_pdf_surface_set_metadata(surface_, CAIRO_PDF_METADATA_MOD_DATE, when.c_str());
     path_ = path;
   }
   ~Pdf() {
