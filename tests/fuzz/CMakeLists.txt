@@ -16,7 +16,7 @@ if(PIPESCAN_FUZZ_SMOKE)
     deploy/poses.cpp io/atomic_file.cpp io/codecs.cpp io/csv.cpp io/ply.cpp io/png.cpp io/read_file.cpp
     io/text_bounds.cpp io/yaml_map.cpp io/yaml_text.cpp report/banner.cpp report/summary.cpp
     rfid/gp.cpp rfid/gp_model.cpp rfid/gp_phase.cpp sim/ray_table.cpp sim/render.cpp sim/render_ir.cpp
-    sim/render_noise.cpp sim/render_rgb.cpp sim/robot.cpp sim/scene.cpp sim/scene_surface.cpp sim/world.cpp)
+    sim/render_noise.cpp sim/render_red.cpp sim/render_rgb.cpp sim/robot.cpp sim/scene.cpp sim/scene_surface.cpp sim/world.cpp)
   list(TRANSFORM smoke_core_sources PREPEND ${CMAKE_SOURCE_DIR}/libcore/src/)
   add_library(pipescan_smoke_core STATIC ${smoke_core_sources} ${CMAKE_BINARY_DIR}/generated/version.cpp)
   add_dependencies(pipescan_smoke_core pipescan_version pipescan_imgcodecs)
