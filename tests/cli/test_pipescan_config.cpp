@@ -129,7 +129,7 @@ TEST(PipescanConfig, BadAndHostileValuesAreRefusedWithFileAndLine) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no %YAML:1.0 header"), std::string::npos) << r.err;
   r = s.config("%YAML:1.0\npipe: []\n");
-  EXPECT_NE(r.err.find(s.yml + ":2: a top-level key 'pipes', got 'pipe'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(s.yml + ":2: a top-level key 'pipes' or 'compare', got 'pipe'"), std::string::npos) << r.err;
   r = s.config(kHead + "  - model: models/m.json\n");
   EXPECT_NE(r.err.find(s.yml + ":5: pipe_id: every entry names its pipe"), std::string::npos) << r.err;
   r = s.config(kHead + "  - pipe_id: \"WM-600-0042\"\n");

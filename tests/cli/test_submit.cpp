@@ -88,3 +88,61 @@ TEST(SubmitCli, DryRunPlansTheArraySizesTasksAndRefusesUnsafeNames) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no deployment folder"), std::string::npos) << r.err;
 }
+
+namespace {
+
+void write_meta(const std::string& dir, const std::string& pipe_id, const std::string& stage) {
+  test::write_file(dir + "/deployment.yml", "%YAML:1.0\npipe_id: \"" + pipe_id + "\"\nstage: \"" + stage +
+                                                "\"\ndate: \"2026-01-01\"\nnominal_diameter_mm: 445\n"
+                                                "start_chainage_m: 0\ndirection: 1\nliner: \"\"\n");
+}
+
+}  // namespace
+
+// Without --pairs, the comparisons are those pipescan.yml's `compare` list names (pipescan-pairs);
+// a pair of two pipes, or naming a folder that is no deployment, is refused before anything runs.
+TEST(SubmitCli, PairsFromThePipescanYmlCompareList) {
+  test::TempDir t;
+  const std::string root = t.file("root");
+  fake_deployment(root + "/p1/pre", 10, 1.0);
+  fake_deployment(root + "/p1/post", 10, 1.0);
+  fake_deployment(root + "/p2/post", 10, 1.0);
+  write_meta(root + "/p1/pre", "P1", "pre");
+  write_meta(root + "/p1/post", "P1", "post");
+  write_meta(root + "/p2/post", "P2", "post");
+  const std::string site_head = "%YAML:1.0\npipes:\n  - pipe_id: \"P1\"\ncompare:\n";
+  test::write_file(root + "/pipescan.yml", site_head + "  - { pre: \"p1/pre\", post: \"p1/post\" }\n");
+  const std::string submit = q(test::source_dir() + "/pipelines/submit") + " " + q(root) + " --bin " + q(test::bin_dir());
+
+  auto r = run_shell(submit + " --dry-run");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  // Folders in path order: p1/post is task 0, p1/pre task 1.
+  EXPECT_NE(r.out.find("--dependency=afterok:DRY_1:DRY_0"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(root + "/.pipescan-slurm")) << "a dry run writes no state";
+
+  // The tool alone: absolute folders, one pair a line.
+  auto p = test::run_tool("pipescan-pairs", q(root + "/pipescan.yml") + " " + q(t.file("pairs.txt")));
+  ASSERT_EQ(p.exit_code, 0) << p.err;
+  EXPECT_EQ(test::read_file(t.file("pairs.txt")), root + "/p1/pre " + root + "/p1/post\n");
+
+  test::write_file(root + "/pipescan.yml", site_head + "  - { pre: \"p1/pre\", post: \"p2/post\" }\n");
+  r = run_shell(submit + " --dry-run");
+  EXPECT_NE(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.err.find("pipescan.yml:5"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("a comparison is of two scans of one pipe"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("--array"), std::string::npos) << "nothing planned\n" << r.out;
+
+  test::write_file(root + "/pipescan.yml", site_head + "  - { pre: \"p1/pre\", post: \"p1/nothing\" }\n");
+  p = test::run_tool("pipescan-pairs", q(root + "/pipescan.yml") + " " + q(t.file("pairs2.txt")));
+  EXPECT_EQ(p.exit_code, 1);
+  EXPECT_NE(p.err.find("is not a deployment folder"), std::string::npos) << p.err;
+  EXPECT_FALSE(fs::exists(t.file("pairs2.txt")));
+  test::write_file(root + "/pipescan.yml", site_head + "  - { pre: \"p1/pre\", post: \"p1/pre\" }\n");
+  p = test::run_tool("pipescan-pairs", q(root + "/pipescan.yml") + " " + q(t.file("pairs2.txt")));
+  EXPECT_EQ(p.exit_code, 1);
+  EXPECT_NE(p.err.find("pre and post are the same folder"), std::string::npos) << p.err;
+  test::write_file(root + "/pipescan.yml", site_head + "  - { pre: \"p1/pre\", after: \"p1/post\" }\n");
+  p = test::run_tool("pipescan-pairs", q(root + "/pipescan.yml") + " " + q(t.file("pairs2.txt")));
+  EXPECT_EQ(p.exit_code, 1);
+  EXPECT_NE(p.err.find("an item's keys are pre and post, got 'after'"), std::string::npos) << p.err;
+}

@@ -242,6 +242,31 @@ struct EntryParser {
   }
 };
 
+// `compare:` - a list of { pre: <folder>, post: <folder> }, paths as the entries' (relative to
+// the file's folder, the pipelines' safe characters).
+std::vector<ComparePair> parse_compare(const std::string& path, const LineIndex& lines, const cv::FileNode& n) {
+  std::vector<ComparePair> out;
+  if (n.empty() || n.isNone()) return out;
+  const int at = lines.find_key("compare", 1, 1 << 30);
+  if (!n.isSeq()) throw DataError(path, at, "compare: a list of pairs (- { pre: <folder>, post: <folder> }), got " + node_kind(n));
+  int from = at + 1;
+  for (const cv::FileNode& item : n) {
+    // The item's line: the next `pre:` (or `post:`) after the previous item's.
+    int line = std::min(lines.find_key("pre", from, 1 << 30), lines.find_key("post", from, 1 << 30));
+    if (line < from) line = from;
+    from = line + 1;
+    const EntryParser p{path, lines, line, line + 1};
+    if (!item.isMap()) p.fail("", "compare: each item a map { pre: <folder>, post: <folder> }, got " + node_kind(item));
+    for (const std::string& key : item.keys())
+      if (key != "pre" && key != "post") p.fail(key, "compare: an item's keys are pre and post, got '" + key + "'");
+    if (item["pre"].empty() || item["post"].empty()) p.fail("", "compare: every item names pre and post");
+    ComparePair c{p.path_value(item["pre"], "pre"), p.path_value(item["post"], "post"), line};
+    if (c.pre == c.post) p.fail("post", "compare: pre and post are the same folder '" + c.pre + "'");
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
 }  // namespace
 
 const std::vector<std::string>& configurable_tools() {
@@ -281,7 +306,8 @@ SiteConfig parse_site_config(const std::string& path, const std::string& text) {
   cfg.path = path;
   const cv::FileNode root = fs.root();
   for (const std::string& key : root.keys())
-    if (key != "pipes") throw DataError(path, lines.find_key(key, 1, 1 << 30), "a top-level key 'pipes', got '" + key + "'");
+    if (key != "pipes" && key != "compare")
+      throw DataError(path, lines.find_key(key, 1, 1 << 30), "a top-level key 'pipes' or 'compare', got '" + key + "'");
   const cv::FileNode pipes = root["pipes"];
   if (pipes.empty() || !pipes.isSeq())
     throw DataError(path, lines.pipes_line(), "pipes: a list of entries (- pipe_id: ...), got " + node_kind(pipes));
@@ -295,6 +321,7 @@ SiteConfig parse_site_config(const std::string& path, const std::string& text) {
     cfg.pipes.push_back(std::move(c));
     ++i;
   }
+  cfg.compare = parse_compare(path, lines, root["compare"]);
   return cfg;
 }
 

@@ -36,9 +36,17 @@ struct PipeConfig {
   std::map<std::string, std::vector<ToolOption>> options;
 };
 
+// Two scans of one pipe that pipescan.yml's `compare` list pairs for pipelines/compare.mk (e.g.
+// before and after lining): deployment folders, absolute.
+struct ComparePair {
+  std::string pre, post;
+  int line = 0;
+};
+
 struct SiteConfig {
   std::string path;
   std::vector<PipeConfig> pipes;
+  std::vector<ComparePair> compare;
   const PipeConfig* find(const std::string& pipe_id) const;
 };
 
