@@ -35,7 +35,7 @@ help:
 	@echo "make test-asan-quick  most unit tests under ASan + UBSan, in a few minutes"
 	@echo "make sanitize-smoke   the readers and their unit suites under ASan + UBSan, and a fuzz smoke run of them"
 	@echo "make fuzz        every fuzz target for FUZZ_SECONDS (default $(FUZZ_SECONDS)) s (docs/reliability.md)"
-	@echo "make fuzz-smoke  every fuzz target over its seeds + $(FUZZ_SMOKE_SECONDS) s"
+	@echo "make fuzz-smoke  every fuzz target over its seeds + a fixed number of inputs (seed 1)"
 
 deps:
 	@.ci/install-deps $(DEPS_BUILD)

@@ -54,6 +54,15 @@ dict() {
   esac
 }
 
+# Inputs per target in a smoke run: about 5 s each on the 2-core machine under ASan.
+smoke_runs() {
+  case $1 in
+    png | ply) echo 2000 ;;
+    deployment_yml | stereo_yml | scene_yml) echo 8000 ;;
+    *) echo 20000 ;;
+  esac
+}
+
 corpus_dir() { if [ "$MODE" = smoke ]; then echo "$FZ/corpus-smoke/$1"; else echo "$FZ/corpus/$1"; fi; }
 
 mkdir -p "$FZ/logs" "$FZ/crashes"
@@ -64,8 +73,15 @@ run_one() {
   mkdir -p "$corpus" "$FZ/seeds/$t"
   local d
   d=$(dict "$t")
-  local args=(-max_total_time="$SECONDS_EACH" -timeout=20 -rss_limit_mb=2048 -max_len="$(max_len "$t")"
+  local args=(-timeout=20 -rss_limit_mb=2048 -max_len="$(max_len "$t")"
               -print_final_stats=1 -artifact_prefix="$FZ/crashes/$t-")
+  # A smoke run (make test) is the same every time: a fixed seed and number of inputs (the
+  # time only caps it), so it cannot pass or fail by chance.
+  if [ "$MODE" = smoke ]; then
+    args+=(-seed=1 -runs="$(smoke_runs "$t")" -max_total_time=120)
+  else
+    args+=(-max_total_time="$SECONDS_EACH")
+  fi
   [ -n "$d" ] && args+=(-dict="$d")
   local rc=0
   "$FZ/fuzz/fuzz_$t" "${args[@]}" "$corpus" "$FZ/seeds/$t" > "$FZ/logs/$t.log" 2>&1 || rc=$?
@@ -105,5 +121,6 @@ for t in $TARGETS; do
     grep -o "Test unit written to .*" "$log" | sed 's/^/    /' | head -1
   fi
 done
-echo "fuzz: $(($(date +%s) - start)) s for $(echo $TARGETS | wc -w) targets, $SECONDS_EACH s each, $JOBS at once"
+if [ "$MODE" = smoke ]; then each="a fixed number of inputs (seed 1)"; else each="$SECONDS_EACH s"; fi
+echo "fuzz: $(($(date +%s) - start)) s for $(echo $TARGETS | wc -w) targets, $each each, $JOBS at once"
 exit $failed

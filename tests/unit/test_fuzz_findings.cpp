@@ -50,6 +50,23 @@ TEST(FuzzFindings, YamlMalformedKeyIsADataError) {
   EXPECT_TRUE(data_error_naming(path, [&] { sim::parse_scene(text, path); }));
 }
 
+// OpenCV's YAML parser looped for ever on a document marker with text after it, then a plain
+// scalar line and a "-" (fuzz_deployment_yml, a 184-byte deployment.yml hung every tool).
+TEST(FuzzFindings, YamlDocumentMarkerWithTextIsADataErrorNotAHang) {
+  test::TempDir dir;
+  const std::string path = dir.file("deployment.yml");
+  for (const std::string text : {"%YAML:1.0\n---t:t\nA%\n-", "%YAML:1.0\n  --- t: t\nA#\n- x\n"}) {
+    test::write_file(path, text);
+    EXPECT_TRUE(data_error_naming(path, [&] { deploy::read_deployment_yml(path); })) << text;
+    EXPECT_TRUE(data_error_naming(path, [&] { deploy::read_stereo_yml(path); })) << text;
+    EXPECT_TRUE(data_error_naming(path, [&] { sim::parse_scene(text, path); })) << text;
+  }
+  // What OpenCV writes (a marker alone, or with a comment) still reads.
+  test::write_file(path, "%YAML:1.0\n---   # doc\npipe_id: \"P\"\nstage: \"lab\"\ndate: \"2026-01-01\"\n"
+                         "nominal_diameter_mm: 445\nstart_chainage_m: 0\ndirection: 1\n");
+  EXPECT_EQ(deploy::read_deployment_yml(path).pipe_id, "P");
+}
+
 // pipesim's RFID run drew random numbers in an unspecified order (the two arguments of a
 // complex normal, the two halves of a stray tag's EPC): clang's build simulated other tags than
 // GCC's (SimRfid.InterAntennaCorrelationAboutHalf failed under clang). Now sequenced as GCC did,

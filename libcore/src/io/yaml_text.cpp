@@ -24,11 +24,36 @@ void check_yaml_bounds(const std::string& path, const std::string& text) {
   check_yaml_nesting(path, text);
 }
 
+namespace {
+
+// OpenCV's YAML parser loops for ever on a document marker with content after it on its line
+// ("--- t: t", then a plain scalar line and a "-"; found by fuzzing): pipescan's files never
+// need one, so such a line is refused before parsing (YAML itself allows it).
+void check_document_markers(const std::string& path, const std::string& text, const std::string& bad) {
+  long line = 1;
+  for (size_t at = 0; at < text.size(); ++line) {
+    size_t end = text.find('\n', at);
+    if (end == std::string::npos) end = text.size();
+    const size_t first = text.find_first_not_of(" \t", at);
+    if (first < end && text.compare(first, 3, "---") == 0) {
+      size_t rest = first + 3;
+      while (rest < end && text[rest] == '-') ++rest;
+      rest = text.find_first_not_of(" \t\r", rest);
+      if (rest < end && text[rest] != '#')
+        throw DataError(path, line, bad + "text after the document marker '---': put it on the next line");
+    }
+    at = end + 1;
+  }
+}
+
+}  // namespace
+
 cv::FileStorage open_yaml_text(const std::string& path, const std::string& text, const std::string& bad) {
   if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw DataError(path, bad + "empty file");
   const size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
   if (text.compare(start, 5, "%YAML") != 0) throw DataError(path, bad + "no %YAML:1.0 header on the first line");
   check_yaml_bounds(path, text);
+  check_document_markers(path, text, bad);
   cv::FileStorage storage;
   try {
     storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
