@@ -42,6 +42,10 @@ std::map<std::string, std::string> tree(const std::string& deployment) {
       continue;
     }
     if (!it->is_regular_file()) continue;
+    // A hidden temp file of a tool killed mid-write (requeue: Slurm's SIGKILL may reach the old
+    // task's tool after the requeued task has started) is no output; the next run removes it.
+    const std::string name = it->path().filename().string();
+    if (name[0] == '.' && name.find(".tmp") != std::string::npos) continue;
     files[rel] = std::regex_replace(read_file(it->path().string()), std::regex(regex_escaped(deployment)), "<DEPLOY>");
   }
   return files;
