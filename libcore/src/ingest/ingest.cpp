@@ -287,14 +287,6 @@ void write_logs(const RunSamples& s, int64_t t0, const std::string& P) {
   }
 }
 
-std::string utc_date(int64_t ns) {
-  const std::time_t t = std::time_t(ns / 1000000000);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d", &tm);
-  return buf;
-}
 std::string utc_time(int64_t ns) {
   const std::time_t t = std::time_t(ns / 1000000000);
   std::tm tm{};
@@ -305,14 +297,13 @@ std::string utc_time(int64_t ns) {
   std::snprintf(frac, sizeof frac, ".%09lldZ", static_cast<long long>(ns % 1000000000));
   return std::string(buf) + frac;
 }
+std::string utc_date(int64_t ns) { return utc_time(ns).substr(0, 10); }
 
 void write_meta(const std::vector<std::string>& bags, int64_t t0, const IngestOptions& opt, const std::string& P) {
   deploy::DeploymentMeta m;
   if (!opt.template_path.empty()) {
     m = deploy::read_deployment_yml(opt.template_path);
-  } else {
-    if (!(opt.nominal_diameter_mm > 0))
-      throw UsageError("without --template, --nominal-diameter-mm is required (deployment.yml's nominal_diameter_mm)");
+  } else {  // run_ingest has checked --nominal-diameter-mm
     m.pipe_id = opt.pipe_id.empty() ? fs::path(bags.front()).stem().string() : opt.pipe_id;
     m.stage = opt.stage;
     m.nominal_diameter_mm = opt.nominal_diameter_mm;

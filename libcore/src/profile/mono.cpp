@@ -130,9 +130,12 @@ MonoTriangulator::MonoTriangulator(const deploy::StereoCalib& calib, const Trian
 }
 
 FrameResult MonoTriangulator::process(long frame, const cv::Mat& image, const cv::Mat& rgb) const {
+  return process(frame, red_laser_channel(image), image, rgb);
+}
+
+FrameResult MonoTriangulator::process(long frame, const cv::Mat& laser, const cv::Mat& image, const cv::Mat& rgb) const {
   FrameResult res;
   res.frame = frame;
-  const cv::Mat laser = red_laser_channel(image);
   const Ring ring = extract_ring(laser, opt_.ring_options());
   if (!ring.rough.ok) {
     res.skipped = true;

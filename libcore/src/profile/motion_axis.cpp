@@ -199,7 +199,6 @@ int FrameTracker::add(const cv::Mat& grey) {
   }
   detect(grey);
   prev_pyr_ = std::move(pyr);
-  prev_ = grey;
   return n_++;
 }
 

@@ -328,7 +328,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
           out.rgb_problem = "unreadable image";
         }
     }
-    out.res = mono ? mono->process(fr, L_colour.empty() ? L : L_colour, C) : tri->process(fr, L, R, C);
+    out.res = mono ? mono->process(fr, L, L_colour.empty() ? L : L_colour, C) : tri->process(fr, L, R, C);
     return out;
   };
   auto consume = [&](size_t i, Done& done) {

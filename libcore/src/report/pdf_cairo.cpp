@@ -180,7 +180,7 @@ class Pdf {
       return;
     }
     if (xmax - xmin < 1e-9) xmin -= 0.5, xmax += 0.5;
-    const double ystep = nice(std::max(ymax, 1e-3) / 5), ytop = std::ceil(std::max(ymax, 1e-3) / ystep - 1e-9) * ystep;
+    const double ystep = nice_step(std::max(ymax, 1e-3) / 5), ytop = std::ceil(std::max(ymax, 1e-3) / ystep - 1e-9) * ystep;
     auto X = [&](double x) { return left + (x - xmin) / (xmax - xmin) * (right - left); };
     auto Y = [&](double y) { return bottom - y / ytop * (bottom - top); };
     for (const DefectRow& d : in_.defects.defects) {  // defect extents behind the lines
@@ -197,12 +197,12 @@ class Pdf {
       cairo_line_to(cr_, right, Y(k * ystep));
       cairo_stroke(cr_);
       cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
-      draw_text(fixed_text(k * ystep, decimals(ystep)), left - 4, Y(k * ystep) - 5, 0, 7, false, true);
+      draw_text(fixed_text(k * ystep, tick_decimals(ystep)), left - 4, Y(k * ystep) - 5, 0, 7, false, true);
     }
-    const double xstep = nice((xmax - xmin) / 8);
+    const double xstep = nice_step((xmax - xmin) / 8);
     for (long k = long(std::ceil(xmin / xstep - 1e-9)); k * xstep <= xmax + 1e-9; ++k) {
       cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
-      draw_text(fixed_text(k * xstep, decimals(xstep)), X(k * xstep) - 10, bottom + 3, 0, 7, false);
+      draw_text(fixed_text(k * xstep, tick_decimals(xstep)), X(k * xstep) - 10, bottom + 3, 0, 7, false);
     }
     cairo_set_source_rgb(cr_, 0.27, 0.27, 0.27);
     cairo_rectangle(cr_, left, top, right - left, bottom - top);
@@ -232,14 +232,6 @@ class Pdf {
       lx += 30 + 3.6 * double(s.label.size());
     }
   }
-  static double nice(double v) {
-    if (!(v > 0)) return 1;
-    const double p = std::pow(10.0, std::floor(std::log10(v)));
-    for (double m : {1.0, 2.0, 5.0, 10.0})
-      if (m * p >= v * (1 - 1e-9)) return m * p;
-    return 10 * p;
-  }
-  static int decimals(double step) { return std::max(0, int(-std::floor(std::log10(step) + 1e-9))); }
   static std::array<double, 3> rgb_of(const std::string& hex) {
     if (hex.size() != 7 || hex[0] != '#') return {0.2, 0.2, 0.2};
     auto h = [&](size_t at) { return double(std::stoi(hex.substr(at, 2), nullptr, 16)) / 255; };

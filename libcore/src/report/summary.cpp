@@ -28,6 +28,15 @@ std::string read_bytes(const std::string& path) { return read_file_bytes(path); 
 
 nlohmann::json read_json(const std::string& path) { return read_json_object(path); }
 
+
+int severity_rank(const std::string& s) {
+  if (s == "severe") return 0;
+  if (s == "moderate") return 1;
+  if (s == "minor") return 2;
+  return 3;
+}
+}  // namespace
+
 // 1, 2, 5 x 10^k at or above v.
 double nice_step(double v) {
   if (!(v > 0)) return 1;
@@ -38,14 +47,6 @@ double nice_step(double v) {
   return 10 * p;
 }
 int tick_decimals(double step) { return std::max(0, int(-std::floor(std::log10(step) + 1e-9))); }
-
-int severity_rank(const std::string& s) {
-  if (s == "severe") return 0;
-  if (s == "moderate") return 1;
-  if (s == "minor") return 2;
-  return 3;
-}
-}  // namespace
 
 std::optional<double> json_number(const nlohmann::json& j, const std::string& key) {
   if (!j.is_object()) return std::nullopt;

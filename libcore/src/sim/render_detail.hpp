@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "pipescan/core/threads.hpp"
 #include "render_noise.hpp"
 #include "render_wall.hpp"
 
@@ -38,12 +39,8 @@ struct Sheet {
   }
 };
 
-// Worker threads: n, or one per hardware core for 0.
-inline int resolve_threads(int n) {
-  if (n > 0) return n;
-  const unsigned hw = std::thread::hardware_concurrency();
-  return hw == 0 ? 1 : int(hw);
-}
+// Worker threads: n, or one per core for 0 (the project's one convention).
+inline int resolve_threads(int n) { return core::worker_threads(n); }
 
 // Rows are cut into fixed stripes that workers take in turn; every pixel is a pure function
 // of its inputs, so which thread takes which stripe cannot change a byte.

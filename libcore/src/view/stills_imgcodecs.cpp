@@ -10,6 +10,7 @@
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/log.hpp"
+#include "pipescan/core/math.hpp"
 #include "pipescan/io/png.hpp"
 #include "pipescan/view/view_data.hpp"
 
@@ -19,7 +20,7 @@ namespace pipescan::view {
 
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180;
+constexpr double kDeg = kPi / 180;
 
 // An image reduced to width_px, 8-bit (a 16-bit IR frame stretched over its own range), JPEG.
 std::string reduce_and_encode(const cv::Mat& img, int width_px, int quality, int& w, int& h) {

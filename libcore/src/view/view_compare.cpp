@@ -92,8 +92,7 @@ void read_thickness(const std::string& path, const ViewerOptions& o, CompareData
       }
     for (size_t j = 0; j < cols; ++j)
       if (n[j])
-        c.thickness[size_t(b) * cols + j] =
-            int16_t(std::clamp(std::round(sum[j] / n[j] / kDeviationStepMm), double(INT16_MIN + 1), double(INT16_MAX)));
+        c.thickness[size_t(b) * cols + j] = quantise(sum[j] / n[j]);
   }
 }
 

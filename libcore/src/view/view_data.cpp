@@ -20,10 +20,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-int16_t quantise(double mm) {
-  const double q = std::round(mm / kDeviationStepMm);
-  return int16_t(std::clamp(q, double(INT16_MIN + 1), double(INT16_MAX)));
-}
 
 // rings.csv in file order; the columns the page shows.
 RingTable read_rings(const std::string& path) {
@@ -102,6 +98,11 @@ Mesh mesh_of(const map::Grid& g, const ViewerOptions& o) {
 }
 
 }  // namespace
+
+int16_t quantise(double mm) {
+  const double q = std::round(mm / kDeviationStepMm);
+  return int16_t(std::clamp(q, double(INT16_MIN + 1), double(INT16_MAX)));
+}
 
 std::vector<int16_t> bin_ring(const std::vector<double>& radius_mm, const std::vector<double>& confidence,
                               double fit_radius_mm, int bins) {

@@ -3,7 +3,6 @@
 #include "pipescan/view/viewer.hpp"
 
 #include <algorithm>
-#include <fstream>
 
 #include "pipescan/cli/harness.hpp"
 #include "pipescan/core/error.hpp"
@@ -73,12 +72,9 @@ ViewerResult run_viewer(const std::string& deployment, const std::string& compar
     if (d.contains("peak_chainage_m") && d["peak_chainage_m"].is_number()) peaks.push_back(d["peak_chainage_m"].get<double>());
   const Stills stills = make_stills(deployment, scan, pick_still_rings(scan.rings, o.still_spacing_m, peaks), o);
   const Page page = build_page(scan, traj, defects, stills, compare, three);
-  io::write_atomically(out_html, [&](const std::string& tmp) {
-    std::ofstream f(tmp, std::ios::binary);
-    f << page.html;
-    f.close();  // the buffered tail is written here: a full disk shows now
-    if (!f) throw DataError(out_html, "could not write");
-  });
+  io::AtomicFile f(out_html);
+  f.write(page.html);
+  f.commit();
   ViewerResult r;
   r.inputs = scan.files;
   r.inputs.push_back(o.three_js);

@@ -54,6 +54,9 @@ class MonoTriangulator {
   // `image`: the mono frame as read (grey IR, or BGR with a red laser); `rgb`: the colour
   // camera's frame, or empty (then a colour `image` colours the points itself, else grey).
   FrameResult process(long frame, const cv::Mat& image, const cv::Mat& rgb) const;
+  // The same with the laser channel already extracted (red_laser_channel of `image`, or the
+  // grey IR frame itself), as triangulate has it: the frame is not split again.
+  FrameResult process(long frame, const cv::Mat& laser, const cv::Mat& image, const cv::Mat& rgb) const;
   const LaserSurface& surface() const { return surface_; }
 
  private:

@@ -80,7 +80,6 @@ class FrameTracker {
   };
   void detect(const cv::Mat& grey);
   MotionAxisOptions opt_;
-  cv::Mat prev_;
   std::vector<cv::Mat> prev_pyr_;
   std::vector<Track> tracks_;
   int n_ = 0;

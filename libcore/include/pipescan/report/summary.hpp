@@ -24,6 +24,9 @@ std::string base64(std::string_view bytes);
 
 // Fixed decimals without "-0.0": the bytes of a page must not depend on a rounding sign.
 std::string fixed_text(double v, int decimals);
+// Axis ticks: 1, 2, 5 x 10^k at or above v (1 for v <= 0), and the decimals a tick of `step` needs.
+double nice_step(double v);
+int tick_decimals(double step);
 // A whole file's bytes; DataError naming the file when it cannot be read.
 std::string read_file_bytes(const std::string& path);
 // A JSON object from a file; DataError naming the file with `not_json` when it does not parse and

@@ -15,6 +15,8 @@ namespace pipescan::view {
 // Deviation cells of the embedded profiles: 0.01 mm steps; kNoRay for an invalid ray.
 constexpr int16_t kNoRay = INT16_MIN;
 constexpr double kDeviationStepMm = 0.01;
+// A deviation (mm) as a profile cell: kDeviationStepMm steps, clamped above kNoRay.
+int16_t quantise(double mm);
 
 // Per ring, sorted by chainage (rings/rings.csv): what the cursor shows.
 struct RingTable {
