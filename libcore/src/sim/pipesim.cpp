@@ -20,6 +20,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/image_write.hpp"
 #include "pipescan/sim/checkerboard.hpp"
+#include "pipescan/sim/invert_surface.hpp"
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
 #include "pipescan/sim/robot.hpp"
@@ -219,7 +220,7 @@ struct FramesResult {
 // Every frame rendered and written by a pool of workers, one whole frame at a time (memory
 // stays flat whatever the run's length), then frames.csv. Each render uses what is left of
 // the threads: the bytes do not depend on either split.
-FramesResult render_frames(Renderer& renderer, const ScenePipeSurface& surface, const Trajectory& traj,
+FramesResult render_frames(Renderer& renderer, const PipeSurface& surface, const Trajectory& traj,
                            const FramePlan& plan, bool rgb, const PipesimOptions& opt, const std::string& P) {
   const uint64_t seed = uint64_t(opt.seed);
   const long n_frames = long(plan.frames.size());
@@ -283,7 +284,7 @@ void make_mono(deploy::StereoCalib& calib, bool red) {
 
 // calib/stereo.yml (the rig, with the renderer's laser plane), the chessboard views on
 // request, and frames/.
-FramesResult make_frames(const Scene& scene, const ScenePipeSurface& surface, const Trajectory& traj,
+FramesResult make_frames(const Scene& scene, const PipeSurface& surface, const Trajectory& traj,
                          const FramePlan& plan, const PipesimOptions& opt, const std::string& P) {
   deploy::StereoCalib calib = scene.cameras.calib_file.empty()
                                   ? default_rig(scene.cameras.baseline_mm, scene.cameras.hfov_deg,
@@ -428,6 +429,20 @@ void write_truth_thin_spots(const std::string& path, const Scene& scene) {
   w.commit();
 }
 
+// truth/invert.csv: the water's depth and the deposits' height along the pipe, on the radius
+// map's chainage step.
+void write_truth_invert(const std::string& path, const Scene& scene, const InvertSurface& inv) {
+  const double step_m = scene.truth.radius_map_step_mm / 1000.0;
+  const long rows = long(std::floor(scene.pipe.length_m / step_m + 1e-9)) + 1;
+  io::CsvWriter w(path, {"chainage_m", "water_depth_mm", "sediment_height_mm", "level_mm"});
+  for (long i = 0; i < rows; ++i) {
+    const double c = scene.pipe.chainage0_m + double(i) * step_m;
+    const double water = inv.water_depth_mm(c), sediment = inv.sediment_height_mm(c);
+    w.row({fx(c, 4), fx(water, 3), fx(sediment, 3), fx(std::max(water, sediment), 3)});
+  }
+  w.commit();
+}
+
 // truth/: the robot's pose at every camera time, the odometry behind the logs, the scene's
 // defects, patches, tags and thin spots, the true wall maps and the scene itself.
 void write_truth(const std::string& P, const Scene& scene, const Trajectory& traj, const ScenePipeSurface& surface,
@@ -438,6 +453,7 @@ void write_truth(const std::string& P, const Scene& scene, const Trajectory& tra
   write_truth_patches(P + "truth/patches.csv", scene);
   if (rfid) write_truth_tags(P + "truth/tags.csv", rfid->tags);
   if (scene.lined()) write_truth_thin_spots(P + "truth/liner_thin_spots.csv", scene);
+  if (scene.invert.any()) write_truth_invert(P + "truth/invert.csv", scene, InvertSurface(scene, surface));
   if (maps) {
     write_map(P + "truth/radius_map.csv", scene, [&](double c, double k) { return surface.radius_mm(c, k); }, 3);
     if (scene.lined())
@@ -488,7 +504,10 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
   deploy::write_deployment_yml(P + "deployment.yml", deployment_meta(scene));
   FramesResult frames;
   if (scene.cameras.frames) {
-    frames = make_frames(scene, surface, traj, plan, opt, P);
+    // Water and deposits only where the scene has them: other scenes render the wall itself.
+    std::optional<InvertSurface> invert;
+    if (scene.invert.any()) invert.emplace(scene, surface);
+    frames = make_frames(scene, invert ? static_cast<const PipeSurface&>(*invert) : surface, traj, plan, opt, P);
     if (opt.checkerboard > 0) summary["checkerboard_views"] = opt.checkerboard;
     summary["render_s"] = frames.render_s;
     summary["frames_per_s"] = frames.render_s > 0 ? double(n_frames) / frames.render_s : 0.0;

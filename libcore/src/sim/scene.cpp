@@ -629,6 +629,59 @@ void read_truth(const Map& root, Scene& s) {
   t.range("radius_map_clock_step_deg", s.truth.radius_map_clock_step_deg, 0.05, 90, "deg");
 }
 
+// Water over a stretch of the pipe (WaterSpec).
+void read_water(const Map& inv, Scene& s) {
+  if (!inv.has("water")) return;
+  Map w = inv.map("water", {"depth_mm", "depth_end_mm", "from_m", "to_m", "rgb", "ir_reflectance", "reflection"});
+  WaterSpec& W = s.invert.water;
+  const PipeSpec& p = s.pipe;
+  const double limit = p.nominal_diameter_mm / 2;  // at most half full: the ring's crown stays dry
+  W.given = true;
+  W.depth_mm = w.number("depth_mm");
+  w.range("depth_mm", W.depth_mm, 0, limit, "mm");
+  W.depth_end_mm = w.number("depth_end_mm", W.depth_mm);
+  w.range("depth_end_mm", W.depth_end_mm, 0, limit, "mm");
+  W.from_m = w.number("from_m", p.chainage0_m);
+  w.range("from_m", W.from_m, p.chainage0_m, p.chainage1_m(), "m");
+  W.to_m = w.number("to_m", p.chainage1_m());
+  w.range("to_m", W.to_m, W.from_m, p.chainage1_m(), "m");
+  W.rgb = read_rgb(w, "rgb", W.rgb);
+  W.ir_reflectance = w.number("ir_reflectance", W.ir_reflectance);
+  w.range("ir_reflectance", W.ir_reflectance, 0, 1);
+  W.reflection = w.number("reflection", W.reflection);
+  w.range("reflection", W.reflection, 0, 1);
+}
+
+// Deposits on the invert (Sediment), a sequence.
+void read_sediment(const Map& inv, Scene& s) {
+  const double limit = s.pipe.nominal_diameter_mm / 2;
+  for (const Map& m : inv.list("sediment", {"chainage_m", "length_mm", "height_mm", "ramp_mm", "roughness_mm",
+                                            "roughness_length_mm", "rgb", "ir_reflectance"})) {
+    const Footprint f = read_footprint(m, s.pipe, true);
+    Sediment d;
+    d.chainage_m = f.chainage_m;
+    d.length_mm = f.length_mm;
+    d.height_mm = m.number("height_mm");
+    m.range("height_mm", d.height_mm, 0.5, limit, "mm");
+    d.ramp_mm = m.number("ramp_mm", std::min(d.ramp_mm, d.length_mm / 2));
+    m.range("ramp_mm", d.ramp_mm, 0, d.length_mm / 2, "mm");
+    d.roughness_mm = m.number("roughness_mm", d.roughness_mm);
+    m.range("roughness_mm", d.roughness_mm, 0, d.height_mm / 2, "mm");
+    d.roughness_length_mm = m.number("roughness_length_mm", d.roughness_length_mm);
+    m.range("roughness_length_mm", d.roughness_length_mm, 1, 1000, "mm");
+    d.rgb = read_rgb(m, "rgb", d.rgb);
+    d.ir_reflectance = m.number("ir_reflectance", d.ir_reflectance);
+    m.range("ir_reflectance", d.ir_reflectance, 0, 1);
+    s.invert.sediment.push_back(d);
+  }
+}
+
+void read_invert(const Map& root, Scene& s) {
+  Map inv = root.map("invert", {"water", "sediment"});
+  read_water(inv, s);
+  read_sediment(inv, s);
+}
+
 // "(4): Incorrect indentation" (OpenCV's parser puts position and reason in func) -> "line 4: ...".
 }  // namespace
 
@@ -642,7 +695,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   if (!root_node.isMap()) throw DataError(path, bad + "expected sections (deployment:, pipe:, ...) at the top level");
   try {
     Map root = Map::closed(s.path, root_node, "",
-                           {"deployment", "pipe", "defects", "liner", "colour", "robot", "cameras", "rfid", "truth"});
+                           {"deployment", "pipe", "defects", "liner", "colour", "robot", "cameras", "rfid", "truth", "invert"});
     root.required("deployment");
     root.required("pipe");
     read_deployment(root, s);
@@ -654,6 +707,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     read_cameras(root, s);
     read_rfid(root, s);
     read_truth(root, s);
+    read_invert(root, s);
   } catch (const cv::Exception& e) {
     throw DataError(path, bad + io::yaml_parse_reason(e));
   }

@@ -168,6 +168,34 @@ struct RfidSpec {
   RfidConfig reader;  // pipe_radius_mm and world_seed are filled in from the pipe
 };
 
+// Water standing in the invert: depth above the bore's invert (the pipe's lowest point, the
+// cross-section shape without roughness), linear from depth_mm at from_m to depth_end_mm at
+// to_m, none outside [from_m, to_m]. The surface is level (the sim's pipe is level).
+struct WaterSpec {
+  bool given = false;
+  double depth_mm = 0, depth_end_mm = 0;
+  double from_m = 0, to_m = 0;
+  Rgb rgb{0.20f, 0.18f, 0.13f};
+  double ir_reflectance = 0.3;  // the diffuse return of turbid water
+  double reflection = 0.15;     // mirror image of the ring in the surface: fraction of the wall's return
+};
+
+// A deposit of sediment or debris on the invert: a level floor `height_mm` above the invert
+// over `length_mm` centred on chainage_m, cosine ramps of `ramp_mm` inside that length, and
+// an irregular top (value noise of RMS `roughness_mm` at `roughness_length_mm`).
+struct Sediment {
+  double chainage_m = 0, length_mm = 500, height_mm = 20, ramp_mm = 100;
+  double roughness_mm = 1.5, roughness_length_mm = 25;
+  Rgb rgb{0.36f, 0.31f, 0.24f};
+  double ir_reflectance = 0.5;
+};
+
+struct InvertSpec {
+  WaterSpec water;
+  std::vector<Sediment> sediment;
+  bool any() const { return water.given || !sediment.empty(); }
+};
+
 struct TruthSpec {
   double radius_map_step_mm = 5;
   double radius_map_clock_step_deg = 1;
@@ -187,6 +215,7 @@ struct Scene {
   CameraSpec cameras;
   RfidSpec rfid;
   TruthSpec truth;
+  InvertSpec invert;  // water and deposits in the invert (sim/invert_surface.hpp)
 
   bool lined() const { return stage == "post" && liner.given; }
 };
