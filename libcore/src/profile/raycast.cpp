@@ -29,6 +29,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/profile/circle_fit.hpp"
+#include "pipescan/profile/invert.hpp"
 
 namespace fs = std::filesystem;
 
@@ -292,6 +293,9 @@ void RaycastOptions::register_options(cli::OptionSet& set) {
           "clock angles to gravity: auto (odometry/imu.csv when present, else the camera's up), imu (required), none");
   set.add("poses", poses, "", "pose CSV t_s,chainage_m[,std_m] (camera chainage) instead of the encoder");
   set.flag("no-cloud", no_cloud, "do not write cloud.ply");
+  set.flag("no-invert", no_invert,
+           "keep the points of water and deposits in the invert in the rings (default: found, taken out of the fits "
+           "and rays, and their level written to invert.csv)");
   set.add("frames-max", frames_max, "frames", "only the first N frames of points.ply (0: all)", 0L, 100000000L);
   set.add("max-diameter-deviation-pct", max_diameter_deviation_pct, "%",
           "fail when the median ring diameter is further than this from deployment.yml's nominal_diameter_mm "
@@ -581,10 +585,13 @@ struct RaycastWriters {
       : rings_csv(out_dir + "/rings.csv"),
         prof_csv(out_dir + "/profiles.csv"),
         cloud_ply(out_dir + "/cloud.ply"),
+        invert_csv(out_dir + "/invert.csv"),
         rings(rings_csv, ring_columns(in)),
         prof(prof_csv, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence", "axial_mm", "red",
                         "green", "blue"},
-             false) {
+             false),
+        invert(invert_csv, {"frame", "chainage_m", "kind", "level_mm", "top_mm", "line_rms_mm", "chord_mm",
+                            "clock_from_deg", "clock_to_deg", "points"}) {
     if (!opt.no_cloud)
       cloud = std::make_unique<io::PlyStreamWriter>(
           cloud_ply, true, std::vector<std::string>{"confidence", "frame"}, io::PlyFormat::BinaryLE,
@@ -592,8 +599,8 @@ struct RaycastWriters {
               "pipescan raycast: ring points in the PIPE frame, mm: x to 3 o'clock, y to 6 o'clock, z chainage",
               std::string("pose source: ") + in.pose_source});
   }
-  const std::string rings_csv, prof_csv, cloud_ply;
-  io::CsvWriter rings, prof;
+  const std::string rings_csv, prof_csv, cloud_ply, invert_csv;
+  io::CsvWriter rings, prof, invert;
   std::unique_ptr<io::PlyStreamWriter> cloud;
 };
 
@@ -602,6 +609,7 @@ struct Entry {
   RingPoints pts;
   RingAxis axis;
   bool fitted = false;
+  InvertRing invert;  // water or a deposit found in the ring, its points taken out of pts
 };
 // A ring cast and its rows already formatted (on the worker threads: the formatting was a
 // fifth of raycast's time when it ran serially between the parallel batches).
@@ -610,6 +618,7 @@ struct Cast {
   double chainage_m = 0;
   double std_m = std::numeric_limits<double>::quiet_NaN();  // the pose file's 1-sigma at the ring
   io::CsvText ring_row{18}, prof_rows{10};
+  InvertLevel invert;
 };
 
 // Stage 2: the rings read, fitted and cast in parallel, handed over in ring order.
@@ -694,7 +703,7 @@ class RingPipeline {
       got = reader_.next(r);  // i < total <= --frames-max
       lk.lock();
       if (got) {
-        slots_[i % cap_] = Entry{std::move(r), RingAxis{}, false};
+        slots_[i % cap_] = Entry{std::move(r), RingAxis{}, false, InvertRing{}};
       } else {
         n_rings_ = long(i);
       }
@@ -707,6 +716,11 @@ class RingPipeline {
 
   void fit_ring(size_t i) {
     Entry& e = slots_[i % cap_];
+    if (!opt_.no_invert) {
+      InvertOptions io;
+      io.min_confidence = opt_.min_confidence;
+      e.invert = split_invert(e.pts, io);
+    }
     e.axis = fit_ring_axis(e.pts, opt_);
     {
       std::lock_guard<std::mutex> lk(m_);
@@ -749,6 +763,7 @@ class RingPipeline {
     const double t = tf->second;
     out.p = cast_rays(e.pts, e.axis, axis, in_.dir_sign, opt_, in_.roll_tab.empty() ? 0.0 : interp(in_.roll_tab, t));
     if (out.p.ok) format_rows(t, out);
+    if (out.p.ok) out.invert = measure_invert(e.invert, out.p, in_.dir_sign);
     return true;
   }
 
@@ -802,7 +817,7 @@ class RingPipeline {
 
 // What the written rings add up to (the closing line and the summary).
 struct RaycastTally {
-  size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
+  size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0, invert_water = 0, invert_deposit = 0;
   std::vector<double> pitches, yaws, diameters, std_m;
 };
 
@@ -819,6 +834,14 @@ void write_ring(RaycastWriters& out, const Entry& e, const Cast& c, int dir_sign
   }
   out.rings.write(c.ring_row);
   out.prof.write(c.prof_rows);
+  if (c.invert.found) {
+    const InvertLevel& v = c.invert;
+    out.invert.row({std::to_string(p.frame), io::format_fixed(c.chainage_m, 6), invert_kind_name(v.kind),
+                    io::format_fixed(v.level_mm, 3), io::format_fixed(v.top_mm, 3), io::format_fixed(v.rms_mm, 3),
+                    io::format_fixed(v.chord_mm, 1), io::format_fixed(v.clock_from_deg, 2),
+                    io::format_fixed(v.clock_to_deg, 2), std::to_string(v.points)});
+    ++(v.kind == InvertRing::Kind::Water ? tally.invert_water : tally.invert_deposit);
+  }
   if (out.cloud)
     for (size_t i = 0; i < p.pipe_xyz.size(); ++i) {
       const auto& q = p.pipe_xyz[i];
@@ -852,6 +875,7 @@ nlohmann::json raycast_summary(const RaycastTally& t, const RaycastInputs& in, c
                       {"pose_source", in.pose_source}, {"cloud", out.cloud ? out.cloud_ply : ""},
                       {"roll_source", in.roll_tab.empty() ? "none (camera up)" : in.imu_csv}};
   if (in.from_trajectory) j["pose_file"] = opt.poses;
+  j["invert"] = {{"csv", out.invert_csv}, {"water_rings", t.invert_water}, {"deposit_rings", t.invert_deposit}};
   // The pose file's 1-sigma along the run, over the rings' times.
   if (!t.std_m.empty())
     j["chainage_std_m"] = {{"median", median(t.std_m)}, {"max", *std::max_element(t.std_m.begin(), t.std_m.end())}};
@@ -887,6 +911,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
                           opt.max_diameter_deviation_pct);
   // rings.csv last: the pipeline's target, so a run killed in between is redone.
   out.prof.commit();
+  out.invert.commit();
   if (out.cloud) out.cloud->finish();
   out.rings.commit();
   return raycast_summary(tally, in, out, opt);

@@ -632,7 +632,7 @@ void read_truth(const Map& root, Scene& s) {
 // Water over a stretch of the pipe (WaterSpec).
 void read_water(const Map& inv, Scene& s) {
   if (!inv.has("water")) return;
-  Map w = inv.map("water", {"depth_mm", "depth_end_mm", "from_m", "to_m", "rgb", "ir_reflectance", "reflection"});
+  Map w = inv.map("water", {"depth_mm", "depth_end_mm", "from_m", "to_m", "rgb", "ir_reflectance"});
   WaterSpec& W = s.invert.water;
   const PipeSpec& p = s.pipe;
   const double limit = p.nominal_diameter_mm / 2;  // at most half full: the ring's crown stays dry
@@ -648,8 +648,6 @@ void read_water(const Map& inv, Scene& s) {
   W.rgb = read_rgb(w, "rgb", W.rgb);
   W.ir_reflectance = w.number("ir_reflectance", W.ir_reflectance);
   w.range("ir_reflectance", W.ir_reflectance, 0, 1);
-  W.reflection = w.number("reflection", W.reflection);
-  w.range("reflection", W.reflection, 0, 1);
 }
 
 // Deposits on the invert (Sediment), a sequence.

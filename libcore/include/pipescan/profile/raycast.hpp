@@ -31,6 +31,7 @@ struct RaycastOptions {
   std::string roll = "auto";        // auto: odometry/imu.csv when present; imu; none
   std::string poses;                // optional pose CSV t_s,chainage_m[,std_m] (camera chainage); default encoder
   bool no_cloud = false;            // skip cloud.ply
+  bool no_invert = false;           // keep water/deposit points in the rings (profile/invert.hpp)
   long frames_max = 0;              // 0: all
   double max_diameter_deviation_pct = 10;  // median ring diameter vs deployment.yml's nominal: fail beyond
 

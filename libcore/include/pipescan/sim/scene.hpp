@@ -177,7 +177,6 @@ struct WaterSpec {
   double from_m = 0, to_m = 0;
   Rgb rgb{0.20f, 0.18f, 0.13f};
   double ir_reflectance = 0.3;  // the diffuse return of turbid water
-  double reflection = 0.15;     // mirror image of the ring in the surface: fraction of the wall's return
 };
 
 // A deposit of sediment or debris on the invert: a level floor `height_mm` above the invert

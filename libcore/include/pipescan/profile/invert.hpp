@@ -1,0 +1,51 @@
+#pragma once
+// Water and deposits in the invert (docs/profiling.md#invert): the laser ring on standing water
+// is a straight chord near 6 o'clock where the wall is curved, and on a deposit a raised,
+// roughly level floor. raycast finds them per ring before its fits, takes their points out of
+// the ring (so the axis, circle, rays, diameters and ovality are the wall's, and the rays
+// there are unmeasured: no data for heatmap and defects) and reports the level along the
+// chainage in rings/invert.csv.
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pipescan/profile/raycast.hpp"
+
+namespace pipescan::profile {
+
+struct InvertOptions {
+  double min_chord_frac = 0.4;   // the flat part's chord at least this x the ring radius (~5 mm deep at 445 mm)
+  double water_rms_mm = 0.8;     // a line fit this good: water
+  double deposit_rms_frac = 0.2; // else a deposit when the line's RMS is below this x its mean depth
+  double min_confidence = 0.3;   // points below take no part in the detection (they are flagged when inside the run)
+  double end_match_frac = 0.2;   // the run's ends within this x the chord's half-length of where the line meets the circle
+};
+
+// What one ring's invert holds, in the ring's own plane.
+struct InvertRing {
+  enum class Kind { None, Water, Deposit };
+  Kind kind = Kind::None;
+  double rms_mm = 0;            // the line fit's RMS over the flagged points
+  double chord_mm = 0;          // the flagged run's length
+  RingPoints points;            // the flagged points, taken out of the ring
+};
+const char* invert_kind_name(InvertRing::Kind k);
+
+// Stage: finds the flat chord or deposit in a ring and moves its points out of `ring`.
+InvertRing split_invert(RingPoints& ring, const InvertOptions& opt = {});
+
+// Stage: the level of a found invert in the ring's cross-section (after cast_rays):
+// mm above the fitted circle's lowest point, median over the flagged points and their
+// highest; clock extent of the flagged points.
+struct InvertLevel {
+  bool found = false;
+  InvertRing::Kind kind = InvertRing::Kind::None;
+  double level_mm = 0, top_mm = 0, rms_mm = 0, chord_mm = 0;
+  double clock_from_deg = 0, clock_to_deg = 0;
+  int points = 0;
+};
+InvertLevel measure_invert(const InvertRing& inv, const RingProfile& p, int direction);
+
+}  // namespace pipescan::profile

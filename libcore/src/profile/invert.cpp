@@ -1,0 +1,213 @@
+// Water and deposits in the invert, per ring (see profile/invert.hpp).
+#include "pipescan/profile/invert.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "pipescan/core/math.hpp"
+#include "pipescan/profile/circle_fit.hpp"
+
+namespace pipescan::profile {
+
+namespace {
+
+constexpr double kDeg = kPi / 180.0;
+constexpr double kDeficitMm = 1.5;     // a point this far inside the wall's circle is a candidate (~5 sigma of roughness + noise)
+constexpr double kLowerHalfDeg = 80;   // candidates within this of straight down
+constexpr int kMaxBreak = 3;           // consecutive non-candidates a run survives
+constexpr double kEdgeDeficitMm = 0.3; // past the run's ends, points still this far in and on the line are flagged too
+constexpr int kMinUpperPoints = 50;
+
+// The ring in its own plane: PCA normal, "down" the camera's y projected onto the plane.
+struct PlaneFrame {
+  Eigen::Vector3d m, e1, e2;
+};
+PlaneFrame plane_frame(const std::vector<Eigen::Vector3d>& X) {
+  PlaneFrame f;
+  f.m = Eigen::Vector3d::Zero();
+  for (const auto& p : X) f.m += p;
+  f.m /= double(X.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : X) C += (p - f.m) * (p - f.m).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  const Eigen::Vector3d n = es.eigenvectors().col(0);
+  f.e2 = (Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY().dot(n) * n).normalized();
+  f.e1 = f.e2.cross(n).normalized();
+  return f;
+}
+
+struct Lower {
+  double phi_deg, deficit;
+  size_t idx;
+  bool confident;
+};
+
+// The longest run of candidates (deficit > kDeficitMm) along the angle, as [first, last] into `low`.
+std::pair<size_t, size_t> longest_run(const std::vector<Lower>& low) {
+  size_t best_a = 0, best_b = 0, best_n = 0;
+  size_t a = 0, n = 0, last = 0;
+  int gap = kMaxBreak + 1;
+  for (size_t i = 0; i < low.size(); ++i) {
+    if (!low[i].confident) continue;  // stray points of a failed match neither make nor break a run
+    if (low[i].deficit > kDeficitMm) {
+      if (gap > kMaxBreak) a = i, n = 0;
+      ++n;
+      last = i;
+      gap = 0;
+      if (n > best_n) best_a = a, best_b = last, best_n = n;
+    } else {
+      ++gap;
+    }
+  }
+  return best_n ? std::make_pair(best_a, best_b) : std::make_pair(size_t(1), size_t(0));
+}
+
+// Total least squares line through 2-D points: centroid and unit direction; RMS distance.
+struct Line {
+  cv::Point2d p0, t;
+  double rms = 0;
+  double dist(const cv::Point2d& q) const { return std::abs((q - p0).x * t.y - (q - p0).y * t.x); }
+};
+Line fit_line(const std::vector<cv::Point2d>& q) {
+  Line l;
+  for (const auto& p : q) l.p0 += p;
+  l.p0 *= 1.0 / double(q.size());
+  double sxx = 0, sxy = 0, syy = 0;
+  for (const auto& p : q) {
+    const cv::Point2d d = p - l.p0;
+    sxx += d.x * d.x, sxy += d.x * d.y, syy += d.y * d.y;
+  }
+  const double ang = 0.5 * std::atan2(2 * sxy, sxx - syy);
+  l.t = {std::cos(ang), std::sin(ang)};
+  double ss = 0;
+  for (const auto& p : q) ss += l.dist(p) * l.dist(p);
+  l.rms = std::sqrt(ss / double(q.size()));
+  return l;
+}
+
+}  // namespace
+
+const char* invert_kind_name(InvertRing::Kind k) {
+  switch (k) {
+    case InvertRing::Kind::Water: return "water";
+    case InvertRing::Kind::Deposit: return "deposit";
+    case InvertRing::Kind::None: break;
+  }
+  return "none";
+}
+
+InvertRing split_invert(RingPoints& ring, const InvertOptions& opt) {
+  InvertRing out;
+  out.points.frame = ring.frame;
+  std::vector<Eigen::Vector3d> good;
+  for (const auto& x : ring.X)
+    if (x.allFinite()) good.push_back(x);
+  if (good.size() < size_t(2 * kMinUpperPoints)) return out;
+  const PlaneFrame f = plane_frame(good);
+  std::vector<cv::Point2d> q(ring.X.size(), cv::Point2d(NAN, NAN)), upper;
+  for (size_t i = 0; i < ring.X.size(); ++i) {
+    if (!ring.X[i].allFinite()) continue;
+    q[i] = {(ring.X[i] - f.m).dot(f.e1), (ring.X[i] - f.m).dot(f.e2)};
+    if (q[i].y < 0) upper.push_back(q[i]);  // the upper half: dry (water fills at most half the bore)
+  }
+  if (upper.size() < size_t(kMinUpperPoints)) return out;
+  PointFitOptions po;
+  po.huber_px = 0.5;
+  const Circle c = fit_circle_points(upper, po);
+  if (!c.ok || !(c.r > 0)) return out;
+  const cv::Point2d C(c.xc, c.yc);
+
+  std::vector<Lower> low;
+  for (size_t i = 0; i < q.size(); ++i) {
+    if (!std::isfinite(q[i].x)) continue;
+    const cv::Point2d d = q[i] - C;
+    const double phi = std::atan2(d.x, d.y) / kDeg;  // 0 straight down
+    if (std::abs(phi) < kLowerHalfDeg)
+      low.push_back({phi, c.r - std::hypot(d.x, d.y), i, ring.confidence[i] >= opt.min_confidence});
+  }
+  std::sort(low.begin(), low.end(), [](const Lower& a, const Lower& b) { return a.phi_deg < b.phi_deg; });
+  const auto [a, b] = longest_run(low);
+  if (a > b) return out;
+  std::vector<cv::Point2d> run;
+  double deficit_sum = 0;
+  for (size_t i = a; i <= b; ++i)
+    if (low[i].confident) run.push_back(q[low[i].idx]), deficit_sum += std::max(0.0, low[i].deficit);
+  if (run.size() < 20) return out;
+  const Line line = fit_line(run);
+  // Where the line meets the circle: a chord of half-length L about the foot of C on it.
+  const cv::Point2d foot = line.p0 + line.t * (C - line.p0).dot(line.t);
+  const double dl = std::hypot(foot.x - C.x, foot.y - C.y);
+  if (!(dl < c.r)) return out;
+  const double L = std::sqrt(c.r * c.r - dl * dl);
+  double s_min = INFINITY, s_max = -INFINITY;
+  for (const auto& p : run) {
+    const double s = (p - foot).dot(line.t);
+    s_min = std::min(s_min, s), s_max = std::max(s_max, s);
+  }
+  // Water and deposits span the bore from wall to wall; a plate or a bump stands inside it.
+  const double tol = opt.end_match_frac * L;
+  if (!(std::abs(s_min + L) < tol && std::abs(s_max - L) < tol)) return out;
+  if (s_max - s_min < opt.min_chord_frac * c.r) return out;
+  const double mean_deficit = deficit_sum / double(run.size());
+  if (line.rms <= opt.water_rms_mm) out.kind = InvertRing::Kind::Water;
+  else if (line.rms <= opt.deposit_rms_frac * mean_deficit) out.kind = InvertRing::Kind::Deposit;
+  else return out;
+  out.rms_mm = line.rms;
+  out.chord_mm = s_max - s_min;
+
+  // Flagged: the run (with the unconfident points inside it), and past its ends the points
+  // still inside the circle and on the line.
+  std::vector<char> flag(ring.X.size(), 0);
+  for (size_t i = a; i <= b; ++i) flag[low[i].idx] = 1;
+  const double on_line = std::max(1.0, 3 * line.rms);
+  for (size_t i = b + 1; i < low.size() && low[i].deficit > kEdgeDeficitMm && line.dist(q[low[i].idx]) < on_line; ++i)
+    flag[low[i].idx] = 1;
+  for (size_t i = a; i-- > 0 && low[i].deficit > kEdgeDeficitMm && line.dist(q[low[i].idx]) < on_line;)
+    flag[low[i].idx] = 1;
+  RingPoints kept;
+  kept.frame = ring.frame;
+  for (size_t i = 0; i < ring.X.size(); ++i) {
+    RingPoints& to = flag[i] ? out.points : kept;
+    to.X.push_back(ring.X[i]);
+    to.confidence.push_back(ring.confidence[i]);
+    if (!ring.rgb.empty()) to.rgb.push_back(ring.rgb[i]);
+  }
+  ring = std::move(kept);
+  return out;
+}
+
+InvertLevel measure_invert(const InvertRing& inv, const RingProfile& p, int direction) {
+  InvertLevel out;
+  if (inv.kind == InvertRing::Kind::None || !p.ok || inv.points.X.empty()) return out;
+  // The cross-section of cast_rays: axes perpendicular to the axis, the fitted centre, the roll.
+  const Eigen::Vector3d a = p.axis.normalized();
+  const Eigen::Vector3d f2 = (Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY().dot(a) * a).normalized();
+  const Eigen::Vector3d f1 = f2.cross(a);
+  const double rho = direction * p.roll_deg * kDeg, cr = std::cos(rho), sr = std::sin(rho);
+  std::vector<double> depth;
+  double c_lo = 360, c_hi = 0;
+  for (const auto& X : inv.points.X) {
+    const double X0 = (X.dot(f1) - p.centre_x_mm) * (direction < 0 ? -1 : 1), Y0 = X.dot(f2) - p.centre_y_mm;
+    const double x = X0 * cr - Y0 * sr, y = Y0 * cr + X0 * sr;
+    depth.push_back(p.fit_radius_mm - y);  // height above the circle's lowest point
+    double clock = std::atan2(x, -y) / kDeg;
+    if (clock < 0) clock += 360;
+    c_lo = std::min(c_lo, clock), c_hi = std::max(c_hi, clock);
+  }
+  std::sort(depth.begin(), depth.end());
+  out.found = true;
+  out.kind = inv.kind;
+  out.level_mm = depth[depth.size() / 2];
+  out.top_mm = depth.back();
+  out.rms_mm = inv.rms_mm;
+  out.chord_mm = inv.chord_mm;
+  out.clock_from_deg = c_lo;
+  out.clock_to_deg = c_hi;
+  out.points = int(inv.points.X.size());
+  return out;
+}
+
+}  // namespace pipescan::profile
