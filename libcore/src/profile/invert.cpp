@@ -19,6 +19,8 @@ constexpr double kDeficitMm = 1.5;     // a point this far inside the wall's cir
 constexpr double kLowerHalfDeg = 80;   // candidates within this of straight down
 constexpr int kMaxBreak = 3;           // consecutive non-candidates a run survives
 constexpr double kEdgeDeficitMm = 0.3; // past the run's ends, points still this far in and on the line are flagged too
+constexpr double kCornerDeg = 2;       // and every point this close (around the circle) to the flagged ends: where
+                                       // the chord meets the wall the ring's two lines blur into one another
 constexpr int kMinUpperPoints = 50;
 
 // The ring in its own plane: PCA normal, "down" the camera's y projected onto the plane.
@@ -167,6 +169,11 @@ InvertRing split_invert(RingPoints& ring, const InvertOptions& opt) {
     flag[low[i].idx] = 1;
   for (size_t i = a; i-- > 0 && low[i].deficit > kEdgeDeficitMm && line.dist(q[low[i].idx]) < on_line;)
     flag[low[i].idx] = 1;
+  double phi_lo = INFINITY, phi_hi = -INFINITY;
+  for (const Lower& l : low)
+    if (flag[l.idx]) phi_lo = std::min(phi_lo, l.phi_deg), phi_hi = std::max(phi_hi, l.phi_deg);
+  for (const Lower& l : low)
+    if (l.phi_deg >= phi_lo - kCornerDeg && l.phi_deg <= phi_hi + kCornerDeg) flag[l.idx] = 1;
   RingPoints kept;
   kept.frame = ring.frame;
   for (size_t i = 0; i < ring.X.size(); ++i) {

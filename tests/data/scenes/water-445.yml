@@ -1,7 +1,8 @@
 %YAML:1.0
 # invert end-to-end test (tests/e2e/test_invert.cpp): a round 445 mm pipe with water in the
-# invert, 30 mm deep at 0 m to 50 mm at 1.2 m, and a 25 mm deposit of sediment at 0.75 m
-# (400 mm long). The dry twin is the same scene without the invert section.
+# invert, 34 mm deep at 0 m shallowing to 10 mm at 1.2 m, and a 25 mm deposit of sediment at
+# 0.80 m standing out of it (300 mm long, 60 mm ramps, 1.5 mm rough). The dry twin is the same scene
+# without the invert section.
 deployment:
   pipe_id: "WATER-445"
   stage: "lab"
@@ -23,6 +24,6 @@ cameras:
 rfid:
   enabled: 0
 invert:
-  water: { depth_mm: 30, depth_end_mm: 50, from_m: 0.0, to_m: 1.2 }
+  water: { depth_mm: 34, depth_end_mm: 10 }
   sediment:
-    - { chainage_m: 0.75, length_mm: 400, height_mm: 25, ramp_mm: 80 }
+    - { chainage_m: 0.80, length_mm: 300, height_mm: 25, ramp_mm: 60 }

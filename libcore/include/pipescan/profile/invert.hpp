@@ -16,8 +16,8 @@
 namespace pipescan::profile {
 
 struct InvertOptions {
-  double min_chord_frac = 0.4;   // the flat part's chord at least this x the ring radius (~5 mm deep at 445 mm)
-  double water_rms_mm = 0.8;     // a line fit this good: water
+  double min_chord_frac = 0.25;  // the flat part's chord at least this x the ring radius (~2 mm deep at 445 mm)
+  double water_rms_mm = 0.3;     // a line fit this good: water (a still surface: ~0.05 mm; a deposit's rough top: 0.6 and up)
   double deposit_rms_frac = 0.2; // else a deposit when the line's RMS is below this x its mean depth
   double min_confidence = 0.3;   // points below take no part in the detection (they are flagged when inside the run)
   double end_match_frac = 0.2;   // the run's ends within this x the chord's half-length of where the line meets the circle
