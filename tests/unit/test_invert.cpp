@@ -1,0 +1,106 @@
+// Water and deposits in the invert on synthetic rings (profile/invert.hpp): a straight chord
+// and a rough level floor are found, taken out of the ring and their level measured; a dry
+// ring, a plate and a bump at 6 o'clock are left alone.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+
+#include "pipescan/profile/invert.hpp"
+#include "pipescan/profile/raycast.hpp"
+
+using namespace pipescan;
+using Eigen::Vector3d;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180;
+constexpr double kR = 222.5;
+
+// A square cut (laser plane z = 300) of a pipe of radius kR, axis 3 mm right and 2 mm up of
+// the camera; `radius(clock)` is the seen surface's distance from the axis along the clock
+// direction (the wall: kR). 1440 points evenly in clock angle, 0.1 mm noise.
+profile::RingPoints ring(const std::function<double(double)>& radius) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0, 0.1);
+  profile::RingPoints r;
+  r.frame = 5;
+  for (int i = 0; i < 1440; ++i) {
+    const double clock = 360.0 * (i + 0.37) / 1440;
+    const Vector3d radial(std::sin(clock * kDeg), -std::cos(clock * kDeg), 0);
+    r.X.push_back(Vector3d(3, -2, 300) + (radius(clock) + g(rng)) * radial);
+    r.confidence.push_back(0.9f);
+  }
+  return r;
+}
+
+// Water `depth` deep: the level plane y = kR - depth below the axis, in polar form.
+double with_water(double clock, double depth) {
+  const double c = -std::cos(clock * kDeg);
+  return c > 0 ? std::min(kR, (kR - depth) / c) : kR;
+}
+
+profile::InvertLevel found_level(profile::RingPoints r, profile::InvertRing& inv) {
+  inv = profile::split_invert(r);
+  profile::RaycastOptions opt;
+  const profile::RingAxis ax = profile::fit_ring_axis(r, opt);
+  EXPECT_TRUE(ax.ok);
+  const profile::RingProfile p = profile::cast_rays(r, ax, ax.axis, +1, opt);
+  EXPECT_TRUE(p.ok);
+  EXPECT_NEAR(p.d_mean_mm, 2 * kR, 0.1);
+  EXPECT_LT(p.ovality_pct, 0.2) << "the invert's points still in the ring's diameters";
+  return profile::measure_invert(inv, p, +1);
+}
+
+}  // namespace
+
+TEST(Invert, WaterChordFoundRemovedAndItsDepthMeasured) {
+  for (double depth : {5.0, 20.0, 60.0, 110.0}) {
+    profile::InvertRing inv;
+    const profile::InvertLevel lv = found_level(ring([&](double c) { return with_water(c, depth); }), inv);
+    ASSERT_EQ(inv.kind, profile::InvertRing::Kind::Water) << depth;
+    ASSERT_TRUE(lv.found);
+    EXPECT_NEAR(lv.level_mm, depth, 0.2) << depth;
+    // The chord's clock extent: where the level meets the wall, +-acos(1 - depth / R).
+    const double half = std::acos(1 - depth / kR) / kDeg;
+    EXPECT_NEAR(lv.clock_from_deg, 180 - half, 3.5) << depth;
+    EXPECT_NEAR(lv.clock_to_deg, 180 + half, 3.5) << depth;
+  }
+}
+
+TEST(Invert, RoughDepositFoundAsADeposit) {
+  std::mt19937 rng(3);
+  std::vector<double> bumps(64);
+  std::normal_distribution<double> g(0, 1.5);
+  for (double& b : bumps) b = g(rng);
+  // A 20 mm floor with a 1.5 mm irregular top (smooth between 64 nodes around the ring).
+  auto deposit = [&](double clock) {
+    const double u = clock / 360 * 64, f = u - std::floor(u);
+    const double top = 20 + bumps[size_t(u) % 64] * (1 - f) + bumps[(size_t(u) + 1) % 64] * f;
+    return with_water(clock, top);
+  };
+  profile::InvertRing inv;
+  const profile::InvertLevel lv = found_level(ring(deposit), inv);
+  ASSERT_EQ(inv.kind, profile::InvertRing::Kind::Deposit);
+  EXPECT_NEAR(lv.level_mm, 20, 2.0);
+}
+
+TEST(Invert, DryRingPlateAndBumpAtSixOClockLeftAlone) {
+  // Plate: 13 mm proud over 60 mm of arc; bump: cosine, 15 mm high, 100 mm wide; both at 6.
+  auto plate = [](double c) { return std::abs(c - 180) * kDeg * kR < 30 ? kR - 13 : kR; };
+  auto bump = [](double c) {
+    const double x = (c - 180) * kDeg * kR / 50;
+    return std::abs(x) < 1 ? kR - 15 * 0.5 * (1 + std::cos(M_PI * x)) : kR;
+  };
+  int k = 0;
+  for (const std::function<double(double)>& f : {std::function<double(double)>([](double) { return kR; }),
+                                                  std::function<double(double)>(plate), std::function<double(double)>(bump)}) {
+    profile::RingPoints r = ring(f);
+    const size_t n = r.X.size();
+    const profile::InvertRing inv = profile::split_invert(r);
+    EXPECT_EQ(inv.kind, profile::InvertRing::Kind::None) << "case " << k;
+    EXPECT_EQ(r.X.size(), n) << "case " << k;
+    ++k;
+  }
+}
