@@ -24,6 +24,8 @@ set(pipescan_test_costs
   ViewerE2E.PrePostOnAlignScansOutput 30
   ViewerCli.PrePostPageInChromium 14
   LowConfidenceE2E.BlackPlateHatchedListedAndKeptOutOfTheSummary 14
+  InvertE2E.WaterAndDepositLevelsWithinTwoMillimetresAndTheWallUnaffected 18
+  InvertE2E.NoDefectInTheWaterOvalityAsDryAndADefectWithoutTheDetection 8
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
   NightlyConfig.RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels 45
   RfidSlamE2E.PhaseWithGpLabModelAndHandOverToPflocalise 15
