@@ -132,6 +132,13 @@ std::pair<double, double> travel_extent_m(const RobotSpec& spec) {
   return {lo, hi};
 }
 
+// The slip at a chainage: the walk's, or a burst's where one covers it (the larger).
+double Trajectory::burst_slip(double slip, double chainage_m) const {
+  for (const SlipBurst& b : spec_.slip_bursts)
+    if (std::abs(chainage_m - b.chainage_m) <= b.length_m / 2) slip = std::max(slip, b.slip);
+  return slip;
+}
+
 Trajectory::Trajectory(const RobotSpec& spec, uint64_t run_seed) : spec_(spec), seed_(run_seed) {
   std::mt19937_64 rng(derive_seed(run_seed, "slip"));
   std::normal_distribution<double> normal(0, 1);
@@ -149,6 +156,7 @@ Trajectory::Trajectory(const RobotSpec& spec, uint64_t run_seed) : spec_(spec), 
   double s = 0, path = 0, enc = 0, cmd = 0;
   const int store_every = int(std::lround(dt_ / kStepS));
   samples_.push_back({0, 0, 0, 0, 0, slip, 0});
+  double stored_slip = slip;
   long i = 0;
   // Step until the plan is done and then on to the next stored sample (the robot stands still).
   while ((!plan.done() || i % store_every != 0) && i < kMaxSteps) {
@@ -159,9 +167,11 @@ Trajectory::Trajectory(const RobotSpec& spec, uint64_t run_seed) : spec_(spec), 
       // Ornstein-Uhlenbeck random walk in path length: stationary std slip_sigma, correlation length L.
       slip += -(slip - spec_.slip_mean) * ads / L + spec_.slip_sigma * std::sqrt(2 * ads / L) * normal(rng);
       slip = std::clamp(slip, 0.0, 0.9);
+      // Bursts raise the slip where the camera is (the walk goes on beneath them).
+      const double slip_here = burst_slip(slip, spec_.start_chainage_m + spec_.facing * s);
       if (spec_.wheel_speed_control) {
         // The plan runs at the wheel: the ground gets the wheel's travel times r_true (1 - slip).
-        const double g = ds * r_factor * (1.0 - slip);
+        const double g = ds * r_factor * (1.0 - slip_here);
         s += g;
         path += std::abs(g);
         enc += ds;
@@ -169,11 +179,12 @@ Trajectory::Trajectory(const RobotSpec& spec, uint64_t run_seed) : spec_(spec), 
         s += ds;
         path += ads;
         // The wheel turns ds / (r_true (1 - slip)); the encoder converts turns with the nominal radius.
-        enc += ds / (r_factor * (1.0 - slip));
+        enc += ds / (r_factor * (1.0 - slip_here));
       }
+      stored_slip = slip_here;
     }
     if (i % store_every == 0)
-      samples_.push_back({double(samples_.size()) * dt_, s, plan.speed(), path, enc, slip, cmd});
+      samples_.push_back({double(samples_.size()) * dt_, s, plan.speed(), path, enc, stored_slip, cmd});
   }
   duration_s_ = double(samples_.size() - 1) * dt_;
   Sample pad = samples_.back();  // so that at() can always interpolate

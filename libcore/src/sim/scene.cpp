@@ -267,7 +267,8 @@ void read_liner(const Map& root, Scene& s) {
 }
 
 void read_colour(const Map& root, Scene& s) {
-  Map c = root.map("colour", {"base_rgb", "texture", "texture_length_mm", "ir_reflectance", "ir_texture", "patches"});
+  Map c = root.map("colour",
+                   {"base_rgb", "texture", "texture_length_mm", "ir_reflectance", "ir_texture", "patches", "plain"});
   ColourSpec& C = s.colour;
   C.base_rgb = read_rgb(c, "base_rgb", C.base_rgb);
   C.texture = c.number("texture", C.texture);
@@ -293,13 +294,23 @@ void read_colour(const Map& root, Scene& s) {
     p.on_liner = m.boolean("on_liner", false);
     C.patches.push_back(p);
   }
+  for (const Map& m : c.list("plain", {"from_m", "to_m", "texture"})) {
+    PlainStretch p;
+    p.from_m = m.number("from_m");
+    m.range("from_m", p.from_m, s.pipe.chainage0_m, s.pipe.chainage1_m(), "m");
+    p.to_m = m.number("to_m");
+    m.range("to_m", p.to_m, p.from_m, s.pipe.chainage1_m(), "m");
+    p.texture = m.number("texture", 0);
+    m.range("texture", p.texture, 0, 1);
+    C.plain.push_back(p);
+  }
 }
 
 void read_robot(const Map& root, Scene& s) {
   Map r = root.map("robot", {"start_chainage_m", "facing", "speed_mps", "travel_m", "segments", "accel_mps2",
                              "idle_start_s", "idle_end_s", "lateral_x_mm", "lateral_y_mm", "yaw_deg", "pitch_deg",
                              "roll_deg", "wheel_diameter_mm", "pulses_per_rev", "wheel_radius_error", "slip_mean",
-                             "slip_sigma", "slip_length_m", "wheel_speed_control", "encoder_rate_hz", "laser_meter", "laser_noise_mm",
+                             "slip_sigma", "slip_length_m", "slip_bursts", "wheel_speed_control", "encoder_rate_hz", "laser_meter", "laser_noise_mm",
                              "laser_rate_hz", "cmd_rate_hz", "imu", "imu_noise_deg", "imu_bias_deg",
                              "imu_rate_hz"});
   RobotSpec& R = s.robot;
@@ -376,6 +387,16 @@ void read_robot(const Map& root, Scene& s) {
   r.range("slip_sigma", R.slip_sigma, 0, 0.2);
   R.slip_length_m = r.number("slip_length_m", R.slip_length_m);
   r.range("slip_length_m", R.slip_length_m, 0.01, 10000, "m");
+  for (const Map& m : r.list("slip_bursts", {"chainage_m", "length_m", "slip"})) {
+    SlipBurst b;
+    b.chainage_m = m.number("chainage_m");
+    m.range("chainage_m", b.chainage_m, pipe.chainage0_m, pipe.chainage1_m(), "m");
+    b.length_m = m.number("length_m", b.length_m);
+    m.range("length_m", b.length_m, 0.001, pipe.length_m, "m");
+    b.slip = m.number("slip", b.slip);
+    m.range("slip", b.slip, 0, 0.9);
+    R.slip_bursts.push_back(b);
+  }
   R.wheel_speed_control = r.boolean("wheel_speed_control", R.wheel_speed_control);
   R.encoder_rate_hz = r.number("encoder_rate_hz", R.encoder_rate_hz);
   r.range("encoder_rate_hz", R.encoder_rate_hz, 0.1, 1000, "Hz");

@@ -205,6 +205,7 @@ void ScenePipeSurface::init_fields(const Scene& scene) {
     ir_ = scene.colour.ir_reflectance;
   }
   ir_texture_ = scene.colour.ir_texture;
+  plain_ = scene.colour.plain;
 }
 
 // Bounds, per cell of one chainage bin by one clock sector: the ellipse's range in the
@@ -457,7 +458,10 @@ SurfaceSample ScenePipeSurface::appearance(double chainage_m, double clock_deg) 
   const double n = colour_scale_ * (colour1_(chainage_m, clock_deg) + 0.5 * colour2_(chainage_m, clock_deg));
   const double m = ir_noise_(chainage_m, clock_deg);
   Rgb rgb = base_rgb_;
-  double gain = 1 + texture_ * n;
+  double texture = texture_;
+  for (const PlainStretch& p : plain_)
+    if (chainage_m >= p.from_m && chainage_m <= p.to_m) texture = p.texture;
+  double gain = 1 + texture * n;
   double ir = ir_;
   double x, y;
   for (int i : bin(patch_bins_, chainage_m)) {
@@ -465,7 +469,7 @@ SurfaceSample ScenePipeSurface::appearance(double chainage_m, double clock_deg) 
     if (!inside(it, chainage_m, clock_deg, x, y)) continue;
     rgb = patches_[size_t(i)].rgb;
     ir = patches_[size_t(i)].ir_reflectance;
-    gain = 1 + 0.5 * texture_ * n;  // paint and tape are smoother than the bare wall
+    gain = 1 + 0.5 * texture * n;  // paint and tape are smoother than the bare wall
   }
   for (int i : bin(defect_bins_, chainage_m)) {
     const Defect& d = defects_[size_t(i)];
@@ -473,7 +477,7 @@ SurfaceSample ScenePipeSurface::appearance(double chainage_m, double clock_deg) 
     if (!inside(defect_items_[size_t(i)], chainage_m, clock_deg, x, y)) continue;
     rgb = d.rgb;
     ir = d.ir_reflectance;
-    gain = 1 + 0.5 * texture_ * n;
+    gain = 1 + 0.5 * texture * n;
   }
   for (int c = 0; c < 3; ++c) s.rgb[c] = float(std::clamp(rgb[size_t(c)] * gain, 0.0, 1.0));
   s.ir_reflectance = float(std::clamp(ir * (1 + ir_texture_ * m), 0.0, 1.0));

@@ -54,6 +54,7 @@ class Trajectory {
   };
   Sample at(double t_s) const;
   double wobble(const Wobble& w, int k, double path_m) const;
+  double burst_slip(double slip, double chainage_m) const;
 
   RobotSpec spec_;
   uint64_t seed_;

@@ -82,6 +82,12 @@ struct LinerSpec {
   uint64_t seed = 0;              // 0: derived from the pipe's geometry_seed
 };
 
+// A texture-poor stretch (freshly lined, smooth PVC, a film of slime): the colour noise's
+// amplitude over chainages [from_m, to_m] is `texture` instead of the wall's.
+struct PlainStretch {
+  double from_m = 0, to_m = 0, texture = 0;
+};
+
 struct ColourSpec {
   Rgb base_rgb{0.55f, 0.53f, 0.50f};  // concrete grey
   double texture = 0.10;              // relative amplitude of the colour noise
@@ -89,6 +95,7 @@ struct ColourSpec {
   double ir_reflectance = 0.8;
   double ir_texture = 0.1;
   std::vector<Patch> patches;
+  std::vector<PlainStretch> plain;    // stretches of little or no colour texture
 };
 
 // Signed: negative speed reverses. Exactly one of distance_m (|travel| of the segment) and
@@ -105,6 +112,12 @@ struct Wobble {
   double mean = 0, amp = 0, period_m = 1;
 };
 
+// A burst of wheel slip: over `length_m` of the camera's chainage centred on chainage_m (a
+// wet or greasy patch under the wheels) the slip fraction is at least `slip`.
+struct SlipBurst {
+  double chainage_m = 0, length_m = 0.2, slip = 0.5;
+};
+
 struct RobotSpec {
   double start_chainage_m = 0;   // chainage of the left IR camera at t = 0
   int facing = 1;                // +1 cameras (and forward) toward increasing chainage
@@ -119,6 +132,7 @@ struct RobotSpec {
   double slip_mean = 0.01;             // fraction of wheel travel lost to slip
   double slip_sigma = 0.005;           // stationary std of the slip's random walk
   double slip_length_m = 5;            // its correlation length along the path
+  std::vector<SlipBurst> slip_bursts;  // stretches where the wheels spin (slip raised to the burst's)
   // false (default): the ground follows the commanded plan exactly and the encoder carries the
   // wheel's errors. true: the motor controller holds the commanded speed at the wheel (as real
   // crawlers do), so the ground moves cmd * (1 + wheel_radius_error) * (1 - slip) and the encoder

@@ -94,6 +94,7 @@ class ScenePipeSurface : public PipeSurface {
   double rough_scale_ = 0, colour_scale_ = 0, liner_scale_ = 0;
   Rgb base_rgb_{};
   double texture_ = 0, ir_ = 1, ir_texture_ = 0;
+  std::vector<PlainStretch> plain_;  // texture-poor stretches (colour.plain)
   double liner_mean_ = 0;
   double min_r_ = 0, max_r_ = 0;
 };
