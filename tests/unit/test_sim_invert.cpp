@@ -97,3 +97,22 @@ TEST(SimInvert, KeysCheckedWithTheirPath) {
             std::string::npos);
   EXPECT_EQ(error_of(scene_text("")), "");
 }
+
+TEST(SimScenePlain, TexturePoorStretchHasAUniformColour) {
+  const Scene s = parse_scene(scene_text("colour:\n  plain:\n    - { from_m: 0.5, to_m: 1.0 }\n"), "scene.yml");
+  ASSERT_EQ(s.colour.plain.size(), 1u);
+  const ScenePipeSurface wall(s);
+  double lo_in = 1, hi_in = 0, lo_out = 1, hi_out = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double clock = 1.8 * k;
+    const float in = wall.appearance(0.75 + 0.001 * k, clock).rgb[0], out = wall.appearance(1.5 + 0.001 * k, clock).rgb[0];
+    lo_in = std::min(lo_in, double(in)), hi_in = std::max(hi_in, double(in));
+    lo_out = std::min(lo_out, double(out)), hi_out = std::max(hi_out, double(out));
+  }
+  EXPECT_EQ(lo_in, hi_in) << "texture left in the plain stretch";
+  EXPECT_NEAR(lo_in, 0.55, 1e-6);  // the base colour's red
+  EXPECT_GT(hi_out - lo_out, 0.05) << "the wall outside lost its texture";
+  EXPECT_NE(error_of(scene_text("colour:\n  plain:\n    - { from_m: 1.0, to_m: 0.5 }\n")).find("colour.plain[0].to_m"),
+            std::string::npos)
+      << error_of(scene_text("colour:\n  plain:\n    - { from_m: 1.0, to_m: 0.5 }\n"));
+}

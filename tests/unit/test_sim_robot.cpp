@@ -182,3 +182,30 @@ TEST(SimRobot, SameSeedSameEncoderBytes) {
   // The tags belong to the pipe, not to the run: same positions whatever the seed.
   EXPECT_EQ(test::read_file(dir.file("a/rfid/tags.csv")), test::read_file(dir.file("c/rfid/tags.csv")));
 }
+
+TEST(SimRobot, SlipBurstMakesTheEncoderOverReadOverItsStretchOnly) {
+  RobotSpec r = straight(0.2, 4.0);
+  r.start_chainage_m = 1.0;
+  r.wheel_radius_error = 0;
+  r.slip_mean = 0.01;
+  r.slip_sigma = 0;
+  RobotSpec b = r;
+  b.slip_bursts = {{3.0, 0.4, 0.5}};  // 2.8-3.2 m: the wheels turn twice as far as the ground
+  const Trajectory plain(r, 4), burst(b, 4);
+  const double T = plain.duration_s();
+  ASSERT_NEAR(burst.duration_s(), T, 1e-9);  // the ground follows the plan either way
+  // The extra the encoder reads: 0.4 m / (1 - 0.5) - 0.4 m / (1 - 0.01).
+  const double extra = 0.4 / 0.5 - 0.4 / 0.99;
+  EXPECT_NEAR(burst.encoder_continuous_m(T) - plain.encoder_continuous_m(T), extra, 1e-3);
+  double in_burst = 0, before = 1;
+  for (double t = 0; t < T; t += 0.05) {
+    const double c = burst.chainage_m(t);
+    if (std::abs(c - 3.0) < 0.19) in_burst = std::max(in_burst, burst.slip(t));
+    if (c < 2.7) {
+      before = std::min(before, 1 - std::abs(burst.encoder_continuous_m(t) - plain.encoder_continuous_m(t)));
+      EXPECT_NEAR(burst.slip(t), 0.01, 1e-9) << t;
+    }
+  }
+  EXPECT_NEAR(in_burst, 0.5, 1e-9);
+  EXPECT_NEAR(before, 1, 1e-12) << "the burst changed the encoder before its stretch";
+}
