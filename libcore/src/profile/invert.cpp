@@ -41,6 +41,52 @@ PlaneFrame plane_frame(const std::vector<Eigen::Vector3d>& X) {
   return f;
 }
 
+// The wall's cross-section in the ring's plane: an ellipse (a planar cut of an oval or tilted
+// pipe), as the affine map to its unit circle.
+struct Shape {
+  cv::Point2d c;
+  double a = 1, b = 1, ca = 1, sa = 0;
+  cv::Point2d unit(const cv::Point2d& q) const {  // the point in the unit circle's frame
+    const cv::Point2d d = q - c;
+    return {(d.x * ca + d.y * sa) / a, (-d.x * sa + d.y * ca) / b};
+  }
+  cv::Point2d unit_dir(const cv::Point2d& t) const { return {(t.x * ca + t.y * sa) / a, (-t.x * sa + t.y * ca) / b}; }
+  double mean_r() const { return 0.5 * (a + b); }
+  // The support function: how far the wall reaches from the centre along the unit direction n.
+  double reach(const cv::Point2d& n) const {
+    const double na = n.x * ca + n.y * sa, nb = -n.x * sa + n.y * ca;
+    return std::hypot(a * na, b * nb);
+  }
+  // How far inside the wall a point is (mm, along its radius from the centre).
+  double deficit(const cv::Point2d& q) const {
+    const cv::Point2d u = unit(q);
+    const double n = std::hypot(u.x, u.y);
+    return n > 0 ? std::hypot(q.x - c.x, q.y - c.y) * (1 / n - 1) : mean_r();
+  }
+};
+
+// The upper half's ellipse (robust), or its circle when the ellipse is implausible (a short or
+// disturbed arc): the upper half is wall, water fills at most half the bore.
+bool wall_shape(const std::vector<cv::Point2d>& upper, Shape& sh) {
+  PointFitOptions po;
+  po.huber_px = 0.5;
+  const Circle c = fit_circle_points(upper, po);
+  if (!c.ok || !(c.r > 0)) return false;
+  sh.c = {c.xc, c.yc};
+  sh.a = sh.b = c.r;
+  const Ellipse e = fit_ellipse_points(upper, po);
+  if (!e.ok) return true;
+  const double a = e.box.size.width / 2, b = e.box.size.height / 2;
+  const double ex = e.box.center.x, ey = e.box.center.y;
+  // Plausible: within 10 % of the circle (ovality and tilt are a few percent).
+  if (!(std::abs(a / c.r - 1) < 0.1 && std::abs(b / c.r - 1) < 0.1 && std::hypot(ex - c.xc, ey - c.yc) < 0.1 * c.r))
+    return true;
+  sh.c = {ex, ey};
+  sh.a = a, sh.b = b;
+  sh.ca = std::cos(e.box.angle * kDeg), sh.sa = std::sin(e.box.angle * kDeg);
+  return true;
+}
+
 struct Lower {
   double phi_deg, deficit;
   size_t idx;
@@ -116,11 +162,9 @@ InvertRing split_invert(RingPoints& ring, const InvertOptions& opt) {
     if (q[i].y < 0) upper.push_back(q[i]);  // the upper half: dry (water fills at most half the bore)
   }
   if (upper.size() < size_t(kMinUpperPoints)) return out;
-  PointFitOptions po;
-  po.huber_px = 0.5;
-  const Circle c = fit_circle_points(upper, po);
-  if (!c.ok || !(c.r > 0)) return out;
-  const cv::Point2d C(c.xc, c.yc);
+  Shape sh;
+  if (!wall_shape(upper, sh)) return out;
+  const cv::Point2d C = sh.c;
 
   std::vector<Lower> low;
   for (size_t i = 0; i < q.size(); ++i) {
@@ -128,7 +172,7 @@ InvertRing split_invert(RingPoints& ring, const InvertOptions& opt) {
     const cv::Point2d d = q[i] - C;
     const double phi = std::atan2(d.x, d.y) / kDeg;  // 0 straight down
     if (std::abs(phi) < kLowerHalfDeg)
-      low.push_back({phi, c.r - std::hypot(d.x, d.y), i, ring.confidence[i] >= opt.min_confidence});
+      low.push_back({phi, sh.deficit(q[i]), i, ring.confidence[i] >= opt.min_confidence});
   }
   std::sort(low.begin(), low.end(), [](const Lower& a, const Lower& b) { return a.phi_deg < b.phi_deg; });
   const auto [a, b] = longest_run(low);
@@ -139,11 +183,14 @@ InvertRing split_invert(RingPoints& ring, const InvertOptions& opt) {
     if (low[i].confident) run.push_back(q[low[i].idx]), deficit_sum += std::max(0.0, low[i].deficit);
   if (run.size() < 20) return out;
   const Line line = fit_line(run);
-  // Where the line meets the circle: a chord of half-length L about the foot of C on it.
+  // Where the line meets the wall: |f + s t| = 1 in the unit circle's frame (the affine map
+  // keeps the line's parameter s), roots s1 < s2 about the foot of C on the line.
   const cv::Point2d foot = line.p0 + line.t * (C - line.p0).dot(line.t);
-  const double dl = std::hypot(foot.x - C.x, foot.y - C.y);
-  if (!(dl < c.r)) return out;
-  const double L = std::sqrt(c.r * c.r - dl * dl);
+  const cv::Point2d fu = sh.unit(foot), tu = sh.unit_dir(line.t);
+  const double qa = tu.dot(tu), qb = fu.dot(tu), qc = fu.dot(fu) - 1;
+  if (!(qb * qb - qa * qc > 0)) return out;
+  const double sq = std::sqrt(qb * qb - qa * qc), s1 = (-qb - sq) / qa, s2 = (-qb + sq) / qa;
+  const double L = 0.5 * (s2 - s1);
   double s_min = INFINITY, s_max = -INFINITY;
   for (const auto& p : run) {
     const double s = (p - foot).dot(line.t);
@@ -151,17 +198,25 @@ InvertRing split_invert(RingPoints& ring, const InvertOptions& opt) {
   }
   // Water and deposits span the bore from wall to wall; a plate or a bump stands inside it.
   const double tol = opt.end_match_frac * L;
-  if (!(std::abs(s_min + L) < tol && std::abs(s_max - L) < tol)) return out;
-  if (s_max - s_min < opt.min_chord_frac * c.r) return out;
+  if (!(std::abs(s_min - s1) < tol && std::abs(s_max - s2) < tol)) return out;
+  if (s_max - s_min < opt.min_chord_frac * sh.mean_r()) return out;
   const double mean_deficit = deficit_sum / double(run.size());
   if (line.rms <= opt.water_rms_mm) out.kind = InvertRing::Kind::Water;
   else if (line.rms <= opt.deposit_rms_frac * mean_deficit) out.kind = InvertRing::Kind::Deposit;
   else return out;
   out.rms_mm = line.rms;
   out.chord_mm = s_max - s_min;
+  // The level: from the wall's lowest point under the surface (its tangent parallel to the
+  // line) up to the line, in the ring's plane (whatever the roll, the ovality or a wrong axis).
+  cv::Point2d n(-line.t.y, line.t.x);
+  if ((foot - C).dot(n) < 0) n = -n;  // toward the invert
+  const double bottom = sh.reach(n);
+  out.level_mm = bottom - (foot - C).dot(n);
+  out.top_mm = out.level_mm;
+  for (const auto& p : run) out.top_mm = std::max(out.top_mm, bottom - (p - C).dot(n));
 
   // Flagged: the run (with the unconfident points inside it), and past its ends the points
-  // still inside the circle and on the line.
+  // still inside the wall and on the line.
   std::vector<char> flag(ring.X.size(), 0);
   for (size_t i = a; i <= b; ++i) flag[low[i].idx] = 1;
   const double on_line = std::max(1.0, 3 * line.rms);
@@ -194,21 +249,18 @@ InvertLevel measure_invert(const InvertRing& inv, const RingProfile& p, int dire
   const Eigen::Vector3d f2 = (Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY().dot(a) * a).normalized();
   const Eigen::Vector3d f1 = f2.cross(a);
   const double rho = direction * p.roll_deg * kDeg, cr = std::cos(rho), sr = std::sin(rho);
-  std::vector<double> depth;
   double c_lo = 360, c_hi = 0;
   for (const auto& X : inv.points.X) {
     const double X0 = (X.dot(f1) - p.centre_x_mm) * (direction < 0 ? -1 : 1), Y0 = X.dot(f2) - p.centre_y_mm;
     const double x = X0 * cr - Y0 * sr, y = Y0 * cr + X0 * sr;
-    depth.push_back(p.fit_radius_mm - y);  // height above the circle's lowest point
     double clock = std::atan2(x, -y) / kDeg;
     if (clock < 0) clock += 360;
     c_lo = std::min(c_lo, clock), c_hi = std::max(c_hi, clock);
   }
-  std::sort(depth.begin(), depth.end());
   out.found = true;
   out.kind = inv.kind;
-  out.level_mm = depth[depth.size() / 2];
-  out.top_mm = depth.back();
+  out.level_mm = inv.level_mm;
+  out.top_mm = inv.top_mm;
   out.rms_mm = inv.rms_mm;
   out.chord_mm = inv.chord_mm;
   out.clock_from_deg = c_lo;

@@ -29,6 +29,8 @@ struct InvertRing {
   Kind kind = Kind::None;
   double rms_mm = 0;            // the line fit's RMS over the flagged points
   double chord_mm = 0;          // the flagged run's length
+  double level_mm = 0;          // the line above the wall's lowest point beneath it (ring plane)
+  double top_mm = 0;            // the highest run point above it
   RingPoints points;            // the flagged points, taken out of the ring
 };
 const char* invert_kind_name(InvertRing::Kind k);
@@ -36,9 +38,10 @@ const char* invert_kind_name(InvertRing::Kind k);
 // Stage: finds the flat chord or deposit in a ring and moves its points out of `ring`.
 InvertRing split_invert(RingPoints& ring, const InvertOptions& opt = {});
 
-// Stage: the level of a found invert in the ring's cross-section (after cast_rays):
-// mm above the fitted circle's lowest point, median over the flagged points and their
-// highest; clock extent of the flagged points.
+// Stage: a found invert in the ring's cross-section (after cast_rays): its level (from
+// split_invert: the line's height above the wall's lowest point beneath it, in the ring's
+// plane, so neither the robot's roll nor the pipe's ovality shifts it) and the clock extent
+// of the flagged points.
 struct InvertLevel {
   bool found = false;
   InvertRing::Kind kind = InvertRing::Kind::None;
