@@ -104,3 +104,25 @@ TEST(Invert, DryRingPlateAndBumpAtSixOClockLeftAlone) {
     ++k;
   }
 }
+
+TEST(Invert, WaterInAnOvalPipeFoundWithItsDepth) {
+  // 2 % oval, major axis at 45 deg: against a circle its lower half reads up to 4 mm inside.
+  const double a = 224.75, b = 220.25;
+  auto wall = [&](double clock) {
+    const double p = (clock - 45) * kDeg;
+    return a * b / std::hypot(b * std::cos(p), a * std::sin(p));
+  };
+  const double invert = wall(180);
+  for (double depth : {8.0, 30.0}) {
+    auto seen = [&](double clock) {
+      const double c = -std::cos(clock * kDeg);
+      return c > 0 ? std::min(wall(clock), (invert - depth) / c) : wall(clock);
+    };
+    profile::RingPoints r = ring(seen);
+    const profile::InvertRing inv = profile::split_invert(r);
+    ASSERT_EQ(inv.kind, profile::InvertRing::Kind::Water) << depth;
+    EXPECT_NEAR(inv.level_mm, depth, 0.5) << depth;
+  }
+  profile::RingPoints dry = ring(wall);
+  EXPECT_EQ(profile::split_invert(dry).kind, profile::InvertRing::Kind::None) << "a dry oval pipe flagged";
+}
