@@ -98,7 +98,7 @@ TEST(PipescanConfig, BadAndHostileValuesAreRefusedWithFileAndLine) {
     int line;
     std::string what;
   } cases[] = {
-      {"    modle: models/m.json\n", 5, "a key of an entry (pipe_id, model, train, lab, tag_map, options), got 'modle'"},
+      {"    modle: models/m.json\n", 5, "unknown key 'pipes[0].modle' (did you mean 'pipes[0].model'?)"},
       {"    model: \"models/$(shell touch pwned).json\"\n", 5, "cannot carry this path safely ($ ( space )"},
       {"    model: \"models/a;b.json\"\n", 5, "cannot carry this path safely (;)"},
       {"    model: \"models/a b.json\"\n", 5, "cannot carry this path safely (space)"},
@@ -112,8 +112,8 @@ TEST(PipescanConfig, BadAndHostileValuesAreRefusedWithFileAndLine) {
       {"    options:\n      defects: { severe_pct: \"-x\" }\n", 6, "not starting with -"},
       {"    options:\n      raycast: { poses: a.csv }\n", 6, "--poses takes a path or is set by the pipeline itself"},
       {"    options:\n      report: { \"a$b\": 1 }\n", 6, "expected an option name"},
-      {"    options:\n      rm: { rf: 1 }\n", 6, "options: a tool the pipelines run"},
-      {"    options: 3\n", 5, "options: expected a map"},
+      {"    options:\n      rm: { rf: 1 }\n", 6, "key 'pipes[0].options.rm': a tool the pipelines run"},
+      {"    options: 3\n", 5, "key 'pipes[0].options': expected a map"},
   };
   for (const auto& c : cases) {
     auto r = s.config(kHead + c.entry);
@@ -129,11 +129,11 @@ TEST(PipescanConfig, BadAndHostileValuesAreRefusedWithFileAndLine) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no %YAML:1.0 header"), std::string::npos) << r.err;
   r = s.config("%YAML:1.0\npipe: []\n");
-  EXPECT_NE(r.err.find(s.yml + ":2: a top-level key 'pipes' or 'compare', got 'pipe'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(s.yml + ":2: unknown key 'pipe' (did you mean 'pipes'?)"), std::string::npos) << r.err;
   r = s.config(kHead + "  - model: models/m.json\n");
-  EXPECT_NE(r.err.find(s.yml + ":5: pipe_id: every entry names its pipe"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(s.yml + ":5: key 'pipes[1]': every entry names its pipe"), std::string::npos) << r.err;
   r = s.config(kHead + "  - pipe_id: \"WM-600-0042\"\n");
-  EXPECT_NE(r.err.find(s.yml + ":5: pipe_id 'WM-600-0042' once per file"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(s.yml + ":5: key 'pipes[1].pipe_id': 'WM-600-0042' once per file"), std::string::npos) << r.err;
   r = s.config(kHead + "    model: [\n");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("not a valid pipescan.yml"), std::string::npos) << r.err;

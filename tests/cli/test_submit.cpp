@@ -144,5 +144,5 @@ TEST(SubmitCli, PairsFromThePipescanYmlCompareList) {
   test::write_file(root + "/pipescan.yml", site_head + "  - { pre: \"p1/pre\", after: \"p1/post\" }\n");
   p = test::run_tool("pipescan-pairs", q(root + "/pipescan.yml") + " " + q(t.file("pairs2.txt")));
   EXPECT_EQ(p.exit_code, 1);
-  EXPECT_NE(p.err.find("an item's keys are pre and post, got 'after'"), std::string::npos) << p.err;
+  EXPECT_NE(p.err.find("unknown key 'compare[0].after' (expected one of: pre, post)"), std::string::npos) << p.err;
 }

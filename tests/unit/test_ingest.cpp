@@ -189,7 +189,7 @@ TEST(IngestTopics, MapAndRules) {
   EXPECT_EQ(rule_role(c, map), std::nullopt);
   test::write_file(d.file("bad.yml"), "%YAML:1.0\nleft_camera: /x\n");
   EXPECT_NE(test::data_error([&] { read_topic_map(d.file("bad.yml")); })
-                .find("bad.yml:left_camera: a key among left, right, rgb"),
+                .find("bad.yml:2: unknown key 'left_camera' (expected one of: left, right, rgb"),
             std::string::npos);
 }
 

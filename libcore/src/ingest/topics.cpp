@@ -3,10 +3,13 @@
 
 #include <algorithm>
 #include <cctype>
+#include <initializer_list>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/read_file.hpp"
+#include "pipescan/io/csv.hpp"
 #include "pipescan/io/text_bounds.hpp"
+#include "pipescan/io/yaml_map.hpp"
 #include "pipescan/io/yaml_text.hpp"
 
 namespace pipescan::ingest {
@@ -21,69 +24,47 @@ std::string lower(std::string s) {
 }
 bool has(const std::string& s, const char* word) { return s.find(word) != std::string::npos; }
 
-std::string string_key(const cv::FileNode& n, const std::string& key, const std::string& path) {
-  if (!n.isString()) throw DataError(path, 0, key, "a text value (a topic name, a field name or a unit)");
-  return n.string();
-}
-
 }  // namespace
 
 const char* role_key(Role r) { return kKeys[int(r)]; }
+
+// One of `allowed` (units), as the map's messages name them.
+static std::string one_of(const io::YamlMap& m, const std::string& key, std::initializer_list<const char*> allowed) {
+  const std::string v = m.string(key);
+  std::string list;
+  for (const char* a : allowed) {
+    if (v == a) return v;
+    list += (list.empty() ? "" : ", ") + std::string(a);
+  }
+  m.fail(key, "expected one of " + list + ", got '" + v + "'");
+}
 
 TopicMap read_topic_map(const std::string& path) {
   TopicMap m;
   m.source = path;
   const std::string text = io::read_file(path, io::kMaxYamlBytes, "a topic map");
   cv::FileStorage fs = io::open_yaml_text(path, text, "not a valid topic map (OpenCV YAML): ");
-  for (cv::FileNodeIterator it = fs.root().begin(); it != fs.root().end(); ++it) {
-    const cv::FileNode n = *it;
-    const std::string key = n.name();
-    const auto role = std::find(std::begin(kKeys), std::end(kKeys), key);
-    if (role != std::end(kKeys)) {
-      m.topic[size_t(role - std::begin(kKeys))] = string_key(n, key, path);
-    } else if (key == "rfid_fields") {
-      if (!n.isMap()) throw DataError(path, 0, key, "a map such as { epc: tag_id, rssi: rssi_dbm }");
-      for (cv::FileNodeIterator f = n.begin(); f != n.end(); ++f) {
-        const std::string k = (*f).name();
-        if (!m.rfid_fields.count(k))
-          throw DataError(path, 0, key, "keys epc, antenna, rssi, phase or frequency, got '" + k + "'");
-        m.rfid_fields[k] = lower(string_key(*f, key + "." + k, path));
-      }
-    } else if (key == "rfid_phase_unit") {
-      m.rfid_phase_unit = string_key(n, key, path);
-      if (m.rfid_phase_unit != "rad" && m.rfid_phase_unit != "deg")
-        throw DataError(path, 0, key, "rad or deg, got '" + m.rfid_phase_unit + "'");
-    } else if (key == "rfid_frequency_unit") {
-      m.rfid_frequency_unit = string_key(n, key, path);
-      if (m.rfid_frequency_unit != "Hz" && m.rfid_frequency_unit != "kHz" && m.rfid_frequency_unit != "MHz")
-        throw DataError(path, 0, key, "Hz, kHz or MHz, got '" + m.rfid_frequency_unit + "'");
-    } else if (key == "encoder_field") {
-      m.encoder_field = lower(string_key(n, key, path));
-    } else if (key == "laser_field") {
-      m.laser_field = lower(string_key(n, key, path));
-    } else if (key == "rfid_csv_time") {
-      m.rfid_csv_time = string_key(n, key, path);
-    } else if (key == "rfid_csv_time_unit") {
-      m.rfid_csv_time_unit = string_key(n, key, path);
-      if (m.rfid_csv_time_unit != "s" && m.rfid_csv_time_unit != "ms" && m.rfid_csv_time_unit != "us" &&
-          m.rfid_csv_time_unit != "ns")
-        throw DataError(path, 0, key, "s, ms, us or ns, got '" + m.rfid_csv_time_unit + "'");
-    } else if (key == "encoder_joint") {
-      m.encoder_joint = string_key(n, key, path);
-    } else if (key == "wheel_radius_mm") {
-      if (!n.isReal() && !n.isInt()) throw DataError(path, 0, key, "a number (mm)");
-      m.wheel_radius_mm = double(n);
-      if (!(m.wheel_radius_mm > 0 && m.wheel_radius_mm < 10000))
-        throw DataError(path, 0, key, "a wheel radius in (0, 10000) mm, got " + std::to_string(m.wheel_radius_mm));
-    } else {
-      std::string known;
-      for (const char* k : kKeys) known += std::string(k) + ", ";
-      throw DataError(path, 0, key,
-                      "a key among " + known +
-                          "rfid_fields, rfid_phase_unit, rfid_frequency_unit, encoder_field, laser_field, encoder_joint, "
-                          "wheel_radius_mm, rfid_csv_time, rfid_csv_time_unit; got '" + key +
-                          "'");
-    }
+  const io::YamlMap root = io::YamlMap::closed(
+      path, fs.root(), "",
+      {"left", "right", "rgb", "left_info", "right_info", "rgb_info", "encoder", "laser", "cmd", "imu", "rfid", "tf",
+       "rfid_fields", "rfid_phase_unit", "rfid_frequency_unit", "encoder_field", "laser_field", "encoder_joint",
+       "wheel_radius_mm", "rfid_csv_time", "rfid_csv_time_unit"},
+      std::make_shared<io::YamlLines>(text));
+  for (int r = 0; r < kRoles; ++r)
+    if (root.has(kKeys[r])) m.topic[size_t(r)] = root.string(kKeys[r]);
+  const io::YamlMap fields = root.map("rfid_fields", {"epc", "antenna", "rssi", "phase", "frequency"});
+  for (const std::string& k : fields.keys()) m.rfid_fields[k] = lower(fields.string(k));
+  if (root.has("rfid_phase_unit")) m.rfid_phase_unit = one_of(root, "rfid_phase_unit", {"rad", "deg"});
+  if (root.has("rfid_frequency_unit")) m.rfid_frequency_unit = one_of(root, "rfid_frequency_unit", {"Hz", "kHz", "MHz"});
+  if (root.has("encoder_field")) m.encoder_field = lower(root.string("encoder_field"));
+  if (root.has("laser_field")) m.laser_field = lower(root.string("laser_field"));
+  if (root.has("rfid_csv_time")) m.rfid_csv_time = root.string("rfid_csv_time");
+  if (root.has("rfid_csv_time_unit")) m.rfid_csv_time_unit = one_of(root, "rfid_csv_time_unit", {"s", "ms", "us", "ns"});
+  if (root.has("encoder_joint")) m.encoder_joint = root.string("encoder_joint");
+  if (root.has("wheel_radius_mm")) {
+    m.wheel_radius_mm = root.number("wheel_radius_mm");
+    if (!(m.wheel_radius_mm > 0 && m.wheel_radius_mm < 10000))
+      root.fail("wheel_radius_mm", "expected a wheel radius in (0, 10000) mm, got " + io::format_double(m.wheel_radius_mm));
   }
   return m;
 }

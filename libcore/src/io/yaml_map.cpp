@@ -39,17 +39,34 @@ std::string yaml_node_kind(const cv::FileNode& n) {
   }
 }
 
-YamlMap::YamlMap(std::string file, cv::FileNode node, std::string path, std::vector<std::string> keys, bool closed)
-    : file_(std::move(file)), node_(node), path_(std::move(path)), keys_(std::move(keys)), closed_(closed) {
+YamlMap::YamlMap(std::string file, cv::FileNode node, std::string path, std::vector<std::string> keys, bool closed,
+                 std::shared_ptr<const YamlLines> lines)
+    : file_(std::move(file)),
+      node_(node),
+      path_(std::move(path)),
+      keys_(std::move(keys)),
+      closed_(closed),
+      lines_(std::move(lines)) {
   check_keys();
 }
 
-YamlMap YamlMap::closed(std::string file, cv::FileNode node, std::string path, std::initializer_list<const char*> keys) {
-  return YamlMap(std::move(file), node, std::move(path), std::vector<std::string>(keys.begin(), keys.end()), true);
+YamlMap YamlMap::closed(std::string file, cv::FileNode node, std::string path, std::initializer_list<const char*> keys,
+                        std::shared_ptr<const YamlLines> lines) {
+  return YamlMap(std::move(file), node, std::move(path), std::vector<std::string>(keys.begin(), keys.end()), true,
+                 std::move(lines));
 }
 
-YamlMap YamlMap::open(std::string file, cv::FileNode node, std::string path) {
-  return YamlMap(std::move(file), node, std::move(path), {}, false);
+YamlMap YamlMap::open(std::string file, cv::FileNode node, std::string path, std::shared_ptr<const YamlLines> lines) {
+  return YamlMap(std::move(file), node, std::move(path), {}, false, std::move(lines));
+}
+
+int YamlMap::line(const std::string& k) const { return lines_ ? lines_->line_of(k.empty() ? path_ : key_path(k)) : 0; }
+
+std::vector<std::string> YamlMap::keys() const {
+  std::vector<std::string> out;
+  if (node_.isMap())
+    for (const auto& child : node_) out.push_back(child.name());
+  return out;
 }
 
 // FileStorage keeps both copies of a repeated key (which one wins would be an accident), and
@@ -59,7 +76,8 @@ void YamlMap::check_keys() const {
   std::set<std::string> seen;
   for (const auto& child : node_) {
     const std::string name = child.name();
-    if (!seen.insert(name).second) throw DataError(file_, "key '" + key_path(name) + "' appears more than once");
+    if (!seen.insert(name).second)
+      throw DataError(file_, line(name), "key '" + key_path(name) + "' appears more than once");
     if (!closed_ || std::find(keys_.begin(), keys_.end(), name) != keys_.end()) continue;
     std::string best;
     size_t best_d = 1000;
@@ -75,7 +93,7 @@ void YamlMap::check_keys() const {
       for (size_t i = 0; i < keys_.size(); ++i) hint += (i ? ", " : " ") + keys_[i];
       hint += ")";
     }
-    throw DataError(file_, "unknown key '" + key_path(name) + "'" + hint);
+    throw DataError(file_, line(name), "unknown key '" + key_path(name) + "'" + hint);
   }
 }
 
@@ -85,10 +103,12 @@ void YamlMap::known(const std::string& k) const {
 }
 
 void YamlMap::fail(const std::string& k, const std::string& what) const {
-  throw DataError(file_, "key '" + key_path(k) + "': " + what);
+  throw DataError(file_, line(k), "key '" + key_path(k) + "': " + what);
 }
 
-void YamlMap::fail_here(const std::string& what) const { throw DataError(file_, "key '" + path_ + "': " + what); }
+void YamlMap::fail_here(const std::string& what) const {
+  throw DataError(file_, line(""), "key '" + path_ + "': " + what);
+}
 
 bool YamlMap::has(const std::string& k) const {
   known(k);
@@ -100,7 +120,7 @@ bool YamlMap::has(const std::string& k) const {
 bool YamlMap::is_map(const std::string& k) const { return has(k) && node_[k].isMap(); }
 
 cv::FileNode YamlMap::required(const std::string& k) const {
-  if (!has(k)) throw DataError(file_, "missing key '" + key_path(k) + "'");
+  if (!has(k)) throw DataError(file_, line(""), "missing key '" + key_path(k) + "'");
   return node_[k];
 }
 
@@ -145,6 +165,23 @@ std::string YamlMap::string(const std::string& k) const {
   return s;
 }
 
+std::string yaml_free_text(const cv::FileNode& n) {
+  std::string s = n.string();
+  for (size_t i = 1; i < s.size(); ++i)
+    if (s[i] == '#' && (s[i - 1] == ' ' || s[i - 1] == '\t')) {
+      s.resize(i);
+      break;
+    }
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.pop_back();
+  return s;
+}
+
+std::string YamlMap::text(const std::string& k) const {
+  cv::FileNode n = required(k);
+  if (!n.isString()) fail(k, "expected text, got " + yaml_node_kind(n));
+  return yaml_free_text(n);
+}
+
 std::vector<double> YamlMap::numbers(const std::string& k) const {
   std::vector<double> out;
   if (!has(k)) return out;
@@ -186,7 +223,13 @@ cv::Mat YamlMap::matrix(const std::string& k, const std::string& expected) const
 YamlMap YamlMap::map(const std::string& k, std::initializer_list<const char*> keys) const {
   cv::FileNode n = has(k) ? node_[k] : cv::FileNode();
   if (!n.empty() && !n.isNone() && !n.isMap()) fail(k, "expected a map (keys below it), got " + yaml_node_kind(n));
-  return closed(file_, n, key_path(k), keys);
+  return closed(file_, n, key_path(k), keys, lines_);
+}
+
+YamlMap YamlMap::open_map(const std::string& k) const {
+  cv::FileNode n = has(k) ? node_[k] : cv::FileNode();
+  if (!n.empty() && !n.isNone() && !n.isMap()) fail(k, "expected a map (keys below it), got " + yaml_node_kind(n));
+  return open(file_, n, key_path(k), lines_);
 }
 
 std::vector<YamlMap> YamlMap::list(const std::string& k, std::initializer_list<const char*> keys) const {
@@ -197,8 +240,9 @@ std::vector<YamlMap> YamlMap::list(const std::string& k, std::initializer_list<c
   for (size_t i = 0; i < n.size(); ++i) {
     cv::FileNode item = n[int(i)];
     const std::string p = key_path(k) + "[" + std::to_string(i) + "]";
-    if (!item.isMap()) throw DataError(file_, "key '" + p + "': expected a map, got " + yaml_node_kind(item));
-    out.push_back(closed(file_, item, p, keys));
+    if (!item.isMap())
+      throw DataError(file_, lines_ ? lines_->line_of(p) : 0, "key '" + p + "': expected a map, got " + yaml_node_kind(item));
+    out.push_back(closed(file_, item, p, keys, lines_));
   }
   return out;
 }
