@@ -6,6 +6,36 @@ include(GoogleTest)
 
 set(PIPESCAN_TEST_DATA ${CMAKE_SOURCE_DIR}/tests/data)
 
+# The unit and cli binaries run under CTest one process per suite (Suite.* and its
+# instantiations */Suite.*): a test binary takes ~0.2 s of CPU to start (its ~180 shared
+# libraries), which one process per test paid ~450 times. The suites come from a scan of the
+# sources for lines starting TEST(Suite, / TEST_F(Suite, / TEST_P(Suite, (a source edit
+# re-runs the scan), and the test <Label>Suites.AllRegistered fails when the binary holds a
+# suite the scan missed. `ctest -R Suite` runs one suite; `<binary> --gtest_filter=...` one test.
+function(pipescan_add_suites target label sources)
+  set(suites "")
+  foreach(src ${sources})
+    file(STRINGS ${src} lines REGEX "^(TEST|TEST_F|TEST_P)\\([A-Za-z0-9_]+,")
+    foreach(line ${lines})
+      string(REGEX REPLACE "^(TEST|TEST_F|TEST_P)\\(([A-Za-z0-9_]+),.*" "\\2" suite "${line}")
+      list(APPEND suites ${suite})
+    endforeach()
+  endforeach()
+  list(REMOVE_DUPLICATES suites)
+  list(SORT suites)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${sources})
+  foreach(suite ${suites})
+    add_test(NAME ${suite} COMMAND ${target} --gtest_filter=${suite}.*:*/${suite}.*)
+    set_tests_properties(${suite} PROPERTIES LABELS ${label})
+  endforeach()
+  string(SUBSTRING ${label} 0 1 first)
+  string(TOUPPER ${first} first)
+  string(SUBSTRING ${label} 1 -1 rest)
+  add_test(NAME ${first}${rest}Suites.AllRegistered
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/support/check_suites.sh $<TARGET_FILE:${target}> ${suites})
+  set_tests_properties(${first}${rest}Suites.AllRegistered PROPERTIES LABELS ${label})
+endfunction()
+
 # tests/support, compiled once for the three binaries. The render cache (cached_simulation)
 # lives in the build tree: a fresh build renders afresh, `make clean` removes it.
 add_library(pipescan_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
@@ -23,7 +53,7 @@ file(GLOB unit_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*
 add_executable(unit_tests ${unit_sources})
 # libdeflate: test_png.cpp makes hand-filtered PNGs with it.
 target_link_libraries(unit_tests PRIVATE pipescan_test_support PkgConfig::LIBDEFLATE)
-gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+pipescan_add_suites(unit_tests unit "${unit_sources}")
 
 # Tool-level tests (run the built executables; quick): label `cli`.
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp)
@@ -35,7 +65,7 @@ if(cli_sources)
       add_dependencies(cli_tests ${tool})
     endif()
   endforeach()
-  gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)
+  pipescan_add_suites(cli_tests cli "${cli_sources}")
 endif()
 
 file(GLOB e2e_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_*.cpp)

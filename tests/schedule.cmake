@@ -2,7 +2,8 @@
 # tests run beside the short unit tests instead of after them (a fresh build tree has no
 # Testing/Temporary/CTestCostData.txt yet; once it has, CTest orders by its own measurements).
 # Seconds measured on the 2-core machine, for the tests of 4 s and more; a name that no longer
-# exists is ignored. Tests that share a render (test_support.hpp, cached_simulation) carry
+# exists is ignored. The unit and cli binaries' tests run one suite per process, so their
+# entries are suites. Tests that share a render (test_support.hpp, cached_simulation) carry
 # their own work only, the first of them the render too: AlignE2E.PrePostWithTruthPoses renders
 # the pre and post scans that three other AlignE2E tests wait for, so it starts first and the
 # others after it. Included by CTestTestfile.cmake after the lists of gtest_discover_tests.
@@ -22,7 +23,6 @@ set(pipescan_test_costs
   ViewerE2E.DefectSceneInChromium 80
   ViewerE2E.PipelineTargetWithRgbAndIrFrames 40
   ViewerE2E.PrePostOnAlignScansOutput 30
-  ViewerCli.PrePostPageInChromium 14
   LowConfidenceE2E.BlackPlateHatchedListedAndKeptOutOfTheSummary 14
   PflocaliseE2E.FieldRunSmoothedWithTheEncoder 22
   NightlyConfig.RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels 45
@@ -30,44 +30,39 @@ set(pipescan_test_costs
   UndistortE2E.ChessboardCornersShareRowsInTheRectifiedPair 13
   Pipeline.KilledRunRestartsToTheBytesOfACleanRun 13
   Pipeline.DryRunThenFullRunThenNothingToDo 13
-  GptrainCli.TrainsReproduciblyAndSummarises 13
-  Calibrate.PipesimCheckerboardRoundTrip 13
   AlignE2E.PrePostWithPfPoses 12
-  Pf.BytesDoNotDependOnThreadsAndDependOnTheSeed 11
-  Defects.RidgeBetweenRingsPeakFromTheFlanksFit 11
   Triangulate.RadiusMatchesTruthForStereoAndPlanePoints 10
-  SimRender.BothCamerasSeeTheSameSpeckle 10
-  IngestCli.McapRoundTripWithZstdLz4AndCompressedImages 22
-  IngestCli.Ros1BagRoundTripGivesTheSameDeployment 30
-  IngestCli.BadInputIsRefusedWithoutPublishing 11
-  IngestCli.Db3RoundTripWithBuiltInDefinitionsAndAReaderCsvExport 8
   RfidSlamE2E.Field50mUnknownTerrain 9
   DefectsE2E.CleanOvalPipeNoDefectsAndOvality 9
   Triangulate.DarkPatchGivesLowConfidence16Bit 8
   Triangulate.AtLeast99PercentOfAnglesValidIncludingTwelveAndSixOClock 8
-  SimRender.RgbShowsNoLaser 8
-  PflocaliseCli.SmoothAndEncoderMotionOptions 8
-  Defects.PlateShadowedBehindItsFarEdge 8
   CheckerboardSim.CalibrateRecoversTheRenderingRig 8
-  AlignCli.ReportIsSelfContainedEscapedAndRenders 8
-  SimRender.SameSeedSameBytesWhateverTheThreadCount 7
   UndistortE2E.LaserRingTangentRowsAgreeInTheRectifiedPair 6
-  SimRender.WithoutRgbTheSameIrBytes 6
-  SimRender.SixteenBitKeepsTheSameExposure 6
   RfidSlamE2E.TurnedAroundRobotIsAnErrorNotAWrongMap 6
-  ReportCli.ChromiumScreenshot 6
   Pipeline.NightlyProcessesGoodFoldersAndReportsTheBrokenOne 6
   PflocaliseE2E.ToolOnTheFieldRun 6
   PflocaliseE2E.ShortCutsOfPipe600 6
-  PflocaliseCli.WritesPosesEncoderTrackAndSidecarsDeterministically 6
-  PflocaliseCli.BadReadsFailWithFileLineAndWhat 6
-  GptrainCli.MatchesScikitLearn 6
-  AlignCli.BadInputExitsOneWithAMessage 6
-  SubmitCli.DryRunPlansTheArraySizesTasksAndRefusesUnsafeNames 5
-  Defects.PeakAndFootprintAccuracyOverSeeds 5
-  SimRender.LaserPeaksFollowASceneWallWithDefects 4
-  RfidSlamCli.HandoverModel 4
-  FitcircleRendered.DtAndPointFitBeatHoughOnRingsWithDefects 4
+  # unit and cli suites (one process each)
+  SimRender 36
+  Pf 28
+  IngestCli 26
+  Defects 19
+  PflocaliseCli 14
+  HeatmapTool 11
+  GptrainCli 11
+  Calibrate 11
+  ReportCli 8
+  Undistort 7
+  SimRfid 7
+  RfidSlam 6
+  AlignCli 6
+  ViewerCli 5
+  SafeOutputs 5
+  PlyPeers 5
+  BoundsCli 5
+  MetaCalibStereo 4
+  MetaCalibMeta 4
+  FitcircleRendered 4
 )
 list(LENGTH pipescan_test_costs n)
 math(EXPR last "${n} - 1")

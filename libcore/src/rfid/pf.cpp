@@ -11,6 +11,7 @@
 #include <memory>
 #include <mutex>
 #include <limits>
+#include <chrono>
 #include <thread>
 #include <tuple>
 
@@ -157,6 +158,7 @@ class Pool {
   }
   // job(w) for w = 0..helpers-1 on the helpers while the caller runs its own share.
   void run(const std::function<void(int)>& job, const std::function<void()>& own) {
+    const auto t0 = std::chrono::steady_clock::now();
     {
       std::lock_guard<std::mutex> lk(mu_);
       job_ = &job;
@@ -165,13 +167,38 @@ class Pool {
     }
     cv_.notify_all();
     own();
+    const auto t1 = std::chrono::steady_clock::now();
     if (!spin_until([&] { return pending_.load() == 0; })) {
       std::unique_lock<std::mutex> lk(mu_);
       done_cv_.wait(lk, [&] { return pending_.load() == 0; });
     }
+    judge(t1 - t0, std::chrono::steady_clock::now() - t1);
+  }
+
+  // On a machine with more runnable threads than cores (make -j over many folders, a test
+  // suite beside) every loop's join waits for the helpers' next time slice, and the split
+  // costs more than it gains. Each loop's wait for the helpers is compared with the caller's
+  // own share: when the wait exceeds it several times over in most of the last loops, the
+  // loops run on the caller alone, and one in kProbe tries the helpers again. The split of a
+  // loop never changes its result, so neither does this.
+  bool serial_now() {
+    if (!serial_) return false;
+    return ++since_probe_ % kProbe != 0;
   }
 
  private:
+  static constexpr int kWindow = 32, kProbe = 256;
+  void judge(std::chrono::steady_clock::duration own, std::chrono::steady_clock::duration wait) {
+    const bool slow = wait > 4 * own + std::chrono::microseconds(50);
+    if (serial_) {  // a probe
+      if (!slow) serial_ = false, slow_ = 0, loops_ = 0;
+      return;
+    }
+    slow_ += slow ? 1 : 0;
+    if (++loops_ < kWindow) return;
+    if (slow_ > kWindow / 2) serial_ = true, since_probe_ = 0;
+    slow_ = 0, loops_ = 0;
+  }
   // The loops are ~50-200 us apart with a few us of serial work between them: a short spin
   // before sleeping on the condition variable saves the wake-up latency (~5-50 us a time,
   // three loops a read) on free cores; on a busy machine the spin ends and the thread sleeps.
@@ -211,6 +238,8 @@ class Pool {
   std::atomic<int> pending_{0};
   std::atomic<uint64_t> generation_{0};
   std::atomic<bool> stop_{false};
+  bool serial_ = false;  // the caller's state (run, serial_now and judge run on its thread)
+  int slow_ = 0, loops_ = 0, since_probe_ = 0;
 };
 
 template <class F>
@@ -225,6 +254,10 @@ void parallel_ranges(size_t n, int threads, F&& f, size_t min_n = 512) {
     pool.reset();
     pool = std::make_unique<Pool>(threads - 1);
     pool_threads = threads;
+  }
+  if (pool->serial_now()) {
+    f(size_t(0), n);
+    return;
   }
   const size_t per = (n + size_t(threads) - 1) / size_t(threads);
   const std::function<void(int)> job = [&](int w) {
