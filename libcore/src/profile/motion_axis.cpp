@@ -410,18 +410,21 @@ MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOpt
 
 WindowAxis window_axis(const std::vector<MotionPair>& pairs, long frame, long half) {
   WindowAxis w;
+  // A pair's direction is its travel's: a robot reversing within the window points the other
+  // way, so each is turned to the camera's forward half (z > 0) before the mean.
+  auto ahead = [](const V3& v) { return v.z() < 0 ? V3(-v) : v; };
   V3 sum = V3::Zero();
   std::vector<const MotionPair*> in;
   for (const MotionPair& p : pairs) {
     if (!p.ok || p.frame_a > frame + half || p.frame_b < frame - half) continue;
-    sum += p.dir_left;
+    sum += ahead(p.dir_left);
     in.push_back(&p);
   }
   if (in.empty()) return w;
   w.axis = sum.normalized();
   double ss = 0;
   for (const MotionPair* p : in) {
-    const double a = std::acos(std::clamp(p->dir_left.dot(w.axis), -1.0, 1.0)) / kDeg;
+    const double a = std::acos(std::clamp(ahead(p->dir_left).dot(w.axis), -1.0, 1.0)) / kDeg;
     ss += a * a;
   }
   w.pairs = int(in.size());

@@ -29,6 +29,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/profile/circle_fit.hpp"
+#include "pipescan/profile/raycast_axis.hpp"
 
 namespace fs = std::filesystem;
 
@@ -285,7 +286,14 @@ void RaycastOptions::register_options(cli::OptionSet& set) {
           0.01, 45.0);
   set.add("min-confidence", min_confidence, "", "points below this confidence are left out of the fits", 0.0, 1.0);
   set.add("window", window, "rings", "pipe axis averaged over +-this many rings (0: each ring alone)", 0, 10000);
-  set.add("orientation", orientation, "", "cylinder: estimate pitch/yaw and re-cut each ring; none: axis = laser-plane normal");
+  set.add("orientation", orientation, "",
+          "motion: pipe axis from the colour frames' motion (cylinder, with the reason logged, when they cannot be "
+          "tracked); cylinder: pitch/yaw from the rings' cylinder fits; none: axis = laser-plane normal; each ring "
+          "re-cut perpendicular to the axis");
+  set.add("max-tilt-deg", max_tilt_deg, "deg",
+          "the robot's plausible tilt to the pipe axis: without a motion axis, the ovality range the rings' ellipses "
+          "allow over tilts up to this",
+          0.0, 45.0);
   set.add("huber-mm", huber_mm, "mm", "robust scale of the ring fits (defects beyond it are down-weighted)", 0.01, 100.0);
   set.add("min-points", min_points, "points", "rings with fewer usable points are skipped", 6, 1000000);
   set.add("roll", roll, "",
@@ -338,6 +346,8 @@ RingAxis fit_ring_axis(const RingPoints& ring, const RaycastOptions& opt) {
   Eigen::Vector3d c0 = m + el.box.center.x * e1 + el.box.center.y * e2;
   double t0 = std::acos(std::clamp(B / A, 0.0, 1.0));
   out.ellipse_tilt_deg = t0 / kDeg;
+  out.ellipse_major_mm = A;
+  out.ellipse_minor_mm = B;
   // Candidates: the two mirror tilts of the planar cut, and no tilt. A planar cut of a circular
   // cylinder cannot tell +t from -t; the robot rides near the pipe's centre, so the candidate
   // whose axis passes nearer the camera's optical centre is taken (also when the ellipse is
@@ -609,6 +619,8 @@ struct Cast {
   RingProfile p;
   double chainage_m = 0;
   double std_m = std::numeric_limits<double>::quiet_NaN();  // the pose file's 1-sigma at the ring
+  bool motion_axis = false;  // the axis came from the camera's motion
+  double axis_sem_deg = 0;   // its window's sem
   io::CsvText ring_row{18}, prof_rows{10};
 };
 
@@ -625,10 +637,11 @@ struct Cast {
 class RingPipeline {
  public:
   RingPipeline(PlyFrameReader& reader, const RaycastInputs& in, const RaycastOptions& opt,
-               const std::string& points_ply, size_t total)
+               const std::string& points_ply, size_t total, const OrientationSource& axes)
       : reader_(reader),
         in_(in),
         opt_(opt),
+        axes_(axes),
         points_ply_(points_ply),
         total_(total),
         W_(opt.orientation == "none" ? 0 : opt.window),
@@ -744,6 +757,15 @@ class RingPipeline {
     }
     Eigen::Vector3d axis = sum.norm() > 0 ? sum.normalized() : e.axis.normal;
     if (opt_.orientation == "none") axis = e.axis.normal;
+    // A ring whose window has no tracked pair keeps the cylinder fits' axis (counted).
+    if (opt_.orientation == "motion") {
+      const RingMotionAxis m = motion_axis_at(axes_.motion, e.pts.frame, W_);
+      if (m.ok) {
+        axis = m.axis;
+        out.motion_axis = true;
+        out.axis_sem_deg = m.sem_deg;
+      }
+    }
     auto tf = in_.t_of_frame.find(e.pts.frame);
     if (tf == in_.t_of_frame.end()) throw unlisted(e.pts.frame);
     const double t = tf->second;
@@ -786,6 +808,7 @@ class RingPipeline {
   PlyFrameReader& reader_;
   const RaycastInputs& in_;
   const RaycastOptions& opt_;
+  const OrientationSource& axes_;
   const std::string& points_ply_;
   const size_t total_;  // rings to cast at most (frames.csv's count, or --frames-max)
   const long W_;        // axis window: +-W rings
@@ -804,6 +827,9 @@ class RingPipeline {
 struct RaycastTally {
   size_t rings_ok = 0, skipped = 0, rays_valid = 0, rays_total = 0;
   std::vector<double> pitches, yaws, diameters, std_m;
+  double max_tilt_deg = 0;
+  size_t motion_rings = 0;
+  std::vector<double> axis_sem_deg, ovality_pct, ovality_lo_pct, ovality_hi_pct, ellipse_ovality_pct, round_tilt_deg;
 };
 
 // Stage 3: one cast ring into the outputs (a ring with too few points: a warning).
@@ -832,16 +858,67 @@ void write_ring(RaycastWriters& out, const Entry& e, const Cast& c, int dir_sign
   tally.yaws.push_back(p.yaw_deg);
   tally.diameters.push_back(p.d_mean_mm);
   if (std::isfinite(c.std_m)) tally.std_m.push_back(c.std_m);
+  tally.ovality_pct.push_back(p.ovality_pct);
+  if (c.motion_axis) {
+    ++tally.motion_rings;
+    tally.axis_sem_deg.push_back(c.axis_sem_deg);
+  }
+  const OvalityRange r = ovality_range(e.axis.ellipse_major_mm, e.axis.ellipse_minor_mm, tally.max_tilt_deg);
+  tally.ovality_lo_pct.push_back(r.lo_pct);
+  tally.ovality_hi_pct.push_back(r.hi_pct);
+  tally.ellipse_ovality_pct.push_back(r.ellipse_ovality_pct);
+  tally.round_tilt_deg.push_back(r.round_tilt_deg);
+}
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Where the axis came from; without a motion axis, the ovality and tilt the rings' ellipses
+// allow (docs/profiling.md#tilt-and-ovality): never only the one reading that assumes a tilt.
+void orientation_summary(const RaycastTally& t, const OrientationSource& axes, const RaycastOptions& opt,
+                         nlohmann::json& j) {
+  j["orientation"] = axes.used;
+  j["orientation_requested"] = axes.requested;
+  if (!axes.fallback_why.empty()) j["orientation_fallback"] = axes.fallback_why;
+  if (axes.used == "motion") {
+    size_t ok = 0;
+    for (const MotionPair& p : axes.motion.pairs) ok += p.ok;
+    j["motion_axis"] = {{"rings", t.motion_rings},
+                        {"rings_from_cylinder", t.rings_ok - t.motion_rings},
+                        {"pairs", axes.motion.pairs.size()},
+                        {"pairs_tracked", ok},
+                        {"gap_frames", axes.motion.gap},
+                        {"median_sem_deg", median_of(t.axis_sem_deg)},
+                        {"turn_source", axes.motion.turn_source}};
+    if (t.motion_rings < t.rings_ok)
+      log::warn(std::to_string(t.rings_ok - t.motion_rings) + " rings without a tracked pair of colour frames in their "
+                "window: their axis is the cylinder fits'");
+    if (t.motion_rings == t.rings_ok) return;
+  }
+  const double lo = median_of(t.ovality_lo_pct), hi = median_of(t.ovality_hi_pct);
+  j["tilt_ovality_ambiguity"] = {
+      {"max_tilt_deg", opt.max_tilt_deg},
+      {"ellipse_ovality_pct", median_of(t.ellipse_ovality_pct)},
+      {"ovality_pct_range", {lo, hi}},
+      {"ovality_astm_pct_range", {lo / 2, hi / 2}},
+      {"round_pipe_tilt_deg", median_of(t.round_tilt_deg)},
+      {"tilt_deg_range", {0.0, opt.max_tilt_deg}},
+      {"median_ovality_pct_read", median_of(t.ovality_pct)},
+      {"note", "no pipe axis from the camera's motion: one planar cut cannot tell a round pipe cut at a tilt from an "
+               "oval pipe cut square; the ovality is only known to lie in the range (medians over the rings)"}};
+  log::warn("tilt and ovality not separated: ovality " + io::format_fixed(lo, 2) + " to " + io::format_fixed(hi, 2) +
+            " % (Dmax - Dmin) / Dmean for tilts up to " + io::format_double(opt.max_tilt_deg) +
+            " deg (--max-tilt-deg); the rings' " + io::format_fixed(median_of(t.ovality_pct), 2) +
+            " % assumes the " + opt.orientation + " axis");
 }
 
 // Stage 4: the closing line and the sidecar's summary.
 nlohmann::json raycast_summary(const RaycastTally& t, const RaycastInputs& in, const RaycastWriters& out,
-                               const RaycastOptions& opt) {
-  auto median = [](std::vector<double> v) {
-    if (v.empty()) return 0.0;
-    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-    return v[v.size() / 2];
-  };
+                               const RaycastOptions& opt, const OrientationSource& axes) {
+  auto median = median_of;
   log::info(std::to_string(t.rings_ok) + " rings, " + std::to_string(t.skipped) + " skipped; rays valid " +
             io::format_fixed(t.rays_total ? 100.0 * double(t.rays_valid) / double(t.rays_total) : 0, 2) +
             " %; median pitch " + io::format_fixed(median(t.pitches), 3) + " deg, yaw " +
@@ -855,17 +932,21 @@ nlohmann::json raycast_summary(const RaycastTally& t, const RaycastInputs& in, c
   // The pose file's 1-sigma along the run, over the rings' times.
   if (!t.std_m.empty())
     j["chainage_std_m"] = {{"median", median(t.std_m)}, {"max", *std::max_element(t.std_m.begin(), t.std_m.end())}};
+  orientation_summary(t, axes, opt, j);
   return j;
 }
 
 }  // namespace
 
 nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply, const std::string& out_dir,
-                           const RaycastOptions& opt) {
-  if (opt.orientation != "cylinder" && opt.orientation != "none")
-    throw UsageError("--orientation: expected cylinder or none, got '" + opt.orientation + "'");
+                           const RaycastOptions& opt_in) {
+  if (opt_in.orientation != "motion" && opt_in.orientation != "cylinder" && opt_in.orientation != "none")
+    throw UsageError("--orientation: expected motion, cylinder or none, got '" + opt_in.orientation + "'");
   core::reuse_frame_buffers();
-  const RaycastInputs in = load_raycast_inputs(dir, opt);
+  const RaycastInputs in = load_raycast_inputs(dir, opt_in);
+  const OrientationSource axes = resolve_orientation(dir, opt_in.orientation, opt_in.frames_max, opt_in.window);
+  RaycastOptions opt = opt_in;
+  opt.orientation = axes.used;
   PlyFrameReader reader(points_ply);
   fs::create_directories(out_dir);
   RaycastWriters out(out_dir, opt, in);
@@ -874,7 +955,8 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   const size_t total = opt.frames_max > 0 ? std::min(size_t(opt.frames_max), n) : n;
   log::Progress progress("raycast", total, "rings");
   RaycastTally tally;
-  RingPipeline rings(reader, in, opt, points_ply, total);
+  tally.max_tilt_deg = opt.max_tilt_deg;
+  RingPipeline rings(reader, in, opt, points_ply, total, axes);
   rings.run([&](const Entry& e, const Cast& c) { write_ring(out, e, c, in.dir_sign, opt.rays, progress, tally); });
   if (!rings.at_end() && (opt.frames_max <= 0 || long(total) < opt.frames_max)) {
     RingPoints extra;
@@ -889,7 +971,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   out.prof.commit();
   if (out.cloud) out.cloud->finish();
   out.rings.commit();
-  return raycast_summary(tally, in, out, opt);
+  return raycast_summary(tally, in, out, opt, axes);
 }
 
 }  // namespace pipescan::profile

@@ -101,7 +101,8 @@ struct MotionAxes {
 MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOptions& opt);
 
 // The axis at a frame: the mean direction of the pairs whose span overlaps frames
-// [frame - half, frame + half], with their spread about it (std, and std / sqrt(n), deg).
+// [frame - half, frame + half], each turned toward the camera's +z (a reversing robot's pairs
+// point back), with their spread about it (std, and std / sqrt(n), deg).
 struct WindowAxis {
   bool ok = false;
   Eigen::Vector3d axis{0, 0, 1};  // left IR camera frame, unit

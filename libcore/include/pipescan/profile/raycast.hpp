@@ -7,6 +7,8 @@
 //   ring points projected onto the plane perpendicular to that axis (the re-cut) -> robust
 //   circle in that cross-section -> N rays at equal clock angles, radius per ray interpolated
 //   along the angle -> per-ring centre, diameters, ovality; cloud.ply in the pipe frame.
+// With --orientation motion (the default) the window's axis is the camera's travel direction
+// from the colour frames (raycast_axis.hpp) instead of the cylinder fits'.
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
@@ -25,7 +27,10 @@ struct RaycastOptions {
   double max_gap_deg = 1.0;         // a ray is valid when its two neighbouring points are at most this far apart
   double min_confidence = 0.3;      // points below are left out of the fits (they still give rays, with their confidence)
   int window = 15;                  // axis averaged over +-window rings (0: per ring)
-  std::string orientation = "cylinder";  // cylinder: estimate and correct pitch/yaw; none: axis = laser-plane normal
+  // motion: the axis from the colour frames' motion (raycast_axis.hpp), cylinder when they give
+  // none; cylinder: from the rings' cylinder fits; none: axis = laser-plane normal
+  std::string orientation = "motion";
+  double max_tilt_deg = 8;          // the robot's plausible tilt to the pipe: the ovality range without a motion axis
   double huber_mm = 0.5;            // robust scale of the ring fits
   int min_points = 200;             // rings with fewer usable points are skipped
   std::string roll = "auto";        // auto: odometry/imu.csv when present; imu; none
@@ -54,6 +59,7 @@ struct RingAxis {
   Eigen::Vector3d point{0, 0, 0};   // a point of the axis (in the laser plane)
   double radius = 0, rms = 0;
   double ellipse_tilt_deg = 0;      // acos(minor/major) of the ring's ellipse in the plane
+  double ellipse_major_mm = 0, ellipse_minor_mm = 0;  // its semi-axes
   int used = 0;
 };
 RingAxis fit_ring_axis(const RingPoints& ring, const RaycastOptions& opt);

@@ -1,0 +1,66 @@
+#include "pipescan/profile/raycast_axis.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pipescan/core/log.hpp"
+#include "pipescan/core/math.hpp"
+#include "pipescan/deploy/deployment.hpp"
+
+namespace pipescan::profile {
+
+OrientationSource resolve_orientation(const std::string& deployment, const std::string& requested, long frames_max,
+                                      long half_frames) {
+  OrientationSource out;
+  out.requested = requested;
+  out.used = requested;
+  if (requested != "motion") return out;
+  MotionAxisOptions mo;
+  mo.window_frames = half_frames;
+  // The last rings' windows reach half_frames past them, and their pairs a gap further.
+  if (frames_max > 0) mo.frames_max = frames_max + 2 * half_frames + 1;
+  out.motion = estimate_motion_axes(deploy::Deployment::open(deployment), mo);
+  if (out.motion.why.empty()) {
+    size_t ok = 0;
+    for (const MotionPair& p : out.motion.pairs) ok += p.ok;
+    log::info("pipe axis from the camera's motion: " + std::to_string(ok) + " of " +
+              std::to_string(out.motion.pairs.size()) + " frame pairs tracked (gap " + std::to_string(out.motion.gap) +
+              " frames)" + (out.motion.turn_source != "none" ? ", turns from " + out.motion.turn_source : ""));
+    return out;
+  }
+  out.used = "cylinder";
+  out.fallback_why = out.motion.why;
+  out.motion.pairs.clear();
+  log::warn("no pipe axis from the camera's motion (" + out.fallback_why +
+            "): pitch and yaw from the rings' cylinder fits, which cannot tell tilt from ovality (the summary gives "
+            "the ovality range)");
+  return out;
+}
+
+RingMotionAxis motion_axis_at(const MotionAxes& motion, long frame, long half_frames) {
+  RingMotionAxis out;
+  const WindowAxis w = window_axis(motion.pairs, frame, half_frames);
+  if (!w.ok) return out;
+  out.ok = true;
+  out.axis = w.axis.z() < 0 ? Eigen::Vector3d(-w.axis) : w.axis;
+  out.sem_deg = w.sem_deg;
+  out.pairs = w.pairs;
+  return out;
+}
+
+OvalityRange ovality_range(double major_mm, double minor_mm, double max_tilt_deg) {
+  OvalityRange r;
+  const double A = std::max(major_mm, minor_mm), B = std::min(major_mm, minor_mm);
+  if (!(B > 0)) return r;
+  auto oval_pct = [](double a, double b) { return 100 * std::abs(a - b) / (0.5 * (a + b)); };
+  const double c = std::cos(std::clamp(max_tilt_deg, 0.0, 89.0) * kPi / 180);
+  r.ellipse_ovality_pct = oval_pct(A, B);
+  r.round_tilt_deg = std::acos(std::clamp(B / A, 0.0, 1.0)) * 180 / kPi;
+  // The stretch undone along the major axis: round once cos t reaches B / A.
+  r.lo_pct = A * c > B ? oval_pct(A * c, B) : 0.0;
+  // Undone along the minor axis: the most oval cross-section the cut allows.
+  r.hi_pct = oval_pct(A, B * c);
+  return r;
+}
+
+}  // namespace pipescan::profile
