@@ -2,11 +2,14 @@
 // pipes with a tilted robot, against truth/pose.csv: per pair of frames and per window.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -182,4 +185,172 @@ TEST(MotionAxis, AxisFromColourFramesOnOvalPipesWithTiltedRobot) {
     EXPECT_LT(worst(e.window_travel), g.varying ? 0.6 : 0.3) << g.name;
     EXPECT_LT(worst(e.window_axis), g.varying ? 0.6 : 0.3) << g.name;
   }
+}
+
+// ---------- raycast with the motion axis (docs/profiling.md#tilt-and-ovality) ----------
+
+namespace {
+
+// The grid's renders with triangulate's points (the same renders as the test above where the
+// scene is the same).
+std::string with_points(const std::string& scene) {
+  return test::cached_simulation("tilt-ovality", scene, "--frames-from-m 0.35 --frames-to-m 0.50",
+                                 {"pipesim", "triangulate"}, [](const std::string& dir) {
+                                   auto t = test::run_tool("triangulate", "'" + dir + "' '" + dir + "/derived/points.ply'");
+                                   if (t.exit_code != 0) ADD_FAILURE() << "triangulate failed: " << t.err;
+                                   return t.exit_code == 0;
+                                 });
+}
+
+nlohmann::json raycast_summary(const std::string& dep, const std::string& out, const std::string& args) {
+  auto r = test::run_tool("raycast", "-q " + args + " '" + dep + "' '" + dep + "/derived/points.ply' '" + out + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  if (r.exit_code != 0) return nlohmann::json::object();
+  return nlohmann::json::parse(test::read_file(out + "/rings.csv.meta.json"))["summary"];
+}
+
+// A ring's ovality (Dmax - Dmin) / Dmean, in %, from the centred ellipse fitted to its
+// opposite-ray diameters: 1 / D^2 = p0 + p1 cos 2t + p2 sin 2t is exact for an ellipse (the
+// raw extremes of 500 diameters carry the wall's roughness, docs/profiling.md#raycast).
+std::map<long, double> ellipse_ovality_pct(const std::string& profiles_csv) {
+  const Table prof = test::read_csv(profiles_csv);
+  std::map<long, std::vector<double>> radius;
+  for (size_t i = 1; i < prof.size(); ++i)
+    radius[std::stol(prof[i][0])].push_back(prof[i][3].empty() ? NAN : std::stod(prof[i][3]));
+  std::map<long, double> out;
+  for (const auto& [frame, r] : radius) {
+    const size_t n = r.size(), h = n / 2;
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    for (size_t j = 0; j < h; ++j) {
+      const double D = r[j] + r[j + h];
+      if (!std::isfinite(D)) continue;
+      const double t = 2 * 3.14159265358979323846 * double(j) / double(n);
+      const Eigen::Vector3d x(1, std::cos(2 * t), std::sin(2 * t));
+      A += x * x.transpose();
+      b += x / (D * D);
+    }
+    const Eigen::Vector3d p = A.ldlt().solve(b);
+    const double amp = std::hypot(p[1], p[2]);
+    const double dmax = 1 / std::sqrt(p[0] - amp), dmin = 1 / std::sqrt(p[0] + amp);
+    out[frame] = 100 * (dmax - dmin) / (0.5 * (dmax + dmin));
+  }
+  return out;
+}
+
+struct RingErrors {
+  double ovality_med = NAN, ovality_worst = 0, diameter_worst = 0, angle_worst = 0, angle_med = NAN;
+  size_t rings = 0;
+};
+
+// Per ring against truth: the ellipse ovality against the scene's, d_mean_mm against twice the
+// mean true radius at the ring's chainage (truth/radius_map.csv), and the combined pitch/yaw
+// error hypot(pitch - true, yaw - true) against truth/pose.csv.
+RingErrors ring_errors(const std::string& dep, const std::string& out, double oval_pct) {
+  RingErrors e;
+  const Table rings = test::read_csv(out + "/rings.csv"), pose = test::read_csv(dep + "/truth/pose.csv");
+  const Table rmap = test::read_csv(dep + "/truth/radius_map.csv");
+  const std::map<long, double> ov = ellipse_ovality_pct(out + "/profiles.csv");
+  const int cf = test::csv_col(rings, "frame"), ct = test::csv_col(rings, "t_s"), cc = test::csv_col(rings, "chainage_m");
+  const int cp = test::csv_col(rings, "pitch_deg"), cy = test::csv_col(rings, "yaw_deg"), cd = test::csv_col(rings, "d_mean_mm");
+  std::vector<double> ovs, angles;
+  for (size_t i = 1; i < rings.size(); ++i) {
+    const double t = std::stod(rings[i][size_t(ct)]), ch = std::stod(rings[i][size_t(cc)]);
+    const auto& p = pose[row_at(pose, t)];
+    const double da = std::hypot(std::stod(rings[i][size_t(cp)]) - std::stod(p[5]), std::stod(rings[i][size_t(cy)]) - std::stod(p[4]));
+    size_t m = 1;
+    for (size_t k = 1; k < rmap.size(); ++k)
+      if (std::abs(std::stod(rmap[k][0]) - ch) < std::abs(std::stod(rmap[m][0]) - ch)) m = k;
+    double sum = 0;
+    for (size_t k = 1; k < rmap[m].size(); ++k) sum += std::stod(rmap[m][k]);
+    const double d_true = 2 * sum / double(rmap[m].size() - 1);
+    const double o = ov.at(std::stol(rings[i][size_t(cf)]));
+    e.ovality_worst = std::max(e.ovality_worst, std::abs(o - oval_pct));
+    e.diameter_worst = std::max(e.diameter_worst, std::abs(std::stod(rings[i][size_t(cd)]) - d_true));
+    e.angle_worst = std::max(e.angle_worst, da);
+    ovs.push_back(o);
+    angles.push_back(da);
+  }
+  e.rings = ovs.size();
+  e.ovality_med = median(ovs);
+  e.angle_med = median(angles);
+  return e;
+}
+
+}  // namespace
+
+// The grid: oval 1 and 3 %, major axis at 0, 45 and 90 deg, the robot straight, at
+// yaw 6 / pitch -4 and swinging slowly about it; 22 frames each. raycast's default (the motion
+// axis) against truth; --orientation cylinder beside it for the table and for the ovality range
+// it states without a motion axis, which must hold the truth.
+TEST(TiltOvality, MotionAxisSeparatesTiltFromOvality) {
+  const GridScene grid[] = {
+      {"oval 1 %, axis 0, yaw 6 pitch -4", 1.0, 0, 6, -4, false},
+      {"oval 3 %, axis 90, yaw 6 pitch -4", 3.0, 90, 6, -4, false},
+      {"oval 3 %, axis 0, straight", 3.0, 0, 0, 0, false},
+      {"oval 1 %, axis 45, straight", 1.0, 45, 0, 0, false},
+      {"oval 3 %, axis 45, yaw 6 pitch -4", 3.0, 45, 6, -4, false},
+      {"oval 1 %, axis 90, varying about 6/-4", 1.0, 90, 6, -4, true},
+  };
+  const char* only = std::getenv("MA_ONLY");
+  for (const GridScene& g : grid) {
+    if (only && std::string(g.name).find(only) == std::string::npos) continue;
+    const std::string dep = with_points(tilt_scene(g.oval_pct, g.axis_deg, g.yaw_deg, g.pitch_deg, g.varying));
+    ASSERT_FALSE(dep.empty());
+    test::TempDir tmp;
+    const nlohmann::json sm = raycast_summary(dep, tmp.file("motion"), "");
+    // The varying scene's tilt reaches 9.7 deg: the range is asked for tilts up to 10.
+    const nlohmann::json sc = raycast_summary(dep, tmp.file("cylinder"), "--orientation cylinder --max-tilt-deg 10");
+    ASSERT_EQ(sm.value("orientation", ""), "motion") << g.name << ": " << sm.dump();
+    ASSERT_EQ(sc.value("orientation", ""), "cylinder") << g.name;
+    EXPECT_EQ(sm["motion_axis"].value("rings_from_cylinder", -1), 0) << g.name;
+    EXPECT_FALSE(sm.contains("tilt_ovality_ambiguity")) << g.name;
+    const RingErrors m = ring_errors(dep, tmp.file("motion"), g.oval_pct);
+    const RingErrors c = ring_errors(dep, tmp.file("cylinder"), g.oval_pct);
+    const auto& amb = sc["tilt_ovality_ambiguity"];
+    const double lo = amb["ovality_pct_range"][0].get<double>(), hi = amb["ovality_pct_range"][1].get<double>();
+    std::printf("| %s | %zu | %.3f (%.3f) | %.3f | %.3f (%.3f) | %.3f (%.3f) | %.3f | %.3f (%.3f) | %.2f-%.2f |\n",
+                g.name, m.rings, m.ovality_med, m.ovality_worst, m.diameter_worst, m.angle_med, m.angle_worst,
+                c.ovality_med, c.ovality_worst, c.diameter_worst, c.angle_med, c.angle_worst, lo, hi);
+    EXPECT_EQ(m.rings, 23u) << g.name;
+    // A yawing robot biases the motion axis (~10x its turn over a pair, the inclinometer gives
+    // pitch and roll only), and an axis off by d stretches a cut at tilt t by ~d tan t: the
+    // varying scene is held to what it gives (docs/profiling.md#tilt-and-ovality).
+    EXPECT_LT(m.ovality_worst, g.varying ? 0.2 : 0.15) << g.name;
+    EXPECT_LT(m.diameter_worst, 0.5) << g.name;
+    EXPECT_LT(m.angle_worst, g.varying ? 0.6 : 0.3) << g.name;
+    // Without the motion axis the truth lies in the range stated.
+    EXPECT_LE(lo, g.oval_pct) << g.name;
+    EXPECT_GE(hi, g.oval_pct) << g.name;
+  }
+}
+
+// Without colour frames raycast falls back to the cylinder fits and says so: the reason and
+// the ovality range in the summary (the orientation test's render, no RGB).
+TEST(TiltOvality, WithoutColourFramesTheOvalityIsARange) {
+  const std::string dep = test::cached_simulation(
+      "raycast", test::read_file(test::source_dir() + "/tests/data/scenes/orient-both.yml"), "--frames-max 20 --no-rgb",
+      {"pipesim", "triangulate"}, [](const std::string& dir) {
+        auto t = test::run_tool("triangulate", "'" + dir + "' '" + dir + "/derived/points.ply'");
+        if (t.exit_code != 0) ADD_FAILURE() << "triangulate failed: " << t.err;
+        return t.exit_code == 0;
+      });
+  ASSERT_FALSE(dep.empty());
+  test::TempDir tmp;
+  const nlohmann::json s = raycast_summary(dep, tmp.file("rings"), "");
+  EXPECT_EQ(s.value("orientation", ""), "cylinder");
+  EXPECT_EQ(s.value("orientation_requested", ""), "motion");
+  EXPECT_NE(s.value("orientation_fallback", "").find("no colour frames"), std::string::npos) << s.dump();
+  ASSERT_TRUE(s.contains("tilt_ovality_ambiguity"));
+  const auto& a = s["tilt_ovality_ambiguity"];
+  const double lo = a["ovality_pct_range"][0].get<double>(), hi = a["ovality_pct_range"][1].get<double>();
+  std::printf("round pipe at yaw 8 / pitch -6 (10 deg), no colour frames: ellipse %.3f %%, range %.3f-%.3f %%, "
+              "round-pipe tilt %.3f deg\n",
+              a["ellipse_ovality_pct"].get<double>(), lo, hi, a["round_pipe_tilt_deg"].get<double>());
+  // A 10 deg tilt is past the 8 deg the range assumes: the cut is more oval than a round pipe at
+  // 8 deg gives, so the range's floor is above 0 and the round pipe's tilt says why.
+  EXPECT_LE(lo, hi);
+  EXPECT_GT(a["round_pipe_tilt_deg"].get<double>(), 9.5);
+  const nlohmann::json wide = raycast_summary(dep, tmp.file("wide"), "--max-tilt-deg 12");
+  EXPECT_DOUBLE_EQ(wide["tilt_ovality_ambiguity"]["ovality_pct_range"][0].get<double>(), 0.0);
 }

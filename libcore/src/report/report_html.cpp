@@ -211,12 +211,34 @@ void ovality_row(Page& p, const ReportInputs& in) {
   if (!v.empty()) p.row("Ovality (ASTM F1216)", v);
 }
 
+// raycast's pipe axis source; without the camera's motion, tilt and ovality are confounded and
+// the ovality is a range (docs/profiling.md#tilt-and-ovality), not the one figure above.
+void orientation_row(Page& p, const ReportInputs& in) {
+  const nlohmann::json& ray = summary_of(in.sidecars, "raycast", "rings/rings.csv");
+  const std::string used = json_text(ray, "orientation");
+  if (used.empty()) return;
+  std::string v = used == "motion" ? "pipe axis from the camera's motion" : "pipe axis from the rings' " + used + " fits";
+  if (!json_text(ray, "orientation_fallback").empty())
+    v += " (no motion axis: " + html_escape(json_text(ray, "orientation_fallback")) + ")";
+  const auto it = ray.find("tilt_ovality_ambiguity");
+  if (it != ray.end() && it->is_object()) {
+    const auto& a = *it;
+    const auto r = a.find("ovality_astm_pct_range");
+    if (r != a.end() && r->is_array() && r->size() == 2 && (*r)[0].is_number() && (*r)[1].is_number())
+      v += "; tilt not separated from ovality: ovality (ASTM F1216) between " + fixed((*r)[0].get<double>(), 2) +
+           " and " + fixed((*r)[1].get<double>(), 2) + " % for a tilt up to " +
+           or_na(json_number(a, "max_tilt_deg"), 1) + " deg (median ring)";
+  }
+  p.row("Orientation", v);
+}
+
 void summary_section(Page& p, const ReportInputs& in) {
   p.html << "<h2 id=\"summary\">Summary</h2>\n<table class=\"kv\">\n";
   pipeline_rows(p, in);
   coverage_row(p, in);
   defects_rows(p, in);
   ovality_row(p, in);
+  orientation_row(p, in);
   p.html << "</table>\n";
 }
 
