@@ -9,6 +9,7 @@
 set(pipescan_test_costs
   AlignE2E.PrePostWithTruthPoses 90
   MotionAxis.AxisFromColourFramesOnOvalPipesWithTiltedRobot 90
+  TiltOvality.MotionAxisSeparatesTiltFromOvality 100
   PflocaliseE2E.FieldRunMillimetreAccuracyOverSeeds 69
   SlurmE2E.ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks 55
   PflocaliseE2E.Ablations 66

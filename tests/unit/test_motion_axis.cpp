@@ -100,3 +100,23 @@ TEST(MotionAxisUnit, WindowIsTheMeanOfOverlappingPairsWithItsSpread) {
   EXPECT_NEAR(all.std_deg, 0.001 / kDeg, 0.01);  // each 0.057 deg off the mean
   EXPECT_NEAR(all.sem_deg, all.std_deg / 3, 1e-12);
 }
+
+// A robot reversing within the window: its pairs point back along the pipe, and the window's
+// axis is the same line turned to the camera's +z, not a mean that cancels.
+TEST(MotionAxisUnit, ReversingPairsGiveTheSameAxis) {
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.1, -0.07, 1).normalized();
+  std::vector<profile::MotionPair> pairs;
+  for (int k = 0; k < 6; ++k) {
+    profile::MotionPair p;
+    p.ok = true;
+    p.frame_a = 10 * k;
+    p.frame_b = 10 * k + 5;
+    p.dir_left = k % 2 ? Eigen::Vector3d(-axis) : axis;
+    pairs.push_back(p);
+  }
+  const profile::WindowAxis w = profile::window_axis(pairs, 25, 30);
+  ASSERT_TRUE(w.ok);
+  EXPECT_EQ(w.pairs, 6);
+  EXPECT_NEAR(w.axis.dot(axis), 1.0, 1e-12);
+  EXPECT_NEAR(w.std_deg, 0.0, 1e-5);
+}
