@@ -862,6 +862,7 @@ void write_ring(RaycastWriters& out, const Entry& e, const Cast& c, int dir_sign
   if (c.motion_axis) {
     ++tally.motion_rings;
     tally.axis_sem_deg.push_back(c.axis_sem_deg);
+    return;
   }
   const OvalityRange r = ovality_range(e.axis.ellipse_major_mm, e.axis.ellipse_minor_mm, tally.max_tilt_deg);
   tally.ovality_lo_pct.push_back(r.lo_pct);
@@ -898,6 +899,7 @@ void orientation_summary(const RaycastTally& t, const OrientationSource& axes, c
                 "window: their axis is the cylinder fits'");
     if (t.motion_rings == t.rings_ok) return;
   }
+  // Over the rings cast without a motion axis.
   const double lo = median_of(t.ovality_lo_pct), hi = median_of(t.ovality_hi_pct);
   j["tilt_ovality_ambiguity"] = {
       {"max_tilt_deg", opt.max_tilt_deg},
@@ -944,10 +946,10 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
     throw UsageError("--orientation: expected motion, cylinder or none, got '" + opt_in.orientation + "'");
   core::reuse_frame_buffers();
   const RaycastInputs in = load_raycast_inputs(dir, opt_in);
+  PlyFrameReader reader(points_ply);  // a bad points.ply is refused before the colour frames are tracked
   const OrientationSource axes = resolve_orientation(dir, opt_in.orientation, opt_in.frames_max, opt_in.window);
   RaycastOptions opt = opt_in;
   opt.orientation = axes.used;
-  PlyFrameReader reader(points_ply);
   fs::create_directories(out_dir);
   RaycastWriters out(out_dir, opt, in);
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pipescan/core/error.hpp"
 #include "pipescan/core/log.hpp"
 #include "pipescan/core/math.hpp"
 #include "pipescan/deploy/deployment.hpp"
@@ -19,7 +20,13 @@ OrientationSource resolve_orientation(const std::string& deployment, const std::
   mo.window_frames = half_frames;
   // The last rings' windows reach half_frames past them, and their pairs a gap further.
   if (frames_max > 0) mo.frames_max = frames_max + 2 * half_frames + 1;
-  out.motion = estimate_motion_axes(deploy::Deployment::open(deployment), mo);
+  // A colour frame that is missing or unreadable leaves the rings measurable: the run falls back.
+  try {
+    out.motion = estimate_motion_axes(deploy::Deployment::open(deployment), mo);
+  } catch (const DataError& e) {
+    out.motion = MotionAxes();
+    out.motion.why = e.what();
+  }
   if (out.motion.why.empty()) {
     size_t ok = 0;
     for (const MotionPair& p : out.motion.pairs) ok += p.ok;
