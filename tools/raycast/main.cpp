@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
                        cli::PathRole::OutputDir}},
                      "Streams ring by ring (memory flat in the pipe length); outputs are published atomically at the "
                      "end. Columns in docs/layout.md, method and accuracy in docs/profiling.md.",
-                     {{"poses", cli::PathRole::Input}}};
+                     {{"poses", cli::PathRole::Input}, {"vo-poses", cli::PathRole::Output}}};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },
       [&](const cli::Invocation& inv) {
@@ -25,6 +25,9 @@ int main(int argc, char** argv) {
         if (!opt.poses.empty()) inputs.push_back(opt.poses);
         inv.write_sidecar(out + "/profiles.csv", inputs, {{"summary", summary}});
         if (!opt.no_cloud) inv.write_sidecar(out + "/cloud.ply", inputs, {{"summary", summary}});
+        if (!opt.vo_poses.empty())
+          inv.write_sidecar(opt.vo_poses, inputs,
+                            {{"summary", {{"pose_source", "visual odometry"}, {"vo", summary["vo_poses"]}}}});
         inv.write_sidecar(out + "/rings.csv", inputs, {{"summary", summary}});
         return cli::kExitOk;
       });

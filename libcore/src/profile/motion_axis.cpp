@@ -264,11 +264,7 @@ cv::Mat grey_of(const cv::Mat& img) {
 }  // namespace
 
 namespace {
-// A pair's tracks (normalised points), kept for the second pass.
-struct PairTracks {
-  std::vector<cv::Point2d> a, b;
-  int forward = 1;
-};
+using PairTracks = MotionTracks;
 
 // The inclinometer at t: the mean roll and pitch (deg) of the samples within +-0.1 s (its
 // noise is per sample); NaN when there are none.
@@ -401,6 +397,7 @@ MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOpt
       out.turn_source = d.path(deploy::Part::Imu);
     }
   }
+  if (opt.keep_tracks) out.tracks = std::move(kept);
   size_t ok = 0;
   for (const MotionPair& p : out.pairs) ok += p.ok;
   if (!ok) out.why = out.pairs.empty() ? "the camera never travelled " + io::format_double(opt.pair_travel_mm) + " mm"

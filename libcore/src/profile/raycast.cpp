@@ -29,6 +29,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/profile/circle_fit.hpp"
+#include "pipescan/profile/motion_travel.hpp"
 #include "pipescan/profile/raycast_axis.hpp"
 
 namespace fs = std::filesystem;
@@ -294,6 +295,9 @@ void RaycastOptions::register_options(cli::OptionSet& set) {
           "the robot's plausible tilt to the pipe axis: without a motion axis, the ovality range the rings' ellipses "
           "allow over tilts up to this",
           0.0, 45.0);
+  set.add("vo-poses", vo_poses, "",
+          "write the camera's chainage from its motion (visual odometry, scale from the measured wall) to this pose "
+          "CSV t_s,chainage_m,std_m, for fuseposes --poses; needs the motion axis");
   set.add("huber-mm", huber_mm, "mm", "robust scale of the ring fits (defects beyond it are down-weighted)", 0.01, 100.0);
   set.add("min-points", min_points, "points", "rings with fewer usable points are skipped", 6, 1000000);
   set.add("roll", roll, "",
@@ -418,6 +422,7 @@ RingProfile cast_rays(const RingPoints& ring, const RingAxis& own, const Eigen::
   double s = std::abs(na) > 1e-9 ? (own.plane_d - own.normal.dot(cxy)) / na : 0;
   out.ahead_mm = s;
   Eigen::Vector3d centre3 = cxy + s * a;
+  out.centre_camera = centre3;
   // Points by clock angle (pipe frame: x to 3 o'clock, y to 6; direction -1 mirrors x).
   struct P { double clock, r, conf, axial; size_t idx; };
   std::vector<P> pts;
@@ -830,6 +835,7 @@ struct RaycastTally {
   double max_tilt_deg = 0;
   size_t motion_rings = 0;
   std::vector<double> axis_sem_deg, ovality_pct, ovality_lo_pct, ovality_hi_pct, ellipse_ovality_pct, round_tilt_deg;
+  std::map<long, WallAtFrame> walls;  // per frame, for --vo-poses
 };
 
 // Stage 3: one cast ring into the outputs (a ring with too few points: a warning).
@@ -859,6 +865,7 @@ void write_ring(RaycastWriters& out, const Entry& e, const Cast& c, int dir_sign
   tally.diameters.push_back(p.d_mean_mm);
   if (std::isfinite(c.std_m)) tally.std_m.push_back(c.std_m);
   tally.ovality_pct.push_back(p.ovality_pct);
+  tally.walls[p.frame] = WallAtFrame{p.axis, p.centre_camera, p.mean_radius_mm};
   if (c.motion_axis) {
     ++tally.motion_rings;
     tally.axis_sem_deg.push_back(c.axis_sem_deg);
@@ -947,7 +954,11 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   core::reuse_frame_buffers();
   const RaycastInputs in = load_raycast_inputs(dir, opt_in);
   PlyFrameReader reader(points_ply);  // a bad points.ply is refused before the colour frames are tracked
-  const OrientationSource axes = resolve_orientation(dir, opt_in.orientation, opt_in.frames_max, opt_in.window);
+  const OrientationSource axes =
+      resolve_orientation(dir, opt_in.orientation, opt_in.frames_max, opt_in.window, !opt_in.vo_poses.empty());
+  if (!opt_in.vo_poses.empty() && axes.used != "motion")
+    throw DataError(dir, "colour frames to track for --vo-poses (the camera's motion), got " +
+                             (axes.fallback_why.empty() ? "--orientation " + axes.used : axes.fallback_why));
   RaycastOptions opt = opt_in;
   opt.orientation = axes.used;
   fs::create_directories(out_dir);
@@ -972,8 +983,15 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   // rings.csv last: the pipeline's target, so a run killed in between is redone.
   out.prof.commit();
   if (out.cloud) out.cloud->finish();
+  nlohmann::json vo;
+  if (!opt.vo_poses.empty())
+    vo = write_vo_poses(dir, axes.motion, tally.walls, [&](double ts) {
+      return in.pose_tab.empty() ? in.meta.start_chainage_m + in.dir_sign * interp(in.dist_tab, ts) : interp(in.pose_tab, ts);
+    }, in.dir_sign, in.pose_source, opt.vo_poses);
   out.rings.commit();
-  return raycast_summary(tally, in, out, opt, axes);
+  nlohmann::json j = raycast_summary(tally, in, out, opt, axes);
+  if (!vo.is_null()) j["vo_poses"] = vo;
+  return j;
 }
 
 }  // namespace pipescan::profile

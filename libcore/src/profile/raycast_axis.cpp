@@ -11,13 +11,14 @@
 namespace pipescan::profile {
 
 OrientationSource resolve_orientation(const std::string& deployment, const std::string& requested, long frames_max,
-                                      long half_frames) {
+                                      long half_frames, bool keep_tracks) {
   OrientationSource out;
   out.requested = requested;
   out.used = requested;
   if (requested != "motion") return out;
   MotionAxisOptions mo;
   mo.window_frames = half_frames;
+  mo.keep_tracks = keep_tracks;
   // The last rings' windows reach half_frames past them, and their pairs a gap further.
   if (frames_max > 0) mo.frames_max = frames_max + 2 * half_frames + 1;
   // A colour frame that is missing or unreadable leaves the rings measurable: the run falls back.

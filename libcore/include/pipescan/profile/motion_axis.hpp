@@ -40,6 +40,13 @@ struct MotionAxisOptions {
   long window_frames = 15;       // +-frames of the axis window
   bool imu_turn = true;          // with odometry/imu.csv: refit each pair holding the logged turn
   int max_stored = 500;          // tracks kept per pair for that second fit
+  bool keep_tracks = false;      // keep them in MotionAxes::tracks (the travel's scale, motion_travel.hpp)
+};
+
+// A pair's tracks: undistorted normalised points (x/z, y/z) of the colour camera at a and b.
+struct MotionTracks {
+  std::vector<cv::Point2d> a, b;
+  int forward = 1;  // +1: the encoder's distance grew from a to b
 };
 
 // One pair of frames (a, b = a + gap along frames.csv).
@@ -97,6 +104,7 @@ struct MotionAxes {
   int gap = 0;
   std::string why;
   std::string turn_source = "none";  // the inclinometer file when its turns were held
+  std::vector<MotionTracks> tracks;  // with keep_tracks: pairs[k]'s (thinned to max_stored)
 };
 MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOptions& opt);
 

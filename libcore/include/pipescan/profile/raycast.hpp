@@ -30,7 +30,8 @@ struct RaycastOptions {
   // motion: the axis from the colour frames' motion (raycast_axis.hpp), cylinder when they give
   // none; cylinder: from the rings' cylinder fits; none: axis = laser-plane normal
   std::string orientation = "motion";
-  double max_tilt_deg = 8;          // the robot's plausible tilt to the pipe: the ovality range without a motion axis
+  double max_tilt_deg = 8;
+  std::string vo_poses;             // optional output: the chainage from the camera's motion (motion_travel.hpp)          // the robot's plausible tilt to the pipe: the ovality range without a motion axis
   double huber_mm = 0.5;            // robust scale of the ring fits
   int min_points = 200;             // rings with fewer usable points are skipped
   std::string roll = "auto";        // auto: odometry/imu.csv when present; imu; none
@@ -70,6 +71,7 @@ struct RingProfile {
   bool ok = false;
   Eigen::Vector3d axis{0, 0, 1};
   double pitch_deg = 0, yaw_deg = 0;
+  Eigen::Vector3d centre_camera{0, 0, 0};  // the ring's centre (on the axis), camera frame, mm
   double centre_x_mm = 0, centre_y_mm = 0;  // the pipe axis in the cross-section, camera-aligned axes (x right, y down), from the camera
   double ahead_mm = 0;                      // ring centre's distance ahead of the camera along the axis
   double mean_radius_mm = 0, fit_radius_mm = 0, d_min_mm = 0, d_max_mm = 0, d_mean_mm = 0;

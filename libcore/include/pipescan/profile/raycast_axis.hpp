@@ -19,8 +19,9 @@ struct OrientationSource {
   MotionAxes motion;         // the pairs, when used == "motion"
 };
 // `frames_max`: raycast's (0: all); the tracking covers `half_frames` more for the last windows.
+// keep_tracks: for the travel's scale (motion_travel.hpp).
 OrientationSource resolve_orientation(const std::string& deployment, const std::string& requested, long frames_max,
-                                      long half_frames);
+                                      long half_frames, bool keep_tracks = false);
 
 // One ring's axis from the motion pairs overlapping frames [frame - half, frame + half],
 // turned to z > 0 (the camera looks along the pipe; a reversing robot's pairs point back).

@@ -1,0 +1,59 @@
+#pragma once
+// Visual odometry along the pipe (docs/profiling.md#travel-from-the-cameras-motion): the
+// tracks of the motion axis (motion_axis.hpp) give each pair's direction only; the scale comes
+// from the measured wall. A track's bearing meets the pipe wall (a cylinder of the ring's mean
+// radius about the axis through the ring's centre) at a point at frame a and again at frame b;
+// the wall does not move, so the two points differ by the camera's travel, whose component
+// along the axis each track measures; the pair's travel is their median. Chained pair to pair,
+// the travels give a chainage independent of the wheels (slip), written as a pose file
+// (t_s,chainage_m,std_m) that fuseposes takes beside the encoder and RFID.
+#include <Eigen/Core>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "pipescan/profile/motion_axis.hpp"
+
+namespace pipescan::profile {
+
+// The pipe wall at one frame, in the left IR camera's frame (raycast's ring).
+struct WallAtFrame {
+  Eigen::Vector3d axis{0, 0, 1};  // unit
+  Eigen::Vector3d centre{0, 0, 0};  // a point of the axis (mm)
+  double radius_mm = 0;
+};
+
+struct TravelStep {
+  long frame_a = 0, frame_b = 0;
+  double t_a_s = 0, t_b_s = 0;
+  bool ok = false;
+  double travel_mm = 0;  // along the axis, signed (+: the camera's +z)
+  double std_mm = 0;     // of the median: 1.4826 MAD / sqrt(tracks)
+  int tracks = 0;
+};
+
+// Stage: each pair's travel. R3, T3: calib/stereo.yml's rgb_from_left. A pair without both
+// frames' walls, or with fewer than 20 tracks meeting the wall, is not ok.
+std::vector<TravelStep> pair_travels(const MotionAxes& motion, const std::map<long, WallAtFrame>& walls,
+                                     const Eigen::Matrix3d& R3, const Eigen::Vector3d& T3);
+
+// Stage: the chain of pairs from the first ok one, each starting where the last ended; a link
+// missing is bridged by `fallback_travel_mm(frame_a, frame_b)` (the encoder's) and counted.
+struct VoChain {
+  struct Row { long frame; double t_s, travel_mm, std_mm; };
+  std::vector<Row> rows;  // cumulative travel from the first row
+  int links = 0, bridged = 0;
+};
+VoChain chain_travels(const std::vector<TravelStep>& steps,
+                      const std::function<double(const TravelStep&)>& fallback_travel_mm);
+
+// The run: the chain written to `path` as a pose file t_s,chainage_m,std_m (std_m: the chain's
+// accumulated per-pair spread, not its scale error), starting at cam_chainage_m(t) of its first
+// frame (raycast's pose source) and bridging missing links by it. Returns the summary.
+nlohmann::json write_vo_poses(const std::string& deployment, const MotionAxes& motion,
+                              const std::map<long, WallAtFrame>& walls, const std::function<double(double)>& cam_chainage_m,
+                              int dir_sign, const std::string& source, const std::string& path);
+
+}  // namespace pipescan::profile

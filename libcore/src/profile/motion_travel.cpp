@@ -1,0 +1,143 @@
+#include "pipescan/profile/motion_travel.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/core/log.hpp"
+#include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/csv.hpp"
+
+namespace pipescan::profile {
+
+namespace {
+using V3 = Eigen::Vector3d;
+
+// Where the ray from the origin along unit d meets the cylinder (axis point c, unit u, radius
+// R) from inside; false when it runs along the axis or the origin is outside.
+bool wall_hit(const V3& d, const V3& c, const V3& u, double R, V3& hit) {
+  const V3 w = -c;
+  const V3 dp = d - d.dot(u) * u, wp = w - w.dot(u) * u;
+  const double a = dp.squaredNorm(), b = 2 * wp.dot(dp), cc = wp.squaredNorm() - R * R;
+  if (a < 1e-6 || cc >= 0) return false;
+  const double lambda = (-b + std::sqrt(b * b - 4 * a * cc)) / (2 * a);
+  hit = lambda * d;
+  return lambda > 0;
+}
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+}  // namespace
+
+std::vector<TravelStep> pair_travels(const MotionAxes& motion, const std::map<long, WallAtFrame>& walls,
+                                     const Eigen::Matrix3d& R3, const Eigen::Vector3d& T3) {
+  std::vector<TravelStep> out;
+  for (size_t k = 0; k < motion.pairs.size() && k < motion.tracks.size(); ++k) {
+    const MotionPair& p = motion.pairs[k];
+    TravelStep s;
+    s.frame_a = p.frame_a;
+    s.frame_b = p.frame_b;
+    s.t_a_s = p.t_a_s;
+    s.t_b_s = p.t_b_s;
+    const auto wa = walls.find(p.frame_a), wb = walls.find(p.frame_b);
+    if (p.ok && wa != walls.end() && wb != walls.end()) {
+      // The walls in the colour camera's frame: X_rgb = R3 X_left + T3.
+      const V3 ua = (R3 * wa->second.axis).normalized(), ca = R3 * wa->second.centre + T3;
+      const V3 ub = (R3 * wb->second.axis).normalized(), cb = R3 * wb->second.centre + T3;
+      const V3 u = (ua + ub).normalized();
+      std::vector<double> est;
+      const MotionTracks& t = motion.tracks[k];
+      for (size_t i = 0; i < t.a.size(); ++i) {
+        V3 pa, pb;
+        if (!wall_hit(V3(t.a[i].x, t.a[i].y, 1).normalized(), ca, ua, wa->second.radius_mm, pa)) continue;
+        if (!wall_hit(V3(t.b[i].x, t.b[i].y, 1).normalized(), cb, ub, wb->second.radius_mm, pb)) continue;
+        // The wall point is fixed: camera b sits at pa - pb in camera a's frame.
+        est.push_back((pa - pb).dot(u));
+      }
+      s.tracks = int(est.size());
+      if (est.size() >= 20) {
+        s.travel_mm = median(est);
+        std::vector<double> dev(est.size());
+        for (size_t i = 0; i < est.size(); ++i) dev[i] = std::abs(est[i] - s.travel_mm);
+        s.std_mm = 1.4826 * median(dev) / std::sqrt(double(est.size()));
+        s.ok = std::isfinite(s.travel_mm);
+      }
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+VoChain chain_travels(const std::vector<TravelStep>& steps,
+                      const std::function<double(const TravelStep&)>& fallback_travel_mm) {
+  VoChain c;
+  std::map<long, const TravelStep*> from;  // the first pair starting at each frame
+  for (const TravelStep& s : steps) from.emplace(s.frame_a, &s);
+  auto first = std::find_if(steps.begin(), steps.end(), [](const TravelStep& s) { return s.ok; });
+  if (first == steps.end()) return c;
+  double travel = 0, var = 0;
+  c.rows.push_back({first->frame_a, first->t_a_s, 0.0, 0.0});
+  const TravelStep* s = &*first;
+  while (s) {
+    if (s->ok) {
+      travel += s->travel_mm;
+      var += s->std_mm * s->std_mm;
+      ++c.links;
+    } else {
+      travel += fallback_travel_mm(*s);
+      ++c.bridged;
+    }
+    c.rows.push_back({s->frame_b, s->t_b_s, travel, std::sqrt(var)});
+    // The next link starts at this one's end, else at the next frame that starts one.
+    auto it = from.lower_bound(s->frame_b);
+    if (it == from.end()) break;
+    if (it->first != s->frame_b) {
+      TravelStep gap;
+      gap.frame_a = s->frame_b;
+      gap.t_a_s = s->t_b_s;
+      gap.frame_b = it->first;
+      gap.t_b_s = it->second->t_a_s;
+      travel += fallback_travel_mm(gap);
+      ++c.bridged;
+      c.rows.push_back({gap.frame_b, gap.t_b_s, travel, std::sqrt(var)});
+    }
+    s = it->second;
+  }
+  return c;
+}
+
+nlohmann::json write_vo_poses(const std::string& deployment, const MotionAxes& motion,
+                              const std::map<long, WallAtFrame>& walls, const std::function<double(double)>& cam_chainage,
+                              int dir_sign, const std::string& source, const std::string& path) {
+  const deploy::StereoCalib calib = deploy::Deployment::open(deployment).calib();
+  Eigen::Matrix3d R3;
+  Eigen::Vector3d T3;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) R3(r, c) = calib.R3(r, c);
+    T3[r] = calib.T3[r];
+  }
+  const std::vector<TravelStep> steps = pair_travels(motion, walls, R3, T3);
+  const VoChain chain = chain_travels(steps, [&](const TravelStep& s) {
+    return 1000.0 * dir_sign * (cam_chainage(s.t_b_s) - cam_chainage(s.t_a_s));
+  });
+  if (chain.rows.empty()) throw DataError(deployment, "a pair of colour frames whose travel the wall scales, for --vo-poses");
+  io::CsvWriter w(path, {"t_s", "chainage_m", "std_m"});
+  const double ch0 = cam_chainage(chain.rows.front().t_s);
+  io::CsvText rows(3);
+  for (const VoChain::Row& r : chain.rows)
+    rows.fixed(r.t_s, 6).fixed(ch0 + dir_sign * r.travel_mm / 1000.0, 6).fixed(r.std_mm / 1000.0, 6).end_row();
+  w.write(rows);
+  w.commit();
+  const VoChain::Row& last = chain.rows.back();
+  const double source_m = dir_sign * (cam_chainage(last.t_s) - ch0);
+  log::info("visual odometry: " + io::format_fixed(last.travel_mm / 1000.0, 4) + " m over " +
+            std::to_string(chain.links) + " pairs (" + std::to_string(chain.bridged) + " bridged by " + source +
+            ", which travelled " + io::format_fixed(source_m, 4) + " m)");
+  return {{"file", path}, {"rows", chain.rows.size()}, {"links", chain.links}, {"bridged", chain.bridged},
+          {"travel_m", last.travel_mm / 1000.0}, {"source_travel_m", source_m}, {"source", source}};
+}
+
+}  // namespace pipescan::profile
