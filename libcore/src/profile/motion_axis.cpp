@@ -261,6 +261,23 @@ cv::Mat grey_of(const cv::Mat& img) {
   if (g.depth() == CV_16U) g.convertTo(g, CV_8U, 1.0 / 257);
   return g;
 }
+// The robot's own lamp lights the wall by 1 / range^2: a brightness field fixed in the image,
+// which the tracks, drawn toward it, follow by a fraction of their flow (the travel then reads
+// short by that fraction, docs/profiling.md#travel-from-the-cameras-motion). Dividing by the
+// local mean over light_sigma_px leaves the wall's own texture. Pixels darker than min_grey stay
+// dark (masked).
+cv::Mat flatten_light(const cv::Mat& g, const MotionAxisOptions& opt) {
+  if (!(opt.light_sigma_px > 0)) return g;
+  cv::Mat f, m;
+  g.convertTo(f, CV_32F);
+  cv::GaussianBlur(f, m, cv::Size(), opt.light_sigma_px);
+  cv::Mat out;
+  cv::divide(f, cv::max(m, 1.0f), out, 96.0);
+  cv::Mat o8;
+  out.convertTo(o8, CV_8U);
+  o8.setTo(0, g < opt.min_grey);
+  return o8;
+}
 }  // namespace
 
 namespace {
@@ -299,7 +316,7 @@ void track_pairs(const deploy::Deployment& d, const std::vector<deploy::FrameSta
   for (size_t j = 0; j < frames.size(); ++j) {
     const std::string path = d.frame_path(deploy::Camera::Rgb, frames[j].frame);
     if (!fs::exists(path)) throw DataError(path, "a colour frame (frames.csv lists frame " + std::to_string(frames[j].frame) + ")");
-    tracker.add(grey_of(io::read_image(path)));
+    tracker.add(flatten_light(grey_of(io::read_image(path)), opt));
     pending.push_back(int(j));
     while (!pending.empty() && std::abs(dist[j] - dist[size_t(pending.front())]) >= travel_m) {
       const int i = pending.front();

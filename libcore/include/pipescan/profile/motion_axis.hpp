@@ -40,6 +40,7 @@ struct MotionAxisOptions {
   long window_frames = 15;       // +-frames of the axis window
   bool imu_turn = true;          // with odometry/imu.csv: refit each pair holding the logged turn
   int max_stored = 500;          // tracks kept per pair for that second fit
+  double light_sigma_px = 15;    // each frame divided by its local mean over this (the lamp's falloff; 0: not)
   bool keep_tracks = false;      // keep them in MotionAxes::tracks (the travel's scale, motion_travel.hpp)
 };
 
