@@ -261,14 +261,27 @@ cv::Mat grey_of(const cv::Mat& img) {
   if (g.depth() == CV_16U) g.convertTo(g, CV_8U, 1.0 / 257);
   return g;
 }
+// The robot's own lamp lights the wall by 1 / range^2: a brightness field fixed in the image,
+// which the tracks, drawn toward it, follow by a fraction of their flow (the travel then reads
+// short by that fraction, docs/profiling.md#travel-from-the-cameras-motion). Dividing by the
+// local mean over light_sigma_px leaves the wall's own texture. Pixels darker than min_grey stay
+// dark (masked).
+cv::Mat flatten_light(const cv::Mat& g, const MotionAxisOptions& opt) {
+  if (!(opt.light_sigma_px > 0)) return g;
+  cv::Mat f, m;
+  g.convertTo(f, CV_32F);
+  cv::GaussianBlur(f, m, cv::Size(), opt.light_sigma_px);
+  cv::Mat out;
+  cv::divide(f, cv::max(m, 1.0f), out, 96.0);
+  cv::Mat o8;
+  out.convertTo(o8, CV_8U);
+  o8.setTo(0, g < opt.min_grey);
+  return o8;
+}
 }  // namespace
 
 namespace {
-// A pair's tracks (normalised points), kept for the second pass.
-struct PairTracks {
-  std::vector<cv::Point2d> a, b;
-  int forward = 1;
-};
+using PairTracks = MotionTracks;
 
 // The inclinometer at t: the mean roll and pitch (deg) of the samples within +-0.1 s (its
 // noise is per sample); NaN when there are none.
@@ -303,7 +316,7 @@ void track_pairs(const deploy::Deployment& d, const std::vector<deploy::FrameSta
   for (size_t j = 0; j < frames.size(); ++j) {
     const std::string path = d.frame_path(deploy::Camera::Rgb, frames[j].frame);
     if (!fs::exists(path)) throw DataError(path, "a colour frame (frames.csv lists frame " + std::to_string(frames[j].frame) + ")");
-    tracker.add(grey_of(io::read_image(path)));
+    tracker.add(flatten_light(grey_of(io::read_image(path)), opt));
     pending.push_back(int(j));
     while (!pending.empty() && std::abs(dist[j] - dist[size_t(pending.front())]) >= travel_m) {
       const int i = pending.front();
@@ -401,6 +414,7 @@ MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOpt
       out.turn_source = d.path(deploy::Part::Imu);
     }
   }
+  if (opt.keep_tracks) out.tracks = std::move(kept);
   size_t ok = 0;
   for (const MotionPair& p : out.pairs) ok += p.ok;
   if (!ok) out.why = out.pairs.empty() ? "the camera never travelled " + io::format_double(opt.pair_travel_mm) + " mm"
@@ -410,18 +424,21 @@ MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOpt
 
 WindowAxis window_axis(const std::vector<MotionPair>& pairs, long frame, long half) {
   WindowAxis w;
+  // A pair's direction is its travel's: a robot reversing within the window points the other
+  // way, so each is turned to the camera's forward half (z > 0) before the mean.
+  auto ahead = [](const V3& v) { return v.z() < 0 ? V3(-v) : v; };
   V3 sum = V3::Zero();
   std::vector<const MotionPair*> in;
   for (const MotionPair& p : pairs) {
     if (!p.ok || p.frame_a > frame + half || p.frame_b < frame - half) continue;
-    sum += p.dir_left;
+    sum += ahead(p.dir_left);
     in.push_back(&p);
   }
   if (in.empty()) return w;
   w.axis = sum.normalized();
   double ss = 0;
   for (const MotionPair* p : in) {
-    const double a = std::acos(std::clamp(p->dir_left.dot(w.axis), -1.0, 1.0)) / kDeg;
+    const double a = std::acos(std::clamp(ahead(p->dir_left).dot(w.axis), -1.0, 1.0)) / kDeg;
     ss += a * a;
   }
   w.pairs = int(in.size());

@@ -40,6 +40,14 @@ struct MotionAxisOptions {
   long window_frames = 15;       // +-frames of the axis window
   bool imu_turn = true;          // with odometry/imu.csv: refit each pair holding the logged turn
   int max_stored = 500;          // tracks kept per pair for that second fit
+  double light_sigma_px = 15;    // each frame divided by its local mean over this (the lamp's falloff; 0: not)
+  bool keep_tracks = false;      // keep them in MotionAxes::tracks (the travel's scale, motion_travel.hpp)
+};
+
+// A pair's tracks: undistorted normalised points (x/z, y/z) of the colour camera at a and b.
+struct MotionTracks {
+  std::vector<cv::Point2d> a, b;
+  int forward = 1;  // +1: the encoder's distance grew from a to b
 };
 
 // One pair of frames (a, b = a + gap along frames.csv).
@@ -97,11 +105,13 @@ struct MotionAxes {
   int gap = 0;
   std::string why;
   std::string turn_source = "none";  // the inclinometer file when its turns were held
+  std::vector<MotionTracks> tracks;  // with keep_tracks: pairs[k]'s (thinned to max_stored)
 };
 MotionAxes estimate_motion_axes(const deploy::Deployment& d, const MotionAxisOptions& opt);
 
 // The axis at a frame: the mean direction of the pairs whose span overlaps frames
-// [frame - half, frame + half], with their spread about it (std, and std / sqrt(n), deg).
+// [frame - half, frame + half], each turned toward the camera's +z (a reversing robot's pairs
+// point back), with their spread about it (std, and std / sqrt(n), deg).
 struct WindowAxis {
   bool ok = false;
   Eigen::Vector3d axis{0, 0, 1};  // left IR camera frame, unit
