@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <chrono>
@@ -296,4 +297,122 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   auto again = d.report("--pdf");
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_TRUE(read_file(pdf) == first) << "report.pdf differs between two runs";
+}
+
+namespace {
+// The per-metre CSV as rows of named cells.
+struct PerMetre {
+  test::CsvTable t;
+  explicit PerMetre(const std::string& path) : t(test::read_csv(path)) {}
+  std::string at(size_t row, const std::string& col) const { return t[row][size_t(test::csv_col(t, col))]; }
+  size_t rows() const { return t.size() - 1; }
+  // The data row whose bin holds chainage_m.
+  size_t bin_of(double chainage_m) const {
+    for (size_t i = 1; i < t.size(); ++i)
+      if (std::stod(at(i, "chainage_from_m")) <= chainage_m && chainage_m < std::stod(at(i, "chainage_to_m"))) return i;
+    return 0;
+  }
+};
+}  // namespace
+
+// The engineering sections: the per-metre table's bins, the bump's bin failing on its height, every
+// grade flipping at its limit (the limit just below the bin's figure fails, just above passes), a
+// cross-section at the severe bump, the limits stated.
+TEST(ReportCli, EngineeringTableGradesFlipAtTheLimits) {
+  Derived d;
+  auto r = d.report("--table-bin-m 0.1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string csv = d.out + "/report_per_m.csv";
+  ASSERT_TRUE(fs::exists(csv));
+  ASSERT_TRUE(fs::exists(csv + ".meta.json"));
+  PerMetre pm(csv);
+  ASSERT_GE(pm.rows(), 6u);  // 1.0-1.1 ... 1.5-1.6, and 1.6-1.7 when the last ring's 1.600 m rounds to it
+  const size_t bump = pm.bin_of(1.32), clean = pm.bin_of(1.05);
+  ASSERT_GT(bump, 0u);
+  ASSERT_GT(clean, 0u);
+  EXPECT_EQ(pm.at(bump, "defect"), "fail") << "a 25 mm bump against the 10 mm default";
+  EXPECT_EQ(pm.at(bump, "overall"), "fail");
+  EXPECT_EQ(pm.at(clean, "overall"), "pass");
+  EXPECT_NEAR(std::stod(pm.at(bump, "defect_height_max_mm")), 25, 0.5);
+  EXPECT_NEAR(std::stod(pm.at(clean, "ovality_max_pct")), 0, 0.01);       // a round pipe
+  EXPECT_NEAR(std::stod(pm.at(clean, "capacity_loss_max_pct")), 0, 0.05);  // of DN's area
+  const std::string html = read_file(d.html);
+  for (const char* s : {"<h2 id=\"engineering\">", "<h3 id=\"diameters\">", "<h3 id=\"capacity\">", "<h3 id=\"ovality-limit\">",
+                        "<h3 id=\"per-metre\">", "class=\"fail\">FAIL</td>", "ASTM F1216 ovality 5 %",
+                        "<figure class=\"section\">", "defect-height-limit-mm"})
+    EXPECT_NE(html.find(s), std::string::npos) << s;
+  EXPECT_EQ(html.find("match to reference image"), std::string::npos) << "F3080 only with --f3080";
+  EXPECT_NE(html.find("severity by height as % of DN"), std::string::npos);
+
+  // Each grade flips at its limit: the bump bin's figure (as the CSV rounds it) +- a little.
+  struct Limit {
+    std::string figure, grade, option, limit_column;
+  };
+  const std::vector<Limit> limits = {
+      {"ovality_max_pct", "ovality", "--ovality-limit-pct", "ovality_limit_pct"},
+      {"diameter_deviation_mm", "diameter", "--diameter-tolerance-mm", "diameter_deviation_limit_mm"},
+      {"capacity_loss_max_pct", "capacity", "--capacity-loss-limit-pct", "capacity_loss_limit_pct"},
+      {"defect_height_max_mm", "defect", "--defect-height-limit-mm", "defect_height_limit_mm"}};
+  for (const Limit& l : limits) {
+    const double v = std::fabs(std::stod(pm.at(bump, l.figure)));
+    ASSERT_GT(v, 0.01) << l.figure;
+    for (const double limit : {v - 0.002, v + 0.002}) {
+      const std::string text = report::fixed_text(limit, 4);
+      auto again = d.report("--table-bin-m 0.1 " + l.option + " " + text);
+      ASSERT_EQ(again.exit_code, 0) << again.err;
+      PerMetre p2(csv);
+      EXPECT_EQ(p2.at(bump, l.grade), limit < v ? "fail" : "pass") << l.option << " " << text << " against " << v;
+      EXPECT_NEAR(std::stod(p2.at(bump, l.limit_column)), std::stod(text), 1e-9);
+    }
+  }
+}
+
+// --f3080: 1080 radial measurements per ring, resampled from the 180 rays (a round 222.5 mm pipe
+// away from the bump reads 222.5 everywhere), and the match to reference image on the page and in
+// the PDF with the engineering pages.
+TEST(ReportCli, F3080ExportAndReferenceMatch) {
+  Derived d;
+  auto r = d.report("--f3080");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string csv = d.out + "/report_f3080.csv";
+  ASSERT_TRUE(fs::exists(csv));
+  ASSERT_TRUE(fs::exists(csv + ".meta.json"));
+  const test::CsvTable t = test::read_csv(csv);
+  ASSERT_EQ(t[0][0], "frame");
+  std::map<std::string, int> per_ring;
+  for (size_t i = 1; i < t.size(); ++i) ++per_ring[t[i][0]];
+  EXPECT_EQ(per_ring.size(), 151u);
+  for (const auto& [frame, n] : per_ring) EXPECT_EQ(n, 1080) << "frame " << frame;
+  const int c_idx = test::csv_col(t, "index"), c_r = test::csv_col(t, "radius_mm"), c_ch = test::csv_col(t, "chainage_m"),
+            c_clock = test::csv_col(t, "clock_deg");
+  for (size_t i = 1; i <= 1080; ++i) {  // the first ring, at 1.000 m: round
+    EXPECT_EQ(std::stoi(t[i][size_t(c_idx)]), int(i - 1));
+    EXPECT_NEAR(std::stod(t[i][size_t(c_clock)]), (i - 1) / 3.0, 1e-3);
+    EXPECT_NEAR(std::stod(t[i][size_t(c_r)]), 222.5, 1e-3);
+    EXPECT_NEAR(std::stod(t[i][size_t(c_ch)]), 1.0, 1e-3);
+  }
+  const std::string html = read_file(d.html);
+  EXPECT_NE(html.find("<h3 id=\"f3080\">ASTM F3080: match to reference image</h3>"), std::string::npos);
+  EXPECT_NE(html.find("report_f3080.csv"), std::string::npos);
+  EXPECT_NE(html.find("reference: nominal circle DN 445"), std::string::npos);
+  // No profiles: --f3080 says which file it needs, exit 1.
+  TempDir bare;
+  fs::copy(d.t.path() + "/dep", bare.file("dep"), fs::copy_options::recursive);
+  fs::remove(bare.file("dep/derived/rings/profiles.csv"));
+  auto none = run_tool("report", "--f3080 " + q(bare.file("dep")) + " " + q(bare.file("dep/derived")) + " " + q(bare.file("r.html")));
+  EXPECT_EQ(none.exit_code, 1);
+  EXPECT_NE(none.err.find("profiles.csv"), std::string::npos) << none.err;
+  EXPECT_FALSE(fs::exists(bare.file("r.html")));
+}
+
+TEST(ReportCli, PdfHasTheEngineeringPages) {
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install poppler-utils", "pdftotext");
+  Derived d;
+  auto r = d.report("--pdf --f3080");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string all = run_shell("pdftotext " + q(d.out + "/report.pdf") + " -").out;
+  for (const char* s : {"Engineering", "Diameters along chainage", "Cross-sectional area: capacity loss", "Per-metre table",
+                        "Ovality (ASTM F1216) against the limit", "Cross-sections at the major defects",
+                        "match to reference image", "FAIL", "ASTM F1216 ovality 5 %", "limit 5.00 %", "DN 445.0 mm"})
+    EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
 }

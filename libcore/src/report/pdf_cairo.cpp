@@ -63,11 +63,21 @@ struct Table {
   std::vector<double> widths;                  // fractions of the body width
 };
 struct Block {
-  enum Kind { Heading, Text, TableBlock, Plot } kind = Text;
+  enum Kind { Heading, Text, TableBlock, Plot, Sections } kind = Text;
   std::string text;
   Table table;
   double height = 0;  // measured
+  const EngineeringPlot* plot = nullptr;        // Plot: null for the ovality plot
+  std::vector<const CrossSection*> sections;    // Sections: side by side
 };
+
+Block make_block(Block::Kind kind, std::string text, Table table = {}) {
+  Block b;
+  b.kind = kind;
+  b.text = std::move(text);
+  b.table = std::move(table);
+  return b;
+}
 
 class Pdf {
  public:
@@ -164,42 +174,45 @@ class Pdf {
     return h;
   }
 
-  // ---- the ovality plot, as vectors
+  // ---- line plots, as vectors (the ovality plot: in_.ovality with the defects' extents)
   static constexpr double kPlotH = 220;
-  void draw_plot(double y0) {
-    const OvalityData& ov = in_.ovality;
+  void draw_plot(double y0, const EngineeringPlot* plot) {
+    PlotOptions po;
+    std::vector<PlotBand> bands;
+    const std::vector<PlotSeries>& series = plot ? plot->series : in_.ovality.series;
+    if (plot) {
+      po = plot->options;
+    } else {
+      for (const DefectRow& d : in_.defects.defects) bands.push_back({d.chainage_start_m, d.chainage_end_m, ""});
+    }
     const double left = kMargin + 40, right = kMargin + body_w() - 8, top = y0 + 22, bottom = y0 + kPlotH - 26;
-    double xmin = INFINITY, xmax = -INFINITY, ymax = -INFINITY;
-    for (const PlotSeries& s : ov.series)
-      for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
-        if (std::isfinite(s.x[i]) && std::isfinite(s.y[i]))
-          xmin = std::min(xmin, s.x[i]), xmax = std::max(xmax, s.x[i]), ymax = std::max(ymax, s.y[i]);
+    const PlotRange rg = plot_range(series, po);
     cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
-    if (!std::isfinite(xmin)) {
+    if (rg.empty()) {
       draw_text("no data", left, top + 40, 0, 9, false);
       return;
     }
-    if (xmax - xmin < 1e-9) xmin -= 0.5, xmax += 0.5;
-    const double ystep = nice_step(std::max(ymax, 1e-3) / 5), ytop = std::ceil(std::max(ymax, 1e-3) / ystep - 1e-9) * ystep;
+    const double xmin = rg.xmin, xmax = rg.xmax, ystep = rg.ystep;
     auto X = [&](double x) { return left + (x - xmin) / (xmax - xmin) * (right - left); };
-    auto Y = [&](double y) { return bottom - y / ytop * (bottom - top); };
-    for (const DefectRow& d : in_.defects.defects) {  // defect extents behind the lines
-      const double a = std::clamp(d.chainage_start_m, xmin, xmax), b = std::clamp(d.chainage_end_m, xmin, xmax);
+    auto Y = [&](double y) { return bottom - (y - rg.ymin) / (rg.ymax - rg.ymin) * (bottom - top); };
+    for (const PlotBand& d : bands) {  // defect extents behind the lines
+      const double a = std::clamp(d.from, xmin, xmax), b = std::clamp(d.to, xmin, xmax);
       if (b <= a) continue;
       cairo_set_source_rgba(cr_, 0.957, 0.647, 0.510, 0.35);
       cairo_rectangle(cr_, X(a), top, std::max(0.5, X(b) - X(a)), bottom - top);
       cairo_fill(cr_);
     }
     cairo_set_line_width(cr_, 0.4);
-    for (int k = 0; k * ystep <= ytop + 1e-9; ++k) {
+    for (int k = 0; rg.ymin + k * ystep <= rg.ymax + ystep * 1e-6; ++k) {
+      const double v = rg.ymin + k * ystep;
       cairo_set_source_rgb(cr_, 0.85, 0.85, 0.85);
-      cairo_move_to(cr_, left, Y(k * ystep));
-      cairo_line_to(cr_, right, Y(k * ystep));
+      cairo_move_to(cr_, left, Y(v));
+      cairo_line_to(cr_, right, Y(v));
       cairo_stroke(cr_);
       cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
-      draw_text(fixed_text(k * ystep, tick_decimals(ystep)), left - 4, Y(k * ystep) - 5, 0, 7, false, true);
+      draw_text(fixed_text(v, tick_decimals(ystep)), left - 4, Y(v) - 5, 0, 7, false, true);
     }
-    const double xstep = nice_step((xmax - xmin) / 8);
+    const double xstep = rg.xstep;
     for (long k = long(std::ceil(xmin / xstep - 1e-9)); k * xstep <= xmax + 1e-9; ++k) {
       cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
       draw_text(fixed_text(k * xstep, tick_decimals(xstep)), X(k * xstep) - 10, bottom + 3, 0, 7, false);
@@ -207,10 +220,22 @@ class Pdf {
     cairo_set_source_rgb(cr_, 0.27, 0.27, 0.27);
     cairo_rectangle(cr_, left, top, right - left, bottom - top);
     cairo_stroke(cr_);
-    draw_text("chainage (m)", (left + right) / 2 - 25, bottom + 13, 0, 8, false);
-    draw_text("ovality (%)", kMargin, top - 14, 0, 8, false);
+    draw_text(po.x_label, (left + right) / 2 - 25, bottom + 13, 0, 8, false);
+    draw_text(po.y_label, kMargin, top - 14, 0, 8, false);
+    for (const PlotRefLine& l : po.ref_lines) {  // dashed, labelled at the right end
+      const auto [r, g, b] = rgb_of(l.colour);
+      cairo_set_source_rgb(cr_, r, g, b);
+      const double dash[] = {4, 3};
+      cairo_set_dash(cr_, dash, 2, 0);
+      cairo_set_line_width(cr_, 0.8);
+      cairo_move_to(cr_, left, Y(l.y));
+      cairo_line_to(cr_, right, Y(l.y));
+      cairo_stroke(cr_);
+      cairo_set_dash(cr_, nullptr, 0, 0);
+      draw_text(l.label, right - 2, Y(l.y) - 10, 0, 7, false, true);
+    }
     double lx = left + 60;
-    for (const PlotSeries& s : ov.series) {
+    for (const PlotSeries& s : series) {
       const auto [r, g, b] = rgb_of(s.colour);
       cairo_set_source_rgb(cr_, r, g, b);
       cairo_set_line_width(cr_, 1.0);
@@ -231,6 +256,53 @@ class Pdf {
       draw_text(s.label, lx + 15, top - 15, 0, 7, false);
       lx += 30 + 3.6 * double(s.label.size());
     }
+  }
+
+  // ---- cross-sections, as vectors: the nominal circle dashed, the measured profile, clock labels
+  static constexpr double kSectionH = 250;
+  void draw_section(const CrossSection& c, double x0, double y0, double w) {
+    const double size = std::min(w, kSectionH - 40), cx = x0 + w / 2, cy = y0 + size / 2;
+    double rmax = c.nominal_radius_mm;
+    for (double r : c.ring.radius_mm)
+      if (std::isfinite(r)) rmax = std::max(rmax, r);
+    const double k = (size / 2 - 14) / std::max(rmax, 1e-6);
+    auto X = [&](double clock, double r) { return cx + k * r * std::sin(clock * M_PI / 180); };
+    auto Y = [&](double clock, double r) { return cy - k * r * std::cos(clock * M_PI / 180); };
+    cairo_set_source_rgb(cr_, 0.35, 0.35, 0.35);
+    const double dash[] = {4, 3};
+    cairo_set_dash(cr_, dash, 2, 0);
+    cairo_set_line_width(cr_, 0.7);
+    cairo_new_path(cr_);
+    cairo_arc(cr_, cx, cy, k * c.nominal_radius_mm, 0, 2 * M_PI);
+    cairo_stroke(cr_);
+    cairo_set_dash(cr_, nullptr, 0, 0);
+    for (const auto& [label, clock] : {std::pair<const char*, double>{"12", 0}, {"3", 90}, {"6", 180}, {"9", 270}})
+      draw_text(label, X(clock, rmax) + 9 * std::sin(clock * M_PI / 180) - 4, Y(clock, rmax) - 9 * std::cos(clock * M_PI / 180) - 5,
+                0, 7, false);
+    cairo_set_source_rgb(cr_, 0.70, 0.09, 0.17);
+    cairo_set_line_width(cr_, 1.0);
+    bool pen = false;
+    const auto& cl = c.ring.clock_deg;
+    const auto& rr = c.ring.radius_mm;
+    bool whole = !rr.empty();
+    for (size_t i = 0; i < rr.size() && i < cl.size(); ++i) {
+      if (!std::isfinite(rr[i])) {
+        pen = whole = false;
+        continue;
+      }
+      if (pen) cairo_line_to(cr_, X(cl[i], rr[i]), Y(cl[i], rr[i]));
+      else cairo_move_to(cr_, X(cl[i], rr[i]), Y(cl[i], rr[i]));
+      pen = true;
+    }
+    if (whole) cairo_close_path(cr_);
+    cairo_stroke(cr_);
+    cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+    std::string where = "frame " + std::to_string(c.ring.frame);
+    if (std::isfinite(c.ring.chainage_m)) where += " at " + fixed_text(c.ring.chainage_m, 3) + " m";
+    draw_text(c.title + "\n" + where + "; vs nominal: mean " +
+                  (std::isfinite(c.mean_offset_mm) ? fixed_text(c.mean_offset_mm, 2) : "") + " mm, largest " +
+                  (std::isfinite(c.max_offset_mm) ? fixed_text(c.max_offset_mm, 2) : "") + " mm",
+              x0, y0 + size + 2, w, 7, false);
   }
   static std::array<double, 3> rgb_of(const std::string& hex) {
     if (hex.size() != 7 || hex[0] != '#') return {0.2, 0.2, 0.2};
@@ -258,6 +330,7 @@ class Pdf {
       case Block::Text: b.height = text_h(b.text, body_w(), 8, false); break;
       case Block::TableBlock: b.height = table_h(b.table); break;
       case Block::Plot: b.height = kPlotH; break;
+      case Block::Sections: b.height = kSectionH; break;
     }
     return b.height;
   }
@@ -272,7 +345,11 @@ class Pdf {
         for (const auto& r : b.table.rows) yy += draw_row(b.table, r, yy, false);
         break;
       }
-      case Block::Plot: draw_plot(y); break;
+      case Block::Plot: draw_plot(y, b.plot); break;
+      case Block::Sections:
+        for (size_t i = 0; i < b.sections.size(); ++i)
+          draw_section(*b.sections[i], kMargin + double(i) * body_w() / 2, y, body_w() / 2 - 6);
+        break;
     }
   }
 
@@ -388,11 +465,69 @@ Table kv_table(const std::vector<KeyValue>& rows) {
   return t;
 }
 
-std::vector<Block> content(const ReportInputs& in, const ReportOptions& opt) {
+void engineering_blocks(std::vector<Block>& b, const EngineeringView& v, const ReportInputs& in) {
+  auto heading = [&](const std::string& t) { b.push_back(make_block(Block::Heading, t, {})); };
+  auto text = [&](const std::string& t) { b.push_back(make_block(Block::Text, t, {})); };
+  heading("Engineering");
+  if (v.sections.source.empty()) {
+    text("no ovality.csv (run the defects tool): no diameters, capacity loss or per-metre table");
+    return;
+  }
+  text(limits_text(v.limits, v.bin_m));
+  for (const EngineeringPlot& p : v.plots) {
+    heading(p.heading);
+    Block pb = make_block(Block::Plot, "", {});
+    pb.plot = &p;
+    b.push_back(pb);
+    text(p.caption);
+  }
+  heading("Per-metre table");
+  Table t;
+  t.header = {"chainage (m)", "rings (left out)", "ovality max (%)", "diameter dev. (mm)", "capacity loss (%)",
+              "min. bore (mm)", "defect height (mm)", "defects", "overall"};
+  t.widths = {0.15, 0.09, 0.11, 0.12, 0.11, 0.09, 0.11, 0.1, 0.12};
+  auto fig = [](double v, int d, Grade g) {
+    return (std::isfinite(v) ? fixed_text(v, d) : std::string()) + (g == Grade::Fail ? " FAIL" : "");
+  };
+  for (const MetreRow& m : v.table) {
+    std::string ids;
+    for (int id : m.defect_ids) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
+    t.rows.push_back({fixed_text(m.from_m, 3) + " \u2013 " + fixed_text(m.to_m, 3),
+                      std::to_string(m.rings) + (m.rings_left_out ? " (" + std::to_string(m.rings_left_out) + ")" : ""),
+                      fig(m.ovality_max_pct, 2, m.ovality), fig(m.diameter_deviation_mm, 2, m.diameter),
+                      fig(m.capacity_loss_max_pct, 2, m.capacity), std::isfinite(m.min_bore_mm) ? fixed_text(m.min_bore_mm, 1) : "",
+                      fig(m.defect_height_max_mm, 2, m.defect), ids, grade_text(m.overall)});
+  }
+  b.push_back(make_block(Block::TableBlock, "", std::move(t)));
+  auto sections = [&](const std::vector<CrossSection>& list) {
+    for (size_t i = 0; i < list.size(); i += 2) {
+      Block sb = make_block(Block::Sections, "", {});
+      sb.sections.push_back(&list[i]);
+      if (i + 1 < list.size()) sb.sections.push_back(&list[i + 1]);
+      b.push_back(sb);
+    }
+  };
+  heading("Cross-sections at the major defects");
+  if (v.sections_at_defects.empty())
+    text("no severe or moderate defect");
+  else
+    text("the ring nearest each severe or moderate defect's peak, true scale, with the nominal circle (dashed, DN " +
+         io::format_double(in.meta.nominal_diameter_mm) + " mm) on the fitted pipe axis");
+  sections(v.sections_at_defects);
+  if (v.f3080) {
+    heading("ASTM F3080: match to reference image");
+    text("The nominal shape from the entered diameter (DN " + io::format_double(in.meta.nominal_diameter_mm) +
+         " mm) over the survey's typical measured profile (the ring of median mean diameter); " +
+         std::to_string(kF3080Measurements) + " radial measurements per ring in " + v.f3080_csv_name + ".");
+    sections(v.reference);
+  }
+}
+
+std::vector<Block> content(const ReportInputs& in, const ReportOptions& opt, const EngineeringView* eng) {
   std::vector<Block> b;
-  auto heading = [&](const std::string& t) { b.push_back({Block::Heading, t, {}, 0}); };
-  auto text = [&](const std::string& t) { b.push_back({Block::Text, t, {}, 0}); };
-  auto table = [&](Table t) { b.push_back({Block::TableBlock, "", std::move(t), 0}); };
+  auto heading = [&](const std::string& t) { b.push_back(make_block(Block::Heading, t, {})); };
+  auto text = [&](const std::string& t) { b.push_back(make_block(Block::Text, t, {})); };
+  auto table = [&](Table t) { b.push_back(make_block(Block::TableBlock, "", std::move(t))); };
   heading("Deployment");
   table(kv_table(deployment_rows(in)));
   heading("Summary");
@@ -439,7 +574,8 @@ std::vector<Block> content(const ReportInputs& in, const ReportOptions& opt) {
   }
   heading("Ovality along chainage");
   if (in.ovality.source.empty()) text("no ovality data (no ovality.csv or rings/rings.csv)");
-  else b.push_back({Block::Plot, "", {}, 0});
+  else b.push_back(make_block(Block::Plot, "", {}));
+  if (eng) engineering_blocks(b, *eng, in);
   return b;
 }
 
@@ -452,11 +588,11 @@ std::string pdf_path_for(const std::string& out_html) {
   return out_html + ".pdf";
 }
 
-int write_pdf(const ReportInputs& in, const ReportOptions& opt, const std::string& path) {
+int write_pdf(const ReportInputs& in, const ReportOptions& opt, const std::string& path, const EngineeringView* eng) {
   int pages = 0;
   io::write_atomically(path, [&](const std::string& tmp) {
     Pdf pdf(tmp, in);
-    pages = pdf.write(content(in, opt));
+    pages = pdf.write(content(in, opt, eng));
   });
   return pages;
 }

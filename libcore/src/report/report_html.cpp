@@ -42,7 +42,10 @@ struct Page {
 };
 
 // The page's own rules in the shared style sheet (html_style.hpp): severe and moderate defect rows.
-constexpr const char* kRowRules = "tr.severe td{background:#fbe3e1}tr.moderate td{background:#fdf1dc}";
+constexpr const char* kRowRules =
+    "tr.severe td{background:#fbe3e1}tr.moderate td{background:#fdf1dc}td.fail{background:#fbe3e1;color:#8b0000;"
+    "font-weight:bold}td.pass{color:#1a6a1a}td.unmeasured{color:#777}figure.section{display:inline-block;"
+    "vertical-align:top;width:330px;margin:0.4em 0.6em 0.4em 0}h3{font-size:1em;margin-top:1.2em}";
 
 std::string num_td(const std::string& text) { return "<td class=\"num\">" + text + "</td>"; }
 
@@ -387,7 +390,7 @@ std::vector<KeyValue> summary_rows(const ReportInputs& in) {
   return v;
 }
 
-std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
+std::string render_html(const ReportInputs& in, const ReportOptions& opt, const EngineeringView* eng) {
   Page p;
   head_section(p, in);
   deployment_section(p, in.meta);
@@ -396,6 +399,7 @@ std::string render_html(const ReportInputs& in, const ReportOptions& opt) {
   low_confidence_section(p, in);
   defects_section(p, in, opt);
   ovality_section(p, in, opt);
+  if (eng) p.html << engineering_html(*eng, in);
   versions_section(p, in);
   p.html << page_foot("report");
   return p.html.str();

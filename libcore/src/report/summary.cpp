@@ -122,38 +122,48 @@ std::string base64(std::string_view bytes) {
 
 // ---------------------------------------------------------------- the plot
 
+PlotRange plot_range(const std::vector<PlotSeries>& series, const PlotOptions& o) {
+  PlotRange r;
+  for (const PlotSeries& s : series)
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      r.xmin = std::min(r.xmin, s.x[i]);
+      r.xmax = std::max(r.xmax, s.x[i]);
+      r.ymin = std::min(r.ymin, s.y[i]);
+      r.ymax = std::max(r.ymax, s.y[i]);
+    }
+  if (r.empty()) return r;
+  for (const PlotRefLine& l : o.ref_lines)
+    if (std::isfinite(l.y)) r.ymin = std::min(r.ymin, l.y), r.ymax = std::max(r.ymax, l.y);
+  if (r.xmax - r.xmin < 1e-9) r.xmin -= 0.5, r.xmax += 0.5;
+  // y from 0 when nothing is negative (ovality is a fraction of a diameter), ticks at the ends.
+  if (r.ymin >= 0 && o.y_from_zero) r.ymin = 0;
+  if (r.ymax - r.ymin < 1e-9) r.ymax = r.ymin + 1;
+  r.ystep = nice_step((r.ymax - r.ymin) / 5);
+  r.ymin = std::floor(r.ymin / r.ystep + 1e-9) * r.ystep;
+  r.ymax = std::ceil(r.ymax / r.ystep - 1e-9) * r.ystep;
+  r.xstep = nice_step((r.xmax - r.xmin) / 8);
+  return r;
+}
+
 std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vector<PlotBand>& bands,
                           const PlotOptions& o) {
   const double left = 64, right = 16, top = 34, bottom = 46;
   const double pw = std::max(10.0, o.width_px - left - right), ph = std::max(10.0, o.height_px - top - bottom);
-  double xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
-  for (const PlotSeries& s : series)
-    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
-      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
-      xmin = std::min(xmin, s.x[i]);
-      xmax = std::max(xmax, s.x[i]);
-      ymin = std::min(ymin, s.y[i]);
-      ymax = std::max(ymax, s.y[i]);
-    }
+  const PlotRange range = plot_range(series, o);
   std::ostringstream svg;
   // Inline SVG in HTML needs no xmlns (and the page names no URL at all).
   svg << "<svg class=\"plot\" width=\"" << o.width_px << "\" height=\""
       << o.height_px << "\" viewBox=\"0 0 " << o.width_px << " " << o.height_px << "\" role=\"img\" aria-label=\""
       << html_escape(o.title) << "\">\n";
   svg << "<rect x=\"0\" y=\"0\" width=\"" << o.width_px << "\" height=\"" << o.height_px << "\" fill=\"#ffffff\"/>\n";
-  if (!std::isfinite(xmin)) {
+  if (range.empty()) {
     svg << "<text x=\"" << fixed(o.width_px / 2.0, 1) << "\" y=\"" << fixed(o.height_px / 2.0, 1)
         << "\" text-anchor=\"middle\" class=\"nodata\">no data</text>\n</svg>";
     return svg.str();
   }
-  if (xmax - xmin < 1e-9) xmin -= 0.5, xmax += 0.5;
-  // y from 0 when nothing is negative (ovality is a fraction of a diameter), ticks at the ends.
-  if (ymin >= 0) ymin = 0;
-  if (ymax - ymin < 1e-9) ymax = ymin + 1;
-  const double ystep = nice_step((ymax - ymin) / 5);
-  ymin = std::floor(ymin / ystep + 1e-9) * ystep;
-  ymax = std::ceil(ymax / ystep - 1e-9) * ystep;
-  const double xstep = nice_step((xmax - xmin) / 8);
+  const double xmin = range.xmin, xmax = range.xmax, ymin = range.ymin, ymax = range.ymax;
+  const double xstep = range.xstep, ystep = range.ystep;
   auto X = [&](double x) { return left + (x - xmin) / (xmax - xmin) * pw; };
   auto Y = [&](double y) { return top + (ymax - y) / (ymax - ymin) * ph; };
 
@@ -191,6 +201,13 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vect
   svg << "<text x=\"14\" y=\"" << fixed(top + ph / 2, 1) << "\" text-anchor=\"middle\" transform=\"rotate(-90 14 "
       << fixed(top + ph / 2, 1) << ")\">" << html_escape(o.y_label) << "</text>\n";
 
+  for (const PlotRefLine& l : o.ref_lines) {
+    if (!std::isfinite(l.y)) continue;
+    svg << "<line class=\"ref\" x1=\"" << fixed(left, 1) << "\" y1=\"" << fixed(Y(l.y), 1) << "\" x2=\"" << fixed(left + pw, 1)
+        << "\" y2=\"" << fixed(Y(l.y), 1) << "\" stroke=\"" << html_escape(l.colour) << "\" stroke-dasharray=\"6 4\"/>"
+        << "<text x=\"" << fixed(left + pw - 4, 1) << "\" y=\"" << fixed(Y(l.y) - 4, 1) << "\" text-anchor=\"end\" fill=\""
+        << html_escape(l.colour) << "\">" << html_escape(l.label) << "</text>\n";
+  }
   // Lines: one polyline per run of finite points. Many more points than pixels are thinned to
   // each pixel column's first, minimum, maximum and last point, so spikes survive.
   for (const PlotSeries& s : series) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "pipescan/report/engineering.hpp"
 #include "pipescan/report/summary.hpp"
 
 namespace pipescan::cli {
@@ -21,12 +22,22 @@ struct ReportOptions {
   int plot_width_px = 960;   // ovality plot size
   int plot_height_px = 300;
   bool pdf = false;          // also <report>.pdf (pdf_cairo.cpp)
+  EngineeringLimits limits;  // the per-metre table's (report/engineering.hpp)
+  double table_bin_m = 1;
+  int cross_sections = 6;    // at most, at the severe and moderate defects
+  bool f3080 = false;        // ASTM F3080: <report>_f3080.csv and the reference match
   void register_options(cli::OptionSet& set);
 };
 
 // The page (report_html.cpp): head, deployment, summary, heat map, worst defects, ovality,
-// tool versions, footer.
-std::string render_html(const ReportInputs& inputs, const ReportOptions& options);
+// the engineering sections (when given), tool versions, footer.
+std::string render_html(const ReportInputs& inputs, const ReportOptions& options,
+                        const EngineeringView* engineering = nullptr);
+
+// The engineering sections' data: the ovality.csv rings, the table, the plots, the cross-sections
+// (one pass over rings/profiles.csv, writing f3080_csv on the way when not empty).
+EngineeringView build_engineering(const ReportInputs& inputs, const ReportOptions& options,
+                                  const std::string& f3080_csv);
 
 // The deployment and summary tables' rows as the page shows them (value as HTML): the PDF's too.
 struct KeyValue {
@@ -40,13 +51,15 @@ std::vector<KeyValue> summary_rows(const ReportInputs& inputs);
 // worst defects (no table split across pages unless longer than a page; then its header repeats),
 // the ovality plot as vectors, then one landscape page per heat-map sheet. Returns the page count.
 // Throws DataError naming path when it cannot be written.
-int write_pdf(const ReportInputs& inputs, const ReportOptions& options, const std::string& path);
+int write_pdf(const ReportInputs& inputs, const ReportOptions& options, const std::string& path,
+              const EngineeringView* engineering = nullptr);
 // <report.html> -> <report>.pdf (the extension replaced; appended when it is not .html).
 std::string pdf_path_for(const std::string& out_html);
 
 struct ReportResult {
   std::vector<std::string> inputs;
   std::string pdf;  // the PDF written, or empty
+  std::vector<std::string> tables;  // the CSVs written beside the page (per metre, F3080)
   nlohmann::json summary;
 };
 // gather_inputs + render_html, written atomically to out_html.

@@ -48,13 +48,27 @@ struct PlotBand {  // a shaded x interval behind the lines, e.g. a defect's chai
   double from = 0, to = 0;
   std::string label;  // tooltip (escaped)
 };
+struct PlotRefLine {  // a horizontal line across the plot: a limit, the nominal diameter
+  double y = 0;
+  std::string label;   // drawn at its right end (escaped)
+  std::string colour;  // SVG colour (pipescan's own constants)
+};
 struct PlotOptions {
   int width_px = 960, height_px = 300;
   std::string x_label = "chainage (m)", y_label = "ovality (%)";
   std::string title;  // accessible name of the plot (escaped)
+  std::vector<PlotRefLine> ref_lines;  // inside the y range
+  bool y_from_zero = true;  // y starts at 0 when nothing is negative (false: diameters near DN)
 };
-// An inline <svg> line plot: axes with 1-2-5 ticks over the data's range (y from 0 when all
-// values are >= 0), one polyline per run of finite points of each series, a legend, bands.
+// The y range and tick step a plot draws (the SVG and the PDF alike): the finite values of the
+// series and the reference lines, from 0 when all are >= 0 and y_from_zero, widened to ticks.
+struct PlotRange {
+  double xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY, xstep = 1, ystep = 1;
+  bool empty() const { return !std::isfinite(xmin); }
+};
+PlotRange plot_range(const std::vector<PlotSeries>& series, const PlotOptions& options);
+// An inline <svg> line plot: axes with 1-2-5 ticks over plot_range, one polyline per run of
+// finite points of each series, dashed reference lines, a legend, bands.
 // Coordinates are printed with fixed decimals, so the bytes depend only on the data.
 std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vector<PlotBand>& bands,
                           const PlotOptions& options);

@@ -1,0 +1,144 @@
+#pragma once
+// The report's engineering figures (docs/tools.md#report, "Engineering"): X (3-9 o'clock) and Y
+// (12-6) diameter, minimum bore, capacity loss and ovality along chainage from the defects tool's
+// ovality.csv; a per-metre table graded against configurable limits; the measured cross-section
+// at each major defect and at the survey's typical ring (ASTM F3080's "match to reference
+// image"); the F3080 export of 1,080 radial measurements per ring. Computation only: the page
+// (engineering_html.cpp) and the PDF (pdf_cairo.cpp) draw what this returns.
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "pipescan/report/summary.hpp"
+
+namespace pipescan::report {
+
+// Acceptance limits of the per-metre table. A figure above its limit fails; at or below passes.
+// None is set by a standard: they are the asset owner's, from report options or pipescan.yml.
+struct EngineeringLimits {
+  double ovality_pct = 5;            // ASTM F1216 ovality (Dmean - Dmin) / Dmean
+  double diameter_deviation_mm = 10;  // largest |D - DN| of the ring's smoothed diameters
+  double capacity_loss_pct = 5;      // 100 (1 - A / A_nominal)
+  double defect_height_mm = 10;      // a defect's height (either direction)
+};
+
+// One ring of ovality.csv: the figures the engineering plots and the table use (NaN when empty).
+struct SectionRow {
+  long frame = 0;
+  double chainage_m = 0;
+  double d_mean_mm = NAN, d_min_mm = NAN, d_max_mm = NAN, d_x_mm = NAN, d_y_mm = NAN;
+  double ovality_pct = NAN, area_change_pct = NAN;
+  bool unreliable = false;  // the ring crosses a low-confidence or unseen area
+  double capacity_loss_pct() const { return -area_change_pct; }
+  // The smoothed diameter furthest from DN, signed (negative: smaller than DN).
+  double diameter_deviation_mm(double nominal_mm) const;
+};
+struct SectionData {
+  std::string source;  // "ovality.csv" or "" (absent)
+  std::vector<SectionRow> rows;
+};
+// <derived>/ovality.csv (the defects tool); source empty when absent. Rings whose chainage lies in
+// one of `areas` are marked unreliable. DataError naming file, line and column for a bad file.
+SectionData read_sections(const std::string& derived_dir, const std::vector<UnmeasuredRow>& areas);
+
+// A grade: pass, fail, or not measured (no reliable ring in the bin / no figure).
+enum class Grade { Pass, Fail, NotMeasured };
+const char* grade_text(Grade g);
+Grade grade(double value, double limit);
+
+struct MetreRow {
+  double from_m = 0, to_m = 0;
+  int rings = 0, rings_left_out = 0;  // reliable rings, rings crossing unmeasured areas
+  double ovality_max_pct = NAN, diameter_deviation_mm = NAN, capacity_loss_max_pct = NAN, min_bore_mm = NAN;
+  double defect_height_max_mm = NAN;  // the highest defect overlapping the bin (NaN: none)
+  std::vector<int> defect_ids;
+  Grade ovality = Grade::NotMeasured, diameter = Grade::NotMeasured, capacity = Grade::NotMeasured,
+        defect = Grade::Pass, overall = Grade::NotMeasured;
+};
+// Bins of bin_m from floor(first chainage / bin_m) * bin_m: the extremes over the reliable rings,
+// the defects overlapping each bin, the grades against `limits`. Overall: fail when any figure
+// fails, else pass when the ring figures were measured, else not measured.
+std::vector<MetreRow> per_metre_table(const SectionData& sections, const std::vector<DefectRow>& defects,
+                                      double nominal_diameter_mm, const EngineeringLimits& limits, double bin_m);
+
+// A line plot for both the page and the PDF.
+struct EngineeringPlot {
+  std::string id;  // HTML anchor
+  std::string heading;
+  std::vector<PlotSeries> series;
+  PlotOptions options;
+  std::string caption;
+};
+// Diameters (X, Y, mean, minimum bore, DN as a line), capacity loss (%, the limit as a line) and
+// ovality (F1216, the limit as a line) along chainage, over the reliable rings.
+std::vector<EngineeringPlot> engineering_plots(const SectionData& sections, double nominal_diameter_mm,
+                                               const EngineeringLimits& limits);
+
+// ---- cross-sections from rings/profiles.csv
+struct RingProfile {
+  long frame = -1;
+  double chainage_m = NAN;
+  std::vector<double> clock_deg, radius_mm;  // a ray per entry; radius NaN when invalid
+};
+struct CrossSection {
+  std::string title;    // "defect 3: severe dimple, -25.00 mm at 1.320 m, 3:00"
+  std::string purpose;  // "defect" or "reference"
+  RingProfile ring;
+  double nominal_radius_mm = 0;
+  // Of the valid rays against the nominal circle: mean and largest |r - R_nom|, valid share.
+  double mean_offset_mm = NAN, max_offset_mm = NAN, valid_pct = 0;
+};
+
+// The F3080 resampling: n angles at 360 k / n deg from the ring's rays (linear between the two
+// rays either side; NaN when either is invalid or the ring has fewer than 3 valid rays).
+std::vector<double> resample_ring(const RingProfile& ring, int n);
+constexpr int kF3080Measurements = 1080;
+
+struct ProfilesPass {
+  std::vector<RingProfile> wanted;  // the asked frames found, in the asked order
+  long rings = 0, f3080_rows = 0;
+};
+// One pass over <derived>/rings/profiles.csv: keeps the rays of `frames`; with f3080_csv not
+// empty also writes there, per ring, kF3080Measurements rows `frame,chainage_m,index,clock_deg,
+// radius_mm,deviation_from_nominal_mm,valid` (chainage from rings.csv). Rays below min_confidence
+// are invalid. Returns wanted empty when profiles.csv is absent (and writes no CSV).
+ProfilesPass read_profiles(const std::string& derived_dir, const std::vector<long>& frames, double min_confidence,
+                           double nominal_diameter_mm, const std::string& f3080_csv);
+
+// The frames of the cross-sections: the ring nearest each major (severe, then moderate) defect's
+// peak among `worst`, at most max_sections; and the reference ring (the reliable ring whose mean
+// diameter is the median), -1 when there is no ovality data.
+struct SectionPick {
+  std::vector<long> defect_frames;
+  std::vector<DefectRow> defects;  // the defect of each frame
+  long reference_frame = -1;
+};
+SectionPick pick_sections(const SectionData& sections, const std::vector<DefectRow>& worst, int max_sections);
+std::vector<CrossSection> cross_sections(const SectionPick& pick, const std::vector<RingProfile>& profiles,
+                                         double nominal_diameter_mm);
+
+// <report.html> -> <report><suffix> beside it ("report_per_m.csv").
+std::string sibling_path(const std::string& out_html, const std::string& suffix);
+void write_per_metre_csv(const std::string& path, const std::vector<MetreRow>& rows, const EngineeringLimits& limits);
+
+// The page's "Engineering" sections (engineering_html.cpp): the stated limits, the plots, the
+// per-metre table, the cross-sections.
+struct EngineeringView {
+  EngineeringLimits limits;
+  double bin_m = 1;
+  bool f3080 = false;
+  std::string f3080_csv_name;  // shown on the page
+  SectionData sections;
+  std::vector<MetreRow> table;
+  std::vector<EngineeringPlot> plots;
+  std::vector<CrossSection> sections_at_defects;
+  std::vector<CrossSection> reference;  // at most one
+};
+std::string engineering_html(const EngineeringView& view, const ReportInputs& inputs);
+// The limits as one sentence, for the page and the PDF.
+std::string limits_text(const EngineeringLimits& limits, double bin_m);
+// An inline <svg> of a cross-section: the nominal circle dashed, the measured profile, clock labels.
+std::string svg_cross_section(const CrossSection& section, int size_px);
+
+}  // namespace pipescan::report
