@@ -228,7 +228,8 @@ TEST(ReportCli, ChromiumScreenshot) {
 
 // --pdf: report.pdf beside the page, checked page by page with poppler: A4 portrait pages with
 // the header and "page n of m", the heat-map sheets on landscape pages, every page rendered with
-// ink on it, the tables' text present (a hostile pipe_id is text, not markup).
+// ink on it, the tables' text present (a hostile pipe_id is text, not markup), the engineering
+// pages (--f3080 adds the reference match).
 TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install poppler-utils", "pdfinfo", "pdftotext", "pdftoppm");
   Derived d;
@@ -236,7 +237,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   auto h = run_tool("heatmap", "--no-exr --no-ply --no-vtk --sheet-length-m 0.25 " + q(d.dep) + " " + q(d.out + "/rings") +
                                    " " + q(d.out));
   ASSERT_EQ(h.exit_code, 0) << h.err;
-  auto r = d.report("--pdf");
+  auto r = d.report("--pdf --f3080");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string pdf = d.out + "/report.pdf";
   ASSERT_TRUE(fs::exists(pdf));
@@ -269,6 +270,11 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   const std::string all = run_shell("pdftotext " + q(pdf) + " -").out;
   for (const char* s : {"Deployment", "Summary", "Worst defects", "Ovality along chainage", "severe", "Coverage"})
     EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
+  // The engineering pages (vectors, so their labels are text): plots, table, limits, sections.
+  for (const char* s : {"Engineering", "Diameters along chainage", "Cross-sectional area: capacity loss", "Per-metre table",
+                        "Ovality (ASTM F1216) against the limit", "Cross-sections at the major defects",
+                        "match to reference image", "FAIL", "ASTM F1216 ovality 5 %", "limit 5.00 %", "DN 445.0 mm"})
+    EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
   // Rendered: every page has ink (not blank), the sheets' pages colour.
   const std::string prefix = d.t.file("page");
   auto png = run_shell("pdftoppm -r 30 -png " + q(pdf) + " " + q(prefix));
@@ -294,7 +300,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   // A rerun a second later gives the same bytes (the PDF's dates are the survey's, not the clock's).
   const std::string first = read_file(pdf);
   std::this_thread::sleep_for(std::chrono::milliseconds(1100));
-  auto again = d.report("--pdf");
+  auto again = d.report("--pdf --f3080");
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_TRUE(read_file(pdf) == first) << "report.pdf differs between two runs";
 }
@@ -403,16 +409,4 @@ TEST(ReportCli, F3080ExportAndReferenceMatch) {
   EXPECT_EQ(none.exit_code, 1);
   EXPECT_NE(none.err.find("profiles.csv"), std::string::npos) << none.err;
   EXPECT_FALSE(fs::exists(bare.file("r.html")));
-}
-
-TEST(ReportCli, PdfHasTheEngineeringPages) {
-  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install poppler-utils", "pdftotext");
-  Derived d;
-  auto r = d.report("--pdf --f3080");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string all = run_shell("pdftotext " + q(d.out + "/report.pdf") + " -").out;
-  for (const char* s : {"Engineering", "Diameters along chainage", "Cross-sectional area: capacity loss", "Per-metre table",
-                        "Ovality (ASTM F1216) against the limit", "Cross-sections at the major defects",
-                        "match to reference image", "FAIL", "ASTM F1216 ovality 5 %", "limit 5.00 %", "DN 445.0 mm"})
-    EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
 }

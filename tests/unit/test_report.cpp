@@ -253,10 +253,16 @@ TEST(ReportPage, SharedStyleHeadAndFoot) {
       "margin-top:0}table{border-collapse:collapse;font-size:0.9em}th,td{border:1px solid #ccc;padding:3px 8px;"
       "text-align:left}table.kv th{background:#f3f3f3;font-weight:normal;width:14em}table.list th{background:#f3f3f3}"
       "td.num{text-align:right;font-variant-numeric:tabular-nums}tr.severe td{background:#fbe3e1}tr.moderate "
-      "td{background:#fdf1dc}figure{margin:0.6em 0}figcaption{color:#555;font-size:0.85em}img.sheet{max-width:100%;"
+      "td{background:#fdf1dc}td.fail{background:#fbe3e1;color:#8b0000;font-weight:bold}td.pass{color:#1a6a1a}"
+      "td.unmeasured{color:#777}figure.section{display:inline-block;vertical-align:top;width:330px;"
+      "margin:0.4em 0.6em 0.4em 0}h3{font-size:1em;margin-top:1.2em}figure{margin:0.6em 0}figcaption{color:#555;font-size:0.85em}img.sheet{max-width:100%;"
       "height:auto;border:1px solid #ccc}svg.plot{max-width:100%;height:auto;font-size:12px;font-family:sans-serif}"
       ".none{color:#777;font-style:italic}footer{margin-top:2em;color:#777;font-size:0.8em}";
-  EXPECT_EQ(report::page_style("tr.severe td{background:#fbe3e1}tr.moderate td{background:#fdf1dc}"), report_css);
+  EXPECT_EQ(report::page_style("tr.severe td{background:#fbe3e1}tr.moderate td{background:#fdf1dc}td.fail{background:"
+                               "#fbe3e1;color:#8b0000;font-weight:bold}td.pass{color:#1a6a1a}td.unmeasured{color:#777}"
+                               "figure.section{display:inline-block;vertical-align:top;width:330px;margin:0.4em 0.6em "
+                               "0.4em 0}h3{font-size:1em;margin-top:1.2em}"),
+            report_css);
   const std::string css = report::page_style("ROWS", "IMAGES");
   EXPECT_NE(css.find("tabular-nums}ROWS"), std::string::npos);
   EXPECT_NE(css.find("border:1px solid #ccc}IMAGES"), std::string::npos);

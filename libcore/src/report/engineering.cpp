@@ -63,8 +63,11 @@ SectionData read_sections(const std::string& derived_dir, const std::vector<Unme
     s.d_y_mm = cell(4);
     s.ovality_pct = cell(5);
     s.area_change_pct = cell(6);
+    double gap_deg = 0;
     for (const UnmeasuredRow& a : areas)
-      if (s.chainage_m >= a.chainage_start_m - 1e-9 && s.chainage_m <= a.chainage_end_m + 1e-9) s.unreliable = true;
+      if (s.chainage_m >= a.chainage_start_m - 1e-9 && s.chainage_m <= a.chainage_end_m + 1e-9)
+        gap_deg += std::fmod(a.clock_end_deg - a.clock_start_deg + 360.0, 360.0);
+    s.unreliable = gap_deg >= kBridgedGapDeg;
     d.rows.push_back(s);
   }
   return d;
@@ -97,8 +100,11 @@ std::vector<MetreRow> per_metre_table(const SectionData& sections, const std::ve
     m.to_m = double(k + 1) * bin_m;
     out.push_back(m);
   }
+  std::vector<double> sx(out.size(), 0), sy(out.size(), 0);
+  std::vector<int> nx(out.size(), 0), ny(out.size(), 0);
   for (const SectionRow& s : sections.rows) {
-    MetreRow& m = out[size_t(long(std::floor(s.chainage_m / bin_m + 1e-9)) - first)];
+    const size_t bin = size_t(long(std::floor(s.chainage_m / bin_m + 1e-9)) - first);
+    MetreRow& m = out[bin];
     if (s.unreliable) {
       ++m.rings_left_out;
       continue;
@@ -107,10 +113,15 @@ std::vector<MetreRow> per_metre_table(const SectionData& sections, const std::ve
     m.ovality_max_pct = max_nan(m.ovality_max_pct, s.ovality_pct);
     m.capacity_loss_max_pct = max_nan(m.capacity_loss_max_pct, s.capacity_loss_pct());
     m.min_bore_mm = min_nan(m.min_bore_mm, s.d_min_mm);
+    if (std::isfinite(s.d_x_mm)) sx[bin] += s.d_x_mm, ++nx[bin];
+    if (std::isfinite(s.d_y_mm)) sy[bin] += s.d_y_mm, ++ny[bin];
     const double dev = s.diameter_deviation_mm(nominal_mm);
     if (std::isfinite(dev) && !(std::fabs(dev) <= std::fabs(m.diameter_deviation_mm))) m.diameter_deviation_mm = dev;
   }
-  for (MetreRow& m : out) {
+  for (size_t i = 0; i < out.size(); ++i) {
+    MetreRow& m = out[i];
+    if (nx[i]) m.d_x_mean_mm = sx[i] / nx[i];
+    if (ny[i]) m.d_y_mean_mm = sy[i] / ny[i];
     for (const DefectRow& d : defects)
       if (d.chainage_end_m >= m.from_m && d.chainage_start_m < m.to_m) {
         m.defect_ids.push_back(d.id);
@@ -325,7 +336,7 @@ CrossSection make_section(const RingProfile& ring, double nominal_mm) {
 }  // namespace
 
 std::vector<CrossSection> cross_sections(const SectionPick& pick, const std::vector<RingProfile>& profiles,
-                                         double nominal_mm) {
+                                         double nominal_mm, double exaggeration) {
   std::vector<CrossSection> out;
   auto find = [&](long frame) -> const RingProfile* {
     for (const RingProfile& p : profiles)
@@ -337,6 +348,7 @@ std::vector<CrossSection> cross_sections(const SectionPick& pick, const std::vec
     if (!p) continue;
     const DefectRow& d = pick.defects[i];
     CrossSection c = make_section(*p, nominal_mm);
+    c.exaggeration = exaggeration;
     c.purpose = "defect";
     c.title = "defect " + std::to_string(d.id) + ": " + d.severity + " " + d.type + ", peak " + fixed_text(d.peak_mm, 2) +
               " mm at " + fixed_text(d.peak_chainage_m, 3) + " m, " + d.peak_clock;
@@ -344,6 +356,7 @@ std::vector<CrossSection> cross_sections(const SectionPick& pick, const std::vec
   }
   if (const RingProfile* p = pick.reference_frame >= 0 ? find(pick.reference_frame) : nullptr) {
     CrossSection c = make_section(*p, nominal_mm);
+    c.exaggeration = exaggeration;
     c.purpose = "reference";
     c.title = "reference: nominal circle DN " + fixed_text(nominal_mm, 1) + " mm on the measured profile";
     out.push_back(std::move(c));
@@ -360,7 +373,7 @@ std::string sibling_path(const std::string& out_html, const std::string& suffix)
 
 void write_per_metre_csv(const std::string& path, const std::vector<MetreRow>& rows, const EngineeringLimits& lim) {
   io::CsvWriter w(path, {"chainage_from_m", "chainage_to_m", "rings", "rings_left_out", "ovality_max_pct", "ovality",
-                         "diameter_deviation_mm", "diameter", "capacity_loss_max_pct", "capacity", "min_bore_mm",
+                         "diameter_deviation_mm", "diameter", "capacity_loss_max_pct", "capacity", "min_bore_mm", "d_x_mean_mm", "d_y_mean_mm",
                          "defect_height_max_mm", "defect", "defect_ids", "overall", "ovality_limit_pct",
                          "diameter_deviation_limit_mm", "capacity_loss_limit_pct", "defect_height_limit_mm"});
   auto cell = [](double v, int d) { return std::isfinite(v) ? io::format_fixed(v, d) : std::string(); };
@@ -370,7 +383,7 @@ void write_per_metre_csv(const std::string& path, const std::vector<MetreRow>& r
     for (int id : m.defect_ids) ids += (ids.empty() ? "" : " ") + std::to_string(id);
     w.row({io::format_fixed(m.from_m, 3), io::format_fixed(m.to_m, 3), std::to_string(m.rings),
            std::to_string(m.rings_left_out), cell(m.ovality_max_pct, 4), g(m.ovality), cell(m.diameter_deviation_mm, 3),
-           g(m.diameter), cell(m.capacity_loss_max_pct, 4), g(m.capacity), cell(m.min_bore_mm, 3),
+           g(m.diameter), cell(m.capacity_loss_max_pct, 4), g(m.capacity), cell(m.min_bore_mm, 3), cell(m.d_x_mean_mm, 3), cell(m.d_y_mean_mm, 3),
            cell(m.defect_height_max_mm, 3), g(m.defect), ids, g(m.overall), io::format_double(lim.ovality_pct),
            io::format_double(lim.diameter_deviation_mm), io::format_double(lim.capacity_loss_pct),
            io::format_double(lim.defect_height_mm)});

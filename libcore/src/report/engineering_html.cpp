@@ -31,7 +31,7 @@ void table_html(std::ostringstream& h, const EngineeringView& v) {
     << " failing. Each figure is the bin's worst over its rings (rings crossing low-confidence or unseen areas left "
        "out and counted); a defect counts in every bin its extent overlaps.</p>\n";
   h << "<table class=\"list\">\n<tr><th>chainage (m)</th><th>rings</th><th>left out</th><th>ovality max (%)</th><th></th>"
-       "<th>diameter deviation (mm)</th><th></th><th>capacity loss max (%)</th><th></th><th>minimum bore (mm)</th>"
+       "<th>diameter deviation (mm)</th><th></th><th>capacity loss max (%)</th><th></th><th>minimum bore (mm)</th><th>X / Y mean (mm)</th>"
        "<th>defect height max (mm)</th><th>defects</th><th></th><th>overall</th></tr>\n";
   for (const MetreRow& m : v.table) {
     std::string ids;
@@ -40,6 +40,7 @@ void table_html(std::ostringstream& h, const EngineeringView& v) {
       << num_td(m.rings_left_out ? std::to_string(m.rings_left_out) : "") << num_td(or_blank(m.ovality_max_pct, 2))
       << grade_td(m.ovality) << num_td(or_blank(m.diameter_deviation_mm, 2)) << grade_td(m.diameter)
       << num_td(or_blank(m.capacity_loss_max_pct, 2)) << grade_td(m.capacity) << num_td(or_blank(m.min_bore_mm, 1))
+      << num_td(or_blank(m.d_x_mean_mm, 1) + " / " + or_blank(m.d_y_mean_mm, 1))
       << num_td(or_blank(m.defect_height_max_mm, 2)) << "<td>" << ids << "</td>" << grade_td(m.defect)
       << grade_td(m.overall) << "</tr>\n";
   }
@@ -65,12 +66,17 @@ std::string limits_text(const EngineeringLimits& l, double bin_m) {
          "--capacity-loss-limit-pct, --defect-height-limit-mm, --table-bin-m or pipescan.yml's options: report.";
 }
 
+std::string scale_text(double exaggeration) {
+  if (exaggeration == 1) return "true scale";
+  return "deviation from the nominal circle drawn x" + io::format_double(exaggeration);
+}
+
 std::string svg_cross_section(const CrossSection& c, int size_px) {
   std::ostringstream s;
   const double cx = size_px / 2.0, cy = size_px / 2.0;
   double rmax = c.nominal_radius_mm;
   for (double r : c.ring.radius_mm)
-    if (std::isfinite(r)) rmax = std::max(rmax, r);
+    if (std::isfinite(r)) rmax = std::max(rmax, c.drawn_radius_mm(r));
   const double k = (size_px / 2.0 - 28) / std::max(rmax, 1e-6);
   // Clock angle: 0 at the crown, clockwise looking toward increasing chainage (docs/layout.md).
   auto X = [&](double clock, double r) { return cx + k * r * std::sin(clock * M_PI / 180); };
@@ -98,7 +104,8 @@ std::string svg_cross_section(const CrossSection& c, int size_px) {
       if (!runs.back().empty()) runs.emplace_back();
       continue;
     }
-    runs.back() += (runs.back().empty() ? "" : " ") + fixed(X(cl[i], rr[i]), 1) + "," + fixed(Y(cl[i], rr[i]), 1);
+    runs.back() += (runs.back().empty() ? "" : " ") + fixed(X(cl[i], c.drawn_radius_mm(rr[i])), 1) + "," +
+                     fixed(Y(cl[i], c.drawn_radius_mm(rr[i])), 1);
   }
   for (const std::string& run : runs)
     if (!run.empty())
@@ -127,14 +134,16 @@ std::string engineering_html(const EngineeringView& v, const ReportInputs& in) {
     h << "<p class=\"none\">no severe or moderate defect" << (in.defects.source.empty() ? " (no defect table)" : "")
       << "</p>\n";
   else
-    h << "<p>the ring nearest each severe or moderate defect's peak, true scale, with the nominal circle (DN "
+    h << "<p>the ring nearest each severe or moderate defect's peak, " << scale_text(v.exaggeration)
+      << ", with the nominal circle (DN "
       << html_escape(io::format_double(in.meta.nominal_diameter_mm)) << " mm) on the pipe axis raycast fitted</p>\n";
   for (const CrossSection& c : v.sections_at_defects) section_figure(h, c);
   if (v.f3080) {
     h << "<h3 id=\"f3080\">ASTM F3080: match to reference image</h3>\n";
     h << "<p>The nominal shape drawn from the entered diameter (deployment.yml, DN "
       << html_escape(io::format_double(in.meta.nominal_diameter_mm))
-      << " mm) over the survey's typical measured profile (the ring of median mean diameter). The "
+      << " mm) over the survey's typical measured profile (the ring of median mean diameter, " << scale_text(v.exaggeration)
+      << "). The "
       << kF3080Measurements << " radial measurements per ring (resampled from raycast's rays, linear between the two "
          "either side; blank where either is invalid) are in "
       << html_escape(v.f3080_csv_name) << ".</p>\n";

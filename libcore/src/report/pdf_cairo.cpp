@@ -264,7 +264,7 @@ class Pdf {
     const double size = std::min(w, kSectionH - 40), cx = x0 + w / 2, cy = y0 + size / 2;
     double rmax = c.nominal_radius_mm;
     for (double r : c.ring.radius_mm)
-      if (std::isfinite(r)) rmax = std::max(rmax, r);
+      if (std::isfinite(r)) rmax = std::max(rmax, c.drawn_radius_mm(r));
     const double k = (size / 2 - 14) / std::max(rmax, 1e-6);
     auto X = [&](double clock, double r) { return cx + k * r * std::sin(clock * M_PI / 180); };
     auto Y = [&](double clock, double r) { return cy - k * r * std::cos(clock * M_PI / 180); };
@@ -290,8 +290,8 @@ class Pdf {
         pen = whole = false;
         continue;
       }
-      if (pen) cairo_line_to(cr_, X(cl[i], rr[i]), Y(cl[i], rr[i]));
-      else cairo_move_to(cr_, X(cl[i], rr[i]), Y(cl[i], rr[i]));
+      if (pen) cairo_line_to(cr_, X(cl[i], c.drawn_radius_mm(rr[i])), Y(cl[i], c.drawn_radius_mm(rr[i])));
+      else cairo_move_to(cr_, X(cl[i], c.drawn_radius_mm(rr[i])), Y(cl[i], c.drawn_radius_mm(rr[i])));
       pen = true;
     }
     if (whole) cairo_close_path(cr_);
@@ -484,8 +484,8 @@ void engineering_blocks(std::vector<Block>& b, const EngineeringView& v, const R
   heading("Per-metre table");
   Table t;
   t.header = {"chainage (m)", "rings (left out)", "ovality max (%)", "diameter dev. (mm)", "capacity loss (%)",
-              "min. bore (mm)", "defect height (mm)", "defects", "overall"};
-  t.widths = {0.15, 0.09, 0.11, 0.12, 0.11, 0.09, 0.11, 0.1, 0.12};
+              "min. bore (mm)", "X / Y mean (mm)", "defect height (mm)", "defects", "overall"};
+  t.widths = {0.14, 0.08, 0.1, 0.1, 0.1, 0.08, 0.12, 0.1, 0.08, 0.1};
   auto fig = [](double v, int d, Grade g) {
     return (std::isfinite(v) ? fixed_text(v, d) : std::string()) + (g == Grade::Fail ? " FAIL" : "");
   };
@@ -496,6 +496,8 @@ void engineering_blocks(std::vector<Block>& b, const EngineeringView& v, const R
                       std::to_string(m.rings) + (m.rings_left_out ? " (" + std::to_string(m.rings_left_out) + ")" : ""),
                       fig(m.ovality_max_pct, 2, m.ovality), fig(m.diameter_deviation_mm, 2, m.diameter),
                       fig(m.capacity_loss_max_pct, 2, m.capacity), std::isfinite(m.min_bore_mm) ? fixed_text(m.min_bore_mm, 1) : "",
+                      (std::isfinite(m.d_x_mean_mm) ? fixed_text(m.d_x_mean_mm, 1) : "") + " / " +
+                          (std::isfinite(m.d_y_mean_mm) ? fixed_text(m.d_y_mean_mm, 1) : ""),
                       fig(m.defect_height_max_mm, 2, m.defect), ids, grade_text(m.overall)});
   }
   b.push_back(make_block(Block::TableBlock, "", std::move(t)));
@@ -511,13 +513,15 @@ void engineering_blocks(std::vector<Block>& b, const EngineeringView& v, const R
   if (v.sections_at_defects.empty())
     text("no severe or moderate defect");
   else
-    text("the ring nearest each severe or moderate defect's peak, true scale, with the nominal circle (dashed, DN " +
+    text("the ring nearest each severe or moderate defect's peak, " + scale_text(v.exaggeration) +
+         ", with the nominal circle (dashed, DN " +
          io::format_double(in.meta.nominal_diameter_mm) + " mm) on the fitted pipe axis");
   sections(v.sections_at_defects);
   if (v.f3080) {
     heading("ASTM F3080: match to reference image");
     text("The nominal shape from the entered diameter (DN " + io::format_double(in.meta.nominal_diameter_mm) +
-         " mm) over the survey's typical measured profile (the ring of median mean diameter); " +
+         " mm) over the survey's typical measured profile (the ring of median mean diameter, " + scale_text(v.exaggeration) +
+         "); " +
          std::to_string(kF3080Measurements) + " radial measurements per ring in " + v.f3080_csv_name + ".");
     sections(v.reference);
   }

@@ -28,6 +28,8 @@ void ReportOptions::register_options(cli::OptionSet& set) {
           "per-metre table: a defect higher than this (either direction) fails the bins it overlaps", 0.0, 5000.0);
   set.add("table-bin-m", table_bin_m, "m", "length of the per-metre table's bins", 0.01, 1000.0);
   set.add("cross-sections", cross_sections, "", "cross-section plots at the severe and moderate defects (at most)", 0, 1000);
+  set.add("section-exaggeration", section_exaggeration, "",
+          "cross-sections: deviation from the nominal circle drawn this many times (1: true scale)", 1.0, 100.0);
   set.flag("f3080", f3080,
            "ASTM F3080 mode: <report>_f3080.csv with 1080 radial measurements per ring and a match to reference image");
 }
@@ -37,6 +39,7 @@ EngineeringView build_engineering(const ReportInputs& in, const ReportOptions& o
   v.limits = opt.limits;
   v.bin_m = opt.table_bin_m;
   v.f3080 = opt.f3080;
+  v.exaggeration = opt.section_exaggeration;
   v.f3080_csv_name = std::filesystem::path(f3080_csv).filename().string();
   const double dn = in.meta.nominal_diameter_mm;
   v.sections = read_sections(in.derived_dir, in.defects.unmeasured);
@@ -51,8 +54,8 @@ EngineeringView build_engineering(const ReportInputs& in, const ReportOptions& o
   SectionPick defects_only = pick, reference_only;
   defects_only.reference_frame = -1;
   reference_only.reference_frame = opt.f3080 ? pick.reference_frame : -1;
-  v.sections_at_defects = cross_sections(defects_only, pass.wanted, dn);
-  v.reference = cross_sections(reference_only, pass.wanted, dn);
+  v.sections_at_defects = cross_sections(defects_only, pass.wanted, dn, v.exaggeration);
+  v.reference = cross_sections(reference_only, pass.wanted, dn, v.exaggeration);
   if (!f3080_csv.empty())
     log::info("F3080: " + std::to_string(pass.rings) + " rings x " + std::to_string(kF3080Measurements) +
               " radial measurements -> " + f3080_csv);

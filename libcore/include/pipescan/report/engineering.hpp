@@ -29,7 +29,7 @@ struct SectionRow {
   double chainage_m = 0;
   double d_mean_mm = NAN, d_min_mm = NAN, d_max_mm = NAN, d_x_mm = NAN, d_y_mm = NAN;
   double ovality_pct = NAN, area_change_pct = NAN;
-  bool unreliable = false;  // the ring crosses a low-confidence or unseen area
+  bool unreliable = false;  // the ring crosses low-confidence or unseen areas of kBridgedGapDeg or more
   double capacity_loss_pct() const { return -area_change_pct; }
   // The smoothed diameter furthest from DN, signed (negative: smaller than DN).
   double diameter_deviation_mm(double nominal_mm) const;
@@ -38,8 +38,13 @@ struct SectionData {
   std::string source;  // "ovality.csv" or "" (absent)
   std::vector<SectionRow> rows;
 };
-// <derived>/ovality.csv (the defects tool); source empty when absent. Rings whose chainage lies in
-// one of `areas` are marked unreliable. DataError naming file, line and column for a bad file.
+// ovality.csv leaves rays of low confidence out and smooths its diameters over +-15 deg: a gap in
+// the ring narrower than this is bridged inside that window (the thin unseen seams of a run);
+// a ring whose crossing low-confidence and unseen areas span this much clock angle or more is
+// left out of the engineering figures (the summary's ovality maximum leaves out every crossing).
+constexpr double kBridgedGapDeg = 10;
+// <derived>/ovality.csv (the defects tool); source empty when absent. Rings crossing `areas` by
+// kBridgedGapDeg or more are marked unreliable. DataError naming file, line and column for a bad file.
 SectionData read_sections(const std::string& derived_dir, const std::vector<UnmeasuredRow>& areas);
 
 // A grade: pass, fail, or not measured (no reliable ring in the bin / no figure).
@@ -51,6 +56,7 @@ struct MetreRow {
   double from_m = 0, to_m = 0;
   int rings = 0, rings_left_out = 0;  // reliable rings, rings crossing unmeasured areas
   double ovality_max_pct = NAN, diameter_deviation_mm = NAN, capacity_loss_max_pct = NAN, min_bore_mm = NAN;
+  double d_x_mean_mm = NAN, d_y_mean_mm = NAN;  // over the reliable rings with the figure
   double defect_height_max_mm = NAN;  // the highest defect overlapping the bin (NaN: none)
   std::vector<int> defect_ids;
   Grade ovality = Grade::NotMeasured, diameter = Grade::NotMeasured, capacity = Grade::NotMeasured,
@@ -86,6 +92,10 @@ struct CrossSection {
   std::string purpose;  // "defect" or "reference"
   RingProfile ring;
   double nominal_radius_mm = 0;
+  // Drawn radius R_nom + exaggeration (r - R_nom): 1 is true scale; more makes a few millimetres
+  // of a large pipe visible (the page says the factor).
+  double exaggeration = 1;
+  double drawn_radius_mm(double r) const { return nominal_radius_mm + exaggeration * (r - nominal_radius_mm); }
   // Of the valid rays against the nominal circle: mean and largest |r - R_nom|, valid share.
   double mean_offset_mm = NAN, max_offset_mm = NAN, valid_pct = 0;
 };
@@ -116,7 +126,7 @@ struct SectionPick {
 };
 SectionPick pick_sections(const SectionData& sections, const std::vector<DefectRow>& worst, int max_sections);
 std::vector<CrossSection> cross_sections(const SectionPick& pick, const std::vector<RingProfile>& profiles,
-                                         double nominal_diameter_mm);
+                                         double nominal_diameter_mm, double exaggeration = 1);
 
 // <report.html> -> <report><suffix> beside it ("report_per_m.csv").
 std::string sibling_path(const std::string& out_html, const std::string& suffix);
@@ -128,6 +138,7 @@ struct EngineeringView {
   EngineeringLimits limits;
   double bin_m = 1;
   bool f3080 = false;
+  double exaggeration = 1;  // of the cross-sections
   std::string f3080_csv_name;  // shown on the page
   SectionData sections;
   std::vector<MetreRow> table;
@@ -138,6 +149,8 @@ struct EngineeringView {
 std::string engineering_html(const EngineeringView& view, const ReportInputs& inputs);
 // The limits as one sentence, for the page and the PDF.
 std::string limits_text(const EngineeringLimits& limits, double bin_m);
+// "true scale", or "deviation from the nominal circle drawn x5".
+std::string scale_text(double exaggeration);
 // An inline <svg> of a cross-section: the nominal circle dashed, the measured profile, clock labels.
 std::string svg_cross_section(const CrossSection& section, int size_px);
 

@@ -25,6 +25,7 @@ struct ReportOptions {
   EngineeringLimits limits;  // the per-metre table's (report/engineering.hpp)
   double table_bin_m = 1;
   int cross_sections = 6;    // at most, at the severe and moderate defects
+  double section_exaggeration = 1;  // their radial scale (1: true scale)
   bool f3080 = false;        // ASTM F3080: <report>_f3080.csv and the reference match
   void register_options(cli::OptionSet& set);
 };

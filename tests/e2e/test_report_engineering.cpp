@@ -1,0 +1,127 @@
+// The report's engineering figures against truth on pipesim's clean oval pipe
+// (tests/data/scenes/clean-oval-445.yml: an ellipse of 453 x 437 mm, major axis at 120 deg, DN
+// 445): the F3080 export's 1080 radii per ring give the X (3-9) and Y (12-6) diameters and the
+// area of the ellipse; the per-metre table's capacity loss and minimum bore are the ellipse's.
+// The render is the defects end-to-end test's (same cache entry).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include "test_support.hpp"
+
+using namespace pipescan;
+
+namespace {
+
+using test::CsvTable;
+
+// pipesim + triangulate + raycast, cached across test processes: the same tag, scene and
+// arguments as tests/e2e/test_defects.cpp, so both use one render.
+std::string prepared_oval() {
+  const std::string scene = "clean-oval-445";
+  const std::string text = test::read_file(test::source_dir() + "/tests/data/scenes/" + scene + ".yml");
+  return test::cached_simulation("defects-" + scene, text, "--seed 1 --no-rgb", {"pipesim", "triangulate", "raycast"},
+                                 [](const std::string& dir) {
+                                   auto t = test::run_tool("triangulate", "-q '" + dir + "' '" + dir + "/derived/points.ply'");
+                                   if (t.exit_code != 0) ADD_FAILURE() << "triangulate failed: " << t.err;
+                                   if (t.exit_code != 0) return false;
+                                   auto r = test::run_tool("raycast", "-q '" + dir + "' '" + dir + "/derived/points.ply' '" +
+                                                                          dir + "/derived/rings'");
+                                   if (r.exit_code != 0) ADD_FAILURE() << "raycast failed: " << r.err;
+                                   return r.exit_code == 0;
+                                 });
+}
+
+// The ellipse's diameter through its centre at clock angle `clock_deg`.
+double ellipse_diameter(double a, double b, double axis_deg, double clock_deg) {
+  const double p = (clock_deg - axis_deg) * M_PI / 180;
+  return 2 * a * b / std::sqrt(b * b * std::cos(p) * std::cos(p) + a * a * std::sin(p) * std::sin(p));
+}
+
+double cell(const CsvTable& t, size_t row, const std::string& col) { return std::stod(t[row][size_t(test::csv_col(t, col))]); }
+
+}  // namespace
+
+TEST(ReportEngineeringE2E, OvalPipeDiametersAndAreaLossAgainstTruth) {
+  const std::string dep = prepared_oval();
+  ASSERT_FALSE(dep.empty());
+  test::TempDir tmp;
+  const std::string out = tmp.file("out");
+  auto d = test::run_tool("defects", "'" + dep + "' '" + dep + "/derived/rings' '" + out + "'");
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  // The rings stay where raycast wrote them: the report reads rings/ under its derived folder.
+  std::filesystem::create_directories(out + "/rings");
+  for (const char* f : {"rings.csv", "profiles.csv"})
+    std::filesystem::copy_file(dep + "/derived/rings/" + f, out + "/rings/" + f);
+  auto r = test::run_tool("report", "--f3080 '" + dep + "' '" + out + "' '" + out + "/report.html'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+
+  const double major = 453, minor = 437, axis = 120, dn = 445, a = major / 2, b = minor / 2;
+  const double truth_x = ellipse_diameter(a, b, axis, 90), truth_y = ellipse_diameter(a, b, axis, 0);
+  const double truth_loss = 100 * (1 - a * b / (dn * dn / 4));
+
+  // F3080: 1080 rows per ring; X and Y from the opposite radii, the area from the 1080 radii.
+  const CsvTable f = test::read_csv(out + "/report_f3080.csv");
+  std::map<long, std::vector<double>> rings;
+  for (size_t i = 1; i < f.size(); ++i) {
+    auto& v = rings[std::stol(f[i][0])];
+    v.push_back(f[i][size_t(test::csv_col(f, "radius_mm"))].empty() ? NAN : cell(f, i, "radius_mm"));
+  }
+  ASSERT_GT(rings.size(), 10u);
+  double w_x = 0, w_y = 0, w_area = 0, sum_x = 0, sum_y = 0;
+  for (const auto& [frame, v] : rings) {
+    ASSERT_EQ(v.size(), 1080u) << "frame " << frame;
+    // A few measurements are blank (the thin unseen seams): the nearest valid one within 2 deg,
+    // and the area over the valid ones with the gaps bridged linearly.
+    auto near = [&](int k) {
+      for (int d = 0; d <= 6; ++d)
+        for (int s : {k + d, k - d})
+          if (std::isfinite(v[size_t((s + 1080) % 1080)])) return v[size_t((s + 1080) % 1080)];
+      return double(NAN);
+    };
+    const double dx = near(270) + near(810), dy = near(0) + near(540);  // 90 + 270 deg, 0 + 180 deg
+    double area = 0;
+    for (int k = 0; k < 1080; ++k) {
+      double r = v[size_t(k)];
+      if (!std::isfinite(r)) {
+        int lo = k, hi = k;
+        while (!std::isfinite(v[size_t((lo + 1080) % 1080)]) && k - lo < 1080) --lo;
+        while (!std::isfinite(v[size_t(hi % 1080)]) && hi - k < 1080) ++hi;
+        const double a0 = v[size_t((lo + 1080) % 1080)], a1 = v[size_t(hi % 1080)];
+        r = a0 + (a1 - a0) * double(k - lo) / double(hi - lo);
+      }
+      area += 0.5 * r * r * (2 * M_PI / 1080);
+    }
+    ASSERT_TRUE(std::isfinite(dx) && std::isfinite(dy) && std::isfinite(area)) << "frame " << frame;
+    sum_x += dx, sum_y += dy;
+    w_x = std::max(w_x, std::abs(dx - truth_x));
+    w_y = std::max(w_y, std::abs(dy - truth_y));
+    w_area = std::max(w_area, std::abs(100 * (1 - area / (M_PI * dn * dn / 4)) - truth_loss));
+  }
+  // Per-metre: the bin's capacity loss and minimum bore against the ellipse's.
+  const CsvTable pm = test::read_csv(out + "/report_per_m.csv");
+  ASSERT_EQ(pm.size(), 2u);  // one metre
+  const double loss = cell(pm, 1, "capacity_loss_max_pct"), bore = cell(pm, 1, "min_bore_mm");
+  const double tx = cell(pm, 1, "d_x_mean_mm"), ty = cell(pm, 1, "d_y_mean_mm");
+  const double n = double(rings.size()), fx = sum_x / n, fy = sum_y / n;
+  std::printf("%zu rings: F3080 X mean %.3f worst %.3f mm off (truth %.2f), Y mean %.3f worst %.3f mm off (truth %.2f), "
+              "area loss worst %.3f pp off (truth %.3f %%); per-metre X %.3f, Y %.3f mm, capacity loss %.3f %%, "
+              "minimum bore %.2f mm (truth %.1f)\n",
+              rings.size(), fx, w_x, truth_x, fy, w_y, truth_y, w_area, truth_loss, tx, ty, loss, bore, minor);
+  EXPECT_NEAR(tx, truth_x, 0.5);  // the table's (ovality.csv's smoothed diameters)
+  EXPECT_NEAR(ty, truth_y, 0.5);
+  EXPECT_NEAR(fx, truth_x, 0.5);  // the F3080 radii, raw per ring: their mean
+  EXPECT_NEAR(fy, truth_y, 0.5);
+  EXPECT_LT(w_x, 1.5);  // one ring's two raw rays: the 0.25 mm RMS wall and the ray noise
+  EXPECT_LT(w_y, 1.5);
+  EXPECT_LT(w_area, 0.2);
+  EXPECT_NEAR(loss, truth_loss, 0.2);
+  EXPECT_NEAR(bore, minor, 0.5);
+  EXPECT_EQ(pm[1][size_t(test::csv_col(pm, "ovality"))], "pass");  // 1.8 % against the 5 % default
+  const std::string html = test::read_file(out + "/report.html");
+  EXPECT_NE(html.find("ASTM F3080: match to reference image"), std::string::npos);
+}
