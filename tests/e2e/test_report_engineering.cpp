@@ -2,7 +2,8 @@
 // (tests/data/scenes/clean-oval-445.yml: an ellipse of 453 x 437 mm, major axis at 120 deg, DN
 // 445): the F3080 export's 1080 radii per ring give the X (3-9) and Y (12-6) diameters and the
 // area of the ellipse; the per-metre table's capacity loss and minimum bore are the ellipse's.
-// The render is the defects end-to-end test's (same cache entry).
+// The render is the defects end-to-end test's (same cache entry): about 1 s of its own once that
+// render is cached (the 25-frame render itself about 8 s).
 #include <gtest/gtest.h>
 
 #include <cmath>
