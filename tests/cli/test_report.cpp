@@ -89,7 +89,8 @@ TEST(ReportCli, SelfContainedEscapedAndDeterministic) {
   EXPECT_EQ(html.find("url("), std::string::npos);
   // Every src is a data: URI; the one sheet is embedded byte for byte.
   EXPECT_EQ(count(html, "src=\""), count(html, "src=\"data:image/png;base64,"));
-  ASSERT_EQ(count(html, "src=\"data:image/png;base64,"), 1u);
+  ASSERT_EQ(count(html, "src=\"data:image/png;base64,"), 2u);  // the heat-map sheet and the true-colour sheet
+  EXPECT_NE(html.find("alt=\"true-colour colour_001.png\" src=\"data:image/png;base64,"), std::string::npos);
   const std::string sheet = read_file(d.out + "/heatmap/sheet_001.png");
   EXPECT_NE(html.find("src=\"data:image/png;base64," + report::base64(sheet) + "\""), std::string::npos);
   // The pipe_id from deployment.yml, escaped everywhere it appears (title, heading, table).
@@ -227,7 +228,7 @@ TEST(ReportCli, ChromiumScreenshot) {
 }
 
 // --pdf: report.pdf beside the page, checked page by page with poppler: A4 portrait pages with
-// the header and "page n of m", the heat-map sheets on landscape pages, every page rendered with
+// the header and "page n of m", the heat-map sheets and the true-colour sheet on landscape pages, every page rendered with
 // ink on it, the tables' text present (a hostile pipe_id is text, not markup), the engineering
 // pages (--f3080 adds the reference match).
 TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
@@ -247,7 +248,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   std::smatch m;
   ASSERT_TRUE(std::regex_search(info.out, m, std::regex("Pages:\\s+([0-9]+)"))) << info.out;
   const int pages = std::stoi(m[1].str());
-  EXPECT_GE(pages, 4) << info.out;  // at least one portrait page and the three sheets
+  EXPECT_GE(pages, 5) << info.out;  // at least one portrait page, the three sheets and the true-colour sheet
   // Page sizes: portrait A4 first, the last three landscape.
   std::vector<std::pair<double, double>> size;
   const std::regex re("Page\\s+[0-9]+ size:\\s+([0-9.]+) x ([0-9.]+) pts");
@@ -255,7 +256,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
     size.push_back({std::stod((*it)[1].str()), std::stod((*it)[2].str())});
   ASSERT_EQ(int(size.size()), pages) << info.out;
   for (int p = 0; p < pages; ++p) {
-    const bool landscape = p >= pages - 3;
+    const bool landscape = p >= pages - 4;
     EXPECT_NEAR(size[size_t(p)].first, landscape ? 841.89 : 595.28, 0.5) << "page " << p + 1;
     EXPECT_NEAR(size[size_t(p)].second, landscape ? 595.28 : 841.89, 0.5) << "page " << p + 1;
   }
@@ -294,7 +295,14 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
         colour += std::abs(int(c[0]) - int(c[2])) > 40;
       }
     EXPECT_GT(ink, 200) << n << " is blank";
-    if (img.cols > img.rows) EXPECT_GT(colour, 100) << n << ": a sheet page without the heat map";
+    const int page = std::stoi(n.substr(n.find('-') + 1));
+    if (img.cols > img.rows && page < pages) EXPECT_GT(colour, 100) << n << ": a sheet page without the heat map";
+    if (page == pages) {  // the true-colour sheet: the synthetic wall's (100, 110, 120)
+      const cv::Scalar mid = cv::mean(img(cv::Rect(img.cols / 2 - 5, img.rows / 2 - 5, 10, 10)));
+      EXPECT_NEAR(mid[0], 120, 8) << n << " blue";
+      EXPECT_NEAR(mid[1], 110, 8) << n << " green";
+      EXPECT_NEAR(mid[2], 100, 8) << n << " red";
+    }
   }
   EXPECT_EQ(rendered, pages);
   // A rerun a second later gives the same bytes (the PDF's dates are the survey's, not the clock's).

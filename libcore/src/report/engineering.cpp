@@ -247,7 +247,8 @@ void write_f3080_ring(io::CsvWriter& w, const RingProfile& ring, double nominal_
 }  // namespace
 
 ProfilesPass read_profiles(const std::string& derived_dir, const std::vector<long>& frames, double min_confidence,
-                           double nominal_mm, const std::string& f3080_csv) {
+                           double nominal_mm, const std::string& f3080_csv,
+                           const std::function<void(const RingProfile&)>& on_ring) {
   ProfilesPass pass;
   const std::string path = derived_dir + "/rings/profiles.csv";
   if (!fs::exists(path)) return pass;
@@ -255,6 +256,9 @@ ProfilesPass read_profiles(const std::string& derived_dir, const std::vector<lon
   const std::set<long> wanted(frames.begin(), frames.end());
   std::map<long, RingProfile> kept;
   io::CsvReader r(path, {"frame", "ray", "clock_deg", "radius_mm", "deviation_mm", "confidence"});
+  const int c_red = r.column_index("red"), c_green = r.column_index("green"), c_blue = r.column_index("blue");
+  const bool colour = c_red >= 0 && c_green >= 0 && c_blue >= 0;
+  auto byte = [&](int c) { return (unsigned char)std::clamp(r.integer(size_t(c)), 0LL, 255LL); };
   std::unique_ptr<io::CsvWriter> w;
   if (!f3080_csv.empty())
     w = std::make_unique<io::CsvWriter>(f3080_csv, std::vector<std::string>{"frame", "chainage_m", "index", "clock_deg", "radius_mm",
@@ -269,6 +273,7 @@ ProfilesPass read_profiles(const std::string& derived_dir, const std::vector<lon
       write_f3080_ring(*w, cur, nominal_mm / 2);
       pass.f3080_rows += kF3080Measurements;
     }
+    if (on_ring) on_ring(cur);
     if (wanted.count(cur.frame)) kept[cur.frame] = cur;
   };
   while (r.next()) {
@@ -281,6 +286,7 @@ ProfilesPass read_profiles(const std::string& derived_dir, const std::vector<lon
     const bool valid = !r.empty_cell(3) && r.number(5) > 0 && r.number(5) >= min_confidence;
     cur.clock_deg.push_back(r.number(2));
     cur.radius_mm.push_back(valid ? r.number(3) : kNaN);
+    for (int c : {c_red, c_green, c_blue}) cur.rgb.push_back(colour ? byte(c) : 128);
   }
   flush();
   if (w) w->commit();
@@ -307,6 +313,11 @@ SectionPick pick_sections(const SectionData& sections, const std::vector<DefectR
   std::vector<const SectionRow*> ok;
   for (const SectionRow& s : sections.rows)
     if (!s.unreliable && std::isfinite(s.d_mean_mm)) ok.push_back(&s);
+  // Every ring crossing a wide unmeasured area (a blind arc along the whole run): the match is
+  // still drawn, on all the rings (the page lists the areas).
+  if (ok.empty())
+    for (const SectionRow& s : sections.rows)
+      if (std::isfinite(s.d_mean_mm)) ok.push_back(&s);
   if (!ok.empty()) {
     std::sort(ok.begin(), ok.end(), [](const SectionRow* a, const SectionRow* b) {
       return a->d_mean_mm != b->d_mean_mm ? a->d_mean_mm < b->d_mean_mm : a->frame < b->frame;

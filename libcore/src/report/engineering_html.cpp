@@ -54,7 +54,26 @@ void section_figure(std::ostringstream& h, const CrossSection& c) {
     << html_escape(where) << ", " << fixed(c.valid_pct, 0) << " % of rays valid; against the nominal circle: mean "
     << or_blank(c.mean_offset_mm, 2) << " mm, largest " << or_blank(c.max_offset_mm, 2) << " mm</figcaption></figure>\n";
 }
+void colour_html(std::ostringstream& h, const EngineeringView& v) {
+  h << "<h3 id=\"colour\">Unrolled true-colour sheets</h3>\n";
+  if (v.colour_sheets.empty()) {
+    h << "<p class=\"none\">" << html_escape(v.colour_note.empty() ? "not drawn (--colour-sheet-m 0)" : v.colour_note)
+      << "</p>\n";
+    return;
+  }
+  for (size_t i = 0; i < v.colour_sheets.size(); ++i) {
+    const HeatmapSheet& s = v.colour_sheets[i];
+    h << "<figure><img class=\"sheet\" alt=\"true-colour " << html_escape(s.name) << "\" src=\"data:image/png;base64,"
+      << base64(s.bytes) << "\">\n<figcaption>" << html_escape(colour_caption(i, v.colour_sheets.size(), s.name))
+      << "</figcaption></figure>\n";
+  }
+}
 }  // namespace
+
+std::string colour_caption(size_t i, size_t n, const std::string& name) {
+  return "true-colour sheet " + std::to_string(i + 1) + " of " + std::to_string(n) + " (" + name +
+         "): the rays' camera colour unrolled, chainage along, clock down (12 at the top), grey where no ray was valid";
+}
 
 std::string limits_text(const EngineeringLimits& l, double bin_m) {
   return "Limits of the per-metre table (a figure above its limit fails): ASTM F1216 ovality " +
@@ -138,6 +157,7 @@ std::string engineering_html(const EngineeringView& v, const ReportInputs& in) {
       << ", with the nominal circle (DN "
       << html_escape(io::format_double(in.meta.nominal_diameter_mm)) << " mm) on the pipe axis raycast fitted</p>\n";
   for (const CrossSection& c : v.sections_at_defects) section_figure(h, c);
+  colour_html(h, v);
   if (v.f3080) {
     h << "<h3 id=\"f3080\">ASTM F3080: match to reference image</h3>\n";
     h << "<p>The nominal shape drawn from the entered diameter (deployment.yml, DN "

@@ -384,6 +384,10 @@ class Pdf {
     for (size_t i = 0; i < blocks.size(); ++i) {
       double need = blocks[i].height;
       if (blocks[i].kind == Block::Heading && i + 1 < blocks.size()) need += blocks[i + 1].height;
+      // A heading, its sentence and the figure it introduces stay together.
+      if (blocks[i].kind == Block::Heading && i + 2 < blocks.size() && blocks[i + 1].kind == Block::Text &&
+          (blocks[i + 2].kind == Block::Plot || blocks[i + 2].kind == Block::Sections))
+        need += blocks[i + 2].height + kGap;
       if (y > 0 && y + need > body_h()) {
         pages.emplace_back();
         y = 0;
@@ -394,11 +398,11 @@ class Pdf {
     return pages;
   }
 
-  int write(std::vector<Block> blocks) {
+  int write(std::vector<Block> blocks, const std::vector<HeatmapSheet>& colour_sheets) {
     blocks = split_long(std::move(blocks));
     for (Block& b : blocks) measure(b);
     const auto pages = paginate(blocks);
-    const int total = int(pages.size() + in_.sheets.size());
+    const int total = int(pages.size() + in_.sheets.size() + colour_sheets.size());
     int n = 0;
     for (const auto& page : pages) {
       cairo_pdf_surface_set_size(surface_, kA4W, kA4H);
@@ -406,7 +410,13 @@ class Pdf {
       for (const auto& [b, y] : page) draw(*b, kMargin + kHeaderH + y);
       cairo_show_page(cr_);
     }
-    for (size_t i = 0; i < in_.sheets.size(); ++i) sheet_page(i, ++n, total);
+    for (size_t i = 0; i < in_.sheets.size(); ++i)
+      sheet_page(in_.sheets[i],
+                 "heat-map sheet " + std::to_string(i + 1) + " of " + std::to_string(in_.sheets.size()) + " (" +
+                     in_.sheets[i].name + "): radius deviation, blue inward, red outward, grey no data, hatched low confidence",
+                 ++n, total);
+    for (size_t i = 0; i < colour_sheets.size(); ++i)
+      sheet_page(colour_sheets[i], colour_caption(i, colour_sheets.size(), colour_sheets[i].name), ++n, total);
     cairo_surface_finish(surface_);
     if (cairo_surface_status(surface_) != CAIRO_STATUS_SUCCESS)
       throw DataError(path_, std::string("could not write the PDF: ") + cairo_status_to_string(cairo_surface_status(surface_)));
@@ -414,13 +424,13 @@ class Pdf {
   }
 
   // One landscape page per sheet: the PNG scaled to the page's width.
-  void sheet_page(size_t i, int page, int pages) {
+  void sheet_page(const HeatmapSheet& sheet, const std::string& caption, int page, int pages) {
     cairo_pdf_surface_set_size(surface_, kA4H, kA4W);
     header(page, pages, kA4H);
     struct Reader {
       const std::string* bytes;
       size_t at = 0;
-    } rd{&in_.sheets[i].bytes};
+    } rd{&sheet.bytes};
     cairo_surface_t* img = cairo_image_surface_create_from_png_stream(
         [](void* c, unsigned char* data, unsigned int len) {
           auto* r = static_cast<Reader*>(c);
@@ -432,7 +442,7 @@ class Pdf {
         &rd);
     if (cairo_surface_status(img) != CAIRO_STATUS_SUCCESS) {
       cairo_surface_destroy(img);
-      throw DataError(in_.sheets[i].name, "a PNG that cairo can read");
+      throw DataError(sheet.name, "a PNG that cairo can read");
     }
     const double iw = cairo_image_surface_get_width(img), ih = cairo_image_surface_get_height(img);
     const double aw = kA4H - 2 * kMargin, ah = kA4W - 2 * kMargin - kHeaderH - 14;
@@ -445,8 +455,7 @@ class Pdf {
     cairo_restore(cr_);
     cairo_surface_destroy(img);
     cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
-    draw_text("heat-map sheet " + std::to_string(i + 1) + " of " + std::to_string(in_.sheets.size()) + " (" +
-                  in_.sheets[i].name + "): radius deviation, blue inward, red outward, grey no data, hatched low confidence",
+    draw_text(caption,
               kMargin, kMargin + kHeaderH + ih * k + 4, aw, 8, false);
     cairo_show_page(cr_);
   }
@@ -517,12 +526,17 @@ void engineering_blocks(std::vector<Block>& b, const EngineeringView& v, const R
          ", with the nominal circle (dashed, DN " +
          io::format_double(in.meta.nominal_diameter_mm) + " mm) on the fitted pipe axis");
   sections(v.sections_at_defects);
+  heading("Unrolled true-colour sheets");
+  text(v.colour_sheets.empty() ? (v.colour_note.empty() ? std::string("not drawn (--colour-sheet-m 0)") : v.colour_note)
+                               : std::to_string(v.colour_sheets.size()) +
+                                     " sheet(s) on the last landscape pages: the rays' camera colour unrolled");
   if (v.f3080) {
     heading("ASTM F3080: match to reference image");
     text("The nominal shape from the entered diameter (DN " + io::format_double(in.meta.nominal_diameter_mm) +
          " mm) over the survey's typical measured profile (the ring of median mean diameter, " + scale_text(v.exaggeration) +
          "); " +
          std::to_string(kF3080Measurements) + " radial measurements per ring in " + v.f3080_csv_name + ".");
+    if (v.reference.empty()) text("no profile (no rings/profiles.csv)");
     sections(v.reference);
   }
 }
@@ -596,7 +610,7 @@ int write_pdf(const ReportInputs& in, const ReportOptions& opt, const std::strin
   int pages = 0;
   io::write_atomically(path, [&](const std::string& tmp) {
     Pdf pdf(tmp, in);
-    pages = pdf.write(content(in, opt, eng));
+    pages = pdf.write(content(in, opt, eng), eng ? eng->colour_sheets : std::vector<HeatmapSheet>{});
   });
   return pages;
 }

@@ -30,6 +30,8 @@ void ReportOptions::register_options(cli::OptionSet& set) {
   set.add("cross-sections", cross_sections, "", "cross-section plots at the severe and moderate defects (at most)", 0, 1000);
   set.add("section-exaggeration", section_exaggeration, "",
           "cross-sections: deviation from the nominal circle drawn this many times (1: true scale)", 1.0, 100.0);
+  set.add("colour-sheet-m", colour_sheet_m, "m",
+          "length of each unrolled true-colour sheet from the rays' camera colour (0: none)", 0.0, 1000.0);
   set.flag("f3080", f3080,
            "ASTM F3080 mode: <report>_f3080.csv with 1080 radial measurements per ring and a match to reference image");
 }
@@ -48,9 +50,16 @@ EngineeringView build_engineering(const ReportInputs& in, const ReportOptions& o
   const SectionPick pick = pick_sections(v.sections, worst_defects(in.defects.defects, size_t(opt.top)), opt.cross_sections);
   std::vector<long> frames = pick.defect_frames;
   if (opt.f3080 && pick.reference_frame >= 0) frames.push_back(pick.reference_frame);
-  if (frames.empty() && f3080_csv.empty()) return v;
+  const bool colour = opt.colour_sheet_m > 0 && in.chainage_min_m;
+  if (frames.empty() && f3080_csv.empty() && !colour) return v;
   const double min_conf = json_number(in.defects.info, "min_confidence").value_or(0.0);
-  const ProfilesPass pass = read_profiles(in.derived_dir, frames, min_conf, dn, f3080_csv);
+  ColourSheets sheets(colour ? *in.chainage_min_m : 0, colour ? *in.chainage_max_m : -1);
+  const ProfilesPass pass = read_profiles(in.derived_dir, frames, min_conf, dn, f3080_csv,
+                                          [&](const RingProfile& ring) { sheets.add(ring); });
+  if (colour && sheets.has_colour())
+    v.colour_sheets = sheets.sheets(opt.colour_sheet_m);
+  else if (colour)
+    v.colour_note = pass.rings ? "no colour: every ray is grey 128 (no RGB camera frames)" : "no rings/profiles.csv";
   SectionPick defects_only = pick, reference_only;
   defects_only.reference_frame = -1;
   reference_only.reference_frame = opt.f3080 ? pick.reference_frame : -1;
@@ -97,7 +106,7 @@ ReportResult run_report(const std::string& deployment, const std::string& derive
     log::info(std::to_string(pages) + " PDF pages -> " + r.pdf);
   }
   r.inputs = in.files;
-  if (!eng.sections_at_defects.empty() || !eng.reference.empty() || !f3080_csv.empty())
+  if (!eng.sections_at_defects.empty() || !eng.reference.empty() || !f3080_csv.empty() || !eng.colour_sheets.empty())
     r.inputs.push_back(derived_dir + "/rings/profiles.csv");
   size_t failing = 0;
   for (const MetreRow& m : eng.table) failing += m.overall == Grade::Fail;
@@ -112,7 +121,8 @@ ReportResult run_report(const std::string& deployment, const std::string& derive
                {"per_metre_bins", eng.table.size()},
                {"per_metre_failing", failing},
                {"cross_sections", eng.sections_at_defects.size()},
-               {"f3080", opt.f3080}};
+               {"f3080", opt.f3080},
+               {"colour_sheets", eng.colour_sheets.size()}};
   return r;
 }
 

@@ -6,6 +6,7 @@
 // image"); the F3080 export of 1,080 radial measurements per ring. Computation only: the page
 // (engineering_html.cpp) and the PDF (pdf_cairo.cpp) draw what this returns.
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -86,6 +87,7 @@ struct RingProfile {
   long frame = -1;
   double chainage_m = NAN;
   std::vector<double> clock_deg, radius_mm;  // a ray per entry; radius NaN when invalid
+  std::vector<unsigned char> rgb;            // 3 per ray (profiles.csv's red, green, blue)
 };
 struct CrossSection {
   std::string title;    // "defect 3: severe dimple, -25.00 mm at 1.320 m, 3:00"
@@ -113,8 +115,29 @@ struct ProfilesPass {
 // empty also writes there, per ring, kF3080Measurements rows `frame,chainage_m,index,clock_deg,
 // radius_mm,deviation_from_nominal_mm,valid` (chainage from rings.csv). Rays below min_confidence
 // are invalid. Returns wanted empty when profiles.csv is absent (and writes no CSV).
+// on_ring, when given, sees every ring (with its chainage) as it is read.
 ProfilesPass read_profiles(const std::string& derived_dir, const std::vector<long>& frames, double min_confidence,
-                           double nominal_diameter_mm, const std::string& f3080_csv);
+                           double nominal_diameter_mm, const std::string& f3080_csv,
+                           const std::function<void(const RingProfile&)>& on_ring = nullptr);
+
+// ---- the unrolled true-colour sheets (colour_sheet.cpp): the rays' camera colour on a grid of
+// kColourStepMm along chainage by 1 deg of clock, each cell the colour of the last ring in it,
+// a column without a ring filled from its neighbour within two cells; PNG sheets of sheet_m with
+// chainage along x and clock down y (12 at the top), the heat-map sheets' layout.
+constexpr double kColourStepMm = 5;
+class ColourSheets {
+ public:
+  ColourSheets(double from_m, double to_m);
+  void add(const RingProfile& ring);
+  bool has_colour() const { return coloured_ > 0; }  // a ray not grey 128 (an RGB camera)
+  std::vector<HeatmapSheet> sheets(double sheet_m) const;
+
+ private:
+  double from_m_ = 0;
+  long cols_ = 0;
+  long coloured_ = 0;
+  std::vector<unsigned char> rgb_, filled_;  // cols x 360
+};
 
 // The frames of the cross-sections: the ring nearest each major (severe, then moderate) defect's
 // peak among `worst`, at most max_sections; and the reference ring (the reliable ring whose mean
@@ -145,10 +168,14 @@ struct EngineeringView {
   std::vector<EngineeringPlot> plots;
   std::vector<CrossSection> sections_at_defects;
   std::vector<CrossSection> reference;  // at most one
+  std::vector<HeatmapSheet> colour_sheets;  // empty without colour
+  std::string colour_note;                  // why there are none
 };
 std::string engineering_html(const EngineeringView& view, const ReportInputs& inputs);
 // The limits as one sentence, for the page and the PDF.
 std::string limits_text(const EngineeringLimits& limits, double bin_m);
+// The caption of true-colour sheet i of n (the page's and the PDF's).
+std::string colour_caption(size_t i, size_t n, const std::string& name);
 // "true scale", or "deviation from the nominal circle drawn x5".
 std::string scale_text(double exaggeration);
 // An inline <svg> of a cross-section: the nominal circle dashed, the measured profile, clock labels.
