@@ -8,10 +8,13 @@
 #include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <cstring>
 #include <chrono>
 #include <regex>
 #include <thread>
 
+#include "pipescan/deploy/deployment.hpp"
 #include "pipescan/map/synthetic.hpp"
 #include "pipescan/report/summary.hpp"
 #include "test_support.hpp"
@@ -356,6 +359,10 @@ TEST(ReportCli, EngineeringTableGradesFlipAtTheLimits) {
                         "<figure class=\"section\">", "defect-height-limit-mm"})
     EXPECT_NE(html.find(s), std::string::npos) << s;
   EXPECT_EQ(html.find("match to reference image"), std::string::npos) << "F3080 only with --f3080";
+  // The synthetic deployment has no calibration and no colour frames: each listed defect's still says so.
+  EXPECT_NE(html.find("<h3 id=\"stills\">"), std::string::npos);
+  EXPECT_NE(html.find(": no calibration (calib/stereo.yml)"), std::string::npos);
+  EXPECT_EQ(html.find("alt=\"still_defect_"), std::string::npos);
   EXPECT_NE(html.find("severity by height as % of DN"), std::string::npos);
 
   // Each grade flips at its limit: the bump bin's figure (as the CSV rounds it) +- a little.
@@ -417,4 +424,57 @@ TEST(ReportCli, F3080ExportAndReferenceMatch) {
   EXPECT_EQ(none.exit_code, 1);
   EXPECT_NE(none.err.find("profiles.csv"), std::string::npos) << none.err;
   EXPECT_FALSE(fs::exists(bare.file("r.html")));
+}
+
+// The RGB still: a colour frame per ring with a red mark where a pinhole colour camera (calib
+// K3, R3 = I, T3 = 0) sees the wall at 3 o'clock on the ring 300 mm ahead, the bump's clock: the
+// listed severe bump's still is that frame, cropped around the mark, its extent outlined.
+TEST(ReportCli, RgbStillAtTheDefectShowsWhereTheCameraSawIt) {
+  Derived d;
+  deploy::StereoCalib cal;
+  cal.image_width = cal.rgb_width = 640;
+  cal.image_height = cal.rgb_height = 480;
+  cal.K1 = cal.K2 = cal.K3 = cv::Matx33d(200, 0, 320, 0, 200, 240, 0, 0, 1);
+  cal.D1 = cal.D2 = cal.D3 = cv::Mat::zeros(1, 5, CV_64F);
+  cal.R = cal.R3 = cv::Matx33d::eye();
+  cal.T = {-100, 0, 0};
+  cal.T3 = {0, 0, 0};
+  fs::create_directories(d.dep + "/calib");
+  deploy::write_stereo_yml(d.dep + "/calib/stereo.yml", cal);
+  fs::create_directories(d.dep + "/frames/rgb");
+  const cv::Point mark(320 + int(std::lround(200 * 222.5 / 300)), 240);  // clock 90 deg, r 222.5 mm, z 300 mm
+  for (int f = 0; f <= 150; ++f) {
+    cv::Mat3b img(480, 640, cv::Vec3b(128, 128, 128));
+    cv::circle(img, mark, 6, cv::Scalar(0, 0, 255), cv::FILLED);
+    ASSERT_TRUE(cv::imwrite(d.dep + "/frames/rgb/" + deploy::frame_file_name(f), img));
+  }
+  auto r = d.report();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string html = read_file(d.html);
+  std::smatch m;
+  const std::string pat = "alt=\"still_defect_([0-9]+)\\.png\" src=\"data:image/png;base64,([^\"]+)\"";
+  ASSERT_TRUE(std::regex_search(html, m, std::regex(pat))) << "no still";
+  // base64 back to bytes (the page's own encoder is tested elsewhere).
+  const std::string b64 = m[2].str();
+  std::vector<uchar> bytes;
+  int val = 0, bits = 0;
+  for (char c : b64) {
+    const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    const char* p = std::strchr(abc, c);
+    if (!p || c == '\0') continue;
+    val = (val << 6) | int(p - abc), bits += 6;
+    if (bits >= 8) bytes.push_back(uchar((val >> (bits - 8)) & 255)), bits -= 8;
+  }
+  const cv::Mat3b still = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  ASSERT_FALSE(still.empty());
+  EXPECT_LT(still.cols, 640) << "cropped";
+  int red = 0, yellow = 0;
+  for (int y = 0; y < still.rows; ++y)
+    for (int x = 0; x < still.cols; ++x) {
+      const cv::Vec3b c = still(y, x);
+      red += c[2] > 200 && c[1] < 60 && c[0] < 60;
+      yellow += c[2] > 200 && c[1] > 180 && c[0] < 60;
+    }
+  EXPECT_GT(red, 30) << "the mark at 3 o'clock is not in the still";
+  EXPECT_GT(yellow, 20) << "no outline";
 }

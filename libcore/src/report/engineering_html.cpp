@@ -54,6 +54,20 @@ void section_figure(std::ostringstream& h, const CrossSection& c) {
     << html_escape(where) << ", " << fixed(c.valid_pct, 0) << " % of rays valid; against the nominal circle: mean "
     << or_blank(c.mean_offset_mm, 2) << " mm, largest " << or_blank(c.max_offset_mm, 2) << " mm</figcaption></figure>\n";
 }
+void stills_html(std::ostringstream& h, const EngineeringView& v) {
+  if (v.stills.empty()) return;
+  h << "<h3 id=\"stills\">RGB stills at the defects</h3>\n<p>the colour frame of the ring nearest each listed defect's "
+       "peak, cropped around the defect's extent (projected onto the nominal wall), the extent outlined in yellow</p>\n";
+  for (const DefectStill& s : v.stills) {
+    if (s.png.bytes.empty()) {
+      h << "<p class=\"none\">defect " << s.defect_id << ": " << html_escape(s.note) << "</p>\n";
+      continue;
+    }
+    h << "<figure class=\"section\"><img alt=\"" << html_escape(s.png.name) << "\" src=\"data:image/png;base64,"
+      << base64(s.png.bytes) << "\">\n<figcaption>" << html_escape(s.title) << "</figcaption></figure>\n";
+  }
+}
+
 void colour_html(std::ostringstream& h, const EngineeringView& v) {
   h << "<h3 id=\"colour\">Unrolled true-colour sheets</h3>\n";
   if (v.colour_sheets.empty()) {
@@ -157,6 +171,7 @@ std::string engineering_html(const EngineeringView& v, const ReportInputs& in) {
       << ", with the nominal circle (DN "
       << html_escape(io::format_double(in.meta.nominal_diameter_mm)) << " mm) on the pipe axis raycast fitted</p>\n";
   for (const CrossSection& c : v.sections_at_defects) section_figure(h, c);
+  stills_html(h, v);
   colour_html(h, v);
   if (v.f3080) {
     h << "<h3 id=\"f3080\">ASTM F3080: match to reference image</h3>\n";

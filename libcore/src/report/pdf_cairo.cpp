@@ -63,12 +63,13 @@ struct Table {
   std::vector<double> widths;                  // fractions of the body width
 };
 struct Block {
-  enum Kind { Heading, Text, TableBlock, Plot, Sections } kind = Text;
+  enum Kind { Heading, Text, TableBlock, Plot, Sections, Stills } kind = Text;
   std::string text;
   Table table;
   double height = 0;  // measured
   const EngineeringPlot* plot = nullptr;        // Plot: null for the ovality plot
   std::vector<const CrossSection*> sections;    // Sections: side by side
+  std::vector<const DefectStill*> stills;       // Stills: side by side
 };
 
 Block make_block(Block::Kind kind, std::string text, Table table = {}) {
@@ -258,6 +259,50 @@ class Pdf {
     }
   }
 
+  // A PNG held in memory as a cairo surface (the caller destroys it); DataError naming `name`.
+  static cairo_surface_t* png_surface(const std::string& bytes, const std::string& name) {
+    struct Reader {
+      const std::string* bytes;
+      size_t at = 0;
+    } rd{&bytes};
+    cairo_surface_t* img = cairo_image_surface_create_from_png_stream(
+        [](void* c, unsigned char* data, unsigned int len) {
+          auto* r = static_cast<Reader*>(c);
+          if (r->at + len > r->bytes->size()) return CAIRO_STATUS_READ_ERROR;
+          std::copy_n(r->bytes->data() + r->at, len, data);
+          r->at += len;
+          return CAIRO_STATUS_SUCCESS;
+        },
+        &rd);
+    if (cairo_surface_status(img) != CAIRO_STATUS_SUCCESS) {
+      cairo_surface_destroy(img);
+      throw DataError(name, "a PNG that cairo can read");
+    }
+    return img;
+  }
+
+  // ---- RGB stills: the cropped frame scaled into its half of the body, the title below
+  static constexpr double kStillH = 230;
+  void draw_still(const DefectStill& st, double x0, double y0, double w) {
+    cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+    if (st.png.bytes.empty()) {
+      draw_text("defect " + std::to_string(st.defect_id) + ": " + st.note, x0, y0, w, 8, false);
+      return;
+    }
+    cairo_surface_t* img = png_surface(st.png.bytes, st.png.name);
+    const double iw = cairo_image_surface_get_width(img), ih = cairo_image_surface_get_height(img);
+    const double k = std::min(w / iw, (kStillH - 36) / ih);
+    cairo_save(cr_);
+    cairo_translate(cr_, x0, y0);
+    cairo_scale(cr_, k, k);
+    cairo_set_source_surface(cr_, img, 0, 0);
+    cairo_paint(cr_);
+    cairo_restore(cr_);
+    cairo_surface_destroy(img);
+    cairo_set_source_rgb(cr_, 0.1, 0.1, 0.1);
+    draw_text(st.title, x0, y0 + ih * k + 3, w, 7, false);
+  }
+
   // ---- cross-sections, as vectors: the nominal circle dashed, the measured profile, clock labels
   static constexpr double kSectionH = 250;
   void draw_section(const CrossSection& c, double x0, double y0, double w) {
@@ -331,6 +376,7 @@ class Pdf {
       case Block::TableBlock: b.height = table_h(b.table); break;
       case Block::Plot: b.height = kPlotH; break;
       case Block::Sections: b.height = kSectionH; break;
+      case Block::Stills: b.height = kStillH; break;
     }
     return b.height;
   }
@@ -349,6 +395,10 @@ class Pdf {
       case Block::Sections:
         for (size_t i = 0; i < b.sections.size(); ++i)
           draw_section(*b.sections[i], kMargin + double(i) * body_w() / 2, y, body_w() / 2 - 6);
+        break;
+      case Block::Stills:
+        for (size_t i = 0; i < b.stills.size(); ++i)
+          draw_still(*b.stills[i], kMargin + double(i) * body_w() / 2, y, body_w() / 2 - 6);
         break;
     }
   }
@@ -386,7 +436,7 @@ class Pdf {
       if (blocks[i].kind == Block::Heading && i + 1 < blocks.size()) need += blocks[i + 1].height;
       // A heading, its sentence and the figure it introduces stay together.
       if (blocks[i].kind == Block::Heading && i + 2 < blocks.size() && blocks[i + 1].kind == Block::Text &&
-          (blocks[i + 2].kind == Block::Plot || blocks[i + 2].kind == Block::Sections))
+          (blocks[i + 2].kind == Block::Plot || blocks[i + 2].kind == Block::Sections || blocks[i + 2].kind == Block::Stills))
         need += blocks[i + 2].height + kGap;
       if (y > 0 && y + need > body_h()) {
         pages.emplace_back();
@@ -427,23 +477,7 @@ class Pdf {
   void sheet_page(const HeatmapSheet& sheet, const std::string& caption, int page, int pages) {
     cairo_pdf_surface_set_size(surface_, kA4H, kA4W);
     header(page, pages, kA4H);
-    struct Reader {
-      const std::string* bytes;
-      size_t at = 0;
-    } rd{&sheet.bytes};
-    cairo_surface_t* img = cairo_image_surface_create_from_png_stream(
-        [](void* c, unsigned char* data, unsigned int len) {
-          auto* r = static_cast<Reader*>(c);
-          if (r->at + len > r->bytes->size()) return CAIRO_STATUS_READ_ERROR;
-          std::copy_n(r->bytes->data() + r->at, len, data);
-          r->at += len;
-          return CAIRO_STATUS_SUCCESS;
-        },
-        &rd);
-    if (cairo_surface_status(img) != CAIRO_STATUS_SUCCESS) {
-      cairo_surface_destroy(img);
-      throw DataError(sheet.name, "a PNG that cairo can read");
-    }
+    cairo_surface_t* img = png_surface(sheet.bytes, sheet.name);
     const double iw = cairo_image_surface_get_width(img), ih = cairo_image_surface_get_height(img);
     const double aw = kA4H - 2 * kMargin, ah = kA4W - 2 * kMargin - kHeaderH - 14;
     const double k = std::min(aw / iw, ah / ih);
@@ -526,6 +560,17 @@ void engineering_blocks(std::vector<Block>& b, const EngineeringView& v, const R
          ", with the nominal circle (dashed, DN " +
          io::format_double(in.meta.nominal_diameter_mm) + " mm) on the fitted pipe axis");
   sections(v.sections_at_defects);
+  if (!v.stills.empty()) {
+    heading("RGB stills at the defects");
+    text("the colour frame of the ring nearest each listed defect's peak, cropped around the defect's extent (projected "
+         "onto the nominal wall), the extent outlined in yellow");
+    for (size_t i = 0; i < v.stills.size(); i += 2) {
+      Block sb = make_block(Block::Stills, "", {});
+      sb.stills.push_back(&v.stills[i]);
+      if (i + 1 < v.stills.size()) sb.stills.push_back(&v.stills[i + 1]);
+      b.push_back(sb);
+    }
+  }
   heading("Unrolled true-colour sheets");
   text(v.colour_sheets.empty() ? (v.colour_note.empty() ? std::string("not drawn (--colour-sheet-m 0)") : v.colour_note)
                                : std::to_string(v.colour_sheets.size()) +

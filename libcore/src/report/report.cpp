@@ -32,6 +32,7 @@ void ReportOptions::register_options(cli::OptionSet& set) {
           "cross-sections: deviation from the nominal circle drawn this many times (1: true scale)", 1.0, 100.0);
   set.add("colour-sheet-m", colour_sheet_m, "m",
           "length of each unrolled true-colour sheet from the rays' camera colour (0: none)", 0.0, 1000.0);
+  set.flag("no-stills", no_stills, "no RGB still at each listed defect (the colour frame that saw it, cropped)");
   set.flag("f3080", f3080,
            "ASTM F3080 mode: <report>_f3080.csv with 1080 radial measurements per ring and a match to reference image");
 }
@@ -47,6 +48,9 @@ EngineeringView build_engineering(const ReportInputs& in, const ReportOptions& o
   v.sections = read_sections(in.derived_dir, in.defects.unmeasured);
   v.table = per_metre_table(v.sections, in.defects.defects, dn, v.limits, v.bin_m);
   v.plots = engineering_plots(v.sections, dn, v.limits);
+  if (!opt.no_stills && !in.defects.defects.empty())
+    v.stills = defect_stills(in.deployment_dir, in.derived_dir, v.sections, worst_defects(in.defects.defects, size_t(opt.top)),
+                             dn, in.meta.direction);
   const SectionPick pick = pick_sections(v.sections, worst_defects(in.defects.defects, size_t(opt.top)), opt.cross_sections);
   std::vector<long> frames = pick.defect_frames;
   if (opt.f3080 && pick.reference_frame >= 0) frames.push_back(pick.reference_frame);

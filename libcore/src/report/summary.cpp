@@ -381,6 +381,9 @@ DefectTable read_defects(const std::string& derived_dir) {
       d.chainage_end_m = jdefect_num(*ext, "chainage_end_m", json_path, i);
       d.clock_start = json_text(*ext, "clock_start");
       d.clock_end = json_text(*ext, "clock_end");
+      d.clock_start_deg = opt_num(*ext, "clock_start_deg");
+      d.clock_end_deg = opt_num(*ext, "clock_end_deg");
+      d.peak_clock_deg = opt_num(e, "peak_clock_deg");
       d.length_mm = jdefect_num(*ext, "length_mm", json_path, i);
       d.arc_mm = jdefect_num(*ext, "arc_mm", json_path, i);
       d.peak_chainage_m = jdefect_num(e, "peak_chainage_m", json_path, i);

@@ -151,6 +151,21 @@ SectionPick pick_sections(const SectionData& sections, const std::vector<DefectR
 std::vector<CrossSection> cross_sections(const SectionPick& pick, const std::vector<RingProfile>& profiles,
                                          double nominal_diameter_mm, double exaggeration = 1);
 
+// ---- the RGB still at each defect (defect_still.cpp)
+struct DefectStill {
+  int defect_id = 0;
+  long frame = -1;
+  std::string title;
+  HeatmapSheet png;  // empty bytes when there is none
+  std::string note;  // why there is none
+};
+// For each of `defects`: the colour frame (frames/rgb) of the ring nearest its peak, cropped
+// around its extent (on the nominal wall, projected with calib/stereo.yml's K3 D3 R3 T3 from
+// the ring's centre and distance ahead in rings.csv), the extent outlined, at most 320 px.
+std::vector<DefectStill> defect_stills(const std::string& deployment_dir, const std::string& derived_dir,
+                                       const SectionData& sections, const std::vector<DefectRow>& defects,
+                                       double nominal_diameter_mm, int direction);
+
 // <report.html> -> <report><suffix> beside it ("report_per_m.csv").
 std::string sibling_path(const std::string& out_html, const std::string& suffix);
 void write_per_metre_csv(const std::string& path, const std::vector<MetreRow>& rows, const EngineeringLimits& limits);
@@ -168,6 +183,7 @@ struct EngineeringView {
   std::vector<EngineeringPlot> plots;
   std::vector<CrossSection> sections_at_defects;
   std::vector<CrossSection> reference;  // at most one
+  std::vector<DefectStill> stills;          // one per listed defect
   std::vector<HeatmapSheet> colour_sheets;  // empty without colour
   std::string colour_note;                  // why there are none
 };

@@ -27,6 +27,7 @@ struct ReportOptions {
   int cross_sections = 6;    // at most, at the severe and moderate defects
   double section_exaggeration = 1;  // their radial scale (1: true scale)
   bool f3080 = false;        // ASTM F3080: <report>_f3080.csv and the reference match
+  bool no_stills = false;    // else an RGB still at each listed defect
   double colour_sheet_m = 10;  // unrolled true-colour sheets' length (0: none)
   void register_options(cli::OptionSet& set);
 };

@@ -88,6 +88,7 @@ struct DefectRow {
   int id = 0;
   std::string type, direction, severity, peak_clock;
   std::string clock_start, clock_end;  // the clock extent (defects.json's extent, defects.csv's columns; may be empty)
+  double clock_start_deg = NAN, clock_end_deg = NAN, peak_clock_deg = NAN;  // NaN when the file has none
   double chainage_start_m = 0, chainage_end_m = 0, peak_chainage_m = 0;
   double peak_mm = 0, height_mm = 0, height_pct_dn = 0, length_mm = 0, arc_mm = 0, area_mm2 = 0;
   bool touches_unmeasured = false;
