@@ -5,12 +5,16 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <cstring>
 #include <chrono>
 #include <regex>
 #include <thread>
 
+#include "pipescan/deploy/deployment.hpp"
 #include "pipescan/map/synthetic.hpp"
 #include "pipescan/report/summary.hpp"
 #include "test_support.hpp"
@@ -88,7 +92,8 @@ TEST(ReportCli, SelfContainedEscapedAndDeterministic) {
   EXPECT_EQ(html.find("url("), std::string::npos);
   // Every src is a data: URI; the one sheet is embedded byte for byte.
   EXPECT_EQ(count(html, "src=\""), count(html, "src=\"data:image/png;base64,"));
-  ASSERT_EQ(count(html, "src=\"data:image/png;base64,"), 1u);
+  ASSERT_EQ(count(html, "src=\"data:image/png;base64,"), 2u);  // the heat-map sheet and the true-colour sheet
+  EXPECT_NE(html.find("alt=\"true-colour colour_001.png\" src=\"data:image/png;base64,"), std::string::npos);
   const std::string sheet = read_file(d.out + "/heatmap/sheet_001.png");
   EXPECT_NE(html.find("src=\"data:image/png;base64," + report::base64(sheet) + "\""), std::string::npos);
   // The pipe_id from deployment.yml, escaped everywhere it appears (title, heading, table).
@@ -226,8 +231,9 @@ TEST(ReportCli, ChromiumScreenshot) {
 }
 
 // --pdf: report.pdf beside the page, checked page by page with poppler: A4 portrait pages with
-// the header and "page n of m", the heat-map sheets on landscape pages, every page rendered with
-// ink on it, the tables' text present (a hostile pipe_id is text, not markup).
+// the header and "page n of m", the heat-map sheets and the true-colour sheet on landscape pages, every page rendered with
+// ink on it, the tables' text present (a hostile pipe_id is text, not markup), the engineering
+// pages (--f3080 adds the reference match).
 TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install poppler-utils", "pdfinfo", "pdftotext", "pdftoppm");
   Derived d;
@@ -235,7 +241,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   auto h = run_tool("heatmap", "--no-exr --no-ply --no-vtk --sheet-length-m 0.25 " + q(d.dep) + " " + q(d.out + "/rings") +
                                    " " + q(d.out));
   ASSERT_EQ(h.exit_code, 0) << h.err;
-  auto r = d.report("--pdf");
+  auto r = d.report("--pdf --f3080");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string pdf = d.out + "/report.pdf";
   ASSERT_TRUE(fs::exists(pdf));
@@ -245,7 +251,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   std::smatch m;
   ASSERT_TRUE(std::regex_search(info.out, m, std::regex("Pages:\\s+([0-9]+)"))) << info.out;
   const int pages = std::stoi(m[1].str());
-  EXPECT_GE(pages, 4) << info.out;  // at least one portrait page and the three sheets
+  EXPECT_GE(pages, 5) << info.out;  // at least one portrait page, the three sheets and the true-colour sheet
   // Page sizes: portrait A4 first, the last three landscape.
   std::vector<std::pair<double, double>> size;
   const std::regex re("Page\\s+[0-9]+ size:\\s+([0-9.]+) x ([0-9.]+) pts");
@@ -253,7 +259,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
     size.push_back({std::stod((*it)[1].str()), std::stod((*it)[2].str())});
   ASSERT_EQ(int(size.size()), pages) << info.out;
   for (int p = 0; p < pages; ++p) {
-    const bool landscape = p >= pages - 3;
+    const bool landscape = p >= pages - 4;
     EXPECT_NEAR(size[size_t(p)].first, landscape ? 841.89 : 595.28, 0.5) << "page " << p + 1;
     EXPECT_NEAR(size[size_t(p)].second, landscape ? 595.28 : 841.89, 0.5) << "page " << p + 1;
   }
@@ -267,6 +273,11 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
   }
   const std::string all = run_shell("pdftotext " + q(pdf) + " -").out;
   for (const char* s : {"Deployment", "Summary", "Worst defects", "Ovality along chainage", "severe", "Coverage"})
+    EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
+  // The engineering pages (vectors, so their labels are text): plots, table, limits, sections.
+  for (const char* s : {"Engineering", "Diameters along chainage", "Cross-sectional area: capacity loss", "Per-metre table",
+                        "Ovality (ASTM F1216) against the limit", "Cross-sections at the major defects",
+                        "match to reference image", "FAIL", "ASTM F1216 ovality 5 %", "limit 5.00 %", "DN 445.0 mm"})
     EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
   // Rendered: every page has ink (not blank), the sheets' pages colour.
   const std::string prefix = d.t.file("page");
@@ -287,13 +298,183 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
         colour += std::abs(int(c[0]) - int(c[2])) > 40;
       }
     EXPECT_GT(ink, 200) << n << " is blank";
-    if (img.cols > img.rows) EXPECT_GT(colour, 100) << n << ": a sheet page without the heat map";
+    const int page = std::stoi(n.substr(n.find('-') + 1));
+    if (img.cols > img.rows && page < pages) EXPECT_GT(colour, 100) << n << ": a sheet page without the heat map";
+    if (page == pages) {  // the true-colour sheet: the synthetic wall's (100, 110, 120)
+      const cv::Scalar mid = cv::mean(img(cv::Rect(img.cols / 2 - 5, img.rows / 2 - 5, 10, 10)));
+      EXPECT_NEAR(mid[0], 120, 8) << n << " blue";
+      EXPECT_NEAR(mid[1], 110, 8) << n << " green";
+      EXPECT_NEAR(mid[2], 100, 8) << n << " red";
+    }
   }
   EXPECT_EQ(rendered, pages);
   // A rerun a second later gives the same bytes (the PDF's dates are the survey's, not the clock's).
   const std::string first = read_file(pdf);
   std::this_thread::sleep_for(std::chrono::milliseconds(1100));
-  auto again = d.report("--pdf");
+  auto again = d.report("--pdf --f3080");
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_TRUE(read_file(pdf) == first) << "report.pdf differs between two runs";
+}
+
+namespace {
+// The per-metre CSV as rows of named cells.
+struct PerMetre {
+  test::CsvTable t;
+  explicit PerMetre(const std::string& path) : t(test::read_csv(path)) {}
+  std::string at(size_t row, const std::string& col) const { return t[row][size_t(test::csv_col(t, col))]; }
+  size_t rows() const { return t.size() - 1; }
+  // The data row whose bin holds chainage_m.
+  size_t bin_of(double chainage_m) const {
+    for (size_t i = 1; i < t.size(); ++i)
+      if (std::stod(at(i, "chainage_from_m")) <= chainage_m && chainage_m < std::stod(at(i, "chainage_to_m"))) return i;
+    return 0;
+  }
+};
+}  // namespace
+
+// The engineering sections: the per-metre table's bins, the bump's bin failing on its height, every
+// grade flipping at its limit (the limit just below the bin's figure fails, just above passes), a
+// cross-section at the severe bump, the limits stated.
+TEST(ReportCli, EngineeringTableGradesFlipAtTheLimits) {
+  Derived d;
+  auto r = d.report("--table-bin-m 0.1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string csv = d.out + "/report_per_m.csv";
+  ASSERT_TRUE(fs::exists(csv));
+  ASSERT_TRUE(fs::exists(csv + ".meta.json"));
+  PerMetre pm(csv);
+  ASSERT_GE(pm.rows(), 6u);  // 1.0-1.1 ... 1.5-1.6, and 1.6-1.7 when the last ring's 1.600 m rounds to it
+  const size_t bump = pm.bin_of(1.32), clean = pm.bin_of(1.05);
+  ASSERT_GT(bump, 0u);
+  ASSERT_GT(clean, 0u);
+  EXPECT_EQ(pm.at(bump, "defect"), "fail") << "a 25 mm bump against the 10 mm default";
+  EXPECT_EQ(pm.at(bump, "overall"), "fail");
+  EXPECT_EQ(pm.at(clean, "overall"), "pass");
+  EXPECT_NEAR(std::stod(pm.at(bump, "defect_height_max_mm")), 25, 0.5);
+  EXPECT_NEAR(std::stod(pm.at(clean, "ovality_max_pct")), 0, 0.01);       // a round pipe
+  EXPECT_NEAR(std::stod(pm.at(clean, "capacity_loss_max_pct")), 0, 0.05);  // of DN's area
+  const std::string html = read_file(d.html);
+  for (const char* s : {"<h2 id=\"engineering\">", "<h3 id=\"diameters\">", "<h3 id=\"capacity\">", "<h3 id=\"ovality-limit\">",
+                        "<h3 id=\"per-metre\">", "class=\"fail\">FAIL</td>", "ASTM F1216 ovality 5 %",
+                        "<figure class=\"section\">", "defect-height-limit-mm"})
+    EXPECT_NE(html.find(s), std::string::npos) << s;
+  EXPECT_EQ(html.find("match to reference image"), std::string::npos) << "F3080 only with --f3080";
+  // The synthetic deployment has no calibration and no colour frames: each listed defect's still says so.
+  EXPECT_NE(html.find("<h3 id=\"stills\">"), std::string::npos);
+  EXPECT_NE(html.find(": no calibration (calib/stereo.yml)"), std::string::npos);
+  EXPECT_EQ(html.find("alt=\"still_defect_"), std::string::npos);
+  EXPECT_NE(html.find("severity by height as % of DN"), std::string::npos);
+
+  // Each grade flips at its limit: the bump bin's figure (as the CSV rounds it) +- a little.
+  struct Limit {
+    std::string figure, grade, option, limit_column;
+  };
+  const std::vector<Limit> limits = {
+      {"ovality_max_pct", "ovality", "--ovality-limit-pct", "ovality_limit_pct"},
+      {"diameter_deviation_mm", "diameter", "--diameter-tolerance-mm", "diameter_deviation_limit_mm"},
+      {"capacity_loss_max_pct", "capacity", "--capacity-loss-limit-pct", "capacity_loss_limit_pct"},
+      {"defect_height_max_mm", "defect", "--defect-height-limit-mm", "defect_height_limit_mm"}};
+  for (const Limit& l : limits) {
+    const double v = std::fabs(std::stod(pm.at(bump, l.figure)));
+    ASSERT_GT(v, 0.01) << l.figure;
+    for (const double limit : {v - 0.002, v + 0.002}) {
+      const std::string text = report::fixed_text(limit, 4);
+      auto again = d.report("--table-bin-m 0.1 " + l.option + " " + text);
+      ASSERT_EQ(again.exit_code, 0) << again.err;
+      PerMetre p2(csv);
+      EXPECT_EQ(p2.at(bump, l.grade), limit < v ? "fail" : "pass") << l.option << " " << text << " against " << v;
+      EXPECT_NEAR(std::stod(p2.at(bump, l.limit_column)), std::stod(text), 1e-9);
+    }
+  }
+}
+
+// --f3080: 1080 radial measurements per ring, resampled from the 180 rays (a round 222.5 mm pipe
+// away from the bump reads 222.5 everywhere), and the match to reference image on the page and in
+// the PDF with the engineering pages.
+TEST(ReportCli, F3080ExportAndReferenceMatch) {
+  Derived d;
+  auto r = d.report("--f3080");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string csv = d.out + "/report_f3080.csv";
+  ASSERT_TRUE(fs::exists(csv));
+  ASSERT_TRUE(fs::exists(csv + ".meta.json"));
+  const test::CsvTable t = test::read_csv(csv);
+  ASSERT_EQ(t[0][0], "frame");
+  std::map<std::string, int> per_ring;
+  for (size_t i = 1; i < t.size(); ++i) ++per_ring[t[i][0]];
+  EXPECT_EQ(per_ring.size(), 151u);
+  for (const auto& [frame, n] : per_ring) EXPECT_EQ(n, 1080) << "frame " << frame;
+  const int c_idx = test::csv_col(t, "index"), c_r = test::csv_col(t, "radius_mm"), c_ch = test::csv_col(t, "chainage_m"),
+            c_clock = test::csv_col(t, "clock_deg");
+  for (size_t i = 1; i <= 1080; ++i) {  // the first ring, at 1.000 m: round
+    EXPECT_EQ(std::stoi(t[i][size_t(c_idx)]), int(i - 1));
+    EXPECT_NEAR(std::stod(t[i][size_t(c_clock)]), (i - 1) / 3.0, 1e-3);
+    EXPECT_NEAR(std::stod(t[i][size_t(c_r)]), 222.5, 1e-3);
+    EXPECT_NEAR(std::stod(t[i][size_t(c_ch)]), 1.0, 1e-3);
+  }
+  const std::string html = read_file(d.html);
+  EXPECT_NE(html.find("<h3 id=\"f3080\">ASTM F3080: match to reference image</h3>"), std::string::npos);
+  EXPECT_NE(html.find("report_f3080.csv"), std::string::npos);
+  EXPECT_NE(html.find("reference: nominal circle DN 445"), std::string::npos);
+  // No profiles: --f3080 says which file it needs, exit 1.
+  TempDir bare;
+  fs::copy(d.t.path() + "/dep", bare.file("dep"), fs::copy_options::recursive);
+  fs::remove(bare.file("dep/derived/rings/profiles.csv"));
+  auto none = run_tool("report", "--f3080 " + q(bare.file("dep")) + " " + q(bare.file("dep/derived")) + " " + q(bare.file("r.html")));
+  EXPECT_EQ(none.exit_code, 1);
+  EXPECT_NE(none.err.find("profiles.csv"), std::string::npos) << none.err;
+  EXPECT_FALSE(fs::exists(bare.file("r.html")));
+}
+
+// The RGB still: a colour frame per ring with a red mark where a pinhole colour camera (calib
+// K3, R3 = I, T3 = 0) sees the wall at 3 o'clock on the ring 300 mm ahead, the bump's clock: the
+// listed severe bump's still is that frame, cropped around the mark, its extent outlined.
+TEST(ReportCli, RgbStillAtTheDefectShowsWhereTheCameraSawIt) {
+  Derived d;
+  deploy::StereoCalib cal;
+  cal.image_width = cal.rgb_width = 640;
+  cal.image_height = cal.rgb_height = 480;
+  cal.K1 = cal.K2 = cal.K3 = cv::Matx33d(200, 0, 320, 0, 200, 240, 0, 0, 1);
+  cal.D1 = cal.D2 = cal.D3 = cv::Mat::zeros(1, 5, CV_64F);
+  cal.R = cal.R3 = cv::Matx33d::eye();
+  cal.T = {-100, 0, 0};
+  cal.T3 = {0, 0, 0};
+  fs::create_directories(d.dep + "/calib");
+  deploy::write_stereo_yml(d.dep + "/calib/stereo.yml", cal);
+  fs::create_directories(d.dep + "/frames/rgb");
+  const cv::Point mark(320 + int(std::lround(200 * 222.5 / 300)), 240);  // clock 90 deg, r 222.5 mm, z 300 mm
+  for (int f = 0; f <= 150; ++f) {
+    cv::Mat3b img(480, 640, cv::Vec3b(128, 128, 128));
+    cv::circle(img, mark, 6, cv::Scalar(0, 0, 255), cv::FILLED);
+    ASSERT_TRUE(cv::imwrite(d.dep + "/frames/rgb/" + deploy::frame_file_name(f), img));
+  }
+  auto r = d.report();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string html = read_file(d.html);
+  std::smatch m;
+  const std::string pat = "alt=\"still_defect_([0-9]+)\\.png\" src=\"data:image/png;base64,([^\"]+)\"";
+  ASSERT_TRUE(std::regex_search(html, m, std::regex(pat))) << "no still";
+  // base64 back to bytes (the page's own encoder is tested elsewhere).
+  const std::string b64 = m[2].str();
+  std::vector<uchar> bytes;
+  int val = 0, bits = 0;
+  for (char c : b64) {
+    const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    const char* p = std::strchr(abc, c);
+    if (!p || c == '\0') continue;
+    val = (val << 6) | int(p - abc), bits += 6;
+    if (bits >= 8) bytes.push_back(uchar((val >> (bits - 8)) & 255)), bits -= 8;
+  }
+  const cv::Mat3b still = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  ASSERT_FALSE(still.empty());
+  EXPECT_LT(still.cols, 640) << "cropped";
+  int red = 0, yellow = 0;
+  for (int y = 0; y < still.rows; ++y)
+    for (int x = 0; x < still.cols; ++x) {
+      const cv::Vec3b c = still(y, x);
+      red += c[2] > 200 && c[1] < 60 && c[0] < 60;
+      yellow += c[2] > 200 && c[1] > 180 && c[0] < 60;
+    }
+  EXPECT_GT(red, 30) << "the mark at 3 o'clock is not in the still";
+  EXPECT_GT(yellow, 20) << "no outline";
 }
