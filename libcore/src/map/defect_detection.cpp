@@ -277,6 +277,41 @@ Parts hysteresis_parts(const cv::Mat1f& dev, const NoiseModel& nm, const cv::Mat
   return p;
 }
 
+namespace {
+
+// One part's rows and columns, for the wave test.
+struct PartShape {
+  int row_min = std::numeric_limits<int>::max(), row_max = -1;
+  std::vector<char> cols;
+};
+
+// How many of a group's parts lie one after another along the axis, each spanning at least half
+// of the group's columns: a wrinkle's waves are crests side by side along the axis, each across
+// the whole wrinkle; a weak plate's fragments (its noisy top cut by the growth threshold) lie
+// anywhere and overlap along the axis. Two parts are "after one another" when the middle halves
+// of their row spans do not overlap (touching ridges blur into each other's flanks). Scale-free:
+// fractions of the parts' own spans.
+int parts_along(const std::vector<const PartShape*>& shapes, int N) {
+  std::vector<char> group(size_t(N), 0);
+  for (const PartShape* s : shapes)
+    for (int c = 0; c < N; ++c) group[size_t(c)] |= s->cols[size_t(c)];
+  const long group_cols = std::count(group.begin(), group.end(), 1);
+  std::vector<std::pair<double, double>> spans;  // middle half of each wide part's rows
+  for (const PartShape* s : shapes) {
+    if (2 * std::count(s->cols.begin(), s->cols.end(), 1) < group_cols) continue;
+    const double lo = s->row_min, hi = s->row_max + 1.0, q = (hi - lo) / 4;
+    spans.emplace_back(lo + q, hi - q);
+  }
+  std::sort(spans.begin(), spans.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+  int n = 0;
+  double end = -std::numeric_limits<double>::infinity();
+  for (const auto& [lo, hi] : spans)
+    if (lo >= end) ++n, end = hi;  // the most disjoint spans: greedy by their ends
+  return std::max(1, n);
+}
+
+}  // namespace
+
 std::vector<Region> group_parts(const Grid& g, const Parts& p, int sign, const DefectOptions& o) {
   const int R = p.labels.rows, N = p.labels.cols;
   const double cell_mm2 = g.step_mm * g.arc_step_mm();
@@ -306,11 +341,18 @@ std::vector<Region> group_parts(const Grid& g, const Parts& p, int sign, const D
       if (kept(r, c) && p.strong[size_t(parts(r, c))] && large(r, c)) strong_groups.insert(groups(r, c));
   std::map<int, Region> by_group;
   std::map<int, std::set<int>> group_parts;
+  std::map<int, PartShape> shapes;  // the large parts of kept groups
   for (int r = 0; r < R; ++r)
     for (int c = 0; c < N; ++c)
       if (kept(r, c) && (!clock_model || strong_groups.count(groups(r, c)))) {
         by_group[groups(r, c)].cells.push_back({r, c});
-        if (large(r, c)) group_parts[groups(r, c)].insert(parts(r, c));
+        if (!large(r, c)) continue;
+        group_parts[groups(r, c)].insert(parts(r, c));
+        PartShape& sh = shapes[parts(r, c)];
+        if (sh.cols.empty()) sh.cols.assign(size_t(N), 0);
+        sh.row_min = std::min(sh.row_min, r);
+        sh.row_max = std::max(sh.row_max, r);
+        sh.cols[size_t(c)] = 1;
       }
   std::vector<Region> out;
   for (auto& [gid, f] : by_group) {
@@ -318,6 +360,9 @@ std::vector<Region> group_parts(const Grid& g, const Parts& p, int sign, const D
     f.d.area_mm2 = f.d.cells * cell_mm2;
     if (f.d.area_mm2 < o.min_area_mm2 || f.d.area_mm2 <= 0) continue;
     f.d.parts = std::max(1, int(group_parts[gid].size()));
+    std::vector<const PartShape*> members;
+    for (int id : group_parts[gid]) members.push_back(&shapes[id]);
+    f.parts_along = members.empty() ? 1 : parts_along(members, N);
     f.d.direction = sign < 0 ? "inward" : "outward";
     f.d.peak_mm = sign;  // sign carrier until measured
     out.push_back(std::move(f));
@@ -326,6 +371,7 @@ std::vector<Region> group_parts(const Grid& g, const Parts& p, int sign, const D
 }
 
 void order_defects(std::vector<Region> found, DefectResult& res) {
+  res.below_noise = size_t(std::count_if(found.begin(), found.end(), [](const Region& f) { return f.below_noise; }));
   found.erase(std::remove_if(found.begin(), found.end(), [](const Region& f) { return f.d.type.empty(); }), found.end());
   std::sort(found.begin(), found.end(), [](const Region& a, const Region& b) {
     if (a.d.extent.chainage_start_m != b.d.extent.chainage_start_m) return a.d.extent.chainage_start_m < b.d.extent.chainage_start_m;
@@ -453,7 +499,7 @@ DefectResult detect_defects(const Grid& g, const DefectOptions& o) {
   cv::Mat1i owner(R, N, 0);
   for (size_t i = 0; i < found.size(); ++i)
     for (const Cell& k : found[i].cells) owner(k.r, k.c) = int(i + 1);
-  const MeasureInputs in{g, dev, noise.measured, owner, noise.sigma_mm, noise.low_threshold_mm, o};
+  const MeasureInputs in{g, dev, noise.measured, owner, noise.sigma_mm, noise.low_threshold_mm, o, noise.clock_sigma_mm};
   for (size_t i = 0; i < found.size(); ++i) measure_defect(in, int(i), found[i]);
   order_defects(std::move(found), res);
   return res;

@@ -255,6 +255,32 @@ Ridges ridges_through(const DefectView& v, const Span& sp, double length_mm, dou
   return rd;
 }
 
+// Crests are waves only when they run across the defect: a wrinkle's crests side by side along
+// the axis are each as wide as the wrinkle, so its top varies along the axis far more than around
+// it; a weak plate's noisy top has dips in any direction (a 1 mm plate with 0.3 mm of 6 mm
+// roughness on its top read 2 crests). The ratio of the top's squared slopes along to around
+// (central differences over the same span in mm each way, so white noise weighs alike: two cells,
+// or a ring spacing where rings are farther apart, as the rows between them are interpolated),
+// over its cells: a wave pattern of pitch P
+// and crest length W gives about (W / P)^2; kWaveAnisotropy asks W >= 1.6 P. Scale-free.
+constexpr double kWaveAnisotropy = 2.5;
+double slope_ratio_along(const DefectView& v, const std::vector<Cell>& cells) {
+  const Grid& g = v.g;
+  const double span_mm = std::max(2 * std::max(g.step_mm, g.arc_step_mm()), g.ring_spacing_mm);
+  const int kr = std::max(1, int(std::lround(span_mm / (2 * g.step_mm))));
+  const int kc = std::max(1, int(std::lround(span_mm / (2 * g.arc_step_mm()))));
+  auto at = [&](int r, int c) { return r < 0 || r >= v.R ? kNaN : v.value(r, c); };
+  double gx = 0, gy = 0;
+  for (const Cell& k : cells) {
+    const double xp = at(k.r + kr, k.c), xm = at(k.r - kr, k.c), yp = at(k.r, k.c + kc), ym = at(k.r, k.c - kc);
+    if (!std::isfinite(xp + xm + yp + ym)) continue;
+    gx += std::pow((xp - xm) / (2 * kr * g.step_mm), 2);
+    gy += std::pow((yp - ym) / (2 * kc * g.arc_step_mm()), 2);
+  }
+  if (!(gx + gy > 0)) return kNaN;  // no cell with its neighbours measured: not judged
+  return gy > 0 ? gx / gy : std::numeric_limits<double>::infinity();
+}
+
 // Size: a robust fit of a separable tapered cosine over the defect and its surroundings
 // (other defects' cells left out) uses every cell, where the half-peak crossings use four
 // points that the wall's roughness moves (a 2 mm x 40 x 20 mm bump read -29 % by them).
@@ -493,17 +519,50 @@ std::optional<RidgedSize> ridged_size(const MeasureInputs& in, const DefectView&
   return RidgedSize{across, sz};
 }
 
-// Severity from the chosen peak; type: a wrinkle is several ridges, or a fold: long along the
-// axis and peaked across (a flat-topped long plate is a bulge). An empty type: a streak
-// narrower than min_width_mm, dropped.
-void classify(Defect& d, bool ring, int sign, const Grid& g, const DefectOptions& o) {
+// The noise around a defect: 1.4826 MAD of the measured cells of a window around it (its own
+// extent widened by half its size each way: scale-free), every defect's cells left out; never
+// below its peak column's clock sigma. The wall there, not the whole grid's average: a patch of
+// rougher wall or a noisy ring is where noise makes a false defect.
+double local_sigma_mm(const MeasureInputs& in, const Region& f, const Defect& d) {
+  const Grid& g = in.grid;
+  const int R = g.rows(), N = g.rays;
+  int r0 = R, r1 = -1;
+  for (const Cell& k : f.cells) r0 = std::min(r0, k.r), r1 = std::max(r1, k.r);
+  const int mr = std::max(5, (r1 - r0 + 1) / 2), cols = std::min(N, d.extent.cols);
+  const int mc = std::max(5, cols / 2);
+  const int pc = int(std::lround(d.peak_clock_deg / g.clock_step_deg())) % N;
+  const double floor_sigma = in.clock_sigma_mm.empty() ? in.noise_sigma_mm : in.clock_sigma_mm[size_t(pc)];
+  const int half_cols = std::min(N / 2, cols / 2 + mc);
+  std::vector<double> v;
+  for (int r = std::max(0, r0 - mr); r <= std::min(R - 1, r1 + mr); ++r)
+    for (int k = -half_cols; k < half_cols; ++k) {
+      const int c = ((pc + k) % N + N) % N;
+      if (in.measured(r, c) && !in.owner(r, c)) v.push_back(in.deviation_mm(r, c));
+    }
+  if (v.size() < 50) return floor_sigma;
+  return std::max(floor_sigma, mad_sigma(v, median_of(v)));
+}
+
+// Severity from the chosen peak; type by shape, never by height (docs/defects.md#types): a
+// wrinkle is waves (two or more crests, or three or more parts one after another along the axis,
+// each across the wrinkle), or a fold: long along the axis by its footprint and by its
+// thresholded region alike, and peaked across (a flat-topped long plate is a bulge). A compact
+// footprint passes none of these whatever its height: a weak plate's noisy top breaks into
+// fragments that lie anywhere, and its fitted footprint may smear, but neither makes waves or an
+// elongated region. An empty type: a streak narrower than min_width_mm, or a peak below the noise,
+// dropped.
+void classify(Region& f, bool ring, int sign, const Grid& g, const DefectOptions& o) {
+  Defect& d = f.d;
   const double nominal_d = 2 * (g.nominal_radius_mm > 0 ? g.nominal_radius_mm : g.reference_radius_mm);
   d.height_pct = 100.0 * d.height_mm / nominal_d;  // of the chosen peak
   d.severity = d.height_pct >= o.severe_pct ? "severe" : d.height_pct >= o.moderate_pct ? "moderate" : "minor";
-  const bool fold = d.footprint_length_mm >= o.wrinkle_aspect * d.footprint_width_mm && !d.flat_across;
-  if (std::min(d.extent.arc_mm, d.footprint_width_mm) < o.min_width_mm) d.type = "";
+  const bool fold = d.footprint_length_mm >= o.wrinkle_aspect * d.footprint_width_mm &&
+                    d.extent.length_mm >= o.wrinkle_aspect * d.extent.arc_mm && !d.flat_across;
+  const bool streak = std::min(d.extent.arc_mm, d.footprint_width_mm) < o.min_width_mm;
+  f.below_noise = !streak && d.height_mm < std::max(o.k_sigma * d.local_sigma_mm, o.floor_mm);
+  if (streak || f.below_noise) d.type = "";
   else if (ring) d.type = "ring";
-  else if (d.parts >= 3 || d.ridges >= 2 || fold) d.type = "wrinkle";
+  else if (f.parts_along >= 3 || d.ridges >= 2 || fold) d.type = "wrinkle";
   else d.type = sign < 0 ? "bulge" : "dimple";
 }
 
@@ -551,7 +610,12 @@ void measure_defect(const MeasureInputs& in, int index, Region& f) {
   if (sp.ring && s > 0 && rings_known)
     if (const std::optional<AxialSize> groove = groove_size(v, sp, peak, sharp_samples)) ax = *groove;
   ArcSize arc = arc_size(v, sp, peak);
-  const Ridges ridges = ridges_through(v, sp, ax.length_mm, arc.width_mm, in.noise_sigma_mm);
+  Ridges ridges = ridges_through(v, sp, ax.length_mm, arc.width_mm, in.noise_sigma_mm);
+  if (ridges.count() >= 2) {
+    const double along = slope_ratio_along(v, f.cells);
+    if (along < kWaveAnisotropy) ridges.along = 1;  // false for NaN: not judged, kept
+    if (along > 1 / kWaveAnisotropy) ridges.across = 1;
+  }
   d.ridges = ridges.count();
 
   bool flat_along = false;
@@ -588,7 +652,8 @@ void measure_defect(const MeasureInputs& in, int index, Region& f) {
   d.footprint_length_mm = std::max(ax.length_mm, 0.0);
   d.footprint_width_mm = std::max(arc.width_mm, 0.0);
   d.footprint_mm2 = d.footprint_length_mm * d.footprint_width_mm;
-  classify(d, sp.ring, s, g, o);
+  d.local_sigma_mm = local_sigma_mm(in, f, d);
+  classify(f, sp.ring, s, g, o);
   d.touches_unmeasured = touches_unmeasured(f.cells, in.measured);
 }
 

@@ -65,6 +65,9 @@ Parts hysteresis_parts(const cv::Mat1f& dev, const NoiseModel& noise, const cv::
 struct Region {
   Defect d;  // cells, area, parts and direction set; peak_mm carries the sign until measured
   std::vector<Cell> cells;
+  int parts_along = 1;       // of its parts, how many lie one after another along the axis, each across
+                             // most of the region's width (a wrinkle's waves; fragments of a weak plate do not)
+  bool below_noise = false;  // its peak is below k_sigma x the local noise: dropped, counted
 };
 // The seeded parts merged within merge_gap_mm, in group order; the clock model keeps only groups
 // with a strong part of at least min_area_mm2. Regions below min_area_mm2 are dropped.
@@ -78,12 +81,14 @@ struct MeasureInputs {
   const cv::Mat1i& owner;  // region index + 1 per cell, 0 none: a size fit leaves out other regions' cells
   double noise_sigma_mm = 0, low_threshold_mm = 0;
   const DefectOptions& options;
+  const std::vector<double>& clock_sigma_mm;  // per column (NoiseModel::clock_sigma_mm)
 };
 // Extent, peak, footprint, shadow, ridges, severity, type (empty: a streak, to be dropped) and
 // touches_unmeasured of region `index` of the owner map.
 void measure_defect(const MeasureInputs& in, int index, Region& region);
 
-// The typed regions, by chainage start, clock start and peak: ids from 1 and the label map.
+// The typed regions, by chainage start, clock start and peak: ids from 1 and the label map;
+// res.below_noise counts the regions dropped for a peak below the noise.
 void order_defects(std::vector<Region> regions, DefectResult& res);
 
 // ---- 1-D profile measures (defect_profile.cpp).

@@ -206,7 +206,8 @@ nlohmann::json tool_summary(const GridWithRings& in, const DefectResult& res, co
             io::format_fixed(res.threshold_mm, 3) + " mm (grow to " + io::format_fixed(res.low_threshold_mm, 3) +
             " mm); " + std::to_string(rings_ok) + " of " + std::to_string(in.rings.size()) + " rings with ovality");
   log::info(std::to_string(res.defects.size()) + " defects (" + std::to_string(severe) + " severe)" +
-            (types.empty() ? "" : ": " + types) + ", " + std::to_string(res.unmeasured.size()) + " unmeasured areas");
+            (types.empty() ? "" : ": " + types) + ", " + std::to_string(res.unmeasured.size()) + " unmeasured areas; " +
+            std::to_string(res.below_noise) + " seeded regions dropped, their peak below k-sigma x the noise around them");
   nlohmann::json by_type_json = nlohmann::json::object();
   for (auto& [t, n] : by_type) by_type_json[t] = n;
   return {{"defects", res.defects.size()},

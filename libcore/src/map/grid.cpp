@@ -25,6 +25,12 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr double kMaxAxialRadii = 2.0;
 // Grids beyond this many cells (about 15 GB) are refused rather than thrashing the machine.
 constexpr double kMaxCells = 1e9;
+// A ring misses a cell when a run of at least this many of its rays is missing (no radius, or
+// confidence 0) while it has kMinRingValid of its rays: the camera's shadow behind a protrusion
+// (the wall's laser line hidden by its top), not a dropped frame (no ray at all: interpolated
+// across as before) or a lone ray lost to noise.
+constexpr int kMinMissedRun = 3;
+constexpr double kMinRingValid = 0.25;
 
 struct Ring {
   double chainage_m = 0, fit_radius_mm = 0;
@@ -133,6 +139,7 @@ class ProfileBinner {
   void run();
 
   cv::Mat1f weight;  // per cell, the sum of its rays' confidences
+  cv::Mat1b missed;  // per cell, 1 where a ring's missing ray would have been (mark_missed)
   size_t rings_used = 0, rays_valid = 0;
 
  private:
@@ -140,6 +147,7 @@ class ProfileBinner {
   void allocate();
   void add(const Ray& y);
   void end_ring();
+  void mark_missed();
 
   Grid& g_;
   const GridOptions& options_;
@@ -156,6 +164,7 @@ class ProfileBinner {
   const Ring* cur_ring_ = nullptr;
   int expect_ray_ = 0;
   std::vector<double> ring_radius_, ring_conf_;  // the current ring's rays, for on_ring
+  std::vector<double> ring_axial_;               // the current ring's axial offsets, NaN for a missing ray
   std::unique_ptr<log::Progress> progress_;
 };
 
@@ -223,6 +232,7 @@ Ray ProfileBinner::read_ray(io::CsvReader& p, long frame) {
     ring_radius_.push_back(y.valid ? y.radius_mm : std::numeric_limits<double>::quiet_NaN());
     ring_conf_.push_back(y.confidence);
   }
+  ring_axial_.push_back(y.valid && y.confidence > 0 ? y.axial_mm : std::numeric_limits<double>::quiet_NaN());
   for (int k = 0; k < 3; ++k) {
     y.rgb[k] = 128;
     if (!has_rgb_) continue;
@@ -256,6 +266,37 @@ void ProfileBinner::allocate() {
   g_.rgb = cv::Vec3b(128, 128, 128);
   weight.create(int(nrows), rays_);
   weight = 0.f;
+  missed.create(int(nrows), rays_);
+  missed = uchar(0);
+}
+
+// The current ring's runs of missing rays (kMinMissedRun or more, round the seam), each marked
+// at the row its rays would have fallen in: the ring's chainage plus the axial offset
+// interpolated between the valid rays either side of the run (a tilted ring's offset is smooth
+// in clock). fill_gaps does not fill across such a mark.
+void ProfileBinner::mark_missed() {
+  const int N = int(ring_axial_.size());
+  if (N != rays_ || N == 0) return;
+  int valid = 0;
+  for (double a : ring_axial_) valid += std::isfinite(a);
+  if (valid < kMinRingValid * N) return;
+  int start = 0;  // a valid ray: runs are walked from it, so none wraps unseen
+  while (!std::isfinite(ring_axial_[size_t(start)])) ++start;
+  for (int k = 1; k <= N; ++k) {
+    const int j = (start + k) % N;
+    if (std::isfinite(ring_axial_[size_t(j)])) continue;
+    int len = 0;
+    while (!std::isfinite(ring_axial_[size_t((j + len) % N)])) ++len;
+    if (len >= kMinMissedRun) {
+      const double a0 = ring_axial_[size_t((j + N - 1) % N)], a1 = ring_axial_[size_t((j + len) % N)];
+      for (int q = 0; q < len; ++q) {
+        const double axial = a0 + (a1 - a0) * (q + 1) / (len + 1);
+        const long row = std::lround((cur_ring_->chainage_m * 1000 + g_.direction * axial) / g_.step_mm) - rows_.row_lo;
+        if (row >= 0 && row < rows_.nrows) missed(int(row), (j + q) % N) = 1;
+      }
+    }
+    k += len - 1;
+  }
 }
 
 void ProfileBinner::add(const Ray& y) {
@@ -311,6 +352,8 @@ void ProfileBinner::end_ring() {
     throw DataError(prof_csv_, cur_line_, "frame " + std::to_string(cur_frame_) + ": " + std::to_string(rays_) +
                                               " rays (as the first ring), got " + std::to_string(expect_ray_));
   }
+  mark_missed();
+  ring_axial_.clear();
   ++rings_used;
   progress_->tick();
 }
@@ -332,21 +375,34 @@ cv::Mat1b mean_confidence(Grid& g, const cv::Mat1f& weight) {
   return measured;
 }
 
-// ---- fill: per column, rows between two measured cells at most max_gap_mm apart. Returns the
-// cells filled.
-long fill_gaps(Grid& g, const cv::Mat1b& measured, double max_gap_mm) {
+// ---- fill: per column, rows between two measured cells at most max_gap_mm apart, unless a
+// ring between them missed that column (`missed`: its shadow; those rows are marked in
+// `occluded` and stay unmeasured: filling them draws a ramp from the top of a protrusion to
+// the wall behind it in some columns beside the measured wall of their neighbours, a comb).
+struct Filled {
+  long filled = 0, occluded = 0;
+};
+Filled fill_gaps(Grid& g, const cv::Mat1b& measured, const cv::Mat1b& missed, double max_gap_mm, cv::Mat1b& occluded) {
   const int N = g.rays;
   const long max_gap_rows = long(std::floor(max_gap_mm / g.step_mm + 1e-9));
-  long filled = 0;
-  if (max_gap_rows < 2) return filled;
-  std::vector<int> prev(size_t(N), -1);
+  Filled out;
+  occluded = cv::Mat1b(measured.size(), uchar(0));
+  if (max_gap_rows < 2) return out;
+  std::vector<int> prev(size_t(N), -1), last_missed(size_t(N), -1);
   for (int i = 0; i < g.confidence.rows; ++i) {
     const uint8_t* m = measured[i];
+    const uint8_t* x = missed[i];
     for (int j = 0; j < N; ++j) {
+      if (x[j] && !m[j]) last_missed[size_t(j)] = i;
       if (!m[j]) continue;
       const int p0 = prev[size_t(j)];
       prev[size_t(j)] = i;
       if (p0 < 0 || i - p0 < 2 || i - p0 > max_gap_rows) continue;
+      if (last_missed[size_t(j)] > p0) {
+        for (int k = p0 + 1; k < i; ++k) occluded(k, j) = 1;
+        out.occluded += i - p0 - 1;
+        continue;
+      }
       const float r0 = g.radius_mm(p0, j), r1 = g.radius_mm(i, j);
       const float d0 = g.deviation_mm(p0, j), d1 = g.deviation_mm(i, j);
       const float c0 = g.confidence(p0, j), c1 = g.confidence(i, j);
@@ -360,15 +416,15 @@ long fill_gaps(Grid& g, const cv::Mat1b& measured, double max_gap_mm) {
         g.confidence(k, j) = std::min(c0, c1);
         cv::Vec3b& c = g.rgb(k, j);
         for (int q = 0; q < 3; ++q) c[q] = cv::saturate_cast<uint8_t>(k0[q] + f * (float(k1[q]) - k0[q]));
-        ++filled;
+        ++out.filled;
       }
     }
   }
-  return filled;
+  return out;
 }
 
 // ---- crop to the measured rows (a view: the padding rows are a few hundred at most).
-void crop_rows(Grid& g, const cv::Mat1b& measured, long row_lo) {
+void crop_rows(Grid& g, const cv::Mat1b& measured, const cv::Mat1b& occluded, long row_lo) {
   int first = -1, last = -1;
   for (int i = 0; i < measured.rows && first < 0; ++i)
     if (cv::countNonZero(measured.row(i))) first = i;
@@ -380,6 +436,7 @@ void crop_rows(Grid& g, const cv::Mat1b& measured, long row_lo) {
   g.confidence = g.confidence.rowRange(keep);
   g.rgb = g.rgb.rowRange(keep);
   g.binned = measured.rowRange(keep);
+  g.occluded = occluded.rowRange(keep);
   g.chainage0_m = double(row_lo + first) * g.step_mm / 1000.0;
   g.cells_measured = long(cv::countNonZero(measured.rowRange(keep)));
 }
@@ -419,14 +476,19 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
   binner.run();
   const cv::Mat1b measured = mean_confidence(g, binner.weight);
   binner.weight.release();
-  const long filled = fill_gaps(g, measured, options.max_gap_mm);
-  crop_rows(g, measured, rows.row_lo);
+  cv::Mat1b occluded;
+  const Filled fill = fill_gaps(g, measured, binner.missed, options.max_gap_mm, occluded);
+  const long filled = fill.filled;
+  binner.missed.release();
+  crop_rows(g, measured, occluded, rows.row_lo);
   g.rings = long(binner.rings_used);
   g.cells_interpolated = filled;
+  g.cells_occluded = fill.occluded;
   g.rays_used = long(binner.rays_valid);
   log::info("grid: " + std::to_string(g.rows()) + " rows x " + std::to_string(g.rays) + " rays over chainage " +
             io::format_fixed(g.chainage_m(0), 3) + " .. " + io::format_fixed(g.chainage_m(g.rows() - 1), 3) + " m; " +
-            std::to_string(g.cells_measured) + " cells measured, " + std::to_string(filled) + " interpolated, from " +
+            std::to_string(g.cells_measured) + " cells measured, " + std::to_string(filled) + " interpolated, " + std::to_string(fill.occluded) +
+            " occluded (a ring between missed them), from " +
             std::to_string(binner.rings_used) + " rings");
   return g;
 }

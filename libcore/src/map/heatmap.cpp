@@ -57,6 +57,10 @@ cv::Vec3b hatch_on(const cv::Vec3b& c) {
   return 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2] < 110 ? kHatchLightRgb : kHatchRgb;
 }
 constexpr int kHatchPeriodPx = 7, kHatchWidthPx = 2;
+// Cells a ring passed without seeing (Grid::occluded, the shadow behind a protrusion): the grey
+// of no data crossed by the other diagonal, so they read as unmeasured, not as a measured comb.
+const cv::Vec3b kOccludedLineRgb(90, 90, 90);
+bool occluded_line(int x, int y) { return ((x - y) % kHatchPeriodPx + kHatchPeriodPx) % kHatchPeriodPx < kHatchWidthPx; }
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 
 void text(cv::Mat& img, const std::string& s, cv::Point p, double scale, int thick = 1, int align = -1,
@@ -212,8 +216,10 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
     c0[size_t(y)] = a;
     c1[size_t(y)] = b;
   }
-  // A pixel whose cells with data are mostly low-confidence shows their mean, hatched.
-  bool any_low = false;
+  // A pixel whose cells with data are mostly low-confidence shows their mean, hatched; one with
+  // no data of which a cell is occluded is grey, hatched the other way.
+  bool any_low = false, any_occluded = false;
+  const bool has_occluded = !g.occluded.empty() && cv::countNonZero(g.occluded) > 0;
   for (int x = 0; x < W; ++x) {
     const int a = r0[size_t(x)], b = r1[size_t(x)];
     const bool in = b > 0 && a < g.rows();
@@ -221,12 +227,14 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
       cv::Vec3b c(255, 255, 255);  // beyond the grid: the page
       if (in) {
         double s = 0, s_low = 0;
-        int n = 0, n_low = 0;
+        int n = 0, n_low = 0, n_occ = 0;
         for (int i = std::max(a, 0); i < std::min(b, g.rows()); ++i) {
           const float *d = g.deviation_mm[i], *q = g.confidence[i];
+          const uint8_t* o = has_occluded ? g.occluded[i] : nullptr;
           for (int j = c0[size_t(y)]; j < c1[size_t(y)]; ++j) {
             const int k = ((j % g.rays) + g.rays) % g.rays;
             const float v = d[k];
+            if (o && o[k]) ++n_occ;
             if (!std::isfinite(v)) continue;
             if (q[k] >= opt.min_confidence) { s += v; ++n; } else { s_low += v; ++n_low; }
           }
@@ -236,6 +244,10 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
                            : deviation_rgb(float((low ? s_low / n_low : s / n) - opt.centre_mm), range_mm);
         if (low && (x + y) % kHatchPeriodPx < kHatchWidthPx) c = hatch_on(c);
         any_low = any_low || low;
+        if (n + n_low == 0 && n_occ > 0) {
+          any_occluded = true;
+          if (occluded_line(x, y)) c = kOccludedLineRgb;
+        }
       }
       img(mt + y, ml + x) = cv::Vec3b(c[2], c[1], c[0]);  // RGB -> BGR
     }
@@ -304,6 +316,16 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
                                   : cv::Vec3b(255, 255, 255);
     cv::rectangle(img, cv::Rect(bx - 1, sy - 1, bw + 2, 16), kBlack, 1);
     text(img, "conf. < " + io::format_double(opt.min_confidence), {bx + bw + 9, sy + 12}, 0.45);
+  }
+  if (any_occluded) {  // only on sheets that have some; under the plot's right end, below the ticks
+    const int sx = std::max(ml, ml + W - 190), sy = mt + H + 36;
+    for (int y = 0; y < 14; ++y)
+      for (int x = 0; x < bw; ++x) {
+        const cv::Vec3b c = occluded_line(x, y) ? kOccludedLineRgb : kUnmeasuredRgb;
+        img(sy + y, sx + x) = cv::Vec3b(c[2], c[1], c[0]);
+      }
+    cv::rectangle(img, cv::Rect(sx - 1, sy - 1, bw + 2, 16), kBlack, 1);
+    text(img, "not seen (shadow)", {sx + bw + 9, sy + 12}, 0.45);
   }
   return img;
 }

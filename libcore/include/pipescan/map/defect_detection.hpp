@@ -82,6 +82,7 @@ struct Defect {
   bool flat_across = false;  // ... across the pipe (a long plate, not a fold)
   double shadow_mm = 0;  // length change from the camera's shadow: past a groove's near edge, behind a plate's far edge (docs/defects.md)
   bool touches_unmeasured = false;  // borders unmeasured cells: it may extend into them
+  double local_sigma_mm = 0;  // the noise around it (docs/defects.md, "Significance"): height >= k_sigma x this
 };
 
 struct UnmeasuredArea {
@@ -103,6 +104,7 @@ struct DefectResult {
   std::vector<double> clock_sigma_mm;  // noise sigma used per column (clock model: >= noise_sigma_mm)
   size_t measured_cells = 0, unmeasured_cells = 0;  // unmeasured includes the rejected spikes
   size_t rejected_cells = 0;     // despiked
+  size_t below_noise = 0;        // regions dropped: peak below k_sigma x their local noise
   double unmeasured_listed_mm2 = 0, unmeasured_total_mm2 = 0;
   std::vector<Defect> defects;           // ordered by chainage start, then clock
   std::vector<UnmeasuredArea> unmeasured;  // those >= min_unmeasured_area_mm2

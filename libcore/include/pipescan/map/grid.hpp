@@ -36,6 +36,8 @@ struct Grid {
   cv::Mat1f radius_mm, deviation_mm, confidence;
   cv::Mat3b rgb;
   cv::Mat1b binned;              // 1 where rays fell into the cell (0: filled between rings, or empty); may be empty: all
+  cv::Mat1b occluded;            // 1 where a ring passed without a ray there (a run of its rays missing: the shadow
+                                 // behind a protrusion): not filled, unmeasured (docs/heatmap.md); may be empty: none
   // Metadata for titles and headers.
   std::string pipe_id, date, stage;
   // Statistics of the load.
@@ -43,6 +45,7 @@ struct Grid {
   long rays_used = 0;            // valid rays (radius given, confidence > 0) binned into cells
   long cells_measured = 0;       // cells with at least one ray
   long cells_interpolated = 0;   // cells filled between rings
+  long cells_occluded = 0;       // cells left unfilled: a ring between passed without seeing them
   double ring_spacing_mm = 0;    // median chainage step between consecutive moving rings (0: one ring)
   std::vector<double> ring_chainage_mm;  // every ring's chainage (mm), ascending: where the grid holds measurements
   double ahead_mm = 0;           // median distance of the laser ring ahead of the camera (rings.csv ahead_mm):
