@@ -907,18 +907,18 @@ TEST(Defects, WeakPlateIsTypedByItsShapeNotItsHeight) {
   int n = 0;
   for (unsigned seed = 1; seed <= 4; ++seed)
     for (double h : {1.0, 13.0}) {
-      Grid g = make_grid(240, 1000, 2.5, 0.15, seed);
+      Grid g = make_grid(160, 1000, 2.5, 0.15, seed);
       add_wall_noise(g, 0.15, seed);
-      add_plate(g, 1.3, 45, 60, 60, h);
+      add_plate(g, 1.2, 45, 60, 60, h);
       update_deviation(g);
       const auto res = map::detect_defects(g, DefectOptions{});
       ASSERT_EQ(res.defects.size(), 1u) << "h " << h << " seed " << seed;
       EXPECT_EQ(res.defects[0].type, "bulge") << "h " << h << " seed " << seed;
-      EXPECT_NEAR(res.defects[0].centre_chainage_m, 1.3, 0.005);
+      EXPECT_NEAR(res.defects[0].centre_chainage_m, 1.2, 0.005);
       ++n;
     }
   for (unsigned seed = 1; seed <= 4; ++seed) {
-    Grid g = make_grid(240, 1000, 2.5, 0.08, seed);
+    Grid g = make_grid(160, 1000, 2.5, 0.08, seed);
     cv::Mat1f top(g.rows(), g.rays);
     cv::RNG rng(seed);
     rng.fill(top, cv::RNG::NORMAL, 0, 1);
@@ -926,7 +926,7 @@ TEST(Defects, WeakPlateIsTypedByItsShapeNotItsHeight) {
     cv::Scalar m, sd;
     cv::meanStdDev(top, m, sd);
     top /= sd[0];
-    add_plate(g, 1.3, 45, 60, 60, 1.0, 0.3, &top);
+    add_plate(g, 1.2, 45, 60, 60, 1.0, 0.3, &top);
     update_deviation(g);
     const auto res = map::detect_defects(g, DefectOptions{});
     ASSERT_EQ(res.defects.size(), 1u) << "rough top, seed " << seed;
