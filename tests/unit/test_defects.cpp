@@ -1023,3 +1023,24 @@ TEST(Defects, ProtrusionShadowIsUnseenOnTheSheetAndNoDefect) {
   EXPECT_NEAR(res.defects[0].peak_mm, -h, 0.2);
   EXPECT_TRUE(res.defects[0].touches_unmeasured);
 }
+
+TEST(Defects, FragmentsOfAPlateAreNotWaves) {
+  // A 60 x 60 mm, 2 mm plate cut by an X of 3 mm-wide cracks (a weak plate's top cut by the
+  // growth threshold falls apart the same way): 4 parts merged within the merge gap, which the
+  // parts rule took for a wrinkle's waves. Only two of them span the plate's width, and they
+  // are not three one after another along the axis: a bulge.
+  Grid g = make_grid(160, 1000, 2.5, 0.05, 4);
+  const double ch = 1.2, clock = 45;
+  for (int r = 0; r < g.rows(); ++r)
+    for (int c = 0; c < g.rays; ++c) {
+      const double x = (g.chainage_m(r) - ch) * 1000, y = wrap180(g.clock_deg(c) - clock) * M_PI / 180 * kR;
+      if (std::abs(x) > 30 || std::abs(y) > 30) continue;
+      if (std::abs(x - y) / std::sqrt(2.0) < 1.5 || std::abs(x + y) / std::sqrt(2.0) < 1.5) continue;
+      g.radius_mm(r, c) -= 2;
+    }
+  update_deviation(g);
+  const auto res = map::detect_defects(g, DefectOptions{});
+  ASSERT_EQ(res.defects.size(), 1u);
+  EXPECT_GE(res.defects[0].parts, 3);
+  EXPECT_EQ(res.defects[0].type, "bulge") << res.defects[0].parts << " parts, " << res.defects[0].ridges << " crests";
+}
