@@ -4,6 +4,9 @@ file(GLOB_RECURSE core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src
 # io/imgcodecs_module.cpp is the imgcodecs plugin, a MODULE library of its own (below).
 set(imgcodecs_module_source ${CMAKE_CURRENT_SOURCE_DIR}/src/io/imgcodecs_module.cpp)
 list(REMOVE_ITEM core_sources ${imgcodecs_module_source})
+# io/video_module.cpp is the video plugin (OpenCV videoio + FFmpeg), likewise its own MODULE (below).
+set(video_module_source ${CMAKE_CURRENT_SOURCE_DIR}/src/io/video_module.cpp)
+list(REMOVE_ITEM core_sources ${video_module_source})
 add_library(pipescan_core STATIC ${core_sources} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 add_dependencies(pipescan_core pipescan_version)
 set_source_files_properties(${CMAKE_BINARY_DIR}/generated/version.cpp PROPERTIES GENERATED TRUE)
@@ -32,6 +35,17 @@ add_dependencies(pipescan_core pipescan_imgcodecs)
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp PROPERTIES COMPILE_DEFINITIONS
                             "PIPESCAN_IMGCODECS_MODULE=\"$<TARGET_FILE:pipescan_imgcodecs>\"")
 target_link_libraries(pipescan_core PUBLIC ${CMAKE_DL_LIBS})
+# Video files (io/video.cpp dlopens it): reading by OpenCV's videoio (FFmpeg backend), writing at
+# a set bit rate by libavcodec (Debian's OpenCV 4.6 VideoWriter cannot set one for H.264).
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
+add_library(pipescan_video MODULE ${video_module_source})
+target_link_libraries(pipescan_video PRIVATE opencv_core opencv_imgproc opencv_videoio PkgConfig::LIBAV)
+target_include_directories(pipescan_video PRIVATE ${OpenCV_INCLUDE_DIRS})
+set_target_properties(pipescan_video PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib PREFIX "lib"
+                                               CXX_VISIBILITY_PRESET hidden)
+add_dependencies(pipescan_core pipescan_video)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/io/video.cpp PROPERTIES COMPILE_DEFINITIONS
+                            "PIPESCAN_VIDEO_MODULE=\"$<TARGET_FILE:pipescan_video>\"")
 # PCL's include paths only on its own sources, so every other object keeps its flags (and ccache hits).
 file(GLOB pcl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*_pcl.cpp)
 # (/usr/include as -I would break libstdc++'s #include_next <math.h>.)

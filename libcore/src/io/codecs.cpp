@@ -1,13 +1,11 @@
 #include "pipescan/io/codecs.hpp"
 
 #include <dlfcn.h>
-#include <unistd.h>
-
-#include <filesystem>
 #include <mutex>
-#include <vector>
+#include <string>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/io/plugin.hpp"
 
 #ifndef PIPESCAN_IMGCODECS_MODULE
 #define PIPESCAN_IMGCODECS_MODULE ""
@@ -31,37 +29,16 @@ const Module& module() {
   static std::once_flag once;
   std::call_once(once, [] {
     const std::string name = "libpipescan_imgcodecs.so";
-    // Beside the executable's folder (build/bin -> build/lib), then where the build put it,
-    // then the loader's search path (LD_LIBRARY_PATH, an installed copy).
-    std::vector<std::string> candidates;
-    std::error_code ec;
-    const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-    if (!ec) {
-      candidates.push_back((exe.parent_path().parent_path() / "lib" / name).string());
-      candidates.push_back((exe.parent_path() / name).string());
-    }
-    if (*PIPESCAN_IMGCODECS_MODULE) candidates.push_back(PIPESCAN_IMGCODECS_MODULE);
-    candidates.push_back(name);
-    std::string tried;
-    for (const auto& c : candidates) {
-      if (c.find('/') != std::string::npos && !std::filesystem::exists(c, ec)) {
-        tried += (tried.empty() ? "" : ", ") + c;
-        continue;
-      }
-      void* h = dlopen(c.c_str(), RTLD_NOW | RTLD_LOCAL);
-      if (!h) {
-        const char* e = dlerror();
-        tried += (tried.empty() ? "" : ", ") + c + " (" + (e ? e : "?") + ")";
-        continue;
-      }
+    std::string error;
+    void* h = open_plugin(name, PIPESCAN_IMGCODECS_MODULE, "pipescan_imread", &error);
+    if (h) {
       m.imread = reinterpret_cast<ImreadFn>(dlsym(h, "pipescan_imread"));
       m.imdecode = reinterpret_cast<ImdecodeFn>(dlsym(h, "pipescan_imdecode"));
       if (m.imread && m.imdecode) return;
-      tried += (tried.empty() ? "" : ", ") + c + " (no pipescan_imread/pipescan_imdecode)";
       m.imread = nullptr;
-      m.imdecode = nullptr;
+      error = name + " has no pipescan_imdecode";
     }
-    m.error = "OpenCV image codecs module " + name + " not found or not loadable (tried " + tried + ")";
+    m.error = "OpenCV image codecs module " + error;
   });
   return m;
 }

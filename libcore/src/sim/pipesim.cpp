@@ -51,6 +51,7 @@ void PipesimOptions::register_options(cli::OptionSet& set) {
   set.add("checkerboard", checkerboard, "views",
           "render N chessboard views (9x6 inner corners, 30 mm squares) into calib/checkerboard/ for calibrate", 0,
           1000);
+  video.register_options(set);
 }
 
 namespace {
@@ -328,6 +329,26 @@ OdometryResult write_odometry(const Scene& scene, const Trajectory& traj, const 
   return r;
 }
 
+// ---- video: the rendered frames as a CCTV recorder writes them, the counter at each frame
+
+nlohmann::json write_video(const Trajectory& traj, const FramePlan& plan, const PipesimOptions& opt,
+                           const std::string& P) {
+  if (plan.frames.empty()) throw UsageError("--video-mbps: the run renders no frames");
+  std::vector<double> t_s, distance_m;
+  for (long k : plan.frames) t_s.push_back(plan.t_s(k)), distance_m.push_back(traj.encoder_m(plan.t_s(k)));
+  const VideoOutResult v = write_videos(P, plan.frames, t_s, distance_m, plan.fps, opt.video);
+  nlohmann::json j;
+  j["codec"] = v.codec;
+  j["files"] = v.files;
+  for (double b : v.bytes_per_s) j["written_mbps"].push_back(8 * b / 1e6);
+  j["counter"] = "video/counter.csv";
+  if (opt.video.overlay) {
+    const cv::Rect box = overlay_box(v.frame_size);
+    j["overlay_box"] = {box.x, box.y, box.width, box.height};
+  }
+  return j;
+}
+
 // ---- RFID
 
 struct RfidResult {
@@ -501,6 +522,8 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
   summary["path_m"] = odo.path_m;
   summary["encoder_end_m"] = odo.encoder_m;
   summary["encoder_error_m"] = odo.encoder_m - odo.travel_m;
+
+  if (!opt.video.bit_rates_mbps.empty()) summary["video"] = write_video(traj, plan, opt, P);
 
   std::optional<RfidResult> rfid;
   if (scene.rfid.enabled) {

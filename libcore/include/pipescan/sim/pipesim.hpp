@@ -7,6 +7,7 @@
 #include <string>
 
 #include "pipescan/cli/harness.hpp"
+#include "pipescan/sim/video_out.hpp"
 
 namespace pipescan::sim {
 
@@ -24,6 +25,7 @@ struct PipesimOptions {
   int png_compression = 1;    // zlib level for the PNGs (1: fast)
   bool no_truth_maps = false; // skip truth/radius_map.csv (and the liner map)
   int checkerboard = 0;       // rendered chessboard views in calib/checkerboard/ (0: none)
+  VideoOutOptions video;      // video/ output of the left frames (none by default)
 
   void register_options(cli::OptionSet& set);
 };
