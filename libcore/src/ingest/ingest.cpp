@@ -12,6 +12,8 @@
 #include "pipescan/core/threads.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/ingest/collect.hpp"
+#include "pipescan/ingest/output_folder.hpp"
+#include "pipescan/ingest/video.hpp"
 #include "pipescan/ingest/reader_csv.hpp"
 #include "pipescan/ingest/stereo_info.hpp"
 #include "pipescan/io/atomic_file.hpp"
@@ -39,6 +41,7 @@ void IngestOptions::register_options(cli::OptionSet& set) {
   set.flag("allow-truncated", allow_truncated,
            "read a bag cut short (MCAP without footer, a truncated record) up to the cut, with a warning");
   set.flag("force", force, "replace a non-empty output folder");
+  video.register_options(set);
 }
 
 namespace {
@@ -47,48 +50,6 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 std::string fx(double v, int d) { return io::format_fixed(v, d); }
-
-// ---- the output folder: refuse to clobber, assemble beside it, rename at the end.
-
-struct OutputFolder {
-  fs::path out, part;
-  std::string P;  // part + "/"
-  bool published = false;
-  ~OutputFolder() {
-    std::error_code ec;
-    if (!published && !part.empty()) fs::remove_all(part, ec);
-  }
-};
-
-void prepare_output(OutputFolder& f, const std::string& out_dir, bool force) {
-  fs::path p = fs::absolute(out_dir).lexically_normal();
-  if (p.filename().empty()) p = p.parent_path();
-  if (p.filename().empty() || p == p.root_path()) throw DataError(out_dir, "not a usable output folder");
-  std::error_code ec;
-  if (fs::exists(p, ec)) {
-    if (!fs::is_directory(p, ec)) throw DataError(out_dir, "exists and is not a folder");
-    if (!fs::is_empty(p, ec) && !force)
-      throw DataError(out_dir, "is not empty; refusing to overwrite it (--force replaces it)");
-  }
-  f.out = p;
-  f.part = p.parent_path() / (p.filename().string() + ".partial");
-  fs::remove_all(f.part, ec);
-  for (const char* d : {"frames/left", "frames/right", "frames/rgb", "calib", "odometry", "rfid"})
-    fs::create_directories(f.part / d, ec);
-  if (ec) throw DataError(f.part.string(), "cannot create the folder: " + ec.message());
-  f.P = f.part.string() + "/";
-}
-
-void publish(OutputFolder& f, const std::string& out_dir) {
-  // Parts the run did not have leave no empty folder behind.
-  std::error_code ec;
-  for (const char* d : {"frames/left", "frames/right", "frames/rgb", "frames", "calib", "odometry", "rfid"})
-    if (fs::is_empty(f.part / d, ec)) fs::remove(f.part / d, ec);
-  if (fs::exists(f.out, ec)) fs::remove_all(f.out, ec);
-  fs::rename(f.part, f.out, ec);
-  if (ec) throw DataError(out_dir, "cannot move the finished deployment into place from " + f.part.string() + ": " + ec.message());
-  f.published = true;
-}
 
 // ---- reading
 
@@ -321,6 +282,12 @@ nlohmann::json run_ingest(const std::vector<std::string>& bags, const std::strin
     throw UsageError("--stage: pre, post, survey or lab, got '" + opt.stage + "'");
   if (opt.template_path.empty() && !(opt.nominal_diameter_mm > 0))
     throw UsageError("without --template, --nominal-diameter-mm is required (deployment.yml's nominal_diameter_mm)");
+  if (is_video_file(bags.front())) {
+    if (bags.size() > 1) throw UsageError("one video file at a time, got " + std::to_string(bags.size()) + " inputs");
+    return run_video_ingest(bags.front(), out_dir, opt);
+  }
+  if (!opt.video.counter.empty() || !opt.video.overlay_box.empty())
+    throw UsageError("--counter and --overlay-box are for a video input; " + bags.front() + " is not one");
   TopicMap map = opt.topic_map.empty() ? TopicMap{} : read_topic_map(opt.topic_map);
   if (!opt.rfid_csv.empty()) map.rfid_from_csv = true;
   OutputFolder folder;

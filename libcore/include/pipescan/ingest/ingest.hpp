@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "pipescan/cli/harness.hpp"
+#include "pipescan/ingest/video.hpp"
 
 namespace pipescan::ingest {
 
@@ -23,6 +24,7 @@ struct IngestOptions {
   int threads = 0;
   bool allow_truncated = false;
   bool force = false;
+  VideoOptions video;             // a video input (MP4, AVI, MKV) instead of bags
 
   void register_options(cli::OptionSet& set);
 };
