@@ -35,11 +35,11 @@ add_dependencies(pipescan_core pipescan_imgcodecs)
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp PROPERTIES COMPILE_DEFINITIONS
                             "PIPESCAN_IMGCODECS_MODULE=\"$<TARGET_FILE:pipescan_imgcodecs>\"")
 target_link_libraries(pipescan_core PUBLIC ${CMAKE_DL_LIBS})
-# Video files (io/video.cpp dlopens it): reading by OpenCV's videoio (FFmpeg backend), writing at
-# a set bit rate by libavcodec (Debian's OpenCV 4.6 VideoWriter cannot set one for H.264).
+# Video files (io/video.cpp dlopens it): FFmpeg's libavformat/libavcodec, reading and writing
+# (io/video_module.cpp says why not through OpenCV's videoio).
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
 add_library(pipescan_video MODULE ${video_module_source})
-target_link_libraries(pipescan_video PRIVATE opencv_core opencv_imgproc opencv_videoio PkgConfig::LIBAV)
+target_link_libraries(pipescan_video PRIVATE opencv_core PkgConfig::LIBAV)
 target_include_directories(pipescan_video PRIVATE ${OpenCV_INCLUDE_DIRS})
 set_target_properties(pipescan_video PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib PREFIX "lib"
                                                CXX_VISIBILITY_PRESET hidden)

@@ -18,6 +18,7 @@ set(pipescan_test_costs
   HeatmapE2E.LabPlatesAppearAtTheirChainageClockAndHeight 39
   Raycast.DiameterOf300_600_700mmPipes 31
   MonoE2E.DiameterAndPlateHeightWithinOneMillimetreIn300_445_600mmPipes 28
+  VideoE2E.H264At2_5_10MbpsThroughIngestKeepsTheDiameterWithinOneMillimetre 30
   DefectsE2E.SceneDefectsFoundAndMeasured 25
   ViewerE2E.DefectSceneInChromium 80
   ViewerE2E.PipelineTargetWithRgbAndIrFrames 40

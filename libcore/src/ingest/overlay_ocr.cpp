@@ -145,15 +145,50 @@ bool consistent(const OverlayReading& from, const OverlayReading& to, double v, 
 
 }  // namespace
 
+namespace {
+
+// Drops, one at a time and worst first, the readings that depart from the line through their
+// nearest kept neighbours by more than the slack plus what an acceleration of kMaxAccelMps2
+// allows: a misread digit (3 read as 5) stays within any speed bound but not on the line.
+constexpr double kMaxAccelMps2 = 2.0;
+void drop_off_line(std::vector<OverlayReading>& r, std::vector<char>& kept, double tol) {
+  for (;;) {
+    double worst = 1.0;
+    long worst_i = -1;
+    long prev = -1;
+    for (long i = 0; i < long(r.size()); ++i) {
+      if (!kept[size_t(i)]) continue;
+      long next = i + 1;
+      while (next < long(r.size()) && !kept[size_t(next)]) ++next;
+      if (prev >= 0 && next < long(r.size())) {
+        const OverlayReading &p = r[size_t(prev)], &n = r[size_t(next)], &x = r[size_t(i)];
+        const double span = n.t_s - p.t_s, a = span > 0 ? (x.t_s - p.t_s) / span : 0.5;
+        const double line = p.distance_m + a * (n.distance_m - p.distance_m);
+        const double allowed = tol + 0.5 * kMaxAccelMps2 * (x.t_s - p.t_s) * (n.t_s - x.t_s);
+        const double ratio = std::abs(x.distance_m - line) / allowed;
+        if (ratio > worst) worst = ratio, worst_i = i;
+      }
+      prev = i;
+    }
+    if (worst_i < 0) return;
+    kept[size_t(worst_i)] = 0;
+  }
+}
+
+}  // namespace
+
 void filter_plausible(std::vector<OverlayReading>& r, double v, double tol, bool reverse) {
   for (auto& x : r) x.accepted = false;
-  // The seed: the parsed reading the most others are consistent with (a bad read agrees with few).
+  std::vector<char> kept(r.size());
+  for (size_t i = 0; i < r.size(); ++i) kept[i] = r[i].parsed;
+  drop_off_line(r, kept, tol);
+  // The seed: the kept reading the most others are consistent with (a bad read agrees with few).
   long seed = -1, best = -1;
   for (size_t i = 0; i < r.size(); ++i) {
-    if (!r[i].parsed) continue;
+    if (!kept[i]) continue;
     long support = 0;
     for (size_t j = 0; j < r.size(); ++j)
-      if (j != i && r[j].parsed && consistent(r[i], r[j], v, tol, reverse)) ++support;
+      if (j != i && kept[j] && consistent(r[i], r[j], v, tol, reverse)) ++support;
     if (support > best) best = support, seed = long(i);
   }
   if (seed < 0) return;
@@ -161,7 +196,7 @@ void filter_plausible(std::vector<OverlayReading>& r, double v, double tol, bool
   for (int dir : {1, -1}) {
     long last = seed;
     for (long i = seed + dir; i >= 0 && i < long(r.size()); i += dir) {
-      if (!r[size_t(i)].parsed || !consistent(r[size_t(last)], r[size_t(i)], v, tol, reverse)) continue;
+      if (!kept[size_t(i)] || !consistent(r[size_t(last)], r[size_t(i)], v, tol, reverse)) continue;
       r[size_t(i)].accepted = true;
       last = i;
     }

@@ -155,8 +155,8 @@ DistanceResult distance_from_overlay(const std::string& video, const VideoFrames
   }
   if (!unread.empty()) log::warn(video + ": overlay unreadable in frames " + frame_list(unread, r));
   if (!implausible.empty())
-    log::warn(video + ": overlay reading implausible (over " + fx(vo.overlay_max_speed_mps, 2) + " m/s" +
-              (vo.overlay_allow_reverse ? "" : " or backwards") + ") in frames " + frame_list(implausible, r));
+    log::warn(video + ": overlay reading implausible (off the counter's course, over " +
+              fx(vo.overlay_max_speed_mps, 2) + " m/s" + (vo.overlay_allow_reverse ? "" : " or backwards") + ") in frames " + frame_list(implausible, r));
   deploy::write_odometry_csv(P + "odometry/encoder.csv", rows);
   d.rows = long(rows.size());
   return d;

@@ -63,7 +63,7 @@ VideoReader::VideoReader(const std::string& path) : path_(path) {
   const Module& m = loaded(path);
   char err[512] = {0};
   if (m.open(path.c_str(), &handle_, &fps_, &frames_, err, sizeof err) != 0)
-    throw DataError(path, std::string("a video OpenCV's FFmpeg backend can read (MP4, AVI, MKV): ") + err);
+    throw DataError(path, std::string("a video FFmpeg can read (MP4, AVI, MKV): ") + err);
 }
 
 VideoReader::~VideoReader() {

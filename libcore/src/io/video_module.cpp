@@ -1,11 +1,11 @@
 // libpipescan_video: video files behind C entry points, loaded by io/video.cpp with dlopen only
-// when a video is read or written (like libpipescan_imgcodecs: OpenCV's videoio and FFmpeg's
-// libraries would cost every tool's start-up). Reading goes through OpenCV's videoio (its
-// FFmpeg backend: MP4, AVI, MKV); writing through libavcodec/libavformat directly, because
-// Debian's OpenCV 4.6 VideoWriter fixes H.264 at CRF 23 and ignores a bit rate, and the
-// compression study needs the bit rate set (docs/ingest.md#video).
-#include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
+// when a video is read or written (like libpipescan_imgcodecs: FFmpeg's libraries would cost
+// every tool's start-up). FFmpeg's libavformat/libavcodec directly, the library OpenCV's videoio
+// backend wraps, because Debian's OpenCV 4.6 gets two things wrong that matter here: its
+// VideoWriter fixes H.264 at CRF 23 and ignores a bit rate, and its VideoCapture's
+// CAP_PROP_POS_MSEC is wrong for the frames flushed at the end of a stream with B-frames
+// (their times come out a frame or more early). docs/ingest.md#video.
+#include <opencv2/core.hpp>
 
 extern "C" {
 #include <libavcodec/avcodec.h>
@@ -68,6 +68,100 @@ struct Writer {
     }
   }
 };
+
+struct Reader {
+  AVFormatContext* fmt = nullptr;
+  AVCodecContext* dec = nullptr;
+  AVFrame* frame = nullptr;
+  AVPacket* packet = nullptr;
+  SwsContext* sws = nullptr;
+  int stream = -1;
+  double time_base_s = 0, fps = 0;
+  int64_t start_pts = 0;
+  long frames = 0, next_index = 0;
+  bool draining = false, done = false;
+
+  ~Reader() {
+    if (sws) sws_freeContext(sws);
+    if (frame) av_frame_free(&frame);
+    if (packet) av_packet_free(&packet);
+    if (dec) avcodec_free_context(&dec);
+    if (fmt) avformat_close_input(&fmt);
+  }
+
+  // The decoded frame as BGR and its presentation time (best-effort: the container's pts, else
+  // the decoder's guess, else the frame count over the rate).
+  void convert(cv::Mat& out, double& t_ms) {
+    out.create(frame->height, frame->width, CV_8UC3);
+    sws = sws_getCachedContext(sws, frame->width, frame->height, AVPixelFormat(frame->format), frame->width,
+                               frame->height, AV_PIX_FMT_BGR24, SWS_BICUBIC | SWS_ACCURATE_RND, nullptr, nullptr,
+                               nullptr);
+    uint8_t* dst[1] = {out.data};
+    const int stride[1] = {int(out.step[0])};
+    sws_scale(sws, frame->data, frame->linesize, 0, frame->height, dst, stride);
+    const int64_t pts = frame->best_effort_timestamp;
+    if (pts != AV_NOPTS_VALUE && time_base_s > 0) t_ms = 1000.0 * double(pts - start_pts) * time_base_s;
+    else t_ms = fps > 0 ? 1000.0 * double(next_index) / fps : 0;
+    ++next_index;
+  }
+
+  int next(cv::Mat& out, double& t_ms, std::string& err) {
+    while (!done) {
+      int rc = avcodec_receive_frame(dec, frame);
+      if (rc == 0) {
+        convert(out, t_ms);
+        av_frame_unref(frame);
+        return 1;
+      }
+      if (rc == AVERROR_EOF) return done = true, 0;
+      if (rc != AVERROR(EAGAIN)) return err = "frame " + std::to_string(next_index) + ": " + av_error(rc), -1;
+      if (draining) return done = true, 0;
+      // Feed the decoder the next packet of the video stream (at the end: flush it).
+      for (;;) {
+        rc = av_read_frame(fmt, packet);
+        if (rc == AVERROR_EOF) {
+          draining = true;
+          avcodec_send_packet(dec, nullptr);
+          break;
+        }
+        if (rc < 0) return err = "reading after frame " + std::to_string(next_index) + ": " + av_error(rc), -1;
+        if (packet->stream_index != stream) {
+          av_packet_unref(packet);
+          continue;
+        }
+        rc = avcodec_send_packet(dec, packet);
+        av_packet_unref(packet);
+        if (rc < 0 && rc != AVERROR(EAGAIN))
+          return err = "decoding after frame " + std::to_string(next_index) + ": " + av_error(rc), -1;
+        break;
+      }
+    }
+    return 0;
+  }
+};
+
+int open_reader(Reader& r, const char* path, std::string& err) {
+  int rc = avformat_open_input(&r.fmt, path, nullptr, nullptr);
+  if (rc < 0) return err = "FFmpeg cannot open it: " + av_error(rc), -1;
+  if ((rc = avformat_find_stream_info(r.fmt, nullptr)) < 0) return err = "no stream information: " + av_error(rc), -1;
+  const AVCodec* codec = nullptr;
+  r.stream = av_find_best_stream(r.fmt, AVMEDIA_TYPE_VIDEO, -1, -1, &codec, 0);
+  if (r.stream < 0 || !codec) return err = "no video stream FFmpeg can decode", -1;
+  AVStream* st = r.fmt->streams[r.stream];
+  r.time_base_s = av_q2d(st->time_base);
+  r.start_pts = st->start_time != AV_NOPTS_VALUE ? st->start_time : 0;
+  const AVRational rate = av_guess_frame_rate(r.fmt, st, nullptr);
+  r.fps = rate.num > 0 && rate.den > 0 ? av_q2d(rate) : 0;
+  r.frames = long(st->nb_frames);
+  r.dec = avcodec_alloc_context3(codec);
+  r.frame = av_frame_alloc();
+  r.packet = av_packet_alloc();
+  if (!r.dec || !r.frame || !r.packet) return err = "out of memory", -1;
+  if ((rc = avcodec_parameters_to_context(r.dec, st->codecpar)) < 0) return err = av_error(rc), -1;
+  r.dec->thread_count = 1;
+  if ((rc = avcodec_open2(r.dec, codec, nullptr)) < 0) return err = "cannot open the decoder: " + av_error(rc), -1;
+  return 0;
+}
 
 // The encoder: libx264 for "h264" (when FFmpeg has it), FFmpeg's own MPEG-4 part 2 for "mpeg4"
 // or as the fallback; nullptr when neither exists.
@@ -132,39 +226,31 @@ int open_writer(Writer& w, const char* path, const char* codec, double fps, int 
 
 extern "C" {
 
-// ---- reading (OpenCV videoio, FFmpeg backend)
+// ---- reading (libavformat + libavcodec)
 
 // 0: open (*handle set), -1: not readable (message in err).
 __attribute__((visibility("default"))) int pipescan_video_open(const char* path, void** handle, double* fps,
                                                                long* frames, char* err, size_t err_size) {
-  try {
-    auto cap = std::make_unique<cv::VideoCapture>(path, cv::CAP_FFMPEG);
-    if (!cap->isOpened()) return set_error(err, err_size, "OpenCV's FFmpeg backend cannot open it"), -1;
-    *fps = cap->get(cv::CAP_PROP_FPS);
-    *frames = long(cap->get(cv::CAP_PROP_FRAME_COUNT));
-    *handle = cap.release();
-    return 0;
-  } catch (const cv::Exception& e) {
-    return set_error(err, err_size, e.what()), -1;
-  }
+  av_log_set_level(AV_LOG_ERROR);
+  auto r = std::make_unique<Reader>();
+  std::string e;
+  if (open_reader(*r, path, e) != 0) return set_error(err, err_size, e), -1;
+  *fps = r->fps;
+  *frames = r->frames;
+  *handle = r.release();
+  return 0;
 }
 
-// 1: a frame (BGR, its presentation time in ms), 0: the end, -1: a decoding error.
+// 1: a frame (BGR, its presentation time in ms from the stream's start), 0: the end, -1: error.
 __attribute__((visibility("default"))) int pipescan_video_read(void* handle, cv::Mat* out, double* t_ms, char* err,
                                                                size_t err_size) {
-  try {
-    auto* cap = static_cast<cv::VideoCapture*>(handle);
-    if (!cap->read(*out) || out->empty()) return 0;
-    *t_ms = cap->get(cv::CAP_PROP_POS_MSEC);
-    return 1;
-  } catch (const cv::Exception& e) {
-    return set_error(err, err_size, e.what()), -1;
-  }
+  std::string e;
+  const int rc = static_cast<Reader*>(handle)->next(*out, *t_ms, e);
+  if (rc < 0) set_error(err, err_size, e);
+  return rc;
 }
 
-__attribute__((visibility("default"))) void pipescan_video_close(void* handle) {
-  delete static_cast<cv::VideoCapture*>(handle);
-}
+__attribute__((visibility("default"))) void pipescan_video_close(void* handle) { delete static_cast<Reader*>(handle); }
 
 // ---- writing (libavcodec)
 

@@ -30,9 +30,11 @@ std::vector<std::string> ocr_texts(const std::vector<cv::Mat>& crops, const std:
 // (O->0, l/I->1, S->5, ',' as the decimal point) mended; false when there is none.
 bool parse_distance(const std::string& text, double* distance_m);
 
-// Marks the plausible readings: starting from the reading most others agree with, each next
-// one (in time, either way) must lie within max_speed_mps x dt + tolerance_m of the last
-// accepted, and not move backwards by more than tolerance_m unless allow_reverse.
+// Marks the plausible readings. First, worst first, readings off the line through their kept
+// neighbours by more than tolerance_m + a 2 m/s^2 acceleration's worth are dropped (a misread
+// digit); then, from the reading most others agree with, each next one (in time, either way)
+// must lie within max_speed_mps x dt + tolerance_m of the last accepted, and not move
+// backwards by more than tolerance_m unless allow_reverse.
 void filter_plausible(std::vector<OverlayReading>& r, double max_speed_mps, double tolerance_m, bool allow_reverse);
 
 }  // namespace pipescan::ingest

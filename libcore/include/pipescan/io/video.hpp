@@ -1,7 +1,7 @@
 #pragma once
 // Video files through libpipescan_video.so (io/video_module.cpp), dlopen'ed on first use like
-// the imgcodecs module: reading MP4/AVI/MKV by OpenCV's videoio (FFmpeg backend), writing
-// H.264 (libx264) or MPEG-4 part 2 at a set bit rate through libavcodec. Throws
+// the imgcodecs module: reading MP4/AVI/MKV and writing through FFmpeg (libavformat, libavcodec),
+// H.264 (libx264) or MPEG-4 part 2 at a set bit rate. Throws
 // pipescan::Error when the module cannot be loaded, DataError naming the file otherwise.
 #include <opencv2/core.hpp>
 #include <string>
