@@ -6,6 +6,7 @@
 // video without a distance source, an overlay box without a counter in it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -87,28 +88,37 @@ std::map<std::string, long> frame_ranks(const Table& p, int f) {
   return out;
 }
 
-// RMS of the ray radius differences against the PNG run's, over the rays valid in both
-// (profiles.csv: frame, ray, radius_mm): the scatter compression adds to the ring points.
-double scatter_against(const std::string& a, const std::string& b, size_t* compared) {
+struct Scatter {
+  size_t compared = 0, over_5mm = 0;
+  double median_mm = NAN, p90_mm = NAN;
+};
+
+// |ray radius - the PNG run's| over the rays valid in both (profiles.csv: frame, ray,
+// radius_mm): the scatter compression adds to the ring points; its median, 90th percentile and
+// the rays off by more than 5 mm (a peak lost to a block edge: raycast's robust fits drop them).
+Scatter scatter_against(const std::string& a, const std::string& b) {
   std::map<std::pair<long, std::string>, double> ref;
   const Table pa = read_csv(a + "/derived/rings/profiles.csv"), pb = read_csv(b + "/derived/rings/profiles.csv");
   const int fa = col(pa, "frame"), ra = col(pa, "ray"), va = col(pa, "radius_mm");
   const auto rank_a = frame_ranks(pa, fa);
   for (size_t i = 1; i < pa.size(); ++i)
     if (!pa[i][size_t(va)].empty()) ref[{rank_a.at(pa[i][size_t(fa)]), pa[i][size_t(ra)]}] = std::stod(pa[i][size_t(va)]);
-  double s2 = 0;
-  *compared = 0;
+  std::vector<double> d;
   const int fb = col(pb, "frame"), rb = col(pb, "ray"), vb = col(pb, "radius_mm");
   const auto rank_b = frame_ranks(pb, fb);
   for (size_t i = 1; i < pb.size(); ++i) {
     if (pb[i][size_t(vb)].empty()) continue;
     auto it = ref.find({rank_b.at(pb[i][size_t(fb)]), pb[i][size_t(rb)]});
-    if (it == ref.end()) continue;
-    const double d = std::stod(pb[i][size_t(vb)]) - it->second;
-    s2 += d * d;
-    ++*compared;
+    if (it != ref.end()) d.push_back(std::abs(std::stod(pb[i][size_t(vb)]) - it->second));
   }
-  return *compared ? std::sqrt(s2 / double(*compared)) : NAN;
+  Scatter s;
+  s.compared = d.size();
+  if (d.empty()) return s;
+  std::sort(d.begin(), d.end());
+  s.median_mm = d[d.size() / 2];
+  s.p90_mm = d[d.size() * 9 / 10];
+  for (double x : d) s.over_5mm += x > 5;
+  return s;
 }
 
 }  // namespace
@@ -129,18 +139,20 @@ TEST(VideoE2E, H264At2_5_10MbpsThroughIngestKeepsTheDiameterWithinOneMillimetre)
     const std::string v = tmp.file(std::string("v") + r);
     auto in = test::run_tool("ingest", q(dep + "/video/left_" + std::string(r) + "mbps.mp4") + " " + q(v) + " --calib " +
                                            q(dep + "/calib/stereo.yml") + " --counter " +
-                                           q(dep + "/video/counter.csv") + " --template " + q(dep + "/deployment.yml"));
+                                           q(dep + "/video/counter.csv") + " --mask-box 0,0,198,33 --template " +
+                                           q(dep + "/deployment.yml"));
     ASSERT_EQ(in.exit_code, 0) << in.err;
     EXPECT_EQ(read_csv(v + "/frames/frames.csv").size(), read_csv(dep + "/frames/frames.csv").size());
     const Measured m = measure(v, dep);
-    size_t compared = 0;
-    const double scatter = scatter_against(png, v, &compared);
+    const Scatter sc = scatter_against(png, v);
     std::printf("H.264 %s Mbit/s: %zu rings, worst mean-diameter error %.3f mm (mean %+.3f), valid rays %.1f %%; "
-                "ray radius against PNG: RMS %.3f mm over %zu rays\n",
-                r, m.rings, m.worst_d, m.mean_d, m.mean_valid, scatter, compared);
+                "ray radius against PNG over %zu rays: median %.3f mm, 90 %% %.3f mm, %zu over 5 mm\n",
+                r, m.rings, m.worst_d, m.mean_d, m.mean_valid, sc.compared, sc.median_mm, sc.p90_mm, sc.over_5mm);
     EXPECT_EQ(m.rings, base.rings) << r;
     EXPECT_LT(m.worst_d, 1.0) << r;
-    EXPECT_GT(compared, 5000u) << r;
+    EXPECT_GT(sc.compared, 5000u) << r;
+    EXPECT_LT(sc.median_mm, 0.5) << r;
+    EXPECT_LT(double(sc.over_5mm), 0.01 * double(sc.compared)) << r;
   }
 }
 

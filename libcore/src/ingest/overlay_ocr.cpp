@@ -16,14 +16,14 @@
 namespace pipescan::ingest {
 namespace fs = std::filesystem;
 
-cv::Rect parse_overlay_box(const std::string& spec, cv::Size frame) {
+cv::Rect parse_overlay_box(const std::string& spec, cv::Size frame, const std::string& option) {
   int v[4];
   char tail = 0;
   if (std::sscanf(spec.c_str(), "%d,%d,%d,%d%c", &v[0], &v[1], &v[2], &v[3], &tail) != 4)
-    throw UsageError("--overlay-box: x,y,w,h in pixels (e.g. 0,0,200,33), got '" + spec + "'");
+    throw UsageError(option + ": x,y,w,h in pixels (e.g. 0,0,200,33), got '" + spec + "'");
   const cv::Rect box(v[0], v[1], v[2], v[3]);
   if (box.width < 8 || box.height < 8 || (box & cv::Rect(cv::Point(0, 0), frame)) != box)
-    throw UsageError("--overlay-box: a box of at least 8x8 pixels inside the " + std::to_string(frame.width) + "x" +
+    throw UsageError(option + ": a box of at least 8x8 pixels inside the " + std::to_string(frame.width) + "x" +
                      std::to_string(frame.height) + " frame, got '" + spec + "'");
   return box;
 }

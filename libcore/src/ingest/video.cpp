@@ -30,6 +30,8 @@ void VideoOptions::register_options(cli::OptionSet& set) {
           "video input: the distance counter's log (CSV t_s,distance_m; t_s from the video's first frame)");
   set.add("overlay-box", overlay_box, "px",
           "video input without a counter log: read the distance from this box x,y,w,h of each frame (tesseract)");
+  set.add("mask-box", mask_box, "px",
+          "video input: black out this box x,y,w,h of every frame (burnt-in text; --overlay-box is blacked out too)");
   set.add("overlay-max-speed-mps", overlay_max_speed_mps, "m/s",
           "overlay readings moving faster than this between frames are implausible and dropped", 0.01, 10.0);
   set.add("overlay-tolerance-m", overlay_tolerance_m, "m",
@@ -75,7 +77,7 @@ VideoFrames write_video_frames(const std::string& video, const deploy::StereoCal
   r.fps = in.fps();
   cv::Mat bgr;
   double t = 0, last_t = -1;
-  cv::Rect box;
+  cv::Rect box, mask;
   log::Progress progress("video", size_t(std::max(0L, in.frame_count())));
   for (long k = 0; in.read(bgr, t); ++k) {
     if (bgr.cols != calib.image_width || bgr.rows != calib.image_height)
@@ -85,6 +87,7 @@ VideoFrames write_video_frames(const std::string& video, const deploy::StereoCal
     if (k == 0) {
       r.grey = looks_grey(bgr);
       if (!opt.video.overlay_box.empty()) box = parse_overlay_box(opt.video.overlay_box, bgr.size());
+      if (!opt.video.mask_box.empty()) mask = parse_overlay_box(opt.video.mask_box, bgr.size(), "--mask-box");
     }
     // A stream without presentation times gives 0 for every frame: count by the frame rate.
     if (t <= last_t) {
@@ -92,11 +95,14 @@ VideoFrames write_video_frames(const std::string& video, const deploy::StereoCal
       t = double(k) / r.fps;
     }
     last_t = t;
+    if (!box.empty()) r.overlay_crops.push_back(bgr(box).clone());
+    // Burnt-in text is brighter than an IR ring: the ring finder must not see it.
+    for (const cv::Rect& b : {box, mask})
+      if (!b.empty()) bgr(b).setTo(cv::Scalar(0, 0, 0));
     cv::Mat out;
     if (r.grey) cv::cvtColor(bgr, out, cv::COLOR_BGR2GRAY);
     else out = bgr;
     io::write_png(P + "frames/left/" + deploy::frame_file_name(k), out, opt.png_compression, /*sync=*/false);
-    if (!box.empty()) r.overlay_crops.push_back(bgr(box).clone());
     r.stamps.push_back({k, std::round(t * 1e6) / 1e6});
     progress.tick();
   }

@@ -16,8 +16,8 @@ struct OverlayReading {
   bool accepted = false;  // parsed and plausible
 };
 
-// "x,y,w,h" in pixels, inside a frame of `frame`; UsageError otherwise.
-cv::Rect parse_overlay_box(const std::string& spec, cv::Size frame);
+// "x,y,w,h" in pixels, inside a frame of `frame`; UsageError naming `option` otherwise.
+cv::Rect parse_overlay_box(const std::string& spec, cv::Size frame, const std::string& option = "--overlay-box");
 
 // The crop prepared for OCR: grey, scaled up 3x, dark text on white, with a margin.
 cv::Mat prepare_for_ocr(const cv::Mat& crop_bgr);

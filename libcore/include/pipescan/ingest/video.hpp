@@ -14,6 +14,7 @@ struct IngestOptions;
 struct VideoOptions {
   std::string counter;          // counter log CSV: t_s (s from the video's first frame), distance_m
   std::string overlay_box;      // "x,y,w,h": read the distance from this box of every frame
+  std::string mask_box;         // "x,y,w,h": blacked out in the frames written (an overlay's text)
   double overlay_max_speed_mps = 1.0;  // the plausibility bound of the overlay's readings
   double overlay_tolerance_m = 0.002;  // what the counter's last digit and OCR may be off by
   bool overlay_allow_reverse = false;  // accept a counter that runs backwards (reversing)
