@@ -1,6 +1,7 @@
 // calibrate's tool side (calib/calibrate.hpp): its flags, the calibration (stereo_calib.cpp),
 // the summary on stderr and the files.
 #include "pipescan/calib/calibrate.hpp"
+#include "pipescan/calib/laser_calibrate.hpp"
 
 #include <algorithm>
 #include <filesystem>
@@ -35,6 +36,11 @@ void CalibrateOptions::register_options(cli::OptionSet& set) {
           0.0, 1000.0);
   set.add("outlier-factor", outlier_factor, "",
           "drop views whose RMS exceeds this many times the median view RMS and re-solve (0: off)", 0.0, 1000.0);
+  set.add("laser-of", laser_of, "",
+          "calibrate the laser plane instead: <checkerboard> holds on/ (laser-on) and off/ (the same poses, laser "
+          "off) views of this calibration's camera (K1 D1); writes it with the fitted laser_plane");
+  set.add("laser-pipe-mm", laser_pipe_mm, "mm", "--laser-of: the pipe diameter the plane's diameter effect is given for",
+          10.0, 5000.0);
   set.add("threads", threads, "", "board detection workers (0: one per core); results do not depend on it", 0, 64);
 }
 
@@ -95,6 +101,14 @@ std::vector<std::string> summary_lines(const CalibrationResult& r) {
 
 CalibrateRun run_calibrate(const std::string& dir, const std::string& out, const CalibrateOptions& opt) {
   CalibrateRun run;
+  if (!opt.laser_of.empty()) {
+    LaserCalibrateOptions lo;
+    lo.board = {opt.board_cols, opt.board_rows, opt.square_mm};
+    lo.pipe_diameter_mm = opt.laser_pipe_mm;
+    lo.min_views = std::min(opt.min_views, 3);
+    run.laser = run_laser_calibrate(dir, opt.laser_of, out, lo);
+    return run;
+  }
   run.result = calibrate_dir(dir, opt);
   for (const auto& line : summary_lines(run.result)) log::info(line);
   run.views_csv = views_csv_path(out);

@@ -3,7 +3,14 @@
 #include "pipescan/sim/laser_board.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/sim/robot.hpp"
+#include "pipescan/deploy/deployment.hpp"
+#include "pipescan/io/image_write.hpp"
 
 namespace pipescan::sim {
 
@@ -32,6 +39,62 @@ void add_laser_line(cv::Mat& grey, const deploy::StereoCalib& calib, const Board
     uchar& v = grey.at<uchar>(int(px[i].y), int(px[i].x));
     const double paper = std::min(1.0, v / white);
     v = cv::saturate_cast<uchar>(v + peak * paper * std::exp(-0.5 * d * d / (sigma_mm * sigma_mm)));
+  }
+}
+
+namespace {
+
+cv::Matx33d tilt(double ax_deg, double ay_deg) {
+  const double a = ax_deg * CV_PI / 180, b = ay_deg * CV_PI / 180;
+  const cv::Matx33d Rx(1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a));
+  const cv::Matx33d Ry(std::cos(b), 0, std::sin(b), 0, 1, 0, -std::sin(b), 0, std::cos(b));
+  return Ry * Rx;
+}
+
+}  // namespace
+
+void write_laser_board_set(const std::string& dir, const deploy::StereoCalib& calib, const ChessboardSpec& board,
+                           const cv::Vec4d& plane, int n, uint64_t seed, bool red, int png_compression) {
+  if (!(std::abs(plane[2]) > 1e-6) || !(-plane[3] / plane[2] > 0))
+    throw Error("laser views: the laser plane must cross the optical axis ahead of the camera");
+  const double z0 = -plane[3] / plane[2];
+  // Tilts about both board axes; the board's centre a little beyond the plane, so that the line
+  // crosses the squares away from a row of corners.
+  static const double tilts[][2] = {{30, 0}, {-30, 10}, {10, 35}, {-15, -35}, {35, 25}, {-25, -20}, {20, -30}, {-35, 5}};
+  const ChessboardRenderer renderer(calib, board, {}, /*with_rgb=*/false);
+  std::filesystem::create_directories(dir + "/on");
+  std::filesystem::create_directories(dir + "/off");
+  for (int v = 0; v < n; ++v) {
+    const uint64_t key = derive_seed(seed, "laser-view", uint64_t(v));
+    const double j = double(key % 1000) / 1000.0 - 0.5;  // jitter in [-0.5, 0.5)
+    BoardPose pose;
+    pose.R = tilt(tilts[v % 8][0] + 4 * j, tilts[v % 8][1] - 4 * j);
+    const cv::Vec3d centre(-20 + 8 * (v % 6) + 6 * j, 15 - 6 * (v % 6), z0 * (1.05 + 0.012 * (v % 6)));
+    pose.t = centre - pose.R * cv::Vec3d(board.inner_cols * board.square_mm / 2 - board.square_mm / 2,
+                                         board.inner_rows * board.square_mm / 2 - board.square_mm / 2, 0);
+    const cv::Mat off = renderer.render(deploy::Camera::Left, pose, derive_seed(key, "off"));
+    cv::Mat on = renderer.render(deploy::Camera::Left, pose, derive_seed(key, "on"));
+    cv::Mat lit = on.clone();
+    add_laser_line(lit, calib, pose, board, plane);
+    char name[16];
+    std::snprintf(name, sizeof name, "%03d.png", v);
+    if (red) {
+      // The line's grey level onto a Bayer sensor's channels; the board's grey stays grey.
+      cv::Mat line, bgr, offc;
+      cv::subtract(lit, on, line);
+      cv::cvtColor(on, bgr, cv::COLOR_GRAY2BGR);
+      std::vector<cv::Mat> ch;
+      cv::split(bgr, ch);
+      const double w[3] = {0.02, 0.06, 1.0};
+      for (int c = 0; c < 3; ++c) cv::scaleAdd(line, w[c], ch[size_t(c)], ch[size_t(c)]);
+      cv::merge(ch, bgr);
+      cv::cvtColor(off, offc, cv::COLOR_GRAY2BGR);
+      io::write_png(dir + "/on/" + name, bgr, png_compression);
+      io::write_png(dir + "/off/" + name, offc, png_compression);
+    } else {
+      io::write_png(dir + "/on/" + name, lit, png_compression);
+      io::write_png(dir + "/off/" + name, off, png_compression);
+    }
   }
 }
 

@@ -20,6 +20,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/image_write.hpp"
 #include "pipescan/sim/checkerboard.hpp"
+#include "pipescan/sim/laser_board.hpp"
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
 #include "pipescan/sim/robot.hpp"
@@ -298,9 +299,15 @@ FramesResult make_frames(const Scene& scene, const ScenePipeSurface& surface, co
   else calib.laser_plane = renderer.laser_plane_left();
   deploy::write_stereo_yml(P + "calib/stereo.yml", calib);
   if (opt.checkerboard > 0) {
-    if (mono) throw UsageError("--checkerboard: a mono rig's chessboard views are not simulated (a stereo rig's are)");
-    write_checkerboard_set(P + "calib/checkerboard", calib, ChessboardSpec{}, opt.checkerboard,
+    if (mono) {
+      if (calib.laser_cone)
+        throw UsageError("--checkerboard: a cone projector's laser views are not simulated (a plane's are)");
+      write_laser_board_set(P + "calib/laser", calib, ChessboardSpec{}, *calib.laser_plane, opt.checkerboard,
+                            derive_seed(uint64_t(opt.seed), "laser-views"), red, opt.png_compression);
+    } else {
+      write_checkerboard_set(P + "calib/checkerboard", calib, ChessboardSpec{}, opt.checkerboard,
                            derive_seed(uint64_t(opt.seed), "checkerboard"), scene.cameras.rgb, opt.png_compression);
+    }
   }
   for (const char* d : {"left", "right", "rgb"})
     if ((d != std::string("rgb") || rgb) && (d != std::string("right") || !mono)) fs::create_directories(P + "frames/" + d);

@@ -2,6 +2,8 @@
 // A laser line on a rendered chessboard (a mono profiler's laser calibration views): the laser
 // plane's trace on the board, through the left camera's lens (docs/calibration.md#laser-surface).
 #include <opencv2/core.hpp>
+#include <cstdint>
+#include <string>
 
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/sim/checkerboard.hpp"
@@ -14,5 +16,12 @@ namespace pipescan::sim {
 // brightness: dimmer on black squares), clipped at 255.
 void add_laser_line(cv::Mat& grey, const deploy::StereoCalib& calib, const BoardPose& pose, const ChessboardSpec& board,
                     const cv::Vec4d& plane, double peak = 60, double sigma_mm = 0.6, double white = 215);
+
+// A mono rig's laser calibration views: `n` board poses crossing the laser plane (its distance
+// on the optical axis, tilts of 10-35 deg), each rendered laser-off into <dir>/off/NNN.png and
+// laser-on into <dir>/on/NNN.png (own sensor noise); colour with a red line (1.0 R, 0.06 G,
+// 0.02 B of its grey level) when `red`. Deterministic for the seed.
+void write_laser_board_set(const std::string& dir, const deploy::StereoCalib& calib, const ChessboardSpec& board,
+                           const cv::Vec4d& plane, int n, uint64_t seed, bool red, int png_compression = 1);
 
 }  // namespace pipescan::sim
