@@ -19,6 +19,7 @@ set(pipescan_test_costs
   Raycast.DiameterOf300_600_700mmPipes 31
   MonoE2E.DiameterAndPlateHeightWithinOneMillimetreIn300_445_600mmPipes 28
   VideoE2E.H264At2_5_10MbpsThroughIngestKeepsTheDiameterWithinOneMillimetre 30
+  LaserCalibrateCli.MonoRigLaserViewsGiveTheRenderedPlane 9
   DefectsE2E.SceneDefectsFoundAndMeasured 25
   ViewerE2E.DefectSceneInChromium 80
   ViewerE2E.PipelineTargetWithRgbAndIrFrames 40
