@@ -13,6 +13,8 @@ DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev
 DEPS_BUILD += libjs-three
 # FFmpeg for video in and out (ingest's video input, pipesim --video-mbps: io/video_module.cpp).
 DEPS_BUILD += libavcodec-dev libavformat-dev libavutil-dev libswscale-dev
+# tesseract, which ingest runs to read a video's burnt-in counter (--overlay-box; its tests skip without it).
+DEPS_BUILD += tesseract-ocr
 # Peer tools the checks compare against (MeshLab, PCL, OpenEXR, VTK, scikit-learn, Chromium).
 # Also the bag writers of tests/ingest (python3-rosbag, node for @mcap/core from npm, zstd, lz4).
 # Tests that need one skip with a message when it is absent; CI installs them all.
@@ -44,8 +46,6 @@ deps:
 
 # A one-node Slurm cluster for pipelines/submit's test (tests/slurm/cluster.sh), with the peers.
 DEPS_CHECK += slurm-wlm munge
-# tesseract for ingest's overlay reading (tests/e2e/test_video.cpp skips without it).
-DEPS_CHECK += tesseract-ocr
 
 deps-check:
 	@.ci/install-deps $(DEPS_CHECK)
