@@ -35,7 +35,8 @@ struct VideoEncoding {
 
 class VideoWriter {
  public:
-  // The container from the file name (.mp4, .mkv, .avi).
+  // The container from the file name (.mp4, .mkv, .avi). FFmpeg writes the file in place: use it
+  // inside a folder that is published as a whole (pipesim's <out>.partial), not on a final path.
   VideoWriter(const std::string& path, cv::Size size, const VideoEncoding& enc);
   ~VideoWriter();
   VideoWriter(const VideoWriter&) = delete;
