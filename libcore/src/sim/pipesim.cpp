@@ -20,6 +20,7 @@
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/image_write.hpp"
 #include "pipescan/sim/checkerboard.hpp"
+#include "pipescan/sim/laser_board.hpp"
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
 #include "pipescan/sim/robot.hpp"
@@ -51,6 +52,7 @@ void PipesimOptions::register_options(cli::OptionSet& set) {
   set.add("checkerboard", checkerboard, "views",
           "render N chessboard views (9x6 inner corners, 30 mm squares) into calib/checkerboard/ for calibrate", 0,
           1000);
+  video.register_options(set);
 }
 
 namespace {
@@ -297,9 +299,15 @@ FramesResult make_frames(const Scene& scene, const ScenePipeSurface& surface, co
   else calib.laser_plane = renderer.laser_plane_left();
   deploy::write_stereo_yml(P + "calib/stereo.yml", calib);
   if (opt.checkerboard > 0) {
-    if (mono) throw UsageError("--checkerboard: a mono rig's chessboard views are not simulated (a stereo rig's are)");
-    write_checkerboard_set(P + "calib/checkerboard", calib, ChessboardSpec{}, opt.checkerboard,
+    if (mono) {
+      if (calib.laser_cone)
+        throw UsageError("--checkerboard: a cone projector's laser views are not simulated (a plane's are)");
+      write_laser_board_set(P + "calib/laser", calib, ChessboardSpec{}, *calib.laser_plane, opt.checkerboard,
+                            derive_seed(uint64_t(opt.seed), "laser-views"), red, opt.png_compression);
+    } else {
+      write_checkerboard_set(P + "calib/checkerboard", calib, ChessboardSpec{}, opt.checkerboard,
                            derive_seed(uint64_t(opt.seed), "checkerboard"), scene.cameras.rgb, opt.png_compression);
+    }
   }
   for (const char* d : {"left", "right", "rgb"})
     if ((d != std::string("rgb") || rgb) && (d != std::string("right") || !mono)) fs::create_directories(P + "frames/" + d);
@@ -326,6 +334,26 @@ OdometryResult write_odometry(const Scene& scene, const Trajectory& traj, const 
   r.path_m = traj.path_m(T);
   r.encoder_m = traj.encoder_m(T);
   return r;
+}
+
+// ---- video: the rendered frames as a CCTV recorder writes them, the counter at each frame
+
+nlohmann::json write_video(const Trajectory& traj, const FramePlan& plan, const PipesimOptions& opt,
+                           const std::string& P) {
+  if (plan.frames.empty()) throw UsageError("--video-mbps: the run renders no frames");
+  std::vector<double> t_s, distance_m;
+  for (long k : plan.frames) t_s.push_back(plan.t_s(k)), distance_m.push_back(traj.encoder_m(plan.t_s(k)));
+  const VideoOutResult v = write_videos(P, plan.frames, t_s, distance_m, plan.fps, opt.video);
+  nlohmann::json j;
+  j["codec"] = v.codec;
+  j["files"] = v.files;
+  for (double b : v.bytes_per_s) j["written_mbps"].push_back(8 * b / 1e6);
+  j["counter"] = "video/counter.csv";
+  if (opt.video.overlay) {
+    const cv::Rect box = overlay_box(v.frame_size);
+    j["overlay_box"] = {box.x, box.y, box.width, box.height};
+  }
+  return j;
 }
 
 // ---- RFID
@@ -501,6 +529,8 @@ nlohmann::json run_pipesim(const std::string& scene_path, const std::string& out
   summary["path_m"] = odo.path_m;
   summary["encoder_end_m"] = odo.encoder_m;
   summary["encoder_error_m"] = odo.encoder_m - odo.travel_m;
+
+  if (!opt.video.bit_rates_mbps.empty()) summary["video"] = write_video(traj, plan, opt, P);
 
   std::optional<RfidResult> rfid;
   if (scene.rfid.enabled) {
