@@ -130,6 +130,14 @@ void HeatmapOptions::register_options(cli::OptionSet& set) {
   set.flag("no-exr", no_exr, "do not write heatmap/heatmap.exr");
   set.flag("no-ply", no_ply, "do not write cloud_heat.ply and mesh.ply");
   set.flag("no-vtk", no_vtk, "do not write pipe.vtk");
+  set.add("section-m", section_m, "m",
+          "a grid longer than two sections gets the cloud, mesh and VTK per section of this chainage (sections/, "
+          "index.csv) plus an overview (mesh_overview.ply, pipe.vtk); 0: always one file each",
+          0.0, 100000.0);
+  set.add("overview-step-mm", overview_step_mm, "mm", "the sectioned run's overview: row spacing (whole grid rows)", 0.1,
+          10000.0);
+  set.add("overview-clock-deg", overview_clock_deg, "deg", "the sectioned run's overview: column width (whole grid columns)",
+          0.01, 120.0);
 }
 
 namespace {
@@ -345,12 +353,15 @@ std::vector<Sheet> write_sheets(const Grid& g, const std::string& dir, double ra
   }
   fs::create_directories(dir);
   const int n = int(sheets.size());
+  log::Progress progress("sheets", size_t(n), "sheets");
   for (int s = 0; s < n; ++s) {
     Sheet& sh = sheets[size_t(s)];
     sh.path = dir + "/" + sheet_name(s + 1);
     const cv::Mat3b img = render_sheet(g, sh.chainage_from_m, sh.chainage_to_m, range_mm, opt, s + 1, n);
     io::write_png(sh.path, img, 6);
+    progress.tick();
   }
+  progress.finish();
   // Sheets left from an earlier, longer run would be mistaken for this one's.
   const std::regex re("sheet_([0-9]{3,})\\.png(\\.meta\\.json)?");
   std::smatch m;
@@ -382,6 +393,38 @@ std::vector<SheetOutline> read_outlines(const std::string& path) {
   }
   return out;
 }
+
+namespace {
+// One cloud_heat.ply, mesh.ply and pipe.vtk over the whole grid (a run that is not sectioned),
+// each with its progress over the grid's rows.
+void write_single_exports(const Grid& g, const std::string& out_dir, double range, const HeatmapOptions& opt,
+                          HeatmapResult& res) {
+  const size_t rows = size_t(g.rows());
+  if (!opt.no_ply) {
+    log::Progress pc("cloud_heat.ply", rows, "rows");
+    const size_t v = write_cloud_ply(g, out_dir + "/cloud_heat.ply", range, {0, -1, "", &pc});
+    pc.finish();
+    log::Progress pm("mesh.ply", rows, "rows");
+    const size_t f = write_mesh_ply(g, out_dir + "/mesh.ply", opt.mesh_colour, range, {0, -1, "", &pm});
+    pm.finish();
+    res.outputs.push_back(out_dir + "/cloud_heat.ply");
+    res.outputs.push_back(out_dir + "/mesh.ply");
+    res.summary["vertices"] = v;
+    res.summary["triangles"] = f;
+    log::info("cloud_heat.ply " + std::to_string(v) + " vertices; mesh.ply " + std::to_string(f) + " triangles");
+  }
+  if (!opt.no_vtk) {
+    log::Progress pv("pipe.vtk", rows, "rows");
+    write_vtk(g, out_dir + "/pipe.vtk", opt.grid.reference, {0, -1, "", &pv});
+    pv.finish();
+    res.outputs.push_back(out_dir + "/pipe.vtk");
+  }
+  // A sectioned run's files left in the folder would be taken for this run's.
+  fs::remove(out_dir + "/mesh_overview.ply");
+  fs::remove(out_dir + "/mesh_overview.ply.meta.json");
+  remove_section_files(out_dir);
+}
+}  // namespace
 
 HeatmapResult run_heatmap(const std::string& deployment, const std::string& rings_dir, const std::string& out_dir,
                           const HeatmapOptions& options) {
@@ -447,19 +490,27 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
   if (!opt.no_exr) {
     write_exr(g, hdir + "/heatmap.exr", opt.grid.reference);
     res.outputs.push_back(hdir + "/heatmap.exr");
+    log::info("heatmap.exr written (" + std::to_string(g.rows()) + " x " + std::to_string(g.rays) + " cells)");
   }
-  if (!opt.no_ply) {
-    const size_t v = write_cloud_ply(g, out_dir + "/cloud_heat.ply", range);
-    const size_t f = write_mesh_ply(g, out_dir + "/mesh.ply", opt.mesh_colour, range);
-    res.outputs.push_back(out_dir + "/cloud_heat.ply");
-    res.outputs.push_back(out_dir + "/mesh.ply");
-    s["vertices"] = v;
-    s["triangles"] = f;
-    log::info("cloud_heat.ply " + std::to_string(v) + " vertices; mesh.ply " + std::to_string(f) + " triangles");
-  }
-  if (!opt.no_vtk) {
-    write_vtk(g, out_dir + "/pipe.vtk", opt.grid.reference);
-    res.outputs.push_back(out_dir + "/pipe.vtk");
+  const std::vector<Section> sections = plan_sections(g, opt.section_m);
+  if (sections.empty()) {
+    write_single_exports(g, out_dir, range, opt, res);
+  } else {
+    // A short run's single files left in the folder would be taken for this run's.
+    for (const char* f : {"cloud_heat.ply", "mesh.ply"})
+      for (const std::string ext : {"", ".meta.json"}) fs::remove(out_dir + "/" + f + ext);
+    const SectionsResult sr = write_sections(g, sections, out_dir, range, opt);
+    res.outputs.insert(res.outputs.end(), sr.outputs.begin(), sr.outputs.end());
+    s["sections"] = sections.size();
+    s["section_m"] = opt.section_m;
+    if (!opt.no_ply) {
+      s["vertices"] = sr.vertices;
+      s["triangles"] = sr.triangles;
+      s["overview_triangles"] = sr.overview_triangles;
+    }
+    log::info(std::to_string(sections.size()) + " sections of " + io::format_double(opt.section_m) + " m in " + out_dir +
+              "/sections (index.csv); overview mesh_overview.ply " + std::to_string(sr.overview_triangles) + " triangles" +
+              (opt.no_vtk ? "" : ", pipe.vtk at the overview's resolution"));
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   log::info(std::to_string(res.outputs.size()) + " outputs in " + out_dir + " in " + io::format_fixed(secs, 1) + " s");

@@ -5,11 +5,13 @@
 // vertex property as a scalar field only when it is named `scalar_*`, MeshLab reads `quality` as
 // its vertex quality, and every one of them (VTK/ParaView's reader too) reads `nx ny nz` as normals
 // and `red green blue` as colour.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/io/ply.hpp"
@@ -55,21 +57,37 @@ struct CellFrame {
   }
 };
 
+// The rows [first, end) of a part, clamped to the grid.
+std::pair<int, int> part_rows(const Grid& g, const ExportPart& part) {
+  const int a = std::clamp(part.row_begin, 0, g.rows());
+  const int b = part.row_end < 0 ? g.rows() : std::clamp(part.row_end, a, g.rows());
+  return {a, b};
+}
+
+// The header's comments, with the part's own line last when it has one.
+std::vector<std::string> with_comment(std::vector<std::string> comments, const std::string& extra) {
+  if (!extra.empty()) comments.push_back(extra);
+  return comments;
+}
+
 }  // namespace
 
-size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm) {
+size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm, const ExportPart& part) {
   io::ensure_parent_dir(path);
+  const auto [row0, row1] = part_rows(g, part);
   io::PlyStreamWriter w(path, true,
                         {"nx", "ny", "nz", "quality", "scalar_deviation_mm", "scalar_radius_mm", "scalar_confidence"},
                         io::PlyFormat::BinaryLE,
-                        {"pipescan heatmap: one vertex per grid cell with data, PIPE frame, mm: x to 3 o'clock, y to 6 "
+                        with_comment({"pipescan heatmap: one vertex per grid cell with data, PIPE frame, mm: x to 3 o'clock, y to 6 "
                          "o'clock, z chainage",
                          "rgb: deviation colour, -" + io::format_double(range_mm) + " (blue, inward) .. +" +
                              io::format_double(range_mm) + " mm (red, outward); quality = scalar_deviation_mm",
                          "nx ny nz: outward surface normal",
-                         "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage});
+                         "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage},
+                                     part.comment));
   const CellFrame f(g);
-  for (int i = 0; i < g.rows(); ++i) {
+  for (int i = row0; i < row1; ++i) {
+    if (part.progress) part.progress->tick();
     const float z = float(g.chainage_m(i) * 1000.0);
     const float *r = g.radius_mm[i], *d = g.deviation_mm[i], *q = g.confidence[i];
     for (int j = 0; j < g.rays; ++j) {
@@ -85,21 +103,25 @@ size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm) 
   return n;
 }
 
-size_t write_mesh_ply(const Grid& g, const std::string& path, const std::string& colour, double range_mm) {
+size_t write_mesh_ply(const Grid& g, const std::string& path, const std::string& colour, double range_mm,
+                      const ExportPart& part) {
   io::ensure_parent_dir(path);
+  const auto [row0, row1] = part_rows(g, part);
   const bool by_deviation = colour == "deviation";
   if (!by_deviation && colour != "camera") throw UsageError("--mesh-colour: expected camera or deviation, got '" + colour + "'");
   io::PlyStreamWriter w(path, true, {"nx", "ny", "nz", "scalar_deviation_mm", "quality"}, io::PlyFormat::BinaryLE,
-                        {"pipescan heatmap: the grid as a triangle mesh, PIPE frame, mm: x to 3 o'clock, y to 6 "
+                        with_comment({"pipescan heatmap: the grid as a triangle mesh, PIPE frame, mm: x to 3 o'clock, y to 6 "
                          "o'clock, z chainage",
                          (by_deviation ? "rgb: deviation colour, -" + io::format_double(range_mm) + " (blue, inward) .. +" +
                                              io::format_double(range_mm) + " mm (red, outward), as the sheets"
                                        : std::string("rgb: camera colour")) +
                              "; quality = scalar_deviation_mm; nx ny nz and the triangles' winding face outward",
                          "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage},
+                                     part.comment),
                         true);
   const CellFrame f(g);
-  for (int i = 0; i < g.rows(); ++i) {
+  for (int i = row0; i < row1; ++i) {
+    if (part.progress) part.progress->tick();
     const float z = float(g.chainage_m(i) * 1000.0);
     const float *r = g.radius_mm[i], *d = g.deviation_mm[i];
     for (int j = 0; j < g.rays; ++j) {
@@ -120,8 +142,8 @@ size_t write_mesh_ply(const Grid& g, const std::string& path, const std::string&
     const float* r = g.radius_mm[i];
     for (int j = 0; j < N; ++j) out[size_t(j)] = std::isfinite(r[j]) ? next++ : -1;
   };
-  if (g.rows() > 0) index_row(0, a);
-  for (int i = 0; i + 1 < g.rows(); ++i) {
+  if (row1 > row0) index_row(row0, a);
+  for (int i = row0; i + 1 < row1; ++i) {
     index_row(i + 1, b);
     for (int j = 0; j < N; ++j) {
       const int k = (j + 1) % N;  // wraps around the clock seam

@@ -9,18 +9,22 @@
 #include <vtkStructuredGridWriter.h>
 #include <vtkUnsignedCharArray.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/log.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/map/heatmap.hpp"
 
 namespace pipescan::map {
 
-void write_vtk(const Grid& g, const std::string& path, const std::string& reference) {
-  if (g.rows() < 1 || g.rays < 2) throw DataError(path, "a non-empty grid");
+void write_vtk(const Grid& g, const std::string& path, const std::string& reference, const ExportPart& part) {
+  const int row0 = std::clamp(part.row_begin, 0, g.rows());
+  const int row1 = part.row_end < 0 ? g.rows() : std::clamp(part.row_end, row0, g.rows());
+  if (row1 - row0 < 1 || g.rays < 2) throw DataError(path, "a non-empty grid");
   io::ensure_parent_dir(path);
-  const int nx = g.rays + 1, ny = g.rows();
+  const int nx = g.rays + 1, ny = row1 - row0;
   const vtkIdType n = vtkIdType(nx) * ny;
   vtkNew<vtkStructuredGrid> sg;
   sg->SetDimensions(nx, ny, 1);
@@ -47,9 +51,11 @@ void write_vtk(const Grid& g, const std::string& path, const std::string& refere
   std::vector<double> sn, cs;
   g.clock_sin_cos(sn, cs);
   for (int i = 0; i < ny; ++i) {
-    const float z = float(g.chainage_m(i) * 1000.0);
-    const float *gr = g.radius_mm[i], *gd = g.deviation_mm[i], *gc = g.confidence[i];
-    const cv::Vec3b* gk = g.rgb[i];
+    if (part.progress) part.progress->tick();
+    const int row = row0 + i;
+    const float z = float(g.chainage_m(row) * 1000.0);
+    const float *gr = g.radius_mm[row], *gd = g.deviation_mm[row], *gc = g.confidence[row];
+    const cv::Vec3b* gk = g.rgb[row];
     for (int x = 0; x < nx; ++x) {
       const int j = x % g.rays;
       const vtkIdType id = vtkIdType(i) * nx + x;
@@ -80,7 +86,7 @@ void write_vtk(const Grid& g, const std::string& path, const std::string& refere
     w->SetInputData(sg);
     w->SetFileTypeToBinary();
     w->SetHeader(("pipescan heatmap " + g.pipe_id + " " + g.date + " " + g.stage + " PIPE frame mm; deviation from " +
-                  reference)
+                  reference + (part.comment.empty() ? "" : "; " + part.comment))
                      .c_str());
     if (!w->Write()) throw DataError(path, "vtkStructuredGridWriter failed");
   });

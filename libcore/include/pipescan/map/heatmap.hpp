@@ -15,6 +15,9 @@
 namespace pipescan::cli {
 class OptionSet;
 }
+namespace pipescan::log {
+class Progress;
+}
 
 namespace pipescan::map {
 
@@ -36,6 +39,12 @@ struct HeatmapOptions {
   int sheet_width_px = 2000;    // plot area of a sheet (chainage axis)
   int sheet_height_px = 720;    // plot area of a sheet (clock axis, 360 deg)
   bool no_png = false, no_exr = false, no_ply = false, no_vtk = false;
+  // Long pipes (docs/heatmap.md, "Sections"): a grid spanning more than two sections gets the
+  // cloud, mesh and VTK per section of section_m (sections/, with index.csv) plus a decimated
+  // overview (mesh_overview.ply; pipe.vtk at the overview's resolution); 0: always one file each.
+  double section_m = 10;
+  double overview_step_mm = 10;   // the overview's row spacing (rounded to whole grid rows)
+  double overview_clock_deg = 2;  // the overview's column width (rounded to whole grid columns)
   // Other quantities on the same sheets (align-scans' liner thickness; not command-line options):
   // the title's quantity (empty: radial deviation from the reference), the value drawn white
   // (the scale runs centre_mm +- range) and the colour bar's end labels.
@@ -68,13 +77,47 @@ std::vector<Sheet> write_sheets(const Grid& grid, const std::string& dir, double
 cv::Mat3b render_sheet(const Grid& grid, double from_m, double to_m, double range_mm, const HeatmapOptions& opt,
                        int index, int count);
 void write_exr(const Grid& grid, const std::string& path, const std::string& reference);
-size_t write_cloud_ply(const Grid& grid, const std::string& path, double range_mm);
+// Which rows of the grid an export writes ([row_begin, row_end); row_end < 0: to the last), a
+// header line of its own (a section's chainage; none when empty) and a progress ticked per row.
+struct ExportPart {
+  int row_begin = 0, row_end = -1;
+  std::string comment;
+  log::Progress* progress = nullptr;
+};
+size_t write_cloud_ply(const Grid& grid, const std::string& path, double range_mm, const ExportPart& part = {});
 // Returns the number of triangles. colour: "camera" (the grid's rgb) or "deviation" (the sheets'
 // scale over +-range_mm: inward blue, outward red).
 size_t write_mesh_ply(const Grid& grid, const std::string& path, const std::string& colour = "camera",
-                      double range_mm = 0);
-// libcore/src/map/vtk_export.cpp (the one translation unit with VTK headers).
-void write_vtk(const Grid& grid, const std::string& path, const std::string& reference);
+                      double range_mm = 0, const ExportPart& part = {});
+// libcore/src/map/vtk_export.cpp (the one translation unit with VTK headers). Memory: VTK's copy
+// of the part's rows (about 28 bytes per point).
+void write_vtk(const Grid& grid, const std::string& path, const std::string& reference, const ExportPart& part = {});
+
+// ---- long pipes (libcore/src/map/heatmap_sections.cpp)
+// A section: the grid's rows [row_begin, row_end) whose chainage falls in [from, to), the
+// windows at whole multiples of the section length (as the sheets).
+struct Section {
+  int row_begin = 0, row_end = 0;
+  double chainage_from_m = 0, chainage_to_m = 0;
+};
+// The sections of section_m over the grid; empty when section_m is 0 or the grid spans at most
+// two sections (then one file each, as for a short run).
+std::vector<Section> plan_sections(const Grid& grid, double section_m);
+// The grid merged into blocks of ~step_mm x clock_deg (whole rows and columns, each block
+// centred on its row and column): the mean radius, deviation, confidence and colour of its
+// cells with data; no data where none has.
+Grid overview_grid(const Grid& grid, double step_mm, double clock_deg);
+struct SectionsResult {
+  std::vector<std::string> outputs;  // the section files, index.csv, the overview
+  size_t vertices = 0, triangles = 0, overview_triangles = 0;
+};
+// Writes <out_dir>/sections/{cloud_heat,mesh}_NNN.ply and pipe_NNN.vtk (as opt.no_ply/no_vtk
+// say), sections/index.csv, and the overview: mesh_overview.ply and pipe.vtk. Each section's mesh
+// also holds the next section's first row, so the sections join without a gap.
+SectionsResult write_sections(const Grid& grid, const std::vector<Section>& sections, const std::string& out_dir,
+                              double range_mm, const HeatmapOptions& opt);
+// Removes a sectioned run's files (sections/'s numbered files and index.csv, with their sidecars).
+void remove_section_files(const std::string& out_dir);
 
 struct HeatmapResult {
   std::vector<std::string> outputs;  // every file written, for the sidecars

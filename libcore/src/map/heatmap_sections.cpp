@@ -1,0 +1,173 @@
+// heatmap on long pipes (docs/heatmap.md, "Sections"): the cloud, mesh and VTK grid per section
+// of chainage, an index of them, and a decimated overview of the whole pipe. A section's files
+// are written one after the other from the grid, so what the writers hold beyond the grid is one
+// section (VTK's copy) whatever the pipe's length.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <regex>
+
+#include "pipescan/core/error.hpp"
+#include "pipescan/core/log.hpp"
+#include "pipescan/io/atomic_file.hpp"
+#include "pipescan/io/csv.hpp"
+#include "pipescan/map/heatmap.hpp"
+
+namespace fs = std::filesystem;
+
+namespace pipescan::map {
+
+namespace {
+
+std::string numbered(const std::string& stem, int index, const std::string& ext) {  // 1-based
+  char b[64];
+  std::snprintf(b, sizeof b, "%s_%03d.%s", stem.c_str(), index, ext.c_str());
+  return b;
+}
+
+// Section files numbered past `count` (and their sidecars), left from an earlier, longer run,
+// would be read as this one's; count 0 removes every one.
+void remove_stale_sections(const std::string& dir, int count) {
+  if (!fs::is_directory(dir)) return;
+  const std::regex re("(cloud_heat|mesh|pipe)_([0-9]{3,})\\.(ply|vtk)(\\.meta\\.json)?");
+  std::smatch m;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (std::regex_match(name, m, re) && std::stol(m[2].str()) > count) fs::remove(e.path());
+  }
+  if (count == 0) {
+    fs::remove(dir + "/index.csv");
+    fs::remove(dir + "/index.csv.meta.json");
+  }
+}
+
+// Block sums of one overview row.
+struct BlockSums {
+  std::vector<double> r, d, q, rgb;
+  std::vector<int> n;
+  explicit BlockSums(int cols) : r(size_t(cols)), d(size_t(cols)), q(size_t(cols)), rgb(3 * size_t(cols)), n(size_t(cols)) {}
+  void clear() {
+    std::fill(r.begin(), r.end(), 0), std::fill(d.begin(), d.end(), 0), std::fill(q.begin(), q.end(), 0);
+    std::fill(rgb.begin(), rgb.end(), 0), std::fill(n.begin(), n.end(), 0);
+  }
+};
+
+}  // namespace
+
+std::vector<Section> plan_sections(const Grid& g, double section_m) {
+  std::vector<Section> out;
+  if (!(section_m > 0) || g.rows() < 2) return out;
+  const double first = g.chainage_m(0), last = g.chainage_m(g.rows() - 1);
+  if (last - first <= 2 * section_m) return out;
+  // Each row to the window of its chainage; rows ascend, so a section is a run of rows.
+  for (int i = 0; i < g.rows(); ++i) {
+    const long k = long(std::floor(g.chainage_m(i) / section_m + 1e-9));
+    const double from = double(k) * section_m;
+    if (out.empty() || std::abs(out.back().chainage_from_m - from) > 1e-9) out.push_back({i, i, from, from + section_m});
+    out.back().row_end = i + 1;
+  }
+  return out;
+}
+
+Grid overview_grid(const Grid& g, double step_mm, double clock_deg) {
+  if (!(step_mm > 0) || !(clock_deg > 0)) throw UsageError("overview: step and clock width must be > 0");
+  const int fr = std::max(1, int(std::lround(step_mm / g.step_mm)));
+  const int fc = std::max(1, int(std::lround(clock_deg / g.clock_step_deg())));
+  const int cols = std::max(3, int(std::lround(double(g.rays) / fc)));
+  const int rows = g.rows() ? (g.rows() - 1 + fr / 2) / fr + 1 : 0;
+  Grid o;
+  o.chainage0_m = g.chainage0_m, o.step_mm = g.step_mm * fr, o.rays = cols;
+  o.nominal_radius_mm = g.nominal_radius_mm, o.reference_radius_mm = g.reference_radius_mm, o.direction = g.direction;
+  o.pipe_id = g.pipe_id, o.date = g.date, o.stage = g.stage;
+  o.radius_mm.create(rows, cols), o.deviation_mm.create(rows, cols), o.confidence.create(rows, cols), o.rgb.create(rows, cols);
+  // Input column j to the block whose centre column is nearest: block c is centred on clock 360 c / cols.
+  std::vector<int> col_of(size_t(g.rays));
+  for (int j = 0; j < g.rays; ++j) col_of[size_t(j)] = int(std::floor(double(j) * cols / g.rays + 0.5)) % cols;
+  BlockSums b(cols);
+  auto emit = [&](int r) {
+    for (int c = 0; c < cols; ++c) {
+      const int n = b.n[size_t(c)];
+      const size_t k = size_t(c);
+      o.radius_mm(r, c) = n ? float(b.r[k] / n) : NAN;
+      o.deviation_mm(r, c) = n ? float(b.d[k] / n) : NAN;
+      o.confidence(r, c) = n ? float(b.q[k] / n) : 0.f;
+      o.rgb(r, c) = n ? cv::Vec3b(cv::saturate_cast<uint8_t>(b.rgb[3 * k] / n), cv::saturate_cast<uint8_t>(b.rgb[3 * k + 1] / n),
+                                  cv::saturate_cast<uint8_t>(b.rgb[3 * k + 2] / n))
+                      : kUnmeasuredRgb;
+    }
+    b.clear();
+  };
+  // Input row i to block (i + fr/2) / fr: block r is centred on row r * fr.
+  int current = 0;
+  for (int i = 0; i < g.rows(); ++i) {
+    const int r = (i + fr / 2) / fr;
+    if (r != current) emit(current), current = r;
+    const float *gr = g.radius_mm[i], *gd = g.deviation_mm[i], *gq = g.confidence[i];
+    const cv::Vec3b* gk = g.rgb[i];
+    for (int j = 0; j < g.rays; ++j) {
+      if (!std::isfinite(gr[j])) continue;
+      const size_t k = size_t(col_of[size_t(j)]);
+      b.r[k] += gr[j], b.d[k] += std::isfinite(gd[j]) ? gd[j] : 0, b.q[k] += gq[j], ++b.n[k];
+      for (int q = 0; q < 3; ++q) b.rgb[3 * k + size_t(q)] += gk[j][q];
+    }
+  }
+  if (rows) emit(current);
+  return o;
+}
+
+void remove_section_files(const std::string& out_dir) { remove_stale_sections(out_dir + "/sections", 0); }
+
+SectionsResult write_sections(const Grid& g, const std::vector<Section>& sections, const std::string& out_dir,
+                              double range_mm, const HeatmapOptions& opt) {
+  SectionsResult res;
+  const std::string dir = out_dir + "/sections";
+  fs::create_directories(dir);
+  const int n = int(sections.size());
+  io::CsvWriter index(dir + "/index.csv", {"section", "chainage_from_m", "chainage_to_m", "first_row_chainage_m", "rows", "cloud", "mesh", "vtk",
+                      "vertices", "triangles"});
+  log::Progress progress("sections", size_t(n), "sections");
+  for (int s = 0; s < n; ++s) {
+    const Section& sec = sections[size_t(s)];
+    const std::string comment = "section " + std::to_string(s + 1) + "/" + std::to_string(n) + ": chainage " +
+                                io::format_fixed(sec.chainage_from_m, 3) + " - " + io::format_fixed(sec.chainage_to_m, 3) + " m";
+    std::string cloud, mesh, vtk;
+    size_t v = 0, t = 0;
+    if (!opt.no_ply) {
+      cloud = numbered("cloud_heat", s + 1, "ply"), mesh = numbered("mesh", s + 1, "ply");
+      v = write_cloud_ply(g, dir + "/" + cloud, range_mm, {sec.row_begin, sec.row_end, comment});
+      // The mesh runs on to the next section's first row: the sections join without a gap.
+      const int mesh_end = std::min(g.rows(), sec.row_end + 1);
+      t = write_mesh_ply(g, dir + "/" + mesh, opt.mesh_colour, range_mm, {sec.row_begin, mesh_end, comment});
+      res.outputs.push_back(dir + "/" + cloud), res.outputs.push_back(dir + "/" + mesh);
+      res.vertices += v, res.triangles += t;
+    }
+    if (!opt.no_vtk) {
+      vtk = numbered("pipe", s + 1, "vtk");
+      write_vtk(g, dir + "/" + vtk, opt.grid.reference, {sec.row_begin, std::min(g.rows(), sec.row_end + 1), comment});
+      res.outputs.push_back(dir + "/" + vtk);
+    }
+    index.row({std::to_string(s + 1), io::format_fixed(sec.chainage_from_m, 3), io::format_fixed(sec.chainage_to_m, 3),
+                   io::format_fixed(g.chainage_m(sec.row_begin), 4), std::to_string(sec.row_end - sec.row_begin), cloud,
+                   mesh, vtk, std::to_string(v), std::to_string(t)});
+    progress.tick();
+  }
+  progress.finish();
+  remove_stale_sections(dir, n);
+  index.commit();
+  res.outputs.push_back(dir + "/index.csv");
+  const Grid o = overview_grid(g, opt.overview_step_mm, opt.overview_clock_deg);
+  const std::string what = "overview: " + io::format_double(o.step_mm) + " mm x " + io::format_fixed(o.clock_step_deg(), 2) +
+                           " deg blocks (mean of the grid's cells with data)";
+  if (!opt.no_ply) {
+    res.overview_triangles = write_mesh_ply(o, out_dir + "/mesh_overview.ply", opt.mesh_colour, range_mm, {0, -1, what});
+    res.outputs.push_back(out_dir + "/mesh_overview.ply");
+  }
+  if (!opt.no_vtk) {
+    write_vtk(o, out_dir + "/pipe.vtk", opt.grid.reference, {0, -1, what});
+    res.outputs.push_back(out_dir + "/pipe.vtk");
+  }
+  return res;
+}
+
+}  // namespace pipescan::map
