@@ -60,9 +60,11 @@ std::vector<Section> plan_sections(const Grid& g, double section_m) {
   if (!(section_m > 0) || g.rows() < 2) return out;
   const double first = g.chainage_m(0), last = g.chainage_m(g.rows() - 1);
   if (last - first <= 2 * section_m) return out;
-  // Each row to the window of its chainage; rows ascend, so a section is a run of rows.
+  // Each row to the window of its chainage; rows ascend, so a section is a run of rows. A last
+  // row on a window's edge stays in the window before (as the sheets' windows).
+  const long k_last = std::max(long(std::floor(first / section_m + 1e-9)), long(std::ceil(last / section_m - 1e-9)) - 1);
   for (int i = 0; i < g.rows(); ++i) {
-    const long k = long(std::floor(g.chainage_m(i) / section_m + 1e-9));
+    const long k = std::min(k_last, long(std::floor(g.chainage_m(i) / section_m + 1e-9)));
     const double from = double(k) * section_m;
     if (out.empty() || std::abs(out.back().chainage_from_m - from) > 1e-9) out.push_back({i, i, from, from + section_m});
     out.back().row_end = i + 1;
