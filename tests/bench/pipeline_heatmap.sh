@@ -6,7 +6,8 @@
 #   grid      heatmap with every output off: map::load_grid and the colour range
 #   +png+exr  the sheets and heatmap.exr
 #   +ply      and cloud_heat.ply, mesh.ply
-#   all       and pipe.vtk (the default run)
+#   all       and pipe.vtk (as single files: --section-m 0)
+#   sections  the default run: a grid longer than 20 m per 10 m section with an overview
 # Results in $BUILD/bench-results/heatmap.txt; the large files are removed afterwards.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -43,10 +44,15 @@ for L in $LENGTHS; do
   measure parse "$BUILD/tests/bench/gen_rings" --parse "$rings"
   measure grid "$BUILD/bin/heatmap" --no-png --no-exr --no-ply --no-vtk "$dep" "$rings" "$dep/derived"
   measure +png+exr "$BUILD/bin/heatmap" --no-ply --no-vtk "$dep" "$rings" "$dep/derived"
-  measure +ply "$BUILD/bin/heatmap" --no-vtk "$dep" "$rings" "$dep/derived"
-  measure all "$BUILD/bin/heatmap" "$dep" "$rings" "$dep/derived"
+  measure +ply "$BUILD/bin/heatmap" --section-m 0 --no-vtk "$dep" "$rings" "$dep/derived"
+  measure all "$BUILD/bin/heatmap" --section-m 0 "$dep" "$rings" "$dep/derived"
   sizes=$(du -sm "$rings/profiles.csv" "$dep/derived/heatmap" "$dep/derived/cloud_heat.ply" "$dep/derived/mesh.ply" \
             "$dep/derived/pipe.vtk" | awk '{printf "%s %s MB; ", $2, $1}' | sed "s|$dep/derived/||g")
+  measure sections "$BUILD/bin/heatmap" "$dep" "$rings" "$dep/derived"
+  if [ -d "$dep/derived/sections" ]; then
+    sizes="$sizes sectioned: $(du -sm "$dep/derived/sections" "$dep/derived/mesh_overview.ply" "$dep/derived/pipe.vtk" |
+              awk '{printf "%s %s MB; ", $2, $1}' | sed "s|$dep/derived/||g")"
+  fi
   {
     echo "heatmap, $L m ($(($(wc -l < "$rings/rings.csv") - 1)) rings x 1000 rays): $sizes"
     awk 'NR == 1 { base = $2 } { printf "  %-9s %7.2f s  %5.2fx parse  peak %5d MB\n", $1, $2, $2 / base, $3 }' "$WORK/rows.txt"

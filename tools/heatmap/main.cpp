@@ -12,7 +12,8 @@ int main(int argc, char** argv) {
                       {"rings-dir", "raycast's output folder (input: rings.csv, profiles.csv)",
                        cli::PathRole::DerivedInput},
                       {"out-dir", "output folder (usually <deployment>/derived): heatmap/sheet_NNN.png, "
-                                  "heatmap/heatmap.exr, cloud_heat.ply, mesh.ply, pipe.vtk (+ .meta.json sidecars)",
+                                  "heatmap/heatmap.exr, cloud_heat.ply, mesh.ply, pipe.vtk (+ .meta.json sidecars); a long pipe: "
+                                  "sections/ (index.csv) and mesh_overview.ply instead of the whole-pipe cloud and mesh",
                        cli::PathRole::OutputDir}},
                      "profiles.csv is streamed (memory is the grid). Every output is published atomically. Grid, "
                      "colour scale and how to open the files in MeshLab and ParaView: docs/heatmap.md."};
