@@ -246,3 +246,25 @@ TEST(HeatmapSections, ShortGridsAndSectionZeroKeepOneFile) {
   EXPECT_EQ(s[4].row_end, 4001);
   for (size_t k = 1; k < s.size(); ++k) EXPECT_EQ(s[k].row_begin, s[k - 1].row_end);
 }
+
+// A section's pipe_NNN.vtk at the grid's resolution (its rows and the next section's first), the
+// overview's pipe.vtk at the overview's, both read by VTK's own reader.
+TEST(HeatmapSections, VtkSectionsAndOverviewReadBackInPythonVtk) {
+  const std::string python = test::python3_with({"vtk"});
+  if (python.empty()) GTEST_SKIP() << "no python3 on PATH imports vtk: apt-get install python3-vtk9";
+  LongRun& run = long_run();
+  ASSERT_EQ(run.rt.exit_code, 0) << run.rt.err;
+  auto dims = [&](const std::string& file) {
+    const auto r = run_shell("'" + python +
+                             "' -c 'import sys, vtk\n"
+                             "r = vtk.vtkStructuredGridReader(); r.SetFileName(sys.argv[1]); r.Update()\n"
+                             "print(*r.GetOutput().GetDimensions())' " +
+                             q(file));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return r.out;
+  };
+  // Section 1: 2.00 .. 9.99 m (800 rows at 10 mm) + 10.00 m; section 4: 30.00 .. 32.00 m (201 rows).
+  EXPECT_EQ(dims(run.sect + "/sections/pipe_001.vtk"), std::to_string(kRays + 1) + " 801 1\n");
+  EXPECT_EQ(dims(run.sect + "/sections/pipe_004.vtk"), std::to_string(kRays + 1) + " 201 1\n");
+  EXPECT_EQ(dims(run.sect + "/pipe.vtk"), std::to_string(kRays + 1) + " 3001 1\n");  // 10 mm x 4 deg: one cell a block
+}
