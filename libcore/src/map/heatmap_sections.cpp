@@ -126,8 +126,8 @@ SectionsResult write_sections(const Grid& g, const std::vector<Section>& section
   const std::string dir = out_dir + "/sections";
   fs::create_directories(dir);
   const int n = int(sections.size());
-  io::CsvWriter index(dir + "/index.csv", {"section", "chainage_from_m", "chainage_to_m", "first_row_chainage_m", "rows", "cloud", "mesh", "vtk",
-                      "vertices", "triangles"});
+  io::CsvWriter index(dir + "/index.csv", {"section", "chainage_from_m", "chainage_to_m", "first_row_chainage_m", "rows",
+                                           "cloud", "mesh", "vtk", "vertices", "triangles"});
   log::Progress progress("sections", size_t(n), "sections");
   for (int s = 0; s < n; ++s) {
     const Section& sec = sections[size_t(s)];
