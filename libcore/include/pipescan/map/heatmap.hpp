@@ -5,6 +5,8 @@
 //   cloud_heat.ply         one vertex per cell with data, deviation colour, scalar quality = deviation
 //   mesh.ply               triangles over the grid, camera colour, deviation as quality
 //   pipe.vtk               VTK structured grid for ParaView
+// A long pipe (more than two --section-m): cloud_heat, mesh and pipe per section in sections/
+// with sections/index.csv, and mesh_overview.ply + pipe.vtk at a decimated resolution.
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <string>
