@@ -77,3 +77,15 @@ list(REMOVE_ITEM ros1_include_dirs /usr/include)
 set_source_files_properties(${ros1_bag_source} PROPERTIES INCLUDE_DIRECTORIES "${ros1_include_dirs}")
 target_link_libraries(pipescan_core PRIVATE rosbag rosbag_storage roscpp_serialization rostime cpp_common
                       console_bridge boost_filesystem roslz4 bz2 PkgConfig::SQLITE3 PkgConfig::LIBZSTD PkgConfig::LIBLZ4)
+
+# Unity build (docs/benchmarks.md, the test suite): libcore's sources compiled in batches, so
+# the OpenCV/Eigen/Boost headers most of them include are parsed once a batch instead of once
+# a source. The sources with their own include paths or definitions stay apart.
+option(PIPESCAN_UNITY "Compile libcore in unity batches (faster cold builds)" ON)
+if(PIPESCAN_UNITY)
+  set_target_properties(pipescan_core PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  set_source_files_properties(${pcl_sources} ${ros1_bag_source} ${CMAKE_CURRENT_SOURCE_DIR}/src/report/pdf_cairo.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/io/video.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/view/view_page.cpp ${CMAKE_BINARY_DIR}/generated/version.cpp
+    PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+endif()

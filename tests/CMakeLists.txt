@@ -41,10 +41,10 @@ endfunction()
 add_library(pipescan_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
 target_include_directories(pipescan_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(pipescan_test_support PUBLIC pipescan_core GTest::gtest_main)
-# -O1 for the test code (libcore and the tools keep the build type's -O3): the test binaries'
-# code is assertions, fixtures and tool invocations, and compiles ~25 % faster at -O1; their
-# heavy work runs in libcore and the tools.
-target_compile_options(pipescan_test_support PUBLIC -O1)
+# -Og for the test code (libcore and the tools keep the build type's -O3): the test binaries'
+# code is assertions, fixtures and tool invocations, and compiles 15-26 % faster at -Og than
+# at -O1 (itself ~25 % faster than -O3); their heavy work runs in libcore and the tools.
+target_compile_options(pipescan_test_support PUBLIC -Og)
 target_compile_definitions(pipescan_test_support PUBLIC
   PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
   PIPESCAN_RENDER_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/render-cache")

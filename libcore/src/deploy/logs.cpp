@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/math.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/plausibility.hpp"
 #include "pipescan/io/csv.hpp"
@@ -16,7 +17,6 @@ namespace pipescan::deploy {
 
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586;
 // Phase written with a few decimals fewer than a double holds (6.2831853072) still means 2 pi.
 constexpr double kPhaseSlack = 1e-9;
 constexpr long kMaxFrame = 999999;  // frame images are named with 6 digits

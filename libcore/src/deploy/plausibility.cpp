@@ -12,12 +12,11 @@ namespace pipescan::deploy {
 
 namespace {
 
-std::string num(double v) { return io::format_double(v); }
 
 bool blank(const std::string& s) { return s.find_first_not_of(" \t\r") == std::string::npos; }
 
 // The span [first, last] of a log's times, as "a..b s".
-std::string span_text(double first, double last) { return num(first) + ".." + num(last) + " s"; }
+std::string span_text(double first, double last) { return io::format_double(first) + ".." + io::format_double(last) + " s"; }
 
 }  // namespace
 
@@ -62,8 +61,8 @@ std::string image_size_problem(long long width, long long height) {
 
 std::string log_span_problem(double first_s, double t_s) {
   if (!(t_s - first_s <= kMaxLogSpanS))
-    return "a time within " + num(kMaxLogSpanS) + " s (one day) of the log's first row (" + num(first_s) + " s), got " +
-           num(t_s) + " s: a clock jump or a bad time stamp";
+    return "a time within " + io::format_double(kMaxLogSpanS) + " s (one day) of the log's first row (" + io::format_double(first_s) + " s), got " +
+           io::format_double(t_s) + " s: a clock jump or a bad time stamp";
   return "";
 }
 
@@ -74,8 +73,8 @@ void check_encoder_plausible(const std::string& path, const std::vector<OdomSamp
     const double dt = encoder[k].t_s - encoder[k - 1].t_s, dd = encoder[k].distance_m - encoder[k - 1].distance_m;
     if (std::abs(dd) <= kMaxEncoderSpeedMps * dt + kEncoderStepSlackM) continue;
     throw DataError(path, csv_row_line(path, k), "distance_m",
-                    "a travel of at most " + num(kMaxEncoderSpeedMps) + " m/s between rows (+" + num(kEncoderStepSlackM) +
-                        " m), got " + num(dd) + " m in " + num(dt) + " s after line " +
+                    "a travel of at most " + io::format_double(kMaxEncoderSpeedMps) + " m/s between rows (+" + io::format_double(kEncoderStepSlackM) +
+                        " m), got " + io::format_double(dd) + " m in " + io::format_double(dt) + " s after line " +
                         std::to_string(csv_row_line(path, k - 1)) + ": a jump in the encoder log");
   }
 }
@@ -85,8 +84,8 @@ void check_times_within(const std::string& path, const std::vector<double>& t, c
   for (size_t i = 0; i < t.size(); ++i) {
     if (t[i] >= ref_first_s - slack_s && t[i] <= ref_last_s + slack_s) continue;
     throw DataError(path, csv_row_line(path, i), "t_s",
-                    "a time within " + ref_path + "'s span " + span_text(ref_first_s, ref_last_s) + " (+-" + num(slack_s) +
-                        " s), got " + num(t[i]) + " s: the logs do not cover the same run" +
+                    "a time within " + ref_path + "'s span " + span_text(ref_first_s, ref_last_s) + " (+-" + io::format_double(slack_s) +
+                        " s), got " + io::format_double(t[i]) + " s: the logs do not cover the same run" +
                         (t[i] > ref_last_s ? " (" + ref_path + " stops early?)" : ""));
   }
 }
@@ -177,7 +176,7 @@ void check_generated_rows(const std::string& path, double t0_s, double t1_s, dou
   const double rows = (t1_s - t0_s) / step_s;
   if (!(rows <= kMaxGeneratedRows))
     throw DataError(path, "times spanning at most " + io::format_fixed(kMaxGeneratedRows, 0) + " rows of " + option +
-                              " " + num(step_s) + " s, got " + span_text(t0_s, t1_s) + " (" + num(std::ceil(rows)) +
+                              " " + io::format_double(step_s) + " s, got " + span_text(t0_s, t1_s) + " (" + io::format_double(std::ceil(rows)) +
                               " rows): a bad time stamp, or a larger " + option);
 }
 

@@ -1,4 +1,5 @@
 // Decoded messages -> deployment quantities (ingest/decode.hpp).
+#include "pipescan/core/text.hpp"
 #include "pipescan/ingest/decode.hpp"
 
 #include <opencv2/imgproc.hpp>
@@ -16,10 +17,6 @@
 namespace pipescan::ingest {
 namespace {
 
-std::string lower(std::string s) {
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 const Value& need(const Fields& f, const std::string& path, Value::Kind kind, const std::string& what) {
   const Value* v = f.find(path);
@@ -81,7 +78,7 @@ cv::Mat decode_raw(const ImageData& img, const std::string& what) {
 }
 
 cv::Mat decode_compressed(const ImageData& img, const std::string& what) {
-  const std::string fmt = lower(img.encoding);
+  const std::string fmt = lower_ascii(img.encoding);
   if (fmt.find("png") != std::string::npos) return io::decode_png(img.bytes.data(), img.bytes.size(), what);
   if (fmt.find("jpeg") != std::string::npos || fmt.find("jpg") != std::string::npos) {
     const cv::Mat buf(1, int(img.bytes.size()), CV_8UC1, const_cast<uint8_t*>(img.bytes.data()));

@@ -1,4 +1,5 @@
 // Message definitions and the ROS 1 / CDR decoder (ingest/message.hpp).
+#include "pipescan/core/text.hpp"
 #include "pipescan/ingest/message.hpp"
 
 #include <algorithm>
@@ -24,12 +25,6 @@ bool is_byte_type(const std::string& t) {
   return t == "uint8" || t == "int8" || t == "byte" || t == "char" || t == "octet";
 }
 
-std::string trim(const std::string& s) {
-  size_t a = 0, b = s.size();
-  while (a < b && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
-  while (b > a && std::isspace(static_cast<unsigned char>(s[b - 1]))) --b;
-  return s.substr(a, b - a);
-}
 
 std::string package_of(const std::string& type) {
   const size_t slash = type.find('/');
@@ -80,15 +75,15 @@ std::vector<Section> split_sections(const std::string& root, const std::string& 
   long line = 0;
   while (std::getline(in, raw)) {
     ++line;
-    std::string l = trim(raw);
+    std::string l = trim_space(raw);
     if (l.rfind("===", 0) == 0) continue;
     if (l.rfind("MSG:", 0) == 0) {
-      out.push_back({normalise_type(trim(l.substr(4))), {}});
+      out.push_back({normalise_type(trim_space(l.substr(4))), {}});
       continue;
     }
     if (l.rfind("IDL:", 0) == 0) throw DataError(source, line, "an .msg definition, got IDL (ros2idl is not supported)");
     const size_t hash = l.find('#');
-    if (hash != std::string::npos) l = trim(l.substr(0, hash));
+    if (hash != std::string::npos) l = trim_space(l.substr(0, hash));
     if (!l.empty()) out.back().lines.push_back({line, l});
   }
   return out;
@@ -105,7 +100,7 @@ TypeDef parse_section(const Section& s, const std::string& source) {
     std::getline(ls, rest);
     if (name_tok.empty()) throw DataError(source, line, "a field 'type name', got '" + l + "'");
     // A constant ("uint8 MONO=0", "string X = a"): not on the wire.
-    if (name_tok.find('=') != std::string::npos || trim(rest).rfind('=', 0) == 0) continue;
+    if (name_tok.find('=') != std::string::npos || trim_space(rest).rfind('=', 0) == 0) continue;
     FieldDef f;
     f.name = name_tok;
     resolve_type(type_tok, package, f, source, line);
@@ -114,15 +109,11 @@ TypeDef parse_section(const Section& s, const std::string& source) {
   return t;
 }
 
-std::string lower(std::string s) {
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 }  // namespace
 
 std::string normalise_type(const std::string& type_name) {
-  std::string t = trim(type_name);
+  std::string t = trim_space(type_name);
   const size_t m = t.find("/msg/");
   if (m != std::string::npos) t = t.substr(0, m) + "/" + t.substr(m + 5);
   return t;
@@ -163,7 +154,7 @@ const TypeDef* Schema::find(const std::string& name) const {
 }
 
 const Value* Fields::find(const std::string& path) const {
-  auto it = values_.find(lower(path));
+  auto it = values_.find(lower_ascii(path));
   return it == values_.end() ? nullptr : &it->second;
 }
 
@@ -285,7 +276,7 @@ void decode_scalar(const Schema& schema, const FieldDef& f, Reader& r, const std
 
 void decode_field(const Schema& schema, const FieldDef& f, Reader& r, const std::string& prefix, Fields& out,
                   int depth) {
-  const std::string path = prefix + lower(f.name);
+  const std::string path = prefix + lower_ascii(f.name);
   if (f.array == 0) return decode_scalar(schema, f, r, path, out, depth);
   const size_t n = f.array > 0 ? size_t(f.array) : r.u32(path + " count");
   // Every element takes at least a byte (an empty nested type excepted), so a count beyond the

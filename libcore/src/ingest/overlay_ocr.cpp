@@ -1,4 +1,5 @@
 // The on-screen counter read by tesseract, and the plausibility filter (ingest/overlay_ocr.hpp).
+#include "pipescan/core/text.hpp"
 #include "pipescan/ingest/overlay_ocr.hpp"
 
 #include <cmath>
@@ -59,11 +60,6 @@ bool on_path(const std::string& prog) {
   return false;
 }
 
-std::string trim(const std::string& s) {
-  const size_t a = s.find_first_not_of(" \t\r\n\f");
-  if (a == std::string::npos) return "";
-  return s.substr(a, s.find_last_not_of(" \t\r\n\f") - a + 1);
-}
 
 }  // namespace
 
@@ -107,11 +103,11 @@ std::vector<std::string> ocr_texts(const std::vector<cv::Mat>& crops, const std:
     }
     fs::remove_all(work_dir, ec);
   }
-  if (rc != 0) throw Error("tesseract failed (exit " + std::to_string(rc) + "): " + trim(err));
+  if (rc != 0) throw Error("tesseract failed (exit " + std::to_string(rc) + "): " + trim_space(err));
   std::vector<std::string> texts;
   std::stringstream ss(out);
   std::string page;
-  while (std::getline(ss, page, '\f')) texts.push_back(trim(page));
+  while (std::getline(ss, page, '\f')) texts.push_back(trim_space(page));
   texts.resize(crops.size());  // a last page without its form feed, or none for empty reads
   return texts;
 }

@@ -1,4 +1,5 @@
 // A reader's CSV export (ingest/reader_csv.hpp).
+#include "pipescan/core/text.hpp"
 #include "pipescan/ingest/reader_csv.hpp"
 
 #include <algorithm>
@@ -14,10 +15,6 @@
 namespace pipescan::ingest {
 namespace {
 
-std::string lower(std::string s) {
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 // Comma-separated cells; a cell in double quotes keeps its commas ("" is a quote).
 std::vector<std::string> cells(const std::string& line) {
@@ -64,7 +61,7 @@ std::vector<std::pair<int64_t, deploy::RfidRead>> read_reader_csv(const std::str
   const std::vector<std::string> head = cells(text);
   auto column = [&](const std::string& name, bool required) -> long {
     for (size_t i = 0; i < head.size(); ++i)
-      if (lower(head[i]) == lower(name)) return long(i);
+      if (lower_ascii(head[i]) == lower_ascii(name)) return long(i);
     if (required) throw DataError(path, 1, name, "a column " + name + " in the header (rfid_fields / rfid_csv_time of the topic map)");
     return -1;
   };

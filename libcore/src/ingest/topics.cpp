@@ -1,4 +1,5 @@
 // The topic map and the rules for the roles it leaves open (ingest/topics.hpp).
+#include "pipescan/core/text.hpp"
 #include "pipescan/ingest/topics.hpp"
 
 #include <algorithm>
@@ -18,10 +19,6 @@ namespace {
 const char* kKeys[kRoles] = {"left",    "right", "rgb", "left_info", "right_info", "rgb_info",
                              "encoder", "laser", "cmd", "imu",       "rfid",       "tf"};
 
-std::string lower(std::string s) {
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 bool has(const std::string& s, const char* word) { return s.find(word) != std::string::npos; }
 
 }  // namespace
@@ -53,11 +50,11 @@ TopicMap read_topic_map(const std::string& path) {
   for (int r = 0; r < kRoles; ++r)
     if (root.has(kKeys[r])) m.topic[size_t(r)] = root.string(kKeys[r]);
   const io::YamlMap fields = root.map("rfid_fields", {"epc", "antenna", "rssi", "phase", "frequency"});
-  for (const std::string& k : fields.keys()) m.rfid_fields[k] = lower(fields.string(k));
+  for (const std::string& k : fields.keys()) m.rfid_fields[k] = lower_ascii(fields.string(k));
   if (root.has("rfid_phase_unit")) m.rfid_phase_unit = one_of(root, "rfid_phase_unit", {"rad", "deg"});
   if (root.has("rfid_frequency_unit")) m.rfid_frequency_unit = one_of(root, "rfid_frequency_unit", {"Hz", "kHz", "MHz"});
-  if (root.has("encoder_field")) m.encoder_field = lower(root.string("encoder_field"));
-  if (root.has("laser_field")) m.laser_field = lower(root.string("laser_field"));
+  if (root.has("encoder_field")) m.encoder_field = lower_ascii(root.string("encoder_field"));
+  if (root.has("laser_field")) m.laser_field = lower_ascii(root.string("laser_field"));
   if (root.has("rfid_csv_time")) m.rfid_csv_time = root.string("rfid_csv_time");
   if (root.has("rfid_csv_time_unit")) m.rfid_csv_time_unit = one_of(root, "rfid_csv_time_unit", {"s", "ms", "us", "ns"});
   if (root.has("encoder_joint")) m.encoder_joint = root.string("encoder_joint");
@@ -71,7 +68,7 @@ TopicMap read_topic_map(const std::string& path) {
 
 std::optional<Role> rule_role(const Connection& c, const TopicMap& map) {
   const std::string type = normalise_type(c.type);
-  const std::string t = lower(c.topic);
+  const std::string t = lower_ascii(c.topic);
   auto camera = [&](Role left, Role right, Role rgb) -> std::optional<Role> {
     if (has(t, "left")) return left;
     if (has(t, "right")) return right;
@@ -93,7 +90,7 @@ std::optional<Role> rule_role(const Connection& c, const TopicMap& map) {
   }
   // A reader's own type: a field named as the map's epc field, in its definition text.
   const std::string epc = map.rfid_fields.at("epc");
-  const std::string def = lower(c.definition);
+  const std::string def = lower_ascii(c.definition);
   for (size_t p = def.find(epc); p != std::string::npos; p = def.find(epc, p + 1)) {
     const bool start = p > 0 && (def[p - 1] == ' ' || def[p - 1] == '\t');
     const size_t e = p + epc.size();

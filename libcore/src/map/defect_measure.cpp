@@ -16,7 +16,6 @@ namespace {
 constexpr double kPeakedAlpha = 0.5;  // fitted taper fraction from which a flank is cosine-like (1), below flat (plate)
 constexpr long kMaxFitSamples = 20000;  // the size fit subsamples larger windows
 constexpr double kTopFraction = 0.8;  // the peak is fitted over the cells above this fraction of the top (median of 5)
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // A fitted taper's size: its support when cosine-like, the span between the tapers' middles when flat.
 double size_of(double L, double alpha) { return alpha >= kPeakedAlpha ? L : L * (1 - alpha / 2); }

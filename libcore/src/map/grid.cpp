@@ -19,7 +19,7 @@
 namespace pipescan::map {
 
 namespace {
-constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
 // A ray's point lies ahead of its ring's centre by r tan(tilt) at most; beyond two radii the
 // ring would be tilted more than 63 deg, which no profile can be.
 constexpr double kMaxAxialRadii = 2.0;
@@ -257,9 +257,9 @@ void ProfileBinner::allocate() {
                                     " mm is too large; raise --step-mm)");
   g_.rays = rays_;
   g_.radius_mm.create(int(nrows), rays_);
-  g_.radius_mm = kNaN;
+  g_.radius_mm = kNaNf;
   g_.deviation_mm.create(int(nrows), rays_);
-  g_.deviation_mm = kNaN;
+  g_.deviation_mm = kNaNf;
   g_.confidence.create(int(nrows), rays_);
   g_.confidence = 0.f;
   g_.rgb.create(int(nrows), rays_);

@@ -15,7 +15,6 @@
 namespace pipescan::map {
 
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double median_abs(std::vector<double> v) {
   if (v.empty()) return 0;

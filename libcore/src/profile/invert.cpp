@@ -14,7 +14,6 @@ namespace pipescan::profile {
 
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 constexpr double kDeficitMm = 1.5;     // a point this far inside the wall's circle is a candidate (~5 sigma of roughness + noise)
 constexpr double kLowerHalfDeg = 80;   // candidates within this of straight down
 constexpr int kMaxBreak = 3;           // consecutive non-candidates a run survives

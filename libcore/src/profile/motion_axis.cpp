@@ -23,7 +23,6 @@ namespace fs = std::filesystem;
 namespace pipescan::profile {
 
 namespace {
-constexpr double kDeg = kPi / 180.0;
 using V3 = Eigen::Vector3d;
 using M3 = Eigen::Matrix3d;
 

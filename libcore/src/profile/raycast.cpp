@@ -38,7 +38,6 @@ namespace fs = std::filesystem;
 namespace pipescan::profile {
 
 namespace {
-constexpr double kDeg = kPi / 180.0;
 
 // ---------- streamed reading of triangulate's PLY (binary little-endian), frame by frame ----------
 class PlyFrameReader {
@@ -901,12 +900,6 @@ void write_ring(RaycastWriters& out, const Entry& e, const Cast& c, int dir_sign
   tally.round_tilt_deg.push_back(r.round_tilt_deg);
 }
 
-double median_of(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
-
 // Where the axis came from; without a motion axis, the ovality and tilt the rings' ellipses
 // allow (docs/profiling.md#tilt-and-ovality): never only the one reading that assumes a tilt.
 void orientation_summary(const RaycastTally& t, const OrientationSource& axes, const RaycastOptions& opt,
@@ -922,7 +915,7 @@ void orientation_summary(const RaycastTally& t, const OrientationSource& axes, c
                         {"pairs", axes.motion.pairs.size()},
                         {"pairs_tracked", ok},
                         {"gap_frames", axes.motion.gap},
-                        {"median_sem_deg", median_of(t.axis_sem_deg)},
+                        {"median_sem_deg", median_upper(t.axis_sem_deg)},
                         {"turn_source", axes.motion.turn_source}};
     if (t.motion_rings < t.rings_ok)
       log::warn(std::to_string(t.rings_ok - t.motion_rings) + " rings without a tracked pair of colour frames in their "
@@ -930,27 +923,27 @@ void orientation_summary(const RaycastTally& t, const OrientationSource& axes, c
     if (t.motion_rings == t.rings_ok) return;
   }
   // Over the rings cast without a motion axis.
-  const double lo = median_of(t.ovality_lo_pct), hi = median_of(t.ovality_hi_pct);
+  const double lo = median_upper(t.ovality_lo_pct), hi = median_upper(t.ovality_hi_pct);
   j["tilt_ovality_ambiguity"] = {
       {"max_tilt_deg", opt.max_tilt_deg},
-      {"ellipse_ovality_pct", median_of(t.ellipse_ovality_pct)},
+      {"ellipse_ovality_pct", median_upper(t.ellipse_ovality_pct)},
       {"ovality_pct_range", {lo, hi}},
       {"ovality_astm_pct_range", {lo / 2, hi / 2}},
-      {"round_pipe_tilt_deg", median_of(t.round_tilt_deg)},
+      {"round_pipe_tilt_deg", median_upper(t.round_tilt_deg)},
       {"tilt_deg_range", {0.0, opt.max_tilt_deg}},
-      {"median_ovality_pct_read", median_of(t.ovality_pct)},
+      {"median_ovality_pct_read", median_upper(t.ovality_pct)},
       {"note", "no pipe axis from the camera's motion: one planar cut cannot tell a round pipe cut at a tilt from an "
                "oval pipe cut square; the ovality is only known to lie in the range (medians over the rings)"}};
   log::warn("tilt and ovality not separated: ovality " + io::format_fixed(lo, 2) + " to " + io::format_fixed(hi, 2) +
             " % (Dmax - Dmin) / Dmean for tilts up to " + io::format_double(opt.max_tilt_deg) +
-            " deg (--max-tilt-deg); the rings' " + io::format_fixed(median_of(t.ovality_pct), 2) +
+            " deg (--max-tilt-deg); the rings' " + io::format_fixed(median_upper(t.ovality_pct), 2) +
             " % assumes the " + opt.orientation + " axis");
 }
 
 // Stage 4: the closing line and the sidecar's summary.
 nlohmann::json raycast_summary(const RaycastTally& t, const RaycastInputs& in, const RaycastWriters& out,
                                const RaycastOptions& opt, const OrientationSource& axes) {
-  auto median = median_of;
+  auto median = median_upper;
   log::info(std::to_string(t.rings_ok) + " rings, " + std::to_string(t.skipped) + " skipped; rays valid " +
             io::format_fixed(t.rays_total ? 100.0 * double(t.rays_valid) / double(t.rays_total) : 0, 2) +
             " %; median pitch " + io::format_fixed(median(t.pitches), 3) + " deg, yaw " +

@@ -1,4 +1,5 @@
 #include "pipescan/profile/triangulate.hpp"
+#include "fmt.hpp"
 #include "pipescan/core/math.hpp"
 
 #include <opencv2/calib3d.hpp>
@@ -36,19 +37,6 @@ namespace pipescan::profile {
 
 namespace {
 
-std::string fmt(double v, int prec = 3) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
-
-double median_of(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
 
 // Bilinear sample of a colour image at (x, y), as RGB 0..255.
 bool sample_rgb(const cv::Mat& img, double x, double y, uint8_t out[3]) {
@@ -392,9 +380,9 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
             " stereo points off the plane replaced); " +
             fmt(frames_ok ? 100.0 * double(pts) / double(frames_ok * expected_angles) : 0, 2) + " % of angles valid");
   if (!tilts.empty())
-    log::info("fitted laser plane vs calib/stereo.yml laser_plane: median tilt " + fmt(median_of(tilts), 4) +
+    log::info("fitted laser plane vs calib/stereo.yml laser_plane: median tilt " + fmt(median_upper(tilts), 4) +
               " deg (max " + fmt(*std::max_element(tilts.begin(), tilts.end()), 4) + "), median offset " +
-              fmt(median_of(offsets), 3) + " mm (max " + fmt(*std::max_element(offsets.begin(), offsets.end()), 3) + ")");
+              fmt(median_upper(offsets), 3) + " mm (max " + fmt(*std::max_element(offsets.begin(), offsets.end()), 3) + ")");
   if (rgb_outside) log::info(std::to_string(rgb_outside) + " points outside the RGB image: grey 128");
   if (mono)
     log::info(std::string("mono: ") + mono->surface().key() + " intersections; " + std::to_string(n_missed) +
@@ -413,10 +401,10 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
                             {"valid_angle_fraction",
                              frames_ok ? double(pts) / double(frames_ok * expected_angles) : 0.0}};
   if (!tilts.empty()) {
-    summary["plane_vs_calib_median_tilt_deg"] = median_of(tilts);
-    summary["plane_vs_calib_median_offset_mm"] = median_of(offsets);
+    summary["plane_vs_calib_median_tilt_deg"] = median_upper(tilts);
+    summary["plane_vs_calib_median_offset_mm"] = median_upper(offsets);
   }
-  if (!rms.empty()) summary["plane_fit_median_rms_mm"] = median_of(rms);
+  if (!rms.empty()) summary["plane_fit_median_rms_mm"] = median_upper(rms);
   if (mono) {
     summary["mono"] = true;
     summary["laser_surface"] = mono->surface().key();

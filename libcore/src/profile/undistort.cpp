@@ -1,4 +1,5 @@
 #include "pipescan/profile/undistort.hpp"
+#include "fmt.hpp"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
@@ -28,13 +29,6 @@ namespace {
 using deploy::Camera;
 using deploy::Part;
 
-std::string fmt(double v, int prec = 3) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
 
 std::string roi_text(const cv::Rect& r) {
   return "[" + std::to_string(r.x) + ", " + std::to_string(r.y) + ", " + std::to_string(r.width) + ", " +

@@ -1,6 +1,7 @@
 // The report's engineering figures (report/engineering.hpp): the rings of ovality.csv, the
 // per-metre grades, the plots' series, the cross-sections from profiles.csv and the F3080 export.
 #include "pipescan/report/engineering.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -17,7 +18,6 @@ namespace fs = std::filesystem;
 namespace pipescan::report {
 
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double max_nan(double a, double b) {
   if (!std::isfinite(a)) return b;

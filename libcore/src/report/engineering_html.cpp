@@ -4,16 +4,13 @@
 #include <sstream>
 
 #include "pipescan/io/csv.hpp"
+#include "pipescan/report/html_style.hpp"
 #include "pipescan/report/engineering.hpp"
 
 namespace pipescan::report {
 
 namespace {
-std::string fixed(double v, int d) { return fixed_text(v, d); }
-std::string num_td(const std::string& text, const std::string& cls = "") {
-  return "<td class=\"num" + (cls.empty() ? "" : " " + cls) + "\">" + text + "</td>";
-}
-std::string or_blank(double v, int d) { return std::isfinite(v) ? fixed(v, d) : ""; }
+std::string or_blank(double v, int d) { return std::isfinite(v) ? fixed_text(v, d) : ""; }
 std::string grade_td(Grade g) {
   const char* cls = g == Grade::Fail ? "fail" : g == Grade::Pass ? "pass" : "unmeasured";
   return std::string("<td class=\"") + cls + "\">" + grade_text(g) + "</td>";
@@ -36,7 +33,7 @@ void table_html(std::ostringstream& h, const EngineeringView& v) {
   for (const MetreRow& m : v.table) {
     std::string ids;
     for (int id : m.defect_ids) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
-    h << "<tr>" << num_td(fixed(m.from_m, 3) + " &ndash; " + fixed(m.to_m, 3)) << num_td(std::to_string(m.rings))
+    h << "<tr>" << num_td(fixed_text(m.from_m, 3) + " &ndash; " + fixed_text(m.to_m, 3)) << num_td(std::to_string(m.rings))
       << num_td(m.rings_left_out ? std::to_string(m.rings_left_out) : "") << num_td(or_blank(m.ovality_max_pct, 2))
       << grade_td(m.ovality) << num_td(or_blank(m.diameter_deviation_mm, 2)) << grade_td(m.diameter)
       << num_td(or_blank(m.capacity_loss_max_pct, 2)) << grade_td(m.capacity) << num_td(or_blank(m.min_bore_mm, 1))
@@ -49,9 +46,9 @@ void table_html(std::ostringstream& h, const EngineeringView& v) {
 
 void section_figure(std::ostringstream& h, const CrossSection& c) {
   std::string where = "frame " + std::to_string(c.ring.frame);
-  if (std::isfinite(c.ring.chainage_m)) where += " at " + fixed(c.ring.chainage_m, 3) + " m";
+  if (std::isfinite(c.ring.chainage_m)) where += " at " + fixed_text(c.ring.chainage_m, 3) + " m";
   h << "<figure class=\"section\">" << svg_cross_section(c, 320) << "\n<figcaption>" << html_escape(c.title) << "<br>"
-    << html_escape(where) << ", " << fixed(c.valid_pct, 0) << " % of rays valid; against the nominal circle: mean "
+    << html_escape(where) << ", " << fixed_text(c.valid_pct, 0) << " % of rays valid; against the nominal circle: mean "
     << or_blank(c.mean_offset_mm, 2) << " mm, largest " << or_blank(c.max_offset_mm, 2) << " mm</figcaption></figure>\n";
 }
 void stills_html(std::ostringstream& h, const EngineeringView& v) {
@@ -117,14 +114,14 @@ std::string svg_cross_section(const CrossSection& c, int size_px) {
   s << "<svg class=\"plot\" width=\"" << size_px << "\" height=\"" << size_px << "\" viewBox=\"0 0 " << size_px << " "
     << size_px << "\" role=\"img\" aria-label=\"" << html_escape("cross-section: " + c.title) << "\">\n";
   s << "<rect x=\"0\" y=\"0\" width=\"" << size_px << "\" height=\"" << size_px << "\" fill=\"#ffffff\"/>\n";
-  s << "<line x1=\"" << fixed(cx, 1) << "\" y1=\"14\" x2=\"" << fixed(cx, 1) << "\" y2=\"" << size_px - 14
-    << "\" stroke=\"#eeeeee\"/><line x1=\"14\" y1=\"" << fixed(cy, 1) << "\" x2=\"" << size_px - 14 << "\" y2=\""
-    << fixed(cy, 1) << "\" stroke=\"#eeeeee\"/>\n";
-  s << "<circle cx=\"" << fixed(cx, 1) << "\" cy=\"" << fixed(cy, 1) << "\" r=\"" << fixed(k * c.nominal_radius_mm, 2)
+  s << "<line x1=\"" << fixed_text(cx, 1) << "\" y1=\"14\" x2=\"" << fixed_text(cx, 1) << "\" y2=\"" << size_px - 14
+    << "\" stroke=\"#eeeeee\"/><line x1=\"14\" y1=\"" << fixed_text(cy, 1) << "\" x2=\"" << size_px - 14 << "\" y2=\""
+    << fixed_text(cy, 1) << "\" stroke=\"#eeeeee\"/>\n";
+  s << "<circle cx=\"" << fixed_text(cx, 1) << "\" cy=\"" << fixed_text(cy, 1) << "\" r=\"" << fixed_text(k * c.nominal_radius_mm, 2)
     << "\" fill=\"none\" stroke=\"#555555\" stroke-dasharray=\"5 4\"/>\n";
   for (const auto& [label, clock] : {std::pair<const char*, double>{"12", 0}, {"3", 90}, {"6", 180}, {"9", 270}})
-    s << "<text x=\"" << fixed(X(clock, rmax) + 14 * std::sin(clock * M_PI / 180), 1) << "\" y=\""
-      << fixed(Y(clock, rmax) - 14 * std::cos(clock * M_PI / 180) + 4, 1) << "\" text-anchor=\"middle\">" << label
+    s << "<text x=\"" << fixed_text(X(clock, rmax) + 14 * std::sin(clock * M_PI / 180), 1) << "\" y=\""
+      << fixed_text(Y(clock, rmax) - 14 * std::cos(clock * M_PI / 180) + 4, 1) << "\" text-anchor=\"middle\">" << label
       << "</text>\n";
   // The measured profile: one polyline per run of valid rays, closed across the seam when whole.
   const auto& cl = c.ring.clock_deg;
@@ -137,8 +134,8 @@ std::string svg_cross_section(const CrossSection& c, int size_px) {
       if (!runs.back().empty()) runs.emplace_back();
       continue;
     }
-    runs.back() += (runs.back().empty() ? "" : " ") + fixed(X(cl[i], c.drawn_radius_mm(rr[i])), 1) + "," +
-                     fixed(Y(cl[i], c.drawn_radius_mm(rr[i])), 1);
+    runs.back() += (runs.back().empty() ? "" : " ") + fixed_text(X(cl[i], c.drawn_radius_mm(rr[i])), 1) + "," +
+                     fixed_text(Y(cl[i], c.drawn_radius_mm(rr[i])), 1);
   }
   for (const std::string& run : runs)
     if (!run.empty())

@@ -13,10 +13,9 @@ namespace pipescan::report {
 
 namespace {
 
-std::string fixed(double v, int decimals) { return fixed_text(v, decimals); }
 // A rendered number from an optional JSON value: "n/a" when absent or not a number.
 std::string or_na(const std::optional<double>& v, int decimals, const std::string& unit = "") {
-  return v ? fixed(*v, decimals) + unit : "n/a";
+  return v ? fixed_text(*v, decimals) + unit : "n/a";
 }
 
 const nlohmann::json& summary_of(const std::vector<Sidecar>& sidecars, const std::string& tool,
@@ -47,7 +46,6 @@ constexpr const char* kRowRules =
     "font-weight:bold}td.pass{color:#1a6a1a}td.unmeasured{color:#777}figure.section{display:inline-block;"
     "vertical-align:top;width:330px;margin:0.4em 0.6em 0.4em 0}h3{font-size:1em;margin-top:1.2em}";
 
-std::string num_td(const std::string& text) { return "<td class=\"num\">" + text + "</td>"; }
 
 void head_section(Page& p, const ReportInputs& in) {
   const deploy::DeploymentMeta& m = in.meta;
@@ -66,7 +64,7 @@ void deployment_section(Page& p, const deploy::DeploymentMeta& m) {
   p.row("Date", html_escape(m.date));
   p.row("Stage", html_escape(m.stage));
   p.row("Nominal diameter", html_escape(io::format_double(m.nominal_diameter_mm)) + " mm");
-  p.row("Start chainage", fixed(m.start_chainage_m, 3) + " m");
+  p.row("Start chainage", fixed_text(m.start_chainage_m, 3) + " m");
   p.row("Direction", m.direction >= 0 ? "+1 (toward increasing chainage)" : "-1 (toward decreasing chainage)");
   p.row("Liner", m.liner.empty() ? "<span class=\"none\">none</span>" : html_escape(m.liner));
   h << "</table>\n";
@@ -91,7 +89,7 @@ std::string pose_source_text(const nlohmann::json& ray, const ReportInputs& in) 
   auto sd = ray.find("chainage_std_m");
   if (sd != ray.end() && sd->is_object()) {
     const auto med = json_number(*sd, "median"), mx = json_number(*sd, "max");
-    if (med && mx) v += "; chainage 1-sigma " + fixed(1e3 * *med, 1) + " mm median, " + fixed(1e3 * *mx, 1) +
+    if (med && mx) v += "; chainage 1-sigma " + fixed_text(1e3 * *med, 1) + " mm median, " + fixed_text(1e3 * *mx, 1) +
                         " mm max along the run";
   }
   return v;
@@ -104,22 +102,22 @@ void pipeline_rows(Page& p, const ReportInputs& in) {
   const nlohmann::json& heat = summary_of(in.sidecars, "heatmap", "pipe.vtk");
   {
     std::string rings = in.ring_rows ? std::to_string(in.ring_rows) : std::string("n/a");
-    if (auto sk = json_number(ray, "skipped"); sk && *sk > 0) rings += " (" + fixed(*sk, 0) + " frames skipped)";
+    if (auto sk = json_number(ray, "skipped"); sk && *sk > 0) rings += " (" + fixed_text(*sk, 0) + " frames skipped)";
     p.row("Rings", rings);
   }
   if (auto f = json_number(ray, "valid_ray_fraction"))
-    p.row("Valid rays", fixed(100 * *f, 1) + " %" + (json_number(ray, "rays") ? " of " + fixed(*json_number(ray, "rays"), 0) + " per ring" : ""));
+    p.row("Valid rays", fixed_text(100 * *f, 1) + " %" + (json_number(ray, "rays") ? " of " + fixed_text(*json_number(ray, "rays"), 0) + " per ring" : ""));
   else
     p.row("Valid rays", "n/a");
   if (in.chainage_min_m)
-    p.row("Chainage range", fixed(*in.chainage_min_m, 3) + " &ndash; " + fixed(*in.chainage_max_m, 3) + " m (" +
-                                fixed(*in.chainage_max_m - *in.chainage_min_m, 3) + " m)");
+    p.row("Chainage range", fixed_text(*in.chainage_min_m, 3) + " &ndash; " + fixed_text(*in.chainage_max_m, 3) + " m (" +
+                                fixed_text(*in.chainage_max_m - *in.chainage_min_m, 3) + " m)");
   else
     p.row("Chainage range", "n/a");
   p.row("Pose source", pose_source_text(ray, in));
   if (!json_text(ray, "roll_source").empty()) p.row("Roll source", html_escape(display_path(json_text(ray, "roll_source"), in)));
   if (auto fr = json_number(tri, "frames"))
-    p.row("Frames triangulated", or_na(json_number(tri, "frames_ok"), 0) + " of " + fixed(*fr, 0) + ", " +
+    p.row("Frames triangulated", or_na(json_number(tri, "frames_ok"), 0) + " of " + fixed_text(*fr, 0) + ", " +
                                      or_na(json_number(tri, "points"), 0) + " ring points");
   if (!heat.empty()) {
     std::string v = "reference " + html_escape(json_text(heat, "reference")) + ", colour range &plusmn;" +
@@ -129,7 +127,7 @@ void pipeline_rows(Page& p, const ReportInputs& in) {
       v += " over the cells of confidence &ge; " + html_escape(io::format_double(*mc));
       const auto low = json_number(heat, "low_confidence_cells");
       if (low && *low > 0)
-        v += "; " + fixed(*low, 0) + " low-confidence cells hatched on the sheets (read " +
+        v += "; " + fixed_text(*low, 0) + " low-confidence cells hatched on the sheets (read " +
              or_na(json_number(heat, "low_confidence_deviation_min_mm"), 2) + " &ndash; " +
              or_na(json_number(heat, "low_confidence_deviation_max_mm"), 2) + " mm there, not counted)";
     }
@@ -145,7 +143,7 @@ void coverage_row(Page& p, const ReportInputs& in) {
   const nlohmann::json* src = json_number(heat, "coverage_pct") ? &heat : json_number(info, "coverage_pct") ? &info : nullptr;
   if (!src) return;
   std::string def = json_text(*src, "coverage_definition");
-  p.row("Coverage", fixed(*json_number(*src, "coverage_pct"), 1) + " % of the wall" +
+  p.row("Coverage", fixed_text(*json_number(*src, "coverage_pct"), 1) + " % of the wall" +
                         (def.empty() ? "" : " <span class=\"sub\">(" + html_escape(def) + ")</span>"));
 }
 
@@ -164,13 +162,13 @@ void defects_rows(Page& p, const ReportInputs& in) {
     if (!t.empty()) v += ": " + t;
     const nlohmann::json& info = in.defects.info.empty() ? def : in.defects.info;
     if (auto th = json_number(info, "threshold_mm"))
-      v += "; threshold " + fixed(*th, 2) + " mm (noise sigma " + or_na(json_number(info, "noise_sigma_mm"), 3) + " mm)";
+      v += "; threshold " + fixed_text(*th, 2) + " mm (noise sigma " + or_na(json_number(info, "noise_sigma_mm"), 3) + " mm)";
     p.row("Defects", v);
     auto um = json_number(def, "unmeasured_areas");
     if (!um && info.contains("summary")) um = json_number(info["summary"], "unmeasured_areas");
     if (um)
       p.row("Low-confidence and unseen areas",
-            fixed(*um, 0) + (*um > 0 ? " (listed under <a href=\"#lowconf\">Low-confidence and unseen areas</a>)" : ""));
+            fixed_text(*um, 0) + (*um > 0 ? " (listed under <a href=\"#lowconf\">Low-confidence and unseen areas</a>)" : ""));
   } else {
     p.row("Defects", "<span class=\"none\">no defect table</span>");
   }
@@ -203,14 +201,14 @@ void ovality_row(Page& p, const ReportInputs& in) {
   std::string v;
   if (!vals.empty()) {
     std::nth_element(vals.begin(), vals.begin() + long(vals.size() / 2), vals.end());
-    v = "median " + fixed(vals[vals.size() / 2], 2) + " %, max " + fixed(best, 2) + " % at " + fixed(at, 3) + " m (" +
+    v = "median " + fixed_text(vals[vals.size() / 2], 2) + " %, max " + fixed_text(best, 2) + " % at " + fixed_text(at, 3) + " m (" +
         std::to_string(vals.size()) + " rings)";
   } else if (flagged) {
     v = "n/a";
   }
   if (flagged)
     v += "; " + std::to_string(flagged) + " rings crossing low-confidence or unseen areas left out (up to " +
-         fixed(flagged_best, 2) + " % at " + fixed(flagged_at, 3) + " m, not reliable)";
+         fixed_text(flagged_best, 2) + " % at " + fixed_text(flagged_at, 3) + " m, not reliable)";
   if (!v.empty()) p.row("Ovality (ASTM F1216)", v);
 }
 
@@ -228,8 +226,8 @@ void orientation_row(Page& p, const ReportInputs& in) {
     const auto& a = *it;
     const auto r = a.find("ovality_astm_pct_range");
     if (r != a.end() && r->is_array() && r->size() == 2 && (*r)[0].is_number() && (*r)[1].is_number())
-      v += "; tilt not separated from ovality: ovality (ASTM F1216) between " + fixed((*r)[0].get<double>(), 2) +
-           " and " + fixed((*r)[1].get<double>(), 2) + " % for a tilt up to " +
+      v += "; tilt not separated from ovality: ovality (ASTM F1216) between " + fixed_text((*r)[0].get<double>(), 2) +
+           " and " + fixed_text((*r)[1].get<double>(), 2) + " % for a tilt up to " +
            or_na(json_number(a, "max_tilt_deg"), 1) + " deg (median ring)";
   }
   p.row("Orientation", v);
@@ -284,12 +282,12 @@ void low_confidence_section(Page& p, const ReportInputs& in) {
     const bool read = std::isfinite(u.read_median_mm);
     std::string with_data = "n/a";
     if (u.cells_with_data >= 0 && u.cells > 0)
-      with_data = fixed(100.0 * u.cells_with_data / u.cells, 0) + " %" + (u.cells_with_data == 0 ? " (unseen)" : "");
-    h << "<tr>" << num_td(std::to_string(u.id)) << num_td(fixed(u.chainage_start_m, 3) + " &ndash; " + fixed(u.chainage_end_m, 3))
+      with_data = fixed_text(100.0 * u.cells_with_data / u.cells, 0) + " %" + (u.cells_with_data == 0 ? " (unseen)" : "");
+    h << "<tr>" << num_td(std::to_string(u.id)) << num_td(fixed_text(u.chainage_start_m, 3) + " &ndash; " + fixed_text(u.chainage_end_m, 3))
       << "<td>" << html_escape(u.clock_start) << " &ndash; " << html_escape(u.clock_end) << "</td>"
-      << num_td(fixed(u.length_mm, 0)) << num_td(fixed(u.arc_mm, 0)) << num_td(fixed(u.area_mm2, 0)) << num_td(with_data)
-      << num_td(read ? fixed(u.read_median_mm, 2) : "") << num_td(read ? fixed(u.read_min_mm, 2) + " &ndash; " + fixed(u.read_max_mm, 2) : "")
-      << num_td(std::isfinite(u.confidence_median) ? fixed(u.confidence_median, 2) : "") << "</tr>\n";
+      << num_td(fixed_text(u.length_mm, 0)) << num_td(fixed_text(u.arc_mm, 0)) << num_td(fixed_text(u.area_mm2, 0)) << num_td(with_data)
+      << num_td(read ? fixed_text(u.read_median_mm, 2) : "") << num_td(read ? fixed_text(u.read_min_mm, 2) + " &ndash; " + fixed_text(u.read_max_mm, 2) : "")
+      << num_td(std::isfinite(u.confidence_median) ? fixed_text(u.confidence_median, 2) : "") << "</tr>\n";
   }
   h << "</table>\n";
 }
@@ -301,10 +299,10 @@ void encoder_lines(Page& p, const std::vector<DefectRow>& worst) {
   for (const DefectRow& d : worst) {
     if (!std::isfinite(d.encoder_chainage_m) || !std::isfinite(d.centre_chainage_m)) continue;
     const double off = d.encoder_chainage_m - d.centre_chainage_m;
-    std::string l = "defect " + std::to_string(d.id) + " at chainage " + fixed(d.centre_chainage_m, 3) + " m";
-    if (std::isfinite(d.chainage_std_m)) l += " (1-sigma " + fixed(1e3 * d.chainage_std_m, 1) + " mm)";
-    l += ": encoder alone would have put it " + fixed(std::fabs(off), 2) + " m " +
-         (off < 0 ? "short of" : "beyond") + " that, at " + fixed(d.encoder_chainage_m, 3) + " m";
+    std::string l = "defect " + std::to_string(d.id) + " at chainage " + fixed_text(d.centre_chainage_m, 3) + " m";
+    if (std::isfinite(d.chainage_std_m)) l += " (1-sigma " + fixed_text(1e3 * d.chainage_std_m, 1) + " mm)";
+    l += ": encoder alone would have put it " + fixed_text(std::fabs(off), 2) + " m " +
+         (off < 0 ? "short of" : "beyond") + " that, at " + fixed_text(d.encoder_chainage_m, 3) + " m";
     lines.push_back(l);
   }
   if (lines.empty()) return;
@@ -342,11 +340,11 @@ void defects_section(Page& p, const ReportInputs& in, const ReportOptions& opt) 
       const std::string cls = d.severity == "severe" || d.severity == "moderate" ? d.severity : "";
       h << "<tr" << (cls.empty() ? "" : " class=\"" + cls + "\"") << ">" << num_td(std::to_string(d.id)) << "<td>"
         << html_escape(d.severity) << "</td><td>" << html_escape(d.type) << "</td><td>" << html_escape(d.direction)
-        << "</td>" << num_td(fixed(d.chainage_start_m, 3) + " &ndash; " + fixed(d.chainage_end_m, 3))
-        << num_td(fixed(d.peak_chainage_m, 3)) << "<td>" << html_escape(d.peak_clock) << "</td><td>"
+        << "</td>" << num_td(fixed_text(d.chainage_start_m, 3) + " &ndash; " + fixed_text(d.chainage_end_m, 3))
+        << num_td(fixed_text(d.peak_chainage_m, 3)) << "<td>" << html_escape(d.peak_clock) << "</td><td>"
         << (d.clock_start.empty() ? "" : html_escape(d.clock_start) + " &ndash; " + html_escape(d.clock_end)) << "</td>"
-        << num_td(fixed(d.peak_mm, 2)) << num_td(fixed(d.height_pct_dn, 2)) << num_td(fixed(d.length_mm, 0))
-        << num_td(fixed(d.arc_mm, 0)) << num_td(fixed(d.area_mm2, 0)) << "<td>" << (d.touches_unmeasured ? "yes" : "")
+        << num_td(fixed_text(d.peak_mm, 2)) << num_td(fixed_text(d.height_pct_dn, 2)) << num_td(fixed_text(d.length_mm, 0))
+        << num_td(fixed_text(d.arc_mm, 0)) << num_td(fixed_text(d.area_mm2, 0)) << "<td>" << (d.touches_unmeasured ? "yes" : "")
         << "</td></tr>\n";
     }
     h << "</table>\n<p class=\"sub\">peak: signed deviation at the peak, negative = inward (into the bore), positive = "
@@ -365,7 +363,7 @@ void ovality_section(Page& p, const ReportInputs& in, const ReportOptions& opt) 
     for (const DefectRow& d : in.defects.defects)
       bands.push_back({d.chainage_start_m, d.chainage_end_m,
                        "defect " + std::to_string(d.id) + ": " + d.severity + " " + d.type + ", " +
-                           fixed(d.peak_mm, 2) + " mm"});
+                           fixed_text(d.peak_mm, 2) + " mm"});
     PlotOptions po;
     po.width_px = opt.plot_width_px;
     po.height_px = opt.plot_height_px;

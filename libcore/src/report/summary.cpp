@@ -2,6 +2,7 @@
 // readers of the derived outputs and the gathering of a page's inputs. The page itself:
 // report_html.cpp; the tool: report.cpp.
 #include "pipescan/report/summary.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -21,9 +22,7 @@ namespace fs = std::filesystem;
 namespace pipescan::report {
 
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string fixed(double v, int decimals) { return fixed_text(v, decimals); }
 std::string read_bytes(const std::string& path) { return read_file_bytes(path); }
 
 nlohmann::json read_json(const std::string& path) { return read_json_object(path); }
@@ -158,7 +157,7 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vect
       << html_escape(o.title) << "\">\n";
   svg << "<rect x=\"0\" y=\"0\" width=\"" << o.width_px << "\" height=\"" << o.height_px << "\" fill=\"#ffffff\"/>\n";
   if (range.empty()) {
-    svg << "<text x=\"" << fixed(o.width_px / 2.0, 1) << "\" y=\"" << fixed(o.height_px / 2.0, 1)
+    svg << "<text x=\"" << fixed_text(o.width_px / 2.0, 1) << "\" y=\"" << fixed_text(o.height_px / 2.0, 1)
         << "\" text-anchor=\"middle\" class=\"nodata\">no data</text>\n</svg>";
     return svg.str();
   }
@@ -172,8 +171,8 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vect
     double a = std::clamp(std::min(b.from, b.to), xmin, xmax), z = std::clamp(std::max(b.from, b.to), xmin, xmax);
     if (std::max(b.from, b.to) < xmin || std::min(b.from, b.to) > xmax) continue;
     const double w = std::max(1.0, X(z) - X(a));
-    svg << "<rect class=\"band\" x=\"" << fixed(X(a), 1) << "\" y=\"" << fixed(top, 1) << "\" width=\"" << fixed(w, 1)
-        << "\" height=\"" << fixed(ph, 1) << "\" fill=\"#f4a582\" fill-opacity=\"0.35\"><title>"
+    svg << "<rect class=\"band\" x=\"" << fixed_text(X(a), 1) << "\" y=\"" << fixed_text(top, 1) << "\" width=\"" << fixed_text(w, 1)
+        << "\" height=\"" << fixed_text(ph, 1) << "\" fill=\"#f4a582\" fill-opacity=\"0.35\"><title>"
         << html_escape(b.label) << "</title></rect>\n";
   }
   // Grid lines and tick labels.
@@ -181,31 +180,31 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vect
   for (int k = 0;; ++k) {
     const double v = ymin + k * ystep;
     if (v > ymax + ystep * 1e-6) break;
-    svg << "<line x1=\"" << fixed(left, 1) << "\" y1=\"" << fixed(Y(v), 1) << "\" x2=\"" << fixed(left + pw, 1)
-        << "\" y2=\"" << fixed(Y(v), 1) << "\" stroke=\"#dddddd\"/>"
-        << "<text x=\"" << fixed(left - 6, 1) << "\" y=\"" << fixed(Y(v) + 4, 1) << "\" text-anchor=\"end\">"
-        << fixed(v, yd) << "</text>\n";
+    svg << "<line x1=\"" << fixed_text(left, 1) << "\" y1=\"" << fixed_text(Y(v), 1) << "\" x2=\"" << fixed_text(left + pw, 1)
+        << "\" y2=\"" << fixed_text(Y(v), 1) << "\" stroke=\"#dddddd\"/>"
+        << "<text x=\"" << fixed_text(left - 6, 1) << "\" y=\"" << fixed_text(Y(v) + 4, 1) << "\" text-anchor=\"end\">"
+        << fixed_text(v, yd) << "</text>\n";
   }
   for (long k = long(std::ceil(xmin / xstep - 1e-9));; ++k) {
     const double v = k * xstep;
     if (v > xmax + xstep * 1e-6) break;
-    svg << "<line x1=\"" << fixed(X(v), 1) << "\" y1=\"" << fixed(top, 1) << "\" x2=\"" << fixed(X(v), 1)
-        << "\" y2=\"" << fixed(top + ph, 1) << "\" stroke=\"#eeeeee\"/>"
-        << "<text x=\"" << fixed(X(v), 1) << "\" y=\"" << fixed(top + ph + 16, 1) << "\" text-anchor=\"middle\">"
-        << fixed(v, xd) << "</text>\n";
+    svg << "<line x1=\"" << fixed_text(X(v), 1) << "\" y1=\"" << fixed_text(top, 1) << "\" x2=\"" << fixed_text(X(v), 1)
+        << "\" y2=\"" << fixed_text(top + ph, 1) << "\" stroke=\"#eeeeee\"/>"
+        << "<text x=\"" << fixed_text(X(v), 1) << "\" y=\"" << fixed_text(top + ph + 16, 1) << "\" text-anchor=\"middle\">"
+        << fixed_text(v, xd) << "</text>\n";
   }
-  svg << "<rect x=\"" << fixed(left, 1) << "\" y=\"" << fixed(top, 1) << "\" width=\"" << fixed(pw, 1)
-      << "\" height=\"" << fixed(ph, 1) << "\" fill=\"none\" stroke=\"#444444\"/>\n";
-  svg << "<text x=\"" << fixed(left + pw / 2, 1) << "\" y=\"" << fixed(o.height_px - 8.0, 1)
+  svg << "<rect x=\"" << fixed_text(left, 1) << "\" y=\"" << fixed_text(top, 1) << "\" width=\"" << fixed_text(pw, 1)
+      << "\" height=\"" << fixed_text(ph, 1) << "\" fill=\"none\" stroke=\"#444444\"/>\n";
+  svg << "<text x=\"" << fixed_text(left + pw / 2, 1) << "\" y=\"" << fixed_text(o.height_px - 8.0, 1)
       << "\" text-anchor=\"middle\">" << html_escape(o.x_label) << "</text>\n";
-  svg << "<text x=\"14\" y=\"" << fixed(top + ph / 2, 1) << "\" text-anchor=\"middle\" transform=\"rotate(-90 14 "
-      << fixed(top + ph / 2, 1) << ")\">" << html_escape(o.y_label) << "</text>\n";
+  svg << "<text x=\"14\" y=\"" << fixed_text(top + ph / 2, 1) << "\" text-anchor=\"middle\" transform=\"rotate(-90 14 "
+      << fixed_text(top + ph / 2, 1) << ")\">" << html_escape(o.y_label) << "</text>\n";
 
   for (const PlotRefLine& l : o.ref_lines) {
     if (!std::isfinite(l.y)) continue;
-    svg << "<line class=\"ref\" x1=\"" << fixed(left, 1) << "\" y1=\"" << fixed(Y(l.y), 1) << "\" x2=\"" << fixed(left + pw, 1)
-        << "\" y2=\"" << fixed(Y(l.y), 1) << "\" stroke=\"" << html_escape(l.colour) << "\" stroke-dasharray=\"6 4\"/>"
-        << "<text x=\"" << fixed(left + pw - 4, 1) << "\" y=\"" << fixed(Y(l.y) - 4, 1) << "\" text-anchor=\"end\" fill=\""
+    svg << "<line class=\"ref\" x1=\"" << fixed_text(left, 1) << "\" y1=\"" << fixed_text(Y(l.y), 1) << "\" x2=\"" << fixed_text(left + pw, 1)
+        << "\" y2=\"" << fixed_text(Y(l.y), 1) << "\" stroke=\"" << html_escape(l.colour) << "\" stroke-dasharray=\"6 4\"/>"
+        << "<text x=\"" << fixed_text(left + pw - 4, 1) << "\" y=\"" << fixed_text(Y(l.y) - 4, 1) << "\" text-anchor=\"end\" fill=\""
         << html_escape(l.colour) << "\">" << html_escape(l.label) << "</text>\n";
   }
   // Lines: one polyline per run of finite points. Many more points than pixels are thinned to
@@ -240,23 +239,23 @@ std::string svg_line_plot(const std::vector<PlotSeries>& series, const std::vect
       }
       svg << "<polyline fill=\"none\" stroke=\"" << html_escape(s.colour) << "\" stroke-width=\"1.5\" points=\"";
       for (size_t k = 0; k < run.size(); ++k)
-        svg << (k ? " " : "") << fixed(run[k].first, 1) << "," << fixed(run[k].second, 1);
+        svg << (k ? " " : "") << fixed_text(run[k].first, 1) << "," << fixed_text(run[k].second, 1);
       svg << "\"/>\n";
       if (run.size() == 1)  // a lone point between gaps would be invisible as a line
-        svg << "<circle cx=\"" << fixed(run[0].first, 1) << "\" cy=\"" << fixed(run[0].second, 1) << "\" r=\"2\" fill=\""
+        svg << "<circle cx=\"" << fixed_text(run[0].first, 1) << "\" cy=\"" << fixed_text(run[0].second, 1) << "\" r=\"2\" fill=\""
             << html_escape(s.colour) << "\"/>\n";
     }
   }
   // Legend, top left above the plot.
   double lx = left;
   for (const PlotSeries& s : series) {
-    svg << "<rect x=\"" << fixed(lx, 1) << "\" y=\"12\" width=\"14\" height=\"4\" fill=\"" << html_escape(s.colour)
-        << "\"/><text x=\"" << fixed(lx + 18, 1) << "\" y=\"18\">" << html_escape(s.label) << "</text>\n";
+    svg << "<rect x=\"" << fixed_text(lx, 1) << "\" y=\"12\" width=\"14\" height=\"4\" fill=\"" << html_escape(s.colour)
+        << "\"/><text x=\"" << fixed_text(lx + 18, 1) << "\" y=\"18\">" << html_escape(s.label) << "</text>\n";
     lx += 30 + 7.0 * double(s.label.size());
   }
   if (!bands.empty())
-    svg << "<rect x=\"" << fixed(lx, 1) << "\" y=\"8\" width=\"14\" height=\"12\" fill=\"#f4a582\" fill-opacity=\"0.35\"/>"
-        << "<text x=\"" << fixed(lx + 18, 1) << "\" y=\"18\">defect extent</text>\n";
+    svg << "<rect x=\"" << fixed_text(lx, 1) << "\" y=\"8\" width=\"14\" height=\"12\" fill=\"#f4a582\" fill-opacity=\"0.35\"/>"
+        << "<text x=\"" << fixed_text(lx + 18, 1) << "\" y=\"18\">defect extent</text>\n";
   svg << "</svg>";
   return svg.str();
 }

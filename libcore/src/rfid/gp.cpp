@@ -1,4 +1,5 @@
 #include "pipescan/rfid/gp.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <ceres/ceres.h>
 
@@ -12,7 +13,6 @@
 namespace pipescan::rfid {
 
 namespace {
-constexpr double kLog2Pi = 1.8378770664093454836;
 constexpr double kWindowLengths = 8.0;  // exp(-8^2/2) = 1.3e-14: beyond it a kernel term is rounding noise
 
 Eigen::MatrixXd kernel_matrix(const GpData& d, const GpHyper& h, Eigen::MatrixXd* d2_over_l2) {

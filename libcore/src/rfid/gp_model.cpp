@@ -14,8 +14,6 @@
 namespace pipescan::rfid {
 
 namespace {
-constexpr double kTwoPi = 2 * kPi;
-constexpr double kC = 299792458.0;
 
 using json = nlohmann::json;
 
@@ -94,7 +92,7 @@ double wrap(double a) {
 
 double PhaseFit::demod(double x_m, double freq_khz) const {
   const double d = std::abs(x_m - x0_m), df = (freq_khz - f0_khz) * 1e-3;
-  return kappa * (kTwoPi * f0_khz * 1e3 / kC) * d + df * (a_rad_per_mhz + b_rad_per_mhz_m * d);
+  return kappa * (kTwoPi * f0_khz * 1e3 / kSpeedOfLight_mps) * d + df * (a_rad_per_mhz + b_rad_per_mhz_m * d);
 }
 
 void GpModel::tabulate() {

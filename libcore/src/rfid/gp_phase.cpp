@@ -12,11 +12,9 @@
 namespace pipescan::rfid {
 
 namespace {
-constexpr double kC = 299792458.0;
 constexpr double kDfStepMhz = 0.25;  // carrier differences bucketed for the grid search only
 constexpr int kDfBuckets = 120;      // +-30 MHz
 
-double wrap_pi(double a) { return std::remainder(a, 2 * kPi); }
 
 struct Pairs {
   std::vector<double> x, ph, df;   // reads (sorted by x), df = f - f0 in MHz
@@ -85,7 +83,7 @@ PhasePairs phase_pairs(const std::vector<double>& x, const std::vector<double>& 
   for (size_t i : idx) fs.push_back(freq[i]);
   std::nth_element(fs.begin(), fs.begin() + static_cast<long>(fs.size() / 2), fs.end());
   pp.f0_khz = fs[fs.size() / 2];
-  pp.k0 = 2 * kPi * pp.f0_khz * 1e3 / kC;
+  pp.k0 = 2 * kPi * pp.f0_khz * 1e3 / kSpeedOfLight_mps;
 
   Pairs& P = pp.P;
   for (size_t i : idx) {

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "pipescan/core/log.hpp"
+#include "pipescan/core/math.hpp"
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/poses.hpp"
@@ -123,7 +124,6 @@ RunReads run_reads(const deploy::Deployment& dep) {
   return out;
 }
 
-double wrap_pi(double a) { return std::remainder(a, 2 * 3.14159265358979323846); }
 }  // namespace
 
 std::vector<double> read_chainages(const deploy::Deployment& dep, std::vector<deploy::RfidRead>& reads) {

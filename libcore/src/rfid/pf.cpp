@@ -24,8 +24,6 @@
 namespace pipescan::rfid {
 
 namespace {
-constexpr double kTwoPi = 6.283185307179586476925;
-constexpr double kLog2Pi = 1.8378770664093454836;
 // cmd motion: each particle's deviation from the commanded speed relaxes to 0 with this time
 // constant (an Ornstein-Uhlenbeck walk), so without reads the filter falls back on the command.
 constexpr double kCmdDeviationTauS = 10;

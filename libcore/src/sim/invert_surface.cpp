@@ -12,7 +12,6 @@ namespace pipescan::sim {
 
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 
 // The bore's radius at 6 o'clock from the cross-section shape (the ovality ellipse, less the
 // liner's mean thickness when lined): where depths and heights are measured from.

@@ -1,6 +1,7 @@
 // The simulator's noise-free signal as a SignalModel (sim/oracle_model.hpp): pflocalise's test
 // double and upper bound beside gptrain's GP models.
 #include "pipescan/sim/oracle_model.hpp"
+#include "pipescan/core/math.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -18,7 +19,6 @@
 namespace pipescan::sim {
 
 namespace {
-constexpr double kTwoPi = 6.283185307179586476925;
 // Support: where the tag is within this of being readable (RSSI over the reader's sensitivity
 // and power at the chip over its threshold) at any of three probe carriers, plus a margin.
 constexpr double kSupportMarginDb = 2;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "render_detail.hpp"
+#include "pipescan/core/math.hpp"
 
 namespace pipescan::sim::detail {
 
@@ -21,7 +22,6 @@ constexpr double kRgbPlaneFit = 0.05;       // neighbours off the tangent plane,
 constexpr int kRgbMaxMarchSteps = 24;
 constexpr int kRgbOcclusionProbes = 3;      // checks in front of a hit found from the neighbour's
 constexpr int kRgbDirectMarchSteps = 3;     // brackets up to this many steps are marched outright
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // sRGB encoding by table: pow() per channel would cost more than the ray cast.
 class SrgbLut {

@@ -28,7 +28,6 @@ namespace pipescan::sim {
 namespace {
 
 using cd = std::complex<double>;
-constexpr double kTwoPi = 2 * kPi;
 constexpr double kC_mps = 299792458.0;
 constexpr double kEta0_ohm = 376.730313668;
 constexpr double kMu0_h_per_m = 1.25663706212e-6;

@@ -12,7 +12,6 @@ namespace pipescan::sim {
 
 namespace {
 
-constexpr double kDeg = kPi / 180.0;
 constexpr int kEllipseLutPerDeg = 100;  // 0.01 deg: linear interpolation error < 1e-7 mm
 constexpr int kSectors = 36;            // clock sectors of the radius bounds' cells
 constexpr double kSectorDeg = 360.0 / kSectors;

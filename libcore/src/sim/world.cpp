@@ -8,7 +8,6 @@
 namespace pipescan::sim {
 
 namespace {
-constexpr double kDeg = kPi / 180.0;
 }
 
 Eigen::Isometry3d pipe_from_camera(const RobotPose& pose) {

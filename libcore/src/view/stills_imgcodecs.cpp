@@ -20,7 +20,6 @@ namespace pipescan::view {
 
 namespace {
 
-constexpr double kDeg = kPi / 180;
 
 // An image reduced to width_px, 8-bit (a 16-bit IR frame stretched over its own range), JPEG.
 std::string reduce_and_encode(const cv::Mat& img, int width_px, int quality, int& w, int& h) {

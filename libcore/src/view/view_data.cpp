@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include "pipescan/core/error.hpp"
+#include "pipescan/core/math.hpp"
 #include "pipescan/io/csv.hpp"
 #include "pipescan/map/grid.hpp"
 #include "pipescan/report/summary.hpp"
@@ -18,7 +19,6 @@ namespace pipescan::view {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 
 // rings.csv in file order; the columns the page shows.

@@ -17,4 +17,9 @@ std::string page_head(std::string_view title_html, std::string_view style);
 // The footer naming the tool and pipescan's version, to </html>.
 std::string page_foot(std::string_view tool);
 
+// A number cell (right-aligned by the style sheet's `num` class), with an extra class if given.
+inline std::string num_td(const std::string& text, const std::string& cls = "") {
+  return "<td class=\"num" + (cls.empty() ? "" : " " + cls) + "\">" + text + "</td>";
+}
+
 }  // namespace pipescan::report
