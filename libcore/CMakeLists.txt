@@ -84,6 +84,9 @@ target_link_libraries(pipescan_core PRIVATE rosbag rosbag_storage roscpp_seriali
 option(PIPESCAN_UNITY "Compile libcore in unity batches (faster cold builds)" ON)
 if(PIPESCAN_UNITY)
   set_target_properties(pipescan_core PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  # GCC warns of a class using an anonymous-namespace type as if the class were in a header
+  # (each source is #included into its batch): not a problem in a unity batch.
+  target_compile_options(pipescan_core PRIVATE -Wno-subobject-linkage)
   set_source_files_properties(${pcl_sources} ${ros1_bag_source} ${CMAKE_CURRENT_SOURCE_DIR}/src/report/pdf_cairo.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/io/video.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/view/view_page.cpp ${CMAKE_BINARY_DIR}/generated/version.cpp

@@ -13,7 +13,7 @@ if(PIPESCAN_FUZZ_SMOKE)
   set(smoke_core_sources
     cli/harness.cpp cli/harness_paths.cpp core/error.cpp core/log.cpp
     deploy/check.cpp deploy/deployment.cpp deploy/logs.cpp deploy/meta_calib.cpp deploy/plausibility.cpp
-    deploy/poses.cpp io/atomic_file.cpp io/codecs.cpp io/csv.cpp io/ply.cpp io/png.cpp io/read_file.cpp
+    deploy/poses.cpp io/atomic_file.cpp io/codecs.cpp io/csv.cpp io/plugin.cpp io/ply.cpp io/png.cpp io/read_file.cpp
     io/text_bounds.cpp io/yaml_lines.cpp io/yaml_map.cpp io/yaml_text.cpp report/banner.cpp report/summary.cpp
     rfid/gp.cpp rfid/gp_model.cpp rfid/gp_phase.cpp sim/ray_table.cpp sim/render.cpp sim/render_ir.cpp
     sim/render_noise.cpp sim/render_red.cpp sim/render_rgb.cpp sim/robot.cpp sim/scene.cpp sim/scene_surface.cpp sim/world.cpp)
