@@ -64,19 +64,17 @@ add_subdirectory(libcore)
 # Every folder under tools/ is one executable of the same name.
 file(GLOB tool_dirs RELATIVE ${CMAKE_SOURCE_DIR}/tools ${CMAKE_SOURCE_DIR}/tools/*)
 # The mains share one precompiled header: the CLI harness's Boost.ProgramOptions and
-# nlohmann/json, which every main includes and which cost most of its compile time.
-set(pch_tool "")
+# nlohmann/json, which every main includes and which cost most of its compile time. It is built
+# by an object library of its own, so no tool waits for another to be built and linked.
+add_library(pipescan_tool_pch OBJECT cmake/pch_host.cpp)
+target_link_libraries(pipescan_tool_pch PRIVATE pipescan_core)
+target_precompile_headers(pipescan_tool_pch PRIVATE <boost/program_options.hpp> <nlohmann/json.hpp>
+  <functional> <sstream> <string> <vector>)
 foreach(tool ${tool_dirs})
   if(EXISTS ${CMAKE_SOURCE_DIR}/tools/${tool}/main.cpp)
     add_executable(${tool} tools/${tool}/main.cpp)
     target_link_libraries(${tool} PRIVATE pipescan_core)
-    if(pch_tool STREQUAL "")
-      set(pch_tool ${tool})
-      target_precompile_headers(${tool} PRIVATE <boost/program_options.hpp> <nlohmann/json.hpp>
-        <functional> <sstream> <string> <vector>)
-    else()
-      target_precompile_headers(${tool} REUSE_FROM ${pch_tool})
-    endif()
+    target_precompile_headers(${tool} REUSE_FROM pipescan_tool_pch)
     set_target_properties(${tool} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   endif()
 endforeach()

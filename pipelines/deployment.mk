@@ -200,14 +200,17 @@ $(OUT)/checkdeploy.txt: $(wildcard $(DEPLOY)/deployment.yml $(DEPLOY)/calib/ster
 $(OUT)/points.ply $(OUT)/points.ply.meta.json $(OUT)/circles.csv $(OUT)/circles.csv.meta.json &: $(OUT)/checkdeploy.txt $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(call cfg_dep,triangulate) $(BIN)/triangulate
 	$(call step,triangulate,$(call q,$(BIN)/triangulate) $(TOOL_FLAGS) $(CFG_TRIANGULATE_FLAGS) --circles $(call q,$(OUT)/circles.csv) $(call q,$(DEPLOY)) $(call q,$(OUT)/points.ply))
 
+# What every raycast run reads (the rings step and the vo step alike).
+RAYCAST_INPUTS = $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv $(DEPLOY)/odometry/imu.csv) $(call cfg_dep,raycast) $(BIN)/raycast
+
 # raycast publishes rings/profiles.csv and rings/cloud.ply, then rings/rings.csv, then the three
 # sidecars with rings.csv's last: a run killed anywhere in between is redone.
-$(OUT)/rings/rings.csv $(OUT)/rings/rings.csv.meta.json &: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(wildcard $(DEPLOY)/odometry/encoder.csv $(DEPLOY)/odometry/imu.csv) $(if $(TRAJ),$(TRAJ).meta.json) $(call cfg_dep,raycast) $(BIN)/raycast
+$(OUT)/rings/rings.csv $(OUT)/rings/rings.csv.meta.json &: $(RAYCAST_INPUTS) $(if $(TRAJ),$(TRAJ).meta.json)
 	$(call step,raycast,$(call q,$(BIN)/raycast) $(TOOL_FLAGS) $(CFG_RAYCAST_FLAGS) $(if $(TRAJ),--poses $(call q,$(TRAJ))) $(call q,$(DEPLOY)) $(call q,$(OUT)/points.ply) $(call q,$(OUT)/rings))
 
 # The visual odometry step: raycast's motion tracking and ring fits, no rings written.
 ifneq ($(VO_POSES),)
-$(VO_POSES).meta.json: $(OUT)/points.ply $(DEPLOY)/deployment.yml $(DEPLOY)/frames/frames.csv $(DEPLOY)/calib/stereo.yml $(DEPLOY)/odometry/encoder.csv $(call cfg_dep,raycast) $(BIN)/raycast
+$(VO_POSES).meta.json: $(RAYCAST_INPUTS) $(DEPLOY)/calib/stereo.yml
 	$(call step,vo,$(call q,$(BIN)/raycast) $(TOOL_FLAGS) $(CFG_RAYCAST_FLAGS) --vo-only --vo-poses $(call q,$(VO_POSES)) $(call q,$(DEPLOY)) $(call q,$(OUT)/points.ply) $(call q,$(OUT)/poses))
 endif
 

@@ -55,10 +55,14 @@ target_compile_definitions(pipescan_test_support PUBLIC
 set(pipescan_test_pch <gtest/gtest.h> <nlohmann/json.hpp> <opencv2/core.hpp> <opencv2/imgproc.hpp>
   <Eigen/Core> <Eigen/Geometry> <algorithm> <cmath> <cstdio> <filesystem> <fstream> <functional>
   <map> <random> <regex> <sstream> <string> <vector>)
+# Built by an object library of its own, so cli_tests and e2e_tests need not wait for unit_tests.
+add_library(pipescan_test_pch OBJECT ${CMAKE_SOURCE_DIR}/cmake/pch_host.cpp)
+target_link_libraries(pipescan_test_pch PRIVATE pipescan_test_support)
+target_precompile_headers(pipescan_test_pch PRIVATE ${pipescan_test_pch})
 
 file(GLOB unit_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
 add_executable(unit_tests ${unit_sources})
-target_precompile_headers(unit_tests PRIVATE ${pipescan_test_pch})
+target_precompile_headers(unit_tests REUSE_FROM pipescan_test_pch)
 # libdeflate: test_png.cpp makes hand-filtered PNGs with it.
 target_link_libraries(unit_tests PRIVATE pipescan_test_support PkgConfig::LIBDEFLATE)
 pipescan_add_suites(unit_tests unit "${unit_sources}")
@@ -68,7 +72,7 @@ file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.c
 if(cli_sources)
   add_executable(cli_tests ${cli_sources})
   target_link_libraries(cli_tests PRIVATE pipescan_test_support)
-  target_precompile_headers(cli_tests REUSE_FROM unit_tests)
+  target_precompile_headers(cli_tests REUSE_FROM pipescan_test_pch)
   foreach(tool ${tool_dirs})
     if(TARGET ${tool})
       add_dependencies(cli_tests ${tool})
@@ -81,7 +85,7 @@ file(GLOB e2e_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_*.c
 if(e2e_sources)
   add_executable(e2e_tests ${e2e_sources})
   target_link_libraries(e2e_tests PRIVATE pipescan_test_support)
-  target_precompile_headers(e2e_tests REUSE_FROM unit_tests)
+  target_precompile_headers(e2e_tests REUSE_FROM pipescan_test_pch)
   # The tools must be built before the end-to-end tests run them.
   foreach(tool ${tool_dirs})
     if(TARGET ${tool})

@@ -4,11 +4,16 @@
 #   check_sizes.sh <source dir>
 set -uo pipefail
 cd "$1" || exit 1
-over=$(find libcore tools tests -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.js' \) -print0 |
-  xargs -0 wc -l | awk '$2 != "total" && $1 > 1000 {print "  " $2 ": " $1 " lines"}')
+list=$(find libcore tools tests -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.js' -o -name '*.mjs' \) -print) ||
+  { echo "check_sizes: cannot list the sources under $1" >&2; exit 1; }
+over=""
+while IFS= read -r f; do
+  [ -n "$f" ] || continue
+  n=$(wc -l < "$f") || { echo "check_sizes: cannot read $f" >&2; exit 1; }
+  [ "$n" -le 1000 ] || over+="  $f: $n lines"$'\n'
+done <<<"$list"
 if [ -n "$over" ]; then
-  echo "check_sizes: sources over 1000 lines:" >&2
-  echo "$over" >&2
+  printf 'check_sizes: sources over 1000 lines:\n%s' "$over" >&2
   exit 1
 fi
-echo "check_sizes: every source of libcore, tools and tests is at most 1000 lines"
+echo "check_sizes: every source of libcore, tools and tests is at most 1000 lines ($(grep -c . <<<"$list") files)"

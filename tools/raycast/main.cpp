@@ -23,15 +23,18 @@ int main(int argc, char** argv) {
         nlohmann::json summary = profile::run_raycast(inv.arg("deployment"), inv.arg("points.ply"), out, opt);
         std::vector<std::string> inputs = {inv.arg("deployment"), inv.arg("points.ply")};
         if (!opt.poses.empty()) inputs.push_back(opt.poses);
-        const nlohmann::json vo_summary = {{"pose_source", "visual odometry"}, {"vo", summary["vo_poses"]}};
+        // Looked up only where --vo-poses was given: operator[] would add a null key to the summary.
+        auto write_vo_sidecar = [&] {
+          inv.write_sidecar(opt.vo_poses, inputs,
+                            {{"summary", {{"pose_source", "visual odometry"}, {"vo", summary.value("vo_poses", nlohmann::json())}}}});
+        };
         if (opt.vo_only) {
-          inv.write_sidecar(opt.vo_poses, inputs, {{"summary", vo_summary}});
+          write_vo_sidecar();
           return cli::kExitOk;
         }
         inv.write_sidecar(out + "/profiles.csv", inputs, {{"summary", summary}});
         if (!opt.no_cloud) inv.write_sidecar(out + "/cloud.ply", inputs, {{"summary", summary}});
-        if (!opt.vo_poses.empty())
-          inv.write_sidecar(opt.vo_poses, inputs, {{"summary", vo_summary}});
+        if (!opt.vo_poses.empty()) write_vo_sidecar();
         inv.write_sidecar(out + "/rings.csv", inputs, {{"summary", summary}});
         return cli::kExitOk;
       });

@@ -49,8 +49,8 @@ struct Collected {
   std::string notes;  // "name: why; ..." of the views not used
 };
 
-void note_unused(Collected& c, const std::string& name, const std::string& why) {
-  c.notes += (c.notes.empty() ? "" : "; ") + name + ": " + why;
+void note_unused(std::string& notes, const std::string& name, const std::string& why) {
+  notes += (notes.empty() ? "" : "; ") + name + ": " + why;
 }
 
 Collected collect_views(const std::string& dir, const deploy::StereoCalib& calib, const LaserCalibrateOptions& opt) {
@@ -68,7 +68,7 @@ Collected collect_views(const std::string& dir, const deploy::StereoCalib& calib
     if (v.points_mm.empty()) {
       const std::string why = v.note.empty() ? "no laser points" : v.note;
       log::warn(dir + "/on/" + name + ": " + why + "; view not used");
-      note_unused(c, name, why);
+      note_unused(c.notes, name, why);
       continue;
     }
     c.points.insert(c.points.end(), v.points_mm.begin(), v.points_mm.end());
@@ -117,12 +117,13 @@ DiameterEffect diameter_effect(const deploy::StereoCalib& given, const SurfaceCh
   return e;
 }
 
-// The summary's surface keys, the log line's tail, and the calibration written.
-void record_surface(const SurfaceChoice& s, nlohmann::json& j, deploy::StereoCalib& calib) {
+// The summary's surface keys, the log line's tail, and the calibration written; plane_rms_mm
+// only where a cone was a choice (board views, not the tube).
+void record_surface(const SurfaceChoice& s, nlohmann::json& j, deploy::StereoCalib& calib, bool with_plane_rms = true) {
   j["surface"] = s.cone ? "cone" : "plane";
   j["rms_mm"] = s.rms_mm();
   j["max_mm"] = s.max_mm();
-  j["plane_rms_mm"] = s.plane.rms_mm;
+  if (with_plane_rms) j["plane_rms_mm"] = s.plane.rms_mm;
   if (s.cone_fit) j["cone_rms_mm"] = s.cone_fit->rms_mm;
   if (!s.reason.empty()) j["plane_reason"] = s.reason;
   if (s.cone) {
@@ -209,7 +210,7 @@ TubeRings collect_rings(const std::string& dir, const deploy::StereoCalib& calib
     t.images.push_back({{"image", name}, {"ring_samples", n}});
     if (n < 8) {
       log::warn(dir + "/" + name + ": no laser ring found; image not used");
-      t.notes += (t.notes.empty() ? "" : "; ") + name + ": no laser ring found";
+      note_unused(t.notes, name, "no laser ring found");
       continue;
     }
     ++t.used;
@@ -252,8 +253,7 @@ nlohmann::json tube_calibrate(const std::string& dir, deploy::StereoCalib& calib
   j["images_used"] = t.used;
   j["points"] = f.plane.points;
   j["axis_offset_mm"] = {f.axis_offset_mm[0], f.axis_offset_mm[1]};
-  record_surface(s, j, calib);
-  j.erase("plane_rms_mm");
+  record_surface(s, j, calib, false);
   record_effect(e, opt.pipe_diameter_mm, j);
   log::info(out + ": laser plane from the ring in a " + io::format_fixed(opt.tube_diameter_mm, 1) + " mm tube, " +
             std::to_string(t.used) + " of " + std::to_string(t.images.size()) + " images, " +

@@ -511,9 +511,7 @@ AxisDrift axis_drift(const std::vector<AxisPoint>& points, const MotionAxes& mot
   // out: past 3 sigma (1.4826 MAD of the distances from the line), at least 0.3 mm.
   std::vector<double> r(points.size());
   for (size_t i = 0; i < points.size(); ++i) r[i] = (c[i] - d.centre - d.slope * (s[i] - d.distance_mm)).norm();
-  std::vector<double> sorted = r;
-  std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
-  const double gate = std::max(0.3, 3 * 1.4826 * sorted[sorted.size() / 2]);
+  const double gate = std::max(0.3, 3 * 1.4826 * median_upper(r));
   bool drop = false;
   for (size_t i = 0; i < points.size(); ++i) drop |= !(use[i] = r[i] <= gate);
   if (drop && !fit_centre_line(s, c, use, d)) return AxisDrift();

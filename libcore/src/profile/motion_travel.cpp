@@ -120,17 +120,10 @@ VoChain chain_travels(const std::vector<TravelStep>& steps,
   return c;
 }
 
-nlohmann::json write_vo_poses(const std::string& deployment, const MotionAxes& motion,
+nlohmann::json write_vo_poses(const std::string& deployment, double start_chainage_m, const MotionAxes& motion,
                               const std::map<long, WallAtFrame>& walls, const std::function<double(double)>& cam_chainage,
                               int dir_sign, const std::string& source, const std::string& path, bool skip_when_none) {
-  const deploy::StereoCalib calib = deploy::Deployment::open(deployment).calib();
-  Eigen::Matrix3d R3;
-  Eigen::Vector3d T3;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) R3(r, c) = calib.R3(r, c);
-    T3[r] = calib.T3[r];
-  }
-  const std::vector<TravelStep> steps = pair_travels(motion, walls, R3, T3);
+  const std::vector<TravelStep> steps = pair_travels(motion, walls, motion.rgb_from_left_R, motion.rgb_from_left_T);
   const VoChain chain = chain_travels(steps, [&](const TravelStep& s) {
     return 1000.0 * dir_sign * (cam_chainage(s.t_b_s) - cam_chainage(s.t_a_s));
   });
@@ -142,8 +135,7 @@ nlohmann::json write_vo_poses(const std::string& deployment, const MotionAxes& m
   io::CsvWriter w(path, {"t_s", "chainage_m", "std_m"});
   const double ch0 = cam_chainage(chain.rows.front().t_s);
   const VoChainOptions vopt;
-  const double start_m = deploy::Deployment::open(deployment).meta().start_chainage_m;
-  const double offset_m = vopt.start_std_m + vopt.source_scale_std * std::abs(ch0 - start_m);
+  const double offset_m = vopt.start_std_m + vopt.source_scale_std * std::abs(ch0 - start_chainage_m);
   io::CsvText rows(3);
   for (const VoChain::Row& r : chain.rows)
     rows.fixed(r.t_s, 6).fixed(ch0 + dir_sign * r.travel_mm / 1000.0, 6).fixed(std::hypot(r.std_mm / 1000.0, offset_m), 6).end_row();

@@ -645,7 +645,7 @@ class RingPipeline {
         [&](size_t i) {
           std::optional<Cast> c;
           try {
-            if (i < total_ && read_ring(i)) fit_ring(i);
+            if (read_ring(i)) fit_ring(i);
             const long j = long(i) - W_;
             if (j >= 0 && !cast_ring(j, c.emplace())) c.reset();
           } catch (...) {
@@ -678,13 +678,14 @@ class RingPipeline {
     cv_fit_.notify_all();
   }
 
-  // Ring i read into its slot (false at the end), in item order.
+  // Ring i read into its slot (false at the end), in item order. The items past the last ring
+  // take their turn too: a cast then never finds an older ring's slot, not yet read over.
   bool read_ring(size_t i) {
     std::unique_lock<std::mutex> lk(m_);
     cv_read_.wait(lk, [&] { return read_turn_ == i || failed_; });
     if (failed_) std::rethrow_exception(failed_);
     bool got = false;
-    if (n_rings_ < 0) {
+    if (n_rings_ < 0 && i < total_) {
       lk.unlock();  // only the item whose turn it is touches the reader
       RingPoints r;
       got = reader_.next(r);  // i < total <= --frames-max
@@ -730,9 +731,6 @@ class RingPipeline {
           if (idx >= n_rings_) return past_end = true;
           hi = std::min(hi, n_rings_ - 1);
         }
-        // Until ring hi is read its slot holds an older ring's entry, fitted: the items past
-        // the last ring read nothing and can get here before the last reads.
-        if (long(read_turn_) <= hi) return false;
         for (long k = lo; k <= hi; ++k)
           if (!slots_[size_t(k) % cap_].fitted) return false;
         return true;
@@ -768,8 +766,11 @@ class RingPipeline {
     if (tf == in_.t_of_frame.end()) throw unlisted(e.pts.frame);
     const double t = tf->second;
     out.p = cast_rays(e.pts, e.axis, axis, in_.dir_sign, opt_, in_.roll_tab.empty() ? 0.0 : interp(in_.roll_tab, t));
-    if (out.p.ok) format_rows(t, out);
-    if (out.p.ok) out.invert = measure_invert(e.invert, out.p, in_.dir_sign);
+    // --vo-only keeps only the walls (out.p): no rows, no invert levels.
+    if (out.p.ok && !opt_.vo_only) {
+      format_rows(t, out);
+      out.invert = measure_invert(e.invert, out.p, in_.dir_sign);
+    }
     return true;
   }
 
@@ -917,12 +918,12 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
                            const RaycastOptions& opt_in) {
   if (opt_in.orientation != "motion" && opt_in.orientation != "cylinder" && opt_in.orientation != "none")
     throw UsageError("--orientation: expected motion, cylinder or none, got '" + opt_in.orientation + "'");
+  if (opt_in.vo_only && opt_in.vo_poses.empty()) throw UsageError("--vo-only: expected --vo-poses FILE");
   core::reuse_frame_buffers();
   const RaycastInputs in = load_raycast_inputs(dir, opt_in);
   PlyFrameReader reader(points_ply);  // a bad points.ply is refused before the colour frames are tracked
   const OrientationSource axes =
       resolve_orientation(dir, opt_in.orientation, opt_in.frames_max, opt_in.window, !opt_in.vo_poses.empty());
-  if (opt_in.vo_only && opt_in.vo_poses.empty()) throw UsageError("--vo-only: expected --vo-poses FILE");
   const std::string no_vo = axes.used == "motion" ? "" : axes.fallback_why.empty() ? "--orientation " + axes.used : axes.fallback_why;
   if (opt_in.vo_only && !no_vo.empty()) return {{"orientation", axes.used}, {"vo_poses", skip_vo_poses(opt_in.vo_poses, no_vo)}};
   if (!opt_in.vo_poses.empty() && !no_vo.empty())
@@ -959,7 +960,7 @@ nlohmann::json run_raycast(const std::string& dir, const std::string& points_ply
   }
   nlohmann::json vo;
   if (!opt.vo_poses.empty())
-    vo = write_vo_poses(dir, axes.motion, tally.walls, [&](double ts) {
+    vo = write_vo_poses(dir, in.meta.start_chainage_m, axes.motion, tally.walls, [&](double ts) {
       return in.pose_tab.empty() ? in.meta.start_chainage_m + in.dir_sign * interp(in.dist_tab, ts) : interp(in.pose_tab, ts);
     }, in.dir_sign, in.pose_source, opt.vo_poses, opt.vo_only);
   if (!out) return {{"rings", tally.rings_ok}, {"orientation", axes.used}, {"vo_poses", vo}};

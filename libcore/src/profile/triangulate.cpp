@@ -68,36 +68,31 @@ bool sample_rgb(const cv::Mat& img, double x, double y, uint8_t out[3]) {
   }
   return true;
 }
-// Whether the right ring has a sample where the left sample's ray meets the laser plane
-// (rectified: the same row, the plane point's disparity), within `tol_px`.
-bool right_sees_plane_point(const StereoRig& rig, const Ring& right, const std::vector<cv::Point2d>& rr,
-                            const cv::Point2d& left_rect, const cv::Vec3d& plane_point, double tol_px) {
+// What the right ring shows, on the left sample's rectified row, about the point where the
+// left sample's ray meets the laser plane: a sample at the plane point's disparity (within
+// kPlaneSupportPx: the ring is there), or a sample near it (kOffPlaneSearchPx) that pairs with
+// the left one into a point 5-100 mm off the plane (light both cameras see off the laser's
+// plane: the ring mirrored onto the wall).
+struct RightSupport {
+  bool plane_point = false, off_plane_light = false;
+};
+RightSupport right_support(const StereoRig& rig, const Ring& right, const std::vector<cv::Point2d>& rr,
+                           const cv::Point2d& left_rect, const cv::Vec3d& plane_point, const Plane& plane) {
+  RightSupport out;
   const cv::Vec3d xr = rig.R1 * plane_point;
-  if (!(xr[2] > 0)) return false;
+  if (!(xr[2] > 0)) return out;
   const double x = left_rect.x - rig.f * rig.baseline / xr[2];
-  for (size_t j = 0; j < rr.size(); ++j)
-    if (right.samples[j].valid && std::abs(rr[j].y - left_rect.y) < tol_px && std::abs(rr[j].x - x) < tol_px)
-      return true;
-  return false;
-}
-
-// Whether the right ring, on the left sample's rectified row near where the plane puts it,
-// has a sample that pairs with it into a point 5-100 mm off the plane: light both cameras see
-// off the laser's plane (the ring mirrored onto the wall), not the ring.
-bool right_sees_off_plane_light(const StereoRig& rig, const Ring& right, const std::vector<cv::Point2d>& rr,
-                                const cv::Point2d& left_rect, const cv::Vec3d& plane_point, const Plane& plane) {
-  const cv::Vec3d xr = rig.R1 * plane_point;
-  if (!(xr[2] > 0)) return false;
-  const double x = left_rect.x - rig.f * rig.baseline / xr[2];
-  for (size_t j = 0; j < rr.size(); ++j) {
+  for (size_t j = 0; j < rr.size() && !out.plane_point; ++j) {
     if (!right.samples[j].valid || std::abs(rr[j].y - left_rect.y) >= kPlaneSupportPx) continue;
-    if (std::abs(rr[j].x - x) > kOffPlaneSearchPx) continue;
+    const double dx = std::abs(rr[j].x - x);
+    if (dx < kPlaneSupportPx) out.plane_point = true;
+    if (out.off_plane_light || dx > kOffPlaneSearchPx) continue;
     const double d = left_rect.x - rr[j].x;
     if (!(d > 0)) continue;
     const double off = std::abs(plane.distance(rig.triangulate(left_rect, d)));
-    if (off > kOffPlaneMinMm && off < kOffPlaneMaxMm) return true;
+    out.off_plane_light = off > kOffPlaneMinMm && off < kOffPlaneMaxMm;
   }
-  return false;
+  return out;
 }
 
 }  // namespace
@@ -247,8 +242,8 @@ FrameResult Triangulator::process(long frame, const cv::Mat& left, const cv::Mat
       // it), both cameras saw light off the laser's plane (the ring mirrored onto the wall by
       // a glossy surface): not the wall, so kept as unmeasured (low confidence), never sized.
       // (A right image that does not see the place at all, an occlusion, keeps the point.)
-      if (!right_sees_plane_point(rig_, R, rr, lr[i], pt.X, kPlaneSupportPx) &&
-          (stereo_ok[i] || right_sees_off_plane_light(rig_, R, rr, lr[i], pt.X, plane))) {
+      const RightSupport seen = right_support(rig_, R, rr, lr[i], pt.X, plane);
+      if (!seen.plane_point && (stereo_ok[i] || seen.off_plane_light)) {
         pt.confidence *= kOffPlaneConfidence;
         ++res.off_plane;
       }

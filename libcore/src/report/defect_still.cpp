@@ -36,7 +36,7 @@ std::vector<DefectStill> defect_stills(const std::string& deployment_dir, const 
   if (defects.empty() || sections.rows.empty()) return out;
   const deploy::Deployment dep = deploy::Deployment::open(deployment_dir);
   if (!dep.has(deploy::Part::Calib)) {
-    for (const DefectRow& d : defects) out.push_back({d.id, -1, "", {}, "no calibration (calib/stereo.yml) to place it in a colour frame", {}, {}});
+    for (const DefectRow& d : defects) out.push_back({d.id, -1, "", {}, "no calibration (calib/stereo.yml) to place it in a colour frame", {}});
     return out;
   }
   const deploy::StereoCalib cal = dep.calib();
@@ -77,7 +77,6 @@ std::vector<DefectStill> defect_stills(const std::string& deployment_dir, const 
       out.push_back(st);
       continue;
     }
-    st.crop = box;
     cv::Mat crop = img(box).clone();
     std::vector<cv::Point> shifted;
     for (const cv::Point& p : poly) shifted.push_back(p - box.tl());

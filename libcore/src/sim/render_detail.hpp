@@ -90,7 +90,8 @@ struct MirrorSpot {
 };
 struct MirrorLight {
   std::vector<MirrorSpot> spots;
-  double sigma_mm = 1, cell_mm = 4;
+  double cell_mm = 4;
+  V3 lo = V3::Zero(), hi = V3::Zero();  // the spots' bounding box
   std::unordered_map<uint64_t, std::vector<uint32_t>> grid;
   const MirrorSpot* nearest(const V3& p) const;
 };
@@ -99,7 +100,7 @@ struct IrJob {
   const RayTable* table;
   CamPlacement cam;
   uint64_t stream;
-  const MirrorLight* mirror_light = nullptr;  // set when the surface has mirrors (has_specular)
+  const MirrorLight* mirror_light = nullptr;  // set exactly when the surface has mirrors (has_specular)
 };
 
 // Traces the sheet onto the wall's mirrors and their reflected light to its second hit.

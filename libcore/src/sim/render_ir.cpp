@@ -227,7 +227,7 @@ cv::Mat render_ir(const IrJob& job, const Wall& wall, const Sheet& sheet, const 
   const int W = T.width(), H = T.height();
   const LaserView laser(job, wall, sheet, speckle, cfg);
   std::unique_ptr<SpecularView> mirrors;
-  if (wall.surface().has_specular()) mirrors = std::make_unique<SpecularView>(job, wall, sheet, speckle, cfg);
+  if (job.mirror_light) mirrors = std::make_unique<SpecularView>(job, wall, sheet, speckle, cfg);
 
   // Pass 1: the band of pixels the laser may reach, dilated by one pixel, since a pixel's
   // corner may reach the sheet while its centre does not.
@@ -323,7 +323,6 @@ uint64_t spec_cell_key(int64_t i, int64_t j, int64_t k) {
 // wall; where it meets a mirror, the reflected ray's hit on the wall is a spot of the false line.
 MirrorLight trace_mirror_light(const Wall& wall, const Sheet& sheet, const LaserConfig& cfg) {
   MirrorLight out;
-  out.sigma_mm = sheet.sigma;
   const V3 e1 = sheet.n.unitOrthogonal(), e2 = sheet.n.cross(e1);
   const double reach = wall.rmax() + sheet.centre.head<2>().norm();
   const int n = std::max(360, int(std::ceil(2 * kPi * reach / kSpecStepMm)));
@@ -380,8 +379,10 @@ MirrorLight trace_mirror_light(const Wall& wall, const Sheet& sheet, const Laser
   }
   if (out.spots.empty()) return out;
   out.cell_mm = std::max(4.0, 6 * sheet.sigma);
+  out.lo = out.hi = out.spots.front().q;
   for (size_t k = 0; k < out.spots.size(); ++k) {
     const V3& q = out.spots[k].q;
+    out.lo = out.lo.cwiseMin(q), out.hi = out.hi.cwiseMax(q);
     out.grid[spec_cell_key(spec_cell_of(q.x(), out.cell_mm), spec_cell_of(q.y(), out.cell_mm), spec_cell_of(q.z(), out.cell_mm))]
         .push_back(uint32_t(k));
   }
@@ -390,6 +391,8 @@ MirrorLight trace_mirror_light(const Wall& wall, const Sheet& sheet, const Laser
 
 // The spot of the false line nearest to p (within a cell), or null.
 const MirrorSpot* MirrorLight::nearest(const V3& p) const {
+  // A spot is taken only within cell_mm: nothing to look up farther than that from every spot.
+  if (spots.empty() || ((p - lo).array() <= -cell_mm).any() || ((p - hi).array() >= cell_mm).any()) return nullptr;
   const int64_t ci = spec_cell_of(p.x(), cell_mm), cj = spec_cell_of(p.y(), cell_mm), ck = spec_cell_of(p.z(), cell_mm);
   const MirrorSpot* best = nullptr;
   double bd = cell_mm * cell_mm;
@@ -442,7 +445,7 @@ double SpecularView::signal(int u, int v) const {
   const SurfaceSample smp = wall_.surface().appearance(h.z() * 1e-3, clock_deg(h));
   double out = 0;
   if (smp.specular > 0) out += smp.specular * mirrored(u, v, d, s, fine);
-  if (light_ && !light_->spots.empty()) out += lit_by_mirror(u, v, h, double(smp.ir_reflectance));
+  if (!light_->spots.empty()) out += lit_by_mirror(u, v, h, double(smp.ir_reflectance));
   return out;
 }
 

@@ -114,8 +114,11 @@ void read_windows(const nlohmann::json& align, const std::string& path, CompareD
       throw DataError(path, "'windows.list' by increasing chainage_m (" + std::to_string(ch->get<double>()) +
                                 " after " + std::to_string(last) + ")");
     last = ch->get<double>();
-    c.window_chainage_m.push_back(last);
-    c.window_shift_mm.push_back(sh->get<double>());
+    align::WindowShift ws;
+    ws.chainage_m = last;
+    ws.shift_mm = sh->get<double>();
+    ws.ok = true;
+    c.windows.windows.push_back(ws);
   }
 }
 
@@ -133,21 +136,10 @@ double to_this_frame(const CompareData& c, double z) {
 void move_other(CompareData& c) {
   const double droll = c.this_is_a ? c.roll_deg : -c.roll_deg;
   for (double& z : c.other.rings.chainage_m) z = to_this_frame(c, z);
-  for (float& z : c.other.mesh.chainage_m) z = float(to_this_frame(c, z));
   for (float& a : c.other.profiles.clock_deg) a = float(std::fmod(a + droll + 360.0, 360.0));
 }
 
 }  // namespace
-
-double CompareData::shift_at_mm(double z) const {
-  const std::vector<double>&x = window_chainage_m, &y = window_shift_mm;
-  if (x.empty()) return shift_mm;
-  if (z <= x.front()) return y.front();
-  if (z >= x.back()) return y.back();
-  const size_t k = size_t(std::upper_bound(x.begin(), x.end(), z) - x.begin());
-  const double f = (z - x[k - 1]) / (x[k] - x[k - 1]);
-  return (1 - f) * y[k - 1] + f * y[k];
-}
 
 CompareData load_compare(const std::string& compare_dir, const std::string& deployment,
                          const deploy::DeploymentMeta& meta, const ViewerOptions& o) {
@@ -168,11 +160,12 @@ CompareData load_compare(const std::string& compare_dir, const std::string& depl
   c.shift_mm = number_of(align["transform"], "axial_shift_mm", path);
   c.roll_deg = number_of(align["transform"], "roll_deg", path);
   c.offset_m = c.this_is_a ? 0.0 : -c.shift_mm / 1000;
+  c.windows.global_mm = c.shift_mm;
   read_windows(align, path, c);
   const nlohmann::json& other = align[c.this_is_a ? "b" : "a"];
   const std::string other_dep = text_of(other, "deployment"), other_derived = text_of(other, "derived");
   if (!other_dep.empty() && fs::exists(other_derived + "/rings/rings.csv") && fs::exists(other_dep + "/deployment.yml")) {
-    c.other = load_scan(other_dep, other_derived, o);
+    c.other = load_scan(other_dep, other_derived, o, false);
     c.have_other = true;
     c.files.insert(c.files.end(), c.other.files.begin(), c.other.files.end());
     move_other(c);
@@ -190,10 +183,11 @@ CompareData load_compare(const std::string& compare_dir, const std::string& depl
   s["transform"] = align["transform"];
   s["quantity"] = align.value("quantity", "");
   s["offset_m"] = c.offset_m;
-  if (!c.window_shift_mm.empty())
-    s["windows"] = {{"accepted", c.window_shift_mm.size()},
-                    {"shift_min_mm", *std::min_element(c.window_shift_mm.begin(), c.window_shift_mm.end())},
-                    {"shift_max_mm", *std::max_element(c.window_shift_mm.begin(), c.window_shift_mm.end())}};
+  if (!c.windows.windows.empty()) {
+    const auto [lo, hi] = std::minmax_element(c.windows.windows.begin(), c.windows.windows.end(),
+                                              [](const auto& x, const auto& y) { return x.shift_mm < y.shift_mm; });
+    s["windows"] = {{"accepted", c.windows.windows.size()}, {"shift_min_mm", lo->shift_mm}, {"shift_max_mm", hi->shift_mm}};
+  }
   for (const char* k : {"spec", "thin_spots", "defect_changes", "correlation"})
     if (align.contains(k)) s[k] = align[k];
   if (s.contains("correlation") && s["correlation"].is_object()) s["correlation"].erase("profile");

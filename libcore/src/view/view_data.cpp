@@ -149,7 +149,7 @@ double colour_range_mm(const Profiles& p) {
   return std::max(1.0, std::ceil(double(a[k]) * 2) / 2);
 }
 
-ScanData load_scan(const std::string& deployment, const std::string& derived_dir, const ViewerOptions& o) {
+ScanData load_scan(const std::string& deployment, const std::string& derived_dir, const ViewerOptions& o, bool with_mesh) {
   ScanData s;
   s.meta = deploy::read_deployment_yml(deployment + "/deployment.yml");
   s.files.push_back(deployment + "/deployment.yml");
@@ -193,7 +193,7 @@ ScanData load_scan(const std::string& deployment, const std::string& derived_dir
     if (binned[i].empty()) binned[i].assign(size_t(s.profiles.rays), kNoRay);
     s.profiles.deviation.insert(s.profiles.deviation.end(), binned[i].begin(), binned[i].end());
   }
-  s.mesh = mesh_of(g, o);
+  if (with_mesh) s.mesh = mesh_of(g, o);
   if (fs::exists(rings_dir + "/rings.csv.meta.json")) {
     const nlohmann::json side = report::read_json_object(rings_dir + "/rings.csv.meta.json");
     if (side.contains("summary") && side["summary"].is_object())

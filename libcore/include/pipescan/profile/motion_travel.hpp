@@ -74,8 +74,9 @@ VoChain chain_travels(const std::vector<TravelStep>& steps,
 // The run: the chain written to `path` as a pose file t_s,chainage_m,std_m (std_m: the chain's
 // accumulated per-pair spread, not its scale error), starting at cam_chainage_m(t) of its first
 // frame (raycast's pose source) and bridging missing links by it. Returns the summary. Without
-// a chain: DataError, or with `skip_when_none` skip_vo_poses's file and summary.
-nlohmann::json write_vo_poses(const std::string& deployment, const MotionAxes& motion,
+// a chain: DataError (naming `deployment`), or with `skip_when_none` skip_vo_poses's file and
+// summary. `start_chainage_m` (deployment.yml's) is where the start's offset is reckoned from.
+nlohmann::json write_vo_poses(const std::string& deployment, double start_chainage_m, const MotionAxes& motion,
                               const std::map<long, WallAtFrame>& walls, const std::function<double(double)>& cam_chainage_m,
                               int dir_sign, const std::string& source, const std::string& path, bool skip_when_none = false);
 

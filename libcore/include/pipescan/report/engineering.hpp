@@ -161,7 +161,6 @@ struct DefectStill {
   HeatmapSheet png;  // empty bytes when there is none
   std::string note;  // why there is none
   std::vector<cv::Point2d> outline_px;  // the extent's outline in the whole colour frame's pixels
-  cv::Rect crop;                         // the still's part of the frame (before scaling to 320 px)
 };
 // The outline of a defect's extent (clock start -> end at its near and far chainage, on the
 // nominal wall) in the colour frame's pixels, from the ring's pipe frame (deploy/ring_frame.hpp:

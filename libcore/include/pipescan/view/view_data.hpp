@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "pipescan/align/correlate.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/deploy/ring_frame.hpp"
 #include "pipescan/view/viewer.hpp"
@@ -68,7 +69,9 @@ std::vector<float> bin_clocks(int rays, int bins);
 
 // rings/rings.csv and profiles.csv of <derived>/rings (DataError naming the missing file when
 // there are none), sorted by chainage; the mesh from the same pass.
-ScanData load_scan(const std::string& deployment, const std::string& derived_dir, const ViewerOptions& options);
+// with_mesh false: no 3-D mesh (the other scan of a pair is not drawn in 3-D).
+ScanData load_scan(const std::string& deployment, const std::string& derived_dir, const ViewerOptions& options,
+                   bool with_mesh = true);
 
 // The colour range: the 99th percentile of |deviation| over the profiles (at least 1 mm).
 double colour_range_mm(const Profiles& profiles);
@@ -115,11 +118,11 @@ struct CompareData {
   bool this_is_a = true;
   double shift_mm = 0, roll_deg = 0;  // align.json's transform: b moves onto a
   double offset_m = 0;                // a's chainage to this scan's: 0 for a, -shift for b
-  // align-scans' per-window axial shifts when it applied them (align.json windows.applied):
-  // b's total shift (mm) at a's chainage, linear between the accepted windows' centres and
-  // constant beyond the ends; empty: the one shift above.
-  std::vector<double> window_chainage_m, window_shift_mm;
-  double shift_at_mm(double a_chainage_m) const;
+  // align-scans' accepted per-window axial shifts when it applied them (align.json
+  // windows.applied; no windows: the one shift above). shift_at_mm: b's total shift (mm) at a's
+  // chainage, as align-scans interpolates it (align::ShiftField::axis_at).
+  align::ShiftField windows;
+  double shift_at_mm(double a_chainage_m) const { return windows.axis_at(a_chainage_m); }
   bool have_other = false;
   ScanData other;                     // its chainage and clock in this scan's frame
   int thickness_rows = 0, thickness_columns = 0;

@@ -556,7 +556,6 @@
       if (i1 > i0) { G.sections[k - first] = meshSection(i0, i1); G.scene.add(G.sections[k - first]); }
       else G.sections[k - first] = true;
     }
-    set('mesh-sections', G.sections.filter(function (x) { return x; }).length);
   }
   function nearestAbove(arr, n, x) {  // the first index with arr[i] >= x (n - 1 if none)
     var lo = 0, hi = n - 1;
@@ -601,9 +600,7 @@
     if (!isFinite(c)) return;
     S.cur = Math.max(CH0, Math.min(CH1, c));
     S.ring = ring === undefined ? nearest(A.ch, A.n, S.cur) : ring;
-    var t0 = performance.now(); drawHeat(); var t1 = performance.now(); drawSection(); showStills(); showInfo();
-    var t2 = performance.now(); render3d(); var t3 = performance.now();
-    set('draw-ms', [t1 - t0, t2 - t1, t3 - t2].map(Math.round).join(','));  // heat map, cross-section + stills + info, 3-D
+    drawHeat(); drawSection(); showStills(); showInfo(); render3d();
     set('chainage', fx(S.cur, 4)); set('ring-frame', A.frame[S.ring]); set('ring-chainage', fx(A.ch[S.ring], 4));
     set('view', S.view);
   }
@@ -694,9 +691,8 @@
   set('gl-variance', fx(glVariance(), 2));
   set('stills', STILLS.length);
   // The opening time: from the start of navigation until the 3-D pane's first frame was drawn
-  // and read back (glVariance waits for it); decoded-ms and mesh-ms as the steps above.
+  // and read back (glVariance waits for it).
   mark('ready');
-  set('decoded-ms', state.getAttribute('data-t-decoded-ms')); set('mesh-ms', state.getAttribute('data-t-mesh-ms'));
   set('ready-ms', state.getAttribute('data-t-ready-ms'));
   set('ready', 1);
 })();
