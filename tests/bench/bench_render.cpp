@@ -109,8 +109,23 @@ void BM_RenderFrame_LabScene445(benchmark::State& state) {
   run(state, wall, 0.5, 300);
 }
 
+// A run's set-up: one camera's ray table at 1280x720, the default rig's lens through the
+// analytic inversion (Arg 0) and through OpenCV's undistortPoints (Arg 1: the path a tilted
+// sensor model takes; a 1e-12 rad tilt sends the same lens there).
+void BM_RayTable(benchmark::State& state) {
+  const pipescan::deploy::StereoCalib rig = default_rig(60, 125, 1280, 720);
+  cv::Mat D = cv::Mat::zeros(1, 14, CV_64F);
+  for (int i = 0; i < 5; ++i) D.at<double>(0, i) = rig.D1.at<double>(0, i);
+  if (state.range(0)) D.at<double>(0, 12) = 1e-12;
+  for (auto _ : state) {
+    RayTable t(rig.K1, D, rig.image_width, rig.image_height);
+    benchmark::DoNotOptimize(t.ray(0, 0));
+  }
+}
+
 }  // namespace
 
+BENCHMARK(BM_RayTable)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderFrame_Cylinder445)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderFrame_LabWall445)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderFrame_LabScene445)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

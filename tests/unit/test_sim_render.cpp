@@ -280,6 +280,30 @@ TEST_F(SimRender, RayTableRejectsALensThatFoldsOver) {
   EXPECT_THROW(RayTable(rig_->K1, D, rig_->image_width, rig_->image_height), Error);
 }
 
+// The table's analytic inversion against OpenCV's own (undistortPoints run to convergence and
+// polished), every 7th pixel of the colour and left lenses, corners included.
+TEST_F(SimRender, RayTableMatchesOpenCvsInversion) {
+  const deploy::StereoCalib& rig = *rig_;
+  for (const auto& [K, D] : {std::pair{&rig.K1, &rig.D1}, std::pair{&rig.K3, &rig.D3}}) {
+    const RayTable table(*K, *D, rig.image_width, rig.image_height);
+    std::vector<cv::Point2d> px;
+    for (int v = 0; v < table.height(); v += 7)
+      for (int u = 0; u < table.width(); u += 7) px.emplace_back(u, v);
+    px.emplace_back(table.width() - 1, table.height() - 1);
+    std::vector<cv::Point2d> und;
+    cv::undistortPoints(px, und, cv::Mat(*K), *D, cv::noArray(), cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 2000, 1e-12));
+    double worst_rad = 0;
+    for (size_t i = 0; i < px.size(); ++i) {
+      const cv::Vec3d r(und[i].x, und[i].y, 1.0);
+      const cv::Vec3f ref(r / cv::norm(r));
+      worst_rad = std::max(worst_rad, double(cv::norm(table.ray(int(px[i].x), int(px[i].y)) - ref)));
+    }
+    // ~1e-3 px at a 330 px focal length: far below what a rendered pixel resolves.
+    EXPECT_LT(worst_rad, 3e-6);
+  }
+}
+
 TEST_F(SimRender, DefaultRigMatchesTheContract) {
   const deploy::StereoCalib& rig = *rig_;
   EXPECT_EQ(rig.image_width, 1280);
