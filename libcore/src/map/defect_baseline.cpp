@@ -74,6 +74,47 @@ bool measured_cell(const Grid& g, int r, int c, double min_conf) {
   return std::isfinite(g.radius_mm(r, c)) && g.confidence(r, c) >= min_conf;
 }
 
+// The longest run of columns without a measured cell, round the seam.
+int longest_empty_run(const std::vector<char>& used) {
+  const int n = int(used.size());
+  int first = 0;
+  while (first < n && !used[size_t(first)]) ++first;
+  if (first == n) return n;
+  int best = 0, run = 0;
+  for (int k = 1; k <= n; ++k) {
+    if (used[size_t((first + k) % n)]) {
+      best = std::max(best, run);
+      run = 0;
+    } else {
+      ++run;
+    }
+  }
+  return best;
+}
+
+// Rows without a fit of their own take the centre offset of the nearest row with one (the same
+// ring's: a ring spans several rows when tilted); none at all: 0.
+void borrow_centre_offsets(const std::vector<double>& a0, std::vector<double>& a1, std::vector<double>& b1) {
+  const long R = long(a0.size());
+  long prev = -1;
+  std::vector<long> next(size_t(R), -1);
+  for (long r = R - 1, nx = -1; r >= 0; --r) {
+    if (std::isfinite(a0[size_t(r)])) nx = r;
+    next[size_t(r)] = nx;
+  }
+  for (long r = 0; r < R; ++r) {
+    if (std::isfinite(a0[size_t(r)])) {
+      prev = r;
+      continue;
+    }
+    const long nx = next[size_t(r)];
+    const long from = prev < 0 ? nx : nx < 0 ? prev : (r - prev <= nx - r ? prev : nx);
+    if (from < 0) continue;
+    a1[size_t(r)] = a1[size_t(from)];
+    b1[size_t(r)] = b1[size_t(from)];
+  }
+}
+
 }  // namespace
 
 cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
@@ -99,15 +140,23 @@ cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
     col_basis[size_t(c)] << 1, std::cos(t), std::sin(t), std::cos(2 * t), std::sin(2 * t);
   }
   std::vector<double> rv;
+  std::vector<char> used(static_cast<size_t>(N));
   for (int r = 0; r < R; ++r) {
     basis.clear();
     rv.clear();
-    for (int c = 0; c < N; ++c)
-      if (measured_cell(g, r, c, o.min_confidence)) {
+    for (int c = 0; c < N; ++c) {
+      used[size_t(c)] = measured_cell(g, r, c, o.min_confidence);
+      if (used[size_t(c)]) {
         basis.push_back(col_basis[size_t(c)]);
         rv.push_back(g.radius_mm(r, c));
       }
+    }
     if (int(rv.size()) < std::max(16, N / 4)) continue;  // too little of the ring to fit its shape
+    // Less than half the circle (the rows at a run's ends hold an arc of the first or last
+    // ring, tilted across them): on such an arc a shift of the centre along its bisector reads
+    // as a change of the mean radius, so the fit's mean radius and centre offset trade off and
+    // the running median's radius beside this row's offset draws a false feature there.
+    if (2 * longest_empty_run(used) > N) continue;
     double p[5];
     if (!fit_ring_harmonics(basis, rv, p)) continue;
     a0[size_t(r)] = p[0];
@@ -116,6 +165,7 @@ cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
     a2[size_t(r)] = p[3];
     b2[size_t(r)] = p[4];
   }
+  borrow_centre_offsets(a0, a1, b1);
   const long half = o.baseline_window_m > 0 ? long(std::lround(o.baseline_window_m * 500.0 / g.step_mm)) : -1;
   const double ref = g.reference_radius_mm > 0 ? g.reference_radius_mm : g.nominal_radius_mm;
   std::vector<double> m0 = running_median(a0, half, ref), m2 = running_median(a2, half, 0.0),
