@@ -199,21 +199,30 @@ namespace {
 
 // A short stretch as raycast writes it: `rings` rings 13 mm apart (the mono scenes'), each
 // tilted by `tilt_deg` (its rays up to R tan(tilt) ahead of and behind its centre, so the
-// grid's first and last rows hold an arc of the first and last ring), radius noise 0.15 mm,
-// the ring's centre 1.3 mm off (raycast's circle centre in mono-600-cone); `wall` adds to the
-// radius. Written and loaded as raycast's output is (map::load_grid at the defects tool's rows).
-Grid short_tilted_stretch(const test::TempDir& t, int rings, double tilt_deg, unsigned seed,
+// grid's first and last rows hold an arc of the first and last ring), `oval_pct` oval with its
+// major axis at 45 deg, the ring's centre 1.3 mm off (raycast's circle
+// centre in mono-600-cone); `wall` adds to the radius. Written and loaded as raycast's output is (map::load_grid at the defects tool's rows).
+Grid short_tilted_stretch(const test::TempDir& t, int rings, double tilt_deg, double oval_pct, unsigned seed,
                           const std::function<double(double, double)>& wall) {
   map::SyntheticRings spec;
   for (int k = 0; k < rings; ++k) spec.ring_chainage_m.push_back(0.754 + 0.013 * k);
   const double lead_mm = kR * std::tan(tilt_deg * M_PI / 180);
   spec.axial_mm = [lead_mm](long, double clock) { return lead_mm * std::sin((clock + 20) * M_PI / 180); };
-  spec.radius_mm = [&wall](double ch_m, double clock) {
-    return kR + 1.3 * std::cos((clock - 230) * M_PI / 180) + (wall ? wall(ch_m, clock) : 0.0);
+  spec.radius_mm = [&wall, oval_pct](double ch_m, double clock) {
+    return kR + 1.3 * std::cos((clock - 230) * M_PI / 180) + kR * oval_pct / 200 * std::cos(2 * (clock - 45) * M_PI / 180) +
+           (wall ? wall(ch_m, clock) : 0.0);
   };
+  // Per ray 0.15 mm of white noise, per ring 0.2 mm of smooth shape (3rd and 4th harmonics,
+  // phases of its own: what a ring's fit leaves), which an arc's fit amplifies like any misfit.
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0, 0.15);
-  spec.radius_noise_mm = [&](long, int) { return noise(rng); };
+  std::uniform_real_distribution<double> phase(0, 2 * M_PI);
+  std::vector<double> p3, p4;
+  for (int k = 0; k < rings; ++k) p3.push_back(phase(rng)), p4.push_back(phase(rng));
+  spec.radius_noise_mm = [&](long ring, int ray) {
+    const double t = 2 * M_PI * ray / spec.rays;
+    return noise(rng) + 0.2 * std::cos(3 * t + p3[size_t(ring)]) + 0.2 * std::cos(4 * t + p4[size_t(ring)]);
+  };
   map::write_synthetic_rings(t.path(), t.file("rings"), spec);
   return map::load_grid(t.path(), t.file("rings"), map::DefectsToolOptions::fine_grid());
 }
@@ -224,22 +233,27 @@ TEST(Defects, ShortStretchEndsMakeNoDefectAndAPlateAtAnEndIsSized) {
   // The rows at a run's ends hold an arc of its first or last ring (a tilted ring spans several
   // rows): a per-row fit of the mean radius and the centre offset on such an arc trades one for
   // the other, and read 0.7-1.4 mm "bulges" there on the 12-ring mono stretches. A plate at the
-  // last ring is still found, with its height.
+  // last ring is still found, with its height. Tilts up to 7.2 deg (yaw 6 and pitch -4, the
+  // tilt-ovality scenes': a row holding 200 deg of a ring still misreads), round and 3 % oval.
+  struct Case {
+    double tilt_deg, oval_pct;
+  };
   int ends = 0;
   double worst_plate = 0;
-  for (double tilt : {0.3, 1.0, 4.0})
+  for (Case k : {Case{0.3, 0}, Case{1, 0}, Case{4, 0}, Case{7.2, 3}})
     for (unsigned seed = 1; seed <= 3; ++seed) {
+      const double tilt = k.tilt_deg;
       test::TempDir t;
-      const Grid g = short_tilted_stretch(t, 12, tilt, seed, nullptr);
+      const Grid g = short_tilted_stretch(t, 12, tilt, k.oval_pct, seed, nullptr);
       const auto clean = map::detect_defects(g, DefectOptions{});
       for (const Defect& d : clean.defects)
-        ADD_FAILURE() << "tilt " << tilt << " seed " << seed << ": false " << d.type << " " << d.peak_mm << " mm at "
+        ADD_FAILURE() << "tilt " << tilt << " oval " << k.oval_pct << " seed " << seed << ": false " << d.type << " " << d.peak_mm << " mm at "
                       << d.extent.chainage_start_m << "-" << d.extent.chainage_end_m << " m";
       ends += int(clean.defects.size());
       // A plate 6 mm high (inward), 40 mm long x 80 mm around at 4 o'clock, its far edge past the
       // last ring: the stretch ends on it.
       test::TempDir tp;
-      const Grid gp = short_tilted_stretch(tp, 12, tilt, seed, [](double ch_m, double clock) {
+      const Grid gp = short_tilted_stretch(tp, 12, tilt, k.oval_pct, seed, [](double ch_m, double clock) {
         const double z = ch_m * 1000, arc = std::abs(wrap180(clock - 120)) * M_PI / 180 * kR;
         return z > 872 && z < 912 && arc < 40 ? -6.0 : 0.0;
       });
@@ -250,6 +264,6 @@ TEST(Defects, ShortStretchEndsMakeNoDefectAndAPlateAtAnEndIsSized) {
       EXPECT_NEAR(plate.defects[0].centre_clock_deg, 120, 5) << "tilt " << tilt << " seed " << seed;
       worst_plate = std::max(worst_plate, std::abs(plate.defects[0].peak_mm + 6.0));
     }
-  std::printf("12-ring stretches tilted 0.3-4 deg, 3 seeds each: %d false defects at the ends; a 6 mm plate at the "
+  std::printf("12-ring stretches tilted 0.3-7.2 deg, 3 seeds each: %d false defects at the ends; a 6 mm plate at the "
               "last ring within %.3f mm\n", ends, worst_plate);
 }

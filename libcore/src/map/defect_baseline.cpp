@@ -17,6 +17,7 @@ using detail::mad_sigma;
 using detail::median_of;
 
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr double kMaxMeanRadiusInflation = 4;  // a row's own fit: see mean_radius_inflation
 
 // Robust per-ring fit r(theta) = a0 + a1 cos + b1 sin + a2 cos 2 + b2 sin 2 (Tukey biweight IRLS):
 // defects covering less than about half the ring do not pull it. `basis` holds the five
@@ -74,22 +75,18 @@ bool measured_cell(const Grid& g, int r, int c, double min_conf) {
   return std::isfinite(g.radius_mm(r, c)) && g.confidence(r, c) >= min_conf;
 }
 
-// The longest run of columns without a measured cell, round the seam.
-int longest_empty_run(const std::vector<char>& used) {
-  const int n = int(used.size());
-  int first = 0;
-  while (first < n && !used[size_t(first)]) ++first;
-  if (first == n) return n;
-  int best = 0, run = 0;
-  for (int k = 1; k <= n; ++k) {
-    if (used[size_t((first + k) % n)]) {
-      best = std::max(best, run);
-      run = 0;
-    } else {
-      ++run;
-    }
-  }
-  return best;
+// How much less well the cells' positions on the ring pin its mean radius than a whole ring of
+// as many cells does: the variance of the least-squares a0 over the five functions at `basis`,
+// times the cell count (1 on a whole ring). On an arc the mean radius and the centre offset
+// trade off (a shift of the centre along the arc's bisector reads as a change of radius over
+// it): 1.3 on a 300 deg arc, 4.2 on 250, 88 on 180.
+double mean_radius_inflation(const std::vector<Eigen::Matrix<double, 5, 1>>& basis) {
+  Eigen::Matrix<double, 5, 5> A = Eigen::Matrix<double, 5, 5>::Zero();
+  for (const auto& b : basis) A.selfadjointView<Eigen::Lower>().rankUpdate(b);
+  const Eigen::LDLT<Eigen::Matrix<double, 5, 5>> ldlt = A.selfadjointView<Eigen::Lower>().ldlt();
+  const Eigen::Matrix<double, 5, 1> e0 = Eigen::Matrix<double, 5, 1>::Unit(0);
+  const double v = ldlt.solve(e0)[0] * double(basis.size());
+  return std::isfinite(v) && v > 0 ? v : std::numeric_limits<double>::infinity();
 }
 
 // Rows without a fit of their own take the centre offset of the nearest row with one (the same
@@ -140,23 +137,20 @@ cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
     col_basis[size_t(c)] << 1, std::cos(t), std::sin(t), std::cos(2 * t), std::sin(2 * t);
   }
   std::vector<double> rv;
-  std::vector<char> used(static_cast<size_t>(N));
   for (int r = 0; r < R; ++r) {
     basis.clear();
     rv.clear();
-    for (int c = 0; c < N; ++c) {
-      used[size_t(c)] = measured_cell(g, r, c, o.min_confidence);
-      if (used[size_t(c)]) {
+    for (int c = 0; c < N; ++c)
+      if (measured_cell(g, r, c, o.min_confidence)) {
         basis.push_back(col_basis[size_t(c)]);
         rv.push_back(g.radius_mm(r, c));
       }
-    }
     if (int(rv.size()) < std::max(16, N / 4)) continue;  // too little of the ring to fit its shape
-    // Less than half the circle (the rows at a run's ends hold an arc of the first or last
-    // ring, tilted across them): on such an arc a shift of the centre along its bisector reads
-    // as a change of the mean radius, so the fit's mean radius and centre offset trade off and
-    // the running median's radius beside this row's offset draws a false feature there.
-    if (2 * longest_empty_run(used) > N) continue;
+    // An arc (the rows at a run's ends hold one of the first or last ring, tilted across them):
+    // the fit's mean radius would be off by its trade with the centre offset, and the running
+    // median's radius beside this row's offset would draw a false feature there. At most 4x the
+    // whole ring's variance (2x its error): arcs of about 250 deg and more.
+    if (mean_radius_inflation(basis) > kMaxMeanRadiusInflation) continue;
     double p[5];
     if (!fit_ring_harmonics(basis, rv, p)) continue;
     a0[size_t(r)] = p[0];
