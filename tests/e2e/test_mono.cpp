@@ -1,7 +1,7 @@
 // Mono laser profilers end to end: pipesim mono scenes (one camera; an IR plane in a 300 mm
 // pipe, a red laser on colour frames in a 445 mm pipe, an IR cone in a 600 mm pipe) through
 // `make -f pipelines/deployment.mk`, against truth/: mean diameter and the plate's height,
-// each within 1 mm. And a laser surface that misses the pipe: a clear message.
+// each within 1 mm, and no other defect. And a laser surface that misses the pipe: a clear message.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -79,13 +79,19 @@ TEST(MonoE2E, DiameterAndPlateHeightWithinOneMillimetreIn300_445_600mmPipes) {
       sum_d += err;
       ++clean;
     }
-    // The plate: defects.csv's match (same sign, peak inside the footprint).
+    // The plate: defects.csv's match (same sign, peak inside the footprint). Nothing else: the
+    // stretch's first and last rows, which hold an arc of its first and last ring, are no
+    // feature (docs/defects.md, "Baseline").
     const Table found = read_csv(out + "/defects.csv");
     double best_peak = NAN;
     for (size_t k = 1; k < found.size(); ++k) {
       const double dz = std::abs(num(found, k, "centre_chainage_m") - plate_ch);
       const double arc = std::abs(wrap180(num(found, k, "centre_clock_deg") - plate_clock)) * M_PI / 180 * c.radius_mm;
-      if (dz * 1000 > plate_len / 2 + 10 || arc > 60 || num(found, k, "peak_mm") * plate_h < 0) continue;
+      if (dz * 1000 > plate_len / 2 + 10 || arc > 60 || num(found, k, "peak_mm") * plate_h < 0) {
+        ADD_FAILURE() << c.scene << ": a defect where the scene has none: " << found[k][1] << " " << found[k][2] << " "
+                      << num(found, k, "peak_mm") << " mm at " << num(found, k, "centre_chainage_m") << " m";
+        continue;
+      }
       if (std::isnan(best_peak) || std::abs(num(found, k, "peak_mm")) > std::abs(best_peak)) best_peak = num(found, k, "peak_mm");
     }
     std::printf("%s: %zu rings (%zu compared, none within 10 mm of a plate edge): worst mean-diameter error %.3f mm (mean %+.3f), worst valid rays %.1f %%; "

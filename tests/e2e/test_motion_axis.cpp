@@ -325,6 +325,14 @@ TEST(TiltOvality, MotionAxisSeparatesTiltFromOvality) {
     // Without the motion axis the truth lies in the range stated.
     EXPECT_LE(lo, g.oval_pct) << g.name;
     EXPECT_GE(hi, g.oval_pct) << g.name;
+    // No false defects: a clean oval pipe, the stretch's first and last 28 mm holding arcs of
+    // its tilted end rings (docs/defects.md, "Baseline": 2-8 mm features there before).
+    auto d = test::run_tool("defects", "-q '" + dep + "' '" + tmp.file("motion") + "' '" + tmp.file("maps") + "'");
+    ASSERT_EQ(d.exit_code, 0) << g.name << ": " << d.err;
+    const Table defects = test::read_csv(tmp.file("maps/defects.csv"));
+    for (size_t k = 1; k < defects.size(); ++k)
+      ADD_FAILURE() << g.name << ": false " << defects[k][1] << " " << defects[k][size_t(test::csv_col(defects, "peak_mm"))]
+                    << " mm at " << defects[k][size_t(test::csv_col(defects, "centre_chainage_m"))] << " m";
   }
 }
 

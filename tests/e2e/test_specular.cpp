@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -193,4 +194,23 @@ TEST(SpecularE2E, GlossyFilmsFalseLineNotSizedAsWall) {
   // them); the bound keeps that from growing. (Without the rule: 24-44 mm at confidence up to
   // 0.88 over ~50 rays of one frame.)
   EXPECT_LE(false_wall, 15);
+
+  // defects: no defect on this 3-ring stretch (tilted ~3 deg: its first and last rows hold arcs
+  // of the first and last ring, once read as 5-7 mm "bulges"), and the dark plate (truth: 14 mm
+  // at 0.82 m, 4:30) inside a listed unmeasured area, flagged, not sized.
+  r = test::run_tool("defects", "-q " + q(dep) + " " + q(dep + "/derived/rings") + " " + q(tmp.file("maps")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const test::CsvTable defects = test::read_csv(tmp.file("maps/defects.csv"));
+  for (size_t i = 1; i < defects.size(); ++i)
+    ADD_FAILURE() << "false defect: " << defects[i][1] << " " << defects[i][size_t(test::csv_col(defects, "peak_mm"))]
+                  << " mm at " << defects[i][size_t(test::csv_col(defects, "centre_chainage_m"))] << " m";
+  const nlohmann::json dj = nlohmann::json::parse(test::read_file(tmp.file("maps/defects.json")));
+  bool plate_flagged = false;
+  for (const auto& a : dj["unmeasured"]) {
+    const auto& e = a["extent"];
+    const double c0 = e["clock_start_deg"].get<double>(), c1 = e["clock_end_deg"].get<double>();
+    const bool in_clock = c0 <= c1 ? c0 <= 135 && 135 <= c1 : 135 >= c0 || 135 <= c1;
+    plate_flagged |= in_clock && e["chainage_start_m"].get<double>() <= 0.82 && 0.82 <= e["chainage_end_m"].get<double>();
+  }
+  EXPECT_TRUE(plate_flagged) << dj["unmeasured"].dump();
 }
