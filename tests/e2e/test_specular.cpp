@@ -169,8 +169,11 @@ TEST(SpecularE2E, GlossyFilmsFalseLineNotSizedAsWall) {
   const size_t k = meta.find("\"off_plane_light\": ");
   ASSERT_NE(k, std::string::npos) << meta;
   const long off = std::stol(meta.substr(k + 19));
-  std::printf("glossy film: %ld ring points off the laser plane kept unmeasured\n", off);
+  const long second = nlohmann::json::parse(meta)["summary"].value("unconfirmed_second_line", -1L);
+  std::printf("glossy film: %ld ring points off the laser plane kept unmeasured, %ld more on a left profile with a "
+              "second line that the right image does not confirm\n", off, second);
   EXPECT_GT(off, 20);
+  EXPECT_GT(second, 20);
 
   // No ray trusted (confidence >= 0.3, raycast's and heatmap's) reads the false line: the
   // plate is 14 mm proud (a deviation of -14 mm), the false line read as wall would be 20-45 mm
@@ -189,11 +192,13 @@ TEST(SpecularE2E, GlossyFilmsFalseLineNotSizedAsWall) {
   std::printf("glossy film: %d trusted rays, largest outward deviation %.2f mm, %d beyond 10 mm\n", trusted, worst,
               false_wall);
   EXPECT_GT(trusted, 1000);
-  // Measured: 13 of ~2500 trusted rays, all in one frame, still read 13-30 mm outward (plane
-  // points the rule does not catch: the right image has ring light near where the plane puts
-  // them); the bound keeps that from growing. (Without the rule: 24-44 mm at confidence up to
-  // 0.88 over ~50 rays of one frame.)
-  EXPECT_LE(false_wall, 15);
+  // Measured: 6 of ~2500 trusted rays, all in one frame, still read 13-28 mm outward: plane
+  // points the right image confirms (its false line runs along the row through where the plane
+  // puts them), or does not see at all with a single line on the left profile, as an occlusion
+  // gives (docs/profiling.md, "What the off-plane rules cannot catch"); the bound keeps that
+  // from growing. (13 without the second-line rule; without any rule 24-44 mm at confidence up
+  // to 0.88 over ~50 rays of one frame.)
+  EXPECT_LE(false_wall, 8);
 
   // defects: no defect on this 3-ring stretch (tilted ~3 deg: its first and last rows hold arcs
   // of the first and last ring, once read as 5-7 mm "bulges"), and the dark plate (truth: 14 mm

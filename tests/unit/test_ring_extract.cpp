@@ -153,6 +153,33 @@ TEST(RingExtract, SubPixelRingIn8And16BitImagesWithADarkSector) {
   }
 }
 
+TEST(RingExtract, SecondLineOnAProfileIsFlagged) {
+  // The ring, and over 40-60 deg a second line 20 px outside it at half its amplitude (the ring
+  // thrown onto the wall by a glossy film, beside the ring itself): the profiles there hold two
+  // lines; the rest of the ring, read noise 1.5 levels, none.
+  const double xc = 641.3, yc = 358.6, r = 330.4;
+  cv::Mat img = ring_image(CV_8U, xc, yc, r, 1.1, 150, [](double) { return 1.0; });
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const double a = std::atan2(y - yc, x - xc) * 180 / M_PI, rho = std::hypot(x - xc, y - yc) - (r + 20);
+      if (a > 40 && a < 60) img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(img.at<uint8_t>(y, x) + 75 * std::exp(-rho * rho / 2.42));
+    }
+  const Ring ring = extract_ring(img);
+  ASSERT_TRUE(ring.rough.ok);
+  int inside = 0, inside_flagged = 0, outside = 0, outside_flagged = 0;
+  for (const auto& s : ring.samples) {
+    if (!s.valid) continue;
+    const bool two = s.angle_deg > 43 && s.angle_deg < 57, one = s.angle_deg < 35 || s.angle_deg > 65;
+    inside += two, inside_flagged += two && s.second_line;
+    outside += one, outside_flagged += one && s.second_line;
+  }
+  std::printf("second line: %d of %d samples flagged where it is, %d of %d elsewhere\n", inside_flagged, inside,
+              outside_flagged, outside);
+  EXPECT_GT(inside, 40);
+  EXPECT_GE(inside_flagged, inside * 9 / 10);
+  EXPECT_EQ(outside_flagged, 0);
+}
+
 TEST(Stereo, PlaneFitIgnoresOutliersAndRayMeetsIt) {
   std::vector<cv::Vec3d> pts;
   std::mt19937 rng(3);

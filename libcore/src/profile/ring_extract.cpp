@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -16,6 +17,11 @@
 namespace pipescan::profile {
 
 namespace {
+
+// A second line on a profile: at least this fraction of the chosen peak (a pipe's diffuse
+// inter-reflections of its own ring are weaker), and at least --min-snr over the noise.
+constexpr double kSecondLineFraction = 0.1;
+
 }
 
 Peak peak_log_parabola(const float* p, int n, int imax) {
@@ -378,6 +384,25 @@ struct Profile {
   bool horizontal = true;
 };
 
+// A second line on the profile (light off the ring): a local maximum more than 3 sigma + 3 px
+// from the fitted peak `pk` that stands above the profile's median by at least `min_height`.
+// The median (the costly part) only when the highest such maximum clears the profile's minimum.
+bool second_line_on(const Profile& pr, const Peak& pk, double min_height) {
+  const double sep = 3 * pk.sigma + 3;
+  float best = -std::numeric_limits<float>::infinity(), lowest = std::numeric_limits<float>::infinity();
+  for (int k = 0; k < pr.n; ++k) {
+    lowest = std::min(lowest, pr.val[k]);
+    if (k > 0 && k + 1 < pr.n && std::abs(k - pk.pos) > sep && pr.val[k] > best && pr.val[k] >= pr.val[k - 1] &&
+        pr.val[k] >= pr.val[k + 1])
+      best = pr.val[k];
+  }
+  if (!(double(best) - lowest >= min_height)) return false;
+  thread_local std::vector<float> v;
+  v.assign(pr.val, pr.val + pr.n);
+  std::nth_element(v.begin(), v.begin() + pr.n / 2, v.end());
+  return double(best) - v[size_t(pr.n / 2)] >= min_height;
+}
+
 // Profile along x at fractional row y (horizontal) or along y at fractional column x, read
 // straight from the 8- or 16-bit image (scale: 16-bit to 8-bit units) so no full-frame float
 // copy is made: only the ~2 x 91 pixels of each profile are touched.
@@ -646,6 +671,7 @@ Ring extract_ring(const cv::Mat& image, const RingExtractOptions& o) {
     if (s.saturated) conf *= 0.5;
     s.confidence = conf;
     s.valid = s.snr >= o.min_snr;
+    s.second_line = s.valid && second_line_on(pr, pk, std::max(o.min_snr * noise, kSecondLineFraction * pk.height));
   }
   return ring;
 }

@@ -241,11 +241,16 @@ FrameResult Triangulator::process(long frame, const cv::Mat& left, const cv::Mat
       // triangulates off the plane (or pairs on its row with a right sample into a point off
       // it), both cameras saw light off the laser's plane (the ring mirrored onto the wall by
       // a glossy surface): not the wall, so kept as unmeasured (low confidence), never sized.
-      // (A right image that does not see the place at all, an occlusion, keeps the point.)
+      // A right image that does not see the place at all, an occlusion, keeps the point, unless
+      // the left profile holds a second line: the left camera saw two, and the right confirms
+      // neither on the plane (the ring thrown where the plate's own dark ring is: issue 19).
       const RightSupport seen = right_support(rig_, R, rr, lr[i], pt.X, plane);
       if (!seen.plane_point && (stereo_ok[i] || seen.off_plane_light)) {
         pt.confidence *= kOffPlaneConfidence;
         ++res.off_plane;
+      } else if (!seen.plane_point && L.samples[i].second_line) {
+        pt.confidence *= kOffPlaneConfidence;
+        ++res.second_line;
       }
       ++res.plane;
     }
@@ -311,7 +316,8 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
   const int threads = core::worker_threads(opt.threads);
   log::Progress progress("triangulate", frames.size(), "frames");
   deploy::SkippedFrames skipped, no_colour;
-  size_t n_stereo = 0, n_plane = 0, n_samples = 0, n_demoted = 0, n_off_plane = 0, frames_calib_plane = 0, rgb_outside = 0;
+  size_t n_stereo = 0, n_plane = 0, n_samples = 0, n_demoted = 0, n_off_plane = 0, n_second_line = 0, frames_calib_plane = 0,
+         rgb_outside = 0;
   size_t n_missed = 0, n_grazing = 0;  // mono
   std::vector<double> tilts, offsets, rms;
   const size_t expected_angles = size_t(opt.angles);
@@ -385,6 +391,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
     n_plane += size_t(res.plane);
     n_demoted += size_t(res.demoted);
     n_off_plane += size_t(res.off_plane);
+    n_second_line += size_t(res.second_line);
     rgb_outside += size_t(res.rgb_outside);
     n_missed += size_t(res.missed);
     n_grazing += size_t(res.grazing);
@@ -440,6 +447,7 @@ nlohmann::json run_triangulate(const std::string& dir, const std::string& out_pl
                             {"plane", n_plane},
                             {"stereo_off_plane", n_demoted},
                             {"off_plane_light", n_off_plane},
+                            {"unconfirmed_second_line", n_second_line},
                             {"frames_with_calib_plane", frames_calib_plane},
                             {"rgb", have_rgb},
                             {"rgb_outside", rgb_outside},

@@ -47,6 +47,7 @@ struct RingSample {
   double snr = 0;          // height / frame noise
   double pos_std_px = 0;   // predicted position std across the ring
   double confidence = 0;   // [0,1] from the SNR (and saturation)
+  bool second_line = false;  // the profile holds another line past the peak's flanks (>= min_snr, >= 0.1 x height)
   bool saturated = false;
   bool valid = false;
 };

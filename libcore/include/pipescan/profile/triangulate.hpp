@@ -64,6 +64,7 @@ struct FrameResult {
   std::vector<RingPoint> points;
   int samples = 0, stereo = 0, plane = 0, demoted = 0;  // demoted: stereo points off the plane
   int off_plane = 0;  // of the demoted, those the right image does not see on the plane: light off it, not the ring
+  int second_line = 0;  // plane points the right image does not confirm, on a left profile with a second line: unmeasured
   Plane fitted;                 // the per-frame fit (ok == false when too few stereo points)
   bool plane_from_calib = false;
   double plane_tilt_deg = -1;   // fitted vs calib normal (when both exist)
