@@ -17,6 +17,7 @@ using detail::mad_sigma;
 using detail::median_of;
 
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr double kMaxMeanRadiusInflation = 4;  // a row's own fit: see mean_radius_inflation
 
 // Robust per-ring fit r(theta) = a0 + a1 cos + b1 sin + a2 cos 2 + b2 sin 2 (Tukey biweight IRLS):
 // defects covering less than about half the ring do not pull it. `basis` holds the five
@@ -74,6 +75,43 @@ bool measured_cell(const Grid& g, int r, int c, double min_conf) {
   return std::isfinite(g.radius_mm(r, c)) && g.confidence(r, c) >= min_conf;
 }
 
+// How much less well the cells' positions on the ring pin its mean radius than a whole ring of
+// as many cells does: the variance of the least-squares a0 over the five functions at `basis`,
+// times the cell count (1 on a whole ring). On an arc the mean radius and the centre offset
+// trade off (a shift of the centre along the arc's bisector reads as a change of radius over
+// it): 1.3 on a 300 deg arc, 4.2 on 250, 88 on 180.
+double mean_radius_inflation(const std::vector<Eigen::Matrix<double, 5, 1>>& basis) {
+  Eigen::Matrix<double, 5, 5> A = Eigen::Matrix<double, 5, 5>::Zero();
+  for (const auto& b : basis) A.selfadjointView<Eigen::Lower>().rankUpdate(b);
+  const Eigen::LDLT<Eigen::Matrix<double, 5, 5>> ldlt = A.selfadjointView<Eigen::Lower>().ldlt();
+  const Eigen::Matrix<double, 5, 1> e0 = Eigen::Matrix<double, 5, 1>::Unit(0);
+  const double v = ldlt.solve(e0)[0] * double(basis.size());
+  return std::isfinite(v) && v > 0 ? v : std::numeric_limits<double>::infinity();
+}
+
+// Rows without a fit of their own take the centre offset of the nearest row with one (the same
+// ring's: a ring spans several rows when tilted); none at all: 0.
+void borrow_centre_offsets(const std::vector<double>& a0, std::vector<double>& a1, std::vector<double>& b1) {
+  const long R = long(a0.size());
+  long prev = -1;
+  std::vector<long> next(size_t(R), -1);
+  for (long r = R - 1, nx = -1; r >= 0; --r) {
+    if (std::isfinite(a0[size_t(r)])) nx = r;
+    next[size_t(r)] = nx;
+  }
+  for (long r = 0; r < R; ++r) {
+    if (std::isfinite(a0[size_t(r)])) {
+      prev = r;
+      continue;
+    }
+    const long nx = next[size_t(r)];
+    const long from = prev < 0 ? nx : nx < 0 ? prev : (r - prev <= nx - r ? prev : nx);
+    if (from < 0) continue;
+    a1[size_t(r)] = a1[size_t(from)];
+    b1[size_t(r)] = b1[size_t(from)];
+  }
+}
+
 }  // namespace
 
 cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
@@ -108,6 +146,11 @@ cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
         rv.push_back(g.radius_mm(r, c));
       }
     if (int(rv.size()) < std::max(16, N / 4)) continue;  // too little of the ring to fit its shape
+    // An arc (the rows at a run's ends hold one of the first or last ring, tilted across them):
+    // the fit's mean radius would be off by its trade with the centre offset, and the running
+    // median's radius beside this row's offset would draw a false feature there. At most 4x the
+    // whole ring's variance (2x its error): arcs of about 250 deg and more.
+    if (mean_radius_inflation(basis) > kMaxMeanRadiusInflation) continue;
     double p[5];
     if (!fit_ring_harmonics(basis, rv, p)) continue;
     a0[size_t(r)] = p[0];
@@ -116,6 +159,7 @@ cv::Mat1f local_deviation(const Grid& g, const DefectOptions& o) {
     a2[size_t(r)] = p[3];
     b2[size_t(r)] = p[4];
   }
+  borrow_centre_offsets(a0, a1, b1);
   const long half = o.baseline_window_m > 0 ? long(std::lround(o.baseline_window_m * 500.0 / g.step_mm)) : -1;
   const double ref = g.reference_radius_mm > 0 ? g.reference_radius_mm : g.nominal_radius_mm;
   std::vector<double> m0 = running_median(a0, half, ref), m2 = running_median(a2, half, 0.0),
