@@ -504,3 +504,21 @@ TEST(ReportCli, PacpCodesInTheTableAndTheCsv) {
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("--defect-codes"), std::string::npos) << bad.err;
 }
+
+// --pdf --defect-codes pacp: the PDF's defect table has the HTML's code column (the code and,
+// where none fits, the reason, since a printed page has no hover); without the option it has none.
+TEST(ReportCli, PdfDefectTableHasThePacpColumn) {
+  PIPESCAN_SKIP_UNLESS_ON_PATH("apt-get install poppler-utils", "pdftotext");
+  Derived d;
+  const std::string pdf = d.out + "/report.pdf";
+  auto r = d.report("--pdf");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string all = run_shell("pdftotext " + q(pdf) + " -").out;
+  ASSERT_NE(all.find("Worst defects"), std::string::npos) << all;
+  EXPECT_EQ(all.find("PACP"), std::string::npos) << all;
+  r = d.report("--pdf --defect-codes pacp");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  all = run_shell("pdftotext " + q(pdf) + " -").out;
+  for (const char* s : {"PACP code", "DFBR", "not coded", "outward dimple", "certified coder"})
+    EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
+}

@@ -16,6 +16,7 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
 #include "pipescan/io/csv.hpp"
+#include "pipescan/report/defect_coding.hpp"
 #include "pipescan/report/report.hpp"
 
 namespace pipescan::report {
@@ -625,15 +626,39 @@ std::vector<Block> content(const ReportInputs& in, const ReportOptions& opt, con
     t.header = {"id", "severity", "type", "direction", "chainage (m)", "clock: peak (extent)", "peak (mm)", "% DN", "length (mm)",
                 "width (mm)", "area (mm\u00b2)", "edge unmeasured"};
     t.widths = {0.05, 0.09, 0.09, 0.08, 0.13, 0.11, 0.07, 0.06, 0.08, 0.07, 0.09, 0.08};
-    for (const DefectRow& d : worst)
+    // --defect-codes pacp: the HTML table's code column, narrow (the code alone: room taken from
+    // the columns whose text has room to spare), and the codes' names, values and reasons in a
+    // table of their own below (a printed page has no hover).
+    const bool coded = opt.defect_codes == "pacp";
+    const CodingContext coding = coding_context(in.meta, opt.pipe_material, opt.wall_thickness_mm);
+    if (coded) {
+      t.header.push_back("PACP code");
+      t.widths = {0.05, 0.09, 0.09, 0.08, 0.12, 0.10, 0.07, 0.06, 0.08, 0.07, 0.07, 0.06, 0.06};
+    }
+    Table codes;
+    codes.header = {"id", "PACP code (suggested)", "value", "why this code, or why none"};
+    codes.widths = {0.05, 0.33, 0.1, 0.52};
+    for (const DefectRow& d : worst) {
       t.rows.push_back({std::to_string(d.id), d.severity, d.type, d.direction,
                         fixed_text(d.chainage_start_m, 3) + " \u2013 " + fixed_text(d.chainage_end_m, 3),
                         d.peak_clock + (d.clock_start.empty() ? "" : " (" + d.clock_start + " \u2013 " + d.clock_end + ")"),
                         fixed_text(d.peak_mm, 2), fixed_text(d.height_pct_dn, 2), fixed_text(d.length_mm, 0),
                         fixed_text(d.arc_mm, 0), fixed_text(d.area_mm2, 0), d.touches_unmeasured ? "yes" : ""});
+      if (coded) {
+        const DefectCode k = pacp_code(d, coding);
+        t.rows.back().push_back(k.code.empty() ? "\u2013" : k.code);
+        codes.rows.push_back({std::to_string(d.id), k.code.empty() ? "not coded" : k.code + " " + k.description, k.value, k.note});
+      }
+    }
     text(std::to_string(worst.size()) + " of " + std::to_string(in.defects.defects.size()) +
          " defects, most severe first, then by height; peak: negative = inward (into the bore)");
     table(t);
+    if (coded) {
+      text("PACP codes: suggestions from the defect's shape, direction and size (docs/tools.md, \u201cDefect codes\u201d; "
+           "material " + coding.material + (coding.lined ? ", lined" : "") +
+           "), for a certified coder to confirm from the still; no PACP grade is assigned.");
+      table(codes);
+    }
   }
   heading("Ovality along chainage");
   if (in.ovality.source.empty()) text("no ovality data (no ovality.csv or rings/rings.csv)");
