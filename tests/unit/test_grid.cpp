@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <regex>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/map/grid.hpp"
+#include "pipescan/map/heatmap.hpp"
 #include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
@@ -363,4 +365,70 @@ TEST(HeatmapGrid, RingCallbackSeesEveryRingOnceWithItsRaysAndTheRingSpacing) {
   // Same grid with or without the callback.
   const map::Grid h = load(t);
   EXPECT_EQ(cv::norm(g.radius_mm, h.radius_mm, cv::NORM_INF), 0);
+}
+
+namespace {
+// Records where each row arrives: in which order, and how many rings had been read by then.
+struct RecordingSink : map::GridRowSink {
+  const long* rings_read = nullptr;
+  long rows = 0, max_in_flight = 0;
+  std::vector<long> order, rings_at;
+  void begin(const map::Grid&, long n) override { rows = n; }
+  void row(long r, const map::GridRow&) override {
+    order.push_back(r);
+    rings_at.push_back(*rings_read);
+  }
+};
+}  // namespace
+
+// stream_grid hands each row on once no ring still to be read reaches it: on a 3 m run the rows
+// arrive while the rings are being read (the first long before the last ring), each once, in
+// chainage order (decreasing for a run of decreasing chainage), and a GridRowFile read back
+// holds load_grid's cells exactly.
+TEST(HeatmapGrid, StreamedRowsArriveWhileReadingInOrderAndMatchLoadGrid) {
+  for (int dir : {+1, -1}) {
+    TempDir t;
+    map::SyntheticRings s;
+    s.rays = 90;
+    s.direction = dir;
+    // A 24 mm gap between rings at 3.0 m: interpolated across.
+    for (double c : ramp(1.0, 4.0, 0.004))
+      if (c < 3.0 || c > 3.02) s.ring_chainage_m.insert(dir > 0 ? s.ring_chainage_m.end() : s.ring_chainage_m.begin(), c);
+    s.axial_mm = [](long, double clock) { return 20 * std::cos(clock * M_PI / 180); };
+    s.radius_mm = bump(2.0, 2.2, 40, 80, 6.0);
+    // Rays 10-14 missing in rings 300-305 (a shadow): occluded, not filled.
+    s.valid = [](long ring, int ray) { return !(ring >= 300 && ring <= 305 && ray >= 10 && ray < 15); };
+    const long n_rings = map::write_synthetic_rings(t.path(), t.file("rings"), s);
+    long rings_read = 0;
+    RecordingSink sink;
+    sink.rings_read = &rings_read;
+    const map::StreamedGrid sg = map::stream_grid(t.path(), t.file("rings"), {}, sink,
+                                                  [&](long, double, const std::vector<double>&, const std::vector<double>&) { ++rings_read; });
+    ASSERT_EQ(long(sink.order.size()), sink.rows) << dir;
+    for (size_t k = 1; k < sink.order.size(); ++k) ASSERT_EQ(sink.order[k], sink.order[k - 1] + dir) << dir << " at " << k;
+    EXPECT_LT(sink.rings_at.front(), n_rings / 10) << dir << ": the first row waited for the rings";
+    EXPECT_GT(sg.rows, 590) << dir;
+
+    const map::Grid g = load(t);
+    map::GridRowFile file(t.file("out"), 0.3);
+    file.finish(map::stream_grid(t.path(), t.file("rings"), {}, file));
+    ASSERT_EQ(file.rows(), g.rows());
+    EXPECT_EQ(file.header().chainage0_m, g.chainage0_m);
+    EXPECT_EQ(file.header().cells_interpolated, g.cells_interpolated);
+    EXPECT_GT(g.cells_interpolated, 0);
+    EXPECT_GT(g.cells_occluded, 0) << dir;
+    const map::Grid w = file.window(100, 400);
+    EXPECT_EQ(w.row0, 100);
+    EXPECT_EQ(w.chainage_m(0), g.chainage_m(100));
+    for (int i = 0; i < w.rows(); ++i)
+      for (int j = 0; j < g.rays; ++j) {
+        const int gi = i + 100;
+        ASSERT_EQ(std::memcmp(&w.radius_mm(i, j), &g.radius_mm(gi, j), sizeof(float)), 0) << dir << " " << gi << " " << j;
+        ASSERT_EQ(std::memcmp(&w.deviation_mm(i, j), &g.deviation_mm(gi, j), sizeof(float)), 0);
+        ASSERT_EQ(w.confidence(i, j), g.confidence(gi, j));
+        ASSERT_EQ(w.rgb(i, j), g.rgb(gi, j));
+        ASSERT_EQ(w.binned(i, j), g.binned(gi, j));
+        ASSERT_EQ(w.occluded(i, j), g.occluded(gi, j));
+      }
+  }
 }

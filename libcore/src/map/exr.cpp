@@ -21,10 +21,19 @@
 
 namespace pipescan::map {
 
+namespace {
+constexpr int kExrBlockRows = 512;  // rows read and handed to OpenEXR at a time
+}  // namespace
+
 void write_exr(const Grid& g, const std::string& path, const std::string& reference) {
-  if (g.rows() < 1 || g.rays < 1) throw DataError(path, "a non-empty grid");
+  write_exr(WholeGrid(g), path, reference);
+}
+
+void write_exr(const GridRows& rows, const std::string& path, const std::string& reference) {
+  const Grid& g = rows.header();
+  if (rows.rows() < 1 || g.rays < 1) throw DataError(path, "a non-empty grid");
   io::ensure_parent_dir(path);
-  Imf::Header h(g.rays, g.rows());
+  Imf::Header h(g.rays, rows.rows());
   h.compression() = Imf::ZIP_COMPRESSION;
   for (const char* c : {"confidence", "deviation_mm", "radius_mm"}) h.channels().insert(c, Imf::Channel(Imf::FLOAT));
   h.insert("chainage0_m", Imf::DoubleAttribute(g.chainage0_m));
@@ -46,16 +55,23 @@ void write_exr(const Grid& g, const std::string& path, const std::string& refere
   io::write_atomically(path, [&](const std::string& tmp) {
     try {
       Imf::OutputFile out(tmp.c_str(), h);
-      Imf::FrameBuffer fb;
-      auto slice = [&](const char* name, const cv::Mat1f& m) {
-        // Rows of the grid's Mats are contiguous (row ranges of full-width matrices).
-        fb.insert(name, Imf::Slice(Imf::FLOAT, (char*)m.ptr<float>(0), sizeof(float), m.step[0]));
-      };
-      slice("deviation_mm", g.deviation_mm);
-      slice("radius_mm", g.radius_mm);
-      slice("confidence", g.confidence);
-      out.setFrameBuffer(fb);
-      out.writePixels(g.rows());
+      // A block of rows at a time, in order: OpenEXR gathers the scan lines into the same
+      // compressed line blocks whatever the calls, so the file is as from one call.
+      for (int a = 0; a < rows.rows(); a += kExrBlockRows) {
+        const Grid w = rows.window(a, a + kExrBlockRows);
+        Imf::FrameBuffer fb;
+        auto slice = [&](const char* name, const cv::Mat1f& m) {
+          // Rows of the window's Mats are contiguous (row ranges of full-width matrices); the
+          // slice's origin is row 0 of the file, a rows before the window's first.
+          fb.insert(name, Imf::Slice(Imf::FLOAT, (char*)m.ptr<float>(0) - ptrdiff_t(a) * ptrdiff_t(m.step[0]), sizeof(float),
+                                     m.step[0]));
+        };
+        slice("deviation_mm", w.deviation_mm);
+        slice("radius_mm", w.radius_mm);
+        slice("confidence", w.confidence);
+        out.setFrameBuffer(fb);
+        out.writePixels(w.rows());
+      }
     } catch (const DataError&) {
       throw;
     } catch (const std::exception& e) {

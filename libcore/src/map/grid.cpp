@@ -1,10 +1,12 @@
-// The unrolled wall grid from raycast's rings (docs/heatmap.md): load_grid over its stages:
+// The unrolled wall grid from raycast's rings (docs/heatmap.md): stream_grid over its stages:
 // read_rings (rings.csv) -> grid_rows (the extent) -> ProfileBinner (profiles.csv streamed into
-// the cells) -> mean_confidence -> fill_gaps -> crop_rows.
+// a window of rows) -> mean_confidence -> FillStage (grid_stages.hpp) -> a row sink, with the
+// measured rows' extent for the crop; load_grid's sink keeps every row.
 #include "pipescan/map/grid.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -15,11 +17,11 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/io/csv.hpp"
+#include "grid_stages.hpp"
 
 namespace pipescan::map {
 
 namespace {
-constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
 // A ray's point lies ahead of its ring's centre by r tan(tilt) at most; beyond two radii the
 // ring would be tilted more than 63 deg, which no profile can be.
 constexpr double kMaxAxialRadii = 2.0;
@@ -35,6 +37,7 @@ constexpr double kMinRingValid = 0.25;
 struct Ring {
   double chainage_m = 0, fit_radius_mm = 0;
   long line = 0;
+  long index = 0;  // position in rings.csv (frame order)
   bool seen = false;
 };
 
@@ -80,6 +83,7 @@ RingTable read_rings(const std::string& rings_csv, const RingChainage& ring_chai
     }
     ring.fit_radius_mm = r.number(16);
     ring.line = r.line();
+    ring.index = long(t.rings.size());
     if (!(ring.fit_radius_mm > 0)) r.fail(16, "a fit radius > 0");
     t.rings[frame] = ring;
     t.fit_radii.push_back(ring.fit_radius_mm);
@@ -124,23 +128,49 @@ RowRange grid_rows(const RingTable& t, double step_mm) {
   return rr;
 }
 
-// ---- profiles.csv, streamed ring by ring into running confidence-weighted means:
-// radius_mm / deviation_mm / rgb hold the means, `weight` the sum of confidences so far and
-// `confidence` the number of rays (turned into their mean confidence by mean_confidence).
+// ---- which rows each ring can reach (its chainage +- the largest axial offset a ray may have,
+// a row's margin), and from them, after each ring, the rows no later ring can reach: rings in
+// frame order, rows handed on in increasing order when the rings' chainage increases over the
+// run, else decreasing.
+struct RingReach {
+  int order = 1;
+  std::vector<long> bound;  // after ring k (k + 1 entries): rows before bound[k + 1] in order are final
+};
+RingReach ring_reach(const RingTable& t, const RowRange& rows, double step_mm) {
+  RingReach r;
+  std::vector<long> lo, hi;
+  for (const auto& [frame, ring] : t.rings) {
+    const double pad_mm = kMaxAxialRadii * ring.fit_radius_mm;
+    lo.push_back(std::lround((ring.chainage_m * 1000 - pad_mm) / step_mm) - rows.row_lo - 1);
+    hi.push_back(std::lround((ring.chainage_m * 1000 + pad_mm) / step_mm) - rows.row_lo + 1);
+  }
+  r.order = t.rings.rbegin()->second.chainage_m < t.rings.begin()->second.chainage_m ? -1 : 1;
+  const size_t n = lo.size();
+  r.bound.assign(n + 1, r.order > 0 ? rows.nrows : -1);
+  for (size_t k = n; k-- > 0;)
+    r.bound[k] = r.order > 0 ? std::min(r.bound[k + 1], lo[k]) : std::max(r.bound[k + 1], hi[k]);
+  return r;
+}
+
+// ---- profiles.csv, streamed ring by ring into running confidence-weighted means in the rows
+// of a window (grid_stages.hpp): radius / deviation / rgb hold the means, `weight` the sum of
+// confidences so far and `confidence` the number of rays (turned into their mean confidence by
+// mean_confidence). Rows no later ring can reach go on to the fill and then to the sink.
 class ProfileBinner {
  public:
   ProfileBinner(Grid& g, const GridOptions& options, RingTable& rings, const RowRange& rows, std::string rings_csv,
-                std::string prof_csv, const RingCallback& on_ring)
+                std::string prof_csv, const RingCallback& on_ring, GridRowSink& sink)
       : g_(g), options_(options), rings_(rings.rings), rows_(rows), rings_csv_(std::move(rings_csv)),
         prof_csv_(std::move(prof_csv)), on_ring_(on_ring),
-        ref_mm_(options.reference == "nominal" ? g.nominal_radius_mm : g.reference_radius_mm) {}
+        ref_mm_(options.reference == "nominal" ? g.nominal_radius_mm : g.reference_radius_mm),
+        reach_(ring_reach(rings, rows, g.step_mm)), sink_(sink) {}
 
   // Reads every row; throws DataError naming the file and line for malformed input.
   void run();
 
-  cv::Mat1f weight;  // per cell, the sum of its rays' confidences
-  cv::Mat1b missed;  // per cell, 1 where a ring's missing ray would have been (mark_missed)
   size_t rings_used = 0, rays_valid = 0;
+  long filled = 0, occluded = 0;
+  long first_measured = -1, last_measured = -1, cells_measured = 0;
 
  private:
   Ray read_ray(io::CsvReader& p, long frame);
@@ -148,6 +178,7 @@ class ProfileBinner {
   void add(const Ray& y);
   void end_ring();
   void mark_missed();
+  void finish_row(detail::RowPtr r);
 
   Grid& g_;
   const GridOptions& options_;
@@ -166,6 +197,12 @@ class ProfileBinner {
   std::vector<double> ring_radius_, ring_conf_;  // the current ring's rays, for on_ring
   std::vector<double> ring_axial_;               // the current ring's axial offsets, NaN for a missing ray
   std::unique_ptr<log::Progress> progress_;
+  RingReach reach_;
+  GridRowSink& sink_;
+  detail::RowPool pool_;
+  detail::RowWindow window_;
+  std::unique_ptr<detail::FillStage> fill_;
+  std::function<void(detail::RowPtr)> to_fill_;
 };
 
 void ProfileBinner::run() {
@@ -196,6 +233,9 @@ void ProfileBinner::run() {
   }
   if (!cur_ring_) throw DataError(prof_csv_, "at least one ring of rays");
   end_ring();
+  window_.release_all(to_fill_);
+  fill_->flush();
+  filled = fill_->filled, occluded = fill_->occluded;
   progress_->finish();
   if (rays_valid == 0) throw DataError(prof_csv_, "at least one valid ray (non-empty radius_mm, confidence > 0)");
   if (on_ring_)
@@ -256,18 +296,29 @@ void ProfileBinner::allocate() {
                                     std::to_string(rays_) + " rays at " + io::format_double(g_.step_mm) +
                                     " mm is too large; raise --step-mm)");
   g_.rays = rays_;
-  g_.radius_mm.create(int(nrows), rays_);
-  g_.radius_mm = kNaNf;
-  g_.deviation_mm.create(int(nrows), rays_);
-  g_.deviation_mm = kNaNf;
-  g_.confidence.create(int(nrows), rays_);
-  g_.confidence = 0.f;
-  g_.rgb.create(int(nrows), rays_);
-  g_.rgb = cv::Vec3b(128, 128, 128);
-  weight.create(int(nrows), rays_);
-  weight = 0.f;
-  missed.create(int(nrows), rays_);
-  missed = uchar(0);
+  pool_ = detail::RowPool(rays_);
+  window_.init(&pool_, nrows, reach_.order);
+  const long max_gap_rows = long(std::floor(options_.max_gap_mm / g_.step_mm + 1e-9));
+  fill_ = std::make_unique<detail::FillStage>(rays_, max_gap_rows, reach_.order,
+                                              [this](detail::RowPtr r) { finish_row(std::move(r)); });
+  to_fill_ = [this](detail::RowPtr r) {
+    detail::mean_confidence(*r);
+    fill_->push(std::move(r));
+  };
+  sink_.begin(g_, nrows);
+}
+
+// A row no ring or fill changes any more: counted, handed to the sink, its storage reused.
+void ProfileBinner::finish_row(detail::RowPtr r) {
+  const long n = long(std::count(r->binned.begin(), r->binned.end(), uint8_t(1)));
+  if (n > 0) {
+    if (first_measured < 0 || r->row < first_measured) first_measured = r->row;
+    last_measured = std::max(last_measured, r->row);
+    cells_measured += n;
+  }
+  sink_.row(r->row, {r->radius.data(), r->deviation.data(), r->confidence.data(), r->rgb.data(), r->binned.data(),
+                     r->occluded.data()});
+  pool_.give(std::move(r));
 }
 
 // The current ring's runs of missing rays (kMinMissedRun or more, round the seam), each marked
@@ -292,7 +343,7 @@ void ProfileBinner::mark_missed() {
       for (int q = 0; q < len; ++q) {
         const double axial = a0 + (a1 - a0) * (q + 1) / (len + 1);
         const long row = std::lround((cur_ring_->chainage_m * 1000 + g_.direction * axial) / g_.step_mm) - rows_.row_lo;
-        if (row >= 0 && row < rows_.nrows) missed(int(row), (j + q) % N) = 1;
+        if (row >= 0 && row < rows_.nrows) window_.at(row).missed[size_t((j + q) % N)] = 1;
       }
     }
     k += len - 1;
@@ -305,21 +356,22 @@ void ProfileBinner::add(const Ray& y) {
   const double ch_mm = cur_ring_->chainage_m * 1000 + g.direction * y.axial_mm;
   const long row = std::lround(ch_mm / g.step_mm) - rows_.row_lo;
   if (row < 0 || row >= rows_.nrows) return;  // cannot happen: |axial| is checked against the padding
-  const int i = int(row), j = y.ray;
-  float& W = weight(i, j);
-  float& n = g.confidence(i, j);
+  detail::CellRow& cells = window_.at(row);
+  const size_t j = size_t(y.ray);
+  float& W = cells.weight[j];
+  float& n = cells.confidence[j];
   const float w = float(y.confidence);
   const double dev = options_.reference == "ring" ? y.deviation_mm : y.radius_mm - ref_mm_;
   if (n == 0) {
-    g.radius_mm(i, j) = float(y.radius_mm);
-    g.deviation_mm(i, j) = float(dev);
-    g.rgb(i, j) = cv::Vec3b(y.rgb[0], y.rgb[1], y.rgb[2]);
+    cells.radius[j] = float(y.radius_mm);
+    cells.deviation[j] = float(dev);
+    cells.rgb[j] = cv::Vec3b(y.rgb[0], y.rgb[1], y.rgb[2]);
   } else {
     // Running means: no large sums to lose precision in, however many passes see the cell.
     const float f = w / (W + w);
-    g.radius_mm(i, j) += f * (float(y.radius_mm) - g.radius_mm(i, j));
-    g.deviation_mm(i, j) += f * (float(dev) - g.deviation_mm(i, j));
-    cv::Vec3b& c = g.rgb(i, j);
+    cells.radius[j] += f * (float(y.radius_mm) - cells.radius[j]);
+    cells.deviation[j] += f * (float(dev) - cells.deviation[j]);
+    cv::Vec3b& c = cells.rgb[j];
     for (int k = 0; k < 3; ++k) c[k] = cv::saturate_cast<uint8_t>(c[k] + f * (float(y.rgb[k]) - c[k]));
   }
   W += w;
@@ -356,90 +408,29 @@ void ProfileBinner::end_ring() {
   ring_axial_.clear();
   ++rings_used;
   progress_->tick();
+  window_.release(reach_.bound[size_t(cur_ring_->index) + 1], to_fill_);
 }
 
-// ---- per-cell mean confidence; the measured mask (cells rays fell in).
-cv::Mat1b mean_confidence(Grid& g, const cv::Mat1f& weight) {
-  const int N = g.rays;
-  cv::Mat1b measured(g.confidence.size(), uint8_t(0));
-  for (int i = 0; i < g.confidence.rows; ++i) {
-    float* c = g.confidence[i];
-    const float* W = weight[i];
-    uint8_t* m = measured[i];
-    for (int j = 0; j < N; ++j)
-      if (c[j] > 0) {
-        c[j] = W[j] / c[j];
-        m[j] = 1;
-      }
+// ---- load_grid's sink: every row into the whole grid's matrices (cropped by load_grid).
+class MatSink : public GridRowSink {
+ public:
+  Grid cells;
+  void begin(const Grid& h, long rows) override {
+    const int n = int(rows), N = h.rays;
+    cells.radius_mm.create(n, N), cells.deviation_mm.create(n, N), cells.confidence.create(n, N);
+    cells.rgb.create(n, N), cells.binned.create(n, N), cells.occluded.create(n, N);
   }
-  return measured;
-}
-
-// ---- fill: per column, rows between two measured cells at most max_gap_mm apart, unless a
-// ring between them missed that column (`missed`: its shadow; those rows are marked in
-// `occluded` and stay unmeasured: filling them draws a ramp from the top of a protrusion to
-// the wall behind it in some columns beside the measured wall of their neighbours, a comb).
-struct Filled {
-  long filled = 0, occluded = 0;
+  void row(long row, const GridRow& c) override {
+    const int i = int(row);
+    const size_t N = size_t(cells.radius_mm.cols);
+    std::copy(c.radius_mm, c.radius_mm + N, cells.radius_mm[i]);
+    std::copy(c.deviation_mm, c.deviation_mm + N, cells.deviation_mm[i]);
+    std::copy(c.confidence, c.confidence + N, cells.confidence[i]);
+    std::copy(c.rgb, c.rgb + N, cells.rgb[i]);
+    std::copy(c.binned, c.binned + N, cells.binned[i]);
+    std::copy(c.occluded, c.occluded + N, cells.occluded[i]);
+  }
 };
-Filled fill_gaps(Grid& g, const cv::Mat1b& measured, const cv::Mat1b& missed, double max_gap_mm, cv::Mat1b& occluded) {
-  const int N = g.rays;
-  const long max_gap_rows = long(std::floor(max_gap_mm / g.step_mm + 1e-9));
-  Filled out;
-  occluded = cv::Mat1b(measured.size(), uchar(0));
-  if (max_gap_rows < 2) return out;
-  std::vector<int> prev(size_t(N), -1), last_missed(size_t(N), -1);
-  for (int i = 0; i < g.confidence.rows; ++i) {
-    const uint8_t* m = measured[i];
-    const uint8_t* x = missed[i];
-    for (int j = 0; j < N; ++j) {
-      if (x[j] && !m[j]) last_missed[size_t(j)] = i;
-      if (!m[j]) continue;
-      const int p0 = prev[size_t(j)];
-      prev[size_t(j)] = i;
-      if (p0 < 0 || i - p0 < 2 || i - p0 > max_gap_rows) continue;
-      if (last_missed[size_t(j)] > p0) {
-        for (int k = p0 + 1; k < i; ++k) occluded(k, j) = 1;
-        out.occluded += i - p0 - 1;
-        continue;
-      }
-      const float r0 = g.radius_mm(p0, j), r1 = g.radius_mm(i, j);
-      const float d0 = g.deviation_mm(p0, j), d1 = g.deviation_mm(i, j);
-      const float c0 = g.confidence(p0, j), c1 = g.confidence(i, j);
-      const cv::Vec3b k0 = g.rgb(p0, j), k1 = g.rgb(i, j);
-      for (int k = p0 + 1; k < i; ++k) {
-        const float f = float(k - p0) / float(i - p0);
-        g.radius_mm(k, j) = r0 + f * (r1 - r0);
-        g.deviation_mm(k, j) = d0 + f * (d1 - d0);
-        // An interpolated cell is only as trustworthy as its worse end: a low-confidence ray's
-        // wrong radius (a dark or grazing spot) must not reach confident cells.
-        g.confidence(k, j) = std::min(c0, c1);
-        cv::Vec3b& c = g.rgb(k, j);
-        for (int q = 0; q < 3; ++q) c[q] = cv::saturate_cast<uint8_t>(k0[q] + f * (float(k1[q]) - k0[q]));
-        ++out.filled;
-      }
-    }
-  }
-  return out;
-}
-
-// ---- crop to the measured rows (a view: the padding rows are a few hundred at most).
-void crop_rows(Grid& g, const cv::Mat1b& measured, const cv::Mat1b& occluded, long row_lo) {
-  int first = -1, last = -1;
-  for (int i = 0; i < measured.rows && first < 0; ++i)
-    if (cv::countNonZero(measured.row(i))) first = i;
-  for (int i = measured.rows - 1; i >= 0 && last < 0; --i)
-    if (cv::countNonZero(measured.row(i))) last = i;
-  const cv::Range keep(first, last + 1);
-  g.radius_mm = g.radius_mm.rowRange(keep);
-  g.deviation_mm = g.deviation_mm.rowRange(keep);
-  g.confidence = g.confidence.rowRange(keep);
-  g.rgb = g.rgb.rowRange(keep);
-  g.binned = measured.rowRange(keep);
-  g.occluded = occluded.rowRange(keep);
-  g.chainage0_m = double(row_lo + first) * g.step_mm / 1000.0;
-  g.cells_measured = long(cv::countNonZero(measured.rowRange(keep)));
-}
 
 }  // namespace
 
@@ -453,14 +444,15 @@ void GridOptions::register_options(cli::OptionSet& set) {
           "deviation reference: ring (each ring's robust circle), nominal (nominal radius), median (median ring radius)");
 }
 
-Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
-               const RingCallback& on_ring, const RingChainage& ring_chainage) {
+StreamedGrid stream_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
+                         GridRowSink& sink, const RingCallback& on_ring, const RingChainage& ring_chainage) {
   if (options.reference != "ring" && options.reference != "nominal" && options.reference != "median")
     throw UsageError("--reference: expected ring, nominal or median, got '" + options.reference + "'");
   if (!(options.step_mm > 0)) throw UsageError("--step-mm: expected > 0");
   const deploy::DeploymentMeta meta = deploy::Deployment::open(deployment).meta();
 
-  Grid g;
+  StreamedGrid out;
+  Grid& g = out.header;
   g.step_mm = options.step_mm;
   g.nominal_radius_mm = meta.nominal_diameter_mm / 2;
   g.direction = meta.direction < 0 ? -1 : 1;
@@ -472,24 +464,37 @@ Grid load_grid(const std::string& deployment, const std::string& rings_dir, cons
   RingTable rings = read_rings(rings_csv, ring_chainage);
   ring_statistics(rings, g);
   const RowRange rows = grid_rows(rings, g.step_mm);
-  ProfileBinner binner(g, options, rings, rows, rings_csv, prof_csv, on_ring);
+  ProfileBinner binner(g, options, rings, rows, rings_csv, prof_csv, on_ring, sink);
   binner.run();
-  const cv::Mat1b measured = mean_confidence(g, binner.weight);
-  binner.weight.release();
-  cv::Mat1b occluded;
-  const Filled fill = fill_gaps(g, measured, binner.missed, options.max_gap_mm, occluded);
-  const long filled = fill.filled;
-  binner.missed.release();
-  crop_rows(g, measured, occluded, rows.row_lo);
+  // The measured rows: the padding rows beyond them are a few hundred at most.
+  out.first_row = binner.first_measured;
+  out.rows = binner.last_measured - binner.first_measured + 1;
+  g.chainage0_m = double(rows.row_lo + out.first_row) * g.step_mm / 1000.0;
+  g.cells_measured = binner.cells_measured;
   g.rings = long(binner.rings_used);
-  g.cells_interpolated = filled;
-  g.cells_occluded = fill.occluded;
+  g.cells_interpolated = binner.filled;
+  g.cells_occluded = binner.occluded;
   g.rays_used = long(binner.rays_valid);
-  log::info("grid: " + std::to_string(g.rows()) + " rows x " + std::to_string(g.rays) + " rays over chainage " +
-            io::format_fixed(g.chainage_m(0), 3) + " .. " + io::format_fixed(g.chainage_m(g.rows() - 1), 3) + " m; " +
-            std::to_string(g.cells_measured) + " cells measured, " + std::to_string(filled) + " interpolated, " + std::to_string(fill.occluded) +
-            " occluded (a ring between missed them), from " +
+  log::info("grid: " + std::to_string(out.rows) + " rows x " + std::to_string(g.rays) + " rays over chainage " +
+            io::format_fixed(g.chainage_m(0), 3) + " .. " + io::format_fixed(g.chainage_m(int(out.rows - 1)), 3) +
+            " m; " + std::to_string(g.cells_measured) + " cells measured, " + std::to_string(binner.filled) +
+            " interpolated, " + std::to_string(binner.occluded) + " occluded (a ring between missed them), from " +
             std::to_string(binner.rings_used) + " rings");
+  return out;
+}
+
+Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
+               const RingCallback& on_ring, const RingChainage& ring_chainage) {
+  MatSink sink;
+  StreamedGrid s = stream_grid(deployment, rings_dir, options, sink, on_ring, ring_chainage);
+  Grid g = std::move(s.header);
+  const cv::Range keep(int(s.first_row), int(s.first_row + s.rows));
+  g.radius_mm = sink.cells.radius_mm.rowRange(keep);
+  g.deviation_mm = sink.cells.deviation_mm.rowRange(keep);
+  g.confidence = sink.cells.confidence.rowRange(keep);
+  g.rgb = sink.cells.rgb.rowRange(keep);
+  g.binned = sink.cells.binned.rowRange(keep);
+  g.occluded = sink.cells.occluded.rowRange(keep);
   return g;
 }
 

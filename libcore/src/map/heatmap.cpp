@@ -173,30 +173,28 @@ cv::Vec3b deviation_rgb(float d, double range_mm) {
 }
 
 double auto_range_mm(const Grid& g, double min_confidence, double percentile) {
-  // A histogram of |deviation| at 0.01 mm: constant memory however large the grid.
-  constexpr double kBin = 0.01;
-  constexpr size_t kBins = 1000000;  // up to 10 m
-  std::vector<uint64_t> hist(kBins, 0);
-  uint64_t n = 0;
-  for (int i = 0; i < g.rows(); ++i) {
-    const float *d = g.deviation_mm[i], *c = g.confidence[i];
-    for (int j = 0; j < g.rays; ++j)
-      if (std::isfinite(d[j]) && c[j] >= min_confidence) {
-        hist[std::min(kBins - 1, size_t(std::abs(double(d[j])) / kBin))]++;
-        ++n;
-      }
-  }
-  if (!n) return 1;
-  const uint64_t want = std::max<uint64_t>(1, uint64_t(std::ceil(percentile / 100 * double(n))));
-  uint64_t acc = 0;
-  size_t b = 0;
-  for (; b < kBins; ++b) {
-    acc += hist[b];
-    if (acc >= want) break;
-  }
-  // The bin's lower edge: an exact 20 mm stays 20, not 20.01 -> 30.
-  return std::max(0.1, range_ceil(double(b) * kBin));
+  // A histogram of |deviation| at 0.01 mm (CellStats): constant memory however large the grid.
+  CellStats st(min_confidence);
+  for (int i = 0; i < g.rows(); ++i) st.add_row(g.radius_mm[i], g.deviation_mm[i], g.confidence[i], g.rays);
+  return st.range_mm(percentile);
 }
+
+namespace {
+// The grid rows [r0, r1) (whole-grid indices) each pixel column of a sheet's plot averages: the
+// cells whose centres fall in the pixel, or the nearest cell when a pixel is smaller than a cell.
+void pixel_rows(const Grid& g, double from_m, double to_m, int W, std::vector<int>& r0, std::vector<int>& r1) {
+  const double span_m = to_m - from_m;
+  r0.resize(size_t(W)), r1.resize(size_t(W));
+  for (int x = 0; x < W; ++x) {
+    const double ua = ((from_m + span_m * x / W) - g.chainage0_m) * 1000 / g.step_mm;
+    const double ub = ((from_m + span_m * (x + 1) / W) - g.chainage0_m) * 1000 / g.step_mm;
+    int a = int(std::ceil(ua - 0.5)), b = int(std::ceil(ub - 0.5));
+    if (b <= a) { a = int(std::floor((ua + ub) / 2 + 0.5)); b = a + 1; }
+    r0[size_t(x)] = a;
+    r1[size_t(x)] = b;
+  }
+}
+}  // namespace
 
 cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_mm, const HeatmapOptions& opt,
                        int index, int count) {
@@ -206,16 +204,11 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
   // ---- the plot: each pixel the mean deviation of the cells whose centres fall in it (the
   // nearest cell when a pixel is smaller than a cell), grey when none has data.
   const double span_m = to_m - from_m;
-  const size_t nw = size_t(W), nh = size_t(H);
-  std::vector<int> r0(nw), r1(nw), c0(nh), c1(nh);
-  for (int x = 0; x < W; ++x) {
-    const double ua = ((from_m + span_m * x / W) - g.chainage0_m) * 1000 / g.step_mm;
-    const double ub = ((from_m + span_m * (x + 1) / W) - g.chainage0_m) * 1000 / g.step_mm;
-    int a = int(std::ceil(ua - 0.5)), b = int(std::ceil(ub - 0.5));
-    if (b <= a) { a = int(std::floor((ua + ub) / 2 + 0.5)); b = a + 1; }
-    r0[size_t(x)] = a;
-    r1[size_t(x)] = b;
-  }
+  const size_t nh = size_t(H);
+  std::vector<int> r0, r1, c0(nh), c1(nh);
+  pixel_rows(g, from_m, to_m, W, r0, r1);
+  // A window of a longer grid (row0 > 0) holds the sheet's rows: its own indices.
+  for (int x = 0; x < W; ++x) r0[size_t(x)] -= g.row0, r1[size_t(x)] -= g.row0;
   const double cols_per_px = double(g.rays) / H;
   for (int y = 0; y < H; ++y) {
     const double va = y * cols_per_px, vb = (y + 1) * cols_per_px;
@@ -339,6 +332,10 @@ cv::Mat3b render_sheet(const Grid& g, double from_m, double to_m, double range_m
 }
 
 std::vector<Sheet> write_sheets(const Grid& g, const std::string& dir, double range_mm, const HeatmapOptions& opt) {
+  return write_sheets(WholeGrid(g), dir, range_mm, opt);
+}
+
+std::vector<Sheet> write_sheets(const GridRows& g, const std::string& dir, double range_mm, const HeatmapOptions& opt) {
   // Sheets at whole multiples of the sheet length, so sheet N of two scans of one pipe cover
   // the same chainage; a grid within one such window gets one sheet spanning its data.
   const double L = opt.sheet_length_m;
@@ -347,7 +344,7 @@ std::vector<Sheet> write_sheets(const Grid& g, const std::string& dir, double ra
   const long k0 = long(std::floor(first / L + 1e-9)), k1 = long(std::ceil(last / L - 1e-9)) - 1;
   std::vector<Sheet> sheets;
   if (k1 <= k0) {
-    sheets.push_back({"", first - g.step_mm / 2000, last + g.step_mm / 2000});
+    sheets.push_back({"", first - g.header().step_mm / 2000, last + g.header().step_mm / 2000});
   } else {
     for (long k = k0; k <= k1; ++k) sheets.push_back({"", double(k) * L, double(k + 1) * L});
   }
@@ -357,7 +354,11 @@ std::vector<Sheet> write_sheets(const Grid& g, const std::string& dir, double ra
   for (int s = 0; s < n; ++s) {
     Sheet& sh = sheets[size_t(s)];
     sh.path = dir + "/" + sheet_name(s + 1);
-    const cv::Mat3b img = render_sheet(g, sh.chainage_from_m, sh.chainage_to_m, range_mm, opt, s + 1, n);
+    // The window of the rows the sheet's pixels read (those within the grid).
+    std::vector<int> r0, r1;
+    pixel_rows(g.header(), sh.chainage_from_m, sh.chainage_to_m, opt.sheet_width_px, r0, r1);
+    const Grid w = g.window(*std::min_element(r0.begin(), r0.end()), *std::max_element(r1.begin(), r1.end()));
+    const cv::Mat3b img = render_sheet(w, sh.chainage_from_m, sh.chainage_to_m, range_mm, opt, s + 1, n);
     io::write_png(sh.path, img, 6);
     progress.tick();
   }
@@ -397,8 +398,10 @@ std::vector<SheetOutline> read_outlines(const std::string& path) {
 namespace {
 // One cloud_heat.ply, mesh.ply and pipe.vtk over the whole grid (a run that is not sectioned),
 // each with its progress over the grid's rows.
-void write_single_exports(const Grid& g, const std::string& out_dir, double range, const HeatmapOptions& opt,
+void write_single_exports(const GridRows& rows_in, const std::string& out_dir, double range, const HeatmapOptions& opt,
                           HeatmapResult& res) {
+  // Whole-pipe files: the grid in memory (a run of at most two sections, or --section-m 0).
+  const Grid g = rows_in.window(0, rows_in.rows());
   const size_t rows = size_t(g.rows());
   if (!opt.no_ply) {
     log::Progress pc("cloud_heat.ply", rows, "rows");
@@ -433,34 +436,29 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
     throw UsageError("--mesh-colour: expected camera or deviation, got '" + options.mesh_colour + "'");
   HeatmapOptions opt = options;
   if (!opt.defects_file.empty()) opt.outlines = read_outlines(opt.defects_file);
-  const Grid g = load_grid(deployment, rings_dir, opt.grid);
-  const double range =
-      opt.range_mm > 0 ? opt.range_mm : auto_range_mm(g, opt.min_confidence, opt.range_percentile);
+  // The grid streamed to a row file (memory: the rows being built), its figures gathered on the
+  // way; every writer below reads it a window of rows at a time.
+  GridRowFile file(out_dir, opt.min_confidence);
+  file.finish(stream_grid(deployment, rings_dir, opt.grid, file));
+  const GridRows& rows = file;
+  const Grid& g = file.header();
+  const CellStats& st = file.stats();
+  const double range = opt.range_mm > 0 ? opt.range_mm : st.range_mm(opt.range_percentile);
   HeatmapResult res;
   nlohmann::json& s = res.summary;
   // The extremes over the confident cells; the low-confidence cells' apart (what was read there).
-  double dmin = INFINITY, dmax = -INFINITY, lmin = INFINITY, lmax = -INFINITY;
-  long low_cells = 0;
-  for (int i = 0; i < g.rows(); ++i)
-    for (int j = 0; j < g.rays; ++j) {
-      const double d = g.deviation_mm(i, j);
-      if (!std::isfinite(d)) continue;
-      if (g.confidence(i, j) >= opt.min_confidence) {
-        dmin = std::min(dmin, d), dmax = std::max(dmax, d);
-      } else {
-        lmin = std::min(lmin, d), lmax = std::max(lmax, d);
-        ++low_cells;
-      }
-    }
-  s = {{"rows", g.rows()},
+  const double dmin = st.dmin, dmax = st.dmax, lmin = st.lmin, lmax = st.lmax;
+  const long low_cells = st.low_cells;
+  const long total_cells = long(rows.rows()) * g.rays;
+  s = {{"rows", rows.rows()},
        {"rays", g.rays},
        {"chainage0_m", g.chainage0_m},
-       {"chainage_end_m", g.chainage_m(g.rows() - 1)},
+       {"chainage_end_m", rows.chainage_m(rows.rows() - 1)},
        {"step_mm", g.step_mm},
        {"rings", g.rings},
        {"cells_measured", g.cells_measured},
        {"cells_interpolated", g.cells_interpolated},
-       {"cells_total", long(g.rows()) * g.rays},
+       {"cells_total", total_cells},
        {"reference", opt.grid.reference},
        {"reference_radius_mm", g.reference_radius_mm},
        {"nominal_radius_mm", g.nominal_radius_mm},
@@ -468,7 +466,7 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
        {"deviation_max_mm", dmax},
        {"min_confidence", opt.min_confidence},
        {"low_confidence_cells", low_cells},
-       {"coverage_pct", 100 * coverage_fraction(g, opt.min_confidence)},
+       {"coverage_pct", 100 * (total_cells > 0 ? double(st.covered) / double(total_cells) : 0)},
        {"coverage_definition", coverage_definition(opt.min_confidence)},
        {"range_mm", range},
        {"range_percentile", opt.range_percentile},
@@ -487,24 +485,24 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
             io::format_double(opt.min_confidence) + "; " + std::to_string(low_cells) + " low-confidence cells (hatched)");
   const std::string hdir = out_dir + "/heatmap";
   if (!opt.no_png) {
-    auto sheets = write_sheets(g, hdir, range, opt);
+    auto sheets = write_sheets(rows, hdir, range, opt);
     for (const auto& sh : sheets) res.outputs.push_back(sh.path);
     s["sheets"] = sheets.size();
     log::info(std::to_string(sheets.size()) + " sheet(s) in " + hdir);
   }
   if (!opt.no_exr) {
-    write_exr(g, hdir + "/heatmap.exr", opt.grid.reference);
+    write_exr(rows, hdir + "/heatmap.exr", opt.grid.reference);
     res.outputs.push_back(hdir + "/heatmap.exr");
-    log::info("heatmap.exr written (" + std::to_string(g.rows()) + " x " + std::to_string(g.rays) + " cells)");
+    log::info("heatmap.exr written (" + std::to_string(rows.rows()) + " x " + std::to_string(g.rays) + " cells)");
   }
-  const std::vector<Section> sections = plan_sections(g, opt.section_m);
+  const std::vector<Section> sections = plan_sections(rows, opt.section_m);
   if (sections.empty()) {
-    write_single_exports(g, out_dir, range, opt, res);
+    write_single_exports(rows, out_dir, range, opt, res);
   } else {
     // A short run's single files left in the folder would be taken for this run's.
     for (const char* f : {"cloud_heat.ply", "mesh.ply"})
       for (const std::string ext : {"", ".meta.json"}) fs::remove(out_dir + "/" + f + ext);
-    const SectionsResult sr = write_sections(g, sections, out_dir, range, opt);
+    const SectionsResult sr = write_sections(rows, sections, out_dir, range, opt);
     res.outputs.insert(res.outputs.end(), sr.outputs.begin(), sr.outputs.end());
     s["sections"] = sections.size();
     s["section_m"] = opt.section_m;

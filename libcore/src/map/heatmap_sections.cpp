@@ -55,7 +55,9 @@ struct BlockSums {
 
 }  // namespace
 
-std::vector<Section> plan_sections(const Grid& g, double section_m) {
+std::vector<Section> plan_sections(const Grid& g, double section_m) { return plan_sections(WholeGrid(g), section_m); }
+
+std::vector<Section> plan_sections(const GridRows& g, double section_m) {
   std::vector<Section> out;
   if (!(section_m > 0) || g.rows() < 2) return out;
   const double first = g.chainage_m(0), last = g.chainage_m(g.rows() - 1);
@@ -73,16 +75,22 @@ std::vector<Section> plan_sections(const Grid& g, double section_m) {
 }
 
 Grid overview_grid(const Grid& g, double step_mm, double clock_deg) {
+  return overview_grid(WholeGrid(g), step_mm, clock_deg);
+}
+
+Grid overview_grid(const GridRows& rows, double step_mm, double clock_deg) {
   if (!(step_mm > 0) || !(clock_deg > 0)) throw UsageError("overview: step and clock width must be > 0");
+  const Grid& g = rows.header();
+  const int nrows = rows.rows();
   const int fr = std::max(1, int(std::lround(step_mm / g.step_mm)));
   const int fc = std::max(1, int(std::lround(clock_deg / g.clock_step_deg())));
   const int cols = std::max(3, int(std::lround(double(g.rays) / fc)));
-  const int rows = g.rows() ? (g.rows() - 1 + fr / 2) / fr + 1 : 0;
+  const int orows = nrows ? (nrows - 1 + fr / 2) / fr + 1 : 0;
   Grid o;
   o.chainage0_m = g.chainage0_m, o.step_mm = g.step_mm * fr, o.rays = cols;
   o.nominal_radius_mm = g.nominal_radius_mm, o.reference_radius_mm = g.reference_radius_mm, o.direction = g.direction;
   o.pipe_id = g.pipe_id, o.date = g.date, o.stage = g.stage;
-  o.radius_mm.create(rows, cols), o.deviation_mm.create(rows, cols), o.confidence.create(rows, cols), o.rgb.create(rows, cols);
+  o.radius_mm.create(orows, cols), o.deviation_mm.create(orows, cols), o.confidence.create(orows, cols), o.rgb.create(orows, cols);
   // Input column j to the block whose centre column is nearest: block c is centred on clock 360 c / cols.
   std::vector<int> col_of(size_t(g.rays));
   for (int j = 0; j < g.rays; ++j) col_of[size_t(j)] = int(std::floor(double(j) * cols / g.rays + 0.5)) % cols;
@@ -102,11 +110,15 @@ Grid overview_grid(const Grid& g, double step_mm, double clock_deg) {
   };
   // Input row i to block (i + fr/2) / fr: block r is centred on row r * fr.
   int current = 0;
-  for (int i = 0; i < g.rows(); ++i) {
+  constexpr int kBlockRows = 512;  // grid rows read at a time
+  Grid w;
+  for (int i = 0; i < nrows; ++i) {
+    if (i % kBlockRows == 0) w = rows.window(i, i + kBlockRows);
     const int r = (i + fr / 2) / fr;
     if (r != current) emit(current), current = r;
-    const float *gr = g.radius_mm[i], *gd = g.deviation_mm[i], *gq = g.confidence[i];
-    const cv::Vec3b* gk = g.rgb[i];
+    const int li = i - w.row0;
+    const float *gr = w.radius_mm[li], *gd = w.deviation_mm[li], *gq = w.confidence[li];
+    const cv::Vec3b* gk = w.rgb[li];
     for (int j = 0; j < g.rays; ++j) {
       if (!std::isfinite(gr[j])) continue;
       const size_t k = size_t(col_of[size_t(j)]);
@@ -114,13 +126,18 @@ Grid overview_grid(const Grid& g, double step_mm, double clock_deg) {
       for (int q = 0; q < 3; ++q) b.rgb[3 * k + size_t(q)] += gk[j][q];
     }
   }
-  if (rows) emit(current);
+  if (orows) emit(current);
   return o;
 }
 
 void remove_section_files(const std::string& out_dir) { remove_stale_sections(out_dir + "/sections", 0); }
 
 SectionsResult write_sections(const Grid& g, const std::vector<Section>& sections, const std::string& out_dir,
+                              double range_mm, const HeatmapOptions& opt) {
+  return write_sections(WholeGrid(g), sections, out_dir, range_mm, opt);
+}
+
+SectionsResult write_sections(const GridRows& rows, const std::vector<Section>& sections, const std::string& out_dir,
                               double range_mm, const HeatmapOptions& opt) {
   SectionsResult res;
   const std::string dir = out_dir + "/sections";
@@ -135,22 +152,26 @@ SectionsResult write_sections(const Grid& g, const std::vector<Section>& section
                                 io::format_fixed(sec.chainage_from_m, 3) + " - " + io::format_fixed(sec.chainage_to_m, 3) + " m";
     std::string cloud, mesh, vtk;
     size_t v = 0, t = 0;
+    // The section's rows, the next section's first (the mesh's and VTK's last row) and a row
+    // either side for the normals; the parts in the window's own rows.
+    const Grid g = rows.window(sec.row_begin - 1, sec.row_end + 2);
+    const int begin = sec.row_begin - g.row0, end = sec.row_end - g.row0;
+    // The mesh runs on to the next section's first row: the sections join without a gap.
+    const int mesh_end = std::min(rows.rows(), sec.row_end + 1) - g.row0;
     if (!opt.no_ply) {
       cloud = numbered("cloud_heat", s + 1, "ply"), mesh = numbered("mesh", s + 1, "ply");
-      v = write_cloud_ply(g, dir + "/" + cloud, range_mm, {sec.row_begin, sec.row_end, comment});
-      // The mesh runs on to the next section's first row: the sections join without a gap.
-      const int mesh_end = std::min(g.rows(), sec.row_end + 1);
-      t = write_mesh_ply(g, dir + "/" + mesh, opt.mesh_colour, range_mm, {sec.row_begin, mesh_end, comment});
+      v = write_cloud_ply(g, dir + "/" + cloud, range_mm, {begin, end, comment});
+      t = write_mesh_ply(g, dir + "/" + mesh, opt.mesh_colour, range_mm, {begin, mesh_end, comment});
       res.outputs.push_back(dir + "/" + cloud), res.outputs.push_back(dir + "/" + mesh);
       res.vertices += v, res.triangles += t;
     }
     if (!opt.no_vtk) {
       vtk = numbered("pipe", s + 1, "vtk");
-      write_vtk(g, dir + "/" + vtk, opt.grid.reference, {sec.row_begin, std::min(g.rows(), sec.row_end + 1), comment});
+      write_vtk(g, dir + "/" + vtk, opt.grid.reference, {begin, mesh_end, comment});
       res.outputs.push_back(dir + "/" + vtk);
     }
     index.row({std::to_string(s + 1), io::format_fixed(sec.chainage_from_m, 3), io::format_fixed(sec.chainage_to_m, 3),
-                   io::format_fixed(g.chainage_m(sec.row_begin), 4), std::to_string(sec.row_end - sec.row_begin), cloud,
+                   io::format_fixed(rows.chainage_m(sec.row_begin), 4), std::to_string(sec.row_end - sec.row_begin), cloud,
                    mesh, vtk, std::to_string(v), std::to_string(t)});
     progress.tick();
   }
@@ -158,7 +179,7 @@ SectionsResult write_sections(const Grid& g, const std::vector<Section>& section
   remove_stale_sections(dir, n);
   index.commit();
   res.outputs.push_back(dir + "/index.csv");
-  const Grid o = overview_grid(g, opt.overview_step_mm, opt.overview_clock_deg);
+  const Grid o = overview_grid(rows, opt.overview_step_mm, opt.overview_clock_deg);
   const std::string what = "overview: " + io::format_double(o.step_mm) + " mm x " + io::format_fixed(o.clock_step_deg(), 2) +
                            " deg blocks (mean of the grid's cells with data)";
   if (!opt.no_ply) {

@@ -53,9 +53,11 @@ struct Grid {
   double camera_offset_mm = 0;   // the cameras' largest distance from the rig's axis (half the stereo
                                  // baseline, calib/stereo.yml; set by the defects tool): the shadows' spread
 
+  int row0 = 0;                  // the whole grid's index of row 0 here (a window of rows, heatmap's GridRows)
+
   int rows() const { return radius_mm.rows; }
   bool measured(int row, int col) const { return std::isfinite(radius_mm(row, col)); }  // or interpolated
-  double chainage_m(int row) const { return chainage0_m + row * step_mm / 1000.0; }
+  double chainage_m(int row) const { return chainage0_m + (row0 + row) * step_mm / 1000.0; }
   double clock_deg(int col) const { return 360.0 * col / rays; }
   double clock_step_deg() const { return 360.0 / rays; }
   // Arc length of one column at the reference radius (mm).
@@ -100,5 +102,32 @@ using RingChainage = std::function<double(long frame, double t_s, double ahead_m
 // it says. Throws DataError naming file and line for malformed input.
 Grid load_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
                const RingCallback& on_ring = {}, const RingChainage& ring_chainage = {});
+
+// ---- the grid row by row, for a caller that keeps the rows elsewhere (heatmap's row file)
+// One finished row (measured, interpolated, occluded as load_grid leaves it); valid during the call.
+struct GridRow {
+  const float *radius_mm, *deviation_mm, *confidence;
+  const cv::Vec3b* rgb;
+  const uint8_t *binned, *occluded;
+};
+class GridRowSink {
+ public:
+  virtual ~GridRowSink() = default;
+  // Once, before any row: the grid's geometry and metadata (no cells) and its rows before cropping.
+  virtual void begin(const Grid& header, long rows) = 0;
+  // Every row 0 .. rows-1 (before cropping) once, in increasing or, for rings of decreasing
+  // chainage, decreasing order.
+  virtual void row(long row, const GridRow& cells) = 0;
+};
+struct StreamedGrid {
+  Grid header;         // load_grid's grid without cells: geometry, metadata, statistics, the cropped chainage0_m
+  long first_row = 0;  // the sink's row that is the cropped grid's row 0
+  long rows = 0;       // the cropped grid's rows
+};
+// load_grid's stages with each row handed to `sink` once no ring can reach it any more: memory
+// is the rows within two ring radii of the rings being read plus --max-gap-mm, whatever the
+// pipe's length (rings out of chainage order, a reversing robot, hold the rows of that span).
+StreamedGrid stream_grid(const std::string& deployment, const std::string& rings_dir, const GridOptions& options,
+                         GridRowSink& sink, const RingCallback& on_ring = {}, const RingChainage& ring_chainage = {});
 
 }  // namespace pipescan::map

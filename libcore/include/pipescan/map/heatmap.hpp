@@ -7,6 +7,7 @@
 //   pipe.vtk               VTK structured grid for ParaView
 // A long pipe (more than two --section-m): cloud_heat, mesh and pipe per section in sections/
 // with sections/index.csv, and mesh_overview.ply + pipe.vtk at a decimated resolution.
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <string>
@@ -56,6 +57,74 @@ struct HeatmapOptions {
   void register_options(cli::OptionSet& set);
 };
 
+// ---- the grid a window of rows at a time: the writers below read a long grid so, holding a
+// window (a sheet's rows, a section's, a block of the EXR) rather than the whole grid.
+class GridRows {
+ public:
+  virtual ~GridRows() = default;
+  virtual const Grid& header() const = 0;  // geometry and metadata (its cells may be empty)
+  virtual int rows() const = 0;
+  // Rows [begin, end) (clamped to the grid) as a Grid with row0 = begin: cell values and
+  // chainages as in the whole grid.
+  virtual Grid window(int begin, int end) const = 0;
+  double chainage_m(int row) const { return header().chainage_m(row); }
+};
+// A grid in memory, its windows views of it.
+class WholeGrid : public GridRows {
+ public:
+  explicit WholeGrid(const Grid& g) : g_(g) {}
+  const Grid& header() const override { return g_; }
+  int rows() const override { return g_.rows(); }
+  Grid window(int begin, int end) const override;
+
+ private:
+  const Grid& g_;
+};
+
+// Per-cell figures of the whole grid, gathered row by row: the colour range's histogram of
+// |deviation|, the extremes, the low-confidence cells, the coverage's count.
+struct CellStats {
+  explicit CellStats(double min_confidence);
+  void add_row(const float* radius_mm, const float* deviation_mm, const float* confidence, int rays);
+  // The percentile (99th) of |deviation| over cells of confidence >= min_confidence, rounded up
+  // by range_ceil (>= 0.1 mm); 1 when none.
+  double range_mm(double percentile) const;
+  double min_confidence;
+  std::vector<uint64_t> hist;  // |deviation| at 0.01 mm, up to 10 m
+  uint64_t confident = 0;      // cells with data of confidence >= min_confidence
+  long covered = 0;            // cells with a radius of confidence >= min_confidence
+  double dmin, dmax, lmin, lmax;  // deviation extremes of the confident, the low-confidence cells
+  long low_cells = 0;
+};
+
+// heatmap's grid on disk: stream_grid's rows written to an unlinked temporary file in a folder
+// (fixed-size records: radius, deviation, confidence, rgb, binned, occluded per cell; 17 bytes
+// per cell) with their CellStats, read back a window at a time. Memory: a row.
+class GridRowFile : public GridRowSink, public GridRows {
+ public:
+  GridRowFile(const std::string& dir, double min_confidence);
+  ~GridRowFile() override;
+  GridRowFile(const GridRowFile&) = delete;
+  GridRowFile& operator=(const GridRowFile&) = delete;
+  void begin(const Grid& header, long rows) override;
+  void row(long row, const GridRow& cells) override;
+  // After stream_grid: the header and the cropped rows (streamed.first_row on).
+  void finish(const StreamedGrid& streamed);
+  const Grid& header() const override { return header_; }
+  int rows() const override { return int(rows_); }
+  Grid window(int begin, int end) const override;
+  const CellStats& stats() const { return stats_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1, rays_ = 0;
+  long first_ = 0, rows_ = 0;
+  size_t record_ = 0;
+  Grid header_;
+  CellStats stats_;
+  mutable std::vector<unsigned char> buf_;
+};
+
 // ---- the colour scale
 // Diverging blue-white-red (ColorBrewer RdBu, 11 classes, interpolated): -range dark blue,
 // 0 white, +range dark red; beyond the range clamped. Returned as RGB.
@@ -75,10 +144,12 @@ struct Sheet {
   double chainage_from_m, chainage_to_m;
 };
 std::vector<Sheet> write_sheets(const Grid& grid, const std::string& dir, double range_mm, const HeatmapOptions& opt);
+std::vector<Sheet> write_sheets(const GridRows& grid, const std::string& dir, double range_mm, const HeatmapOptions& opt);
 // The sheet's image (BGR, for cv::imwrite), without writing: for tests.
 cv::Mat3b render_sheet(const Grid& grid, double from_m, double to_m, double range_mm, const HeatmapOptions& opt,
                        int index, int count);
 void write_exr(const Grid& grid, const std::string& path, const std::string& reference);
+void write_exr(const GridRows& grid, const std::string& path, const std::string& reference);  // a block of rows at a time
 // Which rows of the grid an export writes ([row_begin, row_end); row_end < 0: to the last), a
 // header line of its own (a section's chainage; none when empty) and a progress ticked per row.
 struct ExportPart {
@@ -105,10 +176,12 @@ struct Section {
 // The sections of section_m over the grid; empty when section_m is 0 or the grid spans at most
 // two sections (then one file each, as for a short run).
 std::vector<Section> plan_sections(const Grid& grid, double section_m);
+std::vector<Section> plan_sections(const GridRows& grid, double section_m);
 // The grid merged into blocks of ~step_mm x clock_deg (whole rows and columns, each block
 // centred on its row and column): the mean radius, deviation, confidence and colour of its
 // cells with data; no data where none has.
 Grid overview_grid(const Grid& grid, double step_mm, double clock_deg);
+Grid overview_grid(const GridRows& grid, double step_mm, double clock_deg);  // a block of rows at a time
 struct SectionsResult {
   std::vector<std::string> outputs;  // the section files, index.csv, the overview
   size_t vertices = 0, triangles = 0, overview_triangles = 0;
@@ -117,6 +190,9 @@ struct SectionsResult {
 // say), sections/index.csv, and the overview: mesh_overview.ply and pipe.vtk. Each section's mesh
 // also holds the next section's first row, so the sections join without a gap.
 SectionsResult write_sections(const Grid& grid, const std::vector<Section>& sections, const std::string& out_dir,
+                              double range_mm, const HeatmapOptions& opt);
+// The same from a window of each section's rows (with the rows either side its normals need).
+SectionsResult write_sections(const GridRows& grid, const std::vector<Section>& sections, const std::string& out_dir,
                               double range_mm, const HeatmapOptions& opt);
 // Removes a sectioned run's files (sections/'s numbered files and index.csv, with their sidecars).
 void remove_section_files(const std::string& out_dir);
