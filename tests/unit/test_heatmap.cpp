@@ -416,3 +416,29 @@ TEST(HeatmapPly, MeshWrapsTheSeamSkipsHolesAndFacesOutward) {
   for (int j = 0; j < 8; ++j) unset(h, 2, j);
   EXPECT_EQ(map::write_mesh_ply(h, t.file("mesh2.ply")), size_t(2 * 8 * (1 + 2)));
 }
+
+// heatmap's pipe.vtk, written by pipescan a block of rows at a time (write_vtk over GridRows),
+// is vtkStructuredGridWriter's file byte for byte: with and without blanked points (the ghost
+// array), a part of the rows with its comment, the nominal reference, a header with markup.
+TEST(HeatmapVtk, StreamedFileIsVtksByteForByte) {
+  TempDir t;
+  map::Grid g = make_grid(700, 36, 2.0, 5);  // more rows than a block
+  for (int i = 0; i < g.rows(); ++i)
+    for (int j = 0; j < g.rays; ++j) {
+      set(g, i, j, float(std::sin(i * 0.1) * 3 + j * 0.01));
+      g.confidence(i, j) = float((i + j) % 10) / 10;
+      g.rgb(i, j) = cv::Vec3b(uchar(i % 256), uchar(j * 7), uchar((i + j) % 256));
+    }
+  for (const bool holes : {false, true}) {
+    if (holes) unset(g, 3, 5), unset(g, 650, 0), g.pipe_id = "<b>\"x\"&</b>";
+    for (const auto& [part, reference] : std::vector<std::pair<map::ExportPart, std::string>>{
+             {{}, "ring"}, {{260, 600, "section 2/3: chainage 3.300 - 5.000 m"}, "nominal"}}) {
+      map::write_vtk(g, t.file("vtk.vtk"), reference, part);
+      map::write_vtk(map::WholeGrid(g), t.file("ours.vtk"), reference, part);
+      const std::string a = read_file(t.file("vtk.vtk")), b = read_file(t.file("ours.vtk"));
+      EXPECT_GT(a.size(), 100000u);
+      EXPECT_EQ(a.find("vtkGhostType") != std::string::npos, holes && part.row_end < 0);
+      EXPECT_TRUE(a == b) << "holes " << holes << " part " << part.row_begin << ": sizes " << a.size() << " " << b.size();
+    }
+  }
+}

@@ -400,8 +400,8 @@ namespace {
 // each with its progress over the grid's rows.
 void write_single_exports(const GridRows& rows_in, const std::string& out_dir, double range, const HeatmapOptions& opt,
                           HeatmapResult& res) {
-  // Whole-pipe files: the grid in memory (a run of at most two sections, or --section-m 0).
-  const Grid g = rows_in.window(0, rows_in.rows());
+  // Whole-pipe files, each written a block of rows at a time.
+  const GridRows& g = rows_in;
   const size_t rows = size_t(g.rows());
   if (!opt.no_ply) {
     log::Progress pc("cloud_heat.ply", rows, "rows");

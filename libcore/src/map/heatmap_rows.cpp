@@ -81,7 +81,8 @@ double CellStats::range_mm(double percentile) const {
 
 GridRowFile::GridRowFile(const std::string& dir, double min_confidence) : stats_(min_confidence) {
   fs::create_directories(dir);
-  path_ = dir + "/.heatmap_rows." + std::to_string(::getpid()) + ".tmp";
+  static int count = 0;  // a process's files apart (each is unlinked as soon as it is open)
+  path_ = dir + "/.heatmap_rows." + std::to_string(::getpid()) + "." + std::to_string(count++) + ".tmp";
   fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
   if (fd_ < 0) throw DataError(path_, std::string("cannot create the grid's row file: ") + std::strerror(errno));
   ::unlink(path_.c_str());  // gone with the process, however it ends
@@ -91,7 +92,9 @@ GridRowFile::~GridRowFile() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-void GridRowFile::begin(const Grid& header, long) {
+void GridRowFile::begin(const Grid& header, long rows) {
+  begun_ = header_of(header);
+  begun_rows_ = rows;
   rays_ = header.rays;
   record_ = size_t(rays_) * (3 * sizeof(float) + 3 + 2);
   buf_.resize(record_);
@@ -116,6 +119,12 @@ void GridRowFile::finish(const StreamedGrid& s) {
   header_ = header_of(s.header);
   first_ = s.first_row;
   rows_ = s.rows;
+}
+
+void GridRowFile::finish_whole() {
+  header_ = begun_;
+  first_ = 0;
+  rows_ = begun_rows_;
 }
 
 Grid GridRowFile::window(int begin, int end) const {

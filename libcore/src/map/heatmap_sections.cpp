@@ -78,7 +78,7 @@ Grid overview_grid(const Grid& g, double step_mm, double clock_deg) {
   return overview_grid(WholeGrid(g), step_mm, clock_deg);
 }
 
-Grid overview_grid(const GridRows& rows, double step_mm, double clock_deg) {
+void overview_rows(const GridRows& rows, double step_mm, double clock_deg, GridRowSink& sink) {
   if (!(step_mm > 0) || !(clock_deg > 0)) throw UsageError("overview: step and clock width must be > 0");
   const Grid& g = rows.header();
   const int nrows = rows.rows();
@@ -90,7 +90,11 @@ Grid overview_grid(const GridRows& rows, double step_mm, double clock_deg) {
   o.chainage0_m = g.chainage0_m, o.step_mm = g.step_mm * fr, o.rays = cols;
   o.nominal_radius_mm = g.nominal_radius_mm, o.reference_radius_mm = g.reference_radius_mm, o.direction = g.direction;
   o.pipe_id = g.pipe_id, o.date = g.date, o.stage = g.stage;
-  o.radius_mm.create(orows, cols), o.deviation_mm.create(orows, cols), o.confidence.create(orows, cols), o.rgb.create(orows, cols);
+  sink.begin(o, orows);
+  const size_t nc = size_t(cols);
+  std::vector<float> radius(nc), deviation(nc), confidence(nc);
+  std::vector<cv::Vec3b> rgb(nc);
+  const std::vector<uint8_t> none(nc, 0);  // an overview has no binned or occluded marks
   // Input column j to the block whose centre column is nearest: block c is centred on clock 360 c / cols.
   std::vector<int> col_of(size_t(g.rays));
   for (int j = 0; j < g.rays; ++j) col_of[size_t(j)] = int(std::floor(double(j) * cols / g.rays + 0.5)) % cols;
@@ -99,13 +103,14 @@ Grid overview_grid(const GridRows& rows, double step_mm, double clock_deg) {
     for (int c = 0; c < cols; ++c) {
       const int n = b.n[size_t(c)];
       const size_t k = size_t(c);
-      o.radius_mm(r, c) = n ? float(b.r[k] / n) : NAN;
-      o.deviation_mm(r, c) = n ? float(b.d[k] / n) : NAN;
-      o.confidence(r, c) = n ? float(b.q[k] / n) : 0.f;
-      o.rgb(r, c) = n ? cv::Vec3b(cv::saturate_cast<uint8_t>(b.rgb[3 * k] / n), cv::saturate_cast<uint8_t>(b.rgb[3 * k + 1] / n),
-                                  cv::saturate_cast<uint8_t>(b.rgb[3 * k + 2] / n))
-                      : kUnmeasuredRgb;
+      radius[k] = n ? float(b.r[k] / n) : NAN;
+      deviation[k] = n ? float(b.d[k] / n) : NAN;
+      confidence[k] = n ? float(b.q[k] / n) : 0.f;
+      rgb[k] = n ? cv::Vec3b(cv::saturate_cast<uint8_t>(b.rgb[3 * k] / n), cv::saturate_cast<uint8_t>(b.rgb[3 * k + 1] / n),
+                             cv::saturate_cast<uint8_t>(b.rgb[3 * k + 2] / n))
+                 : kUnmeasuredRgb;
     }
+    sink.row(r, {radius.data(), deviation.data(), confidence.data(), rgb.data(), none.data(), none.data()});
     b.clear();
   };
   // Input row i to block (i + fr/2) / fr: block r is centred on row r * fr.
@@ -116,7 +121,7 @@ Grid overview_grid(const GridRows& rows, double step_mm, double clock_deg) {
     if (i % kBlockRows == 0) w = rows.window(i, i + kBlockRows);
     const int r = (i + fr / 2) / fr;
     if (r != current) emit(current), current = r;
-    const int li = i - w.row0;
+    const int li = i % kBlockRows;
     const float *gr = w.radius_mm[li], *gd = w.deviation_mm[li], *gq = w.confidence[li];
     const cv::Vec3b* gk = w.rgb[li];
     for (int j = 0; j < g.rays; ++j) {
@@ -127,7 +132,27 @@ Grid overview_grid(const GridRows& rows, double step_mm, double clock_deg) {
     }
   }
   if (orows) emit(current);
-  return o;
+}
+
+Grid overview_grid(const GridRows& rows, double step_mm, double clock_deg) {
+  // The overview's rows into a grid in memory.
+  struct Collect : GridRowSink {
+    Grid o;
+    void begin(const Grid& h, long n) override {
+      o = h;
+      o.radius_mm.create(int(n), h.rays), o.deviation_mm.create(int(n), h.rays), o.confidence.create(int(n), h.rays);
+      o.rgb.create(int(n), h.rays);
+    }
+    void row(long r, const GridRow& c) override {
+      const int i = int(r), N = o.rays;
+      std::copy(c.radius_mm, c.radius_mm + N, o.radius_mm[i]);
+      std::copy(c.deviation_mm, c.deviation_mm + N, o.deviation_mm[i]);
+      std::copy(c.confidence, c.confidence + N, o.confidence[i]);
+      std::copy(c.rgb, c.rgb + N, o.rgb[i]);
+    }
+  } collect;
+  overview_rows(rows, step_mm, clock_deg, collect);
+  return collect.o;
 }
 
 void remove_section_files(const std::string& out_dir) { remove_stale_sections(out_dir + "/sections", 0); }
@@ -152,22 +177,19 @@ SectionsResult write_sections(const GridRows& rows, const std::vector<Section>& 
                                 io::format_fixed(sec.chainage_from_m, 3) + " - " + io::format_fixed(sec.chainage_to_m, 3) + " m";
     std::string cloud, mesh, vtk;
     size_t v = 0, t = 0;
-    // The section's rows, the next section's first (the mesh's and VTK's last row) and a row
-    // either side for the normals; the parts in the window's own rows.
-    const Grid g = rows.window(sec.row_begin - 1, sec.row_end + 2);
-    const int begin = sec.row_begin - g.row0, end = sec.row_end - g.row0;
-    // The mesh runs on to the next section's first row: the sections join without a gap.
-    const int mesh_end = std::min(rows.rows(), sec.row_end + 1) - g.row0;
+    // The mesh (and the VTK grid) runs on to the next section's first row: the sections join
+    // without a gap.
+    const int mesh_end = std::min(rows.rows(), sec.row_end + 1);
     if (!opt.no_ply) {
       cloud = numbered("cloud_heat", s + 1, "ply"), mesh = numbered("mesh", s + 1, "ply");
-      v = write_cloud_ply(g, dir + "/" + cloud, range_mm, {begin, end, comment});
-      t = write_mesh_ply(g, dir + "/" + mesh, opt.mesh_colour, range_mm, {begin, mesh_end, comment});
+      v = write_cloud_ply(rows, dir + "/" + cloud, range_mm, {sec.row_begin, sec.row_end, comment});
+      t = write_mesh_ply(rows, dir + "/" + mesh, opt.mesh_colour, range_mm, {sec.row_begin, mesh_end, comment});
       res.outputs.push_back(dir + "/" + cloud), res.outputs.push_back(dir + "/" + mesh);
       res.vertices += v, res.triangles += t;
     }
     if (!opt.no_vtk) {
       vtk = numbered("pipe", s + 1, "vtk");
-      write_vtk(g, dir + "/" + vtk, opt.grid.reference, {begin, mesh_end, comment});
+      write_vtk(rows, dir + "/" + vtk, opt.grid.reference, {sec.row_begin, mesh_end, comment});
       res.outputs.push_back(dir + "/" + vtk);
     }
     index.row({std::to_string(s + 1), io::format_fixed(sec.chainage_from_m, 3), io::format_fixed(sec.chainage_to_m, 3),
@@ -179,15 +201,20 @@ SectionsResult write_sections(const GridRows& rows, const std::vector<Section>& 
   remove_stale_sections(dir, n);
   index.commit();
   res.outputs.push_back(dir + "/index.csv");
-  const Grid o = overview_grid(rows, opt.overview_step_mm, opt.overview_clock_deg);
+  // The overview through a row file of its own: its writers too hold a block of rows.
+  GridRowFile o_file(out_dir, opt.min_confidence);
+  overview_rows(rows, opt.overview_step_mm, opt.overview_clock_deg, o_file);
+  o_file.finish_whole();
+  const GridRows& o_rows = o_file;
+  const Grid& o = o_file.header();
   const std::string what = "overview: " + io::format_double(o.step_mm) + " mm x " + io::format_fixed(o.clock_step_deg(), 2) +
                            " deg blocks (mean of the grid's cells with data)";
   if (!opt.no_ply) {
-    res.overview_triangles = write_mesh_ply(o, out_dir + "/mesh_overview.ply", opt.mesh_colour, range_mm, {0, -1, what});
+    res.overview_triangles = write_mesh_ply(o_rows, out_dir + "/mesh_overview.ply", opt.mesh_colour, range_mm, {0, -1, what});
     res.outputs.push_back(out_dir + "/mesh_overview.ply");
   }
   if (!opt.no_vtk) {
-    write_vtk(o, out_dir + "/pipe.vtk", opt.grid.reference, {0, -1, what});
+    write_vtk(o_rows, out_dir + "/pipe.vtk", opt.grid.reference, {0, -1, what});
     res.outputs.push_back(out_dir + "/pipe.vtk");
   }
   return res;

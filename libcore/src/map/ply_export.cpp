@@ -58,10 +58,25 @@ struct CellFrame {
 };
 
 // The rows [first, end) of a part, clamped to the grid.
-std::pair<int, int> part_rows(const Grid& g, const ExportPart& part) {
+std::pair<int, int> part_rows(const GridRows& g, const ExportPart& part) {
   const int a = std::clamp(part.row_begin, 0, g.rows());
   const int b = part.row_end < 0 ? g.rows() : std::clamp(part.row_end, a, g.rows());
   return {a, b};
+}
+
+constexpr int kPlyBlockRows = 256;  // grid rows read at a time
+
+// The part's rows a block at a time, each block's window holding the rows either side its
+// normals read: calls row(frame of the window, window, its row) for each row in order.
+template <class F>
+void for_rows(const GridRows& g, int row0, int row1, F&& row) {
+  for (int a = row0; a < row1; a += kPlyBlockRows) {
+    const int b = std::min(row1, a + kPlyBlockRows);
+    const int w0 = std::max(0, a - 1);
+    const Grid w = g.window(w0, b + 1);
+    const CellFrame f(w);
+    for (int i = a; i < b; ++i) row(f, w, i - w0);
+  }
 }
 
 // The header's comments, with the part's own line last when it has one.
@@ -73,8 +88,13 @@ std::vector<std::string> with_comment(std::vector<std::string> comments, const s
 }  // namespace
 
 size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm, const ExportPart& part) {
+  return write_cloud_ply(WholeGrid(g), path, range_mm, part);
+}
+
+size_t write_cloud_ply(const GridRows& rows, const std::string& path, double range_mm, const ExportPart& part) {
   io::ensure_parent_dir(path);
-  const auto [row0, row1] = part_rows(g, part);
+  const Grid& g = rows.header();
+  const auto [row0, row1] = part_rows(rows, part);
   io::PlyStreamWriter w(path, true,
                         {"nx", "ny", "nz", "quality", "scalar_deviation_mm", "scalar_radius_mm", "scalar_confidence"},
                         io::PlyFormat::BinaryLE,
@@ -85,11 +105,10 @@ size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm, 
                          "nx ny nz: outward surface normal",
                          "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage},
                                      part.comment));
-  const CellFrame f(g);
-  for (int i = row0; i < row1; ++i) {
+  for_rows(rows, row0, row1, [&](const CellFrame& f, const Grid& win, int i) {
     if (part.progress) part.progress->tick();
-    const float z = float(g.chainage_m(i) * 1000.0);
-    const float *r = g.radius_mm[i], *d = g.deviation_mm[i], *q = g.confidence[i];
+    const float z = float(win.chainage_m(i) * 1000.0);
+    const float *r = win.radius_mm[i], *d = win.deviation_mm[i], *q = win.confidence[i];
     for (int j = 0; j < g.rays; ++j) {
       if (!std::isfinite(r[j])) continue;
       const cv::Vec3b col = deviation_rgb(d[j], range_mm);
@@ -97,7 +116,7 @@ size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm, 
       const float sc[7] = {n[0], n[1], n[2], d[j], d[j], r[j], q[j]};
       w.add(float(r[j] * f.s[size_t(j)]), float(-r[j] * f.c[size_t(j)]), z, &col[0], sc);
     }
-  }
+  });
   const size_t n = w.count();
   w.finish();
   return n;
@@ -105,8 +124,14 @@ size_t write_cloud_ply(const Grid& g, const std::string& path, double range_mm, 
 
 size_t write_mesh_ply(const Grid& g, const std::string& path, const std::string& colour, double range_mm,
                       const ExportPart& part) {
+  return write_mesh_ply(WholeGrid(g), path, colour, range_mm, part);
+}
+
+size_t write_mesh_ply(const GridRows& rows, const std::string& path, const std::string& colour, double range_mm,
+                      const ExportPart& part) {
   io::ensure_parent_dir(path);
-  const auto [row0, row1] = part_rows(g, part);
+  const Grid& g = rows.header();
+  const auto [row0, row1] = part_rows(rows, part);
   const bool by_deviation = colour == "deviation";
   if (!by_deviation && colour != "camera") throw UsageError("--mesh-colour: expected camera or deviation, got '" + colour + "'");
   io::PlyStreamWriter w(path, true, {"nx", "ny", "nz", "scalar_deviation_mm", "quality"}, io::PlyFormat::BinaryLE,
@@ -119,32 +144,35 @@ size_t write_mesh_ply(const Grid& g, const std::string& path, const std::string&
                          "pipe " + g.pipe_id + ", " + g.date + ", stage " + g.stage},
                                      part.comment),
                         true);
-  const CellFrame f(g);
-  for (int i = row0; i < row1; ++i) {
+  for_rows(rows, row0, row1, [&](const CellFrame& f, const Grid& win, int i) {
     if (part.progress) part.progress->tick();
-    const float z = float(g.chainage_m(i) * 1000.0);
-    const float *r = g.radius_mm[i], *d = g.deviation_mm[i];
+    const float z = float(win.chainage_m(i) * 1000.0);
+    const float *r = win.radius_mm[i], *d = win.deviation_mm[i];
     for (int j = 0; j < g.rays; ++j) {
       if (!std::isfinite(r[j])) continue;
-      const cv::Vec3b col = by_deviation ? deviation_rgb(d[j], range_mm) : g.rgb(i, j);
+      const cv::Vec3b col = by_deviation ? deviation_rgb(d[j], range_mm) : win.rgb(i, j);
       const std::array<float, 3> n = f.normal(i, j);
       const float sc[5] = {n[0], n[1], n[2], d[j], d[j]};
       w.add(float(r[j] * f.s[size_t(j)]), float(-r[j] * f.c[size_t(j)]), z, &col[0], sc);
     }
-  }
+  });
   if (w.count() > size_t(INT32_MAX)) throw DataError(path, "at most 2^31 vertices (PLY int indices); raise --step-mm");
   // Vertex indices of two rows at a time (vertices were written in row order): memory is two rows.
   const int N = g.rays;
   const size_t nn = size_t(N);
   std::vector<int32_t> a(nn), b(nn);
   int32_t next = 0;
-  auto index_row = [&](int i, std::vector<int32_t>& out) {
-    const float* r = g.radius_mm[i];
+  auto index_row = [&](const float* r, std::vector<int32_t>& out) {
     for (int j = 0; j < N; ++j) out[size_t(j)] = std::isfinite(r[j]) ? next++ : -1;
   };
-  if (row1 > row0) index_row(row0, a);
-  for (int i = row0; i + 1 < row1; ++i) {
-    index_row(i + 1, b);
+  bool first = true;
+  for_rows(rows, row0, row1, [&](const CellFrame&, const Grid& win, int i) {
+    if (first) {
+      index_row(win.radius_mm[i], a);
+      first = false;
+      return;
+    }
+    index_row(win.radius_mm[i], b);
     for (int j = 0; j < N; ++j) {
       const int k = (j + 1) % N;  // wraps around the clock seam
       const int32_t p = a[size_t(j)], q = a[size_t(k)], u = b[size_t(j)], v = b[size_t(k)];
@@ -154,7 +182,7 @@ size_t write_mesh_ply(const Grid& g, const std::string& path, const std::string&
       w.add_face(q, v, u);
     }
     std::swap(a, b);
-  }
+  });
   const size_t faces = w.face_count();
   w.finish();
   return faces;

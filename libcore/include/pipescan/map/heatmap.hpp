@@ -110,6 +110,8 @@ class GridRowFile : public GridRowSink, public GridRows {
   void row(long row, const GridRow& cells) override;
   // After stream_grid: the header and the cropped rows (streamed.first_row on).
   void finish(const StreamedGrid& streamed);
+  // After a writer whose rows are the whole grid (0 .. rows-1 of begin): that header and those rows.
+  void finish_whole();
   const Grid& header() const override { return header_; }
   int rows() const override { return int(rows_); }
   Grid window(int begin, int end) const override;
@@ -120,7 +122,8 @@ class GridRowFile : public GridRowSink, public GridRows {
   int fd_ = -1, rays_ = 0;
   long first_ = 0, rows_ = 0;
   size_t record_ = 0;
-  Grid header_;
+  Grid header_, begun_;
+  long begun_rows_ = 0;
   CellStats stats_;
   mutable std::vector<unsigned char> buf_;
 };
@@ -158,13 +161,20 @@ struct ExportPart {
   log::Progress* progress = nullptr;
 };
 size_t write_cloud_ply(const Grid& grid, const std::string& path, double range_mm, const ExportPart& part = {});
+// The same a block of rows at a time (memory: the block; part rows are the GridRows' rows).
+size_t write_cloud_ply(const GridRows& grid, const std::string& path, double range_mm, const ExportPart& part = {});
 // Returns the number of triangles. colour: "camera" (the grid's rgb) or "deviation" (the sheets'
 // scale over +-range_mm: inward blue, outward red).
 size_t write_mesh_ply(const Grid& grid, const std::string& path, const std::string& colour = "camera",
                       double range_mm = 0, const ExportPart& part = {});
+size_t write_mesh_ply(const GridRows& grid, const std::string& path, const std::string& colour = "camera",
+                      double range_mm = 0, const ExportPart& part = {});
 // libcore/src/map/vtk_export.cpp (the one translation unit with VTK headers). Memory: VTK's copy
 // of the part's rows (about 28 bytes per point).
 void write_vtk(const Grid& grid, const std::string& path, const std::string& reference, const ExportPart& part = {});
+// The same file (byte for byte) written by pipescan from a block of rows at a time, without
+// VTK's copy (libcore/src/map/vtk_legacy.cpp): heatmap's pipe.vtk files.
+void write_vtk(const GridRows& grid, const std::string& path, const std::string& reference, const ExportPart& part = {});
 
 // ---- long pipes (libcore/src/map/heatmap_sections.cpp)
 // A section: the grid's rows [row_begin, row_end) whose chainage falls in [from, to), the
@@ -182,6 +192,8 @@ std::vector<Section> plan_sections(const GridRows& grid, double section_m);
 // cells with data; no data where none has.
 Grid overview_grid(const Grid& grid, double step_mm, double clock_deg);
 Grid overview_grid(const GridRows& grid, double step_mm, double clock_deg);  // a block of rows at a time
+// The overview's rows handed to a sink as they are made (heatmap: to a GridRowFile).
+void overview_rows(const GridRows& grid, double step_mm, double clock_deg, GridRowSink& sink);
 struct SectionsResult {
   std::vector<std::string> outputs;  // the section files, index.csv, the overview
   size_t vertices = 0, triangles = 0, overview_triangles = 0;
