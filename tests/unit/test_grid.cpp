@@ -1,10 +1,12 @@
 // map::load_grid on synthetic raycast output (map::write_synthetic_rings): where a known bump
 // lands, the deviation references, confidence-weighted means of a chainage seen twice,
-// interpolation and gaps, a reversed tilted run, and the malformed inputs it must refuse.
+// interpolation and gaps, a reversed tilted run, the rows streamed (stream_grid, GridRowFile),
+// and the malformed inputs it must refuse.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <functional>
 #include <regex>
 
@@ -412,6 +414,8 @@ TEST(HeatmapGrid, StreamedRowsArriveWhileReadingInOrderAndMatchLoadGrid) {
     const map::Grid g = load(t);
     map::GridRowFile file(t.file("out"), 0.3);
     file.finish(map::stream_grid(t.path(), t.file("rings"), {}, file));
+    // The row file is unlinked as soon as it is open: nothing is left in the folder, however the run ends.
+    EXPECT_TRUE(std::filesystem::is_empty(t.file("out"))) << dir;
     ASSERT_EQ(file.rows(), g.rows());
     EXPECT_EQ(file.header().chainage0_m, g.chainage0_m);
     EXPECT_EQ(file.header().cells_interpolated, g.cells_interpolated);
