@@ -15,7 +15,8 @@ int main(int argc, char** argv) {
                                   "heatmap/heatmap.exr, cloud_heat.ply, mesh.ply, pipe.vtk (+ .meta.json sidecars); a long pipe: "
                                   "sections/ (index.csv) and mesh_overview.ply instead of the whole-pipe cloud and mesh",
                        cli::PathRole::OutputDir}},
-                     "profiles.csv is streamed (memory is the grid). Every output is published atomically. Grid, "
+                     "profiles.csv is streamed and the grid goes through a temporary row file in out-dir: memory does not "
+                     "grow with the pipe's length. Every output is published atomically. Grid, "
                      "colour scale and how to open the files in MeshLab and ParaView: docs/heatmap.md."};
   return cli::run(
       argc, argv, spec, [&](cli::OptionSet& set) { opt.register_options(set); },

@@ -80,6 +80,13 @@ double CellStats::range_mm(double percentile) const {
 }
 
 GridRowFile::GridRowFile(const std::string& dir, double min_confidence) : stats_(min_confidence) {
+  // The folders this creates, removed again if the run leaves them empty (bad input writes nothing).
+  fs::path top = fs::absolute(dir).lexically_normal();
+  if (top.filename().empty()) top = top.parent_path();  // "out/" is "out"
+  for (fs::path p = top; !p.empty() && !fs::exists(p); p = p.parent_path()) {
+    created_.push_back(p.string());
+    if (p == p.parent_path()) break;
+  }
   fs::create_directories(dir);
   static int count = 0;  // a process's files apart (each is unlinked as soon as it is open)
   path_ = dir + "/.heatmap_rows." + std::to_string(::getpid()) + "." + std::to_string(count++) + ".tmp";
@@ -90,6 +97,9 @@ GridRowFile::GridRowFile(const std::string& dir, double min_confidence) : stats_
 
 GridRowFile::~GridRowFile() {
   if (fd_ >= 0) ::close(fd_);
+  std::error_code ec;
+  for (const std::string& d : created_)  // innermost first
+    if (fs::is_empty(d, ec) && !ec) fs::remove(d, ec);
 }
 
 void GridRowFile::begin(const Grid& header, long rows) {

@@ -119,6 +119,7 @@ class GridRowFile : public GridRowSink, public GridRows {
 
  private:
   std::string path_;
+  std::vector<std::string> created_;  // folders the constructor created, innermost first
   int fd_ = -1, rays_ = 0;
   long first_ = 0, rows_ = 0;
   size_t record_ = 0;
