@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
 
 # Build and run-time libraries (Debian 12 package names).
-DEPS_BUILD := cmake g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev libeigen3-dev \
+DEPS_BUILD := cmake ninja-build g++ make pkg-config git libopencv-dev libpcl-dev libvtk9-dev libeigen3-dev \
   libceres-dev libboost-program-options-dev libopenexr-dev libgtest-dev libbenchmark-dev \
   nlohmann-json3-dev libdeflate-dev libspng-dev clang libfuzzer-14-dev \
   librosbag-dev pluginlib-dev librcpputils-dev libament-index-cpp-dev libsqlite3-dev libzstd-dev liblz4-dev libbz2-dev \
@@ -51,8 +51,12 @@ deps-check:
 	@.ci/install-deps $(DEPS_CHECK)
 
 # The benchmarks are built by `make bench` only (the suite does not need them).
+# Ninja when present (`make deps` installs it): it compiles a target's sources while the
+# libraries it links are still being built, where Make's generator waits for them.
+GENERATOR = $(if $(shell command -v ninja 2>/dev/null),-G Ninja,)
+
 $(BUILD)/CMakeCache.txt:
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DPIPESCAN_BUILD_BENCH=OFF
+	cmake -S . -B $(BUILD) $(GENERATOR) -DCMAKE_BUILD_TYPE=Release -DPIPESCAN_BUILD_BENCH=OFF
 
 build: $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j$(JOBS)
@@ -97,10 +101,10 @@ SAN_TOOLS := pipesim gptrain triangulate
 space := $(subst ,, )
 
 $(ASAN_BUILD)/CMakeCache.txt:
-	cmake -S . -B $(ASAN_BUILD) $(SAN_CMAKE)
+	cmake -S . -B $(ASAN_BUILD) $(GENERATOR) $(SAN_CMAKE)
 ifneq ($(FUZZ_BUILD),$(ASAN_BUILD))
 $(FUZZ_BUILD)/CMakeCache.txt:
-	cmake -S . -B $(FUZZ_BUILD) $(SAN_CMAKE) -DPIPESCAN_BUILD_TESTS=OFF
+	cmake -S . -B $(FUZZ_BUILD) $(GENERATOR) $(SAN_CMAKE) -DPIPESCAN_BUILD_TESTS=OFF
 endif
 
 test-asan: deps $(ASAN_BUILD)/CMakeCache.txt
@@ -121,7 +125,7 @@ test-asan-quick: deps $(ASAN_BUILD)/CMakeCache.txt
 # their targets (tests/fuzz/CMakeLists.txt, PIPESCAN_FUZZ_SMOKE). test-asan and fuzz cover all.
 SMOKE_BUILD ?= build-smoke
 $(SMOKE_BUILD)/CMakeCache.txt:
-	cmake -S . -B $(SMOKE_BUILD) $(SAN_CMAKE) -DPIPESCAN_FUZZ_SMOKE=ON -DPIPESCAN_BUILD_TESTS=OFF
+	cmake -S . -B $(SMOKE_BUILD) $(GENERATOR) $(SAN_CMAKE) -DPIPESCAN_FUZZ_SMOKE=ON -DPIPESCAN_BUILD_TESTS=OFF
 sanitize-smoke: deps $(SMOKE_BUILD)/CMakeCache.txt $(BUILD)/CMakeCache.txt
 	cmake --build $(SMOKE_BUILD) -j$(JOBS) --target smoke_unit_tests pipescan_fuzz fuzz_seeds
 	cmake --build $(BUILD) -j$(JOBS) --target $(SAN_TOOLS)

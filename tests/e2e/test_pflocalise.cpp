@@ -73,6 +73,7 @@ std::string run_of(const Variant& v, int seed) {
   return test::cached_simulation(v.name, v.text, "--seed " + std::to_string(seed));
 }
 std::string training_run_of(const Variant& v, int seed) {
+  if (seed == 101 && v.text == field().text) return test::field_training_run();
   if (seed != 101) return test::cached_simulation(v.name + "-train", v.text, "--seed " + std::to_string(seed));
   return test::cached_simulation(v.name + "-train", v.text, "--seed " + std::to_string(seed), {"pipesim", "gptrain"},
                                  [](const std::string& dir) {

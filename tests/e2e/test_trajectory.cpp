@@ -24,15 +24,7 @@ std::string scene_text(const std::string& name) {
 }
 
 // The training run (RFID only, seed 101) with its model in derived/gp.json.
-std::string training_run() {
-  return test::cached_simulation("traj-train", scene_text("field-600-50m-rfid.yml"), "--seed 101 --no-truth-maps",
-                                 {"pipesim", "gptrain"}, [](const std::string& dir) {
-                                   fs::create_directories(dir + "/derived");
-                                   auto r = test::run_tool("gptrain", "-q " + q(dir) + " " + q(dir + "/derived/gp.json"));
-                                   if (r.exit_code != 0) ADD_FAILURE() << "gptrain: " << r.err;
-                                   return r.exit_code == 0;
-                                 });
-}
+std::string training_run() { return test::field_training_run(); }
 
 // A test run (seed 1) with frames only while the left camera is at 39.58-39.72 m: the laser
 // ring, 300 mm ahead, then sweeps 39.88-40.02 m, over the dimple (39.90-39.98 m). IR frames only (the
