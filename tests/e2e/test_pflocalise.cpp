@@ -75,13 +75,7 @@ std::string run_of(const Variant& v, int seed) {
 std::string training_run_of(const Variant& v, int seed) {
   if (seed == 101 && v.text == field().text) return test::field_training_run();
   if (seed != 101) return test::cached_simulation(v.name + "-train", v.text, "--seed " + std::to_string(seed));
-  return test::cached_simulation(v.name + "-train", v.text, "--seed " + std::to_string(seed), {"pipesim", "gptrain"},
-                                 [](const std::string& dir) {
-                                   fs::create_directories(dir + "/derived");
-                                   auto r = test::run_tool("gptrain", "-q '" + dir + "' '" + dir + "/derived/gp.json'");
-                                   if (r.exit_code != 0) ADD_FAILURE() << "gptrain: " << r.err;
-                                   return r.exit_code == 0;
-                                 });
+  return test::trained_run(v.name + "-train", v.text, "--seed " + std::to_string(seed));
 }
 int train_runs() { return std::clamp(env_int("PIPESCAN_PF_TRAIN_RUNS", 1), 1, 5); }
 

@@ -23,9 +23,6 @@ std::string scene_text(const std::string& name) {
   return test::read_file(test::source_dir() + "/samples/scenes/" + name);
 }
 
-// The training run (RFID only, seed 101) with its model in derived/gp.json.
-std::string training_run() { return test::field_training_run(); }
-
 // A test run (seed 1) with frames only while the left camera is at 39.58-39.72 m: the laser
 // ring, 300 mm ahead, then sweeps 39.88-40.02 m, over the dimple (39.90-39.98 m). IR frames only (the
 // placement needs no colour), triangulated once.
@@ -96,7 +93,7 @@ Placed place_dimple(const std::string& dep, const std::string& O, const std::str
 }  // namespace
 
 TEST(Trajectory, DimpleAt40mPlacedByPflocaliseWithinFiveMillimetres) {
-  const std::string train = training_run();
+  const std::string train = test::field_training_run();  // the 50 m run with its model
   ASSERT_FALSE(train.empty());
   const std::string dep = test_run("traj-field-window", scene_text("field-600-50m.yml"));
   ASSERT_FALSE(dep.empty());
@@ -152,7 +149,7 @@ TEST(Trajectory, DimpleAt40mPlacedByRfidslamWithinFifteenMillimetres) {
 // fuseposes and raycast on the trajectory, so the defect table and the report carry RFID-true
 // chainage; a second make does nothing; a missing model is a clear error, not an encoder fallback.
 TEST(Trajectory, DeploymentPipelineWithModelPlacesTheDimpleByRfid) {
-  const std::string train = training_run();
+  const std::string train = test::field_training_run();  // the 50 m run with its model
   ASSERT_FALSE(train.empty());
   const std::string dep = test_run("traj-field-window", scene_text("field-600-50m.yml"));
   ASSERT_FALSE(dep.empty());

@@ -284,14 +284,17 @@ std::string cached_simulation(const std::string& tag, const std::string& scene_t
   });
 }
 
+std::string trained_run(const std::string& tag, const std::string& scene_text, const std::string& args) {
+  return cached_simulation(tag, scene_text, args, {"pipesim", "gptrain"}, [](const std::string& dir) {
+    fs::create_directories(dir + "/derived");
+    auto r = run_tool("gptrain", "-q '" + dir + "' '" + dir + "/derived/gp.json'");
+    if (r.exit_code != 0) ADD_FAILURE() << "gptrain: " << r.err;
+    return r.exit_code == 0;
+  });
+}
+
 std::string field_training_run() {
-  return cached_simulation("field-600-train", read_file(source_dir() + "/samples/scenes/field-600-50m-rfid.yml"),
-                           "--seed 101", {"pipesim", "gptrain"}, [](const std::string& dir) {
-                             fs::create_directories(dir + "/derived");
-                             auto r = run_tool("gptrain", "-q '" + dir + "' '" + dir + "/derived/gp.json'");
-                             if (r.exit_code != 0) ADD_FAILURE() << "gptrain: " << r.err;
-                             return r.exit_code == 0;
-                           });
+  return trained_run("field-600-train", read_file(source_dir() + "/samples/scenes/field-600-50m-rfid.yml"), "--seed 101");
 }
 
 std::string source_dir() { return PIPESCAN_SOURCE_DIR; }

@@ -69,9 +69,11 @@ int csv_col(const CsvTable& t, const std::string& name);
 std::string cached_simulation(const std::string& tag, const std::string& scene_text, const std::string& args,
                               const std::vector<std::string>& tools = {"pipesim"},
                               const std::function<bool(const std::string& dir)>& after = {});
+// A cached simulation with its gptrain model in derived/gp.json (trained once with it).
+std::string trained_run(const std::string& tag, const std::string& scene_text, const std::string& args);
 // The thesis's 50 m field run (samples/scenes/field-600-50m-rfid.yml, RFID only, seed 101) with
-// its gptrain model in derived/gp.json: the trained model the pflocalise and trajectory tests
-// share (one training, ~25 s of CPU, per build tree).
+// its model: the trained run the pflocalise and trajectory tests share (one training, ~25 s of
+// CPU, per build tree).
 std::string field_training_run();
 
 // $PIPESCAN_RENDER_CACHE_DIR when set, else build/tests/render-cache.

@@ -433,7 +433,7 @@ TEST(HeatmapVtk, StreamedFileIsVtksByteForByte) {
     if (holes) unset(g, 3, 5), unset(g, 650, 0), g.pipe_id = "<b>\"x\"&</b>";
     for (const auto& [part, reference] : std::vector<std::pair<map::ExportPart, std::string>>{
              {{}, "ring"}, {{260, 600, "section 2/3: chainage 3.300 - 5.000 m"}, "nominal"}}) {
-      map::write_vtk(g, t.file("vtk.vtk"), reference, part);
+      map::write_vtk_by_vtk(g, t.file("vtk.vtk"), reference, part);
       map::write_vtk(map::WholeGrid(g), t.file("ours.vtk"), reference, part);
       const std::string a = read_file(t.file("vtk.vtk")), b = read_file(t.file("ours.vtk"));
       EXPECT_GT(a.size(), 100000u);

@@ -502,11 +502,14 @@ double coverage_fraction(const Grid& g, double min_confidence) {
   const long total = long(g.rows()) * g.rays;
   if (total <= 0) return 0;
   long covered = 0;
-  for (int i = 0; i < g.rows(); ++i) {
-    const float *r = g.radius_mm[i], *c = g.confidence[i];
-    for (int j = 0; j < g.rays; ++j) covered += std::isfinite(r[j]) && c[j] >= min_confidence;
-  }
+  for (int i = 0; i < g.rows(); ++i) covered += covered_cells(g.radius_mm[i], g.confidence[i], g.rays, min_confidence);
   return double(covered) / double(total);
+}
+
+long covered_cells(const float* r, const float* c, int rays, double min_confidence) {
+  long n = 0;
+  for (int j = 0; j < rays; ++j) n += std::isfinite(r[j]) && c[j] >= min_confidence;
+  return n;
 }
 
 std::string coverage_definition(double min_confidence) {

@@ -398,10 +398,9 @@ std::vector<SheetOutline> read_outlines(const std::string& path) {
 namespace {
 // One cloud_heat.ply, mesh.ply and pipe.vtk over the whole grid (a run that is not sectioned),
 // each with its progress over the grid's rows.
-void write_single_exports(const GridRows& rows_in, const std::string& out_dir, double range, const HeatmapOptions& opt,
+void write_single_exports(const GridRows& g, const std::string& out_dir, double range, const HeatmapOptions& opt,
                           HeatmapResult& res) {
   // Whole-pipe files, each written a block of rows at a time.
-  const GridRows& g = rows_in;
   const size_t rows = size_t(g.rows());
   if (!opt.no_ply) {
     log::Progress pc("cloud_heat.ply", rows, "rows");
@@ -446,10 +445,8 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
   const double range = opt.range_mm > 0 ? opt.range_mm : st.range_mm(opt.range_percentile);
   HeatmapResult res;
   nlohmann::json& s = res.summary;
-  // The extremes over the confident cells; the low-confidence cells' apart (what was read there).
-  const double dmin = st.dmin, dmax = st.dmax, lmin = st.lmin, lmax = st.lmax;
-  const long low_cells = st.low_cells;
   const long total_cells = long(rows.rows()) * g.rays;
+  // The extremes over the confident cells; the low-confidence cells' apart (what was read there).
   s = {{"rows", rows.rows()},
        {"rays", g.rays},
        {"chainage0_m", g.chainage0_m},
@@ -462,10 +459,10 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
        {"reference", opt.grid.reference},
        {"reference_radius_mm", g.reference_radius_mm},
        {"nominal_radius_mm", g.nominal_radius_mm},
-       {"deviation_min_mm", dmin},
-       {"deviation_max_mm", dmax},
+       {"deviation_min_mm", st.dmin},
+       {"deviation_max_mm", st.dmax},
        {"min_confidence", opt.min_confidence},
-       {"low_confidence_cells", low_cells},
+       {"low_confidence_cells", st.low_cells},
        {"coverage_pct", 100 * (total_cells > 0 ? double(st.covered) / double(total_cells) : 0)},
        {"coverage_definition", coverage_definition(opt.min_confidence)},
        {"range_mm", range},
@@ -476,13 +473,13 @@ HeatmapResult run_heatmap(const std::string& deployment, const std::string& ring
     for (const SheetOutline& o : opt.outlines) ids.push_back(o.id);
     s["outlined_defect_ids"] = ids;
   }
-  if (low_cells) {
-    s["low_confidence_deviation_min_mm"] = lmin;
-    s["low_confidence_deviation_max_mm"] = lmax;
+  if (st.low_cells) {
+    s["low_confidence_deviation_min_mm"] = st.lmin;
+    s["low_confidence_deviation_max_mm"] = st.lmax;
   }
   log::info("colour range +-" + io::format_double(range) + " mm" + (opt.range_mm > 0 ? "" : " (" + io::format_double(opt.range_percentile) + "th percentile of |deviation|)") +
-            "; deviation " + io::format_fixed(dmin, 2) + " .. " + io::format_fixed(dmax, 2) + " mm over cells of confidence >= " +
-            io::format_double(opt.min_confidence) + "; " + std::to_string(low_cells) + " low-confidence cells (hatched)");
+            "; deviation " + io::format_fixed(st.dmin, 2) + " .. " + io::format_fixed(st.dmax, 2) + " mm over cells of confidence >= " +
+            io::format_double(opt.min_confidence) + "; " + std::to_string(st.low_cells) + " low-confidence cells (hatched)");
   const std::string hdir = out_dir + "/heatmap";
   if (!opt.no_png) {
     auto sheets = write_sheets(rows, hdir, range, opt);

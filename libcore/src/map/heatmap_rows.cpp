@@ -51,8 +51,8 @@ CellStats::CellStats(double min_conf)
     : min_confidence(min_conf), hist(kBins, 0), dmin(INFINITY), dmax(-INFINITY), lmin(INFINITY), lmax(-INFINITY) {}
 
 void CellStats::add_row(const float* r, const float* d, const float* c, int rays) {
+  covered += covered_cells(r, c, rays, min_confidence);
   for (int j = 0; j < rays; ++j) {
-    covered += std::isfinite(r[j]) && c[j] >= min_confidence;
     const double v = d[j];
     if (!std::isfinite(v)) continue;
     if (c[j] >= min_confidence) {

@@ -1,5 +1,6 @@
-// pipe.vtk for ParaView: the grid as a VTK structured grid (the only translation unit with VTK
-// headers: they are slow to compile). Points: rows x (rays + 1), the first clock column repeated
+// The grid as VTK's own writer writes it: the reference for pipescan's streamed writer
+// (vtk_legacy.cpp, the one the tools use); the only translation unit with VTK headers (they are
+// slow to compile). Points: rows x (rays + 1), the first clock column repeated
 // at the end so the tube closes at the seam; cells without data are blanked (vtkGhostType).
 #include <vtkFloatArray.h>
 #include <vtkNew.h>
@@ -19,7 +20,7 @@
 
 namespace pipescan::map {
 
-void write_vtk(const Grid& g, const std::string& path, const std::string& reference, const ExportPart& part) {
+void write_vtk_by_vtk(const Grid& g, const std::string& path, const std::string& reference, const ExportPart& part) {
   const int row0 = std::clamp(part.row_begin, 0, g.rows());
   const int row1 = part.row_end < 0 ? g.rows() : std::clamp(part.row_end, row0, g.rows());
   if (row1 - row0 < 1 || g.rays < 2) throw DataError(path, "a non-empty grid");

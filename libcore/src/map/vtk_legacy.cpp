@@ -53,6 +53,10 @@ enum class Array { Points, Deviation, Radius, Confidence, Rgb, Ghost };
 
 }  // namespace
 
+void write_vtk(const Grid& g, const std::string& path, const std::string& reference, const ExportPart& part) {
+  write_vtk(WholeGrid(g), path, reference, part);
+}
+
 void write_vtk(const GridRows& rows, const std::string& path, const std::string& reference, const ExportPart& part) {
   const Grid& h = rows.header();
   const int row0 = std::clamp(part.row_begin, 0, rows.rows());

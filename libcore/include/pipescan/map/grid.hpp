@@ -83,6 +83,8 @@ constexpr double kMinConfidence = 0.3;
 // the first to the last with data, every clock) that hold data (measured, or interpolated between
 // rings at most --max-gap-mm apart) of confidence >= min_confidence. 0 for an empty grid.
 double coverage_fraction(const Grid& grid, double min_confidence);
+// One row's covered cells (coverage_fraction's count): a radius and confidence >= min_confidence.
+long covered_cells(const float* radius_mm, const float* confidence, int rays, double min_confidence);
 // A one-line statement of that definition, for reports and sidecars.
 std::string coverage_definition(double min_confidence);
 

@@ -170,12 +170,14 @@ size_t write_mesh_ply(const Grid& grid, const std::string& path, const std::stri
                       double range_mm = 0, const ExportPart& part = {});
 size_t write_mesh_ply(const GridRows& grid, const std::string& path, const std::string& colour = "camera",
                       double range_mm = 0, const ExportPart& part = {});
-// libcore/src/map/vtk_export.cpp (the one translation unit with VTK headers). Memory: VTK's copy
-// of the part's rows (about 28 bytes per point).
+// The legacy binary VTK structured grid, written by pipescan from a block of rows at a time
+// (libcore/src/map/vtk_legacy.cpp): heatmap's pipe.vtk files and align-scans' difference.vtk.
 void write_vtk(const Grid& grid, const std::string& path, const std::string& reference, const ExportPart& part = {});
-// The same file (byte for byte) written by pipescan from a block of rows at a time, without
-// VTK's copy (libcore/src/map/vtk_legacy.cpp): heatmap's pipe.vtk files.
 void write_vtk(const GridRows& grid, const std::string& path, const std::string& reference, const ExportPart& part = {});
+// The same file as vtkStructuredGridWriter writes it (libcore/src/map/vtk_export.cpp, the one
+// translation unit with VTK headers; memory: VTK's copy of the part, ~28 bytes per point): the
+// reference HeatmapVtk.StreamedFileIsVtksByteForByte holds write_vtk to.
+void write_vtk_by_vtk(const Grid& grid, const std::string& path, const std::string& reference, const ExportPart& part = {});
 
 // ---- long pipes (libcore/src/map/heatmap_sections.cpp)
 // A section: the grid's rows [row_begin, row_end) whose chainage falls in [from, to), the
