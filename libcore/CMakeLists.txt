@@ -81,7 +81,7 @@ target_link_libraries(pipescan_core PRIVATE rosbag rosbag_storage roscpp_seriali
 # Unity build (docs/benchmarks.md, the test suite): libcore's sources compiled in batches, so
 # the OpenCV/Eigen/Boost headers most of them include are parsed once a batch instead of once
 # a source. The sources with their own include paths or definitions stay apart.
-option(PIPESCAN_UNITY "Compile libcore in unity batches (faster cold builds)" ON)
+option(PIPESCAN_UNITY "Compile libcore and the test binaries in unity batches (faster cold builds)" ON)
 if(PIPESCAN_UNITY)
   set_target_properties(pipescan_core PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
   # GCC warns of a class using an anonymous-namespace type as if the class were in a header

@@ -60,8 +60,23 @@ add_library(pipescan_test_pch OBJECT ${CMAKE_SOURCE_DIR}/cmake/pch_host.cpp)
 target_link_libraries(pipescan_test_pch PRIVATE pipescan_test_support)
 target_precompile_headers(pipescan_test_pch PRIVATE ${pipescan_test_pch})
 
+# The test binaries compile in unity batches (with PIPESCAN_UNITY, as libcore): the sources
+# share GoogleTest's, json's and the standard library's template instantiations, which are most
+# of a test source's compile time. Each source keeps its own names in
+# `namespace { namespace PIPESCAN_TEST_UNIT {` (a per-source identifier in a batch, empty
+# otherwise), so helpers of the same name in two sources do not clash.
+function(pipescan_test_batches target)
+  if(PIPESCAN_UNITY)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8
+      UNITY_BUILD_UNIQUE_ID PIPESCAN_TEST_UNIT)
+  else()
+    target_compile_definitions(${target} PRIVATE PIPESCAN_TEST_UNIT=)
+  endif()
+endfunction()
+
 file(GLOB unit_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
 add_executable(unit_tests ${unit_sources})
+pipescan_test_batches(unit_tests)
 target_precompile_headers(unit_tests REUSE_FROM pipescan_test_pch)
 # libdeflate: test_png.cpp makes hand-filtered PNGs with it.
 target_link_libraries(unit_tests PRIVATE pipescan_test_support PkgConfig::LIBDEFLATE)
@@ -71,6 +86,7 @@ pipescan_add_suites(unit_tests unit "${unit_sources}")
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp)
 if(cli_sources)
   add_executable(cli_tests ${cli_sources})
+  pipescan_test_batches(cli_tests)
   target_link_libraries(cli_tests PRIVATE pipescan_test_support)
   target_precompile_headers(cli_tests REUSE_FROM pipescan_test_pch)
   foreach(tool ${tool_dirs})
@@ -84,6 +100,7 @@ endif()
 file(GLOB e2e_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_*.cpp)
 if(e2e_sources)
   add_executable(e2e_tests ${e2e_sources})
+  pipescan_test_batches(e2e_tests)
   target_link_libraries(e2e_tests PRIVATE pipescan_test_support)
   target_precompile_headers(e2e_tests REUSE_FROM pipescan_test_pch)
   # The tools must be built before the end-to-end tests run them.

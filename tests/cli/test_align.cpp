@@ -15,6 +15,8 @@
 #include "align_scans_fixture.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -111,3 +113,5 @@ TEST(AlignCli, ReportIsSelfContainedEscapedAndRenders) {
     }
   EXPECT_GT(blue, 300);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -20,6 +20,8 @@
 #include "pipescan/sim/render.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -337,3 +339,5 @@ TEST(BoundsCli, CheckdeployRefusesAPngHeaderOfAnotherSizeBeforeDecoding) {
   EXPECT_EQ(last_line(t.err), "triangulate: error: " + dep +
                                   "/frames/left/000000.png: an image of 320x180 (the calibration's size), got 60000x60000");
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

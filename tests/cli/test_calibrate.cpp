@@ -13,6 +13,8 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -244,3 +246,5 @@ TEST(Calibrate, PipesimCheckerboardRoundTrip) {
   EXPECT_NEAR(cv::norm(c.T), cv::norm(truth.T), 0.5);
   EXPECT_EQ(c.rgb_width, truth.rgb_width);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -7,6 +7,8 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -156,3 +158,5 @@ TEST(CheckDeploy, InputIsNotModified) {
 
 // gtest prints parameters as raw bytes otherwise.
 void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -9,6 +9,8 @@
 #include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -102,3 +104,5 @@ TEST(DefectsTool, BadOptionsAreUsageErrors) {
   }
   EXPECT_FALSE(fs::exists(t.file("out/defects.json")));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

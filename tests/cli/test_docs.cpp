@@ -8,6 +8,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -36,3 +38,5 @@ TEST(Docs, ToolsMdCoversEveryToolAndOption) {
   }
   EXPECT_GE(tools, 1u);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

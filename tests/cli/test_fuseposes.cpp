@@ -10,6 +10,8 @@
 #include "pipescan/deploy/poses.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -115,3 +117,5 @@ TEST(FuseposesCli, BadInputIsAClearErrorAndNoOutput) {
   EXPECT_EQ(test::run_tool("fuseposes", "--dt-s 0 '" + d + "' '" + out + "'").exit_code, 2);
   EXPECT_EQ(test::run_tool("fuseposes", "'" + d + "'").exit_code, 2);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -12,6 +12,8 @@
 #include "pipescan/rfid/gp_model.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::read_file;
@@ -199,3 +201,5 @@ TEST(GptrainCli, BadInput) {
   // Usage: no output given.
   EXPECT_EQ(run_tool("gptrain", q(r1)).exit_code, 2);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

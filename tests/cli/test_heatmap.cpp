@@ -24,6 +24,8 @@
 #include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::read_file;
@@ -395,3 +397,5 @@ TEST(HeatmapTool, UsageErrorsExitTwo) {
   for (const char* o : {"--step-mm", "--max-gap-mm", "--reference", "--range-mm", "--sheet-length-m", "--no-ply", "--no-vtk"})
     EXPECT_NE(h.out.find(o), std::string::npos) << o;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -15,6 +15,8 @@
 #include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::read_file;
@@ -268,3 +270,5 @@ TEST(HeatmapSections, VtkSectionsAndOverviewReadBackInPythonVtk) {
   EXPECT_EQ(dims(run.sect + "/sections/pipe_004.vtk"), std::to_string(kRays + 1) + " 201 1\n");
   EXPECT_EQ(dims(run.sect + "/pipe.vtk"), std::to_string(kRays + 1) + " 3001 1\n");  // 10 mm x 4 deg: one cell a block
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -17,6 +17,8 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -353,3 +355,5 @@ TEST(IngestCli, BadInputIsRefusedWithoutPublishing) {
 
   EXPECT_FALSE(fs::exists(d.file("out")));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -13,6 +13,8 @@
 #include "pipescan/io/png.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -233,3 +235,5 @@ TEST(LaserCalibrateTube, TubeImagesGiveTheRenderedPlane) {
                                            " --laser-surface cone " + q(dep + "/frames/left") + " " + q(tmp.file("c.yml")));
   EXPECT_EQ(c.exit_code, 2) << c.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

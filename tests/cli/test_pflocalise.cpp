@@ -11,6 +11,8 @@
 #include "pipescan/deploy/poses.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -279,3 +281,5 @@ TEST(PflocaliseCli, TagMapMovesTheModelAndBadMapsFail) {
                                        "/truth/tags.csv'");
   EXPECT_EQ(r.exit_code, 2) << r.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

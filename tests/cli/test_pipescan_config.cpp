@@ -11,6 +11,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -242,3 +244,5 @@ TEST(PipescanConfig, PflocaliseChecksTheModelsPipeId) {
   EXPECT_NE(g.err.find("lab2/deployment.yml: pipe_id 'LAB-RFID-5M' like the first training run"), std::string::npos)
       << g.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

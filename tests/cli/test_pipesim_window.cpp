@@ -9,6 +9,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -95,3 +97,5 @@ TEST(PipesimWindow, FramesOnlyInsideTheChainageWindow) {
                                            q(d.file("bad")));
   EXPECT_EQ(bad.exit_code, 2) << bad.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -16,6 +16,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -116,3 +118,5 @@ TEST(RenderCache, ASharedEntryChangedByATestIsReported) {
   test::write_file(d + "/extra.txt", "");
   EXPECT_NONFATAL_FAILURE(test::cached_simulation("a", kScene, "--no-frames --seed 4"), "was changed after it was published");
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -19,6 +19,8 @@
 #include "pipescan/report/summary.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::read_file;
@@ -522,3 +524,5 @@ TEST(ReportCli, PdfDefectTableHasThePacpColumn) {
   for (const char* s : {"PACP code", "DFBR", "not coded", "outward dimple", "certified coder"})
     EXPECT_NE(all.find(s), std::string::npos) << s << "\n" << all;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

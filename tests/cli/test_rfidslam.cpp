@@ -10,6 +10,8 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -137,3 +139,5 @@ TEST(RfidSlamCli, HandoverModel) {
   r = test::run_tool("pflocalise", d.file("field") + " " + d.file("h.json") + " " + d.file("pf.csv"));
   EXPECT_EQ(r.exit_code, 0) << r.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

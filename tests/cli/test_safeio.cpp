@@ -21,6 +21,8 @@
 #include "pipescan/sim/render.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -413,3 +415,5 @@ TEST(SafePipelines, MakefilesRefuseNamesTheyCannotCarry) {
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("pipeline: checkdeploy -> " + dep + "/derived/checkdeploy.txt"), std::string::npos) << r.out;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -9,6 +9,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::run_shell;
@@ -146,3 +148,5 @@ TEST(SubmitCli, PairsFromThePipescanYmlCompareList) {
   EXPECT_EQ(p.exit_code, 1);
   EXPECT_NE(p.err.find("unknown key 'compare[0].after' (expected one of: pre, post)"), std::string::npos) << p.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

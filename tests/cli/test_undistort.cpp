@@ -22,6 +22,8 @@
 #include "pipescan/sim/render.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -424,3 +426,5 @@ TEST(Undistort, PipelineTargetRectifiedIsOptional) {
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_EQ(r.out.find("pipeline: undistort"), std::string::npos) << r.out;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

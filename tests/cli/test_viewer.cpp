@@ -17,6 +17,8 @@
 #include "pipescan/view/view_data.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::read_file;
@@ -399,3 +401,5 @@ TEST(ViewerCli, KeysAndFlyModeInChromium) {
   EXPECT_EQ(st[15].value("chainage", ""), st[14].value("chainage", ""));
   EXPECT_EQ(st[15].value("errors", ""), "0") << st[15].value("error-text", "");
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -14,6 +14,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -272,3 +274,5 @@ TEST(AlignE2E, PrePostWithPfPoses) {
   EXPECT_LE(inner, 2 * j["transform"]["axial_sigma_mm"].get<double>());
   EXPECT_LE(th, 0.5);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

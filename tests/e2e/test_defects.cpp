@@ -17,6 +17,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -239,3 +241,5 @@ TEST(DefectsE2E, CleanOvalPipeNoDefectsAndOvality) {
   EXPECT_EQ(std::stoi(pm[1][2]), int(ov.size() - 1));
   EXPECT_NEAR(num(pm, 1, "ovality_astm_f1216_pct_mean"), astm, 0.1);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -18,6 +18,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -122,3 +124,5 @@ TEST(HeatmapE2E, LabPlatesAppearAtTheirChainageClockAndHeight) {
   }
   EXPECT_GE(checked, 2u);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

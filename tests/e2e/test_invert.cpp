@@ -16,6 +16,8 @@
 #include "pipescan/profile/invert.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -239,3 +241,5 @@ TEST(InvertE2E, NoDefectInTheWaterOvalityAsDryAndADefectWithoutTheDetection) {
   const test::CsvTable kr = test::read_csv(tmp.file("kept/rings/rings.csv"));
   EXPECT_GT(num(kr, 1, "ovality_pct"), 2.0) << "the water's chord did not show in the ovality";
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

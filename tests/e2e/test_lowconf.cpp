@@ -17,6 +17,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -118,3 +120,5 @@ TEST(LowConfidenceE2E, BlackPlateHatchedListedAndKeptOutOfTheSummary) {
               coverage, def["coverage_pct"].get<double>(), heat["low_confidence_cells"].get<long>(),
               heat["deviation_min_mm"].get<double>(), heat["deviation_max_mm"].get<double>(), m[0].str().c_str());
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -13,6 +13,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -134,3 +136,5 @@ TEST(MonoE2E, LaserSurfaceThatMissesThePipeIsRefused) {
   EXPECT_NE(g.err.find("meet it at less than 89.0 deg (--min-grazing-deg)"), std::string::npos) << g.err;
   EXPECT_FALSE(fs::exists(tmp.file("g.ply")));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

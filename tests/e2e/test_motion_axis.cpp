@@ -18,6 +18,8 @@
 #include "pipescan/sim/world.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -365,3 +367,5 @@ TEST(TiltOvality, WithoutColourFramesTheOvalityIsARange) {
   const nlohmann::json wide = raycast_summary(dep, tmp.file("wide"), "--max-tilt-deg 12");
   EXPECT_DOUBLE_EQ(wide["tilt_ovality_ambiguity"]["ovality_pct_range"][0].get<double>(), 0.0);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

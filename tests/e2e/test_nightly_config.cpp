@@ -16,6 +16,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -187,3 +189,5 @@ TEST(NightlyConfig, RfidStepsRunOnceRedoOnANewModelAndRefuseBadModels) {
   EXPECT_NE(r.err.find("frames.csv:"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("cut.csv's span"), std::string::npos) << r.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

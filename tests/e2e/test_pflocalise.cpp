@@ -31,6 +31,8 @@
 #include "pipescan/plot/chart.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -423,3 +425,5 @@ TEST(PflocaliseE2E, ShortCutsOfPipe600) {
     EXPECT_LT(w, 0.3 * wb);
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

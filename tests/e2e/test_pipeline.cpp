@@ -18,6 +18,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::read_file;
@@ -311,3 +313,5 @@ TEST(Pipeline, SheetsOutlineTheDefects) {
   EXPECT_GT(differing, 100u);
   std::cout << ids.size() << " defect(s) outlined; " << differing << " pixels differ from the sheet without them\n";
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

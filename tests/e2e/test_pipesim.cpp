@@ -10,6 +10,8 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -177,3 +179,5 @@ TEST(Pipesim, BadScenesAndOptionsFailClearly) {
   for (const char* o : {"--seed", "--stage", "--frames-max", "--no-frames", "--threads", "--force", "--fps"})
     EXPECT_NE(h.out.find(o), std::string::npos) << o;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

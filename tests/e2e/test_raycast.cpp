@@ -17,6 +17,8 @@
 #include "pipescan/io/ply.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -396,3 +398,5 @@ TEST(Raycast, ColourStripeEdgesWithinTwoMillimetres) {
     else EXPECT_LT(a.back(), 2.0);
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

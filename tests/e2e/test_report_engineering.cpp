@@ -18,6 +18,8 @@
 #include "pipescan/report/engineering.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -212,3 +214,5 @@ TEST(ReportStillE2E, TiltedRunsStillOutlinesThePaintedDefect) {
   EXPECT_LT(inside_flat, inside / 2);
   EXPECT_GT(offset_flat, 3 * offset);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -13,6 +13,8 @@
 #include "pipescan/deploy/poses.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -130,3 +132,5 @@ TEST(RfidSlamE2E, TurnedAroundRobotIsAnErrorNotAWrongMap) {
   EXPECT_FALSE(std::filesystem::exists(d.file("poses.csv")));
   EXPECT_FALSE(std::filesystem::exists(d.file("tags.csv")));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

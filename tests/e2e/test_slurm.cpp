@@ -18,6 +18,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::read_file;
@@ -243,3 +245,5 @@ TEST(SlurmE2E, ArrayMatchesNightlyReportsBrokenResubmitsAndRerunsKilledTasks) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("bad-pairs:1: expected"), std::string::npos) << r.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

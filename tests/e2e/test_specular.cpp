@@ -18,6 +18,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -219,3 +221,5 @@ TEST(SpecularE2E, GlossyFilmsFalseLineNotSizedAsWall) {
   }
   EXPECT_TRUE(plate_flagged) << dj["unmeasured"].dump();
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

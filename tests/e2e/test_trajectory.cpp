@@ -12,6 +12,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -185,3 +187,5 @@ TEST(Trajectory, DeploymentPipelineWithModelPlacesTheDimpleByRfid) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("no such file (the RFID measurement model"), std::string::npos) << r.err;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

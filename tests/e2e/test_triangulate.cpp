@@ -23,6 +23,8 @@
 #include "pipescan/sim/world.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -412,3 +414,5 @@ TEST(Triangulate, BadInputIsRefusedOrSkippedClearly) {
     EXPECT_NE(r.err.find("calib/stereo.yml"), std::string::npos) << r.err;
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

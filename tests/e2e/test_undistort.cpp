@@ -25,6 +25,8 @@
 #include "pipescan/profile/stereo.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -344,3 +346,5 @@ TEST(UndistortE2E, LaserRingTangentRowsAgreeInTheRectifiedPair) {
   EXPECT_LT(b.max, 0.3);
   EXPECT_LT(c.max, 0.3);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

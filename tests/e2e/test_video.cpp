@@ -16,6 +16,8 @@
 
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -201,3 +203,5 @@ TEST(VideoE2E, VideoWithoutDistanceSourceOrWithoutReadableOverlayIsRefused) {
   EXPECT_NE(wall.err.find("frames read a plausible distance (at least half needed"), std::string::npos) << wall.err;
   EXPECT_FALSE(fs::exists(tmp.file("b")));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

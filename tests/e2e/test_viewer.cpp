@@ -20,6 +20,8 @@
 #include "pipescan/io/png.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 using test::read_csv;
@@ -278,3 +280,5 @@ TEST(ViewerE2E, PipelineTargetWithRgbAndIrFrames) {
   EXPECT_EQ(b.state.count("pose-source") ? b.state.at("pose-source") : "", "encoder (fuseposes trajectory)");
   EXPECT_GT(num(b.state, "gl-variance"), 20);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

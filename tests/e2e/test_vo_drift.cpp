@@ -16,6 +16,8 @@
 #include "pipescan/profile/motion_travel.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -148,3 +150,5 @@ TEST(VoDrift, TexturePoorStretchIsAGapNotAWrongTravel) {
   EXPECT_TRUE(fs.contains("vo_skipped")) << fs.dump();
   EXPECT_TRUE(fs["sources"].empty()) << fs.dump();
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

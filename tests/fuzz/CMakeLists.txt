@@ -39,7 +39,7 @@ if(PIPESCAN_FUZZ_SMOKE)
   add_executable(smoke_unit_tests ${smoke_test_sources})
   target_include_directories(smoke_unit_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
   target_link_libraries(smoke_unit_tests PRIVATE pipescan_smoke_core GTest::gtest_main PkgConfig::LIBDEFLATE)
-  target_compile_definitions(smoke_unit_tests PRIVATE
+  target_compile_definitions(smoke_unit_tests PRIVATE PIPESCAN_TEST_UNIT=
     PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
     PIPESCAN_RENDER_CACHE_DIR="${CMAKE_BINARY_DIR}/tests/render-cache")
   set_target_properties(smoke_unit_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

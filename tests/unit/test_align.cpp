@@ -14,6 +14,8 @@
 #include "align_scans_fixture.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 using namespace pipescan::test::align_scans;
@@ -232,3 +234,5 @@ TEST(Align, WindowsFollowAStretchedPoseSource) {
   EXPECT_LE(std::abs(j["transform"]["axial_shift_mm"].get<double>() - sum / n), 2 * sigma);
   EXPECT_LT(sigma, 6.0);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -14,6 +14,8 @@
 #include "pipescan/io/atomic_file.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -288,3 +290,5 @@ TEST(AtomicFile, RemovesTheStaleTempFilesOfItsTarget) {
   io::write_atomically(tmp.file("other.csv"), [](const std::string& t) { test::write_file(t, "y"); });
   EXPECT_FALSE(fs::exists(other));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

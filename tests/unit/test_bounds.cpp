@@ -28,6 +28,8 @@
 #include "pipescan/sim/scene.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -361,3 +363,5 @@ TEST(DiameterBounds, MedianAndBanner) {
       << b;
   EXPECT_NE(report::diameter_banner_html(694, 445, 3).find("+56.0 %"), std::string::npos);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -13,6 +13,8 @@
 #include "pipescan/sim/render.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -105,3 +107,5 @@ TEST(CheckerboardSim, CalibrateRecoversTheRenderingRig) {
   EXPECT_LT(cv::norm(c.T3 - rig.T3), 1.0);
   EXPECT_EQ(c.rgb_width, rig.rgb_width);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -7,6 +7,8 @@
 
 #include "pipescan/profile/circle_fit.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan::profile;
 
 namespace {
@@ -285,3 +287,5 @@ TEST(CircleFit, OtsuLevelIsOpenCvsOtsu) {
     EXPECT_EQ(otsu_level(imgs[i]), cvl) << i;
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -15,6 +15,8 @@
 #include "pipescan/io/csv.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using pipescan::io::CsvReader;
 using pipescan::io::CsvWriter;
 using pipescan::io::format_double;
@@ -479,3 +481,5 @@ TEST(CsvText, SameBytesAsRowAndChecked) {
   r2.integer(1);
   EXPECT_THROW(r2.end_row(), std::invalid_argument);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -6,6 +6,8 @@
 #include "pipescan/report/defect_coding.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using report::CodingContext;
 using report::DefectRow;
@@ -86,3 +88,5 @@ TEST(DefectCoding, ContextFromTheDeploymentAndTheCsv) {
   EXPECT_EQ(csv[1][size_t(test::csv_col(csv, "code"))], "");
   EXPECT_FALSE(csv[1][size_t(test::csv_col(csv, "note"))].empty());
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

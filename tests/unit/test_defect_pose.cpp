@@ -6,6 +6,8 @@
 #include "pipescan/map/defect_pose.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -47,3 +49,5 @@ TEST(DefectPose, NoPoseColumnsNothingToAdd) {
   EXPECT_FALSE(p.has_std || p.has_encoder);
   EXPECT_TRUE(std::isnan(p.rows[0].encoder_chainage_m));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

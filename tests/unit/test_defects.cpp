@@ -18,6 +18,8 @@
 #include "defect_test_grids.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using map::Defect;
 using map::DefectOptions;
@@ -824,3 +826,5 @@ TEST(Defects, RidgeBetweenRingsPeakFromTheFlanksFit) {
     if (profile == "triangle") EXPECT_EQ(modelled, n) << "rings " << k.spacing;
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -16,6 +16,8 @@
 #include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::test_grids;
 using map::Defect;
@@ -267,3 +269,5 @@ TEST(Defects, ShortStretchEndsMakeNoDefectAndAPlateAtAnEndIsSized) {
   std::printf("12-ring stretches tilted 0.3-7.2 deg, 3 seeds each: %d false defects at the ends; a 6 mm plate at the "
               "last ring within %.3f mm\n", ends, worst_plate);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

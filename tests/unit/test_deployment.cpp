@@ -13,7 +13,7 @@
 namespace fs = std::filesystem;
 
 namespace pipescan::deploy {
-namespace {
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
 
 using test::TempDir;
 using test::data_error;
@@ -194,5 +194,5 @@ TEST(DeploymentFolder, LoadersReadThroughTheValidatingReaders) {
   EXPECT_EQ(data_error([&] { d.meta(); }), d.path(Part::Meta) + ": missing key 'stage'");
 }
 
-}  // namespace
+}}  // namespace PIPESCAN_TEST_UNIT
 }  // namespace pipescan::deploy

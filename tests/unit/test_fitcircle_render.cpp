@@ -13,6 +13,8 @@
 #include "pipescan/profile/fitcircle.hpp"
 #include "pipescan/sim/render.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -105,3 +107,5 @@ TEST(FitcircleRendered, DtAndPointFitBeatHoughOnRingsWithDefects) {
   EXPECT_LT(worst_pts, 0.5);
   EXPECT_TRUE(hough_fail > 0 || worst_hough > 1.0) << "Hough worst " << worst_hough;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

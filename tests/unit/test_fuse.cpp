@@ -9,6 +9,8 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/traj/fuse.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -214,3 +216,5 @@ TEST(Fuse, BadInputIsRefusedWithTheFileNamed) {
   EXPECT_NE(msg(encoder_track(), {empty}).find("slam.csv"), std::string::npos);
   EXPECT_NE(msg({{0, 1, 0}}, {}).find("at least two rows"), std::string::npos);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -17,6 +17,8 @@
 #include "pipescan/sim/scene.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -143,3 +145,5 @@ TEST(FuzzFindings, PlyElementWithoutPropertiesIsSkipped) {
   ASSERT_EQ(d.xyz.size(), 1u);
   EXPECT_EQ(d.xyz[0][2], 3.0f);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -9,7 +9,10 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/rfid/gp.hpp"
 #include "pipescan/rfid/gp_model.hpp"
+#include "pipescan/rfid/gp_phase.hpp"
 #include "test_support.hpp"
+
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
 
 using namespace pipescan;
 using namespace pipescan::rfid;
@@ -246,8 +249,6 @@ TEST(GpModel, RejectsOtherFormatsAndVersions) {
             p + ": a JSON object (a pipescan-rfid-gp-model file written by gptrain)");
 }
 
-#include "pipescan/rfid/gp_phase.hpp"
-
 TEST(GpPhase, RecoversTheDemodulationAndPredictsHeldOutReads) {
   // Reads every ~2.5 cm on both sides of a tag, carriers hopping over 50 channels, phase built
   // from the model the map assumes plus a slow residual and 0.1 rad noise.
@@ -347,3 +348,5 @@ TEST(GpModel, MovedOntoTagsShiftsEveryChainageAndDropsTheUnlisted) {
   EXPECT_EQ(j["provenance"]["moved_onto_tags"], "tags.csv");
   EXPECT_EQ(m.moved_onto_tags({{"E7777", 1.0}}, "none").channel_count(), 0);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

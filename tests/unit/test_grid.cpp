@@ -16,6 +16,8 @@
 #include "pipescan/map/synthetic.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using pipescan::test::read_file;
 using pipescan::test::TempDir;
@@ -436,3 +438,5 @@ TEST(HeatmapGrid, StreamedRowsArriveWhileReadingInOrderAndMatchLoadGrid) {
       }
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

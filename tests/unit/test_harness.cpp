@@ -13,6 +13,8 @@
 #include "pipescan/io/atomic_file.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 namespace fs = std::filesystem;
 
@@ -362,3 +364,5 @@ TEST(Progress, SummaryCountsSkipsByReason) {
   EXPECT_EQ(s.rfind("render: 5 frames, 2 skipped: size mismatch (1), unreadable image (1) in ", 0), 0u) << s;
   EXPECT_EQ(p.skipped(), 2u);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

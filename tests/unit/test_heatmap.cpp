@@ -22,6 +22,8 @@
 #include "pipescan/map/heatmap.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using pipescan::test::read_file;
 using pipescan::test::TempDir;
@@ -442,3 +444,5 @@ TEST(HeatmapVtk, StreamedFileIsVtksByteForByte) {
     }
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

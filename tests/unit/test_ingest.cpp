@@ -13,6 +13,8 @@
 #include "pipescan/ingest/topics.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::ingest;
 
@@ -265,3 +267,5 @@ TEST(IngestMessage, MutatedMessagesDecodeOrFailCleanly) {
   EXPECT_GT(failed, 1000u);
   EXPECT_GT(decoded, 100u);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -10,6 +10,8 @@
 #include "pipescan/profile/invert.hpp"
 #include "pipescan/profile/raycast.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using Eigen::Vector3d;
 
@@ -174,3 +176,5 @@ TEST(Invert, TheRingsMirrorImageBeneathTheWaterTakenOut) {
   profile::split_invert(r);
   for (const auto& x : r.X) EXPECT_LT(x.y() + 2, kR - depth + 1) << "a point beneath the water left in the ring";
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

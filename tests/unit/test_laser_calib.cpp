@@ -14,6 +14,8 @@
 #include "pipescan/sim/laser_board.hpp"
 #include "pipescan/sim/render.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -192,3 +194,5 @@ TEST(LaserCalib, ConeStartAndChoiceBetweenPlaneAndCone) {
   EXPECT_NEAR(p.plane.plane[3], -250, 1e-6);
   EXPECT_FALSE(calib::choose_surface(on_cone, calib::LaserSurfaceChoice::Plane, std::nullopt).cone);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -12,6 +12,8 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan::deploy;
 using pipescan::test::read_file;
 using pipescan::test::TempDir;
@@ -431,3 +433,5 @@ TEST(LogsTags, WriterRoundTrip) {
             p + ":4:epc: duplicate tag AA, already on line 2 (nothing written)");
   EXPECT_EQ(read_tags_csv(p).size(), 3u);  // previous file still intact
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

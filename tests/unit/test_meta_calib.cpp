@@ -14,7 +14,7 @@
 #include "test_support.hpp"
 
 namespace pipescan::deploy {
-namespace {
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
 
 using test::TempDir;
 using test::data_error;
@@ -493,5 +493,5 @@ TEST_F(MetaCalibStereo, WriterStoresColumnDistortionAsRow) {
   expect_mat_eq(read_stereo_yml(path).D1, (cv::Mat_<double>(1, 5) << 0.5, -0.25, 0, 0, 0.125));
 }
 
-}  // namespace
+}}  // namespace PIPESCAN_TEST_UNIT
 }  // namespace pipescan::deploy

@@ -14,6 +14,8 @@
 #include "pipescan/sim/scene.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using deploy::LaserCone;
 using deploy::StereoCalib;
@@ -207,3 +209,5 @@ TEST(MonoScene, OptionsAreReadAndChecked) {
   EXPECT_NE(data_error([&] { sim::parse_scene(baseline, "x.yml"); }).find("a mono rig has no baseline"),
             std::string::npos);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -10,6 +10,8 @@
 
 #include "pipescan/profile/motion_axis.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -196,3 +198,5 @@ TEST(MotionAxisUnit, RingCentreDriftTakesTheLateralDriftAndTheTurnOut) {
   EXPECT_FALSE(profile::axis_drift({centres[0], centres[0], centres[1]}, m).ok);
   EXPECT_NEAR(profile::window_axis(m, frame, half, profile::AxisDrift()).axis.dot(plain.axis), 1.0, 1e-15);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

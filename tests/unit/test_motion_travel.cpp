@@ -7,6 +7,8 @@
 
 #include "pipescan/profile/motion_travel.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 TEST(MotionTravel, WallScalesThePairsTravelAndTheChainBridgesAGap) {
@@ -81,3 +83,5 @@ TEST(MotionTravel, BridgesAndTravelWidenTheChainsSigma) {
   EXPECT_NEAR(c.rows[3].std_mm, std::sqrt(end_var), 1e-9);
   EXPECT_GT(c.rows[2].std_mm, 10 * c.rows[1].std_mm);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

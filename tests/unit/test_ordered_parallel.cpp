@@ -10,6 +10,8 @@
 
 #include "pipescan/core/ordered_parallel.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using pipescan::core::ordered_parallel;
 
 TEST(OrderedParallel, ConsumesInOrderWithUnevenWork) {
@@ -76,3 +78,5 @@ TEST(OrderedParallel, FirstFailureInItemOrderAndConsumerFailureStops) {
                    }),
                std::logic_error);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -9,6 +9,8 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/rfid/pf.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -256,3 +258,5 @@ TEST(Pf, BeyondTheTrainingCoverageTheMotionCarriesOn) {
   for (const auto& p : res.poses)
     if (p.t_s > 2 && 1 + 0.05 * p.t_s < 3.4) EXPECT_LT(std::abs(p.chainage_m - (1 + 0.05 * p.t_s)), 0.01) << p.t_s;
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -11,6 +11,8 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/rfid/pf_smooth.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -170,3 +172,5 @@ TEST(PfSmooth, BadInput) {
   bad.method = "spline";
   EXPECT_THROW(bad.validate(), UsageError);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -7,6 +7,8 @@
 #include "pipescan/plot/chart.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 TEST(Plot, BoxStatsMatchTukeyWithLinearQuantiles) {
@@ -82,3 +84,5 @@ TEST(Plot, BoxPlotLogAxisWritesAFile) {
   ASSERT_FALSE(img.empty());
   EXPECT_EQ(img.cols, 1000);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -12,6 +12,8 @@
 #include "pipescan/io/ply.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 namespace fs = std::filesystem;
 using pipescan::DataError;
 using pipescan::io::PlyData;
@@ -705,3 +707,5 @@ TEST(PlyStream, StreamedMeshMatchesWritePly) {
   w.add(0, 0, 0, nullptr, nullptr);
   EXPECT_EQ(error_of([&] { w.add_face(0, 0, 0); }), t.file("x.ply") + ": add_face() on a writer made without faces");
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -10,6 +10,8 @@
 #include "pipescan/io/ply.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using pipescan::io::PlyData;
 using pipescan::io::PlyFormat;
 using pipescan::io::PlyStreamWriter;
@@ -227,3 +229,5 @@ TEST(PlyPeers, PclOpensStreamedCloudWithPaddedHeader) {
   }
   check_pcl(t.file("stream.ply"), d);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -21,6 +21,8 @@
 #include "pipescan/sim/scene_surface.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -371,3 +373,5 @@ TEST(Png, FrameLoopsSkipATruncatedFrame) {
   EXPECT_EQ(why, "missing image");
   EXPECT_THROW(deploy::read_frame_image(dir.file("whole.png"), 40, 36, why), DataError);  // not the calibration's size
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -7,6 +7,8 @@
 #include "pipescan/deploy/poses.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -73,3 +75,5 @@ TEST(Poses, DistanceAtInterpolatesAndClamps) {
   EXPECT_DOUBLE_EQ(deploy::distance_at(od, 3), 1.0);    // after the repeated stamp: its last value
   EXPECT_DOUBLE_EQ(deploy::distance_at(od, 9), 1.5);    // after: last sample
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

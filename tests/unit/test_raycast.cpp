@@ -4,9 +4,17 @@
 
 #include <cmath>
 #include <Eigen/Geometry>
+#include <filesystem>
+#include <fstream>
 #include <random>
 
+#include "pipescan/core/cv_threads.hpp"
+#include "pipescan/core/error.hpp"
+#include "pipescan/io/ply.hpp"
 #include "pipescan/profile/raycast.hpp"
+#include "test_support.hpp"
+
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
 
 using namespace pipescan;
 using Eigen::Vector3d;
@@ -117,14 +125,6 @@ TEST(Raycast, GapsMakeInvalidRaysWithZeroConfidence) {
 }
 
 // ---------- run_raycast on a small deployment: thread-count independence and bad points ----------
-#include "pipescan/core/cv_threads.hpp"
-
-#include <filesystem>
-#include <fstream>
-
-#include "pipescan/core/error.hpp"
-#include "pipescan/io/ply.hpp"
-#include "test_support.hpp"
 
 namespace {
 // deployment.yml, frames.csv (frames `listed`), an encoder, and points.ply with rings for
@@ -214,3 +214,5 @@ TEST(RaycastRun, BadPointsAreRefusedWithNoOutputs) {
   EXPECT_FALSE(std::filesystem::exists(t.file("o1/profiles.csv")));
   EXPECT_FALSE(std::filesystem::exists(t.file("o1/cloud.ply")));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

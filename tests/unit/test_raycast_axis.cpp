@@ -5,6 +5,8 @@
 
 #include "pipescan/profile/raycast_axis.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -35,3 +37,5 @@ TEST(OvalityRange, ATiltBeyondTheBoundLeavesSomeOvality) {
   EXPECT_NEAR(none.hi_pct, none.ellipse_ovality_pct, 1e-12);
   EXPECT_DOUBLE_EQ(profile::ovality_range(0, 0, 8).hi_pct, 0.0);  // no ellipse: nothing claimed
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

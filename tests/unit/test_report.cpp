@@ -13,6 +13,8 @@
 #include "pipescan/report/summary.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using test::TempDir;
 using test::write_file;
@@ -403,3 +405,5 @@ TEST(ReportPage, DefectClockExtentAndSeverityLimits) {
   EXPECT_NE(html.find("<td>4:30</td><td>3:59 &ndash; 5:01</td>"), std::string::npos) << html;
   EXPECT_NE(html.find("severity by height as % of DN: minor below 2, moderate below 5, severe from 5"), std::string::npos);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -7,6 +7,8 @@
 
 #include "pipescan/report/engineering.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan::report;
 
 namespace {
@@ -121,3 +123,5 @@ TEST(ReportEngineering, PicksSectionsAtMajorDefectsAndTheMedianRing) {
   EXPECT_NE(svg.find("stroke-dasharray"), std::string::npos);  // the nominal circle
   EXPECT_EQ(svg, svg_cross_section(cs[0], 320));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -11,6 +11,8 @@
 #include "pipescan/rfid/slam_lab_model.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::rfid;
 
@@ -318,3 +320,5 @@ TEST(RfidSlam, TagPriorFileErrors) {
   test::write_file(d.file("c.csv"), "epc,chainage_m,std_m\nE1,1.0,-1\n");
   EXPECT_THROW(read_tag_priors(d.file("c.csv"), 0.07), DataError);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

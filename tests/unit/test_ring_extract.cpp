@@ -10,6 +10,8 @@
 #include "pipescan/profile/ring_extract.hpp"
 #include "pipescan/profile/stereo.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan::profile;
 
 namespace {
@@ -199,3 +201,5 @@ TEST(Stereo, PlaneFitIgnoresOutliersAndRayMeetsIt) {
   ASSERT_TRUE(hit.has_value());
   EXPECT_NEAR((*hit)[2], 300, 0.05);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -12,6 +12,8 @@
 #include "pipescan/deploy/ring_frame.hpp"
 #include "pipescan/profile/raycast.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using Eigen::Vector3d;
 
@@ -104,3 +106,5 @@ TEST(RingFrame, ProjectsIntoTheColourCameraAndDropsPointsBehindIt) {
   EXPECT_TRUE(std::isnan(left[1].x));
   EXPECT_TRUE(std::isnan(rgb[1].y));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -10,6 +10,8 @@
 #include "pipescan/sim/scene.hpp"
 #include "pipescan/sim/scene_surface.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::sim;
 
@@ -116,3 +118,5 @@ TEST(SimScenePlain, TexturePoorStretchHasAUniformColour) {
             std::string::npos)
       << error_of(scene_text("colour:\n  plain:\n    - { from_m: 1.0, to_m: 0.5 }\n"));
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -20,6 +20,8 @@
 #include "pipescan/sim/scene.hpp"
 #include "pipescan/sim/scene_surface.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::sim;
 
@@ -587,3 +589,5 @@ TEST_F(SimRender, CameraOutsideThePipeIsAnError) {
   const Renderer renderer(*rig_, LaserConfig{}, RgbConfig{});
   EXPECT_THROW(renderer.render(CylinderSurface(222.5), pose, 1), Error);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

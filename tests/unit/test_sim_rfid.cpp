@@ -12,6 +12,8 @@
 #include "pipescan/core/error.hpp"
 #include "pipescan/sim/rfid_sim.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::sim;
 
@@ -510,3 +512,5 @@ TEST(SimRfid, BadConfigurationIsRejected) {
   run.t1_s = 1;
   EXPECT_THROW(simulate_reads(cfg, {}, run), DataError);  // no trajectory
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

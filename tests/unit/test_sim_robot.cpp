@@ -13,6 +13,8 @@
 #include "pipescan/sim/scene.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::sim;
 
@@ -209,3 +211,5 @@ TEST(SimRobot, SlipBurstMakesTheEncoderOverReadOverItsStretchOnly) {
   EXPECT_NEAR(in_burst, 0.5, 1e-9);
   EXPECT_NEAR(before, 1, 1e-12) << "the burst changed the encoder before its stretch";
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

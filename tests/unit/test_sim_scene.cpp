@@ -12,6 +12,8 @@
 #include "pipescan/sim/world.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::sim;
 namespace fs = std::filesystem;
@@ -410,3 +412,5 @@ TEST(SimWorld, PipeFromCamera) {
   const Eigen::Vector3d zq = pipe_from_camera(q).linear() * Eigen::Vector3d::UnitZ();
   EXPECT_NEAR(zq.y(), -std::sin(10 * M_PI / 180), 1e-12);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

@@ -18,6 +18,8 @@
 #include "pipescan/profile/undistort.hpp"
 #include "pipescan/sim/render.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 
 namespace {
@@ -233,3 +235,5 @@ TEST(UndistortRig, OwnLensInversionMatchesOpenCv) {
     EXPECT_LT(c.max, 1e-4) << L.name;
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

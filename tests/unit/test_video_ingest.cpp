@@ -7,6 +7,8 @@
 #include "pipescan/ingest/video.hpp"
 #include "test_support.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::ingest;
 
@@ -59,3 +61,5 @@ TEST(VideoIngest, PlausibilityFilterDropsMisreadDigitsAndJumps) {
   filter_plausible(back, 1.0, 0.002, true);
   for (const auto& x : back) EXPECT_TRUE(x.accepted);
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

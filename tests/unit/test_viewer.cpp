@@ -6,6 +6,8 @@
 
 #include "pipescan/view/view_data.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using namespace pipescan;
 using namespace pipescan::view;
 
@@ -86,3 +88,5 @@ TEST(ViewerPage, NoNetworkPolicyAndScriptSafeData) {
   EXPECT_EQ(p.html.find("<script>alert(1)"), std::string::npos);
   EXPECT_EQ(p.sizes["total"].get<size_t>(), p.html.size());
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT

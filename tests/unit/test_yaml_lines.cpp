@@ -8,6 +8,8 @@
 #include "pipescan/io/yaml_map.hpp"
 #include "pipescan/io/yaml_text.hpp"
 
+namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
+
 using pipescan::DataError;
 using pipescan::io::YamlLines;
 using pipescan::io::YamlMap;
@@ -85,3 +87,5 @@ TEST(YamlLines, YamlMapMessagesNameTheLine) {
     EXPECT_STREQ(e.what(), "p.yml: key 'pipes': x");
   }
 }
+
+}}  // namespace PIPESCAN_TEST_UNIT
