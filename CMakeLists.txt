@@ -28,6 +28,22 @@ if(PIPESCAN_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
+# Lean executables: functions nothing calls are dropped at link time (-ffunction-sections,
+# --gc-sections), then every shared library nothing left refers to (--as-needed). A tool then
+# loads ~50 libraries instead of ~217 and starts in ~0.03 s of CPU instead of ~0.16 s (the suite
+# starts ~1 100 tool processes; nightly runs start thousands). It takes lld: GNU ld settles
+# --as-needed before it collects sections, so it would keep every library. Code and results are
+# the same; without lld the build links as before.
+option(PIPESCAN_LEAN_LINK "Link with lld, dropping unused sections and libraries" ON)
+if(PIPESCAN_LEAN_LINK AND NOT PIPESCAN_SANITIZE AND NOT PIPESCAN_FUZZ)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX "-fuse-ld=lld" PIPESCAN_HAVE_LLD)
+  if(PIPESCAN_HAVE_LLD)
+    add_compile_options(-ffunction-sections -fdata-sections)
+    add_link_options(-fuse-ld=lld LINKER:--gc-sections LINKER:--as-needed)
+  endif()
+endif()
+
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d video)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)

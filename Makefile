@@ -9,6 +9,8 @@ DEPS_BUILD := cmake ninja-build g++ make pkg-config git libopencv-dev libpcl-dev
   nlohmann-json3-dev libdeflate-dev libspng-dev clang libfuzzer-14-dev \
   librosbag-dev pluginlib-dev librcpputils-dev libament-index-cpp-dev libsqlite3-dev libzstd-dev liblz4-dev libbz2-dev \
   libcairo2-dev libpango1.0-dev
+# lld, which links the executables lean (CMakeLists.txt, PIPESCAN_LEAN_LINK).
+DEPS_BUILD += lld
 # three.js, which the viewer inlines into its page (docs/viewer.md).
 DEPS_BUILD += libjs-three
 # FFmpeg for video in and out (ingest's video input, pipesim --video-mbps: io/video_module.cpp).
