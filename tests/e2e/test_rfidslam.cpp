@@ -92,15 +92,14 @@ TEST(RfidSlamE2E, Field50mUnknownTerrain) {
 // sweep (rfidslam 7.0 +- 1.2 mm, tags 13.2 +- 2.6 mm; docs/rfid-slam.md) and far below the
 // RSSI-only path's 13-14 mm / 35 mm, so losing the phase fails here.
 TEST(RfidSlamE2E, PhaseWithGpLabModelAndHandOverToPflocalise) {
-  const std::string L = lab(), F = field(scene("field-600-50m-rfid-slam.yml"), "slam-field");
-  ASSERT_FALSE(L.empty());
+  const std::string F = field(scene("field-600-50m-rfid-slam.yml"), "slam-field");
   ASSERT_FALSE(F.empty());
   test::TempDir d;
-  // --max-points 120 keeps the lab fit within a slow test's budget (validation: 7.0 / 12.0 mm
-  // against 7.6 / 12.5 mm with the default 400).
-  auto r = test::run_tool("gptrain", "-q --max-points 120 '" + L + "' " + d.file("lab-gp.json"));
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  r = test::run_tool("rfidslam", "'" + F + "' " + d.file("lab-gp.json") + " " + d.file("poses.csv") + " " +
+  // The lab model at --max-points 120 (validation: 7.0 / 12.0 mm against 7.6 / 12.5 mm with the
+  // default 400).
+  const std::string LM = test::field_tags_lab_model();
+  ASSERT_FALSE(LM.empty());
+  auto r = test::run_tool("rfidslam", "'" + F + "' '" + LM + "/derived/lab-gp.json' " + d.file("poses.csv") + " " +
                                      d.file("tags.csv") + " --plot none --handover-model " + d.file("handover.json"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.err.find("RSSI matching only"), std::string::npos) << r.err;

@@ -118,15 +118,7 @@ TEST(Trajectory, DimpleAt40mPlacedByPflocaliseWithinFiveMillimetres) {
 // The same with rfidslam in unknown terrain (tags only planned, field-600-50m-rfid-slam.yml with
 // frames) and a gptrain lab model of the field's tags (lab-rfid-field-tags.yml): within 15 mm.
 TEST(Trajectory, DimpleAt40mPlacedByRfidslamWithinFifteenMillimetres) {
-  const std::string lab = test::cached_simulation(
-      "traj-slam-lab", scene_text("lab-rfid-field-tags.yml"), "--no-frames --seed 1", {"pipesim", "gptrain"},
-      [](const std::string& dir) {
-        fs::create_directories(dir + "/derived");
-        // --max-points 120: the lab fit within a slow test's budget, as tests/e2e/test_rfidslam.cpp.
-        auto r = test::run_tool("gptrain", "-q --max-points 120 " + q(dir) + " " + q(dir + "/derived/lab-gp.json"));
-        if (r.exit_code != 0) ADD_FAILURE() << "gptrain: " << r.err;
-        return r.exit_code == 0;
-      });
+  const std::string lab = test::field_tags_lab_model();
   ASSERT_FALSE(lab.empty());
   std::string text = scene_text("field-600-50m-rfid-slam.yml");
   const auto at = text.find("\n  frames: 0\n");

@@ -284,13 +284,19 @@ std::string cached_simulation(const std::string& tag, const std::string& scene_t
   });
 }
 
-std::string trained_run(const std::string& tag, const std::string& scene_text, const std::string& args) {
-  return cached_simulation(tag, scene_text, args, {"pipesim", "gptrain"}, [](const std::string& dir) {
+std::string trained_run(const std::string& tag, const std::string& scene_text, const std::string& args,
+                        const std::string& gptrain_args, const std::string& model) {
+  return cached_simulation(tag, scene_text, args, {"pipesim", "gptrain"}, [&](const std::string& dir) {
     fs::create_directories(dir + "/derived");
-    auto r = run_tool("gptrain", "-q '" + dir + "' '" + dir + "/derived/gp.json'");
+    auto r = run_tool("gptrain", "-q " + gptrain_args + " '" + dir + "' '" + dir + "/derived/" + model + "'");
     if (r.exit_code != 0) ADD_FAILURE() << "gptrain: " << r.err;
     return r.exit_code == 0;
   });
+}
+
+std::string field_tags_lab_model() {
+  return trained_run("field-tags-lab", read_file(source_dir() + "/samples/scenes/lab-rfid-field-tags.yml"),
+                     "--no-frames --seed 1", "--max-points 120", "lab-gp.json");
 }
 
 std::string field_training_run() {

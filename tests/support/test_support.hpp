@@ -69,8 +69,14 @@ int csv_col(const CsvTable& t, const std::string& name);
 std::string cached_simulation(const std::string& tag, const std::string& scene_text, const std::string& args,
                               const std::vector<std::string>& tools = {"pipesim"},
                               const std::function<bool(const std::string& dir)>& after = {});
-// A cached simulation with its gptrain model in derived/gp.json (trained once with it).
-std::string trained_run(const std::string& tag, const std::string& scene_text, const std::string& args);
+// A cached simulation with its gptrain model (gptrain -q `gptrain_args`) in derived/`model`,
+// trained once with it: tests that train the same run alike share the tag.
+std::string trained_run(const std::string& tag, const std::string& scene_text, const std::string& args,
+                        const std::string& gptrain_args = "", const std::string& model = "gp.json");
+// The lab run of the field's tags (samples/scenes/lab-rfid-field-tags.yml, RFID only, seed 1)
+// with its gptrain model derived/lab-gp.json (--max-points 120: the lab fit within a slow
+// test's budget): the rfidslam and trajectory tests' lab model.
+std::string field_tags_lab_model();
 // The thesis's 50 m field run (samples/scenes/field-600-50m-rfid.yml, RFID only, seed 101) with
 // its model: the trained run the pflocalise and trajectory tests share (one training, ~25 s of
 // CPU, per build tree).

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/core/log.hpp"
@@ -20,10 +19,10 @@ namespace {
 
 constexpr int kVtkBlockRows = 256;  // grid rows read at a time
 
-// Big-endian float32s and bytes, buffered.
+// Big-endian float32s and bytes, buffered into an AtomicFile (which checks every write).
 class BigEndianOut {
  public:
-  BigEndianOut(std::ofstream& f, const std::string& path) : f_(f), path_(path) {}
+  explicit BigEndianOut(io::AtomicFile& f) : f_(f) {}
   void text(const std::string& s) { write(s.data(), s.size()); }
   void f32(float v) {
     uint32_t u;
@@ -38,14 +37,12 @@ class BigEndianOut {
     if (buf_.size() >= (1u << 20)) flush();
   }
   void flush() {
-    f_.write(reinterpret_cast<const char*>(buf_.data()), std::streamsize(buf_.size()));
-    if (!f_) throw DataError(path_, "cannot write the VTK file");
+    f_.write(buf_.data(), buf_.size());
     buf_.clear();
   }
 
  private:
-  std::ofstream& f_;
-  const std::string& path_;
+  io::AtomicFile& f_;
   std::vector<unsigned char> buf_;
 };
 
@@ -62,7 +59,6 @@ void write_vtk(const GridRows& rows, const std::string& path, const std::string&
   const int row0 = std::clamp(part.row_begin, 0, rows.rows());
   const int row1 = part.row_end < 0 ? rows.rows() : std::clamp(part.row_end, row0, rows.rows());
   if (row1 - row0 < 1 || h.rays < 2) throw DataError(path, "a non-empty grid");
-  io::ensure_parent_dir(path);
   const int nx = h.rays + 1, ny = row1 - row0;
   const long n = long(nx) * ny;
   const double ref = reference == "nominal" ? h.nominal_radius_mm : h.reference_radius_mm;
@@ -105,31 +101,27 @@ void write_vtk(const GridRows& rows, const std::string& path, const std::string&
     return hidden;
   };
   const std::string N = std::to_string(n);
-  io::write_atomically(path, [&](const std::string& tmp) {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw DataError(path, "cannot create the VTK file");
-    BigEndianOut out(f, path);
-    out.text("# vtk DataFile Version 5.1\npipescan heatmap " + h.pipe_id + " " + h.date + " " + h.stage +
-             " PIPE frame mm; deviation from " + reference + (part.comment.empty() ? "" : "; " + part.comment) +
-             "\nBINARY\nDATASET STRUCTURED_GRID\nDIMENSIONS " + std::to_string(nx) + " " + std::to_string(ny) +
-             " 1\nPOINTS " + N + " float\n");
-    const long hidden = pass(out, Array::Points);
-    out.text("POINT_DATA " + N + "\nSCALARS deviation_mm float\nLOOKUP_TABLE default\n");
-    pass(out, Array::Deviation);
-    out.text("FIELD FieldData " + std::string(hidden ? "4" : "3") + "\nradius_mm 1 " + N + " float\n");
-    pass(out, Array::Radius);
-    out.text("confidence 1 " + N + " float\n");
-    pass(out, Array::Confidence);
-    out.text("rgb 3 " + N + " unsigned_char\n");
-    pass(out, Array::Rgb);
-    if (hidden) {
-      out.text("vtkGhostType 1 " + N + " unsigned_char\n");
-      pass(out, Array::Ghost);
-    }
-    out.flush();
-    f.close();
-    if (!f) throw DataError(path, "cannot write the VTK file");
-  });
+  io::AtomicFile f(path);
+  BigEndianOut out(f);
+  out.text("# vtk DataFile Version 5.1\npipescan heatmap " + h.pipe_id + " " + h.date + " " + h.stage +
+           " PIPE frame mm; deviation from " + reference + (part.comment.empty() ? "" : "; " + part.comment) +
+           "\nBINARY\nDATASET STRUCTURED_GRID\nDIMENSIONS " + std::to_string(nx) + " " + std::to_string(ny) +
+           " 1\nPOINTS " + N + " float\n");
+  const long hidden = pass(out, Array::Points);
+  out.text("POINT_DATA " + N + "\nSCALARS deviation_mm float\nLOOKUP_TABLE default\n");
+  pass(out, Array::Deviation);
+  out.text("FIELD FieldData " + std::string(hidden ? "4" : "3") + "\nradius_mm 1 " + N + " float\n");
+  pass(out, Array::Radius);
+  out.text("confidence 1 " + N + " float\n");
+  pass(out, Array::Confidence);
+  out.text("rgb 3 " + N + " unsigned_char\n");
+  pass(out, Array::Rgb);
+  if (hidden) {
+    out.text("vtkGhostType 1 " + N + " unsigned_char\n");
+    pass(out, Array::Ghost);
+  }
+  out.flush();
+  f.commit();
 }
 
 }  // namespace pipescan::map
