@@ -1,13 +1,23 @@
 // align-scans' ICP: the one translation unit with PCL headers (slow to compile).
+// PCL's templates are instantiated here, not taken from its libraries: libpcl_kdtree's FLANN
+// search opens an OpenMP parallel region (two futex calls) for every single-point query, which
+// was half of align-scans' CPU (millions of queries); compiled here without OpenMP the same
+// single-threaded search runs without it, to the same results.
+#define PCL_NO_PRECOMPILE
 #include "pipescan/align/icp.hpp"
 
 #include <cmath>
+// PCL's headers are not system headers here (their include path is this source's own): its
+// SVD estimator's Eigen code trips -Warray-bounds when instantiated.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Warray-bounds"
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
 #include <pcl/registration/transformation_estimation_lm.h>
 #include <pcl/registration/warp_point_rigid.h>
+#pragma GCC diagnostic pop
 
 namespace pipescan::align {
 
