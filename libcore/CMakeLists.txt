@@ -7,13 +7,27 @@ list(REMOVE_ITEM core_sources ${imgcodecs_module_source})
 # io/video_module.cpp is the video plugin (OpenCV videoio + FFmpeg), likewise its own MODULE (below).
 set(video_module_source ${CMAKE_CURRENT_SOURCE_DIR}/src/io/video_module.cpp)
 list(REMOVE_ITEM core_sources ${video_module_source})
-add_library(pipescan_core STATIC ${core_sources} ${CMAKE_BINARY_DIR}/generated/version.cpp)
+# The numeric kernels (the renderer, profiling, the RFID filters and models: sim/, profile/,
+# rfid/) are where the tools spend their time and keep the build type's -O3; the other modules
+# (file formats, maps, reports, alignment's bookkeeping, the CLI) compile at -O2 in Release:
+# a fifth less compile time for them, the tools' outputs the same (docs/benchmarks.md).
+set(kernel_sources ${core_sources})
+list(FILTER kernel_sources INCLUDE REGEX "/src/(sim|profile|rfid)/")
+list(FILTER core_sources EXCLUDE REGEX "/src/(sim|profile|rfid)/")
+set(core_public_libs ${OpenCV_LIBS} Eigen3::Eigen Boost::program_options Ceres::ceres OpenEXR::OpenEXR
+    nlohmann_json::nlohmann_json Threads::Threads)
+add_library(pipescan_kernels OBJECT ${kernel_sources})
+target_include_directories(pipescan_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(pipescan_kernels PUBLIC ${core_public_libs})
+target_compile_options(pipescan_kernels PRIVATE -Wall -Wextra)
+
+add_library(pipescan_core STATIC ${core_sources} $<TARGET_OBJECTS:pipescan_kernels>
+            ${CMAKE_BINARY_DIR}/generated/version.cpp)
 add_dependencies(pipescan_core pipescan_version)
 set_source_files_properties(${CMAKE_BINARY_DIR}/generated/version.cpp PROPERTIES GENERATED TRUE)
 target_include_directories(pipescan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(pipescan_core PUBLIC
-  ${OpenCV_LIBS} Eigen3::Eigen Boost::program_options Ceres::ceres OpenEXR::OpenEXR
-  nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(pipescan_core PUBLIC ${core_public_libs})
+target_compile_options(pipescan_core PRIVATE $<$<CONFIG:Release>:-O2>)
 target_link_libraries(pipescan_core PRIVATE ${VTK_LIBRARIES} PkgConfig::LIBDEFLATE)
 # cairo/pango's include paths on report/pdf_cairo.cpp alone: the other sources' commands (and
 # their ccache entries) stay as they are.
@@ -83,10 +97,11 @@ target_link_libraries(pipescan_core PRIVATE rosbag rosbag_storage roscpp_seriali
 # a source. The sources with their own include paths or definitions stay apart.
 option(PIPESCAN_UNITY "Compile libcore and the test binaries in unity batches (faster cold builds)" ON)
 if(PIPESCAN_UNITY)
-  set_target_properties(pipescan_core PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  set_target_properties(pipescan_core pipescan_kernels PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
   # GCC warns of a class using an anonymous-namespace type as if the class were in a header
   # (each source is #included into its batch): not a problem in a unity batch.
   target_compile_options(pipescan_core PRIVATE -Wno-subobject-linkage)
+  target_compile_options(pipescan_kernels PRIVATE -Wno-subobject-linkage)
   set_source_files_properties(${pcl_sources} ${ros1_bag_source} ${CMAKE_CURRENT_SOURCE_DIR}/src/report/pdf_cairo.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/io/video.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/view/view_page.cpp ${CMAKE_BINARY_DIR}/generated/version.cpp

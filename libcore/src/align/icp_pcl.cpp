@@ -4,13 +4,15 @@
 // was half of align-scans' CPU (millions of queries); compiled here without OpenMP the same
 // single-threaded search runs without it, to the same results.
 #define PCL_NO_PRECOMPILE
+// PCL's headers are not system headers here (their include path is this source's own): its
+// estimators' Eigen code trips -Warray-bounds and -Wuse-after-free when instantiated (the
+// warnings point into Eigen's headers, hence from the first include on).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#pragma GCC diagnostic ignored "-Wuse-after-free"
 #include "pipescan/align/icp.hpp"
 
 #include <cmath>
-// PCL's headers are not system headers here (their include path is this source's own): its
-// SVD estimator's Eigen code trips -Warray-bounds when instantiated.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Warray-bounds"
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>

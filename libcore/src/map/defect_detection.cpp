@@ -65,7 +65,9 @@ size_t despike(cv::Mat1f& dev, double k, double fraction) {
         if (std::isfinite(x)) w[n++] = x;
       }
       if (n < 3) continue;
-      std::sort(w, w + n);
+      // Insertion sort of the <= 5 values (std::sort here trips GCC 12's -Warray-bounds at -O2).
+      for (int i = 1; i < n; ++i)
+        for (int j = i; j > 0 && w[j] < w[j - 1]; --j) std::swap(w[j], w[j - 1]);
       const double med = n % 2 ? w[n / 2] : 0.5 * (w[n / 2 - 1] + w[n / 2]);
       if (std::abs(v - med) > std::max(k * sigma, fraction * std::abs(med))) out.push_back({r, c});
     }
