@@ -7,13 +7,14 @@ list(REMOVE_ITEM core_sources ${imgcodecs_module_source})
 # io/video_module.cpp is the video plugin (OpenCV videoio + FFmpeg), likewise its own MODULE (below).
 set(video_module_source ${CMAKE_CURRENT_SOURCE_DIR}/src/io/video_module.cpp)
 list(REMOVE_ITEM core_sources ${video_module_source})
-# The numeric kernels (the renderer, profiling, the RFID filters and models: sim/, profile/,
-# rfid/) are where the tools spend their time and keep the build type's -O3; the other modules
-# (file formats, maps, reports, alignment's bookkeeping, the CLI) compile at -O2 in Release:
-# a fifth less compile time for them, the tools' outputs the same (docs/benchmarks.md).
+# The numeric kernels (the renderer, profiling, the RFID filters and models, the PNG codec's
+# per-pixel loops: sim/, profile/, rfid/, io/png*) are where the tools spend their time and
+# keep the build type's -O3; the other modules (file formats, maps, reports, alignment's
+# bookkeeping, the CLI) compile at -O2 in Release: 5-13 % less compile time for them, the
+# tools' outputs the same (docs/benchmarks.md).
 set(kernel_sources ${core_sources})
-list(FILTER kernel_sources INCLUDE REGEX "/src/(sim|profile|rfid)/")
-list(FILTER core_sources EXCLUDE REGEX "/src/(sim|profile|rfid)/")
+list(FILTER kernel_sources INCLUDE REGEX "/src/(sim/|profile/|rfid/|io/png)")
+list(FILTER core_sources EXCLUDE REGEX "/src/(sim/|profile/|rfid/|io/png)")
 set(core_public_libs ${OpenCV_LIBS} Eigen3::Eigen Boost::program_options Ceres::ceres OpenEXR::OpenEXR
     nlohmann_json::nlohmann_json Threads::Threads)
 add_library(pipescan_kernels OBJECT ${kernel_sources})

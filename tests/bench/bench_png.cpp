@@ -1,9 +1,10 @@
 // PNG decoding of the frames the tools read (docs/benchmarks.md, "PNG decoding: ours vs
 // libspng"): io::decode_png (libdeflate's inflate, our unfilter) against libspng (Debian's
 // libspng, on zlib) and libpng (cv::imdecode, what cv::imread uses), each producing the cv::Mat
-// the tools use (BGR order, native 16-bit). The frames: one pipesim render of lab-445's wall at
-// the robot's 1280x720, IR left in 8 and 16 bit and RGB, written as pipesim writes them (zlib
-// level 1). items_per_second is images per second; bytes_per_second counts decoded pixels.
+// the tools use (BGR order, native 16-bit); and their encoding ("PNG encoding"): io::png_bytes
+// against cv::imencode. The frames: one pipesim render of lab-445's wall at the robot's
+// 1280x720, IR left in 8 and 16 bit and RGB, PNGs from libpng at zlib level 1 (the decoders'
+// fixed input). items_per_second is images per second; bytes_per_second counts pixel bytes.
 #include <benchmark/benchmark.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -14,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "pipescan/io/image_write.hpp"
 #include "pipescan/io/png.hpp"
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/scene.hpp"
@@ -118,6 +120,31 @@ void BM_Decode(benchmark::State& state, const std::string& name) {
   state.counters["png_kB"] = double(f.png.size()) / 1024;
 }
 
+// Encoding the same images: io::png_bytes (ours: Sub/Up rows, libdeflate) against
+// cv::imencode (libpng's adaptive filters + zlib), both at level 1 as pipesim writes frames.
+Bytes encode_ours(const cv::Mat& m) { return io::png_bytes(m, 1); }
+Bytes encode_libpng(const cv::Mat& m) {
+  Bytes b;
+  cv::imencode(".png", m, b, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  return b;
+}
+template <Bytes (*Encode)(const cv::Mat&)>
+void BM_Encode(benchmark::State& state, const std::string& name) {
+  const Frame& f = frames().at(name);
+  const Bytes once = Encode(f.img);
+  if (!same(libpng(once), f.img)) {
+    state.SkipWithError("encoded pixels differ from the rendered image");
+    return;
+  }
+  for (auto _ : state) {
+    Bytes b = Encode(f.img);
+    benchmark::DoNotOptimize(b.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.SetBytesProcessed(int64_t(state.iterations()) * int64_t(f.img.total() * f.img.elemSize()));
+  state.counters["png_kB"] = double(once.size()) / 1024;
+}
+
 void register_png_benchmarks() {
   for (const char* name : {"ir8", "ir16", "rgb8"}) {
     benchmark::RegisterBenchmark((std::string("BM_PngDecode/ours/") + name).c_str(), BM_Decode<ours>, name)
@@ -127,6 +154,10 @@ void register_png_benchmarks() {
         ->Unit(benchmark::kMillisecond);
 #endif
     benchmark::RegisterBenchmark((std::string("BM_PngDecode/libpng/") + name).c_str(), BM_Decode<libpng>, name)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark((std::string("BM_PngEncode/ours/") + name).c_str(), BM_Encode<encode_ours>, name)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark((std::string("BM_PngEncode/libpng/") + name).c_str(), BM_Encode<encode_libpng>, name)
         ->Unit(benchmark::kMillisecond);
   }
 }

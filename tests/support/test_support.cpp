@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -29,6 +30,16 @@ namespace pipescan::test {
 
 namespace {
 std::atomic<int> g_counter{0};
+}
+
+::testing::AssertionResult same_pixels(const cv::Mat& a, const cv::Mat& b) {
+  if (a.type() != b.type() || a.size() != b.size())
+    return ::testing::AssertionFailure() << "type/size " << a.type() << " " << a.cols << "x" << a.rows << " vs "
+                                         << b.type() << " " << b.cols << "x" << b.rows;
+  for (int y = 0; y < a.rows; ++y)
+    if (std::memcmp(a.ptr(y), b.ptr(y), a.cols * a.elemSize()) != 0)
+      return ::testing::AssertionFailure() << "row " << y << " differs";
+  return ::testing::AssertionSuccess();
 }
 
 std::string data_error(const std::function<void()>& f) {

@@ -1,5 +1,9 @@
 #pragma once
 // Helpers shared by the test suites: scratch folders, writing small files, running tools.
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+
 #include <functional>
 #include <string>
 #include <vector>
@@ -50,6 +54,9 @@ std::string missing_programs(const std::vector<std::string>& programs);
 // The message of the DataError `f` throws; any other exception or none gives a text that no
 // expected message equals ("not a DataError: ...", "no exception"), so the EXPECT_EQ fails.
 std::string data_error(const std::function<void()>& f);
+
+// Same type, size and every pixel byte (an image against its decoded PNG, say).
+::testing::AssertionResult same_pixels(const cv::Mat& a, const cv::Mat& b);
 
 // A CSV file as rows of cells, the header row first ("a,b," has three cells; CRLF tolerated).
 using CsvTable = std::vector<std::vector<std::string>>;

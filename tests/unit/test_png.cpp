@@ -29,17 +29,6 @@ namespace {
 
 using Bytes = std::vector<uint8_t>;
 
-// Same type and every byte equal.
-::testing::AssertionResult same_image(const cv::Mat& a, const cv::Mat& b) {
-  if (a.type() != b.type() || a.size() != b.size())
-    return ::testing::AssertionFailure() << "type/size " << a.type() << " " << a.cols << "x" << a.rows << " vs "
-                                         << b.type() << " " << b.cols << "x" << b.rows;
-  for (int y = 0; y < a.rows; ++y)
-    if (std::memcmp(a.ptr(y), b.ptr(y), a.cols * a.elemSize()) != 0)
-      return ::testing::AssertionFailure() << "row " << y << " differs";
-  return ::testing::AssertionSuccess();
-}
-
 cv::Mat opencv_decode(const Bytes& png) { return cv::imdecode(png, cv::IMREAD_UNCHANGED); }
 cv::Mat ours(const Bytes& png) { return io::decode_png(png.data(), png.size(), "test.png"); }
 
@@ -173,8 +162,8 @@ TEST(Png, PipesimFrameTypesMatchOpenCV) {
         const Bytes png = encode(*m, {cv::IMWRITE_PNG_COMPRESSION, level});
         EXPECT_TRUE(io::png_fast_path(png.data(), png.size()));
         const cv::Mat got = ours(png);
-        EXPECT_TRUE(same_image(got, opencv_decode(png))) << "depth " << depth << " level " << level;
-        EXPECT_TRUE(same_image(got, *m));
+        EXPECT_TRUE(test::same_pixels(got, opencv_decode(png))) << "depth " << depth << " level " << level;
+        EXPECT_TRUE(test::same_pixels(got, *m));
       }
   }
 }
@@ -192,8 +181,8 @@ TEST(Png, ImwriteEveryTypeLevelAndStrategyMatchesOpenCV) {
         const Bytes png = encode(img, {cv::IMWRITE_PNG_COMPRESSION, level, cv::IMWRITE_PNG_STRATEGY, strategy});
         EXPECT_TRUE(io::png_fast_path(png.data(), png.size()));
         const cv::Mat got = ours(png);
-        EXPECT_TRUE(same_image(got, opencv_decode(png))) << "type " << type << " level " << level << " strategy " << strategy;
-        EXPECT_TRUE(same_image(got, img));
+        EXPECT_TRUE(test::same_pixels(got, opencv_decode(png))) << "type " << type << " level " << level << " strategy " << strategy;
+        EXPECT_TRUE(test::same_pixels(got, img));
       }
 }
 
@@ -217,7 +206,7 @@ TEST(Png, EachRowFilterOnEveryFastPathFormat) {
         ASSERT_TRUE(io::png_fast_path(png.data(), png.size()));
         const cv::Mat want = opencv_decode(png);
         ASSERT_FALSE(want.empty());
-        EXPECT_TRUE(same_image(ours(png), want)) << "colour " << f[0] << " depth " << f[1] << " filter " << filters[0];
+        EXPECT_TRUE(test::same_pixels(ours(png), want)) << "colour " << f[0] << " depth " << f[1] << " filter " << filters[0];
       }
 }
 
@@ -230,7 +219,7 @@ TEST(Png, AncillaryChunksAreSkipped) {
   h.extra = {{"tEXt", Bytes{'a', 0, 'b'}}, {"pHYs", Bytes(9, 1)}, {"PLTE", Bytes(6, 9)}};  // PLTE: a suggestion for RGB
   const Bytes png = make_png(h, random_rows(16, 9, 3, 5));
   EXPECT_TRUE(io::png_fast_path(png.data(), png.size()));
-  EXPECT_TRUE(same_image(ours(png), opencv_decode(png)));
+  EXPECT_TRUE(test::same_pixels(ours(png), opencv_decode(png)));
 }
 
 TEST(Png, OtherFormatsGoToOpenCV) {
@@ -277,7 +266,7 @@ TEST(Png, OtherFormatsGoToOpenCV) {
     EXPECT_FALSE(io::png_fast_path(png.data(), png.size()));
     const cv::Mat want = opencv_decode(png);
     ASSERT_FALSE(want.empty());
-    EXPECT_TRUE(same_image(ours(png), want));
+    EXPECT_TRUE(test::same_pixels(ours(png), want));
   }
 }
 
@@ -347,9 +336,9 @@ TEST(Png, ReadImageFiles) {
   test::TempDir dir;
   const cv::Mat img = test_image(30, 40, CV_16UC1, 8);
   ASSERT_TRUE(cv::imwrite(dir.file("a.png"), img));
-  EXPECT_TRUE(same_image(io::read_image(dir.file("a.png")), img));
+  EXPECT_TRUE(test::same_pixels(io::read_image(dir.file("a.png")), img));
   ASSERT_TRUE(cv::imwrite(dir.file("b.bmp"), test_image(10, 12, CV_8UC3, 2)));  // not a PNG: cv::imread
-  EXPECT_TRUE(same_image(io::read_image(dir.file("b.bmp")), cv::imread(dir.file("b.bmp"), cv::IMREAD_UNCHANGED)));
+  EXPECT_TRUE(test::same_pixels(io::read_image(dir.file("b.bmp")), cv::imread(dir.file("b.bmp"), cv::IMREAD_UNCHANGED)));
   test::write_file(dir.file("c.png"), "not an image");
   EXPECT_THROW(io::read_image(dir.file("c.png")), DataError);
   EXPECT_THROW(io::read_image(dir.file("missing.png")), DataError);
@@ -365,7 +354,7 @@ TEST(Png, FrameLoopsSkipATruncatedFrame) {
   test::write_file(dir.file("whole.png"), std::string(png.begin(), png.end()));
   test::write_file(dir.file("cut.png"), std::string(png.begin(), png.begin() + long(png.size() * 2 / 3)));
   std::string why;
-  EXPECT_TRUE(same_image(deploy::read_frame_image(dir.file("whole.png"), 48, 36, why), img));
+  EXPECT_TRUE(test::same_pixels(deploy::read_frame_image(dir.file("whole.png"), 48, 36, why), img));
   EXPECT_EQ(why, "");
   EXPECT_TRUE(deploy::read_frame_image(dir.file("cut.png"), 48, 36, why).empty());
   EXPECT_EQ(why, "unreadable image");

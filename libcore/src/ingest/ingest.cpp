@@ -36,7 +36,7 @@ void IngestOptions::register_options(cli::OptionSet& set) {
           0.0, 5000.0);
   set.add("stereo-tolerance-ms", stereo_tolerance_ms, "ms",
           "left and right (and RGB) images further apart in time are not one frame", 0.0, 1000.0);
-  set.add("png-compression", png_compression, "", "zlib level of the frame PNGs (1 fast .. 9 small)", 0, 9);
+  set.add("png-compression", png_compression, "", "deflate level of the frame PNGs (0 none, 1 fast .. 9 small)", 0, 9);
   set.add("threads", threads, "", "workers decoding and writing frames (0: one per core)", 0, 64);
   set.flag("allow-truncated", allow_truncated,
            "read a bag cut short (MCAP without footer, a truncated record) up to the cut, with a warning");

@@ -1,28 +1,25 @@
 #include "pipescan/io/image_write.hpp"
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/atomic_file.hpp"
+
+#include <string>
 
 namespace pipescan::io {
 
 void write_png(const std::string& target, const cv::Mat& img, int compression, bool sync) {
-  // Encoded in memory (the bytes cv::imwrite writes) and written through AtomicFile, which
-  // checks every write and the close: cv::imwrite does not check its final flush.
+  // Encoded in memory and written through AtomicFile, which checks every write and the close.
   std::vector<unsigned char> png;
-  if (!cv::imencode(".png", img, png, {cv::IMWRITE_PNG_COMPRESSION, compression}))
-    throw DataError(target, "cannot write the PNG");
+  try {
+    png = png_bytes(img, compression);
+  } catch (const Error& e) {
+    throw DataError(target, std::string("cannot write the PNG: ") + e.what());
+  }
   AtomicFile f(target, true, sync);
   f.write(png.data(), png.size());
   f.commit();
 }
 
-std::vector<unsigned char> encode_png(const cv::Mat& img, int compression) {
-  std::vector<unsigned char> png;
-  if (!cv::imencode(".png", img, png, {cv::IMWRITE_PNG_COMPRESSION, compression}))
-    throw Error("cannot encode a PNG");
-  return png;
-}
+std::vector<unsigned char> encode_png(const cv::Mat& img, int compression) { return png_bytes(img, compression); }
 
 }  // namespace pipescan::io

@@ -62,7 +62,7 @@ void UndistortOptions::register_options(cli::OptionSet& set) {
           -1.0, 1.0);
   set.add("points", points, "", "CSV camera,u,v (camera left|right|rgb) to map into <out-dir>/points_rectified.csv");
   set.add("threads", threads, "", "frames processed in parallel (0: one per core)", 0, 64);
-  set.add("png-compression", png_compression, "", "zlib level of the written PNGs (0 none .. 9 smallest)", 0, 9);
+  set.add("png-compression", png_compression, "", "deflate level of the written PNGs (0 none .. 9 smallest)", 0, 9);
 }
 
 void UndistortOptions::check() const {

@@ -48,7 +48,7 @@ void PipesimOptions::register_options(cli::OptionSet& set) {
   set.add("fps", fps, "Hz", "camera frame rate (0: the scene's cameras.fps)", 0.0, 240.0);
   set.add("threads", threads, "", "worker threads rendering and writing frames (0: one per core)", 0, 64);
   set.flag("force", force, "replace a non-empty output folder");
-  set.add("png-compression", png_compression, "", "zlib level of the PNG images (1 fast .. 9 small)", 0, 9);
+  set.add("png-compression", png_compression, "", "deflate level of the PNG images (0 none, 1 fast .. 9 small)", 0, 9);
   set.flag("no-truth-maps", no_truth_maps, "skip truth/radius_map.csv and truth/liner_thickness_map.csv");
   set.add("checkerboard", checkerboard, "views",
           "render N chessboard views (9x6 inner corners, 30 mm squares) into calib/checkerboard/ for calibrate", 0,
