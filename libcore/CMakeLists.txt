@@ -12,9 +12,10 @@ list(REMOVE_ITEM core_sources ${video_module_source})
 # keep the build type's -O3; the other modules (file formats, maps, reports, alignment's
 # bookkeeping, the CLI) compile at -O2 in Release: 5-13 % less compile time for them, the
 # tools' outputs the same (docs/benchmarks.md).
+set(kernel_regex "/src/(sim/|profile/|rfid/|io/png)")
 set(kernel_sources ${core_sources})
-list(FILTER kernel_sources INCLUDE REGEX "/src/(sim/|profile/|rfid/|io/png)")
-list(FILTER core_sources EXCLUDE REGEX "/src/(sim/|profile/|rfid/|io/png)")
+list(FILTER kernel_sources INCLUDE REGEX ${kernel_regex})
+list(FILTER core_sources EXCLUDE REGEX ${kernel_regex})
 set(core_public_libs ${OpenCV_LIBS} Eigen3::Eigen Boost::program_options Ceres::ceres OpenEXR::OpenEXR
     nlohmann_json::nlohmann_json Threads::Threads)
 add_library(pipescan_kernels OBJECT ${kernel_sources})

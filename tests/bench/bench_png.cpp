@@ -1,7 +1,7 @@
 // PNG decoding of the frames the tools read (docs/benchmarks.md, "PNG decoding: ours vs
 // libspng"): io::decode_png (libdeflate's inflate, our unfilter) against libspng (Debian's
 // libspng, on zlib) and libpng (cv::imdecode, what cv::imread uses), each producing the cv::Mat
-// the tools use (BGR order, native 16-bit); and their encoding ("PNG encoding"): io::png_bytes
+// the tools use (BGR order, native 16-bit); and their encoding ("PNG encoding"): io::encode_png
 // against cv::imencode. The frames: one pipesim render of lab-445's wall at the robot's
 // 1280x720, IR left in 8 and 16 bit and RGB, PNGs from libpng at zlib level 1 (the decoders'
 // fixed input). items_per_second is images per second; bytes_per_second counts pixel bytes.
@@ -120,9 +120,9 @@ void BM_Decode(benchmark::State& state, const std::string& name) {
   state.counters["png_kB"] = double(f.png.size()) / 1024;
 }
 
-// Encoding the same images: io::png_bytes (ours: Sub/Up rows, libdeflate) against
+// Encoding the same images: io::encode_png (ours: Sub/Up rows, libdeflate) against
 // cv::imencode (libpng's adaptive filters + zlib), both at level 1 as pipesim writes frames.
-Bytes encode_ours(const cv::Mat& m) { return io::png_bytes(m, 1); }
+Bytes encode_ours(const cv::Mat& m) { return io::encode_png(m, 1); }
 Bytes encode_libpng(const cv::Mat& m) {
   Bytes b;
   cv::imencode(".png", m, b, {cv::IMWRITE_PNG_COMPRESSION, 1});

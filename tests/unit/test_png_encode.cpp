@@ -1,4 +1,4 @@
-// io::png_bytes (io/png_encode.cpp, behind io::write_png and io::encode_png): every image type
+// io::encode_png (io/png_encode.cpp, also behind io::write_png): every image type
 // it encodes itself decodes to the same pixels through libpng (cv::imdecode) and through
 // io::decode_png, at every compression level, on noise, smooth gradients and 1-pixel images;
 // the rows use Sub and Up (both seen on an image with vertical and horizontal structure); the
@@ -112,7 +112,7 @@ TEST(PngEncode, EveryTypeLevelAndSizeDecodesToTheSamePixels) {
           const cv::Mat img = kind ? gradients(s.height, s.width, type) : noise(s.height, s.width, type, uint32_t(s.area()));
           const std::string what = "type " + std::to_string(type) + " " + std::to_string(s.width) + "x" +
                                    std::to_string(s.height) + " level " + std::to_string(level) + (kind ? " smooth" : " noise");
-          const Bytes png = io::png_bytes(img, level);
+          const Bytes png = io::encode_png(img, level);
           ASSERT_GT(png.size(), 8u) << what;
           EXPECT_TRUE(test::same_pixels(cv::imdecode(png, cv::IMREAD_UNCHANGED), img)) << what << " (libpng)";
           EXPECT_TRUE(io::png_fast_path(png.data(), png.size())) << what;
@@ -122,7 +122,7 @@ TEST(PngEncode, EveryTypeLevelAndSizeDecodesToTheSamePixels) {
 
 TEST(PngEncode, ChunksAreWellFormedAndRowsUseSubAndUp) {
   const cv::Mat img = noise(200, 4000, CV_16UC4, 5);  // 12.8 MB that do not compress: 13 IDAT chunks
-  const Bytes png = io::png_bytes(img, 1);
+  const Bytes png = io::encode_png(img, 1);
   const std::vector<Chunk> c = chunks(png);
   ASSERT_GE(c.size(), 3u);
   EXPECT_EQ(c.front().type, "IHDR");
@@ -138,7 +138,7 @@ TEST(PngEncode, ChunksAreWellFormedAndRowsUseSubAndUp) {
   EXPECT_GE(idat, 2u);
   EXPECT_TRUE(test::same_pixels(io::decode_png(png.data(), png.size(), "noise"), img));
   const cv::Mat smooth = gradients(200, 400, CV_16UC4);
-  const std::vector<int> used = filters_used(io::png_bytes(smooth, 1), size_t(smooth.cols) * 8, smooth.rows);
+  const std::vector<int> used = filters_used(io::encode_png(smooth, 1), size_t(smooth.cols) * 8, smooth.rows);
   ASSERT_EQ(used.size(), 5u);
   EXPECT_GT(used[1], 0) << "Sub";
   EXPECT_GT(used[2], 0) << "Up";
@@ -146,12 +146,12 @@ TEST(PngEncode, ChunksAreWellFormedAndRowsUseSubAndUp) {
 }
 
 TEST(PngEncode, OtherTypesEmptyImagesAndBadLevelsAreRefused) {
-  EXPECT_THROW(io::png_bytes(cv::Mat(4, 4, CV_32FC1, cv::Scalar(0.5)), 1), Error);
-  EXPECT_THROW(io::png_bytes(noise(4, 4, CV_8UC2, 1), 1), Error);
+  EXPECT_THROW(io::encode_png(cv::Mat(4, 4, CV_32FC1, cv::Scalar(0.5)), 1), Error);
+  EXPECT_THROW(io::encode_png(noise(4, 4, CV_8UC2, 1), 1), Error);
   const cv::Mat empty;
-  EXPECT_THROW(io::png_bytes(empty, 1), Error);
-  EXPECT_THROW(io::png_bytes(noise(2, 2, CV_8UC1, 1), 10), Error);
-  EXPECT_THROW(io::png_bytes(noise(2, 2, CV_8UC1, 1), -1), Error);
+  EXPECT_THROW(io::encode_png(empty, 1), Error);
+  EXPECT_THROW(io::encode_png(noise(2, 2, CV_8UC1, 1), 10), Error);
+  EXPECT_THROW(io::encode_png(noise(2, 2, CV_8UC1, 1), -1), Error);
   test::TempDir t;
   EXPECT_NE(test::data_error([&] { io::write_png(t.file("e.png"), empty, 1); }).find(t.file("e.png")), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(t.file("e.png")));
@@ -171,7 +171,7 @@ TEST(PngEncode, RenderedFramesNoLargerThanLibpngAtLevelOne) {
     const sim::FrameImages img = r.render(surface, pose, 7);
     for (const cv::Mat* m : {&img.left, &img.rgb}) {
       if (depth == 16 && m == &img.rgb) continue;
-      const Bytes ours = io::png_bytes(*m, 1);
+      const Bytes ours = io::encode_png(*m, 1);
       Bytes theirs;
       ASSERT_TRUE(cv::imencode(".png", *m, theirs, {cv::IMWRITE_PNG_COMPRESSION, 1}));
       EXPECT_TRUE(test::same_pixels(cv::imdecode(ours, cv::IMREAD_UNCHANGED), *m));

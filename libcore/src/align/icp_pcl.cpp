@@ -1,7 +1,7 @@
 // align-scans' ICP: the one translation unit with PCL headers (slow to compile).
 // PCL's templates are instantiated here, not taken from its libraries: libpcl_kdtree's FLANN
 // search opens an OpenMP parallel region (two futex calls) for every single-point query, which
-// was half of align-scans' CPU (millions of queries); compiled here without OpenMP the same
+// was most of align-scans' CPU (millions of queries); compiled here without OpenMP the same
 // single-threaded search runs without it, to the same results.
 #define PCL_NO_PRECOMPILE
 // PCL's headers are not system headers here (their include path is this source's own): its

@@ -11,7 +11,7 @@ void write_png(const std::string& target, const cv::Mat& img, int compression, b
   // Encoded in memory and written through AtomicFile, which checks every write and the close.
   std::vector<unsigned char> png;
   try {
-    png = png_bytes(img, compression);
+    png = encode_png(img, compression);
   } catch (const Error& e) {
     throw DataError(target, std::string("cannot write the PNG: ") + e.what());
   }
@@ -19,7 +19,5 @@ void write_png(const std::string& target, const cv::Mat& img, int compression, b
   f.write(png.data(), png.size());
   f.commit();
 }
-
-std::vector<unsigned char> encode_png(const cv::Mat& img, int compression) { return png_bytes(img, compression); }
 
 }  // namespace pipescan::io

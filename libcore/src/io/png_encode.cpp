@@ -1,4 +1,4 @@
-// PNG writing (io/image_write.hpp): our encoder for the images pipescan writes (8/16-bit grey,
+// PNG writing (io/image_write.hpp, encode_png): our encoder for the images pipescan writes (8/16-bit grey,
 // BGR, BGRA), libdeflate for the deflate stream. libpng + zlib spent ~20 % of an IR-only
 // pipesim frame encoding it (five trial filters per row, then zlib); here each row takes the
 // better of the Sub and Up filters (a sum of absolute residuals, both passes vectorised) and
@@ -65,19 +65,19 @@ void png_row(const uint8_t* src, uint8_t* dst, int width, int channels, int dept
 inline unsigned residual(uint8_t v) { return v < 128 ? v : 256u - v; }
 
 // Filters row `cur` (n bytes, bpp bytes a pixel; `prev` the previous raw row, zeros for the
-// first) into out[0] (the filter type) and out[1..n]: Sub or Up, whichever sums less.
+// first) into out[0] (the filter type) and out[1..n]: Sub or Up, whichever sums less (Up is
+// written in place, Sub into the scratch `sub` and copied over when it wins).
 void filter_row(const uint8_t* cur, const uint8_t* prev, size_t n, size_t bpp, uint8_t* sub, uint8_t* out) {
   unsigned sum_sub = 0, sum_up = 0;
+  for (size_t i = 0; i < n; ++i) out[1 + i] = uint8_t(cur[i] - prev[i]);
+  for (size_t i = 0; i < n; ++i) sum_up += residual(out[1 + i]);
   for (size_t i = 0; i < bpp && i < n; ++i) sub[i] = cur[i];
   for (size_t i = bpp; i < n; ++i) sub[i] = uint8_t(cur[i] - cur[i - bpp]);
   for (size_t i = 0; i < n; ++i) sum_sub += residual(sub[i]);
-  for (size_t i = 0; i < n; ++i) sum_up += residual(uint8_t(cur[i] - prev[i]));
+  out[0] = 2;
   if (sum_sub <= sum_up) {
     out[0] = 1;
     std::memcpy(out + 1, sub, n);
-  } else {
-    out[0] = 2;
-    for (size_t i = 0; i < n; ++i) out[1 + i] = uint8_t(cur[i] - prev[i]);
   }
 }
 
@@ -87,7 +87,7 @@ struct CompressorFree {
 
 }  // namespace
 
-std::vector<unsigned char> png_bytes(const cv::Mat& img, int compression) {
+std::vector<unsigned char> encode_png(const cv::Mat& img, int compression) {
   const int depth = img.depth() == CV_8U ? 8 : img.depth() == CV_16U ? 16 : 0;
   const int channels = img.channels();
   if (img.empty() || img.dims != 2) throw Error("cannot encode an empty image as a PNG");

@@ -13,13 +13,11 @@ namespace pipescan::io {
 // naming target on failure.
 void write_png(const std::string& target, const cv::Mat& img, int compression = 6, bool sync = true);
 
-// The PNG bytes of `img` in memory (for embedding in reports). Throws Error on failure.
+// The PNG bytes of `img` in memory (for embedding in reports; write_png's encoder too):
+// io/png_encode.cpp, ours on libdeflate. 8/16-bit grey, BGR and BGRA images (CV_8U/CV_16U with
+// 1, 3 or 4 channels), non-interlaced, each row Sub- or Up-filtered, deflated at `compression`
+// (0-9). The pixels decode to `img` exactly. Throws Error for an empty image, another type or
+// level, or a failed deflate.
 std::vector<unsigned char> encode_png(const cv::Mat& img, int compression = 6);
-
-// The PNG encoder behind both (io/png_encode.cpp): 8/16-bit grey, BGR and BGRA images
-// (CV_8U/CV_16U with 1, 3 or 4 channels) non-interlaced, each row Sub- or Up-filtered, deflated
-// by libdeflate at `compression` (0-9). The pixels decode to `img` exactly. Throws Error for an
-// empty image, another type or level, or a failed deflate.
-std::vector<unsigned char> png_bytes(const cv::Mat& img, int compression);
 
 }  // namespace pipescan::io
