@@ -12,6 +12,8 @@ namespace pipescan::sim {
 
 namespace {
 
+// Slack on the wall's radius bounds where they decide that the floor or the wall is nearer.
+constexpr double kBoundMarginMm = 1.0;
 
 // The bore's radius at 6 o'clock from the cross-section shape (the ovality ellipse, less the
 // liner's mean thickness when lined): where depths and heights are measured from.
@@ -80,6 +82,12 @@ InvertSurface::InvertSurface(const Scene& scene, const PipeSurface& wall)
     noise_scale_.push_back(rms > 0 ? d.roughness_mm / rms : 0);
   }
   min_r_ = std::min(wall_.min_radius_mm(), invert_r_ - max_level_mm_);
+  // The floor r = (invert_r - level) / -cos(theta) is beyond the wall's outer bound (with
+  // kBoundMarginMm to spare) wherever -cos(theta) < (invert_r - max_level) / r_max.
+  const double num = invert_r_ - max_level_mm_, den = wall_.max_radius_mm() + kBoundMarginMm;
+  if (!(num > 0) || !(den > 0)) floor_half_deg_ = 90;
+  else if (num >= den) floor_half_deg_ = -1;
+  else floor_half_deg_ = std::acos(num / den) / kDeg + 0.01;
 }
 
 double InvertSurface::water_depth_mm(double chainage_m) const {
@@ -116,16 +124,19 @@ double InvertSurface::floor_radius_mm(double level_mm, double clock_deg) const {
   return (invert_r_ - level_mm) / c;
 }
 
+// The nearer of the wall and the floor; the floor below the wall's inner bound needs no wall.
 double InvertSurface::radius_mm(double chainage_m, double clock_deg) const {
-  const double rw = wall_.radius_mm(chainage_m, clock_deg);
-  if (chainage_m < lo_m_ || chainage_m > hi_m_ || !(clock_deg > 90 && clock_deg < 270)) return rw;
-  return std::min(rw, floor_radius_mm(level_mm(chainage_m, clock_deg, nullptr), clock_deg));
+  if (!floor_may_show(chainage_m, clock_deg)) return wall_.radius_mm(chainage_m, clock_deg);
+  const double rf = floor_radius_mm(level_mm(chainage_m, clock_deg, nullptr), clock_deg);
+  if (rf < wall_.min_radius_mm() - kBoundMarginMm) return rf;
+  return std::min(wall_.radius_mm(chainage_m, clock_deg), rf);
 }
 
 InvertSurface::Kind InvertSurface::kind(double chainage_m, double clock_deg) const {
-  if (chainage_m < lo_m_ || chainage_m > hi_m_ || !(clock_deg > 90 && clock_deg < 270)) return Kind::Wall;
+  if (!floor_may_show(chainage_m, clock_deg)) return Kind::Wall;
   Kind k = Kind::Wall;
   const double rf = floor_radius_mm(level_mm(chainage_m, clock_deg, &k), clock_deg);
+  if (rf < wall_.min_radius_mm() - kBoundMarginMm) return k;
   return rf < wall_.radius_mm(chainage_m, clock_deg) ? k : Kind::Wall;
 }
 

@@ -2,6 +2,7 @@
 // Water and deposits in the invert (scene section `invert`, docs/pipesim.md): the wall as the
 // cameras see it with a level water surface and raised deposits at the bottom. A PipeSurface
 // wrapped around the scene's wall, so a scene without them renders exactly as before.
+#include <cmath>
 #include <vector>
 
 #include "pipescan/sim/scene.hpp"
@@ -53,6 +54,15 @@ class InvertSurface : public PipeSurface {
   double max_level_mm_ = 0; // the deepest water or highest deposit anywhere (with roughness)
   double min_r_ = 0;
   double lo_m_ = 0, hi_m_ = 0;  // chainages the floor spans
+  // Clock angles farther than this from 6 o'clock never have the floor nearer the axis than the
+  // wall (-1: nowhere does), so the floor is not evaluated there: the renderer's probes spend
+  // most of their time on the wall.
+  double floor_half_deg_ = 90;
+  // Whether the floor may be nearer the axis than the wall at this point.
+  bool floor_may_show(double chainage_m, double clock_deg) const {
+    return chainage_m >= lo_m_ && chainage_m <= hi_m_ && clock_deg > 90 && clock_deg < 270 &&
+           std::abs(clock_deg - 180) <= floor_half_deg_;
+  }
 };
 
 }  // namespace pipescan::sim
