@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <regex>
 
 #include "pipescan/deploy/poses.hpp"
@@ -99,7 +99,7 @@ TEST(AlignCli, ReportIsSelfContainedEscapedAndRenders) {
                            "--user-data-dir=" + q(t.file("chromium-profile")) + " --screenshot=" + q(png) +
                            " --window-size=1280,2400 " + q("file://" + html));
   ASSERT_TRUE(fs::exists(png)) << c.err;
-  const cv::Mat3b img = cv::imread(png, cv::IMREAD_COLOR);
+  const cv::Mat3b img = test::imread(png, cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty());
   cv::Scalar mean, stddev;
   cv::meanStdDev(img, mean, stddev);

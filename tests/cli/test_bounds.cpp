@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -269,7 +269,7 @@ std::string tiny_run() {
 
 std::string png_bytes(const cv::Mat& m) {
   std::vector<uint8_t> b;
-  cv::imencode(".png", m, b);
+  test::imencode(".png", m, b);
   return std::string(b.begin(), b.end());
 }
 }  // namespace
@@ -285,9 +285,9 @@ TEST(BoundsCli, TriangulateSkipsNonPngAndNoiseFramesAndCountsColourlessOnes) {
   const auto frames = deploy::read_frames_csv(dep + "/frames/frames.csv");
   ASSERT_GE(frames.size(), 5u);
   // A JPEG renamed .png (OpenCV would decode it), a frame of random bytes, a zero-byte RGB frame.
-  cv::Mat left = cv::imread(dep + "/frames/left/000001.png", cv::IMREAD_UNCHANGED);
+  cv::Mat left = test::imread(dep + "/frames/left/000001.png", cv::IMREAD_UNCHANGED);
   std::vector<uint8_t> jpg;
-  cv::imencode(".jpg", left, jpg);
+  test::imencode(".jpg", left, jpg);
   test::write_file(dep + "/frames/left/000001.png", std::string(jpg.begin(), jpg.end()));
   cv::Mat noise(left.rows, left.cols, CV_8UC1);
   cv::randu(noise, 0, 256);

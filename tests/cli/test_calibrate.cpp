@@ -2,7 +2,7 @@
 // non-rendered set, from Debian's opencv-doc), and the bad-input messages.
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
@@ -63,7 +63,7 @@ void write_blank(const std::string& path, int w, int h) {
   fs::create_directories(fs::path(path).parent_path());
   cv::Mat img(h, w, CV_8UC1, cv::Scalar(128));
   cv::circle(img, {w / 2, h / 2}, h / 4, cv::Scalar(30), -1);
-  ASSERT_TRUE(cv::imwrite(path, img));
+  ASSERT_TRUE(test::imwrite(path, img));
 }
 
 }  // namespace
@@ -183,8 +183,8 @@ TEST(Calibrate, ImagesOfDifferentSizesInOneCamera) {
   test::TempDir d;
   copy_sample(d.file("cb"), {1, 2, 3, 4, 5, 6});
   cv::Mat small;
-  cv::resize(cv::imread(kSample + "/left07.jpg"), small, {320, 240});
-  cv::imwrite(d.file("cb/left/left07.png"), small);
+  cv::resize(test::imread(kSample + "/left07.jpg"), small, {320, 240});
+  test::imwrite(d.file("cb/left/left07.png"), small);
   fs::copy_file(kSample + "/right07.jpg", d.file("cb/right/right07.jpg"));
   auto r = test::run_tool("calibrate", "--no-rgb " + q(d.file("cb")) + " " + q(d.file("s.yml")));
   EXPECT_EQ(r.exit_code, 1);

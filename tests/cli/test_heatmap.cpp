@@ -15,7 +15,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
@@ -303,7 +303,7 @@ TEST(HeatmapTool, DefectOutlinesTighterRangeAndSheetColouredMesh) {
   EXPECT_LT(meta_b["range_mm"].get<double>(), 1.0);
   ToolRun outlined("--no-vtk --no-exr --no-ply --range-percentile 99.9 --defects " + q(defects));
   ASSERT_EQ(outlined.r.exit_code, 0) << outlined.r.err;
-  const cv::Mat3b a = cv::imread(plain.out + "/heatmap/sheet_001.png"), b = cv::imread(outlined.out + "/heatmap/sheet_001.png");
+  const cv::Mat3b a = test::imread(plain.out + "/heatmap/sheet_001.png"), b = test::imread(outlined.out + "/heatmap/sheet_001.png");
   ASSERT_EQ(a.size(), b.size());
   cv::Mat diff;
   cv::absdiff(a, b, diff);

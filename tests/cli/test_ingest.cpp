@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -73,8 +73,8 @@ void expect_same_images(const std::string& a, const std::string& b) {
     size_t n = 0;
     for (const auto& e : fs::directory_iterator(a + "/frames/" + cam)) {
       const std::string name = e.path().filename().string();
-      const cv::Mat x = cv::imread(e.path().string(), cv::IMREAD_UNCHANGED);
-      const cv::Mat y = cv::imread(b + "/frames/" + cam + "/" + name, cv::IMREAD_UNCHANGED);
+      const cv::Mat x = test::imread(e.path().string(), cv::IMREAD_UNCHANGED);
+      const cv::Mat y = test::imread(b + "/frames/" + cam + "/" + name, cv::IMREAD_UNCHANGED);
       ASSERT_FALSE(y.empty()) << b << "/frames/" << cam << "/" << name;
       ASSERT_EQ(x.type(), y.type()) << cam << "/" << name;
       ASSERT_EQ(x.size(), y.size()) << cam << "/" << name;
@@ -321,7 +321,7 @@ TEST(IngestCli, BadInputIsRefusedWithoutPublishing) {
   // A right image of another size in an otherwise good run.
   const std::string dep = d.file("dep");
   fs::copy(src, dep, fs::copy_options::recursive);
-  cv::imwrite(dep + "/frames/right/000003.png", cv::Mat(90, 160, CV_8UC1, cv::Scalar(7)));
+  test::imwrite(dep + "/frames/right/000003.png", cv::Mat(90, 160, CV_8UC1, cv::Scalar(7)));
   const std::string bag = d.file("run.bag");
   auto w = test::run_shell(q(python) + " " + q(writer("write_ros1.py")) + " " + q(dep) + " " + q(bag));
   ASSERT_EQ(w.exit_code, 0) << w.err;

@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <map>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 #include <cstring>
 #include <chrono>
@@ -215,7 +215,7 @@ TEST(ReportCli, ChromiumScreenshot) {
                      "--user-data-dir=" + q(d.t.file("chromium-profile")) + " --screenshot=" + q(png) +
                      " --window-size=1280,2000 " + q("file://" + d.html));
   ASSERT_TRUE(fs::exists(png)) << c.err;
-  const cv::Mat3b img = cv::imread(png, cv::IMREAD_COLOR);
+  const cv::Mat3b img = test::imread(png, cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty());
   EXPECT_EQ(img.cols, 1280);
   EXPECT_EQ(img.rows, 2000);
@@ -290,7 +290,7 @@ TEST(ReportCli, PdfPagesA4WithHeaderAndLandscapeSheets) {
     const std::string n = e.path().filename().string();
     if (n.rfind("page", 0) != 0 || e.path().extension() != ".png") continue;
     ++rendered;
-    const cv::Mat3b img = cv::imread(e.path().string(), cv::IMREAD_COLOR);
+    const cv::Mat3b img = test::imread(e.path().string(), cv::IMREAD_COLOR);
     ASSERT_FALSE(img.empty()) << n;
     long ink = 0, colour = 0;
     for (int y = 0; y < img.rows; ++y)
@@ -448,7 +448,7 @@ TEST(ReportCli, RgbStillAtTheDefectShowsWhereTheCameraSawIt) {
   for (int f = 0; f <= 150; ++f) {
     cv::Mat3b img(480, 640, cv::Vec3b(128, 128, 128));
     cv::circle(img, mark, 6, cv::Scalar(0, 0, 255), cv::FILLED);
-    ASSERT_TRUE(cv::imwrite(d.dep + "/frames/rgb/" + deploy::frame_file_name(f), img));
+    ASSERT_TRUE(test::imwrite(d.dep + "/frames/rgb/" + deploy::frame_file_name(f), img));
   }
   auto r = d.report();
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -467,7 +467,7 @@ TEST(ReportCli, RgbStillAtTheDefectShowsWhereTheCameraSawIt) {
     val = (val << 6) | int(p - abc), bits += 6;
     if (bits >= 8) bytes.push_back(uchar((val >> (bits - 8)) & 255)), bits -= 8;
   }
-  const cv::Mat3b still = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  const cv::Mat3b still = test::imdecode(bytes, cv::IMREAD_COLOR);
   ASSERT_FALSE(still.empty());
   EXPECT_LT(still.cols, 640) << "cropped";
   int red = 0, yellow = 0;

@@ -14,7 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include "pipescan/deploy/deployment.hpp"
@@ -278,7 +278,7 @@ TEST(SafeOutputs, AFullDiskLeavesThePreviousOutputsIntact) {
       cv::Mat img(180, 320, std::string(cam) == "rgb" ? CV_8UC3 : CV_8UC1, cv::Scalar::all(40));
       cv::circle(img, {160 + 10 * k, 90}, 40, cv::Scalar::all(200), 3);
       fs::create_directories(d + "/frames/" + cam);
-      ASSERT_TRUE(cv::imwrite(d + "/frames/" + cam + "/" + deploy::frame_file_name(k), img));
+      ASSERT_TRUE(test::imwrite(d + "/frames/" + cam + "/" + deploy::frame_file_name(k), img));
     }
   const std::string out = t.file("disk/rectified");
   auto r = test::run_tool("undistort", "-q --images " + q(d) + " " + q(out));

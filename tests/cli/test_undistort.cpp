@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
@@ -75,7 +75,7 @@ void make_deployment(const std::string& dir, int n, bool rgb = true) {
     fs::create_directories(dir + "/frames/" + cam);
     for (int k = 0; k < n; ++k) {
       const int c = std::string(cam) == "left" ? 1 : std::string(cam) == "right" ? 2 : 3;
-      ASSERT_TRUE(cv::imwrite(dir + "/frames/" + cam + "/" + deploy::frame_file_name(k),
+      ASSERT_TRUE(test::imwrite(dir + "/frames/" + cam + "/" + deploy::frame_file_name(k),
                               frame_image(c, k, c == 3 ? CV_8UC3 : CV_8UC1)));
     }
   }
@@ -157,8 +157,8 @@ TEST(Undistort, WritesRectificationAndImagesAsTheLibraryRig) {
     rig.rectify_maps(cam, CV_16SC2, f1, f2);
     const std::string name = cam == 1 ? "left" : "right";
     for (int k = 0; k < 4; ++k) {
-      const cv::Mat src = cv::imread(d.file("dep/frames/" + name + "/" + deploy::frame_file_name(k)), cv::IMREAD_UNCHANGED);
-      const cv::Mat got = cv::imread(out + "/" + name + "/" + deploy::frame_file_name(k), cv::IMREAD_UNCHANGED);
+      const cv::Mat src = test::imread(d.file("dep/frames/" + name + "/" + deploy::frame_file_name(k)), cv::IMREAD_UNCHANGED);
+      const cv::Mat got = test::imread(out + "/" + name + "/" + deploy::frame_file_name(k), cv::IMREAD_UNCHANGED);
       ASSERT_EQ(got.size(), cv::Size(kW, kH));
       ASSERT_EQ(got.type(), CV_8UC1);
       cv::remap(src, expect, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
@@ -170,8 +170,8 @@ TEST(Undistort, WritesRectificationAndImagesAsTheLibraryRig) {
   }
   cv::Mat mx, my, expect;
   cv::initUndistortRectifyMap(cv::Mat(calib.K3), calib.D3, cv::noArray(), cv::Mat(calib.K3), {kW, kH}, CV_32FC1, mx, my);
-  const cv::Mat src = cv::imread(d.file("dep/frames/rgb/000003.png"), cv::IMREAD_UNCHANGED);
-  const cv::Mat got = cv::imread(out + "/rgb/000003.png", cv::IMREAD_UNCHANGED);
+  const cv::Mat src = test::imread(d.file("dep/frames/rgb/000003.png"), cv::IMREAD_UNCHANGED);
+  const cv::Mat got = test::imread(out + "/rgb/000003.png", cv::IMREAD_UNCHANGED);
   ASSERT_EQ(got.type(), CV_8UC3);
   cv::remap(src, expect, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
   close(got, expect);
@@ -272,7 +272,7 @@ TEST(Undistort, BadPointsCsvNamesLineAndColumn) {
 TEST(Undistort, ImageOfAnotherSizeStopsBeforeAnyOutput) {
   test::TempDir d;
   make_deployment(d.file("dep"), 4);
-  cv::imwrite(d.file("dep/frames/left/000002.png"), cv::Mat(90, 160, CV_8U, cv::Scalar(9)));
+  test::imwrite(d.file("dep/frames/left/000002.png"), cv::Mat(90, 160, CV_8U, cv::Scalar(9)));
   auto r = undistort("--images " + q(d.file("dep")) + " " + q(d.file("out")));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_EQ(last_line(r.err), "undistort: error: " + d.file("dep/frames/left/000002.png") +
@@ -280,7 +280,7 @@ TEST(Undistort, ImageOfAnotherSizeStopsBeforeAnyOutput) {
   EXPECT_EQ(files_under(d.file("out")), 0u);
   // RGB sizes count with --rgb only.
   make_deployment(d.file("dep2"), 3);
-  cv::imwrite(d.file("dep2/frames/rgb/000001.png"), cv::Mat(100, 100, CV_8UC3, cv::Scalar::all(9)));
+  test::imwrite(d.file("dep2/frames/rgb/000001.png"), cv::Mat(100, 100, CV_8UC3, cv::Scalar::all(9)));
   EXPECT_EQ(undistort("--images " + q(d.file("dep2")) + " " + q(d.file("out2"))).exit_code, 0);
   r = undistort("--rgb " + q(d.file("dep2")) + " " + q(d.file("out3")));
   EXPECT_EQ(r.exit_code, 1);

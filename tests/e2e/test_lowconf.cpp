@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <regex>
 #include <string>
 
@@ -92,7 +92,7 @@ TEST(LowConfidenceE2E, BlackPlateHatchedListedAndKeptOutOfTheSummary) {
 
   // The sheet: the plate's centre pixel neighbourhood is hatched (light lines, 225 225 225, on the
   // dark blue of what was read there).
-  const cv::Mat3b sheet = cv::imread(out + "/heatmap/sheet_001.png", cv::IMREAD_COLOR);
+  const cv::Mat3b sheet = test::imread(out + "/heatmap/sheet_001.png", cv::IMREAD_COLOR);
   ASSERT_FALSE(sheet.empty());
   const double from = heat["chainage0_m"].get<double>() - heat["step_mm"].get<double>() / 2000,
                to = heat["chainage_end_m"].get<double>() + heat["step_mm"].get<double>() / 2000;

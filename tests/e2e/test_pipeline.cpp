@@ -13,7 +13,7 @@
 #include <map>
 #include <regex>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <thread>
 
 #include "test_support.hpp"
@@ -294,7 +294,7 @@ TEST(Pipeline, SheetsOutlineTheDefects) {
   const std::string plain = t.file("plain");
   auto h = test::run_tool("heatmap", "-q --no-exr --no-ply --no-vtk " + q(dep) + " " + q(out + "/rings") + " " + q(plain));
   ASSERT_EQ(h.exit_code, 0) << h.err;
-  const cv::Mat3b with = cv::imread(out + "/heatmap/sheet_001.png"), without = cv::imread(plain + "/heatmap/sheet_001.png");
+  const cv::Mat3b with = test::imread(out + "/heatmap/sheet_001.png"), without = test::imread(plain + "/heatmap/sheet_001.png");
   ASSERT_FALSE(with.empty());
   ASSERT_EQ(with.size(), without.size());
   // One sheet spans the grid's rows (the cells' edges); the plot at (90, 74), 2000 x 720 px.

@@ -10,7 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 #include <string>
 
@@ -167,7 +167,7 @@ TEST(ReportStillE2E, TiltedRunsStillOutlinesThePaintedDefect) {
   ASSERT_EQ(stills.size(), 1u);
   const report::DefectStill& st = stills[0];
   ASSERT_FALSE(st.png.bytes.empty()) << st.note;
-  const cv::Mat3b frame = cv::imread(dep + "/frames/rgb/" + deploy::frame_file_name(st.frame), cv::IMREAD_COLOR);
+  const cv::Mat3b frame = test::imread(dep + "/frames/rgb/" + deploy::frame_file_name(st.frame), cv::IMREAD_COLOR);
   ASSERT_FALSE(frame.empty());
 
   // The red paint in the colour frame.

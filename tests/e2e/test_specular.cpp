@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -60,7 +60,7 @@ struct Brighter {
   int upper = 0, lower = 0;
 };
 Brighter brighter(const std::string& a_png, const std::string& b_png) {
-  const cv::Mat a = cv::imread(a_png, cv::IMREAD_UNCHANGED), b = cv::imread(b_png, cv::IMREAD_UNCHANGED);
+  const cv::Mat a = test::imread(a_png, cv::IMREAD_UNCHANGED), b = test::imread(b_png, cv::IMREAD_UNCHANGED);
   Brighter out;
   EXPECT_FALSE(a.empty()) << a_png;
   EXPECT_FALSE(b.empty()) << b_png;

@@ -12,7 +12,7 @@
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <set>
 #include <sstream>
 #include <unistd.h>
@@ -351,7 +351,7 @@ TEST(Triangulate, BadInputIsRefusedOrSkippedClearly) {
   {  // an image of another size: exit 1 before any output
     const std::string d = copy("size");
     cv::Mat small(360, 640, CV_8U, cv::Scalar(0));
-    cv::imwrite(d + "/frames/left/000007.png", small);
+    test::imwrite(d + "/frames/left/000007.png", small);
     const std::string out = tmp.file("size.ply");
     auto r = triangulate(d, out, "--circles '" + tmp.file("size-tri.csv") + "'");
     EXPECT_EQ(r.exit_code, 1);

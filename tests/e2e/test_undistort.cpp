@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -98,7 +98,7 @@ void align(const std::vector<cv::Point2f>& ref, std::vector<cv::Point2f>& pts) {
 }
 
 cv::Mat grey(const std::string& path) {
-  cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  cv::Mat m = test::imread(path, cv::IMREAD_GRAYSCALE);
   EXPECT_FALSE(m.empty()) << path;
   return m;
 }
@@ -307,13 +307,13 @@ TEST(UndistortE2E, LaserRingTangentRowsAgreeInTheRectifiedPair) {
   for (long k = 0; k < 3; ++k) {
     const std::string name = deploy::frame_file_name(k);
     // Image level: the ring extracted in the rectified images.
-    const RingRows il = ring_rows_of_image(cv::imread(out + "/left/" + name, cv::IMREAD_UNCHANGED));
-    const RingRows ir = ring_rows_of_image(cv::imread(out + "/right/" + name, cv::IMREAD_UNCHANGED));
+    const RingRows il = ring_rows_of_image(test::imread(out + "/left/" + name, cv::IMREAD_UNCHANGED));
+    const RingRows ir = ring_rows_of_image(test::imread(out + "/right/" + name, cv::IMREAD_UNCHANGED));
     // Point level: the ring extracted in the original images, its samples rectified.
     RingRows pl, pr;
     for (int cam : {1, 2}) {
       const profile::Ring ring =
-          profile::extract_ring(cv::imread(sim + "/frames/" + (cam == 1 ? "left/" : "right/") + name, cv::IMREAD_UNCHANGED));
+          profile::extract_ring(test::imread(sim + "/frames/" + (cam == 1 ? "left/" : "right/") + name, cv::IMREAD_UNCHANGED));
       std::vector<cv::Point2d> px;
       for (const auto& s : ring.samples)
         if (s.valid) px.emplace_back(s.u, s.v);

@@ -3,7 +3,7 @@
 // the measured diameter against the nominal one, frame files that are not PNGs.
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
@@ -132,7 +132,7 @@ namespace {
 // A valid 8-bit grey PNG whose IHDR then claims w x h (pipescan's decoder does not check CRCs).
 std::string png_claiming(uint32_t w, uint32_t h) {
   std::vector<uint8_t> b;
-  cv::imencode(".png", cv::Mat(4, 4, CV_8UC1, cv::Scalar(7)), b);
+  test::imencode(".png", cv::Mat(4, 4, CV_8UC1, cv::Scalar(7)), b);
   for (int i = 0; i < 4; ++i) {
     b[size_t(16 + i)] = uint8_t(w >> (24 - 8 * i));
     b[size_t(20 + i)] = uint8_t(h >> (24 - 8 * i));
@@ -173,8 +173,8 @@ TEST(ImageBounds, FrameFilesThatAreNotPngsAreSkippedByTheirFirstBytes) {
   test::TempDir t;
   std::vector<uint8_t> jpg, png;
   const cv::Mat img(36, 48, CV_8UC1, cv::Scalar(90));
-  cv::imencode(".jpg", img, jpg);
-  cv::imencode(".png", img, png);
+  test::imencode(".jpg", img, jpg);
+  test::imencode(".png", img, png);
   test::write_file(t.file("jpeg.png"), std::string(jpg.begin(), jpg.end()));
   test::write_file(t.file("empty.png"), "");
   test::write_file(t.file("text.png"), "not an image");

@@ -14,7 +14,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include "pipescan/core/error.hpp"
@@ -259,7 +259,7 @@ TEST(HeatmapSheet, TilesLongPipesAtWholeSheetLengthsAndRemovesStaleSheets) {
   EXPECT_DOUBLE_EQ(sheets[2].chainage_from_m, 20);
   EXPECT_DOUBLE_EQ(sheets[2].chainage_to_m, 30);
   for (int k = 1; k <= 3; ++k) {
-    const cv::Mat im = cv::imread(t.file("heatmap/sheet_00" + std::to_string(k) + ".png"));
+    const cv::Mat im = test::imread(t.file("heatmap/sheet_00" + std::to_string(k) + ".png"));
     ASSERT_FALSE(im.empty()) << k;
     EXPECT_EQ(im.cols, 200 + 280);
   }

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/plot/chart.hpp"
@@ -37,7 +37,7 @@ TEST(Plot, LineChartDrawsTheSeriesWhereItBelongs) {
   s.colour = 1;  // orange: BGR (0, 159, 230)
   s.thickness = 3;
   std::vector<unsigned char> png = plot::line_chart_png(spec, {s});
-  cv::Mat img = cv::imdecode(png, cv::IMREAD_COLOR);
+  cv::Mat img = test::imdecode(png, cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty());
   EXPECT_EQ(img.cols, 1000);
   EXPECT_EQ(img.rows, 500);
@@ -68,7 +68,7 @@ TEST(Plot, NothingToDrawIsAnErrorAndWritesNothing) {
   EXPECT_THROW(plot::write_box_plot(dir.file("y.png"), spec, {{"a", {}}}), DataError);
   spec.log_y = true;
   EXPECT_THROW(plot::write_box_plot(dir.file("z.png"), spec, {{"a", {-1, 0}}}), DataError);
-  EXPECT_TRUE(cv::imread(dir.file("x.png")).empty());
+  EXPECT_TRUE(test::imread(dir.file("x.png")).empty());
 }
 
 TEST(Plot, BoxPlotLogAxisWritesAFile) {
@@ -80,7 +80,7 @@ TEST(Plot, BoxPlotLogAxisWritesAFile) {
   spec.ref_lines.push_back({2.0, "target 2 mm"});
   plot::write_box_plot(dir.file("sub/box.png"), spec,
                          {{"twin", {1.1, 1.5, 1.9, 2.2, 1.3}}, {"single", {20, 35, 18, 60, 300}}});
-  cv::Mat img = cv::imread(dir.file("sub/box.png"));
+  cv::Mat img = test::imread(dir.file("sub/box.png"));
   ASSERT_FALSE(img.empty());
   EXPECT_EQ(img.cols, 1000);
 }

@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 #include <libdeflate.h>
 
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 
 #include <cstring>
 #include <random>
@@ -29,12 +29,12 @@ namespace {
 
 using Bytes = std::vector<uint8_t>;
 
-cv::Mat opencv_decode(const Bytes& png) { return cv::imdecode(png, cv::IMREAD_UNCHANGED); }
+cv::Mat opencv_decode(const Bytes& png) { return test::imdecode(png, cv::IMREAD_UNCHANGED); }
 cv::Mat ours(const Bytes& png) { return io::decode_png(png.data(), png.size(), "test.png"); }
 
 Bytes encode(const cv::Mat& img, std::vector<int> params) {
   Bytes out;
-  EXPECT_TRUE(cv::imencode(".png", img, out, params));
+  EXPECT_TRUE(test::imencode(".png", img, out, params));
   return out;
 }
 
@@ -335,10 +335,10 @@ TEST(Png, CorruptBytesNeverCrash) {
 TEST(Png, ReadImageFiles) {
   test::TempDir dir;
   const cv::Mat img = test_image(30, 40, CV_16UC1, 8);
-  ASSERT_TRUE(cv::imwrite(dir.file("a.png"), img));
+  ASSERT_TRUE(test::imwrite(dir.file("a.png"), img));
   EXPECT_TRUE(test::same_pixels(io::read_image(dir.file("a.png")), img));
-  ASSERT_TRUE(cv::imwrite(dir.file("b.bmp"), test_image(10, 12, CV_8UC3, 2)));  // not a PNG: cv::imread
-  EXPECT_TRUE(test::same_pixels(io::read_image(dir.file("b.bmp")), cv::imread(dir.file("b.bmp"), cv::IMREAD_UNCHANGED)));
+  ASSERT_TRUE(test::imwrite(dir.file("b.bmp"), test_image(10, 12, CV_8UC3, 2)));  // not a PNG: cv::imread
+  EXPECT_TRUE(test::same_pixels(io::read_image(dir.file("b.bmp")), test::imread(dir.file("b.bmp"), cv::IMREAD_UNCHANGED)));
   test::write_file(dir.file("c.png"), "not an image");
   EXPECT_THROW(io::read_image(dir.file("c.png")), DataError);
   EXPECT_THROW(io::read_image(dir.file("missing.png")), DataError);

@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 #include <libdeflate.h>
 
-#include <opencv2/imgcodecs.hpp>
+#include "test_imgcodecs.hpp"
 
 #include <cstring>
 #include <filesystem>
@@ -114,7 +114,7 @@ TEST(PngEncode, EveryTypeLevelAndSizeDecodesToTheSamePixels) {
                                    std::to_string(s.height) + " level " + std::to_string(level) + (kind ? " smooth" : " noise");
           const Bytes png = io::encode_png(img, level);
           ASSERT_GT(png.size(), 8u) << what;
-          EXPECT_TRUE(test::same_pixels(cv::imdecode(png, cv::IMREAD_UNCHANGED), img)) << what << " (libpng)";
+          EXPECT_TRUE(test::same_pixels(test::imdecode(png, cv::IMREAD_UNCHANGED), img)) << what << " (libpng)";
           EXPECT_TRUE(io::png_fast_path(png.data(), png.size())) << what;
           EXPECT_TRUE(test::same_pixels(io::decode_png(png.data(), png.size(), what), img)) << what << " (ours)";
         }
@@ -173,8 +173,8 @@ TEST(PngEncode, RenderedFramesNoLargerThanLibpngAtLevelOne) {
       if (depth == 16 && m == &img.rgb) continue;
       const Bytes ours = io::encode_png(*m, 1);
       Bytes theirs;
-      ASSERT_TRUE(cv::imencode(".png", *m, theirs, {cv::IMWRITE_PNG_COMPRESSION, 1}));
-      EXPECT_TRUE(test::same_pixels(cv::imdecode(ours, cv::IMREAD_UNCHANGED), *m));
+      ASSERT_TRUE(test::imencode(".png", *m, theirs, {cv::IMWRITE_PNG_COMPRESSION, 1}));
+      EXPECT_TRUE(test::same_pixels(test::imdecode(ours, cv::IMREAD_UNCHANGED), *m));
       EXPECT_LE(ours.size(), theirs.size() * 102 / 100) << "depth " << depth << " channels " << m->channels();
       std::printf("depth %d, %d channel(s): %zu bytes (libpng level 1: %zu)\n", depth, m->channels(), ours.size(),
                   theirs.size());
