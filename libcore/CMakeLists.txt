@@ -99,13 +99,35 @@ target_link_libraries(pipescan_core PRIVATE rosbag rosbag_storage roscpp_seriali
 # a source. The sources with their own include paths or definitions stay apart.
 option(PIPESCAN_UNITY "Compile libcore and the test binaries in unity batches (faster cold builds)" ON)
 if(PIPESCAN_UNITY)
-  set_target_properties(pipescan_core pipescan_kernels PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  set_target_properties(pipescan_core pipescan_kernels PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+  # Batches hold one module's sources (at most 8, cli/ and core/ together): a tool's link takes
+  # a batch's object whole, and mixed batches chained every tool to all of libcore, PCL's,
+  # VTK's and ROS's libraries included (~13 ms more start-up for each of the thousands of
+  # tool runs in the suite).
+  foreach(list core_sources kernel_sources)
+    foreach(src ${${list}})
+      if(NOT src MATCHES "/src/([a-z0-9_]+)/")
+        continue()
+      endif()
+      set(module ${CMAKE_MATCH_1})
+      if(module STREQUAL "cli")
+        set(module core)
+      endif()
+      if(NOT DEFINED unity_count_${list}_${module})
+        set(unity_count_${list}_${module} 0)
+      endif()
+      math(EXPR chunk "${unity_count_${list}_${module}} / 8")
+      set_source_files_properties(${src} PROPERTIES UNITY_GROUP "${module}_${chunk}")
+      math(EXPR unity_count_${list}_${module} "${unity_count_${list}_${module}} + 1")
+    endforeach()
+  endforeach()
   # GCC warns of a class using an anonymous-namespace type as if the class were in a header
   # (each source is #included into its batch): not a problem in a unity batch.
   target_compile_options(pipescan_core PRIVATE -Wno-subobject-linkage)
   target_compile_options(pipescan_kernels PRIVATE -Wno-subobject-linkage)
   set_source_files_properties(${pcl_sources} ${ros1_bag_source} ${CMAKE_CURRENT_SOURCE_DIR}/src/report/pdf_cairo.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/io/video.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/src/view/view_page.cpp ${CMAKE_BINARY_DIR}/generated/version.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/view/view_page.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/map/vtk_export.cpp
+    ${CMAKE_BINARY_DIR}/generated/version.cpp
     PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 endif()

@@ -35,8 +35,6 @@ std::string lower(std::string s) {
   return s;
 }
 
-std::string fixed(double v, int d) { return io::format_fixed(v, d); }
-
 bool is_image_name(const fs::path& p) {
   const std::string e = lower(p.extension().string());
   return e == ".png" || e == ".jpg" || e == ".jpeg";
@@ -315,7 +313,7 @@ void detect_boards(ViewSet& vs, size_t n_views, const CalibrateOptions& opt) {
       const auto t0 = std::chrono::steady_clock::now();
       cams[c].det[i] = detect_board(cams[c].images[i], pattern, opt.sb_detector);
       log::debug(cams[c].files[i] + (cams[c].det[i].found ? ": board found in " : ": board not found, ") +
-                 fixed(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2) + " s");
+                 io::format_fixed(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2) + " s");
       if (!cams[c].det[i].found) progress.skip("board not found");
       else progress.tick();
     }
@@ -458,10 +456,10 @@ IrPair solve_ir_pair(const ViewSet& vs, Selection& sel, const CalibrateOptions& 
           continue;
         }
         ViewReport& v = res.views[ir_views[j]];
-        add_note(v.note, "outlier: " + fixed(err[j], 3) + " px > " + fixed(limit, 3) + " px");
-        sel.ir_reasons.push_back({"outlier (view RMS > " + fixed(limit, 3) + " px):", v.left_file});
+        add_note(v.note, "outlier: " + io::format_fixed(err[j], 3) + " px > " + io::format_fixed(limit, 3) + " px");
+        sel.ir_reasons.push_back({"outlier (view RMS > " + io::format_fixed(limit, 3) + " px):", v.left_file});
       }
-      log::info("dropping " + std::to_string(drop.size()) + " outlier view(s) above " + fixed(limit, 3) +
+      log::info("dropping " + std::to_string(drop.size()) + " outlier view(s) above " + io::format_fixed(limit, 3) +
                 " px and solving again");
       if (keep.size() < size_t(opt.min_views)) throw too_few(vs.dir, keep.size(), "usable views", sel.ir_reasons, opt);
       ir_views = keep;
@@ -534,8 +532,8 @@ void solve_rgb(const ViewSet& vs, const Intrinsics& L, Selection& sel, const Cal
       for (size_t j : drop) {
         dropped_views.insert(pair[j]);
         ViewReport& v = res.views[pair[j]];
-        add_note(v.note, "rgb outlier: " + fixed(err[j], 3) + " px > " + fixed(limit, 3) + " px");
-        sel.rgb_reasons.push_back({"outlier (view RMS > " + fixed(limit, 3) + " px):", v.rgb_file});
+        add_note(v.note, "rgb outlier: " + io::format_fixed(err[j], 3) + " px > " + io::format_fixed(limit, 3) + " px");
+        sel.rgb_reasons.push_back({"outlier (view RMS > " + io::format_fixed(limit, 3) + " px):", v.rgb_file});
       }
       auto without = [&](const std::vector<size_t>& v) {
         std::vector<size_t> o;
@@ -545,7 +543,7 @@ void solve_rgb(const ViewSet& vs, const Intrinsics& L, Selection& sel, const Cal
       };
       intr = without(intr);
       pair = without(pair);
-      log::info("dropping " + std::to_string(drop.size()) + " rgb outlier view(s) above " + fixed(limit, 3) +
+      log::info("dropping " + std::to_string(drop.size()) + " rgb outlier view(s) above " + io::format_fixed(limit, 3) +
                 " px and solving again");
       if (pair.size() < size_t(opt.min_views))
         throw too_few(rgb_dir, pair.size(), "views with the board in both the left and the rgb image", sel.rgb_reasons,
