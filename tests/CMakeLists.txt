@@ -122,6 +122,30 @@ add_test(NAME CodeBase.SourcesAtMost1000Lines
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/support/check_sizes.sh ${CMAKE_SOURCE_DIR})
 set_tests_properties(CodeBase.SourcesAtMost1000Lines PROPERTIES LABELS cli)
 
+# The build: executables load only the heavy libraries they use (tests/support/check_needed.sh),
+# where the lean link (lld, --as-needed) is on.
+if(PIPESCAN_LEAN_LINK AND PIPESCAN_HAVE_LLD AND NOT PIPESCAN_SANITIZE AND NOT PIPESCAN_FUZZ)
+  set(pipescan_executables "")
+  foreach(tool ${tool_dirs})
+    if(TARGET ${tool})
+      list(APPEND pipescan_executables $<TARGET_FILE:${tool}>)
+    endif()
+  endforeach()
+  foreach(t unit_tests cli_tests e2e_tests)
+    if(TARGET ${t})
+      list(APPEND pipescan_executables $<TARGET_FILE:${t}>)
+    endif()
+  endforeach()
+  set(check_needed ${CMAKE_CURRENT_SOURCE_DIR}/support/check_needed.sh)
+  add_test(NAME CodeBase.ImageCodecsLoadedOnlyByTheViewer
+    COMMAND ${check_needed} libopencv_imgcodecs viewer ${pipescan_executables})
+  add_test(NAME CodeBase.RosLibrariesLoadedOnlyByIngest
+    COMMAND ${check_needed} "librosbag|libroscpp" ingest,unit_tests ${pipescan_executables})
+  add_test(NAME CodeBase.VtkLoadedByNoTool COMMAND ${check_needed} libvtk unit_tests ${pipescan_executables})
+  set_tests_properties(CodeBase.ImageCodecsLoadedOnlyByTheViewer CodeBase.RosLibrariesLoadedOnlyByIngest
+    CodeBase.VtkLoadedByNoTool PROPERTIES LABELS cli)
+endif()
+
 # The suite itself: with no peer tool on PATH, the tests that use one must all skip and pass
 # (tests/support/without_peers.sh). The filters list every test that calls
 # PIPESCAN_SKIP_UNLESS_ON_PATH (or a macro over it).
