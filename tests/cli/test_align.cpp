@@ -7,12 +7,12 @@
 #include <cstdint>
 #include <filesystem>
 #include <opencv2/core.hpp>
-#include "test_imgcodecs.hpp"
 #include <regex>
 
 #include "pipescan/deploy/poses.hpp"
 #include "pipescan/map/synthetic.hpp"
 #include "align_scans_fixture.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
-#include "test_imgcodecs.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -18,6 +17,7 @@
 #include "pipescan/io/ply.hpp"
 #include "pipescan/map/synthetic.hpp"
 #include "pipescan/sim/render.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

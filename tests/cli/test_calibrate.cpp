@@ -2,7 +2,6 @@
 // non-rendered set, from Debian's opencv-doc), and the bad-input messages.
 #include <gtest/gtest.h>
 
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
@@ -11,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pipescan/deploy/deployment.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

@@ -15,13 +15,13 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "pipescan/io/ply.hpp"
 #include "pipescan/map/heatmap.hpp"
 #include "pipescan/map/synthetic.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

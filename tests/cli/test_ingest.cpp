@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
-#include "test_imgcodecs.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -15,6 +14,7 @@
 #include <sstream>
 
 #include "pipescan/deploy/deployment.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <map>
 #include <opencv2/core.hpp>
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 #include <cstring>
 #include <chrono>
@@ -17,6 +16,7 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/map/synthetic.hpp"
 #include "pipescan/report/summary.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

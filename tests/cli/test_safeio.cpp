@@ -14,11 +14,11 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/sim/render.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/calib3d.hpp>
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
@@ -20,6 +19,7 @@
 #include "pipescan/profile/stereo.hpp"
 #include "pipescan/profile/undistort.hpp"
 #include "pipescan/sim/render.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

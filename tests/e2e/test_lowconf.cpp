@@ -11,10 +11,10 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include "test_imgcodecs.hpp"
 #include <regex>
 #include <string>
 
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

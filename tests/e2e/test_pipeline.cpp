@@ -13,9 +13,9 @@
 #include <map>
 #include <regex>
 #include <nlohmann/json.hpp>
-#include "test_imgcodecs.hpp"
 #include <thread>
 
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

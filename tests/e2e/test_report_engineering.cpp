@@ -10,12 +10,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "pipescan/deploy/ring_frame.hpp"
 #include "pipescan/report/engineering.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
-#include "test_imgcodecs.hpp"
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -16,6 +15,7 @@
 #include <map>
 #include <string>
 
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

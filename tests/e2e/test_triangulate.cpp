@@ -12,7 +12,6 @@
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
-#include "test_imgcodecs.hpp"
 #include <set>
 #include <sstream>
 #include <unistd.h>
@@ -21,6 +20,7 @@
 
 #include "pipescan/io/ply.hpp"
 #include "pipescan/sim/world.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

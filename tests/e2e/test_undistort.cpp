@@ -8,7 +8,6 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/calib3d.hpp>
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -23,6 +22,7 @@
 #include "pipescan/deploy/deployment.hpp"
 #include "pipescan/profile/ring_extract.hpp"
 #include "pipescan/profile/stereo.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

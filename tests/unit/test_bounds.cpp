@@ -3,7 +3,6 @@
 // the measured diameter against the nominal one, frame files that are not PNGs.
 #include <gtest/gtest.h>
 
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
@@ -26,6 +25,7 @@
 #include "pipescan/rfid/gp_model.hpp"
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/scene.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

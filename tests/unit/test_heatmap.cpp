@@ -14,12 +14,12 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
-#include "test_imgcodecs.hpp"
 #include <opencv2/imgproc.hpp>
 
 #include "pipescan/core/error.hpp"
 #include "pipescan/io/ply.hpp"
 #include "pipescan/map/heatmap.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch

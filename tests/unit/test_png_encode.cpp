@@ -8,8 +8,6 @@
 #include <gtest/gtest.h>
 #include <libdeflate.h>
 
-#include "test_imgcodecs.hpp"
-
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -22,6 +20,7 @@
 #include "pipescan/sim/render.hpp"
 #include "pipescan/sim/scene.hpp"
 #include "pipescan/sim/scene_surface.hpp"
+#include "test_imgcodecs.hpp"
 #include "test_support.hpp"
 
 namespace { namespace PIPESCAN_TEST_UNIT {  // this source's own names in a unity batch
