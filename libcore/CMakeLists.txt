@@ -26,15 +26,16 @@ list(FILTER cold_sources INCLUDE REGEX ${cold_regex})
 list(FILTER core_sources EXCLUDE REGEX ${cold_regex})
 set(core_public_libs ${OpenCV_LIBS} Eigen3::Eigen Boost::program_options Ceres::ceres OpenEXR::OpenEXR
     nlohmann_json::nlohmann_json Threads::Threads)
-add_library(pipescan_kernels OBJECT ${kernel_sources})
-target_include_directories(pipescan_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(pipescan_kernels PUBLIC ${core_public_libs})
-target_compile_options(pipescan_kernels PRIVATE -Wall -Wextra)
-add_library(pipescan_cold OBJECT ${cold_sources})
+# A part of libcore compiled with its own optimisation level `opt`, linked into pipescan_core.
+function(pipescan_core_part target opt)
+  add_library(${target} OBJECT ${ARGN})
+  target_include_directories(${target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(${target} PUBLIC ${core_public_libs} PRIVATE PkgConfig::LIBDEFLATE)
+  target_compile_options(${target} PRIVATE -Wall -Wextra ${opt})
+endfunction()
+pipescan_core_part(pipescan_kernels "" ${kernel_sources})
+pipescan_core_part(pipescan_cold "$<$<CONFIG:Release>:-O1>" ${cold_sources})
 add_dependencies(pipescan_cold pipescan_view_assets)
-target_include_directories(pipescan_cold PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(pipescan_cold PUBLIC ${core_public_libs} PRIVATE PkgConfig::LIBDEFLATE)
-target_compile_options(pipescan_cold PRIVATE -Wall -Wextra $<$<CONFIG:Release>:-O1>)
 
 add_library(pipescan_core STATIC ${core_sources} $<TARGET_OBJECTS:pipescan_kernels> $<TARGET_OBJECTS:pipescan_cold>
             ${CMAKE_BINARY_DIR}/generated/version.cpp)
@@ -136,9 +137,9 @@ if(PIPESCAN_UNITY)
   endforeach()
   # GCC warns of a class using an anonymous-namespace type as if the class were in a header
   # (each source is #included into its batch): not a problem in a unity batch.
-  target_compile_options(pipescan_core PRIVATE -Wno-subobject-linkage)
-  target_compile_options(pipescan_kernels PRIVATE -Wno-subobject-linkage)
-  target_compile_options(pipescan_cold PRIVATE -Wno-subobject-linkage)
+  foreach(target pipescan_core pipescan_kernels pipescan_cold)
+    target_compile_options(${target} PRIVATE -Wno-subobject-linkage)
+  endforeach()
   set_source_files_properties(${pcl_sources} ${ros1_bag_source} ${CMAKE_CURRENT_SOURCE_DIR}/src/report/pdf_cairo.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/io/video.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/view/view_page.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/map/vtk_export.cpp

@@ -41,8 +41,6 @@ endfunction()
 add_library(pipescan_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
 target_include_directories(pipescan_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(pipescan_test_support PUBLIC pipescan_core GTest::gtest_main)
-include(${CMAKE_CURRENT_SOURCE_DIR}/support/test_imgcodecs.cmake)
-pipescan_use_test_imgcodecs(pipescan_test_support)
 # -Og for the test code (libcore and the tools keep the build type's -O3): the test binaries'
 # code is assertions, fixtures and tool invocations, and compiles 15-26 % faster at -Og than
 # at -O1 (itself ~25 % faster than -O3); their heavy work runs in libcore and the tools.

@@ -43,8 +43,6 @@ if(PIPESCAN_FUZZ_SMOKE)
     PIPESCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIPESCAN_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
     PIPESCAN_RENDER_CACHE_DIR="${CMAKE_BINARY_DIR}/tests/render-cache")
   set_target_properties(smoke_unit_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  include(${CMAKE_SOURCE_DIR}/tests/support/test_imgcodecs.cmake)
-  pipescan_use_test_imgcodecs(smoke_unit_tests)
 else()
   set(fuzz_core pipescan_core)
   file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)

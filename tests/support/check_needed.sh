@@ -4,8 +4,7 @@
 # executables allowed to need it; every other executable given must not list it as NEEDED.
 #   check_needed.sh <pattern> <allowed names, comma-separated or -> <executable>...
 set -uo pipefail
-pattern=$1 allowed=",$2,"
-allowed_names=$2
+pattern=$1 allowed_names=$2
 shift 2
 bad=""
 for exe in "$@"; do
@@ -14,7 +13,7 @@ for exe in "$@"; do
   [ -n "$needed" ] || { echo "check_needed: $exe has no NEEDED entries (not a dynamic executable?)" >&2; exit 1; }
   name=$(basename "$exe")
   hits=$(grep -E "$pattern" <<<"$needed" | tr '\n' ' ')
-  if [ -n "$hits" ] && [[ "$allowed" != *",$name,"* ]]; then bad+="  $name: $hits"$'\n'; fi
+  if [ -n "$hits" ] && [[ ",$allowed_names," != *",$name,"* ]]; then bad+="  $name: $hits"$'\n'; fi
 done
 if [ -n "$bad" ]; then
   printf 'check_needed: executables other than %s that load %s:\n%s' "$allowed_names" "$pattern" "$bad" >&2
